@@ -1,0 +1,107 @@
+"""Tabular SARSA as in the paper's Algorithm 4, with Algorithm 1's exploration.
+
+The learner sees only its own scan (bearings and distances in its own frame) and its own
+speed and turn step; it never sees the world. One ``step`` is one pass of Algorithm 4's
+loop. It returns the action A whose consequence the look-ahead just evaluated; the world
+applies that action (rotation, then translation unless Wait) before the next scan.
+"""
+
+from __future__ import annotations
+
+import math
+import random
+from dataclasses import dataclass
+from typing import Sequence
+
+from agent.encoders import Encoder, Motion, make_encoder
+from agent.qtable import QTable
+from world.errors import ConfigError
+from world.protocol import ACTIONS, KEEP_GOING, N_ACTIONS, WAIT
+
+
+@dataclass(frozen=True)
+class LearnerConfig:
+    """A learner's parameters; defaults are Table 1 (r, alpha, gamma) and the paper's modes."""
+
+    approach: str = "angle-distance"
+    exploration: float = 0.038  # r of Algorithm 1
+    alpha: float = 1.0
+    gamma: float = 0.8
+    lookahead: str = "paper"    # the cardinal approach's next-state estimate
+    wait_enabled: bool = True
+    angle_bins: int = 25        # H: rows of 15 degrees
+    distance_bins: int = 20     # W: columns of 5 px
+
+    def __post_init__(self) -> None:
+        for name, lo, hi in (("exploration", 0.0, 1.0), ("alpha", 0.0, 1.0), ("gamma", 0.0, 1.0)):
+            v = getattr(self, name)
+            if not isinstance(v, (int, float)) or not math.isfinite(v) or not (lo <= v <= hi):
+                raise ConfigError(f"{name} must be a number in [{lo:g}, {hi:g}], got {v!r}")
+        if self.lookahead not in ("paper", "geometric"):
+            raise ConfigError(f"lookahead must be 'paper' or 'geometric', got {self.lookahead!r}")
+
+
+def agent_rng(seed: int, agent_id: int) -> random.Random:
+    """The learner's own generator, derived from the root seed and its id (stdlib only)."""
+    return random.Random(f"fleet:{seed}:agent:{agent_id}")
+
+
+@dataclass
+class Decision:
+    """One step's outcome, reported to the monitor beside the action."""
+
+    action: int
+    reward: float
+    state: int
+    next_state: int
+
+
+class SarsaLearner:
+    """One agent's learner. ``step(bearings, distances)`` is one iteration of Algorithm 4."""
+
+    def __init__(self, config: LearnerConfig, motion: Motion, rng: random.Random,
+                 sensor_range: float = 100.0, qtable: QTable | None = None) -> None:
+        self.config = config
+        self.motion = motion
+        self.rng = rng
+        self.encoder: Encoder = make_encoder(config.approach, sensor_range, config.lookahead,
+                                             config.angle_bins, config.distance_bins)
+        self.q = qtable if qtable is not None else QTable(self.encoder.n_states)
+        if self.q.n_states != self.encoder.n_states:
+            raise ConfigError(f"Q-table has {self.q.n_states} states, the {config.approach} encoder {self.encoder.n_states}")
+        self.actions = ACTIONS if config.wait_enabled else tuple(a for a in ACTIONS if a != WAIT)
+        self.pending: int | None = None  # A: chosen last step, evaluated and applied this step
+        self.steps = 0
+
+    def choose(self, s: int) -> int:
+        """Algorithm 1: explore with probability r, else the greedy action (ties keep KeepGoing)."""
+        if self.rng.random() < self.config.exploration:      # 1-4
+            return self.rng.choice(self.actions)
+        q = -math.inf                                           # 5
+        best = KEEP_GOING                                       # 6
+        base = s * N_ACTIONS
+        table = self.q.q
+        for a in self.actions:                                  # 7: KeepGoing first
+            v = table[base + a]
+            if v > q:                                           # 8: strictly greater
+                best, q = a, v                                  # 9
+        return best                                             # 12
+
+    def step(self, bearings: Sequence[float], distances: Sequence[float]) -> Decision:
+        enc, q = self.encoder, self.q.q
+        obs = enc.observe(bearings, distances)          # 4: sensor readings d_t, a_t
+        s = enc.state(obs)                              # 5: S_t by (1), (2)
+        if self.pending is None:                        # 2: select initial action A
+            self.pending = self.choose(s)
+        a = self.pending
+        nxt = enc.lookahead(obs, a, self.motion)        # 6-7: rotate V by A, (3), (4)
+        s1 = enc.state(nxt)
+        a1 = self.choose(s1)                            # 8: A_{t+1} by Algorithm 1
+        r = enc.reward(nxt)                             # 9: Algorithm 2 or 3
+        i = s * N_ACTIONS + a
+        alpha, gamma = self.config.alpha, self.config.gamma
+        q[i] = q[i] + alpha * (r + gamma * q[s1 * N_ACTIONS + a1] - q[i])  # 10
+        self.pending = a1                               # 11: A <- A_{t+1}
+        self.q.visits[s] += 1
+        self.steps += 1
+        return Decision(a, r, s, s1)                    # 12-13: the world applies A

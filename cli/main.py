@@ -1,0 +1,177 @@
+"""`fleet`: the command line (../shared/interface.md). It parses options, builds a RunSpec
+and calls a runner; bad input exits 2 with one line and no traceback."""
+
+from __future__ import annotations
+
+import json
+import signal
+import sys
+import threading
+from enum import Enum
+from pathlib import Path
+from typing import Optional
+
+import typer
+
+from world.errors import FleetError
+
+app = typer.Typer(
+    add_completion=False,
+    no_args_is_help=True,
+    pretty_exceptions_enable=False,
+    rich_markup_mode=None,
+    help="fleet: autonomous agents learning obstacle avoidance with tabular SARSA, "
+         "one onboard computer per agent, over Zenoh.",
+)
+
+
+class Approach(str, Enum):
+    angle_distance = "angle-distance"
+    cardinal = "cardinal"
+
+
+class Clock(str, Enum):
+    realtime = "realtime"
+    lockstep = "lockstep"
+
+
+class Transport(str, Enum):
+    zenoh = "zenoh"
+    inproc = "inproc"
+
+
+class Lookahead(str, Enum):
+    paper = "paper"
+    geometric = "geometric"
+
+
+def _stop_event() -> threading.Event:
+    """SIGINT and SIGTERM set an event; the runners finish the tick and shut down."""
+    stop = threading.Event()
+
+    def handler(signum, frame):  # noqa: ARG001
+        if stop.is_set():  # a second Ctrl-C: give up at once
+            raise KeyboardInterrupt
+        stop.set()
+
+    signal.signal(signal.SIGINT, handler)
+    signal.signal(signal.SIGTERM, handler)
+    return stop
+
+
+def _emit(summary: dict, as_json: bool) -> None:
+    if as_json:
+        sys.stdout.write(json.dumps(summary) + "\n")
+        sys.stdout.flush()
+        return
+    rss = summary.get("rss_mb", {})
+    lines = [
+        f"run {summary['run']}  {summary['approach']}  {summary['agents']} agents  "
+        f"{summary['obstacles']} obstacles  {summary.get('transport', '')} {summary.get('clock', '')}",
+        f"  {summary['ticks']} ticks = {summary['sim_seconds']:g} s simulated in {summary['wall_seconds']:g} s wall",
+        f"  collisions {summary['collisions']}  (events {summary['collision_events']})  "
+        f"leaves {summary['leaves']}  distance {summary['distance']:.0f} px",
+        f"  collisions per distance {summary['collisions_per_distance']:.4f}  "
+        f"deadline misses {summary['deadline_misses']}",
+        f"  processes {summary['processes']}  peak RSS MiB: world {rss.get('world')}  "
+        f"monitor {rss.get('monitor')}  agent max {rss.get('agent_max')}",
+        f"  digest {summary['digest']}",
+        f"  files in {summary.get('out')}",
+    ]
+    sys.stdout.write("\n".join(lines) + "\n")
+
+
+@app.callback()
+def _group() -> None:
+    """fleet: autonomous agents learning obstacle avoidance with tabular SARSA."""
+
+
+@app.command()
+def run(
+    agents: int = typer.Option(25, "--agents", help="Number of agents."),
+    obstacles: int = typer.Option(250, "--obstacles", help="Random static obstacles (the border comes on top)."),
+    approach: Approach = typer.Option(Approach.angle_distance, "--approach", help="State discretisation."),
+    border: bool = typer.Option(True, "--border/--no-border", help="The line of obstacles around the environment."),
+    size: str = typer.Option("1184x761", "--size", help="Environment size WxH in pixels."),
+    duration: Optional[float] = typer.Option(None, "--duration", help="Simulated seconds to run (default: until Ctrl-C)."),
+    seed: int = typer.Option(0, "--seed", help="Root seed: same seed and options, same run (in lockstep)."),
+    clock: Clock = typer.Option(Clock.realtime, "--clock", help="realtime: fixed tick rate; lockstep: each tick waits for every live agent."),
+    tick_rate: float = typer.Option(125.0, "--tick-rate", help="Ticks per simulated second."),
+    wait: bool = typer.Option(True, "--wait/--no-wait", help="Whether the Wait action is available."),
+    transport: Transport = typer.Option(Transport.zenoh, "--transport", help="zenoh: separate OS processes; inproc: one process."),
+    run_id: Optional[str] = typer.Option(None, "--run", help="The run's name: prefix of every Zenoh key (default: fresh id)."),
+    listen: Optional[str] = typer.Option(None, "--listen", help="Where the world's Zenoh session listens (default tcp/127.0.0.1:<free port>)."),
+    exploration: float = typer.Option(0.038, "--exploration", help="Random exploration factor r of Algorithm 1 (1.0: random policy)."),
+    alpha: float = typer.Option(1.0, "--alpha", help="SARSA learning rate (Table 1)."),
+    gamma: float = typer.Option(0.8, "--gamma", help="SARSA discount (Table 1)."),
+    lookahead: Lookahead = typer.Option(Lookahead.paper, "--lookahead", help="The cardinal approach's next-state estimate."),
+    speed: float = typer.Option(1.0, "--speed", help="Agent speed, pixels per tick."),
+    turn: float = typer.Option(10.0, "--turn", help="Turn step of TurnLeft/TurnRight, degrees."),
+    wait_ticks: int = typer.Option(10, "--wait-ticks", help="Ticks a Wait freezes the agent."),
+    sensor_range: float = typer.Option(100.0, "--sensor-range", help="Sensor range, pixels."),
+    obstacle_radius: float = typer.Option(5.0, "--obstacle-radius", help="Radius of every obstacle, pixels."),
+    agent_size: float = typer.Option(10.0, "--agent-size", help="Side of the square agents, pixels."),
+    border_spacing: float = typer.Option(20.0, "--border-spacing", help="Distance between border obstacles, pixels."),
+    qtables: Optional[Path] = typer.Option(None, "--qtables", help="Start each learner from DIR/agent-<id>.qtable when present."),
+    checkpoint_every: int = typer.Option(1250, "--checkpoint-every", help="Ticks between Q-table checkpoints."),
+    out: Optional[Path] = typer.Option(None, "--out", help="Where the run's files go (default runs/<run id>)."),
+    as_json: bool = typer.Option(False, "--json", help="Print the final summary as one JSON object on stdout."),
+    dashboard: bool = typer.Option(True, "--dashboard/--no-dashboard", help="Serve the live dashboard (not built yet: issue 5)."),
+    progress: bool = typer.Option(True, "--progress/--no-progress", help="Show progress on stderr."),
+) -> None:
+    """Run a whole fleet on this machine (world + monitor + one learner per agent)."""
+    from agent.learner import LearnerConfig
+    from cli.spec import RunSpec, new_run_id
+    from world.config import WorldConfig, parse_size
+
+    width, height = parse_size(size)
+    world = WorldConfig(
+        width=float(width), height=float(height), n_obstacles=obstacles, n_agents=agents,
+        border=border, border_spacing=border_spacing, obstacle_radius=obstacle_radius,
+        agent_size=agent_size, speed=speed, turn_deg=turn, wait_ticks=wait_ticks,
+        wait_enabled=wait, sensor_range=sensor_range, tick_rate=tick_rate, seed=seed,
+    )
+    learner = LearnerConfig(approach=approach.value, exploration=exploration, alpha=alpha,
+                            gamma=gamma, lookahead=lookahead.value, wait_enabled=wait)
+    spec = RunSpec(world=world, learner=learner, run=run_id or new_run_id(), duration=duration,
+                   clock=clock.value, transport=transport.value, out=out, qtables_in=qtables,
+                   checkpoint_every=checkpoint_every)
+    stop = _stop_event()
+    if spec.transport == "inproc":
+        from cli.inproc import run_inproc
+        summary = run_inproc(spec, stop, progress=progress)
+    else:
+        raise FleetError("--transport zenoh is not available in this build yet; use --transport inproc")
+    _emit(summary, as_json)
+
+
+def _is_usage_error(e: BaseException) -> bool:
+    """Typer's (vendored) click UsageError and its subclasses, without a private import."""
+    return any(c.__name__ == "UsageError" for c in type(e).__mro__) and hasattr(e, "format_message")
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Console entry point: one-line errors, exit 2 for bad usage or input, 1 for failures."""
+    try:
+        rv = app(args=argv, standalone_mode=False, prog_name="fleet")
+    except FleetError as e:
+        sys.stderr.write(f"fleet: error: {e}\n")
+        sys.exit(2)
+    except KeyboardInterrupt:
+        sys.stderr.write("fleet: interrupted\n")
+        sys.exit(130)
+    except Exception as e:
+        if type(e).__name__ == "NoArgsIsHelpError":
+            sys.exit(0)  # the help text was printed
+        if _is_usage_error(e):
+            sys.stderr.write(f"fleet: error: {e.format_message()}\n")
+            sys.exit(2)
+        if type(e).__name__ == "Abort":
+            sys.stderr.write("fleet: aborted\n")
+            sys.exit(130)
+        raise
+    sys.exit(rv if isinstance(rv, int) else 0)
+
+
+if __name__ == "__main__":
+    main()

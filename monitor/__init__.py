@@ -1,0 +1,1 @@
+"""Metric aggregation (pure) and the monitor process."""

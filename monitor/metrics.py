@@ -1,0 +1,155 @@
+"""Aggregation of the world's ground truth and the learners' rewards. Pure, stdlib only.
+
+The world reports, per tick, which agents took a decision step, which of those were
+closer than the collision distance (``collided``), which of those were not at their
+previous decision step (``entered``: a collision event), which left the environment, and
+which moved (and by how much). Learners report their rewards. From these come totals,
+per-agent figures and a time series per simulated second, whose columns are the named
+reporters of ``SERIES`` (Mesa's DataCollector, in small).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Callable, Iterable
+
+
+@dataclass
+class Tally:
+    """Counters over some span (a second, an agent, the whole run)."""
+
+    decisions: int = 0
+    collisions: int = 0
+    collision_events: int = 0
+    leaves: int = 0
+    distance: float = 0.0
+    reward_sum: float = 0.0
+    rewards: int = 0
+
+    @property
+    def collisions_per_distance(self) -> float:
+        return self.collisions / self.distance if self.distance > 0 else 0.0
+
+    @property
+    def mean_reward(self) -> float:
+        return self.reward_sum / self.rewards if self.rewards else 0.0
+
+
+#: Columns of the time series, each a reporter over one simulated second's tally.
+SERIES: dict[str, Callable[[Tally], float]] = {
+    "collisions": lambda t: t.collisions,
+    "collision_events": lambda t: t.collision_events,
+    "leaves": lambda t: t.leaves,
+    "distance": lambda t: round(t.distance, 6),
+    "collisions_per_distance": lambda t: round(t.collisions_per_distance, 6),
+    "mean_reward": lambda t: round(t.mean_reward, 6),
+    "decisions": lambda t: t.decisions,
+}
+
+SERIES_HEADER = ("second", *SERIES, "cum_collisions", "cum_leaves", "cum_distance")
+
+
+@dataclass
+class Metrics:
+    """Running aggregation of one run. Feed it with ``record_tick`` and ``record_reward``."""
+
+    tick_rate: float
+    total: Tally = field(default_factory=Tally)
+    agents: dict[int, Tally] = field(default_factory=dict)
+    seconds: dict[int, Tally] = field(default_factory=dict)
+    last_tick: int = -1
+    _emitted: int = 0
+    _cum: Tally = field(default_factory=Tally)
+
+    def _second(self, tick: int) -> Tally:
+        sec = int(tick // self.tick_rate)
+        b = self.seconds.get(sec)
+        if b is None:
+            b = self.seconds[sec] = Tally()
+        return b
+
+    def _agent(self, aid: int) -> Tally:
+        t = self.agents.get(aid)
+        if t is None:
+            t = self.agents[aid] = Tally()
+        return t
+
+    def record_tick(self, tick: int, decided: Iterable[int], collided: Iterable[int],
+                    entered: Iterable[int], left: Iterable[int], moved: Iterable[int],
+                    step: float) -> None:
+        """The world's events of one tick."""
+        sec = self._second(tick)
+        decided, collided, entered, left, moved = (list(x) for x in (decided, collided, entered, left, moved))
+        for t in (self.total, sec):
+            t.decisions += len(decided)
+            t.collisions += len(collided)
+            t.collision_events += len(entered)
+            t.leaves += len(left)
+            t.distance += step * len(moved)
+        for aid in decided:
+            self._agent(aid).decisions += 1
+        for aid in collided:
+            self._agent(aid).collisions += 1
+        for aid in entered:
+            self._agent(aid).collision_events += 1
+        for aid in left:
+            self._agent(aid).leaves += 1
+        for aid in moved:
+            self._agent(aid).distance += step
+        self.last_tick = max(self.last_tick, tick)
+
+    def record_reward(self, aid: int, tick: int, reward: float) -> None:
+        """A learner's reward for its decision step at ``tick``."""
+        for t in (self.total, self._second(tick), self._agent(aid)):
+            t.reward_sum += reward
+            t.rewards += 1
+
+    def rows(self, final: bool = False) -> list[list]:
+        """Time-series rows of the seconds now complete (all of them when ``final``).
+
+        A second is complete once the world has reported a tick two seconds later (rewards
+        from remote learners may trail the world's events a little). Each row is returned
+        once; a second with no tick at all gets a row of zeros.
+        """
+        if final:
+            upto = max(self.seconds, default=-1) + 1
+        else:
+            upto = int(self.last_tick // self.tick_rate) - 1
+        out = []
+        while self._emitted < upto:
+            sec = self._emitted
+            t = self.seconds.get(sec, Tally())
+            c = self._cum
+            c.collisions += t.collisions
+            c.leaves += t.leaves
+            c.distance += t.distance
+            out.append([sec, *(f(t) for f in SERIES.values()),
+                        c.collisions, c.leaves, round(c.distance, 6)])
+            self._emitted += 1
+        return out
+
+    def totals(self) -> dict:
+        t = self.total
+        return {
+            "collisions": t.collisions,
+            "collision_events": t.collision_events,
+            "leaves": t.leaves,
+            "distance": round(t.distance, 6),
+            "collisions_per_distance": round(t.collisions_per_distance, 6),
+            "decisions": t.decisions,
+            "mean_reward": round(t.mean_reward, 6),
+        }
+
+    def per_agent(self) -> dict[str, dict]:
+        return {
+            str(aid): {
+                "collisions": t.collisions,
+                "collision_events": t.collision_events,
+                "leaves": t.leaves,
+                "distance": round(t.distance, 6),
+                "collisions_per_distance": round(t.collisions_per_distance, 6),
+                "decisions": t.decisions,
+                "mean_reward": round(t.mean_reward, 6),
+            }
+            for aid, t in sorted(self.agents.items())
+        }

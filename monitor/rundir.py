@@ -1,0 +1,72 @@
+"""The run directory: config.json, series.csv, agents.csv, summary.json, qtables/.
+
+Every file is written whole through a temporary file and a rename, or appended to line by
+line (series.csv), so a reader never sees a torn JSON file.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import os
+from pathlib import Path
+
+from monitor.metrics import SERIES_HEADER, Metrics
+
+
+def write_atomic(path: Path, text: str) -> None:
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    with open(tmp, "w", encoding="utf-8") as f:
+        f.write(text)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+
+
+class RunDir:
+    """Writes one run's files under ``root``."""
+
+    def __init__(self, root: str | os.PathLike) -> None:
+        self.root = Path(root)
+        self.root.mkdir(parents=True, exist_ok=True)
+        self.qtables = self.root / "qtables"
+        self._series = None
+
+    def qtable_path(self, agent_id: int) -> Path:
+        return self.qtables / f"agent-{agent_id}.qtable"
+
+    def write_json(self, name: str, obj: object) -> Path:
+        path = self.root / name
+        write_atomic(path, json.dumps(obj, indent=2, sort_keys=False) + "\n")
+        return path
+
+    def append_series(self, rows: list[list]) -> None:
+        """Append complete time-series rows to series.csv (header on first use)."""
+        if self._series is None:
+            path = self.root / "series.csv"
+            new = not path.exists() or path.stat().st_size == 0
+            self._series = open(path, "a", newline="", encoding="utf-8")
+            if new:
+                csv.writer(self._series).writerow(SERIES_HEADER)
+        if rows:
+            buf = io.StringIO()
+            csv.writer(buf).writerows(rows)
+            self._series.write(buf.getvalue())
+            self._series.flush()
+
+    def write_agents(self, metrics: Metrics) -> None:
+        per = metrics.per_agent()
+        cols = ["agent", "collisions", "collision_events", "leaves", "distance",
+                "collisions_per_distance", "decisions", "mean_reward"]
+        buf = io.StringIO()
+        w = csv.writer(buf)
+        w.writerow(cols)
+        for aid, fig in per.items():
+            w.writerow([aid, *(fig[c] for c in cols[1:])])
+        write_atomic(self.root / "agents.csv", buf.getvalue())
+
+    def close(self) -> None:
+        if self._series is not None:
+            self._series.close()
+            self._series = None

@@ -1,0 +1,28 @@
+"""The run's final summary (docs: ../shared/interface.md) and its digest. Pure."""
+
+from __future__ import annotations
+
+import hashlib
+import resource
+
+#: Keys every summary has, in the order they are printed.
+SUMMARY_KEYS = (
+    "run", "approach", "agents", "obstacles", "ticks", "sim_seconds", "wall_seconds",
+    "collisions", "collision_events", "leaves", "distance", "collisions_per_distance",
+    "deadline_misses", "processes", "rss_mb", "digest",
+)
+
+
+def run_digest(world_digest: bytes, q_digests: dict[int, bytes]) -> str:
+    """SHA-256 over the world's state and every learner's Q-table, in agent-id order."""
+    h = hashlib.sha256(b"fleet-digest-v1")
+    h.update(world_digest)
+    for aid in sorted(q_digests):
+        h.update(aid.to_bytes(8, "little"))
+        h.update(q_digests[aid])
+    return h.hexdigest()
+
+
+def peak_rss_mb() -> float:
+    """This process's peak resident set size, MiB (Linux reports ru_maxrss in KiB)."""
+    return round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0, 1)

@@ -1,0 +1,117 @@
+"""The world's configuration: plain data, stdlib only (learners read it from the world).
+
+Defaults follow the paper where it gives a value (1184x761 px, 250 obstacles, 100 px sensor,
+10 degree turns, 10 tick waits, 125 ticks per second, the 10 px collision threshold of
+Algorithm 2); the values the paper leaves unstated (speed, obstacle radius, agent size,
+border spacing) are our choices, documented in docs/paper.md.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import re
+from dataclasses import dataclass
+
+from world.errors import ConfigError
+
+#: Largest environment side we accept, in pixels: far beyond any experiment, small enough
+#: that a typo (an extra zero or three) is caught instead of allocating a huge border.
+MAX_SIDE = 100_000
+
+
+@dataclass(frozen=True)
+class WorldConfig:
+    """Everything that defines a world; equal configs and seeds give equal worlds."""
+
+    width: float = 1184.0
+    height: float = 761.0
+    n_obstacles: int = 250
+    n_agents: int = 25
+    border: bool = True
+    border_spacing: float = 20.0
+    obstacle_radius: float = 5.0
+    agent_size: float = 10.0
+    speed: float = 1.0
+    turn_deg: float = 10.0
+    wait_ticks: int = 10
+    wait_enabled: bool = True
+    sensor_range: float = 100.0
+    collision_distance: float = 10.0
+    tick_rate: float = 125.0
+    trail_length: int = 60
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        self.validate()
+
+    def validate(self) -> None:
+        """Raise ConfigError naming the first invalid field."""
+        for name in ("width", "height"):
+            v = getattr(self, name)
+            if not _finite(v) or not (2 * self.agent_size < v <= MAX_SIDE):
+                raise ConfigError(
+                    f"{name} must be more than twice the agent size ({2 * self.agent_size:g}) "
+                    f"and at most {MAX_SIDE}, got {v!r}"
+                )
+        positive = ("border_spacing", "obstacle_radius", "agent_size", "speed",
+                    "sensor_range", "tick_rate")
+        for name in positive:
+            v = getattr(self, name)
+            if not _finite(v) or v <= 0:
+                raise ConfigError(f"{name} must be a positive number, got {v!r}")
+        for name in ("n_obstacles", "n_agents", "wait_ticks", "trail_length"):
+            v = getattr(self, name)
+            if not isinstance(v, int) or isinstance(v, bool) or v < 0:
+                raise ConfigError(f"{name} must be a non-negative integer, got {v!r}")
+        if self.n_obstacles > 1_000_000 or self.n_agents > 100_000:
+            raise ConfigError(f"too many objects: {self.n_obstacles} obstacles, {self.n_agents} agents")
+        if self.wait_ticks < 1:
+            raise ConfigError(f"wait_ticks must be at least 1, got {self.wait_ticks}")
+        if not _finite(self.turn_deg) or not (0 < self.turn_deg < 180):
+            raise ConfigError(f"turn_deg must be in (0, 180), got {self.turn_deg!r}")
+        if not _finite(self.collision_distance) or not (0 < self.collision_distance <= self.sensor_range):
+            raise ConfigError(
+                f"collision_distance must be in (0, sensor_range={self.sensor_range:g}], "
+                f"got {self.collision_distance!r}"
+            )
+        if not isinstance(self.seed, int) or self.seed < 0:
+            raise ConfigError(f"seed must be a non-negative integer, got {self.seed!r}")
+
+    def replace(self, **changes: object) -> "WorldConfig":
+        """A copy with some fields changed (validated)."""
+        return dataclasses.replace(self, **changes)
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: dict) -> "WorldConfig":
+        """Build from a plain map, ignoring unknown keys (newer worlds may add some)."""
+        known = {f.name: f.type for f in dataclasses.fields(cls)}
+        kwargs = {}
+        for k, v in data.items():
+            if k in known:
+                kwargs[k] = v
+        try:
+            return cls(**kwargs)
+        except TypeError as e:
+            raise ConfigError(f"bad world configuration: {e}") from None
+
+
+def _finite(v: object) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+
+_SIZE = re.compile(r"^\s*(\d+)\s*[xX]\s*(\d+)\s*$")
+
+
+def parse_size(text: str) -> tuple[int, int]:
+    """Parse 'WxH' (pixels) into (W, H); ConfigError on anything else."""
+    m = _SIZE.match(text or "")
+    if not m:
+        raise ConfigError(f"size must look like WIDTHxHEIGHT, e.g. 1184x761, got {text!r}")
+    w, h = int(m.group(1)), int(m.group(2))
+    if w <= 0 or h <= 0:
+        raise ConfigError(f"size must be positive in both dimensions, got {text!r}")
+    return w, h

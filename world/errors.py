@@ -1,0 +1,21 @@
+"""The one exception root of fleet (stdlib only, so every process may import it)."""
+
+
+class FleetError(Exception):
+    """Root of every error fleet raises on purpose; its message names the bad value."""
+
+
+class ConfigError(FleetError):
+    """A configuration value (CLI option, config file, queryable reply) is invalid."""
+
+
+class CommandError(FleetError):
+    """A runtime command (add/remove obstacle, resize) was refused; the message says why."""
+
+
+class QTableError(FleetError):
+    """A Q-table file is unreadable, corrupt, or does not fit the learner."""
+
+
+class ProtocolError(FleetError):
+    """A message on a fleet key does not match its schema; it is dropped and counted."""

@@ -1,0 +1,433 @@
+"""The world: obstacles, a border of obstacles, moving square agents, LiDAR-like sensing.
+
+Pure and I/O-free (numpy only). One tick is always::
+
+    sensing = world.sense()          # scans of the agents that decide this tick
+    actions = {id: learner(scan)}    # anywhere: in this process or over Zenoh
+    events = world.step(actions)     # rotate, translate / freeze, leaves and respawns
+
+Frame conventions (docs/paper.md): screen coordinates, x to the right and y down, so an
+angle that grows turns clockwise on screen. A heading theta is the direction of the
+constant-speed vector V. A bearing is measured clockwise from the heading, in [0, 360).
+Distances run from the agent's centre to the nearest point of the object: obstacles are
+discs, other agents count as discs of radius agent_size / 2.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from world.config import WorldConfig
+from world.errors import CommandError
+from world.protocol import TURN_LEFT, TURN_RIGHT, WAIT
+
+# Random streams, one per purpose, each derived from the root seed (SeedSequence([seed, s])).
+_STREAM_OBSTACLES = 1
+_STREAM_AGENT = 2
+
+#: Largest radius an obstacle added at run time may have, in pixels.
+MAX_OBSTACLE_RADIUS = 500.0
+
+
+@dataclass
+class Sensing:
+    """What the world's sensor saw this tick, for the agents that decide this tick.
+
+    ``bearings[k]`` and ``distances[k]`` are the scan of agent ``ids[k]``: one entry per
+    obstacle or other agent closer than the sensor range, as plain Python floats.
+    """
+
+    tick: int
+    ids: list[int]
+    bearings: list[list[float]]
+    distances: list[list[float]]
+    respawned: list[bool]
+
+
+@dataclass
+class TickEvents:
+    """The ground truth of one tick, for the monitor (identical for every approach)."""
+
+    tick: int
+    decided: list[int] = field(default_factory=list)   # agents that took a decision step
+    collided: list[int] = field(default_factory=list)  # ...closer than collision_distance
+    entered: list[int] = field(default_factory=list)   # ...and were not at their last one
+    left: list[int] = field(default_factory=list)      # left the environment, respawned
+    moved: list[int] = field(default_factory=list)     # translated this tick
+    step: float = 0.0                                  # pixels each moved agent travelled
+    missing: list[int] = field(default_factory=list)   # decided but sent no action
+
+    @property
+    def distance(self) -> float:
+        return self.step * len(self.moved)
+
+
+class World:
+    """The authoritative world of one run. See the module docstring for the tick cycle."""
+
+    def __init__(self, config: WorldConfig, agent_ids: list[int] | None = None) -> None:
+        self.config = config
+        self.width = float(config.width)
+        self.height = float(config.height)
+        self.tick = 0
+        self.paused = False
+        # Obstacles: centres, radii, stable ids, and whether they belong to the border.
+        self.obs_xy = np.zeros((0, 2))
+        self.obs_r = np.zeros(0)
+        self.obs_id = np.zeros(0, dtype=np.int64)
+        self.obs_border = np.zeros(0, dtype=bool)
+        self._next_obstacle_id = 0
+        rng = np.random.default_rng(np.random.SeedSequence([config.seed, _STREAM_OBSTACLES]))
+        r = config.obstacle_radius
+        xy = np.column_stack([
+            rng.uniform(r, self.width - r, config.n_obstacles),
+            rng.uniform(r, self.height - r, config.n_obstacles),
+        ])
+        self._append_obstacles(xy, np.full(config.n_obstacles, r), border=False)
+        if config.border:
+            self._build_border()
+        # Agents, by slot; ids are the agents' names on the network.
+        self.ids: list[int] = []
+        self._slot: dict[int, int] = {}
+        self.pos = np.zeros((0, 2))
+        self.heading = np.zeros(0)          # radians, clockwise on screen
+        self.start_pos = np.zeros((0, 2))
+        self.start_heading = np.zeros(0)
+        self.frozen = np.zeros(0, dtype=np.int64)  # ticks left in a Wait
+        self.colliding = np.zeros(0, dtype=bool)   # at its last decision step
+        self.respawned = np.zeros(0, dtype=bool)   # since its last decision step
+        self.trail = np.zeros((0, config.trail_length, 2))
+        self._sensed: Sensing | None = None
+        self._nearest: np.ndarray = np.zeros(0)
+        for aid in range(config.n_agents) if agent_ids is None else agent_ids:
+            self.add_agent(aid)
+
+    # ----------------------------------------------------------------- obstacles
+    def _append_obstacles(self, xy: np.ndarray, r: np.ndarray, border: bool) -> np.ndarray:
+        n = len(xy)
+        ids = np.arange(self._next_obstacle_id, self._next_obstacle_id + n, dtype=np.int64)
+        self._next_obstacle_id += n
+        self.obs_xy = np.concatenate([self.obs_xy, np.asarray(xy, float).reshape(-1, 2)])
+        self.obs_r = np.concatenate([self.obs_r, np.asarray(r, float)])
+        self.obs_id = np.concatenate([self.obs_id, ids])
+        self.obs_border = np.concatenate([self.obs_border, np.full(n, border)])
+        return ids
+
+    def _build_border(self) -> None:
+        """Lines of obstacle objects on the four edges, ``border_spacing`` apart."""
+        s = self.config.border_spacing
+        nx = max(1, int(round(self.width / s)))
+        ny = max(1, int(round(self.height / s)))
+        xs = np.linspace(0.0, self.width, nx + 1)
+        ys = np.linspace(0.0, self.height, ny + 1)[1:-1]
+        pts = np.concatenate([
+            np.column_stack([xs, np.zeros_like(xs)]),
+            np.column_stack([xs, np.full_like(xs, self.height)]),
+            np.column_stack([np.zeros_like(ys), ys]),
+            np.column_stack([np.full_like(ys, self.width), ys]),
+        ])
+        self._append_obstacles(pts, np.full(len(pts), self.config.obstacle_radius), border=True)
+
+    def _keep_obstacles(self, keep: np.ndarray) -> None:
+        self.obs_xy, self.obs_r = self.obs_xy[keep], self.obs_r[keep]
+        self.obs_id, self.obs_border = self.obs_id[keep], self.obs_border[keep]
+
+    @property
+    def n_obstacles(self) -> int:
+        """Obstacles of every kind, the border included."""
+        return len(self.obs_r)
+
+    def add_obstacle(self, x: float, y: float, radius: float | None = None) -> int:
+        """Add a disc obstacle at (x, y) (inside the environment); returns its id."""
+        r = self.config.obstacle_radius if radius is None else radius
+        if not all(isinstance(v, (int, float)) and math.isfinite(v) for v in (x, y, r)):
+            raise CommandError(f"obstacle position and radius must be finite numbers, got ({x!r}, {y!r}, r={r!r})")
+        if not (0 <= x <= self.width and 0 <= y <= self.height):
+            raise CommandError(
+                f"obstacle at ({x:g}, {y:g}) is outside the {self.width:g}x{self.height:g} environment"
+            )
+        if not (0 < r <= MAX_OBSTACLE_RADIUS):
+            raise CommandError(f"obstacle radius must be in (0, {MAX_OBSTACLE_RADIUS:g}], got {r:g}")
+        return int(self._append_obstacles(np.array([[x, y]]), np.array([r]), border=False)[0])
+
+    def remove_obstacle(self, obstacle_id: int | None = None, x: float | None = None,
+                        y: float | None = None, within: float = 30.0) -> int:
+        """Remove an obstacle by id, or the nearest one to (x, y) within ``within`` px."""
+        if obstacle_id is not None:
+            hit = np.nonzero(self.obs_id == obstacle_id)[0]
+            if len(hit) == 0:
+                raise CommandError(f"no obstacle with id {obstacle_id!r}")
+            k = int(hit[0])
+        else:
+            if x is None or y is None or not all(math.isfinite(v) for v in (x, y)):
+                raise CommandError("remove needs an obstacle id or a finite position (x, y)")
+            if self.n_obstacles == 0:
+                raise CommandError("there is no obstacle to remove")
+            d = np.hypot(self.obs_xy[:, 0] - x, self.obs_xy[:, 1] - y) - self.obs_r
+            k = int(np.argmin(d))
+            if d[k] > within:
+                raise CommandError(f"no obstacle within {within:g} px of ({x:g}, {y:g})")
+        oid = int(self.obs_id[k])
+        self._keep_obstacles(np.arange(self.n_obstacles) != k)
+        return oid
+
+    def resize(self, width: float, height: float) -> dict:
+        """Change the environment's size at run time.
+
+        Random and user obstacles outside the new area are removed, the border is rebuilt
+        on the new edges, and an agent outside it (or whose start is outside it) is moved
+        to a free spot inside, which becomes its new start; moving it is not a leave.
+        """
+        if not all(isinstance(v, (int, float)) and math.isfinite(v) for v in (width, height)):
+            raise CommandError(f"size must be finite numbers, got {width!r}x{height!r}")
+        probe = self.config  # reuse the config's bounds check
+        try:
+            probe.replace(width=float(width), height=float(height))
+        except Exception as e:  # ConfigError: re-raise as a refused command
+            raise CommandError(f"resize refused: {e}") from None
+        self.width, self.height = float(width), float(height)
+        inside = ((self.obs_xy[:, 0] >= 0) & (self.obs_xy[:, 0] <= self.width)
+                  & (self.obs_xy[:, 1] >= 0) & (self.obs_xy[:, 1] <= self.height))
+        removed = int(np.sum(~inside & ~self.obs_border))
+        self._keep_obstacles(inside & ~self.obs_border)
+        if self.config.border:
+            self._build_border()
+        moved = []
+        for aid in self.ids:
+            k = self._slot[aid]
+            if not (self._inside(self.pos[k]) and self._inside(self.start_pos[k])):
+                spot = self._free_spot(self._agent_rng(aid, salt=self.tick + 1))
+                self.pos[k] = self.start_pos[k] = spot
+                self.trail[k] = spot
+                moved.append(aid)
+        return {"removed_obstacles": removed, "moved_agents": moved}
+
+    # -------------------------------------------------------------------- agents
+    def _agent_rng(self, agent_id: int, salt: int = 0) -> np.random.Generator:
+        return np.random.default_rng(np.random.SeedSequence([self.config.seed, _STREAM_AGENT, agent_id, salt]))
+
+    def _inside(self, p: np.ndarray) -> bool:
+        return bool(0 <= p[0] < self.width and 0 <= p[1] < self.height)
+
+    def _free_spot(self, rng: np.random.Generator, tries: int = 2000) -> np.ndarray:
+        """A random point at least twice the collision distance from everything."""
+        margin = 2 * self.config.collision_distance
+        lo = min(margin, self.width / 4), min(margin, self.height / 4)
+        p = np.array([self.width / 2, self.height / 2])
+        for _ in range(tries):
+            p = np.array([rng.uniform(lo[0], self.width - lo[0]), rng.uniform(lo[1], self.height - lo[1])])
+            d_obs = np.hypot(*(self.obs_xy - p).T) - self.obs_r if self.n_obstacles else np.array([np.inf])
+            d_ag = np.hypot(*(self.pos - p).T) - self.config.agent_size / 2 if len(self.pos) else np.array([np.inf])
+            if min(d_obs.min(), d_ag.min()) >= margin:
+                return p
+        return p  # crowded: the last candidate (the learner will have to cope)
+
+    def add_agent(self, agent_id: int) -> None:
+        """Place a new agent at a free spot; the spot and heading follow from (seed, id)."""
+        if not isinstance(agent_id, int) or agent_id < 0:
+            raise CommandError(f"agent id must be a non-negative integer, got {agent_id!r}")
+        if agent_id in self._slot:
+            raise CommandError(f"agent {agent_id} is already in the world")
+        rng = self._agent_rng(agent_id)
+        p = self._free_spot(rng)
+        theta = float(rng.uniform(0.0, 2 * math.pi))
+        self._slot[agent_id] = len(self.ids)
+        self.ids.append(agent_id)
+        self.pos = np.vstack([self.pos, p])
+        self.start_pos = np.vstack([self.start_pos, p])
+        self.heading = np.append(self.heading, theta)
+        self.start_heading = np.append(self.start_heading, theta)
+        self.frozen = np.append(self.frozen, 0)
+        self.colliding = np.append(self.colliding, False)
+        self.respawned = np.append(self.respawned, False)
+        self.trail = np.concatenate([self.trail, np.broadcast_to(p, (1, self.config.trail_length, 2))])
+        self._sensed = None
+
+    def remove_agent(self, agent_id: int) -> None:
+        """Take an agent out of the world (it left the fleet)."""
+        if agent_id not in self._slot:
+            raise CommandError(f"no agent {agent_id} in the world")
+        k = self._slot.pop(agent_id)
+        self.ids.pop(k)
+        keep = np.arange(len(self.heading)) != k
+        for name in ("pos", "start_pos", "heading", "start_heading", "frozen", "colliding", "respawned", "trail"):
+            setattr(self, name, getattr(self, name)[keep])
+        self._slot = {aid: i for i, aid in enumerate(self.ids)}
+        self._sensed = None
+
+    # ------------------------------------------------------------------ the tick
+    def _index(self) -> tuple[float, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """A uniform grid over the obstacles, rebuilt only when they change.
+
+        Cells are ``sensor_range + largest radius`` wide, so everything an agent can see
+        lies in its own cell or one of the 8 around it. ``table[cell]`` lists, padded with
+        a sentinel obstacle far away, the obstacles of that 3x3 neighbourhood.
+        """
+        key = (self._next_obstacle_id, self.n_obstacles, self.width, self.height)
+        if getattr(self, "_index_key", None) == key:
+            return self._index_cache
+        cell = self.config.sensor_range + (float(self.obs_r.max()) if self.n_obstacles else 0.0)
+        gx = int(self.width // cell) + 1
+        gy = int(self.height // cell) + 1
+        cx = np.clip((self.obs_xy[:, 0] // cell).astype(np.int64), 0, gx - 1)
+        cy = np.clip((self.obs_xy[:, 1] // cell).astype(np.int64), 0, gy - 1)
+        lists: list[list[int]] = [[] for _ in range(gx * gy)]
+        for k, (i, j) in enumerate(zip(cx.tolist(), cy.tolist())):
+            for ii in range(max(0, i - 1), min(gx, i + 2)):
+                for jj in range(max(0, j - 1), min(gy, j + 2)):
+                    lists[ii * gy + jj].append(k)
+        width = max(1, max(len(lst) for lst in lists))
+        table = np.full((gx * gy, width), self.n_obstacles, dtype=np.int64)  # sentinel
+        for c, lst in enumerate(lists):
+            table[c, : len(lst)] = lst
+        far = 1e12  # the sentinel sits far outside any sensor's reach
+        ex = np.append(self.obs_xy[:, 0], far)
+        ey = np.append(self.obs_xy[:, 1], far)
+        er = np.append(self.obs_r, 0.0)
+        self._index_key = key
+        self._index_cache = (cell, np.array([gx, gy]), table, np.column_stack([ex, ey]), er)
+        return self._index_cache
+
+    def sense(self) -> Sensing:
+        """Scan, vectorised, for every agent that decides this tick (not in a Wait).
+
+        Candidates are the obstacles of the agent's grid neighbourhood and every other
+        agent; distances and bearings are computed on that (agents x candidates) matrix.
+        The scan lists obstacles first (in the grid's order), then agents.
+        """
+        cfg = self.config
+        deciding = np.nonzero(self.frozen == 0)[0]
+        n_dec = len(deciding)
+        cell, (gx, gy), table, exy, er = self._index()
+        p = self.pos[deciding]
+        ci = np.clip((p[:, 0] // cell).astype(np.int64), 0, gx - 1)
+        cj = np.clip((p[:, 1] // cell).astype(np.int64), 0, gy - 1)
+        cand = table[ci * gy + cj]                                  # (n_dec, M) obstacle indices
+        m = cand.shape[1]
+        dx = np.concatenate([exy[cand, 0], np.broadcast_to(self.pos[:, 0], (n_dec, len(self.ids)))], axis=1)
+        dy = np.concatenate([exy[cand, 1], np.broadcast_to(self.pos[:, 1], (n_dec, len(self.ids)))], axis=1)
+        dx -= p[:, 0:1]
+        dy -= p[:, 1:2]
+        rad = np.concatenate([er[cand], np.full((n_dec, len(self.ids)), cfg.agent_size / 2)], axis=1)
+        dist = np.sqrt(dx * dx + dy * dy) - rad
+        dist[np.arange(n_dec), m + deciding] = np.inf               # an agent does not see itself
+        np.maximum(dist, 0.0, out=dist)
+        seen = dist < cfg.sensor_range
+        rows, cols = np.nonzero(seen)
+        d_seen = dist[rows, cols]
+        theta = self.heading[deciding]
+        bearing = np.degrees(np.arctan2(dy[rows, cols], dx[rows, cols]) - theta[rows]) % 360.0
+        bearing[bearing >= 360.0] = 0.0  # -tiny % 360 rounds up to 360.0
+        self._nearest = dist.min(axis=1) if dist.shape[1] else np.full(n_dec, np.inf)
+        d_all = d_seen.tolist()
+        b_all = bearing.tolist()
+        bounds = np.concatenate([[0], np.cumsum(np.bincount(rows, minlength=n_dec))]).tolist()
+        ids = [self.ids[k] for k in deciding.tolist()]
+        bearings = [b_all[bounds[i]:bounds[i + 1]] for i in range(n_dec)]
+        distances = [d_all[bounds[i]:bounds[i + 1]] for i in range(n_dec)]
+        respawned = self.respawned[deciding].tolist()
+        self.respawned[deciding] = False
+        self._deciding = deciding
+        self._sensed = Sensing(self.tick, ids, bearings, distances, respawned)
+        return self._sensed
+
+    def step(self, actions: dict[int, int]) -> TickEvents:
+        """Apply each deciding agent's action, translate, respawn leavers, advance the tick.
+
+        An agent that decided this tick but has no entry in ``actions`` keeps going (no
+        turn, one step forward). Unknown ids and actions of agents in a Wait are ignored.
+        """
+        cfg = self.config
+        if self._sensed is None or self._sensed.tick != self.tick:
+            self.sense()
+        deciding = self._deciding
+        ev = TickEvents(tick=self.tick, step=cfg.speed)
+        # Ground truth of the decision steps of this tick (collision threshold of Algorithm 2).
+        ev.decided = list(self._sensed.ids)
+        hit = self._nearest < cfg.collision_distance
+        ev.collided = [self.ids[k] for k in deciding[hit].tolist()]
+        ev.entered = [self.ids[k] for k in deciding[hit & ~self.colliding[deciding]].tolist()]
+        self.colliding[deciding] = hit
+        # Actions: rotation, then translation unless Wait (which freezes for wait_ticks).
+        turn = np.zeros(len(deciding))
+        wait = np.zeros(len(deciding), dtype=bool)
+        step_rad = math.radians(cfg.turn_deg)
+        for i, k in enumerate(deciding.tolist()):
+            aid = self.ids[k]
+            a = actions.get(aid)
+            if a is None:
+                ev.missing.append(aid)
+            elif a == TURN_LEFT:
+                turn[i] = -step_rad
+            elif a == TURN_RIGHT:
+                turn[i] = step_rad
+            elif a == WAIT and cfg.wait_enabled:
+                wait[i] = True
+        self.heading[deciding] = (self.heading[deciding] + turn) % (2 * math.pi)
+        moving = np.ones(len(self.ids), dtype=bool)
+        moving[self.frozen > 0] = False
+        moving[deciding[wait]] = False
+        self.frozen[self.frozen > 0] -= 1
+        self.frozen[deciding[wait]] = cfg.wait_ticks - 1
+        mv = np.nonzero(moving)[0]
+        h = self.heading[mv]
+        self.pos[mv, 0] += cfg.speed * np.cos(h)
+        self.pos[mv, 1] += cfg.speed * np.sin(h)
+        ev.moved = [self.ids[k] for k in mv.tolist()]
+        out = ((self.pos[:, 0] < 0) | (self.pos[:, 0] >= self.width)
+               | (self.pos[:, 1] < 0) | (self.pos[:, 1] >= self.height))
+        if out.any():
+            ks = np.nonzero(out)[0]
+            self.pos[ks] = self.start_pos[ks]
+            self.heading[ks] = self.start_heading[ks]
+            self.respawned[ks] = True
+            self.colliding[ks] = False
+            ev.left = [self.ids[k] for k in ks.tolist()]
+        if len(self.ids) and cfg.trail_length:
+            self.trail[:, self.tick % cfg.trail_length] = self.pos
+        self.tick += 1
+        return ev
+
+    # ------------------------------------------------------------------ readers
+    def trail_of(self, agent_id: int) -> list[list[float]]:
+        """The agent's last positions, oldest first."""
+        k = self._slot[agent_id]
+        n = self.config.trail_length
+        order = [(self.tick + i) % n for i in range(n)]
+        return self.trail[k, order].tolist()
+
+    def snapshot(self) -> dict:
+        """A plain-data view of the world for viewers (not for learners)."""
+        return {
+            "tick": self.tick,
+            "size": [self.width, self.height],
+            "obstacles": {
+                "id": self.obs_id.tolist(),
+                "xy": self.obs_xy.round(2).tolist(),
+                "r": self.obs_r.tolist(),
+                "border": self.obs_border.tolist(),
+            },
+            "agents": {
+                "id": list(self.ids),
+                "xy": self.pos.round(2).tolist(),
+                "heading": np.degrees(self.heading).round(2).tolist(),
+                "waiting": (self.frozen > 0).tolist(),
+                "colliding": self.colliding.tolist(),
+            },
+        }
+
+    def digest_bytes(self) -> bytes:
+        """Canonical bytes of the whole world state, for the run's digest."""
+        h = hashlib.sha256()
+        h.update(np.array([self.tick, self.width, self.height], dtype=np.float64).tobytes())
+        for arr in (self.obs_xy, self.obs_r, self.obs_id, self.obs_border):
+            h.update(np.ascontiguousarray(arr).tobytes())
+        order = np.argsort(np.array(self.ids, dtype=np.int64), kind="stable")
+        h.update(np.array(self.ids, dtype=np.int64)[order].tobytes())
+        for arr in (self.pos, self.heading, self.start_pos, self.frozen, self.colliding):
+            h.update(np.ascontiguousarray(arr[order]).tobytes())
+        return h.digest()
