@@ -1,0 +1,152 @@
+"""Formulas (1)-(4), Algorithms 2 and 3, and the partition index of Fig. 3, with worked numbers."""
+
+import math
+
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from agent.encoders import (
+    AngleDistanceEncoder,
+    CardinalEncoder,
+    Motion,
+    Nearest,
+    Partitions,
+    make_encoder,
+    partition_of,
+)
+from world.errors import ConfigError
+from world.protocol import KEEP_GOING, TURN_LEFT, TURN_RIGHT, WAIT
+
+AD = AngleDistanceEncoder()
+M = Motion(speed=1.0, turn_deg=10.0)
+
+
+@pytest.mark.parametrize("angle,distance,expected", [
+    (100.0, 37.0, (6, 7)),      # (1) int(100/360*24) = 6, (2) int(37/100*19) = 7
+    (0.0, 0.0, (0, 0)),
+    (14.9, 5.2, (0, 0)),        # first 15 degree row, first 5 px column
+    (15.0, 5.3, (1, 1)),
+    (359.99, 99.99, (23, 18)),  # the last angle row an object reaches; d < 100 never hits 19
+])
+def test_formulas_1_and_2(angle, distance, expected):
+    assert AD.indices(Nearest(angle, distance, True)) == expected
+    a, d = expected
+    assert AD.state(Nearest(angle, distance, True)) == a * 20 + d
+
+
+def test_nothing_in_range_is_last_column_with_reward_of_range():
+    obs = AD.observe([], [])
+    assert not obs.seen and obs.distance == 100.0
+    assert AD.indices(obs) == (0, 19)
+    assert AD.reward(obs) == 100.0
+    assert AD.observe([10.0], [100.0]).seen is False  # at the range: not seen
+
+
+def test_observe_takes_the_nearest():
+    obs = AD.observe([10.0, 200.0, 300.0], [50.0, 12.5, 80.0])
+    assert (obs.angle, obs.distance) == (200.0, 12.5)
+
+
+def test_lookahead_keep_going_formulas_3_and_4():
+    # Obstacle straight to the right (bearing 90, 50 px). One step forward puts it at
+    # D = (-1, 50): d = sqrt(2501), a = atan2(50, -1) clockwise from the heading.
+    nxt = AD.lookahead(Nearest(90.0, 50.0, True), KEEP_GOING, M)
+    assert nxt.distance == pytest.approx(math.sqrt(2501))
+    assert nxt.angle == pytest.approx(math.degrees(math.atan2(50, -1)))  # 91.1458
+    assert nxt.angle == pytest.approx(91.1458, abs=1e-4)
+
+
+def test_lookahead_turn_right_rotates_v_then_moves():
+    nxt = AD.lookahead(Nearest(90.0, 50.0, True), TURN_RIGHT, M)
+    t = math.radians(10)
+    dx, dy = -math.cos(t), 50 - math.sin(t)
+    assert nxt.distance == pytest.approx(math.hypot(dx, dy))            # 49.83608
+    assert nxt.angle == pytest.approx(math.degrees(math.atan2(dy, dx)) - 10)  # 81.1323
+    left = AD.lookahead(Nearest(90.0, 50.0, True), TURN_LEFT, M)
+    assert left.angle == pytest.approx(100.0, abs=1.2)  # turning away: the obstacle falls behind
+
+
+def test_lookahead_wait_does_not_move():
+    nxt = AD.lookahead(Nearest(33.0, 42.0, True), WAIT, M)
+    assert (nxt.angle, nxt.distance) == pytest.approx((33.0, 42.0))
+
+
+def test_lookahead_head_on_approach():
+    nxt = AD.lookahead(Nearest(0.0, 15.0, True), KEEP_GOING, M)
+    assert nxt.distance == pytest.approx(14.0) and nxt.angle == pytest.approx(0.0)
+
+
+@pytest.mark.parametrize("d,reward", [(0.0, -10.0), (9.99, -10.0), (10.0, 10.0), (19.99, 10.0),
+                                      (20.0, 20.0), (55.5, 55.5)], ids=lambda v: str(v))
+def test_algorithm_2(d, reward):
+    assert AD.reward(Nearest(0.0, d, True)) == reward
+
+
+@given(st.lists(st.tuples(st.floats(0, 359.999999), st.floats(0, 99.999)), max_size=40))
+def test_angle_distance_state_in_range(scan):
+    b = [x[0] for x in scan]
+    d = [x[1] for x in scan]
+    obs = AD.observe(b, d)
+    assert 0 <= AD.state(obs) < 500
+    for a in (KEEP_GOING, TURN_LEFT, TURN_RIGHT, WAIT):
+        assert 0 <= AD.state(AD.lookahead(obs, a, M)) < 500
+
+
+# ------------------------------------------------------------------ cardinal partitions
+@pytest.mark.parametrize("bearing,part", [(0, 0), (44.9, 0), (315, 0), (359.9, 0), (45, 1), (90, 1),
+                                          (134.9, 1), (135, 2), (180, 2), (225, 3), (270, 3), (314.9, 3)])
+def test_partition_sectors(bearing, part):
+    assert partition_of(bearing) == part
+
+
+@given(st.tuples(*[st.booleans()] * 4), st.integers(1, 3))
+def test_partition_index_is_binary_of_flags(flags, per):
+    # Fig. 3: 0/1 per partition, clockwise from Front, read as a binary number.
+    centres = (0.0, 90.0, 180.0, 270.0)
+    bearings = [c for c, f in zip(centres, flags) for _ in range(per) if f]
+    enc = CardinalEncoder()
+    s = enc.state(enc.observe(bearings, [50.0] * len(bearings)))
+    assert s == int("".join("1" if f else "0" for f in flags), 2)
+
+
+@given(st.lists(st.floats(0, 359.999999), max_size=40), st.sampled_from(["paper", "geometric"]))
+def test_cardinal_state_in_range(bearings, mode):
+    enc = CardinalEncoder(mode)
+    obs = enc.observe(bearings, [30.0] * len(bearings))
+    assert 0 <= enc.state(obs) < 16
+    for a in (KEEP_GOING, TURN_LEFT, TURN_RIGHT, WAIT):
+        assert 0 <= enc.state(enc.lookahead(obs, a, M)) < 16
+
+
+def test_paper_lookahead_rotates_partitions_fig_5():
+    enc = CardinalEncoder("paper")
+    obs = Partitions((2, 0, 1, 3))  # F, R, B, L
+    assert enc.lookahead(obs, TURN_LEFT, M).counts == (3, 2, 0, 1)   # Left comes to the Front
+    assert enc.lookahead(obs, TURN_RIGHT, M).counts == (0, 1, 3, 2)  # Right comes to the Front
+    assert enc.lookahead(obs, KEEP_GOING, M).counts == (2, 0, 1, 3)
+    assert enc.lookahead(obs, WAIT, M).counts == (2, 0, 1, 3)
+
+
+def test_algorithm_3():
+    enc = CardinalEncoder()
+    assert enc.reward(Partitions((0, 4, 4, 4))) == 5.0
+    assert enc.reward(Partitions((2, 0, 0, 0))) == -2.0
+    # after a left turn the 3 obstacles on the Left are in Front: -3
+    assert enc.reward(enc.lookahead(Partitions((0, 0, 0, 3)), TURN_LEFT, M)) == -3.0
+
+
+def test_geometric_lookahead_moves_points():
+    enc = CardinalEncoder("geometric")
+    # an obstacle at bearing 50 (Right) seen at 10 px: turning left by 10 puts it at 60;
+    # turning right by 10 brings it to ~40, i.e. into Front.
+    obs = enc.observe([50.0], [10.0])
+    assert enc.lookahead(obs, TURN_LEFT, M).counts == (0, 1, 0, 0)
+    assert enc.lookahead(obs, TURN_RIGHT, M).counts[0] == 1
+
+
+def test_make_encoder_rejects_unknown():
+    with pytest.raises(ConfigError, match="approach must be one of"):
+        make_encoder("polar")
+    with pytest.raises(ConfigError, match="lookahead"):
+        CardinalEncoder("magic")

@@ -1,0 +1,99 @@
+"""Algorithm 1 (epsilon-greedy, ties keep KeepGoing) and Algorithm 4 (SARSA) with worked numbers."""
+
+import random
+import subprocess
+import sys
+
+import pytest
+
+from agent.encoders import Motion
+from agent.learner import LearnerConfig, SarsaLearner, agent_rng
+from world.errors import ConfigError
+from world.protocol import KEEP_GOING, TURN_LEFT, TURN_RIGHT, WAIT
+
+
+def learner(**kw):
+    return SarsaLearner(LearnerConfig(**kw), Motion(1.0, 10.0), random.Random(0))
+
+
+def test_algorithm_1_ties_keep_keep_going():
+    lr = learner(exploration=0.0)
+    assert lr.choose(0) == KEEP_GOING                  # all zero: KeepGoing
+    lr.q.q[0:4] = [0.0, 1.0, 1.0, 0.0]
+    assert lr.choose(0) == TURN_LEFT                   # first strictly greatest
+    lr.q.q[0:4] = [-5.0, -1.0, -0.5, -3.0]
+    assert lr.choose(0) == TURN_RIGHT
+    lr.q.q[0:4] = [2.0, 2.0, 2.0, 2.0]
+    assert lr.choose(0) == KEEP_GOING
+
+
+def test_algorithm_1_explores_with_probability_r():
+    lr = learner(exploration=1.0)
+    picks = [lr.choose(0) for _ in range(400)]
+    assert set(picks) == {KEEP_GOING, TURN_LEFT, TURN_RIGHT, WAIT}
+    lr = learner(exploration=1.0, wait_enabled=False)
+    assert WAIT not in {lr.choose(0) for _ in range(400)}
+    lr = learner(exploration=0.25)
+    lr.q.q[0:4] = [0.0, 9.0, 0.0, 0.0]
+    share = sum(lr.choose(0) != TURN_LEFT for _ in range(4000)) / 4000
+    assert 0.14 < share < 0.24  # r * 3/4 of random picks are not the greedy one (0.1875)
+
+
+def test_algorithm_4_worked_update():
+    # Obstacle dead ahead at 15 px: S_t = (a'=0, d'=int(15*19/100)=2) = state 2.
+    # A = KeepGoing (all ties), look-ahead d_{t+1} = 14 -> state 2, reward 10 (Alg. 2).
+    # Q(2, KG) <- 0 + 1.0 * (10 + 0.8 * Q(2, KG) - 0) = 10, then 10 + (10 + 8 - 10) = 18.
+    lr = learner(exploration=0.0)
+    d = lr.step([0.0], [15.0])
+    assert (d.action, d.state, d.next_state, d.reward) == (KEEP_GOING, 2, 2, 10.0)
+    assert lr.q.q[2 * 4 + KEEP_GOING] == 10.0
+    lr.step([0.0], [15.0])
+    assert lr.q.q[2 * 4 + KEEP_GOING] == pytest.approx(18.0)
+    assert lr.q.visits[2] == 2
+
+
+def test_algorithm_4_alpha_and_gamma():
+    lr = learner(exploration=0.0, alpha=0.5, gamma=0.0)
+    lr.step([0.0], [15.0])
+    assert lr.q.q[8] == 5.0                      # 0 + 0.5 * (10 + 0 - 0)
+    lr.step([0.0], [15.0])
+    assert lr.q.q[8] == pytest.approx(7.5)       # 5 + 0.5 * (10 - 5)
+
+
+def test_step_returns_the_action_chosen_on_the_previous_step():
+    # A <- A_{t+1} (line 11): what a step returns is the pending A chosen by the step before.
+    lr = learner(exploration=0.3)
+    rng = random.Random(5)
+    for _ in range(200):
+        pending = lr.pending
+        d = lr.step([rng.uniform(0, 360)], [rng.uniform(0, 99)])
+        if pending is not None:
+            assert d.action == pending
+    assert lr.steps == 200
+
+
+def test_initial_action_from_first_state():
+    lr = learner(exploration=0.0)
+    lr.q.q[2 * 4 + TURN_RIGHT] = 50.0            # state 2 prefers TurnRight
+    assert lr.step([0.0], [15.0]).action == TURN_RIGHT  # line 2: A selected from S_t
+
+
+def test_learner_rng_is_derived_from_seed_and_id():
+    a = [agent_rng(7, 3).random() for _ in range(3)]
+    b = [agent_rng(7, 3).random() for _ in range(3)]
+    c = [agent_rng(7, 4).random() for _ in range(3)]
+    assert a == b and a != c
+
+
+@pytest.mark.parametrize("kw", [{"exploration": -0.1}, {"exploration": 1.5}, {"alpha": 2.0},
+                                {"gamma": float("nan")}, {"lookahead": "x"}], ids=str)
+def test_bad_learner_config(kw):
+    with pytest.raises(ConfigError):
+        LearnerConfig(**kw)
+
+
+def test_agent_package_imports_neither_numpy_nor_typer():
+    code = ("import sys; import agent.learner, agent.qtable, agent.encoders, world.protocol; "
+            "bad = [m for m in ('numpy', 'typer') if m in sys.modules]; print(bad); sys.exit(1 if bad else 0)")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 0, r.stdout + r.stderr

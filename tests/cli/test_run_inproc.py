@@ -1,0 +1,108 @@
+"""`fleet run --transport inproc`: the summary, the run directory, determinism, exit codes."""
+
+import csv
+import dataclasses
+import json
+import subprocess
+import sys
+
+import pytest
+
+from agent.learner import LearnerConfig
+from agent.qtable import QTable
+from cli.inproc import run_inproc
+from cli.spec import RunSpec
+from world.config import WorldConfig
+
+INTERFACE_KEYS = {"run", "approach", "agents", "obstacles", "ticks", "sim_seconds", "wall_seconds",
+                  "collisions", "collision_events", "leaves", "distance", "collisions_per_distance",
+                  "deadline_misses", "processes", "rss_mb", "digest"}
+
+
+def fleet(*args, timeout=120):
+    return subprocess.run([sys.executable, "-m", "cli.main", *args], capture_output=True, text=True, timeout=timeout)
+
+
+def test_acceptance_command_prints_every_interface_key(tmp_path):
+    r = fleet("run", "--transport", "inproc", "--clock", "lockstep", "--agents", "25", "--obstacles", "250",
+              "--duration", "60", "--seed", "1", "--json", "--out", str(tmp_path))
+    assert r.returncode == 0, r.stderr
+    s = json.loads(r.stdout)
+    assert INTERFACE_KEYS <= set(s)
+    assert set(s["rss_mb"]) == {"world", "monitor", "agent_max"}
+    assert s["ticks"] == 7500 and s["sim_seconds"] == 60 and s["agents"] == 25 and s["obstacles"] == 250
+    assert s["processes"] == 1 and len(s["digest"]) == 64
+    assert s["collisions_per_distance"] == pytest.approx(s["collisions"] / s["distance"], rel=1e-5)
+    # the run directory
+    assert json.loads((tmp_path / "summary.json").read_text())["digest"] == s["digest"]
+    rows = list(csv.DictReader((tmp_path / "series.csv").open()))
+    assert len(rows) == 60 and [int(r["second"]) for r in rows] == list(range(60))
+    assert sum(int(r["collisions"]) for r in rows) == s["collisions"]
+    assert sum(int(r["leaves"]) for r in rows) == s["leaves"]
+    agents = list(csv.DictReader((tmp_path / "agents.csv").open()))
+    assert len(agents) == 25 and sum(int(a["collisions"]) for a in agents) == s["collisions"]
+    tables = sorted(p.name for p in (tmp_path / "qtables").iterdir())
+    assert len(tables) == 25
+    q, meta = QTable.load(tmp_path / "qtables" / "agent-0.qtable", "angle-distance", 500)
+    assert meta["tick"] == 7500 and q.coverage() > 0
+    assert "ticks/s" in r.stderr  # progress went to stderr, stdout is only the JSON
+
+
+def spec(tmp_path, name, **kw):
+    world = WorldConfig(**{"n_agents": 8, "n_obstacles": 80, "seed": 4, **kw.pop("world", {})})
+    return RunSpec(world=world, learner=LearnerConfig(**kw.pop("learner", {})), duration=kw.pop("duration", 8),
+                   clock="lockstep", transport="inproc", out=tmp_path / name, **kw)
+
+
+@pytest.mark.parametrize("approach", ["angle-distance", "cardinal"])
+def test_same_seed_same_digest_other_seed_other(tmp_path, approach):
+    la = {"approach": approach}
+    a = run_inproc(spec(tmp_path, "a", learner=la), progress=False)
+    b = run_inproc(spec(tmp_path, "b", learner=la), progress=False)
+    c = run_inproc(spec(tmp_path, "c", learner=la, world={"seed": 5}), progress=False)
+    assert a["digest"] == b["digest"] and a["collisions"] == b["collisions"] and a["distance"] == b["distance"]
+    assert a["digest"] != c["digest"]
+
+
+def test_resume_from_saved_qtables(tmp_path):
+    first = run_inproc(spec(tmp_path, "first"), progress=False)
+    assert first["ticks"] == 1000
+    resumed = run_inproc(spec(tmp_path, "again", qtables_in=tmp_path / "first" / "qtables"), progress=False)
+    fresh = run_inproc(spec(tmp_path, "fresh"), progress=False)
+    assert resumed["digest"] != fresh["digest"]  # the loaded tables changed what happened
+    q0, _ = QTable.load(tmp_path / "first" / "qtables" / "agent-0.qtable")
+    q1, _ = QTable.load(tmp_path / "again" / "qtables" / "agent-0.qtable")
+    again0 = next(r for r in csv.DictReader((tmp_path / "again" / "agents.csv").open()) if r["agent"] == "0")
+    assert sum(q1.visits) == sum(q0.visits) + int(again0["decisions"])  # it went on counting
+
+
+def test_realtime_clock_paces_ticks(tmp_path):
+    rt = dataclasses.replace(spec(tmp_path, "rt", duration=1.0, world={"tick_rate": 50}), clock="realtime")
+    s = run_inproc(rt, progress=False)
+    assert s["ticks"] == 50 and s["wall_seconds"] >= 0.95
+
+
+@pytest.mark.parametrize("args,msg", [
+    (["--agents", "-1"], "n_agents"),
+    (["--size", "0x0"], "size"),
+    (["--size", "wide"], "size"),
+    (["--approach", "polar"], "--approach"),
+    (["--tick-rate", "0"], "tick_rate"),
+    (["--exploration", "1.5"], "exploration"),
+    (["--duration", "-5"], "duration"),
+    (["--run", "bad id!"], "run id"),
+    (["--clock", "sometimes"], "--clock"),
+    (["--qtables", "/nonexistent/dir"], "does not exist"),
+], ids=lambda a: " ".join(a) if isinstance(a, list) else a)
+def test_bad_options_exit_2_with_one_line(args, msg):
+    r = fleet("run", "--transport", "inproc", "--duration", "1", *args)
+    assert r.returncode == 2
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("fleet: error:") and msg in lines[0], r.stderr
+    assert "Traceback" not in r.stderr
+
+
+def test_corrupt_qtable_exits_2(tmp_path):
+    (tmp_path / "agent-0.qtable").write_bytes(b"not msgpack at all \xff\xfe")
+    r = fleet("run", "--transport", "inproc", "--duration", "1", "--qtables", str(tmp_path))
+    assert r.returncode == 2 and "agent-0.qtable" in r.stderr and len(r.stderr.strip().splitlines()) == 1

@@ -1,0 +1,49 @@
+"""Aggregation: totals, per-agent figures, and the per-second series."""
+
+import pytest
+
+from monitor.metrics import SERIES_HEADER, Metrics
+from monitor.summary import run_digest
+
+
+def feed(m: Metrics, tick, decided=(0, 1), collided=(), entered=(), left=(), moved=(0, 1), step=1.0):
+    m.record_tick(tick, decided, collided, entered, left, moved, step)
+
+
+def test_totals_and_per_agent():
+    m = Metrics(tick_rate=10)
+    feed(m, 0, collided=(0,), entered=(0,))
+    feed(m, 1, collided=(0, 1), entered=(1,), left=(1,))
+    feed(m, 2, moved=(0,))
+    m.record_reward(0, 0, -10.0)
+    m.record_reward(1, 0, 30.0)
+    t = m.totals()
+    assert (t["collisions"], t["collision_events"], t["leaves"], t["decisions"]) == (3, 2, 1, 6)
+    assert t["distance"] == 5.0 and t["collisions_per_distance"] == pytest.approx(0.6)
+    assert t["mean_reward"] == 10.0
+    a = m.per_agent()
+    assert a["0"]["collisions"] == 2 and a["1"]["leaves"] == 1 and a["1"]["distance"] == 2.0
+    assert a["0"]["mean_reward"] == -10.0
+
+
+def test_series_rows_per_simulated_second():
+    m = Metrics(tick_rate=10)
+    for tick in range(35):
+        feed(m, tick, collided=(0,) if tick < 10 else ())
+    rows = m.rows()                      # seconds 0 and 1 are complete (tick 34 is in second 3)
+    assert [r[0] for r in rows] == [0, 1]
+    head = dict(zip(SERIES_HEADER, rows[0]))
+    assert head["collisions"] == 10 and head["distance"] == 20.0 and head["collisions_per_distance"] == 0.5
+    assert m.rows() == []                # each row once
+    rest = m.rows(final=True)
+    assert [r[0] for r in rest] == [2, 3]
+    last = dict(zip(SERIES_HEADER, rest[-1]))
+    assert last["cum_collisions"] == 10 and last["cum_distance"] == 70.0
+
+
+def test_digest_depends_on_every_part():
+    base = run_digest(b"w", {0: b"a", 1: b"b"})
+    assert base == run_digest(b"w", {1: b"b", 0: b"a"})  # order of the map does not matter
+    assert base != run_digest(b"x", {0: b"a", 1: b"b"})
+    assert base != run_digest(b"w", {0: b"a", 1: b"c"})
+    assert base != run_digest(b"w", {0: b"a", 2: b"b"})

@@ -1,0 +1,238 @@
+"""The world: sensing, actions, Wait, leaves and respawns, collisions, commands, determinism."""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from world.config import WorldConfig, parse_size
+from world.errors import CommandError, ConfigError
+from world.protocol import KEEP_GOING, TURN_LEFT, TURN_RIGHT, WAIT
+from world.sim import World
+
+
+def empty_world(n_agents=1, **kw) -> World:
+    cfg = WorldConfig(n_obstacles=0, n_agents=n_agents, border=False, **kw)
+    return World(cfg)
+
+
+def place(w: World, aid: int, x: float, y: float, heading_deg: float = 0.0) -> None:
+    k = w.ids.index(aid)
+    w.pos[k] = w.start_pos[k] = (x, y)
+    w.heading[k] = w.start_heading[k] = math.radians(heading_deg)
+
+
+def brute_scan(w: World, aid: int) -> list[tuple[float, float]]:
+    k = w.ids.index(aid)
+    p, th = w.pos[k], w.heading[k]
+    out = []
+    objs = [(xy, r) for xy, r in zip(w.obs_xy, w.obs_r)]
+    objs += [(w.pos[j], w.config.agent_size / 2) for j in range(len(w.ids)) if j != k]
+    for xy, r in objs:
+        d = max(0.0, math.hypot(*(xy - p)) - r)
+        if d < w.config.sensor_range:
+            b = (math.degrees(math.atan2(xy[1] - p[1], xy[0] - p[0]) - th)) % 360.0
+            out.append((float(d), float(b)))
+    return sorted(out)
+
+
+def test_default_world_matches_the_paper():
+    w = World(WorldConfig())
+    assert (w.width, w.height) == (1184.0, 761.0)
+    assert int((~w.obs_border).sum()) == 250 and len(w.ids) == 25
+    assert w.obs_border.sum() > 150  # lines of obstacles on the four edges
+    xy = w.obs_xy[w.obs_border]
+    on_edge = (np.isclose(xy[:, 0], 0) | np.isclose(xy[:, 0], w.width)
+               | np.isclose(xy[:, 1], 0) | np.isclose(xy[:, 1], w.height))
+    assert on_edge.all()
+    gaps = np.diff(np.sort(xy[np.isclose(xy[:, 1], 0), 0]))
+    assert gaps == pytest.approx(20.0, rel=0.05)
+
+
+def test_bearing_is_clockwise_from_heading_in_agent_frame():
+    w = empty_world()
+    place(w, 0, 500, 300, heading_deg=0)          # heading +x (east on screen)
+    w.add_obstacle(500, 350)                      # below on screen = to the agent's right
+    w.add_obstacle(450, 300)                      # behind
+    s = w.sense()
+    got = sorted(zip(s.bearings[0], s.distances[0]))
+    assert got[0] == pytest.approx((90.0, 45.0))
+    assert got[1] == pytest.approx((180.0, 45.0))
+    w.heading[0] = math.radians(90)               # now heading down: the first is in front
+    s = w.sense()
+    assert sorted(s.bearings[0])[0] == pytest.approx(0.0, abs=1e-9)
+
+
+def test_agents_see_each_other_not_themselves():
+    w = empty_world(2)
+    place(w, 0, 100, 100)
+    place(w, 1, 130, 100)
+    s = w.sense()
+    assert s.distances == [[pytest.approx(25.0)], [pytest.approx(25.0)]]
+    assert s.bearings[0] == [pytest.approx(0.0)] and s.bearings[1] == [pytest.approx(180.0)]
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(0, 10_000), st.integers(1, 12), st.integers(0, 120), st.booleans())
+def test_grid_scan_equals_brute_force(seed, agents, obstacles, border):
+    w = World(WorldConfig(width=500, height=300, n_obstacles=obstacles, n_agents=agents, border=border, seed=seed))
+    rng = np.random.default_rng(seed)
+    for _ in range(3):
+        s = w.sense()
+        for aid, b, d in zip(s.ids, s.bearings, s.distances):
+            got = np.array(sorted(zip(d, b))).reshape(-1, 2)
+            want = np.array(brute_scan(w, aid)).reshape(-1, 2)
+            assert got.shape == want.shape
+            np.testing.assert_allclose(got[:, 0], want[:, 0], atol=1e-9)
+            wrap = (got[:, 1] - want[:, 1] + 180.0) % 360.0 - 180.0   # angular difference
+            np.testing.assert_allclose(wrap, 0.0, atol=1e-9)
+        w.step({aid: int(rng.integers(0, 3)) for aid in s.ids})
+
+
+def test_turns_rotate_heading_by_turn_step():
+    w = empty_world(3)
+    for aid, y in zip(range(3), (100, 200, 300)):
+        place(w, aid, 100, y)
+    w.sense()
+    w.step({0: TURN_LEFT, 1: TURN_RIGHT, 2: KEEP_GOING})
+    assert math.degrees(w.heading[0]) == pytest.approx(350.0)
+    assert math.degrees(w.heading[1]) == pytest.approx(10.0)
+    assert w.heading[2] == 0.0
+    # rotation first, then translation along the new heading
+    assert w.pos[1] == pytest.approx((100 + math.cos(math.radians(10)), 200 + math.sin(math.radians(10))))
+    assert w.pos[2] == pytest.approx((101, 300))
+
+
+def test_wait_freezes_for_wait_ticks():
+    w = empty_world(1, wait_ticks=10)
+    place(w, 0, 300, 300)
+    assert w.sense().ids == [0]
+    ev = w.step({0: WAIT})
+    assert ev.moved == []
+    for _ in range(9):                              # 9 more ticks without a decision or a move
+        assert w.sense().ids == []
+        assert w.step({}).moved == []
+    assert tuple(w.pos[0]) == (300, 300)
+    assert w.sense().ids == [0]                     # the 11th tick: it decides again
+    assert w.step({0: KEEP_GOING}).moved == [0]
+
+
+def test_wait_disabled_means_no_freeze():
+    w = empty_world(1, wait_enabled=False)
+    place(w, 0, 300, 300)
+    w.sense()
+    assert w.step({0: WAIT}).moved == [0]
+
+
+def test_leave_respawns_at_start_and_is_counted():
+    w = empty_world(1)
+    place(w, 0, 1183.5, 400, heading_deg=0)
+    w.sense()
+    ev = w.step({0: KEEP_GOING})
+    assert ev.left == [0]
+    assert tuple(w.pos[0]) == (1183.5, 400) and w.heading[0] == 0.0
+    assert w.sense().respawned == [True]
+    assert w.sense().respawned == [False]  # reported once
+
+
+def test_missing_action_keeps_going():
+    w = empty_world(1)
+    place(w, 0, 300, 300)
+    w.sense()
+    ev = w.step({})
+    assert ev.missing == [0] and ev.moved == [0]
+
+
+def test_collisions_and_collision_events():
+    w = empty_world(1)
+    place(w, 0, 300, 300, heading_deg=90)   # moving down, away along +y
+    w.add_obstacle(308, 300, 5)             # surface 3 px away: closer than 10
+    w.sense()
+    ev = w.step({0: KEEP_GOING})
+    assert ev.collided == [0] and ev.entered == [0]
+    w.sense()
+    ev = w.step({0: KEEP_GOING})
+    assert ev.collided == [0] and ev.entered == []   # still in it: not a new event
+    for _ in range(20):
+        w.sense()
+        ev = w.step({0: KEEP_GOING})
+    assert ev.collided == []
+
+
+def test_commands_add_remove_resize():
+    w = World(WorldConfig(n_agents=2, seed=3))
+    n = w.n_obstacles
+    oid = w.add_obstacle(100.0, 100.0)
+    assert w.n_obstacles == n + 1 and oid in w.obs_id
+    assert w.remove_obstacle(x=101.0, y=100.0) == oid
+    assert w.n_obstacles == n
+    with pytest.raises(CommandError, match="outside"):
+        w.add_obstacle(5000.0, 10.0)
+    with pytest.raises(CommandError, match="finite"):
+        w.add_obstacle(float("nan"), 10.0)
+    with pytest.raises(CommandError, match="radius"):
+        w.add_obstacle(10.0, 10.0, radius=-1)
+    with pytest.raises(CommandError, match="no obstacle with id"):
+        w.remove_obstacle(obstacle_id=10**9)
+    with pytest.raises(CommandError, match="resize refused"):
+        w.resize(0, 0)
+    random_before = int((~w.obs_border).sum())
+    info = w.resize(584, 361)
+    assert (w.width, w.height) == (584, 361)
+    assert int((~w.obs_border).sum()) == random_before - info["removed_obstacles"]
+    assert (w.obs_xy[:, 0] <= 584).all() and (w.obs_xy[:, 1] <= 361).all()
+    assert ((w.pos >= 0) & (w.pos < [584, 361])).all()
+    s = w.sense()
+    assert all(d < 100 for ds in s.distances for d in ds)
+
+
+def test_added_obstacle_is_sensed():
+    w = empty_world(1)
+    place(w, 0, 300, 300)
+    assert w.sense().distances == [[]]
+    w.add_obstacle(340, 300, 5)
+    assert w.sense().distances[0] == [pytest.approx(35.0)]
+
+
+def test_late_joiner_and_removal():
+    w = World(WorldConfig(n_agents=3, seed=1))
+    w.add_agent(7)
+    assert w.ids == [0, 1, 2, 7]
+    assert 7 in w.sense().ids
+    w.remove_agent(1)
+    assert w.ids == [0, 2, 7] and 1 not in w.sense().ids
+    with pytest.raises(CommandError):
+        w.add_agent(7)
+
+
+def run_random(seed, ticks=200):
+    w = World(WorldConfig(seed=seed, n_agents=10, n_obstacles=100))
+    rng = np.random.default_rng(99)
+    for _ in range(ticks):
+        s = w.sense()
+        w.step({aid: int(rng.integers(0, 4)) for aid in s.ids})
+    return w.digest_bytes()
+
+
+def test_same_seed_same_world_other_seed_other_world():
+    assert run_random(5) == run_random(5)
+    assert run_random(5) != run_random(6)
+
+
+@pytest.mark.parametrize("kw", [{"width": 0}, {"n_agents": -1}, {"tick_rate": 0}, {"speed": float("inf")},
+                                {"turn_deg": 180}, {"collision_distance": 500}, {"wait_ticks": 0}], ids=str)
+def test_bad_config(kw):
+    with pytest.raises(ConfigError):
+        WorldConfig(**kw)
+
+
+@pytest.mark.parametrize("text", ["", "100", "0x5", "axb", "10x-3", "1e3x100"])
+def test_bad_size(text):
+    with pytest.raises(ConfigError):
+        parse_size(text)
+
+
+def test_parse_size():
+    assert parse_size("884x561") == (884, 561)
