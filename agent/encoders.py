@@ -9,31 +9,19 @@ Pure Python: this runs on the agent's onboard computer.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-from typing import Protocol, Sequence
+from collections import namedtuple
 
 from world.errors import ConfigError
 from world.protocol import WAIT, turn_sign
 
-#: Distance bins and the partition-approach counts are computed from the scan alone.
+# Plain namedtuples and classes, not dataclasses: importing dataclasses (and inspect) costs
+# the onboard process about 1.4 MiB.
 
+#: What a learner knows about its own body: speed (px per tick) and turn step (degrees).
+Motion = namedtuple("Motion", ["speed", "turn_deg"], defaults=[1.0, 10.0])
 
-@dataclass(frozen=True)
-class Motion:
-    """What a learner knows about its own body: speed (px per tick) and turn step (deg)."""
-
-    speed: float = 1.0
-    turn_deg: float = 10.0
-
-
-class Encoder(Protocol):
-    name: str
-    n_states: int
-
-    def observe(self, bearings: Sequence[float], distances: Sequence[float]): ...
-    def state(self, obs) -> int: ...
-    def lookahead(self, obs, action: int, motion: Motion): ...
-    def reward(self, obs) -> float: ...
+# An encoder has ``name``, ``n_states`` and four methods: ``observe(bearings, distances)``,
+# ``state(obs) -> int``, ``lookahead(obs, action, motion) -> obs`` and ``reward(obs) -> float``.
 
 
 def _step(action: int, motion: Motion) -> tuple[float, float, float]:
@@ -58,13 +46,9 @@ def _relative(b_deg: float, d: float, turn: float, mx: float, my: float) -> tupl
 
 
 # --------------------------------------------------------------------------- approach 1
-@dataclass(frozen=True)
-class Nearest:
-    """The angle-distance observation: the nearest object, or nothing within range."""
-
-    angle: float       # degrees clockwise from the heading, [0, 360)
-    distance: float    # pixels; the sensor range when nothing is in range
-    seen: bool
+#: The angle-distance observation: the nearest object (angle in degrees clockwise from the
+#: heading, distance in px), or ``seen=False`` with distance = the sensor range.
+Nearest = namedtuple("Nearest", ["angle", "distance", "seen"])
 
 
 class AngleDistanceEncoder:
@@ -89,7 +73,7 @@ class AngleDistanceEncoder:
         self.n_states = angle_bins * distance_bins
         self._none = Nearest(0.0, self.sensor_range, False)
 
-    def observe(self, bearings: Sequence[float], distances: Sequence[float]) -> Nearest:
+    def observe(self, bearings: list[float], distances: list[float]) -> Nearest:
         if not distances:
             return self._none
         k = min(range(len(distances)), key=distances.__getitem__)
@@ -134,14 +118,9 @@ FRONT, RIGHT, REAR, LEFT = 0, 1, 2, 3
 PARTITIONS = ("Front", "Right", "Rear", "Left")
 
 
-@dataclass(frozen=True)
-class Partitions:
-    """How many objects lie in each cardinal partition (Front, Right, Rear, Left), plus the
-    scan they came from (the geometric look-ahead needs it)."""
-
-    counts: tuple[int, int, int, int]
-    bearings: tuple[float, ...] = ()
-    distances: tuple[float, ...] = ()
+#: How many objects lie in each cardinal partition (Front, Right, Rear, Left), plus the scan
+#: they came from (the geometric look-ahead needs it).
+Partitions = namedtuple("Partitions", ["counts", "bearings", "distances"], defaults=[(), ()])
 
 
 def partition_of(bearing: float) -> int:
@@ -166,7 +145,7 @@ class CardinalEncoder:
             raise ConfigError(f"lookahead must be 'paper' or 'geometric', got {lookahead!r}")
         self.mode = lookahead
 
-    def observe(self, bearings: Sequence[float], distances: Sequence[float]) -> Partitions:
+    def observe(self, bearings: list[float], distances: list[float]) -> Partitions:
         c = [0, 0, 0, 0]
         for b in bearings:
             c[partition_of(b)] += 1
@@ -208,7 +187,7 @@ APPROACHES = ("angle-distance", "cardinal")
 
 
 def make_encoder(approach: str, sensor_range: float = 100.0, lookahead: str = "paper",
-                 angle_bins: int = 25, distance_bins: int = 20) -> Encoder:
+                 angle_bins: int = 25, distance_bins: int = 20):
     """The encoder for an approach name; ConfigError names the valid ones."""
     if approach == "angle-distance":
         return AngleDistanceEncoder(sensor_range, angle_bins, distance_bins)

@@ -10,35 +10,58 @@ from __future__ import annotations
 
 import math
 import random
-from dataclasses import dataclass
-from typing import Sequence
+from collections import namedtuple
 
-from agent.encoders import Encoder, Motion, make_encoder
+from agent.encoders import Motion, make_encoder
 from agent.qtable import QTable
 from world.errors import ConfigError
 from world.protocol import ACTIONS, KEEP_GOING, N_ACTIONS, WAIT
 
 
-@dataclass(frozen=True)
 class LearnerConfig:
-    """A learner's parameters; defaults are Table 1 (r, alpha, gamma) and the paper's modes."""
+    """A learner's parameters; defaults are Table 1 (r, alpha, gamma) and the paper's modes.
 
-    approach: str = "angle-distance"
-    exploration: float = 0.038  # r of Algorithm 1
-    alpha: float = 1.0
-    gamma: float = 0.8
-    lookahead: str = "paper"    # the cardinal approach's next-state estimate
-    wait_enabled: bool = True
-    angle_bins: int = 25        # H: rows of 15 degrees
-    distance_bins: int = 20     # W: columns of 5 px
+    A plain class with slots rather than a dataclass (dataclasses costs the lean agent
+    process about 1.4 MiB); immutable by convention, validated on construction.
+    """
 
-    def __post_init__(self) -> None:
+    __slots__ = ("approach", "exploration", "alpha", "gamma", "lookahead", "wait_enabled",
+                 "angle_bins", "distance_bins")
+
+    def __init__(self, approach: str = "angle-distance", exploration: float = 0.038, alpha: float = 1.0,
+                 gamma: float = 0.8, lookahead: str = "paper", wait_enabled: bool = True,
+                 angle_bins: int = 25, distance_bins: int = 20) -> None:
+        self.approach = approach          # "angle-distance" or "cardinal"
+        self.exploration = exploration    # r of Algorithm 1
+        self.alpha = alpha
+        self.gamma = gamma
+        self.lookahead = lookahead        # the cardinal approach's next-state estimate
+        self.wait_enabled = wait_enabled
+        self.angle_bins = angle_bins      # H: rows of 15 degrees
+        self.distance_bins = distance_bins  # W: columns of 5 px
         for name, lo, hi in (("exploration", 0.0, 1.0), ("alpha", 0.0, 1.0), ("gamma", 0.0, 1.0)):
             v = getattr(self, name)
-            if not isinstance(v, (int, float)) or not math.isfinite(v) or not (lo <= v <= hi):
+            if not isinstance(v, (int, float)) or isinstance(v, bool) or not math.isfinite(v) or not (lo <= v <= hi):
                 raise ConfigError(f"{name} must be a number in [{lo:g}, {hi:g}], got {v!r}")
-        if self.lookahead not in ("paper", "geometric"):
-            raise ConfigError(f"lookahead must be 'paper' or 'geometric', got {self.lookahead!r}")
+        if lookahead not in ("paper", "geometric"):
+            raise ConfigError(f"lookahead must be 'paper' or 'geometric', got {lookahead!r}")
+        if approach not in ("angle-distance", "cardinal"):
+            raise ConfigError(f"approach must be one of angle-distance, cardinal, got {approach!r}")
+
+    def to_dict(self) -> dict:
+        return {k: getattr(self, k) for k in self.__slots__}
+
+    def replace(self, **changes) -> "LearnerConfig":
+        return LearnerConfig(**{**self.to_dict(), **changes})
+
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, LearnerConfig) and self.to_dict() == other.to_dict()
+
+    def __hash__(self) -> int:
+        return hash(tuple(self.to_dict().items()))
+
+    def __repr__(self) -> str:
+        return "LearnerConfig(" + ", ".join(f"{k}={v!r}" for k, v in self.to_dict().items()) + ")"
 
 
 def agent_rng(seed: int, agent_id: int) -> random.Random:
@@ -46,14 +69,8 @@ def agent_rng(seed: int, agent_id: int) -> random.Random:
     return random.Random(f"fleet:{seed}:agent:{agent_id}")
 
 
-@dataclass
-class Decision:
-    """One step's outcome, reported to the monitor beside the action."""
-
-    action: int
-    reward: float
-    state: int
-    next_state: int
+#: One step's outcome: the action for the world, and the reward and states for the monitor.
+Decision = namedtuple("Decision", ["action", "reward", "state", "next_state"])
 
 
 class SarsaLearner:
@@ -64,7 +81,7 @@ class SarsaLearner:
         self.config = config
         self.motion = motion
         self.rng = rng
-        self.encoder: Encoder = make_encoder(config.approach, sensor_range, config.lookahead,
+        self.encoder = make_encoder(config.approach, sensor_range, config.lookahead,
                                              config.angle_bins, config.distance_bins)
         self.q = qtable if qtable is not None else QTable(self.encoder.n_states)
         if self.q.n_states != self.encoder.n_states:
@@ -87,7 +104,7 @@ class SarsaLearner:
                 best, q = a, v                                  # 9
         return best                                             # 12
 
-    def step(self, bearings: Sequence[float], distances: Sequence[float]) -> Decision:
+    def step(self, bearings: list[float], distances: list[float]) -> Decision:
         enc, q = self.encoder, self.q.q
         obs = enc.observe(bearings, distances)          # 4: sensor readings d_t, a_t
         s = enc.state(obs)                              # 5: S_t by (1), (2)

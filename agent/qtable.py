@@ -7,7 +7,6 @@ the previous checkpoint intact.
 
 from __future__ import annotations
 
-import hashlib
 import math
 import os
 import struct
@@ -17,6 +16,14 @@ import msgpack
 
 from world.errors import QTableError
 from world.protocol import ACTION_NAMES, N_ACTIONS
+
+try:  # CPython's builtin SHA-256: the same digest as hashlib without loading OpenSSL (~3.4 MiB RSS)
+    from _sha256 import sha256
+except ImportError:  # pragma: no cover - other interpreters, Python 3.12+ (_sha2)
+    try:
+        from _sha2 import sha256
+    except ImportError:
+        from hashlib import sha256
 
 FORMAT = "fleet.qtable"
 VERSION = 1
@@ -41,7 +48,7 @@ class QTable:
 
     def digest(self) -> bytes:
         """SHA-256 of the table's exact values (little-endian doubles), for the run digest."""
-        return hashlib.sha256(struct.pack(f"<{len(self.q)}d", *self.q)).digest()
+        return sha256(struct.pack(f"<{len(self.q)}d", *self.q)).digest()
 
     # ------------------------------------------------------------------ files
     def to_bytes(self, approach: str, meta: dict | None = None) -> bytes:

@@ -14,11 +14,11 @@ from agent.encoders import Motion
 from agent.learner import SarsaLearner, agent_rng
 from agent.qtable import QTable
 from cli.progress import Progress
-from cli.spec import RunSpec
 from monitor.metrics import Metrics
 from monitor.rundir import RunDir
 from monitor.summary import peak_rss_mb, run_digest
 from world.sim import World
+from world.spec import RunSpec
 
 
 def make_learner(spec: RunSpec, agent_id: int) -> SarsaLearner:

@@ -13,7 +13,7 @@ from typing import Optional
 
 import typer
 
-from world.errors import FleetError
+from world.errors import FleetError, RunError
 
 app = typer.Typer(
     add_completion=False,
@@ -121,8 +121,8 @@ def run(
 ) -> None:
     """Run a whole fleet on this machine (world + monitor + one learner per agent)."""
     from agent.learner import LearnerConfig
-    from cli.spec import RunSpec, new_run_id
     from world.config import WorldConfig, parse_size
+    from world.spec import RunSpec, new_run_id
 
     width, height = parse_size(size)
     world = WorldConfig(
@@ -136,12 +136,14 @@ def run(
     spec = RunSpec(world=world, learner=learner, run=run_id or new_run_id(), duration=duration,
                    clock=clock.value, transport=transport.value, out=out, qtables_in=qtables,
                    checkpoint_every=checkpoint_every)
+    spec.check_out_free()
     stop = _stop_event()
     if spec.transport == "inproc":
         from cli.inproc import run_inproc
         summary = run_inproc(spec, stop, progress=progress)
     else:
-        raise FleetError("--transport zenoh is not available in this build yet; use --transport inproc")
+        from cli.fleet import run_fleet
+        summary = run_fleet(spec, listen=listen, stop=stop, progress=progress)
     _emit(summary, as_json)
 
 
@@ -154,6 +156,9 @@ def main(argv: list[str] | None = None) -> None:
     """Console entry point: one-line errors, exit 2 for bad usage or input, 1 for failures."""
     try:
         rv = app(args=argv, standalone_mode=False, prog_name="fleet")
+    except RunError as e:
+        sys.stderr.write(f"fleet: run failed: {e}\n")
+        sys.exit(1)
     except FleetError as e:
         sys.stderr.write(f"fleet: error: {e}\n")
         sys.exit(2)

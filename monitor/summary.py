@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 import hashlib
-import resource
+
+from world.protocol import peak_rss_mb  # noqa: F401  (re-exported: every process measures the same way)
 
 #: Keys every summary has, in the order they are printed.
 SUMMARY_KEYS = (
@@ -21,8 +22,3 @@ def run_digest(world_digest: bytes, q_digests: dict[int, bytes]) -> str:
         h.update(aid.to_bytes(8, "little"))
         h.update(q_digests[aid])
     return h.hexdigest()
-
-
-def peak_rss_mb() -> float:
-    """This process's peak resident set size, MiB (Linux reports ru_maxrss in KiB)."""
-    return round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0, 1)

@@ -16,8 +16,8 @@ from pathlib import Path
 def bench_inproc(seconds: float = 60.0, approach: str = "angle-distance") -> dict:
     from agent.learner import LearnerConfig
     from cli.inproc import run_inproc
-    from cli.spec import RunSpec
     from world.config import WorldConfig
+    from world.spec import RunSpec
 
     with tempfile.TemporaryDirectory() as d:
         s = run_inproc(RunSpec(world=WorldConfig(seed=1), learner=LearnerConfig(approach=approach),

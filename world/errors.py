@@ -19,3 +19,7 @@ class QTableError(FleetError):
 
 class ProtocolError(FleetError):
     """A message on a fleet key does not match its schema; it is dropped and counted."""
+
+
+class RunError(FleetError):
+    """The run itself failed (a process crashed, no summary): exit code 1."""

@@ -1,11 +1,22 @@
 """The fleet's contract: action codes, key expressions and message schemas (stdlib + msgpack).
 
-Every process imports this module and nothing else to talk to another process; see
-docs/protocol.md for the table of keys. It must stay free of numpy and zenoh so that the
-lean agent process can import it.
+Every process imports this module, and nothing else, to talk to another process; the table
+of keys is in docs/protocol.md. It must stay free of numpy and zenoh so the lean agent
+process can import it. Every message is a msgpack map carrying ``"v": SCHEMA_VERSION``;
+``decode`` validates a message against its schema and raises ProtocolError, which receivers
+count and drop.
 """
 
 from __future__ import annotations
+
+import math
+from typing import Any, Callable
+
+import msgpack
+
+from world.errors import ConfigError, ProtocolError
+
+SCHEMA_VERSION = 1
 
 #: Action codes, in the order Algorithm 1 iterates them. KeepGoing comes first so that a
 #: tie between Q-values keeps KeepGoing (Algorithm 1 starts from A <- keepGoing and only
@@ -15,6 +26,14 @@ ACTIONS = (KEEP_GOING, TURN_LEFT, TURN_RIGHT, WAIT)
 ACTION_NAMES = ("KeepGoing", "TurnLeft", "TurnRight", "Wait")
 N_ACTIONS = len(ACTIONS)
 
+#: Flags of a sense message.
+FLAG_RESPAWNED = 1
+
+#: Most entries a scan may carry, and most ids in one events list: bounds for validation.
+MAX_SCAN = 100_000
+MAX_IDS = 1_000_000
+MAX_AGENT_ID = 2**31 - 1
+
 
 def turn_sign(action: int) -> int:
     """-1 for a left turn, +1 for a right turn, 0 otherwise (angles grow clockwise)."""
@@ -23,3 +42,182 @@ def turn_sign(action: int) -> int:
     if action == TURN_RIGHT:
         return 1
     return 0
+
+
+def peak_rss_mb() -> float:
+    """This process's peak resident set size in MiB: VmHWM of /proc/self/status.
+
+    Not getrusage's ru_maxrss: Linux carries the parent's high-water mark into it across
+    fork and execve, so every child of a large parent would report the parent's size.
+    """
+    try:
+        with open("/proc/self/status", "rb") as f:
+            for line in f:
+                if line.startswith(b"VmHWM:"):
+                    return round(int(line.split()[1]) / 1024.0, 1)
+    except OSError:
+        pass
+    import resource  # not Linux: the best we have
+
+    return round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0, 1)
+
+
+# ------------------------------------------------------------------------------ keys
+def check_run_id(run: str) -> str:
+    """A run id is one key chunk: 1-64 letters, digits, '-' or '_' (no '/', '*', '$', ...)."""
+    if not isinstance(run, str) or not (1 <= len(run) <= 64) or not all(c.isascii() and (c.isalnum() or c in "-_") for c in run):
+        raise ConfigError(f"run id must be 1-64 letters, digits, '-' or '_', got {run!r}")
+    return run
+
+
+class Keys:
+    """Every key expression of one run, under ``fleet/<run>/``."""
+
+    def __init__(self, run: str) -> None:
+        self.run = check_run_id(run)
+        p = self.prefix = f"fleet/{run}"
+        self.config = f"{p}/world/config"          # queryable (world): WorldConfig + learner defaults
+        self.command = f"{p}/world/command"        # queryable (world): add/remove/resize/pause/resume/stop
+        self.events = f"{p}/world/events"          # world -> monitor, every tick
+        self.snapshot = f"{p}/world/snapshot"      # world -> viewers, at display rate
+        self.done = f"{p}/world/done"              # world -> all, once at the end
+        self.status = f"{p}/monitor/status"        # queryable (monitor)
+        self.act_all = f"{p}/agent/*/act"
+        self.report_all = f"{p}/agent/*/report"
+        self.alive_world = f"{p}/alive/world"
+        self.alive_monitor = f"{p}/alive/monitor"
+        self.alive_agent_all = f"{p}/alive/agent/*"
+
+    def sense(self, aid: int) -> str:
+        return f"{self.prefix}/agent/{aid}/sense"  # world -> agent
+
+    def act(self, aid: int) -> str:
+        return f"{self.prefix}/agent/{aid}/act"    # agent -> world
+
+    def report(self, aid: int) -> str:
+        return f"{self.prefix}/agent/{aid}/report"  # agent -> monitor
+
+    def alive_agent(self, aid: int) -> str:
+        return f"{self.prefix}/alive/agent/{aid}"
+
+    def agent_id_of(self, key: str) -> int:
+        """The id in ``.../agent/<id>/...`` or ``.../alive/agent/<id>``; ProtocolError otherwise."""
+        parts = str(key).split("/")
+        try:
+            i = parts.index("agent", 2)
+            text = parts[i + 1]
+        except (ValueError, IndexError):
+            raise ProtocolError(f"no agent id in key {key!r}") from None
+        if not text.isdigit() or len(text) > 10 or int(text) > MAX_AGENT_ID:
+            raise ProtocolError(f"bad agent id {text!r} in key {key!r}")
+        return int(text)
+
+
+# --------------------------------------------------------------------------- checking
+def _int(v: Any) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool)
+
+
+def _num(v: Any) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def _nonneg_int(v: Any) -> bool:
+    return _int(v) and 0 <= v < 2**62
+
+
+def _ids(v: Any) -> bool:
+    return isinstance(v, list) and len(v) <= MAX_IDS and all(_int(x) and 0 <= x <= MAX_AGENT_ID for x in v)
+
+
+def _nums(v: Any) -> bool:
+    return isinstance(v, list) and len(v) <= MAX_SCAN and all(_num(x) for x in v)
+
+
+def _opt_nums(v: Any) -> bool:
+    return isinstance(v, list) and len(v) <= MAX_IDS and all(x is None or _num(x) for x in v)
+
+
+def _str(v: Any) -> bool:
+    return isinstance(v, str) and len(v) <= 256
+
+
+def _map(v: Any) -> bool:
+    return isinstance(v, dict)
+
+
+def _action(v: Any) -> bool:
+    return _int(v) and v in ACTIONS
+
+
+def _any(v: Any) -> bool:
+    return True
+
+
+#: kind -> {field: (check, required)}. Extra fields are ignored (newer peers may add some).
+SCHEMAS: dict[str, dict[str, tuple[Callable[[Any], bool], bool]]] = {
+    # world -> agent: the scan of one decision step
+    "sense": {"t": (_nonneg_int, True), "b": (_nums, True), "d": (_nums, True), "f": (_nonneg_int, False)},
+    # agent -> world: the action for tick t, and for the monitor the reward and state
+    "act": {"t": (_nonneg_int, True), "a": (_action, True), "r": (_num, False), "s": (_nonneg_int, False)},
+    # world -> monitor: ground truth of one tick (see monitor/metrics.py)
+    "events": {"t": (_nonneg_int, True), "dec": (_ids, True), "col": (_ids, True), "ent": (_ids, True),
+               "left": (_ids, True), "mv": (_ids, True), "step": (_num, True), "rw": (_opt_nums, True),
+               "late": (_nonneg_int, True), "miss": (_nonneg_int, True), "rej": (_nonneg_int, True),
+               "obs": (_nonneg_int, True), "alive": (_nonneg_int, True)},
+    # world -> all: the end of the run
+    "done": {"t": (_nonneg_int, True), "digest": (_str, True), "obs": (_nonneg_int, True),
+             "border": (_nonneg_int, True), "late": (_nonneg_int, True), "rej": (_nonneg_int, True),
+             "wall": (_num, True), "rss": (_num, True), "reason": (_str, True), "miss": (_nonneg_int, True)},
+    # agent -> monitor: learner state, periodically and at exit
+    "report": {"steps": (_nonneg_int, True), "q": (_str, True), "coverage": (_nonneg_int, True),
+               "rss": (_num, True), "final": (lambda v: isinstance(v, bool), True),
+               "rej": (_nonneg_int, True), "t": (_nonneg_int, True)},
+    # world -> viewers
+    "snapshot": {"tick": (_nonneg_int, True), "size": (_nums, True), "obstacles": (_map, True),
+                 "agents": (_map, True)},
+    # world config reply
+    "config": {"world": (_map, True), "learner": (_map, True), "clock": (_str, True),
+               "run": (_str, True), "duration": (lambda v: v is None or _num(v), False)},
+    # command query payload and its reply
+    "command": {"cmd": (_str, True), "x": (_num, False), "y": (_num, False), "r": (_num, False),
+                "id": (_nonneg_int, False), "w": (_num, False), "h": (_num, False)},
+    "reply": {"ok": (lambda v: isinstance(v, bool), True), "error": (_any, False), "result": (_any, False)},
+    # monitor status reply
+    "status": {"run": (_str, True), "tick": (_nonneg_int, True)},
+}
+
+COMMANDS = ("add_obstacle", "remove_obstacle", "resize", "pause", "resume", "stop")
+
+
+def encode(kind: str, **fields: Any) -> bytes:
+    """A message of ``kind`` as msgpack bytes (the schema version is added)."""
+    fields["v"] = SCHEMA_VERSION
+    fields["k"] = kind
+    return msgpack.packb(fields, use_bin_type=True)
+
+
+def decode(kind: str, data: bytes) -> dict:
+    """Parse and validate a message of ``kind``; ProtocolError says why it is refused."""
+    try:
+        m = msgpack.unpackb(data, raw=False, strict_map_key=True)
+    except Exception as e:
+        raise ProtocolError(f"{kind}: not msgpack ({type(e).__name__})") from None
+    if not isinstance(m, dict):
+        raise ProtocolError(f"{kind}: not a map")
+    if m.get("v") != SCHEMA_VERSION:
+        raise ProtocolError(f"{kind}: schema version {m.get('v')!r}, expected {SCHEMA_VERSION}")
+    if m.get("k") != kind:
+        raise ProtocolError(f"{kind}: message of kind {m.get('k')!r}")
+    for name, (check, required) in SCHEMAS[kind].items():
+        if name not in m:
+            if required:
+                raise ProtocolError(f"{kind}: missing field {name!r}")
+            continue
+        if not check(m[name]):
+            raise ProtocolError(f"{kind}: bad field {name!r}")
+    if kind == "sense" and len(m["b"]) != len(m["d"]):
+        raise ProtocolError("sense: bearings and distances differ in length")
+    if kind == "command" and m["cmd"] not in COMMANDS:
+        raise ProtocolError(f"command: unknown command {m['cmd']!r}")
+    return m

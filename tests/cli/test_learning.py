@@ -11,8 +11,8 @@ import pytest
 
 from agent.learner import LearnerConfig
 from cli.inproc import run_inproc
-from cli.spec import RunSpec
 from world.config import WorldConfig
+from world.spec import RunSpec
 
 pytestmark = pytest.mark.slow
 

@@ -11,8 +11,8 @@ import pytest
 from agent.learner import LearnerConfig
 from agent.qtable import QTable
 from cli.inproc import run_inproc
-from cli.spec import RunSpec
 from world.config import WorldConfig
+from world.spec import RunSpec
 
 INTERFACE_KEYS = {"run", "approach", "agents", "obstacles", "ticks", "sim_seconds", "wall_seconds",
                   "collisions", "collision_events", "leaves", "distance", "collisions_per_distance",

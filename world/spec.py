@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import dataclasses
-import re
 import secrets
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -11,20 +10,14 @@ from pathlib import Path
 from agent.learner import LearnerConfig
 from world.config import WorldConfig
 from world.errors import ConfigError
+from world.protocol import check_run_id
 
 CLOCKS = ("realtime", "lockstep")
 TRANSPORTS = ("zenoh", "inproc")
-_RUN_ID = re.compile(r"^[A-Za-z0-9_-]{1,64}$")
 
 
 def new_run_id() -> str:
     return secrets.token_hex(3)
-
-
-def check_run_id(run: str) -> str:
-    if not _RUN_ID.match(run or ""):
-        raise ConfigError(f"run id must be 1-64 letters, digits, '-' or '_', got {run!r}")
-    return run
 
 
 @dataclass(frozen=True)
@@ -56,6 +49,14 @@ class RunSpec:
         if self.qtables_in is not None and not Path(self.qtables_in).is_dir():
             raise ConfigError(f"Q-table directory {str(self.qtables_in)!r} does not exist")
 
+    def check_out_free(self) -> None:
+        """Refuse an output directory that already holds a run (never mix two runs' files)."""
+        d = self.out_dir
+        for name in ("summary.json", "series.csv", "qtables"):
+            if (d / name).exists():
+                raise ConfigError(f"output directory {str(d)!r} already holds a run ({name}); "
+                                  "choose another --out or remove it")
+
     @property
     def out_dir(self) -> Path:
         return self.out if self.out is not None else Path("runs") / self.run
@@ -67,7 +68,27 @@ class RunSpec:
         return max(1, int(round(self.duration * self.world.tick_rate)))
 
     def to_dict(self) -> dict:
-        d = dataclasses.asdict(self)
+        d = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+        d["world"] = self.world.to_dict()
+        d["learner"] = self.learner.to_dict()
         d["out"] = str(self.out_dir)
         d["qtables_in"] = None if self.qtables_in is None else str(self.qtables_in)
         return d
+
+
+def spec_from_dict(d: dict) -> RunSpec:
+    """Rebuild a RunSpec from ``RunSpec.to_dict()`` output (config.json); ConfigError if bad."""
+    from world.config import WorldConfig as _W
+
+    try:
+        learner = LearnerConfig(**d["learner"])
+        world = _W.from_dict(d["world"])
+        return RunSpec(
+            world=world, learner=learner, run=d["run"], duration=d.get("duration"),
+            clock=d.get("clock", "realtime"), transport=d.get("transport", "zenoh"),
+            out=Path(d["out"]) if d.get("out") else None,
+            qtables_in=Path(d["qtables_in"]) if d.get("qtables_in") else None,
+            checkpoint_every=int(d.get("checkpoint_every", 1250)),
+        )
+    except (KeyError, TypeError, ValueError) as e:
+        raise ConfigError(f"bad run specification: {e!r}") from None

@@ -1,0 +1,155 @@
+"""The agent process: one learner, one onboard computer (zenoh client).
+
+Lean by design: stdlib, msgpack, zenoh and the pure learner; no numpy, no typer (the
+paper's whole simulator ran in under 30 MB). It asks the world for its configuration,
+resumes from its Q-table checkpoint when one exists, and then answers each ``sense``
+message of its key with an ``act`` on its own key, inside the subscriber's callback (one
+decode, one SARSA step, one put). The main thread checkpoints the Q-table atomically
+every ``checkpoint_every`` steps and at exit, and reports to the monitor.
+"""
+
+from __future__ import annotations
+
+import argparse
+import signal
+import sys
+import threading
+import time
+from pathlib import Path
+
+import zenoh
+
+from agent.encoders import Motion
+from agent.learner import LearnerConfig, SarsaLearner, agent_rng
+from agent.qtable import QTable
+from world.errors import ConfigError, FleetError, ProtocolError
+from world.protocol import Keys, decode, encode, peak_rss_mb
+from world.transport import fetch_config, make_config, open_session
+
+
+def say(msg: str) -> None:
+    """One log line on stderr (the logging module costs the lean process ~1 MiB)."""
+    sys.stderr.write(f"{time.strftime('%H:%M:%S')} fleet.agent {msg}\n")
+    sys.stderr.flush()
+
+
+class AgentNode:
+    def __init__(self, session: zenoh.Session, run: str, agent_id: int, checkpoint: Path,
+                 stop: threading.Event, overrides: dict | None = None, config_timeout: float = 30.0,
+                 resume: bool = True, initial: Path | None = None) -> None:
+        self.s = session
+        self.keys = Keys(run)
+        self.id = agent_id
+        self.stop = stop
+        self.checkpoint = checkpoint
+        cfg = fetch_config(session, self.keys, config_timeout)
+        w = cfg["world"]
+        lconf = {**cfg["learner"], **(overrides or {})}
+        self.learner_config = LearnerConfig(**lconf)
+        self.checkpoint_every = int(cfg.get("checkpoint_every") or 1250)
+        self.learner = SarsaLearner(self.learner_config, Motion(float(w["speed"]), float(w["turn_deg"])),
+                                    agent_rng(int(w["seed"]), agent_id), float(w["sensor_range"]))
+        # Resume from our own checkpoint (a restarted onboard computer), else start from an
+        # initial table when one is given, else from zeros (Algorithm 4, line 1).
+        source = checkpoint if resume and checkpoint.exists() else initial
+        if source is not None and source.exists():
+            q, meta = QTable.load(source, self.learner_config.approach, self.learner.encoder.n_states)
+            self.learner.q = q
+            say(f"agent {agent_id} loaded {source} (tick {meta.get('tick')})")
+        self.last_tick = -1
+        self.rejected = 0
+
+    def on_sense(self, sample: zenoh.Sample) -> None:
+        try:
+            m = decode("sense", sample.payload.to_bytes())
+        except ProtocolError:
+            self.rejected += 1
+            return
+        t = m["t"]
+        if t <= self.last_tick and t > self.last_tick - 1_000_000:
+            self.rejected += 1  # stale or repeated tick
+            return
+        self.last_tick = t
+        dec = self.learner.step(m["b"], m["d"])
+        self.act_pub.put(encode("act", t=t, a=dec.action, r=dec.reward, s=dec.state))
+
+    def snapshot(self) -> QTable:
+        """A consistent copy of the table (each list copy is atomic under the GIL)."""
+        return QTable(self.learner.q.n_states, self.learner.q.q[:], self.learner.q.visits[:])
+
+    def save(self, q: QTable) -> None:
+        q.save(self.checkpoint, self.learner_config.approach, {"agent": self.id, "tick": self.last_tick})
+
+    def report(self, q: QTable, final: bool) -> None:
+        self.report_pub.put(encode(
+            "report", steps=self.learner.steps, q=q.digest().hex(),
+            coverage=q.coverage(), rss=peak_rss_mb(), final=final, rej=self.rejected, t=max(0, self.last_tick)))
+
+    def run(self) -> None:
+        s, k = self.s, self.keys
+        self.act_pub = s.declare_publisher(k.act(self.id), congestion_control=zenoh.CongestionControl.BLOCK)
+        self.report_pub = s.declare_publisher(k.report(self.id), congestion_control=zenoh.CongestionControl.BLOCK)
+        sub = s.declare_subscriber(k.sense(self.id), self.on_sense)
+        done = s.declare_subscriber(k.done, lambda _sample: self.stop.set())
+        token = s.liveliness().declare_token(k.alive_agent(self.id))
+        next_ckpt = self.learner.steps + self.checkpoint_every
+        try:
+            while not self.stop.wait(0.25):
+                if self.learner.steps >= next_ckpt:
+                    q = self.snapshot()
+                    self.save(q)
+                    self.report(q, final=False)
+                    next_ckpt = self.learner.steps + self.checkpoint_every
+        finally:
+            token.undeclare()
+            sub.undeclare()
+            done.undeclare()
+            q = self.snapshot()
+            self.report(q, final=True)  # first the monitor (it waits for it), then the disk
+            self.save(q)
+            time.sleep(0.05)  # let the final report leave before the session closes
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="fleet agent", description="Run one learner that joins a world.")
+    p.add_argument("--connect", action="append", default=[], help="zenoh endpoint of the world (router)")
+    p.add_argument("--run", required=True, help="the run's id")
+    p.add_argument("--id", type=int, required=True, help="this agent's id")
+    p.add_argument("--checkpoint-dir", default=".", help="where agent-<id>.qtable is kept")
+    p.add_argument("--no-resume", action="store_true", help="do not resume from the checkpoint: start afresh")
+    p.add_argument("--initial", default=None, help="a directory of agent-<id>.qtable to start from")
+    p.add_argument("--zenoh-config", default=None)
+    p.add_argument("--connect-timeout", type=float, default=10.0)
+    p.add_argument("--config-timeout", type=float, default=30.0, help="seconds to wait for the world's configuration")
+    for name in ("exploration", "alpha", "gamma"):
+        p.add_argument(f"--{name}", type=float, default=None, help="override the fleet's value")
+    p.add_argument("--approach", default=None)
+    p.add_argument("--lookahead", default=None)
+    try:
+        a = p.parse_args(argv)
+    except SystemExit as e:
+        return 2 if e.code else 0
+    stop = threading.Event()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: stop.set())
+    overrides = {k: getattr(a, k) for k in ("exploration", "alpha", "gamma", "approach", "lookahead")
+                 if getattr(a, k) is not None}
+    try:
+        if a.id < 0:
+            raise ConfigError(f"agent id must be non-negative, got {a.id}")
+        if not a.connect and a.zenoh_config is None:
+            raise ConfigError("an agent needs --connect ENDPOINT (or --zenoh-config FILE)")
+        conf = make_config("client", connect=a.connect, config_file=a.zenoh_config, connect_timeout=a.connect_timeout)
+        ckpt = Path(a.checkpoint_dir) / f"agent-{a.id}.qtable"
+        with open_session(conf) as session:
+            initial = Path(a.initial) / f"agent-{a.id}.qtable" if a.initial else None
+            AgentNode(session, a.run, a.id, ckpt, stop, overrides, a.config_timeout,
+                      resume=not a.no_resume, initial=initial).run()
+    except FleetError as e:
+        sys.stderr.write(f"fleet agent: error: {e}\n")
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

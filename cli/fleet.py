@@ -1,0 +1,188 @@
+"""`fleet run --transport zenoh`: 1 world + 1 monitor + N agents as separate OS processes.
+
+The supervisor spawns every process in its own session (so a terminal's Ctrl-C reaches
+only the supervisor), opens its own Zenoh session only after spawning (never before a
+fork), shows progress from the monitor's status, and ends the run: it stops the world,
+whose ``done`` message makes the agents checkpoint, report and exit and the monitor write
+summary.json. Whatever is still running 5 s after the end is killed.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+from cli.progress import Progress
+from monitor.rundir import RunDir
+from world.errors import RunError
+from world.protocol import Keys
+from world.spec import RunSpec
+from world.transport import check_endpoint, free_port, make_config, open_session, query_status
+
+SHUTDOWN_S = 5.0
+
+
+def loopback_of(listen: str) -> str:
+    """The endpoint local processes connect to for a listen endpoint (0.0.0.0 -> 127.0.0.1)."""
+    proto, _, rest = listen.partition("/")
+    host, _, port = rest.rpartition(":")
+    if host in ("0.0.0.0", "[::]", "::"):
+        host = "127.0.0.1"
+    return f"{proto}/{host}:{port}"
+
+
+class Fleet:
+    """The child processes of one run."""
+
+    def __init__(self, spec: RunSpec, listen: str | None, zenoh_config: str | None = None,
+                 join_timeout: float = 60.0, agent_timeout: float = 2.0) -> None:
+        self.spec = spec
+        self.out = spec.out_dir
+        self.listen = check_endpoint(listen) if listen else f"tcp/127.0.0.1:{free_port()}"
+        self.connect = loopback_of(self.listen)
+        self.zenoh_config = zenoh_config
+        self.join_timeout = join_timeout
+        self.agent_timeout = agent_timeout
+        self.procs: dict[str, subprocess.Popen] = {}
+        self._logs: list = []
+
+    def _spawn(self, name: str, module: str, *args: str) -> subprocess.Popen:
+        logs = self.out / "logs"
+        logs.mkdir(parents=True, exist_ok=True)
+        f = open(logs / f"{name}.log", "ab")
+        self._logs.append(f)
+        cmd = [sys.executable, "-m", module, *args]
+        if self.zenoh_config:
+            cmd += ["--zenoh-config", str(self.zenoh_config)]
+        env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+        if module == "agent.node":
+            env.setdefault("MALLOC_ARENA_MAX", "2")  # zenoh's threads would each get an arena
+        p = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=f, stderr=subprocess.STDOUT,
+                             start_new_session=True, env=env)
+        self.procs[name] = p
+        return p
+
+    def start(self) -> None:
+        out = RunDir(self.out)
+        cfg = out.write_json("config.json", self.spec.to_dict())
+        (self.out / "qtables").mkdir(parents=True, exist_ok=True)
+        self._spawn("world", "world.node", "--spec", str(cfg), "--listen", self.listen,
+                    "--join-timeout", str(self.join_timeout), "--agent-timeout", str(self.agent_timeout))
+        self._spawn("monitor", "monitor.node", "--connect", self.connect, "--run", self.spec.run,
+                    "--out", str(self.out))
+        extra = ["--initial", str(self.spec.qtables_in)] if self.spec.qtables_in else []
+        for i in range(self.spec.world.n_agents):
+            self._spawn(f"agent-{i}", "agent.node", "--connect", self.connect, "--run", self.spec.run,
+                        "--id", str(i), "--checkpoint-dir", str(self.out / "qtables"), "--no-resume", *extra)
+
+    def alive(self) -> list[str]:
+        return [n for n, p in self.procs.items() if p.poll() is None]
+
+    def signal_all(self, sig: int, names: list[str] | None = None) -> None:
+        for n in names if names is not None else list(self.procs):
+            p = self.procs[n]
+            if p.poll() is None:
+                try:
+                    os.killpg(p.pid, sig)
+                except ProcessLookupError:
+                    pass
+
+    def wait_all(self, deadline: float) -> None:
+        for p in self.procs.values():
+            left = deadline - time.monotonic()
+            if left <= 0:
+                break
+            try:
+                p.wait(left)
+            except subprocess.TimeoutExpired:
+                break
+
+    def close(self) -> None:
+        """Nothing of this fleet is left running after this."""
+        self.signal_all(signal.SIGKILL)
+        for p in self.procs.values():
+            try:
+                p.wait(5)
+            except subprocess.TimeoutExpired:
+                pass
+        for f in self._logs:
+            f.close()
+
+
+def run_fleet(spec: RunSpec, listen: str | None = None, stop: threading.Event | None = None,
+              progress: bool = True, zenoh_config: str | None = None, join_timeout: float = 60.0,
+              agent_timeout: float = 2.0, on_start=None) -> dict:
+    """Run a whole fleet as OS processes; return the summary the monitor wrote."""
+    stop = stop or threading.Event()
+    fleet = Fleet(spec, listen, zenoh_config, join_timeout, agent_timeout)
+    prog = Progress(spec.total_ticks, spec.world.tick_rate, enabled=progress)
+    if progress:
+        sys.stderr.write(f"fleet {spec.run}: world listening on {fleet.listen}, {spec.world.n_agents} agent "
+                         f"processes, logs in {fleet.out / 'logs'}\n")
+    t_start = time.monotonic()
+    try:
+        fleet.start()
+        if on_start is not None:
+            on_start(fleet)
+        world, monitor = fleet.procs["world"], fleet.procs["monitor"]
+        conf = make_config("client", connect=[fleet.connect], config_file=zenoh_config)
+        stopping_at = None
+        with open_session(conf) as session:
+            keys = Keys(spec.run)
+            last_q = 0.0
+            while True:
+                if stop.is_set() and stopping_at is None:
+                    stopping_at = time.monotonic()
+                    fleet.signal_all(signal.SIGTERM, ["world"])
+                if world.poll() is not None:
+                    break
+                if monitor.poll() is not None:
+                    raise RunError(f"the monitor exited early (code {monitor.returncode}); see {fleet.out}/logs/monitor.log")
+                if stopping_at is not None and time.monotonic() - stopping_at > SHUTDOWN_S:
+                    break
+                now = time.monotonic()
+                if progress and now - last_q >= 1.0:
+                    last_q = now
+                    st = query_status(session, keys, timeout=0.5)
+                    if st:
+                        prog.update(st["tick"], {"alive": st["agents_alive"], "collisions": st["collisions"],
+                                                 "leaves": st["leaves"], "misses": st["deadline_misses"]},
+                                    force=True)
+                stop.wait(0.1)
+        prog.done()
+        if world.poll() is None:
+            fleet.signal_all(signal.SIGKILL, ["world"])
+            raise RunError(f"the world did not stop within {SHUTDOWN_S:g} s; see {fleet.out}/logs/world.log")
+        if world.returncode != 0:
+            raise RunError(f"the world process failed (code {world.returncode}); see {fleet.out}/logs/world.log")
+        deadline = (stopping_at or time.monotonic()) + SHUTDOWN_S
+        fleet.wait_all(deadline)
+        if monitor.poll() is None:
+            raise RunError(f"the monitor did not finish within {SHUTDOWN_S:g} s; see {fleet.out}/logs/monitor.log")
+        path = fleet.out / "summary.json"
+        if not path.exists():
+            raise RunError(f"the monitor wrote no summary; see {fleet.out}/logs/monitor.log")
+        summary = json.loads(path.read_text())
+    finally:
+        fleet.signal_all(signal.SIGTERM)
+        fleet.wait_all(time.monotonic() + 2.0)
+        fleet.close()
+    summary["processes"] = len(fleet.procs)
+    summary["launch_seconds"] = round(time.monotonic() - t_start, 3)
+    RunDir(fleet.out).write_json("summary.json", summary)
+    return summary
+
+
+def wait_for(path: Path, timeout: float) -> bool:
+    t_end = time.monotonic() + timeout
+    while time.monotonic() < t_end:
+        if path.exists():
+            return True
+        time.sleep(0.05)
+    return False

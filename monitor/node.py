@@ -1,0 +1,233 @@
+"""The monitor process: aggregates the fleet's metrics, writes the run directory, answers status.
+
+It subscribes to the world's per-tick ``events`` (with the learners' rewards, relayed by the
+world), the agents' ``report``s and the world's ``done``; it serves ``status`` as a
+queryable. Callbacks only enqueue or store; the main loop aggregates (monitor/metrics.py)
+and appends completed seconds to series.csv. When the world is done it waits briefly for the
+agents' final reports and writes summary.json, which ``fleet run`` prints.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import queue
+import signal
+import sys
+import threading
+import time
+from pathlib import Path
+
+import zenoh
+
+from monitor.metrics import Metrics
+from monitor.rundir import RunDir
+from monitor.summary import peak_rss_mb, run_digest
+from world.errors import FleetError, ProtocolError
+from world.protocol import Keys, decode, encode
+from world.transport import fetch_config, make_config, open_session
+
+log = logging.getLogger("fleet.monitor")
+
+
+class MonitorNode:
+    def __init__(self, session: zenoh.Session, run: str, out: Path, stop: threading.Event,
+                 report_wait: float = 3.0, config_timeout: float = 30.0) -> None:
+        self.s = session
+        self.keys = Keys(run)
+        self.run_id = run
+        self.stop = stop
+        self.report_wait = report_wait
+        self.cfg = fetch_config(session, self.keys, config_timeout)
+        self.tick_rate = float(self.cfg["world"]["tick_rate"])
+        self.metrics = Metrics(self.tick_rate)
+        self.out = RunDir(out)
+        self.events: queue.SimpleQueue = queue.SimpleQueue()
+        self.reports: dict[int, dict] = {}
+        self.alive: set[int] = set()
+        self.done: dict | None = None
+        self.done_event = threading.Event()
+        self.rejected = 0
+        self.last: dict = {}  # the latest events message's counters
+        self.status = self._status()
+
+    # ------------------------------------------------------------------ callbacks
+    def on_events(self, sample: zenoh.Sample) -> None:
+        self.events.put(sample.payload.to_bytes())
+
+    def on_report(self, sample: zenoh.Sample) -> None:
+        try:
+            aid = self.keys.agent_id_of(sample.key_expr)
+            self.reports[aid] = decode("report", sample.payload.to_bytes())
+        except ProtocolError:
+            self.rejected += 1
+
+    def on_alive(self, sample: zenoh.Sample) -> None:
+        try:
+            aid = self.keys.agent_id_of(sample.key_expr)
+        except ProtocolError:
+            self.rejected += 1
+            return
+        if sample.kind == zenoh.SampleKind.PUT:
+            self.alive.add(aid)
+        else:
+            self.alive.discard(aid)
+
+    def on_done(self, sample: zenoh.Sample) -> None:
+        try:
+            self.done = decode("done", sample.payload.to_bytes())
+            self.done_event.set()
+        except ProtocolError:
+            self.rejected += 1
+
+    def on_status(self, query: zenoh.Query) -> None:
+        query.reply(self.keys.status, encode("status", **self.status))
+
+    # ------------------------------------------------------------------ aggregation
+    def _drain(self, block: float = 0.0) -> int:
+        n = 0
+        m = self.metrics
+        while True:
+            try:
+                data = self.events.get(timeout=block) if (block and n == 0) else self.events.get_nowait()
+            except queue.Empty:
+                return n
+            try:
+                e = decode("events", data)
+            except ProtocolError:
+                self.rejected += 1
+                continue
+            m.record_tick(e["t"], e["dec"], e["col"], e["ent"], e["left"], e["mv"], e["step"])
+            rw = e["rw"]
+            if len(rw) == len(e["dec"]):
+                for aid, r in zip(e["dec"], rw):
+                    if r is not None:
+                        m.record_reward(aid, e["t"], r)
+            self.last = e
+            n += 1
+
+    def _status(self) -> dict:
+        t = self.metrics.total
+        last = self.last
+        rejected = self.rejected + last.get("rej", 0) + sum(r.get("rej", 0) for r in self.reports.values())
+        return {
+            "run": self.run_id,
+            "tick": int(self.metrics.last_tick + 1),
+            "sim_seconds": round((self.metrics.last_tick + 1) / self.tick_rate, 3),
+            "agents_alive": len(self.alive),
+            "obstacles": int(last.get("obs", self.cfg["world"]["n_obstacles"])),
+            "collisions": t.collisions,
+            "collision_events": t.collision_events,
+            "leaves": t.leaves,
+            "distance": round(t.distance, 6),
+            "collisions_per_distance": round(t.collisions_per_distance, 6),
+            "deadline_misses": int(last.get("late", 0)),
+            "lockstep_timeouts": int(last.get("miss", 0)),
+            "rejected_messages": int(rejected),
+            "approach": self.cfg["learner"]["approach"],
+            "clock": self.cfg["clock"],
+            "done": self.done is not None,
+        }
+
+    def summary(self) -> dict:
+        d = self.done or {}
+        cfg = self.cfg
+        totals = self.metrics.totals()
+        ticks = int(d.get("t", self.metrics.last_tick + 1))
+        q = {aid: bytes.fromhex(r["q"]) for aid, r in self.reports.items()}
+        agent_rss = [r["rss"] for r in self.reports.values()]
+        st = self._status()
+        return {
+            "run": self.run_id,
+            "approach": cfg["learner"]["approach"],
+            "agents": len(self.reports),
+            "obstacles": int(d.get("obs", st["obstacles"])),
+            "ticks": ticks,
+            "sim_seconds": round(ticks / self.tick_rate, 6),
+            "wall_seconds": round(float(d.get("wall", 0.0)), 3),
+            **{k: totals[k] for k in ("collisions", "collision_events", "leaves", "distance",
+                                      "collisions_per_distance")},
+            "deadline_misses": int(d.get("late", st["deadline_misses"])),
+            "processes": 2 + len(self.reports),
+            "rss_mb": {"world": d.get("rss"), "monitor": peak_rss_mb(),
+                       "agent_max": max(agent_rss) if agent_rss else None},
+            "digest": run_digest(bytes.fromhex(d["digest"]), q) if d.get("digest") else None,
+            "transport": "zenoh",
+            "clock": cfg["clock"],
+            "seed": cfg["world"]["seed"],
+            "ticks_per_second": round(ticks / d["wall"], 1) if d.get("wall") else None,
+            "decisions": totals["decisions"],
+            "mean_reward": totals["mean_reward"],
+            "border_obstacles": int(d.get("border", 0)),
+            "lockstep_timeouts": int(d.get("miss", 0)),
+            "rejected_messages": st["rejected_messages"],
+            "end": d.get("reason", "monitor stopped"),
+            "out": str(self.out.root),
+        }
+
+    def run(self) -> dict:
+        s, k = self.s, self.keys
+        subs = [
+            s.declare_subscriber(k.events, self.on_events),
+            s.declare_subscriber(k.report_all, self.on_report),
+            s.declare_subscriber(k.done, self.on_done),
+            s.liveliness().declare_subscriber(k.alive_agent_all, self.on_alive, history=True),
+        ]
+        status_q = s.declare_queryable(k.status, self.on_status)
+        token = s.liveliness().declare_token(k.alive_monitor)
+        try:
+            last_flush = time.monotonic()
+            while not self.stop.is_set() and not self.done_event.is_set():
+                self._drain(block=0.2)
+                now = time.monotonic()
+                if now - last_flush >= 0.5:
+                    self.out.append_series(self.metrics.rows())
+                    self.status = self._status()
+                    last_flush = now
+            # the end: take every event the world sent, then wait for the final reports
+            expected = set(self.alive) | set(self.reports)
+            t_end = time.monotonic() + self.report_wait
+            while time.monotonic() < t_end:
+                self._drain(block=0.05)
+                finals = {aid for aid, r in self.reports.items() if r.get("final")}
+                if expected <= finals and self.events.empty():
+                    break
+            self._drain()
+            self.out.append_series(self.metrics.rows(final=True))
+            self.out.close()
+            self.status = self._status()
+            summary = self.summary()
+            self.out.write_agents(self.metrics)
+            self.out.write_json("summary.json", summary)
+            return summary
+        finally:
+            token.undeclare()
+            status_q.undeclare()
+            for sub in subs:
+                sub.undeclare()
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="fleet monitor", description="Aggregate a fleet's metrics.")
+    p.add_argument("--connect", action="append", default=[])
+    p.add_argument("--run", required=True)
+    p.add_argument("--out", default=None, help="run directory (default runs/<run>)")
+    p.add_argument("--zenoh-config", default=None)
+    p.add_argument("--connect-timeout", type=float, default=10.0)
+    a = p.parse_args(argv)
+    logging.basicConfig(level=logging.INFO, stream=sys.stderr, format="%(asctime)s %(name)s %(message)s")
+    stop = threading.Event()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: stop.set())
+    try:
+        conf = make_config("client", connect=a.connect, config_file=a.zenoh_config, connect_timeout=a.connect_timeout)
+        with open_session(conf) as session:
+            MonitorNode(session, a.run, Path(a.out or f"runs/{a.run}"), stop).run()
+    except FleetError as e:
+        sys.stderr.write(f"fleet monitor: error: {e}\n")
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

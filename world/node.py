@@ -1,0 +1,344 @@
+"""The world process: the authoritative World behind Zenoh (router mode).
+
+Each tick it publishes one ``sense`` message per deciding agent, collects the ``act``
+messages, steps the World and publishes the tick's ``events``. Lockstep waits for the
+action of every live agent (an agent whose liveliness token disappears is no longer
+waited on; one that is alive but silent is waited on at most ``agent_timeout``).
+Realtime ticks at the tick rate on the wall clock; an action that arrives after its tick's
+deadline is a deadline miss and is applied at the next tick if no fresher one came; a
+deciding agent with no action keeps going. Membership: ticking starts once the expected
+agents are alive (or after ``join_timeout`` with those that are); agents may join and
+leave at any time. Callbacks only decode, count and hand over; the tick loop owns the World.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import queue
+import signal
+import sys
+import threading
+import time
+from pathlib import Path
+
+import zenoh
+
+from monitor.summary import peak_rss_mb
+from world.errors import CommandError, FleetError, ProtocolError
+from world.protocol import FLAG_RESPAWNED, Keys, decode, encode
+from world.sim import World
+from world.spec import RunSpec, spec_from_dict
+from world.transport import make_config, open_session
+
+log = logging.getLogger("fleet.world")
+
+SNAPSHOT_HZ = 10.0
+
+
+class WorldNode:
+    """The world's side of the protocol. ``run()`` blocks until the run ends or ``stop``."""
+
+    def __init__(self, spec: RunSpec, session: zenoh.Session, stop: threading.Event,
+                 join_timeout: float = 30.0, agent_timeout: float = 2.0) -> None:
+        self.spec = spec
+        self.s = session
+        self.stop = stop
+        self.keys = Keys(spec.run)
+        self.join_timeout = join_timeout
+        self.agent_timeout = agent_timeout
+        self.world = World(spec.world, agent_ids=[])
+        self.lock = threading.Lock()
+        self.alive: set[int] = set()
+        self.membership: queue.SimpleQueue = queue.SimpleQueue()  # (aid, alive?)
+        self.commands: queue.SimpleQueue = queue.SimpleQueue()    # (query, message)
+        # the tick being collected
+        self.tick_now = -1
+        self.closed = True
+        self.expect: set[int] = set()
+        self.acts: dict[int, tuple[int, float | None]] = {}
+        self.late_actions: dict[int, int] = {}
+        self.all_in = threading.Event()
+        # counters
+        self.rejected = 0
+        self.late = 0        # actions that came after their tick's deadline
+        self.timeouts = 0    # lockstep: agent-ticks given up on (alive but silent)
+        self.pubs: dict[int, zenoh.Publisher] = {}
+        self.paused = False
+
+    # ------------------------------------------------------------------ callbacks
+    def on_act(self, sample: zenoh.Sample) -> None:
+        try:
+            aid = self.keys.agent_id_of(sample.key_expr)
+            m = decode("act", sample.payload.to_bytes())
+        except ProtocolError:
+            with self.lock:
+                self.rejected += 1
+            return
+        with self.lock:
+            t = m["t"]
+            if t == self.tick_now and not self.closed and aid in self.expect and aid not in self.acts:
+                r = m.get("r")
+                self.acts[aid] = (m["a"], r)
+                if len(self.acts) >= len(self.expect):
+                    self.all_in.set()
+            elif t == self.tick_now or (t < self.tick_now and t >= self.tick_now - 2):
+                if aid in self.world._slot:
+                    self.late += 1
+                    self.late_actions[aid] = m["a"]
+                else:
+                    self.rejected += 1
+            else:
+                self.rejected += 1  # a stale, future or foreign tick
+
+    def on_alive(self, sample: zenoh.Sample) -> None:
+        try:
+            aid = self.keys.agent_id_of(sample.key_expr)
+        except ProtocolError:
+            with self.lock:
+                self.rejected += 1
+            return
+        up = sample.kind == zenoh.SampleKind.PUT
+        with self.lock:
+            if up:
+                self.alive.add(aid)
+            else:
+                self.alive.discard(aid)
+                if aid in self.expect and aid not in self.acts:
+                    self.expect.discard(aid)
+                    if len(self.acts) >= len(self.expect):
+                        self.all_in.set()
+        self.membership.put((aid, up))
+
+    def on_config(self, query: zenoh.Query) -> None:
+        spec = self.spec
+        query.reply(self.keys.config, encode(
+            "config", world=spec.world.to_dict(), learner=spec.learner.to_dict(),
+            clock=spec.clock, run=spec.run, duration=spec.duration,
+            checkpoint_every=spec.checkpoint_every))
+
+    def on_command(self, query: zenoh.Query) -> None:
+        try:
+            payload = query.payload.to_bytes() if query.payload is not None else b""
+            m = decode("command", payload)
+        except ProtocolError as e:
+            with self.lock:
+                self.rejected += 1
+            query.reply(self.keys.command, encode("reply", ok=False, error=str(e)))
+            return
+        done = threading.Event()
+        box: dict = {}
+        self.commands.put((m, box, done))
+        # the tick loop applies it between ticks; wait (bounded) so the reply says what happened
+        if done.wait(5.0):
+            query.reply(self.keys.command, encode("reply", **box))
+        else:
+            query.reply(self.keys.command, encode("reply", ok=False, error="the world did not answer in 5 s"))
+
+    # ------------------------------------------------------------------ tick loop parts
+    def _apply_membership(self) -> None:
+        while True:
+            try:
+                aid, up = self.membership.get_nowait()
+            except queue.Empty:
+                return
+            self._set_member(aid, up)
+
+    def _set_member(self, aid: int, up: bool) -> None:
+        w = self.world
+        if up and aid not in w._slot:
+            w.add_agent(aid)
+            self.pubs[aid] = self.s.declare_publisher(
+                self.keys.sense(aid), congestion_control=zenoh.CongestionControl.BLOCK)
+            log.info("agent %d joined at tick %d", aid, w.tick)
+        elif not up and aid in w._slot:
+            w.remove_agent(aid)
+            pub = self.pubs.pop(aid, None)
+            if pub is not None:
+                pub.undeclare()
+            log.info("agent %d left at tick %d", aid, w.tick)
+
+    def _apply_commands(self) -> None:
+        w = self.world
+        while True:
+            try:
+                m, box, done = self.commands.get_nowait()
+            except queue.Empty:
+                return
+            cmd = m["cmd"]
+            try:
+                if cmd == "add_obstacle":
+                    if "x" not in m or "y" not in m:
+                        raise CommandError("add_obstacle needs x and y")
+                    box["result"] = {"id": w.add_obstacle(m["x"], m["y"], m.get("r"))}
+                elif cmd == "remove_obstacle":
+                    box["result"] = {"id": w.remove_obstacle(m.get("id"), m.get("x"), m.get("y"))}
+                elif cmd == "resize":
+                    if "w" not in m or "h" not in m:
+                        raise CommandError("resize needs w and h")
+                    box["result"] = w.resize(m["w"], m["h"])
+                elif cmd == "pause":
+                    self.paused = True
+                elif cmd == "resume":
+                    self.paused = False
+                elif cmd == "stop":
+                    self.stop.set()
+                box["ok"] = True
+            except CommandError as e:
+                box.update(ok=False, error=str(e))
+            done.set()
+
+    def _wait_for_members(self) -> None:
+        """Start once the expected agents are alive, or after join_timeout with those that are."""
+        want = self.spec.world.n_agents
+        t_end = time.monotonic() + self.join_timeout
+        while not self.stop.is_set() and time.monotonic() < t_end:
+            with self.lock:
+                if len(self.alive) >= want:
+                    break
+            time.sleep(0.02)
+        # Add the agents present now in id order, as the in-process World does.
+        present: dict[int, bool] = {}
+        while True:
+            try:
+                aid, up = self.membership.get_nowait()
+            except queue.Empty:
+                break
+            present[aid] = up
+        for aid in sorted(a for a, up in present.items() if up):
+            self._set_member(aid, True)
+        log.info("starting with %d of %d agents", len(self.world.ids), want)
+
+    def publish_snapshot(self, pub: zenoh.Publisher) -> None:
+        snap = self.world.snapshot()
+        pub.put(encode("snapshot", **snap))
+
+    def run(self) -> dict:
+        keys, spec, w = self.keys, self.spec, self.world
+        s = self.s
+        cfg_q = s.declare_queryable(keys.config, self.on_config)
+        cmd_q = s.declare_queryable(keys.command, self.on_command)
+        act_sub = s.declare_subscriber(keys.act_all, self.on_act)
+        live_sub = s.liveliness().declare_subscriber(keys.alive_agent_all, self.on_alive, history=True)
+        ev_pub = s.declare_publisher(keys.events, congestion_control=zenoh.CongestionControl.BLOCK)
+        snap_pub = s.declare_publisher(keys.snapshot, congestion_control=zenoh.CongestionControl.DROP)
+        done_pub = s.declare_publisher(keys.done, congestion_control=zenoh.CongestionControl.BLOCK)
+        token = s.liveliness().declare_token(keys.alive_world)
+        try:
+            self._wait_for_members()
+            total = spec.total_ticks
+            realtime = spec.clock == "realtime"
+            period = 1.0 / spec.world.tick_rate
+            snap_every = max(1, int(round(spec.world.tick_rate / SNAPSHOT_HZ)))
+            t0 = time.perf_counter()
+            n = 0
+            while not self.stop.is_set() and (total is None or w.tick < total):
+                self._apply_membership()
+                self._apply_commands()
+                if self.paused:
+                    if n % snap_every == 0:
+                        self.publish_snapshot(snap_pub)
+                    n += 1
+                    self.stop.wait(period)
+                    t0 = time.perf_counter() - w.tick * period  # realtime resumes without a burst
+                    continue
+                tick_start = time.perf_counter()
+                sensing = w.sense()
+                with self.lock:
+                    self.tick_now = sensing.tick
+                    self.acts = {}
+                    self.expect = {aid for aid in sensing.ids if aid in self.alive}
+                    self.closed = False
+                    self.all_in.clear()
+                    if not self.expect:
+                        self.all_in.set()
+                for aid, b, d, resp in zip(sensing.ids, sensing.bearings, sensing.distances, sensing.respawned):
+                    self.pubs[aid].put(encode("sense", t=sensing.tick, b=b, d=d, f=FLAG_RESPAWNED if resp else 0))
+                if realtime:
+                    deadline = tick_start + 0.85 * period
+                    self.all_in.wait(max(0.0, deadline - time.perf_counter()))
+                elif not self.all_in.wait(self.agent_timeout):
+                    with self.lock:
+                        self.timeouts += len(self.expect) - len(self.acts)
+                with self.lock:
+                    self.closed = True
+                    got = self.acts
+                    actions = {aid: a for aid, (a, _) in got.items()}
+                    for aid in sensing.ids:
+                        if aid not in actions and aid in self.late_actions:
+                            actions[aid] = self.late_actions.pop(aid)
+                    self.late_actions.clear()
+                ev = w.step(actions)
+                rewards = [got[aid][1] if aid in got else None for aid in ev.decided]
+                ev_pub.put(encode(
+                    "events", t=ev.tick, dec=ev.decided, col=ev.collided, ent=ev.entered, left=ev.left,
+                    mv=ev.moved, step=ev.step, rw=rewards, late=self.late, miss=self.timeouts,
+                    rej=self.rejected, obs=int((~w.obs_border).sum()), alive=len(w.ids)))
+                n += 1
+                if n % snap_every == 0:
+                    self.publish_snapshot(snap_pub)
+                if realtime:
+                    nxt = t0 + n * period
+                    delay = nxt - time.perf_counter()
+                    if delay > 0:
+                        self.stop.wait(delay)
+                    elif delay < -10 * period:
+                        t0 = time.perf_counter() - n * period  # far behind: do not burst to catch up
+            wall = time.perf_counter() - t0
+            reason = "stopped" if self.stop.is_set() and (total is None or w.tick < total) else "duration"
+            done = {"t": w.tick, "digest": w.digest_bytes().hex(), "obs": int((~w.obs_border).sum()),
+                    "border": int(w.obs_border.sum()), "late": self.late, "rej": self.rejected,
+                    "wall": wall, "rss": peak_rss_mb(), "reason": reason, "miss": self.timeouts}
+            done_pub.put(encode("done", **done))
+            log.info("done at tick %d (%s)", w.tick, reason)
+            time.sleep(0.2)  # let the done message leave before the session closes
+            return done
+        finally:
+            token.undeclare()
+            live_sub.undeclare()
+            act_sub.undeclare()
+            cmd_q.undeclare()
+            cfg_q.undeclare()
+            for pub in self.pubs.values():
+                pub.undeclare()
+
+
+def run(spec: RunSpec, conf: zenoh.Config, stop: threading.Event | None = None,
+        join_timeout: float = 30.0, agent_timeout: float = 2.0) -> dict:
+    """Open the world's session (router) and run the world until the end."""
+    stop = stop or threading.Event()
+    with open_session(conf) as session:
+        return WorldNode(spec, session, stop, join_timeout, agent_timeout).run()
+
+
+def install_stop_handlers() -> threading.Event:
+    stop = threading.Event()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: stop.set())
+    return stop
+
+
+def main(argv: list[str] | None = None) -> int:
+    """`python -m world.node --spec config.json --listen tcp/127.0.0.1:7447` (used by fleet run)."""
+    p = argparse.ArgumentParser(prog="fleet-world", description=__doc__.splitlines()[0])
+    p.add_argument("--spec", required=True, help="the run's config.json (RunSpec)")
+    p.add_argument("--listen", action="append", default=[], help="zenoh endpoint to listen on")
+    p.add_argument("--zenoh-config", default=None)
+    p.add_argument("--join-timeout", type=float, default=30.0)
+    p.add_argument("--agent-timeout", type=float, default=2.0)
+    a = p.parse_args(argv)
+    logging.basicConfig(level=logging.INFO, stream=sys.stderr, format="%(asctime)s %(name)s %(message)s")
+    stop = install_stop_handlers()
+    try:
+        import json
+        spec = spec_from_dict(json.loads(Path(a.spec).read_text()))
+        conf = make_config("router", listen=a.listen or None, config_file=a.zenoh_config)
+        run(spec, conf, stop, a.join_timeout, a.agent_timeout)
+    except (FleetError, OSError, ValueError) as e:
+        sys.stderr.write(f"fleet world: error: {e}\n")
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,105 @@
+"""Zenoh configuration for every fleet process (like zenoh-python's examples/common).
+
+One helper turns --listen / --connect / --zenoh-config into a ``zenoh.Config``: the world is a
+router, agents and monitor are clients. Multicast scouting is always off and endpoints are
+explicit; the default listen endpoint is loopback on a free port.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import socket
+import time
+from pathlib import Path
+
+import zenoh
+
+from world.errors import ConfigError, ProtocolError
+from world.protocol import Keys, decode
+
+_logging_started = False
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def check_endpoint(ep: str) -> str:
+    """A zenoh locator such as tcp/127.0.0.1:7447; ConfigError if it is obviously wrong."""
+    proto, _, rest = (ep or "").partition("/")
+    host, _, port = rest.rpartition(":")
+    if proto not in ("tcp", "udp", "tls", "quic", "ws", "unixsock-stream") or not rest:
+        raise ConfigError(f"endpoint must look like tcp/HOST:PORT, got {ep!r}")
+    if proto != "unixsock-stream" and (not host or not port.split("#")[0].isdigit()):
+        raise ConfigError(f"endpoint must look like tcp/HOST:PORT, got {ep!r}")
+    return ep
+
+
+def make_config(mode: str, listen: list[str] | None = None, connect: list[str] | None = None,
+                config_file: str | os.PathLike | None = None, connect_timeout: float = 10.0) -> zenoh.Config:
+    """A zenoh.Config for ``mode`` ("router" or "client"); a config file, when given, is the
+    base and the explicit endpoints go on top. Multicast scouting is forced off."""
+    if config_file is not None:
+        path = Path(config_file)
+        if not path.is_file():
+            raise ConfigError(f"zenoh config file {str(path)!r} does not exist")
+        try:
+            conf = zenoh.Config.from_file(str(path))
+        except Exception as e:
+            raise ConfigError(f"zenoh config file {str(path)!r} is invalid: {e}") from None
+    else:
+        conf = zenoh.Config()
+    conf.insert_json5("mode", json.dumps(mode))
+    conf.insert_json5("scouting/multicast/enabled", "false")
+    if listen:
+        conf.insert_json5("listen/endpoints", json.dumps([check_endpoint(e) for e in listen]))
+    elif config_file is None:
+        conf.insert_json5("listen/endpoints", "[]")
+    if connect:
+        conf.insert_json5("connect/endpoints", json.dumps([check_endpoint(e) for e in connect]))
+    if mode == "client":
+        # the first connection gives up after connect_timeout (an unreachable router is an
+        # error); once connected, a client reconnects by itself if the router goes away
+        conf.insert_json5("connect/timeout_ms", str(int(connect_timeout * 1000)))
+    return conf
+
+
+def open_session(conf: zenoh.Config) -> zenoh.Session:
+    """zenoh.open, with Zenoh's own logs (to stderr... it writes to stdout) only on demand."""
+    global _logging_started
+    if os.environ.get("FLEET_ZENOH_LOG") and not _logging_started:
+        zenoh.init_log_from_env_or(os.environ["FLEET_ZENOH_LOG"])
+        _logging_started = True
+    try:
+        return zenoh.open(conf)
+    except Exception as e:
+        raise ConfigError(f"cannot open a zenoh session: {e}") from None
+
+
+def fetch_config(session: zenoh.Session, keys: Keys, timeout: float = 30.0) -> dict:
+    """Ask the world's config queryable until it answers (the world may start later)."""
+    t_end = time.monotonic() + timeout
+    while True:
+        for reply in session.get(keys.config, timeout=2.0):
+            if reply.ok is not None:
+                try:
+                    return decode("config", reply.ok.payload.to_bytes())
+                except ProtocolError as e:
+                    raise ConfigError(f"the world's configuration is invalid: {e}") from None
+        if time.monotonic() > t_end:
+            raise ConfigError(f"no world answered on {keys.config} within {timeout:g} s")
+        time.sleep(0.2)
+
+
+def query_status(session: zenoh.Session, keys: Keys, timeout: float = 2.0) -> dict | None:
+    """The monitor's status, or None if no monitor answered within ``timeout``."""
+    for reply in session.get(keys.status, timeout=timeout):
+        if reply.ok is not None:
+            try:
+                return decode("status", reply.ok.payload.to_bytes())
+            except ProtocolError:
+                return None
+    return None
