@@ -59,6 +59,40 @@ def _stop_event() -> threading.Event:
     return stop
 
 
+_SPEC_ARGS = ("agents", "obstacles", "approach", "border", "size", "duration", "seed", "clock", "tick_rate",
+              "wait", "transport", "run_id", "exploration", "alpha", "gamma", "lookahead", "speed", "turn",
+              "wait_ticks", "sensor_range", "obstacle_radius", "agent_size", "border_spacing", "qtables",
+              "checkpoint_every", "out")
+
+
+def _spec(agents, obstacles, approach, border, size, duration, seed, clock, tick_rate, wait, transport, run_id,
+          exploration, alpha, gamma, lookahead, speed, turn, wait_ticks, sensor_range, obstacle_radius,
+          agent_size, border_spacing, qtables, checkpoint_every, out):
+    """A RunSpec from the options of `fleet run` / `fleet world` (validated; ConfigError if bad)."""
+    from agent.learner import LearnerConfig
+    from world.config import WorldConfig, parse_size
+    from world.spec import RunSpec, new_run_id
+
+    width, height = parse_size(size)
+    world = WorldConfig(
+        width=float(width), height=float(height), n_obstacles=obstacles, n_agents=agents,
+        border=border, border_spacing=border_spacing, obstacle_radius=obstacle_radius,
+        agent_size=agent_size, speed=speed, turn_deg=turn, wait_ticks=wait_ticks,
+        wait_enabled=wait, sensor_range=sensor_range, tick_rate=tick_rate, seed=seed,
+    )
+    learner = LearnerConfig(approach=approach.value, exploration=exploration, alpha=alpha,
+                            gamma=gamma, lookahead=lookahead.value, wait_enabled=wait)
+    return RunSpec(world=world, learner=learner, run=run_id or new_run_id(), duration=duration,
+                   clock=clock.value, transport=transport.value, out=out, qtables_in=qtables,
+                   checkpoint_every=checkpoint_every)
+
+
+def _log_to_stderr() -> None:
+    import logging
+
+    logging.basicConfig(level=logging.INFO, stream=sys.stderr, format="%(asctime)s %(name)s %(message)s")
+
+
 def _emit(summary: dict, as_json: bool) -> None:
     if as_json:
         sys.stdout.write(json.dumps(summary) + "\n")
@@ -120,22 +154,7 @@ def run(
     progress: bool = typer.Option(True, "--progress/--no-progress", help="Show progress on stderr."),
 ) -> None:
     """Run a whole fleet on this machine (world + monitor + one learner per agent)."""
-    from agent.learner import LearnerConfig
-    from world.config import WorldConfig, parse_size
-    from world.spec import RunSpec, new_run_id
-
-    width, height = parse_size(size)
-    world = WorldConfig(
-        width=float(width), height=float(height), n_obstacles=obstacles, n_agents=agents,
-        border=border, border_spacing=border_spacing, obstacle_radius=obstacle_radius,
-        agent_size=agent_size, speed=speed, turn_deg=turn, wait_ticks=wait_ticks,
-        wait_enabled=wait, sensor_range=sensor_range, tick_rate=tick_rate, seed=seed,
-    )
-    learner = LearnerConfig(approach=approach.value, exploration=exploration, alpha=alpha,
-                            gamma=gamma, lookahead=lookahead.value, wait_enabled=wait)
-    spec = RunSpec(world=world, learner=learner, run=run_id or new_run_id(), duration=duration,
-                   clock=clock.value, transport=transport.value, out=out, qtables_in=qtables,
-                   checkpoint_every=checkpoint_every)
+    spec = _spec(**{k: v for k, v in locals().items() if k in _SPEC_ARGS})
     spec.check_out_free()
     stop = _stop_event()
     if spec.transport == "inproc":
@@ -145,6 +164,141 @@ def run(
         from cli.fleet import run_fleet
         summary = run_fleet(spec, listen=listen, stop=stop, progress=progress)
     _emit(summary, as_json)
+
+
+def _world_command(**kw) -> None:
+    """Run only the world process (router), for fleets spread over several machines."""
+    from world.node import run as run_world
+    from world.transport import make_config
+
+    listen, zenoh_config = kw.pop("listen"), kw.pop("zenoh_config")
+    join_timeout, agent_timeout, as_json = kw.pop("join_timeout"), kw.pop("agent_timeout"), kw.pop("as_json")
+    spec = _spec(transport=Transport.zenoh, **{k: kw.get(k) for k in _SPEC_ARGS if k != "transport"})
+    conf = make_config("router", listen=[listen] if listen else None, config_file=zenoh_config)
+    _log_to_stderr()
+    sys.stderr.write(f"fleet world: run {spec.run}, listening on {listen}, expecting {spec.world.n_agents} agents\n")
+    stop = _stop_event()
+    done = run_world(spec, conf, stop, join_timeout, agent_timeout)
+    if as_json:
+        sys.stdout.write(json.dumps({"run": spec.run, **done}) + "\n")
+    else:
+        sys.stdout.write(f"world {spec.run}: {done['t']} ticks, {done['reason']}, deadline misses {done['late']}\n")
+
+
+def _register_world() -> None:
+    import inspect
+
+    skip = {"transport", "dashboard", "progress", "listen", "as_json", "out"}
+    base = [p for n, p in inspect.signature(run).parameters.items() if n not in skip]
+    K = inspect.Parameter.KEYWORD_ONLY
+    extra = [
+        inspect.Parameter("listen", K, annotation=str, default=typer.Option(
+            "tcp/127.0.0.1:7447", "--listen", help="Where the world listens; tcp/0.0.0.0:7447 to accept other hosts.")),
+        inspect.Parameter("zenoh_config", K, annotation=Optional[Path], default=typer.Option(
+            None, "--zenoh-config", help="A full Zenoh configuration file (routers, TLS, authentication).")),
+        inspect.Parameter("join_timeout", K, annotation=float, default=typer.Option(
+            60.0, "--join-timeout", help="Seconds to wait for the expected agents before starting with those alive.")),
+        inspect.Parameter("agent_timeout", K, annotation=float, default=typer.Option(
+            2.0, "--agent-timeout", help="Lockstep: seconds to wait for a live agent that does not answer.")),
+        inspect.Parameter("as_json", K, annotation=bool, default=typer.Option(
+            False, "--json", help="Print the world's final figures as JSON.")),
+    ]
+    params = [p.replace(kind=K) for p in base] + extra
+    _world_command.__signature__ = inspect.Signature(params)
+    hints = dict(run.__annotations__)
+    hints.update({"listen": str, "zenoh_config": Optional[Path], "join_timeout": float,
+                  "agent_timeout": float, "as_json": bool})
+    _world_command.__annotations__ = hints
+    app.command("world", help=_world_command.__doc__)(_world_command)
+
+
+_register_world()
+
+
+@app.command()
+def agent(
+    connect: list[str] = typer.Option([], "--connect", help="The world's endpoint, e.g. tcp/HOST:7447 (repeatable)."),
+    run_id: str = typer.Option(..., "--run", help="The run's id (printed by `fleet world`)."),
+    agent_id: int = typer.Option(..., "--id", help="This agent's id."),
+    checkpoint_dir: Path = typer.Option(Path("."), "--checkpoint-dir", help="Where agent-<id>.qtable is kept."),
+    no_resume: bool = typer.Option(False, "--no-resume", help="Start afresh instead of resuming from the checkpoint."),
+    zenoh_config: Optional[Path] = typer.Option(None, "--zenoh-config", help="A full Zenoh configuration file."),
+    connect_timeout: float = typer.Option(10.0, "--connect-timeout", help="Seconds to reach the world at start."),
+) -> None:
+    """Run one learner (an onboard computer) that joins a world.
+
+    The learner runs in a fresh, lean process (no numpy, no typer): this command replaces
+    itself with `python -m agent.node`.
+    """
+    import os
+
+    from world.protocol import check_run_id
+
+    check_run_id(run_id)
+    if not connect and zenoh_config is None:
+        raise typer.BadParameter("give --connect ENDPOINT or --zenoh-config FILE", param_hint="--connect")
+    from world.transport import check_endpoint
+
+    args = [sys.executable, "-m", "agent.node", "--run", run_id, "--id", str(agent_id),
+            "--checkpoint-dir", str(checkpoint_dir), "--connect-timeout", str(connect_timeout)]
+    for ep in connect:
+        args += ["--connect", check_endpoint(ep)]
+    if zenoh_config is not None:
+        args += ["--zenoh-config", str(zenoh_config)]
+    if no_resume:
+        args.append("--no-resume")
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os.execv(sys.executable, args)
+
+
+@app.command()
+def monitor(
+    connect: list[str] = typer.Option([], "--connect", help="The world's endpoint (repeatable)."),
+    run_id: str = typer.Option(..., "--run", help="The run's id."),
+    out: Optional[Path] = typer.Option(None, "--out", help="Run directory (default runs/<run id>)."),
+    zenoh_config: Optional[Path] = typer.Option(None, "--zenoh-config", help="A full Zenoh configuration file."),
+    as_json: bool = typer.Option(False, "--json", help="Print the final summary as JSON."),
+) -> None:
+    """Run only the monitor: aggregate a fleet's metrics and write its run directory."""
+    from monitor.node import MonitorNode
+    from world.protocol import check_run_id
+    from world.transport import make_config, open_session
+
+    check_run_id(run_id)
+    conf = make_config("client", connect=list(connect), config_file=zenoh_config)
+    _log_to_stderr()
+    stop = _stop_event()
+    with open_session(conf) as session:
+        summary = MonitorNode(session, run_id, out or Path("runs") / run_id, stop).run()
+    _emit(summary, as_json)
+
+
+@app.command()
+def status(
+    run_id: str = typer.Option(..., "--run", help="The run's id."),
+    connect: list[str] = typer.Option([], "--connect", help="The world's endpoint (repeatable)."),
+    zenoh_config: Optional[Path] = typer.Option(None, "--zenoh-config", help="A full Zenoh configuration file."),
+    timeout: float = typer.Option(3.0, "--timeout", help="Seconds to wait for the monitor's answer."),
+    as_json: bool = typer.Option(False, "--json", help="Print the status as one JSON object."),
+) -> None:
+    """Ask a running fleet's monitor for its current figures."""
+    from world.protocol import Keys
+    from world.transport import make_config, open_session, query_status
+
+    keys = Keys(run_id)
+    if not connect and zenoh_config is None:
+        raise typer.BadParameter("give --connect ENDPOINT or --zenoh-config FILE", param_hint="--connect")
+    conf = make_config("client", connect=list(connect), config_file=zenoh_config, connect_timeout=timeout)
+    with open_session(conf) as session:
+        st = query_status(session, keys, timeout=timeout)
+    if st is None:
+        raise RunError(f"no monitor of run {run_id!r} answered within {timeout:g} s")
+    st = {k: v for k, v in st.items() if k not in ("v", "k")}
+    if as_json:
+        sys.stdout.write(json.dumps(st) + "\n")
+    else:
+        sys.stdout.write("  ".join(f"{k} {v}" for k, v in st.items()) + "\n")
 
 
 def _is_usage_error(e: BaseException) -> bool:

@@ -76,7 +76,7 @@ def open_session(conf: zenoh.Config) -> zenoh.Session:
     try:
         return zenoh.open(conf)
     except Exception as e:
-        raise ConfigError(f"cannot open a zenoh session: {e}") from None
+        raise ConfigError(f"cannot open a zenoh session: {str(e).split(' at /')[0]}") from None
 
 
 def fetch_config(session: zenoh.Session, keys: Keys, timeout: float = 30.0) -> dict:

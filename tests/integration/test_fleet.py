@@ -1,0 +1,151 @@
+"""The distributed fleet with real OS processes over a local Zenoh session (loopback only).
+
+Every test has hard timeouts: on each subprocess call, and pytest-timeout's limit.
+"""
+
+import csv
+import json
+import os
+import signal
+import subprocess
+import time
+
+import pytest
+
+from tests.integration.conftest import agent_pid, fleet_cmd, module_cmd, procs_of, series_rows, wait_until
+
+pytestmark = pytest.mark.process
+
+INTERFACE_KEYS = {"run", "approach", "agents", "obstacles", "ticks", "sim_seconds", "wall_seconds",
+                  "collisions", "collision_events", "leaves", "distance", "collisions_per_distance",
+                  "deadline_misses", "processes", "rss_mb", "digest"}
+
+
+def fleet_run(*args, timeout=180):
+    r = subprocess.run(fleet_cmd("run", "--json", *args), capture_output=True, text=True, timeout=timeout)
+    assert r.returncode == 0, r.stderr[-3000:]
+    return json.loads(r.stdout)
+
+
+def test_run_to_completion_matches_what_the_monitor_wrote(tmp_path, run_id):
+    out = tmp_path / "run"
+    s = fleet_run("--clock", "lockstep", "--agents", "4", "--obstacles", "60", "--duration", "6",
+                  "--seed", "2", "--run", run_id, "--out", str(out))
+    assert INTERFACE_KEYS <= set(s)
+    assert s["transport"] == "zenoh" and s["processes"] == 6 and s["agents"] == 4 and s["ticks"] == 750
+    assert json.loads((out / "summary.json").read_text()) == s
+    rows = list(csv.DictReader((out / "series.csv").open()))
+    assert [int(r["second"]) for r in rows] == list(range(6))
+    assert sum(int(r["collisions"]) for r in rows) == s["collisions"]
+    assert sum(float(r["distance"]) for r in rows) == pytest.approx(s["distance"])
+    assert sorted(p.name for p in (out / "qtables").iterdir()) == [f"agent-{i}.qtable" for i in range(4)]
+    assert all(isinstance(s["rss_mb"][k], float) and s["rss_mb"][k] > 0 for k in ("world", "monitor", "agent_max"))
+    assert s["rejected_messages"] == 0 and s["deadline_misses"] == 0
+
+
+@pytest.mark.parametrize("approach", ["angle-distance", "cardinal"])
+def test_zenoh_and_inproc_give_the_same_run(tmp_path, run_id, approach):
+    common = ["--clock", "lockstep", "--agents", "6", "--obstacles", "80", "--duration", "8", "--seed", "11",
+              "--approach", approach]
+    z = fleet_run(*common, "--run", run_id, "--out", str(tmp_path / "z"))
+    i = fleet_run(*common, "--transport", "inproc", "--out", str(tmp_path / "i"))
+    for key in ("digest", "collisions", "collision_events", "leaves", "distance", "ticks", "decisions", "mean_reward"):
+        assert z[key] == i[key], key
+    assert z["processes"] == 8 and i["processes"] == 1
+
+
+def test_status_of_a_running_fleet(tmp_path, run_id, spawn):
+    from world.transport import free_port
+
+    port = free_port()
+    out = tmp_path / "run"
+    p = spawn(fleet_cmd("run", "--agents", "3", "--obstacles", "50", "--duration", "8", "--run", run_id,
+                        "--out", str(out), "--listen", f"tcp/127.0.0.1:{port}", "--json"))
+    wait_until(lambda: series_rows(out) >= 1, 60, "the first second of the run")
+    r = subprocess.run(fleet_cmd("status", "--run", run_id, "--connect", f"tcp/127.0.0.1:{port}", "--json"),
+                       capture_output=True, text=True, timeout=30)
+    assert r.returncode == 0, r.stderr
+    st = json.loads(r.stdout)
+    for key in ("run", "tick", "agents_alive", "obstacles", "collisions", "leaves", "distance",
+                "collisions_per_distance", "rejected_messages"):
+        assert key in st
+    assert st["run"] == run_id and st["tick"] > 0 and st["agents_alive"] == 3 and st["obstacles"] == 50
+    out_s, _ = p.communicate(timeout=60)
+    final = json.loads(out_s)
+    assert final["ticks"] == 1000 and final["collisions"] >= st["collisions"]
+    wrong = subprocess.run(fleet_cmd("status", "--run", "nosuchrun", "--connect", f"tcp/127.0.0.1:{free_port()}",
+                                     "--timeout", "1"), capture_output=True, text=True, timeout=30)
+    assert wrong.returncode == 2 and len(wrong.stderr.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize("clock", ["lockstep", "realtime"])
+def test_agent_killed_with_sigkill_does_not_hang_the_world(tmp_path, run_id, spawn, clock):
+    out = tmp_path / "run"
+    duration = "20" if clock == "lockstep" else "6"
+    p = spawn(fleet_cmd("run", "--clock", clock, "--agents", "4", "--obstacles", "50", "--duration", duration,
+                        "--run", run_id, "--out", str(out), "--json"))
+    wait_until(lambda: series_rows(out) >= 2, 60, "two seconds of the run")
+    victim = agent_pid(run_id, 1)
+    os.kill(victim, signal.SIGKILL)
+    killed_at = time.monotonic()
+    out_s, err = p.communicate(timeout=90)
+    assert p.returncode == 0, err[-2000:]
+    s = json.loads(out_s)
+    assert s["ticks"] == int(float(duration) * 125)          # the run went to its end
+    assert s["lockstep_timeouts"] == 0                        # liveliness, not a timeout, dropped it
+    log = (out / "logs" / "world.log").read_text()
+    assert "agent 1 left" in log
+    print(f"{clock}: run finished {time.monotonic() - killed_at:.1f} s after the kill")
+
+
+def test_late_joiner_is_added(tmp_path, run_id, spawn):
+    from world.transport import free_port
+
+    port = free_port()
+    ep = f"tcp/127.0.0.1:{port}"
+    out = tmp_path / "mon"
+    world = spawn(fleet_cmd("world", "--listen", ep, "--run", run_id, "--agents", "2", "--obstacles", "40",
+                            "--duration", "10", "--join-timeout", "20"))
+    spawn(module_cmd("monitor.node", "--connect", ep, "--run", run_id, "--out", str(out)))
+    for i in (0, 1):
+        spawn(module_cmd("agent.node", "--connect", ep, "--run", run_id, "--id", str(i),
+                         "--checkpoint-dir", str(tmp_path / "ck")))
+    wait_until(lambda: series_rows(out) >= 2, 60, "two seconds of the run")
+    spawn(module_cmd("agent.node", "--connect", ep, "--run", run_id, "--id", "7",
+                     "--checkpoint-dir", str(tmp_path / "ck")))
+    _, err = world.communicate(timeout=60)
+    assert world.returncode == 0, err[-2000:]
+    joined = [line for line in err.splitlines() if "agent 7 joined at tick" in line]
+    assert joined
+    tick = int(joined[0].rsplit(" ", 1)[1])
+    assert tick > 0
+    wait_until(lambda: (out / "summary.json").exists(), 20, "the monitor's summary")
+    s = json.loads((out / "summary.json").read_text())
+    assert s["agents"] == 3
+    rows = {r["agent"]: r for r in csv.DictReader((out / "agents.csv").open())}
+    assert 0 < int(rows["7"]["decisions"]) <= 1250 - tick  # it decided only once it had joined
+
+
+def test_ctrl_c_stops_the_fleet_and_leaves_no_process(tmp_path, run_id, spawn):
+    out = tmp_path / "run"
+    p = spawn(fleet_cmd("run", "--agents", "3", "--obstacles", "50", "--run", run_id, "--out", str(out)))
+    wait_until(lambda: series_rows(out) >= 1, 60, "the first second of the run")
+    assert len(procs_of(run_id)) >= 5
+    p.send_signal(signal.SIGINT)
+    t0 = time.monotonic()
+    out_s, err = p.communicate(timeout=30)
+    took = time.monotonic() - t0
+    print(f"Ctrl-C to exit: {took:.2f} s")
+    assert p.returncode == 0, err[-2000:]
+    assert f"run {run_id}" in out_s and "digest" in out_s
+    assert procs_of(run_id) == []
+    assert took < 10  # a hang detector; the measured figure is in the closing note
+    s = json.loads((out / "summary.json").read_text())
+    assert s["end"] == "stopped" and s["ticks"] > 0
+
+
+def test_unreachable_connect_exits_2():
+    r = subprocess.run(fleet_cmd("agent", "--connect", "tcp/127.0.0.1:1", "--run", "x", "--id", "0",
+                                 "--connect-timeout", "1"), capture_output=True, text=True, timeout=30)
+    assert r.returncode == 2
+    assert len(r.stderr.strip().splitlines()) == 1 and "cannot open a zenoh session" in r.stderr

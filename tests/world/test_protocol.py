@@ -1,0 +1,104 @@
+"""The protocol module: every message kind round-trips; every malformed message is refused."""
+
+import math
+
+import msgpack
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from world.errors import ConfigError, ProtocolError
+from world.protocol import SCHEMA_VERSION, Keys, check_run_id, decode, encode
+
+GOOD = {
+    "sense": dict(t=3, b=[1.5, 350.0], d=[12.0, 99.0], f=1),
+    "act": dict(t=3, a=2, r=-10.0, s=44),
+    "events": dict(t=3, dec=[0, 1], col=[1], ent=[1], left=[], mv=[0, 1], step=1.0, rw=[5.0, None],
+                   late=0, miss=0, rej=0, obs=250, alive=2),
+    "done": dict(t=100, digest="ab" * 32, obs=250, border=194, late=0, rej=0, wall=1.5, rss=50.0,
+                 reason="duration", miss=0),
+    "report": dict(steps=10, q="cd" * 32, coverage=3, rss=28.0, final=True, rej=0, t=99),
+    "snapshot": dict(tick=1, size=[100.0, 50.0], obstacles={"id": []}, agents={"id": []}),
+    "config": dict(world={"seed": 1}, learner={"approach": "cardinal"}, clock="lockstep", run="r1", duration=None),
+    "command": dict(cmd="add_obstacle", x=10.0, y=20.0),
+    "reply": dict(ok=False, error="no"),
+    "status": dict(run="r1", tick=5),
+}
+
+
+@pytest.mark.parametrize("kind", sorted(GOOD))
+def test_round_trip(kind):
+    m = decode(kind, encode(kind, **GOOD[kind]))
+    assert m["v"] == SCHEMA_VERSION and m["k"] == kind
+    for key, value in GOOD[kind].items():
+        assert m[key] == value
+
+
+def _raw(**m):
+    return msgpack.packb(m)
+
+
+BAD = [
+    ("sense", b"\x00\xff\x13garbage", "not msgpack"),
+    ("sense", msgpack.packb([1, 2, 3]), "not a map"),
+    ("sense", _raw(v=99, k="sense", t=1, b=[], d=[]), "schema version"),
+    ("sense", _raw(v=1, k="act", t=1, b=[], d=[]), "kind"),
+    ("sense", _raw(v=1, k="sense", b=[], d=[]), "missing field 't'"),
+    ("sense", _raw(v=1, k="sense", t=-1, b=[], d=[]), "bad field 't'"),
+    ("sense", _raw(v=1, k="sense", t="1", b=[], d=[]), "bad field 't'"),
+    ("sense", _raw(v=1, k="sense", t=1, b=[float("nan")], d=[1.0]), "bad field 'b'"),
+    ("sense", _raw(v=1, k="sense", t=1, b=[1.0], d=[float("inf")]), "bad field 'd'"),
+    ("sense", _raw(v=1, k="sense", t=1, b=[1.0, 2.0], d=[1.0]), "differ in length"),
+    ("sense", _raw(v=1, k="sense", t=1, b=[0.0] * 100_001, d=[0.0] * 100_001), "bad field 'b'"),
+    ("act", _raw(v=1, k="act", t=1, a=7), "bad field 'a'"),
+    ("act", _raw(v=1, k="act", t=1, a=True), "bad field 'a'"),
+    ("act", _raw(v=1, k="act", t=1, a=1, r=float("nan")), "bad field 'r'"),
+    ("events", _raw(v=1, k="events", t=1, dec=[-3], col=[], ent=[], left=[], mv=[], step=1.0, rw=[],
+                    late=0, miss=0, rej=0, obs=0, alive=0), "bad field 'dec'"),
+    ("command", _raw(v=1, k="command", cmd="format_disk"), "unknown command"),
+    ("command", _raw(v=1, k="command", cmd="add_obstacle", x="here"), "bad field 'x'"),
+]
+
+
+@pytest.mark.parametrize("kind,data,msg", BAD, ids=[f"{k}-{m}" for k, _, m in BAD])
+def test_malformed_messages_are_refused(kind, data, msg):
+    with pytest.raises(ProtocolError, match=msg):
+        decode(kind, data)
+
+
+@given(st.binary(max_size=200))
+def test_random_bytes_never_crash_the_decoder(data):
+    for kind in GOOD:
+        try:
+            decode(kind, data)
+        except ProtocolError:
+            pass
+
+
+def test_extra_fields_are_ignored():
+    m = decode("act", encode("act", t=1, a=0, extra=[1, 2, 3]))
+    assert m["a"] == 0
+
+
+def test_keys_live_under_the_run_prefix():
+    k = Keys("run-7")
+    for key in (k.config, k.command, k.events, k.snapshot, k.done, k.status, k.sense(3), k.act(3),
+                k.report(3), k.alive_agent(3), k.alive_world, k.alive_monitor):
+        assert key.startswith("fleet/run-7/")
+    assert k.agent_id_of(k.act(42)) == 42 and k.agent_id_of(k.alive_agent(5)) == 5
+    for bad in ("fleet/run-7/agent/x/act", "fleet/run-7/agent/-1/act", "fleet/run-7/world/events",
+                "fleet/run-7/agent/99999999999/act"):
+        with pytest.raises(ProtocolError):
+            k.agent_id_of(bad)
+
+
+@pytest.mark.parametrize("run", ["", "a/b", "a*", "$x", "x" * 65, "é"])
+def test_bad_run_ids(run):
+    with pytest.raises(ConfigError):
+        check_run_id(run)
+
+
+def test_floats_survive_exactly():
+    # lockstep equivalence of the two transports rests on exact float64 round trips
+    xs = [math.pi, 1e-300, 359.99999999999994, 0.1 + 0.2]
+    assert decode("sense", encode("sense", t=0, b=xs, d=xs))["b"] == xs
