@@ -21,7 +21,7 @@ $(STAMP): pyproject.toml | $(BIN)/python
 venv: $(STAMP)   ## create .venv and install fleet with its test extras
 
 run: $(STAMP)    ## run a local fleet (25 agents, 250 obstacles, 60 simulated s); ARGS="..." adds options
-	$(BIN)/fleet run --transport inproc --duration 60 $(ARGS)
+	$(BIN)/fleet run --duration 60 $(ARGS)
 
 test: $(STAMP)   ## run the whole test suite
 	$(BIN)/python -m pytest -q $(ARGS)

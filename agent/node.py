@@ -23,7 +23,7 @@ from agent.encoders import Motion
 from agent.learner import LearnerConfig, SarsaLearner, agent_rng
 from agent.qtable import QTable
 from world.errors import ConfigError, FleetError, ProtocolError
-from world.protocol import Keys, decode, encode, peak_rss_mb
+from world.protocol import Keys, decode, encode, peak_rss_mb, quiet_gc
 from world.transport import fetch_config, make_config, open_session
 
 
@@ -92,6 +92,7 @@ class AgentNode:
         sub = s.declare_subscriber(k.sense(self.id), self.on_sense)
         done = s.declare_subscriber(k.done, lambda _sample: self.stop.set())
         token = s.liveliness().declare_token(k.alive_agent(self.id))
+        quiet_gc()
         next_ckpt = self.learner.steps + self.checkpoint_every
         try:
             while not self.stop.wait(0.25):

@@ -160,6 +160,8 @@ class MonitorNode:
             "mean_reward": totals["mean_reward"],
             "border_obstacles": int(d.get("border", 0)),
             "lockstep_timeouts": int(d.get("miss", 0)),
+            "latency_ms": d.get("latency_ms"),
+            "publish_ms": d.get("publish_ms"),
             "rejected_messages": st["rejected_messages"],
             "end": d.get("reason", "monitor stopped"),
             "out": str(self.out.root),

@@ -14,6 +14,7 @@ leave at any time. Callbacks only decode, count and hand over; the tick loop own
 from __future__ import annotations
 
 import argparse
+import collections
 import logging
 import queue
 import signal
@@ -26,7 +27,7 @@ import zenoh
 
 from monitor.summary import peak_rss_mb
 from world.errors import CommandError, FleetError, ProtocolError
-from world.protocol import FLAG_RESPAWNED, Keys, decode, encode
+from world.protocol import FLAG_RESPAWNED, Keys, decode, encode, quiet_gc
 from world.sim import World
 from world.spec import RunSpec, spec_from_dict
 from world.transport import make_config, open_session
@@ -34,6 +35,9 @@ from world.transport import make_config, open_session
 log = logging.getLogger("fleet.world")
 
 SNAPSHOT_HZ = 10.0
+#: Realtime: the share of a tick's period the world waits for actions; the rest is for
+#: stepping and publishing the events (about 0.3 ms with 25 agents).
+DEADLINE_FRACTION = 0.95
 
 
 class WorldNode:
@@ -61,9 +65,14 @@ class WorldNode:
         self.all_in = threading.Event()
         # counters
         self.rejected = 0
-        self.late = 0        # actions that came after their tick's deadline
+        self.late = 0        # realtime: deciding agent-ticks with no action by the deadline
+        self.late_arrivals = 0  # actions that came after their deadline (applied next tick)
         self.timeouts = 0    # lockstep: agent-ticks given up on (alive but silent)
         self.pubs: dict[int, zenoh.Publisher] = {}
+        # per tick: ms from the tick's start to the last action in (or to the deadline), and
+        # ms spent publishing the scans; the last 100,000 ticks
+        self.wait_ms: collections.deque = collections.deque(maxlen=100_000)
+        self.pub_ms: collections.deque = collections.deque(maxlen=100_000)
         self.paused = False
 
     # ------------------------------------------------------------------ callbacks
@@ -84,7 +93,7 @@ class WorldNode:
                     self.all_in.set()
             elif t == self.tick_now or (t < self.tick_now and t >= self.tick_now - 2):
                 if aid in self.world._slot:
-                    self.late += 1
+                    self.late_arrivals += 1
                     self.late_actions[aid] = m["a"]
                 else:
                     self.rejected += 1
@@ -226,6 +235,7 @@ class WorldNode:
         token = s.liveliness().declare_token(keys.alive_world)
         try:
             self._wait_for_members()
+            quiet_gc()
             total = spec.total_ticks
             realtime = spec.clock == "realtime"
             period = 1.0 / spec.world.tick_rate
@@ -254,15 +264,21 @@ class WorldNode:
                         self.all_in.set()
                 for aid, b, d, resp in zip(sensing.ids, sensing.bearings, sensing.distances, sensing.respawned):
                     self.pubs[aid].put(encode("sense", t=sensing.tick, b=b, d=d, f=FLAG_RESPAWNED if resp else 0))
+                published = time.perf_counter()
                 if realtime:
-                    deadline = tick_start + 0.85 * period
+                    deadline = tick_start + DEADLINE_FRACTION * period
                     self.all_in.wait(max(0.0, deadline - time.perf_counter()))
                 elif not self.all_in.wait(self.agent_timeout):
                     with self.lock:
                         self.timeouts += len(self.expect) - len(self.acts)
+                now = time.perf_counter()
+                self.wait_ms.append((now - tick_start) * 1e3)
+                self.pub_ms.append((published - tick_start) * 1e3)
                 with self.lock:
                     self.closed = True
                     got = self.acts
+                    if realtime:
+                        self.late += len(self.expect) - len(got)
                     actions = {aid: a for aid, (a, _) in got.items()}
                     for aid in sensing.ids:
                         if aid not in actions and aid in self.late_actions:
@@ -288,7 +304,9 @@ class WorldNode:
             reason = "stopped" if self.stop.is_set() and (total is None or w.tick < total) else "duration"
             done = {"t": w.tick, "digest": w.digest_bytes().hex(), "obs": int((~w.obs_border).sum()),
                     "border": int(w.obs_border.sum()), "late": self.late, "rej": self.rejected,
-                    "wall": wall, "rss": peak_rss_mb(), "reason": reason, "miss": self.timeouts}
+                    "wall": wall, "rss": peak_rss_mb(), "reason": reason, "miss": self.timeouts,
+                    "latency_ms": percentiles(self.wait_ms), "publish_ms": percentiles(self.pub_ms),
+                    "late_arrivals": self.late_arrivals}
             done_pub.put(encode("done", **done))
             log.info("done at tick %d (%s)", w.tick, reason)
             time.sleep(0.2)  # let the done message leave before the session closes
@@ -301,6 +319,16 @@ class WorldNode:
             cfg_q.undeclare()
             for pub in self.pubs.values():
                 pub.undeclare()
+
+
+def percentiles(xs) -> dict:
+    """p50 / p99 / max of a sample, in the sample's unit (rounded to 0.01)."""
+    v = sorted(xs)
+    if not v:
+        return {"p50": None, "p99": None, "max": None}
+    def q(f: float) -> float:
+        return round(v[min(len(v) - 1, int(f * len(v)))], 2)
+    return {"p50": q(0.5), "p99": q(0.99), "max": round(v[-1], 2)}
 
 
 def run(spec: RunSpec, conf: zenoh.Config, stop: threading.Event | None = None,

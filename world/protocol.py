@@ -44,6 +44,18 @@ def turn_sign(action: int) -> int:
     return 0
 
 
+def quiet_gc() -> None:
+    """For a process with a tick deadline: move everything allocated so far out of the cyclic
+    GC's reach and collect young objects less often, so no collection rescans the long-lived
+    structures (Q-table, obstacle lists) in the middle of a tick. Reference counting still
+    frees almost everything at once; only cycles wait longer."""
+    import gc
+
+    gc.collect()
+    gc.freeze()
+    gc.set_threshold(20_000, 50, 1000)
+
+
 def peak_rss_mb() -> float:
     """This process's peak resident set size in MiB: VmHWM of /proc/self/status.
 
