@@ -48,9 +48,10 @@ def summary_base(spec: RunSpec, world_obstacles: int, ticks: int, wall: float, t
     }
 
 
-def run_inproc(spec: RunSpec, stop: threading.Event | None = None, progress: bool = True) -> dict:
+def run_inproc(spec: RunSpec, stop: threading.Event | None = None, progress: bool = True,
+               write_qtables: bool = True) -> dict:
     """Run to ``spec.duration`` (or until ``stop`` is set); write the run directory and
-    return the summary."""
+    return the summary. ``write_qtables=False`` skips the Q-table files (experiments)."""
     stop = stop or threading.Event()
     w = spec.world
     world = World(w)
@@ -77,7 +78,7 @@ def run_inproc(spec: RunSpec, stop: threading.Event | None = None, progress: boo
             ticks += 1
             if ticks % 125 == 0:
                 out.append_series(metrics.rows())
-                if ticks % spec.checkpoint_every == 0:
+                if write_qtables and ticks % spec.checkpoint_every == 0:
                     for aid, lr in learners.items():
                         lr.q.save(out.qtable_path(aid), spec.learner.approach, {"agent": aid, "tick": ticks})
                 t = metrics.total
@@ -91,8 +92,9 @@ def run_inproc(spec: RunSpec, stop: threading.Event | None = None, progress: boo
         prog.done()
         out.append_series(metrics.rows(final=True))
         out.close()
-        for aid, lr in learners.items():
-            lr.q.save(out.qtable_path(aid), spec.learner.approach, {"agent": aid, "tick": ticks})
+        if write_qtables:
+            for aid, lr in learners.items():
+                lr.q.save(out.qtable_path(aid), spec.learner.approach, {"agent": aid, "tick": ticks})
     totals = metrics.totals()
     rss = peak_rss_mb()
     summary = summary_base(spec, int((~world.obs_border).sum()), ticks, wall, totals)

@@ -301,6 +301,31 @@ def status(
         sys.stdout.write("  ".join(f"{k} {v}" for k, v in st.items()) + "\n")
 
 
+@app.command()
+def experiment(
+    which: str = typer.Argument(..., help="border | area | approaches | all"),
+    repeats: int = typer.Option(10, "--repeats", help="Runs per condition (seeds 1..R)."),
+    duration: Optional[float] = typer.Option(None, "--duration", help="Simulated seconds of every run (default: the paper's)."),
+    jobs: int = typer.Option(2, "--jobs", help="Worker processes running repeats in parallel."),
+    transport: Transport = typer.Option(Transport.inproc, "--transport", help="inproc (fast, same results in lockstep) or zenoh."),
+    out: Path = typer.Option(Path("runs/experiments"), "--out", help="Where runs, CSVs, plots and report.md go."),
+    quick: bool = typer.Option(False, "--quick", help="Shorten every duration for a smoke run (60/30/30 s)."),
+    as_json: bool = typer.Option(False, "--json", help="Print the measured figures as one JSON object."),
+) -> None:
+    """Reproduce the paper's experiments with plots and a side-by-side report."""
+    from cli.experiment import EXPERIMENTS, run_experiments
+
+    if which != "all" and which not in EXPERIMENTS:
+        raise typer.BadParameter(f"choose one of {', '.join(EXPERIMENTS)}, all", param_hint="WHICH")
+    names = list(EXPERIMENTS) if which == "all" else [which]
+    figures = run_experiments(names, out, repeats=repeats, duration=duration, jobs=jobs,
+                              transport=transport.value, quick=quick)
+    if as_json:
+        sys.stdout.write(json.dumps(figures) + "\n")
+    else:
+        sys.stdout.write(f"report: {out / 'report.md'}\n")
+
+
 def _is_usage_error(e: BaseException) -> bool:
     """Typer's (vendored) click UsageError and its subclasses, without a private import."""
     return any(c.__name__ == "UsageError" for c in type(e).__mro__) and hasattr(e, "format_message")

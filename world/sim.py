@@ -66,6 +66,15 @@ class TickEvents:
         return self.step * len(self.moved)
 
 
+def colour_of(agent_id: int) -> str:
+    """A stable, well-spread colour per agent id (golden-angle hues), as '#rrggbb'."""
+    import colorsys
+
+    h = (agent_id * 0.618033988749895) % 1.0
+    r, g, b = colorsys.hls_to_rgb(h, 0.5, 0.75)
+    return f"#{int(r * 255):02x}{int(g * 255):02x}{int(b * 255):02x}"
+
+
 class World:
     """The authoritative world of one run. See the module docstring for the tick cycle."""
 
@@ -413,6 +422,7 @@ class World:
             },
             "agents": {
                 "id": list(self.ids),
+                "colour": [colour_of(a) for a in self.ids],
                 "xy": self.pos.round(2).tolist(),
                 "heading": np.degrees(self.heading).round(2).tolist(),
                 "waiting": (self.frozen > 0).tolist(),

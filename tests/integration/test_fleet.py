@@ -70,6 +70,14 @@ def test_status_of_a_running_fleet(tmp_path, run_id, spawn):
                 "collisions_per_distance", "rejected_messages"):
         assert key in st
     assert st["run"] == run_id and st["tick"] > 0 and st["agents_alive"] == 3 and st["obstacles"] == 50
+    # the same question through a full Zenoh configuration file instead of --connect
+    conf = tmp_path / "client.json5"
+    conf.write_text('{ mode: "client", connect: { endpoints: ["tcp/127.0.0.1:%d"] }, '
+                    'scouting: { multicast: { enabled: false } } }' % port)
+    r2 = subprocess.run(fleet_cmd("status", "--run", run_id, "--zenoh-config", str(conf), "--json"),
+                        capture_output=True, text=True, timeout=30)
+    assert r2.returncode == 0, r2.stderr
+    assert json.loads(r2.stdout)["tick"] >= st["tick"]
     out_s, _ = p.communicate(timeout=60)
     final = json.loads(out_s)
     assert final["ticks"] == 1000 and final["collisions"] >= st["collisions"]

@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 from world.config import WorldConfig, parse_size
 from world.errors import CommandError, ConfigError
 from world.protocol import KEEP_GOING, TURN_LEFT, TURN_RIGHT, WAIT
-from world.sim import World
+from world.sim import World, colour_of
 
 
 def empty_world(n_agents=1, **kw) -> World:
@@ -236,3 +236,12 @@ def test_bad_size(text):
 
 def test_parse_size():
     assert parse_size("884x561") == (884, 561)
+
+
+def test_snapshot_has_every_agent_with_a_stable_colour():
+    w = World(WorldConfig(n_agents=3, n_obstacles=5, seed=2))
+    snap = w.snapshot()
+    assert snap["agents"]["id"] == [0, 1, 2] and len(snap["agents"]["xy"]) == 3
+    assert snap["agents"]["colour"] == [colour_of(0), colour_of(1), colour_of(2)]
+    assert len(set(snap["agents"]["colour"])) == 3 and colour_of(1).startswith("#")
+    assert len(snap["obstacles"]["id"]) == w.n_obstacles

@@ -1,0 +1,55 @@
+"""`fleet experiment`: a tiny version of every experiment writes every file and figure."""
+
+import csv
+import json
+import subprocess
+import sys
+
+import pytest
+
+from cli.experiment import conditions
+
+pytestmark = pytest.mark.slow
+
+
+def test_tiny_experiments_write_everything(tmp_path):
+    out = tmp_path / "exp"
+    r = subprocess.run([sys.executable, "-m", "cli.main", "experiment", "all", "--repeats", "2", "--duration", "3",
+                        "--jobs", "2", "--out", str(out), "--json"], capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr[-3000:]
+    fig = json.loads(r.stdout)
+    assert set(fig["border"]) >= {"leaves_with_border", "leaves_without_border"}
+    assert set(fig["area"]["collisions"]) == {"100", "55", "23.4"}
+    assert set(fig["approaches"]) >= {"angle-distance", "cardinal", "cardinal geometric", "random", "memory"}
+    assert fig["approaches"]["memory"]["cardinal"]["agent_max"] > 0      # a real Zenoh fleet measured it
+    for name in ("runs.csv", "report.md", "figures.json", "series_border.csv", "series_area.csv",
+                 "series_approaches.csv", "border_leaves.png", "area_collisions.png", "approaches_cpd.png",
+                 "learning_curves.png"):
+        assert (out / name).stat().st_size > 0, name
+    rows = list(csv.DictReader((out / "runs.csv").open()))
+    n_conditions = sum(len(conditions(e)) for e in ("border", "area", "approaches"))
+    assert len(rows) == 2 * n_conditions
+    assert {r["seed"] for r in rows} == {"1", "2"}
+    report = (out / "report.md").read_text()
+    for heading in ("## Border", "## Area", "## The two approaches", "## Why figures differ"):
+        assert heading in report
+    assert "0.337" in report and "154.4" in report and "+228%" in report
+    assert "ticks/s" not in r.stdout  # stdout is only the JSON
+
+
+def test_paper_configurations():
+    border = {c.name: c for c in conditions("border")}
+    assert border["border"].world["border"] is True and border["no-border"].world["border"] is False
+    assert all(c.world["wait_enabled"] is False and c.world["n_agents"] == 25 for c in border.values())
+    area = {c.name: c for c in conditions("area")}
+    assert (area["55"].world["width"], area["55"].world["height"]) == (884.0, 561.0)
+    assert (area["23.4"].world["width"], area["23.4"].world["height"]) == (584.0, 361.0)
+    ap = {c.name: c for c in conditions("approaches")}
+    assert ap["cardinal"].world == {"n_agents": 20, "n_obstacles": 200, "wait_enabled": True}
+    assert ap["random"].learner["exploration"] == 1.0
+
+
+def test_bad_experiment_name_exits_2():
+    r = subprocess.run([sys.executable, "-m", "cli.main", "experiment", "everything"], capture_output=True,
+                       text=True, timeout=60)
+    assert r.returncode == 2 and "choose one of" in r.stderr

@@ -1,0 +1,27 @@
+"""Mean, standard deviation and the 95% t interval over repeats."""
+
+import math
+
+import pytest
+
+from monitor.stats import summarize, t95
+
+
+def test_worked_example():
+    s = summarize([1.0, 2.0, 3.0, 4.0])
+    assert s["n"] == 4 and s["mean"] == 2.5
+    assert s["std"] == pytest.approx(math.sqrt(5 / 3))
+    half = 3.182 * math.sqrt(5 / 3) / 2  # t(3) = 3.182
+    assert (s["lo"], s["hi"]) == pytest.approx((2.5 - half, 2.5 + half))
+
+
+def test_edge_cases():
+    assert summarize([])["mean"] is None
+    one = summarize([7.0])
+    assert one["mean"] == 7.0 and one["std"] == 0.0 and one["lo"] == one["hi"] == 7.0
+
+
+def test_t_values_are_conservative_between_table_rows():
+    assert t95(9) == 2.262
+    assert t95(21) == t95(20) == 2.086   # between 20 and 25: the wider of the two
+    assert t95(1000) == 1.96
