@@ -11,7 +11,6 @@ every ``checkpoint_every`` steps and at exit, and reports to the monitor.
 from __future__ import annotations
 
 import argparse
-import signal
 import sys
 import threading
 import time
@@ -23,7 +22,7 @@ from agent.encoders import Motion
 from agent.learner import LearnerConfig, SarsaLearner, agent_rng
 from agent.qtable import QTable
 from world.errors import ConfigError, FleetError, ProtocolError
-from world.protocol import Keys, decode, encode, peak_rss_mb, quiet_gc
+from world.protocol import Keys, decode, encode, peak_rss_mb, quiet_gc, stop_on_signals
 from world.transport import fetch_config, make_config, open_session
 
 
@@ -130,9 +129,7 @@ def main(argv: list[str] | None = None) -> int:
         a = p.parse_args(argv)
     except SystemExit as e:
         return 2 if e.code else 0
-    stop = threading.Event()
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, lambda *_: stop.set())
+    stop = stop_on_signals()
     overrides = {k: getattr(a, k) for k in ("exploration", "alpha", "gamma", "approach", "lookahead")
                  if getattr(a, k) is not None}
     try:

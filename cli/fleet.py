@@ -16,7 +16,6 @@ import subprocess
 import sys
 import threading
 import time
-from pathlib import Path
 
 from cli.progress import Progress
 from monitor.rundir import RunDir
@@ -177,12 +176,3 @@ def run_fleet(spec: RunSpec, listen: str | None = None, stop: threading.Event | 
     summary["launch_seconds"] = round(time.monotonic() - t_start, 3)
     RunDir(fleet.out).write_json("summary.json", summary)
     return summary
-
-
-def wait_for(path: Path, timeout: float) -> bool:
-    t_end = time.monotonic() + timeout
-    while time.monotonic() < t_end:
-        if path.exists():
-            return True
-        time.sleep(0.05)
-    return False

@@ -129,27 +129,20 @@ class Metrics:
         return out
 
     def totals(self) -> dict:
-        t = self.total
-        return {
-            "collisions": t.collisions,
-            "collision_events": t.collision_events,
-            "leaves": t.leaves,
-            "distance": round(t.distance, 6),
-            "collisions_per_distance": round(t.collisions_per_distance, 6),
-            "decisions": t.decisions,
-            "mean_reward": round(t.mean_reward, 6),
-        }
+        return figures(self.total)
 
     def per_agent(self) -> dict[str, dict]:
-        return {
-            str(aid): {
-                "collisions": t.collisions,
-                "collision_events": t.collision_events,
-                "leaves": t.leaves,
-                "distance": round(t.distance, 6),
-                "collisions_per_distance": round(t.collisions_per_distance, 6),
-                "decisions": t.decisions,
-                "mean_reward": round(t.mean_reward, 6),
-            }
-            for aid, t in sorted(self.agents.items())
-        }
+        return {str(aid): figures(t) for aid, t in sorted(self.agents.items())}
+
+
+def figures(t: Tally) -> dict:
+    """The reported figures of a tally (a run's totals, or one agent's)."""
+    return {
+        "collisions": t.collisions,
+        "collision_events": t.collision_events,
+        "leaves": t.leaves,
+        "distance": round(t.distance, 6),
+        "collisions_per_distance": round(t.collisions_per_distance, 6),
+        "decisions": t.decisions,
+        "mean_reward": round(t.mean_reward, 6),
+    }

@@ -12,7 +12,6 @@ from __future__ import annotations
 import argparse
 import logging
 import queue
-import signal
 import sys
 import threading
 import time
@@ -24,7 +23,7 @@ from monitor.metrics import Metrics
 from monitor.rundir import RunDir
 from monitor.summary import peak_rss_mb, run_digest
 from world.errors import FleetError, ProtocolError
-from world.protocol import Keys, decode, encode
+from world.protocol import Keys, decode, encode, stop_on_signals
 from world.transport import fetch_config, make_config, open_session
 
 log = logging.getLogger("fleet.monitor")
@@ -218,9 +217,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--connect-timeout", type=float, default=10.0)
     a = p.parse_args(argv)
     logging.basicConfig(level=logging.INFO, stream=sys.stderr, format="%(asctime)s %(name)s %(message)s")
-    stop = threading.Event()
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, lambda *_: stop.set())
+    stop = stop_on_signals()
     try:
         conf = make_config("client", connect=a.connect, config_file=a.zenoh_config, connect_timeout=a.connect_timeout)
         with open_session(conf) as session:

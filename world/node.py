@@ -17,7 +17,6 @@ import argparse
 import collections
 import logging
 import queue
-import signal
 import sys
 import threading
 import time
@@ -27,7 +26,7 @@ import zenoh
 
 from monitor.summary import peak_rss_mb
 from world.errors import CommandError, FleetError, ProtocolError
-from world.protocol import FLAG_RESPAWNED, Keys, decode, encode, quiet_gc
+from world.protocol import FLAG_RESPAWNED, Keys, decode, encode, quiet_gc, stop_on_signals
 from world.sim import World
 from world.spec import RunSpec, spec_from_dict
 from world.transport import make_config, open_session
@@ -339,13 +338,6 @@ def run(spec: RunSpec, conf: zenoh.Config, stop: threading.Event | None = None,
         return WorldNode(spec, session, stop, join_timeout, agent_timeout).run()
 
 
-def install_stop_handlers() -> threading.Event:
-    stop = threading.Event()
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, lambda *_: stop.set())
-    return stop
-
-
 def main(argv: list[str] | None = None) -> int:
     """`python -m world.node --spec config.json --listen tcp/127.0.0.1:7447` (used by fleet run)."""
     p = argparse.ArgumentParser(prog="fleet-world", description=__doc__.splitlines()[0])
@@ -356,7 +348,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--agent-timeout", type=float, default=2.0)
     a = p.parse_args(argv)
     logging.basicConfig(level=logging.INFO, stream=sys.stderr, format="%(asctime)s %(name)s %(message)s")
-    stop = install_stop_handlers()
+    stop = stop_on_signals()
     try:
         import json
         spec = spec_from_dict(json.loads(Path(a.spec).read_text()))

@@ -44,6 +44,18 @@ def turn_sign(action: int) -> int:
     return 0
 
 
+def stop_on_signals():
+    """A threading.Event that SIGINT and SIGTERM set: every process's main loop watches it
+    and shuts down cleanly (sessions closed with ``with``, checkpoints flushed)."""
+    import signal
+    import threading
+
+    stop = threading.Event()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: stop.set())
+    return stop
+
+
 def quiet_gc() -> None:
     """For a process with a tick deadline: move everything allocated so far out of the cyclic
     GC's reach and collect young objects less often, so no collection rescans the long-lived
