@@ -30,7 +30,7 @@ lint: $(STAMP)   ## ruff: style, and the import bans (zenoh only in process modu
 	$(BIN)/ruff check .
 
 bench: $(STAMP)  ## benchmarks that print figures (not tests)
-	$(BIN)/python -m tests.bench $(ARGS)
+	$(BIN)/fleet bench $(ARGS)
 
 clean:           ## remove the virtualenv and run outputs
 	rm -rf $(VENV) runs .pytest_cache

@@ -326,6 +326,19 @@ def experiment(
         sys.stdout.write(f"report: {out / 'report.md'}\n")
 
 
+@app.command()
+def bench(
+    quick: bool = typer.Option(False, "--quick", help="Shorter runs and fewer sizes (about 2 minutes)."),
+    as_json: bool = typer.Option(False, "--json", help="Print the figures as one JSON object."),
+    plot: Optional[Path] = typer.Option(None, "--plot", help="Write the world-step scaling plot (PNG) here."),
+) -> None:
+    """Measure speed and memory, side by side in one run, and print the figures."""
+    from cli.bench import run_bench, table
+
+    res = run_bench(quick=quick, plot=plot, say=lambda m: sys.stderr.write(f"bench: {m}\n"))
+    sys.stdout.write((json.dumps(res) if as_json else table(res)) + "\n")
+
+
 def _is_usage_error(e: BaseException) -> bool:
     """Typer's (vendored) click UsageError and its subclasses, without a private import."""
     return any(c.__name__ == "UsageError" for c in type(e).__mro__) and hasattr(e, "format_message")

@@ -61,6 +61,7 @@ class WorldNode:
         self.expect: set[int] = set()
         self.acts: dict[int, tuple[int, float | None]] = {}
         self.late_actions: dict[int, int] = {}
+        self.answered: dict[int, int] = {}  # the last tick each agent's action was taken for
         self.all_in = threading.Event()
         # counters
         self.rejected = 0
@@ -85,19 +86,22 @@ class WorldNode:
             return
         with self.lock:
             t = m["t"]
-            if t == self.tick_now and not self.closed and aid in self.expect and aid not in self.acts:
-                r = m.get("r")
-                self.acts[aid] = (m["a"], r)
-                if len(self.acts) >= len(self.expect):
-                    self.all_in.set()
-            elif t == self.tick_now or (t < self.tick_now and t >= self.tick_now - 2):
-                if aid in self.world._slot:
-                    self.late_arrivals += 1
-                    self.late_actions[aid] = m["a"]
+            if t == self.tick_now and not self.closed:
+                if aid in self.expect and aid not in self.acts:
+                    self.acts[aid] = (m["a"], m.get("r"))
+                    self.answered[aid] = t
+                    if len(self.acts) >= len(self.expect):
+                        self.all_in.set()
                 else:
-                    self.rejected += 1
+                    self.rejected += 1  # a duplicate, or an agent that was not asked this tick
+            elif self.tick_now - 2 <= t <= self.tick_now and t > self.answered.get(aid, -1) \
+                    and aid in self.world._slot:
+                # its first answer for a tick already stepped: applied at the next tick
+                self.answered[aid] = t
+                self.late_arrivals += 1
+                self.late_actions[aid] = m["a"]
             else:
-                self.rejected += 1  # a stale, future or foreign tick
+                self.rejected += 1  # a stale, repeated, future or foreign tick
 
     def on_alive(self, sample: zenoh.Sample) -> None:
         try:

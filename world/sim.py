@@ -29,6 +29,10 @@ from world.protocol import TURN_LEFT, TURN_RIGHT, WAIT
 _STREAM_OBSTACLES = 1
 _STREAM_AGENT = 2
 
+#: From this many agents on, agents find each other through a per-tick grid instead of
+#: comparing every pair (below it the all-pairs matrix is cheaper).
+AGENT_GRID_MIN = 64
+
 #: Largest radius an obstacle added at run time may have, in pixels.
 MAX_OBSTACLE_RADIUS = 500.0
 
@@ -301,12 +305,40 @@ class World:
         self._index_cache = (cell, np.array([gx, gy]), table, np.column_stack([ex, ey]), er)
         return self._index_cache
 
+    def _agent_candidates(self, deciding: np.ndarray, p: np.ndarray) -> np.ndarray:
+        """For each deciding agent, the slots of the agents that may be within range.
+
+        Few agents: all of them (slot order). Many: those of the 3x3 grid cells around it,
+        cells ``sensor_range + agent_size`` wide, padded with -1.
+        """
+        n = len(self.ids)
+        if n < AGENT_GRID_MIN:
+            return np.broadcast_to(np.arange(n), (len(deciding), n))
+        cell = self.config.sensor_range + self.config.agent_size
+        gx = int(self.width // cell) + 3
+        gy = int(self.height // cell) + 3
+        cx = np.clip((self.pos[:, 0] // cell).astype(np.int64) + 1, 0, gx - 1)
+        cy = np.clip((self.pos[:, 1] // cell).astype(np.int64) + 1, 0, gy - 1)
+        cid = cx * gy + cy
+        order = np.argsort(cid, kind="stable")
+        counts = np.bincount(cid, minlength=gx * gy)
+        start = np.concatenate([[0], np.cumsum(counts)[:-1]])
+        width = int(counts.max())
+        table = np.full((gx * gy, width), -1, dtype=np.int64)
+        rank = np.arange(n) - start[cid[order]]
+        table[cid[order], rank] = order
+        dcx, dcy = cx[deciding], cy[deciding]
+        blocks = [table[np.clip(dcx + i, 0, gx - 1) * gy + np.clip(dcy + j, 0, gy - 1)]
+                  for i in (-1, 0, 1) for j in (-1, 0, 1)]
+        return np.concatenate(blocks, axis=1)
+
     def sense(self) -> Sensing:
         """Scan, vectorised, for every agent that decides this tick (not in a Wait).
 
-        Candidates are the obstacles of the agent's grid neighbourhood and every other
-        agent; distances and bearings are computed on that (agents x candidates) matrix.
-        The scan lists obstacles first (in the grid's order), then agents.
+        Candidates are the obstacles of the agent's grid neighbourhood and the agents near it
+        (all of them in a small fleet); distances and bearings are computed on that
+        (agents x candidates) matrix, so the cost grows with the agents, not with agents x
+        objects. The scan lists obstacles first (in the grid's order), then agents.
         """
         cfg = self.config
         deciding = np.nonzero(self.frozen == 0)[0]
@@ -317,13 +349,16 @@ class World:
         cj = np.clip((p[:, 1] // cell).astype(np.int64), 0, gy - 1)
         cand = table[ci * gy + cj]                                  # (n_dec, M) obstacle indices
         m = cand.shape[1]
-        dx = np.concatenate([exy[cand, 0], np.broadcast_to(self.pos[:, 0], (n_dec, len(self.ids)))], axis=1)
-        dy = np.concatenate([exy[cand, 1], np.broadcast_to(self.pos[:, 1], (n_dec, len(self.ids)))], axis=1)
+        others = self._agent_candidates(deciding, p)               # (n_dec, K) agent slots, -1 = none
+        ax = np.append(self.pos[:, 0], 1e12)                        # slot -1 is a sentinel far away
+        ay = np.append(self.pos[:, 1], 1e12)
+        dx = np.concatenate([exy[cand, 0], ax[others]], axis=1)
+        dy = np.concatenate([exy[cand, 1], ay[others]], axis=1)
         dx -= p[:, 0:1]
         dy -= p[:, 1:2]
-        rad = np.concatenate([er[cand], np.full((n_dec, len(self.ids)), cfg.agent_size / 2)], axis=1)
+        rad = np.concatenate([er[cand], np.full(others.shape, cfg.agent_size / 2)], axis=1)
         dist = np.sqrt(dx * dx + dy * dy) - rad
-        dist[np.arange(n_dec), m + deciding] = np.inf               # an agent does not see itself
+        dist[:, m:][others == deciding[:, None]] = np.inf           # an agent does not see itself
         np.maximum(dist, 0.0, out=dist)
         seen = dist < cfg.sensor_range
         rows, cols = np.nonzero(seen)

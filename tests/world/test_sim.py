@@ -91,6 +91,22 @@ def test_grid_scan_equals_brute_force(seed, agents, obstacles, border):
         w.step({aid: int(rng.integers(0, 3)) for aid in s.ids})
 
 
+@settings(max_examples=15, deadline=None)
+@given(st.integers(0, 10_000), st.integers(64, 150))
+def test_agent_grid_scan_equals_brute_force(seed, agents):
+    # from AGENT_GRID_MIN agents on, agents find each other through a grid: same scans
+    w = World(WorldConfig(width=700, height=450, n_obstacles=60, n_agents=agents, seed=seed))
+    rng = np.random.default_rng(seed)
+    for _ in range(2):
+        s = w.sense()
+        for aid, b, d in zip(s.ids, s.bearings, s.distances):
+            got = np.array(sorted(zip(d, b))).reshape(-1, 2)
+            want = np.array(brute_scan(w, aid)).reshape(-1, 2)
+            assert got.shape == want.shape
+            np.testing.assert_allclose(got[:, 0], want[:, 0], atol=1e-9)
+        w.step({aid: int(rng.integers(0, 3)) for aid in s.ids})
+
+
 def test_turns_rotate_heading_by_turn_step():
     w = empty_world(3)
     for aid, y in zip(range(3), (100, 200, 300)):

@@ -1,0 +1,197 @@
+"""`fleet bench`: speed and memory, measured side by side in one run, printed as a table.
+
+Figures (benchmarks, never timed tests):
+- in-process lockstep ticks per wall second, 25 agents, 250 obstacles plus border;
+- Zenoh lockstep with 25 agent processes, and its ratio to in-process and to the echo floor;
+- realtime at 125 Hz: deadline-miss rate and sense-to-action latency (p50/p99) with 25 and
+  50 agent processes, and the largest fleet that holds 125 Hz with at most 1% misses;
+- the echo floor of ../shared/tools/echo_fleet.py (agents that only echo), in the same run;
+- the world's step time (sensing included) as agents and obstacles grow at constant density;
+- peak RSS of every kind of process; messages per second on the busiest key.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ECHO = Path(__file__).resolve().parents[2] / "shared" / "tools" / "echo_fleet.py"
+
+
+def echo_floor(agents: int, ticks: int, period: float | None = None) -> dict | None:
+    """The transport's floor on this machine, or None where the tool is not beside the repo."""
+    if not ECHO.exists():
+        return None
+    env = None
+    if period:
+        import os
+
+        env = {**os.environ, "PERIOD": str(period)}
+    r = subprocess.run([sys.executable, str(ECHO), "run", str(agents), str(ticks)], capture_output=True,
+                       text=True, timeout=900, env=env)
+    try:
+        return json.loads(r.stdout.strip().splitlines()[-1])
+    except (IndexError, ValueError):
+        return None
+
+
+def fleet_summary(*args: str) -> dict:
+    """One `fleet run` in a child process; its --json summary."""
+    with tempfile.TemporaryDirectory() as d:
+        r = subprocess.run([sys.executable, "-m", "cli.main", "run", "--json", "--no-progress", "--out",
+                            str(Path(d) / "run"), *args], capture_output=True, text=True, timeout=1800)
+        if r.returncode != 0:
+            raise RuntimeError(f"fleet run {' '.join(args)} failed: {r.stderr.strip().splitlines()[-1:]}")
+        return json.loads(r.stdout)
+
+
+def bench_inproc(seconds: float) -> dict:
+    from cli.inproc import run_inproc
+    from world.config import WorldConfig
+    from world.spec import RunSpec
+
+    with tempfile.TemporaryDirectory() as d:
+        s = run_inproc(RunSpec(world=WorldConfig(seed=1), duration=seconds, clock="lockstep", transport="inproc",
+                               out=Path(d) / "run"), progress=False, write_qtables=False)
+    return {"ticks": s["ticks"], "ticks_per_s": s["ticks_per_second"], "rss_mb": s["rss_mb"]["world"]}
+
+
+def bench_world(agents: int, obstacles: int, ticks: int) -> float:
+    """Mean world step (sense + step) in ms at the paper's density: the area grows with agents."""
+    import numpy as np
+
+    from world.config import WorldConfig
+    from world.sim import World
+
+    scale = (agents / 25) ** 0.5
+    w = World(WorldConfig(width=1184 * scale, height=761 * scale, n_agents=agents, n_obstacles=obstacles, seed=1))
+    acts = np.random.default_rng(0).integers(0, 3, size=(ticks, agents)).tolist()
+    w.sense()
+    w.step({})
+    t0 = time.perf_counter()
+    for k in range(ticks):
+        s = w.sense()
+        row = acts[k]
+        w.step({aid: row[i % agents] for i, aid in enumerate(s.ids)})
+    return round((time.perf_counter() - t0) / ticks * 1e3, 3)
+
+
+def realtime(agents: int, seconds: float) -> dict:
+    s = fleet_summary("--clock", "realtime", "--agents", str(agents), "--duration", str(seconds), "--seed", "1")
+    asked = s["decisions"] + s["deadline_misses"]
+    return {"agents": agents, "seconds": seconds, "deadline_misses": s["deadline_misses"],
+            "miss_rate": round(s["deadline_misses"] / max(1, asked), 6), "latency_ms": s["latency_ms"],
+            "rss_mb": s["rss_mb"], "acts_per_s": round(s["decisions"] / max(1e-9, s["wall_seconds"]), 1)}
+
+
+def run_bench(quick: bool = False, plot: Path | None = None, say=print) -> dict:
+    res: dict = {"machine": _machine()}
+    secs = 8.0 if quick else 60.0
+    say("in-process lockstep ...")
+    res["inproc_lockstep"] = bench_inproc(secs)
+    say("echo floor, lockstep ...")
+    ticks = 750 if quick else 3000
+    res["echo_lockstep"] = echo_floor(25, ticks)
+    say("zenoh lockstep, 25 agent processes ...")
+    z = fleet_summary("--clock", "lockstep", "--agents", "25", "--duration", str(ticks / 125), "--seed", "1")
+    floor = res["echo_lockstep"]["ticks_per_s"] if res["echo_lockstep"] else None
+    res["zenoh_lockstep"] = {
+        "agents": 25, "ticks": z["ticks"], "ticks_per_s": z["ticks_per_second"],
+        "ratio_to_inproc": round(z["ticks_per_second"] / res["inproc_lockstep"]["ticks_per_s"], 3),
+        "ratio_to_echo": round(z["ticks_per_second"] / floor, 3) if floor else None,
+        "latency_ms": z["latency_ms"], "rss_mb": z["rss_mb"],
+        "busiest_key": "fleet/<run>/agent/*/act (into the world)",
+        "busiest_key_msgs_per_s": round(z["decisions"] / max(1e-9, z["wall_seconds"]), 1)}
+    rt_secs = 10.0 if quick else 60.0
+    res["realtime"] = []
+    for n in ((25,) if quick else (25, 50)):
+        say(f"realtime 125 Hz, {n} agent processes, {rt_secs:g} s ...")
+        res["realtime"].append(realtime(n, rt_secs))
+        fl = echo_floor(n, int(rt_secs * 125), period=0.008)
+        res["realtime"][-1]["echo_over_8ms_ticks"] = fl and fl.get("over_8ms")
+        res["realtime"][-1]["echo_all_acts_ms_p99"] = fl and fl.get("p99")
+    if not quick:
+        largest = None
+        for n in (25, 50, 75, 100, 150):
+            say(f"largest realtime fleet: trying {n} agents ...")
+            r = realtime(n, 20.0)
+            if r["miss_rate"] > 0.01:
+                break
+            largest = n
+        res["largest_realtime_fleet"] = {"agents": largest, "max_miss_rate": 0.01, "tried_up_to": n}
+    sizes = ((25, 250), (100, 1000), (250, 2500)) if quick else ((25, 250), (100, 1000), (250, 2500), (500, 5000),
+                                                                  (1000, 10000))
+    res["world_step_ms"] = []
+    for a, o in sizes:
+        say(f"world step, {a} agents, {o} obstacles ...")
+        res["world_step_ms"].append({"agents": a, "obstacles": o, "step_ms": bench_world(a, o, 100 if quick else 300)})
+    res["rss_mb"] = res["zenoh_lockstep"]["rss_mb"]
+    if plot is not None:
+        _plot(res["world_step_ms"], plot)
+    return res
+
+
+def _machine() -> dict:
+    import os
+    import platform
+
+    return {"cpus": os.cpu_count(), "machine": platform.machine(), "python": platform.python_version(),
+            "date": time.strftime("%Y-%m-%d")}
+
+
+def _plot(rows: list[dict], path: Path) -> None:
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        return
+    f, ax = plt.subplots(figsize=(6, 4))
+    xs = [r["agents"] for r in rows]
+    ax.plot(xs, [r["step_ms"] for r in rows], "o-", label="world step (sense + step)")
+    ax.plot(xs, [rows[0]["step_ms"] * x / xs[0] for x in xs], "k:", label="linear in agents")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("agents (obstacles = 10 x agents, area scaled: constant density)")
+    ax.set_ylabel("ms per tick")
+    ax.set_title("World step time as the world grows")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend()
+    f.tight_layout()
+    f.savefig(path, dpi=110)
+    plt.close(f)
+
+
+def table(res: dict) -> str:
+    z, i = res["zenoh_lockstep"], res["inproc_lockstep"]
+    e = res.get("echo_lockstep") or {}
+    rows = [
+        ("in-process lockstep, 25 agents / 250 obstacles (ticks/s)", i["ticks_per_s"]),
+        ("zenoh lockstep, 25 agent processes (ticks/s)", z["ticks_per_s"]),
+        ("  ratio to in-process", z["ratio_to_inproc"]),
+        ("echo floor, lockstep 25 agents (ticks/s)", e.get("ticks_per_s")),
+        ("  zenoh lockstep / echo floor", z["ratio_to_echo"]),
+    ]
+    for r in res["realtime"]:
+        lat = r["latency_ms"] or {}
+        n = r["agents"]
+        rows += [
+            (f"realtime 125 Hz, {n} agents: deadline misses", f"{r['deadline_misses']} ({100 * r['miss_rate']:.3f}%)"),
+            ("  sense to last action, p50 / p99 (ms)", f"{lat.get('p50')} / {lat.get('p99')}"),
+            ("  echo floor: ticks over 8 ms, all acts p99 (ms)",
+             f"{r.get('echo_over_8ms_ticks')}, {r.get('echo_all_acts_ms_p99')}"),
+        ]
+    if "largest_realtime_fleet" in res:
+        rows.append(("largest fleet holding 125 Hz with <= 1% misses", res["largest_realtime_fleet"]["agents"]))
+    for w in res["world_step_ms"]:
+        rows.append((f"world step, {w['agents']} agents / {w['obstacles']} obstacles (ms)", w["step_ms"]))
+    rss = res["rss_mb"]
+    rows.append(("peak RSS MiB: world / monitor / agent (max)", f"{rss['world']} / {rss['monitor']} / {rss['agent_max']}"))
+    rows.append((f"busiest key {z['busiest_key']} (msg/s)", z["busiest_key_msgs_per_s"]))
+    width = max(len(label) for label, _ in rows) + 2
+    return "\n".join(f"{label:{width}}{value}" for label, value in rows)

@@ -1,0 +1,29 @@
+"""`fleet bench --quick`: every figure is measured and printed (a benchmark, so no speed is asserted)."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+pytestmark = [pytest.mark.slow, pytest.mark.process]
+
+
+def test_bench_quick_prints_every_figure(tmp_path):
+    plot = tmp_path / "step.png"
+    r = subprocess.run([sys.executable, "-m", "cli.main", "bench", "--quick", "--json", "--plot", str(plot)],
+                       capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr[-3000:]
+    res = json.loads(r.stdout)
+    assert res["inproc_lockstep"]["ticks_per_s"] > 0
+    z = res["zenoh_lockstep"]
+    assert z["ticks"] == 750 and z["ticks_per_s"] > 0 and 0 < z["ratio_to_inproc"]
+    assert z["busiest_key_msgs_per_s"] > 0
+    rt = res["realtime"][0]
+    assert rt["agents"] == 25 and rt["latency_ms"]["p50"] is not None and 0 <= rt["miss_rate"] <= 1
+    assert [w["agents"] for w in res["world_step_ms"]] == [25, 100, 250]
+    assert all(w["step_ms"] > 0 for w in res["world_step_ms"])
+    assert all(res["rss_mb"][k] > 0 for k in ("world", "monitor", "agent_max"))
+    assert plot.stat().st_size > 0
+    if res["echo_lockstep"] is not None:  # the echo tool lies beside the repository (../shared)
+        assert res["echo_lockstep"]["ticks_per_s"] > 0 and z["ratio_to_echo"] > 0
