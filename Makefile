@@ -5,7 +5,7 @@ BIN     := $(VENV)/bin
 STAMP   := $(VENV)/.installed
 ARGS    ?=
 
-.PHONY: help venv run test lint bench clean
+.PHONY: help venv browser run test lint bench clean
 
 help:            ## list the targets
 	@grep -E '^[a-z]+:.*##' $(MAKEFILE_LIST) | sed 's/:.*##/\t/'
@@ -23,7 +23,12 @@ venv: $(STAMP)   ## create .venv and install fleet with its test extras
 run: $(STAMP)    ## run a local fleet (25 agents, 250 obstacles, 60 simulated s); ARGS="..." adds options
 	$(BIN)/fleet run --duration 60 $(ARGS)
 
-test: $(STAMP)   ## run the whole test suite
+browser:         ## Debian's chromium for the dashboard's browser tests (installed if missing and apt-get can)
+	@command -v chromium >/dev/null 2>&1 || { command -v apt-get >/dev/null 2>&1 && [ "$$(id -u)" = 0 ] \
+	  && (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null) \
+	  || echo "make: chromium not installed: the browser tests will skip"; }
+
+test: $(STAMP) browser  ## run the whole test suite
 	$(BIN)/python -m pytest -q $(ARGS)
 
 lint: $(STAMP)   ## ruff: style, and the import bans (zenoh only in process modules)

@@ -32,6 +32,11 @@ def say(msg: str) -> None:
     sys.stderr.flush()
 
 
+#: Seconds between reports to the monitor (coverage, RSS, Q digest); checkpoints go to disk
+#: every ``checkpoint_every`` steps.
+REPORT_EVERY_S = 1.0
+
+
 class AgentNode:
     def __init__(self, session: zenoh.Session, run: str, agent_id: int, checkpoint: Path,
                  stop: threading.Event, overrides: dict | None = None, config_timeout: float = 30.0,
@@ -72,6 +77,11 @@ class AgentNode:
         dec = self.learner.step(m["b"], m["d"])
         self.act_pub.put(encode("act", t=t, a=dec.action, r=dec.reward, s=dec.state))
 
+    def on_qtable(self, query: zenoh.Query) -> None:
+        q = self.snapshot()
+        query.reply(self.keys.qtable(self.id), encode(
+            "qtable", approach=self.learner_config.approach, states=q.n_states, q=q.q, visits=q.visits))
+
     def snapshot(self) -> QTable:
         """A consistent copy of the table (each list copy is atomic under the GIL)."""
         return QTable(self.learner.q.n_states, self.learner.q.q[:], self.learner.q.visits[:])
@@ -89,19 +99,27 @@ class AgentNode:
         self.act_pub = s.declare_publisher(k.act(self.id), congestion_control=zenoh.CongestionControl.BLOCK)
         self.report_pub = s.declare_publisher(k.report(self.id), congestion_control=zenoh.CongestionControl.BLOCK)
         sub = s.declare_subscriber(k.sense(self.id), self.on_sense)
+        qq = s.declare_queryable(k.qtable(self.id), self.on_qtable)
         done = s.declare_subscriber(k.done, lambda _sample: self.stop.set())
         token = s.liveliness().declare_token(k.alive_agent(self.id))
         quiet_gc()
         next_ckpt = self.learner.steps + self.checkpoint_every
+        self.report(self.snapshot(), final=False)  # viewers see the agent (and its RSS) at once
+        last_report = time.monotonic()
         try:
             while not self.stop.wait(0.25):
                 if self.learner.steps >= next_ckpt:
                     q = self.snapshot()
                     self.save(q)
                     self.report(q, final=False)
+                    last_report = time.monotonic()
                     next_ckpt = self.learner.steps + self.checkpoint_every
+                elif time.monotonic() - last_report >= REPORT_EVERY_S:
+                    self.report(self.snapshot(), final=False)
+                    last_report = time.monotonic()
         finally:
             token.undeclare()
+            qq.undeclare()
             sub.undeclare()
             done.undeclare()
             q = self.snapshot()

@@ -22,7 +22,7 @@ from monitor.rundir import RunDir
 from world.errors import RunError
 from world.protocol import Keys
 from world.spec import RunSpec
-from world.transport import check_endpoint, free_port, make_config, open_session, query_status
+from world.transport import check_endpoint, check_listen_free, free_port, make_config, open_session, query_status
 
 SHUTDOWN_S = 5.0
 
@@ -40,14 +40,16 @@ class Fleet:
     """The child processes of one run."""
 
     def __init__(self, spec: RunSpec, listen: str | None, zenoh_config: str | None = None,
-                 join_timeout: float = 60.0, agent_timeout: float = 2.0) -> None:
+                 join_timeout: float = 60.0, agent_timeout: float = 2.0, dashboard_port: int | None = None) -> None:
         self.spec = spec
         self.out = spec.out_dir
         self.listen = check_endpoint(listen) if listen else f"tcp/127.0.0.1:{free_port()}"
+        check_listen_free(self.listen)
         self.connect = loopback_of(self.listen)
         self.zenoh_config = zenoh_config
         self.join_timeout = join_timeout
         self.agent_timeout = agent_timeout
+        self.dashboard_port = dashboard_port
         self.procs: dict[str, subprocess.Popen] = {}
         self._logs: list = []
 
@@ -73,8 +75,9 @@ class Fleet:
         (self.out / "qtables").mkdir(parents=True, exist_ok=True)
         self._spawn("world", "world.node", "--spec", str(cfg), "--listen", self.listen,
                     "--join-timeout", str(self.join_timeout), "--agent-timeout", str(self.agent_timeout))
+        dash = ["--dashboard-port", str(self.dashboard_port)] if self.dashboard_port is not None else []
         self._spawn("monitor", "monitor.node", "--connect", self.connect, "--run", self.spec.run,
-                    "--out", str(self.out))
+                    "--out", str(self.out), *dash)
         extra = ["--initial", str(self.spec.qtables_in)] if self.spec.qtables_in else []
         for i in range(self.spec.world.n_agents):
             self._spawn(f"agent-{i}", "agent.node", "--connect", self.connect, "--run", self.spec.run,
@@ -116,14 +119,17 @@ class Fleet:
 
 def run_fleet(spec: RunSpec, listen: str | None = None, stop: threading.Event | None = None,
               progress: bool = True, zenoh_config: str | None = None, join_timeout: float = 60.0,
-              agent_timeout: float = 2.0, on_start=None) -> dict:
+              agent_timeout: float = 2.0, on_start=None, dashboard_port: int | None = None) -> dict:
     """Run a whole fleet as OS processes; return the summary the monitor wrote."""
     stop = stop or threading.Event()
-    fleet = Fleet(spec, listen, zenoh_config, join_timeout, agent_timeout)
+    if dashboard_port == 0:
+        dashboard_port = free_port()
+    fleet = Fleet(spec, listen, zenoh_config, join_timeout, agent_timeout, dashboard_port)
     prog = Progress(spec.total_ticks, spec.world.tick_rate, enabled=progress)
-    if progress:
-        sys.stderr.write(f"fleet {spec.run}: world listening on {fleet.listen}, {spec.world.n_agents} agent "
-                         f"processes, logs in {fleet.out / 'logs'}\n")
+    sys.stderr.write(f"fleet {spec.run}: world listening on {fleet.listen}, {spec.world.n_agents} agent "
+                     f"processes, logs in {fleet.out / 'logs'}\n")
+    if dashboard_port is not None:
+        sys.stderr.write(f"fleet {spec.run}: dashboard at http://127.0.0.1:{dashboard_port}\n")
     t_start = time.monotonic()
     try:
         fleet.start()

@@ -150,7 +150,8 @@ def run(
     checkpoint_every: int = typer.Option(1250, "--checkpoint-every", help="Ticks between Q-table checkpoints."),
     out: Optional[Path] = typer.Option(None, "--out", help="Where the run's files go (default runs/<run id>)."),
     as_json: bool = typer.Option(False, "--json", help="Print the final summary as one JSON object on stdout."),
-    dashboard: bool = typer.Option(True, "--dashboard/--no-dashboard", help="Serve the live dashboard (not built yet: issue 5)."),
+    dashboard: bool = typer.Option(True, "--dashboard/--no-dashboard", help="Serve the live dashboard (zenoh transport)."),
+    port: int = typer.Option(0, "--port", help="The dashboard's port on 127.0.0.1 (0: a free one, printed at start)."),
     progress: bool = typer.Option(True, "--progress/--no-progress", help="Show progress on stderr."),
 ) -> None:
     """Run a whole fleet on this machine (world + monitor + one learner per agent)."""
@@ -162,7 +163,10 @@ def run(
         summary = run_inproc(spec, stop, progress=progress)
     else:
         from cli.fleet import run_fleet
-        summary = run_fleet(spec, listen=listen, stop=stop, progress=progress)
+        if not (0 <= port <= 65535):
+            raise FleetError(f"--port must be in 0-65535, got {port}")
+        summary = run_fleet(spec, listen=listen, stop=stop, progress=progress,
+                            dashboard_port=port if dashboard else None)
     _emit(summary, as_json)
 
 
@@ -188,7 +192,7 @@ def _world_command(**kw) -> None:
 def _register_world() -> None:
     import inspect
 
-    skip = {"transport", "dashboard", "progress", "listen", "as_json", "out"}
+    skip = {"transport", "dashboard", "port", "progress", "listen", "as_json", "out"}
     base = [p for n, p in inspect.signature(run).parameters.items() if n not in skip]
     K = inspect.Parameter.KEYWORD_ONLY
     extra = [
@@ -259,6 +263,9 @@ def monitor(
     out: Optional[Path] = typer.Option(None, "--out", help="Run directory (default runs/<run id>)."),
     zenoh_config: Optional[Path] = typer.Option(None, "--zenoh-config", help="A full Zenoh configuration file."),
     as_json: bool = typer.Option(False, "--json", help="Print the final summary as JSON."),
+    dashboard: bool = typer.Option(False, "--dashboard/--no-dashboard", help="Serve the live dashboard."),
+    port: int = typer.Option(8080, "--port", help="The dashboard's port."),
+    host: str = typer.Option("127.0.0.1", "--host", help="The dashboard's address (0.0.0.0: every interface)."),
 ) -> None:
     """Run only the monitor: aggregate a fleet's metrics and write its run directory."""
     from monitor.node import MonitorNode
@@ -270,7 +277,8 @@ def monitor(
     _log_to_stderr()
     stop = _stop_event()
     with open_session(conf) as session:
-        summary = MonitorNode(session, run_id, out or Path("runs") / run_id, stop).run()
+        summary = MonitorNode(session, run_id, out or Path("runs") / run_id, stop,
+                              dashboard_port=port if dashboard else None, dashboard_host=host).run()
     _emit(summary, as_json)
 
 
@@ -337,6 +345,56 @@ def bench(
 
     res = run_bench(quick=quick, plot=plot, say=lambda m: sys.stderr.write(f"bench: {m}\n"))
     sys.stdout.write((json.dumps(res) if as_json else table(res)) + "\n")
+
+
+_COMMAND_ARGS = {"add_obstacle": ("x", "y", "r?"), "remove_obstacle": ("id|x y",), "resize": ("w", "h"),
+                 "pause": (), "resume": (), "stop": ()}
+
+
+@app.command()
+def command(
+    cmd: str = typer.Argument(..., help="add_obstacle X Y [R] | remove_obstacle ID | remove_obstacle X Y | "
+                                        "resize W H | pause | resume | stop"),
+    values: list[float] = typer.Argument(None, help="The command's numbers."),
+    run_id: str = typer.Option(..., "--run", help="The run's id."),
+    connect: list[str] = typer.Option([], "--connect", help="The world's endpoint (repeatable)."),
+    zenoh_config: Optional[Path] = typer.Option(None, "--zenoh-config", help="A full Zenoh configuration file."),
+    as_json: bool = typer.Option(False, "--json", help="Print the world's reply as JSON."),
+) -> None:
+    """Change a running world: add or remove an obstacle, resize, pause, resume, stop."""
+    from world.protocol import Keys
+    from world.transport import make_config, open_session, send_command
+
+    values = values or []
+    if cmd not in _COMMAND_ARGS:
+        raise typer.BadParameter(f"choose one of {', '.join(_COMMAND_ARGS)}", param_hint="CMD")
+    fields: dict = {"cmd": cmd}
+    n = len(values)
+    if cmd == "add_obstacle" and n in (2, 3):
+        fields.update(x=values[0], y=values[1], **({"r": values[2]} if n == 3 else {}))
+    elif cmd == "remove_obstacle" and n == 1 and values[0] >= 0 and float(values[0]).is_integer():
+        fields["id"] = int(values[0])
+    elif cmd == "remove_obstacle" and n == 2:
+        fields.update(x=values[0], y=values[1])
+    elif cmd == "resize" and n == 2:
+        fields.update(w=values[0], h=values[1])
+    elif cmd in ("pause", "resume", "stop") and n == 0:
+        pass
+    else:
+        raise typer.BadParameter(f"{cmd} takes {' '.join(_COMMAND_ARGS[cmd]) or 'no values'}, got {n} values",
+                                 param_hint="VALUES")
+    if not connect and zenoh_config is None:
+        raise typer.BadParameter("give --connect ENDPOINT or --zenoh-config FILE", param_hint="--connect")
+    conf = make_config("client", connect=list(connect), config_file=zenoh_config)
+    with open_session(conf) as session:
+        reply = send_command(session, Keys(run_id), **fields)
+    reply = {k: v for k, v in reply.items() if k not in ("v", "k")}
+    if as_json:
+        sys.stdout.write(json.dumps(reply) + "\n")
+    elif reply["ok"]:
+        sys.stdout.write(f"{cmd}: done {json.dumps(reply.get('result'))}\n")
+    if not reply["ok"]:
+        raise FleetError(f"{cmd} refused: {reply.get('error')}")
 
 
 def _is_usage_error(e: BaseException) -> bool:

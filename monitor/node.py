@@ -10,6 +10,7 @@ agents' final reports and writes summary.json, which ``fleet run`` prints.
 from __future__ import annotations
 
 import argparse
+import collections
 import logging
 import queue
 import sys
@@ -31,7 +32,8 @@ log = logging.getLogger("fleet.monitor")
 
 class MonitorNode:
     def __init__(self, session: zenoh.Session, run: str, out: Path, stop: threading.Event,
-                 report_wait: float = 3.0, config_timeout: float = 30.0) -> None:
+                 report_wait: float = 3.0, config_timeout: float = 30.0, dashboard_port: int | None = None,
+                 dashboard_host: str = "127.0.0.1") -> None:
         self.s = session
         self.keys = Keys(run)
         self.run_id = run
@@ -49,6 +51,17 @@ class MonitorNode:
         self.rejected = 0
         self.last: dict = {}  # the latest events message's counters
         self.status = self._status()
+        # the dashboard's view: latest snapshot (bytes, decoded on demand), trails, charts
+        self.dashboard_port = dashboard_port
+        self.dashboard_host = dashboard_host
+        self.dashboard = None
+        self._snapshot: bytes | None = None
+        self._frame_lock = threading.Lock()
+        self._frame_tick = -1
+        self._frame_snap: dict | None = None
+        self.trails: dict[int, collections.deque] = {}
+        self.chart: collections.deque = collections.deque(maxlen=3000)
+        self._chart_last = (time.monotonic(), 0)
 
     # ------------------------------------------------------------------ callbacks
     def on_events(self, sample: zenoh.Sample) -> None:
@@ -78,6 +91,9 @@ class MonitorNode:
             self.done_event.set()
         except ProtocolError:
             self.rejected += 1
+
+    def on_snapshot(self, sample: zenoh.Sample) -> None:
+        self._snapshot = sample.payload.to_bytes()
 
     def on_status(self, query: zenoh.Query) -> None:
         query.reply(self.keys.status, encode("status", **self.status))
@@ -128,6 +144,71 @@ class MonitorNode:
             "done": self.done is not None,
         }
 
+    # ------------------------------------------------------------------ dashboard
+    def frame(self) -> dict:
+        """What the dashboard shows now (called from the dashboard's thread)."""
+        with self._frame_lock:
+            data = self._snapshot
+            if data is not None:
+                try:
+                    snap = decode("snapshot", data)
+                except ProtocolError:
+                    snap = None
+                if snap is not None and snap["tick"] != self._frame_tick:
+                    self._frame_tick = snap["tick"]
+                    self._frame_snap = snap
+                    ids = snap["agents"]["id"]
+                    for aid, xy in zip(ids, snap["agents"]["xy"]):
+                        self.trails.setdefault(aid, collections.deque(maxlen=40)).append(xy)
+                    for gone in set(self.trails) - set(ids):
+                        del self.trails[gone]
+            snap = self._frame_snap
+            st = dict(self.status)
+            chart = list(self.chart)
+        reports = {str(a): {"coverage": r["coverage"], "rss": r["rss"], "steps": r["steps"]}
+                   for a, r in list(self.reports.items())}
+        f = {"status": st, "chart": chart, "reports": reports, "alive": sorted(self.alive),
+             "approach": self.cfg["learner"]["approach"],
+             "states": 16 if self.cfg["learner"]["approach"] == "cardinal" else
+             int(self.cfg["learner"].get("angle_bins", 25)) * int(self.cfg["learner"].get("distance_bins", 20))}
+        if snap is not None:
+            obs = snap["obstacles"]
+            f["world"] = {"tick": snap["tick"], "size": snap["size"], "agents": snap["agents"],
+                          "paused": bool(snap.get("paused"))}
+            f["trails"] = {str(a): list(t) for a, t in self.trails.items()}
+            f["obstacles"] = obs
+            f["obstacles_version"] = [len(obs["id"]), obs["id"][-1] if obs["id"] else -1, *snap["size"]]
+        return f
+
+    def _chart_point(self) -> None:
+        st = self.status
+        now = time.monotonic()
+        t_prev, tick_prev = self._chart_last
+        rate = (st["tick"] - tick_prev) / (now - t_prev) if now > t_prev else 0.0
+        self._chart_last = (now, st["tick"])
+        with self._frame_lock:
+            self.chart.append([st["sim_seconds"], st["collisions"], st["leaves"], st["collisions_per_distance"],
+                               round(rate, 1), st["deadline_misses"]])
+
+    def send_command(self, fields: dict) -> dict:
+        from world.transport import send_command
+
+        try:
+            r = send_command(self.s, self.keys, **fields)
+        except Exception as e:  # noqa: BLE001 - any failure becomes a refused reply for the page
+            return {"ok": False, "error": str(e)}
+        return {k: v for k, v in r.items() if k not in ("v", "k")}
+
+    def get_qtable(self, aid: int) -> dict | None:
+        for reply in self.s.get(self.keys.qtable(aid), timeout=2.0):
+            if reply.ok is not None:
+                try:
+                    m = decode("qtable", reply.ok.payload.to_bytes())
+                except ProtocolError:
+                    return None
+                return {"approach": m["approach"], "states": m["states"], "q": m["q"], "visits": m["visits"]}
+        return None
+
     def summary(self) -> dict:
         d = self.done or {}
         cfg = self.cfg
@@ -174,6 +255,14 @@ class MonitorNode:
             s.declare_subscriber(k.done, self.on_done),
             s.liveliness().declare_subscriber(k.alive_agent_all, self.on_alive, history=True),
         ]
+        if self.dashboard_port is not None:
+            from monitor.dashboard import Dashboard
+
+            subs.append(s.declare_subscriber(k.snapshot, self.on_snapshot))
+            self.dashboard = Dashboard(self.frame, self.send_command, self.get_qtable,
+                                       host=self.dashboard_host, port=self.dashboard_port)
+            url = self.dashboard.start()
+            log.info("dashboard at %s", url)
         status_q = s.declare_queryable(k.status, self.on_status)
         token = s.liveliness().declare_token(k.alive_monitor)
         try:
@@ -184,6 +273,7 @@ class MonitorNode:
                 if now - last_flush >= 0.5:
                     self.out.append_series(self.metrics.rows())
                     self.status = self._status()
+                    self._chart_point()
                     last_flush = now
             # the end: take every event the world sent, then wait for the final reports
             expected = set(self.alive) | set(self.reports)
@@ -202,6 +292,8 @@ class MonitorNode:
             self.out.write_json("summary.json", summary)
             return summary
         finally:
+            if self.dashboard is not None:
+                self.dashboard.stop()
             token.undeclare()
             status_q.undeclare()
             for sub in subs:
@@ -215,13 +307,16 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", default=None, help="run directory (default runs/<run>)")
     p.add_argument("--zenoh-config", default=None)
     p.add_argument("--connect-timeout", type=float, default=10.0)
+    p.add_argument("--dashboard-port", type=int, default=None, help="serve the dashboard on this port (0: any)")
+    p.add_argument("--dashboard-host", default="127.0.0.1")
     a = p.parse_args(argv)
     logging.basicConfig(level=logging.INFO, stream=sys.stderr, format="%(asctime)s %(name)s %(message)s")
     stop = stop_on_signals()
     try:
         conf = make_config("client", connect=a.connect, config_file=a.zenoh_config, connect_timeout=a.connect_timeout)
         with open_session(conf) as session:
-            MonitorNode(session, a.run, Path(a.out or f"runs/{a.run}"), stop).run()
+            MonitorNode(session, a.run, Path(a.out or f"runs/{a.run}"), stop,
+                        dashboard_port=a.dashboard_port, dashboard_host=a.dashboard_host).run()
     except FleetError as e:
         sys.stderr.write(f"fleet monitor: error: {e}\n")
         return 2

@@ -74,6 +74,7 @@ class WorldNode:
         self.wait_ms: collections.deque = collections.deque(maxlen=100_000)
         self.pub_ms: collections.deque = collections.deque(maxlen=100_000)
         self.paused = False
+        self.last_decision: dict[int, tuple[int, float | None]] = {}  # for viewers' labels
 
     # ------------------------------------------------------------------ callbacks
     def on_act(self, sample: zenoh.Sample) -> None:
@@ -223,6 +224,10 @@ class WorldNode:
 
     def publish_snapshot(self, pub: zenoh.Publisher) -> None:
         snap = self.world.snapshot()
+        last = self.last_decision
+        snap["agents"]["action"] = [last.get(a, (None, None))[0] for a in snap["agents"]["id"]]
+        snap["agents"]["reward"] = [last.get(a, (None, None))[1] for a in snap["agents"]["id"]]
+        snap["paused"] = self.paused
         pub.put(encode("snapshot", **snap))
 
     def run(self) -> dict:
@@ -288,6 +293,7 @@ class WorldNode:
                             actions[aid] = self.late_actions.pop(aid)
                     self.late_actions.clear()
                 ev = w.step(actions)
+                self.last_decision.update(got)
                 rewards = [got[aid][1] if aid in got else None for aid in ev.decided]
                 ev_pub.put(encode(
                     "events", t=ev.tick, dec=ev.decided, col=ev.collided, ent=ev.entered, left=ev.left,

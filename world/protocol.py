@@ -121,6 +121,9 @@ class Keys:
     def report(self, aid: int) -> str:
         return f"{self.prefix}/agent/{aid}/report"  # agent -> monitor
 
+    def qtable(self, aid: int) -> str:
+        return f"{self.prefix}/agent/{aid}/qtable"  # queryable (agent): its Q-table, for viewers
+
     def alive_agent(self, aid: int) -> str:
         return f"{self.prefix}/alive/agent/{aid}"
 
@@ -200,6 +203,9 @@ SCHEMAS: dict[str, dict[str, tuple[Callable[[Any], bool], bool]]] = {
     # world -> viewers
     "snapshot": {"tick": (_nonneg_int, True), "size": (_nums, True), "obstacles": (_map, True),
                  "agents": (_map, True)},
+    # agent qtable reply (for viewers)
+    "qtable": {"approach": (_str, True), "states": (_nonneg_int, True), "q": (_nums, True),
+               "visits": (lambda v: isinstance(v, list) and all(_nonneg_int(x) for x in v), True)},
     # world config reply
     "config": {"world": (_map, True), "learner": (_map, True), "clock": (_str, True),
                "run": (_str, True), "duration": (lambda v: v is None or _num(v), False)},

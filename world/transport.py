@@ -27,6 +27,21 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
+def check_listen_free(ep: str) -> None:
+    """ConfigError if a tcp endpoint's port is already taken on that address."""
+    proto, _, rest = ep.partition("/")
+    host, _, port = rest.rpartition(":")
+    if proto != "tcp" or not port.isdigit() or int(port) == 0:
+        return
+    host = host.strip("[]")
+    fam = socket.AF_INET6 if ":" in host else socket.AF_INET
+    with socket.socket(fam, socket.SOCK_STREAM) as s:
+        try:
+            s.bind((host, int(port)))
+        except OSError as e:
+            raise ConfigError(f"cannot listen on {ep}: {e.strerror}") from None
+
+
 def check_endpoint(ep: str) -> str:
     """A zenoh locator such as tcp/127.0.0.1:7447; ConfigError if it is obviously wrong."""
     proto, _, rest = (ep or "").partition("/")
@@ -103,3 +118,18 @@ def query_status(session: zenoh.Session, keys: Keys, timeout: float = 2.0) -> di
             except ProtocolError:
                 return None
     return None
+
+
+def send_command(session: zenoh.Session, keys: Keys, timeout: float = 6.0, **fields) -> dict:
+    """Send a runtime command to the world; its reply (``ok``, ``error``, ``result``).
+    ConfigError if no world answered."""
+    from world.protocol import encode
+
+    payload = encode("command", **fields)
+    for reply in session.get(keys.command, payload=payload, timeout=timeout):
+        if reply.ok is not None:
+            try:
+                return decode("reply", reply.ok.payload.to_bytes())
+            except ProtocolError as e:
+                raise ConfigError(f"the world's reply is invalid: {e}") from None
+    raise ConfigError(f"no world of run {keys.run!r} answered within {timeout:g} s")

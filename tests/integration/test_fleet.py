@@ -157,3 +157,60 @@ def test_unreachable_connect_exits_2():
                                  "--connect-timeout", "1"), capture_output=True, text=True, timeout=30)
     assert r.returncode == 2
     assert len(r.stderr.strip().splitlines()) == 1 and "cannot open a zenoh session" in r.stderr
+
+
+def test_runtime_commands_reach_the_world(tmp_path, run_id, spawn):
+    from world.transport import free_port
+
+    port = free_port()
+    ep = f"tcp/127.0.0.1:{port}"
+    out = tmp_path / "run"
+    p = spawn(fleet_cmd("run", "--agents", "2", "--obstacles", "30", "--run", run_id, "--out", str(out),
+                        "--listen", ep, "--json"))
+    wait_until(lambda: series_rows(out) >= 1, 60, "the first second of the run")
+
+    def cmd(*args):
+        r = subprocess.run(fleet_cmd("command", *args, "--run", run_id, "--connect", ep, "--json"),
+                           capture_output=True, text=True, timeout=30)
+        return r.returncode, (json.loads(r.stdout) if r.stdout.strip() else None), r.stderr
+
+    def status():
+        r = subprocess.run(fleet_cmd("status", "--run", run_id, "--connect", ep, "--json"),
+                           capture_output=True, text=True, timeout=30)
+        return json.loads(r.stdout)
+
+    rc, reply, _ = cmd("add_obstacle", "300", "200")
+    assert rc == 0 and reply["ok"] and isinstance(reply["result"]["id"], int)
+    wait_until(lambda: status()["obstacles"] == 31, 10, "the world to report 31 obstacles")
+    rc, reply, _ = cmd("remove_obstacle", str(reply["result"]["id"]))
+    assert rc == 0 and reply["ok"]
+    wait_until(lambda: status()["obstacles"] == 30, 10, "the world to report 30 obstacles again")
+    rc, _, err = cmd("add_obstacle", "99999", "5")                  # far outside: refused, with the reason
+    assert rc == 2 and "outside" in err and len(err.strip().splitlines()) == 1
+    rc, _, err = cmd("resize", "0", "0")
+    assert rc == 2 and "refused" in err
+    rc, _, _ = cmd("pause")
+    assert rc == 0
+    time.sleep(0.5)
+    t1 = status()["tick"]
+    time.sleep(1.0)
+    assert status()["tick"] == t1                                    # paused: no tick goes by
+    assert cmd("resume")[0] == 0
+    wait_until(lambda: status()["tick"] > t1, 10, "ticks after resume")
+    assert cmd("stop")[0] == 0
+    out_s, err = p.communicate(timeout=30)
+    assert p.returncode == 0, err[-2000:]
+    s = json.loads(out_s)
+    assert s["end"] == "stopped" and s["obstacles"] == 30
+
+
+def test_port_in_use_exits_2(tmp_path):
+    import socket
+
+    with socket.socket() as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen()
+        port = taken.getsockname()[1]
+        r = subprocess.run(fleet_cmd("run", "--agents", "1", "--duration", "1", "--listen", f"tcp/127.0.0.1:{port}",
+                                     "--out", str(tmp_path / "r")), capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2 and "cannot listen" in r.stderr and len(r.stderr.strip().splitlines()) == 1

@@ -1,0 +1,199 @@
+// fleet dashboard: one WebSocket, frames at display rate, commands back to the world.
+"use strict";
+const ACTIONS = ["KeepGoing", "TurnLeft", "TurnRight", "Wait"];
+const SHORT = ["K", "L", "R", "W"];
+const state = { obstacles: null, world: null, trails: {}, chart: [], reports: {}, alive: [], status: {},
+                selected: null, qtable: null, approach: "", states: 0 };
+window.fleet = { frames: 0, agents: 0, obstacles: 0, chartPoints: 0, lastReply: null, positions: [] };
+const $ = (id) => document.getElementById(id);
+let ws;
+
+function connect() {
+  ws = new WebSocket(`ws://${location.host}/ws`);
+  ws.onmessage = (ev) => {
+    const m = JSON.parse(ev.data);
+    if (m.type === "frame") onFrame(m);
+    else if (m.type === "reply") onReply(m);
+    else if (m.type === "qtable") { if (m.id === state.selected) { state.qtable = m.table; drawHeat(); } }
+  };
+  ws.onclose = () => setTimeout(connect, 1000);  // the monitor restarted or the run ended
+}
+
+function send(m) { if (ws && ws.readyState === 1) ws.send(JSON.stringify(m)); }
+
+function onFrame(m) {
+  if (m.obstacles) state.obstacles = m.obstacles;
+  if (m.world) state.world = m.world;
+  state.trails = m.trails || state.trails;
+  state.chart = m.chart || [];
+  state.reports = m.reports || {};
+  state.alive = m.alive || [];
+  state.status = m.status || {};
+  state.approach = m.approach; state.states = m.states;
+  window.fleet.frames += 1;
+  window.fleet.agents = state.world ? state.world.agents.id.length : 0;
+  window.fleet.obstacles = state.obstacles ? state.obstacles.id.length : 0;
+  window.fleet.chartPoints = state.chart.length;
+  window.fleet.positions = state.world ? state.world.agents.xy : [];
+  window.fleet.status = state.status;
+  drawFigures(); drawWorld(); drawCharts(); drawTable();
+}
+
+function onReply(m) {
+  window.fleet.lastReply = m;
+  $("reply").textContent = m.ok ? `${m.cmd}: done` : `${m.cmd} refused: ${m.error}`;
+}
+
+function drawFigures() {
+  const s = state.status, w = state.world;
+  $("run").textContent = `${s.run || ""} · ${state.approach} · ${s.clock || ""}`;
+  const rate = state.chart.length ? state.chart[state.chart.length - 1][4] : 0;
+  const f = [["sim s", s.sim_seconds], ["tick", s.tick], ["ticks/s", rate], ["agents alive", s.agents_alive],
+             ["obstacles", s.obstacles], ["collisions", s.collisions], ["leaves", s.leaves],
+             ["coll./px", (s.collisions_per_distance || 0).toFixed(4)], ["deadline misses", s.deadline_misses],
+             ["rejected", s.rejected_messages]];
+  $("figures").innerHTML = f.map(([k, v]) => `<span>${k} <b>${v ?? "…"}</b></span>`).join("");
+  $("pause").textContent = w && w.paused ? "Resume" : "Pause";
+  if (w && !$("w").value) { $("w").value = Math.round(w.size[0]); $("h").value = Math.round(w.size[1]); }
+}
+
+function drawWorld() {
+  const c = $("world"), g = c.getContext("2d"), w = state.world;
+  if (!w) return;
+  if (c.width !== Math.round(w.size[0]) || c.height !== Math.round(w.size[1])) {
+    c.width = Math.round(w.size[0]); c.height = Math.round(w.size[1]);
+  }
+  g.clearRect(0, 0, c.width, c.height);
+  const o = state.obstacles;
+  if (o) {
+    for (let i = 0; i < o.id.length; i++) {
+      g.fillStyle = o.border[i] ? "#8a94a6" : "#222";
+      g.beginPath(); g.arc(o.xy[i][0], o.xy[i][1], o.r[i], 0, 2 * Math.PI); g.fill();
+    }
+  }
+  const a = w.agents, labels = $("labels").checked;
+  if ($("showtrails").checked) {
+    for (let i = 0; i < a.id.length; i++) {
+      const t = state.trails[String(a.id[i])];
+      if (!t || t.length < 2) continue;
+      g.strokeStyle = a.colour[i]; g.globalAlpha = 0.45; g.lineWidth = 2; g.beginPath();
+      g.moveTo(t[0][0], t[0][1]);
+      for (let k = 1; k < t.length; k++) {
+        if (Math.hypot(t[k][0] - t[k - 1][0], t[k][1] - t[k - 1][1]) > 50) g.moveTo(t[k][0], t[k][1]);  // a respawn
+        else g.lineTo(t[k][0], t[k][1]);
+      }
+      g.stroke(); g.globalAlpha = 1;
+    }
+  }
+  for (let i = 0; i < a.id.length; i++) {
+    const [x, y] = a.xy[i], h = a.heading[i] * Math.PI / 180;
+    g.save(); g.translate(x, y); g.rotate(h);
+    g.fillStyle = a.colour[i]; g.fillRect(-5, -5, 10, 10);
+    if (a.colliding[i]) { g.strokeStyle = "#e00"; g.lineWidth = 2.5; g.strokeRect(-7, -7, 14, 14); }
+    if (a.id[i] === state.selected) { g.strokeStyle = "#000"; g.lineWidth = 1.5; g.strokeRect(-9, -9, 18, 18); }
+    g.strokeStyle = "#000"; g.lineWidth = 1.5; g.beginPath(); g.moveTo(0, 0); g.lineTo(12, 0); g.stroke();
+    g.restore();
+    if (labels && a.action && a.action[i] !== null && a.action[i] !== undefined) {
+      const r = a.reward[i];
+      g.fillStyle = r !== null && r < 0 ? "#c00" : "#333"; g.font = "10px sans-serif";
+      g.fillText(`${ACTIONS[a.action[i]]} ${r === null ? "" : Math.round(r * 10) / 10}`, x + 8, y - 8);
+    }
+  }
+}
+
+function lineChart(id, series, colours) {
+  const c = $(id), g = c.getContext("2d");
+  g.clearRect(0, 0, c.width, c.height);
+  const pts = state.chart;
+  if (pts.length < 2) return;
+  const x0 = pts[0][0], x1 = pts[pts.length - 1][0] || 1;
+  series.forEach((col, n) => {
+    const vs = pts.map((p) => p[col]);
+    const max = Math.max(1e-9, ...vs);
+    g.strokeStyle = colours[n]; g.lineWidth = 1.5; g.beginPath();
+    pts.forEach((p, k) => {
+      const x = 4 + (c.width - 8) * (p[0] - x0) / Math.max(1e-9, x1 - x0);
+      const y = c.height - 14 - (c.height - 22) * p[col] / max;
+      k ? g.lineTo(x, y) : g.moveTo(x, y);
+    });
+    g.stroke();
+    g.fillStyle = colours[n]; g.font = "10px sans-serif";
+    g.fillText(`${Math.round(vs[vs.length - 1] * 10000) / 10000}`, c.width - 60, 10 + 11 * n);
+  });
+  g.fillStyle = "#888"; g.fillText(`${Math.round(x0)}-${Math.round(x1)} s`, 4, c.height - 2);
+}
+
+function drawCharts() {
+  lineChart("c-collisions", [1], ["#333"]);
+  lineChart("c-leaves", [2], ["#1f6feb"]);
+  lineChart("c-cpd", [3], ["#8250df"]);
+  lineChart("c-rate", [4, 5], ["#2da44e", "#cf222e"]);
+}
+
+function drawTable() {
+  const w = state.world; if (!w) return;
+  const a = w.agents, alive = new Set(state.alive);
+  const rows = a.id.map((id, i) => {
+    const r = state.reports[String(id)] || {};
+    const act = a.action && a.action[i] !== null && a.action[i] !== undefined ? ACTIONS[a.action[i]] : "";
+    const rew = a.reward && a.reward[i] !== null && a.reward[i] !== undefined ? (Math.round(a.reward[i] * 10) / 10) : "";
+    const st = a.colliding[i] ? "colliding" : (a.waiting[i] ? "waiting" : "moving");
+    return `<tr data-id="${id}" class="${id === state.selected ? "sel" : ""} ${alive.has(id) ? "" : "dead"}">` +
+      `<td><span class="swatch" style="background:${a.colour[i]}"></span>${id}</td><td>${alive.has(id) ? "yes" : "no"}</td>` +
+      `<td>${st}</td><td>${act}</td><td>${rew}</td><td>${r.coverage ?? ""}${r.coverage !== undefined ? " / " + state.states : ""}</td>` +
+      `<td>${r.rss ?? ""}</td><td>${r.steps ?? ""}</td></tr>`;
+  });
+  $("agents").tBodies[0].innerHTML = rows.join("");
+}
+
+function drawHeat() {
+  const c = $("heat"), g = c.getContext("2d"), t = state.qtable;
+  g.clearRect(0, 0, c.width, c.height);
+  if (!t) { $("qinfo").textContent = "no answer from this agent"; return; }
+  const n = t.states, cardinal = t.approach === "cardinal";
+  const rows = cardinal ? 4 : 25, cols = cardinal ? 4 : 20;
+  const best = [], vmax = [];
+  for (let s = 0; s < n; s++) {
+    const q = t.q.slice(s * 4, s * 4 + 4);
+    let b = 0; for (let k = 1; k < 4; k++) if (q[k] > q[b]) b = k;
+    best.push(b); vmax.push(q[b]);
+  }
+  const lo = Math.min(...vmax), hi = Math.max(...vmax);
+  const cw = c.width / cols, ch = (c.height - 16) / rows;
+  for (let s = 0; s < n; s++) {
+    const r = Math.floor(s / cols), k = s % cols;
+    const v = hi > lo ? (vmax[s] - lo) / (hi - lo) : 0.5;
+    g.fillStyle = t.visits[s] ? `hsl(${240 - 240 * v}, 70%, 55%)` : "#eee";
+    g.fillRect(k * cw, r * ch, cw - 1, ch - 1);
+    if (t.visits[s]) { g.fillStyle = "#000"; g.font = `${Math.min(10, ch - 1)}px sans-serif`; g.fillText(SHORT[best[s]], k * cw + 2, r * ch + ch - 2); }
+    if (cardinal) {
+      g.fillStyle = "#333"; g.font = "9px sans-serif";
+      const bits = ["F", "R", "B", "L"].filter((_, j) => s & (8 >> j)).join("") || "free";
+      g.fillText(bits, k * cw + 14, r * ch + 12);
+    }
+  }
+  g.fillStyle = "#555"; g.font = "10px sans-serif";
+  g.fillText(cardinal ? "16 partition states (F R B L present)" : "rows: angle (15°), columns: distance (5 px)", 2, c.height - 3);
+  $("qinfo").textContent = `best action per state (K L R W); colour: max Q, ${lo.toFixed(1)} to ${hi.toFixed(1)}; ` +
+    `${t.visits.filter((v) => v).length} of ${n} states visited`;
+}
+
+function worldXY(ev) {
+  const c = $("world"), r = c.getBoundingClientRect();
+  return [(ev.clientX - r.left) * c.width / r.width, (ev.clientY - r.top) * c.height / r.height];
+}
+
+$("world").addEventListener("click", (ev) => {
+  const [x, y] = worldXY(ev);
+  send(ev.shiftKey ? { type: "command", cmd: "remove_obstacle", x, y } : { type: "command", cmd: "add_obstacle", x, y });
+});
+$("pause").addEventListener("click", () => send({ type: "command", cmd: state.world && state.world.paused ? "resume" : "pause" }));
+$("resize").addEventListener("click", () => send({ type: "command", cmd: "resize", w: +$("w").value, h: +$("h").value }));
+$("agents").addEventListener("click", (ev) => {
+  const tr = ev.target.closest("tr[data-id]"); if (!tr) return;
+  state.selected = +tr.dataset.id; state.qtable = null;
+  $("qsel").textContent = `agent ${state.selected}`;
+  send({ type: "qtable", id: state.selected });
+});
+setInterval(() => { if (state.selected !== null) send({ type: "qtable", id: state.selected }); }, 2000);
+connect();
