@@ -22,7 +22,7 @@ from agent.encoders import Motion
 from agent.learner import LearnerConfig, SarsaLearner, agent_rng
 from agent.qtable import QTable
 from world.errors import ConfigError, FleetError, ProtocolError
-from world.protocol import Keys, decode, encode, peak_rss_mb, quiet_gc, stop_on_signals
+from world.protocol import Keys, decode, encode, peak_rss_mb, quiet_gc, stop_on_signals, watch_parent
 from world.transport import fetch_config, make_config, open_session
 
 
@@ -148,6 +148,7 @@ def main(argv: list[str] | None = None) -> int:
     except SystemExit as e:
         return 2 if e.code else 0
     stop = stop_on_signals()
+    watch_parent(stop)
     overrides = {k: getattr(a, k) for k in ("exploration", "alpha", "gamma", "approach", "lookahead")
                  if getattr(a, k) is not None}
     try:

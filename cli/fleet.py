@@ -61,7 +61,7 @@ class Fleet:
         cmd = [sys.executable, "-m", module, *args]
         if self.zenoh_config:
             cmd += ["--zenoh-config", str(self.zenoh_config)]
-        env = {**os.environ, "PYTHONUNBUFFERED": "1"}
+        env = {**os.environ, "PYTHONUNBUFFERED": "1", "FLEET_PARENT_PID": str(os.getpid())}
         if module == "agent.node":
             env.setdefault("MALLOC_ARENA_MAX", "2")  # zenoh's threads would each get an arena
         p = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=f, stderr=subprocess.STDOUT,

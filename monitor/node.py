@@ -24,7 +24,7 @@ from monitor.metrics import Metrics
 from monitor.rundir import RunDir
 from monitor.summary import peak_rss_mb, run_digest
 from world.errors import FleetError, ProtocolError
-from world.protocol import Keys, decode, encode, stop_on_signals
+from world.protocol import Keys, decode, encode, stop_on_signals, watch_parent
 from world.transport import fetch_config, make_config, open_session
 
 log = logging.getLogger("fleet.monitor")
@@ -142,6 +142,7 @@ class MonitorNode:
             "approach": self.cfg["learner"]["approach"],
             "clock": self.cfg["clock"],
             "done": self.done is not None,
+            "monitor_backlog": self.events.qsize(),  # world events not aggregated yet (0: keeping up)
         }
 
     # ------------------------------------------------------------------ dashboard
@@ -275,6 +276,11 @@ class MonitorNode:
                     self.status = self._status()
                     self._chart_point()
                     last_flush = now
+            if not self.done_event.is_set():
+                # asked to stop: the world is likely stopping too; give its done a moment
+                t_end = time.monotonic() + self.report_wait
+                while not self.done_event.is_set() and time.monotonic() < t_end:
+                    self._drain(block=0.05)
             # the end: take every event the world sent, then wait for the final reports
             expected = set(self.alive) | set(self.reports)
             t_end = time.monotonic() + self.report_wait
@@ -312,6 +318,7 @@ def main(argv: list[str] | None = None) -> int:
     a = p.parse_args(argv)
     logging.basicConfig(level=logging.INFO, stream=sys.stderr, format="%(asctime)s %(name)s %(message)s")
     stop = stop_on_signals()
+    watch_parent(stop)
     try:
         conf = make_config("client", connect=a.connect, config_file=a.zenoh_config, connect_timeout=a.connect_timeout)
         with open_session(conf) as session:

@@ -26,7 +26,7 @@ import zenoh
 
 from monitor.summary import peak_rss_mb
 from world.errors import CommandError, FleetError, ProtocolError
-from world.protocol import FLAG_RESPAWNED, Keys, decode, encode, quiet_gc, stop_on_signals
+from world.protocol import FLAG_RESPAWNED, Keys, decode, encode, quiet_gc, stop_on_signals, watch_parent
 from world.sim import World
 from world.spec import RunSpec, spec_from_dict
 from world.transport import make_config, open_session
@@ -75,6 +75,7 @@ class WorldNode:
         self.pub_ms: collections.deque = collections.deque(maxlen=100_000)
         self.paused = False
         self.last_decision: dict[int, tuple[int, float | None]] = {}  # for viewers' labels
+        self.agent_misses: collections.Counter = collections.Counter()  # realtime misses per agent
 
     # ------------------------------------------------------------------ callbacks
     def on_act(self, sample: zenoh.Sample) -> None:
@@ -227,6 +228,7 @@ class WorldNode:
         last = self.last_decision
         snap["agents"]["action"] = [last.get(a, (None, None))[0] for a in snap["agents"]["id"]]
         snap["agents"]["reward"] = [last.get(a, (None, None))[1] for a in snap["agents"]["id"]]
+        snap["agents"]["misses"] = [self.agent_misses.get(a, 0) for a in snap["agents"]["id"]]
         snap["paused"] = self.paused
         pub.put(encode("snapshot", **snap))
 
@@ -285,8 +287,10 @@ class WorldNode:
                 with self.lock:
                     self.closed = True
                     got = self.acts
-                    if realtime:
-                        self.late += len(self.expect) - len(got)
+                    if realtime and len(got) < len(self.expect):
+                        missed = self.expect.difference(got)
+                        self.late += len(missed)
+                        self.agent_misses.update(missed)
                     actions = {aid: a for aid, (a, _) in got.items()}
                     for aid in sensing.ids:
                         if aid not in actions and aid in self.late_actions:
@@ -359,6 +363,7 @@ def main(argv: list[str] | None = None) -> int:
     a = p.parse_args(argv)
     logging.basicConfig(level=logging.INFO, stream=sys.stderr, format="%(asctime)s %(name)s %(message)s")
     stop = stop_on_signals()
+    watch_parent(stop)
     try:
         import json
         spec = spec_from_dict(json.loads(Path(a.spec).read_text()))

@@ -56,6 +56,25 @@ def stop_on_signals():
     return stop
 
 
+def watch_parent(stop, every: float = 0.5) -> None:
+    """If started by `fleet run` (FLEET_PARENT_PID set), set ``stop`` once that supervisor is
+    gone (even killed with SIGKILL): a fleet's processes never outlive it."""
+    import os
+    import threading
+
+    want = os.environ.get("FLEET_PARENT_PID")
+    if not want or not want.isdigit():
+        return
+
+    def watch() -> None:
+        while not stop.wait(every):
+            if os.getppid() != int(want):
+                stop.set()
+                return
+
+    threading.Thread(target=watch, name="watch-parent", daemon=True).start()
+
+
 def quiet_gc() -> None:
     """For a process with a tick deadline: move everything allocated so far out of the cyclic
     GC's reach and collect young objects less often, so no collection rescans the long-lived

@@ -140,7 +140,7 @@ function drawTable() {
     const st = a.colliding[i] ? "colliding" : (a.waiting[i] ? "waiting" : "moving");
     return `<tr data-id="${id}" class="${id === state.selected ? "sel" : ""} ${alive.has(id) ? "" : "dead"}">` +
       `<td><span class="swatch" style="background:${a.colour[i]}"></span>${id}</td><td>${alive.has(id) ? "yes" : "no"}</td>` +
-      `<td>${st}</td><td>${act}</td><td>${rew}</td><td>${r.coverage ?? ""}${r.coverage !== undefined ? " / " + state.states : ""}</td>` +
+      `<td>${st}</td><td>${act}</td><td>${rew}</td><td>${a.misses ? a.misses[i] : ""}</td><td>${r.coverage ?? ""}${r.coverage !== undefined ? " / " + state.states : ""}</td>` +
       `<td>${r.rss ?? ""}</td><td>${r.steps ?? ""}</td></tr>`;
   });
   $("agents").tBodies[0].innerHTML = rows.join("");

@@ -82,7 +82,12 @@ def spawn():
         return p
 
     yield start
-    for p in procs:
+    for p in procs:  # an orderly stop first (a supervisor then stops its fleet), then a kill
         if p.poll() is None:
+            p.send_signal(signal.SIGTERM)
+    for p in procs:
+        try:
+            p.wait(15)
+        except subprocess.TimeoutExpired:
             os.killpg(p.pid, signal.SIGKILL)
             p.wait(10)

@@ -65,6 +65,22 @@ def test_dashboard_shows_the_fleet_and_takes_clicks(tmp_path, run_id, spawn):
             page.wait_for_function(f"window.fleet.status.obstacles === {status_before + 1}", timeout=10000)
             xy = _frame(url)["obstacles"]["xy"]
             assert any(abs(x - wx) < 3 and abs(y - wy) < 3 for x, y in xy)  # the snapshot contains it
+            # shift-click on it removes it again
+            page.keyboard.down("Shift")
+            page.locator("#world").click(position={"x": wx * box["width"] / 1184, "y": wy * box["height"] / 761})
+            page.keyboard.up("Shift")
+            page.wait_for_function("window.fleet.lastReply && window.fleet.lastReply.cmd === 'remove_obstacle'",
+                                   timeout=10000)
+            page.wait_for_function(f"window.fleet.obstacles === {before}", timeout=10000)
+            # pause stops the ticks, resume restarts them
+            page.locator("#pause").click()
+            page.wait_for_function("document.getElementById('pause').textContent === 'Resume'", timeout=10000)
+            time.sleep(1.5)  # the monitor's status trails the world by up to half a second
+            tick = page.evaluate("window.fleet.status.tick")
+            time.sleep(1.5)
+            assert page.evaluate("window.fleet.status.tick") == tick  # paused: no tick goes by
+            page.locator("#pause").click()
+            page.wait_for_function(f"window.fleet.status.tick > {tick + 10}", timeout=10000)
             # the charts update
             points = page.evaluate("window.fleet.chartPoints")
             page.wait_for_function(f"window.fleet.chartPoints > {points + 2}", timeout=10000)

@@ -214,3 +214,15 @@ def test_port_in_use_exits_2(tmp_path):
         r = subprocess.run(fleet_cmd("run", "--agents", "1", "--duration", "1", "--listen", f"tcp/127.0.0.1:{port}",
                                      "--out", str(tmp_path / "r")), capture_output=True, text=True, timeout=60)
     assert r.returncode == 2 and "cannot listen" in r.stderr and len(r.stderr.strip().splitlines()) == 1
+
+
+def test_killing_the_supervisor_stops_its_fleet(tmp_path, run_id, spawn):
+    out = tmp_path / "run"
+    p = spawn(fleet_cmd("run", "--agents", "3", "--obstacles", "30", "--run", run_id, "--out", str(out)))
+    wait_until(lambda: series_rows(out) >= 1, 60, "the first second of the run")
+    assert len(procs_of(run_id)) >= 5
+    os.kill(p.pid, signal.SIGKILL)          # no chance to clean up: the children notice on their own
+    p.wait(10)
+    wait_until(lambda: procs_of(run_id) == [], 15, "the orphaned fleet to stop")
+    s = json.loads((out / "summary.json").read_text())   # and it still ended in order
+    assert s["end"] == "stopped"
