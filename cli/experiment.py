@@ -231,6 +231,7 @@ def figures_of(results: list[dict], memory_rows: list[dict]) -> dict:
             "random_leaves_with_border": _stat(results, "border", "border random", "leaves"),
             "random_leaves_without_border": _stat(results, "border", "no-border random", "leaves"),
             "collisions_per_distance_with_border": _stat(results, "border", "border", "collisions_per_distance"),
+            "last_minute_with_border": summarize([_last_minute_cpd(r) for r in _by(results, "border", "border")]),
         }
     if "area" in have:
         area: dict = {"collisions": {}, "random_collisions": {}, "increase_pct": {}, "random_increase_pct": {}}
@@ -247,11 +248,32 @@ def figures_of(results: list[dict], memory_rows: list[dict]) -> dict:
         ap = {}
         for name in ("angle-distance", "cardinal", "cardinal geometric", "random"):
             ap[name] = _stat(results, "approaches", name, "collisions_per_distance")
+        ap["last_minute"] = {name: summarize([_last_minute_cpd(r) for r in _by(results, "approaches", name)])
+                             for name in ("angle-distance", "cardinal", "cardinal geometric", "random")}
+        ap["wait_share"] = {name: summarize([_wait_share(r) for r in _by(results, "approaches", name)])
+                            for name in ("angle-distance", "cardinal", "cardinal geometric", "random")}
         ap["memory"] = {m["condition"]: m["rss_mb"] for m in memory_rows}
         inproc_rss = [r["summary"]["rss_mb"]["world"] for r in results if r["experiment"] == "approaches"]
         ap["inproc_rss_mb_max"] = max(inproc_rss) if inproc_rss else None
         fig["approaches"] = ap
     return fig
+
+
+def _wait_share(r: dict, agents: int = 20, wait_ticks: int = 10) -> float:
+    """Share of decisions that were Wait, from decisions per agent-tick: an agent decides every
+    tick except during a Wait, which takes ``wait_ticks`` ticks for one decision, so
+    agent-ticks = decisions * (1 + (wait_ticks - 1) * share)."""
+    s = r["summary"]
+    if not s["decisions"]:
+        return 0.0
+    return max(0.0, (s["ticks"] * agents / s["decisions"] - 1) / (wait_ticks - 1))
+
+
+def _last_minute_cpd(r: dict) -> float:
+    """Collisions per pixel over a run's last simulated minute (what the agents have learned)."""
+    seg = r["series"][-60:]
+    dist = sum(x["distance"] for x in seg)
+    return sum(x["collisions"] for x in seg) / dist if dist else 0.0
 
 
 def _write_series(out: Path, results: list[dict]) -> dict:
@@ -283,6 +305,43 @@ def _write_series(out: Path, results: list[dict]) -> dict:
             w.writerow(("condition", "series", "index", "mean", "ci95_lo", "ci95_hi"))
             w.writerows(rows)
     return curves
+
+
+def load_results(out: Path, names: list[str]) -> list[dict]:
+    """The results of an earlier `fleet experiment` from its run directories."""
+    results = []
+    for name in names:
+        for cond in conditions(name):
+            base = out / "runs" / name / _slug(cond.name)
+            for d in sorted(base.glob("seed-*")):
+                try:
+                    summary = json.loads((d / "summary.json").read_text())
+                    with open(d / "series.csv", newline="") as f:
+                        series = [{k: float(v) for k, v in row.items()} for row in csv.DictReader(f)]
+                except (OSError, ValueError) as e:
+                    raise ConfigError(f"cannot read the run in {d}: {e}") from None
+                results.append({"experiment": name, "condition": cond.name, "seed": int(d.name.split("-")[1]),
+                                "summary": summary, "series": series})
+    if not results:
+        raise ConfigError(f"no experiment runs under {out / 'runs'}: run the experiment first")
+    return results
+
+
+def report_only(names: list[str], out: Path) -> dict:
+    """Rebuild figures, series, plots and report.md from the runs already in ``out``."""
+    results = load_results(out, names)
+    results.sort(key=lambda r: (r["experiment"], r["condition"], r["seed"]))
+    old = json.loads((out / "figures.json").read_text()) if (out / "figures.json").exists() else {}
+    memory_rows = [{"condition": k, "rss_mb": v} for k, v in (old.get("approaches", {}).get("memory") or {}).items()]
+    _write_runs(out, results)
+    figures = figures_of(results, memory_rows)
+    figures["meta"] = old.get("meta", {})
+    curves = _write_series(out, results)
+    (out / "figures.json").write_text(json.dumps(figures, indent=2) + "\n")
+    from cli.report import write_plots, write_report
+
+    write_report(out, figures, write_plots(out, figures, curves))
+    return figures
 
 
 def default_jobs() -> int:

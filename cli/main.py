@@ -319,15 +319,20 @@ def experiment(
     out: Path = typer.Option(Path("runs/experiments"), "--out", help="Where runs, CSVs, plots and report.md go."),
     quick: bool = typer.Option(False, "--quick", help="Shorten every duration for a smoke run (60/30/30 s)."),
     as_json: bool = typer.Option(False, "--json", help="Print the measured figures as one JSON object."),
+    report_only: bool = typer.Option(False, "--report-only", help="Rebuild figures, plots and report.md from the runs already in --out."),
 ) -> None:
     """Reproduce the paper's experiments with plots and a side-by-side report."""
     from cli.experiment import EXPERIMENTS, run_experiments
+    from cli.experiment import report_only as rebuild
 
     if which != "all" and which not in EXPERIMENTS:
         raise typer.BadParameter(f"choose one of {', '.join(EXPERIMENTS)}, all", param_hint="WHICH")
     names = list(EXPERIMENTS) if which == "all" else [which]
-    figures = run_experiments(names, out, repeats=repeats, duration=duration, jobs=jobs,
-                              transport=transport.value, quick=quick)
+    if report_only:
+        figures = rebuild(names, out)
+    else:
+        figures = run_experiments(names, out, repeats=repeats, duration=duration, jobs=jobs,
+                                  transport=transport.value, quick=quick)
     if as_json:
         sys.stdout.write(json.dumps(figures) + "\n")
     else:

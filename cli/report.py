@@ -118,6 +118,9 @@ def write_plots(out: Path, fig: dict, curves: dict) -> list[str]:
                 xs = list(range(1, len(pts) + 1))
                 ax.plot(xs, [p["mean"] for p in pts], marker="o", ms=3, label=cond,
                         linestyle=":" if "random" in cond else "-")
+            from matplotlib.ticker import MaxNLocator
+
+            ax.xaxis.set_major_locator(MaxNLocator(integer=True))
             ax.set_xlabel("simulated minute")
             ax.set_ylabel("collisions per pixel in that minute")
             ax.set_title(f"Learning curves: {exp}")
@@ -205,15 +208,43 @@ def write_report(out: Path, fig: dict, plots: list[str]) -> Path:
         if "approaches_cpd.png" in plots:
             L += ["![collisions per distance](approaches_cpd.png)", ""]
         ad, ca, rnd, geo = ap["angle-distance"], ap["cardinal"], ap["random"], ap["cardinal geometric"]
+        last = ap.get("last_minute") or {}
+        if last:
+            L += ["In the last simulated minute of each run (what the agents have learned by then):", "",
+                  "| approach | collisions per px, last minute | 95% CI |", "|---|---|---|"]
+            for name in ("angle-distance", "cardinal", "cardinal geometric", "random"):
+                L.append(f"| {name} | {_fmt(last.get(name), 3)} | {_ci(last.get(name), 3)} |")
+            L.append("")
         L += ["- " + _verdict(ca["hi"] < ad["lo"], "the cardinal approach collides far less per pixel than the "
                               "angle-distance one, with 16 states against 500, as in the paper.",
                               "the cardinal approach is not clearly better than the angle-distance one here."),
               f"- Ratio angle-distance / cardinal: ours {ad['mean'] / ca['mean']:.1f}x, paper {0.337 / 0.072:.1f}x." if ca["mean"] else "",
-              "- " + _verdict(ad["mean"] < rnd["mean"] and ca["mean"] < rnd["mean"],
-                              "both learn: each is below the random policy.",
-                              "not both approaches beat the random policy."),
+              "- " + _verdict(ca["hi"] < rnd["lo"], "the cardinal approach learns: it collides far less than the "
+                              "random policy.", "the cardinal approach does not clearly beat the random policy."),
+              "- " + _verdict(ad["hi"] < rnd["lo"], "the angle-distance approach learns: it collides less than "
+                              "the random policy.",
+                              f"over the whole run the angle-distance approach is no better than the random policy "
+                              f"({ad['mean']:.3f} against {rnd['mean']:.3f})"
+                              + (f"; in the last minute it is at {last['angle-distance']['mean']:.3f} against "
+                                 f"{last['random']['mean']:.3f}" if last.get("angle-distance") else "")
+                              + "."),
+              (f"- Wait: the angle-distance learners choose it for {ap['wait_share']['angle-distance']['mean']:.0%} of "
+               f"their decisions, the cardinal ones {ap['wait_share']['cardinal']['mean']:.0%}, the random policy "
+               f"{ap['wait_share']['random']['mean']:.0%} (derived from decisions per agent-tick). A likely reason "
+               "the angle-distance approach learns slowly (a hypothesis): its one-step look-ahead at 1 px per tick "
+               "changes the predicted distance by at most 1 px, so Algorithm 2's rewards differ little between "
+               "actions, except that Wait keeps the distance the same." if ap.get("wait_share") else ""),
+              (f"- Without Wait (the border experiment, with border), the same angle-distance learners reach "
+               f"{fig['border']['collisions_per_distance_with_border']['mean']:.3f} collisions per px over 600 s, "
+               f"and about {fig['border']['last_minute_with_border']['mean']:.3f} in the last minute: with Wait "
+               "disabled they learn clearly (see the learning curves)." if "border" in fig and
+               fig["border"].get("last_minute_with_border") else ""),
               f"- Look-ahead: the paper's partition rotation gives {ca['mean']:.3f}, the geometric one "
-              f"{geo['mean']:.3f} ({'better' if geo['mean'] < ca['mean'] else 'worse'}).", ""]
+              f"{geo['mean']:.3f} ({'better' if geo['mean'] < ca['mean'] else 'worse'}). Our reading (a "
+              "hypothesis, not measured further): a 10 degree turn and a 1 px step rarely move an object "
+              "across a 90 degree partition, so under the geometric look-ahead most actions predict the same "
+              "state and reward, and the learner has little to choose between. The paper's rotation makes a "
+              "turn look like a quarter turn, so turning away from a Front obstacle is rewarded at once.", ""]
         mem = ap.get("memory") or {}
         if mem:
             L += ["Memory of every process of a Zenoh fleet (peak RSS, MiB; the paper: under 30 MB for its whole "
@@ -237,6 +268,10 @@ def write_report(out: Path, fig: dict, plots: list[str]) -> Path:
           "*predicted* distances below 10 px, and the cardinal approach never receives that reward. We count, for "
           "every approach, decision steps actually taken within 10 px of an obstacle or an agent (the world's "
           "ground truth). So the absolute counts are not the paper's, but every approach is measured on equal terms.",
+          "- **Steeper area curve.** Our collisions are decision steps taken within 10 px: an agent that stays "
+          "near an obstacle collides every tick. Shrinking the area with the same 250 obstacles and 25 agents "
+          "raises obstacle density 1.8x and 4.3x, and the time spent near one grows faster than the density. "
+          "The paper's counts (predicted-distance penalties) and unstated obstacle size can make its curve flatter.",
           "- **Clock.** The paper ran its simulator at 125 ticks per second on the wall clock. We run in lockstep, "
           "deterministic, with the same simulated time; every agent acts every tick, as it would in real time with "
           "no missed deadlines.",
