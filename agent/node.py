@@ -77,10 +77,10 @@ class AgentNode:
         dec = self.learner.step(m["b"], m["d"])
         self.act_pub.put(encode("act", t=t, a=dec.action, r=dec.reward, s=dec.state))
 
-    def on_qtable(self, query: zenoh.Query) -> None:
+    def publish_qtable(self) -> None:
         q = self.snapshot()
-        query.reply(self.keys.qtable(self.id), encode(
-            "qtable", approach=self.learner_config.approach, states=q.n_states, q=q.q, visits=q.visits))
+        data = encode("qtable", approach=self.learner_config.approach, states=q.n_states, q=q.q, visits=q.visits)
+        self.q_pub.put(data)
 
     def snapshot(self) -> QTable:
         """A consistent copy of the table (each list copy is atomic under the GIL)."""
@@ -99,7 +99,13 @@ class AgentNode:
         self.act_pub = s.declare_publisher(k.act(self.id), congestion_control=zenoh.CongestionControl.BLOCK)
         self.report_pub = s.declare_publisher(k.report(self.id), congestion_control=zenoh.CongestionControl.BLOCK)
         sub = s.declare_subscriber(k.sense(self.id), self.on_sense)
-        qq = s.declare_queryable(k.qtable(self.id), self.on_qtable)
+        # Viewers ask for the table by a put on qtable/req; the main thread publishes it, so the
+        # sense callback never waits on it. Known cost (measured, cause not pinned down): once an
+        # agent sends on this key to a viewer, its RSS rises once by ~27 MiB (to ~57 MiB), for
+        # payloads of 4 KB as for 18 KB; agents nobody inspects stay at ~29 MiB.
+        self.q_pub = s.declare_publisher(k.qtable(self.id), congestion_control=zenoh.CongestionControl.DROP)
+        self.q_wanted = threading.Event()
+        qreq = s.declare_subscriber(k.qtable_request(self.id), lambda _sample: self.q_wanted.set())
         done = s.declare_subscriber(k.done, lambda _sample: self.stop.set())
         token = s.liveliness().declare_token(k.alive_agent(self.id))
         quiet_gc()
@@ -108,6 +114,9 @@ class AgentNode:
         last_report = time.monotonic()
         try:
             while not self.stop.wait(0.25):
+                if self.q_wanted.is_set():
+                    self.q_wanted.clear()
+                    self.publish_qtable()
                 if self.learner.steps >= next_ckpt:
                     q = self.snapshot()
                     self.save(q)
@@ -119,7 +128,7 @@ class AgentNode:
                     last_report = time.monotonic()
         finally:
             token.undeclare()
-            qq.undeclare()
+            qreq.undeclare()
             sub.undeclare()
             done.undeclare()
             q = self.snapshot()

@@ -91,7 +91,9 @@ class Dashboard:
         ws = web.WebSocketResponse(heartbeat=20)
         await ws.prepare(request)
         self.clients += 1
-        sender = asyncio.ensure_future(self._push(ws))
+        acked = asyncio.Event()
+        acked.set()
+        sender = asyncio.ensure_future(self._push(ws, acked))
         loop = asyncio.get_running_loop()
         try:
             async for msg in ws:
@@ -103,7 +105,9 @@ class Dashboard:
                 except (ValueError, KeyError, TypeError):
                     self.bad_messages += 1
                     continue
-                if kind == "command":
+                if kind == "ack":  # the page drew the last frame: it may have the next
+                    acked.set()
+                elif kind == "command":
                     fields = {"cmd": str(m.get("cmd", ""))}
                     try:
                         for k, typ in _COMMAND_FIELDS.items():
@@ -130,10 +134,17 @@ class Dashboard:
             self.clients -= 1
         return ws
 
-    async def _push(self, ws: web.WebSocketResponse) -> None:
+    async def _push(self, ws: web.WebSocketResponse, acked: asyncio.Event) -> None:
+        """Frames at most ``hz`` per second, each only once the page has drawn the one before:
+        a slow page gets fewer, fresh frames instead of a growing queue of stale ones."""
         sent_obstacles = None
         period = 1.0 / self.hz
         while not ws.closed:
+            try:
+                await asyncio.wait_for(acked.wait(), timeout=5.0)
+            except asyncio.TimeoutError:
+                pass  # an old page without acks, or a stalled one: send anyway, at a slow pace
+            acked.clear()
             f = self.frame()
             key = f.get("obstacles_version")
             if key == sent_obstacles:

@@ -60,6 +60,7 @@ class MonitorNode:
         self._frame_tick = -1
         self._frame_snap: dict | None = None
         self.trails: dict[int, collections.deque] = {}
+        self.qtables: dict[int, dict] = {}
         self.chart: collections.deque = collections.deque(maxlen=3000)
         self._chart_last = (time.monotonic(), 0)
 
@@ -138,6 +139,7 @@ class MonitorNode:
             "collisions_per_distance": round(t.collisions_per_distance, 6),
             "deadline_misses": int(last.get("late", 0)),
             "lockstep_timeouts": int(last.get("miss", 0)),
+            "stale_actions": int(last.get("stale", 0)),
             "rejected_messages": int(rejected),
             "approach": self.cfg["learner"]["approach"],
             "clock": self.cfg["clock"],
@@ -200,15 +202,26 @@ class MonitorNode:
             return {"ok": False, "error": str(e)}
         return {k: v for k, v in r.items() if k not in ("v", "k")}
 
+    def on_qtable(self, sample: zenoh.Sample) -> None:
+        try:
+            aid = self.keys.agent_id_of(sample.key_expr)
+            m = decode("qtable", sample.payload.to_bytes())
+        except ProtocolError:
+            self.rejected += 1
+            return
+        self.qtables[aid] = {"approach": m["approach"], "states": m["states"], "q": m["q"], "visits": m["visits"]}
+
     def get_qtable(self, aid: int) -> dict | None:
-        for reply in self.s.get(self.keys.qtable(aid), timeout=2.0):
-            if reply.ok is not None:
-                try:
-                    m = decode("qtable", reply.ok.payload.to_bytes())
-                except ProtocolError:
-                    return None
-                return {"approach": m["approach"], "states": m["states"], "q": m["q"], "visits": m["visits"]}
-        return None
+        """Ask the agent for a fresh table and return the latest one it sent (up to 2 s)."""
+        before = self.qtables.get(aid)
+        self._q_req.put(self.keys.qtable_request(aid), b"")
+        t_end = time.monotonic() + 2.0
+        while time.monotonic() < t_end:
+            got = self.qtables.get(aid)
+            if got is not None and got is not before:
+                return got
+            time.sleep(0.05)
+        return self.qtables.get(aid)
 
     def summary(self) -> dict:
         d = self.done or {}
@@ -241,6 +254,7 @@ class MonitorNode:
             "mean_reward": totals["mean_reward"],
             "border_obstacles": int(d.get("border", 0)),
             "lockstep_timeouts": int(d.get("miss", 0)),
+            "stale_actions": int(d.get("stale", st["stale_actions"])),
             "latency_ms": d.get("latency_ms"),
             "publish_ms": d.get("publish_ms"),
             "rejected_messages": st["rejected_messages"],
@@ -260,6 +274,8 @@ class MonitorNode:
             from monitor.dashboard import Dashboard
 
             subs.append(s.declare_subscriber(k.snapshot, self.on_snapshot))
+            subs.append(s.declare_subscriber(k.qtable_all, self.on_qtable))
+            self._q_req = s
             self.dashboard = Dashboard(self.frame, self.send_command, self.get_qtable,
                                        host=self.dashboard_host, port=self.dashboard_port)
             url = self.dashboard.start()

@@ -67,6 +67,7 @@ class WorldNode:
         self.rejected = 0
         self.late = 0        # realtime: deciding agent-ticks with no action by the deadline
         self.late_arrivals = 0  # actions that came after their deadline (applied next tick)
+        self.stale = 0          # actions that came too late even for that (more than 2 ticks)
         self.timeouts = 0    # lockstep: agent-ticks given up on (alive but silent)
         self.pubs: dict[int, zenoh.Publisher] = {}
         # per tick: ms from the tick's start to the last action in (or to the deadline), and
@@ -96,14 +97,17 @@ class WorldNode:
                         self.all_in.set()
                 else:
                     self.rejected += 1  # a duplicate, or an agent that was not asked this tick
-            elif self.tick_now - 2 <= t <= self.tick_now and t > self.answered.get(aid, -1) \
-                    and aid in self.world._slot:
+            elif t > self.tick_now or aid not in self.world._slot:
+                self.rejected += 1  # a future tick, or an agent that is not in the world
+            elif self.tick_now - 2 <= t and t > self.answered.get(aid, -1):
                 # its first answer for a tick already stepped: applied at the next tick
                 self.answered[aid] = t
                 self.late_arrivals += 1
                 self.late_actions[aid] = m["a"]
+            elif t <= self.answered.get(aid, -1):
+                self.rejected += 1  # a repeat of an action already taken
             else:
-                self.rejected += 1  # a stale, repeated, future or foreign tick
+                self.stale += 1  # an answer too late to apply: not malformed, just old
 
     def on_alive(self, sample: zenoh.Sample) -> None:
         try:
@@ -302,7 +306,7 @@ class WorldNode:
                 ev_pub.put(encode(
                     "events", t=ev.tick, dec=ev.decided, col=ev.collided, ent=ev.entered, left=ev.left,
                     mv=ev.moved, step=ev.step, rw=rewards, late=self.late, miss=self.timeouts,
-                    rej=self.rejected, obs=int((~w.obs_border).sum()), alive=len(w.ids)))
+                    rej=self.rejected, obs=int((~w.obs_border).sum()), alive=len(w.ids), stale=self.stale))
                 n += 1
                 if n % snap_every == 0:
                     self.publish_snapshot(snap_pub)
@@ -319,7 +323,7 @@ class WorldNode:
                     "border": int(w.obs_border.sum()), "late": self.late, "rej": self.rejected,
                     "wall": wall, "rss": peak_rss_mb(), "reason": reason, "miss": self.timeouts,
                     "latency_ms": percentiles(self.wait_ms), "publish_ms": percentiles(self.pub_ms),
-                    "late_arrivals": self.late_arrivals}
+                    "late_arrivals": self.late_arrivals, "stale": self.stale}
             done_pub.put(encode("done", **done))
             log.info("done at tick %d (%s)", w.tick, reason)
             time.sleep(0.2)  # let the done message leave before the session closes

@@ -127,6 +127,7 @@ class Keys:
         self.status = f"{p}/monitor/status"        # queryable (monitor)
         self.act_all = f"{p}/agent/*/act"
         self.report_all = f"{p}/agent/*/report"
+        self.qtable_all = f"{p}/agent/*/qtable"
         self.alive_world = f"{p}/alive/world"
         self.alive_monitor = f"{p}/alive/monitor"
         self.alive_agent_all = f"{p}/alive/agent/*"
@@ -141,7 +142,10 @@ class Keys:
         return f"{self.prefix}/agent/{aid}/report"  # agent -> monitor
 
     def qtable(self, aid: int) -> str:
-        return f"{self.prefix}/agent/{aid}/qtable"  # queryable (agent): its Q-table, for viewers
+        return f"{self.prefix}/agent/{aid}/qtable"  # agent -> viewers: its Q-table, when asked
+
+    def qtable_request(self, aid: int) -> str:
+        return f"{self.prefix}/agent/{aid}/qtable/req"  # viewers -> agent: publish your Q-table
 
     def alive_agent(self, aid: int) -> str:
         return f"{self.prefix}/alive/agent/{aid}"
@@ -210,7 +214,7 @@ SCHEMAS: dict[str, dict[str, tuple[Callable[[Any], bool], bool]]] = {
     "events": {"t": (_nonneg_int, True), "dec": (_ids, True), "col": (_ids, True), "ent": (_ids, True),
                "left": (_ids, True), "mv": (_ids, True), "step": (_num, True), "rw": (_opt_nums, True),
                "late": (_nonneg_int, True), "miss": (_nonneg_int, True), "rej": (_nonneg_int, True),
-               "obs": (_nonneg_int, True), "alive": (_nonneg_int, True)},
+               "obs": (_nonneg_int, True), "alive": (_nonneg_int, True), "stale": (_nonneg_int, False)},
     # world -> all: the end of the run
     "done": {"t": (_nonneg_int, True), "digest": (_str, True), "obs": (_nonneg_int, True),
              "border": (_nonneg_int, True), "late": (_nonneg_int, True), "rej": (_nonneg_int, True),

@@ -37,6 +37,7 @@ function onFrame(m) {
   window.fleet.positions = state.world ? state.world.agents.xy : [];
   window.fleet.status = state.status;
   drawFigures(); drawWorld(); drawCharts(); drawTable();
+  send({ type: "ack" });  // flow control: the next frame only once this one is drawn
 }
 
 function onReply(m) {
