@@ -38,6 +38,21 @@ def brute_scan(w: World, aid: int) -> list[tuple[float, float]]:
     return sorted(out)
 
 
+def assert_scans_match_brute_force(w: World, seed: int, ticks: int) -> None:
+    """Every deciding agent's scan equals the brute-force one, over a few random ticks."""
+    rng = np.random.default_rng(seed)
+    for _ in range(ticks):
+        s = w.sense()
+        for aid, b, d in zip(s.ids, s.bearings, s.distances):
+            got = np.array(sorted(zip(d, b))).reshape(-1, 2)
+            want = np.array(brute_scan(w, aid)).reshape(-1, 2)
+            assert got.shape == want.shape
+            np.testing.assert_allclose(got[:, 0], want[:, 0], atol=1e-9)
+            wrap = (got[:, 1] - want[:, 1] + 180.0) % 360.0 - 180.0   # angular difference
+            np.testing.assert_allclose(wrap, 0.0, atol=1e-9)
+        w.step({aid: int(rng.integers(0, 3)) for aid in s.ids})
+
+
 def test_default_world_matches_the_paper():
     w = World(WorldConfig())
     assert (w.width, w.height) == (1184.0, 761.0)
@@ -78,17 +93,7 @@ def test_agents_see_each_other_not_themselves():
 @given(st.integers(0, 10_000), st.integers(1, 12), st.integers(0, 120), st.booleans())
 def test_grid_scan_equals_brute_force(seed, agents, obstacles, border):
     w = World(WorldConfig(width=500, height=300, n_obstacles=obstacles, n_agents=agents, border=border, seed=seed))
-    rng = np.random.default_rng(seed)
-    for _ in range(3):
-        s = w.sense()
-        for aid, b, d in zip(s.ids, s.bearings, s.distances):
-            got = np.array(sorted(zip(d, b))).reshape(-1, 2)
-            want = np.array(brute_scan(w, aid)).reshape(-1, 2)
-            assert got.shape == want.shape
-            np.testing.assert_allclose(got[:, 0], want[:, 0], atol=1e-9)
-            wrap = (got[:, 1] - want[:, 1] + 180.0) % 360.0 - 180.0   # angular difference
-            np.testing.assert_allclose(wrap, 0.0, atol=1e-9)
-        w.step({aid: int(rng.integers(0, 3)) for aid in s.ids})
+    assert_scans_match_brute_force(w, seed, ticks=3)
 
 
 @settings(max_examples=15, deadline=None)
@@ -96,15 +101,7 @@ def test_grid_scan_equals_brute_force(seed, agents, obstacles, border):
 def test_agent_grid_scan_equals_brute_force(seed, agents):
     # from AGENT_GRID_MIN agents on, agents find each other through a grid: same scans
     w = World(WorldConfig(width=700, height=450, n_obstacles=60, n_agents=agents, seed=seed))
-    rng = np.random.default_rng(seed)
-    for _ in range(2):
-        s = w.sense()
-        for aid, b, d in zip(s.ids, s.bearings, s.distances):
-            got = np.array(sorted(zip(d, b))).reshape(-1, 2)
-            want = np.array(brute_scan(w, aid)).reshape(-1, 2)
-            assert got.shape == want.shape
-            np.testing.assert_allclose(got[:, 0], want[:, 0], atol=1e-9)
-        w.step({aid: int(rng.integers(0, 3)) for aid in s.ids})
+    assert_scans_match_brute_force(w, seed, ticks=2)
 
 
 def test_turns_rotate_heading_by_turn_step():
