@@ -51,6 +51,11 @@ class Fleet:
         self.agent_timeout = agent_timeout
         self.dashboard_port = dashboard_port
         self.procs: dict[str, subprocess.Popen] = {}
+        self.agent_args: dict[str, list[str]] = {}
+        self.spawned = 0
+        self.restarts = 0
+        self._pending: dict[str, float] = {}   # agent -> time of its next restart
+        self._failures: dict[str, int] = {}
         self._logs: list = []
 
     def _spawn(self, name: str, module: str, *args: str) -> subprocess.Popen:
@@ -67,6 +72,7 @@ class Fleet:
         p = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=f, stderr=subprocess.STDOUT,
                              start_new_session=True, env=env)
         self.procs[name] = p
+        self.spawned += 1
         return p
 
     def start(self) -> None:
@@ -80,8 +86,26 @@ class Fleet:
                     "--out", str(self.out), *dash)
         extra = ["--initial", str(self.spec.qtables_in)] if self.spec.qtables_in else []
         for i in range(self.spec.world.n_agents):
-            self._spawn(f"agent-{i}", "agent.node", "--connect", self.connect, "--run", self.spec.run,
-                        "--id", str(i), "--checkpoint-dir", str(self.out / "qtables"), "--no-resume", *extra)
+            args = ["--connect", self.connect, "--run", self.spec.run, "--id", str(i),
+                    "--checkpoint-dir", str(self.out / "qtables")]
+            self.agent_args[f"agent-{i}"] = args
+            self._spawn(f"agent-{i}", "agent.node", *args, "--no-resume", *extra)
+
+    def restart_dead_agents(self, now: float) -> None:
+        """Restart agents whose process died (non-zero exit or a signal), with back-off (0.5 s, 1 s, 2 s, ... 10 s). A
+        restarted learner resumes from its own last checkpoint."""
+        for name, args in self.agent_args.items():
+            p = self.procs[name]
+            if p.poll() is None or p.returncode == 0:
+                continue  # running, or it exited cleanly (told to stop by the world's done)
+            if name not in self._pending:
+                n = self._failures.get(name, 0)
+                self._failures[name] = n + 1
+                self._pending[name] = now + min(10.0, 0.5 * 2 ** n)
+            elif now >= self._pending[name]:
+                del self._pending[name]
+                self._spawn(name, "agent.node", *args)
+                self.restarts += 1
 
     def alive(self) -> list[str]:
         return [n for n, p in self.procs.items() if p.poll() is None]
@@ -119,7 +143,8 @@ class Fleet:
 
 def run_fleet(spec: RunSpec, listen: str | None = None, stop: threading.Event | None = None,
               progress: bool = True, zenoh_config: str | None = None, join_timeout: float = 60.0,
-              agent_timeout: float = 2.0, on_start=None, dashboard_port: int | None = None) -> dict:
+              agent_timeout: float = 2.0, on_start=None, dashboard_port: int | None = None,
+              restart: bool = True) -> dict:
     """Run a whole fleet as OS processes; return the summary the monitor wrote."""
     stop = stop or threading.Event()
     if dashboard_port == 0:
@@ -148,9 +173,18 @@ def run_fleet(spec: RunSpec, listen: str | None = None, stop: threading.Event | 
                 if world.poll() is not None:
                     break
                 if monitor.poll() is not None:
-                    raise RunError(f"the monitor exited early (code {monitor.returncode}); see {fleet.out}/logs/monitor.log")
+                    if monitor.returncode != 0:
+                        raise RunError(f"the monitor failed (code {monitor.returncode}); see {fleet.out}/logs/monitor.log")
+                    # the monitor got the world's done and finished first: the world is exiting
+                    try:
+                        world.wait(SHUTDOWN_S)
+                    except subprocess.TimeoutExpired:
+                        pass
+                    break
                 if stopping_at is not None and time.monotonic() - stopping_at > SHUTDOWN_S:
                     break
+                if restart and stopping_at is None:
+                    fleet.restart_dead_agents(time.monotonic())
                 now = time.monotonic()
                 if progress and now - last_q >= 1.0:
                     last_q = now
@@ -178,7 +212,8 @@ def run_fleet(spec: RunSpec, listen: str | None = None, stop: threading.Event | 
         fleet.signal_all(signal.SIGTERM)
         fleet.wait_all(time.monotonic() + 2.0)
         fleet.close()
-    summary["processes"] = len(fleet.procs)
+    summary["processes"] = fleet.spawned
+    summary["restarts"] = fleet.restarts
     summary["launch_seconds"] = round(time.monotonic() - t_start, 3)
     RunDir(fleet.out).write_json("summary.json", summary)
     return summary

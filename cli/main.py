@@ -153,6 +153,7 @@ def run(
     dashboard: bool = typer.Option(True, "--dashboard/--no-dashboard", help="Serve the live dashboard (zenoh transport)."),
     port: int = typer.Option(0, "--port", help="The dashboard's port on 127.0.0.1 (0: a free one, printed at start)."),
     progress: bool = typer.Option(True, "--progress/--no-progress", help="Show progress on stderr."),
+    restart: bool = typer.Option(True, "--restart/--no-restart", help="Restart an agent process that dies (with back-off; it resumes from its checkpoint)."),
 ) -> None:
     """Run a whole fleet on this machine (world + monitor + one learner per agent)."""
     spec = _spec(**{k: v for k, v in locals().items() if k in _SPEC_ARGS})
@@ -166,7 +167,7 @@ def run(
         if not (0 <= port <= 65535):
             raise FleetError(f"--port must be in 0-65535, got {port}")
         summary = run_fleet(spec, listen=listen, stop=stop, progress=progress,
-                            dashboard_port=port if dashboard else None)
+                            dashboard_port=port if dashboard else None, restart=restart)
     _emit(summary, as_json)
 
 
@@ -192,7 +193,7 @@ def _world_command(**kw) -> None:
 def _register_world() -> None:
     import inspect
 
-    skip = {"transport", "dashboard", "port", "progress", "listen", "as_json", "out"}
+    skip = {"transport", "dashboard", "port", "progress", "listen", "as_json", "out", "restart"}
     base = [p for n, p in inspect.signature(run).parameters.items() if n not in skip]
     K = inspect.Parameter.KEYWORD_ONLY
     extra = [

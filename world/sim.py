@@ -116,6 +116,7 @@ class World:
         self.trail = np.zeros((0, config.trail_length, 2))
         self._sensed: Sensing | None = None
         self._nearest: np.ndarray = np.zeros(0)
+        self._departed: dict[int, tuple[np.ndarray, float]] = {}  # start poses of agents that left
         for aid in range(config.n_agents) if agent_ids is None else agent_ids:
             self.add_agent(aid)
 
@@ -245,9 +246,13 @@ class World:
             raise CommandError(f"agent id must be a non-negative integer, got {agent_id!r}")
         if agent_id in self._slot:
             raise CommandError(f"agent {agent_id} is already in the world")
-        rng = self._agent_rng(agent_id)
-        p = self._free_spot(rng)
-        theta = float(rng.uniform(0.0, 2 * math.pi))
+        if agent_id in self._departed:  # a returning agent (a restart) keeps its start pose
+            p, theta = self._departed.pop(agent_id)
+            p = p.copy()
+        else:
+            rng = self._agent_rng(agent_id)
+            p = self._free_spot(rng)
+            theta = float(rng.uniform(0.0, 2 * math.pi))
         self._slot[agent_id] = len(self.ids)
         self.ids.append(agent_id)
         self.pos = np.vstack([self.pos, p])
@@ -265,6 +270,7 @@ class World:
         if agent_id not in self._slot:
             raise CommandError(f"no agent {agent_id} in the world")
         k = self._slot.pop(agent_id)
+        self._departed[agent_id] = (self.start_pos[k].copy(), float(self.start_heading[k]))
         self.ids.pop(k)
         keep = np.arange(len(self.heading)) != k
         for name in ("pos", "start_pos", "heading", "start_heading", "frozen", "colliding", "respawned", "trail"):

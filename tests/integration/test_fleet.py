@@ -91,7 +91,7 @@ def test_agent_killed_with_sigkill_does_not_hang_the_world(tmp_path, run_id, spa
     out = tmp_path / "run"
     duration = "20" if clock == "lockstep" else "6"
     p = spawn(fleet_cmd("run", "--clock", clock, "--agents", "4", "--obstacles", "50", "--duration", duration,
-                        "--run", run_id, "--out", str(out), "--json"))
+                        "--run", run_id, "--out", str(out), "--json", "--no-restart"))
     wait_until(lambda: series_rows(out) >= 2, 60, "two seconds of the run")
     victim = agent_pid(run_id, 1)
     os.kill(victim, signal.SIGKILL)
@@ -226,3 +226,19 @@ def test_killing_the_supervisor_stops_its_fleet(tmp_path, run_id, spawn):
     wait_until(lambda: procs_of(run_id) == [], 15, "the orphaned fleet to stop")
     s = json.loads((out / "summary.json").read_text())   # and it still ended in order
     assert s["end"] == "stopped"
+
+
+def test_a_killed_agent_is_restarted_and_resumes_from_its_checkpoint(tmp_path, run_id, spawn):
+    out = tmp_path / "run"
+    p = spawn(fleet_cmd("run", "--clock", "lockstep", "--agents", "3", "--obstacles", "40", "--duration", "40",
+                        "--checkpoint-every", "500", "--run", run_id, "--out", str(out), "--json"))
+    wait_until(lambda: (out / "qtables" / "agent-1.qtable").exists() and series_rows(out) >= 8, 90,
+               "agent 1's first checkpoint")
+    os.kill(agent_pid(run_id, 1), signal.SIGKILL)
+    out_s, err = p.communicate(timeout=120)
+    assert p.returncode == 0, err[-2000:]
+    s = json.loads(out_s)
+    assert s["restarts"] == 1 and s["processes"] == 6 and s["ticks"] == 5000
+    log = (out / "logs" / "world.log").read_text()
+    assert "agent 1 left" in log and log.count("agent 1 joined") == 2
+    assert "loaded" in (out / "logs" / "agent-1.log").read_text()  # resumed from its checkpoint

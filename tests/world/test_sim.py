@@ -258,3 +258,17 @@ def test_snapshot_has_every_agent_with_a_stable_colour():
     assert snap["agents"]["colour"] == [colour_of(0), colour_of(1), colour_of(2)]
     assert len(set(snap["agents"]["colour"])) == 3 and colour_of(1).startswith("#")
     assert len(snap["obstacles"]["id"]) == w.n_obstacles
+
+
+def test_a_returning_agent_keeps_its_start_pose():
+    w = World(WorldConfig(n_agents=3, n_obstacles=40, seed=4))
+    k = w.ids.index(1)
+    start, heading = w.start_pos[k].copy(), float(w.start_heading[k])
+    for _ in range(50):
+        w.sense()
+        w.step({})
+    w.remove_agent(1)
+    w.add_agent(1)
+    k = w.ids.index(1)
+    assert tuple(w.start_pos[k]) == tuple(start) and w.start_heading[k] == heading
+    assert tuple(w.pos[k]) == tuple(start)
