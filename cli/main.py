@@ -154,6 +154,7 @@ def run(
     port: int = typer.Option(0, "--port", help="The dashboard's port on 127.0.0.1 (0: a free one, printed at start)."),
     progress: bool = typer.Option(True, "--progress/--no-progress", help="Show progress on stderr."),
     restart: bool = typer.Option(True, "--restart/--no-restart", help="Restart an agent process that dies (with back-off; it resumes from its checkpoint)."),
+    agent_timeout: float = typer.Option(2.0, "--agent-timeout", help="Lockstep: seconds to wait for a live agent that does not answer (then it is not waited on until it answers)."),
 ) -> None:
     """Run a whole fleet on this machine (world + monitor + one learner per agent)."""
     spec = _spec(**{k: v for k, v in locals().items() if k in _SPEC_ARGS})
@@ -164,10 +165,13 @@ def run(
         summary = run_inproc(spec, stop, progress=progress)
     else:
         from cli.fleet import run_fleet
+        if not agent_timeout > 0:
+            raise FleetError(f"--agent-timeout must be positive, got {agent_timeout}")
         if not (0 <= port <= 65535):
             raise FleetError(f"--port must be in 0-65535, got {port}")
         summary = run_fleet(spec, listen=listen, stop=stop, progress=progress,
-                            dashboard_port=port if dashboard else None, restart=restart)
+                            dashboard_port=port if dashboard else None, restart=restart,
+                            agent_timeout=agent_timeout)
     _emit(summary, as_json)
 
 
@@ -193,7 +197,7 @@ def _world_command(**kw) -> None:
 def _register_world() -> None:
     import inspect
 
-    skip = {"transport", "dashboard", "port", "progress", "listen", "as_json", "out", "restart"}
+    skip = {"transport", "dashboard", "port", "progress", "listen", "as_json", "out", "restart", "agent_timeout"}
     base = [p for n, p in inspect.signature(run).parameters.items() if n not in skip]
     K = inspect.Parameter.KEYWORD_ONLY
     extra = [

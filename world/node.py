@@ -62,6 +62,9 @@ class WorldNode:
         self.acts: dict[int, tuple[int, float | None]] = {}
         self.late_actions: dict[int, int] = {}
         self.answered: dict[int, int] = {}  # the last tick each agent's action was taken for
+        # lockstep: agents that let a tick time out are not waited on again until they answer
+        # (a frozen cart costs the fleet one timeout, not one per tick)
+        self.unresponsive: set[int] = set()
         self.all_in = threading.Event()
         # counters
         self.rejected = 0
@@ -89,6 +92,8 @@ class WorldNode:
             return
         with self.lock:
             t = m["t"]
+            if aid in self.unresponsive and t >= self.tick_now - 2:
+                self.unresponsive.discard(aid)  # it answers again: wait for it from the next tick
             if t == self.tick_now and not self.closed:
                 if aid in self.expect and aid not in self.acts:
                     self.acts[aid] = (m["a"], m.get("r"))
@@ -271,7 +276,7 @@ class WorldNode:
                 with self.lock:
                     self.tick_now = sensing.tick
                     self.acts = {}
-                    self.expect = {aid for aid in sensing.ids if aid in self.alive}
+                    self.expect = {aid for aid in sensing.ids if aid in self.alive and aid not in self.unresponsive}
                     self.closed = False
                     self.all_in.clear()
                     if not self.expect:
@@ -284,7 +289,11 @@ class WorldNode:
                     self.all_in.wait(max(0.0, deadline - time.perf_counter()))
                 elif not self.all_in.wait(self.agent_timeout):
                     with self.lock:
-                        self.timeouts += len(self.expect) - len(self.acts)
+                        silent = self.expect.difference(self.acts)
+                        self.timeouts += len(silent)
+                        self.unresponsive |= silent
+                    log.info("tick %d: no action from %s within %g s; not waiting on them until they answer",
+                             sensing.tick, sorted(silent), self.agent_timeout)
                 now = time.perf_counter()
                 self.wait_ms.append((now - tick_start) * 1e3)
                 self.pub_ms.append((published - tick_start) * 1e3)

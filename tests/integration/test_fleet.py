@@ -242,3 +242,24 @@ def test_a_killed_agent_is_restarted_and_resumes_from_its_checkpoint(tmp_path, r
     log = (out / "logs" / "world.log").read_text()
     assert "agent 1 left" in log and log.count("agent 1 joined") == 2
     assert "loaded" in (out / "logs" / "agent-1.log").read_text()  # resumed from its checkpoint
+
+
+def test_a_frozen_agent_stalls_lockstep_once_not_every_tick(tmp_path, run_id, spawn):
+    out = tmp_path / "run"
+    p = spawn(fleet_cmd("run", "--clock", "lockstep", "--agents", "3", "--obstacles", "40", "--duration", "30",
+                        "--agent-timeout", "1", "--run", run_id, "--out", str(out), "--json", "--no-restart"))
+    wait_until(lambda: series_rows(out) >= 3, 60, "three seconds of the run")
+    victim = agent_pid(run_id, 2)
+    os.kill(victim, signal.SIGSTOP)                  # frozen, but its link and token stay up
+    t0 = time.monotonic()
+    try:
+        wait_until(lambda: series_rows(out) >= 15, 60, "the fleet to go on without the frozen agent")
+    finally:
+        os.kill(victim, signal.SIGCONT)
+    took = time.monotonic() - t0
+    out_s, err = p.communicate(timeout=90)
+    assert p.returncode == 0, err[-2000:]
+    s = json.loads(out_s)
+    assert s["ticks"] == 3750
+    assert 1 <= s["lockstep_timeouts"] <= 3          # one timeout, not one per tick
+    print(f"12 simulated seconds past the freeze took {took:.1f} s of wall time")
