@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import csv
 import json
-import os
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -342,7 +341,3 @@ def report_only(names: list[str], out: Path) -> dict:
 
     write_report(out, figures, write_plots(out, figures, curves))
     return figures
-
-
-def default_jobs() -> int:
-    return max(1, min(os.cpu_count() or 1, 2))

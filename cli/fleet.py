@@ -107,9 +107,6 @@ class Fleet:
                 self._spawn(name, "agent.node", *args)
                 self.restarts += 1
 
-    def alive(self) -> list[str]:
-        return [n for n, p in self.procs.items() if p.poll() is None]
-
     def signal_all(self, sig: int, names: list[str] | None = None) -> None:
         for n in names if names is not None else list(self.procs):
             p = self.procs[n]

@@ -16,7 +16,8 @@ from agent.qtable import QTable
 from cli.progress import Progress
 from monitor.metrics import Metrics
 from monitor.rundir import RunDir
-from monitor.summary import peak_rss_mb, run_digest
+from monitor.summary import build_summary, run_digest
+from world.protocol import peak_rss_mb
 from world.sim import World
 from world.spec import RunSpec
 
@@ -31,21 +32,6 @@ def make_learner(spec: RunSpec, agent_id: int) -> SarsaLearner:
         if path.exists():
             learner.q, _ = QTable.load(path, spec.learner.approach, learner.encoder.n_states)
     return learner
-
-
-def summary_base(spec: RunSpec, world_obstacles: int, ticks: int, wall: float, totals: dict) -> dict:
-    w = spec.world
-    return {
-        "run": spec.run,
-        "approach": spec.learner.approach,
-        "agents": w.n_agents,
-        "obstacles": world_obstacles,
-        "ticks": ticks,
-        "sim_seconds": round(ticks / w.tick_rate, 6),
-        "wall_seconds": round(wall, 3),
-        **{k: totals[k] for k in ("collisions", "collision_events", "leaves", "distance",
-                                  "collisions_per_distance")},
-    }
 
 
 def run_inproc(spec: RunSpec, stop: threading.Event | None = None, progress: bool = True,
@@ -97,21 +83,13 @@ def run_inproc(spec: RunSpec, stop: threading.Event | None = None, progress: boo
                 lr.q.save(out.qtable_path(aid), spec.learner.approach, {"agent": aid, "tick": ticks})
     totals = metrics.totals()
     rss = peak_rss_mb()
-    summary = summary_base(spec, int((~world.obs_border).sum()), ticks, wall, totals)
-    summary.update({
-        "deadline_misses": 0,
-        "processes": 1,
-        "rss_mb": {"world": rss, "monitor": rss, "agent_max": rss},
-        "digest": run_digest(world.digest_bytes(), {aid: lr.q.digest() for aid, lr in learners.items()}),
-        "transport": "inproc",
-        "clock": spec.clock,
-        "seed": w.seed,
-        "ticks_per_second": round(ticks / wall, 1) if wall > 0 else None,
-        "decisions": totals["decisions"],
-        "mean_reward": totals["mean_reward"],
-        "border_obstacles": int(world.obs_border.sum()),
-        "out": str(spec.out_dir),
-    })
+    summary = build_summary(
+        run=spec.run, approach=spec.learner.approach, agents=w.n_agents,
+        obstacles=int((~world.obs_border).sum()), border_obstacles=int(world.obs_border.sum()), ticks=ticks,
+        tick_rate=w.tick_rate, wall=wall, totals=totals, deadline_misses=0, processes=1,
+        rss_mb={"world": rss, "monitor": rss, "agent_max": rss},
+        digest=run_digest(world.digest_bytes(), {aid: lr.q.digest() for aid, lr in learners.items()}),
+        transport="inproc", clock=spec.clock, seed=w.seed, out=str(spec.out_dir))
     out.write_agents(metrics)
     out.write_json("summary.json", summary)
     return summary

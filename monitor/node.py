@@ -22,9 +22,9 @@ import zenoh
 
 from monitor.metrics import Metrics
 from monitor.rundir import RunDir
-from monitor.summary import peak_rss_mb, run_digest
+from monitor.summary import build_summary, run_digest
 from world.errors import FleetError, ProtocolError
-from world.protocol import Keys, decode, encode, stop_on_signals, watch_parent
+from world.protocol import Keys, decode, encode, peak_rss_mb, stop_on_signals, watch_parent
 from world.transport import fetch_config, make_config, open_session
 
 log = logging.getLogger("fleet.monitor")
@@ -231,36 +231,22 @@ class MonitorNode:
         q = {aid: bytes.fromhex(r["q"]) for aid, r in self.reports.items()}
         agent_rss = [r["rss"] for r in self.reports.values()]
         st = self._status()
-        return {
-            "run": self.run_id,
-            "approach": cfg["learner"]["approach"],
-            "agents": len(self.reports),
-            "obstacles": int(d.get("obs", st["obstacles"])),
-            "ticks": ticks,
-            "sim_seconds": round(ticks / self.tick_rate, 6),
-            "wall_seconds": round(float(d.get("wall", 0.0)), 3),
-            **{k: totals[k] for k in ("collisions", "collision_events", "leaves", "distance",
-                                      "collisions_per_distance")},
-            "deadline_misses": int(d.get("late", st["deadline_misses"])),
-            "processes": 2 + len(self.reports),
-            "rss_mb": {"world": d.get("rss"), "monitor": peak_rss_mb(),
-                       "agent_max": max(agent_rss) if agent_rss else None},
-            "digest": run_digest(bytes.fromhex(d["digest"]), q) if d.get("digest") else None,
-            "transport": "zenoh",
-            "clock": cfg["clock"],
-            "seed": cfg["world"]["seed"],
-            "ticks_per_second": round(ticks / d["wall"], 1) if d.get("wall") else None,
-            "decisions": totals["decisions"],
-            "mean_reward": totals["mean_reward"],
-            "border_obstacles": int(d.get("border", 0)),
-            "lockstep_timeouts": int(d.get("miss", 0)),
-            "stale_actions": int(d.get("stale", st["stale_actions"])),
-            "latency_ms": d.get("latency_ms"),
-            "publish_ms": d.get("publish_ms"),
-            "rejected_messages": st["rejected_messages"],
-            "end": d.get("reason", "monitor stopped"),
-            "out": str(self.out.root),
-        }
+        return build_summary(
+            run=self.run_id, approach=cfg["learner"]["approach"], agents=len(self.reports),
+            obstacles=int(d.get("obs", st["obstacles"])), border_obstacles=int(d.get("border", 0)), ticks=ticks,
+            tick_rate=self.tick_rate, wall=float(d.get("wall", 0.0)), totals=totals,
+            deadline_misses=int(d.get("late", st["deadline_misses"])), processes=2 + len(self.reports),
+            rss_mb={"world": d.get("rss"), "monitor": peak_rss_mb(),
+                    "agent_max": max(agent_rss) if agent_rss else None},
+            digest=run_digest(bytes.fromhex(d["digest"]), q) if d.get("digest") else None,
+            transport="zenoh", clock=cfg["clock"], seed=cfg["world"]["seed"], out=str(self.out.root),
+            lockstep_timeouts=int(d.get("miss", 0)),
+            stale_actions=int(d.get("stale", st["stale_actions"])),
+            latency_ms=d.get("latency_ms"),
+            publish_ms=d.get("publish_ms"),
+            rejected_messages=st["rejected_messages"],
+            end=d.get("reason", "monitor stopped"),
+        )
 
     def run(self) -> dict:
         s, k = self.s, self.keys

@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import hashlib
 
-from world.protocol import peak_rss_mb  # noqa: F401  (re-exported: every process measures the same way)
-
 #: Keys every summary has, in the order they are printed.
 SUMMARY_KEYS = (
     "run", "approach", "agents", "obstacles", "ticks", "sim_seconds", "wall_seconds",
@@ -22,3 +20,36 @@ def run_digest(world_digest: bytes, q_digests: dict[int, bytes]) -> str:
         h.update(aid.to_bytes(8, "little"))
         h.update(q_digests[aid])
     return h.hexdigest()
+
+
+def build_summary(*, run: str, approach: str, agents: int, obstacles: int, border_obstacles: int, ticks: int,
+                  tick_rate: float, wall: float, totals: dict, deadline_misses: int, processes: int,
+                  rss_mb: dict, digest: str | None, transport: str, clock: str, seed: int, out: str,
+                  **extra) -> dict:
+    """The final summary, the same for both transports: the interface's keys (SUMMARY_KEYS)
+    first, then fleet's own, then ``extra`` (transport-specific figures)."""
+    summary = {
+        "run": run,
+        "approach": approach,
+        "agents": agents,
+        "obstacles": obstacles,
+        "ticks": ticks,
+        "sim_seconds": round(ticks / tick_rate, 6),
+        "wall_seconds": round(wall, 3),
+        **{k: totals[k] for k in ("collisions", "collision_events", "leaves", "distance",
+                                  "collisions_per_distance")},
+        "deadline_misses": deadline_misses,
+        "processes": processes,
+        "rss_mb": rss_mb,
+        "digest": digest,
+        "transport": transport,
+        "clock": clock,
+        "seed": seed,
+        "ticks_per_second": round(ticks / wall, 1) if wall > 0 else None,
+        "decisions": totals["decisions"],
+        "mean_reward": totals["mean_reward"],
+        "border_obstacles": border_obstacles,
+        **extra,
+        "out": out,
+    }
+    return summary

@@ -24,9 +24,8 @@ from pathlib import Path
 
 import zenoh
 
-from monitor.summary import peak_rss_mb
 from world.errors import CommandError, FleetError, ProtocolError
-from world.protocol import FLAG_RESPAWNED, Keys, decode, encode, quiet_gc, stop_on_signals, watch_parent
+from world.protocol import FLAG_RESPAWNED, Keys, decode, encode, peak_rss_mb, quiet_gc, stop_on_signals, watch_parent
 from world.sim import World
 from world.spec import RunSpec, spec_from_dict
 from world.transport import make_config, open_session

@@ -87,7 +87,6 @@ class World:
         self.width = float(config.width)
         self.height = float(config.height)
         self.tick = 0
-        self.paused = False
         # Obstacles: centres, radii, stable ids, and whether they belong to the border.
         self.obs_xy = np.zeros((0, 2))
         self.obs_r = np.zeros(0)

@@ -11,12 +11,11 @@ import pytest
 from agent.learner import LearnerConfig
 from agent.qtable import QTable
 from cli.inproc import run_inproc
+from monitor.summary import SUMMARY_KEYS
 from world.config import WorldConfig
 from world.spec import RunSpec
 
-INTERFACE_KEYS = {"run", "approach", "agents", "obstacles", "ticks", "sim_seconds", "wall_seconds",
-                  "collisions", "collision_events", "leaves", "distance", "collisions_per_distance",
-                  "deadline_misses", "processes", "rss_mb", "digest"}
+INTERFACE_KEYS = set(SUMMARY_KEYS)
 
 
 def fleet(*args, timeout=120):

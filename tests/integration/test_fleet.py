@@ -12,13 +12,12 @@ import time
 
 import pytest
 
+from monitor.summary import SUMMARY_KEYS
 from tests.integration.conftest import agent_pid, fleet_cmd, module_cmd, procs_of, series_rows, wait_until
 
 pytestmark = pytest.mark.process
 
-INTERFACE_KEYS = {"run", "approach", "agents", "obstacles", "ticks", "sim_seconds", "wall_seconds",
-                  "collisions", "collision_events", "leaves", "distance", "collisions_per_distance",
-                  "deadline_misses", "processes", "rss_mb", "digest"}
+INTERFACE_KEYS = set(SUMMARY_KEYS)
 
 
 def fleet_run(*args, timeout=180):

@@ -47,3 +47,13 @@ def test_digest_depends_on_every_part():
     assert base != run_digest(b"x", {0: b"a", 1: b"b"})
     assert base != run_digest(b"w", {0: b"a", 1: b"c"})
     assert base != run_digest(b"w", {0: b"a", 2: b"b"})
+
+
+def test_summary_keys_are_the_interface_s():
+    # ../shared/interface.md, "The final summary": the tests of both transports check these
+    from monitor.summary import SUMMARY_KEYS
+
+    assert set(SUMMARY_KEYS) == {
+        "run", "approach", "agents", "obstacles", "ticks", "sim_seconds", "wall_seconds", "collisions",
+        "collision_events", "leaves", "distance", "collisions_per_distance", "deadline_misses", "processes",
+        "rss_mb", "digest"}
