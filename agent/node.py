@@ -37,6 +37,25 @@ def say(msg: str) -> None:
 REPORT_EVERY_S = 1.0
 
 
+def build_learner(cfg: dict, agent_id: int, overrides: dict | None = None):
+    """(LearnerConfig, SarsaLearner, checkpoint_every) for one agent from the world's config."""
+    w = cfg["world"]
+    lconf = LearnerConfig(**{**cfg["learner"], **(overrides or {})})
+    learner = SarsaLearner(lconf, Motion(float(w["speed"]), float(w["turn_deg"])),
+                           agent_rng(int(w["seed"]), agent_id), float(w["sensor_range"]))
+    return lconf, learner, int(cfg.get("checkpoint_every") or 1250)
+
+
+def start_from(learner: SarsaLearner, checkpoint: Path, resume: bool, initial: Path | None, agent_id: int) -> None:
+    """Resume from the agent's own checkpoint (a restarted onboard computer), else start from an
+    initial table when one is given, else from zeros (Algorithm 4, line 1)."""
+    source = checkpoint if resume and checkpoint.exists() else initial
+    if source is not None and source.exists():
+        q, meta = QTable.load(source, learner.config.approach, learner.encoder.n_states)
+        learner.q = q
+        say(f"agent {agent_id} loaded {source} (tick {meta.get('tick')})")
+
+
 class AgentNode:
     def __init__(self, session: zenoh.Session, run: str, agent_id: int, checkpoint: Path,
                  stop: threading.Event, overrides: dict | None = None, config_timeout: float = 30.0,
@@ -47,19 +66,8 @@ class AgentNode:
         self.stop = stop
         self.checkpoint = checkpoint
         cfg = fetch_config(session, self.keys, config_timeout)
-        w = cfg["world"]
-        lconf = {**cfg["learner"], **(overrides or {})}
-        self.learner_config = LearnerConfig(**lconf)
-        self.checkpoint_every = int(cfg.get("checkpoint_every") or 1250)
-        self.learner = SarsaLearner(self.learner_config, Motion(float(w["speed"]), float(w["turn_deg"])),
-                                    agent_rng(int(w["seed"]), agent_id), float(w["sensor_range"]))
-        # Resume from our own checkpoint (a restarted onboard computer), else start from an
-        # initial table when one is given, else from zeros (Algorithm 4, line 1).
-        source = checkpoint if resume and checkpoint.exists() else initial
-        if source is not None and source.exists():
-            q, meta = QTable.load(source, self.learner_config.approach, self.learner.encoder.n_states)
-            self.learner.q = q
-            say(f"agent {agent_id} loaded {source} (tick {meta.get('tick')})")
+        self.learner_config, self.learner, self.checkpoint_every = build_learner(cfg, agent_id, overrides)
+        start_from(self.learner, checkpoint, resume, initial, agent_id)
         self.last_tick = -1
         self.rejected = 0
 

@@ -40,7 +40,8 @@ class Fleet:
     """The child processes of one run."""
 
     def __init__(self, spec: RunSpec, listen: str | None, zenoh_config: str | None = None,
-                 join_timeout: float = 60.0, agent_timeout: float = 2.0, dashboard_port: int | None = None) -> None:
+                 join_timeout: float = 60.0, agent_timeout: float = 2.0, dashboard_port: int | None = None,
+                 agents_per_process: int = 1) -> None:
         self.spec = spec
         self.out = spec.out_dir
         self.listen = check_endpoint(listen) if listen else f"tcp/127.0.0.1:{free_port()}"
@@ -50,8 +51,9 @@ class Fleet:
         self.join_timeout = join_timeout
         self.agent_timeout = agent_timeout
         self.dashboard_port = dashboard_port
+        self.agents_per_process = max(1, int(agents_per_process))
         self.procs: dict[str, subprocess.Popen] = {}
-        self.agent_args: dict[str, list[str]] = {}
+        self.agent_args: dict[str, tuple[str, list[str]]] = {}  # name -> (module, args)
         self.spawned = 0
         self.restarts = 0
         self._pending: dict[str, float] = {}   # agent -> time of its next restart
@@ -67,7 +69,7 @@ class Fleet:
         if self.zenoh_config:
             cmd += ["--zenoh-config", str(self.zenoh_config)]
         env = {**os.environ, "PYTHONUNBUFFERED": "1", "FLEET_PARENT_PID": str(os.getpid())}
-        if module == "agent.node":
+        if module in ("agent.node", "agent.host"):
             env.setdefault("MALLOC_ARENA_MAX", "2")  # zenoh's threads would each get an arena
         p = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=f, stderr=subprocess.STDOUT,
                              start_new_session=True, env=env)
@@ -85,16 +87,22 @@ class Fleet:
         self._spawn("monitor", "monitor.node", "--connect", self.connect, "--run", self.spec.run,
                     "--out", str(self.out), *dash)
         extra = ["--initial", str(self.spec.qtables_in)] if self.spec.qtables_in else []
-        for i in range(self.spec.world.n_agents):
-            args = ["--connect", self.connect, "--run", self.spec.run, "--id", str(i),
-                    "--checkpoint-dir", str(self.out / "qtables")]
-            self.agent_args[f"agent-{i}"] = args
-            self._spawn(f"agent-{i}", "agent.node", *args, "--no-resume", *extra)
+        n, k = self.spec.world.n_agents, self.agents_per_process
+        common = ["--connect", self.connect, "--run", self.spec.run, "--checkpoint-dir", str(self.out / "qtables")]
+        for first in range(0, n, k):
+            if k == 1:
+                name, module, args = f"agent-{first}", "agent.node", [*common, "--id", str(first)]
+            else:
+                last = min(n, first + k) - 1
+                name, module = f"host-{first}", "agent.host"
+                args = [*common, "--ids", f"{first}-{last}", "--host-id", f"h{first}"]
+            self.agent_args[name] = (module, args)
+            self._spawn(name, module, *args, "--no-resume", *extra)
 
     def restart_dead_agents(self, now: float) -> None:
         """Restart agents whose process died (non-zero exit or a signal), with back-off (0.5 s, 1 s, 2 s, ... 10 s). A
         restarted learner resumes from its own last checkpoint."""
-        for name, args in self.agent_args.items():
+        for name, (module, args) in self.agent_args.items():
             p = self.procs[name]
             if p.poll() is None or p.returncode == 0:
                 continue  # running, or it exited cleanly (told to stop by the world's done)
@@ -104,7 +112,7 @@ class Fleet:
                 self._pending[name] = now + min(10.0, 0.5 * 2 ** n)
             elif now >= self._pending[name]:
                 del self._pending[name]
-                self._spawn(name, "agent.node", *args)
+                self._spawn(name, module, *args)
                 self.restarts += 1
 
     def signal_all(self, sig: int, names: list[str] | None = None) -> None:
@@ -141,15 +149,17 @@ class Fleet:
 def run_fleet(spec: RunSpec, listen: str | None = None, stop: threading.Event | None = None,
               progress: bool = True, zenoh_config: str | None = None, join_timeout: float = 60.0,
               agent_timeout: float = 2.0, on_start=None, dashboard_port: int | None = None,
-              restart: bool = True) -> dict:
+              restart: bool = True, agents_per_process: int = 1) -> dict:
     """Run a whole fleet as OS processes; return the summary the monitor wrote."""
     stop = stop or threading.Event()
     if dashboard_port == 0:
         dashboard_port = free_port()
-    fleet = Fleet(spec, listen, zenoh_config, join_timeout, agent_timeout, dashboard_port)
+    fleet = Fleet(spec, listen, zenoh_config, join_timeout, agent_timeout, dashboard_port, agents_per_process)
     prog = Progress(spec.total_ticks, spec.world.tick_rate, enabled=progress)
-    sys.stderr.write(f"fleet {spec.run}: world listening on {fleet.listen}, {spec.world.n_agents} agent "
-                     f"processes, logs in {fleet.out / 'logs'}\n")
+    carriers = len(range(0, spec.world.n_agents, fleet.agents_per_process))
+    what = (f"{spec.world.n_agents} agent processes" if fleet.agents_per_process == 1
+            else f"{spec.world.n_agents} agents on {carriers} learner hosts")
+    sys.stderr.write(f"fleet {spec.run}: world listening on {fleet.listen}, {what}, logs in {fleet.out / 'logs'}\n")
     if dashboard_port is not None:
         sys.stderr.write(f"fleet {spec.run}: dashboard at http://127.0.0.1:{dashboard_port}\n")
     t_start = time.monotonic()

@@ -155,6 +155,7 @@ def run(
     progress: bool = typer.Option(True, "--progress/--no-progress", help="Show progress on stderr."),
     restart: bool = typer.Option(True, "--restart/--no-restart", help="Restart an agent process that dies (with back-off; it resumes from its checkpoint)."),
     agent_timeout: float = typer.Option(2.0, "--agent-timeout", help="Lockstep: seconds to wait for a live agent that does not answer (then it is not waited on until it answers)."),
+    agents_per_process: int = typer.Option(1, "--agents-per-process", help="Learners per agent process: 1 is one onboard computer per agent; K > 1 runs learner hosts of K learners, one batched message each way per host per tick."),
 ) -> None:
     """Run a whole fleet on this machine (world + monitor + one learner per agent)."""
     spec = _spec(**{k: v for k, v in locals().items() if k in _SPEC_ARGS})
@@ -169,9 +170,11 @@ def run(
             raise FleetError(f"--agent-timeout must be positive, got {agent_timeout}")
         if not (0 <= port <= 65535):
             raise FleetError(f"--port must be in 0-65535, got {port}")
+        if agents_per_process < 1:
+            raise FleetError(f"--agents-per-process must be at least 1, got {agents_per_process}")
         summary = run_fleet(spec, listen=listen, stop=stop, progress=progress,
                             dashboard_port=port if dashboard else None, restart=restart,
-                            agent_timeout=agent_timeout)
+                            agent_timeout=agent_timeout, agents_per_process=agents_per_process)
     _emit(summary, as_json)
 
 
@@ -197,7 +200,8 @@ def _world_command(**kw) -> None:
 def _register_world() -> None:
     import inspect
 
-    skip = {"transport", "dashboard", "port", "progress", "listen", "as_json", "out", "restart", "agent_timeout"}
+    skip = {"transport", "dashboard", "port", "progress", "listen", "as_json", "out", "restart", "agent_timeout",
+            "agents_per_process"}
     base = [p for n, p in inspect.signature(run).parameters.items() if n not in skip]
     K = inspect.Parameter.KEYWORD_ONLY
     extra = [
@@ -228,27 +232,42 @@ _register_world()
 def agent(
     connect: list[str] = typer.Option([], "--connect", help="The world's endpoint, e.g. tcp/HOST:7447 (repeatable)."),
     run_id: str = typer.Option(..., "--run", help="The run's id (printed by `fleet world`)."),
-    agent_id: int = typer.Option(..., "--id", help="This agent's id."),
+    agent_id: Optional[int] = typer.Option(None, "--id", help="This agent's id (one learner, one lean process)."),
+    ids: Optional[str] = typer.Option(None, "--ids", help="Run a learner host instead: the agent ids it carries, e.g. 0-249 or 0-9,20."),
+    host_id: Optional[str] = typer.Option(None, "--host-id", help="With --ids: the host's id (default h<lowest id>)."),
     checkpoint_dir: Path = typer.Option(Path("."), "--checkpoint-dir", help="Where agent-<id>.qtable is kept."),
     no_resume: bool = typer.Option(False, "--no-resume", help="Start afresh instead of resuming from the checkpoint."),
     zenoh_config: Optional[Path] = typer.Option(None, "--zenoh-config", help="A full Zenoh configuration file."),
     connect_timeout: float = typer.Option(10.0, "--connect-timeout", help="Seconds to reach the world at start."),
 ) -> None:
-    """Run one learner (an onboard computer) that joins a world.
+    """Run one learner (an onboard computer), or with --ids a learner host, that joins a world.
 
     The learner runs in a fresh, lean process (no numpy, no typer): this command replaces
-    itself with `python -m agent.node`.
+    itself with `python -m agent.node` (or `python -m agent.host` for --ids).
     """
     import os
 
-    from world.protocol import check_run_id
+    from world.protocol import check_run_id, is_host_id
 
     check_run_id(run_id)
+    if (agent_id is None) == (ids is None):
+        raise typer.BadParameter("give either --id N (one learner) or --ids RANGE (a learner host)", param_hint="--id")
+    if agent_id is not None and agent_id < 0:
+        raise typer.BadParameter(f"must be non-negative, got {agent_id}", param_hint="--id")
+    if ids is not None:
+        from agent.host import parse_ids
+
+        parse_ids(ids)  # a clear error here rather than in the child
+        if host_id is not None and not is_host_id(host_id):
+            raise typer.BadParameter(f"must be 1-64 letters, digits, '-' or '_', got {host_id!r}", param_hint="--host-id")
     if not connect and zenoh_config is None:
         raise typer.BadParameter("give --connect ENDPOINT or --zenoh-config FILE", param_hint="--connect")
     from world.transport import check_endpoint
 
-    args = [sys.executable, "-m", "agent.node", "--run", run_id, "--id", str(agent_id),
+    who = ["agent.node", "--id", str(agent_id)] if ids is None else ["agent.host", "--ids", ids]
+    if host_id is not None and ids is not None:
+        who += ["--host-id", host_id]
+    args = [sys.executable, "-m", *who[:1], "--run", run_id, *who[1:],
             "--checkpoint-dir", str(checkpoint_dir), "--connect-timeout", str(connect_timeout)]
     for ep in connect:
         args += ["--connect", check_endpoint(ep)]

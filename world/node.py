@@ -72,6 +72,12 @@ class WorldNode:
         self.stale = 0          # actions that came too late even for that (more than 2 ticks)
         self.timeouts = 0    # lockstep: agent-ticks given up on (alive but silent)
         self.pubs: dict[int, zenoh.Publisher] = {}
+        # who carries each agent: None for its own process, else a learner host's id. ``route``
+        # is the callbacks' view (from liveliness), ``carrier`` the tick loop's (publishers)
+        self.route: dict[int, str | None] = {}
+        self.carrier: dict[int, str | None] = {}
+        self.host_pubs: dict[str, zenoh.Publisher] = {}
+        self.host_members: dict[str, set[int]] = {}
         # per tick: ms from the tick's start to the last action in (or to the deadline), and
         # ms spent publishing the scans; the last 100,000 ticks
         self.wait_ms: collections.deque = collections.deque(maxlen=100_000)
@@ -90,32 +96,58 @@ class WorldNode:
                 self.rejected += 1
             return
         with self.lock:
-            t = m["t"]
-            if aid in self.unresponsive and t >= self.tick_now - 2:
-                self.unresponsive.discard(aid)  # it answers again: wait for it from the next tick
-            if t == self.tick_now and not self.closed:
-                if aid in self.expect and aid not in self.acts:
-                    self.acts[aid] = (m["a"], m.get("r"))
-                    self.answered[aid] = t
-                    if len(self.acts) >= len(self.expect):
-                        self.all_in.set()
+            if self.route.get(aid) is not None:
+                self.rejected += 1  # its host answers for it, nobody else
+                return
+            self._take(aid, m["t"], m["a"], m.get("r"))
+
+    def on_host_act(self, sample: zenoh.Sample) -> None:
+        """One learner host's actions for its agents: each taken as if its agent sent it."""
+        try:
+            host = self.keys.host_of(sample.key_expr)
+            m = decode("hact", sample.payload.to_bytes())
+        except ProtocolError:
+            with self.lock:
+                self.rejected += 1
+            return
+        with self.lock:
+            t, route = m["t"], self.route
+            for aid, a, r in zip(m["ids"], m["a"], m["r"]):
+                if route.get(aid) != host:
+                    self.rejected += 1  # not an agent of this host
                 else:
-                    self.rejected += 1  # a duplicate, or an agent that was not asked this tick
-            elif t > self.tick_now or aid not in self.world._slot:
-                self.rejected += 1  # a future tick, or an agent that is not in the world
-            elif self.tick_now - 2 <= t and t > self.answered.get(aid, -1):
-                # its first answer for a tick already stepped: applied at the next tick
+                    self._take(aid, t, a, r)
+
+    def _take(self, aid: int, t: int, a: int, r: float | None) -> None:
+        """Take agent ``aid``'s action ``a`` for tick ``t`` (the lock is held)."""
+        if aid in self.unresponsive and t >= self.tick_now - 2:
+            self.unresponsive.discard(aid)  # it answers again: wait for it from the next tick
+        if t == self.tick_now and not self.closed:
+            if aid in self.expect and aid not in self.acts:
+                self.acts[aid] = (a, r)
                 self.answered[aid] = t
-                self.late_arrivals += 1
-                self.late_actions[aid] = m["a"]
-            elif t <= self.answered.get(aid, -1):
-                self.rejected += 1  # a repeat of an action already taken
+                if len(self.acts) >= len(self.expect):
+                    self.all_in.set()
             else:
-                self.stale += 1  # an answer too late to apply: not malformed, just old
+                self.rejected += 1  # a duplicate, or an agent that was not asked this tick
+        elif t > self.tick_now or aid not in self.world._slot:
+            self.rejected += 1  # a future tick, or an agent that is not in the world
+        elif self.tick_now - 2 <= t and t > self.answered.get(aid, -1):
+            # its first answer for a tick already stepped: applied at the next tick
+            self.answered[aid] = t
+            self.late_arrivals += 1
+            self.late_actions[aid] = a
+        elif t <= self.answered.get(aid, -1):
+            self.rejected += 1  # a repeat of an action already taken
+        else:
+            self.stale += 1  # an answer too late to apply: not malformed, just old
 
     def on_alive(self, sample: zenoh.Sample) -> None:
+        """An agent's token: ``alive/agent/<id>`` (its own process) or
+        ``alive/agent/<id>/host/<hid>`` (carried by a learner host)."""
         try:
             aid = self.keys.agent_id_of(sample.key_expr)
+            host = self.keys.host_of(sample.key_expr)
         except ProtocolError:
             with self.lock:
                 self.rejected += 1
@@ -124,13 +156,17 @@ class WorldNode:
         with self.lock:
             if up:
                 self.alive.add(aid)
+                self.route[aid] = host
+            elif aid in self.route and self.route[aid] != host:
+                return  # the token of a carrier the agent already moved away from
             else:
                 self.alive.discard(aid)
+                self.route.pop(aid, None)
                 if aid in self.expect and aid not in self.acts:
                     self.expect.discard(aid)
                     if len(self.acts) >= len(self.expect):
                         self.all_in.set()
-        self.membership.put((aid, up))
+        self.membership.put((aid, up, host))
 
     def on_config(self, query: zenoh.Query) -> None:
         spec = self.spec
@@ -161,24 +197,50 @@ class WorldNode:
     def _apply_membership(self) -> None:
         while True:
             try:
-                aid, up = self.membership.get_nowait()
+                    aid, up, host = self.membership.get_nowait()
             except queue.Empty:
                 return
-            self._set_member(aid, up)
+            self._set_member(aid, up, host)
 
-    def _set_member(self, aid: int, up: bool) -> None:
+    def _set_member(self, aid: int, up: bool, host: str | None) -> None:
         w = self.world
-        if up and aid not in w._slot:
-            w.add_agent(aid)
-            self.pubs[aid] = self.s.declare_publisher(
-                self.keys.sense(aid), congestion_control=zenoh.CongestionControl.BLOCK)
-            log.info("agent %d joined at tick %d", aid, w.tick)
-        elif not up and aid in w._slot:
+        if up:
+            if aid not in w._slot:
+                w.add_agent(aid)
+                log.info("agent %d joined at tick %d%s", aid, w.tick, f" on host {host}" if host else "")
+            elif self.carrier.get(aid, -1) == host:
+                return
+            self._unroute(aid)
+            self.carrier[aid] = host
+            if host is None:
+                self.pubs[aid] = self.s.declare_publisher(
+                    self.keys.sense(aid), congestion_control=zenoh.CongestionControl.BLOCK)
+            else:
+                members = self.host_members.setdefault(host, set())
+                if not members:
+                    self.host_pubs[host] = self.s.declare_publisher(
+                        self.keys.host_sense(host), congestion_control=zenoh.CongestionControl.BLOCK)
+                members.add(aid)
+        elif aid in w._slot and self.carrier.get(aid, -1) == host:
             w.remove_agent(aid)
+            self._unroute(aid)
+            log.info("agent %d left at tick %d", aid, w.tick)
+
+    def _unroute(self, aid: int) -> None:
+        """Undeclare whatever carried agent ``aid``'s scans (its publisher, or its share of a host's)."""
+        host = self.carrier.pop(aid, -1)
+        if host is None:
             pub = self.pubs.pop(aid, None)
             if pub is not None:
                 pub.undeclare()
-            log.info("agent %d left at tick %d", aid, w.tick)
+        elif host != -1:
+            members = self.host_members.get(host, set())
+            members.discard(aid)
+            if not members:
+                self.host_members.pop(host, None)
+                pub = self.host_pubs.pop(host, None)
+                if pub is not None:
+                    pub.undeclare()
 
     def _apply_commands(self) -> None:
         w = self.world
@@ -220,15 +282,16 @@ class WorldNode:
                     break
             time.sleep(0.02)
         # Add the agents present now in id order, as the in-process World does.
-        present: dict[int, bool] = {}
+        present: dict[int, tuple[bool, str | None]] = {}
         while True:
             try:
-                aid, up = self.membership.get_nowait()
+                aid, up, host = self.membership.get_nowait()
             except queue.Empty:
                 break
-            present[aid] = up
-        for aid in sorted(a for a, up in present.items() if up):
-            self._set_member(aid, True)
+            if up or present.get(aid, (False, host))[1] == host:
+                present[aid] = (up, host)
+        for aid in sorted(a for a, (up, _) in present.items() if up):
+            self._set_member(aid, True, present[aid][1])
         log.info("starting with %d of %d agents", len(self.world.ids), want)
 
     def publish_snapshot(self, pub: zenoh.Publisher) -> None:
@@ -246,6 +309,7 @@ class WorldNode:
         cfg_q = s.declare_queryable(keys.config, self.on_config)
         cmd_q = s.declare_queryable(keys.command, self.on_command)
         act_sub = s.declare_subscriber(keys.act_all, self.on_act)
+        host_sub = s.declare_subscriber(keys.host_act_all, self.on_host_act)
         live_sub = s.liveliness().declare_subscriber(keys.alive_agent_all, self.on_alive, history=True)
         ev_pub = s.declare_publisher(keys.events, congestion_control=zenoh.CongestionControl.BLOCK)
         snap_pub = s.declare_publisher(keys.snapshot, congestion_control=zenoh.CongestionControl.DROP)
@@ -280,8 +344,22 @@ class WorldNode:
                     self.all_in.clear()
                     if not self.expect:
                         self.all_in.set()
+                batches: dict[str, tuple[list, list, list, list]] = {}
+                carrier = self.carrier
                 for aid, b, d, resp in zip(sensing.ids, sensing.bearings, sensing.distances, sensing.respawned):
-                    self.pubs[aid].put(encode("sense", t=sensing.tick, b=b, d=d, f=FLAG_RESPAWNED if resp else 0))
+                    host = carrier.get(aid)
+                    if host is None:
+                        self.pubs[aid].put(encode("sense", t=sensing.tick, b=b, d=d, f=FLAG_RESPAWNED if resp else 0))
+                        continue
+                    batch = batches.get(host)
+                    if batch is None:
+                        batch = batches[host] = ([], [], [], [])
+                    batch[0].append(aid)
+                    batch[1].append(b)
+                    batch[2].append(d)
+                    batch[3].append(FLAG_RESPAWNED if resp else 0)
+                for host, (ids, bs, ds, fs) in batches.items():
+                    self.host_pubs[host].put(encode("hsense", t=sensing.tick, ids=ids, b=bs, d=ds, f=fs))
                 published = time.perf_counter()
                 if realtime:
                     deadline = tick_start + DEADLINE_FRACTION * period
@@ -340,9 +418,10 @@ class WorldNode:
             token.undeclare()
             live_sub.undeclare()
             act_sub.undeclare()
+            host_sub.undeclare()
             cmd_q.undeclare()
             cfg_q.undeclare()
-            for pub in self.pubs.values():
+            for pub in [*self.pubs.values(), *self.host_pubs.values()]:
                 pub.undeclare()
 
 

@@ -113,6 +113,11 @@ def check_run_id(run: str) -> str:
     return run
 
 
+def is_host_id(host: object) -> bool:
+    """A learner host's id is one key chunk, like a run id."""
+    return isinstance(host, str) and 1 <= len(host) <= 64 and all(c.isascii() and (c.isalnum() or c in "-_") for c in host)
+
+
 class Keys:
     """Every key expression of one run, under ``fleet/<run>/``."""
 
@@ -130,7 +135,11 @@ class Keys:
         self.qtable_all = f"{p}/agent/*/qtable"
         self.alive_world = f"{p}/alive/world"
         self.alive_monitor = f"{p}/alive/monitor"
-        self.alive_agent_all = f"{p}/alive/agent/*"
+        # ``alive/agent/<id>`` for a learner with its own process, ``alive/agent/<id>/host/<hid>``
+        # for one carried by a learner host: ``**`` matches both
+        self.alive_agent_all = f"{p}/alive/agent/**"
+        self.host_act_all = f"{p}/host/*/act"
+        self.qtable_request_all = f"{p}/agent/*/qtable/req"
 
     def sense(self, aid: int) -> str:
         return f"{self.prefix}/agent/{aid}/sense"  # world -> agent
@@ -147,8 +156,28 @@ class Keys:
     def qtable_request(self, aid: int) -> str:
         return f"{self.prefix}/agent/{aid}/qtable/req"  # viewers -> agent: publish your Q-table
 
-    def alive_agent(self, aid: int) -> str:
+    def alive_agent(self, aid: int, host: str | None = None) -> str:
+        if host is not None:
+            return f"{self.prefix}/alive/agent/{aid}/host/{host}"
         return f"{self.prefix}/alive/agent/{aid}"
+
+    def host_sense(self, host: str) -> str:
+        return f"{self.prefix}/host/{host}/sense"  # world -> learner host: its agents' scans
+
+    def host_act(self, host: str) -> str:
+        return f"{self.prefix}/host/{host}/act"    # learner host -> world: its agents' actions
+
+    def host_of(self, key: str) -> str | None:
+        """The host id of ``.../alive/agent/<id>/host/<hid>`` or ``.../host/<hid>/...``; None
+        for a key without one; ProtocolError for a malformed one."""
+        parts = str(key).split("/")
+        try:
+            i = parts.index("host", 2)
+        except ValueError:
+            return None
+        if i + 1 >= len(parts) or not is_host_id(parts[i + 1]):
+            raise ProtocolError(f"bad host id in key {key!r}")
+        return parts[i + 1]
 
     def agent_id_of(self, key: str) -> int:
         """The id in ``.../agent/<id>/...`` or ``.../alive/agent/<id>``; ProtocolError otherwise."""
@@ -188,6 +217,22 @@ def _opt_nums(v: Any) -> bool:
     return isinstance(v, list) and len(v) <= MAX_IDS and all(x is None or _num(x) for x in v)
 
 
+def _scans(v: Any) -> bool:
+    return isinstance(v, list) and len(v) <= MAX_IDS and all(_nums(x) for x in v)
+
+
+def _flags(v: Any) -> bool:
+    return isinstance(v, list) and len(v) <= MAX_IDS and all(_nonneg_int(x) for x in v)
+
+
+def _rewards(v: Any) -> bool:
+    return isinstance(v, list) and len(v) <= MAX_IDS and all(_num(x) for x in v)
+
+
+def _actions(v: Any) -> bool:
+    return isinstance(v, list) and len(v) <= MAX_IDS and all(_action(x) for x in v)
+
+
 def _str(v: Any) -> bool:
     return isinstance(v, str) and len(v) <= 256
 
@@ -210,6 +255,12 @@ SCHEMAS: dict[str, dict[str, tuple[Callable[[Any], bool], bool]]] = {
     "sense": {"t": (_nonneg_int, True), "b": (_nums, True), "d": (_nums, True), "f": (_nonneg_int, False)},
     # agent -> world: the action for tick t, and for the monitor the reward and state
     "act": {"t": (_nonneg_int, True), "a": (_action, True), "r": (_num, False), "s": (_nonneg_int, False)},
+    # world -> learner host: the scans of its deciding agents this tick (one message per host)
+    "hsense": {"t": (_nonneg_int, True), "ids": (_ids, True), "b": (_scans, True), "d": (_scans, True),
+               "f": (_flags, True)},
+    # learner host -> world: its agents' actions for tick t (and rewards, states for viewers)
+    "hact": {"t": (_nonneg_int, True), "ids": (_ids, True), "a": (_actions, True), "r": (_rewards, True),
+             "s": (_flags, False)},
     # world -> monitor: ground truth of one tick (see monitor/metrics.py)
     "events": {"t": (_nonneg_int, True), "dec": (_ids, True), "col": (_ids, True), "ent": (_ids, True),
                "left": (_ids, True), "mv": (_ids, True), "step": (_num, True), "rw": (_opt_nums, True),
@@ -271,6 +322,12 @@ def decode(kind: str, data: bytes) -> dict:
             raise ProtocolError(f"{kind}: bad field {name!r}")
     if kind == "sense" and len(m["b"]) != len(m["d"]):
         raise ProtocolError("sense: bearings and distances differ in length")
+    if kind == "hsense" and not (len(m["ids"]) == len(m["b"]) == len(m["d"]) == len(m["f"])
+                                 and all(len(b) == len(d) for b, d in zip(m["b"], m["d"]))):
+        raise ProtocolError("hsense: ids, bearings, distances and flags differ in length")
+    if kind == "hact" and not (len(m["ids"]) == len(m["a"]) == len(m["r"])
+                               and ("s" not in m or len(m["s"]) == len(m["ids"]))):
+        raise ProtocolError("hact: ids, actions and rewards differ in length")
     if kind == "command" and m["cmd"] not in COMMANDS:
         raise ProtocolError(f"command: unknown command {m['cmd']!r}")
     return m

@@ -1,0 +1,215 @@
+"""A learner host: many learners in one process (a gateway computer), one zenoh client.
+
+Where one onboard computer per cart is too many processes, a host carries a range of agent
+ids. Each learner is exactly the one of `agent.node` (same generator, same Q-table file,
+same checkpoints, same reports), so a run gives the same ``digest`` either way; what
+changes is the transport: the world sends one ``hsense`` message per host per tick with the
+scans of all its deciding agents, and the host answers with one ``hact`` (docs/protocol.md).
+The learners step in the subscriber's callback, in id order; the main thread checkpoints,
+reports (spread over the report interval so no tick waits on a burst of them) and publishes
+Q-tables on request.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import threading
+import time
+from pathlib import Path
+
+import zenoh
+
+from agent.node import REPORT_EVERY_S, build_learner, say, start_from
+from agent.qtable import QTable
+from world.errors import ConfigError, FleetError, ProtocolError
+from world.protocol import (MAX_AGENT_ID, Keys, decode, encode, is_host_id, peak_rss_mb, quiet_gc,
+                            stop_on_signals, watch_parent)
+from world.transport import make_config, open_session
+
+#: Most learners one host may carry.
+MAX_HOSTED = 100_000
+
+
+def parse_ids(text: str) -> list[int]:
+    """Agent ids from ``"0-249"``, ``"3"`` or ``"0-9,20,30-39"``: sorted, unique; ConfigError
+    says what is wrong."""
+    ids: set[int] = set()
+    for part in str(text).split(","):
+        part = part.strip()
+        lo, sep, hi = part.partition("-")
+        if not lo.isdigit() or (sep and not hi.isdigit()):
+            raise ConfigError(f"agent ids must look like 0-249 or 0-9,20,30-39, got {text!r}")
+        a, b = int(lo), int(hi) if sep else int(lo)
+        if a > b:
+            raise ConfigError(f"agent id range {part!r} is empty (start above end)")
+        if b > MAX_AGENT_ID or b - a + len(ids) >= MAX_HOSTED:
+            raise ConfigError(f"agent ids {text!r}: at most {MAX_HOSTED} ids up to {MAX_AGENT_ID}")
+        ids.update(range(a, b + 1))
+    return sorted(ids)
+
+
+class Hosted:
+    """One learner of a host, with its own checkpoint file and report schedule."""
+
+    __slots__ = ("id", "learner", "checkpoint", "last_tick", "next_ckpt", "report_pub", "q_pub")
+
+    def __init__(self, aid: int, learner, checkpoint: Path) -> None:
+        self.id = aid
+        self.learner = learner
+        self.checkpoint = checkpoint
+        self.last_tick = -1
+        self.next_ckpt = 0
+
+    def snapshot(self) -> QTable:
+        q = self.learner.q
+        return QTable(q.n_states, q.q[:], q.visits[:])
+
+
+class HostNode:
+    def __init__(self, session: zenoh.Session, run: str, ids: list[int], host: str, checkpoint_dir: Path,
+                 stop: threading.Event, overrides: dict | None = None, config_timeout: float = 30.0,
+                 resume: bool = True, initial: Path | None = None) -> None:
+        if not ids:
+            raise ConfigError("a learner host needs at least one agent id")
+        if not is_host_id(host):
+            raise ConfigError(f"host id must be 1-64 letters, digits, '-' or '_', got {host!r}")
+        self.s = session
+        self.keys = Keys(run)
+        self.host = host
+        self.stop = stop
+        from world.transport import fetch_config
+
+        cfg = fetch_config(session, self.keys, config_timeout)
+        self.learners: dict[int, Hosted] = {}
+        for aid in ids:
+            lconf, learner, self.checkpoint_every = build_learner(cfg, aid, overrides)
+            ckpt = Path(checkpoint_dir) / f"agent-{aid}.qtable"
+            start_from(learner, ckpt, resume, Path(initial) / f"agent-{aid}.qtable" if initial else None, aid)
+            self.learners[aid] = Hosted(aid, learner, ckpt)
+        self.approach = lconf.approach
+        self.rejected = 0
+        self.q_wanted: set[int] = set()
+        self.last_tick = -1
+
+    def on_sense(self, sample: zenoh.Sample) -> None:
+        try:
+            m = decode("hsense", sample.payload.to_bytes())
+        except ProtocolError:
+            self.rejected += 1
+            return
+        t = m["t"]
+        learners = self.learners
+        ids, acts, rewards, states = [], [], [], []
+        for aid, b, d in zip(m["ids"], m["b"], m["d"]):
+            h = learners.get(aid)
+            if h is None or (t <= h.last_tick and t > h.last_tick - 1_000_000):
+                self.rejected += 1  # not ours, or a stale or repeated tick
+                continue
+            h.last_tick = t
+            dec = h.learner.step(b, d)
+            ids.append(aid)
+            acts.append(dec.action)
+            rewards.append(dec.reward)
+            states.append(dec.state)
+        self.last_tick = max(self.last_tick, t)
+        if ids:
+            self.act_pub.put(encode("hact", t=t, ids=ids, a=acts, r=rewards, s=states))
+
+    def on_qtable_request(self, sample: zenoh.Sample) -> None:
+        try:
+            aid = self.keys.agent_id_of(sample.key_expr)
+        except ProtocolError:
+            return
+        if aid in self.learners:
+            self.q_wanted.add(aid)
+
+    def save(self, h: Hosted, q: QTable) -> None:
+        q.save(h.checkpoint, self.approach, {"agent": h.id, "tick": h.last_tick})
+
+    def report(self, h: Hosted, q: QTable, final: bool) -> None:
+        h.report_pub.put(encode(
+            "report", steps=h.learner.steps, q=q.digest().hex(), coverage=q.coverage(), rss=peak_rss_mb(),
+            final=final, rej=self.rejected, t=max(0, h.last_tick)))
+
+    def run(self) -> None:
+        s, k = self.s, self.keys
+        hosted = list(self.learners.values())
+        for h in hosted:
+            h.report_pub = s.declare_publisher(k.report(h.id), congestion_control=zenoh.CongestionControl.BLOCK)
+            h.q_pub = s.declare_publisher(k.qtable(h.id), congestion_control=zenoh.CongestionControl.DROP)
+            h.next_ckpt = h.learner.steps + self.checkpoint_every
+        self.act_pub = s.declare_publisher(k.host_act(self.host), congestion_control=zenoh.CongestionControl.BLOCK)
+        sub = s.declare_subscriber(k.host_sense(self.host), self.on_sense)
+        qreq = s.declare_subscriber(k.qtable_request_all, self.on_qtable_request)
+        done = s.declare_subscriber(k.done, lambda _sample: self.stop.set())
+        tokens = [s.liveliness().declare_token(k.alive_agent(h.id, self.host)) for h in hosted]
+        say(f"host {self.host}: {len(hosted)} learners ({hosted[0].id}..{hosted[-1].id})")
+        quiet_gc()
+        # Reports are spread over the interval: each pass of the loop reports the next slice.
+        pass_s = 0.02
+        per_pass = max(1, -(-len(hosted) * pass_s // REPORT_EVERY_S))
+        cursor = 0
+        try:
+            while not self.stop.wait(pass_s):
+                while self.q_wanted:
+                    h = self.learners[self.q_wanted.pop()]
+                    q = h.snapshot()
+                    h.q_pub.put(encode("qtable", approach=self.approach, states=q.n_states, q=q.q, visits=q.visits))
+                for _ in range(int(per_pass)):
+                    h = hosted[cursor]
+                    cursor = (cursor + 1) % len(hosted)
+                    q = h.snapshot()
+                    if h.learner.steps >= h.next_ckpt:
+                        self.save(h, q)
+                        h.next_ckpt = h.learner.steps + self.checkpoint_every
+                    self.report(h, q, final=False)
+        finally:
+            for t in tokens:
+                t.undeclare()
+            qreq.undeclare()
+            sub.undeclare()
+            done.undeclare()
+            final = [(h, h.snapshot()) for h in hosted]
+            for h, q in final:
+                self.report(h, q, final=True)  # first the monitor (it waits for them), then the disk
+            for h, q in final:
+                self.save(h, q)
+            time.sleep(0.05)  # let the final reports leave before the session closes
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="fleet agent --ids", description="Run a learner host: many learners, one process.")
+    p.add_argument("--connect", action="append", default=[], help="zenoh endpoint of the world (router)")
+    p.add_argument("--run", required=True, help="the run's id")
+    p.add_argument("--ids", required=True, help="the agent ids it carries: 0-249, or 0-9,20,30-39")
+    p.add_argument("--host-id", default=None, help="this host's id (default h<lowest id>)")
+    p.add_argument("--checkpoint-dir", default=".", help="where agent-<id>.qtable files are kept")
+    p.add_argument("--no-resume", action="store_true", help="do not resume from the checkpoints: start afresh")
+    p.add_argument("--initial", default=None, help="a directory of agent-<id>.qtable to start from")
+    p.add_argument("--zenoh-config", default=None)
+    p.add_argument("--connect-timeout", type=float, default=10.0)
+    p.add_argument("--config-timeout", type=float, default=30.0, help="seconds to wait for the world's configuration")
+    try:
+        a = p.parse_args(argv)
+    except SystemExit as e:
+        return 2 if e.code else 0
+    stop = stop_on_signals()
+    watch_parent(stop)
+    try:
+        ids = parse_ids(a.ids)
+        host = a.host_id if a.host_id is not None else f"h{ids[0]}"
+        if not a.connect and a.zenoh_config is None:
+            raise ConfigError("a learner host needs --connect ENDPOINT (or --zenoh-config FILE)")
+        conf = make_config("client", connect=a.connect, config_file=a.zenoh_config, connect_timeout=a.connect_timeout)
+        with open_session(conf) as session:
+            HostNode(session, a.run, ids, host, Path(a.checkpoint_dir), stop, None, a.config_timeout,
+                     resume=not a.no_resume, initial=Path(a.initial) if a.initial else None).run()
+    except FleetError as e:
+        sys.stderr.write(f"fleet agent: error: {e}\n")
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
