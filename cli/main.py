@@ -159,6 +159,8 @@ def run(
 ) -> None:
     """Run a whole fleet on this machine (world + monitor + one learner per agent)."""
     spec = _spec(**{k: v for k, v in locals().items() if k in _SPEC_ARGS})
+    if agents_per_process < 1:
+        raise FleetError(f"--agents-per-process must be at least 1, got {agents_per_process}")
     spec.check_out_free()
     stop = _stop_event()
     if spec.transport == "inproc":
@@ -170,8 +172,6 @@ def run(
             raise FleetError(f"--agent-timeout must be positive, got {agent_timeout}")
         if not (0 <= port <= 65535):
             raise FleetError(f"--port must be in 0-65535, got {port}")
-        if agents_per_process < 1:
-            raise FleetError(f"--agents-per-process must be at least 1, got {agents_per_process}")
         summary = run_fleet(spec, listen=listen, stop=stop, progress=progress,
                             dashboard_port=port if dashboard else None, restart=restart,
                             agent_timeout=agent_timeout, agents_per_process=agents_per_process)

@@ -92,6 +92,7 @@ def test_realtime_clock_paces_ticks(tmp_path):
     (["--run", "bad id!"], "run id"),
     (["--clock", "sometimes"], "--clock"),
     (["--qtables", "/nonexistent/dir"], "does not exist"),
+    (["--agents-per-process", "0"], "--agents-per-process"),
 ], ids=lambda a: " ".join(a) if isinstance(a, list) else a)
 def test_bad_options_exit_2_with_one_line(args, msg):
     r = fleet("run", "--transport", "inproc", "--duration", "1", *args)

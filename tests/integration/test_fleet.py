@@ -53,6 +53,26 @@ def test_zenoh_and_inproc_give_the_same_run(tmp_path, run_id, approach):
     assert z["processes"] == 8 and i["processes"] == 1
 
 
+@pytest.mark.parametrize("approach", ["angle-distance", "cardinal"])
+def test_learner_hosts_give_the_same_run_as_one_process_per_agent(tmp_path, run_id, approach):
+    from agent.qtable import QTable
+
+    common = ["--clock", "lockstep", "--agents", "7", "--obstacles", "80", "--duration", "8", "--seed", "5",
+              "--approach", approach]
+    one = fleet_run(*common, "--run", run_id, "--out", str(tmp_path / "one"))
+    hosted = fleet_run(*common, "--agents-per-process", "3", "--out", str(tmp_path / "hosted"))
+    for key in ("digest", "collisions", "collision_events", "leaves", "distance", "ticks", "decisions", "mean_reward"):
+        assert hosted[key] == one[key], key
+    assert one["processes"] == 9 and hosted["processes"] == 5  # hosts of 3, 3 and 1 learners
+    assert hosted["rejected_messages"] == 0
+    n_states = 500 if approach == "angle-distance" else 16
+    for i in range(7):
+        a = QTable.load(tmp_path / "one" / "qtables" / f"agent-{i}.qtable", approach, n_states)[0]
+        b = QTable.load(tmp_path / "hosted" / "qtables" / f"agent-{i}.qtable", approach, n_states)[0]
+        assert a.q == b.q and a.visits == b.visits, i
+    assert "3 learners (3..5)" in (tmp_path / "hosted" / "logs" / "host-3.log").read_text()
+
+
 def test_status_of_a_running_fleet(tmp_path, run_id, spawn):
     from world.transport import free_port
 
@@ -149,6 +169,18 @@ def test_ctrl_c_stops_the_fleet_and_leaves_no_process(tmp_path, run_id, spawn):
     assert took < 10  # a hang detector; the measured figure is in the closing note
     s = json.loads((out / "summary.json").read_text())
     assert s["end"] == "stopped" and s["ticks"] > 0
+
+
+@pytest.mark.parametrize("args,msg", [
+    (["--ids", "5-2"], "empty"),
+    (["--id", "1", "--ids", "0-3"], "either --id"),
+    (["--ids", "0-3", "--host-id", "a/b"], "--host-id"),
+    (["--id", "-1"], "non-negative"),
+])
+def test_bad_agent_options_exit_2(args, msg):
+    r = subprocess.run(fleet_cmd("agent", "--connect", "tcp/127.0.0.1:1", "--run", "x", *args),
+                       capture_output=True, text=True, timeout=30)
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1 and msg in r.stderr, r.stderr
 
 
 def test_unreachable_connect_exits_2():

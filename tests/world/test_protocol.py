@@ -23,6 +23,8 @@ GOOD = {
     "command": dict(cmd="add_obstacle", x=10.0, y=20.0),
     "reply": dict(ok=False, error="no"),
     "status": dict(run="r1", tick=5),
+    "hsense": dict(t=3, ids=[4, 5], b=[[1.5], []], d=[[12.0], []], f=[0, 1]),
+    "hact": dict(t=3, ids=[4, 5], a=[0, 3], r=[5.0, -1.0], s=[2, 9]),
 }
 
 
@@ -56,6 +58,13 @@ BAD = [
     ("events", _raw(v=1, k="events", t=1, dec=[-3], col=[], ent=[], left=[], mv=[], step=1.0, rw=[],
                     late=0, miss=0, rej=0, obs=0, alive=0), "bad field 'dec'"),
     ("command", _raw(v=1, k="command", cmd="format_disk"), "unknown command"),
+    ("hsense", _raw(v=1, k="hsense", t=1, ids=[1, 2], b=[[]], d=[[]], f=[0]), "differ in length"),
+    ("hsense", _raw(v=1, k="hsense", t=1, ids=[1], b=[[1.0]], d=[[]], f=[0]), "differ in length"),
+    ("hsense", _raw(v=1, k="hsense", t=1, ids=[1], b=[[float("nan")]], d=[[1.0]], f=[0]), "bad field 'b'"),
+    ("hsense", _raw(v=1, k="hsense", t=1, ids=[1], b=[1.0], d=[[1.0]], f=[0]), "bad field 'b'"),
+    ("hact", _raw(v=1, k="hact", t=1, ids=[1, 2], a=[0], r=[1.0]), "differ in length"),
+    ("hact", _raw(v=1, k="hact", t=1, ids=[1], a=[9], r=[1.0]), "bad field 'a'"),
+    ("hact", _raw(v=1, k="hact", t=1, ids=[-1], a=[0], r=[1.0]), "bad field 'ids'"),
     ("command", _raw(v=1, k="command", cmd="add_obstacle", x="here"), "bad field 'x'"),
 ]
 
@@ -102,3 +111,15 @@ def test_floats_survive_exactly():
     # lockstep equivalence of the two transports rests on exact float64 round trips
     xs = [math.pi, 1e-300, 359.99999999999994, 0.1 + 0.2]
     assert decode("sense", encode("sense", t=0, b=xs, d=xs))["b"] == xs
+
+
+def test_host_keys():
+    k = Keys("r")
+    assert k.host_of(k.host_act("h0")) == "h0" and k.host_of(k.host_sense("gw-2")) == "gw-2"
+    token = k.alive_agent(7, "h0")
+    assert k.agent_id_of(token) == 7 and k.host_of(token) == "h0"
+    assert k.host_of(k.alive_agent(7)) is None and k.host_of(k.act(7)) is None
+    assert Keys("host").host_of("fleet/host/agent/3/act") is None  # a run called "host" is not a host key
+    for bad in ("fleet/r/host/a*b/act", "fleet/r/host"):
+        with pytest.raises(ProtocolError):
+            k.host_of(bad)
