@@ -32,6 +32,17 @@ _STREAM_AGENT = 2
 #: From this many agents on, agents find each other through a per-tick grid instead of
 #: comparing every pair (below it the all-pairs matrix is cheaper).
 AGENT_GRID_MIN = 64
+#: The obstacle grid's cells are 1/GRID_SPLIT of an agent's reach, and an agent looks at the
+#: (2 GRID_SPLIT + 1)^2 cells around its own: finer cells fit the sensor's disc more tightly.
+GRID_SPLIT = 2
+
+
+def _ragged(starts: np.ndarray, counts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Flatten the ranges ``[starts[i], starts[i] + counts[i])``: (i of each element, element)."""
+    total = int(counts.sum())
+    row = np.repeat(np.arange(len(counts)), counts)
+    first = np.cumsum(counts) - counts
+    return row, np.repeat(starts, counts) + (np.arange(total) - first[row])
 
 #: Largest radius an obstacle added at run time may have, in pixels.
 MAX_OBSTACLE_RADIUS = 500.0
@@ -278,47 +289,50 @@ class World:
         self._sensed = None
 
     # ------------------------------------------------------------------ the tick
-    def _index(self) -> tuple[float, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    def _index(self) -> tuple[float, int, int, np.ndarray, np.ndarray, np.ndarray]:
         """A uniform grid over the obstacles, rebuilt only when they change.
 
-        Cells are ``sensor_range + largest radius`` wide, so everything an agent can see
-        lies in its own cell or one of the 8 around it. ``table[cell]`` lists, padded with
-        a sentinel obstacle far away, the obstacles of that 3x3 neighbourhood.
+        Cells are half of ``sensor_range + largest radius`` wide, so everything an agent can
+        see lies in the 5x5 cells around its own. The neighbourhood lists are kept ragged
+        (CSR): ``flat[start[c]:start[c] + count[c]]`` are the obstacles of cell c's 5x5
+        neighbourhood, in ascending index. Ragged rather than padded, since border cells hold
+        many more obstacles than the interior and padding every list to theirs would make
+        interior agents test border-sized lists.
         """
         key = (self._next_obstacle_id, self.n_obstacles, self.width, self.height)
         if getattr(self, "_index_key", None) == key:
             return self._index_cache
-        cell = self.config.sensor_range + (float(self.obs_r.max()) if self.n_obstacles else 0.0)
+        reach = self.config.sensor_range + (float(self.obs_r.max()) if self.n_obstacles else 0.0)
+        cell = reach / GRID_SPLIT
         gx = int(self.width // cell) + 1
         gy = int(self.height // cell) + 1
         cx = np.clip((self.obs_xy[:, 0] // cell).astype(np.int64), 0, gx - 1)
         cy = np.clip((self.obs_xy[:, 1] // cell).astype(np.int64), 0, gy - 1)
-        lists: list[list[int]] = [[] for _ in range(gx * gy)]
-        for k, (i, j) in enumerate(zip(cx.tolist(), cy.tolist())):
-            for ii in range(max(0, i - 1), min(gx, i + 2)):
-                for jj in range(max(0, j - 1), min(gy, j + 2)):
-                    lists[ii * gy + jj].append(k)
-        width = max(1, max(len(lst) for lst in lists))
-        table = np.full((gx * gy, width), self.n_obstacles, dtype=np.int64)  # sentinel
-        for c, lst in enumerate(lists):
-            table[c, : len(lst)] = lst
-        far = 1e12  # the sentinel sits far outside any sensor's reach
-        ex = np.append(self.obs_xy[:, 0], far)
-        ey = np.append(self.obs_xy[:, 1], far)
-        er = np.append(self.obs_r, 0.0)
+        k = np.arange(self.n_obstacles)
+        offs = np.arange(-GRID_SPLIT, GRID_SPLIT + 1)
+        tx = (cx[:, None, None] + offs[None, :, None]).repeat(len(offs), axis=2)
+        ty = (cy[:, None, None] + offs[None, None, :]).repeat(len(offs), axis=1)
+        ok = (tx >= 0) & (tx < gx) & (ty >= 0) & (ty < gy)
+        target = (tx * gy + ty)[ok]
+        member = np.broadcast_to(k[:, None, None], ok.shape)[ok]
+        order = np.lexsort((member, target))          # by cell, then ascending obstacle index
+        flat = member[order]
+        count = np.bincount(target, minlength=gx * gy)
+        start = np.concatenate([[0], np.cumsum(count)[:-1]])
         self._index_key = key
-        self._index_cache = (cell, np.array([gx, gy]), table, np.column_stack([ex, ey]), er)
+        self._index_cache = (cell, gx, gy, start, count, flat)
         return self._index_cache
 
-    def _agent_candidates(self, deciding: np.ndarray, p: np.ndarray) -> np.ndarray:
-        """For each deciding agent, the slots of the agents that may be within range.
+    def _agent_pairs(self, deciding: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(row, slot) pairs: for each deciding agent (its row), the agents that may be in range.
 
-        Few agents: all of them (slot order). Many: those of the 3x3 grid cells around it,
-        cells ``sensor_range + agent_size`` wide, padded with -1.
+        Few agents: all of them, in slot order. Many: those of the 3x3 grid cells around it,
+        cells ``sensor_range + agent_size`` wide, cell by cell, in slot order within a cell.
+        The agent itself is among them (the caller drops it).
         """
-        n = len(self.ids)
+        n, n_dec = len(self.ids), len(deciding)
         if n < AGENT_GRID_MIN:
-            return np.broadcast_to(np.arange(n), (len(deciding), n))
+            return np.repeat(np.arange(n_dec), n), np.tile(np.arange(n), n_dec)
         cell = self.config.sensor_range + self.config.agent_size
         gx = int(self.width // cell) + 3
         gy = int(self.height // cell) + 3
@@ -326,58 +340,79 @@ class World:
         cy = np.clip((self.pos[:, 1] // cell).astype(np.int64) + 1, 0, gy - 1)
         cid = cx * gy + cy
         order = np.argsort(cid, kind="stable")
-        counts = np.bincount(cid, minlength=gx * gy)
-        start = np.concatenate([[0], np.cumsum(counts)[:-1]])
-        width = int(counts.max())
-        table = np.full((gx * gy, width), -1, dtype=np.int64)
-        rank = np.arange(n) - start[cid[order]]
-        table[cid[order], rank] = order
+        count = np.bincount(cid, minlength=gx * gy)
+        start = np.concatenate([[0], np.cumsum(count)[:-1]])
         dcx, dcy = cx[deciding], cy[deciding]
-        blocks = [table[np.clip(dcx + i, 0, gx - 1) * gy + np.clip(dcy + j, 0, gy - 1)]
-                  for i in (-1, 0, 1) for j in (-1, 0, 1)]
-        return np.concatenate(blocks, axis=1)
+        cells = np.stack([np.clip(dcx + i, 0, gx - 1) * gy + np.clip(dcy + j, 0, gy - 1)
+                          for i in (-1, 0, 1) for j in (-1, 0, 1)], axis=1).ravel()
+        row, idx = _ragged(start[cells], count[cells])
+        return row // 9, order[idx]
 
     def sense(self) -> Sensing:
         """Scan, vectorised, for every agent that decides this tick (not in a Wait).
 
         Candidates are the obstacles of the agent's grid neighbourhood and the agents near it
-        (all of them in a small fleet); distances and bearings are computed on that
-        (agents x candidates) matrix, so the cost grows with the agents, not with agents x
-        objects. The scan lists obstacles first (in the grid's order), then agents.
+        (all of them in a small fleet), as flat (agent, candidate) pairs; distances and
+        bearings are computed on those pairs, so the cost grows with the agents, not with
+        agents x objects. The scan lists obstacles first (ascending index), then agents.
         """
         cfg = self.config
         deciding = np.nonzero(self.frozen == 0)[0]
         n_dec = len(deciding)
-        cell, (gx, gy), table, exy, er = self._index()
         p = self.pos[deciding]
-        ci = np.clip((p[:, 0] // cell).astype(np.int64), 0, gx - 1)
-        cj = np.clip((p[:, 1] // cell).astype(np.int64), 0, gy - 1)
-        cand = table[ci * gy + cj]                                  # (n_dec, M) obstacle indices
-        m = cand.shape[1]
-        others = self._agent_candidates(deciding, p)               # (n_dec, K) agent slots, -1 = none
-        ax = np.append(self.pos[:, 0], 1e12)                        # slot -1 is a sentinel far away
-        ay = np.append(self.pos[:, 1], 1e12)
-        dx = np.concatenate([exy[cand, 0], ax[others]], axis=1)
-        dy = np.concatenate([exy[cand, 1], ay[others]], axis=1)
-        dx -= p[:, 0:1]
-        dy -= p[:, 1:2]
-        rad = np.concatenate([er[cand], np.full(others.shape, cfg.agent_size / 2)], axis=1)
-        dist = np.sqrt(dx * dx + dy * dy) - rad
-        dist[:, m:][others == deciding[:, None]] = np.inf           # an agent does not see itself
-        np.maximum(dist, 0.0, out=dist)
-        seen = dist < cfg.sensor_range
-        rows, cols = np.nonzero(seen)
-        d_seen = dist[rows, cols]
+        px, py = p[:, 0], p[:, 1]
         theta = self.heading[deciding]
-        bearing = np.degrees(np.arctan2(dy[rows, cols], dx[rows, cols]) - theta[rows]) % 360.0
-        bearing[bearing >= 360.0] = 0.0  # -tiny % 360 rounds up to 360.0
-        self._nearest = dist.min(axis=1) if dist.shape[1] else np.full(n_dec, np.inf)
-        d_all = d_seen.tolist()
-        b_all = bearing.tolist()
-        bounds = np.concatenate([[0], np.cumsum(np.bincount(rows, minlength=n_dec))]).tolist()
+        rng_ = cfg.sensor_range
+        # obstacles: pairs from the grid
+        cell, gx, gy, start, count, flat = self._index()
+        if self.n_obstacles:
+            c = (np.clip((px // cell).astype(np.int64), 0, gx - 1) * gy
+                 + np.clip((py // cell).astype(np.int64), 0, gy - 1))
+            o_row, pos = _ragged(start[c], count[c])
+            o_k = flat[pos]
+        else:
+            o_row = o_k = np.zeros(0, dtype=np.int64)
+        # agents: pairs from their own grid (or all pairs in a small fleet), self excluded
+        a_row, a_k = self._agent_pairs(deciding)
+        keep = a_k != deciding[a_row]
+        a_row, a_k = a_row[keep], a_k[keep]
+        parts = []
+        for row, ox, oy, r in ((o_row, self.obs_xy[o_k, 0], self.obs_xy[o_k, 1], self.obs_r[o_k]),
+                               (a_row, self.pos[a_k, 0], self.pos[a_k, 1], cfg.agent_size / 2)):
+            dx = ox - px[row]
+            dy = oy - py[row]
+            dist = np.sqrt(dx * dx + dy * dy) - r
+            seen = np.nonzero(dist < rng_)[0]
+            row = row[seen]
+            d = np.maximum(dist[seen], 0.0)
+            b = np.degrees(np.arctan2(dy[seen], dx[seen]) - theta[row]) % 360.0
+            b[b >= 360.0] = 0.0  # -tiny % 360 rounds up to 360.0
+            parts.append((row, d, b))
+        (ro, do, bo), (ra, da, ba) = parts
+        # one flat scan, agent by agent, obstacles before agents: scatter each part into place
+        no = np.bincount(ro, minlength=n_dec)
+        na = np.bincount(ra, minlength=n_dec)
+        bounds = np.concatenate([[0], np.cumsum(no + na)])
+        total = int(bounds[-1])
+        d_flat = np.empty(total)
+        b_flat = np.empty(total)
+        first_o = np.concatenate([[0], np.cumsum(no)[:-1]])
+        first_a = np.concatenate([[0], np.cumsum(na)[:-1]])
+        at_o = bounds[:-1][ro] + (np.arange(len(ro)) - first_o[ro])
+        at_a = bounds[:-1][ra] + no[ra] + (np.arange(len(ra)) - first_a[ra])
+        d_flat[at_o], b_flat[at_o] = do, bo
+        d_flat[at_a], b_flat[at_a] = da, ba
+        nearest = np.full(n_dec, np.inf)
+        if total:
+            nonempty = np.nonzero(no + na)[0]
+            nearest[nonempty] = np.minimum.reduceat(d_flat, bounds[:-1][nonempty])
+        self._nearest = nearest  # the nearest object in range (inf: none), for collisions
+        d_all = d_flat.tolist()
+        b_all = b_flat.tolist()
+        bl = bounds.tolist()
         ids = [self.ids[k] for k in deciding.tolist()]
-        bearings = [b_all[bounds[i]:bounds[i + 1]] for i in range(n_dec)]
-        distances = [d_all[bounds[i]:bounds[i + 1]] for i in range(n_dec)]
+        bearings = [b_all[bl[i]:bl[i + 1]] for i in range(n_dec)]
+        distances = [d_all[bl[i]:bl[i + 1]] for i in range(n_dec)]
         respawned = self.respawned[deciding].tolist()
         self.respawned[deciding] = False
         self._deciding = deciding
