@@ -294,6 +294,39 @@ class WorldNode:
             self._set_member(aid, True, present[aid][1])
         log.info("starting with %d of %d agents", len(self.world.ids), want)
 
+    def _publish_scans(self) -> tuple:
+        """Sense the current tick and send every deciding agent its scan: one ``sense`` message
+        per agent with its own process, one ``hsense`` per learner host.
+        Returns (sensing, time the publishing began, time it ended)."""
+        w = self.world
+        sensing = w.sense()
+        with self.lock:
+            self.tick_now = sensing.tick
+            self.acts = {}
+            self.expect = {aid for aid in sensing.ids if aid in self.alive and aid not in self.unresponsive}
+            self.closed = False
+            self.all_in.clear()
+            if not self.expect:
+                self.all_in.set()
+        start = time.perf_counter()
+        batches: dict[str, tuple[list, list, list, list]] = {}
+        carrier = self.carrier
+        for aid, b, d, resp in zip(sensing.ids, sensing.bearings, sensing.distances, sensing.respawned):
+            host = carrier.get(aid)
+            if host is None:
+                self.pubs[aid].put(encode("sense", t=sensing.tick, b=b, d=d, f=FLAG_RESPAWNED if resp else 0))
+                continue
+            batch = batches.get(host)
+            if batch is None:
+                batch = batches[host] = ([], [], [], [])
+            batch[0].append(aid)
+            batch[1].append(b)
+            batch[2].append(d)
+            batch[3].append(FLAG_RESPAWNED if resp else 0)
+        for host, (ids, bs, ds, fs) in batches.items():
+            self.host_pubs[host].put(encode("hsense", t=sensing.tick, ids=ids, b=bs, d=ds, f=fs))
+        return sensing, start, time.perf_counter()
+
     def publish_snapshot(self, pub: zenoh.Publisher) -> None:
         snap = self.world.snapshot()
         last = self.last_decision
@@ -324,45 +357,25 @@ class WorldNode:
             snap_every = max(1, int(round(spec.world.tick_rate / SNAPSHOT_HZ)))
             t0 = time.perf_counter()
             n = 0
+            ahead = None  # realtime: the next tick's scans, published before the tick starts
             while not self.stop.is_set() and (total is None or w.tick < total):
-                self._apply_membership()
-                self._apply_commands()
-                if self.paused:
-                    if n % snap_every == 0:
-                        self.publish_snapshot(snap_pub)
-                    n += 1
-                    self.stop.wait(period)
-                    t0 = time.perf_counter() - w.tick * period  # realtime resumes without a burst
-                    continue
-                tick_start = time.perf_counter()
-                sensing = w.sense()
-                with self.lock:
-                    self.tick_now = sensing.tick
-                    self.acts = {}
-                    self.expect = {aid for aid in sensing.ids if aid in self.alive and aid not in self.unresponsive}
-                    self.closed = False
-                    self.all_in.clear()
-                    if not self.expect:
-                        self.all_in.set()
-                batches: dict[str, tuple[list, list, list, list]] = {}
-                carrier = self.carrier
-                for aid, b, d, resp in zip(sensing.ids, sensing.bearings, sensing.distances, sensing.respawned):
-                    host = carrier.get(aid)
-                    if host is None:
-                        self.pubs[aid].put(encode("sense", t=sensing.tick, b=b, d=d, f=FLAG_RESPAWNED if resp else 0))
+                if ahead is None:
+                    self._apply_membership()
+                    self._apply_commands()
+                    if self.paused:
+                        if n % snap_every == 0:
+                            self.publish_snapshot(snap_pub)
+                        n += 1
+                        self.stop.wait(period)
+                        t0 = time.perf_counter() - w.tick * period  # realtime resumes without a burst
                         continue
-                    batch = batches.get(host)
-                    if batch is None:
-                        batch = batches[host] = ([], [], [], [])
-                    batch[0].append(aid)
-                    batch[1].append(b)
-                    batch[2].append(d)
-                    batch[3].append(FLAG_RESPAWNED if resp else 0)
-                for host, (ids, bs, ds, fs) in batches.items():
-                    self.host_pubs[host].put(encode("hsense", t=sensing.tick, ids=ids, b=bs, d=ds, f=fs))
-                published = time.perf_counter()
+                    ahead = self._publish_scans()
+                sensing, pub_start, published = ahead
+                ahead = None
                 if realtime:
-                    deadline = tick_start + DEADLINE_FRACTION * period
+                    # the deadline runs from the tick's start on the clock (or from the scans,
+                    # if they went out late): scans published ahead give the agents the slack
+                    deadline = max(t0 + n * period, pub_start) + DEADLINE_FRACTION * period
                     self.all_in.wait(max(0.0, deadline - time.perf_counter()))
                 elif not self.all_in.wait(self.agent_timeout):
                     with self.lock:
@@ -372,8 +385,8 @@ class WorldNode:
                     log.info("tick %d: no action from %s within %g s; not waiting on them until they answer",
                              sensing.tick, sorted(silent), self.agent_timeout)
                 now = time.perf_counter()
-                self.wait_ms.append((now - tick_start) * 1e3)
-                self.pub_ms.append((published - tick_start) * 1e3)
+                self.wait_ms.append((now - pub_start) * 1e3)
+                self.pub_ms.append((published - pub_start) * 1e3)
                 with self.lock:
                     self.closed = True
                     got = self.acts
@@ -387,13 +400,21 @@ class WorldNode:
                             actions[aid] = self.late_actions.pop(aid)
                     self.late_actions.clear()
                 ev = w.step(actions)
+                n += 1
+                if realtime and not self.stop.is_set() and (total is None or w.tick < total):
+                    # Pipelining: sense and publish the next tick now, before the events and the
+                    # wait for its start, so the agents work while the world would sleep.
+                    # Membership and commands apply first, as at the top of the loop.
+                    self._apply_membership()
+                    self._apply_commands()
+                    if not self.paused:
+                        ahead = self._publish_scans()
                 self.last_decision.update(got)
                 rewards = [got[aid][1] if aid in got else None for aid in ev.decided]
                 ev_pub.put(encode(
                     "events", t=ev.tick, dec=ev.decided, col=ev.collided, ent=ev.entered, left=ev.left,
                     mv=ev.moved, step=ev.step, rw=rewards, late=self.late, miss=self.timeouts,
                     rej=self.rejected, obs=int((~w.obs_border).sum()), alive=len(w.ids), stale=self.stale))
-                n += 1
                 if n % snap_every == 0:
                     self.publish_snapshot(snap_pub)
                 if realtime:

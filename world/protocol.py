@@ -9,6 +9,7 @@ count and drop.
 
 from __future__ import annotations
 
+import itertools
 import math
 from typing import Any, Callable
 
@@ -205,32 +206,73 @@ def _nonneg_int(v: Any) -> bool:
     return _int(v) and 0 <= v < 2**62
 
 
+# The list checks run at C speed (``map(type, ...)``, ``min``, ``max``, ``sum``): a host's
+# message carries thousands of numbers per tick, and a Python-level check per element cost
+# more than the learners' work. ``type`` and not ``isinstance``: a bool is not a number here.
+_INT = {int}
+_NUM = {int, float}
+_LIST = {list}
+
+
+def _int_list(v: Any, lo: int, hi: int, most: int) -> bool:
+    if not isinstance(v, list) or len(v) > most:
+        return False
+    if not v:
+        return True
+    return set(map(type, v)) <= _INT and lo <= min(v) and max(v) <= hi
+
+
+def _finite_sum(v: list) -> bool:
+    """All elements finite numbers (the caller checked their types): their sum is finite.
+    A sum that overflows (elements near 1e308) is refused too, which no scan or reward is."""
+    try:
+        return math.isfinite(sum(v))
+    except OverflowError:  # huge ints
+        return False
+
+
+def _num_list(v: Any, most: int) -> bool:
+    if not isinstance(v, list) or len(v) > most:
+        return False
+    return not v or (set(map(type, v)) <= _NUM and _finite_sum(v))
+
+
 def _ids(v: Any) -> bool:
-    return isinstance(v, list) and len(v) <= MAX_IDS and all(_int(x) and 0 <= x <= MAX_AGENT_ID for x in v)
+    return _int_list(v, 0, MAX_AGENT_ID, MAX_IDS)
 
 
 def _nums(v: Any) -> bool:
-    return isinstance(v, list) and len(v) <= MAX_SCAN and all(_num(x) for x in v)
+    return _num_list(v, MAX_SCAN)
 
 
 def _opt_nums(v: Any) -> bool:
-    return isinstance(v, list) and len(v) <= MAX_IDS and all(x is None or _num(x) for x in v)
+    if not isinstance(v, list) or len(v) > MAX_IDS:
+        return False
+    present = [x for x in v if x is not None]
+    return _num_list(present, MAX_IDS)
 
 
 def _scans(v: Any) -> bool:
-    return isinstance(v, list) and len(v) <= MAX_IDS and all(_nums(x) for x in v)
+    if not isinstance(v, list) or len(v) > MAX_IDS:
+        return False
+    if not v:
+        return True
+    if not set(map(type, v)) <= _LIST or max(map(len, v)) > MAX_SCAN:
+        return False
+    flat = list(itertools.chain.from_iterable(v))
+    return _num_list(flat, len(flat))
 
 
 def _flags(v: Any) -> bool:
-    return isinstance(v, list) and len(v) <= MAX_IDS and all(_nonneg_int(x) for x in v)
+    return _int_list(v, 0, 2**62 - 1, MAX_IDS)
 
 
 def _rewards(v: Any) -> bool:
-    return isinstance(v, list) and len(v) <= MAX_IDS and all(_num(x) for x in v)
+    return _num_list(v, MAX_IDS)
 
 
 def _actions(v: Any) -> bool:
-    return isinstance(v, list) and len(v) <= MAX_IDS and all(_action(x) for x in v)
+    return _int_list(v, min(ACTIONS), max(ACTIONS), MAX_IDS)
 
 
 def _str(v: Any) -> bool:

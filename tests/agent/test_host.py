@@ -2,7 +2,7 @@
 
 import pytest
 
-from agent.host import parse_ids
+from agent.host_node import parse_ids
 from world.errors import ConfigError
 
 

@@ -65,6 +65,13 @@ BAD = [
     ("hact", _raw(v=1, k="hact", t=1, ids=[1, 2], a=[0], r=[1.0]), "differ in length"),
     ("hact", _raw(v=1, k="hact", t=1, ids=[1], a=[9], r=[1.0]), "bad field 'a'"),
     ("hact", _raw(v=1, k="hact", t=1, ids=[-1], a=[0], r=[1.0]), "bad field 'ids'"),
+    ("hact", _raw(v=1, k="hact", t=1, ids=[1], a=[True], r=[1.0]), "bad field 'a'"),
+    ("hact", _raw(v=1, k="hact", t=1, ids=[1.0], a=[0], r=[1.0]), "bad field 'ids'"),
+    ("sense", _raw(v=1, k="sense", t=1, b=[True], d=[1.0]), "bad field 'b'"),
+    ("sense", _raw(v=1, k="sense", t=1, b=["1"], d=[1.0]), "bad field 'b'"),
+    ("sense", _raw(v=1, k="sense", t=1, b=[1e308, 1e308], d=[1.0, 1.0]), "bad field 'b'"),
+    ("events", _raw(v=1, k="events", t=1, dec=[], col=[], ent=[], left=[], mv=[], step=1.0,
+                    rw=[None, float("-inf")], late=0, miss=0, rej=0, obs=0, alive=0), "bad field 'rw'"),
     ("command", _raw(v=1, k="command", cmd="add_obstacle", x="here"), "bad field 'x'"),
 ]
 

@@ -23,8 +23,17 @@ import zenoh
 from agent.node import REPORT_EVERY_S, build_learner, say, start_from
 from agent.qtable import QTable
 from world.errors import ConfigError, FleetError, ProtocolError
-from world.protocol import (MAX_AGENT_ID, Keys, decode, encode, is_host_id, peak_rss_mb, quiet_gc,
-                            stop_on_signals, watch_parent)
+from world.protocol import (
+    MAX_AGENT_ID,
+    Keys,
+    decode,
+    encode,
+    is_host_id,
+    peak_rss_mb,
+    quiet_gc,
+    stop_on_signals,
+    watch_parent,
+)
 from world.transport import make_config, open_session
 
 #: Most learners one host may carry.
