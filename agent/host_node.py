@@ -136,9 +136,9 @@ class HostNode:
     def save(self, h: Hosted, q: QTable) -> None:
         q.save(h.checkpoint, self.approach, {"agent": h.id, "tick": h.last_tick})
 
-    def report(self, h: Hosted, q: QTable, final: bool) -> None:
+    def report(self, h: Hosted, q: QTable, final: bool, rss: float) -> None:
         h.report_pub.put(encode(
-            "report", steps=h.learner.steps, q=q.digest().hex(), coverage=q.coverage(), rss=peak_rss_mb(),
+            "report", steps=h.learner.steps, q=q.digest().hex(), coverage=q.coverage(), rss=rss,
             final=final, rej=self.rejected, t=max(0, h.last_tick)))
 
     def run(self) -> None:
@@ -161,6 +161,7 @@ class HostNode:
         cursor = 0
         try:
             while not self.stop.wait(pass_s):
+                rss = peak_rss_mb()  # one read of /proc per pass, not one per learner
                 while self.q_wanted:
                     h = self.learners[self.q_wanted.pop()]
                     q = h.snapshot()
@@ -172,7 +173,7 @@ class HostNode:
                     if h.learner.steps >= h.next_ckpt:
                         self.save(h, q)
                         h.next_ckpt = h.learner.steps + self.checkpoint_every
-                    self.report(h, q, final=False)
+                    self.report(h, q, final=False, rss=rss)
         finally:
             for t in tokens:
                 t.undeclare()
@@ -180,8 +181,9 @@ class HostNode:
             sub.undeclare()
             done.undeclare()
             final = [(h, h.snapshot()) for h in hosted]
+            rss = peak_rss_mb()
             for h, q in final:
-                self.report(h, q, final=True)  # first the monitor (it waits for them), then the disk
+                self.report(h, q, final=True, rss=rss)  # first the monitor (it waits for them), then the disk
             for h, q in final:
                 self.save(h, q)
             time.sleep(0.05)  # let the final reports leave before the session closes

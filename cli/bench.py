@@ -80,8 +80,16 @@ def bench_world(agents: int, obstacles: int, ticks: int) -> float:
     return round((time.perf_counter() - t0) / ticks * 1e3, 3)
 
 
-def realtime(agents: int, seconds: float) -> dict:
-    s = fleet_summary("--clock", "realtime", "--agents", str(agents), "--duration", str(seconds), "--seed", "1")
+def paper_density(agents: int) -> list[str]:
+    """Options for a world of ``agents`` at the paper's density: 10 obstacles per agent, and
+    the paper's 1184 x 761 area per 25 agents."""
+    scale = (agents / 25) ** 0.5
+    return ["--agents", str(agents), "--obstacles", str(10 * agents), "--size",
+            f"{round(1184 * scale)}x{round(761 * scale)}"]
+
+
+def realtime(agents: int, seconds: float, *extra: str) -> dict:
+    s = fleet_summary("--clock", "realtime", "--agents", str(agents), "--duration", str(seconds), "--seed", "1", *extra)
     asked = s["decisions"] + s["deadline_misses"]
     return {"agents": agents, "seconds": seconds, "deadline_misses": s["deadline_misses"],
             "miss_rate": round(s["deadline_misses"] / max(1, asked), 6), "latency_ms": s["latency_ms"],
@@ -123,6 +131,18 @@ def run_bench(quick: bool = False, plot: Path | None = None, say=print) -> dict:
                 break
             largest = n
         res["largest_realtime_fleet"] = {"agents": largest, "max_miss_rate": 0.01, "tried_up_to": n}
+    # learner hosts: the same runs with many learners per process, one message per host per tick
+    say("zenoh lockstep, 25 agents on 5 learner hosts ...")
+    zh = fleet_summary("--clock", "lockstep", "--agents", "25", "--duration", str(ticks / 125), "--seed", "1",
+                       "--agents-per-process", "5")
+    res["hosts_lockstep"] = {"agents": 25, "hosts": 5, "ticks_per_s": zh["ticks_per_second"],
+                             "ratio_to_echo": round(zh["ticks_per_second"] / floor, 3) if floor else None,
+                             "digest_equal": zh["digest"] == z["digest"]}
+    big, per = (200, 100) if quick else (1000, 250)
+    say(f"realtime 125 Hz, {big} agents at the paper's density on {big // per} learner hosts, {rt_secs:g} s ...")
+    hosted = realtime(big, rt_secs, *paper_density(big)[2:], "--agents-per-process", str(per))
+    hosted["hosts"] = big // per
+    res["hosts_realtime"] = hosted
     sizes = ((25, 250), (100, 1000), (250, 2500)) if quick else ((25, 250), (100, 1000), (250, 2500), (500, 5000),
                                                                   (1000, 10000))
     res["world_step_ms"] = []
@@ -190,6 +210,16 @@ def table(res: dict) -> str:
         rows.append(("largest fleet holding 125 Hz with <= 1% misses", res["largest_realtime_fleet"]["agents"]))
     for w in res["world_step_ms"]:
         rows.append((f"world step, {w['agents']} agents / {w['obstacles']} obstacles (ms)", w["step_ms"]))
+    if "hosts_lockstep" in res:
+        h, r = res["hosts_lockstep"], res["hosts_realtime"]
+        rows += [
+            ("zenoh lockstep, 25 agents on 5 learner hosts (ticks/s)", h["ticks_per_s"]),
+            ("  hosts / echo floor; same digest as 1 per process", f"{h['ratio_to_echo']}; {h['digest_equal']}"),
+            (f"realtime 125 Hz, {r['agents']} agents on {r['hosts']} hosts: misses",
+             f"{r['deadline_misses']} ({100 * r['miss_rate']:.3f}%)"),
+            ("  sense to last action, p50 / p99 (ms)", f"{(r['latency_ms'] or {}).get('p50')} / {(r['latency_ms'] or {}).get('p99')}"),
+            ("  peak RSS MiB of a learner host", r["rss_mb"]["agent_max"]),
+        ]
     rss = res["rss_mb"]
     rows.append(("peak RSS MiB: world / monitor / agent (max)", f"{rss['world']} / {rss['monitor']} / {rss['agent_max']}"))
     rows.append((f"busiest key {z['busiest_key']} (msg/s)", z["busiest_key_msgs_per_s"]))

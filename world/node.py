@@ -65,6 +65,7 @@ class WorldNode:
         # (a frozen cart costs the fleet one timeout, not one per tick)
         self.unresponsive: set[int] = set()
         self.all_in = threading.Event()
+        self.all_in_at = 0.0  # when the last expected action of the tick came in
         # counters
         self.rejected = 0
         self.late = 0        # realtime: deciding agent-ticks with no action by the deadline
@@ -127,6 +128,7 @@ class WorldNode:
                 self.acts[aid] = (a, r)
                 self.answered[aid] = t
                 if len(self.acts) >= len(self.expect):
+                    self.all_in_at = time.perf_counter()
                     self.all_in.set()
             else:
                 self.rejected += 1  # a duplicate, or an agent that was not asked this tick
@@ -165,6 +167,7 @@ class WorldNode:
                 if aid in self.expect and aid not in self.acts:
                     self.expect.discard(aid)
                     if len(self.acts) >= len(self.expect):
+                        self.all_in_at = time.perf_counter()
                         self.all_in.set()
         self.membership.put((aid, up, host))
 
@@ -307,6 +310,7 @@ class WorldNode:
             self.closed = False
             self.all_in.clear()
             if not self.expect:
+                self.all_in_at = time.perf_counter()
                 self.all_in.set()
         start = time.perf_counter()
         batches: dict[str, tuple[list, list, list, list]] = {}
@@ -385,7 +389,9 @@ class WorldNode:
                     log.info("tick %d: no action from %s within %g s; not waiting on them until they answer",
                              sensing.tick, sorted(silent), self.agent_timeout)
                 now = time.perf_counter()
-                self.wait_ms.append((now - pub_start) * 1e3)
+                # sense-to-action latency: until the last action came in (or until the deadline)
+                last_in = self.all_in_at if self.all_in.is_set() else now
+                self.wait_ms.append((max(last_in, pub_start) - pub_start) * 1e3)
                 self.pub_ms.append((published - pub_start) * 1e3)
                 with self.lock:
                     self.closed = True
