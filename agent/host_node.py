@@ -25,9 +25,11 @@ from agent.qtable import QTable
 from world.errors import ConfigError, FleetError, ProtocolError
 from world.protocol import (
     MAX_AGENT_ID,
+    MAX_TICK_JUMP,
     Keys,
     decode,
     encode,
+    fresh_tick,
     is_host_id,
     peak_rss_mb,
     quiet_gc,
@@ -112,8 +114,8 @@ class HostNode:
         ids, acts, rewards, states = [], [], [], []
         for aid, b, d in zip(m["ids"], m["b"], m["d"]):
             h = learners.get(aid)
-            if h is None or (t <= h.last_tick and t > h.last_tick - 1_000_000):
-                self.rejected += 1  # not ours, or a stale or repeated tick
+            if h is None or not fresh_tick(t, h.last_tick):
+                self.rejected += 1  # not ours, or a stale, repeated or absurdly future tick
                 continue
             h.last_tick = t
             dec = h.learner.step(b, d)
@@ -124,6 +126,17 @@ class HostNode:
         self.last_tick = max(self.last_tick, t)
         if ids:
             self.act_pub.put(encode("hact", t=t, ids=ids, a=acts, r=rewards, s=states))
+
+    def on_done(self, sample: zenoh.Sample) -> None:
+        try:
+            m = decode("done", sample.payload.to_bytes())
+        except ProtocolError:
+            self.rejected += 1
+            return
+        if m["t"] < self.last_tick or m["t"] - max(0, self.last_tick) > MAX_TICK_JUMP:
+            self.rejected += 1  # the end of a run that is not the one we are in
+            return
+        self.stop.set()
 
     def on_qtable_request(self, sample: zenoh.Sample) -> None:
         try:
@@ -151,7 +164,7 @@ class HostNode:
         self.act_pub = s.declare_publisher(k.host_act(self.host), congestion_control=zenoh.CongestionControl.BLOCK)
         sub = s.declare_subscriber(k.host_sense(self.host), self.on_sense)
         qreq = s.declare_subscriber(k.qtable_request_all, self.on_qtable_request)
-        done = s.declare_subscriber(k.done, lambda _sample: self.stop.set())
+        done = s.declare_subscriber(k.done, self.on_done)
         tokens = [s.liveliness().declare_token(k.alive_agent(h.id, self.host)) for h in hosted]
         say(f"host {self.host}: {len(hosted)} learners ({hosted[0].id}..{hosted[-1].id})")
         quiet_gc()

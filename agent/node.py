@@ -22,7 +22,17 @@ from agent.encoders import Motion
 from agent.learner import LearnerConfig, SarsaLearner, agent_rng
 from agent.qtable import QTable
 from world.errors import ConfigError, FleetError, ProtocolError
-from world.protocol import Keys, decode, encode, peak_rss_mb, quiet_gc, stop_on_signals, watch_parent
+from world.protocol import (
+    MAX_TICK_JUMP,
+    Keys,
+    decode,
+    encode,
+    fresh_tick,
+    peak_rss_mb,
+    quiet_gc,
+    stop_on_signals,
+    watch_parent,
+)
 from world.transport import fetch_config, make_config, open_session
 
 
@@ -78,12 +88,24 @@ class AgentNode:
             self.rejected += 1
             return
         t = m["t"]
-        if t <= self.last_tick and t > self.last_tick - 1_000_000:
-            self.rejected += 1  # stale or repeated tick
+        if not fresh_tick(t, self.last_tick):
+            self.rejected += 1  # a stale, repeated or absurdly future tick
             return
         self.last_tick = t
         dec = self.learner.step(m["b"], m["d"])
         self.act_pub.put(encode("act", t=t, a=dec.action, r=dec.reward, s=dec.state))
+
+    def on_done(self, sample: zenoh.Sample) -> None:
+        """The world's end of the run: stop (a malformed message is counted, not obeyed)."""
+        try:
+            m = decode("done", sample.payload.to_bytes())
+        except ProtocolError:
+            self.rejected += 1
+            return
+        if m["t"] < self.last_tick or m["t"] - max(0, self.last_tick) > MAX_TICK_JUMP:
+            self.rejected += 1  # the end of a run that is not the one we are in
+            return
+        self.stop.set()
 
     def publish_qtable(self) -> None:
         q = self.snapshot()
@@ -114,7 +136,7 @@ class AgentNode:
         self.q_pub = s.declare_publisher(k.qtable(self.id), congestion_control=zenoh.CongestionControl.DROP)
         self.q_wanted = threading.Event()
         qreq = s.declare_subscriber(k.qtable_request(self.id), lambda _sample: self.q_wanted.set())
-        done = s.declare_subscriber(k.done, lambda _sample: self.stop.set())
+        done = s.declare_subscriber(k.done, self.on_done)
         token = s.liveliness().declare_token(k.alive_agent(self.id))
         quiet_gc()
         next_ckpt = self.learner.steps + self.checkpoint_every

@@ -24,7 +24,7 @@ from monitor.metrics import Metrics
 from monitor.rundir import RunDir
 from monitor.summary import build_summary, run_digest
 from world.errors import FleetError, ProtocolError
-from world.protocol import Keys, decode, encode, peak_rss_mb, stop_on_signals, watch_parent
+from world.protocol import MAX_TICK_JUMP, Keys, decode, encode, peak_rss_mb, stop_on_signals, watch_parent
 from world.transport import fetch_config, make_config, open_session
 
 log = logging.getLogger("fleet.monitor")
@@ -49,6 +49,7 @@ class MonitorNode:
         self.done: dict | None = None
         self.done_event = threading.Event()
         self.rejected = 0
+        self.strangers: dict[int, dict] = {}  # reports of agents never seen alive
         self.last: dict = {}  # the latest events message's counters
         self.status = self._status()
         # the dashboard's view: latest snapshot (bytes, decoded on demand), trails, charts
@@ -71,9 +72,23 @@ class MonitorNode:
     def on_report(self, sample: zenoh.Sample) -> None:
         try:
             aid = self.keys.agent_id_of(sample.key_expr)
-            self.reports[aid] = decode("report", sample.payload.to_bytes())
+            m = decode("report", sample.payload.to_bytes())
         except ProtocolError:
             self.rejected += 1
+            return
+        before = self.reports.get(aid)
+        if before is None and aid not in self.alive:
+            # not (yet) a member: held until its token shows up, counted as rejected if it never does
+            if aid in self.strangers or len(self.strangers) < 10_000:
+                self.strangers[aid] = m
+            else:
+                self.rejected += 1
+        elif before is not None and (m["t"] - before["t"] > MAX_TICK_JUMP or (m["t"] < before["t"] and m["steps"] > 0)):
+            # older than its last report, or absurdly ahead (a restarted learner's first report,
+            # with 0 steps, is taken: it carries the table it resumed from)
+            self.rejected += 1
+        else:
+            self.reports[aid] = m
 
     def on_alive(self, sample: zenoh.Sample) -> None:
         try:
@@ -83,15 +98,24 @@ class MonitorNode:
             return
         if sample.kind == zenoh.SampleKind.PUT:
             self.alive.add(aid)
+            held = self.strangers.pop(aid, None)
+            if held is not None and aid not in self.reports:
+                self.reports[aid] = held
         else:
             self.alive.discard(aid)
 
     def on_done(self, sample: zenoh.Sample) -> None:
         try:
-            self.done = decode("done", sample.payload.to_bytes())
-            self.done_event.set()
+            m = decode("done", sample.payload.to_bytes())
         except ProtocolError:
             self.rejected += 1
+            return
+        last = self.last.get("t", -1) if self.last else -1  # (read without the drain's lock: a hint)
+        if m["t"] < last or m["t"] - max(0, last) > MAX_TICK_JUMP:
+            self.rejected += 1  # the end of some other run
+            return
+        self.done = m
+        self.done_event.set()
 
     def on_snapshot(self, sample: zenoh.Sample) -> None:
         self._snapshot = sample.payload.to_bytes()
@@ -113,6 +137,9 @@ class MonitorNode:
             except ProtocolError:
                 self.rejected += 1
                 continue
+            if self.last and not (e["t"] == self.last["t"] + 1 or self.last["t"] - e["t"] > MAX_TICK_JUMP):
+                self.rejected += 1  # the world's ticks come one by one: a repeat, a gap or a forgery
+                continue
             m.record_tick(e["t"], e["dec"], e["col"], e["ent"], e["left"], e["mv"], e["step"])
             rw = e["rw"]
             if len(rw) == len(e["dec"]):
@@ -125,7 +152,7 @@ class MonitorNode:
     def _status(self) -> dict:
         t = self.metrics.total
         last = self.last
-        rejected = self.rejected + last.get("rej", 0) + sum(r.get("rej", 0) for r in self.reports.values())
+        rejected = self.rejected + len(self.strangers) + last.get("rej", 0) + sum(r.get("rej", 0) for r in self.reports.values())
         return {
             "run": self.run_id,
             "tick": int(self.metrics.last_tick + 1),
@@ -155,16 +182,18 @@ class MonitorNode:
             if data is not None:
                 try:
                     snap = decode("snapshot", data)
-                except ProtocolError:
-                    snap = None
-                if snap is not None and snap["tick"] != self._frame_tick:
-                    self._frame_tick = snap["tick"]
-                    self._frame_snap = snap
-                    ids = snap["agents"]["id"]
-                    for aid, xy in zip(ids, snap["agents"]["xy"]):
-                        self.trails.setdefault(aid, collections.deque(maxlen=40)).append(xy)
-                    for gone in set(self.trails) - set(ids):
-                        del self.trails[gone]
+                    if snap["tick"] != self._frame_tick:
+                        ids = [int(a) for a in snap["agents"]["id"]]
+                        xys = [(float(x), float(y)) for x, y in snap["agents"]["xy"]]
+                        self._frame_tick = snap["tick"]
+                        self._frame_snap = snap
+                        for aid, xy in zip(ids, xys):
+                            self.trails.setdefault(aid, collections.deque(maxlen=40)).append(xy)
+                        for gone in set(self.trails) - set(ids):
+                            del self.trails[gone]
+                except (ProtocolError, KeyError, TypeError, ValueError):
+                    self.rejected += 1  # a malformed snapshot: counted once, then forgotten
+                    self._snapshot = None
             snap = self._frame_snap
             st = dict(self.status)
             chart = list(self.chart)

@@ -34,6 +34,19 @@ FLAG_RESPAWNED = 1
 MAX_SCAN = 100_000
 MAX_IDS = 1_000_000
 MAX_AGENT_ID = 2**31 - 1
+#: A receiver that has seen tick t refuses a tick more than this far ahead (about 10 hours at
+#: 125 Hz): no world jumps so far, while a forged or corrupt tick must not capture a learner.
+MAX_TICK_JUMP = 125 * 3600 * 10
+
+
+def fresh_tick(t: int, last: int) -> bool:
+    """Whether tick ``t`` may follow ``last`` (-1: none seen yet): later, but not absurdly so.
+    A tick far below ``last`` is taken as a new world (started over) and accepted."""
+    if last < 0:
+        return True
+    if t > last:
+        return t - last <= MAX_TICK_JUMP
+    return last - t > MAX_TICK_JUMP
 
 
 def turn_sign(action: int) -> int:

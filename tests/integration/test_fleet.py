@@ -294,3 +294,36 @@ def test_a_frozen_agent_stalls_lockstep_once_not_every_tick(tmp_path, run_id, sp
     assert s["ticks"] == 3750
     assert 1 <= s["lockstep_timeouts"] <= 3          # one timeout, not one per tick
     print(f"12 simulated seconds past the freeze took {took:.1f} s of wall time")
+
+
+@pytest.mark.parametrize("per_process", [1, 2])
+def test_fuzz_on_every_key_changes_nothing(tmp_path, run_id, spawn, per_process):
+    """Garbage on every key any process subscribes to: nothing crashes, every rejection is
+    counted, and the lockstep run's digest equals that of an undisturbed run."""
+    from world.transport import free_port
+
+    common = ["--clock", "lockstep", "--agents", "4", "--obstacles", "60", "--duration", "80", "--seed", "3"]
+    clean = fleet_run(*common, "--out", str(tmp_path / "clean"), "--no-dashboard")
+    port = free_port()
+    out = tmp_path / "fuzzed"
+    p = spawn(fleet_cmd("run", *common, "--listen", f"tcp/127.0.0.1:{port}", "--run", run_id, "--out", str(out),
+                        "--json", "--no-progress", "--agents-per-process", str(per_process)))
+    wait_until(lambda: series_rows(out) >= 2, 60, "the fleet to run")
+    hosts = "h0,h2" if per_process == 2 else ""
+    f = subprocess.run(module_cmd("tests.integration.fuzzer", "--connect", f"tcp/127.0.0.1:{port}", "--run", run_id,
+                                  "--agents", "0,1,2,3", "--hosts", hosts), capture_output=True, text=True, timeout=120)
+    assert f.returncode == 0, f.stderr[-2000:]
+    sent = json.loads(f.stdout)
+    st = subprocess.run(fleet_cmd("status", "--connect", f"tcp/127.0.0.1:{port}", "--run", run_id, "--json"),
+                        capture_output=True, text=True, timeout=30)
+    out_s, err = p.communicate(timeout=180)
+    assert p.returncode == 0, err[-2000:]
+    s = json.loads(out_s)
+    assert s["ticks"] == clean["ticks"] == 10_000 and s["restarts"] == 0
+    assert s["digest"] == clean["digest"]                      # the garbage changed nothing
+    assert s["rejected_messages"] > 100 and clean["rejected_messages"] == 0
+    if st.returncode == 0:                                     # the run may have ended already
+        assert json.loads(st.stdout)["rejected_messages"] > 0
+    for log in (out / "logs").iterdir():
+        assert "Traceback" not in log.read_text(), log.name
+    print(f"fuzz sent {sum(sent.values())} messages ({sent}); rejected {s['rejected_messages']}")

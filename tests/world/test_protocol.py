@@ -130,3 +130,13 @@ def test_host_keys():
     for bad in ("fleet/r/host/a*b/act", "fleet/r/host"):
         with pytest.raises(ProtocolError):
             k.host_of(bad)
+
+
+def test_fresh_tick():
+    from world.protocol import MAX_TICK_JUMP, fresh_tick
+
+    assert fresh_tick(0, -1) and fresh_tick(2**40, -1)          # the first tick seen: anything
+    assert fresh_tick(11, 10) and fresh_tick(10 + MAX_TICK_JUMP, 10)
+    assert not fresh_tick(10, 10) and not fresh_tick(9, 10)      # repeated, stale
+    assert not fresh_tick(11 + MAX_TICK_JUMP, 10)                # absurdly far ahead
+    assert fresh_tick(3, 3 + MAX_TICK_JUMP + 1)                  # far behind: a world started over

@@ -1,0 +1,114 @@
+"""A hostile client for the fuzz test: publishes garbage on every key a fleet's processes
+subscribe to, and queries every queryable with garbage, from its own OS process.
+
+`python -m tests.integration.fuzzer --connect EP --run R --agents 0,1,2,3 [--hosts h0,h2]`
+prints one JSON line: how many messages it sent, per key kind.
+"""
+
+import argparse
+import json
+import math
+import random
+import time
+
+import msgpack
+
+from world.protocol import SCHEMA_VERSION, Keys, encode
+from world.transport import make_config, open_session
+
+FAR = 2**40  # a tick absurdly far in the future
+
+
+def payloads(kind: str, rng: random.Random) -> list[bytes]:
+    """Every kind of bad message for ``kind``: none of them may be taken as valid."""
+    good = {
+        "sense": dict(t=FAR, b=[1.0], d=[50.0], f=0),
+        "hsense": dict(t=FAR, ids=[0], b=[[1.0]], d=[[50.0]], f=[0]),
+        "act": dict(t=FAR, a=1, r=1.0, s=3),
+        "hact": dict(t=FAR, ids=[0], a=[1], r=[1.0], s=[3]),
+        "report": dict(steps=10, q="ab" * 32, coverage=3, rss=28.0, final=False, rej=0, t=FAR),
+        "events": dict(t=FAR, dec=[0], col=[0], ent=[0], left=[], mv=[0], step=1.0, rw=[1.0],
+                       late=0, miss=0, rej=0, obs=1, alive=1),
+        "done": dict(t=1, digest="00", obs=1, border=1, late=0, rej=0, wall=1.0, rss=1.0, reason="duration",
+                     miss=0),
+        "snapshot": dict(tick=FAR, size=[10.0, 10.0], obstacles={}, agents={"id": [1]}),
+        "qtable": dict(approach="cardinal", states=16, q=[0.0] * 64, visits=[0] * 16),
+        "command": dict(cmd="resize", w=float("nan"), h=1.0),
+    }[kind]
+    out = [
+        bytes(rng.getrandbits(8) for _ in range(rng.randint(0, 64))),           # random bytes
+        encode(kind, **good)[: max(1, len(encode(kind, **good)) // 2)],         # truncated msgpack
+        msgpack.packb({**good, "v": SCHEMA_VERSION + 1, "k": kind}),            # wrong schema version
+        msgpack.packb({"v": SCHEMA_VERSION, "k": kind}),                        # missing fields
+        msgpack.packb({**good, "v": SCHEMA_VERSION, "k": kind, "extra": [1, 2, 3]}),  # extra fields, future tick
+        msgpack.packb([1, 2, 3]),                                               # not a map
+        b"",
+    ]
+    for name in list(good)[:3]:                                                 # wrong types
+        out.append(msgpack.packb({**good, name: "x", "v": SCHEMA_VERSION, "k": kind}))
+    numbers = {k: v for k, v in good.items() if isinstance(v, float) or (isinstance(v, list) and v
+                                                                         and isinstance(v[0], float))}
+    for name, v in numbers.items():                                             # NaN and infinities
+        for bad in (math.nan, math.inf, -math.inf):
+            out.append(msgpack.packb({**good, name: [bad] * len(v) if isinstance(v, list) else bad,
+                                      "v": SCHEMA_VERSION, "k": kind}))
+    if kind in ("sense", "hsense"):                                             # huge arrays
+        n = 200_000
+        big = [1.0] * n
+        out.append(msgpack.packb({**good, "b": big if kind == "sense" else [big], "d": big if kind == "sense"
+                                  else [big], "t": 5, "v": SCHEMA_VERSION, "k": kind}))
+    if "t" in good:                                                             # stale ticks
+        out.append(encode(kind, **{**good, "t": 0}))
+    return out
+
+
+def main() -> None:
+    p = argparse.ArgumentParser()
+    p.add_argument("--connect", required=True)
+    p.add_argument("--run", required=True)
+    p.add_argument("--agents", default="0")
+    p.add_argument("--hosts", default="")
+    p.add_argument("--seed", type=int, default=0)
+    a = p.parse_args()
+    rng = random.Random(a.seed)
+    k = Keys(a.run)
+    agents = [int(x) for x in a.agents.split(",") if x]
+    hosts = [h for h in a.hosts.split(",") if h]
+    targets: list[tuple[str, str]] = []
+    for aid in agents:
+        targets += [(k.sense(aid), "sense"), (k.act(aid), "act"), (k.report(aid), "report"),
+                    (k.qtable(aid), "qtable")]
+    unknown = 999_999
+    targets += [(k.act(unknown), "act"), (k.report(unknown), "report"), (k.sense(unknown), "sense"),
+                (f"{k.prefix}/agent/not-a-number/act", "act")]
+    for h in hosts:
+        targets += [(k.host_sense(h), "hsense"), (k.host_act(h), "hact")]
+    targets += [(k.host_act("nobody"), "hact"), (k.events, "events"), (k.done, "done"), (k.snapshot, "snapshot")]
+    sent: dict[str, int] = {}
+    conf = make_config("client", connect=[a.connect])
+    with open_session(conf) as s:
+        # hact for real agents from the wrong host: refused, not taken
+        if hosts:
+            s.put(k.host_act("intruder"), encode("hact", t=1, ids=agents, a=[1] * len(agents), r=[0.0] * len(agents)))
+        for key, kind in targets:
+            for data in payloads(kind, rng):
+                s.put(key, data)
+                sent[kind] = sent.get(kind, 0) + 1
+            time.sleep(0.01)
+        for key in (k.command, k.config, k.status):                              # queryables
+            for data in payloads("command", rng):
+                for reply in s.get(key, payload=data, timeout=2.0):
+                    pass
+                sent["query"] = sent.get("query", 0) + 1
+        # liveliness tokens with malformed agent ids
+        tokens = [s.liveliness().declare_token(f"{k.prefix}/alive/agent/{bad}") for bad in ("x", "-1", "99999999999")]
+        time.sleep(0.5)
+        for t in tokens:
+            t.undeclare()
+        sent["token"] = len(tokens)
+        time.sleep(0.5)
+    print(json.dumps(sent))
+
+
+if __name__ == "__main__":
+    main()
