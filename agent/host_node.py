@@ -102,6 +102,7 @@ class HostNode:
         self.rejected = 0
         self.q_wanted: set[int] = set()
         self.last_tick = -1
+        self.epoch: int | None = None
 
     def on_sense(self, sample: zenoh.Sample) -> None:
         try:
@@ -111,6 +112,12 @@ class HostNode:
             return
         t = m["t"]
         learners = self.learners
+        e = m.get("e")
+        if e is not None and e != self.epoch:
+            if self.epoch is not None:
+                for h in learners.values():
+                    h.last_tick = -1  # a new world process (restarted): its ticks start afresh
+            self.epoch = e
         ids, acts, rewards, states = [], [], [], []
         for aid, b, d in zip(m["ids"], m["b"], m["d"]):
             h = learners.get(aid)

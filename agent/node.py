@@ -79,6 +79,7 @@ class AgentNode:
         self.learner_config, self.learner, self.checkpoint_every = build_learner(cfg, agent_id, overrides)
         start_from(self.learner, checkpoint, resume, initial, agent_id)
         self.last_tick = -1
+        self.epoch: int | None = None  # the world's, from its tick messages
         self.rejected = 0
 
     def on_sense(self, sample: zenoh.Sample) -> None:
@@ -88,6 +89,11 @@ class AgentNode:
             self.rejected += 1
             return
         t = m["t"]
+        e = m.get("e")
+        if e is not None and e != self.epoch:
+            if self.epoch is not None:
+                self.last_tick = -1  # a new world process (restarted): its ticks start afresh
+            self.epoch = e
         if not fresh_tick(t, self.last_tick):
             self.rejected += 1  # a stale, repeated or absurdly future tick
             return

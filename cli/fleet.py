@@ -81,11 +81,15 @@ class Fleet:
         out = RunDir(self.out)
         cfg = out.write_json("config.json", self.spec.to_dict())
         (self.out / "qtables").mkdir(parents=True, exist_ok=True)
-        self._spawn("world", "world.node", "--spec", str(cfg), "--listen", self.listen,
-                    "--join-timeout", str(self.join_timeout), "--agent-timeout", str(self.agent_timeout))
+        wargs = ["--spec", str(cfg), "--listen", self.listen, "--join-timeout", str(self.join_timeout),
+                 "--agent-timeout", str(self.agent_timeout)]
+        # a restarted world resumes from its own checkpoint; the others reconnect by themselves
+        self.agent_args["world"] = ("world.node", [*wargs, "--join-timeout", "10", "--resume"])
+        self._spawn("world", "world.node", *wargs)
         dash = ["--dashboard-port", str(self.dashboard_port)] if self.dashboard_port is not None else []
-        self._spawn("monitor", "monitor.node", "--connect", self.connect, "--run", self.spec.run,
-                    "--out", str(self.out), *dash)
+        margs = ["--connect", self.connect, "--run", self.spec.run, "--out", str(self.out), *dash]
+        self.agent_args["monitor"] = ("monitor.node", [*margs, "--resume"])  # a restart continues the files
+        self._spawn("monitor", "monitor.node", *margs)
         extra = ["--initial", str(self.spec.qtables_in)] if self.spec.qtables_in else []
         n, k = self.spec.world.n_agents, self.agents_per_process
         common = ["--connect", self.connect, "--run", self.spec.run, "--checkpoint-dir", str(self.out / "qtables")]
@@ -99,13 +103,16 @@ class Fleet:
             self.agent_args[name] = (module, args)
             self._spawn(name, module, *args, "--no-resume", *extra)
 
-    def restart_dead_agents(self, now: float) -> None:
-        """Restart agents whose process died (non-zero exit or a signal), with back-off (0.5 s, 1 s, 2 s, ... 10 s). A
-        restarted learner resumes from its own last checkpoint."""
+    def restart_dead(self, now: float) -> None:
+        """Restart agents, learner hosts and the monitor whose process died (non-zero exit or a
+        signal), with back-off (0.5 s, 1 s, 2 s, ... 10 s). A restarted learner resumes from its
+        own last checkpoint; a restarted monitor continues the run directory."""
         for name, (module, args) in self.agent_args.items():
             p = self.procs[name]
             if p.poll() is None or p.returncode == 0:
                 continue  # running, or it exited cleanly (told to stop by the world's done)
+            if name in ("monitor", "world") and p.returncode > 0:
+                continue  # it failed by itself (bad configuration): run_fleet reports that
             if name not in self._pending:
                 n = self._failures.get(name, 0)
                 self._failures[name] = n + 1
@@ -177,9 +184,17 @@ def run_fleet(spec: RunSpec, listen: str | None = None, stop: threading.Event | 
                 if stop.is_set() and stopping_at is None:
                     stopping_at = time.monotonic()
                     fleet.signal_all(signal.SIGTERM, ["world"])
+                world = fleet.procs["world"]  # (a restarted one, maybe)
+                if world.poll() is not None and world.returncode < 0 and restart and stopping_at is None:
+                    fleet.restart_dead(time.monotonic())  # killed: it comes back from its checkpoint
+                    stop.wait(0.1)
+                    continue
                 if world.poll() is not None:
                     break
-                if monitor.poll() is not None:
+                monitor = fleet.procs["monitor"]  # (a restarted one, maybe)
+                if monitor.poll() is not None and monitor.returncode < 0 and restart and stopping_at is None:
+                    pass  # killed: restart_dead brings it back, and it continues the files
+                elif monitor.poll() is not None:
                     if monitor.returncode != 0:
                         raise RunError(f"the monitor failed (code {monitor.returncode}); see {fleet.out}/logs/monitor.log")
                     # the monitor got the world's done and finished first: the world is exiting
@@ -191,7 +206,7 @@ def run_fleet(spec: RunSpec, listen: str | None = None, stop: threading.Event | 
                 if stopping_at is not None and time.monotonic() - stopping_at > SHUTDOWN_S:
                     break
                 if restart and stopping_at is None:
-                    fleet.restart_dead_agents(time.monotonic())
+                    fleet.restart_dead(time.monotonic())
                 now = time.monotonic()
                 if progress and now - last_q >= 1.0:
                     last_q = now
@@ -202,6 +217,7 @@ def run_fleet(spec: RunSpec, listen: str | None = None, stop: threading.Event | 
                                     force=True)
                 stop.wait(0.1)
         prog.done()
+        world = fleet.procs["world"]
         if world.poll() is None:
             fleet.signal_all(signal.SIGKILL, ["world"])
             raise RunError(f"the world did not stop within {SHUTDOWN_S:g} s; see {fleet.out}/logs/world.log")
@@ -209,6 +225,7 @@ def run_fleet(spec: RunSpec, listen: str | None = None, stop: threading.Event | 
             raise RunError(f"the world process failed (code {world.returncode}); see {fleet.out}/logs/world.log")
         deadline = (stopping_at or time.monotonic()) + SHUTDOWN_S
         fleet.wait_all(deadline)
+        monitor = fleet.procs["monitor"]
         if monitor.poll() is None:
             raise RunError(f"the monitor did not finish within {SHUTDOWN_S:g} s; see {fleet.out}/logs/monitor.log")
         path = fleet.out / "summary.json"

@@ -61,6 +61,31 @@ class Metrics:
     _emitted: int = 0
     _cum: Tally = field(default_factory=Tally)
 
+    def to_state(self) -> dict:
+        """Everything needed to continue this aggregation elsewhere (JSON-able): a restarted
+        monitor picks up from it."""
+        def tally(t: Tally) -> list:
+            return [t.decisions, t.collisions, t.collision_events, t.leaves, t.distance, t.reward_sum, t.rewards]
+
+        return {"tick_rate": self.tick_rate, "total": tally(self.total), "cum": tally(self._cum),
+                "emitted": self._emitted, "last_tick": self.last_tick,
+                "agents": {str(a): tally(t) for a, t in self.agents.items()},
+                "seconds": {str(k): tally(t) for k, t in self.seconds.items() if k >= self._emitted}}
+
+    @classmethod
+    def from_state(cls, st: dict) -> "Metrics":
+        """The inverse of ``to_state``; ValueError (or KeyError, TypeError) on a bad state."""
+        def tally(v: list) -> Tally:
+            d, c, e, lv, dist, rs, rn = v
+            return Tally(int(d), int(c), int(e), int(lv), float(dist), float(rs), int(rn))
+
+        m = cls(float(st["tick_rate"]))
+        m.total, m._cum = tally(st["total"]), tally(st["cum"])
+        m._emitted, m.last_tick = int(st["emitted"]), int(st["last_tick"])
+        m.agents = {int(a): tally(t) for a, t in st["agents"].items()}
+        m.seconds = {int(k): tally(t) for k, t in st["seconds"].items()}
+        return m
+
     def _second(self, tick: int) -> Tally:
         sec = int(tick // self.tick_rate)
         b = self.seconds.get(sec)

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import collections
+import json
 import logging
 import queue
 import sys
@@ -23,7 +24,7 @@ import zenoh
 from monitor.metrics import Metrics
 from monitor.rundir import RunDir
 from monitor.summary import build_summary, run_digest
-from world.errors import FleetError, ProtocolError
+from world.errors import ConfigError, FleetError, ProtocolError
 from world.protocol import MAX_TICK_JUMP, Keys, decode, encode, peak_rss_mb, stop_on_signals, watch_parent
 from world.transport import fetch_config, make_config, open_session
 
@@ -33,7 +34,7 @@ log = logging.getLogger("fleet.monitor")
 class MonitorNode:
     def __init__(self, session: zenoh.Session, run: str, out: Path, stop: threading.Event,
                  report_wait: float = 3.0, config_timeout: float = 30.0, dashboard_port: int | None = None,
-                 dashboard_host: str = "127.0.0.1") -> None:
+                 dashboard_host: str = "127.0.0.1", resume: bool = False) -> None:
         self.s = session
         self.keys = Keys(run)
         self.run_id = run
@@ -51,6 +52,11 @@ class MonitorNode:
         self.rejected = 0
         self.strangers: dict[int, dict] = {}  # reports of agents never seen alive
         self.last: dict = {}  # the latest events message's counters
+        self.events_missed = 0  # world ticks whose events a restarted monitor never saw
+        self._gap_ok = False
+        self.epoch: int | None = None  # the world process's, from its events
+        if resume:
+            self._resume()
         self.status = self._status()
         # the dashboard's view: latest snapshot (bytes, decoded on demand), trails, charts
         self.dashboard_port = dashboard_port
@@ -64,6 +70,34 @@ class MonitorNode:
         self.qtables: dict[int, dict] = {}
         self.chart: collections.deque = collections.deque(maxlen=3000)
         self._chart_last = (time.monotonic(), 0)
+
+    STATE = "monitor-state.json"
+
+    def _resume(self) -> None:
+        """Continue the run directory of a monitor that died: its aggregation from its last
+        state file, series.csv cut back to the rows that state had written."""
+        path = self.out.root / self.STATE
+        if not path.exists():
+            log.info("no %s in %s: starting afresh", self.STATE, self.out.root)
+            return
+        try:
+            st = json.loads(path.read_text())
+            if st.get("run") != self.run_id:
+                raise ValueError(f"it is of run {st.get('run')!r}")
+            metrics = Metrics.from_state(st["metrics"])
+            self.out.resume_series(metrics._emitted)
+        except (OSError, ValueError, KeyError, TypeError) as e:
+            raise ConfigError(f"cannot resume from {path}: {e}") from None
+        self.metrics = metrics
+        self.rejected = int(st.get("rejected", 0))
+        self.events_missed = int(st.get("events_missed", 0))
+        self.last = {"t": metrics.last_tick} if metrics.last_tick >= 0 else {}
+        self._gap_ok = True
+        log.info("resumed from %s at tick %d (%d series rows)", path, metrics.last_tick, metrics._emitted)
+
+    def _save_state(self) -> None:
+        self.out.write_json(self.STATE, {"run": self.run_id, "metrics": self.metrics.to_state(),
+                                         "rejected": self.rejected, "events_missed": self.events_missed})
 
     # ------------------------------------------------------------------ callbacks
     def on_events(self, sample: zenoh.Sample) -> None:
@@ -137,7 +171,17 @@ class MonitorNode:
             except ProtocolError:
                 self.rejected += 1
                 continue
-            if self.last and not (e["t"] == self.last["t"] + 1 or self.last["t"] - e["t"] > MAX_TICK_JUMP):
+            ep = e.get("e")
+            if ep is not None and ep != self.epoch:
+                if self.epoch is not None:
+                    self._gap_ok = True  # a restarted world: it replays from its checkpoint
+                self.epoch = ep
+            if self._gap_ok and self.last and e["t"] <= self.last["t"] and self.last["t"] - e["t"] <= MAX_TICK_JUMP:
+                continue  # ticks the monitor already counted (a world replaying them): counted once
+            if self._gap_ok and self.last and 0 < e["t"] - self.last["t"] <= MAX_TICK_JUMP:
+                self.events_missed += e["t"] - self.last["t"] - 1  # resumed: the ticks it was down for
+                self._gap_ok = False
+            elif self.last and not (e["t"] == self.last["t"] + 1 or self.last["t"] - e["t"] > MAX_TICK_JUMP):
                 self.rejected += 1  # the world's ticks come one by one: a repeat, a gap or a forgery
                 continue
             m.record_tick(e["t"], e["dec"], e["col"], e["ent"], e["left"], e["mv"], e["step"])
@@ -171,6 +215,7 @@ class MonitorNode:
             "approach": self.cfg["learner"]["approach"],
             "clock": self.cfg["clock"],
             "done": self.done is not None,
+            "events_missed": self.events_missed,
             "monitor_backlog": self.events.qsize(),  # world events not aggregated yet (0: keeping up)
         }
 
@@ -274,6 +319,7 @@ class MonitorNode:
             latency_ms=d.get("latency_ms"),
             publish_ms=d.get("publish_ms"),
             rejected_messages=st["rejected_messages"],
+            events_missed=self.events_missed,
             end=d.get("reason", "monitor stopped"),
         )
 
@@ -304,6 +350,7 @@ class MonitorNode:
                 now = time.monotonic()
                 if now - last_flush >= 0.5:
                     self.out.append_series(self.metrics.rows())
+                    self._save_state()  # after the rows: a restart cuts series.csv back to this state
                     self.status = self._status()
                     self._chart_point()
                     last_flush = now
@@ -327,6 +374,7 @@ class MonitorNode:
             summary = self.summary()
             self.out.write_agents(self.metrics)
             self.out.write_json("summary.json", summary)
+            (self.out.root / self.STATE).unlink(missing_ok=True)  # finished: nothing to resume
             return summary
         finally:
             if self.dashboard is not None:
@@ -346,6 +394,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--connect-timeout", type=float, default=10.0)
     p.add_argument("--dashboard-port", type=int, default=None, help="serve the dashboard on this port (0: any)")
     p.add_argument("--dashboard-host", default="127.0.0.1")
+    p.add_argument("--resume", action="store_true", help="continue the run directory of a monitor that died")
     a = p.parse_args(argv)
     logging.basicConfig(level=logging.INFO, stream=sys.stderr, format="%(asctime)s %(name)s %(message)s")
     stop = stop_on_signals()
@@ -354,7 +403,7 @@ def main(argv: list[str] | None = None) -> int:
         conf = make_config("client", connect=a.connect, config_file=a.zenoh_config, connect_timeout=a.connect_timeout)
         with open_session(conf) as session:
             MonitorNode(session, a.run, Path(a.out or f"runs/{a.run}"), stop,
-                        dashboard_port=a.dashboard_port, dashboard_host=a.dashboard_host).run()
+                        dashboard_port=a.dashboard_port, dashboard_host=a.dashboard_host, resume=a.resume).run()
     except FleetError as e:
         sys.stderr.write(f"fleet monitor: error: {e}\n")
         return 2

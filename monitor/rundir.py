@@ -55,6 +55,17 @@ class RunDir:
             self._series.write(buf.getvalue())
             self._series.flush()
 
+    def resume_series(self, rows: int) -> None:
+        """Keep the header and the first ``rows`` complete rows of series.csv, dropping a torn
+        last line or rows written after the state a restarted monitor resumes from."""
+        path = self.root / "series.csv"
+        lines = path.read_text(encoding="utf-8").splitlines(keepends=True) if path.exists() else []
+        complete = [ln for ln in lines if ln.endswith("\n")]
+        keep = complete[: 1 + rows] if complete else []
+        if len(keep) < 1 + rows:
+            raise ValueError(f"series.csv has {max(0, len(complete) - 1)} rows, the monitor's state {rows}")
+        write_atomic(path, "".join(keep))
+
     def write_agents(self, metrics: Metrics) -> None:
         per = metrics.per_agent()
         cols = ["agent", "collisions", "collision_events", "leaves", "distance",

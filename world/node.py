@@ -16,15 +16,17 @@ from __future__ import annotations
 import argparse
 import collections
 import logging
+import os
 import queue
 import sys
 import threading
 import time
 from pathlib import Path
 
+import msgpack
 import zenoh
 
-from world.errors import CommandError, FleetError, ProtocolError
+from world.errors import CommandError, ConfigError, FleetError, ProtocolError
 from world.protocol import FLAG_RESPAWNED, Keys, decode, encode, peak_rss_mb, quiet_gc, stop_on_signals, watch_parent
 from world.sim import World
 from world.spec import RunSpec, spec_from_dict
@@ -41,8 +43,10 @@ DEADLINE_FRACTION = 0.95
 class WorldNode:
     """The world's side of the protocol. ``run()`` blocks until the run ends or ``stop``."""
 
+    STATE = "world-state.msgpack"
+
     def __init__(self, spec: RunSpec, session: zenoh.Session, stop: threading.Event,
-                 join_timeout: float = 30.0, agent_timeout: float = 2.0) -> None:
+                 join_timeout: float = 30.0, agent_timeout: float = 2.0, resume: bool = False) -> None:
         self.spec = spec
         self.s = session
         self.stop = stop
@@ -50,6 +54,9 @@ class WorldNode:
         self.join_timeout = join_timeout
         self.agent_timeout = agent_timeout
         self.world = World(spec.world, agent_ids=[])
+        # A new epoch per world process: after a restart, receivers take its ticks afresh.
+        self.epoch = int.from_bytes(os.urandom(6), "little")
+        self.state_path = spec.out_dir / self.STATE
         self.lock = threading.Lock()
         self.alive: set[int] = set()
         self.membership: queue.SimpleQueue = queue.SimpleQueue()  # (aid, alive?)
@@ -86,6 +93,59 @@ class WorldNode:
         self.paused = False
         self.last_decision: dict[int, tuple[int, float | None]] = {}  # for viewers' labels
         self.agent_misses: collections.Counter = collections.Counter()  # realtime misses per agent
+        self.resumed_from: int | None = None
+        self._writer: threading.Thread | None = None
+        if resume:
+            self._resume()
+
+    # ------------------------------------------------------------------ checkpoints
+    def _resume(self) -> None:
+        """Continue from the world's own last checkpoint (obstacles, poses, tick, counters)."""
+        if not self.state_path.exists():
+            log.info("no checkpoint %s: starting afresh", self.state_path)
+            return
+        try:
+            st = msgpack.unpackb(self.state_path.read_bytes(), raw=False)
+            if not isinstance(st, dict) or st.get("run") != self.spec.run:
+                raise ConfigError(f"{self.state_path} is not a checkpoint of run {self.spec.run}")
+            self.world = World.from_state(self.spec.world, st["world"])
+            c = st["counters"]
+            self.late, self.rejected, self.timeouts = int(c["late"]), int(c["rejected"]), int(c["timeouts"])
+            self.late_arrivals, self.stale = int(c["late_arrivals"]), int(c["stale"])
+        except ConfigError:
+            raise
+        except Exception as e:  # noqa: BLE001 - a corrupt file, whatever the way
+            raise ConfigError(f"cannot resume from {self.state_path}: {type(e).__name__}: {e}") from None
+        self.resumed_from = self.world.tick
+        log.info("resumed from %s at tick %d with %d agents", self.state_path, self.world.tick, len(self.world.ids))
+
+    def save_state(self, background: bool = False) -> None:
+        """Checkpoint the world atomically (temp file, fsync, rename). ``background``: the tick
+        loop only takes the state; a thread writes it (skipped if the last write is not done)."""
+        if background:
+            if self._writer is not None and self._writer.is_alive():
+                return
+            st = self._state()
+            self._writer = threading.Thread(target=self._write_state, args=(st,), name="world-ckpt", daemon=True)
+            self._writer.start()
+            return
+        if self._writer is not None:
+            self._writer.join()
+        self._write_state(self._state())
+
+    def _state(self) -> dict:
+        return {"v": 1, "run": self.spec.run, "world": self.world.to_state(),
+                "counters": {"late": self.late, "rejected": self.rejected, "timeouts": self.timeouts,
+                             "late_arrivals": self.late_arrivals, "stale": self.stale}}
+
+    def _write_state(self, st: dict) -> None:
+        tmp = self.state_path.with_name(f".{self.STATE}.{os.getpid()}.tmp")
+        self.state_path.parent.mkdir(parents=True, exist_ok=True)
+        with open(tmp, "wb") as f:
+            f.write(msgpack.packb(st, use_bin_type=True))
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, self.state_path)
 
     # ------------------------------------------------------------------ callbacks
     def on_act(self, sample: zenoh.Sample) -> None:
@@ -295,6 +355,9 @@ class WorldNode:
                 present[aid] = (up, host)
         for aid in sorted(a for a, (up, _) in present.items() if up):
             self._set_member(aid, True, present[aid][1])
+        for aid in [a for a in self.world.ids if a not in self.carrier]:
+            self.world.remove_agent(aid)  # restored from the checkpoint, but not back: it left
+            log.info("agent %d of the checkpoint is not back: it left", aid)
         log.info("starting with %d of %d agents", len(self.world.ids), want)
 
     def _publish_scans(self) -> tuple:
@@ -318,7 +381,8 @@ class WorldNode:
         for aid, b, d, resp in zip(sensing.ids, sensing.bearings, sensing.distances, sensing.respawned):
             host = carrier.get(aid)
             if host is None:
-                self.pubs[aid].put(encode("sense", t=sensing.tick, b=b, d=d, f=FLAG_RESPAWNED if resp else 0))
+                self.pubs[aid].put(encode("sense", t=sensing.tick, b=b, d=d, f=FLAG_RESPAWNED if resp else 0,
+                                          e=self.epoch))
                 continue
             batch = batches.get(host)
             if batch is None:
@@ -328,7 +392,7 @@ class WorldNode:
             batch[2].append(d)
             batch[3].append(FLAG_RESPAWNED if resp else 0)
         for host, (ids, bs, ds, fs) in batches.items():
-            self.host_pubs[host].put(encode("hsense", t=sensing.tick, ids=ids, b=bs, d=ds, f=fs))
+            self.host_pubs[host].put(encode("hsense", t=sensing.tick, ids=ids, b=bs, d=ds, f=fs, e=self.epoch))
         return sensing, start, time.perf_counter()
 
     def publish_snapshot(self, pub: zenoh.Publisher) -> None:
@@ -407,6 +471,8 @@ class WorldNode:
                     self.late_actions.clear()
                 ev = w.step(actions)
                 n += 1
+                if w.tick % spec.checkpoint_every == 0:
+                    self.save_state(background=True)
                 if realtime and not self.stop.is_set() and (total is None or w.tick < total):
                     # Pipelining: sense and publish the next tick now, before the events and the
                     # wait for its start, so the agents work while the world would sleep.
@@ -420,7 +486,8 @@ class WorldNode:
                 ev_pub.put(encode(
                     "events", t=ev.tick, dec=ev.decided, col=ev.collided, ent=ev.entered, left=ev.left,
                     mv=ev.moved, step=ev.step, rw=rewards, late=self.late, miss=self.timeouts,
-                    rej=self.rejected, obs=int((~w.obs_border).sum()), alive=len(w.ids), stale=self.stale))
+                    rej=self.rejected, obs=int((~w.obs_border).sum()), alive=len(w.ids), stale=self.stale,
+                    e=self.epoch))
                 if n % snap_every == 0:
                     self.publish_snapshot(snap_pub)
                 if realtime:
@@ -436,7 +503,8 @@ class WorldNode:
                     "border": int(w.obs_border.sum()), "late": self.late, "rej": self.rejected,
                     "wall": wall, "rss": peak_rss_mb(), "reason": reason, "miss": self.timeouts,
                     "latency_ms": percentiles(self.wait_ms), "publish_ms": percentiles(self.pub_ms),
-                    "late_arrivals": self.late_arrivals, "stale": self.stale}
+                    "late_arrivals": self.late_arrivals, "stale": self.stale, "resumed_from": self.resumed_from}
+            self.save_state()
             done_pub.put(encode("done", **done))
             log.info("done at tick %d (%s)", w.tick, reason)
             time.sleep(0.2)  # let the done message leave before the session closes
@@ -463,11 +531,11 @@ def percentiles(xs) -> dict:
 
 
 def run(spec: RunSpec, conf: zenoh.Config, stop: threading.Event | None = None,
-        join_timeout: float = 30.0, agent_timeout: float = 2.0) -> dict:
+        join_timeout: float = 30.0, agent_timeout: float = 2.0, resume: bool = False) -> dict:
     """Open the world's session (router) and run the world until the end."""
     stop = stop or threading.Event()
     with open_session(conf) as session:
-        return WorldNode(spec, session, stop, join_timeout, agent_timeout).run()
+        return WorldNode(spec, session, stop, join_timeout, agent_timeout, resume).run()
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -478,6 +546,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--zenoh-config", default=None)
     p.add_argument("--join-timeout", type=float, default=30.0)
     p.add_argument("--agent-timeout", type=float, default=2.0)
+    p.add_argument("--resume", action="store_true", help="continue from the run's world checkpoint, if any")
     a = p.parse_args(argv)
     logging.basicConfig(level=logging.INFO, stream=sys.stderr, format="%(asctime)s %(name)s %(message)s")
     stop = stop_on_signals()
@@ -486,7 +555,7 @@ def main(argv: list[str] | None = None) -> int:
         import json
         spec = spec_from_dict(json.loads(Path(a.spec).read_text()))
         conf = make_config("router", listen=a.listen or None, config_file=a.zenoh_config)
-        run(spec, conf, stop, a.join_timeout, a.agent_timeout)
+        run(spec, conf, stop, a.join_timeout, a.agent_timeout, a.resume)
     except (FleetError, OSError, ValueError) as e:
         sys.stderr.write(f"fleet world: error: {e}\n")
         return 2

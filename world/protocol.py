@@ -307,12 +307,15 @@ def _any(v: Any) -> bool:
 #: kind -> {field: (check, required)}. Extra fields are ignored (newer peers may add some).
 SCHEMAS: dict[str, dict[str, tuple[Callable[[Any], bool], bool]]] = {
     # world -> agent: the scan of one decision step
-    "sense": {"t": (_nonneg_int, True), "b": (_nums, True), "d": (_nums, True), "f": (_nonneg_int, False)},
+    # ``e`` (all of the world's tick messages): the world process's epoch, new each time a world
+    # starts (or resumes from its checkpoint): receivers take its ticks afresh when it changes
+    "sense": {"t": (_nonneg_int, True), "b": (_nums, True), "d": (_nums, True), "f": (_nonneg_int, False),
+              "e": (_nonneg_int, False)},
     # agent -> world: the action for tick t, and for the monitor the reward and state
     "act": {"t": (_nonneg_int, True), "a": (_action, True), "r": (_num, False), "s": (_nonneg_int, False)},
     # world -> learner host: the scans of its deciding agents this tick (one message per host)
     "hsense": {"t": (_nonneg_int, True), "ids": (_ids, True), "b": (_scans, True), "d": (_scans, True),
-               "f": (_flags, True)},
+               "f": (_flags, True), "e": (_nonneg_int, False)},
     # learner host -> world: its agents' actions for tick t (and rewards, states for viewers)
     "hact": {"t": (_nonneg_int, True), "ids": (_ids, True), "a": (_actions, True), "r": (_rewards, True),
              "s": (_flags, False)},
@@ -320,7 +323,8 @@ SCHEMAS: dict[str, dict[str, tuple[Callable[[Any], bool], bool]]] = {
     "events": {"t": (_nonneg_int, True), "dec": (_ids, True), "col": (_ids, True), "ent": (_ids, True),
                "left": (_ids, True), "mv": (_ids, True), "step": (_num, True), "rw": (_opt_nums, True),
                "late": (_nonneg_int, True), "miss": (_nonneg_int, True), "rej": (_nonneg_int, True),
-               "obs": (_nonneg_int, True), "alive": (_nonneg_int, True), "stale": (_nonneg_int, False)},
+               "obs": (_nonneg_int, True), "alive": (_nonneg_int, True), "stale": (_nonneg_int, False),
+               "e": (_nonneg_int, False)},
     # world -> all: the end of the run
     "done": {"t": (_nonneg_int, True), "digest": (_str, True), "obs": (_nonneg_int, True),
              "border": (_nonneg_int, True), "late": (_nonneg_int, True), "rej": (_nonneg_int, True),

@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from world.config import WorldConfig
-from world.errors import CommandError
+from world.errors import CommandError, ConfigError
 from world.protocol import TURN_LEFT, TURN_RIGHT, WAIT
 
 # Random streams, one per purpose, each derived from the root seed (SeedSequence([seed, s])).
@@ -504,6 +504,47 @@ class World:
                 "colliding": self.colliding.tolist(),
             },
         }
+
+    _STATE_ARRAYS = (("obs_xy", float), ("obs_r", float), ("obs_id", np.int64), ("obs_border", bool),
+                     ("pos", float), ("heading", float), ("start_pos", float), ("start_heading", float),
+                     ("frozen", np.int64), ("colliding", bool), ("respawned", bool))
+
+    def to_state(self) -> dict:
+        """The world's whole state as plain lists (floats exact), for a checkpoint: obstacles,
+        agents' poses, starts and Wait counters, the tick, the size. Trails are not kept."""
+        st = {"tick": self.tick, "width": self.width, "height": self.height,
+              "next_obstacle_id": self._next_obstacle_id, "ids": list(self.ids),
+              "departed": [[aid, p.tolist(), th] for aid, (p, th) in sorted(self._departed.items())]}
+        for name, _ in self._STATE_ARRAYS:
+            st[name] = getattr(self, name).tolist()
+        return st
+
+    @classmethod
+    def from_state(cls, config: WorldConfig, st: dict) -> "World":
+        """A world continuing from ``to_state``'s output; ConfigError if it does not fit."""
+        w = cls(config, agent_ids=[])
+        try:
+            w.tick = int(st["tick"])
+            w.width, w.height = float(st["width"]), float(st["height"])
+            w._next_obstacle_id = int(st["next_obstacle_id"])
+            w.ids = [int(a) for a in st["ids"]]
+            for name, dtype in cls._STATE_ARRAYS:
+                arr = np.array(st[name], dtype=dtype)
+                if name in ("obs_xy", "pos", "start_pos"):
+                    arr = arr.reshape(-1, 2)
+                setattr(w, name, arr)
+            w._departed = {int(a): (np.array(p, dtype=float), float(th)) for a, p, th in st["departed"]}
+        except (KeyError, TypeError, ValueError) as e:
+            raise ConfigError(f"not a world checkpoint: {e}") from None
+        n, k = len(w.ids), len(w.obs_r)
+        if any(len(getattr(w, a)) != n for a in ("pos", "heading", "start_pos", "start_heading", "frozen",
+                                                 "colliding", "respawned")) or \
+                any(len(getattr(w, a)) != k for a in ("obs_xy", "obs_id", "obs_border")) or w.tick < 0:
+            raise ConfigError("not a world checkpoint: its arrays do not agree")
+        w._slot = {aid: i for i, aid in enumerate(w.ids)}
+        w.trail = np.broadcast_to(w.pos[:, None, :], (n, config.trail_length, 2)).copy()
+        w._sensed = None
+        return w
 
     def digest_bytes(self) -> bytes:
         """Canonical bytes of the whole world state, for the run's digest."""

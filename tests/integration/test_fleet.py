@@ -9,6 +9,7 @@ import os
 import signal
 import subprocess
 import time
+from pathlib import Path
 
 import pytest
 
@@ -18,6 +19,13 @@ from tests.integration.conftest import agent_pid, fleet_cmd, module_cmd, procs_o
 pytestmark = pytest.mark.process
 
 INTERFACE_KEYS = set(SUMMARY_KEYS)
+
+
+def _cmdline(d) -> bytes:
+    try:
+        return (d / "cmdline").read_bytes()
+    except OSError:
+        return b""
 
 
 def fleet_run(*args, timeout=180):
@@ -327,3 +335,57 @@ def test_fuzz_on_every_key_changes_nothing(tmp_path, run_id, spawn, per_process)
     for log in (out / "logs").iterdir():
         assert "Traceback" not in log.read_text(), log.name
     print(f"fuzz sent {sum(sent.values())} messages ({sent}); rejected {s['rejected_messages']}")
+
+
+def test_a_killed_monitor_is_restarted_and_continues_the_same_files(tmp_path, run_id, spawn):
+    out = tmp_path / "run"
+    clean = fleet_run("--clock", "lockstep", "--agents", "3", "--obstacles", "40", "--duration", "60", "--seed", "4",
+                      "--out", str(tmp_path / "clean"), "--no-dashboard")
+    p = spawn(fleet_cmd("run", "--clock", "lockstep", "--agents", "3", "--obstacles", "40", "--duration", "60",
+                        "--seed", "4", "--run", run_id, "--out", str(out), "--json", "--no-progress"))
+    wait_until(lambda: series_rows(out) >= 3, 60, "three seconds of series")
+    mon = [pid for pid, cmd in procs_of(run_id) if "monitor.node" in cmd]
+    assert len(mon) == 1
+    os.kill(mon[0], signal.SIGKILL)
+    out_s, err = p.communicate(timeout=180)
+    assert p.returncode == 0, err[-2000:]
+    s = json.loads(out_s)
+    assert s["restarts"] == 1 and s["ticks"] == 7500 and s["end"] == "duration"
+    assert s["digest"] == clean["digest"]                # the learners and the world never noticed
+    assert "resumed from" in (out / "logs" / "monitor.log").read_text()
+    text = (out / "series.csv").read_text()
+    assert text.endswith("\n")
+    rows = list(csv.DictReader(text.splitlines()))
+    assert [int(r["second"]) for r in rows] == list(range(60))  # one file, every second once, no torn line
+    assert sum(int(r["collisions"]) for r in rows) == s["collisions"]
+    # what the monitor missed while it was down is reported, and only that is missing
+    assert s["events_missed"] > 0
+    assert s["decisions"] < clean["decisions"]
+    assert not (out / "monitor-state.json").exists()
+    json.loads((out / "summary.json").read_text())
+
+
+def test_a_killed_world_is_restarted_and_resumes_from_its_checkpoint(tmp_path, run_id, spawn):
+    out = tmp_path / "run"
+    p = spawn(fleet_cmd("run", "--clock", "lockstep", "--agents", "3", "--obstacles", "40", "--duration", "120",
+                        "--seed", "4", "--checkpoint-every", "500", "--run", run_id, "--out", str(out), "--json",
+                        "--no-progress"))
+    wait_until(lambda: series_rows(out) >= 10 and (out / "world-state.msgpack").exists(), 60, "a world checkpoint")
+    world = [int(d.name) for d in Path("/proc").iterdir() if d.name.isdigit()
+             and b"world.node" in _cmdline(d) and str(out / "config.json").encode() in _cmdline(d)]
+    assert len(world) == 1
+    os.kill(world[0], signal.SIGKILL)
+    out_s, err = p.communicate(timeout=180)
+    assert p.returncode == 0, err[-2000:]
+    s = json.loads(out_s)
+    assert s["restarts"] == 1 and s["ticks"] == 15_000 and s["end"] == "duration"
+    log = (out / "logs" / "world.log").read_text()
+    resumed = [line for line in log.splitlines() if "resumed from" in line]
+    assert len(resumed) == 1 and "with 3 agents" in resumed[0]
+    tick = int(resumed[0].split("at tick ")[1].split()[0])
+    assert tick >= 1000 and tick % 500 == 0                      # from its checkpoint, not from 0
+    assert s["lockstep_timeouts"] == 0                            # the agents reconnected by themselves
+    rows = list(csv.DictReader((out / "series.csv").open()))
+    assert [int(r["second"]) for r in rows] == list(range(120))   # replayed ticks counted once
+    for i in range(3):
+        assert "error" not in (out / "logs" / f"agent-{i}.log").read_text().lower()

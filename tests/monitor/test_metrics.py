@@ -1,5 +1,7 @@
 """Aggregation: totals, per-agent figures, and the per-second series."""
 
+import json
+
 import pytest
 
 from monitor.metrics import SERIES_HEADER, Metrics
@@ -57,3 +59,20 @@ def test_summary_keys_are_the_interface_s():
         "run", "approach", "agents", "obstacles", "ticks", "sim_seconds", "wall_seconds", "collisions",
         "collision_events", "leaves", "distance", "collisions_per_distance", "deadline_misses", "processes",
         "rss_mb", "digest"}
+
+
+def test_state_round_trip_continues_the_same_aggregation():
+    a = Metrics(tick_rate=10.0)
+    b = Metrics(tick_rate=10.0)
+    for t in range(35):
+        for m in (a, b):
+            m.record_tick(t, [1, 2], [1] if t % 3 == 0 else [], [1] if t % 9 == 0 else [], [], [1, 2], 1.0)
+            m.record_reward(2, t, 0.5 * t)
+    assert a.rows() == b.rows() and len(a.rows()) == 0   # rows are returned once
+    b = Metrics.from_state(json.loads(json.dumps(b.to_state())))   # through a file, as a restarted monitor does
+    for t in range(35, 60):
+        for m in (a, b):
+            m.record_tick(t, [1], [1], [], [2], [1], 1.0)
+    later = a.rows(final=True)
+    assert [r[0] for r in later] == [2, 3, 4, 5] and b.rows(final=True) == later
+    assert a.totals() == b.totals() and a.per_agent() == b.per_agent()

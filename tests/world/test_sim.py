@@ -282,3 +282,37 @@ def test_trail_lists_the_last_positions_oldest_first():
         w.step({0: KEEP_GOING})
     xs = [p[0] for p in w.trail_of(0)]
     assert xs == pytest.approx([103, 104, 105, 106, 107])
+
+
+def test_a_world_restored_from_its_state_continues_the_same_run():
+    import msgpack
+
+    cfg = WorldConfig(width=500, height=300, n_obstacles=40, n_agents=6, seed=9)
+    a = World(cfg)
+    rng = np.random.default_rng(1)
+    acts = [{aid: int(rng.integers(0, 4)) for aid in range(6)} for _ in range(300)]
+    for t in range(150):
+        a.sense()
+        a.step(acts[t])
+    a.add_obstacle(100, 100)
+    a.remove_agent(4)
+    st = msgpack.unpackb(msgpack.packb(a.to_state()))          # through the checkpoint's encoding
+    b = World.from_state(cfg, st)
+    assert b.digest_bytes() == a.digest_bytes() and b.tick == 150
+    for t in range(150, 300):
+        for w in (a, b):
+            w.sense()
+            w.step(acts[t])
+    b.add_agent(4)
+    a.add_agent(4)                                              # a returning agent: its start pose kept
+    assert b.digest_bytes() == a.digest_bytes()
+
+
+def test_a_bad_world_state_is_refused():
+    from world.errors import ConfigError
+
+    cfg = WorldConfig(width=500, height=300, n_obstacles=10, n_agents=2, seed=9)
+    st = World(cfg).to_state()
+    for broken in ({**st, "pos": st["pos"][:1]}, {k: v for k, v in st.items() if k != "tick"}, {**st, "ids": "x"}):
+        with pytest.raises(ConfigError):
+            World.from_state(cfg, broken)
