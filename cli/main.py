@@ -363,6 +363,22 @@ def experiment(
         sys.stdout.write(f"report: {out / 'report.md'}\n")
 
 
+@app.command("secure-config")
+def secure_config(
+    agents: int = typer.Option(..., "--agents", help="Write configurations for agents 0..N-1."),
+    run_id: str = typer.Option(..., "--run", help="The run's id (the access-control list names its keys)."),
+    out: Path = typer.Option(..., "--out", help="Directory for the files (credentials are mode 0600)."),
+    tls: bool = typer.Option(False, "--tls", help="Also make a private CA and a server certificate (openssl) for tls/ endpoints."),
+) -> None:
+    """Write Zenoh configurations that let only this fleet in: user/password authentication,
+    an access-control list (each agent publishes only on its own keys), optionally TLS."""
+    from cli.secure import write_secure_config
+
+    files = write_secure_config(out, run_id, agents, tls)
+    sys.stderr.write(f"fleet secure-config: wrote {len(files)} files in {out}; world.json5 for `fleet world`, "
+                     f"agent-<i>.json5 for `fleet agent --id i`, monitor.json5, operator.json5 for status/command\n")
+
+
 @app.command()
 def bench(
     quick: bool = typer.Option(False, "--quick", help="Shorter runs and fewer sizes (about 2 minutes)."),

@@ -51,6 +51,7 @@ class MonitorNode:
         self.done_event = threading.Event()
         self.rejected = 0
         self.strangers: dict[int, dict] = {}  # reports of agents never seen alive
+        self._members = threading.Lock()
         self.last: dict = {}  # the latest events message's counters
         self.events_missed = 0  # world ticks whose events a restarted monitor never saw
         self._gap_ok = False
@@ -110,19 +111,20 @@ class MonitorNode:
         except ProtocolError:
             self.rejected += 1
             return
-        before = self.reports.get(aid)
-        if before is None and aid not in self.alive:
-            # not (yet) a member: held until its token shows up, counted as rejected if it never does
-            if aid in self.strangers or len(self.strangers) < 10_000:
-                self.strangers[aid] = m
-            else:
+        with self._members:
+            before = self.reports.get(aid)
+            if before is None and aid not in self.alive:
+                # not (yet) a member: held until its token shows up, counted as rejected if it never does
+                if aid in self.strangers or len(self.strangers) < 10_000:
+                    self.strangers[aid] = m
+                else:
+                    self.rejected += 1
+            elif before is not None and (m["t"] - before["t"] > MAX_TICK_JUMP or (m["t"] < before["t"] and m["steps"] > 0)):
+                # older than its last report, or absurdly ahead (a restarted learner's first report,
+                # with 0 steps, is taken: it carries the table it resumed from)
                 self.rejected += 1
-        elif before is not None and (m["t"] - before["t"] > MAX_TICK_JUMP or (m["t"] < before["t"] and m["steps"] > 0)):
-            # older than its last report, or absurdly ahead (a restarted learner's first report,
-            # with 0 steps, is taken: it carries the table it resumed from)
-            self.rejected += 1
-        else:
-            self.reports[aid] = m
+            else:
+                self.reports[aid] = m
 
     def on_alive(self, sample: zenoh.Sample) -> None:
         try:
@@ -130,13 +132,14 @@ class MonitorNode:
         except ProtocolError:
             self.rejected += 1
             return
-        if sample.kind == zenoh.SampleKind.PUT:
-            self.alive.add(aid)
-            held = self.strangers.pop(aid, None)
-            if held is not None and aid not in self.reports:
-                self.reports[aid] = held
-        else:
-            self.alive.discard(aid)
+        with self._members:  # one lock with on_report: a report and its token may race
+            if sample.kind == zenoh.SampleKind.PUT:
+                self.alive.add(aid)
+                held = self.strangers.pop(aid, None)
+                if held is not None and aid not in self.reports:
+                    self.reports[aid] = held
+            else:
+                self.alive.discard(aid)
 
     def on_done(self, sample: zenoh.Sample) -> None:
         try:

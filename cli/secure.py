@@ -1,0 +1,141 @@
+"""`fleet secure-config`: Zenoh configurations that let only the fleet in, for N agents.
+
+Zenoh's own mechanisms, nothing of ours on the wire: user/password authentication (every
+session proves a user; the world's router checks it against a dictionary file), optional
+TLS (a private CA and a server certificate with ``CA:FALSE``, made with openssl), and an
+access-control list on the router, deny by default, in which
+
+- agent i's user may publish and declare only under ``fleet/<run>/agent/<i>/`` (its act,
+  report and Q-table keys) and its own liveliness token, subscribe to the world's ``done``
+  and ask for ``config``; it may not publish another agent's act, nor query the command key;
+- the monitor's user may read everything of the run and query the command key (the
+  dashboard's buttons), but publish no tick message (sense, act, events, done);
+- the operator's user (``fleet status``, ``fleet command``, ``fleet run``'s supervisor) may
+  query the run's queryables.
+
+Each file is a full Zenoh configuration for ``--zenoh-config``; the endpoints go on the
+command line as usual. Files with secrets are written with mode 0600.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import secrets
+import shutil
+import subprocess
+from pathlib import Path
+
+from world.errors import ConfigError
+from world.protocol import check_run_id
+
+#: The message kinds of Zenoh 1.x's access control.
+ALL_MESSAGES = ["put", "delete", "declare_subscriber", "query", "declare_queryable", "reply",
+                "liveliness_token", "declare_liveliness_subscriber", "liveliness_query"]
+DECLARATIONS = ["declare_subscriber", "declare_queryable", "liveliness_token", "declare_liveliness_subscriber"]
+
+
+def _rule(rid: str, messages: list[str], flows: list[str], keys: list[str], permission: str = "allow") -> dict:
+    return {"id": rid, "permission": permission, "flows": flows, "messages": messages, "key_exprs": keys}
+
+
+def acl(run: str, n_agents: int) -> dict:
+    """The router's access_control section for agents 0..n_agents-1, a monitor and an operator."""
+    p = f"fleet/{run}"
+    rules = [
+        # everyone authenticated may learn what is declared (so clients route their puts) ...
+        _rule("hear-declarations", DECLARATIONS, ["egress"], [f"{p}/**"]),
+        # ... and receive the world's configuration and its end
+        _rule("hear-world", ["put", "reply"], ["egress"], [f"{p}/world/config", f"{p}/world/done"]),
+        _rule("ask-world", ["declare_subscriber", "query"], ["ingress"], [f"{p}/world/config", f"{p}/world/done"]),
+        # the monitor and the operator read the whole run and use its queryables
+        _rule("read-run", ["declare_subscriber", "declare_liveliness_subscriber", "liveliness_query", "query",
+                           "put", "reply"], ["egress"], [f"{p}/**"]),
+        _rule("subscribe-run", ["declare_subscriber", "declare_liveliness_subscriber", "liveliness_query", "query"],
+              ["ingress"], [f"{p}/**"]),
+        _rule("monitor-own", ALL_MESSAGES, ["ingress", "egress"],
+              [f"{p}/monitor/**", f"{p}/alive/monitor", f"{p}/agent/*/qtable/req"]),
+    ]
+    subjects = [{"id": "monitor", "usernames": ["monitor"]}, {"id": "operator", "usernames": ["operator"]}]
+    policies = [
+        {"rules": ["hear-declarations", "hear-world", "ask-world", "read-run", "subscribe-run", "monitor-own"],
+         "subjects": ["monitor"]},
+        {"rules": ["hear-declarations", "hear-world", "ask-world", "read-run", "subscribe-run"],
+         "subjects": ["operator"]},
+    ]
+    for i in range(n_agents):
+        rules.append(_rule(f"agent-{i}-own", ALL_MESSAGES, ["ingress", "egress"],
+                           [f"{p}/agent/{i}/**", f"{p}/alive/agent/{i}"]))
+        subjects.append({"id": f"agent-{i}", "usernames": [f"agent-{i}"]})
+        policies.append({"rules": ["hear-declarations", "hear-world", "ask-world", f"agent-{i}-own"],
+                         "subjects": [f"agent-{i}"]})
+    return {"enabled": True, "default_permission": "deny", "rules": rules, "subjects": subjects,
+            "policies": policies}
+
+
+def _write(path: Path, text: str, secret: bool) -> None:
+    path.write_text(text)
+    if secret:
+        os.chmod(path, 0o600)
+
+
+def _tls(out: Path) -> dict:
+    """A private CA and a server certificate for the world (CA:FALSE), with openssl."""
+    if shutil.which("openssl") is None:
+        raise ConfigError("--tls needs openssl on the PATH")
+    ca_key, ca, key, csr, cert = (out / n for n in ("ca.key", "ca.pem", "world.key", "world.csr", "world.pem"))
+    ext = out / "world.ext"
+    ext.write_text("basicConstraints=critical,CA:FALSE\nkeyUsage=digitalSignature,keyEncipherment\n"
+                   "extendedKeyUsage=serverAuth\nsubjectAltName=DNS:localhost,IP:127.0.0.1\n")
+
+    def ossl(*args: str) -> None:
+        r = subprocess.run(["openssl", *args], capture_output=True, text=True, timeout=60)
+        if r.returncode != 0:
+            raise ConfigError(f"openssl {args[0]} failed: {r.stderr.strip().splitlines()[-1:]}")
+
+    ossl("req", "-x509", "-newkey", "rsa:2048", "-nodes", "-keyout", str(ca_key), "-out", str(ca), "-days", "825",
+         "-subj", "/CN=fleet private CA")
+    ossl("req", "-newkey", "rsa:2048", "-nodes", "-keyout", str(key), "-out", str(csr), "-subj", "/CN=localhost")
+    ossl("x509", "-req", "-in", str(csr), "-CA", str(ca), "-CAkey", str(ca_key), "-CAcreateserial", "-out", str(cert),
+         "-days", "825", "-extfile", str(ext))
+    for f in (ca_key, key):
+        os.chmod(f, 0o600)
+    csr.unlink()
+    ext.unlink()
+    return {"ca": str(ca.resolve()), "key": str(key.resolve()), "cert": str(cert.resolve())}
+
+
+def write_secure_config(out: Path, run: str, n_agents: int, tls: bool = False) -> list[Path]:
+    """Write the world's, the monitor's, the operator's and each agent's configuration."""
+    check_run_id(run)
+    if not 1 <= n_agents <= 100_000:
+        raise ConfigError(f"--agents must be in 1-100000, got {n_agents}")
+    out.mkdir(parents=True, exist_ok=True)
+    users = {"world": secrets.token_urlsafe(18), "monitor": secrets.token_urlsafe(18),
+             "operator": secrets.token_urlsafe(18)}
+    users.update({f"agent-{i}": secrets.token_urlsafe(18) for i in range(n_agents)})
+    dictionary = out / "credentials.txt"
+    _write(dictionary, "".join(f"{u}:{pw}\n" for u, pw in users.items() if u != "world"), secret=True)
+    certs = _tls(out) if tls else None
+    written = [dictionary]
+
+    def conf(user: str, router: bool) -> dict:
+        usrpwd = {"user": user, "password": users[user]}
+        if router:
+            usrpwd["dictionary_file"] = str(dictionary.resolve())
+        c: dict = {"transport": {"auth": {"usrpwd": usrpwd}}, "scouting": {"multicast": {"enabled": False}}}
+        if certs is not None:
+            tls_conf = ({"listen_private_key": certs["key"], "listen_certificate": certs["cert"]} if router
+                        else {"root_ca_certificate": certs["ca"]})
+            c["transport"]["link"] = {"tls": tls_conf}
+        if router:
+            c["access_control"] = acl(run, n_agents)
+        return c
+
+    for name, user, router in [("world", "world", True), ("monitor", "monitor", False),
+                               ("operator", "operator", False),
+                               *((f"agent-{i}", f"agent-{i}", False) for i in range(n_agents))]:
+        path = out / f"{name}.json5"
+        _write(path, json.dumps(conf(user, router), indent=2) + "\n", secret=True)
+        written.append(path)
+    return written

@@ -1,0 +1,46 @@
+"""A client that tries what the access-control list forbids, from its own OS process.
+
+`python -m tests.integration.intruder --connect EP --run R [--zenoh-config F] --act-as 0 [--command stop]`
+publishes an action with an absurdly future tick on agent <act-as>'s act key (which the world
+would count as rejected if it reached it) and, with --command, queries the command key.
+Prints one JSON line: whether the session opened, and what the command query got back.
+"""
+
+import argparse
+import json
+import time
+
+from world.errors import ConfigError
+from world.protocol import Keys, encode
+from world.transport import make_config, open_session
+
+
+def main() -> None:
+    p = argparse.ArgumentParser()
+    p.add_argument("--connect", required=True)
+    p.add_argument("--run", required=True)
+    p.add_argument("--zenoh-config", default=None)
+    p.add_argument("--act-as", type=int, action="append", default=[])
+    p.add_argument("--command", default=None)
+    a = p.parse_args()
+    k = Keys(a.run)
+    res = {"opened": False, "replies": []}
+    try:
+        conf = make_config("client", connect=[a.connect], config_file=a.zenoh_config, connect_timeout=3.0)
+        with open_session(conf) as s:
+            res["opened"] = True
+            for aid in a.act_as:
+                pub = s.declare_publisher(k.act(aid))
+                time.sleep(0.3)
+                pub.put(encode("act", t=2**40, a=1))
+            if a.command:
+                for r in s.get(k.command, payload=encode("command", cmd=a.command), timeout=2.0):
+                    res["replies"].append("ok" if r.ok is not None else "err")
+            time.sleep(0.5)
+    except ConfigError as e:
+        res["error"] = str(e)
+    print(json.dumps(res))
+
+
+if __name__ == "__main__":
+    main()
