@@ -1,0 +1,104 @@
+"""Separate machines, simulated: the world and the monitor in one network namespace, the
+agents in another, joined by a veth pair (addresses only inside those namespaces, every
+connection made from inside them). Then the link is cut for a few seconds, and the fleet
+recovers. Skips where namespaces cannot be made (not root, no `ip`)."""
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+import time
+import uuid
+
+import pytest
+
+from tests.integration.conftest import series_rows, wait_until
+
+pytestmark = pytest.mark.process
+
+CUT_S = 3.0
+
+
+def ip(*args: str) -> None:
+    subprocess.run(["ip", *args], check=True, capture_output=True, timeout=20)
+
+
+@pytest.fixture
+def two_hosts():
+    """(world namespace, agent namespace, world address); torn down whatever happens."""
+    if os.geteuid() != 0 or shutil.which("ip") is None:
+        pytest.skip("network namespaces need root and iproute2's `ip`")
+    tag = uuid.uuid4().hex[:6]
+    ns_w, ns_a = f"fleet-w-{tag}", f"fleet-a-{tag}"
+    try:
+        ip("netns", "add", ns_w)
+        ip("netns", "add", ns_a)
+    except (subprocess.CalledProcessError, OSError) as e:
+        for ns in (ns_w, ns_a):
+            subprocess.run(["ip", "netns", "del", ns], capture_output=True, timeout=20)
+        pytest.skip(f"cannot create network namespaces here: {e}")
+    try:
+        ip("link", "add", f"vw{tag}", "type", "veth", "peer", "name", f"va{tag}")
+        ip("link", "set", f"vw{tag}", "netns", ns_w)
+        ip("link", "set", f"va{tag}", "netns", ns_a)
+        for ns, dev, addr in ((ns_w, f"vw{tag}", "10.231.0.1/24"), (ns_a, f"va{tag}", "10.231.0.2/24")):
+            ip("-n", ns, "addr", "add", addr, "dev", dev)
+            ip("-n", ns, "link", "set", dev, "up")
+            ip("-n", ns, "link", "set", "lo", "up")
+        yield ns_w, ns_a, f"va{tag}", "10.231.0.1"
+    finally:
+        for ns in (ns_w, ns_a):
+            subprocess.run(["ip", "netns", "pids", ns], capture_output=True, timeout=20)
+            pids = subprocess.run(["ip", "netns", "pids", ns], capture_output=True, text=True, timeout=20).stdout.split()
+            for pid in pids:
+                try:
+                    os.kill(int(pid), 9)
+                except (ProcessLookupError, ValueError):
+                    pass
+            subprocess.run(["ip", "netns", "del", ns], capture_output=True, timeout=20)
+
+
+def in_ns(ns: str, *cmd: str) -> list[str]:
+    return ["ip", "netns", "exec", ns, *cmd]
+
+
+def test_a_fleet_across_two_hosts_survives_a_cut_link(tmp_path, spawn, two_hosts):
+    ns_w, ns_a, dev_a, addr = two_hosts
+    run = f"ns{uuid.uuid4().hex[:6]}"
+    ep = f"tcp/{addr}:7447"
+    out = tmp_path / "run"
+    py = sys.executable
+    world = spawn(in_ns(ns_w, py, "-m", "cli.main", "world", "--listen", ep, "--run", run, "--agents", "3",
+                        "--out", str(out),
+                        "--obstacles", "40", "--duration", "40", "--seed", "2", "--json"))
+    spawn(in_ns(ns_w, py, "-m", "monitor.node", "--connect", ep, "--run", run, "--out", str(out)))
+    for i in range(3):
+        spawn(in_ns(ns_a, py, "-m", "agent.node", "--connect", ep, "--run", run, "--id", str(i),
+                    "--checkpoint-dir", str(tmp_path), "--connect-timeout", "20"))
+
+    def status() -> dict:
+        r = subprocess.run(in_ns(ns_a, py, "-m", "cli.main", "status", "--connect", ep, "--run", run, "--json"),
+                           capture_output=True, text=True, timeout=30)
+        return json.loads(r.stdout) if r.returncode == 0 else {}
+
+    wait_until(lambda: series_rows(out) >= 5, 60, "five seconds of the fleet across the veth pair")
+    before = status()
+    assert before["agents_alive"] == 3 and before["deadline_misses"] < 0.01 * max(1, before["tick"]) * 3
+    ip("-n", ns_a, "link", "set", dev_a, "down")      # the agents' host drops off the network
+    time.sleep(CUT_S)
+    ip("-n", ns_a, "link", "set", dev_a, "up")
+    wait_until(lambda: status().get("tick", 0) > 0, 30, "status across the restored link")
+    during = status()
+    time.sleep(4.0)
+    after = status()
+    assert during["deadline_misses"] > before["deadline_misses"]   # the cut was felt ...
+    ticks = after["tick"] - during["tick"]
+    new_misses = after["deadline_misses"] - during["deadline_misses"]
+    assert after["agents_alive"] == 3 and ticks > 300
+    assert new_misses <= 0.01 * 3 * ticks                           # ... and the fleet recovered
+    out_s, _ = world.communicate(timeout=90)
+    assert world.returncode == 0
+    assert json.loads(out_s)["t"] == 5000
+    print(f"cut {CUT_S:g} s: misses before {before['deadline_misses']}, right after {during['deadline_misses']}, "
+          f"then {new_misses} in {ticks} ticks")
