@@ -22,7 +22,7 @@ import zenoh
 
 from agent.node import REPORT_EVERY_S, build_learner, say, start_from
 from agent.qtable import QTable
-from world.errors import ConfigError, FleetError, ProtocolError
+from world.errors import ConfigError, FleetError, ProtocolError, Stopped
 from world.protocol import (
     MAX_AGENT_ID,
     MAX_TICK_JUMP,
@@ -91,7 +91,7 @@ class HostNode:
         self.stop = stop
         from world.transport import fetch_config
 
-        cfg = fetch_config(session, self.keys, config_timeout)
+        cfg = fetch_config(session, self.keys, config_timeout, stop)
         self.learners: dict[int, Hosted] = {}
         for aid in ids:
             lconf, learner, self.checkpoint_every = build_learner(cfg, aid, overrides)
@@ -236,6 +236,8 @@ def main(argv: list[str] | None = None) -> int:
         with open_session(conf) as session:
             HostNode(session, a.run, ids, host, Path(a.checkpoint_dir), stop, None, a.config_timeout,
                      resume=not a.no_resume, initial=Path(a.initial) if a.initial else None).run()
+    except Stopped:
+        return 0
     except FleetError as e:
         sys.stderr.write(f"fleet agent: error: {e}\n")
         return 2

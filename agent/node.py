@@ -21,7 +21,7 @@ import zenoh
 from agent.encoders import Motion
 from agent.learner import LearnerConfig, SarsaLearner, agent_rng
 from agent.qtable import QTable
-from world.errors import ConfigError, FleetError, ProtocolError
+from world.errors import ConfigError, FleetError, ProtocolError, Stopped
 from world.protocol import (
     MAX_TICK_JUMP,
     Keys,
@@ -75,7 +75,7 @@ class AgentNode:
         self.id = agent_id
         self.stop = stop
         self.checkpoint = checkpoint
-        cfg = fetch_config(session, self.keys, config_timeout)
+        cfg = fetch_config(session, self.keys, config_timeout, stop)
         self.learner_config, self.learner, self.checkpoint_every = build_learner(cfg, agent_id, overrides)
         start_from(self.learner, checkpoint, resume, initial, agent_id)
         self.last_tick = -1
@@ -207,6 +207,8 @@ def main(argv: list[str] | None = None) -> int:
             initial = Path(a.initial) / f"agent-{a.id}.qtable" if a.initial else None
             AgentNode(session, a.run, a.id, ckpt, stop, overrides, a.config_timeout,
                       resume=not a.no_resume, initial=initial).run()
+    except Stopped:
+        return 0
     except FleetError as e:
         sys.stderr.write(f"fleet agent: error: {e}\n")
         return 2

@@ -217,6 +217,10 @@ def run_fleet(spec: RunSpec, listen: str | None = None, stop: threading.Event | 
                                     force=True)
                 stop.wait(0.1)
         prog.done()
+        if stopping_at is not None:
+            # asked to stop: the world is done; the others stop too, even those still starting
+            # (which never heard the world's done), flushing their checkpoints
+            fleet.signal_all(signal.SIGTERM, [n for n in fleet.procs if n != "world"])
         world = fleet.procs["world"]
         if world.poll() is None:
             fleet.signal_all(signal.SIGKILL, ["world"])
@@ -230,6 +234,8 @@ def run_fleet(spec: RunSpec, listen: str | None = None, stop: threading.Event | 
             raise RunError(f"the monitor did not finish within {SHUTDOWN_S:g} s; see {fleet.out}/logs/monitor.log")
         path = fleet.out / "summary.json"
         if not path.exists():
+            if stopping_at is not None:
+                raise RunError("stopped before the run began: no summary")
             raise RunError(f"the monitor wrote no summary; see {fleet.out}/logs/monitor.log")
         summary = json.loads(path.read_text())
     finally:

@@ -24,7 +24,7 @@ import zenoh
 from monitor.metrics import Metrics
 from monitor.rundir import RunDir
 from monitor.summary import build_summary, run_digest
-from world.errors import ConfigError, FleetError, ProtocolError
+from world.errors import ConfigError, FleetError, ProtocolError, Stopped
 from world.protocol import MAX_TICK_JUMP, Keys, decode, encode, peak_rss_mb, stop_on_signals, watch_parent
 from world.transport import fetch_config, make_config, open_session
 
@@ -40,7 +40,7 @@ class MonitorNode:
         self.run_id = run
         self.stop = stop
         self.report_wait = report_wait
-        self.cfg = fetch_config(session, self.keys, config_timeout)
+        self.cfg = fetch_config(session, self.keys, config_timeout, stop)
         self.tick_rate = float(self.cfg["world"]["tick_rate"])
         self.metrics = Metrics(self.tick_rate)
         self.out = RunDir(out)
@@ -359,12 +359,13 @@ class MonitorNode:
                     last_flush = now
             if not self.done_event.is_set():
                 # asked to stop: the world is likely stopping too; give its done a moment
-                t_end = time.monotonic() + self.report_wait
+                t_end = time.monotonic() + min(1.5, self.report_wait)
                 while not self.done_event.is_set() and time.monotonic() < t_end:
                     self._drain(block=0.05)
             # the end: take every event the world sent, then wait for the final reports
             expected = set(self.alive) | set(self.reports)
-            t_end = time.monotonic() + self.report_wait
+            # (no done: the world is gone or never ran, so the learners may never hear the end)
+            t_end = time.monotonic() + (self.report_wait if self.done_event.is_set() else 1.5)
             while time.monotonic() < t_end:
                 self._drain(block=0.05)
                 finals = {aid for aid, r in self.reports.items() if r.get("final")}
@@ -407,6 +408,8 @@ def main(argv: list[str] | None = None) -> int:
         with open_session(conf) as session:
             MonitorNode(session, a.run, Path(a.out or f"runs/{a.run}"), stop,
                         dashboard_port=a.dashboard_port, dashboard_host=a.dashboard_host, resume=a.resume).run()
+    except Stopped:
+        return 0
     except FleetError as e:
         sys.stderr.write(f"fleet monitor: error: {e}\n")
         return 2

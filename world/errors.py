@@ -23,3 +23,7 @@ class ProtocolError(FleetError):
 
 class RunError(FleetError):
     """The run itself failed (a process crashed, no summary): exit code 1."""
+
+
+class Stopped(FleetError):
+    """Asked to stop (SIGINT/SIGTERM) before there was anything to do: a clean exit, code 0."""

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import zenoh
 
-from world.errors import ConfigError, ProtocolError
+from world.errors import ConfigError, ProtocolError, Stopped
 from world.protocol import Keys, decode
 
 _logging_started = False
@@ -69,6 +69,9 @@ def make_config(mode: str, listen: list[str] | None = None, connect: list[str] |
         conf = zenoh.Config()
     conf.insert_json5("mode", json.dumps(mode))
     conf.insert_json5("scouting/multicast/enabled", "false")
+    # No shared memory: fleet messages are small, and a process killed with SIGKILL would leave
+    # its segments in /dev/shm (zenoh cleans them only at some later start).
+    conf.insert_json5("transport/shared_memory/enabled", "false")
     if listen:
         conf.insert_json5("listen/endpoints", json.dumps([check_endpoint(e) for e in listen]))
     elif config_file is None:
@@ -94,11 +97,14 @@ def open_session(conf: zenoh.Config) -> zenoh.Session:
         raise ConfigError(f"cannot open a zenoh session: {str(e).split(' at /')[0]}") from None
 
 
-def fetch_config(session: zenoh.Session, keys: Keys, timeout: float = 30.0) -> dict:
-    """Ask the world's config queryable until it answers (the world may start later)."""
+def fetch_config(session: zenoh.Session, keys: Keys, timeout: float = 30.0, stop=None) -> dict:
+    """Ask the world's config queryable until it answers (the world may start later); Stopped
+    if ``stop`` (a threading.Event) is set meanwhile."""
     t_end = time.monotonic() + timeout
     while True:
-        for reply in session.get(keys.config, timeout=2.0):
+        if stop is not None and stop.is_set():
+            raise Stopped("stopped before the world's configuration came")
+        for reply in session.get(keys.config, timeout=1.0):
             if reply.ok is not None:
                 try:
                     return decode("config", reply.ok.payload.to_bytes())

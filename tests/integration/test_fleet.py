@@ -161,22 +161,44 @@ def test_late_joiner_is_added(tmp_path, run_id, spawn):
     assert 0 < int(rows["7"]["decisions"]) <= 1250 - tick  # it decided only once it had joined
 
 
-def test_ctrl_c_stops_the_fleet_and_leaves_no_process(tmp_path, run_id, spawn):
+def shm_files() -> set[str]:
+    return {f.name for f in Path("/dev/shm").glob("*")} if Path("/dev/shm").is_dir() else set()
+
+
+@pytest.mark.parametrize("when,sig", [("starting", signal.SIGTERM), ("running", signal.SIGINT),
+                                      ("running", signal.SIGTERM)])
+def test_ctrl_c_stops_the_fleet_and_leaves_no_process(tmp_path, run_id, spawn, when, sig):
     out = tmp_path / "run"
-    p = spawn(fleet_cmd("run", "--agents", "3", "--obstacles", "50", "--run", run_id, "--out", str(out)))
-    wait_until(lambda: series_rows(out) >= 1, 60, "the first second of the run")
-    assert len(procs_of(run_id)) >= 5
-    p.send_signal(signal.SIGINT)
+    shm_before = shm_files()
+    p = spawn(fleet_cmd("run", "--agents", "3", "--obstacles", "50", "--run", run_id, "--out", str(out),
+                        "--checkpoint-every", "250"))
+    if when == "starting":
+        wait_until(lambda: len(procs_of(run_id)) >= 3, 30, "the fleet's first processes")
+    else:
+        wait_until(lambda: series_rows(out) >= 3, 60, "three seconds of the run")
+        assert len(procs_of(run_id)) >= 5
+    p.send_signal(sig)
     t0 = time.monotonic()
     out_s, err = p.communicate(timeout=30)
     took = time.monotonic() - t0
-    print(f"Ctrl-C to exit: {took:.2f} s")
-    assert p.returncode == 0, err[-2000:]
-    assert f"run {run_id}" in out_s and "digest" in out_s
+    print(f"{signal.Signals(sig).name} while {when}: exit after {took:.2f} s")
+    if when == "starting" and p.returncode == 1:               # stopped before the first tick
+        assert "stopped before the run began" in err, err[-2000:]
+    else:
+        assert p.returncode == 0, err[-2000:]
     assert procs_of(run_id) == []
     assert took < 10  # a hang detector; the measured figure is in the closing note
-    s = json.loads((out / "summary.json").read_text())
-    assert s["end"] == "stopped" and s["ticks"] > 0
+    for log in (out / "logs").iterdir():
+        assert "Traceback" not in log.read_text(), log.name
+    assert shm_files() - shm_before == set()               # no shared-memory file left behind
+    if when == "running":
+        assert f"run {run_id}" in out_s and "digest" in out_s
+        s = json.loads((out / "summary.json").read_text())
+        assert s["end"] == "stopped" and s["ticks"] > 0
+        from agent.qtable import QTable
+        for i in range(3):                                 # every learner's table flushed at exit
+            _, meta = QTable.load(out / "qtables" / f"agent-{i}.qtable", "angle-distance", 500)
+            assert meta["tick"] >= s["ticks"] - 250 - 10
 
 
 @pytest.mark.parametrize("args,msg", [
