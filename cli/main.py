@@ -161,6 +161,12 @@ def run(
     spec = _spec(**{k: v for k, v in locals().items() if k in _SPEC_ARGS})
     if agents_per_process < 1:
         raise FleetError(f"--agents-per-process must be at least 1, got {agents_per_process}")
+    if spec.world.n_agents < 1:
+        raise FleetError(f"--agents must be at least 1 for a run (a `fleet world` may start empty), got {spec.world.n_agents}")
+    if not agent_timeout > 0:
+        raise FleetError(f"--agent-timeout must be positive, got {agent_timeout}")
+    if not (0 <= port <= 65535):
+        raise FleetError(f"--port must be in 0-65535, got {port}")
     spec.check_out_free()
     stop = _stop_event()
     if spec.transport == "inproc":
@@ -168,10 +174,6 @@ def run(
         summary = run_inproc(spec, stop, progress=progress)
     else:
         from cli.fleet import run_fleet
-        if not agent_timeout > 0:
-            raise FleetError(f"--agent-timeout must be positive, got {agent_timeout}")
-        if not (0 <= port <= 65535):
-            raise FleetError(f"--port must be in 0-65535, got {port}")
         summary = run_fleet(spec, listen=listen, stop=stop, progress=progress,
                             dashboard_port=port if dashboard else None, restart=restart,
                             agent_timeout=agent_timeout, agents_per_process=agents_per_process)

@@ -93,6 +93,12 @@ def test_realtime_clock_paces_ticks(tmp_path):
     (["--clock", "sometimes"], "--clock"),
     (["--qtables", "/nonexistent/dir"], "does not exist"),
     (["--agents-per-process", "0"], "--agents-per-process"),
+    (["--agents", "0"], "--agents"),
+    (["--port", "99999"], "--port"),
+    (["--agent-timeout", "0"], "--agent-timeout"),
+    (["--obstacles", "-3"], "n_obstacles"),
+    (["--speed", "0"], "speed"),
+    (["--sensor-range", "0"], "sensor_range"),
 ], ids=lambda a: " ".join(a) if isinstance(a, list) else a)
 def test_bad_options_exit_2_with_one_line(args, msg):
     r = fleet("run", "--transport", "inproc", "--duration", "1", *args)

@@ -140,7 +140,7 @@ def test_late_joiner_is_added(tmp_path, run_id, spawn):
     ep = f"tcp/127.0.0.1:{port}"
     out = tmp_path / "mon"
     world = spawn(fleet_cmd("world", "--listen", ep, "--run", run_id, "--agents", "2", "--obstacles", "40",
-                            "--duration", "10", "--join-timeout", "20"))
+                            "--duration", "10", "--join-timeout", "20", "--out", str(tmp_path / "world")))
     spawn(module_cmd("monitor.node", "--connect", ep, "--run", run_id, "--out", str(out)))
     for i in (0, 1):
         spawn(module_cmd("agent.node", "--connect", ep, "--run", run_id, "--id", str(i),
