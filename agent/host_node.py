@@ -40,6 +40,9 @@ from world.transport import make_config, open_session
 
 #: Most learners one host may carry.
 MAX_HOSTED = 100_000
+#: From this many learners on, a host steps them with numpy (agent/batch.py) when it can: the
+#: measured break-even is about 25 (docs/performance.md).
+BATCH_MIN = 32
 
 
 def parse_ids(text: str) -> list[int]:
@@ -63,7 +66,7 @@ def parse_ids(text: str) -> list[int]:
 class Hosted:
     """One learner of a host, with its own checkpoint file and report schedule."""
 
-    __slots__ = ("id", "learner", "checkpoint", "last_tick", "next_ckpt", "report_pub", "q_pub")
+    __slots__ = ("id", "learner", "checkpoint", "last_tick", "next_ckpt", "report_pub", "q_pub", "batch", "k")
 
     def __init__(self, aid: int, learner, checkpoint: Path) -> None:
         self.id = aid
@@ -71,16 +74,24 @@ class Hosted:
         self.checkpoint = checkpoint
         self.last_tick = -1
         self.next_ckpt = 0
+        self.batch = None  # the BatchLearners that steps it, if the host is vectorised
+        self.k = -1        # its row there
 
     def snapshot(self) -> QTable:
+        if self.batch is not None:
+            return self.batch.qtable(self.k)
         q = self.learner.q
         return QTable(q.n_states, q.q[:], q.visits[:])
+
+    @property
+    def steps(self) -> int:
+        return int(self.batch.steps[self.k]) if self.batch is not None else self.learner.steps
 
 
 class HostNode:
     def __init__(self, session: zenoh.Session, run: str, ids: list[int], host: str, checkpoint_dir: Path,
                  stop: threading.Event, overrides: dict | None = None, config_timeout: float = 30.0,
-                 resume: bool = True, initial: Path | None = None) -> None:
+                 resume: bool = True, initial: Path | None = None, batch: str = "auto") -> None:
         if not ids:
             raise ConfigError("a learner host needs at least one agent id")
         if not is_host_id(host):
@@ -99,6 +110,23 @@ class HostNode:
             start_from(learner, ckpt, resume, Path(initial) / f"agent-{aid}.qtable" if initial else None, aid)
             self.learners[aid] = Hosted(aid, learner, ckpt)
         self.approach = lconf.approach
+        self.batch = None
+        if batch not in ("auto", "on", "off"):
+            raise ConfigError(f"--batch must be auto, on or off, got {batch!r}")
+        from agent.batch import supports
+
+        if batch == "on" and not supports(lconf):
+            raise ConfigError(f"no batch learners for {lconf.approach} with the {lconf.lookahead} look-ahead")
+        if batch == "on" or (batch == "auto" and len(ids) >= BATCH_MIN and supports(lconf)):
+            from agent.batch import BatchLearners
+
+            hosted = list(self.learners.values())
+            first = hosted[0].learner
+            self.batch = BatchLearners(lconf, first.motion, [h.learner.rng for h in hosted],
+                                       float(cfg["world"]["sensor_range"]), [h.learner.q for h in hosted])
+            for k, h in enumerate(hosted):
+                h.batch, h.k = self.batch, k
+                h.learner.q = None  # the batch holds the table now
         self.rejected = 0
         self.q_wanted: set[int] = set()
         self.last_tick = -1
@@ -118,8 +146,15 @@ class HostNode:
                 for h in learners.values():
                     h.last_tick = -1  # a new world process (restarted): its ticks start afresh
             self.epoch = e
+        if self.batch is not None:
+            self._step_batch(m, t)
+            return
         ids, acts, rewards, states = [], [], [], []
-        for aid, b, d in zip(m["ids"], m["b"], m["d"]):
+        fb, fd = m["b"], m["d"]
+        at = 0
+        for aid, n in zip(m["ids"], m["n"]):
+            b, d = fb[at:at + n], fd[at:at + n]
+            at += n
             h = learners.get(aid)
             if h is None or not fresh_tick(t, h.last_tick):
                 self.rejected += 1  # not ours, or a stale, repeated or absurdly future tick
@@ -133,6 +168,30 @@ class HostNode:
         self.last_tick = max(self.last_tick, t)
         if ids:
             self.act_pub.put(encode("hact", t=t, ids=ids, a=acts, r=rewards, s=states))
+
+    def _step_batch(self, m: dict, t: int) -> None:
+        import numpy as np
+
+        learners = self.learners
+        ids, counts = m["ids"], m["n"]
+        hs = [learners.get(aid) for aid in ids]
+        ok = [h is not None and fresh_tick(t, h.last_tick) for h in hs]
+        fb, fd = np.array(m["b"], dtype=float), np.array(m["d"], dtype=float)
+        cnt = np.array(counts, dtype=np.int64)
+        if not all(ok):
+            self.rejected += ok.count(False)  # not ours, or a stale, repeated or absurdly future tick
+            keep = np.array(ok, dtype=bool)
+            entries = np.repeat(keep, cnt)
+            fb, fd, cnt = fb[entries], fd[entries], cnt[keep]
+            ids = [aid for aid, good in zip(ids, ok) if good]
+            hs = [h for h, good in zip(hs, ok) if good]
+            if not ids:
+                return
+        for h in hs:
+            h.last_tick = t
+        acts, rewards, states = self.batch.step(np.array([h.k for h in hs], dtype=np.int64), cnt, fb, fd)
+        self.last_tick = max(self.last_tick, t)
+        self.act_pub.put(encode("hact", t=t, ids=ids, a=acts, r=rewards, s=states))
 
     def on_done(self, sample: zenoh.Sample) -> None:
         try:
@@ -158,7 +217,7 @@ class HostNode:
 
     def report(self, h: Hosted, q: QTable, final: bool, rss: float) -> None:
         h.report_pub.put(encode(
-            "report", steps=h.learner.steps, q=q.digest().hex(), coverage=q.coverage(), rss=rss,
+            "report", steps=h.steps, q=q.digest().hex(), coverage=q.coverage(), rss=rss,
             final=final, rej=self.rejected, t=max(0, h.last_tick)))
 
     def run(self) -> None:
@@ -167,13 +226,14 @@ class HostNode:
         for h in hosted:
             h.report_pub = s.declare_publisher(k.report(h.id), congestion_control=zenoh.CongestionControl.BLOCK)
             h.q_pub = s.declare_publisher(k.qtable(h.id), congestion_control=zenoh.CongestionControl.DROP)
-            h.next_ckpt = h.learner.steps + self.checkpoint_every
+            h.next_ckpt = h.steps + self.checkpoint_every
         self.act_pub = s.declare_publisher(k.host_act(self.host), congestion_control=zenoh.CongestionControl.BLOCK)
         sub = s.declare_subscriber(k.host_sense(self.host), self.on_sense)
         qreq = s.declare_subscriber(k.qtable_request_all, self.on_qtable_request)
         done = s.declare_subscriber(k.done, self.on_done)
         tokens = [s.liveliness().declare_token(k.alive_agent(h.id, self.host)) for h in hosted]
-        say(f"host {self.host}: {len(hosted)} learners ({hosted[0].id}..{hosted[-1].id})")
+        say(f"host {self.host}: {len(hosted)} learners ({hosted[0].id}..{hosted[-1].id}), "
+            f"{'batch (numpy)' if self.batch is not None else 'scalar'}")
         quiet_gc()
         # Reports are spread over the interval: each pass of the loop reports the next slice.
         pass_s = 0.02
@@ -190,9 +250,9 @@ class HostNode:
                     h = hosted[cursor]
                     cursor = (cursor + 1) % len(hosted)
                     q = h.snapshot()
-                    if h.learner.steps >= h.next_ckpt:
+                    if h.steps >= h.next_ckpt:
                         self.save(h, q)
-                        h.next_ckpt = h.learner.steps + self.checkpoint_every
+                        h.next_ckpt = h.steps + self.checkpoint_every
                     self.report(h, q, final=False, rss=rss)
         finally:
             for t in tokens:
@@ -221,6 +281,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--zenoh-config", default=None)
     p.add_argument("--connect-timeout", type=float, default=10.0)
     p.add_argument("--config-timeout", type=float, default=30.0, help="seconds to wait for the world's configuration")
+    p.add_argument("--batch", default="auto", help="auto (numpy from 32 learners, where supported), on or off")
     try:
         a = p.parse_args(argv)
     except SystemExit as e:
@@ -235,7 +296,7 @@ def main(argv: list[str] | None = None) -> int:
         conf = make_config("client", connect=a.connect, config_file=a.zenoh_config, connect_timeout=a.connect_timeout)
         with open_session(conf) as session:
             HostNode(session, a.run, ids, host, Path(a.checkpoint_dir), stop, None, a.config_timeout,
-                     resume=not a.no_resume, initial=Path(a.initial) if a.initial else None).run()
+                     resume=not a.no_resume, initial=Path(a.initial) if a.initial else None, batch=a.batch).run()
     except Stopped:
         return 0
     except FleetError as e:

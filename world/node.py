@@ -24,11 +24,12 @@ import time
 from pathlib import Path
 
 import msgpack
+import numpy as np
 import zenoh
 
 from world.errors import CommandError, ConfigError, FleetError, ProtocolError
 from world.protocol import FLAG_RESPAWNED, Keys, decode, encode, peak_rss_mb, quiet_gc, stop_on_signals, watch_parent
-from world.sim import World
+from world.sim import World, _ragged
 from world.spec import RunSpec, spec_from_dict
 from world.transport import make_config, open_session
 
@@ -83,6 +84,7 @@ class WorldNode:
         # who carries each agent: None for its own process, else a learner host's id. ``route``
         # is the callbacks' view (from liveliness), ``carrier`` the tick loop's (publishers)
         self.route: dict[int, str | None] = {}
+        self.route_sets: dict[str, set[int]] = {}  # host -> the agents it answers for (callbacks' view)
         self.carrier: dict[int, str | None] = {}
         self.host_pubs: dict[str, zenoh.Publisher] = {}
         self.host_members: dict[str, set[int]] = {}
@@ -172,8 +174,21 @@ class WorldNode:
                 self.rejected += 1
             return
         with self.lock:
-            t, route = m["t"], self.route
-            for aid, a, r in zip(m["ids"], m["a"], m["r"]):
+            t, route, ids = m["t"], self.route, m["ids"]
+            if t == self.tick_now and not self.closed:
+                # the usual case, at C speed: this tick's first answer for agents all of this host
+                idset = set(ids)
+                if (len(idset) == len(ids) and idset <= self.route_sets.get(host, set())
+                        and idset <= self.expect and idset.isdisjoint(self.acts)):
+                    self.acts.update(zip(ids, zip(m["a"], m["r"])))
+                    self.answered.update(dict.fromkeys(ids, t))
+                    if self.unresponsive:
+                        self.unresponsive -= idset
+                    if len(self.acts) >= len(self.expect):
+                        self.all_in_at = time.perf_counter()
+                        self.all_in.set()
+                    return
+            for aid, a, r in zip(ids, m["a"], m["r"]):
                 if route.get(aid) != host:
                     self.rejected += 1  # not an agent of this host
                 else:
@@ -218,12 +233,19 @@ class WorldNode:
         with self.lock:
             if up:
                 self.alive.add(aid)
+                old = self.route.get(aid)
+                if old is not None:
+                    self.route_sets.get(old, set()).discard(aid)
                 self.route[aid] = host
+                if host is not None:
+                    self.route_sets.setdefault(host, set()).add(aid)
             elif aid in self.route and self.route[aid] != host:
                 return  # the token of a carrier the agent already moved away from
             else:
                 self.alive.discard(aid)
                 self.route.pop(aid, None)
+                if host is not None:
+                    self.route_sets.get(host, set()).discard(aid)
                 if aid in self.expect and aid not in self.acts:
                     self.expect.discard(aid)
                     if len(self.acts) >= len(self.expect):
@@ -376,23 +398,33 @@ class WorldNode:
                 self.all_in_at = time.perf_counter()
                 self.all_in.set()
         start = time.perf_counter()
-        batches: dict[str, tuple[list, list, list, list]] = {}
+        hosted: dict[str, list[int]] = {}  # host -> rows of its agents in the sensing order
         carrier = self.carrier
-        for aid, b, d, resp in zip(sensing.ids, sensing.bearings, sensing.distances, sensing.respawned):
+        flags = [FLAG_RESPAWNED if r else 0 for r in sensing.respawned]
+        for k, aid in enumerate(sensing.ids):
             host = carrier.get(aid)
             if host is None:
-                self.pubs[aid].put(encode("sense", t=sensing.tick, b=b, d=d, f=FLAG_RESPAWNED if resp else 0,
-                                          e=self.epoch))
-                continue
-            batch = batches.get(host)
-            if batch is None:
-                batch = batches[host] = ([], [], [], [])
-            batch[0].append(aid)
-            batch[1].append(b)
-            batch[2].append(d)
-            batch[3].append(FLAG_RESPAWNED if resp else 0)
-        for host, (ids, bs, ds, fs) in batches.items():
-            self.host_pubs[host].put(encode("hsense", t=sensing.tick, ids=ids, b=bs, d=ds, f=fs, e=self.epoch))
+                self.pubs[aid].put(encode("sense", t=sensing.tick, b=sensing.bearings[k], d=sensing.distances[k],
+                                          f=flags[k], e=self.epoch))
+            else:
+                rows = hosted.get(host)
+                if rows is None:
+                    rows = hosted[host] = []
+                rows.append(k)
+        bounds = sensing.bounds
+        for host, rows in hosted.items():
+            if rows[-1] - rows[0] + 1 == len(rows):  # contiguous (a host of consecutive ids): slices
+                lo, hi = int(bounds[rows[0]]), int(bounds[rows[-1] + 1])
+                b, d = sensing.flat_b[lo:hi], sensing.flat_d[lo:hi]
+                n = np.diff(bounds[rows[0]:rows[-1] + 2])
+            else:
+                r = np.array(rows)
+                n = bounds[r + 1] - bounds[r]
+                _, idx = _ragged(bounds[r], n)
+                b, d = sensing.flat_b[idx], sensing.flat_d[idx]
+            self.host_pubs[host].put(encode("hsense", t=sensing.tick, ids=[sensing.ids[k] for k in rows],
+                                            n=n.tolist(), b=b.tolist(), d=d.tolist(),
+                                            f=[flags[k] for k in rows], e=self.epoch))
         return sensing, start, time.perf_counter()
 
     def publish_snapshot(self, pub: zenoh.Publisher) -> None:

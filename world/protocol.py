@@ -9,7 +9,6 @@ count and drop.
 
 from __future__ import annotations
 
-import itertools
 import math
 from typing import Any, Callable
 
@@ -34,6 +33,7 @@ FLAG_RESPAWNED = 1
 MAX_SCAN = 100_000
 MAX_IDS = 1_000_000
 MAX_AGENT_ID = 2**31 - 1
+MAX_FLAT = 4_000_000  # entries of all the scans in one host message
 #: A receiver that has seen tick t refuses a tick more than this far ahead (about 10 hours at
 #: 125 Hz): no world jumps so far, while a forged or corrupt tick must not capture a learner.
 MAX_TICK_JUMP = 125 * 3600 * 10
@@ -224,7 +224,6 @@ def _nonneg_int(v: Any) -> bool:
 # more than the learners' work. ``type`` and not ``isinstance``: a bool is not a number here.
 _INT = {int}
 _NUM = {int, float}
-_LIST = {list}
 
 
 def _int_list(v: Any, lo: int, hi: int, most: int) -> bool:
@@ -265,15 +264,12 @@ def _opt_nums(v: Any) -> bool:
     return _num_list(present, MAX_IDS)
 
 
-def _scans(v: Any) -> bool:
-    if not isinstance(v, list) or len(v) > MAX_IDS:
-        return False
-    if not v:
-        return True
-    if not set(map(type, v)) <= _LIST or max(map(len, v)) > MAX_SCAN:
-        return False
-    flat = list(itertools.chain.from_iterable(v))
-    return _num_list(flat, len(flat))
+def _counts(v: Any) -> bool:
+    return _int_list(v, 0, MAX_SCAN, MAX_IDS)
+
+
+def _flat(v: Any) -> bool:
+    return _num_list(v, MAX_FLAT)
 
 
 def _flags(v: Any) -> bool:
@@ -314,8 +310,9 @@ SCHEMAS: dict[str, dict[str, tuple[Callable[[Any], bool], bool]]] = {
     # agent -> world: the action for tick t, and for the monitor the reward and state
     "act": {"t": (_nonneg_int, True), "a": (_action, True), "r": (_num, False), "s": (_nonneg_int, False)},
     # world -> learner host: the scans of its deciding agents this tick (one message per host)
-    "hsense": {"t": (_nonneg_int, True), "ids": (_ids, True), "b": (_scans, True), "d": (_scans, True),
-               "f": (_flags, True), "e": (_nonneg_int, False)},
+    # (scans flat: agent k's entries are the n[k] after those of agents 0..k-1)
+    "hsense": {"t": (_nonneg_int, True), "ids": (_ids, True), "n": (_counts, True), "b": (_flat, True),
+               "d": (_flat, True), "f": (_flags, True), "e": (_nonneg_int, False)},
     # learner host -> world: its agents' actions for tick t (and rewards, states for viewers)
     "hact": {"t": (_nonneg_int, True), "ids": (_ids, True), "a": (_actions, True), "r": (_rewards, True),
              "s": (_flags, False)},
@@ -381,9 +378,9 @@ def decode(kind: str, data: bytes) -> dict:
             raise ProtocolError(f"{kind}: bad field {name!r}")
     if kind == "sense" and len(m["b"]) != len(m["d"]):
         raise ProtocolError("sense: bearings and distances differ in length")
-    if kind == "hsense" and not (len(m["ids"]) == len(m["b"]) == len(m["d"]) == len(m["f"])
-                                 and all(len(b) == len(d) for b, d in zip(m["b"], m["d"]))):
-        raise ProtocolError("hsense: ids, bearings, distances and flags differ in length")
+    if kind == "hsense" and not (len(m["ids"]) == len(m["n"]) == len(m["f"])
+                                 and len(m["b"]) == len(m["d"]) == sum(m["n"])):
+        raise ProtocolError("hsense: ids, counts, flags and the flat scans do not agree in length")
     if kind == "hact" and not (len(m["ids"]) == len(m["a"]) == len(m["r"])
                                and ("s" not in m or len(m["s"]) == len(m["ids"]))):
         raise ProtocolError("hact: ids, actions and rewards differ in length")

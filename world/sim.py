@@ -48,19 +48,38 @@ def _ragged(starts: np.ndarray, counts: np.ndarray) -> tuple[np.ndarray, np.ndar
 MAX_OBSTACLE_RADIUS = 500.0
 
 
-@dataclass
 class Sensing:
     """What the world's sensor saw this tick, for the agents that decide this tick.
 
     ``bearings[k]`` and ``distances[k]`` are the scan of agent ``ids[k]``: one entry per
-    obstacle or other agent closer than the sensor range, as plain Python floats.
+    obstacle or other agent closer than the sensor range, as plain Python floats. The scans
+    are also kept flat: ``flat_b`` and ``flat_d`` (numpy), agent k's entries between
+    ``bounds[k]`` and ``bounds[k + 1]``; the per-agent lists are cut from them on first use,
+    so a caller that ships flat scans (to a learner host) never pays for them.
     """
 
-    tick: int
-    ids: list[int]
-    bearings: list[list[float]]
-    distances: list[list[float]]
-    respawned: list[bool]
+    __slots__ = ("tick", "ids", "respawned", "flat_b", "flat_d", "bounds", "_lists")
+
+    def __init__(self, tick: int, ids: list[int], flat_b: np.ndarray, flat_d: np.ndarray, bounds: np.ndarray,
+                 respawned: list[bool]) -> None:
+        self.tick, self.ids, self.respawned = tick, ids, respawned
+        self.flat_b, self.flat_d, self.bounds = flat_b, flat_d, bounds
+        self._lists = None
+
+    def _cut(self) -> tuple[list, list]:
+        if self._lists is None:
+            b_all, d_all, bl = self.flat_b.tolist(), self.flat_d.tolist(), self.bounds.tolist()
+            n = len(self.ids)
+            self._lists = ([b_all[bl[i]:bl[i + 1]] for i in range(n)], [d_all[bl[i]:bl[i + 1]] for i in range(n)])
+        return self._lists
+
+    @property
+    def bearings(self) -> list[list[float]]:
+        return self._cut()[0]
+
+    @property
+    def distances(self) -> list[list[float]]:
+        return self._cut()[1]
 
 
 @dataclass
@@ -407,16 +426,11 @@ class World:
             nonempty = np.nonzero(no + na)[0]
             nearest[nonempty] = np.minimum.reduceat(d_flat, bounds[:-1][nonempty])
         self._nearest = nearest  # the nearest object in range (inf: none), for collisions
-        d_all = d_flat.tolist()
-        b_all = b_flat.tolist()
-        bl = bounds.tolist()
         ids = [self.ids[k] for k in deciding.tolist()]
-        bearings = [b_all[bl[i]:bl[i + 1]] for i in range(n_dec)]
-        distances = [d_all[bl[i]:bl[i + 1]] for i in range(n_dec)]
         respawned = self.respawned[deciding].tolist()
         self.respawned[deciding] = False
         self._deciding = deciding
-        self._sensed = Sensing(self.tick, ids, bearings, distances, respawned)
+        self._sensed = Sensing(self.tick, ids, b_flat, d_flat, bounds, respawned)
         return self._sensed
 
     def step(self, actions: dict[int, int]) -> TickEvents:

@@ -23,7 +23,7 @@ def payloads(kind: str, rng: random.Random) -> list[bytes]:
     """Every kind of bad message for ``kind``: none of them may be taken as valid."""
     good = {
         "sense": dict(t=FAR, b=[1.0], d=[50.0], f=0),
-        "hsense": dict(t=FAR, ids=[0], b=[[1.0]], d=[[50.0]], f=[0]),
+        "hsense": dict(t=FAR, ids=[0], n=[1], b=[1.0], d=[50.0], f=[0]),
         "act": dict(t=FAR, a=1, r=1.0, s=3),
         "hact": dict(t=FAR, ids=[0], a=[1], r=[1.0], s=[3]),
         "report": dict(steps=10, q="ab" * 32, coverage=3, rss=28.0, final=False, rej=0, t=FAR),
@@ -52,11 +52,13 @@ def payloads(kind: str, rng: random.Random) -> list[bytes]:
         for bad in (math.nan, math.inf, -math.inf):
             out.append(msgpack.packb({**good, name: [bad] * len(v) if isinstance(v, list) else bad,
                                       "v": SCHEMA_VERSION, "k": kind}))
-    if kind in ("sense", "hsense"):                                             # huge arrays
-        n = 200_000
-        big = [1.0] * n
-        out.append(msgpack.packb({**good, "b": big if kind == "sense" else [big], "d": big if kind == "sense"
-                                  else [big], "t": 5, "v": SCHEMA_VERSION, "k": kind}))
+    if kind == "sense":                                                         # huge arrays
+        big = [1.0] * 200_000
+        out.append(msgpack.packb({**good, "b": big, "d": big, "t": 5, "v": SCHEMA_VERSION, "k": kind}))
+    if kind == "hsense":
+        big = [1.0] * 4_000_001
+        out.append(msgpack.packb({**good, "n": [len(big)], "b": big, "d": big, "t": 5, "v": SCHEMA_VERSION,
+                                  "k": kind}))
     if "t" in good:                                                             # stale ticks
         out.append(encode(kind, **{**good, "t": 0}))
     return out

@@ -81,6 +81,18 @@ def test_learner_hosts_give_the_same_run_as_one_process_per_agent(tmp_path, run_
     assert "3 learners (3..5)" in (tmp_path / "hosted" / "logs" / "host-3.log").read_text()
 
 
+@pytest.mark.parametrize("approach", ["angle-distance", "cardinal"])
+def test_vectorised_learner_hosts_give_the_same_run_as_in_process(tmp_path, run_id, approach):
+    # hosts of 32 learners step them with numpy (agent/batch.py); in process, the scalar learners
+    common = ["--clock", "lockstep", "--agents", "64", "--obstacles", "250", "--duration", "6", "--seed", "8",
+              "--approach", approach]
+    hosted = fleet_run(*common, "--agents-per-process", "32", "--run", run_id, "--out", str(tmp_path / "h"))
+    inproc = fleet_run(*common, "--transport", "inproc", "--out", str(tmp_path / "i"))
+    for key in ("digest", "collisions", "collision_events", "leaves", "distance", "ticks", "decisions", "mean_reward"):
+        assert hosted[key] == inproc[key], key
+    assert "batch (numpy)" in (tmp_path / "h" / "logs" / "host-32.log").read_text()
+
+
 def test_status_of_a_running_fleet(tmp_path, run_id, spawn):
     from world.transport import free_port
 

@@ -1,0 +1,167 @@
+"""Many SARSA learners stepped at once with numpy: a learner host's fast path.
+
+Bit for bit the learners of `agent.learner` (the tests compare them step by step): each
+learner keeps its own generator, drawn in the same order; observations, states, greedy
+choices, rewards and the update are computed with the same IEEE operations in the same order,
+only over arrays. The look-ahead's trigonometry (formulas 3 and 4) stays in the scalar code
+of `agent.encoders`, per learner that sees something, since numpy's and libm's ``hypot``
+and ``cos`` may differ in the last bit. Supported: the angle-distance approach, and the
+cardinal approach with the paper's look-ahead; other configurations use the scalar learners.
+
+numpy is for learner hosts (gateway computers); the one-learner agent process stays lean
+and never imports this module.
+"""
+
+from __future__ import annotations
+
+import random
+
+import numpy as np
+
+from agent.encoders import Motion, _relative, _step, make_encoder
+from agent.learner import LearnerConfig
+from agent.qtable import QTable
+from world.protocol import ACTIONS, N_ACTIONS, WAIT
+
+_LEFT_TURN = [3, 0, 1, 2]   # Fig. 5: a left turn brings Left to the Front (F, R, B, L) <- (L, F, R, B)
+_RIGHT_TURN = [1, 2, 3, 0]  # a right turn brings Right to the Front: (R, B, L, F)
+
+
+def supports(config: LearnerConfig) -> bool:
+    return config.approach == "angle-distance" or (config.approach == "cardinal" and config.lookahead == "paper")
+
+
+class BatchLearners:
+    """``n`` learners of one configuration; ``step(rows, n, b, d)`` is one Algorithm 4 step
+    for the learners ``rows``, given their scans flat (``n[k]`` entries each)."""
+
+    def __init__(self, config: LearnerConfig, motion: Motion, rngs: list[random.Random],
+                 sensor_range: float = 100.0, qtables: list[QTable] | None = None) -> None:
+        if not supports(config):
+            raise ValueError(f"no batch learner for {config.approach} with the {config.lookahead} look-ahead")
+        self.config = config
+        self.motion = motion
+        self.rngs = rngs
+        self.encoder = make_encoder(config.approach, sensor_range, config.lookahead, config.angle_bins,
+                                    config.distance_bins)
+        n, ns = len(rngs), self.encoder.n_states
+        self.n_states = ns
+        self.q = np.zeros((n, ns, N_ACTIONS))
+        self.visits = np.zeros((n, ns), dtype=np.int64)
+        for k, t in enumerate(qtables or []):
+            if t is not None:
+                self.q[k] = np.array(t.q, dtype=float).reshape(ns, N_ACTIONS)
+                self.visits[k] = t.visits
+        self.pending = np.full(n, -1, dtype=np.int64)  # A of Algorithm 4; -1: none chosen yet
+        self.steps = np.zeros(n, dtype=np.int64)
+        self.actions = ACTIONS if config.wait_enabled else tuple(a for a in ACTIONS if a != WAIT)
+        self._moves = {a: _step(a, motion) for a in ACTIONS}
+        self.sensor_range = float(sensor_range)
+
+    # ------------------------------------------------------------------ parts
+    def _angle_distance_obs(self, counts: np.ndarray, fb: np.ndarray, fd: np.ndarray):
+        """(angle, distance, seen) of each row's nearest object: AngleDistanceEncoder.observe."""
+        k = len(counts)
+        R = self.sensor_range
+        angle = np.zeros(k)
+        dist = np.full(k, R)
+        seen = np.zeros(k, dtype=bool)
+        nonempty = np.nonzero(counts)[0]
+        if len(nonempty):
+            starts = (np.cumsum(counts) - counts)[nonempty]
+            dmin = np.minimum.reduceat(fd, starts)
+            row_of = np.repeat(np.arange(len(nonempty)), counts[nonempty])
+            at_min = np.flatnonzero(fd == dmin[row_of])
+            _, first = np.unique(row_of[at_min], return_index=True)  # the first minimum, as min() keeps
+            kmin = at_min[first]
+            ok = dmin < R
+            rows = nonempty[ok]
+            angle[rows], dist[rows], seen[rows] = fb[kmin[ok]], dmin[ok], True
+        return angle, dist, seen
+
+    def _angle_distance_state(self, angle: np.ndarray, dist: np.ndarray) -> np.ndarray:
+        enc = self.encoder
+        a = np.clip((angle / 360.0 * (enc.h - 1)).astype(np.int64), 0, enc.h - 1)
+        d = np.clip((np.minimum(dist, self.sensor_range) / self.sensor_range * (enc.w - 1)).astype(np.int64),
+                    0, enc.w - 1)
+        return a * enc.w + d
+
+    @staticmethod
+    def _cardinal_state(c: np.ndarray) -> np.ndarray:
+        bits = (c > 0).astype(np.int64)
+        return (bits[:, 0] << 3) | (bits[:, 1] << 2) | (bits[:, 2] << 1) | bits[:, 3]
+
+    def _choose_one(self, learner: int, s: int) -> int:
+        """Algorithm 1 for one learner (SarsaLearner.choose)."""
+        rng = self.rngs[learner]
+        if rng.random() < self.config.exploration:
+            return rng.choice(self.actions)
+        row = self.q[learner, s]
+        best, q = self.actions[0], -np.inf
+        for a in self.actions:
+            if row[a] > q:
+                best, q = a, row[a]
+        return best
+
+    def _choose(self, rows: np.ndarray, s: np.ndarray) -> np.ndarray:
+        """Algorithm 1 for many learners: one draw each, a second one for those exploring."""
+        r = self.config.exploration
+        rngs = self.rngs
+        u = np.array([rngs[i].random() for i in rows.tolist()])
+        greedy = np.argmax(self.q[rows, s][:, : len(self.actions)], axis=1)  # first maximum: KeepGoing on ties
+        out = greedy.astype(np.int64)
+        for j in np.nonzero(u < r)[0].tolist():
+            out[j] = rngs[int(rows[j])].choice(self.actions)
+        return out
+
+    # ------------------------------------------------------------------ the step
+    def step(self, rows: np.ndarray, counts: np.ndarray, fb: np.ndarray, fd: np.ndarray):
+        """Step learners ``rows`` (distinct indices) on their scans; returns (actions, rewards,
+        states) as lists, in the order of ``rows``."""
+        cardinal = self.config.approach == "cardinal"
+        k = len(rows)
+        if cardinal:
+            row_of = np.repeat(np.arange(k), counts)
+            part = (((fb + 45.0) % 360.0) // 90.0).astype(np.int64) % 4
+            c = np.bincount(row_of * 4 + part, minlength=4 * k).reshape(k, 4)
+            s = self._cardinal_state(c)
+        else:
+            angle, dist, seen = self._angle_distance_obs(counts, fb, fd)
+            s = self._angle_distance_state(angle, dist)
+        fresh = np.nonzero(self.pending[rows] < 0)[0]
+        for j in fresh.tolist():                          # Algorithm 4, line 2: the initial A
+            self.pending[rows[j]] = self._choose_one(int(rows[j]), int(s[j]))
+        a = self.pending[rows]
+        if cardinal:
+            nxt = c.copy()
+            left, right = a == 1, a == 2
+            nxt[left] = c[left][:, _LEFT_TURN]
+            nxt[right] = c[right][:, _RIGHT_TURN]
+            s1 = self._cardinal_state(nxt)
+            front = nxt[:, 0]
+            r = np.where(front > 0, -front.astype(float), 5.0)
+        else:
+            R = self.sensor_range
+            a1_ang = np.zeros(k)
+            d1 = np.full(k, R)
+            al, dl, acts = angle.tolist(), dist.tolist(), a.tolist()
+            for j in np.nonzero(seen)[0].tolist():        # formulas (3) and (4), scalar
+                turn, mx, my = self._moves[acts[j]]
+                ang, dd = _relative(al[j], dl[j], turn, mx, my)
+                if dd < R:
+                    a1_ang[j], d1[j] = ang, dd
+            s1 = self._angle_distance_state(a1_ang, d1)
+            r = np.where(d1 < 10, -10.0, np.where(d1 < 20, 10.0, d1))   # Algorithm 2
+        a1 = self._choose(rows, s1)
+        alpha, gamma = self.config.alpha, self.config.gamma
+        q = self.q
+        qa = q[rows, s, a]
+        q[rows, s, a] = qa + alpha * (r + gamma * q[rows, s1, a1] - qa)
+        self.pending[rows] = a1
+        self.visits[rows, s] += 1
+        self.steps[rows] += 1
+        return a.tolist(), r.tolist(), s.tolist()
+
+    def qtable(self, k: int) -> QTable:
+        """A copy of learner k's table as the scalar learners keep it."""
+        return QTable(self.n_states, self.q[k].ravel().tolist(), self.visits[k].tolist())

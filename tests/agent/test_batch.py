@@ -1,0 +1,52 @@
+"""The batch learners of a learner host are bit for bit the scalar learners."""
+
+import random
+
+import numpy as np
+import pytest
+
+from agent.batch import BatchLearners, supports
+from agent.encoders import Motion
+from agent.learner import LearnerConfig, SarsaLearner, agent_rng
+
+
+def random_scan(rng: random.Random):
+    n = rng.choice([0, 0, 1, 2, 5, 12])
+    b = [rng.choice([0.0, 45.0, 90.0, 135.0, 359.99999999999994, rng.uniform(0, 360)]) for _ in range(n)]
+    d = [rng.choice([0.0, 9.999, 10.0, 19.5, 99.99, 100.0, 150.0, rng.uniform(0, 120)]) for _ in range(n)]
+    if n >= 2 and rng.random() < 0.3:
+        d[1] = d[0]  # a tie for the nearest: the first one wins
+    return b, d
+
+
+@pytest.mark.parametrize("approach,wait,exploration", [
+    ("angle-distance", True, 0.038), ("angle-distance", False, 0.3), ("cardinal", True, 0.038),
+    ("cardinal", False, 0.5), ("angle-distance", True, 1.0),
+])
+def test_batch_equals_scalar_learners(approach, wait, exploration):
+    cfg = LearnerConfig(approach=approach, wait_enabled=wait, exploration=exploration, alpha=0.7, gamma=0.8)
+    motion = Motion(1.0, 10.0)
+    n = 9
+    scalar = [SarsaLearner(cfg, motion, agent_rng(5, i)) for i in range(n)]
+    batch = BatchLearners(cfg, motion, [agent_rng(5, i) for i in range(n)])
+    rng = random.Random(7)
+    for _ in range(400):
+        rows = sorted(rng.sample(range(n), rng.randint(1, n)))   # who decides this tick
+        scans = [random_scan(rng) for _ in rows]
+        want = [scalar[i].step(b, d) for i, (b, d) in zip(rows, scans)]
+        counts = np.array([len(b) for b, _ in scans], dtype=np.int64)
+        fb = np.array([x for b, _ in scans for x in b], dtype=float)
+        fd = np.array([x for _, d in scans for x in d], dtype=float)
+        acts, rewards, states = batch.step(np.array(rows), counts, fb, fd)
+        assert acts == [w.action for w in want]
+        assert rewards == [w.reward for w in want]
+        assert states == [w.state for w in want]
+    for i in range(n):
+        t = batch.qtable(i)
+        assert t.q == scalar[i].q.q and t.visits == scalar[i].q.visits
+        assert batch.steps[i] == scalar[i].steps
+
+
+def test_geometric_cardinal_is_left_to_the_scalar_learners():
+    assert not supports(LearnerConfig(approach="cardinal", lookahead="geometric"))
+    assert supports(LearnerConfig(approach="cardinal")) and supports(LearnerConfig())
