@@ -3,9 +3,10 @@
 Bit for bit the learners of `agent.learner` (the tests compare them step by step): each
 learner keeps its own generator, drawn in the same order; observations, states, greedy
 choices, rewards and the update are computed with the same IEEE operations in the same order,
-only over arrays. The look-ahead's trigonometry (formulas 3 and 4) stays in the scalar code
-of `agent.encoders`, per learner that sees something, since numpy's and libm's ``hypot``
-and ``cos`` may differ in the last bit. Supported: the angle-distance approach, and the
+only over arrays. The look-ahead's transcendental functions (cos, sin, atan2 of formulas 3
+and 4) go through ``math`` (libm) element by element, since numpy's SIMD versions may differ
+in the last bit (its arctan2 does in about 2% of cases on this machine); the arithmetic
+around them, correctly rounded either way, is numpy's. Supported: the angle-distance approach, and the
 cardinal approach with the paper's look-ahead; other configurations use the scalar learners.
 
 numpy is for learner hosts (gateway computers); the one-learner agent process stays lean
@@ -14,11 +15,12 @@ and never imports this module.
 
 from __future__ import annotations
 
+import math
 import random
 
 import numpy as np
 
-from agent.encoders import Motion, _relative, _step, make_encoder
+from agent.encoders import Motion, _step, make_encoder
 from agent.learner import LearnerConfig
 from agent.qtable import QTable
 from world.protocol import ACTIONS, N_ACTIONS, WAIT
@@ -55,7 +57,8 @@ class BatchLearners:
         self.pending = np.full(n, -1, dtype=np.int64)  # A of Algorithm 4; -1: none chosen yet
         self.steps = np.zeros(n, dtype=np.int64)
         self.actions = ACTIONS if config.wait_enabled else tuple(a for a in ACTIONS if a != WAIT)
-        self._moves = {a: _step(a, motion) for a in ACTIONS}
+        moves = [_step(a, motion) for a in ACTIONS]  # (turn, dx, dy) of each action code
+        self._turn, self._mx, self._my = (np.array([m[i] for m in moves]) for i in range(3))
         self.sensor_range = float(sensor_range)
 
     # ------------------------------------------------------------------ parts
@@ -144,12 +147,21 @@ class BatchLearners:
             R = self.sensor_range
             a1_ang = np.zeros(k)
             d1 = np.full(k, R)
-            al, dl, acts = angle.tolist(), dist.tolist(), a.tolist()
-            for j in np.nonzero(seen)[0].tolist():        # formulas (3) and (4), scalar
-                turn, mx, my = self._moves[acts[j]]
-                ang, dd = _relative(al[j], dl[j], turn, mx, my)
-                if dd < R:
-                    a1_ang[j], d1[j] = ang, dd
+            js = np.nonzero(seen)[0]
+            if len(js):                                   # formulas (3) and (4) for those that see
+                act = a[js]
+                turn, mx, my = self._turn[act], self._mx[act], self._my[act]
+                b = np.radians(angle[js]).tolist()
+                n = len(b)
+                # the transcendental functions through math (libm), as the scalar learner calls
+                # them: numpy's SIMD versions may differ in the last bit; the arithmetic in numpy
+                ox = dist[js] * np.fromiter(map(math.cos, b), float, n) - mx
+                oy = dist[js] * np.fromiter(map(math.sin, b), float, n) - my
+                dd = np.sqrt(ox * ox + oy * oy)
+                ang = np.degrees(np.fromiter(map(math.atan2, oy.tolist(), ox.tolist()), float, n) - turn) % 360.0
+                ang[ang >= 360.0] = 0.0
+                keep = dd < R
+                a1_ang[js[keep]], d1[js[keep]] = ang[keep], dd[keep]
             s1 = self._angle_distance_state(a1_ang, d1)
             r = np.where(d1 < 10, -10.0, np.where(d1 < 20, 10.0, d1))   # Algorithm 2
         a1 = self._choose(rows, s1)

@@ -38,7 +38,8 @@ def _relative(b_deg: float, d: float, turn: float, mx: float, my: float) -> tupl
     b = math.radians(b_deg)
     ox = d * math.cos(b) - mx      # D_{t+1} = O - (x, y)_{t+1}        (3)
     oy = d * math.sin(b) - my
-    d1 = math.hypot(ox, oy)        # d_{t+1} = sqrt(x_D^2 + y_D^2)       (4)
+    d1 = math.sqrt(ox * ox + oy * oy)  # d_{t+1} = sqrt(x_D^2 + y_D^2)   (4), literally: the batch
+    #                                    learners compute the same with numpy, bit for bit
     a1 = (math.degrees(math.atan2(oy, ox) - turn)) % 360.0  # angle from the new V, clockwise
     if a1 >= 360.0:
         a1 = 0.0

@@ -29,6 +29,7 @@ from world.protocol import (
     Keys,
     decode,
     encode,
+    f64_list,
     fresh_tick,
     is_host_id,
     peak_rss_mb,
@@ -150,7 +151,7 @@ class HostNode:
             self._step_batch(m, t)
             return
         ids, acts, rewards, states = [], [], [], []
-        fb, fd = m["b"], m["d"]
+        fb, fd = f64_list(m["b"]).tolist(), f64_list(m["d"]).tolist()
         at = 0
         for aid, n in zip(m["ids"], m["n"]):
             b, d = fb[at:at + n], fd[at:at + n]
@@ -176,7 +177,7 @@ class HostNode:
         ids, counts = m["ids"], m["n"]
         hs = [learners.get(aid) for aid in ids]
         ok = [h is not None and fresh_tick(t, h.last_tick) for h in hs]
-        fb, fd = np.array(m["b"], dtype=float), np.array(m["d"], dtype=float)
+        fb, fd = np.frombuffer(m["b"], dtype="<f8"), np.frombuffer(m["d"], dtype="<f8")
         cnt = np.array(counts, dtype=np.int64)
         if not all(ok):
             self.rejected += ok.count(False)  # not ours, or a stale, repeated or absurdly future tick

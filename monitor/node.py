@@ -113,7 +113,12 @@ class MonitorNode:
             return
         with self._members:
             before = self.reports.get(aid)
-            if before is None and aid not in self.alive:
+            held = self.strangers.get(aid)
+            last = self.last  # the world's tick as the monitor knows it ({} before any events)
+            if (last and m["t"] > last["t"] + 10 * self.tick_rate + 1000) or (
+                    held is not None and m["t"] < held["t"] and m["steps"] > 0):
+                self.rejected += 1  # ahead of the world by far, or older than the one held
+            elif before is None and aid not in self.alive:
                 # not (yet) a member: held until its token shows up, counted as rejected if it never does
                 if aid in self.strangers or len(self.strangers) < 10_000:
                     self.strangers[aid] = m

@@ -423,7 +423,7 @@ class WorldNode:
                 _, idx = _ragged(bounds[r], n)
                 b, d = sensing.flat_b[idx], sensing.flat_d[idx]
             self.host_pubs[host].put(encode("hsense", t=sensing.tick, ids=[sensing.ids[k] for k in rows],
-                                            n=n.tolist(), b=b.tolist(), d=d.tolist(),
+                                            n=n.tolist(), b=b.astype("<f8").tobytes(), d=d.astype("<f8").tobytes(),
                                             f=[flags[k] for k in rows], e=self.epoch))
         return sensing, start, time.perf_counter()
 

@@ -9,7 +9,9 @@ count and drop.
 
 from __future__ import annotations
 
+import array
 import math
+import sys
 from typing import Any, Callable
 
 import msgpack
@@ -269,7 +271,27 @@ def _counts(v: Any) -> bool:
 
 
 def _flat(v: Any) -> bool:
-    return _num_list(v, MAX_FLAT)
+    """Float64 little-endian bytes (msgpack bin), every value finite."""
+    if not isinstance(v, bytes) or len(v) % 8 or len(v) > 8 * MAX_FLAT:
+        return False
+    return _finite_sum(f64_list(v))
+
+
+def f64_bytes(values) -> bytes:
+    """Float64 values as the little-endian bytes of a flat scan (``hsense``'s b and d)."""
+    a = array.array("d", values)
+    if sys.byteorder != "little":
+        a.byteswap()
+    return a.tobytes()
+
+
+def f64_list(data: bytes) -> array.array:
+    """The float64 values of little-endian bytes, as a stdlib array (``.tolist()`` for a list)."""
+    a = array.array("d")
+    a.frombytes(data)
+    if sys.byteorder != "little":
+        a.byteswap()
+    return a
 
 
 def _flags(v: Any) -> bool:
@@ -282,6 +304,10 @@ def _rewards(v: Any) -> bool:
 
 def _actions(v: Any) -> bool:
     return _int_list(v, min(ACTIONS), max(ACTIONS), MAX_IDS)
+
+
+def _hex64(v: Any) -> bool:
+    return isinstance(v, str) and len(v) == 64 and all(c in "0123456789abcdef" for c in v)
 
 
 def _str(v: Any) -> bool:
@@ -310,7 +336,8 @@ SCHEMAS: dict[str, dict[str, tuple[Callable[[Any], bool], bool]]] = {
     # agent -> world: the action for tick t, and for the monitor the reward and state
     "act": {"t": (_nonneg_int, True), "a": (_action, True), "r": (_num, False), "s": (_nonneg_int, False)},
     # world -> learner host: the scans of its deciding agents this tick (one message per host)
-    # (scans flat: agent k's entries are the n[k] after those of agents 0..k-1)
+    # (scans flat, as float64 little-endian bytes: agent k's entries are the n[k] after those
+    # of agents 0..k-1)
     "hsense": {"t": (_nonneg_int, True), "ids": (_ids, True), "n": (_counts, True), "b": (_flat, True),
                "d": (_flat, True), "f": (_flags, True), "e": (_nonneg_int, False)},
     # learner host -> world: its agents' actions for tick t (and rewards, states for viewers)
@@ -327,7 +354,7 @@ SCHEMAS: dict[str, dict[str, tuple[Callable[[Any], bool], bool]]] = {
              "border": (_nonneg_int, True), "late": (_nonneg_int, True), "rej": (_nonneg_int, True),
              "wall": (_num, True), "rss": (_num, True), "reason": (_str, True), "miss": (_nonneg_int, True)},
     # agent -> monitor: learner state, periodically and at exit
-    "report": {"steps": (_nonneg_int, True), "q": (_str, True), "coverage": (_nonneg_int, True),
+    "report": {"steps": (_nonneg_int, True), "q": (_hex64, True), "coverage": (_nonneg_int, True),
                "rss": (_num, True), "final": (lambda v: isinstance(v, bool), True),
                "rej": (_nonneg_int, True), "t": (_nonneg_int, True)},
     # world -> viewers
@@ -379,7 +406,7 @@ def decode(kind: str, data: bytes) -> dict:
     if kind == "sense" and len(m["b"]) != len(m["d"]):
         raise ProtocolError("sense: bearings and distances differ in length")
     if kind == "hsense" and not (len(m["ids"]) == len(m["n"]) == len(m["f"])
-                                 and len(m["b"]) == len(m["d"]) == sum(m["n"])):
+                                 and len(m["b"]) == len(m["d"]) == 8 * sum(m["n"])):
         raise ProtocolError("hsense: ids, counts, flags and the flat scans do not agree in length")
     if kind == "hact" and not (len(m["ids"]) == len(m["a"]) == len(m["r"])
                                and ("s" not in m or len(m["s"]) == len(m["ids"]))):

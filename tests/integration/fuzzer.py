@@ -13,7 +13,7 @@ import time
 
 import msgpack
 
-from world.protocol import SCHEMA_VERSION, Keys, encode
+from world.protocol import SCHEMA_VERSION, Keys, encode, f64_bytes
 from world.transport import make_config, open_session
 
 FAR = 2**40  # a tick absurdly far in the future
@@ -23,7 +23,7 @@ def payloads(kind: str, rng: random.Random) -> list[bytes]:
     """Every kind of bad message for ``kind``: none of them may be taken as valid."""
     good = {
         "sense": dict(t=FAR, b=[1.0], d=[50.0], f=0),
-        "hsense": dict(t=FAR, ids=[0], n=[1], b=[1.0], d=[50.0], f=[0]),
+        "hsense": dict(t=FAR, ids=[0], n=[1], b=f64_bytes([1.0]), d=f64_bytes([50.0]), f=[0]),
         "act": dict(t=FAR, a=1, r=1.0, s=3),
         "hact": dict(t=FAR, ids=[0], a=[1], r=[1.0], s=[3]),
         "report": dict(steps=10, q="ab" * 32, coverage=3, rss=28.0, final=False, rej=0, t=FAR),
@@ -56,9 +56,11 @@ def payloads(kind: str, rng: random.Random) -> list[bytes]:
         big = [1.0] * 200_000
         out.append(msgpack.packb({**good, "b": big, "d": big, "t": 5, "v": SCHEMA_VERSION, "k": kind}))
     if kind == "hsense":
-        big = [1.0] * 4_000_001
-        out.append(msgpack.packb({**good, "n": [len(big)], "b": big, "d": big, "t": 5, "v": SCHEMA_VERSION,
+        big = f64_bytes([1.0]) * 4_000_001
+        out.append(msgpack.packb({**good, "n": [4_000_001], "b": big, "d": big, "t": 5, "v": SCHEMA_VERSION,
                                   "k": kind}))
+        nan = f64_bytes([float("nan")])
+        out.append(msgpack.packb({**good, "b": nan, "d": nan, "v": SCHEMA_VERSION, "k": kind}))
     if "t" in good:                                                             # stale ticks
         out.append(encode(kind, **{**good, "t": 0}))
     return out

@@ -8,7 +8,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from world.errors import ConfigError, ProtocolError
-from world.protocol import SCHEMA_VERSION, Keys, check_run_id, decode, encode
+from world.protocol import SCHEMA_VERSION, Keys, check_run_id, decode, encode, f64_bytes
 
 GOOD = {
     "sense": dict(t=3, b=[1.5, 350.0], d=[12.0, 99.0], f=1),
@@ -23,7 +23,7 @@ GOOD = {
     "command": dict(cmd="add_obstacle", x=10.0, y=20.0),
     "reply": dict(ok=False, error="no"),
     "status": dict(run="r1", tick=5),
-    "hsense": dict(t=3, ids=[4, 5], n=[1, 0], b=[1.5], d=[12.0], f=[0, 1]),
+    "hsense": dict(t=3, ids=[4, 5], n=[1, 0], b=f64_bytes([1.5]), d=f64_bytes([12.0]), f=[0, 1]),
     "hact": dict(t=3, ids=[4, 5], a=[0, 3], r=[5.0, -1.0], s=[2, 9]),
 }
 
@@ -58,12 +58,17 @@ BAD = [
     ("events", _raw(v=1, k="events", t=1, dec=[-3], col=[], ent=[], left=[], mv=[], step=1.0, rw=[],
                     late=0, miss=0, rej=0, obs=0, alive=0), "bad field 'dec'"),
     ("command", _raw(v=1, k="command", cmd="format_disk"), "unknown command"),
-    ("hsense", _raw(v=1, k="hsense", t=1, ids=[1, 2], n=[0], b=[], d=[], f=[0]), "do not agree"),
-    ("hsense", _raw(v=1, k="hsense", t=1, ids=[1], n=[1], b=[1.0], d=[], f=[0]), "do not agree"),
-    ("hsense", _raw(v=1, k="hsense", t=1, ids=[1], n=[2], b=[1.0], d=[1.0], f=[0]), "do not agree"),
-    ("hsense", _raw(v=1, k="hsense", t=1, ids=[1], n=[1], b=[float("nan")], d=[1.0], f=[0]), "bad field 'b'"),
-    ("hsense", _raw(v=1, k="hsense", t=1, ids=[1], n=[1], b=[[1.0]], d=[1.0], f=[0]), "bad field 'b'"),
-    ("hsense", _raw(v=1, k="hsense", t=1, ids=[1], n=[-1], b=[], d=[], f=[0]), "bad field 'n'"),
+    ("hsense", _raw(v=1, k="hsense", t=1, ids=[1, 2], n=[0], b=b"", d=b"", f=[0]), "do not agree"),
+    ("hsense", _raw(v=1, k="hsense", t=1, ids=[1], n=[1], b=f64_bytes([1.0]), d=b"", f=[0]), "do not agree"),
+    ("hsense", _raw(v=1, k="hsense", t=1, ids=[1], n=[2], b=f64_bytes([1.0]), d=f64_bytes([1.0]), f=[0]),
+     "do not agree"),
+    ("hsense", _raw(v=1, k="hsense", t=1, ids=[1], n=[1], b=f64_bytes([float("nan")]), d=f64_bytes([1.0]), f=[0]),
+     "bad field 'b'"),
+    ("hsense", _raw(v=1, k="hsense", t=1, ids=[1], n=[1], b=f64_bytes([1.0]), d=f64_bytes([float("inf")]), f=[0]),
+     "bad field 'd'"),
+    ("hsense", _raw(v=1, k="hsense", t=1, ids=[1], n=[1], b=[1.0], d=f64_bytes([1.0]), f=[0]), "bad field 'b'"),
+    ("hsense", _raw(v=1, k="hsense", t=1, ids=[1], n=[1], b=b"1234567", d=f64_bytes([1.0]), f=[0]), "bad field 'b'"),
+    ("hsense", _raw(v=1, k="hsense", t=1, ids=[1], n=[-1], b=b"", d=b"", f=[0]), "bad field 'n'"),
     ("hact", _raw(v=1, k="hact", t=1, ids=[1, 2], a=[0], r=[1.0]), "differ in length"),
     ("hact", _raw(v=1, k="hact", t=1, ids=[1], a=[9], r=[1.0]), "bad field 'a'"),
     ("hact", _raw(v=1, k="hact", t=1, ids=[-1], a=[0], r=[1.0]), "bad field 'ids'"),
@@ -142,3 +147,11 @@ def test_fresh_tick():
     assert not fresh_tick(10, 10) and not fresh_tick(9, 10)      # repeated, stale
     assert not fresh_tick(11 + MAX_TICK_JUMP, 10)                # absurdly far ahead
     assert fresh_tick(3, 3 + MAX_TICK_JUMP + 1)                  # far behind: a world started over
+
+
+def test_flat_scans_survive_exactly():
+    from world.protocol import f64_list
+
+    xs = [math.pi, 1e-300, 359.99999999999994, 0.0, -0.0]
+    m = decode("hsense", encode("hsense", t=0, ids=[1], n=[5], b=f64_bytes(xs), d=f64_bytes(xs), f=[0]))
+    assert f64_list(m["b"]).tolist() == xs
