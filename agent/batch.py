@@ -22,7 +22,7 @@ import numpy as np
 
 from agent.encoders import Motion, _step, make_encoder
 from agent.learner import LearnerConfig
-from agent.qtable import QTable
+from agent.qtable import QTable, sha256
 from world.protocol import ACTIONS, N_ACTIONS, WAIT
 
 _LEFT_TURN = [3, 0, 1, 2]   # Fig. 5: a left turn brings Left to the Front (F, R, B, L) <- (L, F, R, B)
@@ -173,6 +173,10 @@ class BatchLearners:
         self.visits[rows, s] += 1
         self.steps[rows] += 1
         return a.tolist(), r.tolist(), s.tolist()
+
+    def digest_and_coverage(self, k: int) -> tuple[bytes, int]:
+        """QTable.digest() and .coverage() of learner k, without building its lists."""
+        return sha256(self.q[k].astype("<f8").tobytes()).digest(), int(np.count_nonzero(self.visits[k]))
 
     def qtable(self, k: int) -> QTable:
         """A copy of learner k's table as the scalar learners keep it."""

@@ -216,9 +216,17 @@ class HostNode:
     def save(self, h: Hosted, q: QTable) -> None:
         q.save(h.checkpoint, self.approach, {"agent": h.id, "tick": h.last_tick})
 
-    def report(self, h: Hosted, q: QTable, final: bool, rss: float) -> None:
+    def report(self, h: Hosted, q: QTable | None, final: bool, rss: float) -> None:
+        """Learner h's report; ``q``: its table if at hand, else digested where it lives."""
+        if q is not None:
+            digest, coverage = q.digest(), q.coverage()
+        elif h.batch is not None:
+            digest, coverage = h.batch.digest_and_coverage(h.k)
+        else:
+            t = h.snapshot()
+            digest, coverage = t.digest(), t.coverage()
         h.report_pub.put(encode(
-            "report", steps=h.steps, q=q.digest().hex(), coverage=q.coverage(), rss=rss,
+            "report", steps=h.steps, q=digest.hex(), coverage=coverage, rss=rss,
             final=final, rej=self.rejected, t=max(0, h.last_tick)))
 
     def run(self) -> None:
@@ -250,8 +258,9 @@ class HostNode:
                 for _ in range(int(per_pass)):
                     h = hosted[cursor]
                     cursor = (cursor + 1) % len(hosted)
-                    q = h.snapshot()
+                    q = None
                     if h.steps >= h.next_ckpt:
+                        q = h.snapshot()
                         self.save(h, q)
                         h.next_ckpt = h.steps + self.checkpoint_every
                     self.report(h, q, final=False, rss=rss)

@@ -15,6 +15,7 @@ discs, other agents count as discs of radius agent_size / 2.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import math
 from dataclasses import dataclass, field
@@ -100,6 +101,7 @@ class TickEvents:
         return self.step * len(self.moved)
 
 
+@functools.lru_cache(maxsize=65536)
 def colour_of(agent_id: int) -> str:
     """A stable, well-spread colour per agent id (golden-angle hues), as '#rrggbb'."""
     import colorsys
@@ -499,16 +501,21 @@ class World:
         return self.trail[k, order].tolist()
 
     def snapshot(self) -> dict:
-        """A plain-data view of the world for viewers (not for learners)."""
-        return {
-            "tick": self.tick,
-            "size": [self.width, self.height],
-            "obstacles": {
+        """A plain-data view of the world for viewers (not for learners). The obstacles' part
+        is built again only when they change (treat it as read-only)."""
+        key = (self._next_obstacle_id, self.n_obstacles, self.width, self.height)
+        if getattr(self, "_snap_key", None) != key:
+            self._snap_key = key
+            self._snap_obstacles = {
                 "id": self.obs_id.tolist(),
                 "xy": self.obs_xy.round(2).tolist(),
                 "r": self.obs_r.tolist(),
                 "border": self.obs_border.tolist(),
-            },
+            }
+        return {
+            "tick": self.tick,
+            "size": [self.width, self.height],
+            "obstacles": self._snap_obstacles,
             "agents": {
                 "id": list(self.ids),
                 "colour": [colour_of(a) for a in self.ids],

@@ -44,6 +44,7 @@ def test_batch_equals_scalar_learners(approach, wait, exploration):
     for i in range(n):
         t = batch.qtable(i)
         assert t.q == scalar[i].q.q and t.visits == scalar[i].q.visits
+        assert batch.digest_and_coverage(i) == (scalar[i].q.digest(), scalar[i].q.coverage())
         assert batch.steps[i] == scalar[i].steps
 
 
