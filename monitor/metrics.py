@@ -111,17 +111,33 @@ class Metrics:
             t.collision_events += len(entered)
             t.leaves += len(left)
             t.distance += step * len(moved)
+        agent = self._agent
         for aid in decided:
-            self._agent(aid).decisions += 1
+            agent(aid).decisions += 1
         for aid in collided:
-            self._agent(aid).collisions += 1
+            agent(aid).collisions += 1
         for aid in entered:
-            self._agent(aid).collision_events += 1
+            agent(aid).collision_events += 1
         for aid in left:
-            self._agent(aid).leaves += 1
+            agent(aid).leaves += 1
         for aid in moved:
-            self._agent(aid).distance += step
+            agent(aid).distance += step
         self.last_tick = max(self.last_tick, tick)
+
+    def record_rewards(self, tick: int, ids: Iterable[int], rewards: Iterable[float | None]) -> None:
+        """The rewards of one tick's deciders (None: not known), as ``record_reward`` each, in
+        order (so every sum adds the same numbers in the same order)."""
+        tot, sec, agent = self.total, self._second(tick), self._agent
+        for aid, r in zip(ids, rewards):
+            if r is None:
+                continue
+            tot.reward_sum += r
+            tot.rewards += 1
+            sec.reward_sum += r
+            sec.rewards += 1
+            a = agent(aid)
+            a.reward_sum += r
+            a.rewards += 1
 
     def record_reward(self, aid: int, tick: int, reward: float) -> None:
         """A learner's reward for its decision step at ``tick``."""

@@ -25,7 +25,7 @@ from monitor.metrics import Metrics
 from monitor.rundir import RunDir
 from monitor.summary import build_summary, run_digest
 from world.errors import ConfigError, FleetError, ProtocolError, Stopped
-from world.protocol import MAX_TICK_JUMP, Keys, decode, encode, peak_rss_mb, stop_on_signals, watch_parent
+from world.protocol import MAX_TICK_JUMP, Keys, decode, encode, peak_rss_mb, quiet_gc, stop_on_signals, watch_parent
 from world.transport import fetch_config, make_config, open_session
 
 log = logging.getLogger("fleet.monitor")
@@ -195,9 +195,7 @@ class MonitorNode:
             m.record_tick(e["t"], e["dec"], e["col"], e["ent"], e["left"], e["mv"], e["step"])
             rw = e["rw"]
             if len(rw) == len(e["dec"]):
-                for aid, r in zip(e["dec"], rw):
-                    if r is not None:
-                        m.record_reward(aid, e["t"], r)
+                m.record_rewards(e["t"], e["dec"], rw)
             self.last = e
             n += 1
 
@@ -351,6 +349,7 @@ class MonitorNode:
             log.info("dashboard at %s", url)
         status_q = s.declare_queryable(k.status, self.on_status)
         token = s.liveliness().declare_token(k.alive_monitor)
+        quiet_gc()
         try:
             last_flush = time.monotonic()
             while not self.stop.is_set() and not self.done_event.is_set():

@@ -29,7 +29,7 @@ import zenoh
 
 from world.errors import CommandError, ConfigError, FleetError, ProtocolError
 from world.protocol import FLAG_RESPAWNED, Keys, decode, encode, peak_rss_mb, quiet_gc, stop_on_signals, watch_parent
-from world.sim import World, _ragged
+from world.sim import World, _ragged, state_lists
 from world.spec import RunSpec, spec_from_dict
 from world.transport import make_config, open_session
 
@@ -136,11 +136,13 @@ class WorldNode:
         self._write_state(self._state())
 
     def _state(self) -> dict:
-        return {"v": 1, "run": self.spec.run, "world": self.world.to_state(),
+        # numpy copies here, in the tick loop; lists and bytes in the writer
+        return {"v": 1, "run": self.spec.run, "world": self.world.to_state(lists=False),
                 "counters": {"late": self.late, "rejected": self.rejected, "timeouts": self.timeouts,
                              "late_arrivals": self.late_arrivals, "stale": self.stale}}
 
     def _write_state(self, st: dict) -> None:
+        st = {**st, "world": state_lists(st["world"])}
         tmp = self.state_path.with_name(f".{self.STATE}.{os.getpid()}.tmp")
         self.state_path.parent.mkdir(parents=True, exist_ok=True)
         with open(tmp, "wb") as f:

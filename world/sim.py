@@ -101,6 +101,11 @@ class TickEvents:
         return self.step * len(self.moved)
 
 
+def state_lists(st: dict) -> dict:
+    """A world state whose arrays are numpy copies, with plain lists instead."""
+    return {k: v.tolist() if isinstance(v, np.ndarray) else v for k, v in st.items()}
+
+
 @functools.lru_cache(maxsize=65536)
 def colour_of(agent_id: int) -> str:
     """A stable, well-spread colour per agent id (golden-angle hues), as '#rrggbb'."""
@@ -530,15 +535,17 @@ class World:
                      ("pos", float), ("heading", float), ("start_pos", float), ("start_heading", float),
                      ("frozen", np.int64), ("colliding", bool), ("respawned", bool))
 
-    def to_state(self) -> dict:
+    def to_state(self, lists: bool = True) -> dict:
         """The world's whole state as plain lists (floats exact), for a checkpoint: obstacles,
-        agents' poses, starts and Wait counters, the tick, the size. Trails are not kept."""
+        agents' poses, starts and Wait counters, the tick, the size. Trails are not kept.
+        ``lists=False``: numpy copies instead (quick, for a thread to turn into lists with
+        ``state_lists``)."""
         st = {"tick": self.tick, "width": self.width, "height": self.height,
               "next_obstacle_id": self._next_obstacle_id, "ids": list(self.ids),
               "departed": [[aid, p.tolist(), th] for aid, (p, th) in sorted(self._departed.items())]}
         for name, _ in self._STATE_ARRAYS:
-            st[name] = getattr(self, name).tolist()
-        return st
+            st[name] = getattr(self, name).copy()
+        return state_lists(st) if lists else st
 
     @classmethod
     def from_state(cls, config: WorldConfig, st: dict) -> "World":
