@@ -29,7 +29,7 @@ import zenoh
 
 from world.errors import CommandError, ConfigError, FleetError, ProtocolError
 from world.protocol import FLAG_RESPAWNED, Keys, decode, encode, peak_rss_mb, quiet_gc, stop_on_signals, watch_parent
-from world.sim import World, _ragged, state_lists
+from world.sim import World, _ragged, state_packed
 from world.spec import RunSpec, spec_from_dict
 from world.transport import make_config, open_session
 
@@ -142,7 +142,7 @@ class WorldNode:
                              "late_arrivals": self.late_arrivals, "stale": self.stale}}
 
     def _write_state(self, st: dict) -> None:
-        st = {**st, "world": state_lists(st["world"])}
+        st = {**st, "world": state_packed(st["world"])}
         tmp = self.state_path.with_name(f".{self.STATE}.{os.getpid()}.tmp")
         self.state_path.parent.mkdir(parents=True, exist_ok=True)
         with open(tmp, "wb") as f:

@@ -106,6 +106,25 @@ def state_lists(st: dict) -> dict:
     return {k: v.tolist() if isinstance(v, np.ndarray) else v for k, v in st.items()}
 
 
+def state_packed(st: dict) -> dict:
+    """A world state whose arrays are numpy copies, with each array as {"dtype", "shape",
+    "data" (bytes)}: a checkpoint written in a memcpy, read back exactly by ``from_state``."""
+    def pack(v):
+        a = np.ascontiguousarray(v, dtype=v.dtype.newbyteorder("<") if v.dtype.kind in "fi" else v.dtype)
+        return {"dtype": a.dtype.str, "shape": list(a.shape), "data": a.tobytes()}
+
+    return {k: pack(v) if isinstance(v, np.ndarray) else v for k, v in st.items()}
+
+
+def _unpack(v, dtype):
+    """An array of a world state: a list, or what ``state_packed`` made of it."""
+    if isinstance(v, dict):
+        if np.dtype(v["dtype"]).kind != np.dtype(dtype).kind:
+            raise ValueError(f"an array of {v['dtype']}, expected {np.dtype(dtype).name}")
+        return np.frombuffer(v["data"], dtype=v["dtype"]).reshape(v["shape"]).astype(dtype)
+    return np.array(v, dtype=dtype)
+
+
 @functools.lru_cache(maxsize=65536)
 def colour_of(agent_id: int) -> str:
     """A stable, well-spread colour per agent id (golden-angle hues), as '#rrggbb'."""
@@ -557,7 +576,7 @@ class World:
             w._next_obstacle_id = int(st["next_obstacle_id"])
             w.ids = [int(a) for a in st["ids"]]
             for name, dtype in cls._STATE_ARRAYS:
-                arr = np.array(st[name], dtype=dtype)
+                arr = _unpack(st[name], dtype)
                 if name in ("obs_xy", "pos", "start_pos"):
                     arr = arr.reshape(-1, 2)
                 setattr(w, name, arr)

@@ -287,6 +287,8 @@ def test_trail_lists_the_last_positions_oldest_first():
 def test_a_world_restored_from_its_state_continues_the_same_run():
     import msgpack
 
+    from world.sim import state_packed
+
     cfg = WorldConfig(width=500, height=300, n_obstacles=40, n_agents=6, seed=9)
     a = World(cfg)
     rng = np.random.default_rng(1)
@@ -296,9 +298,11 @@ def test_a_world_restored_from_its_state_continues_the_same_run():
         a.step(acts[t])
     a.add_obstacle(100, 100)
     a.remove_agent(4)
-    st = msgpack.unpackb(msgpack.packb(a.to_state()))          # through the checkpoint's encoding
+    st = msgpack.unpackb(msgpack.packb(a.to_state()))          # as lists ...
     b = World.from_state(cfg, st)
     assert b.digest_bytes() == a.digest_bytes() and b.tick == 150
+    packed = msgpack.unpackb(msgpack.packb(state_packed(a.to_state(lists=False))))   # ... and as the node writes it
+    assert World.from_state(cfg, packed).digest_bytes() == a.digest_bytes()
     for t in range(150, 300):
         for w in (a, b):
             w.sense()
@@ -310,9 +314,12 @@ def test_a_world_restored_from_its_state_continues_the_same_run():
 
 def test_a_bad_world_state_is_refused():
     from world.errors import ConfigError
+    from world.sim import state_packed
 
     cfg = WorldConfig(width=500, height=300, n_obstacles=10, n_agents=2, seed=9)
     st = World(cfg).to_state()
-    for broken in ({**st, "pos": st["pos"][:1]}, {k: v for k, v in st.items() if k != "tick"}, {**st, "ids": "x"}):
+    packed = state_packed(World(cfg).to_state(lists=False))
+    for broken in ({**st, "pos": st["pos"][:1]}, {k: v for k, v in st.items() if k != "tick"}, {**st, "ids": "x"},
+                   {**packed, "pos": {**packed["pos"], "data": b"123"}}, {**packed, "frozen": {**packed["frozen"], "dtype": "<f8"}}):
         with pytest.raises(ConfigError):
             World.from_state(cfg, broken)
