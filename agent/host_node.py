@@ -232,10 +232,11 @@ class HostNode:
     def run(self) -> None:
         s, k = self.s, self.keys
         hosted = list(self.learners.values())
-        for h in hosted:
+        for i, h in enumerate(hosted):
             h.report_pub = s.declare_publisher(k.report(h.id), congestion_control=zenoh.CongestionControl.BLOCK)
             h.q_pub = s.declare_publisher(k.qtable(h.id), congestion_control=zenoh.CongestionControl.DROP)
-            h.next_ckpt = h.steps + self.checkpoint_every
+            # staggered over the interval, so the learners' checkpoints do not all fall in one second
+            h.next_ckpt = h.steps + self.checkpoint_every - i * self.checkpoint_every // len(hosted)
         self.act_pub = s.declare_publisher(k.host_act(self.host), congestion_control=zenoh.CongestionControl.BLOCK)
         sub = s.declare_subscriber(k.host_sense(self.host), self.on_sense)
         qreq = s.declare_subscriber(k.qtable_request_all, self.on_qtable_request)
