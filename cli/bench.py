@@ -132,13 +132,16 @@ def run_bench(quick: bool = False, plot: Path | None = None, say=print) -> dict:
             largest = n
         res["largest_realtime_fleet"] = {"agents": largest, "max_miss_rate": 0.01, "tried_up_to": n}
     # learner hosts: the same runs with many learners per process, one message per host per tick
-    say("zenoh lockstep, 25 agents on 5 learner hosts ...")
-    zh = fleet_summary("--clock", "lockstep", "--agents", "25", "--duration", str(ticks / 125), "--seed", "1",
-                       "--agents-per-process", "5")
-    res["hosts_lockstep"] = {"agents": 25, "hosts": 5, "ticks_per_s": zh["ticks_per_second"],
-                             "ratio_to_echo": round(zh["ticks_per_second"] / floor, 3) if floor else None,
-                             "digest_equal": zh["digest"] == z["digest"]}
-    big, per = (200, 100) if quick else (1000, 250)
+    res["hosts_lockstep"] = []
+    for hosts in (5, 1):
+        say(f"zenoh lockstep, 25 agents on {hosts} learner host(s) ...")
+        zh = fleet_summary("--clock", "lockstep", "--agents", "25", "--duration", str(ticks / 125), "--seed", "1",
+                           "--agents-per-process", str(25 // hosts))
+        res["hosts_lockstep"].append({
+            "agents": 25, "hosts": hosts, "ticks_per_s": zh["ticks_per_second"],
+            "ratio_to_echo": round(zh["ticks_per_second"] / floor, 3) if floor else None,
+            "digest_equal": zh["digest"] == z["digest"]})
+    big, per = (200, 100) if quick else (1000, 500)
     say(f"realtime 125 Hz, {big} agents at the paper's density on {big // per} learner hosts, {rt_secs:g} s ...")
     hosted = realtime(big, rt_secs, *paper_density(big)[2:], "--agents-per-process", str(per))
     hosted["hosts"] = big // per
@@ -211,10 +214,13 @@ def table(res: dict) -> str:
     for w in res["world_step_ms"]:
         rows.append((f"world step, {w['agents']} agents / {w['obstacles']} obstacles (ms)", w["step_ms"]))
     if "hosts_lockstep" in res:
-        h, r = res["hosts_lockstep"], res["hosts_realtime"]
+        r = res["hosts_realtime"]
+        for h in res["hosts_lockstep"]:
+            rows += [
+                (f"zenoh lockstep, 25 agents on {h['hosts']} learner host(s) (ticks/s)", h["ticks_per_s"]),
+                ("  / echo floor; same digest as 1 per process", f"{h['ratio_to_echo']}; {h['digest_equal']}"),
+            ]
         rows += [
-            ("zenoh lockstep, 25 agents on 5 learner hosts (ticks/s)", h["ticks_per_s"]),
-            ("  hosts / echo floor; same digest as 1 per process", f"{h['ratio_to_echo']}; {h['digest_equal']}"),
             (f"realtime 125 Hz, {r['agents']} agents on {r['hosts']} hosts: misses",
              f"{r['deadline_misses']} ({100 * r['miss_rate']:.3f}%)"),
             ("  sense to last action, p50 / p99 (ms)", f"{(r['latency_ms'] or {}).get('p50')} / {(r['latency_ms'] or {}).get('p99')}"),

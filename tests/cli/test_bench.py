@@ -27,6 +27,7 @@ def test_bench_quick_prints_every_figure(tmp_path):
     assert plot.stat().st_size > 0
     if res["echo_lockstep"] is not None:  # the echo tool lies beside the repository (../shared)
         assert res["echo_lockstep"]["ticks_per_s"] > 0 and z["ratio_to_echo"] > 0
-    h, hr = res["hosts_lockstep"], res["hosts_realtime"]
-    assert h["hosts"] == 5 and h["ticks_per_s"] > 0 and h["digest_equal"] is True
+    hl, hr = res["hosts_lockstep"], res["hosts_realtime"]
+    assert [h["hosts"] for h in hl] == [5, 1]
+    assert all(h["ticks_per_s"] > 0 and h["digest_equal"] is True for h in hl)
     assert hr["agents"] == 200 and hr["hosts"] == 2 and 0 <= hr["miss_rate"] <= 1
