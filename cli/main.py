@@ -240,6 +240,7 @@ def agent(
     agent_id: Optional[int] = typer.Option(None, "--id", help="This agent's id (one learner, one lean process)."),
     ids: Optional[str] = typer.Option(None, "--ids", help="Run a learner host instead: the agent ids it carries, e.g. 0-249 or 0-9,20."),
     host_id: Optional[str] = typer.Option(None, "--host-id", help="With --ids: the host's id (default h<lowest id>)."),
+    batch: str = typer.Option("auto", "--batch", help="With --ids: step the learners with numpy: auto (from 32 learners, where supported), on, off."),
     checkpoint_dir: Path = typer.Option(Path("."), "--checkpoint-dir", help="Where agent-<id>.qtable is kept."),
     no_resume: bool = typer.Option(False, "--no-resume", help="Start afresh instead of resuming from the checkpoint."),
     zenoh_config: Optional[Path] = typer.Option(None, "--zenoh-config", help="A full Zenoh configuration file."),
@@ -272,6 +273,10 @@ def agent(
     who = ["agent.node", "--id", str(agent_id)] if ids is None else ["agent.host_node", "--ids", ids]
     if host_id is not None and ids is not None:
         who += ["--host-id", host_id]
+    if batch not in ("auto", "on", "off"):
+        raise typer.BadParameter(f"must be auto, on or off, got {batch!r}", param_hint="--batch")
+    if ids is not None:
+        who += ["--batch", batch]
     args = [sys.executable, "-m", *who[:1], "--run", run_id, *who[1:],
             "--checkpoint-dir", str(checkpoint_dir), "--connect-timeout", str(connect_timeout)]
     for ep in connect:

@@ -218,6 +218,7 @@ def test_ctrl_c_stops_the_fleet_and_leaves_no_process(tmp_path, run_id, spawn, w
     (["--id", "1", "--ids", "0-3"], "either --id"),
     (["--ids", "0-3", "--host-id", "a/b"], "--host-id"),
     (["--id", "-1"], "non-negative"),
+    (["--ids", "0-3", "--batch", "sometimes"], "--batch"),
 ])
 def test_bad_agent_options_exit_2(args, msg):
     r = subprocess.run(fleet_cmd("agent", "--connect", "tcp/127.0.0.1:1", "--run", "x", *args),
