@@ -266,17 +266,17 @@ class HostNode:
                         h.next_ckpt = h.steps + self.checkpoint_every
                     self.report(h, q, final=False, rss=rss)
         finally:
-            for t in tokens:
-                t.undeclare()
-            qreq.undeclare()
             sub.undeclare()
-            done.undeclare()
             final = [(h, h.snapshot()) for h in hosted]
             rss = peak_rss_mb()
             for h, q in final:
                 self.report(h, q, final=True, rss=rss)  # first the monitor (it waits for them), then the disk
             for h, q in final:
                 self.save(h, q)
+            for t in tokens:
+                t.undeclare()  # after the final reports: the monitor knows whose reports they are
+            qreq.undeclare()
+            done.undeclare()
             time.sleep(0.05)  # let the final reports leave before the session closes
 
 

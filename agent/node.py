@@ -163,13 +163,13 @@ class AgentNode:
                     self.report(self.snapshot(), final=False)
                     last_report = time.monotonic()
         finally:
-            token.undeclare()
-            qreq.undeclare()
             sub.undeclare()
-            done.undeclare()
             q = self.snapshot()
             self.report(q, final=True)  # first the monitor (it waits for it), then the disk
             self.save(q)
+            token.undeclare()  # after the final report: the monitor knows whose report it is
+            qreq.undeclare()
+            done.undeclare()
             time.sleep(0.05)  # let the final report leave before the session closes
 
 

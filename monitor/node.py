@@ -51,6 +51,7 @@ class MonitorNode:
         self.done_event = threading.Event()
         self.rejected = 0
         self.strangers: dict[int, dict] = {}  # reports of agents never seen alive
+        self.known: set[int] = set()  # every agent ever seen alive (a final report may follow its token's end)
         self._members = threading.Lock()
         self.last: dict = {}  # the latest events message's counters
         self.events_missed = 0  # world ticks whose events a restarted monitor never saw
@@ -118,7 +119,7 @@ class MonitorNode:
             if (last and m["t"] > last["t"] + 10 * self.tick_rate + 1000) or (
                     held is not None and m["t"] < held["t"] and m["steps"] > 0):
                 self.rejected += 1  # ahead of the world by far, or older than the one held
-            elif before is None and aid not in self.alive:
+            elif before is None and aid not in self.known:
                 # not (yet) a member: held until its token shows up, counted as rejected if it never does
                 if aid in self.strangers or len(self.strangers) < 10_000:
                     self.strangers[aid] = m
@@ -140,6 +141,7 @@ class MonitorNode:
         with self._members:  # one lock with on_report: a report and its token may race
             if sample.kind == zenoh.SampleKind.PUT:
                 self.alive.add(aid)
+                self.known.add(aid)
                 held = self.strangers.pop(aid, None)
                 if held is not None and aid not in self.reports:
                     self.reports[aid] = held
