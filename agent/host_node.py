@@ -25,10 +25,10 @@ from agent.qtable import QTable
 from world.errors import ConfigError, FleetError, ProtocolError, Stopped
 from world.protocol import (
     MAX_AGENT_ID,
-    MAX_TICK_JUMP,
     Keys,
     decode,
     encode,
+    ends_this_run,
     f64_list,
     fresh_tick,
     is_host_id,
@@ -200,7 +200,7 @@ class HostNode:
         except ProtocolError:
             self.rejected += 1
             return
-        if m["t"] < self.last_tick or m["t"] - max(0, self.last_tick) > MAX_TICK_JUMP:
+        if not ends_this_run(m["t"], self.last_tick):
             self.rejected += 1  # the end of a run that is not the one we are in
             return
         self.stop.set()

@@ -23,10 +23,10 @@ from agent.learner import LearnerConfig, SarsaLearner, agent_rng
 from agent.qtable import QTable
 from world.errors import ConfigError, FleetError, ProtocolError, Stopped
 from world.protocol import (
-    MAX_TICK_JUMP,
     Keys,
     decode,
     encode,
+    ends_this_run,
     fresh_tick,
     peak_rss_mb,
     quiet_gc,
@@ -108,7 +108,7 @@ class AgentNode:
         except ProtocolError:
             self.rejected += 1
             return
-        if m["t"] < self.last_tick or m["t"] - max(0, self.last_tick) > MAX_TICK_JUMP:
+        if not ends_this_run(m["t"], self.last_tick):
             self.rejected += 1  # the end of a run that is not the one we are in
             return
         self.stop.set()

@@ -25,7 +25,17 @@ from monitor.metrics import Metrics
 from monitor.rundir import RunDir
 from monitor.summary import build_summary, run_digest
 from world.errors import ConfigError, FleetError, ProtocolError, Stopped
-from world.protocol import MAX_TICK_JUMP, Keys, decode, encode, peak_rss_mb, quiet_gc, stop_on_signals, watch_parent
+from world.protocol import (
+    MAX_TICK_JUMP,
+    Keys,
+    decode,
+    encode,
+    ends_this_run,
+    peak_rss_mb,
+    quiet_gc,
+    stop_on_signals,
+    watch_parent,
+)
 from world.transport import fetch_config, make_config, open_session
 
 log = logging.getLogger("fleet.monitor")
@@ -155,7 +165,7 @@ class MonitorNode:
             self.rejected += 1
             return
         last = self.last.get("t", -1) if self.last else -1  # (read without the drain's lock: a hint)
-        if m["t"] < last or m["t"] - max(0, last) > MAX_TICK_JUMP:
+        if not ends_this_run(m["t"], last):
             self.rejected += 1  # the end of some other run
             return
         self.done = m

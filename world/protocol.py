@@ -51,6 +51,12 @@ def fresh_tick(t: int, last: int) -> bool:
     return last - t > MAX_TICK_JUMP
 
 
+def ends_this_run(done_tick: int, last: int) -> bool:
+    """Whether a ``done`` for ``done_tick`` can end the run of a receiver that has seen tick
+    ``last`` (-1: none): not an earlier tick, not an absurdly later one."""
+    return last <= done_tick <= max(0, last) + MAX_TICK_JUMP
+
+
 def turn_sign(action: int) -> int:
     """-1 for a left turn, +1 for a right turn, 0 otherwise (angles grow clockwise)."""
     if action == TURN_LEFT:

@@ -155,3 +155,11 @@ def test_flat_scans_survive_exactly():
     xs = [math.pi, 1e-300, 359.99999999999994, 0.0, -0.0]
     m = decode("hsense", encode("hsense", t=0, ids=[1], n=[5], b=f64_bytes(xs), d=f64_bytes(xs), f=[0]))
     assert f64_list(m["b"]).tolist() == xs
+
+
+def test_ends_this_run():
+    from world.protocol import MAX_TICK_JUMP, ends_this_run
+
+    assert ends_this_run(100, 99) and ends_this_run(99, 99) and ends_this_run(0, -1)
+    assert not ends_this_run(1, 99)                              # the end of an earlier run
+    assert not ends_this_run(99 + MAX_TICK_JUMP + 1, 99)         # absurdly far ahead
