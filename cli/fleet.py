@@ -170,13 +170,18 @@ def run_fleet(spec: RunSpec, listen: str | None = None, stop: threading.Event | 
     if dashboard_port is not None:
         sys.stderr.write(f"fleet {spec.run}: dashboard at http://127.0.0.1:{dashboard_port}\n")
     t_start = time.monotonic()
+    stopping_at = None
     try:
         fleet.start()
         if on_start is not None:
             on_start(fleet)
+        if stop.is_set():  # stopped while spawning: nothing ran, so nothing to wait for
+            stopping_at = time.monotonic()
+            fleet.signal_all(signal.SIGTERM)
+            fleet.wait_all(stopping_at + 2.0)
+            raise RunError("stopped before the run began: no summary")
         world, monitor = fleet.procs["world"], fleet.procs["monitor"]
         conf = make_config("client", connect=[fleet.connect], config_file=zenoh_config)
-        stopping_at = None
         with open_session(conf) as session:
             keys = Keys(spec.run)
             last_q = 0.0
@@ -231,6 +236,8 @@ def run_fleet(spec: RunSpec, listen: str | None = None, stop: threading.Event | 
         fleet.wait_all(deadline)
         monitor = fleet.procs["monitor"]
         if monitor.poll() is None:
+            if stopping_at is not None and not (fleet.out / "series.csv").exists():
+                raise RunError("stopped before the run began: no summary")  # (the rest is killed below)
             raise RunError(f"the monitor did not finish within {SHUTDOWN_S:g} s; see {fleet.out}/logs/monitor.log")
         path = fleet.out / "summary.json"
         if not path.exists():
@@ -240,7 +247,12 @@ def run_fleet(spec: RunSpec, listen: str | None = None, stop: threading.Event | 
         summary = json.loads(path.read_text())
     finally:
         fleet.signal_all(signal.SIGTERM)
-        fleet.wait_all(time.monotonic() + 2.0)
+        # whatever is still running gets 2 s more, but not past the shutdown deadline of a stop
+        # (a process still opening its session, with the world gone, would wait for its timeout)
+        until = time.monotonic() + 2.0
+        if stopping_at is not None:
+            until = min(until, max(time.monotonic(), stopping_at + SHUTDOWN_S))
+        fleet.wait_all(until)
         fleet.close()
     summary["processes"] = fleet.spawned
     summary["restarts"] = fleet.restarts
