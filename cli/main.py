@@ -379,12 +379,13 @@ def secure_config(
     run_id: str = typer.Option(..., "--run", help="The run's id (the access-control list names its keys)."),
     out: Path = typer.Option(..., "--out", help="Directory for the files (credentials are mode 0600)."),
     tls: bool = typer.Option(False, "--tls", help="Also make a private CA and a server certificate (openssl) for tls/ endpoints."),
+    agents_per_host: int = typer.Option(0, "--agents-per-host", help="Learner hosts of K agents (host-h<first>.json5, as `fleet run --agents-per-process K` names them) instead of one user per agent."),
 ) -> None:
     """Write Zenoh configurations that let only this fleet in: user/password authentication,
     an access-control list (each agent publishes only on its own keys), optionally TLS."""
     from cli.secure import write_secure_config
 
-    files = write_secure_config(out, run_id, agents, tls)
+    files = write_secure_config(out, run_id, agents, tls, agents_per_host)
     sys.stderr.write(f"fleet secure-config: wrote {len(files)} files in {out}; world.json5 for `fleet world`, "
                      f"agent-<i>.json5 for `fleet agent --id i`, monitor.json5, operator.json5 for status/command\n")
 

@@ -11,7 +11,9 @@ access-control list on the router, deny by default, in which
 - the monitor's user may read everything of the run and query the command key (the
   dashboard's buttons), but publish no tick message (sense, act, events, done);
 - the operator's user (``fleet status``, ``fleet command``, ``fleet run``'s supervisor) may
-  query the run's queryables.
+  query the run's queryables;
+- with ``--agents-per-host K``, learner host ``h<first>`` (user ``host-h<first>``) may use
+  only its ``host/<hid>/`` keys and the report, Q-table and token keys of its own agents.
 
 Each file is a full Zenoh configuration for ``--zenoh-config``; the endpoints go on the
 command line as usual. Files with secrets are written with mode 0600.
@@ -39,8 +41,10 @@ def _rule(rid: str, messages: list[str], flows: list[str], keys: list[str], perm
     return {"id": rid, "permission": permission, "flows": flows, "messages": messages, "key_exprs": keys}
 
 
-def acl(run: str, n_agents: int) -> dict:
-    """The router's access_control section for agents 0..n_agents-1, a monitor and an operator."""
+def acl(run: str, n_agents: int, per_host: int = 0) -> dict:
+    """The router's access_control section for agents 0..n_agents-1 (each its own user, or,
+    with ``per_host`` K, learner hosts of K agents, as `fleet run --agents-per-process K`
+    names them), a monitor and an operator."""
     p = f"fleet/{run}"
     rules = [
         # everyone authenticated may learn what is declared (so clients route their puts) ...
@@ -63,14 +67,32 @@ def acl(run: str, n_agents: int) -> dict:
         {"rules": ["hear-declarations", "hear-world", "ask-world", "read-run", "subscribe-run"],
          "subjects": ["operator"]},
     ]
-    for i in range(n_agents):
-        rules.append(_rule(f"agent-{i}-own", ALL_MESSAGES, ["ingress", "egress"],
-                           [f"{p}/agent/{i}/**", f"{p}/alive/agent/{i}"]))
-        subjects.append({"id": f"agent-{i}", "usernames": [f"agent-{i}"]})
-        policies.append({"rules": ["hear-declarations", "hear-world", "ask-world", f"agent-{i}-own"],
-                         "subjects": [f"agent-{i}"]})
+    if per_host:
+        # a host may be asked for any agent's table (it subscribes to agent/*/qtable/req)
+        rules.append(_rule("hear-qtable-requests", ["declare_subscriber", "put"], ["ingress", "egress"],
+                           [f"{p}/agent/*/qtable/req"]))
+    for first, ids in carriers(n_agents, per_host):
+        if not per_host:
+            name, keys = f"agent-{first}", [f"{p}/agent/{first}/**", f"{p}/alive/agent/{first}"]
+        else:
+            hid = f"h{first}"
+            name = f"host-{hid}"
+            keys = [f"{p}/host/{hid}/**"]
+            for i in ids:
+                keys += [f"{p}/agent/{i}/report", f"{p}/agent/{i}/qtable", f"{p}/alive/agent/{i}/host/{hid}"]
+        rules.append(_rule(f"{name}-own", ALL_MESSAGES, ["ingress", "egress"], keys))
+        subjects.append({"id": name, "usernames": [name]})
+        extra = ["hear-qtable-requests"] if per_host else []
+        policies.append({"rules": ["hear-declarations", "hear-world", "ask-world", f"{name}-own", *extra],
+                         "subjects": [name]})
     return {"enabled": True, "default_permission": "deny", "rules": rules, "subjects": subjects,
             "policies": policies}
+
+
+def carriers(n_agents: int, per_host: int) -> list[tuple[int, range]]:
+    """(first id, ids) of each agent process (per_host 0) or learner host of per_host agents."""
+    k = per_host or 1
+    return [(first, range(first, min(n_agents, first + k))) for first in range(0, n_agents, k)]
 
 
 def _write(path: Path, text: str, secret: bool) -> None:
@@ -105,15 +127,19 @@ def _tls(out: Path) -> dict:
     return {"ca": str(ca.resolve()), "key": str(key.resolve()), "cert": str(cert.resolve())}
 
 
-def write_secure_config(out: Path, run: str, n_agents: int, tls: bool = False) -> list[Path]:
-    """Write the world's, the monitor's, the operator's and each agent's configuration."""
+def write_secure_config(out: Path, run: str, n_agents: int, tls: bool = False, per_host: int = 0) -> list[Path]:
+    """Write the world's, the monitor's, the operator's and each agent's (or, with
+    ``per_host``, each learner host's) configuration."""
     check_run_id(run)
     if not 1 <= n_agents <= 100_000:
         raise ConfigError(f"--agents must be in 1-100000, got {n_agents}")
+    if per_host < 0:
+        raise ConfigError(f"--agents-per-host must be 0 (one user per agent) or more, got {per_host}")
     out.mkdir(parents=True, exist_ok=True)
     users = {"world": secrets.token_urlsafe(18), "monitor": secrets.token_urlsafe(18),
              "operator": secrets.token_urlsafe(18)}
-    users.update({f"agent-{i}": secrets.token_urlsafe(18) for i in range(n_agents)})
+    names = [f"host-h{first}" if per_host else f"agent-{first}" for first, _ in carriers(n_agents, per_host)]
+    users.update({name: secrets.token_urlsafe(18) for name in names})
     dictionary = out / "credentials.txt"
     _write(dictionary, "".join(f"{u}:{pw}\n" for u, pw in users.items() if u != "world"), secret=True)
     certs = _tls(out) if tls else None
@@ -129,12 +155,11 @@ def write_secure_config(out: Path, run: str, n_agents: int, tls: bool = False) -
                         else {"root_ca_certificate": certs["ca"]})
             c["transport"]["link"] = {"tls": tls_conf}
         if router:
-            c["access_control"] = acl(run, n_agents)
+            c["access_control"] = acl(run, n_agents, per_host)
         return c
 
     for name, user, router in [("world", "world", True), ("monitor", "monitor", False),
-                               ("operator", "operator", False),
-                               *((f"agent-{i}", f"agent-{i}", False) for i in range(n_agents))]:
+                               ("operator", "operator", False), *((n, n, False) for n in names)]:
         path = out / f"{name}.json5"
         _write(path, json.dumps(conf(user, router), indent=2) + "\n", secret=True)
         written.append(path)

@@ -26,8 +26,8 @@ def intrude(ep, run, *args):
     return json.loads(r.stdout)
 
 
-@pytest.mark.parametrize("tls", [False, True], ids=["tcp", "tls"])
-def test_only_the_fleet_gets_in_and_agents_keep_to_their_keys(tmp_path, spawn, tls):
+@pytest.mark.parametrize("tls,hosts", [(False, False), (True, False), (False, True)], ids=["tcp", "tls", "host"])
+def test_only_the_fleet_gets_in_and_agents_keep_to_their_keys(tmp_path, spawn, tls, hosts):
     from world.config import WorldConfig
     from world.spec import RunSpec
     from world.transport import free_port
@@ -35,7 +35,8 @@ def test_only_the_fleet_gets_in_and_agents_keep_to_their_keys(tmp_path, spawn, t
     run = "secured"
     sec = tmp_path / "sec"
     r = subprocess.run(fleet_cmd("secure-config", "--agents", "2", "--run", run, "--out", str(sec),
-                                 *(["--tls"] if tls else [])), capture_output=True, text=True, timeout=120)
+                                 *(["--tls"] if tls else []), *(["--agents-per-host", "2"] if hosts else [])),
+                       capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stderr
     assert (sec / "credentials.txt").stat().st_mode & 0o077 == 0
     proto = "tls" if tls else "tcp"
@@ -49,9 +50,13 @@ def test_only_the_fleet_gets_in_and_agents_keep_to_their_keys(tmp_path, spawn, t
                              "--zenoh-config", str(sec / "world.json5")))
     spawn(module_cmd("monitor.node", "--connect", ep, "--run", run, "--out", str(out),
                      "--zenoh-config", str(sec / "monitor.json5")))
-    for i in range(2):
-        spawn(module_cmd("agent.node", "--connect", ep, "--run", run, "--id", str(i), "--checkpoint-dir", str(out),
-                         "--zenoh-config", str(sec / f"agent-{i}.json5")))
+    if hosts:   # one learner host carries both agents, with the host's user
+        spawn(module_cmd("agent.host_node", "--connect", ep, "--run", run, "--ids", "0-1", "--host-id", "h0",
+                         "--checkpoint-dir", str(out), "--zenoh-config", str(sec / "host-h0.json5")))
+    else:
+        for i in range(2):
+            spawn(module_cmd("agent.node", "--connect", ep, "--run", run, "--id", str(i), "--checkpoint-dir", str(out),
+                             "--zenoh-config", str(sec / f"agent-{i}.json5")))
     op = sec / "operator.json5"
     wait_until(lambda: (status(ep, run, op) or {}).get("tick", 0) > 250, 60, "the secured fleet to run")
     st = status(ep, run, op)
@@ -60,16 +65,19 @@ def test_only_the_fleet_gets_in_and_agents_keep_to_their_keys(tmp_path, spawn, t
     # no credentials: no session, or one whose messages never reach the world
     anon = intrude(ep, run, "--act-as", "0", "--command", "stop")
     assert anon["replies"] == []
-    # agent 1, authenticated, on agent 0's act key and on the command key: dropped by the router
-    rogue = intrude(ep, run, "--zenoh-config", str(sec / "agent-1.json5"), "--act-as", "0", "--command", "stop")
+    # agent 1 (or the host), authenticated, on agent 0's act key and on the command key:
+    # dropped by the router
+    user = "host-h0.json5" if hosts else "agent-1.json5"
+    rogue = intrude(ep, run, "--zenoh-config", str(sec / user), "--act-as", "0", "--command", "stop")
     assert rogue["opened"] and rogue["replies"] == []
     later = status(ep, run, op)
     assert later["rejected_messages"] == 0 and later["tick"] > st["tick"] and not later["done"]
-    # control: agent 1 on its own key does reach the world (which refuses the absurd tick)
-    own = intrude(ep, run, "--zenoh-config", str(sec / "agent-1.json5"), "--act-as", "1")
-    assert own["opened"]
-    wait_until(lambda: (status(ep, run, op) or {}).get("rejected_messages", 0) == 1, 10,
-               "the world to count agent 1's own (absurd) action")
+    if not hosts:
+        # control: agent 1 on its own key does reach the world (which refuses the absurd tick)
+        own = intrude(ep, run, "--zenoh-config", str(sec / "agent-1.json5"), "--act-as", "1")
+        assert own["opened"]
+        wait_until(lambda: (status(ep, run, op) or {}).get("rejected_messages", 0) == 1, 10,
+                   "the world to count agent 1's own (absurd) action")
     world.send_signal(signal.SIGTERM)
     world.wait(30)
     assert world.returncode == 0
