@@ -20,24 +20,20 @@ from pathlib import Path
 
 import zenoh
 
-from agent.node import REPORT_EVERY_S, build_learner, say, start_from
+from agent.node import REPORT_EVERY_S, build_learner, ends_our_run, learner_args, learner_main, say, start_from
 from agent.qtable import QTable
-from world.errors import ConfigError, FleetError, ProtocolError, Stopped
+from world.errors import ConfigError, ProtocolError
 from world.protocol import (
     MAX_AGENT_ID,
     Keys,
     decode,
     encode,
-    ends_this_run,
     f64_list,
     fresh_tick,
     is_host_id,
     peak_rss_mb,
     quiet_gc,
-    stop_on_signals,
-    watch_parent,
 )
-from world.transport import make_config, open_session
 
 #: Most learners one host may carry.
 MAX_HOSTED = 100_000
@@ -195,15 +191,10 @@ class HostNode:
         self.act_pub.put(encode("hact", t=t, ids=ids, a=acts, r=rewards, s=states))
 
     def on_done(self, sample: zenoh.Sample) -> None:
-        try:
-            m = decode("done", sample.payload.to_bytes())
-        except ProtocolError:
+        if ends_our_run(sample, self.last_tick):
+            self.stop.set()
+        else:
             self.rejected += 1
-            return
-        if not ends_this_run(m["t"], self.last_tick):
-            self.rejected += 1  # the end of a run that is not the one we are in
-            return
-        self.stop.set()
 
     def on_qtable_request(self, sample: zenoh.Sample) -> None:
         try:
@@ -282,38 +273,19 @@ class HostNode:
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="fleet agent --ids", description="Run a learner host: many learners, one process.")
-    p.add_argument("--connect", action="append", default=[], help="zenoh endpoint of the world (router)")
-    p.add_argument("--run", required=True, help="the run's id")
+    learner_args(p, "agent-<id>.qtable files are")
     p.add_argument("--ids", required=True, help="the agent ids it carries: 0-249, or 0-9,20,30-39")
     p.add_argument("--host-id", default=None, help="this host's id (default h<lowest id>)")
-    p.add_argument("--checkpoint-dir", default=".", help="where agent-<id>.qtable files are kept")
-    p.add_argument("--no-resume", action="store_true", help="do not resume from the checkpoints: start afresh")
-    p.add_argument("--initial", default=None, help="a directory of agent-<id>.qtable to start from")
-    p.add_argument("--zenoh-config", default=None)
-    p.add_argument("--connect-timeout", type=float, default=10.0)
-    p.add_argument("--config-timeout", type=float, default=30.0, help="seconds to wait for the world's configuration")
     p.add_argument("--batch", default="auto", help="auto (numpy from 32 learners, where supported), on or off")
-    try:
-        a = p.parse_args(argv)
-    except SystemExit as e:
-        return 2 if e.code else 0
-    stop = stop_on_signals()
-    watch_parent(stop)
-    try:
+
+    def body(a, stop, open_client) -> None:
         ids = parse_ids(a.ids)
         host = a.host_id if a.host_id is not None else f"h{ids[0]}"
-        if not a.connect and a.zenoh_config is None:
-            raise ConfigError("a learner host needs --connect ENDPOINT (or --zenoh-config FILE)")
-        conf = make_config("client", connect=a.connect, config_file=a.zenoh_config, connect_timeout=a.connect_timeout)
-        with open_session(conf) as session:
+        with open_client() as session:
             HostNode(session, a.run, ids, host, Path(a.checkpoint_dir), stop, None, a.config_timeout,
                      resume=not a.no_resume, initial=Path(a.initial) if a.initial else None, batch=a.batch).run()
-    except Stopped:
-        return 0
-    except FleetError as e:
-        sys.stderr.write(f"fleet agent: error: {e}\n")
-        return 2
-    return 0
+
+    return learner_main(p, argv, body)
 
 
 if __name__ == "__main__":

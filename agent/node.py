@@ -66,6 +66,53 @@ def start_from(learner: SarsaLearner, checkpoint: Path, resume: bool, initial: P
         say(f"agent {agent_id} loaded {source} (tick {meta.get('tick')})")
 
 
+def ends_our_run(sample: zenoh.Sample, last_tick: int) -> bool:
+    """Whether a sample on the ``done`` key ends the run of a learner at ``last_tick``."""
+    try:
+        m = decode("done", sample.payload.to_bytes())
+    except ProtocolError:
+        return False
+    return ends_this_run(m["t"], last_tick)
+
+
+def learner_args(p: argparse.ArgumentParser, what: str) -> None:
+    """The options an agent process and a learner host share (``what``: whose checkpoints)."""
+    p.add_argument("--connect", action="append", default=[], help="zenoh endpoint of the world (router)")
+    p.add_argument("--run", required=True, help="the run's id")
+    p.add_argument("--checkpoint-dir", default=".", help=f"where {what} kept")
+    p.add_argument("--no-resume", action="store_true", help="do not resume from the checkpoint: start afresh")
+    p.add_argument("--initial", default=None, help="a directory of agent-<id>.qtable to start from")
+    p.add_argument("--zenoh-config", default=None)
+    p.add_argument("--connect-timeout", type=float, default=10.0)
+    p.add_argument("--config-timeout", type=float, default=30.0, help="seconds to wait for the world's configuration")
+
+
+def learner_main(p: argparse.ArgumentParser, argv: list[str] | None, body) -> int:
+    """Parse, stop on signals (or when `fleet run` is gone), and run ``body(args, stop, open)``,
+    where ``open()`` opens the client session: exit 0, or 2 with one line on bad input."""
+    try:
+        a = p.parse_args(argv)
+    except SystemExit as e:
+        return 2 if e.code else 0
+    stop = stop_on_signals()
+    watch_parent(stop)
+
+    def open_client():
+        if not a.connect and a.zenoh_config is None:
+            raise ConfigError("give --connect ENDPOINT (or --zenoh-config FILE)")
+        return open_session(make_config("client", connect=a.connect, config_file=a.zenoh_config,
+                                        connect_timeout=a.connect_timeout))
+
+    try:
+        body(a, stop, open_client)
+    except Stopped:
+        return 0
+    except FleetError as e:
+        sys.stderr.write(f"fleet agent: error: {e}\n")
+        return 2
+    return 0
+
+
 class AgentNode:
     def __init__(self, session: zenoh.Session, run: str, agent_id: int, checkpoint: Path,
                  stop: threading.Event, overrides: dict | None = None, config_timeout: float = 30.0,
@@ -102,16 +149,11 @@ class AgentNode:
         self.act_pub.put(encode("act", t=t, a=dec.action, r=dec.reward, s=dec.state))
 
     def on_done(self, sample: zenoh.Sample) -> None:
-        """The world's end of the run: stop (a malformed message is counted, not obeyed)."""
-        try:
-            m = decode("done", sample.payload.to_bytes())
-        except ProtocolError:
+        """The world's end of the run: stop (a malformed or foreign one is counted, not obeyed)."""
+        if ends_our_run(sample, self.last_tick):
+            self.stop.set()
+        else:
             self.rejected += 1
-            return
-        if not ends_this_run(m["t"], self.last_tick):
-            self.rejected += 1  # the end of a run that is not the one we are in
-            return
-        self.stop.set()
 
     def publish_qtable(self) -> None:
         q = self.snapshot()
@@ -175,44 +217,24 @@ class AgentNode:
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="fleet agent", description="Run one learner that joins a world.")
-    p.add_argument("--connect", action="append", default=[], help="zenoh endpoint of the world (router)")
-    p.add_argument("--run", required=True, help="the run's id")
+    learner_args(p, "agent-<id>.qtable is")
     p.add_argument("--id", type=int, required=True, help="this agent's id")
-    p.add_argument("--checkpoint-dir", default=".", help="where agent-<id>.qtable is kept")
-    p.add_argument("--no-resume", action="store_true", help="do not resume from the checkpoint: start afresh")
-    p.add_argument("--initial", default=None, help="a directory of agent-<id>.qtable to start from")
-    p.add_argument("--zenoh-config", default=None)
-    p.add_argument("--connect-timeout", type=float, default=10.0)
-    p.add_argument("--config-timeout", type=float, default=30.0, help="seconds to wait for the world's configuration")
     for name in ("exploration", "alpha", "gamma"):
         p.add_argument(f"--{name}", type=float, default=None, help="override the fleet's value")
     p.add_argument("--approach", default=None)
     p.add_argument("--lookahead", default=None)
-    try:
-        a = p.parse_args(argv)
-    except SystemExit as e:
-        return 2 if e.code else 0
-    stop = stop_on_signals()
-    watch_parent(stop)
-    overrides = {k: getattr(a, k) for k in ("exploration", "alpha", "gamma", "approach", "lookahead")
-                 if getattr(a, k) is not None}
-    try:
+
+    def body(a, stop, open_client) -> None:
         if a.id < 0:
             raise ConfigError(f"agent id must be non-negative, got {a.id}")
-        if not a.connect and a.zenoh_config is None:
-            raise ConfigError("an agent needs --connect ENDPOINT (or --zenoh-config FILE)")
-        conf = make_config("client", connect=a.connect, config_file=a.zenoh_config, connect_timeout=a.connect_timeout)
-        ckpt = Path(a.checkpoint_dir) / f"agent-{a.id}.qtable"
-        with open_session(conf) as session:
-            initial = Path(a.initial) / f"agent-{a.id}.qtable" if a.initial else None
-            AgentNode(session, a.run, a.id, ckpt, stop, overrides, a.config_timeout,
-                      resume=not a.no_resume, initial=initial).run()
-    except Stopped:
-        return 0
-    except FleetError as e:
-        sys.stderr.write(f"fleet agent: error: {e}\n")
-        return 2
-    return 0
+        overrides = {k: getattr(a, k) for k in ("exploration", "alpha", "gamma", "approach", "lookahead")
+                     if getattr(a, k) is not None}
+        initial = Path(a.initial) / f"agent-{a.id}.qtable" if a.initial else None
+        with open_client() as session:
+            AgentNode(session, a.run, a.id, Path(a.checkpoint_dir) / f"agent-{a.id}.qtable", stop, overrides,
+                      a.config_timeout, resume=not a.no_resume, initial=initial).run()
+
+    return learner_main(p, argv, body)
 
 
 if __name__ == "__main__":
