@@ -21,6 +21,12 @@ pytestmark = pytest.mark.process
 INTERFACE_KEYS = set(SUMMARY_KEYS)
 
 
+def assert_same_run(a: dict, b: dict) -> None:
+    """Two summaries of the same run: the digest and every figure of the world equal."""
+    for key in ("digest", "collisions", "collision_events", "leaves", "distance", "ticks", "decisions", "mean_reward"):
+        assert a[key] == b[key], key
+
+
 def _cmdline(d) -> bytes:
     try:
         return (d / "cmdline").read_bytes()
@@ -56,8 +62,7 @@ def test_zenoh_and_inproc_give_the_same_run(tmp_path, run_id, approach):
               "--approach", approach]
     z = fleet_run(*common, "--run", run_id, "--out", str(tmp_path / "z"))
     i = fleet_run(*common, "--transport", "inproc", "--out", str(tmp_path / "i"))
-    for key in ("digest", "collisions", "collision_events", "leaves", "distance", "ticks", "decisions", "mean_reward"):
-        assert z[key] == i[key], key
+    assert_same_run(z, i)
     assert z["processes"] == 8 and i["processes"] == 1
 
 
@@ -69,8 +74,7 @@ def test_learner_hosts_give_the_same_run_as_one_process_per_agent(tmp_path, run_
               "--approach", approach]
     one = fleet_run(*common, "--run", run_id, "--out", str(tmp_path / "one"))
     hosted = fleet_run(*common, "--agents-per-process", "3", "--out", str(tmp_path / "hosted"))
-    for key in ("digest", "collisions", "collision_events", "leaves", "distance", "ticks", "decisions", "mean_reward"):
-        assert hosted[key] == one[key], key
+    assert_same_run(hosted, one)
     assert one["processes"] == 9 and hosted["processes"] == 5  # hosts of 3, 3 and 1 learners
     assert hosted["rejected_messages"] == 0
     n_states = 500 if approach == "angle-distance" else 16
@@ -88,8 +92,7 @@ def test_vectorised_learner_hosts_give_the_same_run_as_in_process(tmp_path, run_
               "--approach", approach]
     hosted = fleet_run(*common, "--agents-per-process", "32", "--run", run_id, "--out", str(tmp_path / "h"))
     inproc = fleet_run(*common, "--transport", "inproc", "--out", str(tmp_path / "i"))
-    for key in ("digest", "collisions", "collision_events", "leaves", "distance", "ticks", "decisions", "mean_reward"):
-        assert hosted[key] == inproc[key], key
+    assert_same_run(hosted, inproc)
     assert "batch (numpy)" in (tmp_path / "h" / "logs" / "host-32.log").read_text()
 
 
