@@ -69,7 +69,7 @@ class Fleet:
         if self.zenoh_config:
             cmd += ["--zenoh-config", str(self.zenoh_config)]
         env = {**os.environ, "PYTHONUNBUFFERED": "1", "FLEET_PARENT_PID": str(os.getpid())}
-        if module in ("agent.node", "agent.host_node"):
+        if module in ("agent.node", "host.node"):
             env.setdefault("MALLOC_ARENA_MAX", "2")  # zenoh's threads would each get an arena
         p = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=f, stderr=subprocess.STDOUT,
                              start_new_session=True, env=env)
@@ -98,7 +98,7 @@ class Fleet:
                 name, module, args = f"agent-{first}", "agent.node", [*common, "--id", str(first)]
             else:
                 last = min(n, first + k) - 1
-                name, module = f"host-{first}", "agent.host_node"
+                name, module = f"host-{first}", "host.node"
                 args = [*common, "--ids", f"{first}-{last}", "--host-id", f"h{first}"]
             self.agent_args[name] = (module, args)
             self._spawn(name, module, *args, "--no-resume", *extra)

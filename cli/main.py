@@ -249,7 +249,7 @@ def agent(
     """Run one learner (an onboard computer), or with --ids a learner host, that joins a world.
 
     The learner runs in a fresh, lean process (no numpy, no typer): this command replaces
-    itself with `python -m agent.node` (or `python -m agent.host_node` for --ids).
+    itself with `python -m agent.node` (or `python -m host.node` for --ids).
     """
     import os
 
@@ -261,7 +261,7 @@ def agent(
     if agent_id is not None and agent_id < 0:
         raise typer.BadParameter(f"must be non-negative, got {agent_id}", param_hint="--id")
     if ids is not None:
-        from agent.host_node import parse_ids
+        from host.node import parse_ids
 
         parse_ids(ids)  # a clear error here rather than in the child
         if host_id is not None and not is_host_id(host_id):
@@ -270,7 +270,7 @@ def agent(
         raise typer.BadParameter("give --connect ENDPOINT or --zenoh-config FILE", param_hint="--connect")
     from world.transport import check_endpoint
 
-    who = ["agent.node", "--id", str(agent_id)] if ids is None else ["agent.host_node", "--ids", ids]
+    who = ["agent.node", "--id", str(agent_id)] if ids is None else ["host.node", "--ids", ids]
     if host_id is not None and ids is not None:
         who += ["--host-id", host_id]
     if batch not in ("auto", "on", "off"):

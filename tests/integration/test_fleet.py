@@ -87,7 +87,7 @@ def test_learner_hosts_give_the_same_run_as_one_process_per_agent(tmp_path, run_
 
 @pytest.mark.parametrize("approach", ["angle-distance", "cardinal"])
 def test_vectorised_learner_hosts_give_the_same_run_as_in_process(tmp_path, run_id, approach):
-    # hosts of 32 learners step them with numpy (agent/batch.py); in process, the scalar learners
+    # hosts of 32 learners step them with numpy (host/batch.py); in process, the scalar learners
     common = ["--clock", "lockstep", "--agents", "64", "--obstacles", "250", "--duration", "6", "--seed", "8",
               "--approach", approach]
     hosted = fleet_run(*common, "--agents-per-process", "32", "--run", run_id, "--out", str(tmp_path / "h"))

@@ -51,7 +51,7 @@ def test_only_the_fleet_gets_in_and_agents_keep_to_their_keys(tmp_path, spawn, t
     spawn(module_cmd("monitor.node", "--connect", ep, "--run", run, "--out", str(out),
                      "--zenoh-config", str(sec / "monitor.json5")))
     if hosts:   # one learner host carries both agents, with the host's user
-        spawn(module_cmd("agent.host_node", "--connect", ep, "--run", run, "--ids", "0-1", "--host-id", "h0",
+        spawn(module_cmd("host.node", "--connect", ep, "--run", run, "--ids", "0-1", "--host-id", "h0",
                          "--checkpoint-dir", str(out), "--zenoh-config", str(sec / "host-h0.json5")))
     else:
         for i in range(2):

@@ -2,7 +2,7 @@
 
 import pytest
 
-from agent.host_node import parse_ids
+from host.node import parse_ids
 from world.errors import ConfigError
 
 

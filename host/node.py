@@ -37,7 +37,7 @@ from world.protocol import (
 
 #: Most learners one host may carry.
 MAX_HOSTED = 100_000
-#: From this many learners on, a host steps them with numpy (agent/batch.py) when it can: the
+#: From this many learners on, a host steps them with numpy (host/batch.py) when it can: the
 #: measured break-even is about 25 (docs/performance.md).
 BATCH_MIN = 32
 
@@ -110,12 +110,12 @@ class HostNode:
         self.batch = None
         if batch not in ("auto", "on", "off"):
             raise ConfigError(f"--batch must be auto, on or off, got {batch!r}")
-        from agent.batch import supports
+        from host.batch import supports
 
         if batch == "on" and not supports(lconf):
             raise ConfigError(f"no batch learners for {lconf.approach} with the {lconf.lookahead} look-ahead")
         if batch == "on" or (batch == "auto" and len(ids) >= BATCH_MIN and supports(lconf)):
-            from agent.batch import BatchLearners
+            from host.batch import BatchLearners
 
             hosted = list(self.learners.values())
             first = hosted[0].learner

@@ -5,9 +5,9 @@ import random
 import numpy as np
 import pytest
 
-from agent.batch import BatchLearners, supports
 from agent.encoders import Motion
 from agent.learner import LearnerConfig, SarsaLearner, agent_rng
+from host.batch import BatchLearners, supports
 
 
 def random_scan(rng: random.Random):

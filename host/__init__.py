@@ -1,0 +1,1 @@
+"""Learner hosts: gateway computers that carry many agents' learners (numpy allowed here)."""
