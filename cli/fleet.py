@@ -82,7 +82,7 @@ class Fleet:
         cfg = out.write_json("config.json", self.spec.to_dict())
         (self.out / "qtables").mkdir(parents=True, exist_ok=True)
         wargs = ["--spec", str(cfg), "--listen", self.listen, "--join-timeout", str(self.join_timeout),
-                 "--agent-timeout", str(self.agent_timeout)]
+                 "--agent-timeout", str(self.agent_timeout), "--wait-monitor"]
         # a restarted world resumes from its own checkpoint; the others reconnect by themselves
         self.agent_args["world"] = ("world.node", [*wargs, "--join-timeout", "10", "--resume"])
         self._spawn("world", "world.node", *wargs)

@@ -187,13 +187,13 @@ def _world_command(**kw) -> None:
 
     listen, zenoh_config = kw.pop("listen"), kw.pop("zenoh_config")
     join_timeout, agent_timeout, as_json = kw.pop("join_timeout"), kw.pop("agent_timeout"), kw.pop("as_json")
-    resume = kw.pop("resume")
+    resume, wait_monitor = kw.pop("resume"), kw.pop("wait_monitor")
     spec = _spec(transport=Transport.zenoh, **{k: kw.get(k) for k in _SPEC_ARGS if k != "transport"})
     conf = make_config("router", listen=[listen] if listen else None, config_file=zenoh_config)
     _log_to_stderr()
     sys.stderr.write(f"fleet world: run {spec.run}, listening on {listen}, expecting {spec.world.n_agents} agents\n")
     stop = _stop_event()
-    done = run_world(spec, conf, stop, join_timeout, agent_timeout, resume)
+    done = run_world(spec, conf, stop, join_timeout, agent_timeout, resume, wait_monitor)
     if as_json:
         sys.stdout.write(json.dumps({"run": spec.run, **done}) + "\n")
     else:
@@ -220,12 +220,16 @@ def _register_world() -> None:
             False, "--json", help="Print the world's final figures as JSON.")),
         inspect.Parameter("resume", K, annotation=bool, default=typer.Option(
             False, "--resume", help="Continue from the world's checkpoint in --out (world-state.msgpack), if any.")),
+        inspect.Parameter("wait_monitor", K, annotation=bool, default=typer.Option(
+            False, "--wait-monitor", help="The first tick also waits for a monitor (within --join-timeout), "
+                                          "so that its figures cover every tick.")),
     ]
     params = [p.replace(kind=K) for p in base] + extra
     _world_command.__signature__ = inspect.Signature(params)
     hints = dict(run.__annotations__)
     hints.update({"listen": str, "zenoh_config": Optional[Path], "join_timeout": float,
-                  "agent_timeout": float, "as_json": bool, "resume": bool})
+                  "agent_timeout": float, "as_json": bool, "resume": bool,
+                  "wait_monitor": bool})
     _world_command.__annotations__ = hints
     app.command("world", help=_world_command.__doc__)(_world_command)
 

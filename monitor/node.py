@@ -204,6 +204,10 @@ class MonitorNode:
             elif self.last and not (e["t"] == self.last["t"] + 1 or self.last["t"] - e["t"] > MAX_TICK_JUMP):
                 self.rejected += 1  # the world's ticks come one by one: a repeat, a gap or a forgery
                 continue
+            if not self.last and 0 < e["t"] <= MAX_TICK_JUMP:
+                # the first tick this monitor sees is not the run's first: it came up late
+                self.events_missed += e["t"]
+                log.warning("joined at tick %d: the figures miss ticks 0-%d", e["t"], e["t"] - 1)
             m.record_tick(e["t"], e["dec"], e["col"], e["ent"], e["left"], e["mv"], e["step"])
             rw = e["rw"]
             if len(rw) == len(e["dec"]):

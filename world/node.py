@@ -47,13 +47,18 @@ class WorldNode:
     STATE = "world-state.msgpack"
 
     def __init__(self, spec: RunSpec, session: zenoh.Session, stop: threading.Event,
-                 join_timeout: float = 30.0, agent_timeout: float = 2.0, resume: bool = False) -> None:
+                 join_timeout: float = 30.0, agent_timeout: float = 2.0, resume: bool = False,
+                 wait_monitor: bool = False) -> None:
         self.spec = spec
         self.s = session
         self.stop = stop
         self.keys = Keys(spec.run)
         self.join_timeout = join_timeout
         self.agent_timeout = agent_timeout
+        # wait_monitor: the first tick waits for the monitor's token too (within join_timeout),
+        # so that a monitor slower to start than the agents does not miss the first ticks
+        self.wait_monitor = wait_monitor
+        self.monitor_up = threading.Event()
         self.world = World(spec.world, agent_ids=[])
         # A new epoch per world process: after a restart, receivers take its ticks afresh.
         self.epoch = int.from_bytes(os.urandom(6), "little")
@@ -359,15 +364,23 @@ class WorldNode:
                 box.update(ok=False, error=str(e))
             done.set()
 
+    def on_monitor(self, sample: zenoh.Sample) -> None:
+        if sample.kind == zenoh.SampleKind.PUT:
+            self.monitor_up.set()
+
     def _wait_for_members(self) -> None:
-        """Start once the expected agents are alive, or after join_timeout with those that are."""
+        """Start once the expected agents (and, with ``wait_monitor``, the monitor) are alive,
+        or after join_timeout with those that are."""
         want = self.spec.world.n_agents
         t_end = time.monotonic() + self.join_timeout
         while not self.stop.is_set() and time.monotonic() < t_end:
             with self.lock:
-                if len(self.alive) >= want:
+                if len(self.alive) >= want and (self.monitor_up.is_set() or not self.wait_monitor):
                     break
             time.sleep(0.02)
+        if self.wait_monitor and not self.monitor_up.is_set() and not self.stop.is_set():
+            log.info("no monitor after %g s: starting without one (its figures will miss the first ticks)",
+                     self.join_timeout)
         # Add the agents present now in id order, as the in-process World does.
         present: dict[int, tuple[bool, str | None]] = {}
         while True:
@@ -446,6 +459,7 @@ class WorldNode:
         act_sub = s.declare_subscriber(keys.act_all, self.on_act)
         host_sub = s.declare_subscriber(keys.host_act_all, self.on_host_act)
         live_sub = s.liveliness().declare_subscriber(keys.alive_agent_all, self.on_alive, history=True)
+        mon_sub = s.liveliness().declare_subscriber(keys.alive_monitor, self.on_monitor, history=True)
         ev_pub = s.declare_publisher(keys.events, congestion_control=zenoh.CongestionControl.BLOCK)
         snap_pub = s.declare_publisher(keys.snapshot, congestion_control=zenoh.CongestionControl.DROP)
         done_pub = s.declare_publisher(keys.done, congestion_control=zenoh.CongestionControl.BLOCK)
@@ -546,6 +560,7 @@ class WorldNode:
         finally:
             token.undeclare()
             live_sub.undeclare()
+            mon_sub.undeclare()
             act_sub.undeclare()
             host_sub.undeclare()
             cmd_q.undeclare()
@@ -565,11 +580,12 @@ def percentiles(xs) -> dict:
 
 
 def run(spec: RunSpec, conf: zenoh.Config, stop: threading.Event | None = None,
-        join_timeout: float = 30.0, agent_timeout: float = 2.0, resume: bool = False) -> dict:
+        join_timeout: float = 30.0, agent_timeout: float = 2.0, resume: bool = False,
+        wait_monitor: bool = False) -> dict:
     """Open the world's session (router) and run the world until the end."""
     stop = stop or threading.Event()
     with open_session(conf) as session:
-        return WorldNode(spec, session, stop, join_timeout, agent_timeout, resume).run()
+        return WorldNode(spec, session, stop, join_timeout, agent_timeout, resume, wait_monitor).run()
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -581,6 +597,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--join-timeout", type=float, default=30.0)
     p.add_argument("--agent-timeout", type=float, default=2.0)
     p.add_argument("--resume", action="store_true", help="continue from the run's world checkpoint, if any")
+    p.add_argument("--wait-monitor", action="store_true",
+                   help="the first tick also waits for the monitor (within --join-timeout)")
     a = p.parse_args(argv)
     logging.basicConfig(level=logging.INFO, stream=sys.stderr, format="%(asctime)s %(name)s %(message)s")
     stop = stop_on_signals()
@@ -589,7 +607,7 @@ def main(argv: list[str] | None = None) -> int:
         import json
         spec = spec_from_dict(json.loads(Path(a.spec).read_text()))
         conf = make_config("router", listen=a.listen or None, config_file=a.zenoh_config)
-        run(spec, conf, stop, a.join_timeout, a.agent_timeout, a.resume)
+        run(spec, conf, stop, a.join_timeout, a.agent_timeout, a.resume, a.wait_monitor)
     except (FleetError, OSError, ValueError) as e:
         sys.stderr.write(f"fleet world: error: {e}\n")
         return 2

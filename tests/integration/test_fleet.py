@@ -176,6 +176,40 @@ def test_late_joiner_is_added(tmp_path, run_id, spawn):
     assert 0 < int(rows["7"]["decisions"]) <= 1250 - tick  # it decided only once it had joined
 
 
+def test_the_first_tick_waits_for_a_late_monitor(tmp_path, run_id, spawn):
+    """With --wait-monitor (as fleet run starts it) the world does not tick before the monitor
+    is up, so a slow monitor misses nothing; without it, what a late monitor missed is counted."""
+    from world.transport import free_port
+
+    common = ["--clock", "lockstep", "--agents", "2", "--obstacles", "40", "--seed", "3"]
+    for wait, duration in ((True, "4"), (False, "60")):
+        ep = f"tcp/127.0.0.1:{free_port()}"
+        run, out = f"{run_id}{'w' if wait else 'n'}", tmp_path / f"mon-{wait}"
+        world = spawn(fleet_cmd("world", "--listen", ep, "--run", run, *common, "--duration", duration,
+                                "--join-timeout", "60", "--out", str(tmp_path / f"world-{wait}"),
+                                *(["--wait-monitor"] if wait else [])))
+        for i in (0, 1):
+            spawn(module_cmd("agent.node", "--connect", ep, "--run", run, "--id", str(i),
+                             "--checkpoint-dir", str(tmp_path / f"ck-{wait}")))
+        time.sleep(3.0)  # the agents are up long before the monitor
+        mon_log = tmp_path / f"monitor-{wait}.log"
+        with mon_log.open("w") as f:
+            mon = spawn(module_cmd("monitor.node", "--connect", ep, "--run", run, "--out", str(out)), stderr=f)
+        _, err = world.communicate(timeout=120)
+        assert world.returncode == 0, err[-2000:]
+        assert mon.wait(30) == 0
+        s = json.loads((out / "summary.json").read_text())
+        if wait:
+            inproc = fleet_run(*common, "--duration", duration, "--transport", "inproc", "--out", str(tmp_path / "i"))
+            assert s["events_missed"] == 0
+            assert_same_run(s, inproc)  # every tick counted: the figures of the same run in one process
+        else:
+            assert s["events_missed"] > 0
+            assert f"joined at tick {s['events_missed']}:" in mon_log.read_text()
+        rows = list(csv.DictReader((out / "series.csv").open()))
+        assert sum(int(r["collisions"]) for r in rows) == s["collisions"]
+
+
 def shm_files() -> set[str]:
     return {f.name for f in Path("/dev/shm").glob("*")} if Path("/dev/shm").is_dir() else set()
 
