@@ -7,9 +7,11 @@ explicit; the default listen endpoint is loopback on a free port.
 
 from __future__ import annotations
 
+import io
 import json
 import os
 import socket
+import sys
 import time
 from pathlib import Path
 
@@ -85,16 +87,35 @@ def make_config(mode: str, listen: list[str] | None = None, connect: list[str] |
     return conf
 
 
+def _stdout_to_stderr_for_zenoh() -> None:
+    """Zenoh's logger writes to file descriptor 1: point fd 1 at stderr and give Python's
+    ``sys.stdout`` a copy of the real stdout, so that ``--json`` output stays clean."""
+    sys.stdout.flush()
+    real = os.dup(1)
+    os.dup2(2, 1)
+    sys.stdout = io.TextIOWrapper(io.FileIO(real, "w"), encoding=sys.stdout.encoding,
+                                  errors=sys.stdout.errors, line_buffering=True)
+
+
 def open_session(conf: zenoh.Config) -> zenoh.Session:
-    """zenoh.open, with Zenoh's own logs (to stderr... it writes to stdout) only on demand."""
+    """zenoh.open, with Zenoh's own logs only on demand (FLEET_ZENOH_LOG, a Rust log filter
+    such as ``info`` or ``zenoh=debug``), sent to stderr."""
     global _logging_started
     if os.environ.get("FLEET_ZENOH_LOG") and not _logging_started:
+        _stdout_to_stderr_for_zenoh()
         zenoh.init_log_from_env_or(os.environ["FLEET_ZENOH_LOG"])
         _logging_started = True
+    if os.environ.get("ZENOH_RUNTIME") == "":
+        del os.environ["ZENOH_RUNTIME"]  # set but empty: Zenoh would panic; its defaults apply
     try:
         return zenoh.open(conf)
     except Exception as e:
         raise ConfigError(f"cannot open a zenoh session: {str(e).split(' at /')[0]}") from None
+    except BaseException as e:  # a Rust panic (pyo3's PanicException is a BaseException)
+        if type(e).__name__ != "PanicException":
+            raise
+        hint = " (is ZENOH_RUNTIME valid?)" if os.environ.get("ZENOH_RUNTIME") else ""
+        raise ConfigError(f"zenoh failed opening a session{hint}: {str(e).splitlines()[0][:200]}") from None
 
 
 def fetch_config(session: zenoh.Session, keys: Keys, timeout: float = 30.0, stop=None) -> dict:

@@ -56,6 +56,16 @@ def test_run_to_completion_matches_what_the_monitor_wrote(tmp_path, run_id):
     assert s["rejected_messages"] == 0 and s["deadline_misses"] == 0
 
 
+def test_zenoh_logs_go_to_stderr_and_the_json_stays_clean(tmp_path, run_id):
+    r = subprocess.run(fleet_cmd("run", "--json", "--clock", "lockstep", "--agents", "2", "--obstacles", "40",
+                                 "--duration", "2", "--run", run_id, "--out", str(tmp_path / "run"), "--no-progress"),
+                       capture_output=True, text=True, timeout=120, env={**os.environ, "FLEET_ZENOH_LOG": "info"})
+    assert r.returncode == 0, r.stderr[-3000:]
+    assert json.loads(r.stdout)["ticks"] == 250          # stdout holds the summary and nothing else
+    assert "zenoh::" in r.stderr                         # the supervisor's own Zenoh logs
+    assert "zenoh::" in (tmp_path / "run" / "logs" / "world.log").read_text()
+
+
 @pytest.mark.parametrize("approach", ["angle-distance", "cardinal"])
 def test_zenoh_and_inproc_give_the_same_run(tmp_path, run_id, approach):
     common = ["--clock", "lockstep", "--agents", "6", "--obstacles", "80", "--duration", "8", "--seed", "11",
@@ -268,6 +278,17 @@ def test_unreachable_connect_exits_2():
                                  "--connect-timeout", "1"), capture_output=True, text=True, timeout=30)
     assert r.returncode == 2
     assert len(r.stderr.strip().splitlines()) == 1 and "cannot open a zenoh session" in r.stderr
+
+
+@pytest.mark.parametrize("value,msg", [("", "Unable to connect"), ("garbage", "is ZENOH_RUNTIME valid?")])
+def test_a_bad_zenoh_runtime_variable_exits_2_with_one_error_line(value, msg):
+    """Set but empty, ZENOH_RUNTIME is ignored (Zenoh would panic); invalid, it is named."""
+    r = subprocess.run(fleet_cmd("agent", "--connect", "tcp/127.0.0.1:1", "--run", "x", "--id", "0"),
+                       capture_output=True, text=True, timeout=60, env={**os.environ, "ZENOH_RUNTIME": value})
+    assert r.returncode == 2
+    errors = [line for line in r.stderr.splitlines() if line.startswith("fleet agent: error:")]
+    assert len(errors) == 1 and msg in errors[0], r.stderr[-2000:]
+    assert "Traceback" not in r.stderr
 
 
 def test_runtime_commands_reach_the_world(tmp_path, run_id, spawn):
