@@ -156,6 +156,7 @@ def run(
     restart: bool = typer.Option(True, "--restart/--no-restart", help="Restart an agent process that dies (with back-off; it resumes from its checkpoint)."),
     agent_timeout: float = typer.Option(2.0, "--agent-timeout", help="Lockstep: seconds to wait for a live agent that does not answer (then it is not waited on until it answers)."),
     agents_per_process: int = typer.Option(1, "--agents-per-process", help="Learners per agent process: 1 is one onboard computer per agent; K > 1 runs learner hosts of K learners, one batched message each way per host per tick."),
+    zenoh_config: Optional[Path] = typer.Option(None, "--zenoh-config", help="A Zenoh configuration file every process of the fleet starts from (transport settings such as lowlatency; fleet sets the mode and endpoints)."),
 ) -> None:
     """Run a whole fleet on this machine (world + monitor + one learner per agent)."""
     spec = _spec(**{k: v for k, v in locals().items() if k in _SPEC_ARGS})
@@ -167,6 +168,11 @@ def run(
         raise FleetError(f"--agent-timeout must be positive, got {agent_timeout}")
     if not (0 <= port <= 65535):
         raise FleetError(f"--port must be in 0-65535, got {port}")
+    if zenoh_config is not None:
+        if spec.transport == "inproc":
+            raise FleetError("--zenoh-config needs --transport zenoh")
+        from world.transport import make_config
+        make_config("router", config_file=str(zenoh_config))  # a missing or invalid file: one line, now
     spec.check_out_free()
     stop = _stop_event()
     if spec.transport == "inproc":
@@ -176,7 +182,8 @@ def run(
         from cli.fleet import run_fleet
         summary = run_fleet(spec, listen=listen, stop=stop, progress=progress,
                             dashboard_port=port if dashboard else None, restart=restart,
-                            agent_timeout=agent_timeout, agents_per_process=agents_per_process)
+                            agent_timeout=agent_timeout, agents_per_process=agents_per_process,
+                            zenoh_config=str(zenoh_config) if zenoh_config is not None else None)
     _emit(summary, as_json)
 
 
@@ -204,7 +211,7 @@ def _register_world() -> None:
     import inspect
 
     skip = {"transport", "dashboard", "port", "progress", "listen", "as_json", "restart", "agent_timeout",
-            "agents_per_process"}
+            "agents_per_process", "zenoh_config"}
     base = [p for n, p in inspect.signature(run).parameters.items() if n not in skip]
     K = inspect.Parameter.KEYWORD_ONLY
     extra = [

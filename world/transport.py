@@ -66,7 +66,8 @@ def make_config(mode: str, listen: list[str] | None = None, connect: list[str] |
         try:
             conf = zenoh.Config.from_file(str(path))
         except Exception as e:
-            raise ConfigError(f"zenoh config file {str(path)!r} is invalid: {e}") from None
+            why = " ".join(str(e).split(" at /")[0].replace("|", " ").split())  # one line
+            raise ConfigError(f"zenoh config file {str(path)!r} is invalid: {why}") from None
     else:
         conf = zenoh.Config()
     conf.insert_json5("mode", json.dumps(mode))

@@ -99,6 +99,7 @@ def test_realtime_clock_paces_ticks(tmp_path):
     (["--obstacles", "-3"], "n_obstacles"),
     (["--speed", "0"], "speed"),
     (["--sensor-range", "0"], "sensor_range"),
+    (["--zenoh-config", "/dev/null"], "needs --transport zenoh"),
 ], ids=lambda a: " ".join(a) if isinstance(a, list) else a)
 def test_bad_options_exit_2_with_one_line(args, msg):
     r = fleet("run", "--transport", "inproc", "--duration", "1", *args)
@@ -106,6 +107,17 @@ def test_bad_options_exit_2_with_one_line(args, msg):
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("fleet: error:") and msg in lines[0], r.stderr
     assert "Traceback" not in r.stderr
+
+
+@pytest.mark.parametrize("content,msg", [(None, "does not exist"), ("{transport: [", "is invalid")])
+def test_bad_zenoh_config_file_exits_2_before_any_process_starts(tmp_path, content, msg):
+    path = tmp_path / "zenoh.json5"
+    if content is not None:
+        path.write_text(content)
+    r = fleet("run", "--duration", "1", "--zenoh-config", str(path), "--out", str(tmp_path / "run"))
+    lines = r.stderr.strip().splitlines()
+    assert r.returncode == 2 and len(lines) == 1 and msg in lines[0], r.stderr
+    assert not (tmp_path / "run").exists()  # refused before the fleet was spawned
 
 
 def test_corrupt_qtable_exits_2(tmp_path):

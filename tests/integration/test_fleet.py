@@ -66,6 +66,20 @@ def test_zenoh_logs_go_to_stderr_and_the_json_stays_clean(tmp_path, run_id):
     assert "zenoh::" in (tmp_path / "run" / "logs" / "world.log").read_text()
 
 
+def test_run_passes_its_zenoh_config_file_to_every_process(tmp_path, run_id):
+    conf = tmp_path / "lowlatency.json5"
+    conf.write_text("{transport: {unicast: {lowlatency: true, qos: {enabled: false}}}}")
+    out = tmp_path / "run"
+    r = subprocess.run(fleet_cmd("run", "--json", "--clock", "lockstep", "--agents", "2", "--obstacles", "40",
+                                 "--duration", "2", "--run", run_id, "--out", str(out), "--no-progress",
+                                 "--zenoh-config", str(conf)),
+                       capture_output=True, text=True, timeout=120, env={**os.environ, "FLEET_ZENOH_LOG": "debug"})
+    assert r.returncode == 0, r.stderr[-3000:]
+    assert json.loads(r.stdout)["ticks"] == 250
+    for name in ("world", "monitor", "agent-0", "agent-1"):   # each link negotiated the file's transport
+        assert "lowlatency: true" in (out / "logs" / f"{name}.log").read_text(), name
+
+
 @pytest.mark.parametrize("approach", ["angle-distance", "cardinal"])
 def test_zenoh_and_inproc_give_the_same_run(tmp_path, run_id, approach):
     common = ["--clock", "lockstep", "--agents", "6", "--obstacles", "80", "--duration", "8", "--seed", "11",
