@@ -19,6 +19,7 @@ class Progress:
         self.t0 = time.monotonic()
         self._last = 0.0
         self._shown = False
+        self._ref: tuple[float, int] | None = None  # (time, tick) of the last line
 
     def update(self, tick: int, figures: dict, force: bool = False) -> None:
         if not self.enabled:
@@ -27,12 +28,17 @@ class Progress:
         if not force and now - self._last < self.every:
             return
         self._last = now
-        wall = max(now - self.t0, 1e-9)
+        # the current speed: since the last line (the start-up time would drag an average down)
+        t_ref, tick_ref = self._ref if self._ref is not None else (self.t0, 0)
+        rate = (tick - tick_ref) / max(now - t_ref, 1e-9)
+        self._ref = (now, tick)
         sim = tick / self.rate
         head = f"{sim:7.1f}s"
         if self.total:
             head += f" / {self.total / self.rate:.0f}s ({100.0 * tick / self.total:3.0f}%)"
-        parts = [head, f"{tick / wall:7.0f} ticks/s"]
+        parts = [head, f"{rate:7.0f} ticks/s"]
+        if self.total and 0 < tick < self.total and rate > 0:
+            parts.append(f"ETA {format_eta((self.total - tick) / rate)}")
         parts += [f"{k} {v}" for k, v in figures.items()]
         line = "  ".join(parts)
         if self.tty:
@@ -46,3 +52,13 @@ class Progress:
         if self.enabled and self.tty and self._shown:
             self.stream.write("\n")
             self.stream.flush()
+
+
+def format_eta(seconds: float) -> str:
+    """12s, 3m05s, 2h10m."""
+    s = int(round(seconds))
+    if s < 60:
+        return f"{s}s"
+    if s < 3600:
+        return f"{s // 60}m{s % 60:02d}s"
+    return f"{s // 3600}h{s % 3600 // 60:02d}m"

@@ -488,7 +488,13 @@ class WorldNode:
                     ahead = self._publish_scans()
                 sensing, pub_start, published = ahead
                 ahead = None
-                if realtime:
+                if realtime and n == 0:
+                    # The first tick is a barrier, as in lockstep (up to agent_timeout): the first
+                    # message each way warms every route and code path (20-64 misses in the first
+                    # 25 ticks without it, 0 with it); the clock starts when it is in.
+                    self.all_in.wait(self.agent_timeout)
+                    t0 = time.perf_counter()
+                elif realtime:
                     # the deadline runs from the tick's start on the clock (or from the scans,
                     # if they went out late): scans published ahead give the agents the slack
                     deadline = max(t0 + n * period, pub_start) + DEADLINE_FRACTION * period

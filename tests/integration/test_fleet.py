@@ -234,6 +234,40 @@ def test_the_first_tick_waits_for_a_late_monitor(tmp_path, run_id, spawn):
         assert sum(int(r["collisions"]) for r in rows) == s["collisions"]
 
 
+def test_realtime_starts_with_a_barrier_tick(tmp_path, run_id, spawn):
+    """Realtime's first tick waits for every agent (up to --agent-timeout), as a lockstep tick
+    would, and only then starts the clock: an agent slow to give its first answer (here frozen
+    for a second) costs no deadline misses, where without the barrier it would miss ~125."""
+    from world.protocol import Keys
+    from world.transport import free_port, make_config, open_session
+
+    ep = f"tcp/127.0.0.1:{free_port()}"
+    out = tmp_path / "mon"
+    world = spawn(fleet_cmd("world", "--listen", ep, "--run", run_id, "--clock", "realtime", "--agents", "2",
+                            "--obstacles", "40", "--duration", "3", "--join-timeout", "60", "--agent-timeout", "5",
+                            "--wait-monitor", "--json", "--out", str(tmp_path / "world")))
+    agents = [spawn(module_cmd("agent.node", "--connect", ep, "--run", run_id, "--id", str(i),
+                               "--checkpoint-dir", str(tmp_path / "ck"))) for i in (0, 1)]
+    keys = Keys(run_id)
+    with open_session(make_config("client", connect=[ep])) as s:
+        def tokens(key) -> int:
+            return sum(1 for r in s.liveliness().get(key, timeout=1.0) if r.ok is not None)
+        wait_until(lambda: tokens(keys.alive_agent_all) == 2, 60, "both agents' tokens")
+        os.kill(agents[1].pid, signal.SIGSTOP)  # alive, but it will not answer the first tick for a while
+        try:
+            spawn(module_cmd("monitor.node", "--connect", ep, "--run", run_id, "--out", str(out)))
+            wait_until(lambda: tokens(keys.alive_monitor) == 1, 60, "the monitor's token")  # the world starts
+            time.sleep(1.0)
+        finally:
+            os.kill(agents[1].pid, signal.SIGCONT)
+    out_s, err = world.communicate(timeout=120)
+    assert world.returncode == 0, err[-2000:]
+    done = json.loads(out_s)
+    assert done["t"] == 375
+    assert done["latency_ms"]["max"] >= 500     # tick 0 waited for the frozen agent
+    assert done["late"] < 60                    # and its second of silence was not 125 misses
+
+
 def shm_files() -> set[str]:
     return {f.name for f in Path("/dev/shm").glob("*")} if Path("/dev/shm").is_dir() else set()
 
