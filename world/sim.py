@@ -102,7 +102,7 @@ class TickEvents:
 
 
 def state_lists(st: dict) -> dict:
-    """A world state whose arrays are numpy copies, with plain lists instead."""
+    """A world state with numpy arrays, with each array turned into a plain list."""
     return {k: v.tolist() if isinstance(v, np.ndarray) else v for k, v in st.items()}
 
 
@@ -557,8 +557,8 @@ class World:
     def to_state(self, lists: bool = True) -> dict:
         """The world's whole state as plain lists (floats exact), for a checkpoint: obstacles,
         agents' poses, starts and Wait counters, the tick, the size. Trails are not kept.
-        ``lists=False``: numpy copies instead (quick, for a thread to turn into lists with
-        ``state_lists``)."""
+        ``lists=False``: numpy copies instead (quick, for the world's checkpoint thread to
+        pack with ``state_packed``)."""
         st = {"tick": self.tick, "width": self.width, "height": self.height,
               "next_obstacle_id": self._next_obstacle_id, "ids": list(self.ids),
               "departed": [[aid, p.tolist(), th] for aid, (p, th) in sorted(self._departed.items())]}
