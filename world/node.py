@@ -490,8 +490,8 @@ class WorldNode:
                 ahead = None
                 if realtime and n == 0:
                     # The first tick is a barrier, as in lockstep (up to agent_timeout): the first
-                    # message each way warms every route and code path (20-64 misses in the first
-                    # 25 ticks without it, 0 with it); the clock starts when it is in.
+                    # message each way warms every route and code path (the start-up misses it
+                    # removes are measured in docs/protocol.md); the clock starts when it is in.
                     t_end = time.perf_counter() + self.agent_timeout
                     while not self.all_in.wait(0.05) and not self.stop.is_set() and time.perf_counter() < t_end:
                         pass  # (in slices: a stop during the barrier is not held up by it)

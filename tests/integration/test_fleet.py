@@ -200,9 +200,19 @@ def test_late_joiner_is_added(tmp_path, run_id, spawn):
     assert 0 < int(rows["7"]["decisions"]) <= 1250 - tick  # it decided only once it had joined
 
 
+def wait_for_tokens(ep: str, key: str, n: int, what: str) -> None:
+    """Wait until ``n`` liveliness tokens under ``key`` are up at the router ``ep``."""
+    from world.transport import make_config, open_session
+
+    with open_session(make_config("client", connect=[ep])) as s:
+        wait_until(lambda: sum(1 for r in s.liveliness().get(key, timeout=1.0) if r.ok is not None) == n,
+                   60, what)
+
+
 def test_the_first_tick_waits_for_a_late_monitor(tmp_path, run_id, spawn):
     """With --wait-monitor (as fleet run starts it) the world does not tick before the monitor
     is up, so a slow monitor misses nothing; without it, what a late monitor missed is counted."""
+    from world.protocol import Keys
     from world.transport import free_port
 
     common = ["--clock", "lockstep", "--agents", "2", "--obstacles", "40", "--seed", "3"]
@@ -215,7 +225,8 @@ def test_the_first_tick_waits_for_a_late_monitor(tmp_path, run_id, spawn):
         for i in (0, 1):
             spawn(module_cmd("agent.node", "--connect", ep, "--run", run, "--id", str(i),
                              "--checkpoint-dir", str(tmp_path / f"ck-{wait}")))
-        time.sleep(3.0)  # the agents are up long before the monitor
+        wait_for_tokens(ep, Keys(run).alive_agent_all, 2, "both agents' tokens")
+        time.sleep(1.0)  # the agents are up long before the monitor (without the wait, it ticks)
         mon_log = tmp_path / f"monitor-{wait}.log"
         with mon_log.open("w") as f:
             mon = spawn(module_cmd("monitor.node", "--connect", ep, "--run", run, "--out", str(out)), stderr=f)
@@ -239,7 +250,7 @@ def test_realtime_starts_with_a_barrier_tick(tmp_path, run_id, spawn):
     would, and only then starts the clock: an agent slow to give its first answer (here frozen
     for a second) costs no deadline misses, where without the barrier it would miss ~125."""
     from world.protocol import Keys
-    from world.transport import free_port, make_config, open_session
+    from world.transport import free_port
 
     ep = f"tcp/127.0.0.1:{free_port()}"
     out = tmp_path / "mon"
@@ -249,17 +260,14 @@ def test_realtime_starts_with_a_barrier_tick(tmp_path, run_id, spawn):
     agents = [spawn(module_cmd("agent.node", "--connect", ep, "--run", run_id, "--id", str(i),
                                "--checkpoint-dir", str(tmp_path / "ck"))) for i in (0, 1)]
     keys = Keys(run_id)
-    with open_session(make_config("client", connect=[ep])) as s:
-        def tokens(key) -> int:
-            return sum(1 for r in s.liveliness().get(key, timeout=1.0) if r.ok is not None)
-        wait_until(lambda: tokens(keys.alive_agent_all) == 2, 60, "both agents' tokens")
-        os.kill(agents[1].pid, signal.SIGSTOP)  # alive, but it will not answer the first tick for a while
-        try:
-            spawn(module_cmd("monitor.node", "--connect", ep, "--run", run_id, "--out", str(out)))
-            wait_until(lambda: tokens(keys.alive_monitor) == 1, 60, "the monitor's token")  # the world starts
-            time.sleep(1.0)
-        finally:
-            os.kill(agents[1].pid, signal.SIGCONT)
+    wait_for_tokens(ep, keys.alive_agent_all, 2, "both agents' tokens")
+    os.kill(agents[1].pid, signal.SIGSTOP)  # alive, but it will not answer the first tick for a while
+    try:
+        spawn(module_cmd("monitor.node", "--connect", ep, "--run", run_id, "--out", str(out)))
+        wait_for_tokens(ep, keys.alive_monitor, 1, "the monitor's token")  # the world starts
+        time.sleep(1.0)
+    finally:
+        os.kill(agents[1].pid, signal.SIGCONT)
     out_s, err = world.communicate(timeout=120)
     assert world.returncode == 0, err[-2000:]
     done = json.loads(out_s)
