@@ -40,6 +40,8 @@ def _relative(b_deg: float, d: float, turn: float, mx: float, my: float) -> tupl
     oy = d * math.sin(b) - my
     d1 = math.sqrt(ox * ox + oy * oy)  # d_{t+1} = sqrt(x_D^2 + y_D^2)   (4), literally: the batch
     #                                    learners compute the same with numpy, bit for bit
+    if ox == 0.0 and oy == 0.0:
+        return 0.0, d1  # on the point itself: bearing 0 (atan2 would read the zeros' signs)
     a1 = (math.degrees(math.atan2(oy, ox) - turn)) % 360.0  # angle from the new V, clockwise
     if a1 >= 360.0:
         a1 = 0.0
@@ -95,9 +97,10 @@ class AngleDistanceEncoder:
         return a * self.w + d
 
     def lookahead(self, obs: Nearest, action: int, motion: Motion) -> Nearest:
-        """Formulas (3) and (4): where the same nearest object will be after the action."""
-        if not obs.seen:
-            return self._none
+        """Formulas (3) and (4): where the same nearest object will be after the action.
+        Wait neither turns nor moves: its prediction is the observation itself."""
+        if not obs.seen or action == WAIT:
+            return obs
         turn, mx, my = _step(action, motion)
         a1, d1 = _relative(obs.angle, obs.distance, turn, mx, my)
         if d1 >= self.sensor_range:
@@ -167,6 +170,8 @@ class CardinalEncoder:
             if s > 0:   # turn right: Right -> Front -> Left -> Rear -> Right
                 return Partitions((r, b, left, f))
             return obs
+        if action == WAIT:
+            return obs  # no turn, no move: the same scan
         turn, mx, my = _step(action, motion)
         bs, ds = [], []
         for b0, d0 in zip(obs.bearings, obs.distances):

@@ -15,7 +15,21 @@ from collections import namedtuple
 from agent.encoders import Motion, make_encoder
 from agent.qtable import QTable
 from world.errors import ConfigError
-from world.protocol import ACTIONS, KEEP_GOING, N_ACTIONS, WAIT
+from world.protocol import ACTIONS, KEEP_GOING, N_ACTIONS, TURN_LEFT, TURN_RIGHT, WAIT
+
+#: Algorithm 1's greedy scan order, by ``LearnerConfig.ties`` (docs/paper.md, interpretation 10):
+#: "keep-going" scans KeepGoing first, so a tie keeps KeepGoing (the initial A <- keepGoing);
+#: "turn-left" scans A' in the order section 3.1 lists it (turn left, turn right, wait, keep
+#: going), as the pseudo-code reads literally: q starts at -inf, so the first listed action
+#: always replaces keepGoing and a tie goes to TurnLeft.
+GREEDY_ORDER = {"keep-going": (KEEP_GOING, TURN_LEFT, TURN_RIGHT, WAIT),
+                "turn-left": (TURN_LEFT, TURN_RIGHT, WAIT, KEEP_GOING)}
+TIES = tuple(GREEDY_ORDER)
+
+
+def greedy_order(config: "LearnerConfig") -> tuple[int, ...]:
+    """The actions Algorithm 1's greedy loop scans, in order (Wait only when enabled)."""
+    return tuple(a for a in GREEDY_ORDER[config.ties] if config.wait_enabled or a != WAIT)
 
 
 class LearnerConfig:
@@ -26,11 +40,11 @@ class LearnerConfig:
     """
 
     __slots__ = ("approach", "exploration", "alpha", "gamma", "lookahead", "wait_enabled",
-                 "angle_bins", "distance_bins")
+                 "angle_bins", "distance_bins", "ties")
 
     def __init__(self, approach: str = "angle-distance", exploration: float = 0.038, alpha: float = 1.0,
                  gamma: float = 0.8, lookahead: str = "paper", wait_enabled: bool = True,
-                 angle_bins: int = 25, distance_bins: int = 20) -> None:
+                 angle_bins: int = 25, distance_bins: int = 20, ties: str = "keep-going") -> None:
         self.approach = approach          # "angle-distance" or "cardinal"
         self.exploration = exploration    # r of Algorithm 1
         self.alpha = alpha
@@ -39,12 +53,15 @@ class LearnerConfig:
         self.wait_enabled = wait_enabled
         self.angle_bins = angle_bins      # H: rows of 15 degrees
         self.distance_bins = distance_bins  # W: columns of 5 px
+        self.ties = ties                  # Algorithm 1's greedy order: which of tied actions wins
         for name, lo, hi in (("exploration", 0.0, 1.0), ("alpha", 0.0, 1.0), ("gamma", 0.0, 1.0)):
             v = getattr(self, name)
             if not isinstance(v, (int, float)) or isinstance(v, bool) or not math.isfinite(v) or not (lo <= v <= hi):
                 raise ConfigError(f"{name} must be a number in [{lo:g}, {hi:g}], got {v!r}")
         if lookahead not in ("paper", "geometric"):
             raise ConfigError(f"lookahead must be 'paper' or 'geometric', got {lookahead!r}")
+        if ties not in TIES:
+            raise ConfigError(f"ties must be one of {', '.join(TIES)}, got {ties!r}")
         if approach not in ("angle-distance", "cardinal"):
             raise ConfigError(f"approach must be one of angle-distance, cardinal, got {approach!r}")
 
@@ -87,18 +104,19 @@ class SarsaLearner:
         if self.q.n_states != self.encoder.n_states:
             raise ConfigError(f"Q-table has {self.q.n_states} states, the {config.approach} encoder {self.encoder.n_states}")
         self.actions = ACTIONS if config.wait_enabled else tuple(a for a in ACTIONS if a != WAIT)
+        self.greedy = greedy_order(config)  # the scan order of Algorithm 1's lines 7-11
         self.pending: int | None = None  # A: chosen last step, evaluated and applied this step
         self.steps = 0
 
     def choose(self, s: int) -> int:
-        """Algorithm 1: explore with probability r, else the greedy action (ties keep KeepGoing)."""
+        """Algorithm 1: explore with probability r, else the greedy action (ties: ``config.ties``)."""
         if self.rng.random() < self.config.exploration:      # 1-4
             return self.rng.choice(self.actions)
         q = -math.inf                                           # 5
         best = KEEP_GOING                                       # 6
         base = s * N_ACTIONS
         table = self.q.q
-        for a in self.actions:                                  # 7: KeepGoing first
+        for a in self.greedy:                                   # 7: in ``greedy_order``
             v = table[base + a]
             if v > q:                                           # 8: strictly greater
                 best, q = a, v                                  # 9

@@ -25,12 +25,25 @@ from world.config import WorldConfig
 from world.errors import ConfigError
 from world.spec import RunSpec
 
-EXPERIMENTS = ("border", "area", "approaches")
+EXPERIMENTS = ("border", "area", "approaches", "sensitivity")
 RANDOM = 1.0
 
 #: The paper's durations (simulated seconds) and the --quick ones.
-DURATION = {"border": 600.0, "area": 300.0, "approaches": 300.0}
-QUICK = {"border": 60.0, "area": 30.0, "approaches": 30.0}
+DURATION = {"border": 600.0, "area": 300.0, "approaches": 300.0, "sensitivity": 300.0}
+QUICK = {"border": 60.0, "area": 30.0, "approaches": 30.0, "sensitivity": 30.0}
+
+#: The Wait duration that "1250 milliseconds" at 125 ticks per second would be (section 3.1
+#: says both 10 ticks and 1250 ms: docs/paper.md, interpretation 13).
+WAIT_TICKS_1250_MS = 156
+
+#: The sensitivity experiment: each literal reading the code offers, against the default, on
+#: the approaches experiment's set-up. name -> (world changes, learner changes, touches the
+#: random policy too).
+READINGS = {
+    "surface": ({"distance": "surface"}, {}, True),
+    "ties turn-left": ({}, {"ties": "turn-left"}, False),
+    "respawn keep": ({"respawn_heading": "keep"}, {}, True),
+}
 
 #: Table 2, with the middle row read as 884x561 (docs/paper.md, interpretation 17).
 AREAS = (("100", 1184, 761), ("55", 884, 561), ("23.4", 584, 361))
@@ -71,6 +84,26 @@ def conditions(experiment: str) -> list[Condition]:
         out.append(Condition("approaches", "cardinal geometric", base, {"approach": "cardinal", "lookahead": "geometric"}))
         # with r = 1 the policy never reads Q: one random fleet serves both approaches
         out.append(Condition("approaches", "random", base, {"approach": "angle-distance", "exploration": RANDOM}))
+        # the paper's other Wait duration: 1250 ms at 125 Hz
+        long_wait = {**base, "wait_ticks": WAIT_TICKS_1250_MS}
+        tag = f"wait-{WAIT_TICKS_1250_MS}"
+        out.append(Condition("approaches", f"angle-distance {tag}", long_wait, {"approach": "angle-distance"}))
+        out.append(Condition("approaches", f"cardinal {tag}", long_wait, {"approach": "cardinal"}))
+        out.append(Condition("approaches", f"random {tag}", long_wait, {"approach": "angle-distance",
+                                                                        "exploration": RANDOM}))
+    elif experiment == "sensitivity":
+        # the approaches experiment's set-up; its default conditions are the reference (the same
+        # runs: run_experiments runs a configuration once, whichever experiments list it)
+        base = {"n_agents": 20, "n_obstacles": 200, "wait_enabled": True}
+        policies = (("angle-distance", {"approach": "angle-distance"}), ("cardinal", {"approach": "cardinal"}),
+                    ("random", {"approach": "angle-distance", "exploration": RANDOM}))
+        for name, learner in policies:
+            out.append(Condition("sensitivity", name, base, learner))
+        for reading, (world, learner_changes, touches_random) in READINGS.items():
+            for name, learner in policies:
+                if name == "random" and not touches_random:
+                    continue  # r = 1 never reads Q: ties cannot change a random policy
+                out.append(Condition("sensitivity", f"{name} {reading}", {**base, **world}, {**learner, **learner_changes}))
     else:
         raise ConfigError(f"experiment must be one of {', '.join(EXPERIMENTS)} or all, got {experiment!r}")
     return out
@@ -115,6 +148,48 @@ def _memory_job(job: dict) -> dict:
     return {"condition": cond.name, "rss_mb": s["rss_mb"], "processes": s["processes"]}
 
 
+def _config_key(w: dict) -> str:
+    """What defines a run's outcome: equal keys, equal runs (a run is a pure function of it)."""
+    c: Condition = w["condition"]
+    return json.dumps([c.world, c.learner, w["seed"], w["duration"], w["transport"]], sort_keys=True)
+
+
+def run_work(work: list[dict], jobs: int, label: str = "experiments") -> list[dict]:
+    """Run every job of ``work`` over ``jobs`` processes, with a progress bar; returns one
+    result per job. A configuration listed by several experiments (the sensitivity
+    experiment's reference conditions are the approaches experiment's) runs once, and its
+    run directory is copied to the other places, so that each experiment's tree is whole."""
+    import shutil
+
+    for w in work:
+        if Path(w["out"]).exists():
+            shutil.rmtree(w["out"])  # a rerun of the same experiment replaces its runs
+    first: dict[str, dict] = {}
+    copies: list[tuple[dict, dict]] = []
+    for w in work:
+        k = _config_key(w)
+        if k in first:
+            copies.append((w, first[k]))
+        else:
+            first[k] = w
+    unique = list(first.values())
+    results: list[dict] = []
+    by_out: dict[str, dict] = {}
+    bar = Bar(len(unique), label)
+    with ProcessPoolExecutor(max_workers=jobs) as pool:
+        futures = {pool.submit(_job, w): w for w in unique}
+        for fut in as_completed(futures):
+            r = fut.result()
+            results.append(r)
+            by_out[futures[fut]["out"]] = r
+            bar.step(f"{r['experiment']}: {r['condition']} seed {r['seed']}")
+    for w, orig in copies:
+        shutil.copytree(orig["out"], w["out"])
+        cond: Condition = w["condition"]
+        results.append({**by_out[orig["out"]], "experiment": cond.experiment, "condition": cond.name})
+    return results
+
+
 class Bar:
     """A progress bar on stderr (one rewritten line on a terminal, a line per run otherwise)."""
 
@@ -156,20 +231,8 @@ def run_experiments(names: list[str], out: Path, repeats: int = 10, duration: fl
             for seed in range(1, repeats + 1):
                 work.append({"condition": cond, "seed": seed, "duration": d, "transport": transport,
                              "out": str(out / "runs" / name / _slug(cond.name) / f"seed-{seed}")})
-    for w in work:
-        if Path(w["out"]).exists():
-            import shutil
-
-            shutil.rmtree(w["out"])  # a rerun of the same experiment replaces its runs
-    results: list[dict] = []
-    bar = Bar(len(work), "experiments")
     t0 = time.monotonic()
-    with ProcessPoolExecutor(max_workers=jobs) as pool:
-        futures = {pool.submit(_job, w): w for w in work}
-        for fut in as_completed(futures):
-            r = fut.result()
-            results.append(r)
-            bar.step(f"{r['experiment']}: {r['condition']} seed {r['seed']}")
+    results = run_work(work, jobs)
     memory_rows = []
     if memory and "approaches" in names:
         d = min(30.0, duration if duration is not None else (QUICK if quick else DURATION)["approaches"])
@@ -180,10 +243,16 @@ def run_experiments(names: list[str], out: Path, repeats: int = 10, duration: fl
 
                 shutil.rmtree(mo)
             memory_rows.append(_memory_job({"condition": cond, "duration": d, "out": str(mo)}))
+    diagnostics = None
+    if "approaches" in names:  # a minute of scans (or the approaches' duration, if shorter)
+        d = duration if duration is not None else (QUICK if quick else DURATION)["approaches"]
+        diagnostics = lookahead_diagnostics(seconds=min(60.0, d))
     wall = time.monotonic() - t0
     results.sort(key=lambda r: (r["experiment"], r["condition"], r["seed"]))
     _write_runs(out, results)
     figures = figures_of(results, memory_rows)
+    if diagnostics:
+        figures["diagnostics"] = diagnostics
     figures["meta"] = {"repeats": repeats, "transport": transport, "quick": quick, "jobs": jobs,
                        "wall_seconds": round(wall, 1),
                        "durations": {n: (duration if duration is not None else (QUICK if quick else DURATION)[n])
@@ -198,7 +267,7 @@ def run_experiments(names: list[str], out: Path, repeats: int = 10, duration: fl
 
 
 RUN_COLUMNS = ("collisions", "collision_events", "leaves", "distance", "collisions_per_distance", "decisions",
-               "mean_reward", "ticks", "wall_seconds")
+               "mean_reward", "negative_rewards", "collisions_per_agent_second", "ticks", "wall_seconds")
 
 
 def _write_runs(out: Path, results: list[dict]) -> None:
@@ -207,7 +276,7 @@ def _write_runs(out: Path, results: list[dict]) -> None:
         w.writerow(("experiment", "condition", "seed", *RUN_COLUMNS, "rss_world_mb", "rss_agent_max_mb"))
         for r in results:
             s = r["summary"]
-            w.writerow((r["experiment"], r["condition"], r["seed"], *(s[c] for c in RUN_COLUMNS),
+            w.writerow((r["experiment"], r["condition"], r["seed"], *(s.get(c) for c in RUN_COLUMNS),
                         s["rss_mb"]["world"], s["rss_mb"]["agent_max"]))
 
 
@@ -217,6 +286,26 @@ def _by(results: list[dict], experiment: str, condition: str) -> list[dict]:
 
 def _stat(results: list[dict], experiment: str, condition: str, key: str) -> dict:
     return summarize([float(r["summary"][key]) for r in _by(results, experiment, condition)])
+
+
+#: The approaches experiment's conditions, in the order the report lists them.
+APPROACH_CONDITIONS = ("angle-distance", "cardinal", "cardinal geometric", "random",
+                       f"angle-distance wait-{WAIT_TICKS_1250_MS}", f"cardinal wait-{WAIT_TICKS_1250_MS}",
+                       f"random wait-{WAIT_TICKS_1250_MS}")
+
+
+def _paired(results: list[dict], exp_a: str, cond_a: str, exp_b: str, cond_b: str, value) -> dict:
+    """Per-seed ``value(run_a, run_b)`` over the seeds both conditions ran, summarised: a paired
+    comparison (conditions run on the same seeds, so the same worlds where they share a size)."""
+    b = {r["seed"]: r for r in _by(results, exp_b, cond_b)}
+    return summarize([value(r, b[r["seed"]]) for r in _by(results, exp_a, cond_a) if r["seed"] in b])
+
+
+def _ratio(key: str):
+    def f(a: dict, b: dict) -> float:
+        den = float(b["summary"][key])
+        return float(a["summary"][key]) / den if den else 0.0
+    return f
 
 
 def figures_of(results: list[dict], memory_rows: list[dict]) -> dict:
@@ -233,39 +322,133 @@ def figures_of(results: list[dict], memory_rows: list[dict]) -> dict:
             "last_minute_with_border": summarize([_last_minute_cpd(r) for r in _by(results, "border", "border")]),
         }
     if "area" in have:
-        area: dict = {"collisions": {}, "random_collisions": {}, "increase_pct": {}, "random_increase_pct": {}}
+        area: dict = {"collisions": {}, "random_collisions": {}, "negative_rewards": {}, "increase_pct": {},
+                      "random_increase_pct": {}, "negative_rewards_increase_pct": {}, "increase_ratio": {},
+                      "negative_rewards_increase_ratio": {}}
         for pct, _, _ in AREAS:
             area["collisions"][pct] = _stat(results, "area", pct, "collisions")
             area["random_collisions"][pct] = _stat(results, "area", f"{pct} random", "collisions")
-        for key, inc in (("collisions", "increase_pct"), ("random_collisions", "random_increase_pct")):
+            area["negative_rewards"][pct] = _stat(results, "area", pct, "negative_rewards")
+        for key, inc in (("collisions", "increase_pct"), ("random_collisions", "random_increase_pct"),
+                         ("negative_rewards", "negative_rewards_increase_pct")):
             base = area[key]["100"]["mean"]
             for pct in ("55", "23.4"):
                 m = area[key][pct]["mean"]
                 area[inc][pct] = round(100.0 * (m - base) / base, 1) if base else None
+        # per seed, the collisions at each size over those at the next larger one (seed k's
+        # worlds at every size draw the same streams), with their 95% intervals
+        for key, out_key in (("collisions", "increase_ratio"), ("negative_rewards", "negative_rewards_increase_ratio")):
+            area[out_key] = {"55/100": _paired(results, "area", "55", "area", "100", _ratio(key)),
+                             "23.4/55": _paired(results, "area", "23.4", "area", "55", _ratio(key)),
+                             "23.4/100": _paired(results, "area", "23.4", "area", "100", _ratio(key))}
         fig["area"] = area
     if "approaches" in have:
-        ap = {}
-        for name in ("angle-distance", "cardinal", "cardinal geometric", "random"):
+        names = [n for n in APPROACH_CONDITIONS if _by(results, "approaches", n)]
+        ap: dict = {"order": names}
+        for name in names:
             ap[name] = _stat(results, "approaches", name, "collisions_per_distance")
-        ap["last_minute"] = {name: summarize([_last_minute_cpd(r) for r in _by(results, "approaches", name)])
-                             for name in ("angle-distance", "cardinal", "cardinal geometric", "random")}
-        ap["wait_share"] = {name: summarize([_wait_share(r) for r in _by(results, "approaches", name)])
-                            for name in ("angle-distance", "cardinal", "cardinal geometric", "random")}
+        ap["last_minute"] = {n: summarize([_last_minute_cpd(r) for r in _by(results, "approaches", n)]) for n in names}
+        ap["wait_share"] = {n: summarize([_wait_share(r) for r in _by(results, "approaches", n)]) for n in names}
+        ap["negative_rewards"] = {n: _stat(results, "approaches", n, "negative_rewards") for n in names}
+        ap["collisions"] = {n: _stat(results, "approaches", n, "collisions") for n in names}
+        ap["collisions_per_agent_second"] = {n: _stat(results, "approaches", n, "collisions_per_agent_second")
+                                             for n in names}
+        ap["distance"] = {n: _stat(results, "approaches", n, "distance") for n in names}
+        # learned over random, per seed (the same worlds): the paper's claim that learning helps
+        ap["ratio_to_random"] = {}
+        for n in names:
+            ref = f"random wait-{WAIT_TICKS_1250_MS}" if n.endswith(f"wait-{WAIT_TICKS_1250_MS}") else "random"
+            if not n.startswith("random"):
+                ap["ratio_to_random"][n] = _paired(results, "approaches", n, "approaches", ref,
+                                                   _ratio("collisions_per_distance"))
         ap["memory"] = {m["condition"]: m["rss_mb"] for m in memory_rows}
         inproc_rss = [r["summary"]["rss_mb"]["world"] for r in results if r["experiment"] == "approaches"]
         ap["inproc_rss_mb_max"] = max(inproc_rss) if inproc_rss else None
         fig["approaches"] = ap
+    if "sensitivity" in have:
+        sens: dict = {}
+        for name in ("angle-distance", "cardinal", "random"):
+            row = {"default": _stat(results, "sensitivity", name, "collisions_per_distance"),
+                   "default leaves": _stat(results, "sensitivity", name, "leaves")}
+            for reading in READINGS:
+                cond = f"{name} {reading}"
+                if not _by(results, "sensitivity", cond):
+                    continue
+                row[reading] = _stat(results, "sensitivity", cond, "collisions_per_distance")
+                row[f"{reading} leaves"] = _stat(results, "sensitivity", cond, "leaves")
+                row[f"{reading} change_pct"] = _paired(
+                    results, "sensitivity", cond, "sensitivity", name,
+                    lambda a, b: 100.0 * (_ratio("collisions_per_distance")(a, b) - 1.0))
+                if name != "random":
+                    ref = f"random {reading}" if READINGS[reading][2] else "random"
+                    row[f"{reading} ratio_to_random"] = _paired(results, "sensitivity", cond, "sensitivity", ref,
+                                                                _ratio("collisions_per_distance"))
+            if name != "random":
+                row["default ratio_to_random"] = _paired(results, "sensitivity", name, "sensitivity", "random",
+                                                         _ratio("collisions_per_distance"))
+            sens[name] = row
+        fig["sensitivity"] = sens
     return fig
 
 
-def _wait_share(r: dict, agents: int = 20, wait_ticks: int = 10) -> float:
+def lookahead_diagnostics(seed: int = 1, seconds: float = 60.0, distance: str = "centre") -> dict:
+    """How much each look-ahead lets a learner tell its actions apart, measured on the scans
+    of a random-policy fleet with the approaches experiment's set-up: over the decision steps
+    that see something, the share at which every action predicts the same next state, the share
+    at which every action predicts the same reward, and the mean spread (best minus worst) of
+    the predicted rewards. An encoder under which most steps predict alike gives SARSA little
+    to learn from."""
+    import random as _random
+
+    from agent.encoders import Motion, make_encoder
+    from world.protocol import ACTIONS
+    from world.sim import World
+
+    cfg = WorldConfig(n_agents=20, n_obstacles=200, seed=seed, distance=distance)
+    world = World(cfg)
+    motion = Motion(cfg.speed, cfg.turn_deg)
+    encoders = {"angle-distance": make_encoder("angle-distance", cfg.sensor_range),
+                "cardinal": make_encoder("cardinal", lookahead="paper"),
+                "cardinal geometric": make_encoder("cardinal", lookahead="geometric")}
+    same_state = dict.fromkeys(encoders, 0)
+    same_reward = dict.fromkeys(encoders, 0)
+    spread = dict.fromkeys(encoders, 0.0)
+    steps = 0
+    rng = _random.Random(seed)
+    for _ in range(int(seconds * cfg.tick_rate)):
+        sensing = world.sense()
+        for b, d in zip(sensing.bearings, sensing.distances):
+            if not any(x < cfg.sensor_range for x in d):
+                continue
+            steps += 1
+            for name, enc in encoders.items():
+                obs = enc.observe(b, d)
+                preds = [enc.lookahead(obs, a, motion) for a in ACTIONS]
+                same_state[name] += len({enc.state(p) for p in preds}) == 1
+                rewards = [enc.reward(p) for p in preds]
+                same_reward[name] += len(set(rewards)) == 1
+                spread[name] += max(rewards) - min(rewards)
+        world.step({aid: rng.choice(ACTIONS) for aid in sensing.ids})
+    return {"steps": steps, "distance": distance, "seconds": seconds, "seed": seed,
+            "same_state": {k: v / steps for k, v in same_state.items()} if steps else {},
+            "same_reward": {k: v / steps for k, v in same_reward.items()} if steps else {},
+            "reward_spread": {k: v / steps for k, v in spread.items()} if steps else {}}
+
+
+def _condition(experiment: str, name: str) -> Condition | None:
+    return next((c for c in conditions(experiment) if c.name == name), None)
+
+
+def _wait_share(r: dict) -> float:
     """Share of decisions that were Wait, from decisions per agent-tick: an agent decides every
     tick except during a Wait, which takes ``wait_ticks`` ticks for one decision, so
     agent-ticks = decisions * (1 + (wait_ticks - 1) * share)."""
     s = r["summary"]
-    if not s["decisions"]:
+    cond = _condition(r["experiment"], r["condition"])
+    wait_ticks = (cond.world if cond else {}).get("wait_ticks", 10)
+    if not s["decisions"] or wait_ticks < 2:
         return 0.0
-    return max(0.0, (s["ticks"] * agents / s["decisions"] - 1) / (wait_ticks - 1))
+    return max(0.0, (s["ticks"] * s["agents"] / s["decisions"] - 1) / (wait_ticks - 1))
 
 
 def _last_minute_cpd(r: dict) -> float:
@@ -334,6 +517,8 @@ def report_only(names: list[str], out: Path) -> dict:
     memory_rows = [{"condition": k, "rss_mb": v} for k, v in (old.get("approaches", {}).get("memory") or {}).items()]
     _write_runs(out, results)
     figures = figures_of(results, memory_rows)
+    if old.get("diagnostics"):
+        figures["diagnostics"] = old["diagnostics"]
     figures["meta"] = old.get("meta", {})
     curves = _write_series(out, results)
     (out / "figures.json").write_text(json.dumps(figures, indent=2) + "\n")

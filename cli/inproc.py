@@ -60,7 +60,7 @@ def run_inproc(spec: RunSpec, stop: threading.Event | None = None, progress: boo
                 actions[aid] = dec.action
                 metrics.record_reward(aid, tick, dec.reward)
             ev = world.step(actions)
-            metrics.record_tick(ev.tick, ev.decided, ev.collided, ev.entered, ev.left, ev.moved, ev.step)
+            metrics.record_tick(ev.tick, ev.decided, ev.collided, ev.entered, ev.left, ev.moved, ev.step, ev.present)
             ticks += 1
             if ticks % 125 == 0:
                 out.append_series(metrics.rows())

@@ -45,6 +45,21 @@ class Lookahead(str, Enum):
     geometric = "geometric"
 
 
+class Distance(str, Enum):
+    centre = "centre"
+    surface = "surface"
+
+
+class Ties(str, Enum):
+    keep_going = "keep-going"
+    turn_left = "turn-left"
+
+
+class RespawnHeading(str, Enum):
+    start = "start"
+    keep = "keep"
+
+
 def _stop_event() -> threading.Event:
     """SIGINT and SIGTERM set an event; the runners finish the tick and shut down."""
     stop = threading.Event()
@@ -62,12 +77,13 @@ def _stop_event() -> threading.Event:
 _SPEC_ARGS = ("agents", "obstacles", "approach", "border", "size", "duration", "seed", "clock", "tick_rate",
               "wait", "transport", "run_id", "exploration", "alpha", "gamma", "lookahead", "speed", "turn",
               "wait_ticks", "sensor_range", "obstacle_radius", "agent_size", "border_spacing", "qtables",
-              "checkpoint_every", "out")
+              "checkpoint_every", "out", "distance", "ties", "respawn_heading")
 
 
 def _spec(agents, obstacles, approach, border, size, duration, seed, clock, tick_rate, wait, transport, run_id,
           exploration, alpha, gamma, lookahead, speed, turn, wait_ticks, sensor_range, obstacle_radius,
-          agent_size, border_spacing, qtables, checkpoint_every, out):
+          agent_size, border_spacing, qtables, checkpoint_every, out, distance=Distance.centre,
+          ties=Ties.keep_going, respawn_heading=RespawnHeading.start):
     """A RunSpec from the options of `fleet run` / `fleet world` (validated; ConfigError if bad)."""
     from agent.learner import LearnerConfig
     from world.config import WorldConfig, parse_size
@@ -79,9 +95,10 @@ def _spec(agents, obstacles, approach, border, size, duration, seed, clock, tick
         border=border, border_spacing=border_spacing, obstacle_radius=obstacle_radius,
         agent_size=agent_size, speed=speed, turn_deg=turn, wait_ticks=wait_ticks,
         wait_enabled=wait, sensor_range=sensor_range, tick_rate=tick_rate, seed=seed,
+        distance=distance.value, respawn_heading=respawn_heading.value,
     )
     learner = LearnerConfig(approach=approach.value, exploration=exploration, alpha=alpha,
-                            gamma=gamma, lookahead=lookahead.value, wait_enabled=wait)
+                            gamma=gamma, lookahead=lookahead.value, wait_enabled=wait, ties=ties.value)
     return RunSpec(world=world, learner=learner, run=run_id or new_run_id(), duration=duration,
                    clock=clock.value, transport=transport.value, out=out, qtables_in=qtables,
                    checkpoint_every=checkpoint_every)
@@ -146,6 +163,9 @@ def run(
     obstacle_radius: float = typer.Option(5.0, "--obstacle-radius", help="Radius of every obstacle, pixels."),
     agent_size: float = typer.Option(10.0, "--agent-size", help="Side of the square agents, pixels."),
     border_spacing: float = typer.Option(20.0, "--border-spacing", help="Distance between border obstacles, pixels."),
+    distance: Distance = typer.Option(Distance.centre, "--distance", help="What sensed distances run to: centre (formulas 3 and 4: centre to centre) or surface (to the disc's edge, 0 inside)."),
+    ties: Ties = typer.Option(Ties.keep_going, "--ties", help="Algorithm 1's ties: keep-going (KeepGoing scanned first) or turn-left (A' in the listed order, literally)."),
+    respawn_heading: RespawnHeading = typer.Option(RespawnHeading.start, "--respawn-heading", help="After a leave the agent is put back at its start: with its start heading, or keeping its heading."),
     qtables: Optional[Path] = typer.Option(None, "--qtables", help="Start each learner from DIR/agent-<id>.qtable when present."),
     checkpoint_every: int = typer.Option(1250, "--checkpoint-every", help="Ticks between Q-table checkpoints."),
     out: Optional[Path] = typer.Option(None, "--out", help="Where the run's files go (default runs/<run id>)."),

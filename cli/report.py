@@ -93,22 +93,50 @@ def write_plots(out: Path, fig: dict, curves: dict) -> list[str]:
         names.append("area_collisions.png")
     if "approaches" in fig:
         ap = fig["approaches"]
-        conds = ["angle-distance", "cardinal", "cardinal geometric", "random"]
-        f, ax = plt.subplots(figsize=(6.5, 4.2))
+        conds = [c for c in ap.get("order", ["angle-distance", "cardinal", "cardinal geometric", "random"]) if c in ap]
+        f, ax = plt.subplots(figsize=(8, 4.6))
         means = [ap[c]["mean"] for c in conds]
         err = [[ap[c]["mean"] - ap[c]["lo"] for c in conds], [ap[c]["hi"] - ap[c]["mean"] for c in conds]]
-        ax.bar(conds, means, yerr=err, capsize=4, color=["tab:orange", "tab:purple", "plum", "tab:gray"],
-               label="ours (mean, 95% CI)")
-        ax.scatter([0, 1], [PAPER["approaches"]["angle-distance"], PAPER["approaches"]["cardinal"]], marker="*",
+        palette = {"angle-distance": "tab:orange", "cardinal": "tab:purple", "random": "tab:gray"}
+        colours = [palette.get(c.split(" ")[0], "plum") if "geometric" not in c else "plum" for c in conds]
+        ax.bar(range(len(conds)), means, yerr=err, capsize=4, color=colours, label="ours (mean, 95% CI)")
+        ax.set_xticks(range(len(conds)), [c.replace(" ", "\n") for c in conds], fontsize=8)
+        ax.scatter([conds.index("angle-distance"), conds.index("cardinal")],
+                   [PAPER["approaches"]["angle-distance"], PAPER["approaches"]["cardinal"]], marker="*",
                    s=150, color="black", zorder=5, label="paper")
         ax.set_ylabel("collisions per pixel travelled")
-        ax.set_title("The two approaches: collisions per distance")
+        ax.set_title("The two approaches: collisions per distance (Wait enabled)")
         ax.legend(fontsize=8)
         ax.grid(alpha=0.3, axis="y")
         f.tight_layout()
         f.savefig(out / "approaches_cpd.png", dpi=110)
         plt.close(f)
         names.append("approaches_cpd.png")
+    if "sensitivity" in fig:
+        sens = fig["sensitivity"]
+        readings = ["default", "surface", "ties turn-left", "respawn keep"]
+        policies = [p for p in ("angle-distance", "cardinal", "random") if p in sens]
+        f, ax = plt.subplots(figsize=(8, 4.2))
+        width = 0.8 / len(readings)
+        for j, reading in enumerate(readings):
+            xs, ys, lo, hi = [], [], [], []
+            for i, pol in enumerate(policies):
+                st = sens[pol].get(reading)
+                if st and st.get("mean") is not None:
+                    xs.append(i + (j - 1.5) * width)
+                    ys.append(st["mean"])
+                    lo.append(st["mean"] - st["lo"])
+                    hi.append(st["hi"] - st["mean"])
+            ax.bar(xs, ys, width, yerr=[lo, hi], capsize=3, label=reading)
+        ax.set_xticks(range(len(policies)), policies)
+        ax.set_ylabel("collisions per pixel travelled")
+        ax.set_title("Sensitivity to our readings of the paper (mean, 95% CI)")
+        ax.legend(fontsize=8)
+        ax.grid(alpha=0.3, axis="y")
+        f.tight_layout()
+        f.savefig(out / "sensitivity_cpd.png", dpi=110)
+        plt.close(f)
+        names.append("sensitivity_cpd.png")
     panels = [e for e in ("approaches", "border") if e in curves]
     if panels:
         f, axes = plt.subplots(1, len(panels), figsize=(6 * len(panels), 4), squeeze=False)
@@ -137,6 +165,251 @@ def _verdict(ok: bool, yes: str, no: str) -> str:
     return f"**Matches**: {yes}" if ok else f"**Differs**: {no}"
 
 
+def _pct(st: dict | None) -> str:
+    """A paired change in percent with its interval: '-27% [-31%, -23%]'."""
+    if not st or st.get("mean") is None:
+        return "n/a"
+    return f"{st['mean']:+.0f}% [{st['lo']:+.0f}%, {st['hi']:+.0f}%]"
+
+
+def _x(st: dict | None, digits: int = 2) -> str:
+    """A paired ratio with its interval: '0.73x [0.70, 0.76]'."""
+    if not st or st.get("mean") is None:
+        return "n/a"
+    return f"{st['mean']:.{digits}f}x [{st['lo']:.{digits}f}, {st['hi']:.{digits}f}]"
+
+
+def _m(st: dict | None, digits: int = 3) -> str:
+    """A mean with its interval: '0.093 [0.089, 0.097]'."""
+    if not st or st.get("mean") is None:
+        return "n/a"
+    return f"{st['mean']:.{digits}f} {_ci(st, digits)}"
+
+
+def _border(fig: dict, plots: list[str]) -> list[str]:
+    b = fig["border"]
+    L = ["## Border: agents leaving the scene (Fig. 9)", "",
+         "25 agents, 250 obstacles, Wait disabled, with and without the border of obstacles.", "",
+         "| condition | paper | ours: leaves | 95% CI |", "|---|---|---|---|",
+         f"| with border, learning | 154.4 | {_fmt(b['leaves_with_border'])} | {_ci(b['leaves_with_border'])} |",
+         f"| without border, learning | more than 250 | {_fmt(b['leaves_without_border'])} | {_ci(b['leaves_without_border'])} |",
+         f"| with border, random policy | | {_fmt(b['random_leaves_with_border'])} | {_ci(b['random_leaves_with_border'])} |",
+         f"| without border, random policy | | {_fmt(b['random_leaves_without_border'])} | {_ci(b['random_leaves_without_border'])} |",
+         ""]
+    if "border_leaves.png" in plots:
+        L += ["![cumulative leaves](border_leaves.png)", ""]
+    w, wo, rw = b["leaves_with_border"], b["leaves_without_border"], b["random_leaves_with_border"]
+    L += ["- " + _verdict(w["hi"] < wo["lo"],
+                          f"with the border, learning agents leave less than without it: {_m(w, 1)} against "
+                          f"{_m(wo, 1)} (the intervals do not overlap), as in the paper.",
+                          f"the border does not clearly reduce leaves here: {_m(w, 1)} against {_m(wo, 1)} "
+                          "(the intervals overlap)."),
+          f"- Ratio with/without: ours {w['mean'] / wo['mean']:.2f}, paper at most {154.4 / 250:.2f}." if wo["mean"] else "",
+          "- " + _verdict(w["hi"] < rw["lo"],
+                          f"with the border, learning agents leave less than random ones ({_m(w, 1)} against "
+                          f"{_m(rw, 1)}): they learned to steer away from it.",
+                          f"with the border, learning agents do not clearly leave less than random ones "
+                          f"({_m(w, 1)} against {_m(rw, 1)})."),
+          ""]
+    return L
+
+
+def _area(fig: dict, plots: list[str]) -> list[str]:
+    a = fig["area"]
+    L = ["## Area: collisions against available space (Fig. 10)", "",
+         "25 agents, 250 obstacles, Wait disabled, at 1184x761, 884x561 and 584x361 (Table 2; the middle row "
+         "read as 884x561, docs/paper.md). Two counts: the world's ground truth (decision steps taken with the "
+         "nearest centre closer than 10 px) and the paper's own, Algorithm 2's negative rewards (section 5: \"a "
+         "collision was counted every time an agent received a negative reward\").", "",
+         "| area | paper: collisions vs 100% | ours: collisions | 95% CI | vs 100% | paper's count (negative rewards) | vs 100% | random policy | vs 100% |",
+         "|---|---|---|---|---|---|---|---|---|"]
+    neg = a.get("negative_rewards") or {}
+    for pct, paper in (("100", "(reference)"), ("55", "+37%"), ("23.4", "+228%")):
+        inc = a["increase_pct"].get(pct)
+        ninc = (a.get("negative_rewards_increase_pct") or {}).get(pct)
+        rinc = a["random_increase_pct"].get(pct)
+        L.append(f"| {pct}% | {paper} | {_fmt(a['collisions'][pct], 0)} | {_ci(a['collisions'][pct], 0)} | "
+                 f"{'' if inc is None else f'{inc:+.0f}%'} | {_fmt(neg.get(pct), 0)} | "
+                 f"{'' if ninc is None else f'{ninc:+.0f}%'} | {_fmt(a['random_collisions'][pct], 0)} | "
+                 f"{'' if rinc is None else f'{rinc:+.0f}%'} |")
+    L.append("")
+    if "area_collisions.png" in plots:
+        L += ["![collisions against area](area_collisions.png)", ""]
+    ratio = a.get("increase_ratio") or {}
+    r55, r23 = ratio.get("55/100"), ratio.get("23.4/55")
+    i55, i23 = a["increase_pct"]["55"], a["increase_pct"]["23.4"]
+    if r55 and r23 and r55.get("mean") is not None:
+        L += ["- " + _verdict(r55["lo"] > 1 and r23["lo"] > 1,
+                              f"collisions rise as the area shrinks: per seed, 55% of the area gives {_x(r55)} the "
+                              f"collisions of 100%, and 23.4% gives {_x(r23)} those of 55%.",
+                              f"collisions do not clearly rise at every step: {_x(r55)} from 100% to 55%, "
+                              f"{_x(r23)} from 55% to 23.4%."),
+              "- " + _verdict(r23["lo"] > r55["hi"],
+                              f"they rise faster below 55%: the step from 55% to 23.4% multiplies them by "
+                              f"{r23['mean']:.2f}, the step from 100% to 55% by {r55['mean']:.2f} (the intervals "
+                              "do not overlap), as the paper's steep rise to 23.4% says.",
+                              f"they do not clearly rise faster below 55% ({_x(r23)} against {_x(r55)})."),
+              ]
+    L += [f"- Increases over 100%: ours +{i55:.0f}% and +{i23:.0f}%; the paper's own count here "
+          f"{_signed((a.get('negative_rewards_increase_pct') or {}).get('55'))} and "
+          f"{_signed((a.get('negative_rewards_increase_pct') or {}).get('23.4'))}; the paper +37% and +228%; "
+          f"a random policy {_signed(a['random_increase_pct'].get('55'))} and "
+          f"{_signed(a['random_increase_pct'].get('23.4'))} (the density of obstacles alone). Halving the area "
+          f"{'did not double' if i55 < 100 else 'more than doubled'} the collisions here "
+          "(the paper: \"half the area did not equal double the collisions\").", ""]
+    return L
+
+
+def _seconds(fig: dict, experiment: str) -> str:
+    d = (fig.get("meta", {}).get("durations") or {}).get(experiment)
+    return f"{d:g} s" if d else "the experiment's duration"
+
+
+def _signed(v: float | None) -> str:
+    return "n/a" if v is None else f"{v:+.0f}%"
+
+
+def _approaches(fig: dict, plots: list[str]) -> list[str]:
+    ap = fig["approaches"]
+    names = [n for n in ap.get("order", []) if n in ap] or [
+        n for n in ("angle-distance", "cardinal", "cardinal geometric", "random") if n in ap]
+    paper = {"angle-distance": "0.337", "cardinal": "0.072"}
+    share = ap.get("wait_share") or {}
+    ratio = ap.get("ratio_to_random") or {}
+    neg = ap.get("negative_rewards") or {}
+    cps = ap.get("collisions_per_agent_second") or {}
+    L = ["## The two approaches: collisions per distance, and memory", "",
+         f"20 agents, 200 obstacles, Wait enabled, default size, {_seconds(fig, 'approaches')}. `wait-156` conditions freeze a Wait "
+         "for 156 ticks (1250 ms at 125 Hz) instead of 10 (docs/paper.md, interpretation 13). *vs random* is "
+         "the learners' collisions per px over the random policy's, seed by seed (the same worlds), with its "
+         "95% interval.", "",
+         "| condition | paper | collisions per px | 95% CI | vs random | paper's count (negative rewards) | "
+         "collisions per agent-second | Wait share |",
+         "|---|---|---|---|---|---|---|---|"]
+    for n in names:
+        ws = share.get(n) or {}
+        wait = "" if ws.get("mean") is None else f"{ws['mean']:.0%}"
+        vs = _x(ratio.get(n)) if n in ratio else ""
+        L.append(f"| {n} | {paper.get(n, '')} | {_fmt(ap[n], 3)} | {_ci(ap[n], 3)} | {vs} "
+                 f"| {_fmt(neg.get(n), 0)} | {_fmt(cps.get(n), 3)} | {wait} |")
+    L.append("")
+    if "approaches_cpd.png" in plots:
+        L += ["![collisions per distance](approaches_cpd.png)", ""]
+    ad, ca, rnd = ap["angle-distance"], ap["cardinal"], ap["random"]
+    L += ["- " + _verdict(ca["hi"] < ad["lo"],
+                          f"the cardinal approach collides less per px than the angle-distance one, with 16 states "
+                          f"against 500: {_m(ca)} against {_m(ad)}, as in the paper.",
+                          f"the cardinal approach is not clearly better than the angle-distance one here: "
+                          f"{_m(ca)} against {_m(ad)}."),
+          f"- Ratio angle-distance / cardinal: ours {ad['mean'] / ca['mean']:.1f}x, paper {0.337 / 0.072:.1f}x." if ca["mean"] else ""]
+    for n in ("angle-distance", "cardinal"):
+        r = ratio.get(n)
+        st = ap[n]
+        if r and r.get("mean") is not None:
+            L.append("- " + _verdict(
+                st["hi"] < rnd["lo"] and r["hi"] <= 1.0,
+                f"the {n} learners beat the random policy: {_m(st)} against {_m(rnd)} collisions per px, "
+                f"{_x(r)} its figure seed by seed.",
+                f"the {n} learners do not clearly beat the random policy: {_m(st)} against {_m(rnd)} "
+                f"({_x(r)} seed by seed)."))
+    tag = next((n.split(" ", 1)[1] for n in names if n.startswith("angle-distance wait-")), None)
+    if tag:
+        for n in ("angle-distance", "cardinal"):
+            long, r = ap.get(f"{n} {tag}"), ratio.get(f"{n} {tag}")
+            if long and r and r.get("mean") is not None:
+                L.append(f"- With {tag}: the {n} learners collide {_m(long)} per px (with a 10-tick Wait "
+                         f"{_m(ap[n])}), {_x(r)} the random policy's with the same Wait.")
+    if neg.get("angle-distance") and ap.get("collisions", {}).get("angle-distance"):
+        c = ap["collisions"]["angle-distance"]
+        L.append(f"- The paper's own count for the angle-distance approach (Algorithm 2's negative rewards, which "
+                 f"are *predicted* distances below 10 px): {_fmt(neg['angle-distance'], 0)} per run, against "
+                 f"{_fmt(c, 0)} ground-truth collisions ({neg['angle-distance']['mean'] / c['mean']:.2f}x). The "
+                 f"cardinal approach's negative rewards are Algorithm 3's (objects predicted in Front), a different "
+                 f"quantity ({_fmt(neg.get('cardinal'), 0)}), so the approaches are compared on the ground truth.")
+    if cps.get("angle-distance") and cps.get("random"):
+        L.append(f"- Per agent-second (a waiting agent adds time but no distance): angle-distance "
+                 f"{_m(cps['angle-distance'])}, cardinal {_m(cps.get('cardinal'))}, random {_m(cps['random'])}.")
+    last = ap.get("last_minute") or {}
+    if last:
+        L += ["", "In the last simulated minute of each run (what the agents have learned by then):", "",
+              "| condition | collisions per px, last minute | 95% CI |", "|---|---|---|"]
+        for n in names:
+            L.append(f"| {n} | {_fmt(last.get(n), 3)} | {_ci(last.get(n), 3)} |")
+    L.append("")
+    diag = fig.get("diagnostics")
+    if diag and diag.get("same_reward"):
+        L += ["How much each look-ahead lets a learner tell its actions apart, measured on the scans of a random "
+              f"fleet (the set-up above, seed {diag['seed']}, {diag['seconds']:g} s, {diag['steps']} decision steps "
+              "that see something; `fleet experiment` measures it with `lookahead_diagnostics`):", "",
+              "| encoder | every action predicts the same state | every action predicts the same reward | "
+              "mean spread of the predicted rewards |", "|---|---|---|---|"]
+        for n in ("angle-distance", "cardinal", "cardinal geometric"):
+            L.append(f"| {n} | {diag['same_state'][n]:.1%} | {diag['same_reward'][n]:.1%} | "
+                     f"{diag['reward_spread'][n]:.2f} |")
+        geo = ap.get("cardinal geometric")
+        if geo:
+            L += ["", f"- Look-ahead: the paper's partition rotation gives {_m(ca)} collisions per px, the geometric "
+                  f"one {_m(geo)}. Under the geometric look-ahead every action predicts the same reward at "
+                  f"{diag['same_reward']['cardinal geometric']:.0%} of the steps, under the rotation at "
+                  f"{diag['same_reward']['cardinal']:.0%}: a 10 degree turn and a 1 px step seldom move an object "
+                  "across a 90 degree partition, while the rotation makes a turn look like a quarter turn."]
+        L.append(f"- The angle-distance look-ahead predicts the same reward for every action at "
+                 f"{diag['same_reward']['angle-distance']:.0%} of the steps, and its predicted rewards spread "
+                 f"{diag['reward_spread']['angle-distance']:.2f} on average (Algorithm 2's reward is the "
+                 "distance itself, and one step moves it by at most the speed).")
+        L.append("")
+    mem = ap.get("memory") or {}
+    if mem:
+        L += ["Memory of every process of a Zenoh fleet (peak RSS, MiB; the paper: under 30 MB for its whole "
+              "simulator with its GUI):", "", "| approach | world | monitor | agent (max of 20) |", "|---|---|---|---|"]
+        for name, r in mem.items():
+            L.append(f"| {name} | {r['world']} | {r['monitor']} | {r['agent_max']} |")
+        L.append("")
+        ok = all(r["agent_max"] is not None and r["agent_max"] <= 30 for r in mem.values())
+        L += ["- " + _verdict(ok, "every learner process (one onboard computer) stays under 30 MiB, for both "
+                                  "approaches; the table size (500 or 16 states) makes no visible difference, as "
+                                  "in the paper.", "a learner process exceeds 30 MiB."), ""]
+    return L
+
+
+def _sensitivity(fig: dict) -> list[str]:
+    sens = fig["sensitivity"]
+    L = ["## Sensitivity: which of our readings move the results", "",
+         f"The approaches experiment's set-up (20 agents, 200 obstacles, Wait enabled, {_seconds(fig, 'sensitivity')}), each literal reading "
+         "the code offers against our default, on the same seeds. *surface*: distances to the disc's edge "
+         "(`--distance surface`; it also moves the collision threshold to 10 px from the edge, so the random "
+         "policy is re-run under it); *ties turn-left*: Algorithm 1 scanning A' in the listed order (`--ties "
+         "turn-left`); *respawn keep*: a leaver keeps its heading (`--respawn-heading keep`). *change* is the "
+         "seed-by-seed change of collisions per px against the default; *vs random* the learners over the "
+         "random policy under the same reading.", "",
+         "| policy | reading | collisions per px | 95% CI | change | vs random | leaves |",
+         "|---|---|---|---|---|---|---|"]
+    for name in ("angle-distance", "cardinal", "random"):
+        row = sens.get(name)
+        if not row:
+            continue
+        L.append(f"| {name} | default | {_fmt(row['default'], 3)} | {_ci(row['default'], 3)} | | "
+                 f"{_x(row.get('default ratio_to_random')) if name != 'random' else ''} | "
+                 f"{_fmt(row.get('default leaves'), 0)} |")
+        for reading in ("surface", "ties turn-left", "respawn keep"):
+            if reading not in row:
+                continue
+            L.append(f"| {name} | {reading} | {_fmt(row[reading], 3)} | {_ci(row[reading], 3)} | "
+                     f"{_pct(row.get(f'{reading} change_pct'))} | "
+                     f"{_x(row.get(f'{reading} ratio_to_random')) if name != 'random' else ''} | "
+                     f"{_fmt(row.get(f'{reading} leaves'), 0)} |")
+    L.append("")
+    moved = []
+    for name in ("angle-distance", "cardinal"):
+        for reading in ("surface", "ties turn-left", "respawn keep"):
+            ch = (sens.get(name) or {}).get(f"{reading} change_pct")
+            if ch and ch.get("mean") is not None and (ch["lo"] > 0 or ch["hi"] < 0):
+                moved.append(f"{reading} for {name} ({_pct(ch)})")
+    L += ["- Readings that move collisions per px beyond their interval: " + ("; ".join(moved) if moved else "none")
+          + ". The others change it by less than the spread between seeds.", ""]
+    return L
+
+
 def write_report(out: Path, fig: dict, plots: list[str]) -> Path:
     meta = fig.get("meta", {})
     L = ["# Reproduction of the paper's experiments (section 4)", ""]
@@ -146,140 +419,61 @@ def write_report(out: Path, fig: dict, plots: list[str]) -> Path:
           f"{meta.get('wall_seconds')} s of wall time with {meta.get('jobs')} jobs on {platform.machine()} "
           f"{platform.system()}, Python {platform.python_version()}).", "",
           "Figures are mean ± sample standard deviation over repeats, with the 95% confidence interval of "
-          "the mean (Student t). Defaults follow `docs/paper.md`: speed 1 px/tick, obstacle radius 5 px, agent "
-          "side 10 px, border spacing 20 px, r = 0.038, alpha = 1, gamma = 0.8. Nothing was tuned toward the "
-          "paper's numbers.", ""]
+          "the mean (Student t) in brackets. Defaults follow `docs/paper.md`: distances centre to centre, speed "
+          "1 px/tick, obstacle radius 5 px, agent side 10 px, border spacing 20 px, r = 0.038, alpha = 1, "
+          "gamma = 0.8. Nothing was tuned toward the paper's numbers.", ""]
     if "border" in fig:
-        b = fig["border"]
-        L += ["## Border: agents leaving the scene (Fig. 9)", "",
-              "25 agents, 250 obstacles, Wait disabled, with and without the border of obstacles.", "",
-              "| condition | paper | ours: leaves | 95% CI |", "|---|---|---|---|",
-              f"| with border, learning | 154.4 | {_fmt(b['leaves_with_border'])} | {_ci(b['leaves_with_border'])} |",
-              f"| without border, learning | more than 250 | {_fmt(b['leaves_without_border'])} | {_ci(b['leaves_without_border'])} |",
-              f"| with border, random policy | | {_fmt(b['random_leaves_with_border'])} | {_ci(b['random_leaves_with_border'])} |",
-              f"| without border, random policy | | {_fmt(b['random_leaves_without_border'])} | {_ci(b['random_leaves_without_border'])} |",
-              ""]
-        if "border_leaves.png" in plots:
-            L += ["![cumulative leaves](border_leaves.png)", ""]
-        w, wo = b["leaves_with_border"], b["leaves_without_border"]
-        L += ["- " + _verdict(w["hi"] < wo["lo"], "the border reduces leaves clearly (the intervals do not overlap), "
-                                                  "as in the paper.",
-                              "the border does not reduce leaves clearly here (the intervals overlap)."),
-              f"- Ratio with/without: ours {w['mean'] / wo['mean']:.2f}, paper at most {154.4 / 250:.2f}." if wo["mean"] else "",
-              "- " + _verdict(b["leaves_with_border"]["mean"] < b["random_leaves_with_border"]["mean"],
-                              "learning agents leave less than random ones with the border: they learned to steer "
-                              "away from it.",
-                              "learning agents do not leave less than random ones with the border."),
-              ""]
+        L += _border(fig, plots)
     if "area" in fig:
-        a = fig["area"]
-        L += ["## Area: collisions against available space (Fig. 10)", "",
-              "25 agents, 250 obstacles, Wait disabled, at 1184x761, 884x561 and 584x361 (Table 2; the middle row "
-              "read as 884x561, docs/paper.md).", "",
-              "| area | paper: collisions vs 100% | ours: collisions | 95% CI | ours vs 100% | random policy | random vs 100% |",
-              "|---|---|---|---|---|---|---|"]
-        for pct, paper in (("100", "(reference)"), ("55", "+37%"), ("23.4", "+228%")):
-            inc = a["increase_pct"].get(pct)
-            rinc = a["random_increase_pct"].get(pct)
-            L.append(f"| {pct}% | {paper} | {_fmt(a['collisions'][pct], 0)} | {_ci(a['collisions'][pct], 0)} | "
-                     f"{'' if inc is None else f'{inc:+.0f}%'} | {_fmt(a['random_collisions'][pct], 0)} | "
-                     f"{'' if rinc is None else f'{rinc:+.0f}%'} |")
-        L.append("")
-        if "area_collisions.png" in plots:
-            L += ["![collisions against area](area_collisions.png)", ""]
-        i55, i23 = a["increase_pct"]["55"], a["increase_pct"]["23.4"]
-        L += ["- " + _verdict(i55 is not None and i23 is not None and 0 < i55 < i23,
-                              "collisions rise as the area shrinks, and rise much more from 55% to 23.4% than from "
-                              "100% to 55%, as in the paper.",
-                              "the shape of the paper's curve (a moderate rise to 55%, a steep one to 23.4%) is not "
-                              "reproduced."),
-              f"- Increases: ours {i55:+.0f}% and {i23:+.0f}%, paper +37% and +228%. Halving the area "
-              f"{'did not double' if i55 < 100 else 'more than doubled'} the collisions here "
-              f"(the paper: \"half the area did not equal double the collisions\").", ""]
+        L += _area(fig, plots)
     if "approaches" in fig:
-        ap = fig["approaches"]
-        L += ["## The two approaches: collisions per distance, and memory", "",
-              "20 agents, 200 obstacles, Wait enabled, default size.", "",
-              "| approach | paper | ours: collisions per px | 95% CI |", "|---|---|---|---|",
-              f"| angle-distance (500 states) | 0.337 | {_fmt(ap['angle-distance'], 3)} | {_ci(ap['angle-distance'], 3)} |",
-              f"| cardinal partitions (16 states) | 0.072 | {_fmt(ap['cardinal'], 3)} | {_ci(ap['cardinal'], 3)} |",
-              f"| cardinal, geometric look-ahead | | {_fmt(ap['cardinal geometric'], 3)} | {_ci(ap['cardinal geometric'], 3)} |",
-              f"| random policy (either approach) | | {_fmt(ap['random'], 3)} | {_ci(ap['random'], 3)} |", ""]
-        if "approaches_cpd.png" in plots:
-            L += ["![collisions per distance](approaches_cpd.png)", ""]
-        ad, ca, rnd, geo = ap["angle-distance"], ap["cardinal"], ap["random"], ap["cardinal geometric"]
-        last = ap.get("last_minute") or {}
-        if last:
-            L += ["In the last simulated minute of each run (what the agents have learned by then):", "",
-                  "| approach | collisions per px, last minute | 95% CI |", "|---|---|---|"]
-            for name in ("angle-distance", "cardinal", "cardinal geometric", "random"):
-                L.append(f"| {name} | {_fmt(last.get(name), 3)} | {_ci(last.get(name), 3)} |")
-            L.append("")
-        L += ["- " + _verdict(ca["hi"] < ad["lo"], "the cardinal approach collides far less per pixel than the "
-                              "angle-distance one, with 16 states against 500, as in the paper.",
-                              "the cardinal approach is not clearly better than the angle-distance one here."),
-              f"- Ratio angle-distance / cardinal: ours {ad['mean'] / ca['mean']:.1f}x, paper {0.337 / 0.072:.1f}x." if ca["mean"] else "",
-              "- " + _verdict(ca["hi"] < rnd["lo"], "the cardinal approach learns: it collides far less than the "
-                              "random policy.", "the cardinal approach does not clearly beat the random policy."),
-              "- " + _verdict(ad["hi"] < rnd["lo"], "the angle-distance approach learns: it collides less than "
-                              "the random policy.",
-                              f"over the whole run the angle-distance approach is no better than the random policy "
-                              f"({ad['mean']:.3f} against {rnd['mean']:.3f})"
-                              + (f"; in the last minute it is at {last['angle-distance']['mean']:.3f} against "
-                                 f"{last['random']['mean']:.3f}" if last.get("angle-distance") else "")
-                              + "."),
-              (f"- Wait: the angle-distance learners choose it for {ap['wait_share']['angle-distance']['mean']:.0%} of "
-               f"their decisions, the cardinal ones {ap['wait_share']['cardinal']['mean']:.0%}, the random policy "
-               f"{ap['wait_share']['random']['mean']:.0%} (derived from decisions per agent-tick). A likely reason "
-               "the angle-distance approach learns slowly (a hypothesis): its one-step look-ahead at 1 px per tick "
-               "changes the predicted distance by at most 1 px, so Algorithm 2's rewards differ little between "
-               "actions, except that Wait keeps the distance the same." if ap.get("wait_share") else ""),
-              (f"- Without Wait (the border experiment, with border), the same angle-distance learners reach "
-               f"{fig['border']['collisions_per_distance_with_border']['mean']:.3f} collisions per px over 600 s, "
-               f"and about {fig['border']['last_minute_with_border']['mean']:.3f} in the last minute: with Wait "
-               "disabled they learn clearly (see the learning curves)." if "border" in fig and
-               fig["border"].get("last_minute_with_border") else ""),
-              f"- Look-ahead: the paper's partition rotation gives {ca['mean']:.3f}, the geometric one "
-              f"{geo['mean']:.3f} ({'better' if geo['mean'] < ca['mean'] else 'worse'}). Our reading (a "
-              "hypothesis, not measured further): a 10 degree turn and a 1 px step rarely move an object "
-              "across a 90 degree partition, so under the geometric look-ahead most actions predict the same "
-              "state and reward, and the learner has little to choose between. The paper's rotation makes a "
-              "turn look like a quarter turn, so turning away from a Front obstacle is rewarded at once.", ""]
-        mem = ap.get("memory") or {}
-        if mem:
-            L += ["Memory of every process of a Zenoh fleet (peak RSS, MiB; the paper: under 30 MB for its whole "
-                  "simulator with its GUI):", "", "| approach | world | monitor | agent (max of 20) |", "|---|---|---|---|"]
-            for name, r in mem.items():
-                L.append(f"| {name} | {r['world']} | {r['monitor']} | {r['agent_max']} |")
-            L.append("")
-            ok = all(r["agent_max"] is not None and r["agent_max"] <= 30 for r in mem.values())
-            L += ["- " + _verdict(ok, "every learner process (one onboard computer) stays under 30 MiB, for both "
-                                      "approaches; the table size (500 or 16 states) makes no visible difference, as "
-                                      "in the paper.", "a learner process exceeds 30 MiB."), ""]
+        L += _approaches(fig, plots)
+    if "sensitivity" in fig:
+        L += _sensitivity(fig)
+        if "sensitivity_cpd.png" in plots:
+            L += ["![sensitivity](sensitivity_cpd.png)", ""]
     if "learning_curves.png" in plots:
         L += ["## Learning curves", "", "Collisions per pixel travelled in each simulated minute (mean over repeats).",
               "", "![learning curves](learning_curves.png)", ""]
-    L += ["## Why figures differ", "",
-          "- **Unstated set-up.** The paper gives neither the agents' speed, nor the obstacles' size, nor the "
-          "border's spacing. Ours are 1 px per tick, a 5 px radius and 20 px (docs/paper.md). Leaves depend strongly "
-          "on speed (how far an agent gets in 600 s) and on the gaps in the border. Collisions depend on obstacle "
-          "size and density.",
-          "- **What counts as a collision.** The paper counts Algorithm 2's negative rewards, which are "
-          "*predicted* distances below 10 px, and the cardinal approach never receives that reward. We count, for "
-          "every approach, decision steps actually taken within 10 px of an obstacle or an agent (the world's "
-          "ground truth). So the absolute counts are not the paper's, but every approach is measured on equal terms.",
-          "- **Steeper area curve.** Our collisions are decision steps taken within 10 px: an agent that stays "
-          "near an obstacle collides every tick. Shrinking the area with the same 250 obstacles and 25 agents "
-          "raises obstacle density 1.8x and 4.3x, and the time spent near one grows faster than the density. "
-          "The paper's counts (predicted-distance penalties) and unstated obstacle size can make its curve flatter.",
-          "- **Clock.** The paper ran its simulator at 125 ticks per second on the wall clock. We run in lockstep, "
-          "deterministic, with the same simulated time; every agent acts every tick, as it would in real time with "
-          "no missed deadlines.",
-          "- **Repeats.** The paper averaged 10 runs for the border and area experiments and does not say how "
-          "many for the approaches. We run the same number of repeats everywhere and report the spread.",
-          "- **Interpretations.** Algorithm 4's action gating, the 90 degree partitions, the signed bearing and "
-          "the empty-scan state are our readings of ambiguous passages (docs/paper.md). Each is documented and "
-          "tested.", ""]
+    L += _why(fig)
     path = out / "report.md"
     path.write_text("\n".join(x for x in L if x is not None) + "\n")
     return path
+
+
+def _why(fig: dict) -> list[str]:
+    """Why our figures differ from the paper's: set-up facts, and what this run measured."""
+    L = ["## Why figures differ", "",
+         "- **Unstated set-up.** The paper gives neither the agents' speed, nor the obstacles' size, nor the "
+         "border's spacing. Ours are 1 px per tick, a 5 px radius and 20 px (docs/paper.md). Absolute counts of "
+         "leaves and collisions scale with all three, so they are not comparable with the paper's; the "
+         "comparisons between conditions are."]
+    ap = fig.get("approaches") or {}
+    if ap.get("negative_rewards", {}).get("angle-distance") and ap.get("collisions", {}).get("angle-distance"):
+        n, c = ap["negative_rewards"]["angle-distance"], ap["collisions"]["angle-distance"]
+        L.append("- **What counts as a collision.** The paper counts Algorithm 2's negative rewards (predicted "
+                 "distances below 10 px); the world counts decision steps actually taken within 10 px. Measured "
+                 f"side by side for the angle-distance learners: {n['mean']:.0f} against {c['mean']:.0f} per run "
+                 f"({n['mean'] / c['mean']:.2f}x). The cardinal approach never receives Algorithm 2's reward, so "
+                 "the approaches are compared on the world's count.")
+    a = fig.get("area") or {}
+    if a.get("negative_rewards_increase_pct"):
+        ni = a["negative_rewards_increase_pct"]
+        L.append(f"- **Area curve.** Our increases (+{a['increase_pct']['55']:.0f}%, +{a['increase_pct']['23.4']:.0f}%) "
+                 f"are steeper than the paper's (+37%, +228%). Measured with the paper's own count the increases "
+                 f"are {_signed(ni.get('55'))} and {_signed(ni.get('23.4'))}; a random policy's are "
+                 f"{_signed(a['random_increase_pct'].get('55'))} and {_signed(a['random_increase_pct'].get('23.4'))}, "
+                 "what the density of the same 250 obstacles and 25 agents does without any learning. What makes "
+                 "the paper's curve flatter than ours is not something these runs can measure (its obstacle size and "
+                 "speed are unknown).")
+    sens = fig.get("sensitivity") or {}
+    if sens:
+        L.append("- **Our readings.** The sensitivity section measures each literal reading the code offers against "
+                 "our default; the readings it lists as moving the results are the ones a reader should weigh "
+                 "when comparing with the paper.")
+    L += ["- **Clock.** The paper ran its simulator at 125 ticks per second on the wall clock. We run in lockstep, "
+          "deterministic, with the same simulated time; every agent acts every tick, as it would in real time with "
+          "no missed deadlines.",
+          "- **Repeats.** The paper averaged 10 runs for the border and area experiments and does not say how "
+          "many for the approaches. We run the same number of repeats everywhere and report the spread.", ""]
+    return L

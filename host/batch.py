@@ -21,9 +21,9 @@ import random
 import numpy as np
 
 from agent.encoders import Motion, _step, make_encoder
-from agent.learner import LearnerConfig
+from agent.learner import LearnerConfig, greedy_order
 from agent.qtable import QTable, sha256
-from world.protocol import ACTIONS, N_ACTIONS, WAIT
+from world.protocol import ACTIONS, KEEP_GOING, N_ACTIONS, WAIT
 
 _LEFT_TURN = [3, 0, 1, 2]   # Fig. 5: a left turn brings Left to the Front (F, R, B, L) <- (L, F, R, B)
 _RIGHT_TURN = [1, 2, 3, 0]  # a right turn brings Right to the Front: (R, B, L, F)
@@ -57,6 +57,8 @@ class BatchLearners:
         self.pending = np.full(n, -1, dtype=np.int64)  # A of Algorithm 4; -1: none chosen yet
         self.steps = np.zeros(n, dtype=np.int64)
         self.actions = ACTIONS if config.wait_enabled else tuple(a for a in ACTIONS if a != WAIT)
+        self.greedy = greedy_order(config)            # Algorithm 1's scan order (ties)
+        self._greedy = np.array(self.greedy, dtype=np.int64)
         moves = [_step(a, motion) for a in ACTIONS]  # (turn, dx, dy) of each action code
         self._turn, self._mx, self._my = (np.array([m[i] for m in moves]) for i in range(3))
         self.sensor_range = float(sensor_range)
@@ -100,8 +102,8 @@ class BatchLearners:
         if rng.random() < self.config.exploration:
             return rng.choice(self.actions)
         row = self.q[learner, s]
-        best, q = self.actions[0], -np.inf
-        for a in self.actions:
+        best, q = KEEP_GOING, -np.inf
+        for a in self.greedy:
             if row[a] > q:
                 best, q = a, row[a]
         return best
@@ -111,8 +113,8 @@ class BatchLearners:
         r = self.config.exploration
         rngs = self.rngs
         u = np.array([rngs[i].random() for i in rows.tolist()])
-        greedy = np.argmax(self.q[rows, s][:, : len(self.actions)], axis=1)  # first maximum: KeepGoing on ties
-        out = greedy.astype(np.int64)
+        # the first maximum in Algorithm 1's scan order (a strict > keeps the first of tied actions)
+        out = self._greedy[np.argmax(self.q[rows, s][:, self._greedy], axis=1)]
         for j in np.nonzero(u < r)[0].tolist():
             out[j] = rngs[int(rows[j])].choice(self.actions)
         return out
@@ -147,7 +149,9 @@ class BatchLearners:
             R = self.sensor_range
             a1_ang = np.zeros(k)
             d1 = np.full(k, R)
-            js = np.nonzero(seen)[0]
+            wait = seen & (a == WAIT)                     # Wait: the prediction is the observation
+            a1_ang[wait], d1[wait] = angle[wait], dist[wait]
+            js = np.nonzero(seen & (a != WAIT))[0]
             if len(js):                                   # formulas (3) and (4) for those that see
                 act = a[js]
                 turn, mx, my = self._turn[act], self._mx[act], self._my[act]
@@ -160,6 +164,7 @@ class BatchLearners:
                 dd = np.sqrt(ox * ox + oy * oy)
                 ang = np.degrees(np.fromiter(map(math.atan2, oy.tolist(), ox.tolist()), float, n) - turn) % 360.0
                 ang[ang >= 360.0] = 0.0
+                ang[(ox == 0.0) & (oy == 0.0)] = 0.0      # on the point itself: bearing 0
                 keep = dd < R
                 a1_ang[js[keep]], d1[js[keep]] = ang[keep], dd[keep]
             s1 = self._angle_distance_state(a1_ang, d1)

@@ -25,10 +25,17 @@ class Tally:
     distance: float = 0.0
     reward_sum: float = 0.0
     rewards: int = 0
+    negative_rewards: int = 0   # rewards below 0: the paper's own collision count (section 4)
+    agent_ticks: int = 0        # ticks agents spent in the world (a waiting one too)
 
     @property
     def collisions_per_distance(self) -> float:
         return self.collisions / self.distance if self.distance > 0 else 0.0
+
+    def collisions_per_agent_second(self, tick_rate: float) -> float:
+        """Collisions per second an agent spent in the world: a waiting agent adds time but
+        no distance, so this shows what a per-pixel figure hides."""
+        return self.collisions * tick_rate / self.agent_ticks if self.agent_ticks else 0.0
 
     @property
     def mean_reward(self) -> float:
@@ -44,6 +51,8 @@ SERIES: dict[str, Callable[[Tally], float]] = {
     "collisions_per_distance": lambda t: round(t.collisions_per_distance, 6),
     "mean_reward": lambda t: round(t.mean_reward, 6),
     "decisions": lambda t: t.decisions,
+    "negative_rewards": lambda t: t.negative_rewards,
+    "agent_ticks": lambda t: t.agent_ticks,
 }
 
 SERIES_HEADER = ("second", *SERIES, "cum_collisions", "cum_leaves", "cum_distance")
@@ -65,7 +74,8 @@ class Metrics:
         """Everything needed to continue this aggregation elsewhere (JSON-able): a restarted
         monitor picks up from it."""
         def tally(t: Tally) -> list:
-            return [t.decisions, t.collisions, t.collision_events, t.leaves, t.distance, t.reward_sum, t.rewards]
+            return [t.decisions, t.collisions, t.collision_events, t.leaves, t.distance, t.reward_sum, t.rewards,
+                    t.negative_rewards, t.agent_ticks]
 
         return {"tick_rate": self.tick_rate, "total": tally(self.total), "cum": tally(self._cum),
                 "emitted": self._emitted, "last_tick": self.last_tick,
@@ -76,8 +86,9 @@ class Metrics:
     def from_state(cls, st: dict) -> "Metrics":
         """The inverse of ``to_state``; ValueError (or KeyError, TypeError) on a bad state."""
         def tally(v: list) -> Tally:
-            d, c, e, lv, dist, rs, rn = v
-            return Tally(int(d), int(c), int(e), int(lv), float(dist), float(rs), int(rn))
+            d, c, e, lv, dist, rs, rn, *more = v   # a state written before the last two counters
+            neg, at = (int(more[0]), int(more[1])) if more else (0, 0)
+            return Tally(int(d), int(c), int(e), int(lv), float(dist), float(rs), int(rn), neg, at)
 
         m = cls(float(st["tick_rate"]))
         m.total, m._cum = tally(st["total"]), tally(st["cum"])
@@ -101,8 +112,8 @@ class Metrics:
 
     def record_tick(self, tick: int, decided: Iterable[int], collided: Iterable[int],
                     entered: Iterable[int], left: Iterable[int], moved: Iterable[int],
-                    step: float) -> None:
-        """The world's events of one tick."""
+                    step: float, present: int = 0) -> None:
+        """The world's events of one tick; ``present``: agents in the world during it."""
         sec = self._second(tick)
         decided, collided, entered, left, moved = (list(x) for x in (decided, collided, entered, left, moved))
         for t in (self.total, sec):
@@ -111,6 +122,7 @@ class Metrics:
             t.collision_events += len(entered)
             t.leaves += len(left)
             t.distance += step * len(moved)
+            t.agent_ticks += present
         agent = self._agent
         for aid in decided:
             agent(aid).decisions += 1
@@ -131,19 +143,15 @@ class Metrics:
         for aid, r in zip(ids, rewards):
             if r is None:
                 continue
-            tot.reward_sum += r
-            tot.rewards += 1
-            sec.reward_sum += r
-            sec.rewards += 1
-            a = agent(aid)
-            a.reward_sum += r
-            a.rewards += 1
+            neg = 1 if r < 0 else 0
+            for t in (tot, sec, agent(aid)):
+                t.reward_sum += r
+                t.rewards += 1
+                t.negative_rewards += neg
 
     def record_reward(self, aid: int, tick: int, reward: float) -> None:
         """A learner's reward for its decision step at ``tick``."""
-        for t in (self.total, self._second(tick), self._agent(aid)):
-            t.reward_sum += reward
-            t.rewards += 1
+        self.record_rewards(tick, (aid,), (reward,))
 
     def rows(self, final: bool = False) -> list[list]:
         """Time-series rows of the seconds now complete (all of them when ``final``).
@@ -170,15 +178,16 @@ class Metrics:
         return out
 
     def totals(self) -> dict:
-        return figures(self.total)
+        return figures(self.total, self.tick_rate)
 
     def per_agent(self) -> dict[str, dict]:
         return {str(aid): figures(t) for aid, t in sorted(self.agents.items())}
 
 
-def figures(t: Tally) -> dict:
-    """The reported figures of a tally (a run's totals, or one agent's)."""
-    return {
+def figures(t: Tally, tick_rate: float | None = None) -> dict:
+    """The reported figures of a tally (a run's totals, or one agent's). The agent-second
+    figures need ``tick_rate`` and are the run's only (ticks are counted per run, not per agent)."""
+    out = {
         "collisions": t.collisions,
         "collision_events": t.collision_events,
         "leaves": t.leaves,
@@ -186,4 +195,9 @@ def figures(t: Tally) -> dict:
         "collisions_per_distance": round(t.collisions_per_distance, 6),
         "decisions": t.decisions,
         "mean_reward": round(t.mean_reward, 6),
+        "negative_rewards": t.negative_rewards,
     }
+    if tick_rate:
+        out["agent_seconds"] = round(t.agent_ticks / tick_rate, 6)
+        out["collisions_per_agent_second"] = round(t.collisions_per_agent_second(tick_rate), 6)
+    return out

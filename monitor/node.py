@@ -208,7 +208,7 @@ class MonitorNode:
                 # the first tick this monitor sees is not the run's first: it came up late
                 self.events_missed += e["t"]
                 log.warning("joined at tick %d: the figures miss ticks 0-%d", e["t"], e["t"] - 1)
-            m.record_tick(e["t"], e["dec"], e["col"], e["ent"], e["left"], e["mv"], e["step"])
+            m.record_tick(e["t"], e["dec"], e["col"], e["ent"], e["left"], e["mv"], e["step"], e["alive"])
             rw = e["rw"]
             if len(rw) == len(e["dec"]):
                 m.record_rewards(e["t"], e["dec"], rw)

@@ -19,6 +19,11 @@ from world.errors import ConfigError
 #: that a typo (an extra zero or three) is caught instead of allocating a huge border.
 MAX_SIDE = 100_000
 
+#: What the sensor's distances run to (docs/paper.md, interpretation 14).
+DISTANCES = ("centre", "surface")
+#: The heading of an agent put back at its start after a leave (interpretation 15).
+RESPAWN_HEADINGS = ("start", "keep")
+
 
 @dataclass(frozen=True)
 class WorldConfig:
@@ -41,6 +46,12 @@ class WorldConfig:
     tick_rate: float = 125.0
     trail_length: int = 60
     seed: int = 0
+    #: What a distance is measured to: "centre" (formulas (3) and (4): the obstacle's
+    #: coordinates, centre to centre) or "surface" (to the nearest point of its disc, floored at 0)
+    distance: str = "centre"
+    #: An agent that leaves is put back at its start; "start": with its start heading too,
+    #: "keep": with the heading it left with (the paper says only "original starting location")
+    respawn_heading: str = "start"
 
     def __post_init__(self) -> None:
         self.validate()
@@ -75,6 +86,9 @@ class WorldConfig:
                 f"collision_distance must be in (0, sensor_range={self.sensor_range:g}], "
                 f"got {self.collision_distance!r}"
             )
+        for name, allowed in (("distance", DISTANCES), ("respawn_heading", RESPAWN_HEADINGS)):
+            if getattr(self, name) not in allowed:
+                raise ConfigError(f"{name} must be one of {', '.join(allowed)}, got {getattr(self, name)!r}")
         if not isinstance(self.seed, int) or self.seed < 0:
             raise ConfigError(f"seed must be a non-negative integer, got {self.seed!r}")
 

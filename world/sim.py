@@ -9,8 +9,11 @@ Pure and I/O-free (numpy only). One tick is always::
 Frame conventions (docs/paper.md): screen coordinates, x to the right and y down, so an
 angle that grows turns clockwise on screen. A heading theta is the direction of the
 constant-speed vector V. A bearing is measured clockwise from the heading, in [0, 360).
-Distances run from the agent's centre to the nearest point of the object: obstacles are
-discs, other agents count as discs of radius agent_size / 2.
+Distances run from the agent's centre to the object's centre by default, as formulas (3)
+and (4) read (``distance="centre"``); with ``distance="surface"`` they run to the nearest point
+of the object's disc (obstacles are discs, other agents discs of radius agent_size / 2),
+floored at 0 inside it. An object whose centre is exactly at the agent's has bearing 0
+(atan2 of two zeros is defined by no geometry, only by the zeros' signs).
 """
 
 from __future__ import annotations
@@ -95,6 +98,7 @@ class TickEvents:
     moved: list[int] = field(default_factory=list)     # translated this tick
     step: float = 0.0                                  # pixels each moved agent travelled
     missing: list[int] = field(default_factory=list)   # decided but sent no action
+    present: int = 0                                   # agents in the world during the tick
 
     @property
     def distance(self) -> float:
@@ -422,16 +426,21 @@ class World:
         keep = a_k != deciding[a_row]
         a_row, a_k = a_row[keep], a_k[keep]
         parts = []
+        surface = cfg.distance == "surface"
         for row, ox, oy, r in ((o_row, self.obs_xy[o_k, 0], self.obs_xy[o_k, 1], self.obs_r[o_k]),
                                (a_row, self.pos[a_k, 0], self.pos[a_k, 1], cfg.agent_size / 2)):
             dx = ox - px[row]
             dy = oy - py[row]
-            dist = np.sqrt(dx * dx + dy * dy) - r
+            dist = np.sqrt(dx * dx + dy * dy)
+            if surface:
+                dist = dist - r
             seen = np.nonzero(dist < rng_)[0]
             row = row[seen]
-            d = np.maximum(dist[seen], 0.0)
-            b = np.degrees(np.arctan2(dy[seen], dx[seen]) - theta[row]) % 360.0
+            d = np.maximum(dist[seen], 0.0) if surface else dist[seen]
+            dx, dy = dx[seen], dy[seen]
+            b = np.degrees(np.arctan2(dy, dx) - theta[row]) % 360.0
             b[b >= 360.0] = 0.0  # -tiny % 360 rounds up to 360.0
+            b[(dx == 0.0) & (dy == 0.0)] = 0.0  # on the object's centre: bearing 0, not the zeros' signs
             parts.append((row, d, b))
         (ro, do, bo), (ra, da, ba) = parts
         # one flat scan, agent by agent, obstacles before agents: scatter each part into place
@@ -469,7 +478,7 @@ class World:
         if self._sensed is None or self._sensed.tick != self.tick:
             self.sense()
         deciding = self._deciding
-        ev = TickEvents(tick=self.tick, step=cfg.speed)
+        ev = TickEvents(tick=self.tick, step=cfg.speed, present=len(self.ids))
         # Ground truth of the decision steps of this tick (collision threshold of Algorithm 2).
         ev.decided = list(self._sensed.ids)
         hit = self._nearest < cfg.collision_distance
@@ -507,7 +516,8 @@ class World:
         if out.any():
             ks = np.nonzero(out)[0]
             self.pos[ks] = self.start_pos[ks]
-            self.heading[ks] = self.start_heading[ks]
+            if cfg.respawn_heading == "start":
+                self.heading[ks] = self.start_heading[ks]
             self.respawned[ks] = True
             self.colliding[ks] = False
             ev.left = [self.ids[k] for k in ks.tolist()]

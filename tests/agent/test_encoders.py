@@ -68,8 +68,51 @@ def test_lookahead_turn_right_rotates_v_then_moves():
 
 
 def test_lookahead_wait_does_not_move():
-    nxt = AD.lookahead(Nearest(33.0, 42.0, True), WAIT, M)
-    assert (nxt.angle, nxt.distance) == pytest.approx((33.0, 42.0))
+    obs = Nearest(33.0, 42.0, True)
+    assert AD.lookahead(obs, WAIT, M) == obs      # exactly: no trigonometry round trip
+
+
+@given(st.floats(0, 359.999999), st.floats(0, 99.999))
+def test_wait_predicts_the_current_state_unchanged(angle, distance):
+    obs = AD.observe([angle], [distance])
+    assert AD.state(AD.lookahead(obs, WAIT, M)) == AD.state(obs)
+    for mode in ("paper", "geometric"):
+        enc = CardinalEncoder(mode)
+        o = enc.observe([angle], [distance])
+        assert enc.state(enc.lookahead(o, WAIT, M)) == enc.state(o)
+
+
+@pytest.mark.parametrize("bearing", [0.0, 90.0, 135.0, 180.0, 270.0, 359.0])
+def test_an_object_at_distance_0(bearing):
+    # an agent on top of an obstacle (the sensor says d = 0): a defined observation (state
+    # (a', 0)), Wait predicts it unchanged, and a move predicts the object one step behind,
+    # whatever the bearing was (the point is where the agent is): no NaN, no sign-of-zero
+    # accident (atan2 of -0.0 and +0.0 would give 0 or 180 by the zeros' signs)
+    obs = AD.observe([bearing], [0.0])
+    assert obs.seen and AD.indices(obs) == (int(bearing / 360 * 24), 0)
+    assert AD.lookahead(obs, WAIT, M) == obs
+    assert AD.reward(AD.lookahead(obs, WAIT, M)) == -10.0
+    for a in (KEEP_GOING, TURN_LEFT, TURN_RIGHT):
+        nxt = AD.lookahead(obs, a, M)
+        assert nxt.distance == pytest.approx(1.0) and nxt.angle == pytest.approx(180.0)
+        assert math.isfinite(nxt.angle) and 0 <= AD.state(nxt) < 500
+    geo = CardinalEncoder("geometric")
+    o = geo.observe([bearing], [0.0])
+    assert geo.lookahead(o, WAIT, M) == o
+    for a in (KEEP_GOING, TURN_LEFT, TURN_RIGHT):
+        assert geo.lookahead(o, a, M).counts == (0, 0, 1, 0)   # one step later: behind (Rear)
+    paper = CardinalEncoder("paper")
+    o = paper.observe([bearing], [0.0])
+    assert paper.lookahead(o, WAIT, M) == o
+
+
+def test_a_prediction_landing_exactly_on_the_object_has_bearing_0():
+    # the object 1 px straight ahead, one step forward: D_{t+1} = (0, 0) (signed zeros
+    # either way), d = 0 and the bearing 0 by definition
+    nxt = AD.lookahead(Nearest(0.0, 1.0, True), KEEP_GOING, M)
+    assert (nxt.angle, nxt.distance) == (0.0, 0.0)
+    assert CardinalEncoder("geometric").lookahead(CardinalEncoder("geometric").observe([0.0], [1.0]),
+                                                  KEEP_GOING, M).counts == (1, 0, 0, 0)
 
 
 def test_lookahead_head_on_approach():

@@ -27,6 +27,22 @@ def test_algorithm_1_ties_keep_keep_going():
     assert lr.choose(0) == KEEP_GOING
 
 
+def test_algorithm_1_literal_ties_go_to_turn_left():
+    # read literally, Algorithm 1 scans A' in the order section 3.1 lists it (turn left, turn
+    # right, wait, keep going) from q = -inf: the first listed action wins every tie
+    lr = learner(exploration=0.0, ties="turn-left")
+    assert lr.choose(0) == TURN_LEFT                   # all zero: TurnLeft
+    lr.q.q[0:4] = [1.0, 0.0, 1.0, 1.0]
+    assert lr.choose(0) == TURN_RIGHT                  # first listed of the tied best
+    lr.q.q[0:4] = [1.0, 0.0, 0.0, 1.0]
+    assert lr.choose(0) == WAIT
+    lr.q.q[0:4] = [3.0, 0.0, 0.0, 1.0]
+    assert lr.choose(0) == KEEP_GOING                  # a strict best is a strict best
+    lr = learner(exploration=0.0, ties="turn-left", wait_enabled=False)
+    lr.q.q[0:4] = [1.0, 0.0, 0.0, 1.0]
+    assert lr.choose(0) == KEEP_GOING                  # Wait is not an action then
+
+
 def test_algorithm_1_explores_with_probability_r():
     lr = learner(exploration=1.0)
     picks = [lr.choose(0) for _ in range(400)]

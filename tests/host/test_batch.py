@@ -13,18 +13,21 @@ from host.batch import BatchLearners, supports
 def random_scan(rng: random.Random):
     n = rng.choice([0, 0, 1, 2, 5, 12])
     b = [rng.choice([0.0, 45.0, 90.0, 135.0, 359.99999999999994, rng.uniform(0, 360)]) for _ in range(n)]
-    d = [rng.choice([0.0, 9.999, 10.0, 19.5, 99.99, 100.0, 150.0, rng.uniform(0, 120)]) for _ in range(n)]
+    d = [rng.choice([0.0, 0.0, 1.0, 9.999, 10.0, 19.5, 99.99, 100.0, 150.0, rng.uniform(0, 120)]) for _ in range(n)]
     if n >= 2 and rng.random() < 0.3:
         d[1] = d[0]  # a tie for the nearest: the first one wins
     return b, d
 
 
-@pytest.mark.parametrize("approach,wait,exploration", [
-    ("angle-distance", True, 0.038), ("angle-distance", False, 0.3), ("cardinal", True, 0.038),
-    ("cardinal", False, 0.5), ("angle-distance", True, 1.0),
+@pytest.mark.parametrize("approach,wait,exploration,ties", [
+    ("angle-distance", True, 0.038, "keep-going"), ("angle-distance", False, 0.3, "keep-going"),
+    ("cardinal", True, 0.038, "keep-going"), ("cardinal", False, 0.5, "keep-going"),
+    ("angle-distance", True, 1.0, "keep-going"), ("angle-distance", True, 0.038, "turn-left"),
+    ("cardinal", False, 0.1, "turn-left"),
 ])
-def test_batch_equals_scalar_learners(approach, wait, exploration):
-    cfg = LearnerConfig(approach=approach, wait_enabled=wait, exploration=exploration, alpha=0.7, gamma=0.8)
+def test_batch_equals_scalar_learners(approach, wait, exploration, ties):
+    cfg = LearnerConfig(approach=approach, wait_enabled=wait, exploration=exploration, alpha=0.7, gamma=0.8,
+                        ties=ties)
     motion = Motion(1.0, 10.0)
     n = 9
     scalar = [SarsaLearner(cfg, motion, agent_rng(5, i)) for i in range(n)]

@@ -28,6 +28,37 @@ def test_totals_and_per_agent():
     assert a["0"]["mean_reward"] == -10.0
 
 
+def test_the_paper_s_own_count_and_collisions_per_agent_second():
+    # section 4: "a collision was counted every time an agent received a negative reward";
+    # and a waiting agent adds time (agent-seconds) but no distance
+    m = Metrics(tick_rate=10)
+    for tick in range(20):
+        m.record_tick(tick, [0], [0] if tick < 4 else [], [], [], [], 1.0, present=2)
+    m.record_rewards(0, [0, 1], [-10.0, 10.0])
+    m.record_rewards(1, [0, 1], [-10.0, None])
+    m.record_reward(1, 2, -3.0)
+    t = m.totals()
+    assert t["negative_rewards"] == 3 and m.per_agent()["1"]["negative_rewards"] == 1
+    assert t["agent_seconds"] == 4.0                       # 2 agents x 20 ticks at 10 Hz
+    assert t["collisions_per_agent_second"] == 1.0        # 4 collisions in 4 agent-seconds
+    assert t["distance"] == 0.0 and t["collisions_per_distance"] == 0.0   # nobody moved
+    assert "agent_seconds" not in m.per_agent()["0"]
+    rows = m.rows(final=True)
+    head = dict(zip(SERIES_HEADER, rows[0]))
+    assert head["negative_rewards"] == 3 and head["agent_ticks"] == 20
+
+
+def test_a_state_written_before_the_new_counters_still_loads():
+    m = Metrics(tick_rate=10)
+    m.record_tick(0, [0], [0], [0], [], [0], 1.0, present=1)
+    st = json.loads(json.dumps(m.to_state()))
+    st["total"], st["cum"] = st["total"][:7], st["cum"][:7]
+    st["agents"] = {a: v[:7] for a, v in st["agents"].items()}
+    st["seconds"] = {k: v[:7] for k, v in st["seconds"].items()}
+    old = Metrics.from_state(st)
+    assert old.totals()["collisions"] == 1 and old.totals()["agent_seconds"] == 0.0
+
+
 def test_series_rows_per_simulated_second():
     m = Metrics(tick_rate=10)
     for tick in range(35):

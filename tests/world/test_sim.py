@@ -31,7 +31,9 @@ def brute_scan(w: World, aid: int) -> list[tuple[float, float]]:
     objs = [(xy, r) for xy, r in zip(w.obs_xy, w.obs_r)]
     objs += [(w.pos[j], w.config.agent_size / 2) for j in range(len(w.ids)) if j != k]
     for xy, r in objs:
-        d = max(0.0, math.hypot(*(xy - p)) - r)
+        d = math.hypot(*(xy - p))
+        if w.config.distance == "surface":
+            d = max(0.0, d - r)
         if d < w.config.sensor_range:
             b = (math.degrees(math.atan2(xy[1] - p[1], xy[0] - p[0]) - th)) % 360.0
             out.append((float(d), float(b)))
@@ -73,8 +75,8 @@ def test_bearing_is_clockwise_from_heading_in_agent_frame():
     w.add_obstacle(450, 300)                      # behind
     s = w.sense()
     got = sorted(zip(s.bearings[0], s.distances[0]))
-    assert got[0] == pytest.approx((90.0, 45.0))
-    assert got[1] == pytest.approx((180.0, 45.0))
+    assert got[0] == pytest.approx((90.0, 50.0))   # centre to centre (formulas 3 and 4)
+    assert got[1] == pytest.approx((180.0, 50.0))
     w.heading[0] = math.radians(90)               # now heading down: the first is in front
     s = w.sense()
     assert sorted(s.bearings[0])[0] == pytest.approx(0.0, abs=1e-9)
@@ -85,22 +87,69 @@ def test_agents_see_each_other_not_themselves():
     place(w, 0, 100, 100)
     place(w, 1, 130, 100)
     s = w.sense()
-    assert s.distances == [[pytest.approx(25.0)], [pytest.approx(25.0)]]
+    assert s.distances == [[pytest.approx(30.0)], [pytest.approx(30.0)]]
     assert s.bearings[0] == [pytest.approx(0.0)] and s.bearings[1] == [pytest.approx(180.0)]
 
 
-@settings(max_examples=40, deadline=None)
+@pytest.mark.parametrize("mode,want", [("centre", 40.0), ("surface", 35.0)])
+def test_distance_runs_to_the_centre_or_to_the_surface(mode, want):
+    w = empty_world(2, distance=mode)
+    place(w, 0, 300, 300)
+    place(w, 1, 300, 360)                   # another agent, 60 px below: a disc of radius 5
+    w.add_obstacle(340, 300, 5)
+    s = w.sense()
+    assert sorted(s.distances[0]) == [pytest.approx(want), pytest.approx(want + 20.0)]
+
+
+@pytest.mark.parametrize("mode", ["centre", "surface"])
+@pytest.mark.parametrize("heading", [0.0, 90.0, 200.0, 359.0])
+def test_an_agent_exactly_on_an_obstacle_sees_it_at_bearing_0_distance_0(mode, heading):
+    # atan2(0, 0) is no direction: the sensor says bearing 0 whatever the heading (and the
+    # zeros' signs), so the observation is defined (docs/paper.md, interpretation 14)
+    w = empty_world(1, distance=mode)
+    place(w, 0, 300, 300, heading_deg=heading)
+    w.add_obstacle(300, 300, 5)
+    s = w.sense()
+    assert s.distances[0] == [0.0] and s.bearings[0] == [0.0]
+    ev = w.step({0: WAIT})
+    assert ev.collided == [0]
+
+
+def test_inside_a_disc_the_surface_reading_is_0_with_the_bearing_to_its_centre():
+    w = empty_world(1, distance="surface")
+    place(w, 0, 300, 300, heading_deg=0)
+    w.add_obstacle(300, 303, 5)             # centre 3 px to the agent's right, inside the disc
+    s = w.sense()
+    assert s.distances[0] == [0.0] and s.bearings[0] == [pytest.approx(90.0)]
+
+
+@pytest.mark.parametrize("mode,far,near", [("centre", 10.0, 9.99), ("surface", 15.0, 14.99)])
+def test_collision_is_closer_than_10_px_to_the_sensed_distance(mode, far, near):
+    # centre: the nearest centre closer than 10 px (the paper's "less than 10 pixels away from
+    # an obstacle"); surface: the nearest disc's edge closer than 10 px
+    for gap, hit in ((far, False), (near, True)):
+        w = empty_world(1, distance=mode)
+        place(w, 0, 300, 300, heading_deg=180)
+        w.add_obstacle(300 + gap, 300, 5)
+        w.sense()
+        assert w.step({0: WAIT}).collided == ([0] if hit else [])
+
+
+@pytest.mark.parametrize("mode", ["centre", "surface"])
+@settings(max_examples=30, deadline=None)
 @given(st.integers(0, 10_000), st.integers(1, 12), st.integers(0, 120), st.booleans())
-def test_grid_scan_equals_brute_force(seed, agents, obstacles, border):
-    w = World(WorldConfig(width=500, height=300, n_obstacles=obstacles, n_agents=agents, border=border, seed=seed))
+def test_grid_scan_equals_brute_force(mode, seed, agents, obstacles, border):
+    w = World(WorldConfig(width=500, height=300, n_obstacles=obstacles, n_agents=agents, border=border, seed=seed,
+                          distance=mode))
     assert_scans_match_brute_force(w, seed, ticks=3)
 
 
-@settings(max_examples=15, deadline=None)
+@pytest.mark.parametrize("mode", ["centre", "surface"])
+@settings(max_examples=8, deadline=None)
 @given(st.integers(0, 10_000), st.integers(64, 150))
-def test_agent_grid_scan_equals_brute_force(seed, agents):
+def test_agent_grid_scan_equals_brute_force(mode, seed, agents):
     # from AGENT_GRID_MIN agents on, agents find each other through a grid: same scans
-    w = World(WorldConfig(width=700, height=450, n_obstacles=60, n_agents=agents, seed=seed))
+    w = World(WorldConfig(width=700, height=450, n_obstacles=60, n_agents=agents, seed=seed, distance=mode))
     assert_scans_match_brute_force(w, seed, ticks=2)
 
 
@@ -148,6 +197,23 @@ def test_leave_respawns_at_start_and_is_counted():
     assert tuple(w.pos[0]) == (1183.5, 400) and w.heading[0] == 0.0
     assert w.sense().respawned == [True]
     assert w.sense().respawned == [False]  # reported once
+
+
+@pytest.mark.parametrize("mode,want", [("start", 0.0), ("keep", 10.0)])
+def test_respawn_heading_is_the_start_one_or_kept(mode, want):
+    w = empty_world(1, respawn_heading=mode)
+    place(w, 0, 1183.5, 400, heading_deg=0)
+    w.sense()
+    assert w.step({0: TURN_RIGHT}).left == [0]      # turned to 10 degrees, then out
+    assert tuple(w.pos[0]) == (1183.5, 400)
+    assert math.degrees(w.heading[0]) == pytest.approx(want)
+
+
+def test_unknown_geometry_readings_are_refused():
+    with pytest.raises(ConfigError, match="distance"):
+        WorldConfig(distance="edge")
+    with pytest.raises(ConfigError, match="respawn_heading"):
+        WorldConfig(respawn_heading="random")
 
 
 def test_missing_action_keeps_going():
@@ -206,7 +272,7 @@ def test_added_obstacle_is_sensed():
     place(w, 0, 300, 300)
     assert w.sense().distances == [[]]
     w.add_obstacle(340, 300, 5)
-    assert w.sense().distances[0] == [pytest.approx(35.0)]
+    assert w.sense().distances[0] == [pytest.approx(40.0)]
 
 
 def test_late_joiner_and_removal():
