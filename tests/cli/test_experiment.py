@@ -7,7 +7,7 @@ import sys
 
 import pytest
 
-from cli.experiment import conditions
+from cli.experiment import Condition, conditions
 
 pytestmark = pytest.mark.slow
 
@@ -27,11 +27,22 @@ def test_tiny_experiments_write_everything(tmp_path):
                  "learning_curves.png"):
         assert (out / name).stat().st_size > 0, name
     rows = list(csv.DictReader((out / "runs.csv").open()))
-    n_conditions = sum(len(conditions(e)) for e in ("border", "area", "approaches"))
+    n_conditions = sum(len(conditions(e)) for e in ("border", "area", "approaches", "sensitivity"))
     assert len(rows) == 2 * n_conditions
+    # a configuration two experiments list runs once: the sensitivity experiment's defaults are
+    # the approaches experiment's runs (the same figures, a copy of their run directory)
+    by = {(r["experiment"], r["condition"], r["seed"]): r for r in rows}
+    for name in ("angle-distance", "cardinal", "random"):
+        a, b = by[("approaches", name, "1")], by[("sensitivity", name, "1")]
+        assert a["collisions"] == b["collisions"] and a["wall_seconds"] == b["wall_seconds"]
+        assert (out / "runs" / "sensitivity" / name.replace(" ", "-") / "seed-1" / "summary.json").exists()
+    assert "sensitivity_cpd.png" in {p.name for p in out.iterdir()}
+    assert fig["diagnostics"]["steps"] > 0 and 0 <= fig["diagnostics"]["same_reward"]["cardinal"] <= 1
+    assert fig["approaches"]["negative_rewards"]["angle-distance"]["mean"] >= 0
+    assert set(fig["sensitivity"]["angle-distance"]) >= {"default", "surface", "ties turn-left", "respawn keep"}
     assert {r["seed"] for r in rows} == {"1", "2"}
     report = (out / "report.md").read_text()
-    for heading in ("## Border", "## Area", "## The two approaches", "## Why figures differ"):
+    for heading in ("## Border", "## Area", "## The two approaches", "## Sensitivity", "## Why figures differ"):
         assert heading in report
     assert "0.337" in report and "154.4" in report and "+228%" in report
     assert "ticks/s" not in r.stdout  # stdout is only the JSON
@@ -47,6 +58,15 @@ def test_paper_configurations():
     ap = {c.name: c for c in conditions("approaches")}
     assert ap["cardinal"].world == {"n_agents": 20, "n_obstacles": 200, "wait_enabled": True}
     assert ap["random"].learner["exploration"] == 1.0
+    # section 3.1's other Wait duration: 1250 ms at 125 ticks per second
+    assert ap["angle-distance wait-156"].world["wait_ticks"] == 156 == ap["random wait-156"].world["wait_ticks"]
+    sens = {c.name: c for c in conditions("sensitivity")}
+    assert sens["angle-distance"] == Condition("sensitivity", "angle-distance", ap["angle-distance"].world,
+                                               ap["angle-distance"].learner)
+    assert sens["cardinal surface"].world["distance"] == "surface"
+    assert sens["angle-distance ties turn-left"].learner["ties"] == "turn-left"
+    assert sens["random respawn keep"].world["respawn_heading"] == "keep"
+    assert "random ties turn-left" not in sens     # r = 1 never reads Q
 
 
 def test_bad_experiment_name_exits_2():

@@ -1,47 +1,38 @@
-"""Acceptance: learning is visible. Over 300 simulated seconds with a fixed seed, a learning
-fleet collides less per pixel travelled than the same fleet acting at random (r = 1.0).
+"""Acceptance: learning is visible with Wait enabled, for both approaches.
 
-Deterministic (lockstep, fixed seed), so the margins below cannot flake. With r = 1 the
-policy never reads Q, so the random fleet is the same for both approaches and runs once.
+The approaches experiment's set-up (20 agents, 200 obstacles, Wait enabled, 300 simulated
+seconds, lockstep), each condition on seeds 1..REPEATS: the learners' mean collisions per px
+is at most 0.85x the random policy's, with non-overlapping 95% intervals. Deterministic
+(lockstep, fixed seeds), so it cannot flake; the committed reproduction (docs/results/) runs
+the same conditions with 10 repeats.
 """
-
-import csv
 
 import pytest
 
-from agent.learner import LearnerConfig
-from cli.inproc import run_inproc
-from world.config import WorldConfig
-from world.spec import RunSpec
+from cli.experiment import conditions, run_work
+from monitor.stats import summarize
 
 pytestmark = pytest.mark.slow
 
-
-def run(tmp_path, approach, exploration):
-    s = RunSpec(world=WorldConfig(seed=1), learner=LearnerConfig(approach=approach, exploration=exploration),
-                duration=300, clock="lockstep", transport="inproc", out=tmp_path / f"{approach}-{exploration}")
-    summary = run_inproc(s, progress=False)
-    rows = list(csv.DictReader((s.out_dir / "series.csv").open()))[-60:]
-    last = sum(int(r["collisions"]) for r in rows) / sum(float(r["distance"]) for r in rows)
-    return summary["collisions_per_distance"], last
+REPEATS = 4
 
 
 @pytest.fixture(scope="module")
-def random_fleet(tmp_path_factory):
-    return run(tmp_path_factory.mktemp("random"), "angle-distance", 1.0)
+def approaches(tmp_path_factory):
+    out = tmp_path_factory.mktemp("approaches")
+    wanted = {"angle-distance", "cardinal", "random"}
+    work = [{"condition": c, "seed": seed, "duration": 300.0, "transport": "inproc",
+             "out": str(out / c.name.replace(" ", "-") / f"seed-{seed}")}
+            for c in conditions("approaches") if c.name in wanted for seed in range(1, REPEATS + 1)]
+    results = run_work(work, jobs=2, label="learning")
+    return {name: summarize([r["summary"]["collisions_per_distance"] for r in results if r["condition"] == name])
+            for name in wanted}
 
 
-def test_cardinal_learns(tmp_path, random_fleet):
-    whole, last = run(tmp_path, "cardinal", 0.038)
-    print(f"cardinal: {whole:.3f} (last minute {last:.3f}) vs random {random_fleet[0]:.3f} ({random_fleet[1]:.3f})")
-    assert whole < 0.5 * random_fleet[0]
-    assert last < 0.5 * random_fleet[1]
-
-
-def test_angle_distance_learns(tmp_path, random_fleet):
-    whole, last = run(tmp_path, "angle-distance", 0.038)
-    print(f"angle-distance: {whole:.3f} (last minute {last:.3f}) vs random {random_fleet[0]:.3f} ({random_fleet[1]:.3f})")
-    # It learns slowly: over the whole run it is a little better than random, in the last
-    # minute clearly (measured: 0.258 vs 0.274 overall, 0.178 vs 0.273 in the last minute).
-    assert whole < random_fleet[0]
-    assert last < 0.75 * random_fleet[1]
+@pytest.mark.parametrize("approach", ["angle-distance", "cardinal"])
+def test_learners_beat_the_random_policy_with_wait_enabled(approaches, approach):
+    learned, rnd = approaches[approach], approaches["random"]
+    print(f"{approach}: {learned['mean']:.4f} [{learned['lo']:.4f}, {learned['hi']:.4f}] against random "
+          f"{rnd['mean']:.4f} [{rnd['lo']:.4f}, {rnd['hi']:.4f}]")
+    assert learned["mean"] <= 0.85 * rnd["mean"]
+    assert learned["hi"] < rnd["lo"]            # the 95% intervals do not overlap
