@@ -11,8 +11,8 @@ from __future__ import annotations
 import math
 from collections import namedtuple
 
-from world.errors import ConfigError
-from world.protocol import WAIT, turn_sign
+from fleet.wire.actions import WAIT, turn_sign
+from fleet.wire.errors import ConfigError
 
 # Plain namedtuples and classes, not dataclasses: importing dataclasses (and inspect) costs
 # the onboard process about 1.4 MiB.

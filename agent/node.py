@@ -17,23 +17,16 @@ import time
 from pathlib import Path
 
 import zenoh
+from fleet.agent.encoders import Motion
+from fleet.agent.learner import SarsaLearner, agent_rng
+from fleet.agent.qtable import QTable
+from fleet.wire.errors import ConfigError, FleetError, ProtocolError, Stopped
+from fleet.wire.keys import Keys
+from fleet.wire.learner_config import LearnerConfig
+from fleet.wire.messages import decode, encode, ends_this_run, fresh_tick
+from fleet.wire.transport import fetch_config, make_config, open_session
 
-from agent.encoders import Motion
-from agent.learner import LearnerConfig, SarsaLearner, agent_rng
-from agent.qtable import QTable
-from world.errors import ConfigError, FleetError, ProtocolError, Stopped
-from world.protocol import (
-    Keys,
-    decode,
-    encode,
-    ends_this_run,
-    fresh_tick,
-    peak_rss_mb,
-    quiet_gc,
-    stop_on_signals,
-    watch_parent,
-)
-from world.transport import fetch_config, make_config, open_session
+from fleet.runtime import peak_rss_mb, quiet_gc, stop_on_signals, watch_parent
 
 
 def say(msg: str) -> None:

@@ -13,9 +13,8 @@ import struct
 from pathlib import Path
 
 import msgpack
-
-from world.errors import QTableError
-from world.protocol import ACTION_NAMES, N_ACTIONS
+from fleet.wire.actions import ACTION_NAMES, N_ACTIONS
+from fleet.wire.errors import QTableError
 
 try:  # CPython's builtin SHA-256: the same digest as hashlib without loading OpenSSL (~3.4 MiB RSS)
     from _sha256 import sha256

@@ -42,7 +42,7 @@ def echo_floor(agents: int, ticks: int, period: float | None = None) -> dict | N
 def fleet_summary(*args: str) -> dict:
     """One `fleet run` in a child process; its --json summary."""
     with tempfile.TemporaryDirectory() as d:
-        r = subprocess.run([sys.executable, "-m", "cli.main", "run", "--json", "--no-progress", "--out",
+        r = subprocess.run([sys.executable, "-m", "fleet", "run", "--json", "--no-progress", "--out",
                             str(Path(d) / "run"), *args], capture_output=True, text=True, timeout=1800)
         if r.returncode != 0:
             raise RuntimeError(f"fleet run {' '.join(args)} failed: {r.stderr.strip().splitlines()[-1:]}")
@@ -50,9 +50,9 @@ def fleet_summary(*args: str) -> dict:
 
 
 def bench_inproc(seconds: float) -> dict:
-    from cli.inproc import run_inproc
-    from world.config import WorldConfig
-    from world.spec import RunSpec
+    from fleet.cli.inproc import run_inproc
+    from fleet.wire.spec import RunSpec
+    from fleet.wire.world_config import WorldConfig
 
     with tempfile.TemporaryDirectory() as d:
         s = run_inproc(RunSpec(world=WorldConfig(seed=1), duration=seconds, clock="lockstep", transport="inproc",
@@ -63,9 +63,8 @@ def bench_inproc(seconds: float) -> dict:
 def bench_world(agents: int, obstacles: int, ticks: int) -> float:
     """Mean world step (sense + step) in ms at the paper's density: the area grows with agents."""
     import numpy as np
-
-    from world.config import WorldConfig
-    from world.sim import World
+    from fleet.wire.world_config import WorldConfig
+    from fleet.world.sim import World
 
     scale = (agents / 25) ** 0.5
     w = World(WorldConfig(width=1184 * scale, height=761 * scale, n_agents=agents, n_obstacles=obstacles, seed=1))

@@ -19,11 +19,11 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from agent.learner import LearnerConfig
-from monitor.stats import summarize
-from world.config import WorldConfig
-from world.errors import ConfigError
-from world.spec import RunSpec
+from fleet.monitor.stats import summarize
+from fleet.wire.errors import ConfigError
+from fleet.wire.learner_config import LearnerConfig
+from fleet.wire.spec import RunSpec
+from fleet.wire.world_config import WorldConfig
 
 EXPERIMENTS = ("border", "area", "approaches", "sensitivity")
 RANDOM = 1.0
@@ -115,7 +115,7 @@ def _slug(text: str) -> str:
 
 def _job(job: dict) -> dict:
     """One run (in a worker process). Returns its summary and its per-second series."""
-    from cli.inproc import run_inproc
+    from fleet.cli.inproc import run_inproc
 
     cond: Condition = job["condition"]
     spec = RunSpec(
@@ -125,7 +125,7 @@ def _job(job: dict) -> dict:
         duration=job["duration"], clock="lockstep", transport=job["transport"], out=Path(job["out"]),
     )
     if job["transport"] == "zenoh":
-        from cli.fleet import run_fleet
+        from fleet.cli.fleet import run_fleet
 
         summary = run_fleet(spec, progress=False)
     else:
@@ -138,7 +138,7 @@ def _job(job: dict) -> dict:
 
 def _memory_job(job: dict) -> dict:
     """A short Zenoh fleet, for the memory of every process (the paper's Fig. 11)."""
-    from cli.fleet import run_fleet
+    from fleet.cli.fleet import run_fleet
 
     cond: Condition = job["condition"]
     spec = RunSpec(world=WorldConfig(**{**cond.world, "seed": 1}), learner=LearnerConfig(**cond.learner),
@@ -259,7 +259,7 @@ def run_experiments(names: list[str], out: Path, repeats: int = 10, duration: fl
                                      for n in names}}
     curves = _write_series(out, results)
     (out / "figures.json").write_text(json.dumps(figures, indent=2) + "\n")
-    from cli.report import write_plots, write_report
+    from fleet.cli.report import write_plots, write_report
 
     plots = write_plots(out, figures, curves)
     write_report(out, figures, plots)
@@ -400,9 +400,9 @@ def lookahead_diagnostics(seed: int = 1, seconds: float = 60.0, distance: str = 
     to learn from."""
     import random as _random
 
-    from agent.encoders import Motion, make_encoder
-    from world.protocol import ACTIONS
-    from world.sim import World
+    from fleet.agent.encoders import Motion, make_encoder
+    from fleet.wire.actions import ACTIONS
+    from fleet.world.sim import World
 
     cfg = WorldConfig(n_agents=20, n_obstacles=200, seed=seed, distance=distance)
     world = World(cfg)
@@ -522,7 +522,7 @@ def report_only(names: list[str], out: Path) -> dict:
     figures["meta"] = old.get("meta", {})
     curves = _write_series(out, results)
     (out / "figures.json").write_text(json.dumps(figures, indent=2) + "\n")
-    from cli.report import write_plots, write_report
+    from fleet.cli.report import write_plots, write_report
 
     write_report(out, figures, write_plots(out, figures, curves))
     return figures

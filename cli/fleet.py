@@ -17,12 +17,12 @@ import sys
 import threading
 import time
 
-from cli.progress import Progress
-from monitor.rundir import RunDir
-from world.errors import RunError
-from world.protocol import Keys
-from world.spec import RunSpec
-from world.transport import check_endpoint, check_listen_free, free_port, make_config, open_session, query_status
+from fleet.cli.progress import Progress
+from fleet.monitor.rundir import RunDir
+from fleet.wire.errors import RunError
+from fleet.wire.keys import Keys
+from fleet.wire.spec import RunSpec
+from fleet.wire.transport import check_endpoint, check_listen_free, free_port, make_config, open_session, query_status
 
 SHUTDOWN_S = 5.0
 
@@ -69,7 +69,7 @@ class Fleet:
         if self.zenoh_config:
             cmd += ["--zenoh-config", str(self.zenoh_config)]
         env = {**os.environ, "PYTHONUNBUFFERED": "1", "FLEET_PARENT_PID": str(os.getpid())}
-        if module in ("agent.node", "host.node"):
+        if module in ("fleet.agent.node", "fleet.host.node"):
             env.setdefault("MALLOC_ARENA_MAX", "2")  # zenoh's threads would each get an arena
         p = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=f, stderr=subprocess.STDOUT,
                              start_new_session=True, env=env)
@@ -84,21 +84,21 @@ class Fleet:
         wargs = ["--spec", str(cfg), "--listen", self.listen, "--join-timeout", str(self.join_timeout),
                  "--agent-timeout", str(self.agent_timeout), "--wait-monitor"]
         # a restarted world resumes from its own checkpoint; the others reconnect by themselves
-        self.agent_args["world"] = ("world.node", [*wargs, "--join-timeout", "10", "--resume"])
-        self._spawn("world", "world.node", *wargs)
+        self.agent_args["world"] = ("fleet.world.node", [*wargs, "--join-timeout", "10", "--resume"])
+        self._spawn("world", "fleet.world.node", *wargs)
         dash = ["--dashboard-port", str(self.dashboard_port)] if self.dashboard_port is not None else []
         margs = ["--connect", self.connect, "--run", self.spec.run, "--out", str(self.out), *dash]
-        self.agent_args["monitor"] = ("monitor.node", [*margs, "--resume"])  # a restart continues the files
-        self._spawn("monitor", "monitor.node", *margs)
+        self.agent_args["monitor"] = ("fleet.monitor.node", [*margs, "--resume"])  # a restart continues the files
+        self._spawn("monitor", "fleet.monitor.node", *margs)
         extra = ["--initial", str(self.spec.qtables_in)] if self.spec.qtables_in else []
         n, k = self.spec.world.n_agents, self.agents_per_process
         common = ["--connect", self.connect, "--run", self.spec.run, "--checkpoint-dir", str(self.out / "qtables")]
         for first in range(0, n, k):
             if k == 1:
-                name, module, args = f"agent-{first}", "agent.node", [*common, "--id", str(first)]
+                name, module, args = f"agent-{first}", "fleet.agent.node", [*common, "--id", str(first)]
             else:
                 last = min(n, first + k) - 1
-                name, module = f"host-{first}", "host.node"
+                name, module = f"host-{first}", "fleet.host.node"
                 args = [*common, "--ids", f"{first}-{last}", "--host-id", f"h{first}"]
             self.agent_args[name] = (module, args)
             self._spawn(name, module, *args, "--no-resume", *extra)

@@ -10,16 +10,17 @@ from __future__ import annotations
 import threading
 import time
 
-from agent.encoders import Motion
-from agent.learner import SarsaLearner, agent_rng
-from agent.qtable import QTable
-from cli.progress import Progress
-from monitor.metrics import Metrics
-from monitor.rundir import RunDir
-from monitor.summary import build_summary, run_digest
-from world.protocol import peak_rss_mb
-from world.sim import World
-from world.spec import RunSpec
+from fleet.agent.encoders import Motion
+from fleet.agent.learner import SarsaLearner, agent_rng
+from fleet.agent.qtable import QTable
+from fleet.cli.progress import Progress
+from fleet.monitor.metrics import Metrics
+from fleet.monitor.rundir import RunDir
+from fleet.monitor.summary import build_summary, run_digest
+from fleet.wire.spec import RunSpec
+from fleet.world.sim import World
+
+from fleet.runtime import peak_rss_mb
 
 
 def make_learner(spec: RunSpec, agent_id: int) -> SarsaLearner:

@@ -12,8 +12,7 @@ from pathlib import Path
 from typing import Optional
 
 import typer
-
-from world.errors import FleetError, RunError
+from fleet.wire.errors import FleetError, RunError
 
 app = typer.Typer(
     add_completion=False,
@@ -85,9 +84,9 @@ def _spec(agents, obstacles, approach, border, size, duration, seed, clock, tick
           agent_size, border_spacing, qtables, checkpoint_every, out, distance=Distance.centre,
           ties=Ties.keep_going, respawn_heading=RespawnHeading.start):
     """A RunSpec from the options of `fleet run` / `fleet world` (validated; ConfigError if bad)."""
-    from agent.learner import LearnerConfig
-    from world.config import WorldConfig, parse_size
-    from world.spec import RunSpec, new_run_id
+    from fleet.wire.learner_config import LearnerConfig
+    from fleet.wire.spec import RunSpec, new_run_id
+    from fleet.wire.world_config import WorldConfig, parse_size
 
     width, height = parse_size(size)
     world = WorldConfig(
@@ -191,15 +190,15 @@ def run(
     if zenoh_config is not None:
         if spec.transport == "inproc":
             raise FleetError("--zenoh-config needs --transport zenoh")
-        from world.transport import make_config
+        from fleet.wire.transport import make_config
         make_config("router", config_file=str(zenoh_config))  # a missing or invalid file: one line, now
     spec.check_out_free()
     stop = _stop_event()
     if spec.transport == "inproc":
-        from cli.inproc import run_inproc
+        from fleet.cli.inproc import run_inproc
         summary = run_inproc(spec, stop, progress=progress)
     else:
-        from cli.fleet import run_fleet
+        from fleet.cli.fleet import run_fleet
         summary = run_fleet(spec, listen=listen, stop=stop, progress=progress,
                             dashboard_port=port if dashboard else None, restart=restart,
                             agent_timeout=agent_timeout, agents_per_process=agents_per_process,
@@ -209,8 +208,8 @@ def run(
 
 def _world_command(**kw) -> None:
     """Run only the world process (router), for fleets spread over several machines."""
-    from world.node import run as run_world
-    from world.transport import make_config
+    from fleet.wire.transport import make_config
+    from fleet.world.node import run as run_world
 
     listen, zenoh_config = kw.pop("listen"), kw.pop("zenoh_config")
     join_timeout, agent_timeout, as_json = kw.pop("join_timeout"), kw.pop("agent_timeout"), kw.pop("as_json")
@@ -284,7 +283,7 @@ def agent(
     """
     import os
 
-    from world.protocol import check_run_id, is_host_id
+    from fleet.wire.keys import check_run_id, is_host_id
 
     check_run_id(run_id)
     if (agent_id is None) == (ids is None):
@@ -292,16 +291,16 @@ def agent(
     if agent_id is not None and agent_id < 0:
         raise typer.BadParameter(f"must be non-negative, got {agent_id}", param_hint="--id")
     if ids is not None:
-        from host.node import parse_ids
+        from fleet.host.node import parse_ids
 
         parse_ids(ids)  # a clear error here rather than in the child
         if host_id is not None and not is_host_id(host_id):
             raise typer.BadParameter(f"must be 1-64 letters, digits, '-' or '_', got {host_id!r}", param_hint="--host-id")
     if not connect and zenoh_config is None:
         raise typer.BadParameter("give --connect ENDPOINT or --zenoh-config FILE", param_hint="--connect")
-    from world.transport import check_endpoint
+    from fleet.wire.transport import check_endpoint
 
-    who = ["agent.node", "--id", str(agent_id)] if ids is None else ["host.node", "--ids", ids]
+    who = ["fleet.agent.node", "--id", str(agent_id)] if ids is None else ["fleet.host.node", "--ids", ids]
     if host_id is not None and ids is not None:
         who += ["--host-id", host_id]
     if batch not in ("auto", "on", "off"):
@@ -333,9 +332,9 @@ def monitor(
     host: str = typer.Option("127.0.0.1", "--host", help="The dashboard's address (0.0.0.0: every interface)."),
 ) -> None:
     """Run only the monitor: aggregate a fleet's metrics and write its run directory."""
-    from monitor.node import MonitorNode
-    from world.protocol import check_run_id
-    from world.transport import make_config, open_session
+    from fleet.monitor.node import MonitorNode
+    from fleet.wire.keys import check_run_id
+    from fleet.wire.transport import make_config, open_session
 
     check_run_id(run_id)
     conf = make_config("client", connect=list(connect), config_file=zenoh_config)
@@ -356,8 +355,8 @@ def status(
     as_json: bool = typer.Option(False, "--json", help="Print the status as one JSON object."),
 ) -> None:
     """Ask a running fleet's monitor for its current figures."""
-    from world.protocol import Keys
-    from world.transport import make_config, open_session, query_status
+    from fleet.wire.keys import Keys
+    from fleet.wire.transport import make_config, open_session, query_status
 
     keys = Keys(run_id)
     if not connect and zenoh_config is None:
@@ -387,8 +386,8 @@ def experiment(
     report_only: bool = typer.Option(False, "--report-only", help="Rebuild figures, plots and report.md from the runs already in --out."),
 ) -> None:
     """Reproduce the paper's experiments with plots and a side-by-side report."""
-    from cli.experiment import EXPERIMENTS, run_experiments
-    from cli.experiment import report_only as rebuild
+    from fleet.cli.experiment import EXPERIMENTS, run_experiments
+    from fleet.cli.experiment import report_only as rebuild
 
     if which != "all" and which not in EXPERIMENTS:
         raise typer.BadParameter(f"choose one of {', '.join(EXPERIMENTS)}, all", param_hint="WHICH")
@@ -414,7 +413,7 @@ def secure_config(
 ) -> None:
     """Write Zenoh configurations that let only this fleet in: user/password authentication,
     an access-control list (each agent publishes only on its own keys), optionally TLS."""
-    from cli.secure import write_secure_config
+    from fleet.cli.secure import write_secure_config
 
     files = write_secure_config(out, run_id, agents, tls, agents_per_host)
     sys.stderr.write(f"fleet secure-config: wrote {len(files)} files in {out}; world.json5 for `fleet world`, "
@@ -428,7 +427,7 @@ def bench(
     plot: Optional[Path] = typer.Option(None, "--plot", help="Write the world-step scaling plot (PNG) here."),
 ) -> None:
     """Measure speed and memory, side by side in one run, and print the figures."""
-    from cli.bench import run_bench, table
+    from fleet.cli.bench import run_bench, table
 
     res = run_bench(quick=quick, plot=plot, say=lambda m: sys.stderr.write(f"bench: {m}\n"))
     sys.stdout.write((json.dumps(res) if as_json else table(res)) + "\n")
@@ -449,8 +448,8 @@ def command(
     as_json: bool = typer.Option(False, "--json", help="Print the world's reply as JSON."),
 ) -> None:
     """Change a running world: add or remove an obstacle, resize, pause, resume, stop."""
-    from world.protocol import Keys
-    from world.transport import make_config, open_session, send_command
+    from fleet.wire.keys import Keys
+    from fleet.wire.transport import make_config, open_session, send_command
 
     values = values or []
     if cmd not in _COMMAND_ARGS:

@@ -28,8 +28,8 @@ import shutil
 import subprocess
 from pathlib import Path
 
-from world.errors import ConfigError
-from world.protocol import check_run_id
+from fleet.wire.errors import ConfigError
+from fleet.wire.keys import check_run_id
 
 #: The message kinds of Zenoh 1.x's access control.
 ALL_MESSAGES = ["put", "delete", "declare_subscriber", "query", "declare_queryable", "reply",

@@ -19,11 +19,10 @@ import math
 import random
 
 import numpy as np
-
-from agent.encoders import Motion, _step, make_encoder
-from agent.learner import LearnerConfig, greedy_order
-from agent.qtable import QTable, sha256
-from world.protocol import ACTIONS, KEEP_GOING, N_ACTIONS, WAIT
+from fleet.agent.encoders import Motion, _step, make_encoder
+from fleet.agent.qtable import QTable, sha256
+from fleet.wire.actions import ACTIONS, KEEP_GOING, N_ACTIONS, WAIT
+from fleet.wire.learner_config import LearnerConfig, greedy_order
 
 _LEFT_TURN = [3, 0, 1, 2]   # Fig. 5: a left turn brings Left to the Front (F, R, B, L) <- (L, F, R, B)
 _RIGHT_TURN = [1, 2, 3, 0]  # a right turn brings Right to the Front: (R, B, L, F)

@@ -19,21 +19,13 @@ import time
 from pathlib import Path
 
 import zenoh
+from fleet.agent.node import REPORT_EVERY_S, build_learner, ends_our_run, learner_args, learner_main, say, start_from
+from fleet.agent.qtable import QTable
+from fleet.wire.errors import ConfigError, ProtocolError
+from fleet.wire.keys import Keys, is_host_id
+from fleet.wire.messages import MAX_AGENT_ID, decode, encode, f64_list, fresh_tick
 
-from agent.node import REPORT_EVERY_S, build_learner, ends_our_run, learner_args, learner_main, say, start_from
-from agent.qtable import QTable
-from world.errors import ConfigError, ProtocolError
-from world.protocol import (
-    MAX_AGENT_ID,
-    Keys,
-    decode,
-    encode,
-    f64_list,
-    fresh_tick,
-    is_host_id,
-    peak_rss_mb,
-    quiet_gc,
-)
+from fleet.runtime import peak_rss_mb, quiet_gc
 
 #: Most learners one host may carry.
 MAX_HOSTED = 100_000
@@ -97,7 +89,7 @@ class HostNode:
         self.keys = Keys(run)
         self.host = host
         self.stop = stop
-        from world.transport import fetch_config
+        from fleet.wire.transport import fetch_config
 
         cfg = fetch_config(session, self.keys, config_timeout, stop)
         self.learners: dict[int, Hosted] = {}
@@ -110,12 +102,12 @@ class HostNode:
         self.batch = None
         if batch not in ("auto", "on", "off"):
             raise ConfigError(f"--batch must be auto, on or off, got {batch!r}")
-        from host.batch import supports
+        from fleet.host.batch import supports
 
         if batch == "on" and not supports(lconf):
             raise ConfigError(f"no batch learners for {lconf.approach} with the {lconf.lookahead} look-ahead")
         if batch == "on" or (batch == "auto" and len(ids) >= BATCH_MIN and supports(lconf)):
-            from host.batch import BatchLearners
+            from fleet.host.batch import BatchLearners
 
             hosted = list(self.learners.values())
             first = hosted[0].learner

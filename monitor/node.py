@@ -20,23 +20,15 @@ import time
 from pathlib import Path
 
 import zenoh
+from fleet.monitor.metrics import Metrics
+from fleet.monitor.rundir import RunDir
+from fleet.monitor.summary import build_summary, run_digest
+from fleet.wire.errors import ConfigError, FleetError, ProtocolError, Stopped
+from fleet.wire.keys import Keys
+from fleet.wire.messages import MAX_TICK_JUMP, decode, encode, ends_this_run
+from fleet.wire.transport import fetch_config, make_config, open_session
 
-from monitor.metrics import Metrics
-from monitor.rundir import RunDir
-from monitor.summary import build_summary, run_digest
-from world.errors import ConfigError, FleetError, ProtocolError, Stopped
-from world.protocol import (
-    MAX_TICK_JUMP,
-    Keys,
-    decode,
-    encode,
-    ends_this_run,
-    peak_rss_mb,
-    quiet_gc,
-    stop_on_signals,
-    watch_parent,
-)
-from world.transport import fetch_config, make_config, open_session
+from fleet.runtime import peak_rss_mb, quiet_gc, stop_on_signals, watch_parent
 
 log = logging.getLogger("fleet.monitor")
 
@@ -290,7 +282,7 @@ class MonitorNode:
                                round(rate, 1), st["deadline_misses"]])
 
     def send_command(self, fields: dict) -> dict:
-        from world.transport import send_command
+        from fleet.wire.transport import send_command
 
         try:
             r = send_command(self.s, self.keys, **fields)
@@ -354,7 +346,7 @@ class MonitorNode:
             s.liveliness().declare_subscriber(k.alive_agent_all, self.on_alive, history=True),
         ]
         if self.dashboard_port is not None:
-            from monitor.dashboard import Dashboard
+            from fleet.monitor.dashboard import Dashboard
 
             subs.append(s.declare_subscriber(k.snapshot, self.on_snapshot))
             subs.append(s.declare_subscriber(k.qtable_all, self.on_qtable))

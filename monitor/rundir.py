@@ -12,7 +12,7 @@ import json
 import os
 from pathlib import Path
 
-from monitor.metrics import SERIES_HEADER, Metrics
+from fleet.monitor.metrics import SERIES_HEADER, Metrics
 
 
 def write_atomic(path: Path, text: str) -> None:

@@ -26,12 +26,14 @@ from pathlib import Path
 import msgpack
 import numpy as np
 import zenoh
+from fleet.wire.errors import CommandError, ConfigError, FleetError, ProtocolError
+from fleet.wire.keys import Keys
+from fleet.wire.messages import FLAG_RESPAWNED, decode, encode
+from fleet.wire.spec import RunSpec, spec_from_dict
+from fleet.wire.transport import make_config, open_session
+from fleet.world.sim import World, _ragged, state_packed
 
-from world.errors import CommandError, ConfigError, FleetError, ProtocolError
-from world.protocol import FLAG_RESPAWNED, Keys, decode, encode, peak_rss_mb, quiet_gc, stop_on_signals, watch_parent
-from world.sim import World, _ragged, state_packed
-from world.spec import RunSpec, spec_from_dict
-from world.transport import make_config, open_session
+from fleet.runtime import peak_rss_mb, quiet_gc, stop_on_signals, watch_parent
 
 log = logging.getLogger("fleet.world")
 

@@ -24,10 +24,9 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-
-from world.config import WorldConfig
-from world.errors import CommandError, ConfigError
-from world.protocol import TURN_LEFT, TURN_RIGHT, WAIT
+from fleet.wire.actions import TURN_LEFT, TURN_RIGHT, WAIT
+from fleet.wire.errors import CommandError, ConfigError
+from fleet.wire.world_config import WorldConfig
 
 # Random streams, one per purpose, each derived from the root seed (SeedSequence([seed, s])).
 _STREAM_OBSTACLES = 1

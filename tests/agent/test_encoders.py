@@ -3,10 +3,7 @@
 import math
 
 import pytest
-from hypothesis import given
-from hypothesis import strategies as st
-
-from agent.encoders import (
+from fleet.agent.encoders import (
     AngleDistanceEncoder,
     CardinalEncoder,
     Motion,
@@ -15,8 +12,10 @@ from agent.encoders import (
     make_encoder,
     partition_of,
 )
-from world.errors import ConfigError
-from world.protocol import KEEP_GOING, TURN_LEFT, TURN_RIGHT, WAIT
+from fleet.wire.actions import KEEP_GOING, TURN_LEFT, TURN_RIGHT, WAIT
+from fleet.wire.errors import ConfigError
+from hypothesis import given
+from hypothesis import strategies as st
 
 AD = AngleDistanceEncoder()
 M = Motion(speed=1.0, turn_deg=10.0)

@@ -5,11 +5,11 @@ import subprocess
 import sys
 
 import pytest
-
-from agent.encoders import Motion
-from agent.learner import LearnerConfig, SarsaLearner, agent_rng
-from world.errors import ConfigError
-from world.protocol import KEEP_GOING, TURN_LEFT, TURN_RIGHT, WAIT
+from fleet.agent.encoders import Motion
+from fleet.agent.learner import SarsaLearner, agent_rng
+from fleet.wire.actions import KEEP_GOING, TURN_LEFT, TURN_RIGHT, WAIT
+from fleet.wire.errors import ConfigError
+from fleet.wire.learner_config import LearnerConfig
 
 
 def learner(**kw):
@@ -109,7 +109,8 @@ def test_bad_learner_config(kw):
 
 
 def test_agent_package_imports_neither_numpy_nor_typer():
-    code = ("import sys; import agent.learner, agent.qtable, agent.encoders, world.protocol; "
-            "bad = [m for m in ('numpy', 'typer') if m in sys.modules]; print(bad); sys.exit(1 if bad else 0)")
+    code = ("import sys; import fleet.agent.learner, fleet.agent.qtable, fleet.agent.encoders, fleet.agent.node; "
+            "bad = [m for m in ('numpy', 'typer', 'dataclasses') if m in sys.modules]; print(bad); "
+            "sys.exit(1 if bad else 0)")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert r.returncode == 0, r.stdout + r.stderr

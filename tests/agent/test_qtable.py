@@ -2,9 +2,8 @@
 
 import msgpack
 import pytest
-
-from agent.qtable import QTable
-from world.errors import QTableError
+from fleet.agent.qtable import QTable
+from fleet.wire.errors import QTableError
 
 
 def test_round_trip(tmp_path):

@@ -11,7 +11,7 @@ pytestmark = [pytest.mark.slow, pytest.mark.process]
 
 def test_bench_quick_prints_every_figure(tmp_path):
     plot = tmp_path / "step.png"
-    r = subprocess.run([sys.executable, "-m", "cli.main", "bench", "--quick", "--json", "--plot", str(plot)],
+    r = subprocess.run([sys.executable, "-m", "fleet", "bench", "--quick", "--json", "--plot", str(plot)],
                        capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stderr[-3000:]
     res = json.loads(r.stdout)

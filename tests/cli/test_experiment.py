@@ -6,15 +6,14 @@ import subprocess
 import sys
 
 import pytest
-
-from cli.experiment import Condition, conditions
+from fleet.cli.experiment import Condition, conditions
 
 pytestmark = pytest.mark.slow
 
 
 def test_tiny_experiments_write_everything(tmp_path):
     out = tmp_path / "exp"
-    r = subprocess.run([sys.executable, "-m", "cli.main", "experiment", "all", "--repeats", "2", "--duration", "3",
+    r = subprocess.run([sys.executable, "-m", "fleet", "experiment", "all", "--repeats", "2", "--duration", "3",
                         "--jobs", "2", "--out", str(out), "--json"], capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stderr[-3000:]
     fig = json.loads(r.stdout)
@@ -70,6 +69,6 @@ def test_paper_configurations():
 
 
 def test_bad_experiment_name_exits_2():
-    r = subprocess.run([sys.executable, "-m", "cli.main", "experiment", "everything"], capture_output=True,
+    r = subprocess.run([sys.executable, "-m", "fleet", "experiment", "everything"], capture_output=True,
                        text=True, timeout=60)
     assert r.returncode == 2 and "choose one of" in r.stderr

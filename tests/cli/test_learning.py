@@ -8,9 +8,8 @@ the same conditions with 10 repeats.
 """
 
 import pytest
-
-from cli.experiment import conditions, run_work
-from monitor.stats import summarize
+from fleet.cli.experiment import conditions, run_work
+from fleet.monitor.stats import summarize
 
 pytestmark = pytest.mark.slow
 

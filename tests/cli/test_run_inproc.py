@@ -7,19 +7,18 @@ import subprocess
 import sys
 
 import pytest
-
-from agent.learner import LearnerConfig
-from agent.qtable import QTable
-from cli.inproc import run_inproc
-from monitor.summary import SUMMARY_KEYS
-from world.config import WorldConfig
-from world.spec import RunSpec
+from fleet.agent.qtable import QTable
+from fleet.cli.inproc import run_inproc
+from fleet.monitor.summary import SUMMARY_KEYS
+from fleet.wire.learner_config import LearnerConfig
+from fleet.wire.spec import RunSpec
+from fleet.wire.world_config import WorldConfig
 
 INTERFACE_KEYS = set(SUMMARY_KEYS)
 
 
 def fleet(*args, timeout=120):
-    return subprocess.run([sys.executable, "-m", "cli.main", *args], capture_output=True, text=True, timeout=timeout)
+    return subprocess.run([sys.executable, "-m", "fleet", *args], capture_output=True, text=True, timeout=timeout)
 
 
 def test_acceptance_command_prints_every_interface_key(tmp_path):

@@ -4,10 +4,10 @@ import random
 
 import numpy as np
 import pytest
-
-from agent.encoders import Motion
-from agent.learner import LearnerConfig, SarsaLearner, agent_rng
-from host.batch import BatchLearners, supports
+from fleet.agent.encoders import Motion
+from fleet.agent.learner import SarsaLearner, agent_rng
+from fleet.host.batch import BatchLearners, supports
+from fleet.wire.learner_config import LearnerConfig
 
 
 def random_scan(rng: random.Random):

@@ -1,9 +1,8 @@
 """The learner host's pure parts: agent id ranges."""
 
 import pytest
-
-from host.node import parse_ids
-from world.errors import ConfigError
+from fleet.host.node import parse_ids
+from fleet.wire.errors import ConfigError
 
 
 @pytest.mark.parametrize("text,ids", [("3", [3]), ("0-4", [0, 1, 2, 3, 4]), ("0-1,5,3-4", [0, 1, 3, 4, 5]),

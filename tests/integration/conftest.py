@@ -12,7 +12,7 @@ import pytest
 
 
 def fleet_cmd(*args: str) -> list[str]:
-    return [sys.executable, "-m", "cli.main", *args]
+    return [sys.executable, "-m", "fleet", *args]
 
 
 def module_cmd(module: str, *args: str) -> list[str]:
@@ -37,7 +37,7 @@ def procs_of(run: str) -> list[tuple[int, str]]:
 
 def agent_pid(run: str, agent_id: int) -> int:
     for pid, cmd in procs_of(run):
-        if "agent.node" in cmd and f"--id {agent_id} " in cmd + " ":
+        if "fleet.agent.node" in cmd and f"--id {agent_id} " in cmd + " ":
             return pid
     raise AssertionError(f"no process for agent {agent_id} of run {run}")
 

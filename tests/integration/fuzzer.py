@@ -12,9 +12,9 @@ import random
 import time
 
 import msgpack
-
-from world.protocol import SCHEMA_VERSION, Keys, encode, f64_bytes
-from world.transport import make_config, open_session
+from fleet.wire.keys import Keys
+from fleet.wire.messages import SCHEMA_VERSION, encode, f64_bytes
+from fleet.wire.transport import make_config, open_session
 
 FAR = 2**40  # a tick absurdly far in the future
 

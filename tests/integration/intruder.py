@@ -10,9 +10,10 @@ import argparse
 import json
 import time
 
-from world.errors import ConfigError
-from world.protocol import Keys, encode
-from world.transport import make_config, open_session
+from fleet.wire.errors import ConfigError
+from fleet.wire.keys import Keys
+from fleet.wire.messages import encode
+from fleet.wire.transport import make_config, open_session
 
 
 def main() -> None:

@@ -29,7 +29,7 @@ def test_dashboard_shows_the_fleet_and_takes_clicks(tmp_path, run_id, spawn):
     sync_api = pytest.importorskip("playwright.sync_api", reason="playwright is not installed")
     if not Path(CHROMIUM).exists():
         pytest.skip("Debian's chromium is not installed (apt-get install chromium)")
-    from world.transport import free_port
+    from fleet.wire.transport import free_port
 
     port = free_port()
     url = f"http://127.0.0.1:{port}"

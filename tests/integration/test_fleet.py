@@ -12,8 +12,8 @@ import time
 from pathlib import Path
 
 import pytest
+from fleet.monitor.summary import SUMMARY_KEYS
 
-from monitor.summary import SUMMARY_KEYS
 from tests.integration.conftest import agent_pid, fleet_cmd, module_cmd, procs_of, series_rows, wait_until
 
 pytestmark = pytest.mark.process
@@ -92,7 +92,7 @@ def test_zenoh_and_inproc_give_the_same_run(tmp_path, run_id, approach):
 
 @pytest.mark.parametrize("approach", ["angle-distance", "cardinal"])
 def test_learner_hosts_give_the_same_run_as_one_process_per_agent(tmp_path, run_id, approach):
-    from agent.qtable import QTable
+    from fleet.agent.qtable import QTable
 
     common = ["--clock", "lockstep", "--agents", "7", "--obstacles", "80", "--duration", "8", "--seed", "5",
               "--approach", approach]
@@ -121,7 +121,7 @@ def test_vectorised_learner_hosts_give_the_same_run_as_in_process(tmp_path, run_
 
 
 def test_status_of_a_running_fleet(tmp_path, run_id, spawn):
-    from world.transport import free_port
+    from fleet.wire.transport import free_port
 
     port = free_port()
     out = tmp_path / "run"
@@ -173,19 +173,19 @@ def test_agent_killed_with_sigkill_does_not_hang_the_world(tmp_path, run_id, spa
 
 
 def test_late_joiner_is_added(tmp_path, run_id, spawn):
-    from world.transport import free_port
+    from fleet.wire.transport import free_port
 
     port = free_port()
     ep = f"tcp/127.0.0.1:{port}"
     out = tmp_path / "mon"
     world = spawn(fleet_cmd("world", "--listen", ep, "--run", run_id, "--agents", "2", "--obstacles", "40",
                             "--duration", "10", "--join-timeout", "20", "--out", str(tmp_path / "world")))
-    spawn(module_cmd("monitor.node", "--connect", ep, "--run", run_id, "--out", str(out)))
+    spawn(module_cmd("fleet.monitor.node", "--connect", ep, "--run", run_id, "--out", str(out)))
     for i in (0, 1):
-        spawn(module_cmd("agent.node", "--connect", ep, "--run", run_id, "--id", str(i),
+        spawn(module_cmd("fleet.agent.node", "--connect", ep, "--run", run_id, "--id", str(i),
                          "--checkpoint-dir", str(tmp_path / "ck")))
     wait_until(lambda: series_rows(out) >= 2, 60, "two seconds of the run")
-    spawn(module_cmd("agent.node", "--connect", ep, "--run", run_id, "--id", "7",
+    spawn(module_cmd("fleet.agent.node", "--connect", ep, "--run", run_id, "--id", "7",
                      "--checkpoint-dir", str(tmp_path / "ck")))
     _, err = world.communicate(timeout=60)
     assert world.returncode == 0, err[-2000:]
@@ -202,7 +202,7 @@ def test_late_joiner_is_added(tmp_path, run_id, spawn):
 
 def wait_for_tokens(ep: str, key: str, n: int, what: str) -> None:
     """Wait until ``n`` liveliness tokens under ``key`` are up at the router ``ep``."""
-    from world.transport import make_config, open_session
+    from fleet.wire.transport import make_config, open_session
 
     with open_session(make_config("client", connect=[ep])) as s:
         wait_until(lambda: sum(1 for r in s.liveliness().get(key, timeout=1.0) if r.ok is not None) == n,
@@ -212,8 +212,8 @@ def wait_for_tokens(ep: str, key: str, n: int, what: str) -> None:
 def test_the_first_tick_waits_for_a_late_monitor(tmp_path, run_id, spawn):
     """With --wait-monitor (as fleet run starts it) the world does not tick before the monitor
     is up, so a slow monitor misses nothing; without it, what a late monitor missed is counted."""
-    from world.protocol import Keys
-    from world.transport import free_port
+    from fleet.wire.keys import Keys
+    from fleet.wire.transport import free_port
 
     common = ["--clock", "lockstep", "--agents", "2", "--obstacles", "40", "--seed", "3"]
     for wait, duration in ((True, "4"), (False, "60")):
@@ -223,13 +223,13 @@ def test_the_first_tick_waits_for_a_late_monitor(tmp_path, run_id, spawn):
                                 "--join-timeout", "60", "--out", str(tmp_path / f"world-{wait}"),
                                 *(["--wait-monitor"] if wait else [])))
         for i in (0, 1):
-            spawn(module_cmd("agent.node", "--connect", ep, "--run", run, "--id", str(i),
+            spawn(module_cmd("fleet.agent.node", "--connect", ep, "--run", run, "--id", str(i),
                              "--checkpoint-dir", str(tmp_path / f"ck-{wait}")))
         wait_for_tokens(ep, Keys(run).alive_agent_all, 2, "both agents' tokens")
         time.sleep(1.0)  # the agents are up long before the monitor (without the wait, it ticks)
         mon_log = tmp_path / f"monitor-{wait}.log"
         with mon_log.open("w") as f:
-            mon = spawn(module_cmd("monitor.node", "--connect", ep, "--run", run, "--out", str(out)), stderr=f)
+            mon = spawn(module_cmd("fleet.monitor.node", "--connect", ep, "--run", run, "--out", str(out)), stderr=f)
         _, err = world.communicate(timeout=120)
         assert world.returncode == 0, err[-2000:]
         assert mon.wait(30) == 0
@@ -249,21 +249,21 @@ def test_realtime_starts_with_a_barrier_tick(tmp_path, run_id, spawn):
     """Realtime's first tick waits for every agent (up to --agent-timeout), as a lockstep tick
     would, and only then starts the clock: an agent slow to give its first answer (here frozen
     for a second) costs no deadline misses, where without the barrier it would miss ~125."""
-    from world.protocol import Keys
-    from world.transport import free_port
+    from fleet.wire.keys import Keys
+    from fleet.wire.transport import free_port
 
     ep = f"tcp/127.0.0.1:{free_port()}"
     out = tmp_path / "mon"
     world = spawn(fleet_cmd("world", "--listen", ep, "--run", run_id, "--clock", "realtime", "--agents", "2",
                             "--obstacles", "40", "--duration", "3", "--join-timeout", "60", "--agent-timeout", "5",
                             "--wait-monitor", "--json", "--out", str(tmp_path / "world")))
-    agents = [spawn(module_cmd("agent.node", "--connect", ep, "--run", run_id, "--id", str(i),
+    agents = [spawn(module_cmd("fleet.agent.node", "--connect", ep, "--run", run_id, "--id", str(i),
                                "--checkpoint-dir", str(tmp_path / "ck"))) for i in (0, 1)]
     keys = Keys(run_id)
     wait_for_tokens(ep, keys.alive_agent_all, 2, "both agents' tokens")
     os.kill(agents[1].pid, signal.SIGSTOP)  # alive, but it will not answer the first tick for a while
     try:
-        spawn(module_cmd("monitor.node", "--connect", ep, "--run", run_id, "--out", str(out)))
+        spawn(module_cmd("fleet.monitor.node", "--connect", ep, "--run", run_id, "--out", str(out)))
         wait_for_tokens(ep, keys.alive_monitor, 1, "the monitor's token")  # the world starts
         time.sleep(1.0)
     finally:
@@ -310,7 +310,7 @@ def test_ctrl_c_stops_the_fleet_and_leaves_no_process(tmp_path, run_id, spawn, w
         assert f"run {run_id}" in out_s and "digest" in out_s
         s = json.loads((out / "summary.json").read_text())
         assert s["end"] == "stopped" and s["ticks"] > 0
-        from agent.qtable import QTable
+        from fleet.agent.qtable import QTable
         for i in range(3):                                 # every learner's table flushed at exit
             _, meta = QTable.load(out / "qtables" / f"agent-{i}.qtable", "angle-distance", 500)
             assert meta["tick"] >= s["ticks"] - 250 - 10
@@ -348,7 +348,7 @@ def test_a_bad_zenoh_runtime_variable_exits_2_with_one_error_line(value, msg):
 
 
 def test_runtime_commands_reach_the_world(tmp_path, run_id, spawn):
-    from world.transport import free_port
+    from fleet.wire.transport import free_port
 
     port = free_port()
     ep = f"tcp/127.0.0.1:{port}"
@@ -457,7 +457,7 @@ def test_a_frozen_agent_stalls_lockstep_once_not_every_tick(tmp_path, run_id, sp
 def test_fuzz_on_every_key_changes_nothing(tmp_path, run_id, spawn, per_process):
     """Garbage on every key any process subscribes to: nothing crashes, every rejection is
     counted, and the lockstep run's digest equals that of an undisturbed run."""
-    from world.transport import free_port
+    from fleet.wire.transport import free_port
 
     common = ["--clock", "lockstep", "--agents", "4", "--obstacles", "60", "--duration", "80", "--seed", "3"]
     clean = fleet_run(*common, "--out", str(tmp_path / "clean"), "--no-dashboard")
@@ -493,7 +493,7 @@ def test_a_killed_monitor_is_restarted_and_continues_the_same_files(tmp_path, ru
     p = spawn(fleet_cmd("run", "--clock", "lockstep", "--agents", "3", "--obstacles", "40", "--duration", "60",
                         "--seed", "4", "--run", run_id, "--out", str(out), "--json", "--no-progress"))
     wait_until(lambda: series_rows(out) >= 3, 60, "three seconds of series")
-    mon = [pid for pid, cmd in procs_of(run_id) if "monitor.node" in cmd]
+    mon = [pid for pid, cmd in procs_of(run_id) if "fleet.monitor.node" in cmd]
     assert len(mon) == 1
     os.kill(mon[0], signal.SIGKILL)
     out_s, err = p.communicate(timeout=180)
@@ -521,7 +521,7 @@ def test_a_killed_world_is_restarted_and_resumes_from_its_checkpoint(tmp_path, r
                         "--no-progress"))
     wait_until(lambda: series_rows(out) >= 10 and (out / "world-state.msgpack").exists(), 60, "a world checkpoint")
     world = [int(d.name) for d in Path("/proc").iterdir() if d.name.isdigit()
-             and b"world.node" in _cmdline(d) and str(out / "config.json").encode() in _cmdline(d)]
+             and b"fleet.world.node" in _cmdline(d) and str(out / "config.json").encode() in _cmdline(d)]
     assert len(world) == 1
     os.kill(world[0], signal.SIGKILL)
     out_s, err = p.communicate(timeout=180)

@@ -69,16 +69,16 @@ def test_a_fleet_across_two_hosts_survives_a_cut_link(tmp_path, spawn, two_hosts
     ep = f"tcp/{addr}:7447"
     out = tmp_path / "run"
     py = sys.executable
-    world = spawn(in_ns(ns_w, py, "-m", "cli.main", "world", "--listen", ep, "--run", run, "--agents", "3",
+    world = spawn(in_ns(ns_w, py, "-m", "fleet", "world", "--listen", ep, "--run", run, "--agents", "3",
                         "--out", str(out),
                         "--obstacles", "40", "--duration", "40", "--seed", "2", "--json"))
-    spawn(in_ns(ns_w, py, "-m", "monitor.node", "--connect", ep, "--run", run, "--out", str(out)))
+    spawn(in_ns(ns_w, py, "-m", "fleet.monitor.node", "--connect", ep, "--run", run, "--out", str(out)))
     for i in range(3):
-        spawn(in_ns(ns_a, py, "-m", "agent.node", "--connect", ep, "--run", run, "--id", str(i),
+        spawn(in_ns(ns_a, py, "-m", "fleet.agent.node", "--connect", ep, "--run", run, "--id", str(i),
                     "--checkpoint-dir", str(tmp_path), "--connect-timeout", "20"))
 
     def status() -> dict:
-        r = subprocess.run(in_ns(ns_a, py, "-m", "cli.main", "status", "--connect", ep, "--run", run, "--json"),
+        r = subprocess.run(in_ns(ns_a, py, "-m", "fleet", "status", "--connect", ep, "--run", run, "--json"),
                            capture_output=True, text=True, timeout=30)
         return json.loads(r.stdout) if r.returncode == 0 else {}
 

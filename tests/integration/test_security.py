@@ -28,9 +28,9 @@ def intrude(ep, run, *args):
 
 @pytest.mark.parametrize("tls,hosts", [(False, False), (True, False), (False, True)], ids=["tcp", "tls", "host"])
 def test_only_the_fleet_gets_in_and_agents_keep_to_their_keys(tmp_path, spawn, tls, hosts):
-    from world.config import WorldConfig
-    from world.spec import RunSpec
-    from world.transport import free_port
+    from fleet.wire.spec import RunSpec
+    from fleet.wire.transport import free_port
+    from fleet.wire.world_config import WorldConfig
 
     run = "secured"
     sec = tmp_path / "sec"
@@ -46,16 +46,16 @@ def test_only_the_fleet_gets_in_and_agents_keep_to_their_keys(tmp_path, spawn, t
                    transport="zenoh", run=run, out=out)
     out.mkdir()
     (out / "config.json").write_text(json.dumps(spec.to_dict()))
-    world = spawn(module_cmd("world.node", "--spec", str(out / "config.json"), "--listen", ep,
+    world = spawn(module_cmd("fleet.world.node", "--spec", str(out / "config.json"), "--listen", ep,
                              "--zenoh-config", str(sec / "world.json5")))
-    spawn(module_cmd("monitor.node", "--connect", ep, "--run", run, "--out", str(out),
+    spawn(module_cmd("fleet.monitor.node", "--connect", ep, "--run", run, "--out", str(out),
                      "--zenoh-config", str(sec / "monitor.json5")))
     if hosts:   # one learner host carries both agents, with the host's user
-        spawn(module_cmd("host.node", "--connect", ep, "--run", run, "--ids", "0-1", "--host-id", "h0",
+        spawn(module_cmd("fleet.host.node", "--connect", ep, "--run", run, "--ids", "0-1", "--host-id", "h0",
                          "--checkpoint-dir", str(out), "--zenoh-config", str(sec / "host-h0.json5")))
     else:
         for i in range(2):
-            spawn(module_cmd("agent.node", "--connect", ep, "--run", run, "--id", str(i), "--checkpoint-dir", str(out),
+            spawn(module_cmd("fleet.agent.node", "--connect", ep, "--run", run, "--id", str(i), "--checkpoint-dir", str(out),
                              "--zenoh-config", str(sec / f"agent-{i}.json5")))
     op = sec / "operator.json5"
     wait_until(lambda: (status(ep, run, op) or {}).get("tick", 0) > 250, 60, "the secured fleet to run")

@@ -3,9 +3,8 @@
 import json
 
 import pytest
-
-from monitor.metrics import SERIES_HEADER, Metrics
-from monitor.summary import run_digest
+from fleet.monitor.metrics import SERIES_HEADER, Metrics
+from fleet.monitor.summary import run_digest
 
 
 def feed(m: Metrics, tick, decided=(0, 1), collided=(), entered=(), left=(), moved=(0, 1), step=1.0):
@@ -84,7 +83,7 @@ def test_digest_depends_on_every_part():
 
 def test_summary_keys_are_the_interface_s():
     # ../shared/interface.md, "The final summary": the tests of both transports check these
-    from monitor.summary import SUMMARY_KEYS
+    from fleet.monitor.summary import SUMMARY_KEYS
 
     assert set(SUMMARY_KEYS) == {
         "run", "approach", "agents", "obstacles", "ticks", "sim_seconds", "wall_seconds", "collisions",

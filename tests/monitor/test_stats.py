@@ -3,8 +3,7 @@
 import math
 
 import pytest
-
-from monitor.stats import summarize, t95
+from fleet.monitor.stats import summarize, t95
 
 
 def test_worked_example():

@@ -4,11 +4,11 @@ import math
 
 import msgpack
 import pytest
+from fleet.wire.errors import ConfigError, ProtocolError
+from fleet.wire.keys import Keys, check_run_id
+from fleet.wire.messages import SCHEMA_VERSION, decode, encode, f64_bytes
 from hypothesis import given
 from hypothesis import strategies as st
-
-from world.errors import ConfigError, ProtocolError
-from world.protocol import SCHEMA_VERSION, Keys, check_run_id, decode, encode, f64_bytes
 
 GOOD = {
     "sense": dict(t=3, b=[1.5, 350.0], d=[12.0, 99.0], f=1),
@@ -140,7 +140,7 @@ def test_host_keys():
 
 
 def test_fresh_tick():
-    from world.protocol import MAX_TICK_JUMP, fresh_tick
+    from fleet.wire.messages import MAX_TICK_JUMP, fresh_tick
 
     assert fresh_tick(0, -1) and fresh_tick(2**40, -1)          # the first tick seen: anything
     assert fresh_tick(11, 10) and fresh_tick(10 + MAX_TICK_JUMP, 10)
@@ -150,7 +150,7 @@ def test_fresh_tick():
 
 
 def test_flat_scans_survive_exactly():
-    from world.protocol import f64_list
+    from fleet.wire.messages import f64_list
 
     xs = [math.pi, 1e-300, 359.99999999999994, 0.0, -0.0]
     m = decode("hsense", encode("hsense", t=0, ids=[1], n=[5], b=f64_bytes(xs), d=f64_bytes(xs), f=[0]))
@@ -158,7 +158,7 @@ def test_flat_scans_survive_exactly():
 
 
 def test_ends_this_run():
-    from world.protocol import MAX_TICK_JUMP, ends_this_run
+    from fleet.wire.messages import MAX_TICK_JUMP, ends_this_run
 
     assert ends_this_run(100, 99) and ends_this_run(99, 99) and ends_this_run(0, -1)
     assert not ends_this_run(1, 99)                              # the end of an earlier run

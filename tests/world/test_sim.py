@@ -4,13 +4,12 @@ import math
 
 import numpy as np
 import pytest
+from fleet.wire.actions import KEEP_GOING, TURN_LEFT, TURN_RIGHT, WAIT
+from fleet.wire.errors import CommandError, ConfigError
+from fleet.wire.world_config import WorldConfig, parse_size
+from fleet.world.sim import World, colour_of
 from hypothesis import given, settings
 from hypothesis import strategies as st
-
-from world.config import WorldConfig, parse_size
-from world.errors import CommandError, ConfigError
-from world.protocol import KEEP_GOING, TURN_LEFT, TURN_RIGHT, WAIT
-from world.sim import World, colour_of
 
 
 def empty_world(n_agents=1, **kw) -> World:
@@ -352,8 +351,7 @@ def test_trail_lists_the_last_positions_oldest_first():
 
 def test_a_world_restored_from_its_state_continues_the_same_run():
     import msgpack
-
-    from world.sim import state_packed
+    from fleet.world.sim import state_packed
 
     cfg = WorldConfig(width=500, height=300, n_obstacles=40, n_agents=6, seed=9)
     a = World(cfg)
@@ -379,8 +377,8 @@ def test_a_world_restored_from_its_state_continues_the_same_run():
 
 
 def test_a_bad_world_state_is_refused():
-    from world.errors import ConfigError
-    from world.sim import state_packed
+    from fleet.wire.errors import ConfigError
+    from fleet.world.sim import state_packed
 
     cfg = WorldConfig(width=500, height=300, n_obstacles=10, n_agents=2, seed=9)
     st = World(cfg).to_state()

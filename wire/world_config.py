@@ -13,7 +13,7 @@ import math
 import re
 from dataclasses import dataclass
 
-from world.errors import ConfigError
+from fleet.wire.errors import ConfigError
 
 #: Largest environment side we accept, in pixels: far beyond any experiment, small enough
 #: that a typo (an extra zero or three) is caught instead of allocating a huge border.

@@ -16,9 +16,9 @@ import time
 from pathlib import Path
 
 import zenoh
-
-from world.errors import ConfigError, ProtocolError, Stopped
-from world.protocol import Keys, decode
+from fleet.wire.errors import ConfigError, ProtocolError, Stopped
+from fleet.wire.keys import Keys
+from fleet.wire.messages import decode
 
 _logging_started = False
 
@@ -151,7 +151,7 @@ def query_status(session: zenoh.Session, keys: Keys, timeout: float = 2.0) -> di
 def send_command(session: zenoh.Session, keys: Keys, timeout: float = 6.0, **fields) -> dict:
     """Send a runtime command to the world; its reply (``ok``, ``error``, ``result``).
     ConfigError if no world answered."""
-    from world.protocol import encode
+    from fleet.wire.messages import encode
 
     payload = encode("command", **fields)
     for reply in session.get(keys.command, payload=payload, timeout=timeout):

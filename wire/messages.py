@@ -1,10 +1,9 @@
-"""The fleet's contract: action codes, key expressions and message schemas (stdlib + msgpack).
+"""Every message of the fleet: its schema, and how it is encoded and checked (stdlib + msgpack).
 
-Every process imports this module, and nothing else, to talk to another process; the table
-of keys is in docs/protocol.md. It must stay free of numpy and zenoh so the lean agent
-process can import it. Every message is a msgpack map carrying ``"v": SCHEMA_VERSION``;
+Every message is a msgpack map carrying ``"v": SCHEMA_VERSION`` and ``"k": <kind>``;
 ``decode`` validates a message against its schema and raises ProtocolError, which receivers
-count and drop.
+count and drop. docs/protocol.md documents every kind. It stays free of numpy and zenoh, so
+the lean agent process can import it.
 """
 
 from __future__ import annotations
@@ -15,18 +14,10 @@ import sys
 from typing import Any, Callable
 
 import msgpack
-
-from world.errors import ConfigError, ProtocolError
+from fleet.wire.actions import ACTIONS
+from fleet.wire.errors import ProtocolError
 
 SCHEMA_VERSION = 1
-
-#: Action codes, in the order Algorithm 1 iterates them. KeepGoing comes first so that a
-#: tie between Q-values keeps KeepGoing (Algorithm 1 starts from A <- keepGoing and only
-#: replaces it on a strictly greater value).
-KEEP_GOING, TURN_LEFT, TURN_RIGHT, WAIT = 0, 1, 2, 3
-ACTIONS = (KEEP_GOING, TURN_LEFT, TURN_RIGHT, WAIT)
-ACTION_NAMES = ("KeepGoing", "TurnLeft", "TurnRight", "Wait")
-N_ACTIONS = len(ACTIONS)
 
 #: Flags of a sense message.
 FLAG_RESPAWNED = 1
@@ -55,163 +46,6 @@ def ends_this_run(done_tick: int, last: int) -> bool:
     """Whether a ``done`` for ``done_tick`` can end the run of a receiver that has seen tick
     ``last`` (-1: none): not an earlier tick, not an absurdly later one."""
     return last <= done_tick <= max(0, last) + MAX_TICK_JUMP
-
-
-def turn_sign(action: int) -> int:
-    """-1 for a left turn, +1 for a right turn, 0 otherwise (angles grow clockwise)."""
-    if action == TURN_LEFT:
-        return -1
-    if action == TURN_RIGHT:
-        return 1
-    return 0
-
-
-def stop_on_signals():
-    """A threading.Event that SIGINT and SIGTERM set: every process's main loop watches it
-    and shuts down cleanly (sessions closed with ``with``, checkpoints flushed)."""
-    import signal
-    import threading
-
-    stop = threading.Event()
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, lambda *_: stop.set())
-    return stop
-
-
-def watch_parent(stop, every: float = 0.5) -> None:
-    """If started by `fleet run` (FLEET_PARENT_PID set), set ``stop`` once that supervisor is
-    gone (even killed with SIGKILL): a fleet's processes never outlive it."""
-    import os
-    import threading
-
-    want = os.environ.get("FLEET_PARENT_PID")
-    if not want or not want.isdigit():
-        return
-
-    def watch() -> None:
-        while not stop.wait(every):
-            if os.getppid() != int(want):
-                stop.set()
-                return
-
-    threading.Thread(target=watch, name="watch-parent", daemon=True).start()
-
-
-def quiet_gc() -> None:
-    """For a process with a tick deadline: move everything allocated so far out of the cyclic
-    GC's reach and collect young objects less often, so no collection rescans the long-lived
-    structures (Q-table, obstacle lists) in the middle of a tick. Reference counting still
-    frees almost everything at once; only cycles wait longer."""
-    import gc
-
-    gc.collect()
-    gc.freeze()
-    gc.set_threshold(20_000, 50, 1000)
-
-
-def peak_rss_mb() -> float:
-    """This process's peak resident set size in MiB: VmHWM of /proc/self/status.
-
-    Not getrusage's ru_maxrss: Linux carries the parent's high-water mark into it across
-    fork and execve, so every child of a large parent would report the parent's size.
-    """
-    try:
-        with open("/proc/self/status", "rb") as f:
-            for line in f:
-                if line.startswith(b"VmHWM:"):
-                    return round(int(line.split()[1]) / 1024.0, 1)
-    except OSError:
-        pass
-    import resource  # not Linux: the best we have
-
-    return round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0, 1)
-
-
-# ------------------------------------------------------------------------------ keys
-def check_run_id(run: str) -> str:
-    """A run id is one key chunk: 1-64 letters, digits, '-' or '_' (no '/', '*', '$', ...)."""
-    if not isinstance(run, str) or not (1 <= len(run) <= 64) or not all(c.isascii() and (c.isalnum() or c in "-_") for c in run):
-        raise ConfigError(f"run id must be 1-64 letters, digits, '-' or '_', got {run!r}")
-    return run
-
-
-def is_host_id(host: object) -> bool:
-    """A learner host's id is one key chunk, like a run id."""
-    return isinstance(host, str) and 1 <= len(host) <= 64 and all(c.isascii() and (c.isalnum() or c in "-_") for c in host)
-
-
-class Keys:
-    """Every key expression of one run, under ``fleet/<run>/``."""
-
-    def __init__(self, run: str) -> None:
-        self.run = check_run_id(run)
-        p = self.prefix = f"fleet/{run}"
-        self.config = f"{p}/world/config"          # queryable (world): WorldConfig + learner defaults
-        self.command = f"{p}/world/command"        # queryable (world): add/remove/resize/pause/resume/stop
-        self.events = f"{p}/world/events"          # world -> monitor, every tick
-        self.snapshot = f"{p}/world/snapshot"      # world -> viewers, at display rate
-        self.done = f"{p}/world/done"              # world -> all, once at the end
-        self.status = f"{p}/monitor/status"        # queryable (monitor)
-        self.act_all = f"{p}/agent/*/act"
-        self.report_all = f"{p}/agent/*/report"
-        self.qtable_all = f"{p}/agent/*/qtable"
-        self.alive_world = f"{p}/alive/world"
-        self.alive_monitor = f"{p}/alive/monitor"
-        # ``alive/agent/<id>`` for a learner with its own process, ``alive/agent/<id>/host/<hid>``
-        # for one carried by a learner host: ``**`` matches both
-        self.alive_agent_all = f"{p}/alive/agent/**"
-        self.host_act_all = f"{p}/host/*/act"
-        self.qtable_request_all = f"{p}/agent/*/qtable/req"
-
-    def sense(self, aid: int) -> str:
-        return f"{self.prefix}/agent/{aid}/sense"  # world -> agent
-
-    def act(self, aid: int) -> str:
-        return f"{self.prefix}/agent/{aid}/act"    # agent -> world
-
-    def report(self, aid: int) -> str:
-        return f"{self.prefix}/agent/{aid}/report"  # agent -> monitor
-
-    def qtable(self, aid: int) -> str:
-        return f"{self.prefix}/agent/{aid}/qtable"  # agent -> viewers: its Q-table, when asked
-
-    def qtable_request(self, aid: int) -> str:
-        return f"{self.prefix}/agent/{aid}/qtable/req"  # viewers -> agent: publish your Q-table
-
-    def alive_agent(self, aid: int, host: str | None = None) -> str:
-        if host is not None:
-            return f"{self.prefix}/alive/agent/{aid}/host/{host}"
-        return f"{self.prefix}/alive/agent/{aid}"
-
-    def host_sense(self, host: str) -> str:
-        return f"{self.prefix}/host/{host}/sense"  # world -> learner host: its agents' scans
-
-    def host_act(self, host: str) -> str:
-        return f"{self.prefix}/host/{host}/act"    # learner host -> world: its agents' actions
-
-    def host_of(self, key: str) -> str | None:
-        """The host id of ``.../alive/agent/<id>/host/<hid>`` or ``.../host/<hid>/...``; None
-        for a key without one; ProtocolError for a malformed one."""
-        parts = str(key).split("/")
-        try:
-            i = parts.index("host", 2)
-        except ValueError:
-            return None
-        if i + 1 >= len(parts) or not is_host_id(parts[i + 1]):
-            raise ProtocolError(f"bad host id in key {key!r}")
-        return parts[i + 1]
-
-    def agent_id_of(self, key: str) -> int:
-        """The id in ``.../agent/<id>/...`` or ``.../alive/agent/<id>``; ProtocolError otherwise."""
-        parts = str(key).split("/")
-        try:
-            i = parts.index("agent", 2)
-            text = parts[i + 1]
-        except (ValueError, IndexError):
-            raise ProtocolError(f"no agent id in key {key!r}") from None
-        if not text.isdigit() or len(text) > 10 or int(text) > MAX_AGENT_ID:
-            raise ProtocolError(f"bad agent id {text!r} in key {key!r}")
-        return int(text)
 
 
 # --------------------------------------------------------------------------- checking

@@ -7,10 +7,10 @@ import secrets
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from agent.learner import LearnerConfig
-from world.config import WorldConfig
-from world.errors import ConfigError
-from world.protocol import check_run_id
+from fleet.wire.errors import ConfigError
+from fleet.wire.keys import check_run_id
+from fleet.wire.learner_config import LearnerConfig
+from fleet.wire.world_config import WorldConfig
 
 CLOCKS = ("realtime", "lockstep")
 TRANSPORTS = ("zenoh", "inproc")
@@ -78,7 +78,7 @@ class RunSpec:
 
 def spec_from_dict(d: dict) -> RunSpec:
     """Rebuild a RunSpec from ``RunSpec.to_dict()`` output (config.json); ConfigError if bad."""
-    from world.config import WorldConfig as _W
+    from fleet.wire.world_config import WorldConfig as _W
 
     try:
         learner = LearnerConfig(**d["learner"])

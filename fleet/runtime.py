@@ -1,0 +1,92 @@
+"""What every fleet process needs of its operating system, none of it the wire's business:
+signals, a watch on the parent supervisor, a quiet garbage collector, peak memory, and one
+atomic-write helper for every checkpoint and result file. Stdlib only (the lean agent imports it).
+"""
+
+from __future__ import annotations
+
+import os
+
+
+def stop_on_signals():
+    """A threading.Event that SIGINT and SIGTERM set: every process's main loop watches it
+    and shuts down cleanly (sessions closed with ``with``, checkpoints flushed)."""
+    import signal
+    import threading
+
+    stop = threading.Event()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: stop.set())
+    return stop
+
+
+def watch_parent(stop, every: float = 0.5) -> None:
+    """If started by `fleet run` (FLEET_PARENT_PID set), set ``stop`` once that supervisor is
+    gone (even killed with SIGKILL): a fleet's processes never outlive it."""
+    import os
+    import threading
+
+    want = os.environ.get("FLEET_PARENT_PID")
+    if not want or not want.isdigit():
+        return
+
+    def watch() -> None:
+        while not stop.wait(every):
+            if os.getppid() != int(want):
+                stop.set()
+                return
+
+    threading.Thread(target=watch, name="watch-parent", daemon=True).start()
+
+
+def quiet_gc() -> None:
+    """For a process with a tick deadline: move everything allocated so far out of the cyclic
+    GC's reach and collect young objects less often, so no collection rescans the long-lived
+    structures (Q-table, obstacle lists) in the middle of a tick. Reference counting still
+    frees almost everything at once; only cycles wait longer."""
+    import gc
+
+    gc.collect()
+    gc.freeze()
+    gc.set_threshold(20_000, 50, 1000)
+
+
+def peak_rss_mb() -> float:
+    """This process's peak resident set size in MiB: VmHWM of /proc/self/status.
+
+    Not getrusage's ru_maxrss: Linux carries the parent's high-water mark into it across
+    fork and execve, so every child of a large parent would report the parent's size.
+    """
+    try:
+        with open("/proc/self/status", "rb") as f:
+            for line in f:
+                if line.startswith(b"VmHWM:"):
+                    return round(int(line.split()[1]) / 1024.0, 1)
+    except OSError:
+        pass
+    import resource  # not Linux: the best we have
+
+    return round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0, 1)
+
+
+def atomic_write(path: str | os.PathLike, data: bytes) -> None:
+    """Write ``data`` to ``path`` whole or not at all: a temporary file beside it, fsync,
+    rename. A crash mid-write leaves the previous file intact, and a reader never sees a torn
+    one. Every checkpoint and result file of fleet goes through here."""
+    path = os.fspath(path)
+    d, name = os.path.split(path)
+    if d:
+        os.makedirs(d, exist_ok=True)
+    tmp = os.path.join(d, f".{name}.{os.getpid()}.tmp")
+    try:
+        with open(tmp, "wb") as f:
+            f.write(data)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+        raise

@@ -1,0 +1,94 @@
+"""Every key expression of one run (docs/protocol.md), and the ids that go into them."""
+
+from __future__ import annotations
+
+from fleet.wire.errors import ConfigError, ProtocolError
+from fleet.wire.messages import MAX_AGENT_ID
+
+
+def check_run_id(run: str) -> str:
+    """A run id is one key chunk: 1-64 letters, digits, '-' or '_' (no '/', '*', '$', ...)."""
+    if not isinstance(run, str) or not (1 <= len(run) <= 64) or not all(c.isascii() and (c.isalnum() or c in "-_") for c in run):
+        raise ConfigError(f"run id must be 1-64 letters, digits, '-' or '_', got {run!r}")
+    return run
+
+
+def is_host_id(host: object) -> bool:
+    """A learner host's id is one key chunk, like a run id."""
+    return isinstance(host, str) and 1 <= len(host) <= 64 and all(c.isascii() and (c.isalnum() or c in "-_") for c in host)
+
+
+class Keys:
+    """Every key expression of one run, under ``fleet/<run>/``."""
+
+    def __init__(self, run: str) -> None:
+        self.run = check_run_id(run)
+        p = self.prefix = f"fleet/{run}"
+        self.config = f"{p}/world/config"          # queryable (world): WorldConfig + learner defaults
+        self.command = f"{p}/world/command"        # queryable (world): add/remove/resize/pause/resume/stop
+        self.events = f"{p}/world/events"          # world -> monitor, every tick
+        self.snapshot = f"{p}/world/snapshot"      # world -> viewers, at display rate
+        self.done = f"{p}/world/done"              # world -> all, once at the end
+        self.status = f"{p}/monitor/status"        # queryable (monitor)
+        self.act_all = f"{p}/agent/*/act"
+        self.report_all = f"{p}/agent/*/report"
+        self.qtable_all = f"{p}/agent/*/qtable"
+        self.alive_world = f"{p}/alive/world"
+        self.alive_monitor = f"{p}/alive/monitor"
+        # ``alive/agent/<id>`` for a learner with its own process, ``alive/agent/<id>/host/<hid>``
+        # for one carried by a learner host: ``**`` matches both
+        self.alive_agent_all = f"{p}/alive/agent/**"
+        self.host_act_all = f"{p}/host/*/act"
+        self.qtable_request_all = f"{p}/agent/*/qtable/req"
+
+    def sense(self, aid: int) -> str:
+        return f"{self.prefix}/agent/{aid}/sense"  # world -> agent
+
+    def act(self, aid: int) -> str:
+        return f"{self.prefix}/agent/{aid}/act"    # agent -> world
+
+    def report(self, aid: int) -> str:
+        return f"{self.prefix}/agent/{aid}/report"  # agent -> monitor
+
+    def qtable(self, aid: int) -> str:
+        return f"{self.prefix}/agent/{aid}/qtable"  # agent -> viewers: its Q-table, when asked
+
+    def qtable_request(self, aid: int) -> str:
+        return f"{self.prefix}/agent/{aid}/qtable/req"  # viewers -> agent: publish your Q-table
+
+    def alive_agent(self, aid: int, host: str | None = None) -> str:
+        if host is not None:
+            return f"{self.prefix}/alive/agent/{aid}/host/{host}"
+        return f"{self.prefix}/alive/agent/{aid}"
+
+    def host_sense(self, host: str) -> str:
+        return f"{self.prefix}/host/{host}/sense"  # world -> learner host: its agents' scans
+
+    def host_act(self, host: str) -> str:
+        return f"{self.prefix}/host/{host}/act"    # learner host -> world: its agents' actions
+
+    def host_of(self, key: str) -> str | None:
+        """The host id of ``.../alive/agent/<id>/host/<hid>`` or ``.../host/<hid>/...``; None
+        for a key without one; ProtocolError for a malformed one."""
+        parts = str(key).split("/")
+        try:
+            i = parts.index("host", 2)
+        except ValueError:
+            return None
+        if i + 1 >= len(parts) or not is_host_id(parts[i + 1]):
+            raise ProtocolError(f"bad host id in key {key!r}")
+        return parts[i + 1]
+
+    def agent_id_of(self, key: str) -> int:
+        """The id in ``.../agent/<id>/...`` or ``.../alive/agent/<id>``; ProtocolError otherwise."""
+        parts = str(key).split("/")
+        try:
+            i = parts.index("agent", 2)
+            text = parts[i + 1]
+        except (ValueError, IndexError):
+            raise ProtocolError(f"no agent id in key {key!r}") from None
+        if not text.isdigit() or len(text) > 10 or int(text) > MAX_AGENT_ID:
+            raise ProtocolError(f"bad agent id {text!r} in key {key!r}")
+        return int(text)
+
+
