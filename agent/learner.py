@@ -78,3 +78,22 @@ class SarsaLearner:
         self.q.visits[s] += 1
         self.steps += 1
         return Decision(a, r, s, s1)                    # 12-13: the world applies A
+
+
+def build_learner(world: dict, config: LearnerConfig, agent_id: int) -> SarsaLearner:
+    """The learner of agent ``agent_id`` in a world of configuration ``world`` (the world's
+    ``config`` reply, or ``WorldConfig.to_dict()``): its body's motion and sensor range, and
+    its own generator from the root seed. Every runner makes its learners here."""
+    return SarsaLearner(config, Motion(float(world["speed"]), float(world["turn_deg"])),
+                        agent_rng(int(world["seed"]), agent_id), float(world["sensor_range"]))
+
+
+def load_initial(learner: SarsaLearner, path) -> dict | None:
+    """Start ``learner`` from the Q-table file ``path`` if there is one; returns the file's meta
+    (None: no file). QTableError if the file is corrupt or does not fit the learner."""
+    from pathlib import Path
+
+    if path is None or not Path(path).exists():
+        return None
+    learner.q, meta = QTable.load(path, learner.config.approach, learner.encoder.n_states)
+    return meta

@@ -16,6 +16,8 @@ import msgpack
 from fleet.wire.actions import ACTION_NAMES, N_ACTIONS
 from fleet.wire.errors import QTableError
 
+from fleet.runtime import atomic_write
+
 try:  # CPython's builtin SHA-256: the same digest as hashlib without loading OpenSSL (~3.4 MiB RSS)
     from _sha256 import sha256
 except ImportError:  # pragma: no cover - other interpreters, Python 3.12+ (_sha2)
@@ -63,16 +65,8 @@ class QTable:
         })
 
     def save(self, path: str | os.PathLike, approach: str, meta: dict | None = None) -> None:
-        """Write atomically: a temporary file beside the target, fsync, rename."""
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-        data = self.to_bytes(approach, meta)
-        with open(tmp, "wb") as f:
-            f.write(data)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, path)
+        """Write atomically (``fleet.runtime.atomic_write``): a crash leaves the last checkpoint."""
+        atomic_write(path, self.to_bytes(approach, meta))
 
     @classmethod
     def from_bytes(cls, data: bytes, approach: str | None = None, n_states: int | None = None,

@@ -14,14 +14,7 @@ from pathlib import Path
 
 from fleet.monitor.metrics import SERIES_HEADER, Metrics
 
-
-def write_atomic(path: Path, text: str) -> None:
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    with open(tmp, "w", encoding="utf-8") as f:
-        f.write(text)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
+from fleet.runtime import atomic_write
 
 
 class RunDir:
@@ -38,7 +31,7 @@ class RunDir:
 
     def write_json(self, name: str, obj: object) -> Path:
         path = self.root / name
-        write_atomic(path, json.dumps(obj, indent=2, sort_keys=False) + "\n")
+        atomic_write(path, (json.dumps(obj, indent=2, sort_keys=False) + "\n").encode())
         return path
 
     def append_series(self, rows: list[list]) -> None:
@@ -64,7 +57,7 @@ class RunDir:
         keep = complete[: 1 + rows] if complete else []
         if len(keep) < 1 + rows:
             raise ValueError(f"series.csv has {max(0, len(complete) - 1)} rows, the monitor's state {rows}")
-        write_atomic(path, "".join(keep))
+        atomic_write(path, "".join(keep).encode())
 
     def write_agents(self, metrics: Metrics) -> None:
         per = metrics.per_agent()
@@ -75,7 +68,7 @@ class RunDir:
         w.writerow(cols)
         for aid, fig in per.items():
             w.writerow([aid, *(fig[c] for c in cols[1:])])
-        write_atomic(self.root / "agents.csv", buf.getvalue())
+        atomic_write(self.root / "agents.csv", buf.getvalue().encode())
 
     def close(self) -> None:
         if self._series is not None:

@@ -40,7 +40,7 @@ AGENT_GRID_MIN = 64
 GRID_SPLIT = 2
 
 
-def _ragged(starts: np.ndarray, counts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def ragged_ranges(starts: np.ndarray, counts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Flatten the ranges ``[starts[i], starts[i] + counts[i])``: (i of each element, element)."""
     total = int(counts.sum())
     row = np.repeat(np.arange(len(counts)), counts)
@@ -207,6 +207,10 @@ class World:
     def _keep_obstacles(self, keep: np.ndarray) -> None:
         self.obs_xy, self.obs_r = self.obs_xy[keep], self.obs_r[keep]
         self.obs_id, self.obs_border = self.obs_id[keep], self.obs_border[keep]
+
+    def __contains__(self, agent_id: object) -> bool:
+        """Whether an agent of that id is in the world."""
+        return agent_id in self._slot
 
     @property
     def n_obstacles(self) -> int:
@@ -393,7 +397,7 @@ class World:
         dcx, dcy = cx[deciding], cy[deciding]
         cells = np.stack([np.clip(dcx + i, 0, gx - 1) * gy + np.clip(dcy + j, 0, gy - 1)
                           for i in (-1, 0, 1) for j in (-1, 0, 1)], axis=1).ravel()
-        row, idx = _ragged(start[cells], count[cells])
+        row, idx = ragged_ranges(start[cells], count[cells])
         return row // 9, order[idx]
 
     def sense(self) -> Sensing:
@@ -416,7 +420,7 @@ class World:
         if self.n_obstacles:
             c = (np.clip((px // cell).astype(np.int64), 0, gx - 1) * gy
                  + np.clip((py // cell).astype(np.int64), 0, gy - 1))
-            o_row, pos = _ragged(start[c], count[c])
+            o_row, pos = ragged_ranges(start[c], count[c])
             o_k = flat[pos]
         else:
             o_row = o_k = np.zeros(0, dtype=np.int64)

@@ -91,6 +91,14 @@ def test_zenoh_and_inproc_give_the_same_run(tmp_path, run_id, approach):
 
 
 @pytest.mark.parametrize("approach", ["angle-distance", "cardinal"])
+def test_the_zenoh_fleet_gives_the_pinned_digest(tmp_path, run_id, approach):
+    from tests.cli.test_digest_pinned import PINNED, PINNED_ARGS
+
+    s = fleet_run(*PINNED_ARGS, "--approach", approach, "--run", run_id, "--out", str(tmp_path / "z"), "--no-dashboard")
+    assert (s["digest"], s["collisions"]) == PINNED[approach]
+
+
+@pytest.mark.parametrize("approach", ["angle-distance", "cardinal"])
 def test_learner_hosts_give_the_same_run_as_one_process_per_agent(tmp_path, run_id, approach):
     from fleet.agent.qtable import QTable
 

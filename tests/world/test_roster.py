@@ -1,0 +1,115 @@
+"""The roster (membership and routing), commands and the world checkpoint, without Zenoh."""
+
+import msgpack
+import numpy as np
+import pytest
+from fleet.wire.errors import ConfigError
+from fleet.wire.keys import Keys
+from fleet.wire.messages import decode, f64_list
+from fleet.wire.world_config import WorldConfig
+from fleet.world import checkpoint
+from fleet.world.commands import apply_command
+from fleet.world.gate import TickGate
+from fleet.world.roster import Roster
+from fleet.world.sim import World
+
+
+class Pub:
+    def __init__(self, key, log):
+        self.key, self.log, self.sent, self.closed = key, log, [], False
+        log.append(("declare", key))
+
+    def put(self, data):
+        self.sent.append(data)
+
+    def undeclare(self):
+        self.closed = True
+        self.log.append(("undeclare", self.key))
+
+
+def roster():
+    log = []
+    return Roster(Keys("r1"), lambda key: Pub(key, log)), log
+
+
+def test_tokens_make_agents_alive_and_the_loop_adds_them():
+    r, log = roster()
+    w = World(WorldConfig(n_obstacles=0, border=False), agent_ids=[])
+    assert r.token(0, None, True) and r.token(1, "h1", True) and r.token(2, "h1", True)
+    assert r.alive_now() == {0, 1, 2} and r.carrier_of(1) == "h1" and r.hosted_by("h1") == {1, 2}
+    assert w.ids == []                          # the World changes only in the loop
+    assert [r.apply(w, a, True, h) for a, h in ((0, None), (1, "h1"), (2, "h1"))] == ["joined"] * 3
+    assert w.ids == [0, 1, 2]
+    # one publisher per agent with its own process, one per host
+    assert [k for what, k in log if what == "declare"] == ["fleet/r1/agent/0/sense", "fleet/r1/host/h1/sense"]
+
+
+def test_a_host_s_scans_go_out_as_one_message():
+    r, log = roster()
+    w = World(WorldConfig(n_obstacles=20, seed=2), agent_ids=[])
+    for aid, host in ((0, None), (1, "h1"), (2, "h1"), (3, None)):
+        r.token(aid, host, True)
+        r.apply(w, aid, True, host)
+    s = w.sense()
+    msgs = r.scan_messages(s, epoch=7)
+    assert [p.key for p, _ in msgs] == ["fleet/r1/agent/0/sense", "fleet/r1/agent/3/sense", "fleet/r1/host/h1/sense"]
+    single = decode("sense", msgs[0][1])
+    assert single["b"] == s.bearings[0] and single["e"] == 7
+    h = decode("hsense", msgs[2][1])
+    assert h["ids"] == [1, 2] and h["n"] == [len(s.distances[1]), len(s.distances[2])]
+    assert f64_list(h["d"]).tolist() == s.distances[1] + s.distances[2]
+
+
+def test_non_contiguous_host_members_are_cut_from_the_flat_scan():
+    r, _ = roster()
+    w = World(WorldConfig(n_obstacles=30, seed=3), agent_ids=[])
+    for aid, host in ((0, "h"), (1, None), (2, "h")):
+        r.token(aid, host, True)
+        r.apply(w, aid, True, host)
+    s = w.sense()
+    h = decode("hsense", r.scan_messages(s, 0)[-1][1])
+    assert h["ids"] == [0, 2] and f64_list(h["b"]).tolist() == s.bearings[0] + s.bearings[2]
+
+
+def test_an_agent_moving_to_a_host_ignores_the_end_of_its_old_token():
+    r, log = roster()
+    w = World(WorldConfig(n_obstacles=0, border=False), agent_ids=[])
+    r.token(5, None, True)
+    r.apply(w, 5, True, None)
+    r.token(5, "h5", True)                      # its learner moved to a host
+    assert r.apply(w, 5, True, "h5") == "moved" and ("undeclare", "fleet/r1/agent/5/sense") in log
+    assert not r.token(5, None, False)          # the old token's end: ignored
+    assert r.alive_now() == {5} and 5 in w
+    assert r.token(5, "h5", False) and r.apply(w, 5, False, "h5") == "left" and 5 not in w
+
+
+def test_commands_change_the_world_or_say_why_not():
+    w = World(WorldConfig(n_agents=1, seed=1))
+    reply, effect = apply_command(w, {"cmd": "add_obstacle", "x": 10.0, "y": 20.0})
+    assert reply["ok"] and effect is None and reply["result"]["id"] in w.obs_id
+    reply, _ = apply_command(w, {"cmd": "add_obstacle", "x": 1e9, "y": 0.0})
+    assert reply == {"ok": False, "error": reply["error"]} and "outside" in reply["error"]
+    assert apply_command(w, {"cmd": "resize"})[0]["error"] == "resize needs w and h"
+    assert apply_command(w, {"cmd": "pause"}) == ({"ok": True}, "pause")
+    assert apply_command(w, {"cmd": "stop"})[1] == "stop"
+
+
+def test_a_checkpoint_restores_the_world_and_the_counters():
+    w = World(WorldConfig(n_agents=3, n_obstacles=10, seed=4))
+    for _ in range(5):
+        s = w.sense()
+        w.step({a: 1 for a in s.ids})
+    g = TickGate(member=lambda a: True)
+    g.deadline_misses, g.stale = 7, 2
+    data = checkpoint.pack(checkpoint.take("r1", w, g))
+    g2 = TickGate(member=lambda a: True)
+    w2 = checkpoint.restore(data, "r1", w.config, g2)
+    assert w2.digest_bytes() == w.digest_bytes() and (g2.deadline_misses, g2.stale) == (7, 2)
+    with pytest.raises(ConfigError, match="run r2"):
+        checkpoint.restore(data, "r2", w.config, g2)
+    with pytest.raises(ConfigError, match="not a world checkpoint"):
+        checkpoint.restore(b"\xc1garbage", "r1", w.config, g2)
+    st = msgpack.unpackb(data, raw=False)
+    st["world"]["pos"] = {"dtype": "<f8", "shape": [1, 2], "data": np.zeros(2).tobytes()}   # arrays disagree
+    with pytest.raises(ConfigError, match="do not agree"):
+        checkpoint.restore(msgpack.packb(st, use_bin_type=True), "r1", w.config, g2)

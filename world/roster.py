@@ -1,0 +1,171 @@
+"""The world's roster: who is in the fleet, and which key carries each agent's scans.
+
+Pure (no Zenoh: publishers come from a factory the world process supplies) and in two halves:
+
+- the **callbacks' view**, from liveliness tokens: ``token(aid, host, up)`` records an agent's
+  token (``alive/agent/<id>`` for an agent with its own process, ``alive/agent/<id>/host/<hid>``
+  for one carried by a learner host) and says whether the change matters; ``alive`` and
+  ``carrier_of`` answer the callbacks' questions (is it waited on? who may answer for it?);
+- the **tick loop's view**: ``apply(world, aid, up, host)`` adds or removes the agent in the
+  World and declares or undeclares the publisher that carries its scans; ``scan_messages``
+  turns a tick's Sensing into one ``sense`` per agent with its own process and one ``hsense``
+  per learner host.
+
+The two views are apart on purpose: a token may come and go between ticks, and the World
+(and its publishers) only changes between ticks, in the loop's thread.
+"""
+
+from __future__ import annotations
+
+import threading
+from typing import Any, Callable
+
+import numpy as np
+from fleet.wire.keys import Keys
+from fleet.wire.messages import FLAG_RESPAWNED, encode
+from fleet.world.sim import ragged_ranges
+
+#: A publisher: anything with ``put(bytes)`` and ``undeclare()``.
+Publisher = Any
+
+
+class Roster:
+    def __init__(self, keys: Keys, publisher: Callable[[str], Publisher]) -> None:
+        self.keys = keys
+        self._publisher = publisher
+        self._lock = threading.Lock()
+        # the callbacks' view
+        self.alive: set[int] = set()
+        self._route: dict[int, str | None] = {}       # agent -> its host (None: its own process)
+        self._hosted: dict[str, set[int]] = {}        # host -> the agents it answers for
+        # the tick loop's view
+        self.carrier: dict[int, str | None] = {}
+        self._pubs: dict[int, Publisher] = {}
+        self._host_pubs: dict[str, Publisher] = {}
+        self._host_members: dict[str, set[int]] = {}
+
+    # ------------------------------------------------------------------ the callbacks' view
+    def token(self, aid: int, host: str | None, up: bool) -> bool:
+        """An agent's token appeared (``up``) or disappeared; False when the change is to be
+        ignored (the end of a token of a carrier the agent has already moved away from)."""
+        with self._lock:
+            if up:
+                self.alive.add(aid)
+                old = self._route.get(aid)
+                if old is not None:
+                    self._hosted.get(old, set()).discard(aid)
+                self._route[aid] = host
+                if host is not None:
+                    self._hosted.setdefault(host, set()).add(aid)
+                return True
+            if aid in self._route and self._route[aid] != host:
+                return False
+            self.alive.discard(aid)
+            self._route.pop(aid, None)
+            if host is not None:
+                self._hosted.get(host, set()).discard(aid)
+            return True
+
+    def carrier_of(self, aid: int) -> str | None:
+        """The learner host that answers for ``aid`` (None: the agent itself, or nobody yet)."""
+        return self._route.get(aid)
+
+    def hosted_by(self, host: str) -> set[int]:
+        """The agents ``host`` answers for (a copy)."""
+        with self._lock:
+            return set(self._hosted.get(host, ()))
+
+    def alive_now(self) -> set[int]:
+        with self._lock:
+            return set(self.alive)
+
+    # ------------------------------------------------------------------ the tick loop's view
+    def apply(self, world, aid: int, up: bool, host: str | None) -> str | None:
+        """Make the World and the publishers follow one token change; returns what happened
+        (``"joined"``, ``"moved"``, ``"left"``) or None."""
+        if up:
+            what = None
+            if aid not in world:
+                world.add_agent(aid)
+                what = "joined"
+            elif self.carrier.get(aid, -1) == host:
+                return None
+            else:
+                what = "moved"
+            self._unroute(aid)
+            self.carrier[aid] = host
+            if host is None:
+                self._pubs[aid] = self._publisher(self.keys.sense(aid))
+            else:
+                members = self._host_members.setdefault(host, set())
+                if not members:
+                    self._host_pubs[host] = self._publisher(self.keys.host_sense(host))
+                members.add(aid)
+            return what
+        if aid in world and self.carrier.get(aid, -1) == host:
+            world.remove_agent(aid)
+            self._unroute(aid)
+            return "left"
+        return None
+
+    def routed(self, aid: int) -> bool:
+        """Whether the loop has a route for ``aid``'s scans."""
+        return aid in self.carrier
+
+    def close(self) -> None:
+        """Undeclare every publisher."""
+        for pub in [*self._pubs.values(), *self._host_pubs.values()]:
+            pub.undeclare()
+        self._pubs.clear()
+        self._host_pubs.clear()
+
+    def _unroute(self, aid: int) -> None:
+        """Undeclare whatever carried ``aid``'s scans (its publisher, or its share of a host's)."""
+        host = self.carrier.pop(aid, -1)
+        if host is None:
+            pub = self._pubs.pop(aid, None)
+            if pub is not None:
+                pub.undeclare()
+        elif host != -1:
+            members = self._host_members.get(host, set())
+            members.discard(aid)
+            if not members:
+                self._host_members.pop(host, None)
+                pub = self._host_pubs.pop(host, None)
+                if pub is not None:
+                    pub.undeclare()
+
+    def scan_messages(self, sensing, epoch: int) -> list[tuple[Publisher, bytes]]:
+        """A tick's scans as (publisher, message) pairs: a ``sense`` for each deciding agent
+        with its own process, in slot order, then one ``hsense`` per learner host with its
+        deciding agents' scans flat (float64 little-endian bytes)."""
+        out = []
+        hosted: dict[str, list[int]] = {}  # host -> rows of its agents in the sensing order
+        carrier, pubs = self.carrier, self._pubs
+        flags = [FLAG_RESPAWNED if r else 0 for r in sensing.respawned]
+        t = sensing.tick
+        for k, aid in enumerate(sensing.ids):
+            host = carrier.get(aid)
+            if host is None:
+                out.append((pubs[aid], encode("sense", t=t, b=sensing.bearings[k], d=sensing.distances[k],
+                                              f=flags[k], e=epoch)))
+            else:
+                rows = hosted.get(host)
+                if rows is None:
+                    rows = hosted[host] = []
+                rows.append(k)
+        bounds = sensing.bounds
+        for host, rows in hosted.items():
+            if rows[-1] - rows[0] + 1 == len(rows):  # contiguous (a host of consecutive ids): slices
+                lo, hi = int(bounds[rows[0]]), int(bounds[rows[-1] + 1])
+                b, d = sensing.flat_b[lo:hi], sensing.flat_d[lo:hi]
+                n = np.diff(bounds[rows[0]:rows[-1] + 2])
+            else:
+                r = np.array(rows)
+                n = bounds[r + 1] - bounds[r]
+                _, idx = ragged_ranges(bounds[r], n)
+                b, d = sensing.flat_b[idx], sensing.flat_d[idx]
+            out.append((self._host_pubs[host], encode(
+                "hsense", t=t, ids=[sensing.ids[k] for k in rows], n=n.tolist(), b=b.astype("<f8").tobytes(),
+                d=d.astype("<f8").tobytes(), f=[flags[k] for k in rows], e=epoch)))
+        return out
