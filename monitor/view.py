@@ -1,0 +1,97 @@
+"""The dashboard's view model: what the page shows, as plain data. Pure (no Zenoh, no aiohttp).
+
+The monitor process stores the latest world snapshot here as it arrives (bytes, decoded only
+when a page asks for a frame), adds a chart point on every flush and keeps the Q-tables agents
+sent; the dashboard's thread asks for ``frame()``. A malformed snapshot is counted once and
+forgotten.
+"""
+
+from __future__ import annotations
+
+import collections
+import threading
+import time
+
+from fleet.wire.errors import ProtocolError
+from fleet.wire.messages import decode
+
+#: Positions kept per agent for its trail; chart points kept (one per flush, 0.5 s).
+TRAIL = 40
+CHART = 3000
+
+
+class DashboardView:
+    def __init__(self, approach: str, n_states: int) -> None:
+        self.approach, self.n_states = approach, n_states
+        self._lock = threading.Lock()
+        self._snapshot: bytes | None = None
+        self._snap: dict | None = None
+        self._tick = -1
+        self.trails: dict[int, collections.deque] = {}
+        self.chart: collections.deque = collections.deque(maxlen=CHART)
+        self._chart_last = (time.monotonic(), 0)
+        self.qtables: dict[int, dict] = {}
+        self.rejected = 0
+
+    def snapshot(self, data: bytes) -> None:
+        """The world's latest ``snapshot`` message (kept as bytes until a frame needs it)."""
+        self._snapshot = data
+
+    def chart_point(self, status: dict, now: float | None = None) -> None:
+        """One point of the charts from the monitor's status; the speed since the last point."""
+        now = time.monotonic() if now is None else now
+        t_prev, tick_prev = self._chart_last
+        rate = (status["tick"] - tick_prev) / (now - t_prev) if now > t_prev else 0.0
+        self._chart_last = (now, status["tick"])
+        with self._lock:
+            self.chart.append([status["sim_seconds"], status["collisions"], status["leaves"],
+                               status["collisions_per_distance"], round(rate, 1), status["deadline_misses"]])
+
+    def qtable(self, aid: int, data: bytes) -> None:
+        """An agent's ``qtable`` message."""
+        try:
+            m = decode("qtable", data)
+        except ProtocolError:
+            self.rejected += 1
+            return
+        self.qtables[aid] = {"approach": m["approach"], "states": m["states"], "q": m["q"], "visits": m["visits"]}
+
+    def frame(self, status: dict, reports: dict[int, dict], alive: set[int]) -> dict:
+        """What the page shows now (called from the dashboard's thread)."""
+        with self._lock:
+            self._take_snapshot()
+            snap = self._snap
+            chart = list(self.chart)
+        f = {"status": dict(status), "chart": chart, "alive": sorted(alive), "approach": self.approach,
+             "states": self.n_states,
+             "reports": {str(a): {"coverage": r["coverage"], "rss": r["rss"], "steps": r["steps"]}
+                         for a, r in reports.items()}}
+        if snap is not None:
+            obs = snap["obstacles"]
+            f["world"] = {"tick": snap["tick"], "size": snap["size"], "agents": snap["agents"],
+                          "paused": bool(snap.get("paused"))}
+            f["trails"] = {str(a): list(t) for a, t in self.trails.items()}
+            f["obstacles"] = obs
+            f["obstacles_version"] = [len(obs["id"]), obs["id"][-1] if obs["id"] else -1, *snap["size"]]
+        return f
+
+    def _take_snapshot(self) -> None:
+        """Decode the stored snapshot if it is new, and extend the trails (the lock is held)."""
+        data = self._snapshot
+        if data is None:
+            return
+        try:
+            snap = decode("snapshot", data)
+            if snap["tick"] == self._tick:
+                return
+            ids = [int(a) for a in snap["agents"]["id"]]
+            xys = [(float(x), float(y)) for x, y in snap["agents"]["xy"]]
+        except (ProtocolError, KeyError, TypeError, ValueError):
+            self.rejected += 1  # a malformed snapshot: counted once, then forgotten
+            self._snapshot = None
+            return
+        self._tick, self._snap = snap["tick"], snap
+        for aid, xy in zip(ids, xys):
+            self.trails.setdefault(aid, collections.deque(maxlen=TRAIL)).append(xy)
+        for gone in set(self.trails) - set(ids):
+            del self.trails[gone]

@@ -1,0 +1,112 @@
+"""The monitor's ingestion rules and the dashboard's view model, without Zenoh."""
+
+from fleet.monitor.ingest import Ingest
+from fleet.monitor.metrics import Metrics
+from fleet.monitor.view import DashboardView
+from fleet.wire.messages import encode
+
+CFG = {"world": {"n_obstacles": 250, "seed": 0}, "learner": {"approach": "cardinal"}, "clock": "lockstep"}
+
+
+def ev(t, e=1, dec=(0, 1), col=(), rw=None, **kw):
+    fields = dict(t=t, dec=list(dec), col=list(col), ent=[], left=[], mv=list(dec), step=1.0,
+                  rw=list(rw) if rw is not None else [1.0] * len(dec), late=0, miss=0, rej=0, obs=250, alive=2, e=e)
+    fields.update(kw)
+    return encode("events", **fields)
+
+
+def report(t, steps=10, final=False, rej=0):
+    return encode("report", steps=steps, q="ab" * 32, coverage=3, rss=29.0, final=final, rej=rej, t=t)
+
+
+def test_events_in_order_are_aggregated_once():
+    i = Ingest(Metrics(10.0))
+    assert all(i.event(ev(t, col=(0,) if t == 1 else ())) for t in range(3))
+    assert not i.event(ev(2))            # a repeat
+    assert not i.event(ev(5))            # a gap
+    assert not i.event(b"\x00junk")      # not msgpack
+    assert i.rejected == 3 and i.metrics.total.collisions == 1 and i.metrics.last_tick == 2
+
+
+def test_a_late_monitor_counts_the_ticks_it_never_saw():
+    i = Ingest(Metrics(10.0))
+    assert i.event(ev(40))
+    assert i.events_missed == 40 and i.metrics.total.decisions == 2
+
+
+def test_a_restarted_world_replays_ticks_that_are_counted_once():
+    i = Ingest(Metrics(10.0))
+    for t in range(10):
+        i.event(ev(t, e=1))
+    # the world died at tick 9 and resumed from its checkpoint at tick 5: a new epoch
+    assert not any(i.event(ev(t, e=2)) for t in range(5, 10))   # already counted
+    assert i.event(ev(10, e=2)) and i.metrics.total.decisions == 22 and i.events_missed == 0
+
+
+def test_a_restarted_monitor_counts_the_ticks_it_was_down_for():
+    m = Metrics(10.0)
+    for t in range(5):
+        m.record_tick(t, [0], [], [], [], [0], 1.0, 1)
+    i = Ingest(m)
+    i.resumed(rejected=3, events_missed=0)
+    assert i.event(ev(12))
+    assert i.events_missed == 7 and i.rejected == 3
+
+
+def test_reports_of_strangers_are_held_until_their_token():
+    i = Ingest(Metrics(10.0))
+    i.event(ev(0))
+    i.report(7, report(0))
+    assert 7 not in i.reports and i.rejected_total() == 1     # held, counted while held
+    i.token(7, True)
+    assert 7 in i.reports and i.rejected_total() == 0
+    i.report(7, report(0, steps=5))                          # the same tick: taken
+    i.report(7, report(100_000, steps=5))                    # far ahead of the world: refused
+    assert i.rejected == 1
+
+
+def test_an_older_report_is_refused_but_a_restarted_learner_s_first_is_taken():
+    i = Ingest(Metrics(10.0))
+    i.token(3, True)
+    for t in range(60):
+        i.event(ev(t))
+    i.report(3, report(50))
+    i.report(3, report(40, steps=4))                         # older, with steps: refused
+    assert i.rejected == 1 and i.reports[3]["t"] == 50
+    i.report(3, report(10, steps=0))                         # a restarted learner's first report
+    assert i.reports[3]["t"] == 10
+
+
+def test_done_ends_only_this_run_and_the_summary_takes_the_reports():
+    i = Ingest(Metrics(10.0))
+    for t in range(20):
+        i.event(ev(t))
+    done = dict(digest="00" * 32, obs=250, border=150, late=0, rej=0, wall=1.0, rss=50.0, reason="duration", miss=0)
+    assert not i.done_message(encode("done", t=5, **done))   # earlier than the events: another run's
+    assert i.done_message(encode("done", t=20, **done))
+    i.token(0, True)
+    i.token(1, True)
+    i.report(0, report(20, final=True))
+    assert not i.finals_in(i.members())
+    i.report(1, report(20, final=True))
+    assert i.finals_in(i.members())
+    s = i.summary("r1", CFG, "runs/r1", 35.0)
+    assert s["ticks"] == 20 and s["agents"] == 2 and s["digest"] and s["rss_mb"]["agent_max"] == 29.0
+    st = i.status("r1", CFG)
+    assert st["done"] and st["tick"] == 20 and st["agents_alive"] == 2
+
+
+def test_the_view_builds_frames_and_forgets_a_malformed_snapshot():
+    v = DashboardView("cardinal", 16)
+    assert "world" not in v.frame({"tick": 0}, {}, set())
+    snap = encode("snapshot", tick=3, size=[100.0, 80.0], obstacles={"id": [1], "xy": [[1, 2]], "r": [5], "border": [False]},
+                  agents={"id": [0], "xy": [[10.0, 20.0]], "colour": ["#ff0000"]})
+    v.snapshot(snap)
+    f = v.frame({"tick": 3}, {0: {"coverage": 1, "rss": 28.0, "steps": 3}}, {0})
+    assert f["world"]["tick"] == 3 and f["trails"] == {"0": [(10.0, 20.0)]} and f["reports"]["0"]["steps"] == 3
+    v.snapshot(encode("snapshot", tick=4, size=[1.0, 1.0], obstacles={}, agents={"id": [0]}))   # no xy
+    v.frame({}, {}, set())
+    assert v.rejected == 1 and v.frame({}, {}, set())["world"]["tick"] == 3
+    v.chart_point({"tick": 10, "sim_seconds": 0.1, "collisions": 1, "leaves": 0, "collisions_per_distance": 0.1,
+                   "deadline_misses": 0}, now=1e9)
+    assert len(v.frame({}, {}, set())["chart"]) == 1
