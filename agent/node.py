@@ -1,32 +1,39 @@
-"""The agent process: one learner, one onboard computer (zenoh client).
+"""The learner process: one agent (an onboard computer) or a learner host (many), one Zenoh client.
 
 Lean by design: stdlib, msgpack, zenoh and the pure learner; no numpy, no typer (the
 paper's whole simulator ran in under 30 MB). It asks the world for its configuration,
-resumes from its Q-table checkpoint when one exists, and then answers each ``sense``
-message of its key with an ``act`` on its own key, inside the subscriber's callback (one
-decode, one SARSA step, one put). The main thread checkpoints the Q-table atomically
-every ``checkpoint_every`` steps and at exit, and reports to the monitor.
+starts each learner from its checkpoint (or an initial table, or zeros), then answers every
+tick inside the subscriber's callback: one agent gets a ``sense`` on its own key and answers
+with an ``act`` (one decode, one SARSA step, one put); a host gets one ``hsense`` for all its
+agents and answers with one ``hact``, its learners stepped by a stepper (``agent/carry.py``,
+or numpy's, which ``fleet.host`` supplies). The main thread checkpoints each learner
+atomically every ``checkpoint_every`` steps and at exit, reports to the monitor about once a
+second (a host spreads its learners' reports and checkpoints over the interval), and
+publishes a Q-table when a viewer asks for it.
 """
 
 from __future__ import annotations
 
-import argparse
 import sys
 import threading
 import time
 from pathlib import Path
 
 import zenoh
-from fleet.agent.encoders import Motion
-from fleet.agent.learner import SarsaLearner, agent_rng
+from fleet.agent.carry import ScalarStepper, Slot
+from fleet.agent.learner import build_learner, load_initial
 from fleet.agent.qtable import QTable
-from fleet.wire.errors import ConfigError, FleetError, ProtocolError, Stopped
-from fleet.wire.keys import Keys
+from fleet.wire.errors import ConfigError, ProtocolError
+from fleet.wire.keys import Keys, is_host_id
 from fleet.wire.learner_config import LearnerConfig
 from fleet.wire.messages import decode, encode, ends_this_run, fresh_tick
-from fleet.wire.transport import fetch_config, make_config, open_session
+from fleet.wire.transport import fetch_config
 
-from fleet.runtime import peak_rss_mb, quiet_gc, stop_on_signals, watch_parent
+from fleet.runtime import peak_rss_mb, quiet_gc
+
+#: Seconds between reports of one learner to the monitor (coverage, RSS, Q digest).
+REPORT_EVERY_S = 1.0
+BLOCK, DROP = zenoh.CongestionControl.BLOCK, zenoh.CongestionControl.DROP
 
 
 def say(msg: str) -> None:
@@ -35,69 +42,226 @@ def say(msg: str) -> None:
     sys.stderr.flush()
 
 
-#: Seconds between reports to the monitor (coverage, RSS, Q digest); checkpoints go to disk
-#: every ``checkpoint_every`` steps.
-REPORT_EVERY_S = 1.0
+class LearnerNode:
+    """The learners of ``ids``: with ``host`` None, one agent on its own keys; with a host id,
+    a learner host. ``stepper(config, slots, world)`` makes a host's stepper (default: the
+    scalar one)."""
+
+    def __init__(self, session: zenoh.Session, run: str, ids: list[int], host: str | None, checkpoint_dir: Path,
+                 stop: threading.Event, overrides: dict | None = None, config_timeout: float = 30.0,
+                 resume: bool = True, initial: Path | None = None, stepper=None) -> None:
+        if not ids:
+            raise ConfigError("a learner process needs at least one agent id")
+        if host is None and len(ids) != 1:
+            raise ConfigError("more than one agent needs a host id")
+        if host is not None and not is_host_id(host):
+            raise ConfigError(f"host id must be 1-64 letters, digits, '-' or '_', got {host!r}")
+        self.s, self.keys, self.host, self.stop = session, Keys(run), host, stop
+        cfg = fetch_config(session, self.keys, config_timeout, stop)
+        self.config = LearnerConfig(**{**cfg["learner"], **(overrides or {})})
+        self.checkpoint_every = int(cfg.get("checkpoint_every") or 1250)
+        self.slots: dict[int, Slot] = {}
+        for aid in ids:
+            slot = Slot(aid, build_learner(cfg["world"], self.config, aid), Path(checkpoint_dir) / f"agent-{aid}.qtable")
+            self._start(slot, resume, Path(initial) / f"agent-{aid}.qtable" if initial else None)
+            self.slots[aid] = slot
+        self.one = self.slots[ids[0]] if host is None else None
+        self.stepper = (stepper or (lambda c, s, w: ScalarStepper(s)))(self.config, self.slots, cfg["world"])
+        self.rejected = 0
+        self.last_tick = -1
+        self.epoch: int | None = None  # the world's, from its tick messages
+        self.q_wanted: set[int] = set()
+
+    @staticmethod
+    def _start(slot: Slot, resume: bool, initial: Path | None) -> None:
+        """Resume from the agent's own checkpoint (a restarted onboard computer), else start
+        from an initial table when one is given, else from zeros (Algorithm 4, line 1)."""
+        source = slot.checkpoint if resume and slot.checkpoint.exists() else initial
+        meta = load_initial(slot.learner, source)
+        if meta is not None:
+            say(f"agent {slot.id} loaded {source} (tick {meta.get('tick')})")
+
+    # ------------------------------------------------------------------ callbacks
+    def _epoch(self, m: dict) -> None:
+        e = m.get("e")
+        if e is not None and e != self.epoch:
+            if self.epoch is not None:  # a new world process (restarted): its ticks start afresh
+                for slot in self.slots.values():
+                    slot.last_tick = -1
+            self.epoch = e
+
+    def on_sense(self, sample: zenoh.Sample) -> None:
+        """One agent's scan: one SARSA step, one action."""
+        try:
+            m = decode("sense", sample.payload.to_bytes())
+        except ProtocolError:
+            self.rejected += 1
+            return
+        self._epoch(m)
+        slot, t = self.one, m["t"]
+        if not fresh_tick(t, slot.last_tick):
+            self.rejected += 1  # a stale, repeated or absurdly future tick
+            return
+        slot.last_tick = self.last_tick = t
+        dec = slot.learner.step(m["b"], m["d"])
+        self.act_pub.put(encode("act", t=t, a=dec.action, r=dec.reward, s=dec.state))
+
+    def on_host_sense(self, sample: zenoh.Sample) -> None:
+        """A learner host's batch of scans: every learner it carries that decides, one message back."""
+        try:
+            m = decode("hsense", sample.payload.to_bytes())
+        except ProtocolError:
+            self.rejected += 1
+            return
+        self._epoch(m)
+        ids, acts, rewards, states, rejected = self.stepper.step(m)
+        self.rejected += rejected
+        if ids:  # (a tick no learner took, a forged one, says nothing of where the run is)
+            self.last_tick = max(self.last_tick, m["t"])
+            self.act_pub.put(encode("hact", t=m["t"], ids=ids, a=acts, r=rewards, s=states))
+
+    def on_done(self, sample: zenoh.Sample) -> None:
+        """The world's end of the run: stop (a malformed or foreign one is counted, not obeyed)."""
+        try:
+            m = decode("done", sample.payload.to_bytes())
+        except ProtocolError:
+            m = None
+        if m is not None and ends_this_run(m["t"], self.last_tick):
+            self.stop.set()
+        else:
+            self.rejected += 1
+
+    def on_qtable_request(self, sample: zenoh.Sample) -> None:
+        try:
+            aid = self.keys.agent_id_of(sample.key_expr)
+        except ProtocolError:
+            return
+        if aid in self.slots:
+            self.q_wanted.add(aid)
+
+    # ------------------------------------------------------------------ main thread
+    def save(self, slot: Slot, q: QTable) -> None:
+        q.save(slot.checkpoint, self.config.approach, {"agent": slot.id, "tick": slot.last_tick})
+
+    def report(self, slot: Slot, q: QTable | None, final: bool, rss: float) -> None:
+        """Slot's report; ``q``: its table if at hand, else digested where it lives."""
+        digest, coverage = (q.digest(), q.coverage()) if q is not None else self.stepper.digest(slot)
+        slot.report_pub.put(encode("report", steps=self.stepper.steps(slot), q=digest.hex(), coverage=coverage,
+                                   rss=rss, final=final, rej=self.rejected, t=max(0, slot.last_tick)))
+        slot.last_report = time.monotonic()
+
+    def _declare(self) -> list:
+        s, k = self.s, self.keys
+        slots = list(self.slots.values())
+        for i, slot in enumerate(slots):
+            slot.report_pub = s.declare_publisher(k.report(slot.id), congestion_control=BLOCK)
+            # Known cost (measured, cause not pinned down): once an agent sends on this key to a
+            # viewer, its RSS rises once by ~27 MiB; agents nobody inspects stay at ~29 MiB.
+            slot.q_pub = s.declare_publisher(k.qtable(slot.id), congestion_control=DROP)
+            # staggered over the interval, so the learners' checkpoints do not all fall in one second
+            slot.next_ckpt = self.stepper.steps(slot) + self.checkpoint_every - i * self.checkpoint_every // len(slots)
+        if self.host is None:
+            aid = self.one.id
+            self.act_pub = s.declare_publisher(k.act(aid), congestion_control=BLOCK)
+            decl = [s.declare_subscriber(k.sense(aid), self.on_sense),
+                    s.declare_subscriber(k.qtable_request(aid), self.on_qtable_request),
+                    s.liveliness().declare_token(k.alive_agent(aid))]
+        else:
+            self.act_pub = s.declare_publisher(k.host_act(self.host), congestion_control=BLOCK)
+            decl = [s.declare_subscriber(k.host_sense(self.host), self.on_host_sense),
+                    s.declare_subscriber(k.qtable_request_all, self.on_qtable_request),
+                    *(s.liveliness().declare_token(k.alive_agent(slot.id, self.host)) for slot in slots)]
+            say(f"host {self.host}: {len(slots)} learners ({slots[0].id}..{slots[-1].id}), "
+                f"{self.stepper.name}")
+        return [*decl, s.declare_subscriber(k.done, self.on_done)]
+
+    def run(self) -> None:
+        decl = self._declare()  # [tick subscriber, q requests, tokens..., done]
+        slots = list(self.slots.values())
+        quiet_gc()
+        rss = peak_rss_mb()
+        for slot in slots[:1]:
+            self.report(slot, None, final=False, rss=rss)  # viewers see the agent (and its RSS) at once
+        # Each pass looks at the next few learners (all of them, over REPORT_EVERY_S): a due
+        # checkpoint, or a report due; a host's passes are short, so no tick waits on a burst.
+        pass_s = 0.25 if len(slots) == 1 else 0.02
+        per_pass = max(1, -(-len(slots) * pass_s // REPORT_EVERY_S))
+        cursor = 0
+        try:
+            while not self.stop.wait(pass_s):
+                rss = peak_rss_mb()  # one read of /proc per pass, not one per learner
+                while self.q_wanted:
+                    slot = self.slots[self.q_wanted.pop()]
+                    q = self.stepper.table(slot)
+                    slot.q_pub.put(encode("qtable", approach=self.config.approach, states=q.n_states, q=q.q,
+                                          visits=q.visits))
+                now = time.monotonic()
+                for _ in range(int(per_pass)):
+                    slot = slots[cursor]
+                    cursor = (cursor + 1) % len(slots)
+                    if self.stepper.steps(slot) >= slot.next_ckpt:
+                        q = self.stepper.table(slot)
+                        self.save(slot, q)
+                        self.report(slot, q, final=False, rss=rss)
+                        slot.next_ckpt = self.stepper.steps(slot) + self.checkpoint_every
+                    elif now - slot.last_report >= REPORT_EVERY_S:
+                        self.report(slot, None, final=False, rss=rss)
+        finally:
+            decl[0].undeclare()  # no more ticks
+            final = [(slot, self.stepper.table(slot)) for slot in slots]
+            rss = peak_rss_mb()
+            for slot, q in final:
+                self.report(slot, q, final=True, rss=rss)  # first the monitor (it waits for them), then the disk
+            for slot, q in final:
+                self.save(slot, q)
+            for d in decl[1:]:
+                d.undeclare()  # tokens after the final reports: the monitor knows whose reports they are
+            time.sleep(0.05)  # let the final reports leave before the session closes
 
 
-def build_learner(cfg: dict, agent_id: int, overrides: dict | None = None):
-    """(LearnerConfig, SarsaLearner, checkpoint_every) for one agent from the world's config."""
-    w = cfg["world"]
-    lconf = LearnerConfig(**{**cfg["learner"], **(overrides or {})})
-    learner = SarsaLearner(lconf, Motion(float(w["speed"]), float(w["turn_deg"])),
-                           agent_rng(int(w["seed"]), agent_id), float(w["sensor_range"]))
-    return lconf, learner, int(cfg.get("checkpoint_every") or 1250)
+def main(argv: list[str] | None = None, stepper=None) -> int:
+    """`python -m fleet.agent.node --run R --id N --connect ...` (or --ids for a scalar host;
+    ``fleet.host.node`` passes a ``stepper`` factory for numpy's)."""
+    import argparse
 
+    from fleet.wire.errors import FleetError, Stopped
+    from fleet.wire.keys import parse_ids
+    from fleet.wire.transport import make_config, open_session
 
-def start_from(learner: SarsaLearner, checkpoint: Path, resume: bool, initial: Path | None, agent_id: int) -> None:
-    """Resume from the agent's own checkpoint (a restarted onboard computer), else start from an
-    initial table when one is given, else from zeros (Algorithm 4, line 1)."""
-    source = checkpoint if resume and checkpoint.exists() else initial
-    if source is not None and source.exists():
-        q, meta = QTable.load(source, learner.config.approach, learner.encoder.n_states)
-        learner.q = q
-        say(f"agent {agent_id} loaded {source} (tick {meta.get('tick')})")
+    from fleet.runtime import stop_on_signals, watch_parent
 
-
-def ends_our_run(sample: zenoh.Sample, last_tick: int) -> bool:
-    """Whether a sample on the ``done`` key ends the run of a learner at ``last_tick``."""
-    try:
-        m = decode("done", sample.payload.to_bytes())
-    except ProtocolError:
-        return False
-    return ends_this_run(m["t"], last_tick)
-
-
-def learner_args(p: argparse.ArgumentParser, what: str) -> None:
-    """The options an agent process and a learner host share (``what``: whose checkpoints)."""
+    p = argparse.ArgumentParser(prog="fleet agent", description="Run a learner process that joins a world.")
     p.add_argument("--connect", action="append", default=[], help="zenoh endpoint of the world (router)")
     p.add_argument("--run", required=True, help="the run's id")
-    p.add_argument("--checkpoint-dir", default=".", help=f"where {what} kept")
+    p.add_argument("--id", type=int, default=None, help="this agent's id")
+    p.add_argument("--ids", default=None, help="a learner host's agent ids: 0-249, or 0-9,20,30-39")
+    p.add_argument("--host-id", default=None, help="the host's id (default h<lowest id>)")
+    p.add_argument("--checkpoint-dir", default=".", help="where agent-<id>.qtable files are kept")
     p.add_argument("--no-resume", action="store_true", help="do not resume from the checkpoint: start afresh")
     p.add_argument("--initial", default=None, help="a directory of agent-<id>.qtable to start from")
     p.add_argument("--zenoh-config", default=None)
     p.add_argument("--connect-timeout", type=float, default=10.0)
     p.add_argument("--config-timeout", type=float, default=30.0, help="seconds to wait for the world's configuration")
-
-
-def learner_main(p: argparse.ArgumentParser, argv: list[str] | None, body) -> int:
-    """Parse, stop on signals (or when `fleet run` is gone), and run ``body(args, stop, open)``,
-    where ``open()`` opens the client session: exit 0, or 2 with one line on bad input."""
     try:
         a = p.parse_args(argv)
     except SystemExit as e:
         return 2 if e.code else 0
     stop = stop_on_signals()
     watch_parent(stop)
-
-    def open_client():
+    try:
+        if (a.id is None) == (a.ids is None):
+            raise ConfigError("give either --id N (one learner) or --ids RANGE (a learner host)")
+        if a.id is not None and a.id < 0:
+            raise ConfigError(f"agent id must be non-negative, got {a.id}")
+        ids = [a.id] if a.ids is None else parse_ids(a.ids)
+        host = None if a.ids is None else (a.host_id or f"h{ids[0]}")
         if not a.connect and a.zenoh_config is None:
             raise ConfigError("give --connect ENDPOINT (or --zenoh-config FILE)")
-        return open_session(make_config("client", connect=a.connect, config_file=a.zenoh_config,
-                                        connect_timeout=a.connect_timeout))
-
-    try:
-        body(a, stop, open_client)
+        conf = make_config("client", connect=a.connect, config_file=a.zenoh_config, connect_timeout=a.connect_timeout)
+        with open_session(conf) as session:
+            LearnerNode(session, a.run, ids, host, Path(a.checkpoint_dir), stop, None, a.config_timeout,
+                        resume=not a.no_resume, initial=Path(a.initial) if a.initial else None,
+                        stepper=stepper).run()
     except Stopped:
         return 0
     except FleetError as e:
@@ -106,129 +270,5 @@ def learner_main(p: argparse.ArgumentParser, argv: list[str] | None, body) -> in
     return 0
 
 
-class AgentNode:
-    def __init__(self, session: zenoh.Session, run: str, agent_id: int, checkpoint: Path,
-                 stop: threading.Event, overrides: dict | None = None, config_timeout: float = 30.0,
-                 resume: bool = True, initial: Path | None = None) -> None:
-        self.s = session
-        self.keys = Keys(run)
-        self.id = agent_id
-        self.stop = stop
-        self.checkpoint = checkpoint
-        cfg = fetch_config(session, self.keys, config_timeout, stop)
-        self.learner_config, self.learner, self.checkpoint_every = build_learner(cfg, agent_id, overrides)
-        start_from(self.learner, checkpoint, resume, initial, agent_id)
-        self.last_tick = -1
-        self.epoch: int | None = None  # the world's, from its tick messages
-        self.rejected = 0
-
-    def on_sense(self, sample: zenoh.Sample) -> None:
-        try:
-            m = decode("sense", sample.payload.to_bytes())
-        except ProtocolError:
-            self.rejected += 1
-            return
-        t = m["t"]
-        e = m.get("e")
-        if e is not None and e != self.epoch:
-            if self.epoch is not None:
-                self.last_tick = -1  # a new world process (restarted): its ticks start afresh
-            self.epoch = e
-        if not fresh_tick(t, self.last_tick):
-            self.rejected += 1  # a stale, repeated or absurdly future tick
-            return
-        self.last_tick = t
-        dec = self.learner.step(m["b"], m["d"])
-        self.act_pub.put(encode("act", t=t, a=dec.action, r=dec.reward, s=dec.state))
-
-    def on_done(self, sample: zenoh.Sample) -> None:
-        """The world's end of the run: stop (a malformed or foreign one is counted, not obeyed)."""
-        if ends_our_run(sample, self.last_tick):
-            self.stop.set()
-        else:
-            self.rejected += 1
-
-    def publish_qtable(self) -> None:
-        q = self.snapshot()
-        data = encode("qtable", approach=self.learner_config.approach, states=q.n_states, q=q.q, visits=q.visits)
-        self.q_pub.put(data)
-
-    def snapshot(self) -> QTable:
-        """A consistent copy of the table (each list copy is atomic under the GIL)."""
-        return QTable(self.learner.q.n_states, self.learner.q.q[:], self.learner.q.visits[:])
-
-    def save(self, q: QTable) -> None:
-        q.save(self.checkpoint, self.learner_config.approach, {"agent": self.id, "tick": self.last_tick})
-
-    def report(self, q: QTable, final: bool) -> None:
-        self.report_pub.put(encode(
-            "report", steps=self.learner.steps, q=q.digest().hex(),
-            coverage=q.coverage(), rss=peak_rss_mb(), final=final, rej=self.rejected, t=max(0, self.last_tick)))
-
-    def run(self) -> None:
-        s, k = self.s, self.keys
-        self.act_pub = s.declare_publisher(k.act(self.id), congestion_control=zenoh.CongestionControl.BLOCK)
-        self.report_pub = s.declare_publisher(k.report(self.id), congestion_control=zenoh.CongestionControl.BLOCK)
-        sub = s.declare_subscriber(k.sense(self.id), self.on_sense)
-        # Viewers ask for the table by a put on qtable/req; the main thread publishes it, so the
-        # sense callback never waits on it. Known cost (measured, cause not pinned down): once an
-        # agent sends on this key to a viewer, its RSS rises once by ~27 MiB (to ~57 MiB), for
-        # payloads of 4 KB as for 18 KB; agents nobody inspects stay at ~29 MiB.
-        self.q_pub = s.declare_publisher(k.qtable(self.id), congestion_control=zenoh.CongestionControl.DROP)
-        self.q_wanted = threading.Event()
-        qreq = s.declare_subscriber(k.qtable_request(self.id), lambda _sample: self.q_wanted.set())
-        done = s.declare_subscriber(k.done, self.on_done)
-        token = s.liveliness().declare_token(k.alive_agent(self.id))
-        quiet_gc()
-        next_ckpt = self.learner.steps + self.checkpoint_every
-        self.report(self.snapshot(), final=False)  # viewers see the agent (and its RSS) at once
-        last_report = time.monotonic()
-        try:
-            while not self.stop.wait(0.25):
-                if self.q_wanted.is_set():
-                    self.q_wanted.clear()
-                    self.publish_qtable()
-                if self.learner.steps >= next_ckpt:
-                    q = self.snapshot()
-                    self.save(q)
-                    self.report(q, final=False)
-                    last_report = time.monotonic()
-                    next_ckpt = self.learner.steps + self.checkpoint_every
-                elif time.monotonic() - last_report >= REPORT_EVERY_S:
-                    self.report(self.snapshot(), final=False)
-                    last_report = time.monotonic()
-        finally:
-            sub.undeclare()
-            q = self.snapshot()
-            self.report(q, final=True)  # first the monitor (it waits for it), then the disk
-            self.save(q)
-            token.undeclare()  # after the final report: the monitor knows whose report it is
-            qreq.undeclare()
-            done.undeclare()
-            time.sleep(0.05)  # let the final report leave before the session closes
-
-
-def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="fleet agent", description="Run one learner that joins a world.")
-    learner_args(p, "agent-<id>.qtable is")
-    p.add_argument("--id", type=int, required=True, help="this agent's id")
-    for name in ("exploration", "alpha", "gamma"):
-        p.add_argument(f"--{name}", type=float, default=None, help="override the fleet's value")
-    p.add_argument("--approach", default=None)
-    p.add_argument("--lookahead", default=None)
-
-    def body(a, stop, open_client) -> None:
-        if a.id < 0:
-            raise ConfigError(f"agent id must be non-negative, got {a.id}")
-        overrides = {k: getattr(a, k) for k in ("exploration", "alpha", "gamma", "approach", "lookahead")
-                     if getattr(a, k) is not None}
-        initial = Path(a.initial) / f"agent-{a.id}.qtable" if a.initial else None
-        with open_client() as session:
-            AgentNode(session, a.run, a.id, Path(a.checkpoint_dir) / f"agent-{a.id}.qtable", stop, overrides,
-                      a.config_timeout, resume=not a.no_resume, initial=initial).run()
-
-    return learner_main(p, argv, body)
-
-
 if __name__ == "__main__":
-    sys.exit(main())
+    raise SystemExit(main())

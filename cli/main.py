@@ -291,7 +291,7 @@ def agent(
     if agent_id is not None and agent_id < 0:
         raise typer.BadParameter(f"must be non-negative, got {agent_id}", param_hint="--id")
     if ids is not None:
-        from fleet.host.node import parse_ids
+        from fleet.wire.keys import parse_ids
 
         parse_ids(ids)  # a clear error here rather than in the child
         if host_id is not None and not is_host_id(host_id):

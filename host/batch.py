@@ -23,6 +23,7 @@ from fleet.agent.encoders import Motion, _step, make_encoder
 from fleet.agent.qtable import QTable, sha256
 from fleet.wire.actions import ACTIONS, KEEP_GOING, N_ACTIONS, WAIT
 from fleet.wire.learner_config import LearnerConfig, greedy_order
+from fleet.wire.messages import fresh_tick
 
 _LEFT_TURN = [3, 0, 1, 2]   # Fig. 5: a left turn brings Left to the Front (F, R, B, L) <- (L, F, R, B)
 _RIGHT_TURN = [1, 2, 3, 0]  # a right turn brings Right to the Front: (R, B, L, F)
@@ -185,3 +186,51 @@ class BatchLearners:
     def qtable(self, k: int) -> QTable:
         """A copy of learner k's table as the scalar learners keep it."""
         return QTable(self.n_states, self.q[k].ravel().tolist(), self.visits[k].tolist())
+
+
+class BatchStepper:
+    """A learner host's stepper (``fleet.agent.carry.ScalarStepper``'s interface) over
+    BatchLearners: the slots' learners hand their generators and tables to the batch, which
+    holds the tables from then on."""
+
+    name = "batch (numpy)"
+
+    def __init__(self, config: LearnerConfig, slots: dict, world: dict) -> None:
+        order = list(slots.values())
+        first = order[0].learner
+        self.rows = {slot.id: k for k, slot in enumerate(order)}
+        self.batch = BatchLearners(config, first.motion, [s.learner.rng for s in order],
+                                   float(world["sensor_range"]), [s.learner.q for s in order])
+        for slot in order:
+            slot.learner.q = None  # the batch holds the table now
+        self.slots = slots
+
+    def step(self, m: dict) -> tuple[list, list, list, list, int]:
+        t, slots, rows = m["t"], self.slots, self.rows
+        ids = m["ids"]
+        seen: set[int] = set()  # an id twice in one message: its second is a repeated tick (as the scalar stepper)
+        ok = [aid in rows and aid not in seen and fresh_tick(t, slots[aid].last_tick) and not seen.add(aid)
+              for aid in ids]
+        fb, fd = np.frombuffer(m["b"], dtype="<f8"), np.frombuffer(m["d"], dtype="<f8")
+        cnt = np.array(m["n"], dtype=np.int64)
+        rejected = ok.count(False)  # not ours, or a stale, repeated or absurdly future tick
+        if rejected:
+            keep = np.array(ok, dtype=bool)
+            entries = np.repeat(keep, cnt)
+            fb, fd, cnt = fb[entries], fd[entries], cnt[keep]
+            ids = [aid for aid, good in zip(ids, ok) if good]
+            if not ids:
+                return [], [], [], [], rejected
+        for aid in ids:
+            slots[aid].last_tick = t
+        acts, rewards, states = self.batch.step(np.array([rows[a] for a in ids], dtype=np.int64), cnt, fb, fd)
+        return ids, acts, rewards, states, rejected
+
+    def table(self, slot) -> QTable:
+        return self.batch.qtable(self.rows[slot.id])
+
+    def digest(self, slot) -> tuple[bytes, int]:
+        return self.batch.digest_and_coverage(self.rows[slot.id])
+
+    def steps(self, slot) -> int:
+        return int(self.batch.steps[self.rows[slot.id]])

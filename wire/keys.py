@@ -92,3 +92,25 @@ class Keys:
         return int(text)
 
 
+
+
+#: Most agents one learner host may carry.
+MAX_HOSTED = 100_000
+
+
+def parse_ids(text: str) -> list[int]:
+    """Agent ids from ``"0-249"``, ``"3"`` or ``"0-9,20,30-39"``: sorted, unique; ConfigError
+    says what is wrong."""
+    ids: set[int] = set()
+    for part in str(text).split(","):
+        part = part.strip()
+        lo, sep, hi = part.partition("-")
+        if not lo.isdigit() or (sep and not hi.isdigit()):
+            raise ConfigError(f"agent ids must look like 0-249 or 0-9,20,30-39, got {text!r}")
+        a, b = int(lo), int(hi) if sep else int(lo)
+        if a > b:
+            raise ConfigError(f"agent id range {part!r} is empty (start above end)")
+        if b > MAX_AGENT_ID or b - a + len(ids) >= MAX_HOSTED:
+            raise ConfigError(f"agent ids {text!r}: at most {MAX_HOSTED} ids up to {MAX_AGENT_ID}")
+        ids.update(range(a, b + 1))
+    return sorted(ids)

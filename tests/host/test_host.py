@@ -1,8 +1,8 @@
-"""The learner host's pure parts: agent id ranges."""
+"""The learner host's pure parts: agent id ranges, and its numpy stepper against the scalar one."""
 
 import pytest
-from fleet.host.node import parse_ids
 from fleet.wire.errors import ConfigError
+from fleet.wire.keys import parse_ids
 
 
 @pytest.mark.parametrize("text,ids", [("3", [3]), ("0-4", [0, 1, 2, 3, 4]), ("0-1,5,3-4", [0, 1, 3, 4, 5]),
@@ -15,3 +15,49 @@ def test_parse_ids(text, ids):
 def test_bad_ids_are_refused(text):
     with pytest.raises(ConfigError):
         parse_ids(text)
+
+
+def _slots(config, n, world):
+    from pathlib import Path
+
+    from fleet.agent.carry import Slot
+    from fleet.agent.learner import build_learner
+
+    return {aid: Slot(aid, build_learner(world, config, aid), Path(f"agent-{aid}.qtable")) for aid in range(n)}
+
+
+@pytest.mark.parametrize("approach", ["angle-distance", "cardinal"])
+def test_the_batch_stepper_answers_a_host_message_as_the_scalar_one(approach):
+    # the same hsense messages through both steppers: the same hact fields, rejections and tables
+    import random
+
+    from fleet.agent.carry import ScalarStepper
+    from fleet.host.batch import BatchStepper
+    from fleet.wire.learner_config import LearnerConfig
+    from fleet.wire.messages import decode, encode, f64_bytes
+    from fleet.wire.world_config import WorldConfig
+
+    world, config = WorldConfig().to_dict(), LearnerConfig(approach=approach)
+    scalar = ScalarStepper(_slots(config, 40, world))
+    batch = BatchStepper(config, _slots(config, 40, world), world)
+    rng = random.Random(3)
+    for t in range(60):
+        ids = sorted(rng.sample(range(45), 30))            # 40-44 are not carried: rejected
+        if t == 30:
+            ids = ids + [ids[0]]                           # a repeat within a tick: its second is stale
+        n = [rng.choice([0, 1, 3]) for _ in ids]
+        b = [rng.uniform(0, 360) for _ in range(sum(n))]
+        d = [rng.choice([0.0, 5.0, rng.uniform(0, 99)]) for _ in range(sum(n))]
+        m = decode("hsense", encode("hsense", t=t, ids=ids, n=n, b=f64_bytes(b), d=f64_bytes(d), f=[0] * len(ids)))
+        assert scalar.step(m) == batch.step(m)
+    for aid in range(40):
+        a, b = scalar.slots[aid], batch.slots[aid]
+        assert scalar.table(a).q == batch.table(b).q and scalar.digest(a) == batch.digest(b)
+        assert scalar.steps(a) == batch.steps(b) > 0
+
+
+def test_a_host_s_batch_mode_is_checked():
+    from fleet.host.node import stepper_for
+
+    with pytest.raises(ConfigError, match="auto, on or off"):
+        stepper_for("sometimes", 10)

@@ -485,6 +485,7 @@ def test_fuzz_on_every_key_changes_nothing(tmp_path, run_id, spawn, per_process)
     assert p.returncode == 0, err[-2000:]
     s = json.loads(out_s)
     assert s["ticks"] == clean["ticks"] == 10_000 and s["restarts"] == 0
+    assert s["lockstep_timeouts"] == 0, s
     assert s["digest"] == clean["digest"]                      # the garbage changed nothing
     assert s["rejected_messages"] > 100 and clean["rejected_messages"] == 0
     if st.returncode == 0:                                     # the run may have ended already

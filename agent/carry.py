@@ -1,0 +1,77 @@
+"""The learners a learner process carries, and how a tick's batch of scans steps them. Pure.
+
+A learner process carries one agent (an onboard computer: its own ``sense``/``act`` keys) or
+many (a learner host: one ``hsense``/``hact`` message per tick for all of them). Either way
+each agent has a ``Slot``: its learner, its checkpoint file, the last tick it took, its
+checkpoint and report schedule. A host's batch of scans goes through a stepper: the
+``ScalarStepper`` here steps each slot's SarsaLearner in id order (pure Python, the lean
+default); ``fleet.host.batch.BatchStepper`` steps them together with numpy, bit for bit the
+same. Both take a decoded ``hsense`` message and return the ``hact`` fields.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from fleet.agent.learner import SarsaLearner
+from fleet.agent.qtable import QTable
+from fleet.wire.messages import f64_list, fresh_tick
+
+
+class Slot:
+    """One agent's learner in this process."""
+
+    __slots__ = ("id", "learner", "checkpoint", "last_tick", "next_ckpt", "last_report", "report_pub", "q_pub")
+
+    def __init__(self, aid: int, learner: SarsaLearner, checkpoint: Path) -> None:
+        self.id = aid
+        self.learner = learner
+        self.checkpoint = checkpoint
+        self.last_tick = -1      # the last tick this learner took (-1: none, or a new world epoch)
+        self.next_ckpt = 0       # steps at which it checkpoints next
+        self.last_report = 0.0   # monotonic time of its last report
+        self.report_pub = None
+        self.q_pub = None
+
+
+class ScalarStepper:
+    """Steps the slots' own learners one by one, in the order of the message."""
+
+    name = "scalar"
+
+    def __init__(self, slots: dict[int, Slot]) -> None:
+        self.slots = slots
+
+    def step(self, m: dict) -> tuple[list, list, list, list, int]:
+        """One ``hsense`` message: returns (ids, actions, rewards, states, rejected), the agents
+        not carried here or with a tick that is not fresh for them being rejected."""
+        t, slots = m["t"], self.slots
+        fb, fd = f64_list(m["b"]).tolist(), f64_list(m["d"]).tolist()
+        ids, acts, rewards, states = [], [], [], []
+        rejected = at = 0
+        for aid, n in zip(m["ids"], m["n"]):
+            b, d = fb[at:at + n], fd[at:at + n]
+            at += n
+            slot = slots.get(aid)
+            if slot is None or not fresh_tick(t, slot.last_tick):
+                rejected += 1  # not ours, or a stale, repeated or absurdly future tick
+                continue
+            slot.last_tick = t
+            dec = slot.learner.step(b, d)
+            ids.append(aid)
+            acts.append(dec.action)
+            rewards.append(dec.reward)
+            states.append(dec.state)
+        return ids, acts, rewards, states, rejected
+
+    def table(self, slot: Slot) -> QTable:
+        """A consistent copy of the slot's table (each list copy is atomic under the GIL)."""
+        q = slot.learner.q
+        return QTable(q.n_states, q.q[:], q.visits[:])
+
+    def digest(self, slot: Slot) -> tuple[bytes, int]:
+        q = slot.learner.q
+        return q.digest(), q.coverage()
+
+    def steps(self, slot: Slot) -> int:
+        return slot.learner.steps
