@@ -20,16 +20,16 @@ import time
 from pathlib import Path
 
 import zenoh
+
 from fleet.agent.carry import ScalarStepper, Slot
 from fleet.agent.learner import build_learner, load_initial
 from fleet.agent.qtable import QTable
+from fleet.runtime import peak_rss_mb, quiet_gc
 from fleet.wire.errors import ConfigError, ProtocolError
 from fleet.wire.keys import Keys, is_host_id
 from fleet.wire.learner_config import LearnerConfig
 from fleet.wire.messages import decode, encode, ends_this_run, fresh_tick
 from fleet.wire.transport import fetch_config
-
-from fleet.runtime import peak_rss_mb, quiet_gc
 
 #: Seconds between reports of one learner to the monitor (coverage, RSS, Q digest).
 REPORT_EVERY_S = 1.0
@@ -219,31 +219,19 @@ class LearnerNode:
             time.sleep(0.05)  # let the final reports leave before the session closes
 
 
-def main(argv: list[str] | None = None, stepper=None) -> int:
-    """`python -m fleet.agent.node --run R --id N --connect ...` (or --ids for a scalar host;
-    ``fleet.host.node`` passes a ``stepper`` factory for numpy's)."""
-    import argparse
-
+def main(argv: list[str] | None = None, stepper_for=None) -> int:
+    """`python -m fleet.agent.node --run R --id N --connect ...` (agent/options.py); with --ids, a
+    learner host. ``fleet.host.node`` passes ``stepper_for(batch, n)``, which may step a host's
+    learners with numpy; here (the lean process) they are stepped one by one."""
+    from fleet.agent.options import OPTIONS
+    from fleet.options import parser
+    from fleet.runtime import stop_on_signals, watch_parent
     from fleet.wire.errors import FleetError, Stopped
     from fleet.wire.keys import parse_ids
     from fleet.wire.transport import make_config, open_session
 
-    from fleet.runtime import stop_on_signals, watch_parent
-
-    p = argparse.ArgumentParser(prog="fleet agent", description="Run a learner process that joins a world.")
-    p.add_argument("--connect", action="append", default=[], help="zenoh endpoint of the world (router)")
-    p.add_argument("--run", required=True, help="the run's id")
-    p.add_argument("--id", type=int, default=None, help="this agent's id")
-    p.add_argument("--ids", default=None, help="a learner host's agent ids: 0-249, or 0-9,20,30-39")
-    p.add_argument("--host-id", default=None, help="the host's id (default h<lowest id>)")
-    p.add_argument("--checkpoint-dir", default=".", help="where agent-<id>.qtable files are kept")
-    p.add_argument("--no-resume", action="store_true", help="do not resume from the checkpoint: start afresh")
-    p.add_argument("--initial", default=None, help="a directory of agent-<id>.qtable to start from")
-    p.add_argument("--zenoh-config", default=None)
-    p.add_argument("--connect-timeout", type=float, default=10.0)
-    p.add_argument("--config-timeout", type=float, default=30.0, help="seconds to wait for the world's configuration")
     try:
-        a = p.parse_args(argv)
+        a = parser("fleet agent", "Run a learner process that joins a world.", OPTIONS).parse_args(argv)
     except SystemExit as e:
         return 2 if e.code else 0
     stop = stop_on_signals()
@@ -255,13 +243,15 @@ def main(argv: list[str] | None = None, stepper=None) -> int:
             raise ConfigError(f"agent id must be non-negative, got {a.id}")
         ids = [a.id] if a.ids is None else parse_ids(a.ids)
         host = None if a.ids is None else (a.host_id or f"h{ids[0]}")
+        if stepper_for is None and a.batch == "on":
+            raise ConfigError("--batch on needs numpy: run python -m fleet.host.node (fleet agent --ids does)")
+        make = stepper_for(a.batch, len(ids)) if stepper_for is not None and host is not None else None
         if not a.connect and a.zenoh_config is None:
             raise ConfigError("give --connect ENDPOINT (or --zenoh-config FILE)")
         conf = make_config("client", connect=a.connect, config_file=a.zenoh_config, connect_timeout=a.connect_timeout)
         with open_session(conf) as session:
-            LearnerNode(session, a.run, ids, host, Path(a.checkpoint_dir), stop, None, a.config_timeout,
-                        resume=not a.no_resume, initial=Path(a.initial) if a.initial else None,
-                        stepper=stepper).run()
+            LearnerNode(session, a.run, ids, host, a.checkpoint_dir, stop, None, a.config_timeout, resume=a.resume,
+                        initial=a.initial, stepper=make).run()
     except Stopped:
         return 0
     except FleetError as e:

@@ -13,10 +13,10 @@ import struct
 from pathlib import Path
 
 import msgpack
-from fleet.wire.actions import ACTION_NAMES, N_ACTIONS
-from fleet.wire.errors import QTableError
 
 from fleet.runtime import atomic_write
+from fleet.wire.actions import ACTION_NAMES, N_ACTIONS
+from fleet.wire.errors import QTableError
 
 try:  # CPython's builtin SHA-256: the same digest as hashlib without loading OpenSSL (~3.4 MiB RSS)
     from _sha256 import sha256

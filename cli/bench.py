@@ -63,6 +63,7 @@ def bench_inproc(seconds: float) -> dict:
 def bench_world(agents: int, obstacles: int, ticks: int) -> float:
     """Mean world step (sense + step) in ms at the paper's density: the area grows with agents."""
     import numpy as np
+
     from fleet.wire.world_config import WorldConfig
     from fleet.world.sim import World
 

@@ -17,12 +17,17 @@ import sys
 import threading
 import time
 
+from fleet.agent.options import OPTIONS as LEARNER
 from fleet.cli.progress import Progress
+from fleet.monitor.options import OPTIONS as MONITOR
 from fleet.monitor.rundir import RunDir
+from fleet.options import to_argv
 from fleet.wire.errors import RunError
 from fleet.wire.keys import Keys
 from fleet.wire.spec import RunSpec
 from fleet.wire.transport import check_endpoint, check_listen_free, free_port, make_config, open_session, query_status
+from fleet.world.options import OPTIONS as WORLD
+from fleet.world.options import SPEC as SPEC_OPTION
 
 SHUTDOWN_S = 5.0
 
@@ -66,8 +71,6 @@ class Fleet:
         f = open(logs / f"{name}.log", "ab")
         self._logs.append(f)
         cmd = [sys.executable, "-m", module, *args]
-        if self.zenoh_config:
-            cmd += ["--zenoh-config", str(self.zenoh_config)]
         env = {**os.environ, "PYTHONUNBUFFERED": "1", "FLEET_PARENT_PID": str(os.getpid())}
         if module in ("fleet.agent.node", "fleet.host.node"):
             env.setdefault("MALLOC_ARENA_MAX", "2")  # zenoh's threads would each get an arena
@@ -81,27 +84,28 @@ class Fleet:
         out = RunDir(self.out)
         cfg = out.write_json("config.json", self.spec.to_dict())
         (self.out / "qtables").mkdir(parents=True, exist_ok=True)
-        wargs = ["--spec", str(cfg), "--listen", self.listen, "--join-timeout", str(self.join_timeout),
-                 "--agent-timeout", str(self.agent_timeout), "--wait-monitor"]
+        zc = {"zenoh_config": self.zenoh_config}
+        wargs = [*to_argv((SPEC_OPTION,), spec=cfg),
+                 *to_argv(WORLD, listen=self.listen, join_timeout=self.join_timeout, agent_timeout=self.agent_timeout,
+                          wait_monitor=True, **zc)]
         # a restarted world resumes from its own checkpoint; the others reconnect by themselves
-        self.agent_args["world"] = ("fleet.world.node", [*wargs, "--join-timeout", "10", "--resume"])
+        self.agent_args["world"] = ("fleet.world.node", [*wargs, *to_argv(WORLD, join_timeout=10, resume=True)])
         self._spawn("world", "fleet.world.node", *wargs)
-        dash = ["--dashboard-port", str(self.dashboard_port)] if self.dashboard_port is not None else []
-        margs = ["--connect", self.connect, "--run", self.spec.run, "--out", str(self.out), *dash]
-        self.agent_args["monitor"] = ("fleet.monitor.node", [*margs, "--resume"])  # a restart continues the files
+        margs = to_argv(MONITOR, connect=[self.connect], run=self.spec.run, out=self.out,
+                        dashboard=self.dashboard_port is not None, port=self.dashboard_port, **zc)
+        self.agent_args["monitor"] = ("fleet.monitor.node", [*margs, *to_argv(MONITOR, resume=True)])  # continues the files
         self._spawn("monitor", "fleet.monitor.node", *margs)
-        extra = ["--initial", str(self.spec.qtables_in)] if self.spec.qtables_in else []
         n, k = self.spec.world.n_agents, self.agents_per_process
-        common = ["--connect", self.connect, "--run", self.spec.run, "--checkpoint-dir", str(self.out / "qtables")]
+        common = dict(connect=[self.connect], run=self.spec.run, checkpoint_dir=self.out / "qtables",
+                      initial=self.spec.qtables_in, **zc)
         for first in range(0, n, k):
             if k == 1:
-                name, module, args = f"agent-{first}", "fleet.agent.node", [*common, "--id", str(first)]
+                name, module, args = f"agent-{first}", "fleet.agent.node", to_argv(LEARNER, id=first, **common)
             else:
-                last = min(n, first + k) - 1
                 name, module = f"host-{first}", "fleet.host.node"
-                args = [*common, "--ids", f"{first}-{last}", "--host-id", f"h{first}"]
-            self.agent_args[name] = (module, args)
-            self._spawn(name, module, *args, "--no-resume", *extra)
+                args = to_argv(LEARNER, ids=f"{first}-{min(n, first + k) - 1}", host_id=f"h{first}", **common)
+            self.agent_args[name] = (module, args)  # a restart resumes from the learner's checkpoint
+            self._spawn(name, module, *args, *to_argv(LEARNER, resume=False))
 
     def restart_dead(self, now: float) -> None:
         """Restart agents, learner hosts and the monitor whose process died (non-zero exit or a

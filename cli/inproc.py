@@ -15,12 +15,11 @@ from fleet.cli.progress import Progress
 from fleet.monitor.metrics import Metrics
 from fleet.monitor.rundir import RunDir
 from fleet.monitor.summary import build_summary, run_digest
+from fleet.runtime import peak_rss_mb
 from fleet.wire.spec import RunSpec
 from fleet.world.clock import Clock
 from fleet.world.cycle import run_ticks
 from fleet.world.sim import World
-
-from fleet.runtime import peak_rss_mb
 
 
 class InprocDriver:

@@ -3,16 +3,28 @@ and calls a runner; bad input exits 2 with one line and no traceback."""
 
 from __future__ import annotations
 
+import inspect
 import json
 import signal
 import sys
 import threading
-from enum import Enum
 from pathlib import Path
+from types import SimpleNamespace
 from typing import Optional
 
 import typer
+
+try:  # typer vendors click from 0.2x on; before, it used click itself
+    from typer._click.exceptions import NoArgsIsHelpError, UsageError
+except ImportError:  # pragma: no cover
+    from click.exceptions import NoArgsIsHelpError, UsageError
+
+from fleet.agent.options import OPTIONS as LEARNER
+from fleet.cli.options import RUN, SPEC, check_choices, spec_of
+from fleet.monitor.options import OPTIONS as MONITOR
+from fleet.options import Option, to_argv
 from fleet.wire.errors import FleetError, RunError
+from fleet.world.options import OPTIONS as WORLD
 
 app = typer.Typer(
     add_completion=False,
@@ -24,39 +36,36 @@ app = typer.Typer(
 )
 
 
-class Approach(str, Enum):
-    angle_distance = "angle-distance"
-    cardinal = "cardinal"
+def _typer_param(o: Option) -> inspect.Parameter:
+    """A typer parameter for an ``Option`` (the same name, default and help as the node's own)."""
+    decl = f"{o.name}/{o.negative}" if o.type is bool and o.negative else o.name
+    help = o.help + (f" ({'|'.join(o.choices)})" if o.choices else "")
+    if o.repeat:
+        ann, default = list[o.type], []
+    elif o.type is bool:
+        ann, default = bool, o.default
+    else:
+        ann, default = (o.type if o.default is not None or o.required else Optional[o.type]), o.default
+    return inspect.Parameter(o.dest, inspect.Parameter.KEYWORD_ONLY, annotation=ann,
+                             default=typer.Option(... if o.required else default, decl, help=help))
 
 
-class Clock(str, Enum):
-    realtime = "realtime"
-    lockstep = "lockstep"
+def _command(name: str, options: tuple, help: str):
+    """Register ``fn(**values)`` as the command ``name`` taking ``options``; values outside an
+    option's choices are refused with one line before ``fn`` runs."""
+    def register(fn):
+        params = [_typer_param(o) for o in options]
 
+        def command(**values):
+            check_choices(options, values)
+            return fn(**values)
 
-class Transport(str, Enum):
-    zenoh = "zenoh"
-    inproc = "inproc"
-
-
-class Lookahead(str, Enum):
-    paper = "paper"
-    geometric = "geometric"
-
-
-class Distance(str, Enum):
-    centre = "centre"
-    surface = "surface"
-
-
-class Ties(str, Enum):
-    keep_going = "keep-going"
-    turn_left = "turn-left"
-
-
-class RespawnHeading(str, Enum):
-    start = "start"
-    keep = "keep"
+        command.__signature__ = inspect.Signature(params)
+        command.__annotations__ = {p.name: p.annotation for p in params}
+        command.__doc__ = help
+        app.command(name, help=help)(command)
+        return fn
+    return register
 
 
 def _stop_event() -> threading.Event:
@@ -71,36 +80,6 @@ def _stop_event() -> threading.Event:
     signal.signal(signal.SIGINT, handler)
     signal.signal(signal.SIGTERM, handler)
     return stop
-
-
-_SPEC_ARGS = ("agents", "obstacles", "approach", "border", "size", "duration", "seed", "clock", "tick_rate",
-              "wait", "transport", "run_id", "exploration", "alpha", "gamma", "lookahead", "speed", "turn",
-              "wait_ticks", "sensor_range", "obstacle_radius", "agent_size", "border_spacing", "qtables",
-              "checkpoint_every", "out", "distance", "ties", "respawn_heading")
-
-
-def _spec(agents, obstacles, approach, border, size, duration, seed, clock, tick_rate, wait, transport, run_id,
-          exploration, alpha, gamma, lookahead, speed, turn, wait_ticks, sensor_range, obstacle_radius,
-          agent_size, border_spacing, qtables, checkpoint_every, out, distance=Distance.centre,
-          ties=Ties.keep_going, respawn_heading=RespawnHeading.start):
-    """A RunSpec from the options of `fleet run` / `fleet world` (validated; ConfigError if bad)."""
-    from fleet.wire.learner_config import LearnerConfig
-    from fleet.wire.spec import RunSpec, new_run_id
-    from fleet.wire.world_config import WorldConfig, parse_size
-
-    width, height = parse_size(size)
-    world = WorldConfig(
-        width=float(width), height=float(height), n_obstacles=obstacles, n_agents=agents,
-        border=border, border_spacing=border_spacing, obstacle_radius=obstacle_radius,
-        agent_size=agent_size, speed=speed, turn_deg=turn, wait_ticks=wait_ticks,
-        wait_enabled=wait, sensor_range=sensor_range, tick_rate=tick_rate, seed=seed,
-        distance=distance.value, respawn_heading=respawn_heading.value,
-    )
-    learner = LearnerConfig(approach=approach.value, exploration=exploration, alpha=alpha,
-                            gamma=gamma, lookahead=lookahead.value, wait_enabled=wait, ties=ties.value)
-    return RunSpec(world=world, learner=learner, run=run_id or new_run_id(), duration=duration,
-                   clock=clock.value, transport=transport.value, out=out, qtables_in=qtables,
-                   checkpoint_every=checkpoint_every)
 
 
 def _log_to_stderr() -> None:
@@ -136,214 +115,90 @@ def _group() -> None:
     """fleet: autonomous agents learning obstacle avoidance with tabular SARSA."""
 
 
-@app.command()
-def run(
-    agents: int = typer.Option(25, "--agents", help="Number of agents."),
-    obstacles: int = typer.Option(250, "--obstacles", help="Random static obstacles (the border comes on top)."),
-    approach: Approach = typer.Option(Approach.angle_distance, "--approach", help="State discretisation."),
-    border: bool = typer.Option(True, "--border/--no-border", help="The line of obstacles around the environment."),
-    size: str = typer.Option("1184x761", "--size", help="Environment size WxH in pixels."),
-    duration: Optional[float] = typer.Option(None, "--duration", help="Simulated seconds to run (default: until Ctrl-C)."),
-    seed: int = typer.Option(0, "--seed", help="Root seed: same seed and options, same run (in lockstep)."),
-    clock: Clock = typer.Option(Clock.realtime, "--clock", help="realtime: fixed tick rate; lockstep: each tick waits for every live agent."),
-    tick_rate: float = typer.Option(125.0, "--tick-rate", help="Ticks per simulated second."),
-    wait: bool = typer.Option(True, "--wait/--no-wait", help="Whether the Wait action is available."),
-    transport: Transport = typer.Option(Transport.zenoh, "--transport", help="zenoh: separate OS processes; inproc: one process."),
-    run_id: Optional[str] = typer.Option(None, "--run", help="The run's name: prefix of every Zenoh key (default: fresh id)."),
-    listen: Optional[str] = typer.Option(None, "--listen", help="Where the world's Zenoh session listens (default tcp/127.0.0.1:<free port>)."),
-    exploration: float = typer.Option(0.038, "--exploration", help="Random exploration factor r of Algorithm 1 (1.0: random policy)."),
-    alpha: float = typer.Option(1.0, "--alpha", help="SARSA learning rate (Table 1)."),
-    gamma: float = typer.Option(0.8, "--gamma", help="SARSA discount (Table 1)."),
-    lookahead: Lookahead = typer.Option(Lookahead.paper, "--lookahead", help="The cardinal approach's next-state estimate."),
-    speed: float = typer.Option(1.0, "--speed", help="Agent speed, pixels per tick."),
-    turn: float = typer.Option(10.0, "--turn", help="Turn step of TurnLeft/TurnRight, degrees."),
-    wait_ticks: int = typer.Option(10, "--wait-ticks", help="Ticks a Wait freezes the agent."),
-    sensor_range: float = typer.Option(100.0, "--sensor-range", help="Sensor range, pixels."),
-    obstacle_radius: float = typer.Option(5.0, "--obstacle-radius", help="Radius of every obstacle, pixels."),
-    agent_size: float = typer.Option(10.0, "--agent-size", help="Side of the square agents, pixels."),
-    border_spacing: float = typer.Option(20.0, "--border-spacing", help="Distance between border obstacles, pixels."),
-    distance: Distance = typer.Option(Distance.centre, "--distance", help="What sensed distances run to: centre (formulas 3 and 4: centre to centre) or surface (to the disc's edge, 0 inside)."),
-    ties: Ties = typer.Option(Ties.keep_going, "--ties", help="Algorithm 1's ties: keep-going (KeepGoing scanned first) or turn-left (A' in the listed order, literally)."),
-    respawn_heading: RespawnHeading = typer.Option(RespawnHeading.start, "--respawn-heading", help="After a leave the agent is put back at its start: with its start heading, or keeping its heading."),
-    qtables: Optional[Path] = typer.Option(None, "--qtables", help="Start each learner from DIR/agent-<id>.qtable when present."),
-    checkpoint_every: int = typer.Option(1250, "--checkpoint-every", help="Ticks between Q-table checkpoints."),
-    out: Optional[Path] = typer.Option(None, "--out", help="Where the run's files go (default runs/<run id>)."),
-    as_json: bool = typer.Option(False, "--json", help="Print the final summary as one JSON object on stdout."),
-    dashboard: bool = typer.Option(True, "--dashboard/--no-dashboard", help="Serve the live dashboard (zenoh transport)."),
-    port: int = typer.Option(0, "--port", help="The dashboard's port on 127.0.0.1 (0: a free one, printed at start)."),
-    progress: bool = typer.Option(True, "--progress/--no-progress", help="Show progress on stderr."),
-    restart: bool = typer.Option(True, "--restart/--no-restart", help="Restart an agent process that dies (with back-off; it resumes from its checkpoint)."),
-    agent_timeout: float = typer.Option(2.0, "--agent-timeout", help="Lockstep: seconds to wait for a live agent that does not answer (then it is not waited on until it answers)."),
-    agents_per_process: int = typer.Option(1, "--agents-per-process", help="Learners per agent process: 1 is one onboard computer per agent; K > 1 runs learner hosts of K learners, one batched message each way per host per tick."),
-    zenoh_config: Optional[Path] = typer.Option(None, "--zenoh-config", help="A Zenoh configuration file every process of the fleet starts from (transport settings such as lowlatency; fleet sets the mode and endpoints)."),
-) -> None:
-    """Run a whole fleet on this machine (world + monitor + one learner per agent)."""
-    spec = _spec(**{k: v for k, v in locals().items() if k in _SPEC_ARGS})
-    if agents_per_process < 1:
-        raise FleetError(f"--agents-per-process must be at least 1, got {agents_per_process}")
+@_command("run", (*SPEC, *RUN), "Run a whole fleet on this machine (world + monitor + one learner per agent).")
+def run(**v) -> None:
+    spec = spec_of(v, v["transport"])
+    if v["agents_per_process"] < 1:
+        raise FleetError(f"--agents-per-process must be at least 1, got {v['agents_per_process']}")
     if spec.world.n_agents < 1:
         raise FleetError(f"--agents must be at least 1 for a run (a `fleet world` may start empty), got {spec.world.n_agents}")
-    if not agent_timeout > 0:
-        raise FleetError(f"--agent-timeout must be positive, got {agent_timeout}")
-    if not (0 <= port <= 65535):
-        raise FleetError(f"--port must be in 0-65535, got {port}")
-    if zenoh_config is not None:
+    if not v["agent_timeout"] > 0:
+        raise FleetError(f"--agent-timeout must be positive, got {v['agent_timeout']}")
+    if not (0 <= v["port"] <= 65535):
+        raise FleetError(f"--port must be in 0-65535, got {v['port']}")
+    if v["zenoh_config"] is not None:
         if spec.transport == "inproc":
             raise FleetError("--zenoh-config needs --transport zenoh")
         from fleet.wire.transport import make_config
-        make_config("router", config_file=str(zenoh_config))  # a missing or invalid file: one line, now
+        make_config("router", config_file=str(v["zenoh_config"]))  # a missing or invalid file: one line, now
     spec.check_out_free()
     stop = _stop_event()
     if spec.transport == "inproc":
         from fleet.cli.inproc import run_inproc
-        summary = run_inproc(spec, stop, progress=progress)
+        summary = run_inproc(spec, stop, progress=v["progress"])
     else:
         from fleet.cli.fleet import run_fleet
-        summary = run_fleet(spec, listen=listen, stop=stop, progress=progress,
-                            dashboard_port=port if dashboard else None, restart=restart,
-                            agent_timeout=agent_timeout, agents_per_process=agents_per_process,
-                            zenoh_config=str(zenoh_config) if zenoh_config is not None else None)
-    _emit(summary, as_json)
+        summary = run_fleet(spec, listen=v["listen"], stop=stop, progress=v["progress"],
+                            dashboard_port=v["port"] if v["dashboard"] else None, restart=v["restart"],
+                            agent_timeout=v["agent_timeout"], agents_per_process=v["agents_per_process"],
+                            zenoh_config=str(v["zenoh_config"]) if v["zenoh_config"] is not None else None)
+    _emit(summary, v["as_json"])
 
 
-def _world_command(**kw) -> None:
-    """Run only the world process (router), for fleets spread over several machines."""
-    from fleet.wire.transport import make_config
-    from fleet.world.node import run as run_world
+_JSON = Option("--json", bool, dest="as_json", help="Print the final figures as one JSON object on stdout.")
 
-    listen, zenoh_config = kw.pop("listen"), kw.pop("zenoh_config")
-    join_timeout, agent_timeout, as_json = kw.pop("join_timeout"), kw.pop("agent_timeout"), kw.pop("as_json")
-    resume, wait_monitor = kw.pop("resume"), kw.pop("wait_monitor")
-    spec = _spec(transport=Transport.zenoh, **{k: kw.get(k) for k in _SPEC_ARGS if k != "transport"})
-    conf = make_config("router", listen=[listen] if listen else None, config_file=zenoh_config)
+
+@_command("world", (*SPEC, *WORLD, _JSON), "Run only the world process (router), for fleets spread over several machines.")
+def world(**v) -> None:
+    from fleet.world.node import serve
+
+    spec = spec_of(v)
     _log_to_stderr()
-    sys.stderr.write(f"fleet world: run {spec.run}, listening on {listen}, expecting {spec.world.n_agents} agents\n")
-    stop = _stop_event()
-    done = run_world(spec, conf, stop, join_timeout, agent_timeout, resume, wait_monitor)
-    if as_json:
+    sys.stderr.write(f"fleet world: run {spec.run}, listening on {v['listen']}, expecting {spec.world.n_agents} agents\n")
+    done = serve(spec, SimpleNamespace(**v), _stop_event())
+    if v["as_json"]:
         sys.stdout.write(json.dumps({"run": spec.run, **done}) + "\n")
     else:
         sys.stdout.write(f"world {spec.run}: {done['t']} ticks, {done['reason']}, deadline misses {done['late']}\n")
 
 
-def _register_world() -> None:
-    import inspect
-
-    skip = {"transport", "dashboard", "port", "progress", "listen", "as_json", "restart", "agent_timeout",
-            "agents_per_process", "zenoh_config"}
-    base = [p for n, p in inspect.signature(run).parameters.items() if n not in skip]
-    K = inspect.Parameter.KEYWORD_ONLY
-    extra = [
-        inspect.Parameter("listen", K, annotation=str, default=typer.Option(
-            "tcp/127.0.0.1:7447", "--listen", help="Where the world listens; tcp/0.0.0.0:7447 to accept other hosts.")),
-        inspect.Parameter("zenoh_config", K, annotation=Optional[Path], default=typer.Option(
-            None, "--zenoh-config", help="A full Zenoh configuration file (routers, TLS, authentication).")),
-        inspect.Parameter("join_timeout", K, annotation=float, default=typer.Option(
-            60.0, "--join-timeout", help="Seconds to wait for the expected agents before starting with those alive.")),
-        inspect.Parameter("agent_timeout", K, annotation=float, default=typer.Option(
-            2.0, "--agent-timeout", help="Lockstep: seconds to wait for a live agent that does not answer.")),
-        inspect.Parameter("as_json", K, annotation=bool, default=typer.Option(
-            False, "--json", help="Print the world's final figures as JSON.")),
-        inspect.Parameter("resume", K, annotation=bool, default=typer.Option(
-            False, "--resume", help="Continue from the world's checkpoint in --out (world-state.msgpack), if any.")),
-        inspect.Parameter("wait_monitor", K, annotation=bool, default=typer.Option(
-            False, "--wait-monitor", help="The first tick also waits for a monitor (within --join-timeout), "
-                                          "so that its figures cover every tick.")),
-    ]
-    params = [p.replace(kind=K) for p in base] + extra
-    _world_command.__signature__ = inspect.Signature(params)
-    hints = dict(run.__annotations__)
-    hints.update({"listen": str, "zenoh_config": Optional[Path], "join_timeout": float,
-                  "agent_timeout": float, "as_json": bool, "resume": bool,
-                  "wait_monitor": bool})
-    _world_command.__annotations__ = hints
-    app.command("world", help=_world_command.__doc__)(_world_command)
-
-
-_register_world()
-
-
-@app.command()
-def agent(
-    connect: list[str] = typer.Option([], "--connect", help="The world's endpoint, e.g. tcp/HOST:7447 (repeatable)."),
-    run_id: str = typer.Option(..., "--run", help="The run's id (printed by `fleet world`)."),
-    agent_id: Optional[int] = typer.Option(None, "--id", help="This agent's id (one learner, one lean process)."),
-    ids: Optional[str] = typer.Option(None, "--ids", help="Run a learner host instead: the agent ids it carries, e.g. 0-249 or 0-9,20."),
-    host_id: Optional[str] = typer.Option(None, "--host-id", help="With --ids: the host's id (default h<lowest id>)."),
-    batch: str = typer.Option("auto", "--batch", help="With --ids: step the learners with numpy: auto (from 32 learners, where supported), on, off."),
-    checkpoint_dir: Path = typer.Option(Path("."), "--checkpoint-dir", help="Where agent-<id>.qtable is kept."),
-    no_resume: bool = typer.Option(False, "--no-resume", help="Start afresh instead of resuming from the checkpoint."),
-    zenoh_config: Optional[Path] = typer.Option(None, "--zenoh-config", help="A full Zenoh configuration file."),
-    connect_timeout: float = typer.Option(10.0, "--connect-timeout", help="Seconds to reach the world at start."),
-) -> None:
-    """Run one learner (an onboard computer), or with --ids a learner host, that joins a world.
-
-    The learner runs in a fresh, lean process (no numpy, no typer): this command replaces
-    itself with `python -m agent.node` (or `python -m host.node` for --ids).
-    """
+@_command("agent", LEARNER, "Run one learner (an onboard computer), or with --ids a learner host, that joins a "
+                            "world. The learner runs in a fresh, lean process (no numpy, no typer): this command "
+                            "replaces itself with `python -m fleet.agent.node` (`fleet.host.node` for --ids).")
+def agent(**v) -> None:
     import os
 
-    from fleet.wire.keys import check_run_id, is_host_id
-
-    check_run_id(run_id)
-    if (agent_id is None) == (ids is None):
-        raise typer.BadParameter("give either --id N (one learner) or --ids RANGE (a learner host)", param_hint="--id")
-    if agent_id is not None and agent_id < 0:
-        raise typer.BadParameter(f"must be non-negative, got {agent_id}", param_hint="--id")
-    if ids is not None:
-        from fleet.wire.keys import parse_ids
-
-        parse_ids(ids)  # a clear error here rather than in the child
-        if host_id is not None and not is_host_id(host_id):
-            raise typer.BadParameter(f"must be 1-64 letters, digits, '-' or '_', got {host_id!r}", param_hint="--host-id")
-    if not connect and zenoh_config is None:
-        raise typer.BadParameter("give --connect ENDPOINT or --zenoh-config FILE", param_hint="--connect")
+    from fleet.wire.keys import check_run_id, is_host_id, parse_ids
     from fleet.wire.transport import check_endpoint
 
-    who = ["fleet.agent.node", "--id", str(agent_id)] if ids is None else ["fleet.host.node", "--ids", ids]
-    if host_id is not None and ids is not None:
-        who += ["--host-id", host_id]
-    if batch not in ("auto", "on", "off"):
-        raise typer.BadParameter(f"must be auto, on or off, got {batch!r}", param_hint="--batch")
-    if ids is not None:
-        who += ["--batch", batch]
-    args = [sys.executable, "-m", *who[:1], "--run", run_id, *who[1:],
-            "--checkpoint-dir", str(checkpoint_dir), "--connect-timeout", str(connect_timeout)]
-    for ep in connect:
-        args += ["--connect", check_endpoint(ep)]
-    if zenoh_config is not None:
-        args += ["--zenoh-config", str(zenoh_config)]
-    if no_resume:
-        args.append("--no-resume")
+    check_run_id(v["run"])
+    if (v["id"] is None) == (v["ids"] is None):
+        raise typer.BadParameter("give either --id N (one learner) or --ids RANGE (a learner host)", param_hint="--id")
+    if v["id"] is not None and v["id"] < 0:
+        raise typer.BadParameter(f"must be non-negative, got {v['id']}", param_hint="--id")
+    if v["ids"] is not None:
+        parse_ids(v["ids"])  # a clear error here rather than in the child
+        if v["host_id"] is not None and not is_host_id(v["host_id"]):
+            raise typer.BadParameter(f"must be 1-64 letters, digits, '-' or '_', got {v['host_id']!r}",
+                                     param_hint="--host-id")
+    if not v["connect"] and v["zenoh_config"] is None:
+        raise typer.BadParameter("give --connect ENDPOINT or --zenoh-config FILE", param_hint="--connect")
+    for ep in v["connect"]:
+        check_endpoint(ep)
+    module = "fleet.agent.node" if v["ids"] is None else "fleet.host.node"
     sys.stdout.flush()
     sys.stderr.flush()
-    os.execv(sys.executable, args)
+    os.execv(sys.executable, [sys.executable, "-m", module, *to_argv(LEARNER, **v)])
 
 
-@app.command()
-def monitor(
-    connect: list[str] = typer.Option([], "--connect", help="The world's endpoint (repeatable)."),
-    run_id: str = typer.Option(..., "--run", help="The run's id."),
-    out: Optional[Path] = typer.Option(None, "--out", help="Run directory (default runs/<run id>)."),
-    zenoh_config: Optional[Path] = typer.Option(None, "--zenoh-config", help="A full Zenoh configuration file."),
-    as_json: bool = typer.Option(False, "--json", help="Print the final summary as JSON."),
-    dashboard: bool = typer.Option(False, "--dashboard/--no-dashboard", help="Serve the live dashboard."),
-    port: int = typer.Option(8080, "--port", help="The dashboard's port."),
-    host: str = typer.Option("127.0.0.1", "--host", help="The dashboard's address (0.0.0.0: every interface)."),
-) -> None:
-    """Run only the monitor: aggregate a fleet's metrics and write its run directory."""
-    from fleet.monitor.node import MonitorNode
+@_command("monitor", (*MONITOR, _JSON), "Run only the monitor: aggregate a fleet's metrics and write its run directory.")
+def monitor(**v) -> None:
+    from fleet.monitor.node import run as run_monitor
     from fleet.wire.keys import check_run_id
-    from fleet.wire.transport import make_config, open_session
 
-    check_run_id(run_id)
-    conf = make_config("client", connect=list(connect), config_file=zenoh_config)
+    check_run_id(v["run"])
     _log_to_stderr()
-    stop = _stop_event()
-    with open_session(conf) as session:
-        summary = MonitorNode(session, run_id, out or Path("runs") / run_id, stop,
-                              dashboard_port=port if dashboard else None, dashboard_host=host).run()
-    _emit(summary, as_json)
+    _emit(run_monitor(SimpleNamespace(**v), _stop_event()), v["as_json"])
 
 
 @app.command()
@@ -375,11 +230,11 @@ def status(
 
 @app.command()
 def experiment(
-    which: str = typer.Argument(..., help="border | area | approaches | all"),
+    which: str = typer.Argument(..., help="border | area | approaches | sensitivity | all"),
     repeats: int = typer.Option(10, "--repeats", help="Runs per condition (seeds 1..R)."),
     duration: Optional[float] = typer.Option(None, "--duration", help="Simulated seconds of every run (default: the paper's)."),
     jobs: int = typer.Option(2, "--jobs", help="Worker processes running repeats in parallel."),
-    transport: Transport = typer.Option(Transport.inproc, "--transport", help="inproc (fast, same results in lockstep) or zenoh."),
+    transport: str = typer.Option("inproc", "--transport", help="inproc (fast, same results in lockstep) or zenoh."),
     out: Path = typer.Option(Path("runs/experiments"), "--out", help="Where runs, CSVs, plots and report.md go."),
     quick: bool = typer.Option(False, "--quick", help="Shorten every duration for a smoke run (60/30/30 s)."),
     as_json: bool = typer.Option(False, "--json", help="Print the measured figures as one JSON object."),
@@ -396,7 +251,7 @@ def experiment(
         figures = rebuild(names, out)
     else:
         figures = run_experiments(names, out, repeats=repeats, duration=duration, jobs=jobs,
-                                  transport=transport.value, quick=quick)
+                                  transport=transport, quick=quick)
     if as_json:
         sys.stdout.write(json.dumps(figures) + "\n")
     else:
@@ -483,11 +338,6 @@ def command(
         raise FleetError(f"{cmd} refused: {reply.get('error')}")
 
 
-def _is_usage_error(e: BaseException) -> bool:
-    """Typer's (vendored) click UsageError and its subclasses, without a private import."""
-    return any(c.__name__ == "UsageError" for c in type(e).__mro__) and hasattr(e, "format_message")
-
-
 def main(argv: list[str] | None = None) -> None:
     """Console entry point: one-line errors, exit 2 for bad usage or input, 1 for failures."""
     try:
@@ -498,19 +348,15 @@ def main(argv: list[str] | None = None) -> None:
     except FleetError as e:
         sys.stderr.write(f"fleet: error: {e}\n")
         sys.exit(2)
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, typer.Abort):
         sys.stderr.write("fleet: interrupted\n")
         sys.exit(130)
-    except Exception as e:
-        if type(e).__name__ == "NoArgsIsHelpError":
-            sys.exit(0)  # the help text was printed
-        if _is_usage_error(e):
-            sys.stderr.write(f"fleet: error: {e.format_message()}\n")
-            sys.exit(2)
-        if type(e).__name__ == "Abort":
-            sys.stderr.write("fleet: aborted\n")
-            sys.exit(130)
-        raise
+    except NoArgsIsHelpError as e:
+        sys.stdout.write(e.format_message() + "\n")  # `fleet` alone: the help
+        sys.exit(0)
+    except UsageError as e:
+        sys.stderr.write(f"fleet: error: {' '.join(e.format_message().split())}\n")
+        sys.exit(2)
     sys.exit(rv if isinstance(rv, int) else 0)
 
 

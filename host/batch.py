@@ -19,6 +19,7 @@ import math
 import random
 
 import numpy as np
+
 from fleet.agent.encoders import Motion, _step, make_encoder
 from fleet.agent.qtable import QTable, sha256
 from fleet.wire.actions import ACTIONS, KEEP_GOING, N_ACTIONS, WAIT

@@ -9,8 +9,6 @@ either way (docs/protocol.md, "Learner hosts").
 
 from __future__ import annotations
 
-import sys
-
 from fleet.host.batch import BatchStepper, supports
 
 #: From this many learners on, a host steps them with numpy when it can: the measured
@@ -40,23 +38,10 @@ def stepper_for(batch: str, n_learners: int):
 
 def main(argv: list[str] | None = None) -> int:
     """`python -m fleet.host.node --run R --ids 0-249 [--batch auto|on|off] ...`: the learner
-    process's options (fleet.agent.node), and --batch."""
-    import argparse
-
+    process (its options are agent/options.py), with numpy's stepper where it helps."""
     from fleet.agent import node
-    from fleet.wire.keys import parse_ids
 
-    p = argparse.ArgumentParser(add_help=False)
-    p.add_argument("--batch", default="auto")
-    p.add_argument("--ids", default=None)
-    known, rest = p.parse_known_args(argv if argv is not None else sys.argv[1:])
-    try:
-        n = len(parse_ids(known.ids)) if known.ids else 0
-        make = stepper_for(known.batch, n)
-    except Exception as e:  # noqa: BLE001 - a FleetError: one line, exit 2
-        sys.stderr.write(f"fleet agent: error: {e}\n")
-        return 2
-    return node.main([*rest, *(["--ids", known.ids] if known.ids else [])], stepper=make)
+    return node.main(argv, stepper_for=stepper_for)
 
 
 if __name__ == "__main__":

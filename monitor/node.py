@@ -19,16 +19,16 @@ import time
 from pathlib import Path
 
 import zenoh
+
 from fleet.monitor.ingest import Ingest
 from fleet.monitor.metrics import Metrics
 from fleet.monitor.rundir import RunDir
 from fleet.monitor.view import DashboardView
+from fleet.runtime import peak_rss_mb, quiet_gc
 from fleet.wire.errors import ConfigError, ProtocolError
 from fleet.wire.keys import Keys
 from fleet.wire.messages import encode
 from fleet.wire.transport import fetch_config, send_command
-
-from fleet.runtime import peak_rss_mb, quiet_gc
 
 log = logging.getLogger("fleet.monitor")
 
@@ -209,38 +209,37 @@ class MonitorNode:
 
 
 def main(argv: list[str] | None = None) -> int:
-    import argparse
+    """`python -m fleet.monitor.node --run R --connect ... [--dashboard --port P]` (monitor/options.py)."""
     import sys
 
-    from fleet.wire.errors import FleetError, Stopped
-    from fleet.wire.transport import make_config, open_session
-
+    from fleet.monitor.options import OPTIONS
+    from fleet.options import parser
     from fleet.runtime import stop_on_signals, watch_parent
+    from fleet.wire.errors import FleetError, Stopped
 
-    p = argparse.ArgumentParser(prog="fleet monitor", description="Aggregate a fleet's metrics.")
-    p.add_argument("--connect", action="append", default=[])
-    p.add_argument("--run", required=True)
-    p.add_argument("--out", default=None, help="run directory (default runs/<run>)")
-    p.add_argument("--zenoh-config", default=None)
-    p.add_argument("--connect-timeout", type=float, default=10.0)
-    p.add_argument("--dashboard-port", type=int, default=None, help="serve the dashboard on this port (0: any)")
-    p.add_argument("--dashboard-host", default="127.0.0.1")
-    p.add_argument("--resume", action="store_true", help="continue the run directory of a monitor that died")
-    a = p.parse_args(argv)
+    a = parser("fleet monitor", "Aggregate a fleet's metrics.", OPTIONS).parse_args(argv)
     logging.basicConfig(level=logging.INFO, stream=sys.stderr, format="%(asctime)s %(name)s %(message)s")
     stop = stop_on_signals()
     watch_parent(stop)
     try:
-        conf = make_config("client", connect=a.connect, config_file=a.zenoh_config, connect_timeout=a.connect_timeout)
-        with open_session(conf) as session:
-            MonitorNode(session, a.run, Path(a.out or f"runs/{a.run}"), stop,
-                        dashboard_port=a.dashboard_port, dashboard_host=a.dashboard_host, resume=a.resume).run()
+        run(a, stop)
     except Stopped:
         return 0
     except FleetError as e:
         sys.stderr.write(f"fleet monitor: error: {e}\n")
         return 2
     return 0
+
+
+def run(a, stop: threading.Event) -> dict:
+    """Open the monitor's session (a client) and run it, options ``a`` as parsed from OPTIONS."""
+    from fleet.wire.transport import make_config, open_session
+
+    conf = make_config("client", connect=a.connect, config_file=a.zenoh_config, connect_timeout=a.connect_timeout)
+    with open_session(conf) as session:
+        return MonitorNode(session, a.run, Path(a.out or f"runs/{a.run}"), stop,
+                           dashboard_port=a.port if a.dashboard else None, dashboard_host=a.host,
+                           resume=a.resume).run()
 
 
 if __name__ == "__main__":

@@ -13,7 +13,6 @@ import os
 from pathlib import Path
 
 from fleet.monitor.metrics import SERIES_HEADER, Metrics
-
 from fleet.runtime import atomic_write
 
 

@@ -14,6 +14,7 @@ import sys
 from typing import Any, Callable
 
 import msgpack
+
 from fleet.wire.actions import ACTIONS
 from fleet.wire.errors import ProtocolError
 

@@ -16,6 +16,7 @@ import time
 from pathlib import Path
 
 import zenoh
+
 from fleet.wire.errors import ConfigError, ProtocolError, Stopped
 from fleet.wire.keys import Keys
 from fleet.wire.messages import decode

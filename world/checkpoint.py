@@ -9,6 +9,7 @@ thread; ``restore`` checks everything and raises ConfigError naming what is wron
 from __future__ import annotations
 
 import msgpack
+
 from fleet.wire.errors import ConfigError
 from fleet.world.sim import World, state_packed
 

@@ -19,6 +19,8 @@ import threading
 import time
 
 import zenoh
+
+from fleet.runtime import atomic_write, peak_rss_mb, quiet_gc
 from fleet.wire.errors import ConfigError, FleetError, ProtocolError
 from fleet.wire.keys import Keys
 from fleet.wire.messages import decode, encode
@@ -31,8 +33,6 @@ from fleet.world.cycle import run_ticks
 from fleet.world.gate import TickGate
 from fleet.world.roster import Roster
 from fleet.world.sim import World
-
-from fleet.runtime import atomic_write, peak_rss_mb, quiet_gc
 
 log = logging.getLogger("fleet.world")
 
@@ -310,47 +310,36 @@ def percentiles(xs) -> dict:
             "p99": round(v[min(len(v) - 1, int(0.99 * len(v)))], 2), "max": round(v[-1], 2)}
 
 
-def run(spec: RunSpec, conf: zenoh.Config, stop: threading.Event | None = None, join_timeout: float = 30.0,
-        agent_timeout: float = 2.0, resume: bool = False, wait_monitor: bool = False) -> dict:
-    """Open the world's session (router) and run the world until the end."""
-    stop = stop or threading.Event()
-    with open_session(conf) as session:
-        return WorldNode(spec, session, stop, join_timeout, agent_timeout, resume, wait_monitor).run()
-
-
 def main(argv: list[str] | None = None) -> int:
-    """`python -m fleet.world.node --spec config.json --listen tcp/127.0.0.1:7447` (used by fleet run)."""
-    import argparse
+    """`python -m fleet.world.node --spec config.json --listen tcp/127.0.0.1:7447` (world/options.py)."""
     import json
     import sys
-    from pathlib import Path
 
-    from fleet.wire.spec import spec_from_dict
-    from fleet.wire.transport import make_config
-
+    from fleet.options import parser
     from fleet.runtime import stop_on_signals, watch_parent
+    from fleet.wire.spec import spec_from_dict
+    from fleet.world.options import OPTIONS, SPEC
 
-    p = argparse.ArgumentParser(prog="fleet-world", description=__doc__.splitlines()[0])
-    p.add_argument("--spec", required=True, help="the run's config.json (RunSpec)")
-    p.add_argument("--listen", action="append", default=[], help="zenoh endpoint to listen on")
-    p.add_argument("--zenoh-config", default=None)
-    p.add_argument("--join-timeout", type=float, default=30.0)
-    p.add_argument("--agent-timeout", type=float, default=2.0)
-    p.add_argument("--resume", action="store_true", help="continue from the run's world checkpoint, if any")
-    p.add_argument("--wait-monitor", action="store_true",
-                   help="the first tick also waits for the monitor (within --join-timeout)")
-    a = p.parse_args(argv)
+    a = parser("fleet-world", __doc__.splitlines()[0], (SPEC, *OPTIONS)).parse_args(argv)
     logging.basicConfig(level=logging.INFO, stream=sys.stderr, format="%(asctime)s %(name)s %(message)s")
     stop = stop_on_signals()
     watch_parent(stop)
     try:
-        spec = spec_from_dict(json.loads(Path(a.spec).read_text()))
-        conf = make_config("router", listen=a.listen or None, config_file=a.zenoh_config)
-        run(spec, conf, stop, a.join_timeout, a.agent_timeout, a.resume, a.wait_monitor)
+        serve(spec_from_dict(json.loads(a.spec.read_text())), a, stop)
     except (FleetError, OSError, ValueError) as e:
         sys.stderr.write(f"fleet world: error: {e}\n")
         return 2
     return 0
+
+
+def serve(spec: RunSpec, a, stop: threading.Event) -> dict:
+    """Open the world's session (router) and run the world until the end, options ``a`` as
+    parsed from world/options.py."""
+    from fleet.wire.transport import make_config
+
+    conf = make_config("router", listen=[a.listen] if a.listen else None, config_file=a.zenoh_config)
+    with open_session(conf) as session:
+        return WorldNode(spec, session, stop, a.join_timeout, a.agent_timeout, a.resume, a.wait_monitor).run()
 
 
 if __name__ == "__main__":

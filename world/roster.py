@@ -21,6 +21,7 @@ import threading
 from typing import Any, Callable
 
 import numpy as np
+
 from fleet.wire.keys import Keys
 from fleet.wire.messages import FLAG_RESPAWNED, encode
 from fleet.world.sim import ragged_ranges

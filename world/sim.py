@@ -24,6 +24,7 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+
 from fleet.wire.actions import TURN_LEFT, TURN_RIGHT, WAIT
 from fleet.wire.errors import CommandError, ConfigError
 from fleet.wire.world_config import WorldConfig

@@ -3,6 +3,9 @@
 import math
 
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
 from fleet.agent.encoders import (
     AngleDistanceEncoder,
     CardinalEncoder,
@@ -14,8 +17,6 @@ from fleet.agent.encoders import (
 )
 from fleet.wire.actions import KEEP_GOING, TURN_LEFT, TURN_RIGHT, WAIT
 from fleet.wire.errors import ConfigError
-from hypothesis import given
-from hypothesis import strategies as st
 
 AD = AngleDistanceEncoder()
 M = Motion(speed=1.0, turn_deg=10.0)

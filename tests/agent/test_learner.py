@@ -5,6 +5,7 @@ import subprocess
 import sys
 
 import pytest
+
 from fleet.agent.encoders import Motion
 from fleet.agent.learner import SarsaLearner, agent_rng
 from fleet.wire.actions import KEEP_GOING, TURN_LEFT, TURN_RIGHT, WAIT

@@ -2,6 +2,7 @@
 
 import msgpack
 import pytest
+
 from fleet.agent.qtable import QTable
 from fleet.wire.errors import QTableError
 

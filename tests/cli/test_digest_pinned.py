@@ -6,6 +6,7 @@ transport gives the same digests (tests/integration/test_fleet.py pins them ther
 """
 
 import pytest
+
 from fleet.cli.inproc import run_inproc
 from fleet.wire.learner_config import LearnerConfig
 from fleet.wire.spec import RunSpec

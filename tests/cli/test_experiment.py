@@ -6,6 +6,7 @@ import subprocess
 import sys
 
 import pytest
+
 from fleet.cli.experiment import Condition, conditions
 
 pytestmark = pytest.mark.slow

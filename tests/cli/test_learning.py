@@ -8,6 +8,7 @@ the same conditions with 10 repeats.
 """
 
 import pytest
+
 from fleet.cli.experiment import conditions, run_work
 from fleet.monitor.stats import summarize
 

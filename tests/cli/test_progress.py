@@ -3,6 +3,7 @@
 import io
 
 import pytest
+
 from fleet.cli import progress
 from fleet.cli.progress import Progress, format_eta
 

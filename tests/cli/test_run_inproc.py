@@ -7,6 +7,7 @@ import subprocess
 import sys
 
 import pytest
+
 from fleet.agent.qtable import QTable
 from fleet.cli.inproc import run_inproc
 from fleet.monitor.summary import SUMMARY_KEYS

@@ -4,6 +4,7 @@ import random
 
 import numpy as np
 import pytest
+
 from fleet.agent.encoders import Motion
 from fleet.agent.learner import SarsaLearner, agent_rng
 from fleet.host.batch import BatchLearners, supports

@@ -1,6 +1,7 @@
 """The learner host's pure parts: agent id ranges, and its numpy stepper against the scalar one."""
 
 import pytest
+
 from fleet.wire.errors import ConfigError
 from fleet.wire.keys import parse_ids
 

@@ -12,6 +12,7 @@ import random
 import time
 
 import msgpack
+
 from fleet.wire.keys import Keys
 from fleet.wire.messages import SCHEMA_VERSION, encode, f64_bytes
 from fleet.wire.transport import make_config, open_session

@@ -12,8 +12,8 @@ import time
 from pathlib import Path
 
 import pytest
-from fleet.monitor.summary import SUMMARY_KEYS
 
+from fleet.monitor.summary import SUMMARY_KEYS
 from tests.integration.conftest import agent_pid, fleet_cmd, module_cmd, procs_of, series_rows, wait_until
 
 pytestmark = pytest.mark.process

@@ -3,6 +3,7 @@
 import json
 
 import pytest
+
 from fleet.monitor.metrics import SERIES_HEADER, Metrics
 from fleet.monitor.summary import run_digest
 

@@ -3,6 +3,7 @@
 import math
 
 import pytest
+
 from fleet.monitor.stats import summarize, t95
 
 

@@ -3,6 +3,7 @@
 import threading
 
 import pytest
+
 from fleet.wire.world_config import WorldConfig
 from fleet.world.clock import DEADLINE_FRACTION, Clock
 from fleet.world.cycle import run_ticks

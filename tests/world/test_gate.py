@@ -3,6 +3,7 @@
 import threading
 
 import pytest
+
 from fleet.world.gate import TickGate
 
 

@@ -4,11 +4,12 @@ import math
 
 import msgpack
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
 from fleet.wire.errors import ConfigError, ProtocolError
 from fleet.wire.keys import Keys, check_run_id
 from fleet.wire.messages import SCHEMA_VERSION, decode, encode, f64_bytes
-from hypothesis import given
-from hypothesis import strategies as st
 
 GOOD = {
     "sense": dict(t=3, b=[1.5, 350.0], d=[12.0, 99.0], f=1),

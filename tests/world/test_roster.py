@@ -3,6 +3,7 @@
 import msgpack
 import numpy as np
 import pytest
+
 from fleet.wire.errors import ConfigError
 from fleet.wire.keys import Keys
 from fleet.wire.messages import decode, f64_list

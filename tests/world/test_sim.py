@@ -4,12 +4,13 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
 from fleet.wire.actions import KEEP_GOING, TURN_LEFT, TURN_RIGHT, WAIT
 from fleet.wire.errors import CommandError, ConfigError
 from fleet.wire.world_config import WorldConfig, parse_size
 from fleet.world.sim import World, colour_of
-from hypothesis import given, settings
-from hypothesis import strategies as st
 
 
 def empty_world(n_agents=1, **kw) -> World:
@@ -351,6 +352,7 @@ def test_trail_lists_the_last_positions_oldest_first():
 
 def test_a_world_restored_from_its_state_continues_the_same_run():
     import msgpack
+
     from fleet.world.sim import state_packed
 
     cfg = WorldConfig(width=500, height=300, n_obstacles=40, n_agents=6, seed=9)

@@ -1,0 +1,23 @@
+"""The learner process's options (``fleet.options``): the same for ``python -m fleet.agent.node``,
+``python -m fleet.host.node`` and ``fleet agent``."""
+
+from pathlib import Path
+
+from fleet.options import Option
+
+OPTIONS = (
+    Option("--connect", repeat=True, help="The world's endpoint, e.g. tcp/HOST:7447 (repeatable)."),
+    Option("--run", required=True, help="The run's id (printed by `fleet world`)."),
+    Option("--id", int, help="This agent's id: one learner, one lean process (an onboard computer)."),
+    Option("--ids", help="A learner host instead: the agent ids it carries, e.g. 0-249 or 0-9,20,30-39."),
+    Option("--host-id", help="With --ids: the host's id (default h<lowest id>)."),
+    Option("--batch", default="auto", choices=("auto", "on", "off"),
+           help="With --ids: step the learners with numpy: auto (from 32 learners, where supported), on, off."),
+    Option("--checkpoint-dir", Path, Path("."), help="Where agent-<id>.qtable is kept."),
+    Option("--resume", bool, True, negative="--no-resume",
+           help="Resume from the agent's checkpoint when there is one (--no-resume: start afresh)."),
+    Option("--initial", Path, help="A directory of agent-<id>.qtable files to start from (when not resuming)."),
+    Option("--zenoh-config", Path, help="A full Zenoh configuration file."),
+    Option("--connect-timeout", float, 10.0, help="Seconds to reach the world at start."),
+    Option("--config-timeout", float, 30.0, help="Seconds to wait for the world's configuration."),
+)

@@ -1,0 +1,103 @@
+"""The options of `fleet run` (../shared/interface.md), defined once (``fleet.options``).
+
+``SPEC`` defines the run (the world, the learners, the duration...): `fleet run` and `fleet
+world` both take it and build the same RunSpec from it (``spec_of``). ``RUN`` adds what `fleet
+run` does with a run: the transport, the dashboard, restarts. The world's, the monitor's and
+the learner process's own options live beside their processes (``fleet.world.options``, ...).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from fleet.options import Option
+from fleet.wire.errors import ConfigError
+
+APPROACHES = ("angle-distance", "cardinal")
+CLOCKS = ("realtime", "lockstep")
+TRANSPORTS = ("zenoh", "inproc")
+
+SPEC = (
+    Option("--agents", int, 25, help="Number of agents."),
+    Option("--obstacles", int, 250, help="Random static obstacles (the border comes on top)."),
+    Option("--approach", default="angle-distance", choices=APPROACHES, help="State discretisation."),
+    Option("--border", bool, True, negative="--no-border", help="The line of obstacles around the environment."),
+    Option("--size", default="1184x761", help="Environment size WxH in pixels."),
+    Option("--duration", float, help="Simulated seconds to run (default: until Ctrl-C)."),
+    Option("--seed", int, 0, help="Root seed: same seed and options, same run (in lockstep)."),
+    Option("--clock", default="realtime", choices=CLOCKS,
+           help="realtime: ticks on the wall clock at --tick-rate; lockstep: each tick waits for every live agent."),
+    Option("--tick-rate", float, 125.0, help="Ticks per simulated second."),
+    Option("--wait", bool, True, negative="--no-wait", help="Whether the Wait action is available."),
+    Option("--run", dest="run_id", help="The run's name: the prefix of every Zenoh key (default: a fresh id)."),
+    Option("--exploration", float, 0.038, help="Random exploration factor r of Algorithm 1 (1.0: a random policy)."),
+    Option("--alpha", float, 1.0, help="SARSA learning rate (Table 1)."),
+    Option("--gamma", float, 0.8, help="SARSA discount (Table 1)."),
+    Option("--lookahead", default="paper", choices=("paper", "geometric"),
+           help="The cardinal approach's next-state estimate."),
+    Option("--speed", float, 1.0, help="Agent speed, pixels per tick."),
+    Option("--turn", float, 10.0, help="Turn step of TurnLeft/TurnRight, degrees."),
+    Option("--wait-ticks", int, 10, help="Ticks a Wait freezes the agent."),
+    Option("--sensor-range", float, 100.0, help="Sensor range, pixels."),
+    Option("--obstacle-radius", float, 5.0, help="Radius of every obstacle, pixels."),
+    Option("--agent-size", float, 10.0, help="Side of the square agents, pixels."),
+    Option("--border-spacing", float, 20.0, help="Distance between border obstacles, pixels."),
+    Option("--distance", default="centre", choices=("centre", "surface"),
+           help="What sensed distances run to: centre (formulas 3 and 4: centre to centre) or surface "
+                "(to the disc's edge, 0 inside)."),
+    Option("--ties", default="keep-going", choices=("keep-going", "turn-left"),
+           help="Algorithm 1's ties: keep-going (KeepGoing scanned first) or turn-left (A' in the listed order)."),
+    Option("--respawn-heading", default="start", choices=("start", "keep"),
+           help="After a leave the agent is put back at its start: with its start heading, or keeping its heading."),
+    Option("--qtables", Path, help="Start each learner from DIR/agent-<id>.qtable when present."),
+    Option("--checkpoint-every", int, 1250, help="Ticks between checkpoints (Q-tables, and the world's)."),
+    Option("--out", Path, help="Where the run's files go (default runs/<run id>)."),
+)
+
+RUN = (
+    Option("--transport", default="zenoh", choices=TRANSPORTS,
+           help="zenoh: separate OS processes over Zenoh; inproc: the same code in one process."),
+    Option("--listen", help="Where the world's Zenoh session listens (default tcp/127.0.0.1:<free port>)."),
+    Option("--json", bool, dest="as_json", help="Print the final summary as one JSON object on stdout."),
+    Option("--dashboard", bool, True, negative="--no-dashboard", help="Serve the live dashboard (zenoh transport)."),
+    Option("--port", int, 0, help="The dashboard's port on 127.0.0.1 (0: a free one, printed at start)."),
+    Option("--progress", bool, True, negative="--no-progress", help="Show progress on stderr."),
+    Option("--restart", bool, True, negative="--no-restart",
+           help="Restart a process that dies (with back-off; it resumes from its checkpoint)."),
+    Option("--agent-timeout", float, 2.0,
+           help="Lockstep: seconds to wait for a live agent that does not answer (then it is not waited on until "
+                "it answers again)."),
+    Option("--agents-per-process", int, 1,
+           help="Learners per agent process: 1 is one onboard computer per agent; K > 1 runs learner hosts of K "
+                "learners, one batched message each way per host per tick."),
+    Option("--zenoh-config", Path,
+           help="A Zenoh configuration file every process of the fleet starts from (transport settings such as "
+                "lowlatency; fleet sets the mode and endpoints)."),
+)
+
+
+def spec_of(v: dict, transport: str = "zenoh"):
+    """The RunSpec of ``SPEC``'s values (by dest); ConfigError if a value is bad."""
+    from fleet.wire.learner_config import LearnerConfig
+    from fleet.wire.spec import RunSpec, new_run_id
+    from fleet.wire.world_config import WorldConfig, parse_size
+
+    width, height = parse_size(v["size"])
+    world = WorldConfig(
+        width=float(width), height=float(height), n_obstacles=v["obstacles"], n_agents=v["agents"],
+        border=v["border"], border_spacing=v["border_spacing"], obstacle_radius=v["obstacle_radius"],
+        agent_size=v["agent_size"], speed=v["speed"], turn_deg=v["turn"], wait_ticks=v["wait_ticks"],
+        wait_enabled=v["wait"], sensor_range=v["sensor_range"], tick_rate=v["tick_rate"], seed=v["seed"],
+        distance=v["distance"], respawn_heading=v["respawn_heading"])
+    learner = LearnerConfig(approach=v["approach"], exploration=v["exploration"], alpha=v["alpha"], gamma=v["gamma"],
+                            lookahead=v["lookahead"], wait_enabled=v["wait"], ties=v["ties"])
+    return RunSpec(world=world, learner=learner, run=v["run_id"] or new_run_id(), duration=v["duration"],
+                   clock=v["clock"], transport=transport, out=v["out"], qtables_in=v["qtables"],
+                   checkpoint_every=v["checkpoint_every"])
+
+
+def check_choices(options, values: dict) -> None:
+    """A value outside its option's choices: ConfigError naming the option and the choices."""
+    for o in options:
+        if o.choices and values.get(o.dest) is not None and values[o.dest] not in o.choices:
+            raise ConfigError(f"{o.name} must be one of {', '.join(o.choices)}, got {values[o.dest]!r}")

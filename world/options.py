@@ -1,0 +1,25 @@
+"""The world process's options (``fleet.options``): the same for ``python -m fleet.world.node``
+and ``fleet world``. The run's own options (agents, size, approach, ...) come as a RunSpec:
+``fleet world`` builds it from ``fleet run``'s options, the node reads it from ``--spec``."""
+
+from pathlib import Path
+
+from fleet.options import Option
+
+OPTIONS = (
+    Option("--listen", default="tcp/127.0.0.1:7447",
+           help="Where the world's Zenoh session listens; tcp/0.0.0.0:7447 to accept other hosts."),
+    Option("--zenoh-config", Path, help="A full Zenoh configuration file (routers, TLS, authentication)."),
+    Option("--join-timeout", float, 60.0,
+           help="Seconds to wait for the expected agents (and monitor) before starting with those alive."),
+    Option("--agent-timeout", float, 2.0,
+           help="Lockstep: seconds to wait for a live agent that does not answer (then it is not waited on "
+                "until it answers again); realtime: how long the first tick waits."),
+    Option("--resume", bool, help="Continue from the world's checkpoint in its run directory "
+                                  "(world-state.msgpack), if any."),
+    Option("--wait-monitor", bool, help="The first tick also waits for a monitor (within --join-timeout), "
+                                        "so that its figures cover every tick."),
+)
+
+#: The node's own: the run it serves.
+SPEC = Option("--spec", Path, required=True, help="The run's config.json (a RunSpec), as `fleet run` writes it.")
