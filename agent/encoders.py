@@ -119,7 +119,6 @@ class AngleDistanceEncoder:
 
 # --------------------------------------------------------------------------- approach 2
 FRONT, RIGHT, REAR, LEFT = 0, 1, 2, 3
-PARTITIONS = ("Front", "Right", "Rear", "Left")
 
 
 #: How many objects lie in each cardinal partition (Front, Right, Rear, Left), plus the scan

@@ -40,9 +40,6 @@ class QTable:
         self.q = [0.0] * (n_states * N_ACTIONS) if q is None else q
         self.visits = [0] * n_states if visits is None else visits
 
-    def row(self, s: int) -> list[float]:
-        return self.q[s * N_ACTIONS:(s + 1) * N_ACTIONS]
-
     def coverage(self) -> int:
         """States visited at least once."""
         return sum(1 for v in self.visits if v)

@@ -317,8 +317,9 @@ def _approaches(fig: dict, plots: list[str]) -> list[str]:
         for n in ("angle-distance", "cardinal"):
             long, r = ap.get(f"{n} {tag}"), ratio.get(f"{n} {tag}")
             if long and r and r.get("mean") is not None:
+                beats = "beat" if r["hi"] < 1.0 else "do not clearly beat"
                 L.append(f"- With {tag}: the {n} learners collide {_m(long)} per px (with a 10-tick Wait "
-                         f"{_m(ap[n])}), {_x(r)} the random policy's with the same Wait.")
+                         f"{_m(ap[n])}); they {beats} the random policy with the same Wait ({_x(r)} its figure).")
     if neg.get("angle-distance") and ap.get("collisions", {}).get("angle-distance"):
         c = ap["collisions"]["angle-distance"]
         L.append(f"- The paper's own count for the angle-distance approach (Algorithm 2's negative rewards, which "
@@ -406,7 +407,19 @@ def _sensitivity(fig: dict) -> list[str]:
             if ch and ch.get("mean") is not None and (ch["lo"] > 0 or ch["hi"] < 0):
                 moved.append(f"{reading} for {name} ({_pct(ch)})")
     L += ["- Readings that move collisions per px beyond their interval: " + ("; ".join(moved) if moved else "none")
-          + ". The others change it by less than the spread between seeds.", ""]
+          + ". The others change it by less than the spread between seeds."]
+    roam = []
+    for name in ("angle-distance", "cardinal", "random"):
+        row = sens.get(name) or {}
+        base = row.get("default leaves")
+        for reading in ("surface", "ties turn-left", "respawn keep"):
+            st = row.get(f"{reading} leaves")
+            if base and st and st.get("mean") is not None and (st["hi"] < base["lo"] or st["lo"] > base["hi"]):
+                roam.append(f"{reading} for {name} ({_m(st, 0)} leaves against {_m(base, 0)})")
+    if roam:
+        L.append("- Readings that also change how often agents leave the environment, beyond the intervals: "
+                 + "; ".join(roam) + ". Collisions per px alone do not show this; the leaves column does.")
+    L.append("")
     return L
 
 

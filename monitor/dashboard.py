@@ -36,8 +36,7 @@ class Dashboard:
         self._started = threading.Event()
         self._error: BaseException | None = None
         self._thread = threading.Thread(target=self._serve, name="dashboard", daemon=True)
-        self.clients = 0
-        self.bad_messages = 0
+        self.bad_messages = 0  # malformed messages from pages (in the monitor's rejected count)
 
     # ------------------------------------------------------------------ lifecycle
     def start(self, timeout: float = 10.0) -> str:
@@ -90,7 +89,6 @@ class Dashboard:
     async def ws(self, request: web.Request) -> web.WebSocketResponse:
         ws = web.WebSocketResponse(heartbeat=20)
         await ws.prepare(request)
-        self.clients += 1
         acked = asyncio.Event()
         acked.set()
         sender = asyncio.ensure_future(self._push(ws, acked))
@@ -131,7 +129,6 @@ class Dashboard:
                     self.bad_messages += 1
         finally:
             sender.cancel()
-            self.clients -= 1
         return ws
 
     async def _push(self, ws: web.WebSocketResponse, acked: asyncio.Event) -> None:

@@ -54,7 +54,7 @@ class MonitorNode:
         states = 16 if lc["approach"] == "cardinal" else int(lc.get("angle_bins", 25)) * int(lc.get("distance_bins", 20))
         self.view = DashboardView(lc["approach"], states)  # (its count of malformed snapshots is in the status)
         self.dashboard_port, self.dashboard_host = dashboard_port, dashboard_host
-        self.dashboard = None
+        self.dashboard = None  # (its count of malformed page messages is in the status too)
         self.status = self._status()
 
     # ------------------------------------------------------------------ state for a restart
@@ -84,7 +84,7 @@ class MonitorNode:
 
     def _status(self) -> dict:
         st = self.ingest.status(self.run_id, self.cfg, self.events.qsize())
-        st["rejected_messages"] += self.view.rejected
+        st["rejected_messages"] += self.view.rejected + (self.dashboard.bad_messages if self.dashboard else 0)
         return st
 
     # ------------------------------------------------------------------ callbacks

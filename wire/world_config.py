@@ -44,7 +44,6 @@ class WorldConfig:
     sensor_range: float = 100.0
     collision_distance: float = 10.0
     tick_rate: float = 125.0
-    trail_length: int = 60
     seed: int = 0
     #: What a distance is measured to: "centre" (formulas (3) and (4): the obstacle's
     #: coordinates, centre to centre) or "surface" (to the nearest point of its disc, floored at 0)
@@ -71,7 +70,7 @@ class WorldConfig:
             v = getattr(self, name)
             if not _finite(v) or v <= 0:
                 raise ConfigError(f"{name} must be a positive number, got {v!r}")
-        for name in ("n_obstacles", "n_agents", "wait_ticks", "trail_length"):
+        for name in ("n_obstacles", "n_agents", "wait_ticks"):
             v = getattr(self, name)
             if not isinstance(v, int) or isinstance(v, bool) or v < 0:
                 raise ConfigError(f"{name} must be a non-negative integer, got {v!r}")

@@ -172,7 +172,6 @@ class World:
         self.frozen = np.zeros(0, dtype=np.int64)  # ticks left in a Wait
         self.colliding = np.zeros(0, dtype=bool)   # at its last decision step
         self.respawned = np.zeros(0, dtype=bool)   # since its last decision step
-        self.trail = np.zeros((0, config.trail_length, 2))
         self._sensed: Sensing | None = None
         self._nearest: np.ndarray = np.zeros(0)
         self._departed: dict[int, tuple[np.ndarray, float]] = {}  # start poses of agents that left
@@ -279,7 +278,6 @@ class World:
             if not (self._inside(self.pos[k]) and self._inside(self.start_pos[k])):
                 spot = self._free_spot(self._agent_rng(aid, salt=self.tick + 1))
                 self.pos[k] = self.start_pos[k] = spot
-                self.trail[k] = spot
                 moved.append(aid)
         return {"removed_obstacles": removed, "moved_agents": moved}
 
@@ -325,7 +323,6 @@ class World:
         self.frozen = np.append(self.frozen, 0)
         self.colliding = np.append(self.colliding, False)
         self.respawned = np.append(self.respawned, False)
-        self.trail = np.concatenate([self.trail, np.broadcast_to(p, (1, self.config.trail_length, 2))])
         self._sensed = None
 
     def remove_agent(self, agent_id: int) -> None:
@@ -336,7 +333,7 @@ class World:
         self._departed[agent_id] = (self.start_pos[k].copy(), float(self.start_heading[k]))
         self.ids.pop(k)
         keep = np.arange(len(self.heading)) != k
-        for name in ("pos", "start_pos", "heading", "start_heading", "frozen", "colliding", "respawned", "trail"):
+        for name in ("pos", "start_pos", "heading", "start_heading", "frozen", "colliding", "respawned"):
             setattr(self, name, getattr(self, name)[keep])
         self._slot = {aid: i for i, aid in enumerate(self.ids)}
         self._sensed = None
@@ -525,19 +522,10 @@ class World:
             self.respawned[ks] = True
             self.colliding[ks] = False
             ev.left = [self.ids[k] for k in ks.tolist()]
-        if len(self.ids) and cfg.trail_length:
-            self.trail[:, self.tick % cfg.trail_length] = self.pos
         self.tick += 1
         return ev
 
     # ------------------------------------------------------------------ readers
-    def trail_of(self, agent_id: int) -> list[list[float]]:
-        """The agent's last positions, oldest first."""
-        k = self._slot[agent_id]
-        n = self.config.trail_length
-        order = [(self.tick + i) % n for i in range(n)]
-        return self.trail[k, order].tolist()
-
     def snapshot(self) -> dict:
         """A plain-data view of the world for viewers (not for learners). The obstacles' part
         is built again only when they change (treat it as read-only)."""
@@ -570,7 +558,7 @@ class World:
 
     def to_state(self, lists: bool = True) -> dict:
         """The world's whole state as plain lists (floats exact), for a checkpoint: obstacles,
-        agents' poses, starts and Wait counters, the tick, the size. Trails are not kept.
+        agents' poses, starts and Wait counters, the tick, the size.
         ``lists=False``: numpy copies instead (quick, for the world's checkpoint thread to
         pack with ``state_packed``)."""
         st = {"tick": self.tick, "width": self.width, "height": self.height,
@@ -603,7 +591,6 @@ class World:
                 any(len(getattr(w, a)) != k for a in ("obs_xy", "obs_id", "obs_border")) or w.tick < 0:
             raise ConfigError("not a world checkpoint: its arrays do not agree")
         w._slot = {aid: i for i, aid in enumerate(w.ids)}
-        w.trail = np.broadcast_to(w.pos[:, None, :], (n, config.trail_length, 2)).copy()
         w._sensed = None
         return w
 

@@ -340,16 +340,6 @@ def test_a_returning_agent_keeps_its_start_pose():
     assert tuple(w.pos[k]) == tuple(start)
 
 
-def test_trail_lists_the_last_positions_oldest_first():
-    w = empty_world(1, trail_length=5)
-    place(w, 0, 100, 100)
-    for _ in range(7):
-        w.sense()
-        w.step({0: KEEP_GOING})
-    xs = [p[0] for p in w.trail_of(0)]
-    assert xs == pytest.approx([103, 104, 105, 106, 107])
-
-
 def test_a_world_restored_from_its_state_continues_the_same_run():
     import msgpack
 
