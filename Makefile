@@ -5,7 +5,7 @@ BIN     := $(VENV)/bin
 STAMP   := $(VENV)/.installed
 ARGS    ?=
 
-.PHONY: help venv browser run test lint bench clean
+.PHONY: help venv browser run test test-fast lint bench clean
 
 help:            ## list the targets
 	@grep -E '^[a-z]+:.*##' $(MAKEFILE_LIST) | sed 's/:.*##/\t/'
@@ -30,6 +30,9 @@ browser:         ## Debian's chromium for the dashboard's browser tests (install
 
 test: $(STAMP) browser  ## run the whole test suite
 	$(BIN)/python -m pytest -q $(ARGS)
+
+test-fast: $(STAMP)  ## the unit tests only: no processes, no long runs (under a minute)
+	$(BIN)/python -m pytest -q -m "not slow and not process" --ignore=tests/integration $(ARGS)
 
 lint: $(STAMP)   ## ruff: style, and the import bans (zenoh only in process modules)
 	$(BIN)/ruff check .

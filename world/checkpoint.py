@@ -4,12 +4,17 @@ A checkpoint is one msgpack map: ``v`` (1), ``run``, ``world`` (``World.to_state
 as raw little-endian bytes) and ``counters`` (the tick gate's). ``take`` copies what is needed
 in the tick loop (quick: numpy copies); ``pack`` builds the bytes, off the loop, in a writer
 thread; ``restore`` checks everything and raises ConfigError naming what is wrong.
+``Checkpointer`` puts them together for the world process: a file, and a writer thread.
 """
 
 from __future__ import annotations
 
+import threading
+from pathlib import Path
+
 import msgpack
 
+from fleet.runtime import atomic_write
 from fleet.wire.errors import ConfigError
 from fleet.world.sim import World, state_packed
 
@@ -53,3 +58,38 @@ def restore(data: bytes, run: str, config, gate) -> World:
     for attr, v in counters.items():
         setattr(gate, attr, v)
     return world
+
+
+class Checkpointer:
+    """The world process's checkpoint file ``path``: taken in the tick loop, written by a
+    thread (atomically, so a crash leaves the last one)."""
+
+    def __init__(self, path: Path, run: str) -> None:
+        self.path, self.run = Path(path), run
+        self._writer: threading.Thread | None = None
+
+    def load(self, config, gate) -> World | None:
+        """The World of the last checkpoint (None: there is none); ConfigError if it is unusable."""
+        if not self.path.exists():
+            return None
+        try:
+            return restore(self.path.read_bytes(), self.run, config, gate)
+        except OSError as e:
+            raise ConfigError(f"cannot resume from {self.path}: {e.strerror}") from None
+        except ConfigError as e:
+            raise ConfigError(f"cannot resume from {self.path}: {e}") from None
+
+    def save(self, world: World, gate, background: bool = False) -> None:
+        """Checkpoint now. ``background``: the caller only copies the state and a thread
+        writes it (skipped while the last write is still going)."""
+        if self._writer is not None and self._writer.is_alive():
+            if background:
+                return
+            self._writer.join()
+        st = take(self.run, world, gate)
+        if not background:
+            atomic_write(self.path, pack(st))
+            return
+        self._writer = threading.Thread(target=lambda: atomic_write(self.path, pack(st)), name="world-ckpt",
+                                        daemon=True)
+        self._writer.start()

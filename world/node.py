@@ -20,13 +20,13 @@ import time
 
 import zenoh
 
-from fleet.runtime import atomic_write, peak_rss_mb, quiet_gc
-from fleet.wire.errors import ConfigError, FleetError, ProtocolError
+from fleet.runtime import peak_rss_mb, quiet_gc
+from fleet.wire.errors import FleetError, ProtocolError
 from fleet.wire.keys import Keys
 from fleet.wire.messages import decode, encode
 from fleet.wire.spec import RunSpec
 from fleet.wire.transport import open_session
-from fleet.world import checkpoint
+from fleet.world.checkpoint import Checkpointer
 from fleet.world.clock import Clock
 from fleet.world.commands import PAUSE, RESUME, STOP, apply_command
 from fleet.world.cycle import run_ticks
@@ -55,7 +55,6 @@ class WorldNode:
         self.roster = Roster(self.keys, lambda key: session.declare_publisher(key, congestion_control=BLOCK))
         # A new epoch per world process: after a restart, receivers take its ticks afresh.
         self.epoch = int.from_bytes(os.urandom(6), "little")
-        self.state_path = spec.out_dir / STATE
         self.membership: queue.SimpleQueue = queue.SimpleQueue()  # (aid, up, host) for the loop
         self.commands: queue.SimpleQueue = queue.SimpleQueue()    # (message, reply box, done)
         self.clock = Clock(spec.world.tick_rate, spec.clock == "realtime", agent_timeout)
@@ -67,40 +66,16 @@ class WorldNode:
         self.wait_ms: collections.deque = collections.deque(maxlen=100_000)
         self.pub_ms: collections.deque = collections.deque(maxlen=100_000)
         self.last_decision: dict[int, tuple[int, float | None]] = {}  # for viewers' labels
-        self.resumed_from: int | None = None
         self.published_at = 0.0
-        self._writer: threading.Thread | None = None
+        self.checkpoints = Checkpointer(spec.out_dir / STATE, spec.run)
+        self.resumed_from: int | None = None
         if resume:
-            self._resume()
-
-    # ------------------------------------------------------------------ checkpoints
-    def _resume(self) -> None:
-        if not self.state_path.exists():
-            log.info("no checkpoint %s: starting afresh", self.state_path)
-            return
-        try:
-            self.world = checkpoint.restore(self.state_path.read_bytes(), self.spec.run, self.spec.world, self.gate)
-        except OSError as e:
-            raise ConfigError(f"cannot resume from {self.state_path}: {e.strerror}") from None
-        except ConfigError as e:
-            raise ConfigError(f"cannot resume from {self.state_path}: {e}") from None
-        self.resumed_from = self.world.tick
-        log.info("resumed from %s at tick %d with %d agents", self.state_path, self.world.tick, len(self.world.ids))
-
-    def save_state(self, background: bool = False) -> None:
-        """Checkpoint the world. ``background``: the loop only copies the state and a thread
-        writes it (skipped while the last write is still going)."""
-        if self._writer is not None and self._writer.is_alive():
-            if background:
-                return
-            self._writer.join()
-        st = checkpoint.take(self.spec.run, self.world, self.gate)
-        if not background:
-            atomic_write(self.state_path, checkpoint.pack(st))
-            return
-        self._writer = threading.Thread(target=lambda: atomic_write(self.state_path, checkpoint.pack(st)),
-                                        name="world-ckpt", daemon=True)
-        self._writer.start()
+            world = self.checkpoints.load(spec.world, self.gate)
+            if world is None:
+                log.info("no checkpoint %s: starting afresh", self.checkpoints.path)
+            else:
+                self.world, self.resumed_from = world, world.tick
+                log.info("resumed from %s at tick %d with %d agents", self.checkpoints.path, world.tick, len(world.ids))
 
     # ------------------------------------------------------------------ callbacks
     def on_act(self, sample: zenoh.Sample) -> None:
@@ -249,16 +224,14 @@ class WorldNode:
             time.sleep(0.02)
         if self.wait_monitor and not self.monitor_up.is_set() and not self.stop.is_set():
             log.info("no monitor after %g s: starting without one (its figures miss the first ticks)", self.join_timeout)
-        present: dict[int, tuple[bool, str | None]] = {}
+        events = []
         while True:
             try:
-                aid, up, host = self.membership.get_nowait()
+                events.append(self.membership.get_nowait())
             except queue.Empty:
                 break
-            if up or present.get(aid, (False, host))[1] == host:
-                present[aid] = (up, host)
-        for aid in sorted(a for a, (up, _) in present.items() if up):
-            self._member(aid, True, present[aid][1])
+        for aid, host in Roster.settle(events):
+            self._member(aid, True, host)
         for aid in [a for a in self.world.ids if not self.roster.routed(a)]:
             self.world.remove_agent(aid)
             log.info("agent %d of the checkpoint is not back: it left", aid)
@@ -281,7 +254,7 @@ class WorldNode:
             total = spec.total_ticks
             t0 = time.perf_counter()
             run_ticks(w, self.clock, self, self.stop, total, spec.checkpoint_every,
-                      lambda: self.save_state(background=True))
+                      lambda: self.checkpoints.save(w, self.gate, background=True))
             wall = time.perf_counter() - t0
             g = self.gate
             reason = "stopped" if self.stop.is_set() and (total is None or w.tick < total) else "duration"
@@ -290,7 +263,7 @@ class WorldNode:
                     "rss": peak_rss_mb(), "reason": reason, "miss": g.lockstep_timeouts,
                     "latency_ms": percentiles(self.wait_ms), "publish_ms": percentiles(self.pub_ms),
                     "late_arrivals": g.late_arrivals, "stale": g.stale, "resumed_from": self.resumed_from}
-            self.save_state()
+            self.checkpoints.save(w, self.gate)
             done_pub.put(encode("done", **done))
             log.info("done at tick %d (%s)", w.tick, reason)
             time.sleep(0.2)  # let the done message leave before the session closes

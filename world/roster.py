@@ -109,6 +109,16 @@ class Roster:
             return "left"
         return None
 
+    @staticmethod
+    def settle(events: list[tuple[int, bool, str | None]]) -> list[tuple[int, str | None]]:
+        """The agents present after a burst of token changes (aid, up, host), in id order, each
+        with its carrier: how a world starting up adds them, as the in-process World does."""
+        present: dict[int, tuple[bool, str | None]] = {}
+        for aid, up, host in events:
+            if up or present.get(aid, (False, host))[1] == host:
+                present[aid] = (up, host)
+        return [(aid, present[aid][1]) for aid in sorted(a for a, (up, _) in present.items() if up)]
+
     def routed(self, aid: int) -> bool:
         """Whether the loop has a route for ``aid``'s scans."""
         return aid in self.carrier
