@@ -15,23 +15,28 @@ from pathlib import Path
 
 from fleet.agent.learner import SarsaLearner
 from fleet.agent.qtable import QTable
-from fleet.wire.messages import f64_list, fresh_tick
+from fleet.wire.messages import TickFollower, f64_list
 
 
 class Slot:
     """One agent's learner in this process."""
 
-    __slots__ = ("id", "learner", "checkpoint", "last_tick", "next_ckpt", "last_report", "report_pub", "q_pub")
+    __slots__ = ("id", "learner", "checkpoint", "follow", "next_ckpt", "last_report", "report_pub", "q_pub")
 
-    def __init__(self, aid: int, learner: SarsaLearner, checkpoint: Path) -> None:
+    def __init__(self, aid: int, learner: SarsaLearner, checkpoint: Path, jump: int = 12) -> None:
         self.id = aid
         self.learner = learner
         self.checkpoint = checkpoint
-        self.last_tick = -1      # the last tick this learner took (-1: none, or a new world epoch)
+        self.follow = TickFollower(jump)  # which of the world's ticks this learner takes
         self.next_ckpt = 0       # steps at which it checkpoints next
         self.last_report = 0.0   # monotonic time of its last report
         self.report_pub = None
         self.q_pub = None
+
+    @property
+    def last_tick(self) -> int:
+        """The last tick this learner took (-1: none yet)."""
+        return self.follow.last
 
 
 class ScalarStepper:
@@ -45,7 +50,7 @@ class ScalarStepper:
     def step(self, m: dict) -> tuple[list, list, list, list, int]:
         """One ``hsense`` message: returns (ids, actions, rewards, states, rejected), the agents
         not carried here or with a tick that is not fresh for them being rejected."""
-        t, slots = m["t"], self.slots
+        t, e, slots = m["t"], m.get("e"), self.slots
         fb, fd = f64_list(m["b"]).tolist(), f64_list(m["d"]).tolist()
         ids, acts, rewards, states = [], [], [], []
         rejected = at = 0
@@ -53,10 +58,9 @@ class ScalarStepper:
             b, d = fb[at:at + n], fd[at:at + n]
             at += n
             slot = slots.get(aid)
-            if slot is None or not fresh_tick(t, slot.last_tick):
-                rejected += 1  # not ours, or a stale, repeated or absurdly future tick
+            if slot is None or not slot.follow.take(t, e):
+                rejected += 1  # not ours, or a tick this learner does not take (TickFollower)
                 continue
-            slot.last_tick = t
             dec = slot.learner.step(b, d)
             ids.append(aid)
             acts.append(dec.action)

@@ -28,7 +28,7 @@ from fleet.runtime import peak_rss_mb, quiet_gc
 from fleet.wire.errors import ConfigError, ProtocolError
 from fleet.wire.keys import Keys, is_host_id
 from fleet.wire.learner_config import LearnerConfig
-from fleet.wire.messages import decode, encode, ends_this_run, fresh_tick
+from fleet.wire.messages import decode, encode, ends_this_run
 from fleet.wire.transport import fetch_config
 
 #: Seconds between reports of one learner to the monitor (coverage, RSS, Q digest).
@@ -61,15 +61,17 @@ class LearnerNode:
         self.config = LearnerConfig(**{**cfg["learner"], **(overrides or {})})
         self.checkpoint_every = int(cfg.get("checkpoint_every") or 1250)
         self.slots: dict[int, Slot] = {}
+        # a learner is not asked for a tick while it waits: the ticks it takes may jump that far
+        jump = int(cfg["world"].get("wait_ticks", 10)) + 2
         for aid in ids:
-            slot = Slot(aid, build_learner(cfg["world"], self.config, aid), Path(checkpoint_dir) / f"agent-{aid}.qtable")
+            slot = Slot(aid, build_learner(cfg["world"], self.config, aid), Path(checkpoint_dir) / f"agent-{aid}.qtable",
+                        jump)
             self._start(slot, resume, Path(initial) / f"agent-{aid}.qtable" if initial else None)
             self.slots[aid] = slot
         self.one = self.slots[ids[0]] if host is None else None
         self.stepper = (stepper or (lambda c, s, w: ScalarStepper(s)))(self.config, self.slots, cfg["world"])
         self.rejected = 0
-        self.last_tick = -1
-        self.epoch: int | None = None  # the world's, from its tick messages
+        self.last_tick = -1  # the last tick any of its learners took: a done before it is not this run's
         self.q_wanted: set[int] = set()
 
     @staticmethod
@@ -82,14 +84,6 @@ class LearnerNode:
             say(f"agent {slot.id} loaded {source} (tick {meta.get('tick')})")
 
     # ------------------------------------------------------------------ callbacks
-    def _epoch(self, m: dict) -> None:
-        e = m.get("e")
-        if e is not None and e != self.epoch:
-            if self.epoch is not None:  # a new world process (restarted): its ticks start afresh
-                for slot in self.slots.values():
-                    slot.last_tick = -1
-            self.epoch = e
-
     def on_sense(self, sample: zenoh.Sample) -> None:
         """One agent's scan: one SARSA step, one action."""
         try:
@@ -97,12 +91,11 @@ class LearnerNode:
         except ProtocolError:
             self.rejected += 1
             return
-        self._epoch(m)
         slot, t = self.one, m["t"]
-        if not fresh_tick(t, slot.last_tick):
-            self.rejected += 1  # a stale, repeated or absurdly future tick
+        if not slot.follow.take(t, m.get("e")):
+            self.rejected += 1  # a repeated, stale or unconfirmed tick (TickFollower)
             return
-        slot.last_tick = self.last_tick = t
+        self.last_tick = t
         dec = slot.learner.step(m["b"], m["d"])
         self.act_pub.put(encode("act", t=t, a=dec.action, r=dec.reward, s=dec.state))
 
@@ -113,7 +106,6 @@ class LearnerNode:
         except ProtocolError:
             self.rejected += 1
             return
-        self._epoch(m)
         ids, acts, rewards, states, rejected = self.stepper.step(m)
         self.rejected += rejected
         if ids:  # (a tick no learner took, a forged one, says nothing of where the run is)

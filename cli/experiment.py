@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from fleet.monitor.stats import summarize
+from fleet.runtime import json_text
 from fleet.wire.errors import ConfigError
 from fleet.wire.learner_config import LearnerConfig
 from fleet.wire.spec import RunSpec
@@ -258,7 +259,7 @@ def run_experiments(names: list[str], out: Path, repeats: int = 10, duration: fl
                        "durations": {n: (duration if duration is not None else (QUICK if quick else DURATION)[n])
                                      for n in names}}
     curves = _write_series(out, results)
-    (out / "figures.json").write_text(json.dumps(figures, indent=2) + "\n")
+    (out / "figures.json").write_text(json_text(figures, indent=2) + "\n")
     from fleet.cli.report import write_plots, write_report
 
     plots = write_plots(out, figures, curves)
@@ -521,7 +522,7 @@ def report_only(names: list[str], out: Path) -> dict:
         figures["diagnostics"] = old["diagnostics"]
     figures["meta"] = old.get("meta", {})
     curves = _write_series(out, results)
-    (out / "figures.json").write_text(json.dumps(figures, indent=2) + "\n")
+    (out / "figures.json").write_text(json_text(figures, indent=2) + "\n")
     from fleet.cli.report import write_plots, write_report
 
     write_report(out, figures, write_plots(out, figures, curves))

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import json
 import os
+import secrets
 import signal
 import subprocess
 import sys
@@ -46,7 +47,7 @@ class Fleet:
 
     def __init__(self, spec: RunSpec, listen: str | None, zenoh_config: str | None = None,
                  join_timeout: float = 60.0, agent_timeout: float = 2.0, dashboard_port: int | None = None,
-                 agents_per_process: int = 1) -> None:
+                 agents_per_process: int = 1, dashboard_token: str | None = None, read_only: bool = False) -> None:
         self.spec = spec
         self.out = spec.out_dir
         self.listen = check_endpoint(listen) if listen else f"tcp/127.0.0.1:{free_port()}"
@@ -56,6 +57,10 @@ class Fleet:
         self.join_timeout = join_timeout
         self.agent_timeout = agent_timeout
         self.dashboard_port = dashboard_port
+        self.read_only = read_only
+        # the dashboard's secret: a fresh one per run unless given; to the monitor by its environment
+        # (not its command line, which every local user can read)
+        self.dashboard_token = dashboard_token or (None if read_only else secrets.token_urlsafe(18))
         self.agents_per_process = max(1, int(agents_per_process))
         self.procs: dict[str, subprocess.Popen] = {}
         self.agent_args: dict[str, tuple[str, list[str]]] = {}  # name -> (module, args)
@@ -72,6 +77,8 @@ class Fleet:
         self._logs.append(f)
         cmd = [sys.executable, "-m", module, *args]
         env = {**os.environ, "PYTHONUNBUFFERED": "1", "FLEET_PARENT_PID": str(os.getpid())}
+        if module == "fleet.monitor.node" and self.dashboard_token:
+            env["FLEET_DASHBOARD_TOKEN"] = self.dashboard_token
         if module in ("fleet.agent.node", "fleet.host.node"):
             env.setdefault("MALLOC_ARENA_MAX", "2")  # zenoh's threads would each get an arena
         p = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=f, stderr=subprocess.STDOUT,
@@ -92,7 +99,8 @@ class Fleet:
         self.agent_args["world"] = ("fleet.world.node", [*wargs, *to_argv(WORLD, join_timeout=10, resume=True)])
         self._spawn("world", "fleet.world.node", *wargs)
         margs = to_argv(MONITOR, connect=[self.connect], run=self.spec.run, out=self.out,
-                        dashboard=self.dashboard_port is not None, port=self.dashboard_port, **zc)
+                        dashboard=self.dashboard_port is not None, port=self.dashboard_port,
+                        read_only=self.read_only, **zc)
         self.agent_args["monitor"] = ("fleet.monitor.node", [*margs, *to_argv(MONITOR, resume=True)])  # continues the files
         self._spawn("monitor", "fleet.monitor.node", *margs)
         n, k = self.spec.world.n_agents, self.agents_per_process
@@ -160,19 +168,22 @@ class Fleet:
 def run_fleet(spec: RunSpec, listen: str | None = None, stop: threading.Event | None = None,
               progress: bool = True, zenoh_config: str | None = None, join_timeout: float = 60.0,
               agent_timeout: float = 2.0, on_start=None, dashboard_port: int | None = None,
+              dashboard_token: str | None = None, read_only: bool = False,
               restart: bool = True, agents_per_process: int = 1) -> dict:
     """Run a whole fleet as OS processes; return the summary the monitor wrote."""
     stop = stop or threading.Event()
     if dashboard_port == 0:
         dashboard_port = free_port()
-    fleet = Fleet(spec, listen, zenoh_config, join_timeout, agent_timeout, dashboard_port, agents_per_process)
+    fleet = Fleet(spec, listen, zenoh_config, join_timeout, agent_timeout, dashboard_port, agents_per_process,
+                  dashboard_token, read_only)
     prog = Progress(spec.total_ticks, spec.world.tick_rate, enabled=progress)
     carriers = len(range(0, spec.world.n_agents, fleet.agents_per_process))
     what = (f"{spec.world.n_agents} agent processes" if fleet.agents_per_process == 1
             else f"{spec.world.n_agents} agents on {carriers} learner hosts")
     sys.stderr.write(f"fleet {spec.run}: world listening on {fleet.listen}, {what}, logs in {fleet.out / 'logs'}\n")
     if dashboard_port is not None:
-        sys.stderr.write(f"fleet {spec.run}: dashboard at http://127.0.0.1:{dashboard_port}\n")
+        token = f"?token={fleet.dashboard_token}" if fleet.dashboard_token else ""
+        sys.stderr.write(f"fleet {spec.run}: dashboard at http://127.0.0.1:{dashboard_port}/{token}\n")
     t_start = time.monotonic()
     stopping_at = None
     try:

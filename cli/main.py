@@ -4,7 +4,6 @@ and calls a runner; bad input exits 2 with one line and no traceback."""
 from __future__ import annotations
 
 import inspect
-import json
 import signal
 import sys
 import threading
@@ -23,6 +22,7 @@ from fleet.agent.options import OPTIONS as LEARNER
 from fleet.cli.options import RUN, SPEC, check_choices, spec_of
 from fleet.monitor.options import OPTIONS as MONITOR
 from fleet.options import Option, to_argv
+from fleet.runtime import json_text
 from fleet.wire.errors import FleetError, RunError
 from fleet.world.options import OPTIONS as WORLD
 
@@ -90,7 +90,7 @@ def _log_to_stderr() -> None:
 
 def _emit(summary: dict, as_json: bool) -> None:
     if as_json:
-        sys.stdout.write(json.dumps(summary) + "\n")
+        sys.stdout.write(json_text(summary) + "\n")
         sys.stdout.flush()
         return
     rss = summary.get("rss_mb", {})
@@ -140,6 +140,7 @@ def run(**v) -> None:
         from fleet.cli.fleet import run_fleet
         summary = run_fleet(spec, listen=v["listen"], stop=stop, progress=v["progress"],
                             dashboard_port=v["port"] if v["dashboard"] else None, restart=v["restart"],
+                            dashboard_token=v["dashboard_token"], read_only=v["read_only"],
                             agent_timeout=v["agent_timeout"], agents_per_process=v["agents_per_process"],
                             zenoh_config=str(v["zenoh_config"]) if v["zenoh_config"] is not None else None)
     _emit(summary, v["as_json"])
@@ -157,7 +158,7 @@ def world(**v) -> None:
     sys.stderr.write(f"fleet world: run {spec.run}, listening on {v['listen']}, expecting {spec.world.n_agents} agents\n")
     done = serve(spec, SimpleNamespace(**v), _stop_event())
     if v["as_json"]:
-        sys.stdout.write(json.dumps({"run": spec.run, **done}) + "\n")
+        sys.stdout.write(json_text({"run": spec.run, **done}) + "\n")
     else:
         sys.stdout.write(f"world {spec.run}: {done['t']} ticks, {done['reason']}, deadline misses {done['late']}\n")
 
@@ -223,7 +224,7 @@ def status(
         raise RunError(f"no monitor of run {run_id!r} answered within {timeout:g} s")
     st = {k: v for k, v in st.items() if k not in ("v", "k")}
     if as_json:
-        sys.stdout.write(json.dumps(st) + "\n")
+        sys.stdout.write(json_text(st) + "\n")
     else:
         sys.stdout.write("  ".join(f"{k} {v}" for k, v in st.items()) + "\n")
 
@@ -253,7 +254,7 @@ def experiment(
         figures = run_experiments(names, out, repeats=repeats, duration=duration, jobs=jobs,
                                   transport=transport, quick=quick)
     if as_json:
-        sys.stdout.write(json.dumps(figures) + "\n")
+        sys.stdout.write(json_text(figures) + "\n")
     else:
         sys.stdout.write(f"report: {out / 'report.md'}\n")
 
@@ -285,7 +286,7 @@ def bench(
     from fleet.cli.bench import run_bench, table
 
     res = run_bench(quick=quick, plot=plot, say=lambda m: sys.stderr.write(f"bench: {m}\n"))
-    sys.stdout.write((json.dumps(res) if as_json else table(res)) + "\n")
+    sys.stdout.write((json_text(res) if as_json else table(res)) + "\n")
 
 
 _COMMAND_ARGS = {"add_obstacle": ("x", "y", "r?"), "remove_obstacle": ("id|x y",), "resize": ("w", "h"),
@@ -331,9 +332,9 @@ def command(
         reply = send_command(session, Keys(run_id), **fields)
     reply = {k: v for k, v in reply.items() if k not in ("v", "k")}
     if as_json:
-        sys.stdout.write(json.dumps(reply) + "\n")
+        sys.stdout.write(json_text(reply) + "\n")
     elif reply["ok"]:
-        sys.stdout.write(f"{cmd}: done {json.dumps(reply.get('result'))}\n")
+        sys.stdout.write(f"{cmd}: done {json_text(reply.get('result'))}\n")
     if not reply["ok"]:
         raise FleetError(f"{cmd} refused: {reply.get('error')}")
 

@@ -61,6 +61,9 @@ RUN = (
     Option("--json", bool, dest="as_json", help="Print the final summary as one JSON object on stdout."),
     Option("--dashboard", bool, True, negative="--no-dashboard", help="Serve the live dashboard (zenoh transport)."),
     Option("--port", int, 0, help="The dashboard's port on 127.0.0.1 (0: a free one, printed at start)."),
+    Option("--dashboard-token", help="The dashboard's secret token (default: a fresh one per run, printed in its "
+                                     "address as ?token=...)."),
+    Option("--read-only", bool, help="The dashboard shows the fleet but takes no commands."),
     Option("--progress", bool, True, negative="--no-progress", help="Show progress on stderr."),
     Option("--restart", bool, True, negative="--no-restart",
            help="Restart a process that dies (with back-off; it resumes from its checkpoint)."),

@@ -90,3 +90,25 @@ def atomic_write(path: str | os.PathLike, data: bytes) -> None:
         except OSError:
             pass
         raise
+
+
+def finite(obj):
+    """``obj`` with every float that is not finite (NaN, infinities) replaced by None, through
+    dicts, lists and tuples: what fleet writes as JSON is valid JSON, whatever slipped in."""
+    import math
+
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else None
+    if isinstance(obj, dict):
+        return {k: finite(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [finite(v) for v in obj]
+    return obj
+
+
+def json_text(obj, indent: int | None = None) -> str:
+    """``obj`` as JSON text, every figure finite (``finite``): never NaN or Infinity, which are
+    not JSON and which a user's script would choke on."""
+    import json
+
+    return json.dumps(finite(obj), indent=indent, allow_nan=False)

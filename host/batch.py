@@ -24,7 +24,6 @@ from fleet.agent.encoders import Motion, _step, make_encoder
 from fleet.agent.qtable import QTable, sha256
 from fleet.wire.actions import ACTIONS, KEEP_GOING, N_ACTIONS, WAIT
 from fleet.wire.learner_config import LearnerConfig, greedy_order
-from fleet.wire.messages import fresh_tick
 
 _LEFT_TURN = [3, 0, 1, 2]   # Fig. 5: a left turn brings Left to the Front (F, R, B, L) <- (L, F, R, B)
 _RIGHT_TURN = [1, 2, 3, 0]  # a right turn brings Right to the Front: (R, B, L, F)
@@ -207,11 +206,9 @@ class BatchStepper:
         self.slots = slots
 
     def step(self, m: dict) -> tuple[list, list, list, list, int]:
-        t, slots, rows = m["t"], self.slots, self.rows
+        t, e, slots, rows = m["t"], m.get("e"), self.slots, self.rows
         ids = m["ids"]
-        seen: set[int] = set()  # an id twice in one message: its second is a repeated tick (as the scalar stepper)
-        ok = [aid in rows and aid not in seen and fresh_tick(t, slots[aid].last_tick) and not seen.add(aid)
-              for aid in ids]
+        ok = [aid in rows and slots[aid].follow.take(t, e) for aid in ids]  # (in order: as the scalar stepper)
         fb, fd = np.frombuffer(m["b"], dtype="<f8"), np.frombuffer(m["d"], dtype="<f8")
         cnt = np.array(m["n"], dtype=np.int64)
         rejected = ok.count(False)  # not ours, or a stale, repeated or absurdly future tick
@@ -222,8 +219,6 @@ class BatchStepper:
             ids = [aid for aid, good in zip(ids, ok) if good]
             if not ids:
                 return [], [], [], [], rejected
-        for aid in ids:
-            slots[aid].last_tick = t
         acts, rewards, states = self.batch.step(np.array([rows[a] for a in ids], dtype=np.int64), cnt, fb, fd)
         return ids, acts, rewards, states, rejected
 

@@ -3,11 +3,12 @@
 The monitor process hands every message it receives to an ``Ingest``; the rules are here, with
 unit tests of their own (docs/protocol.md, "What receivers refuse beyond the schema"):
 
-- **events** come one tick at a time, in order. A new world epoch after a first one is a
-  restarted world replaying from its checkpoint: ticks already counted are skipped (counted
-  once), and the ticks the monitor never saw are counted in ``events_missed``. A monitor whose
-  first tick is not 0 came up late and counts the ticks before it the same way. Anything else
-  out of sequence (a repeat, a gap, a forgery) is rejected.
+- **events** come one tick at a time, in order. A new world epoch is a restarted world
+  replaying from its checkpoint: ticks already counted are skipped (counted once). A tick after
+  a gap (a monitor that came up late, or was down, or a forgery) counts only once the next tick
+  of the same epoch confirms it; then the ticks the monitor never saw are counted in
+  ``events_missed``. A repeat within an epoch is rejected. So one forged ``events``, however well
+  formed (a new epoch, a tick millions ahead), is never aggregated and cannot hold up the run.
 - **reports** of an agent the monitor has not seen alive are held until its token appears (at
   most ``MAX_HELD``), then taken; a report older than the agent's last, or far ahead of the
   world, is rejected (a restarted learner's first report, with 0 steps, is taken).
@@ -23,11 +24,15 @@ from fleet.monitor.metrics import Metrics
 from fleet.monitor.summary import build_summary, run_digest
 from fleet.wire.errors import ProtocolError
 from fleet.wire.messages import MAX_TICK_JUMP, decode, ends_this_run
+from fleet.wire.tokens import Carriers
 
 log = logging.getLogger("fleet.monitor")
 
 #: Most reports held for agents not (yet) seen alive.
 MAX_HELD = 10_000
+#: Most events one drain aggregates before it returns (so a flood cannot hold up the loop's
+#: flushes, status and the end of the run).
+DRAIN_MAX = 10_000
 
 
 class Ingest:
@@ -38,12 +43,14 @@ class Ingest:
         self.last: dict = {}               # the latest events message taken ({}: none yet)
         self.epoch: int | None = None      # the world process's, from its events
         self.events_missed = 0             # world ticks this monitor never saw
-        self._replaying = False            # a restarted world (or monitor): re-sync on the next tick
+        self._gap: dict | None = None      # a tick after a gap, waiting for the next one to confirm it
+        self._replay: int | None = None    # the last tick a restarted world replayed
         self.rejected = 0
         self.reports: dict[int, dict] = {}
         self.held: dict[int, dict] = {}    # reports of agents never seen alive
         self.known: set[int] = set()       # every agent ever seen alive
         self.alive: set[int] = set()
+        self.carriers = Carriers()         # who speaks for each agent (wire/tokens.py)
         self.done: dict | None = None
 
     def resumed(self, rejected: int, events_missed: int) -> None:
@@ -51,38 +58,68 @@ class Ingest:
         self.rejected, self.events_missed = rejected, events_missed
         if self.metrics.last_tick >= 0:
             self.last = {"t": self.metrics.last_tick}
-        self._replaying = True
 
     # ------------------------------------------------------------------ events
     def event(self, data: bytes) -> bool:
-        """One ``events`` message; True if it was aggregated."""
+        """One ``events`` message; True if it was aggregated (with the one it confirmed)."""
         try:
             e = decode("events", data)
         except ProtocolError:
             self.rejected += 1
             return False
-        t, last = e["t"], self.last
-        ep = e.get("e")
-        if ep is not None and ep != self.epoch:
-            if self.epoch is not None:
-                self._replaying = True  # a restarted world: it replays from its checkpoint
-            self.epoch = ep
-        if self._replaying and last and t <= last["t"] and last["t"] - t <= MAX_TICK_JUMP:
-            return False  # ticks already counted (a world replaying them): counted once
-        if self._replaying and last and 0 < t - last["t"] <= MAX_TICK_JUMP:
-            self.events_missed += t - last["t"] - 1  # resumed: the ticks it was down for
-            self._replaying = False
-        elif last and not (t == last["t"] + 1 or last["t"] - t > MAX_TICK_JUMP):
-            self.rejected += 1  # the world's ticks come one by one: a repeat, a gap or a forgery
+        t, ep, last = e["t"], e.get("e"), self.last
+        if not last:
+            if t == 0:
+                return self._record(e)                    # the run's first tick
+            return self._confirm(e, 0)                    # a late monitor's first tick
+        lt = last["t"]
+        if t == lt + 1:
+            return self._record(e)                        # the next tick (of a restarted world too)
+        if t <= lt and (ep != self.epoch or (self._replay is not None and t == self._replay + 1)):
+            self.epoch, self._replay = ep, t              # a restarted world replays from its
+            return False                                  # checkpoint: ticks counted once
+        if t <= lt:
+            self.rejected += 1                            # a repeat, or a forgery
             return False
-        if not last and 0 < t <= MAX_TICK_JUMP:
-            self.events_missed += t  # the first tick this monitor sees is not the run's first
-            log.warning("joined at tick %d: the figures miss ticks 0-%d", t, t - 1)
-        m = self.metrics
+        return self._confirm(e, lt + 1)                   # ahead: a monitor that was down, or a forgery
+
+    def drain(self, q, block: float = 0.0, most: int = DRAIN_MAX) -> int:
+        """Aggregate the ``events`` payloads queued in ``q`` (a queue.SimpleQueue): wait up to
+        ``block`` seconds for the first, take at most ``most``; returns how many were taken."""
+        import queue
+
+        n = 0
+        while n < most:
+            try:
+                data = q.get(timeout=block) if (block and n == 0) else q.get_nowait()
+            except queue.Empty:
+                break
+            self.event(data)
+            n += 1
+        return n
+
+    def _confirm(self, e: dict, expected: int) -> bool:
+        """A tick after a gap (from ``expected`` on) counts only with the next tick of the same
+        epoch after it: a forged tick far ahead, however well formed, is never aggregated."""
+        g = self._gap
+        if g is not None and g.get("e") == e.get("e") and e["t"] == g["t"] + 1:
+            self._gap = None
+            missed = g["t"] - expected
+            self.events_missed += missed
+            if expected == 0:
+                log.warning("joined at tick %d: the figures miss ticks 0-%d", g["t"], g["t"] - 1)
+            self._record(g)
+            return self._record(e)
+        if g is not None:
+            self.rejected += 1                            # the one it replaces was never confirmed
+        self._gap = e
+        return False
+
+    def _record(self, e: dict) -> bool:
+        m, t = self.metrics, e["t"]
         m.record_tick(t, e["dec"], e["col"], e["ent"], e["left"], e["mv"], e["step"], e["alive"])
-        if len(e["rw"]) == len(e["dec"]):
-            m.record_rewards(t, e["dec"], e["rw"])
-        self.last = e
+        m.record_rewards(t, e["dec"], e["rw"])
+        self.last, self.epoch, self._replay = e, e.get("e"), None
         return True
 
     # ------------------------------------------------------------------ learners
@@ -109,17 +146,20 @@ class Ingest:
             else:
                 self.reports[aid] = m
 
-    def token(self, aid: int, up: bool) -> None:
-        """Agent ``aid``'s liveliness token appeared (``up``) or disappeared."""
+    def token(self, aid: int, up: bool, host: str | None = None) -> None:
+        """Agent ``aid``'s liveliness token (carried by ``host``, or its own) appeared (``up``) or
+        disappeared, by the rules of ``fleet.wire.tokens``: a stranger's token for an agent that
+        is alive changes nothing."""
         with self._lock:
-            if up:
-                self.alive.add(aid)
-                self.known.add(aid)
-                held = self.held.pop(aid, None)
-                if held is not None and aid not in self.reports:
-                    self.reports[aid] = held
-            else:
-                self.alive.discard(aid)
+            for aid, up, _ in self.carriers.token(aid, host, up):
+                if up:
+                    self.alive.add(aid)
+                    self.known.add(aid)
+                    held = self.held.pop(aid, None)
+                    if held is not None and aid not in self.reports:
+                        self.reports[aid] = held
+                else:
+                    self.alive.discard(aid)
 
     def finals_in(self, expected: set[int]) -> bool:
         """Whether every agent of ``expected`` has sent its final report."""
@@ -127,9 +167,10 @@ class Ingest:
             return expected <= {aid for aid, r in self.reports.items() if r.get("final")}
 
     def members(self) -> set[int]:
-        """The agents whose final report the end of the run waits for."""
+        """The agents whose final report the end of the run waits for: those that reported (a
+        learner reports as soon as it starts; a bare token, a phantom, never does)."""
         with self._lock:
-            return set(self.alive) | set(self.reports)
+            return set(self.reports)
 
     # ------------------------------------------------------------------ the end
     def done_message(self, data: bytes) -> bool:
@@ -152,7 +193,7 @@ class Ingest:
         with self._lock:
             learners = sum(r.get("rej", 0) for r in self.reports.values())
             held = len(self.held)
-        return self.rejected + held + self.last.get("rej", 0) + learners
+        return self.rejected + held + self.carriers.rejected + self.last.get("rej", 0) + learners
 
     # ------------------------------------------------------------------ figures
     def status(self, run: str, cfg: dict, backlog: int = 0) -> dict:
@@ -162,7 +203,7 @@ class Ingest:
             "run": run,
             "tick": int(self.metrics.last_tick + 1),
             "sim_seconds": round((self.metrics.last_tick + 1) / self.tick_rate, 3),
-            "agents_alive": len(self.alive),
+            "agents_alive": int(last.get("alive", len(self.alive))),  # the world's count, when it spoke
             "obstacles": int(last.get("obs", cfg["world"]["n_obstacles"])),
             "collisions": t.collisions,
             "collision_events": t.collision_events,

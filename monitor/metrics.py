@@ -57,6 +57,10 @@ SERIES: dict[str, Callable[[Tally], float]] = {
 
 SERIES_HEADER = ("second", *SERIES, "cum_collisions", "cum_leaves", "cum_distance")
 
+#: Most agents with a tally of their own: a world holds at most 100,000, so more ids than twice
+#: that (forged ones) are counted in the totals only, and the monitor's memory stays bounded.
+MAX_AGENTS_TRACKED = 200_000
+
 
 @dataclass
 class Metrics:
@@ -107,6 +111,8 @@ class Metrics:
     def _agent(self, aid: int) -> Tally:
         t = self.agents.get(aid)
         if t is None:
+            if len(self.agents) >= MAX_AGENTS_TRACKED:
+                return Tally()  # beyond the bound: in the totals, not per agent (docs/protocol.md)
             t = self.agents[aid] = Tally()
         return t
 

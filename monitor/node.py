@@ -13,7 +13,9 @@ from __future__ import annotations
 
 import json
 import logging
+import os
 import queue
+import secrets
 import threading
 import time
 from pathlib import Path
@@ -40,7 +42,8 @@ FLUSH_S = 0.5
 class MonitorNode:
     def __init__(self, session: zenoh.Session, run: str, out: Path, stop: threading.Event,
                  report_wait: float = 3.0, config_timeout: float = 30.0, dashboard_port: int | None = None,
-                 dashboard_host: str = "127.0.0.1", resume: bool = False) -> None:
+                 dashboard_host: str = "127.0.0.1", resume: bool = False, dashboard_token: str | None = None,
+                 read_only: bool = False) -> None:
         self.s, self.keys, self.run_id, self.stop = session, Keys(run), run, stop
         self.report_wait = report_wait
         self.cfg = fetch_config(session, self.keys, config_timeout, stop)
@@ -54,6 +57,7 @@ class MonitorNode:
         states = 16 if lc["approach"] == "cardinal" else int(lc.get("angle_bins", 25)) * int(lc.get("distance_bins", 20))
         self.view = DashboardView(lc["approach"], states)  # (its count of malformed snapshots is in the status)
         self.dashboard_port, self.dashboard_host = dashboard_port, dashboard_host
+        self.dashboard_token, self.read_only = dashboard_token, read_only
         self.dashboard = None  # (its count of malformed page messages is in the status too)
         self.status = self._status()
 
@@ -101,9 +105,12 @@ class MonitorNode:
             self.ingest.report(aid, sample.payload.to_bytes())
 
     def on_alive(self, sample: zenoh.Sample) -> None:
-        aid = self._agent(sample)
-        if aid is not None:
-            self.ingest.token(aid, sample.kind == zenoh.SampleKind.PUT)
+        try:
+            aid, host = self.keys.agent_id_of(sample.key_expr), self.keys.host_of(sample.key_expr)
+        except ProtocolError:
+            self.ingest.rejected += 1
+            return
+        self.ingest.token(aid, sample.kind == zenoh.SampleKind.PUT, host)
 
     def on_done(self, sample: zenoh.Sample) -> None:
         if self.ingest.done_message(sample.payload.to_bytes()):
@@ -112,7 +119,7 @@ class MonitorNode:
     def on_qtable(self, sample: zenoh.Sample) -> None:
         aid = self._agent(sample)
         if aid is not None:
-            self.view.qtable(aid, sample.payload.to_bytes())
+            self.view.qtable(aid, sample.payload.to_bytes(), known=aid in self.ingest.known)
 
     # ------------------------------------------------------------------ the dashboard's callables
     def frame(self) -> dict:
@@ -139,14 +146,7 @@ class MonitorNode:
 
     # ------------------------------------------------------------------ the loop
     def _drain(self, block: float = 0.0) -> int:
-        n = 0
-        while True:
-            try:
-                data = self.events.get(timeout=block) if (block and n == 0) else self.events.get_nowait()
-            except queue.Empty:
-                return n
-            self.ingest.event(data)
-            n += 1
+        return self.ingest.drain(self.events, block)
 
     def run(self) -> dict:
         s, k = self.s, self.keys
@@ -158,8 +158,10 @@ class MonitorNode:
 
             subs.append(s.declare_subscriber(k.snapshot, lambda sample: self.view.snapshot(sample.payload.to_bytes())))
             subs.append(s.declare_subscriber(k.qtable_all, self.on_qtable))
+            token = self.dashboard_token or os.environ.get("FLEET_DASHBOARD_TOKEN") or (
+                None if self.read_only else secrets.token_urlsafe(18))
             self.dashboard = Dashboard(self.frame, self.command, self.get_qtable, host=self.dashboard_host,
-                                       port=self.dashboard_port)
+                                       port=self.dashboard_port, token=token, read_only=self.read_only)
             log.info("dashboard at %s", self.dashboard.start())
         subs.append(s.declare_queryable(k.status, lambda q: q.reply(k.status, encode("status", **self.status))))
         subs.append(s.liveliness().declare_token(k.alive_monitor))
@@ -239,7 +241,7 @@ def run(a, stop: threading.Event) -> dict:
     with open_session(conf) as session:
         return MonitorNode(session, a.run, Path(a.out or f"runs/{a.run}"), stop,
                            dashboard_port=a.port if a.dashboard else None, dashboard_host=a.host,
-                           resume=a.resume).run()
+                           resume=a.resume, dashboard_token=a.dashboard_token, read_only=a.read_only).run()
 
 
 if __name__ == "__main__":

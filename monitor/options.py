@@ -14,5 +14,9 @@ OPTIONS = (
     Option("--dashboard", bool, negative="--no-dashboard", help="Serve the live dashboard."),
     Option("--port", int, 8080, help="The dashboard's port (0: a free one)."),
     Option("--host", default="127.0.0.1", help="The dashboard's address (0.0.0.0: every interface)."),
+    Option("--dashboard-token", help="The dashboard's secret token, needed in its address (?token=...) for "
+                                     "frames and commands (default: $FLEET_DASHBOARD_TOKEN, else a fresh one)."),
+    Option("--read-only", bool, help="The dashboard takes no commands; without a token it shows the fleet to "
+                                     "anyone who reaches it, so it then serves loopback only."),
     Option("--resume", bool, help="Continue the run directory of a monitor that died (monitor-state.json)."),
 )

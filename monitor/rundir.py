@@ -8,12 +8,11 @@ from __future__ import annotations
 
 import csv
 import io
-import json
 import os
 from pathlib import Path
 
 from fleet.monitor.metrics import SERIES_HEADER, Metrics
-from fleet.runtime import atomic_write
+from fleet.runtime import atomic_write, json_text
 
 
 class RunDir:
@@ -30,7 +29,7 @@ class RunDir:
 
     def write_json(self, name: str, obj: object) -> Path:
         path = self.root / name
-        atomic_write(path, (json.dumps(obj, indent=2, sort_keys=False) + "\n").encode())
+        atomic_write(path, (json_text(obj, indent=2) + "\n").encode())
         return path
 
     def append_series(self, rows: list[list]) -> None:

@@ -9,6 +9,8 @@ forgotten.
 from __future__ import annotations
 
 import collections
+import math
+import re
 import threading
 import time
 
@@ -47,11 +49,16 @@ class DashboardView:
             self.chart.append([status["sim_seconds"], status["collisions"], status["leaves"],
                                status["collisions_per_distance"], round(rate, 1), status["deadline_misses"]])
 
-    def qtable(self, aid: int, data: bytes) -> None:
-        """An agent's ``qtable`` message."""
+    def qtable(self, aid: int, data: bytes, known: bool = True) -> None:
+        """Agent ``aid``'s ``qtable`` message. Kept only for an agent the monitor knows, with the
+        run's own approach and number of states, one per agent: what forged ones can cost is
+        bounded by the fleet's own tables."""
         try:
             m = decode("qtable", data)
         except ProtocolError:
+            self.rejected += 1
+            return
+        if not known or m["approach"] != self.approach or m["states"] != self.n_states:
             self.rejected += 1
             return
         self.qtables[aid] = {"approach": m["approach"], "states": m["states"], "q": m["q"], "visits": m["visits"]}
@@ -84,7 +91,8 @@ class DashboardView:
             snap = decode("snapshot", data)
             if snap["tick"] == self._tick:
                 return
-            ids = [int(a) for a in snap["agents"]["id"]]
+            check_snapshot(snap)
+            ids = snap["agents"]["id"]
             xys = [(float(x), float(y)) for x, y in snap["agents"]["xy"]]
         except (ProtocolError, KeyError, TypeError, ValueError):
             self.rejected += 1  # a malformed snapshot: counted once, then forgotten
@@ -95,3 +103,34 @@ class DashboardView:
             self.trails.setdefault(aid, collections.deque(maxlen=TRAIL)).append(xy)
         for gone in set(self.trails) - set(ids):
             del self.trails[gone]
+
+
+_COLOUR = re.compile(r"^#[0-9a-f]{6}$")
+_AGENT_LISTS = ("id", "xy", "colour", "heading", "waiting", "colliding")
+_OBSTACLE_LISTS = ("id", "xy", "r", "border")
+
+
+def check_snapshot(snap: dict) -> None:
+    """ValueError unless a snapshot is what a world sends: equal-length lists of agents and
+    obstacles, finite positions, ids, colours as #rrggbb. The page draws only what passed here
+    (and puts none of it into HTML)."""
+    size, agents, obs = snap["size"], snap["agents"], snap["obstacles"]
+    if len(size) != 2 or not all(0 < v <= 1e6 for v in size):
+        raise ValueError("bad size")
+    for part, names in ((agents, _AGENT_LISTS), (obs, _OBSTACLE_LISTS)):
+        lists = [part[k] for k in names]
+        if not all(isinstance(v, list) for v in lists) or len({len(v) for v in lists}) != 1:
+            raise ValueError("lists of different lengths")
+        for name in ("action", "reward", "misses"):
+            if part is agents and name in part and (not isinstance(part[name], list) or len(part[name]) != len(lists[0])):
+                raise ValueError(f"bad {name}")
+    for part in (agents, obs):
+        if not all(type(a) is int for a in part["id"]):
+            raise ValueError("bad id")
+        for xy in part["xy"]:
+            if len(xy) != 2 or not all(isinstance(v, (int, float)) and math.isfinite(v) for v in xy):
+                raise ValueError("bad position")
+    if not all(isinstance(c, str) and _COLOUR.match(c) for c in agents["colour"]):
+        raise ValueError("bad colour")
+    if not all(isinstance(v, (int, float)) and math.isfinite(v) for v in (*agents["heading"], *obs["r"])):
+        raise ValueError("bad number")

@@ -28,19 +28,55 @@ MAX_SCAN = 100_000
 MAX_IDS = 1_000_000
 MAX_AGENT_ID = 2**31 - 1
 MAX_FLAT = 4_000_000  # entries of all the scans in one host message
+MAX_AGENTS = 100_000  # agents in one world (WorldConfig's bound)
+MAX_STATES = 65_536   # states of one Q-table
+MAX_REWARD = 1e9      # |reward|: far beyond Algorithm 2's and 3's, small enough that sums stay finite
+MAX_STEP = 1e4        # px an agent moves in a tick
 #: A receiver that has seen tick t refuses a tick more than this far ahead (about 10 hours at
 #: 125 Hz): no world jumps so far, while a forged or corrupt tick must not capture a learner.
 MAX_TICK_JUMP = 125 * 3600 * 10
 
 
-def fresh_tick(t: int, last: int) -> bool:
-    """Whether tick ``t`` may follow ``last`` (-1: none seen yet): later, but not absurdly so.
-    A tick far below ``last`` is taken as a new world (started over) and accepted."""
-    if last < 0:
-        return True
-    if t > last:
-        return t - last <= MAX_TICK_JUMP
-    return last - t > MAX_TICK_JUMP
+class TickFollower:
+    """Which ticks of one world's stream a receiver takes (an agent's ``sense``, a host's
+    learners): ticks go forward one by one, or by up to ``jump`` (an agent in a Wait is not
+    asked for ``wait_ticks`` ticks). A restarted world (a new epoch) rewinds to its checkpoint
+    and is taken at once. Anything else, a jump further ahead or far behind, or a new epoch that
+    does not rewind, is taken only once a second tick just after it, from the same epoch,
+    confirms it: so one forged tick, however well formed, cannot carry a learner away from the
+    world's real ticks (it only costs the one real tick that confirms a real jump)."""
+
+    __slots__ = ("jump", "last", "epoch", "_pending")
+
+    def __init__(self, jump: int) -> None:
+        self.jump = max(1, int(jump))
+        self.last = -1                  # the last tick taken (-1: none yet)
+        self.epoch: int | None = None   # the world process's epoch it came with
+        self._pending: tuple | None = None
+
+    def take(self, t: int, epoch: int | None = None) -> bool:
+        last, jump = self.last, self.jump
+        if last < 0:
+            ok = True                                        # the first tick
+        elif epoch == self.epoch:
+            if last < t <= last + jump:
+                ok = True                                    # the usual case
+            elif last - jump <= t <= last:
+                return False                                 # a repeat, or late
+            else:
+                ok = self._confirms(t, epoch)                # far ahead, or far behind
+        else:
+            ok = t <= last + jump or self._confirms(t, epoch)  # a restarted world rewinds
+        if ok:
+            self.last, self.epoch, self._pending = t, epoch, None
+        return ok
+
+    def _confirms(self, t: int, epoch: int | None) -> bool:
+        p = self._pending
+        if p is not None and p[0] == epoch and p[1] < t <= p[1] + self.jump:
+            return True
+        self._pending = (epoch, t)
+        return False
 
 
 def ends_this_run(done_tick: int, last: int) -> bool:
@@ -100,13 +136,6 @@ def _nums(v: Any) -> bool:
     return _num_list(v, MAX_SCAN)
 
 
-def _opt_nums(v: Any) -> bool:
-    if not isinstance(v, list) or len(v) > MAX_IDS:
-        return False
-    present = [x for x in v if x is not None]
-    return _num_list(present, MAX_IDS)
-
-
 def _counts(v: Any) -> bool:
     return _int_list(v, 0, MAX_SCAN, MAX_IDS)
 
@@ -139,8 +168,31 @@ def _flags(v: Any) -> bool:
     return _int_list(v, 0, 2**62 - 1, MAX_IDS)
 
 
+def _reward(v: Any) -> bool:
+    return _num(v) and -MAX_REWARD <= v <= MAX_REWARD
+
+
+def _bounded(v: list) -> bool:
+    return not v or (-MAX_REWARD <= min(v) and max(v) <= MAX_REWARD)
+
+
 def _rewards(v: Any) -> bool:
-    return _num_list(v, MAX_IDS)
+    return _num_list(v, MAX_IDS) and _bounded(v)
+
+
+def _opt_rewards(v: Any) -> bool:
+    if not isinstance(v, list) or len(v) > MAX_IDS:
+        return False
+    present = [x for x in v if x is not None]
+    return _num_list(present, MAX_IDS) and _bounded(present)
+
+
+def _step(v: Any) -> bool:
+    return _num(v) and 0 <= v <= MAX_STEP
+
+
+def _states(v: Any) -> bool:
+    return _int(v) and 0 < v <= MAX_STATES
 
 
 def _actions(v: Any) -> bool:
@@ -175,7 +227,7 @@ SCHEMAS: dict[str, dict[str, tuple[Callable[[Any], bool], bool]]] = {
     "sense": {"t": (_nonneg_int, True), "b": (_nums, True), "d": (_nums, True), "f": (_nonneg_int, False),
               "e": (_nonneg_int, False)},
     # agent -> world: the action for tick t, and for the monitor the reward and state
-    "act": {"t": (_nonneg_int, True), "a": (_action, True), "r": (_num, False), "s": (_nonneg_int, False)},
+    "act": {"t": (_nonneg_int, True), "a": (_action, True), "r": (_reward, False), "s": (_nonneg_int, False)},
     # world -> learner host: the scans of its deciding agents this tick (one message per host)
     # (scans flat, as float64 little-endian bytes: agent k's entries are the n[k] after those
     # of agents 0..k-1)
@@ -186,7 +238,7 @@ SCHEMAS: dict[str, dict[str, tuple[Callable[[Any], bool], bool]]] = {
              "s": (_flags, False)},
     # world -> monitor: ground truth of one tick (see monitor/metrics.py)
     "events": {"t": (_nonneg_int, True), "dec": (_ids, True), "col": (_ids, True), "ent": (_ids, True),
-               "left": (_ids, True), "mv": (_ids, True), "step": (_num, True), "rw": (_opt_nums, True),
+               "left": (_ids, True), "mv": (_ids, True), "step": (_step, True), "rw": (_opt_rewards, True),
                "late": (_nonneg_int, True), "miss": (_nonneg_int, True), "rej": (_nonneg_int, True),
                "obs": (_nonneg_int, True), "alive": (_nonneg_int, True), "stale": (_nonneg_int, False),
                "e": (_nonneg_int, False)},
@@ -202,8 +254,8 @@ SCHEMAS: dict[str, dict[str, tuple[Callable[[Any], bool], bool]]] = {
     "snapshot": {"tick": (_nonneg_int, True), "size": (_nums, True), "obstacles": (_map, True),
                  "agents": (_map, True)},
     # agent qtable reply (for viewers)
-    "qtable": {"approach": (_str, True), "states": (_nonneg_int, True), "q": (_nums, True),
-               "visits": (lambda v: isinstance(v, list) and all(_nonneg_int(x) for x in v), True)},
+    "qtable": {"approach": (_str, True), "states": (_states, True), "q": (_nums, True),
+               "visits": (lambda v: _int_list(v, 0, 2**62 - 1, MAX_STATES), True)},
     # world config reply
     "config": {"world": (_map, True), "learner": (_map, True), "clock": (_str, True),
                "run": (_str, True), "duration": (lambda v: v is None or _num(v), False)},
@@ -252,6 +304,12 @@ def decode(kind: str, data: bytes) -> dict:
     if kind == "hact" and not (len(m["ids"]) == len(m["a"]) == len(m["r"])
                                and ("s" not in m or len(m["s"]) == len(m["ids"]))):
         raise ProtocolError("hact: ids, actions and rewards differ in length")
+    if kind == "events" and not (m["alive"] <= MAX_AGENTS and len(m["dec"]) <= m["alive"]
+                                 and len(m["ent"]) <= len(m["col"]) <= len(m["dec"]) == len(m["rw"])
+                                 and len(m["mv"]) <= m["alive"] and len(m["left"]) <= m["alive"]):
+        raise ProtocolError("events: its lists do not fit the agents in the world")
+    if kind == "qtable" and not (len(m["q"]) == 4 * m["states"] and len(m["visits"]) == m["states"]):
+        raise ProtocolError("qtable: q and visits do not fit its states")
     if kind == "command" and m["cmd"] not in COMMANDS:
         raise ProtocolError(f"command: unknown command {m['cmd']!r}")
     return m

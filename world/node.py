@@ -45,14 +45,16 @@ class WorldNode:
     """The world's side of the protocol. ``run()`` blocks until the run ends or ``stop``."""
 
     def __init__(self, spec: RunSpec, session: zenoh.Session, stop: threading.Event, join_timeout: float = 30.0,
-                 agent_timeout: float = 2.0, resume: bool = False, wait_monitor: bool = False) -> None:
+                 agent_timeout: float = 2.0, resume: bool = False, wait_monitor: bool = False,
+                 admit=None) -> None:
         self.spec, self.s, self.stop = spec, session, stop
         self.keys = Keys(spec.run)
         self.join_timeout, self.agent_timeout, self.wait_monitor = join_timeout, agent_timeout, wait_monitor
         self.monitor_up = threading.Event()
         self.world = World(spec.world, agent_ids=[])
         self.gate = TickGate(member=lambda aid: aid in self.world)
-        self.roster = Roster(self.keys, lambda key: session.declare_publisher(key, congestion_control=BLOCK))
+        self.roster = Roster(self.keys, lambda key: session.declare_publisher(key, congestion_control=BLOCK),
+                             admit or (lambda aid, n=spec.world.n_agents: 0 <= aid < n))
         # A new epoch per world process: after a restart, receivers take its ticks afresh.
         self.epoch = int.from_bytes(os.urandom(6), "little")
         self.membership: queue.SimpleQueue = queue.SimpleQueue()  # (aid, up, host) for the loop
@@ -102,11 +104,10 @@ class WorldNode:
             host = self.keys.host_of(sample.key_expr)
         except ProtocolError:
             return self.gate.count_rejected()
-        up = sample.kind == zenoh.SampleKind.PUT
-        if self.roster.token(aid, host, up):
-            if not up:
+        for change in self.roster.token(aid, host, sample.kind == zenoh.SampleKind.PUT):
+            if not change[1]:
                 self.gate.drop(aid)
-            self.membership.put((aid, up, host))
+            self.membership.put(change)
 
     def on_monitor(self, sample: zenoh.Sample) -> None:
         if sample.kind == zenoh.SampleKind.PUT:
@@ -196,7 +197,8 @@ class WorldNode:
         self.ev_pub.put(encode(
             "events", t=ev.tick, dec=ev.decided, col=ev.collided, ent=ev.entered, left=ev.left, mv=ev.moved,
             step=ev.step, rw=[decisions[a][1] if a in decisions else None for a in ev.decided],
-            late=g.deadline_misses, miss=g.lockstep_timeouts, rej=g.rejected, obs=int((~w.obs_border).sum()),
+            late=g.deadline_misses, miss=g.lockstep_timeouts, rej=g.rejected + self.roster.rejected,
+            obs=int((~w.obs_border).sum()),
             alive=ev.present, stale=g.stale, e=self.epoch))
         self.frames += 1
         if self.frames % self.snap_every == 0:
@@ -259,7 +261,8 @@ class WorldNode:
             g = self.gate
             reason = "stopped" if self.stop.is_set() and (total is None or w.tick < total) else "duration"
             done = {"t": w.tick, "digest": w.digest_bytes().hex(), "obs": int((~w.obs_border).sum()),
-                    "border": int(w.obs_border.sum()), "late": g.deadline_misses, "rej": g.rejected, "wall": wall,
+                    "border": int(w.obs_border.sum()), "late": g.deadline_misses, "rej": g.rejected + self.roster.rejected,
+                    "wall": wall,
                     "rss": peak_rss_mb(), "reason": reason, "miss": g.lockstep_timeouts,
                     "latency_ms": percentiles(self.wait_ms), "publish_ms": percentiles(self.pub_ms),
                     "late_arrivals": g.late_arrivals, "stale": g.stale, "resumed_from": self.resumed_from}
@@ -309,10 +312,12 @@ def serve(spec: RunSpec, a, stop: threading.Event) -> dict:
     """Open the world's session (router) and run the world until the end, options ``a`` as
     parsed from world/options.py."""
     from fleet.wire.transport import make_config
+    from fleet.world.options import admission
 
     conf = make_config("router", listen=[a.listen] if a.listen else None, config_file=a.zenoh_config)
     with open_session(conf) as session:
-        return WorldNode(spec, session, stop, a.join_timeout, a.agent_timeout, a.resume, a.wait_monitor).run()
+        return WorldNode(spec, session, stop, a.join_timeout, a.agent_timeout, a.resume, a.wait_monitor,
+                         admission(spec.world.n_agents, a.admit_ids)).run()
 
 
 if __name__ == "__main__":

@@ -19,7 +19,21 @@ OPTIONS = (
                                   "(world-state.msgpack), if any."),
     Option("--wait-monitor", bool, help="The first tick also waits for a monitor (within --join-timeout), "
                                         "so that its figures cover every tick."),
+    Option("--admit-ids", default="",
+           help="Agent ids admitted beyond 0..N-1 (N: --agents), e.g. 100-199,300; 'any' admits every id. "
+                "A token of an agent not admitted is refused and counted."),
 )
+
+
+def admission(n_agents: int, admit_ids: str):
+    """Which agent ids a world admits: 0..n_agents-1, and ``admit_ids`` ("" none, "any" all,
+    or ids as ``parse_ids`` reads them); ConfigError on a bad list."""
+    if admit_ids.strip() == "any":
+        return lambda aid: True
+    from fleet.wire.keys import parse_ids
+
+    extra = frozenset(parse_ids(admit_ids)) if admit_ids.strip() else frozenset()
+    return lambda aid: 0 <= aid < n_agents or aid in extra
 
 #: The node's own: the run it serves.
 SPEC = Option("--spec", Path, required=True, help="The run's config.json (a RunSpec), as `fleet run` writes it.")

@@ -4,8 +4,10 @@ Pure (no Zenoh: publishers come from a factory the world process supplies) and i
 
 - the **callbacks' view**, from liveliness tokens: ``token(aid, host, up)`` records an agent's
   token (``alive/agent/<id>`` for an agent with its own process, ``alive/agent/<id>/host/<hid>``
-  for one carried by a learner host) and says whether the change matters; ``alive`` and
-  ``carrier_of`` answer the callbacks' questions (is it waited on? who may answer for it?);
+  for one carried by a learner host) by the rules of ``fleet.wire.tokens`` (the first carrier
+  owns the agent; agents the world does not admit are refused) and returns the membership
+  changes; ``alive_now`` and ``carrier_of`` answer the callbacks' questions (is it waited on?
+  who may answer for it?);
 - the **tick loop's view**: ``apply(world, aid, up, host)`` adds or removes the agent in the
   World and declares or undeclares the publisher that carries its scans; ``scan_messages``
   turns a tick's Sensing into one ``sense`` per agent with its own process and one ``hsense``
@@ -17,13 +19,13 @@ The two views are apart on purpose: a token may come and go between ticks, and t
 
 from __future__ import annotations
 
-import threading
 from typing import Any, Callable
 
 import numpy as np
 
 from fleet.wire.keys import Keys
 from fleet.wire.messages import FLAG_RESPAWNED, encode
+from fleet.wire.tokens import Carriers
 from fleet.world.sim import ragged_ranges
 
 #: A publisher: anything with ``put(bytes)`` and ``undeclare()``.
@@ -31,14 +33,12 @@ Publisher = Any
 
 
 class Roster:
-    def __init__(self, keys: Keys, publisher: Callable[[str], Publisher]) -> None:
+    def __init__(self, keys: Keys, publisher: Callable[[str], Publisher],
+                 admit: Callable[[int], bool] = lambda aid: True) -> None:
         self.keys = keys
         self._publisher = publisher
-        self._lock = threading.Lock()
-        # the callbacks' view
-        self.alive: set[int] = set()
-        self._route: dict[int, str | None] = {}       # agent -> its host (None: its own process)
-        self._hosted: dict[str, set[int]] = {}        # host -> the agents it answers for
+        # the callbacks' view: who speaks for each agent (wire/tokens.py)
+        self.carriers = Carriers(admit)
         # the tick loop's view
         self.carrier: dict[int, str | None] = {}
         self._pubs: dict[int, Publisher] = {}
@@ -46,39 +46,26 @@ class Roster:
         self._host_members: dict[str, set[int]] = {}
 
     # ------------------------------------------------------------------ the callbacks' view
-    def token(self, aid: int, host: str | None, up: bool) -> bool:
-        """An agent's token appeared (``up``) or disappeared; False when the change is to be
-        ignored (the end of a token of a carrier the agent has already moved away from)."""
-        with self._lock:
-            if up:
-                self.alive.add(aid)
-                old = self._route.get(aid)
-                if old is not None:
-                    self._hosted.get(old, set()).discard(aid)
-                self._route[aid] = host
-                if host is not None:
-                    self._hosted.setdefault(host, set()).add(aid)
-                return True
-            if aid in self._route and self._route[aid] != host:
-                return False
-            self.alive.discard(aid)
-            self._route.pop(aid, None)
-            if host is not None:
-                self._hosted.get(host, set()).discard(aid)
-            return True
+    def token(self, aid: int, host: str | None, up: bool) -> list[tuple[int, bool, str | None]]:
+        """An agent's token appeared (``up``) or disappeared; returns the membership changes
+        for the tick loop (none when the token is refused or changes nothing)."""
+        return self.carriers.token(aid, host, up)
 
     def carrier_of(self, aid: int) -> str | None:
         """The learner host that answers for ``aid`` (None: the agent itself, or nobody yet)."""
-        return self._route.get(aid)
+        return self.carriers.carrier_of(aid)
 
     def hosted_by(self, host: str) -> set[int]:
-        """The agents ``host`` answers for (a copy)."""
-        with self._lock:
-            return set(self._hosted.get(host, ()))
+        """The agents ``host`` answers for (read only)."""
+        return self.carriers.hosted_by(host)
 
     def alive_now(self) -> set[int]:
-        with self._lock:
-            return set(self.alive)
+        return self.carriers.alive()
+
+    @property
+    def rejected(self) -> int:
+        """Tokens refused: of agents not admitted, or of a second carrier."""
+        return self.carriers.rejected
 
     # ------------------------------------------------------------------ the tick loop's view
     def apply(self, world, aid: int, up: bool, host: str | None) -> str | None:

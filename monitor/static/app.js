@@ -6,17 +6,34 @@ const state = { obstacles: null, world: null, trails: {}, chart: [], reports: {}
                 selected: null, qtable: null, approach: "", states: 0 };
 window.fleet = { frames: 0, agents: 0, obstacles: 0, chartPoints: 0, lastReply: null, positions: [] };
 const $ = (id) => document.getElementById(id);
-let ws;
+// The per-run token is in this page's address (?token=...); every request of the page carries it.
+// Nothing the fleet sends is ever put into the page as HTML: only as text (no innerHTML).
+const TOKEN = new URLSearchParams(location.search).get("token") || "";
+let ws, readOnly = false;
+
+function el(tag, text, cls) {
+  const e = document.createElement(tag);
+  if (text !== undefined && text !== null) e.textContent = String(text);
+  if (cls) e.className = cls;
+  return e;
+}
 
 function connect() {
-  ws = new WebSocket(`ws://${location.host}/ws`);
+  ws = new WebSocket(`ws://${location.host}/ws?token=${encodeURIComponent(TOKEN)}`);
   ws.onmessage = (ev) => {
     const m = JSON.parse(ev.data);
     if (m.type === "frame") onFrame(m);
+    else if (m.type === "hello") setReadOnly(!!m.read_only, "this dashboard is read-only: it takes no commands");
     else if (m.type === "reply") onReply(m);
     else if (m.type === "qtable") { if (m.id === state.selected) { state.qtable = m.table; drawHeat(); } }
   };
   ws.onclose = () => setTimeout(connect, 1000);  // the monitor restarted or the run ended
+}
+
+function setReadOnly(ro, why) {
+  readOnly = ro;
+  for (const id of ["pause", "resize", "w", "h"]) { $(id).disabled = ro; $(id).title = ro ? why : ""; }
+  $("reply").textContent = ro ? why : "";
 }
 
 function send(m) { if (ws && ws.readyState === 1) ws.send(JSON.stringify(m)); }
@@ -53,7 +70,11 @@ function drawFigures() {
              ["obstacles", s.obstacles], ["collisions", s.collisions], ["leaves", s.leaves],
              ["coll./px", (s.collisions_per_distance || 0).toFixed(4)], ["deadline misses", s.deadline_misses],
              ["rejected", s.rejected_messages]];
-  $("figures").innerHTML = f.map(([k, v]) => `<span>${k} <b>${v ?? "…"}</b></span>`).join("");
+  $("figures").replaceChildren(...f.map(([k, v]) => {
+    const span = el("span", `${k} `);
+    span.append(el("b", v ?? "…"));
+    return span;
+  }));
   $("pause").textContent = w && w.paused ? "Resume" : "Pause";
   if (w && !$("w").value) { $("w").value = Math.round(w.size[0]); $("h").value = Math.round(w.size[1]); }
 }
@@ -134,17 +155,24 @@ function drawCharts() {
 function drawTable() {
   const w = state.world; if (!w) return;
   const a = w.agents, alive = new Set(state.alive);
+  const known = (v) => v !== null && v !== undefined;
   const rows = a.id.map((id, i) => {
     const r = state.reports[String(id)] || {};
-    const act = a.action && a.action[i] !== null && a.action[i] !== undefined ? ACTIONS[a.action[i]] : "";
-    const rew = a.reward && a.reward[i] !== null && a.reward[i] !== undefined ? (Math.round(a.reward[i] * 10) / 10) : "";
+    const act = a.action && known(a.action[i]) ? (ACTIONS[a.action[i]] || "") : "";
+    const rew = a.reward && known(a.reward[i]) ? Math.round(a.reward[i] * 10) / 10 : "";
     const st = a.colliding[i] ? "colliding" : (a.waiting[i] ? "waiting" : "moving");
-    return `<tr data-id="${id}" class="${id === state.selected ? "sel" : ""} ${alive.has(id) ? "" : "dead"}">` +
-      `<td><span class="swatch" style="background:${a.colour[i]}"></span>${id}</td><td>${alive.has(id) ? "yes" : "no"}</td>` +
-      `<td>${st}</td><td>${act}</td><td>${rew}</td><td>${a.misses ? a.misses[i] : ""}</td><td>${r.coverage ?? ""}${r.coverage !== undefined ? " / " + state.states : ""}</td>` +
-      `<td>${r.rss ?? ""}</td><td>${r.steps ?? ""}</td></tr>`;
+    const tr = el("tr", null, `${id === state.selected ? "sel" : ""} ${alive.has(id) ? "" : "dead"}`);
+    tr.dataset.id = String(id);
+    const first = el("td");
+    const swatch = el("span", null, "swatch");
+    swatch.style.background = String(a.colour[i]);  // CSSOM: an invalid colour is simply ignored
+    first.append(swatch, String(id));
+    tr.append(first, el("td", alive.has(id) ? "yes" : "no"), el("td", st), el("td", act), el("td", rew),
+      el("td", a.misses ? a.misses[i] : ""),
+      el("td", known(r.coverage) ? `${r.coverage} / ${state.states}` : ""), el("td", r.rss ?? ""), el("td", r.steps ?? ""));
+    return tr;
   });
-  $("agents").tBodies[0].innerHTML = rows.join("");
+  $("agents").tBodies[0].replaceChildren(...rows);
 }
 
 function drawHeat() {
@@ -185,6 +213,7 @@ function worldXY(ev) {
 }
 
 $("world").addEventListener("click", (ev) => {
+  if (readOnly) return;
   const [x, y] = worldXY(ev);
   send(ev.shiftKey ? { type: "command", cmd: "remove_obstacle", x, y } : { type: "command", cmd: "add_obstacle", x, y });
 });

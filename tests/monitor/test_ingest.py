@@ -23,15 +23,16 @@ def test_events_in_order_are_aggregated_once():
     i = Ingest(Metrics(10.0))
     assert all(i.event(ev(t, col=(0,) if t == 1 else ())) for t in range(3))
     assert not i.event(ev(2))            # a repeat
-    assert not i.event(ev(5))            # a gap
+    assert not i.event(ev(5))            # a gap: held, until its next tick confirms it
     assert not i.event(b"\x00junk")      # not msgpack
-    assert i.rejected == 3 and i.metrics.total.collisions == 1 and i.metrics.last_tick == 2
+    assert i.rejected == 2 and i.metrics.total.collisions == 1 and i.metrics.last_tick == 2
 
 
 def test_a_late_monitor_counts_the_ticks_it_never_saw():
     i = Ingest(Metrics(10.0))
-    assert i.event(ev(40))
-    assert i.events_missed == 40 and i.metrics.total.decisions == 2
+    assert not i.event(ev(40))           # a first tick after 0: taken once the next confirms it
+    assert i.event(ev(41))
+    assert i.events_missed == 40 and i.metrics.total.decisions == 4
 
 
 def test_a_restarted_world_replays_ticks_that_are_counted_once():
@@ -41,6 +42,7 @@ def test_a_restarted_world_replays_ticks_that_are_counted_once():
     # the world died at tick 9 and resumed from its checkpoint at tick 5: a new epoch
     assert not any(i.event(ev(t, e=2)) for t in range(5, 10))   # already counted
     assert i.event(ev(10, e=2)) and i.metrics.total.decisions == 22 and i.events_missed == 0
+    assert i.rejected == 0
 
 
 def test_a_restarted_monitor_counts_the_ticks_it_was_down_for():
@@ -49,8 +51,44 @@ def test_a_restarted_monitor_counts_the_ticks_it_was_down_for():
         m.record_tick(t, [0], [], [], [], [0], 1.0, 1)
     i = Ingest(m)
     i.resumed(rejected=3, events_missed=0)
-    assert i.event(ev(12))
-    assert i.events_missed == 7 and i.rejected == 3
+    assert not i.event(ev(12)) and i.event(ev(13))
+    assert i.events_missed == 7 and i.rejected == 3 and i.metrics.last_tick == 13
+
+
+def test_a_forged_events_far_ahead_in_a_new_epoch_holds_nothing_up():
+    # issue 13, item 3: a new epoch and a tick 4,000,000 ahead made the monitor skip every real
+    # tick and refuse the real done
+    i = Ingest(Metrics(125.0))
+    for t in range(100):
+        i.event(ev(t, e=1))
+    assert not i.event(ev(4_000_100, e=99))
+    assert all(i.event(ev(t, e=1)) for t in range(100, 200))        # the real ticks go on
+    assert i.metrics.last_tick == 199 and i.events_missed == 0
+    done = dict(digest="00" * 32, obs=250, border=150, late=0, rej=0, wall=1.0, rss=50.0, reason="duration", miss=0)
+    assert i.done_message(encode("done", t=200, **done))
+    assert i.summary("r", CFG, "o", 1.0)["ticks"] == 200
+
+
+def test_forged_events_that_do_not_fit_the_world_are_refused():
+    i = Ingest(Metrics(125.0))
+    i.event(ev(0))
+    for bad in (ev(1, step=1e308), ev(1, dec=list(range(500_000)), alive=2),
+                ev(1, dec=[0, 1], col=[0, 1, 2]), ev(1, rw=[1e300, 0.0])):
+        assert not i.event(bad)
+    assert i.rejected == 4 and len(i.metrics.agents) == 2
+    st = i.status("r", CFG)
+    assert all(v is None or not isinstance(v, float) or v == v and abs(v) != float("inf") for v in st.values())
+
+
+def test_a_drain_returns_however_many_events_are_queued():
+    import queue
+
+    i = Ingest(Metrics(10.0))
+    q = queue.SimpleQueue()
+    for t in range(250):
+        q.put(ev(t))
+    assert i.drain(q, most=100) == 100 and i.metrics.last_tick == 99
+    assert i.drain(q, most=100) == 100 and i.drain(q, most=100) == 50 and i.drain(q) == 0
 
 
 def test_reports_of_strangers_are_held_until_their_token():
@@ -86,27 +124,54 @@ def test_done_ends_only_this_run_and_the_summary_takes_the_reports():
     assert i.done_message(encode("done", t=20, **done))
     i.token(0, True)
     i.token(1, True)
+    i.token(2, True)                                         # a bare token: it never reports
     i.report(0, report(20, final=True))
-    assert not i.finals_in(i.members())
+    i.report(1, report(19))
+    assert i.members() == {0, 1} and not i.finals_in(i.members())
     i.report(1, report(20, final=True))
     assert i.finals_in(i.members())
     s = i.summary("r1", CFG, "runs/r1", 35.0)
     assert s["ticks"] == 20 and s["agents"] == 2 and s["digest"] and s["rss_mb"]["agent_max"] == 29.0
     st = i.status("r1", CFG)
-    assert st["done"] and st["tick"] == 20 and st["agents_alive"] == 2
+    assert st["done"] and st["tick"] == 20 and st["agents_alive"] == 2   # the world's count (events' alive)
+
+
+def snap(tick=3, colour="#ff0000", obstacles=None, **agents):
+    a = {"id": [0], "xy": [[10.0, 20.0]], "colour": [colour], "heading": [90.0], "waiting": [False],
+         "colliding": [False], **agents}
+    o = obstacles if obstacles is not None else {"id": [1], "xy": [[1, 2]], "r": [5], "border": [False]}
+    return encode("snapshot", tick=tick, size=[100.0, 80.0], obstacles=o, agents=a)
 
 
 def test_the_view_builds_frames_and_forgets_a_malformed_snapshot():
     v = DashboardView("cardinal", 16)
     assert "world" not in v.frame({"tick": 0}, {}, set())
-    snap = encode("snapshot", tick=3, size=[100.0, 80.0], obstacles={"id": [1], "xy": [[1, 2]], "r": [5], "border": [False]},
-                  agents={"id": [0], "xy": [[10.0, 20.0]], "colour": ["#ff0000"]})
-    v.snapshot(snap)
+    v.snapshot(snap())
     f = v.frame({"tick": 3}, {0: {"coverage": 1, "rss": 28.0, "steps": 3}}, {0})
     assert f["world"]["tick"] == 3 and f["trails"] == {"0": [(10.0, 20.0)]} and f["reports"]["0"]["steps"] == 3
-    v.snapshot(encode("snapshot", tick=4, size=[1.0, 1.0], obstacles={}, agents={"id": [0]}))   # no xy
-    v.frame({}, {}, set())
-    assert v.rejected == 1 and v.frame({}, {}, set())["world"]["tick"] == 3
     v.chart_point({"tick": 10, "sim_seconds": 0.1, "collisions": 1, "leaves": 0, "collisions_per_distance": 0.1,
                    "deadline_misses": 0}, now=1e9)
     assert len(v.frame({}, {}, set())["chart"]) == 1
+
+
+def test_forged_snapshots_never_reach_a_frame():
+    # issue 13, items 2 and 6: an agent's colour carrying markup, obstacles: {} (killed the
+    # frame task), lists that disagree, a position that is not finite
+    v = DashboardView("cardinal", 16)
+    v.snapshot(snap())
+    v.frame({}, {}, set())
+    forged = [snap(4, colour='red"><img src=x onerror=alert(1)>'), snap(5, obstacles={}),
+              snap(6, xy=[[float("nan"), 1.0]]), snap(7, id=[0, 1]), snap(8, misses=[1, 2, 3])]
+    for k, data in enumerate(forged, 1):
+        v.snapshot(data)
+        assert v.frame({}, {}, set())["world"]["tick"] == 3 and v.rejected == k   # the last good one stays
+
+
+def test_q_tables_are_kept_only_for_known_agents_of_this_run_s_shape():
+    v = DashboardView("cardinal", 16)
+    good = encode("qtable", approach="cardinal", states=16, q=[0.0] * 64, visits=[0] * 16)
+    v.qtable(0, good, known=True)
+    v.qtable(9, good, known=False)                                                  # a stranger
+    v.qtable(1, encode("qtable", approach="cardinal", states=500, q=[0.0] * 2000, visits=[0] * 500))
+    v.qtable(2, encode("qtable", approach="cardinal", states=16, q=[0.0] * 10, visits=[0] * 16))
+    assert set(v.qtables) == {0} and v.rejected == 3

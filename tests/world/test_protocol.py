@@ -140,14 +140,49 @@ def test_host_keys():
             k.host_of(bad)
 
 
-def test_fresh_tick():
-    from fleet.wire.messages import MAX_TICK_JUMP, fresh_tick
+def test_a_follower_takes_the_world_s_ticks_in_order():
+    from fleet.wire.messages import TickFollower
 
-    assert fresh_tick(0, -1) and fresh_tick(2**40, -1)          # the first tick seen: anything
-    assert fresh_tick(11, 10) and fresh_tick(10 + MAX_TICK_JUMP, 10)
-    assert not fresh_tick(10, 10) and not fresh_tick(9, 10)      # repeated, stale
-    assert not fresh_tick(11 + MAX_TICK_JUMP, 10)                # absurdly far ahead
-    assert fresh_tick(3, 3 + MAX_TICK_JUMP + 1)                  # far behind: a world started over
+    f = TickFollower(jump=12)
+    assert f.take(0, 7) and f.take(1, 7) and f.take(11, 7)       # a Wait of 10 ticks: a jump it expects
+    assert not f.take(11, 7) and not f.take(5, 7)                 # a repeat, an old tick
+    assert f.last == 11
+
+
+def test_one_forged_far_future_tick_cannot_carry_a_learner_away():
+    # issue 13, item 4: a forged sense with the real epoch and tick t + 4,000,000
+    from fleet.wire.messages import TickFollower
+
+    f = TickFollower(jump=12)
+    for t in range(10):
+        assert f.take(t, 7)
+    assert not f.take(4_000_010, 7)                                # held, not taken
+    assert all(f.take(t, 7) for t in range(10, 20))               # the real ticks go on
+    assert not f.take(4_000_030, 7) and not f.take(3, 7)
+
+
+def test_a_real_jump_is_taken_on_its_second_tick():
+    from fleet.wire.messages import TickFollower
+
+    f = TickFollower(jump=12)
+    f.take(100, 7)
+    assert not f.take(600, 7)          # the link was cut for 4 s: the first tick after it waits...
+    assert f.take(601, 7)              # ...for the next one, which confirms it
+    f2 = TickFollower(jump=12)
+    f2.take(4_000_000, 7)              # a forged first tick (before the real ones came)
+    assert not f2.take(0, 7) and f2.take(1, 7)   # the real stream takes over on its second tick
+
+
+def test_a_restarted_world_rewinds_and_is_taken_at_once():
+    from fleet.wire.messages import TickFollower
+
+    f = TickFollower(jump=12)
+    for t in range(600):
+        f.take(t, 7)
+    assert f.take(500, 8)              # a new epoch at its checkpoint: taken
+    assert f.take(501, 8) and not f.take(520, 7)   # and the old epoch's far tick is not
+    assert not f.take(90_000, 9)       # a new epoch far ahead: held
+    assert f.take(502, 8)
 
 
 def test_flat_scans_survive_exactly():

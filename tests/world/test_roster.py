@@ -72,16 +72,34 @@ def test_non_contiguous_host_members_are_cut_from_the_flat_scan():
     assert h["ids"] == [0, 2] and f64_list(h["b"]).tolist() == s.bearings[0] + s.bearings[2]
 
 
-def test_an_agent_moving_to_a_host_ignores_the_end_of_its_old_token():
+def test_a_stranger_s_host_token_neither_takes_an_agent_over_nor_takes_it_out():
+    # issue 13, item 5: alive/agent/0/host/evil for 2 s, then dropped, removed the real agent 0
     r, log = roster()
     w = World(WorldConfig(n_obstacles=0, border=False), agent_ids=[])
-    r.token(5, None, True)
-    r.apply(w, 5, True, None)
-    r.token(5, "h5", True)                      # its learner moved to a host
-    assert r.apply(w, 5, True, "h5") == "moved" and ("undeclare", "fleet/r1/agent/5/sense") in log
-    assert not r.token(5, None, False)          # the old token's end: ignored
-    assert r.alive_now() == {5} and 5 in w
-    assert r.token(5, "h5", False) and r.apply(w, 5, False, "h5") == "left" and 5 not in w
+    for change in r.token(0, None, True):
+        r.apply(w, *change)
+    assert r.token(0, "evil", True) == [] and r.carrier_of(0) is None and r.rejected == 1
+    assert r.token(0, "evil", False) == []
+    assert r.alive_now() == {0} and 0 in w
+
+
+def test_a_learner_that_moved_to_a_host_takes_over_when_its_old_token_goes():
+    r, log = roster()
+    w = World(WorldConfig(n_obstacles=0, border=False), agent_ids=[])
+    for change in r.token(5, None, True):
+        r.apply(w, *change)
+    assert r.token(5, "h5", True) == []         # its new carrier, before the old token went: standby
+    changes = r.token(5, None, False)
+    assert changes == [(5, False, None), (5, True, "h5")]
+    assert [r.apply(w, *c) for c in changes] == ["left", "joined"] and r.carrier_of(5) == "h5"
+    assert ("undeclare", "fleet/r1/agent/5/sense") in log and ("declare", "fleet/r1/host/h5/sense") in log
+
+
+def test_tokens_of_agents_the_world_does_not_admit_are_refused():
+    log = []
+    r = Roster(Keys("r1"), lambda key: Pub(key, log), admit=lambda aid: aid < 3)
+    assert r.token(2, None, True) and r.token(7, None, True) == [] and r.token(400, "h", True) == []
+    assert r.alive_now() == {2} and r.rejected == 2
 
 
 def test_commands_change_the_world_or_say_why_not():
