@@ -123,6 +123,12 @@ class LearnerNode:
         else:
             self.rejected += 1
 
+    def on_world(self, sample: zenoh.Sample) -> None:
+        """The world's liveliness token: when it goes, the next epoch may be a restarted world."""
+        if sample.kind == zenoh.SampleKind.DELETE:
+            for slot in self.slots.values():
+                slot.follow.world_gone()
+
     def on_qtable_request(self, sample: zenoh.Sample) -> None:
         try:
             aid = self.keys.agent_id_of(sample.key_expr)
@@ -165,7 +171,8 @@ class LearnerNode:
                     *(s.liveliness().declare_token(k.alive_agent(slot.id, self.host)) for slot in slots)]
             say(f"host {self.host}: {len(slots)} learners ({slots[0].id}..{slots[-1].id}), "
                 f"{self.stepper.name}")
-        return [*decl, s.declare_subscriber(k.done, self.on_done)]
+        return [*decl, s.declare_subscriber(k.done, self.on_done),
+                s.liveliness().declare_subscriber(k.alive_world, self.on_world, history=True)]
 
     def run(self) -> None:
         decl = self._declare()  # [tick subscriber, q requests, tokens..., done]

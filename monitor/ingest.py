@@ -3,8 +3,9 @@
 The monitor process hands every message it receives to an ``Ingest``; the rules are here, with
 unit tests of their own (docs/protocol.md, "What receivers refuse beyond the schema"):
 
-- **events** come one tick at a time, in order. A new world epoch is a restarted world
-  replaying from its checkpoint: ticks already counted are skipped (counted once). A tick after
+- **events** come one tick at a time, in order. A new world epoch, once the world's token was
+  seen to go, is a restarted world replaying from its checkpoint: ticks already counted are
+  skipped (counted once); another epoch while the world runs is a forgery. A tick after
   a gap (a monitor that came up late, or was down, or a forgery) counts only once the next tick
   of the same epoch confirms it; then the ticks the monitor never saw are counted in
   ``events_missed``. A repeat within an epoch is rejected. So one forged ``events``, however well
@@ -19,17 +20,21 @@ from __future__ import annotations
 
 import logging
 import threading
+import time
 
 from fleet.monitor.metrics import Metrics
 from fleet.monitor.summary import build_summary, run_digest
 from fleet.wire.errors import ProtocolError
-from fleet.wire.messages import MAX_TICK_JUMP, decode, ends_this_run
+from fleet.wire.messages import MAX_TICK_JUMP, MAX_TICK_RATE, decode, ends_this_run
 from fleet.wire.tokens import Carriers
 
 log = logging.getLogger("fleet.monitor")
 
 #: Most reports held for agents not (yet) seen alive.
 MAX_HELD = 10_000
+#: A restarted world's first tick may be this far past the last tick counted (the events of the
+#: tick it checkpointed at may not have left before it died); further is a forgery.
+NEW_EPOCH_SLACK = 2
 #: Most events one drain aggregates before it returns (so a flood cannot hold up the loop's
 #: flushes, status and the end of the run).
 DRAIN_MAX = 10_000
@@ -45,6 +50,8 @@ class Ingest:
         self.events_missed = 0             # world ticks this monitor never saw
         self._gap: dict | None = None      # a tick after a gap, waiting for the next one to confirm it
         self._replay: int | None = None    # the last tick a restarted world replayed
+        self._resumed_at, self._down_for = time.monotonic(), 0.0
+        self._world_gone = False           # the world's token ended since the epoch began
         self.rejected = 0
         self.reports: dict[int, dict] = {}
         self.held: dict[int, dict] = {}    # reports of agents never seen alive
@@ -53,9 +60,11 @@ class Ingest:
         self.carriers = Carriers()         # who speaks for each agent (wire/tokens.py)
         self.done: dict | None = None
 
-    def resumed(self, rejected: int, events_missed: int) -> None:
-        """Continue a monitor that died (its metrics were restored into ``self.metrics``)."""
+    def resumed(self, rejected: int, events_missed: int, down_for: float = 0.0) -> None:
+        """Continue a monitor that died (its metrics were restored into ``self.metrics``);
+        ``down_for``: seconds since its state was saved."""
         self.rejected, self.events_missed = rejected, events_missed
+        self._resumed_at, self._down_for = time.monotonic(), max(0.0, down_for)
         if self.metrics.last_tick >= 0:
             self.last = {"t": self.metrics.last_tick}
 
@@ -69,19 +78,41 @@ class Ingest:
             return False
         t, ep, last = e["t"], e.get("e"), self.last
         if not last:
-            if t == 0:
-                return self._record(e)                    # the run's first tick
-            return self._confirm(e, 0)                    # a late monitor's first tick
+            return self._record(e) if t == 0 else self._confirm(e, 0)   # a late monitor's first tick
         lt = last["t"]
-        if t == lt + 1:
-            return self._record(e)                        # the next tick (of a restarted world too)
-        if t <= lt and (ep != self.epoch or (self._replay is not None and t == self._replay + 1)):
-            self.epoch, self._replay = ep, t              # a restarted world replays from its
-            return False                                  # checkpoint: ticks counted once
-        if t <= lt:
-            self.rejected += 1                            # a repeat, or a forgery
+        if self.epoch is not None and ep == self.epoch:
+            if t == lt + 1:
+                return self._record(e)                    # the next tick
+            if t <= lt and self._replay is not None and t == self._replay + 1:
+                self._replay = t                          # a restarted world replaying: counted once
+                return False
+            self.rejected += 1                            # the world's ticks come one by one:
+            return False                                  # a repeat, a gap or a forgery
+        if self.epoch is not None and not self._world_gone:
+            self.rejected += 1                            # another epoch while the world runs: a forgery
             return False
-        return self._confirm(e, lt + 1)                   # ahead: a monitor that was down, or a forgery
+        if t <= lt:
+            self.epoch, self._replay = ep, t              # a restarted world replays from its checkpoint
+            self._world_gone = False
+            return False
+        if self.epoch is None:                            # this monitor resumed: the world went on
+            return self._confirm(e, lt + 1, self._gap_bound())
+        if t <= lt + NEW_EPOCH_SLACK:                     # a restarted world, just past what was counted
+            self.events_missed += t - lt - 1
+            self._world_gone = False
+            return self._record(e)
+        self.rejected += 1                                # a new epoch never jumps ahead: a forgery
+        return False
+
+    def world_gone(self) -> None:
+        """The world's liveliness token ended: the next epoch may be a restarted world's."""
+        self._world_gone = True
+
+    def _gap_bound(self) -> float:
+        """How far ahead of its state a resumed monitor may find the world: as far as it could
+        tick while the monitor was down."""
+        down = time.monotonic() - self._resumed_at + self._down_for + 10.0
+        return MAX_TICK_RATE * down
 
     def drain(self, q, block: float = 0.0, most: int = DRAIN_MAX) -> int:
         """Aggregate the ``events`` payloads queued in ``q`` (a queue.SimpleQueue): wait up to
@@ -98,9 +129,13 @@ class Ingest:
             n += 1
         return n
 
-    def _confirm(self, e: dict, expected: int) -> bool:
+    def _confirm(self, e: dict, expected: int, most: float = MAX_TICK_JUMP) -> bool:
         """A tick after a gap (from ``expected`` on) counts only with the next tick of the same
-        epoch after it: a forged tick far ahead, however well formed, is never aggregated."""
+        epoch after it, and only within ``most`` ticks: one forged tick, however well formed, is
+        never aggregated."""
+        if e["t"] - expected > most:
+            self.rejected += 1
+            return False
         g = self._gap
         if g is not None and g.get("e") == e.get("e") and e["t"] == g["t"] + 1:
             self._gap = None
@@ -167,10 +202,11 @@ class Ingest:
             return expected <= {aid for aid, r in self.reports.items() if r.get("final")}
 
     def members(self) -> set[int]:
-        """The agents whose final report the end of the run waits for: those that reported (a
-        learner reports as soon as it starts; a bare token, a phantom, never does)."""
+        """The agents of the run: those that reported (a learner reports as soon as it starts; a
+        bare token never does) and that the world stepped (a learner the world did not admit is
+        none of the run's). The end of the run waits for their final reports."""
         with self._lock:
-            return set(self.reports)
+            return {aid for aid in self.reports if aid in self.metrics.agents}
 
     # ------------------------------------------------------------------ the end
     def done_message(self, data: bytes) -> bool:
@@ -225,8 +261,9 @@ class Ingest:
         """The run's final summary, from what the world's done and the learners' reports said."""
         d = self.done or {}
         st = self.status(run, cfg)
+        members = self.members()
         with self._lock:
-            reports = dict(self.reports)
+            reports = {aid: r for aid, r in self.reports.items() if aid in members}
         q = {aid: bytes.fromhex(r["q"]) for aid, r in reports.items()}
         agent_rss = [r["rss"] for r in reports.values()]
         return build_summary(

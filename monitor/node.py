@@ -78,7 +78,8 @@ class MonitorNode:
         except (OSError, ValueError, KeyError, TypeError) as e:
             raise ConfigError(f"cannot resume from {path}: {e}") from None
         self.ingest = Ingest(metrics)
-        self.ingest.resumed(int(st.get("rejected", 0)), int(st.get("events_missed", 0)))
+        self.ingest.resumed(int(st.get("rejected", 0)), int(st.get("events_missed", 0)),
+                            down_for=time.time() - path.stat().st_mtime)
         log.info("resumed from %s at tick %d (%d series rows)", path, metrics.last_tick, metrics._emitted)
 
     def _save_state(self) -> None:
@@ -152,17 +153,22 @@ class MonitorNode:
         s, k = self.s, self.keys
         subs = [s.declare_subscriber(k.events, lambda sample: self.events.put(sample.payload.to_bytes())),
                 s.declare_subscriber(k.report_all, self.on_report), s.declare_subscriber(k.done, self.on_done),
-                s.liveliness().declare_subscriber(k.alive_agent_all, self.on_alive, history=True)]
+                s.liveliness().declare_subscriber(k.alive_agent_all, self.on_alive, history=True),
+                s.liveliness().declare_subscriber(
+                    k.alive_world, lambda smp: smp.kind == zenoh.SampleKind.DELETE and self.ingest.world_gone(),
+                    history=True)]
         if self.dashboard_port is not None:
             from fleet.monitor.dashboard import Dashboard
 
             subs.append(s.declare_subscriber(k.snapshot, lambda sample: self.view.snapshot(sample.payload.to_bytes())))
             subs.append(s.declare_subscriber(k.qtable_all, self.on_qtable))
-            token = self.dashboard_token or os.environ.get("FLEET_DASHBOARD_TOKEN") or (
-                None if self.read_only else secrets.token_urlsafe(18))
+            given = self.dashboard_token or os.environ.get("FLEET_DASHBOARD_TOKEN")
+            token = given or (None if self.read_only else secrets.token_urlsafe(18))
             self.dashboard = Dashboard(self.frame, self.command, self.get_qtable, host=self.dashboard_host,
                                        port=self.dashboard_port, token=token, read_only=self.read_only)
-            log.info("dashboard at %s", self.dashboard.start())
+            url = self.dashboard.start()
+            # a token it was given (fleet run's, which prints it) stays out of its log; its own is shown
+            log.info("dashboard at %s", url.replace(token, "...") if given else url)
         subs.append(s.declare_queryable(k.status, lambda q: q.reply(k.status, encode("status", **self.status))))
         subs.append(s.liveliness().declare_token(k.alive_monitor))
         quiet_gc()

@@ -53,12 +53,15 @@ class DashboardView:
         """Agent ``aid``'s ``qtable`` message. Kept only for an agent the monitor knows, with the
         run's own approach and number of states, one per agent: what forged ones can cost is
         bounded by the fleet's own tables."""
+        if not known or len(data) > 512 + 45 * self.n_states:  # (larger than a table of this run: not decoded)
+            self.rejected += 1
+            return
         try:
             m = decode("qtable", data)
         except ProtocolError:
             self.rejected += 1
             return
-        if not known or m["approach"] != self.approach or m["states"] != self.n_states:
+        if m["approach"] != self.approach or m["states"] != self.n_states:
             self.rejected += 1
             return
         self.qtables[aid] = {"approach": m["approach"], "states": m["states"], "q": m["q"], "visits": m["visits"]}

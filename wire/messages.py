@@ -37,41 +37,68 @@ MAX_STEP = 1e4        # px an agent moves in a tick
 MAX_TICK_JUMP = 125 * 3600 * 10
 
 
+#: The fastest a world ticks, for bounding a jump by the time it had: lockstep in one process
+#: runs about 4,000 ticks per second here, a Zenoh fleet about 1,000.
+MAX_TICK_RATE = 20_000
+
+
 class TickFollower:
     """Which ticks of one world's stream a receiver takes (an agent's ``sense``, a host's
-    learners): ticks go forward one by one, or by up to ``jump`` (an agent in a Wait is not
-    asked for ``wait_ticks`` ticks). A restarted world (a new epoch) rewinds to its checkpoint
-    and is taken at once. Anything else, a jump further ahead or far behind, or a new epoch that
-    does not rewind, is taken only once a second tick just after it, from the same epoch,
-    confirms it: so one forged tick, however well formed, cannot carry a learner away from the
-    world's real ticks (it only costs the one real tick that confirms a real jump)."""
+    learners). Ticks go forward one by one, or by up to ``jump`` (an agent in a Wait is not asked
+    for ``wait_ticks`` ticks). Another world epoch is taken only after the world process was seen
+    to go (its liveliness token ended: ``world_gone``), which no stranger can fake while the world
+    runs: a restarted world rewinds to its checkpoint and is taken at once. A jump further ahead
+    (the link was cut) is taken only once a second tick just after it, from the same epoch,
+    confirms it, and only as far as the world could have ticked since the last tick taken
+    (``MAX_TICK_RATE``). Until its first tick has been followed by another, a pair of ticks may
+    replace it (a forged first tick). So no forged tick, however well formed, carries a learner
+    away from the world's ticks; a real jump costs the one tick that confirms it."""
 
-    __slots__ = ("jump", "last", "epoch", "_pending")
+    __slots__ = ("jump", "last", "epoch", "_pending", "_at", "_sure", "_now", "_rate", "_gone")
 
-    def __init__(self, jump: int) -> None:
+    def __init__(self, jump: int, now=None, max_rate: float = MAX_TICK_RATE) -> None:
+        import time
+
         self.jump = max(1, int(jump))
         self.last = -1                  # the last tick taken (-1: none yet)
         self.epoch: int | None = None   # the world process's epoch it came with
         self._pending: tuple | None = None
+        self._now = now or time.monotonic
+        self._rate = max_rate
+        self._at = 0.0                  # when the last tick was taken
+        self._sure = False              # the last tick taken was followed by another
+        self._gone = False              # the world process was seen to go since then
+
+    def world_gone(self) -> None:
+        """The world's liveliness token ended: the next epoch may be a restarted world."""
+        self._gone = True
 
     def take(self, t: int, epoch: int | None = None) -> bool:
         last, jump = self.last, self.jump
+        sure = True
         if last < 0:
-            ok = True                                        # the first tick
+            ok, sure = True, False                               # the first tick
         elif epoch == self.epoch:
             if last < t <= last + jump:
-                ok = True                                    # the usual case
+                ok = True                                        # the usual case
             elif last - jump <= t <= last:
-                return False                                 # a repeat, or late
+                return False                                     # a repeat, or late
+            elif t > last:
+                ok = self._confirms(t, epoch, t - last)          # far ahead
             else:
-                ok = self._confirms(t, epoch)                # far ahead, or far behind
+                ok = not self._sure and self._confirms(t, epoch, 0)  # far behind a first tick never followed
+        elif self._gone or not self._sure:
+            ok = t <= last + jump or self._confirms(t, epoch, t - last)  # a restarted world rewinds
         else:
-            ok = t <= last + jump or self._confirms(t, epoch)  # a restarted world rewinds
+            return False                                         # another epoch while the world runs
         if ok:
-            self.last, self.epoch, self._pending = t, epoch, None
+            self.last, self.epoch, self._pending, self._at, self._sure = t, epoch, None, self._now(), sure
+            self._gone = False
         return ok
 
-    def _confirms(self, t: int, epoch: int | None) -> bool:
+    def _confirms(self, t: int, epoch: int | None, ahead: int) -> bool:
+        if ahead > self.jump + self._rate * (self._now() - self._at):
+            return False                                          # further than the world could go
         p = self._pending
         if p is not None and p[0] == epoch and p[1] < t <= p[1] + self.jump:
             return True
@@ -269,6 +296,11 @@ SCHEMAS: dict[str, dict[str, tuple[Callable[[Any], bool], bool]]] = {
 
 COMMANDS = ("add_obstacle", "remove_obstacle", "resize", "pause", "resume", "stop")
 
+#: The longest list a message of each kind may hold, refused by the parser itself before it
+#: allocates anything (a forged list of millions costs nothing but its bytes).
+MAX_ARRAY = {"sense": MAX_SCAN, "act": 16, "hsense": MAX_AGENTS, "hact": MAX_AGENTS, "events": MAX_AGENTS,
+             "done": 16, "report": 16, "qtable": 4 * MAX_STATES, "command": 16, "reply": 4096, "status": 64}
+
 
 def encode(kind: str, **fields: Any) -> bytes:
     """A message of ``kind`` as msgpack bytes (the schema version is added)."""
@@ -280,7 +312,8 @@ def encode(kind: str, **fields: Any) -> bytes:
 def decode(kind: str, data: bytes) -> dict:
     """Parse and validate a message of ``kind``; ProtocolError says why it is refused."""
     try:
-        m = msgpack.unpackb(data, raw=False, strict_map_key=True)
+        m = msgpack.unpackb(data, raw=False, strict_map_key=True, max_array_len=MAX_ARRAY.get(kind, MAX_IDS),
+                            max_map_len=256, max_str_len=1 << 16)
     except Exception as e:
         raise ProtocolError(f"{kind}: not msgpack ({type(e).__name__})") from None
     if not isinstance(m, dict):

@@ -67,6 +67,66 @@ def payloads(kind: str, rng: random.Random) -> list[bytes]:
     return out
 
 
+def forge(s, k: Keys, agents: list[int], hosts: list[str], sent: dict) -> None:
+    """Well-formed forgeries (issue 13, items 3 to 6), timed on the real run: its epoch and tick
+    are read off the world's own events first."""
+    import zenoh
+
+    seen: list[dict] = []
+    sub = s.declare_subscriber(k.events, lambda smp: seen.append(msgpack.unpackb(smp.payload.to_bytes())))
+    t_end = time.monotonic() + 10
+    while not seen and time.monotonic() < t_end:
+        time.sleep(0.05)
+    sub.undeclare()
+    if not seen:
+        return
+    e, t = seen[-1]["e"], seen[-1]["t"]
+    import os
+
+    parts = set((os.environ.get("FORGE_PARTS") or "events,sense,qtable,snapshot,token").split(","))
+
+    def put(key, data, kind):
+        if kind.split()[-1] not in parts and kind.split()[-1].rstrip("s") not in parts:
+            return
+        s.put(key, data)
+        sent[kind] = sent.get(kind, 0) + 1
+
+    ev = dict(dec=[0], col=[0], ent=[0], left=[], mv=[0], step=1.0, rw=[1.0], late=0, miss=0, rej=0, obs=1, alive=1)
+    put(k.events, encode("events", t=t + 4_000_000, e=e + 1, **ev), "forged events")       # a new epoch far ahead
+    put(k.events, encode("events", t=t + 4_000_001, e=e + 1, **ev), "forged events")       # and its confirmation
+    put(k.events, encode("events", t=t + 2, e=e, **{**ev, "step": 1e308}), "forged events")
+    many = list(range(10_000_000, 10_500_000))
+    for j in range(4):
+        put(k.events, encode("events", t=t + 3 + j, e=e, **{**ev, "dec": many, "mv": many, "rw": [None] * len(many)}),
+            "forged events")
+    for aid in agents:                                                                 # the real epoch, far ahead
+        put(k.sense(aid), encode("sense", t=t + 4_000_000, b=[1.0], d=[50.0], f=0, e=e), "forged sense")
+    for h in hosts:
+        put(k.host_sense(h), encode("hsense", t=t + 4_000_000, ids=[agents[0]], n=[1], b=f64_bytes([1.0]),
+                                    d=f64_bytes([50.0]), f=[0], e=e), "forged hsense")
+    big = [1.0] * 99_999
+    for j in range(100):                                                               # Q-tables kept forever
+        put(k.qtable(agents[j % len(agents)] if j % 2 else 50_000 + j),
+            encode("qtable", approach="cardinal", states=16, q=[0.0] * 64, visits=[0] * 16) if j % 2 else
+            encode("qtable", approach="angle-distance", states=24_999, q=big + [0.0] * 1, visits=[0] * 24_999),
+            "forged qtable")
+    hostile = 'red"><img src=x onerror="window.__pwned=1">'
+    put(k.snapshot, encode("snapshot", tick=t + 5, size=[100.0, 100.0], obstacles={},
+                           agents={"id": [0], "xy": [[1.0, 1.0]], "colour": [hostile], "heading": [0.0],
+                                   "waiting": [False], "colliding": [False]}), "forged snapshot")
+    if "token" not in parts:
+        return
+    hijack = s.liveliness().declare_token(f"{k.prefix}/alive/agent/{agents[0]}/host/evil")  # a carrier's token
+    phantoms = [s.liveliness().declare_token(f"{k.prefix}/alive/agent/{90_000 + j}") for j in range(300)]
+    sent["forged token"] = 1 + len(phantoms)
+    time.sleep(2.0)
+    hijack.undeclare()
+    for tok in phantoms:
+        tok.undeclare()
+    time.sleep(0.5)
+    del zenoh
+
+
 def main() -> None:
     p = argparse.ArgumentParser()
     p.add_argument("--connect", required=True)
@@ -74,6 +134,7 @@ def main() -> None:
     p.add_argument("--agents", default="0")
     p.add_argument("--hosts", default="")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--forge", action="store_true", help="also the well-formed forgeries of issue 13 (items 3-6)")
     a = p.parse_args()
     rng = random.Random(a.seed)
     k = Keys(a.run)
@@ -112,6 +173,8 @@ def main() -> None:
             t.undeclare()
         sent["token"] = len(tokens)
         time.sleep(0.5)
+        if a.forge:
+            forge(s, k, agents, hosts, sent)
     print(json.dumps(sent))
 
 

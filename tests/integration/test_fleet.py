@@ -187,7 +187,8 @@ def test_late_joiner_is_added(tmp_path, run_id, spawn):
     ep = f"tcp/127.0.0.1:{port}"
     out = tmp_path / "mon"
     world = spawn(fleet_cmd("world", "--listen", ep, "--run", run_id, "--agents", "2", "--obstacles", "40",
-                            "--duration", "10", "--join-timeout", "20", "--out", str(tmp_path / "world")))
+                            "--duration", "10", "--join-timeout", "20", "--out", str(tmp_path / "world"),
+                            "--admit-ids", "7"))
     spawn(module_cmd("fleet.monitor.node", "--connect", ep, "--run", run_id, "--out", str(out)))
     for i in (0, 1):
         spawn(module_cmd("fleet.agent.node", "--connect", ep, "--run", run_id, "--id", str(i),
@@ -195,16 +196,20 @@ def test_late_joiner_is_added(tmp_path, run_id, spawn):
     wait_until(lambda: series_rows(out) >= 2, 60, "two seconds of the run")
     spawn(module_cmd("fleet.agent.node", "--connect", ep, "--run", run_id, "--id", "7",
                      "--checkpoint-dir", str(tmp_path / "ck")))
+    stranger = spawn(module_cmd("fleet.agent.node", "--connect", ep, "--run", run_id, "--id", "8",
+                                "--checkpoint-dir", str(tmp_path / "ck")))   # not admitted: never joins
     _, err = world.communicate(timeout=60)
     assert world.returncode == 0, err[-2000:]
     joined = [line for line in err.splitlines() if "agent 7 joined at tick" in line]
-    assert joined
+    assert joined and not any("agent 8 joined" in line for line in err.splitlines())
+    stranger.communicate(timeout=30)
     tick = int(joined[0].rsplit(" ", 1)[1])
     assert tick > 0
     wait_until(lambda: (out / "summary.json").exists(), 20, "the monitor's summary")
     s = json.loads((out / "summary.json").read_text())
-    assert s["agents"] == 3
+    assert s["agents"] == 3 and s["rejected_messages"] >= 1   # agent 8's token, refused and counted
     rows = {r["agent"]: r for r in csv.DictReader((out / "agents.csv").open())}
+    assert "8" not in rows
     assert 0 < int(rows["7"]["decisions"]) <= 1250 - tick  # it decided only once it had joined
 
 
@@ -463,8 +468,10 @@ def test_a_frozen_agent_stalls_lockstep_once_not_every_tick(tmp_path, run_id, sp
 
 @pytest.mark.parametrize("per_process", [1, 2])
 def test_fuzz_on_every_key_changes_nothing(tmp_path, run_id, spawn, per_process):
-    """Garbage on every key any process subscribes to: nothing crashes, every rejection is
-    counted, and the lockstep run's digest equals that of an undisturbed run."""
+    """Garbage on every key any process subscribes to, and well-formed forgeries (a new epoch far
+    ahead, a far-future sense in the real epoch, a stranger's host token, phantom tokens, Q-tables,
+    a hostile snapshot): nothing crashes or freezes, every rejection is counted, memory stays
+    bounded, and the lockstep run's digest equals that of an undisturbed run."""
     from fleet.wire.transport import free_port
 
     common = ["--clock", "lockstep", "--agents", "4", "--obstacles", "60", "--duration", "80", "--seed", "3"]
@@ -476,7 +483,8 @@ def test_fuzz_on_every_key_changes_nothing(tmp_path, run_id, spawn, per_process)
     wait_until(lambda: series_rows(out) >= 2, 60, "the fleet to run")
     hosts = "h0,h2" if per_process == 2 else ""
     f = subprocess.run(module_cmd("tests.integration.fuzzer", "--connect", f"tcp/127.0.0.1:{port}", "--run", run_id,
-                                  "--agents", "0,1,2,3", "--hosts", hosts), capture_output=True, text=True, timeout=120)
+                                  "--agents", "0,1,2,3", "--hosts", hosts, "--forge"),
+                       capture_output=True, text=True, timeout=120)
     assert f.returncode == 0, f.stderr[-2000:]
     sent = json.loads(f.stdout)
     st = subprocess.run(fleet_cmd("status", "--connect", f"tcp/127.0.0.1:{port}", "--run", run_id, "--json"),
@@ -485,8 +493,10 @@ def test_fuzz_on_every_key_changes_nothing(tmp_path, run_id, spawn, per_process)
     assert p.returncode == 0, err[-2000:]
     s = json.loads(out_s)
     assert s["ticks"] == clean["ticks"] == 10_000 and s["restarts"] == 0
-    assert s["lockstep_timeouts"] == 0, s
-    assert s["digest"] == clean["digest"]                      # the garbage changed nothing
+    assert s["lockstep_timeouts"] == 0, s                      # nothing froze a learner
+    assert s["digest"] == clean["digest"]                      # the garbage and the forgeries changed nothing
+    assert (s["collisions"], s["agents"], s["end"]) == (clean["collisions"], 4, "duration")
+    assert s["rss_mb"]["monitor"] < clean["rss_mb"]["monitor"] + 40   # bounded: 100 forged Q-tables, 2M ids
     assert s["rejected_messages"] > 100 and clean["rejected_messages"] == 0
     if st.returncode == 0:                                     # the run may have ended already
         assert json.loads(st.stdout)["rejected_messages"] > 0

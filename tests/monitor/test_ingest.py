@@ -23,9 +23,9 @@ def test_events_in_order_are_aggregated_once():
     i = Ingest(Metrics(10.0))
     assert all(i.event(ev(t, col=(0,) if t == 1 else ())) for t in range(3))
     assert not i.event(ev(2))            # a repeat
-    assert not i.event(ev(5))            # a gap: held, until its next tick confirms it
+    assert not i.event(ev(5)) and not i.event(ev(6))   # a gap in an epoch: never (the world skips no tick)
     assert not i.event(b"\x00junk")      # not msgpack
-    assert i.rejected == 2 and i.metrics.total.collisions == 1 and i.metrics.last_tick == 2
+    assert i.rejected == 4 and i.metrics.total.collisions == 1 and i.metrics.last_tick == 2
 
 
 def test_a_late_monitor_counts_the_ticks_it_never_saw():
@@ -40,9 +40,21 @@ def test_a_restarted_world_replays_ticks_that_are_counted_once():
     for t in range(10):
         i.event(ev(t, e=1))
     # the world died at tick 9 and resumed from its checkpoint at tick 5: a new epoch
+    assert not i.event(ev(5, e=2)) and i.rejected == 1            # not before its token went
+    i.world_gone()
     assert not any(i.event(ev(t, e=2)) for t in range(5, 10))   # already counted
     assert i.event(ev(10, e=2)) and i.metrics.total.decisions == 22 and i.events_missed == 0
-    assert i.rejected == 0
+    assert i.rejected == 1
+
+
+def test_a_restarted_world_may_start_just_past_what_was_counted():
+    i = Ingest(Metrics(10.0))
+    for t in range(10):
+        i.event(ev(t, e=1))
+    i.world_gone()
+    assert i.event(ev(11, e=2)) and i.events_missed == 1   # tick 10's events died with the world
+    i.world_gone()
+    assert not i.event(ev(500, e=3)) and i.rejected == 1   # a new epoch never jumps far ahead
 
 
 def test_a_restarted_monitor_counts_the_ticks_it_was_down_for():
@@ -61,7 +73,8 @@ def test_a_forged_events_far_ahead_in_a_new_epoch_holds_nothing_up():
     i = Ingest(Metrics(125.0))
     for t in range(100):
         i.event(ev(t, e=1))
-    assert not i.event(ev(4_000_100, e=99))
+    assert not i.event(ev(4_000_100, e=99)) and not i.event(ev(4_000_101, e=99))   # a pair, even
+    assert not i.event(ev(4_000_100, e=1)) and not i.event(ev(4_000_101, e=1))     # in the real epoch
     assert all(i.event(ev(t, e=1)) for t in range(100, 200))        # the real ticks go on
     assert i.metrics.last_tick == 199 and i.events_missed == 0
     done = dict(digest="00" * 32, obs=250, border=150, late=0, rej=0, wall=1.0, rss=50.0, reason="duration", miss=0)

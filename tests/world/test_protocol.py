@@ -140,10 +140,23 @@ def test_host_keys():
             k.host_of(bad)
 
 
-def test_a_follower_takes_the_world_s_ticks_in_order():
+class Clock:
+    def __init__(self):
+        self.t = 1000.0
+
+    def __call__(self):
+        return self.t
+
+
+def follower(jump=12):
     from fleet.wire.messages import TickFollower
 
-    f = TickFollower(jump=12)
+    clock = Clock()
+    return TickFollower(jump, now=clock), clock
+
+
+def test_a_follower_takes_the_world_s_ticks_in_order():
+    f, _ = follower()
     assert f.take(0, 7) and f.take(1, 7) and f.take(11, 7)       # a Wait of 10 ticks: a jump it expects
     assert not f.take(11, 7) and not f.take(5, 7)                 # a repeat, an old tick
     assert f.last == 11
@@ -151,38 +164,47 @@ def test_a_follower_takes_the_world_s_ticks_in_order():
 
 def test_one_forged_far_future_tick_cannot_carry_a_learner_away():
     # issue 13, item 4: a forged sense with the real epoch and tick t + 4,000,000
-    from fleet.wire.messages import TickFollower
-
-    f = TickFollower(jump=12)
+    f, _ = follower()
     for t in range(10):
         assert f.take(t, 7)
-    assert not f.take(4_000_010, 7)                                # held, not taken
+    assert not f.take(4_000_010, 7) and not f.take(4_000_011, 7)   # even a confirming pair: too far
     assert all(f.take(t, 7) for t in range(10, 20))               # the real ticks go on
-    assert not f.take(4_000_030, 7) and not f.take(3, 7)
+    assert not f.take(5, 7)                                       # and a confirmed stream never goes back
 
 
 def test_a_real_jump_is_taken_on_its_second_tick():
-    from fleet.wire.messages import TickFollower
-
-    f = TickFollower(jump=12)
+    f, clock = follower()
     f.take(100, 7)
-    assert not f.take(600, 7)          # the link was cut for 4 s: the first tick after it waits...
+    f.take(101, 7)
+    clock.t += 4.0                     # the link was cut for 4 s, the world went on
+    assert not f.take(600, 7)          # the first tick after it waits...
     assert f.take(601, 7)              # ...for the next one, which confirms it
-    f2 = TickFollower(jump=12)
+    f2, _ = follower()
     f2.take(4_000_000, 7)              # a forged first tick (before the real ones came)
     assert not f2.take(0, 7) and f2.take(1, 7)   # the real stream takes over on its second tick
 
 
 def test_a_restarted_world_rewinds_and_is_taken_at_once():
-    from fleet.wire.messages import TickFollower
-
-    f = TickFollower(jump=12)
+    f, clock = follower()
     for t in range(600):
         f.take(t, 7)
-    assert f.take(500, 8)              # a new epoch at its checkpoint: taken
-    assert f.take(501, 8) and not f.take(520, 7)   # and the old epoch's far tick is not
-    assert not f.take(90_000, 9)       # a new epoch far ahead: held
-    assert f.take(502, 8)
+    assert not f.take(500, 8) and not f.take(501, 8)   # another epoch while the world runs: a forgery
+    f.world_gone()                     # the world's token ended: the next epoch may be its restart
+    assert f.take(500, 8)              # at its checkpoint: taken at once
+    assert f.take(501, 8) and not f.take(602, 7)       # and the old epoch is over
+    f.world_gone()
+    assert not f.take(90_000, 9) and not f.take(90_001, 9)   # a new epoch far ahead: not so soon
+    clock.t += 10.0                    # cut off while the world restarted: a far new epoch, in time
+    assert not f.take(90_000, 9) and f.take(90_001, 9)
+
+
+def test_a_stale_tick_without_an_epoch_is_no_new_world():
+    # the fuzz test's "stale tick" (t = 0, no epoch) once rewound a learner to tick 0, so that a
+    # forged done for tick 1 ended its run
+    f, _ = follower()
+    for t in range(100):
+        f.take(t, 7)
+    assert not f.take(0, None) and f.take(100, 7)
 
 
 def test_flat_scans_survive_exactly():
