@@ -97,3 +97,20 @@ def load_initial(learner: SarsaLearner, path) -> dict | None:
         return None
     learner.q, meta = QTable.load(path, learner.config.approach, learner.encoder.n_states)
     return meta
+
+
+def check_initial_tables(directory, config: LearnerConfig, ids, sensor_range: float = 100.0) -> int:
+    """Read every ``agent-<id>.qtable`` of ``directory`` the run would start from, before any
+    process starts: QTableError names the first that is corrupt or does not fit. Returns how
+    many there are."""
+    from pathlib import Path
+
+    n_states = make_encoder(config.approach, sensor_range, config.lookahead, config.angle_bins,
+                            config.distance_bins).n_states
+    found = 0
+    for aid in ids:
+        path = Path(directory) / f"agent-{aid}.qtable"
+        if path.exists():
+            QTable.load(path, config.approach, n_states)
+            found += 1
+    return found

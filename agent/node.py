@@ -25,7 +25,7 @@ from fleet.agent.carry import ScalarStepper, Slot
 from fleet.agent.learner import build_learner, load_initial
 from fleet.agent.qtable import QTable
 from fleet.runtime import peak_rss_mb, quiet_gc
-from fleet.wire.errors import ConfigError, ProtocolError
+from fleet.wire.errors import ConfigError, ProtocolError, QTableError
 from fleet.wire.keys import Keys, is_host_id
 from fleet.wire.learner_config import LearnerConfig
 from fleet.wire.messages import decode, encode, ends_this_run
@@ -61,6 +61,7 @@ class LearnerNode:
         self.config = LearnerConfig(**{**cfg["learner"], **(overrides or {})})
         self.checkpoint_every = int(cfg.get("checkpoint_every") or 1250)
         self.slots: dict[int, Slot] = {}
+        self.lost: set[int] = set()  # learners whose checkpoint was unreadable: they started afresh
         # a learner is not asked for a tick while it waits: the ticks it takes may jump that far
         jump = int(cfg["world"].get("wait_ticks", 10)) + 2
         for aid in ids:
@@ -74,12 +75,24 @@ class LearnerNode:
         self.last_tick = -1  # the last tick any of its learners took: a done before it is not this run's
         self.q_wanted: set[int] = set()
 
-    @staticmethod
-    def _start(slot: Slot, resume: bool, initial: Path | None) -> None:
+    def _start(self, slot: Slot, resume: bool, initial: Path | None) -> None:
         """Resume from the agent's own checkpoint (a restarted onboard computer), else start
-        from an initial table when one is given, else from zeros (Algorithm 4, line 1)."""
+        from an initial table when one is given, else from zeros (Algorithm 4, line 1). A
+        checkpoint that cannot be read is set aside (``.corrupt``) and the learner starts as if
+        there were none; its reports say so (``lost``), and so does the run's summary. A bad
+        initial table is the user's input: QTableError, exit 2."""
         source = slot.checkpoint if resume and slot.checkpoint.exists() else initial
-        meta = load_initial(slot.learner, source)
+        try:
+            meta = load_initial(slot.learner, source)
+        except QTableError as e:
+            if source != slot.checkpoint:
+                raise
+            aside = slot.checkpoint.with_name(slot.checkpoint.name + ".corrupt")
+            slot.checkpoint.replace(aside)
+            say(f"agent {slot.id}: its checkpoint is unreadable ({e}); set aside as {aside.name}, starting afresh")
+            self.lost.add(slot.id)
+            source = initial
+            meta = load_initial(slot.learner, source)
         if meta is not None:
             say(f"agent {slot.id} loaded {source} (tick {meta.get('tick')})")
 
@@ -145,7 +158,8 @@ class LearnerNode:
         """Slot's report; ``q``: its table if at hand, else digested where it lives."""
         digest, coverage = (q.digest(), q.coverage()) if q is not None else self.stepper.digest(slot)
         slot.report_pub.put(encode("report", steps=self.stepper.steps(slot), q=digest.hex(), coverage=coverage,
-                                   rss=rss, final=final, rej=self.rejected, t=max(0, slot.last_tick)))
+                                   rss=rss, final=final, rej=self.rejected, t=max(0, slot.last_tick),
+                                   **({"lost": True} if slot.id in self.lost else {})))
         slot.last_report = time.monotonic()
 
     def _declare(self) -> list:

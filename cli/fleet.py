@@ -31,11 +31,15 @@ from fleet.world.options import OPTIONS as WORLD
 from fleet.world.options import SPEC as SPEC_OPTION
 
 SHUTDOWN_S = 5.0
+#: A process that dies this many times in a row ends the run (a crash loop is not a run).
+MAX_RESTARTS = 5
 
 
 def loopback_of(listen: str) -> str:
     """The endpoint local processes connect to for a listen endpoint (0.0.0.0 -> 127.0.0.1)."""
     proto, _, rest = listen.partition("/")
+    if proto == "unixsock-stream":
+        return listen  # a path: the same for everyone on this machine
     host, _, port = rest.rpartition(":")
     if host in ("0.0.0.0", "[::]", "::"):
         host = "127.0.0.1"
@@ -125,14 +129,26 @@ class Fleet:
                 continue  # running, or it exited cleanly (told to stop by the world's done)
             if name in ("monitor", "world") and p.returncode > 0:
                 continue  # it failed by itself (bad configuration): run_fleet reports that
+            if p.returncode == 2:  # it refused its input: a restart would refuse it again
+                raise RunError(f"{name} refused to run (exit 2): {self.last_line(name)}")
             if name not in self._pending:
                 n = self._failures.get(name, 0)
+                if n >= MAX_RESTARTS:
+                    raise RunError(f"{name} died {n + 1} times; see {self.out}/logs/{name}.log")
                 self._failures[name] = n + 1
                 self._pending[name] = now + min(10.0, 0.5 * 2 ** n)
             elif now >= self._pending[name]:
                 del self._pending[name]
                 self._spawn(name, module, *args)
                 self.restarts += 1
+
+    def last_line(self, name: str) -> str:
+        """The last line a process wrote to its log (its one-line error)."""
+        try:
+            lines = (self.out / "logs" / f"{name}.log").read_text(errors="replace").strip().splitlines()
+        except OSError:
+            return "no log"
+        return lines[-1] if lines else "no output"
 
     def signal_all(self, sig: int, names: list[str] | None = None) -> None:
         for n in names if names is not None else list(self.procs):

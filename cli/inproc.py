@@ -77,7 +77,7 @@ def run_inproc(spec: RunSpec, stop: threading.Event | None = None, progress: boo
     return the summary. ``write_qtables=False`` skips the Q-table files (experiments)."""
     stop = stop or threading.Event()
     w = spec.world
-    world = World(w)
+    world = World(w, stop=stop)
     metrics = Metrics(w.tick_rate)
     out = RunDir(spec.out_dir)
     out.write_json("config.json", spec.to_dict())

@@ -23,7 +23,7 @@ from fleet.cli.options import RUN, SPEC, check_choices, spec_of
 from fleet.monitor.options import OPTIONS as MONITOR
 from fleet.options import Option, to_argv
 from fleet.runtime import json_text
-from fleet.wire.errors import FleetError, RunError
+from fleet.wire.errors import FleetError, RunError, Stopped
 from fleet.world.options import OPTIONS as WORLD
 
 app = typer.Typer(
@@ -122,16 +122,28 @@ def run(**v) -> None:
         raise FleetError(f"--agents-per-process must be at least 1, got {v['agents_per_process']}")
     if spec.world.n_agents < 1:
         raise FleetError(f"--agents must be at least 1 for a run (a `fleet world` may start empty), got {spec.world.n_agents}")
-    if not v["agent_timeout"] > 0:
-        raise FleetError(f"--agent-timeout must be positive, got {v['agent_timeout']}")
+    _seconds("--agent-timeout", v["agent_timeout"])
     if not (0 <= v["port"] <= 65535):
         raise FleetError(f"--port must be in 0-65535, got {v['port']}")
+    if v["listen"] is not None:
+        from fleet.wire.transport import check_endpoint
+        check_endpoint(v["listen"])
+    if spec.transport == "zenoh":
+        if v["dashboard"]:
+            from fleet.wire.transport import check_port_free
+            check_port_free(v["port"])
+        if v["dashboard_token"] is not None and len(v["dashboard_token"]) < 16:
+            raise FleetError("--dashboard-token must be at least 16 characters")
+        _check_machine(spec.world.n_agents, v["agents_per_process"])
     if v["zenoh_config"] is not None:
         if spec.transport == "inproc":
             raise FleetError("--zenoh-config needs --transport zenoh")
         from fleet.wire.transport import make_config
         make_config("router", config_file=str(v["zenoh_config"]))  # a missing or invalid file: one line, now
     spec.check_out_free()
+    if spec.qtables_in is not None:  # a corrupt initial table: one line, before anything starts
+        from fleet.agent.learner import check_initial_tables
+        check_initial_tables(spec.qtables_in, spec.learner, range(spec.world.n_agents), spec.world.sensor_range)
     stop = _stop_event()
     if spec.transport == "inproc":
         from fleet.cli.inproc import run_inproc
@@ -148,12 +160,49 @@ def run(**v) -> None:
 
 _JSON = Option("--json", bool, dest="as_json", help="Print the final figures as one JSON object on stdout.")
 
+#: Peak resident memory of one agent process, and of one learner in a learner host (MiB; measured,
+#: docs/performance.md), for checking a fleet against the machine before it starts.
+AGENT_PROCESS_MIB, HOSTED_LEARNER_MIB, MAX_PROCESSES = 30.0, 0.15, 2000
+
+
+def _seconds(name: str, v: float, most: float = 3600.0) -> None:
+    """A timeout: a finite number of seconds, positive, at most ``most``."""
+    import math
+
+    if not (isinstance(v, (int, float)) and math.isfinite(v) and 0 < v <= most):
+        raise FleetError(f"{name} must be a number of seconds in (0, {most:g}], got {v}")
+
+
+def _check_machine(n_agents: int, per_process: int) -> None:
+    """Refuse a Zenoh fleet this machine cannot hold: too many processes, or more memory than
+    it has free (one line that says what would fit)."""
+    procs = -(-n_agents // max(1, per_process))
+    need = procs * AGENT_PROCESS_MIB + n_agents * (HOSTED_LEARNER_MIB if per_process > 1 else 0.0) + 200
+    try:
+        with open("/proc/meminfo") as f:
+            free = next(int(line.split()[1]) for line in f if line.startswith("MemAvailable:")) / 1024
+    except (OSError, StopIteration, ValueError):
+        free = None
+    if procs > MAX_PROCESSES or (free is not None and need > 0.9 * free):
+        per = max(1, -(-n_agents // MAX_PROCESSES))
+        room = "" if free is None else f" ({need / 1024:.1f} GiB of the {free / 1024:.1f} GiB free)"
+        raise FleetError(f"{n_agents} agents in {procs} processes is more than this machine holds{room}: "
+                         f"use --agents-per-process {max(per, 100)} (learner hosts) or fewer --agents")
+
 
 @_command("world", (*SPEC, *WORLD, _JSON), "Run only the world process (router), for fleets spread over several machines.")
 def world(**v) -> None:
     from fleet.world.node import serve
 
     spec = spec_of(v)
+    _seconds("--agent-timeout", v["agent_timeout"])
+    _seconds("--join-timeout", v["join_timeout"], 86_400.0)
+    from fleet.wire.transport import check_endpoint, check_listen_free
+    from fleet.world.options import admission
+    check_listen_free(check_endpoint(v["listen"]))
+    admission(spec.world.n_agents, v["admit_ids"])  # a bad --admit-ids: one line, now
+    from fleet.wire.spec import check_writable_dir
+    check_writable_dir(spec.out_dir, "output directory")
     _log_to_stderr()
     sys.stderr.write(f"fleet world: run {spec.run}, listening on {v['listen']}, expecting {spec.world.n_agents} agents\n")
     done = serve(spec, SimpleNamespace(**v), _stop_event())
@@ -215,6 +264,7 @@ def status(
     from fleet.wire.transport import make_config, open_session, query_status
 
     keys = Keys(run_id)
+    _seconds("--timeout", timeout)
     if not connect and zenoh_config is None:
         raise typer.BadParameter("give --connect ENDPOINT or --zenoh-config FILE", param_hint="--connect")
     conf = make_config("client", connect=list(connect), config_file=zenoh_config, connect_timeout=timeout)
@@ -304,10 +354,15 @@ def command(
     as_json: bool = typer.Option(False, "--json", help="Print the world's reply as JSON."),
 ) -> None:
     """Change a running world: add or remove an obstacle, resize, pause, resume, stop."""
+    import math
+
     from fleet.wire.keys import Keys
     from fleet.wire.transport import make_config, open_session, send_command
 
     values = values or []
+    if not all(math.isfinite(x) and abs(x) <= 1e9 for x in values):
+        raise typer.BadParameter(f"values must be finite numbers of at most 1e9 in size, got {values}",
+                                 param_hint="VALUES")
     if cmd not in _COMMAND_ARGS:
         raise typer.BadParameter(f"choose one of {', '.join(_COMMAND_ARGS)}", param_hint="CMD")
     fields: dict = {"cmd": cmd}
@@ -346,6 +401,9 @@ def main(argv: list[str] | None = None) -> None:
     except RunError as e:
         sys.stderr.write(f"fleet: run failed: {e}\n")
         sys.exit(1)
+    except Stopped:
+        sys.stderr.write("fleet: interrupted\n")
+        sys.exit(130)
     except FleetError as e:
         sys.stderr.write(f"fleet: error: {e}\n")
         sys.exit(2)

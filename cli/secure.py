@@ -16,7 +16,7 @@ access-control list on the router, deny by default, in which
   only its ``host/<hid>/`` keys and the report, Q-table and token keys of its own agents.
 
 Each file is a full Zenoh configuration for ``--zenoh-config``; the endpoints go on the
-command line as usual. Files with secrets are written with mode 0600.
+command line as usual. Files with secrets are created with mode 0600, in a directory of mode 0700.
 """
 
 from __future__ import annotations
@@ -49,9 +49,12 @@ def acl(run: str, n_agents: int, per_host: int = 0) -> dict:
     rules = [
         # everyone authenticated may learn what is declared (so clients route their puts) ...
         _rule("hear-declarations", DECLARATIONS, ["egress"], [f"{p}/**"]),
-        # ... and receive the world's configuration and its end
+        # ... and receive the world's configuration and its end, and watch its token (a learner
+        # takes a restarted world's ticks only once the old one's token went)
         _rule("hear-world", ["put", "reply"], ["egress"], [f"{p}/world/config", f"{p}/world/done"]),
         _rule("ask-world", ["declare_subscriber", "query"], ["ingress"], [f"{p}/world/config", f"{p}/world/done"]),
+        _rule("watch-world", ["declare_liveliness_subscriber", "liveliness_query"], ["ingress"],
+              [f"{p}/alive/world"]),
         # the monitor and the operator read the whole run and use its queryables
         _rule("read-run", ["declare_subscriber", "declare_liveliness_subscriber", "liveliness_query", "query",
                            "put", "reply"], ["egress"], [f"{p}/**"]),
@@ -62,7 +65,8 @@ def acl(run: str, n_agents: int, per_host: int = 0) -> dict:
     ]
     subjects = [{"id": "monitor", "usernames": ["monitor"]}, {"id": "operator", "usernames": ["operator"]}]
     policies = [
-        {"rules": ["hear-declarations", "hear-world", "ask-world", "read-run", "subscribe-run", "monitor-own"],
+        {"rules": ["hear-declarations", "hear-world", "ask-world", "watch-world", "read-run", "subscribe-run",
+                   "monitor-own"],
          "subjects": ["monitor"]},
         {"rules": ["hear-declarations", "hear-world", "ask-world", "read-run", "subscribe-run"],
          "subjects": ["operator"]},
@@ -83,7 +87,7 @@ def acl(run: str, n_agents: int, per_host: int = 0) -> dict:
         rules.append(_rule(f"{name}-own", ALL_MESSAGES, ["ingress", "egress"], keys))
         subjects.append({"id": name, "usernames": [name]})
         extra = ["hear-qtable-requests"] if per_host else []
-        policies.append({"rules": ["hear-declarations", "hear-world", "ask-world", f"{name}-own", *extra],
+        policies.append({"rules": ["hear-declarations", "hear-world", "ask-world", "watch-world", f"{name}-own", *extra],
                          "subjects": [name]})
     return {"enabled": True, "default_permission": "deny", "rules": rules, "subjects": subjects,
             "policies": policies}
@@ -96,9 +100,14 @@ def carriers(n_agents: int, per_host: int) -> list[tuple[int, range]]:
 
 
 def _write(path: Path, text: str, secret: bool) -> None:
-    path.write_text(text)
-    if secret:
-        os.chmod(path, 0o600)
+    """Write ``text``; a file with a secret is created with mode 0600 from its first byte (no
+    moment when another user could open it), replacing any file of that name."""
+    if path.exists() or path.is_symlink():
+        path.unlink()
+    fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_NOFOLLOW", 0),
+                 0o600 if secret else 0o644)
+    with os.fdopen(fd, "w") as f:
+        f.write(text)
 
 
 def _tls(out: Path) -> dict:
@@ -107,11 +116,15 @@ def _tls(out: Path) -> dict:
         raise ConfigError("--tls needs openssl on the PATH")
     ca_key, ca, key, csr, cert = (out / n for n in ("ca.key", "ca.pem", "world.key", "world.csr", "world.pem"))
     ext = out / "world.ext"
-    ext.write_text("basicConstraints=critical,CA:FALSE\nkeyUsage=digitalSignature,keyEncipherment\n"
-                   "extendedKeyUsage=serverAuth\nsubjectAltName=DNS:localhost,IP:127.0.0.1\n")
+    _write(ext, "basicConstraints=critical,CA:FALSE\nkeyUsage=digitalSignature,keyEncipherment\n"
+                "extendedKeyUsage=serverAuth\nsubjectAltName=DNS:localhost,IP:127.0.0.1\n", secret=False)
 
     def ossl(*args: str) -> None:
-        r = subprocess.run(["openssl", *args], capture_output=True, text=True, timeout=60)
+        old = os.umask(0o077)  # the keys openssl writes are 0600 as they are created
+        try:
+            r = subprocess.run(["openssl", *args], capture_output=True, text=True, timeout=60)
+        finally:
+            os.umask(old)
         if r.returncode != 0:
             raise ConfigError(f"openssl {args[0]} failed: {r.stderr.strip().splitlines()[-1:]}")
 
@@ -120,8 +133,8 @@ def _tls(out: Path) -> dict:
     ossl("req", "-newkey", "rsa:2048", "-nodes", "-keyout", str(key), "-out", str(csr), "-subj", "/CN=localhost")
     ossl("x509", "-req", "-in", str(csr), "-CA", str(ca), "-CAkey", str(ca_key), "-CAcreateserial", "-out", str(cert),
          "-days", "825", "-extfile", str(ext))
-    for f in (ca_key, key):
-        os.chmod(f, 0o600)
+    for f in (ca, cert):
+        os.chmod(f, 0o644)  # certificates are public
     csr.unlink()
     ext.unlink()
     return {"ca": str(ca.resolve()), "key": str(key.resolve()), "cert": str(cert.resolve())}
@@ -135,7 +148,8 @@ def write_secure_config(out: Path, run: str, n_agents: int, tls: bool = False, p
         raise ConfigError(f"--agents must be in 1-100000, got {n_agents}")
     if per_host < 0:
         raise ConfigError(f"--agents-per-host must be 0 (one user per agent) or more, got {per_host}")
-    out.mkdir(parents=True, exist_ok=True)
+    out.mkdir(mode=0o700, parents=True, exist_ok=True)
+    os.chmod(out, 0o700)  # (an existing directory too: it holds the CA's key beside the credentials)
     users = {"world": secrets.token_urlsafe(18), "monitor": secrets.token_urlsafe(18),
              "operator": secrets.token_urlsafe(18)}
     names = [f"host-h{first}" if per_host else f"agent-{first}" for first, _ in carriers(n_agents, per_host)]

@@ -278,4 +278,5 @@ class Ingest:
             lockstep_timeouts=int(d.get("miss", 0)), stale_actions=int(d.get("stale", st["stale_actions"])),
             latency_ms=d.get("latency_ms"), publish_ms=d.get("publish_ms"),
             rejected_messages=st["rejected_messages"], events_missed=self.events_missed,
+            checkpoints_lost=sorted(aid for aid, r in reports.items() if r.get("lost")),
             end=d.get("reason", "monitor stopped"))

@@ -276,7 +276,9 @@ SCHEMAS: dict[str, dict[str, tuple[Callable[[Any], bool], bool]]] = {
     # agent -> monitor: learner state, periodically and at exit
     "report": {"steps": (_nonneg_int, True), "q": (_hex64, True), "coverage": (_nonneg_int, True),
                "rss": (_num, True), "final": (lambda v: isinstance(v, bool), True),
-               "rej": (_nonneg_int, True), "t": (_nonneg_int, True)},
+               "rej": (_nonneg_int, True), "t": (_nonneg_int, True),
+               # its checkpoint was unreadable when it started: it learns afresh
+               "lost": (lambda v: isinstance(v, bool), False)},
     # world -> viewers
     "snapshot": {"tick": (_nonneg_int, True), "size": (_nums, True), "obstacles": (_map, True),
                  "agents": (_map, True)},
@@ -314,6 +316,10 @@ def decode(kind: str, data: bytes) -> dict:
     try:
         m = msgpack.unpackb(data, raw=False, strict_map_key=True, max_array_len=MAX_ARRAY.get(kind, MAX_IDS),
                             max_map_len=256, max_str_len=1 << 16)
+    except ValueError as e:
+        if "exceeds max" in str(e):
+            raise ProtocolError(f"{kind}: a list or a text too long ({str(e)[:80]})") from None
+        raise ProtocolError(f"{kind}: not msgpack ({type(e).__name__})") from None
     except Exception as e:
         raise ProtocolError(f"{kind}: not msgpack ({type(e).__name__})") from None
     if not isinstance(m, dict):

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 import secrets
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -13,6 +14,8 @@ from fleet.wire.learner_config import LearnerConfig
 from fleet.wire.world_config import WorldConfig
 
 CLOCKS = ("realtime", "lockstep")
+#: The longest run, simulated seconds: a year.
+MAX_DURATION = 365 * 24 * 3600.0
 TRANSPORTS = ("zenoh", "inproc")
 
 
@@ -40,22 +43,26 @@ class RunSpec:
             raise ConfigError(f"clock must be one of {', '.join(CLOCKS)}, got {self.clock!r}")
         if self.transport not in TRANSPORTS:
             raise ConfigError(f"transport must be one of {', '.join(TRANSPORTS)}, got {self.transport!r}")
-        if self.duration is not None and not (self.duration > 0):
-            raise ConfigError(f"duration must be a positive number of seconds, got {self.duration!r}")
-        if self.checkpoint_every < 1:
-            raise ConfigError(f"checkpoint interval must be at least 1 tick, got {self.checkpoint_every}")
+        if self.duration is not None and not (isinstance(self.duration, (int, float)) and math.isfinite(self.duration)
+                                              and 0 < self.duration <= MAX_DURATION):
+            raise ConfigError(f"duration must be a number of seconds in (0, {MAX_DURATION:g}], got {self.duration!r}")
+        if not isinstance(self.checkpoint_every, int) or not 1 <= self.checkpoint_every <= 2**31:
+            raise ConfigError(f"checkpoint interval must be 1 to 2^31 ticks, got {self.checkpoint_every}")
         if self.learner.wait_enabled != self.world.wait_enabled:
             raise ConfigError("learner and world disagree on whether Wait is enabled")
         if self.qtables_in is not None and not Path(self.qtables_in).is_dir():
             raise ConfigError(f"Q-table directory {str(self.qtables_in)!r} does not exist")
 
     def check_out_free(self) -> None:
-        """Refuse an output directory that already holds a run (never mix two runs' files)."""
+        """Refuse an output directory that already holds a run (never mix two runs' files), or
+        one that cannot be written (a file, a path under a file, /proc, /dev/null, no permission):
+        ConfigError, before anything starts."""
         d = self.out_dir
         for name in ("summary.json", "series.csv", "qtables"):
             if (d / name).exists():
                 raise ConfigError(f"output directory {str(d)!r} already holds a run ({name}); "
                                   "choose another --out or remove it")
+        check_writable_dir(d, "output directory")
 
     @property
     def out_dir(self) -> Path:
@@ -92,3 +99,20 @@ def spec_from_dict(d: dict) -> RunSpec:
         )
     except (KeyError, TypeError, ValueError) as e:
         raise ConfigError(f"bad run specification: {e!r}") from None
+
+
+def check_writable_dir(d: Path, what: str) -> None:
+    """Create directory ``d`` if need be and prove a file can be written in it; ConfigError
+    with one line otherwise."""
+    import os
+
+    d = Path(d)
+    if d.exists() and not d.is_dir():
+        raise ConfigError(f"{what} {str(d)!r} is not a directory")
+    try:
+        d.mkdir(parents=True, exist_ok=True)
+        probe = d / f".fleet-probe-{os.getpid()}"
+        probe.write_bytes(b"")
+        probe.unlink()
+    except OSError as e:
+        raise ConfigError(f"{what} {str(d)!r} cannot be written: {e.strerror or e}") from None

@@ -24,6 +24,17 @@ from fleet.wire.messages import decode
 _logging_started = False
 
 
+def check_port_free(port: int, host: str = "127.0.0.1") -> None:
+    """ConfigError if a TCP port is already taken on ``host`` (0: any free one, fine)."""
+    if port == 0:
+        return
+    with socket.socket() as s:
+        try:
+            s.bind((host, port))
+        except OSError as e:
+            raise ConfigError(f"port {port} on {host} is not free: {e.strerror}") from None
+
+
 def free_port() -> int:
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
@@ -31,8 +42,13 @@ def free_port() -> int:
 
 
 def check_listen_free(ep: str) -> None:
-    """ConfigError if a tcp endpoint's port is already taken on that address."""
+    """ConfigError if a tcp endpoint's port is already taken on that address (or a unix
+    socket's path already exists)."""
     proto, _, rest = ep.partition("/")
+    if proto == "unixsock-stream":
+        if os.path.exists(rest):
+            raise ConfigError(f"cannot listen on {ep}: {rest} already exists")
+        return
     host, _, port = rest.rpartition(":")
     if proto != "tcp" or not port.isdigit() or int(port) == 0:
         return
@@ -51,8 +67,13 @@ def check_endpoint(ep: str) -> str:
     host, _, port = rest.rpartition(":")
     if proto not in ("tcp", "udp", "tls", "quic", "ws", "unixsock-stream") or not rest:
         raise ConfigError(f"endpoint must look like tcp/HOST:PORT, got {ep!r}")
-    if proto != "unixsock-stream" and (not host or not port.split("#")[0].isdigit()):
-        raise ConfigError(f"endpoint must look like tcp/HOST:PORT, got {ep!r}")
+    if proto == "unixsock-stream":
+        if not rest.startswith("/") or len(rest) > 100:
+            raise ConfigError(f"a unix socket endpoint must look like unixsock-stream//PATH, got {ep!r}")
+        return ep
+    num = port.split("#")[0]
+    if not host or not num.isdigit() or not 1 <= int(num) <= 65535:
+        raise ConfigError(f"endpoint must look like tcp/HOST:PORT with a port in 1-65535, got {ep!r}")
     return ep
 
 

@@ -64,20 +64,30 @@ class WorldConfig:
                     f"{name} must be more than twice the agent size ({2 * self.agent_size:g}) "
                     f"and at most {MAX_SIDE}, got {v!r}"
                 )
-        positive = ("border_spacing", "obstacle_radius", "agent_size", "speed",
-                    "sensor_range", "tick_rate")
-        for name in positive:
+        # every bound is one a world makes sense within (and that keeps every figure finite)
+        bounds = {"border_spacing": (1.0, MAX_SIDE, "px"), "obstacle_radius": (0.1, 500.0, "px"),
+                  "agent_size": (0.1, 500.0, "px"), "sensor_range": (1.0, 10_000.0, "px"),
+                  "tick_rate": (1.0, 10_000.0, "ticks per second")}
+        for name, (lo, hi, unit) in bounds.items():
             v = getattr(self, name)
-            if not _finite(v) or v <= 0:
-                raise ConfigError(f"{name} must be a positive number, got {v!r}")
+            if not _finite(v) or not (lo <= v <= hi):
+                raise ConfigError(f"{name} must be in [{lo:g}, {hi:g}] {unit}, got {v!r}")
+        if not _finite(self.speed) or not (0 < self.speed <= self.sensor_range):
+            raise ConfigError(f"speed must be positive and at most the sensor range ({self.sensor_range:g} px "
+                              f"per tick: a step it cannot see), got {self.speed!r}")
         for name in ("n_obstacles", "n_agents", "wait_ticks"):
             v = getattr(self, name)
             if not isinstance(v, int) or isinstance(v, bool) or v < 0:
                 raise ConfigError(f"{name} must be a non-negative integer, got {v!r}")
         if self.n_obstacles > 1_000_000 or self.n_agents > 100_000:
             raise ConfigError(f"too many objects: {self.n_obstacles} obstacles, {self.n_agents} agents")
-        if self.wait_ticks < 1:
-            raise ConfigError(f"wait_ticks must be at least 1, got {self.wait_ticks}")
+        most = int(self.width * self.height // (self.agent_size * self.agent_size))
+        if self.n_agents > most:
+            raise ConfigError(f"{self.n_agents} agents of {self.agent_size:g} px do not fit in {self.width:g}x"
+                              f"{self.height:g} px: at most {most} (one agent per {self.agent_size:g}x"
+                              f"{self.agent_size:g} px); give a larger --size or fewer --agents")
+        if not 1 <= self.wait_ticks <= 1_000_000:
+            raise ConfigError(f"wait_ticks must be in 1-1000000, got {self.wait_ticks}")
         if not _finite(self.turn_deg) or not (0 < self.turn_deg < 180):
             raise ConfigError(f"turn_deg must be in (0, 180), got {self.turn_deg!r}")
         if not _finite(self.collision_distance) or not (0 < self.collision_distance <= self.sensor_range):
@@ -88,8 +98,8 @@ class WorldConfig:
         for name, allowed in (("distance", DISTANCES), ("respawn_heading", RESPAWN_HEADINGS)):
             if getattr(self, name) not in allowed:
                 raise ConfigError(f"{name} must be one of {', '.join(allowed)}, got {getattr(self, name)!r}")
-        if not isinstance(self.seed, int) or self.seed < 0:
-            raise ConfigError(f"seed must be a non-negative integer, got {self.seed!r}")
+        if not isinstance(self.seed, int) or isinstance(self.seed, bool) or not 0 <= self.seed < 2**63:
+            raise ConfigError(f"seed must be an integer in [0, 2^63), got {self.seed!r}")
 
     def replace(self, **changes: object) -> "WorldConfig":
         """A copy with some fields changed (validated)."""

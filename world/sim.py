@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from fleet.wire.actions import TURN_LEFT, TURN_RIGHT, WAIT
-from fleet.wire.errors import CommandError, ConfigError
+from fleet.wire.errors import CommandError, ConfigError, Stopped
 from fleet.wire.world_config import WorldConfig
 
 # Random streams, one per purpose, each derived from the root seed (SeedSequence([seed, s])).
@@ -47,6 +47,33 @@ def ragged_ranges(starts: np.ndarray, counts: np.ndarray) -> tuple[np.ndarray, n
     row = np.repeat(np.arange(len(counts)), counts)
     first = np.cumsum(counts) - counts
     return row, np.repeat(starts, counts) + (np.arange(total) - first[row])
+
+#: Candidates tried for an agent's free spot, and how many are drawn and tested at once.
+SPAWN_TRIES = 2000
+SPAWN_BATCH = 250
+
+
+class _AgentHash:
+    """The agents' positions in cells as wide as the distance a new spot must keep from them,
+    so that a candidate is tested against the few agents of its 3x3 cells, not all of them."""
+
+    def __init__(self, pos: np.ndarray, half: float, margin: float) -> None:
+        self.half, self.cell = half, margin + half
+        self.cells: dict[tuple[int, int], list] = {}
+        for p in pos:
+            self.add(p)
+
+    def add(self, p: np.ndarray) -> None:
+        self.cells.setdefault((int(p[0] // self.cell), int(p[1] // self.cell)), []).append((p[0], p[1]))
+
+    def clear(self, x: float, y: float, margin: float) -> bool:
+        cx, cy = int(x // self.cell), int(y // self.cell)
+        near = [q for i in (-1, 0, 1) for j in (-1, 0, 1) for q in self.cells.get((cx + i, cy + j), ())]
+        if not near:
+            return True
+        q = np.array(near)
+        return bool((np.hypot(q[:, 0] - x, q[:, 1] - y) - self.half).min() >= margin)
+
 
 #: Largest radius an obstacle added at run time may have, in pixels.
 MAX_OBSTACLE_RADIUS = 500.0
@@ -142,7 +169,7 @@ def colour_of(agent_id: int) -> str:
 class World:
     """The authoritative world of one run. See the module docstring for the tick cycle."""
 
-    def __init__(self, config: WorldConfig, agent_ids: list[int] | None = None) -> None:
+    def __init__(self, config: WorldConfig, agent_ids: list[int] | None = None, stop=None) -> None:
         self.config = config
         self.width = float(config.width)
         self.height = float(config.height)
@@ -175,8 +202,7 @@ class World:
         self._sensed: Sensing | None = None
         self._nearest: np.ndarray = np.zeros(0)
         self._departed: dict[int, tuple[np.ndarray, float]] = {}  # start poses of agents that left
-        for aid in range(config.n_agents) if agent_ids is None else agent_ids:
-            self.add_agent(aid)
+        self._place(range(config.n_agents) if agent_ids is None else agent_ids, stop)
 
     # ----------------------------------------------------------------- obstacles
     def _append_obstacles(self, xy: np.ndarray, r: np.ndarray, border: bool) -> np.ndarray:
@@ -276,7 +302,8 @@ class World:
         for aid in self.ids:
             k = self._slot[aid]
             if not (self._inside(self.pos[k]) and self._inside(self.start_pos[k])):
-                spot = self._free_spot(self._agent_rng(aid, salt=self.tick + 1))
+                near = _AgentHash(self.pos, self.config.agent_size / 2, 2 * self.config.collision_distance)
+                spot = self._free_spot(self._agent_rng(aid, salt=self.tick + 1), near)
                 self.pos[k] = self.start_pos[k] = spot
                 moved.append(aid)
         return {"removed_obstacles": removed, "moved_agents": moved}
@@ -288,42 +315,112 @@ class World:
     def _inside(self, p: np.ndarray) -> bool:
         return bool(0 <= p[0] < self.width and 0 <= p[1] < self.height)
 
-    def _free_spot(self, rng: np.random.Generator, tries: int = 2000) -> np.ndarray:
-        """A random point at least twice the collision distance from everything."""
+    def _free_spot(self, rng: np.random.Generator, near: "_AgentHash", tries: int = SPAWN_TRIES) -> np.ndarray:
+        """A random point at least twice the collision distance from every obstacle's disc and
+        every agent (``near`` holds their positions); after ``tries`` candidates, the last one
+        (crowded: the learner will have to cope).
+
+        Candidates are drawn and tested against the obstacles in batches, through the obstacle
+        grid; the generator is left exactly where drawing them one by one would leave it, so the
+        spots (and every run's digest) do not depend on the batching."""
         margin = 2 * self.config.collision_distance
         lo = min(margin, self.width / 4), min(margin, self.height / 4)
+        sx, sy = (self.width - lo[0]) - lo[0], (self.height - lo[1]) - lo[1]
         p = np.array([self.width / 2, self.height / 2])
-        for _ in range(tries):
-            p = np.array([rng.uniform(lo[0], self.width - lo[0]), rng.uniform(lo[1], self.height - lo[1])])
-            d_obs = np.hypot(*(self.obs_xy - p).T) - self.obs_r if self.n_obstacles else np.array([np.inf])
-            d_ag = np.hypot(*(self.pos - p).T) - self.config.agent_size / 2 if len(self.pos) else np.array([np.inf])
-            if min(d_obs.min(), d_ag.min()) >= margin:
-                return p
-        return p  # crowded: the last candidate (the learner will have to cope)
+        drawn = 0
+        while drawn < tries:
+            b = min(SPAWN_BATCH, tries - drawn)
+            state = rng.bit_generator.state
+            u = rng.random(2 * b)
+            xs, ys = lo[0] + sx * u[0::2], lo[1] + sy * u[1::2]
+            for j in np.flatnonzero(self._clear_of_obstacles(xs, ys, margin)).tolist():
+                if near.clear(xs[j], ys[j], margin):
+                    rng.bit_generator.state = state
+                    rng.random(2 * (j + 1))  # as if the candidates had been drawn one by one
+                    return np.array([xs[j], ys[j]])
+            drawn += b
+            p = np.array([xs[-1], ys[-1]])
+        return p
+
+    def _spawn_index(self, margin: float) -> tuple:
+        """A grid over the obstacles with cells ``margin`` + the largest radius wide, and each
+        cell's 3x3 neighbourhood as ragged lists: every obstacle that can be within ``margin`` of
+        a point lies in the neighbourhood of the point's cell (rebuilt when the obstacles change)."""
+        key = (self._next_obstacle_id, self.n_obstacles, self.width, self.height, margin)
+        if getattr(self, "_spawn_key", None) == key:
+            return self._spawn_cache
+        cell = margin + float(self.obs_r.max())
+        gx, gy = int(self.width // cell) + 1, int(self.height // cell) + 1
+        cx = np.clip((self.obs_xy[:, 0] // cell).astype(np.int64), 0, gx - 1)
+        cy = np.clip((self.obs_xy[:, 1] // cell).astype(np.int64), 0, gy - 1)
+        offs = np.array([-1, 0, 1])
+        tx = (cx[:, None, None] + offs[None, :, None]).repeat(3, axis=2)
+        ty = (cy[:, None, None] + offs[None, None, :]).repeat(3, axis=1)
+        ok = (tx >= 0) & (tx < gx) & (ty >= 0) & (ty < gy)
+        target = (tx * gy + ty)[ok]
+        member = np.broadcast_to(np.arange(self.n_obstacles)[:, None, None], ok.shape)[ok]
+        order = np.lexsort((member, target))
+        count = np.bincount(target, minlength=gx * gy)
+        self._spawn_key = key
+        self._spawn_cache = (cell, gx, gy, np.concatenate([[0], np.cumsum(count)[:-1]]), count, member[order])
+        return self._spawn_cache
+
+    def _clear_of_obstacles(self, xs: np.ndarray, ys: np.ndarray, margin: float) -> np.ndarray:
+        """For each candidate, whether every obstacle's disc is at least ``margin`` away."""
+        n = len(xs)
+        if not self.n_obstacles:
+            return np.ones(n, dtype=bool)
+        cell, gx, gy, start, count, flat = self._spawn_index(margin)
+        c = (np.clip((xs // cell).astype(np.int64), 0, gx - 1) * gy + np.clip((ys // cell).astype(np.int64), 0, gy - 1))
+        row, pos = ragged_ranges(start[c], count[c])
+        k = flat[pos]
+        d = np.hypot(self.obs_xy[k, 0] - xs[row], self.obs_xy[k, 1] - ys[row]) - self.obs_r[k]
+        bad = np.zeros(n, dtype=bool)
+        bad[row[d < margin]] = True
+        return ~bad
+
+    def _place(self, agent_ids, stop=None) -> None:
+        """Add agents at free spots, in order; each one's spot and heading follow from (seed, id).
+        ``stop`` (a threading.Event) set meanwhile: Stopped (placing 100,000 agents takes a while)."""
+        near = _AgentHash(self.pos, self.config.agent_size / 2, 2 * self.config.collision_distance)
+        new_ids, spots, headings = [], [], []
+        for agent_id in agent_ids:
+            if stop is not None and len(new_ids) % 256 == 0 and stop.is_set():
+                raise Stopped("stopped while placing the agents")
+            if not isinstance(agent_id, int) or isinstance(agent_id, bool) or agent_id < 0:
+                raise CommandError(f"agent id must be a non-negative integer, got {agent_id!r}")
+            if agent_id in self._slot or agent_id in new_ids:
+                raise CommandError(f"agent {agent_id} is already in the world")
+            if agent_id in self._departed:  # a returning agent (a restart) keeps its start pose
+                p, theta = self._departed.pop(agent_id)
+                p = p.copy()
+            else:
+                rng = self._agent_rng(agent_id)
+                p = self._free_spot(rng, near)
+                theta = float(rng.uniform(0.0, 2 * math.pi))
+            near.add(p)
+            new_ids.append(agent_id)
+            spots.append(p)
+            headings.append(theta)
+        if not new_ids:
+            return
+        n = len(new_ids)
+        for aid in new_ids:
+            self._slot[aid] = len(self.ids)
+            self.ids.append(aid)
+        xy = np.array(spots).reshape(n, 2)
+        self.pos = np.concatenate([self.pos, xy])
+        self.start_pos = np.concatenate([self.start_pos, xy])
+        self.heading = np.concatenate([self.heading, headings])
+        self.start_heading = np.concatenate([self.start_heading, headings])
+        self.frozen = np.concatenate([self.frozen, np.zeros(n, dtype=np.int64)])
+        self.colliding = np.concatenate([self.colliding, np.zeros(n, dtype=bool)])
+        self.respawned = np.concatenate([self.respawned, np.zeros(n, dtype=bool)])
+        self._sensed = None
 
     def add_agent(self, agent_id: int) -> None:
         """Place a new agent at a free spot; the spot and heading follow from (seed, id)."""
-        if not isinstance(agent_id, int) or agent_id < 0:
-            raise CommandError(f"agent id must be a non-negative integer, got {agent_id!r}")
-        if agent_id in self._slot:
-            raise CommandError(f"agent {agent_id} is already in the world")
-        if agent_id in self._departed:  # a returning agent (a restart) keeps its start pose
-            p, theta = self._departed.pop(agent_id)
-            p = p.copy()
-        else:
-            rng = self._agent_rng(agent_id)
-            p = self._free_spot(rng)
-            theta = float(rng.uniform(0.0, 2 * math.pi))
-        self._slot[agent_id] = len(self.ids)
-        self.ids.append(agent_id)
-        self.pos = np.vstack([self.pos, p])
-        self.start_pos = np.vstack([self.start_pos, p])
-        self.heading = np.append(self.heading, theta)
-        self.start_heading = np.append(self.start_heading, theta)
-        self.frozen = np.append(self.frozen, 0)
-        self.colliding = np.append(self.colliding, False)
-        self.respawned = np.append(self.respawned, False)
-        self._sensed = None
+        self._place([agent_id])
 
     def remove_agent(self, agent_id: int) -> None:
         """Take an agent out of the world (it left the fleet)."""
@@ -590,6 +687,14 @@ class World:
                                                  "colliding", "respawned")) or \
                 any(len(getattr(w, a)) != k for a in ("obs_xy", "obs_id", "obs_border")) or w.tick < 0:
             raise ConfigError("not a world checkpoint: its arrays do not agree")
+        side = 2 * config.agent_size
+        if not all(math.isfinite(v) and side < v <= 100_000 for v in (w.width, w.height)):
+            raise ConfigError(f"not a world checkpoint: a size of {w.width!r}x{w.height!r}")
+        finite = all(np.isfinite(getattr(w, a)).all() for a in ("obs_xy", "obs_r", "pos", "heading", "start_pos",
+                                                                "start_heading"))
+        if not finite or (k and not (w.obs_r > 0).all()) or (n and (w.frozen < 0).any()) \
+                or len(set(w.ids)) != n or any(a < 0 for a in w.ids):
+            raise ConfigError("not a world checkpoint: a position, radius, heading or id that cannot be")
         w._slot = {aid: i for i, aid in enumerate(w.ids)}
         w._sensed = None
         return w

@@ -120,7 +120,19 @@ def test_bad_zenoh_config_file_exits_2_before_any_process_starts(tmp_path, conte
     assert not (tmp_path / "run").exists()  # refused before the fleet was spawned
 
 
-def test_corrupt_qtable_exits_2(tmp_path):
-    (tmp_path / "agent-0.qtable").write_bytes(b"not msgpack at all \xff\xfe")
-    r = fleet("run", "--transport", "inproc", "--duration", "1", "--qtables", str(tmp_path))
-    assert r.returncode == 2 and "agent-0.qtable" in r.stderr and len(r.stderr.strip().splitlines()) == 1
+@pytest.mark.parametrize("transport", ["inproc", "zenoh"])
+@pytest.mark.parametrize("bad", ["corrupt", "wrong-shape"])
+def test_a_bad_initial_table_exits_2_before_anything_starts(tmp_path, transport, bad):
+    # issue 13, item 7: the agent exited 2, was restarted without its table, learnt from zeros
+    # and the run exited 0
+    from fleet.agent.qtable import QTable
+
+    tables = tmp_path / "tables"
+    tables.mkdir()
+    if bad == "corrupt":
+        (tables / "agent-3.qtable").write_bytes(b"not msgpack at all \xff\xfe")
+    else:
+        QTable(16).save(tables / "agent-3.qtable", "cardinal")     # a cardinal table for an angle-distance run
+    r = fleet("run", "--transport", transport, "--duration", "1", "--qtables", str(tables), "--out", str(tmp_path / "o"))
+    assert r.returncode == 2 and "agent-3.qtable" in r.stderr and len(r.stderr.strip().splitlines()) == 1
+    assert not (tmp_path / "o" / "logs").exists()                 # no process was started

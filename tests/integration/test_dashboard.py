@@ -5,8 +5,13 @@ Skips with the reason where chromium or Playwright is missing (`make test` insta
 
 import json
 import shutil
+import subprocess
+import sys
+import threading
 import time
+import urllib.error
 import urllib.request
+from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from pathlib import Path
 
 import pytest
@@ -20,9 +25,21 @@ ARGS = ["--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run", "--
         "--disable-component-update", "--disable-sync"]
 
 
-def _frame(url: str) -> dict:
-    with urllib.request.urlopen(url + "/api/frame", timeout=10) as r:
+TOKEN = "test-token-0123456789abcdef"
+
+
+def _frame(url: str, token: str = TOKEN) -> dict:
+    with urllib.request.urlopen(f"{url}/api/frame?token={token}", timeout=10) as r:
         return json.loads(r.read())
+
+
+def _status(url: str, path: str, headers: dict | None = None) -> int:
+    req = urllib.request.Request(url + path, headers=headers or {})
+    try:
+        with urllib.request.urlopen(req, timeout=10) as r:
+            return r.status
+    except urllib.error.HTTPError as e:
+        return e.code
 
 
 def test_dashboard_shows_the_fleet_and_takes_clicks(tmp_path, run_id, spawn):
@@ -35,13 +52,14 @@ def test_dashboard_shows_the_fleet_and_takes_clicks(tmp_path, run_id, spawn):
     url = f"http://127.0.0.1:{port}"
     out = tmp_path / "run"
     fleet = spawn(fleet_cmd("run", "--agents", "6", "--obstacles", "60", "--duration", "60", "--run", run_id,
-                            "--out", str(out), "--port", str(port), "--json"))
+                            "--out", str(out), "--port", str(port), "--json", "--dashboard-token", TOKEN))
     wait_until(lambda: series_rows(out) >= 1, 60, "the first second of the run")
     with sync_api.sync_playwright() as p:
         browser = p.chromium.launch(executable_path=CHROMIUM, args=ARGS)
         try:
-            page = browser.new_page(viewport={"width": 1400, "height": 950})
-            page.goto(url + "/")
+            # (the page's Content-Security-Policy forbids eval, which Playwright's polling uses)
+            page = browser.new_page(viewport={"width": 1400, "height": 950}, bypass_csp=True)
+            page.goto(f"{url}/?token={TOKEN}")
             page.wait_for_function("window.fleet.frames > 3 && window.fleet.agents === 6", timeout=20000)
             # agents are drawn and move
             first = page.evaluate("window.fleet.positions")
@@ -80,7 +98,9 @@ def test_dashboard_shows_the_fleet_and_takes_clicks(tmp_path, run_id, spawn):
             time.sleep(1.5)
             assert page.evaluate("window.fleet.status.tick") == tick  # paused: no tick goes by
             page.locator("#pause").click()
-            page.wait_for_function(f"window.fleet.status.tick > {tick + 10}", timeout=10000)
+            # a pause costs its length once: ticks go on at once (issue 13, item 8: they were frozen
+            # for as long again)
+            page.wait_for_function(f"window.fleet.status.tick > {tick + 10}", timeout=2500)
             # the charts update
             points = page.evaluate("window.fleet.chartPoints")
             page.wait_for_function(f"window.fleet.chartPoints > {points + 2}", timeout=10000)
@@ -95,3 +115,103 @@ def test_dashboard_shows_the_fleet_and_takes_clicks(tmp_path, run_id, spawn):
             browser.close()
     fleet.terminate()
     fleet.communicate(timeout=30)
+
+
+def test_only_the_dashboard_s_own_pages_with_the_token_get_in(tmp_path, run_id, spawn):
+    """Issue 13, items 1, 2 and 6: no token, a wrong Host, a page on another origin (even one that
+    knows the token), a forged snapshot with markup in it: none gets a command through or runs a
+    script; every response carries a Content-Security-Policy; the favicon is there."""
+    sync_api = pytest.importorskip("playwright.sync_api", reason="playwright is not installed")
+    if not Path(CHROMIUM).exists():
+        pytest.skip("Debian's chromium is not installed (apt-get install chromium)")
+    from fleet.wire.transport import free_port
+
+    port, zport = free_port(), free_port()
+    url = f"http://127.0.0.1:{port}"
+    out = tmp_path / "run"
+    fleet = spawn(fleet_cmd("run", "--agents", "4", "--obstacles", "30", "--duration", "120", "--run", run_id,
+                            "--out", str(out), "--port", str(port), "--json", "--dashboard-token", TOKEN,
+                            "--listen", f"tcp/127.0.0.1:{zport}"))
+    wait_until(lambda: series_rows(out) >= 1, 60, "the first second of the run")
+    assert _status(url, "/api/frame") == 403 and _status(url, "/api/frame?token=wrong-token-0123456789") == 403
+    assert _status(url, f"/api/frame?token={TOKEN}", {"Host": f"evil.example:{port}"}) == 421   # DNS rebinding
+    assert _status(url, "/favicon.ico") == 200
+    with urllib.request.urlopen(url + "/", timeout=10) as r:
+        assert "script-src 'self'" in r.headers["Content-Security-Policy"]
+    obstacles = len(_frame(url)["obstacles"]["id"])
+
+    # a bait the attacker's markup would fetch, and the attacker's page on another origin
+    hits = []
+
+    class Bait(BaseHTTPRequestHandler):
+        def do_GET(self):
+            hits.append(self.path)
+            body = ATTACK.replace("PORT", str(port)).replace("TOKEN", TOKEN).encode()
+            self.send_response(200)
+            self.send_header("Content-Type", "text/html")
+            self.end_headers()
+            self.wfile.write(body)
+
+        def log_message(self, *a):
+            pass
+
+    bait = ThreadingHTTPServer(("127.0.0.1", 0), Bait)
+    threading.Thread(target=bait.serve_forever, daemon=True).start()
+    evil = f"http://127.0.0.1:{bait.server_address[1]}"
+    # a forged snapshot, well formed but for a colour that carries markup fetching the bait
+    forge = subprocess.run([sys.executable, "-c", FORGE, f"tcp/127.0.0.1:{zport}", run_id, evil],
+                           capture_output=True, text=True, timeout=60)
+    assert forge.returncode == 0, forge.stderr
+    with sync_api.sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=CHROMIUM, args=ARGS)
+        try:
+            attacker = browser.new_page()
+            attacker.goto(evil + "/attack")
+            attacker.wait_for_function("window.outcome !== undefined", timeout=15000)
+            assert attacker.evaluate("window.outcome") == "refused"
+            page = browser.new_page(bypass_csp=True)
+            page.goto(f"{url}/?token={TOKEN}")
+            page.wait_for_function("window.fleet.frames > 5", timeout=20000)
+            # hostile text handed straight to the page's own drawing code: shown as text, never run
+            page.evaluate("""() => onFrame({type: 'frame', world: {tick: 1, size: [100, 100], paused: false,
+                agents: {id: [0], xy: [[5, 5]], colour: ['red"><img src=x onerror="window.__pwned=1">'],
+                heading: [0], waiting: [false], colliding: [false], misses: ['<img src=x onerror=window.__pwned=1>']}},
+                obstacles: {id: [], xy: [], r: [], border: []}, status: {run: '<b>x</b>'}, chart: [], reports: {},
+                alive: [0]})""")
+            time.sleep(1.0)
+            assert page.evaluate("window.__pwned") is None
+            assert page.locator("#agents img").count() == 0 and page.locator("#figures img").count() == 0
+        finally:
+            browser.close()
+    bait.shutdown()
+    assert "/pwned" not in hits and "/attack" in hits   # the markup never fetched the bait
+    assert len(_frame(url)["obstacles"]["id"]) == obstacles      # the attacker's command never landed
+    fleet.terminate()
+    fleet.communicate(timeout=30)
+
+
+#: The attacker's page: it knows the token, and tries the dashboard's WebSocket from its own origin.
+ATTACK = """<!doctype html><script>
+const ws = new WebSocket("ws://127.0.0.1:PORT/ws?token=TOKEN");
+ws.onopen = () => { ws.send(JSON.stringify({type: "command", cmd: "add_obstacle", x: 50, y: 50}));
+                    setTimeout(() => { window.outcome = "accepted"; }, 1000); };
+ws.onerror = () => { window.outcome = "refused"; };
+ws.onclose = () => { if (window.outcome === undefined) window.outcome = "refused"; };
+</script>"""
+
+#: A client on the fleet's Zenoh session publishing a forged snapshot (run as its own process).
+FORGE = """
+import sys, time
+from fleet.wire.keys import Keys
+from fleet.wire.messages import encode
+from fleet.wire.transport import make_config, open_session
+ep, run, bait = sys.argv[1:]
+hostile = f'#ff0000"><img src="{bait}/pwned" onerror="window.__pwned=1">'
+with open_session(make_config("client", connect=[ep])) as s:
+    for t in range(10):
+        s.put(Keys(run).snapshot, encode("snapshot", tick=10**9 + t, size=[100.0, 100.0],
+              obstacles={"id": [], "xy": [], "r": [], "border": []},
+              agents={"id": [0], "xy": [[1.0, 1.0]], "colour": [hostile], "heading": [0.0],
+                      "waiting": [False], "colliding": [False]}))
+        time.sleep(0.1)
+"""

@@ -445,6 +445,27 @@ def test_a_killed_agent_is_restarted_and_resumes_from_its_checkpoint(tmp_path, r
     assert "loaded" in (out / "logs" / "agent-1.log").read_text()  # resumed from its checkpoint
 
 
+def test_an_agent_whose_checkpoint_is_corrupt_starts_afresh_and_the_summary_says_so(tmp_path, run_id, spawn):
+    # issue 13, item 7: a corrupt checkpoint found during a run gave 5 failed restarts, the
+    # agent never rejoined, and the run still exited 0
+    out = tmp_path / "run"
+    p = spawn(fleet_cmd("run", "--clock", "lockstep", "--agents", "3", "--obstacles", "40", "--duration", "40",
+                        "--checkpoint-every", "500", "--run", run_id, "--out", str(out), "--json"))
+    ckpt = out / "qtables" / "agent-1.qtable"
+    wait_until(lambda: ckpt.exists() and series_rows(out) >= 8, 90, "agent 1's first checkpoint")
+    pid = agent_pid(run_id, 1)
+    os.kill(pid, signal.SIGSTOP)             # (no checkpoint of its own may overwrite the garbage)
+    ckpt.write_bytes(b"\x00 not a table")
+    os.kill(pid, signal.SIGKILL)
+    out_s, err = p.communicate(timeout=120)
+    assert p.returncode == 0, err[-2000:]
+    s = json.loads(out_s)
+    assert s["restarts"] == 1 and s["ticks"] == 5000 and s["agents"] == 3
+    assert s["checkpoints_lost"] == [1]
+    assert "unreadable" in (out / "logs" / "agent-1.log").read_text()
+    assert (out / "qtables" / "agent-1.qtable.corrupt").exists()
+
+
 def test_a_frozen_agent_stalls_lockstep_once_not_every_tick(tmp_path, run_id, spawn):
     out = tmp_path / "run"
     p = spawn(fleet_cmd("run", "--clock", "lockstep", "--agents", "3", "--obstacles", "40", "--duration", "30",

@@ -39,6 +39,10 @@ def test_only_the_fleet_gets_in_and_agents_keep_to_their_keys(tmp_path, spawn, t
                        capture_output=True, text=True, timeout=120)
     assert r.returncode == 0, r.stderr
     assert (sec / "credentials.txt").stat().st_mode & 0o077 == 0
+    assert sec.stat().st_mode & 0o777 == 0o700                   # the directory holds the CA's key too
+    assert all(f.stat().st_mode & 0o077 == 0 for f in sec.glob("*.json5"))
+    if tls:
+        assert (sec / "ca.key").stat().st_mode & 0o077 == 0
     proto = "tls" if tls else "tcp"
     ep = f"{proto}/127.0.0.1:{free_port()}" if not tls else f"tls/localhost:{free_port()}"
     out = tmp_path / "run"
@@ -72,6 +76,13 @@ def test_only_the_fleet_gets_in_and_agents_keep_to_their_keys(tmp_path, spawn, t
     assert rogue["opened"] and rogue["replies"] == []
     later = status(ep, run, op)
     assert later["rejected_messages"] == 0 and later["tick"] > st["tick"] and not later["done"]
+    # issue 13: a forged token (a stranger's host for agent 0, a phantom agent) and forged
+    # events and sense, from an authenticated learner: the router drops them all
+    forger = intrude(ep, run, "--zenoh-config", str(sec / user), "--token", "alive/agent/0/host/evil",
+                     "--token", "alive/agent/77", "--forge-events", "--forge-sense", "0")
+    assert forger["opened"]
+    after = status(ep, run, op)
+    assert after["rejected_messages"] == 0 and after["agents_alive"] == 2 and after["tick"] > later["tick"]
     if not hosts:
         # control: agent 1 on its own key does reach the world (which refuses the absurd tick)
         own = intrude(ep, run, "--zenoh-config", str(sec / "agent-1.json5"), "--act-as", "1")

@@ -52,7 +52,7 @@ BAD = [
     ("sense", _raw(v=1, k="sense", t=1, b=[float("nan")], d=[1.0]), "bad field 'b'"),
     ("sense", _raw(v=1, k="sense", t=1, b=[1.0], d=[float("inf")]), "bad field 'd'"),
     ("sense", _raw(v=1, k="sense", t=1, b=[1.0, 2.0], d=[1.0]), "differ in length"),
-    ("sense", _raw(v=1, k="sense", t=1, b=[0.0] * 100_001, d=[0.0] * 100_001), "bad field 'b'"),
+    ("sense", _raw(v=1, k="sense", t=1, b=[0.0] * 100_001, d=[0.0] * 100_001), "too long"),
     ("act", _raw(v=1, k="act", t=1, a=7), "bad field 'a'"),
     ("act", _raw(v=1, k="act", t=1, a=True), "bad field 'a'"),
     ("act", _raw(v=1, k="act", t=1, a=1, r=float("nan")), "bad field 'r'"),

@@ -379,3 +379,38 @@ def test_a_bad_world_state_is_refused():
                    {**packed, "pos": {**packed["pos"], "data": b"123"}}, {**packed, "frozen": {**packed["frozen"], "dtype": "<f8"}}):
         with pytest.raises(ConfigError):
             World.from_state(cfg, broken)
+
+
+def scalar_spots(w: World, ids) -> list:
+    """The free spots and headings drawn one candidate at a time, as fleet first did: the
+    reference the batched placement must equal exactly."""
+    margin = 2 * w.config.collision_distance
+    lo = min(margin, w.width / 4), min(margin, w.height / 4)
+    placed, out = [], []
+    for aid in ids:
+        rng = w._agent_rng(aid)
+        p = None
+        for _ in range(2000):
+            p = np.array([rng.uniform(lo[0], w.width - lo[0]), rng.uniform(lo[1], w.height - lo[1])])
+            d_obs = np.hypot(*(w.obs_xy - p).T) - w.obs_r if w.n_obstacles else np.array([np.inf])
+            pos = np.array(placed).reshape(-1, 2)
+            d_ag = np.hypot(*(pos - p).T) - w.config.agent_size / 2 if len(pos) else np.array([np.inf])
+            if min(d_obs.min(), d_ag.min()) >= margin:
+                break
+        placed.append(p)
+        out.append((tuple(p), float(rng.uniform(0.0, 2 * math.pi))))
+    return out
+
+
+@pytest.mark.parametrize("size,agents,obstacles", [((1184, 761), 25, 250), ((400, 300), 60, 300),
+                                                  ((200, 150), 40, 120), ((3000, 2000), 300, 4000)])
+def test_batched_placement_draws_exactly_what_one_by_one_would(size, agents, obstacles):
+    # the crowded cases exhaust candidates and fall back to the last one: the same too
+    w = World(WorldConfig(width=size[0], height=size[1], n_agents=agents, n_obstacles=obstacles, seed=5))
+    got = [(tuple(p), h) for p, h in zip(w.start_pos, w.start_heading)]
+    assert got == scalar_spots(World(w.config, agent_ids=[]), range(agents))
+
+
+def test_agents_that_cannot_fit_are_refused_at_once():
+    with pytest.raises(ConfigError, match="at most 9010"):
+        WorldConfig(n_agents=100_000)

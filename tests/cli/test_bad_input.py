@@ -1,0 +1,111 @@
+"""Every bad option is a clean refusal: exit 2, one `fleet: error:` line, no traceback, no hang,
+and nothing started (issue 13, item 9: each of these once gave a traceback, a wrong exit code, a
+hang or a misleading error)."""
+
+import socket
+import subprocess
+import sys
+import time
+
+import pytest
+
+ROOT_FILE = __file__
+
+
+def fleet(*args: str, timeout: float = 60) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "fleet", *args], capture_output=True, text=True, timeout=timeout)
+
+
+@pytest.fixture(scope="module")
+def busy_port():
+    s = socket.socket()
+    s.bind(("127.0.0.1", 0))
+    s.listen(1)
+    yield s.getsockname()[1]
+    s.close()
+
+
+RUN = ["run", "--duration", "1", "--no-progress"]
+CASES = [
+    (RUN + ["--duration", "inf"], "duration"),
+    (RUN + ["--duration", "1e308"], "duration"),
+    (RUN + ["--listen", "tcp/127.0.0.1:99999"], "port in 1-65535"),
+    (RUN + ["--out", ROOT_FILE], "not a directory"),
+    (RUN + ["--out", ROOT_FILE + "/under"], "cannot be written"),
+    (RUN + ["--out", "/proc/x"], "cannot be written"),
+    (RUN + ["--out", "/dev/null"], "not a directory"),
+    (RUN + ["--seed", "18446744073709551616"], "seed"),
+    (RUN + ["--checkpoint-every", "100000000000000000000"], "checkpoint interval"),
+    (RUN + ["--wait-ticks", "100000000000000000000"], "wait_ticks"),
+    (RUN + ["--clock", "lockstep", "--agent-timeout", "inf"], "--agent-timeout"),
+    (RUN + ["--tick-rate", "1e-300"], "tick_rate"),
+    (RUN + ["--tick-rate", "1e300"], "tick_rate"),
+    (RUN + ["--obstacle-radius", "1e308"], "obstacle_radius"),
+    (RUN + ["--border-spacing", "1e-300"], "border_spacing"),
+    (RUN + ["--border-spacing", "0.001"], "border_spacing"),
+    (RUN + ["--speed", "1e308"], "speed"),
+    (RUN + ["--agents", "100000", "--transport", "inproc"], "do not fit"),
+    (RUN + ["--agents", "100000", "--size", "40000x40000"], "more than this machine holds"),
+    (RUN + ["--dashboard-token", "short"], "at least 16"),
+    (["command", "remove_obstacle", "1e30", "--run", "r", "--connect", "tcp/127.0.0.1:1"], "finite numbers"),
+    (["status", "--run", "r", "--connect", "tcp/127.0.0.1:1", "--timeout", "inf"], "--timeout"),
+    (["status", "--run", "r", "--connect", "tcp/127.0.0.1:1", "--timeout", "nan"], "--timeout"),
+    (["status", "--run", "r", "--connect", "tcp/127.0.0.1:1", "--timeout", "-1"], "--timeout"),
+    (["status", "--run", "r", "--connect", "tcp/127.0.0.1:1", "--timeout", "1e300"], "--timeout"),
+    (["world", "--agents", "2", "--admit-ids", "1-x"], "agent ids"),
+    (["world", "--agents", "2", "--join-timeout", "inf"], "--join-timeout"),
+    (["monitor", "--run", "r", "--connect", "tcp/127.0.0.1:99999"], "port in 1-65535"),
+]
+
+
+@pytest.mark.parametrize("args,msg", CASES, ids=lambda a: " ".join(a[len(RUN):] if a[:4] == RUN else a)
+                         if isinstance(a, list) else a)
+def test_a_bad_option_is_one_line_and_exit_2(tmp_path, args, msg):
+    args = [a.replace("{tmp}", str(tmp_path)) for a in args]
+    if args[:1] == ["run"] and "--out" not in args:
+        args += ["--out", str(tmp_path / "out")]
+    t0 = time.monotonic()
+    r = fleet(*args)
+    err = r.stderr.strip().splitlines()
+    assert r.returncode == 2, r.stderr[-2000:]
+    assert len(err) == 1 and err[0].startswith("fleet: error:") and msg in err[0], r.stderr
+    assert "Traceback" not in r.stderr and time.monotonic() - t0 < 30
+    assert not (tmp_path / "out" / "logs").exists()              # nothing was started
+
+
+def test_a_busy_dashboard_port_is_refused_before_anything_starts(tmp_path, busy_port):
+    r = fleet(*RUN, "--port", str(busy_port), "--out", str(tmp_path / "out"))
+    assert r.returncode == 2 and "not free" in r.stderr and len(r.stderr.strip().splitlines()) == 1
+    assert not (tmp_path / "out" / "logs").exists()
+
+
+def test_a_world_checkpoint_with_a_nan_width_or_a_negative_radius_cannot_resume(tmp_path):
+    import msgpack
+
+    from fleet.wire.errors import ConfigError
+    from fleet.wire.world_config import WorldConfig
+    from fleet.world import checkpoint
+    from fleet.world.gate import TickGate
+    from fleet.world.sim import World
+
+    w = World(WorldConfig(n_agents=2, n_obstacles=5, seed=1))
+    data = checkpoint.pack(checkpoint.take("r", w, TickGate(member=lambda a: True)))
+    for bad in ({"width": float("nan")}, {"obs_r": [-1.0] * w.n_obstacles}, {"height": -5.0}):
+        st = msgpack.unpackb(data, raw=False)
+        st["world"].update(bad)
+        with pytest.raises(ConfigError):
+            checkpoint.restore(msgpack.packb(st, use_bin_type=True), "r", w.config, TickGate(member=lambda a: True))
+
+
+def test_the_first_ctrl_c_stops_a_long_placement(tmp_path):
+    # issue 13, item 9: --agents 100000 in process spent minutes placing agents, and ignored the
+    # first Ctrl-C
+    import signal
+
+    p = subprocess.Popen([sys.executable, "-m", "fleet", *RUN, "--transport", "inproc", "--agents", "100000",
+                          "--obstacles", "0", "--size", "40000x40000", "--out", str(tmp_path / "out")],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(3.0)
+    p.send_signal(signal.SIGINT)
+    _, err = p.communicate(timeout=20)
+    assert p.returncode == 130 and "interrupted" in err and "Traceback" not in err
