@@ -220,7 +220,8 @@ class Dashboard:
         acked = asyncio.Event()
         acked.set()
         sender = asyncio.ensure_future(self._push(ws, acked))
-        q_busy = False
+        q_want: list = [None]          # the Q-table this page asked for last (one slot: coalesced)
+        q_task = None
         loop = asyncio.get_running_loop()
         await ws.send_json({"type": "hello", "read_only": self.read_only})
         try:
@@ -239,25 +240,31 @@ class Dashboard:
                     reply = await self._command(m, loop)
                     await ws.send_json({"type": "reply", "cmd": str(m.get("cmd", ""))[:32], **reply})
                 elif kind == "qtable":
-                    if q_busy:
-                        continue  # one request at a time per page: the next one after this answer
                     try:
-                        aid = _number(int, m["id"])
+                        q_want[0] = _number(int, m["id"])
                     except (KeyError, TypeError, ValueError, OverflowError):
                         self.bad_messages += 1
                         continue
-                    q_busy = True
-                    try:
-                        table = await loop.run_in_executor(self._qtables, self.qtable, aid)
-                    finally:
-                        q_busy = False
-                    await ws.send_str(_dumps({"type": "qtable", "id": aid, "table": table}))
+                    if q_task is None or q_task.done():  # one at a time per page; a newer request
+                        q_task = asyncio.ensure_future(self._qtable(ws, q_want, loop))  # replaces a waiting one
                 else:
                     self.bad_messages += 1
         finally:
             sender.cancel()
+            if q_task is not None:
+                q_task.cancel()
             self._clients -= 1
         return ws
+
+    async def _qtable(self, ws: web.WebSocketResponse, want: list, loop) -> None:
+        """Answer a page's Q-table requests, the latest first, one at a time."""
+        while want[0] is not None and not ws.closed:
+            aid, want[0] = want[0], None
+            table = await loop.run_in_executor(self._qtables, self.qtable, aid)
+            try:
+                await ws.send_str(_dumps({"type": "qtable", "id": aid, "table": table}))
+            except (ConnectionResetError, RuntimeError):
+                return
 
     async def _command(self, m: dict, loop) -> dict:
         if self.read_only:

@@ -215,3 +215,57 @@ with open_session(make_config("client", connect=[ep])) as s:
                       "waiting": [False], "colliding": [False]}))
         time.sleep(0.1)
 """
+
+
+def test_a_flood_of_q_table_requests_does_not_hold_up_a_command(tmp_path, run_id, spawn):
+    """Issue 13, item 6: 30 pages flooding Q-table requests delayed a command by 9 s. Now each page
+    has one request in flight at most, Q-tables have threads of their own, and pages are bounded."""
+    import asyncio
+
+    import aiohttp
+
+    from fleet.wire.transport import free_port
+
+    port = free_port()
+    out = tmp_path / "run"
+    fleet = spawn(fleet_cmd("run", "--agents", "4", "--obstacles", "30", "--duration", "120", "--run", run_id,
+                            "--out", str(out), "--port", str(port), "--json", "--dashboard-token", TOKEN))
+    wait_until(lambda: series_rows(out) >= 1, 60, "the first second of the run")
+    ws_url = f"ws://127.0.0.1:{port}/ws?token={TOKEN}"
+
+    async def flood(session):
+        async with session.ws_connect(ws_url) as ws:
+            for k in range(200):
+                await ws.send_json({"type": "qtable", "id": k % 4})
+            await asyncio.sleep(3.0)
+
+    async def main():
+        async with aiohttp.ClientSession() as session:
+            floods = [asyncio.ensure_future(flood(session)) for _ in range(14)]
+            await asyncio.sleep(0.5)
+            async with session.ws_connect(ws_url) as ws:
+                t0 = time.monotonic()
+                await ws.send_json({"type": "command", "cmd": "add_obstacle", "x": 100, "y": 100})
+                while True:
+                    m = await ws.receive_json(timeout=20)
+                    if m.get("type") == "reply":
+                        took = time.monotonic() - t0
+                        break
+            refused = 0
+            extra = []
+            for _ in range(5):   # beyond the bound of pages: refused, not queued
+                try:
+                    extra.append(await session.ws_connect(ws_url))
+                except aiohttp.WSServerHandshakeError as e:
+                    refused += e.status == 503
+            for ws in extra:
+                await ws.close()
+            await asyncio.gather(*floods)
+            return m, took, refused
+
+    reply, took, refused = asyncio.run(main())
+    assert reply["ok"] and took < 3.0, (reply, took)
+    assert refused >= 3
+    print(f"command answered in {took:.2f} s under a flood of 2,800 Q-table requests")
+    fleet.terminate()
+    fleet.communicate(timeout=30)
