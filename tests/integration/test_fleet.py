@@ -578,3 +578,11 @@ def test_a_killed_world_is_restarted_and_resumes_from_its_checkpoint(tmp_path, r
     assert [int(r["second"]) for r in rows] == list(range(120))   # replayed ticks counted once
     for i in range(3):
         assert "error" not in (out / "logs" / f"agent-{i}.log").read_text().lower()
+
+
+def test_a_fleet_over_a_unix_socket(tmp_path, run_id):
+    # issue 13, item 9: --listen unixsock-stream//PATH was mangled into host:port for the clients
+    sock = tmp_path / "fleet.sock"
+    s = fleet_run("--clock", "lockstep", "--agents", "2", "--obstacles", "10", "--duration", "2", "--run", run_id,
+                  "--listen", f"unixsock-stream/{sock}", "--no-dashboard", "--out", str(tmp_path / "run"))
+    assert s["ticks"] == 250 and s["agents"] == 2
