@@ -15,7 +15,7 @@ $(BIN)/python:
 	$(BIN)/python -m pip install --quiet --upgrade pip
 
 $(STAMP): pyproject.toml | $(BIN)/python
-	$(BIN)/python -m pip install --quiet -e '.[test,plots]'
+	$(BIN)/python -m pip install --quiet -e '.[test,plots,rl]'
 	@touch $(STAMP)
 
 venv: $(STAMP)   ## create .venv and install fleet with its test extras
@@ -37,7 +37,8 @@ test-fast: $(STAMP)  ## the unit tests only: no processes, no long runs (under a
 lint: $(STAMP)   ## ruff: style, and the import bans (zenoh only in process modules)
 	$(BIN)/ruff check .
 
-bench: $(STAMP)  ## benchmarks that print figures (not tests)
+bench: $(STAMP)  ## benchmarks that print figures (not tests), beside the peers they compare with
+	$(BIN)/python -m pip install --quiet -e '.[test,plots,rl,peers]'
 	$(BIN)/fleet bench $(ARGS)
 
 clean:           ## remove the virtualenv and run outputs

@@ -29,7 +29,24 @@ Decision = namedtuple("Decision", ["action", "reward", "state", "next_state"])
 
 
 class SarsaLearner:
-    """One agent's learner. ``step(bearings, distances)`` is one iteration of Algorithm 4."""
+    """One agent's learner. ``step(bearings, distances)`` is one iteration of Algorithm 4.
+
+    **The learner interface** (docs/learners.md). Every learner fleet runs, built in or a
+    plug-in (``--learner module:Class``), is constructed as
+    ``Class(config, motion, rng, sensor_range, qtable=None)`` and has:
+
+    - ``step(bearings, distances) -> Decision``: one decision step on the agent's own scan
+      (observe, choose, update), returning the action the world applies;
+    - ``q`` (a QTable: the table ``save``/``load`` write and read, the dashboard shows and the
+      digest covers), ``steps`` (decision steps taken), ``config``, ``encoder`` and ``rng``.
+
+    The simplest plug-in subclasses this one and overrides ``target``, the value the update
+    moves Q(S_t, A) towards: SARSA's is r + gamma Q(S_t+1, A_t+1) (Algorithm 4, line 10); see
+    ``QLearner`` and ``ExpectedSarsaLearner`` below. A plug-in must stay pure Python to run in
+    the lean agent process (no numpy).
+    """
+
+    name = "sarsa"
 
     def __init__(self, config: LearnerConfig, motion: Motion, rng: random.Random,
                  sensor_range: float = 100.0, qtable: QTable | None = None) -> None:
@@ -72,20 +89,73 @@ class SarsaLearner:
         a1 = self.choose(s1)                            # 8: A_{t+1} by Algorithm 1
         r = enc.reward(nxt)                             # 9: Algorithm 2 or 3
         i = s * N_ACTIONS + a
-        alpha, gamma = self.config.alpha, self.config.gamma
-        q[i] = q[i] + alpha * (r + gamma * q[s1 * N_ACTIONS + a1] - q[i])  # 10
+        q[i] = q[i] + self.config.alpha * (self.target(r, s1, a1) - q[i])  # 10
         self.pending = a1                               # 11: A <- A_{t+1}
         self.q.visits[s] += 1
         self.steps += 1
         return Decision(a, r, s, s1)                    # 12-13: the world applies A
+
+    def target(self, r: float, s1: int, a1: int) -> float:
+        """SARSA's: r + gamma Q(S_t+1, A_t+1), the action it will take (on-policy)."""
+        return r + self.config.gamma * self.q.q[s1 * N_ACTIONS + a1]
+
+
+class QLearner(SarsaLearner):
+    """Q-learning (Watkins): the same look-ahead and behaviour (Algorithm 1), but the update
+    moves towards the best action's value in S_t+1, whichever action is then taken
+    (off-policy): r + gamma max_a Q(S_t+1, a)."""
+
+    name = "q-learning"
+
+    def target(self, r: float, s1: int, a1: int) -> float:
+        q, base = self.q.q, s1 * N_ACTIONS
+        return r + self.config.gamma * max(q[base + a] for a in self.actions)
+
+
+class ExpectedSarsaLearner(SarsaLearner):
+    """Expected SARSA: the update moves towards the value of S_t+1 expected under the
+    behaviour policy itself (Algorithm 1: a random action with probability r, else the greedy
+    one): r + gamma sum_a pi(a | S_t+1) Q(S_t+1, a)."""
+
+    name = "expected-sarsa"
+
+    def target(self, r: float, s1: int, a1: int) -> float:
+        q, base, acts = self.q.q, s1 * N_ACTIONS, self.actions
+        eps = self.config.exploration
+        greedy = max(q[base + a] for a in acts)     # the greedy action's value (whichever wins a tie)
+        expected = sum(q[base + a] for a in acts) * (eps / len(acts)) + (1.0 - eps) * greedy
+        return r + self.config.gamma * expected
+
+
+#: The learners fleet ships, by the name ``--learner`` takes.
+LEARNERS = {c.name: c for c in (SarsaLearner, QLearner, ExpectedSarsaLearner)}
+
+
+def learner_class(name: str):
+    """The learner class ``name`` names: a built-in (``sarsa``, ``q-learning``,
+    ``expected-sarsa``) or ``module:Class`` (a plug-in, imported here); ConfigError if not."""
+    if name in LEARNERS:
+        return LEARNERS[name]
+    module, sep, cls = name.partition(":")
+    if not sep or not module or not cls:
+        raise ConfigError(f"learner must be one of {', '.join(LEARNERS)} or module:Class, got {name!r}")
+    import importlib
+
+    try:
+        found = getattr(importlib.import_module(module), cls)
+    except (ImportError, AttributeError) as e:
+        raise ConfigError(f"cannot load learner {name!r}: {type(e).__name__}: {e}") from None
+    if not callable(getattr(found, "step", None)):
+        raise ConfigError(f"learner {name!r} has no step(bearings, distances) method")
+    return found
 
 
 def build_learner(world: dict, config: LearnerConfig, agent_id: int) -> SarsaLearner:
     """The learner of agent ``agent_id`` in a world of configuration ``world`` (the world's
     ``config`` reply, or ``WorldConfig.to_dict()``): its body's motion and sensor range, and
     its own generator from the root seed. Every runner makes its learners here."""
-    return SarsaLearner(config, Motion(float(world["speed"]), float(world["turn_deg"])),
-                        agent_rng(int(world["seed"]), agent_id), float(world["sensor_range"]))
+    return learner_class(config.learner)(config, Motion(float(world["speed"]), float(world["turn_deg"])),
+                                         agent_rng(int(world["seed"]), agent_id), float(world["sensor_range"]))
 
 
 def load_initial(learner: SarsaLearner, path) -> dict | None:

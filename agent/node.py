@@ -263,7 +263,8 @@ def main(argv: list[str] | None = None, stepper_for=None) -> int:
             raise ConfigError("give --connect ENDPOINT (or --zenoh-config FILE)")
         conf = make_config("client", connect=a.connect, config_file=a.zenoh_config, connect_timeout=a.connect_timeout)
         with open_session(conf) as session:
-            LearnerNode(session, a.run, ids, host, a.checkpoint_dir, stop, None, a.config_timeout, resume=a.resume,
+            overrides = {"learner": a.learner} if a.learner else None
+            LearnerNode(session, a.run, ids, host, a.checkpoint_dir, stop, overrides, a.config_timeout, resume=a.resume,
                         initial=a.initial, stepper=make).run()
     except Stopped:
         return 0

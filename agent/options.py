@@ -13,6 +13,8 @@ OPTIONS = (
     Option("--host-id", help="With --ids: the host's id (default h<lowest id>)."),
     Option("--batch", default="auto", choices=("auto", "on", "off"),
            help="With --ids: step the learners with numpy: auto (from 32 learners, where supported), on, off."),
+    Option("--learner", help="This learner's algorithm, instead of the fleet's: sarsa, q-learning, expected-sarsa "
+                             "or module:Class (docs/learners.md)."),
     Option("--checkpoint-dir", Path, Path("."), help="Where agent-<id>.qtable is kept."),
     Option("--resume", bool, True, negative="--no-resume",
            help="Resume from the agent's checkpoint when there is one (--no-resume: start afresh)."),

@@ -80,6 +80,53 @@ def bench_world(agents: int, obstacles: int, ticks: int) -> float:
     return round((time.perf_counter() - t0) / ticks * 1e3, 3)
 
 
+def bench_env(agents: int, steps: int) -> dict | None:
+    """fleet.env's ParallelEnv at the paper's density, random actions: agent-steps per second
+    (None without the rl extra)."""
+    try:
+        from fleet.env import parallel_env
+    except ImportError:
+        return None
+    import numpy as np
+
+    scale = (agents / 25) ** 0.5
+    e = parallel_env(agents=agents, obstacles=10 * agents, size=f"{round(1184 * scale)}x{round(761 * scale)}",
+                     max_cycles=10**9)
+    e.reset(seed=1)
+    acts = np.random.default_rng(0).integers(0, 4, size=(steps, agents)).tolist()
+    names = e.possible_agents
+    t0 = time.perf_counter()
+    for row in acts:
+        e.step(dict(zip(names, row)))
+    dt = time.perf_counter() - t0
+    return {"agents": agents, "ticks": steps, "agent_steps_per_s": round(agents * steps / dt),
+            "ticks_per_s": round(steps / dt, 1)}
+
+
+def bench_magent2(map_size: int = 112, steps: int = 60) -> dict | None:
+    """MAgent2's battle_v4 (about 1,000 agents at map size 112) through the same PettingZoo API,
+    random actions: agent-steps per second (None where MAgent2 is not installed:
+    pip install 'fleet[peers]')."""
+    try:
+        from magent2.environments import battle_v4
+    except ImportError:
+        return None
+    import numpy as np
+
+    e = battle_v4.parallel_env(map_size=map_size)
+    e.reset(seed=1)
+    rng = np.random.default_rng(0)
+    n0, done = len(e.agents), 0
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        if not e.agents:
+            break
+        e.step({a: int(rng.integers(0, e.action_space(a).n)) for a in e.agents})
+        done += len(e.agents)
+    dt = time.perf_counter() - t0
+    return {"env": "battle_v4", "map_size": map_size, "agents": n0, "agent_steps_per_s": round(done / dt)}
+
+
 def paper_density(agents: int) -> list[str]:
     """Options for a world of ``agents`` at the paper's density: 10 obstacles per agent, and
     the paper's 1184 x 761 area per 25 agents."""
@@ -152,6 +199,13 @@ def run_bench(quick: bool = False, plot: Path | None = None, say=print) -> dict:
     for a, o in sizes:
         say(f"world step, {a} agents, {o} obstacles ...")
         res["world_step_ms"].append({"agents": a, "obstacles": o, "step_ms": bench_world(a, o, 100 if quick else 300)})
+    say("fleet.env ParallelEnv, 25 and 1,000 agents, random actions ...")
+    res["env_parallel"] = [r for r in (bench_env(25, 400), bench_env(1000, 60 if quick else 200)) if r]
+    say("MAgent2 battle_v4 through the same API, about 1,000 agents ...")
+    res["magent2"] = bench_magent2(steps=30 if quick else 100)
+    if res["env_parallel"] and res["magent2"]:
+        res["env_vs_magent2"] = round(res["env_parallel"][-1]["agent_steps_per_s"] / res["magent2"]["agent_steps_per_s"],
+                                      2)
     res["rss_mb"] = res["zenoh_lockstep"]["rss_mb"]
     if plot is not None:
         _plot(res["world_step_ms"], plot)
@@ -226,6 +280,12 @@ def table(res: dict) -> str:
             ("  sense to last action, p50 / p99 (ms)", f"{(r['latency_ms'] or {}).get('p50')} / {(r['latency_ms'] or {}).get('p99')}"),
             ("  peak RSS MiB of a learner host", r["rss_mb"]["agent_max"]),
         ]
+    for r in res.get("env_parallel") or []:
+        rows.append((f"fleet.env ParallelEnv, {r['agents']} agents (agent-steps/s)", r["agent_steps_per_s"]))
+    if res.get("magent2"):
+        m = res["magent2"]
+        rows.append((f"MAgent2 battle_v4, {m['agents']} agents (agent-steps/s)", m["agent_steps_per_s"]))
+        rows.append(("  fleet.env at 1,000 agents / MAgent2", res.get("env_vs_magent2")))
     rss = res["rss_mb"]
     rows.append(("peak RSS MiB: world / monitor / agent (max)", f"{rss['world']} / {rss['monitor']} / {rss['agent_max']}"))
     rows.append((f"busiest key {z['busiest_key']} (msg/s)", z["busiest_key_msgs_per_s"]))

@@ -49,6 +49,9 @@ SPEC = (
            help="Algorithm 1's ties: keep-going (KeepGoing scanned first) or turn-left (A' in the listed order)."),
     Option("--respawn-heading", default="start", choices=("start", "keep"),
            help="After a leave the agent is put back at its start: with its start heading, or keeping its heading."),
+    Option("--learner", default="sarsa",
+           help="The learning algorithm: sarsa (the paper's), q-learning, expected-sarsa, or module:Class, a "
+                "plug-in of the learner interface (docs/learners.md)."),
     Option("--qtables", Path, help="Start each learner from DIR/agent-<id>.qtable when present."),
     Option("--checkpoint-every", int, 1250, help="Ticks between checkpoints (Q-tables, and the world's)."),
     Option("--out", Path, help="Where the run's files go (default runs/<run id>)."),
@@ -93,7 +96,9 @@ def spec_of(v: dict, transport: str = "zenoh"):
         wait_enabled=v["wait"], sensor_range=v["sensor_range"], tick_rate=v["tick_rate"], seed=v["seed"],
         distance=v["distance"], respawn_heading=v["respawn_heading"])
     learner = LearnerConfig(approach=v["approach"], exploration=v["exploration"], alpha=v["alpha"], gamma=v["gamma"],
-                            lookahead=v["lookahead"], wait_enabled=v["wait"], ties=v["ties"])
+                            lookahead=v["lookahead"], wait_enabled=v["wait"], ties=v["ties"], learner=v["learner"])
+    from fleet.agent.learner import learner_class
+    learner_class(learner.learner)  # a learner that cannot be loaded: one line, before anything starts
     return RunSpec(world=world, learner=learner, run=v["run_id"] or new_run_id(), duration=v["duration"],
                    clock=v["clock"], transport=transport, out=v["out"], qtables_in=v["qtables"],
                    checkpoint_every=v["checkpoint_every"])

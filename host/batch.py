@@ -29,8 +29,57 @@ _LEFT_TURN = [3, 0, 1, 2]   # Fig. 5: a left turn brings Left to the Front (F, R
 _RIGHT_TURN = [1, 2, 3, 0]  # a right turn brings Right to the Front: (R, B, L, F)
 
 
+# ---------------------------------------------------------------------- the encoders, vectorised
+# (the scalar encoders of fleet.agent.encoders over many flat scans at once, bit for bit; the
+# learner hosts and the environments of fleet.env use them)
+
+def nearest_objects(counts: np.ndarray, fb: np.ndarray, fd: np.ndarray, sensor_range: float):
+    """(angle, distance, seen) of each scan's nearest object (AngleDistanceEncoder.observe): the
+    scans flat, ``counts[k]`` entries each; nothing in range: angle 0, the range, not seen."""
+    k = len(counts)
+    angle = np.zeros(k)
+    dist = np.full(k, float(sensor_range))
+    seen = np.zeros(k, dtype=bool)
+    nonempty = np.nonzero(counts)[0]
+    if len(nonempty):
+        starts = (np.cumsum(counts) - counts)[nonempty]
+        dmin = np.minimum.reduceat(fd, starts)
+        row_of = np.repeat(np.arange(len(nonempty)), counts[nonempty])
+        at_min = np.flatnonzero(fd == dmin[row_of])
+        _, first = np.unique(row_of[at_min], return_index=True)  # the first minimum, as min() keeps
+        kmin = at_min[first]
+        ok = dmin < sensor_range
+        rows = nonempty[ok]
+        angle[rows], dist[rows], seen[rows] = fb[kmin[ok]], dmin[ok], True
+    return angle, dist, seen
+
+
+def angle_distance_states(angle: np.ndarray, dist: np.ndarray, h: int, w: int, sensor_range: float) -> np.ndarray:
+    """Formulas (1) and (2), truncated and clamped: a' * W + d' (AngleDistanceEncoder.state)."""
+    a = np.clip((angle / 360.0 * (h - 1)).astype(np.int64), 0, h - 1)
+    d = np.clip((np.minimum(dist, sensor_range) / sensor_range * (w - 1)).astype(np.int64), 0, w - 1)
+    return a * w + d
+
+
+def partition_counts(counts: np.ndarray, fb: np.ndarray) -> np.ndarray:
+    """Objects per cardinal partition (Front, Right, Rear, Left) of each scan: shape (k, 4)."""
+    k = len(counts)
+    row_of = np.repeat(np.arange(k), counts)
+    part = (((fb + 45.0) % 360.0) // 90.0).astype(np.int64) % 4
+    return np.bincount(row_of * 4 + part, minlength=4 * k).reshape(k, 4)
+
+
+def cardinal_states(c: np.ndarray) -> np.ndarray:
+    """Fig. 3's index of presence bits, Front the most significant (CardinalEncoder.state)."""
+    bits = (c > 0).astype(np.int64)
+    return (bits[:, 0] << 3) | (bits[:, 1] << 2) | (bits[:, 2] << 1) | bits[:, 3]
+
+
 def supports(config: LearnerConfig) -> bool:
-    return config.approach == "angle-distance" or (config.approach == "cardinal" and config.lookahead == "paper")
+    """Whether batch learners exist for ``config``: SARSA, either approach (cardinal with the
+    paper's look-ahead). Other learners (plug-ins, Q-learning...) are stepped one by one."""
+    return config.learner == "sarsa" and (
+        config.approach == "angle-distance" or (config.approach == "cardinal" and config.lookahead == "paper"))
 
 
 class BatchLearners:
@@ -65,36 +114,14 @@ class BatchLearners:
 
     # ------------------------------------------------------------------ parts
     def _angle_distance_obs(self, counts: np.ndarray, fb: np.ndarray, fd: np.ndarray):
-        """(angle, distance, seen) of each row's nearest object: AngleDistanceEncoder.observe."""
-        k = len(counts)
-        R = self.sensor_range
-        angle = np.zeros(k)
-        dist = np.full(k, R)
-        seen = np.zeros(k, dtype=bool)
-        nonempty = np.nonzero(counts)[0]
-        if len(nonempty):
-            starts = (np.cumsum(counts) - counts)[nonempty]
-            dmin = np.minimum.reduceat(fd, starts)
-            row_of = np.repeat(np.arange(len(nonempty)), counts[nonempty])
-            at_min = np.flatnonzero(fd == dmin[row_of])
-            _, first = np.unique(row_of[at_min], return_index=True)  # the first minimum, as min() keeps
-            kmin = at_min[first]
-            ok = dmin < R
-            rows = nonempty[ok]
-            angle[rows], dist[rows], seen[rows] = fb[kmin[ok]], dmin[ok], True
-        return angle, dist, seen
+        return nearest_objects(counts, fb, fd, self.sensor_range)
 
     def _angle_distance_state(self, angle: np.ndarray, dist: np.ndarray) -> np.ndarray:
-        enc = self.encoder
-        a = np.clip((angle / 360.0 * (enc.h - 1)).astype(np.int64), 0, enc.h - 1)
-        d = np.clip((np.minimum(dist, self.sensor_range) / self.sensor_range * (enc.w - 1)).astype(np.int64),
-                    0, enc.w - 1)
-        return a * enc.w + d
+        return angle_distance_states(angle, dist, self.encoder.h, self.encoder.w, self.sensor_range)
 
     @staticmethod
     def _cardinal_state(c: np.ndarray) -> np.ndarray:
-        bits = (c > 0).astype(np.int64)
-        return (bits[:, 0] << 3) | (bits[:, 1] << 2) | (bits[:, 2] << 1) | bits[:, 3]
+        return cardinal_states(c)
 
     def _choose_one(self, learner: int, s: int) -> int:
         """Algorithm 1 for one learner (SarsaLearner.choose)."""
@@ -126,10 +153,8 @@ class BatchLearners:
         cardinal = self.config.approach == "cardinal"
         k = len(rows)
         if cardinal:
-            row_of = np.repeat(np.arange(k), counts)
-            part = (((fb + 45.0) % 360.0) // 90.0).astype(np.int64) % 4
-            c = np.bincount(row_of * 4 + part, minlength=4 * k).reshape(k, 4)
-            s = self._cardinal_state(c)
+            c = partition_counts(counts, fb)
+            s = cardinal_states(c)
         else:
             angle, dist, seen = self._angle_distance_obs(counts, fb, fd)
             s = self._angle_distance_state(angle, dist)

@@ -13,8 +13,8 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 #: The folders of the distribution's packages (pyproject.toml's package-dir).
 PACKAGES = {"fleet": "fleet", "wire": "fleet.wire", "world": "fleet.world", "agent": "fleet.agent",
-            "host": "fleet.host", "monitor": "fleet.monitor", "cli": "fleet.cli"}
-OLD_TOP_LEVEL = {"world", "agent", "host", "monitor", "cli", "wire"}
+            "host": "fleet.host", "monitor": "fleet.monitor", "cli": "fleet.cli", "env": "fleet.env"}
+OLD_TOP_LEVEL = {"world", "agent", "host", "monitor", "cli", "wire", "env"}
 
 
 def imports_of(path: Path):

@@ -34,11 +34,12 @@ class LearnerConfig:
     """
 
     __slots__ = ("approach", "exploration", "alpha", "gamma", "lookahead", "wait_enabled",
-                 "angle_bins", "distance_bins", "ties")
+                 "angle_bins", "distance_bins", "ties", "learner")
 
     def __init__(self, approach: str = "angle-distance", exploration: float = 0.038, alpha: float = 1.0,
                  gamma: float = 0.8, lookahead: str = "paper", wait_enabled: bool = True,
-                 angle_bins: int = 25, distance_bins: int = 20, ties: str = "keep-going") -> None:
+                 angle_bins: int = 25, distance_bins: int = 20, ties: str = "keep-going",
+                 learner: str = "sarsa") -> None:
         self.approach = approach          # "angle-distance" or "cardinal"
         self.exploration = exploration    # r of Algorithm 1
         self.alpha = alpha
@@ -48,12 +49,15 @@ class LearnerConfig:
         self.angle_bins = angle_bins      # H: rows of 15 degrees
         self.distance_bins = distance_bins  # W: columns of 5 px
         self.ties = ties                  # Algorithm 1's greedy order: which of tied actions wins
+        self.learner = learner            # sarsa, q-learning, expected-sarsa, or module:Class (a plug-in)
         for name, lo, hi in (("exploration", 0.0, 1.0), ("alpha", 0.0, 1.0), ("gamma", 0.0, 1.0)):
             v = getattr(self, name)
             if not isinstance(v, (int, float)) or isinstance(v, bool) or not math.isfinite(v) or not (lo <= v <= hi):
                 raise ConfigError(f"{name} must be a number in [{lo:g}, {hi:g}], got {v!r}")
         if lookahead not in ("paper", "geometric"):
             raise ConfigError(f"lookahead must be 'paper' or 'geometric', got {lookahead!r}")
+        if not isinstance(learner, str) or not learner or len(learner) > 200:
+            raise ConfigError(f"learner must be a name or module:Class, got {learner!r}")
         if ties not in TIES:
             raise ConfigError(f"ties must be one of {', '.join(TIES)}, got {ties!r}")
         if approach not in ("angle-distance", "cardinal"):

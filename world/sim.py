@@ -503,8 +503,28 @@ class World:
         bearings are computed on those pairs, so the cost grows with the agents, not with
         agents x objects. The scan lists obstacles first (ascending index), then agents.
         """
-        cfg = self.config
         deciding = np.nonzero(self.frozen == 0)[0]
+        b_flat, d_flat, bounds, nearest = self._scan(deciding)
+        self._nearest = nearest  # the nearest object in range (inf: none), for collisions
+        ids = [self.ids[k] for k in deciding.tolist()]
+        respawned = self.respawned[deciding].tolist()
+        self.respawned[deciding] = False
+        self._deciding = deciding
+        self._sensed = Sensing(self.tick, ids, b_flat, d_flat, bounds, respawned)
+        return self._sensed
+
+    def look(self, slots: np.ndarray) -> Sensing:
+        """The scans of the agents in ``slots`` (any of them, waiting or not), with no effect on
+        the world: what their sensors would say now (viewers, environments' observations)."""
+        slots = np.asarray(slots, dtype=np.int64)
+        b_flat, d_flat, bounds, _ = self._scan(slots)
+        return Sensing(self.tick, [self.ids[k] for k in slots.tolist()], b_flat, d_flat, bounds,
+                       self.respawned[slots].tolist())
+
+    def _scan(self, deciding: np.ndarray) -> tuple:
+        """(flat bearings, flat distances, bounds, nearest distance) of the agents in slots
+        ``deciding``: the sensor's work, pure."""
+        cfg = self.config
         n_dec = len(deciding)
         p = self.pos[deciding]
         px, py = p[:, 0], p[:, 1]
@@ -558,13 +578,7 @@ class World:
         if total:
             nonempty = np.nonzero(no + na)[0]
             nearest[nonempty] = np.minimum.reduceat(d_flat, bounds[:-1][nonempty])
-        self._nearest = nearest  # the nearest object in range (inf: none), for collisions
-        ids = [self.ids[k] for k in deciding.tolist()]
-        respawned = self.respawned[deciding].tolist()
-        self.respawned[deciding] = False
-        self._deciding = deciding
-        self._sensed = Sensing(self.tick, ids, b_flat, d_flat, bounds, respawned)
-        return self._sensed
+        return b_flat, d_flat, bounds, nearest
 
     def step(self, actions: dict[int, int]) -> TickEvents:
         """Apply each deciding agent's action, translate, respawn leavers, advance the tick.

@@ -115,3 +115,56 @@ def test_agent_package_imports_neither_numpy_nor_typer():
             "sys.exit(1 if bad else 0)")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert r.returncode == 0, r.stdout + r.stderr
+
+
+def _worked(cls, q1, exploration=0.0, wait=True):
+    """One step of ``cls`` with Q(S_t+1, .) = ``q1``; returns Q(S_t, A) after the update."""
+    from fleet.agent.encoders import Nearest
+
+    lr = cls(LearnerConfig(exploration=exploration, alpha=0.5, gamma=0.8, wait_enabled=wait),
+             Motion(1.0, 10.0), random.Random(0))
+    obs = lr.encoder.observe([0.0], [52.7])   # d' = 10; one step on, 9
+    s = lr.encoder.state(obs)
+    lr.pending = KEEP_GOING
+    nxt = lr.encoder.lookahead(obs, KEEP_GOING, lr.motion)
+    s1 = lr.encoder.state(nxt)
+    assert isinstance(nxt, Nearest) and s1 != s
+    lr.q.q[s1 * 4:s1 * 4 + 4] = q1
+    lr.step([0.0], [52.7])
+    return lr.q.q[s * 4 + KEEP_GOING], lr.encoder.reward(nxt)
+
+
+def test_q_learning_moves_towards_the_best_next_value():
+    from fleet.agent.learner import QLearner
+
+    got, r = _worked(QLearner, [1.0, 8.0, 2.0, 4.0], exploration=0.5)
+    assert got == pytest.approx(0.5 * (r + 0.8 * 8.0))            # max, whatever it does next
+    got, r = _worked(QLearner, [1.0, 2.0, 3.0, 9.0], wait=False)
+    assert got == pytest.approx(0.5 * (r + 0.8 * 3.0))            # Wait is no action then
+
+
+def test_expected_sarsa_moves_towards_the_policy_s_expectation():
+    from fleet.agent.learner import ExpectedSarsaLearner
+
+    got, r = _worked(ExpectedSarsaLearner, [1.0, 8.0, 2.0, 4.0], exploration=0.2)
+    expected = 0.2 * (1 + 8 + 2 + 4) / 4 + 0.8 * 8.0
+    assert got == pytest.approx(0.5 * (r + 0.8 * expected))
+
+
+def test_sarsa_is_unchanged_by_the_interface():
+    # the same numbers as before the learner became a plug-in point (test_algorithm_4_*)
+    from fleet.agent.learner import SarsaLearner
+
+    got, r = _worked(SarsaLearner, [1.0, 8.0, 2.0, 4.0])
+    assert got == pytest.approx(0.5 * (r + 0.8 * 8.0))            # exploration 0: A_t+1 is the greedy one
+
+
+def test_learners_by_name_and_plug_ins_by_module():
+    from fleet.agent.learner import LEARNERS, learner_class
+
+    assert set(LEARNERS) == {"sarsa", "q-learning", "expected-sarsa"}
+    cls = learner_class("tests.agent.plugin:Forgetful")
+    assert cls.name == "forgetful"
+    for bad in ("nope", "tests.agent.plugin:Missing", "no.such.module:X", "fleet.agent.learner:LEARNERS"):
+        with pytest.raises(ConfigError):
+            learner_class(bad)

@@ -31,3 +31,9 @@ def test_bench_quick_prints_every_figure(tmp_path):
     assert [h["hosts"] for h in hl] == [5, 1]
     assert all(h["ticks_per_s"] > 0 and h["digest_equal"] is True for h in hl)
     assert hr["agents"] == 200 and hr["hosts"] == 2 and 0 <= hr["miss_rate"] <= 1
+    # the rl extra is part of `make test`, so the environment's figures are always there
+    assert [e["agents"] for e in res["env_parallel"]] == [25, 1000]
+    assert all(e["agent_steps_per_s"] > 0 for e in res["env_parallel"])
+    if res["magent2"] is not None:  # the peers extra (make bench) adds MAgent2
+        assert res["magent2"]["agents"] > 500 and res["magent2"]["agent_steps_per_s"] > 0
+        assert res["env_vs_magent2"] > 0

@@ -586,3 +586,41 @@ def test_a_fleet_over_a_unix_socket(tmp_path, run_id):
     s = fleet_run("--clock", "lockstep", "--agents", "2", "--obstacles", "10", "--duration", "2", "--run", run_id,
                   "--listen", f"unixsock-stream/{sock}", "--no-dashboard", "--out", str(tmp_path / "run"))
     assert s["ticks"] == 250 and s["agents"] == 2
+
+
+def test_a_plug_in_learner_runs_as_an_onboard_process(tmp_path, run_id, spawn):
+    """`fleet agent --learner module:Class`: another learner over Zenoh, with its checkpoint, its
+    reports (the summary's digest covers it) and its Q-table for the dashboard."""
+    from fleet.agent.qtable import QTable
+    from fleet.wire.keys import Keys
+    from fleet.wire.messages import decode
+    from fleet.wire.transport import free_port, make_config, open_session
+
+    ep = f"tcp/127.0.0.1:{free_port()}"
+    out, ck = tmp_path / "mon", tmp_path / "ck"
+    world = spawn(fleet_cmd("world", "--listen", ep, "--run", run_id, "--agents", "2", "--obstacles", "40",
+                            "--duration", "20", "--clock", "lockstep", "--out", str(tmp_path / "world")))
+    spawn(module_cmd("fleet.monitor.node", "--connect", ep, "--run", run_id, "--out", str(out)))
+    spawn(fleet_cmd("agent", "--connect", ep, "--run", run_id, "--id", "0", "--checkpoint-dir", str(ck)))
+    plug = spawn(fleet_cmd("agent", "--connect", ep, "--run", run_id, "--id", "1", "--checkpoint-dir", str(ck),
+                           "--learner", "tests.agent.plugin:Forgetful"))
+    wait_until(lambda: series_rows(out) >= 2, 60, "two seconds of the run")
+    got = []
+    with open_session(make_config("client", connect=[ep])) as s:   # what the dashboard's heatmap asks for
+        k = Keys(run_id)
+        sub = s.declare_subscriber(k.qtable(1), lambda smp: got.append(decode("qtable", smp.payload.to_bytes())))
+        t_end = time.monotonic() + 10
+        while not got and time.monotonic() < t_end:
+            s.put(k.qtable_request(1), b"")
+            time.sleep(0.5)
+        sub.undeclare()
+    _, err = world.communicate(timeout=120)
+    assert world.returncode == 0, err[-2000:]
+    plug.communicate(timeout=30)
+    assert got and got[0]["states"] == 500 and not any(got[0]["q"])       # its table, from its process
+    forgetful, _ = QTable.load(ck / "agent-1.qtable")
+    sarsa, _ = QTable.load(ck / "agent-0.qtable")
+    assert not any(forgetful.q) and any(sarsa.q) and sum(forgetful.visits) > 1000
+    wait_until(lambda: (out / "summary.json").exists(), 20, "the monitor's summary")
+    s = json.loads((out / "summary.json").read_text())
+    assert s["agents"] == 2 and s["digest"]

@@ -1,0 +1,200 @@
+"""fleet's world as a PettingZoo ``ParallelEnv``: the same World and encoders as `fleet run`.
+
+One ``step`` is one world tick. Every agent is in ``agents`` from ``reset`` until the episode is
+truncated (``max_cycles`` ticks; nobody is ever terminated: carts do not die). An agent in a
+Wait is frozen for ``wait_ticks`` ticks: it stays in ``agents`` (PettingZoo's API tests require
+that an agent present is never revived), its action is ignored, and ``infos[agent]["frozen"]``
+says so; it is still observed and rewarded.
+
+- **Observations** (``observation="state"``, the default): the paper's discrete state,
+  ``Discrete(500)`` for angle-distance (formulas 1 and 2) or ``Discrete(16)`` for cardinal
+  (Fig. 3), as ``np.int64``. ``observation="raw"`` (for function approximation): a
+  ``Box(k_nearest, 2)`` of float32, the nearest ``k_nearest`` objects in range, nearest first,
+  each (bearing / 360, distance / sensor range); padded with (0, 1) (nothing there: at the range).
+- **Actions**: ``Discrete(4)``: 0 KeepGoing, 1 TurnLeft, 2 TurnRight, 3 Wait (Wait acts as
+  KeepGoing with ``wait=False``).
+- **Rewards**: the approach's reward (Algorithm 2 for angle-distance, Algorithm 3 for cardinal)
+  of the observation the action led to, i.e. of the world's next scan: the quantity the paper's
+  look-ahead predicts. ``infos[agent]["scan"]`` (with ``scan_in_info=True``) carries the raw scan
+  (bearings, distances) for learners that look ahead themselves, as the paper's SARSA does.
+- **Options**: every world setting of `fleet run`, by its option's name (``agents``,
+  ``obstacles``, ``size="WxH"``, ``border``, ``seed``, ``tick_rate``, ``wait``, ``speed``,
+  ``turn``, ``wait_ticks``, ``sensor_range``, ``obstacle_radius``, ``agent_size``,
+  ``border_spacing``, ``distance``, ``respawn_heading``) or by ``WorldConfig``'s field name; the
+  same keys in ``reset(options=...)`` change them for that episode (others are ignored).
+- **Seeds**: ``reset(seed=s)`` builds the world of root seed ``s`` (obstacles, starts), as `fleet
+  run --seed s` does; ``reset()`` without a seed builds the next one of the env's own sequence.
+"""
+
+from __future__ import annotations
+
+import functools
+
+import numpy as np
+from gymnasium import spaces
+from pettingzoo import ParallelEnv
+
+from fleet.host.batch import angle_distance_states, cardinal_states, nearest_objects, partition_counts
+from fleet.wire.errors import ConfigError
+from fleet.wire.world_config import WorldConfig, parse_size
+from fleet.world.render import draw_world
+from fleet.world.sim import World
+
+#: `fleet run`'s option names for world settings, and the WorldConfig fields they set.
+OPTION_FIELDS = {"agents": "n_agents", "obstacles": "n_obstacles", "wait": "wait_enabled", "turn": "turn_deg"}
+APPROACHES = ("angle-distance", "cardinal")
+
+
+def world_config(settings: dict, base: WorldConfig | None = None) -> WorldConfig:
+    """A WorldConfig from `fleet run` option names or field names (unknown keys: ConfigError)."""
+    fields = set(WorldConfig.__dataclass_fields__)
+    changes = {}
+    for k, v in settings.items():
+        if k == "size":
+            changes["width"], changes["height"] = (float(x) for x in parse_size(v))
+        elif OPTION_FIELDS.get(k, k) in fields:
+            changes[OPTION_FIELDS.get(k, k)] = v
+        else:
+            raise ConfigError(f"no world setting {k!r}")
+    return (base or WorldConfig()).replace(**changes)
+
+
+def episode_rewards(approach: str, counts: np.ndarray, fb: np.ndarray, fd: np.ndarray, sensor_range: float):
+    """(states, rewards) of each scan: the approach's state index and its reward (Algorithm 2 on
+    the nearest distance, Algorithm 3 on the objects in Front)."""
+    if approach == "cardinal":
+        c = partition_counts(counts, fb)
+        front = c[:, 0]
+        return cardinal_states(c), np.where(front > 0, -front.astype(float), 5.0)
+    angle, dist, _ = nearest_objects(counts, fb, fd, sensor_range)
+    return (angle_distance_states(angle, dist, 25, 20, sensor_range),
+            np.where(dist < 10, -10.0, np.where(dist < 20, 10.0, dist)))
+
+
+class FleetParallelEnv(ParallelEnv):
+    metadata = {"name": "fleet_v0", "render_modes": ["rgb_array"], "render_fps": 10, "is_parallelizable": True}
+
+    def __init__(self, approach: str = "angle-distance", observation: str = "state", k_nearest: int = 8,
+                 max_cycles: int = 37_500, render_mode: str | None = None, scan_in_info: bool = False,
+                 render_scale: float = 0.5, **world) -> None:
+        if approach not in APPROACHES:
+            raise ConfigError(f"approach must be one of {', '.join(APPROACHES)}, got {approach!r}")
+        if observation not in ("state", "raw"):
+            raise ConfigError(f"observation must be state or raw, got {observation!r}")
+        self.approach, self.observation, self.k = approach, observation, int(k_nearest)
+        self.max_cycles, self.render_mode, self.scan_in_info = int(max_cycles), render_mode, scan_in_info
+        self.render_scale = render_scale
+        self.config = world_config(world)
+        self.possible_agents = [f"agent_{i}" for i in range(self.config.n_agents)]
+        self.agents: list[str] = []
+        self.world: World | None = None
+        self.cycles = 0
+        self._seeds = np.random.default_rng(self.config.seed)
+        self._state_space = spaces.Box(-1.0, 2.0, (4 * self.config.n_agents,), np.float32)
+
+    # ------------------------------------------------------------------ spaces (cached)
+    @functools.lru_cache(maxsize=None)
+    def observation_space(self, agent: str) -> spaces.Space:
+        if self.observation == "raw":
+            return spaces.Box(0.0, 1.0, (self.k, 2), np.float32)
+        return spaces.Discrete(16 if self.approach == "cardinal" else 500)
+
+    @functools.lru_cache(maxsize=None)
+    def action_space(self, agent: str) -> spaces.Space:
+        return spaces.Discrete(4)
+
+    @property
+    def state_space(self) -> spaces.Space:
+        return self._state_space
+
+    # ------------------------------------------------------------------ the episode
+    def reset(self, seed: int | None = None, options: dict | None = None):
+        if seed is not None:
+            self._seeds = np.random.default_rng(int(seed))
+        else:
+            seed = int(self._seeds.integers(0, 2**62))
+        known = {k: v for k, v in (options or {}).items()
+                 if k == "size" or OPTION_FIELDS.get(k, k) in WorldConfig.__dataclass_fields__}
+        cfg = world_config({**known, "seed": int(seed)}, self.config)
+        if cfg.n_agents != self.config.n_agents:
+            raise ConfigError("the number of agents is the env's own (possible_agents): give it to the constructor")
+        self.world = World(cfg)
+        self.cycles = 0
+        self.agents = self.possible_agents[:]
+        self._sensing = self.world.sense()
+        obs, _, infos = self._observe()
+        return obs, infos
+
+    def step(self, actions: dict):
+        w = self.world
+        w.step({int(a[6:]): int(v) for a, v in actions.items()})
+        self.cycles += 1
+        self._sensing = w.sense()
+        obs, rewards, infos = self._observe()
+        done = self.cycles >= self.max_cycles
+        terms = dict.fromkeys(self.agents, False)
+        truncs = dict.fromkeys(self.agents, done)
+        if done:
+            self.agents = []
+        return obs, rewards, terms, truncs, infos
+
+    def _observe(self):
+        """Observations, rewards and infos of every agent, from this tick's scans (those in a
+        Wait are looked at without touching the world)."""
+        w, sensing = self.world, self._sensing
+        n = len(w.ids)
+        frozen = np.nonzero(w.frozen > 0)[0]
+        parts = [(np.array([w._slot[a] for a in sensing.ids], dtype=np.int64), sensing)]
+        if len(frozen):
+            parts.append((frozen, w.look(frozen)))
+        states = np.zeros(n, dtype=np.int64)
+        rewards = np.zeros(n)
+        raw = np.zeros((n, self.k, 2), dtype=np.float32) if self.observation == "raw" else None
+        scans = [None] * n if self.scan_in_info else None
+        R = w.config.sensor_range
+        for slots, s in parts:
+            counts = np.diff(s.bounds)
+            st, rw = episode_rewards(self.approach, counts, s.flat_b, s.flat_d, R)
+            states[slots], rewards[slots] = st, rw
+            if raw is not None:
+                raw[slots] = self._nearest_k(counts, s.flat_b, s.flat_d, R)
+            if scans is not None:
+                for j, k in enumerate(slots.tolist()):
+                    scans[k] = (s.bearings[j], s.distances[j])
+        names = self.possible_agents
+        obs = {names[k]: (raw[k] if raw is not None else np.int64(states[k])) for k in range(n)}
+        rew = {names[k]: float(rewards[k]) for k in range(n)}
+        is_frozen = (w.frozen > 0).tolist()
+        infos = {names[k]: {"frozen": is_frozen[k]} for k in range(n)}
+        if scans is not None:
+            for k in range(n):
+                infos[names[k]]["scan"] = scans[k]
+        return obs, rew, infos
+
+    def _nearest_k(self, counts, fb, fd, R) -> np.ndarray:
+        out = np.zeros((len(counts), self.k, 2), dtype=np.float32)
+        out[:, :, 1] = 1.0
+        row = np.repeat(np.arange(len(counts)), counts)
+        order = np.lexsort((fd, row))                 # by scan, nearest first
+        rank = np.arange(len(order)) - np.repeat(np.cumsum(counts) - counts, counts)
+        keep = rank < self.k
+        o = order[keep]
+        out[row[o], rank[keep], 0] = fb[o] / 360.0
+        out[row[o], rank[keep], 1] = np.minimum(fd[o] / R, 1.0)
+        return out
+
+    # ------------------------------------------------------------------ the rest of the API
+    def state(self) -> np.ndarray:
+        """The global state: every agent's position (as a share of the world's size) and heading
+        (cos, sin), agent by agent."""
+        w = self.world
+        pos = w.pos / np.array([w.width, w.height])
+        return np.column_stack([pos, np.cos(w.heading), np.sin(w.heading)]).astype(np.float32).ravel()
+
+    def render(self):
+        if self.render_mode != "rgb_array" or self.world is None:
+            return None
+        return draw_world(self.world, self.render_scale)
+
+    def close(self) -> None:
+        pass

@@ -1,0 +1,91 @@
+"""fleet.env judged by PettingZoo's and Gymnasium's own checks, and shown to be the same world."""
+
+import numpy as np
+import pytest
+
+pytest.importorskip("pettingzoo", reason="the rl extra is not installed (pip install 'fleet[rl]')")
+
+import gymnasium  # noqa: E402
+from gymnasium.utils.env_checker import check_env  # noqa: E402
+from pettingzoo.test import api_test, parallel_api_test, parallel_seed_test, render_test, seed_test  # noqa: E402
+
+import fleet.env  # noqa: E402,F401 - registers fleet/Cart-v0
+from fleet.env import env as aec_env  # noqa: E402
+from fleet.env import parallel_env  # noqa: E402
+
+SMALL = dict(agents=6, obstacles=40, size="500x400", max_cycles=300)
+APPROACHES = ["angle-distance", "cardinal"]
+
+
+@pytest.mark.parametrize("approach", APPROACHES)
+def test_pettingzoo_parallel_api(approach):
+    parallel_api_test(parallel_env(approach=approach, **SMALL), num_cycles=300)
+
+
+@pytest.mark.parametrize("approach", APPROACHES)
+def test_pettingzoo_parallel_seed(approach):
+    parallel_seed_test(lambda: parallel_env(approach=approach, **SMALL), num_cycles=100)
+
+
+@pytest.mark.parametrize("approach", APPROACHES)
+def test_pettingzoo_aec_api_and_seed(approach):
+    api_test(aec_env(approach=approach, **SMALL), num_cycles=100)
+    seed_test(lambda: aec_env(approach=approach, **SMALL), num_cycles=50)
+
+
+@pytest.mark.parametrize("approach", APPROACHES)
+def test_pettingzoo_render(approach):
+    render_test(lambda render_mode=None: aec_env(approach=approach, render_mode=render_mode, **SMALL))
+    e = parallel_env(approach=approach, render_mode="rgb_array", **SMALL)
+    e.reset(seed=1)
+    img = e.render()
+    assert img.shape == (200, 250, 3) and img.dtype == np.uint8 and (img < 250).any()   # something is drawn
+
+
+@pytest.mark.parametrize("approach", APPROACHES)
+def test_gymnasium_check_env(approach):
+    e = gymnasium.make("fleet/Cart-v0", approach=approach, **SMALL).unwrapped
+    check_env(e, skip_render_check=False)
+
+
+def test_raw_observations_are_the_nearest_objects_in_their_space():
+    e = parallel_env(observation="raw", k_nearest=4, **SMALL)
+    obs, _ = e.reset(seed=3)
+    space = e.observation_space("agent_0")
+    for name, o in obs.items():
+        assert space.contains(o)
+        assert (np.diff(o[:, 1]) >= 0).all()                      # nearest first, padding at 1
+    parallel_api_test(e, num_cycles=50)
+
+
+def test_the_wait_freezes_an_agent_who_stays_in_agents():
+    e = parallel_env(**SMALL)
+    e.reset(seed=2)
+    _, _, _, _, infos = e.step({a: 3 for a in e.agents})          # everyone waits
+    assert len(e.agents) == 6 and all(i["frozen"] for i in infos.values())
+    for _ in range(9):
+        _, _, _, _, infos = e.step({a: 1 for a in e.agents})      # ignored while frozen
+    assert not any(i["frozen"] for i in infos.values())
+
+
+@pytest.mark.parametrize("approach", APPROACHES)
+def test_the_paper_s_sarsa_through_the_parallel_env_is_fleet_run_s_run(tmp_path, approach):
+    # the same seed and options: the same digest as `fleet run --transport inproc --clock lockstep`
+    from fleet.agent.learner import build_learner
+    from fleet.cli.inproc import run_inproc
+    from fleet.monitor.summary import run_digest
+    from fleet.wire.learner_config import LearnerConfig
+    from fleet.wire.spec import RunSpec
+    from fleet.wire.world_config import WorldConfig
+
+    spec = RunSpec(world=WorldConfig(n_agents=8, n_obstacles=80, seed=9), learner=LearnerConfig(approach=approach),
+                   duration=8.0, clock="lockstep", transport="inproc", out=tmp_path / "run")
+    want = run_inproc(spec, progress=False)["digest"]
+    e = parallel_env(approach=approach, agents=8, obstacles=80, max_cycles=spec.total_ticks, scan_in_info=True)
+    obs, infos = e.reset(seed=9)
+    learners = {a: build_learner(e.world.config.to_dict(), spec.learner, int(a[6:])) for a in e.agents}
+    while e.agents:
+        actions = {a: learners[a].step(*infos[a]["scan"]).action for a in e.agents if not infos[a]["frozen"]}
+        obs, rewards, terms, truncs, infos = e.step(actions)
+    got = run_digest(e.world.digest_bytes(), {int(a[6:]): lr.q.digest() for a, lr in learners.items()})
+    assert got == want
