@@ -46,6 +46,12 @@ READINGS = {
     "respawn keep": ({"respawn_heading": "keep"}, {}, True),
 }
 
+#: The second and third learners (issue 14) beside the paper's SARSA, on both approaches.
+OTHER_LEARNERS = ("q-learning", "expected-sarsa")
+
+#: The approaches whose every process's memory a Zenoh fleet measures.
+MEMORY_CONDITIONS = ("angle-distance", "cardinal", "angle-distance q-learning")
+
 #: Table 2, with the middle row read as 884x561 (docs/paper.md, interpretation 17).
 AREAS = (("100", 1184, 761), ("55", 884, 561), ("23.4", 584, 361))
 
@@ -92,6 +98,10 @@ def conditions(experiment: str) -> list[Condition]:
         out.append(Condition("approaches", f"cardinal {tag}", long_wait, {"approach": "cardinal"}))
         out.append(Condition("approaches", f"random {tag}", long_wait, {"approach": "angle-distance",
                                                                         "exploration": RANDOM}))
+        # other learners on the same worlds (the random policy is every learner's: r = 1 never reads Q)
+        for lr in OTHER_LEARNERS:
+            for approach in ("angle-distance", "cardinal"):
+                out.append(Condition("approaches", f"{approach} {lr}", base, {"approach": approach, "learner": lr}))
     elif experiment == "sensitivity":
         # the approaches experiment's set-up; its default conditions are the reference (the same
         # runs: run_experiments runs a configuration once, whichever experiments list it)
@@ -237,7 +247,8 @@ def run_experiments(names: list[str], out: Path, repeats: int = 10, duration: fl
     memory_rows = []
     if memory and "approaches" in names:
         d = min(30.0, duration if duration is not None else (QUICK if quick else DURATION)["approaches"])
-        for cond in conditions("approaches")[:2]:
+        # both approaches, and a second learner (it too is an onboard process)
+        for cond in (c for c in conditions("approaches") if c.name in MEMORY_CONDITIONS):
             mo = out / "runs" / "approaches" / "memory" / _slug(cond.name)
             if mo.exists():
                 import shutil
@@ -292,7 +303,8 @@ def _stat(results: list[dict], experiment: str, condition: str, key: str) -> dic
 #: The approaches experiment's conditions, in the order the report lists them.
 APPROACH_CONDITIONS = ("angle-distance", "cardinal", "cardinal geometric", "random",
                        f"angle-distance wait-{WAIT_TICKS_1250_MS}", f"cardinal wait-{WAIT_TICKS_1250_MS}",
-                       f"random wait-{WAIT_TICKS_1250_MS}")
+                       f"random wait-{WAIT_TICKS_1250_MS}",
+                       *(f"{a} {lr}" for lr in OTHER_LEARNERS for a in ("angle-distance", "cardinal")))
 
 
 def _paired(results: list[dict], exp_a: str, cond_a: str, exp_b: str, cond_b: str, value) -> dict:
@@ -362,6 +374,10 @@ def figures_of(results: list[dict], memory_rows: list[dict]) -> dict:
             if not n.startswith("random"):
                 ap["ratio_to_random"][n] = _paired(results, "approaches", n, "approaches", ref,
                                                    _ratio("collisions_per_distance"))
+        # the other learners over SARSA, per seed (the same worlds, the same approach)
+        ap["ratio_to_sarsa"] = {n: _paired(results, "approaches", n, "approaches", n.rsplit(" ", 1)[0],
+                                           _ratio("collisions_per_distance"))
+                                for n in names if n.rsplit(" ", 1)[-1] in OTHER_LEARNERS}
         ap["memory"] = {m["condition"]: m["rss_mb"] for m in memory_rows}
         inproc_rss = [r["summary"]["rss_mb"]["world"] for r in results if r["experiment"] == "approaches"]
         ap["inproc_rss_mb_max"] = max(inproc_rss) if inproc_rss else None

@@ -93,7 +93,8 @@ def write_plots(out: Path, fig: dict, curves: dict) -> list[str]:
         names.append("area_collisions.png")
     if "approaches" in fig:
         ap = fig["approaches"]
-        conds = [c for c in ap.get("order", ["angle-distance", "cardinal", "cardinal geometric", "random"]) if c in ap]
+        conds = [c for c in ap.get("order", ["angle-distance", "cardinal", "cardinal geometric", "random"])
+                 if c in ap and not _other_learner(c)]
         f, ax = plt.subplots(figsize=(8, 4.6))
         means = [ap[c]["mean"] for c in conds]
         err = [[ap[c]["mean"] - ap[c]["lo"] for c in conds], [ap[c]["hi"] - ap[c]["mean"] for c in conds]]
@@ -112,6 +113,30 @@ def write_plots(out: Path, fig: dict, curves: dict) -> list[str]:
         f.savefig(out / "approaches_cpd.png", dpi=110)
         plt.close(f)
         names.append("approaches_cpd.png")
+        learners = [lr for lr in ("q-learning", "expected-sarsa") if f"angle-distance {lr}" in ap or f"cardinal {lr}" in ap]
+        if learners:
+            f, ax = plt.subplots(figsize=(7, 4.2))
+            approaches = ("angle-distance", "cardinal")
+            width = 0.8 / (1 + len(learners))
+            for i, lr in enumerate(("sarsa", *learners)):
+                cs = [a if lr == "sarsa" else f"{a} {lr}" for a in approaches]
+                st = [ap.get(c) or {} for c in cs]
+                xs = [k + (i - len(learners) / 2) * width for k in range(len(approaches))]
+                m = [x.get("mean") or 0.0 for x in st]
+                e = [[(x.get("mean") or 0.0) - (x.get("lo") or 0.0) for x in st],
+                     [(x.get("hi") or 0.0) - (x.get("mean") or 0.0) for x in st]]
+                ax.bar(xs, m, width=width, yerr=e, capsize=3, label=lr)
+            if ap.get("random", {}).get("mean") is not None:
+                ax.axhline(ap["random"]["mean"], color="tab:gray", ls=":", label="random policy")
+            ax.set_xticks(range(len(approaches)), approaches)
+            ax.set_ylabel("collisions per pixel travelled")
+            ax.set_title("Three tabular learners on the same worlds (mean, 95% CI)")
+            ax.legend(fontsize=8)
+            ax.grid(alpha=0.3, axis="y")
+            f.tight_layout()
+            f.savefig(out / "learners_cpd.png", dpi=110)
+            plt.close(f)
+            names.append("learners_cpd.png")
     if "sensitivity" in fig:
         sens = fig["sensitivity"]
         readings = ["default", "surface", "ties turn-left", "respawn keep"]
@@ -269,9 +294,53 @@ def _signed(v: float | None) -> str:
     return "n/a" if v is None else f"{v:+.0f}%"
 
 
+def _other_learner(condition: str) -> bool:
+    """A condition of the approaches experiment run with a learner other than SARSA."""
+    return condition.rsplit(" ", 1)[-1] in ("q-learning", "expected-sarsa")
+
+
+def _learners(fig: dict, plots: list[str]) -> list[str]:
+    ap = fig["approaches"]
+    rs = ap.get("ratio_to_sarsa") or {}
+    rnd = ap.get("ratio_to_random") or {}
+    names = [n for n in ap.get("order", []) if n in ap and _other_learner(n)]
+    if not names:
+        return []
+    L = ["## Other learners on the same worlds", "",
+         "The approaches experiment's set-up (10-tick Wait), with Q-learning and Expected SARSA (`--learner`, "
+         "docs/learners.md) in place of SARSA: the same look-ahead (Algorithm 1), rewards, r, alpha and gamma, "
+         "only the update's target differs. *vs SARSA* and *vs random* are per-seed ratios of collisions per px "
+         "(the same worlds), with their 95% intervals.", "",
+         "| approach | learner | collisions per px | 95% CI | vs SARSA | vs random |", "|---|---|---|---|---|---|"]
+    for a in ("angle-distance", "cardinal"):
+        if a in ap:
+            L.append(f"| {a} | sarsa | {_fmt(ap[a], 3)} | {_ci(ap[a], 3)} | — | {_x(rnd.get(a))} |")
+        for n in names:
+            if n.startswith(a + " "):
+                L.append(f"| {a} | {n.rsplit(' ', 1)[1]} | {_fmt(ap[n], 3)} | {_ci(ap[n], 3)} | {_x(rs.get(n))} "
+                         f"| {_x(rnd.get(n))} |")
+    L.append("")
+    if "learners_cpd.png" in plots:
+        L += ["![learners](learners_cpd.png)", ""]
+    for n in names:
+        r = rs.get(n)
+        if not r or r.get("mean") is None:
+            continue
+        a, lr = n.rsplit(" ", 1)
+        if r["hi"] < 1.0:
+            verdict = "collides less than SARSA"
+        elif r["lo"] > 1.0:
+            verdict = "collides more than SARSA"
+        else:
+            verdict = "is not told apart from SARSA"
+        L.append(f"- {a}, {lr}: {verdict} ({_x(r)} its collisions per px, seed by seed).")
+    L.append("")
+    return L
+
+
 def _approaches(fig: dict, plots: list[str]) -> list[str]:
     ap = fig["approaches"]
-    names = [n for n in ap.get("order", []) if n in ap] or [
+    names = [n for n in ap.get("order", []) if n in ap and not _other_learner(n)] or [
         n for n in ("angle-distance", "cardinal", "cardinal geometric", "random") if n in ap]
     paper = {"angle-distance": "0.337", "cardinal": "0.072"}
     share = ap.get("wait_share") or {}
@@ -441,6 +510,7 @@ def write_report(out: Path, fig: dict, plots: list[str]) -> Path:
         L += _area(fig, plots)
     if "approaches" in fig:
         L += _approaches(fig, plots)
+        L += _learners(fig, plots)
     if "sensitivity" in fig:
         L += _sensitivity(fig)
         if "sensitivity_cpd.png" in plots:

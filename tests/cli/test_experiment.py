@@ -22,6 +22,11 @@ def test_tiny_experiments_write_everything(tmp_path):
     assert set(fig["area"]["collisions"]) == {"100", "55", "23.4"}
     assert set(fig["approaches"]) >= {"angle-distance", "cardinal", "cardinal geometric", "random", "memory"}
     assert fig["approaches"]["memory"]["cardinal"]["agent_max"] > 0      # a real Zenoh fleet measured it
+    assert fig["approaches"]["memory"]["angle-distance q-learning"]["agent_max"] > 0
+    # the second and third learners, each beside SARSA on the same seeds
+    assert set(fig["approaches"]["ratio_to_sarsa"]) == {"angle-distance q-learning", "cardinal q-learning",
+                                                        "angle-distance expected-sarsa", "cardinal expected-sarsa"}
+    assert all(v["n"] == 2 for v in fig["approaches"]["ratio_to_sarsa"].values())
     for name in ("runs.csv", "report.md", "figures.json", "series_border.csv", "series_area.csv",
                  "series_approaches.csv", "border_leaves.png", "area_collisions.png", "approaches_cpd.png",
                  "learning_curves.png"):
@@ -42,7 +47,8 @@ def test_tiny_experiments_write_everything(tmp_path):
     assert set(fig["sensitivity"]["angle-distance"]) >= {"default", "surface", "ties turn-left", "respawn keep"}
     assert {r["seed"] for r in rows} == {"1", "2"}
     report = (out / "report.md").read_text()
-    for heading in ("## Border", "## Area", "## The two approaches", "## Sensitivity", "## Why figures differ"):
+    for heading in ("## Border", "## Area", "## The two approaches", "## Other learners", "## Sensitivity",
+                    "## Why figures differ"):
         assert heading in report
     assert "0.337" in report and "154.4" in report and "+228%" in report
     assert "ticks/s" not in r.stdout  # stdout is only the JSON
@@ -58,6 +64,8 @@ def test_paper_configurations():
     ap = {c.name: c for c in conditions("approaches")}
     assert ap["cardinal"].world == {"n_agents": 20, "n_obstacles": 200, "wait_enabled": True}
     assert ap["random"].learner["exploration"] == 1.0
+    assert ap["cardinal q-learning"].learner == {"approach": "cardinal", "learner": "q-learning"}
+    assert ap["angle-distance expected-sarsa"].world == ap["angle-distance"].world
     # section 3.1's other Wait duration: 1250 ms at 125 ticks per second
     assert ap["angle-distance wait-156"].world["wait_ticks"] == 156 == ap["random wait-156"].world["wait_ticks"]
     sens = {c.name: c for c in conditions("sensitivity")}
