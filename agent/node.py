@@ -22,7 +22,7 @@ from pathlib import Path
 import zenoh
 
 from fleet.agent.carry import ScalarStepper, Slot
-from fleet.agent.learner import build_learner, load_initial
+from fleet.agent.learner import LEARNERS, build_learner, load_initial
 from fleet.agent.qtable import QTable
 from fleet.runtime import peak_rss_mb, quiet_gc
 from fleet.wire.errors import ConfigError, ProtocolError, QTableError
@@ -59,6 +59,11 @@ class LearnerNode:
         self.s, self.keys, self.host, self.stop = session, Keys(run), host, stop
         cfg = fetch_config(session, self.keys, config_timeout, stop)
         self.config = LearnerConfig(**{**cfg["learner"], **(overrides or {})})
+        if self.config.learner not in LEARNERS and not (overrides or {}).get("learner"):
+            # an onboard computer imports code named on its own command line only, never a
+            # module a message names: a plug-in the world's config names needs --learner here
+            raise ConfigError(f"the world's config names the plug-in learner {self.config.learner!r}: "
+                              "a learner process loads a plug-in only from its own --learner")
         self.checkpoint_every = int(cfg.get("checkpoint_every") or 1250)
         self.slots: dict[int, Slot] = {}
         self.lost: set[int] = set()  # learners whose checkpoint was unreadable: they started afresh

@@ -18,6 +18,7 @@ import sys
 import threading
 import time
 
+from fleet.agent.learner import LEARNERS
 from fleet.agent.options import OPTIONS as LEARNER
 from fleet.cli.progress import Progress
 from fleet.monitor.options import OPTIONS as MONITOR
@@ -110,6 +111,8 @@ class Fleet:
         n, k = self.spec.world.n_agents, self.agents_per_process
         common = dict(connect=[self.connect], run=self.spec.run, checkpoint_dir=self.out / "qtables",
                       initial=self.spec.qtables_in, **zc)
+        if self.spec.learner.learner not in LEARNERS:  # a plug-in loads from the command line only
+            common["learner"] = self.spec.learner.learner
         for first in range(0, n, k):
             if k == 1:
                 name, module, args = f"agent-{first}", "fleet.agent.node", to_argv(LEARNER, id=first, **common)

@@ -22,6 +22,8 @@ says so; it is still observed and rewarded.
   ``turn``, ``wait_ticks``, ``sensor_range``, ``obstacle_radius``, ``agent_size``,
   ``border_spacing``, ``distance``, ``respawn_heading``) or by ``WorldConfig``'s field name; the
   same keys in ``reset(options=...)`` change them for that episode (others are ignored).
+- **Ground truth**: ``env.totals`` counts this episode's collisions, collision events, leaves
+  and pixels travelled, as `fleet run`'s summary does; ``env.collisions_per_distance()``.
 - **Seeds**: ``reset(seed=s)`` builds the world of root seed ``s`` (obstacles, starts), as `fleet
   run --seed s` does; ``reset()`` without a seed builds the next one of the env's own sequence.
 """
@@ -43,6 +45,8 @@ from fleet.world.sim import World
 #: `fleet run`'s option names for world settings, and the WorldConfig fields they set.
 OPTION_FIELDS = {"agents": "n_agents", "obstacles": "n_obstacles", "wait": "wait_enabled", "turn": "turn_deg"}
 APPROACHES = ("angle-distance", "cardinal")
+#: The episode's ground-truth counters (``env.totals``), the world's events as the monitor counts them.
+TOTALS = ("collisions", "collision_events", "leaves", "distance")
 
 
 def world_config(settings: dict, base: WorldConfig | None = None) -> WorldConfig:
@@ -88,6 +92,7 @@ class FleetParallelEnv(ParallelEnv):
         self.possible_agents = [f"agent_{i}" for i in range(self.config.n_agents)]
         self.agents: list[str] = []
         self.world: World | None = None
+        self.totals: dict = {}
         self.cycles = 0
         self._seeds = np.random.default_rng(self.config.seed)
         self._state_space = spaces.Box(-1.0, 2.0, (4 * self.config.n_agents,), np.float32)
@@ -120,6 +125,8 @@ class FleetParallelEnv(ParallelEnv):
             raise ConfigError("the number of agents is the env's own (possible_agents): give it to the constructor")
         self.world = World(cfg)
         self.cycles = 0
+        self.totals = dict.fromkeys(TOTALS, 0)
+        self.totals["distance"] = 0.0
         self.agents = self.possible_agents[:]
         self._sensing = self.world.sense()
         obs, _, infos = self._observe()
@@ -127,7 +134,12 @@ class FleetParallelEnv(ParallelEnv):
 
     def step(self, actions: dict):
         w = self.world
-        w.step({int(a[6:]): int(v) for a, v in actions.items()})
+        ev = w.step({int(a[6:]): int(v) for a, v in actions.items()})
+        t = self.totals
+        t["collisions"] += len(ev.collided)
+        t["collision_events"] += len(ev.entered)
+        t["leaves"] += len(ev.left)
+        t["distance"] += ev.distance
         self.cycles += 1
         self._sensing = w.sense()
         obs, rewards, infos = self._observe()
@@ -184,6 +196,12 @@ class FleetParallelEnv(ParallelEnv):
         return out
 
     # ------------------------------------------------------------------ the rest of the API
+    def collisions_per_distance(self) -> float:
+        """This episode's ground truth as `fleet run`'s summary counts it: collisions (decision
+        steps closer than the collision distance) per pixel travelled."""
+        d = self.totals["distance"]
+        return self.totals["collisions"] / d if d > 0 else 0.0
+
     def state(self) -> np.ndarray:
         """The global state: every agent's position (as a share of the world's size) and heading
         (cos, sin), agent by agent."""

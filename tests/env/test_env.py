@@ -80,7 +80,8 @@ def test_the_paper_s_sarsa_through_the_parallel_env_is_fleet_run_s_run(tmp_path,
 
     spec = RunSpec(world=WorldConfig(n_agents=8, n_obstacles=80, seed=9), learner=LearnerConfig(approach=approach),
                    duration=8.0, clock="lockstep", transport="inproc", out=tmp_path / "run")
-    want = run_inproc(spec, progress=False)["digest"]
+    summary = run_inproc(spec, progress=False)
+    want = summary["digest"]
     e = parallel_env(approach=approach, agents=8, obstacles=80, max_cycles=spec.total_ticks, scan_in_info=True)
     obs, infos = e.reset(seed=9)
     learners = {a: build_learner(e.world.config.to_dict(), spec.learner, int(a[6:])) for a in e.agents}
@@ -89,3 +90,7 @@ def test_the_paper_s_sarsa_through_the_parallel_env_is_fleet_run_s_run(tmp_path,
         obs, rewards, terms, truncs, infos = e.step(actions)
     got = run_digest(e.world.digest_bytes(), {int(a[6:]): lr.q.digest() for a, lr in learners.items()})
     assert got == want
+    # and the env's ground truth counts what the run's summary counts
+    assert (e.totals["collisions"], e.totals["leaves"]) == (summary["collisions"], summary["leaves"])
+    assert e.totals["collisions"] > 0
+    assert e.collisions_per_distance() == pytest.approx(summary["collisions_per_distance"], abs=1e-6)

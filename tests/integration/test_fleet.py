@@ -624,3 +624,28 @@ def test_a_plug_in_learner_runs_as_an_onboard_process(tmp_path, run_id, spawn):
     wait_until(lambda: (out / "summary.json").exists(), 20, "the monitor's summary")
     s = json.loads((out / "summary.json").read_text())
     assert s["agents"] == 2 and s["digest"]
+
+
+def test_fleet_run_hands_a_plug_in_to_its_learners_on_their_command_line(tmp_path, run_id, spawn):
+    # `fleet run --learner module:Class`: every learner process is told on its own command line;
+    # a learner process never imports a module a message names
+    from fleet.agent.qtable import QTable
+    from fleet.wire.transport import free_port
+
+    out = tmp_path / "run"
+    s = fleet_run("--clock", "lockstep", "--agents", "2", "--obstacles", "20", "--duration", "3", "--run", run_id,
+                  "--learner", "tests.agent.plugin:Forgetful", "--no-dashboard", "--out", str(out))
+    assert s["ticks"] == 375 and s["agents"] == 2
+    for i in range(2):
+        q, _ = QTable.load(out / "qtables" / f"agent-{i}.qtable")
+        assert not any(q.q) and sum(q.visits) > 100
+    # a world that names a plug-in, an agent that was not told: it refuses, in one line
+    ep = f"tcp/127.0.0.1:{free_port()}"
+    spawn(fleet_cmd("world", "--listen", ep, "--run", run_id + "b", "--agents", "1", "--obstacles", "10",
+                    "--duration", "5", "--clock", "lockstep", "--learner", "tests.agent.plugin:Forgetful",
+                    "--join-timeout", "20"))
+    agent = spawn(fleet_cmd("agent", "--connect", ep, "--run", run_id + "b", "--id", "0",
+                            "--checkpoint-dir", str(tmp_path / "ck")))
+    _, err = agent.communicate(timeout=60)
+    assert agent.returncode == 2
+    assert "loads a plug-in only from its own --learner" in err.strip().splitlines()[-1]

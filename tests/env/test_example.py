@@ -1,0 +1,27 @@
+"""examples/q_learning_parallel_env.py runs from a checkout and prints its three figures."""
+
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+pytestmark = pytest.mark.process
+
+EXAMPLE = Path(__file__).resolve().parents[2] / "examples" / "q_learning_parallel_env.py"
+
+
+def test_the_q_learning_example_prints_collisions_per_px_beside_sarsa():
+    r = subprocess.run([sys.executable, str(EXAMPLE), "--seconds", "4", "--agents", "6", "--obstacles", "60",
+                        "--json"], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr[-2000:]
+    out = json.loads(r.stdout)
+    names = ("q-learning (numpy, via ParallelEnv)", "sarsa (the paper's, via ParallelEnv)", "random policy")
+    assert out["agents"] == 6 and all(math.isfinite(out[n]) and out[n] > 0 for n in names)
+
+
+def test_the_example_refuses_bad_arguments_in_one_line():
+    r = subprocess.run([sys.executable, str(EXAMPLE), "--seconds", "-1"], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2 and "--seconds" in r.stderr.strip().splitlines()[-1]
