@@ -15,7 +15,7 @@ $(BIN)/python:
 	$(BIN)/python -m pip install --quiet --upgrade pip
 
 $(STAMP): pyproject.toml | $(BIN)/python
-	$(BIN)/python -m pip install --quiet -e '.[test,plots,rl]'
+	$(BIN)/python -m pip install --quiet -e '.[test,plots,rl,record,video]'
 	@touch $(STAMP)
 
 venv: $(STAMP)   ## create .venv and install fleet with its test extras
@@ -38,7 +38,7 @@ lint: $(STAMP)   ## ruff: style, and the import bans (zenoh only in process modu
 	$(BIN)/ruff check .
 
 bench: $(STAMP)  ## benchmarks that print figures (not tests), beside the peers they compare with
-	$(BIN)/python -m pip install --quiet -e '.[test,plots,rl,peers]'
+	$(BIN)/python -m pip install --quiet -e '.[test,plots,rl,record,video,peers]'
 	$(BIN)/fleet bench $(ARGS)
 
 clean:           ## remove the virtualenv and run outputs

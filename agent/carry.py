@@ -21,7 +21,8 @@ from fleet.wire.messages import TickFollower, f64_list
 class Slot:
     """One agent's learner in this process."""
 
-    __slots__ = ("id", "learner", "checkpoint", "follow", "next_ckpt", "last_report", "report_pub", "q_pub")
+    __slots__ = ("id", "learner", "checkpoint", "follow", "next_ckpt", "last_report", "report_pub", "q_pub",
+                 "ck_pub")
 
     def __init__(self, aid: int, learner: SarsaLearner, checkpoint: Path, jump: int = 12) -> None:
         self.id = aid
@@ -32,6 +33,7 @@ class Slot:
         self.last_report = 0.0   # monotonic time of its last report
         self.report_pub = None
         self.q_pub = None
+        self.ck_pub = None
 
     @property
     def last_tick(self) -> int:

@@ -157,7 +157,10 @@ class LearnerNode:
 
     # ------------------------------------------------------------------ main thread
     def save(self, slot: Slot, q: QTable) -> None:
+        """A checkpoint: the table to disk (atomically), and to any recorder listening."""
         q.save(slot.checkpoint, self.config.approach, {"agent": slot.id, "tick": slot.last_tick})
+        slot.ck_pub.put(encode("checkpoint", t=max(0, slot.last_tick), approach=self.config.approach,
+                               states=q.n_states, q=q.q, visits=q.visits))
 
     def report(self, slot: Slot, q: QTable | None, final: bool, rss: float) -> None:
         """Slot's report; ``q``: its table if at hand, else digested where it lives."""
@@ -175,6 +178,7 @@ class LearnerNode:
             # Known cost (measured, cause not pinned down): once an agent sends on this key to a
             # viewer, its RSS rises once by ~27 MiB; agents nobody inspects stay at ~29 MiB.
             slot.q_pub = s.declare_publisher(k.qtable(slot.id), congestion_control=DROP)
+            slot.ck_pub = s.declare_publisher(k.checkpoint(slot.id), congestion_control=DROP)
             # staggered over the interval, so the learners' checkpoints do not all fall in one second
             slot.next_ckpt = self.stepper.steps(slot) + self.checkpoint_every - i * self.checkpoint_every // len(slots)
         if self.host is None:

@@ -27,7 +27,15 @@ from fleet.options import to_argv
 from fleet.wire.errors import RunError
 from fleet.wire.keys import Keys
 from fleet.wire.spec import RunSpec
-from fleet.wire.transport import check_endpoint, check_listen_free, free_port, make_config, open_session, query_status
+from fleet.wire.transport import (
+    check_endpoint,
+    check_listen_free,
+    free_port,
+    loopback_of,
+    make_config,
+    open_session,
+    query_status,
+)
 from fleet.world.options import OPTIONS as WORLD
 from fleet.world.options import SPEC as SPEC_OPTION
 
@@ -36,24 +44,15 @@ SHUTDOWN_S = 5.0
 MAX_RESTARTS = 5
 
 
-def loopback_of(listen: str) -> str:
-    """The endpoint local processes connect to for a listen endpoint (0.0.0.0 -> 127.0.0.1)."""
-    proto, _, rest = listen.partition("/")
-    if proto == "unixsock-stream":
-        return listen  # a path: the same for everyone on this machine
-    host, _, port = rest.rpartition(":")
-    if host in ("0.0.0.0", "[::]", "::"):
-        host = "127.0.0.1"
-    return f"{proto}/{host}:{port}"
-
-
 class Fleet:
     """The child processes of one run."""
 
     def __init__(self, spec: RunSpec, listen: str | None, zenoh_config: str | None = None,
                  join_timeout: float = 60.0, agent_timeout: float = 2.0, dashboard_port: int | None = None,
-                 agents_per_process: int = 1, dashboard_token: str | None = None, read_only: bool = False) -> None:
+                 agents_per_process: int = 1, dashboard_token: str | None = None, read_only: bool = False,
+                 record: bool = False) -> None:
         self.spec = spec
+        self.record = record
         self.out = spec.out_dir
         self.listen = check_endpoint(listen) if listen else f"tcp/127.0.0.1:{free_port()}"
         check_listen_free(self.listen)
@@ -105,7 +104,7 @@ class Fleet:
         self._spawn("world", "fleet.world.node", *wargs)
         margs = to_argv(MONITOR, connect=[self.connect], run=self.spec.run, out=self.out,
                         dashboard=self.dashboard_port is not None, port=self.dashboard_port,
-                        read_only=self.read_only, **zc)
+                        read_only=self.read_only, record=self.record, **zc)
         self.agent_args["monitor"] = ("fleet.monitor.node", [*margs, *to_argv(MONITOR, resume=True)])  # continues the files
         self._spawn("monitor", "fleet.monitor.node", *margs)
         n, k = self.spec.world.n_agents, self.agents_per_process
@@ -188,13 +187,13 @@ def run_fleet(spec: RunSpec, listen: str | None = None, stop: threading.Event | 
               progress: bool = True, zenoh_config: str | None = None, join_timeout: float = 60.0,
               agent_timeout: float = 2.0, on_start=None, dashboard_port: int | None = None,
               dashboard_token: str | None = None, read_only: bool = False,
-              restart: bool = True, agents_per_process: int = 1) -> dict:
+              restart: bool = True, agents_per_process: int = 1, record: bool = False) -> dict:
     """Run a whole fleet as OS processes; return the summary the monitor wrote."""
     stop = stop or threading.Event()
     if dashboard_port == 0:
         dashboard_port = free_port()
     fleet = Fleet(spec, listen, zenoh_config, join_timeout, agent_timeout, dashboard_port, agents_per_process,
-                  dashboard_token, read_only)
+                  dashboard_token, read_only, record)
     prog = Progress(spec.total_ticks, spec.world.tick_rate, enabled=progress)
     carriers = len(range(0, spec.world.n_agents, fleet.agents_per_process))
     what = (f"{spec.world.n_agents} agent processes" if fleet.agents_per_process == 1

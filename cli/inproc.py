@@ -16,17 +16,23 @@ from fleet.monitor.metrics import Metrics
 from fleet.monitor.rundir import RunDir
 from fleet.monitor.summary import build_summary, run_digest
 from fleet.runtime import peak_rss_mb
+from fleet.wire.messages import encode
 from fleet.wire.spec import RunSpec
 from fleet.world.clock import Clock
 from fleet.world.cycle import run_ticks
+from fleet.world.outbox import events_message, snapshot_every, snapshot_message
 from fleet.world.sim import World
 
 
 class InprocDriver:
     """The tick cycle's driver for learners in this process (``fleet.world.cycle.Driver``)."""
 
-    def __init__(self, spec: RunSpec, world: World, metrics: Metrics, out: RunDir, progress: Progress) -> None:
+    def __init__(self, spec: RunSpec, world: World, metrics: Metrics, out: RunDir, progress: Progress,
+                 recorder=None) -> None:
         self.spec, self.metrics, self.out, self.progress = spec, metrics, out, progress
+        self.world, self.recorder = world, recorder
+        self.snap_every = snapshot_every(spec.world.tick_rate)
+        self.last_decision: dict = {}
         self.learners = {aid: build_learner(spec.world.to_dict(), spec.learner, aid) for aid in world.ids}
         if spec.qtables_in is not None:
             for aid, lr in self.learners.items():
@@ -61,6 +67,13 @@ class InprocDriver:
     def stepped(self, ev, decisions: dict) -> None:
         m = self.metrics
         m.record_tick(ev.tick, ev.decided, ev.collided, ev.entered, ev.left, ev.moved, ev.step, ev.present)
+        rec = self.recorder
+        if rec is not None:  # the messages a Zenoh world would send, to the recorder's thread
+            w = self.world
+            self.last_decision.update(decisions)
+            rec.put("world/events", events_message(ev, decisions, obs=int((~w.obs_border).sum())), ev.tick)
+            if w.tick % self.snap_every == 0:
+                rec.put("world/snapshot", snapshot_message(w, self.last_decision), w.tick)
         if (ev.tick + 1) % self.per_second == 0:
             self.out.append_series(m.rows())
             t = m.total
@@ -70,11 +83,23 @@ class InprocDriver:
         for aid, lr in self.learners.items():
             lr.q.save(self.out.qtable_path(aid), self.spec.learner.approach, {"agent": aid, "tick": tick})
 
+    def record_learners(self, tick: int, final: bool = False) -> None:
+        """What the learners would send at a checkpoint: each one's table, and its report."""
+        rec, approach = self.recorder, self.spec.learner.approach
+        rss = peak_rss_mb()
+        for aid, lr in self.learners.items():
+            q = lr.q
+            rec.put(f"agent/{aid}/checkpoint", encode("checkpoint", t=tick, approach=approach, states=q.n_states,
+                                                      q=q.q, visits=q.visits), tick)
+            rec.put(f"agent/{aid}/report", encode("report", steps=lr.steps, q=q.digest().hex(), coverage=q.coverage(),
+                                                  rss=rss, final=final, rej=0, t=tick), tick)
+
 
 def run_inproc(spec: RunSpec, stop: threading.Event | None = None, progress: bool = True,
-               write_qtables: bool = True) -> dict:
+               write_qtables: bool = True, record: bool = False) -> dict:
     """Run to ``spec.duration`` (or until ``stop`` is set); write the run directory and
-    return the summary. ``write_qtables=False`` skips the Q-table files (experiments)."""
+    return the summary. ``write_qtables=False`` skips the Q-table files (experiments);
+    ``record`` writes ``run.mcap`` (monitor/recording.py) from a thread of its own."""
     stop = stop or threading.Event()
     w = spec.world
     world = World(w, stop=stop)
@@ -82,12 +107,31 @@ def run_inproc(spec: RunSpec, stop: threading.Event | None = None, progress: boo
     out = RunDir(spec.out_dir)
     out.write_json("config.json", spec.to_dict())
     prog = Progress(spec.total_ticks, w.tick_rate, enabled=progress)
-    driver = InprocDriver(spec, world, metrics, out, prog)
+    recorder = None
+    if record:
+        from fleet.monitor.recording import Recorder, next_segment
+
+        recorder = Recorder(next_segment(spec.out_dir), spec.run, w.tick_rate, recorder="inproc")
+        recorder.put("world/config", encode("config", world=w.to_dict(), learner=spec.learner.to_dict(),
+                                            clock=spec.clock, run=spec.run, duration=spec.duration,
+                                            checkpoint_every=spec.checkpoint_every), 0)
+    driver = InprocDriver(spec, world, metrics, out, prog, recorder)
+
+    def checkpoint() -> None:
+        if write_qtables:
+            driver.save_qtables(world.tick)
+        if recorder is not None:
+            driver.record_learners(world.tick)
+
     clock = Clock(w.tick_rate, spec.clock == "realtime")
     t0 = time.perf_counter()
     try:
         run_ticks(world, clock, driver, stop, spec.total_ticks, spec.checkpoint_every,
-                          (lambda: driver.save_qtables(world.tick)) if write_qtables else None)
+                  checkpoint if (write_qtables or recorder is not None) else None)
+    except BaseException:
+        if recorder is not None:
+            recorder.close()  # what was recorded stays readable
+        raise
     finally:
         wall = time.perf_counter() - t0
         prog.done()
@@ -95,6 +139,8 @@ def run_inproc(spec: RunSpec, stop: threading.Event | None = None, progress: boo
         out.close()
         if write_qtables:
             driver.save_qtables(world.tick)
+        if recorder is not None:
+            driver.record_learners(world.tick, final=True)
     rss = peak_rss_mb()
     ticks = world.tick
     summary = build_summary(
@@ -104,6 +150,12 @@ def run_inproc(spec: RunSpec, stop: threading.Event | None = None, progress: boo
         rss_mb={"world": rss, "monitor": rss, "agent_max": rss},
         digest=run_digest(world.digest_bytes(), {aid: lr.q.digest() for aid, lr in driver.learners.items()}),
         transport="inproc", clock=spec.clock, seed=w.seed, out=str(spec.out_dir))
+    if recorder is not None:
+        recorder.put("world/done", encode(
+            "done", t=ticks, digest=world.digest_bytes().hex(), obs=summary["obstacles"], border=summary["border_obstacles"],
+            late=0, rej=0, wall=wall, rss=rss, reason="duration" if ticks == spec.total_ticks else "stopped", miss=0),
+            ticks)
+        summary["recording"] = recorder.close(summary)
     out.write_agents(metrics)
     out.write_json("summary.json", summary)
     return summary

@@ -144,17 +144,21 @@ def run(**v) -> None:
     if spec.qtables_in is not None:  # a corrupt initial table: one line, before anything starts
         from fleet.agent.learner import check_initial_tables
         check_initial_tables(spec.qtables_in, spec.learner, range(spec.world.n_agents), spec.world.sensor_range)
+    if v["record"]:
+        from fleet.monitor.recording import check_available
+        check_available()  # without the extra: one line, before anything starts
     stop = _stop_event()
     if spec.transport == "inproc":
         from fleet.cli.inproc import run_inproc
-        summary = run_inproc(spec, stop, progress=v["progress"])
+        summary = run_inproc(spec, stop, progress=v["progress"], record=v["record"])
     else:
         from fleet.cli.fleet import run_fleet
         summary = run_fleet(spec, listen=v["listen"], stop=stop, progress=v["progress"],
                             dashboard_port=v["port"] if v["dashboard"] else None, restart=v["restart"],
                             dashboard_token=v["dashboard_token"], read_only=v["read_only"],
                             agent_timeout=v["agent_timeout"], agents_per_process=v["agents_per_process"],
-                            zenoh_config=str(v["zenoh_config"]) if v["zenoh_config"] is not None else None)
+                            zenoh_config=str(v["zenoh_config"]) if v["zenoh_config"] is not None else None,
+                            record=v["record"])
     _emit(summary, v["as_json"])
 
 
@@ -307,6 +311,52 @@ def experiment(
         sys.stdout.write(json_text(figures) + "\n")
     else:
         sys.stdout.write(f"report: {out / 'report.md'}\n")
+
+
+@app.command()
+def replay(
+    run_dir: Path = typer.Argument(..., help="A run directory with a recording (run.mcap), or the .mcap file."),
+    port: int = typer.Option(0, "--port", help="The dashboard's port (0: a free one, printed at start)."),
+    host: str = typer.Option("127.0.0.1", "--host", help="The dashboard's address."),
+    dashboard_token: Optional[str] = typer.Option(None, "--dashboard-token",
+                                                  help="The dashboard's secret (default: a fresh one, in its address)."),
+    read_only: bool = typer.Option(False, "--read-only", help="Frames only: nobody can play, pause or seek."),
+) -> None:
+    """Watch a recorded run again in the dashboard: play, pause, 0.25x-16x, step, seek; its
+    charts, agents and Q-tables as of any moment. Ctrl-C stops."""
+    if not (0 <= port <= 65535):
+        raise FleetError(f"--port must be in 0-65535, got {port}")
+    if dashboard_token is not None and len(dashboard_token) < 16:
+        raise FleetError("--dashboard-token must be at least 16 characters")
+    from fleet.cli.replay import serve_replay
+    from fleet.monitor.recording import check_available
+
+    check_available()
+    serve_replay(run_dir, _stop_event(), port, host, dashboard_token, read_only)
+
+
+@app.command()
+def video(
+    run_dir: Path = typer.Argument(..., help="A run directory with a recording (run.mcap), or the .mcap file."),
+    out: Path = typer.Option(..., "--out", help="The video file to write (.mp4, H.264)."),
+    fps: float = typer.Option(25.0, "--fps", help="Frames per simulated second."),
+    start: Optional[float] = typer.Option(None, "--from", help="First simulated second (default: the recording's start)."),
+    end: Optional[float] = typer.Option(None, "--to", help="Last simulated second (default: the recording's end)."),
+    scale: float = typer.Option(1.0, "--scale", help="Pixels per world pixel."),
+    progress: bool = typer.Option(True, "--progress/--no-progress", help="Show progress on stderr."),
+    as_json: bool = typer.Option(False, "--json", help="Print what was written as one JSON object."),
+) -> None:
+    """Draw a recorded run's world view to a video file, headless (numpy and the ffmpeg of the
+    video extra)."""
+    from fleet.cli.replay import make_video
+    from fleet.monitor.recording import check_available
+
+    check_available()
+    r = make_video(run_dir, out, fps, start, end, scale, progress)
+    if as_json:
+        sys.stdout.write(json_text(r) + "\n")
+    else:
+        sys.stdout.write(f"video: {r['frames']} frames ({r['to'] - r['from']:g} s at {r['fps']:g} fps) in {r['path']}\n")
 
 
 @app.command("secure-config")

@@ -68,6 +68,8 @@ RUN = (
                                      "address as ?token=...)."),
     Option("--read-only", bool, help="The dashboard shows the fleet but takes no commands."),
     Option("--progress", bool, True, negative="--no-progress", help="Show progress on stderr."),
+    Option("--record", bool, help="Record the run to <out>/run.mcap (snapshots, events, commands, reports, "
+                                  "checkpoints) for `fleet replay` and `fleet video`; needs the record extra."),
     Option("--restart", bool, True, negative="--no-restart",
            help="Restart a process that dies (with back-off; it resumes from its checkpoint)."),
     Option("--agent-timeout", float, 2.0,

@@ -83,7 +83,8 @@ def acl(run: str, n_agents: int, per_host: int = 0) -> dict:
             name = f"host-{hid}"
             keys = [f"{p}/host/{hid}/**"]
             for i in ids:
-                keys += [f"{p}/agent/{i}/report", f"{p}/agent/{i}/qtable", f"{p}/alive/agent/{i}/host/{hid}"]
+                keys += [f"{p}/agent/{i}/report", f"{p}/agent/{i}/qtable", f"{p}/agent/{i}/checkpoint",
+                         f"{p}/alive/agent/{i}/host/{hid}"]
         rules.append(_rule(f"{name}-own", ALL_MESSAGES, ["ingress", "egress"], keys))
         subjects.append({"id": name, "usernames": [name]})
         extra = ["hear-qtable-requests"] if per_host else []

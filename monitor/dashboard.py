@@ -2,7 +2,8 @@
 
 It knows nothing of Zenoh: the monitor gives it three callables, ``frame()`` (what the page
 shows, as plain data), ``command(fields)`` (send a runtime command to the world, return its
-reply) and ``qtable(agent_id)``. Every asset ships in ``monitor/static`` (no CDN: it works
+reply) and ``qtable(agent_id)``; ``fleet replay`` gives it a recording's (``mode="replay"``:
+``monitor/replay.py``, whose commands drive the timeline). Every asset ships in ``monitor/static`` (no CDN: it works
 offline). The page gets one frame at ``hz`` per second, whatever the tick rate.
 
 Who may use it (docs/protocol.md, "The dashboard"):
@@ -43,7 +44,7 @@ log = logging.getLogger("fleet.dashboard")
 STATIC = Path(__file__).with_name("static")
 
 #: Fields a page may send with a command, and their types.
-_COMMAND_FIELDS = {"x": float, "y": float, "r": float, "w": float, "h": float, "id": int}
+_COMMAND_FIELDS = {"x": float, "y": float, "r": float, "w": float, "h": float, "id": int, "t": float, "speed": float}
 CSP = ("default-src 'none'; script-src 'self'; style-src 'self'; img-src 'self' data:; connect-src 'self'; "
        "base-uri 'none'; form-action 'none'; frame-ancestors 'none'")
 HEADERS = {"Content-Security-Policy": CSP, "Referrer-Policy": "no-referrer", "X-Content-Type-Options": "nosniff",
@@ -86,8 +87,9 @@ def _number(typ, v):
 class Dashboard:
     def __init__(self, frame: Callable[[], dict], command: Callable[[dict], dict],
                  qtable: Callable[[int], dict | None], host: str = "127.0.0.1", port: int = 0, hz: float = 10.0,
-                 token: str | None = None, read_only: bool = False, max_clients: int = 16) -> None:
+                 token: str | None = None, read_only: bool = False, max_clients: int = 16, mode: str = "live") -> None:
         check_access(host, token, read_only)
+        self.mode = mode  # live, or replay (fleet replay: the commands drive its timeline)
         self.frame, self.command, self.qtable = frame, command, qtable
         self.host, self.port, self.hz = host, port, hz
         self.token, self.read_only, self.max_clients = token, read_only, max_clients
@@ -223,7 +225,7 @@ class Dashboard:
         q_want: list = [None]          # the Q-table this page asked for last (one slot: coalesced)
         q_task = None
         loop = asyncio.get_running_loop()
-        await ws.send_json({"type": "hello", "read_only": self.read_only})
+        await ws.send_json({"type": "hello", "read_only": self.read_only, "mode": self.mode})
         try:
             async for msg in ws:
                 if msg.type != WSMsgType.TEXT:

@@ -43,7 +43,7 @@ class MonitorNode:
     def __init__(self, session: zenoh.Session, run: str, out: Path, stop: threading.Event,
                  report_wait: float = 3.0, config_timeout: float = 30.0, dashboard_port: int | None = None,
                  dashboard_host: str = "127.0.0.1", resume: bool = False, dashboard_token: str | None = None,
-                 read_only: bool = False) -> None:
+                 read_only: bool = False, record: bool = False) -> None:
         self.s, self.keys, self.run_id, self.stop = session, Keys(run), run, stop
         self.report_wait = report_wait
         self.cfg = fetch_config(session, self.keys, config_timeout, stop)
@@ -59,6 +59,14 @@ class MonitorNode:
         self.dashboard_port, self.dashboard_host = dashboard_port, dashboard_host
         self.dashboard_token, self.read_only = dashboard_token, read_only
         self.dashboard = None  # (its count of malformed page messages is in the status too)
+        self.recorder = None
+        if record:
+            from fleet.monitor.recording import Recorder, next_segment
+
+            self.recorder = Recorder(next_segment(self.out.root), run, float(self.cfg["world"]["tick_rate"]))
+            self.recorder.put("world/config", encode("config", **{k: v for k, v in self.cfg.items() if k not in ("v", "k")}),
+                              tick=0)
+            log.info("recording to %s", self.recorder.path)
         self.status = self._status()
 
     # ------------------------------------------------------------------ state for a restart
@@ -90,6 +98,8 @@ class MonitorNode:
     def _status(self) -> dict:
         st = self.ingest.status(self.run_id, self.cfg, self.events.qsize())
         st["rejected_messages"] += self.view.rejected + (self.dashboard.bad_messages if self.dashboard else 0)
+        if self.recorder is not None:
+            st["rejected_messages"] += self.recorder.rejected
         return st
 
     # ------------------------------------------------------------------ callbacks
@@ -103,7 +113,20 @@ class MonitorNode:
     def on_report(self, sample: zenoh.Sample) -> None:
         aid = self._agent(sample)
         if aid is not None:
-            self.ingest.report(aid, sample.payload.to_bytes())
+            data = sample.payload.to_bytes()
+            self.ingest.report(aid, data)
+            if self.recorder is not None:
+                self.recorder.put(f"agent/{aid}/report", data)
+
+    def on_events(self, sample: zenoh.Sample) -> None:
+        data = sample.payload.to_bytes()
+        self.events.put(data)
+        if self.recorder is not None:
+            self.recorder.put("world/events", data)
+
+    def on_record(self, sample: zenoh.Sample) -> None:
+        """Snapshots, checkpoints and the world's command log: for the recording only."""
+        self.recorder.put(self.keys.topic(sample.key_expr), sample.payload.to_bytes())
 
     def on_alive(self, sample: zenoh.Sample) -> None:
         try:
@@ -114,7 +137,10 @@ class MonitorNode:
         self.ingest.token(aid, sample.kind == zenoh.SampleKind.PUT, host)
 
     def on_done(self, sample: zenoh.Sample) -> None:
-        if self.ingest.done_message(sample.payload.to_bytes()):
+        data = sample.payload.to_bytes()
+        if self.recorder is not None:
+            self.recorder.put("world/done", data)
+        if self.ingest.done_message(data):
             self.done_event.set()
 
     def on_qtable(self, sample: zenoh.Sample) -> None:
@@ -151,12 +177,14 @@ class MonitorNode:
 
     def run(self) -> dict:
         s, k = self.s, self.keys
-        subs = [s.declare_subscriber(k.events, lambda sample: self.events.put(sample.payload.to_bytes())),
+        subs = [s.declare_subscriber(k.events, self.on_events),
                 s.declare_subscriber(k.report_all, self.on_report), s.declare_subscriber(k.done, self.on_done),
                 s.liveliness().declare_subscriber(k.alive_agent_all, self.on_alive, history=True),
                 s.liveliness().declare_subscriber(
                     k.alive_world, lambda smp: smp.kind == zenoh.SampleKind.DELETE and self.ingest.world_gone(),
                     history=True)]
+        if self.recorder is not None:
+            subs += [s.declare_subscriber(key, self.on_record) for key in (k.snapshot, k.checkpoint_all, k.cmdlog)]
         if self.dashboard_port is not None:
             from fleet.monitor.dashboard import Dashboard
 
@@ -188,6 +216,8 @@ class MonitorNode:
                 self.dashboard.stop()
             for sub in subs:
                 sub.undeclare()
+            if self.recorder is not None:
+                self.recorder.close()  # (a no-op after _finish closed it with the summary)
 
     def _finish(self) -> dict:
         """The end: every event the world sent, the final reports, then the files."""
@@ -210,6 +240,8 @@ class MonitorNode:
         self.status = self._status()
         summary = self.ingest.summary(self.run_id, self.cfg, str(self.out.root), peak_rss_mb())
         summary["rejected_messages"] = self.status["rejected_messages"]
+        if self.recorder is not None:
+            summary["recording"] = self.recorder.close(summary)
         self.out.write_agents(metrics)
         self.out.write_json("summary.json", summary)
         (self.out.root / STATE).unlink(missing_ok=True)  # finished: nothing to resume
@@ -247,7 +279,8 @@ def run(a, stop: threading.Event) -> dict:
     with open_session(conf) as session:
         return MonitorNode(session, a.run, Path(a.out or f"runs/{a.run}"), stop,
                            dashboard_port=a.port if a.dashboard else None, dashboard_host=a.host,
-                           resume=a.resume, dashboard_token=a.dashboard_token, read_only=a.read_only).run()
+                           resume=a.resume, dashboard_token=a.dashboard_token, read_only=a.read_only,
+                           record=a.record).run()
 
 
 if __name__ == "__main__":

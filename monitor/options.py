@@ -19,4 +19,6 @@ OPTIONS = (
     Option("--read-only", bool, help="The dashboard takes no commands; without a token it shows the fleet to "
                                      "anyone who reaches it, so it then serves loopback only."),
     Option("--resume", bool, help="Continue the run directory of a monitor that died (monitor-state.json)."),
+    Option("--record", bool, help="Record the run's messages to <out>/run.mcap, for `fleet replay` and `fleet video` "
+                                  "(a restarted monitor starts run-2.mcap)."),
 )

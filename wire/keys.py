@@ -29,6 +29,7 @@ class Keys:
         self.events = f"{p}/world/events"          # world -> monitor, every tick
         self.snapshot = f"{p}/world/snapshot"      # world -> viewers, at display rate
         self.done = f"{p}/world/done"              # world -> all, once at the end
+        self.cmdlog = f"{p}/world/cmdlog"          # world -> recorders: every command it applied, with its reply
         self.status = f"{p}/monitor/status"        # queryable (monitor)
         self.act_all = f"{p}/agent/*/act"
         self.report_all = f"{p}/agent/*/report"
@@ -40,6 +41,7 @@ class Keys:
         self.alive_agent_all = f"{p}/alive/agent/**"
         self.host_act_all = f"{p}/host/*/act"
         self.qtable_request_all = f"{p}/agent/*/qtable/req"
+        self.checkpoint_all = f"{p}/agent/*/checkpoint"
 
     def sense(self, aid: int) -> str:
         return f"{self.prefix}/agent/{aid}/sense"  # world -> agent
@@ -55,6 +57,14 @@ class Keys:
 
     def qtable_request(self, aid: int) -> str:
         return f"{self.prefix}/agent/{aid}/qtable/req"  # viewers -> agent: publish your Q-table
+
+    def checkpoint(self, aid: int) -> str:
+        return f"{self.prefix}/agent/{aid}/checkpoint"  # agent -> recorders: its Q-table at each checkpoint
+
+    def topic(self, key: str) -> str:
+        """A key without the run's prefix (``world/events``, ``agent/3/report``): a recording's topic."""
+        key = str(key)
+        return key[len(self.prefix) + 1:] if key.startswith(self.prefix + "/") else key
 
     def alive_agent(self, aid: int, host: str | None = None) -> str:
         if host is not None:

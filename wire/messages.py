@@ -285,6 +285,11 @@ SCHEMAS: dict[str, dict[str, tuple[Callable[[Any], bool], bool]]] = {
     # agent qtable reply (for viewers)
     "qtable": {"approach": (_str, True), "states": (_states, True), "q": (_nums, True),
                "visits": (lambda v: _int_list(v, 0, 2**62 - 1, MAX_STATES), True)},
+    # agent -> recorders: its Q-table at a checkpoint (tick t), as ``qtable`` with the tick
+    "checkpoint": {"t": (_nonneg_int, True), "approach": (_str, True), "states": (_states, True), "q": (_nums, True),
+                   "visits": (lambda v: _int_list(v, 0, 2**62 - 1, MAX_STATES), True)},
+    # world -> recorders: a command it applied between ticks t-1 and t, and its reply
+    "cmdlog": {"t": (_nonneg_int, True), "cmd": (_map, True), "reply": (_map, True)},
     # world config reply
     "config": {"world": (_map, True), "learner": (_map, True), "clock": (_str, True),
                "run": (_str, True), "duration": (lambda v: v is None or _num(v), False)},
@@ -301,7 +306,8 @@ COMMANDS = ("add_obstacle", "remove_obstacle", "resize", "pause", "resume", "sto
 #: The longest list a message of each kind may hold, refused by the parser itself before it
 #: allocates anything (a forged list of millions costs nothing but its bytes).
 MAX_ARRAY = {"sense": MAX_SCAN, "act": 16, "hsense": MAX_AGENTS, "hact": MAX_AGENTS, "events": MAX_AGENTS,
-             "done": 16, "report": 16, "qtable": 4 * MAX_STATES, "command": 16, "reply": 4096, "status": 64}
+             "done": 16, "report": 16, "qtable": 4 * MAX_STATES,
+             "checkpoint": 4 * MAX_STATES, "cmdlog": 4096, "command": 16, "reply": 4096, "status": 64}
 
 
 def encode(kind: str, **fields: Any) -> bytes:
@@ -347,8 +353,8 @@ def decode(kind: str, data: bytes) -> dict:
                                  and len(m["ent"]) <= len(m["col"]) <= len(m["dec"]) == len(m["rw"])
                                  and len(m["mv"]) <= m["alive"] and len(m["left"]) <= m["alive"]):
         raise ProtocolError("events: its lists do not fit the agents in the world")
-    if kind == "qtable" and not (len(m["q"]) == 4 * m["states"] and len(m["visits"]) == m["states"]):
-        raise ProtocolError("qtable: q and visits do not fit its states")
+    if kind in ("qtable", "checkpoint") and not (len(m["q"]) == 4 * m["states"] and len(m["visits"]) == m["states"]):
+        raise ProtocolError(f"{kind}: q and visits do not fit its states")
     if kind == "command" and m["cmd"] not in COMMANDS:
         raise ProtocolError(f"command: unknown command {m['cmd']!r}")
     return m

@@ -77,6 +77,17 @@ def check_endpoint(ep: str) -> str:
     return ep
 
 
+def loopback_of(listen: str) -> str:
+    """The endpoint local processes connect to for a listen endpoint (0.0.0.0 -> 127.0.0.1)."""
+    proto, _, rest = listen.partition("/")
+    if proto == "unixsock-stream":
+        return listen  # a path: the same for everyone on this machine
+    host, _, port = rest.rpartition(":")
+    if host in ("0.0.0.0", "[::]", "::"):
+        host = "127.0.0.1"
+    return f"{proto}/{host}:{port}"
+
+
 def make_config(mode: str, listen: list[str] | None = None, connect: list[str] | None = None,
                 config_file: str | os.PathLike | None = None, connect_timeout: float = 10.0) -> zenoh.Config:
     """A zenoh.Config for ``mode`` ("router" or "client"); a config file, when given, is the

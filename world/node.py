@@ -31,12 +31,12 @@ from fleet.world.clock import Clock
 from fleet.world.commands import PAUSE, RESUME, STOP, apply_command
 from fleet.world.cycle import run_ticks
 from fleet.world.gate import TickGate
+from fleet.world.outbox import cmdlog_message, events_message, snapshot_every, snapshot_message
 from fleet.world.roster import Roster
 from fleet.world.sim import World
 
 log = logging.getLogger("fleet.world")
 
-SNAPSHOT_HZ = 10.0
 STATE = "world-state.msgpack"
 BLOCK, DROP = zenoh.CongestionControl.BLOCK, zenoh.CongestionControl.DROP
 
@@ -60,7 +60,7 @@ class WorldNode:
         self.membership: queue.SimpleQueue = queue.SimpleQueue()  # (aid, up, host) for the loop
         self.commands: queue.SimpleQueue = queue.SimpleQueue()    # (message, reply box, done)
         self.clock = Clock(spec.world.tick_rate, spec.clock == "realtime", agent_timeout)
-        self.snap_every = max(1, int(round(spec.world.tick_rate / SNAPSHOT_HZ)))
+        self.snap_every = snapshot_every(spec.world.tick_rate)
         self.frames = 0
         self.is_paused = False
         # per tick: ms from the first scan out to the last action in (or the deadline), and ms
@@ -146,6 +146,7 @@ class WorldNode:
             except queue.Empty:
                 return
             reply, effect = apply_command(self.world, m)
+            self.cmdlog_pub.put(cmdlog_message(self.world.tick, m, reply))
             if effect in (PAUSE, RESUME):
                 self.is_paused = effect == PAUSE
             elif effect == STOP:
@@ -194,24 +195,15 @@ class WorldNode:
     def stepped(self, ev, decisions: dict) -> None:
         self.last_decision.update(decisions)
         g, w = self.gate, self.world
-        self.ev_pub.put(encode(
-            "events", t=ev.tick, dec=ev.decided, col=ev.collided, ent=ev.entered, left=ev.left, mv=ev.moved,
-            step=ev.step, rw=[decisions[a][1] if a in decisions else None for a in ev.decided],
-            late=g.deadline_misses, miss=g.lockstep_timeouts, rej=g.rejected + self.roster.rejected,
-            obs=int((~w.obs_border).sum()),
-            alive=ev.present, stale=g.stale, e=self.epoch))
+        self.ev_pub.put(events_message(
+            ev, decisions, late=g.deadline_misses, miss=g.lockstep_timeouts, rej=g.rejected + self.roster.rejected,
+            obs=int((~w.obs_border).sum()), stale=g.stale, epoch=self.epoch))
         self.frames += 1
         if self.frames % self.snap_every == 0:
             self.publish_snapshot()
 
     def publish_snapshot(self) -> None:
-        snap = self.world.snapshot()
-        ids, last = snap["agents"]["id"], self.last_decision
-        snap["agents"]["action"] = [last.get(a, (None, None))[0] for a in ids]
-        snap["agents"]["reward"] = [last.get(a, (None, None))[1] for a in ids]
-        snap["agents"]["misses"] = [self.gate.misses.get(a, 0) for a in ids]
-        snap["paused"] = self.is_paused
-        self.snap_pub.put(encode("snapshot", **snap))
+        self.snap_pub.put(snapshot_message(self.world, self.last_decision, self.gate.misses, self.is_paused))
 
     # ------------------------------------------------------------------ the run
     def _wait_for_members(self) -> None:
@@ -247,8 +239,9 @@ class WorldNode:
                 s.liveliness().declare_subscriber(keys.alive_monitor, self.on_monitor, history=True)]
         self.ev_pub = s.declare_publisher(keys.events, congestion_control=BLOCK)
         self.snap_pub = s.declare_publisher(keys.snapshot, congestion_control=DROP)
+        self.cmdlog_pub = s.declare_publisher(keys.cmdlog, congestion_control=DROP)
         done_pub = s.declare_publisher(keys.done, congestion_control=BLOCK)
-        decl += [self.ev_pub, self.snap_pub, done_pub, s.liveliness().declare_token(keys.alive_world)]
+        decl += [self.ev_pub, self.snap_pub, self.cmdlog_pub, done_pub, s.liveliness().declare_token(keys.alive_world)]
         try:
             self._wait_for_members()
             w = self.world
@@ -315,9 +308,54 @@ def serve(spec: RunSpec, a, stop: threading.Event) -> dict:
     from fleet.world.options import admission
 
     conf = make_config("router", listen=[a.listen] if a.listen else None, config_file=a.zenoh_config)
-    with open_session(conf) as session:
-        return WorldNode(spec, session, stop, a.join_timeout, a.agent_timeout, a.resume, a.wait_monitor,
-                         admission(spec.world.n_agents, a.admit_ids)).run()
+    recorder = _start_recorder(spec, a) if getattr(a, "record", False) else None  # (before the session opens)
+    try:
+        with open_session(conf) as session:
+            # (a recording covers every tick: the first waits for the recorder, as for --wait-monitor)
+            return WorldNode(spec, session, stop, a.join_timeout, a.agent_timeout, a.resume,
+                             a.wait_monitor or recorder is not None, admission(spec.world.n_agents, a.admit_ids)).run()
+    finally:
+        if recorder is not None:
+            _end_recorder(recorder)
+
+
+def _start_recorder(spec: RunSpec, a):
+    """`fleet world --record`: a monitor process of the world's own, recording to its --out."""
+    import subprocess
+    import sys
+
+    from fleet.wire.transport import loopback_of
+
+    if a.zenoh_config is not None:
+        raise FleetError("--record with --zenoh-config: run `fleet monitor --record` with the monitor's own "
+                         "configuration instead")
+    out = spec.out_dir
+    out.mkdir(parents=True, exist_ok=True)
+    log_file = open(out / "recorder.log", "ab")
+    cmd = [sys.executable, "-m", "fleet.monitor.node", "--connect", loopback_of(a.listen), "--run", spec.run,
+           "--out", str(out), "--record", "--connect-timeout", "30"]
+    env = {**os.environ, "PYTHONUNBUFFERED": "1", "FLEET_PARENT_PID": str(os.getpid())}
+    p = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=log_file, stderr=subprocess.STDOUT, env=env,
+                         start_new_session=True)
+    log.info("recording to %s (monitor process %d, log %s)", out / "run.mcap", p.pid, out / "recorder.log")
+    return p, log_file
+
+
+def _end_recorder(rec) -> None:
+    """The world is done: its recorder writes the end of the file, then goes (bounded)."""
+    import signal
+    import subprocess
+
+    p, log_file = rec
+    try:
+        p.wait(timeout=30)
+    except subprocess.TimeoutExpired:
+        p.send_signal(signal.SIGTERM)
+        try:
+            p.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            p.kill()
+    log_file.close()
 
 
 if __name__ == "__main__":

@@ -19,6 +19,8 @@ OPTIONS = (
                                   "(world-state.msgpack), if any."),
     Option("--wait-monitor", bool, help="The first tick also waits for a monitor (within --join-timeout), "
                                         "so that its figures cover every tick."),
+    Option("--record", bool, help="Record the run to <out>/run.mcap: the world starts a monitor of its own that "
+                                  "records (and writes <out>'s series and summary), never slowing its ticks."),
     Option("--admit-ids", default="",
            help="Agent ids admitted beyond 0..N-1 (N: --agents), e.g. 100-199,300; 'any' admits every id. "
                 "A token of an agent not admitted is refused and counted."),

@@ -24,9 +24,17 @@ def _rgb(colour: str) -> tuple[int, int, int]:
 
 
 def draw(size: tuple[float, float], obstacles: dict, agents: dict, scale: float = 1.0,
-         trails: dict | None = None, agent_size: float = 10.0) -> np.ndarray:
+         trails: dict | None = None, agent_size: float = 10.0, background: np.ndarray | None = None) -> np.ndarray:
     """An image (height, width, 3) of uint8 from plain data: ``obstacles`` {xy, r, border} and
-    ``agents`` {id, xy, heading (degrees), colour, colliding} as a world snapshot holds them."""
+    ``agents`` {id, xy, heading (degrees), colour, colliding} as a world snapshot holds them.
+    ``background``: the obstacles already drawn (``draw_obstacles``), for frame after frame."""
+    img = (background if background is not None else draw_obstacles(size, obstacles, scale)).copy()
+    draw_agents(img, agents, scale, trails, agent_size)
+    return img
+
+
+def draw_obstacles(size: tuple[float, float], obstacles: dict, scale: float = 1.0) -> np.ndarray:
+    """The empty world with its obstacles: the background every frame of it shares."""
     w, h = max(1, int(round(size[0] * scale))), max(1, int(round(size[1] * scale)))
     img = np.empty((h, w, 3), dtype=np.uint8)
     img[:] = BACKGROUND
@@ -35,6 +43,12 @@ def draw(size: tuple[float, float], obstacles: dict, agents: dict, scale: float 
     border = list(obstacles.get("border", [False] * len(rs)))
     for (cx, cy), r, b in zip(xy, rs, border):
         _disc(img, cx, cy, max(r, 0.5), BORDER if b else OBSTACLE)
+    return img
+
+
+def draw_agents(img: np.ndarray, agents: dict, scale: float = 1.0, trails: dict | None = None,
+                agent_size: float = 10.0) -> None:
+    """Draw the agents (and their trails) onto ``img``."""
     if trails:
         for aid, colour in zip(agents.get("id", []), agents.get("colour", [])):
             pts = np.asarray(trails.get(aid, trails.get(str(aid), [])), dtype=float).reshape(-1, 2) * scale
@@ -50,7 +64,6 @@ def draw(size: tuple[float, float], obstacles: dict, agents: dict, scale: float 
             _square(img, x, y, half + 2 * scale, th, COLLIDING)
         _square(img, x, y, half, th, _rgb(agents["colour"][i]))
         _line(img, (x, y), (x + 12 * scale * np.cos(th), y + 12 * scale * np.sin(th)), HEADING)
-    return img
 
 
 def draw_world(world, scale: float = 1.0, trails: dict | None = None) -> np.ndarray:

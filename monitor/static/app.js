@@ -9,7 +9,8 @@ const $ = (id) => document.getElementById(id);
 // The per-run token is in this page's address (?token=...); every request of the page carries it.
 // Nothing the fleet sends is ever put into the page as HTML: only as text (no innerHTML).
 const TOKEN = new URLSearchParams(location.search).get("token") || "";
-let ws, readOnly = false;
+let ws, readOnly = false, replay = false, seeking = false;
+const REPLAY_WHY = "a replay of a recorded run: its world cannot be changed";
 
 function el(tag, text, cls) {
   const e = document.createElement(tag);
@@ -23,7 +24,10 @@ function connect() {
   ws.onmessage = (ev) => {
     const m = JSON.parse(ev.data);
     if (m.type === "frame") onFrame(m);
-    else if (m.type === "hello") setReadOnly(!!m.read_only, "this dashboard is read-only: it takes no commands");
+    else if (m.type === "hello") {
+      setReadOnly(!!m.read_only, "this dashboard is read-only: it takes no commands");
+      if (m.mode === "replay") setReplay();
+    }
     else if (m.type === "reply") onReply(m);
     else if (m.type === "qtable") { if (m.id === state.selected) { state.qtable = m.table; drawHeat(); } }
   };
@@ -34,6 +38,28 @@ function setReadOnly(ro, why) {
   readOnly = ro;
   for (const id of ["pause", "resize", "w", "h"]) { $(id).disabled = ro; $(id).title = ro ? why : ""; }
   $("reply").textContent = ro ? why : "";
+}
+
+function setReplay() {
+  // a recorded run: the timeline's controls instead of the world's (which a replay cannot change)
+  replay = true;
+  $("replaybar").hidden = false;
+  for (const id of ["pause", "resize", "w", "h"]) { $(id).disabled = true; $(id).title = REPLAY_WHY; }
+  $("world").title = REPLAY_WHY;
+  document.querySelector(".hint").firstChild.textContent = "Replay: play, pause, step, change the speed or seek. ";
+  for (const id of ["rplay", "rstep", "rspeed", "rseek"]) { $(id).disabled = readOnly; if (readOnly) $(id).title = "read-only"; }
+}
+
+function onTimeline(r) {
+  if (!r) return;
+  window.fleet.replay = r;
+  const seek = $("rseek");
+  seek.min = String(r.start); seek.max = String(r.end);
+  if (!seeking) seek.value = String(r.t);
+  $("rtime").textContent = `${r.t.toFixed(1)} s of ${r.end.toFixed(1)} s · ${r.speed}x`;
+  $("rtick").textContent = String(r.tick);
+  $("rplay").textContent = r.playing ? "Pause" : "Play";
+  $("rwarn").textContent = (r.warnings || []).join(" ");
 }
 
 function send(m) { if (ws && ws.readyState === 1) ws.send(JSON.stringify(m)); }
@@ -53,12 +79,14 @@ function onFrame(m) {
   window.fleet.chartPoints = state.chart.length;
   window.fleet.positions = state.world ? state.world.agents.xy : [];
   window.fleet.status = state.status;
+  if (m.replay) onTimeline(m.replay);
   drawFigures(); drawWorld(); drawCharts(); drawTable();
   send({ type: "ack" });  // flow control: the next frame only once this one is drawn
 }
 
 function onReply(m) {
   window.fleet.lastReply = m;
+  if (replay && m.ok && m.result) onTimeline(m.result);
   $("reply").textContent = m.ok ? `${m.cmd}: done` : `${m.cmd} refused: ${m.error}`;
 }
 
@@ -178,7 +206,10 @@ function drawTable() {
 function drawHeat() {
   const c = $("heat"), g = c.getContext("2d"), t = state.qtable;
   g.clearRect(0, 0, c.width, c.height);
-  if (!t) { $("qinfo").textContent = "no answer from this agent"; return; }
+  if (!t) {
+    $("qinfo").textContent = replay ? "no checkpoint of this agent yet at this time" : "no answer from this agent";
+    return;
+  }
   const n = t.states, cardinal = t.approach === "cardinal";
   const rows = cardinal ? 4 : 25, cols = cardinal ? 4 : 20;
   const best = [], vmax = [];
@@ -204,7 +235,8 @@ function drawHeat() {
   g.fillStyle = "#555"; g.font = "10px sans-serif";
   g.fillText(cardinal ? "16 partition states (F R B L present)" : "rows: angle (15°), columns: distance (5 px)", 2, c.height - 3);
   $("qinfo").textContent = `best action per state (K L R W); colour: max Q, ${lo.toFixed(1)} to ${hi.toFixed(1)}; ` +
-    `${t.visits.filter((v) => v).length} of ${n} states visited`;
+    `${t.visits.filter((v) => v).length} of ${n} states visited` +
+    (t.tick !== undefined ? `; as of its checkpoint at tick ${t.tick}` : "");
 }
 
 function worldXY(ev) {
@@ -214,6 +246,7 @@ function worldXY(ev) {
 
 $("world").addEventListener("click", (ev) => {
   if (readOnly) return;
+  if (replay) { $("reply").textContent = REPLAY_WHY; return; }
   const [x, y] = worldXY(ev);
   send(ev.shiftKey ? { type: "command", cmd: "remove_obstacle", x, y } : { type: "command", cmd: "add_obstacle", x, y });
 });
@@ -226,4 +259,12 @@ $("agents").addEventListener("click", (ev) => {
   send({ type: "qtable", id: state.selected });
 });
 setInterval(() => { if (state.selected !== null) send({ type: "qtable", id: state.selected }); }, 2000);
+$("rplay").addEventListener("click", () => send({ type: "command", cmd: window.fleet.replay && window.fleet.replay.playing ? "pause" : "play" }));
+$("rstep").addEventListener("click", () => send({ type: "command", cmd: "step" }));
+$("rspeed").addEventListener("change", () => send({ type: "command", cmd: "speed", speed: +$("rspeed").value }));
+$("rseek").addEventListener("input", () => { seeking = true; send({ type: "command", cmd: "seek", t: +$("rseek").value }); });
+$("rseek").addEventListener("change", () => {
+  seeking = false; send({ type: "command", cmd: "seek", t: +$("rseek").value });
+  if (state.selected !== null) send({ type: "qtable", id: state.selected });  // the table as of the new time
+});
 connect();

@@ -1,0 +1,139 @@
+"""`fleet replay` and `fleet video`: a recorded run (``<out>/run.mcap``) watched again.
+
+`fleet replay RUN_DIR` serves the dashboard in replay mode (``monitor/replay.py`` over the same
+``Dashboard``); `fleet video RUN_DIR --out run.mp4` draws the world view frame by frame with
+numpy (``world/render.py``, the environments' renderer) and encodes it with the ffmpeg the
+``imageio-ffmpeg`` wheel ships (the video extra).
+"""
+
+from __future__ import annotations
+
+import bisect
+import math
+import sys
+import threading
+from collections import deque
+from pathlib import Path
+
+from fleet.monitor.recording import Recording, open_recording
+from fleet.wire.errors import ConfigError
+
+
+def _say(msg: str) -> None:
+    sys.stderr.write(f"fleet: {msg}\n")
+    sys.stderr.flush()
+
+
+def serve_replay(run_dir: Path, stop: threading.Event, port: int = 0, host: str = "127.0.0.1",
+                 token: str | None = None, read_only: bool = False, on_ready=None) -> None:
+    """Serve the dashboard over ``run_dir``'s recording until ``stop`` is set."""
+    import secrets
+
+    from fleet.monitor.dashboard import Dashboard
+    from fleet.monitor.replay import ReplayView
+
+    rec = open_recording(run_dir, say=_say)
+    view = ReplayView(rec)
+    token = token or (None if read_only else secrets.token_urlsafe(18))
+    dash = Dashboard(view.frame, view.command, view.qtable, host=host, port=port, token=token, read_only=read_only,
+                     mode="replay")
+    url = dash.start()
+    try:
+        _say(f"replaying {run_dir} ({rec.duration:.1f} simulated seconds, {len(rec.snapshot_ticks)} frames, "
+             f"{len(rec.checkpoints)} agents' checkpoints) at {url}")
+        if on_ready is not None:
+            on_ready(url)
+        while not stop.wait(0.5):
+            pass
+    finally:
+        dash.stop()
+        rec.close()
+
+
+def frame_ticks(rec: Recording, fps: float, start: float, end: float) -> list[int]:
+    """The tick each video frame shows: frames at ``start + i / fps`` for ``(end - start) * fps``
+    frames, each the world as of that simulated time."""
+    n = int(round((end - start) * fps))
+    return [int(math.floor((start + i / fps) * rec.tick_rate + 1e-9)) for i in range(n)]
+
+
+def make_video(run_dir: Path, out: Path, fps: float = 25.0, start: float | None = None, end: float | None = None,
+               scale: float = 1.0, progress: bool = True) -> dict:
+    """Write ``out`` (an .mp4, H.264): the world view of the recording from ``start`` to ``end``
+    simulated seconds at ``fps`` frames per simulated second. Returns what was written."""
+    from fleet.world.render import draw_agents, draw_obstacles
+
+    try:
+        import imageio_ffmpeg
+    except ImportError:
+        raise ConfigError("fleet video needs the video extra: pip install 'fleet[video]'") from None
+    if not (math.isfinite(fps) and 1 <= fps <= 240):
+        raise ConfigError(f"--fps must be 1 to 240, got {fps:g}")
+    if not (math.isfinite(scale) and 0.05 <= scale <= 4):
+        raise ConfigError(f"--scale must be 0.05 to 4, got {scale:g}")
+    rec = open_recording(run_dir, say=_say)
+    try:
+        start = 0.0 if start is None else start
+        end = rec.duration if end is None else end
+        if not (math.isfinite(start) and math.isfinite(end)) or start < 0 or end <= start:
+            raise ConfigError(f"--from {start:g} --to {end:g}: need 0 <= from < to")
+        if end > rec.duration + 1e-9:
+            raise ConfigError(f"--to {end:g} is past the recording's end ({rec.duration:.1f} s)")
+        ticks = frame_ticks(rec, fps, start, end)
+        if not ticks:
+            raise ConfigError(f"--from {start:g} --to {end:g} at {fps:g} fps is no frame")
+        agent_size = float(((rec.config or {}).get("world") or {}).get("agent_size", 10.0))
+        first_snap = rec.snapshot_at(ticks[0])
+        if first_snap is None:
+            raise ConfigError(f"{run_dir}: the recording holds no snapshot of the world")
+        w, h = (max(2, int(round(v * scale))) for v in first_snap["size"])
+        w, h = w + w % 2, h + h % 2  # H.264 in yuv420p wants even sides
+        out = Path(out)
+        out.parent.mkdir(parents=True, exist_ok=True)
+        writer = imageio_ffmpeg.write_frames(str(out), (w, h), fps=fps, codec="libx264", macro_block_size=2,
+                                             pix_fmt_out="yuv420p", quality=7, ffmpeg_log_level="error")
+        writer.send(None)
+        background, bg_key = None, None
+        trails: dict[int, deque] = {}
+        snap_ticks = rec.snapshot_ticks
+        loaded: dict[int, dict] = {}
+        shown = None
+        done = 0
+        try:
+            for k, tick in enumerate(ticks):
+                i = max(0, bisect.bisect_right(snap_ticks, tick) - 1)
+                st = snap_ticks[i]
+                if st not in loaded:  # the next stretch of snapshots, read together
+                    loaded = dict(rec.snapshots(st, snap_ticks[min(i + 200, len(snap_ticks) - 1)]))
+                snap = loaded.get(st) or first_snap
+                if st != shown:  # a trail point per snapshot shown
+                    for aid, xy in zip(snap["agents"]["id"], snap["agents"]["xy"]):
+                        trails.setdefault(aid, deque(maxlen=40)).append(xy)
+                    shown = st
+                obs = snap["obstacles"]
+                key = (len(obs["id"]), obs["id"][-1] if obs["id"] else -1, *snap["size"])
+                if key != bg_key:
+                    bg_key, background = key, _fit(draw_obstacles(snap["size"], obs, scale), w, h)
+                img = background.copy()
+                draw_agents(img, snap["agents"], scale, {a: list(t) for a, t in trails.items()}, agent_size)
+                writer.send(img.tobytes())
+                done = k + 1
+                if progress and (k % max(1, int(fps) * 10) == 0 or k == len(ticks) - 1):
+                    _say(f"video: frame {k + 1} of {len(ticks)} ({100 * (k + 1) / len(ticks):.0f}%), "
+                         f"t = {tick / rec.tick_rate:.1f} s")
+        finally:
+            writer.close()
+    finally:
+        rec.close()
+    return {"path": str(out), "frames": done, "fps": fps, "from": start, "to": end, "size": [w, h],
+            "bytes": out.stat().st_size}
+
+
+def _fit(img, w: int, h: int):
+    """``img`` padded (white) or cut to w x h."""
+    import numpy as np
+
+    out = np.full((h, w, 3), 255, dtype=np.uint8)
+    hh, ww = min(h, img.shape[0]), min(w, img.shape[1])
+    out[:hh, :ww] = img[:hh, :ww]
+    return out
