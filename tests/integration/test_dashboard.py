@@ -269,3 +269,70 @@ def test_a_flood_of_q_table_requests_does_not_hold_up_a_command(tmp_path, run_id
     print(f"command answered in {took:.2f} s under a flood of 2,800 Q-table requests")
     fleet.terminate()
     fleet.communicate(timeout=30)
+
+
+def test_fleet_replay_plays_pauses_seeks_and_shows_a_heatmap(tmp_path, spawn):
+    # issue 15: a recorded run in the dashboard's replay mode, in Debian's chromium
+    sync_api = pytest.importorskip("playwright.sync_api", reason="playwright is not installed")
+    pytest.importorskip("mcap")
+    if not Path(CHROMIUM).exists():
+        pytest.skip("Debian's chromium is not installed (apt-get install chromium)")
+    from fleet.wire.transport import free_port
+
+    out = tmp_path / "run"
+    r = subprocess.run(fleet_cmd("run", "--transport", "inproc", "--clock", "lockstep", "--agents", "5",
+                                 "--obstacles", "50", "--duration", "30", "--checkpoint-every", "625", "--record",
+                                 "--out", str(out), "--no-progress"), capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr[-2000:]
+    port = free_port()
+    url = f"http://127.0.0.1:{port}"
+    replay = spawn(fleet_cmd("replay", str(out), "--port", str(port), "--dashboard-token", TOKEN))
+    def up() -> bool:
+        try:
+            return _status(url, "/") == 200
+        except urllib.error.URLError:
+            return False
+
+    wait_until(up, 30, "fleet replay to serve")
+    assert _status(url, "/api/frame") == 403                                 # the token is needed here too
+    with sync_api.sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=CHROMIUM, args=ARGS)
+        try:
+            page = browser.new_page(viewport={"width": 1400, "height": 950}, bypass_csp=True)
+            page.goto(f"{url}/?token={TOKEN}")
+            page.wait_for_function("window.fleet.frames > 2 && window.fleet.replay", timeout=20000)
+            assert page.locator("#replaybar").is_visible() and page.locator("#resize").is_disabled()
+            tick = lambda: int(page.locator("#rtick").text_content())  # noqa: E731
+            start = tick()
+            page.select_option("#rspeed", "4")
+            page.locator("#rplay").click()                                  # play
+            page.wait_for_function(f"window.fleet.replay.tick > {start + 300}", timeout=10000)
+            page.locator("#rplay").click()                                  # pause
+            page.wait_for_function("window.fleet.replay.playing === false", timeout=5000)
+            paused = tick()
+            time.sleep(1.0)
+            assert tick() == paused and paused > start
+            # seek to the middle with the slider: the displayed tick follows
+            page.evaluate("""() => { const s = document.getElementById('rseek'); s.value = '15';
+                s.dispatchEvent(new Event('input')); s.dispatchEvent(new Event('change')); }""")
+            page.wait_for_function("Math.abs(window.fleet.replay.tick - 1875) <= 1", timeout=10000)
+            page.wait_for_timeout(500)
+            assert abs(tick() - 1875) <= 1 and abs(page.evaluate("window.fleet.status.tick") - 1875) <= 1
+            page.locator("#rstep").click()                                  # one frame on
+            page.wait_for_function("window.fleet.replay.tick > 1875", timeout=5000)
+            # the heatmap of an agent, as of its last checkpoint before that time (tick 1875)
+            page.locator("#agents tbody tr").first.click()
+            page.wait_for_function("document.getElementById('qinfo').textContent.includes('checkpoint at tick')",
+                                   timeout=10000)
+            assert "checkpoint at tick 1875" in page.locator("#qinfo").text_content()
+            painted = page.evaluate("""() => { const c = document.getElementById('heat');
+                const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
+                let n = 0; for (let i = 0; i < d.length; i += 4) if (d[i + 3] > 0) n++; return n; }""")
+            assert painted > 1000
+            # the world cannot be changed: a click says why, and nothing is sent
+            page.locator("#world").click(position={"x": 100, "y": 100})
+            assert "cannot be changed" in page.locator("#reply").text_content()
+        finally:
+            browser.close()
+    replay.send_signal(2)
+    assert replay.wait(15) == 0
