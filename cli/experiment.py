@@ -138,9 +138,9 @@ def _job(job: dict) -> dict:
     if job["transport"] == "zenoh":
         from fleet.cli.fleet import run_fleet
 
-        summary = run_fleet(spec, progress=False)
+        summary = run_fleet(spec, progress=False, record=job.get("record", False))
     else:
-        summary = run_inproc(spec, progress=False, write_qtables=False)
+        summary = run_inproc(spec, progress=False, write_qtables=False, record=job.get("record", False))
     with open(Path(job["out"]) / "series.csv", newline="") as f:
         series = [{k: float(v) for k, v in row.items()} for row in csv.DictReader(f)]
     return {"experiment": cond.experiment, "condition": cond.name, "seed": job["seed"], "summary": summary,
@@ -224,7 +224,8 @@ class Bar:
 
 
 def run_experiments(names: list[str], out: Path, repeats: int = 10, duration: float | None = None,
-                    jobs: int = 1, transport: str = "inproc", quick: bool = False, memory: bool = True) -> dict:
+                    jobs: int = 1, transport: str = "inproc", quick: bool = False, memory: bool = True,
+                    record: bool = False) -> dict:
     """Run the named experiments; write every file; return the measured figures."""
     if repeats < 1:
         raise ConfigError(f"repeats must be at least 1, got {repeats}")
@@ -241,7 +242,7 @@ def run_experiments(names: list[str], out: Path, repeats: int = 10, duration: fl
         for cond in conditions(name):
             for seed in range(1, repeats + 1):
                 work.append({"condition": cond, "seed": seed, "duration": d, "transport": transport,
-                             "out": str(out / "runs" / name / _slug(cond.name) / f"seed-{seed}")})
+                             "out": str(out / "runs" / name / _slug(cond.name) / f"seed-{seed}"), "record": record})
     t0 = time.monotonic()
     results = run_work(work, jobs)
     memory_rows = []

@@ -294,6 +294,8 @@ def experiment(
     quick: bool = typer.Option(False, "--quick", help="Shorten every duration for a smoke run (60/30/30 s)."),
     as_json: bool = typer.Option(False, "--json", help="Print the measured figures as one JSON object."),
     report_only: bool = typer.Option(False, "--report-only", help="Rebuild figures, plots and report.md from the runs already in --out."),
+    record: bool = typer.Option(False, "--record", help="Record every run (runs/<experiment>/<condition>/seed-N/run.mcap), "
+                                                        "to watch one with fleet replay or fleet video."),
 ) -> None:
     """Reproduce the paper's experiments with plots and a side-by-side report."""
     from fleet.cli.experiment import EXPERIMENTS, run_experiments
@@ -305,8 +307,11 @@ def experiment(
     if report_only:
         figures = rebuild(names, out)
     else:
+        if record:
+            from fleet.monitor.recording import check_available
+            check_available()
         figures = run_experiments(names, out, repeats=repeats, duration=duration, jobs=jobs,
-                                  transport=transport, quick=quick)
+                                  transport=transport, quick=quick, record=record)
     if as_json:
         sys.stdout.write(json_text(figures) + "\n")
     else:

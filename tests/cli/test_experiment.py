@@ -15,7 +15,7 @@ pytestmark = pytest.mark.slow
 def test_tiny_experiments_write_everything(tmp_path):
     out = tmp_path / "exp"
     r = subprocess.run([sys.executable, "-m", "fleet", "experiment", "all", "--repeats", "2", "--duration", "3",
-                        "--jobs", "2", "--out", str(out), "--json"], capture_output=True, text=True, timeout=600)
+                        "--jobs", "2", "--out", str(out), "--json", "--record"], capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stderr[-3000:]
     fig = json.loads(r.stdout)
     assert set(fig["border"]) >= {"leaves_with_border", "leaves_without_border"}
@@ -52,6 +52,11 @@ def test_tiny_experiments_write_everything(tmp_path):
         assert heading in report
     assert "0.337" in report and "154.4" in report and "+228%" in report
     assert "ticks/s" not in r.stdout  # stdout is only the JSON
+    # --record: every run can be watched again
+    from fleet.monitor.recording import open_recording
+
+    rec = open_recording(out / "runs" / "approaches" / "cardinal-q-learning" / "seed-2")
+    assert not rec.warnings and rec.last_tick == 375 and rec.summary["ticks"] == 375
 
 
 def test_paper_configurations():
