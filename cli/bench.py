@@ -7,7 +7,9 @@ Figures (benchmarks, never timed tests):
   50 agent processes, and the largest fleet that holds 125 Hz with at most 1% misses;
 - the echo floor of ../shared/tools/echo_fleet.py (agents that only echo), in the same run;
 - the world's step time (sensing included) as agents and obstacles grow at constant density;
-- peak RSS of every kind of process; messages per second on the busiest key.
+- peak RSS of every kind of process; messages per second on the busiest key;
+- what --record costs: lockstep ticks/s with over without, realtime misses, a 300 s file's size;
+- fleet.env's agent-steps per second at 25 and 1,000 agents, beside MAgent2's when installed.
 """
 
 from __future__ import annotations
@@ -49,15 +51,60 @@ def fleet_summary(*args: str) -> dict:
         return json.loads(r.stdout)
 
 
-def bench_inproc(seconds: float) -> dict:
+def bench_inproc(seconds: float, record: bool = False) -> dict:
     from fleet.cli.inproc import run_inproc
     from fleet.wire.spec import RunSpec
     from fleet.wire.world_config import WorldConfig
 
     with tempfile.TemporaryDirectory() as d:
         s = run_inproc(RunSpec(world=WorldConfig(seed=1), duration=seconds, clock="lockstep", transport="inproc",
-                               out=Path(d) / "run"), progress=False, write_qtables=False)
-    return {"ticks": s["ticks"], "ticks_per_s": s["ticks_per_second"], "rss_mb": s["rss_mb"]["world"]}
+                               out=Path(d) / "run"), progress=False, write_qtables=False, record=record)
+    out = {"ticks": s["ticks"], "ticks_per_s": s["ticks_per_second"], "rss_mb": s["rss_mb"]["world"]}
+    if record:
+        out["recording_bytes"] = s["recording"]["bytes"]
+    return out
+
+
+def bench_record(z: dict, rt: dict, ticks: int, quick: bool, say=print) -> dict | None:
+    """What recording costs, in the same run: Zenoh lockstep ticks/s with --record over without
+    (alternating runs, ``z`` being the first without), in-process the same, realtime deadline
+    misses with 25 agent processes with --record beside ``rt`` (the same run without), and the
+    size of a 300 s recording of 25 agents (None without the record extra)."""
+    try:
+        import mcap  # noqa: F401
+    except ImportError:
+        return None
+    base = ("--clock", "lockstep", "--agents", "25", "--duration", str(ticks / 125), "--seed", "1")
+    without, with_ = [z["ticks_per_second"]], []
+    for k in range(1 if quick else 2):
+        say(f"recording: zenoh lockstep with --record ({k + 1}) ...")
+        r = fleet_summary(*base, "--record")
+        with_.append(r["ticks_per_second"])
+        if not quick:
+            say("recording: zenoh lockstep without --record ...")
+            without.append(fleet_summary(*base)["ticks_per_second"])
+    secs = 8.0 if quick else 60.0
+    say("recording: in-process lockstep with and without --record ...")
+    ip_without, ip_with = bench_inproc(secs), bench_inproc(secs, record=True)
+    say(f"recording: realtime 125 Hz, 25 agent processes, {rt['seconds']:g} s with --record ...")
+    rt_rec = realtime(25, rt["seconds"], "--record")
+    say("recording: 300 s of 25 agents ...")
+    if quick:  # the in-process recorder writes the same message kinds (fewer reports: one per checkpoint)
+        size = {"source": "inproc lockstep", "bytes": bench_inproc(300.0, record=True)["recording_bytes"]}
+    else:
+        s300 = fleet_summary("--clock", "lockstep", "--agents", "25", "--duration", "300", "--seed", "1", "--record")
+        size = {"source": "zenoh lockstep (the monitor records)", "bytes": s300["recording"]["bytes"]}
+    size["mb"] = round(size["bytes"] / 1e6, 2)
+    mean = lambda xs: sum(xs) / len(xs)  # noqa: E731
+    return {
+        "zenoh_lockstep_ticks_per_s": {"without": without, "with": with_,
+                                       "ratio": round(mean(with_) / mean(without), 3)},
+        "inproc_lockstep_ticks_per_s": {"without": ip_without["ticks_per_s"], "with": ip_with["ticks_per_s"],
+                                        "ratio": round(ip_with["ticks_per_s"] / ip_without["ticks_per_s"], 3)},
+        "realtime_25_misses": {"without": rt["deadline_misses"], "with": rt_rec["deadline_misses"],
+                               "miss_rate_without": rt["miss_rate"], "miss_rate_with": rt_rec["miss_rate"]},
+        "size_300s_25_agents": size,
+    }
 
 
 def bench_world(agents: int, obstacles: int, ticks: int) -> float:
@@ -169,6 +216,7 @@ def run_bench(quick: bool = False, plot: Path | None = None, say=print) -> dict:
         fl = echo_floor(n, int(rt_secs * 125), period=0.008)
         res["realtime"][-1]["echo_over_8ms_ticks"] = fl and fl.get("over_8ms")
         res["realtime"][-1]["echo_all_acts_ms_p99"] = fl and fl.get("p99")
+    res["recording"] = bench_record(z, res["realtime"][0], ticks, quick, say)
     if not quick:
         largest = None
         for n in (25, 50, 75, 100, 150):
@@ -286,6 +334,16 @@ def table(res: dict) -> str:
         m = res["magent2"]
         rows.append((f"MAgent2 battle_v4, {m['agents']} agents (agent-steps/s)", m["agent_steps_per_s"]))
         rows.append(("  fleet.env at 1,000 agents / MAgent2", res.get("env_vs_magent2")))
+    rec = res.get("recording")
+    if rec:
+        zr, ir, rr, sz = (rec["zenoh_lockstep_ticks_per_s"], rec["inproc_lockstep_ticks_per_s"],
+                          rec["realtime_25_misses"], rec["size_300s_25_agents"])
+        rows += [
+            ("--record: zenoh lockstep ticks/s with / without", f"{zr['with']} / {zr['without']} (x{zr['ratio']})"),
+            ("--record: in-process lockstep ticks/s with / without", f"{ir['with']} / {ir['without']} (x{ir['ratio']})"),
+            ("--record: realtime 25 agents, misses with / without", f"{rr['with']} / {rr['without']}"),
+            (f"--record: 300 s of 25 agents ({sz['source']}), MB", sz["mb"]),
+        ]
     rss = res["rss_mb"]
     rows.append(("peak RSS MiB: world / monitor / agent (max)", f"{rss['world']} / {rss['monitor']} / {rss['agent_max']}"))
     rows.append((f"busiest key {z['busiest_key']} (msg/s)", z["busiest_key_msgs_per_s"]))

@@ -37,3 +37,7 @@ def test_bench_quick_prints_every_figure(tmp_path):
     if res["magent2"] is not None:  # the peers extra (make bench) adds MAgent2
         assert res["magent2"]["agents"] > 500 and res["magent2"]["agent_steps_per_s"] > 0
         assert res["env_vs_magent2"] > 0
+    # what recording costs (the record extra is part of `make test`)
+    rec = res["recording"]
+    assert rec["zenoh_lockstep_ticks_per_s"]["ratio"] > 0 and rec["inproc_lockstep_ticks_per_s"]["ratio"] > 0
+    assert rec["realtime_25_misses"]["with"] >= 0 and rec["size_300s_25_agents"]["bytes"] > 100_000
