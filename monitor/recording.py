@@ -341,7 +341,8 @@ class Recording:
         if not self.snapshot_ticks:
             return None
         i = max(0, bisect.bisect_right(self.snapshot_ticks, tick) - 1)
-        return self.snapshots(self.snapshot_ticks[i], self.snapshot_ticks[i])[-1][1]
+        got = self.snapshots(self.snapshot_ticks[max(0, i - 8)], self.snapshot_ticks[i])
+        return got[-1][1] if got else None  # (an invalid one: the valid one before it)
 
     def snapshots(self, lo: int, hi: int) -> list[tuple[int, dict]]:
         """Every snapshot of ticks lo..hi, decoded, in order (read from the file as needed)."""
@@ -356,7 +357,11 @@ class Recording:
         for t in missing:
             seg, where = self._snap_where[t]
             if seg is None:
-                self._cache[t] = self._decode("snapshot", where)
+                try:
+                    self._cache[t] = self._decode("snapshot", where)
+                except ProtocolError:
+                    self._cache[t] = None  # (counted once, skipped after)
+                    self.rejected += 1
             else:
                 by_seg.setdefault(seg, []).append(t)
         for seg, ts in by_seg.items():
@@ -367,11 +372,12 @@ class Recording:
                     try:
                         self._cache[t] = self._decode("snapshot", data)
                     except ProtocolError:
+                        self._cache[t] = None
                         self.rejected += 1
         if len(self._cache) > 4096:  # keep the neighbourhood of what is shown
             for t in sorted(self._cache, key=lambda t: abs(t - hi))[2048:]:
                 del self._cache[t]
-        return [(t, self._cache[t]) for t in want if t in self._cache]
+        return [(t, self._cache[t]) for t in want if self._cache.get(t) is not None]
 
     def totals_at(self, tick: int) -> dict:
         """The run's running totals once ``tick`` ticks are done (the events of ticks 0..tick-1:
@@ -428,7 +434,15 @@ class Recording:
         return out
 
     def _decode(self, kind: str, data: bytes) -> dict:
-        return _lenient(kind, data, self.schema)
+        m = _lenient(kind, data, self.schema)
+        if kind == "snapshot":  # what the page draws passes the live view's checks too
+            from fleet.monitor.view import check_snapshot
+
+            try:
+                check_snapshot(m)
+            except (KeyError, TypeError, ValueError) as e:
+                raise ProtocolError(f"snapshot: {e}") from None
+        return m
 
     def close(self) -> None:
         for s in self._segments:

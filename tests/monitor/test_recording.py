@@ -215,3 +215,17 @@ def test_copying_a_run_directory_keeps_its_recording_readable(tmp_path):
     write_run(tmp_path / "a" / "run.mcap")
     shutil.copytree(tmp_path / "a", tmp_path / "b")
     assert open_recording(tmp_path / "b").snapshot_at(100)["tick"] == 96
+
+
+def test_a_forged_snapshot_in_a_file_is_skipped_and_counted(tmp_path):
+    rec = Recorder(tmp_path / "run.mcap", "r1", 125.0)
+    rec.put("world/snapshot", _snap(12))
+    bad = msgpack.unpackb(_snap(24))
+    bad["agents"]["colour"] = ["javascript:alert(1)"] * 3          # not #rrggbb: the page never sees it
+    rec._write("world/snapshot", msgpack.packb(bad), 24, 0)        # (the writer was told its tick)
+    for t in range(30):
+        rec.put("world/events", _events(t))
+    rec.close()
+    r = open_recording(tmp_path)
+    assert r.snapshot_at(30)["tick"] == 12 and r.rejected == 1
+    assert r.snapshot_at(30)["tick"] == 12 and r.rejected == 1   # counted once
