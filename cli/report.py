@@ -128,14 +128,8 @@ def write_plots(out: Path, fig: dict, curves: dict) -> list[str]:
                 ax.bar(xs, m, width=width, yerr=e, capsize=3, label=lr)
             if ap.get("random", {}).get("mean") is not None:
                 ax.axhline(ap["random"]["mean"], color="tab:gray", ls=":", label="random policy")
-            ax.set_xticks(range(len(approaches)), approaches)
-            ax.set_ylabel("collisions per pixel travelled")
-            ax.set_title("Three tabular learners on the same worlds (mean, 95% CI)")
-            ax.legend(fontsize=8)
-            ax.grid(alpha=0.3, axis="y")
-            f.tight_layout()
-            f.savefig(out / "learners_cpd.png", dpi=110)
-            plt.close(f)
+            _save_bars(plt, f, ax, approaches, "Three tabular learners on the same worlds (mean, 95% CI)",
+                       out / "learners_cpd.png")
             names.append("learners_cpd.png")
     if "sensitivity" in fig:
         sens = fig["sensitivity"]
@@ -153,14 +147,8 @@ def write_plots(out: Path, fig: dict, curves: dict) -> list[str]:
                     lo.append(st["mean"] - st["lo"])
                     hi.append(st["hi"] - st["mean"])
             ax.bar(xs, ys, width, yerr=[lo, hi], capsize=3, label=reading)
-        ax.set_xticks(range(len(policies)), policies)
-        ax.set_ylabel("collisions per pixel travelled")
-        ax.set_title("Sensitivity to our readings of the paper (mean, 95% CI)")
-        ax.legend(fontsize=8)
-        ax.grid(alpha=0.3, axis="y")
-        f.tight_layout()
-        f.savefig(out / "sensitivity_cpd.png", dpi=110)
-        plt.close(f)
+        _save_bars(plt, f, ax, policies, "Sensitivity to our readings of the paper (mean, 95% CI)",
+                   out / "sensitivity_cpd.png")
         names.append("sensitivity_cpd.png")
     panels = [e for e in ("approaches", "border") if e in curves]
     if panels:
@@ -292,6 +280,18 @@ def _seconds(fig: dict, experiment: str) -> str:
 
 def _signed(v: float | None) -> str:
     return "n/a" if v is None else f"{v:+.0f}%"
+
+
+def _save_bars(plt, f, ax, groups: list[str], title: str, path: Path) -> None:
+    """Finish a grouped bar chart of collisions per px and write it."""
+    ax.set_xticks(range(len(groups)), groups)
+    ax.set_ylabel("collisions per pixel travelled")
+    ax.set_title(title)
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3, axis="y")
+    f.tight_layout()
+    f.savefig(path, dpi=110)
+    plt.close(f)
 
 
 def _other_learner(condition: str) -> bool:
