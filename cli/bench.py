@@ -65,29 +65,38 @@ def bench_inproc(seconds: float, record: bool = False) -> dict:
     return out
 
 
-def bench_record(z: dict, rt: dict, ticks: int, quick: bool, say=print) -> dict | None:
-    """What recording costs, in the same run: Zenoh lockstep ticks/s with --record over without
-    (alternating runs, ``z`` being the first without), in-process the same, realtime deadline
-    misses with 25 agent processes with --record beside ``rt`` (the same run without), and the
-    size of a 300 s recording of 25 agents (None without the record extra)."""
+def bench_record(z: dict, ticks: int, quick: bool, say=print) -> dict | None:
+    """What recording costs, in the same run, as medians of interleaved pairs (this machine's
+    speed drifts by tens of percent over minutes, so only neighbouring runs compare): Zenoh
+    lockstep ticks/s with --record over without (``z`` being one without), in-process the
+    same, realtime deadline misses with 25 agent processes with and without, and the size of a
+    300 s recording of 25 agents (None without the record extra)."""
+    import statistics
+
     try:
         import mcap  # noqa: F401
     except ImportError:
         return None
     base = ("--clock", "lockstep", "--agents", "25", "--duration", str(ticks / 125), "--seed", "1")
     without, with_ = [z["ticks_per_second"]], []
-    for k in range(1 if quick else 2):
-        say(f"recording: zenoh lockstep with --record ({k + 1}) ...")
-        r = fleet_summary(*base, "--record")
-        with_.append(r["ticks_per_second"])
-        if not quick:
-            say("recording: zenoh lockstep without --record ...")
+    for k in range(2 if quick else 3):
+        say(f"recording: zenoh lockstep with and without --record ({k + 1}) ...")
+        with_.append(fleet_summary(*base, "--record")["ticks_per_second"])
+        if k:
             without.append(fleet_summary(*base)["ticks_per_second"])
-    secs = 8.0 if quick else 60.0
-    say("recording: in-process lockstep with and without --record ...")
-    ip_without, ip_with = bench_inproc(secs), bench_inproc(secs, record=True)
-    say(f"recording: realtime 125 Hz, 25 agent processes, {rt['seconds']:g} s with --record ...")
-    rt_rec = realtime(25, rt["seconds"], "--record")
+    z_ratios = [w / o for w, o in zip(with_, without)]
+    secs = 20.0 if quick else 60.0
+    ip_without, ip_with = [], []
+    for k in range(3 if quick else 7):
+        say(f"recording: in-process lockstep with and without --record ({k + 1}) ...")
+        ip_without.append(bench_inproc(secs)["ticks_per_s"])
+        ip_with.append(bench_inproc(secs, record=True)["ticks_per_s"])
+    rt_secs = 10.0 if quick else 30.0
+    rt_without, rt_with = [], []
+    for k in range(1 if quick else 3):
+        say(f"recording: realtime 125 Hz, 25 agent processes, {rt_secs:g} s, without and with --record ({k + 1}) ...")
+        rt_without.append(realtime(25, rt_secs)["deadline_misses"])
+        rt_with.append(realtime(25, rt_secs, "--record")["deadline_misses"])
     say("recording: 300 s of 25 agents ...")
     if quick:  # the in-process recorder writes the same message kinds (fewer reports: one per checkpoint)
         size = {"source": "inproc lockstep", "bytes": bench_inproc(300.0, record=True)["recording_bytes"]}
@@ -95,14 +104,14 @@ def bench_record(z: dict, rt: dict, ticks: int, quick: bool, say=print) -> dict 
         s300 = fleet_summary("--clock", "lockstep", "--agents", "25", "--duration", "300", "--seed", "1", "--record")
         size = {"source": "zenoh lockstep (the monitor records)", "bytes": s300["recording"]["bytes"]}
     size["mb"] = round(size["bytes"] / 1e6, 2)
-    mean = lambda xs: sum(xs) / len(xs)  # noqa: E731
     return {
         "zenoh_lockstep_ticks_per_s": {"without": without, "with": with_,
-                                       "ratio": round(mean(with_) / mean(without), 3)},
-        "inproc_lockstep_ticks_per_s": {"without": ip_without["ticks_per_s"], "with": ip_with["ticks_per_s"],
-                                        "ratio": round(ip_with["ticks_per_s"] / ip_without["ticks_per_s"], 3)},
-        "realtime_25_misses": {"without": rt["deadline_misses"], "with": rt_rec["deadline_misses"],
-                               "miss_rate_without": rt["miss_rate"], "miss_rate_with": rt_rec["miss_rate"]},
+                                       "ratio": round(statistics.median(z_ratios), 3)},
+        "inproc_lockstep_ticks_per_s": {"without": ip_without, "with": ip_with,
+                                        "ratio": round(statistics.median([w / o for w, o in zip(ip_with, ip_without)]),
+                                                       3)},
+        "realtime_25_misses": {"seconds": rt_secs, "ticks": int(rt_secs * 125), "without": rt_without,
+                               "with": rt_with},
         "size_300s_25_agents": size,
     }
 
@@ -216,7 +225,7 @@ def run_bench(quick: bool = False, plot: Path | None = None, say=print) -> dict:
         fl = echo_floor(n, int(rt_secs * 125), period=0.008)
         res["realtime"][-1]["echo_over_8ms_ticks"] = fl and fl.get("over_8ms")
         res["realtime"][-1]["echo_all_acts_ms_p99"] = fl and fl.get("p99")
-    res["recording"] = bench_record(z, res["realtime"][0], ticks, quick, say)
+    res["recording"] = bench_record(z, ticks, quick, say)
     if not quick:
         largest = None
         for n in (25, 50, 75, 100, 150):
@@ -339,9 +348,12 @@ def table(res: dict) -> str:
         zr, ir, rr, sz = (rec["zenoh_lockstep_ticks_per_s"], rec["inproc_lockstep_ticks_per_s"],
                           rec["realtime_25_misses"], rec["size_300s_25_agents"])
         rows += [
-            ("--record: zenoh lockstep ticks/s with / without", f"{zr['with']} / {zr['without']} (x{zr['ratio']})"),
-            ("--record: in-process lockstep ticks/s with / without", f"{ir['with']} / {ir['without']} (x{ir['ratio']})"),
-            ("--record: realtime 25 agents, misses with / without", f"{rr['with']} / {rr['without']}"),
+            ("--record: zenoh lockstep ticks/s, median ratio with / without (pairs)", f"x{zr['ratio']} "
+             f"({zr['with']} / {zr['without']})"),
+            ("--record: in-process lockstep ticks/s, median ratio with / without", f"x{ir['ratio']} "
+             f"({len(ir['with'])} pairs)"),
+            (f"--record: realtime 25 agents, misses in {rr['ticks']} ticks with / without",
+             f"{rr['with']} / {rr['without']}"),
             (f"--record: 300 s of 25 agents ({sz['source']}), MB", sz["mb"]),
         ]
     rss = res["rss_mb"]

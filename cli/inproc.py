@@ -20,7 +20,7 @@ from fleet.wire.messages import encode
 from fleet.wire.spec import RunSpec
 from fleet.world.clock import Clock
 from fleet.world.cycle import run_ticks
-from fleet.world.outbox import events_message, snapshot_every, snapshot_message
+from fleet.world.outbox import events_message, obstacle_count, snapshot_every, snapshot_message
 from fleet.world.sim import World
 
 
@@ -71,7 +71,7 @@ class InprocDriver:
         if rec is not None:  # the messages a Zenoh world would send, to the recorder's thread
             w = self.world
             self.last_decision.update(decisions)
-            rec.put("world/events", events_message(ev, decisions, obs=int((~w.obs_border).sum())), ev.tick)
+            rec.put("world/events", events_message(ev, decisions, obs=obstacle_count(w)), ev.tick)
             if w.tick % self.snap_every == 0:
                 rec.put("world/snapshot", snapshot_message(w, self.last_decision), w.tick)
         if (ev.tick + 1) % self.per_second == 0:
@@ -109,9 +109,10 @@ def run_inproc(spec: RunSpec, stop: threading.Event | None = None, progress: boo
     prog = Progress(spec.total_ticks, w.tick_rate, enabled=progress)
     recorder = None
     if record:
-        from fleet.monitor.recording import Recorder, next_segment
+        from fleet.monitor.recording import RecorderProcess, next_segment
 
-        recorder = Recorder(next_segment(spec.out_dir), spec.run, w.tick_rate, recorder="inproc")
+        # a process of its own: this one's core is the run's
+        recorder = RecorderProcess(next_segment(spec.out_dir), spec.run, w.tick_rate, recorder="inproc")
         recorder.put("world/config", encode("config", world=w.to_dict(), learner=spec.learner.to_dict(),
                                             clock=spec.clock, run=spec.run, duration=spec.duration,
                                             checkpoint_every=spec.checkpoint_every), 0)

@@ -20,9 +20,9 @@ mcap is an optional extra (``fleet[record]``), imported only here and only when 
 from __future__ import annotations
 
 import bisect
+import collections
 import json
 import logging
-import queue
 import threading
 import time
 from array import array
@@ -47,6 +47,8 @@ KINDS = {"world/config": "config", "world/snapshot": "snapshot", "world/events":
          "world/done": "done", "report": "report", "checkpoint": "checkpoint"}
 #: Messages a recorder holds before it drops (and counts) the next: its writer fell behind.
 QUEUE = 100_000
+#: Seconds between the writer's passes over what arrived.
+WRITE_EVERY = 0.05
 
 
 class RecordingError(ConfigError):
@@ -120,33 +122,34 @@ class Recorder:
         self._w.add_metadata("fleet", {"format": str(FORMAT), "schema": str(SCHEMA_VERSION), "run": run,
                                        "tick_rate": repr(self.tick_rate), "recorder": recorder})
         self._channels: dict[str, int] = {}
-        self._q: queue.Queue = queue.Queue(QUEUE)
+        # a deque the writer drains every WRITE_EVERY s: no wake-up (and no GIL hand-over) per message
+        self._items: collections.deque = collections.deque()
+        self._closing = threading.Event()
         self.messages = self.rejected = self.dropped = 0
         self._closed = False
         self._thread = threading.Thread(target=self._write_loop, name="recorder", daemon=True)
         self._thread.start()
 
     def put(self, topic: str, data: bytes, tick: int | None = None) -> None:
-        try:
-            self._q.put_nowait((topic, data, tick, time.time_ns()))
-        except queue.Full:
+        if len(self._items) >= QUEUE:
             self.dropped += 1
+            return
+        self._items.append((topic, data, tick, time.time_ns()))
 
     def _write_loop(self) -> None:
         flushed = time.monotonic()
+        items = self._items
         while True:
-            try:
-                item = self._q.get(timeout=1.0)
-            except queue.Empty:
-                item = ()
-            if item is None:
-                return
-            if item:
+            closing = self._closing.wait(WRITE_EVERY)
+            while items:
+                item = items.popleft()
                 try:
                     self._write(*item)
                 except Exception as e:  # noqa: BLE001 - a message the writer cannot take is dropped, counted
                     self.rejected += 1
                     log.warning("recording: dropped a message of %s: %s: %s", item[0], type(e).__name__, e)
+            if closing:
+                return
             if time.monotonic() - flushed >= 1.0:  # the chunks written so far reach the disk
                 self._file.flush()
                 flushed = time.monotonic()
@@ -173,7 +176,7 @@ class Recorder:
         """Finish the file; returns what was recorded (for the run's summary)."""
         if not self._closed:
             self._closed = True
-            self._q.put(None)
+            self._closing.set()
             self._thread.join()
             if summary is not None:
                 self._w.add_metadata("summary", {"json": json_text(summary)})
@@ -185,6 +188,95 @@ class Recorder:
         size = self.path.stat().st_size if self.path.exists() else 0
         return {"path": str(self.path), "messages": self.messages, "bytes": size, "rejected": self.rejected,
                 "dropped": self.dropped}
+
+
+class RecorderProcess:
+    """A Recorder in a process of its own (``python -m fleet.monitor.recording``), for a runner
+    whose interpreter must not also write (the in-process runner: its one core is the run's).
+    ``put`` appends to a batch that goes down the child's stdin every ``WRITE_EVERY`` s as one
+    msgpack list (one write, not one per message); the child writes it with a Recorder and, at
+    ``close``, prints its figures. The same ``put``/``close``/``figures`` as Recorder. A child
+    that died costs the recording, never the run: what cannot be sent is counted as dropped."""
+
+    def __init__(self, path: Path, run: str, tick_rate: float, recorder: str = "inproc") -> None:
+        import subprocess
+        import sys
+
+        _mcap()
+        self.path = Path(path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self._proc = subprocess.Popen([sys.executable, "-m", "fleet.monitor.recording", str(self.path), run,
+                                       repr(float(tick_rate)), recorder],
+                                      stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+        self._batch: list = []
+        self._sent = time.monotonic()
+        self._figures: dict | None = None
+        self._lost = 0
+
+    def put(self, topic: str, data: bytes, tick: int | None = None) -> None:
+        self._batch.append((topic, data, tick, time.time_ns()))
+        if len(self._batch) >= 4096 or time.monotonic() - self._sent >= WRITE_EVERY:
+            self._send()
+
+    def _send(self, last: dict | None = None) -> None:
+        batch, self._batch = self._batch, []
+        self._sent = time.monotonic()
+        if self._proc.stdin is None or self._proc.stdin.closed:
+            self._lost += len(batch)
+            return
+        try:
+            if batch:
+                self._proc.stdin.write(msgpack.packb(["put", batch], use_bin_type=True))
+            if last is not None:
+                self._proc.stdin.write(msgpack.packb(["close", json_text(last["summary"]) if last["summary"] else None],
+                                                     use_bin_type=True))
+            self._proc.stdin.flush()
+        except (BrokenPipeError, OSError, ValueError):
+            self._lost += len(batch)
+            log.warning("recording: the recorder process is gone (%s); %d messages not recorded",
+                        self._proc.poll(), len(batch))
+            try:
+                self._proc.stdin.close()
+            except OSError:
+                pass
+
+    def close(self, summary: dict | None = None) -> dict:
+        if self._figures is None:
+            self._send({"summary": summary})
+            try:
+                out, err = self._proc.communicate(timeout=60)
+                self._figures = json.loads(out.decode().strip().splitlines()[-1])
+            except Exception as e:  # noqa: BLE001 - a recorder that failed: the run still ends well
+                self._proc.kill()
+                self._figures = {"path": str(self.path), "messages": 0, "bytes": 0, "rejected": 0, "dropped": 0,
+                                 "error": f"the recorder process failed: {type(e).__name__}"}
+            self._figures["dropped"] = int(self._figures.get("dropped", 0)) + self._lost
+        return self._figures
+
+    def figures(self) -> dict:
+        return self._figures or {"path": str(self.path)}
+
+
+def _recorder_main(argv: list[str]) -> int:
+    """The recorder process: msgpack batches on stdin, written with a Recorder; its figures on
+    stdout at ``close`` (or at the end of its input: the runner is gone)."""
+    import signal
+    import sys
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the run's Ctrl-C is the runner's to handle
+    path, run, tick_rate, recorder = argv
+    rec = Recorder(Path(path), run, float(tick_rate), recorder=recorder)
+    summary = None
+    unpacker = msgpack.Unpacker(sys.stdin.buffer, raw=False, max_buffer_size=1 << 30)
+    for what, arg in unpacker:
+        if what == "put":
+            for topic, data, tick, _ in arg:
+                rec.put(topic, data, tick)
+        else:
+            summary = json.loads(arg) if arg else None
+            break
+    sys.stdout.write(json_text(rec.close(summary)) + "\n")
+    return 0
 
 
 # ---------------------------------------------------------------------------------------- reading
@@ -561,3 +653,9 @@ def is_mcap(path: Path) -> bool:
         return f.read(8) == MAGIC
 
 
+
+
+if __name__ == "__main__":
+    import sys
+
+    raise SystemExit(_recorder_main(sys.argv[1:]))

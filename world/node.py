@@ -31,7 +31,7 @@ from fleet.world.clock import Clock
 from fleet.world.commands import PAUSE, RESUME, STOP, apply_command
 from fleet.world.cycle import run_ticks
 from fleet.world.gate import TickGate
-from fleet.world.outbox import cmdlog_message, events_message, snapshot_every, snapshot_message
+from fleet.world.outbox import cmdlog_message, events_message, obstacle_count, snapshot_every, snapshot_message
 from fleet.world.roster import Roster
 from fleet.world.sim import World
 
@@ -197,7 +197,7 @@ class WorldNode:
         g, w = self.gate, self.world
         self.ev_pub.put(events_message(
             ev, decisions, late=g.deadline_misses, miss=g.lockstep_timeouts, rej=g.rejected + self.roster.rejected,
-            obs=int((~w.obs_border).sum()), stale=g.stale, epoch=self.epoch))
+            obs=obstacle_count(w), stale=g.stale, epoch=self.epoch))
         self.frames += 1
         if self.frames % self.snap_every == 0:
             self.publish_snapshot()

@@ -5,7 +5,9 @@ which records them). Pure: no I/O.
 
 from __future__ import annotations
 
-from fleet.wire.messages import encode
+import msgpack
+
+from fleet.wire.messages import SCHEMA_VERSION, encode
 
 #: Snapshots per simulated second (the dashboard's frame rate; every ``snapshot_every`` ticks).
 SNAPSHOT_HZ = 10.0
@@ -14,6 +16,16 @@ SNAPSHOT_HZ = 10.0
 def snapshot_every(tick_rate: float) -> int:
     """Ticks between two snapshots: about SNAPSHOT_HZ per simulated second."""
     return max(1, int(round(tick_rate / SNAPSHOT_HZ)))
+
+
+def obstacle_count(world) -> int:
+    """Random and user obstacles (not the border), counted once per layout."""
+    key = (world._next_obstacle_id, world.n_obstacles)
+    cached = getattr(world, "_outbox_count", None)
+    if cached is None or cached[0] != key:
+        cached = (key, int((~world.obs_border).sum()))
+        world._outbox_count = cached
+    return cached[1]
 
 
 def events_message(ev, decisions: dict, *, late: int = 0, miss: int = 0, rej: int = 0, obs: int = 0,
@@ -27,14 +39,25 @@ def events_message(ev, decisions: dict, *, late: int = 0, miss: int = 0, rej: in
 
 
 def snapshot_message(world, last_decision: dict, misses: dict | None = None, paused: bool = False) -> bytes:
-    """A ``snapshot`` of ``world`` for viewers, with each agent's last action and reward."""
+    """A ``snapshot`` of ``world`` for viewers, with each agent's last action and reward: the
+    bytes ``encode("snapshot", ...)`` gives, with the obstacles' part packed once per layout."""
     snap = world.snapshot()
     ids = snap["agents"]["id"]
     snap["agents"]["action"] = [last_decision.get(a, (None, None))[0] for a in ids]
     snap["agents"]["reward"] = [last_decision.get(a, (None, None))[1] for a in ids]
     snap["agents"]["misses"] = [(misses or {}).get(a, 0) for a in ids]
-    snap["paused"] = paused
-    return encode("snapshot", **snap)
+    obstacles = snap["obstacles"]
+    cached = getattr(world, "_outbox_obstacles", None)
+    if cached is None or cached[0] is not obstacles:  # (the world rebuilds that dict when they change)
+        cached = (obstacles, msgpack.packb(obstacles, use_bin_type=True))
+        world._outbox_obstacles = cached
+    pk = msgpack.Packer(use_bin_type=True)
+    fields = {"tick": snap["tick"], "size": snap["size"], "agents": snap["agents"], "paused": paused,
+              "v": SCHEMA_VERSION, "k": "snapshot"}
+    out = [pk.pack_map_header(len(fields) + 1), pk.pack("obstacles"), cached[1]]
+    for k, v in fields.items():
+        out += [pk.pack(k), pk.pack(v)]
+    return b"".join(out)
 
 
 def cmdlog_message(tick: int, command: dict, reply: dict) -> bytes:

@@ -157,6 +157,7 @@ def _unpack(v, dtype):
 
 
 @functools.lru_cache(maxsize=65536)
+@functools.lru_cache(maxsize=1 << 17)
 def colour_of(agent_id: int) -> str:
     """A stable, well-spread colour per agent id (golden-angle hues), as '#rrggbb'."""
     import colorsys

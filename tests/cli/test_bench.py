@@ -40,4 +40,4 @@ def test_bench_quick_prints_every_figure(tmp_path):
     # what recording costs (the record extra is part of `make test`)
     rec = res["recording"]
     assert rec["zenoh_lockstep_ticks_per_s"]["ratio"] > 0 and rec["inproc_lockstep_ticks_per_s"]["ratio"] > 0
-    assert rec["realtime_25_misses"]["with"] >= 0 and rec["size_300s_25_agents"]["bytes"] > 100_000
+    assert all(m >= 0 for m in rec["realtime_25_misses"]["with"]) and rec["size_300s_25_agents"]["bytes"] > 100_000

@@ -90,7 +90,7 @@ def test_a_file_cut_short_replays_up_to_its_last_complete_chunk(tmp_path):
 
 def test_a_recorder_killed_before_it_closed_leaves_a_readable_file(tmp_path):
     rec = write_run(tmp_path / "run.mcap", ticks=3000, close=False)
-    rec._q.put(None)
+    rec._closing.set()
     rec._thread.join()
     rec._file.flush()          # what reached the disk, with no summary section (a SIGKILL)
     r = open_recording(tmp_path)
