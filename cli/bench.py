@@ -256,13 +256,18 @@ def run_bench(quick: bool = False, plot: Path | None = None, say=print) -> dict:
     for a, o in sizes:
         say(f"world step, {a} agents, {o} obstacles ...")
         res["world_step_ms"].append({"agents": a, "obstacles": o, "step_ms": bench_world(a, o, 100 if quick else 300)})
-    say("fleet.env ParallelEnv, 25 and 1,000 agents, random actions ...")
+    say("fleet.env ParallelEnv, 25 and 1,000 agents, random actions, beside MAgent2 (interleaved) ...")
     res["env_parallel"] = [r for r in (bench_env(25, 400), bench_env(1000, 60 if quick else 200)) if r]
-    say("MAgent2 battle_v4 through the same API, about 1,000 agents ...")
     res["magent2"] = bench_magent2(steps=30 if quick else 100)
     if res["env_parallel"] and res["magent2"]:
-        res["env_vs_magent2"] = round(res["env_parallel"][-1]["agent_steps_per_s"] / res["magent2"]["agent_steps_per_s"],
-                                      2)
+        import statistics
+
+        ratios = [res["env_parallel"][-1]["agent_steps_per_s"] / res["magent2"]["agent_steps_per_s"]]
+        for _ in range(1 if quick else 2):  # neighbouring runs only compare on this machine
+            e, m = bench_env(1000, 60 if quick else 200), bench_magent2(steps=30 if quick else 100)
+            ratios.append(e["agent_steps_per_s"] / m["agent_steps_per_s"])
+        res["env_vs_magent2"] = round(statistics.median(ratios), 2)
+        res["env_vs_magent2_pairs"] = [round(r, 2) for r in ratios]
     res["rss_mb"] = res["zenoh_lockstep"]["rss_mb"]
     if plot is not None:
         _plot(res["world_step_ms"], plot)

@@ -124,24 +124,26 @@ class FleetParallelEnv(ParallelEnv):
         if cfg.n_agents != self.config.n_agents:
             raise ConfigError("the number of agents is the env's own (possible_agents): give it to the constructor")
         self.world = World(cfg)
+        self._id_of = {name: k for k, name in enumerate(self.possible_agents)}
         self.cycles = 0
         self.totals = dict.fromkeys(TOTALS, 0)
         self.totals["distance"] = 0.0
         self.agents = self.possible_agents[:]
-        self._sensing = self.world.sense()
+        self._sensing = self.world.sense_all()[1]
         obs, _, infos = self._observe()
         return obs, infos
 
     def step(self, actions: dict):
         w = self.world
-        ev = w.step({int(a[6:]): int(v) for a, v in actions.items()})
+        id_of = self._id_of
+        ev = w.step({id_of[a]: int(v) for a, v in actions.items() if a in id_of})
         t = self.totals
         t["collisions"] += len(ev.collided)
         t["collision_events"] += len(ev.entered)
         t["leaves"] += len(ev.left)
         t["distance"] += ev.distance
         self.cycles += 1
-        self._sensing = w.sense()
+        self._sensing = w.sense_all()[1]  # every cart's scan, the deciding ones' for the world
         obs, rewards, infos = self._observe()
         done = self.cycles >= self.max_cycles
         terms = dict.fromkeys(self.agents, False)
@@ -153,34 +155,22 @@ class FleetParallelEnv(ParallelEnv):
     def _observe(self):
         """Observations, rewards and infos of every agent, from this tick's scans (those in a
         Wait are looked at without touching the world)."""
-        w, sensing = self.world, self._sensing
-        n = len(w.ids)
-        frozen = np.nonzero(w.frozen > 0)[0]
-        parts = [(np.array([w._slot[a] for a in sensing.ids], dtype=np.int64), sensing)]
-        if len(frozen):
-            parts.append((frozen, w.look(frozen)))
-        states = np.zeros(n, dtype=np.int64)
-        rewards = np.zeros(n)
-        raw = np.zeros((n, self.k, 2), dtype=np.float32) if self.observation == "raw" else None
-        scans = [None] * n if self.scan_in_info else None
+        w, s = self.world, self._sensing  # every agent's scan, in slot order (World.sense_all)
         R = w.config.sensor_range
-        for slots, s in parts:
-            counts = np.diff(s.bounds)
-            st, rw = episode_rewards(self.approach, counts, s.flat_b, s.flat_d, R)
-            states[slots], rewards[slots] = st, rw
-            if raw is not None:
-                raw[slots] = self._nearest_k(counts, s.flat_b, s.flat_d, R)
-            if scans is not None:
-                for j, k in enumerate(slots.tolist()):
-                    scans[k] = (s.bearings[j], s.distances[j])
+        counts = np.diff(s.bounds)
+        states, rewards = episode_rewards(self.approach, counts, s.flat_b, s.flat_d, R)
         names = self.possible_agents
-        obs = {names[k]: (raw[k] if raw is not None else np.int64(states[k])) for k in range(n)}
-        rew = {names[k]: float(rewards[k]) for k in range(n)}
+        if self.observation == "raw":
+            raw = self._nearest_k(counts, s.flat_b, s.flat_d, R)
+            obs = dict(zip(names, raw))
+        else:
+            obs = dict(zip(names, states.astype(np.int64)))  # (numpy int64 scalars)
+        rew = dict(zip(names, rewards.tolist()))
         is_frozen = (w.frozen > 0).tolist()
-        infos = {names[k]: {"frozen": is_frozen[k]} for k in range(n)}
-        if scans is not None:
-            for k in range(n):
-                infos[names[k]]["scan"] = scans[k]
+        if self.scan_in_info:
+            infos = {n: {"frozen": f, "scan": (b, d)} for n, f, b, d in zip(names, is_frozen, s.bearings, s.distances)}
+        else:
+            infos = {n: {"frozen": f} for n, f in zip(names, is_frozen)}
         return obs, rew, infos
 
     def _nearest_k(self, counts, fb, fd, R) -> np.ndarray:

@@ -514,6 +514,33 @@ class World:
         self._sensed = Sensing(self.tick, ids, b_flat, d_flat, bounds, respawned)
         return self._sensed
 
+    def sense_all(self) -> tuple[Sensing, Sensing]:
+        """``sense()`` and ``look()`` of every agent in one scan: (the deciding agents' Sensing,
+        exactly what ``sense()`` returns and with its effects, and every agent's, in slot order,
+        waiting ones too). An agent's scan does not depend on who else is scanned, so the
+        deciding part is cut from the whole."""
+        n = len(self.ids)
+        every = np.arange(n, dtype=np.int64)
+        b_flat, d_flat, bounds, nearest = self._scan(every)
+        respawned_all = self.respawned.tolist()
+        whole = Sensing(self.tick, list(self.ids), b_flat, d_flat, bounds, respawned_all)
+        mask = self.frozen == 0
+        deciding = np.nonzero(mask)[0]
+        if len(deciding) == n:
+            part = Sensing(self.tick, list(self.ids), b_flat, d_flat, bounds, respawned_all)
+        else:
+            counts = np.diff(bounds)
+            keep = np.repeat(mask, counts)
+            sub = counts[mask]
+            sub_bounds = np.concatenate([[0], np.cumsum(sub)]).astype(bounds.dtype)
+            part = Sensing(self.tick, [self.ids[k] for k in deciding.tolist()], b_flat[keep], d_flat[keep], sub_bounds,
+                           self.respawned[deciding].tolist())
+        self._nearest = nearest[mask]
+        self.respawned[deciding] = False
+        self._deciding = deciding
+        self._sensed = part
+        return part, whole
+
     def look(self, slots: np.ndarray) -> Sensing:
         """The scans of the agents in ``slots`` (any of them, waiting or not), with no effect on
         the world: what their sensors would say now (viewers, environments' observations)."""

@@ -414,3 +414,21 @@ def test_batched_placement_draws_exactly_what_one_by_one_would(size, agents, obs
 def test_agents_that_cannot_fit_are_refused_at_once():
     with pytest.raises(ConfigError, match="at most 9010"):
         WorldConfig(n_agents=100_000)
+
+
+def test_sense_all_is_sense_and_look_in_one_scan():
+    # the environments' observation: every agent's scan, the deciding ones' for the world
+    import numpy as np
+
+    a, b = World(WorldConfig(n_agents=12, n_obstacles=60, seed=4)), World(WorldConfig(n_agents=12, n_obstacles=60, seed=4))
+    for t in range(60):
+        part, whole = a.sense_all()
+        looked = b.look(np.arange(len(b.ids)))
+        sensed = b.sense()
+        assert part.ids == sensed.ids and part.bearings == sensed.bearings and part.distances == sensed.distances
+        assert part.respawned == sensed.respawned
+        assert whole.bearings == looked.bearings and whole.distances == looked.distances
+        acts = {aid: (t + aid) % 4 for aid in part.ids}
+        ea, eb = a.step(acts), b.step(acts)
+        assert ea.collided == eb.collided and ea.left == eb.left
+    assert a.digest_bytes() == b.digest_bytes() and (a.frozen > 0).any()
