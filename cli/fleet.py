@@ -50,8 +50,9 @@ class Fleet:
     def __init__(self, spec: RunSpec, listen: str | None, zenoh_config: str | None = None,
                  join_timeout: float = 60.0, agent_timeout: float = 2.0, dashboard_port: int | None = None,
                  agents_per_process: int = 1, dashboard_token: str | None = None, read_only: bool = False,
-                 record: bool = False) -> None:
+                 record: bool = False, batch: str = "auto") -> None:
         self.spec = spec
+        self.batch = batch
         self.record = record
         self.out = spec.out_dir
         self.listen = check_endpoint(listen) if listen else f"tcp/127.0.0.1:{free_port()}"
@@ -117,7 +118,8 @@ class Fleet:
                 name, module, args = f"agent-{first}", "fleet.agent.node", to_argv(LEARNER, id=first, **common)
             else:
                 name, module = f"host-{first}", "fleet.host.node"
-                args = to_argv(LEARNER, ids=f"{first}-{min(n, first + k) - 1}", host_id=f"h{first}", **common)
+                args = to_argv(LEARNER, ids=f"{first}-{min(n, first + k) - 1}", host_id=f"h{first}", batch=self.batch,
+                               **common)
             self.agent_args[name] = (module, args)  # a restart resumes from the learner's checkpoint
             self._spawn(name, module, *args, *to_argv(LEARNER, resume=False))
 
@@ -187,13 +189,14 @@ def run_fleet(spec: RunSpec, listen: str | None = None, stop: threading.Event | 
               progress: bool = True, zenoh_config: str | None = None, join_timeout: float = 60.0,
               agent_timeout: float = 2.0, on_start=None, dashboard_port: int | None = None,
               dashboard_token: str | None = None, read_only: bool = False,
-              restart: bool = True, agents_per_process: int = 1, record: bool = False) -> dict:
-    """Run a whole fleet as OS processes; return the summary the monitor wrote."""
+              restart: bool = True, agents_per_process: int = 1, record: bool = False, batch: str = "auto") -> dict:
+    """Run a whole fleet as OS processes; return the summary the monitor wrote. ``batch`` goes to
+    learner hosts (``agents_per_process`` > 1)."""
     stop = stop or threading.Event()
     if dashboard_port == 0:
         dashboard_port = free_port()
     fleet = Fleet(spec, listen, zenoh_config, join_timeout, agent_timeout, dashboard_port, agents_per_process,
-                  dashboard_token, read_only, record)
+                  dashboard_token, read_only, record, batch)
     prog = Progress(spec.total_ticks, spec.world.tick_rate, enabled=progress)
     carriers = len(range(0, spec.world.n_agents, fleet.agents_per_process))
     what = (f"{spec.world.n_agents} agent processes" if fleet.agents_per_process == 1

@@ -2,7 +2,9 @@
 
 The same World, learners, Metrics, Clock and tick cycle (``fleet.world.cycle.run_ticks``) as
 the Zenoh processes; only the driver differs: here the learners are objects of this process,
-stepped as soon as the scans are sensed, so no action is ever late.
+stepped as soon as the scans are sensed, so no action is ever late. From ``BATCH_MIN``
+learners on (``--batch auto``, where supported) they are stepped together with numpy
+(``fleet.host.batch.LearnerSet``), bit for bit the same learners: same run, same digest.
 """
 
 from __future__ import annotations
@@ -10,8 +12,11 @@ from __future__ import annotations
 import threading
 import time
 
+import numpy as np
+
 from fleet.agent.learner import build_learner, load_initial
 from fleet.cli.progress import Progress
+from fleet.host.batch import LearnerSet
 from fleet.monitor.metrics import Metrics
 from fleet.monitor.rundir import RunDir
 from fleet.monitor.summary import build_summary, run_digest
@@ -28,15 +33,16 @@ class InprocDriver:
     """The tick cycle's driver for learners in this process (``fleet.world.cycle.Driver``)."""
 
     def __init__(self, spec: RunSpec, world: World, metrics: Metrics, out: RunDir, progress: Progress,
-                 recorder=None) -> None:
+                 recorder=None, batch: str = "auto") -> None:
         self.spec, self.metrics, self.out, self.progress = spec, metrics, out, progress
         self.world, self.recorder = world, recorder
         self.snap_every = snapshot_every(spec.world.tick_rate)
         self.last_decision: dict = {}
-        self.learners = {aid: build_learner(spec.world.to_dict(), spec.learner, aid) for aid in world.ids}
+        learners = {aid: build_learner(spec.world.to_dict(), spec.learner, aid) for aid in world.ids}
         if spec.qtables_in is not None:
-            for aid, lr in self.learners.items():
+            for aid, lr in learners.items():
                 load_initial(lr, spec.qtables_in / f"agent-{aid}.qtable")
+        self.learners = LearnerSet(learners, spec.learner, spec.world.sensor_range, batch)
         self.per_second = max(1, int(round(spec.world.tick_rate)))
         self._decisions: dict = {}
 
@@ -50,14 +56,10 @@ class InprocDriver:
         pass
 
     def deliver(self, sensing) -> float:
-        learners, record = self.learners, self.metrics.record_reward
-        tick = sensing.tick
-        decisions = {}
-        for aid, b, d in zip(sensing.ids, sensing.bearings, sensing.distances):
-            dec = learners[aid].step(b, d)
-            decisions[aid] = (dec.action, dec.reward)
-            record(aid, tick, dec.reward)
-        self._decisions = decisions
+        ids = sensing.ids
+        acts, rewards = self.learners.step(ids, np.diff(sensing.bounds), sensing.flat_b, sensing.flat_d)
+        self.metrics.record_rewards(sensing.tick, ids, rewards)
+        self._decisions = dict(zip(ids, zip(acts, rewards)))
         return time.perf_counter()
 
     def collect(self, sensing, deadline: float) -> tuple[dict, dict]:
@@ -80,26 +82,32 @@ class InprocDriver:
             self.progress.update(ev.tick + 1, {"collisions": t.collisions, "leaves": t.leaves})
 
     def save_qtables(self, tick: int) -> None:
-        for aid, lr in self.learners.items():
-            lr.q.save(self.out.qtable_path(aid), self.spec.learner.approach, {"agent": aid, "tick": tick})
+        ls = self.learners
+        for aid in ls.learners:
+            ls.table(aid).save(self.out.qtable_path(aid), self.spec.learner.approach, {"agent": aid, "tick": tick})
 
     def record_learners(self, tick: int, final: bool = False) -> None:
         """What the learners would send at a checkpoint: each one's table, and its report."""
-        rec, approach = self.recorder, self.spec.learner.approach
+        rec, approach, ls = self.recorder, self.spec.learner.approach, self.learners
         rss = peak_rss_mb()
-        for aid, lr in self.learners.items():
-            q = lr.q
+        for aid in ls.learners:
+            q = ls.table(aid)
             rec.put(f"agent/{aid}/checkpoint", encode("checkpoint", t=tick, approach=approach, states=q.n_states,
                                                       q=q.q, visits=q.visits), tick)
-            rec.put(f"agent/{aid}/report", encode("report", steps=lr.steps, q=q.digest().hex(), coverage=q.coverage(),
-                                                  rss=rss, final=final, rej=0, t=tick), tick)
+            rec.put(f"agent/{aid}/report", encode("report", steps=ls.steps(aid), q=q.digest().hex(),
+                                                  coverage=q.coverage(), rss=rss, final=final, rej=0, t=tick), tick)
+
+    def digests(self) -> dict:
+        ls = self.learners
+        return {aid: ls.digest(aid) for aid in ls.learners}
 
 
 def run_inproc(spec: RunSpec, stop: threading.Event | None = None, progress: bool = True,
-               write_qtables: bool = True, record: bool = False) -> dict:
+               write_qtables: bool = True, record: bool = False, batch: str = "auto") -> dict:
     """Run to ``spec.duration`` (or until ``stop`` is set); write the run directory and
     return the summary. ``write_qtables=False`` skips the Q-table files (experiments);
-    ``record`` writes ``run.mcap`` (monitor/recording.py) from a thread of its own."""
+    ``record`` writes ``run.mcap`` (monitor/recording.py) from a process of its own; ``batch``
+    (auto, on, off) is how the learners are stepped (``fleet.host.batch.use_batch``)."""
     stop = stop or threading.Event()
     w = spec.world
     world = World(w, stop=stop)
@@ -116,7 +124,7 @@ def run_inproc(spec: RunSpec, stop: threading.Event | None = None, progress: boo
         recorder.put("world/config", encode("config", world=w.to_dict(), learner=spec.learner.to_dict(),
                                             clock=spec.clock, run=spec.run, duration=spec.duration,
                                             checkpoint_every=spec.checkpoint_every), 0)
-    driver = InprocDriver(spec, world, metrics, out, prog, recorder)
+    driver = InprocDriver(spec, world, metrics, out, prog, recorder, batch)
 
     def checkpoint() -> None:
         if write_qtables:
@@ -149,7 +157,7 @@ def run_inproc(spec: RunSpec, stop: threading.Event | None = None, progress: boo
         obstacles=int((~world.obs_border).sum()), border_obstacles=int(world.obs_border.sum()), ticks=ticks,
         tick_rate=w.tick_rate, wall=wall, totals=metrics.totals(), deadline_misses=0, processes=1,
         rss_mb={"world": rss, "monitor": rss, "agent_max": rss},
-        digest=run_digest(world.digest_bytes(), {aid: lr.q.digest() for aid, lr in driver.learners.items()}),
+        digest=run_digest(world.digest_bytes(), driver.digests()),
         transport="inproc", clock=spec.clock, seed=w.seed, out=str(spec.out_dir))
     if recorder is not None:
         recorder.put("world/done", encode(

@@ -19,7 +19,7 @@ except ImportError:  # pragma: no cover
     from click.exceptions import NoArgsIsHelpError, UsageError
 
 from fleet.agent.options import OPTIONS as LEARNER
-from fleet.cli.options import RUN, SPEC, check_choices, spec_of
+from fleet.cli.options import RUN, SPEC, check_choices, check_room, spec_of
 from fleet.monitor.options import OPTIONS as MONITOR
 from fleet.options import Option, to_argv
 from fleet.runtime import json_text
@@ -118,6 +118,9 @@ def _group() -> None:
 @_command("run", (*SPEC, *RUN), "Run a whole fleet on this machine (world + monitor + one learner per agent).")
 def run(**v) -> None:
     spec = spec_of(v, v["transport"])
+    from fleet.host.batch import use_batch
+    use_batch(v["batch"], spec.world.n_agents, spec.learner)  # --batch on where it cannot: one line, now
+    check_room(spec.world)  # a density at which free spots cannot exist: one line, now
     if v["agents_per_process"] < 1:
         raise FleetError(f"--agents-per-process must be at least 1, got {v['agents_per_process']}")
     if spec.world.n_agents < 1:
@@ -150,7 +153,7 @@ def run(**v) -> None:
     stop = _stop_event()
     if spec.transport == "inproc":
         from fleet.cli.inproc import run_inproc
-        summary = run_inproc(spec, stop, progress=v["progress"], record=v["record"])
+        summary = run_inproc(spec, stop, progress=v["progress"], record=v["record"], batch=v["batch"])
     else:
         from fleet.cli.fleet import run_fleet
         summary = run_fleet(spec, listen=v["listen"], stop=stop, progress=v["progress"],
@@ -158,7 +161,7 @@ def run(**v) -> None:
                             dashboard_token=v["dashboard_token"], read_only=v["read_only"],
                             agent_timeout=v["agent_timeout"], agents_per_process=v["agents_per_process"],
                             zenoh_config=str(v["zenoh_config"]) if v["zenoh_config"] is not None else None,
-                            record=v["record"])
+                            record=v["record"], batch=v["batch"])
     _emit(summary, v["as_json"])
 
 
@@ -205,6 +208,7 @@ def world(**v) -> None:
     from fleet.world.options import admission
     check_listen_free(check_endpoint(v["listen"]))
     admission(spec.world.n_agents, v["admit_ids"])  # a bad --admit-ids: one line, now
+    check_room(spec.world)
     from fleet.wire.spec import check_writable_dir
     check_writable_dir(spec.out_dir, "output directory")
     _log_to_stderr()

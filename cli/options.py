@@ -78,6 +78,9 @@ RUN = (
     Option("--agents-per-process", int, 1,
            help="Learners per agent process: 1 is one onboard computer per agent; K > 1 runs learner hosts of K "
                 "learners, one batched message each way per host per tick."),
+    Option("--batch", default="auto", choices=("auto", "on", "off"),
+           help="Step the learners of one process (in process, or a learner host's) together with numpy, bit for "
+                "bit the same: auto (from 32 learners, where supported), on, off."),
     Option("--zenoh-config", Path,
            help="A Zenoh configuration file every process of the fleet starts from (transport settings such as "
                 "lowlatency; fleet sets the mode and endpoints)."),
@@ -104,6 +107,22 @@ def spec_of(v: dict, transport: str = "zenoh"):
     return RunSpec(world=world, learner=learner, run=v["run_id"] or new_run_id(), duration=v["duration"],
                    clock=v["clock"], transport=transport, out=v["out"], qtables_in=v["qtables"],
                    checkpoint_every=v["checkpoint_every"])
+
+
+def check_room(world) -> None:
+    """A fleet of more agents than free spots can exist for in its area: ConfigError, one line,
+    before anything starts (``World.check_room``); more than the obstacles leave room for: a
+    warning on stderr (the world is crowded: some agents start close to obstacles)."""
+    import sys
+
+    from fleet.world.sim import World
+
+    w = World(world, agent_ids=[])
+    w.check_room(world.n_agents)
+    room = w.room_for_agents() if world.n_obstacles else world.n_agents
+    if world.n_agents > room:
+        sys.stderr.write(f"fleet: warning: crowded: at most {room} of the {world.n_agents} agents can get a spot "
+                         f"{2 * world.collision_distance:g} px clear of every obstacle; the others start closer\n")
 
 
 def check_choices(options, values: dict) -> None:

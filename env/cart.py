@@ -7,15 +7,19 @@ next observation is the cart's next decision. Observations, actions and rewards 
 ``FleetParallelEnv`` (the paper's discrete states, four actions, Algorithm 2 or 3 on the next
 scan); the episode is truncated after ``max_cycles`` world ticks. ``others`` is "sarsa" (each
 other cart learns with its own SARSA, seeded from the root seed and its id, as in `fleet run`)
-or a callable ``(agent_id, observation) -> action``.
+or a callable ``(agent_id, observation) -> action``. From 32 other carts on (``batch="auto"``),
+their SARSA learners are stepped together with numpy, bit for bit the same
+(``fleet.host.batch.LearnerSet``).
 """
 
 from __future__ import annotations
 
 import gymnasium
+import numpy as np
 
 from fleet.agent.learner import build_learner
 from fleet.env.parallel import FleetParallelEnv
+from fleet.host.batch import LearnerSet, keep_scans
 from fleet.wire.learner_config import LearnerConfig
 
 
@@ -23,16 +27,17 @@ class CartEnv(gymnasium.Env):
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
 
     def __init__(self, approach: str = "angle-distance", cart: int = 0, others="sarsa", observation: str = "state",
-                 max_cycles: int = 37_500, render_mode: str | None = None, **world) -> None:
+                 max_cycles: int = 37_500, render_mode: str | None = None, batch: str = "auto", **world) -> None:
         self.par = FleetParallelEnv(approach=approach, observation=observation, max_cycles=max_cycles,
-                                    render_mode=render_mode, scan_in_info=True, **world)
+                                    render_mode=render_mode, **world)
+        self.batch = batch
         self.cart, self.name = int(cart), f"agent_{int(cart)}"
         if self.name not in self.par.possible_agents:
             raise ValueError(f"cart {cart} is not one of the {len(self.par.possible_agents)} agents")
         self.others, self.approach, self.render_mode = others, approach, render_mode
         self.observation_space = self.par.observation_space(self.name)
         self.action_space = self.par.action_space(self.name)
-        self._learners: dict = {}
+        self._learners: LearnerSet | None = None
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
@@ -40,25 +45,27 @@ class CartEnv(gymnasium.Env):
             seed = int(self.np_random.integers(0, 2**62))
         obs, infos = self.par.reset(seed=seed, options=options)
         cfg = self.par.world.config
-        self._learners = {}
+        self._learners = None
         if self.others == "sarsa":
             lconf = LearnerConfig(approach=self.approach, wait_enabled=cfg.wait_enabled)
-            self._learners = {aid: build_learner(cfg.to_dict(), lconf, aid) for aid in self.par.world.ids
-                              if aid != self.cart}
+            self._learners = LearnerSet({aid: build_learner(cfg.to_dict(), lconf, aid) for aid in self.par.world.ids
+                                         if aid != self.cart}, lconf, cfg.sensor_range, self.batch)
         self._obs, self._infos = obs, infos
         return obs[self.name], infos[self.name]
 
     def _others(self) -> dict:
-        acts = {}
-        for name, info in self._infos.items():
-            aid = int(name[6:])
-            if aid == self.cart or info["frozen"]:
-                continue
-            if self._learners:
-                acts[name] = self._learners[aid].step(*info["scan"]).action
-            elif callable(self.others):
-                acts[name] = int(self.others(aid, self._obs[name]))
-        return acts
+        w = self.par.world
+        keep = w.frozen == 0                          # (the env's agents: slot k is agent k)
+        keep[w._slot[self.cart]] = False
+        ids = [w.ids[k] for k in np.flatnonzero(keep).tolist()]
+        if self._learners is not None:
+            s = self.par._sensing                     # every cart's scan, in slot order
+            counts, fb, fd = keep_scans(keep, np.diff(s.bounds), s.flat_b, s.flat_d)
+            acts, _ = self._learners.step(ids, counts, fb, fd)
+            return {f"agent_{aid}": a for aid, a in zip(ids, acts)}
+        if callable(self.others):
+            return {f"agent_{aid}": int(self.others(aid, self._obs[f"agent_{aid}"])) for aid in ids}
+        return {}
 
     def step(self, action):
         acts = self._others()
@@ -69,8 +76,7 @@ class CartEnv(gymnasium.Env):
             if truncs[self.name] or not infos[self.name]["frozen"]:
                 break
             acts = self._others()                     # the cart waits: the others go on
-        info = {k: v for k, v in infos[self.name].items() if k != "scan"}
-        return obs[self.name], rewards[self.name], False, bool(truncs[self.name]), info
+        return obs[self.name], rewards[self.name], False, bool(truncs[self.name]), infos[self.name]
 
     def render(self):
         return self.par.render()

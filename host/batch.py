@@ -75,6 +75,33 @@ def cardinal_states(c: np.ndarray) -> np.ndarray:
     return (bits[:, 0] << 3) | (bits[:, 1] << 2) | (bits[:, 2] << 1) | bits[:, 3]
 
 
+#: From this many learners on, a process that carries many learners (a learner host, the
+#: in-process runner, fleet.env's Cart-v0) steps them with numpy when it can: the measured
+#: break-even is about 25 (docs/performance.md).
+BATCH_MIN = 32
+BATCH_MODES = ("auto", "on", "off")
+
+
+def use_batch(mode: str, n_learners: int, config: LearnerConfig) -> bool:
+    """Whether ``n_learners`` learners of ``config`` are stepped by BatchLearners under ``--batch
+    mode`` (auto: from BATCH_MIN on, where supported); ConfigError for a bad mode, or for ``on``
+    where no batch learner exists."""
+    from fleet.wire.errors import ConfigError
+
+    if mode not in BATCH_MODES:
+        raise ConfigError(f"--batch must be auto, on or off, got {mode!r}")
+    if mode == "on" and not supports(config):
+        raise ConfigError(f"--batch on: no batch learners for {config.learner} with {config.approach} and the "
+                          f"{config.lookahead} look-ahead")
+    return mode == "on" or (mode == "auto" and n_learners >= BATCH_MIN and supports(config))
+
+
+def keep_scans(keep: np.ndarray, counts: np.ndarray, fb: np.ndarray, fd: np.ndarray):
+    """The flat scans (counts, bearings, distances) of the scans ``keep`` (a boolean mask) only."""
+    entries = np.repeat(keep, counts)
+    return counts[keep], fb[entries], fd[entries]
+
+
 def supports(config: LearnerConfig) -> bool:
     """Whether batch learners exist for ``config``: SARSA, either approach (cardinal with the
     paper's look-ahead). Other learners (plug-ins, Q-learning...) are stepped one by one."""
@@ -238,9 +265,7 @@ class BatchStepper:
         cnt = np.array(m["n"], dtype=np.int64)
         rejected = ok.count(False)  # not ours, or a stale, repeated or absurdly future tick
         if rejected:
-            keep = np.array(ok, dtype=bool)
-            entries = np.repeat(keep, cnt)
-            fb, fd, cnt = fb[entries], fd[entries], cnt[keep]
+            cnt, fb, fd = keep_scans(np.array(ok, dtype=bool), cnt, fb, fd)
             ids = [aid for aid, good in zip(ids, ok) if good]
             if not ids:
                 return [], [], [], [], rejected
@@ -255,3 +280,54 @@ class BatchStepper:
 
     def steps(self, slot) -> int:
         return int(self.batch.steps[self.rows[slot.id]])
+
+
+class LearnerSet:
+    """The learners of a run's agents in one process (the in-process runner, fleet.env's
+    Cart-v0): built one by one (``fleet.agent.learner.build_learner``, their initial tables
+    loaded), then stepped one by one or, when ``use_batch`` says so, handed to BatchLearners,
+    bit for bit the same (their generators and tables move into the batch).
+
+    ``step(ids, counts, fb, fd)`` steps the learners of ``ids`` (distinct) on their flat scans
+    and returns (actions, rewards) as lists, in the order of ``ids``; ``table``, ``steps`` and
+    ``digest`` read one learner, wherever its table is."""
+
+    def __init__(self, learners: dict, config: LearnerConfig, sensor_range: float, batch: str = "auto") -> None:
+        self.learners = learners
+        self.batch = None
+        if learners and use_batch(batch, len(learners), config):
+            order = list(learners.values())
+            self.rows = {aid: k for k, aid in enumerate(learners)}
+            self.batch = BatchLearners(config, order[0].motion, [lr.rng for lr in order], float(sensor_range),
+                                       [lr.q for lr in order])
+            for lr in order:
+                lr.q = None  # the batch holds the table now
+        self.name = "batch (numpy)" if self.batch is not None else "scalar"
+
+    def step(self, ids: list, counts: np.ndarray, fb: np.ndarray, fd: np.ndarray) -> tuple[list, list]:
+        if self.batch is not None:
+            rows = self.rows
+            acts, rewards, _ = self.batch.step(np.fromiter(map(rows.__getitem__, ids), np.int64, len(ids)),
+                                               counts, fb, fd)
+            return acts, rewards
+        learners = self.learners
+        b_all, d_all = fb.tolist(), fd.tolist()
+        acts, rewards = [], []
+        at = 0
+        for aid, n in zip(ids, counts.tolist()):
+            dec = learners[aid].step(b_all[at:at + n], d_all[at:at + n])
+            at += n
+            acts.append(dec.action)
+            rewards.append(dec.reward)
+        return acts, rewards
+
+    def table(self, aid) -> QTable:
+        return self.batch.qtable(self.rows[aid]) if self.batch is not None else self.learners[aid].q
+
+    def steps(self, aid) -> int:
+        return int(self.batch.steps[self.rows[aid]]) if self.batch is not None else self.learners[aid].steps
+
+    def digest(self, aid) -> bytes:
+        if self.batch is not None:
+            return self.batch.digest_and_coverage(self.rows[aid])[0]
+        return self.learners[aid].q.digest()

@@ -9,12 +9,7 @@ either way (docs/protocol.md, "Learner hosts").
 
 from __future__ import annotations
 
-from fleet.host.batch import BatchStepper, supports
-
-#: From this many learners on, a host steps them with numpy when it can: the measured
-#: break-even is about 25 (docs/performance.md).
-BATCH_MIN = 32
-BATCH_MODES = ("auto", "on", "off")
+from fleet.host.batch import BATCH_MIN, BATCH_MODES, BatchStepper, use_batch  # noqa: F401 (re-exported)
 
 
 def stepper_for(batch: str, n_learners: int):
@@ -27,9 +22,7 @@ def stepper_for(batch: str, n_learners: int):
     def make(config, slots, world):
         from fleet.agent.carry import ScalarStepper
 
-        if batch == "on" and not supports(config):
-            raise ConfigError(f"no batch learners for {config.approach} with the {config.lookahead} look-ahead")
-        if batch == "on" or (batch == "auto" and n_learners >= BATCH_MIN and supports(config)):
+        if use_batch(batch, n_learners, config):
             return BatchStepper(config, slots, world)
         return ScalarStepper(slots)
 

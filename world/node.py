@@ -52,6 +52,7 @@ class WorldNode:
         self.join_timeout, self.agent_timeout, self.wait_monitor = join_timeout, agent_timeout, wait_monitor
         self.monitor_up = threading.Event()
         self.world = World(spec.world, agent_ids=[])
+        self.world.check_room(spec.world.n_agents)  # free spots cannot exist for them: refused (exit 2)
         self.gate = TickGate(member=lambda aid: aid in self.world)
         self.roster = Roster(self.keys, lambda key: session.declare_publisher(key, congestion_control=BLOCK),
                              admit or (lambda aid, n=spec.world.n_agents: 0 <= aid < n))

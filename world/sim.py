@@ -32,6 +32,7 @@ from fleet.wire.world_config import WorldConfig
 # Random streams, one per purpose, each derived from the root seed (SeedSequence([seed, s])).
 _STREAM_OBSTACLES = 1
 _STREAM_AGENT = 2
+_STREAM_ROOM = 3
 
 #: From this many agents on, agents find each other through a per-tick grid instead of
 #: comparing every pair (below it the all-pairs matrix is cheaper).
@@ -51,6 +52,11 @@ def ragged_ranges(starts: np.ndarray, counts: np.ndarray) -> tuple[np.ndarray, n
 #: Candidates tried for an agent's free spot, and how many are drawn and tested at once.
 SPAWN_TRIES = 2000
 SPAWN_BATCH = 250
+#: The spawn raster's cells (World._spawn_raster): at least this many px wide, at most about
+#: this many cells.
+SPAWN_RASTER, SPAWN_RASTER_CELLS = 4.0, 2_000_000
+#: Points sampled to bound the room for agents (World.room_for_agents).
+ROOM_SAMPLES = 100_000
 
 
 class _AgentHash:
@@ -203,7 +209,9 @@ class World:
         self._sensed: Sensing | None = None
         self._nearest: np.ndarray = np.zeros(0)
         self._departed: dict[int, tuple[np.ndarray, float]] = {}  # start poses of agents that left
-        self._place(range(config.n_agents) if agent_ids is None else agent_ids, stop)
+        ids = range(config.n_agents) if agent_ids is None else agent_ids
+        self.check_room(len(ids))  # a density at which free spots cannot exist: refused before placing
+        self._place(ids, stop)
 
     # ----------------------------------------------------------------- obstacles
     def _append_obstacles(self, xy: np.ndarray, r: np.ndarray, border: bool) -> np.ndarray:
@@ -366,19 +374,109 @@ class World:
         self._spawn_cache = (cell, gx, gy, np.concatenate([[0], np.cumsum(count)[:-1]]), count, member[order])
         return self._spawn_cache
 
+    def _clearance(self, xs: np.ndarray, ys: np.ndarray, margin: float) -> np.ndarray:
+        """Each point's distance to the nearest obstacle's disc, among those of its spawn-grid
+        neighbourhood (inf when none is there: then every disc is more than ``margin`` away)."""
+        n = len(xs)
+        out = np.full(n, np.inf)
+        if not self.n_obstacles or not n:
+            return out
+        cell, gx, gy, start, count, flat = self._spawn_index(margin)
+        c = (np.clip((xs // cell).astype(np.int64), 0, gx - 1) * gy + np.clip((ys // cell).astype(np.int64), 0, gy - 1))
+        cnt = count[c]
+        row, pos = ragged_ranges(start[c], cnt)
+        if len(pos):
+            k = flat[pos]
+            d = np.hypot(self.obs_xy[k, 0] - xs[row], self.obs_xy[k, 1] - ys[row]) - self.obs_r[k]
+            nz = np.flatnonzero(cnt)
+            out[nz] = np.minimum.reduceat(d, (np.cumsum(cnt) - cnt)[nz])
+        return out
+
+    def _spawn_raster(self, margin: float, candidates: int):
+        """Cells of ``SPAWN_RASTER`` px or more over the world, each marked if every point in it
+        is closer than ``margin`` to an obstacle's disc (its centre is closer than margin less
+        half its diagonal, the distance being 1-Lipschitz): candidates falling there need no
+        exact test. Built once enough candidates were tested for it to pay (None until then)."""
+        key = (self._next_obstacle_id, self.n_obstacles, self.width, self.height, margin)
+        if getattr(self, "_raster_key", None) != key:
+            self._raster_key, self._raster, self._raster_tested = key, None, 0
+        if self._raster is None:
+            g = max(SPAWN_RASTER, math.sqrt(self.width * self.height / SPAWN_RASTER_CELLS))
+            nx, ny = int(math.ceil(self.width / g)), int(math.ceil(self.height / g))
+            self._raster_tested += candidates
+            if self._raster_tested < nx * ny // 4:
+                return None
+            cx = (np.arange(nx) + 0.5) * g
+            blocked = np.empty((nx, ny), dtype=bool)
+            cy = (np.arange(ny) + 0.5) * g
+            rows = max(1, 1_000_000 // ny)
+            for i in range(0, nx, rows):                 # in slabs: bounded memory
+                xs = np.repeat(cx[i:i + rows], ny)
+                ys = np.tile(cy, len(cx[i:i + rows]))
+                blocked[i:i + rows] = (self._clearance(xs, ys, margin) < margin - 0.7072 * g).reshape(-1, ny)
+            self._raster = (g, nx, ny, blocked)
+        return self._raster
+
     def _clear_of_obstacles(self, xs: np.ndarray, ys: np.ndarray, margin: float) -> np.ndarray:
-        """For each candidate, whether every obstacle's disc is at least ``margin`` away."""
+        """For each candidate, whether every obstacle's disc is at least ``margin`` away
+        (exactly: the raster only skips candidates that are surely too close)."""
         n = len(xs)
         if not self.n_obstacles:
             return np.ones(n, dtype=bool)
-        cell, gx, gy, start, count, flat = self._spawn_index(margin)
-        c = (np.clip((xs // cell).astype(np.int64), 0, gx - 1) * gy + np.clip((ys // cell).astype(np.int64), 0, gy - 1))
-        row, pos = ragged_ranges(start[c], count[c])
-        k = flat[pos]
-        d = np.hypot(self.obs_xy[k, 0] - xs[row], self.obs_xy[k, 1] - ys[row]) - self.obs_r[k]
-        bad = np.zeros(n, dtype=bool)
-        bad[row[d < margin]] = True
-        return ~bad
+        raster = self._spawn_raster(margin, n)
+        if raster is None:
+            return self._clearance(xs, ys, margin) >= margin
+        g, nx, ny, blocked = raster
+        ok = ~blocked[np.clip((xs // g).astype(np.int64), 0, nx - 1), np.clip((ys // g).astype(np.int64), 0, ny - 1)]
+        idx = np.flatnonzero(ok)
+        if len(idx):
+            ok[idx] = self._clearance(xs[idx], ys[idx], margin) >= margin
+        return ok
+
+    def room_for_agents(self, obstacles: bool = True, samples: int = ROOM_SAMPLES) -> int:
+        """An upper bound on how many agents can each get a free spot (``_free_spot``): among
+        this world's obstacles, or (``obstacles=False``) in its area alone.
+
+        A free spot keeps ``2 collision_distance`` (m) from every obstacle's disc and from the
+        sides, and an agent's centre keeps ``s = m + agent_size / 2`` from the others'. So discs
+        of radius s/2 around the spots are disjoint, and each lies in the region D of points
+        within s/2 of a free spot: inside the sides' margin less s/2 and, with ``obstacles``, at
+        least ``m - s/2`` from every obstacle's disc. Hence n pi (s/2)^2 <= area(D); D's area is
+        estimated from ``samples`` points (a generator of its own) and taken at the upper end of
+        a 4-sigma interval. Above the bound, free spots cannot exist for every agent; below it
+        they may (random placement fills about 55-60% of a packing)."""
+        c = self.config
+        m = 2 * c.collision_distance
+        half_s = (m + c.agent_size / 2) / 2
+        lo = min(m, self.width / 4), min(m, self.height / 4)
+        x0, y0 = max(0.0, lo[0] - half_s), max(0.0, lo[1] - half_s)
+        x1, y1 = min(self.width, self.width - lo[0] + half_s), min(self.height, self.height - lo[1] + half_s)
+        box = (x1 - x0) * (y1 - y0)
+        clearance = m - half_s
+        f = 1.0
+        if obstacles and self.n_obstacles and clearance + float(self.obs_r.max()) > 0:
+            rng = np.random.default_rng(np.random.SeedSequence([c.seed, _STREAM_ROOM]))
+            u = rng.random((samples, 2))
+            free = self._clearance(x0 + (x1 - x0) * u[:, 0], y0 + (y1 - y0) * u[:, 1], clearance) >= clearance
+            f = float(free.mean())
+            f = min(1.0, f + 4 * math.sqrt(f * (1 - f) / samples) + 1 / samples)
+        return int(box * f / (math.pi * half_s * half_s))
+
+    def check_room(self, n_agents: int) -> None:
+        """ConfigError (one line) if ``n_agents`` cannot each get a spot clear of the others in
+        this area, whatever the obstacles (``room_for_agents(obstacles=False)``). Between that
+        and the room the obstacles leave, the world is crowded: agents that find no free spot
+        start at their last candidate (``_free_spot``), closer to obstacles."""
+        if n_agents <= 0:
+            return
+        most = self.room_for_agents(obstacles=False)
+        if n_agents > most:
+            c = self.config
+            m = 2 * c.collision_distance
+            raise ConfigError(
+                f"{n_agents} agents cannot each get a spot {m + c.agent_size / 2:g} px from the others in "
+                f"{self.width:g}x{self.height:g} px: at most {most} fit ({most / (self.width * self.height) * 1e6:.0f} "
+                f"per million px^2); give a larger --size or fewer --agents")
 
     def _place(self, agent_ids, stop=None) -> None:
         """Add agents at free spots, in order; each one's spot and heading follow from (seed, id).

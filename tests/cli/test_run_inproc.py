@@ -136,3 +136,26 @@ def test_a_bad_initial_table_exits_2_before_anything_starts(tmp_path, transport,
     r = fleet("run", "--transport", transport, "--duration", "1", "--qtables", str(tables), "--out", str(tmp_path / "o"))
     assert r.returncode == 2 and "agent-3.qtable" in r.stderr and len(r.stderr.strip().splitlines()) == 1
     assert not (tmp_path / "o" / "logs").exists()                 # no process was started
+
+
+@pytest.mark.parametrize("approach", ["angle-distance", "cardinal"])
+def test_batch_learners_in_process_give_the_same_run(tmp_path, approach):
+    # from BATCH_MIN learners on the runner steps them with numpy: the same run, bit for bit
+    la = {"approach": approach}
+    kw = {"world": {"n_agents": 40, "n_obstacles": 200}, "learner": la, "duration": 6, "checkpoint_every": 300}
+    scalar = run_inproc(spec(tmp_path, "scalar", **kw), progress=False, batch="off")
+    auto = run_inproc(spec(tmp_path, "auto", **kw), progress=False)
+    assert scalar["digest"] == auto["digest"]
+    for key in ("collisions", "leaves", "distance", "negative_rewards", "mean_reward"):
+        assert scalar[key] == auto[key], key
+    for aid in (0, 17, 39):
+        a = QTable.load(tmp_path / "scalar" / "qtables" / f"agent-{aid}.qtable", approach)[0]
+        b = QTable.load(tmp_path / "auto" / "qtables" / f"agent-{aid}.qtable", approach)[0]
+        assert a.q == b.q and a.visits == b.visits and a.coverage() > 0
+
+
+def test_batch_on_where_no_batch_learner_exists_is_one_line(tmp_path):
+    r = fleet("run", "--transport", "inproc", "--clock", "lockstep", "--agents", "4", "--duration", "1",
+              "--learner", "q-learning", "--batch", "on", "--out", str(tmp_path / "r"))
+    assert r.returncode == 2 and "--batch on: no batch learners for q-learning" in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1 and not (tmp_path / "r").exists()

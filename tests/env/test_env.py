@@ -94,3 +94,21 @@ def test_the_paper_s_sarsa_through_the_parallel_env_is_fleet_run_s_run(tmp_path,
     assert (e.totals["collisions"], e.totals["leaves"]) == (summary["collisions"], summary["leaves"])
     assert e.totals["collisions"] > 0
     assert e.collisions_per_distance() == pytest.approx(summary["collisions_per_distance"], abs=1e-6)
+
+
+@pytest.mark.parametrize("approach", APPROACHES)
+def test_cart_v0_s_other_carts_are_the_same_learners_batched(approach):
+    # 40 carts: the 39 others are stepped with numpy from BATCH_MIN on, bit for bit the scalar ones
+    from fleet.env.cart import CartEnv
+
+    runs = []
+    for batch in ("off", "auto"):
+        e = CartEnv(approach=approach, agents=40, obstacles=200, batch=batch)
+        obs, _ = e.reset(seed=5)
+        assert e._learners.name == ("scalar" if batch == "off" else "batch (numpy)")
+        seq = [int(obs)]
+        for t in range(300):
+            obs, r, _, _, _ = e.step(t % 4 if t % 7 else 0)
+            seq += [int(obs), r]
+        runs.append((seq, e.par.totals, e.par.world.digest_bytes()))
+    assert runs[0] == runs[1]

@@ -432,3 +432,45 @@ def test_sense_all_is_sense_and_look_in_one_scan():
         ea, eb = a.step(acts), b.step(acts)
         assert ea.collided == eb.collided and ea.left == eb.left
     assert a.digest_bytes() == b.digest_bytes() and (a.frozen > 0).any()
+
+
+def greedy_lattice_packing(w: World, step: float = 1.0) -> int:
+    """Agents placed greedily on a fine lattice by the free-spot rules: a packing the room bound
+    must not be under."""
+    m = 2 * w.config.collision_distance
+    s = m + w.config.agent_size / 2
+    lo = min(m, w.width / 4), min(m, w.height / 4)
+    xs, ys = np.meshgrid(np.arange(lo[0], w.width - lo[0], step), np.arange(lo[1], w.height - lo[1], step))
+    xs, ys = xs.ravel(), ys.ravel()
+    ok = w._clearance(xs, ys, m) >= m
+    placed = []
+    for x, y in zip(xs[ok].tolist(), ys[ok].tolist()):
+        if all((x - px) ** 2 + (y - py) ** 2 >= s * s for px, py in placed[-400:]):
+            placed.append((x, y))
+    return len(placed)
+
+
+@pytest.mark.parametrize("obstacles", [0, 40, 400])
+def test_the_room_for_agents_is_an_upper_bound(obstacles):
+    w = World(WorldConfig(width=300, height=200, n_agents=0, n_obstacles=obstacles, seed=2))
+    packed = greedy_lattice_packing(w)
+    room = w.room_for_agents()
+    assert packed <= room <= w.room_for_agents(obstacles=False)
+    assert room < 3 * packed + 5                                  # and not a useless one
+
+
+def test_a_density_free_spots_cannot_exist_for_is_refused_and_a_crowded_one_built():
+    with pytest.raises(ConfigError, match="5000 agents cannot each get a spot 25 px from the others.*at most 1776"):
+        World(WorldConfig(n_agents=5000))
+    w = World(WorldConfig(n_agents=1000, n_obstacles=2500, seed=1))   # crowded: built, some close to obstacles
+    assert len(w.ids) == 1000 and w.room_for_agents() < 1000
+    assert (w._clearance(w.pos[:, 0], w.pos[:, 1], 20.0) < 20.0).any()
+
+
+def test_the_spawn_raster_only_skips_candidates_that_are_too_close():
+    w = World(WorldConfig(n_agents=0, n_obstacles=2500, seed=3))
+    rng = np.random.default_rng(0)
+    xs, ys = rng.uniform(0, w.width, 200_000), rng.uniform(0, w.height, 200_000)
+    exact = w._clearance(xs, ys, 20.0) >= 20.0
+    assert w._spawn_raster(20.0, 10**9) is not None              # enough candidates: the raster is built
+    assert (w._clear_of_obstacles(xs, ys, 20.0) == exact).all() and exact.any() and not exact.all()
