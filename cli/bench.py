@@ -9,7 +9,10 @@ Figures (benchmarks, never timed tests):
 - the world's step time (sensing included) as agents and obstacles grow at constant density;
 - peak RSS of every kind of process; messages per second on the busiest key;
 - what --record costs: lockstep ticks/s with over without, realtime misses, a 300 s file's size;
-- fleet.env's agent-steps per second at 25 and 1,000 agents, beside MAgent2's when installed.
+- fleet.env's agent-steps per second at 25 and 1,000 agents, beside MAgent2's when installed;
+- scale (issue 16): in-process lockstep with the batch learners against the scalar ones (25 and
+  1,000 agents, interleaved pairs), 10,000 agents in process and on learner hosts, building a
+  crowded world, refusing an impossible density.
 """
 
 from __future__ import annotations
@@ -51,14 +54,24 @@ def fleet_summary(*args: str) -> dict:
         return json.loads(r.stdout)
 
 
-def bench_inproc(seconds: float, record: bool = False) -> dict:
+def bench_inproc(seconds: float, record: bool = False, agents: int = 25, batch: str = "auto") -> dict:
     from fleet.cli.inproc import run_inproc
     from fleet.wire.spec import RunSpec
     from fleet.wire.world_config import WorldConfig
 
+    if agents != 25:  # at the paper's density
+        scale = (agents / 25) ** 0.5
+        with tempfile.TemporaryDirectory() as d:
+            w = WorldConfig(width=float(round(1184 * scale)), height=float(round(761 * scale)), n_agents=agents,
+                            n_obstacles=10 * agents, seed=1)
+            s = run_inproc(RunSpec(world=w, duration=seconds, clock="lockstep", transport="inproc",
+                                   out=Path(d) / "run"), progress=False, write_qtables=False, batch=batch)
+        return {"ticks": s["ticks"], "ticks_per_s": s["ticks_per_second"], "digest": s["digest"]}
+
     with tempfile.TemporaryDirectory() as d:
         s = run_inproc(RunSpec(world=WorldConfig(seed=1), duration=seconds, clock="lockstep", transport="inproc",
-                               out=Path(d) / "run"), progress=False, write_qtables=False, record=record)
+                               out=Path(d) / "run"), progress=False, write_qtables=False, record=record,
+                       batch=batch)
     out = {"ticks": s["ticks"], "ticks_per_s": s["ticks_per_second"], "rss_mb": s["rss_mb"]["world"]}
     if record:
         out["recording_bytes"] = s["recording"]["bytes"]
@@ -183,6 +196,60 @@ def bench_magent2(map_size: int = 112, steps: int = 60) -> dict | None:
     return {"env": "battle_v4", "map_size": map_size, "agents": n0, "agent_steps_per_s": round(done / dt)}
 
 
+def bench_scale(quick: bool, inproc_25: float, say=print) -> dict:
+    """Issue 16's figures, each beside its baseline in the same run: in-process lockstep with
+    the batch learners over the scalar ones (medians of interleaved pairs, same digest), a
+    10,000-agent world in process and on learner hosts, building 1,000 agents among 2,500
+    obstacles at the default size, and how fast an impossible density is refused."""
+    import statistics
+
+    from fleet.wire.errors import ConfigError
+    from fleet.wire.world_config import WorldConfig
+    from fleet.world.sim import World
+
+    out: dict = {}
+    for agents, secs, pairs in ((25, 4.0 if quick else 20.0, 1 if quick else 3),
+                                (1000, 1.0 if quick else 4.0, 1 if quick else 2)):
+        say(f"scale: in-process lockstep, {agents} agents, batch learners against scalar ({pairs} pairs) ...")
+        on, off, same = [], [], True
+        for _ in range(pairs):
+            a, b = bench_inproc(secs, agents=agents, batch="off"), bench_inproc(secs, agents=agents, batch="on")
+            off.append(a["ticks_per_s"])
+            on.append(b["ticks_per_s"])
+            same = same and (agents == 25 or a["digest"] == b["digest"])
+        out[f"inproc_{agents}"] = {"scalar": off, "batch": on,
+                                   "ratio": round(statistics.median([x / y for x, y in zip(on, off)]), 3),
+                                   **({"digest_equal": same} if agents != 25 else {})}
+    out["inproc_25"]["auto_ticks_per_s"] = inproc_25  # what --batch auto does at 25 (the run's first figure)
+    say("scale: building 1,000 agents among 2,500 obstacles (1184x761), and an impossible density ...")
+    t0 = time.perf_counter()
+    World(WorldConfig(n_agents=1000, n_obstacles=2500, seed=1))
+    out["build_1000_2500_s"] = round(time.perf_counter() - t0, 3)
+    t0 = time.perf_counter()
+    try:
+        World(WorldConfig(n_agents=5000, seed=1))
+    except ConfigError as e:
+        out["refused"] = {"agents": 5000, "seconds": round(time.perf_counter() - t0, 3), "error": str(e)}
+    t0 = time.perf_counter()
+    r = subprocess.run([sys.executable, "-m", "fleet", "run", "--agents", "5000", "--no-progress"], capture_output=True,
+                       text=True, timeout=120)
+    out["refused"]["cli_seconds"] = round(time.perf_counter() - t0, 3)
+    out["refused"]["cli_exit"] = r.returncode
+    big = 2500 if quick else 10_000
+    say(f"scale: in-process lockstep, {big} agents at the paper's density ...")
+    s = fleet_summary("--transport", "inproc", "--clock", "lockstep", *paper_density(big), "--duration",
+                      "0.4" if quick else "1", "--seed", "1")
+    out["inproc_big"] = {"agents": big, "ticks_per_s": s["ticks_per_second"], "world_rss_mb": s["rss_mb"]["world"],
+                         "wall_s": s["wall_seconds"]}
+    if not quick:
+        say(f"scale: zenoh lockstep, {big} agents on 4 learner hosts ...")
+        h = fleet_summary("--clock", "lockstep", *paper_density(big), "--duration", "1", "--seed", "1",
+                          "--agents-per-process", str(big // 4), "--no-dashboard")
+        out["hosts_big"] = {"agents": big, "hosts": 4, "ticks_per_s": h["ticks_per_second"],
+                            "rss_mb": h["rss_mb"], "digest_equal": h["digest"] == s["digest"]}
+    return out
+
+
 def paper_density(agents: int) -> list[str]:
     """Options for a world of ``agents`` at the paper's density: 10 obstacles per agent, and
     the paper's 1184 x 761 area per 25 agents."""
@@ -251,11 +318,13 @@ def run_bench(quick: bool = False, plot: Path | None = None, say=print) -> dict:
     hosted["hosts"] = big // per
     res["hosts_realtime"] = hosted
     sizes = ((25, 250), (100, 1000), (250, 2500)) if quick else ((25, 250), (100, 1000), (250, 2500), (500, 5000),
-                                                                  (1000, 10000))
+                                                                  (1000, 10000), (2500, 25000), (5000, 50000),
+                                                                  (10000, 100000))
     res["world_step_ms"] = []
     for a, o in sizes:
         say(f"world step, {a} agents, {o} obstacles ...")
-        res["world_step_ms"].append({"agents": a, "obstacles": o, "step_ms": bench_world(a, o, 100 if quick else 300)})
+        res["world_step_ms"].append({"agents": a, "obstacles": o,
+                                     "step_ms": bench_world(a, o, 100 if quick else (300 if a <= 1000 else 60))})
     say("fleet.env ParallelEnv, 25 and 1,000 agents, random actions, beside MAgent2 (interleaved) ...")
     res["env_parallel"] = [r for r in (bench_env(25, 400), bench_env(1000, 60 if quick else 200)) if r]
     res["magent2"] = bench_magent2(steps=30 if quick else 100)
@@ -268,6 +337,10 @@ def run_bench(quick: bool = False, plot: Path | None = None, say=print) -> dict:
             ratios.append(e["agent_steps_per_s"] / m["agent_steps_per_s"])
         res["env_vs_magent2"] = round(statistics.median(ratios), 2)
         res["env_vs_magent2_pairs"] = [round(r, 2) for r in ratios]
+    res["scale"] = bench_scale(quick, res["inproc_lockstep"]["ticks_per_s"], say)
+    if res.get("hosts_lockstep"):
+        one = res["hosts_lockstep"][-1]
+        one["ratio_to_inproc"] = round(one["ticks_per_s"] / res["inproc_lockstep"]["ticks_per_s"], 3)
     res["rss_mb"] = res["zenoh_lockstep"]["rss_mb"]
     if plot is not None:
         _plot(res["world_step_ms"], plot)
@@ -361,6 +434,26 @@ def table(res: dict) -> str:
              f"{rr['with']} / {rr['without']}"),
             (f"--record: 300 s of 25 agents ({sz['source']}), MB", sz["mb"]),
         ]
+    sc = res.get("scale")
+    if sc:
+        a, b = sc["inproc_25"], sc["inproc_1000"]
+        rows += [
+            ("scale: in-process 25 agents, batch / scalar learners (median of pairs)",
+             f"x{a['ratio']} ({a['batch']} / {a['scalar']} ticks/s)"),
+            ("scale: in-process 1,000 agents / 10,000 obstacles, batch / scalar",
+             f"x{b['ratio']} ({b['batch']} / {b['scalar']} ticks/s; same digest {b['digest_equal']})"),
+            ("scale: build 1,000 agents among 2,500 obstacles (s)", sc["build_1000_2500_s"]),
+            ("scale: an impossible density refused in (s; the CLI, interpreter included)",
+             f"{sc['refused']['seconds']}; {sc['refused']['cli_seconds']} (exit {sc['refused']['cli_exit']})"),
+            (f"scale: in-process {sc['inproc_big']['agents']} agents (ticks/s; world peak RSS MiB)",
+             f"{sc['inproc_big']['ticks_per_s']}; {sc['inproc_big']['world_rss_mb']}"),
+        ]
+        if "hosts_big" in sc:
+            hb = sc["hosts_big"]
+            rows.append((f"scale: zenoh lockstep {hb['agents']} agents on {hb['hosts']} hosts (ticks/s; same digest)",
+                         f"{hb['ticks_per_s']}; {hb['digest_equal']}"))
+    if res.get("hosts_lockstep") and "ratio_to_inproc" in res["hosts_lockstep"][-1]:
+        rows.append(("zenoh lockstep, 25 agents on 1 host / in-process", res["hosts_lockstep"][-1]["ratio_to_inproc"]))
     rss = res["rss_mb"]
     rows.append(("peak RSS MiB: world / monitor / agent (max)", f"{rss['world']} / {rss['monitor']} / {rss['agent_max']}"))
     rows.append((f"busiest key {z['busiest_key']} (msg/s)", z["busiest_key_msgs_per_s"]))

@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 from typing import Callable, Iterable
 
 
-@dataclass
+@dataclass(slots=True)
 class Tally:
     """Counters over some span (a second, an agent, the whole run)."""
 
@@ -129,31 +129,43 @@ class Metrics:
             t.leaves += len(left)
             t.distance += step * len(moved)
             t.agent_ticks += present
-        agent = self._agent
+        get, agent = self.agents.get, self._agent  # (get first: the common case, no call)
         for aid in decided:
-            agent(aid).decisions += 1
+            (get(aid) or agent(aid)).decisions += 1
         for aid in collided:
-            agent(aid).collisions += 1
+            (get(aid) or agent(aid)).collisions += 1
         for aid in entered:
-            agent(aid).collision_events += 1
+            (get(aid) or agent(aid)).collision_events += 1
         for aid in left:
-            agent(aid).leaves += 1
+            (get(aid) or agent(aid)).leaves += 1
         for aid in moved:
-            agent(aid).distance += step
+            (get(aid) or agent(aid)).distance += step
         self.last_tick = max(self.last_tick, tick)
 
     def record_rewards(self, tick: int, ids: Iterable[int], rewards: Iterable[float | None]) -> None:
         """The rewards of one tick's deciders (None: not known), as ``record_reward`` each, in
         order (so every sum adds the same numbers in the same order)."""
-        tot, sec, agent = self.total, self._second(tick), self._agent
+        tot, sec = self.total, self._second(tick)
+        get, agent = self.agents.get, self._agent
+        # the totals' and the second's sums in locals: the same additions in the same order
+        tot_sum, sec_sum, n, neg = tot.reward_sum, sec.reward_sum, 0, 0
         for aid, r in zip(ids, rewards):
             if r is None:
                 continue
-            neg = 1 if r < 0 else 0
-            for t in (tot, sec, agent(aid)):
-                t.reward_sum += r
-                t.rewards += 1
-                t.negative_rewards += neg
+            tot_sum += r
+            sec_sum += r
+            n += 1
+            t = get(aid) or agent(aid)
+            t.reward_sum += r
+            t.rewards += 1
+            if r < 0:
+                neg += 1
+                t.negative_rewards += 1
+        tot.reward_sum, sec.reward_sum = tot_sum, sec_sum
+        tot.rewards += n
+        sec.rewards += n
+        tot.negative_rewards += neg
+        sec.negative_rewards += neg
 
     def record_reward(self, aid: int, tick: int, reward: float) -> None:
         """A learner's reward for its decision step at ``tick``."""

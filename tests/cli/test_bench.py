@@ -41,3 +41,10 @@ def test_bench_quick_prints_every_figure(tmp_path):
     rec = res["recording"]
     assert rec["zenoh_lockstep_ticks_per_s"]["ratio"] > 0 and rec["inproc_lockstep_ticks_per_s"]["ratio"] > 0
     assert all(m >= 0 for m in rec["realtime_25_misses"]["with"]) and rec["size_300s_25_agents"]["bytes"] > 100_000
+    # issue 16's figures, each beside its baseline in the same run
+    sc = res["scale"]
+    assert sc["inproc_1000"]["digest_equal"] is True and sc["inproc_1000"]["ratio"] > 0
+    assert sc["inproc_25"]["ratio"] > 0 and sc["build_1000_2500_s"] > 0
+    assert sc["refused"]["cli_exit"] == 2 and "cannot each get a spot" in sc["refused"]["error"]
+    assert sc["inproc_big"]["agents"] == 2500 and sc["inproc_big"]["ticks_per_s"] > 0
+    assert hl[-1]["ratio_to_inproc"] > 0
