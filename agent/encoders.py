@@ -79,11 +79,10 @@ class AngleDistanceEncoder:
     def observe(self, bearings: list[float], distances: list[float]) -> Nearest:
         if not distances:
             return self._none
-        k = min(range(len(distances)), key=distances.__getitem__)
-        d = distances[k]
+        d = min(distances)                  # the first of the nearest, at C speed
         if d >= self.sensor_range:
             return self._none
-        return Nearest(bearings[k], d, True)
+        return Nearest(bearings[distances.index(d)], d, True)
 
     def indices(self, obs: Nearest) -> tuple[int, int]:
         """(a', d'): formula (1) a' = a / 360 * (H - 1) and (2) d' = d / 100 * (W - 1),

@@ -13,11 +13,16 @@ A tick::
     actions, decisions = driver.collect(sensing, clock.deadline(published_at))
     events = world.step(actions)
     checkpoint() every checkpoint_every ticks of the World
-    [realtime: the next tick is sensed and delivered here, before the events: pipelining]
+    [pipelined: the next tick is sensed and delivered here, before the events]
     driver.stepped(events, decisions)         # events, metrics, snapshots
     sleep until the next tick (realtime)
 
 While ``driver.paused()``, no tick is stepped: ``driver.idle()`` runs once per period instead.
+
+Pipelining (realtime clocks, and drivers whose ``pipeline`` is true: the world process's, whose
+learners are elsewhere) sends tick k+1's scans before tick k's events go out, so the learners
+compute while the world publishes its events and snapshots. It changes no tick: the events of
+tick k are those of tick k, and the world moves only in ``world.step``.
 """
 
 from __future__ import annotations
@@ -42,9 +47,10 @@ class Driver(Protocol):
 def run_ticks(world, clock: Clock, driver: Driver, stop: threading.Event, total: int | None = None,
               checkpoint_every: int | None = None, checkpoint: Callable[[], None] | None = None) -> int:
     """Tick ``world`` until it reaches ``total`` ticks (None: until ``stop``); returns the
-    ticks stepped. Realtime clocks pipeline: tick k+1 is sensed and delivered right after
-    tick k is stepped, so the learners work while the world would sleep."""
-    pipelined = clock.realtime
+    ticks stepped. Realtime clocks and drivers with ``pipeline`` set pipeline: tick k+1 is
+    sensed and delivered right after tick k is stepped, so the learners work while the world
+    publishes tick k's events (and, in realtime, while it would sleep)."""
+    pipelined = clock.realtime or bool(getattr(driver, "pipeline", False))
     stepped = 0
 
     def more() -> bool:

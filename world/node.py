@@ -44,6 +44,10 @@ BLOCK, DROP = zenoh.CongestionControl.BLOCK, zenoh.CongestionControl.DROP
 class WorldNode:
     """The world's side of the protocol. ``run()`` blocks until the run ends or ``stop``."""
 
+    #: The tick cycle sends the next tick's scans before this tick's events, in lockstep too: the
+    #: learners (other processes) compute while the world publishes (world/cycle.py).
+    pipeline = True
+
     def __init__(self, spec: RunSpec, session: zenoh.Session, stop: threading.Event, join_timeout: float = 30.0,
                  agent_timeout: float = 2.0, resume: bool = False, wait_monitor: bool = False,
                  admit=None) -> None:
@@ -155,9 +159,9 @@ class WorldNode:
             box.update(reply)
             done.set()
 
-    def _member(self, aid: int, up: bool, host: str | None) -> None:
-        what = self.roster.apply(self.world, aid, up, host)
-        if what:
+    def _member(self, aid: int, up: bool, host: str | None, added: bool = False, quiet: bool = False) -> None:
+        what = self.roster.apply(self.world, aid, up, host, added)
+        if what and not quiet:
             log.info("agent %d %s at tick %d%s", aid, what, self.world.tick, f" on host {host}" if host else "")
 
     def paused(self) -> bool:
@@ -225,8 +229,14 @@ class WorldNode:
                 events.append(self.membership.get_nowait())
             except queue.Empty:
                 break
-        for aid, host in Roster.settle(events):
-            self._member(aid, True, host)
+        settled = Roster.settle(events)
+        new = [aid for aid, _ in settled if aid not in self.world]
+        self.world.add_agents(new)  # in one pass, in id order: the spots of adding them one by one
+        quiet, fresh = len(settled) > 100, set(new)
+        for aid, host in settled:
+            self._member(aid, True, host, added=aid in fresh, quiet=quiet)
+        if quiet:
+            log.info("%d agents joined at tick %d (%d of them new)", len(settled), self.world.tick, len(new))
         for aid in [a for a in self.world.ids if not self.roster.routed(a)]:
             self.world.remove_agent(aid)
             log.info("agent %d of the checkpoint is not back: it left", aid)

@@ -68,13 +68,15 @@ class Roster:
         return self.carriers.rejected
 
     # ------------------------------------------------------------------ the tick loop's view
-    def apply(self, world, aid: int, up: bool, host: str | None) -> str | None:
+    def apply(self, world, aid: int, up: bool, host: str | None, added: bool = False) -> str | None:
         """Make the World and the publishers follow one token change; returns what happened
-        (``"joined"``, ``"moved"``, ``"left"``) or None."""
+        (``"joined"``, ``"moved"``, ``"left"``) or None. ``added``: the agent was just added
+        to the World by the caller (a burst of joins placed at once), so it joins."""
         if up:
             what = None
-            if aid not in world:
-                world.add_agent(aid)
+            if aid not in world or added:
+                if aid not in world:
+                    world.add_agent(aid)
                 what = "joined"
             elif self.carrier.get(aid, -1) == host:
                 return None

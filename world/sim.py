@@ -521,6 +521,11 @@ class World:
         """Place a new agent at a free spot; the spot and heading follow from (seed, id)."""
         self._place([agent_id])
 
+    def add_agents(self, agent_ids) -> None:
+        """``add_agent`` for each, in order, in one pass (the same spots: a world starting with
+        thousands of agents places them in linear time, not one array copy per agent)."""
+        self._place(list(agent_ids))
+
     def remove_agent(self, agent_id: int) -> None:
         """Take an agent out of the world (it left the fleet)."""
         if agent_id not in self._slot:

@@ -139,3 +139,16 @@ def test_a_stop_ends_the_cycle_at_the_next_tick():
                 stop.set()
 
     assert run_ticks(w, Clock(125.0, realtime=False), Stopper(), stop) == 5
+
+
+def test_a_driver_that_pipelines_does_so_in_lockstep_and_the_world_is_the_same():
+    class Piped(Recorder):
+        pipeline = True
+
+    a, b = (World(WorldConfig(n_agents=3, n_obstacles=20, seed=2)) for _ in range(2))
+    d = Piped()
+    run_ticks(a, Clock(125.0, realtime=False), d, threading.Event(), total=3)
+    assert d.calls == ["between", ("deliver", 0), ("collect", 0), "between", ("deliver", 1), "stepped",
+                       ("collect", 1), "between", ("deliver", 2), "stepped", ("collect", 2), "stepped"]
+    run_ticks(b, Clock(125.0, realtime=False), Recorder(), threading.Event(), total=3)
+    assert a.digest_bytes() == b.digest_bytes()
