@@ -198,8 +198,12 @@ class Ingest:
 
     def finals_in(self, expected: set[int]) -> bool:
         """Whether every agent of ``expected`` has sent its final report."""
+        return self.finals_missing(expected) == 0
+
+    def finals_missing(self, expected: set[int]) -> int:
+        """How many agents of ``expected`` have not sent their final report yet."""
         with self._lock:
-            return expected <= {aid for aid, r in self.reports.items() if r.get("final")}
+            return len(expected - {aid for aid, r in self.reports.items() if r.get("final")})
 
     def members(self) -> set[int]:
         """The agents of the run: those that reported (a learner reports as soon as it starts; a

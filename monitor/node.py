@@ -39,6 +39,10 @@ STATE = "monitor-state.json"
 FLUSH_S = 0.5
 
 
+#: Longest the end of a run waits for final reports that keep arriving (seconds).
+FINALS_CAP_S = 120.0
+
+
 class MonitorNode:
     def __init__(self, session: zenoh.Session, run: str, out: Path, stop: threading.Event,
                  report_wait: float = 3.0, config_timeout: float = 30.0, dashboard_port: int | None = None,
@@ -228,11 +232,19 @@ class MonitorNode:
                 self._drain(block=0.05)
         expected = self.ingest.members()
         # (no done: the world is gone or never ran, so the learners may never hear the end)
-        t_end = time.monotonic() + (self.report_wait if self.done_event.is_set() else 1.5)
+        # the final reports: up to report_wait, and longer while they keep coming (a host of
+        # thousands of learners sends its finals one by one), up to FINALS_CAP_S in all
+        wait = self.report_wait if self.done_event.is_set() else 1.5
+        t0 = time.monotonic()
+        t_end, missing = t0 + wait, None
         while time.monotonic() < t_end:
             self._drain(block=0.05)
-            if self.ingest.finals_in(expected) and self.events.empty():
+            now_missing = self.ingest.finals_missing(expected)
+            if now_missing == 0 and self.events.empty():
                 break
+            if missing is not None and now_missing < missing:
+                t_end = min(t0 + FINALS_CAP_S, max(t_end, time.monotonic() + wait))
+            missing = now_missing
         self._drain()
         metrics = self.ingest.metrics
         self.out.append_series(metrics.rows(final=True))

@@ -41,6 +41,10 @@ STATE = "world-state.msgpack"
 BLOCK, DROP = zenoh.CongestionControl.BLOCK, zenoh.CongestionControl.DROP
 
 
+#: Longest the world's router waits after its done for the learners to leave (seconds).
+DONE_LINGER_S = 10.0
+
+
 class WorldNode:
     """The world's side of the protocol. ``run()`` blocks until the run ends or ``stop``."""
 
@@ -273,7 +277,13 @@ class WorldNode:
             self.checkpoints.save(w, self.gate)
             done_pub.put(encode("done", **done))
             log.info("done at tick %d (%s)", w.tick, reason)
-            time.sleep(0.2)  # let the done message leave before the session closes
+            # The router stays up until the learners are gone: their final reports reach the
+            # monitor through it (a host of 1,000 learners sends 1,000, and a router that closed
+            # right after the done lost most of them), bounded by DONE_LINGER_S.
+            t_end = time.monotonic() + DONE_LINGER_S
+            while self.roster.alive_now() and time.monotonic() < t_end:
+                time.sleep(0.05)
+            time.sleep(0.2)  # let the done message (and the last reports) leave before the session closes
             return done
         finally:
             self.roster.close()

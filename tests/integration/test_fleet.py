@@ -128,6 +128,17 @@ def test_vectorised_learner_hosts_give_the_same_run_as_in_process(tmp_path, run_
     assert "batch (numpy)" in (tmp_path / "h" / "logs" / "host-32.log").read_text()
 
 
+def test_a_host_of_thousands_gets_every_final_report_to_the_monitor(tmp_path, run_id):
+    # 2,000 final reports at the done: the world's router stays up until the learners are gone
+    # (it used to close at once, and most of them were lost: a wrong digest)
+    common = ["--clock", "lockstep", "--agents", "2000", "--obstacles", "2000", "--size", "6000x4000",
+              "--duration", "0.2", "--seed", "3"]
+    hosted = fleet_run(*common, "--agents-per-process", "2000", "--no-dashboard", "--run", run_id,
+                       "--out", str(tmp_path / "h"), timeout=240)
+    inproc = fleet_run(*common, "--transport", "inproc", "--out", str(tmp_path / "i"))
+    assert hosted["agents"] == 2000 and hosted["digest"] == inproc["digest"]
+
+
 def test_status_of_a_running_fleet(tmp_path, run_id, spawn):
     from fleet.wire.transport import free_port
 
