@@ -247,6 +247,15 @@ def bench_scale(quick: bool, inproc_25: float, say=print) -> dict:
                           "--agents-per-process", str(big // 4), "--no-dashboard")
         out["hosts_big"] = {"agents": big, "hosts": 4, "ticks_per_s": h["ticks_per_second"],
                             "rss_mb": h["rss_mb"], "digest_equal": h["digest"] == s["digest"]}
+        largest, tried = None, []
+        for n in (1000, 1500, 2000, 3000):
+            say(f"scale: largest realtime fleet on learner hosts of 500: trying {n} agents, 30 s ...")
+            r = realtime(n, 30.0, *paper_density(n)[2:], "--agents-per-process", "500")
+            tried.append({"agents": n, "miss_rate": r["miss_rate"]})
+            if r["miss_rate"] > 0.01:
+                break
+            largest = n
+        out["largest_realtime_on_hosts"] = {"agents": largest, "max_miss_rate": 0.01, "tried": tried}
     return out
 
 
@@ -448,6 +457,11 @@ def table(res: dict) -> str:
             (f"scale: in-process {sc['inproc_big']['agents']} agents (ticks/s; world peak RSS MiB)",
              f"{sc['inproc_big']['ticks_per_s']}; {sc['inproc_big']['world_rss_mb']}"),
         ]
+        if "largest_realtime_on_hosts" in sc:
+            lr = sc["largest_realtime_on_hosts"]
+            probes = ", ".join(f"{t['agents']}: {100 * t['miss_rate']:.2f}%" for t in lr["tried"])
+            rows.append(("scale: largest realtime fleet on hosts of 500 with <= 1% misses (30 s probes)",
+                         f"{lr['agents']} ({probes})"))
         if "hosts_big" in sc:
             hb = sc["hosts_big"]
             rows.append((f"scale: zenoh lockstep {hb['agents']} agents on {hb['hosts']} hosts (ticks/s; same digest)",

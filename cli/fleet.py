@@ -26,6 +26,7 @@ from fleet.monitor.rundir import RunDir
 from fleet.options import to_argv
 from fleet.wire.errors import RunError
 from fleet.wire.keys import Keys
+from fleet.wire.messages import DONE_LINGER_S
 from fleet.wire.spec import RunSpec
 from fleet.wire.transport import (
     check_endpoint,
@@ -238,9 +239,10 @@ def run_fleet(spec: RunSpec, listen: str | None = None, stop: threading.Event | 
                 elif monitor.poll() is not None:
                     if monitor.returncode != 0:
                         raise RunError(f"the monitor failed (code {monitor.returncode}); see {fleet.out}/logs/monitor.log")
-                    # the monitor got the world's done and finished first: the world is exiting
+                    # the monitor got the world's done and finished first: the world is exiting,
+                    # once its learners have left (DONE_LINGER_S)
                     try:
-                        world.wait(SHUTDOWN_S)
+                        world.wait(SHUTDOWN_S + DONE_LINGER_S)
                     except subprocess.TimeoutExpired:
                         pass
                     break

@@ -35,6 +35,9 @@ MAX_STEP = 1e4        # px an agent moves in a tick
 #: A receiver that has seen tick t refuses a tick more than this far ahead (about 10 hours at
 #: 125 Hz): no world jumps so far, while a forged or corrupt tick must not capture a learner.
 MAX_TICK_JUMP = 125 * 3600 * 10
+#: After its ``done``, the world's router stays up until its learners have left (their final
+#: reports and checkpoints travel through it), for at most this many seconds (a stopped run: 2).
+DONE_LINGER_S = 10.0
 
 
 #: The fastest a world ticks, for bounding a jump by the time it had: lockstep in one process

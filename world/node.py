@@ -23,7 +23,7 @@ import zenoh
 from fleet.runtime import peak_rss_mb, quiet_gc
 from fleet.wire.errors import FleetError, ProtocolError
 from fleet.wire.keys import Keys
-from fleet.wire.messages import decode, encode
+from fleet.wire.messages import DONE_LINGER_S, decode, encode
 from fleet.wire.spec import RunSpec
 from fleet.wire.transport import open_session
 from fleet.world.checkpoint import Checkpointer
@@ -39,10 +39,6 @@ log = logging.getLogger("fleet.world")
 
 STATE = "world-state.msgpack"
 BLOCK, DROP = zenoh.CongestionControl.BLOCK, zenoh.CongestionControl.DROP
-
-
-#: Longest the world's router waits after its done for the learners to leave (seconds).
-DONE_LINGER_S = 10.0
 
 
 class WorldNode:
@@ -279,8 +275,8 @@ class WorldNode:
             log.info("done at tick %d (%s)", w.tick, reason)
             # The router stays up until the learners are gone: their final reports reach the
             # monitor through it (a host of 1,000 learners sends 1,000, and a router that closed
-            # right after the done lost most of them), bounded by DONE_LINGER_S.
-            t_end = time.monotonic() + DONE_LINGER_S
+            # right after the done lost most of them), bounded by DONE_LINGER_S (wire/messages.py).
+            t_end = time.monotonic() + (DONE_LINGER_S if reason == "duration" else 2.0)
             while self.roster.alive_now() and time.monotonic() < t_end:
                 time.sleep(0.05)
             time.sleep(0.2)  # let the done message (and the last reports) leave before the session closes
