@@ -24,12 +24,19 @@ Motion = namedtuple("Motion", ["speed", "turn_deg"], defaults=[1.0, 10.0])
 # ``state(obs) -> int``, ``lookahead(obs, action, motion) -> obs`` and ``reward(obs) -> float``.
 
 
+_MOVES: dict = {}  # (action, motion) -> _step's result: a learner's motion never changes
+
+
 def _step(action: int, motion: Motion) -> tuple[float, float, float]:
     """The agent's move for an action, in its current frame: (turn rad, dx, dy)."""
-    turn = math.radians(turn_sign(action) * motion.turn_deg)
-    if action == WAIT:
-        return turn, 0.0, 0.0
-    return turn, motion.speed * math.cos(turn), motion.speed * math.sin(turn)
+    move = _MOVES.get((action, motion))
+    if move is None:
+        turn = math.radians(turn_sign(action) * motion.turn_deg)
+        move = (turn, 0.0, 0.0) if action == WAIT else (turn, motion.speed * math.cos(turn),
+                                                         motion.speed * math.sin(turn))
+        if len(_MOVES) < 64:
+            _MOVES[(action, motion)] = move
+    return move
 
 
 def _relative(b_deg: float, d: float, turn: float, mx: float, my: float) -> tuple[float, float]:
@@ -92,8 +99,10 @@ class AngleDistanceEncoder:
         return min(max(a, 0), self.h - 1), min(max(d, 0), self.w - 1)
 
     def state(self, obs: Nearest) -> int:
-        a, d = self.indices(obs)
-        return a * self.w + d
+        h, w = self.h, self.w                       # indices(), inlined (it runs twice a step)
+        a = int(obs.angle / 360.0 * (h - 1))
+        d = int(min(obs.distance, self.sensor_range) / self.sensor_range * (w - 1))
+        return (a if 0 <= a < h else (0 if a < 0 else h - 1)) * w + (d if 0 <= d < w else (0 if d < 0 else w - 1))
 
     def lookahead(self, obs: Nearest, action: int, motion: Motion) -> Nearest:
         """Formulas (3) and (4): where the same nearest object will be after the action.
