@@ -49,6 +49,9 @@ def ragged_ranges(starts: np.ndarray, counts: np.ndarray) -> tuple[np.ndarray, n
     first = np.cumsum(counts) - counts
     return row, np.repeat(starts, counts) + (np.arange(total) - first[row])
 
+#: The action of an agent that decided and sent none (World.step): keeps going, counted missing.
+_NO_ACTION = -(2**63)
+
 #: Candidates tried for an agent's free spot, and how many are drawn and tested at once.
 SPAWN_TRIES = 2000
 SPAWN_BATCH = 250
@@ -674,40 +677,40 @@ class World:
         a_row, a_k = self._agent_pairs(deciding)
         keep = a_k != deciding[a_row]
         a_row, a_k = a_row[keep], a_k[keep]
-        parts = []
+        # both kinds of pairs in one pass (obstacles first, then agents), then scattered into
+        # each agent's scan: its obstacles (ascending index) before its agents
         surface = cfg.distance == "surface"
-        for row, ox, oy, r in ((o_row, self.obs_xy[o_k, 0], self.obs_xy[o_k, 1], self.obs_r[o_k]),
-                               (a_row, self.pos[a_k, 0], self.pos[a_k, 1], cfg.agent_size / 2)):
-            dx = ox - px[row]
-            dy = oy - py[row]
-            dist = np.sqrt(dx * dx + dy * dy)
-            if surface:
-                dist = dist - r
-            seen = np.nonzero(dist < rng_)[0]
-            row = row[seen]
-            d = np.maximum(dist[seen], 0.0) if surface else dist[seen]
-            dx, dy = dx[seen], dy[seen]
-            b = np.degrees(np.arctan2(dy, dx) - theta[row]) % 360.0
-            b[b >= 360.0] = 0.0  # -tiny % 360 rounds up to 360.0
-            b[(dx == 0.0) & (dy == 0.0)] = 0.0  # on the object's centre: bearing 0, not the zeros' signs
-            parts.append((row, d, b))
-        (ro, do, bo), (ra, da, ba) = parts
+        row = np.concatenate([o_row, a_row])
+        dx = np.concatenate([self.obs_xy[o_k, 0], self.pos[a_k, 0]]) - px[row]
+        dy = np.concatenate([self.obs_xy[o_k, 1], self.pos[a_k, 1]]) - py[row]
+        dist = np.sqrt(dx * dx + dy * dy)
+        if surface:
+            dist = dist - np.concatenate([self.obs_r[o_k], np.full(len(a_k), cfg.agent_size / 2)])
+        seen = np.flatnonzero(dist < rng_)
+        row = row[seen]
+        d = np.maximum(dist[seen], 0.0) if surface else dist[seen]
+        dx, dy = dx[seen], dy[seen]
+        b = np.degrees(np.arctan2(dy, dx) - theta[row]) % 360.0
+        b[b >= 360.0] = 0.0  # -tiny % 360 rounds up to 360.0
+        b[(dx == 0.0) & (dy == 0.0)] = 0.0  # on the object's centre: bearing 0, not the zeros' signs
         # one flat scan, agent by agent, obstacles before agents: scatter each part into place
+        k = int(np.searchsorted(seen, len(o_row)))  # the seen pairs before k are obstacles
+        ro, ra = row[:k], row[k:]
         no = np.bincount(ro, minlength=n_dec)
         na = np.bincount(ra, minlength=n_dec)
-        bounds = np.concatenate([[0], np.cumsum(no + na)])
-        total = int(bounds[-1])
-        d_flat = np.empty(total)
-        b_flat = np.empty(total)
+        counts = no + na
+        bounds = np.concatenate([[0], np.cumsum(counts)])
         first_o = np.concatenate([[0], np.cumsum(no)[:-1]])
         first_a = np.concatenate([[0], np.cumsum(na)[:-1]])
-        at_o = bounds[:-1][ro] + (np.arange(len(ro)) - first_o[ro])
-        at_a = bounds[:-1][ra] + no[ra] + (np.arange(len(ra)) - first_a[ra])
-        d_flat[at_o], b_flat[at_o] = do, bo
-        d_flat[at_a], b_flat[at_a] = da, ba
+        at = np.empty(len(row), dtype=np.int64)
+        at[:k] = bounds[:-1][ro] + (np.arange(k) - first_o[ro])
+        at[k:] = bounds[:-1][ra] + no[ra] + (np.arange(len(ra)) - first_a[ra])
+        d_flat = np.empty(len(row))
+        b_flat = np.empty(len(row))
+        d_flat[at], b_flat[at] = d, b
         nearest = np.full(n_dec, np.inf)
-        if total:
-            nonempty = np.nonzero(no + na)[0]
+        if len(d_flat):
+            nonempty = np.flatnonzero(counts)
             nearest[nonempty] = np.minimum.reduceat(d_flat, bounds[:-1][nonempty])
         return b_flat, d_flat, bounds, nearest
 
@@ -729,20 +732,14 @@ class World:
         ev.entered = [self.ids[k] for k in deciding[hit & ~self.colliding[deciding]].tolist()]
         self.colliding[deciding] = hit
         # Actions: rotation, then translation unless Wait (which freezes for wait_ticks).
-        turn = np.zeros(len(deciding))
-        wait = np.zeros(len(deciding), dtype=bool)
         step_rad = math.radians(cfg.turn_deg)
-        for i, k in enumerate(deciding.tolist()):
-            aid = self.ids[k]
-            a = actions.get(aid)
-            if a is None:
-                ev.missing.append(aid)
-            elif a == TURN_LEFT:
-                turn[i] = -step_rad
-            elif a == TURN_RIGHT:
-                turn[i] = step_rad
-            elif a == WAIT and cfg.wait_enabled:
-                wait[i] = True
+        get = actions.get
+        act = np.fromiter((get(aid, _NO_ACTION) for aid in ev.decided), np.int64, len(ev.decided))
+        none = act == _NO_ACTION
+        if none.any():
+            ev.missing = [aid for aid, m in zip(ev.decided, none.tolist()) if m]
+        turn = np.where(act == TURN_LEFT, -step_rad, np.where(act == TURN_RIGHT, step_rad, 0.0))
+        wait = (act == WAIT) if cfg.wait_enabled else np.zeros(len(deciding), dtype=bool)
         self.heading[deciding] = (self.heading[deciding] + turn) % (2 * math.pi)
         moving = np.ones(len(self.ids), dtype=bool)
         moving[self.frozen > 0] = False
