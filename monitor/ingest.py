@@ -212,6 +212,13 @@ class Ingest:
         with self._lock:
             return {aid for aid in self.reports if aid in self.metrics.agents}
 
+    def stepped(self) -> set[int]:
+        """The agents the world stepped (its events say): whose final reports the end of the run
+        waits for, even if none came yet (a learner host reports its learners over a second, so
+        a short run's learners may have sent nothing but their finals)."""
+        with self._lock:
+            return set(self.metrics.agents)
+
     # ------------------------------------------------------------------ the end
     def done_message(self, data: bytes) -> bool:
         """The world's ``done``; True if it ends this run."""
