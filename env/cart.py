@@ -50,7 +50,7 @@ class CartEnv(gymnasium.Env):
             lconf = LearnerConfig(approach=self.approach, wait_enabled=cfg.wait_enabled)
             self._learners = LearnerSet({aid: build_learner(cfg.to_dict(), lconf, aid) for aid in self.par.world.ids
                                          if aid != self.cart}, lconf, cfg.sensor_range, self.batch)
-        self._obs, self._infos = obs, infos
+        self._obs = obs
         return obs[self.name], infos[self.name]
 
     def _others(self) -> dict:
@@ -72,7 +72,7 @@ class CartEnv(gymnasium.Env):
         acts[self.name] = int(action)
         while True:
             obs, rewards, _, truncs, infos = self.par.step(acts)
-            self._obs, self._infos = obs, infos
+            self._obs = obs
             if truncs[self.name] or not infos[self.name]["frozen"]:
                 break
             acts = self._others()                     # the cart waits: the others go on

@@ -230,7 +230,7 @@ class MonitorNode:
             t_end = time.monotonic() + min(1.5, self.report_wait)
             while not self.done_event.is_set() and time.monotonic() < t_end:
                 self._drain(block=0.05)
-        expected = self.ingest.members() | self.ingest.stepped()
+        expected = self.ingest.stepped()  # (every member is among them)
         # (no done: the world is gone or never ran, so the learners may never hear the end)
         # the final reports: up to report_wait, and longer while they keep coming (a host of
         # thousands of learners sends its finals one by one), up to FINALS_CAP_S in all
