@@ -32,7 +32,7 @@ import msgpack
 
 from fleet.runtime import json_text
 from fleet.wire.errors import ConfigError, ProtocolError
-from fleet.wire.messages import SCHEMA_VERSION, decode
+from fleet.wire.messages import SCHEMA_VERSION, decode, encode
 
 log = logging.getLogger("fleet.recording")
 
@@ -190,6 +190,18 @@ class Recorder:
                 "dropped": self.dropped}
 
 
+def _widen_pipe(stream) -> None:
+    """Give the pipe to the recorder room for about a second of batches (Linux: up to
+    ``/proc/sys/fs/pipe-max-size``, 1 MiB unprivileged), so that the runner's writes do not wait
+    on the child's reads (with the default 64 KiB they did: ~1 ms a write at 25 agents)."""
+    try:
+        import fcntl
+
+        fcntl.fcntl(stream.fileno(), getattr(fcntl, "F_SETPIPE_SZ", 1031), 1 << 20)
+    except (ImportError, OSError, ValueError, AttributeError):
+        pass  # another OS, or a lower limit: the default pipe works, only slower
+
+
 class RecorderProcess:
     """A Recorder in a process of its own (``python -m fleet.monitor.recording``), for a runner
     whose interpreter must not also write (the in-process runner: its one core is the run's).
@@ -208,15 +220,23 @@ class RecorderProcess:
         self._proc = subprocess.Popen([sys.executable, "-m", "fleet.monitor.recording", str(self.path), run,
                                        repr(float(tick_rate)), recorder],
                                       stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+        _widen_pipe(self._proc.stdin)
         self._batch: list = []
+        self._puts = 0
         self._sent = time.monotonic()
         self._figures: dict | None = None
         self._lost = 0
 
     def put(self, topic: str, data: bytes, tick: int | None = None) -> None:
         self._batch.append((topic, data, tick, time.time_ns()))
-        if len(self._batch) >= 4096 or time.monotonic() - self._sent >= WRITE_EVERY:
-            self._send()
+        self._puts += 1
+        if self._puts & 15 == 0 and (len(self._batch) >= 4096 or time.monotonic() - self._sent >= WRITE_EVERY):
+            self._send()  # (the clock read every 16 puts: a few ms at the runner's pace)
+
+    def put_events(self, tick: int, row: list) -> None:
+        """A tick's ``world/events``, as the ``events_row`` fields: the child encodes them (the
+        same bytes as ``world.outbox.events_message``), so that the runner's core does not."""
+        self.put("world/events", row, tick)
 
     def _send(self, last: dict | None = None) -> None:
         batch, self._batch = self._batch, []
@@ -257,6 +277,15 @@ class RecorderProcess:
         return self._figures or {"path": str(self.path)}
 
 
+def events_from_row(row: list) -> bytes:
+    """The ``events`` message of an in-process tick from its fields ``[t, dec, col, ent, left,
+    mv, step, rw, obs, alive]`` (``RecorderProcess.put_events``): the bytes a Zenoh world's
+    ``events_message`` gives for them, with no late, missed, rejected or stale action."""
+    t, dec, col, ent, left, mv, step, rw, obs, alive = row
+    return encode("events", t=t, dec=dec, col=col, ent=ent, left=left, mv=mv, step=step, rw=rw,
+                  late=0, miss=0, rej=0, obs=obs, alive=alive, stale=0)
+
+
 def _recorder_main(argv: list[str]) -> int:
     """The recorder process: msgpack batches on stdin, written with a Recorder; its figures on
     stdout at ``close`` (or at the end of its input: the runner is gone)."""
@@ -271,7 +300,7 @@ def _recorder_main(argv: list[str]) -> int:
     for what, arg in unpacker:
         if what == "put":
             for topic, data, tick, _ in arg:
-                rec.put(topic, data, tick)
+                rec.put(topic, data if isinstance(data, bytes) else events_from_row(data), tick)
         else:
             summary = json.loads(arg) if arg else None
             break

@@ -229,3 +229,19 @@ def test_a_forged_snapshot_in_a_file_is_skipped_and_counted(tmp_path):
     r = open_recording(tmp_path)
     assert r.snapshot_at(30)["tick"] == 12 and r.rejected == 1
     assert r.snapshot_at(30)["tick"] == 12 and r.rejected == 1   # counted once
+
+
+def test_the_in_process_recorder_encodes_a_tick_s_events_as_a_zenoh_world_does():
+    from fleet.monitor.recording import events_from_row
+    from fleet.wire.world_config import WorldConfig
+    from fleet.world.outbox import events_message, obstacle_count
+    from fleet.world.sim import World
+
+    w = World(WorldConfig(seed=3, n_agents=6, n_obstacles=20))
+    for _ in range(3):
+        ev = w.step({a: 1 for a in w.ids})
+        decisions = {a: (1, -0.5 * a) for a in ev.decided[:-1]}  # one decider without a reward
+        row = [ev.tick, ev.decided, ev.collided, ev.entered, ev.left, ev.moved, ev.step,
+               [decisions[a][1] if a in decisions else None for a in ev.decided], obstacle_count(w), ev.present]
+        piped = msgpack.unpackb(msgpack.packb(row, use_bin_type=True), raw=False)  # as the pipe carries it
+        assert events_from_row(piped) == events_message(ev, decisions, obs=obstacle_count(w))
