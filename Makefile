@@ -15,7 +15,7 @@ $(BIN)/python:
 	$(BIN)/python -m pip install --quiet --upgrade pip
 
 $(STAMP): pyproject.toml | $(BIN)/python
-	$(BIN)/python -m pip install --quiet -e '.[test,plots,rl,record,video]'
+	$(BIN)/python -m pip install --quiet -e '.[test,plots,rl,record,video,cluster]'
 	@touch $(STAMP)
 
 venv: $(STAMP)   ## create .venv and install fleet with its test extras

@@ -13,9 +13,9 @@ from __future__ import annotations
 
 import csv
 import json
+import re
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -125,26 +125,38 @@ def _slug(text: str) -> str:
 
 
 def _job(job: dict) -> dict:
-    """One run (in a worker process). Returns its summary and its per-second series."""
+    """One run, wherever it runs (a local worker process, a Dask worker on another machine): in
+    a directory of its own there, returned whole (its summary, its per-second series and its
+    files, with that directory's path replaced by ``job["out"]``), for the sweep's process to
+    write. Nothing is written where it is run but a temporary directory."""
+    import tempfile
+
+    from fleet.cli.executors import where
     from fleet.cli.inproc import run_inproc
 
     cond: Condition = job["condition"]
-    spec = RunSpec(
-        world=WorldConfig(**{**cond.world, "seed": job["seed"]}),
-        learner=LearnerConfig(**cond.learner),
-        run=f"{cond.experiment}-{_slug(cond.name)}-s{job['seed']}"[:64],
-        duration=job["duration"], clock="lockstep", transport=job["transport"], out=Path(job["out"]),
-    )
-    if job["transport"] == "zenoh":
-        from fleet.cli.fleet import run_fleet
+    with tempfile.TemporaryDirectory(prefix="fleet-run-") as d:
+        tmp = Path(d) / "run"
+        spec = RunSpec(
+            world=WorldConfig(**{**cond.world, "seed": job["seed"]}),
+            learner=LearnerConfig(**cond.learner),
+            run=re.sub(r"[^A-Za-z0-9_-]", "_", f"{cond.experiment}-{_slug(cond.name)}-s{job['seed']}")[:64],
+            duration=job["duration"], clock="lockstep", transport=job["transport"], out=tmp,
+        )
+        if job["transport"] == "zenoh":
+            from fleet.cli.fleet import run_fleet
 
-        summary = run_fleet(spec, progress=False, record=job.get("record", False))
-    else:
-        summary = run_inproc(spec, progress=False, write_qtables=False, record=job.get("record", False))
-    with open(Path(job["out"]) / "series.csv", newline="") as f:
-        series = [{k: float(v) for k, v in row.items()} for row in csv.DictReader(f)]
+            summary = run_fleet(spec, progress=False, record=job.get("record", False))
+        else:
+            summary = run_inproc(spec, progress=False, write_qtables=False, record=job.get("record", False))
+        with open(tmp / "series.csv", newline="") as f:
+            series = [{k: float(v) for k, v in row.items()} for row in csv.DictReader(f)]
+        files = {p.relative_to(tmp).as_posix(): p.read_bytes() for p in sorted(tmp.rglob("*")) if p.is_file()}
+    old, new = json.dumps(str(tmp))[1:-1].encode(), json.dumps(str(job["out"]))[1:-1].encode()
+    files = {k: (v.replace(old, new) if k.endswith((".json", ".csv", ".md")) else v) for k, v in files.items()}
+    summary = json.loads(json_text(summary).encode().replace(old, new))
     return {"experiment": cond.experiment, "condition": cond.name, "seed": job["seed"], "summary": summary,
-            "series": series}
+            "series": series, "files": files, "ran_on": where()}
 
 
 def _memory_job(job: dict) -> dict:
@@ -162,43 +174,117 @@ def _memory_job(job: dict) -> dict:
 def _config_key(w: dict) -> str:
     """What defines a run's outcome: equal keys, equal runs (a run is a pure function of it)."""
     c: Condition = w["condition"]
-    return json.dumps([c.world, c.learner, w["seed"], w["duration"], w["transport"]], sort_keys=True)
+    return json.dumps([c.world, c.learner, w["seed"], w["duration"], w["transport"], w.get("record", False)],
+                      sort_keys=True)
 
 
-def run_work(work: list[dict], jobs: int, label: str = "experiments") -> list[dict]:
-    """Run every job of ``work`` over ``jobs`` processes, with a progress bar; returns one
-    result per job. A configuration listed by several experiments (the sensitivity
-    experiment's reference conditions are the approaches experiment's) runs once, and its
-    run directory is copied to the other places, so that each experiment's tree is whole."""
+def run_hash(w: dict) -> str:
+    """The name a run's result is stored under: a hash of its configuration and of the fleet
+    version that ran it (another version may give other figures, so its results are not reused)."""
+    import hashlib
+
+    from fleet import __version__
+
+    return hashlib.sha256(f"{__version__}\n{_config_key(w)}".encode()).hexdigest()[:24]
+
+
+class ResultStore:
+    """One JSON file per finished run, ``<dir>/<run hash>.json``, written whole or not at all
+    (after the run's files): what a sweep or an experiment started again does not run again."""
+
+    def __init__(self, directory: Path) -> None:
+        self.dir = Path(directory)
+
+    def path(self, key: str) -> Path:
+        return self.dir / f"{key}.json"
+
+    def load(self, key: str) -> dict | None:
+        try:
+            r = json.loads(self.path(key).read_text())
+        except (OSError, ValueError):
+            return None  # missing, or unreadable (then it runs again)
+        return r if isinstance(r, dict) and r.get("key") == key and "summary" in r and "series" in r else None
+
+    def save(self, key: str, result: dict) -> None:
+        from fleet.runtime import atomic_write
+
+        keep = {k: v for k, v in result.items() if k != "files"}
+        atomic_write(self.path(key), (json_text({**keep, "key": key}) + "\n").encode())
+
+    def drop(self, key: str) -> None:
+        try:
+            self.path(key).unlink()
+        except FileNotFoundError:
+            pass
+
+
+def _write_files(out: Path, files: dict[str, bytes]) -> None:
+    from fleet.runtime import atomic_write
+
+    for rel, data in files.items():
+        atomic_write(out / rel, data)
+
+
+def run_work(work: list[dict], jobs: int = 1, label: str = "experiments", executor=None,
+             store: ResultStore | None = None, resume: bool = False) -> tuple[list[dict], dict]:
+    """Run every job of ``work`` on ``executor`` (default: ``jobs`` local processes), with a
+    progress bar; returns one result per job and the counts (runs run, resumed, retried). Each
+    finished run's files are written to its ``out`` and its result to ``store`` at once. With
+    ``resume``, a run whose result is stored (and whose directory is there) is not run again;
+    without, the runs' old directories and results are replaced. A configuration listed by
+    several experiments (the sensitivity experiment's reference conditions are the approaches
+    experiment's) runs once, and its run directory is copied to the other places."""
     import shutil
 
-    for w in work:
-        if Path(w["out"]).exists():
-            shutil.rmtree(w["out"])  # a rerun of the same experiment replaces its runs
+    from fleet.cli.executors import LocalExecutor
+
+    executor = executor or LocalExecutor(jobs)
     first: dict[str, dict] = {}
     copies: list[tuple[dict, dict]] = []
     for w in work:
-        k = _config_key(w)
+        k = run_hash(w)
         if k in first:
             copies.append((w, first[k]))
         else:
             first[k] = w
-    unique = list(first.values())
-    results: list[dict] = []
-    by_out: dict[str, dict] = {}
-    bar = Bar(len(unique), label)
-    with ProcessPoolExecutor(max_workers=jobs) as pool:
-        futures = {pool.submit(_job, w): w for w in unique}
-        for fut in as_completed(futures):
-            r = fut.result()
-            results.append(r)
-            by_out[futures[fut]["out"]] = r
-            bar.step(f"{r['experiment']}: {r['condition']} seed {r['seed']}")
+    results: dict[str, dict] = {}
+    todo: dict[str, dict] = {}
+    for k, w in first.items():
+        old = store.load(k) if (store is not None and resume) else None
+        if old is not None and (Path(w["out"]) / "summary.json").exists():
+            results[k] = old
+            continue
+        if Path(w["out"]).exists():
+            shutil.rmtree(w["out"])  # a rerun replaces its runs
+        if store is not None:
+            store.drop(k)
+        todo[k] = w
+    if results:
+        sys.stderr.write(f"{label}: {len(results)} of {len(first)} runs already done (resumed), "
+                         f"{len(todo)} to run\n")
+    bar = Bar(len(todo), label)
+
+    def done(k: str, r: dict) -> None:
+        if k in results:  # (an executor hands a key over once; a store's write is idempotent anyway)
+            return
+        _write_files(Path(todo[k]["out"]), r.get("files", {}))
+        r = {key: v for key, v in r.items() if key != "files"}
+        if store is not None:
+            store.save(k, r)
+        results[k] = r
+        bar.step(f"{r['experiment']}: {r['condition']} seed {r['seed']}")
+
+    if todo:
+        executor.run(_job, todo, done)
+    out = [results[k] for k in first]
     for w, orig in copies:
+        if Path(w["out"]).exists():
+            shutil.rmtree(w["out"])
         shutil.copytree(orig["out"], w["out"])
         cond: Condition = w["condition"]
-        results.append({**by_out[orig["out"]], "experiment": cond.experiment, "condition": cond.name})
-    return results
+        out.append({**results[run_hash(orig)], "experiment": cond.experiment, "condition": cond.name})
+    return out, {"runs": len(first), "ran": len(todo), "resumed": len(first) - len(todo),
+                 "retried": getattr(executor, "retried", 0), "executor": executor.name}
 
 
 class Bar:
@@ -225,8 +311,10 @@ class Bar:
 
 def run_experiments(names: list[str], out: Path, repeats: int = 10, duration: float | None = None,
                     jobs: int = 1, transport: str = "inproc", quick: bool = False, memory: bool = True,
-                    record: bool = False) -> dict:
-    """Run the named experiments; write every file; return the measured figures."""
+                    record: bool = False, executor=None, resume: bool = False) -> dict:
+    """Run the named experiments on ``executor`` (default: ``jobs`` local processes); write
+    every file; return the measured figures. ``resume`` keeps the runs an earlier, interrupted
+    call finished (``out``/results/), and runs only the others."""
     if repeats < 1:
         raise ConfigError(f"repeats must be at least 1, got {repeats}")
     if jobs < 1:
@@ -244,7 +332,7 @@ def run_experiments(names: list[str], out: Path, repeats: int = 10, duration: fl
                 work.append({"condition": cond, "seed": seed, "duration": d, "transport": transport,
                              "out": str(out / "runs" / name / _slug(cond.name) / f"seed-{seed}"), "record": record})
     t0 = time.monotonic()
-    results = run_work(work, jobs)
+    results, counts = run_work(work, jobs, executor=executor, store=ResultStore(out / "results"), resume=resume)
     memory_rows = []
     if memory and "approaches" in names:
         d = min(30.0, duration if duration is not None else (QUICK if quick else DURATION)["approaches"])
@@ -267,7 +355,7 @@ def run_experiments(names: list[str], out: Path, repeats: int = 10, duration: fl
     if diagnostics:
         figures["diagnostics"] = diagnostics
     figures["meta"] = {"repeats": repeats, "transport": transport, "quick": quick, "jobs": jobs,
-                       "wall_seconds": round(wall, 1),
+                       "wall_seconds": round(wall, 1), **counts,
                        "durations": {n: (duration if duration is not None else (QUICK if quick else DURATION)[n])
                                      for n in names}}
     curves = _write_series(out, results)
@@ -286,11 +374,11 @@ RUN_COLUMNS = ("collisions", "collision_events", "leaves", "distance", "collisio
 def _write_runs(out: Path, results: list[dict]) -> None:
     with open(out / "runs.csv", "w", newline="") as f:
         w = csv.writer(f)
-        w.writerow(("experiment", "condition", "seed", *RUN_COLUMNS, "rss_world_mb", "rss_agent_max_mb"))
+        w.writerow(("experiment", "condition", "seed", *RUN_COLUMNS, "rss_world_mb", "rss_agent_max_mb", "digest"))
         for r in results:
             s = r["summary"]
             w.writerow((r["experiment"], r["condition"], r["seed"], *(s.get(c) for c in RUN_COLUMNS),
-                        s["rss_mb"]["world"], s["rss_mb"]["agent_max"]))
+                        s["rss_mb"]["world"], s["rss_mb"]["agent_max"], s.get("digest")))
 
 
 def _by(results: list[dict], experiment: str, condition: str) -> list[dict]:

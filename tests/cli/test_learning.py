@@ -24,7 +24,7 @@ def approaches(tmp_path_factory):
     work = [{"condition": c, "seed": seed, "duration": 300.0, "transport": "inproc",
              "out": str(out / c.name.replace(" ", "-") / f"seed-{seed}")}
             for c in conditions("approaches") if c.name in wanted for seed in range(1, REPEATS + 1)]
-    results = run_work(work, jobs=2, label="learning")
+    results, _ = run_work(work, jobs=2, label="learning")
     return {name: summarize([r["summary"]["collisions_per_distance"] for r in results if r["condition"] == name])
             for name in wanted}
 
