@@ -156,6 +156,7 @@ class DaskExecutor:
                                        "are saved: run the same command again for the rest") from None
                     raise
                 done(k, r)
+                fut.release()  # taken: the scheduler may forget it (a worker lost later is not asked for it again)
         except BaseException:  # Ctrl-C, a lost cluster: nothing of this sweep stays queued there
             try:
                 self.client.cancel(list(futures), force=True)

@@ -1,6 +1,7 @@
 """Helpers for tests with real OS processes over a real local Zenoh session."""
 
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -91,3 +92,46 @@ def spawn():
         except subprocess.TimeoutExpired:
             os.killpg(p.pid, signal.SIGKILL)
             p.wait(10)
+
+
+def ip(*args: str) -> None:
+    subprocess.run(["ip", *args], check=True, capture_output=True, timeout=20)
+
+
+@pytest.fixture
+def two_hosts():
+    """(world namespace, agent namespace, world address); torn down whatever happens."""
+    if os.geteuid() != 0 or shutil.which("ip") is None:
+        pytest.skip("network namespaces need root and iproute2's `ip`")
+    tag = uuid.uuid4().hex[:6]
+    ns_w, ns_a = f"fleet-w-{tag}", f"fleet-a-{tag}"
+    try:
+        ip("netns", "add", ns_w)
+        ip("netns", "add", ns_a)
+    except (subprocess.CalledProcessError, OSError) as e:
+        for ns in (ns_w, ns_a):
+            subprocess.run(["ip", "netns", "del", ns], capture_output=True, timeout=20)
+        pytest.skip(f"cannot create network namespaces here: {e}")
+    try:
+        ip("link", "add", f"vw{tag}", "type", "veth", "peer", "name", f"va{tag}")
+        ip("link", "set", f"vw{tag}", "netns", ns_w)
+        ip("link", "set", f"va{tag}", "netns", ns_a)
+        for ns, dev, addr in ((ns_w, f"vw{tag}", "10.231.0.1/24"), (ns_a, f"va{tag}", "10.231.0.2/24")):
+            ip("-n", ns, "addr", "add", addr, "dev", dev)
+            ip("-n", ns, "link", "set", dev, "up")
+            ip("-n", ns, "link", "set", "lo", "up")
+        yield ns_w, ns_a, f"va{tag}", "10.231.0.1"
+    finally:
+        for ns in (ns_w, ns_a):
+            subprocess.run(["ip", "netns", "pids", ns], capture_output=True, timeout=20)
+            pids = subprocess.run(["ip", "netns", "pids", ns], capture_output=True, text=True, timeout=20).stdout.split()
+            for pid in pids:
+                try:
+                    os.kill(int(pid), 9)
+                except (ProcessLookupError, ValueError):
+                    pass
+            subprocess.run(["ip", "netns", "del", ns], capture_output=True, timeout=20)
+
+
+def in_ns(ns: str, *cmd: str) -> list[str]:
+    return ["ip", "netns", "exec", ns, *cmd]
