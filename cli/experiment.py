@@ -155,8 +155,10 @@ def _job(job: dict) -> dict:
     old, new = json.dumps(str(tmp))[1:-1].encode(), json.dumps(str(job["out"]))[1:-1].encode()
     files = {k: (v.replace(old, new) if k.endswith((".json", ".csv", ".md")) else v) for k, v in files.items()}
     summary = json.loads(json_text(summary).encode().replace(old, new))
+    from fleet import __version__
+
     return {"experiment": cond.experiment, "condition": cond.name, "seed": job["seed"], "summary": summary,
-            "series": series, "files": files, "ran_on": where()}
+            "series": series, "files": files, "ran_on": where(), "fleet": __version__}
 
 
 def _memory_job(job: dict) -> dict:
@@ -264,9 +266,15 @@ def run_work(work: list[dict], jobs: int = 1, label: str = "experiments", execut
                          f"{len(todo)} to run\n")
     bar = Bar(len(todo), label)
 
+    from fleet import __version__
+    from fleet.wire.errors import RunError
+
     def done(k: str, r: dict) -> None:
         if k in results:  # (an executor hands a key over once; a store's write is idempotent anyway)
             return
+        if r.get("fleet") != __version__:  # another version's figures are not this one's
+            raise RunError(f"the worker at {r.get('ran_on')} runs fleet {r.get('fleet')}, this is {__version__}: "
+                           "install the same version on every machine")
         _write_files(Path(todo[k]["out"]), r.get("files", {}))
         r = {key: v for key, v in r.items() if key != "files"}
         if store is not None:

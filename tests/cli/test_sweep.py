@@ -136,3 +136,36 @@ def test_executors_refuse_what_cannot_work_in_one_line():
         make_executor("dask", 1, "tcp://127.0.0.1:1", {"tls_ca_file": Path("ca.pem")})
     with pytest.raises(ConfigError, match="--tls-cert, --tls-key"):
         make_executor("dask", 1, "tls://127.0.0.1:1", {"tls_ca_file": Path("ca.pem")})
+
+
+class _InThisProcess:
+    """An executor that runs each job here, optionally as another fleet version would answer."""
+
+    name = "here"
+
+    def __init__(self, version: str | None = None) -> None:
+        self.version, self.ran = version, []
+
+    def run(self, fn, items, done):
+        for k, p in items.items():
+            r = fn(p)
+            self.ran.append(k)
+            done(k, r if self.version is None else {**r, "fleet": self.version})
+
+
+def test_run_work_resumes_from_the_store_and_refuses_another_fleet_version(tmp_path):
+    from fleet.cli.experiment import run_work
+    from fleet.wire.errors import RunError
+
+    work = sweep_work({"alpha": [0.5, 1.0]}, base(agents=3, obstacles=10), 1, 1.0, tmp_path)
+    store = ResultStore(tmp_path / "results")
+    ex = _InThisProcess()
+    results, counts = run_work(work, executor=ex, store=store, resume=True)
+    assert counts["ran"] == 2 and len(ex.ran) == 2 and all((tmp_path / w["out"] / "summary.json").exists() for w in work)
+    assert str(tmp_path / "runs") in (tmp_path / work[0]["out"] / "summary.json").read_text()  # its place, not a temp dir
+    store.drop(run_hash(work[1]))
+    again, counts = run_work(work, executor=(ex := _InThisProcess()), store=store, resume=True)
+    assert (counts["ran"], counts["resumed"], ex.ran) == (1, 1, [run_hash(work[1])])
+    assert [r["summary"]["digest"] for r in again] == [r["summary"]["digest"] for r in results]
+    with pytest.raises(RunError, match="runs fleet 0.0.1"):
+        run_work(work, executor=_InThisProcess("0.0.1"), store=store, resume=False)
