@@ -117,7 +117,9 @@ class DaskExecutor:
             raise ConfigError("--executor dask needs the cluster extra: pip install 'fleet[cluster]'") from None
         self.jobs, self.scheduler, self.cluster = jobs, scheduler, None
         self.retried = 0
-        logging.getLogger("distributed").setLevel(logging.ERROR)
+        # (Dask logs a lost connection's traceback; the sweep says what happened in one line)
+        for name in [n for n in logging.root.manager.loggerDict if n.split(".")[0] == "distributed"] + ["distributed"]:
+            logging.getLogger(name).setLevel(logging.CRITICAL)
         if scheduler is None:
             security = _temporary_security()
             self.cluster = distributed.LocalCluster(
@@ -150,10 +152,13 @@ class DaskExecutor:
                 try:
                     r = fut.result()
                 except Exception as e:  # noqa: BLE001 - a worker lost too often, a lost scheduler
+                    if self.client.status != "running":
+                        raise RunError(f"lost the Dask scheduler at {self.scheduler or 'the LocalCluster'}; the runs "
+                                       "done are saved: run the same command again for the rest") from None
                     if type(e).__name__ in ("KilledWorker", "CancelledError", "FutureCancelledError",
                                             "CommClosedError", "TimeoutError", "OSError"):
-                        raise RunError(f"the Dask cluster lost the run {k[:12]} ({type(e).__name__}); the runs done "
-                                       "are saved: run the same command again for the rest") from None
+                        raise RunError(f"the Dask cluster lost the run {k[:12]} ({type(e).__name__}: its workers died "
+                                       "too often); the runs done are saved: run the same command again for the rest") from None
                     raise
                 done(k, r)
                 fut.release()  # taken: the scheduler may forget it (a worker lost later is not asked for it again)

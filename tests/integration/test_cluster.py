@@ -160,3 +160,45 @@ def test_a_cluster_across_two_hosts_loses_a_worker_mid_sweep_and_runs_everything
     log = scheduler.communicate(timeout=30)[1]
     assert any("Remove worker" in line and "name: there" in line for line in log.splitlines()), log[-2000:]
     assert "lose already computed" not in log  # a result taken is released: never computed twice
+
+
+def _free_port() -> int:
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def test_a_sweep_that_loses_its_scheduler_stops_in_one_line_and_resumes_on_a_new_one(tmp_path, spawn):
+    dask = str(Path(sys.executable).parent / "dask")
+    port = _free_port()
+    sched = f"tcp://127.0.0.1:{port}"
+
+    def cluster():
+        s = spawn([dask, "scheduler", "--host", "127.0.0.1", "--port", str(port), "--no-dashboard"])
+        w = spawn([dask, "worker", sched, "--host", "127.0.0.1", "--nthreads", "1", "--no-nanny", "--no-dashboard",
+                   "--death-timeout", "30"])
+        return s, w
+
+    s, w = cluster()
+    out = tmp_path / "sweep"
+    cmd = fleet_cmd("sweep", "--grid", GRID, "--quick", "--repeats", "2", "--executor", "dask", "--scheduler", sched,
+                    "--out", str(out), "--json")
+    p = spawn(cmd)
+    wait_until(lambda: len(results_in(out)) >= 1 or p.poll() is not None, 120, "a finished run")
+    s.kill()
+    _, err = p.communicate(timeout=120)
+    assert p.returncode == 1, err[-800:]
+    assert f"fleet: run failed: lost the Dask scheduler at {sched}" in err and "Traceback" not in err, err[-1500:]
+    saved = len(results_in(out))
+    assert 1 <= saved < 8
+    w.kill()
+    w.wait(10)
+    s.wait(10)
+    cluster()
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=180)
+    assert r.returncode == 0, r.stderr[-800:]
+    meta = json.loads(r.stdout)["meta"]
+    assert (meta["runs"], meta["resumed"], meta["ran"]) == (8, saved, 8 - saved)
+    assert len(rows(out / "runs.csv")) == 8
