@@ -46,8 +46,9 @@ class ScalarStepper:
 
     name = "scalar"
 
-    def __init__(self, slots: dict[int, Slot]) -> None:
+    def __init__(self, slots: dict[int, Slot], second_sensor: bool = False) -> None:
         self.slots = slots
+        self.second_sensor = second_sensor  # each scan comes with its count of obstacles (``o``)
 
     def step(self, m: dict) -> tuple[list, list, list, list, int]:
         """One ``hsense`` message: returns (ids, actions, rewards, states, rejected), the agents
@@ -56,14 +57,17 @@ class ScalarStepper:
         fb, fd = f64_list(m["b"]).tolist(), f64_list(m["d"]).tolist()
         ids, acts, rewards, states = [], [], [], []
         rejected = at = 0
-        for aid, n in zip(m["ids"], m["n"]):
+        obs = m.get("o") if self.second_sensor else None
+        if self.second_sensor and obs is None:
+            return ids, acts, rewards, states, len(m["ids"])  # the second sensor's counts are missing
+        for k, (aid, n) in enumerate(zip(m["ids"], m["n"])):
             b, d = fb[at:at + n], fd[at:at + n]
             at += n
             slot = slots.get(aid)
             if slot is None or not slot.follow.take(t, e):
                 rejected += 1  # not ours, or a tick this learner does not take (TickFollower)
                 continue
-            dec = slot.learner.step(b, d)
+            dec = slot.learner.step(b, d) if obs is None else slot.learner.step(b, d, obs[k])
             ids.append(aid)
             acts.append(dec.action)
             rewards.append(dec.reward)

@@ -129,54 +129,114 @@ class AngleDistanceEncoder:
 FRONT, RIGHT, REAR, LEFT = 0, 1, 2, 3
 
 
-#: How many objects lie in each cardinal partition (Front, Right, Rear, Left), plus the scan
-#: they came from (the geometric look-ahead needs it).
-Partitions = namedtuple("Partitions", ["counts", "bearings", "distances"], defaults=[(), ()])
+#: How many objects lie in each cardinal partition (clockwise from Front), plus the scan they
+#: came from (the geometric look-ahead needs it) and, with the second sensor, how many of each
+#: partition's objects are agents.
+Partitions = namedtuple("Partitions", ["counts", "bearings", "distances", "agents", "kinds"],
+                        defaults=[(), (), (), ()])
 
 
-def partition_of(bearing: float) -> int:
-    """Four 90 degree sectors centred on Front (0), Right (90), Rear (180), Left (270)."""
-    return int(((bearing + 45.0) % 360.0) // 90.0) % 4
+def partition_of(bearing: float, n: int = 4) -> int:
+    """``n`` sectors of 360/n degrees, the first centred on Front, then clockwise (with 4: Front
+    0, Right 90, Rear 180, Left 270)."""
+    if n == 4:
+        return int(((bearing + 45.0) % 360.0) // 90.0) % 4
+    width = 360.0 / n
+    return int(((bearing + width / 2.0) % 360.0) // width) % n
 
 
 class CardinalEncoder:
-    """Cardinal partitions with obstacle presence as a 4-bit index (Fig. 3): 16 states.
+    """Cardinal partitions (Fig. 3), generalised as the paper's section 5.1 proposes.
 
-    Bits go clockwise from Front, Front the most significant: index = 8F + 4R + 2B + L.
-    ``lookahead="paper"`` rotates the partitions by the action (Fig. 5): a left turn brings
-    the Left partition to the Front, a right turn the Right one; ``"geometric"`` turns and
-    moves the scanned points one step and bins them again.
+    ``partitions`` (N, default 4) sectors clockwise from Front; each has a value: its level,
+    0 for no object, then with ``levels`` = 2 (the paper's) 1 for any, with 3 1 for "a few"
+    (1..``few_max`` objects) and 2 for "many"; with ``second_sensor``, each level above 0
+    splits into obstacles only (2l - 1) or with an agent among them (2l). The state is the
+    values read as the digits of a number, Front the most significant: with the paper's
+    settings, index = 8F + 4R + 2B + L, 16 states; with 3 levels, 81.
+
+    ``lookahead="paper"`` rotates the partitions by one per turn (Fig. 5: a left turn brings
+    the Left partition to the Front, a right turn the Right one); ``"geometric"`` turns and
+    moves the scanned points one step and bins them again. The reward (Algorithm 3) counts
+    the Front partition's objects.
     """
 
     name = "cardinal"
-    n_states = 16
 
-    def __init__(self, lookahead: str = "paper") -> None:
+    def __init__(self, lookahead: str = "paper", partitions: int = 4, levels: int = 2, few_max: int = 2,
+                 second_sensor: bool = False) -> None:
+        from fleet.wire.learner_config import LEVELS, MAX_PARTITIONS, cardinal_values
+
         if lookahead not in ("paper", "geometric"):
             raise ConfigError(f"lookahead must be 'paper' or 'geometric', got {lookahead!r}")
+        if not (isinstance(partitions, int) and 2 <= partitions <= MAX_PARTITIONS):
+            raise ConfigError(f"partitions must be an integer in 2-{MAX_PARTITIONS}, got {partitions!r}")
+        if levels not in LEVELS:
+            raise ConfigError(f"levels must be 2 or 3, got {levels!r}")
+        if not (isinstance(few_max, int) and few_max >= 1):
+            raise ConfigError(f"few_max must be a positive integer, got {few_max!r}")
         self.mode = lookahead
+        self.n, self.levels, self.few_max, self.second_sensor = partitions, levels, few_max, bool(second_sensor)
+        self.values = cardinal_values(levels, self.second_sensor)
+        self.n_states = self.values ** partitions
+        self._paper = partitions == 4 and levels == 2 and not self.second_sensor
 
-    def observe(self, bearings: list[float], distances: list[float]) -> Partitions:
-        c = [0, 0, 0, 0]
-        for b in bearings:
-            c[partition_of(b)] += 1
+    def _bin(self, bearings, kinds) -> tuple[tuple, tuple]:
+        n = self.n
+        c = [0] * n
+        if kinds is None:
+            for b in bearings:
+                c[partition_of(b, n)] += 1
+            return tuple(c), ()
+        a = [0] * n
+        for b, k in zip(bearings, kinds):
+            p = partition_of(b, n)
+            c[p] += 1
+            a[p] += k
+        return tuple(c), tuple(a)
+
+    def observe(self, bearings: list[float], distances: list[float], n_obstacles: int | None = None) -> Partitions:
+        """The partitions of a scan; ``n_obstacles``: how many of its first entries are
+        obstacles (the second sensor: the rest are agents; ignored without it)."""
+        kinds = None
+        if self.second_sensor:
+            if n_obstacles is None:
+                raise ConfigError("the second sensor needs the world's count of obstacles in each scan "
+                                  "(a world started with --second-sensor)")
+            k = max(0, min(int(n_obstacles), len(bearings)))
+            kinds = (0,) * k + (1,) * (len(bearings) - k)
+        counts, agents = self._bin(bearings, kinds)
         if self.mode == "geometric":
-            return Partitions(tuple(c), tuple(bearings), tuple(distances))
-        return Partitions(tuple(c))
+            return Partitions(counts, tuple(bearings), tuple(distances), agents, kinds or ())
+        return Partitions(counts, (), (), agents)
+
+    def _level(self, count: int) -> int:
+        if count == 0:
+            return 0
+        return 1 if self.levels == 2 or count <= self.few_max else 2
 
     def state(self, obs: Partitions) -> int:
-        f, r, b, left = (1 if n else 0 for n in obs.counts)
-        return (f << 3) | (r << 2) | (b << 1) | left
+        if self._paper:
+            f, r, b, left = obs.counts
+            return ((1 if f else 0) << 3) | ((1 if r else 0) << 2) | ((1 if b else 0) << 1) | (1 if left else 0)
+        idx, base = 0, self.values
+        agents = obs.agents if self.second_sensor else None
+        for i, c in enumerate(obs.counts):
+            v = self._level(c)
+            if agents is not None and v:
+                v = 2 * v - (0 if agents[i] else 1)
+            idx = idx * base + v
+        return idx
 
     def lookahead(self, obs: Partitions, action: int, motion: Motion) -> Partitions:
         if self.mode == "paper":
-            f, r, b, left = obs.counts
             s = turn_sign(action)
-            if s < 0:   # turn left: Left -> Front -> Right -> Rear -> Left
-                return Partitions((left, f, r, b))
-            if s > 0:   # turn right: Right -> Front -> Left -> Rear -> Right
-                return Partitions((r, b, left, f))
-            return obs
+            if s == 0:
+                return obs
+            c, a = obs.counts, obs.agents
+            if s < 0:   # turn left: each partition moves one clockwise (Left -> Front -> Right ...)
+                return Partitions(c[-1:] + c[:-1], (), (), a[-1:] + a[:-1] if a else ())
+            return Partitions(c[1:] + c[:1], (), (), a[1:] + a[:1] if a else ())  # right: Right -> Front
         if action == WAIT:
             return obs  # no turn, no move: the same scan
         turn, mx, my = _step(action, motion)
@@ -185,10 +245,8 @@ class CardinalEncoder:
             a1, d1 = _relative(b0, d0, turn, mx, my)
             bs.append(a1)
             ds.append(d1)
-        c = [0, 0, 0, 0]
-        for b in bs:
-            c[partition_of(b)] += 1
-        return Partitions(tuple(c), tuple(bs), tuple(ds))
+        counts, agents = self._bin(bs, obs.kinds if self.second_sensor else None)
+        return Partitions(counts, tuple(bs), tuple(ds), agents, obs.kinds)
 
     def reward(self, obs: Partitions) -> float:
         """Algorithm 3 on the Front partition after the rotation."""
@@ -199,11 +257,18 @@ class CardinalEncoder:
 APPROACHES = ("angle-distance", "cardinal")
 
 
+def encoder_of(config, sensor_range: float = 100.0):
+    """The encoder of a LearnerConfig."""
+    return make_encoder(config.approach, sensor_range, config.lookahead, config.angle_bins, config.distance_bins,
+                        config.partitions, config.levels, config.few_max, config.second_sensor)
+
+
 def make_encoder(approach: str, sensor_range: float = 100.0, lookahead: str = "paper",
-                 angle_bins: int = 25, distance_bins: int = 20):
+                 angle_bins: int = 25, distance_bins: int = 20, partitions: int = 4, levels: int = 2,
+                 few_max: int = 2, second_sensor: bool = False):
     """The encoder for an approach name; ConfigError names the valid ones."""
     if approach == "angle-distance":
         return AngleDistanceEncoder(sensor_range, angle_bins, distance_bins)
     if approach == "cardinal":
-        return CardinalEncoder(lookahead)
+        return CardinalEncoder(lookahead, partitions, levels, few_max, second_sensor)
     raise ConfigError(f"approach must be one of {', '.join(APPROACHES)}, got {approach!r}")

@@ -12,7 +12,7 @@ import math
 import random
 from collections import namedtuple
 
-from fleet.agent.encoders import Motion, make_encoder
+from fleet.agent.encoders import Motion, encoder_of
 from fleet.agent.qtable import QTable
 from fleet.wire.actions import ACTIONS, KEEP_GOING, N_ACTIONS, WAIT
 from fleet.wire.errors import ConfigError
@@ -53,8 +53,7 @@ class SarsaLearner:
         self.config = config
         self.motion = motion
         self.rng = rng
-        self.encoder = make_encoder(config.approach, sensor_range, config.lookahead,
-                                             config.angle_bins, config.distance_bins)
+        self.encoder = encoder_of(config, sensor_range)
         self.q = qtable if qtable is not None else QTable(self.encoder.n_states)
         if self.q.n_states != self.encoder.n_states:
             raise ConfigError(f"Q-table has {self.q.n_states} states, the {config.approach} encoder {self.encoder.n_states}")
@@ -77,9 +76,12 @@ class SarsaLearner:
                 best, q = a, v                                  # 9
         return best                                             # 12
 
-    def step(self, bearings: list[float], distances: list[float]) -> Decision:
+    def step(self, bearings: list[float], distances: list[float], n_obstacles: int | None = None) -> Decision:
+        """One decision step on a scan; ``n_obstacles`` (the second sensor's, only passed when
+        the configuration has it): how many of the scan's first entries are obstacles."""
         enc, q = self.encoder, self.q.q
-        obs = enc.observe(bearings, distances)          # 4: sensor readings d_t, a_t
+        obs = enc.observe(bearings, distances) if n_obstacles is None else enc.observe(bearings, distances, n_obstacles)
+        #                                                 4: sensor readings d_t, a_t
         s = enc.state(obs)                              # 5: S_t by (1), (2)
         if self.pending is None:                        # 2: select initial action A
             self.pending = self.choose(s)
@@ -175,8 +177,7 @@ def check_initial_tables(directory, config: LearnerConfig, ids, sensor_range: fl
     many there are."""
     from pathlib import Path
 
-    n_states = make_encoder(config.approach, sensor_range, config.lookahead, config.angle_bins,
-                            config.distance_bins).n_states
+    n_states = encoder_of(config, sensor_range).n_states
     found = 0
     for aid in ids:
         path = Path(directory) / f"agent-{aid}.qtable"

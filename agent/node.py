@@ -75,7 +75,11 @@ class LearnerNode:
             self._start(slot, resume, Path(initial) / f"agent-{aid}.qtable" if initial else None)
             self.slots[aid] = slot
         self.one = self.slots[ids[0]] if host is None else None
-        self.stepper = (stepper or (lambda c, s, w: ScalarStepper(s)))(self.config, self.slots, cfg["world"])
+        self.second_sensor = bool(self.config.second_sensor)
+        if self.second_sensor and not cfg["world"].get("second_sensor"):
+            raise ConfigError("the learners use the second sensor, the world does not send it")
+        self.stepper = (stepper or (lambda c, s, w: ScalarStepper(s, c.second_sensor)))(self.config, self.slots,
+                                                                                        cfg["world"])
         self.rejected = 0
         self.last_tick = -1  # the last tick any of its learners took: a done before it is not this run's
         self.q_wanted: set[int] = set()
@@ -113,8 +117,15 @@ class LearnerNode:
         if not slot.follow.take(t, m.get("e")):
             self.rejected += 1  # a repeated, stale or unconfirmed tick (TickFollower)
             return
-        self.last_tick = t
-        dec = slot.learner.step(m["b"], m["d"])
+        if self.second_sensor:
+            if "o" not in m:
+                self.rejected += 1  # no count of obstacles: not a scan this learner can read
+                return
+            self.last_tick = t
+            dec = slot.learner.step(m["b"], m["d"], m["o"])
+        else:
+            self.last_tick = t
+            dec = slot.learner.step(m["b"], m["d"])
         self.act_pub.put(encode("act", t=t, a=dec.action, r=dec.reward, s=dec.state))
 
     def on_host_sense(self, sample: zenoh.Sample) -> None:

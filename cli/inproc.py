@@ -57,7 +57,8 @@ class InprocDriver:
 
     def deliver(self, sensing) -> float:
         ids = sensing.ids
-        acts, rewards = self.learners.step(ids, np.diff(sensing.bounds), sensing.flat_b, sensing.flat_d)
+        acts, rewards = self.learners.step(ids, np.diff(sensing.bounds), sensing.flat_b, sensing.flat_d,
+                                           sensing.n_obstacles)
         self.metrics.record_rewards(sensing.tick, ids, rewards)
         self._decisions = dict(zip(ids, zip(acts, rewards)))
         return time.perf_counter()

@@ -35,6 +35,14 @@ SPEC = (
     Option("--gamma", float, 0.8, help="SARSA discount (Table 1)."),
     Option("--lookahead", default="paper", choices=("paper", "geometric"),
            help="The cardinal approach's next-state estimate."),
+    Option("--partitions", int, 4, help="Cardinal approach: sectors around the agent (the paper's 4; section 5.1)."),
+    Option("--levels", int, 2, help="Cardinal approach: levels per partition, 2 (presence: the paper's 16 states) "
+                                    "or 3 (none, a few, many: 81 states with 4 partitions)."),
+    Option("--few-max", int, 2, help="Cardinal approach with 3 levels: a partition of 1..N objects has a few, more "
+                                     "many (docs/paper.md, interpretation 19)."),
+    Option("--second-sensor", bool, help="A second sensor that tells other agents from obstacles: each cardinal "
+                                         "partition also says whether an agent is among its objects (3 values per "
+                                         "partition with 2 levels: 81 states)."),
     Option("--speed", float, 1.0, help="Agent speed, pixels per tick."),
     Option("--turn", float, 10.0, help="Turn step of TurnLeft/TurnRight, degrees."),
     Option("--wait-ticks", int, 10, help="Ticks a Wait freezes the agent."),
@@ -99,9 +107,11 @@ def spec_of(v: dict, transport: str = "zenoh"):
         border=v["border"], border_spacing=v["border_spacing"], obstacle_radius=v["obstacle_radius"],
         agent_size=v["agent_size"], speed=v["speed"], turn_deg=v["turn"], wait_ticks=v["wait_ticks"],
         wait_enabled=v["wait"], sensor_range=v["sensor_range"], tick_rate=v["tick_rate"], seed=v["seed"],
-        distance=v["distance"], respawn_heading=v["respawn_heading"])
+        distance=v["distance"], respawn_heading=v["respawn_heading"], second_sensor=v["second_sensor"])
     learner = LearnerConfig(approach=v["approach"], exploration=v["exploration"], alpha=v["alpha"], gamma=v["gamma"],
-                            lookahead=v["lookahead"], wait_enabled=v["wait"], ties=v["ties"], learner=v["learner"])
+                            lookahead=v["lookahead"], wait_enabled=v["wait"], ties=v["ties"], learner=v["learner"],
+                            partitions=v["partitions"], levels=v["levels"], few_max=v["few_max"],
+                            second_sensor=v["second_sensor"])
     from fleet.agent.learner import learner_class
     learner_class(learner.learner)  # a learner that cannot be loaded: one line, before anything starts
     return RunSpec(world=world, learner=learner, run=v["run_id"] or new_run_id(), duration=v["duration"],

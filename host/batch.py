@@ -104,9 +104,12 @@ def keep_scans(keep: np.ndarray, counts: np.ndarray, fb: np.ndarray, fd: np.ndar
 
 def supports(config: LearnerConfig) -> bool:
     """Whether batch learners exist for ``config``: SARSA, either approach (cardinal with the
-    paper's look-ahead). Other learners (plug-ins, Q-learning...) are stepped one by one."""
+    paper's look-ahead and its 16 states). Other learners (plug-ins, Q-learning...), finer
+    partitions and the second sensor are stepped one by one."""
     return config.learner == "sarsa" and (
-        config.approach == "angle-distance" or (config.approach == "cardinal" and config.lookahead == "paper"))
+        config.approach == "angle-distance" or (config.approach == "cardinal" and config.lookahead == "paper"
+                                                and config.partitions == 4 and config.levels == 2
+                                                and not config.second_sensor))
 
 
 class BatchLearners:
@@ -303,8 +306,12 @@ class LearnerSet:
             for lr in order:
                 lr.q = None  # the batch holds the table now
         self.name = "batch (numpy)" if self.batch is not None else "scalar"
+        self.second_sensor = bool(config.second_sensor)
 
-    def step(self, ids: list, counts: np.ndarray, fb: np.ndarray, fd: np.ndarray) -> tuple[list, list]:
+    def step(self, ids: list, counts: np.ndarray, fb: np.ndarray, fd: np.ndarray,
+             n_obstacles: np.ndarray | None = None) -> tuple[list, list]:
+        """One step of the learners ``ids`` on their flat scans; ``n_obstacles`` (per scan, the
+        second sensor's count of obstacles listed first) only for learners that use it."""
         if self.batch is not None:
             rows = self.rows
             acts, rewards, _ = self.batch.step(np.fromiter(map(rows.__getitem__, ids), np.int64, len(ids)),
@@ -314,8 +321,12 @@ class LearnerSet:
         b_all, d_all = fb.tolist(), fd.tolist()
         acts, rewards = [], []
         at = 0
-        for aid, n in zip(ids, counts.tolist()):
-            dec = learners[aid].step(b_all[at:at + n], d_all[at:at + n])
+        obs = n_obstacles.tolist() if n_obstacles is not None and self.second_sensor else None
+        for k, (aid, n) in enumerate(zip(ids, counts.tolist())):
+            if obs is None:
+                dec = learners[aid].step(b_all[at:at + n], d_all[at:at + n])
+            else:
+                dec = learners[aid].step(b_all[at:at + n], d_all[at:at + n], obs[k])
             at += n
             acts.append(dec.action)
             rewards.append(dec.reward)

@@ -24,7 +24,7 @@ def stepper_for(batch: str, n_learners: int):
 
         if use_batch(batch, n_learners, config):
             return BatchStepper(config, slots, world)
-        return ScalarStepper(slots)
+        return ScalarStepper(slots, config.second_sensor)
 
     return make
 

@@ -29,6 +29,7 @@ from fleet.monitor.view import DashboardView
 from fleet.runtime import peak_rss_mb, quiet_gc
 from fleet.wire.errors import ConfigError, ProtocolError
 from fleet.wire.keys import Keys
+from fleet.wire.learner_config import n_states_of
 from fleet.wire.messages import encode
 from fleet.wire.transport import fetch_config, send_command
 
@@ -58,7 +59,7 @@ class MonitorNode:
         if resume:
             self._resume()
         lc = self.cfg["learner"]
-        states = 16 if lc["approach"] == "cardinal" else int(lc.get("angle_bins", 25)) * int(lc.get("distance_bins", 20))
+        states = n_states_of(lc)
         self.view = DashboardView(lc["approach"], states)  # (its count of malformed snapshots is in the status)
         self.dashboard_port, self.dashboard_host = dashboard_port, dashboard_host
         self.dashboard_token, self.read_only = dashboard_token, read_only

@@ -451,10 +451,9 @@ class Recording:
 
     @property
     def n_states(self) -> int:
-        lc = (self.config or {}).get("learner", {})
-        if lc.get("approach") == "cardinal":
-            return 16
-        return int(lc.get("angle_bins", 25)) * int(lc.get("distance_bins", 20))
+        from fleet.wire.learner_config import n_states_of
+
+        return n_states_of((self.config or {}).get("learner", {}))
 
     # ------------------------------------------------------------------ as of a tick
     def snapshot_at(self, tick: int) -> dict | None:

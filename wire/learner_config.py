@@ -20,6 +20,32 @@ GREEDY_ORDER = {"keep-going": (KEEP_GOING, TURN_LEFT, TURN_RIGHT, WAIT),
                 "turn-left": (TURN_LEFT, TURN_RIGHT, WAIT, KEEP_GOING)}
 TIES = tuple(GREEDY_ORDER)
 
+#: The cardinal approach's finer partitions (the paper's section 5.1): levels per partition,
+#: 2 (presence: the paper's 16 states with 4 partitions) or 3 (none / a few / many: 81).
+LEVELS = (2, 3)
+#: "A few" objects in a partition is 1..FEW_MAX, "many" more (docs/paper.md, interpretation 19:
+#: the closest to an even split of the non-empty partitions of a random fleet's scans in the
+#: default world: 1-2 objects 43%, 3 or more 57%).
+FEW_MAX = 2
+MAX_PARTITIONS = 16
+#: The most states of a Q-table (wire/messages.py's MAX_STATES, repeated: this module stands alone).
+_MAX_STATES = 65_536
+
+
+def cardinal_values(levels: int, second_sensor: bool) -> int:
+    """The values one cardinal partition takes: its level (0 = none, 1..levels-1), and with the
+    second sensor, for each level above none, whether an agent is among its objects."""
+    return levels if not second_sensor else 1 + 2 * (levels - 1)
+
+
+def n_states_of(learner: dict) -> int:
+    """The states of a learner of configuration ``learner`` (``LearnerConfig.to_dict()``, or the
+    ``learner`` part of a world's config; older ones lack the newer fields: their defaults)."""
+    if learner.get("approach") == "cardinal":
+        values = cardinal_values(int(learner.get("levels", 2)), bool(learner.get("second_sensor", False)))
+        return values ** int(learner.get("partitions", 4))
+    return int(learner.get("angle_bins", 25)) * int(learner.get("distance_bins", 20))
+
 
 def greedy_order(config: "LearnerConfig") -> tuple[int, ...]:
     """The actions Algorithm 1's greedy loop scans, in order (Wait only when enabled)."""
@@ -34,12 +60,14 @@ class LearnerConfig:
     """
 
     __slots__ = ("approach", "exploration", "alpha", "gamma", "lookahead", "wait_enabled",
-                 "angle_bins", "distance_bins", "ties", "learner")
+                 "angle_bins", "distance_bins", "ties", "learner", "partitions", "levels", "few_max",
+                 "second_sensor")
 
     def __init__(self, approach: str = "angle-distance", exploration: float = 0.038, alpha: float = 1.0,
                  gamma: float = 0.8, lookahead: str = "paper", wait_enabled: bool = True,
                  angle_bins: int = 25, distance_bins: int = 20, ties: str = "keep-going",
-                 learner: str = "sarsa") -> None:
+                 learner: str = "sarsa", partitions: int = 4, levels: int = 2, few_max: int = FEW_MAX,
+                 second_sensor: bool = False) -> None:
         self.approach = approach          # "angle-distance" or "cardinal"
         self.exploration = exploration    # r of Algorithm 1
         self.alpha = alpha
@@ -50,6 +78,10 @@ class LearnerConfig:
         self.distance_bins = distance_bins  # W: columns of 5 px
         self.ties = ties                  # Algorithm 1's greedy order: which of tied actions wins
         self.learner = learner            # sarsa, q-learning, expected-sarsa, or module:Class (a plug-in)
+        self.partitions = partitions      # cardinal: sectors around the agent (the paper's 4)
+        self.levels = levels              # cardinal: 2 presence (the paper's), 3 none / a few / many
+        self.few_max = few_max            # cardinal, 3 levels: "a few" is 1..few_max objects
+        self.second_sensor = second_sensor  # cardinal: each partition tells agents from obstacles
         for name, lo, hi in (("exploration", 0.0, 1.0), ("alpha", 0.0, 1.0), ("gamma", 0.0, 1.0)):
             v = getattr(self, name)
             if not isinstance(v, (int, float)) or isinstance(v, bool) or not math.isfinite(v) or not (lo <= v <= hi):
@@ -62,6 +94,21 @@ class LearnerConfig:
             raise ConfigError(f"ties must be one of {', '.join(TIES)}, got {ties!r}")
         if approach not in ("angle-distance", "cardinal"):
             raise ConfigError(f"approach must be one of angle-distance, cardinal, got {approach!r}")
+        for name, lo, hi in (("partitions", 2, MAX_PARTITIONS), ("few_max", 1, 1_000)):
+            v = getattr(self, name)
+            if not isinstance(v, int) or isinstance(v, bool) or not lo <= v <= hi:
+                raise ConfigError(f"{name} must be an integer in {lo}-{hi}, got {v!r}")
+        if levels not in LEVELS or isinstance(levels, bool):
+            raise ConfigError(f"levels must be 2 (presence) or 3 (none, a few, many), got {levels!r}")
+        if not isinstance(second_sensor, bool):
+            raise ConfigError(f"second_sensor must be true or false, got {second_sensor!r}")
+        if approach != "cardinal" and (partitions != 4 or levels != 2 or second_sensor):
+            raise ConfigError("partitions, levels and the second sensor are the cardinal approach's: "
+                              "give --approach cardinal")
+        if cardinal_values(levels, second_sensor) ** partitions > _MAX_STATES:
+            raise ConfigError(f"{partitions} partitions of {cardinal_values(levels, second_sensor)} values are "
+                              f"{cardinal_values(levels, second_sensor) ** partitions} states, more than a Q-table "
+                              f"holds ({_MAX_STATES}): fewer partitions or levels")
 
     def to_dict(self) -> dict:
         return {k: getattr(self, k) for k in self.__slots__}

@@ -255,14 +255,14 @@ SCHEMAS: dict[str, dict[str, tuple[Callable[[Any], bool], bool]]] = {
     # ``e`` (all of the world's tick messages): the world process's epoch, new each time a world
     # starts (or resumes from its checkpoint): receivers take its ticks afresh when it changes
     "sense": {"t": (_nonneg_int, True), "b": (_nums, True), "d": (_nums, True), "f": (_nonneg_int, False),
-              "e": (_nonneg_int, False)},
+              "e": (_nonneg_int, False), "o": (_nonneg_int, False)},
     # agent -> world: the action for tick t, and for the monitor the reward and state
     "act": {"t": (_nonneg_int, True), "a": (_action, True), "r": (_reward, False), "s": (_nonneg_int, False)},
     # world -> learner host: the scans of its deciding agents this tick (one message per host)
     # (scans flat, as float64 little-endian bytes: agent k's entries are the n[k] after those
     # of agents 0..k-1)
     "hsense": {"t": (_nonneg_int, True), "ids": (_ids, True), "n": (_counts, True), "b": (_flat, True),
-               "d": (_flat, True), "f": (_flags, True), "e": (_nonneg_int, False)},
+               "d": (_flat, True), "f": (_flags, True), "e": (_nonneg_int, False), "o": (_counts, False)},
     # learner host -> world: its agents' actions for tick t (and rewards, states for viewers)
     "hact": {"t": (_nonneg_int, True), "ids": (_ids, True), "a": (_actions, True), "r": (_rewards, True),
              "s": (_flags, False)},
@@ -344,11 +344,13 @@ def decode(kind: str, data: bytes) -> dict:
             continue
         if not check(m[name]):
             raise ProtocolError(f"{kind}: bad field {name!r}")
-    if kind == "sense" and len(m["b"]) != len(m["d"]):
-        raise ProtocolError("sense: bearings and distances differ in length")
+    if kind == "sense" and (len(m["b"]) != len(m["d"]) or m.get("o", 0) > len(m["b"])):
+        raise ProtocolError("sense: bearings and distances differ in length, or more obstacles than entries")
     if kind == "hsense" and not (len(m["ids"]) == len(m["n"]) == len(m["f"])
-                                 and len(m["b"]) == len(m["d"]) == 8 * sum(m["n"])):
-        raise ProtocolError("hsense: ids, counts, flags and the flat scans do not agree in length")
+                                 and len(m["b"]) == len(m["d"]) == 8 * sum(m["n"])
+                                 and ("o" not in m or (len(m["o"]) == len(m["n"])
+                                                       and all(o <= n for o, n in zip(m["o"], m["n"]))))):
+        raise ProtocolError("hsense: ids, counts, flags, obstacle counts and the flat scans do not agree in length")
     if kind == "hact" and not (len(m["ids"]) == len(m["a"]) == len(m["r"])
                                and ("s" not in m or len(m["s"]) == len(m["ids"]))):
         raise ProtocolError("hact: ids, actions and rewards differ in length")

@@ -176,7 +176,7 @@ class WorldNode:
     def deliver(self, sensing) -> float:
         self.gate.open(sensing.tick, sensing.ids, self.roster.alive_now())
         self.published_at = start = time.perf_counter()
-        for pub, data in self.roster.scan_messages(sensing, self.epoch):
+        for pub, data in self.roster.scan_messages(sensing, self.epoch, self.spec.world.second_sensor):
             pub.put(data)
         self.pub_ms.append((time.perf_counter() - start) * 1e3)
         return start

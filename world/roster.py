@@ -135,11 +135,13 @@ class Roster:
                 if pub is not None:
                     pub.undeclare()
 
-    def scan_messages(self, sensing, epoch: int) -> list[tuple[Publisher, bytes]]:
+    def scan_messages(self, sensing, epoch: int, second_sensor: bool = False) -> list[tuple[Publisher, bytes]]:
         """A tick's scans as (publisher, message) pairs: a ``sense`` for each deciding agent
         with its own process, in slot order, then one ``hsense`` per learner host with its
-        deciding agents' scans flat (float64 little-endian bytes)."""
+        deciding agents' scans flat (float64 little-endian bytes). With ``second_sensor``, each
+        scan says how many of its first entries are obstacles (``o``; the rest are agents)."""
         out = []
+        obs = sensing.n_obstacles.tolist() if second_sensor else None
         hosted: dict[str, list[int]] = {}  # host -> rows of its agents in the sensing order
         carrier, pubs = self.carrier, self._pubs
         flags = [FLAG_RESPAWNED if r else 0 for r in sensing.respawned]
@@ -147,8 +149,9 @@ class Roster:
         for k, aid in enumerate(sensing.ids):
             host = carrier.get(aid)
             if host is None:
+                extra = {} if obs is None else {"o": obs[k]}
                 out.append((pubs[aid], encode("sense", t=t, b=sensing.bearings[k], d=sensing.distances[k],
-                                              f=flags[k], e=epoch)))
+                                              f=flags[k], e=epoch, **extra)))
             else:
                 rows = hosted.get(host)
                 if rows is None:
@@ -165,7 +168,8 @@ class Roster:
                 n = bounds[r + 1] - bounds[r]
                 _, idx = ragged_ranges(bounds[r], n)
                 b, d = sensing.flat_b[idx], sensing.flat_d[idx]
+            extra = {} if obs is None else {"o": [obs[k] for k in rows]}
             out.append((self._host_pubs[host], encode(
                 "hsense", t=t, ids=[sensing.ids[k] for k in rows], n=n.tolist(), b=b.astype("<f8").tobytes(),
-                d=d.astype("<f8").tobytes(), f=[flags[k] for k in rows], e=epoch)))
+                d=d.astype("<f8").tobytes(), f=[flags[k] for k in rows], e=epoch, **extra)))
         return out

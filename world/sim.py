@@ -98,12 +98,14 @@ class Sensing:
     so a caller that ships flat scans (to a learner host) never pays for them.
     """
 
-    __slots__ = ("tick", "ids", "respawned", "flat_b", "flat_d", "bounds", "_lists")
+    __slots__ = ("tick", "ids", "respawned", "flat_b", "flat_d", "bounds", "_lists", "n_obstacles")
 
     def __init__(self, tick: int, ids: list[int], flat_b: np.ndarray, flat_d: np.ndarray, bounds: np.ndarray,
-                 respawned: list[bool]) -> None:
+                 respawned: list[bool], n_obstacles: np.ndarray | None = None) -> None:
         self.tick, self.ids, self.respawned = tick, ids, respawned
         self.flat_b, self.flat_d, self.bounds = flat_b, flat_d, bounds
+        #: per scan, how many of its first entries are obstacles (the rest are agents)
+        self.n_obstacles = n_obstacles
         self._lists = None
 
     def _cut(self) -> tuple[list, list]:
@@ -617,7 +619,7 @@ class World:
         respawned = self.respawned[deciding].tolist()
         self.respawned[deciding] = False
         self._deciding = deciding
-        self._sensed = Sensing(self.tick, ids, b_flat, d_flat, bounds, respawned)
+        self._sensed = Sensing(self.tick, ids, b_flat, d_flat, bounds, respawned, self._scan_obstacles)
         return self._sensed
 
     def sense_all(self) -> tuple[Sensing, Sensing]:
@@ -628,19 +630,20 @@ class World:
         n = len(self.ids)
         every = np.arange(n, dtype=np.int64)
         b_flat, d_flat, bounds, nearest = self._scan(every)
+        no = self._scan_obstacles
         respawned_all = self.respawned.tolist()
-        whole = Sensing(self.tick, list(self.ids), b_flat, d_flat, bounds, respawned_all)
+        whole = Sensing(self.tick, list(self.ids), b_flat, d_flat, bounds, respawned_all, no)
         mask = self.frozen == 0
         deciding = np.nonzero(mask)[0]
         if len(deciding) == n:
-            part = Sensing(self.tick, list(self.ids), b_flat, d_flat, bounds, respawned_all)
+            part = Sensing(self.tick, list(self.ids), b_flat, d_flat, bounds, respawned_all, no)
         else:
             counts = np.diff(bounds)
             keep = np.repeat(mask, counts)
             sub = counts[mask]
             sub_bounds = np.concatenate([[0], np.cumsum(sub)]).astype(bounds.dtype)
             part = Sensing(self.tick, [self.ids[k] for k in deciding.tolist()], b_flat[keep], d_flat[keep], sub_bounds,
-                           self.respawned[deciding].tolist())
+                           self.respawned[deciding].tolist(), no[mask])
         self._nearest = nearest[mask]
         self.respawned[deciding] = False
         self._deciding = deciding
@@ -653,7 +656,7 @@ class World:
         slots = np.asarray(slots, dtype=np.int64)
         b_flat, d_flat, bounds, _ = self._scan(slots)
         return Sensing(self.tick, [self.ids[k] for k in slots.tolist()], b_flat, d_flat, bounds,
-                       self.respawned[slots].tolist())
+                       self.respawned[slots].tolist(), self._scan_obstacles)
 
     def _scan(self, deciding: np.ndarray) -> tuple:
         """(flat bearings, flat distances, bounds, nearest distance) of the agents in slots
@@ -712,6 +715,7 @@ class World:
         if len(d_flat):
             nonempty = np.flatnonzero(counts)
             nearest[nonempty] = np.minimum.reduceat(d_flat, bounds[:-1][nonempty])
+        self._scan_obstacles = no  # (per scanned agent: its obstacles, listed before its agents)
         return b_flat, d_flat, bounds, nearest
 
     def step(self, actions: dict[int, int]) -> TickEvents:

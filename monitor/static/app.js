@@ -210,8 +210,9 @@ function drawHeat() {
     $("qinfo").textContent = replay ? "no checkpoint of this agent yet at this time" : "no answer from this agent";
     return;
   }
-  const n = t.states, cardinal = t.approach === "cardinal";
-  const rows = cardinal ? 4 : 25, cols = cardinal ? 4 : 20;
+  const n = t.states, cardinal = t.approach === "cardinal", paper16 = cardinal && n === 16;
+  // cardinal: a square-ish grid of the states (16: 4 x 4, 81: 9 x 9); angle-distance: 25 x 20
+  const cols = cardinal ? Math.ceil(Math.sqrt(n)) : 20, rows = cardinal ? Math.ceil(n / cols) : 25;
   const best = [], vmax = [];
   for (let s = 0; s < n; s++) {
     const q = t.q.slice(s * 4, s * 4 + 4);
@@ -226,14 +227,16 @@ function drawHeat() {
     g.fillStyle = t.visits[s] ? `hsl(${240 - 240 * v}, 70%, 55%)` : "#eee";
     g.fillRect(k * cw, r * ch, cw - 1, ch - 1);
     if (t.visits[s]) { g.fillStyle = "#000"; g.font = `${Math.min(10, ch - 1)}px sans-serif`; g.fillText(SHORT[best[s]], k * cw + 2, r * ch + ch - 2); }
-    if (cardinal) {
+    if (paper16) {
       g.fillStyle = "#333"; g.font = "9px sans-serif";
       const bits = ["F", "R", "B", "L"].filter((_, j) => s & (8 >> j)).join("") || "free";
       g.fillText(bits, k * cw + 14, r * ch + 12);
     }
   }
   g.fillStyle = "#555"; g.font = "10px sans-serif";
-  g.fillText(cardinal ? "16 partition states (F R B L present)" : "rows: angle (15°), columns: distance (5 px)", 2, c.height - 3);
+  g.fillText(paper16 ? "16 partition states (F R B L present)"
+    : cardinal ? `${n} partition states (the partitions' values read as digits, Front first)`
+    : "rows: angle (15°), columns: distance (5 px)", 2, c.height - 3);
   $("qinfo").textContent = `best action per state (K L R W); colour: max Q, ${lo.toFixed(1)} to ${hi.toFixed(1)}; ` +
     `${t.visits.filter((v) => v).length} of ${n} states visited` +
     (t.tick !== undefined ? `; as of its checkpoint at tick ${t.tick}` : "");

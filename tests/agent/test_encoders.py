@@ -193,3 +193,108 @@ def test_make_encoder_rejects_unknown():
         make_encoder("polar")
     with pytest.raises(ConfigError, match="lookahead"):
         CardinalEncoder("magic")
+
+
+# --------------------------------------------------------------- finer partitions (section 5.1)
+@pytest.mark.parametrize("n", [4, 8])
+def test_n_partitions_are_sectors_centred_on_front_then_clockwise(n):
+    w = 360.0 / n
+    for p in range(n):
+        centre = p * w
+        assert partition_of(centre % 360.0, n) == p
+        assert partition_of((centre + w / 2 - 1e-6) % 360.0, n) == p
+        assert partition_of((centre - w / 2) % 360.0, n) == p  # a sector holds its lower edge
+    assert partition_of(359.999, n) == 0 and partition_of(w / 2, n) == 1
+
+
+@pytest.mark.parametrize("n, levels, states", [(4, 2, 16), (4, 3, 81), (8, 2, 256), (8, 3, 6561)])
+def test_levels_and_partitions_give_k_to_the_n_states_read_as_digits(n, levels, states):
+    enc = CardinalEncoder(partitions=n, levels=levels, few_max=2)
+    assert enc.n_states == states
+    w = 360.0 / n
+    # partition p holds p objects: levels 0, 1 (a few: 1-2) or 2 (many: 3+) with 3 levels
+    bearings = [p * w for p in range(n) for _ in range(p)]
+    obs = enc.observe(bearings, [50.0] * len(bearings))
+    assert obs.counts == tuple(range(n))
+    digits = [0 if p == 0 else (1 if levels == 2 or p <= 2 else 2) for p in range(n)]
+    assert enc.state(obs) == sum(d * levels ** (n - 1 - i) for i, d in enumerate(digits))
+    assert enc.state(enc.observe([], [])) == 0
+    full = enc.observe([p * w for p in range(n) for _ in range(5)], [50.0] * (5 * n))
+    assert enc.state(full) == states - 1  # every partition at its top level: the last state
+
+
+@pytest.mark.parametrize("n", [4, 8])
+@pytest.mark.parametrize("levels", [2, 3])
+def test_the_paper_s_rotation_moves_every_partition_by_one_per_turn(n, levels):
+    enc = CardinalEncoder(partitions=n, levels=levels)
+    counts = tuple(range(10, 10 + n))
+    obs = Partitions(counts)
+    left, right = enc.lookahead(obs, TURN_LEFT, M).counts, enc.lookahead(obs, TURN_RIGHT, M).counts
+    assert left[0] == counts[-1] and left[1:] == counts[:-1]    # the partition on the left comes to the Front
+    assert right[-1] == counts[0] and right[:-1] == counts[1:]  # the one on the right comes to the Front
+    assert enc.lookahead(enc.lookahead(obs, TURN_LEFT, M), TURN_RIGHT, M).counts == counts
+    assert enc.lookahead(obs, KEEP_GOING, M) == obs and enc.lookahead(obs, WAIT, M) == obs
+    if n == 4 and levels == 2:  # the paper's Fig. 5, as before
+        assert enc.lookahead(Partitions((2, 0, 1, 3)), TURN_LEFT, M).counts == (3, 2, 0, 1)
+
+
+@pytest.mark.parametrize("n", [4, 8])
+@pytest.mark.parametrize("levels", [2, 3])
+def test_the_geometric_look_ahead_bins_the_moved_points_into_n_partitions(n, levels):
+    enc = CardinalEncoder("geometric", partitions=n, levels=levels)
+    w = 360.0 / n
+    obs = enc.observe([w / 2 + 2.0], [10.0])  # just clockwise of the Front sector's edge: partition 1
+    assert obs.counts[1] == 1
+    assert enc.lookahead(obs, TURN_LEFT, M).counts[1] == 1   # turning left moves it further clockwise
+    assert enc.lookahead(obs, TURN_RIGHT, M).counts[0] == 1  # turning right brings it into the Front
+    assert enc.lookahead(obs, WAIT, M) == obs
+
+
+@given(st.lists(st.tuples(st.floats(0, 359.999999), st.floats(0, 99.9)), max_size=30),
+       st.sampled_from([4, 8]), st.sampled_from([2, 3]), st.booleans(), st.sampled_from(["paper", "geometric"]),
+       st.integers(0, 30))
+def test_every_finer_state_is_in_range_and_wait_keeps_it(scan, n, levels, second, mode, n_obs):
+    enc = CardinalEncoder(mode, partitions=n, levels=levels, second_sensor=second)
+    b, d = [x for x, _ in scan], [y for _, y in scan]
+    obs = enc.observe(b, d, n_obs) if second else enc.observe(b, d)
+    s = enc.state(obs)
+    assert 0 <= s < enc.n_states
+    assert enc.state(enc.lookahead(obs, WAIT, M)) == s
+    for a in (KEEP_GOING, TURN_LEFT, TURN_RIGHT):
+        assert 0 <= enc.state(enc.lookahead(obs, a, M)) < enc.n_states
+
+
+def test_the_second_sensor_tells_agents_from_obstacles_in_each_partition():
+    enc = CardinalEncoder(second_sensor=True)  # 3 values a partition: none, obstacles only, with an agent
+    assert enc.n_states == 81
+    # Front: an obstacle; Right: an obstacle and an agent; Rear: nothing; Left: an agent. The
+    # world lists a scan's obstacles first: the first 2 entries are obstacles.
+    obs = enc.observe([0.0, 90.0, 91.0, 270.0], [30.0] * 4, 2)
+    assert obs.counts == (1, 2, 0, 1) and obs.agents == (0, 1, 0, 1)
+    assert enc.state(obs) == 1 * 27 + 2 * 9 + 0 * 3 + 2
+    assert enc.state(enc.observe([0.0, 90.0, 91.0, 270.0], [30.0] * 4, 4)) == 1 * 27 + 1 * 9 + 0 + 1  # all obstacles
+    left = enc.lookahead(obs, TURN_LEFT, M)  # the agent on the Left comes to the Front
+    assert left.counts == (1, 1, 2, 0) and left.agents == (1, 0, 1, 0) and enc.reward(left) == -1.0
+    geo = CardinalEncoder("geometric", second_sensor=True)
+    g = geo.observe([50.0, 200.0], [10.0, 40.0], 1)  # an obstacle on the Right, an agent behind
+    assert geo.lookahead(g, TURN_RIGHT, M).agents == (0, 0, 1, 0)  # the agent stays an agent when points move
+    three = CardinalEncoder(levels=3, few_max=1, second_sensor=True)  # 5 values: none, few/many x kind
+    assert three.n_states == 625
+    assert three.state(three.observe([0.0, 0.0], [5.0, 6.0], 1)) == 4 * 125  # many, with an agent
+    with pytest.raises(ConfigError, match="second sensor"):
+        enc.observe([0.0], [1.0])  # without the world's count
+
+
+def test_finer_partitions_are_refused_where_they_cannot_work():
+    from fleet.wire.learner_config import LearnerConfig
+
+    for kwargs, says in (({"partitions": 1}, "partitions"), ({"partitions": 17}, "partitions"),
+                         ({"levels": 4}, "levels"), ({"few_max": 0}, "few_max")):
+        with pytest.raises(ConfigError, match=says):
+            CardinalEncoder(**kwargs)
+        with pytest.raises(ConfigError, match=says):
+            LearnerConfig(approach="cardinal", **kwargs)
+    with pytest.raises(ConfigError, match="cardinal approach"):
+        LearnerConfig(levels=3)  # angle-distance has no partitions
+    with pytest.raises(ConfigError, match="more than a Q-table holds"):
+        LearnerConfig(approach="cardinal", partitions=8, levels=3, second_sensor=True)  # 5^8 states

@@ -90,6 +90,25 @@ def test_zenoh_and_inproc_give_the_same_run(tmp_path, run_id, approach):
     assert z["processes"] == 8 and i["processes"] == 1
 
 
+@pytest.mark.parametrize("finer, states", [(["--levels", "3"], 81), (["--second-sensor"], 81),
+                                           (["--partitions", "8", "--levels", "3"], 6561)],
+                         ids=["81-states", "second-sensor", "8x3"])
+def test_finer_partitions_and_the_second_sensor_give_the_same_run_in_both_transports(tmp_path, run_id, finer, states):
+    from fleet.agent.qtable import QTable
+
+    # agents close together (so that scans hold agents), one process each and a learner host of 3
+    common = ["--clock", "lockstep", "--agents", "6", "--obstacles", "60", "--size", "300x250", "--duration", "8",
+              "--seed", "3", "--approach", "cardinal", *finer]
+    z = fleet_run(*common, "--run", run_id, "--out", str(tmp_path / "z"))
+    h = fleet_run(*common, "--agents-per-process", "3", "--out", str(tmp_path / "h"))
+    i = fleet_run(*common, "--transport", "inproc", "--out", str(tmp_path / "i"))
+    assert_same_run(z, i)
+    assert_same_run(h, i)
+    assert z["rejected_messages"] == 0 and h["rejected_messages"] == 0
+    q = QTable.load(tmp_path / "z" / "qtables" / "agent-0.qtable", "cardinal", states)[0]
+    assert sum(1 for v in q.visits if v) > 1  # more than one state reached
+
+
 @pytest.mark.parametrize("approach", ["angle-distance", "cardinal"])
 def test_the_zenoh_fleet_gives_the_pinned_digest(tmp_path, run_id, approach):
     from tests.cli.test_digest_pinned import PINNED, PINNED_ARGS

@@ -1,5 +1,7 @@
 """The roster (membership and routing), commands and the world checkpoint, without Zenoh."""
 
+import math
+
 import msgpack
 import numpy as np
 import pytest
@@ -132,3 +134,37 @@ def test_a_checkpoint_restores_the_world_and_the_counters():
     st["world"]["pos"] = {"dtype": "<f8", "shape": [1, 2], "data": np.zeros(2).tobytes()}   # arrays disagree
     with pytest.raises(ConfigError, match="do not agree"):
         checkpoint.restore(msgpack.packb(st, use_bin_type=True), "r1", w.config, g2)
+
+
+def test_the_second_sensor_s_counts_go_with_each_scan():
+    r, _ = roster()
+    w = World(WorldConfig(width=300, height=250, n_obstacles=40, seed=4, second_sensor=True), agent_ids=[])
+    for aid, host in ((0, None), (1, "h1"), (2, "h1"), (3, None)):
+        r.token(aid, host, True)
+        r.apply(w, aid, True, host)
+    s = w.sense()
+    no = s.n_obstacles.tolist()
+    plain = r.scan_messages(s, 0)
+    assert "o" not in decode("sense", plain[0][1]) and "o" not in decode("hsense", plain[-1][1])
+    msgs = r.scan_messages(s, 0, second_sensor=True)
+    assert [decode("sense", m)["o"] for _, m in msgs[:2]] == [no[0], no[3]]
+    assert decode("hsense", msgs[2][1])["o"] == [no[1], no[2]]
+    # a scan's first n_obstacles entries are obstacles, the rest the other agents
+    for k in range(4):
+        others = [j for j in range(4) if j != k]
+        dists = [math.dist(w.pos[k], w.pos[j]) for j in others]
+        agents_seen = sorted(d for d in dists if d < w.config.sensor_range)
+        assert sorted(s.distances[k][no[k]:]) == pytest.approx(agents_seen)
+    assert any(len(s.distances[k]) > no[k] for k in range(4))  # (some scan holds an agent)
+
+
+def test_a_forged_obstacle_count_is_refused():
+    from fleet.wire.errors import ProtocolError
+    from fleet.wire.messages import encode, f64_bytes
+
+    with pytest.raises(ProtocolError):
+        decode("sense", encode("sense", t=1, b=[1.0], d=[2.0], o=2))  # more obstacles than entries
+    with pytest.raises(ProtocolError):
+        decode("hsense", encode("hsense", t=1, ids=[0], n=[1], b=f64_bytes([1.0]), d=f64_bytes([2.0]), f=[0], o=[2]))
+    with pytest.raises(ProtocolError):
+        decode("hsense", encode("hsense", t=1, ids=[0], n=[1], b=f64_bytes([1.0]), d=f64_bytes([2.0]), f=[0], o=[]))
