@@ -39,7 +39,7 @@ SPEC = (
     Option("--levels", int, 2, help="Cardinal approach: levels per partition, 2 (presence: the paper's 16 states) "
                                     "or 3 (none, a few, many: 81 states with 4 partitions)."),
     Option("--few-max", int, 2, help="Cardinal approach with 3 levels: a partition of 1..N objects has a few, more "
-                                     "many (docs/paper.md, interpretation 19)."),
+                                     "many (docs/paper.md, interpretation 21)."),
     Option("--second-sensor", bool, help="A second sensor that tells other agents from obstacles: each cardinal "
                                          "partition also says whether an agent is among its objects (3 values per "
                                          "partition with 2 levels: 81 states)."),

@@ -23,7 +23,7 @@ TIES = tuple(GREEDY_ORDER)
 #: The cardinal approach's finer partitions (the paper's section 5.1): levels per partition,
 #: 2 (presence: the paper's 16 states with 4 partitions) or 3 (none / a few / many: 81).
 LEVELS = (2, 3)
-#: "A few" objects in a partition is 1..FEW_MAX, "many" more (docs/paper.md, interpretation 19:
+#: "A few" objects in a partition is 1..FEW_MAX, "many" more (docs/paper.md, interpretation 21:
 #: the closest to an even split of the non-empty partitions of a random fleet's scans in the
 #: default world: 1-2 objects 43%, 3 or more 57%).
 FEW_MAX = 2
