@@ -23,12 +23,13 @@ import zenoh
 
 from fleet.agent.carry import ScalarStepper, Slot
 from fleet.agent.learner import LEARNERS, build_learner, load_initial
+from fleet.agent.negotiation import Intent, cell_of, listen_cells, near
 from fleet.agent.qtable import QTable
 from fleet.runtime import peak_rss_mb, quiet_gc
 from fleet.wire.errors import ConfigError, ProtocolError, QTableError
 from fleet.wire.keys import Keys, is_host_id
 from fleet.wire.learner_config import LearnerConfig
-from fleet.wire.messages import decode, encode, ends_this_run
+from fleet.wire.messages import FLAG_RESPAWNED, decode, encode, ends_this_run
 from fleet.wire.transport import fetch_config
 
 #: Seconds between reports of one learner to the monitor (coverage, RSS, Q digest).
@@ -81,6 +82,22 @@ class LearnerNode:
         self.stepper = (stepper or (lambda c, s, w: ScalarStepper(s, c.second_sensor)))(self.config, self.slots,
                                                                                         cfg["world"])
         self.rejected = 0
+        self.neg = self.book = None
+        if self.config.negotiate:  # agent-to-agent negotiation (agent/negotiation.py)
+            from fleet.agent.negotiation import IntentBook, Negotiator
+
+            if host is not None:
+                raise ConfigError("negotiation runs with one agent per process, not on a learner host")
+            if not cfg["world"].get("odometry"):
+                raise ConfigError("negotiation needs the world's odometry (a world started with --negotiate)")
+            w = cfg["world"]
+            self.neg = Negotiator(ids[0], float(w["speed"]), float(w["turn_deg"]), float(self.config.claim_radius),
+                                  bool(w.get("wait_enabled", True)))
+            self.book = IntentBook()
+            self.cell_subs: dict = {}
+            self.listen_since: int | None = None  # the decision from which its cells are where it is
+            self.intent_pubs: dict = {}
+            self.neg_sent = self.neg_heard = 0
         self.last_tick = -1  # the last tick any of its learners took: a done before it is not this run's
         self.q_wanted: set[int] = set()
 
@@ -114,6 +131,9 @@ class LearnerNode:
             self.rejected += 1
             return
         slot, t = self.one, m["t"]
+        if self.neg is not None and "p" not in m:
+            self.rejected += 1  # no odometry: negotiation cannot place the agent
+            return
         if not slot.follow.take(t, m.get("e")):
             self.rejected += 1  # a repeated, stale or unconfirmed tick (TickFollower)
             return
@@ -126,7 +146,49 @@ class LearnerNode:
         else:
             self.last_tick = t
             dec = slot.learner.step(m["b"], m["d"])
-        self.act_pub.put(encode("act", t=t, a=dec.action, r=dec.reward, s=dec.state))
+        if self.neg is None:
+            self.act_pub.put(encode("act", t=t, a=dec.action, r=dec.reward, s=dec.state))
+            return
+        pose, neg, cfg = m["p"], self.neg, self.config
+        if self.listen_since is None or m.get("f", 0) & FLAG_RESPAWNED:
+            self.listen_since = t  # listening where it is from this decision on
+        if self.listen_since <= t - 2:  # its cells were in place before tick t - 1 began
+            heard = near([i for i in self.book.of(t - 1) if i.id != slot.id], pose, neg.radius, neg.speed)
+        else:
+            heard = []
+        a = neg.decide(pose, dec.action, heard)
+        it = neg.intent(t, pose, a)
+        cell = cell_of(it.x, it.y, cfg.cell_size)
+        pub = self.intent_pubs.get(cell)
+        if pub is None:
+            if len(self.intent_pubs) > 64:
+                for old in self.intent_pubs.values():
+                    old.undeclare()
+                self.intent_pubs.clear()
+            pub = self.intent_pubs[cell] = self.s.declare_publisher(self.keys.cell_intent(*cell),
+                                                                     congestion_control=BLOCK)
+        pub.put(encode("intent", id=it.id, t=it.t, x=it.x, y=it.y, nx=it.nx, ny=it.ny))
+        self.neg_sent += 1
+        # the cells for the next tick's intents, declared before the act (agent/negotiation.py)
+        self._listen(listen_cells(pose, (it.nx, it.ny), neg.radius, neg.speed, cfg.cell_size))
+        self.act_pub.put(encode("act", t=t, a=a, r=dec.reward, s=dec.state))
+
+    def _listen(self, want: set) -> None:
+        """Listen to the cells of ``want``; drop the others (only the ones that change)."""
+        for c in [c for c in self.cell_subs if c not in want]:
+            self.cell_subs.pop(c).undeclare()
+        for c in want:
+            if c not in self.cell_subs:
+                self.cell_subs[c] = self.s.declare_subscriber(self.keys.cell_intent(*c), self.on_intent)
+
+    def on_intent(self, sample: zenoh.Sample) -> None:
+        try:
+            m = decode("intent", sample.payload.to_bytes())
+        except ProtocolError:
+            self.rejected += 1
+            return
+        self.neg_heard += 1
+        self.book.add(Intent(m["id"], m["t"], m["x"], m["y"], m["nx"], m["ny"]))
 
     def on_host_sense(self, sample: zenoh.Sample) -> None:
         """A learner host's batch of scans: every learner it carries that decides, one message back."""
@@ -176,9 +238,11 @@ class LearnerNode:
     def report(self, slot: Slot, q: QTable | None, final: bool, rss: float) -> None:
         """Slot's report; ``q``: its table if at hand, else digested where it lives."""
         digest, coverage = (q.digest(), q.coverage()) if q is not None else self.stepper.digest(slot)
+        extra = {"lost": True} if slot.id in self.lost else {}
+        if self.neg is not None:
+            extra["neg"] = [self.neg_sent, self.neg_heard, self.neg.yields]
         slot.report_pub.put(encode("report", steps=self.stepper.steps(slot), q=digest.hex(), coverage=coverage,
-                                   rss=rss, final=final, rej=self.rejected, t=max(0, slot.last_tick),
-                                   **({"lost": True} if slot.id in self.lost else {})))
+                                   rss=rss, final=final, rej=self.rejected, t=max(0, slot.last_tick), **extra))
         slot.last_report = time.monotonic()
 
     def _declare(self) -> list:
@@ -249,6 +313,9 @@ class LearnerNode:
                 self.save(slot, q)
             for d in decl[1:]:
                 d.undeclare()  # tokens after the final reports: the monitor knows whose reports they are
+            if self.neg is not None:
+                for d in [*self.cell_subs.values(), *self.intent_pubs.values()]:
+                    d.undeclare()
             time.sleep(0.05)  # let the final reports leave before the session closes
 
 

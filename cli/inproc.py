@@ -19,7 +19,7 @@ from fleet.cli.progress import Progress
 from fleet.host.batch import LearnerSet
 from fleet.monitor.metrics import Metrics
 from fleet.monitor.rundir import RunDir
-from fleet.monitor.summary import build_summary, run_digest
+from fleet.monitor.summary import build_summary, negotiation_figures, run_digest
 from fleet.runtime import peak_rss_mb
 from fleet.wire.messages import encode
 from fleet.wire.spec import RunSpec
@@ -45,6 +45,13 @@ class InprocDriver:
         self.learners = LearnerSet(learners, spec.learner, spec.world.sensor_range, batch)
         self.per_second = max(1, int(round(spec.world.tick_rate)))
         self._decisions: dict = {}
+        self.bus = None
+        if spec.learner.negotiate:  # agent-to-agent negotiation, the same rule as over Zenoh
+            from fleet.agent.negotiation import NegotiationBus
+
+            w = spec.world
+            self.bus = NegotiationBus(w.speed, w.turn_deg, spec.learner.claim_radius, spec.learner.cell_size,
+                                      w.wait_enabled)
 
     def between_ticks(self) -> None:
         pass
@@ -59,6 +66,8 @@ class InprocDriver:
         ids = sensing.ids
         acts, rewards = self.learners.step(ids, np.diff(sensing.bounds), sensing.flat_b, sensing.flat_d,
                                            sensing.n_obstacles)
+        if self.bus is not None:
+            acts = self.bus.tick(sensing.tick, ids, sensing.poses, acts, sensing.respawned)
         self.metrics.record_rewards(sensing.tick, ids, rewards)
         self._decisions = dict(zip(ids, zip(acts, rewards)))
         return time.perf_counter()
@@ -161,7 +170,9 @@ def run_inproc(spec: RunSpec, stop: threading.Event | None = None, progress: boo
         tick_rate=w.tick_rate, wall=wall, totals=metrics.totals(), deadline_misses=0, processes=1,
         rss_mb={"world": rss, "monitor": rss, "agent_max": rss},
         digest=run_digest(world.digest_bytes(), driver.digests()),
-        transport="inproc", clock=spec.clock, seed=w.seed, out=str(spec.out_dir))
+        transport="inproc", clock=spec.clock, seed=w.seed, out=str(spec.out_dir),
+        **({} if driver.bus is None else {"negotiation": negotiation_figures(
+            driver.bus.sent, driver.bus.heard, driver.bus.yields, metrics.totals()["agent_seconds"] * w.tick_rate)}))
     if recorder is not None:
         recorder.put("world/done", encode(
             "done", t=ticks, digest=world.digest_bytes().hex(), obs=summary["obstacles"], border=summary["border_obstacles"],

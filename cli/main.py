@@ -123,6 +123,8 @@ def run(**v) -> None:
     check_room(spec.world)  # a density at which free spots cannot exist: one line, now
     if v["agents_per_process"] < 1:
         raise FleetError(f"--agents-per-process must be at least 1, got {v['agents_per_process']}")
+    if v["negotiate"] and v["agents_per_process"] > 1 and spec.transport == "zenoh":
+        raise FleetError("--negotiate runs with one agent per process: not with --agents-per-process")
     if spec.world.n_agents < 1:
         raise FleetError(f"--agents must be at least 1 for a run (a `fleet world` may start empty), got {spec.world.n_agents}")
     _seconds("--agent-timeout", v["agent_timeout"])

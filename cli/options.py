@@ -43,6 +43,11 @@ SPEC = (
     Option("--second-sensor", bool, help="A second sensor that tells other agents from obstacles: each cardinal "
                                          "partition also says whether an agent is among its objects (3 values per "
                                          "partition with 2 levels: 81 states)."),
+    Option("--negotiate", bool, help="Agent-to-agent negotiation over Zenoh (agent/negotiation.py): each agent "
+                                     "publishes its intent on its spatial cell's key and gives way to a neighbour "
+                                     "of lower id in its path; the world sends each agent its odometry."),
+    Option("--claim-radius", float, 20.0, help="Negotiation: px within which a neighbour's claim makes an agent give way."),
+    Option("--cell-size", float, 100.0, help="Negotiation: the side of a spatial cell (one key per cell), px."),
     Option("--speed", float, 1.0, help="Agent speed, pixels per tick."),
     Option("--turn", float, 10.0, help="Turn step of TurnLeft/TurnRight, degrees."),
     Option("--wait-ticks", int, 10, help="Ticks a Wait freezes the agent."),
@@ -107,11 +112,13 @@ def spec_of(v: dict, transport: str = "zenoh"):
         border=v["border"], border_spacing=v["border_spacing"], obstacle_radius=v["obstacle_radius"],
         agent_size=v["agent_size"], speed=v["speed"], turn_deg=v["turn"], wait_ticks=v["wait_ticks"],
         wait_enabled=v["wait"], sensor_range=v["sensor_range"], tick_rate=v["tick_rate"], seed=v["seed"],
-        distance=v["distance"], respawn_heading=v["respawn_heading"], second_sensor=v["second_sensor"])
+        distance=v["distance"], respawn_heading=v["respawn_heading"], second_sensor=v["second_sensor"],
+        odometry=v["negotiate"])
     learner = LearnerConfig(approach=v["approach"], exploration=v["exploration"], alpha=v["alpha"], gamma=v["gamma"],
                             lookahead=v["lookahead"], wait_enabled=v["wait"], ties=v["ties"], learner=v["learner"],
                             partitions=v["partitions"], levels=v["levels"], few_max=v["few_max"],
-                            second_sensor=v["second_sensor"])
+                            second_sensor=v["second_sensor"], negotiate=v["negotiate"],
+                            claim_radius=v["claim_radius"], cell_size=v["cell_size"])
     from fleet.agent.learner import learner_class
     learner_class(learner.learner)  # a learner that cannot be loaded: one line, before anything starts
     return RunSpec(world=world, learner=learner, run=v["run_id"] or new_run_id(), duration=v["duration"],

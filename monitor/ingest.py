@@ -23,7 +23,7 @@ import threading
 import time
 
 from fleet.monitor.metrics import Metrics
-from fleet.monitor.summary import build_summary, run_digest
+from fleet.monitor.summary import build_summary, negotiation_figures, run_digest
 from fleet.wire.errors import ProtocolError
 from fleet.wire.messages import MAX_TICK_JUMP, MAX_TICK_RATE, decode, ends_this_run
 from fleet.wire.tokens import Carriers
@@ -290,4 +290,13 @@ class Ingest:
             latency_ms=d.get("latency_ms"), publish_ms=d.get("publish_ms"),
             rejected_messages=st["rejected_messages"], events_missed=self.events_missed,
             checkpoints_lost=sorted(aid for aid, r in reports.items() if r.get("lost")),
-            end=d.get("reason", "monitor stopped"))
+            end=d.get("reason", "monitor stopped"), **self._negotiation(reports))
+
+    def _negotiation(self, reports: dict) -> dict:
+        """The learners' negotiation counts (their last reports), summed: {} without negotiation."""
+        neg = [r["neg"] for r in reports.values() if r.get("neg")]
+        if not neg:
+            return {}
+        sent, heard, yields = (sum(n[i] for n in neg) for i in range(3))
+        return {"negotiation": negotiation_figures(sent, heard, yields, self.metrics.totals()["agent_seconds"]
+                                                   * self.tick_rate)}

@@ -22,6 +22,13 @@ def run_digest(world_digest: bytes, q_digests: dict[int, bytes]) -> str:
     return h.hexdigest()
 
 
+def negotiation_figures(sent: int, heard: int, yields: int, agent_ticks: float) -> dict:
+    """What negotiation cost and did: intents sent and heard, yields, and messages (sent and
+    heard) per agent per tick."""
+    return {"intents_sent": int(sent), "intents_heard": int(heard), "yields": int(yields),
+            "messages_per_agent_tick": round((sent + heard) / agent_ticks, 4) if agent_ticks else 0.0}
+
+
 def build_summary(*, run: str, approach: str, agents: int, obstacles: int, border_obstacles: int, ticks: int,
                   tick_rate: float, wall: float, totals: dict, deadline_misses: int, processes: int,
                   rss_mb: dict, digest: str | None, transport: str, clock: str, seed: int, out: str,

@@ -61,6 +61,9 @@ class Keys:
     def checkpoint(self, aid: int) -> str:
         return f"{self.prefix}/agent/{aid}/checkpoint"  # agent -> recorders: its Q-table at each checkpoint
 
+    def cell_intent(self, cx: int, cy: int) -> str:
+        return f"{self.prefix}/cell/{int(cx)}/{int(cy)}/intent"  # agent -> agents listening to the cell
+
     def topic(self, key: str) -> str:
         """A key without the run's prefix (``world/events``, ``agent/3/report``): a recording's topic."""
         key = str(key)

@@ -61,13 +61,14 @@ class LearnerConfig:
 
     __slots__ = ("approach", "exploration", "alpha", "gamma", "lookahead", "wait_enabled",
                  "angle_bins", "distance_bins", "ties", "learner", "partitions", "levels", "few_max",
-                 "second_sensor")
+                 "second_sensor", "negotiate", "claim_radius", "cell_size")
 
     def __init__(self, approach: str = "angle-distance", exploration: float = 0.038, alpha: float = 1.0,
                  gamma: float = 0.8, lookahead: str = "paper", wait_enabled: bool = True,
                  angle_bins: int = 25, distance_bins: int = 20, ties: str = "keep-going",
                  learner: str = "sarsa", partitions: int = 4, levels: int = 2, few_max: int = FEW_MAX,
-                 second_sensor: bool = False) -> None:
+                 second_sensor: bool = False, negotiate: bool = False, claim_radius: float = 20.0,
+                 cell_size: float = 100.0) -> None:
         self.approach = approach          # "angle-distance" or "cardinal"
         self.exploration = exploration    # r of Algorithm 1
         self.alpha = alpha
@@ -82,6 +83,9 @@ class LearnerConfig:
         self.levels = levels              # cardinal: 2 presence (the paper's), 3 none / a few / many
         self.few_max = few_max            # cardinal, 3 levels: "a few" is 1..few_max objects
         self.second_sensor = second_sensor  # cardinal: each partition tells agents from obstacles
+        self.negotiate = negotiate        # agent-to-agent negotiation (agent/negotiation.py)
+        self.claim_radius = claim_radius  # negotiation: px within which a claim gives way
+        self.cell_size = cell_size        # negotiation: the side of a spatial cell, px
         for name, lo, hi in (("exploration", 0.0, 1.0), ("alpha", 0.0, 1.0), ("gamma", 0.0, 1.0)):
             v = getattr(self, name)
             if not isinstance(v, (int, float)) or isinstance(v, bool) or not math.isfinite(v) or not (lo <= v <= hi):
@@ -100,8 +104,13 @@ class LearnerConfig:
                 raise ConfigError(f"{name} must be an integer in {lo}-{hi}, got {v!r}")
         if levels not in LEVELS or isinstance(levels, bool):
             raise ConfigError(f"levels must be 2 (presence) or 3 (none, a few, many), got {levels!r}")
-        if not isinstance(second_sensor, bool):
-            raise ConfigError(f"second_sensor must be true or false, got {second_sensor!r}")
+        for name in ("second_sensor", "negotiate"):
+            if not isinstance(getattr(self, name), bool):
+                raise ConfigError(f"{name} must be true or false, got {getattr(self, name)!r}")
+        for name, lo, hi in (("claim_radius", 0.0, 1000.0), ("cell_size", 1.0, 100_000.0)):
+            v = getattr(self, name)
+            if not isinstance(v, (int, float)) or isinstance(v, bool) or not math.isfinite(v) or not lo < v <= hi:
+                raise ConfigError(f"{name} must be a number in ({lo:g}, {hi:g}] px, got {v!r}")
         if approach != "cardinal" and (partitions != 4 or levels != 2 or second_sensor):
             raise ConfigError("partitions, levels and the second sensor are the cardinal approach's: "
                               "give --approach cardinal")

@@ -241,6 +241,15 @@ def _map(v: Any) -> bool:
     return isinstance(v, dict)
 
 
+def _coord(v: Any) -> bool:
+    return _num(v) and -1e7 <= v <= 1e7
+
+
+def _pose(v: Any) -> bool:
+    """Odometry: [x, y, heading in radians], finite."""
+    return isinstance(v, list) and len(v) == 3 and all(_coord(x) for x in v)
+
+
 def _action(v: Any) -> bool:
     return _int(v) and v in ACTIONS
 
@@ -255,7 +264,10 @@ SCHEMAS: dict[str, dict[str, tuple[Callable[[Any], bool], bool]]] = {
     # ``e`` (all of the world's tick messages): the world process's epoch, new each time a world
     # starts (or resumes from its checkpoint): receivers take its ticks afresh when it changes
     "sense": {"t": (_nonneg_int, True), "b": (_nums, True), "d": (_nums, True), "f": (_nonneg_int, False),
-              "e": (_nonneg_int, False), "o": (_nonneg_int, False)},
+              "e": (_nonneg_int, False), "o": (_nonneg_int, False), "p": (_pose, False)},
+    # agent -> the agents listening to its cell (negotiation): its claim for the next tick
+    "intent": {"id": (_nonneg_int, True), "t": (_nonneg_int, True), "x": (_coord, True), "y": (_coord, True),
+               "nx": (_coord, True), "ny": (_coord, True)},
     # agent -> world: the action for tick t, and for the monitor the reward and state
     "act": {"t": (_nonneg_int, True), "a": (_action, True), "r": (_reward, False), "s": (_nonneg_int, False)},
     # world -> learner host: the scans of its deciding agents this tick (one message per host)
@@ -281,7 +293,9 @@ SCHEMAS: dict[str, dict[str, tuple[Callable[[Any], bool], bool]]] = {
                "rss": (_num, True), "final": (lambda v: isinstance(v, bool), True),
                "rej": (_nonneg_int, True), "t": (_nonneg_int, True),
                # its checkpoint was unreadable when it started: it learns afresh
-               "lost": (lambda v: isinstance(v, bool), False)},
+               "lost": (lambda v: isinstance(v, bool), False),
+               # with negotiation: intents sent, intents heard, yields (agent/negotiation.py)
+               "neg": (lambda v: _int_list(v, 0, 2**62, 3) and len(v) == 3, False)},
     # world -> viewers
     "snapshot": {"tick": (_nonneg_int, True), "size": (_nums, True), "obstacles": (_map, True),
                  "agents": (_map, True)},
@@ -308,7 +322,7 @@ COMMANDS = ("add_obstacle", "remove_obstacle", "resize", "pause", "resume", "sto
 
 #: The longest list a message of each kind may hold, refused by the parser itself before it
 #: allocates anything (a forged list of millions costs nothing but its bytes).
-MAX_ARRAY = {"sense": MAX_SCAN, "act": 16, "hsense": MAX_AGENTS, "hact": MAX_AGENTS, "events": MAX_AGENTS,
+MAX_ARRAY = {"sense": MAX_SCAN, "act": 16, "intent": 16, "hsense": MAX_AGENTS, "hact": MAX_AGENTS, "events": MAX_AGENTS,
              "done": 16, "report": 16, "qtable": 4 * MAX_STATES,
              "checkpoint": 4 * MAX_STATES, "cmdlog": 4096, "command": 16, "reply": 4096, "status": 64}
 

@@ -41,6 +41,8 @@ class RunSpec:
         check_run_id(self.run)
         if self.learner.second_sensor and not self.world.second_sensor:
             raise ConfigError("the learners' second sensor needs the world's (WorldConfig.second_sensor)")
+        if self.learner.negotiate and not self.world.odometry:
+            raise ConfigError("negotiation needs each agent's odometry (WorldConfig.odometry)")
         if self.clock not in CLOCKS:
             raise ConfigError(f"clock must be one of {', '.join(CLOCKS)}, got {self.clock!r}")
         if self.transport not in TRANSPORTS:

@@ -54,6 +54,8 @@ class WorldConfig:
     #: The second sensor (the paper's section 5.1): each scan says which of its entries are
     #: other agents (``sense``'s ``o``: the count of obstacles, listed first)
     second_sensor: bool = False
+    #: Odometry: each scan tells its agent its own pose (``sense``'s ``p``), for negotiation
+    odometry: bool = False
 
     def __post_init__(self) -> None:
         self.validate()
@@ -101,8 +103,9 @@ class WorldConfig:
         for name, allowed in (("distance", DISTANCES), ("respawn_heading", RESPAWN_HEADINGS)):
             if getattr(self, name) not in allowed:
                 raise ConfigError(f"{name} must be one of {', '.join(allowed)}, got {getattr(self, name)!r}")
-        if not isinstance(self.second_sensor, bool):
-            raise ConfigError(f"second_sensor must be true or false, got {self.second_sensor!r}")
+        for name in ("second_sensor", "odometry"):
+            if not isinstance(getattr(self, name), bool):
+                raise ConfigError(f"{name} must be true or false, got {getattr(self, name)!r}")
         if not isinstance(self.seed, int) or isinstance(self.seed, bool) or not 0 <= self.seed < 2**63:
             raise ConfigError(f"seed must be an integer in [0, 2^63), got {self.seed!r}")
 

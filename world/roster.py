@@ -142,6 +142,7 @@ class Roster:
         scan says how many of its first entries are obstacles (``o``; the rest are agents)."""
         out = []
         obs = sensing.n_obstacles.tolist() if second_sensor else None
+        poses = sensing.poses  # odometry, when the world gives it
         hosted: dict[str, list[int]] = {}  # host -> rows of its agents in the sensing order
         carrier, pubs = self.carrier, self._pubs
         flags = [FLAG_RESPAWNED if r else 0 for r in sensing.respawned]
@@ -150,6 +151,8 @@ class Roster:
             host = carrier.get(aid)
             if host is None:
                 extra = {} if obs is None else {"o": obs[k]}
+                if poses is not None:
+                    extra["p"] = poses[k]
                 out.append((pubs[aid], encode("sense", t=t, b=sensing.bearings[k], d=sensing.distances[k],
                                               f=flags[k], e=epoch, **extra)))
             else:

@@ -98,7 +98,7 @@ class Sensing:
     so a caller that ships flat scans (to a learner host) never pays for them.
     """
 
-    __slots__ = ("tick", "ids", "respawned", "flat_b", "flat_d", "bounds", "_lists", "n_obstacles")
+    __slots__ = ("tick", "ids", "respawned", "flat_b", "flat_d", "bounds", "_lists", "n_obstacles", "poses")
 
     def __init__(self, tick: int, ids: list[int], flat_b: np.ndarray, flat_d: np.ndarray, bounds: np.ndarray,
                  respawned: list[bool], n_obstacles: np.ndarray | None = None) -> None:
@@ -106,6 +106,8 @@ class Sensing:
         self.flat_b, self.flat_d, self.bounds = flat_b, flat_d, bounds
         #: per scan, how many of its first entries are obstacles (the rest are agents)
         self.n_obstacles = n_obstacles
+        #: with odometry (WorldConfig.odometry), each scanned agent's [x, y, heading (rad)]
+        self.poses: list | None = None
         self._lists = None
 
     def _cut(self) -> tuple[list, list]:
@@ -620,7 +622,13 @@ class World:
         self.respawned[deciding] = False
         self._deciding = deciding
         self._sensed = Sensing(self.tick, ids, b_flat, d_flat, bounds, respawned, self._scan_obstacles)
+        if self.config.odometry:
+            self._sensed.poses = self.poses_of(deciding)
         return self._sensed
+
+    def poses_of(self, slots: np.ndarray) -> list:
+        """[x, y, heading in radians] of the agents in ``slots``: their odometry."""
+        return np.column_stack((self.pos[slots], self.heading[slots])).tolist()
 
     def sense_all(self) -> tuple[Sensing, Sensing]:
         """``sense()`` and ``look()`` of every agent in one scan: (the deciding agents' Sensing,
@@ -648,6 +656,8 @@ class World:
         self.respawned[deciding] = False
         self._deciding = deciding
         self._sensed = part
+        if self.config.odometry:
+            part.poses = self.poses_of(deciding)
         return part, whole
 
     def look(self, slots: np.ndarray) -> Sensing:

@@ -1,0 +1,203 @@
+"""Agent-to-agent negotiation (the paper's section 5.1: "a negotiating mechanism to help with
+space allocation ... agent-to-agent"), decentralised: no world, no map. Pure, stdlib.
+
+What an agent needs, and has: its own pose (odometry: with negotiation on, each ``sense``
+carries ``p`` = x, y, heading), its motion, its id. Nothing of the obstacles.
+
+The protocol (docs/protocol.md, "Negotiation"):
+
+1. After it decides tick t, an agent publishes its **intent** on the key of its spatial cell
+   (``cell/<cx>/<cy>/intent``, cells of ``cell_size`` px): its id, t, where it is and where
+   the action it applies takes it.
+2. At tick t+1, before it applies the action its learner chose, it reads the intents of tick
+   t. A neighbour is expected one more step along its claim. If the chosen action brings the
+   agent within ``radius`` px of where a neighbour is expected, closer than it is now, and
+   that neighbour has **priority** (the lower id), the agent **yields**: it applies Wait
+   instead (or, with Wait disabled, TurnRight: keep right). Only a neighbour that was within
+   ``reach`` = radius + 3 steps can be in the way, by the geometry of the rule.
+3. So an agent listens to the cells that the discs of ``reach`` + 1 step around where it is
+   and where it goes touch (``listen_cells``). It declares the new ones when it decides,
+   before it sends its action, so they are in place before its neighbours decide the next
+   tick. It drops only cells that no longer touch the disc around where it is, so none that
+   the intents of this tick need.
+
+The lowest id of any group never yields, so negotiation alone never deadlocks a group. The
+learner is not told: its update (Algorithm 4) is on the look-ahead of the action it chose,
+which is what it learns from either way; only the applied action changes. An agent hears
+nothing until its cells have been in place for a whole tick: at its first two decisions, and
+at the first two after a respawn (it had not listened where it now is).
+
+In lockstep the intents of tick t reach every neighbour before its scan of t+1: an agent sends
+its intent before its action, the world steps only when every action is in, and the world's
+router forwards in order. So the rule reads the same intents in both transports. The
+in-process runner applies it with ``NegotiationBus``, the same rule, and the digests are
+equal (tests/integration/test_negotiation.py).
+"""
+
+from __future__ import annotations
+
+import math
+from collections import namedtuple
+
+from fleet.wire.actions import TURN_RIGHT, WAIT, turn_sign
+
+#: One agent's claim for the next tick: id, the tick it decided, where it is, where it goes.
+Intent = namedtuple("Intent", ["id", "t", "x", "y", "nx", "ny"])
+
+#: Defaults: cells of the sensor's range, a claim's radius of twice the collision distance.
+CELL_SIZE, RADIUS = 100.0, 20.0
+
+
+def cell_of(x: float, y: float, size: float = CELL_SIZE) -> tuple[int, int]:
+    return int(math.floor(x / size)), int(math.floor(y / size))
+
+
+def reach(radius: float, speed: float) -> float:
+    """How far a neighbour can be and still be in the way (``Negotiator.decide``): my step, the
+    claim's radius, and the two steps by which a neighbour's claim is carried on."""
+    return radius + 3.0 * speed
+
+
+def cells_touching(x: float, y: float, r: float, size: float) -> set[tuple[int, int]]:
+    """The cells of side ``size`` that the disc of radius ``r`` around (x, y) touches (its
+    bounding box's cells: a superset, never missing one)."""
+    x0, y0 = cell_of(x - r, y - r, size)
+    x1, y1 = cell_of(x + r, y + r, size)
+    return {(i, j) for i in range(x0, x1 + 1) for j in range(y0, y1 + 1)}
+
+
+def listen_cells(pose, nxt, radius: float, speed: float, size: float) -> set[tuple[int, int]]:
+    """The cells an agent at ``pose`` going to ``nxt`` listens to after its decision: those the
+    discs of ``reach`` + 1 step around both touch."""
+    r = reach(radius, speed) + speed
+    return cells_touching(pose[0], pose[1], r, size) | cells_touching(nxt[0], nxt[1], r, size)
+
+
+def near(intents, pose, radius: float, speed: float) -> list[Intent]:
+    """The intents of neighbours within ``reach`` of ``pose``: the only ones that can matter
+    (so the set an agent hears beyond them, which depends on timing, never does)."""
+    r2 = reach(radius, speed) ** 2
+    x, y = pose[0], pose[1]
+    return [i for i in intents if (i.x - x) ** 2 + (i.y - y) ** 2 <= r2]
+
+
+def next_position(x: float, y: float, heading: float, action: int, speed: float, turn_deg: float) -> tuple[float, float]:
+    """Where ``action`` takes an agent at (x, y) heading ``heading`` (radians): the world's own
+    step (world/sim.py: turn, then move by ``speed`` unless Wait)."""
+    if action == WAIT:
+        return x, y
+    h = heading + math.radians(turn_sign(action) * turn_deg)
+    return x + speed * math.cos(h), y + speed * math.sin(h)
+
+
+class Negotiator:
+    """One agent's side of the rule."""
+
+    __slots__ = ("id", "speed", "turn_deg", "radius", "wait_enabled", "yields")
+
+    def __init__(self, agent_id: int, speed: float, turn_deg: float, radius: float = RADIUS,
+                 wait_enabled: bool = True) -> None:
+        self.id, self.speed, self.turn_deg, self.radius = agent_id, speed, turn_deg, radius
+        self.wait_enabled = wait_enabled
+        self.yields = 0
+
+    def decide(self, pose, action: int, intents) -> int:
+        """The action to apply: ``action``, or the yield if a neighbour with priority is in the way."""
+        x, y, h = pose
+        if action == WAIT or not self.wait_enabled and action == TURN_RIGHT:
+            return action  # standing still, or already keeping right: nothing to give way to
+        mx, my = next_position(x, y, h, action, self.speed, self.turn_deg)
+        r2 = self.radius * self.radius
+        for it in intents:
+            if it.id >= self.id:
+                continue  # no priority over this agent
+            ex, ey = 2.0 * it.nx - it.x, 2.0 * it.ny - it.y  # one more step along its claim
+            d1 = (mx - ex) ** 2 + (my - ey) ** 2
+            if d1 < r2 and d1 < (x - ex) ** 2 + (y - ey) ** 2:
+                self.yields += 1
+                return WAIT if self.wait_enabled else TURN_RIGHT
+        return action
+
+    def intent(self, t: int, pose, applied: int) -> Intent:
+        x, y, h = pose
+        nx, ny = next_position(x, y, h, applied, self.speed, self.turn_deg)
+        return Intent(self.id, t, x, y, nx, ny)
+
+
+class IntentBook:
+    """The intents an agent has heard, by tick: those of tick t are read at t+1. Fed from
+    subscriber callbacks (one dict operation each: atomic under the GIL)."""
+
+    __slots__ = ("by_tick",)
+
+    def __init__(self) -> None:
+        self.by_tick: dict[int, dict[int, Intent]] = {}
+
+    def add(self, it: Intent) -> None:
+        self.by_tick.setdefault(it.t, {})[it.id] = it
+
+    def of(self, t: int) -> list[Intent]:
+        """The intents of tick ``t``; older ones are forgotten."""
+        for old in [k for k in self.by_tick if k < t]:
+            self.by_tick.pop(old, None)
+        return list(self.by_tick.get(t, {}).values())
+
+
+class NegotiationBus:
+    """The rule for every agent of one process (the in-process runner): each deciding agent
+    reads the intents of the previous tick within its reach, as over Zenoh, and the messages
+    that would flow are counted (``sent``: intents published; ``heard``: deliveries to the
+    agents listening to their cells, with the cells each listened to at the start of the tick;
+    ``yields``)."""
+
+    def __init__(self, speed: float, turn_deg: float, radius: float = RADIUS, cell_size: float = CELL_SIZE,
+                 wait_enabled: bool = True) -> None:
+        self.speed, self.turn_deg, self.radius, self.cell = speed, turn_deg, radius, cell_size
+        self.wait_enabled = wait_enabled
+        self.agents: dict[int, Negotiator] = {}
+        self.listening: dict[int, set] = {}  # agent -> the cells it listens to
+        self.since: dict[int, int] = {}       # agent -> the decision from which its cells are where it is
+        self.last: list[Intent] = []          # the intents of the last tick
+        self.last_tick = -1
+        self.sent = self.heard = 0
+
+    @property
+    def yields(self) -> int:
+        return sum(n.yields for n in self.agents.values())
+
+    def negotiator(self, aid: int) -> Negotiator:
+        n = self.agents.get(aid)
+        if n is None:
+            n = self.agents[aid] = Negotiator(aid, self.speed, self.turn_deg, self.radius, self.wait_enabled)
+        return n
+
+    def tick(self, t: int, ids, poses, actions, respawned) -> list[int]:
+        """One tick: the applied actions of the deciding agents ``ids`` (poses: x, y, heading;
+        ``respawned``: put back at their start since their last decision)."""
+        previous = self.last if self.last_tick == t - 1 else []
+        applied = []
+        now: list[Intent] = []
+        listeners: dict = {}
+        for cells in self.listening.values():
+            for c in cells:
+                listeners[c] = listeners.get(c, 0) + 1
+        for aid, pose, a, moved in zip(ids, poses, actions, respawned):
+            neg = self.negotiator(aid)
+            if moved or aid not in self.since:
+                self.since[aid] = t
+            heard = near([i for i in previous if i.id != aid], pose, self.radius, self.speed) \
+                if self.since[aid] <= t - 2 else []
+            a2 = neg.decide(pose, a, heard)
+            applied.append(a2)
+            it = neg.intent(t, pose, a2)
+            now.append(it)
+            self.heard += listeners.get(cell_of(it.x, it.y, self.cell), 0)
+        self.sent += len(ids)
+        for aid, pose, it in zip(ids, poses, now):
+            self.listening[aid] = listen_cells(pose, (it.nx, it.ny), self.radius, self.speed, self.cell)
+        self.last, self.last_tick = now, t
+        return applied
+
+    def forget(self, aid: int) -> None:
+        self.listening.pop(aid, None)
+        self.since.pop(aid, None)
