@@ -328,6 +328,7 @@ def experiment(
         from fleet.cli.executors import make_executor
         ex = make_executor(executor, jobs, scheduler, {"tls_ca_file": tls_ca_file, "tls_cert": tls_cert,
                                                        "tls_key": tls_key})
+        _interruptible()
         try:
             figures = run_experiments(names, out, repeats=repeats, duration=duration, jobs=jobs,
                                       transport=transport, quick=quick, record=record, executor=ex, resume=resume)
@@ -340,6 +341,16 @@ def experiment(
         sys.stdout.write(json_text(figures) + "\n")
     else:
         sys.stdout.write(f"report: {out / 'report.md'}\n")
+
+
+def _interruptible() -> None:
+    """Ctrl-C (and SIGTERM) interrupt this command, even when it was started with SIGINT ignored
+    (a background job of a shell, a CI runner): what is done is saved, the rest stops."""
+    def interrupt(signum, frame):  # noqa: ARG001
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGINT, interrupt)
+    signal.signal(signal.SIGTERM, interrupt)
 
 
 def _saved_note(results: Path) -> None:
@@ -403,6 +414,7 @@ def sweep(**v) -> None:
     sweep_work(grid, v, repeats, duration, v["out"], v["transport"])  # every bad value: one line, before a cluster
     ex = make_executor(v["executor"], v["jobs"], v["scheduler"],
                        {"tls_ca_file": v["tls_ca_file"], "tls_cert": v["tls_cert"], "tls_key": v["tls_key"]})
+    _interruptible()
     try:
         fig = run_sweep(grid, v, v["out"], repeats=repeats, duration=duration, executor=ex, jobs=v["jobs"],
                         metric=v["metric"], heatmap=heatmap, fresh=v["fresh"], transport=v["transport"],
