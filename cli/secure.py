@@ -8,6 +8,7 @@ access-control list on the router, deny by default, in which
 - agent i's user may publish and declare only under ``fleet/<run>/agent/<i>/`` (its act,
   report and Q-table keys) and its own liveliness token, subscribe to the world's ``done``
   and ask for ``config``; it may not publish another agent's act, nor query the command key;
+  it may publish and listen on the run's ``cell/`` keys (negotiation's intents);
 - the monitor's user may read everything of the run and query the command key (the
   dashboard's buttons), but publish no tick message (sense, act, events, done);
 - the operator's user (``fleet status``, ``fleet command``, ``fleet run``'s supervisor) may
@@ -71,6 +72,10 @@ def acl(run: str, n_agents: int, per_host: int = 0) -> dict:
         {"rules": ["hear-declarations", "hear-world", "ask-world", "read-run", "subscribe-run"],
          "subjects": ["operator"]},
     ]
+    if not per_host:
+        # negotiation (--negotiate): every agent publishes its intent on its cell's key and listens to
+        # the cells around it; the intent's id is the agent's word (docs/protocol.md, "Negotiation")
+        rules.append(_rule("negotiate", ALL_MESSAGES, ["ingress", "egress"], [f"{p}/cell/**"]))
     if per_host:
         # a host may be asked for any agent's table (it subscribes to agent/*/qtable/req)
         rules.append(_rule("hear-qtable-requests", ["declare_subscriber", "put"], ["ingress", "egress"],
@@ -87,7 +92,7 @@ def acl(run: str, n_agents: int, per_host: int = 0) -> dict:
                          f"{p}/alive/agent/{i}/host/{hid}"]
         rules.append(_rule(f"{name}-own", ALL_MESSAGES, ["ingress", "egress"], keys))
         subjects.append({"id": name, "usernames": [name]})
-        extra = ["hear-qtable-requests"] if per_host else []
+        extra = ["hear-qtable-requests"] if per_host else ["negotiate"]
         policies.append({"rules": ["hear-declarations", "hear-world", "ask-world", "watch-world", f"{name}-own", *extra],
                          "subjects": [name]})
     return {"enabled": True, "default_permission": "deny", "rules": rules, "subjects": subjects,
