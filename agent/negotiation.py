@@ -101,10 +101,11 @@ class Negotiator:
         self.wait_enabled = wait_enabled
         self.yields = 0
 
-    def decide(self, pose, action: int, intents) -> int:
-        """The action to apply: ``action``, or the yield if a neighbour with priority is in the way."""
+    def decide(self, pose, action: int, intents, go: bool = False) -> int:
+        """The action to apply: ``action``, or the yield if a neighbour with priority is in the
+        way (``go``: a mediator told this agent to go: it does not give way)."""
         x, y, h = pose
-        if action == WAIT or not self.wait_enabled and action == TURN_RIGHT:
+        if go or action == WAIT or not self.wait_enabled and action == TURN_RIGHT:
             return action  # standing still, or already keeping right: nothing to give way to
         mx, my = next_position(x, y, h, action, self.speed, self.turn_deg)
         r2 = self.radius * self.radius
@@ -171,9 +172,10 @@ class NegotiationBus:
             n = self.agents[aid] = Negotiator(aid, self.speed, self.turn_deg, self.radius, self.wait_enabled)
         return n
 
-    def tick(self, t: int, ids, poses, actions, respawned) -> list[int]:
+    def tick(self, t: int, ids, poses, actions, respawned, going=()) -> list[int]:
         """One tick: the applied actions of the deciding agents ``ids`` (poses: x, y, heading;
-        ``respawned``: put back at their start since their last decision)."""
+        ``respawned``: put back at their start since their last decision; ``going``: the ids a
+        mediator told to go)."""
         previous = self.last if self.last_tick == t - 1 else []
         applied = []
         now: list[Intent] = []
@@ -187,7 +189,7 @@ class NegotiationBus:
                 self.since[aid] = t
             heard = near([i for i in previous if i.id != aid], pose, self.radius, self.speed) \
                 if self.since[aid] <= t - 2 else []
-            a2 = neg.decide(pose, a, heard)
+            a2 = neg.decide(pose, a, heard, aid in going)
             applied.append(a2)
             it = neg.intent(t, pose, a2)
             now.append(it)
@@ -201,3 +203,42 @@ class NegotiationBus:
     def forget(self, aid: int) -> None:
         self.listening.pop(aid, None)
         self.since.pop(aid, None)
+
+
+# --------------------------------------------------------------------- the mediator's advice
+#: What a mediator (fleet.mediator) tells the agents of a jam: the tick of the snapshot it saw,
+#: who goes, who waits, until which tick (the ``advice`` message).
+Advice = namedtuple("Advice", ["t", "go", "wait", "until"])
+
+
+class AdviceBoard:
+    """What an agent (or the in-process runner, for all its agents) knows of the latest advice.
+    Advice applies after the tick of the snapshot it came from, up to its ``until``."""
+
+    __slots__ = ("advice",)
+
+    def __init__(self) -> None:
+        self.advice: Advice | None = None
+
+    def hear(self, advice: Advice) -> None:
+        if self.advice is None or advice.t >= self.advice.t:
+            self.advice = advice
+
+    def told(self, aid: int, t: int) -> str | None:
+        """``"go"``, ``"wait"`` or None for agent ``aid`` at tick ``t``."""
+        a = self.advice
+        if a is None or not a.t < t <= a.until:
+            return None
+        if aid in a.go:
+            return "go"
+        if aid in a.wait:
+            return "wait"
+        return None
+
+
+def advised(told: str | None, action: int, wait_enabled: bool) -> int:
+    """The action an agent applies under advice: Wait (or, with Wait disabled, TurnRight) when
+    told to wait; its own otherwise."""
+    if told == "wait":
+        return WAIT if wait_enabled else TURN_RIGHT
+    return action

@@ -23,7 +23,7 @@ import zenoh
 
 from fleet.agent.carry import ScalarStepper, Slot
 from fleet.agent.learner import LEARNERS, build_learner, load_initial
-from fleet.agent.negotiation import Intent, cell_of, listen_cells, near
+from fleet.agent.negotiation import Advice, AdviceBoard, Intent, advised, cell_of, listen_cells, near
 from fleet.agent.qtable import QTable
 from fleet.runtime import peak_rss_mb, quiet_gc
 from fleet.wire.errors import ConfigError, ProtocolError, QTableError
@@ -98,6 +98,8 @@ class LearnerNode:
             self.listen_since: int | None = None  # the decision from which its cells are where it is
             self.intent_pubs: dict = {}
             self.neg_sent = self.neg_heard = 0
+        self.board = AdviceBoard() if self.config.mediated else None  # a mediator's advice, if one speaks
+        self.wait_enabled = bool(cfg["world"].get("wait_enabled", True))
         self.last_tick = -1  # the last tick any of its learners took: a done before it is not this run's
         self.q_wanted: set[int] = set()
 
@@ -146,8 +148,12 @@ class LearnerNode:
         else:
             self.last_tick = t
             dec = slot.learner.step(m["b"], m["d"])
+        a, told = dec.action, None
+        if self.board is not None:  # a mediator's advice (agent/negotiation.py's AdviceBoard)
+            told = self.board.told(slot.id, t)
+            a = advised(told, a, self.wait_enabled)
         if self.neg is None:
-            self.act_pub.put(encode("act", t=t, a=dec.action, r=dec.reward, s=dec.state))
+            self.act_pub.put(encode("act", t=t, a=a, r=dec.reward, s=dec.state))
             return
         pose, neg, cfg = m["p"], self.neg, self.config
         if self.listen_since is None or m.get("f", 0) & FLAG_RESPAWNED:
@@ -156,7 +162,7 @@ class LearnerNode:
             heard = near([i for i in self.book.of(t - 1) if i.id != slot.id], pose, neg.radius, neg.speed)
         else:
             heard = []
-        a = neg.decide(pose, dec.action, heard)
+        a = neg.decide(pose, a, heard, told == "go")
         it = neg.intent(t, pose, a)
         cell = cell_of(it.x, it.y, cfg.cell_size)
         pub = self.intent_pubs.get(cell)
@@ -181,6 +187,14 @@ class LearnerNode:
             if c not in self.cell_subs:
                 self.cell_subs[c] = self.s.declare_subscriber(self.keys.cell_intent(*c), self.on_intent)
 
+    def on_advice(self, sample: zenoh.Sample) -> None:
+        try:
+            m = decode("advice", sample.payload.to_bytes())
+        except ProtocolError:
+            self.rejected += 1
+            return
+        self.board.hear(Advice(m["t"], frozenset(m["go"]), frozenset(m["wait"]), m["until"]))
+
     def on_intent(self, sample: zenoh.Sample) -> None:
         try:
             m = decode("intent", sample.payload.to_bytes())
@@ -199,6 +213,9 @@ class LearnerNode:
             return
         ids, acts, rewards, states, rejected = self.stepper.step(m)
         self.rejected += rejected
+        if self.board is not None and self.board.advice is not None:
+            t, board, wait = m["t"], self.board, self.wait_enabled
+            acts = [advised(board.told(aid, t), a, wait) for aid, a in zip(ids, acts)]
         if ids:  # (a tick no learner took, a forged one, says nothing of where the run is)
             self.last_tick = max(self.last_tick, m["t"])
             self.act_pub.put(encode("hact", t=m["t"], ids=ids, a=acts, r=rewards, s=states))
@@ -269,6 +286,8 @@ class LearnerNode:
                     *(s.liveliness().declare_token(k.alive_agent(slot.id, self.host)) for slot in slots)]
             say(f"host {self.host}: {len(slots)} learners ({slots[0].id}..{slots[-1].id}), "
                 f"{self.stepper.name}")
+        if self.board is not None:
+            decl.append(s.declare_subscriber(k.advice, self.on_advice))
         return [*decl, s.declare_subscriber(k.done, self.on_done),
                 s.liveliness().declare_subscriber(k.alive_world, self.on_world, history=True)]
 

@@ -109,6 +109,12 @@ class Fleet:
                         read_only=self.read_only, record=self.record, **zc)
         self.agent_args["monitor"] = ("fleet.monitor.node", [*margs, *to_argv(MONITOR, resume=True)])  # continues the files
         self._spawn("monitor", "fleet.monitor.node", *margs)
+        if self.spec.learner.mediated:  # the mediator: restarted like the others if it dies
+            from fleet.mediator.options import OPTIONS as MEDIATOR
+
+            dargs = to_argv(MEDIATOR, connect=[self.connect], run=self.spec.run, **zc)
+            self.agent_args["mediator"] = ("fleet.mediator.node", dargs)
+            self._spawn("mediator", "fleet.mediator.node", *dargs)
         n, k = self.spec.world.n_agents, self.agents_per_process
         common = dict(connect=[self.connect], run=self.spec.run, checkpoint_dir=self.out / "qtables",
                       initial=self.spec.qtables_in, **zc)

@@ -45,6 +45,12 @@ class InprocDriver:
         self.learners = LearnerSet(learners, spec.learner, spec.world.sensor_range, batch)
         self.per_second = max(1, int(round(spec.world.tick_rate)))
         self._decisions: dict = {}
+        self.mediator = self.board = None
+        if spec.learner.mediated:  # a mediator's advice from the world's snapshots, as over Zenoh
+            from fleet.agent.negotiation import AdviceBoard
+            from fleet.mediator.jams import Mediator
+
+            self.mediator, self.board = Mediator(), AdviceBoard()
         self.bus = None
         if spec.learner.negotiate:  # agent-to-agent negotiation, the same rule as over Zenoh
             from fleet.agent.negotiation import NegotiationBus
@@ -66,8 +72,16 @@ class InprocDriver:
         ids = sensing.ids
         acts, rewards = self.learners.step(ids, np.diff(sensing.bounds), sensing.flat_b, sensing.flat_d,
                                            sensing.n_obstacles)
+        going = ()
+        if self.board is not None and self.board.advice is not None:
+            from fleet.agent.negotiation import advised
+
+            board, t, wait = self.board, sensing.tick, self.spec.world.wait_enabled
+            told = [board.told(aid, t) for aid in ids]
+            acts = [advised(k, a, wait) for k, a in zip(told, acts)]
+            going = {aid for aid, k in zip(ids, told) if k == "go"}
         if self.bus is not None:
-            acts = self.bus.tick(sensing.tick, ids, sensing.poses, acts, sensing.respawned)
+            acts = self.bus.tick(sensing.tick, ids, sensing.poses, acts, sensing.respawned, going)
         self.metrics.record_rewards(sensing.tick, ids, rewards)
         self._decisions = dict(zip(ids, zip(acts, rewards)))
         return time.perf_counter()
@@ -79,6 +93,8 @@ class InprocDriver:
     def stepped(self, ev, decisions: dict) -> None:
         m = self.metrics
         m.record_tick(ev.tick, ev.decided, ev.collided, ev.entered, ev.left, ev.moved, ev.step, ev.present)
+        if self.mediator is not None and self.world.tick % self.snap_every == 0:
+            self._mediate()
         rec = self.recorder
         if rec is not None:  # the messages a Zenoh world would send, to the recorder's thread
             w = self.world
@@ -92,6 +108,15 @@ class InprocDriver:
             self.out.append_series(m.rows())
             t = m.total
             self.progress.update(ev.tick + 1, {"collisions": t.collisions, "leaves": t.leaves})
+
+    def _mediate(self) -> None:
+        """What a mediator would advise on the snapshot a Zenoh world publishes now."""
+        from fleet.agent.negotiation import Advice
+
+        a = self.world.snapshot()["agents"]
+        got = self.mediator.see(self.world.tick, a["id"], a["xy"], a["heading"], a["waiting"])
+        if got is not None:
+            self.board.hear(Advice(got.t, frozenset(got.go), frozenset(got.wait), got.until))
 
     def save_qtables(self, tick: int) -> None:
         ls = self.learners
@@ -172,7 +197,9 @@ def run_inproc(spec: RunSpec, stop: threading.Event | None = None, progress: boo
         digest=run_digest(world.digest_bytes(), driver.digests()),
         transport="inproc", clock=spec.clock, seed=w.seed, out=str(spec.out_dir),
         **({} if driver.bus is None else {"negotiation": negotiation_figures(
-            driver.bus.sent, driver.bus.heard, driver.bus.yields, metrics.totals()["agent_seconds"] * w.tick_rate)}))
+            driver.bus.sent, driver.bus.heard, driver.bus.yields, metrics.totals()["agent_seconds"] * w.tick_rate)}),
+        **({} if driver.mediator is None else {"mediator": {"advice": driver.mediator.advised,
+                                                            "told_to_wait": driver.mediator.told_to_wait}}))
     if recorder is not None:
         recorder.put("world/done", encode(
             "done", t=ticks, digest=world.digest_bytes().hex(), obs=summary["obstacles"], border=summary["border_obstacles"],

@@ -261,6 +261,19 @@ def monitor(**v) -> None:
     _emit(run_monitor(SimpleNamespace(**v), _stop_event()), v["as_json"])
 
 
+from fleet.mediator.options import OPTIONS as MEDIATOR  # noqa: E402
+
+
+@_command("mediator", MEDIATOR, "Run a mediator: watch a fleet's snapshots from above and tell the agents of a jam "
+                                "which one goes and which wait (agents started with --mediator listen).")
+def mediator(**v) -> None:
+    from fleet.mediator.node import main as mediator_main
+
+    rc = mediator_main(to_argv(MEDIATOR, **v))
+    if rc:
+        raise typer.Exit(rc)
+
+
 @app.command()
 def status(
     run_id: str = typer.Option(..., "--run", help="The run's id."),

@@ -46,6 +46,9 @@ SPEC = (
     Option("--negotiate", bool, help="Agent-to-agent negotiation over Zenoh (agent/negotiation.py): each agent "
                                      "publishes its intent on its spatial cell's key and gives way to a neighbour "
                                      "of lower id in its path; the world sends each agent its odometry."),
+    Option("--mediator", bool, help="A mediator process with the overview (fleet mediator): it watches the world's "
+                                    "snapshots and tells the agents of a jam which one goes and which wait; the "
+                                    "agents listen to it."),
     Option("--claim-radius", float, 20.0, help="Negotiation: px within which a neighbour's claim makes an agent give way."),
     Option("--cell-size", float, 100.0, help="Negotiation: the side of a spatial cell (one key per cell), px."),
     Option("--speed", float, 1.0, help="Agent speed, pixels per tick."),
@@ -118,7 +121,7 @@ def spec_of(v: dict, transport: str = "zenoh"):
                             lookahead=v["lookahead"], wait_enabled=v["wait"], ties=v["ties"], learner=v["learner"],
                             partitions=v["partitions"], levels=v["levels"], few_max=v["few_max"],
                             second_sensor=v["second_sensor"], negotiate=v["negotiate"],
-                            claim_radius=v["claim_radius"], cell_size=v["cell_size"])
+                            claim_radius=v["claim_radius"], cell_size=v["cell_size"], mediated=v["mediator"])
     from fleet.agent.learner import learner_class
     learner_class(learner.learner)  # a learner that cannot be loaded: one line, before anything starts
     return RunSpec(world=world, learner=learner, run=v["run_id"] or new_run_id(), duration=v["duration"],

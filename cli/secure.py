@@ -13,6 +13,8 @@ access-control list on the router, deny by default, in which
   dashboard's buttons), but publish no tick message (sense, act, events, done);
 - the operator's user (``fleet status``, ``fleet command``, ``fleet run``'s supervisor) may
   query the run's queryables;
+- the mediator's user (``fleet mediator``) may watch the world's snapshots and alone publish
+  on ``mediator/``; every learner may hear its advice;
 - with ``--agents-per-host K``, learner host ``h<first>`` (user ``host-h<first>``) may use
   only its ``host/<hid>/`` keys and the report, Q-table and token keys of its own agents.
 
@@ -63,14 +65,22 @@ def acl(run: str, n_agents: int, per_host: int = 0) -> dict:
               ["ingress"], [f"{p}/**"]),
         _rule("monitor-own", ALL_MESSAGES, ["ingress", "egress"],
               [f"{p}/monitor/**", f"{p}/alive/monitor", f"{p}/agent/*/qtable/req"]),
+        # the mediator (fleet mediator) watches the snapshots and alone may speak on mediator/;
+        # every learner may hear its advice
+        _rule("mediator-watch", ["declare_subscriber", "put"], ["ingress", "egress"], [f"{p}/world/snapshot"]),
+        _rule("mediator-own", ALL_MESSAGES, ["ingress", "egress"], [f"{p}/mediator/**", f"{p}/alive/mediator"]),
+        _rule("hear-advice", ["declare_subscriber", "put"], ["ingress", "egress"], [f"{p}/mediator/advice"]),
     ]
-    subjects = [{"id": "monitor", "usernames": ["monitor"]}, {"id": "operator", "usernames": ["operator"]}]
+    subjects = [{"id": "monitor", "usernames": ["monitor"]}, {"id": "operator", "usernames": ["operator"]},
+                {"id": "mediator", "usernames": ["mediator"]}]
     policies = [
         {"rules": ["hear-declarations", "hear-world", "ask-world", "watch-world", "read-run", "subscribe-run",
                    "monitor-own"],
          "subjects": ["monitor"]},
         {"rules": ["hear-declarations", "hear-world", "ask-world", "read-run", "subscribe-run"],
          "subjects": ["operator"]},
+        {"rules": ["hear-declarations", "hear-world", "ask-world", "watch-world", "mediator-watch", "mediator-own"],
+         "subjects": ["mediator"]},
     ]
     if not per_host:
         # negotiation (--negotiate): every agent publishes its intent on its cell's key and listens to
@@ -93,7 +103,8 @@ def acl(run: str, n_agents: int, per_host: int = 0) -> dict:
         rules.append(_rule(f"{name}-own", ALL_MESSAGES, ["ingress", "egress"], keys))
         subjects.append({"id": name, "usernames": [name]})
         extra = ["hear-qtable-requests"] if per_host else ["negotiate"]
-        policies.append({"rules": ["hear-declarations", "hear-world", "ask-world", "watch-world", f"{name}-own", *extra],
+        policies.append({"rules": ["hear-declarations", "hear-world", "ask-world", "watch-world", f"{name}-own",
+                                   "hear-advice", *extra],
                          "subjects": [name]})
     return {"enabled": True, "default_permission": "deny", "rules": rules, "subjects": subjects,
             "policies": policies}
@@ -157,7 +168,7 @@ def write_secure_config(out: Path, run: str, n_agents: int, tls: bool = False, p
     out.mkdir(mode=0o700, parents=True, exist_ok=True)
     os.chmod(out, 0o700)  # (an existing directory too: it holds the CA's key beside the credentials)
     users = {"world": secrets.token_urlsafe(18), "monitor": secrets.token_urlsafe(18),
-             "operator": secrets.token_urlsafe(18)}
+             "operator": secrets.token_urlsafe(18), "mediator": secrets.token_urlsafe(18)}
     names = [f"host-h{first}" if per_host else f"agent-{first}" for first, _ in carriers(n_agents, per_host)]
     users.update({name: secrets.token_urlsafe(18) for name in names})
     dictionary = out / "credentials.txt"
@@ -179,7 +190,8 @@ def write_secure_config(out: Path, run: str, n_agents: int, tls: bool = False, p
         return c
 
     for name, user, router in [("world", "world", True), ("monitor", "monitor", False),
-                               ("operator", "operator", False), *((n, n, False) for n in names)]:
+                               ("operator", "operator", False), ("mediator", "mediator", False),
+                               *((n, n, False) for n in names)]:
         path = out / f"{name}.json5"
         _write(path, json.dumps(conf(user, router), indent=2) + "\n", secret=True)
         written.append(path)

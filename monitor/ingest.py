@@ -53,6 +53,7 @@ class Ingest:
         self._resumed_at, self._down_for = time.monotonic(), 0.0
         self._world_gone = False           # the world's token ended since the epoch began
         self.rejected = 0
+        self.mediator: dict | None = None  # a mediator's advice heard: {"advice": n, "told_to_wait": n}
         self.reports: dict[int, dict] = {}
         self.held: dict[int, dict] = {}    # reports of agents never seen alive
         self.known: set[int] = set()       # every agent ever seen alive
@@ -290,7 +291,14 @@ class Ingest:
             latency_ms=d.get("latency_ms"), publish_ms=d.get("publish_ms"),
             rejected_messages=st["rejected_messages"], events_missed=self.events_missed,
             checkpoints_lost=sorted(aid for aid, r in reports.items() if r.get("lost")),
-            end=d.get("reason", "monitor stopped"), **self._negotiation(reports))
+            end=d.get("reason", "monitor stopped"), **self._negotiation(reports),
+            **({"mediator": dict(self.mediator)} if self.mediator else {}))
+
+    def advice(self, waits: int) -> None:
+        """A mediator's advice was heard, telling ``waits`` agents to wait."""
+        m = self.mediator = self.mediator or {"advice": 0, "told_to_wait": 0}
+        m["advice"] += 1
+        m["told_to_wait"] += waits
 
     def _negotiation(self, reports: dict) -> dict:
         """The learners' negotiation counts (their last reports), summed: {} without negotiation."""

@@ -30,7 +30,7 @@ from fleet.runtime import peak_rss_mb, quiet_gc
 from fleet.wire.errors import ConfigError, ProtocolError
 from fleet.wire.keys import Keys
 from fleet.wire.learner_config import n_states_of
-from fleet.wire.messages import encode
+from fleet.wire.messages import decode, encode
 from fleet.wire.transport import fetch_config, send_command
 
 log = logging.getLogger("fleet.monitor")
@@ -177,6 +177,14 @@ class MonitorNode:
         return self.view.qtables.get(aid)
 
     # ------------------------------------------------------------------ the loop
+    def on_advice(self, sample: zenoh.Sample) -> None:
+        try:
+            m = decode("advice", sample.payload.to_bytes())
+        except ProtocolError:
+            self.ingest.rejected += 1
+            return
+        self.ingest.advice(len(m["wait"]))
+
     def _drain(self, block: float = 0.0) -> int:
         return self.ingest.drain(self.events, block)
 
@@ -190,6 +198,8 @@ class MonitorNode:
                     history=True)]
         if self.recorder is not None:
             subs += [s.declare_subscriber(key, self.on_record) for key in (k.snapshot, k.checkpoint_all, k.cmdlog)]
+        if self.cfg["learner"].get("mediated"):  # count what a mediator said, for the summary
+            subs.append(s.declare_subscriber(k.advice, self.on_advice))
         if self.dashboard_port is not None:
             from fleet.monitor.dashboard import Dashboard
 

@@ -13,8 +13,9 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 #: The folders of the distribution's packages (pyproject.toml's package-dir).
 PACKAGES = {"fleet": "fleet", "wire": "fleet.wire", "world": "fleet.world", "agent": "fleet.agent",
-            "host": "fleet.host", "monitor": "fleet.monitor", "cli": "fleet.cli", "env": "fleet.env"}
-OLD_TOP_LEVEL = {"world", "agent", "host", "monitor", "cli", "wire", "env"}
+            "host": "fleet.host", "monitor": "fleet.monitor", "cli": "fleet.cli", "env": "fleet.env",
+            "mediator": "fleet.mediator"}
+OLD_TOP_LEVEL = {"world", "agent", "host", "monitor", "cli", "wire", "env", "mediator"}
 
 
 def imports_of(path: Path):
@@ -75,6 +76,7 @@ def test_the_contract_stands_on_nothing_and_the_learner_on_the_contract():
     assert graph["fleet.world"] <= {"fleet", "fleet.wire"}
     assert graph["fleet.monitor"] <= {"fleet", "fleet.wire"}
     assert graph["fleet.host"] <= {"fleet", "fleet.wire", "fleet.agent"}
+    assert graph["fleet.mediator"] <= {"fleet", "fleet.wire"}
     for folder in ("wire", "agent"):
         for f in (ROOT / folder).rglob("*.py"):
             bad = {m.split(".")[0] for m in imports_of(f)} & {"numpy", "typer"}

@@ -42,6 +42,8 @@ class Keys:
         self.host_act_all = f"{p}/host/*/act"
         self.qtable_request_all = f"{p}/agent/*/qtable/req"
         self.checkpoint_all = f"{p}/agent/*/checkpoint"
+        self.advice = f"{p}/mediator/advice"       # mediator -> agents: who goes, who waits in a jam
+        self.alive_mediator = f"{p}/alive/mediator"
 
     def sense(self, aid: int) -> str:
         return f"{self.prefix}/agent/{aid}/sense"  # world -> agent

@@ -61,14 +61,14 @@ class LearnerConfig:
 
     __slots__ = ("approach", "exploration", "alpha", "gamma", "lookahead", "wait_enabled",
                  "angle_bins", "distance_bins", "ties", "learner", "partitions", "levels", "few_max",
-                 "second_sensor", "negotiate", "claim_radius", "cell_size")
+                 "second_sensor", "negotiate", "claim_radius", "cell_size", "mediated")
 
     def __init__(self, approach: str = "angle-distance", exploration: float = 0.038, alpha: float = 1.0,
                  gamma: float = 0.8, lookahead: str = "paper", wait_enabled: bool = True,
                  angle_bins: int = 25, distance_bins: int = 20, ties: str = "keep-going",
                  learner: str = "sarsa", partitions: int = 4, levels: int = 2, few_max: int = FEW_MAX,
                  second_sensor: bool = False, negotiate: bool = False, claim_radius: float = 20.0,
-                 cell_size: float = 100.0) -> None:
+                 cell_size: float = 100.0, mediated: bool = False) -> None:
         self.approach = approach          # "angle-distance" or "cardinal"
         self.exploration = exploration    # r of Algorithm 1
         self.alpha = alpha
@@ -86,6 +86,7 @@ class LearnerConfig:
         self.negotiate = negotiate        # agent-to-agent negotiation (agent/negotiation.py)
         self.claim_radius = claim_radius  # negotiation: px within which a claim gives way
         self.cell_size = cell_size        # negotiation: the side of a spatial cell, px
+        self.mediated = mediated          # agents listen to a mediator's advice (fleet.mediator)
         for name, lo, hi in (("exploration", 0.0, 1.0), ("alpha", 0.0, 1.0), ("gamma", 0.0, 1.0)):
             v = getattr(self, name)
             if not isinstance(v, (int, float)) or isinstance(v, bool) or not math.isfinite(v) or not (lo <= v <= hi):
@@ -104,7 +105,7 @@ class LearnerConfig:
                 raise ConfigError(f"{name} must be an integer in {lo}-{hi}, got {v!r}")
         if levels not in LEVELS or isinstance(levels, bool):
             raise ConfigError(f"levels must be 2 (presence) or 3 (none, a few, many), got {levels!r}")
-        for name in ("second_sensor", "negotiate"):
+        for name in ("second_sensor", "negotiate", "mediated"):
             if not isinstance(getattr(self, name), bool):
                 raise ConfigError(f"{name} must be true or false, got {getattr(self, name)!r}")
         for name, lo, hi in (("claim_radius", 0.0, 1000.0), ("cell_size", 1.0, 100_000.0)):

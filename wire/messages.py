@@ -265,6 +265,8 @@ SCHEMAS: dict[str, dict[str, tuple[Callable[[Any], bool], bool]]] = {
     # starts (or resumes from its checkpoint): receivers take its ticks afresh when it changes
     "sense": {"t": (_nonneg_int, True), "b": (_nums, True), "d": (_nums, True), "f": (_nonneg_int, False),
               "e": (_nonneg_int, False), "o": (_nonneg_int, False), "p": (_pose, False)},
+    # mediator -> agents: in each jam it saw, who goes and who waits, until a tick
+    "advice": {"t": (_nonneg_int, True), "go": (_ids, True), "wait": (_ids, True), "until": (_nonneg_int, True)},
     # agent -> the agents listening to its cell (negotiation): its claim for the next tick
     "intent": {"id": (_nonneg_int, True), "t": (_nonneg_int, True), "x": (_coord, True), "y": (_coord, True),
                "nx": (_coord, True), "ny": (_coord, True)},
@@ -322,7 +324,7 @@ COMMANDS = ("add_obstacle", "remove_obstacle", "resize", "pause", "resume", "sto
 
 #: The longest list a message of each kind may hold, refused by the parser itself before it
 #: allocates anything (a forged list of millions costs nothing but its bytes).
-MAX_ARRAY = {"sense": MAX_SCAN, "act": 16, "intent": 16, "hsense": MAX_AGENTS, "hact": MAX_AGENTS, "events": MAX_AGENTS,
+MAX_ARRAY = {"sense": MAX_SCAN, "act": 16, "intent": 16, "advice": MAX_AGENTS, "hsense": MAX_AGENTS, "hact": MAX_AGENTS, "events": MAX_AGENTS,
              "done": 16, "report": 16, "qtable": 4 * MAX_STATES,
              "checkpoint": 4 * MAX_STATES, "cmdlog": 4096, "command": 16, "reply": 4096, "status": 64}
 

@@ -1,0 +1,100 @@
+"""The mediator process (`fleet mediator`, started by `fleet run --mediator`): one Zenoh client
+with the overview. Wiring only: the logic is ``mediator/jams.py``.
+
+It subscribes to the world's snapshots (what any viewer sees; a ring of one, so a slow
+mediator reads the latest and drops the rest) and publishes ``advice`` on
+``mediator/advice`` when it sees a jam. Agents that hear nothing behave as before, so it may
+die and come back: the fleet goes on without it. It ends at the world's ``done``.
+"""
+
+from __future__ import annotations
+
+import sys
+import threading
+
+import zenoh
+
+from fleet.mediator.jams import Mediator
+from fleet.wire.errors import ProtocolError
+from fleet.wire.keys import Keys
+from fleet.wire.messages import decode, encode
+
+
+def say(msg: str) -> None:
+    sys.stderr.write(f"fleet.mediator {msg}\n")
+    sys.stderr.flush()
+
+
+class MediatorNode:
+    def __init__(self, session: zenoh.Session, run: str, stop: threading.Event, mediator: Mediator) -> None:
+        self.s, self.keys, self.stop, self.mediator = session, Keys(run), stop, mediator
+        self.rejected = 0
+
+    def on_done(self, sample: zenoh.Sample) -> None:
+        try:
+            decode("done", sample.payload.to_bytes())
+        except ProtocolError:
+            self.rejected += 1
+            return
+        self.stop.set()
+
+    def run(self) -> None:
+        k, s = self.keys, self.s
+        pub = s.declare_publisher(k.advice, congestion_control=zenoh.CongestionControl.DROP)
+        snaps = s.declare_subscriber(k.snapshot, zenoh.handlers.RingChannel(1))
+        decl = [snaps, s.declare_subscriber(k.done, self.on_done), s.liveliness().declare_token(k.alive_mediator)]
+        say(f"run {k.run}: watching the world's snapshots")
+        try:
+            while not self.stop.is_set():
+                sample = snaps.try_recv()  # (the latest snapshot: a ring of one)
+                if sample is None:
+                    self.stop.wait(0.005)
+                    continue
+                try:
+                    snap = decode("snapshot", sample.payload.to_bytes())
+                    a = snap["agents"]
+                    advice = self.mediator.see(snap["tick"], a["id"], a["xy"], a["heading"], a["waiting"])
+                except (ProtocolError, KeyError, TypeError, ValueError, IndexError):
+                    self.rejected += 1  # a forged or malformed snapshot: dropped, counted
+                    continue
+                if advice is not None:
+                    pub.put(encode("advice", t=advice.t, go=advice.go, wait=advice.wait, until=advice.until))
+        finally:
+            for d in decl:
+                d.undeclare()
+            pub.undeclare()
+            m = self.mediator
+            say(f"advised {m.advised} times, told {m.told_to_wait} agents to wait; {self.rejected} messages rejected")
+
+
+def main(argv: list[str] | None = None) -> int:
+    """`python -m fleet.mediator.node --run R --connect ...` (mediator/options.py)."""
+    from fleet.mediator.options import OPTIONS
+    from fleet.options import parser
+    from fleet.runtime import stop_on_signals, watch_parent
+    from fleet.wire.errors import ConfigError, FleetError
+    from fleet.wire.transport import make_config, open_session
+
+    try:
+        a = parser("fleet mediator", "Watch a fleet from above and advise its jams.", OPTIONS).parse_args(argv)
+    except SystemExit as e:
+        return 2 if e.code else 0
+    stop = stop_on_signals()
+    watch_parent(stop)
+    try:
+        if a.radius <= 0 or a.min_size < 2 or a.stuck_px < 0 or a.hold < 1:
+            raise ConfigError("--radius and --hold must be positive, --min-size at least 2, --stuck-px not negative")
+        Keys(a.run)
+        if not a.connect and a.zenoh_config is None:
+            raise ConfigError("give --connect ENDPOINT (or --zenoh-config FILE)")
+        conf = make_config("client", connect=a.connect, config_file=a.zenoh_config, connect_timeout=a.connect_timeout)
+        with open_session(conf) as session:
+            MediatorNode(session, a.run, stop, Mediator(a.radius, a.min_size, a.stuck_px, a.hold)).run()
+    except FleetError as e:
+        sys.stderr.write(f"fleet mediator: error: {e}\n")
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
