@@ -1,0 +1,61 @@
+"""The mediator's logic (mediator/jams.py) and the agents' side of its advice, without Zenoh."""
+
+import math
+
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from fleet.agent.negotiation import Advice, AdviceBoard, advised
+from fleet.mediator.jams import Mediator, groups
+from fleet.wire.actions import KEEP_GOING, TURN_RIGHT, WAIT
+
+
+def test_groups_are_single_link_clusters():
+    xy = [(0, 0), (20, 0), (40, 0), (200, 200), (215, 200), (500, 0)]
+    assert groups([5, 1, 7, 3, 2, 9], xy, 25.0) == [[1, 5, 7], [2, 3], [9]]  # a chain is one group
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.tuples(st.floats(0, 300), st.floats(0, 300)), max_size=40), st.floats(5, 60))
+def test_groups_equal_the_brute_force_components(xy, radius):
+    ids = list(range(len(xy)))
+    adj = {i: {j for j in ids if j != i and math.dist(xy[i], xy[j]) < radius} for i in ids}
+    seen, brute = set(), []
+    for i in ids:
+        if i in seen:
+            continue
+        comp, todo = set(), [i]
+        while todo:
+            k = todo.pop()
+            if k not in comp:
+                comp.add(k)
+                todo.extend(adj[k] - comp)
+        seen |= comp
+        brute.append(sorted(comp))
+    assert groups(ids, xy, radius) == sorted(brute, key=lambda g: g[0])
+
+
+def test_a_jam_of_stuck_agents_gets_one_agent_going_out_and_the_others_waiting():
+    m = Mediator(radius=30.0, min_size=3, stuck_px=2.0, hold=25)
+    ids = [4, 8, 2, 6]
+    xy = [(100.0, 100.0), (120.0, 100.0), (110.0, 115.0), (400.0, 400.0)]
+    heading = [90.0, 0.0, 270.0, 0.0]  # agent 8 heads east, out of the group (its centroid is west of it)
+    waiting = [False, False, False, False]
+    assert m.see(0, ids, xy, heading, waiting) is None  # a first look: nobody is known to be stuck yet
+    a = m.see(12, ids, xy, heading, waiting)  # nobody moved: a jam
+    assert a == (12, [8], [2, 4], 37) and m.advised == 1 and m.told_to_wait == 2
+    moved = [(x + 5.0, y) for x, y in xy]  # all moved 5 px: a group passing by, no jam
+    assert m.see(24, ids, moved, heading, waiting) is None
+    assert m.see(36, ids, moved, heading, [True, True, False, False]) is not None  # two of three wait: a jam
+
+
+def test_the_agents_follow_advice_after_its_snapshot_until_it_ends():
+    board = AdviceBoard()
+    assert board.told(1, 5) is None  # no advice: as before
+    board.hear(Advice(10, frozenset({1}), frozenset({2, 3}), 35))
+    assert [board.told(2, t) for t in (10, 11, 35, 36)] == [None, "wait", "wait", None]
+    assert board.told(1, 20) == "go" and board.told(9, 20) is None
+    board.hear(Advice(5, frozenset(), frozenset({9}), 50))  # an older snapshot's advice: ignored
+    assert board.told(9, 20) is None
+    assert advised("wait", KEEP_GOING, True) == WAIT and advised("wait", KEEP_GOING, False) == TURN_RIGHT
+    assert advised("go", KEEP_GOING, True) == KEEP_GOING and advised(None, TURN_RIGHT, True) == TURN_RIGHT
