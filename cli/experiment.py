@@ -27,11 +27,13 @@ from fleet.wire.spec import RunSpec
 from fleet.wire.world_config import WorldConfig
 
 EXPERIMENTS = ("border", "area", "approaches", "sensitivity")
+#: Beyond the paper (its section 5.1: cli/congestion.py); not part of ``all``.
+BEYOND = ("congestion",)
 RANDOM = 1.0
 
 #: The paper's durations (simulated seconds) and the --quick ones.
-DURATION = {"border": 600.0, "area": 300.0, "approaches": 300.0, "sensitivity": 300.0}
-QUICK = {"border": 60.0, "area": 30.0, "approaches": 30.0, "sensitivity": 30.0}
+DURATION = {"border": 600.0, "area": 300.0, "approaches": 300.0, "sensitivity": 300.0, "congestion": 300.0}
+QUICK = {"border": 60.0, "area": 30.0, "approaches": 30.0, "sensitivity": 30.0, "congestion": 30.0}
 
 #: The Wait duration that "1250 milliseconds" at 125 ticks per second would be (section 3.1
 #: says both 10 ticks and 1250 ms: docs/paper.md, interpretation 13).
@@ -115,8 +117,12 @@ def conditions(experiment: str) -> list[Condition]:
                 if name == "random" and not touches_random:
                     continue  # r = 1 never reads Q: ties cannot change a random policy
                 out.append(Condition("sensitivity", f"{name} {reading}", {**base, **world}, {**learner, **learner_changes}))
+    elif experiment == "congestion":
+        from fleet.cli.congestion import conditions as congestion_conditions
+
+        out = congestion_conditions()
     else:
-        raise ConfigError(f"experiment must be one of {', '.join(EXPERIMENTS)} or all, got {experiment!r}")
+        raise ConfigError(f"experiment must be one of {', '.join(EXPERIMENTS + BEYOND)} or all, got {experiment!r}")
     return out
 
 
@@ -341,6 +347,11 @@ def run_experiments(names: list[str], out: Path, repeats: int = 10, duration: fl
                              "out": str(out / "runs" / name / _slug(cond.name) / f"seed-{seed}"), "record": record})
     t0 = time.monotonic()
     results, counts = run_work(work, jobs, executor=executor, store=ResultStore(out / "results"), resume=resume)
+    if names == ["congestion"]:
+        return _congestion_files(out, results, {"repeats": repeats, "jobs": jobs, "quick": quick,
+                                                "wall_seconds": round(time.monotonic() - t0, 1), **counts,
+                                                "duration": duration if duration is not None else
+                                                (QUICK if quick else DURATION)["congestion"]})
     memory_rows = []
     if memory and "approaches" in names:
         d = min(30.0, duration if duration is not None else (QUICK if quick else DURATION)["approaches"])
@@ -623,10 +634,27 @@ def load_results(out: Path, names: list[str]) -> list[dict]:
     return results
 
 
+def _congestion_files(out: Path, results: list[dict], meta: dict) -> dict:
+    """The congestion experiment's runs.csv, figures.json, plots and report.md."""
+    from fleet.cli.congestion import congestion_figures, findings, write_plots, write_report
+
+    results.sort(key=lambda r: (r["experiment"], r["condition"], r["seed"]))
+    _write_runs(out, results)
+    figures = congestion_figures(results)
+    figures["findings"] = findings(figures)
+    figures["meta"] = meta
+    (out / "figures.json").write_text(json_text(figures, indent=2) + "\n")
+    write_report(out, figures, write_plots(out, figures))
+    return figures
+
+
 def report_only(names: list[str], out: Path) -> dict:
     """Rebuild figures, series, plots and report.md from the runs already in ``out``."""
     results = load_results(out, names)
     results.sort(key=lambda r: (r["experiment"], r["condition"], r["seed"]))
+    if names == ["congestion"]:
+        old = json.loads((out / "figures.json").read_text()) if (out / "figures.json").exists() else {}
+        return _congestion_files(out, results, old.get("meta", {}))
     old = json.loads((out / "figures.json").read_text()) if (out / "figures.json").exists() else {}
     memory_rows = [{"condition": k, "rss_mb": v} for k, v in (old.get("approaches", {}).get("memory") or {}).items()]
     _write_runs(out, results)

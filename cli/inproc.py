@@ -170,7 +170,7 @@ def run_inproc(spec: RunSpec, stop: threading.Event | None = None, progress: boo
             driver.record_learners(world.tick)
 
     clock = Clock(w.tick_rate, spec.clock == "realtime")
-    t0 = time.perf_counter()
+    t0, cpu0 = time.perf_counter(), time.process_time()
     try:
         run_ticks(world, clock, driver, stop, spec.total_ticks, spec.checkpoint_every,
                   checkpoint if (write_qtables or recorder is not None) else None)
@@ -180,6 +180,7 @@ def run_inproc(spec: RunSpec, stop: threading.Event | None = None, progress: boo
         raise
     finally:
         wall = time.perf_counter() - t0
+        cpu = time.process_time() - cpu0
         prog.done()
         out.append_series(metrics.rows(final=True))
         out.close()
@@ -195,7 +196,7 @@ def run_inproc(spec: RunSpec, stop: threading.Event | None = None, progress: boo
         tick_rate=w.tick_rate, wall=wall, totals=metrics.totals(), deadline_misses=0, processes=1,
         rss_mb={"world": rss, "monitor": rss, "agent_max": rss},
         digest=run_digest(world.digest_bytes(), driver.digests()),
-        transport="inproc", clock=spec.clock, seed=w.seed, out=str(spec.out_dir),
+        transport="inproc", clock=spec.clock, seed=w.seed, out=str(spec.out_dir), cpu_seconds=round(cpu, 3),
         **({} if driver.bus is None else {"negotiation": negotiation_figures(
             driver.bus.sent, driver.bus.heard, driver.bus.yields, metrics.totals()["agent_seconds"] * w.tick_rate)}),
         **({} if driver.mediator is None else {"mediator": {"advice": driver.mediator.advised,

@@ -304,7 +304,8 @@ def status(
 
 @app.command()
 def experiment(
-    which: str = typer.Argument(..., help="border | area | approaches | sensitivity | all"),
+    which: str = typer.Argument(..., help="border | area | approaches | sensitivity | all (the paper's) | congestion "
+                                          "(beyond the paper: section 5.1)"),
     repeats: int = typer.Option(10, "--repeats", help="Runs per condition (seeds 1..R)."),
     duration: Optional[float] = typer.Option(None, "--duration", help="Simulated seconds of every run (default: the paper's)."),
     jobs: int = typer.Option(2, "--jobs", help="Worker processes running repeats in parallel."),
@@ -326,11 +327,11 @@ def experiment(
                                                         "run only the others."),
 ) -> None:
     """Reproduce the paper's experiments with plots and a side-by-side report."""
-    from fleet.cli.experiment import EXPERIMENTS, run_experiments
+    from fleet.cli.experiment import BEYOND, EXPERIMENTS, run_experiments
     from fleet.cli.experiment import report_only as rebuild
 
-    if which != "all" and which not in EXPERIMENTS:
-        raise typer.BadParameter(f"choose one of {', '.join(EXPERIMENTS)}, all", param_hint="WHICH")
+    if which != "all" and which not in EXPERIMENTS + BEYOND:
+        raise typer.BadParameter(f"choose one of {', '.join(EXPERIMENTS + BEYOND)}, all", param_hint="WHICH")
     names = list(EXPERIMENTS) if which == "all" else [which]
     if report_only:
         figures = rebuild(names, out)
