@@ -407,12 +407,16 @@ def write_sweep_plots(out: Path, fig: dict) -> list[str]:
     return ["heatmap.png"]
 
 
+def _num(v: float, digits: int = 4) -> str:
+    return f"{v:,.0f}" if abs(v) >= 1000 else f"{v:.{digits}g}"
+
+
 def _ci(s: dict, digits: int = 4) -> str:
     if not s or s.get("mean") is None:
         return "-"
     if s["n"] < 2:
-        return f"{s['mean']:.{digits}g}"
-    return f"{s['mean']:.{digits}g} [{s['lo']:.{digits}g}, {s['hi']:.{digits}g}]"
+        return _num(s["mean"], digits)
+    return f"{_num(s['mean'], digits)} [{_num(s['lo'], digits)}, {_num(s['hi'], digits)}]"
 
 
 def write_sweep_report(out: Path, fig: dict, plots: list[str]) -> None:
