@@ -441,8 +441,9 @@ def write_sweep_report(out: Path, fig: dict, plots: list[str]) -> None:
             lines.append(f"Against the runner-up ({b['runner_up']}), per seed: {what} ratio {_ci(r, 3)}, lower on "
                          f"{beats['seeds']} of {beats['of']} seeds.")
             if b.get("p_best") is not None:
+                rough = f" (with {beats['of']} seeds, a rough figure)" if beats["of"] < 5 else ""
                 lines.append(f"It stays the best in {100 * b['p_best']:.0f}% of {BOOTSTRAP} paired bootstrap "
-                             "resamples of the seeds.")
+                             f"resamples of the seeds{rough}.")
             lines.append("The ratio's 95% interval is below 1: the best is better than the runner-up." if b["clear"]
                          else "The ratio's 95% interval reaches 1: this sweep cannot tell the best from the runner-up "
                               "(more repeats, or a longer duration, would).")
