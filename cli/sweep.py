@@ -55,7 +55,7 @@ def _option(name: str):
     if dest == "run":
         dest = "run_id"
     if dest in NOT_SWEPT:
-        why = "the repeats give the seeds (--repeats)" if dest == "seed" else "it is not a parameter of a run's outcome"
+        why = "the repeats give the seeds: use --repeats" if dest == "seed" else "it is not a parameter of a run's outcome"
         raise ConfigError(f"grid: {name!r} cannot be swept ({why})")
     if dest not in opts:
         raise ConfigError(f"grid: {name!r} is not a `fleet run` option; one of: "

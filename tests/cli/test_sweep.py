@@ -33,7 +33,7 @@ def test_a_grid_names_fleet_run_options_and_parses_their_values():
 
 @pytest.mark.parametrize("text, says", [
     ("", "empty"), ("alpha", "name=v1"), ("alpha=", "name=v1"), ("colour=red", "not a `fleet run` option"),
-    ("seed=1,2", "--repeats"), ("out=x", "cannot be swept"), ("clock=realtime", "cannot be swept"),
+    ("seed=1,2", "use --repeats"), ("out=x", "cannot be swept"), ("clock=realtime", "cannot be swept"),
     ("alpha=fast", "a finite number"), ("alpha=nan", "a finite number"), ("agents=2.5", "a whole number"),
     ("wait=maybe", "true or false"), ("approach=polar", "one of"), ("alpha=1 alpha=2", "twice"),
     ("alpha=1,1.0", "twice"), ("alpha=0.5,,1", "not a finite number"),
