@@ -43,6 +43,13 @@ def say(msg: str) -> None:
     sys.stderr.flush()
 
 
+def _direct(callback):
+    """A callback run in the link's own receiving task, in arrival order with every other
+    direct callback of the session (zenoh-python's default, ``indirect=True``, gives each
+    subscriber a thread of its own: the order between two subscribers is then lost)."""
+    return zenoh.handlers.Callback(callback, indirect=False)
+
+
 class LearnerNode:
     """The learners of ``ids``: with ``host`` None, one agent on its own keys; with a host id,
     a learner host. ``stepper(config, slots, world)`` makes a host's stepper (default: the
@@ -185,7 +192,7 @@ class LearnerNode:
             self.cell_subs.pop(c).undeclare()
         for c in want:
             if c not in self.cell_subs:
-                self.cell_subs[c] = self.s.declare_subscriber(self.keys.cell_intent(*c), self.on_intent)
+                self.cell_subs[c] = self.s.declare_subscriber(self.keys.cell_intent(*c), _direct(self.on_intent))
 
     def on_advice(self, sample: zenoh.Sample) -> None:
         try:
@@ -276,7 +283,9 @@ class LearnerNode:
         if self.host is None:
             aid = self.one.id
             self.act_pub = s.declare_publisher(k.act(aid), congestion_control=BLOCK)
-            decl = [s.declare_subscriber(k.sense(aid), self.on_sense),
+            # with negotiation, the scans and the intents are taken in the order they arrive on
+            # the one link (direct callbacks; the default runs each subscriber on its own thread)
+            decl = [s.declare_subscriber(k.sense(aid), _direct(self.on_sense) if self.neg is not None else self.on_sense),
                     s.declare_subscriber(k.qtable_request(aid), self.on_qtable_request),
                     s.liveliness().declare_token(k.alive_agent(aid))]
         else:

@@ -2,7 +2,7 @@
 
 import pytest
 
-from fleet.cli.congestion import AREAS, BASELINE, COORDINATION, DESIGNS, congestion_figures, conditions, findings
+from fleet.cli.congestion import AREAS, BASELINE, COORDINATION, DESIGNS, conditions, congestion_figures, findings
 from fleet.cli.experiment import conditions as experiment_conditions
 from fleet.wire.learner_config import LearnerConfig, n_states_of
 from fleet.wire.spec import RunSpec
