@@ -247,6 +247,24 @@ def write_report(out: Path, fig: dict, plots: list[str]) -> None:
 def findings(fig: dict) -> list[str]:
     """Plain statements computed from the figures (no number typed by hand)."""
     out = []
+    area = fig["by_area"].get(GOAL_AREA, {})
+    if BASELINE in area:
+        base = area[BASELINE]
+        new = [(n, r) for n, r in area.items() if n != "random" and not n.endswith(" alone")
+               or n.startswith(("cardinal-81", "cardinal-sensor"))]
+        if new:
+            fewest = min(new, key=lambda nr: nr[1]["collisions"]["mean"])
+            n, r = fewest
+            out.append(f"- At {GOAL_AREA}%, the fewest collisions of the new ideas: {n}, "
+                       f"{r['collisions']['mean'] / base['collisions']['mean']:.2f}x the baseline's collisions, but at "
+                       f"{_ci(r['distance_ratio'])} times its distance, so {_ci(r['cpd_ratio'])} times its collisions "
+                       "per px: coordination that makes agents wait cuts collisions by cutting movement.")
+            keep = [(n, r) for n, r in new if r["distance_ratio"]["mean"] >= GOAL_DISTANCE]
+            if keep:
+                n, r = min(keep, key=lambda nr: nr[1]["cpd_ratio"]["mean"])
+                out.append(f"- Of the new ideas that keep at least {GOAL_DISTANCE:.0%} of the distance at {GOAL_AREA}%, "
+                           f"the lowest collisions per px: {n}, {_ci(r['cpd_ratio'])} times the baseline's, "
+                           f"at {_ci(r['distance_ratio'])} times its distance.")
     for pct in fig["areas"]:
         area = fig["by_area"].get(pct, {})
         if BASELINE not in area:
