@@ -290,7 +290,9 @@ class LearnerNode:
                     s.liveliness().declare_token(k.alive_agent(aid))]
         else:
             self.act_pub = s.declare_publisher(k.host_act(self.host), congestion_control=BLOCK)
-            decl = [s.declare_subscriber(k.host_sense(self.host), self.on_host_sense),
+            # direct: the host's one link, taken in its receiving task (no thread hop: 1.07-1.15x
+            # a host's lockstep ticks, docs/performance.md)
+            decl = [s.declare_subscriber(k.host_sense(self.host), _direct(self.on_host_sense)),
                     s.declare_subscriber(k.qtable_request_all, self.on_qtable_request),
                     *(s.liveliness().declare_token(k.alive_agent(slot.id, self.host)) for slot in slots)]
             say(f"host {self.host}: {len(slots)} learners ({slots[0].id}..{slots[-1].id}), "

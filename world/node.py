@@ -245,7 +245,10 @@ class WorldNode:
     def run(self) -> dict:
         keys, spec, w, s = self.keys, self.spec, self.world, self.s
         decl = [s.declare_queryable(keys.config, self.on_config), s.declare_queryable(keys.command, self.on_command),
-                s.declare_subscriber(keys.act_all, self.on_act), s.declare_subscriber(keys.host_act_all, self.on_host_act),
+                s.declare_subscriber(keys.act_all, self.on_act),
+                # a host's answers in its link's receiving task (no thread hop; one link a host, so
+                # one host's answers never run at once: docs/performance.md)
+                s.declare_subscriber(keys.host_act_all, zenoh.handlers.Callback(self.on_host_act, indirect=False)),
                 s.liveliness().declare_subscriber(keys.alive_agent_all, self.on_alive, history=True),
                 s.liveliness().declare_subscriber(keys.alive_monitor, self.on_monitor, history=True)]
         self.ev_pub = s.declare_publisher(keys.events, congestion_control=BLOCK)
