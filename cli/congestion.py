@@ -21,7 +21,7 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-from fleet.monitor.stats import summarize
+from fleet.monitor.stats import interval_text, summarize
 
 AREAS = (("100", 1184, 761), ("55", 884, 561), ("23.4", 584, 361))
 #: design -> the learner's settings beyond the approach (and the world's, for the second sensor)
@@ -134,16 +134,8 @@ def _goal(area: dict) -> dict:
 
 
 # ------------------------------------------------------------------------------------ report
-def _num(v: float, digits: int = 3) -> str:
-    return f"{v:,.0f}" if abs(v) >= 100 else f"{v:.{digits}g}"
-
-
 def _ci(s: dict, digits: int = 3) -> str:
-    if not s or s.get("mean") is None:
-        return "-"
-    if s["n"] < 2:
-        return _num(s["mean"], digits)
-    return f"{_num(s['mean'], digits)} [{_num(s['lo'], digits)}, {_num(s['hi'], digits)}]"
+    return interval_text(s, digits, 100.0)
 
 
 def write_plots(out: Path, fig: dict) -> list[str]:

@@ -23,7 +23,7 @@ import time
 from pathlib import Path
 
 from fleet.cli.experiment import RUN_COLUMNS, Condition, ResultStore, _slug, run_work
-from fleet.monitor.stats import summarize
+from fleet.monitor.stats import interval_text, summarize
 from fleet.runtime import json_text
 from fleet.wire.errors import ConfigError
 
@@ -407,16 +407,8 @@ def write_sweep_plots(out: Path, fig: dict) -> list[str]:
     return ["heatmap.png"]
 
 
-def _num(v: float, digits: int = 4) -> str:
-    return f"{v:,.0f}" if abs(v) >= 1000 else f"{v:.{digits}g}"
-
-
 def _ci(s: dict, digits: int = 4) -> str:
-    if not s or s.get("mean") is None:
-        return "-"
-    if s["n"] < 2:
-        return _num(s["mean"], digits)
-    return f"{_num(s['mean'], digits)} [{_num(s['lo'], digits)}, {_num(s['hi'], digits)}]"
+    return interval_text(s, digits, 1000.0)
 
 
 def write_sweep_report(out: Path, fig: dict, plots: list[str]) -> None:

@@ -32,3 +32,19 @@ def summarize(values: list[float]) -> dict:
     std = math.sqrt(var)
     half = t95(n - 1) * std / math.sqrt(n)
     return {"n": n, "mean": mean, "std": std, "lo": mean - half, "hi": mean + half}
+
+
+def number_text(v: float, digits: int = 3, whole_from: float = 100.0) -> str:
+    """A figure for a report: whole with thousands separators from ``whole_from`` on, else
+    ``digits`` significant digits."""
+    return f"{v:,.0f}" if abs(v) >= whole_from else f"{v:.{digits}g}"
+
+
+def interval_text(s: dict, digits: int = 3, whole_from: float = 100.0) -> str:
+    """``summarize``'s result as "mean [lo, hi]" (the mean alone for one value, "-" for none)."""
+    if not s or s.get("mean") is None:
+        return "-"
+    if s["n"] < 2:
+        return number_text(s["mean"], digits, whole_from)
+    return " ".join((number_text(s["mean"], digits, whole_from),
+                     f"[{number_text(s['lo'], digits, whole_from)}, {number_text(s['hi'], digits, whole_from)}]"))

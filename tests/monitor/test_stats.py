@@ -25,3 +25,11 @@ def test_t_values_are_conservative_between_table_rows():
     assert t95(9) == 2.262
     assert t95(21) == t95(20) == 2.086   # between 20 and 25: the wider of the two
     assert t95(1000) == 1.96
+
+
+def test_intervals_read_as_reports_print_them():
+    from fleet.monitor.stats import interval_text, number_text
+
+    assert number_text(18703.4) == "18,703" and number_text(0.08831) == "0.0883" and number_text(2.5, 3, 1000) == "2.5"
+    assert interval_text(summarize([1.0, 2.0, 3.0])) == "2 [-0.484, 4.48]"
+    assert interval_text(summarize([7.0])) == "7" and interval_text(summarize([])) == "-"
