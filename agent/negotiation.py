@@ -40,6 +40,7 @@ import math
 from collections import namedtuple
 
 from fleet.wire.actions import TURN_RIGHT, WAIT, turn_sign
+from fleet.wire.messages import Advice
 
 #: One agent's claim for the next tick: id, the tick it decided, where it is, where it goes.
 Intent = namedtuple("Intent", ["id", "t", "x", "y", "nx", "ny"])
@@ -206,11 +207,6 @@ class NegotiationBus:
 
 
 # --------------------------------------------------------------------- the mediator's advice
-#: What a mediator (fleet.mediator) tells the agents of a jam: the tick of the snapshot it saw,
-#: who goes, who waits, until which tick (the ``advice`` message).
-Advice = namedtuple("Advice", ["t", "go", "wait", "until"])
-
-
 class AdviceBoard:
     """What an agent (or the in-process runner, for all its agents) knows of the latest advice.
     Advice applies after the tick of the snapshot it came from, up to its ``until``."""
@@ -221,8 +217,9 @@ class AdviceBoard:
         self.advice: Advice | None = None
 
     def hear(self, advice: Advice) -> None:
+        """Take ``advice`` (wire.messages.Advice) unless a newer one is known."""
         if self.advice is None or advice.t >= self.advice.t:
-            self.advice = advice
+            self.advice = Advice(advice.t, frozenset(advice.go), frozenset(advice.wait), advice.until)
 
     def told(self, aid: int, t: int) -> str | None:
         """``"go"``, ``"wait"`` or None for agent ``aid`` at tick ``t``."""

@@ -23,13 +23,13 @@ import zenoh
 
 from fleet.agent.carry import ScalarStepper, Slot
 from fleet.agent.learner import LEARNERS, build_learner, load_initial
-from fleet.agent.negotiation import Advice, AdviceBoard, Intent, advised, cell_of, listen_cells, near
+from fleet.agent.negotiation import AdviceBoard, Intent, advised, cell_of, listen_cells, near
 from fleet.agent.qtable import QTable
 from fleet.runtime import peak_rss_mb, quiet_gc
 from fleet.wire.errors import ConfigError, ProtocolError, QTableError
 from fleet.wire.keys import Keys, is_host_id
 from fleet.wire.learner_config import LearnerConfig
-from fleet.wire.messages import FLAG_RESPAWNED, decode, encode, ends_this_run
+from fleet.wire.messages import FLAG_RESPAWNED, Advice, decode, encode, ends_this_run
 from fleet.wire.transport import fetch_config
 
 #: Seconds between reports of one learner to the monitor (coverage, RSS, Q digest).
@@ -200,7 +200,7 @@ class LearnerNode:
         except ProtocolError:
             self.rejected += 1
             return
-        self.board.hear(Advice(m["t"], frozenset(m["go"]), frozenset(m["wait"]), m["until"]))
+        self.board.hear(Advice(m["t"], m["go"], m["wait"], m["until"]))
 
     def on_intent(self, sample: zenoh.Sample) -> None:
         try:

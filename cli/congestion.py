@@ -201,6 +201,9 @@ def write_report(out: Path, fig: dict, plots: list[str]) -> None:
              "partition: none / a few (1-2) / many), `cardinal-sensor` (the second sensor: each partition also says "
              "whether an agent is among its objects; 81 states); each `alone`, with `negotiation` (agent to agent), "
              "with the `mediator`, and with `both`; and the `random` policy.", "",
+             "Messages per agent-tick count intents sent and heard and each agent's copy of the mediator's "
+             "advice. CPU per agent is the in-process run's whole CPU time (world, learners, negotiation, "
+             "mediator) divided by its agents, per simulated second.", "",
              "## The goal", ""]
     if g.get("best") is None:
         lines.append("No run of 23.4% to judge.")

@@ -15,8 +15,10 @@ import time
 import numpy as np
 
 from fleet.agent.learner import build_learner, load_initial
+from fleet.agent.negotiation import AdviceBoard, NegotiationBus, advised
 from fleet.cli.progress import Progress
 from fleet.host.batch import LearnerSet
+from fleet.mediator.jams import Mediator
 from fleet.monitor.metrics import Metrics
 from fleet.monitor.rundir import RunDir
 from fleet.monitor.summary import build_summary, negotiation_figures, run_digest
@@ -47,14 +49,9 @@ class InprocDriver:
         self._decisions: dict = {}
         self.mediator = self.board = None
         if spec.learner.mediated:  # a mediator's advice from the world's snapshots, as over Zenoh
-            from fleet.agent.negotiation import AdviceBoard
-            from fleet.mediator.jams import Mediator
-
             self.mediator, self.board = Mediator(), AdviceBoard()
         self.bus = None
         if spec.learner.negotiate:  # agent-to-agent negotiation, the same rule as over Zenoh
-            from fleet.agent.negotiation import NegotiationBus
-
             w = spec.world
             self.bus = NegotiationBus(w.speed, w.turn_deg, spec.learner.claim_radius, spec.learner.cell_size,
                                       w.wait_enabled)
@@ -74,8 +71,6 @@ class InprocDriver:
                                            sensing.n_obstacles)
         going = ()
         if self.board is not None and self.board.advice is not None:
-            from fleet.agent.negotiation import advised
-
             board, t, wait = self.board, sensing.tick, self.spec.world.wait_enabled
             told = [board.told(aid, t) for aid in ids]
             acts = [advised(k, a, wait) for k, a in zip(told, acts)]
@@ -111,12 +106,10 @@ class InprocDriver:
 
     def _mediate(self) -> None:
         """What a mediator would advise on the snapshot a Zenoh world publishes now."""
-        from fleet.agent.negotiation import Advice
-
         a = self.world.snapshot()["agents"]
         got = self.mediator.see(self.world.tick, a["id"], a["xy"], a["heading"], a["waiting"])
         if got is not None:
-            self.board.hear(Advice(got.t, frozenset(got.go), frozenset(got.wait), got.until))
+            self.board.hear(got)
 
     def save_qtables(self, tick: int) -> None:
         ls = self.learners

@@ -425,14 +425,14 @@ def sweep(**v) -> None:
             raise FleetError(f"--heatmap must be X,Y (two parameters of the grid), got {v['heatmap']!r}")
         heatmap = (parts[0].lstrip("-"), parts[1].lstrip("-"))
     from fleet.cli.sweep import sweep_work
-    sweep_work(grid, v, repeats, duration, v["out"], v["transport"])  # every bad value: one line, before a cluster
+    work = sweep_work(grid, v, repeats, duration, v["out"], v["transport"])  # every bad value: one line, before a cluster
     ex = make_executor(v["executor"], v["jobs"], v["scheduler"],
                        {"tls_ca_file": v["tls_ca_file"], "tls_cert": v["tls_cert"], "tls_key": v["tls_key"]})
     _interruptible()
     try:
         fig = run_sweep(grid, v, v["out"], repeats=repeats, duration=duration, executor=ex, jobs=v["jobs"],
                         metric=v["metric"], heatmap=heatmap, fresh=v["fresh"], transport=v["transport"],
-                        command="fleet " + shlex.join(sys.argv[1:]))
+                        command="fleet " + shlex.join(sys.argv[1:]), work=work)
     except KeyboardInterrupt:
         _saved_note(v["out"] / "results")
         raise

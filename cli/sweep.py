@@ -297,11 +297,13 @@ def _heatmap(grid: dict, conds: list[dict], metric: str, chosen: tuple[str, str]
 def run_sweep(grid: dict, base: dict, out: Path, repeats: int = 3, duration: float = DURATION,
               executor=None, jobs: int = 2, metric: str = "collisions_per_distance",
               heatmap: tuple[str, str] | None = None, fresh: bool = False, transport: str = "inproc",
-              command: str = "") -> dict:
-    """Run (or resume) a sweep into ``out``; write runs.csv, sweep.json, the plots and report.md."""
+              command: str = "", work: list[dict] | None = None) -> dict:
+    """Run (or resume) a sweep into ``out``; write runs.csv, sweep.json, the plots and report.md.
+    ``work``: ``sweep_work``'s jobs for these arguments, when the caller has checked them already."""
     if metric not in METRICS:
         raise ConfigError(f"--metric must be one of {', '.join(METRICS)}, got {metric!r}")
-    work = sweep_work(grid, base, repeats, duration, out, transport)
+    if work is None:
+        work = sweep_work(grid, base, repeats, duration, out, transport)
     if heatmap is not None:
         _heatmap(grid, [], metric, heatmap)  # a bad --heatmap: one line, before anything runs
     out.mkdir(parents=True, exist_ok=True)

@@ -14,15 +14,13 @@ before; an agent told to go does not give way (negotiation) until the advice end
 from __future__ import annotations
 
 import math
-from collections import namedtuple
+
+from fleet.wire.messages import Advice
 
 #: The mediator's defaults: a jam is 3+ agents within 30 px of each other, half of them
 #: stuck (moved under 2 px between snapshots); its advice holds 25 ticks (0.2 s at 125 Hz).
 RADIUS, MIN_SIZE, STUCK_PX, HOLD = 30.0, 3, 2.0, 25
 
-#: One piece of advice (the ``advice`` message's fields): the snapshot's tick, who goes, who
-#: waits, and until which tick. Agents read it with ``fleet.agent.negotiation.AdviceBoard``.
-Advice = namedtuple("Advice", ["t", "go", "wait", "until"])
 
 
 def groups(ids: list[int], xy: list, radius: float) -> list[list[int]]:

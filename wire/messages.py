@@ -11,6 +11,7 @@ from __future__ import annotations
 import array
 import math
 import sys
+from collections import namedtuple
 from typing import Any, Callable
 
 import msgpack
@@ -327,6 +328,11 @@ COMMANDS = ("add_obstacle", "remove_obstacle", "resize", "pause", "resume", "sto
 MAX_ARRAY = {"sense": MAX_SCAN, "act": 16, "intent": 16, "advice": MAX_AGENTS, "hsense": MAX_AGENTS, "hact": MAX_AGENTS, "events": MAX_AGENTS,
              "done": 16, "report": 16, "qtable": 4 * MAX_STATES,
              "checkpoint": 4 * MAX_STATES, "cmdlog": 4096, "command": 16, "reply": 4096, "status": 64}
+
+
+#: The ``advice`` message's fields (a mediator's, fleet.mediator; an agent's board,
+#: fleet.agent.negotiation): the snapshot's tick, who goes, who waits, the last tick it holds.
+Advice = namedtuple("Advice", ["t", "go", "wait", "until"])
 
 
 def encode(kind: str, **fields: Any) -> bytes:

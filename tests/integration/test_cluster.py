@@ -162,17 +162,11 @@ def test_a_cluster_across_two_hosts_loses_a_worker_mid_sweep_and_runs_everything
     assert "lose already computed" not in log  # a result taken is released: never computed twice
 
 
-def _free_port() -> int:
-    import socket
-
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 def test_a_sweep_that_loses_its_scheduler_stops_in_one_line_and_resumes_on_a_new_one(tmp_path, spawn):
     dask = str(Path(sys.executable).parent / "dask")
-    port = _free_port()
+    from fleet.wire.transport import free_port
+
+    port = free_port()
     sched = f"tcp://127.0.0.1:{port}"
 
     def cluster():

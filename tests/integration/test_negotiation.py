@@ -40,17 +40,17 @@ def test_negotiating_agent_processes_give_the_run_of_the_same_rule_in_process(tm
 
 def test_forged_intents_are_dropped_and_counted(tmp_path, run_id):
     from fleet.wire.messages import encode
-    from fleet.wire.transport import make_config, open_session
+    from fleet.wire.transport import free_port, make_config, open_session
 
-    out = tmp_path / "z"
+    out, endpoint = tmp_path / "z", f"tcp/127.0.0.1:{free_port()}"
     p = subprocess.Popen(fleet_cmd("run", *COMMON, "--negotiate", "--run", run_id, "--no-dashboard", "--out", str(out),
-                                   "--listen", "tcp/127.0.0.1:47833", "--duration", "30"),
+                                   "--listen", endpoint, "--duration", "30"),
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     stop = threading.Event()
 
     def forge():
         time.sleep(4.0)  # the fleet is up
-        with open_session(make_config("client", connect=["tcp/127.0.0.1:47833"])) as s:
+        with open_session(make_config("client", connect=[endpoint])) as s:
             keys = [f"fleet/{run_id}/cell/{x}/{y}/intent" for x in range(-1, 4) for y in range(-1, 4)]
             while not stop.is_set():
                 for k in keys:
