@@ -49,6 +49,9 @@ def ragged_ranges(starts: np.ndarray, counts: np.ndarray) -> tuple[np.ndarray, n
     first = np.cumsum(counts) - counts
     return row, np.repeat(starts, counts) + (np.arange(total) - first[row])
 
+#: The 3x3 cell offsets around an agent's cell, row by row (World._agent_pairs).
+_NEIGHBOURS = np.array([(i, j) for i in (-1, 0, 1) for j in (-1, 0, 1)], dtype=np.int64)
+
 #: The action of an agent that decided and sent none (World.step): keeps going, counted missing.
 _NO_ACTION = -(2**63)
 
@@ -594,15 +597,18 @@ class World:
         cell = self.config.sensor_range + self.config.agent_size
         gx = int(self.width // cell) + 3
         gy = int(self.height // cell) + 3
-        cx = np.clip((self.pos[:, 0] // cell).astype(np.int64) + 1, 0, gx - 1)
-        cy = np.clip((self.pos[:, 1] // cell).astype(np.int64) + 1, 0, gy - 1)
-        cid = cx * gy + cy
+        q = (self.pos // cell).astype(np.int64) + 1
+        np.maximum(q, 0, out=q)
+        np.minimum(q, (gx - 1, gy - 1), out=q)
+        cid = q[:, 0] * gy + q[:, 1]
         order = np.argsort(cid, kind="stable")
         count = np.bincount(cid, minlength=gx * gy)
         start = np.concatenate([[0], np.cumsum(count)[:-1]])
-        dcx, dcy = cx[deciding], cy[deciding]
-        cells = np.stack([np.clip(dcx + i, 0, gx - 1) * gy + np.clip(dcy + j, 0, gy - 1)
-                          for i in (-1, 0, 1) for j in (-1, 0, 1)], axis=1).ravel()
+        # the 3x3 cells around each deciding agent's, (-1, -1), (-1, 0), ... (1, 1), clamped
+        near = q[deciding][:, None, :] + _NEIGHBOURS
+        np.maximum(near, 0, out=near)
+        np.minimum(near, (gx - 1, gy - 1), out=near)
+        cells = (near[:, :, 0] * gy + near[:, :, 1]).ravel()
         row, idx = ragged_ranges(start[cells], count[cells])
         return row // 9, order[idx]
 
@@ -668,9 +674,76 @@ class World:
         return Sensing(self.tick, [self.ids[k] for k in slots.tolist()], b_flat, d_flat, bounds,
                        self.respawned[slots].tolist(), self._scan_obstacles)
 
+    def _cells_of(self, p: np.ndarray, cell: float, gx: int, gy: int) -> np.ndarray:
+        """The obstacle grid's cell of each position in ``p`` (clamped to the grid)."""
+        q = (p // cell).astype(np.int64)
+        np.maximum(q, 0, out=q)
+        np.minimum(q, (gx - 1, gy - 1), out=q)
+        return q[:, 0] * gy + q[:, 1]
+
     def _scan(self, deciding: np.ndarray) -> tuple:
         """(flat bearings, flat distances, bounds, nearest distance) of the agents in slots
-        ``deciding``: the sensor's work, pure."""
+        ``deciding``: the sensor's work, pure. Two ways, the same result to the bit (a test
+        compares them): a small fleet as dense (agent, candidate) matrices, a large one as
+        flat pairs."""
+        if len(self.ids) < AGENT_GRID_MIN:
+            return self._scan_dense(deciding)
+        return self._scan_pairs(deciding)
+
+    def _scan_dense(self, deciding: np.ndarray) -> tuple:
+        """``_scan`` for a small fleet: one row per scanning agent, whose columns are the
+        obstacles of its grid neighbourhood (ascending index, padded to the longest list and
+        masked) and then every agent. A row's objects in range, read in row order, are its
+        scan: obstacles before agents. Fewer numpy calls than the pairs, which is what a
+        small fleet's scan costs."""
+        cfg = self.config
+        n_dec, n = len(deciding), len(self.ids)
+        p = self.pos[deciding]
+        cell, gx, gy, start, count, flat = self._index()
+        c = self._cells_of(p, cell, gx, gy)
+        cnt = count[c]
+        m = int(cnt.max()) if n_dec else 0
+        ar = np.arange(m)
+        valid = ar < cnt[:, None]
+        idx = start[c][:, None] + ar
+        idx[~valid] = 0
+        ok = flat[idx]
+        w = m + n
+        x, y = np.empty((n_dec, w)), np.empty((n_dec, w))
+        x[:, :m], x[:, m:] = self.obs_xy[:, 0][ok], self.pos[:, 0]
+        y[:, :m], y[:, m:] = self.obs_xy[:, 1][ok], self.pos[:, 1]
+        x -= p[:, 0:1]
+        y -= p[:, 1:2]
+        dist = np.sqrt(x * x + y * y)
+        surface = cfg.distance == "surface"
+        if surface:
+            dist[:, :m] -= self.obs_r[ok]
+            dist[:, m:] -= cfg.agent_size / 2
+        seen = dist < cfg.sensor_range
+        seen[:, :m] &= valid
+        seen[np.arange(n_dec), m + deciding] = False  # not itself
+        at = np.flatnonzero(seen)
+        row = at // w
+        d = dist.ravel()[at]
+        dx, dy = x.ravel()[at], y.ravel()[at]
+        b = np.degrees(np.arctan2(dy, dx) - self.heading[deciding][row]) % 360.0
+        b[b >= 360.0] = 0.0  # -tiny % 360 rounds up to 360.0
+        b[(dx == 0.0) & (dy == 0.0)] = 0.0  # on the object's centre: bearing 0, not the zeros' signs
+        counts = np.bincount(row, minlength=n_dec)
+        no = np.bincount(row[at - row * w < m], minlength=n_dec)
+        bounds = np.zeros(n_dec + 1, dtype=np.int64)
+        np.cumsum(counts, out=bounds[1:])
+        dist[~seen] = np.inf
+        nearest = dist.min(axis=1) if w else np.full(n_dec, np.inf)
+        if surface:
+            np.maximum(d, 0.0, out=d)
+            np.maximum(nearest, 0.0, out=nearest)
+        self._scan_obstacles = no
+        return b, d, bounds, nearest
+
+    def _scan_pairs(self, deciding: np.ndarray) -> tuple:
+        """``_scan`` for a large fleet: flat (agent, candidate) pairs from the two grids, so the
+        cost grows with the agents, not with agents x objects."""
         cfg = self.config
         n_dec = len(deciding)
         p = self.pos[deciding]
@@ -680,8 +753,7 @@ class World:
         # obstacles: pairs from the grid
         cell, gx, gy, start, count, flat = self._index()
         if self.n_obstacles:
-            c = (np.clip((px // cell).astype(np.int64), 0, gx - 1) * gy
-                 + np.clip((py // cell).astype(np.int64), 0, gy - 1))
+            c = self._cells_of(p, cell, gx, gy)
             o_row, pos = ragged_ranges(start[c], count[c])
             o_k = flat[pos]
         else:

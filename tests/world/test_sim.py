@@ -474,3 +474,25 @@ def test_the_spawn_raster_only_skips_candidates_that_are_too_close():
     exact = w._clearance(xs, ys, 20.0) >= 20.0
     assert w._spawn_raster(20.0, 10**9) is not None              # enough candidates: the raster is built
     assert (w._clear_of_obstacles(xs, ys, 20.0) == exact).all() and exact.any() and not exact.all()
+
+
+@pytest.mark.parametrize("mode", ["centre", "surface"])
+@settings(max_examples=12, deadline=None)
+@given(st.integers(0, 10_000), st.integers(1, 63), st.integers(0, 300), st.booleans())
+def test_the_dense_and_the_pairs_scans_are_the_same_to_the_bit(mode, seed, agents, obstacles, border):
+    # a fleet under AGENT_GRID_MIN scans with dense matrices (from it on, flat pairs, whose
+    # agents come cell by cell): below it, the pairs list the agents in slot order too, and the
+    # two give the same numbers in the same order
+    w = World(WorldConfig(width=600, height=400, n_obstacles=obstacles, n_agents=agents, border=border, seed=seed,
+                          distance=mode))
+    rng = np.random.default_rng(seed)
+    for t in range(4):
+        who = np.flatnonzero(rng.random(len(w.ids)) < 0.7)  # any subset of slots, as look() takes
+        dense = w._scan_dense(who)
+        no_dense = w._scan_obstacles
+        pairs = w._scan_pairs(who)
+        for a, b in zip(dense, pairs):
+            assert a.dtype == b.dtype and a.tobytes() == b.tobytes()
+        assert no_dense.tolist() == w._scan_obstacles.tolist()
+        w.sense()
+        w.step({aid: int(rng.integers(0, 4)) for aid in w.ids})
