@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from fleet.wire.actions import TURN_LEFT, TURN_RIGHT, WAIT
+from fleet.wire.actions import KEEP_GOING, N_ACTIONS, TURN_LEFT, TURN_RIGHT, WAIT
 from fleet.wire.errors import CommandError, ConfigError, Stopped
 from fleet.wire.world_config import WorldConfig
 
@@ -51,6 +51,14 @@ def ragged_ranges(starts: np.ndarray, counts: np.ndarray) -> tuple[np.ndarray, n
 
 #: The 3x3 cell offsets around an agent's cell, row by row (World._agent_pairs).
 _NEIGHBOURS = np.array([(i, j) for i in (-1, 0, 1) for j in (-1, 0, 1)], dtype=np.int64)
+
+@functools.lru_cache(maxsize=8)
+def _turn_table(step_rad: float) -> np.ndarray:
+    """Each action's turn in radians, indexed by the action (World.step)."""
+    t = np.zeros(N_ACTIONS)
+    t[TURN_LEFT], t[TURN_RIGHT] = -step_rad, step_rad
+    return t
+
 
 #: The action of an agent that decided and sent none (World.step): keeps going, counted missing.
 _NO_ACTION = -(2**63)
@@ -821,25 +829,33 @@ class World:
         step_rad = math.radians(cfg.turn_deg)
         get = actions.get
         act = np.fromiter((get(aid, _NO_ACTION) for aid in ev.decided), np.int64, len(ev.decided))
-        none = act == _NO_ACTION
-        if none.any():
-            ev.missing = [aid for aid, m in zip(ev.decided, none.tolist()) if m]
-        turn = np.where(act == TURN_LEFT, -step_rad, np.where(act == TURN_RIGHT, step_rad, 0.0))
+        known = act
+        if len(act) and (act.min() < 0 or act.max() >= N_ACTIONS):
+            none = act == _NO_ACTION
+            if none.any():
+                ev.missing = [aid for aid, m in zip(ev.decided, none.tolist()) if m]
+            known = np.where((act < 0) | (act >= N_ACTIONS), KEEP_GOING, act)  # missing or unknown: keep going
+        turn = _turn_table(step_rad)[known]  # each action's turn, by table
         wait = (act == WAIT) if cfg.wait_enabled else np.zeros(len(deciding), dtype=bool)
         self.heading[deciding] = (self.heading[deciding] + turn) % (2 * math.pi)
-        moving = np.ones(len(self.ids), dtype=bool)
-        moving[self.frozen > 0] = False
-        moving[deciding[wait]] = False
-        self.frozen[self.frozen > 0] -= 1
-        self.frozen[deciding[wait]] = cfg.wait_ticks - 1
-        mv = np.nonzero(moving)[0]
+        frozen = self.frozen
+        moving = frozen == 0  # (frozen counts down to 0, never below)
+        waiting = deciding[wait]
+        moving[waiting] = False
+        frozen -= frozen > 0
+        frozen[waiting] = cfg.wait_ticks - 1
+        mv = np.flatnonzero(moving)
         h = self.heading[mv]
-        self.pos[mv, 0] += cfg.speed * np.cos(h)
-        self.pos[mv, 1] += cfg.speed * np.sin(h)
+        move = np.empty((len(mv), 2))
+        np.cos(h, out=move[:, 0])
+        np.sin(h, out=move[:, 1])
+        move *= cfg.speed
+        self.pos[mv] += move
         ev.moved = [self.ids[k] for k in mv.tolist()]
-        out = ((self.pos[:, 0] < 0) | (self.pos[:, 0] >= self.width)
-               | (self.pos[:, 1] < 0) | (self.pos[:, 1] >= self.height))
-        if out.any():
+        lo, hi = self.pos.min(axis=0, initial=0.0), self.pos.max(axis=0, initial=0.0)
+        if lo[0] < 0 or lo[1] < 0 or hi[0] >= self.width or hi[1] >= self.height:
+            out = ((self.pos[:, 0] < 0) | (self.pos[:, 0] >= self.width)
+                   | (self.pos[:, 1] < 0) | (self.pos[:, 1] >= self.height))
             ks = np.nonzero(out)[0]
             self.pos[ks] = self.start_pos[ks]
             if cfg.respawn_heading == "start":
