@@ -592,6 +592,16 @@ class World:
         self._index_cache = (cell, gx, gy, start, count, flat)
         return self._index_cache
 
+    def _index_coords(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """x, y and radius of each entry of the obstacle grid's lists (``_index``'s ``flat``),
+        so a scan's pairs read them with one gather each."""
+        index = self._index()
+        if getattr(self, "_coords_of", None) is not index:
+            flat = index[5]
+            self._coords_of = index
+            self._coords = (self.obs_xy[flat, 0], self.obs_xy[flat, 1], self.obs_r[flat])
+        return self._coords
+
     def _agent_pairs(self, deciding: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(row, slot) pairs: for each deciding agent (its row), the agents that may be in range.
 
@@ -605,20 +615,22 @@ class World:
         cell = self.config.sensor_range + self.config.agent_size
         gx = int(self.width // cell) + 3
         gy = int(self.height // cell) + 3
+        # a ring of empty cells around the world: an agent's 3x3 cells are always on the grid
+        # (an agent is inside the world, so its cell is never on the ring; one outside is
+        # clamped onto the world's edge cells)
         q = (self.pos // cell).astype(np.int64) + 1
-        np.maximum(q, 0, out=q)
-        np.minimum(q, (gx - 1, gy - 1), out=q)
+        np.maximum(q, 1, out=q)
+        np.minimum(q, (gx - 2, gy - 2), out=q)
         cid = q[:, 0] * gy + q[:, 1]
         order = np.argsort(cid, kind="stable")
         count = np.bincount(cid, minlength=gx * gy)
-        start = np.concatenate([[0], np.cumsum(count)[:-1]])
-        # the 3x3 cells around each deciding agent's, (-1, -1), (-1, 0), ... (1, 1), clamped
-        near = q[deciding][:, None, :] + _NEIGHBOURS
-        np.maximum(near, 0, out=near)
-        np.minimum(near, (gx - 1, gy - 1), out=near)
-        cells = (near[:, :, 0] * gy + near[:, :, 1]).ravel()
-        row, idx = ragged_ranges(start[cells], count[cells])
-        return row // 9, order[idx]
+        start = np.cumsum(count) - count
+        # the 3x3 cells around each deciding agent's, (-1, -1), (-1, 0), ... (1, 1); most are empty
+        cells = (cid[deciding][:, None] + (_NEIGHBOURS[:, 0] * gy + _NEIGHBOURS[:, 1])).ravel()
+        n_in = count[cells]
+        full = np.flatnonzero(n_in)
+        row, idx = ragged_ranges(start[cells[full]], n_in[full])
+        return full[row] // 9, order[idx]
 
     def sense(self) -> Sensing:
         """Scan, vectorised, for every agent that decides this tick (not in a Wait).
@@ -758,49 +770,50 @@ class World:
         px, py = p[:, 0], p[:, 1]
         theta = self.heading[deciding]
         rng_ = cfg.sensor_range
-        # obstacles: pairs from the grid
+        # obstacles: pairs from the grid (``pos``: into the grid's lists, ``_index_coords``)
         cell, gx, gy, start, count, flat = self._index()
         if self.n_obstacles:
             c = self._cells_of(p, cell, gx, gy)
             o_row, pos = ragged_ranges(start[c], count[c])
-            o_k = flat[pos]
         else:
-            o_row = o_k = np.zeros(0, dtype=np.int64)
+            o_row = pos = np.zeros(0, dtype=np.int64)
+        fx, fy, fr = self._index_coords()
         # agents: pairs from their own grid (or all pairs in a small fleet), self excluded
         a_row, a_k = self._agent_pairs(deciding)
         keep = a_k != deciding[a_row]
         a_row, a_k = a_row[keep], a_k[keep]
-        # both kinds of pairs in one pass (obstacles first, then agents), then scattered into
-        # each agent's scan: its obstacles (ascending index) before its agents
+        # both kinds of pairs in one pass (obstacles first, then agents), then put in each
+        # agent's scan order: its obstacles (ascending index) before its agents
         surface = cfg.distance == "surface"
         row = np.concatenate([o_row, a_row])
-        dx = np.concatenate([self.obs_xy[o_k, 0], self.pos[a_k, 0]]) - px[row]
-        dy = np.concatenate([self.obs_xy[o_k, 1], self.pos[a_k, 1]]) - py[row]
+        dx = np.concatenate([fx[pos], self.pos[:, 0][a_k]])
+        dx -= px[row]
+        dy = np.concatenate([fy[pos], self.pos[:, 1][a_k]])
+        dy -= py[row]
         dist = np.sqrt(dx * dx + dy * dy)
         if surface:
-            dist = dist - np.concatenate([self.obs_r[o_k], np.full(len(a_k), cfg.agent_size / 2)])
+            dist -= np.concatenate([fr[pos], np.full(len(a_k), cfg.agent_size / 2)])
         seen = np.flatnonzero(dist < rng_)
+        n_o = int(np.searchsorted(seen, len(o_row)))  # the seen pairs before n_o are obstacles
         row = row[seen]
-        d = np.maximum(dist[seen], 0.0) if surface else dist[seen]
+        # each agent's pairs together, its obstacles first: a stable sort of two sorted runs
+        order = np.argsort(row, kind="stable")
+        seen = seen[order]
+        row = row[order]
+        d_flat = dist[seen]
+        if surface:
+            np.maximum(d_flat, 0.0, out=d_flat)
         dx, dy = dx[seen], dy[seen]
-        b = np.degrees(np.arctan2(dy, dx) - theta[row]) % 360.0
-        b[b >= 360.0] = 0.0  # -tiny % 360 rounds up to 360.0
-        b[(dx == 0.0) & (dy == 0.0)] = 0.0  # on the object's centre: bearing 0, not the zeros' signs
-        # one flat scan, agent by agent, obstacles before agents: scatter each part into place
-        k = int(np.searchsorted(seen, len(o_row)))  # the seen pairs before k are obstacles
-        ro, ra = row[:k], row[k:]
-        no = np.bincount(ro, minlength=n_dec)
-        na = np.bincount(ra, minlength=n_dec)
-        counts = no + na
-        bounds = np.concatenate([[0], np.cumsum(counts)])
-        first_o = np.concatenate([[0], np.cumsum(no)[:-1]])
-        first_a = np.concatenate([[0], np.cumsum(na)[:-1]])
-        at = np.empty(len(row), dtype=np.int64)
-        at[:k] = bounds[:-1][ro] + (np.arange(k) - first_o[ro])
-        at[k:] = bounds[:-1][ra] + no[ra] + (np.arange(len(ra)) - first_a[ra])
-        d_flat = np.empty(len(row))
-        b_flat = np.empty(len(row))
-        d_flat[at], b_flat[at] = d, b
+        b_flat = np.arctan2(dy, dx)
+        b_flat -= theta[row]
+        np.degrees(b_flat, out=b_flat)
+        np.remainder(b_flat, 360.0, out=b_flat)
+        b_flat[b_flat >= 360.0] = 0.0  # -tiny % 360 rounds up to 360.0
+        b_flat[(dx == 0.0) & (dy == 0.0)] = 0.0  # on the object's centre: bearing 0, not the zeros' signs
+        counts = np.bincount(row, minlength=n_dec)
+        no = np.bincount(row[order < n_o], minlength=n_dec)
+        bounds = np.zeros(n_dec + 1, dtype=np.int64)
+        np.cumsum(counts, out=bounds[1:])
         nearest = np.full(n_dec, np.inf)
         if len(d_flat):
             nonempty = np.flatnonzero(counts)

@@ -29,3 +29,16 @@ def pinned_spec(approach: str, out) -> RunSpec:
 def test_the_pinned_digest(tmp_path, approach):
     s = run_inproc(pinned_spec(approach, tmp_path / approach), progress=False)
     assert (s["digest"], s["collisions"]) == PINNED[approach]
+
+
+#: A fleet past AGENT_GRID_MIN and BATCH_MIN (the pairs scan, the agents' grid, the batch
+#: learners): 100 agents, 1,000 obstacles, 2368 x 1522 px, surface distances, seed 3, 4 s.
+PINNED_LARGE = ("9d19e001900753bd7ebe7e285a09ede2f85a7de13eb5e2871ed2e7d9a56f0f71", 7879)
+
+
+def test_the_pinned_digest_of_a_large_fleet(tmp_path):
+    spec = RunSpec(world=WorldConfig(n_agents=100, n_obstacles=1000, width=2368, height=1522, seed=3,
+                                     distance="surface"),
+                   duration=4.0, clock="lockstep", transport="inproc", out=tmp_path / "large")
+    s = run_inproc(spec, progress=False)
+    assert (s["digest"], s["collisions"]) == PINNED_LARGE
