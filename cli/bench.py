@@ -12,7 +12,9 @@ Figures (benchmarks, never timed tests):
 - fleet.env's agent-steps per second at 25 and 1,000 agents, beside MAgent2's when installed;
 - scale (issue 16): in-process lockstep with the batch learners against the scalar ones (25 and
   1,000 agents, interleaved pairs), 10,000 agents in process and on learner hosts, building a
-  crowded world, refusing an impossible density.
+  crowded world, refusing an impossible density;
+- with ``--baseline PYTHON`` (another fleet's interpreter, e.g. an earlier commit's venv): this
+  build beside that one in interleaved pairs of the same runs, with their ratio and digests.
 """
 
 from __future__ import annotations
@@ -44,14 +46,38 @@ def echo_floor(agents: int, ticks: int, period: float | None = None) -> dict | N
         return None
 
 
-def fleet_summary(*args: str) -> dict:
-    """One `fleet run` in a child process; its --json summary."""
+def fleet_summary(*args: str, python: str | None = None) -> dict:
+    """One `fleet run` in a child process (of ``python``'s fleet: by default this one); its
+    --json summary."""
     with tempfile.TemporaryDirectory() as d:
-        r = subprocess.run([sys.executable, "-m", "fleet", "run", "--json", "--no-progress", "--out",
-                            str(Path(d) / "run"), *args], capture_output=True, text=True, timeout=1800)
+        r = subprocess.run([python or sys.executable, "-m", "fleet", "run", "--json", "--no-progress", "--out",
+                            str(Path(d) / "run"), *args], capture_output=True, text=True, timeout=1800,
+                           cwd=d if python else None)  # (another fleet: not the one in this directory)
         if r.returncode != 0:
             raise RuntimeError(f"fleet run {' '.join(args)} failed: {r.stderr.strip().splitlines()[-1:]}")
         return json.loads(r.stdout)
+
+
+def baseline_of(python: str) -> dict:
+    """Which fleet ``python`` runs ({"python", "version", "path"}); BenchError in one line if
+    it is no interpreter with fleet installed."""
+    try:
+        r = subprocess.run([python, "-c", "import fleet, fleet.cli.main, os; print(fleet.__version__); "
+                                          "print(os.path.dirname(os.path.dirname(fleet.__file__)))"],
+                           capture_output=True, text=True, timeout=60, cwd=tempfile.gettempdir())
+    except OSError as e:
+        raise BenchError(f"--baseline {python}: cannot run it ({e.strerror or e})") from None
+    lines = r.stdout.split()
+    if r.returncode != 0 or len(lines) < 2:
+        raise BenchError(f"--baseline {python}: not a Python with fleet installed "
+                         f"({(r.stderr.strip().splitlines() or ['no output'])[-1]})")
+    return {"python": python, "version": lines[0], "path": lines[1]}
+
+
+class BenchError(Exception):
+    """A bench that cannot run as asked (one line for the user)."""
+
+
 
 
 def bench_inproc(seconds: float, record: bool = False, agents: int = 25, batch: str = "auto") -> dict:
@@ -267,6 +293,39 @@ def paper_density(agents: int) -> list[str]:
             f"{round(1184 * scale)}x{round(761 * scale)}"]
 
 
+#: The runs ``bench_baseline`` compares, this build against the baseline's: (name, options,
+#: full seconds, quick seconds, pairs, quick pairs).
+BASELINE_RUNS = (
+    ("inproc_25", ["--transport", "inproc", "--agents", "25"], 60.0, 10.0, 5, 2),
+    ("inproc_1000", ["--transport", "inproc", *paper_density(1000)], 4.0, 1.0, 3, 1),
+    ("host_25", ["--agents", "25", "--agents-per-process", "25", "--no-dashboard"], 30.0, 6.0, 3, 1),
+)
+
+
+def bench_baseline(python: str, quick: bool = False, say=print) -> dict:
+    """This build beside another fleet (``python``: the interpreter of its install, e.g. a
+    checkout of an earlier commit with its own venv), in interleaved pairs of the same lockstep
+    runs (seed 1): in process with 25 and 1,000 agents, and 25 agents on one learner host.
+    Each ratio is the median over the pairs of this build's ticks/s over the baseline's; the
+    digests say whether both ran the same simulation."""
+    import statistics
+
+    out: dict = {"baseline": baseline_of(python)}
+    for name, args, full_s, quick_s, pairs, quick_pairs in BASELINE_RUNS:
+        secs, n = (quick_s, quick_pairs) if quick else (full_s, pairs)
+        say(f"baseline: {name}, {n} interleaved pairs of {secs:g} s, the baseline first ...")
+        base, this, same = [], [], True
+        for _ in range(n):
+            run = ["--clock", "lockstep", "--seed", "1", "--duration", str(secs), *args]
+            b, t = fleet_summary(*run, python=python), fleet_summary(*run)
+            base.append(b["ticks_per_second"])
+            this.append(t["ticks_per_second"])
+            same = same and b["digest"] == t["digest"]
+        out[name] = {"baseline": base, "this": this, "digest_equal": same,
+                     "ratio": round(statistics.median([x / y for x, y in zip(this, base)]), 3)}
+    return out
+
+
 def realtime(agents: int, seconds: float, *extra: str) -> dict:
     s = fleet_summary("--clock", "realtime", "--agents", str(agents), "--duration", str(seconds), "--seed", "1", *extra)
     asked = s["decisions"] + s["deadline_misses"]
@@ -275,8 +334,12 @@ def realtime(agents: int, seconds: float, *extra: str) -> dict:
             "rss_mb": s["rss_mb"], "acts_per_s": round(s["decisions"] / max(1e-9, s["wall_seconds"]), 1)}
 
 
-def run_bench(quick: bool = False, plot: Path | None = None, say=print) -> dict:
+def run_bench(quick: bool = False, plot: Path | None = None, say=print, baseline: str | None = None) -> dict:
+    """Every figure (the module's docstring); with ``baseline`` (another fleet's Python), first
+    this build beside that one (``bench_baseline``)."""
     res: dict = {"machine": _machine()}
+    if baseline is not None:
+        res["versus_baseline"] = bench_baseline(baseline, quick, say)
     secs = 8.0 if quick else 60.0
     say("in-process lockstep ...")
     res["inproc_lockstep"] = bench_inproc(secs)
@@ -468,6 +531,14 @@ def table(res: dict) -> str:
                          f"{hb['ticks_per_s']}; {hb['digest_equal']}"))
     if res.get("hosts_lockstep") and "ratio_to_inproc" in res["hosts_lockstep"][-1]:
         rows.append(("zenoh lockstep, 25 agents on 1 host / in-process", res["hosts_lockstep"][-1]["ratio_to_inproc"]))
+    vb = res.get("versus_baseline")
+    if vb:
+        base = vb["baseline"]
+        for name, label in (("inproc_25", "in-process lockstep, 25 agents"), ("inproc_1000", "in-process lockstep, 1,000 agents"),
+                            ("host_25", "lockstep, 25 agents on 1 learner host")):
+            r = vb[name]
+            rows.append((f"{label}: this build / baseline {base['version']} at {base['path']} (median of pairs)",
+                         f"{r['ratio']}x ({len(r['this'])} pairs; same digest: {r['digest_equal']})"))
     rss = res["rss_mb"]
     rows.append(("peak RSS MiB: world / monitor / agent (max)", f"{rss['world']} / {rss['monitor']} / {rss['agent_max']}"))
     rows.append((f"busiest key {z['busiest_key']} (msg/s)", z["busiest_key_msgs_per_s"]))

@@ -513,11 +513,20 @@ def bench(
     quick: bool = typer.Option(False, "--quick", help="Shorter runs and fewer sizes (about 2 minutes)."),
     as_json: bool = typer.Option(False, "--json", help="Print the figures as one JSON object."),
     plot: Optional[Path] = typer.Option(None, "--plot", help="Write the world-step scaling plot (PNG) here."),
+    baseline: Optional[str] = typer.Option(
+        None, "--baseline", metavar="PYTHON",
+        help="Another fleet's Python (e.g. an earlier commit's .venv/bin/python): first run this build beside it, "
+             "in interleaved pairs of the same runs."),
 ) -> None:
     """Measure speed and memory, side by side in one run, and print the figures."""
-    from fleet.cli.bench import run_bench, table
+    from fleet.cli.bench import BenchError, baseline_of, run_bench, table
 
-    res = run_bench(quick=quick, plot=plot, say=lambda m: sys.stderr.write(f"bench: {m}\n"))
+    if baseline is not None:
+        try:
+            baseline_of(baseline)  # one line now, not after minutes of figures
+        except BenchError as e:
+            raise typer.BadParameter(str(e).split(": ", 1)[1], param_hint="--baseline") from None
+    res = run_bench(quick=quick, plot=plot, say=lambda m: sys.stderr.write(f"bench: {m}\n"), baseline=baseline)
     sys.stdout.write((json_text(res) if as_json else table(res)) + "\n")
 
 

@@ -48,3 +48,23 @@ def test_bench_quick_prints_every_figure(tmp_path):
     assert sc["refused"]["cli_exit"] == 2 and "cannot each get a spot" in sc["refused"]["error"]
     assert sc["inproc_big"]["agents"] == 2500 and sc["inproc_big"]["ticks_per_s"] > 0
     assert hl[-1]["ratio_to_inproc"] > 0
+
+
+def test_bench_beside_a_baseline_runs_the_same_simulation_in_interleaved_pairs():
+    # the baseline is this very build here: the same digests, and ratios near 1 (not asserted)
+    from fleet.cli.bench import BASELINE_RUNS, bench_baseline
+
+    res = bench_baseline(sys.executable, quick=True, say=lambda m: None)
+    assert res["baseline"]["python"] == sys.executable and res["baseline"]["version"]
+    for name, *_, quick_pairs in BASELINE_RUNS:
+        r = res[name]
+        assert len(r["this"]) == len(r["baseline"]) == quick_pairs
+        assert r["digest_equal"] is True and r["ratio"] > 0 and min(r["this"] + r["baseline"]) > 0
+
+
+@pytest.mark.parametrize("python, why", [("/nonexistent/python", "cannot run it"),
+                                          ("/bin/true", "not a Python with fleet installed")])
+def test_a_bad_baseline_is_refused_in_one_line_before_anything_runs(python, why):
+    r = subprocess.run([sys.executable, "-m", "fleet", "bench", "--baseline", python], capture_output=True, text=True,
+                       timeout=60)
+    assert r.returncode == 2 and why in r.stderr and "Traceback" not in r.stderr and r.stdout == ""
