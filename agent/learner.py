@@ -12,7 +12,7 @@ import math
 import random
 from collections import namedtuple
 
-from fleet.agent.encoders import Motion, encoder_of
+from fleet.agent.encoders import AngleDistanceEncoder, Motion, _relative, _step, encoder_of
 from fleet.agent.qtable import QTable
 from fleet.wire.actions import ACTIONS, KEEP_GOING, N_ACTIONS, WAIT
 from fleet.wire.errors import ConfigError
@@ -79,6 +79,8 @@ class SarsaLearner:
     def step(self, bearings: list[float], distances: list[float], n_obstacles: int | None = None) -> Decision:
         """One decision step on a scan; ``n_obstacles`` (the second sensor's, only passed when
         the configuration has it): how many of the scan's first entries are obstacles."""
+        if self.encoder.__class__ is AngleDistanceEncoder and n_obstacles is None:
+            return self._step_angle_distance(bearings, distances)
         enc, q = self.encoder, self.q.q
         obs = enc.observe(bearings, distances) if n_obstacles is None else enc.observe(bearings, distances, n_obstacles)
         #                                                 4: sensor readings d_t, a_t
@@ -96,6 +98,39 @@ class SarsaLearner:
         self.q.visits[s] += 1
         self.steps += 1
         return Decision(a, r, s, s1)                    # 12-13: the world applies A
+
+    def _step_angle_distance(self, bearings: list[float], distances: list[float]) -> Decision:
+        """``step`` with AngleDistanceEncoder's observe, state, lookahead and reward written
+        inline: the same operations in the same order, without their calls and namedtuples
+        (a quarter of a step's time; tests/agent/test_learner.py compares both, bit for bit)."""
+        enc = self.encoder
+        rng_, h, w = enc.sensor_range, enc.h, enc.w
+        ang, dist, seen = 0.0, rng_, False               # observe: the nearest object, if any
+        if distances:
+            d = min(distances)
+            if d < rng_:
+                ang, dist, seen = bearings[distances.index(d)], d, True
+        ai, di = int(ang / 360.0 * (h - 1)), int(min(dist, rng_) / rng_ * (w - 1))   # state: (1), (2)
+        s = (ai if 0 <= ai < h else (0 if ai < 0 else h - 1)) * w + (di if 0 <= di < w else (0 if di < 0 else w - 1))
+        a = self.pending
+        if a is None:
+            a = self.pending = self.choose(s)
+        if seen and a != WAIT:                           # lookahead: (3), (4); Wait keeps the observation
+            turn, mx, my = _step(a, self.motion)
+            ang, dist = _relative(ang, dist, turn, mx, my)
+            if dist >= rng_:
+                ang, dist = 0.0, rng_
+        ai, di = int(ang / 360.0 * (h - 1)), int(min(dist, rng_) / rng_ * (w - 1))
+        s1 = (ai if 0 <= ai < h else (0 if ai < 0 else h - 1)) * w + (di if 0 <= di < w else (0 if di < 0 else w - 1))
+        a1 = self.choose(s1)
+        r = -10.0 if dist < 10 else (10.0 if dist < 20 else dist)  # Algorithm 2
+        q = self.q.q
+        i = s * N_ACTIONS + a
+        q[i] = q[i] + self.config.alpha * (self.target(r, s1, a1) - q[i])
+        self.pending = a1
+        self.q.visits[s] += 1
+        self.steps += 1
+        return Decision(a, r, s, s1)
 
     def target(self, r: float, s1: int, a1: int) -> float:
         """SARSA's: r + gamma Q(S_t+1, A_t+1), the action it will take (on-policy)."""

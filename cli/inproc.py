@@ -12,8 +12,6 @@ from __future__ import annotations
 import threading
 import time
 
-import numpy as np
-
 from fleet.agent.learner import build_learner, load_initial
 from fleet.agent.negotiation import AdviceBoard, NegotiationBus, advised
 from fleet.cli.progress import Progress
@@ -67,7 +65,8 @@ class InprocDriver:
 
     def deliver(self, sensing) -> float:
         ids = sensing.ids
-        acts, rewards = self.learners.step(ids, np.diff(sensing.bounds), sensing.flat_b, sensing.flat_d,
+        b = sensing.bounds
+        acts, rewards = self.learners.step(ids, b[1:] - b[:-1], sensing.flat_b, sensing.flat_d,
                                            sensing.n_obstacles)
         going = ()
         if self.board is not None and self.board.advice is not None:

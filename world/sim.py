@@ -628,7 +628,7 @@ class World:
         # the 3x3 cells around each deciding agent's, (-1, -1), (-1, 0), ... (1, 1); most are empty
         cells = (cid[deciding][:, None] + (_NEIGHBOURS[:, 0] * gy + _NEIGHBOURS[:, 1])).ravel()
         n_in = count[cells]
-        full = np.flatnonzero(n_in)
+        full = n_in.nonzero()[0]
         row, idx = ragged_ranges(start[cells[full]], n_in[full])
         return full[row] // 9, order[idx]
 
@@ -742,7 +742,7 @@ class World:
         seen = dist < cfg.sensor_range
         seen[:, :m] &= valid
         seen[np.arange(n_dec), m + deciding] = False  # not itself
-        at = np.flatnonzero(seen)
+        at = seen.ravel().nonzero()[0]
         row = at // w
         d = dist.ravel()[at]
         dx, dy = x.ravel()[at], y.ravel()[at]
@@ -793,7 +793,7 @@ class World:
         dist = np.sqrt(dx * dx + dy * dy)
         if surface:
             dist -= np.concatenate([fr[pos], np.full(len(a_k), cfg.agent_size / 2)])
-        seen = np.flatnonzero(dist < rng_)
+        seen = (dist < rng_).nonzero()[0]
         n_o = int(np.searchsorted(seen, len(o_row)))  # the seen pairs before n_o are obstacles
         row = row[seen]
         # each agent's pairs together, its obstacles first: a stable sort of two sorted runs
@@ -816,7 +816,7 @@ class World:
         np.cumsum(counts, out=bounds[1:])
         nearest = np.full(n_dec, np.inf)
         if len(d_flat):
-            nonempty = np.flatnonzero(counts)
+            nonempty = counts.nonzero()[0]
             nearest[nonempty] = np.minimum.reduceat(d_flat, bounds[:-1][nonempty])
         self._scan_obstacles = no  # (per scanned agent: its obstacles, listed before its agents)
         return b_flat, d_flat, bounds, nearest
@@ -843,7 +843,7 @@ class World:
         get = actions.get
         act = np.fromiter((get(aid, _NO_ACTION) for aid in ev.decided), np.int64, len(ev.decided))
         known = act
-        if len(act) and (act.min() < 0 or act.max() >= N_ACTIONS):
+        if len(act) and act.view(np.uint64).max() >= N_ACTIONS:  # (a negative one too, seen unsigned)
             none = act == _NO_ACTION
             if none.any():
                 ev.missing = [aid for aid, m in zip(ev.decided, none.tolist()) if m]
@@ -857,7 +857,7 @@ class World:
         moving[waiting] = False
         frozen -= frozen > 0
         frozen[waiting] = cfg.wait_ticks - 1
-        mv = np.flatnonzero(moving)
+        mv = moving.nonzero()[0]
         h = self.heading[mv]
         move = np.empty((len(mv), 2))
         np.cos(h, out=move[:, 0])

@@ -5,9 +5,11 @@ import subprocess
 import sys
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
-from fleet.agent.encoders import Motion
-from fleet.agent.learner import SarsaLearner, agent_rng
+from fleet.agent.encoders import AngleDistanceEncoder, Motion
+from fleet.agent.learner import LEARNERS, SarsaLearner, agent_rng
 from fleet.wire.actions import KEEP_GOING, TURN_LEFT, TURN_RIGHT, WAIT
 from fleet.wire.errors import ConfigError
 from fleet.wire.learner_config import LearnerConfig
@@ -168,3 +170,24 @@ def test_learners_by_name_and_plug_ins_by_module():
     for bad in ("nope", "tests.agent.plugin:Missing", "no.such.module:X", "fleet.agent.learner:LEARNERS"):
         with pytest.raises(ConfigError):
             learner_class(bad)
+
+
+class _Generic(AngleDistanceEncoder):
+    """The angle-distance encoder, but not the class the learner inlines: the generic step."""
+
+
+@pytest.mark.parametrize("name", sorted(LEARNERS))
+@settings(max_examples=40, deadline=None)
+@given(st.integers(0, 2**31), st.lists(st.lists(st.tuples(
+    st.one_of(st.floats(0.0, 359.99), st.sampled_from([0.0, 359.999999, 180.0])),
+    st.one_of(st.floats(0.0, 130.0), st.sampled_from([0.0, 10.0, 20.0, 99.999, 100.0]))), max_size=8), min_size=1,
+    max_size=30), st.booleans())
+def test_the_inlined_angle_distance_step_is_the_generic_one_to_the_bit(name, seed, scans, wait):
+    cfg = LearnerConfig(exploration=0.3, alpha=0.7, gamma=0.9, wait_enabled=wait)
+    fast = LEARNERS[name](cfg, Motion(1.0, 10.0), random.Random(seed))
+    slow = LEARNERS[name](cfg, Motion(1.0, 10.0), random.Random(seed))
+    slow.encoder = _Generic(slow.encoder.sensor_range, slow.encoder.h, slow.encoder.w)
+    for scan in scans * 2:
+        b, d = [x for x, _ in scan], [y for _, y in scan]
+        assert fast.step(b, d) == slow.step(b, d)
+    assert fast.q.q == slow.q.q and fast.q.visits == slow.q.visits and fast.pending == slow.pending
