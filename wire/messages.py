@@ -211,11 +211,17 @@ def _rewards(v: Any) -> bool:
     return _num_list(v, MAX_IDS) and _bounded(v)
 
 
+_NONE = type(None)
+
+
 def _opt_rewards(v: Any) -> bool:
     if not isinstance(v, list) or len(v) > MAX_IDS:
         return False
-    present = [x for x in v if x is not None]
-    return _num_list(present, MAX_IDS) and _bounded(present)
+    types = set(map(type, v))
+    if _NONE in types:  # some rewards unknown: check the others
+        v = [x for x in v if x is not None]
+        types.discard(_NONE)
+    return not v or (types <= _NUM and _finite_sum(v) and _bounded(v))
 
 
 def _step(v: Any) -> bool:

@@ -34,8 +34,17 @@ def events_message(ev, decisions: dict, *, late: int = 0, miss: int = 0, rej: in
     world's counters so far."""
     extra = {} if epoch is None else {"e": epoch}
     return encode("events", t=ev.tick, dec=ev.decided, col=ev.collided, ent=ev.entered, left=ev.left, mv=ev.moved,
-                  step=ev.step, rw=[decisions[a][1] if a in decisions else None for a in ev.decided],
+                  step=ev.step, rw=rewards_of(ev.decided, decisions),
                   late=late, miss=miss, rej=rej, obs=obs, alive=ev.present, stale=stale, **extra)
+
+
+_UNDECIDED = (None, None)
+
+
+def rewards_of(ids: list, decisions: dict) -> list:
+    """The reward of each of ``ids`` in ``decisions`` ({id: (action, reward)}), None if none."""
+    get = decisions.get
+    return [x[1] for x in map(get, ids, [_UNDECIDED] * len(ids))]
 
 
 def snapshot_message(world, last_decision: dict, misses: dict | None = None, paused: bool = False) -> bytes:
@@ -43,9 +52,10 @@ def snapshot_message(world, last_decision: dict, misses: dict | None = None, pau
     bytes ``encode("snapshot", ...)`` gives, with the obstacles' part packed once per layout."""
     snap = world.snapshot()
     ids = snap["agents"]["id"]
-    snap["agents"]["action"] = [last_decision.get(a, (None, None))[0] for a in ids]
-    snap["agents"]["reward"] = [last_decision.get(a, (None, None))[1] for a in ids]
-    snap["agents"]["misses"] = [(misses or {}).get(a, 0) for a in ids]
+    last = list(map(last_decision.get, ids, [_UNDECIDED] * len(ids)))
+    snap["agents"]["action"] = [x[0] for x in last]
+    snap["agents"]["reward"] = [x[1] for x in last]
+    snap["agents"]["misses"] = list(map(misses.get, ids, [0] * len(ids))) if misses else [0] * len(ids)
     obstacles = snap["obstacles"]
     cached = getattr(world, "_outbox_obstacles", None)
     if cached is None or cached[0] is not obstacles:  # (the world rebuilds that dict when they change)

@@ -898,13 +898,20 @@ class World:
             "obstacles": self._snap_obstacles,
             "agents": {
                 "id": list(self.ids),
-                "colour": [colour_of(a) for a in self.ids],
+                "colour": self._colours(),
                 "xy": self.pos.round(2).tolist(),
                 "heading": np.degrees(self.heading).round(2).tolist(),
                 "waiting": (self.frozen > 0).tolist(),
                 "colliding": self.colliding.tolist(),
             },
         }
+
+    def _colours(self) -> list[str]:
+        """Each agent's colour, in slot order (kept while the agents stay the same)."""
+        cached = getattr(self, "_colour_cache", None)
+        if cached is None or cached[0] != self.ids:
+            cached = self._colour_cache = (list(self.ids), [colour_of(a) for a in self.ids])
+        return cached[1]
 
     _STATE_ARRAYS = (("obs_xy", float), ("obs_r", float), ("obs_id", np.int64), ("obs_border", bool),
                      ("pos", float), ("heading", float), ("start_pos", float), ("start_heading", float),
