@@ -296,7 +296,7 @@ def paper_density(agents: int) -> list[str]:
 #: The runs ``bench_baseline`` compares, this build against the baseline's: (name, options,
 #: full seconds, quick seconds, pairs, quick pairs).
 BASELINE_RUNS = (
-    ("inproc_25", ["--transport", "inproc", "--agents", "25"], 60.0, 10.0, 5, 2),
+    ("inproc_25", ["--transport", "inproc", "--agents", "25"], 60.0, 10.0, 7, 2),
     ("inproc_1000", ["--transport", "inproc", *paper_density(1000)], 4.0, 1.0, 3, 1),
     ("host_25", ["--agents", "25", "--agents-per-process", "25", "--no-dashboard"], 30.0, 6.0, 3, 1),
 )
