@@ -37,6 +37,10 @@ _STREAM_ROOM = 3
 #: From this many agents on, agents find each other through a per-tick grid instead of
 #: comparing every pair (below it the all-pairs matrix is cheaper).
 AGENT_GRID_MIN = 64
+#: A small fleet's dense scan pads each row to the longest obstacle list; where that would
+#: be more than DENSE_PADDING times the lists' own length (plus DENSE_SLACK cells), it scans
+#: as pairs instead (the same numbers).
+DENSE_PADDING, DENSE_SLACK = 4, 65_536
 #: The obstacle grid's cells are 1/GRID_SPLIT of an agent's reach, and an agent looks at the
 #: (2 GRID_SPLIT + 1)^2 cells around its own: finer cells fit the sensor's disc more tightly.
 GRID_SPLIT = 2
@@ -723,6 +727,8 @@ class World:
         c = self._cells_of(p, cell, gx, gy)
         cnt = count[c]
         m = int(cnt.max()) if n_dec else 0
+        if n_dec * m > DENSE_PADDING * int(cnt.sum()) + DENSE_SLACK:
+            return self._scan_pairs(deciding)  # one crowded neighbourhood would pad every row to it
         ar = np.arange(m)
         valid = ar < cnt[:, None]
         idx = start[c][:, None] + ar

@@ -496,3 +496,32 @@ def test_the_dense_and_the_pairs_scans_are_the_same_to_the_bit(mode, seed, agent
         assert no_dense.tolist() == w._scan_obstacles.tolist()
         w.sense()
         w.step({aid: int(rng.integers(0, 4)) for aid in w.ids})
+
+
+def test_a_small_fleet_beside_a_crowded_neighbourhood_scans_as_pairs_with_the_same_numbers(monkeypatch):
+    # one agent's neighbourhood holds 3,000 obstacles, the others' none: padding every row to it
+    # would be wasteful, so the small fleet scans as pairs (which say the same)
+    from fleet.world import sim
+
+    w = World(WorldConfig(width=6000, height=1200, n_agents=40, n_obstacles=0, border=False, seed=2))
+    for k in range(39):
+        place(w, k, 100 + 140 * (k % 13), 200 + 300 * (k // 13))
+    place(w, 39, 5800, 600)
+    for i in range(3000):
+        w.add_obstacle(5700 + (i % 60) * 3.0, 520 + (i // 60) * 3.0, 1.0)
+    every = np.arange(40)
+    cnt = w._index()[4][w._cells_of(w.pos, *w._index()[:3])]
+    assert len(every) * cnt.max() > sim.DENSE_PADDING * cnt.sum() + sim.DENSE_SLACK
+    want = World._scan_pairs(w, every)
+    pairs, calls = World._scan_pairs, []
+
+    def counted(self, deciding):
+        calls.append(len(deciding))
+        return pairs(self, deciding)
+
+    monkeypatch.setattr(World, "_scan_pairs", counted)
+    got = w._scan(every)
+    assert calls == [40]
+    for a, b in zip(got, want):
+        assert a.tobytes() == b.tobytes()
+    assert w._scan_obstacles[39] > 100 and w._scan_obstacles[:39].tolist() == [0] * 39
