@@ -53,14 +53,17 @@ def ragged_ranges(starts: np.ndarray, counts: np.ndarray) -> tuple[np.ndarray, n
     first = np.cumsum(counts) - counts
     return row, np.repeat(starts, counts) + (np.arange(total) - first[row])
 
+
 #: The 3x3 cell offsets around an agent's cell, row by row (World._agent_pairs).
 _NEIGHBOURS = np.array([(i, j) for i in (-1, 0, 1) for j in (-1, 0, 1)], dtype=np.int64)
 
+
 @functools.lru_cache(maxsize=8)
 def _turn_table(step_rad: float) -> np.ndarray:
-    """Each action's turn in radians, indexed by the action (World.step)."""
+    """Each action's turn in radians, indexed by the action (World.step); read-only."""
     t = np.zeros(N_ACTIONS)
     t[TURN_LEFT], t[TURN_RIGHT] = -step_rad, step_rad
+    t.flags.writeable = False
     return t
 
 
@@ -917,7 +920,7 @@ class World:
         cached = getattr(self, "_colour_cache", None)
         if cached is None or cached[0] != self.ids:
             cached = self._colour_cache = (list(self.ids), [colour_of(a) for a in self.ids])
-        return cached[1]
+        return list(cached[1])
 
     _STATE_ARRAYS = (("obs_xy", float), ("obs_r", float), ("obs_id", np.int64), ("obs_border", bool),
                      ("pos", float), ("heading", float), ("start_pos", float), ("start_heading", float),
