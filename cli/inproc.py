@@ -25,7 +25,7 @@ from fleet.wire.messages import encode
 from fleet.wire.spec import RunSpec
 from fleet.world.clock import Clock
 from fleet.world.cycle import run_ticks
-from fleet.world.outbox import obstacle_count, snapshot_every, snapshot_message
+from fleet.world.outbox import obstacle_count, rewards_of, snapshot_every, snapshot_message
 from fleet.world.sim import World
 
 
@@ -94,7 +94,7 @@ class InprocDriver:
             w = self.world
             self.last_decision.update(decisions)
             rec.put_events(ev.tick, [ev.tick, ev.decided, ev.collided, ev.entered, ev.left, ev.moved, ev.step,
-                                     [decisions[a][1] if a in decisions else None for a in ev.decided],
+                                     rewards_of(ev.decided, decisions),
                                      obstacle_count(w), ev.present])  # (encoded by the recorder)
             if w.tick % self.snap_every == 0:
                 rec.put("world/snapshot", snapshot_message(w, self.last_decision), w.tick)
