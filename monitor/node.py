@@ -30,7 +30,7 @@ from fleet.runtime import peak_rss_mb, quiet_gc
 from fleet.wire.errors import ConfigError, ProtocolError
 from fleet.wire.keys import Keys
 from fleet.wire.learner_config import n_states_of
-from fleet.wire.messages import decode, encode
+from fleet.wire.messages import MAX_EVENTS_BYTES, decode, encode
 from fleet.wire.transport import fetch_config, send_command
 
 log = logging.getLogger("fleet.monitor")
@@ -124,6 +124,9 @@ class MonitorNode:
                 self.recorder.put(f"agent/{aid}/report", data)
 
     def on_events(self, sample: zenoh.Sample) -> None:
+        if len(sample.payload) > MAX_EVENTS_BYTES:  # no world sends that much: not even copied
+            self.ingest.rejected += 1
+            return
         data = sample.payload.to_bytes()
         self.events.put(data)
         if self.recorder is not None:

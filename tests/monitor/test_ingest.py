@@ -188,3 +188,15 @@ def test_q_tables_are_kept_only_for_known_agents_of_this_run_s_shape():
     v.qtable(1, encode("qtable", approach="cardinal", states=500, q=[0.0] * 2000, visits=[0] * 500))
     v.qtable(2, encode("qtable", approach="cardinal", states=16, q=[0.0] * 10, visits=[0] * 16))
     assert set(v.qtables) == {0} and v.rejected == 3
+
+
+def test_the_largest_well_formed_events_message_fits_max_events_bytes():
+    # what the monitor's callback refuses uncopied is more than any world can send
+    from fleet.wire.messages import MAX_AGENT_ID, MAX_AGENTS, MAX_EVENTS_BYTES, MAX_STEP, decode
+
+    ids = list(range(MAX_AGENT_ID - MAX_AGENTS + 1, MAX_AGENT_ID + 1))
+    big = encode("events", t=2**62 - 1, dec=ids, col=ids, ent=ids, left=ids, mv=ids, step=MAX_STEP * 0.999,
+                 rw=[-123456.789e300 / 1e300] * MAX_AGENTS, late=2**62 - 1, miss=2**62 - 1, rej=2**62 - 1,
+                 obs=2**62 - 1, alive=MAX_AGENTS, stale=2**62 - 1, e=2**62 - 1)
+    assert decode("events", big)["t"] == 2**62 - 1
+    assert len(big) <= MAX_EVENTS_BYTES < len(big) + 8192
