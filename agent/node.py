@@ -30,7 +30,7 @@ from fleet.wire.errors import ConfigError, ProtocolError, QTableError
 from fleet.wire.keys import Keys, is_host_id
 from fleet.wire.learner_config import LearnerConfig
 from fleet.wire.messages import FLAG_RESPAWNED, Advice, decode, encode, ends_this_run
-from fleet.wire.transport import fetch_config
+from fleet.wire.transport import direct, fetch_config
 
 #: Seconds between reports of one learner to the monitor (coverage, RSS, Q digest).
 REPORT_EVERY_S = 1.0
@@ -41,13 +41,6 @@ def say(msg: str) -> None:
     """One log line on stderr (the logging module costs the lean process ~1 MiB)."""
     sys.stderr.write(f"{time.strftime('%H:%M:%S')} fleet.agent {msg}\n")
     sys.stderr.flush()
-
-
-def _direct(callback):
-    """A callback run in the link's own receiving task, in arrival order with every other
-    direct callback of the session (zenoh-python's default, ``indirect=True``, gives each
-    subscriber a thread of its own: the order between two subscribers is then lost)."""
-    return zenoh.handlers.Callback(callback, indirect=False)
 
 
 class LearnerNode:
@@ -192,7 +185,7 @@ class LearnerNode:
             self.cell_subs.pop(c).undeclare()
         for c in want:
             if c not in self.cell_subs:
-                self.cell_subs[c] = self.s.declare_subscriber(self.keys.cell_intent(*c), _direct(self.on_intent))
+                self.cell_subs[c] = self.s.declare_subscriber(self.keys.cell_intent(*c), direct(self.on_intent))
 
     def on_advice(self, sample: zenoh.Sample) -> None:
         try:
@@ -285,14 +278,14 @@ class LearnerNode:
             self.act_pub = s.declare_publisher(k.act(aid), congestion_control=BLOCK)
             # with negotiation, the scans and the intents are taken in the order they arrive on
             # the one link (direct callbacks; the default runs each subscriber on its own thread)
-            decl = [s.declare_subscriber(k.sense(aid), _direct(self.on_sense) if self.neg is not None else self.on_sense),
+            decl = [s.declare_subscriber(k.sense(aid), direct(self.on_sense) if self.neg is not None else self.on_sense),
                     s.declare_subscriber(k.qtable_request(aid), self.on_qtable_request),
                     s.liveliness().declare_token(k.alive_agent(aid))]
         else:
             self.act_pub = s.declare_publisher(k.host_act(self.host), congestion_control=BLOCK)
             # direct: the host's one link, taken in its receiving task (no thread hop: 1.07-1.15x
             # a host's lockstep ticks, docs/performance.md)
-            decl = [s.declare_subscriber(k.host_sense(self.host), _direct(self.on_host_sense)),
+            decl = [s.declare_subscriber(k.host_sense(self.host), direct(self.on_host_sense)),
                     s.declare_subscriber(k.qtable_request_all, self.on_qtable_request),
                     *(s.liveliness().declare_token(k.alive_agent(slot.id, self.host)) for slot in slots)]
             say(f"host {self.host}: {len(slots)} learners ({slots[0].id}..{slots[-1].id}), "

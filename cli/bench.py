@@ -58,6 +58,10 @@ def fleet_summary(*args: str, python: str | None = None) -> dict:
         return json.loads(r.stdout)
 
 
+class BenchError(Exception):
+    """A bench that cannot run as asked (one line for the user)."""
+
+
 def baseline_of(python: str) -> dict:
     """Which fleet ``python`` runs ({"python", "version", "path"}); BenchError in one line if
     it is no interpreter with fleet installed."""
@@ -72,12 +76,6 @@ def baseline_of(python: str) -> dict:
         raise BenchError(f"--baseline {python}: not a Python with fleet installed "
                          f"({(r.stderr.strip().splitlines() or ['no output'])[-1]})")
     return {"python": python, "version": lines[0], "path": lines[1]}
-
-
-class BenchError(Exception):
-    """A bench that cannot run as asked (one line for the user)."""
-
-
 
 
 def bench_inproc(seconds: float, record: bool = False, agents: int = 25, batch: str = "auto") -> dict:
@@ -293,12 +291,14 @@ def paper_density(agents: int) -> list[str]:
             f"{round(1184 * scale)}x{round(761 * scale)}"]
 
 
-#: The runs ``bench_baseline`` compares, this build against the baseline's: (name, options,
-#: full seconds, quick seconds, pairs, quick pairs).
+#: The runs ``bench_baseline`` compares, this build against the baseline's: (name, label,
+#: options, full seconds, quick seconds, pairs, quick pairs).
 BASELINE_RUNS = (
-    ("inproc_25", ["--transport", "inproc", "--agents", "25"], 60.0, 10.0, 7, 2),
-    ("inproc_1000", ["--transport", "inproc", *paper_density(1000)], 4.0, 1.0, 3, 1),
-    ("host_25", ["--agents", "25", "--agents-per-process", "25", "--no-dashboard"], 30.0, 6.0, 3, 1),
+    ("inproc_25", "in-process lockstep, 25 agents", ["--transport", "inproc", "--agents", "25"], 60.0, 10.0, 7, 2),
+    ("inproc_1000", "in-process lockstep, 1,000 agents", ["--transport", "inproc", *paper_density(1000)],
+     4.0, 1.0, 3, 1),
+    ("host_25", "lockstep, 25 agents on 1 learner host",
+     ["--agents", "25", "--agents-per-process", "25", "--no-dashboard"], 30.0, 6.0, 3, 1),
 )
 
 
@@ -311,7 +311,7 @@ def bench_baseline(python: str, quick: bool = False, say=print) -> dict:
     import statistics
 
     out: dict = {"baseline": baseline_of(python)}
-    for name, args, full_s, quick_s, pairs, quick_pairs in BASELINE_RUNS:
+    for name, _, args, full_s, quick_s, pairs, quick_pairs in BASELINE_RUNS:
         secs, n = (quick_s, quick_pairs) if quick else (full_s, pairs)
         say(f"baseline: {name}, {n} interleaved pairs of {secs:g} s, the baseline first ...")
         base, this, same = [], [], True
@@ -534,8 +534,7 @@ def table(res: dict) -> str:
     vb = res.get("versus_baseline")
     if vb:
         base = vb["baseline"]
-        for name, label in (("inproc_25", "in-process lockstep, 25 agents"), ("inproc_1000", "in-process lockstep, 1,000 agents"),
-                            ("host_25", "lockstep, 25 agents on 1 learner host")):
+        for name, label, *_ in BASELINE_RUNS:
             r = vb[name]
             rows.append((f"{label}: this build / baseline {base['version']} at {base['path']} (median of pairs)",
                          f"{r['ratio']}x ({len(r['this'])} pairs; same digest: {r['digest_equal']})"))

@@ -65,8 +65,7 @@ class InprocDriver:
 
     def deliver(self, sensing) -> float:
         ids = sensing.ids
-        b = sensing.bounds
-        acts, rewards = self.learners.step(ids, b[1:] - b[:-1], sensing.flat_b, sensing.flat_d,
+        acts, rewards = self.learners.step(ids, sensing.counts, sensing.flat_b, sensing.flat_d,
                                            sensing.n_obstacles)
         going = ()
         if self.board is not None and self.board.advice is not None:

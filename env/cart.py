@@ -60,7 +60,7 @@ class CartEnv(gymnasium.Env):
         ids = [w.ids[k] for k in np.flatnonzero(keep).tolist()]
         if self._learners is not None:
             s = self.par._sensing                     # every cart's scan, in slot order
-            counts, fb, fd = keep_scans(keep, np.diff(s.bounds), s.flat_b, s.flat_d)
+            counts, fb, fd = keep_scans(keep, s.counts, s.flat_b, s.flat_d)
             acts, _ = self._learners.step(ids, counts, fb, fd)
             return {f"agent_{aid}": a for aid, a in zip(ids, acts)}
         if callable(self.others):

@@ -157,7 +157,7 @@ class FleetParallelEnv(ParallelEnv):
         Wait are looked at without touching the world)."""
         w, s = self.world, self._sensing  # every agent's scan, in slot order (World.sense_all)
         R = w.config.sensor_range
-        counts = np.diff(s.bounds)
+        counts = s.counts
         states, rewards = episode_rewards(self.approach, counts, s.flat_b, s.flat_d, R)
         names = self.possible_agents
         if self.observation == "raw":

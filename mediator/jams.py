@@ -22,7 +22,6 @@ from fleet.wire.messages import Advice
 RADIUS, MIN_SIZE, STUCK_PX, HOLD = 30.0, 3, 2.0, 25
 
 
-
 def groups(ids: list[int], xy: list, radius: float) -> list[list[int]]:
     """Connected groups of agents closer than ``radius`` (single-link), each sorted by id, in
     order of their lowest id; a grid of ``radius`` cells keeps it linear in the agents."""

@@ -32,7 +32,7 @@ MAX_FLAT = 4_000_000  # entries of all the scans in one host message
 MAX_AGENTS = 100_000  # agents in one world (WorldConfig's bound)
 #: The largest well-formed ``events`` message: its five id lists and its rewards for MAX_AGENTS
 #: agents at msgpack's widest encodings (an id of at most MAX_AGENT_ID takes 5 bytes, a reward
-#: 9), and its keys and counters. Receivers refuse a larger payload before copying it.
+#: 9), and its keys and counters. The monitor refuses a larger payload before copying it.
 MAX_EVENTS_BYTES = MAX_AGENTS * (5 * 5 + 9) + 4096
 MAX_STATES = 65_536   # states of one Q-table
 MAX_REWARD = 1e9      # |reward|: far beyond Algorithm 2's and 3's, small enough that sums stay finite

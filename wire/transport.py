@@ -24,6 +24,14 @@ from fleet.wire.messages import decode
 _logging_started = False
 
 
+def direct(callback):
+    """A subscriber's callback run in its link's own receiving task: no thread hop, and in
+    arrival order with the session's other direct callbacks (zenoh-python's default,
+    ``indirect=True``, gives each subscriber a thread of its own, and loses the order between
+    two subscribers). Keep such a callback short: it holds up the link while it runs."""
+    return zenoh.handlers.Callback(callback, indirect=False)
+
+
 def check_port_free(port: int, host: str = "127.0.0.1") -> None:
     """ConfigError if a TCP port is already taken on ``host`` (0: any free one, fine)."""
     if port == 0:

@@ -25,7 +25,7 @@ from fleet.wire.errors import FleetError, ProtocolError
 from fleet.wire.keys import Keys
 from fleet.wire.messages import DONE_LINGER_S, decode, encode
 from fleet.wire.spec import RunSpec
-from fleet.wire.transport import open_session
+from fleet.wire.transport import direct, open_session
 from fleet.world.checkpoint import Checkpointer
 from fleet.world.clock import Clock
 from fleet.world.commands import PAUSE, RESUME, STOP, apply_command
@@ -248,7 +248,7 @@ class WorldNode:
                 s.declare_subscriber(keys.act_all, self.on_act),
                 # a host's answers in its link's receiving task (no thread hop; one link a host, so
                 # one host's answers never run at once: docs/performance.md)
-                s.declare_subscriber(keys.host_act_all, zenoh.handlers.Callback(self.on_host_act, indirect=False)),
+                s.declare_subscriber(keys.host_act_all, direct(self.on_host_act)),
                 s.liveliness().declare_subscriber(keys.alive_agent_all, self.on_alive, history=True),
                 s.liveliness().declare_subscriber(keys.alive_monitor, self.on_monitor, history=True)]
         self.ev_pub = s.declare_publisher(keys.events, congestion_control=BLOCK)

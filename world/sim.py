@@ -128,6 +128,12 @@ class Sensing:
         self.poses: list | None = None
         self._lists = None
 
+    @property
+    def counts(self) -> np.ndarray:
+        """Entries of each scan (``bounds``' differences)."""
+        b = self.bounds
+        return b[1:] - b[:-1]
+
     def _cut(self) -> tuple[list, list]:
         if self._lists is None:
             b_all, d_all, bl = self.flat_b.tolist(), self.flat_d.tolist(), self.bounds.tolist()
