@@ -30,7 +30,7 @@ from fleet.wire.errors import ConfigError, ProtocolError, QTableError
 from fleet.wire.keys import Keys, is_host_id
 from fleet.wire.learner_config import LearnerConfig
 from fleet.wire.messages import FLAG_RESPAWNED, Advice, decode, encode, ends_this_run
-from fleet.wire.transport import direct, fetch_config
+from fleet.wire.transport import direct, fetch_config, listened
 
 #: Seconds between reports of one learner to the monitor (coverage, RSS, Q digest).
 REPORT_EVERY_S = 1.0
@@ -249,8 +249,9 @@ class LearnerNode:
     def save(self, slot: Slot, q: QTable) -> None:
         """A checkpoint: the table to disk (atomically), and to any recorder listening."""
         q.save(slot.checkpoint, self.config.approach, {"agent": slot.id, "tick": slot.last_tick})
-        slot.ck_pub.put(encode("checkpoint", t=max(0, slot.last_tick), approach=self.config.approach,
-                               states=q.n_states, q=q.q, visits=q.visits))
+        if listened(slot.ck_pub):  # (a recorder; nobody else takes them)
+            slot.ck_pub.put(encode("checkpoint", t=max(0, slot.last_tick), approach=self.config.approach,
+                                   states=q.n_states, q=q.q, visits=q.visits))
 
     def report(self, slot: Slot, q: QTable | None, final: bool, rss: float) -> None:
         """Slot's report; ``q``: its table if at hand, else digested where it lives."""

@@ -24,6 +24,7 @@ from fleet.agent.encoders import Motion, _step, make_encoder
 from fleet.agent.qtable import QTable, sha256
 from fleet.wire.actions import ACTIONS, KEEP_GOING, N_ACTIONS, WAIT
 from fleet.wire.learner_config import LearnerConfig, greedy_order
+from fleet.wire.messages import take_all
 
 _LEFT_TURN = [3, 0, 1, 2]   # Fig. 5: a left turn brings Left to the Front (F, R, B, L) <- (L, F, R, B)
 _RIGHT_TURN = [1, 2, 3, 0]  # a right turn brings Right to the Front: (R, B, L, F)
@@ -259,11 +260,12 @@ class BatchStepper:
         for slot in order:
             slot.learner.q = None  # the batch holds the table now
         self.slots = slots
+        self.follows = {slot.id: slot.follow for slot in order}
 
     def step(self, m: dict) -> tuple[list, list, list, list, int]:
-        t, e, slots, rows = m["t"], m.get("e"), self.slots, self.rows
+        t, e, rows = m["t"], m.get("e"), self.rows
         ids = m["ids"]
-        ok = [aid in rows and slots[aid].follow.take(t, e) for aid in ids]  # (in order: as the scalar stepper)
+        ok = take_all(list(map(self.follows.get, ids)), t, e)  # (in order: as the scalar stepper)
         fb, fd = np.frombuffer(m["b"], dtype="<f8"), np.frombuffer(m["d"], dtype="<f8")
         cnt = np.array(m["n"], dtype=np.int64)
         rejected = ok.count(False)  # not ours, or a stale, repeated or absurdly future tick

@@ -32,6 +32,17 @@ def direct(callback):
     return zenoh.handlers.Callback(callback, indirect=False)
 
 
+def listened(publisher) -> bool:
+    """Whether any subscriber matches ``publisher`` now (Zenoh's matching status, about 1 us): a
+    message nobody would receive need not be built. Zenoh drops such a put at the publisher
+    anyway, so skipping it changes nothing any receiver sees; a subscriber declared since is
+    served from the next message on, as it would be without this check."""
+    try:
+        return bool(publisher.matching_status.matching)
+    except zenoh.ZError:
+        return True  # (unknown: build it, as before)
+
+
 def check_port_free(port: int, host: str = "127.0.0.1") -> None:
     """ConfigError if a TCP port is already taken on ``host`` (0: any free one, fine)."""
     if port == 0:

@@ -25,7 +25,7 @@ from fleet.wire.errors import FleetError, ProtocolError
 from fleet.wire.keys import Keys
 from fleet.wire.messages import DONE_LINGER_S, decode, encode
 from fleet.wire.spec import RunSpec
-from fleet.wire.transport import direct, open_session
+from fleet.wire.transport import direct, listened, open_session
 from fleet.world.checkpoint import Checkpointer
 from fleet.world.clock import Clock
 from fleet.world.commands import PAUSE, RESUME, STOP, apply_command
@@ -168,7 +168,7 @@ class WorldNode:
         return self.is_paused
 
     def idle(self, period: float) -> None:
-        if self.frames % self.snap_every == 0:
+        if self.frames % self.snap_every == 0 and listened(self.snap_pub):
             self.publish_snapshot()
         self.frames += 1
         self.stop.wait(period)
@@ -200,11 +200,13 @@ class WorldNode:
     def stepped(self, ev, decisions: dict) -> None:
         self.last_decision.update(decisions)
         g, w = self.gate, self.world
-        self.ev_pub.put(events_message(
-            ev, decisions, late=g.deadline_misses, miss=g.lockstep_timeouts, rej=g.rejected + self.roster.rejected,
-            obs=obstacle_count(w), stale=g.stale, epoch=self.epoch))
+        # (built only for a listener: a monitor, a recorder, a mediator, a viewer; wire/transport.py)
+        if listened(self.ev_pub):
+            self.ev_pub.put(events_message(
+                ev, decisions, late=g.deadline_misses, miss=g.lockstep_timeouts,
+                rej=g.rejected + self.roster.rejected, obs=obstacle_count(w), stale=g.stale, epoch=self.epoch))
         self.frames += 1
-        if self.frames % self.snap_every == 0:
+        if self.frames % self.snap_every == 0 and listened(self.snap_pub):
             self.publish_snapshot()
 
     def publish_snapshot(self) -> None:

@@ -252,6 +252,24 @@ def wait_for_tokens(ep: str, key: str, n: int, what: str) -> None:
                    60, what)
 
 
+@pytest.mark.timeout(30)
+def test_a_publisher_is_listened_to_only_while_a_subscriber_matches():
+    # the world builds its events and snapshots, a learner its checkpoint messages, only for a
+    # listener (fleet.wire.transport.listened): a client's subscription reaches the router's
+    # publisher, and its end is seen too
+    from fleet.wire.transport import free_port, listened, make_config, open_session
+
+    ep = f"tcp/127.0.0.1:{free_port()}"
+    with open_session(make_config("router", listen=[ep])) as world:
+        pub = world.declare_publisher("t/world/snapshot")
+        assert not listened(pub)
+        with open_session(make_config("client", connect=[ep])) as viewer:
+            sub = viewer.declare_subscriber("t/world/*", lambda sample: None)
+            wait_until(lambda: listened(pub), 10, "the subscription at the router")
+            sub.undeclare()
+            wait_until(lambda: not listened(pub), 10, "the end of the subscription")
+
+
 def test_the_first_tick_waits_for_a_late_monitor(tmp_path, run_id, spawn):
     """With --wait-monitor (as fleet run starts it) the world does not tick before the monitor
     is up, so a slow monitor misses nothing; without it, what a late monitor missed is counted."""

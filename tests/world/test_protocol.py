@@ -207,6 +207,29 @@ def test_a_stale_tick_without_an_epoch_is_no_new_world():
     assert not f.take(0, None) and f.take(100, 7)
 
 
+@given(st.lists(st.tuples(st.integers(0, 3), st.integers(-2, 40), st.sampled_from([7, 8, None]),
+                          st.booleans(), st.floats(0.0, 5.0)), max_size=60))
+def test_take_all_answers_as_each_follower_s_take(steps):
+    # a learner host takes a tick for all its learners at once (fleet.wire.messages.take_all): the
+    # answers and the states of one take each, whatever the ticks, epochs and worlds gone
+    from fleet.wire.messages import TickFollower, take_all
+
+    clock = Clock()
+    one = [TickFollower(12, now=clock) for _ in range(4)]
+    many = [TickFollower(12, now=clock) for _ in range(4)]
+    for who, dt, epoch, gone, wait in steps:
+        clock.t += wait
+        if gone:
+            one[who].world_gone()
+            many[who].world_gone()
+        t = max(0, (one[who].last if one[who].last >= 0 else 0) + dt)
+        expect = [one[k].take(t, epoch) if k != who else False for k in range(4)]
+        assert take_all([f if k != who else None for k, f in enumerate(many)], t, epoch) == expect
+        for a, b in zip(one, many):
+            assert [getattr(a, s) for s in TickFollower.__slots__ if s != "_now"] == \
+                   [getattr(b, s) for s in TickFollower.__slots__ if s != "_now"]
+
+
 def test_flat_scans_survive_exactly():
     from fleet.wire.messages import f64_list
 
