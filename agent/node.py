@@ -34,6 +34,8 @@ from fleet.wire.transport import direct, fetch_config, listened
 
 #: Seconds between reports of one learner to the monitor (coverage, RSS, Q digest).
 REPORT_EVERY_S = 1.0
+#: Most learners' reports in one ``hreport`` message of a learner host.
+HREPORT_MOST = 1000
 BLOCK, DROP = zenoh.CongestionControl.BLOCK, zenoh.CongestionControl.DROP
 
 
@@ -102,6 +104,7 @@ class LearnerNode:
         self.wait_enabled = bool(cfg["world"].get("wait_enabled", True))
         self.last_tick = -1  # the last tick any of its learners took: a done before it is not this run's
         self.q_wanted: set[int] = set()
+        self.due: list = []  # a host's reports not sent yet: (id, steps, digest, coverage, tick)
 
     def _start(self, slot: Slot, resume: bool, initial: Path | None) -> None:
         """Resume from the agent's own checkpoint (a restarted onboard computer), else start
@@ -254,8 +257,13 @@ class LearnerNode:
                                    states=q.n_states, q=q.q, visits=q.visits))
 
     def report(self, slot: Slot, q: QTable | None, final: bool, rss: float) -> None:
-        """Slot's report; ``q``: its table if at hand, else digested where it lives."""
+        """Slot's report; ``q``: its table if at hand, else digested where it lives. A learner
+        host's reports wait for ``send_reports``: one message for those of a pass."""
         digest, coverage = (q.digest(), q.coverage()) if q is not None else self.stepper.digest(slot)
+        if self.host is not None:
+            self.due.append((slot.id, self.stepper.steps(slot), digest, coverage, max(0, slot.last_tick)))
+            slot.last_report = time.monotonic()
+            return
         extra = {"lost": True} if slot.id in self.lost else {}
         if self.neg is not None:
             extra["neg"] = [self.neg_sent, self.neg_heard, self.neg.yields]
@@ -263,11 +271,24 @@ class LearnerNode:
                                    rss=rss, final=final, rej=self.rejected, t=max(0, slot.last_tick), **extra))
         slot.last_report = time.monotonic()
 
+    def send_reports(self, final: bool, rss: float) -> None:
+        """A learner host's reports taken since the last call, in ``hreport`` messages of at most
+        HREPORT_MOST learners (one message a pass instead of one per learner: docs/protocol.md)."""
+        due, self.due = self.due, []
+        for at in range(0, len(due), HREPORT_MOST):
+            part = due[at:at + HREPORT_MOST]
+            ids = [r[0] for r in part]
+            lost = [aid for aid in ids if aid in self.lost]
+            self.hreport_pub.put(encode("hreport", ids=ids, steps=[r[1] for r in part], q=b"".join(r[2] for r in part),
+                                        coverage=[r[3] for r in part], t=[r[4] for r in part], rss=rss, final=final,
+                                        rej=self.rejected, **({"lost": lost} if lost else {})))
+
     def _declare(self) -> list:
         s, k = self.s, self.keys
         slots = list(self.slots.values())
         for i, slot in enumerate(slots):
-            slot.report_pub = s.declare_publisher(k.report(slot.id), congestion_control=BLOCK)
+            if self.host is None:  # (a host reports for all its learners on its own key)
+                slot.report_pub = s.declare_publisher(k.report(slot.id), congestion_control=BLOCK)
             # Known cost (measured, cause not pinned down): once an agent sends on this key to a
             # viewer, its RSS rises once by ~27 MiB; agents nobody inspects stay at ~29 MiB.
             slot.q_pub = s.declare_publisher(k.qtable(slot.id), congestion_control=DROP)
@@ -284,6 +305,7 @@ class LearnerNode:
                     s.liveliness().declare_token(k.alive_agent(aid))]
         else:
             self.act_pub = s.declare_publisher(k.host_act(self.host), congestion_control=BLOCK)
+            self.hreport_pub = s.declare_publisher(k.host_report(self.host), congestion_control=BLOCK)
             # direct: the host's one link, taken in its receiving task (no thread hop: 1.07-1.15x
             # a host's lockstep ticks, docs/performance.md)
             decl = [s.declare_subscriber(k.host_sense(self.host), direct(self.on_host_sense)),
@@ -303,6 +325,9 @@ class LearnerNode:
         rss = peak_rss_mb()
         for slot in slots[:1]:
             self.report(slot, None, final=False, rss=rss)  # viewers see the agent (and its RSS) at once
+        host = self.host is not None
+        if host:
+            self.send_reports(False, rss)
         # Each pass looks at the next few learners (all of them, over REPORT_EVERY_S): a due
         # checkpoint, or a report due; a host's passes are short, so no tick waits on a burst.
         pass_s = 0.25 if len(slots) == 1 else 0.02
@@ -327,12 +352,17 @@ class LearnerNode:
                         slot.next_ckpt = self.stepper.steps(slot) + self.checkpoint_every
                     elif now - slot.last_report >= REPORT_EVERY_S:
                         self.report(slot, None, final=False, rss=rss)
+                if host and self.due:
+                    self.send_reports(False, rss)
         finally:
             decl[0].undeclare()  # no more ticks
             final = [(slot, self.stepper.table(slot)) for slot in slots]
             rss = peak_rss_mb()
+            self.due = []
             for slot, q in final:
                 self.report(slot, q, final=True, rss=rss)  # first the monitor (it waits for them), then the disk
+            if host:
+                self.send_reports(True, rss)
             for slot, q in final:
                 self.save(slot, q)
             for d in decl[1:]:

@@ -16,7 +16,8 @@ access-control list on the router, deny by default, in which
 - the mediator's user (``fleet mediator``) may watch the world's snapshots and alone publish
   on ``mediator/``; every learner may hear its advice;
 - with ``--agents-per-host K``, learner host ``h<first>`` (user ``host-h<first>``) may use
-  only its ``host/<hid>/`` keys and the report, Q-table and token keys of its own agents.
+  only its ``host/<hid>/`` keys (its scans, actions and reports) and the Q-table, checkpoint
+  and token keys of its own agents.
 
 Each file is a full Zenoh configuration for ``--zenoh-config``; the endpoints go on the
 command line as usual. Files with secrets are created with mode 0600, in a directory of mode 0700.
@@ -98,7 +99,7 @@ def acl(run: str, n_agents: int, per_host: int = 0) -> dict:
             name = f"host-{hid}"
             keys = [f"{p}/host/{hid}/**"]
             for i in ids:
-                keys += [f"{p}/agent/{i}/report", f"{p}/agent/{i}/qtable", f"{p}/agent/{i}/checkpoint",
+                keys += [f"{p}/agent/{i}/qtable", f"{p}/agent/{i}/checkpoint",
                          f"{p}/alive/agent/{i}/host/{hid}"]
         rules.append(_rule(f"{name}-own", ALL_MESSAGES, ["ingress", "egress"], keys))
         subjects.append({"id": name, "usernames": [name]})

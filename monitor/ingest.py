@@ -56,6 +56,8 @@ class Ingest:
         self.mediator: dict | None = None  # a mediator's advice heard: {"advice": n, "told_to_wait": n}
         self.reports: dict[int, dict] = {}
         self.held: dict[int, dict] = {}    # reports of agents never seen alive
+        self.held_by: dict[int, str | None] = {}  # the host that sent each held report (None: its own key)
+        self.host_rej: dict[str, int] = {}  # each learner host's count of refused messages
         self.known: set[int] = set()       # every agent ever seen alive
         self.alive: set[int] = set()
         self.carriers = Carriers()         # who speaks for each agent (wire/tokens.py)
@@ -167,33 +169,71 @@ class Ingest:
             self.rejected += 1
             return
         with self._lock:
-            before, held, last = self.reports.get(aid), self.held.get(aid), self.last
-            if (last and m["t"] > last["t"] + 10 * self.tick_rate + 1000) or (
-                    held is not None and m["t"] < held["t"] and m["steps"] > 0):
-                self.rejected += 1  # ahead of the world by far, or older than the one held
-            elif before is None and aid not in self.known:
-                if aid in self.held or len(self.held) < MAX_HELD:
-                    self.held[aid] = m  # not (yet) a member: held until its token shows up
+            self._report(aid, m)
+
+    def host_report(self, host: str, data: bytes) -> list[tuple[int, dict]]:
+        """Learner host ``host``'s ``hreport``: each entry is taken as that learner's ``report``,
+        by the same rules, if the host speaks for it (one not seen alive yet is held until its
+        token says which carrier does). The host's count of refused messages is counted once,
+        not once per learner. Returns the entries as reports (for a recorder)."""
+        try:
+            m = decode("hreport", data)
+        except ProtocolError:
+            self.rejected += 1
+            return []
+        lost, q, steps, cov, ticks = set(m.get("lost", ())), m["q"], m["steps"], m["coverage"], m["t"]
+        rss, final = m["rss"], m["final"]
+        entries = []
+        for k, aid in enumerate(m["ids"]):
+            r = {"steps": steps[k], "q": q[32 * k:32 * k + 32].hex(), "coverage": cov[k], "rss": rss, "final": final,
+                 "rej": 0, "t": ticks[k]}
+            if aid in lost:
+                r["lost"] = True
+            entries.append((aid, r))
+        with self._lock:
+            owner = self.carriers.owner
+            for aid, r in entries:
+                if owner.get(aid, host) != host:
+                    self.rejected += 1  # another carrier speaks for it
                 else:
-                    self.rejected += 1
-            elif before is not None and (m["t"] - before["t"] > MAX_TICK_JUMP
-                                         or (m["t"] < before["t"] and m["steps"] > 0)):
-                self.rejected += 1  # older than its last report, or absurdly ahead
+                    self._report(aid, r, host)
+            if self.carriers.hosted_by(host):
+                self.host_rej[host] = m["rej"]
+        return entries
+
+    def _report(self, aid: int, m: dict, host: str | None = None) -> None:
+        """One report of agent ``aid`` (from ``host``, or on its own key), inside the lock."""
+        before, held, last = self.reports.get(aid), self.held.get(aid), self.last
+        if (last and m["t"] > last["t"] + 10 * self.tick_rate + 1000) or (
+                held is not None and m["t"] < held["t"] and m["steps"] > 0):
+            self.rejected += 1  # ahead of the world by far, or older than the one held
+        elif before is None and aid not in self.known:
+            if aid in self.held or len(self.held) < MAX_HELD:
+                self.held[aid] = m  # not (yet) a member: held until its token shows up
+                self.held_by[aid] = host
             else:
-                self.reports[aid] = m
+                self.rejected += 1
+        elif before is not None and (m["t"] - before["t"] > MAX_TICK_JUMP
+                                     or (m["t"] < before["t"] and m["steps"] > 0)):
+            self.rejected += 1  # older than its last report, or absurdly ahead
+        else:
+            self.reports[aid] = m
 
     def token(self, aid: int, up: bool, host: str | None = None) -> None:
         """Agent ``aid``'s liveliness token (carried by ``host``, or its own) appeared (``up``) or
         disappeared, by the rules of ``fleet.wire.tokens``: a stranger's token for an agent that
         is alive changes nothing."""
         with self._lock:
-            for aid, up, _ in self.carriers.token(aid, host, up):
+            for aid, up, carrier in self.carriers.token(aid, host, up):
                 if up:
                     self.alive.add(aid)
                     self.known.add(aid)
-                    held = self.held.pop(aid, None)
+                    held, by = self.held.pop(aid, None), self.held_by.pop(aid, None)
                     if held is not None and aid not in self.reports:
-                        self.reports[aid] = held
+                        if by is None or by == carrier:
+                            self.reports[aid] = held
+                        else:
+                            self.rejected += 1  # a host's report for a learner another carrier has
                 else:
                     self.alive.discard(aid)
 
@@ -239,7 +279,7 @@ class Ingest:
         """Messages refused anywhere in the fleet: here (held reports of agents never seen
         count), in the world (its events say) and in the learners (their reports say)."""
         with self._lock:
-            learners = sum(r.get("rej", 0) for r in self.reports.values())
+            learners = sum(r.get("rej", 0) for r in self.reports.values()) + sum(self.host_rej.values())
             held = len(self.held)
         return self.rejected + held + self.carriers.rejected + self.last.get("rej", 0) + learners
 

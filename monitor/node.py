@@ -123,6 +123,19 @@ class MonitorNode:
             if self.recorder is not None:
                 self.recorder.put(f"agent/{aid}/report", data)
 
+    def on_host_report(self, sample: zenoh.Sample) -> None:
+        try:
+            host = self.keys.host_of(sample.key_expr)
+        except ProtocolError:
+            host = None
+        if host is None:
+            self.ingest.rejected += 1
+            return
+        entries = self.ingest.host_report(host, sample.payload.to_bytes())
+        if self.recorder is not None:  # (a recording keeps one report per learner: docs/formats.md)
+            for aid, r in entries:
+                self.recorder.put(f"agent/{aid}/report", encode("report", **r))
+
     def on_events(self, sample: zenoh.Sample) -> None:
         if len(sample.payload) > MAX_EVENTS_BYTES:  # no world sends that much: not even copied
             self.ingest.rejected += 1
@@ -195,6 +208,7 @@ class MonitorNode:
         s, k = self.s, self.keys
         subs = [s.declare_subscriber(k.events, self.on_events),
                 s.declare_subscriber(k.report_all, self.on_report), s.declare_subscriber(k.done, self.on_done),
+                s.declare_subscriber(k.host_report_all, self.on_host_report),
                 s.liveliness().declare_subscriber(k.alive_agent_all, self.on_alive, history=True),
                 s.liveliness().declare_subscriber(
                     k.alive_world, lambda smp: smp.kind == zenoh.SampleKind.DELETE and self.ingest.world_gone(),

@@ -40,6 +40,7 @@ class Keys:
         # for one carried by a learner host: ``**`` matches both
         self.alive_agent_all = f"{p}/alive/agent/**"
         self.host_act_all = f"{p}/host/*/act"
+        self.host_report_all = f"{p}/host/*/report"
         self.qtable_request_all = f"{p}/agent/*/qtable/req"
         self.checkpoint_all = f"{p}/agent/*/checkpoint"
         self.advice = f"{p}/mediator/advice"       # mediator -> agents: who goes, who waits in a jam
@@ -81,6 +82,9 @@ class Keys:
 
     def host_act(self, host: str) -> str:
         return f"{self.prefix}/host/{host}/act"    # learner host -> world: its agents' actions
+
+    def host_report(self, host: str) -> str:
+        return f"{self.prefix}/host/{host}/report"  # learner host -> monitor: its learners' reports
 
     def host_of(self, key: str) -> str | None:
         """The host id of ``.../alive/agent/<id>/host/<hid>`` or ``.../host/<hid>/...``; None

@@ -264,6 +264,15 @@ def _hex64(v: Any) -> bool:
     return isinstance(v, str) and len(v) == 64 and all(c in "0123456789abcdef" for c in v)
 
 
+def _big_counts(v: Any) -> bool:
+    return _int_list(v, 0, 2**62 - 1, MAX_IDS)
+
+
+def _digests(v: Any) -> bool:
+    """SHA-256 digests back to back (msgpack bin)."""
+    return isinstance(v, bytes) and len(v) % 32 == 0 and len(v) <= 32 * MAX_IDS
+
+
 def _str(v: Any) -> bool:
     return isinstance(v, str) and len(v) <= 256
 
@@ -329,6 +338,13 @@ SCHEMAS: dict[str, dict[str, tuple[Callable[[Any], bool], bool]]] = {
                "lost": (lambda v: isinstance(v, bool), False),
                # with negotiation: intents sent, intents heard, yields (agent/negotiation.py)
                "neg": (lambda v: _int_list(v, 0, 2**62, 3) and len(v) == 3, False)},
+    # learner host -> monitor: the reports of some of its learners (those due in one pass of its
+    # loop, or all at the end), each entry one ``report``: learner k's Q digest is bytes
+    # 32k..32k+31 of q; rss, final and rej are the process's
+    "hreport": {"ids": (_ids, True), "steps": (_big_counts, True), "q": (_digests, True),
+                "coverage": (lambda v: _int_list(v, 0, MAX_STATES, MAX_IDS), True), "t": (_big_counts, True),
+                "rss": (_num, True), "final": (lambda v: isinstance(v, bool), True), "rej": (_nonneg_int, True),
+                "lost": (_ids, False)},
     # world -> viewers
     "snapshot": {"tick": (_nonneg_int, True), "size": (_nums, True), "obstacles": (_map, True),
                  "agents": (_map, True)},
@@ -356,6 +372,7 @@ COMMANDS = ("add_obstacle", "remove_obstacle", "resize", "pause", "resume", "sto
 #: The longest list a message of each kind may hold, refused by the parser itself before it
 #: allocates anything (a forged list of millions costs nothing but its bytes).
 MAX_ARRAY = {"sense": MAX_SCAN, "act": 16, "intent": 16, "advice": MAX_AGENTS, "hsense": MAX_AGENTS, "hact": MAX_AGENTS, "events": MAX_AGENTS,
+             "hreport": MAX_AGENTS,
              "done": 16, "report": 16, "qtable": 4 * MAX_STATES,
              "checkpoint": 4 * MAX_STATES, "cmdlog": 4096, "command": 16, "reply": 4096, "status": 64}
 
@@ -406,6 +423,9 @@ def decode(kind: str, data: bytes) -> dict:
     if kind == "hact" and not (len(m["ids"]) == len(m["a"]) == len(m["r"])
                                and ("s" not in m or len(m["s"]) == len(m["ids"]))):
         raise ProtocolError("hact: ids, actions and rewards differ in length")
+    if kind == "hreport" and not (len(m["ids"]) == len(m["steps"]) == len(m["coverage"]) == len(m["t"])
+                                  and len(m["q"]) == 32 * len(m["ids"])):
+        raise ProtocolError("hreport: ids, steps, digests, coverages and ticks differ in length")
     if kind == "events" and not (m["alive"] <= MAX_AGENTS and len(m["dec"]) <= m["alive"]
                                  and len(m["ent"]) <= len(m["col"]) <= len(m["dec"]) == len(m["rw"])
                                  and len(m["mv"]) <= m["alive"] and len(m["left"]) <= m["alive"]):

@@ -28,6 +28,7 @@ def payloads(kind: str, rng: random.Random) -> list[bytes]:
         "act": dict(t=FAR, a=1, r=1.0, s=3),
         "hact": dict(t=FAR, ids=[0], a=[1], r=[1.0], s=[3]),
         "report": dict(steps=10, q="ab" * 32, coverage=3, rss=28.0, final=False, rej=0, t=FAR),
+        "hreport": dict(ids=[0], steps=[10], q=b"\xab" * 32, coverage=[3], t=[FAR], rss=28.0, final=False, rej=0),
         "events": dict(t=FAR, dec=[0], col=[0], ent=[0], left=[], mv=[0], step=1.0, rw=[1.0],
                        late=0, miss=0, rej=0, obs=1, alive=1),
         "done": dict(t=1, digest="00", obs=1, border=1, late=0, rej=0, wall=1.0, rss=1.0, reason="duration",
@@ -148,8 +149,8 @@ def main() -> None:
     targets += [(k.act(unknown), "act"), (k.report(unknown), "report"), (k.sense(unknown), "sense"),
                 (f"{k.prefix}/agent/not-a-number/act", "act")]
     for h in hosts:
-        targets += [(k.host_sense(h), "hsense"), (k.host_act(h), "hact")]
-    targets += [(k.host_act("nobody"), "hact"), (k.events, "events"), (k.done, "done"), (k.snapshot, "snapshot")]
+        targets += [(k.host_sense(h), "hsense"), (k.host_act(h), "hact"), (k.host_report(h), "hreport")]
+    targets += [(k.host_act("nobody"), "hact"), (k.host_report("nobody"), "hreport"), (k.events, "events"), (k.done, "done"), (k.snapshot, "snapshot")]
     sent: dict[str, int] = {}
     conf = make_config("client", connect=[a.connect])
     with open_session(conf) as s:

@@ -116,6 +116,43 @@ def test_reports_of_strangers_are_held_until_their_token():
     assert i.rejected == 1
 
 
+def hreport(ids, t, steps=10, final=False, rej=0, lost=()):
+    extra = {"lost": list(lost)} if lost else {}
+    return encode("hreport", ids=list(ids), steps=[steps] * len(ids), q=bytes(range(32)) * len(ids),
+                  coverage=[3] * len(ids), t=[t] * len(ids), rss=61.0, final=final, rej=rej, **extra)
+
+
+def test_a_host_s_reports_count_as_its_learners_own_and_only_for_the_learners_it_carries():
+    i = Ingest(Metrics(10.0))
+    i.event(ev(0))
+    for aid in (0, 1):
+        i.token(aid, True, host="h0")
+    i.token(2, True)                                         # agent 2: its own process
+    entries = i.host_report("h0", hreport([0, 1], 0, rej=3, lost=[1]))
+    assert [aid for aid, _ in entries] == [0, 1]
+    assert i.reports[0]["q"] == bytes(range(32)).hex() and i.reports[0]["steps"] == 10
+    assert i.reports[1].get("lost") and not i.reports[0].get("lost")
+    assert i.rejected_total() == 3                           # the host's count, once (not once per learner)
+    i.host_report("h1", hreport([0], 0, steps=99))           # another host for h0's learner: refused
+    i.host_report("h0", hreport([2], 0, steps=99))           # h0 for agent 2, which speaks for itself
+    assert i.reports[0]["steps"] == 10 and 2 not in i.reports and i.rejected == 2
+    i.host_report("h0", hreport([0, 1], 100_000))            # far ahead of the world: refused, each
+    i.host_report("h0", b"\x00junk")                         # not msgpack
+    assert i.rejected == 5
+    s = i.summary("r1", CFG, "runs/r1", 35.0)
+    assert s["checkpoints_lost"] == [1]
+
+
+def test_a_host_s_report_for_a_learner_not_seen_yet_waits_for_its_token_and_carrier():
+    i = Ingest(Metrics(10.0))
+    i.event(ev(0))
+    i.host_report("h0", hreport([5, 6], 0))
+    assert not i.reports and len(i.held) == 2
+    i.token(5, True, host="h0")                              # its carrier: taken
+    i.token(6, True, host="h9")                              # another carrier: the held report is refused
+    assert 5 in i.reports and 6 not in i.reports and i.rejected == 1
+
+
 def test_an_older_report_is_refused_but_a_restarted_learner_s_first_is_taken():
     i = Ingest(Metrics(10.0))
     i.token(3, True)

@@ -26,6 +26,8 @@ GOOD = {
     "status": dict(run="r1", tick=5),
     "hsense": dict(t=3, ids=[4, 5], n=[1, 0], b=f64_bytes([1.5]), d=f64_bytes([12.0]), f=[0, 1]),
     "hact": dict(t=3, ids=[4, 5], a=[0, 3], r=[5.0, -1.0], s=[2, 9]),
+    "hreport": dict(ids=[4, 5], steps=[10, 0], q=b"\x01" * 64, coverage=[3, 0], t=[99, 0], rss=61.0, final=False,
+                    rej=0, lost=[5]),
 }
 
 
@@ -75,6 +77,12 @@ BAD = [
     ("hact", _raw(v=1, k="hact", t=1, ids=[-1], a=[0], r=[1.0]), "bad field 'ids'"),
     ("hact", _raw(v=1, k="hact", t=1, ids=[1], a=[True], r=[1.0]), "bad field 'a'"),
     ("hact", _raw(v=1, k="hact", t=1, ids=[1.0], a=[0], r=[1.0]), "bad field 'ids'"),
+    ("hreport", _raw(v=1, k="hreport", ids=[1, 2], steps=[1, 1], q=b"\x00" * 32, coverage=[0, 0], t=[0, 0], rss=1.0,
+                     final=False, rej=0), "differ in length"),
+    ("hreport", _raw(v=1, k="hreport", ids=[1], steps=[1], q="ab" * 32, coverage=[0], t=[0], rss=1.0,
+                     final=False, rej=0), "bad field 'q'"),
+    ("hreport", _raw(v=1, k="hreport", ids=[1], steps=[-1], q=b"\x00" * 32, coverage=[0], t=[0], rss=1.0,
+                     final=False, rej=0), "bad field 'steps'"),
     ("sense", _raw(v=1, k="sense", t=1, b=[True], d=[1.0]), "bad field 'b'"),
     ("sense", _raw(v=1, k="sense", t=1, b=["1"], d=[1.0]), "bad field 'b'"),
     ("sense", _raw(v=1, k="sense", t=1, b=[1e308, 1e308], d=[1.0, 1.0]), "bad field 'b'"),
