@@ -257,9 +257,13 @@ class LearnerNode:
                                    states=q.n_states, q=q.q, visits=q.visits))
 
     def report(self, slot: Slot, q: QTable | None, final: bool, rss: float) -> None:
-        """Slot's report; ``q``: its table if at hand, else digested where it lives. A learner
-        host's reports wait for ``send_reports``: one message for those of a pass."""
-        digest, coverage = (q.digest(), q.coverage()) if q is not None else self.stepper.digest(slot)
+        """Slot's report; ``q``: its table if at hand, else digested where it lives (on a learner
+        host, every report but the final one). A host's reports wait for ``send_reports``: one
+        message for those of a pass."""
+        if q is not None and (final or self.host is None):
+            digest, coverage = q.digest(), q.coverage()
+        else:  # where the table lives (a host's batch: from its arrays, 5x faster)
+            digest, coverage = self.stepper.digest(slot)
         if self.host is not None:
             self.due.append((slot.id, self.stepper.steps(slot), digest, coverage, max(0, slot.last_tick)))
             slot.last_report = time.monotonic()

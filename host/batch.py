@@ -17,15 +17,17 @@ from __future__ import annotations
 
 import math
 import random
+from hashlib import sha256  # OpenSSL's: 5x CPython's builtin one here (a host may afford its RSS)
 
 import numpy as np
 
 from fleet.agent.encoders import Motion, _step, make_encoder
-from fleet.agent.qtable import QTable, sha256
+from fleet.agent.qtable import QTable
 from fleet.wire.actions import ACTIONS, KEEP_GOING, N_ACTIONS, WAIT
 from fleet.wire.learner_config import LearnerConfig, greedy_order
 from fleet.wire.messages import take_all
 
+_RANDOM = random.Random.random
 _LEFT_TURN = [3, 0, 1, 2]   # Fig. 5: a left turn brings Left to the Front (F, R, B, L) <- (L, F, R, B)
 _RIGHT_TURN = [1, 2, 3, 0]  # a right turn brings Right to the Front: (R, B, L, F)
 
@@ -139,6 +141,7 @@ class BatchLearners:
         self.actions = ACTIONS if config.wait_enabled else tuple(a for a in ACTIONS if a != WAIT)
         self.greedy = greedy_order(config)            # Algorithm 1's scan order (ties)
         self._greedy = np.array(self.greedy, dtype=np.int64)
+        self._greedy_is_codes = list(self.greedy) == list(range(N_ACTIONS))  # (no reordering needed)
         moves = [_step(a, motion) for a in ACTIONS]  # (turn, dx, dy) of each action code
         self._turn, self._mx, self._my = (np.array([m[i] for m in moves]) for i in range(3))
         self.sensor_range = float(sensor_range)
@@ -170,11 +173,15 @@ class BatchLearners:
         """Algorithm 1 for many learners: one draw each, a second one for those exploring."""
         r = self.config.exploration
         rngs = self.rngs
-        u = np.array([rngs[i].random() for i in rows.tolist()])
+        mine = [rngs[i] for i in rows.tolist()]
+        u = np.fromiter(map(_RANDOM, mine), float, len(mine))
         # the first maximum in Algorithm 1's scan order (a strict > keeps the first of tied actions)
-        out = self._greedy[np.argmax(self.q[rows, s][:, self._greedy], axis=1)]
+        if self._greedy_is_codes:
+            out = np.argmax(self.q[rows, s], axis=1)
+        else:
+            out = self._greedy[np.argmax(self.q[rows, s][:, self._greedy], axis=1)]
         for j in np.nonzero(u < r)[0].tolist():
-            out[j] = rngs[int(rows[j])].choice(self.actions)
+            out[j] = mine[j].choice(self.actions)
         return out
 
     # ------------------------------------------------------------------ the step
@@ -236,8 +243,11 @@ class BatchLearners:
         return a.tolist(), r.tolist(), s.tolist()
 
     def digest_and_coverage(self, k: int) -> tuple[bytes, int]:
-        """QTable.digest() and .coverage() of learner k, without building its lists."""
-        return sha256(self.q[k].astype("<f8").tobytes()).digest(), int(np.count_nonzero(self.visits[k]))
+        """QTable.digest() and .coverage() of learner k, without building its lists (its float64
+        rows, little-endian, are the bytes QTable.digest hashes)."""
+        row = self.q[k]
+        return (sha256(row.tobytes() if row.dtype.str == "<f8" else row.astype("<f8").tobytes()).digest(),
+                int(np.count_nonzero(self.visits[k])))
 
     def qtable(self, k: int) -> QTable:
         """A copy of learner k's table as the scalar learners keep it."""
