@@ -25,12 +25,15 @@ Rules (docs/protocol.md, "The tick"):
 from __future__ import annotations
 
 import collections
+import operator
 import threading
 import time
 from typing import Callable, Iterable
 
 #: An action this many ticks late is still applied (at the next tick); an older one is stale.
 LATE_TICKS = 2
+
+_first = operator.itemgetter(0)
 
 
 class TickGate:
@@ -93,12 +96,13 @@ class TickGate:
                 else:
                     self.lockstep_timeouts += len(missing)
                     self.unresponsive |= missing
-            actions = {aid: a for aid, (a, _) in got.items()}
+            actions = dict(zip(got, map(_first, got.values())))
             late = self.late_actions
-            for aid in deciding:
-                if aid not in actions and aid in late:
-                    actions[aid] = late[aid]
-            self.late_actions = {}
+            if late:  # (none, the usual case: no pass over the deciders)
+                for aid in deciding:
+                    if aid not in actions and aid in late:
+                        actions[aid] = late[aid]
+                self.late_actions = {}
             return actions, got, missing
 
     def count_rejected(self, n: int = 1) -> None:
