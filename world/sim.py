@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import functools
 import hashlib
+import itertools
 import math
 from dataclasses import dataclass, field
 
@@ -855,8 +856,8 @@ class World:
         self.colliding[deciding] = hit
         # Actions: rotation, then translation unless Wait (which freezes for wait_ticks).
         step_rad = math.radians(cfg.turn_deg)
-        get = actions.get
-        act = np.fromiter((get(aid, _NO_ACTION) for aid in ev.decided), np.int64, len(ev.decided))
+        n = len(ev.decided)  # (map over the dict's own get: 1.5x a generator's calls)
+        act = np.fromiter(map(actions.get, ev.decided, itertools.repeat(_NO_ACTION, n)), np.int64, n)
         known = act
         if len(act) and act.view(np.uint64).max() >= N_ACTIONS:  # (a negative one too, seen unsigned)
             none = act == _NO_ACTION
