@@ -118,7 +118,7 @@ def take_all(followers: list, t: int, epoch: int | None = None) -> list[bool]:
     """``f.take(t, epoch)`` for each of ``followers`` in order (None: a receiver that is not
     there, False): the same answers and the same states, the usual case (the next ticks of the
     same epoch, within the jump) taken inline. A learner host's batch of scans takes 500 in
-    about a quarter of the time of 500 calls."""
+    about two thirds of the time of 500 calls."""
     out = []
     append = out.append
     for f in followers:

@@ -150,7 +150,8 @@ def main() -> None:
                 (f"{k.prefix}/agent/not-a-number/act", "act")]
     for h in hosts:
         targets += [(k.host_sense(h), "hsense"), (k.host_act(h), "hact"), (k.host_report(h), "hreport")]
-    targets += [(k.host_act("nobody"), "hact"), (k.host_report("nobody"), "hreport"), (k.events, "events"), (k.done, "done"), (k.snapshot, "snapshot")]
+    targets += [(k.host_act("nobody"), "hact"), (k.host_report("nobody"), "hreport"), (k.events, "events"),
+                (k.done, "done"), (k.snapshot, "snapshot")]
     sent: dict[str, int] = {}
     conf = make_config("client", connect=[a.connect])
     with open_session(conf) as s:

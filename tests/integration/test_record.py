@@ -1,5 +1,5 @@
 """Record and replay with real processes: a Zenoh fleet recorded by its monitor replays the poses
-of a fresh run, `fleet video` writes duration x fps frames, `fleet world --record` records a
+of a fresh run, a recording of learner hosts keeps each learner's reports, `fleet video` writes duration x fps frames, `fleet world --record` records a
 spread fleet, a monitor killed mid-run leaves a file that still replays, and files that are not
 recordings are refused in one line."""
 
@@ -76,6 +76,23 @@ def test_a_recorded_fleet_replays_the_poses_of_a_fresh_run(tmp_path, run_id):
                        capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr[-2000:]
     assert imageio_ffmpeg.count_frames_and_secs(str(tmp_path / "part.mp4"))[0] == 40
+
+
+def test_a_recording_of_learner_hosts_keeps_one_report_per_learner(tmp_path, run_id):
+    # a host sends its learners' reports together (hreport); the recording keeps each learner's
+    # own, and the last one carries the digest of the table the learner ended with
+    from fleet.agent.qtable import QTable
+    from fleet.monitor.recording import open_recording
+
+    z = _run("--clock", "lockstep", "--agents", "4", "--agents-per-process", "2", "--obstacles", "40", "--duration",
+             "3", "--seed", "3", "--record", "--run", run_id, "--out", str(tmp_path / "run"))
+    assert z["recording"]["rejected"] == 0 and z["agents"] == 4
+    r = open_recording(tmp_path / "run")
+    assert not r.warnings and sorted(r.reports) == [0, 1, 2, 3]
+    last = r.reports_at(10**9)
+    for aid in range(4):
+        q, _ = QTable.load(tmp_path / "run" / "qtables" / f"agent-{aid}.qtable")
+        assert last[aid]["final"] and last[aid]["q"] == q.digest().hex() and last[aid]["steps"] > 0
 
 
 def test_bad_recordings_and_options_are_one_line_and_exit_2(tmp_path):
