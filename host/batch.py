@@ -245,8 +245,7 @@ class BatchLearners:
     def digest_and_coverage(self, k: int) -> tuple[bytes, int]:
         """QTable.digest() and .coverage() of learner k, without building its lists (its float64
         rows, little-endian, are the bytes QTable.digest hashes)."""
-        row = self.q[k]
-        return (sha256(row.tobytes() if row.dtype.str == "<f8" else row.astype("<f8").tobytes()).digest(),
+        return (sha256(self.q[k].astype("<f8", copy=False).tobytes()).digest(),
                 int(np.count_nonzero(self.visits[k])))
 
     def qtable(self, k: int) -> QTable:

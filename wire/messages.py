@@ -219,7 +219,8 @@ def f64_list(data: bytes) -> array.array:
     return a
 
 
-def _flags(v: Any) -> bool:
+def _nonneg_ints(v: Any) -> bool:
+    """A list of non-negative integers (flags, states, steps, ticks) below 2**62."""
     return _int_list(v, 0, 2**62 - 1, MAX_IDS)
 
 
@@ -262,10 +263,6 @@ def _actions(v: Any) -> bool:
 
 def _hex64(v: Any) -> bool:
     return isinstance(v, str) and len(v) == 64 and all(c in "0123456789abcdef" for c in v)
-
-
-def _big_counts(v: Any) -> bool:
-    return _int_list(v, 0, 2**62 - 1, MAX_IDS)
 
 
 def _digests(v: Any) -> bool:
@@ -316,10 +313,10 @@ SCHEMAS: dict[str, dict[str, tuple[Callable[[Any], bool], bool]]] = {
     # (scans flat, as float64 little-endian bytes: agent k's entries are the n[k] after those
     # of agents 0..k-1)
     "hsense": {"t": (_nonneg_int, True), "ids": (_ids, True), "n": (_counts, True), "b": (_flat, True),
-               "d": (_flat, True), "f": (_flags, True), "e": (_nonneg_int, False), "o": (_counts, False)},
+               "d": (_flat, True), "f": (_nonneg_ints, True), "e": (_nonneg_int, False), "o": (_counts, False)},
     # learner host -> world: its agents' actions for tick t (and rewards, states for viewers)
     "hact": {"t": (_nonneg_int, True), "ids": (_ids, True), "a": (_actions, True), "r": (_rewards, True),
-             "s": (_flags, False)},
+             "s": (_nonneg_ints, False)},
     # world -> monitor: ground truth of one tick (see monitor/metrics.py)
     "events": {"t": (_nonneg_int, True), "dec": (_ids, True), "col": (_ids, True), "ent": (_ids, True),
                "left": (_ids, True), "mv": (_ids, True), "step": (_step, True), "rw": (_opt_rewards, True),
@@ -341,8 +338,8 @@ SCHEMAS: dict[str, dict[str, tuple[Callable[[Any], bool], bool]]] = {
     # learner host -> monitor: the reports of some of its learners (those due in one pass of its
     # loop, or all at the end), each entry one ``report``: learner k's Q digest is bytes
     # 32k..32k+31 of q; rss, final and rej are the process's
-    "hreport": {"ids": (_ids, True), "steps": (_big_counts, True), "q": (_digests, True),
-                "coverage": (lambda v: _int_list(v, 0, MAX_STATES, MAX_IDS), True), "t": (_big_counts, True),
+    "hreport": {"ids": (_ids, True), "steps": (_nonneg_ints, True), "q": (_digests, True),
+                "coverage": (lambda v: _int_list(v, 0, MAX_STATES, MAX_IDS), True), "t": (_nonneg_ints, True),
                 "rss": (_num, True), "final": (lambda v: isinstance(v, bool), True), "rej": (_nonneg_int, True),
                 "lost": (_ids, False)},
     # world -> viewers

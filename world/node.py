@@ -200,7 +200,7 @@ class WorldNode:
     def stepped(self, ev, decisions: dict) -> None:
         self.last_decision.update(decisions)
         g, w = self.gate, self.world
-        # (built only for a listener: a monitor, a recorder, a mediator, a viewer; wire/transport.py)
+        # (built only while a monitor or a recorder listens: wire/transport.py)
         if listened(self.ev_pub):
             self.ev_pub.put(events_message(
                 ev, decisions, late=g.deadline_misses, miss=g.lockstep_timeouts,
