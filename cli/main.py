@@ -140,6 +140,11 @@ def run(**v) -> None:
         if v["dashboard_token"] is not None and len(v["dashboard_token"]) < 16:
             raise FleetError("--dashboard-token must be at least 16 characters")
         _check_machine(spec.world.n_agents, v["agents_per_process"])
+    if v["monitor_nice"] is not None:
+        if not 0 <= v["monitor_nice"] <= 19:
+            raise FleetError(f"--monitor-nice must be in 0-19, got {v['monitor_nice']}")
+        if spec.transport == "inproc":
+            raise FleetError("--monitor-nice needs --transport zenoh (in process there is no monitor process)")
     if v["zenoh_config"] is not None:
         if spec.transport == "inproc":
             raise FleetError("--zenoh-config needs --transport zenoh")
@@ -163,7 +168,7 @@ def run(**v) -> None:
                             dashboard_token=v["dashboard_token"], read_only=v["read_only"],
                             agent_timeout=v["agent_timeout"], agents_per_process=v["agents_per_process"],
                             zenoh_config=str(v["zenoh_config"]) if v["zenoh_config"] is not None else None,
-                            record=v["record"], batch=v["batch"])
+                            record=v["record"], batch=v["batch"], monitor_nice=v["monitor_nice"])
     _emit(summary, v["as_json"])
 
 

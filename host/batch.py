@@ -145,6 +145,7 @@ class BatchLearners:
         moves = [_step(a, motion) for a in ACTIONS]  # (turn, dx, dy) of each action code
         self._turn, self._mx, self._my = (np.array([m[i] for m in moves]) for i in range(3))
         self.sensor_range = float(sensor_range)
+        self._mine_of, self._mine = None, []  # the rows of the last _choose, and their generators
 
     # ------------------------------------------------------------------ parts
     def _angle_distance_obs(self, counts: np.ndarray, fb: np.ndarray, fd: np.ndarray):
@@ -172,8 +173,10 @@ class BatchLearners:
     def _choose(self, rows: np.ndarray, s: np.ndarray) -> np.ndarray:
         """Algorithm 1 for many learners: one draw each, a second one for those exploring."""
         r = self.config.exploration
-        rngs = self.rngs
-        mine = [rngs[i] for i in rows.tolist()]
+        if rows is not self._mine_of:  # (a host's rows are one array while its agents stay the same)
+            rngs = self.rngs
+            self._mine_of, self._mine = rows, [rngs[i] for i in rows.tolist()]
+        mine = self._mine
         u = np.fromiter(map(_RANDOM, mine), float, len(mine))
         # the first maximum in Algorithm 1's scan order (a strict > keeps the first of tied actions)
         if self._greedy_is_codes:
@@ -186,8 +189,9 @@ class BatchLearners:
 
     # ------------------------------------------------------------------ the step
     def step(self, rows: np.ndarray, counts: np.ndarray, fb: np.ndarray, fd: np.ndarray):
-        """Step learners ``rows`` (distinct indices) on their scans; returns (actions, rewards,
-        states) as lists, in the order of ``rows``."""
+        """Step learners ``rows`` (distinct indices, an array the caller does not change
+        afterwards: the same array again reuses what was looked up for it) on their scans;
+        returns (actions, rewards, states) as lists, in the order of ``rows``."""
         cardinal = self.config.approach == "cardinal"
         k = len(rows)
         if cardinal:
@@ -270,11 +274,23 @@ class BatchStepper:
             slot.learner.q = None  # the batch holds the table now
         self.slots = slots
         self.follows = {slot.id: slot.follow for slot in order}
+        # the last tick's ids, their followers and their rows: a tick with the same deciders
+        # (most of them) looks nothing up again
+        self._seen_ids, self._followers = None, []
+        self._rows_ids, self._rows = None, None
+
+    def _rows_of(self, ids: list) -> np.ndarray:
+        if ids != self._rows_ids:
+            rows = self.rows
+            self._rows_ids, self._rows = list(ids), np.array([rows[a] for a in ids], dtype=np.int64)
+        return self._rows
 
     def step(self, m: dict) -> tuple[list, list, list, list, int]:
-        t, e, rows = m["t"], m.get("e"), self.rows
+        t, e = m["t"], m.get("e")
         ids = m["ids"]
-        ok = take_all(list(map(self.follows.get, ids)), t, e)  # (in order: as the scalar stepper)
+        if ids != self._seen_ids:
+            self._seen_ids, self._followers = list(ids), list(map(self.follows.get, ids))
+        ok = take_all(self._followers, t, e)  # (in order: as the scalar stepper)
         fb, fd = np.frombuffer(m["b"], dtype="<f8"), np.frombuffer(m["d"], dtype="<f8")
         cnt = np.array(m["n"], dtype=np.int64)
         rejected = ok.count(False)  # not ours, or a stale, repeated or absurdly future tick
@@ -283,7 +299,7 @@ class BatchStepper:
             ids = [aid for aid, good in zip(ids, ok) if good]
             if not ids:
                 return [], [], [], [], rejected
-        acts, rewards, states = self.batch.step(np.array([rows[a] for a in ids], dtype=np.int64), cnt, fb, fd)
+        acts, rewards, states = self.batch.step(self._rows_of(ids), cnt, fb, fd)
         return ids, acts, rewards, states, rejected
 
     def table(self, slot) -> QTable:
@@ -309,6 +325,7 @@ class LearnerSet:
     def __init__(self, learners: dict, config: LearnerConfig, sensor_range: float, batch: str = "auto") -> None:
         self.learners = learners
         self.batch = None
+        self._rows_ids, self._rows = None, None
         if learners and use_batch(batch, len(learners), config):
             order = list(learners.values())
             self.rows = {aid: k for k, aid in enumerate(learners)}
@@ -324,9 +341,10 @@ class LearnerSet:
         """One step of the learners ``ids`` on their flat scans; ``n_obstacles`` (per scan, the
         second sensor's count of obstacles listed first) only for learners that use it."""
         if self.batch is not None:
-            rows = self.rows
-            acts, rewards, _ = self.batch.step(np.fromiter(map(rows.__getitem__, ids), np.int64, len(ids)),
-                                               counts, fb, fd)
+            if ids != self._rows_ids:  # (the same deciders as last tick: the same rows array)
+                rows = self.rows
+                self._rows_ids, self._rows = list(ids), np.fromiter(map(rows.__getitem__, ids), np.int64, len(ids))
+            acts, rewards, _ = self.batch.step(self._rows, counts, fb, fd)
             return acts, rewards
         learners = self.learners
         b_all, d_all = fb.tolist(), fd.tolist()

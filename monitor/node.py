@@ -315,6 +315,11 @@ def run(a, stop: threading.Event) -> dict:
     """Open the monitor's session (a client) and run it, options ``a`` as parsed from OPTIONS."""
     from fleet.wire.transport import make_config, open_session
 
+    nice = getattr(a, "nice", 0)
+    if not 0 <= nice <= 19:
+        raise ConfigError(f"--nice must be in 0-19, got {nice}")
+    if nice:
+        os.nice(nice)  # the monitor is not on the control loop's path: the world and learners go first
     conf = make_config("client", connect=a.connect, config_file=a.zenoh_config, connect_timeout=a.connect_timeout)
     with open_session(conf) as session:
         return MonitorNode(session, a.run, Path(a.out or f"runs/{a.run}"), stop,

@@ -195,11 +195,26 @@ def _counts(v: Any) -> bool:
     return _int_list(v, 0, MAX_SCAN, MAX_IDS)
 
 
+# A float64 is not finite (an infinity or a NaN) when its 11 exponent bits are all set: in its
+# little-endian bytes, the low 7 bits of byte 7 and the high 4 of byte 6. These tables map a
+# byte to 1 when its part of the exponent is all ones.
+_EXP_HIGH = bytes(int(i & 0x7F == 0x7F) for i in range(256))
+_EXP_LOW = bytes(int(i & 0xF0 == 0xF0) for i in range(256))
+
+
+def all_finite_f64(data: bytes) -> bool:
+    """Whether every float64 of little-endian ``data`` (a multiple of 8 bytes) is finite, read
+    from the exponent bits with bytes operations only (about 5x quicker than summing the values,
+    with no float made)."""
+    high = int.from_bytes(data[7::8].translate(_EXP_HIGH), "little")
+    return not (high and high & int.from_bytes(data[6::8].translate(_EXP_LOW), "little"))
+
+
 def _flat(v: Any) -> bool:
     """Float64 little-endian bytes (msgpack bin), every value finite."""
     if not isinstance(v, bytes) or len(v) % 8 or len(v) > 8 * MAX_FLAT:
         return False
-    return _finite_sum(f64_list(v))
+    return all_finite_f64(v)
 
 
 def f64_bytes(values) -> bytes:

@@ -34,14 +34,18 @@ def test_batch_equals_scalar_learners(approach, wait, exploration, ties):
     scalar = [SarsaLearner(cfg, motion, agent_rng(5, i)) for i in range(n)]
     batch = BatchLearners(cfg, motion, [agent_rng(5, i) for i in range(n)])
     rng = random.Random(7)
+    rows, arr = [], None
     for _ in range(400):
-        rows = sorted(rng.sample(range(n), rng.randint(1, n)))   # who decides this tick
+        if not rows or rng.random() < 0.7:
+            rows = sorted(rng.sample(range(n), rng.randint(1, n)))   # who decides this tick
+            arr = np.array(rows)
+        # (else the same deciders, in the same array: what it looked up for them is reused)
         scans = [random_scan(rng) for _ in rows]
         want = [scalar[i].step(b, d) for i, (b, d) in zip(rows, scans)]
         counts = np.array([len(b) for b, _ in scans], dtype=np.int64)
         fb = np.array([x for b, _ in scans for x in b], dtype=float)
         fd = np.array([x for _, d in scans for x in d], dtype=float)
-        acts, rewards, states = batch.step(np.array(rows), counts, fb, fd)
+        acts, rewards, states = batch.step(arr, counts, fb, fd)
         assert acts == [w.action for w in want]
         assert rewards == [w.reward for w in want]
         assert states == [w.state for w in want]

@@ -42,8 +42,11 @@ def test_the_batch_stepper_answers_a_host_message_as_the_scalar_one(approach):
     scalar = ScalarStepper(_slots(config, 40, world))
     batch = BatchStepper(config, _slots(config, 40, world), world)
     rng = random.Random(3)
+    ids = []
     for t in range(60):
-        ids = sorted(rng.sample(range(45), 30))            # 40-44 are not carried: rejected
+        if t % 3 != 1 or t == 31:                          # every third tick, the same deciders again
+            ids = sorted(rng.sample(range(45), 30))        # 40-44 are not carried: rejected
+        ids = list(ids)                                    # (a fresh list, as decoded)
         if t == 30:
             ids = ids + [ids[0]]                           # a repeat within a tick: its second is stale
         n = [rng.choice([0, 1, 3]) for _ in ids]

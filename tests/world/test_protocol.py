@@ -238,6 +238,21 @@ def test_take_all_answers_as_each_follower_s_take(steps):
                    [getattr(b, s) for s in TickFollower.__slots__ if s != "_now"]
 
 
+@given(st.lists(st.binary(min_size=8, max_size=8), max_size=12))
+def test_a_flat_scan_is_finite_exactly_when_each_value_is(words):
+    """all_finite_f64 reads the exponent bits: it agrees with math.isfinite on any bit pattern
+    (infinities, NaNs with any payload, subnormals, the largest finite values)."""
+    import struct
+
+    from fleet.wire.messages import all_finite_f64
+
+    data = b"".join(words)
+    assert all_finite_f64(data) == all(map(math.isfinite, struct.unpack(f"<{len(words)}d", data)))
+    for bad in (float("inf"), -float("inf"), float("nan")):
+        assert not all_finite_f64(data + f64_bytes([bad]) + data)
+    assert all_finite_f64(f64_bytes([1.7976931348623157e308, -1.7976931348623157e308, 5e-324]))
+
+
 def test_flat_scans_survive_exactly():
     from fleet.wire.messages import f64_list
 
