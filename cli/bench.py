@@ -273,9 +273,10 @@ def bench_scale(quick: bool, inproc_25: float, say=print) -> dict:
                             "rss_mb": h["rss_mb"], "digest_equal": h["digest"] == s["digest"]}
         largest, tried = None, []
         for n in (1000, 1500, 2000, 3000):
-            say(f"scale: largest realtime fleet on learner hosts of 500: trying {n} agents, 30 s ...")
-            r = realtime(n, 30.0, *paper_density(n)[2:], "--agents-per-process", "500")
-            tried.append({"agents": n, "miss_rate": r["miss_rate"]})
+            # on 2 learner hosts: on 2 cores, fewer and bigger hosts miss less (docs/performance.md)
+            say(f"scale: largest realtime fleet on 2 learner hosts: trying {n} agents, 30 s ...")
+            r = realtime(n, 30.0, *paper_density(n)[2:], "--agents-per-process", str(-(-n // 2)))
+            tried.append({"agents": n, "hosts": 2, "miss_rate": r["miss_rate"]})
             if r["miss_rate"] > 0.01:
                 break
             largest = n
@@ -523,7 +524,7 @@ def table(res: dict) -> str:
         if "largest_realtime_on_hosts" in sc:
             lr = sc["largest_realtime_on_hosts"]
             probes = ", ".join(f"{t['agents']}: {100 * t['miss_rate']:.2f}%" for t in lr["tried"])
-            rows.append(("scale: largest realtime fleet on hosts of 500 with <= 1% misses (30 s probes)",
+            rows.append(("scale: largest realtime fleet on 2 learner hosts with <= 1% misses (30 s probes)",
                          f"{lr['agents']} ({probes})"))
         if "hosts_big" in sc:
             hb = sc["hosts_big"]

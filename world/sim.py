@@ -55,6 +55,26 @@ def ragged_ranges(starts: np.ndarray, counts: np.ndarray) -> tuple[np.ndarray, n
     return row, np.repeat(starts, counts) + (np.arange(total) - first[row])
 
 
+def wrap_degrees(b: np.ndarray) -> np.ndarray:
+    """``b % 360.0`` in place, to the bit (numpy's remainder: fmod, then the divisor added to a
+    negative result, and +0.0 for a zero one), for a scan's bearings, which lie in (-720, 720):
+    one subtraction of 360 where 360 or more, one or two additions where negative (each exact,
+    or rounded once as fmod's exact result plus 360 is; a negative value may round up to 360.0,
+    as numpy's does), and 0.0 added or taken away elsewhere, which turns -0.0 into +0.0 and
+    leaves every other value as it is. Values outside that range go through ``np.remainder``."""
+    if not len(b):
+        return b
+    lo, hi = float(b.min()), float(b.max())
+    if not (-720.0 < lo and hi < 720.0):  # (NaN fails both)
+        return np.remainder(b, 360.0, out=b)
+    if hi >= 360.0:  # (first: a negative value may become 360.0 below, which stays)
+        b -= (b >= 360.0) * 360.0
+    b += (b < 0.0) * 360.0       # (0.0 added to the others: -0.0 becomes +0.0, the rest stay)
+    if lo < -360.0:
+        b += (b < 0.0) * 360.0
+    return b
+
+
 #: The 3x3 cell offsets around an agent's cell, row by row (World._agent_pairs).
 _NEIGHBOURS = np.array([(i, j) for i in (-1, 0, 1) for j in (-1, 0, 1)], dtype=np.int64)
 
@@ -802,9 +822,13 @@ class World:
         # agent's scan order: its obstacles (ascending index) before its agents
         surface = cfg.distance == "surface"
         row = np.concatenate([o_row, a_row])
-        dx = np.concatenate([fx[pos], self.pos[:, 0][a_k]])
+        n_op = len(pos)
+        dx, dy = np.empty(len(row)), np.empty(len(row))  # (gathered in place: no temporaries to join)
+        np.take(fx, pos, out=dx[:n_op])
+        np.take(self.pos[:, 0], a_k, out=dx[n_op:])
         dx -= px[row]
-        dy = np.concatenate([fy[pos], self.pos[:, 1][a_k]])
+        np.take(fy, pos, out=dy[:n_op])
+        np.take(self.pos[:, 1], a_k, out=dy[n_op:])
         dy -= py[row]
         dist = np.sqrt(dx * dx + dy * dy)
         if surface:
@@ -823,7 +847,7 @@ class World:
         b_flat = np.arctan2(dy, dx)
         b_flat -= theta[row]
         np.degrees(b_flat, out=b_flat)
-        np.remainder(b_flat, 360.0, out=b_flat)
+        wrap_degrees(b_flat)
         b_flat[b_flat >= 360.0] = 0.0  # -tiny % 360 rounds up to 360.0
         b_flat[(dx == 0.0) & (dy == 0.0)] = 0.0  # on the object's centre: bearing 0, not the zeros' signs
         counts = np.bincount(row, minlength=n_dec)

@@ -476,6 +476,23 @@ def test_the_spawn_raster_only_skips_candidates_that_are_too_close():
     assert (w._clear_of_obstacles(xs, ys, 20.0) == exact).all() and exact.any() and not exact.all()
 
 
+_EDGES = [0.0, -0.0, 360.0, -360.0, 720.0, -720.0, 5e-324, -5e-324, -1e-300, 359.99999999999994, -359.99999999999994,
+          360.00000000000006, -360.00000000000006, 719.9999999999999, -719.9999999999999, 180.0, -540.0]
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.lists(st.one_of(st.floats(-720.0, 720.0), st.sampled_from(_EDGES),
+                          st.floats(allow_nan=True, allow_infinity=True)), max_size=40))
+def test_a_scan_s_bearings_wrap_as_numpy_s_remainder_to_the_bit(xs):
+    # wrap_degrees (the pairs scan's) against ``% 360.0`` (the dense scan's): the same bits,
+    # -0.0 made +0.0 as numpy does, a tiny negative rounded up to 360.0 as numpy does
+    from fleet.world.sim import wrap_degrees
+
+    b = np.array(xs, dtype=float)
+    with np.errstate(invalid="ignore"):
+        assert wrap_degrees(b.copy()).tobytes() == np.remainder(b, 360.0).tobytes()
+
+
 @pytest.mark.parametrize("mode", ["centre", "surface"])
 @settings(max_examples=12, deadline=None)
 @given(st.integers(0, 10_000), st.integers(1, 63), st.integers(0, 300), st.booleans())
