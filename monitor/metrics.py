@@ -73,6 +73,10 @@ class Metrics:
     last_tick: int = -1
     _emitted: int = 0
     _cum: Tally = field(default_factory=Tally)
+    # the tallies of the last list of deciders, in its order: the next tick's deciders are
+    # most often the same list, whose tallies are then not looked up again
+    _last_ids: list = field(default_factory=list, repr=False)
+    _last_tallies: list = field(default_factory=list, repr=False)
 
     def to_state(self) -> dict:
         """Everything needed to continue this aggregation elsewhere (JSON-able): a restarted
@@ -108,6 +112,14 @@ class Metrics:
             b = self.seconds[sec] = Tally()
         return b
 
+    def _tallies_of(self, ids: list) -> list[Tally]:
+        """Each of ``ids``'s tally, in order (created as ``_agent`` creates them)."""
+        if ids != self._last_ids:
+            get, agent = self.agents.get, self._agent
+            self._last_tallies = [get(aid) or agent(aid) for aid in ids]
+            self._last_ids = list(ids)
+        return self._last_tallies
+
     def _agent(self, aid: int) -> Tally:
         t = self.agents.get(aid)
         if t is None:
@@ -130,8 +142,8 @@ class Metrics:
             t.distance += step * len(moved)
             t.agent_ticks += present
         get, agent = self.agents.get, self._agent  # (get first: the common case, no call)
-        for aid in decided:
-            (get(aid) or agent(aid)).decisions += 1
+        for t in self._tallies_of(decided):
+            t.decisions += 1
         for aid in collided:
             (get(aid) or agent(aid)).collisions += 1
         for aid in entered:
@@ -146,16 +158,16 @@ class Metrics:
         """The rewards of one tick's deciders (None: not known), as ``record_reward`` each, in
         order (so every sum adds the same numbers in the same order)."""
         tot, sec = self.total, self._second(tick)
-        get, agent = self.agents.get, self._agent
+        ids = list(ids)
         # the totals' and the second's sums in locals: the same additions in the same order
         tot_sum, sec_sum, n, neg = tot.reward_sum, sec.reward_sum, 0, 0
-        for aid, r in zip(ids, rewards):
+        for t, r in zip(self._tallies_of(ids) if len(ids) > 16 else [self.agents.get(a) or self._agent(a) for a in ids],
+                        rewards):
             if r is None:
                 continue
             tot_sum += r
             sec_sum += r
             n += 1
-            t = get(aid) or agent(aid)
             t.reward_sum += r
             t.rewards += 1
             if r < 0:

@@ -107,3 +107,26 @@ def test_state_round_trip_continues_the_same_aggregation():
     later = a.rows(final=True)
     assert [r[0] for r in later] == [2, 3, 4, 5] and b.rows(final=True) == later
     assert a.totals() == b.totals() and a.per_agent() == b.per_agent()
+
+
+def test_many_deciders_tick_after_tick_count_as_one_by_one():
+    # a fleet's deciders are most often the same list tick after tick (their tallies are then
+    # not looked up again); lists that change, shrink, reorder or name new agents count the same
+    # as feeding each decision and reward alone
+    import random
+
+    rng = random.Random(4)
+    fast, slow = Metrics(tick_rate=10), Metrics(tick_rate=10)
+    ids = list(range(40))
+    for t in range(120):
+        if rng.random() < 0.4:
+            ids = rng.sample(range(60), rng.randint(17, 50))   # new ones, a new order, some gone
+        rewards = [rng.choice([-10.0, 10.0, 0.1, 55.5, None]) for _ in ids]
+        fast.record_tick(t, list(ids), [], [], [], list(ids), 1.0)
+        fast.record_rewards(t, list(ids), rewards)
+        for aid, r in zip(ids, rewards):
+            slow.record_tick(t, [aid], [], [], [], [aid], 1.0)
+            if r is not None:
+                slow.record_reward(aid, t, r)
+    assert fast.agents == slow.agents and fast.total == slow.total    # every counter and sum, to the bit
+    assert fast.total.rewards > 0 and len(fast.agents) == 60
