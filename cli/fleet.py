@@ -193,32 +193,21 @@ class Fleet:
             f.close()
 
 
-#: The monitor's niceness by clock: in realtime the world and the learners have deadlines and
-#: the monitor has none (its events wait in its queue), so on a shared machine it yields to
-#: them; in lockstep every process is on the tick's path (the world's events are sent with
-#: BLOCK), so all run at the same priority. Measured in docs/performance.md.
-MONITOR_NICE = {"realtime": 10, "lockstep": 0}
-
-
-def default_monitor_nice(clock: str) -> int:
-    return MONITOR_NICE.get(clock, 0)
-
-
 def run_fleet(spec: RunSpec, listen: str | None = None, stop: threading.Event | None = None,
               progress: bool = True, zenoh_config: str | None = None, join_timeout: float = 60.0,
               agent_timeout: float = 2.0, on_start=None, dashboard_port: int | None = None,
               dashboard_token: str | None = None, read_only: bool = False,
               restart: bool = True, agents_per_process: int = 1, record: bool = False, batch: str = "auto",
-              monitor_nice: int | None = None) -> dict:
+              monitor_nice: int = 0) -> dict:
     """Run a whole fleet as OS processes; return the summary the monitor wrote. ``batch`` goes to
-    learner hosts (``agents_per_process`` > 1); ``monitor_nice`` lowers the monitor's CPU priority
-    (None: ``default_monitor_nice`` of the clock)."""
+    learner hosts (``agents_per_process`` > 1); ``monitor_nice`` lowers the CPU priority of the
+    monitor's aggregating thread."""
     stop = stop or threading.Event()
     if dashboard_port == 0:
         dashboard_port = free_port()
     fleet = Fleet(spec, listen, zenoh_config, join_timeout, agent_timeout, dashboard_port, agents_per_process,
                   dashboard_token, read_only, record, batch,
-                  default_monitor_nice(spec.clock) if monitor_nice is None else monitor_nice)
+                  monitor_nice)
     prog = Progress(spec.total_ticks, spec.world.tick_rate, enabled=progress)
     carriers = len(range(0, spec.world.n_agents, fleet.agents_per_process))
     what = (f"{spec.world.n_agents} agent processes" if fleet.agents_per_process == 1

@@ -140,11 +140,10 @@ def run(**v) -> None:
         if v["dashboard_token"] is not None and len(v["dashboard_token"]) < 16:
             raise FleetError("--dashboard-token must be at least 16 characters")
         _check_machine(spec.world.n_agents, v["agents_per_process"])
-    if v["monitor_nice"] is not None:
-        if not 0 <= v["monitor_nice"] <= 19:
-            raise FleetError(f"--monitor-nice must be in 0-19, got {v['monitor_nice']}")
-        if spec.transport == "inproc":
-            raise FleetError("--monitor-nice needs --transport zenoh (in process there is no monitor process)")
+    if not 0 <= v["monitor_nice"] <= 19:
+        raise FleetError(f"--monitor-nice must be in 0-19, got {v['monitor_nice']}")
+    if v["monitor_nice"] and spec.transport == "inproc":
+        raise FleetError("--monitor-nice needs --transport zenoh (in process there is no monitor process)")
     if v["zenoh_config"] is not None:
         if spec.transport == "inproc":
             raise FleetError("--zenoh-config needs --transport zenoh")

@@ -97,9 +97,9 @@ RUN = (
     Option("--batch", default="auto", choices=("auto", "on", "off"),
            help="Step the learners of one process (in process, or a learner host's) together with numpy, bit for "
                 "bit the same: auto (from 32 learners, where supported), on, off."),
-    Option("--monitor-nice", int, None,
-           help="Lower the monitor process's CPU priority by N (0-19); default 10 with --clock realtime (the "
-                "world and learners meet their deadlines first on a shared machine), 0 with lockstep."),
+    Option("--monitor-nice", int, 0,
+           help="Lower the CPU priority of the monitor's aggregating thread by N (0-19), so that on a shared "
+                "machine the world and the learners are scheduled first (its Zenoh threads keep theirs)."),
     Option("--zenoh-config", Path,
            help="A Zenoh configuration file every process of the fleet starts from (transport settings such as "
                 "lowlatency; fleet sets the mode and endpoints)."),

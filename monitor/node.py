@@ -48,8 +48,9 @@ class MonitorNode:
     def __init__(self, session: zenoh.Session, run: str, out: Path, stop: threading.Event,
                  report_wait: float = 3.0, config_timeout: float = 30.0, dashboard_port: int | None = None,
                  dashboard_host: str = "127.0.0.1", resume: bool = False, dashboard_token: str | None = None,
-                 read_only: bool = False, record: bool = False) -> None:
+                 read_only: bool = False, record: bool = False, nice: int = 0) -> None:
         self.s, self.keys, self.run_id, self.stop = session, Keys(run), run, stop
+        self.nice = nice
         self.report_wait = report_wait
         self.cfg = fetch_config(session, self.keys, config_timeout, stop)
         self.ingest = Ingest(Metrics(float(self.cfg["world"]["tick_rate"])))
@@ -231,6 +232,8 @@ class MonitorNode:
             log.info("dashboard at %s", url.replace(token, "...") if given else url)
         subs.append(s.declare_queryable(k.status, lambda q: q.reply(k.status, encode("status", **self.status))))
         subs.append(s.liveliness().declare_token(k.alive_monitor))
+        if self.nice:
+            lower_thread_priority(self.nice)
         quiet_gc()
         try:
             last_flush = time.monotonic()
@@ -288,6 +291,17 @@ class MonitorNode:
         return summary
 
 
+def lower_thread_priority(nice: int) -> None:
+    """Lower the calling thread's CPU priority by ``nice`` (Linux: niceness is per thread, and
+    threads started earlier keep theirs), else the whole process's. The monitor's main thread
+    decodes and aggregates; its Zenoh threads, started before, keep receiving at the others'
+    priority, so the world's events (sent with BLOCK) never wait on a monitor put behind."""
+    try:
+        os.setpriority(os.PRIO_PROCESS, threading.get_native_id(), os.getpriority(os.PRIO_PROCESS, 0) + nice)
+    except (AttributeError, OSError):
+        os.nice(nice)
+
+
 def main(argv: list[str] | None = None) -> int:
     """`python -m fleet.monitor.node --run R --connect ... [--dashboard --port P]` (monitor/options.py)."""
     import sys
@@ -318,14 +332,12 @@ def run(a, stop: threading.Event) -> dict:
     nice = getattr(a, "nice", 0)
     if not 0 <= nice <= 19:
         raise ConfigError(f"--nice must be in 0-19, got {nice}")
-    if nice:
-        os.nice(nice)  # the monitor is not on the control loop's path: the world and learners go first
     conf = make_config("client", connect=a.connect, config_file=a.zenoh_config, connect_timeout=a.connect_timeout)
     with open_session(conf) as session:
         return MonitorNode(session, a.run, Path(a.out or f"runs/{a.run}"), stop,
                            dashboard_port=a.port if a.dashboard else None, dashboard_host=a.host,
                            resume=a.resume, dashboard_token=a.dashboard_token, read_only=a.read_only,
-                           record=a.record).run()
+                           record=a.record, nice=nice).run()
 
 
 if __name__ == "__main__":

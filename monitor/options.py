@@ -19,8 +19,9 @@ OPTIONS = (
     Option("--read-only", bool, help="The dashboard takes no commands; without a token it shows the fleet to "
                                      "anyone who reaches it, so it then serves loopback only."),
     Option("--resume", bool, help="Continue the run directory of a monitor that died (monitor-state.json)."),
-    Option("--nice", int, 0, help="Lower this process's CPU priority by N (0-19, os.nice): on a machine it "
-                                   "shares with the world and learners, they are scheduled first."),
+    Option("--nice", int, 0, help="Lower the CPU priority of the thread that aggregates by N (0-19): on a machine "
+                                   "it shares with the world and learners, they are scheduled first (its Zenoh "
+                                   "threads keep receiving at theirs)."),
     Option("--record", bool, help="Record the run's messages to <out>/run.mcap, for `fleet replay` and `fleet video` "
                                   "(a restarted monitor starts run-2.mcap)."),
 )

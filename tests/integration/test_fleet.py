@@ -337,44 +337,45 @@ def test_realtime_starts_with_a_barrier_tick(tmp_path, run_id, spawn):
     assert done["late"] < 60                    # and its second of silence was not 125 misses
 
 
-def _nice_of(pid: int) -> int:
-    return int(Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[16])  # field 19: nice
+def _nice_of(stat: Path) -> int:
+    return int(stat.read_text().rsplit(")", 1)[1].split()[16])  # field 19: nice
 
 
-@pytest.mark.parametrize("clock,extra,want", [("realtime", [], 10), ("lockstep", [], 0),
-                                              ("realtime", ["--monitor-nice", "3"], 3)])
-def test_the_monitor_yields_the_cpu_in_realtime(tmp_path, run_id, clock, extra, want):
-    """The monitor runs at nice 10 with --clock realtime (the world and the learners have the
-    deadlines), at the others' priority in lockstep, or as --monitor-nice says; the others stay
-    at nice 0, and the run is whole."""
-    p = subprocess.Popen(fleet_cmd("run", "--json", "--run", run_id, "--clock", clock, "--agents", "2",
+@pytest.mark.parametrize("extra,want", [([], 0), (["--monitor-nice", "10"], 10)])
+def test_the_monitor_s_aggregating_thread_can_yield_the_cpu(tmp_path, run_id, extra, want):
+    """--monitor-nice N lowers the priority of the monitor's main thread (which decodes and
+    aggregates) by N; its Zenoh threads (rx-*, tx-*), started before, and the world and the
+    agents stay at nice 0, and the run is whole."""
+    p = subprocess.Popen(fleet_cmd("run", "--json", "--run", run_id, "--clock", "realtime", "--agents", "2",
                                    "--obstacles", "20", "--duration", "3", "--no-dashboard", "--no-progress",
                                    "--out", str(tmp_path / "r"), *extra),
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         seen = {}
 
-        def both():
+        def running():
             for d in Path("/proc").iterdir():  # the run's processes: their command lines name its directory
                 cmd = _cmdline(d).decode(errors="replace")
                 if not d.name.isdigit() or str(tmp_path) not in cmd:
                     continue
-                pid = int(d.name)
                 for module in ("fleet.monitor.node", "fleet.world.node", "fleet.agent.node"):
                     if module in cmd:
                         try:
-                            seen[module] = _nice_of(pid)
+                            seen[module] = _nice_of(d / "stat")
+                            if module == "fleet.monitor.node":
+                                seen["zenoh"] = {_nice_of(t / "stat") for t in (d / "task").iterdir()
+                                                 if (t / "comm").read_text().startswith(("rx-", "tx-"))}
                         except (OSError, IndexError):
                             pass
-            return len(seen) == 3 and seen["fleet.monitor.node"] == want
+            return len(seen) == 4 and seen["fleet.monitor.node"] == want and seen["zenoh"]
 
-        wait_until(lambda: both() or p.poll() is not None, 60, f"a running fleet with its monitor at nice {want}")
+        wait_until(lambda: running() or p.poll() is not None, 60, f"a running fleet with its monitor at nice {want}")
         out, err = p.communicate(timeout=120)
     finally:
         p.kill()
     assert p.returncode == 0, err[-2000:]
     assert seen.get("fleet.monitor.node") == want, seen
-    assert seen["fleet.world.node"] == seen["fleet.agent.node"] == 0
+    assert seen["zenoh"] == {0} and seen["fleet.world.node"] == seen["fleet.agent.node"] == 0
     assert json.loads(out)["ticks"] == 375
 
 
