@@ -58,9 +58,11 @@ def nearest_objects(counts: np.ndarray, fb: np.ndarray, fd: np.ndarray, sensor_r
 
 
 def angle_distance_states(angle: np.ndarray, dist: np.ndarray, h: int, w: int, sensor_range: float) -> np.ndarray:
-    """Formulas (1) and (2), truncated and clamped: a' * W + d' (AngleDistanceEncoder.state)."""
-    a = np.clip((angle / 360.0 * (h - 1)).astype(np.int64), 0, h - 1)
-    d = np.clip((np.minimum(dist, sensor_range) / sensor_range * (w - 1)).astype(np.int64), 0, w - 1)
+    """Formulas (1) and (2), truncated and clamped: a' * W + d' (AngleDistanceEncoder.state).
+    Clamped before the truncation, which gives the same index for every finite value and keeps
+    a huge one (a forged scan's) from overflowing the cast."""
+    a = np.clip(angle / 360.0 * (h - 1), 0, h - 1).astype(np.int64)
+    d = np.clip(np.minimum(dist, sensor_range) / sensor_range * (w - 1), 0, w - 1).astype(np.int64)
     return a * w + d
 
 

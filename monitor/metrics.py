@@ -57,6 +57,10 @@ SERIES: dict[str, Callable[[Tally], float]] = {
 
 SERIES_HEADER = ("second", *SERIES, "cum_collisions", "cum_leaves", "cum_distance")
 
+#: From this many deciders in a tick on, their tallies are kept in a list for the next tick
+#: (the same deciders again: no lookups); below it, looking them up is cheaper than comparing.
+TALLY_CACHE_MIN = 64
+
 #: Most agents with a tally of their own: a world holds at most 100,000, so more ids than twice
 #: that (forged ones) are counted in the totals only, and the monitor's memory stays bounded.
 MAX_AGENTS_TRACKED = 200_000
@@ -142,8 +146,12 @@ class Metrics:
             t.distance += step * len(moved)
             t.agent_ticks += present
         get, agent = self.agents.get, self._agent  # (get first: the common case, no call)
-        for t in self._tallies_of(decided):
-            t.decisions += 1
+        if len(decided) >= TALLY_CACHE_MIN:
+            for t in self._tallies_of(decided):
+                t.decisions += 1
+        else:
+            for aid in decided:
+                (get(aid) or agent(aid)).decisions += 1
         for aid in collided:
             (get(aid) or agent(aid)).collisions += 1
         for aid in entered:
@@ -159,15 +167,18 @@ class Metrics:
         order (so every sum adds the same numbers in the same order)."""
         tot, sec = self.total, self._second(tick)
         ids = list(ids)
+        big = len(ids) >= TALLY_CACHE_MIN
+        get, agent = self.agents.get, self._agent
         # the totals' and the second's sums in locals: the same additions in the same order
         tot_sum, sec_sum, n, neg = tot.reward_sum, sec.reward_sum, 0, 0
-        for t, r in zip(self._tallies_of(ids) if len(ids) > 16 else [self.agents.get(a) or self._agent(a) for a in ids],
-                        rewards):
+        for aid, t, r in zip(ids, self._tallies_of(ids) if big else ids, rewards):
             if r is None:
                 continue
             tot_sum += r
             sec_sum += r
             n += 1
+            if not big:
+                t = get(aid) or agent(aid)
             t.reward_sum += r
             t.rewards += 1
             if r < 0:

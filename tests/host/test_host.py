@@ -60,6 +60,39 @@ def test_the_batch_stepper_answers_a_host_message_as_the_scalar_one(approach):
         assert scalar.steps(a) == batch.steps(b) > 0
 
 
+@pytest.mark.parametrize("approach", ["angle-distance", "cardinal"])
+def test_huge_finite_scans_are_taken_and_clamped_alike(approach):
+    # hsense's flat scans are checked finite from their exponent bits, so values near 1e308
+    # (which a sum would have refused) reach the learners: both steppers take them, clamp them
+    # to their states and answer the same, with finite tables
+    import math
+
+    from fleet.agent.carry import ScalarStepper
+    from fleet.host.batch import BatchStepper
+    from fleet.wire.learner_config import LearnerConfig
+    from fleet.wire.messages import decode, encode, f64_bytes
+    from fleet.wire.world_config import WorldConfig
+
+    world, config = WorldConfig().to_dict(), LearnerConfig(approach=approach)
+    scalar = ScalarStepper(_slots(config, 40, world))
+    batch = BatchStepper(config, _slots(config, 40, world), world)
+    big = 1.7976931348623157e308
+    scans = [([big], [5.0]), ([10.0], [big]), ([-big, big], [-big, 1e300]), ([359.0], [15.0])]
+    for t in range(12):
+        ids = list(range(40))
+        n, b, d = [], [], []
+        for k in ids:
+            sb, sd = scans[(k + t) % len(scans)]
+            n.append(len(sb))
+            b += sb
+            d += sd
+        m = decode("hsense", encode("hsense", t=t, ids=ids, n=n, b=f64_bytes(b), d=f64_bytes(d), f=[0] * 40))
+        assert scalar.step(m) == batch.step(m)
+    for aid in range(40):
+        q = batch.table(batch.slots[aid]).q
+        assert scalar.table(scalar.slots[aid]).q == q and all(map(math.isfinite, q))
+
+
 def test_a_host_s_batch_mode_is_checked():
     from fleet.host.node import stepper_for
 

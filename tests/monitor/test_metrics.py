@@ -4,7 +4,7 @@ import json
 
 import pytest
 
-from fleet.monitor.metrics import SERIES_HEADER, Metrics
+from fleet.monitor.metrics import SERIES_HEADER, TALLY_CACHE_MIN, Metrics
 from fleet.monitor.summary import run_digest
 
 
@@ -117,10 +117,10 @@ def test_many_deciders_tick_after_tick_count_as_one_by_one():
 
     rng = random.Random(4)
     fast, slow = Metrics(tick_rate=10), Metrics(tick_rate=10)
-    ids = list(range(40))
+    ids = list(range(TALLY_CACHE_MIN))
     for t in range(120):
-        if rng.random() < 0.4:
-            ids = rng.sample(range(60), rng.randint(17, 50))   # new ones, a new order, some gone
+        if rng.random() < 0.4:                                  # new ones, a new order, some gone,
+            ids = rng.sample(range(200), rng.randint(TALLY_CACHE_MIN - 20, 150))   # some below the cache's size
         rewards = [rng.choice([-10.0, 10.0, 0.1, 55.5, None]) for _ in ids]
         fast.record_tick(t, list(ids), [], [], [], list(ids), 1.0)
         fast.record_rewards(t, list(ids), rewards)
@@ -129,4 +129,4 @@ def test_many_deciders_tick_after_tick_count_as_one_by_one():
             if r is not None:
                 slow.record_reward(aid, t, r)
     assert fast.agents == slow.agents and fast.total == slow.total    # every counter and sum, to the bit
-    assert fast.total.rewards > 0 and len(fast.agents) == 60
+    assert fast.total.rewards > 0 and len(fast.agents) == len(slow.agents) > 150
