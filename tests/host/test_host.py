@@ -60,6 +60,7 @@ def test_the_batch_stepper_answers_a_host_message_as_the_scalar_one(approach):
         assert scalar.steps(a) == batch.steps(b) > 0
 
 
+@pytest.mark.filterwarnings("ignore:overflow encountered:RuntimeWarning")  # a huge offset's square: inf, not kept
 @pytest.mark.parametrize("approach", ["angle-distance", "cardinal"])
 def test_huge_finite_scans_are_taken_and_clamped_alike(approach):
     # hsense's flat scans are checked finite from their exponent bits, so values near 1e308
