@@ -206,8 +206,7 @@ def run_fleet(spec: RunSpec, listen: str | None = None, stop: threading.Event | 
     if dashboard_port == 0:
         dashboard_port = free_port()
     fleet = Fleet(spec, listen, zenoh_config, join_timeout, agent_timeout, dashboard_port, agents_per_process,
-                  dashboard_token, read_only, record, batch,
-                  monitor_nice)
+                  dashboard_token, read_only, record, batch, monitor_nice)
     prog = Progress(spec.total_ticks, spec.world.tick_rate, enabled=progress)
     carriers = len(range(0, spec.world.n_agents, fleet.agents_per_process))
     what = (f"{spec.world.n_agents} agent processes" if fleet.agents_per_process == 1
