@@ -273,7 +273,7 @@ def bench_scale(quick: bool, inproc_25: float, say=print) -> dict:
                             "rss_mb": h["rss_mb"], "digest_equal": h["digest"] == s["digest"]}
         largest, tried = None, []
         for n in (1000, 1500, 2000, 3000):
-            # on 2 learner hosts: on 2 cores, fewer and bigger hosts miss less (docs/performance.md)
+            # on 2 learner hosts: at 2,000 agents, 2 hosts of 1,000 missed less than 4 of 500 (docs/performance.md)
             say(f"scale: largest realtime fleet on 2 learner hosts: trying {n} agents, 30 s ...")
             r = realtime(n, 30.0, *paper_density(n)[2:], "--agents-per-process", str(-(-n // 2)))
             tried.append({"agents": n, "hosts": 2, "miss_rate": r["miss_rate"]})

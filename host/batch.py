@@ -276,32 +276,30 @@ class BatchStepper:
             slot.learner.q = None  # the batch holds the table now
         self.slots = slots
         self.follows = {slot.id: slot.follow for slot in order}
-        # the last tick's ids, their followers and their rows: a tick with the same deciders
-        # (most of them) looks nothing up again
-        self._seen_ids, self._followers = None, []
-        self._rows_ids, self._rows = None, None
-
-    def _rows_of(self, ids: list) -> np.ndarray:
-        if ids != self._rows_ids:
-            rows = self.rows
-            self._rows_ids, self._rows = list(ids), np.array([rows[a] for a in ids], dtype=np.int64)
-        return self._rows
+        # the last tick's ids, their followers and (once all were taken) their rows: a tick with
+        # the same deciders (most of them) looks nothing up again
+        self._ids, self._followers, self._rows = None, [], None
 
     def step(self, m: dict) -> tuple[list, list, list, list, int]:
         t, e = m["t"], m.get("e")
         ids = m["ids"]
-        if ids != self._seen_ids:
-            self._seen_ids, self._followers = list(ids), list(map(self.follows.get, ids))
+        if ids != self._ids:
+            self._ids, self._followers, self._rows = list(ids), list(map(self.follows.get, ids)), None
         ok = take_all(self._followers, t, e)  # (in order: as the scalar stepper)
         fb, fd = np.frombuffer(m["b"], dtype="<f8"), np.frombuffer(m["d"], dtype="<f8")
         cnt = np.array(m["n"], dtype=np.int64)
         rejected = ok.count(False)  # not ours, or a stale, repeated or absurdly future tick
-        if rejected:
+        if rejected:  # (rare: its rows are not kept)
             cnt, fb, fd = keep_scans(np.array(ok, dtype=bool), cnt, fb, fd)
             ids = [aid for aid, good in zip(ids, ok) if good]
             if not ids:
                 return [], [], [], [], rejected
-        acts, rewards, states = self.batch.step(self._rows_of(ids), cnt, fb, fd)
+            rows = np.array([self.rows[a] for a in ids], dtype=np.int64)
+        else:
+            if self._rows is None:
+                self._rows = np.array([self.rows[a] for a in ids], dtype=np.int64)
+            rows = self._rows
+        acts, rewards, states = self.batch.step(rows, cnt, fb, fd)
         return ids, acts, rewards, states, rejected
 
     def table(self, slot) -> QTable:
