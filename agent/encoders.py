@@ -12,6 +12,7 @@ import math
 from collections import namedtuple
 
 from fleet.wire.actions import WAIT, turn_sign
+from fleet.wire.arith import atan2_deg, cos_sin_deg
 from fleet.wire.errors import ConfigError
 
 # Plain namedtuples and classes, not dataclasses: importing dataclasses (and inspect) costs
@@ -24,32 +25,27 @@ Motion = namedtuple("Motion", ["speed", "turn_deg"], defaults=[1.0, 10.0])
 # ``state(obs) -> int``, ``lookahead(obs, action, motion) -> obs`` and ``reward(obs) -> float``.
 
 
-_MOVES: dict = {}  # (action, motion) -> _step's result: a learner's motion never changes
+def _step(action: int, motion: Motion) -> tuple[float, float]:
+    """The agent's move for an action: (its turn in degrees, clockwise; the step it then
+    takes along its new heading, 0 for Wait)."""
+    return turn_sign(action) * motion.turn_deg, (0.0 if action == WAIT else motion.speed)
 
 
-def _step(action: int, motion: Motion) -> tuple[float, float, float]:
-    """The agent's move for an action, in its current frame: (turn rad, dx, dy)."""
-    move = _MOVES.get((action, motion))
-    if move is None:
-        turn = math.radians(turn_sign(action) * motion.turn_deg)
-        move = (turn, 0.0, 0.0) if action == WAIT else (turn, motion.speed * math.cos(turn),
-                                                         motion.speed * math.sin(turn))
-        if len(_MOVES) < 64:
-            _MOVES[(action, motion)] = move
-    return move
-
-
-def _relative(b_deg: float, d: float, turn: float, mx: float, my: float) -> tuple[float, float]:
-    """Bearing and distance of a point seen at (b, d) after turning by ``turn`` and moving
-    to (mx, my): formulas (3) and (4), with a signed clockwise bearing."""
-    b = math.radians(b_deg)
-    ox = d * math.cos(b) - mx      # D_{t+1} = O - (x, y)_{t+1}        (3)
-    oy = d * math.sin(b) - my
-    d1 = math.sqrt(ox * ox + oy * oy)  # d_{t+1} = sqrt(x_D^2 + y_D^2)   (4), literally: the batch
-    #                                    learners compute the same with numpy, bit for bit
+def _relative(b_deg: float, d: float, turn: float, v: float) -> tuple[float, float]:
+    """Bearing and distance of a point seen at (b, d) after turning by ``turn`` degrees and
+    stepping ``v`` px along the new heading: formulas (3) and (4), written in the frame of
+    the new V (x along it), where the point lies at d (cos, sin)(b - turn) and the agent at
+    (v, 0). Portable arithmetic only (fleet.wire.arith): the batch learners compute the same
+    with numpy, bit for bit."""
+    c, s = cos_sin_deg(b_deg - turn)
+    ox = d * c - v                     # D_{t+1} = O - (x, y)_{t+1}          (3)
+    oy = d * s
+    d1 = math.sqrt(ox * ox + oy * oy)  # d_{t+1} = sqrt(x_D^2 + y_D^2)     (4)
     if ox == 0.0 and oy == 0.0:
-        return 0.0, d1  # on the point itself: bearing 0 (atan2 would read the zeros' signs)
-    a1 = (math.degrees(math.atan2(oy, ox) - turn)) % 360.0  # angle from the new V, clockwise
+        return 0.0, d1  # on the point itself: bearing 0
+    a1 = atan2_deg(oy, ox)             # a_{t+1}: the angle from the new V, clockwise
+    if a1 < 0.0:
+        a1 += 360.0
     if a1 >= 360.0:
         a1 = 0.0
     return a1, d1
@@ -109,8 +105,8 @@ class AngleDistanceEncoder:
         Wait neither turns nor moves: its prediction is the observation itself."""
         if not obs.seen or action == WAIT:
             return obs
-        turn, mx, my = _step(action, motion)
-        a1, d1 = _relative(obs.angle, obs.distance, turn, mx, my)
+        turn, v = _step(action, motion)
+        a1, d1 = _relative(obs.angle, obs.distance, turn, v)
         if d1 >= self.sensor_range:
             return self._none
         return Nearest(a1, d1, True)
@@ -239,10 +235,10 @@ class CardinalEncoder:
             return Partitions(c[1:] + c[:1], (), (), a[1:] + a[:1] if a else ())  # right: Right -> Front
         if action == WAIT:
             return obs  # no turn, no move: the same scan
-        turn, mx, my = _step(action, motion)
+        turn, v = _step(action, motion)
         bs, ds = [], []
         for b0, d0 in zip(obs.bearings, obs.distances):
-            a1, d1 = _relative(b0, d0, turn, mx, my)
+            a1, d1 = _relative(b0, d0, turn, v)
             bs.append(a1)
             ds.append(d1)
         counts, agents = self._bin(bs, obs.kinds if self.second_sensor else None)

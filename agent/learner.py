@@ -116,8 +116,8 @@ class SarsaLearner:
         if a is None:
             a = self.pending = self.choose(s)
         if seen and a != WAIT:                           # lookahead: (3), (4); Wait keeps the observation
-            turn, mx, my = _step(a, self.motion)
-            ang, dist = _relative(ang, dist, turn, mx, my)
+            turn, v = _step(a, self.motion)
+            ang, dist = _relative(ang, dist, turn, v)
             if dist >= rng_:
                 ang, dist = 0.0, rng_
         ai, di = int(ang / 360.0 * (h - 1)), int(min(dist, rng_) / rng_ * (w - 1))
@@ -160,7 +160,8 @@ class ExpectedSarsaLearner(SarsaLearner):
         q, base, acts = self.q.q, s1 * N_ACTIONS, self.actions
         eps = self.config.exploration
         greedy = max(q[base + a] for a in acts)     # the greedy action's value (whichever wins a tie)
-        expected = sum(q[base + a] for a in acts) * (eps / len(acts)) + (1.0 - eps) * greedy
+        # (fsum: exactly rounded on every Python; sum() of floats changed in 3.12)
+        expected = math.fsum(q[base + a] for a in acts) * (eps / len(acts)) + (1.0 - eps) * greedy
         return r + self.config.gamma * expected
 
 

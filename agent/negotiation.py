@@ -40,6 +40,7 @@ import math
 from collections import namedtuple
 
 from fleet.wire.actions import TURN_RIGHT, WAIT, turn_sign
+from fleet.wire.arith import R2D, directions_of, turn_table
 from fleet.wire.messages import Advice
 
 #: One agent's claim for the next tick: id, the tick it decided, where it is, where it goes.
@@ -77,18 +78,21 @@ def listen_cells(pose, nxt, radius: float, speed: float, size: float) -> set[tup
 def near(intents, pose, radius: float, speed: float) -> list[Intent]:
     """The intents of neighbours within ``reach`` of ``pose``: the only ones that can matter
     (so the set an agent hears beyond them, which depends on timing, never does)."""
-    r2 = reach(radius, speed) ** 2
+    r2 = reach(radius, speed) * reach(radius, speed)
     x, y = pose[0], pose[1]
-    return [i for i in intents if (i.x - x) ** 2 + (i.y - y) ** 2 <= r2]
+    return [i for i in intents if (i.x - x) * (i.x - x) + (i.y - y) * (i.y - y) <= r2]
 
 
 def next_position(x: float, y: float, heading: float, action: int, speed: float, turn_deg: float) -> tuple[float, float]:
     """Where ``action`` takes an agent at (x, y) heading ``heading`` (radians): the world's own
-    step (world/sim.py: turn, then move by ``speed`` unless Wait)."""
+    step (world/sim.py: turn by whole steps, then move by ``speed`` along the new heading's
+    tabled vector unless Wait). The odometry's heading is k turn steps; rounding recovers k."""
     if action == WAIT:
         return x, y
-    h = heading + math.radians(turn_sign(action) * turn_deg)
-    return x + speed * math.cos(h), y + speed * math.sin(h)
+    n = directions_of(turn_deg)
+    k = (round(heading * R2D / turn_deg) + turn_sign(action)) % n
+    cos_t, sin_t = turn_table(n)
+    return x + speed * cos_t[k], y + speed * sin_t[k]
 
 
 class Negotiator:
@@ -114,8 +118,8 @@ class Negotiator:
             if it.id >= self.id:
                 continue  # no priority over this agent
             ex, ey = 2.0 * it.nx - it.x, 2.0 * it.ny - it.y  # one more step along its claim
-            d1 = (mx - ex) ** 2 + (my - ey) ** 2
-            if d1 < r2 and d1 < (x - ex) ** 2 + (y - ey) ** 2:
+            d1 = (mx - ex) * (mx - ex) + (my - ey) * (my - ey)  # (products: ``**`` is libm's pow)
+            if d1 < r2 and d1 < (x - ex) * (x - ex) + (y - ey) * (y - ey):
                 self.yields += 1
                 return WAIT if self.wait_enabled else TURN_RIGHT
         return action

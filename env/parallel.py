@@ -40,7 +40,7 @@ from fleet.host.batch import angle_distance_states, cardinal_states, nearest_obj
 from fleet.wire.errors import ConfigError
 from fleet.wire.world_config import WorldConfig, parse_size
 from fleet.world.render import draw_world
-from fleet.world.sim import World
+from fleet.world.sim import World, heading_vectors
 
 #: `fleet run`'s option names for world settings, and the WorldConfig fields they set.
 OPTION_FIELDS = {"agents": "n_agents", "obstacles": "n_obstacles", "wait": "wait_enabled", "turn": "turn_deg"}
@@ -197,7 +197,8 @@ class FleetParallelEnv(ParallelEnv):
         (cos, sin), agent by agent."""
         w = self.world
         pos = w.pos / np.array([w.width, w.height])
-        return np.column_stack([pos, np.cos(w.heading), np.sin(w.heading)]).astype(np.float32).ravel()
+        cos_h, sin_h = heading_vectors(w.directions)  # (the headings' tabled vectors: portable)
+        return np.column_stack([pos, cos_h[w.turns], sin_h[w.turns]]).astype(np.float32).ravel()
 
     def render(self):
         if self.render_mode != "rgb_array" or self.world is None:

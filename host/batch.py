@@ -3,10 +3,9 @@
 Bit for bit the learners of `agent.learner` (the tests compare them step by step): each
 learner keeps its own generator, drawn in the same order; observations, states, greedy
 choices, rewards and the update are computed with the same IEEE operations in the same order,
-only over arrays. The look-ahead's transcendental functions (cos, sin, atan2 of formulas 3
-and 4) go through ``math`` (libm) element by element, since numpy's SIMD versions may differ
-in the last bit (its arctan2 does in about 2% of cases on this machine); the arithmetic
-around them, correctly rounded either way, is numpy's. Supported: the angle-distance approach, and the
+only over arrays. The look-ahead's trigonometry (formulas 3 and 4) is fleet.wire.arith's
+portable one, whose array form gives the scalar form's bits (libm's and numpy's functions
+differ between machines). Supported: the angle-distance approach, and the
 cardinal approach with the paper's look-ahead; other configurations use the scalar learners.
 
 numpy is for learner hosts (gateway computers); the one-learner agent process stays lean
@@ -15,7 +14,6 @@ and never imports this module.
 
 from __future__ import annotations
 
-import math
 import random
 from hashlib import sha256  # OpenSSL's: 5x CPython's builtin one here (a host may afford its RSS)
 
@@ -24,10 +22,12 @@ import numpy as np
 from fleet.agent.encoders import Motion, _step, make_encoder
 from fleet.agent.qtable import QTable
 from fleet.wire.actions import ACTIONS, KEEP_GOING, N_ACTIONS, WAIT
+from fleet.wire.arith import ArrayMath
 from fleet.wire.learner_config import LearnerConfig, greedy_order
 from fleet.wire.messages import take_all
 
 _RANDOM = random.Random.random
+_MATH = ArrayMath(np)
 _LEFT_TURN = [3, 0, 1, 2]   # Fig. 5: a left turn brings Left to the Front (F, R, B, L) <- (L, F, R, B)
 _RIGHT_TURN = [1, 2, 3, 0]  # a right turn brings Right to the Front: (R, B, L, F)
 
@@ -144,8 +144,8 @@ class BatchLearners:
         self.greedy = greedy_order(config)            # Algorithm 1's scan order (ties)
         self._greedy = np.array(self.greedy, dtype=np.int64)
         self._greedy_is_codes = list(self.greedy) == list(range(N_ACTIONS))  # (no reordering needed)
-        moves = [_step(a, motion) for a in ACTIONS]  # (turn, dx, dy) of each action code
-        self._turn, self._mx, self._my = (np.array([m[i] for m in moves]) for i in range(3))
+        moves = [_step(a, motion) for a in ACTIONS]  # (turn in degrees, step) of each action code
+        self._turn, self._v = (np.array([m[i] for m in moves]) for i in range(2))
         self.sensor_range = float(sensor_range)
         self._mine_of, self._mine = None, []  # the rows of the last _choose, and their generators
 
@@ -223,15 +223,13 @@ class BatchLearners:
             js = np.nonzero(seen & (a != WAIT))[0]
             if len(js):                                   # formulas (3) and (4) for those that see
                 act = a[js]
-                turn, mx, my = self._turn[act], self._mx[act], self._my[act]
-                b = np.radians(angle[js]).tolist()
-                n = len(b)
-                # the transcendental functions through math (libm), as the scalar learner calls
-                # them: numpy's SIMD versions may differ in the last bit; the arithmetic in numpy
-                ox = dist[js] * np.fromiter(map(math.cos, b), float, n) - mx
-                oy = dist[js] * np.fromiter(map(math.sin, b), float, n) - my
+                c, sn = _MATH.cos_sin_deg(angle[js] - self._turn[act])  # (encoders._relative)
+                dj = dist[js]
+                ox = dj * c - self._v[act]
+                oy = dj * sn
                 dd = np.sqrt(ox * ox + oy * oy)
-                ang = np.degrees(np.fromiter(map(math.atan2, oy.tolist(), ox.tolist()), float, n) - turn) % 360.0
+                ang = _MATH.atan2_deg(oy, ox)
+                ang[ang < 0.0] += 360.0
                 ang[ang >= 360.0] = 0.0
                 ang[(ox == 0.0) & (oy == 0.0)] = 0.0      # on the point itself: bearing 0
                 keep = dd < R

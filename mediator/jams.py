@@ -15,11 +15,18 @@ from __future__ import annotations
 
 import math
 
+from fleet.wire.arith import cos_sin_deg
 from fleet.wire.messages import Advice
 
 #: The mediator's defaults: a jam is 3+ agents within 30 px of each other, half of them
 #: stuck (moved under 2 px between snapshots); its advice holds 25 ticks (0.2 s at 125 Hz).
 RADIUS, MIN_SIZE, STUCK_PX, HOLD = 30.0, 3, 2.0, 25
+
+
+def _dist2(p, q) -> float:
+    """The squared distance of two points, in products (``**`` goes through libm's pow)."""
+    dx, dy = p[0] - q[0], p[1] - q[1]
+    return dx * dx + dy * dy
 
 
 def groups(ids: list[int], xy: list, radius: float) -> list[list[int]]:
@@ -42,7 +49,7 @@ def groups(ids: list[int], xy: list, radius: float) -> list[list[int]]:
             for j in (-1, 0, 1):
                 for b in cells.get((cx + i, cy + j), ()):
                     for a in members:
-                        if a < b and (xy[a][0] - xy[b][0]) ** 2 + (xy[a][1] - xy[b][1]) ** 2 < r2:
+                        if a < b and _dist2(xy[a], xy[b]) < r2:
                             ra, rb = root(a), root(b)
                             if ra != rb:
                                 parent[max(ra, rb)] = min(ra, rb)
@@ -73,19 +80,19 @@ class Mediator:
             for aid in g:
                 k = index[aid]
                 p = prev.get(aid)
-                if waiting[k] or (p is not None and math.dist(p, xy[k]) < self.stuck_px):
+                if waiting[k] or (p is not None and _dist2(p, xy[k]) < self.stuck_px * self.stuck_px):
                     stuck += 1
             if 2 * stuck < len(g):
                 continue  # a group passing by, not a jam
-            cx = sum(xy[index[a]][0] for a in g) / len(g)
-            cy = sum(xy[index[a]][1] for a in g) / len(g)
+            cx = math.fsum(xy[index[a]][0] for a in g) / len(g)  # (fsum: exactly rounded, as sum()
+            cy = math.fsum(xy[index[a]][1] for a in g) / len(g)  # of floats is not on every Python)
             best, score = g[0], -math.inf
             for aid in g:
                 k = index[aid]
                 ox, oy = xy[k][0] - cx, xy[k][1] - cy
-                norm = math.hypot(ox, oy)
-                h = math.radians(heading_deg[k])
-                s = (math.cos(h) * ox + math.sin(h) * oy) / norm if norm > 0 else -1.0
+                norm = math.sqrt(ox * ox + oy * oy)
+                c, sn = cos_sin_deg(heading_deg[k])
+                s = (c * ox + sn * oy) / norm if norm > 0 else -1.0
                 if s > score:
                     best, score = aid, s
             go.append(best)

@@ -13,6 +13,7 @@ import math
 import re
 from dataclasses import dataclass
 
+from fleet.wire.arith import directions_of
 from fleet.wire.errors import ConfigError
 
 #: Largest environment side we accept, in pixels: far beyond any experiment, small enough
@@ -93,8 +94,12 @@ class WorldConfig:
                               f"{self.agent_size:g} px); give a larger --size or fewer --agents")
         if not 1 <= self.wait_ticks <= 1_000_000:
             raise ConfigError(f"wait_ticks must be in 1-1000000, got {self.wait_ticks}")
-        if not _finite(self.turn_deg) or not (0 < self.turn_deg < 180):
-            raise ConfigError(f"turn_deg must be in (0, 180), got {self.turn_deg!r}")
+        if not _finite(self.turn_deg):
+            raise ConfigError(f"turn_deg must be a finite number of degrees, got {self.turn_deg!r}")
+        try:  # headings live on the lattice of whole turn steps (docs/protocol.md, "Arithmetic")
+            directions_of(self.turn_deg)
+        except ValueError as e:
+            raise ConfigError(f"turn_deg: {e}") from None
         if not _finite(self.collision_distance) or not (0 < self.collision_distance <= self.sensor_range):
             raise ConfigError(
                 f"collision_distance must be in (0, sensor_range={self.sensor_range:g}], "
@@ -108,6 +113,11 @@ class WorldConfig:
                 raise ConfigError(f"{name} must be true or false, got {getattr(self, name)!r}")
         if not isinstance(self.seed, int) or isinstance(self.seed, bool) or not 0 <= self.seed < 2**63:
             raise ConfigError(f"seed must be an integer in [0, 2^63), got {self.seed!r}")
+
+    @property
+    def directions(self) -> int:
+        """How many headings an agent can have: 360 / turn_deg (the turn steps of a full turn)."""
+        return directions_of(self.turn_deg)
 
     def replace(self, **changes: object) -> "WorldConfig":
         """A copy with some fields changed (validated)."""

@@ -7,8 +7,11 @@ Pure and I/O-free (numpy only). One tick is always::
     events = world.step(actions)     # rotate, translate / freeze, leaves and respawns
 
 Frame conventions (docs/paper.md): screen coordinates, x to the right and y down, so an
-angle that grows turns clockwise on screen. A heading theta is the direction of the
-constant-speed vector V. A bearing is measured clockwise from the heading, in [0, 360).
+angle that grows turns clockwise on screen. A heading is the direction of the
+constant-speed vector V: a whole number of turn steps (``turns``, k * turn_deg degrees), so
+that V is read from a table of correctly rounded constants and every machine moves an agent
+to the same bit (docs/protocol.md, "Arithmetic"). A bearing is measured clockwise from the
+heading, in [0, 360), by ``fleet.wire.arith``'s portable arctangent.
 Distances run from the agent's centre to the object's centre by default, as formulas (3)
 and (4) read (``distance="centre"``); with ``distance="surface"`` they run to the nearest point
 of the object's disc (obstacles are discs, other agents discs of radius agent_size / 2),
@@ -27,6 +30,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from fleet.wire.actions import KEEP_GOING, N_ACTIONS, TURN_LEFT, TURN_RIGHT, WAIT
+from fleet.wire.arith import D2R, ArrayMath, turn_table
 from fleet.wire.errors import CommandError, ConfigError, Stopped
 from fleet.wire.world_config import WorldConfig
 
@@ -79,13 +83,21 @@ def wrap_degrees(b: np.ndarray) -> np.ndarray:
 _NEIGHBOURS = np.array([(i, j) for i in (-1, 0, 1) for j in (-1, 0, 1)], dtype=np.int64)
 
 
+#: Each action's turn in steps, indexed by the action (World.step): left is anticlockwise.
+_TURN_STEPS = np.zeros(N_ACTIONS, dtype=np.int64)
+_TURN_STEPS[TURN_LEFT], _TURN_STEPS[TURN_RIGHT] = -1, 1
+_TURN_STEPS.flags.writeable = False
+
+#: The portable trigonometry over numpy arrays (fleet.wire.arith).
+ARRAY_MATH = ArrayMath(np)
+
+
 @functools.lru_cache(maxsize=8)
-def _turn_table(step_rad: float) -> np.ndarray:
-    """Each action's turn in radians, indexed by the action (World.step); read-only."""
-    t = np.zeros(N_ACTIONS)
-    t[TURN_LEFT], t[TURN_RIGHT] = -step_rad, step_rad
-    t.flags.writeable = False
-    return t
+def heading_vectors(directions: int) -> tuple[np.ndarray, np.ndarray]:
+    """cos and sin of each heading k * 360 / directions, correctly rounded; read-only."""
+    c, s = (np.array(v) for v in turn_table(directions))
+    c.flags.writeable = s.flags.writeable = False
+    return c, s
 
 
 #: The action of an agent that decided and sent none (World.step): keeps going, counted missing.
@@ -120,7 +132,8 @@ class _AgentHash:
         if not near:
             return True
         q = np.array(near)
-        return bool((np.hypot(q[:, 0] - x, q[:, 1] - y) - self.half).min() >= margin)
+        dx, dy = q[:, 0] - x, q[:, 1] - y
+        return bool((np.sqrt(dx * dx + dy * dy) - self.half).min() >= margin)
 
 
 #: Largest radius an obstacle added at run time may have, in pixels.
@@ -146,6 +159,7 @@ class Sensing:
         #: per scan, how many of its first entries are obstacles (the rest are agents)
         self.n_obstacles = n_obstacles
         #: with odometry (WorldConfig.odometry), each scanned agent's [x, y, heading (rad)]
+        #: (the heading is k turn steps, k * turn_deg * D2R: a learner recovers k by rounding)
         self.poses: list | None = None
         self._lists = None
 
@@ -251,16 +265,18 @@ class World:
         # Agents, by slot; ids are the agents' names on the network.
         self.ids: list[int] = []
         self._slot: dict[int, int] = {}
+        self.directions = config.directions  # headings: k turn steps, 0 <= k < directions
+        self._cos, self._sin = heading_vectors(self.directions)
         self.pos = np.zeros((0, 2))
-        self.heading = np.zeros(0)          # radians, clockwise on screen
+        self.turns = np.zeros(0, dtype=np.int64)  # heading in turn steps, clockwise on screen
         self.start_pos = np.zeros((0, 2))
-        self.start_heading = np.zeros(0)
+        self.start_turns = np.zeros(0, dtype=np.int64)
         self.frozen = np.zeros(0, dtype=np.int64)  # ticks left in a Wait
         self.colliding = np.zeros(0, dtype=bool)   # at its last decision step
         self.respawned = np.zeros(0, dtype=bool)   # since its last decision step
         self._sensed: Sensing | None = None
         self._nearest: np.ndarray = np.zeros(0)
-        self._departed: dict[int, tuple[np.ndarray, float]] = {}  # start poses of agents that left
+        self._departed: dict[int, tuple[np.ndarray, int]] = {}  # start poses of agents that left
         ids = range(config.n_agents) if agent_ids is None else agent_ids
         self.check_room(len(ids))  # a density at which free spots cannot exist: refused before placing
         self._place(ids, stop)
@@ -281,8 +297,11 @@ class World:
         s = self.config.border_spacing
         nx = max(1, int(round(self.width / s)))
         ny = max(1, int(round(self.height / s)))
-        xs = np.linspace(0.0, self.width, nx + 1)
-        ys = np.linspace(0.0, self.height, ny + 1)[1:-1]
+        # k * (side / n), the last exactly the side (np.linspace's own steps, written out: its
+        # code is numpy's to change between releases)
+        xs = np.arange(nx + 1) * (self.width / nx)
+        xs[-1] = self.width
+        ys = (np.arange(ny + 1) * (self.height / ny))[1:-1]
         pts = np.concatenate([
             np.column_stack([xs, np.zeros_like(xs)]),
             np.column_stack([xs, np.full_like(xs, self.height)]),
@@ -330,7 +349,8 @@ class World:
                 raise CommandError("remove needs an obstacle id or a finite position (x, y)")
             if self.n_obstacles == 0:
                 raise CommandError("there is no obstacle to remove")
-            d = np.hypot(self.obs_xy[:, 0] - x, self.obs_xy[:, 1] - y) - self.obs_r
+            dx, dy = self.obs_xy[:, 0] - x, self.obs_xy[:, 1] - y
+            d = np.sqrt(dx * dx + dy * dy) - self.obs_r
             k = int(np.argmin(d))
             if d[k] > within:
                 raise CommandError(f"no obstacle within {within:g} px of ({x:g}, {y:g})")
@@ -439,7 +459,8 @@ class World:
         row, pos = ragged_ranges(start[c], cnt)
         if len(pos):
             k = flat[pos]
-            d = np.hypot(self.obs_xy[k, 0] - xs[row], self.obs_xy[k, 1] - ys[row]) - self.obs_r[k]
+            dx, dy = self.obs_xy[k, 0] - xs[row], self.obs_xy[k, 1] - ys[row]
+            d = np.sqrt(dx * dx + dy * dy) - self.obs_r[k]
             nz = np.flatnonzero(cnt)
             out[nz] = np.minimum.reduceat(d, (np.cumsum(cnt) - cnt)[nz])
         return out
@@ -548,7 +569,7 @@ class World:
             else:
                 rng = self._agent_rng(agent_id)
                 p = self._free_spot(rng, near)
-                theta = float(rng.uniform(0.0, 2 * math.pi))
+                theta = int(rng.integers(self.directions))  # a heading of the lattice, uniformly
             near.add(p)
             new_ids.append(agent_id)
             spots.append(p)
@@ -562,8 +583,8 @@ class World:
         xy = np.array(spots).reshape(n, 2)
         self.pos = np.concatenate([self.pos, xy])
         self.start_pos = np.concatenate([self.start_pos, xy])
-        self.heading = np.concatenate([self.heading, headings])
-        self.start_heading = np.concatenate([self.start_heading, headings])
+        self.turns = np.concatenate([self.turns, np.array(headings, dtype=np.int64)])
+        self.start_turns = np.concatenate([self.start_turns, np.array(headings, dtype=np.int64)])
         self.frozen = np.concatenate([self.frozen, np.zeros(n, dtype=np.int64)])
         self.colliding = np.concatenate([self.colliding, np.zeros(n, dtype=bool)])
         self.respawned = np.concatenate([self.respawned, np.zeros(n, dtype=bool)])
@@ -583,10 +604,10 @@ class World:
         if agent_id not in self._slot:
             raise CommandError(f"no agent {agent_id} in the world")
         k = self._slot.pop(agent_id)
-        self._departed[agent_id] = (self.start_pos[k].copy(), float(self.start_heading[k]))
+        self._departed[agent_id] = (self.start_pos[k].copy(), int(self.start_turns[k]))
         self.ids.pop(k)
-        keep = np.arange(len(self.heading)) != k
-        for name in ("pos", "start_pos", "heading", "start_heading", "frozen", "colliding", "respawned"):
+        keep = np.arange(len(self.turns)) != k
+        for name in ("pos", "start_pos", "turns", "start_turns", "frozen", "colliding", "respawned"):
             setattr(self, name, getattr(self, name)[keep])
         self._slot = {aid: i for i, aid in enumerate(self.ids)}
         self._sensed = None
@@ -686,9 +707,20 @@ class World:
             self._sensed.poses = self.poses_of(deciding)
         return self._sensed
 
+    @property
+    def heading(self) -> np.ndarray:
+        """Each agent's heading in radians (k turn steps * turn_deg * D2R), for viewers and
+        odometry; the world's own state is ``turns``."""
+        return self.heading_deg * D2R
+
+    @property
+    def heading_deg(self) -> np.ndarray:
+        """Each agent's heading in degrees, k turn steps * turn_deg."""
+        return self.turns * float(self.config.turn_deg)
+
     def poses_of(self, slots: np.ndarray) -> list:
         """[x, y, heading in radians] of the agents in ``slots``: their odometry."""
-        return np.column_stack((self.pos[slots], self.heading[slots])).tolist()
+        return np.column_stack((self.pos[slots], self.turns[slots] * float(self.config.turn_deg) * D2R)).tolist()
 
     def sense_all(self) -> tuple[Sensing, Sensing]:
         """``sense()`` and ``look()`` of every agent in one scan: (the deciding agents' Sensing,
@@ -782,7 +814,9 @@ class World:
         row = at // w
         d = dist.ravel()[at]
         dx, dy = x.ravel()[at], y.ravel()[at]
-        b = np.degrees(np.arctan2(dy, dx) - self.heading[deciding][row]) % 360.0
+        b = ARRAY_MATH.atan2_deg(dy, dx)
+        b -= self.turns[deciding][row] * float(cfg.turn_deg)
+        wrap_degrees(b)
         b[b >= 360.0] = 0.0  # -tiny % 360 rounds up to 360.0
         b[(dx == 0.0) & (dy == 0.0)] = 0.0  # on the object's centre: bearing 0, not the zeros' signs
         counts = np.bincount(row, minlength=n_dec)
@@ -804,7 +838,7 @@ class World:
         n_dec = len(deciding)
         p = self.pos[deciding]
         px, py = p[:, 0], p[:, 1]
-        theta = self.heading[deciding]
+        theta = self.turns[deciding] * float(cfg.turn_deg)  # headings in degrees
         rng_ = cfg.sensor_range
         # obstacles: pairs from the grid (``pos``: into the grid's lists, ``_index_coords``)
         cell, gx, gy, start, count, flat = self._index()
@@ -844,9 +878,8 @@ class World:
         if surface:
             np.maximum(d_flat, 0.0, out=d_flat)
         dx, dy = dx[seen], dy[seen]
-        b_flat = np.arctan2(dy, dx)
+        b_flat = ARRAY_MATH.atan2_deg(dy, dx)
         b_flat -= theta[row]
-        np.degrees(b_flat, out=b_flat)
         wrap_degrees(b_flat)
         b_flat[b_flat >= 360.0] = 0.0  # -tiny % 360 rounds up to 360.0
         b_flat[(dx == 0.0) & (dy == 0.0)] = 0.0  # on the object's centre: bearing 0, not the zeros' signs
@@ -879,7 +912,6 @@ class World:
         ev.entered = [self.ids[k] for k in deciding[hit & ~self.colliding[deciding]].tolist()]
         self.colliding[deciding] = hit
         # Actions: rotation, then translation unless Wait (which freezes for wait_ticks).
-        step_rad = math.radians(cfg.turn_deg)
         n = len(ev.decided)  # (map over the dict's own get: 1.5x a generator's calls)
         act = np.fromiter(map(actions.get, ev.decided, itertools.repeat(_NO_ACTION, n)), np.int64, n)
         known = act
@@ -888,9 +920,9 @@ class World:
             if none.any():
                 ev.missing = [aid for aid, m in zip(ev.decided, none.tolist()) if m]
             known = np.where((act < 0) | (act >= N_ACTIONS), KEEP_GOING, act)  # missing or unknown: keep going
-        turn = _turn_table(step_rad)[known]  # each action's turn, by table
+        turn = _TURN_STEPS[known]  # each action's turn in steps, by table
         wait = (act == WAIT) if cfg.wait_enabled else np.zeros(len(deciding), dtype=bool)
-        self.heading[deciding] = (self.heading[deciding] + turn) % (2 * math.pi)
+        self.turns[deciding] = (self.turns[deciding] + turn) % self.directions
         frozen = self.frozen
         moving = frozen == 0  # (frozen counts down to 0, never below)
         waiting = deciding[wait]
@@ -898,10 +930,10 @@ class World:
         frozen -= frozen > 0
         frozen[waiting] = cfg.wait_ticks - 1
         mv = moving.nonzero()[0]
-        h = self.heading[mv]
+        h = self.turns[mv]
         move = np.empty((len(mv), 2))
-        np.cos(h, out=move[:, 0])
-        np.sin(h, out=move[:, 1])
+        np.take(self._cos, h, out=move[:, 0])  # V's direction: correctly rounded constants
+        np.take(self._sin, h, out=move[:, 1])
         move *= cfg.speed
         self.pos[mv] += move
         ev.moved = [self.ids[k] for k in mv.tolist()]
@@ -912,7 +944,7 @@ class World:
             ks = np.nonzero(out)[0]
             self.pos[ks] = self.start_pos[ks]
             if cfg.respawn_heading == "start":
-                self.heading[ks] = self.start_heading[ks]
+                self.turns[ks] = self.start_turns[ks]
             self.respawned[ks] = True
             self.colliding[ks] = False
             ev.left = [self.ids[k] for k in ks.tolist()]
@@ -940,7 +972,7 @@ class World:
                 "id": list(self.ids),
                 "colour": self._colours(),
                 "xy": self.pos.round(2).tolist(),
-                "heading": np.degrees(self.heading).round(2).tolist(),
+                "heading": self.heading_deg.round(2).tolist(),
                 "waiting": (self.frozen > 0).tolist(),
                 "colliding": self.colliding.tolist(),
             },
@@ -954,7 +986,7 @@ class World:
         return list(cached[1])
 
     _STATE_ARRAYS = (("obs_xy", float), ("obs_r", float), ("obs_id", np.int64), ("obs_border", bool),
-                     ("pos", float), ("heading", float), ("start_pos", float), ("start_heading", float),
+                     ("pos", float), ("turns", np.int64), ("start_pos", float), ("start_turns", np.int64),
                      ("frozen", np.int64), ("colliding", bool), ("respawned", bool))
 
     def to_state(self, lists: bool = True) -> dict:
@@ -973,6 +1005,9 @@ class World:
     def from_state(cls, config: WorldConfig, st: dict) -> "World":
         """A world continuing from ``to_state``'s output; ConfigError if it does not fit."""
         w = cls(config, agent_ids=[])
+        if "heading" in st and "turns" not in st:
+            raise ConfigError("a world checkpoint of fleet before 0.3 (headings in radians, not turn steps): "
+                              "start afresh (its runs do not replay on this version)")
         try:
             w.tick = int(st["tick"])
             w.width, w.height = float(st["width"]), float(st["height"])
@@ -983,20 +1018,21 @@ class World:
                 if name in ("obs_xy", "pos", "start_pos"):
                     arr = arr.reshape(-1, 2)
                 setattr(w, name, arr)
-            w._departed = {int(a): (np.array(p, dtype=float), float(th)) for a, p, th in st["departed"]}
+            w._departed = {int(a): (np.array(p, dtype=float), int(th)) for a, p, th in st["departed"]}
         except (KeyError, TypeError, ValueError) as e:
             raise ConfigError(f"not a world checkpoint: {e}") from None
         n, k = len(w.ids), len(w.obs_r)
-        if any(len(getattr(w, a)) != n for a in ("pos", "heading", "start_pos", "start_heading", "frozen",
+        if any(len(getattr(w, a)) != n for a in ("pos", "turns", "start_pos", "start_turns", "frozen",
                                                  "colliding", "respawned")) or \
                 any(len(getattr(w, a)) != k for a in ("obs_xy", "obs_id", "obs_border")) or w.tick < 0:
             raise ConfigError("not a world checkpoint: its arrays do not agree")
         side = 2 * config.agent_size
         if not all(math.isfinite(v) and side < v <= 100_000 for v in (w.width, w.height)):
             raise ConfigError(f"not a world checkpoint: a size of {w.width!r}x{w.height!r}")
-        finite = all(np.isfinite(getattr(w, a)).all() for a in ("obs_xy", "obs_r", "pos", "heading", "start_pos",
-                                                                "start_heading"))
-        if not finite or (k and not (w.obs_r > 0).all()) or (n and (w.frozen < 0).any()) \
+        finite = all(np.isfinite(getattr(w, a)).all() for a in ("obs_xy", "obs_r", "pos", "start_pos"))
+        lattice = all(((v >= 0) & (v < w.directions)).all() for v in (w.turns, w.start_turns)) and all(
+            0 <= th < w.directions for _, th in w._departed.values())
+        if not finite or not lattice or (k and not (w.obs_r > 0).all()) or (n and (w.frozen < 0).any()) \
                 or len(set(w.ids)) != n or any(a < 0 for a in w.ids):
             raise ConfigError("not a world checkpoint: a position, radius, heading or id that cannot be")
         w._slot = {aid: i for i, aid in enumerate(w.ids)}
@@ -1011,6 +1047,6 @@ class World:
             h.update(np.ascontiguousarray(arr).tobytes())
         order = np.argsort(np.array(self.ids, dtype=np.int64), kind="stable")
         h.update(np.array(self.ids, dtype=np.int64)[order].tobytes())
-        for arr in (self.pos, self.heading, self.start_pos, self.frozen, self.colliding):
+        for arr in (self.pos, self.turns, self.start_pos, self.frozen, self.colliding):
             h.update(np.ascontiguousarray(arr[order]).tobytes())
         return h.digest()

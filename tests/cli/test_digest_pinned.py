@@ -1,8 +1,10 @@
-"""The same seed gives the same run, release after release: one digest pinned per approach.
+"""The same seed gives the same run, release after release and machine after machine: one
+digest pinned per approach.
 
 A change of these figures is a change of the simulation (world, learners or their
 arithmetic), never of its plumbing: a refactoring must leave them as they are. The Zenoh
-transport gives the same digests (tests/integration/test_fleet.py pins them there too).
+transport gives the same digests (tests/integration/test_fleet.py pins them there too), and
+so do the other numpy releases and numpy's baseline kernels (tests/portable/).
 """
 
 import pytest
@@ -14,8 +16,8 @@ from fleet.wire.world_config import WorldConfig
 
 #: 10 agents, 100 obstacles, 10 simulated seconds, seed 3, lockstep (centre-to-centre distances).
 PINNED = {
-    "angle-distance": ("10f9b4037f4419f280aec7b2fb3c85f2bc2a6f5e42633097c0eeb2f157e6d1fd", 361),
-    "cardinal": ("028345b1f8c27cc17a12e2a07c83744cbcf0bb8649e9483d7a78b93c6e76ebe8", 50),
+    "angle-distance": ("2dc9dc861731beaf18432d14c1e7e15bb6415e9c080540c4cf136ef93553bcad", 376),
+    "cardinal": ("cfa409b2540286b8b29761d4b782e481fbfd035b4f8cbb7a24143071741ee4d2", 0),
 }
 PINNED_ARGS = ["--agents", "10", "--obstacles", "100", "--duration", "10", "--seed", "3", "--clock", "lockstep"]
 
@@ -33,12 +35,15 @@ def test_the_pinned_digest(tmp_path, approach):
 
 #: A fleet past AGENT_GRID_MIN and BATCH_MIN (the pairs scan, the agents' grid, the batch
 #: learners): 100 agents, 1,000 obstacles, 2368 x 1522 px, surface distances, seed 3, 4 s.
-PINNED_LARGE = ("9d19e001900753bd7ebe7e285a09ede2f85a7de13eb5e2871ed2e7d9a56f0f71", 7879)
+PINNED_LARGE = ("6eab54a57f305b510e11dc251538967e607eff3ed11f98089d29200908db8311", 6680)
+
+
+def large_spec(out) -> RunSpec:
+    return RunSpec(world=WorldConfig(n_agents=100, n_obstacles=1000, width=2368, height=1522, seed=3,
+                                     distance="surface"),
+                   duration=4.0, clock="lockstep", transport="inproc", out=out)
 
 
 def test_the_pinned_digest_of_a_large_fleet(tmp_path):
-    spec = RunSpec(world=WorldConfig(n_agents=100, n_obstacles=1000, width=2368, height=1522, seed=3,
-                                     distance="surface"),
-                   duration=4.0, clock="lockstep", transport="inproc", out=tmp_path / "large")
-    s = run_inproc(spec, progress=False)
+    s = run_inproc(large_spec(tmp_path / "large"), progress=False)
     assert (s["digest"], s["collisions"]) == PINNED_LARGE

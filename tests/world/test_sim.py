@@ -21,7 +21,9 @@ def empty_world(n_agents=1, **kw) -> World:
 def place(w: World, aid: int, x: float, y: float, heading_deg: float = 0.0) -> None:
     k = w.ids.index(aid)
     w.pos[k] = w.start_pos[k] = (x, y)
-    w.heading[k] = w.start_heading[k] = math.radians(heading_deg)
+    turns = heading_deg / w.config.turn_deg
+    assert turns == int(turns), "headings are whole turn steps"
+    w.turns[k] = w.start_turns[k] = int(turns) % w.directions
 
 
 def brute_scan(w: World, aid: int) -> list[tuple[float, float]]:
@@ -77,7 +79,7 @@ def test_bearing_is_clockwise_from_heading_in_agent_frame():
     got = sorted(zip(s.bearings[0], s.distances[0]))
     assert got[0] == pytest.approx((90.0, 50.0))   # centre to centre (formulas 3 and 4)
     assert got[1] == pytest.approx((180.0, 50.0))
-    w.heading[0] = math.radians(90)               # now heading down: the first is in front
+    w.turns[0] = 9                                # 90 degrees: now heading down, the first is in front
     s = w.sense()
     assert sorted(s.bearings[0])[0] == pytest.approx(0.0, abs=1e-9)
 
@@ -102,7 +104,7 @@ def test_distance_runs_to_the_centre_or_to_the_surface(mode, want):
 
 
 @pytest.mark.parametrize("mode", ["centre", "surface"])
-@pytest.mark.parametrize("heading", [0.0, 90.0, 200.0, 359.0])
+@pytest.mark.parametrize("heading", [0.0, 90.0, 200.0, 350.0])
 def test_an_agent_exactly_on_an_obstacle_sees_it_at_bearing_0_distance_0(mode, heading):
     # atan2(0, 0) is no direction: the sensor says bearing 0 whatever the heading (and the
     # zeros' signs), so the observation is defined (docs/paper.md, interpretation 14)
@@ -329,14 +331,14 @@ def test_snapshot_has_every_agent_with_a_stable_colour():
 def test_a_returning_agent_keeps_its_start_pose():
     w = World(WorldConfig(n_agents=3, n_obstacles=40, seed=4))
     k = w.ids.index(1)
-    start, heading = w.start_pos[k].copy(), float(w.start_heading[k])
+    start, heading = w.start_pos[k].copy(), int(w.start_turns[k])
     for _ in range(50):
         w.sense()
         w.step({})
     w.remove_agent(1)
     w.add_agent(1)
     k = w.ids.index(1)
-    assert tuple(w.start_pos[k]) == tuple(start) and w.start_heading[k] == heading
+    assert tuple(w.start_pos[k]) == tuple(start) and w.start_turns[k] == heading
     assert tuple(w.pos[k]) == tuple(start)
 
 
@@ -398,7 +400,7 @@ def scalar_spots(w: World, ids) -> list:
             if min(d_obs.min(), d_ag.min()) >= margin:
                 break
         placed.append(p)
-        out.append((tuple(p), float(rng.uniform(0.0, 2 * math.pi))))
+        out.append((tuple(p), int(rng.integers(w.directions))))
     return out
 
 
@@ -407,7 +409,7 @@ def scalar_spots(w: World, ids) -> list:
 def test_batched_placement_draws_exactly_what_one_by_one_would(size, agents, obstacles):
     # the crowded cases exhaust candidates and fall back to the last one: the same too
     w = World(WorldConfig(width=size[0], height=size[1], n_agents=agents, n_obstacles=obstacles, seed=5))
-    got = [(tuple(p), h) for p, h in zip(w.start_pos, w.start_heading)]
+    got = [(tuple(p), h) for p, h in zip(w.start_pos, w.start_turns.tolist())]
     assert got == scalar_spots(World(w.config, agent_ids=[]), range(agents))
 
 

@@ -1,0 +1,280 @@
+"""Arithmetic that every IEEE-754 machine rounds the same way: the simulation's trigonometry.
+
+The promise "same seed, same run" holds across machines only if every operation on the
+simulation's path is one that IEEE-754 defines to the bit: + - * / and sqrt (correctly
+rounded), comparisons, abs, floor, fmod (exact). libm's and numpy's sin, cos, atan2 and
+hypot are not among them: their last bit depends on the library and on the CPU's vector
+units (docs/protocol.md, "Arithmetic"). So the simulation uses only what this module gives:
+
+- ``turn_table(n)``: the cosine and sine of the n directions ``k * 360/n`` degrees, each
+  correctly rounded, computed once with integer arithmetic (the world's headings live on
+  this lattice: an agent turns by whole steps);
+- ``cos_sin_deg`` and ``atan2_deg``: polynomials of a fixed length after exact range
+  reductions, written once over plain operators (``_sin_core``, ``_cos_core``,
+  ``_atan_core`` take floats or numpy arrays alike), with the selections written twice:
+  ``if`` for one value (the lean agent process, which has no numpy) and ``where`` for
+  arrays (``cos_sin_deg_array``, ``atan2_deg_array``, given the numpy module). A test feeds
+  both the same values and compares the bits.
+
+Accuracy: within 2 ulp of the true values (tested against ``math``); what matters here is
+that the bits are the same everywhere, not that they are the closest double.
+
+Stdlib only; numpy is passed in by its callers (the contract package imports no numpy).
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+
+#: 180 / pi and pi / 180, as the doubles nearest to them.
+R2D = 57.29577951308232
+D2R = 0.017453292519943295
+#: 4 * 180 / pi (exact: a power of two times R2D): the two half-angle reductions' factor.
+_FOUR_R2D = 4.0 * R2D
+
+#: Largest number of heading directions a world may have (a turn step of 0.1 degree).
+MAX_DIRECTIONS = 3600
+
+
+# ------------------------------------------------------------------ exact constants
+_BITS = 256  # fixed-point bits of the integer series: far below a double's last bit
+
+
+@functools.lru_cache(maxsize=1)
+def _pi_fixed() -> int:
+    """pi * 2^_BITS, by Machin's formula in integers (16 atan(1/5) - 4 atan(1/239))."""
+    one = 1 << (_BITS + 16)
+
+    def atan_inv(x: int) -> int:
+        total, term, k, x2 = 0, one // x, 1, x * x
+        sign = 1
+        while term:
+            total += sign * (term // k)
+            term //= x2
+            k += 2
+            sign = -sign
+        return total
+
+    return (16 * atan_inv(5) - 4 * atan_inv(239)) >> 16
+
+
+def _cos_sin_fixed(num: int, den: int) -> tuple[int, int]:
+    """cos and sin of the angle (num / den) * pi / 4, |num / den| <= 1, as integers * 2^-_BITS."""
+    scale = 1 << _BITS
+    x = _pi_fixed() * num // (4 * den)
+    c = s = 0
+    term, k = scale, 0  # x^k / k!
+    while term:
+        if k % 4 == 0:
+            c += term
+        elif k % 4 == 1:
+            s += term
+        elif k % 4 == 2:
+            c -= term
+        else:
+            s -= term
+        k += 1
+        term = term * x // (scale * k)
+    return c, s
+
+
+def exact_cos_sin(k: int, n: int) -> tuple[float, float]:
+    """The cosine and sine of ``k * 360 / n`` degrees, each the double nearest to it (up to
+    a 2^-250 error of the series, far from any rounding boundary a double can hit). The
+    angle is first brought into one octant with exact integer steps, so 0, 90, 180 and 270
+    degrees give exactly 0 and +-1."""
+    if n <= 0:
+        raise ValueError(f"n must be positive, got {n}")
+    k %= n
+    # k / n of a turn = q / 4 + r / (4 n), |r| <= n / 2: quadrant q, residual angle r pi / (2 n)
+    q = (8 * k + n) // (2 * n)  # round(4 k / n)
+    r = 4 * k - q * n
+    scale = 1 << _BITS
+    if r == 0:
+        c, s = 1.0, 0.0
+    else:
+        ci, si = _cos_sin_fixed(2 * r, n)  # (2 r / n) * pi / 4 = r pi / (2 n)
+        c, s = ci / scale, si / scale  # (int / int: correctly rounded)
+    q %= 4
+    return ((c, s), (-s, c), (-c, -s), (s, -c))[q]
+
+
+@functools.lru_cache(maxsize=16)
+def turn_table(n: int) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """(cos, sin) of the ``n`` directions ``k * 360 / n`` degrees, k = 0..n-1, correctly
+    rounded: the world's headings and the learners' turns read their vectors here."""
+    if not 1 <= n <= MAX_DIRECTIONS:
+        raise ValueError(f"directions must be in 1-{MAX_DIRECTIONS}, got {n}")
+    pairs = [exact_cos_sin(k, n) for k in range(n)]
+    return tuple(p[0] for p in pairs), tuple(p[1] for p in pairs)
+
+
+def directions_of(turn_deg: float) -> int:
+    """How many turn steps of ``turn_deg`` degrees make a full turn; ValueError unless a whole
+    number of them (3 to MAX_DIRECTIONS) does, to 1e-9 of a degree."""
+    if not (isinstance(turn_deg, (int, float)) and math.isfinite(turn_deg) and turn_deg > 0):
+        raise ValueError(f"a turn step must be a positive number of degrees, got {turn_deg!r}")
+    n = round(360.0 / turn_deg)
+    if not (3 <= n <= MAX_DIRECTIONS) or abs(n * turn_deg - 360.0) > 1e-9:
+        raise ValueError(f"a turn step must divide 360 degrees into 3 to {MAX_DIRECTIONS} equal steps "
+                         f"(10 gives 36), got {turn_deg!r}")
+    return n
+
+
+def turn_vector(turn_deg: float, sign: int) -> tuple[float, float]:
+    """(cos, sin) of a turn of ``sign`` (-1, 0 or 1) steps of ``turn_deg`` degrees, correctly
+    rounded (``turn_table`` of ``directions_of(turn_deg)``)."""
+    cos_t, sin_t = turn_table(directions_of(turn_deg))
+    return cos_t[sign], sin_t[sign]
+
+
+@functools.lru_cache(maxsize=1)
+def _atan_table() -> tuple[float, ...]:
+    """atan(k / ATAN_STEPS) in radians, k = 0..ATAN_STEPS, each the double nearest to it: two
+    half-angle reductions in fixed point (atan x = 2 atan(x / (1 + sqrt(1 + x^2))), with the
+    integer square root), then the series."""
+    scale = 1 << _BITS
+    out = []
+    for k in range(ATAN_STEPS + 1):
+        x = k * scale // ATAN_STEPS
+        for _ in range(2):
+            x = x * scale // (scale + math.isqrt(scale * scale + x * x))
+        total, power, i, x2 = 0, x, 0, x * x
+        while power:
+            total += (power // (2 * i + 1)) * (1 if i % 2 == 0 else -1)
+            power = power * x2 // (scale * scale)
+            i += 1
+        out.append(4 * total / scale)
+    return tuple(out)
+
+
+@functools.lru_cache(maxsize=1)
+def _degree_table() -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """cos and sin of every whole degree 0..360, correctly rounded (``turn_table(360)`` and
+    its first entry again at 360)."""
+    c, s = turn_table(360)
+    return c + c[:1], s + s[:1]
+
+
+# ------------------------------------------------------------------ the polynomials
+#: The arctangent's table steps: t in [0, 1] is split at the nearest k / ATAN_STEPS.
+ATAN_STEPS = 256
+# Taylor coefficients, each the double nearest to it (Python rounds the literal quotients
+# correctly); residuals are within half a degree (sin, cos) or 1/512 (atan), where these few
+# terms reach below half an ulp.
+_S3, _S5, _S7 = -1 / 6, 1 / 120, -1 / 5040
+_C2, _C4, _C6 = -1 / 2, 1 / 24, -1 / 720
+_A3, _A5 = -1 / 3, 1 / 5
+_STEP = 1 / ATAN_STEPS  # (exact: a power of two)
+
+
+# ------------------------------------------------------------------ one value
+def cos_sin_deg(a: float) -> tuple[float, float]:
+    """(cos a, sin a) of ``a`` degrees (finite), with only exactly rounded operations: ``a``
+    is taken modulo 360 (fmod: exact), split into a whole degree k (exactly rounded table)
+    and a residual x within half a degree (exact, by Sterbenz's lemma), whose short series
+    are combined with the table by the angle-sum formulas."""
+    a = a % 360.0
+    k = math.floor(a + 0.5)
+    x = (a - k) * D2R
+    z = x * x
+    s = x + x * (z * (_S3 + z * (_S5 + z * _S7)))
+    c = 1.0 + z * (_C2 + z * (_C4 + z * _C6))
+    cos_k, sin_k = _DEG_COS[k], _DEG_SIN[k]
+    return cos_k * c - sin_k * s, sin_k * c + cos_k * s
+
+
+def atan2_deg(y: float, x: float) -> float:
+    """The angle of the vector (x, y) in degrees, in [-180, 180], with only exactly rounded
+    operations; 0.0 for (0, 0) and for y = 0, x > 0, whatever the zeros' signs. The ratio t
+    of the smaller to the larger component is split at the nearest k / 256 (exactly rounded
+    table of atan(k / 256)) and the rest, atan((t - c) / (1 + t c)), is a short series."""
+    ax, ay = abs(x), abs(y)
+    swap = ay > ax
+    t = ax / ay if swap else ay / (ax if ax != 0.0 else 1.0)
+    k = math.floor(t * ATAN_STEPS + 0.5)
+    c = k * _STEP
+    u = (t - c) / (1.0 + t * c)
+    z = u * u
+    r = (_ATAN[k] + (u + u * (z * (_A3 + z * _A5)))) * R2D
+    if swap:
+        r = 90.0 - r
+    if x < 0.0:
+        r = 180.0 - r
+    return -r if y < 0.0 else r
+
+
+_DEG_COS, _DEG_SIN = _degree_table()
+_ATAN = _atan_table()
+
+
+# ------------------------------------------------------------------ arrays
+class ArrayMath:
+    """``cos_sin_deg`` and ``atan2_deg`` over float64 arrays, to the bit: the same operations
+    in the same order (a test compares every bit), written in place to spare temporaries.
+    ``np``: the numpy module (the contract package does not import it)."""
+
+    def __init__(self, np) -> None:
+        self.np = np
+        self.deg_cos, self.deg_sin = np.array(_DEG_COS), np.array(_DEG_SIN)
+        self.atan = np.array(_ATAN)
+
+    def cos_sin_deg(self, a):
+        np = self.np
+        a = np.remainder(a, 360.0)
+        k = np.floor(a + 0.5)
+        x = a - k
+        x *= D2R
+        ki = k.astype(np.int64)
+        z = x * x
+        s = z * _S7
+        s += _S5
+        s *= z
+        s += _S3
+        s *= z
+        s *= x
+        s += x
+        c = z * _C6
+        c += _C4
+        c *= z
+        c += _C2
+        c *= z
+        c += 1.0
+        cos_k, sin_k = self.deg_cos[ki], self.deg_sin[ki]
+        cos = cos_k * c
+        cos -= sin_k * s
+        sin = sin_k * c
+        sin += cos_k * s
+        return cos, sin
+
+    def atan2_deg(self, y, x):
+        np = self.np
+        ax, ay = np.abs(x), np.abs(y)
+        swap = ay > ax
+        hi = np.where(swap, ay, ax)
+        t = np.where(swap, ax, ay)
+        hi[hi == 0.0] = 1.0
+        t /= hi
+        k = t * ATAN_STEPS
+        k += 0.5
+        np.floor(k, out=k)
+        c = k * _STEP
+        u = t - c
+        c *= t
+        c += 1.0
+        u /= c
+        z = u * u
+        p = z * _A5
+        p += _A3
+        p *= z
+        p *= u
+        p += u
+        r = self.atan[k.astype(np.int64)]
+        r += p
+        r *= R2D
+        np.subtract(90.0, r, out=r, where=swap)
+        neg = x < 0.0
+        np.subtract(180.0, r, out=r, where=neg)
+        np.negative(r, out=r, where=y < 0.0)
+        return r
