@@ -4,6 +4,8 @@ VENV    ?= .venv
 BIN     := $(VENV)/bin
 STAMP   := $(VENV)/.installed
 ARGS    ?=
+# numpy releases beside the venv's own, for tests/portable (the oldest pyproject allows, and 2.0)
+PORTABLE_NUMPY ?= 1.26.4 2.0.2
 
 .PHONY: help venv browser run test test-fast lint bench clean
 
@@ -16,6 +18,8 @@ $(BIN)/python:
 
 $(STAMP): pyproject.toml | $(BIN)/python
 	$(BIN)/python -m pip install --quiet -e '.[test,plots,rl,record,video,cluster]'
+	@for v in $(PORTABLE_NUMPY); do [ -d $(VENV)/numpy/$$v/numpy ] || $(BIN)/python -m pip install --quiet \
+	  --target $(VENV)/numpy/$$v numpy==$$v || echo "make: numpy $$v not installed: tests/portable will skip it"; done
 	@touch $(STAMP)
 
 venv: $(STAMP)   ## create .venv and install fleet with its test extras

@@ -174,7 +174,7 @@ class CardinalEncoder:
         self.mode = lookahead
         self.n, self.levels, self.few_max, self.second_sensor = partitions, levels, few_max, bool(second_sensor)
         self.values = cardinal_values(levels, self.second_sensor)
-        self.n_states = self.values ** partitions
+        self.n_states = self.values ** partitions  # portable: integers
         self._paper = partitions == 4 and levels == 2 and not self.second_sensor
 
     def _bin(self, bearings, kinds) -> tuple[tuple, tuple]:

@@ -169,7 +169,7 @@ class NegotiationBus:
 
     @property
     def yields(self) -> int:
-        return sum(n.yields for n in self.agents.values())
+        return sum(n.yields for n in self.agents.values())  # portable: integers
 
     def negotiator(self, aid: int) -> Negotiator:
         n = self.agents.get(aid)

@@ -42,7 +42,7 @@ class QTable:
 
     def coverage(self) -> int:
         """States visited at least once."""
-        return sum(1 for v in self.visits if v)
+        return sum(1 for v in self.visits if v)  # portable: integers
 
     def digest(self) -> bytes:
         """SHA-256 of the table's exact values (little-endian doubles), for the run digest."""

@@ -668,3 +668,39 @@ def report_only(names: list[str], out: Path) -> dict:
 
     write_report(out, figures, write_plots(out, figures, curves))
     return figures
+
+
+def replay_rows(results_dir: Path, per_experiment: int | None = None, jobs: int = 1,
+                work_dir: Path | None = None) -> list[dict]:
+    """Run again the committed runs of ``results_dir`` (its runs.csv and, for each experiment,
+    the duration figures.json states) and compare each digest with the row's: a list of
+    {experiment, condition, seed, digest (committed), replayed, match}. ``per_experiment``:
+    only that many runs of each experiment (the first rows), else every run."""
+    import tempfile
+
+    figures = json.loads((results_dir / "figures.json").read_text())
+    meta = figures.get("meta", {})
+    durations = meta.get("durations") or {"congestion": meta.get("duration")}
+    with open(results_dir / "runs.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    picked, seen = [], {}
+    for row in rows:
+        exp = row["experiment"]
+        if per_experiment is not None and seen.get(exp, 0) >= per_experiment:
+            continue
+        if _condition(exp, row["condition"]) is None:
+            raise ConfigError(f"{results_dir / 'runs.csv'}: no condition {row['condition']!r} in the {exp} experiment")
+        seen[exp] = seen.get(exp, 0) + 1
+        picked.append(row)
+    base = Path(work_dir or tempfile.mkdtemp(prefix="fleet-replay-"))
+    work = [{"condition": _condition(r["experiment"], r["condition"]), "seed": int(r["seed"]),
+             "duration": float(durations[r["experiment"]]), "transport": "inproc",
+             "out": str(base / f"{k:04d}")} for k, r in enumerate(picked)]
+    results, _ = run_work(work, jobs, label="replay")
+    by = {(r["experiment"], r["condition"], r["seed"]): r["summary"]["digest"] for r in results}
+    out = []
+    for r in picked:
+        got = by[(r["experiment"], r["condition"], int(r["seed"]))]
+        out.append({"experiment": r["experiment"], "condition": r["condition"], "seed": int(r["seed"]),
+                    "digest": r["digest"], "replayed": got, "match": got == r["digest"]})
+    return out

@@ -16,7 +16,7 @@ units (docs/protocol.md, "Arithmetic"). So the simulation uses only what this mo
   arrays (``cos_sin_deg_array``, ``atan2_deg_array``, given the numpy module). A test feeds
   both the same values and compares the bits.
 
-Accuracy: within 2 ulp of the true values (tested against ``math``); what matters here is
+Accuracy: within a few ulp of the true values (tested against numpy's); what matters here is
 that the bits are the same everywhere, not that they are the closest double.
 
 Stdlib only; numpy is passed in by its callers (the contract package imports no numpy).
@@ -90,13 +90,12 @@ def exact_cos_sin(k: int, n: int) -> tuple[float, float]:
     # k / n of a turn = q / 4 + r / (4 n), |r| <= n / 2: quadrant q, residual angle r pi / (2 n)
     q = (8 * k + n) // (2 * n)  # round(4 k / n)
     r = 4 * k - q * n
-    scale = 1 << _BITS
-    if r == 0:
-        c, s = 1.0, 0.0
-    else:
-        ci, si = _cos_sin_fixed(2 * r, n)  # (2 r / n) * pi / 4 = r pi / (2 n)
-        c, s = ci / scale, si / scale  # (int / int: correctly rounded)
     q %= 4
+    if r == 0:  # a right angle: exactly 0 (unsigned) and +-1
+        return ((1.0, 0.0), (0.0, 1.0), (-1.0, 0.0), (0.0, -1.0))[q]
+    scale = 1 << _BITS
+    ci, si = _cos_sin_fixed(2 * r, n)  # (2 r / n) * pi / 4 = r pi / (2 n)
+    c, s = ci / scale, si / scale  # (int / int: correctly rounded)
     return ((c, s), (-s, c), (-c, -s), (s, -c))[q]
 
 

@@ -269,8 +269,8 @@ class WorldNode:
             wall = time.perf_counter() - t0
             g = self.gate
             reason = "stopped" if self.stop.is_set() and (total is None or w.tick < total) else "duration"
-            done = {"t": w.tick, "digest": w.digest_bytes().hex(), "obs": int((~w.obs_border).sum()),
-                    "border": int(w.obs_border.sum()), "late": g.deadline_misses, "rej": g.rejected + self.roster.rejected,
+            done = {"t": w.tick, "digest": w.digest_bytes().hex(), "obs": int((~w.obs_border).sum()),  # portable: integers
+                    "border": int(w.obs_border.sum()), "late": g.deadline_misses, "rej": g.rejected + self.roster.rejected,  # portable: integers
                     "wall": wall,
                     "rss": peak_rss_mb(), "reason": reason, "miss": g.lockstep_timeouts,
                     "latency_ms": percentiles(self.wait_ms), "publish_ms": percentiles(self.pub_ms),

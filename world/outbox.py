@@ -23,7 +23,7 @@ def obstacle_count(world) -> int:
     key = (world._next_obstacle_id, world.n_obstacles)
     cached = getattr(world, "_outbox_count", None)
     if cached is None or cached[0] != key:
-        cached = (key, int((~world.obs_border).sum()))
+        cached = (key, int((~world.obs_border).sum()))  # portable: integers
         world._outbox_count = cached
     return cached[1]
 

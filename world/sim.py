@@ -53,7 +53,7 @@ GRID_SPLIT = 2
 
 def ragged_ranges(starts: np.ndarray, counts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Flatten the ranges ``[starts[i], starts[i] + counts[i])``: (i of each element, element)."""
-    total = int(counts.sum())
+    total = int(counts.sum())  # portable: integers
     row = np.repeat(np.arange(len(counts)), counts)
     first = np.cumsum(counts) - counts
     return row, np.repeat(starts, counts) + (np.arange(total) - first[row])
@@ -375,7 +375,7 @@ class World:
         self.width, self.height = float(width), float(height)
         inside = ((self.obs_xy[:, 0] >= 0) & (self.obs_xy[:, 0] <= self.width)
                   & (self.obs_xy[:, 1] >= 0) & (self.obs_xy[:, 1] <= self.height))
-        removed = int(np.sum(~inside & ~self.obs_border))
+        removed = int(np.sum(~inside & ~self.obs_border))  # portable: integers
         self._keep_obstacles(inside & ~self.obs_border)
         if self.config.border:
             self._build_border()
@@ -531,7 +531,7 @@ class World:
             rng = np.random.default_rng(np.random.SeedSequence([c.seed, _STREAM_ROOM]))
             u = rng.random((samples, 2))
             free = self._clearance(x0 + (x1 - x0) * u[:, 0], y0 + (y1 - y0) * u[:, 1], clearance) >= clearance
-            f = float(free.mean())
+            f = np.count_nonzero(free) / samples
             f = min(1.0, f + 4 * math.sqrt(f * (1 - f) / samples) + 1 / samples)
         return int(box * f / (math.pi * half_s * half_s))
 
@@ -789,7 +789,7 @@ class World:
         c = self._cells_of(p, cell, gx, gy)
         cnt = count[c]
         m = int(cnt.max()) if n_dec else 0
-        if n_dec * m > DENSE_PADDING * int(cnt.sum()) + DENSE_SLACK:
+        if n_dec * m > DENSE_PADDING * int(cnt.sum()) + DENSE_SLACK:  # portable: integers
             return self._scan_pairs(deciding)  # one crowded neighbourhood would pad every row to it
         ar = np.arange(m)
         valid = ar < cnt[:, None]
