@@ -19,9 +19,9 @@ except ImportError:  # pragma: no cover
     from click.exceptions import NoArgsIsHelpError, UsageError
 
 from fleet.agent.options import OPTIONS as LEARNER
-from fleet.cli.options import RUN, SPEC, check_choices, check_room, spec_of
 from fleet.monitor.options import OPTIONS as MONITOR
 from fleet.options import Option, to_argv
+from fleet.run.options import RUN, SPEC, check_choices, check_room, spec_of
 from fleet.runtime import json_text
 from fleet.wire.errors import FleetError, RunError, Stopped
 from fleet.world.options import OPTIONS as WORLD
@@ -158,10 +158,10 @@ def run(**v) -> None:
         check_available()  # without the extra: one line, before anything starts
     stop = _stop_event()
     if spec.transport == "inproc":
-        from fleet.cli.inproc import run_inproc
+        from fleet.run.inproc import run_inproc
         summary = run_inproc(spec, stop, progress=v["progress"], record=v["record"], batch=v["batch"])
     else:
-        from fleet.cli.fleet import run_fleet
+        from fleet.run.supervisor import run_fleet
         summary = run_fleet(spec, listen=v["listen"], stop=stop, progress=v["progress"],
                             dashboard_port=v["port"] if v["dashboard"] else None, restart=v["restart"],
                             dashboard_token=v["dashboard_token"], read_only=v["read_only"],
@@ -331,8 +331,8 @@ def experiment(
                                                         "run only the others."),
 ) -> None:
     """Reproduce the paper's experiments with plots and a side-by-side report."""
-    from fleet.cli.experiment import BEYOND, EXPERIMENTS, run_experiments
-    from fleet.cli.experiment import report_only as rebuild
+    from fleet.lab.experiment import BEYOND, EXPERIMENTS, run_experiments
+    from fleet.lab.experiment import report_only as rebuild
 
     if which != "all" and which not in EXPERIMENTS + BEYOND:
         raise typer.BadParameter(f"choose one of {', '.join(EXPERIMENTS + BEYOND)}, all", param_hint="WHICH")
@@ -343,7 +343,7 @@ def experiment(
         if record:
             from fleet.monitor.recording import check_available
             check_available()
-        from fleet.cli.executors import make_executor
+        from fleet.lab.executors import make_executor
         ex = make_executor(executor, jobs, scheduler, {"tls_ca_file": tls_ca_file, "tls_cert": tls_cert,
                                                        "tls_key": tls_key})
         _interruptible()
@@ -377,7 +377,7 @@ def _saved_note(results: Path) -> None:
 
 
 def _sweep_options() -> tuple:
-    from fleet.cli.sweep import METRICS, NOT_SWEPT
+    from fleet.lab.sweep import METRICS, NOT_SWEPT
 
     base = tuple(o for o in SPEC if o.dest not in NOT_SWEPT or o.dest == "seed")
     base = tuple(Option("--duration", float, help="Simulated seconds of every run (default 300; --quick 30).")
@@ -415,8 +415,8 @@ def _sweep_options() -> tuple:
 def sweep(**v) -> None:
     import shlex
 
-    from fleet.cli.executors import make_executor
-    from fleet.cli.sweep import DURATION, QUICK_DURATION, load_grid, parse_grid, run_sweep
+    from fleet.lab.executors import make_executor
+    from fleet.lab.sweep import DURATION, QUICK_DURATION, load_grid, parse_grid, run_sweep
 
     text = v["grid"]
     grid = load_grid(Path(text)) if text.lower().endswith((".toml", ".json")) else parse_grid(text)
@@ -428,7 +428,7 @@ def sweep(**v) -> None:
         if len(parts) != 2 or not all(parts):
             raise FleetError(f"--heatmap must be X,Y (two parameters of the grid), got {v['heatmap']!r}")
         heatmap = (parts[0].lstrip("-"), parts[1].lstrip("-"))
-    from fleet.cli.sweep import sweep_work
+    from fleet.lab.sweep import sweep_work
     work = sweep_work(grid, v, repeats, duration, v["out"], v["transport"])  # every bad value: one line, before a cluster
     ex = make_executor(v["executor"], v["jobs"], v["scheduler"],
                        {"tls_ca_file": v["tls_ca_file"], "tls_cert": v["tls_cert"], "tls_key": v["tls_key"]})
@@ -464,8 +464,8 @@ def replay(
         raise FleetError(f"--port must be in 0-65535, got {port}")
     if dashboard_token is not None and len(dashboard_token) < 16:
         raise FleetError("--dashboard-token must be at least 16 characters")
-    from fleet.cli.replay import serve_replay
     from fleet.monitor.recording import check_available
+    from fleet.run.replay import serve_replay
 
     check_available()
     serve_replay(run_dir, _stop_event(), port, host, dashboard_token, read_only)
@@ -484,8 +484,8 @@ def video(
 ) -> None:
     """Draw a recorded run's world view to a video file, headless (numpy and the ffmpeg of the
     video extra)."""
-    from fleet.cli.replay import make_video
     from fleet.monitor.recording import check_available
+    from fleet.run.replay import make_video
 
     check_available()
     r = make_video(run_dir, out, fps, start, end, scale, progress)
@@ -505,7 +505,7 @@ def secure_config(
 ) -> None:
     """Write Zenoh configurations that let only this fleet in: user/password authentication,
     an access-control list (each agent publishes only on its own keys), optionally TLS."""
-    from fleet.cli.secure import write_secure_config
+    from fleet.run.secure import write_secure_config
 
     files = write_secure_config(out, run_id, agents, tls, agents_per_host)
     sys.stderr.write(f"fleet secure-config: wrote {len(files)} files in {out}; world.json5 for `fleet world`, "
@@ -523,7 +523,7 @@ def bench(
              "in interleaved pairs of the same runs."),
 ) -> None:
     """Measure speed and memory, side by side in one run, and print the figures."""
-    from fleet.cli.bench import BenchError, baseline_of, run_bench, table
+    from fleet.lab.bench import BenchError, baseline_of, run_bench, table
 
     if baseline is not None:
         try:

@@ -52,7 +52,7 @@ def test_bench_quick_prints_every_figure(tmp_path):
 
 def test_bench_beside_a_baseline_runs_the_same_simulation_in_interleaved_pairs():
     # the baseline is this very build here: the same digests, and ratios near 1 (not asserted)
-    from fleet.cli.bench import BASELINE_RUNS, bench_baseline
+    from fleet.lab.bench import BASELINE_RUNS, bench_baseline
 
     res = bench_baseline(sys.executable, quick=True, say=lambda m: None)
     assert res["baseline"]["python"] == sys.executable and res["baseline"]["version"]

@@ -1,9 +1,9 @@
-"""The congestion experiment's conditions and figures (cli/congestion.py), on made-up results."""
+"""The congestion experiment's conditions and figures (lab/congestion.py), on made-up results."""
 
 import pytest
 
-from fleet.cli.congestion import AREAS, BASELINE, COORDINATION, DESIGNS, conditions, congestion_figures, findings
-from fleet.cli.experiment import conditions as experiment_conditions
+from fleet.lab.congestion import AREAS, BASELINE, COORDINATION, DESIGNS, conditions, congestion_figures, findings
+from fleet.lab.experiment import conditions as experiment_conditions
 from fleet.wire.learner_config import LearnerConfig, n_states_of
 from fleet.wire.spec import RunSpec
 from fleet.wire.world_config import WorldConfig

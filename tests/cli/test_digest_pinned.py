@@ -9,7 +9,7 @@ so do the other numpy releases and numpy's baseline kernels (tests/portable/).
 
 import pytest
 
-from fleet.cli.inproc import run_inproc
+from fleet.run.inproc import run_inproc
 from fleet.wire.learner_config import LearnerConfig
 from fleet.wire.spec import RunSpec
 from fleet.wire.world_config import WorldConfig

@@ -7,7 +7,7 @@ import sys
 
 import pytest
 
-from fleet.cli.experiment import Condition, conditions
+from fleet.lab.experiment import Condition, conditions
 
 pytestmark = pytest.mark.slow
 

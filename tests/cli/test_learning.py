@@ -9,7 +9,7 @@ the same conditions with 10 repeats.
 
 import pytest
 
-from fleet.cli.experiment import conditions, run_work
+from fleet.lab.experiment import conditions, run_work
 from fleet.monitor.stats import summarize
 
 pytestmark = pytest.mark.slow

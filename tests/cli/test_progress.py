@@ -5,7 +5,7 @@ import io
 import pytest
 
 from fleet.cli import progress
-from fleet.cli.progress import Progress, format_eta
+from fleet.run.progress import Progress, format_eta
 
 
 def test_speed_is_measured_since_the_last_line_and_gives_the_eta(monkeypatch):

@@ -9,7 +9,7 @@ import sys
 import pytest
 
 from fleet.agent.qtable import QTable
-from fleet.cli.inproc import run_inproc
+from fleet.run.inproc import run_inproc
 from fleet.monitor.summary import SUMMARY_KEYS
 from fleet.wire.learner_config import LearnerConfig
 from fleet.wire.spec import RunSpec

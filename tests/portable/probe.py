@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy
 
-from fleet.cli.inproc import run_inproc
+from fleet.run.inproc import run_inproc
 from tests.cli.test_digest_pinned import large_spec, pinned_spec
 
 

@@ -9,7 +9,7 @@ is missing. The report gives a table per condition with 95% intervals, a heatmap
 across two parameters, and the best setting with how sure the sweep is of it.
 
 The grid's parsing, the conditions and the figures are pure (tested without running anything);
-``run_sweep`` runs them (cli/experiment.py's ``run_work``) and writes the files.
+``run_sweep`` runs them (lab/experiment.py's ``run_work``) and writes the files.
 """
 
 from __future__ import annotations
@@ -22,7 +22,8 @@ import random
 import time
 from pathlib import Path
 
-from fleet.cli.experiment import RUN_COLUMNS, Condition, ResultStore, _slug, run_work
+from fleet.lab.conditions import Condition, slug
+from fleet.lab.runs import RUN_COLUMNS, ResultStore, run_work
 from fleet.monitor.stats import interval_text, summarize
 from fleet.runtime import json_text
 from fleet.wire.errors import ConfigError
@@ -44,7 +45,7 @@ BOOTSTRAP = 2000
 
 def sweepable() -> dict:
     """dest -> Option: the `fleet run` options a grid may vary."""
-    from fleet.cli.options import SPEC
+    from fleet.run.options import SPEC
 
     return {o.dest: o for o in SPEC if o.dest not in NOT_SWEPT}
 
@@ -173,7 +174,7 @@ def _text(v) -> str:
 def sweep_work(grid: dict, base: dict, repeats: int, duration: float, out: Path, transport: str = "inproc") -> list[dict]:
     """The jobs of a sweep: each point's RunSpec (``spec_of``: the same checks as `fleet run`,
     so a bad value is refused before anything runs), ``repeats`` seeds each."""
-    from fleet.cli.options import check_room, spec_of
+    from fleet.run.options import check_room, spec_of
 
     if repeats < 1:
         raise ConfigError(f"--repeats must be at least 1, got {repeats}")
@@ -195,7 +196,7 @@ def sweep_work(grid: dict, base: dict, repeats: int, duration: float, out: Path,
         for k in range(1, repeats + 1):
             seed = int(base.get("seed") or 0) + k
             work.append({"condition": cond, "seed": seed, "duration": float(duration), "transport": transport,
-                         "out": str(out / "runs" / _slug(name) / f"seed-{seed}"), "params": p})
+                         "out": str(out / "runs" / slug(name) / f"seed-{seed}"), "params": p})
     return work
 
 

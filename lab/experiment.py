@@ -6,321 +6,36 @@ simulated time), spread over ``jobs`` worker processes. Each experiment adds a r
 baseline (exploration 1.0); the approaches experiment also runs the cardinal approach with the
 geometric look-ahead and measures every process's memory in a Zenoh fleet. Outputs go to
 ``out``: runs.csv (one row per run), series_<experiment>.csv (mean curves), each run's
-directory, PNG plots and report.md (cli/report.py).
+directory, PNG plots and report.md (lab/report.py).
 """
 
 from __future__ import annotations
 
 import csv
 import json
-import re
-import sys
 import time
-from dataclasses import dataclass, field
 from pathlib import Path
 
+from fleet.lab.conditions import (  # noqa: F401
+    AREAS,
+    BEYOND,
+    DURATION,
+    EXPERIMENTS,
+    MEMORY_CONDITIONS,
+    OTHER_LEARNERS,
+    QUICK,
+    READINGS,
+    WAIT_TICKS_1250_MS,
+    Condition,
+    condition_of,
+    conditions,
+    slug,
+)
+from fleet.lab.runs import RUN_COLUMNS, ResultStore, _memory_job, _write_runs, replay_rows, run_work  # noqa: F401
 from fleet.monitor.stats import summarize
 from fleet.runtime import json_text
 from fleet.wire.errors import ConfigError
-from fleet.wire.learner_config import LearnerConfig
-from fleet.wire.spec import RunSpec
 from fleet.wire.world_config import WorldConfig
-
-EXPERIMENTS = ("border", "area", "approaches", "sensitivity")
-#: Beyond the paper (its section 5.1: cli/congestion.py); not part of ``all``.
-BEYOND = ("congestion",)
-RANDOM = 1.0
-
-#: The paper's durations (simulated seconds) and the --quick ones.
-DURATION = {"border": 600.0, "area": 300.0, "approaches": 300.0, "sensitivity": 300.0, "congestion": 300.0}
-QUICK = {"border": 60.0, "area": 30.0, "approaches": 30.0, "sensitivity": 30.0, "congestion": 30.0}
-
-#: The Wait duration that "1250 milliseconds" at 125 ticks per second would be (section 3.1
-#: says both 10 ticks and 1250 ms: docs/paper.md, interpretation 13).
-WAIT_TICKS_1250_MS = 156
-
-#: The sensitivity experiment: each literal reading the code offers, against the default, on
-#: the approaches experiment's set-up. name -> (world changes, learner changes, touches the
-#: random policy too).
-READINGS = {
-    "surface": ({"distance": "surface"}, {}, True),
-    "ties turn-left": ({}, {"ties": "turn-left"}, False),
-    "respawn keep": ({"respawn_heading": "keep"}, {}, True),
-}
-
-#: The second and third learners (issue 14) beside the paper's SARSA, on both approaches.
-OTHER_LEARNERS = ("q-learning", "expected-sarsa")
-
-#: The approaches whose every process's memory a Zenoh fleet measures.
-MEMORY_CONDITIONS = ("angle-distance", "cardinal", "angle-distance q-learning")
-
-#: Table 2, with the middle row read as 884x561 (docs/paper.md, interpretation 17).
-AREAS = (("100", 1184, 761), ("55", 884, 561), ("23.4", 584, 361))
-
-
-@dataclass(frozen=True)
-class Condition:
-    experiment: str
-    name: str
-    world: dict = field(default_factory=dict)
-    learner: dict = field(default_factory=dict)
-
-
-def conditions(experiment: str) -> list[Condition]:
-    """The runs of one experiment, as the paper describes them (section 4)."""
-    out = []
-    if experiment == "border":
-        # 25 agents, 250 obstacles, Wait disabled (a time-based benchmark), with and without border
-        base = {"n_agents": 25, "n_obstacles": 250, "wait_enabled": False}
-        for border in (True, False):
-            tag = "border" if border else "no-border"
-            out.append(Condition("border", tag, {**base, "border": border}, {"wait_enabled": False}))
-            out.append(Condition("border", f"{tag} random", {**base, "border": border},
-                                 {"wait_enabled": False, "exploration": RANDOM}))
-    elif experiment == "area":
-        # 25 agents, 250 obstacles "as in the previous experiment" (Wait disabled: section 5
-        # says the agents "could only turn left or right or keep going straight")
-        base = {"n_agents": 25, "n_obstacles": 250, "wait_enabled": False}
-        for pct, w, h in AREAS:
-            out.append(Condition("area", pct, {**base, "width": float(w), "height": float(h)}, {"wait_enabled": False}))
-            out.append(Condition("area", f"{pct} random", {**base, "width": float(w), "height": float(h)},
-                                 {"wait_enabled": False, "exploration": RANDOM}))
-    elif experiment == "approaches":
-        # 20 agents, 200 obstacles, Wait enabled, default size
-        base = {"n_agents": 20, "n_obstacles": 200, "wait_enabled": True}
-        out.append(Condition("approaches", "angle-distance", base, {"approach": "angle-distance"}))
-        out.append(Condition("approaches", "cardinal", base, {"approach": "cardinal"}))
-        out.append(Condition("approaches", "cardinal geometric", base, {"approach": "cardinal", "lookahead": "geometric"}))
-        # with r = 1 the policy never reads Q: one random fleet serves both approaches
-        out.append(Condition("approaches", "random", base, {"approach": "angle-distance", "exploration": RANDOM}))
-        # the paper's other Wait duration: 1250 ms at 125 Hz
-        long_wait = {**base, "wait_ticks": WAIT_TICKS_1250_MS}
-        tag = f"wait-{WAIT_TICKS_1250_MS}"
-        out.append(Condition("approaches", f"angle-distance {tag}", long_wait, {"approach": "angle-distance"}))
-        out.append(Condition("approaches", f"cardinal {tag}", long_wait, {"approach": "cardinal"}))
-        out.append(Condition("approaches", f"random {tag}", long_wait, {"approach": "angle-distance",
-                                                                        "exploration": RANDOM}))
-        # other learners on the same worlds (the random policy is every learner's: r = 1 never reads Q)
-        for lr in OTHER_LEARNERS:
-            for approach in ("angle-distance", "cardinal"):
-                out.append(Condition("approaches", f"{approach} {lr}", base, {"approach": approach, "learner": lr}))
-    elif experiment == "sensitivity":
-        # the approaches experiment's set-up; its default conditions are the reference (the same
-        # runs: run_experiments runs a configuration once, whichever experiments list it)
-        base = {"n_agents": 20, "n_obstacles": 200, "wait_enabled": True}
-        policies = (("angle-distance", {"approach": "angle-distance"}), ("cardinal", {"approach": "cardinal"}),
-                    ("random", {"approach": "angle-distance", "exploration": RANDOM}))
-        for name, learner in policies:
-            out.append(Condition("sensitivity", name, base, learner))
-        for reading, (world, learner_changes, touches_random) in READINGS.items():
-            for name, learner in policies:
-                if name == "random" and not touches_random:
-                    continue  # r = 1 never reads Q: ties cannot change a random policy
-                out.append(Condition("sensitivity", f"{name} {reading}", {**base, **world}, {**learner, **learner_changes}))
-    elif experiment == "congestion":
-        from fleet.cli.congestion import conditions as congestion_conditions
-
-        out = congestion_conditions()
-    else:
-        raise ConfigError(f"experiment must be one of {', '.join(EXPERIMENTS + BEYOND)} or all, got {experiment!r}")
-    return out
-
-
-def _slug(text: str) -> str:
-    return text.replace(" ", "-").replace(".", "_")
-
-
-def _job(job: dict) -> dict:
-    """One run, wherever it runs (a local worker process, a Dask worker on another machine): in
-    a directory of its own there, returned whole (its summary, its per-second series and its
-    files, with that directory's path replaced by ``job["out"]``), for the sweep's process to
-    write. Nothing is written where it is run but a temporary directory."""
-    import tempfile
-
-    from fleet.cli.executors import where
-    from fleet.cli.inproc import run_inproc
-
-    cond: Condition = job["condition"]
-    with tempfile.TemporaryDirectory(prefix="fleet-run-") as d:
-        tmp = Path(d) / "run"
-        spec = RunSpec(
-            world=WorldConfig(**{**cond.world, "seed": job["seed"]}),
-            learner=LearnerConfig(**cond.learner),
-            run=re.sub(r"[^A-Za-z0-9_-]", "_", f"{cond.experiment}-{_slug(cond.name)}-s{job['seed']}")[:64],
-            duration=job["duration"], clock="lockstep", transport=job["transport"], out=tmp,
-        )
-        if job["transport"] == "zenoh":
-            from fleet.cli.fleet import run_fleet
-
-            summary = run_fleet(spec, progress=False, record=job.get("record", False))
-        else:
-            summary = run_inproc(spec, progress=False, write_qtables=False, record=job.get("record", False))
-        with open(tmp / "series.csv", newline="") as f:
-            series = [{k: float(v) for k, v in row.items()} for row in csv.DictReader(f)]
-        files = {p.relative_to(tmp).as_posix(): p.read_bytes() for p in sorted(tmp.rglob("*")) if p.is_file()}
-    old, new = json.dumps(str(tmp))[1:-1].encode(), json.dumps(str(job["out"]))[1:-1].encode()
-    files = {k: (v.replace(old, new) if k.endswith((".json", ".csv", ".md")) else v) for k, v in files.items()}
-    summary = json.loads(json_text(summary).encode().replace(old, new))
-    from fleet import __version__
-
-    return {"experiment": cond.experiment, "condition": cond.name, "seed": job["seed"], "summary": summary,
-            "series": series, "files": files, "ran_on": where(), "fleet": __version__}
-
-
-def _memory_job(job: dict) -> dict:
-    """A short Zenoh fleet, for the memory of every process (the paper's Fig. 11)."""
-    from fleet.cli.fleet import run_fleet
-
-    cond: Condition = job["condition"]
-    spec = RunSpec(world=WorldConfig(**{**cond.world, "seed": 1}), learner=LearnerConfig(**cond.learner),
-                   run=f"mem-{_slug(cond.name)}", duration=job["duration"], clock="lockstep", transport="zenoh",
-                   out=Path(job["out"]))
-    s = run_fleet(spec, progress=False)
-    return {"condition": cond.name, "rss_mb": s["rss_mb"], "processes": s["processes"]}
-
-
-def _config_key(w: dict) -> str:
-    """What defines a run's outcome: equal keys, equal runs (a run is a pure function of it)."""
-    c: Condition = w["condition"]
-    return json.dumps([c.world, c.learner, w["seed"], w["duration"], w["transport"], w.get("record", False)],
-                      sort_keys=True)
-
-
-def run_hash(w: dict) -> str:
-    """The name a run's result is stored under: a hash of its configuration and of the fleet
-    version that ran it (another version may give other figures, so its results are not reused)."""
-    import hashlib
-
-    from fleet import __version__
-
-    return hashlib.sha256(f"{__version__}\n{_config_key(w)}".encode()).hexdigest()[:24]
-
-
-class ResultStore:
-    """One JSON file per finished run, ``<dir>/<run hash>.json``, written whole or not at all
-    (after the run's files): what a sweep or an experiment started again does not run again."""
-
-    def __init__(self, directory: Path) -> None:
-        self.dir = Path(directory)
-
-    def path(self, key: str) -> Path:
-        return self.dir / f"{key}.json"
-
-    def load(self, key: str) -> dict | None:
-        try:
-            r = json.loads(self.path(key).read_text())
-        except (OSError, ValueError):
-            return None  # missing, or unreadable (then it runs again)
-        return r if isinstance(r, dict) and r.get("key") == key and "summary" in r and "series" in r else None
-
-    def save(self, key: str, result: dict) -> None:
-        from fleet.runtime import atomic_write
-
-        keep = {k: v for k, v in result.items() if k != "files"}
-        atomic_write(self.path(key), (json_text({**keep, "key": key}) + "\n").encode())
-
-    def drop(self, key: str) -> None:
-        try:
-            self.path(key).unlink()
-        except FileNotFoundError:
-            pass
-
-
-def _write_files(out: Path, files: dict[str, bytes]) -> None:
-    from fleet.runtime import atomic_write
-
-    for rel, data in files.items():
-        atomic_write(out / rel, data)
-
-
-def run_work(work: list[dict], jobs: int = 1, label: str = "experiments", executor=None,
-             store: ResultStore | None = None, resume: bool = False) -> tuple[list[dict], dict]:
-    """Run every job of ``work`` on ``executor`` (default: ``jobs`` local processes), with a
-    progress bar; returns one result per job and the counts (runs run, resumed, retried). Each
-    finished run's files are written to its ``out`` and its result to ``store`` at once. With
-    ``resume``, a run whose result is stored (and whose directory is there) is not run again;
-    without, the runs' old directories and results are replaced. A configuration listed by
-    several experiments (the sensitivity experiment's reference conditions are the approaches
-    experiment's) runs once, and its run directory is copied to the other places."""
-    import shutil
-
-    from fleet.cli.executors import LocalExecutor
-
-    executor = executor or LocalExecutor(jobs)
-    first: dict[str, dict] = {}
-    copies: list[tuple[dict, dict]] = []
-    for w in work:
-        k = run_hash(w)
-        if k in first:
-            copies.append((w, first[k]))
-        else:
-            first[k] = w
-    results: dict[str, dict] = {}
-    todo: dict[str, dict] = {}
-    for k, w in first.items():
-        old = store.load(k) if (store is not None and resume) else None
-        if old is not None and (Path(w["out"]) / "summary.json").exists():
-            results[k] = old
-            continue
-        if Path(w["out"]).exists():
-            shutil.rmtree(w["out"])  # a rerun replaces its runs
-        if store is not None:
-            store.drop(k)
-        todo[k] = w
-    if results:
-        sys.stderr.write(f"{label}: {len(results)} of {len(first)} runs already done (resumed), "
-                         f"{len(todo)} to run\n")
-    bar = Bar(len(todo), label)
-
-    from fleet import __version__
-    from fleet.wire.errors import RunError
-
-    def done(k: str, r: dict) -> None:
-        if k in results:  # (an executor hands a key over once; a store's write is idempotent anyway)
-            return
-        if r.get("fleet") != __version__:  # another version's figures are not this one's
-            raise RunError(f"the worker at {r.get('ran_on')} runs fleet {r.get('fleet')}, this is {__version__}: "
-                           "install the same version on every machine")
-        _write_files(Path(todo[k]["out"]), r.get("files", {}))
-        r = {key: v for key, v in r.items() if key != "files"}
-        if store is not None:
-            store.save(k, r)
-        results[k] = r
-        bar.step(f"{r['experiment']}: {r['condition']} seed {r['seed']}")
-
-    if todo:
-        executor.run(_job, todo, done)
-    out = [results[k] for k in first]
-    for w, orig in copies:
-        if Path(w["out"]).exists():
-            shutil.rmtree(w["out"])
-        shutil.copytree(orig["out"], w["out"])
-        cond: Condition = w["condition"]
-        out.append({**results[run_hash(orig)], "experiment": cond.experiment, "condition": cond.name})
-    return out, {"runs": len(first), "ran": len(todo), "resumed": len(first) - len(todo),
-                 "retried": getattr(executor, "retried", 0), "executor": executor.name}
-
-
-class Bar:
-    """A progress bar on stderr (one rewritten line on a terminal, a line per run otherwise)."""
-
-    def __init__(self, total: int, label: str) -> None:
-        self.total, self.label, self.done = total, label, 0
-        self.t0 = time.monotonic()
-        self.tty = sys.stderr.isatty()
-
-    def step(self, what: str) -> None:
-        self.done += 1
-        el = time.monotonic() - self.t0
-        eta = el / self.done * (self.total - self.done)
-        n = 30
-        fill = int(n * self.done / self.total)
-        line = (f"{self.label} [{'#' * fill}{'.' * (n - fill)}] {self.done}/{self.total} "
-                f"{el:5.0f}s elapsed, ~{eta:4.0f}s left  {what}")
-        sys.stderr.write(("\r\x1b[2K" + line) if self.tty else line + "\n")
-        if self.tty and self.done == self.total:
-            sys.stderr.write("\n")
-        sys.stderr.flush()
 
 
 def run_experiments(names: list[str], out: Path, repeats: int = 10, duration: float | None = None,
@@ -344,7 +59,7 @@ def run_experiments(names: list[str], out: Path, repeats: int = 10, duration: fl
         for cond in conditions(name):
             for seed in range(1, repeats + 1):
                 work.append({"condition": cond, "seed": seed, "duration": d, "transport": transport,
-                             "out": str(out / "runs" / name / _slug(cond.name) / f"seed-{seed}"), "record": record})
+                             "out": str(out / "runs" / name / slug(cond.name) / f"seed-{seed}"), "record": record})
     t0 = time.monotonic()
     results, counts = run_work(work, jobs, executor=executor, store=ResultStore(out / "results"), resume=resume)
     if names == ["congestion"]:
@@ -357,7 +72,7 @@ def run_experiments(names: list[str], out: Path, repeats: int = 10, duration: fl
         d = min(30.0, duration if duration is not None else (QUICK if quick else DURATION)["approaches"])
         # both approaches, and a second learner (it too is an onboard process)
         for cond in (c for c in conditions("approaches") if c.name in MEMORY_CONDITIONS):
-            mo = out / "runs" / "approaches" / "memory" / _slug(cond.name)
+            mo = out / "runs" / "approaches" / "memory" / slug(cond.name)
             if mo.exists():
                 import shutil
 
@@ -379,25 +94,11 @@ def run_experiments(names: list[str], out: Path, repeats: int = 10, duration: fl
                                      for n in names}}
     curves = _write_series(out, results)
     (out / "figures.json").write_text(json_text(figures, indent=2) + "\n")
-    from fleet.cli.report import write_plots, write_report
+    from fleet.lab.report import write_plots, write_report
 
     plots = write_plots(out, figures, curves)
     write_report(out, figures, plots)
     return figures
-
-
-RUN_COLUMNS = ("collisions", "collision_events", "leaves", "distance", "collisions_per_distance", "decisions",
-               "mean_reward", "negative_rewards", "collisions_per_agent_second", "ticks", "wall_seconds")
-
-
-def _write_runs(out: Path, results: list[dict]) -> None:
-    with open(out / "runs.csv", "w", newline="") as f:
-        w = csv.writer(f)
-        w.writerow(("experiment", "condition", "seed", *RUN_COLUMNS, "rss_world_mb", "rss_agent_max_mb", "digest"))
-        for r in results:
-            s = r["summary"]
-            w.writerow((r["experiment"], r["condition"], r["seed"], *(s.get(c) for c in RUN_COLUMNS),
-                        s["rss_mb"]["world"], s["rss_mb"]["agent_max"], s.get("digest")))
 
 
 def _by(results: list[dict], experiment: str, condition: str) -> list[dict]:
@@ -560,16 +261,12 @@ def lookahead_diagnostics(seed: int = 1, seconds: float = 60.0, distance: str = 
             "reward_spread": {k: v / steps for k, v in spread.items()} if steps else {}}
 
 
-def _condition(experiment: str, name: str) -> Condition | None:
-    return next((c for c in conditions(experiment) if c.name == name), None)
-
-
 def _wait_share(r: dict) -> float:
     """Share of decisions that were Wait, from decisions per agent-tick: an agent decides every
     tick except during a Wait, which takes ``wait_ticks`` ticks for one decision, so
     agent-ticks = decisions * (1 + (wait_ticks - 1) * share)."""
     s = r["summary"]
-    cond = _condition(r["experiment"], r["condition"])
+    cond = condition_of(r["experiment"], r["condition"])
     wait_ticks = (cond.world if cond else {}).get("wait_ticks", 10)
     if not s["decisions"] or wait_ticks < 2:
         return 0.0
@@ -619,7 +316,7 @@ def load_results(out: Path, names: list[str]) -> list[dict]:
     results = []
     for name in names:
         for cond in conditions(name):
-            base = out / "runs" / name / _slug(cond.name)
+            base = out / "runs" / name / slug(cond.name)
             for d in sorted(base.glob("seed-*")):
                 try:
                     summary = json.loads((d / "summary.json").read_text())
@@ -636,7 +333,7 @@ def load_results(out: Path, names: list[str]) -> list[dict]:
 
 def _congestion_files(out: Path, results: list[dict], meta: dict) -> dict:
     """The congestion experiment's runs.csv, figures.json, plots and report.md."""
-    from fleet.cli.congestion import congestion_figures, findings, write_plots, write_report
+    from fleet.lab.congestion import congestion_figures, findings, write_plots, write_report
 
     results.sort(key=lambda r: (r["experiment"], r["condition"], r["seed"]))
     _write_runs(out, results)
@@ -664,43 +361,7 @@ def report_only(names: list[str], out: Path) -> dict:
     figures["meta"] = old.get("meta", {})
     curves = _write_series(out, results)
     (out / "figures.json").write_text(json_text(figures, indent=2) + "\n")
-    from fleet.cli.report import write_plots, write_report
+    from fleet.lab.report import write_plots, write_report
 
     write_report(out, figures, write_plots(out, figures, curves))
     return figures
-
-
-def replay_rows(results_dir: Path, per_experiment: int | None = None, jobs: int = 1,
-                work_dir: Path | None = None) -> list[dict]:
-    """Run again the committed runs of ``results_dir`` (its runs.csv and, for each experiment,
-    the duration figures.json states) and compare each digest with the row's: a list of
-    {experiment, condition, seed, digest (committed), replayed, match}. ``per_experiment``:
-    only that many runs of each experiment (the first rows), else every run."""
-    import tempfile
-
-    figures = json.loads((results_dir / "figures.json").read_text())
-    meta = figures.get("meta", {})
-    durations = meta.get("durations") or {"congestion": meta.get("duration")}
-    with open(results_dir / "runs.csv", newline="") as f:
-        rows = list(csv.DictReader(f))
-    picked, seen = [], {}
-    for row in rows:
-        exp = row["experiment"]
-        if per_experiment is not None and seen.get(exp, 0) >= per_experiment:
-            continue
-        if _condition(exp, row["condition"]) is None:
-            raise ConfigError(f"{results_dir / 'runs.csv'}: no condition {row['condition']!r} in the {exp} experiment")
-        seen[exp] = seen.get(exp, 0) + 1
-        picked.append(row)
-    base = Path(work_dir or tempfile.mkdtemp(prefix="fleet-replay-"))
-    work = [{"condition": _condition(r["experiment"], r["condition"]), "seed": int(r["seed"]),
-             "duration": float(durations[r["experiment"]]), "transport": "inproc",
-             "out": str(base / f"{k:04d}")} for k, r in enumerate(picked)]
-    results, _ = run_work(work, jobs, label="replay")
-    by = {(r["experiment"], r["condition"], r["seed"]): r["summary"]["digest"] for r in results}
-    out = []
-    for r in picked:
-        got = by[(r["experiment"], r["condition"], int(r["seed"]))]
-        out.append({"experiment": r["experiment"], "condition": r["condition"], "seed": int(r["seed"]),
-                    "digest": r["digest"], "replayed": got, "match": got == r["digest"]})
-    return out

@@ -20,10 +20,10 @@ import time
 
 from fleet.agent.learner import LEARNERS
 from fleet.agent.options import OPTIONS as LEARNER
-from fleet.cli.progress import Progress
 from fleet.monitor.options import OPTIONS as MONITOR
 from fleet.monitor.rundir import RunDir
 from fleet.options import to_argv
+from fleet.run.progress import Progress
 from fleet.wire.errors import RunError
 from fleet.wire.keys import Keys
 from fleet.wire.messages import DONE_LINGER_S

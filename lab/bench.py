@@ -79,7 +79,7 @@ def baseline_of(python: str) -> dict:
 
 
 def bench_inproc(seconds: float, record: bool = False, agents: int = 25, batch: str = "auto") -> dict:
-    from fleet.cli.inproc import run_inproc
+    from fleet.run.inproc import run_inproc
     from fleet.wire.spec import RunSpec
     from fleet.wire.world_config import WorldConfig
 

@@ -14,12 +14,12 @@ import time
 
 from fleet.agent.learner import build_learner, load_initial
 from fleet.agent.negotiation import AdviceBoard, NegotiationBus, advised
-from fleet.cli.progress import Progress
 from fleet.host.batch import LearnerSet
 from fleet.mediator.jams import Mediator
 from fleet.monitor.metrics import Metrics
 from fleet.monitor.rundir import RunDir
 from fleet.monitor.summary import build_summary, negotiation_figures, run_digest
+from fleet.run.progress import Progress
 from fleet.runtime import peak_rss_mb
 from fleet.wire.messages import encode
 from fleet.wire.spec import RunSpec

@@ -21,43 +21,12 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+from fleet.lab.conditions import AREAS, COORDINATION, DESIGNS, congestion_conditions, names_at  # noqa: F401 (the study's own names)
 from fleet.monitor.stats import interval_text, summarize
 
-AREAS = (("100", 1184, 761), ("55", 884, 561), ("23.4", 584, 361))
-#: design -> the learner's settings beyond the approach (and the world's, for the second sensor)
-DESIGNS = {
-    "angle-distance": ({}, {"approach": "angle-distance"}),
-    "cardinal": ({}, {"approach": "cardinal"}),
-    "cardinal-81": ({}, {"approach": "cardinal", "levels": 3}),
-    "cardinal-sensor": ({"second_sensor": True}, {"approach": "cardinal", "second_sensor": True}),
-}
-COORDINATION = {
-    "alone": ({}, {}),
-    "negotiation": ({"odometry": True}, {"negotiate": True}),
-    "mediator": ({}, {"mediated": True}),
-    "both": ({"odometry": True}, {"negotiate": True, "mediated": True}),
-}
+#: What every design is compared with, and the goal the study set.
 BASELINE = "cardinal alone"
 GOAL_AREA, GOAL_CPD, GOAL_DISTANCE = "23.4", 0.7, 0.9
-
-
-def conditions():
-    """The congestion experiment's Conditions (cli/experiment.py's), area by area."""
-    from fleet.cli.experiment import Condition
-
-    out = []
-    for pct, w, h in AREAS:
-        base = {"n_agents": 25, "n_obstacles": 250, "wait_enabled": True, "width": float(w), "height": float(h)}
-        for design, (dworld, dlearner) in DESIGNS.items():
-            for coord, (cworld, clearner) in COORDINATION.items():
-                out.append(Condition("congestion", f"{pct} {design} {coord}", {**base, **dworld, **cworld},
-                                     {**dlearner, **clearner}))
-        out.append(Condition("congestion", f"{pct} random", base, {"approach": "angle-distance", "exploration": 1.0}))
-    return out
-
-
-def names_at(pct: str) -> list[str]:
-    return [f"{d} {c}" for d in DESIGNS for c in COORDINATION] + ["random"]
 
 
 def _per_agent_tick(r: dict) -> float:
@@ -193,7 +162,7 @@ def write_report(out: Path, fig: dict, plots: list[str]) -> None:
     meta = fig.get("meta", {})
     g = fig["goal"]
     lines = ["# Congestion: the paper's further work, measured", "",
-             "`fleet experiment congestion` (cli/congestion.py): 25 agents, 250 obstacles, at the 100%, 55% and 23.4% "
+             "`fleet experiment congestion` (lab/congestion.py): 25 agents, 250 obstacles, at the 100%, 55% and 23.4% "
              f"areas of Table 2, {meta.get('duration', 300):g} s, Wait enabled, {meta.get('repeats')} repeats with "
              "seeds 1..R (paired: the same worlds for every condition of an area), in process (negotiation and the "
              "mediator are the same rules as over Zenoh; see docs/protocol.md).", "",

@@ -1,0 +1,148 @@
+"""What the lab runs: every experiment's conditions (a world and a learner configuration each),
+its durations, and the congestion study's designs. Plain data; the experiments
+(lab/experiment.py, lab/congestion.py) and the sweeps read it, and import nothing of each other."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from fleet.wire.errors import ConfigError
+
+EXPERIMENTS = ("border", "area", "approaches", "sensitivity")
+#: Beyond the paper (its section 5.1: lab/congestion.py); not part of ``all``.
+BEYOND = ("congestion",)
+RANDOM = 1.0
+
+#: The paper's durations (simulated seconds) and the --quick ones.
+DURATION = {"border": 600.0, "area": 300.0, "approaches": 300.0, "sensitivity": 300.0, "congestion": 300.0}
+QUICK = {"border": 60.0, "area": 30.0, "approaches": 30.0, "sensitivity": 30.0, "congestion": 30.0}
+
+#: The Wait duration that "1250 milliseconds" at 125 ticks per second would be (section 3.1
+#: says both 10 ticks and 1250 ms: docs/paper.md, interpretation 13).
+WAIT_TICKS_1250_MS = 156
+
+#: The sensitivity experiment: each literal reading the code offers, against the default, on
+#: the approaches experiment's set-up. name -> (world changes, learner changes, touches the
+#: random policy too).
+READINGS = {
+    "surface": ({"distance": "surface"}, {}, True),
+    "ties turn-left": ({}, {"ties": "turn-left"}, False),
+    "respawn keep": ({"respawn_heading": "keep"}, {}, True),
+}
+
+#: The second and third learners (issue 14) beside the paper's SARSA, on both approaches.
+OTHER_LEARNERS = ("q-learning", "expected-sarsa")
+
+#: The approaches whose every process's memory a Zenoh fleet measures.
+MEMORY_CONDITIONS = ("angle-distance", "cardinal", "angle-distance q-learning")
+
+#: Table 2, with the middle row read as 884x561 (docs/paper.md, interpretation 17).
+AREAS = (("100", 1184, 761), ("55", 884, 561), ("23.4", 584, 361))
+
+
+@dataclass(frozen=True)
+class Condition:
+    experiment: str
+    name: str
+    world: dict = field(default_factory=dict)
+    learner: dict = field(default_factory=dict)
+
+
+def conditions(experiment: str) -> list[Condition]:
+    """The runs of one experiment, as the paper describes them (section 4)."""
+    out = []
+    if experiment == "border":
+        # 25 agents, 250 obstacles, Wait disabled (a time-based benchmark), with and without border
+        base = {"n_agents": 25, "n_obstacles": 250, "wait_enabled": False}
+        for border in (True, False):
+            tag = "border" if border else "no-border"
+            out.append(Condition("border", tag, {**base, "border": border}, {"wait_enabled": False}))
+            out.append(Condition("border", f"{tag} random", {**base, "border": border},
+                                 {"wait_enabled": False, "exploration": RANDOM}))
+    elif experiment == "area":
+        # 25 agents, 250 obstacles "as in the previous experiment" (Wait disabled: section 5
+        # says the agents "could only turn left or right or keep going straight")
+        base = {"n_agents": 25, "n_obstacles": 250, "wait_enabled": False}
+        for pct, w, h in AREAS:
+            out.append(Condition("area", pct, {**base, "width": float(w), "height": float(h)}, {"wait_enabled": False}))
+            out.append(Condition("area", f"{pct} random", {**base, "width": float(w), "height": float(h)},
+                                 {"wait_enabled": False, "exploration": RANDOM}))
+    elif experiment == "approaches":
+        # 20 agents, 200 obstacles, Wait enabled, default size
+        base = {"n_agents": 20, "n_obstacles": 200, "wait_enabled": True}
+        out.append(Condition("approaches", "angle-distance", base, {"approach": "angle-distance"}))
+        out.append(Condition("approaches", "cardinal", base, {"approach": "cardinal"}))
+        out.append(Condition("approaches", "cardinal geometric", base, {"approach": "cardinal", "lookahead": "geometric"}))
+        # with r = 1 the policy never reads Q: one random fleet serves both approaches
+        out.append(Condition("approaches", "random", base, {"approach": "angle-distance", "exploration": RANDOM}))
+        # the paper's other Wait duration: 1250 ms at 125 Hz
+        long_wait = {**base, "wait_ticks": WAIT_TICKS_1250_MS}
+        tag = f"wait-{WAIT_TICKS_1250_MS}"
+        out.append(Condition("approaches", f"angle-distance {tag}", long_wait, {"approach": "angle-distance"}))
+        out.append(Condition("approaches", f"cardinal {tag}", long_wait, {"approach": "cardinal"}))
+        out.append(Condition("approaches", f"random {tag}", long_wait, {"approach": "angle-distance",
+                                                                        "exploration": RANDOM}))
+        # other learners on the same worlds (the random policy is every learner's: r = 1 never reads Q)
+        for lr in OTHER_LEARNERS:
+            for approach in ("angle-distance", "cardinal"):
+                out.append(Condition("approaches", f"{approach} {lr}", base, {"approach": approach, "learner": lr}))
+    elif experiment == "sensitivity":
+        # the approaches experiment's set-up; its default conditions are the reference (the same
+        # runs: run_experiments runs a configuration once, whichever experiments list it)
+        base = {"n_agents": 20, "n_obstacles": 200, "wait_enabled": True}
+        policies = (("angle-distance", {"approach": "angle-distance"}), ("cardinal", {"approach": "cardinal"}),
+                    ("random", {"approach": "angle-distance", "exploration": RANDOM}))
+        for name, learner in policies:
+            out.append(Condition("sensitivity", name, base, learner))
+        for reading, (world, learner_changes, touches_random) in READINGS.items():
+            for name, learner in policies:
+                if name == "random" and not touches_random:
+                    continue  # r = 1 never reads Q: ties cannot change a random policy
+                out.append(Condition("sensitivity", f"{name} {reading}", {**base, **world}, {**learner, **learner_changes}))
+    elif experiment == "congestion":
+        out = congestion_conditions()
+    else:
+        raise ConfigError(f"experiment must be one of {', '.join(EXPERIMENTS + BEYOND)} or all, got {experiment!r}")
+    return out
+
+
+#: The congestion study (lab/congestion.py): design -> the learner's settings beyond the approach
+#: (and the world's, for the second sensor), and the coordination added to it.
+#: design -> the learner's settings beyond the approach (and the world's, for the second sensor)
+DESIGNS = {
+    "angle-distance": ({}, {"approach": "angle-distance"}),
+    "cardinal": ({}, {"approach": "cardinal"}),
+    "cardinal-81": ({}, {"approach": "cardinal", "levels": 3}),
+    "cardinal-sensor": ({"second_sensor": True}, {"approach": "cardinal", "second_sensor": True}),
+}
+COORDINATION = {
+    "alone": ({}, {}),
+    "negotiation": ({"odometry": True}, {"negotiate": True}),
+    "mediator": ({}, {"mediated": True}),
+    "both": ({"odometry": True}, {"negotiate": True, "mediated": True}),
+}
+
+
+def congestion_conditions() -> list[Condition]:
+    """The congestion study's Conditions, area by area."""
+    out = []
+    for pct, w, h in AREAS:
+        base = {"n_agents": 25, "n_obstacles": 250, "wait_enabled": True, "width": float(w), "height": float(h)}
+        for design, (dworld, dlearner) in DESIGNS.items():
+            for coord, (cworld, clearner) in COORDINATION.items():
+                out.append(Condition("congestion", f"{pct} {design} {coord}", {**base, **dworld, **cworld},
+                                     {**dlearner, **clearner}))
+        out.append(Condition("congestion", f"{pct} random", base, {"approach": "angle-distance", "exploration": 1.0}))
+    return out
+
+
+def names_at(pct: str) -> list[str]:
+    return [f"{d} {c}" for d in DESIGNS for c in COORDINATION] + ["random"]
+
+
+def condition_of(experiment: str, name: str) -> Condition | None:
+    return next((c for c in conditions(experiment) if c.name == name), None)
+
+
+def slug(text: str) -> str:
+    return text.replace(" ", "-").replace(".", "_")

@@ -1,0 +1,262 @@
+"""How the lab's runs run: one run as a pure function of its job (``_job``, wherever an executor
+puts it), a store of finished runs (resumable), ``run_work`` (every job on an executor, with a
+progress bar), runs.csv, and ``replay_rows`` (the committed runs again, their digests compared)."""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+import json
+import re
+import sys
+import time
+from pathlib import Path
+
+from fleet.lab.conditions import Condition, condition_of, slug
+from fleet.runtime import json_text
+from fleet.wire.errors import ConfigError
+from fleet.wire.learner_config import LearnerConfig
+from fleet.wire.spec import RunSpec
+from fleet.wire.world_config import WorldConfig
+
+
+def _job(job: dict) -> dict:
+    """One run, wherever it runs (a local worker process, a Dask worker on another machine): in
+    a directory of its own there, returned whole (its summary, its per-second series and its
+    files, with that directory's path replaced by ``job["out"]``), for the sweep's process to
+    write. Nothing is written where it is run but a temporary directory."""
+    import tempfile
+
+    from fleet.lab.executors import where
+    from fleet.run.inproc import run_inproc
+
+    cond: Condition = job["condition"]
+    with tempfile.TemporaryDirectory(prefix="fleet-run-") as d:
+        tmp = Path(d) / "run"
+        spec = RunSpec(
+            world=WorldConfig(**{**cond.world, "seed": job["seed"]}),
+            learner=LearnerConfig(**cond.learner),
+            run=re.sub(r"[^A-Za-z0-9_-]", "_", f"{cond.experiment}-{slug(cond.name)}-s{job['seed']}")[:64],
+            duration=job["duration"], clock="lockstep", transport=job["transport"], out=tmp,
+        )
+        if job["transport"] == "zenoh":
+            from fleet.run.supervisor import run_fleet
+
+            summary = run_fleet(spec, progress=False, record=job.get("record", False))
+        else:
+            summary = run_inproc(spec, progress=False, write_qtables=False, record=job.get("record", False))
+        with open(tmp / "series.csv", newline="") as f:
+            series = [{k: float(v) for k, v in row.items()} for row in csv.DictReader(f)]
+        files = {p.relative_to(tmp).as_posix(): p.read_bytes() for p in sorted(tmp.rglob("*")) if p.is_file()}
+    old, new = json.dumps(str(tmp))[1:-1].encode(), json.dumps(str(job["out"]))[1:-1].encode()
+    files = {k: (v.replace(old, new) if k.endswith((".json", ".csv", ".md")) else v) for k, v in files.items()}
+    summary = json.loads(json_text(summary).encode().replace(old, new))
+    from fleet import __version__
+
+    return {"experiment": cond.experiment, "condition": cond.name, "seed": job["seed"], "summary": summary,
+            "series": series, "files": files, "ran_on": where(), "fleet": __version__}
+
+
+def _memory_job(job: dict) -> dict:
+    """A short Zenoh fleet, for the memory of every process (the paper's Fig. 11)."""
+    from fleet.run.supervisor import run_fleet
+
+    cond: Condition = job["condition"]
+    spec = RunSpec(world=WorldConfig(**{**cond.world, "seed": 1}), learner=LearnerConfig(**cond.learner),
+                   run=f"mem-{slug(cond.name)}", duration=job["duration"], clock="lockstep", transport="zenoh",
+                   out=Path(job["out"]))
+    s = run_fleet(spec, progress=False)
+    return {"condition": cond.name, "rss_mb": s["rss_mb"], "processes": s["processes"]}
+
+
+def _config_key(w: dict) -> str:
+    """What defines a run's outcome: equal keys, equal runs (a run is a pure function of it)."""
+    c: Condition = w["condition"]
+    return json.dumps([c.world, c.learner, w["seed"], w["duration"], w["transport"], w.get("record", False)],
+                      sort_keys=True)
+
+
+def run_hash(w: dict) -> str:
+    """The name a run's result is stored under: a hash of its configuration and of the fleet
+    version that ran it (another version may give other figures, so its results are not reused)."""
+
+    from fleet import __version__
+
+    return hashlib.sha256(f"{__version__}\n{_config_key(w)}".encode()).hexdigest()[:24]
+
+
+class ResultStore:
+    """One JSON file per finished run, ``<dir>/<run hash>.json``, written whole or not at all
+    (after the run's files): what a sweep or an experiment started again does not run again."""
+
+    def __init__(self, directory: Path) -> None:
+        self.dir = Path(directory)
+
+    def path(self, key: str) -> Path:
+        return self.dir / f"{key}.json"
+
+    def load(self, key: str) -> dict | None:
+        try:
+            r = json.loads(self.path(key).read_text())
+        except (OSError, ValueError):
+            return None  # missing, or unreadable (then it runs again)
+        return r if isinstance(r, dict) and r.get("key") == key and "summary" in r and "series" in r else None
+
+    def save(self, key: str, result: dict) -> None:
+        from fleet.runtime import atomic_write
+
+        keep = {k: v for k, v in result.items() if k != "files"}
+        atomic_write(self.path(key), (json_text({**keep, "key": key}) + "\n").encode())
+
+    def drop(self, key: str) -> None:
+        try:
+            self.path(key).unlink()
+        except FileNotFoundError:
+            pass
+
+
+def _write_files(out: Path, files: dict[str, bytes]) -> None:
+    from fleet.runtime import atomic_write
+
+    for rel, data in files.items():
+        atomic_write(out / rel, data)
+
+
+def run_work(work: list[dict], jobs: int = 1, label: str = "experiments", executor=None,
+             store: ResultStore | None = None, resume: bool = False) -> tuple[list[dict], dict]:
+    """Run every job of ``work`` on ``executor`` (default: ``jobs`` local processes), with a
+    progress bar; returns one result per job and the counts (runs run, resumed, retried). Each
+    finished run's files are written to its ``out`` and its result to ``store`` at once. With
+    ``resume``, a run whose result is stored (and whose directory is there) is not run again;
+    without, the runs' old directories and results are replaced. A configuration listed by
+    several experiments (the sensitivity experiment's reference conditions are the approaches
+    experiment's) runs once, and its run directory is copied to the other places."""
+    import shutil
+
+    from fleet.lab.executors import LocalExecutor
+
+    executor = executor or LocalExecutor(jobs)
+    first: dict[str, dict] = {}
+    copies: list[tuple[dict, dict]] = []
+    for w in work:
+        k = run_hash(w)
+        if k in first:
+            copies.append((w, first[k]))
+        else:
+            first[k] = w
+    results: dict[str, dict] = {}
+    todo: dict[str, dict] = {}
+    for k, w in first.items():
+        old = store.load(k) if (store is not None and resume) else None
+        if old is not None and (Path(w["out"]) / "summary.json").exists():
+            results[k] = old
+            continue
+        if Path(w["out"]).exists():
+            shutil.rmtree(w["out"])  # a rerun replaces its runs
+        if store is not None:
+            store.drop(k)
+        todo[k] = w
+    if results:
+        sys.stderr.write(f"{label}: {len(results)} of {len(first)} runs already done (resumed), "
+                         f"{len(todo)} to run\n")
+    bar = Bar(len(todo), label)
+
+    from fleet import __version__
+    from fleet.wire.errors import RunError
+
+    def done(k: str, r: dict) -> None:
+        if k in results:  # (an executor hands a key over once; a store's write is idempotent anyway)
+            return
+        if r.get("fleet") != __version__:  # another version's figures are not this one's
+            raise RunError(f"the worker at {r.get('ran_on')} runs fleet {r.get('fleet')}, this is {__version__}: "
+                           "install the same version on every machine")
+        _write_files(Path(todo[k]["out"]), r.get("files", {}))
+        r = {key: v for key, v in r.items() if key != "files"}
+        if store is not None:
+            store.save(k, r)
+        results[k] = r
+        bar.step(f"{r['experiment']}: {r['condition']} seed {r['seed']}")
+
+    if todo:
+        executor.run(_job, todo, done)
+    out = [results[k] for k in first]
+    for w, orig in copies:
+        if Path(w["out"]).exists():
+            shutil.rmtree(w["out"])
+        shutil.copytree(orig["out"], w["out"])
+        cond: Condition = w["condition"]
+        out.append({**results[run_hash(orig)], "experiment": cond.experiment, "condition": cond.name})
+    return out, {"runs": len(first), "ran": len(todo), "resumed": len(first) - len(todo),
+                 "retried": getattr(executor, "retried", 0), "executor": executor.name}
+
+
+class Bar:
+    """A progress bar on stderr (one rewritten line on a terminal, a line per run otherwise)."""
+
+    def __init__(self, total: int, label: str) -> None:
+        self.total, self.label, self.done = total, label, 0
+        self.t0 = time.monotonic()
+        self.tty = sys.stderr.isatty()
+
+    def step(self, what: str) -> None:
+        self.done += 1
+        el = time.monotonic() - self.t0
+        eta = el / self.done * (self.total - self.done)
+        n = 30
+        fill = int(n * self.done / self.total)
+        line = (f"{self.label} [{'#' * fill}{'.' * (n - fill)}] {self.done}/{self.total} "
+                f"{el:5.0f}s elapsed, ~{eta:4.0f}s left  {what}")
+        sys.stderr.write(("\r\x1b[2K" + line) if self.tty else line + "\n")
+        if self.tty and self.done == self.total:
+            sys.stderr.write("\n")
+        sys.stderr.flush()
+
+
+RUN_COLUMNS = ("collisions", "collision_events", "leaves", "distance", "collisions_per_distance", "decisions",
+               "mean_reward", "negative_rewards", "collisions_per_agent_second", "ticks", "wall_seconds")
+
+
+def _write_runs(out: Path, results: list[dict]) -> None:
+    with open(out / "runs.csv", "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(("experiment", "condition", "seed", *RUN_COLUMNS, "rss_world_mb", "rss_agent_max_mb", "digest"))
+        for r in results:
+            s = r["summary"]
+            w.writerow((r["experiment"], r["condition"], r["seed"], *(s.get(c) for c in RUN_COLUMNS),
+                        s["rss_mb"]["world"], s["rss_mb"]["agent_max"], s.get("digest")))
+
+
+def replay_rows(results_dir: Path, per_experiment: int | None = None, jobs: int = 1,
+                work_dir: Path | None = None) -> list[dict]:
+    """Run again the committed runs of ``results_dir`` (its runs.csv and, for each experiment,
+    the duration figures.json states) and compare each digest with the row's: a list of
+    {experiment, condition, seed, digest (committed), replayed, match}. ``per_experiment``:
+    only that many runs of each experiment (the first rows), else every run."""
+    import tempfile
+
+    figures = json.loads((results_dir / "figures.json").read_text())
+    meta = figures.get("meta", {})
+    durations = meta.get("durations") or {"congestion": meta.get("duration")}
+    with open(results_dir / "runs.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    picked, seen = [], {}
+    for row in rows:
+        exp = row["experiment"]
+        if per_experiment is not None and seen.get(exp, 0) >= per_experiment:
+            continue
+        if condition_of(exp, row["condition"]) is None:
+            raise ConfigError(f"{results_dir / 'runs.csv'}: no condition {row['condition']!r} in the {exp} experiment")
+        seen[exp] = seen.get(exp, 0) + 1
+        picked.append(row)
+    base = Path(work_dir or tempfile.mkdtemp(prefix="fleet-replay-"))
+    work = [{"condition": condition_of(r["experiment"], r["condition"]), "seed": int(r["seed"]),
+             "duration": float(durations[r["experiment"]]), "transport": "inproc",
+             "out": str(base / f"{k:04d}")} for k, r in enumerate(picked)]
+    results, _ = run_work(work, jobs, label="replay")
+    by = {(r["experiment"], r["condition"], r["seed"]): r["summary"]["digest"] for r in results}
+    out = []
+    for r in picked:
+        got = by[(r["experiment"], r["condition"], int(r["seed"]))]
+        out.append({"experiment": r["experiment"], "condition": r["condition"], "seed": int(r["seed"]),
+                    "digest": r["digest"], "replayed": got, "match": got == r["digest"]})
+    return out

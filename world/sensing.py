@@ -1,0 +1,383 @@
+"""The world's LiDAR-like sensor: every deciding agent's scan of the obstacles and agents within
+its range, vectorised (``Sensor``, mixed into ``World``: it reads the world's arrays and
+writes none but the tick's scan), and ``Sensing``, what one tick's scan holds.
+
+Bearings are measured clockwise from the heading, in [0, 360), with fleet.wire.arith's
+portable arctangent; distances run centre to centre (``distance="centre"``) or to the nearest
+point of the object's disc (``"surface"``). The scan lists obstacles first (ascending index),
+then agents. Two ways, the same result to the bit (a test compares them): a small fleet as
+dense (agent, candidate) matrices, a large one as flat pairs from two grids.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from fleet.wire.arith import D2R, ArrayMath
+
+#: The portable trigonometry over numpy arrays (fleet.wire.arith).
+ARRAY_MATH = ArrayMath(np)
+
+#: From this many agents on, agents find each other through a per-tick grid instead of
+#: comparing every pair (below it the all-pairs matrix is cheaper).
+AGENT_GRID_MIN = 64
+#: A small fleet's dense scan pads each row to the longest obstacle list; where that would
+#: be more than DENSE_PADDING times the lists' own length (plus DENSE_SLACK cells), it scans
+#: as pairs instead (the same numbers).
+DENSE_PADDING, DENSE_SLACK = 4, 65_536
+#: The obstacle grid's cells are 1/GRID_SPLIT of an agent's reach, and an agent looks at the
+#: (2 GRID_SPLIT + 1)^2 cells around its own: finer cells fit the sensor's disc more tightly.
+GRID_SPLIT = 2
+
+
+def ragged_ranges(starts: np.ndarray, counts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Flatten the ranges ``[starts[i], starts[i] + counts[i])``: (i of each element, element)."""
+    total = int(counts.sum())  # portable: integers
+    row = np.repeat(np.arange(len(counts)), counts)
+    first = np.cumsum(counts) - counts
+    return row, np.repeat(starts, counts) + (np.arange(total) - first[row])
+
+
+def wrap_degrees(b: np.ndarray) -> np.ndarray:
+    """``b % 360.0`` in place, to the bit (numpy's remainder: fmod, then the divisor added to a
+    negative result, and +0.0 for a zero one), for a scan's bearings, which lie in (-720, 720):
+    one subtraction of 360 where 360 or more, one or two additions where negative (each exact,
+    or rounded once as fmod's exact result plus 360 is; a negative value may round up to 360.0,
+    as numpy's does), and 0.0 added or taken away elsewhere, which turns -0.0 into +0.0 and
+    leaves every other value as it is. Values outside that range go through ``np.remainder``."""
+    if not len(b):
+        return b
+    lo, hi = float(b.min()), float(b.max())
+    if not (-720.0 < lo and hi < 720.0):  # (NaN fails both)
+        return np.remainder(b, 360.0, out=b)
+    if hi >= 360.0:  # (first: a negative value may become 360.0 below, which stays)
+        b -= (b >= 360.0) * 360.0
+    b += (b < 0.0) * 360.0       # (0.0 added to the others: -0.0 becomes +0.0, the rest stay)
+    if lo < -360.0:
+        b += (b < 0.0) * 360.0
+    return b
+
+
+#: The 3x3 cell offsets around an agent's cell, row by row (World._agent_pairs).
+_NEIGHBOURS = np.array([(i, j) for i in (-1, 0, 1) for j in (-1, 0, 1)], dtype=np.int64)
+
+
+class Sensing:
+    """What the world's sensor saw this tick, for the agents that decide this tick.
+
+    ``bearings[k]`` and ``distances[k]`` are the scan of agent ``ids[k]``: one entry per
+    obstacle or other agent closer than the sensor range, as plain Python floats. The scans
+    are also kept flat: ``flat_b`` and ``flat_d`` (numpy), agent k's entries between
+    ``bounds[k]`` and ``bounds[k + 1]``; the per-agent lists are cut from them on first use,
+    so a caller that ships flat scans (to a learner host) never pays for them.
+    """
+
+    __slots__ = ("tick", "ids", "respawned", "flat_b", "flat_d", "bounds", "_lists", "n_obstacles", "poses")
+
+    def __init__(self, tick: int, ids: list[int], flat_b: np.ndarray, flat_d: np.ndarray, bounds: np.ndarray,
+                 respawned: list[bool], n_obstacles: np.ndarray | None = None) -> None:
+        self.tick, self.ids, self.respawned = tick, ids, respawned
+        self.flat_b, self.flat_d, self.bounds = flat_b, flat_d, bounds
+        #: per scan, how many of its first entries are obstacles (the rest are agents)
+        self.n_obstacles = n_obstacles
+        #: with odometry (WorldConfig.odometry), each scanned agent's [x, y, heading (rad)]
+        #: (the heading is k turn steps, k * turn_deg * D2R: a learner recovers k by rounding)
+        self.poses: list | None = None
+        self._lists = None
+
+    @property
+    def counts(self) -> np.ndarray:
+        """Entries of each scan (``bounds``' differences)."""
+        b = self.bounds
+        return b[1:] - b[:-1]
+
+    def _cut(self) -> tuple[list, list]:
+        if self._lists is None:
+            b_all, d_all, bl = self.flat_b.tolist(), self.flat_d.tolist(), self.bounds.tolist()
+            n = len(self.ids)
+            self._lists = ([b_all[bl[i]:bl[i + 1]] for i in range(n)], [d_all[bl[i]:bl[i + 1]] for i in range(n)])
+        return self._lists
+
+    @property
+    def bearings(self) -> list[list[float]]:
+        return self._cut()[0]
+
+    @property
+    def distances(self) -> list[list[float]]:
+        return self._cut()[1]
+
+
+class Sensor:
+    """The scans of a World (``World`` mixes this in): ``sense`` (the deciding agents'),
+    ``sense_all`` (theirs and everyone's in one pass), ``look`` (any agents', no effect)."""
+
+    # ------------------------------------------------------------------ the tick
+    def _index(self) -> tuple[float, int, int, np.ndarray, np.ndarray, np.ndarray]:
+        """A uniform grid over the obstacles, rebuilt only when they change.
+
+        Cells are half of ``sensor_range + largest radius`` wide, so everything an agent can
+        see lies in the 5x5 cells around its own. The neighbourhood lists are kept ragged
+        (CSR): ``flat[start[c]:start[c] + count[c]]`` are the obstacles of cell c's 5x5
+        neighbourhood, in ascending index. Ragged rather than padded, since border cells hold
+        many more obstacles than the interior and padding every list to theirs would make
+        interior agents test border-sized lists.
+        """
+        key = (self._next_obstacle_id, self.n_obstacles, self.width, self.height)
+        if getattr(self, "_index_key", None) == key:
+            return self._index_cache
+        reach = self.config.sensor_range + (float(self.obs_r.max()) if self.n_obstacles else 0.0)
+        cell = reach / GRID_SPLIT
+        gx = int(self.width // cell) + 1
+        gy = int(self.height // cell) + 1
+        cx = np.clip((self.obs_xy[:, 0] // cell).astype(np.int64), 0, gx - 1)
+        cy = np.clip((self.obs_xy[:, 1] // cell).astype(np.int64), 0, gy - 1)
+        k = np.arange(self.n_obstacles)
+        offs = np.arange(-GRID_SPLIT, GRID_SPLIT + 1)
+        tx = (cx[:, None, None] + offs[None, :, None]).repeat(len(offs), axis=2)
+        ty = (cy[:, None, None] + offs[None, None, :]).repeat(len(offs), axis=1)
+        ok = (tx >= 0) & (tx < gx) & (ty >= 0) & (ty < gy)
+        target = (tx * gy + ty)[ok]
+        member = np.broadcast_to(k[:, None, None], ok.shape)[ok]
+        order = np.lexsort((member, target))          # by cell, then ascending obstacle index
+        flat = member[order]
+        count = np.bincount(target, minlength=gx * gy)
+        start = np.concatenate([[0], np.cumsum(count)[:-1]])
+        self._index_key = key
+        self._index_cache = (cell, gx, gy, start, count, flat)
+        return self._index_cache
+
+    def _index_coords(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """x, y and radius of each entry of the obstacle grid's lists (``_index``'s ``flat``),
+        so a scan's pairs read them with one gather each."""
+        index = self._index()
+        if getattr(self, "_coords_of", None) is not index:
+            flat = index[5]
+            self._coords_of = index
+            self._coords = (self.obs_xy[flat, 0], self.obs_xy[flat, 1], self.obs_r[flat])
+        return self._coords
+
+    def _agent_pairs(self, deciding: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(row, slot) pairs: for each deciding agent (its row), the agents that may be in range.
+
+        Few agents: all of them, in slot order. Many: those of the 3x3 grid cells around it,
+        cells ``sensor_range + agent_size`` wide, cell by cell, in slot order within a cell.
+        The agent itself is among them (the caller drops it).
+        """
+        n, n_dec = len(self.ids), len(deciding)
+        if n < AGENT_GRID_MIN:
+            return np.repeat(np.arange(n_dec), n), np.tile(np.arange(n), n_dec)
+        cell = self.config.sensor_range + self.config.agent_size
+        gx = int(self.width // cell) + 3
+        gy = int(self.height // cell) + 3
+        # a ring of empty cells around the world: an agent's 3x3 cells are always on the grid
+        # (an agent is inside the world, so its cell is never on the ring; one outside is
+        # clamped onto the world's edge cells)
+        q = (self.pos // cell).astype(np.int64) + 1
+        np.maximum(q, 1, out=q)
+        np.minimum(q, (gx - 2, gy - 2), out=q)
+        cid = q[:, 0] * gy + q[:, 1]
+        order = np.argsort(cid, kind="stable")
+        count = np.bincount(cid, minlength=gx * gy)
+        start = np.cumsum(count) - count
+        # the 3x3 cells around each deciding agent's, (-1, -1), (-1, 0), ... (1, 1); most are empty
+        cells = (cid[deciding][:, None] + (_NEIGHBOURS[:, 0] * gy + _NEIGHBOURS[:, 1])).ravel()
+        n_in = count[cells]
+        full = n_in.nonzero()[0]
+        row, idx = ragged_ranges(start[cells[full]], n_in[full])
+        return full[row] // 9, order[idx]
+
+    def sense(self) -> Sensing:
+        """Scan, vectorised, for every agent that decides this tick (not in a Wait).
+
+        Candidates are the obstacles of the agent's grid neighbourhood and the agents near it
+        (all of them in a small fleet), as flat (agent, candidate) pairs; distances and
+        bearings are computed on those pairs, so the cost grows with the agents, not with
+        agents x objects. The scan lists obstacles first (ascending index), then agents.
+        """
+        deciding = np.nonzero(self.frozen == 0)[0]
+        b_flat, d_flat, bounds, nearest = self._scan(deciding)
+        self._nearest = nearest  # the nearest object in range (inf: none), for collisions
+        ids = [self.ids[k] for k in deciding.tolist()]
+        respawned = self.respawned[deciding].tolist()
+        self.respawned[deciding] = False
+        self._deciding = deciding
+        self._sensed = Sensing(self.tick, ids, b_flat, d_flat, bounds, respawned, self._scan_obstacles)
+        if self.config.odometry:
+            self._sensed.poses = self.poses_of(deciding)
+        return self._sensed
+
+    def poses_of(self, slots: np.ndarray) -> list:
+        """[x, y, heading in radians] of the agents in ``slots``: their odometry."""
+        return np.column_stack((self.pos[slots], self.turns[slots] * float(self.config.turn_deg) * D2R)).tolist()
+
+    def sense_all(self) -> tuple[Sensing, Sensing]:
+        """``sense()`` and ``look()`` of every agent in one scan: (the deciding agents' Sensing,
+        exactly what ``sense()`` returns and with its effects, and every agent's, in slot order,
+        waiting ones too). An agent's scan does not depend on who else is scanned, so the
+        deciding part is cut from the whole."""
+        n = len(self.ids)
+        every = np.arange(n, dtype=np.int64)
+        b_flat, d_flat, bounds, nearest = self._scan(every)
+        no = self._scan_obstacles
+        respawned_all = self.respawned.tolist()
+        whole = Sensing(self.tick, list(self.ids), b_flat, d_flat, bounds, respawned_all, no)
+        mask = self.frozen == 0
+        deciding = np.nonzero(mask)[0]
+        if len(deciding) == n:
+            part = Sensing(self.tick, list(self.ids), b_flat, d_flat, bounds, respawned_all, no)
+        else:
+            counts = np.diff(bounds)
+            keep = np.repeat(mask, counts)
+            sub = counts[mask]
+            sub_bounds = np.concatenate([[0], np.cumsum(sub)]).astype(bounds.dtype)
+            part = Sensing(self.tick, [self.ids[k] for k in deciding.tolist()], b_flat[keep], d_flat[keep], sub_bounds,
+                           self.respawned[deciding].tolist(), no[mask])
+        self._nearest = nearest[mask]
+        self.respawned[deciding] = False
+        self._deciding = deciding
+        self._sensed = part
+        if self.config.odometry:
+            part.poses = self.poses_of(deciding)
+        return part, whole
+
+    def look(self, slots: np.ndarray) -> Sensing:
+        """The scans of the agents in ``slots`` (any of them, waiting or not), with no effect on
+        the world: what their sensors would say now (viewers, environments' observations)."""
+        slots = np.asarray(slots, dtype=np.int64)
+        b_flat, d_flat, bounds, _ = self._scan(slots)
+        return Sensing(self.tick, [self.ids[k] for k in slots.tolist()], b_flat, d_flat, bounds,
+                       self.respawned[slots].tolist(), self._scan_obstacles)
+
+    def _cells_of(self, p: np.ndarray, cell: float, gx: int, gy: int) -> np.ndarray:
+        """The obstacle grid's cell of each position in ``p`` (clamped to the grid)."""
+        q = (p // cell).astype(np.int64)
+        np.maximum(q, 0, out=q)
+        np.minimum(q, (gx - 1, gy - 1), out=q)
+        return q[:, 0] * gy + q[:, 1]
+
+    def _scan(self, deciding: np.ndarray) -> tuple:
+        """(flat bearings, flat distances, bounds, nearest distance) of the agents in slots
+        ``deciding``: the sensor's work, pure. Two ways, the same result to the bit (a test
+        compares them): a small fleet as dense (agent, candidate) matrices, a large one as
+        flat pairs."""
+        if len(self.ids) < AGENT_GRID_MIN:
+            return self._scan_dense(deciding)
+        return self._scan_pairs(deciding)
+
+    def _scan_dense(self, deciding: np.ndarray) -> tuple:
+        """``_scan`` for a small fleet: one row per scanning agent, whose columns are the
+        obstacles of its grid neighbourhood (ascending index, padded to the longest list and
+        masked) and then every agent. A row's objects in range, read in row order, are its
+        scan: obstacles before agents. Fewer numpy calls than the pairs, which is what a
+        small fleet's scan costs."""
+        cfg = self.config
+        n_dec, n = len(deciding), len(self.ids)
+        p = self.pos[deciding]
+        cell, gx, gy, start, count, flat = self._index()
+        c = self._cells_of(p, cell, gx, gy)
+        cnt = count[c]
+        m = int(cnt.max()) if n_dec else 0
+        if n_dec * m > DENSE_PADDING * int(cnt.sum()) + DENSE_SLACK:  # portable: integers
+            return self._scan_pairs(deciding)  # one crowded neighbourhood would pad every row to it
+        ar = np.arange(m)
+        valid = ar < cnt[:, None]
+        idx = start[c][:, None] + ar
+        idx[~valid] = 0
+        ok = flat[idx]
+        w = m + n
+        x, y = np.empty((n_dec, w)), np.empty((n_dec, w))
+        x[:, :m], x[:, m:] = self.obs_xy[:, 0][ok], self.pos[:, 0]
+        y[:, :m], y[:, m:] = self.obs_xy[:, 1][ok], self.pos[:, 1]
+        x -= p[:, 0:1]
+        y -= p[:, 1:2]
+        dist = np.sqrt(x * x + y * y)
+        surface = cfg.distance == "surface"
+        if surface:
+            dist[:, :m] -= self.obs_r[ok]
+            dist[:, m:] -= cfg.agent_size / 2
+        seen = dist < cfg.sensor_range
+        seen[:, :m] &= valid
+        seen[np.arange(n_dec), m + deciding] = False  # not itself
+        at = seen.ravel().nonzero()[0]
+        row = at // w
+        d = dist.ravel()[at]
+        dx, dy = x.ravel()[at], y.ravel()[at]
+        b = ARRAY_MATH.atan2_deg(dy, dx)
+        b -= self.turns[deciding][row] * float(cfg.turn_deg)
+        wrap_degrees(b)
+        b[b >= 360.0] = 0.0  # -tiny % 360 rounds up to 360.0
+        b[(dx == 0.0) & (dy == 0.0)] = 0.0  # on the object's centre: bearing 0, not the zeros' signs
+        counts = np.bincount(row, minlength=n_dec)
+        no = np.bincount(row[at - row * w < m], minlength=n_dec)
+        bounds = np.zeros(n_dec + 1, dtype=np.int64)
+        np.cumsum(counts, out=bounds[1:])
+        dist[~seen] = np.inf
+        nearest = dist.min(axis=1) if w else np.full(n_dec, np.inf)
+        if surface:
+            np.maximum(d, 0.0, out=d)
+            np.maximum(nearest, 0.0, out=nearest)
+        self._scan_obstacles = no
+        return b, d, bounds, nearest
+
+    def _scan_pairs(self, deciding: np.ndarray) -> tuple:
+        """``_scan`` for a large fleet: flat (agent, candidate) pairs from the two grids, so the
+        cost grows with the agents, not with agents x objects."""
+        cfg = self.config
+        n_dec = len(deciding)
+        p = self.pos[deciding]
+        px, py = p[:, 0], p[:, 1]
+        theta = self.turns[deciding] * float(cfg.turn_deg)  # headings in degrees
+        rng_ = cfg.sensor_range
+        # obstacles: pairs from the grid (``pos``: into the grid's lists, ``_index_coords``)
+        cell, gx, gy, start, count, flat = self._index()
+        if self.n_obstacles:
+            c = self._cells_of(p, cell, gx, gy)
+            o_row, pos = ragged_ranges(start[c], count[c])
+        else:
+            o_row = pos = np.zeros(0, dtype=np.int64)
+        fx, fy, fr = self._index_coords()
+        # agents: pairs from their own grid (or all pairs in a small fleet), self excluded
+        a_row, a_k = self._agent_pairs(deciding)
+        keep = a_k != deciding[a_row]
+        a_row, a_k = a_row[keep], a_k[keep]
+        # both kinds of pairs in one pass (obstacles first, then agents), then put in each
+        # agent's scan order: its obstacles (ascending index) before its agents
+        surface = cfg.distance == "surface"
+        row = np.concatenate([o_row, a_row])
+        n_op = len(pos)
+        dx, dy = np.empty(len(row)), np.empty(len(row))  # (gathered in place: no temporaries to join)
+        np.take(fx, pos, out=dx[:n_op])
+        np.take(self.pos[:, 0], a_k, out=dx[n_op:])
+        dx -= px[row]
+        np.take(fy, pos, out=dy[:n_op])
+        np.take(self.pos[:, 1], a_k, out=dy[n_op:])
+        dy -= py[row]
+        dist = np.sqrt(dx * dx + dy * dy)
+        if surface:
+            dist -= np.concatenate([fr[pos], np.full(len(a_k), cfg.agent_size / 2)])
+        seen = (dist < rng_).nonzero()[0]
+        n_o = int(np.searchsorted(seen, len(o_row)))  # the seen pairs before n_o are obstacles
+        row = row[seen]
+        # each agent's pairs together, its obstacles first: a stable sort of two sorted runs
+        order = np.argsort(row, kind="stable")
+        seen = seen[order]
+        row = row[order]
+        d_flat = dist[seen]
+        if surface:
+            np.maximum(d_flat, 0.0, out=d_flat)
+        dx, dy = dx[seen], dy[seen]
+        b_flat = ARRAY_MATH.atan2_deg(dy, dx)
+        b_flat -= theta[row]
+        wrap_degrees(b_flat)
+        b_flat[b_flat >= 360.0] = 0.0  # -tiny % 360 rounds up to 360.0
+        b_flat[(dx == 0.0) & (dy == 0.0)] = 0.0  # on the object's centre: bearing 0, not the zeros' signs
+        counts = np.bincount(row, minlength=n_dec)
+        no = np.bincount(row[order < n_o], minlength=n_dec)
+        bounds = np.zeros(n_dec + 1, dtype=np.int64)
+        np.cumsum(counts, out=bounds[1:])
+        nearest = np.full(n_dec, np.inf)
+        if len(d_flat):
+            nonempty = counts.nonzero()[0]
+            nearest[nonempty] = np.minimum.reduceat(d_flat, bounds[:-1][nonempty])
+        self._scan_obstacles = no  # (per scanned agent: its obstacles, listed before its agents)
+        return b_flat, d_flat, bounds, nearest
