@@ -67,7 +67,7 @@ class MonitorNode:
         self.dashboard = None  # (its count of malformed page messages is in the status too)
         self.recorder = None
         if record:
-            from fleet.monitor.recording import Recorder, next_segment
+            from fleet.monitor.recorder import Recorder, next_segment
 
             self.recorder = Recorder(next_segment(self.out.root), run, float(self.cfg["world"]["tick_rate"]))
             self.recorder.put("world/config", encode("config", **{k: v for k, v in self.cfg.items() if k not in ("v", "k")}),

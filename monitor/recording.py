@@ -20,19 +20,16 @@ mcap is an optional extra (``fleet[record]``), imported only here and only when 
 from __future__ import annotations
 
 import bisect
-import collections
 import json
 import logging
 import threading
-import time
 from array import array
 from pathlib import Path
 
 import msgpack
 
-from fleet.runtime import json_text
 from fleet.wire.errors import ConfigError, ProtocolError
-from fleet.wire.messages import SCHEMA_VERSION, decode, encode
+from fleet.wire.messages import SCHEMA_VERSION, decode
 
 log = logging.getLogger("fleet.recording")
 
@@ -101,214 +98,8 @@ def next_segment(run_dir: Path) -> Path:
 
 
 # ---------------------------------------------------------------------------------------- writing
-class Recorder:
-    """Write a run's messages to ``path`` from a thread of its own.
-
-    ``put(topic, data, tick=None)`` only queues (Zenoh callbacks call it); the writer thread
-    decodes a message whose tick is not given, drops (and counts in ``rejected``) one that is
-    not a valid fleet message, and appends the rest. ``close(summary)`` writes what is queued,
-    the run's summary as metadata, and the file's summary section (the index)."""
-
-    def __init__(self, path: Path, run: str, tick_rate: float, recorder: str = "monitor",
-                 chunk_size: int = CHUNK) -> None:
-        m = _mcap()
-        from mcap.writer import CompressionType, Writer
-
-        self.path, self.tick_rate = Path(path), float(tick_rate)
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._file = open(self.path, "wb")
-        self._w = Writer(self._file, chunk_size=chunk_size, compression=CompressionType.ZSTD)
-        self._w.start(profile=PROFILE, library=f"fleet (mcap {getattr(m, '__version__', '?')})")
-        self._w.add_metadata("fleet", {"format": str(FORMAT), "schema": str(SCHEMA_VERSION), "run": run,
-                                       "tick_rate": repr(self.tick_rate), "recorder": recorder})
-        self._channels: dict[str, int] = {}
-        # a deque the writer drains every WRITE_EVERY s: no wake-up (and no GIL hand-over) per message
-        self._items: collections.deque = collections.deque()
-        self._closing = threading.Event()
-        self.messages = self.rejected = self.dropped = 0
-        self._closed = False
-        self._thread = threading.Thread(target=self._write_loop, name="recorder", daemon=True)
-        self._thread.start()
-
-    def put(self, topic: str, data: bytes, tick: int | None = None) -> None:
-        if len(self._items) >= QUEUE:
-            self.dropped += 1
-            return
-        self._items.append((topic, data, tick, time.time_ns()))
-
-    def _write_loop(self) -> None:
-        flushed = time.monotonic()
-        items = self._items
-        while True:
-            closing = self._closing.wait(WRITE_EVERY)
-            while items:
-                item = items.popleft()
-                try:
-                    self._write(*item)
-                except Exception as e:  # noqa: BLE001 - a message the writer cannot take is dropped, counted
-                    self.rejected += 1
-                    log.warning("recording: dropped a message of %s: %s: %s", item[0], type(e).__name__, e)
-            if closing:
-                return
-            if time.monotonic() - flushed >= 1.0:  # the chunks written so far reach the disk
-                self._file.flush()
-                flushed = time.monotonic()
-
-    def _write(self, topic: str, data: bytes, tick: int | None, wall_ns: int) -> None:
-        kind = kind_of(topic)
-        if kind is None:
-            self.rejected += 1
-            return
-        if tick is None:
-            try:
-                tick = tick_of(kind, decode(kind, data))
-            except (ProtocolError, KeyError, TypeError, ValueError):
-                self.rejected += 1
-                return
-        ch = self._channels.get(topic)
-        if ch is None:
-            ch = self._channels[topic] = self._w.register_channel(topic, "msgpack", 0, {"kind": kind})
-        self._w.add_message(ch, log_time=round(tick * 1e9 / self.tick_rate), data=data, publish_time=wall_ns,
-                            sequence=tick & 0xFFFFFFFF)
-        self.messages += 1
-
-    def close(self, summary: dict | None = None) -> dict:
-        """Finish the file; returns what was recorded (for the run's summary)."""
-        if not self._closed:
-            self._closed = True
-            self._closing.set()
-            self._thread.join()
-            if summary is not None:
-                self._w.add_metadata("summary", {"json": json_text(summary)})
-            self._w.finish()
-            self._file.close()
-        return self.figures()
-
-    def figures(self) -> dict:
-        size = self.path.stat().st_size if self.path.exists() else 0
-        return {"path": str(self.path), "messages": self.messages, "bytes": size, "rejected": self.rejected,
-                "dropped": self.dropped}
 
 
-def _widen_pipe(stream) -> None:
-    """Give the pipe to the recorder room for about a second of batches (Linux: up to
-    ``/proc/sys/fs/pipe-max-size``, 1 MiB unprivileged), so that the runner's writes do not wait
-    on the child's reads (with the default 64 KiB they did: ~1 ms a write at 25 agents)."""
-    try:
-        import fcntl
-
-        fcntl.fcntl(stream.fileno(), getattr(fcntl, "F_SETPIPE_SZ", 1031), 1 << 20)
-    except (ImportError, OSError, ValueError, AttributeError):
-        pass  # another OS, or a lower limit: the default pipe works, only slower
-
-
-class RecorderProcess:
-    """A Recorder in a process of its own (``python -m fleet.monitor.recording``), for a runner
-    whose interpreter must not also write (the in-process runner: its one core is the run's).
-    ``put`` appends to a batch that goes down the child's stdin every ``WRITE_EVERY`` s as one
-    msgpack list (one write, not one per message); the child writes it with a Recorder and, at
-    ``close``, prints its figures. The same ``put``/``close``/``figures`` as Recorder. A child
-    that died costs the recording, never the run: what cannot be sent is counted as dropped."""
-
-    def __init__(self, path: Path, run: str, tick_rate: float, recorder: str = "inproc") -> None:
-        import subprocess
-        import sys
-
-        _mcap()
-        self.path = Path(path)
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._proc = subprocess.Popen([sys.executable, "-m", "fleet.monitor.recording", str(self.path), run,
-                                       repr(float(tick_rate)), recorder],
-                                      stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-        _widen_pipe(self._proc.stdin)
-        self._batch: list = []
-        self._puts = 0
-        self._sent = time.monotonic()
-        self._figures: dict | None = None
-        self._lost = 0
-
-    def put(self, topic: str, data: bytes, tick: int | None = None) -> None:
-        self._batch.append((topic, data, tick, time.time_ns()))
-        self._puts += 1
-        if self._puts & 15 == 0 and (len(self._batch) >= 4096 or time.monotonic() - self._sent >= WRITE_EVERY):
-            self._send()  # (the clock read every 16 puts: a few ms at the runner's pace)
-
-    def put_events(self, tick: int, row: list) -> None:
-        """A tick's ``world/events``, as the ``events_row`` fields: the child encodes them (the
-        same bytes as ``world.outbox.events_message``), so that the runner's core does not."""
-        self.put("world/events", row, tick)
-
-    def _send(self, last: dict | None = None) -> None:
-        batch, self._batch = self._batch, []
-        self._sent = time.monotonic()
-        if self._proc.stdin is None or self._proc.stdin.closed:
-            self._lost += len(batch)
-            return
-        try:
-            if batch:
-                self._proc.stdin.write(msgpack.packb(["put", batch], use_bin_type=True))
-            if last is not None:
-                self._proc.stdin.write(msgpack.packb(["close", json_text(last["summary"]) if last["summary"] else None],
-                                                     use_bin_type=True))
-            self._proc.stdin.flush()
-        except (BrokenPipeError, OSError, ValueError):
-            self._lost += len(batch)
-            log.warning("recording: the recorder process is gone (%s); %d messages not recorded",
-                        self._proc.poll(), len(batch))
-            try:
-                self._proc.stdin.close()
-            except OSError:
-                pass
-
-    def close(self, summary: dict | None = None) -> dict:
-        if self._figures is None:
-            self._send({"summary": summary})
-            try:
-                out, err = self._proc.communicate(timeout=60)
-                self._figures = json.loads(out.decode().strip().splitlines()[-1])
-            except Exception as e:  # noqa: BLE001 - a recorder that failed: the run still ends well
-                self._proc.kill()
-                self._figures = {"path": str(self.path), "messages": 0, "bytes": 0, "rejected": 0, "dropped": 0,
-                                 "error": f"the recorder process failed: {type(e).__name__}"}
-            self._figures["dropped"] = int(self._figures.get("dropped", 0)) + self._lost
-        return self._figures
-
-    def figures(self) -> dict:
-        return self._figures or {"path": str(self.path)}
-
-
-def events_from_row(row: list) -> bytes:
-    """The ``events`` message of an in-process tick from its fields ``[t, dec, col, ent, left,
-    mv, step, rw, obs, alive]`` (``RecorderProcess.put_events``): the bytes a Zenoh world's
-    ``events_message`` gives for them, with no late, missed, rejected or stale action."""
-    t, dec, col, ent, left, mv, step, rw, obs, alive = row
-    return encode("events", t=t, dec=dec, col=col, ent=ent, left=left, mv=mv, step=step, rw=rw,
-                  late=0, miss=0, rej=0, obs=obs, alive=alive, stale=0)
-
-
-def _recorder_main(argv: list[str]) -> int:
-    """The recorder process: msgpack batches on stdin, written with a Recorder; its figures on
-    stdout at ``close`` (or at the end of its input: the runner is gone)."""
-    import signal
-    import sys
-
-    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the run's Ctrl-C is the runner's to handle
-    path, run, tick_rate, recorder = argv
-    rec = Recorder(Path(path), run, float(tick_rate), recorder=recorder)
-    summary = None
-    unpacker = msgpack.Unpacker(sys.stdin.buffer, raw=False, max_buffer_size=1 << 30)
-    for what, arg in unpacker:
-        if what == "put":
-            for topic, data, tick, _ in arg:
-                rec.put(topic, data if isinstance(data, bytes) else events_from_row(data), tick)
-        else:
-            summary = json.loads(arg) if arg else None
-            break
-    sys.stdout.write(json_text(rec.close(summary)) + "\n")
-    return 0
-
-
-# ---------------------------------------------------------------------------------------- reading
 def _lenient(kind: str, data: bytes, version: int) -> dict:
     """Decode a message of a recording written by schema ``version``: as is when it is this
     fleet's, else checked as this schema's (the fields both know)."""
@@ -674,16 +465,3 @@ def _check_fleet(file: Path, state: dict, rec: Recording) -> None:
         if rec.schema != SCHEMA_VERSION:
             rec.warnings.append(f"{file.name} was written by message schema {rec.schema} (this fleet reads "
                                 f"{SCHEMA_VERSION}): fields this schema lacks are skipped")
-
-
-def is_mcap(path: Path) -> bool:
-    with open(path, "rb") as f:
-        return f.read(8) == MAGIC
-
-
-
-
-if __name__ == "__main__":
-    import sys
-
-    raise SystemExit(_recorder_main(sys.argv[1:]))

@@ -145,7 +145,7 @@ def run_inproc(spec: RunSpec, stop: threading.Event | None = None, progress: boo
     prog = Progress(spec.total_ticks, w.tick_rate, enabled=progress)
     recorder = None
     if record:
-        from fleet.monitor.recording import RecorderProcess, next_segment
+        from fleet.monitor.recorder import RecorderProcess, next_segment
 
         # a process of its own: this one's core is the run's
         recorder = RecorderProcess(next_segment(spec.out_dir), spec.run, w.tick_rate, recorder="inproc")

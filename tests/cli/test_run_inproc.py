@@ -9,8 +9,8 @@ import sys
 import pytest
 
 from fleet.agent.qtable import QTable
-from fleet.run.inproc import run_inproc
 from fleet.monitor.summary import SUMMARY_KEYS
+from fleet.run.inproc import run_inproc
 from fleet.wire.learner_config import LearnerConfig
 from fleet.wire.spec import RunSpec
 from fleet.wire.world_config import WorldConfig

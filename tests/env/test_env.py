@@ -72,8 +72,8 @@ def test_the_wait_freezes_an_agent_who_stays_in_agents():
 def test_the_paper_s_sarsa_through_the_parallel_env_is_fleet_run_s_run(tmp_path, approach):
     # the same seed and options: the same digest as `fleet run --transport inproc --clock lockstep`
     from fleet.agent.learner import build_learner
-    from fleet.run.inproc import run_inproc
     from fleet.monitor.summary import run_digest
+    from fleet.run.inproc import run_inproc
     from fleet.wire.learner_config import LearnerConfig
     from fleet.wire.spec import RunSpec
     from fleet.wire.world_config import WorldConfig

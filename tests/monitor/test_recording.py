@@ -9,7 +9,8 @@ import pytest
 
 pytest.importorskip("mcap")
 
-from fleet.monitor.recording import Recorder, RecordingError, kind_of, next_segment, open_recording  # noqa: E402
+from fleet.monitor.recorder import Recorder  # noqa: E402
+from fleet.monitor.recording import RecordingError, kind_of, next_segment, open_recording  # noqa: E402
 from fleet.monitor.replay import MAX_SPEED, REFUSED, Player, ReplayView  # noqa: E402
 from fleet.wire.messages import encode  # noqa: E402
 
@@ -232,7 +233,7 @@ def test_a_forged_snapshot_in_a_file_is_skipped_and_counted(tmp_path):
 
 
 def test_the_in_process_recorder_encodes_a_tick_s_events_as_a_zenoh_world_does():
-    from fleet.monitor.recording import events_from_row
+    from fleet.monitor.recorder import events_from_row
     from fleet.wire.world_config import WorldConfig
     from fleet.world.outbox import events_message, obstacle_count
     from fleet.world.sim import World

@@ -1,0 +1,153 @@
+"""The typer app and what every command shares: options turned into typer parameters (one
+definition per option, fleet.options), stop signals, one-line errors, the summary printed."""
+
+from __future__ import annotations
+
+import inspect
+import signal
+import sys
+import threading
+from pathlib import Path
+from typing import Optional
+
+import typer
+
+from fleet.options import Option
+from fleet.run.options import check_choices
+from fleet.runtime import json_text
+from fleet.wire.errors import FleetError
+
+app = typer.Typer(
+    add_completion=False,
+    no_args_is_help=True,
+    pretty_exceptions_enable=False,
+    rich_markup_mode=None,
+    help="fleet: autonomous agents learning obstacle avoidance with tabular SARSA, "
+         "one onboard computer per agent, over Zenoh.",
+)
+
+
+def _typer_param(o: Option) -> inspect.Parameter:
+    """A typer parameter for an ``Option`` (the same name, default and help as the node's own)."""
+    decl = f"{o.name}/{o.negative}" if o.type is bool and o.negative else o.name
+    help = o.help + (f" ({'|'.join(o.choices)})" if o.choices else "")
+    if o.repeat:
+        ann, default = list[o.type], []
+    elif o.type is bool:
+        ann, default = bool, o.default
+    else:
+        ann, default = (o.type if o.default is not None or o.required else Optional[o.type]), o.default
+    return inspect.Parameter(o.dest, inspect.Parameter.KEYWORD_ONLY, annotation=ann,
+                             default=typer.Option(... if o.required else default, decl, help=help))
+
+
+def _command(name: str, options: tuple, help: str):
+    """Register ``fn(**values)`` as the command ``name`` taking ``options``; values outside an
+    option's choices are refused with one line before ``fn`` runs."""
+    def register(fn):
+        params = [_typer_param(o) for o in options]
+
+        def command(**values):
+            check_choices(options, values)
+            return fn(**values)
+
+        command.__signature__ = inspect.Signature(params)
+        command.__annotations__ = {p.name: p.annotation for p in params}
+        command.__doc__ = help
+        app.command(name, help=help)(command)
+        return fn
+    return register
+
+
+def _stop_event() -> threading.Event:
+    """SIGINT and SIGTERM set an event; the runners finish the tick and shut down."""
+    stop = threading.Event()
+
+    def handler(signum, frame):  # noqa: ARG001
+        if stop.is_set():  # a second Ctrl-C: give up at once
+            raise KeyboardInterrupt
+        stop.set()
+
+    signal.signal(signal.SIGINT, handler)
+    signal.signal(signal.SIGTERM, handler)
+    return stop
+
+
+def _log_to_stderr() -> None:
+    import logging
+
+    logging.basicConfig(level=logging.INFO, stream=sys.stderr, format="%(asctime)s %(name)s %(message)s")
+
+
+def _emit(summary: dict, as_json: bool) -> None:
+    if as_json:
+        sys.stdout.write(json_text(summary) + "\n")
+        sys.stdout.flush()
+        return
+    rss = summary.get("rss_mb", {})
+    lines = [
+        f"run {summary['run']}  {summary['approach']}  {summary['agents']} agents  "
+        f"{summary['obstacles']} obstacles  {summary.get('transport', '')} {summary.get('clock', '')}",
+        f"  {summary['ticks']} ticks = {summary['sim_seconds']:g} s simulated in {summary['wall_seconds']:g} s wall",
+        f"  collisions {summary['collisions']}  (events {summary['collision_events']})  "
+        f"leaves {summary['leaves']}  distance {summary['distance']:.0f} px",
+        f"  collisions per distance {summary['collisions_per_distance']:.4f}  "
+        f"deadline misses {summary['deadline_misses']}",
+        f"  processes {summary['processes']}  peak RSS MiB: world {rss.get('world')}  "
+        f"monitor {rss.get('monitor')}  agent max {rss.get('agent_max')}",
+        f"  digest {summary['digest']}",
+        f"  files in {summary.get('out')}",
+    ]
+    sys.stdout.write("\n".join(lines) + "\n")
+
+
+_JSON = Option("--json", bool, dest="as_json", help="Print the final figures as one JSON object on stdout.")
+
+#: Peak resident memory of one agent process, and of one learner in a learner host (MiB; measured,
+#: docs/performance.md), for checking a fleet against the machine before it starts.
+AGENT_PROCESS_MIB, HOSTED_LEARNER_MIB, MAX_PROCESSES = 30.0, 0.15, 2000
+
+
+def _seconds(name: str, v: float, most: float = 3600.0) -> None:
+    """A timeout: a finite number of seconds, positive, at most ``most``."""
+    import math
+
+    if not (isinstance(v, (int, float)) and math.isfinite(v) and 0 < v <= most):
+        raise FleetError(f"{name} must be a number of seconds in (0, {most:g}], got {v}")
+
+
+def _check_machine(n_agents: int, per_process: int) -> None:
+    """Refuse a Zenoh fleet this machine cannot hold: too many processes, or more memory than
+    it has free (one line that says what would fit)."""
+    procs = -(-n_agents // max(1, per_process))
+    need = procs * AGENT_PROCESS_MIB + n_agents * (HOSTED_LEARNER_MIB if per_process > 1 else 0.0) + 200
+    try:
+        with open("/proc/meminfo") as f:
+            free = next(int(line.split()[1]) for line in f if line.startswith("MemAvailable:")) / 1024
+    except (OSError, StopIteration, ValueError):
+        free = None
+    if procs > MAX_PROCESSES or (free is not None and need > 0.9 * free):
+        per = max(1, -(-n_agents // MAX_PROCESSES))
+        room = "" if free is None else f" ({need / 1024:.1f} GiB of the {free / 1024:.1f} GiB free)"
+        raise FleetError(f"{n_agents} agents in {procs} processes is more than this machine holds{room}: "
+                         f"use --agents-per-process {max(per, 100)} (learner hosts) or fewer --agents")
+
+
+def _interruptible() -> None:
+    """Ctrl-C (and SIGTERM) interrupt this command, even when it was started with SIGINT ignored
+    (a background job of a shell, a CI runner): what is done is saved, the rest stops."""
+    def interrupt(signum, frame):  # noqa: ARG001
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGINT, interrupt)
+    signal.signal(signal.SIGTERM, interrupt)
+
+
+def _saved_note(results: Path) -> None:
+    n = len(list(results.glob("*.json"))) if results.is_dir() else 0
+    sys.stderr.write(f"fleet: {n} finished runs are saved in {results}; the same command again runs only the others\n")
+
+
+@app.callback()
+def _group() -> None:
+    """fleet: autonomous agents learning obstacle avoidance with tabular SARSA."""
