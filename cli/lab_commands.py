@@ -45,8 +45,9 @@ def experiment(
                                                         "run only the others."),
 ) -> None:
     """Reproduce the paper's experiments with plots and a side-by-side report."""
-    from fleet.lab.experiment import BEYOND, EXPERIMENTS, run_experiments
+    from fleet.lab.conditions import BEYOND, EXPERIMENTS
     from fleet.lab.experiment import report_only as rebuild
+    from fleet.lab.experiment import run_experiments
 
     if which != "all" and which not in EXPERIMENTS + BEYOND:
         raise typer.BadParameter(f"choose one of {', '.join(EXPERIMENTS + BEYOND)}, all", param_hint="WHICH")

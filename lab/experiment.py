@@ -16,22 +16,19 @@ import json
 import time
 from pathlib import Path
 
-from fleet.lab.conditions import (  # noqa: F401
+from fleet.lab.conditions import (
     AREAS,
-    BEYOND,
     DURATION,
-    EXPERIMENTS,
     MEMORY_CONDITIONS,
     OTHER_LEARNERS,
     QUICK,
     READINGS,
     WAIT_TICKS_1250_MS,
-    Condition,
     condition_of,
     conditions,
     slug,
 )
-from fleet.lab.runs import RUN_COLUMNS, ResultStore, _memory_job, _write_runs, replay_rows, run_work  # noqa: F401
+from fleet.lab.runs import ResultStore, _memory_job, _write_runs, run_work
 from fleet.monitor.stats import summarize
 from fleet.runtime import json_text
 from fleet.wire.errors import ConfigError

@@ -9,7 +9,7 @@ is missing. The report gives a table per condition with 95% intervals, a heatmap
 across two parameters, and the best setting with how sure the sweep is of it.
 
 The grid's parsing, the conditions and the figures are pure (tested without running anything);
-``run_sweep`` runs them (lab/experiment.py's ``run_work``) and writes the files.
+``run_sweep`` runs them (lab/runs.py's ``run_work``) and writes the files.
 """
 
 from __future__ import annotations

@@ -9,7 +9,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from fleet.lab.experiment import replay_rows
+from fleet.lab.runs import replay_rows
 
 ROOT = Path(__file__).resolve().parents[1]
 

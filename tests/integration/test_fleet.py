@@ -111,7 +111,7 @@ def test_finer_partitions_and_the_second_sensor_give_the_same_run_in_both_transp
 
 @pytest.mark.parametrize("approach", ["angle-distance", "cardinal"])
 def test_the_zenoh_fleet_gives_the_pinned_digest(tmp_path, run_id, approach):
-    from tests.cli.test_digest_pinned import PINNED, PINNED_ARGS
+    from tests.run.test_digest_pinned import PINNED, PINNED_ARGS
 
     s = fleet_run(*PINNED_ARGS, "--approach", approach, "--run", run_id, "--out", str(tmp_path / "z"), "--no-dashboard")
     assert (s["digest"], s["collisions"]) == PINNED[approach]

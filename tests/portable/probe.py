@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy
 
 from fleet.run.inproc import run_inproc
-from tests.cli.test_digest_pinned import large_spec, pinned_spec
+from tests.run.test_digest_pinned import large_spec, pinned_spec
 
 
 def dispatch() -> tuple[list, dict]:

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-from tests.cli.test_digest_pinned import PINNED, PINNED_ARGS, PINNED_LARGE
+from tests.run.test_digest_pinned import PINNED, PINNED_ARGS, PINNED_LARGE
 
 pytestmark = pytest.mark.process
 

@@ -7,7 +7,7 @@ import sys
 
 import pytest
 
-from fleet.lab.experiment import Condition, conditions
+from fleet.lab.conditions import Condition, conditions
 
 pytestmark = pytest.mark.slow
 

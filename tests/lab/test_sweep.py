@@ -5,7 +5,7 @@ from pathlib import Path
 import pytest
 
 from fleet.lab.executors import make_executor
-from fleet.lab.experiment import ResultStore, run_hash
+from fleet.lab.runs import ResultStore, run_hash
 from fleet.lab.sweep import (
     load_grid,
     parse_grid,
@@ -154,7 +154,7 @@ class _InThisProcess:
 
 
 def test_run_work_resumes_from_the_store_and_refuses_another_fleet_version(tmp_path):
-    from fleet.lab.experiment import run_work
+    from fleet.lab.runs import run_work
     from fleet.wire.errors import RunError
 
     work = sweep_work({"alpha": [0.5, 1.0]}, base(agents=3, obstacles=10), 1, 1.0, tmp_path)

@@ -9,7 +9,8 @@ the same conditions with 10 repeats.
 
 import pytest
 
-from fleet.lab.experiment import conditions, run_work
+from fleet.lab.conditions import conditions
+from fleet.lab.runs import run_work
 from fleet.monitor.stats import summarize
 
 pytestmark = pytest.mark.slow

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from fleet.lab.experiment import replay_rows
+from fleet.lab.runs import replay_rows
 
 pytestmark = [pytest.mark.slow, pytest.mark.process]
 

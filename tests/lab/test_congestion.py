@@ -2,8 +2,10 @@
 
 import pytest
 
-from fleet.lab.congestion import AREAS, BASELINE, COORDINATION, DESIGNS, conditions, congestion_figures, findings
-from fleet.lab.experiment import conditions as experiment_conditions
+from fleet.lab.conditions import AREAS, COORDINATION, DESIGNS
+from fleet.lab.conditions import conditions as experiment_conditions
+from fleet.lab.conditions import congestion_conditions as conditions
+from fleet.lab.congestion import BASELINE, congestion_figures, findings
 from fleet.wire.learner_config import LearnerConfig, n_states_of
 from fleet.wire.spec import RunSpec
 from fleet.wire.world_config import WorldConfig

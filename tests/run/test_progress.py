@@ -4,7 +4,7 @@ import io
 
 import pytest
 
-from fleet.cli import progress
+from fleet.run import progress
 from fleet.run.progress import Progress, format_eta
 
 
