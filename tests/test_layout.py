@@ -1,5 +1,6 @@
-"""The house: one top-level package, a tree of packages with no import cycle, the contract at
-the bottom standing on nothing, the lean agent lean, and an installed wheel that holds fleet only."""
+"""The house: one top-level package; rooms that import only what docs/architecture.md allows,
+no circle between modules (imports inside functions included), the page's diagram current, the
+lean agent lean, no file over 500 lines, and an installed wheel that holds fleet only."""
 
 import ast
 import os
@@ -14,8 +15,8 @@ ROOT = Path(__file__).resolve().parents[1]
 #: The folders of the distribution's packages (pyproject.toml's package-dir).
 PACKAGES = {"fleet": "fleet", "wire": "fleet.wire", "world": "fleet.world", "agent": "fleet.agent",
             "host": "fleet.host", "monitor": "fleet.monitor", "cli": "fleet.cli", "env": "fleet.env",
-            "mediator": "fleet.mediator"}
-OLD_TOP_LEVEL = {"world", "agent", "host", "monitor", "cli", "wire", "env", "mediator"}
+            "mediator": "fleet.mediator", "lab": "fleet.lab", "run": "fleet.run"}
+OLD_TOP_LEVEL = {"world", "agent", "host", "monitor", "cli", "wire", "env", "mediator", "lab", "run"}
 
 
 def imports_of(path: Path):
@@ -29,58 +30,99 @@ def imports_of(path: Path):
             yield node.module
 
 
-def package_of(module: str) -> str | None:
-    parts = module.split(".")
-    if parts[0] != "fleet":
-        return None
-    if len(parts) == 1 or parts[1] not in {p.split(".")[-1] for p in PACKAGES.values()}:
-        return "fleet"
-    return "fleet." + parts[1]
+def _draw():
+    """scripts/draw_architecture.py, imported by path (scripts/ is not a package)."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("draw_architecture", ROOT / "scripts" / "draw_architecture.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
 
 
-def package_graph() -> dict[str, set[str]]:
-    graph: dict[str, set[str]] = {pkg: set() for pkg in PACKAGES.values()}
-    for folder, pkg in PACKAGES.items():
-        for f in (ROOT / folder).rglob("*.py"):
-            if f.name == "__main__.py":
-                continue  # an entry point (python -m fleet starts the CLI), not a dependency
-            for mod in imports_of(f):
-                dep = package_of(mod)
-                if dep is not None and dep != pkg:
-                    graph[pkg].add(dep)
-    return graph
+def allowed_imports() -> dict[str, set[str]]:
+    """docs/architecture.md's table of rooms: package -> the packages it may import."""
+    out = {}
+    for line in (ROOT / "docs" / "architecture.md").read_text().splitlines():
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if len(cells) == 4 and cells[1].startswith("`") and cells[1].endswith("/`"):
+            pkg = PACKAGES[cells[1].strip("`/")]
+            out[pkg] = set() if cells[3].startswith("(") else {c.strip() for c in cells[3].split(",")}
+    return out
 
 
-def test_no_two_packages_import_each_other():
-    graph = package_graph()
-
-    def cycle_from(start, node, path):
-        for dep in graph[node]:
-            if dep == start:
-                return [*path, dep]
-            if dep not in path:
-                found = cycle_from(start, dep, [*path, dep])
-                if found:
-                    return found
-        return None
-
-    for pkg in graph:
-        assert cycle_from(pkg, pkg, [pkg]) is None, f"import cycle: {' -> '.join(cycle_from(pkg, pkg, [pkg]))}"
+def test_the_architecture_page_names_every_room():
+    assert set(allowed_imports()) == set(PACKAGES.values())
 
 
-def test_the_contract_stands_on_nothing_and_the_learner_on_the_contract():
-    graph = package_graph()
-    assert graph["fleet.wire"] <= {"fleet"}           # only fleet.runtime beneath it
-    assert graph["fleet"] == set()                     # fleet.runtime and fleet.options: stdlib only
-    assert graph["fleet.agent"] <= {"fleet", "fleet.wire"}
-    assert graph["fleet.world"] <= {"fleet", "fleet.wire"}
-    assert graph["fleet.monitor"] <= {"fleet", "fleet.wire"}
-    assert graph["fleet.host"] <= {"fleet", "fleet.wire", "fleet.agent"}
-    assert graph["fleet.mediator"] <= {"fleet", "fleet.wire"}
+def test_every_import_between_rooms_is_one_the_architecture_page_allows():
+    allowed, graph = allowed_imports(), _draw().room_graph()
+    bad = {f"{a} -> {b}" for a, deps in graph.items() for b in deps if b not in allowed[a]}
+    assert not bad, f"imports docs/architecture.md does not allow: {sorted(bad)}"
+
+
+def circles_of(graph: dict) -> list[list[str]]:
+    """The strongly connected components of more than one module (Tarjan's)."""
+    index, low, stack, on, circles = {}, {}, [], set(), []
+
+    def visit(v):  # Tarjan's strongly connected components
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        on.add(v)
+        for w in graph[v]:
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            comp = []
+            while True:
+                w = stack.pop()
+                on.discard(w)
+                comp.append(w)
+                if w == v:
+                    break
+            if len(comp) > 1:
+                circles.append(sorted(comp))
+
+    for v in graph:
+        if v not in index:
+            visit(v)
+    return circles
+
+
+def test_no_circle_between_modules_even_inside_functions():
+    assert circles_of(_draw().module_graph()) == []
+
+
+def test_the_layout_test_catches_a_circle_and_a_forbidden_import(tmp_path, monkeypatch):
+    draw = _draw()
+    graph = draw.module_graph()
+    graph["fleet.wire.keys"] = graph["fleet.wire.keys"] | {"fleet.world.sim"}  # the ground importing a room
+    monkeypatch.setattr(draw, "module_graph", lambda: graph)
+    rooms = draw.room_graph()
+    assert "fleet.world" in rooms["fleet.wire"] and "fleet.world" not in allowed_imports()["fleet.wire"]
+    graph["fleet.lab.conditions"] = graph["fleet.lab.conditions"] | {"fleet.lab.congestion"}  # the old circle
+    assert ["fleet.lab.conditions", "fleet.lab.congestion"] in circles_of(graph)
+
+
+def test_the_architecture_diagram_is_current():
+    assert _draw().page_with_diagram() == (ROOT / "docs" / "architecture.md").read_text(), \
+        "docs/architecture.md's diagram is out of date: python scripts/draw_architecture.py"
+
+
+def test_the_lean_learner_imports_neither_numpy_nor_typer():
     for folder in ("wire", "agent"):
         for f in (ROOT / folder).rglob("*.py"):
             bad = {m.split(".")[0] for m in imports_of(f)} & {"numpy", "typer"}
             assert not bad, f"{f} imports {bad}"
+
+
+def test_no_file_over_500_lines_outside_tests():
+    long = [f"{f.relative_to(ROOT)}: {n}" for folder in PACKAGES for f in (ROOT / folder).rglob("*.py")
+            if (n := len(f.read_text().splitlines())) > 500]
+    assert long == []
 
 
 def test_every_import_names_the_fleet_package():
