@@ -14,9 +14,10 @@ from collections import namedtuple
 from fleet.wire.actions import WAIT, turn_sign
 from fleet.wire.arith import atan2_deg, cos_sin_deg
 from fleet.wire.errors import ConfigError
+from fleet.wire.learner_config import APPROACHES
 
 # Plain namedtuples and classes, not dataclasses: importing dataclasses (and inspect) costs
-# the onboard process about 1.4 MiB.
+# the onboard process memory (docs/performance.md).
 
 #: What a learner knows about its own body: speed (px per tick) and turn step (degrees).
 Motion = namedtuple("Motion", ["speed", "turn_deg"], defaults=[1.0, 10.0])
@@ -250,7 +251,6 @@ class CardinalEncoder:
         return -float(n) if n > 0 else 5.0
 
 
-APPROACHES = ("angle-distance", "cardinal")
 
 
 def encoder_of(config, sensor_range: float = 100.0):

@@ -262,7 +262,7 @@ class LearnerNode:
         message for those of a pass."""
         if q is not None and (final or self.host is None):
             digest, coverage = q.digest(), q.coverage()
-        else:  # where the table lives (a host's batch: from its arrays, 5x faster)
+        else:  # where the table lives (a host's batch: digested from its arrays)
             digest, coverage = self.stepper.digest(slot)
         if self.host is not None:
             self.due.append((slot.id, self.stepper.steps(slot), digest, coverage, max(0, slot.last_tick)))
@@ -293,8 +293,8 @@ class LearnerNode:
         for i, slot in enumerate(slots):
             if self.host is None:  # (a host reports for all its learners on its own key)
                 slot.report_pub = s.declare_publisher(k.report(slot.id), congestion_control=BLOCK)
-            # Known cost (measured, cause not pinned down): once an agent sends on this key to a
-            # viewer, its RSS rises once by ~27 MiB; agents nobody inspects stay at ~29 MiB.
+            # Known cost (docs/performance.md): an agent that sends on this key to a viewer grows
+            # once in memory; agents nobody inspects do not.
             slot.q_pub = s.declare_publisher(k.qtable(slot.id), congestion_control=DROP)
             slot.ck_pub = s.declare_publisher(k.checkpoint(slot.id), congestion_control=DROP)
             # staggered over the interval, so the learners' checkpoints do not all fall in one second

@@ -3,10 +3,10 @@
 
 from pathlib import Path
 
-from fleet.options import Option
+from fleet.options import Option, connect_options, zenoh_config_option
 
 OPTIONS = (
-    Option("--connect", repeat=True, help="The world's endpoint, e.g. tcp/HOST:7447 (repeatable)."),
+    connect_options()[0],
     Option("--run", required=True, help="The run's id (printed by `fleet world`)."),
     Option("--id", int, help="This agent's id: one learner, one lean process (an onboard computer)."),
     Option("--ids", help="A learner host instead: the agent ids it carries, e.g. 0-249 or 0-9,20,30-39."),
@@ -19,7 +19,7 @@ OPTIONS = (
     Option("--resume", bool, True, negative="--no-resume",
            help="Resume from the agent's checkpoint when there is one (--no-resume: start afresh)."),
     Option("--initial", Path, help="A directory of agent-<id>.qtable files to start from (when not resuming)."),
-    Option("--zenoh-config", Path, help="A full Zenoh configuration file."),
-    Option("--connect-timeout", float, 10.0, help="Seconds to reach the world at start."),
+    zenoh_config_option(),
+    connect_options()[1],
     Option("--config-timeout", float, 30.0, help="Seconds to wait for the world's configuration."),
 )

@@ -18,7 +18,7 @@ from fleet.runtime import atomic_write
 from fleet.wire.actions import ACTION_NAMES, N_ACTIONS
 from fleet.wire.errors import QTableError
 
-try:  # CPython's builtin SHA-256: the same digest as hashlib without loading OpenSSL (~3.4 MiB RSS)
+try:  # CPython's builtin SHA-256: the same digest as hashlib without loading OpenSSL (its cost: docs/performance.md)
     from _sha256 import sha256
 except ImportError:  # pragma: no cover - other interpreters, Python 3.12+ (_sha2)
     try:

@@ -21,7 +21,7 @@ from fleet.cli.app import (
     app,
 )
 from fleet.monitor.options import OPTIONS as MONITOR
-from fleet.options import to_argv
+from fleet.options import ZENOH_CONFIG, to_argv
 from fleet.run.options import RUN, SPEC, check_room, spec_of
 from fleet.runtime import json_text
 from fleet.wire.errors import FleetError, RunError
@@ -163,7 +163,7 @@ def mediator(**v) -> None:
 def status(
     run_id: str = typer.Option(..., "--run", help="The run's id."),
     connect: list[str] = typer.Option([], "--connect", help="The world's endpoint (repeatable)."),
-    zenoh_config: Optional[Path] = typer.Option(None, "--zenoh-config", help="A full Zenoh configuration file."),
+    zenoh_config: Optional[Path] = typer.Option(None, ZENOH_CONFIG[0], help=ZENOH_CONFIG[1]),
     timeout: float = typer.Option(3.0, "--timeout", help="Seconds to wait for the monitor's answer."),
     as_json: bool = typer.Option(False, "--json", help="Print the status as one JSON object."),
 ) -> None:
@@ -198,7 +198,7 @@ def command(
     values: list[float] = typer.Argument(None, help="The command's numbers."),
     run_id: str = typer.Option(..., "--run", help="The run's id."),
     connect: list[str] = typer.Option([], "--connect", help="The world's endpoint (repeatable)."),
-    zenoh_config: Optional[Path] = typer.Option(None, "--zenoh-config", help="A full Zenoh configuration file."),
+    zenoh_config: Optional[Path] = typer.Option(None, ZENOH_CONFIG[0], help=ZENOH_CONFIG[1]),
     as_json: bool = typer.Option(False, "--json", help="Print the world's reply as JSON."),
 ) -> None:
     """Change a running world: add or remove an obstacle, resize, pause, resume, stop."""

@@ -38,13 +38,13 @@ from pettingzoo import ParallelEnv
 
 from fleet.host.batch import angle_distance_states, cardinal_states, nearest_objects, partition_counts
 from fleet.wire.errors import ConfigError
+from fleet.wire.learner_config import APPROACHES
 from fleet.wire.world_config import WorldConfig, parse_size
 from fleet.world.render import draw_world
 from fleet.world.sim import World, heading_vectors
 
 #: `fleet run`'s option names for world settings, and the WorldConfig fields they set.
 OPTION_FIELDS = {"agents": "n_agents", "obstacles": "n_obstacles", "wait": "wait_enabled", "turn": "turn_deg"}
-APPROACHES = ("angle-distance", "cardinal")
 #: The episode's ground-truth counters (``env.totals``), the world's events as the monitor counts them.
 TOTALS = ("collisions", "collision_events", "leaves", "distance")
 

@@ -33,6 +33,25 @@ class Option:
         return f"Option({self.name!r})"
 
 
+#: Options every process takes alike (one name, one help text).
+ZENOH_CONFIG = ("--zenoh-config", "A Zenoh configuration file to start from (transport settings, TLS, "
+                "authentication); fleet sets the mode and the endpoints.")
+CONNECT = ("--connect", "The world's endpoint, e.g. tcp/HOST:7447 (repeatable).")
+CONNECT_TIMEOUT = ("--connect-timeout", 10.0, "Seconds to reach the world at start.")
+
+
+def zenoh_config_option() -> Option:
+    from pathlib import Path
+
+    return Option(ZENOH_CONFIG[0], Path, help=ZENOH_CONFIG[1])
+
+
+def connect_options() -> tuple[Option, Option]:
+    """--connect and --connect-timeout, as every client process takes them."""
+    return (Option(CONNECT[0], repeat=True, help=CONNECT[1]),
+            Option(CONNECT_TIMEOUT[0], float, CONNECT_TIMEOUT[1], help=CONNECT_TIMEOUT[2]))
+
+
 def parser(prog: str, description: str, options: tuple[Option, ...]) -> argparse.ArgumentParser:
     """An argparse parser for ``options`` (a node's own entry point)."""
     p = argparse.ArgumentParser(prog=prog, description=description)

@@ -151,7 +151,7 @@ class DaskExecutor:
                 k = futures[fut]
                 try:
                     r = fut.result()
-                except Exception as e:  # noqa: BLE001 - a worker lost too often, a lost scheduler
+                except Exception as e:  # a worker lost too often, a lost scheduler
                     if self.client.status != "running":
                         raise RunError(f"lost the Dask scheduler at {self.scheduler or 'the LocalCluster'}; the runs "
                                        "done are saved: run the same command again for the rest") from None
@@ -165,7 +165,7 @@ class DaskExecutor:
         except BaseException:  # Ctrl-C, a lost cluster: nothing of this sweep stays queued there
             try:
                 self.client.cancel(list(futures), force=True)
-            except Exception:  # noqa: BLE001 - a scheduler already gone
+            except Exception:  # a scheduler already gone
                 pass
             raise
 

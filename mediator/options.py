@@ -1,16 +1,15 @@
 """The mediator process's options (``fleet.options``): the same for ``python -m
 fleet.mediator.node`` and ``fleet mediator``."""
 
-from pathlib import Path
 
 from fleet.mediator.jams import HOLD, MIN_SIZE, RADIUS, STUCK_PX
-from fleet.options import Option
+from fleet.options import Option, connect_options, zenoh_config_option
 
 OPTIONS = (
-    Option("--connect", repeat=True, help="The world's endpoint, e.g. tcp/HOST:7447 (repeatable)."),
+    connect_options()[0],
     Option("--run", required=True, help="The run's id."),
-    Option("--zenoh-config", Path, help="A full Zenoh configuration file."),
-    Option("--connect-timeout", float, 10.0, help="Seconds to reach the world at start."),
+    zenoh_config_option(),
+    connect_options()[1],
     Option("--radius", float, RADIUS, help="Agents closer than this (px) are in one group."),
     Option("--min-size", int, MIN_SIZE, help="A jam is a group of at least this many agents."),
     Option("--stuck-px", float, STUCK_PX, help="An agent that moved less than this between snapshots is stuck."),

@@ -117,7 +117,7 @@ class Dashboard:
             fut = asyncio.run_coroutine_threadsafe(self._runner.cleanup(), self._loop)
             try:
                 fut.result(5)
-            except Exception:  # noqa: BLE001 - shutting down anyway
+            except Exception:  # shutting down anyway
                 pass
             self._loop.call_soon_threadsafe(self._loop.stop)
         self._thread.join(5)
@@ -142,7 +142,7 @@ class Dashboard:
             self.port = site._server.sockets[0].getsockname()[1]  # the bound port when 0 was asked
             shown = "127.0.0.1" if self.host in ("0.0.0.0", "::", "") else self.host
             self.url = f"http://{shown}:{self.port}"
-        except BaseException as e:  # noqa: BLE001 - reported by start()
+        except BaseException as e:  # reported by start()
             self._error = e
             self._started.set()
             return
@@ -208,7 +208,7 @@ class Dashboard:
     def _safe_frame(self) -> dict:
         try:
             return self.frame()
-        except Exception as e:  # noqa: BLE001 - a bad frame is skipped, the page keeps its last one
+        except Exception as e:  # a bad frame is skipped, the page keeps its last one
             self.bad_messages += 1
             log.warning("frame skipped: %s: %s", type(e).__name__, e)
             return {}

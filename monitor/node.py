@@ -177,7 +177,7 @@ class MonitorNode:
     def command(self, fields: dict) -> dict:
         try:
             r = send_command(self.s, self.keys, **fields)
-        except Exception as e:  # noqa: BLE001 - any failure becomes a refused reply for the page
+        except Exception as e:  # any failure becomes a refused reply for the page
             return {"ok": False, "error": str(e)}
         return {k: v for k, v in r.items() if k not in ("v", "k")}
 

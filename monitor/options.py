@@ -3,14 +3,14 @@ fleet.monitor.node`` and ``fleet monitor``."""
 
 from pathlib import Path
 
-from fleet.options import Option
+from fleet.options import Option, connect_options, zenoh_config_option
 
 OPTIONS = (
-    Option("--connect", repeat=True, help="The world's endpoint, e.g. tcp/HOST:7447 (repeatable)."),
+    connect_options()[0],
     Option("--run", required=True, help="The run's id."),
     Option("--out", Path, help="The run directory (default runs/<run id>)."),
-    Option("--zenoh-config", Path, help="A full Zenoh configuration file."),
-    Option("--connect-timeout", float, 10.0, help="Seconds to reach the world at start."),
+    zenoh_config_option(),
+    connect_options()[1],
     Option("--dashboard", bool, negative="--no-dashboard", help="Serve the live dashboard."),
     Option("--port", int, 8080, help="The dashboard's port (0: a free one)."),
     Option("--host", default="127.0.0.1", help="The dashboard's address (0.0.0.0: every interface)."),

@@ -81,7 +81,7 @@ class Recorder:
                 item = items.popleft()
                 try:
                     self._write(*item)
-                except Exception as e:  # noqa: BLE001 - a message the writer cannot take is dropped, counted
+                except Exception as e:  # a message the writer cannot take is dropped, counted
                     self.rejected += 1
                     log.warning("recording: dropped a message of %s: %s: %s", item[0], type(e).__name__, e)
             if closing:
@@ -202,7 +202,7 @@ class RecorderProcess:
             try:
                 out, err = self._proc.communicate(timeout=60)
                 self._figures = json.loads(out.decode().strip().splitlines()[-1])
-            except Exception as e:  # noqa: BLE001 - a recorder that failed: the run still ends well
+            except Exception as e:  # a recorder that failed: the run still ends well
                 self._proc.kill()
                 self._figures = {"path": str(self.path), "messages": 0, "bytes": 0, "rejected": 0, "dropped": 0,
                                  "error": f"the recorder process failed: {type(e).__name__}"}

@@ -134,7 +134,7 @@ class _Segment:
         try:
             summary = self._reader.get_summary()
             self.complete = summary is not None and len(summary.chunk_indexes) > 0
-        except Exception:  # noqa: BLE001 - a file cut short: no summary section
+        except Exception:  # a file cut short: no summary section
             self.complete = False
         return self
 
@@ -157,7 +157,7 @@ class _Segment:
                     rec = next(it)
                 except StopIteration:
                     return
-                except Exception as e:  # noqa: BLE001 - truncated or corrupt from here on
+                except Exception as e:  # truncated or corrupt from here on
                     state["error"] = f"{type(e).__name__}: {e}"
                     return
                 if isinstance(rec, Header):
@@ -169,7 +169,7 @@ class _Segment:
                 elif isinstance(rec, Chunk):
                     try:
                         inner = breakup_chunk(rec)
-                    except Exception as e:  # noqa: BLE001 - a corrupt chunk ends the readable part
+                    except Exception as e:  # a corrupt chunk ends the readable part
                         state["error"] = f"{type(e).__name__}: {e}"
                         return
                     for r in inner:

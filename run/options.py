@@ -10,35 +10,41 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from fleet.options import Option
+from fleet.options import Option, zenoh_config_option
 from fleet.wire.errors import ConfigError
+from fleet.wire.learner_config import APPROACHES, DEFAULTS
+from fleet.wire.spec import RunSpec
+from fleet.wire.world_config import DISTANCES, RESPAWN_HEADINGS, WorldConfig
+from fleet.world.options import AGENT_TIMEOUT
 
-APPROACHES = ("angle-distance", "cardinal")
 CLOCKS = ("realtime", "lockstep")
 TRANSPORTS = ("zenoh", "inproc")
+#: Every default below is the configuration's own (WorldConfig's fields, LearnerConfig's
+#: DEFAULTS, RunSpec's fields): one place each.
+W, L = WorldConfig, DEFAULTS
 
 SPEC = (
-    Option("--agents", int, 25, help="Number of agents."),
-    Option("--obstacles", int, 250, help="Random static obstacles (the border comes on top)."),
-    Option("--approach", default="angle-distance", choices=APPROACHES, help="State discretisation."),
-    Option("--border", bool, True, negative="--no-border", help="The line of obstacles around the environment."),
-    Option("--size", default="1184x761", help="Environment size WxH in pixels."),
+    Option("--agents", int, W.n_agents, help="Number of agents."),
+    Option("--obstacles", int, W.n_obstacles, help="Random static obstacles (the border comes on top)."),
+    Option("--approach", default=L["approach"], choices=APPROACHES, help="State discretisation."),
+    Option("--border", bool, W.border, negative="--no-border", help="The line of obstacles around the environment."),
+    Option("--size", default=f"{W.width:g}x{W.height:g}", help="Environment size WxH in pixels."),
     Option("--duration", float, help="Simulated seconds to run (default: until Ctrl-C)."),
-    Option("--seed", int, 0, help="Root seed: same seed and options, same run (in lockstep)."),
-    Option("--clock", default="realtime", choices=CLOCKS,
+    Option("--seed", int, W.seed, help="Root seed: same seed and options, same run (in lockstep)."),
+    Option("--clock", default=RunSpec.clock, choices=CLOCKS,
            help="realtime: ticks on the wall clock at --tick-rate; lockstep: each tick waits for every live agent."),
-    Option("--tick-rate", float, 125.0, help="Ticks per simulated second."),
-    Option("--wait", bool, True, negative="--no-wait", help="Whether the Wait action is available."),
+    Option("--tick-rate", float, W.tick_rate, help="Ticks per simulated second."),
+    Option("--wait", bool, W.wait_enabled, negative="--no-wait", help="Whether the Wait action is available."),
     Option("--run", dest="run_id", help="The run's name: the prefix of every Zenoh key (default: a fresh id)."),
-    Option("--exploration", float, 0.038, help="Random exploration factor r of Algorithm 1 (1.0: a random policy)."),
-    Option("--alpha", float, 1.0, help="SARSA learning rate (Table 1)."),
-    Option("--gamma", float, 0.8, help="SARSA discount (Table 1)."),
-    Option("--lookahead", default="paper", choices=("paper", "geometric"),
+    Option("--exploration", float, L["exploration"], help="Random exploration factor r of Algorithm 1 (1.0: a random policy)."),
+    Option("--alpha", float, L["alpha"], help="SARSA learning rate (Table 1)."),
+    Option("--gamma", float, L["gamma"], help="SARSA discount (Table 1)."),
+    Option("--lookahead", default=L["lookahead"], choices=("paper", "geometric"),
            help="The cardinal approach's next-state estimate."),
-    Option("--partitions", int, 4, help="Cardinal approach: sectors around the agent (the paper's 4; section 5.1)."),
-    Option("--levels", int, 2, help="Cardinal approach: levels per partition, 2 (presence: the paper's 16 states) "
+    Option("--partitions", int, L["partitions"], help="Cardinal approach: sectors around the agent (the paper's 4; section 5.1)."),
+    Option("--levels", int, L["levels"], help="Cardinal approach: levels per partition, 2 (presence: the paper's 16 states) "
                                     "or 3 (none, a few, many: 81 states with 4 partitions)."),
-    Option("--few-max", int, 2, help="Cardinal approach with 3 levels: a partition of 1..N objects has a few, more "
+    Option("--few-max", int, L["few_max"], help="Cardinal approach with 3 levels: a partition of 1..N objects has a few, more "
                                      "many (docs/paper.md, interpretation 21)."),
     Option("--second-sensor", bool, help="A second sensor that tells other agents from obstacles: each cardinal "
                                          "partition also says whether an agent is among its objects (3 values per "
@@ -49,32 +55,32 @@ SPEC = (
     Option("--mediator", bool, help="A mediator process with the overview (fleet mediator): it watches the world's "
                                     "snapshots and tells the agents of a jam which one goes and which wait; the "
                                     "agents listen to it."),
-    Option("--claim-radius", float, 20.0, help="Negotiation: px within which a neighbour's claim makes an agent give way."),
-    Option("--cell-size", float, 100.0, help="Negotiation: the side of a spatial cell (one key per cell), px."),
-    Option("--speed", float, 1.0, help="Agent speed, pixels per tick."),
-    Option("--turn", float, 10.0, help="Turn step of TurnLeft/TurnRight, degrees."),
-    Option("--wait-ticks", int, 10, help="Ticks a Wait freezes the agent."),
-    Option("--sensor-range", float, 100.0, help="Sensor range, pixels."),
-    Option("--obstacle-radius", float, 5.0, help="Radius of every obstacle, pixels."),
-    Option("--agent-size", float, 10.0, help="Side of the square agents, pixels."),
-    Option("--border-spacing", float, 20.0, help="Distance between border obstacles, pixels."),
-    Option("--distance", default="centre", choices=("centre", "surface"),
+    Option("--claim-radius", float, L["claim_radius"], help="Negotiation: px within which a neighbour's claim makes an agent give way."),
+    Option("--cell-size", float, L["cell_size"], help="Negotiation: the side of a spatial cell (one key per cell), px."),
+    Option("--speed", float, W.speed, help="Agent speed, pixels per tick."),
+    Option("--turn", float, W.turn_deg, help="Turn step of TurnLeft/TurnRight, degrees (it must divide 360)."),
+    Option("--wait-ticks", int, W.wait_ticks, help="Ticks a Wait freezes the agent."),
+    Option("--sensor-range", float, W.sensor_range, help="Sensor range, pixels."),
+    Option("--obstacle-radius", float, W.obstacle_radius, help="Radius of every obstacle, pixels."),
+    Option("--agent-size", float, W.agent_size, help="Side of the square agents, pixels."),
+    Option("--border-spacing", float, W.border_spacing, help="Distance between border obstacles, pixels."),
+    Option("--distance", default=W.distance, choices=DISTANCES,
            help="What sensed distances run to: centre (formulas 3 and 4: centre to centre) or surface "
                 "(to the disc's edge, 0 inside)."),
-    Option("--ties", default="keep-going", choices=("keep-going", "turn-left"),
+    Option("--ties", default=L["ties"], choices=("keep-going", "turn-left"),
            help="Algorithm 1's ties: keep-going (KeepGoing scanned first) or turn-left (A' in the listed order)."),
-    Option("--respawn-heading", default="start", choices=("start", "keep"),
+    Option("--respawn-heading", default=W.respawn_heading, choices=RESPAWN_HEADINGS,
            help="After a leave the agent is put back at its start: with its start heading, or keeping its heading."),
-    Option("--learner", default="sarsa",
+    Option("--learner", default=L["learner"],
            help="The learning algorithm: sarsa (the paper's), q-learning, expected-sarsa, or module:Class, a "
                 "plug-in of the learner interface (docs/learners.md)."),
     Option("--qtables", Path, help="Start each learner from DIR/agent-<id>.qtable when present."),
-    Option("--checkpoint-every", int, 1250, help="Ticks between checkpoints (Q-tables, and the world's)."),
+    Option("--checkpoint-every", int, RunSpec.checkpoint_every, help="Ticks between checkpoints (Q-tables, and the world's)."),
     Option("--out", Path, help="Where the run's files go (default runs/<run id>)."),
 )
 
 RUN = (
-    Option("--transport", default="zenoh", choices=TRANSPORTS,
+    Option("--transport", default=RunSpec.transport, choices=TRANSPORTS,
            help="zenoh: separate OS processes over Zenoh; inproc: the same code in one process."),
     Option("--listen", help="Where the world's Zenoh session listens (default tcp/127.0.0.1:<free port>)."),
     Option("--json", bool, dest="as_json", help="Print the final summary as one JSON object on stdout."),
@@ -88,9 +94,7 @@ RUN = (
                                   "checkpoints) for `fleet replay` and `fleet video`; needs the record extra."),
     Option("--restart", bool, True, negative="--no-restart",
            help="Restart a process that dies (with back-off; it resumes from its checkpoint)."),
-    Option("--agent-timeout", float, 2.0,
-           help="Lockstep: seconds to wait for a live agent that does not answer (then it is not waited on until "
-                "it answers again)."),
+    AGENT_TIMEOUT,
     Option("--agents-per-process", int, 1,
            help="Learners per agent process: 1 is one onboard computer per agent; K > 1 runs learner hosts of K "
                 "learners, one batched message each way per host per tick."),
@@ -100,17 +104,15 @@ RUN = (
     Option("--monitor-nice", int, 0,
            help="Lower the CPU priority of the monitor's aggregating thread by N (0-19), so that on a shared "
                 "machine the world and the learners are scheduled first (its Zenoh threads keep theirs)."),
-    Option("--zenoh-config", Path,
-           help="A Zenoh configuration file every process of the fleet starts from (transport settings such as "
-                "lowlatency; fleet sets the mode and endpoints)."),
+    zenoh_config_option(),
 )
 
 
 def spec_of(v: dict, transport: str = "zenoh"):
     """The RunSpec of ``SPEC``'s values (by dest); ConfigError if a value is bad."""
     from fleet.wire.learner_config import LearnerConfig
-    from fleet.wire.spec import RunSpec, new_run_id
-    from fleet.wire.world_config import WorldConfig, parse_size
+    from fleet.wire.spec import new_run_id
+    from fleet.wire.world_config import parse_size
 
     width, height = parse_size(v["size"])
     world = WorldConfig(

@@ -28,6 +28,14 @@ LEVELS = (2, 3)
 #: default world: 1-2 objects 43%, 3 or more 57%).
 FEW_MAX = 2
 MAX_PARTITIONS = 16
+#: The paper's two state discretisations (section 3.1), by the name every surface takes.
+APPROACHES = ("angle-distance", "cardinal")
+#: Every learner parameter's default, in one place: Table 1 (r, alpha, gamma) and the paper's
+#: modes. LearnerConfig's constructor and the command line's options read them here.
+DEFAULTS = {"approach": "angle-distance", "exploration": 0.038, "alpha": 1.0, "gamma": 0.8, "lookahead": "paper",
+            "wait_enabled": True, "angle_bins": 25, "distance_bins": 20, "ties": "keep-going", "learner": "sarsa",
+            "partitions": 4, "levels": 2, "few_max": FEW_MAX, "second_sensor": False, "negotiate": False,
+            "claim_radius": 20.0, "cell_size": 100.0, "mediated": False}
 #: The most states of a Q-table (wire/messages.py's MAX_STATES, repeated: this module stands alone).
 _MAX_STATES = 65_536
 
@@ -63,12 +71,15 @@ class LearnerConfig:
                  "angle_bins", "distance_bins", "ties", "learner", "partitions", "levels", "few_max",
                  "second_sensor", "negotiate", "claim_radius", "cell_size", "mediated")
 
-    def __init__(self, approach: str = "angle-distance", exploration: float = 0.038, alpha: float = 1.0,
-                 gamma: float = 0.8, lookahead: str = "paper", wait_enabled: bool = True,
-                 angle_bins: int = 25, distance_bins: int = 20, ties: str = "keep-going",
-                 learner: str = "sarsa", partitions: int = 4, levels: int = 2, few_max: int = FEW_MAX,
-                 second_sensor: bool = False, negotiate: bool = False, claim_radius: float = 20.0,
-                 cell_size: float = 100.0, mediated: bool = False) -> None:
+    def __init__(self, approach: str = DEFAULTS["approach"], exploration: float = DEFAULTS["exploration"],
+                 alpha: float = DEFAULTS["alpha"], gamma: float = DEFAULTS["gamma"],
+                 lookahead: str = DEFAULTS["lookahead"], wait_enabled: bool = DEFAULTS["wait_enabled"],
+                 angle_bins: int = DEFAULTS["angle_bins"], distance_bins: int = DEFAULTS["distance_bins"],
+                 ties: str = DEFAULTS["ties"], learner: str = DEFAULTS["learner"],
+                 partitions: int = DEFAULTS["partitions"], levels: int = DEFAULTS["levels"],
+                 few_max: int = DEFAULTS["few_max"], second_sensor: bool = DEFAULTS["second_sensor"],
+                 negotiate: bool = DEFAULTS["negotiate"], claim_radius: float = DEFAULTS["claim_radius"],
+                 cell_size: float = DEFAULTS["cell_size"], mediated: bool = DEFAULTS["mediated"]) -> None:
         self.approach = approach          # "angle-distance" or "cardinal"
         self.exploration = exploration    # r of Algorithm 1
         self.alpha = alpha

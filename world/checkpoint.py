@@ -40,7 +40,7 @@ def restore(data: bytes, run: str, config, gate) -> World:
     not a checkpoint of ``run`` that fits ``config``."""
     try:
         st = msgpack.unpackb(data, raw=False)
-    except Exception as e:  # noqa: BLE001 - a corrupt file, whatever the way
+    except Exception as e:  # a corrupt file, whatever the way
         raise ConfigError(f"not a world checkpoint ({type(e).__name__})") from None
     if not isinstance(st, dict) or st.get("run") != run:
         raise ConfigError(f"not a checkpoint of run {run}")

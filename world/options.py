@@ -4,17 +4,20 @@ and ``fleet world``. The run's own options (agents, size, approach, ...) come as
 
 from pathlib import Path
 
-from fleet.options import Option
+from fleet.options import Option, zenoh_config_option
+
+#: One definition for `fleet world` and `fleet run`.
+AGENT_TIMEOUT = Option("--agent-timeout", float, 2.0,
+                       help="Lockstep: seconds to wait for a live agent that does not answer (then it is not "
+                            "waited on until it answers again); realtime: how long the first tick waits.")
 
 OPTIONS = (
     Option("--listen", default="tcp/127.0.0.1:7447",
            help="Where the world's Zenoh session listens; tcp/0.0.0.0:7447 to accept other hosts."),
-    Option("--zenoh-config", Path, help="A full Zenoh configuration file (routers, TLS, authentication)."),
+    zenoh_config_option(),
     Option("--join-timeout", float, 60.0,
            help="Seconds to wait for the expected agents (and monitor) before starting with those alive."),
-    Option("--agent-timeout", float, 2.0,
-           help="Lockstep: seconds to wait for a live agent that does not answer (then it is not waited on "
-                "until it answers again); realtime: how long the first tick waits."),
+    AGENT_TIMEOUT,
     Option("--resume", bool, help="Continue from the world's checkpoint in its run directory "
                                   "(world-state.msgpack), if any."),
     Option("--wait-monitor", bool, help="The first tick also waits for a monitor (within --join-timeout), "

@@ -287,7 +287,7 @@ class World(Sensor, Spawner, StateIO, Snapshots):
         ev.entered = [self.ids[k] for k in deciding[hit & ~self.colliding[deciding]].tolist()]
         self.colliding[deciding] = hit
         # Actions: rotation, then translation unless Wait (which freezes for wait_ticks).
-        n = len(ev.decided)  # (map over the dict's own get: 1.5x a generator's calls)
+        n = len(ev.decided)  # (map over the dict's own get: docs/performance.md)
         act = np.fromiter(map(actions.get, ev.decided, itertools.repeat(_NO_ACTION, n)), np.int64, n)
         known = act
         if len(act) and act.view(np.uint64).max() >= N_ACTIONS:  # (a negative one too, seen unsigned)

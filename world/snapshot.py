@@ -6,7 +6,6 @@ from __future__ import annotations
 import functools
 
 
-@functools.lru_cache(maxsize=65536)
 @functools.lru_cache(maxsize=1 << 17)
 def colour_of(agent_id: int) -> str:
     """A stable, well-spread colour per agent id (golden-angle hues), as '#rrggbb'."""
