@@ -17,6 +17,16 @@ def _other_learner(condition: str) -> bool:
     return condition.rsplit(" ", 1)[-1] in ("q-learning", "expected-sarsa")
 
 
+def _finish(plt, f, ax, path: Path, names: list[str]) -> None:
+    """Legend, grid, layout; write the figure and name it."""
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    f.tight_layout()
+    f.savefig(path, dpi=110)
+    plt.close(f)
+    names.append(path.name)
+
+
 def _save_bars(plt, f, ax, groups: list[str], title: str, path: Path) -> None:
     """Finish a grouped bar chart of collisions per px and write it."""
     ax.set_xticks(range(len(groups)), groups)
@@ -63,12 +73,7 @@ def write_plots(out: Path, fig: dict, curves: dict) -> list[str]:
         ax.set_xlabel("simulated seconds")
         ax.set_ylabel("cumulative leaves (all 25 agents)")
         ax.set_title("Agents leaving the scene, with and without the border (Fig. 9)")
-        ax.legend(fontsize=8)
-        ax.grid(alpha=0.3)
-        f.tight_layout()
-        f.savefig(out / "border_leaves.png", dpi=110)
-        plt.close(f)
-        names.append("border_leaves.png")
+        _finish(plt, f, ax, out / "border_leaves.png", names)
     if "area" in fig:
         f, ax = plt.subplots(figsize=(6.5, 4.2))
         pcts = ["100", "55", "23.4"]
@@ -86,12 +91,7 @@ def write_plots(out: Path, fig: dict, curves: dict) -> list[str]:
         ax.set_ylabel("total collisions in the run")
         ax.set_title("Total collisions against simulator area (Fig. 10)")
         ax.invert_xaxis()
-        ax.legend(fontsize=8)
-        ax.grid(alpha=0.3)
-        f.tight_layout()
-        f.savefig(out / "area_collisions.png", dpi=110)
-        plt.close(f)
-        names.append("area_collisions.png")
+        _finish(plt, f, ax, out / "area_collisions.png", names)
     if "approaches" in fig:
         ap = fig["approaches"]
         conds = [c for c in ap.get("order", ["angle-distance", "cardinal", "cardinal geometric", "random"])

@@ -12,16 +12,21 @@ from pathlib import Path
 from fleet.lab.plots import PAPER, _other_learner, write_plots  # noqa: F401 (write_plots: the report's pair)
 
 
-def _fmt(st: dict | None, digits: int = 1) -> str:
-    if not st or st.get("mean") is None:
+def _stat(st: dict | None, text) -> str:
+    """``text(st)`` of a statistic, or n/a where it has none (no runs, no interval)."""
+    if not st or st.get("mean") is None or st.get("lo", 0) is None:
         return "n/a"
-    return f"{st['mean']:.{digits}f} ± {st['std']:.{digits}f}"
+    return text(st)
+
+
+def _fmt(st: dict | None, digits: int = 1) -> str:
+    """A mean and its standard deviation: '12.3 ± 1.2'."""
+    return _stat(st, lambda s: f"{s['mean']:.{digits}f} ± {s['std']:.{digits}f}")
 
 
 def _ci(st: dict | None, digits: int = 1) -> str:
-    if not st or st.get("lo") is None:
-        return "n/a"
-    return f"[{st['lo']:.{digits}f}, {st['hi']:.{digits}f}]"
+    """A 95% interval: '[11.1, 13.5]'."""
+    return _stat(st, lambda s: f"[{s['lo']:.{digits}f}, {s['hi']:.{digits}f}]")
 
 
 def _verdict(ok: bool, yes: str, no: str) -> str:
@@ -30,23 +35,17 @@ def _verdict(ok: bool, yes: str, no: str) -> str:
 
 def _pct(st: dict | None) -> str:
     """A paired change in percent with its interval: '-27% [-31%, -23%]'."""
-    if not st or st.get("mean") is None:
-        return "n/a"
-    return f"{st['mean']:+.0f}% [{st['lo']:+.0f}%, {st['hi']:+.0f}%]"
+    return _stat(st, lambda s: f"{s['mean']:+.0f}% [{s['lo']:+.0f}%, {s['hi']:+.0f}%]")
 
 
 def _x(st: dict | None, digits: int = 2) -> str:
     """A paired ratio with its interval: '0.73x [0.70, 0.76]'."""
-    if not st or st.get("mean") is None:
-        return "n/a"
-    return f"{st['mean']:.{digits}f}x [{st['lo']:.{digits}f}, {st['hi']:.{digits}f}]"
+    return _stat(st, lambda s: f"{s['mean']:.{digits}f}x [{s['lo']:.{digits}f}, {s['hi']:.{digits}f}]")
 
 
 def _m(st: dict | None, digits: int = 3) -> str:
     """A mean with its interval: '0.093 [0.089, 0.097]'."""
-    if not st or st.get("mean") is None:
-        return "n/a"
-    return f"{st['mean']:.{digits}f} {_ci(st, digits)}"
+    return _stat(st, lambda s: f"{s['mean']:.{digits}f} {_ci(s, digits)}")
 
 
 def _border(fig: dict, plots: list[str]) -> list[str]:

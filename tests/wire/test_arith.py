@@ -21,19 +21,16 @@ def _decimal_cos_sin(k: int, n: int) -> tuple[float, float]:
     getcontext().prec = 60
     pi = Decimal("3.14159265358979323846264338327950288419716939937510582097494459")
     x = 2 * pi * k / n
-    c = s = Decimal(0)
-    term, i = Decimal(1), 0
-    while abs(term) > Decimal(10) ** -58:
-        if i % 4 == 0:
-            c += term
-        elif i % 4 == 1:
-            s += term
-        elif i % 4 == 2:
-            c -= term
-        else:
-            s -= term
-        i += 1
-        term = term * x / i
+
+    def series(first, power):  # sum of (-1)^i x^(power + 2i) / (power + 2i)!
+        total, term, i = Decimal(0), first, power
+        while abs(term) > Decimal(10) ** -58:
+            total += term
+            term = -term * x * x / ((i + 1) * (i + 2))
+            i += 2
+        return total
+
+    c, s = series(Decimal(1), 0), series(x, 1)
     return float(c), float(s)
 
 
