@@ -111,6 +111,9 @@ class DaskExecutor:
 
     def __init__(self, jobs: int, scheduler: str | None = None, tls: dict | None = None,
                  connect_timeout: float = 20.0) -> None:
+        if scheduler is not None:  # the arguments first: a mistake is named whether or not the extra is there
+            _check_scheduler(scheduler)
+            _check_tls(scheduler, tls or {})
         try:
             import distributed
         except ImportError:
@@ -183,20 +186,28 @@ def _check_scheduler(address: str) -> None:
         raise ConfigError(f"--scheduler must be tcp://HOST:PORT or tls://HOST:PORT, got {address!r}")
 
 
-def _security(address: str, tls: dict):
-    """Dask's Security for a tls:// scheduler from the --tls-* files (every one of them needed);
-    none for tcp:// (docs/cluster.md: keep such a cluster on a private network)."""
+def _check_tls(address: str, tls: dict) -> bool:
+    """The --tls-* files fit the scheduler's protocol (all three for tls://, none for tcp://);
+    whether it is tls://."""
     files = {k: v for k, v in tls.items() if v is not None}
     if not address.startswith("tls://"):
         if files:
             raise ConfigError("--tls-ca-file, --tls-cert and --tls-key need a tls:// --scheduler")
-        return None
+        return False
     missing = [f"--{k.replace('_', '-')}" for k in ("tls_ca_file", "tls_cert", "tls_key") if not tls.get(k)]
     if missing:
         raise ConfigError(f"a tls:// scheduler needs {', '.join(missing)}")
     for k, v in files.items():
         if not os.path.isfile(v):
             raise ConfigError(f"--{k.replace('_', '-')}: no such file: {v}")
+    return True
+
+
+def _security(address: str, tls: dict):
+    """Dask's Security for a tls:// scheduler from the --tls-* files (every one of them needed);
+    none for tcp:// (docs/cluster.md: keep such a cluster on a private network)."""
+    if not _check_tls(address, tls):
+        return None
     from distributed.security import Security
 
     return Security(tls_ca_file=str(tls["tls_ca_file"]), tls_client_cert=str(tls["tls_cert"]),

@@ -9,6 +9,8 @@ import time
 
 import pytest
 
+pytestmark = pytest.mark.process  # each case starts `fleet` as a process of its own
+
 ROOT_FILE = __file__
 
 
