@@ -45,6 +45,19 @@ def _rule(rid: str, messages: list[str], flows: list[str], keys: list[str], perm
     return {"id": rid, "permission": permission, "flows": flows, "messages": messages, "key_exprs": keys}
 
 
+def _hear(rid: str, keys: list[str]) -> list[dict]:
+    """Rules that let a user subscribe to ``keys`` and receive what is published there, and
+    nothing more: the subscriber's declaration goes into the router (ingress), the puts come
+    out of it (egress). A put *into* the router on those keys stays denied."""
+    return [_rule(rid, ["declare_subscriber"], ["ingress"], keys), _rule(f"{rid}-receive", ["put"], ["egress"], keys)]
+
+
+def _with_receive(rule_ids: list[str], rules: list[dict]) -> list[str]:
+    """A policy's rules, each ``_hear`` rule with its receiving half."""
+    known = {r["id"] for r in rules}
+    return [x for rid in rule_ids for x in (rid, f"{rid}-receive") if x == rid or x in known]
+
+
 def acl(run: str, n_agents: int, per_host: int = 0) -> dict:
     """The router's access_control section for agents 0..n_agents-1 (each its own user, or,
     with ``per_host`` K, learner hosts of K agents, as `fleet run --agents-per-process K`
@@ -68,9 +81,9 @@ def acl(run: str, n_agents: int, per_host: int = 0) -> dict:
               [f"{p}/monitor/**", f"{p}/alive/monitor", f"{p}/agent/*/qtable/req"]),
         # the mediator (fleet mediator) watches the snapshots and alone may speak on mediator/;
         # every learner may hear its advice
-        _rule("mediator-watch", ["declare_subscriber", "put"], ["ingress", "egress"], [f"{p}/world/snapshot"]),
+        *_hear("mediator-watch", [f"{p}/world/snapshot"]),
         _rule("mediator-own", ALL_MESSAGES, ["ingress", "egress"], [f"{p}/mediator/**", f"{p}/alive/mediator"]),
-        _rule("hear-advice", ["declare_subscriber", "put"], ["ingress", "egress"], [f"{p}/mediator/advice"]),
+        *_hear("hear-advice", [f"{p}/mediator/advice"]),
     ]
     subjects = [{"id": "monitor", "usernames": ["monitor"]}, {"id": "operator", "usernames": ["operator"]},
                 {"id": "mediator", "usernames": ["mediator"]}]
@@ -89,8 +102,7 @@ def acl(run: str, n_agents: int, per_host: int = 0) -> dict:
         rules.append(_rule("negotiate", ALL_MESSAGES, ["ingress", "egress"], [f"{p}/cell/**"]))
     if per_host:
         # a host may be asked for any agent's table (it subscribes to agent/*/qtable/req)
-        rules.append(_rule("hear-qtable-requests", ["declare_subscriber", "put"], ["ingress", "egress"],
-                           [f"{p}/agent/*/qtable/req"]))
+        rules.extend(_hear("hear-qtable-requests", [f"{p}/agent/*/qtable/req"]))
     for first, ids in carriers(n_agents, per_host):
         if not per_host:
             name, keys = f"agent-{first}", [f"{p}/agent/{first}/**", f"{p}/alive/agent/{first}"]
@@ -107,6 +119,8 @@ def acl(run: str, n_agents: int, per_host: int = 0) -> dict:
         policies.append({"rules": ["hear-declarations", "hear-world", "ask-world", "watch-world", f"{name}-own",
                                    "hear-advice", *extra],
                          "subjects": [name]})
+    for pol in policies:
+        pol["rules"] = _with_receive(pol["rules"], rules)
     return {"enabled": True, "default_permission": "deny", "rules": rules, "subjects": subjects,
             "policies": policies}
 
