@@ -3,6 +3,7 @@ PY      ?= python3
 VENV    ?= .venv
 BIN     := $(VENV)/bin
 STAMP   := $(VENV)/.installed
+CORE    := $(VENV)/.core
 ARGS    ?=
 # numpy releases beside the venv's own, for tests/portable (the oldest pyproject allows, and 2.0)
 PORTABLE_NUMPY ?= 1.26.4 2.0.2
@@ -10,12 +11,18 @@ PORTABLE_NUMPY ?= 1.26.4 2.0.2
 .PHONY: help venv browser run test test-fast lint bench clean
 
 help:            ## list the targets
-	@grep -E '^[a-z]+:.*##' $(MAKEFILE_LIST) | sed 's/:.*##/\t/'
+	@grep -E '^[a-z-]+:.*##' $(MAKEFILE_LIST) | sed 's/:.*##/\t/'
 
 $(BIN)/python:
 	$(PY) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 
+# the core alone (the fleet and its dashboard): what `make run` needs
+$(CORE): pyproject.toml | $(BIN)/python
+	$(BIN)/python -m pip install --quiet -e .
+	@touch $(CORE)
+
+# the core and every extra the tests use
 $(STAMP): pyproject.toml | $(BIN)/python
 	$(BIN)/python -m pip install --quiet -e '.[test,plots,rl,record,video,cluster]'
 	@for v in $(PORTABLE_NUMPY); do [ -d $(VENV)/numpy/$$v/numpy ] || $(BIN)/python -m pip install --quiet \
@@ -24,7 +31,7 @@ $(STAMP): pyproject.toml | $(BIN)/python
 
 venv: $(STAMP)   ## create .venv and install fleet with its test extras
 
-run: $(STAMP)    ## run a local fleet (25 agents, 250 obstacles, 60 simulated s); ARGS="..." adds options
+run: $(CORE)     ## run a local fleet (25 agents, 250 obstacles, 60 simulated s); ARGS="..." adds options
 	$(BIN)/fleet run --duration 60 $(ARGS)
 
 browser:         ## Debian's chromium for the dashboard's browser tests (installed if missing and apt-get can)
@@ -32,11 +39,11 @@ browser:         ## Debian's chromium for the dashboard's browser tests (install
 	  && (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null) \
 	  || echo "make: chromium not installed: the browser tests will skip"; }
 
-test: $(STAMP) browser  ## run the whole test suite
-	$(BIN)/python -m pytest -q $(ARGS)
+test: $(STAMP) browser  ## run the whole test suite (progress per file; failures as they happen and at the end)
+	$(BIN)/python -m pytest $(ARGS)
 
 test-fast: $(STAMP)  ## the unit tests only: no processes, no long runs (under a minute)
-	$(BIN)/python -m pytest -q -m "not slow and not process" --ignore=tests/integration $(ARGS)
+	$(BIN)/python -m pytest -m "not slow and not process" --ignore=tests/integration $(ARGS)
 
 lint: $(STAMP)   ## ruff: style, and the import bans (zenoh only in process modules)
 	$(BIN)/ruff check .

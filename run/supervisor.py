@@ -24,7 +24,7 @@ from fleet.monitor.options import OPTIONS as MONITOR
 from fleet.monitor.rundir import RunDir
 from fleet.options import to_argv
 from fleet.run.progress import Progress
-from fleet.wire.errors import RunError
+from fleet.wire.errors import RunError, Stopped
 from fleet.wire.keys import Keys
 from fleet.wire.messages import DONE_LINGER_S
 from fleet.wire.spec import RunSpec
@@ -36,6 +36,7 @@ from fleet.wire.transport import (
     make_config,
     open_session,
     query_status,
+    wait_listening,
 )
 from fleet.world.options import OPTIONS as WORLD
 from fleet.world.options import SPEC as SPEC_OPTION
@@ -227,6 +228,15 @@ def run_fleet(spec: RunSpec, listen: str | None = None, stop: threading.Event | 
             fleet.wait_all(stopping_at + 2.0)
             raise RunError("stopped before the run began: no summary")
         world, monitor = fleet.procs["world"], fleet.procs["monitor"]
+        # the world may be slow to listen on a loaded machine: wait for it while it lives, up to
+        # --join-timeout, then connect (Zenoh's own connect timeout is 10 s)
+        if not wait_listening(fleet.connect, join_timeout, lambda: fleet.procs["world"].poll() is None, stop):
+            if stop.is_set():
+                raise Stopped("stopped while the world was starting")
+            code = fleet.procs["world"].poll()
+            why = (f"the world exited with code {code} before listening (see {fleet.out / 'logs' / 'world.log'})"
+                   if code is not None else f"the world did not listen on {fleet.connect} within {join_timeout:g} s")
+            raise RunError(why)
         conf = make_config("client", connect=[fleet.connect], config_file=zenoh_config)
         with open_session(conf) as session:
             keys = Keys(spec.run)

@@ -107,6 +107,33 @@ def loopback_of(listen: str) -> str:
     return f"{proto}/{host}:{port}"
 
 
+def wait_listening(endpoint: str, timeout: float, alive=lambda: True, stop=None) -> bool:
+    """Wait until something listens at ``endpoint`` (a TCP connection is accepted, or a unix
+    socket's path exists), for at most ``timeout`` seconds and while ``alive()`` holds (the
+    process that is to listen there still runs); whether it listens. Endpoints of other
+    protocols (udp, quic, ws) are not probed: True at once, and Zenoh's own timeout applies."""
+    import socket
+
+    proto, _, rest = endpoint.partition("/")
+    deadline = time.monotonic() + timeout
+    while True:
+        if proto == "unixsock-stream":
+            if os.path.exists(rest):
+                return True
+        elif proto in ("tcp", "tls"):
+            host, _, port = rest.rpartition(":")
+            try:
+                with socket.create_connection((host.strip("[]"), int(port.split("#")[0])), timeout=0.5):
+                    return True
+            except OSError:
+                pass
+        else:
+            return True
+        if not alive() or time.monotonic() >= deadline or (stop is not None and stop.is_set()):
+            return False
+        time.sleep(0.05)
+
+
 def make_config(mode: str, listen: list[str] | None = None, connect: list[str] | None = None,
                 config_file: str | os.PathLike | None = None, connect_timeout: float = 10.0) -> zenoh.Config:
     """A zenoh.Config for ``mode`` ("router" or "client"); a config file, when given, is the
