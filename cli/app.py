@@ -18,7 +18,8 @@ from fleet.runtime import json_text
 from fleet.wire.errors import FleetError
 
 app = typer.Typer(
-    add_completion=False,
+    add_completion=True,  # typer's own: fleet --install-completion / --show-completion
+    context_settings={"help_option_names": ["-h", "--help"]},
     no_args_is_help=True,
     pretty_exceptions_enable=False,
     rich_markup_mode=None,
@@ -148,6 +149,15 @@ def _saved_note(results: Path) -> None:
     sys.stderr.write(f"fleet: {n} finished runs are saved in {results}; the same command again runs only the others\n")
 
 
+def _version(value: bool) -> None:
+    if value:
+        from fleet import __version__
+
+        sys.stdout.write(f"fleet {__version__}\n")
+        raise typer.Exit()
+
+
 @app.callback()
-def _group() -> None:
+def _group(version: bool = typer.Option(False, "--version", callback=_version, is_eager=True,
+                                        help="Print fleet's version and exit.")) -> None:
     """fleet: autonomous agents learning obstacle avoidance with tabular SARSA."""

@@ -12,4 +12,4 @@ The packages, and what each may import (a tree: nothing imports back up):
 This module imports nothing, so that the lean agent process pays nothing for it.
 """
 
-__version__ = "0.2.0"
+__version__ = "0.3.0"
