@@ -31,7 +31,8 @@ app = typer.Typer(
 def _typer_param(o: Option) -> inspect.Parameter:
     """A typer parameter for an ``Option`` (the same name, default and help as the node's own)."""
     decl = f"{o.name}/{o.negative}" if o.type is bool and o.negative else o.name
-    help = o.help + (f" ({'|'.join(o.choices)})" if o.choices else "")
+    help = o.help
+    metavar = f"[{'|'.join(o.choices)}]" if o.choices else None
     if o.repeat:
         ann, default = list[o.type], []
     elif o.type is bool:
@@ -39,7 +40,7 @@ def _typer_param(o: Option) -> inspect.Parameter:
     else:
         ann, default = (o.type if o.default is not None or o.required else Optional[o.type]), o.default
     return inspect.Parameter(o.dest, inspect.Parameter.KEYWORD_ONLY, annotation=ann,
-                             default=typer.Option(... if o.required else default, decl, help=help))
+                             default=typer.Option(... if o.required else default, decl, help=help, metavar=metavar))
 
 
 def _command(name: str, options: tuple, help: str):
@@ -58,6 +59,26 @@ def _command(name: str, options: tuple, help: str):
         app.command(name, help=help)(command)
         return fn
     return register
+
+
+#: click's placeholders for a value of each type (typer's own are <int>, <str>, ...).
+METAVARS = {"int": "INTEGER", "float": "FLOAT", "str": "TEXT", "Path": "PATH"}
+
+
+def conventions(group) -> None:
+    """Every command's placeholders as click writes them (INTEGER, PATH, an argument's name in
+    capitals such as RUN_DIR); choices are already written [a|b]."""
+    for cmd in group.commands.values():
+        for p in cmd.params:
+            if p.metavar is not None:
+                continue
+            if p.param_type_name == "argument":
+                p.metavar = p.name.upper()
+                continue
+            kind = p.bare_type()
+            kind = kind[5:-1] if kind.startswith("list[") else kind
+            if kind in METAVARS:
+                p.metavar = METAVARS[kind]
 
 
 def _stop_event() -> threading.Event:

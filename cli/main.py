@@ -15,14 +15,16 @@ except ImportError:  # pragma: no cover
     from click.exceptions import NoArgsIsHelpError, UsageError
 
 from fleet.cli import fleet_commands, lab_commands, viewer_commands  # noqa: F401 (they register the commands)
-from fleet.cli.app import app
+from fleet.cli.app import app, conventions
 from fleet.wire.errors import FleetError, RunError, Stopped
 
 
 def main(argv: list[str] | None = None) -> None:
     """Console entry point: one-line errors, exit 2 for bad usage or input, 1 for failures."""
     try:
-        rv = app(args=argv, standalone_mode=False, prog_name="fleet")
+        cmd = typer.main.get_command(app)
+        conventions(cmd)
+        rv = cmd.main(args=argv, standalone_mode=False, prog_name="fleet")
     except RunError as e:
         sys.stderr.write(f"fleet: run failed: {e}\n")
         sys.exit(1)
