@@ -41,7 +41,7 @@ from collections import namedtuple
 
 from fleet.wire.actions import TURN_RIGHT, WAIT, turn_sign
 from fleet.wire.arith import R2D, directions_of, turn_table
-from fleet.wire.messages import Advice
+from fleet.wire.messages import ADVICE_WINDOW, MAX_ADVICE_HOLD, Advice
 
 #: One agent's claim for the next tick: id, the tick it decided, where it is, where it goes.
 Intent = namedtuple("Intent", ["id", "t", "x", "y", "nx", "ny"])
@@ -130,17 +130,34 @@ class Negotiator:
         return Intent(self.id, t, x, y, nx, ny)
 
 
+#: What an agent keeps of its neighbours' intents: those of ticks from its own last one to
+#: ``ahead`` after it (an intent of tick t is read at t + 1; a neighbour runs at most a Wait
+#: ahead of an agent that waits), at most PER_TICK of them a tick. The rest is refused and
+#: counted: a flood of far-future intents neither grows its memory nor delays it.
+PER_TICK = 1024
+
+
 class IntentBook:
     """The intents an agent has heard, by tick: those of tick t are read at t+1. Fed from
-    subscriber callbacks (one dict operation each: atomic under the GIL)."""
+    subscriber callbacks (one dict operation each: atomic under the GIL); bounded to a window
+    of ticks after the agent's own (``now``) and to PER_TICK intents a tick."""
 
-    __slots__ = ("by_tick",)
+    __slots__ = ("by_tick", "now", "ahead")
 
-    def __init__(self) -> None:
+    def __init__(self, ahead: int = 16) -> None:
         self.by_tick: dict[int, dict[int, Intent]] = {}
+        self.now = -1   # the agent's last tick (set by its learner process)
+        self.ahead = ahead
 
-    def add(self, it: Intent) -> None:
-        self.by_tick.setdefault(it.t, {})[it.id] = it
+    def add(self, it: Intent) -> bool:
+        """Keep ``it``; False (refused) for a tick outside the window or a tick already full."""
+        if not (self.now - 1 <= it.t <= max(self.now, 0) + self.ahead):
+            return False
+        tick = self.by_tick.setdefault(it.t, {})
+        if it.id not in tick and len(tick) >= PER_TICK:
+            return False
+        tick[it.id] = it
+        return True
 
     def of(self, t: int) -> list[Intent]:
         """The intents of tick ``t``; older ones are forgotten."""
@@ -211,6 +228,13 @@ class NegotiationBus:
 
 
 # --------------------------------------------------------------------- the mediator's advice
+#: Advice an agent takes: for a snapshot at most ADVICE_WINDOW ticks from its own last tick
+#: (either way: an agent in a Wait hears of later snapshots), holding at most MAX_ADVICE_HOLD
+#: ticks after it (the mediator's --hold is bounded by it). Anything else is refused and
+#: counted: one forged "wait until 2^62" cannot freeze a fleet, nor shut out the real
+#: mediator's next advice.
+
+
 class AdviceBoard:
     """What an agent (or the in-process runner, for all its agents) knows of the latest advice.
     Advice applies after the tick of the snapshot it came from, up to its ``until``."""
@@ -220,10 +244,16 @@ class AdviceBoard:
     def __init__(self) -> None:
         self.advice: Advice | None = None
 
-    def hear(self, advice: Advice) -> None:
-        """Take ``advice`` (wire.messages.Advice) unless a newer one is known."""
+    def hear(self, advice: Advice, now: int) -> bool:
+        """Take ``advice`` (wire.messages.Advice), heard at tick ``now`` (the listener's last
+        tick; -1 before its first), unless a newer one is known; False if refused (outside the
+        window, holding too long, or heard before any tick)."""
+        if now < 0 or not (now - ADVICE_WINDOW <= advice.t <= now + ADVICE_WINDOW) \
+                or not (advice.t <= advice.until <= advice.t + MAX_ADVICE_HOLD):
+            return False
         if self.advice is None or advice.t >= self.advice.t:
             self.advice = Advice(advice.t, frozenset(advice.go), frozenset(advice.wait), advice.until)
+        return True
 
     def told(self, aid: int, t: int) -> str | None:
         """``"go"``, ``"wait"`` or None for agent ``aid`` at tick ``t``."""

@@ -95,7 +95,7 @@ class LearnerNode:
             w = cfg["world"]
             self.neg = Negotiator(ids[0], float(w["speed"]), float(w["turn_deg"]), float(self.config.claim_radius),
                                   bool(w.get("wait_enabled", True)))
-            self.book = IntentBook()
+            self.book = IntentBook(ahead=int(w.get("wait_ticks", 10)) + 3)  # (an agent in a Wait lags)
             self.cell_subs: dict = {}
             self.listen_since: int | None = None  # the decision from which its cells are where it is
             self.intent_pubs: dict = {}
@@ -196,7 +196,8 @@ class LearnerNode:
         except ProtocolError:
             self.rejected += 1
             return
-        self.board.hear(Advice(m["t"], m["go"], m["wait"], m["until"]))
+        if not self.board.hear(Advice(m["t"], m["go"], m["wait"], m["until"]), self.last_tick):
+            self.rejected += 1  # outside the tick window, or holding too long (AdviceBoard)
 
     def on_intent(self, sample: zenoh.Sample) -> None:
         try:
@@ -205,7 +206,9 @@ class LearnerNode:
             self.rejected += 1
             return
         self.neg_heard += 1
-        self.book.add(Intent(m["id"], m["t"], m["x"], m["y"], m["nx"], m["ny"]))
+        self.book.now = self.last_tick
+        if not self.book.add(Intent(m["id"], m["t"], m["x"], m["y"], m["nx"], m["ny"])):
+            self.rejected += 1  # a tick outside the window, or past the cap (IntentBook)
 
     def on_host_sense(self, sample: zenoh.Sample) -> None:
         """A learner host's batch of scans: every learner it carries that decides, one message back."""

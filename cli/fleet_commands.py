@@ -153,7 +153,9 @@ from fleet.mediator.options import OPTIONS as MEDIATOR  # noqa: E402
                                 "which one goes and which wait (agents started with --mediator listen).")
 def mediator(**v) -> None:
     from fleet.mediator.node import main as mediator_main
+    from fleet.mediator.options import check
 
+    check(v["radius"], v["min_size"], v["stuck_px"], v["hold"])  # (here: `fleet: error:` and exit 2, one line)
     rc = mediator_main(to_argv(MEDIATOR, **v))
     if rc:
         raise typer.Exit(rc)

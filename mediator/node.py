@@ -69,7 +69,7 @@ class MediatorNode:
 
 def main(argv: list[str] | None = None) -> int:
     """`python -m fleet.mediator.node --run R --connect ...` (mediator/options.py)."""
-    from fleet.mediator.options import OPTIONS
+    from fleet.mediator.options import OPTIONS, check
     from fleet.options import parser
     from fleet.runtime import stop_on_signals, watch_parent
     from fleet.wire.errors import ConfigError, FleetError
@@ -82,8 +82,7 @@ def main(argv: list[str] | None = None) -> int:
     stop = stop_on_signals()
     watch_parent(stop)
     try:
-        if a.radius <= 0 or a.min_size < 2 or a.stuck_px < 0 or a.hold < 1:
-            raise ConfigError("--radius and --hold must be positive, --min-size at least 2, --stuck-px not negative")
+        check(a.radius, a.min_size, a.stuck_px, a.hold)
         Keys(a.run)
         if not a.connect and a.zenoh_config is None:
             raise ConfigError("give --connect ENDPOINT (or --zenoh-config FILE)")

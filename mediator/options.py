@@ -15,3 +15,24 @@ OPTIONS = (
     Option("--stuck-px", float, STUCK_PX, help="An agent that moved less than this between snapshots is stuck."),
     Option("--hold", int, HOLD, help="Ticks after a snapshot that its advice holds."),
 )
+
+
+def check(radius: float, min_size: int, stuck_px: float, hold: int) -> None:
+    """ConfigError (one line) for a mediator setting that cannot work: a radius or stuck
+    distance that is not a finite number (NaN included), a group of fewer than 2, or advice
+    held for no tick or longer than the agents take (MAX_ADVICE_HOLD)."""
+    import math
+
+    from fleet.wire.errors import ConfigError
+    from fleet.wire.messages import MAX_ADVICE_HOLD
+
+    if not (math.isfinite(radius) and radius > 0):
+        raise ConfigError(f"--radius must be a positive number of px, got {radius!r}")
+    if not (math.isfinite(stuck_px) and stuck_px >= 0):
+        raise ConfigError(f"--stuck-px must be a number of px, 0 or more, got {stuck_px!r}")
+    if min_size < 2:
+        raise ConfigError(f"--min-size must be at least 2, got {min_size}")
+    if not 1 <= hold <= MAX_ADVICE_HOLD:
+        raise ConfigError(f"--hold must be in 1-{MAX_ADVICE_HOLD} ticks (longer advice is refused by the agents), "
+                          f"got {hold}")
+

@@ -107,7 +107,7 @@ class InprocDriver:
         a = self.world.snapshot()["agents"]
         got = self.mediator.see(self.world.tick, a["id"], a["xy"], a["heading"], a["waiting"])
         if got is not None:
-            self.board.hear(got)
+            self.board.hear(got, self.world.tick)  # (this mediator's own: always in the window)
 
     def save_qtables(self, tick: int) -> None:
         ls = self.learners

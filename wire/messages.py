@@ -391,6 +391,9 @@ MAX_ARRAY = {"sense": MAX_SCAN, "act": 16, "intent": 16, "advice": MAX_AGENTS, "
 
 #: The ``advice`` message's fields (a mediator's, fleet.mediator; an agent's board,
 #: fleet.agent.negotiation): the snapshot's tick, who goes, who waits, the last tick it holds.
+#: The tick window of advice (the agents' AdviceBoard refuses the rest): its snapshot at most
+#: ADVICE_WINDOW ticks from the listener's own tick, holding at most MAX_ADVICE_HOLD ticks.
+ADVICE_WINDOW, MAX_ADVICE_HOLD = 250, 1250
 Advice = namedtuple("Advice", ["t", "go", "wait", "until"])
 
 

@@ -97,6 +97,7 @@ def test_cells_touching_and_the_book():
     assert cells_touching(100.0, 150.0, 10.0, 100.0) == {(0, 1), (1, 1)}
     assert cell_of(-0.5, 99.9, 100.0) == (-1, 0)
     book = IntentBook()
+    book.now = 3
     for t in (3, 4, 4, 5):
         book.add(Intent(t, t, 0.0, 0.0, 1.0, 0.0))
     book.add(Intent(4, 4, 9.0, 0.0, 9.0, 0.0))  # the same agent's intent for a tick, again: the last one
@@ -119,3 +120,18 @@ def test_the_bus_hears_nothing_until_an_agent_s_cells_stood_for_a_tick():
     # a tick without the other's intent (it waits: it does not decide) gives nothing to yield to
     assert bus.tick(6, [1], [p1], [KEEP_GOING], [False]) == [WAIT]  # agent 0's intent of tick 5
     assert bus.tick(7, [1], [p1], [KEEP_GOING], [False]) == [KEEP_GOING]
+
+
+def test_the_book_keeps_only_a_window_of_ticks_and_a_bounded_number_each():
+    from fleet.agent.negotiation import PER_TICK
+
+    book = IntentBook(ahead=13)
+    book.now = 100
+    assert not book.add(Intent(1, 2**40, 0.0, 0.0, 1.0, 0.0))   # far ahead: refused
+    assert not book.add(Intent(1, 98, 0.0, 0.0, 1.0, 0.0))      # older than the tick it is read at
+    assert book.add(Intent(1, 99, 0.0, 0.0, 1.0, 0.0)) and book.add(Intent(1, 113, 0.0, 0.0, 1.0, 0.0))
+    assert not book.add(Intent(1, 114, 0.0, 0.0, 1.0, 0.0))
+    kept = sum(book.add(Intent(i, 105, 0.0, 0.0, 1.0, 0.0)) for i in range(3 * PER_TICK))
+    assert kept == PER_TICK and len(book.by_tick[105]) == PER_TICK
+    assert book.add(Intent(7, 105, 5.0, 0.0, 1.0, 0.0))          # an id already there: replaced, not refused
+    assert sum(len(v) for v in book.by_tick.values()) <= 15 * PER_TICK

@@ -2,6 +2,7 @@
 
 import math
 
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -52,10 +53,27 @@ def test_a_jam_of_stuck_agents_gets_one_agent_going_out_and_the_others_waiting()
 def test_the_agents_follow_advice_after_its_snapshot_until_it_ends():
     board = AdviceBoard()
     assert board.told(1, 5) is None  # no advice: as before
-    board.hear(Advice(10, frozenset({1}), frozenset({2, 3}), 35))
+    assert board.hear(Advice(10, frozenset({1}), frozenset({2, 3}), 35), 11)
     assert [board.told(2, t) for t in (10, 11, 35, 36)] == [None, "wait", "wait", None]
     assert board.told(1, 20) == "go" and board.told(9, 20) is None
-    board.hear(Advice(5, frozenset(), frozenset({9}), 50))  # an older snapshot's advice: ignored
+    board.hear(Advice(5, frozenset(), frozenset({9}), 50), 12)  # an older snapshot's advice: ignored
     assert board.told(9, 20) is None
     assert advised("wait", KEEP_GOING, True) == WAIT and advised("wait", KEEP_GOING, False) == TURN_RIGHT
     assert advised("go", KEEP_GOING, True) == KEEP_GOING and advised(None, TURN_RIGHT, True) == TURN_RIGHT
+
+
+@pytest.mark.parametrize("t, until, now", [
+    (2**62, 2**62 + 25, 100),   # a forged snapshot far ahead
+    (100, 2**62, 101),          # "wait until 2^62"
+    (100, 99, 101),             # ends before it starts
+    (100, 100 + 1251, 101),     # holds longer than MAX_ADVICE_HOLD
+    (10, 35, 300),              # a snapshot too old for the agent's tick
+    (10, 35, -1),               # heard before the agent's first tick
+], ids=["future", "forever", "backwards", "too-long", "stale", "before-start"])
+def test_advice_outside_the_tick_window_is_refused_and_changes_nothing(t, until, now):
+    board = AdviceBoard()
+    assert board.hear(Advice(90, frozenset({1}), frozenset({2}), 115), 100)
+    assert not board.hear(Advice(t, frozenset(), frozenset({1, 2, 3}), until), now)
+    assert board.told(2, 101) == "wait" and board.told(3, 101) is None  # the real advice still holds
+    assert board.hear(Advice(102, frozenset({2}), frozenset(), 127), 103)  # and the next real one is taken
+    assert board.told(2, 104) == "go"
