@@ -1,5 +1,6 @@
-"""Replay the committed results from HEAD: every run of docs/results (and of its congestion
-study) run again with its seed and duration, its digest compared with runs.csv.
+"""Replay the committed results from HEAD: every run of docs/results (and, named on the command
+line, of its congestion study) run again with its seed and duration, its digest compared with
+runs.csv.
 
     python scripts/replay_results.py                 # every run (about as long as the experiments)
     python scripts/replay_results.py --per-experiment 1 --jobs 2
@@ -16,8 +17,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("dirs", nargs="*", type=Path,
-                    default=[ROOT / "docs" / "results", ROOT / "docs" / "results" / "congestion"])
+    ap.add_argument("dirs", nargs="*", type=Path, default=[ROOT / "docs" / "results"])
     ap.add_argument("--per-experiment", type=int, default=None, help="only the first N runs of each experiment")
     ap.add_argument("--jobs", type=int, default=2)
     a = ap.parse_args()

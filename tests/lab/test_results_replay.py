@@ -1,6 +1,7 @@
-"""docs/results replays from HEAD: one committed run of each experiment (and of the congestion
-study) run again with its seed and duration gives the digest its runs.csv holds
-(scripts/replay_results.py replays all of them)."""
+"""docs/results replays from HEAD: one committed run of each of the paper's experiments, run
+again with its seed and duration, gives the digest its runs.csv holds
+(scripts/replay_results.py replays all of them). The congestion study's runs predate the
+portable arithmetic (its report says so) and are regenerated with its redesign."""
 
 from pathlib import Path
 
@@ -13,9 +14,7 @@ pytestmark = [pytest.mark.slow, pytest.mark.process]
 RESULTS = Path(__file__).resolve().parents[2] / "docs" / "results"
 
 
-@pytest.mark.parametrize("results", [RESULTS, RESULTS / "congestion"], ids=["paper", "congestion"])
-def test_one_committed_run_of_each_experiment_replays(tmp_path, results):
-    rows = replay_rows(results, per_experiment=1, jobs=2, work_dir=tmp_path)
-    assert {r["experiment"] for r in rows} >= ({"border", "area", "approaches", "sensitivity"}
-                                               if results == RESULTS else {"congestion"})
+def test_one_committed_run_of_each_experiment_replays(tmp_path):
+    rows = replay_rows(RESULTS, per_experiment=1, jobs=2, work_dir=tmp_path)
+    assert {r["experiment"] for r in rows} == {"border", "area", "approaches", "sensitivity"}
     assert [r for r in rows if not r["match"]] == []
