@@ -284,7 +284,10 @@ class MonitorNode:
         summary = self.ingest.summary(self.run_id, self.cfg, str(self.out.root), peak_rss_mb())
         summary["rejected_messages"] = self.status["rejected_messages"]
         if self.recorder is not None:
-            summary["recording"] = self.recorder.close(summary)
+            try:
+                summary["recording"] = self.recorder.close(summary)
+            except Exception as e:  # (Recorder.close reports its own; anything else must not cost the summary)
+                summary["recording"] = {"error": f"{type(e).__name__}: {e}"}
         self.out.write_agents(metrics)
         self.out.write_json("summary.json", summary)
         (self.out.root / STATE).unlink(missing_ok=True)  # finished: nothing to resume

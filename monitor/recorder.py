@@ -21,6 +21,7 @@ from fleet.monitor.recording import (  # noqa: F401
     FILE,
     FORMAT,
     KINDS,
+    MAX_CHANNELS,
     PROFILE,
     QUEUE,
     WRITE_EVERY,
@@ -62,6 +63,7 @@ class Recorder:
         self._items: collections.deque = collections.deque()
         self._closing = threading.Event()
         self.messages = self.rejected = self.dropped = 0
+        self.error: str | None = None  # why the file could not be finished, if it could not
         self._closed = False
         self._thread = threading.Thread(target=self._write_loop, name="recorder", daemon=True)
         self._thread.start()
@@ -103,6 +105,9 @@ class Recorder:
                 return
         ch = self._channels.get(topic)
         if ch is None:
+            if len(self._channels) >= MAX_CHANNELS:
+                self.rejected += 1  # past the file's channels: refused (a flood of made-up ids)
+                return
             ch = self._channels[topic] = self._w.register_channel(topic, "msgpack", 0, {"kind": kind})
         self._w.add_message(ch, log_time=round(tick * 1e9 / self.tick_rate), data=data, publish_time=wall_ns,
                             sequence=tick & 0xFFFFFFFF)
@@ -114,16 +119,24 @@ class Recorder:
             self._closed = True
             self._closing.set()
             self._thread.join()
-            if summary is not None:
-                self._w.add_metadata("summary", {"json": json_text(summary)})
-            self._w.finish()
-            self._file.close()
+            try:
+                if summary is not None:
+                    self._w.add_metadata("summary", {"json": json_text(summary)})
+                self._w.finish()
+            except Exception as e:  # the run's own figures are written whatever befell its recording
+                self.error = f"{type(e).__name__}: {e}"
+                log.error("recording: the file could not be finished: %s", self.error)
+            finally:
+                self._file.close()
         return self.figures()
 
     def figures(self) -> dict:
         size = self.path.stat().st_size if self.path.exists() else 0
-        return {"path": str(self.path), "messages": self.messages, "bytes": size, "rejected": self.rejected,
-                "dropped": self.dropped}
+        out = {"path": str(self.path), "messages": self.messages, "bytes": size, "rejected": self.rejected,
+               "dropped": self.dropped}
+        if self.error:
+            out["error"] = self.error
+        return out
 
 
 def _widen_pipe(stream) -> None:

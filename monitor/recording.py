@@ -44,6 +44,10 @@ KINDS = {"world/config": "config", "world/snapshot": "snapshot", "world/events":
          "world/done": "done", "report": "report", "checkpoint": "checkpoint"}
 #: Messages a recorder holds before it drops (and counts) the next: its writer fell behind.
 QUEUE = 100_000
+#: The most channels (topics) one recording opens: MCAP numbers them in 16 bits, and a run has
+#: a few per agent. Messages on a topic past it are refused and counted (a flood of made-up
+#: agent ids cannot break the file).
+MAX_CHANNELS = 16_384
 #: Seconds between the writer's passes over what arrived.
 WRITE_EVERY = 0.05
 

@@ -246,3 +246,21 @@ def test_the_in_process_recorder_encodes_a_tick_s_events_as_a_zenoh_world_does()
                [decisions[a][1] if a in decisions else None for a in ev.decided], obstacle_count(w), ev.present]
         piped = msgpack.unpackb(msgpack.packb(row, use_bin_type=True), raw=False)  # as the pipe carries it
         assert events_from_row(piped) == events_message(ev, decisions, obs=obstacle_count(w))
+
+
+def test_a_flood_of_made_up_agents_cannot_break_the_file(tmp_path, monkeypatch):
+    import fleet.monitor.recorder as recorder
+
+    monkeypatch.setattr(recorder, "MAX_CHANNELS", 64)  # (the real cap, 16,384, the same way: quicker)
+    from fleet.wire.messages import encode
+
+    path = tmp_path / "run.mcap"
+    rec = Recorder(path, "flood", 125.0)
+    rec.put("world/snapshot", _snap(12))
+    report = encode("report", t=5, steps=1, q="0" * 64, coverage=1, rss=1.0, final=False, rej=0)
+    for aid in range(5_000):  # well-formed reports of ids outside any run
+        rec.put(f"agent/{aid}/report", report)
+    fig = rec.close({"run": "flood"})
+    assert "error" not in fig and fig["messages"] == 64 and fig["rejected"] == 5_001 - 64
+    r = open_recording(tmp_path)  # indexed and whole: it reads back
+    assert r.snapshot_at(12) is not None
