@@ -175,13 +175,15 @@ def learner_class(name: str):
     if name in LEARNERS:
         return LEARNERS[name]
     module, sep, cls = name.partition(":")
-    if not sep or not module or not cls:
-        raise ConfigError(f"learner must be one of {', '.join(LEARNERS)} or module:Class, got {name!r}")
+    dotted = all(part.isidentifier() for part in module.split("."))
+    if not sep or not module or not cls or not dotted or not cls.isidentifier():
+        raise ConfigError(f"learner must be one of {', '.join(LEARNERS)} or module:Class (a dotted module name and "
+                          f"a class name), got {name!r}")
     import importlib
 
     try:
         found = getattr(importlib.import_module(module), cls)
-    except (ImportError, AttributeError) as e:
+    except Exception as e:  # a plug-in's import may raise anything: one line, not a traceback
         raise ConfigError(f"cannot load learner {name!r}: {type(e).__name__}: {e}") from None
     if not callable(getattr(found, "step", None)):
         raise ConfigError(f"learner {name!r} has no step(bearings, distances) method")

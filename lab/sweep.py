@@ -75,6 +75,8 @@ def parse_value(o, text) -> object:
             if low in ("0", "false", "no", "off"):
                 return False
             raise ValueError
+        if o.type in (int, float) and not isinstance(text, (int, float)) and not t.isascii():
+            raise ValueError  # (int() takes any script's digits: "٣" is 3; a grid is ASCII)
         if o.type is int:
             if isinstance(text, float) and not text.is_integer():
                 raise ValueError

@@ -29,6 +29,9 @@ def busy_port():
 
 RUN = ["run", "--duration", "1", "--no-progress"]
 CASES = [
+    (RUN + ["--learner", "../evil:X"], "a dotted module name"),
+    (["mediator", "--run", "x", "--radius", "nan"], "--radius must be a positive number"),
+    (["mediator", "--run", "x", "--hold", "99999"], "--hold must be in 1-1250"),
     (RUN + ["--duration", "inf"], "duration"),
     (RUN + ["--duration", "1e308"], "duration"),
     (RUN + ["--listen", "tcp/127.0.0.1:99999"], "port in 1-65535"),

@@ -36,7 +36,8 @@ def test_a_grid_names_fleet_run_options_and_parses_their_values():
     ("seed=1,2", "use --repeats"), ("out=x", "cannot be swept"), ("clock=realtime", "cannot be swept"),
     ("alpha=fast", "a finite number"), ("alpha=nan", "a finite number"), ("agents=2.5", "a whole number"),
     ("wait=maybe", "true or false"), ("approach=polar", "one of"), ("alpha=1 alpha=2", "twice"),
-    ("alpha=1,1.0", "twice"), ("alpha=0.5,,1", "not a finite number"),
+    ("alpha=1,1.0", "twice"), ("alpha=0.5,,1", "not a finite number"), ("agents=\u0663", "a whole number"),
+    ("alpha=\uff11", "a finite number"),
 ])
 def test_a_bad_grid_is_refused_in_one_line(text, says):
     with pytest.raises(ConfigError) as e:
