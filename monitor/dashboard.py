@@ -141,6 +141,8 @@ class Dashboard:
             loop.run_until_complete(site.start())
             self.port = site._server.sockets[0].getsockname()[1]  # the bound port when 0 was asked
             shown = "127.0.0.1" if self.host in ("0.0.0.0", "::", "") else self.host
+            if ":" in shown:  # an IPv6 address goes in brackets in a URL (http://[::1]:8080)
+                shown = f"[{shown}]"
             self.url = f"http://{shown}:{self.port}"
         except BaseException as e:  # reported by start()
             self._error = e
@@ -191,7 +193,11 @@ class Dashboard:
         if request.path == "/ws" and not self._origin_ok(request):
             self.bad_messages += 1
             return web.Response(status=403, text="this dashboard only talks to its own pages\n", headers=HEADERS)
-        resp = await handler(request)
+        try:
+            resp = await handler(request)
+        except web.HTTPException as e:  # aiohttp's own answers (404, 403, 405...) carry the headers too
+            e.headers.update(HEADERS)
+            raise
         resp.headers.update(HEADERS)
         return resp
 

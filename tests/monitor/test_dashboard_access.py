@@ -30,3 +30,33 @@ def test_command_values_from_a_page_are_finite_and_sane(typ, v):
     with pytest.raises((ValueError, TypeError, OverflowError)):
         _number(typ, v)
     assert _number(int, 3.0) == 3 and _number(float, "2.5") == 2.5
+
+
+@pytest.mark.parametrize("host", ["127.0.0.1", "::1"])
+def test_every_answer_carries_the_security_headers_and_the_address_is_a_url(host):
+    # aiohttp's own 404 and 405 once went out without the Content-Security-Policy, and an
+    # IPv6 address was printed as http://::1:PORT
+    import urllib.error
+    import urllib.request
+
+    from fleet.monitor.dashboard import Dashboard
+
+    d = Dashboard(lambda: {}, lambda c: {"ok": True}, lambda aid: None, host=host, port=0, token="t" * 16)
+    from fleet.wire.errors import ConfigError
+
+    try:
+        page = d.start()
+    except ConfigError as e:  # (a machine without IPv6 on loopback)
+        pytest.skip(f"cannot listen on {host}: {e}")
+    try:
+        url = d.url
+        assert page.startswith(url + "/?token=") and url.startswith("http://[::1]:" if host == "::1" else "http://127.0.0.1:")
+        for path, code in (("/static/nothing-here.js", 404), ("/", 200)):
+            try:
+                with urllib.request.urlopen(url + path, timeout=5) as r:
+                    status, headers = r.status, r.headers
+            except urllib.error.HTTPError as e:
+                status, headers = e.code, e.headers
+            assert status == code and "default-src" in headers.get("Content-Security-Policy", ""), (path, status)
+    finally:
+        d.stop()
