@@ -21,7 +21,10 @@ def t95(df: int) -> float:
 
 
 def summarize(values: list[float]) -> dict:
-    """n, mean, std (ddof=1), and the 95% confidence interval of the mean (lo, hi)."""
+    """n, mean, std (ddof=1), and the 95% confidence interval of the mean (lo, hi). Where no
+    value is negative (counts, distances, rates), the interval is floored at 0: the t interval
+    of a few skewed counts can reach below 0 (2,950 [-360, 6,259] over 2 seeds), which no mean
+    of them can."""
     n = len(values)
     if n == 0:
         return {"n": 0, "mean": None, "std": None, "lo": None, "hi": None}
@@ -31,7 +34,10 @@ def summarize(values: list[float]) -> dict:
     var = sum((v - mean) ** 2 for v in values) / (n - 1)
     std = math.sqrt(var)
     half = t95(n - 1) * std / math.sqrt(n)
-    return {"n": n, "mean": mean, "std": std, "lo": mean - half, "hi": mean + half}
+    lo = mean - half
+    if lo < 0.0 and min(values) >= 0:
+        lo = 0.0
+    return {"n": n, "mean": mean, "std": std, "lo": lo, "hi": mean + half}
 
 
 def number_text(v: float, digits: int = 3, whole_from: float = 100.0) -> str:

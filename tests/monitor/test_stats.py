@@ -33,3 +33,12 @@ def test_intervals_read_as_reports_print_them():
     assert number_text(18703.4) == "18,703" and number_text(0.08831) == "0.0883" and number_text(2.5, 3, 1000) == "2.5"
     assert interval_text(summarize([1.0, 2.0, 3.0])) == "2 [-0.484, 4.48]"
     assert interval_text(summarize([7.0])) == "7" and interval_text(summarize([])) == "-"
+
+
+def test_the_interval_of_counts_cannot_go_below_zero():
+    from fleet.monitor.stats import summarize
+
+    s = summarize([100.0, 5800.0])           # two skewed counts: the t interval reaches far below 0
+    assert s["lo"] == 0.0 and s["hi"] > s["mean"] > 0
+    d = summarize([-3.0, 2.0, 1.0])          # differences may be negative: no floor
+    assert d["lo"] < 0
