@@ -31,7 +31,8 @@ def test_intervals_read_as_reports_print_them():
     from fleet.monitor.stats import interval_text, number_text
 
     assert number_text(18703.4) == "18,703" and number_text(0.08831) == "0.0883" and number_text(2.5, 3, 1000) == "2.5"
-    assert interval_text(summarize([1.0, 2.0, 3.0])) == "2 [-0.484, 4.48]"
+    assert interval_text(summarize([1.0, 2.0, 3.0])) == "2 [0, 4.48]"            # (counts: floored at 0)
+    assert interval_text(summarize([-1.0, 2.0, 5.0])) == "2 [-5.45, 9.45]"       # (may be negative: as it is)
     assert interval_text(summarize([7.0])) == "7" and interval_text(summarize([])) == "-"
 
 
