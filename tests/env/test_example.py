@@ -19,7 +19,8 @@ def test_the_q_learning_example_prints_collisions_per_px_beside_sarsa():
     assert r.returncode == 0, r.stderr[-2000:]
     out = json.loads(r.stdout)
     names = ("q-learning (numpy, via ParallelEnv)", "sarsa (the paper's, via ParallelEnv)", "random policy")
-    assert out["agents"] == 6 and all(math.isfinite(out[n]) and out[n] > 0 for n in names)
+    # (a figure may be 0: 6 agents for 4 s need not collide)
+    assert out["agents"] == 6 and out["seconds"] == 4.0 and all(math.isfinite(out[n]) and out[n] >= 0 for n in names)
 
 
 def test_the_example_refuses_bad_arguments_in_one_line():
