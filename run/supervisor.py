@@ -24,7 +24,7 @@ from fleet.monitor.options import OPTIONS as MONITOR
 from fleet.monitor.rundir import RunDir
 from fleet.options import to_argv
 from fleet.run.progress import Progress
-from fleet.wire.errors import RunError, Stopped
+from fleet.wire.errors import RunError
 from fleet.wire.keys import Keys
 from fleet.wire.messages import DONE_LINGER_S
 from fleet.wire.spec import RunSpec
@@ -231,8 +231,9 @@ def run_fleet(spec: RunSpec, listen: str | None = None, stop: threading.Event | 
         # the world may be slow to listen on a loaded machine: wait for it while it lives, up to
         # --join-timeout, then connect (Zenoh's own connect timeout is 10 s)
         if not wait_listening(fleet.connect, join_timeout, lambda: fleet.procs["world"].poll() is None, stop):
-            if stop.is_set():
-                raise Stopped("stopped while the world was starting")
+            if stop.is_set():  # (as a stop while spawning: nothing ran)
+                stopping_at = time.monotonic()
+                raise RunError("stopped before the run began: no summary")
             code = fleet.procs["world"].poll()
             why = (f"the world exited with code {code} before listening (see {fleet.out / 'logs' / 'world.log'})"
                    if code is not None else f"the world did not listen on {fleet.connect} within {join_timeout:g} s")
