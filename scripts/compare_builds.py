@@ -43,9 +43,11 @@ else:
     scale = (agents / 25) ** 0.5
     wd = World(WorldConfig(width=1184 * scale, height=761 * scale, n_agents=agents, n_obstacles=obstacles, seed=1))
     acts = np.random.default_rng(0).integers(0, 3, size=(ticks, agents)).tolist()
-    wd.sense(); wd.step({})
+    wd.sense()
+    wd.step({})
     t0 = time.perf_counter()
     for k in range(ticks):
-        s = wd.sense(); row = acts[k]
+        s = wd.sense()
+        row = acts[k]
         wd.step({aid: row[i % agents] for i, aid in enumerate(s.ids)})
     print(json.dumps({"build": fleet.__version__, "what": what, "step_ms": round((time.perf_counter() - t0) / ticks * 1e3, 3)}))
