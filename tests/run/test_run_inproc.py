@@ -22,6 +22,7 @@ def fleet(*args, timeout=120):
     return subprocess.run([sys.executable, "-m", "fleet", *args], capture_output=True, text=True, timeout=timeout)
 
 
+@pytest.mark.slow  # (the whole command line, end to end: seconds)
 def test_acceptance_command_prints_every_interface_key(tmp_path):
     r = fleet("run", "--transport", "inproc", "--clock", "lockstep", "--agents", "25", "--obstacles", "250",
               "--duration", "60", "--seed", "1", "--json", "--out", str(tmp_path))

@@ -404,8 +404,11 @@ def scalar_spots(w: World, ids) -> list:
     return out
 
 
-@pytest.mark.parametrize("size,agents,obstacles", [((1184, 761), 25, 250), ((400, 300), 60, 300),
-                                                  ((200, 150), 40, 120), ((3000, 2000), 300, 4000)])
+@pytest.mark.parametrize("size,agents,obstacles", [
+    ((1184, 761), 25, 250),
+    pytest.param((400, 300), 60, 300, marks=pytest.mark.slow),   # (crowded: every candidate tried, seconds)
+    pytest.param((200, 150), 40, 120, marks=pytest.mark.slow),
+    ((3000, 2000), 300, 4000)])
 def test_batched_placement_draws_exactly_what_one_by_one_would(size, agents, obstacles):
     # the crowded cases exhaust candidates and fall back to the last one: the same too
     w = World(WorldConfig(width=size[0], height=size[1], n_agents=agents, n_obstacles=obstacles, seed=5))
