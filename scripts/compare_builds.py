@@ -12,12 +12,10 @@ import json
 import pathlib
 import sys
 import tempfile
-import time
 
 if sys.argv[1]:
     sys.meta_path = [f for f in sys.meta_path if "editable" not in type(f).__module__.lower()]
     sys.path.insert(0, sys.argv[1])
-import numpy as np
 
 try:
     from fleet.run.inproc import run_inproc
@@ -26,7 +24,6 @@ except ImportError:
 import fleet
 from fleet.wire.spec import RunSpec
 from fleet.wire.world_config import WorldConfig
-from fleet.world.sim import World
 
 what = sys.argv[2]
 t = pathlib.Path(tempfile.mkdtemp())
@@ -38,16 +35,9 @@ if what in ("inproc25", "inproc1000"):
         w, secs = WorldConfig(seed=1, n_agents=1000, n_obstacles=10000, width=float(round(1184 * s)), height=float(round(761 * s))), 4.0
     r = run_inproc(RunSpec(world=w, duration=secs, clock="lockstep", transport="inproc", out=t / "r"), progress=False)
     print(json.dumps({"build": fleet.__version__, "what": what, "ticks_per_s": r["ticks_per_second"], "digest": r["digest"][:12]}))
-else:
-    agents, obstacles, ticks = 10000, 100000, 20
-    scale = (agents / 25) ** 0.5
-    wd = World(WorldConfig(width=1184 * scale, height=761 * scale, n_agents=agents, n_obstacles=obstacles, seed=1))
-    acts = np.random.default_rng(0).integers(0, 3, size=(ticks, agents)).tolist()
-    wd.sense()
-    wd.step({})
-    t0 = time.perf_counter()
-    for k in range(ticks):
-        s = wd.sense()
-        row = acts[k]
-        wd.step({aid: row[i % agents] for i, aid in enumerate(s.ids)})
-    print(json.dumps({"build": fleet.__version__, "what": what, "step_ms": round((time.perf_counter() - t0) / ticks * 1e3, 3)}))
+else:  # the bench's own world step (the same function in both builds)
+    try:
+        from fleet.lab.bench import bench_world
+    except ImportError:
+        from fleet.cli.bench import bench_world
+    print(json.dumps({"build": fleet.__version__, "what": what, "step_ms": bench_world(10000, 100000, 20)}))

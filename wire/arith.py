@@ -9,12 +9,11 @@ units (docs/protocol.md, "Arithmetic"). So the simulation uses only what this mo
 - ``turn_table(n)``: the cosine and sine of the n directions ``k * 360/n`` degrees, each
   correctly rounded, computed once with integer arithmetic (the world's headings live on
   this lattice: an agent turns by whole steps);
-- ``cos_sin_deg`` and ``atan2_deg``: polynomials of a fixed length after exact range
-  reductions, written once over plain operators (``_sin_core``, ``_cos_core``,
-  ``_atan_core`` take floats or numpy arrays alike), with the selections written twice:
-  ``if`` for one value (the lean agent process, which has no numpy) and ``where`` for
-  arrays (``cos_sin_deg_array``, ``atan2_deg_array``, given the numpy module). A test feeds
-  both the same values and compares the bits.
+- ``cos_sin_deg`` and ``atan2_deg``: exact range reductions, a table of correctly rounded
+  values (every whole degree; atan at every k / 256), then a short series of fixed length.
+  Written once for one float (the lean agent process, which has no numpy) and once for
+  arrays (``ArrayMath``, given the numpy module, in place), with the same operations in the
+  same order: a test feeds both the same values and compares the bits.
 
 Accuracy: within a few ulp of the true values (tested against numpy's); what matters here is
 that the bits are the same everywhere, not that they are the closest double.
@@ -30,8 +29,6 @@ import math
 #: 180 / pi and pi / 180, as the doubles nearest to them.
 R2D = 57.29577951308232
 D2R = 0.017453292519943295
-#: 4 * 180 / pi (exact: a power of two times R2D): the two half-angle reductions' factor.
-_FOUR_R2D = 4.0 * R2D
 
 #: Largest number of heading directions a world may have (a turn step of 0.1 degree).
 MAX_DIRECTIONS = 3600
@@ -119,13 +116,6 @@ def directions_of(turn_deg: float) -> int:
         raise ValueError(f"a turn step must divide 360 degrees into 3 to {MAX_DIRECTIONS} equal steps "
                          f"(10 gives 36), got {turn_deg!r}")
     return n
-
-
-def turn_vector(turn_deg: float, sign: int) -> tuple[float, float]:
-    """(cos, sin) of a turn of ``sign`` (-1, 0 or 1) steps of ``turn_deg`` degrees, correctly
-    rounded (``turn_table`` of ``directions_of(turn_deg)``)."""
-    cos_t, sin_t = turn_table(directions_of(turn_deg))
-    return cos_t[sign], sin_t[sign]
 
 
 @functools.lru_cache(maxsize=1)
