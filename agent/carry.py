@@ -1,12 +1,20 @@
-"""The learners a learner process carries, and how a tick's batch of scans steps them. Pure.
+"""The learners a learner process carries, and how a tick's scans step them. Pure.
 
 A learner process carries one agent (an onboard computer: its own ``sense``/``act`` keys) or
-many (a learner host: one ``hsense``/``hact`` message per tick for all of them). Either way
-each agent has a ``Slot``: its learner, its checkpoint file, the last tick it took, its
-checkpoint and report schedule. A host's batch of scans goes through a stepper: the
-``ScalarStepper`` here steps each slot's SarsaLearner in id order (pure Python, the lean
-default); ``fleet.host.batch.BatchStepper`` steps them together with numpy, bit for bit the
-same. Both take a decoded ``hsense`` message and return the ``hact`` fields.
+many (a learner host: one ``hsense``/``hact`` message per tick for all of them); the
+in-process runner and ``fleet/Cart-v0`` carry every agent of a run. Each agent of a learner
+process has a ``Slot``: its learner, its checkpoint file, the last tick it took, its
+checkpoint and report schedule.
+
+Many learners are stepped by a **stepper** on flat scans (``counts[k]`` entries of ``fb``/
+``fd`` per agent): ``ScalarStepper`` here steps each learner in the order given (pure
+Python, the lean default); ``fleet.host.batch.BatchStepper`` steps them together with numpy,
+bit for bit the same (``fleet.host.batch.stepper_of`` picks one). Both answer
+``step(ids, counts, fb, fd, n_obstacles)`` with (actions, rewards, states) and read one
+learner's ``table``, ``digest`` and ``steps`` by id.
+
+Every transport turns a learner's action into the applied one through
+``fleet.agent.negotiation.decide``: the mediator's advice, then negotiation.
 """
 
 from __future__ import annotations
@@ -15,11 +23,11 @@ from pathlib import Path
 
 from fleet.agent.learner import SarsaLearner
 from fleet.agent.qtable import QTable
-from fleet.wire.messages import TickFollower, f64_list
+from fleet.wire.messages import TickFollower, f64_list, take_all
 
 
 class Slot:
-    """One agent's learner in this process."""
+    """One agent's learner in a learner process."""
 
     __slots__ = ("id", "learner", "checkpoint", "follow", "next_ckpt", "last_report", "report_pub", "q_pub",
                  "ck_pub")
@@ -41,47 +49,81 @@ class Slot:
         return self.follow.last
 
 
+class HostFeed:
+    """Which scans of a learner host's ``hsense`` messages its learners take (each learner's
+    TickFollower, in the order of the message); a tick with the same deciders as the last
+    one (most of them) looks nothing up again."""
+
+    def __init__(self, slots: dict[int, Slot]) -> None:
+        self.follows = {aid: slot.follow for aid, slot in slots.items()}
+        self._ids, self._followers = None, []
+
+    def fresh(self, m: dict) -> list[bool]:
+        """For each scan of ``m``: whether its learner is carried here and takes the tick."""
+        ids = m["ids"]
+        if ids != self._ids:
+            self._ids, self._followers = list(ids), list(map(self.follows.get, ids))
+        return take_all(self._followers, m["t"], m.get("e"))
+
+
 class ScalarStepper:
-    """Steps the slots' own learners one by one, in the order of the message."""
+    """Steps its learners one by one, in the order of the ids given."""
 
     name = "scalar"
 
-    def __init__(self, slots: dict[int, Slot], second_sensor: bool = False) -> None:
-        self.slots = slots
-        self.second_sensor = second_sensor  # each scan comes with its count of obstacles (``o``)
+    def __init__(self, learners: dict[int, SarsaLearner], second_sensor: bool = False) -> None:
+        self.learners = learners
+        self.second_sensor = second_sensor  # each scan comes with its count of obstacles
 
-    def step(self, m: dict) -> tuple[list, list, list, list, int]:
-        """One ``hsense`` message: returns (ids, actions, rewards, states, rejected), the agents
-        not carried here or with a tick that is not fresh for them being rejected."""
-        t, e, slots = m["t"], m.get("e"), self.slots
+    def scans(self, m: dict, ok: list[bool]) -> tuple:
+        """The scans of an ``hsense`` message that ``ok`` keeps, flat: (ids, counts, fb, fd,
+        n_obstacles or None)."""
+        ids, n = m["ids"], m["n"]
         fb, fd = f64_list(m["b"]).tolist(), f64_list(m["d"]).tolist()
-        ids, acts, rewards, states = [], [], [], []
-        rejected = at = 0
         obs = m.get("o") if self.second_sensor else None
-        if self.second_sensor and obs is None:
-            return ids, acts, rewards, states, len(m["ids"])  # the second sensor's counts are missing
-        for k, (aid, n) in enumerate(zip(m["ids"], m["n"])):
+        if all(ok):
+            return ids, n, fb, fd, obs
+        kb, kd, at = [], [], 0
+        for good, c in zip(ok, n):
+            if good:
+                kb += fb[at:at + c]
+                kd += fd[at:at + c]
+            at += c
+        pick = [k for k, good in enumerate(ok) if good]
+        return ([ids[k] for k in pick], [n[k] for k in pick], kb, kd,
+                None if obs is None else [obs[k] for k in pick])
+
+    def step(self, ids: list, counts, fb, fd, n_obstacles=None) -> tuple[list, list, list]:
+        """One step of the learners ``ids`` (distinct) on their flat scans; ``n_obstacles`` (per
+        scan, the second sensor's count of obstacles listed first) for learners that use it.
+        Returns (actions, rewards, states) in the order of ``ids``."""
+        learners = self.learners
+        counts, fb, fd = _listed(counts), _listed(fb), _listed(fd)
+        obs = _listed(n_obstacles) if n_obstacles is not None and self.second_sensor else None
+        acts, rewards, states = [], [], []
+        at = 0
+        for k, (aid, n) in enumerate(zip(ids, counts)):
             b, d = fb[at:at + n], fd[at:at + n]
             at += n
-            slot = slots.get(aid)
-            if slot is None or not slot.follow.take(t, e):
-                rejected += 1  # not ours, or a tick this learner does not take (TickFollower)
-                continue
-            dec = slot.learner.step(b, d) if obs is None else slot.learner.step(b, d, obs[k])
-            ids.append(aid)
+            dec = learners[aid].step(b, d) if obs is None else learners[aid].step(b, d, obs[k])
             acts.append(dec.action)
             rewards.append(dec.reward)
             states.append(dec.state)
-        return ids, acts, rewards, states, rejected
+        return acts, rewards, states
 
-    def table(self, slot: Slot) -> QTable:
-        """A consistent copy of the slot's table (each list copy is atomic under the GIL)."""
-        q = slot.learner.q
+    def table(self, aid: int) -> QTable:
+        """A consistent copy of learner ``aid``'s table (each list copy is atomic under the GIL)."""
+        q = self.learners[aid].q
         return QTable(q.n_states, q.q[:], q.visits[:])
 
-    def digest(self, slot: Slot) -> tuple[bytes, int]:
-        q = slot.learner.q
+    def digest(self, aid: int) -> tuple[bytes, int]:
+        q = self.learners[aid].q
         return q.digest(), q.coverage()
 
-    def steps(self, slot: Slot) -> int:
-        return slot.learner.steps
+    def steps(self, aid: int) -> int:
+        return self.learners[aid].steps
+
+
+def _listed(v):
+    """``v`` as a list (numpy's arrays and array.array have ``tolist``)."""
+    return v if isinstance(v, list) else v.tolist()

@@ -114,12 +114,19 @@ class AngleDistanceEncoder:
 
     def reward(self, obs: Nearest) -> float:
         """Algorithm 2 on the predicted distance d_{t+1}."""
-        d = obs.distance
-        if d < 10:
-            return -10.0
-        if d < 20:
-            return 10.0
-        return d
+        return distance_reward(obs.distance)
+
+
+def distance_reward(d: float) -> float:
+    """Algorithm 2: -10 closer than 10 px, 10 closer than 20 px, else the distance itself.
+    (``fleet.host.batch.distance_rewards`` is the same over arrays.)"""
+    return -10.0 if d < 10 else (10.0 if d < 20 else d)
+
+
+def front_reward(n: int) -> float:
+    """Algorithm 3: minus the number of objects in Front, or 5 when it is empty.
+    (``fleet.host.batch.front_rewards`` is the same over arrays.)"""
+    return -float(n) if n > 0 else 5.0
 
 
 # --------------------------------------------------------------------------- approach 2
@@ -247,8 +254,7 @@ class CardinalEncoder:
 
     def reward(self, obs: Partitions) -> float:
         """Algorithm 3 on the Front partition after the rotation."""
-        n = obs.counts[FRONT]
-        return -float(n) if n > 0 else 5.0
+        return front_reward(obs.counts[FRONT])
 
 
 

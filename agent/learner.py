@@ -12,7 +12,7 @@ import math
 import random
 from collections import namedtuple
 
-from fleet.agent.encoders import AngleDistanceEncoder, Motion, _relative, _step, encoder_of
+from fleet.agent.encoders import AngleDistanceEncoder, Motion, _relative, _step, distance_reward, encoder_of
 from fleet.agent.qtable import QTable
 from fleet.wire.actions import ACTIONS, KEEP_GOING, N_ACTIONS, WAIT
 from fleet.wire.errors import ConfigError
@@ -123,7 +123,7 @@ class SarsaLearner:
         ai, di = int(ang / 360.0 * (h - 1)), int(min(dist, rng_) / rng_ * (w - 1))
         s1 = (ai if 0 <= ai < h else (0 if ai < 0 else h - 1)) * w + (di if 0 <= di < w else (0 if di < 0 else w - 1))
         a1 = self.choose(s1)
-        r = -10.0 if dist < 10 else (10.0 if dist < 20 else dist)  # Algorithm 2
+        r = distance_reward(dist)                        # Algorithm 2
         q = self.q.q
         i = s * N_ACTIONS + a
         q[i] = q[i] + self.config.alpha * (self.target(r, s1, a1) - q[i])

@@ -194,10 +194,11 @@ class NegotiationBus:
             n = self.agents[aid] = Negotiator(aid, self.speed, self.turn_deg, self.radius, self.wait_enabled)
         return n
 
-    def tick(self, t: int, ids, poses, actions, respawned, going=()) -> list[int]:
+    def tick(self, t: int, ids, poses, actions, respawned, board: AdviceBoard | None = None) -> list[int]:
         """One tick: the applied actions of the deciding agents ``ids`` (poses: x, y, heading;
-        ``respawned``: put back at their start since their last decision; ``going``: the ids a
-        mediator told to go)."""
+        ``respawned``: put back at their start since their last decision; ``board``: a
+        mediator's advice), each decided by ``fleet.agent.carry.decide``."""
+
         previous = self.last if self.last_tick == t - 1 else []
         applied = []
         now: list[Intent] = []
@@ -211,7 +212,7 @@ class NegotiationBus:
                 self.since[aid] = t
             heard = near([i for i in previous if i.id != aid], pose, self.radius, self.speed) \
                 if self.since[aid] <= t - 2 else []
-            a2 = neg.decide(pose, a, heard, aid in going)
+            a2 = decide(a, aid, t, board, self.wait_enabled, neg, pose, heard)
             applied.append(a2)
             it = neg.intent(t, pose, a2)
             now.append(it)
@@ -273,3 +274,16 @@ def advised(told: str | None, action: int, wait_enabled: bool) -> int:
     if told == "wait":
         return WAIT if wait_enabled else TURN_RIGHT
     return action
+
+
+def decide(action: int, aid: int, t: int, board: AdviceBoard | None, wait_enabled: bool,
+           neg: Negotiator | None = None, pose=None, heard=()) -> int:
+    """The action agent ``aid`` applies at tick ``t`` when its learner chose ``action``: the
+    mediator's advice on ``board`` first (told to wait: it waits), then, with a negotiator, the
+    yield to a neighbour with priority among the intents ``heard`` (told to go: it does not
+    yield). The agent process, the learner host and the in-process runner all decide here."""
+    told = board.told(aid, t) if board is not None else None
+    a = advised(told, action, wait_enabled)
+    if neg is not None:
+        a = neg.decide(pose, a, heard, told == "go")
+    return a

@@ -21,9 +21,9 @@ from pathlib import Path
 
 import zenoh
 
-from fleet.agent.carry import ScalarStepper, Slot
+from fleet.agent.carry import HostFeed, ScalarStepper, Slot
 from fleet.agent.learner import LEARNERS, build_learner, load_initial
-from fleet.agent.negotiation import AdviceBoard, Intent, advised, cell_of, listen_cells, near
+from fleet.agent.negotiation import AdviceBoard, Intent, cell_of, decide, listen_cells, near
 from fleet.agent.qtable import QTable
 from fleet.runtime import peak_rss_mb, quiet_gc
 from fleet.wire.errors import ConfigError, ProtocolError, QTableError
@@ -47,7 +47,7 @@ def say(msg: str) -> None:
 
 class LearnerNode:
     """The learners of ``ids``: with ``host`` None, one agent on its own keys; with a host id,
-    a learner host. ``stepper(config, slots, world)`` makes a host's stepper (default: the
+    a learner host. ``stepper(config, learners, world)`` makes a host's stepper (default: the
     scalar one)."""
 
     def __init__(self, session: zenoh.Session, run: str, ids: list[int], host: str | None, checkpoint_dir: Path,
@@ -81,8 +81,10 @@ class LearnerNode:
         self.second_sensor = bool(self.config.second_sensor)
         if self.second_sensor and not cfg["world"].get("second_sensor"):
             raise ConfigError("the learners use the second sensor, the world does not send it")
-        self.stepper = (stepper or (lambda c, s, w: ScalarStepper(s, c.second_sensor)))(self.config, self.slots,
-                                                                                        cfg["world"])
+        learners = {aid: slot.learner for aid, slot in self.slots.items()}
+        self.stepper = (stepper or (lambda c, ls, w: ScalarStepper(ls, c.second_sensor)))(self.config, learners,
+                                                                                          cfg["world"])
+        self.feed = HostFeed(self.slots)
         self.rejected = 0
         self.neg = self.book = None
         if self.config.negotiate:  # agent-to-agent negotiation (agent/negotiation.py)
@@ -151,11 +153,8 @@ class LearnerNode:
         else:
             self.last_tick = t
             dec = slot.learner.step(m["b"], m["d"])
-        a, told = dec.action, None
-        if self.board is not None:  # a mediator's advice (agent/negotiation.py's AdviceBoard)
-            told = self.board.told(slot.id, t)
-            a = advised(told, a, self.wait_enabled)
         if self.neg is None:
+            a = decide(dec.action, slot.id, t, self.board, self.wait_enabled)
             self.act_pub.put(encode("act", t=t, a=a, r=dec.reward, s=dec.state))
             return
         pose, neg, cfg = m["p"], self.neg, self.config
@@ -165,7 +164,7 @@ class LearnerNode:
             heard = near([i for i in self.book.of(t - 1) if i.id != slot.id], pose, neg.radius, neg.speed)
         else:
             heard = []
-        a = neg.decide(pose, a, heard, told == "go")
+        a = decide(dec.action, slot.id, t, self.board, self.wait_enabled, neg, pose, heard)
         it = neg.intent(t, pose, a)
         cell = cell_of(it.x, it.y, cfg.cell_size)
         pub = self.intent_pubs.get(cell)
@@ -217,11 +216,16 @@ class LearnerNode:
         except ProtocolError:
             self.rejected += 1
             return
-        ids, acts, rewards, states, rejected = self.stepper.step(m)
-        self.rejected += rejected
+        if self.second_sensor and m.get("o") is None:
+            self.rejected += len(m["ids"])  # the second sensor's counts are missing
+            return
+        ok = self.feed.fresh(m)
+        self.rejected += ok.count(False)  # not ours, or a stale, repeated or absurdly future tick
+        ids, counts, fb, fd, obs = self.stepper.scans(m, ok)
+        acts, rewards, states = self.stepper.step(ids, counts, fb, fd, obs)
         if self.board is not None and self.board.advice is not None:
             t, board, wait = m["t"], self.board, self.wait_enabled
-            acts = [advised(board.told(aid, t), a, wait) for aid, a in zip(ids, acts)]
+            acts = [decide(a, aid, t, board, wait) for aid, a in zip(ids, acts)]
         if ids:  # (a tick no learner took, a forged one, says nothing of where the run is)
             self.last_tick = max(self.last_tick, m["t"])
             self.act_pub.put(encode("hact", t=m["t"], ids=ids, a=acts, r=rewards, s=states))
@@ -266,15 +270,15 @@ class LearnerNode:
         if q is not None and (final or self.host is None):
             digest, coverage = q.digest(), q.coverage()
         else:  # where the table lives (a host's batch: digested from its arrays)
-            digest, coverage = self.stepper.digest(slot)
+            digest, coverage = self.stepper.digest(slot.id)
         if self.host is not None:
-            self.due.append((slot.id, self.stepper.steps(slot), digest, coverage, max(0, slot.last_tick)))
+            self.due.append((slot.id, self.stepper.steps(slot.id), digest, coverage, max(0, slot.last_tick)))
             slot.last_report = time.monotonic()
             return
         extra = {"lost": True} if slot.id in self.lost else {}
         if self.neg is not None:
             extra["neg"] = [self.neg_sent, self.neg_heard, self.neg.yields]
-        slot.report_pub.put(encode("report", steps=self.stepper.steps(slot), q=digest.hex(), coverage=coverage,
+        slot.report_pub.put(encode("report", steps=self.stepper.steps(slot.id), q=digest.hex(), coverage=coverage,
                                    rss=rss, final=final, rej=self.rejected, t=max(0, slot.last_tick), **extra))
         slot.last_report = time.monotonic()
 
@@ -301,7 +305,7 @@ class LearnerNode:
             slot.q_pub = s.declare_publisher(k.qtable(slot.id), congestion_control=DROP)
             slot.ck_pub = s.declare_publisher(k.checkpoint(slot.id), congestion_control=DROP)
             # staggered over the interval, so the learners' checkpoints do not all fall in one second
-            slot.next_ckpt = self.stepper.steps(slot) + self.checkpoint_every - i * self.checkpoint_every // len(slots)
+            slot.next_ckpt = self.stepper.steps(slot.id) + self.checkpoint_every - i * self.checkpoint_every // len(slots)
         if self.host is None:
             aid = self.one.id
             self.act_pub = s.declare_publisher(k.act(aid), congestion_control=BLOCK)
@@ -345,25 +349,25 @@ class LearnerNode:
                 rss = peak_rss_mb()  # one read of /proc per pass, not one per learner
                 while self.q_wanted:
                     slot = self.slots[self.q_wanted.pop()]
-                    q = self.stepper.table(slot)
+                    q = self.stepper.table(slot.id)
                     slot.q_pub.put(encode("qtable", approach=self.config.approach, states=q.n_states, q=q.q,
                                           visits=q.visits))
                 now = time.monotonic()
                 for _ in range(int(per_pass)):
                     slot = slots[cursor]
                     cursor = (cursor + 1) % len(slots)
-                    if self.stepper.steps(slot) >= slot.next_ckpt:
-                        q = self.stepper.table(slot)
+                    if self.stepper.steps(slot.id) >= slot.next_ckpt:
+                        q = self.stepper.table(slot.id)
                         self.save(slot, q)
                         self.report(slot, q, final=False, rss=rss)
-                        slot.next_ckpt = self.stepper.steps(slot) + self.checkpoint_every
+                        slot.next_ckpt = self.stepper.steps(slot.id) + self.checkpoint_every
                     elif now - slot.last_report >= REPORT_EVERY_S:
                         self.report(slot, None, final=False, rss=rss)
                 if host and self.due:
                     self.send_reports(False, rss)
         finally:
             decl[0].undeclare()  # no more ticks
-            final = [(slot, self.stepper.table(slot)) for slot in slots]
+            final = [(slot, self.stepper.table(slot.id)) for slot in slots]
             rss = peak_rss_mb()
             self.due = []
             for slot, q in final:
@@ -406,7 +410,7 @@ def main(argv: list[str] | None = None, stepper_for=None) -> int:
         host = None if a.ids is None else (a.host_id or f"h{ids[0]}")
         if stepper_for is None and a.batch == "on":
             raise ConfigError("--batch on needs numpy: run python -m fleet.host.node (fleet agent --ids does)")
-        make = stepper_for(a.batch, len(ids)) if stepper_for is not None and host is not None else None
+        make = stepper_for(a.batch) if stepper_for is not None and host is not None else None
         if not a.connect and a.zenoh_config is None:
             raise ConfigError("give --connect ENDPOINT (or --zenoh-config FILE)")
         conf = make_config("client", connect=a.connect, config_file=a.zenoh_config, connect_timeout=a.connect_timeout)

@@ -9,7 +9,7 @@ scan); the episode is truncated after ``max_cycles`` world ticks. ``others`` is 
 other cart learns with its own SARSA, seeded from the root seed and its id, as in `fleet run`)
 or a callable ``(agent_id, observation) -> action``. From 32 other carts on (``batch="auto"``),
 their SARSA learners are stepped together with numpy, bit for bit the same
-(``fleet.host.batch.LearnerSet``).
+(``fleet.host.batch.stepper_of``).
 """
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ import numpy as np
 
 from fleet.agent.learner import build_learner
 from fleet.env.parallel import FleetParallelEnv
-from fleet.host.batch import LearnerSet, keep_scans
+from fleet.host.batch import keep_scans, stepper_of
 from fleet.wire.learner_config import LearnerConfig
 
 
@@ -37,7 +37,7 @@ class CartEnv(gymnasium.Env):
         self.others, self.approach, self.render_mode = others, approach, render_mode
         self.observation_space = self.par.observation_space(self.name)
         self.action_space = self.par.action_space(self.name)
-        self._learners: LearnerSet | None = None
+        self._learners = None  # the other carts' stepper (fleet.host.batch.stepper_of)
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
@@ -48,8 +48,8 @@ class CartEnv(gymnasium.Env):
         self._learners = None
         if self.others == "sarsa":
             lconf = LearnerConfig(approach=self.approach, wait_enabled=cfg.wait_enabled)
-            self._learners = LearnerSet({aid: build_learner(cfg.to_dict(), lconf, aid) for aid in self.par.world.ids
-                                         if aid != self.cart}, lconf, cfg.sensor_range, self.batch)
+            self._learners = stepper_of({aid: build_learner(cfg.to_dict(), lconf, aid) for aid in self.par.world.ids
+                                           if aid != self.cart}, lconf, cfg.sensor_range, self.batch)
         self._obs = obs
         return obs[self.name], infos[self.name]
 
@@ -61,7 +61,7 @@ class CartEnv(gymnasium.Env):
         if self._learners is not None:
             s = self.par._sensing                     # every cart's scan, in slot order
             counts, fb, fd = keep_scans(keep, s.counts, s.flat_b, s.flat_d)
-            acts, _ = self._learners.step(ids, counts, fb, fd)
+            acts, _, _ = self._learners.step(ids, counts, fb, fd)
             return {f"agent_{aid}": a for aid, a in zip(ids, acts)}
         if callable(self.others):
             return {f"agent_{aid}": int(self.others(aid, self._obs[f"agent_{aid}"])) for aid in ids}

@@ -36,7 +36,14 @@ import numpy as np
 from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
-from fleet.host.batch import angle_distance_states, cardinal_states, nearest_objects, partition_counts
+from fleet.host.batch import (
+    angle_distance_states,
+    cardinal_states,
+    distance_rewards,
+    front_rewards,
+    nearest_objects,
+    partition_counts,
+)
 from fleet.wire.errors import ConfigError
 from fleet.wire.learner_config import APPROACHES
 from fleet.wire.world_config import WorldConfig, parse_size
@@ -69,10 +76,10 @@ def episode_rewards(approach: str, counts: np.ndarray, fb: np.ndarray, fd: np.nd
     if approach == "cardinal":
         c = partition_counts(counts, fb)
         front = c[:, 0]
-        return cardinal_states(c), np.where(front > 0, -front.astype(float), 5.0)
+        return cardinal_states(c), front_rewards(front)
     angle, dist, _ = nearest_objects(counts, fb, fd, sensor_range)
     return (angle_distance_states(angle, dist, 25, 20, sensor_range),
-            np.where(dist < 10, -10.0, np.where(dist < 20, 10.0, dist)))
+            distance_rewards(dist))
 
 
 class FleetParallelEnv(ParallelEnv):

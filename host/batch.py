@@ -19,12 +19,12 @@ from hashlib import sha256  # OpenSSL's: 5x CPython's builtin one here (a host m
 
 import numpy as np
 
+from fleet.agent.carry import ScalarStepper
 from fleet.agent.encoders import Motion, _step, make_encoder
 from fleet.agent.qtable import QTable
 from fleet.wire.actions import ACTIONS, KEEP_GOING, N_ACTIONS, WAIT
 from fleet.wire.arith import ArrayMath
 from fleet.wire.learner_config import LearnerConfig, greedy_order
-from fleet.wire.messages import take_all
 
 _RANDOM = random.Random.random
 _MATH = ArrayMath(np)
@@ -99,6 +99,16 @@ def use_batch(mode: str, n_learners: int, config: LearnerConfig) -> bool:
         raise ConfigError(f"--batch on: no batch learners for {config.learner} with {config.approach} and the "
                           f"{config.lookahead} look-ahead")
     return mode == "on" or (mode == "auto" and n_learners >= BATCH_MIN and supports(config))
+
+
+def distance_rewards(d: np.ndarray) -> np.ndarray:
+    """``fleet.agent.encoders.distance_reward`` (Algorithm 2) of each distance."""
+    return np.where(d < 10, -10.0, np.where(d < 20, 10.0, d))
+
+
+def front_rewards(front: np.ndarray) -> np.ndarray:
+    """``fleet.agent.encoders.front_reward`` (Algorithm 3) of each count of objects in Front."""
+    return np.where(front > 0, -front.astype(float), 5.0)
 
 
 def keep_scans(keep: np.ndarray, counts: np.ndarray, fb: np.ndarray, fd: np.ndarray):
@@ -213,7 +223,7 @@ class BatchLearners:
             nxt[right] = c[right][:, _RIGHT_TURN]
             s1 = self._cardinal_state(nxt)
             front = nxt[:, 0]
-            r = np.where(front > 0, -front.astype(float), 5.0)
+            r = front_rewards(front)
         else:
             R = self.sensor_range
             a1_ang = np.zeros(k)
@@ -235,7 +245,7 @@ class BatchLearners:
                 keep = dd < R
                 a1_ang[js[keep]], d1[js[keep]] = ang[keep], dd[keep]
             s1 = self._angle_distance_state(a1_ang, d1)
-            r = np.where(d1 < 10, -10.0, np.where(d1 < 20, 10.0, d1))   # Algorithm 2
+            r = distance_rewards(d1)
         a1 = self._choose(rows, s1)
         alpha, gamma = self.config.alpha, self.config.gamma
         q = self.q
@@ -258,114 +268,54 @@ class BatchLearners:
 
 
 class BatchStepper:
-    """A learner host's stepper (``fleet.agent.carry.ScalarStepper``'s interface) over
-    BatchLearners: the slots' learners hand their generators and tables to the batch, which
-    holds the tables from then on."""
+    """Learners stepped together by BatchLearners (``fleet.agent.carry.ScalarStepper``'s
+    interface): the learners hand their generators and tables to the batch, which holds the
+    tables from then on."""
 
     name = "batch (numpy)"
 
-    def __init__(self, config: LearnerConfig, slots: dict, world: dict) -> None:
-        order = list(slots.values())
-        first = order[0].learner
-        self.rows = {slot.id: k for k, slot in enumerate(order)}
-        self.batch = BatchLearners(config, first.motion, [s.learner.rng for s in order],
-                                   float(world["sensor_range"]), [s.learner.q for s in order])
-        for slot in order:
-            slot.learner.q = None  # the batch holds the table now
-        self.slots = slots
-        self.follows = {slot.id: slot.follow for slot in order}
-        # the last tick's ids, their followers and (once all were taken) their rows: a tick with
-        # the same deciders (most of them) looks nothing up again
-        self._ids, self._followers, self._rows = None, [], None
+    def __init__(self, config: LearnerConfig, learners: dict, sensor_range: float) -> None:
+        order = list(learners.values())
+        self.learners = learners
+        self.rows = {aid: k for k, aid in enumerate(learners)}
+        self.batch = BatchLearners(config, order[0].motion, [lr.rng for lr in order], float(sensor_range),
+                                   [lr.q for lr in order])
+        for lr in order:
+            lr.q = None  # the batch holds the table now
+        self.second_sensor = False  # (no batch learner reads it: ``supports``)
+        self._ids, self._rows = None, None  # the last tick's ids and their rows
 
-    def step(self, m: dict) -> tuple[list, list, list, list, int]:
-        t, e = m["t"], m.get("e")
-        ids = m["ids"]
-        if ids != self._ids:
-            self._ids, self._followers, self._rows = list(ids), list(map(self.follows.get, ids)), None
-        ok = take_all(self._followers, t, e)  # (in order: as the scalar stepper)
+    def scans(self, m: dict, ok: list[bool]) -> tuple:
+        """The scans of an ``hsense`` message that ``ok`` keeps, flat, as arrays."""
         fb, fd = np.frombuffer(m["b"], dtype="<f8"), np.frombuffer(m["d"], dtype="<f8")
         cnt = np.array(m["n"], dtype=np.int64)
-        rejected = ok.count(False)  # not ours, or a stale, repeated or absurdly future tick
-        if rejected:  # (rare: its rows are not kept)
-            cnt, fb, fd = keep_scans(np.array(ok, dtype=bool), cnt, fb, fd)
-            ids = [aid for aid, good in zip(ids, ok) if good]
-            if not ids:
-                return [], [], [], [], rejected
-            rows = np.array([self.rows[a] for a in ids], dtype=np.int64)
-        else:
-            if self._rows is None:
-                self._rows = np.array([self.rows[a] for a in ids], dtype=np.int64)
-            rows = self._rows
-        acts, rewards, states = self.batch.step(rows, cnt, fb, fd)
-        return ids, acts, rewards, states, rejected
+        if all(ok):
+            return m["ids"], cnt, fb, fd, None
+        cnt, fb, fd = keep_scans(np.array(ok, dtype=bool), cnt, fb, fd)
+        return [aid for aid, good in zip(m["ids"], ok) if good], cnt, fb, fd, None
 
-    def table(self, slot) -> QTable:
-        return self.batch.qtable(self.rows[slot.id])
+    def step(self, ids: list, counts, fb, fd, n_obstacles=None) -> tuple[list, list, list]:
+        if not ids:
+            return [], [], []
+        if ids != self._ids:  # (the same deciders as last tick, most ticks: the same rows array)
+            rows = self.rows
+            self._ids, self._rows = list(ids), np.fromiter(map(rows.__getitem__, ids), np.int64, len(ids))
+        return self.batch.step(self._rows, np.asarray(counts, dtype=np.int64), np.asarray(fb, dtype=np.float64),
+                               np.asarray(fd, dtype=np.float64))
 
-    def digest(self, slot) -> tuple[bytes, int]:
-        return self.batch.digest_and_coverage(self.rows[slot.id])
+    def table(self, aid: int) -> QTable:
+        return self.batch.qtable(self.rows[aid])
 
-    def steps(self, slot) -> int:
-        return int(self.batch.steps[self.rows[slot.id]])
+    def digest(self, aid: int) -> tuple[bytes, int]:
+        return self.batch.digest_and_coverage(self.rows[aid])
+
+    def steps(self, aid: int) -> int:
+        return int(self.batch.steps[self.rows[aid]])
 
 
-class LearnerSet:
-    """The learners of a run's agents in one process (the in-process runner, fleet.env's
-    Cart-v0): built one by one (``fleet.agent.learner.build_learner``, their initial tables
-    loaded), then stepped one by one or, when ``use_batch`` says so, handed to BatchLearners,
-    bit for bit the same (their generators and tables move into the batch).
-
-    ``step(ids, counts, fb, fd)`` steps the learners of ``ids`` (distinct) on their flat scans
-    and returns (actions, rewards) as lists, in the order of ``ids``; ``table``, ``steps`` and
-    ``digest`` read one learner, wherever its table is."""
-
-    def __init__(self, learners: dict, config: LearnerConfig, sensor_range: float, batch: str = "auto") -> None:
-        self.learners = learners
-        self.batch = None
-        self._rows_ids, self._rows = None, None
-        if learners and use_batch(batch, len(learners), config):
-            order = list(learners.values())
-            self.rows = {aid: k for k, aid in enumerate(learners)}
-            self.batch = BatchLearners(config, order[0].motion, [lr.rng for lr in order], float(sensor_range),
-                                       [lr.q for lr in order])
-            for lr in order:
-                lr.q = None  # the batch holds the table now
-        self.name = "batch (numpy)" if self.batch is not None else "scalar"
-        self.second_sensor = bool(config.second_sensor)
-
-    def step(self, ids: list, counts: np.ndarray, fb: np.ndarray, fd: np.ndarray,
-             n_obstacles: np.ndarray | None = None) -> tuple[list, list]:
-        """One step of the learners ``ids`` on their flat scans; ``n_obstacles`` (per scan, the
-        second sensor's count of obstacles listed first) only for learners that use it."""
-        if self.batch is not None:
-            if ids != self._rows_ids:  # (the same deciders as last tick: the same rows array)
-                rows = self.rows
-                self._rows_ids, self._rows = list(ids), np.fromiter(map(rows.__getitem__, ids), np.int64, len(ids))
-            acts, rewards, _ = self.batch.step(self._rows, counts, fb, fd)
-            return acts, rewards
-        learners = self.learners
-        b_all, d_all = fb.tolist(), fd.tolist()
-        acts, rewards = [], []
-        at = 0
-        obs = n_obstacles.tolist() if n_obstacles is not None and self.second_sensor else None
-        for k, (aid, n) in enumerate(zip(ids, counts.tolist())):
-            if obs is None:
-                dec = learners[aid].step(b_all[at:at + n], d_all[at:at + n])
-            else:
-                dec = learners[aid].step(b_all[at:at + n], d_all[at:at + n], obs[k])
-            at += n
-            acts.append(dec.action)
-            rewards.append(dec.reward)
-        return acts, rewards
-
-    def table(self, aid) -> QTable:
-        return self.batch.qtable(self.rows[aid]) if self.batch is not None else self.learners[aid].q
-
-    def steps(self, aid) -> int:
-        return int(self.batch.steps[self.rows[aid]]) if self.batch is not None else self.learners[aid].steps
-
-    def digest(self, aid) -> bytes:
-        if self.batch is not None:
-            return self.batch.digest_and_coverage(self.rows[aid])[0]
-        return self.learners[aid].q.digest()
+def stepper_of(learners: dict, config: LearnerConfig, sensor_range: float, batch: str = "auto"):
+    """The stepper for ``learners`` (id -> learner, built one by one with their initial tables
+    loaded): BatchStepper where ``use_batch(batch, ...)`` says so, else the scalar one."""
+    if learners and use_batch(batch, len(learners), config):
+        return BatchStepper(config, learners, sensor_range)
+    return ScalarStepper(learners, bool(config.second_sensor))

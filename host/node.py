@@ -9,22 +9,17 @@ either way (docs/protocol.md, "Learner hosts").
 
 from __future__ import annotations
 
-from fleet.host.batch import BATCH_MIN, BATCH_MODES, BatchStepper, use_batch  # noqa: F401 (re-exported)
+from fleet.host.batch import BATCH_MODES, stepper_of
+from fleet.wire.errors import ConfigError
 
 
-def stepper_for(batch: str, n_learners: int):
-    """The stepper factory ``LearnerNode`` takes for a host of ``n_learners`` (None: scalar)."""
-    from fleet.wire.errors import ConfigError
-
+def stepper_for(batch: str):
+    """The stepper factory ``LearnerNode`` takes for a learner host under ``--batch batch``."""
     if batch not in BATCH_MODES:
         raise ConfigError(f"--batch must be auto, on or off, got {batch!r}")
 
-    def make(config, slots, world):
-        from fleet.agent.carry import ScalarStepper
-
-        if use_batch(batch, n_learners, config):
-            return BatchStepper(config, slots, world)
-        return ScalarStepper(slots, config.second_sensor)
+    def make(config, learners: dict, world: dict):
+        return stepper_of(learners, config, float(world["sensor_range"]), batch)
 
     return make
 

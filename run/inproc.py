@@ -4,7 +4,7 @@ The same World, learners, Metrics, Clock and tick cycle (``fleet.world.cycle.run
 the Zenoh processes; only the driver differs: here the learners are objects of this process,
 stepped as soon as the scans are sensed, so no action is ever late. From ``BATCH_MIN``
 learners on (``--batch auto``, where supported) they are stepped together with numpy
-(``fleet.host.batch.LearnerSet``), bit for bit the same learners: same run, same digest.
+(``fleet.host.batch.stepper_of``), bit for bit the same learners: same run, same digest.
 """
 
 from __future__ import annotations
@@ -13,8 +13,8 @@ import threading
 import time
 
 from fleet.agent.learner import build_learner, load_initial
-from fleet.agent.negotiation import AdviceBoard, NegotiationBus, advised
-from fleet.host.batch import LearnerSet
+from fleet.agent.negotiation import AdviceBoard, NegotiationBus, decide
+from fleet.host.batch import stepper_of
 from fleet.mediator.jams import Mediator
 from fleet.monitor.metrics import Metrics
 from fleet.monitor.rundir import RunDir
@@ -42,7 +42,7 @@ class InprocDriver:
         if spec.qtables_in is not None:
             for aid, lr in learners.items():
                 load_initial(lr, spec.qtables_in / f"agent-{aid}.qtable")
-        self.learners = LearnerSet(learners, spec.learner, spec.world.sensor_range, batch)
+        self.learners = stepper_of(learners, spec.learner, spec.world.sensor_range, batch)
         self.per_second = max(1, int(round(spec.world.tick_rate)))
         self._decisions: dict = {}
         self.mediator = self.board = None
@@ -65,16 +65,14 @@ class InprocDriver:
 
     def deliver(self, sensing) -> float:
         ids = sensing.ids
-        acts, rewards = self.learners.step(ids, sensing.counts, sensing.flat_b, sensing.flat_d,
-                                           sensing.n_obstacles)
-        going = ()
-        if self.board is not None and self.board.advice is not None:
-            board, t, wait = self.board, sensing.tick, self.spec.world.wait_enabled
-            told = [board.told(aid, t) for aid in ids]
-            acts = [advised(k, a, wait) for k, a in zip(told, acts)]
-            going = {aid for aid, k in zip(ids, told) if k == "go"}
+        acts, rewards, _ = self.learners.step(ids, sensing.counts, sensing.flat_b, sensing.flat_d,
+                                              sensing.n_obstacles)
+        board = self.board if self.board is not None and self.board.advice is not None else None
         if self.bus is not None:
-            acts = self.bus.tick(sensing.tick, ids, sensing.poses, acts, sensing.respawned, going)
+            acts = self.bus.tick(sensing.tick, ids, sensing.poses, acts, sensing.respawned, board)
+        elif board is not None:
+            t, wait = sensing.tick, self.spec.world.wait_enabled
+            acts = [decide(a, aid, t, board, wait) for aid, a in zip(ids, acts)]
         self.metrics.record_rewards(sensing.tick, ids, rewards)
         self._decisions = dict(zip(ids, zip(acts, rewards)))
         return time.perf_counter()
@@ -127,7 +125,7 @@ class InprocDriver:
 
     def digests(self) -> dict:
         ls = self.learners
-        return {aid: ls.digest(aid) for aid in ls.learners}
+        return {aid: ls.digest(aid)[0] for aid in ls.learners}
 
 
 def run_inproc(spec: RunSpec, stop: threading.Event | None = None, progress: bool = True,

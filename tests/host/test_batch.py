@@ -59,3 +59,18 @@ def test_batch_equals_scalar_learners(approach, wait, exploration, ties):
 def test_geometric_cardinal_is_left_to_the_scalar_learners():
     assert not supports(LearnerConfig(approach="cardinal", lookahead="geometric"))
     assert supports(LearnerConfig(approach="cardinal")) and supports(LearnerConfig())
+
+
+def test_the_rewards_over_arrays_are_the_scalar_rewards():
+    # Algorithm 2 and 3 are written once each for one value (the agent) and once over arrays
+    # (hosts, the env): the same values everywhere, the edges included
+    import numpy as np
+
+    from fleet.agent.encoders import distance_reward, front_reward
+    from fleet.host.batch import distance_rewards, front_rewards
+
+    d = [0.0, 5.0, 9.999999999999998, 10.0, 15.0, 19.999999999999996, 20.0, 57.3, 100.0, -1.0]
+    assert distance_rewards(np.array(d)).tolist() == [distance_reward(v) for v in d]
+    assert [distance_reward(v) for v in (9.9, 10.0, 19.9, 20.0, 42.0)] == [-10.0, 10.0, 10.0, 20.0, 42.0]
+    n = [0, 1, 2, 7, 40]
+    assert front_rewards(np.array(n)).tolist() == [front_reward(v) for v in n] == [5.0, -1.0, -2.0, -7.0, -40.0]

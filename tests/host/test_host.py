@@ -18,13 +18,25 @@ def test_bad_ids_are_refused(text):
         parse_ids(text)
 
 
-def _slots(config, n, world):
+def _host(config, n, world, batch):
+    """A learner host's feed and stepper for agents 0..n-1, as ``LearnerNode`` builds them."""
     from pathlib import Path
 
-    from fleet.agent.carry import Slot
+    from fleet.agent.carry import HostFeed, Slot
     from fleet.agent.learner import build_learner
+    from fleet.host.node import stepper_for
 
-    return {aid: Slot(aid, build_learner(world, config, aid), Path(f"agent-{aid}.qtable")) for aid in range(n)}
+    slots = {aid: Slot(aid, build_learner(world, config, aid), Path(f"agent-{aid}.qtable")) for aid in range(n)}
+    stepper = stepper_for(batch)(config, {aid: s.learner for aid, s in slots.items()}, world)
+    return HostFeed(slots), stepper
+
+
+def _answer(feed, stepper, m):
+    """What a host answers to ``m``: (ids, actions, rewards, states, rejected)."""
+    ok = feed.fresh(m)
+    ids, counts, fb, fd, obs = stepper.scans(m, ok)
+    acts, rewards, states = stepper.step(ids, counts, fb, fd, obs)
+    return list(ids), acts, rewards, states, ok.count(False)
 
 
 @pytest.mark.parametrize("approach", ["angle-distance", "cardinal"])
@@ -32,17 +44,16 @@ def test_the_batch_stepper_answers_a_host_message_as_the_scalar_one(approach):
     # the same hsense messages through both steppers: the same hact fields, rejections and tables
     import random
 
-    from fleet.agent.carry import ScalarStepper
-    from fleet.host.batch import BatchStepper
     from fleet.wire.learner_config import LearnerConfig
     from fleet.wire.messages import decode, encode, f64_bytes
     from fleet.wire.world_config import WorldConfig
 
     world, config = WorldConfig().to_dict(), LearnerConfig(approach=approach)
-    scalar = ScalarStepper(_slots(config, 40, world))
-    batch = BatchStepper(config, _slots(config, 40, world), world)
+    scalar, batch = _host(config, 40, world, "off"), _host(config, 40, world, "on")
+    assert (scalar[1].name, batch[1].name) == ("scalar", "batch (numpy)")
     rng = random.Random(3)
     ids = []
+    rejected = 0
     for t in range(60):
         if t % 3 != 1 or t == 31:                          # every third tick, the same deciders again
             ids = sorted(rng.sample(range(45), 30))        # 40-44 are not carried: rejected
@@ -53,11 +64,14 @@ def test_the_batch_stepper_answers_a_host_message_as_the_scalar_one(approach):
         b = [rng.uniform(0, 360) for _ in range(sum(n))]
         d = [rng.choice([0.0, 5.0, rng.uniform(0, 99)]) for _ in range(sum(n))]
         m = decode("hsense", encode("hsense", t=t, ids=ids, n=n, b=f64_bytes(b), d=f64_bytes(d), f=[0] * len(ids)))
-        assert scalar.step(m) == batch.step(m)
+        got = _answer(*scalar, m)
+        assert got == _answer(*batch, m)
+        rejected += got[4]
+    assert rejected > 60                                   # (the test exercises the rejected path)
     for aid in range(40):
-        a, b = scalar.slots[aid], batch.slots[aid]
-        assert scalar.table(a).q == batch.table(b).q and scalar.digest(a) == batch.digest(b)
-        assert scalar.steps(a) == batch.steps(b) > 0
+        a, b = scalar[1], batch[1]
+        assert a.table(aid).q == b.table(aid).q and a.digest(aid) == b.digest(aid)
+        assert a.steps(aid) == b.steps(aid) > 0
 
 
 @pytest.mark.filterwarnings("ignore:overflow encountered:RuntimeWarning")  # a huge offset's square: inf, not kept
@@ -68,15 +82,12 @@ def test_huge_finite_scans_are_taken_and_clamped_alike(approach):
     # to their states and answer the same, with finite tables
     import math
 
-    from fleet.agent.carry import ScalarStepper
-    from fleet.host.batch import BatchStepper
     from fleet.wire.learner_config import LearnerConfig
     from fleet.wire.messages import decode, encode, f64_bytes
     from fleet.wire.world_config import WorldConfig
 
     world, config = WorldConfig().to_dict(), LearnerConfig(approach=approach)
-    scalar = ScalarStepper(_slots(config, 40, world))
-    batch = BatchStepper(config, _slots(config, 40, world), world)
+    scalar, batch = _host(config, 40, world, "off"), _host(config, 40, world, "on")
     big = 1.7976931348623157e308
     scans = [([big], [5.0]), ([10.0], [big]), ([-big, big], [-big, 1e300]), ([359.0], [15.0])]
     for t in range(12):
@@ -88,14 +99,14 @@ def test_huge_finite_scans_are_taken_and_clamped_alike(approach):
             b += sb
             d += sd
         m = decode("hsense", encode("hsense", t=t, ids=ids, n=n, b=f64_bytes(b), d=f64_bytes(d), f=[0] * 40))
-        assert scalar.step(m) == batch.step(m)
+        assert _answer(*scalar, m) == _answer(*batch, m)
     for aid in range(40):
-        q = batch.table(batch.slots[aid]).q
-        assert scalar.table(scalar.slots[aid]).q == q and all(map(math.isfinite, q))
+        q = batch[1].table(aid).q
+        assert scalar[1].table(aid).q == q and all(map(math.isfinite, q))
 
 
 def test_a_host_s_batch_mode_is_checked():
     from fleet.host.node import stepper_for
 
     with pytest.raises(ConfigError, match="auto, on or off"):
-        stepper_for("sometimes", 10)
+        stepper_for("sometimes")
