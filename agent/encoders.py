@@ -169,7 +169,11 @@ class CardinalEncoder:
 
     def __init__(self, lookahead: str = "paper", partitions: int = 4, levels: int = 2, few_max: int = 2,
                  second_sensor: bool = False) -> None:
-        from fleet.wire.learner_config import LEVELS, MAX_PARTITIONS, cardinal_values
+        from fleet.wire.learner_config import (  # lazy: kept off the lean agent process
+            LEVELS,
+            MAX_PARTITIONS,
+            cardinal_values,
+        )
 
         if lookahead not in ("paper", "geometric"):
             raise ConfigError(f"lookahead must be 'paper' or 'geometric', got {lookahead!r}")

@@ -179,7 +179,7 @@ def learner_class(name: str):
     if not sep or not module or not cls or not dotted or not cls.isidentifier():
         raise ConfigError(f"learner must be one of {', '.join(LEARNERS)} or module:Class (a dotted module name and "
                           f"a class name), got {name!r}")
-    import importlib
+    import importlib  # lazy: kept off the lean agent process
 
     try:
         found = getattr(importlib.import_module(module), cls)
@@ -201,7 +201,7 @@ def build_learner(world: dict, config: LearnerConfig, agent_id: int) -> SarsaLea
 def load_initial(learner: SarsaLearner, path) -> dict | None:
     """Start ``learner`` from the Q-table file ``path`` if there is one; returns the file's meta
     (None: no file). QTableError if the file is corrupt or does not fit the learner."""
-    from pathlib import Path
+    from pathlib import Path  # lazy: kept off the lean agent process
 
     if path is None or not Path(path).exists():
         return None
@@ -213,7 +213,7 @@ def check_initial_tables(directory, config: LearnerConfig, ids, sensor_range: fl
     """Read every ``agent-<id>.qtable`` of ``directory`` the run would start from, before any
     process starts: QTableError names the first that is corrupt or does not fit. Returns how
     many there are."""
-    from pathlib import Path
+    from pathlib import Path  # lazy: kept off the lean agent process
 
     n_states = encoder_of(config, sensor_range).n_states
     found = 0

@@ -88,7 +88,7 @@ class LearnerNode:
         self.rejected = 0
         self.neg = self.book = None
         if self.config.negotiate:  # agent-to-agent negotiation (agent/negotiation.py)
-            from fleet.agent.negotiation import IntentBook, Negotiator
+            from fleet.agent.negotiation import IntentBook, Negotiator  # lazy: kept off the lean agent process
 
             if host is not None:
                 raise ConfigError("negotiation runs with one agent per process, not on a learner host")
@@ -388,12 +388,12 @@ def main(argv: list[str] | None = None, stepper_for=None) -> int:
     """`python -m fleet.agent.node --run R --id N --connect ...` (agent/options.py); with --ids, a
     learner host. ``fleet.host.node`` passes ``stepper_for(batch, n)``, which may step a host's
     learners with numpy; here (the lean process) they are stepped one by one."""
-    from fleet.agent.options import OPTIONS
-    from fleet.options import parser
-    from fleet.runtime import stop_on_signals, watch_parent
-    from fleet.wire.errors import FleetError, Stopped
-    from fleet.wire.keys import parse_ids
-    from fleet.wire.transport import make_config, open_session
+    from fleet.agent.options import OPTIONS  # lazy: kept off the lean agent process
+    from fleet.options import parser  # lazy: kept off the lean agent process
+    from fleet.runtime import stop_on_signals, watch_parent  # lazy: kept off the lean agent process
+    from fleet.wire.errors import FleetError, Stopped  # lazy: kept off the lean agent process
+    from fleet.wire.keys import parse_ids  # lazy: kept off the lean agent process
+    from fleet.wire.transport import make_config, open_session  # lazy: kept off the lean agent process
 
     try:
         a = parser("fleet agent", "Run a learner process that joins a world.", OPTIONS).parse_args(argv)

@@ -96,7 +96,7 @@ def _stop_event() -> threading.Event:
 
 
 def _log_to_stderr() -> None:
-    import logging
+    import logging  # lazy: the command loads its room when it runs
 
     logging.basicConfig(level=logging.INFO, stream=sys.stderr, format="%(asctime)s %(name)s %(message)s")
 
@@ -132,7 +132,7 @@ AGENT_PROCESS_MIB, HOSTED_LEARNER_MIB, MAX_PROCESSES = 30.0, 0.15, 2000
 
 def _seconds(name: str, v: float, most: float = 3600.0) -> None:
     """A timeout: a finite number of seconds, positive, at most ``most``."""
-    import math
+    import math  # lazy: the command loads its room when it runs
 
     if not (isinstance(v, (int, float)) and math.isfinite(v) and 0 < v <= most):
         raise FleetError(f"{name} must be a number of seconds in (0, {most:g}], got {v}")
@@ -172,7 +172,7 @@ def _saved_note(results: Path) -> None:
 
 def _version(value: bool) -> None:
     if value:
-        from fleet import __version__
+        from fleet import __version__  # lazy: the command loads its room when it runs
 
         sys.stdout.write(f"fleet {__version__}\n")
         raise typer.Exit()

@@ -31,7 +31,7 @@ from fleet.world.options import OPTIONS as WORLD
 @_command("run", (*SPEC, *RUN), "Run a whole fleet on this machine (world + monitor + one learner per agent).")
 def run(**v) -> None:
     spec = spec_of(v, v["transport"])
-    from fleet.host.batch import use_batch
+    from fleet.host.batch import use_batch  # lazy: the command loads its room when it runs
     use_batch(v["batch"], spec.world.n_agents, spec.learner)  # --batch on where it cannot: one line, now
     check_room(spec.world)  # a density at which free spots cannot exist: one line, now
     if v["agents_per_process"] < 1:
@@ -44,11 +44,11 @@ def run(**v) -> None:
     if not (0 <= v["port"] <= 65535):
         raise FleetError(f"--port must be in 0-65535, got {v['port']}")
     if v["listen"] is not None:
-        from fleet.wire.transport import check_endpoint
+        from fleet.wire.transport import check_endpoint  # lazy: the command loads its room when it runs
         check_endpoint(v["listen"])
     if spec.transport == "zenoh":
         if v["dashboard"]:
-            from fleet.wire.transport import check_port_free
+            from fleet.wire.transport import check_port_free  # lazy: the command loads its room when it runs
             check_port_free(v["port"])
         if v["dashboard_token"] is not None and len(v["dashboard_token"]) < 16:
             raise FleetError("--dashboard-token must be at least 16 characters")
@@ -60,21 +60,21 @@ def run(**v) -> None:
     if v["zenoh_config"] is not None:
         if spec.transport == "inproc":
             raise FleetError("--zenoh-config needs --transport zenoh")
-        from fleet.wire.transport import make_config
+        from fleet.wire.transport import make_config  # lazy: the command loads its room when it runs
         make_config("router", config_file=str(v["zenoh_config"]))  # a missing or invalid file: one line, now
     spec.check_out_free()
     if spec.qtables_in is not None:  # a corrupt initial table: one line, before anything starts
-        from fleet.agent.learner import check_initial_tables
+        from fleet.agent.learner import check_initial_tables  # lazy: the command loads its room when it runs
         check_initial_tables(spec.qtables_in, spec.learner, range(spec.world.n_agents), spec.world.sensor_range)
     if v["record"]:
-        from fleet.monitor.recording import check_available
+        from fleet.monitor.recording import check_available  # lazy: the command loads its room when it runs
         check_available()  # without the extra: one line, before anything starts
     stop = _stop_event()
     if spec.transport == "inproc":
-        from fleet.run.inproc import run_inproc
+        from fleet.run.inproc import run_inproc  # lazy: the command loads its room when it runs
         summary = run_inproc(spec, stop, progress=v["progress"], record=v["record"], batch=v["batch"])
     else:
-        from fleet.run.supervisor import run_fleet
+        from fleet.run.supervisor import run_fleet  # lazy: the command loads its room when it runs
         summary = run_fleet(spec, listen=v["listen"], stop=stop, progress=v["progress"],
                             dashboard_port=v["port"] if v["dashboard"] else None, restart=v["restart"],
                             dashboard_token=v["dashboard_token"], read_only=v["read_only"],
@@ -86,17 +86,17 @@ def run(**v) -> None:
 
 @_command("world", (*SPEC, *WORLD, _JSON), "Run only the world process (router), for fleets spread over several machines.")
 def world(**v) -> None:
-    from fleet.world.node import serve
+    from fleet.world.node import serve  # lazy: the command loads its room when it runs
 
     spec = spec_of(v)
     _seconds("--agent-timeout", v["agent_timeout"])
     _seconds("--join-timeout", v["join_timeout"], 86_400.0)
-    from fleet.wire.transport import check_endpoint, check_listen_free
-    from fleet.world.options import admission
+    from fleet.wire.transport import check_endpoint, check_listen_free  # lazy: the command loads its room when it runs
+    from fleet.world.options import admission  # lazy: the command loads its room when it runs
     check_listen_free(check_endpoint(v["listen"]))
     admission(spec.world.n_agents, v["admit_ids"])  # a bad --admit-ids: one line, now
     check_room(spec.world)
-    from fleet.wire.spec import check_writable_dir
+    from fleet.wire.spec import check_writable_dir  # lazy: the command loads its room when it runs
     check_writable_dir(spec.out_dir, "output directory")
     _log_to_stderr()
     sys.stderr.write(f"fleet world: run {spec.run}, listening on {v['listen']}, expecting {spec.world.n_agents} agents\n")
@@ -111,10 +111,10 @@ def world(**v) -> None:
                             "world. The learner runs in a fresh, lean process (no numpy, no typer): this command "
                             "replaces itself with `python -m fleet.agent.node` (`fleet.host.node` for --ids).")
 def agent(**v) -> None:
-    import os
+    import os  # lazy: the command loads its room when it runs
 
-    from fleet.wire.keys import check_run_id, is_host_id, parse_ids
-    from fleet.wire.transport import check_endpoint
+    from fleet.wire.keys import check_run_id, is_host_id, parse_ids  # lazy: the command loads its room when it runs
+    from fleet.wire.transport import check_endpoint  # lazy: the command loads its room when it runs
 
     check_run_id(v["run"])
     if (v["id"] is None) == (v["ids"] is None):
@@ -138,8 +138,8 @@ def agent(**v) -> None:
 
 @_command("monitor", (*MONITOR, _JSON), "Run only the monitor: aggregate a fleet's metrics and write its run directory.")
 def monitor(**v) -> None:
-    from fleet.monitor.node import run as run_monitor
-    from fleet.wire.keys import check_run_id
+    from fleet.monitor.node import run as run_monitor  # lazy: the command loads its room when it runs
+    from fleet.wire.keys import check_run_id  # lazy: the command loads its room when it runs
 
     check_run_id(v["run"])
     _log_to_stderr()
@@ -152,8 +152,8 @@ from fleet.mediator.options import OPTIONS as MEDIATOR  # noqa: E402
 @_command("mediator", MEDIATOR, "Run a mediator: watch a fleet's snapshots from above and tell the agents of a jam "
                                 "which one goes and which wait (agents started with --mediator listen).")
 def mediator(**v) -> None:
-    from fleet.mediator.node import main as mediator_main
-    from fleet.mediator.options import check
+    from fleet.mediator.node import main as mediator_main  # lazy: the command loads its room when it runs
+    from fleet.mediator.options import check  # lazy: the command loads its room when it runs
 
     check(v["radius"], v["min_size"], v["stuck_px"], v["hold"])  # (here: `fleet: error:` and exit 2, one line)
     rc = mediator_main(to_argv(MEDIATOR, **v))
@@ -170,8 +170,12 @@ def status(
     as_json: bool = typer.Option(False, "--json", help="Print the status as one JSON object."),
 ) -> None:
     """Ask a running fleet's monitor for its current figures."""
-    from fleet.wire.keys import Keys
-    from fleet.wire.transport import make_config, open_session, query_status
+    from fleet.wire.keys import Keys  # lazy: the command loads its room when it runs
+    from fleet.wire.transport import (  # lazy: the command loads its room when it runs
+        make_config,
+        open_session,
+        query_status,
+    )
 
     keys = Keys(run_id)
     _seconds("--timeout", timeout)
@@ -204,10 +208,14 @@ def command(
     as_json: bool = typer.Option(False, "--json", help="Print the world's reply as JSON."),
 ) -> None:
     """Change a running world: add or remove an obstacle, resize, pause, resume, stop."""
-    import math
+    import math  # lazy: the command loads its room when it runs
 
-    from fleet.wire.keys import Keys
-    from fleet.wire.transport import make_config, open_session, send_command
+    from fleet.wire.keys import Keys  # lazy: the command loads its room when it runs
+    from fleet.wire.transport import (  # lazy: the command loads its room when it runs
+        make_config,
+        open_session,
+        send_command,
+    )
 
     values = values or []
     if not all(math.isfinite(x) and abs(x) <= 1e9 for x in values):

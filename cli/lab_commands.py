@@ -45,9 +45,9 @@ def experiment(
                                                         "run only the others."),
 ) -> None:
     """Reproduce the paper's experiments with plots and a side-by-side report."""
-    from fleet.lab.conditions import BEYOND, EXPERIMENTS
-    from fleet.lab.experiment import report_only as rebuild
-    from fleet.lab.experiment import run_experiments
+    from fleet.lab.conditions import BEYOND, EXPERIMENTS  # lazy: the command loads its room when it runs
+    from fleet.lab.experiment import report_only as rebuild  # lazy: the command loads its room when it runs
+    from fleet.lab.experiment import run_experiments  # lazy: the command loads its room when it runs
 
     if which != "all" and which not in EXPERIMENTS + BEYOND:
         raise typer.BadParameter(f"choose one of {', '.join(EXPERIMENTS + BEYOND)}, all", param_hint="WHICH")
@@ -56,9 +56,9 @@ def experiment(
         figures = rebuild(names, out)
     else:
         if record:
-            from fleet.monitor.recording import check_available
+            from fleet.monitor.recording import check_available  # lazy: the command loads its room when it runs
             check_available()
-        from fleet.lab.executors import make_executor
+        from fleet.lab.executors import make_executor  # lazy: the command loads its room when it runs
         ex = make_executor(executor, jobs, scheduler, {"tls_ca_file": tls_ca_file, "tls_cert": tls_cert,
                                                        "tls_key": tls_key})
         _interruptible()
@@ -77,7 +77,7 @@ def experiment(
 
 
 def _sweep_options() -> tuple:
-    from fleet.lab.sweep import METRICS, NOT_SWEPT
+    from fleet.lab.sweep import METRICS, NOT_SWEPT  # lazy: the command loads its room when it runs
 
     base = tuple(o for o in SPEC if o.dest not in NOT_SWEPT or o.dest == "seed")
     base = tuple(Option("--duration", float, help="Simulated seconds of every run (default 300; --quick 30).")
@@ -113,10 +113,16 @@ def _sweep_options() -> tuple:
 @_command("sweep", _sweep_options(), "Sweep a grid of `fleet run` options, repeated, on local processes or a "
                                      "Dask cluster; resumable; a report with a heatmap and the best setting.")
 def sweep(**v) -> None:
-    import shlex
+    import shlex  # lazy: the command loads its room when it runs
 
-    from fleet.lab.executors import make_executor
-    from fleet.lab.sweep import DURATION, QUICK_DURATION, load_grid, parse_grid, run_sweep
+    from fleet.lab.executors import make_executor  # lazy: the command loads its room when it runs
+    from fleet.lab.sweep import (  # lazy: the command loads its room when it runs
+        DURATION,
+        QUICK_DURATION,
+        load_grid,
+        parse_grid,
+        run_sweep,
+    )
 
     text = v["grid"]
     grid = load_grid(Path(text)) if text.lower().endswith((".toml", ".json")) else parse_grid(text)
@@ -128,7 +134,7 @@ def sweep(**v) -> None:
         if len(parts) != 2 or not all(parts):
             raise FleetError(f"--heatmap must be X,Y (two parameters of the grid), got {v['heatmap']!r}")
         heatmap = (parts[0].lstrip("-"), parts[1].lstrip("-"))
-    from fleet.lab.sweep import sweep_work
+    from fleet.lab.sweep import sweep_work  # lazy: the command loads its room when it runs
     work = sweep_work(grid, v, repeats, duration, v["out"], v["transport"])  # every bad value: one line, before a cluster
     ex = make_executor(v["executor"], v["jobs"], v["scheduler"],
                        {"tls_ca_file": v["tls_ca_file"], "tls_cert": v["tls_cert"], "tls_key": v["tls_key"]})
@@ -160,7 +166,12 @@ def bench(
              "in interleaved pairs of the same runs."),
 ) -> None:
     """Measure speed and memory, side by side in one run, and print the figures."""
-    from fleet.lab.bench import BenchError, baseline_of, run_bench, table
+    from fleet.lab.bench import (  # lazy: the command loads its room when it runs
+        BenchError,
+        baseline_of,
+        run_bench,
+        table,
+    )
 
     if baseline is not None:
         try:

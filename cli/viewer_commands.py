@@ -31,8 +31,8 @@ def replay(
         raise FleetError(f"--port must be in 0-65535, got {port}")
     if dashboard_token is not None and len(dashboard_token) < 16:
         raise FleetError("--dashboard-token must be at least 16 characters")
-    from fleet.monitor.recording import check_available
-    from fleet.run.replay import serve_replay
+    from fleet.monitor.recording import check_available  # lazy: the command loads its room when it runs
+    from fleet.run.replay import serve_replay  # lazy: the command loads its room when it runs
 
     check_available()
     serve_replay(run_dir, _stop_event(), port, host, dashboard_token, read_only)
@@ -51,8 +51,8 @@ def video(
 ) -> None:
     """Draw a recorded run's world view to a video file, headless (numpy and the ffmpeg of the
     video extra)."""
-    from fleet.monitor.recording import check_available
-    from fleet.run.replay import make_video
+    from fleet.monitor.recording import check_available  # lazy: the command loads its room when it runs
+    from fleet.run.replay import make_video  # lazy: the command loads its room when it runs
 
     check_available()
     r = make_video(run_dir, out, fps, start, end, scale, progress)
@@ -72,7 +72,7 @@ def secure_config(
 ) -> None:
     """Write Zenoh configurations that let only this fleet in: user/password authentication,
     an access-control list (each agent publishes only on its own keys), optionally TLS."""
-    from fleet.run.secure import write_secure_config
+    from fleet.run.secure import write_secure_config  # lazy: the command loads its room when it runs
 
     files = write_secure_config(out, run_id, agents, tls, agents_per_host)
     sys.stderr.write(f"fleet secure-config: wrote {len(files)} files in {out}; world.json5 for `fleet world`, "

@@ -21,14 +21,14 @@ except ImportError as e:  # pragma: no cover - the extra is not installed
 
 def parallel_env(**options):
     """The PettingZoo ParallelEnv (fleet.env.parallel.FleetParallelEnv)."""
-    from fleet.env.parallel import FleetParallelEnv
+    from fleet.env.parallel import FleetParallelEnv  # lazy: an optional extra
 
     return FleetParallelEnv(**options)
 
 
 def env(**options):
     """The same environment through PettingZoo's AEC API."""
-    from pettingzoo.utils.conversions import parallel_to_aec
+    from pettingzoo.utils.conversions import parallel_to_aec  # lazy: an optional extra
 
     return parallel_to_aec(parallel_env(**options))
 

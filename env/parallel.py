@@ -141,6 +141,7 @@ class FleetParallelEnv(ParallelEnv):
         return obs, infos
 
     def step(self, actions: dict):
+        # not world/cycle.py: PettingZoo's caller owns the loop (one call, one tick)
         w = self.world
         id_of = self._id_of
         ev = w.step({id_of[a]: int(v) for a, v in actions.items() if a in id_of})

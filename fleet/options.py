@@ -41,7 +41,7 @@ CONNECT_TIMEOUT = ("--connect-timeout", 10.0, "Seconds to reach the world at sta
 
 
 def zenoh_config_option() -> Option:
-    from pathlib import Path
+    from pathlib import Path  # lazy: kept off the lean agent process
 
     return Option(ZENOH_CONFIG[0], Path, help=ZENOH_CONFIG[1])
 

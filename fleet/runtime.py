@@ -11,8 +11,8 @@ import os
 def stop_on_signals():
     """A threading.Event that SIGINT and SIGTERM set: every process's main loop watches it
     and shuts down cleanly (sessions closed with ``with``, checkpoints flushed)."""
-    import signal
-    import threading
+    import signal  # lazy: kept off the lean agent process
+    import threading  # lazy: kept off the lean agent process
 
     stop = threading.Event()
     for sig in (signal.SIGINT, signal.SIGTERM):
@@ -23,8 +23,8 @@ def stop_on_signals():
 def watch_parent(stop, every: float = 0.5) -> None:
     """If started by `fleet run` (FLEET_PARENT_PID set), set ``stop`` once that supervisor is
     gone (even killed with SIGKILL): a fleet's processes never outlive it."""
-    import os
-    import threading
+    import os  # lazy: kept off the lean agent process
+    import threading  # lazy: kept off the lean agent process
 
     want = os.environ.get("FLEET_PARENT_PID")
     if not want or not want.isdigit():
@@ -44,7 +44,7 @@ def quiet_gc() -> None:
     GC's reach and collect young objects less often, so no collection rescans the long-lived
     structures (Q-table, obstacle lists) in the middle of a tick. Reference counting still
     frees almost everything at once; only cycles wait longer."""
-    import gc
+    import gc  # lazy: kept off the lean agent process
 
     gc.collect()
     gc.freeze()
@@ -64,7 +64,7 @@ def peak_rss_mb() -> float:
                     return round(int(line.split()[1]) / 1024.0, 1)
     except OSError:
         pass
-    import resource  # not Linux: the best we have
+    import resource  # lazy: off Linux only, the best we have
 
     return round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0, 1)
 
@@ -95,7 +95,7 @@ def atomic_write(path: str | os.PathLike, data: bytes) -> None:
 def finite(obj):
     """``obj`` with every float that is not finite (NaN, infinities) replaced by None, through
     dicts, lists and tuples: what fleet writes as JSON is valid JSON, whatever slipped in."""
-    import math
+    import math  # lazy: kept off the lean agent process
 
     if isinstance(obj, float):
         return obj if math.isfinite(obj) else None
@@ -109,6 +109,6 @@ def finite(obj):
 def json_text(obj, indent: int | None = None) -> str:
     """``obj`` as JSON text, every figure finite (``finite``): never NaN or Infinity, which are
     not JSON and which a user's script would choke on."""
-    import json
+    import json  # lazy: kept off the lean agent process
 
     return json.dumps(finite(obj), indent=indent, allow_nan=False)

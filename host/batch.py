@@ -24,6 +24,7 @@ from fleet.agent.encoders import Motion, _step, make_encoder
 from fleet.agent.qtable import QTable
 from fleet.wire.actions import ACTIONS, KEEP_GOING, N_ACTIONS, WAIT
 from fleet.wire.arith import ArrayMath
+from fleet.wire.errors import ConfigError
 from fleet.wire.learner_config import LearnerConfig, greedy_order
 
 _RANDOM = random.Random.random
@@ -91,7 +92,6 @@ def use_batch(mode: str, n_learners: int, config: LearnerConfig) -> bool:
     """Whether ``n_learners`` learners of ``config`` are stepped by BatchLearners under ``--batch
     mode`` (auto: from BATCH_MIN on, where supported); ConfigError for a bad mode, or for ``on``
     where no batch learner exists."""
-    from fleet.wire.errors import ConfigError
 
     if mode not in BATCH_MODES:
         raise ConfigError(f"--batch must be auto, on or off, got {mode!r}")

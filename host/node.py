@@ -9,6 +9,7 @@ either way (docs/protocol.md, "Learner hosts").
 
 from __future__ import annotations
 
+from fleet.agent import node
 from fleet.host.batch import BATCH_MODES, stepper_of
 from fleet.wire.errors import ConfigError
 
@@ -27,7 +28,6 @@ def stepper_for(batch: str):
 def main(argv: list[str] | None = None) -> int:
     """`python -m fleet.host.node --run R --ids 0-249 [--batch auto|on|off] ...`: the learner
     process (its options are agent/options.py), with numpy's stepper where it helps."""
-    from fleet.agent import node
 
     return node.main(argv, stepper_for=stepper_for)
 

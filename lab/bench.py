@@ -20,13 +20,22 @@ Figures (benchmarks, never timed tests):
 from __future__ import annotations
 
 import json
+import os
+import statistics
 import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
 
+import numpy as np
+
 from fleet.lab.bench_table import _machine, _plot, table  # noqa: F401 (table: what `fleet bench` prints)
+from fleet.run.inproc import run_inproc
+from fleet.wire.errors import ConfigError
+from fleet.wire.spec import RunSpec
+from fleet.wire.world_config import WorldConfig
+from fleet.world.sim import World
 
 ECHO = Path(__file__).resolve().parents[2] / "shared" / "tools" / "echo_fleet.py"
 
@@ -37,7 +46,6 @@ def echo_floor(agents: int, ticks: int, period: float | None = None) -> dict | N
         return None
     env = None
     if period:
-        import os
 
         env = {**os.environ, "PERIOD": str(period)}
     r = subprocess.run([sys.executable, str(ECHO), "run", str(agents), str(ticks)], capture_output=True,
@@ -81,9 +89,6 @@ def baseline_of(python: str) -> dict:
 
 
 def bench_inproc(seconds: float, record: bool = False, agents: int = 25, batch: str = "auto") -> dict:
-    from fleet.run.inproc import run_inproc
-    from fleet.wire.spec import RunSpec
-    from fleet.wire.world_config import WorldConfig
 
     if agents != 25:  # at the paper's density
         scale = (agents / 25) ** 0.5
@@ -110,10 +115,9 @@ def bench_record(z: dict, ticks: int, quick: bool, say=print) -> dict | None:
     lockstep ticks/s with --record over without (``z`` being one without), in-process the
     same, realtime deadline misses with 25 agent processes with and without, and the size of a
     300 s recording of 25 agents (None without the record extra)."""
-    import statistics
 
     try:
-        import mcap  # noqa: F401
+        import mcap  # noqa: F401 (lazy: an optional extra)
     except ImportError:
         return None
     base = ("--clock", "lockstep", "--agents", "25", "--duration", str(ticks / 125), "--seed", "1")
@@ -157,10 +161,6 @@ def bench_record(z: dict, ticks: int, quick: bool, say=print) -> dict | None:
 
 def bench_world(agents: int, obstacles: int, ticks: int) -> float:
     """Mean world step (sense + step) in ms at the paper's density: the area grows with agents."""
-    import numpy as np
-
-    from fleet.wire.world_config import WorldConfig
-    from fleet.world.sim import World
 
     scale = (agents / 25) ** 0.5
     w = World(WorldConfig(width=1184 * scale, height=761 * scale, n_agents=agents, n_obstacles=obstacles, seed=1))
@@ -168,6 +168,7 @@ def bench_world(agents: int, obstacles: int, ticks: int) -> float:
     w.sense()
     w.step({})
     t0 = time.perf_counter()
+    # not world/cycle.py: this times the world's sense + step alone, without a driver or a clock
     for k in range(ticks):
         s = w.sense()
         row = acts[k]
@@ -179,10 +180,9 @@ def bench_env(agents: int, steps: int) -> dict | None:
     """fleet.env's ParallelEnv at the paper's density, random actions: agent-steps per second
     (None without the rl extra)."""
     try:
-        from fleet.env import parallel_env
+        from fleet.env import parallel_env  # lazy: an optional extra
     except ImportError:
         return None
-    import numpy as np
 
     scale = (agents / 25) ** 0.5
     e = parallel_env(agents=agents, obstacles=10 * agents, size=f"{round(1184 * scale)}x{round(761 * scale)}",
@@ -203,10 +203,9 @@ def bench_magent2(map_size: int = 112, steps: int = 60) -> dict | None:
     random actions: agent-steps per second (None where MAgent2 is not installed:
     pip install 'fleet[peers]')."""
     try:
-        from magent2.environments import battle_v4
+        from magent2.environments import battle_v4  # lazy: an optional extra
     except ImportError:
         return None
-    import numpy as np
 
     e = battle_v4.parallel_env(map_size=map_size)
     e.reset(seed=1)
@@ -227,11 +226,6 @@ def bench_scale(quick: bool, inproc_25: float, say=print) -> dict:
     the batch learners over the scalar ones (medians of interleaved pairs, same digest), a
     10,000-agent world in process and on learner hosts, building 1,000 agents among 2,500
     obstacles at the default size, and how fast an impossible density is refused."""
-    import statistics
-
-    from fleet.wire.errors import ConfigError
-    from fleet.wire.world_config import WorldConfig
-    from fleet.world.sim import World
 
     out: dict = {}
     for agents, secs, pairs in ((25, 4.0 if quick else 20.0, 1 if quick else 3),
@@ -311,7 +305,6 @@ def bench_baseline(python: str, quick: bool = False, say=print) -> dict:
     runs (seed 1): in process with 25 and 1,000 agents, and 25 agents on one learner host.
     Each ratio is the median over the pairs of this build's ticks/s over the baseline's; the
     digests say whether both ran the same simulation."""
-    import statistics
 
     out: dict = {"baseline": baseline_of(python)}
     for name, label, args, full_s, quick_s, pairs, quick_pairs in BASELINE_RUNS:
@@ -404,7 +397,6 @@ def run_bench(quick: bool = False, plot: Path | None = None, say=print, baseline
     res["env_parallel"] = [r for r in (bench_env(25, 400), bench_env(1000, 60 if quick else 200)) if r]
     res["magent2"] = bench_magent2(steps=30 if quick else 100)
     if res["env_parallel"] and res["magent2"]:
-        import statistics
 
         ratios = [res["env_parallel"][-1]["agent_steps_per_s"] / res["magent2"]["agent_steps_per_s"]]
         for _ in range(1 if quick else 2):  # neighbouring runs only compare on this machine

@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
+import os
 import platform
 import time
 from pathlib import Path
 
 
 def _machine() -> dict:
-    import os
 
     return {"cpus": os.cpu_count(), "machine": platform.machine(), "python": platform.python_version(),
             "date": time.strftime("%Y-%m-%d")}
@@ -16,10 +16,10 @@ def _machine() -> dict:
 
 def _plot(rows: list[dict], path: Path) -> None:
     try:
-        import matplotlib
+        import matplotlib  # lazy: an optional extra
 
         matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
+        import matplotlib.pyplot as plt  # lazy: an optional extra
     except ImportError:
         return
     f, ax = plt.subplots(figsize=(6, 4))

@@ -109,10 +109,10 @@ def _ci(s: dict, digits: int = 3) -> str:
 
 def write_plots(out: Path, fig: dict) -> list[str]:
     try:
-        import matplotlib
+        import matplotlib  # lazy: an optional extra
 
         matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
+        import matplotlib.pyplot as plt  # lazy: an optional extra
     except ImportError:
         return []
     made = []

@@ -14,7 +14,9 @@ from __future__ import annotations
 
 import logging
 import os
+import signal
 import socket
+import sys
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
 from typing import Callable
@@ -34,11 +36,10 @@ Done = Callable[[str, dict], None]
 
 def where() -> str:
     """Where this code runs: the Dask worker's address, else host:pid."""
-    import sys
 
     if "distributed" in sys.modules:
         try:
-            from distributed import get_worker
+            from distributed import get_worker  # lazy: an optional extra
 
             return get_worker().address
         except (ValueError, ImportError):
@@ -48,7 +49,6 @@ def where() -> str:
 
 def _ignore_sigint() -> None:
     """A worker process leaves Ctrl-C to the sweep, which stops it (no traceback per worker)."""
-    import signal
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
@@ -115,7 +115,7 @@ class DaskExecutor:
             _check_scheduler(scheduler)
             _check_tls(scheduler, tls or {})
         try:
-            import distributed
+            import distributed  # lazy: an optional extra
         except ImportError:
             raise ConfigError("--executor dask needs the cluster extra: pip install 'fleet[cluster]'") from None
         self.jobs, self.scheduler, self.cluster = jobs, scheduler, None
@@ -144,7 +144,7 @@ class DaskExecutor:
         return f"dask at {at}, {n} workers"
 
     def run(self, fn: Callable[[dict], dict], items: dict[str, dict], done: Done) -> None:
-        from distributed import as_completed as dask_completed
+        from distributed import as_completed as dask_completed  # lazy: an optional extra
 
         # a run's key is its configuration's hash: the scheduler never holds two of one run
         futures = {self.client.submit(fn, p, key=f"fleet-run-{k}", pure=False, retries=0): k
@@ -208,7 +208,7 @@ def _security(address: str, tls: dict):
     none for tcp:// (docs/cluster.md: keep such a cluster on a private network)."""
     if not _check_tls(address, tls):
         return None
-    from distributed.security import Security
+    from distributed.security import Security  # lazy: an optional extra
 
     return Security(tls_ca_file=str(tls["tls_ca_file"]), tls_client_cert=str(tls["tls_cert"]),
                     tls_client_key=str(tls["tls_key"]), require_encryption=True)
@@ -218,7 +218,7 @@ def _temporary_security():
     """Mutual TLS with a certificate made for this cluster (needs ``cryptography``, in the extra);
     None where it is missing (then the LocalCluster is plain TCP on 127.0.0.1, with a warning)."""
     try:
-        from distributed.security import Security
+        from distributed.security import Security  # lazy: an optional extra
 
         return Security.temporary()
     except ImportError:

@@ -13,9 +13,13 @@ from __future__ import annotations
 
 import csv
 import json
+import random as _random
+import shutil
 import time
 from pathlib import Path
 
+from fleet.agent.encoders import Motion, make_encoder
+from fleet.lab import congestion
 from fleet.lab.conditions import (
     AREAS,
     DURATION,
@@ -28,11 +32,14 @@ from fleet.lab.conditions import (
     conditions,
     slug,
 )
+from fleet.lab.report import write_plots, write_report
 from fleet.lab.runs import ResultStore, _memory_job, _write_runs, run_work
 from fleet.monitor.stats import summarize
 from fleet.runtime import json_text
+from fleet.wire.actions import ACTIONS
 from fleet.wire.errors import ConfigError
 from fleet.wire.world_config import WorldConfig
+from fleet.world.sim import World
 
 
 def run_experiments(names: list[str], out: Path, repeats: int = 10, duration: float | None = None,
@@ -71,7 +78,6 @@ def run_experiments(names: list[str], out: Path, repeats: int = 10, duration: fl
         for cond in (c for c in conditions("approaches") if c.name in MEMORY_CONDITIONS):
             mo = out / "runs" / "approaches" / "memory" / slug(cond.name)
             if mo.exists():
-                import shutil
 
                 shutil.rmtree(mo)
             memory_rows.append(_memory_job({"condition": cond, "duration": d, "out": str(mo)}))
@@ -91,7 +97,6 @@ def run_experiments(names: list[str], out: Path, repeats: int = 10, duration: fl
                                      for n in names}}
     curves = _write_series(out, results)
     (out / "figures.json").write_text(json_text(figures, indent=2) + "\n")
-    from fleet.lab.report import write_plots, write_report
 
     plots = write_plots(out, figures, curves)
     write_report(out, figures, plots)
@@ -221,11 +226,6 @@ def lookahead_diagnostics(seed: int = 1, seconds: float = 60.0, distance: str = 
     at which every action predicts the same reward, and the mean spread (best minus worst) of
     the predicted rewards. An encoder under which most steps predict alike gives SARSA little
     to learn from."""
-    import random as _random
-
-    from fleet.agent.encoders import Motion, make_encoder
-    from fleet.wire.actions import ACTIONS
-    from fleet.world.sim import World
 
     cfg = WorldConfig(n_agents=20, n_obstacles=200, seed=seed, distance=distance)
     world = World(cfg)
@@ -238,6 +238,7 @@ def lookahead_diagnostics(seed: int = 1, seconds: float = 60.0, distance: str = 
     spread = dict.fromkeys(encoders, 0.0)
     steps = 0
     rng = _random.Random(seed)
+    # not world/cycle.py: no learner decides here; every encoder reads the same scans, random moves
     for _ in range(int(seconds * cfg.tick_rate)):
         sensing = world.sense()
         for b, d in zip(sensing.bearings, sensing.distances):
@@ -330,15 +331,13 @@ def load_results(out: Path, names: list[str]) -> list[dict]:
 
 def _congestion_files(out: Path, results: list[dict], meta: dict) -> dict:
     """The congestion experiment's runs.csv, figures.json, plots and report.md."""
-    from fleet.lab.congestion import congestion_figures, findings, write_plots, write_report
-
     results.sort(key=lambda r: (r["experiment"], r["condition"], r["seed"]))
     _write_runs(out, results)
-    figures = congestion_figures(results)
-    figures["findings"] = findings(figures)
+    figures = congestion.congestion_figures(results)
+    figures["findings"] = congestion.findings(figures)
     figures["meta"] = meta
     (out / "figures.json").write_text(json_text(figures, indent=2) + "\n")
-    write_report(out, figures, write_plots(out, figures))
+    congestion.write_report(out, figures, congestion.write_plots(out, figures))
     return figures
 
 
@@ -358,7 +357,6 @@ def report_only(names: list[str], out: Path) -> dict:
     figures["meta"] = old.get("meta", {})
     curves = _write_series(out, results)
     (out / "figures.json").write_text(json_text(figures, indent=2) + "\n")
-    from fleet.lab.report import write_plots, write_report
 
     write_report(out, figures, write_plots(out, figures, curves))
     return figures

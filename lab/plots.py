@@ -3,6 +3,7 @@ bars beside the paper's figures (``PAPER``)."""
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 PAPER = {
@@ -42,12 +43,11 @@ def _save_bars(plt, f, ax, groups: list[str], title: str, path: Path) -> None:
 def write_plots(out: Path, fig: dict, curves: dict) -> list[str]:
     """Write each plot as PNG; returns the file names (none if matplotlib is missing)."""
     try:
-        import matplotlib
+        import matplotlib  # lazy: an optional extra
 
         matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
+        import matplotlib.pyplot as plt  # lazy: an optional extra
     except ImportError:
-        import sys
 
         sys.stderr.write("fleet experiment: matplotlib is not installed (pip install 'fleet[plots]'): no plots\n")
         return []
@@ -160,7 +160,7 @@ def write_plots(out: Path, fig: dict, curves: dict) -> list[str]:
                 xs = list(range(1, len(pts) + 1))
                 ax.plot(xs, [p["mean"] for p in pts], marker="o", ms=3, label=cond,
                         linestyle=":" if "random" in cond else "-")
-            from matplotlib.ticker import MaxNLocator
+            from matplotlib.ticker import MaxNLocator  # lazy: an optional extra
 
             ax.xaxis.set_major_locator(MaxNLocator(integer=True))
             ax.set_xlabel("simulated minute")

@@ -8,13 +8,16 @@ import csv
 import hashlib
 import json
 import re
+import shutil
 import sys
+import tempfile
 import time
 from pathlib import Path
 
+from fleet import __version__
 from fleet.lab.conditions import Condition, condition_of, slug
-from fleet.runtime import json_text
-from fleet.wire.errors import ConfigError
+from fleet.runtime import atomic_write, json_text
+from fleet.wire.errors import ConfigError, RunError
 from fleet.wire.learner_config import LearnerConfig
 from fleet.wire.spec import RunSpec
 from fleet.wire.world_config import WorldConfig
@@ -25,10 +28,9 @@ def _job(job: dict) -> dict:
     a directory of its own there, returned whole (its summary, its per-second series and its
     files, with that directory's path replaced by ``job["out"]``), for the sweep's process to
     write. Nothing is written where it is run but a temporary directory."""
-    import tempfile
 
-    from fleet.lab.executors import where
-    from fleet.run.inproc import run_inproc
+    from fleet.lab.executors import where  # lazy: imported at the CLI's start, kept light
+    from fleet.run.inproc import run_inproc  # lazy: imported at the CLI's start, kept light
 
     cond: Condition = job["condition"]
     with tempfile.TemporaryDirectory(prefix="fleet-run-") as d:
@@ -40,7 +42,7 @@ def _job(job: dict) -> dict:
             duration=job["duration"], clock="lockstep", transport=job["transport"], out=tmp,
         )
         if job["transport"] == "zenoh":
-            from fleet.run.supervisor import run_fleet
+            from fleet.run.supervisor import run_fleet  # lazy: only when this feature is on
 
             summary = run_fleet(spec, progress=False, record=job.get("record", False))
         else:
@@ -51,7 +53,6 @@ def _job(job: dict) -> dict:
     old, new = json.dumps(str(tmp))[1:-1].encode(), json.dumps(str(job["out"]))[1:-1].encode()
     files = {k: (v.replace(old, new) if k.endswith((".json", ".csv", ".md")) else v) for k, v in files.items()}
     summary = json.loads(json_text(summary).encode().replace(old, new))
-    from fleet import __version__
 
     return {"experiment": cond.experiment, "condition": cond.name, "seed": job["seed"], "summary": summary,
             "series": series, "files": files, "ran_on": where(), "fleet": __version__}
@@ -59,7 +60,7 @@ def _job(job: dict) -> dict:
 
 def _memory_job(job: dict) -> dict:
     """A short Zenoh fleet, for the memory of every process (the paper's Fig. 11)."""
-    from fleet.run.supervisor import run_fleet
+    from fleet.run.supervisor import run_fleet  # lazy: imported at the CLI's start, kept light
 
     cond: Condition = job["condition"]
     spec = RunSpec(world=WorldConfig(**{**cond.world, "seed": 1}), learner=LearnerConfig(**cond.learner),
@@ -79,8 +80,6 @@ def _config_key(w: dict) -> str:
 def run_hash(w: dict) -> str:
     """The name a run's result is stored under: a hash of its configuration and of the fleet
     version that ran it (another version may give other figures, so its results are not reused)."""
-
-    from fleet import __version__
 
     return hashlib.sha256(f"{__version__}\n{_config_key(w)}".encode()).hexdigest()[:24]
 
@@ -103,7 +102,6 @@ class ResultStore:
         return r if isinstance(r, dict) and r.get("key") == key and "summary" in r and "series" in r else None
 
     def save(self, key: str, result: dict) -> None:
-        from fleet.runtime import atomic_write
 
         keep = {k: v for k, v in result.items() if k != "files"}
         atomic_write(self.path(key), (json_text({**keep, "key": key}) + "\n").encode())
@@ -116,7 +114,6 @@ class ResultStore:
 
 
 def _write_files(out: Path, files: dict[str, bytes]) -> None:
-    from fleet.runtime import atomic_write
 
     for rel, data in files.items():
         atomic_write(out / rel, data)
@@ -131,9 +128,8 @@ def run_work(work: list[dict], jobs: int = 1, label: str = "experiments", execut
     without, the runs' old directories and results are replaced. A configuration listed by
     several experiments (the sensitivity experiment's reference conditions are the approaches
     experiment's) runs once, and its run directory is copied to the other places."""
-    import shutil
 
-    from fleet.lab.executors import LocalExecutor
+    from fleet.lab.executors import LocalExecutor  # lazy: imported at the CLI's start, kept light
 
     executor = executor or LocalExecutor(jobs)
     first: dict[str, dict] = {}
@@ -160,9 +156,6 @@ def run_work(work: list[dict], jobs: int = 1, label: str = "experiments", execut
         sys.stderr.write(f"{label}: {len(results)} of {len(first)} runs already done (resumed), "
                          f"{len(todo)} to run\n")
     bar = Bar(len(todo), label)
-
-    from fleet import __version__
-    from fleet.wire.errors import RunError
 
     def done(k: str, r: dict) -> None:
         if k in results:  # (an executor hands a key over once; a store's write is idempotent anyway)
@@ -232,7 +225,6 @@ def replay_rows(results_dir: Path, per_experiment: int | None = None, jobs: int 
     the duration figures.json states) and compare each digest with the row's: a list of
     {experiment, condition, seed, digest (committed), replayed, match}. ``per_experiment``:
     only that many runs of each experiment (the first rows), else every run."""
-    import tempfile
 
     figures = json.loads((results_dir / "figures.json").read_text())
     meta = figures.get("meta", {})

@@ -19,12 +19,16 @@ import itertools
 import json
 import math
 import random
+import sys
 import time
 from pathlib import Path
+
+import tomllib
 
 from fleet.lab.conditions import Condition, slug
 from fleet.lab.runs import RUN_COLUMNS, ResultStore, run_work
 from fleet.monitor.stats import interval_text, summarize
+from fleet.run.options import SPEC, check_room, spec_of
 from fleet.runtime import json_text
 from fleet.wire.errors import ConfigError
 
@@ -45,7 +49,6 @@ BOOTSTRAP = 2000
 
 def sweepable() -> dict:
     """dest -> Option: the `fleet run` options a grid may vary."""
-    from fleet.run.options import SPEC
 
     return {o.dest: o for o in SPEC if o.dest not in NOT_SWEPT}
 
@@ -119,7 +122,6 @@ def load_grid(path: Path) -> dict:
         raise ConfigError(f"grid file {path}: {e.strerror or e}") from None
     try:
         if path.suffix.lower() == ".toml":
-            import tomllib
 
             data = tomllib.loads(raw.decode())
         else:
@@ -176,7 +178,6 @@ def _text(v) -> str:
 def sweep_work(grid: dict, base: dict, repeats: int, duration: float, out: Path, transport: str = "inproc") -> list[dict]:
     """The jobs of a sweep: each point's RunSpec (``spec_of``: the same checks as `fleet run`,
     so a bad value is refused before anything runs), ``repeats`` seeds each."""
-    from fleet.run.options import check_room, spec_of
 
     if repeats < 1:
         raise ConfigError(f"--repeats must be at least 1, got {repeats}")
@@ -362,12 +363,11 @@ def write_sweep_plots(out: Path, fig: dict) -> list[str]:
     if not hm:
         return []
     try:
-        import matplotlib
+        import matplotlib  # lazy: an optional extra
 
         matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
+        import matplotlib.pyplot as plt  # lazy: an optional extra
     except ImportError:
-        import sys
 
         sys.stderr.write("fleet sweep: matplotlib is not installed (pip install 'fleet[plots]'): no plots\n")
         return []
@@ -388,7 +388,7 @@ def write_sweep_plots(out: Path, fig: dict) -> list[str]:
         f.savefig(out / "metric.png", dpi=110)
         plt.close(f)
         return ["metric.png"]
-    import numpy as np
+    import numpy as np  # lazy: imported at the CLI's start, kept light
 
     cells = np.array([[math.nan if v is None else v for v in row] for row in hm["cells"]], dtype=float)
     f, ax = plt.subplots(figsize=(1.6 + 1.1 * len(hm["xs"]), 1.4 + 0.8 * len(hm["ys"])))

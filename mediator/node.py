@@ -15,9 +15,13 @@ import threading
 import zenoh
 
 from fleet.mediator.jams import Mediator
-from fleet.wire.errors import ProtocolError
+from fleet.mediator.options import OPTIONS, check
+from fleet.options import parser
+from fleet.runtime import stop_on_signals, watch_parent
+from fleet.wire.errors import ConfigError, FleetError, ProtocolError
 from fleet.wire.keys import Keys
 from fleet.wire.messages import decode, encode
+from fleet.wire.transport import make_config, open_session
 
 
 def say(msg: str) -> None:
@@ -69,11 +73,6 @@ class MediatorNode:
 
 def main(argv: list[str] | None = None) -> int:
     """`python -m fleet.mediator.node --run R --connect ...` (mediator/options.py)."""
-    from fleet.mediator.options import OPTIONS, check
-    from fleet.options import parser
-    from fleet.runtime import stop_on_signals, watch_parent
-    from fleet.wire.errors import ConfigError, FleetError
-    from fleet.wire.transport import make_config, open_session
 
     try:
         a = parser("fleet mediator", "Watch a fleet from above and advise its jams.", OPTIONS).parse_args(argv)

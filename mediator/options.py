@@ -2,8 +2,12 @@
 fleet.mediator.node`` and ``fleet mediator``."""
 
 
+import math
+
 from fleet.mediator.jams import HOLD, MIN_SIZE, RADIUS, STUCK_PX
 from fleet.options import Option, connect_options, zenoh_config_option
+from fleet.wire.errors import ConfigError
+from fleet.wire.messages import MAX_ADVICE_HOLD
 
 OPTIONS = (
     connect_options()[0],
@@ -21,10 +25,6 @@ def check(radius: float, min_size: int, stuck_px: float, hold: int) -> None:
     """ConfigError (one line) for a mediator setting that cannot work: a radius or stuck
     distance that is not a finite number (NaN included), a group of fewer than 2, or advice
     held for no tick or longer than the agents take (MAX_ADVICE_HOLD)."""
-    import math
-
-    from fleet.wire.errors import ConfigError
-    from fleet.wire.messages import MAX_ADVICE_HOLD
 
     if not (math.isfinite(radius) and radius > 0):
         raise ConfigError(f"--radius must be a positive number of px, got {radius!r}")

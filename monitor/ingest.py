@@ -19,6 +19,7 @@ unit tests of their own (docs/protocol.md, "What receivers refuse beyond the sch
 from __future__ import annotations
 
 import logging
+import queue
 import threading
 import time
 
@@ -120,7 +121,6 @@ class Ingest:
     def drain(self, q, block: float = 0.0, most: int = DRAIN_MAX) -> int:
         """Aggregate the ``events`` payloads queued in ``q`` (a queue.SimpleQueue): wait up to
         ``block`` seconds for the first, take at most ``most``; returns how many were taken."""
-        import queue
 
         n = 0
         while n < most:

@@ -16,6 +16,7 @@ import logging
 import os
 import queue
 import secrets
+import sys
 import threading
 import time
 from pathlib import Path
@@ -24,14 +25,16 @@ import zenoh
 
 from fleet.monitor.ingest import Ingest
 from fleet.monitor.metrics import Metrics
+from fleet.monitor.options import OPTIONS
 from fleet.monitor.rundir import RunDir
 from fleet.monitor.view import DashboardView
-from fleet.runtime import peak_rss_mb, quiet_gc
-from fleet.wire.errors import ConfigError, ProtocolError
+from fleet.options import parser
+from fleet.runtime import peak_rss_mb, quiet_gc, stop_on_signals, watch_parent
+from fleet.wire.errors import ConfigError, FleetError, ProtocolError, Stopped
 from fleet.wire.keys import Keys
 from fleet.wire.learner_config import n_states_of
 from fleet.wire.messages import MAX_EVENTS_BYTES, decode, encode
-from fleet.wire.transport import fetch_config, send_command
+from fleet.wire.transport import fetch_config, make_config, open_session, send_command
 
 log = logging.getLogger("fleet.monitor")
 
@@ -67,7 +70,7 @@ class MonitorNode:
         self.dashboard = None  # (its count of malformed page messages is in the status too)
         self.recorder = None
         if record:
-            from fleet.monitor.recorder import Recorder, next_segment
+            from fleet.monitor.recorder import Recorder, next_segment  # lazy: only when this feature is on
 
             self.recorder = Recorder(next_segment(self.out.root), run, float(self.cfg["world"]["tick_rate"]))
             self.recorder.put("world/config", encode("config", **{k: v for k, v in self.cfg.items() if k not in ("v", "k")}),
@@ -219,7 +222,7 @@ class MonitorNode:
         if self.cfg["learner"].get("mediated"):  # count what a mediator said, for the summary
             subs.append(s.declare_subscriber(k.advice, self.on_advice))
         if self.dashboard_port is not None:
-            from fleet.monitor.dashboard import Dashboard
+            from fleet.monitor.dashboard import Dashboard  # lazy: only when this feature is on
 
             subs.append(s.declare_subscriber(k.snapshot, lambda sample: self.view.snapshot(sample.payload.to_bytes())))
             subs.append(s.declare_subscriber(k.qtable_all, self.on_qtable))
@@ -307,12 +310,6 @@ def lower_thread_priority(nice: int) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     """`python -m fleet.monitor.node --run R --connect ... [--dashboard --port P]` (monitor/options.py)."""
-    import sys
-
-    from fleet.monitor.options import OPTIONS
-    from fleet.options import parser
-    from fleet.runtime import stop_on_signals, watch_parent
-    from fleet.wire.errors import FleetError, Stopped
 
     a = parser("fleet monitor", "Aggregate a fleet's metrics.", OPTIONS).parse_args(argv)
     logging.basicConfig(level=logging.INFO, stream=sys.stderr, format="%(asctime)s %(name)s %(message)s")
@@ -330,7 +327,6 @@ def main(argv: list[str] | None = None) -> int:
 
 def run(a, stop: threading.Event) -> dict:
     """Open the monitor's session (a client) and run it, options ``a`` as parsed from OPTIONS."""
-    from fleet.wire.transport import make_config, open_session
 
     nice = getattr(a, "nice", 0)
     if not 0 <= nice <= 19:

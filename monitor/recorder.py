@@ -8,8 +8,12 @@ mcap is an optional extra (``fleet[record]``), imported only when used.
 from __future__ import annotations
 
 import collections
+import fcntl
 import json
 import logging
+import signal
+import subprocess
+import sys
 import threading
 import time
 from pathlib import Path
@@ -49,7 +53,7 @@ class Recorder:
     def __init__(self, path: Path, run: str, tick_rate: float, recorder: str = "monitor",
                  chunk_size: int = CHUNK) -> None:
         m = _mcap()
-        from mcap.writer import CompressionType, Writer
+        from mcap.writer import CompressionType, Writer  # lazy: an optional extra
 
         self.path, self.tick_rate = Path(path), float(tick_rate)
         self.path.parent.mkdir(parents=True, exist_ok=True)
@@ -144,7 +148,6 @@ def _widen_pipe(stream) -> None:
     ``/proc/sys/fs/pipe-max-size``, 1 MiB unprivileged), so that the runner's writes do not wait
     on the child's reads (with the default 64 KiB they did: ~1 ms a write at 25 agents)."""
     try:
-        import fcntl
 
         fcntl.fcntl(stream.fileno(), getattr(fcntl, "F_SETPIPE_SZ", 1031), 1 << 20)
     except (ImportError, OSError, ValueError, AttributeError):
@@ -160,8 +163,6 @@ class RecorderProcess:
     that died costs the recording, never the run: what cannot be sent is counted as dropped."""
 
     def __init__(self, path: Path, run: str, tick_rate: float, recorder: str = "inproc") -> None:
-        import subprocess
-        import sys
 
         _mcap()
         self.path = Path(path)
@@ -238,8 +239,6 @@ def events_from_row(row: list) -> bytes:
 def _recorder_main(argv: list[str]) -> int:
     """The recorder process: msgpack batches on stdin, written with a Recorder; its figures on
     stdout at ``close`` (or at the end of its input: the runner is gone)."""
-    import signal
-    import sys
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the run's Ctrl-C is the runner's to handle
     path, run, tick_rate, recorder = argv

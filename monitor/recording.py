@@ -29,6 +29,7 @@ from pathlib import Path
 import msgpack
 
 from fleet.wire.errors import ConfigError, ProtocolError
+from fleet.wire.learner_config import n_states_of
 from fleet.wire.messages import SCHEMA_VERSION, decode
 
 log = logging.getLogger("fleet.recording")
@@ -58,8 +59,8 @@ class RecordingError(ConfigError):
 
 def _mcap():
     try:
-        import mcap.reader
-        import mcap.writer  # noqa: F401
+        import mcap.reader  # lazy: an optional extra
+        import mcap.writer  # noqa: F401 (lazy: an optional extra)
     except ImportError:
         raise ConfigError("recordings need the record extra: pip install 'fleet[record]'") from None
     return mcap
@@ -127,7 +128,7 @@ class _Segment:
 
     def open(self):
         _mcap()
-        from mcap.reader import SeekingReader
+        from mcap.reader import SeekingReader  # lazy: an optional extra
 
         self._f = open(self.path, "rb")
         if self._f.read(8) != MAGIC:
@@ -146,8 +147,8 @@ class _Segment:
         """(header profile, metadata {name: dict}, iterator of (topic, log_time, sequence,
         publish_time, data), error or None once exhausted) read front to back, stopping at the
         first record that cannot be read (a file cut short)."""
-        from mcap.records import Channel, Chunk, Header, Message, Metadata
-        from mcap.stream_reader import StreamReader, breakup_chunk
+        from mcap.records import Channel, Chunk, Header, Message, Metadata  # lazy: an optional extra
+        from mcap.stream_reader import StreamReader, breakup_chunk  # lazy: an optional extra
 
         self._f.seek(0)
         stream = StreamReader(self._f, record_size_limit=1 << 30)
@@ -246,7 +247,6 @@ class Recording:
 
     @property
     def n_states(self) -> int:
-        from fleet.wire.learner_config import n_states_of
 
         return n_states_of((self.config or {}).get("learner", {}))
 
@@ -351,7 +351,7 @@ class Recording:
     def _decode(self, kind: str, data: bytes) -> dict:
         m = _lenient(kind, data, self.schema)
         if kind == "snapshot":  # what the page draws passes the live view's checks too
-            from fleet.monitor.view import check_snapshot
+            from fleet.monitor.view import check_snapshot  # lazy: only when this feature is on
 
             try:
                 check_snapshot(m)

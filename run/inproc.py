@@ -143,7 +143,7 @@ def run_inproc(spec: RunSpec, stop: threading.Event | None = None, progress: boo
     prog = Progress(spec.total_ticks, w.tick_rate, enabled=progress)
     recorder = None
     if record:
-        from fleet.monitor.recorder import RecorderProcess, next_segment
+        from fleet.monitor.recorder import RecorderProcess, next_segment  # lazy: only when this feature is on
 
         # a process of its own: this one's core is the run's
         recorder = RecorderProcess(next_segment(spec.out_dir), spec.run, w.tick_rate, recorder="inproc")

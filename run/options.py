@@ -8,13 +8,14 @@ the learner process's own options live beside their processes (``fleet.world.opt
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 from fleet.options import Option, zenoh_config_option
 from fleet.wire.errors import ConfigError
-from fleet.wire.learner_config import APPROACHES, DEFAULTS
-from fleet.wire.spec import RunSpec
-from fleet.wire.world_config import DISTANCES, RESPAWN_HEADINGS, WorldConfig
+from fleet.wire.learner_config import APPROACHES, DEFAULTS, LearnerConfig
+from fleet.wire.spec import RunSpec, new_run_id
+from fleet.wire.world_config import DISTANCES, RESPAWN_HEADINGS, WorldConfig, parse_size
 from fleet.world.options import AGENT_TIMEOUT
 
 CLOCKS = ("realtime", "lockstep")
@@ -110,9 +111,6 @@ RUN = (
 
 def spec_of(v: dict, transport: str = "zenoh"):
     """The RunSpec of ``SPEC``'s values (by dest); ConfigError if a value is bad."""
-    from fleet.wire.learner_config import LearnerConfig
-    from fleet.wire.spec import new_run_id
-    from fleet.wire.world_config import parse_size
 
     width, height = parse_size(v["size"])
     world = WorldConfig(
@@ -127,7 +125,7 @@ def spec_of(v: dict, transport: str = "zenoh"):
                             partitions=v["partitions"], levels=v["levels"], few_max=v["few_max"],
                             second_sensor=v["second_sensor"], negotiate=v["negotiate"],
                             claim_radius=v["claim_radius"], cell_size=v["cell_size"], mediated=v["mediator"])
-    from fleet.agent.learner import learner_class
+    from fleet.agent.learner import learner_class  # lazy: imported at the CLI's start, kept light
     learner_class(learner.learner)  # a learner that cannot be loaded: one line, before anything starts
     return RunSpec(world=world, learner=learner, run=v["run_id"] or new_run_id(), duration=v["duration"],
                    clock=v["clock"], transport=transport, out=v["out"], qtables_in=v["qtables"],
@@ -138,9 +136,8 @@ def check_room(world) -> None:
     """A fleet of more agents than free spots can exist for in its area: ConfigError, one line,
     before anything starts (``World.check_room``); more than the obstacles leave room for: a
     warning on stderr (the world is crowded: some agents start close to obstacles)."""
-    import sys
 
-    from fleet.world.sim import World
+    from fleet.world.sim import World  # lazy: imported at the CLI's start, kept light
 
     w = World(world, agent_ids=[])
     w.check_room(world.n_agents)

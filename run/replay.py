@@ -10,13 +10,19 @@ from __future__ import annotations
 
 import bisect
 import math
+import secrets
 import sys
 import threading
 from collections import deque
 from pathlib import Path
 
+import numpy as np
+
+from fleet.monitor.dashboard import Dashboard
 from fleet.monitor.recording import Recording, open_recording
+from fleet.monitor.replay import ReplayView
 from fleet.wire.errors import ConfigError
+from fleet.world.render import draw_agents, draw_obstacles
 
 
 def _say(msg: str) -> None:
@@ -27,10 +33,6 @@ def _say(msg: str) -> None:
 def serve_replay(run_dir: Path, stop: threading.Event, port: int = 0, host: str = "127.0.0.1",
                  token: str | None = None, read_only: bool = False, on_ready=None) -> None:
     """Serve the dashboard over ``run_dir``'s recording until ``stop`` is set."""
-    import secrets
-
-    from fleet.monitor.dashboard import Dashboard
-    from fleet.monitor.replay import ReplayView
 
     rec = open_recording(run_dir, say=_say)
     view = ReplayView(rec)
@@ -61,10 +63,9 @@ def make_video(run_dir: Path, out: Path, fps: float = 25.0, start: float | None 
                scale: float = 1.0, progress: bool = True) -> dict:
     """Write ``out`` (an .mp4, H.264): the world view of the recording from ``start`` to ``end``
     simulated seconds at ``fps`` frames per simulated second. Returns what was written."""
-    from fleet.world.render import draw_agents, draw_obstacles
 
     try:
-        import imageio_ffmpeg
+        import imageio_ffmpeg  # lazy: an optional extra
     except ImportError:
         raise ConfigError("fleet video needs the video extra: pip install 'fleet[video]'") from None
     if not (math.isfinite(fps) and 1 <= fps <= 240):
@@ -131,7 +132,6 @@ def make_video(run_dir: Path, out: Path, fps: float = 25.0, start: float | None 
 
 def _fit(img, w: int, h: int):
     """``img`` padded (white) or cut to w x h."""
-    import numpy as np
 
     out = np.full((h, w, 3), 255, dtype=np.uint8)
     hh, ww = min(h, img.shape[0]), min(w, img.shape[1])

@@ -112,7 +112,7 @@ class Fleet:
         self.agent_args["monitor"] = ("fleet.monitor.node", [*margs, *to_argv(MONITOR, resume=True)])  # continues the files
         self._spawn("monitor", "fleet.monitor.node", *margs)
         if self.spec.learner.mediated:  # the mediator: restarted like the others if it dies
-            from fleet.mediator.options import OPTIONS as MEDIATOR
+            from fleet.mediator.options import OPTIONS as MEDIATOR  # lazy: only when this feature is on
 
             dargs = to_argv(MEDIATOR, connect=[self.connect], run=self.spec.run, **zc)
             self.agent_args["mediator"] = ("fleet.mediator.node", dargs)

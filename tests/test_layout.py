@@ -119,6 +119,33 @@ def test_the_lean_learner_imports_neither_numpy_nor_typer():
             assert not bad, f"{f} imports {bad}"
 
 
+def local_imports_without_reason(path: Path) -> list[str]:
+    """The imports inside functions of ``path`` whose line gives no reason (``# lazy: ...``)."""
+    text = path.read_text()
+    lines = text.splitlines()
+    bad = []
+    for fn in ast.walk(ast.parse(text)):
+        if isinstance(fn, (ast.FunctionDef, ast.AsyncFunctionDef)):
+            for node in ast.walk(fn):
+                if isinstance(node, (ast.Import, ast.ImportFrom)) and "lazy:" not in lines[node.lineno - 1]:
+                    bad.append(f"{path.name}:{node.lineno}: {lines[node.lineno - 1].strip()}")
+    return sorted(set(bad))
+
+
+def test_imports_inside_functions_say_why():
+    # imports stand at the top of a module unless a lean process, the CLI's start or an
+    # optional extra keeps them inside a function, and then the line says which
+    bad = [b for folder in PACKAGES for f in sorted((ROOT / folder).rglob("*.py"))
+           for b in local_imports_without_reason(f)]
+    assert bad == []
+
+
+def test_the_reason_check_catches_a_silent_local_import(tmp_path):
+    f = tmp_path / "m.py"
+    f.write_text("def f():\n    import json  # lazy: a reason\n    import os\n    return os, json\n")
+    assert local_imports_without_reason(f) == ["m.py:3: import os"]
+
+
 def test_no_file_over_500_lines_outside_tests():
     long = [f"{f.relative_to(ROOT)}: {n}" for folder in PACKAGES for f in (ROOT / folder).rglob("*.py")
             if (n := len(f.read_text().splitlines())) > 500]

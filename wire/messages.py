@@ -65,7 +65,7 @@ class TickFollower:
     __slots__ = ("jump", "last", "epoch", "_pending", "_at", "_sure", "_now", "_rate", "_gone")
 
     def __init__(self, jump: int, now=None, max_rate: float = MAX_TICK_RATE) -> None:
-        import time
+        import time  # lazy: kept off the lean agent process
 
         self.jump = max(1, int(jump))
         self.last = -1                  # the last tick taken (-1: none yet)

@@ -89,7 +89,7 @@ class RunSpec:
 
 def spec_from_dict(d: dict) -> RunSpec:
     """Rebuild a RunSpec from ``RunSpec.to_dict()`` output (config.json); ConfigError if bad."""
-    from fleet.wire.world_config import WorldConfig as _W
+    from fleet.wire.world_config import WorldConfig as _W  # lazy: kept off the lean agent process
 
     try:
         learner = LearnerConfig(**d["learner"])
@@ -108,7 +108,7 @@ def spec_from_dict(d: dict) -> RunSpec:
 def check_writable_dir(d: Path, what: str) -> None:
     """Create directory ``d`` if need be and prove a file can be written in it; ConfigError
     with one line otherwise."""
-    import os
+    import os  # lazy: kept off the lean agent process
 
     d = Path(d)
     if d.exists() and not d.is_dir():

@@ -112,7 +112,7 @@ def wait_listening(endpoint: str, timeout: float, alive=lambda: True, stop=None)
     socket's path exists), for at most ``timeout`` seconds and while ``alive()`` holds (the
     process that is to listen there still runs); whether it listens. Endpoints of other
     protocols (udp, quic, ws) are not probed: True at once, and Zenoh's own timeout applies."""
-    import socket
+    import socket  # lazy: kept off the lean agent process
 
     proto, _, rest = endpoint.partition("/")
     deadline = time.monotonic() + timeout
@@ -230,7 +230,7 @@ def query_status(session: zenoh.Session, keys: Keys, timeout: float = 2.0) -> di
 def send_command(session: zenoh.Session, keys: Keys, timeout: float = 6.0, **fields) -> dict:
     """Send a runtime command to the world; its reply (``ok``, ``error``, ``result``).
     ConfigError if no world answered."""
-    from fleet.wire.messages import encode
+    from fleet.wire.messages import encode  # lazy: kept off the lean agent process
 
     payload = encode("command", **fields)
     for reply in session.get(keys.command, payload=payload, timeout=timeout):

@@ -12,25 +12,31 @@ loop owns the World.
 from __future__ import annotations
 
 import collections
+import json
 import logging
 import os
 import queue
+import signal
+import subprocess
+import sys
 import threading
 import time
 
 import zenoh
 
-from fleet.runtime import peak_rss_mb, quiet_gc
+from fleet.options import parser
+from fleet.runtime import peak_rss_mb, quiet_gc, stop_on_signals, watch_parent
 from fleet.wire.errors import FleetError, ProtocolError
 from fleet.wire.keys import Keys
 from fleet.wire.messages import DONE_LINGER_S, decode, encode
-from fleet.wire.spec import RunSpec
-from fleet.wire.transport import direct, listened, open_session
+from fleet.wire.spec import RunSpec, spec_from_dict
+from fleet.wire.transport import direct, listened, loopback_of, make_config, open_session
 from fleet.world.checkpoint import Checkpointer
 from fleet.world.clock import Clock
 from fleet.world.commands import PAUSE, RESUME, STOP, apply_command
 from fleet.world.cycle import run_ticks
 from fleet.world.gate import TickGate
+from fleet.world.options import OPTIONS, SPEC, admission
 from fleet.world.outbox import cmdlog_message, events_message, obstacle_count, snapshot_every, snapshot_message
 from fleet.world.roster import Roster
 from fleet.world.sim import World
@@ -303,13 +309,6 @@ def percentiles(xs) -> dict:
 
 def main(argv: list[str] | None = None) -> int:
     """`python -m fleet.world.node --spec config.json --listen tcp/127.0.0.1:7447` (world/options.py)."""
-    import json
-    import sys
-
-    from fleet.options import parser
-    from fleet.runtime import stop_on_signals, watch_parent
-    from fleet.wire.spec import spec_from_dict
-    from fleet.world.options import OPTIONS, SPEC
 
     a = parser("fleet-world", __doc__.splitlines()[0], (SPEC, *OPTIONS)).parse_args(argv)
     logging.basicConfig(level=logging.INFO, stream=sys.stderr, format="%(asctime)s %(name)s %(message)s")
@@ -326,8 +325,6 @@ def main(argv: list[str] | None = None) -> int:
 def serve(spec: RunSpec, a, stop: threading.Event) -> dict:
     """Open the world's session (router) and run the world until the end, options ``a`` as
     parsed from world/options.py."""
-    from fleet.wire.transport import make_config
-    from fleet.world.options import admission
 
     conf = make_config("router", listen=[a.listen] if a.listen else None, config_file=a.zenoh_config)
     recorder = _start_recorder(spec, a) if getattr(a, "record", False) else None  # (before the session opens)
@@ -343,10 +340,6 @@ def serve(spec: RunSpec, a, stop: threading.Event) -> dict:
 
 def _start_recorder(spec: RunSpec, a):
     """`fleet world --record`: a monitor process of the world's own, recording to its --out."""
-    import subprocess
-    import sys
-
-    from fleet.wire.transport import loopback_of
 
     if a.zenoh_config is not None:
         raise FleetError("--record with --zenoh-config: run `fleet monitor --record` with the monitor's own "
@@ -365,8 +358,6 @@ def _start_recorder(spec: RunSpec, a):
 
 def _end_recorder(rec) -> None:
     """The world is done: its recorder writes the end of the file, then goes (bounded)."""
-    import signal
-    import subprocess
 
     p, log_file = rec
     try:

@@ -5,6 +5,7 @@ and ``fleet world``. The run's own options (agents, size, approach, ...) come as
 from pathlib import Path
 
 from fleet.options import Option, zenoh_config_option
+from fleet.wire.keys import parse_ids
 
 #: One definition for `fleet world` and `fleet run`.
 AGENT_TIMEOUT = Option("--agent-timeout", float, 2.0,
@@ -35,7 +36,6 @@ def admission(n_agents: int, admit_ids: str):
     or ids as ``parse_ids`` reads them); ConfigError on a bad list."""
     if admit_ids.strip() == "any":
         return lambda aid: True
-    from fleet.wire.keys import parse_ids
 
     extra = frozenset(parse_ids(admit_ids)) if admit_ids.strip() else frozenset()
     return lambda aid: 0 <= aid < n_agents or aid in extra

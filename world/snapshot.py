@@ -3,13 +3,13 @@ mediator and drawing; ``Snapshots``, mixed into ``World``) and each agent's colo
 
 from __future__ import annotations
 
+import colorsys
 import functools
 
 
 @functools.lru_cache(maxsize=1 << 17)
 def colour_of(agent_id: int) -> str:
     """A stable, well-spread colour per agent id (golden-angle hues), as '#rrggbb'."""
-    import colorsys
 
     h = (agent_id * 0.618033988749895) % 1.0
     r, g, b = colorsys.hls_to_rgb(h, 0.5, 0.75)
