@@ -5,6 +5,10 @@ BIN     := $(VENV)/bin
 STAMP   := $(VENV)/.installed
 CORE    := $(VENV)/.core
 ARGS    ?=
+# setuptools warns on every editable install that the checkout's fleet/ folder shares the
+# package's name; the editable finder maps every fleet.* subpackage to its folder, so imports
+# from the checkout's root resolve the same (tests/test_layout.py runs one): silenced here only
+PIP     := PYTHONWARNINGS="ignore:Editable installation" $(BIN)/python -m pip install --quiet --no-compile
 # numpy releases beside the venv's own, for tests/portable (the oldest pyproject allows, and 2.0)
 PORTABLE_NUMPY ?= 1.26.4 2.0.2
 
@@ -15,16 +19,16 @@ help:            ## list the targets
 
 $(BIN)/python:
 	$(PY) -m venv $(VENV)
-	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(PIP) --upgrade pip
 
 # the core alone (the fleet and its dashboard): what `make run` needs
 $(CORE): pyproject.toml | $(BIN)/python
-	$(BIN)/python -m pip install --quiet -e .
+	$(PIP) -e .
 	@touch $(CORE)
 
 # the core and every extra the tests use
 $(STAMP): pyproject.toml | $(BIN)/python
-	$(BIN)/python -m pip install --quiet -e '.[test,plots,rl,record,video,cluster]'
+	$(PIP) -e '.[test,plots,rl,record,video,cluster]'
 	@for v in $(PORTABLE_NUMPY); do [ -d $(VENV)/numpy/$$v/numpy ] || $(BIN)/python -m pip install --quiet \
 	  --target $(VENV)/numpy/$$v numpy==$$v || echo "make: numpy $$v not installed: tests/portable will skip it"; done
 	@touch $(STAMP)
@@ -49,7 +53,7 @@ lint: $(STAMP)   ## ruff: style, and the import bans (zenoh only in process modu
 	$(BIN)/ruff check .
 
 bench: $(STAMP)  ## benchmarks that print figures (not tests), beside the peers they compare with
-	$(BIN)/python -m pip install --quiet -e '.[test,plots,rl,record,video,peers]'
+	$(PIP) -e '.[test,plots,rl,record,video,peers]'
 	$(BIN)/fleet bench $(ARGS)
 
 clean:           ## remove the virtualenv and run outputs

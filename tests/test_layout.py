@@ -160,6 +160,16 @@ def test_every_import_names_the_fleet_package():
         assert not old, f"{f.relative_to(ROOT)} imports {old}: import fleet.{old.pop()}"
 
 
+def test_imports_from_the_checkout_s_root_find_every_room():
+    # the checkout's fleet/ folder (the face) shares the package's name: from the root, the
+    # editable install must still map each fleet.* room to its folder (the Makefile silences
+    # setuptools' warning about it on that ground)
+    code = "import fleet.world.sim, fleet.lab.runs, fleet.wire.arith; print(fleet.world.sim.__file__)"
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60, cwd=ROOT)
+    assert r.returncode == 0, r.stderr
+    assert Path(r.stdout.strip()) == ROOT / "world" / "sim.py"
+
+
 def test_python_dash_m_fleet_is_the_command():
     r = subprocess.run([sys.executable, "-m", "fleet", "--help"], capture_output=True, text=True, timeout=60)
     assert r.returncode == 0 and "experiment" in r.stdout
