@@ -421,7 +421,7 @@ def main(argv: list[str] | None = None, stepper_for=None) -> int:
     except Stopped:
         return 0
     except FleetError as e:
-        sys.stderr.write(f"fleet agent: error: {e}\n")
+        sys.stderr.write(f"fleet: error: {e}\n")
         return 2
     return 0
 

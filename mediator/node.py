@@ -89,7 +89,7 @@ def main(argv: list[str] | None = None) -> int:
         with open_session(conf) as session:
             MediatorNode(session, a.run, stop, Mediator(a.radius, a.min_size, a.stuck_px, a.hold)).run()
     except FleetError as e:
-        sys.stderr.write(f"fleet mediator: error: {e}\n")
+        sys.stderr.write(f"fleet: error: {e}\n")
         return 2
     return 0
 

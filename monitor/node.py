@@ -320,7 +320,7 @@ def main(argv: list[str] | None = None) -> int:
     except Stopped:
         return 0
     except FleetError as e:
-        sys.stderr.write(f"fleet monitor: error: {e}\n")
+        sys.stderr.write(f"fleet: error: {e}\n")
         return 2
     return 0
 

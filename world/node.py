@@ -317,7 +317,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         serve(spec_from_dict(json.loads(a.spec.read_text())), a, stop)
     except (FleetError, OSError, ValueError) as e:
-        sys.stderr.write(f"fleet world: error: {e}\n")
+        sys.stderr.write(f"fleet: error: {e}\n")
         return 2
     return 0
 

@@ -445,7 +445,7 @@ def test_a_bad_zenoh_runtime_variable_exits_2_with_one_error_line(value, msg):
     r = subprocess.run(fleet_cmd("agent", "--connect", "tcp/127.0.0.1:1", "--run", "x", "--id", "0"),
                        capture_output=True, text=True, timeout=60, env={**os.environ, "ZENOH_RUNTIME": value})
     assert r.returncode == 2
-    errors = [line for line in r.stderr.splitlines() if line.startswith("fleet agent: error:")]
+    errors = [line for line in r.stderr.splitlines() if line.startswith("fleet: error:")]
     assert len(errors) == 1 and msg in errors[0], r.stderr[-2000:]
     assert "Traceback" not in r.stderr
 
