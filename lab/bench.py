@@ -32,6 +32,7 @@ import numpy as np
 
 from fleet.lab.bench_table import _machine, _plot, table  # noqa: F401 (table: what `fleet bench` prints)
 from fleet.run.inproc import run_inproc
+from fleet.run.options import check_output_file
 from fleet.wire.errors import ConfigError
 from fleet.wire.spec import RunSpec
 from fleet.wire.world_config import WorldConfig
@@ -333,6 +334,8 @@ def realtime(agents: int, seconds: float, *extra: str) -> dict:
 def run_bench(quick: bool = False, plot: Path | None = None, say=print, baseline: str | None = None) -> dict:
     """Every figure (the module's docstring); with ``baseline`` (another fleet's Python), first
     this build beside that one (``bench_baseline``)."""
+    if plot is not None:
+        check_output_file(Path(plot), "--plot")  # (before minutes of work, not after)
     res: dict = {"machine": _machine()}
     if baseline is not None:
         res["versus_baseline"] = bench_baseline(baseline, quick, say)

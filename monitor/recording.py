@@ -12,7 +12,10 @@ Reading: ``open_recording`` reads a run directory's recording (its segments: ``r
 then ``run-2.mcap``, ... after a monitor restart) once, keeps the small kinds (events, reports,
 commands) and an index of the large ones (snapshots, checkpoints), which it reads on demand by
 time. A file cut short by a crash replays up to its last complete chunk, with a warning; a file
-that is not MCAP, or not a fleet recording, is a RecordingError (one line, exit 2).
+that is not MCAP, or not a fleet recording, is a RecordingError (one line, exit 2), and so is
+one past the reader's bounds (``MAX_MESSAGES`` and the others below, ``MAX_CHUNK_BYTES`` in
+fleet.monitor.segment): a hostile file is refused within seconds, not read into memory or
+time without end.
 
 mcap is an optional extra (``fleet[record]``), imported only here and only when used.
 """
@@ -28,9 +31,11 @@ from pathlib import Path
 
 import msgpack
 
-from fleet.wire.errors import ConfigError, ProtocolError
+from fleet.monitor.segment import RecordingError, Segment, _mcap
+from fleet.wire.errors import ProtocolError
 from fleet.wire.learner_config import n_states_of
-from fleet.wire.messages import SCHEMA_VERSION, decode
+from fleet.wire.messages import MAX_AGENTS, SCHEMA_VERSION, decode
+from fleet.wire.world_config import MAX_OBSTACLES
 
 log = logging.getLogger("fleet.recording")
 
@@ -39,7 +44,6 @@ PROFILE = "fleet"
 #: The layout of a recording (topics, times, metadata); each message carries its own schema version.
 FORMAT = 1
 CHUNK = 512 * 1024
-MAGIC = b"\x89MCAP0\r\n"
 #: The kinds a recording holds, by the last part of their topic.
 KINDS = {"world/config": "config", "world/snapshot": "snapshot", "world/events": "events", "world/cmdlog": "cmdlog",
          "world/done": "done", "report": "report", "checkpoint": "checkpoint"}
@@ -52,18 +56,18 @@ MAX_CHANNELS = 16_384
 #: Seconds between the writer's passes over what arrived.
 WRITE_EVERY = 0.05
 
-
-class RecordingError(ConfigError):
-    """A file that cannot be replayed: not MCAP, not a fleet recording, or unreadable."""
-
-
-def _mcap():
-    try:
-        import mcap.reader  # lazy: an optional extra
-        import mcap.writer  # noqa: F401 (lazy: an optional extra)
-    except ImportError:
-        raise ConfigError("recordings need the record extra: pip install 'fleet[record]'") from None
-    return mcap
+# What a reader takes from a recording at most; past any of these it refuses the recording.
+#: Messages in a recording (all its segments): 1.7 hours of 25 agents (about 160 a second),
+#: 14 minutes of 1,000; read in about 4 s.
+MAX_MESSAGES = 1_000_000
+#: One snapshot's bytes: the largest world's (MAX_AGENTS agents, MAX_OBSTACLES obstacles) is about 40 MB.
+MAX_SNAPSHOT_BYTES = 48 << 20
+#: The bytes of messages kept in memory (reports, and the large kinds of a file cut short).
+MAX_KEPT_BYTES = 512 << 20
+#: The last tick a message may name: the fastest tick rate for the longest run.
+MAX_TICK = 10_000 * 31_536_000
+#: Tick rates a recording may state (WorldConfig's).
+TICK_RATES = (1.0, 10_000.0)
 
 
 def check_available() -> None:
@@ -117,89 +121,6 @@ def _lenient(kind: str, data: bytes, version: int) -> dict:
     return decode(kind, msgpack.packb(m, use_bin_type=True))
 
 
-class _Segment:
-    """One recording file: complete (indexed: large messages read on demand) or cut short."""
-
-    def __init__(self, path: Path) -> None:
-        self.path = path
-        self.complete = False
-        self._f = None
-        self._reader = None
-
-    def open(self):
-        _mcap()
-        from mcap.reader import SeekingReader  # lazy: an optional extra
-
-        self._f = open(self.path, "rb")
-        if self._f.read(8) != MAGIC:
-            self._f.close()
-            raise RecordingError(f"{self.path} is not an MCAP file")
-        self._f.seek(0)
-        self._reader = SeekingReader(self._f)
-        try:
-            summary = self._reader.get_summary()
-            self.complete = summary is not None and len(summary.chunk_indexes) > 0
-        except Exception:  # a file cut short: no summary section
-            self.complete = False
-        return self
-
-    def header_and_records(self):
-        """(header profile, metadata {name: dict}, iterator of (topic, log_time, sequence,
-        publish_time, data), error or None once exhausted) read front to back, stopping at the
-        first record that cannot be read (a file cut short)."""
-        from mcap.records import Channel, Chunk, Header, Message, Metadata  # lazy: an optional extra
-        from mcap.stream_reader import StreamReader, breakup_chunk  # lazy: an optional extra
-
-        self._f.seek(0)
-        stream = StreamReader(self._f, record_size_limit=1 << 30)
-        state = {"profile": None, "meta": {}, "error": None}
-        channels: dict[int, str] = {}
-
-        def records():
-            it = stream.records
-            while True:
-                try:
-                    rec = next(it)
-                except StopIteration:
-                    return
-                except Exception as e:  # truncated or corrupt from here on
-                    state["error"] = f"{type(e).__name__}: {e}"
-                    return
-                if isinstance(rec, Header):
-                    state["profile"] = rec.profile
-                elif isinstance(rec, Metadata):
-                    state["meta"][rec.name] = dict(rec.metadata)
-                elif isinstance(rec, Channel):
-                    channels[rec.id] = rec.topic
-                elif isinstance(rec, Chunk):
-                    try:
-                        inner = breakup_chunk(rec)
-                    except Exception as e:  # a corrupt chunk ends the readable part
-                        state["error"] = f"{type(e).__name__}: {e}"
-                        return
-                    for r in inner:
-                        if isinstance(r, Channel):
-                            channels[r.id] = r.topic
-                        elif isinstance(r, Message) and r.channel_id in channels:
-                            yield channels[r.channel_id], r.log_time, r.sequence, r.publish_time, r.data
-                elif isinstance(rec, Message) and rec.channel_id in channels:
-                    yield channels[rec.channel_id], rec.log_time, rec.sequence, rec.publish_time, rec.data
-
-        return state, records()
-
-    def fetch(self, topic: str, start_ns: int, end_ns: int) -> list[tuple[int, bytes]]:
-        """(log_time, data) of ``topic``'s messages in [start_ns, end_ns], read from the chunks
-        that hold that time only (a complete segment)."""
-        out = []
-        for _, _, msg in self._reader.iter_messages(topics=[topic], starting_at=start_ns, ending_at=end_ns):
-            out.append((msg.log_time, msg.data))
-        return out
-
-    def close(self) -> None:
-        if self._f is not None:
-            self._f.close()
-
-
 class Recording:
     """What a run's recording holds, as of any tick (read by ``open_recording``)."""
 
@@ -220,10 +141,11 @@ class Recording:
         self.wall = array("d")           # when the recorder got each tick's events (s, wall clock)
         self.snapshot_ticks: list[int] = []
         self._snap_where: dict[int, tuple] = {}  # tick -> (segment, log_time) or (None, bytes)
-        self.reports: dict[int, list] = {}       # agent -> [(tick, report)], in tick order
+        self.reports: dict[int, list] = {}       # agent -> [(tick, report's bytes)], in tick order
+        self._report_ticks: dict[int, list] = {}  # agent -> its reports' ticks
         self.checkpoints: dict[int, list] = {}   # agent -> [(tick, where)]
         self.commands: list[tuple[int, dict]] = []
-        self._segments: list[_Segment] = []
+        self._segments: list[Segment] = []
         self._cache: dict[int, dict] = {}
         self._io = threading.Lock()  # one reader of the files at a time (pages' frames and Q-tables)
 
@@ -309,9 +231,12 @@ class Recording:
         """Each agent's last report at or before ``tick``."""
         out = {}
         for aid, rows in self.reports.items():
-            i = bisect.bisect_right([t for t, _ in rows], tick) - 1
+            ticks = self._report_ticks.get(aid)
+            if ticks is None:
+                ticks = self._report_ticks[aid] = [t for t, _ in rows]
+            i = bisect.bisect_right(ticks, tick) - 1
             if i >= 0:
-                out[aid] = rows[i][1]
+                out[aid] = self._decode("report", rows[i][1])  # (checked when the file was read)
         return out
 
     def checkpoint_at(self, aid: int, tick: int) -> dict | None:
@@ -336,9 +261,13 @@ class Recording:
         out = []
         per = max(1, int(round(self.tick_rate)))
         prev_wall = None
-        for end in range(per - 1, min(upto_tick - 1, self.ticks[-1] if self.ticks else -1) + 1, per):
-            i = bisect.bisect_right(self.ticks, end) - 1
-            if i < 0:
+        ticks = self.ticks
+        last = min(upto_tick - 1, ticks[-1] if ticks else -1)
+        # one point per second that ends by ``last`` and holds events (the last of them): the
+        # seconds the events span, not every second up to the last tick (a forged tick is far)
+        for i in range(bisect.bisect_right(ticks, last)):
+            end = ticks[i] // per * per + per - 1
+            if end > last or (i + 1 < len(ticks) and ticks[i + 1] <= end):
                 continue
             col, dist = self.cum["collisions"][i], self.cum["distance"][i]
             w = self.wall[i]
@@ -349,6 +278,8 @@ class Recording:
         return out
 
     def _decode(self, kind: str, data: bytes) -> dict:
+        if kind == "snapshot" and len(data) > 1 << 20:  # (a smaller one cannot hold too many)
+            _check_snapshot_counts(data)
         m = _lenient(kind, data, self.schema)
         if kind == "snapshot":  # what the page draws passes the live view's checks too
             from fleet.monitor.view import check_snapshot  # lazy: only when this feature is on
@@ -366,8 +297,8 @@ class Recording:
 
 def open_recording(path: Path, say=None) -> Recording:
     """Read the recording of a run directory (or one .mcap file). RecordingError if there is
-    none, or it is not a fleet recording; warnings (also passed to ``say``) for a file cut short
-    or written by another schema."""
+    none, it is not a fleet recording or it is past the reader's bounds; warnings (also passed
+    to ``say``) for a file cut short or written by another schema."""
     path = Path(path)
     if path.is_dir():
         files = segments(path)
@@ -379,12 +310,14 @@ def open_recording(path: Path, say=None) -> Recording:
         raise RecordingError(f"no such run directory or recording: {path}")
     rec = Recording()
     rec.paths = files
-    events: dict[int, tuple] = {}
-    reports: dict[int, dict[int, dict]] = {}
+    ev = _Events()
+    reports: dict[int, dict[int, bytes]] = {}
     checkpoints: dict[int, dict[int, tuple]] = {}
     commands = []
+    count = kept = 0
+    kinds: dict[str, str | None] = {}  # topic -> its kind (None: not one a recording holds)
     for n, file in enumerate(files):
-        seg = _Segment(file).open()
+        seg = Segment(file).open()
         rec._segments.append(seg)
         state, records = seg.header_and_records()
         started = False
@@ -393,33 +326,61 @@ def open_recording(path: Path, say=None) -> Recording:
             if not started:
                 _check_fleet(file, state, rec)
                 started = True
-            last_ns = max(last_ns, log_time)
-            kind = kind_of(topic)
+            count += 1
+            if count > MAX_MESSAGES:
+                raise RecordingError(f"{path}: more than {MAX_MESSAGES:,} messages, more than a recording "
+                                     "fleet replays may hold")
+            if log_time > last_ns:
+                last_ns = log_time
+            kind = kinds.get(topic, "?")
+            if kind == "?":
+                kind = kinds[topic] = kind_of(topic) if len(kinds) < 4 * MAX_CHANNELS else None
             if kind is None:
                 continue
             tick = seq  # (the writer puts the tick in ``sequence``)
+            if kind == "snapshot" and len(data) > 1 << 20:  # (a smaller one cannot hold too many)
+                if len(data) > MAX_SNAPSHOT_BYTES:
+                    raise RecordingError(f"{file}: a snapshot of {len(data):,} bytes, over the "
+                                         f"{MAX_SNAPSHOT_BYTES:,} of the largest world")
+                try:
+                    _check_snapshot_counts(data)
+                except ProtocolError as e:
+                    raise RecordingError(f"{file}: {e}") from None
             try:
-                if kind == "snapshot":
-                    rec._snap_where[tick] = (n, log_time) if seg.complete else (None, bytes(data))
-                    continue
-                if kind == "checkpoint":
-                    aid = int(topic.split("/")[1])
-                    checkpoints.setdefault(aid, {})[tick] = (n, log_time) if seg.complete else (None, bytes(data))
-                    continue
-                m = rec._decode(kind, data)
+                if kind in ("snapshot", "checkpoint"):
+                    if seg.complete:
+                        where = (n, log_time)
+                    else:  # (a file cut short: no index to read it from later)
+                        where = (None, bytes(data))
+                        kept += len(data)
+                    if kind == "snapshot":
+                        rec._snap_where[tick] = where
+                    else:
+                        checkpoints.setdefault(int(topic.split("/")[1]), {})[tick] = where
+                else:
+                    m = rec._decode(kind, data)
+                    t = int(m.get("t", 0) or 0)
+                    if not 0 <= t <= MAX_TICK:
+                        raise RecordingError(f"{file}: a {kind} message at tick {t:,}, past the last a run can "
+                                             f"reach ({MAX_TICK:,})")
+                    if kind == "events":
+                        ev.add(t, m, pub / 1e9)  # a tick replayed after a restart: the later one
+                    elif kind == "report":
+                        reports.setdefault(int(topic.split("/")[1]), {})[t] = bytes(data)
+                        kept += len(data)
+                    elif kind == "cmdlog":
+                        commands.append((t, {"cmd": m["cmd"], "reply": m["reply"]}))
+                        kept += len(data)
+                    elif kind == "config":
+                        rec.config = m
+                    elif kind == "done":
+                        rec.done = m
             except (ProtocolError, ValueError, TypeError, KeyError):
                 rec.rejected += 1
                 continue
-            if kind == "events":
-                events[int(m["t"])] = (m, pub / 1e9)  # a tick replayed after a restart: the later one
-            elif kind == "report":
-                reports.setdefault(int(topic.split("/")[1]), {})[int(m["t"])] = m
-            elif kind == "cmdlog":
-                commands.append((int(m["t"]), {"cmd": m["cmd"], "reply": m["reply"]}))
-            elif kind == "config":
-                rec.config = m
-            elif kind == "done":
-                rec.done = m
+            if kept > MAX_KEPT_BYTES:
+                raise RecordingError(f"{path}: more than {MAX_KEPT_BYTES >> 20} MiB of messages to keep, more "
+                                     "than a recording fleet replays may hold")
         if not started:
             _check_fleet(file, state, rec)
         if state["error"] is not None or not seg.complete:
@@ -431,18 +392,10 @@ def open_recording(path: Path, say=None) -> Recording:
                 rec.summary = json.loads(state["meta"]["summary"].get("json", "null"))
             except ValueError:
                 rec.rejected += 1
-    if not events and not rec._snap_where:
+    if not ev.ticks and not rec._snap_where:
         raise RecordingError(f"{path}: the recording holds no tick of the run")
-    for t in sorted(events):
-        m, wall = events[t]
-        prev = len(rec.ticks) - 1
-        rec.ticks.append(t)
-        for k, v in (("collisions", len(m["col"])), ("leaves", len(m["left"])),
-                     ("distance", float(m["step"]) * len(m["mv"]))):
-            rec.cum[k].append((rec.cum[k][prev] if prev >= 0 else 0.0) + v)
-        for k in rec.last:
-            rec.last[k].append(int(m.get(k, 0) or 0))
-        rec.wall.append(wall)
+    _check_span(path, rec, ev)
+    ev.into(rec)
     rec.snapshot_ticks = sorted(rec._snap_where)
     rec.reports = {a: sorted(r.items()) for a, r in reports.items()}
     rec.checkpoints = {a: sorted(c.items()) for a, c in checkpoints.items()}
@@ -452,6 +405,79 @@ def open_recording(path: Path, say=None) -> Recording:
         if say is not None:
             say(f"warning: {w}")
     return rec
+
+
+class _Events:
+    """A recording's events as read: the few figures of each tick, in flat arrays (a tick read
+    twice, after a monitor's restart: the later one)."""
+
+    def __init__(self) -> None:
+        self.ticks = array("q")
+        self.sums = {k: array("d") for k in ("collisions", "leaves", "distance")}
+        self.last = {k: array("q") for k in ("late", "miss", "alive", "obs", "rej")}
+        self.wall = array("d")
+
+    def add(self, t: int, m: dict, wall: float) -> None:
+        self.ticks.append(t)
+        self.sums["collisions"].append(len(m["col"]))
+        self.sums["leaves"].append(len(m["left"]))
+        self.sums["distance"].append(float(m["step"]) * len(m["mv"]))
+        for k, v in self.last.items():
+            v.append(min(int(m.get(k, 0) or 0), 1 << 62))
+        self.wall.append(wall)
+
+    def into(self, rec: Recording) -> None:
+        """The running totals by tick (each tick once, its last reading) into ``rec``."""
+        ticks = self.ticks
+        order = range(len(ticks))
+        if any(ticks[i] >= ticks[i + 1] for i in range(len(ticks) - 1)):  # (a restart: rare)
+            latest = {t: i for i, t in enumerate(ticks)}
+            order = [latest[t] for t in sorted(latest)]
+        total = dict.fromkeys(self.sums, 0.0)
+        for i in order:
+            rec.ticks.append(ticks[i])
+            for k, v in self.sums.items():
+                total[k] += v[i]
+                rec.cum[k].append(total[k])
+            for k, v in self.last.items():
+                rec.last[k].append(v[i])
+            rec.wall.append(self.wall[i])
+
+
+def _check_span(path: Path, rec: Recording, ev: _Events) -> None:
+    """RecordingError if a message names a tick past the end of the run its config describes
+    (its duration, and a second more), or past MAX_TICK without a config."""
+    last = max(max(ev.ticks, default=0), max(rec._snap_where, default=0))
+    cfg = rec.config or {}
+    try:
+        end = float(cfg["duration"]) * rec.tick_rate + rec.tick_rate
+    except (KeyError, TypeError, ValueError):
+        end = MAX_TICK
+    if last > end:
+        raise RecordingError(f"{path}: a message at tick {last:,}, past the run's end (tick {end:,.0f})")
+
+
+def _check_snapshot_counts(data: bytes) -> None:
+    """ProtocolError if a snapshot's lists of agents or obstacles are longer than a world's,
+    read from the msgpack headers (nothing decoded: a forged million agents costs no memory)."""
+    u = msgpack.Unpacker(max_buffer_size=len(data) + 1)
+    u.feed(data)
+    try:
+        for _ in range(u.read_map_header()):
+            key = u.unpack()
+            if key not in ("agents", "obstacles"):
+                u.skip()
+                continue
+            most = MAX_AGENTS if key == "agents" else MAX_OBSTACLES
+            for _ in range(u.read_map_header()):
+                u.skip()  # (the list's name)
+                n = u.read_array_header()
+                if n > most:
+                    raise ProtocolError(f"snapshot: {n:,} {key}, more than a world holds ({most:,})")
+                for _ in range(n):
+                    u.skip()
+    except (ValueError, msgpack.UnpackException, msgpack.ExtraData) as e:
+        raise ProtocolError(f"snapshot: {type(e).__name__}") from None
 
 
 def _check_fleet(file: Path, state: dict, rec: Recording) -> None:
@@ -464,6 +490,9 @@ def _check_fleet(file: Path, state: dict, rec: Recording) -> None:
         rec.schema = int(meta.get("schema", SCHEMA_VERSION))
     except ValueError:
         raise RecordingError(f"{file}: its fleet metadata is unreadable") from None
+    lo, hi = TICK_RATES
+    if not lo <= rec.tick_rate <= hi:  # (NaN fails it too)
+        raise RecordingError(f"{file}: a tick rate of {rec.tick_rate:g} a second (a run's is {lo:g} to {hi:g})")
     if not rec.meta:
         rec.meta = meta
         if rec.schema != SCHEMA_VERSION:

@@ -109,6 +109,24 @@ RUN = (
 )
 
 
+def check_output_file(path: Path, option: str) -> None:
+    """ConfigError (one line) unless ``path`` names a file this process can write (a new one,
+    its folders made, or a regular file), tried before any work is done (a new file is left
+    empty, for the work to fill)."""
+    if str(path) in ("", "."):
+        raise ConfigError(f"{option} needs a file name")
+    if path.is_dir():
+        raise ConfigError(f"{option} {path} is a directory: name a file in it")
+    if path.exists() and not path.is_file():
+        raise ConfigError(f"{option} {path}: not a regular file")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with open(path, "ab"):  # (appends nothing: an existing file is kept until the work replaces it)
+            pass
+    except OSError as e:
+        raise ConfigError(f"{option} {path}: cannot write it ({e.strerror or e})") from None
+
+
 def spec_of(v: dict, transport: str = "zenoh"):
     """The RunSpec of ``SPEC``'s values (by dest); ConfigError if a value is bad."""
 

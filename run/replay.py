@@ -21,6 +21,7 @@ import numpy as np
 from fleet.monitor.dashboard import Dashboard
 from fleet.monitor.recording import Recording, open_recording
 from fleet.monitor.replay import ReplayView
+from fleet.run.options import check_output_file
 from fleet.wire.errors import ConfigError
 from fleet.world.render import draw_agents, draw_obstacles
 
@@ -52,6 +53,10 @@ def serve_replay(run_dir: Path, stop: threading.Event, port: int = 0, host: str 
         rec.close()
 
 
+#: The most frames one video holds (11 hours at 25 fps): past it, --from/--to say which part.
+MAX_FRAMES = 1_000_000
+
+
 def frame_ticks(rec: Recording, fps: float, start: float, end: float) -> list[int]:
     """The tick each video frame shows: frames at ``start + i / fps`` for ``(end - start) * fps``
     frames, each the world as of that simulated time."""
@@ -72,6 +77,8 @@ def make_video(run_dir: Path, out: Path, fps: float = 25.0, start: float | None 
         raise ConfigError(f"--fps must be 1 to 240, got {fps:g}")
     if not (math.isfinite(scale) and 0.05 <= scale <= 4):
         raise ConfigError(f"--scale must be 0.05 to 4, got {scale:g}")
+    out = Path(out)
+    check_output_file(out, "--out")
     rec = open_recording(run_dir, say=_say)
     try:
         start = 0.0 if start is None else start
@@ -80,6 +87,9 @@ def make_video(run_dir: Path, out: Path, fps: float = 25.0, start: float | None 
             raise ConfigError(f"--from {start:g} --to {end:g}: need 0 <= from < to")
         if end > rec.duration + 1e-9:
             raise ConfigError(f"--to {end:g} is past the recording's end ({rec.duration:.1f} s)")
+        if (end - start) * fps > MAX_FRAMES:
+            raise ConfigError(f"--from {start:g} --to {end:g} at {fps:g} fps is {(end - start) * fps:,.0f} frames, "
+                              f"more than a video holds ({MAX_FRAMES:,}): choose a part with --from and --to")
         ticks = frame_ticks(rec, fps, start, end)
         if not ticks:
             raise ConfigError(f"--from {start:g} --to {end:g} at {fps:g} fps is no frame")
@@ -89,7 +99,6 @@ def make_video(run_dir: Path, out: Path, fps: float = 25.0, start: float | None 
             raise ConfigError(f"{run_dir}: the recording holds no snapshot of the world")
         w, h = (max(2, int(round(v * scale))) for v in first_snap["size"])
         w, h = w + w % 2, h + h % 2  # H.264 in yuv420p wants even sides
-        out = Path(out)
         out.parent.mkdir(parents=True, exist_ok=True)
         writer = imageio_ffmpeg.write_frames(str(out), (w, h), fps=fps, codec="libx264", macro_block_size=2,
                                              pix_fmt_out="yuv420p", quality=7, ffmpeg_log_level="error")

@@ -15,10 +15,13 @@ from dataclasses import dataclass
 
 from fleet.wire.arith import directions_of
 from fleet.wire.errors import ConfigError
+from fleet.wire.messages import MAX_AGENTS
 
 #: Largest environment side we accept, in pixels: far beyond any experiment, small enough
 #: that a typo (an extra zero or three) is caught instead of allocating a huge border.
 MAX_SIDE = 100_000
+#: The most obstacles a world holds (the most agents: the contract's MAX_AGENTS).
+MAX_OBSTACLES = 1_000_000
 
 #: What the sensor's distances run to (docs/paper.md, interpretation 14).
 DISTANCES = ("centre", "surface")
@@ -85,7 +88,7 @@ class WorldConfig:
             v = getattr(self, name)
             if not isinstance(v, int) or isinstance(v, bool) or v < 0:
                 raise ConfigError(f"{name} must be a non-negative integer, got {v!r}")
-        if self.n_obstacles > 1_000_000 or self.n_agents > 100_000:
+        if self.n_obstacles > MAX_OBSTACLES or self.n_agents > MAX_AGENTS:
             raise ConfigError(f"too many objects: {self.n_obstacles} obstacles, {self.n_agents} agents")
         most = int(self.width * self.height // (self.agent_size * self.agent_size))
         if self.n_agents > most:

@@ -36,7 +36,8 @@ def _table(t, value):
 def write_run(path, ticks=500, every=12, bad=0, close=True, chunk=4096):
     rec = Recorder(path, "r1", 125.0, chunk_size=chunk)
     rec.put("world/config", encode("config", world={"tick_rate": 125.0, "agent_size": 10.0},
-                                   learner={"approach": "cardinal"}, clock="lockstep", run="r1", duration=4.0), 0)
+                                   learner={"approach": "cardinal"}, clock="lockstep", run="r1",
+                                   duration=max(4.0, ticks / 125)), 0)
     for t in range(ticks):
         rec.put("world/events", _events(t, collided=[1] if t % 10 == 0 else []))
         if (t + 1) % every == 0:
