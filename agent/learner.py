@@ -15,8 +15,9 @@ from collections import namedtuple
 from fleet.agent.encoders import AngleDistanceEncoder, Motion, _relative, _step, distance_reward, encoder_of
 from fleet.agent.qtable import QTable
 from fleet.wire.actions import ACTIONS, KEEP_GOING, N_ACTIONS, WAIT
-from fleet.wire.errors import ConfigError
+from fleet.wire.errors import ConfigError, LearnerError
 from fleet.wire.learner_config import LearnerConfig, greedy_order
+from fleet.wire.messages import MAX_REWARD
 
 
 def agent_rng(seed: int, agent_id: int) -> random.Random:
@@ -193,9 +194,54 @@ def learner_class(name: str):
 def build_learner(world: dict, config: LearnerConfig, agent_id: int) -> SarsaLearner:
     """The learner of agent ``agent_id`` in a world of configuration ``world`` (the world's
     ``config`` reply, or ``WorldConfig.to_dict()``): its body's motion and sensor range, and
-    its own generator from the root seed. Every runner makes its learners here."""
-    return learner_class(config.learner)(config, Motion(float(world["speed"]), float(world["turn_deg"])),
-                                         agent_rng(int(world["seed"]), agent_id), float(world["sensor_range"]))
+    its own generator from the root seed. Every runner makes its learners here; a plug-in
+    comes held by a PluginGuard."""
+    cls = learner_class(config.learner)
+    learner = cls(config, Motion(float(world["speed"]), float(world["turn_deg"])),
+                  agent_rng(int(world["seed"]), agent_id), float(world["sensor_range"]))
+    return learner if cls in LEARNERS.values() else PluginGuard(learner, config.learner, agent_id)
+
+
+class PluginGuard:
+    """A plug-in learner held to what every learner answers: its ``step`` must return a
+    Decision whose action is one of the four, whose reward is finite within MAX_REWARD and
+    whose state is an index of its table. Anything else, or an exception, is a LearnerError
+    of one line naming the agent, the plug-in and the step (its process stops with it, instead
+    of a traceback a decision). The rest of the learner (its table, steps, generator) is the
+    plug-in's own."""
+
+    def __init__(self, inner, name: str, agent_id: int) -> None:
+        object.__setattr__(self, "_inner", inner)
+        object.__setattr__(self, "_name", name)
+        object.__setattr__(self, "_aid", agent_id)
+
+    def step(self, *scan) -> Decision:
+        inner = self._inner
+        try:
+            dec = inner.step(*scan)
+            a, r, s = dec.action, dec.reward, dec.state
+        except Exception as e:  # a plug-in may raise anything: one line, not a traceback
+            raise self._failed(f"{type(e).__name__}: {e}") from None
+        q = getattr(inner, "q", None)
+        most = q.n_states if q is not None and hasattr(q, "n_states") else 1 << 31
+        if not (type(a) is int and a in ACTIONS):
+            raise self._failed(f"action {a!r} is not one of {list(ACTIONS)}")
+        if not (isinstance(r, (int, float)) and math.isfinite(r) and -MAX_REWARD <= r <= MAX_REWARD):
+            raise self._failed(f"reward {r!r} is not a finite number within {MAX_REWARD:g}")
+        if not (type(s) is int and 0 <= s < most):
+            raise self._failed(f"state {s!r} is not an index of its table (0 to {most - 1})")
+        return dec
+
+    def _failed(self, what: str) -> LearnerError:
+        steps = getattr(self._inner, "steps", "?")
+        return LearnerError(f"agent {self._aid}: the plug-in learner {self._name} failed at step {steps}: "
+                            f"{what[:200]}")
+
+    def __getattr__(self, name):
+        return getattr(self._inner, name)
+
+    def __setattr__(self, name, value) -> None:
+        setattr(self._inner, name, value)
 
 
 def load_initial(learner: SarsaLearner, path) -> dict | None:

@@ -26,7 +26,7 @@ from fleet.agent.learner import LEARNERS, build_learner, load_initial
 from fleet.agent.negotiation import AdviceBoard, Intent, cell_of, decide, listen_cells, near
 from fleet.agent.qtable import QTable
 from fleet.runtime import peak_rss_mb, quiet_gc
-from fleet.wire.errors import ConfigError, ProtocolError, QTableError
+from fleet.wire.errors import ConfigError, LearnerError, ProtocolError, QTableError
 from fleet.wire.keys import Keys, is_host_id
 from fleet.wire.learner_config import LearnerConfig
 from fleet.wire.messages import FLAG_RESPAWNED, Advice, decode, encode, ends_this_run
@@ -86,6 +86,7 @@ class LearnerNode:
                                                                                           cfg["world"])
         self.feed = HostFeed(self.slots)
         self.rejected = 0
+        self.failure: str | None = None  # a learner's failure (LearnerError): the process stops with it
         self.neg = self.book = None
         if self.config.negotiate:  # agent-to-agent negotiation (agent/negotiation.py)
             from fleet.agent.negotiation import IntentBook, Negotiator  # lazy: kept off the lean agent process
@@ -148,11 +149,12 @@ class LearnerNode:
             if "o" not in m:
                 self.rejected += 1  # no count of obstacles: not a scan this learner can read
                 return
-            self.last_tick = t
-            dec = slot.learner.step(m["b"], m["d"], m["o"])
-        else:
-            self.last_tick = t
-            dec = slot.learner.step(m["b"], m["d"])
+        self.last_tick = t
+        try:
+            dec = slot.learner.step(m["b"], m["d"], m["o"]) if self.second_sensor else slot.learner.step(m["b"], m["d"])
+        except LearnerError as e:
+            self._fail(e)
+            return
         if self.neg is None:
             a = decide(dec.action, slot.id, t, self.board, self.wait_enabled)
             self.act_pub.put(encode("act", t=t, a=a, r=dec.reward, s=dec.state))
@@ -180,6 +182,12 @@ class LearnerNode:
         # the cells for the next tick's intents, declared before the act (agent/negotiation.py)
         self._listen(listen_cells(pose, (it.nx, it.ny), neg.radius, neg.speed, cfg.cell_size))
         self.act_pub.put(encode("act", t=t, a=a, r=dec.reward, s=dec.state))
+
+    def _fail(self, e: LearnerError) -> None:
+        """A learner failed: no more decisions; the process stops and says why (once)."""
+        if self.failure is None:
+            self.failure = str(e)
+        self.stop.set()
 
     def _listen(self, want: set) -> None:
         """Listen to the cells of ``want``; drop the others (only the ones that change)."""
@@ -222,7 +230,11 @@ class LearnerNode:
         ok = self.feed.fresh(m)
         self.rejected += ok.count(False)  # not ours, or a stale, repeated or absurdly future tick
         ids, counts, fb, fd, obs = self.stepper.scans(m, ok)
-        acts, rewards, states = self.stepper.step(ids, counts, fb, fd, obs)
+        try:
+            acts, rewards, states = self.stepper.step(ids, counts, fb, fd, obs)
+        except LearnerError as e:
+            self._fail(e)
+            return
         if self.board is not None and self.board.advice is not None:
             t, board, wait = m["t"], self.board, self.wait_enabled
             acts = [decide(a, aid, t, board, wait) for aid, a in zip(ids, acts)]
@@ -390,7 +402,12 @@ def main(argv: list[str] | None = None, stepper_for=None) -> int:
     learners with numpy; here (the lean process) they are stepped one by one."""
     from fleet.agent.options import OPTIONS  # lazy: kept off the lean agent process
     from fleet.options import parser  # lazy: kept off the lean agent process
-    from fleet.runtime import stop_on_signals, watch_parent  # lazy: kept off the lean agent process
+    from fleet.runtime import (  # lazy: kept off the lean agent process
+        exit_if_stuck,
+        stop_on_signals,
+        stuck_after,
+        watch_parent,  # lazy: kept off the lean agent process
+    )
     from fleet.wire.errors import FleetError, Stopped  # lazy: kept off the lean agent process
     from fleet.wire.keys import parse_ids  # lazy: kept off the lean agent process
     from fleet.wire.transport import make_config, open_session  # lazy: kept off the lean agent process
@@ -401,6 +418,7 @@ def main(argv: list[str] | None = None, stepper_for=None) -> int:
         return 2 if e.code else 0
     stop = stop_on_signals()
     watch_parent(stop)
+    exit_if_stuck(stop, stuck_after())  # (a plug-in stuck in a callback cannot keep the process alive)
     try:
         if (a.id is None) == (a.ids is None):
             raise ConfigError("give either --id N (one learner) or --ids RANGE (a learner host)")
@@ -416,8 +434,12 @@ def main(argv: list[str] | None = None, stepper_for=None) -> int:
         conf = make_config("client", connect=a.connect, config_file=a.zenoh_config, connect_timeout=a.connect_timeout)
         with open_session(conf) as session:
             overrides = {"learner": a.learner} if a.learner else None
-            LearnerNode(session, a.run, ids, host, a.checkpoint_dir, stop, overrides, a.config_timeout, resume=a.resume,
-                        initial=a.initial, stepper=make).run()
+            node = LearnerNode(session, a.run, ids, host, a.checkpoint_dir, stop, overrides, a.config_timeout,
+                               resume=a.resume, initial=a.initial, stepper=make)
+            node.run()
+        if node.failure is not None:
+            sys.stderr.write(f"fleet: error: {node.failure}\n")
+            return 2
     except Stopped:
         return 0
     except FleetError as e:

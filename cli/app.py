@@ -14,7 +14,7 @@ import typer
 
 from fleet.options import Option
 from fleet.run.options import check_choices
-from fleet.runtime import json_text
+from fleet.runtime import interrupt_if_stuck, json_text, stuck_after
 from fleet.wire.errors import FleetError
 
 app = typer.Typer(
@@ -92,6 +92,7 @@ def _stop_event() -> threading.Event:
 
     signal.signal(signal.SIGINT, handler)
     signal.signal(signal.SIGTERM, handler)
+    interrupt_if_stuck(stop, stuck_after())  # (a plug-in stuck in its step: the second signal, sent for us)
     return stop
 
 

@@ -43,6 +43,8 @@ def main(argv: list[str] | None = None) -> None:
     except UsageError as e:
         sys.stderr.write(f"fleet: error: {' '.join(e.format_message().split())}\n")
         sys.exit(2)
+    if rv == 130:  # (typer's own answer to a KeyboardInterrupt it caught: silent)
+        sys.stderr.write("fleet: interrupted\n")
     sys.exit(rv if isinstance(rv, int) else 0)
 
 

@@ -20,6 +20,54 @@ def stop_on_signals():
     return stop
 
 
+def stuck_after(default: float = 30.0) -> float:
+    """Seconds a stopping process may take before it is forced (exit_if_stuck,
+    interrupt_if_stuck): ``default``, or FLEET_STUCK_S (1-600) where a test wants it shorter."""
+    try:
+        v = float(os.environ.get("FLEET_STUCK_S", default))
+    except ValueError:
+        return default
+    return v if 1.0 <= v <= 600.0 else default
+
+
+def exit_if_stuck(stop, grace: float, code: int = 3) -> None:
+    """Once ``stop`` is set, give the process ``grace`` seconds to end by itself; then say so
+    on stderr and exit with ``code`` at once (os._exit: a thread stuck in a callback, in code
+    that is not fleet's, cannot hold it). A daemon thread: a clean exit does not wait for it."""
+    import sys  # lazy: kept off the lean agent process
+    import threading  # lazy: kept off the lean agent process
+    import time  # lazy: kept off the lean agent process
+
+    def watch() -> None:
+        stop.wait()
+        time.sleep(grace)
+        sys.stderr.write(f"fleet: error: still running {grace:g} s after it was told to stop (a learner stuck "
+                         "in its step?): exiting\n")
+        sys.stderr.flush()
+        os._exit(code)
+
+    threading.Thread(target=watch, name="exit-if-stuck", daemon=True).start()
+
+
+def interrupt_if_stuck(stop, grace: float) -> None:
+    """Once ``stop`` is set, give the main thread ``grace`` seconds to end the run; then
+    interrupt it with SIGINT (delivered to that thread, so that a sleep or a loop in a plug-in
+    is broken into and its handler raises KeyboardInterrupt: the run's ``finally`` still writes
+    what it has)."""
+    import signal  # lazy: kept off the lean agent process
+    import threading  # lazy: kept off the lean agent process
+    import time  # lazy: kept off the lean agent process
+
+    main = threading.main_thread().ident
+
+    def watch() -> None:
+        stop.wait()
+        time.sleep(grace)
+        signal.pthread_kill(main, signal.SIGINT)
+
+    threading.Thread(target=watch, name="interrupt-if-stuck", daemon=True).start()
+
+
 def watch_parent(stop, every: float = 0.5) -> None:
     """If started by `fleet run` (FLEET_PARENT_PID set), set ``stop`` once that supervisor is
     gone (even killed with SIGKILL): a fleet's processes never outlive it."""

@@ -142,8 +142,8 @@ class Fleet:
                 continue  # running, or it exited cleanly (told to stop by the world's done)
             if name in ("monitor", "world") and p.returncode > 0:
                 continue  # it failed by itself (bad configuration): run_fleet reports that
-            if p.returncode == 2:  # it refused its input: a restart would refuse it again
-                raise RunError(f"{name} refused to run (exit 2): {self.last_line(name)}")
+            if p.returncode == 2:  # it refused its input, or its learner failed: a restart would again
+                raise RunError(f"{name} stopped (exit 2): {self.last_line(name).removeprefix('fleet: error: ')}")
             if name not in self._pending:
                 n = self._failures.get(name, 0)
                 if n >= MAX_RESTARTS:

@@ -25,5 +25,10 @@ class RunError(FleetError):
     """The run itself failed (a process crashed, no summary): exit code 1."""
 
 
+class LearnerError(RunError):
+    """A learner failed: a plug-in raised, or answered what no learner may (an action that is
+    not one, a reward or state out of bounds). Its process stops with this one line."""
+
+
 class Stopped(FleetError):
     """Asked to stop (SIGINT/SIGTERM) before there was anything to do: a clean exit, code 0."""
