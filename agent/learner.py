@@ -249,8 +249,8 @@ def load_initial(learner: SarsaLearner, path) -> dict | None:
     (None: no file). QTableError if the file is corrupt or does not fit the learner."""
     from pathlib import Path  # lazy: kept off the lean agent process
 
-    if path is None or not Path(path).exists():
-        return None
+    if path is None or not (Path(path).exists() or Path(path).is_symlink()):
+        return None  # (a dangling link is not "no table": QTable.load says what it is)
     learner.q, meta = QTable.load(path, learner.config.approach, learner.encoder.n_states)
     return meta
 
@@ -265,7 +265,7 @@ def check_initial_tables(directory, config: LearnerConfig, ids, sensor_range: fl
     found = 0
     for aid in ids:
         path = Path(directory) / f"agent-{aid}.qtable"
-        if path.exists():
+        if path.exists() or path.is_symlink():
             QTable.load(path, config.approach, n_states)
             found += 1
     return found

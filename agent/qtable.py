@@ -26,6 +26,8 @@ except ImportError:  # pragma: no cover - other interpreters, Python 3.12+ (_sha
     except ImportError:
         from hashlib import sha256
 
+#: The largest Q-table file read (65,536 states: about 3 MB).
+MAX_QTABLE_BYTES = 16 << 20
 FORMAT = "fleet.qtable"
 VERSION = 1
 
@@ -95,8 +97,15 @@ class QTable:
     @classmethod
     def load(cls, path: str | os.PathLike, approach: str | None = None,
              n_states: int | None = None) -> tuple["QTable", dict]:
+        p = Path(path)
         try:
-            data = Path(path).read_bytes()
+            if not p.is_file():  # (a FIFO would block, /dev/zero never end, a dangling link is no table)
+                what = "a link to nothing" if p.is_symlink() and not p.exists() else "not a regular file"
+                raise QTableError(f"cannot read Q-table {str(path)!r}: {what}")
+            with open(p, "rb") as f:
+                data = f.read(MAX_QTABLE_BYTES + 1)
         except OSError as e:
             raise QTableError(f"cannot read Q-table {str(path)!r}: {e.strerror}") from None
+        if len(data) > MAX_QTABLE_BYTES:
+            raise QTableError(f"cannot read Q-table {str(path)!r}: larger than {MAX_QTABLE_BYTES >> 20} MiB")
         return cls.from_bytes(data, approach, n_states, where=str(path))

@@ -23,6 +23,9 @@ from typing import Callable
 
 from fleet.wire.errors import ConfigError, RunError
 
+#: Dask's configuration for the HTTP servers its scheduler and workers always start: no routes.
+NO_HTTP_ROUTES = {"distributed.scheduler.http.routes": [], "distributed.worker.http.routes": []}
+
 log = logging.getLogger("fleet.executors")
 
 EXECUTORS = ("local", "dask")
@@ -115,6 +118,7 @@ class DaskExecutor:
             _check_scheduler(scheduler)
             _check_tls(scheduler, tls or {})
         try:
+            import dask  # lazy: an optional extra
             import distributed  # lazy: an optional extra
         except ImportError:
             raise ConfigError("--executor dask needs the cluster extra: pip install 'fleet[cluster]'") from None
@@ -125,9 +129,13 @@ class DaskExecutor:
             logging.getLogger(name).setLevel(logging.CRITICAL)
         if scheduler is None:
             security = _temporary_security()
-            self.cluster = distributed.LocalCluster(
-                n_workers=jobs, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None,
-                protocol="tls" if security is not None else "tcp", security=security, silence_logs=logging.ERROR)
+            # Dask's nodes always serve HTTP (dashboard_address=None means port 8787, not none): no
+            # dashboard, no routes (every request a 404), on a free port of the loopback
+            with dask.config.set(NO_HTTP_ROUTES):
+                self.cluster = distributed.LocalCluster(
+                    n_workers=jobs, threads_per_worker=1, processes=True, host="127.0.0.1",
+                    dashboard_address="127.0.0.1:0", scheduler_kwargs={"dashboard": False},
+                    protocol="tls" if security is not None else "tcp", security=security, silence_logs=logging.ERROR)
             self.client = distributed.Client(self.cluster, security=security)
         else:
             _check_scheduler(scheduler)

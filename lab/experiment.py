@@ -320,8 +320,10 @@ def load_results(out: Path, names: list[str]) -> list[dict]:
                     summary = json.loads((d / "summary.json").read_text())
                     with open(d / "series.csv", newline="") as f:
                         series = [{k: float(v) for k, v in row.items()} for row in csv.DictReader(f)]
-                except (OSError, ValueError) as e:
-                    raise ConfigError(f"cannot read the run in {d}: {e}") from None
+                except (OSError, ValueError, RecursionError) as e:
+                    raise ConfigError(f"cannot read the run in {d}: {type(e).__name__}: {str(e)[:200]}") from None
+                if not isinstance(summary, dict):
+                    raise ConfigError(f"cannot read the run in {d}: its summary.json is not a run's summary")
                 results.append({"experiment": name, "condition": cond.name, "seed": int(d.name.split("-")[1]),
                                 "summary": summary, "series": series})
     if not results:

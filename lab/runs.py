@@ -84,6 +84,10 @@ def run_hash(w: dict) -> str:
     return hashlib.sha256(f"{__version__}\n{_config_key(w)}".encode()).hexdigest()[:24]
 
 
+#: The largest result file a store reads (a run's summary and per-second series: tens of KB).
+MAX_RESULT_BYTES = 64 << 20
+
+
 class ResultStore:
     """One JSON file per finished run, ``<dir>/<run hash>.json``, written whole or not at all
     (after the run's files): what a sweep or an experiment started again does not run again."""
@@ -94,12 +98,24 @@ class ResultStore:
     def path(self, key: str) -> Path:
         return self.dir / f"{key}.json"
 
-    def load(self, key: str) -> dict | None:
+    def load(self, key: str, job: dict | None = None) -> dict | None:
+        """The stored result of run ``key`` (for ``job``: only if it names the same experiment,
+        condition and seed); None if missing, unreadable or not that run's (it runs again)."""
+        p = self.path(key)
         try:
-            r = json.loads(self.path(key).read_text())
-        except (OSError, ValueError):
-            return None  # missing, or unreadable (then it runs again)
-        return r if isinstance(r, dict) and r.get("key") == key and "summary" in r and "series" in r else None
+            if not p.is_file() or p.stat().st_size > MAX_RESULT_BYTES:
+                return None
+            r = json.loads(p.read_text())
+        except (OSError, ValueError, RecursionError):
+            return None
+        if not (isinstance(r, dict) and r.get("key") == key and isinstance(r.get("summary"), dict)
+                and isinstance(r.get("series"), list) and all(isinstance(row, dict) for row in r["series"])):
+            return None
+        if job is not None:
+            cond = job["condition"]
+            if (r.get("experiment"), r.get("condition"), r.get("seed")) != (cond.experiment, cond.name, job["seed"]):
+                return None  # (a file named for one run that holds another's)
+        return r
 
     def save(self, key: str, result: dict) -> None:
 
@@ -143,7 +159,7 @@ def run_work(work: list[dict], jobs: int = 1, label: str = "experiments", execut
     results: dict[str, dict] = {}
     todo: dict[str, dict] = {}
     for k, w in first.items():
-        old = store.load(k) if (store is not None and resume) else None
+        old = store.load(k, w) if (store is not None and resume) else None
         if old is not None and (Path(w["out"]) / "summary.json").exists():
             results[k] = old
             continue

@@ -45,6 +45,9 @@ FIGURES = ("collisions_per_distance", "collisions", "distance", "leaves", "mean_
 
 DURATION, QUICK_DURATION = 300.0, 30.0
 BOOTSTRAP = 2000
+#: The most points a grid may have, and the most bytes a grid file may hold.
+MAX_POINTS = 10_000
+MAX_GRID_BYTES = 256 << 10
 
 
 def sweepable() -> dict:
@@ -117,15 +120,21 @@ def load_grid(path: Path) -> dict:
     """A grid from a TOML (``alpha = [0.5, 1.0]``) or JSON (``{"alpha": [0.5, 1.0]}``) file; a
     single value is a list of one."""
     try:
-        raw = path.read_bytes()
+        if not path.is_file():  # (a FIFO would block, /dev/zero never end)
+            raise ConfigError(f"grid file {path}: not a regular file")
+        with open(path, "rb") as f:
+            raw = f.read(MAX_GRID_BYTES + 1)
     except OSError as e:
         raise ConfigError(f"grid file {path}: {e.strerror or e}") from None
+    if len(raw) > MAX_GRID_BYTES:
+        raise ConfigError(f"grid file {path}: larger than {MAX_GRID_BYTES >> 10} KiB")
     try:
         if path.suffix.lower() == ".toml":
-
             data = tomllib.loads(raw.decode())
         else:
             data = json.loads(raw)
+    except RecursionError:
+        raise ConfigError(f"grid file {path}: nested too deep") from None
     except (ValueError, UnicodeDecodeError) as e:
         raise ConfigError(f"grid file {path}: not valid {'TOML' if path.suffix.lower() == '.toml' else 'JSON'} "
                           f"({str(e).splitlines()[0][:120]})") from None
@@ -158,7 +167,11 @@ def label(dest: str) -> str:
 
 
 def points(grid: dict) -> list[dict]:
-    """Every point of the grid ({dest: value}), the last parameter varying fastest."""
+    """Every point of the grid ({dest: value}), the last parameter varying fastest; ConfigError
+    past MAX_POINTS."""
+    n = math.prod(len(v) for v in grid.values())  # portable: integers
+    if n > MAX_POINTS:
+        raise ConfigError(f"grid: {n:,} points, more than a sweep runs ({MAX_POINTS:,}): sweep fewer values")
     names = list(grid)
     return [dict(zip(names, combo)) for combo in itertools.product(*(grid[n] for n in names))]
 

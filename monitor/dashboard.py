@@ -239,7 +239,7 @@ class Dashboard:
                 try:
                     m = json.loads(msg.data)
                     kind = m["type"]
-                except (ValueError, KeyError, TypeError):
+                except (ValueError, KeyError, TypeError, RecursionError):  # (30,000 nested lists: RecursionError)
                     self.bad_messages += 1
                     continue
                 if kind == "ack":  # the page drew the last frame: it may have the next

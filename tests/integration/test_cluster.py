@@ -196,3 +196,35 @@ def test_a_sweep_that_loses_its_scheduler_stops_in_one_line_and_resumes_on_a_new
     meta = json.loads(r.stdout)["meta"]
     assert (meta["runs"], meta["resumed"], meta["ran"]) == (8, saved, 8 - saved)
     assert len(rows(out / "runs.csv")) == 8
+
+
+def test_a_local_dask_cluster_serves_no_dashboard_and_no_http_routes():
+    # Dask's scheduler and workers always start an HTTP server (dashboard_address=None is port
+    # 8787): fleet's LocalCluster gives them no dashboard and no routes, on free loopback ports
+    import re
+    import urllib.error
+    import urllib.request
+
+    from fleet.lab.executors import DaskExecutor
+
+    ex = DaskExecutor(jobs=1)
+    try:
+        pids = {os.getpid(), *(int(p) for p in Path(f"/proc/{os.getpid()}/task/{os.getpid()}/children").read_text()
+                                .split())}
+        listening = subprocess.run(["ss", "-ltnpH"], capture_output=True, text=True, timeout=10).stdout.splitlines()
+        ports = [(line.split()[3], int(m)) for line in listening
+                 for m in re.findall(r"pid=(\d+)", line) if int(m) in pids]
+        assert ports and all(addr.startswith("127.0.0.1:") for addr, _ in ports)
+        assert not any(addr.endswith(":8787") for addr, _ in ports)
+        answered = []
+        for addr, _ in ports:
+            try:
+                urllib.request.urlopen(f"http://{addr}/status", timeout=3)
+                answered.append(addr)        # a page served: a dashboard
+            except urllib.error.HTTPError as e:
+                assert e.code == 404         # an HTTP server with no routes
+            except (OSError, ValueError):
+                pass                         # not HTTP (Dask's TLS comms)
+        assert answered == []
+    finally:
+        ex.close()
