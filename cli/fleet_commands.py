@@ -44,8 +44,8 @@ def run(**v) -> None:
     if not (0 <= v["port"] <= 65535):
         raise FleetError(f"--port must be in 0-65535, got {v['port']}")
     if v["listen"] is not None:
-        from fleet.wire.transport import check_endpoint  # lazy: the command loads its room when it runs
-        check_endpoint(v["listen"])
+        from fleet.wire import transport  # lazy: the command loads its room when it runs
+        transport.check_listen_free(transport.check_endpoint(v["listen"]))  # (before the run's directory is made)
     if spec.transport == "zenoh":
         if v["dashboard"]:
             from fleet.wire.transport import check_port_free  # lazy: the command loads its room when it runs

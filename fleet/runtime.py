@@ -8,6 +8,23 @@ from __future__ import annotations
 import os
 
 
+def open_log(path):
+    """``path`` opened to append bytes, never through a symbolic link (a link planted at a log's
+    place, or at its folder's, is refused: OSError), created 0644 if missing."""
+    from pathlib import Path  # lazy: kept off the lean agent process
+
+    path = Path(path)
+    if path.parent.is_symlink():
+        raise OSError(f"{path.parent} is a symbolic link: logs are not written through links")
+    try:
+        fd = os.open(path, os.O_WRONLY | os.O_APPEND | os.O_CREAT | os.O_NOFOLLOW | os.O_CLOEXEC, 0o644)
+    except OSError as e:
+        if path.is_symlink():
+            raise OSError(f"{path} is a symbolic link: logs are not written through links") from None
+        raise OSError(f"{path}: {e.strerror or e}") from None
+    return os.fdopen(fd, "ab")
+
+
 def stop_on_signals():
     """A threading.Event that SIGINT and SIGTERM set: every process's main loop watches it
     and shuts down cleanly (sessions closed with ``with``, checkpoints flushed)."""

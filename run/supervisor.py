@@ -24,7 +24,8 @@ from fleet.monitor.options import OPTIONS as MONITOR
 from fleet.monitor.rundir import RunDir
 from fleet.options import to_argv
 from fleet.run.progress import Progress
-from fleet.wire.errors import RunError
+from fleet.runtime import open_log
+from fleet.wire.errors import ConfigError, RunError
 from fleet.wire.keys import Keys
 from fleet.wire.messages import DONE_LINGER_S
 from fleet.wire.spec import RunSpec
@@ -80,8 +81,12 @@ class Fleet:
 
     def _spawn(self, name: str, module: str, *args: str) -> subprocess.Popen:
         logs = self.out / "logs"
-        logs.mkdir(parents=True, exist_ok=True)
-        f = open(logs / f"{name}.log", "ab")
+        try:
+            if not logs.is_symlink():
+                logs.mkdir(parents=True, exist_ok=True)
+            f = open_log(logs / f"{name}.log")
+        except OSError as e:
+            raise ConfigError(f"cannot write the run's logs: {e}") from None
         self._logs.append(f)
         cmd = [sys.executable, "-m", module, *args]
         env = {**os.environ, "PYTHONUNBUFFERED": "1", "FLEET_PARENT_PID": str(os.getpid())}

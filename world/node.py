@@ -25,7 +25,7 @@ import time
 import zenoh
 
 from fleet.options import parser
-from fleet.runtime import peak_rss_mb, quiet_gc, stop_on_signals, watch_parent
+from fleet.runtime import open_log, peak_rss_mb, quiet_gc, stop_on_signals, watch_parent
 from fleet.wire.errors import FleetError, ProtocolError
 from fleet.wire.keys import Keys
 from fleet.wire.messages import DONE_LINGER_S, decode, encode
@@ -346,7 +346,7 @@ def _start_recorder(spec: RunSpec, a):
                          "configuration instead")
     out = spec.out_dir
     out.mkdir(parents=True, exist_ok=True)
-    log_file = open(out / "recorder.log", "ab")
+    log_file = open_log(out / "recorder.log")
     cmd = [sys.executable, "-m", "fleet.monitor.node", "--connect", loopback_of(a.listen), "--run", spec.run,
            "--out", str(out), "--record", "--connect-timeout", "30"]
     env = {**os.environ, "PYTHONUNBUFFERED": "1", "FLEET_PARENT_PID": str(os.getpid())}

@@ -50,3 +50,27 @@ def test_bad_files_are_refused(tmp_path, data, msg):
 def test_missing_file(tmp_path):
     with pytest.raises(QTableError, match="cannot read"):
         QTable.load(tmp_path / "none.qtable")
+
+
+@pytest.mark.parametrize("kind", ["dev-zero", "fifo", "dangling", "huge"])
+def test_a_q_table_that_is_no_regular_file_is_one_line(tmp_path, kind):
+    # a link to /dev/zero once gave a MemoryError, a FIFO a hang, a dangling link a fresh start
+    import os
+
+    from fleet.agent.qtable import MAX_QTABLE_BYTES, QTable
+    from fleet.wire.errors import QTableError
+
+    p = tmp_path / "agent-0.qtable"
+    if kind == "dev-zero":
+        p.symlink_to("/dev/zero")
+    elif kind == "fifo":
+        os.mkfifo(p)
+    elif kind == "dangling":
+        p.symlink_to(tmp_path / "nowhere")
+    else:
+        with open(p, "wb") as f:
+            f.truncate(MAX_QTABLE_BYTES + 1)
+    words = {"dev-zero": "not a regular file", "fifo": "not a regular file", "dangling": "a link to nothing",
+             "huge": "larger than"}[kind]
+    with pytest.raises(QTableError, match=words):
+        QTable.load(p)

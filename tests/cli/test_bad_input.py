@@ -67,12 +67,25 @@ CASES = [
     (["world", "--agents", "2", "--admit-ids", "1-x"], "agent ids"),
     (["world", "--agents", "2", "--join-timeout", "inf"], "--join-timeout"),
     (["monitor", "--run", "r", "--connect", "tcp/127.0.0.1:99999"], "port in 1-65535"),
+    (RUN + ["--listen", "tcp/999.1.1.1:1"], "cannot listen on tcp/999.1.1.1:1"),
+    (["video", "{tmp}", "--out", "/proc/version"], "--out /proc/version: cannot write it"),
+    (["video", "{tmp}", "--out", "{tmp}"], "is a directory"),
+    (["video", "{tmp}", "--out", ""], "--out needs a file name"),
+    (["bench", "--plot", "/proc/x.png"], "--plot /proc/x.png: cannot write it"),
+    (["bench", "--plot", "{tmp}"], "is a directory"),
+    (["run", "--duration", "1", "--qtables", "{tmp}/links"], "a link to nothing"),
+    (["sweep", "--grid", "{tmp}/deep.json", "--out", "{tmp}/sw"], "nested too deep"),
+    (["sweep", "--grid", "agents=" + ",".join(map(str, range(1, 101))) + " tick-rate=" +
+      ",".join(str(v) for v in range(100, 201)), "--out", "{tmp}/sw"], "more than a sweep runs"),
 ]
 
 
 @pytest.mark.parametrize("args,msg", CASES, ids=lambda a: " ".join(a[len(RUN):] if a[:4] == RUN else a)
                          if isinstance(a, list) else a)
 def test_a_bad_option_is_one_line_and_exit_2(tmp_path, args, msg):
+    (tmp_path / "links").mkdir()
+    (tmp_path / "links" / "agent-0.qtable").symlink_to(tmp_path / "nowhere")   # a dangling link
+    (tmp_path / "deep.json").write_text("[" * 30_000 + "]" * 30_000)
     args = [a.replace("{tmp}", str(tmp_path)) for a in args]
     if args[:1] == ["run"] and "--out" not in args:
         args += ["--out", str(tmp_path / "out")]
@@ -83,6 +96,19 @@ def test_a_bad_option_is_one_line_and_exit_2(tmp_path, args, msg):
     assert len(err) == 1 and err[0].startswith("fleet: error:") and msg in err[0], r.stderr
     assert "Traceback" not in r.stderr and time.monotonic() - t0 < 30
     assert not (tmp_path / "out" / "logs").exists()              # nothing was started
+
+
+def test_a_bad_listen_endpoint_leaves_no_run_directory(tmp_path):
+    r = fleet(*RUN, "--listen", "tcp/999.1.1.1:1", "--out", str(tmp_path / "out"))
+    assert r.returncode == 2 and not (tmp_path / "out").exists()
+
+
+def test_a_log_planted_as_a_symbolic_link_is_not_followed(tmp_path):
+    (tmp_path / "out" / "logs").mkdir(parents=True)
+    (tmp_path / "out" / "logs" / "world.log").symlink_to(tmp_path / "victim")
+    r = fleet(*RUN, "--agents", "2", "--obstacles", "5", "--no-dashboard", "--out", str(tmp_path / "out"))
+    assert r.returncode == 2 and "is a symbolic link" in r.stderr.strip().splitlines()[-1], r.stderr[-1000:]
+    assert not (tmp_path / "victim").exists()
 
 
 def test_a_busy_dashboard_port_is_refused_before_anything_starts(tmp_path, busy_port):

@@ -170,3 +170,25 @@ def test_run_work_resumes_from_the_store_and_refuses_another_fleet_version(tmp_p
     assert [r["summary"]["digest"] for r in again] == [r["summary"]["digest"] for r in results]
     with pytest.raises(RunError, match="runs fleet 0.0.1"):
         run_work(work, executor=_InThisProcess("0.0.1"), store=store, resume=False)
+
+
+def test_a_stored_result_of_another_run_or_a_malformed_one_runs_again(tmp_path):
+    # a result file whose key is this run's but which holds another run's figures once made that
+    # condition vanish from the report; a malformed one gave a traceback
+    import json
+
+    from fleet.lab.conditions import Condition
+    from fleet.lab.runs import ResultStore
+
+    store = ResultStore(tmp_path)
+    cond = Condition("border", "with border", {}, {})
+    job = {"condition": cond, "seed": 3}
+    good = {"key": "k", "experiment": "border", "condition": "with border", "seed": 3, "summary": {}, "series": []}
+    store.path("k").write_text(json.dumps(good))
+    assert store.load("k", job) == good
+    for bad in ({**good, "condition": "without border"}, {**good, "seed": 4}, {**good, "summary": [1]},
+                {**good, "series": [1, 2]}):
+        store.path("k").write_text(json.dumps(bad))
+        assert store.load("k", job) is None
+    store.path("k").write_text("[" * 30_000 + "]" * 30_000)
+    assert store.load("k", job) is None

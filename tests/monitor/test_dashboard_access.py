@@ -60,3 +60,32 @@ def test_every_answer_carries_the_security_headers_and_the_address_is_a_url(host
             assert status == code and "default-src" in headers.get("Content-Security-Policy", ""), (path, status)
     finally:
         d.stop()
+
+
+def test_a_deeply_nested_message_on_the_websocket_is_counted_and_the_page_goes_on():
+    # 30,000 nested lists once raised RecursionError in the page's handler
+    import asyncio
+
+    import aiohttp
+
+    from fleet.monitor.dashboard import Dashboard
+
+    d = Dashboard(lambda: {}, lambda c: {"ok": True, "echo": c.get("cmd")}, lambda aid: None, host="127.0.0.1",
+                  port=0, token="t" * 16)
+    d.start()
+
+    async def main():
+        async with aiohttp.ClientSession() as s:
+            async with s.ws_connect(d.url.replace("http", "ws") + "/ws?token=" + "t" * 16) as ws:
+                await ws.send_str("[" * 30_000 + "]" * 30_000)
+                await ws.send_json({"type": "command", "cmd": "pause"})
+                while True:
+                    m = await ws.receive_json(timeout=10)
+                    if m.get("type") == "reply":
+                        return m
+
+    try:
+        reply = asyncio.run(main())
+    finally:
+        d.stop()
+    assert reply["ok"] and d.bad_messages == 1

@@ -547,3 +547,17 @@ def test_a_small_fleet_beside_a_crowded_neighbourhood_scans_as_pairs_with_the_sa
     for a, b in zip(got, want):
         assert a.tobytes() == b.tobytes()
     assert w._scan_obstacles[39] > 100 and w._scan_obstacles[:39].tolist() == [0] * 39
+
+
+def test_a_running_world_takes_at_most_max_added_obstacles_by_command():
+    # 3,000 dashboard clicks were once all taken: a running world takes MAX_ADDED_OBSTACLES
+    from fleet.wire.errors import CommandError
+    from fleet.world import sim
+
+    w = sim.World(WorldConfig(n_agents=1, n_obstacles=0, seed=1))
+    before = w.n_obstacles
+    for k in range(sim.MAX_ADDED_OBSTACLES):
+        w.add_obstacle(50.0 + k % 900, 50.0 + (k // 900) * 20, 1.0)
+    with pytest.raises(CommandError, match="no more obstacles"):
+        w.add_obstacle(60.0, 60.0, 1.0)
+    assert w.n_obstacles == before + sim.MAX_ADDED_OBSTACLES
