@@ -57,6 +57,7 @@ class MonitorNode:
         self.report_wait = report_wait
         self.cfg = fetch_config(session, self.keys, config_timeout, stop)
         self.ingest = Ingest(Metrics(float(self.cfg["world"]["tick_rate"])))
+        self.n_agents = int(self.cfg["world"].get("n_agents", 0))  # (ids 0..n-1: the world's own)
         self.out = RunDir(out)
         self.events: queue.SimpleQueue = queue.SimpleQueue()
         self.done_event = threading.Event()
@@ -124,7 +125,7 @@ class MonitorNode:
         if aid is not None:
             data = sample.payload.to_bytes()
             self.ingest.report(aid, data)
-            if self.recorder is not None:
+            if self.recorder is not None and self._ours(aid):
                 self.recorder.put(f"agent/{aid}/report", data)
 
     def on_host_report(self, sample: zenoh.Sample) -> None:
@@ -150,8 +151,20 @@ class MonitorNode:
             self.recorder.put("world/events", data)
 
     def on_record(self, sample: zenoh.Sample) -> None:
-        """Snapshots, checkpoints and the world's command log: for the recording only."""
-        self.recorder.put(self.keys.topic(sample.key_expr), sample.payload.to_bytes())
+        """Snapshots, checkpoints and the world's command log: for the recording only (the
+        checkpoints of the run's agents only)."""
+        topic = self.keys.topic(sample.key_expr)
+        if topic.startswith("agent/"):
+            aid = self._agent(sample)
+            if aid is None or not self._ours(aid):
+                self.recorder.rejected += 1
+                return
+        self.recorder.put(topic, sample.payload.to_bytes())
+
+    def _ours(self, aid: int) -> bool:
+        """Whether ``aid`` is one of the run's agents (the world's ids, or one seen alive): a
+        recording keeps no made-up agent's messages."""
+        return aid < self.n_agents or aid in self.ingest.known
 
     def on_alive(self, sample: zenoh.Sample) -> None:
         try:

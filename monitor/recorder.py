@@ -73,7 +73,7 @@ class Recorder:
         self._thread.start()
 
     def put(self, topic: str, data: bytes, tick: int | None = None) -> None:
-        if len(self._items) >= QUEUE:
+        if len(self._items) >= QUEUE and topic not in ("world/config", "world/done"):  # (those two: always)
             self.dropped += 1
             return
         self._items.append((topic, data, tick, time.time_ns()))

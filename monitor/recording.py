@@ -314,7 +314,7 @@ def open_recording(path: Path, say=None) -> Recording:
     reports: dict[int, dict[int, bytes]] = {}
     checkpoints: dict[int, dict[int, tuple]] = {}
     commands = []
-    count = kept = 0
+    count = kept = beyond = 0
     kinds: dict[str, str | None] = {}  # topic -> its kind (None: not one a recording holds)
     for n, file in enumerate(files):
         seg = Segment(file).open()
@@ -361,8 +361,8 @@ def open_recording(path: Path, say=None) -> Recording:
                     m = rec._decode(kind, data)
                     t = int(m.get("t", 0) or 0)
                     if not 0 <= t <= MAX_TICK:
-                        raise RecordingError(f"{file}: a {kind} message at tick {t:,}, past the last a run can "
-                                             f"reach ({MAX_TICK:,})")
+                        beyond += 1  # (no run gets there: a forgery the recorder took)
+                        continue
                     if kind == "events":
                         ev.add(t, m, pub / 1e9)  # a tick replayed after a restart: the later one
                     elif kind == "report":
@@ -392,14 +392,22 @@ def open_recording(path: Path, say=None) -> Recording:
                 rec.summary = json.loads(state["meta"]["summary"].get("json", "null"))
             except ValueError:
                 rec.rejected += 1
-    if not ev.ticks and not rec._snap_where:
+    end = _run_end(rec)
+    past = sum(t > end for t in ev.ticks) + sum(t > end for t in rec._snap_where)
+    past += sum(t > end for r in reports.values() for t in r) + sum(t > end for c in checkpoints.values() for t in c)
+    past += sum(t > end for t, _ in commands) + beyond
+    if past:  # messages of ticks the run never reached: forgeries it recorded, skipped
+        rec.rejected += past
+        rec.warnings.append(f"{past:,} messages of ticks past the run's end (tick {end:,}) were skipped: "
+                            "not the run's")
+        rec._snap_where = {t: w for t, w in rec._snap_where.items() if t <= end}
+    if not any(t <= end for t in ev.ticks) and not rec._snap_where:
         raise RecordingError(f"{path}: the recording holds no tick of the run")
-    _check_span(path, rec, ev)
-    ev.into(rec)
+    ev.into(rec, end)
     rec.snapshot_ticks = sorted(rec._snap_where)
-    rec.reports = {a: sorted(r.items()) for a, r in reports.items()}
-    rec.checkpoints = {a: sorted(c.items()) for a, c in checkpoints.items()}
-    rec.commands = sorted(commands, key=lambda c: c[0])
+    rec.reports = {a: sorted((t, b) for t, b in r.items() if t <= end) for a, r in reports.items()}
+    rec.checkpoints = {a: sorted((t, w) for t, w in c.items() if t <= end) for a, c in checkpoints.items()}
+    rec.commands = sorted((c for c in commands if c[0] <= end), key=lambda c: c[0])
     for w in rec.warnings:
         log.warning("%s", w)
         if say is not None:
@@ -426,12 +434,13 @@ class _Events:
             v.append(min(int(m.get(k, 0) or 0), 1 << 62))
         self.wall.append(wall)
 
-    def into(self, rec: Recording) -> None:
-        """The running totals by tick (each tick once, its last reading) into ``rec``."""
+    def into(self, rec: Recording, end: int) -> None:
+        """The running totals by tick (each tick once, its last reading; none past ``end``)
+        into ``rec``."""
         ticks = self.ticks
         order = range(len(ticks))
-        if any(ticks[i] >= ticks[i + 1] for i in range(len(ticks) - 1)):  # (a restart: rare)
-            latest = {t: i for i, t in enumerate(ticks)}
+        if any(ticks[i] >= ticks[i + 1] for i in range(len(ticks) - 1)) or (ticks and ticks[-1] > end):
+            latest = {t: i for i, t in enumerate(ticks) if t <= end}  # (a restart, or forgeries: rare)
             order = [latest[t] for t in sorted(latest)]
         total = dict.fromkeys(self.sums, 0.0)
         for i in order:
@@ -444,17 +453,13 @@ class _Events:
             rec.wall.append(self.wall[i])
 
 
-def _check_span(path: Path, rec: Recording, ev: _Events) -> None:
-    """RecordingError if a message names a tick past the end of the run its config describes
-    (its duration, and a second more), or past MAX_TICK without a config."""
-    last = max(max(ev.ticks, default=0), max(rec._snap_where, default=0))
-    cfg = rec.config or {}
+def _run_end(rec: Recording) -> int:
+    """The last tick a message of this run may name: its config's duration and a second more,
+    or MAX_TICK for a run without one."""
     try:
-        end = float(cfg["duration"]) * rec.tick_rate + rec.tick_rate
-    except (KeyError, TypeError, ValueError):
-        end = MAX_TICK
-    if last > end:
-        raise RecordingError(f"{path}: a message at tick {last:,}, past the run's end (tick {end:,.0f})")
+        return min(MAX_TICK, int(float((rec.config or {})["duration"]) * rec.tick_rate + rec.tick_rate))
+    except (KeyError, TypeError, ValueError, OverflowError):
+        return MAX_TICK
 
 
 def _check_snapshot_counts(data: bytes) -> None:

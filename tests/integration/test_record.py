@@ -159,3 +159,45 @@ def test_a_monitor_killed_mid_run_leaves_a_recording_that_replays(tmp_path, run_
     r2 = subprocess.run(fleet_cmd("video", str(out), "--out", str(tmp_path / "v.mp4"), "--fps", "2", "--scale", "0.25",
                                   "--no-progress"), capture_output=True, text=True, timeout=300)
     assert r2.returncode == 0 and "warning: run.mcap ends early" in r2.stderr, r2.stderr[-2000:]
+
+
+@pytest.mark.timeout(400)
+def test_a_recorded_run_flooded_on_every_key_still_writes_its_summary_and_an_indexed_recording(
+        tmp_path, run_id, spawn):
+    # round three's hostile pass: 90,000 made-up agents' reports and checkpoints made the recorder
+    # open more than 65,535 channels and crash at close (no summary, an unindexed file); then
+    # garbage and forgeries on every key the fleet's processes hear
+    from fleet.monitor.recording import open_recording
+    from fleet.monitor.segment import Segment
+    from fleet.wire.transport import free_port
+    from tests.integration.conftest import module_cmd
+
+    port = free_port()
+    out = tmp_path / "run"
+    p = spawn(fleet_cmd("run", "--clock", "lockstep", "--agents", "4", "--obstacles", "40", "--duration", "60",
+                        "--seed", "3", "--record", "--listen", f"tcp/127.0.0.1:{port}", "--run", run_id, "--out",
+                        str(out), "--json", "--no-progress", "--no-dashboard"))
+    wait_until(lambda: series_rows(out) >= 2, 60, "the fleet to run")
+    ep = ["--connect", f"tcp/127.0.0.1:{port}", "--run", run_id]
+    flood = subprocess.run(module_cmd("tests.integration.flooder", *ep, "--ids", "90000"), capture_output=True,
+                           text=True, timeout=240)
+    assert flood.returncode == 0, flood.stderr[-2000:]
+    fuzz = subprocess.run(module_cmd("tests.integration.fuzzer", *ep, "--agents", "0,1,2,3", "--hosts", "",
+                                     "--forge"), capture_output=True, text=True, timeout=120)
+    assert fuzz.returncode == 0, fuzz.stderr[-2000:]
+    out_s, err = p.communicate(timeout=240)
+    assert p.returncode == 0, err[-2000:]
+    s = json.loads(out_s)
+    assert s["ticks"] == 7500 and json.loads((out / "summary.json").read_text())["digest"] == s["digest"]
+    rec = s["recording"]
+    assert rec["rejected"] > 0 and "error" not in rec, rec          # the flood refused and counted, the file closed
+    seg = Segment(out / "run.mcap").open()
+    try:
+        assert seg.complete                                          # indexed: its summary section is there
+    finally:
+        seg.close()
+    r = open_recording(out)
+    assert len(r.ticks) == 7500, (len(r.ticks), rec)
+    assert r.done is not None, (rec, r.rejected, r.warnings)
+    assert all("past the run's end" in w for w in r.warnings), r.warnings   # the fuzzer's far-future forgeries
+    print(f"flood: {json.loads(flood.stdout)['sent']:,} messages; fuzz: {fuzz.stdout.strip()}; recording: {rec}")

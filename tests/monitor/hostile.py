@@ -61,10 +61,19 @@ def config(duration: float = 60.0) -> bytes:
                   run="hostile", duration=duration, checkpoint_every=1250)
 
 
+def snapshot(tick: int, n: int = 2) -> bytes:
+    return msgpack.packb({"obstacles": {"id": [0], "xy": [[50.0, 50.0]], "r": [5.0], "border": [False]},
+                          "tick": tick, "size": [1184, 761],
+                          "agents": {"id": list(range(n)), "colour": ["#123456"] * n, "xy": [[100.0, 100.0]] * n,
+                                     "heading": [0.0] * n, "waiting": [False] * n, "colliding": [False] * n,
+                                     "action": [0] * n, "reward": [0.0] * n, "misses": [0] * n},
+                          "paused": False, "v": SCHEMA_VERSION, "k": "snapshot"})
+
+
 def sane_start() -> list[bytes]:
-    """A config and ten ticks of events: a recording that would replay."""
+    """A config, ten ticks of events and a snapshot: a recording that replays."""
     inner = channel(1, "world/config") + _message(1, 0, config()) + channel(2, "world/events") + b"".join(
-        _message(2, t, events(t)) for t in range(10))
+        _message(2, t, events(t)) for t in range(10)) + channel(4, "world/snapshot") + _message(4, 0, snapshot(0))
     return [_chunk(inner)]
 
 
@@ -105,35 +114,43 @@ def many_agents(path: Path) -> Path:
 
 
 def far_tick(path: Path) -> Path:
-    """One events message at tick 2^62 - 1."""
+    """One events message at tick 2^62 - 1 in a run's recording."""
     return write(path, sane_start() + [_chunk(_message(2, 11, events(2**62 - 1)))])
+
+
+def only_far_ticks(path: Path) -> Path:
+    """A config, then events at tick 2^62 - 1 only."""
+    inner = channel(1, "world/config") + _message(1, 0, config()) + channel(2, "world/events")
+    return write(path, [_chunk(inner + _message(2, 11, events(2**62 - 1)))])
 
 
 def far_snapshot(path: Path) -> Path:
     """A snapshot at sequence 2^32 - 1 in a recording of a 60 s run."""
-    snap = msgpack.packb({"obstacles": {"id": [], "xy": [], "r": [], "border": []}, "tick": 2**32 - 1,
-                          "size": [1184, 761], "agents": {k: [] for k in ("id", "colour", "xy", "heading", "waiting",
-                                                                          "colliding", "action", "reward", "misses")},
-                          "paused": False, "v": SCHEMA_VERSION, "k": "snapshot"})
-    return write(path, sane_start() + [_chunk(channel(4, "world/snapshot") + _message(4, 2**32 - 1, snap))])
+    return write(path, sane_start() + [_chunk(_message(4, 2**32 - 1, snapshot(2**32 - 1)))])
 
 
 def tick_rate(path: Path, rate: str) -> Path:
     return write(path, sane_start(), tick_rate=rate)
 
 
-#: name -> builder(path): every hostile file, and the words of the one line it is refused with
+#: name -> (builder(path), the words of the one line the file is refused with); every file
+#: is refused whole but those of SKIPPED
 HOSTILE = {
     "zstd-bomb": (zstd_bomb, "bytes, over the"),
     "quiet-bomb": (quiet_bomb, "zstd frame holds"),
     "tiny-messages": (tiny_messages, "more than 1,000,000 messages"),
     "million-agents": (million_agents, "of the largest world"),
     "many-agents": (many_agents, "more than a world holds"),
-    "far-tick": (far_tick, "past the last"),
-    "far-snapshot": (far_snapshot, "past the run's end"),
+    "only-far-ticks": (only_far_ticks, "holds no tick"),
     "tick-rate-0": (lambda p: tick_rate(p, "0"), "tick rate of 0"),
     "tick-rate-tiny": (lambda p: tick_rate(p, "1e-300"), "tick rate of 1e-300"),
     "tick-rate-nan": (lambda p: tick_rate(p, "nan"), "tick rate of nan"),
+}
+#: A run's recording with one forged message in it (the recorder took it): the message is
+#: skipped with a warning of these words, the run replays.
+SKIPPED = {
+    "far-tick": (far_tick, "were skipped"),
+    "far-snapshot": (far_snapshot, "past the run's end (tick 7,625) were skipped"),
 }
 
 

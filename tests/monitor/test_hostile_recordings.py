@@ -11,7 +11,7 @@ import pytest
 pytest.importorskip("mcap", reason="the record extra is not installed (pip install 'fleet[record]')")
 
 sys.path.insert(0, str(Path(__file__).parent))
-from hostile import HOSTILE, sane_start, write  # noqa: E402
+from hostile import HOSTILE, SKIPPED, sane_start, write  # noqa: E402
 
 from fleet.monitor.recording import RecordingError, open_recording  # noqa: E402
 
@@ -21,7 +21,7 @@ QUICK = [name for name in HOSTILE if name != "tiny-messages"]  # (that one reads
 @pytest.fixture(scope="module")
 def hostile_dir(tmp_path_factory):
     d = tmp_path_factory.mktemp("hostile")
-    for name, (build, _) in HOSTILE.items():
+    for name, (build, _) in {**HOSTILE, **SKIPPED}.items():
         build(d / f"{name}.mcap")
     return d
 
@@ -38,6 +38,13 @@ def test_the_reader_refuses_each_hostile_file_in_one_line(hostile_dir, name):
     with pytest.raises(RecordingError, match=words) as e:
         open_recording(hostile_dir / f"{name}.mcap")
     assert "\n" not in str(e.value)
+
+
+@pytest.mark.parametrize("name", list(SKIPPED))
+def test_a_forged_message_in_a_run_s_recording_is_skipped_with_a_warning(hostile_dir, name):
+    r = open_recording(hostile_dir / f"{name}.mcap")
+    assert any(SKIPPED[name][1] in w for w in r.warnings) and r.rejected == 1
+    assert list(r.ticks) == list(range(10)) and r.snapshot_ticks == [0] and r.duration < 1   # the run's own
 
 
 @pytest.mark.slow
@@ -79,3 +86,9 @@ def test_replay_and_video_refuse_each_hostile_file_within_10_s_and_500_mb(hostil
         assert rc == 2 and len(lines) == 1 and lines[0].startswith("fleet: error:") and words in lines[0], (name, err)
         assert secs < 10, (name, secs)
         assert rss < 500, (name, rss)
+    if command == "video":  # a forged message in a run's recording: skipped, the run's part made
+        for name, (_, words) in SKIPPED.items():
+            rc, err, secs, rss = _fleet(command, str(hostile_dir / f"{name}.mcap"), "--out",
+                                        str(tmp_path / f"{name}.mp4"))
+            print(f"{command} {name}: exit {rc}, {secs:.1f} s, {rss:.0f} MB")
+            assert rc == 0 and words in err and secs < 10 and rss < 500, (name, err)
