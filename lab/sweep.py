@@ -120,6 +120,8 @@ def load_grid(path: Path) -> dict:
     """A grid from a TOML (``alpha = [0.5, 1.0]``) or JSON (``{"alpha": [0.5, 1.0]}``) file; a
     single value is a list of one."""
     try:
+        if not path.exists():
+            raise ConfigError(f"grid file {path}: no such file")
         if not path.is_file():  # (a FIFO would block, /dev/zero never end)
             raise ConfigError(f"grid file {path}: not a regular file")
         with open(path, "rb") as f:
