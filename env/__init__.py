@@ -34,4 +34,5 @@ def env(**options):
 
 
 if "fleet/Cart-v0" not in gymnasium.registry:
-    gymnasium.register(id="fleet/Cart-v0", entry_point="fleet.env.cart:CartEnv", max_episode_steps=None)
+    # 3,000 decisions: about 4 minutes of simulated time at the paper's speed (a Wait spans 10 ticks)
+    gymnasium.register(id="fleet/Cart-v0", entry_point="fleet.env.cart:CartEnv", max_episode_steps=3000)

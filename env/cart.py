@@ -3,9 +3,16 @@ carts of the world run their own SARSA (the paper's learners), or a policy you g
 
 One ``step`` is one decision of the cart: its action is applied with the others' decisions,
 and the world then ticks on while the cart waits (a Wait freezes it ``wait_ticks`` ticks), so the
-next observation is the cart's next decision. Observations, actions and rewards are those of
-``FleetParallelEnv`` (the paper's discrete states, four actions, Algorithm 2 or 3 on the next
-scan); the episode is truncated after ``max_cycles`` world ticks. ``others`` is "sarsa" (each
+next observation is the cart's next decision. Observations and actions are those of
+``FleetParallelEnv`` (the paper's discrete states, four actions; an action outside
+``action_space`` is a ValueError). The reward of a step is the sum of the cart's per-tick
+rewards over the ticks the step spans (Algorithm 2 or 3 on each tick's scan, scaled by
+``reward_scale``): a Wait's ten ticks count ten times, so the return does not grow with how
+often the cart decides. ``info`` holds the step's ``ticks``, ``collisions``, ``leaves`` and
+``moved`` (px), the cart's own totals (``cart``) and the fleet's (``totals``);
+``env.totals`` and ``env.collisions_per_distance()`` are the cart's own. ``gymnasium.make``
+truncates an episode after ``max_episode_steps=3000`` decisions (the env itself after
+``max_cycles`` world ticks). ``others`` is "sarsa" (each
 other cart learns with its own SARSA, seeded from the root seed and its id, as in `fleet run`)
 or a callable ``(agent_id, observation) -> action``. From 32 other carts on (``batch="auto"``),
 their SARSA learners are stepped together with numpy, bit for bit the same
@@ -27,9 +34,10 @@ class CartEnv(gymnasium.Env):
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
 
     def __init__(self, approach: str = "angle-distance", cart: int = 0, others="sarsa", observation: str = "state",
-                 max_cycles: int = 37_500, render_mode: str | None = None, batch: str = "auto", **world) -> None:
+                 max_cycles: int = 37_500, render_mode: str | None = None, batch: str = "auto",
+                 reward_scale: float | None = None, **world) -> None:
         self.par = FleetParallelEnv(approach=approach, observation=observation, max_cycles=max_cycles,
-                                    render_mode=render_mode, **world)
+                                    render_mode=render_mode, reward_scale=reward_scale, **world)
         self.batch = batch
         self.cart, self.name = int(cart), f"agent_{int(cart)}"
         if self.name not in self.par.possible_agents:
@@ -68,15 +76,39 @@ class CartEnv(gymnasium.Env):
         return {}
 
     def step(self, action):
+        if isinstance(action, (bool, np.bool_)) or not self.action_space.contains(action):
+            raise ValueError(f"the action must be an integer in 0-3 (Discrete(4)), got {action!r}")
         acts = self._others()
         acts[self.name] = int(action)
+        total, ticks, hit, left, moved = 0.0, 0, 0, 0, 0.0
         while True:
             obs, rewards, _, truncs, infos = self.par.step(acts)
             self._obs = obs
-            if truncs[self.name] or not infos[self.name]["frozen"]:
+            me = infos[self.name]
+            total += rewards[self.name]               # every tick the step spans (a Wait's too)
+            ticks += 1
+            hit, left, moved = hit + me["collided"], left + me["left"], moved + me["moved"]
+            if truncs[self.name] or not me["frozen"]:
                 break
             acts = self._others()                     # the cart waits: the others go on
-        return obs[self.name], rewards[self.name], False, bool(truncs[self.name]), infos[self.name]
+        info = {"ticks": ticks, "collisions": hit, "leaves": left, "moved": moved, "frozen": me["frozen"],
+                "cart": self.totals, "totals": me["totals"]}
+        return obs[self.name], total, False, bool(truncs[self.name]), info
+
+    @property
+    def totals(self) -> dict:
+        """The cart's own collisions, leaves and pixels travelled this episode."""
+        info = self.par._mine
+        k = self.par.world._slot[self.cart] if self.par.world is not None else None
+        if k is None:
+            return {"collisions": 0, "leaves": 0, "distance": 0.0}
+        return {"collisions": int(info["collisions"][k]), "leaves": int(info["leaves"][k]),
+                "distance": float(info["distance"][k])}
+
+    def collisions_per_distance(self) -> float:
+        """The cart's own collisions per pixel travelled this episode."""
+        t = self.totals
+        return t["collisions"] / t["distance"] if t["distance"] > 0 else 0.0
 
     def render(self):
         return self.par.render()

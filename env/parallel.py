@@ -8,15 +8,23 @@ says so; it is still observed and rewarded.
 
 - **Observations** (``observation="state"``, the default): the paper's discrete state,
   ``Discrete(500)`` for angle-distance (formulas 1 and 2) or ``Discrete(16)`` for cardinal
-  (Fig. 3), as ``np.int64``. ``observation="raw"`` (for function approximation): a
-  ``Box(k_nearest, 2)`` of float32, the nearest ``k_nearest`` objects in range, nearest first,
-  each (bearing / 360, distance / sensor range); padded with (0, 1) (nothing there: at the range).
+  (Fig. 3), as ``np.int64``. ``observation="raw"`` (for function approximation): a flat
+  ``Box(2 * k_nearest,)`` of float32, the nearest ``k_nearest`` objects in range, nearest first,
+  each (bearing / 360, distance / sensor range), padded with (0, 1) (nothing there: at the
+  range); ``observation="raw-2d"``: the same as ``Box(k_nearest, 2)``.
 - **Actions**: ``Discrete(4)``: 0 KeepGoing, 1 TurnLeft, 2 TurnRight, 3 Wait (Wait acts as
-  KeepGoing with ``wait=False``).
+  KeepGoing with ``wait=False``). Anything else (7, -1, "1", 3.7), or an agent that is not
+  one of ``possible_agents``, is a ValueError.
 - **Rewards**: the approach's reward (Algorithm 2 for angle-distance, Algorithm 3 for cardinal)
   of the observation the action led to, i.e. of the world's next scan: the quantity the paper's
-  look-ahead predicts. ``infos[agent]["scan"]`` (with ``scan_in_info=True``) carries the raw scan
-  (bearings, distances) for learners that look ahead themselves, as the paper's SARSA does.
+  look-ahead predicts, every tick, times ``reward_scale``: by default 1 / sensor range for
+  angle-distance (Algorithm 2's -10 to 100 becomes -0.1 to 1) and 1/5 for cardinal (its 5 for
+  an empty Front becomes 1); ``reward_scale=1`` gives the paper's values.
+  ``infos[agent]["scan"]`` (with ``scan_in_info=True``) carries the raw scan (bearings,
+  distances) for learners that look ahead themselves, as the paper's SARSA does.
+- **Infos**: per agent, ``frozen`` (in a Wait), this tick's ``collided`` and ``left`` (bools)
+  and ``moved`` (px), the agent's own ``collisions``, ``leaves`` and ``distance`` so far, and
+  ``totals`` (the episode's, shared by all).
 - **Options**: every world setting of `fleet run`, by its option's name (``agents``,
   ``obstacles``, ``size="WxH"``, ``border``, ``seed``, ``tick_rate``, ``wait``, ``speed``,
   ``turn``, ``wait_ticks``, ``sensor_range``, ``obstacle_radius``, ``agent_size``,
@@ -31,6 +39,7 @@ says so; it is still observed and rewarded.
 from __future__ import annotations
 
 import functools
+import math
 
 import numpy as np
 from gymnasium import spaces
@@ -52,6 +61,8 @@ from fleet.world.sim import World, heading_vectors
 
 #: `fleet run`'s option names for world settings, and the WorldConfig fields they set.
 OPTION_FIELDS = {"agents": "n_agents", "obstacles": "n_obstacles", "wait": "wait_enabled", "turn": "turn_deg"}
+#: The observations an env gives.
+OBSERVATIONS = ("state", "raw", "raw-2d")
 #: The episode's ground-truth counters (``env.totals``), the world's events as the monitor counts them.
 TOTALS = ("collisions", "collision_events", "leaves", "distance")
 
@@ -87,15 +98,20 @@ class FleetParallelEnv(ParallelEnv):
 
     def __init__(self, approach: str = "angle-distance", observation: str = "state", k_nearest: int = 8,
                  max_cycles: int = 37_500, render_mode: str | None = None, scan_in_info: bool = False,
-                 render_scale: float = 0.5, **world) -> None:
+                 render_scale: float = 0.5, reward_scale: float | None = None, **world) -> None:
         if approach not in APPROACHES:
             raise ConfigError(f"approach must be one of {', '.join(APPROACHES)}, got {approach!r}")
-        if observation not in ("state", "raw"):
-            raise ConfigError(f"observation must be state or raw, got {observation!r}")
+        if observation not in OBSERVATIONS:
+            raise ConfigError(f"observation must be one of {', '.join(OBSERVATIONS)}, got {observation!r}")
         self.approach, self.observation, self.k = approach, observation, int(k_nearest)
         self.max_cycles, self.render_mode, self.scan_in_info = int(max_cycles), render_mode, scan_in_info
         self.render_scale = render_scale
         self.config = world_config(world)
+        if reward_scale is None:
+            reward_scale = 1.0 / self.config.sensor_range if approach == "angle-distance" else 0.2
+        if not (isinstance(reward_scale, (int, float)) and math.isfinite(reward_scale) and reward_scale > 0):
+            raise ConfigError(f"reward_scale must be a positive number, got {reward_scale!r}")
+        self.reward_scale = float(reward_scale)
         self.possible_agents = [f"agent_{i}" for i in range(self.config.n_agents)]
         self.agents: list[str] = []
         self.world: World | None = None
@@ -108,6 +124,8 @@ class FleetParallelEnv(ParallelEnv):
     @functools.lru_cache(maxsize=None)
     def observation_space(self, agent: str) -> spaces.Space:
         if self.observation == "raw":
+            return spaces.Box(0.0, 1.0, (2 * self.k,), np.float32)
+        if self.observation == "raw-2d":
             return spaces.Box(0.0, 1.0, (self.k, 2), np.float32)
         return spaces.Discrete(16 if self.approach == "cardinal" else 500)
 
@@ -135,6 +153,10 @@ class FleetParallelEnv(ParallelEnv):
         self.cycles = 0
         self.totals = dict.fromkeys(TOTALS, 0)
         self.totals["distance"] = 0.0
+        n = len(self.possible_agents)
+        self._mine = {"collisions": np.zeros(n, np.int64), "leaves": np.zeros(n, np.int64),
+                      "distance": np.zeros(n)}   # each agent's own, by slot
+        self._tick = {"collided": np.zeros(n, bool), "left": np.zeros(n, bool), "moved": np.zeros(n)}
         self.agents = self.possible_agents[:]
         self._sensing = self.world.sense_all()[1]
         obs, _, infos = self._observe()
@@ -143,13 +165,23 @@ class FleetParallelEnv(ParallelEnv):
     def step(self, actions: dict):
         # not world/cycle.py: PettingZoo's caller owns the loop (one call, one tick)
         w = self.world
-        id_of = self._id_of
-        ev = w.step({id_of[a]: int(v) for a, v in actions.items() if a in id_of})
+        ev = w.step(self._checked(actions))
         t = self.totals
         t["collisions"] += len(ev.collided)
         t["collision_events"] += len(ev.entered)
         t["leaves"] += len(ev.left)
         t["distance"] += ev.distance
+        slot, tick, mine = w._slot, self._tick, self._mine
+        for k in ("collided", "left", "moved"):
+            tick[k][:] = 0
+        for name, ids in (("collided", ev.collided), ("left", ev.left)):
+            if ids:
+                tick[name][[slot[a] for a in ids]] = True
+        if ev.moved:
+            tick["moved"][[slot[a] for a in ev.moved]] = ev.step
+        mine["collisions"] += tick["collided"]
+        mine["leaves"] += tick["left"]
+        mine["distance"] += tick["moved"]
         self.cycles += 1
         self._sensing = w.sense_all()[1]  # every cart's scan, the deciding ones' for the world
         obs, rewards, infos = self._observe()
@@ -160,6 +192,21 @@ class FleetParallelEnv(ParallelEnv):
             self.agents = []
         return obs, rewards, terms, truncs, infos
 
+    def _checked(self, actions: dict) -> dict:
+        """{agent id: action} of PettingZoo's {name: action}; ValueError for an agent that is not
+        one of possible_agents or an action that is not one of Discrete(4)'s."""
+        if not isinstance(actions, dict):
+            raise ValueError(f"actions must be a dict of agent name -> action, got {type(actions).__name__}")
+        id_of, space, out = self._id_of, self.action_space(None), {}
+        for a, v in actions.items():
+            if a not in id_of:
+                raise ValueError(f"unknown agent {a!r}: the agents are {self.possible_agents[0]}..."
+                                 f"{self.possible_agents[-1]}")
+            if isinstance(v, (bool, np.bool_)) or not space.contains(v):
+                raise ValueError(f"the action of {a} must be an integer in 0-3 (Discrete(4)), got {v!r}")
+            out[id_of[a]] = int(v)
+        return out
+
     def _observe(self):
         """Observations, rewards and infos of every agent, from this tick's scans (those in a
         Wait are looked at without touching the world)."""
@@ -168,17 +215,22 @@ class FleetParallelEnv(ParallelEnv):
         counts = s.counts
         states, rewards = episode_rewards(self.approach, counts, s.flat_b, s.flat_d, R)
         names = self.possible_agents
-        if self.observation == "raw":
+        if self.observation in ("raw", "raw-2d"):
             raw = self._nearest_k(counts, s.flat_b, s.flat_d, R)
-            obs = dict(zip(names, raw))
+            obs = dict(zip(names, raw.reshape(len(names), -1) if self.observation == "raw" else raw))
         else:
             obs = dict(zip(names, states.astype(np.int64)))  # (numpy int64 scalars)
-        rew = dict(zip(names, rewards.tolist()))
-        is_frozen = (w.frozen > 0).tolist()
+        rew = dict(zip(names, (rewards * self.reward_scale).tolist()))
+        totals = dict(self.totals)  # (one copy a tick, shared by every agent's info)
+        tick, mine = self._tick, self._mine
+        cols = zip(names, (w.frozen > 0).tolist(), tick["collided"].tolist(), tick["left"].tolist(),
+                   tick["moved"].tolist(), mine["collisions"].tolist(), mine["leaves"].tolist(),
+                   mine["distance"].tolist())
+        infos = {n: {"frozen": f, "collided": c, "left": lf, "moved": mv, "collisions": nc, "leaves": nl,
+                     "distance": d, "totals": totals} for n, f, c, lf, mv, nc, nl, d in cols}
         if self.scan_in_info:
-            infos = {n: {"frozen": f, "scan": (b, d)} for n, f, b, d in zip(names, is_frozen, s.bearings, s.distances)}
-        else:
-            infos = {n: {"frozen": f} for n, f in zip(names, is_frozen)}
+            for n, b, d in zip(names, s.bearings, s.distances):
+                infos[n]["scan"] = (b, d)
         return obs, rew, infos
 
     def _nearest_k(self, counts, fb, fd, R) -> np.ndarray:

@@ -48,14 +48,71 @@ def test_gymnasium_check_env(approach):
     check_env(e, skip_render_check=False)
 
 
-def test_raw_observations_are_the_nearest_objects_in_their_space():
-    e = parallel_env(observation="raw", k_nearest=4, **SMALL)
+@pytest.mark.parametrize("form", ["raw", "raw-2d"])
+def test_raw_observations_are_the_nearest_objects_in_their_space(form):
+    # flat by default (RLlib and most libraries take 1-D boxes), (k, 2) on request
+    e = parallel_env(observation=form, k_nearest=4, **SMALL)
     obs, _ = e.reset(seed=3)
     space = e.observation_space("agent_0")
+    assert space.shape == ((8,) if form == "raw" else (4, 2))
     for name, o in obs.items():
         assert space.contains(o)
-        assert (np.diff(o[:, 1]) >= 0).all()                      # nearest first, padding at 1
+        assert (np.diff(o.reshape(4, 2)[:, 1]) >= 0).all()      # nearest first, padding at 1
     parallel_api_test(e, num_cycles=50)
+
+
+@pytest.mark.parametrize("bad", [7, -1, "1", 3.7, True, None])
+def test_an_action_outside_the_action_space_or_an_unknown_agent_is_a_value_error(bad):
+    e = parallel_env(**SMALL)
+    e.reset(seed=1)
+    with pytest.raises(ValueError, match="integer in 0-3"):
+        e.step({"agent_0": bad})
+    with pytest.raises(ValueError, match="unknown agent"):
+        e.step({"agent_99": 0})
+    e.step({"agent_0": np.int64(2), "agent_1": np.array(1)})      # numpy's integers are actions
+    c = gymnasium.make("fleet/Cart-v0", **{k: v for k, v in SMALL.items() if k != "max_cycles"})
+    c.reset(seed=1)
+    with pytest.raises(ValueError, match="integer in 0-3"):
+        c.step(bad)
+
+
+def test_rewards_are_scaled_to_about_one_and_infos_count_each_cart():
+    paper = parallel_env(reward_scale=1.0, **SMALL)
+    scaled = parallel_env(**SMALL)                                  # 1 / sensor range for angle-distance
+    paper.reset(seed=4)
+    scaled.reset(seed=4)
+    acts = {a: 0 for a in paper.possible_agents}
+    seen = []
+    for _ in range(200):
+        _, r1, _, _, inf1 = paper.step(acts)
+        _, r2, _, _, inf2 = scaled.step(acts)
+        assert all(abs(r2[a] - r1[a] / 100.0) < 1e-12 for a in r1)
+        assert all(-0.1 - 1e-9 <= v <= 1.0 + 1e-9 for v in r2.values())
+        seen.append(inf2)
+    last = seen[-1]
+    assert sum(i["collisions"] for i in last.values()) == scaled.totals["collisions"] == last["agent_0"]["totals"]["collisions"]
+    assert sum(i["leaves"] for i in last.values()) == scaled.totals["leaves"]
+    assert abs(sum(i["distance"] for i in last.values()) - scaled.totals["distance"]) < 1e-6
+    assert sum(sum(i[a]["collided"] for a in i) for i in seen) == scaled.totals["collisions"]
+    card = parallel_env(approach="cardinal", **SMALL)
+    card.reset(seed=4)
+    _, r, _, _, _ = card.step(acts)
+    assert max(r.values()) <= 1.0 and card.reward_scale == 0.2
+
+
+def test_a_cart_s_reward_counts_every_tick_of_its_step_so_waiting_is_not_a_cheaper_return():
+    # round three's PPO found a return 3.4x random's by avoiding Wait: one reward a decision made
+    # fewer decisions (Waits) cost return; now a step's reward sums the ticks it spans
+    env = gymnasium.make("fleet/Cart-v0", **{k: v for k, v in SMALL.items() if k != "max_cycles"})
+    assert env.spec.max_episode_steps == 3000
+    env.reset(seed=2)
+    _, r_wait, _, _, info = env.step(3)
+    assert info["ticks"] == env.unwrapped.par.config.wait_ticks == 10 and r_wait > 0   # the Wait's ticks
+    _, r_go, _, _, info = env.step(0)
+    assert info["ticks"] == 1
+    assert 5 < r_wait / r_go < 20                                    # about the ticks' ratio, not 1
+    cart = env.unwrapped
+    assert set(cart.totals) == {"collisions", "leaves", "distance"} and cart.totals["distance"] > 0
 
 
 def test_the_wait_freezes_an_agent_who_stays_in_agents():
