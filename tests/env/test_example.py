@@ -26,3 +26,23 @@ def test_the_q_learning_example_prints_collisions_per_px_beside_sarsa():
 def test_the_example_refuses_bad_arguments_in_one_line():
     r = subprocess.run([sys.executable, str(EXAMPLE), "--seconds", "-1"], capture_output=True, text=True, timeout=60)
     assert r.returncode == 2 and "--seconds" in r.stderr.strip().splitlines()[-1]
+
+
+PPO = EXAMPLE.parent / "ppo_cart.py"
+
+
+@pytest.mark.slow
+def test_the_ppo_example_trains_and_compares_with_random():
+    pytest.importorskip("stable_baselines3", reason="the train extra is not installed (pip install 'fleet[train]')")
+    r = subprocess.run([sys.executable, str(PPO), "--steps", "256", "--eval-episodes", "1", "--episode-steps", "100",
+                        "--json"], capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr[-2000:]
+    out = json.loads(r.stdout)
+    for side in ("ppo", "random"):
+        (ep,) = out[side]["episodes"]
+        assert ep["decisions"] == 100 and ep["distance"] > 0 and math.isfinite(out[side]["collisions_per_px"])
+
+
+def test_the_ppo_example_says_what_it_needs_or_refuses_bad_arguments():
+    r = subprocess.run([sys.executable, str(PPO), "--steps", "0"], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2 and "--steps" in r.stderr.strip().splitlines()[-1]

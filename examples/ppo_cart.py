@@ -1,0 +1,90 @@
+"""Train PPO (Stable-Baselines3) on one cart of fleet's world and compare its collisions per
+pixel travelled with a random cart's, on the same worlds (the other carts run the paper's SARSA
+in both). The cart sees the flat raw observation (its 8 nearest objects: bearing, distance) and
+is rewarded per tick (docs/learners.md: rewards scaled to about [-1, 1], a Wait's ticks counted).
+
+    pip install 'fleet[rl,train]'                   # Stable-Baselines3 (and PyTorch)
+    python examples/ppo_cart.py                      # 20,000 decisions of training, 3 test episodes
+    python examples/ppo_cart.py --steps 50000 --approach cardinal --json
+
+Nothing here is tuned: PPO's defaults, the env's defaults.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import sys
+import time
+
+import gymnasium
+import numpy as np
+
+import fleet.env  # noqa: F401 - registers fleet/Cart-v0
+
+
+def episode(env, policy, seed: int) -> dict:
+    """One episode of the cart under ``policy(obs) -> action``: its own collisions per px."""
+    obs, _ = env.reset(seed=seed)
+    done = False
+    decisions = 0
+    while not done:
+        obs, _, term, trunc, _ = env.step(policy(obs))
+        decisions += 1
+        done = term or trunc
+    cart = env.unwrapped
+    return {"seed": seed, "decisions": decisions, "collisions_per_px": cart.collisions_per_distance(), **cart.totals}
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--approach", choices=["angle-distance", "cardinal"], default="angle-distance")
+    ap.add_argument("--steps", type=int, default=20_000, help="decisions of training")
+    ap.add_argument("--eval-episodes", type=int, default=3)
+    ap.add_argument("--episode-steps", type=int, default=3000, help="decisions an episode lasts")
+    ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--json", action="store_true")
+    a = ap.parse_args(argv)
+    if a.steps < 1 or a.eval_episodes < 1 or a.episode_steps < 1:
+        ap.error("--steps, --eval-episodes and --episode-steps must be at least 1")
+    try:
+        from stable_baselines3 import PPO
+    except ImportError:
+        sys.stderr.write("ppo_cart: needs Stable-Baselines3: pip install 'fleet[rl,train]'\n")
+        return 2
+
+    def make():
+        return gymnasium.make("fleet/Cart-v0", approach=a.approach, observation="raw",
+                              max_episode_steps=a.episode_steps)
+
+    train_env = make()
+    t0 = time.perf_counter()
+    model = PPO("MlpPolicy", train_env, seed=a.seed, verbose=0)
+    model.learn(total_timesteps=a.steps)
+    train_s = time.perf_counter() - t0
+    test = make()
+    seeds = [10_000 + a.seed * 100 + k for k in range(a.eval_episodes)]   # worlds the training never saw
+    rng = np.random.default_rng(a.seed)
+    ppo = [episode(test, lambda o: int(model.predict(o, deterministic=True)[0]), s) for s in seeds]
+    rnd = [episode(test, lambda o: int(rng.integers(0, 4)), s) for s in seeds]
+
+    def summary(runs):
+        return {"collisions_per_px": statistics.fmean(r["collisions_per_px"] for r in runs), "episodes": runs}
+
+    out = {"approach": a.approach, "steps": a.steps, "train_seconds": round(train_s, 1),
+           "ppo": summary(ppo), "random": summary(rnd)}
+    ratio = out["ppo"]["collisions_per_px"] / out["random"]["collisions_per_px"] \
+        if out["random"]["collisions_per_px"] > 0 else float("nan")
+    out["ppo_over_random"] = round(ratio, 3) if ratio == ratio else None
+    if a.json:
+        print(json.dumps(out))
+    else:
+        print(f"PPO ({a.steps:,} decisions of training, {train_s:.0f} s): "
+              f"{out['ppo']['collisions_per_px']:.4f} collisions per px; random: "
+              f"{out['random']['collisions_per_px']:.4f}; PPO / random = {out['ppo_over_random']}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
