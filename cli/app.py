@@ -7,13 +7,14 @@ import inspect
 import signal
 import sys
 import threading
+import types
 from pathlib import Path
 from typing import Optional
 
 import typer
 
 from fleet.options import Option
-from fleet.run.options import check_choices
+from fleet.run.options import PANELS, check_choices
 from fleet.runtime import interrupt_if_stuck, json_text, stuck_after
 from fleet.wire.errors import FleetError
 
@@ -40,7 +41,8 @@ def _typer_param(o: Option) -> inspect.Parameter:
     else:
         ann, default = (o.type if o.default is not None or o.required else Optional[o.type]), o.default
     return inspect.Parameter(o.dest, inspect.Parameter.KEYWORD_ONLY, annotation=ann,
-                             default=typer.Option(... if o.required else default, decl, help=help, metavar=metavar))
+                             default=typer.Option(... if o.required else default, decl, help=help, metavar=metavar,
+                                                  rich_help_panel=PANELS.get(o.name)))
 
 
 def _command(name: str, options: tuple, help: str):
@@ -65,10 +67,24 @@ def _command(name: str, options: tuple, help: str):
 METAVARS = {"int": "INTEGER", "float": "FLOAT", "str": "TEXT", "Path": "PATH"}
 
 
+def _options_in_panels(self, ctx, formatter) -> None:
+    """click's options section, one section per panel (PANELS), in the order they first come,
+    the options of no panel (--help among them) last, under "Other options"."""
+    groups: dict[str, list] = {}
+    for p in self.get_params(ctx):
+        row = p.get_help_record(ctx)
+        if row is not None:
+            groups.setdefault(getattr(p, "rich_help_panel", None) or "", []).append(row)
+    for title, rows in sorted(groups.items(), key=lambda kv: kv[0] == ""):
+        with formatter.section((title or "Other") + " options" if len(groups) > 1 else "Options"):
+            formatter.write_dl(rows)
+
+
 def conventions(group) -> None:
     """Every command's placeholders as click writes them (INTEGER, PATH, an argument's name in
-    capitals such as RUN_DIR); choices are already written [a|b]."""
+    capitals such as RUN_DIR), choices written [a|b], and its options grouped in panels."""
     for cmd in group.commands.values():
+        cmd.format_options = types.MethodType(_options_in_panels, cmd)
         for p in cmd.params:
             if p.metavar is not None:
                 continue

@@ -109,6 +109,22 @@ RUN = (
 )
 
 
+#: The help's panels (`fleet run --help`), by option: what it sets.
+PANELS = {
+    **dict.fromkeys(("--agents", "--obstacles", "--size", "--border", "--seed", "--tick-rate", "--wait", "--speed",
+                     "--turn", "--wait-ticks", "--sensor-range", "--obstacle-radius", "--agent-size",
+                     "--border-spacing", "--distance", "--respawn-heading", "--second-sensor"), "World"),
+    **dict.fromkeys(("--approach", "--alpha", "--gamma", "--exploration", "--learner", "--lookahead", "--ties",
+                     "--partitions", "--levels", "--few-max", "--qtables", "--checkpoint-every"), "Learner"),
+    **dict.fromkeys(("--negotiate", "--claim-radius", "--cell-size", "--mediator"), "Coordination"),
+    **dict.fromkeys(("--transport", "--clock", "--duration", "--run", "--listen", "--agent-timeout", "--restart",
+                     "--agents-per-process", "--batch", "--monitor-nice", "--zenoh-config", "--join-timeout"),
+                    "Fleet"),
+    **dict.fromkeys(("--dashboard", "--port", "--dashboard-token", "--read-only"), "Dashboard"),
+    **dict.fromkeys(("--out", "--json", "--progress", "--record"), "Output"),
+}
+
+
 def check_output_file(path: Path, option: str) -> None:
     """ConfigError (one line) unless ``path`` names a file this process can write (a new one,
     its folders made, or a regular file), tried before any work is done (a new file is left
