@@ -14,7 +14,7 @@ from typing import Optional
 import typer
 
 from fleet.options import Option
-from fleet.run.options import PANELS, check_choices
+from fleet.run.options import PANELS, apply_config_file, check_choices
 from fleet.runtime import interrupt_if_stuck, json_text, stuck_after
 from fleet.wire.errors import FleetError
 
@@ -50,9 +50,13 @@ def _command(name: str, options: tuple, help: str):
     option's choices are refused with one line before ``fn`` runs."""
     def register(fn):
         params = [_typer_param(o) for o in options]
+        params.append(inspect.Parameter("typer_ctx", inspect.Parameter.KEYWORD_ONLY, annotation=typer.Context))
 
-        def command(**values):
+        def command(typer_ctx: typer.Context, **values):
             check_choices(options, values)
+            if values.get("config") is not None:  # (a TOML file of the same options; the command line wins)
+                given = {k for k in values if getattr(typer_ctx.get_parameter_source(k), "name", "") == "COMMANDLINE"}
+                values = apply_config_file(options, values, Path(values["config"]), given)
             return fn(**values)
 
         command.__signature__ = inspect.Signature(params)

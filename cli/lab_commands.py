@@ -22,8 +22,9 @@ from fleet.wire.errors import FleetError
 
 @app.command()
 def experiment(
-    which: str = typer.Argument(..., help="border | area | approaches | sensitivity | all (the paper's) | congestion "
-                                          "(beyond the paper: section 5.1)"),
+    which: str = typer.Argument(..., metavar="border|area|approaches|sensitivity|all|congestion",
+                                help="An experiment of the paper's (all: the four), or congestion (beyond the "
+                                     "paper: section 5.1)."),
     repeats: int = typer.Option(10, "--repeats", help="Runs per condition (seeds 1..R)."),
     duration: Optional[float] = typer.Option(None, "--duration", help="Simulated seconds of every run (default: the paper's)."),
     jobs: int = typer.Option(2, "--jobs", help="Worker processes running repeats in parallel."),
@@ -111,7 +112,9 @@ def _sweep_options() -> tuple:
 
 
 @_command("sweep", _sweep_options(), "Sweep a grid of `fleet run` options, repeated, on local processes or a "
-                                     "Dask cluster; resumable; a report with a heatmap and the best setting.")
+                                     "Dask cluster; resumable; a report with a heatmap and the best setting. "
+                                     "Every run is in lockstep (so no --clock): its figures are then the same on "
+                                     "any machine, however loaded.")
 def sweep(**v) -> None:
     import shlex  # lazy: the command loads its room when it runs
 

@@ -12,7 +12,7 @@ OPTIONS = (
     zenoh_config_option(),
     connect_options()[1],
     Option("--dashboard", bool, negative="--no-dashboard", help="Serve the live dashboard."),
-    Option("--port", int, 8080, help="The dashboard's port (0: a free one)."),
+    Option("--port", int, 0, help="The dashboard's port (0: a free one, printed at start), as `fleet run`'s."),
     Option("--host", default="127.0.0.1", help="The dashboard's address (0.0.0.0: every interface)."),
     Option("--dashboard-token", help="The dashboard's secret token, needed in its address (?token=...) for "
                                      "frames and commands (default: $FLEET_DASHBOARD_TOKEN, else a fresh one)."),

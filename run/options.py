@@ -106,6 +106,8 @@ RUN = (
            help="Lower the CPU priority of the monitor's aggregating thread by N (0-19), so that on a shared "
                 "machine the world and the learners are scheduled first (its Zenoh threads keep theirs)."),
     zenoh_config_option(),
+    Option("--config", Path, help="A TOML file of these options by name (agents = 50, approach = \"cardinal\", "
+                                  "dashboard = false); options on the command line win."),
 )
 
 
@@ -118,7 +120,8 @@ PANELS = {
                      "--partitions", "--levels", "--few-max", "--qtables", "--checkpoint-every"), "Learner"),
     **dict.fromkeys(("--negotiate", "--claim-radius", "--cell-size", "--mediator"), "Coordination"),
     **dict.fromkeys(("--transport", "--clock", "--duration", "--run", "--listen", "--agent-timeout", "--restart",
-                     "--agents-per-process", "--batch", "--monitor-nice", "--zenoh-config", "--join-timeout"),
+                     "--agents-per-process", "--batch", "--monitor-nice", "--zenoh-config", "--join-timeout",
+                     "--config"),
                     "Fleet"),
     **dict.fromkeys(("--dashboard", "--port", "--dashboard-token", "--read-only"), "Dashboard"),
     **dict.fromkeys(("--out", "--json", "--progress", "--record"), "Output"),
@@ -179,6 +182,73 @@ def check_room(world) -> None:
     if world.n_agents > room:
         sys.stderr.write(f"fleet: warning: crowded: at most {room} of the {world.n_agents} agents can get a spot "
                          f"{2 * world.collision_distance:g} px clear of every obstacle; the others start closer\n")
+
+
+#: The largest configuration file `--config` reads.
+MAX_CONFIG_BYTES = 256 << 10
+
+
+def apply_config_file(options, values: dict, path: Path, given: set[str]) -> dict:
+    """``values`` with the settings of the TOML file ``path`` (``agents = 50``, ``approach =
+    "cardinal"``, ``no-dashboard = true``...: the options' own names, without the dashes) for
+    every option not ``given`` on the command line (the command line wins). ConfigError, one
+    line, for an unreadable file, an unknown name or a value of the wrong type."""
+    import tomllib  # lazy: imported at the CLI's start, kept light
+
+    try:
+        if not path.is_file():
+            raise ConfigError(f"--config {path}: no such file" if not path.exists() else
+                              f"--config {path}: not a regular file")
+        with open(path, "rb") as f:
+            raw = f.read(MAX_CONFIG_BYTES + 1)
+        if len(raw) > MAX_CONFIG_BYTES:
+            raise ConfigError(f"--config {path}: larger than {MAX_CONFIG_BYTES >> 10} KiB")
+        data = tomllib.loads(raw.decode())
+    except OSError as e:
+        raise ConfigError(f"--config {path}: {e.strerror or e}") from None
+    except (ValueError, UnicodeDecodeError) as e:
+        raise ConfigError(f"--config {path}: not valid TOML ({str(e).splitlines()[0][:120]})") from None
+    by_name = {}
+    for o in options:
+        by_name[o.name.lstrip("-")] = (o, True)
+        if o.negative:
+            by_name[o.negative.lstrip("-")] = (o, False)
+    out = dict(values)
+    for key, v in data.items():
+        if key not in by_name or key == "config":
+            raise ConfigError(f"--config {path}: {key!r} is not an option of this command")
+        o, positive = by_name[key]
+        if o.dest in given:
+            continue  # (the command line wins)
+        out[o.dest] = _config_value(o, v, positive, path, key)
+    check_choices(options, out)
+    return out
+
+
+def _config_value(o, v, positive: bool, path: Path, key: str):
+    bad = ConfigError(f"--config {path}: {key} = {v!r} is not {_kind(o)}")
+    if o.type is bool:
+        if not isinstance(v, bool):
+            raise bad
+        return v if positive else not v
+    if o.repeat:
+        vals = v if isinstance(v, list) else [v]
+        return [_config_value(Option(o.name, o.type), x, True, path, key) for x in vals]
+    if o.type is int:
+        if isinstance(v, bool) or not isinstance(v, int):
+            raise bad
+        return v
+    if o.type is float:
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            raise bad
+        return float(v)
+    if not isinstance(v, str):
+        raise bad
+    return Path(v) if o.type is Path else v
+
+
+def _kind(o) -> str:
+    return {bool: "true or false", int: "a whole number", float: "a number", Path: "a path"}.get(o.type, "a string")
 
 
 def check_choices(options, values: dict) -> None:

@@ -68,6 +68,10 @@ CASES = [
     (["world", "--agents", "2", "--join-timeout", "inf"], "--join-timeout"),
     (["monitor", "--run", "r", "--connect", "tcp/127.0.0.1:99999"], "port in 1-65535"),
     (RUN + ["--listen", "tcp/999.1.1.1:1"], "cannot listen on tcp/999.1.1.1:1"),
+    (RUN + ["--config", "{tmp}/unknown.toml"], "'nope' is not an option of this command"),
+    (RUN + ["--config", "{tmp}/wrong.toml"], "agents = 'many' is not a whole number"),
+    (RUN + ["--config", "{tmp}/missing.toml"], "no such file"),
+    (RUN + ["--config", "{tmp}/deep.json"], "not valid TOML"),
     (["video", "{tmp}", "--out", "/proc/version"], "--out /proc/version: cannot write it"),
     (["video", "{tmp}", "--out", "{tmp}"], "is a directory"),
     (["video", "{tmp}", "--out", ""], "--out needs a file name"),
@@ -86,6 +90,8 @@ def test_a_bad_option_is_one_line_and_exit_2(tmp_path, args, msg):
     (tmp_path / "links").mkdir()
     (tmp_path / "links" / "agent-0.qtable").symlink_to(tmp_path / "nowhere")   # a dangling link
     (tmp_path / "deep.json").write_text("[" * 30_000 + "]" * 30_000)
+    (tmp_path / "unknown.toml").write_text("nope = 1\n")
+    (tmp_path / "wrong.toml").write_text('agents = "many"\n')
     args = [a.replace("{tmp}", str(tmp_path)) for a in args]
     if args[:1] == ["run"] and "--out" not in args:
         args += ["--out", str(tmp_path / "out")]

@@ -160,3 +160,22 @@ def test_batch_on_where_no_batch_learner_exists_is_one_line(tmp_path):
               "--learner", "q-learning", "--batch", "on", "--out", str(tmp_path / "r"))
     assert r.returncode == 2 and "--batch on: no batch learners for q-learning" in r.stderr
     assert len(r.stderr.strip().splitlines()) == 1 and not (tmp_path / "r").exists()
+
+
+def test_a_config_file_sets_options_by_name_and_the_command_line_wins(tmp_path, capsys):
+    # fleet run --config FILE: a TOML file of the same option names; what the command line
+    # gives overrides it
+    import json
+
+    import pytest
+
+    from fleet.cli.main import main
+
+    cfg = tmp_path / "fleet.toml"
+    cfg.write_text('agents = 3\nobstacles = 20\nduration = 2.0\napproach = "cardinal"\ntransport = "inproc"\n'
+                   'progress = false\nseed = 5\n')
+    with pytest.raises(SystemExit) as e:
+        main(["run", "--config", str(cfg), "--agents", "4", "--json", "--out", str(tmp_path / "r")])
+    assert e.value.code == 0
+    s = json.loads(capsys.readouterr().out)
+    assert (s["agents"], s["approach"], s["ticks"], s["seed"], s["transport"]) == (4, "cardinal", 250, 5, "inproc")
