@@ -12,7 +12,7 @@ PIP     := PYTHONWARNINGS="ignore:Editable installation" $(BIN)/python -m pip in
 # numpy releases beside the venv's own, for tests/portable (the oldest pyproject allows, and 2.0)
 PORTABLE_NUMPY ?= 1.26.4 2.0.2
 
-.PHONY: help venv browser run test test-fast lint bench clean
+.PHONY: help venv browser run test test-fast lint bench docs clean
 
 help:            ## list the targets
 	@grep -E '^[a-z-]+:.*##' $(MAKEFILE_LIST) | sed 's/:.*##/\t/'
@@ -28,7 +28,7 @@ $(CORE): pyproject.toml | $(BIN)/python
 
 # the core and every extra the tests use
 $(STAMP): pyproject.toml | $(BIN)/python
-	$(PIP) -e '.[test,plots,rl,record,video,cluster]'
+	$(PIP) -e '.[test,plots,rl,record,video,cluster,docs]'
 	@for v in $(PORTABLE_NUMPY); do [ -d $(VENV)/numpy/$$v/numpy ] || $(BIN)/python -m pip install --quiet \
 	  --target $(VENV)/numpy/$$v numpy==$$v || echo "make: numpy $$v not installed: tests/portable will skip it"; done
 	@touch $(STAMP)
@@ -56,5 +56,8 @@ bench: $(STAMP)  ## benchmarks that print figures (not tests), beside the peers 
 	$(PIP) -e '.[test,plots,rl,record,video,peers]'
 	$(BIN)/fleet bench $(ARGS)
 
+docs: $(STAMP)   ## the documentation site into site/ (strict: a broken link or reference fails it)
+	$(BIN)/python scripts/build_docs.py
+
 clean:           ## remove the virtualenv and run outputs
-	rm -rf $(VENV) runs .pytest_cache
+	rm -rf $(VENV) runs .pytest_cache site

@@ -2,4 +2,5 @@
 
 from fleet.cli.main import main
 
-main()
+if __name__ == "__main__":  # (a tool that imports every module, mkdocstrings' among them, runs nothing)
+    main()
