@@ -3,6 +3,11 @@ pixel travelled with a random cart's, on the same worlds (the other carts run th
 in both). The cart sees the flat raw observation (its 8 nearest objects: bearing, distance) and
 is rewarded per tick (docs/learners.md: rewards scaled to about [-1, 1], a Wait's ticks counted).
 
+By default the cart has no Wait (``wait=False``: the paper's section 5 setting, where agents only
+turn or keep going): with Wait, PPO learned to stand still (20,000 decisions: 0 px travelled in
+3 x 3,000 test decisions, reward near the maximum), a policy collisions per px cannot judge
+(``--wait`` shows it). A figure is null where the cart travelled 0 px.
+
     pip install 'fleet[rl,train]'                   # Stable-Baselines3 (and PyTorch)
     python examples/ppo_cart.py                      # 20,000 decisions of training, 3 test episodes
     python examples/ppo_cart.py --steps 50000 --approach cardinal --json
@@ -25,7 +30,8 @@ import fleet.env  # noqa: F401 - registers fleet/Cart-v0
 
 
 def episode(env, policy, seed: int) -> dict:
-    """One episode of the cart under ``policy(obs) -> action``: its own collisions per px."""
+    """One episode of the cart under ``policy(obs) -> action``: its own collisions per px (None
+    if it did not move)."""
     obs, _ = env.reset(seed=seed)
     done = False
     decisions = 0
@@ -33,8 +39,9 @@ def episode(env, policy, seed: int) -> dict:
         obs, _, term, trunc, _ = env.step(policy(obs))
         decisions += 1
         done = term or trunc
-    cart = env.unwrapped
-    return {"seed": seed, "decisions": decisions, "collisions_per_px": cart.collisions_per_distance(), **cart.totals}
+    t = env.unwrapped.totals
+    cpd = t["collisions"] / t["distance"] if t["distance"] > 0 else None
+    return {"seed": seed, "decisions": decisions, "collisions_per_px": cpd, **t}
 
 
 def main(argv=None) -> int:
@@ -44,6 +51,7 @@ def main(argv=None) -> int:
     ap.add_argument("--eval-episodes", type=int, default=3)
     ap.add_argument("--episode-steps", type=int, default=3000, help="decisions an episode lasts")
     ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--wait", action="store_true", help="give the cart (and the others) the Wait action")
     ap.add_argument("--json", action="store_true")
     a = ap.parse_args(argv)
     if a.steps < 1 or a.eval_episodes < 1 or a.episode_steps < 1:
@@ -55,7 +63,7 @@ def main(argv=None) -> int:
         return 2
 
     def make():
-        return gymnasium.make("fleet/Cart-v0", approach=a.approach, observation="raw",
+        return gymnasium.make("fleet/Cart-v0", approach=a.approach, observation="raw", wait=a.wait,
                               max_episode_steps=a.episode_steps)
 
     train_env = make()
@@ -70,19 +78,22 @@ def main(argv=None) -> int:
     rnd = [episode(test, lambda o: int(rng.integers(0, 4)), s) for s in seeds]
 
     def summary(runs):
-        return {"collisions_per_px": statistics.fmean(r["collisions_per_px"] for r in runs), "episodes": runs}
+        moved = [r["collisions_per_px"] for r in runs if r["collisions_per_px"] is not None]
+        return {"collisions_per_px": statistics.fmean(moved) if len(moved) == len(runs) else None,
+                "distance": statistics.fmean(r["distance"] for r in runs), "episodes": runs}
 
-    out = {"approach": a.approach, "steps": a.steps, "train_seconds": round(train_s, 1),
+    out = {"approach": a.approach, "wait": a.wait, "steps": a.steps, "train_seconds": round(train_s, 1),
            "ppo": summary(ppo), "random": summary(rnd)}
-    ratio = out["ppo"]["collisions_per_px"] / out["random"]["collisions_per_px"] \
-        if out["random"]["collisions_per_px"] > 0 else float("nan")
-    out["ppo_over_random"] = round(ratio, 3) if ratio == ratio else None
+    p, r = out["ppo"]["collisions_per_px"], out["random"]["collisions_per_px"]
+    out["ppo_over_random"] = round(p / r, 3) if p is not None and r else None
     if a.json:
         print(json.dumps(out))
     else:
-        print(f"PPO ({a.steps:,} decisions of training, {train_s:.0f} s): "
-              f"{out['ppo']['collisions_per_px']:.4f} collisions per px; random: "
-              f"{out['random']['collisions_per_px']:.4f}; PPO / random = {out['ppo_over_random']}")
+        def text(v):
+            return "n/a (it did not move)" if v is None else f"{v:.4f}"
+        print(f"PPO ({a.steps:,} decisions of training, {train_s:.0f} s): {text(p)} collisions per px, "
+              f"{out['ppo']['distance']:.0f} px an episode; random: {text(r)}, {out['random']['distance']:.0f} px; "
+              f"PPO / random = {out['ppo_over_random']}")
     return 0
 
 

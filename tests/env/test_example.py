@@ -38,8 +38,10 @@ def test_the_ppo_example_trains_and_compares_with_random():
                         "--json"], capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr[-2000:]
     out = json.loads(r.stdout)
+    assert out["wait"] is False
     for side in ("ppo", "random"):
         (ep,) = out[side]["episodes"]
+        # without Wait a cart always moves, so its collisions per px are defined
         assert ep["decisions"] == 100 and ep["distance"] > 0 and math.isfinite(out[side]["collisions_per_px"])
 
 
