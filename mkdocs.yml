@@ -10,6 +10,7 @@ theme:
   features: [navigation.sections, content.code.copy]
 nav:
   - Home: index.md
+  - User's guide: guide.md
   - The paper and its reading: paper.md
   - Architecture: architecture.md
   - Protocol: protocol.md
