@@ -33,15 +33,24 @@ def episode(env, policy, seed: int) -> dict:
     """One episode of the cart under ``policy(obs) -> action``: its own collisions per px (None
     if it did not move)."""
     obs, _ = env.reset(seed=seed)
+    cart = env.unwrapped
+    where = []  # the cart's positions, to tell exploring from circling in place
     done = False
     decisions = 0
+    actions = [0, 0, 0, 0]
     while not done:
-        obs, _, term, trunc, _ = env.step(policy(obs))
+        a = policy(obs)
+        actions[a] += 1
+        obs, _, term, trunc, _ = env.step(a)
+        w = cart.par.world
+        where.append(w.pos[w._slot[cart.cart]].tolist())
         decisions += 1
         done = term or trunc
-    t = env.unwrapped.totals
+    t = cart.totals
     cpd = t["collisions"] / t["distance"] if t["distance"] > 0 else None
-    return {"seed": seed, "decisions": decisions, "collisions_per_px": cpd, **t}
+    xs, ys = [p[0] for p in where], [p[1] for p in where]
+    return {"seed": seed, "decisions": decisions, "collisions_per_px": cpd, **t, "actions": actions,
+            "box_px": [round(max(xs) - min(xs), 1), round(max(ys) - min(ys), 1)]}
 
 
 def main(argv=None) -> int:
