@@ -79,7 +79,7 @@ def _border(fig: dict, plots: list[str]) -> list[str]:
 def _area(fig: dict, plots: list[str]) -> list[str]:
     a = fig["area"]
     L = ["## Area: collisions against available space (Fig. 10)", "",
-         "25 agents, 250 obstacles, Wait disabled, at 1184x761, 884x561 and 584x361 (Table 2; the middle row "
+         "The angle-distance learners (as the border experiment's), 25 agents, 250 obstacles, Wait disabled, at 1184x761, 884x561 and 584x361 (Table 2; the middle row "
          "read as 884x561, docs/paper.md). Two counts: the world's ground truth (decision steps taken with the "
          "nearest centre closer than 10 px) and the paper's own, Algorithm 2's negative rewards (section 5: \"a "
          "collision was counted every time an agent received a negative reward\").", "",
@@ -116,10 +116,45 @@ def _area(fig: dict, plots: list[str]) -> list[str]:
           f"{_signed((a.get('negative_rewards_increase_pct') or {}).get('55'))} and "
           f"{_signed((a.get('negative_rewards_increase_pct') or {}).get('23.4'))}; the paper +37% and +228%; "
           f"a random policy {_signed(a['random_increase_pct'].get('55'))} and "
-          f"{_signed(a['random_increase_pct'].get('23.4'))} (the density of obstacles alone). Halving the area "
-          f"{'did not double' if i55 < 100 else 'more than doubled'} the collisions here "
-          "(the paper: \"half the area did not equal double the collisions\").", ""]
+          f"{_signed(a['random_increase_pct'].get('23.4'))} (the density of obstacles alone). The paper's "
+          "+228% reads as over 100%; read as over 55%, it would be "
+          f"{_signed((1 + 2.28) * (1 + 0.37) * 100 - 100)} over 100%.",
+          "- " + _density_reading(i55, i23), ""]
     return L
+
+
+def _movers(sens: dict, ap: dict) -> str:
+    """Every reading and setting whose effect the runs measure, with its figure."""
+    out = []
+    for name in ("angle-distance", "cardinal"):
+        row = sens.get(name) or {}
+        for reading in ("surface", "ties turn-left", "respawn keep"):
+            ch = row.get(f"{reading} change_pct")
+            if ch and ch.get("mean") is not None:
+                out.append(f"{reading} for {name} {ch['mean']:+.0f}% [{ch['lo']:+.0f}%, {ch['hi']:+.0f}%]")
+    base = {n: (ap.get(n) or {}).get("mean") for n in ("angle-distance", "cardinal")}
+    for name in ("angle-distance", "cardinal"):
+        w = ap.get(f"{name} wait-156") or {}
+        if w.get("mean") and base[name]:
+            r = (ap.get("ratio_to_random") or {}).get(f"{name} wait-156") or {}
+            vs = f", {r['mean']:.2f}x random [{r['lo']:.2f}, {r['hi']:.2f}]" if r.get("mean") else ""
+            out.append(f"the 156-tick Wait (the paper's 1.25 s) for {name} {w['mean'] / base[name]:.2f}x the "
+                       f"10-tick one's{vs}")
+    g = ap.get("cardinal geometric") or {}
+    if g.get("mean") and base["cardinal"]:
+        out.append(f"the geometric look-ahead for cardinal {g['mean'] / base['cardinal']:.1f}x the paper's")
+    return "; ".join(out) + "." if out else "none measured."
+
+
+def _density_reading(i55: float, i23: float) -> str:
+    """The area experiment against density: 55% of the area is 1.82x the density, 23.4% 4.27x."""
+    x55, x23 = 1 + i55 / 100, 1 + i23 / 100
+    d55, d23 = 100 / 55, 100 / 23.4
+    how = lambda x, d: "more than" if x > d else "less than"  # noqa: E731
+    return (f"Against density: 55% of the area is {d55:.2f}x the density of agents and obstacles, and collisions "
+            f"rose {x55:.2f}x, {how(x55, d55)} in proportion; 23.4% is {d23:.2f}x, and they rose {x23:.2f}x, "
+            f"{how(x23, d23)} in proportion. The paper's \"half the area did not equal double the collisions\" "
+            f"says less than in proportion: {'so do' if x55 < d55 else 'not'} these runs.")
 
 
 def _seconds(fig: dict, experiment: str) -> str:
@@ -268,9 +303,14 @@ def _approaches(fig: dict, plots: list[str]) -> list[str]:
             L.append(f"| {name} | {r['world']} | {r['monitor']} | {r['agent_max']} |")
         L.append("")
         ok = all(r["agent_max"] is not None and r["agent_max"] <= 30 for r in mem.values())
-        L += ["- " + _verdict(ok, "every learner process (one onboard computer) stays under 30 MiB, for both "
-                                  "approaches; the table size (500 or 16 states) makes no visible difference, as "
-                                  "in the paper.", "a learner process exceeds 30 MiB."), ""]
+        whole = ap.get("inproc_rss_mb_max")
+        L += ["- " + ("Every learner process (one onboard computer) stays under 30 MiB, for both approaches, and "
+                      "the table size (500 or 16 states) makes no visible difference." if ok else
+                      "A learner process exceeds 30 MiB."),
+              "- **Not comparable** with the paper's figure: it measured its whole simulator with its GUI; an agent "
+              "process is one onboard computer. The whole simulator in one process here (`--transport inproc`, "
+              f"world, monitor and every learner, no GUI) peaks at {whole if whole is not None else 'n/a'} MiB; a Zenoh fleet is the sum "
+              "of its processes (the table's world, monitor and each agent).", ""]
     return L
 
 
@@ -335,7 +375,9 @@ def write_report(out: Path, fig: dict, plots: list[str]) -> Path:
           "Figures are mean ± sample standard deviation over repeats, with the 95% confidence interval of "
           "the mean (Student t) in brackets. Defaults follow `docs/paper.md`: distances centre to centre, speed "
           "1 px/tick, obstacle radius 5 px, agent side 10 px, border spacing 20 px, r = 0.038, alpha = 1, "
-          "gamma = 0.8. Nothing was tuned toward the paper's numbers.", ""]
+          "gamma = 0.8. Nothing was tuned toward the paper's numbers, with one disclosure: the default distance "
+          "was changed once, from the disc's surface to its centre, after the surface reading failed to beat the "
+          "random policy (docs/paper.md says so; the sensitivity section measures both).", ""]
     if "border" in fig:
         L += _border(fig, plots)
     if "area" in fig:
@@ -360,9 +402,9 @@ def _why(fig: dict) -> list[str]:
     """Why our figures differ from the paper's: set-up facts, and what this run measured."""
     L = ["## Why figures differ", "",
          "- **Unstated set-up.** The paper gives neither the agents' speed, nor the obstacles' size, nor the "
-         "border's spacing. Ours are 1 px per tick, a 5 px radius and 20 px (docs/paper.md). Absolute counts of "
-         "leaves and collisions scale with all three, so they are not comparable with the paper's; the "
-         "comparisons between conditions are."]
+         "border's spacing. Ours are 1 px per tick, a 5 px radius and 20 px (docs/paper.md). How much absolute "
+         "counts of leaves and collisions move with them is not measured here (hypothesis: they do, which is "
+         "why we compare conditions, not counts, with the paper's)."]
     ap = fig.get("approaches") or {}
     if ap.get("negative_rewards", {}).get("angle-distance") and ap.get("collisions", {}).get("angle-distance"):
         n, c = ap["negative_rewards"]["angle-distance"], ap["collisions"]["angle-distance"]
@@ -382,10 +424,10 @@ def _why(fig: dict) -> list[str]:
                  "the paper's curve flatter than ours is not something these runs can measure (its obstacle size and "
                  "speed are unknown).")
     sens = fig.get("sensitivity") or {}
-    if sens:
-        L.append("- **Our readings.** The sensitivity section measures each literal reading the code offers against "
-                 "our default; the readings it lists as moving the results are the ones a reader should weigh "
-                 "when comparing with the paper.")
+    if sens or ap:
+        L.append("- **What moves the results**, every mover these runs measure (collisions per px; a change is "
+                 "the mean of the seed-by-seed changes): " + _movers(sens, ap) + " Wait's place in the area "
+                 "experiment (which runs without it) is not measured here.")
     L += ["- **Clock.** The paper ran its simulator at 125 ticks per second on the wall clock. We run in lockstep, "
           "deterministic, with the same simulated time; every agent acts every tick, as it would in real time with "
           "no missed deadlines.",
