@@ -23,7 +23,7 @@ from fleet.monitor.recording import Recording, open_recording
 from fleet.monitor.replay import ReplayView
 from fleet.run.options import check_output_file
 from fleet.wire.errors import ConfigError
-from fleet.world.render import draw_agents, draw_obstacles
+from fleet.world.render import draw_agents, draw_obstacles, draw_text
 
 
 def _say(msg: str) -> None:
@@ -62,6 +62,28 @@ def frame_ticks(rec: Recording, fps: float, start: float, end: float) -> list[in
     frames, each the world as of that simulated time."""
     n = int(round((end - start) * fps))
     return [int(math.floor((start + i / fps) * rec.tick_rate + 1e-9)) for i in range(n)]
+
+
+def between(a: dict, b: dict, f: float) -> dict:
+    """The agents of snapshot ``a`` moved a share ``f`` (0-1) of the way to snapshot ``b``: each
+    agent in both, unless it jumped (a respawn), at the interpolated position and heading (the
+    shorter way round). The video's frames between two snapshots are drawn from it."""
+    if f <= 0.0 or b is None:
+        return a["agents"]
+    ag, bg = a["agents"], b["agents"]
+    at = {aid: k for k, aid in enumerate(bg["id"])}
+    xy, heading = list(ag["xy"]), list(ag["heading"])
+    for k, aid in enumerate(ag["id"]):
+        j = at.get(aid)
+        if j is None:
+            continue
+        (x0, y0), (x1, y1) = ag["xy"][k], bg["xy"][j]
+        if (x1 - x0) * (x1 - x0) + (y1 - y0) * (y1 - y0) > 2500.0:   # more than 50 px: a respawn, not a move
+            continue
+        xy[k] = [x0 + (x1 - x0) * f, y0 + (y1 - y0) * f]
+        d = (bg["heading"][j] - ag["heading"][k] + 180.0) % 360.0 - 180.0
+        heading[k] = ag["heading"][k] + d * f
+    return {**ag, "xy": xy, "heading": heading}
 
 
 def make_video(run_dir: Path, out: Path, fps: float = 25.0, start: float | None = None, end: float | None = None,
@@ -113,7 +135,8 @@ def make_video(run_dir: Path, out: Path, fps: float = 25.0, start: float | None 
             for k, tick in enumerate(ticks):
                 i = max(0, bisect.bisect_right(snap_ticks, tick) - 1)
                 st = snap_ticks[i]
-                if st not in loaded:  # the next stretch of snapshots, read together
+                st1 = snap_ticks[i + 1] if i + 1 < len(snap_ticks) else None
+                if st not in loaded or (st1 is not None and st1 not in loaded):  # the next stretch, read together
                     loaded = dict(rec.snapshots(st, snap_ticks[min(i + 200, len(snap_ticks) - 1)]))
                 snap = loaded.get(st) or first_snap
                 if st != shown:  # a trail point per snapshot shown
@@ -125,7 +148,10 @@ def make_video(run_dir: Path, out: Path, fps: float = 25.0, start: float | None 
                 if key != bg_key:
                     bg_key, background = key, _fit(draw_obstacles(snap["size"], obs, scale), w, h)
                 img = background.copy()
-                draw_agents(img, snap["agents"], scale, {a: list(t) for a, t in trails.items()}, agent_size)
+                f = (tick - st) / (st1 - st) if st1 is not None and st1 > st and tick > st else 0.0
+                agents = between(snap, loaded.get(st1) if st1 is not None else None, f)
+                draw_agents(img, agents, scale, {a: list(t) for a, t in trails.items()}, agent_size)
+                draw_text(img, f"t={tick / rec.tick_rate:.2f}s", 6, 6, px=max(1, int(round(2 * scale))))
                 writer.send(img.tobytes())
                 done = k + 1
                 if progress and (k % max(1, int(fps) * 10) == 0 or k == len(ticks) - 1):

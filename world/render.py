@@ -48,22 +48,32 @@ def draw_obstacles(size: tuple[float, float], obstacles: dict, scale: float = 1.
 
 def draw_agents(img: np.ndarray, agents: dict, scale: float = 1.0, trails: dict | None = None,
                 agent_size: float = 10.0) -> None:
-    """Draw the agents (and their trails) onto ``img``."""
+    """Draw the agents (and their trails) onto ``img``; every line of a frame in one pass."""
     if trails:
+        ps, qs, cs = [], [], []
         for aid, colour in zip(agents.get("id", []), agents.get("colour", [])):
             pts = np.asarray(trails.get(aid, trails.get(str(aid), [])), dtype=float).reshape(-1, 2) * scale
-            c = tuple((np.array(_rgb(colour)) * 0.45 + 255 * 0.55).astype(int))
-            for p, q in zip(pts[:-1], pts[1:]):
-                if np.hypot(*(q - p)) < 50 * scale:   # (a jump is a respawn: no line across)
-                    _line(img, p, q, c)
+            if len(pts) < 2:
+                continue
+            p, q = pts[:-1], pts[1:]
+            d = q - p
+            keep = d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1] < (50 * scale) ** 2   # (a jump is a respawn: no line)
+            ps.append(p[keep])
+            qs.append(q[keep])
+            cs.append(np.repeat([np.array(_rgb(colour)) * 0.45 + 255 * 0.55], keep.sum(), axis=0))
+        if ps:
+            _lines(img, np.concatenate(ps), np.concatenate(qs), np.concatenate(cs).astype(np.uint8))
     half = agent_size / 2 * scale
-    for i, (x, y) in enumerate(np.asarray(agents.get("xy", []), dtype=float).reshape(-1, 2) * scale):
-        th = np.radians(float(agents["heading"][i]))
-        colliding = bool(agents.get("colliding", [False] * (i + 1))[i])
-        if colliding:
-            _square(img, x, y, half + 2 * scale, th, COLLIDING)
-        _square(img, x, y, half, th, _rgb(agents["colour"][i]))
-        _line(img, (x, y), (x + 12 * scale * np.cos(th), y + 12 * scale * np.sin(th)), HEADING)
+    xy = np.asarray(agents.get("xy", []), dtype=float).reshape(-1, 2) * scale
+    th = np.radians(np.asarray(agents.get("heading", []), dtype=float))
+    colliding = agents.get("colliding", [False] * len(xy))
+    for i, (x, y) in enumerate(xy):
+        if colliding[i]:
+            _square(img, x, y, half + 2 * scale, th[i], COLLIDING)
+        _square(img, x, y, half, th[i], _rgb(agents["colour"][i]))
+    if len(xy):
+        tip = xy + 12 * scale * np.column_stack([np.cos(th), np.sin(th)])
+        _lines(img, xy, tip, np.repeat([HEADING], len(xy), axis=0).astype(np.uint8))
 
 
 def draw_world(world, scale: float = 1.0, trails: dict | None = None) -> np.ndarray:
@@ -100,9 +110,34 @@ def _square(img, cx, cy, half, theta, colour):
     img[i0:i1, j0:j1][(np.abs(u) <= half) & (np.abs(v) <= half)] = colour
 
 
-def _line(img, p, q, colour):
-    n = int(max(abs(q[0] - p[0]), abs(q[1] - p[1]))) + 1
-    xs = np.linspace(p[0], q[0], n).astype(int)
-    ys = np.linspace(p[1], q[1], n).astype(int)
+def _lines(img, p, q, colours):
+    """Segments p[k] -> q[k] in colours[k], one pixel a step along the longer axis, all at once."""
+    n = np.maximum(np.abs(q[:, 0] - p[:, 0]), np.abs(q[:, 1] - p[:, 1])).astype(np.int64) + 1
+    seg = np.repeat(np.arange(len(p)), n)
+    k = np.arange(int(n.sum())) - np.repeat(np.cumsum(n) - n, n)
+    t = k / np.maximum(n - 1, 1)[seg]
+    xs = (p[seg, 0] + (q[seg, 0] - p[seg, 0]) * t).astype(np.int64)
+    ys = (p[seg, 1] + (q[seg, 1] - p[seg, 1]) * t).astype(np.int64)
     ok = (xs >= 0) & (xs < img.shape[1]) & (ys >= 0) & (ys < img.shape[0])
-    img[ys[ok], xs[ok]] = colour
+    img[ys[ok], xs[ok]] = colours[seg[ok]]
+
+
+#: A 3x5 pixel font for the video's time stamp: each glyph five rows of three bits.
+_GLYPHS = {"0": (7, 5, 5, 5, 7), "1": (2, 6, 2, 2, 7), "2": (7, 1, 7, 4, 7), "3": (7, 1, 7, 1, 7),
+           "4": (5, 5, 7, 1, 1), "5": (7, 4, 7, 1, 7), "6": (7, 4, 7, 5, 7), "7": (7, 1, 1, 1, 1),
+           "8": (7, 5, 7, 5, 7), "9": (7, 5, 7, 1, 7), ".": (0, 0, 0, 0, 2), "s": (0, 7, 6, 3, 7),
+           "t": (2, 7, 2, 2, 3), "=": (0, 7, 0, 7, 0), " ": (0, 0, 0, 0, 0), ":": (0, 2, 0, 2, 0),
+           "x": (0, 5, 2, 5, 0)}
+
+
+def draw_text(img: np.ndarray, text: str, x: int, y: int, px: int = 2, colour=(0, 0, 0)) -> None:
+    """``text`` (digits and ``t=.s: x``) at (x, y), each font pixel ``px`` image pixels, on a
+    white box (readable over the world)."""
+    w, h = len(text) * 4 * px + px, 7 * px
+    img[max(0, y - px):y + h - px, max(0, x - px):x + w] = BACKGROUND
+    for i, ch in enumerate(text):
+        for row, bits in enumerate(_GLYPHS.get(ch, _GLYPHS[" "])):
+            for col in range(3):
+                if bits >> (2 - col) & 1:
+                    y0, x0 = y + row * px, x + (i * 4 + col) * px
+                    img[y0:y0 + px, x0:x0 + px] = colour

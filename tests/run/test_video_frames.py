@@ -1,0 +1,42 @@
+"""The video's frames between snapshots (run/replay.py's ``between``) and its time stamp."""
+
+import numpy as np
+
+from fleet.run.replay import between
+from fleet.world.render import BACKGROUND, _lines, draw_text
+
+
+def _snap(xy, heading, ids=(0, 1)):
+    return {"agents": {"id": list(ids), "xy": [list(p) for p in xy], "heading": list(heading),
+                       "colour": ["#112233"] * len(ids)}}
+
+
+def test_agents_move_part_of_the_way_to_the_next_snapshot_and_turn_the_short_way():
+    a = _snap([(10.0, 10.0), (100.0, 100.0)], [350.0, 90.0])
+    b = _snap([(22.0, 10.0), (100.0, 112.0)], [10.0, 80.0])
+    mid = between(a, b, 0.5)
+    assert mid["xy"] == [[16.0, 10.0], [100.0, 106.0]]
+    assert mid["heading"] == [360.0, 85.0]                  # 350 -> 10 through 0, not through 180
+    assert between(a, b, 0.0) is a["agents"] and between(a, None, 0.5) is a["agents"]
+
+
+def test_a_respawn_or_an_agent_gone_is_not_interpolated():
+    a = _snap([(10.0, 10.0), (100.0, 100.0)], [0.0, 0.0])
+    b = _snap([(500.0, 400.0)], [0.0], ids=(0,))             # agent 0 respawned far away, agent 1 gone
+    mid = between(a, b, 0.5)
+    assert mid["xy"] == [[10.0, 10.0], [100.0, 100.0]]
+
+
+def test_lines_are_drawn_all_at_once_end_to_end_and_clipped():
+    img = np.full((20, 20, 3), 255, np.uint8)
+    _lines(img, np.array([[0.0, 0.0], [5.0, 15.0], [-10.0, 5.0]]), np.array([[9.0, 0.0], [5.0, 15.0], [30.0, 5.0]]),
+           np.array([[1, 2, 3], [4, 5, 6], [7, 8, 9]], np.uint8))
+    assert (img[0, 0:10] == [1, 2, 3]).all() and (img[15, 5] == [4, 5, 6]).all()   # a point is a segment
+    assert (img[5, :] == [7, 8, 9]).all()                                        # clipped at the sides
+
+
+def test_the_time_stamp_is_drawn_on_a_white_box():
+    img = np.zeros((30, 120, 3), np.uint8)
+    draw_text(img, "t=12.50s", 4, 4, px=2)
+    box = img[2:16, 2:70]
+    assert (box == 0).all(axis=2).sum() > 40 and (box == BACKGROUND).all(axis=2).sum() > 300
