@@ -240,7 +240,9 @@ def replay_rows(results_dir: Path, per_experiment: int | None = None, jobs: int 
     """Run again the committed runs of ``results_dir`` (its runs.csv and, for each experiment,
     the duration figures.json states) and compare each digest with the row's: a list of
     {experiment, condition, seed, digest (committed), replayed, match}. ``per_experiment``:
-    only that many runs of each experiment (the first rows), else every run."""
+    only that many runs of each experiment (the first rows), else every run. ``work_dir``: where
+    the replayed runs go; a run already there (its summary.json written: an interrupted replay)
+    is read, not run again."""
 
     figures = json.loads((results_dir / "figures.json").read_text())
     meta = figures.get("meta", {})
@@ -260,8 +262,12 @@ def replay_rows(results_dir: Path, per_experiment: int | None = None, jobs: int 
     work = [{"condition": condition_of(r["experiment"], r["condition"]), "seed": int(r["seed"]),
              "duration": float(durations[r["experiment"]]), "transport": "inproc",
              "out": str(base / f"{k:04d}")} for k, r in enumerate(picked)]
-    results, _ = run_work(work, jobs, label="replay")
+    done = [w for w in work if (Path(w["out"]) / "summary.json").exists()]
+    results, _ = run_work([w for w in work if w not in done], jobs, label="replay")
     by = {(r["experiment"], r["condition"], r["seed"]): r["summary"]["digest"] for r in results}
+    for w in done:
+        cond = w["condition"]
+        by[(cond.experiment, cond.name, w["seed"])] = json.loads((Path(w["out"]) / "summary.json").read_text())["digest"]
     out = []
     for r in picked:
         got = by[(r["experiment"], r["condition"], int(r["seed"]))]

@@ -20,10 +20,12 @@ def main() -> int:
     ap.add_argument("dirs", nargs="*", type=Path, default=[ROOT / "docs" / "results"])
     ap.add_argument("--per-experiment", type=int, default=None, help="only the first N runs of each experiment")
     ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--work-dir", type=Path, default=None,
+                    help="where the replayed runs go; the runs already there are read, not run again")
     a = ap.parse_args()
     total = matched = 0
     for d in a.dirs:
-        rows = replay_rows(d, a.per_experiment, a.jobs)
+        rows = replay_rows(d, a.per_experiment, a.jobs, a.work_dir)
         for r in rows:
             if not r["match"]:
                 print(f"differs: {d.name} {r['experiment']} {r['condition']!r} seed {r['seed']}: "

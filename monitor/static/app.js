@@ -44,7 +44,11 @@ function setReplay() {
   // a recorded run: the timeline's controls instead of the world's (which a replay cannot change)
   replay = true;
   $("replaybar").hidden = false;
+  // one set of controls: the timeline's; the world's (pause, resize) are not shown at all
   for (const id of ["pause", "resize", "w", "h"]) { $(id).disabled = true; $(id).title = REPLAY_WHY; }
+  for (const id of ["pause", "resize"]) $(id).hidden = true;
+  for (const id of ["w", "h"]) $(id).parentElement.hidden = true;
+  $("badge").hidden = false;
   $("world").title = REPLAY_WHY;
   document.querySelector(".hint").firstChild.textContent = "Replay: play, pause, step, change the speed or seek. ";
   for (const id of ["rplay", "rstep", "rspeed", "rseek"]) { $(id).disabled = readOnly; if (readOnly) $(id).title = "read-only"; }
@@ -58,7 +62,9 @@ function onTimeline(r) {
   if (!seeking) seek.value = String(r.t);
   $("rtime").textContent = `${r.t.toFixed(1)} s of ${r.end.toFixed(1)} s · ${r.speed}x`;
   $("rtick").textContent = String(r.tick);
-  $("rplay").textContent = r.playing ? "Pause" : "Play";
+  const ended = !r.playing && r.t >= r.end - 1e-6;
+  $("rplay").textContent = r.playing ? "Pause" : (ended ? "Play again" : "Play");
+  $("rend").hidden = !ended;
   $("rwarn").textContent = (r.warnings || []).join(" ");
 }
 
@@ -87,12 +93,14 @@ function onFrame(m) {
 function onReply(m) {
   window.fleet.lastReply = m;
   if (replay && m.ok && m.result) onTimeline(m.result);
+  if (replay && m.ok) { $("reply").textContent = ""; return; }  // (the timeline says where it is)
   $("reply").textContent = m.ok ? `${m.cmd}: done` : `${m.cmd} refused: ${m.error}`;
 }
 
 function drawFigures() {
   const s = state.status, w = state.world;
-  $("run").textContent = `${s.run || ""} · ${state.approach} · ${s.clock || ""}`;
+  $("run").textContent = replay ? `${s.run || ""} · ${state.approach} · recorded ${s.clock || ""}`
+    : `${s.run || ""} · ${state.approach} · ${s.clock || ""}`;
   const rate = state.chart.length ? state.chart[state.chart.length - 1][4] : 0;
   const f = [["sim s", s.sim_seconds], ["tick", s.tick], ["ticks/s", rate], ["agents alive", s.agents_alive],
              ["obstacles", s.obstacles], ["collisions", s.collisions], ["leaves", s.leaves],
@@ -121,7 +129,7 @@ function drawWorld() {
       g.beginPath(); g.arc(o.xy[i][0], o.xy[i][1], o.r[i], 0, 2 * Math.PI); g.fill();
     }
   }
-  const a = w.agents, labels = $("labels").checked;
+  const a = w.agents, labels = $("labels").checked, placed = [];
   if ($("showtrails").checked) {
     for (let i = 0; i < a.id.length; i++) {
       const t = state.trails[String(a.id[i])];
@@ -145,32 +153,58 @@ function drawWorld() {
     g.restore();
     if (labels && a.action && a.action[i] !== null && a.action[i] !== undefined) {
       const r = a.reward[i];
-      g.fillStyle = r !== null && r < 0 ? "#c00" : "#333"; g.font = "10px sans-serif";
-      g.fillText(`${ACTIONS[a.action[i]]} ${r === null ? "" : Math.round(r * 10) / 10}`, x + 8, y - 8);
+      const text = `${ACTIONS[a.action[i]]} ${r === null ? "" : Math.round(r * 10) / 10}`;
+      g.font = "10px sans-serif";
+      const box = [x + 8, y - 18, x + 8 + g.measureText(text).width, y - 6];
+      // a label that would overlap one already drawn is left out (the selected agent's always shows)
+      if (a.id[i] === state.selected || !placed.some((b) => box[0] < b[2] && b[0] < box[2] && box[1] < b[3] && b[1] < box[3])) {
+        placed.push(box);
+        g.fillStyle = r !== null && r < 0 ? "#c00" : "#333";
+        g.fillText(text, x + 8, y - 8);
+      }
     }
   }
 }
 
+function tickText(v) {
+  const a = Math.abs(v);
+  if (a === 0) return "0";
+  return a >= 1000 ? `${Math.round(v / 100) / 10}k` : a >= 10 ? String(Math.round(v)) : a >= 0.1 ? v.toFixed(2) : v.toFixed(4);
+}
+
 function lineChart(id, series, colours) {
+  // a y-axis on the left (0, half, max of the first series; its unit is the figure's caption),
+  // the time axis below in simulated seconds, the last value of each series at the top right
   const c = $(id), g = c.getContext("2d");
   g.clearRect(0, 0, c.width, c.height);
   const pts = state.chart;
   if (pts.length < 2) return;
+  const left = 36, top = 8, bottom = c.height - 14;
   const x0 = pts[0][0], x1 = pts[pts.length - 1][0] || 1;
+  const first = Math.max(1e-9, ...pts.map((p) => p[series[0]]));
+  g.strokeStyle = "#ccc"; g.lineWidth = 1; g.fillStyle = "#666"; g.font = "9px sans-serif"; g.textAlign = "right";
+  for (const f of [0, 0.5, 1]) {
+    const y = bottom - (bottom - top) * f;
+    g.beginPath(); g.moveTo(left, y); g.lineTo(c.width - 4, y); g.stroke();
+    g.fillText(tickText(first * f), left - 3, y + 3);
+  }
+  g.textAlign = "left";
   series.forEach((col, n) => {
     const vs = pts.map((p) => p[col]);
-    const max = Math.max(1e-9, ...vs);
+    const max = n === 0 ? first : Math.max(1e-9, ...vs);   // (a second series on its own scale, labelled)
     g.strokeStyle = colours[n]; g.lineWidth = 1.5; g.beginPath();
     pts.forEach((p, k) => {
-      const x = 4 + (c.width - 8) * (p[0] - x0) / Math.max(1e-9, x1 - x0);
-      const y = c.height - 14 - (c.height - 22) * p[col] / max;
+      const x = left + (c.width - 4 - left) * (p[0] - x0) / Math.max(1e-9, x1 - x0);
+      const y = bottom - (bottom - top) * p[col] / max;
       k ? g.lineTo(x, y) : g.moveTo(x, y);
     });
     g.stroke();
     g.fillStyle = colours[n]; g.font = "10px sans-serif";
-    g.fillText(`${Math.round(vs[vs.length - 1] * 10000) / 10000}`, c.width - 60, 10 + 11 * n);
+    g.fillText(`${n ? "max " + tickText(max) + " · " : ""}${tickText(vs[vs.length - 1])}`, c.width - 90, 10 + 11 * n);
   });
-  g.fillStyle = "#888"; g.fillText(`${Math.round(x0)}-${Math.round(x1)} s`, 4, c.height - 2);
+  g.fillStyle = "#888"; g.font = "9px sans-serif";
+  g.fillText(`${Math.round(x0)} s`, left, c.height - 2);
+  g.textAlign = "right"; g.fillText(`${Math.round(x1)} s`, c.width - 4, c.height - 2); g.textAlign = "left";
 }
 
 function drawCharts() {
@@ -220,7 +254,7 @@ function drawHeat() {
     best.push(b); vmax.push(q[b]);
   }
   const lo = Math.min(...vmax), hi = Math.max(...vmax);
-  const cw = c.width / cols, ch = (c.height - 16) / rows;
+  const cw = c.width / cols, ch = (c.height - 30) / rows;
   for (let s = 0; s < n; s++) {
     const r = Math.floor(s / cols), k = s % cols;
     const v = hi > lo ? (vmax[s] - lo) / (hi - lo) : 0.5;
@@ -233,6 +267,12 @@ function drawHeat() {
       g.fillText(bits, k * cw + 14, r * ch + 12);
     }
   }
+  // the colour legend: max Q from lo (blue) to hi (red); grey: a state never visited
+  const ly = c.height - 26, lw = c.width - 120;
+  for (let k = 0; k < lw; k++) { g.fillStyle = `hsl(${240 - 240 * k / lw}, 70%, 55%)`; g.fillRect(40 + k, ly, 1, 8); }
+  g.fillStyle = "#555"; g.font = "9px sans-serif";
+  g.fillText(lo.toFixed(1), 2, ly + 8); g.fillText(hi.toFixed(1), 44 + lw, ly + 8);
+  g.fillStyle = "#eee"; g.fillRect(c.width - 40, ly, 10, 8); g.fillStyle = "#555"; g.fillText("none", c.width - 28, ly + 8);
   g.fillStyle = "#555"; g.font = "10px sans-serif";
   g.fillText(paper16 ? "16 partition states (F R B L present)"
     : cardinal ? `${n} partition states (the partitions' values read as digits, Front first)`

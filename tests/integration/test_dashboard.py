@@ -302,6 +302,9 @@ def test_fleet_replay_plays_pauses_seeks_and_shows_a_heatmap(tmp_path, spawn):
             page.goto(f"{url}/?token={TOKEN}")
             page.wait_for_function("window.fleet.frames > 2 && window.fleet.replay", timeout=20000)
             assert page.locator("#replaybar").is_visible() and page.locator("#resize").is_disabled()
+            # one set of controls (the timeline's), and a badge saying what this is
+            assert page.locator("#badge").is_visible() and not page.locator("#pause").is_visible()
+            assert "recorded" in page.locator("#run").text_content()
             tick = lambda: int(page.locator("#rtick").text_content())  # noqa: E731
             start = tick()
             page.select_option("#rspeed", "4")
@@ -332,6 +335,13 @@ def test_fleet_replay_plays_pauses_seeks_and_shows_a_heatmap(tmp_path, spawn):
             # the world cannot be changed: a click says why, and nothing is sent
             page.locator("#world").click(position={"x": 100, "y": 100})
             assert "cannot be changed" in page.locator("#reply").text_content()
+            # the end: a clear end state, and the button plays again
+            page.evaluate("""() => { const s = document.getElementById('rseek'); s.value = s.max;
+                s.dispatchEvent(new Event('input')); s.dispatchEvent(new Event('change')); }""")
+            page.wait_for_timeout(500)
+            page.locator("#rplay").click()                                  # (the slider's step may stop short)
+            page.wait_for_function("!document.getElementById('rend').hidden", timeout=15000)
+            assert page.locator("#rplay").text_content() == "Play again"
         finally:
             browser.close()
     replay.send_signal(2)
