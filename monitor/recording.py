@@ -31,7 +31,7 @@ from pathlib import Path
 
 import msgpack
 
-from fleet.monitor.segment import RecordingError, Segment, _mcap
+from fleet.monitor.segment import RecordingError, Segment, _mcap, check_snapshot_counts
 from fleet.wire.errors import ProtocolError
 from fleet.wire.learner_config import n_states_of
 from fleet.wire.messages import MAX_AGENTS, SCHEMA_VERSION, decode
@@ -279,7 +279,7 @@ class Recording:
 
     def _decode(self, kind: str, data: bytes) -> dict:
         if kind == "snapshot" and len(data) > 1 << 20:  # (a smaller one cannot hold too many)
-            _check_snapshot_counts(data)
+            check_snapshot_counts(data, MAX_AGENTS, MAX_OBSTACLES)
         m = _lenient(kind, data, self.schema)
         if kind == "snapshot":  # what the page draws passes the live view's checks too
             from fleet.monitor.view import check_snapshot  # lazy: only when this feature is on
@@ -343,7 +343,7 @@ def open_recording(path: Path, say=None) -> Recording:
                     raise RecordingError(f"{file}: a snapshot of {len(data):,} bytes, over the "
                                          f"{MAX_SNAPSHOT_BYTES:,} of the largest world")
                 try:
-                    _check_snapshot_counts(data)
+                    check_snapshot_counts(data, MAX_AGENTS, MAX_OBSTACLES)
                 except ProtocolError as e:
                     raise RecordingError(f"{file}: {e}") from None
             try:
@@ -460,29 +460,6 @@ def _run_end(rec: Recording) -> int:
         return min(MAX_TICK, int(float((rec.config or {})["duration"]) * rec.tick_rate + rec.tick_rate))
     except (KeyError, TypeError, ValueError, OverflowError):
         return MAX_TICK
-
-
-def _check_snapshot_counts(data: bytes) -> None:
-    """ProtocolError if a snapshot's lists of agents or obstacles are longer than a world's,
-    read from the msgpack headers (nothing decoded: a forged million agents costs no memory)."""
-    u = msgpack.Unpacker(max_buffer_size=len(data) + 1)
-    u.feed(data)
-    try:
-        for _ in range(u.read_map_header()):
-            key = u.unpack()
-            if key not in ("agents", "obstacles"):
-                u.skip()
-                continue
-            most = MAX_AGENTS if key == "agents" else MAX_OBSTACLES
-            for _ in range(u.read_map_header()):
-                u.skip()  # (the list's name)
-                n = u.read_array_header()
-                if n > most:
-                    raise ProtocolError(f"snapshot: {n:,} {key}, more than a world holds ({most:,})")
-                for _ in range(n):
-                    u.skip()
-    except (ValueError, msgpack.UnpackException, msgpack.ExtraData) as e:
-        raise ProtocolError(f"snapshot: {type(e).__name__}") from None
 
 
 def _check_fleet(file: Path, state: dict, rec: Recording) -> None:

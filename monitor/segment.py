@@ -11,7 +11,9 @@ from __future__ import annotations
 import struct
 from pathlib import Path
 
-from fleet.wire.errors import ConfigError
+import msgpack
+
+from fleet.wire.errors import ConfigError, ProtocolError
 
 MAGIC = b"\x89MCAP0\r\n"
 #: A chunk's size, compressed or not (the writer's are 512 KiB, plus one message past it).
@@ -190,3 +192,26 @@ class Segment:
     def close(self) -> None:
         if self._f is not None:
             self._f.close()
+
+
+def check_snapshot_counts(data: bytes, max_agents: int, max_obstacles: int) -> None:
+    """ProtocolError if a snapshot's lists of agents or obstacles are longer than a world's,
+    read from the msgpack headers (nothing decoded: a forged million agents costs no memory)."""
+    u = msgpack.Unpacker(max_buffer_size=len(data) + 1)
+    u.feed(data)
+    try:
+        for _ in range(u.read_map_header()):
+            key = u.unpack()
+            if key not in ("agents", "obstacles"):
+                u.skip()
+                continue
+            most = max_agents if key == "agents" else max_obstacles
+            for _ in range(u.read_map_header()):
+                u.skip()  # (the list's name)
+                n = u.read_array_header()
+                if n > most:
+                    raise ProtocolError(f"snapshot: {n:,} {key}, more than a world holds ({most:,})")
+                for _ in range(n):
+                    u.skip()
+    except (ValueError, msgpack.UnpackException, msgpack.ExtraData) as e:
+        raise ProtocolError(f"snapshot: {type(e).__name__}") from None

@@ -8,6 +8,8 @@ from __future__ import annotations
 
 from fleet.wire.errors import CommandError
 
+#: Obstacles a running world takes by command (the dashboard's clicks), over its own.
+MAX_ADDED_OBSTACLES = 1_000
 #: What a command asks of the tick loop beyond the World.
 PAUSE, RESUME, STOP = "pause", "resume", "stop"
 
@@ -20,7 +22,12 @@ def apply_command(world, m: dict) -> tuple[dict, str | None]:
         if cmd == "add_obstacle":
             if "x" not in m or "y" not in m:
                 raise CommandError("add_obstacle needs x and y")
-            return {"ok": True, "result": {"id": world.add_obstacle(m["x"], m["y"], m.get("r"))}}, None
+            added = getattr(world, "_added_by_command", 0)
+            if added >= MAX_ADDED_OBSTACLES:
+                raise CommandError(f"no more obstacles: {added} added while running (at most {MAX_ADDED_OBSTACLES})")
+            oid = world.add_obstacle(m["x"], m["y"], m.get("r"))
+            world._added_by_command = added + 1
+            return {"ok": True, "result": {"id": oid}}, None
         if cmd == "remove_obstacle":
             return {"ok": True, "result": {"id": world.remove_obstacle(m.get("id"), m.get("x"), m.get("y"))}}, None
         if cmd == "resize":

@@ -70,8 +70,6 @@ _NO_ACTION = -(2**63)
 
 #: Largest radius an obstacle added at run time may have, in pixels.
 MAX_OBSTACLE_RADIUS = 500.0
-#: Obstacles a running world takes by command (the dashboard's clicks), over its own.
-MAX_ADDED_OBSTACLES = 1_000
 
 
 @dataclass
@@ -183,11 +181,8 @@ class World(Sensor, Spawner, StateIO, Snapshots):
             )
         if not (0 < r <= MAX_OBSTACLE_RADIUS):
             raise CommandError(f"obstacle radius must be in (0, {MAX_OBSTACLE_RADIUS:g}], got {r:g}")
-        added = getattr(self, "_added_obstacles", 0)
-        if added >= MAX_ADDED_OBSTACLES or self.n_obstacles >= MAX_OBSTACLES:
-            raise CommandError(f"no more obstacles: {added} added while running (at most {MAX_ADDED_OBSTACLES}), "
-                               f"{self.n_obstacles} in all (at most {MAX_OBSTACLES:,})")
-        self._added_obstacles = added + 1
+        if self.n_obstacles >= MAX_OBSTACLES:
+            raise CommandError(f"no more obstacles: {self.n_obstacles:,} in all (at most {MAX_OBSTACLES:,})")
         return int(self._append_obstacles(np.array([[x, y]]), np.array([r]), border=False)[0])
 
     def remove_obstacle(self, obstacle_id: int | None = None, x: float | None = None,

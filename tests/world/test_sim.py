@@ -550,14 +550,17 @@ def test_a_small_fleet_beside_a_crowded_neighbourhood_scans_as_pairs_with_the_sa
 
 
 def test_a_running_world_takes_at_most_max_added_obstacles_by_command():
-    # 3,000 dashboard clicks were once all taken: a running world takes MAX_ADDED_OBSTACLES
-    from fleet.wire.errors import CommandError
-    from fleet.world import sim
+    # 3,000 dashboard clicks were once all taken: a running world takes MAX_ADDED_OBSTACLES by
+    # command (its own API, which tests and tools use, is bounded by MAX_OBSTACLES only)
+    from fleet.world import commands
 
-    w = sim.World(WorldConfig(n_agents=1, n_obstacles=0, seed=1))
+    w = World(WorldConfig(n_agents=1, n_obstacles=0, seed=1))
     before = w.n_obstacles
-    for k in range(sim.MAX_ADDED_OBSTACLES):
-        w.add_obstacle(50.0 + k % 900, 50.0 + (k // 900) * 20, 1.0)
-    with pytest.raises(CommandError, match="no more obstacles"):
-        w.add_obstacle(60.0, 60.0, 1.0)
-    assert w.n_obstacles == before + sim.MAX_ADDED_OBSTACLES
+    for k in range(commands.MAX_ADDED_OBSTACLES):
+        reply, _ = commands.apply_command(w, {"cmd": "add_obstacle", "x": 50.0 + k % 900, "y": 50.0 + (k // 900) * 20,
+                                              "r": 1.0})
+        assert reply["ok"], reply
+    reply, _ = commands.apply_command(w, {"cmd": "add_obstacle", "x": 60.0, "y": 60.0, "r": 1.0})
+    assert not reply["ok"] and "no more obstacles" in reply["error"]
+    assert w.n_obstacles == before + commands.MAX_ADDED_OBSTACLES
+    w.add_obstacle(70.0, 70.0, 1.0)                               # (the API itself is not capped at 1,000)
