@@ -150,10 +150,10 @@ def _density_reading(i55: float, i23: float) -> str:
     """The area experiment against density: 55% of the area is 1.82x the density, 23.4% 4.27x."""
     x55, x23 = 1 + i55 / 100, 1 + i23 / 100
     d55, d23 = 100 / 55, 100 / 23.4
-    how = lambda x, d: "more than" if x > d else "less than"  # noqa: E731
+    m55, m23 = ("more than" if x > d else "less than" for x, d in ((x55, d55), (x23, d23)))
     return (f"Against density: 55% of the area is {d55:.2f}x the density of agents and obstacles, and collisions "
-            f"rose {x55:.2f}x, {how(x55, d55)} in proportion; 23.4% is {d23:.2f}x, and they rose {x23:.2f}x, "
-            f"{how(x23, d23)} in proportion. The paper's \"half the area did not equal double the collisions\" "
+            f"rose {x55:.2f}x, {m55} in proportion; 23.4% is {d23:.2f}x, and they rose {x23:.2f}x, "
+            f"{m23} in proportion. The paper's \"half the area did not equal double the collisions\" "
             f"says less than in proportion: {'so do' if x55 < d55 else 'not'} these runs.")
 
 

@@ -58,7 +58,7 @@ WRITE_EVERY = 0.05
 
 # What a reader takes from a recording at most; past any of these it refuses the recording.
 #: Messages in a recording (all its segments): 1.7 hours of 25 agents (about 160 a second),
-#: 14 minutes of 1,000; read in about 4 s.
+#: 14 minutes of 1,000; refused past it in 3.7-6.4 s here (tests/monitor/test_hostile_recordings.py).
 MAX_MESSAGES = 1_000_000
 #: One snapshot's bytes: the largest world's (MAX_AGENTS agents, MAX_OBSTACLES obstacles) is about 40 MB.
 MAX_SNAPSHOT_BYTES = 48 << 20

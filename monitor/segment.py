@@ -61,7 +61,8 @@ def chunk_records(chunk) -> list[tuple]:
     """A checked chunk's channels and messages, in order: (id, topic, None, None, None, None)
     for a channel, (channel id, None, sequence, log time, publish time, data) for a message;
     other records are skipped. The records are read with ``struct`` from the decompressed bytes
-    (mcap's own reader builds an object per record: 8 us a message, against about 1 here).
+    (mcap's own reader builds an object per record: refusing the 2,000,000-message hostile file
+    took 16.6-21 s a `fleet replay` process through it, 7.1 s in process through this).
     ValueError (or struct.error) where the bytes do not hold whole records."""
     if chunk.compression == "zstd":
         import zstandard  # lazy: an optional extra (mcap's)
