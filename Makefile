@@ -5,6 +5,8 @@ BIN     := $(VENV)/bin
 STAMP   := $(VENV)/.installed
 CORE    := $(VENV)/.core
 ARGS    ?=
+# pytest-xdist workers for `make test` (the long tests start first: tests/conftest.py); JOBS=0 runs in one process
+JOBS    ?= 2
 # setuptools warns on every editable install that the checkout's fleet/ folder shares the
 # package's name; the editable finder maps every fleet.* subpackage to its folder, so imports
 # from the checkout's root resolve the same (tests/test_layout.py runs one): silenced here only
@@ -43,11 +45,11 @@ browser:         ## Debian's chromium for the dashboard's browser tests (install
 	  && (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null) \
 	  || echo "make: chromium not installed: the browser tests will skip"; }
 
-test: $(STAMP) browser  ## run the whole test suite (progress per file; failures as they happen and at the end)
-	$(BIN)/python -m pytest $(ARGS)
+test: $(STAMP) browser  ## run the whole test suite on JOBS=2 workers (progress; failures as they happen and at the end)
+	$(BIN)/python -m pytest -n $(JOBS) $(ARGS)
 
-test-fast: $(STAMP)  ## the unit tests only: no processes, no long runs (under a minute)
-	$(BIN)/python -m pytest -m "not slow and not process" --ignore=tests/integration $(ARGS)
+test-fast: $(STAMP)  ## the unit tests only, on JOBS workers: no processes, no long runs (under a minute)
+	$(BIN)/python -m pytest -n $(JOBS) -m "not slow and not process" --ignore=tests/integration $(ARGS)
 
 lint: $(STAMP)   ## ruff: style, and the import bans (zenoh only in process modules)
 	$(BIN)/ruff check .

@@ -123,7 +123,7 @@ def bench_record(z: dict, ticks: int, quick: bool, say=print) -> dict | None:
         return None
     base = ("--clock", "lockstep", "--agents", "25", "--duration", str(ticks / 125), "--seed", "1")
     without, with_ = [z["ticks_per_second"]], []
-    for k in range(2 if quick else 3):
+    for k in range(1 if quick else 3):  # (quick: one with, beside ``z`` without)
         say(f"recording: zenoh lockstep with and without --record ({k + 1}) ...")
         with_.append(fleet_summary(*base, "--record")["ticks_per_second"])
         if k:

@@ -7,6 +7,7 @@ from __future__ import annotations
 import csv
 import hashlib
 import json
+import math
 import re
 import shutil
 import sys
@@ -235,12 +236,22 @@ def _write_runs(out: Path, results: list[dict]) -> None:
                         s["rss_mb"]["world"], s["rss_mb"]["agent_max"], s.get("digest")))
 
 
+def _wall(row: dict) -> float:
+    """A runs.csv row's committed wall seconds (a missing or unreadable one sorts last)."""
+    try:
+        w = float(row.get("wall_seconds") or "inf")
+    except ValueError:
+        return math.inf
+    return w if w == w else math.inf
+
+
 def replay_rows(results_dir: Path, per_experiment: int | None = None, jobs: int = 1,
                 work_dir: Path | None = None) -> list[dict]:
     """Run again the committed runs of ``results_dir`` (its runs.csv and, for each experiment,
     the duration figures.json states) and compare each digest with the row's: a list of
     {experiment, condition, seed, digest (committed), replayed, match}. ``per_experiment``:
-    only that many runs of each experiment (the first rows), else every run. ``work_dir``: where
+    only that many runs of each experiment (those that took the least wall time when committed,
+    the first row of equals first), else every run. ``work_dir``: where
     the replayed runs go; a run already there (its summary.json written: an interrupted replay)
     is read, not run again."""
 
@@ -249,6 +260,8 @@ def replay_rows(results_dir: Path, per_experiment: int | None = None, jobs: int 
     durations = meta.get("durations") or {"congestion": meta.get("duration")}
     with open(results_dir / "runs.csv", newline="") as f:
         rows = list(csv.DictReader(f))
+    if per_experiment is not None:  # the quickest first (a stable sort: equals keep their order)
+        rows.sort(key=lambda r: _wall(r))
     picked, seen = [], {}
     for row in rows:
         exp = row["experiment"]

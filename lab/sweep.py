@@ -23,14 +23,13 @@ import sys
 import time
 from pathlib import Path
 
-import tomllib
-
 from fleet.lab.conditions import Condition, slug
 from fleet.lab.runs import RUN_COLUMNS, ResultStore, run_work
 from fleet.monitor.stats import interval_text, summarize
 from fleet.run.options import SPEC, check_room, spec_of
 from fleet.runtime import json_text
 from fleet.wire.errors import ConfigError
+from fleet.wire.toml import tomllib
 
 #: `fleet run` options a grid cannot vary: the run's name and files, its initial tables (a path
 #: a remote worker cannot see), its clock (sweeps run in lockstep: deterministic) and its seed

@@ -78,7 +78,13 @@ SPEC = (
     Option("--qtables", Path, help="Start each learner from DIR/agent-<id>.qtable when present."),
     Option("--checkpoint-every", int, RunSpec.checkpoint_every, help="Ticks between checkpoints (Q-tables, and the world's)."),
     Option("--out", Path, help="Where the run's files go (default runs/<run id>)."),
+    Option("--scenario", Path, help="A scenario file (TOML, docs/formats.md; e.g. scenarios/hall.toml): the "
+                                    "world's size, random obstacles, border and walls, its stations and lanes."),
 )
+
+#: The options a scenario file sets (with --scenario, giving one of them is an error).
+SCENARIO_SETS = {"size": "world.size", "obstacles": "world.obstacles", "border": "world.border",
+                 "border_spacing": "world.spacing"}
 
 RUN = (
     Option("--transport", default=RunSpec.transport, choices=TRANSPORTS,
@@ -115,7 +121,8 @@ RUN = (
 PANELS = {
     **dict.fromkeys(("--agents", "--obstacles", "--size", "--border", "--seed", "--tick-rate", "--wait", "--speed",
                      "--turn", "--wait-ticks", "--sensor-range", "--obstacle-radius", "--agent-size",
-                     "--border-spacing", "--distance", "--respawn-heading", "--second-sensor"), "World"),
+                     "--border-spacing", "--distance", "--respawn-heading", "--second-sensor", "--scenario"),
+                    "World"),
     **dict.fromkeys(("--approach", "--alpha", "--gamma", "--exploration", "--learner", "--lookahead", "--ties",
                      "--partitions", "--levels", "--few-max", "--qtables", "--checkpoint-every"), "Learner"),
     **dict.fromkeys(("--negotiate", "--claim-radius", "--cell-size", "--mediator"), "Coordination"),
@@ -150,9 +157,12 @@ def spec_of(v: dict, transport: str = "zenoh"):
     """The RunSpec of ``SPEC``'s values (by dest); ConfigError if a value is bad."""
 
     width, height = parse_size(v["size"])
+    layout = dict(width=float(width), height=float(height), n_obstacles=v["obstacles"], border=v["border"],
+                  border_spacing=v["border_spacing"])
+    if v.get("scenario") is not None:
+        layout = scenario_layout(v)
     world = WorldConfig(
-        width=float(width), height=float(height), n_obstacles=v["obstacles"], n_agents=v["agents"],
-        border=v["border"], border_spacing=v["border_spacing"], obstacle_radius=v["obstacle_radius"],
+        **layout, n_agents=v["agents"], obstacle_radius=v["obstacle_radius"],
         agent_size=v["agent_size"], speed=v["speed"], turn_deg=v["turn"], wait_ticks=v["wait_ticks"],
         wait_enabled=v["wait"], sensor_range=v["sensor_range"], tick_rate=v["tick_rate"], seed=v["seed"],
         distance=v["distance"], respawn_heading=v["respawn_heading"], second_sensor=v["second_sensor"],
@@ -167,6 +177,21 @@ def spec_of(v: dict, transport: str = "zenoh"):
     return RunSpec(world=world, learner=learner, run=v["run_id"] or new_run_id(), duration=v["duration"],
                    clock=v["clock"], transport=transport, out=v["out"], qtables_in=v["qtables"],
                    checkpoint_every=v["checkpoint_every"])
+
+
+def scenario_layout(v: dict) -> dict:
+    """The WorldConfig fields the scenario file ``v["scenario"]`` sets; ConfigError (one line)
+    for a bad file, or for an option of those set to other than its default beside it."""
+    from fleet.wire.scenario import load_scenario  # lazy: imported at the CLI's start, kept light
+
+    defaults = {o.dest: o.default for o in SPEC}
+    for dest, field in SCENARIO_SETS.items():
+        if v[dest] != defaults[dest]:
+            raise ConfigError(f"--{dest.replace('_', '-')} and --scenario: the scenario sets it ({field} in "
+                              f"{v['scenario']})")
+    sc = load_scenario(v["scenario"])
+    return dict(width=sc.width, height=sc.height, n_obstacles=sc.obstacles, border=sc.border,
+                border_spacing=sc.spacing, walls=sc.walls)
 
 
 def check_room(world) -> None:
@@ -193,7 +218,7 @@ def apply_config_file(options, values: dict, path: Path, given: set[str]) -> dic
     "cardinal"``, ``no-dashboard = true``...: the options' own names, without the dashes) for
     every option not ``given`` on the command line (the command line wins). ConfigError, one
     line, for an unreadable file, an unknown name or a value of the wrong type."""
-    import tomllib  # lazy: imported at the CLI's start, kept light
+    from fleet.wire.toml import tomllib  # lazy: imported at the CLI's start, kept light
 
     try:
         if not path.is_file():

@@ -23,3 +23,11 @@ def pytest_runtest_logreport(report):
         where = "" if report.when == "call" else f" (in {report.when})"
         sys.stderr.write(f"\nFAILED {report.nodeid}{where}\n")
         sys.stderr.flush()
+
+
+def pytest_collection_modifyitems(config, items):  # noqa: ARG001
+    """The long tests first (``slow``, then ``process``), each group in file order: with
+    pytest-xdist's workers (``make test`` runs two) the longest runs start at once and the
+    unit tests fill the end, instead of one long run keeping a worker busy after the other
+    has finished. A stable sort, the same on every worker (xdist checks they agree)."""
+    items.sort(key=lambda it: 0 if it.get_closest_marker("slow") else (1 if it.get_closest_marker("process") else 2))

@@ -22,6 +22,8 @@ from fleet.wire.messages import MAX_AGENTS
 MAX_SIDE = 100_000
 #: The most obstacles a world holds (the most agents: the contract's MAX_AGENTS).
 MAX_OBSTACLES = 1_000_000
+#: The most wall segments a world holds (a scenario's: fleet.wire.scenario).
+MAX_WALLS = 10_000
 
 #: What the sensor's distances run to (docs/paper.md, interpretation 14).
 DISTANCES = ("centre", "surface")
@@ -60,12 +62,16 @@ class WorldConfig:
     second_sensor: bool = False
     #: Odometry: each scan tells its agent its own pose (``sense``'s ``p``), for negotiation
     odometry: bool = False
+    #: Walls (a scenario's: fleet.wire.scenario): segments (x0, y0, x1, y1), laid as obstacle
+    #: discs of ``obstacle_radius`` at most ``border_spacing`` apart, like the border
+    walls: tuple = ()
 
     def __post_init__(self) -> None:
         self.validate()
 
     def validate(self) -> None:
         """Raise ConfigError naming the first invalid field."""
+        self._check_walls()
         for name in ("width", "height"):
             v = getattr(self, name)
             if not _finite(v) or not (2 * self.agent_size < v <= MAX_SIDE):
@@ -116,6 +122,24 @@ class WorldConfig:
                 raise ConfigError(f"{name} must be true or false, got {getattr(self, name)!r}")
         if not isinstance(self.seed, int) or isinstance(self.seed, bool) or not 0 <= self.seed < 2**63:
             raise ConfigError(f"seed must be an integer in [0, 2^63), got {self.seed!r}")
+
+    def _check_walls(self) -> None:
+        """``walls`` as a tuple of 4-tuples of floats (lists, from a message, become tuples),
+        each end inside the world."""
+        w = self.walls
+        if not isinstance(w, (list, tuple)) or len(w) > MAX_WALLS:
+            raise ConfigError(f"walls must be a list of at most {MAX_WALLS} segments [x0, y0, x1, y1]")
+        out = []
+        for seg in w:
+            if (not isinstance(seg, (list, tuple)) or len(seg) != 4 or not all(_finite(v) for v in seg)):
+                raise ConfigError(f"walls: each segment must be 4 finite numbers [x0, y0, x1, y1], got {seg!r:.60}")
+            x0, y0, x1, y1 = (float(v) for v in seg)
+            if _finite(self.width) and _finite(self.height) and not (
+                    0.0 <= min(x0, x1) and max(x0, x1) <= self.width and 0.0 <= min(y0, y1) and max(y0, y1) <= self.height):
+                raise ConfigError(f"walls: the segment ({x0:g}, {y0:g})-({x1:g}, {y1:g}) leaves the "
+                                  f"{self.width:g}x{self.height:g} world")
+            out.append((x0, y0, x1, y1))
+        object.__setattr__(self, "walls", tuple(out))
 
     @property
     def directions(self) -> int:

@@ -34,6 +34,7 @@ import numpy as np
 from fleet.wire.actions import KEEP_GOING, N_ACTIONS, TURN_LEFT, TURN_RIGHT, WAIT
 from fleet.wire.arith import D2R, turn_table
 from fleet.wire.errors import CommandError
+from fleet.wire.scenario import wall_points
 from fleet.wire.world_config import MAX_OBSTACLES, WorldConfig
 from fleet.world.sensing import (  # noqa: F401
     AGENT_GRID_MIN,
@@ -114,6 +115,9 @@ class World(Sensor, Spawner, StateIO, Snapshots):
         self._append_obstacles(xy, np.full(config.n_obstacles, r), border=False)
         if config.border:
             self._build_border()
+        if config.walls:  # a scenario's walls: obstacle discs like the border's (fleet.wire.scenario)
+            pts = np.array(wall_points(config.walls, config.border_spacing), dtype=float).reshape(-1, 2)
+            self._append_obstacles(pts, np.full(len(pts), r), border=True)
         # Agents, by slot; ids are the agents' names on the network.
         self.ids: list[int] = []
         self._slot: dict[int, int] = {}

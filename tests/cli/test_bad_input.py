@@ -28,7 +28,42 @@ def busy_port():
 
 
 RUN = ["run", "--duration", "1", "--no-progress"]
+#: A scenario file with a pickup, a dropoff and a wall (tests/wire/test_scenario.py has each field's case)
+SCENARIO = """[world]
+size = [400, 300]
+[depot]
+at = [60, 150]
+[[walls]]
+from = [200, 0]
+to = [200, 200]
+[[stations]]
+name = "in"
+role = "pickup"
+at = [40, 40]
+rate = 60
+[[stations]]
+name = "out"
+role = "dropoff"
+at = [350, 250]
+"""
+#: The bad scenarios the issue names: (file, text)
+BAD_SCENARIOS = {
+    "no-dropoff.toml": SCENARIO.replace('role = "dropoff"', 'role = "pickup"\nrate = 1'),
+    "missing-station.toml": SCENARIO + '[lanes]\nedges = [["in", "gate-9"]]\n',
+    "in-wall.toml": SCENARIO.replace("at = [40, 40]", "at = [200, 100]"),
+    "unknown.toml": SCENARIO.replace("rate = 60", "rate = 60\ncolour = 3"),
+    "negative.toml": SCENARIO.replace("rate = 60", "rate = -1"),
+    "nan.toml": SCENARIO.replace("rate = 60", "rate = nan"),
+}
 CASES = [
+    (RUN + ["--scenario", "{tmp}/no-dropoff.toml"], "stations: no dropoff station"),
+    (RUN + ["--scenario", "{tmp}/missing-station.toml"], "lanes.edges[0]: 'gate-9' is no waypoint, station or the depot"),
+    (RUN + ["--scenario", "{tmp}/in-wall.toml"], "station 'in' at (200, 100) is inside a wall"),
+    (RUN + ["--scenario", "{tmp}/unknown.toml"], "stations[0].colour: unknown field"),
+    (RUN + ["--scenario", "{tmp}/negative.toml"], "stations[0].rate: must be a finite number in [0, 3600], got -1"),
+    (RUN + ["--scenario", "{tmp}/nan.toml"], "stations[0].rate: must be a finite number in [0, 3600], got nan"),
+    (RUN + ["--scenario", "{tmp}/none.toml"], "none.toml: no such file"),
+    (RUN + ["--scenario", "hall", "--size", "500x500"], "--size and --scenario: the scenario sets it"),
     (RUN + ["--learner", "../evil:X"], "a dotted module name"),
     (["mediator", "--run", "x", "--radius", "nan"], "--radius must be a positive number"),
     (["mediator", "--run", "x", "--hold", "99999"], "--hold must be in 1-1250"),
@@ -92,6 +127,8 @@ def test_a_bad_option_is_one_line_and_exit_2(tmp_path, args, msg):
     (tmp_path / "deep.json").write_text("[" * 30_000 + "]" * 30_000)
     (tmp_path / "unknown.toml").write_text("nope = 1\n")
     (tmp_path / "wrong.toml").write_text('agents = "many"\n')
+    for name, text in BAD_SCENARIOS.items():
+        (tmp_path / name).write_text(text)
     args = [a.replace("{tmp}", str(tmp_path)) for a in args]
     if args[:1] == ["run"] and "--out" not in args:
         args += ["--out", str(tmp_path / "out")]

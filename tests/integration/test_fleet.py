@@ -90,6 +90,15 @@ def test_zenoh_and_inproc_give_the_same_run(tmp_path, run_id, approach):
     assert z["processes"] == 8 and i["processes"] == 1
 
 
+def test_a_scenario_with_walls_gives_the_same_run_over_zenoh_and_in_process(tmp_path, run_id):
+    # the pier: walls and a corridor; the world process builds them from the spec it is given
+    common = ["--clock", "lockstep", "--agents", "4", "--duration", "3", "--seed", "5", "--scenario", "pier"]
+    z = fleet_run(*common, "--run", run_id, "--out", str(tmp_path / "z"))
+    i = fleet_run(*common, "--transport", "inproc", "--out", str(tmp_path / "i"))
+    assert_same_run(z, i)
+    assert z["border_obstacles"] == i["border_obstacles"] > 200 and z["obstacles"] == 0  # the walls laid, no clutter
+
+
 @pytest.mark.parametrize("finer, states", [(["--levels", "3"], 81), (["--second-sensor"], 81),
                                            (["--partitions", "8", "--levels", "3"], 6561)],
                          ids=["81-states", "second-sensor", "8x3"])
