@@ -25,6 +25,8 @@ from fleet.wire.scenario import Scenario, point_segment_distance
 
 #: The spacing of the grid of lanes a scenario without its own gets, in px.
 GRID_STEP = 25.0
+#: How far round a cart (in cells of the node index, 50 px or more) a route may begin.
+START_CELLS = 2
 
 
 def segment_distance(a: tuple, b: tuple) -> float:
@@ -95,6 +97,11 @@ class Lanes:
         self._check_connected(where)
         self._dist: dict[str, dict[str, float]] = {}
         self._next: dict[str, dict[str, str]] = {}
+        self._walls, self._clearance = walls, clearance
+        self._cell = max(grid_step, 50.0)
+        self._buckets: dict[tuple[int, int], list[str]] = {}
+        for n, (x, y) in self.nodes.items():
+            self._buckets.setdefault((math.floor(x / self._cell), math.floor(y / self._cell)), []).append(n)
 
     def _join(self, a: str, b: str) -> None:
         (ax, ay), (bx, by) = self.nodes[a], self.nodes[b]
@@ -149,6 +156,57 @@ class Lanes:
             if s.name not in seen:
                 raise ConfigError(f"{where}: lanes: no lane joins station {s.name!r} to the depot")
 
+    def nearest(self, x: float, y: float) -> str:
+        """The nearest lane node that (x, y) sees (its segment keeps clear of the walls by half the
+        clearance; the nearest at all if none does), ties by name."""
+        c = self._cell
+        ci, cj = math.floor(x / c), math.floor(y / c)
+        best_seen = best_any = None
+        reach = 0
+        while True:
+            ring = [(i, j) for i in range(ci - reach, ci + reach + 1) for j in range(cj - reach, cj + reach + 1)
+                    if max(abs(i - ci), abs(j - cj)) == reach]
+            for key in ring:
+                for n in self._buckets.get(key, ()):
+                    nx, ny = self.nodes[n]
+                    d = (nx - x) * (nx - x) + (ny - y) * (ny - y)
+                    cand = (d, n)
+                    if best_any is None or cand < best_any:
+                        best_any = cand
+                    if (best_seen is None or cand < best_seen) and self._walls.clear((x, y, nx, ny),
+                                                                                      self._clearance / 2):
+                        best_seen = cand
+            # a node in a ring further out is at least (reach) cells away: stop once that is farther
+            limit = reach * c
+            if best_seen is not None and best_seen[0] <= limit * limit:
+                return best_seen[1]
+            if reach * c > self.scenario.width + self.scenario.height:
+                return (best_seen or best_any)[1]
+            reach += 1
+
+    def start(self, x: float, y: float, goal: str) -> str:
+        """Where a route to ``goal`` from (x, y) begins: of the nodes (x, y) sees within
+        ``START_CELLS`` cells round it (and the nearest it sees), the one that makes the whole
+        way shortest: the straight line to it, then its route (ties by name)."""
+        c = self._cell
+        ci, cj = math.floor(x / c), math.floor(y / c)
+        dist = self._tree(goal)[0]
+        cands = {self.nearest(x, y)}
+        for i in range(ci - START_CELLS, ci + START_CELLS + 1):
+            for j in range(cj - START_CELLS, cj + START_CELLS + 1):
+                cands.update(self._buckets.get((i, j), ()))
+        best = None
+        for n in sorted(cands):
+            if n not in dist:
+                continue
+            nx, ny = self.nodes[n]
+            if not self._walls.clear((x, y, nx, ny), self._clearance / 2):
+                continue
+            way = math.sqrt((nx - x) * (nx - x) + (ny - y) * (ny - y)) + dist[n]
+            if best is None or way < best[0]:
+                best = (way, n)
+        return best[1] if best is not None else self.nearest(x, y)
+
     # ------------------------------------------------------------------ routes
     def _tree(self, goal: str) -> tuple[dict[str, float], dict[str, str]]:
         """Dijkstra from ``goal``: every node's distance to it and its next node towards it
@@ -185,3 +243,36 @@ def _near_walls(walls: _WallIndex, x: float, y: float):
     c = walls.cell
     for i in walls.cells.get((math.floor(x / c), math.floor(y / c)), ()):
         yield walls.walls[i]
+
+
+class Guide:
+    """The route server: each cart's next waypoint on the shortest route to its goal.
+
+    A cart follows its route from the lane node that makes its way shortest (``Lanes.start``); a waypoint within ``reach`` px is
+    passed and the next one given; a cart that has not passed a waypoint for ``patience``
+    ticks is re-routed from the node nearest it then (``reroutes`` counts them). The goal
+    itself is the route's last point."""
+
+    def __init__(self, lanes: Lanes, reach: float = 15.0, patience: int = 1250) -> None:
+        self.lanes, self.reach, self.patience = lanes, reach, patience
+        self._state: dict[int, list] = {}  # cart -> [goal, route, index, tick of the last progress]
+        self.reroutes = 0
+
+    def forget(self, cart: int) -> None:
+        self._state.pop(cart, None)
+
+    def waypoint(self, cart: int, x: float, y: float, goal: str, tick: int) -> tuple[float, float]:
+        st = self._state.get(cart)
+        if st is None or st[0] != goal:
+            st = self._state[cart] = [goal, self.lanes.route(self.lanes.start(x, y, goal), goal), 0, tick]
+        elif tick - st[3] > self.patience:
+            st[1], st[2], st[3] = self.lanes.route(self.lanes.start(x, y, goal), goal), 0, tick
+            self.reroutes += 1
+        route, nodes, r2 = st[1], self.lanes.nodes, self.reach * self.reach
+        while st[2] < len(route) - 1:
+            nx, ny = nodes[route[st[2]]]
+            if (nx - x) * (nx - x) + (ny - y) * (ny - y) > r2:
+                break
+            st[2] += 1
+            st[3] = tick
+        return nodes[route[st[2]]]

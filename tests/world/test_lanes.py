@@ -81,3 +81,27 @@ def test_the_world_lays_a_scenarios_walls_as_fixed_obstacles():
     plain = World(sc.world_config(n_agents=4, seed=1).replace(walls=()))
     assert len(w.obs_xy) - len(plain.obs_xy) == len(sc.wall_points())
     assert int((~w.obs_border).sum()) == sc.obstacles == 0  # walls count with the border, not as random obstacles
+
+
+def test_the_nearest_node_is_one_the_point_sees_not_one_behind_a_wall():
+    d = base(walls=[{"from": [200, 0], "to": [200, 200]}],
+             lanes={"waypoints": {"west": [190, 100], "east": [215, 100], "gap": [200, 250]},
+                    "edges": [["in", "west", "depot", "gap", "out"], ["east", "out"]]})
+    lanes = Lanes(parse_scenario(d, "x.toml"))
+    assert lanes.nearest(211, 100) == "east" and lanes.nearest(185, 100) == "west"
+    assert lanes.nearest(220, 10) == "east"
+
+
+def test_the_guide_walks_a_cart_along_its_route_and_reroutes_a_stuck_one():
+    from fleet.world.lanes import Guide
+
+    d = base(walls=[{"from": [200, 0], "to": [200, 200]}],
+             lanes={"waypoints": {"gap": [200, 250]}, "edges": [["in", "depot", "gap", "out"]]})
+    g = Guide(Lanes(parse_scenario(d, "x.toml")), reach=15.0, patience=100)
+    assert g.waypoint(1, 40.0, 45.0, "out", 0) == (60.0, 150.0)   # by "in": next, the depot
+    assert g.waypoint(1, 58.0, 148.0, "out", 10) == (200.0, 250.0)  # at the depot: next, the gap
+    assert g.waypoint(1, 120.0, 200.0, "out", 50) == (200.0, 250.0)
+    assert g.waypoint(1, 120.0, 200.0, "out", 200) == (200.0, 250.0) and g.reroutes == 1  # stuck: routed again
+    assert g.waypoint(1, 200.0, 250.0, "out", 201) == (350.0, 250.0)
+    assert g.waypoint(1, 350.0, 250.0, "out", 202) == (350.0, 250.0)  # the goal itself stays the last
+    assert g.waypoint(1, 350.0, 250.0, "in", 203) == (200.0, 250.0)   # a new goal: a new route

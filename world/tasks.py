@@ -1,0 +1,215 @@
+"""Bags and the carts that carry them (issue 31, item 2): arrivals, the award, pick-up, drop.
+
+Pure and I/O-free, the same rule for every transport. One tick of a scenario's tasks::
+
+    events = dispatch.step(tick, positions)   # positions: cart id -> (x, y), after the world's step
+
+in this order: **arrivals** (each pickup, a Bernoulli trial per tick with p = rate / 3600 /
+tick_rate: the discrete-time Poisson process, drawn from the run's own stream, and the
+dropoff drawn by the station's weights), then **pick-ups and drops** (a cart whose centre is
+within a station's radius: its bag is loaded at its pickup, delivered at its dropoff), then
+the **award** (the contract net of docs/protocol.md, "Bags": every waiting bag, oldest first,
+goes to the idle cart nearest its pickup, ties by the lower id; a bag no idle cart is left for
+waits).
+
+A cart is idle (its goal: the depot), on its way to a pickup (its bag awarded), or loaded (on
+its way to the bag's dropoff). A cart that leaves the world and is put back keeps its task, as
+does a cart whose learner process is restarted (the world keeps the cart). A cart that leaves
+the fleet for good (``drop_cart``: the world dropped it) gives its bag back: the bag goes to
+the front of its pickup's queue, loaded or not (our choice: a bag is never lost, it goes back
+to where it came from), to be awarded again, and the figures count it once as ``reassigned``.
+
+Only exactly rounded operations on the simulation's path (+ - * /, no libm): uniform draws
+compared with p and with the weights' running sums.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from fleet.wire.scenario import Scenario
+
+#: A cart's task: idle (goal: the depot), to its bag's pickup, loaded (to the bag's dropoff).
+IDLE, TO_PICKUP, LOADED = 0, 1, 2
+TASKS = ("idle", "to-pickup", "loaded")
+#: The world's random stream of bag arrivals (the obstacles' and the agents' are others).
+STREAM_BAGS = 7
+
+
+@dataclass
+class Bag:
+    """One bag: where it appeared and where it goes, and when each thing happened (ticks)."""
+
+    id: int
+    pickup: str
+    dropoff: str
+    arrived: int
+    cart: int | None = None
+    awarded: int | None = None
+    loaded: int | None = None
+    delivered: int | None = None
+    reassigned: int = 0
+
+
+@dataclass
+class TaskEvents:
+    """What happened to bags in one tick (ids)."""
+
+    tick: int
+    arrived: list[int] = field(default_factory=list)
+    awarded: list[tuple[int, int]] = field(default_factory=list)  # (bag, cart)
+    loaded: list[int] = field(default_factory=list)
+    delivered: list[int] = field(default_factory=list)
+
+
+class Dispatch:
+    """The bags of a scenario and the tasks of its carts. ``carts``: the cart ids (more may
+    come with ``add_cart``)."""
+
+    def __init__(self, scenario: Scenario, tick_rate: float, seed: int, carts=()) -> None:
+        self.scenario = scenario
+        self.pickups = scenario.pickups
+        self.where = {s.name: (s.x, s.y, s.radius) for s in scenario.stations}
+        self.p = [s.rate / 3600.0 / tick_rate for s in self.pickups]
+        self.cum = []  # each pickup's dropoffs and the running sums of their weights, over the total
+        for s in self.pickups:
+            total, run, out = 0.0, 0.0, []
+            for _, w in s.weights:
+                total += w
+            for name, w in s.weights:
+                run += w
+                out.append((run / total, name))
+            self.cum.append(out)
+        self.rng = np.random.default_rng(np.random.SeedSequence([seed, STREAM_BAGS]))
+        self.bags: list[Bag] = []
+        self.queue: dict[str, deque[int]] = {s.name: deque() for s in self.pickups}
+        self.task: dict[int, int] = {}
+        self.bag_of: dict[int, int | None] = {}
+        self.busy_ticks = 0        # cart-ticks spent on a bag (to its pickup or loaded)
+        self.cart_ticks = 0        # cart-ticks in all
+        for c in carts:
+            self.add_cart(c)
+
+    # ------------------------------------------------------------------ carts
+    def add_cart(self, cart: int) -> None:
+        self.task.setdefault(cart, IDLE)
+        self.bag_of.setdefault(cart, None)
+
+    def drop_cart(self, cart: int) -> None:
+        """Cart ``cart`` is gone: its bag (if any) goes back to the front of its pickup's queue."""
+        b = self.bag_of.pop(cart, None)
+        self.task.pop(cart, None)
+        if b is not None:
+            bag = self.bags[b]
+            bag.cart = bag.awarded = bag.loaded = None
+            bag.reassigned += 1
+            self.queue[bag.pickup].appendleft(b)
+
+    def goal(self, cart: int) -> str:
+        """Where cart ``cart`` is going: its bag's pickup, its bag's dropoff, or the depot."""
+        t = self.task.get(cart, IDLE)
+        if t == IDLE:
+            return "depot"
+        bag = self.bags[self.bag_of[cart]]
+        return bag.pickup if t == TO_PICKUP else bag.dropoff
+
+    # ------------------------------------------------------------------ a tick
+    def step(self, tick: int, positions: dict) -> TaskEvents:
+        ev = TaskEvents(tick)
+        self._arrivals(tick, ev)
+        self._stations(tick, positions, ev)
+        self._award(tick, positions, ev)
+        busy = 0
+        for c in positions:
+            if self.task.get(c, IDLE) != IDLE:
+                busy += 1
+        self.busy_ticks += busy
+        self.cart_ticks += len(positions)
+        return ev
+
+    def _arrivals(self, tick: int, ev: TaskEvents) -> None:
+        if not self.pickups:
+            return
+        u = self.rng.random(2 * len(self.pickups)).tolist()  # (a trial and a destination each, every tick)
+        for k, s in enumerate(self.pickups):
+            if u[2 * k] < self.p[k]:
+                v = u[2 * k + 1]
+                dest = next((name for c, name in self.cum[k] if v < c), self.cum[k][-1][1])
+                b = Bag(len(self.bags), s.name, dest, tick)
+                self.bags.append(b)
+                self.queue[s.name].append(b.id)
+                ev.arrived.append(b.id)
+
+    def _at(self, pos, station: str) -> bool:
+        x, y, r = self.where[station]
+        dx, dy = pos[0] - x, pos[1] - y
+        return dx * dx + dy * dy <= r * r
+
+    def _stations(self, tick: int, positions: dict, ev: TaskEvents) -> None:
+        for c in sorted(positions):
+            t = self.task.get(c, IDLE)
+            if t == IDLE:
+                continue
+            bag = self.bags[self.bag_of[c]]
+            if t == TO_PICKUP and self._at(positions[c], bag.pickup):
+                bag.loaded = tick
+                self.task[c] = LOADED
+                ev.loaded.append(bag.id)
+            elif t == LOADED and self._at(positions[c], bag.dropoff):
+                bag.delivered = tick
+                self.task[c], self.bag_of[c] = IDLE, None
+                ev.delivered.append(bag.id)
+
+    def _award(self, tick: int, positions: dict, ev: TaskEvents) -> None:
+        idle = sorted(c for c in positions if self.task.get(c, IDLE) == IDLE)
+        if not idle:
+            return
+        waiting = sorted((self.bags[b].arrived, b) for q in self.queue.values() for b in q)
+        for _, b in waiting:
+            if not idle:
+                break
+            bag = self.bags[b]
+            x, y, _ = self.where[bag.pickup]
+            best, best_d = None, 0.0
+            for c in idle:  # (ascending id: the first of equals wins)
+                px, py = positions[c]
+                d = (px - x) * (px - x) + (py - y) * (py - y)
+                if best is None or d < best_d:
+                    best, best_d = c, d
+            idle.remove(best)
+            self.queue[bag.pickup].remove(b)
+            bag.cart, bag.awarded = best, tick
+            self.task[best], self.bag_of[best] = TO_PICKUP, b
+            ev.awarded.append((b, best))
+
+    # ------------------------------------------------------------------ measures
+    def waiting(self) -> int:
+        """Bags that have appeared and are not yet on a cart."""
+        return sum(len(q) for q in self.queue.values())  # portable: integers
+
+    def delivered(self) -> list[Bag]:
+        return [b for b in self.bags if b.delivered is not None]
+
+    def figures(self, ticks: int, tick_rate: float) -> dict:
+        """The run's bag figures: delivered, per hour, delivery times (arrival to drop, s: p50,
+        p95), waiting at the end, cart utilisation (busy cart-ticks over all), reassigned."""
+        done = self.delivered()
+        times = sorted((b.delivered - b.arrived) / tick_rate for b in done)
+        hours = ticks / tick_rate / 3600.0
+        return {"bags": len(self.bags), "delivered": len(done),
+                "per_hour": round(len(done) / hours, 3) if hours > 0 else 0.0,
+                "delivery_s": {"p50": _quantile(times, 0.5), "p95": _quantile(times, 0.95)},
+                "waiting": self.waiting(), "utilisation": round(self.busy_ticks / self.cart_ticks, 4)
+                if self.cart_ticks else 0.0,
+                "reassigned": sum(b.reassigned for b in self.bags)}  # portable: integers
+
+
+def _quantile(sorted_values: list[float], q: float) -> float | None:
+    """The nearest-rank quantile (None of nothing): no interpolation, so no rounding to argue over."""
+    if not sorted_values:
+        return None
+    k = max(0, min(len(sorted_values) - 1, -(-int(q * 1000) * len(sorted_values) // 1000) - 1))
+    return round(sorted_values[k], 3)
