@@ -90,6 +90,8 @@ def test_only_the_fleet_gets_in_and_agents_keep_to_their_keys(tmp_path, spawn, t
         wait_until(lambda: (status(ep, run, op) or {}).get("rejected_messages", 0) == 1, 10,
                    "the world to count agent 1's own (absurd) action")
     world.send_signal(signal.SIGTERM)
-    world.wait(30)
-    assert world.returncode == 0
+    # (communicate, not wait: it reads the world's pipes, which a world that logs much under
+    # load would otherwise fill and block on, never exiting)
+    _, err = world.communicate(timeout=60)
+    assert world.returncode == 0, err[-2000:]
     print(f"anonymous: {anon}; rogue agent: {rogue}")
