@@ -11,10 +11,30 @@ from __future__ import annotations
 import math
 import random
 from collections import namedtuple
+from math import floor, sqrt
 
-from fleet.agent.encoders import AngleDistanceEncoder, Motion, _relative, _step, distance_reward, encoder_of
+from fleet.agent.encoders import AngleDistanceEncoder, Motion, _step, distance_reward, encoder_of
 from fleet.agent.qtable import QTable
 from fleet.wire.actions import ACTIONS, KEEP_GOING, N_ACTIONS, WAIT
+
+# the portable arithmetic's constants, for the look-ahead written out in _step_angle_distance
+from fleet.wire.arith import (
+    _A3,
+    _A5,
+    _ATAN,
+    _C2,
+    _C4,
+    _C6,
+    _DEG_COS,
+    _DEG_SIN,
+    _S3,
+    _S5,
+    _S7,
+    _STEP,
+    ATAN_STEPS,
+    D2R,
+    R2D,
+)
 from fleet.wire.errors import ConfigError, LearnerError
 from fleet.wire.learner_config import LearnerConfig, greedy_order
 from fleet.wire.messages import MAX_REWARD
@@ -62,6 +82,7 @@ class SarsaLearner:
         self.greedy = greedy_order(config)  # the scan order of Algorithm 1's lines 7-11
         self.pending: int | None = None  # A: chosen last step, evaluated and applied this step
         self.steps = 0
+        self._moves = tuple(_step(a, motion) for a in range(N_ACTIONS))  # (turn, step) of each action
 
     def choose(self, s: int) -> int:
         """Algorithm 1: explore with probability r, else the greedy action (ties: ``config.ties``)."""
@@ -117,8 +138,41 @@ class SarsaLearner:
         if a is None:
             a = self.pending = self.choose(s)
         if seen and a != WAIT:                           # lookahead: (3), (4); Wait keeps the observation
-            turn, v = _step(a, self.motion)
-            ang, dist = _relative(ang, dist, turn, v)
+            turn, v = self._moves[a]
+            # encoders._relative(ang, dist, turn, v) with arith's cos_sin_deg and atan2_deg
+            # written out: the same operations in the same order (tests/agent/test_learner.py)
+            t = (ang - turn) % 360.0
+            k = floor(t + 0.5)
+            x = (t - k) * D2R
+            z = x * x
+            sn = x + x * (z * (_S3 + z * (_S5 + z * _S7)))
+            cs = 1.0 + z * (_C2 + z * (_C4 + z * _C6))
+            ck, sk = _DEG_COS[k], _DEG_SIN[k]
+            ox = dist * (ck * cs - sk * sn) - v          # D_{t+1} = O - (x, y)_{t+1}      (3)
+            oy = dist * (sk * cs + ck * sn)
+            dist = sqrt(ox * ox + oy * oy)               # (4)
+            if ox == 0.0 and oy == 0.0:
+                ang = 0.0
+            else:
+                ax, ay = abs(ox), abs(oy)
+                if ay > ax:
+                    t = ax / ay
+                else:
+                    t = ay / (ax if ax != 0.0 else 1.0)
+                k = floor(t * ATAN_STEPS + 0.5)
+                c = k * _STEP
+                u = (t - c) / (1.0 + t * c)
+                z = u * u
+                r = (_ATAN[k] + (u + u * (z * (_A3 + z * _A5)))) * R2D
+                if ay > ax:
+                    r = 90.0 - r
+                if ox < 0.0:
+                    r = 180.0 - r
+                ang = -r if oy < 0.0 else r
+                if ang < 0.0:
+                    ang += 360.0
+                if ang >= 360.0:
+                    ang = 0.0
             if dist >= rng_:
                 ang, dist = 0.0, rng_
         ai, di = int(ang / 360.0 * (h - 1)), int(min(dist, rng_) / rng_ * (w - 1))
