@@ -18,7 +18,7 @@ ROOT = Path(__file__).resolve().parents[1]
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("dirs", nargs="*", type=Path, default=[ROOT / "docs" / "results"])
-    ap.add_argument("--per-experiment", type=int, default=None, help="only the first N runs of each experiment")
+    ap.add_argument("--per-experiment", type=int, default=None, help="only N runs of each experiment (the quickest when committed)")
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--work-dir", type=Path, default=None,
                     help="where the replayed runs go; the runs already there are read, not run again")

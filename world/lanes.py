@@ -186,12 +186,14 @@ class Lanes:
 
     def start(self, x: float, y: float, goal: str) -> str:
         """Where a route to ``goal`` from (x, y) begins: of the nodes (x, y) sees within
-        ``START_CELLS`` cells round it (and the nearest it sees), the one that makes the whole
-        way shortest: the straight line to it, then its route (ties by name)."""
+        ``START_CELLS`` cells round it, the nearest it sees and that node's neighbours, the one
+        that makes the whole way shortest: the straight line to it, then its route (ties by
+        name). A cart that has just left a station does not go back to its centre first."""
         c = self._cell
         ci, cj = math.floor(x / c), math.floor(y / c)
         dist = self._tree(goal)[0]
-        cands = {self.nearest(x, y)}
+        first = self.nearest(x, y)
+        cands = {first, *(n for n, _ in self.adj[first])}  # (its neighbours: lanes may be long)
         for i in range(ci - START_CELLS, ci + START_CELLS + 1):
             for j in range(cj - START_CELLS, cj + START_CELLS + 1):
                 cands.update(self._buckets.get((i, j), ()))
@@ -269,10 +271,12 @@ class Guide:
             st[1], st[2], st[3] = self.lanes.route(self.lanes.start(x, y, goal), goal), 0, tick
             self.reroutes += 1
         route, nodes, r2 = st[1], self.lanes.nodes, self.reach * self.reach
-        while st[2] < len(route) - 1:
+        while True:
             nx, ny = nodes[route[st[2]]]
             if (nx - x) * (nx - x) + (ny - y) * (ny - y) > r2:
                 break
+            st[3] = tick  # (at the goal itself: arrived, not stuck)
+            if st[2] == len(route) - 1:
+                break
             st[2] += 1
-            st[3] = tick
         return nodes[route[st[2]]]
