@@ -74,6 +74,7 @@ class ScalarStepper:
     def __init__(self, learners: dict[int, SarsaLearner], second_sensor: bool = False) -> None:
         self.learners = learners
         self.second_sensor = second_sensor  # each scan comes with its count of obstacles
+        self._steps: dict = {}  # aid -> the learner's step method (``fast_step``), cached
 
     def scans(self, m: dict, ok: list[bool]) -> tuple:
         """The scans of an ``hsense`` message that ``ok`` keeps, flat: (ids, counts, fb, fd,
@@ -102,10 +103,23 @@ class ScalarStepper:
         obs = _listed(n_obstacles) if n_obstacles is not None and self.second_sensor else None
         acts, rewards, states = [], [], []
         at = 0
+        if obs is None:
+            steps = self._steps
+            for aid, n in zip(ids, counts):
+                f = steps.get(aid)
+                if f is None:
+                    lr = learners[aid]
+                    f = steps[aid] = lr.fast_step() if hasattr(lr, "fast_step") else lr.step
+                a, r, s, _ = f(fb[at:at + n], fd[at:at + n])
+                at += n
+                acts.append(a)
+                rewards.append(r)
+                states.append(s)
+            return acts, rewards, states
         for k, (aid, n) in enumerate(zip(ids, counts)):
             b, d = fb[at:at + n], fd[at:at + n]
             at += n
-            dec = learners[aid].step(b, d) if obs is None else learners[aid].step(b, d, obs[k])
+            dec = learners[aid].step(b, d, obs[k])
             acts.append(dec.action)
             rewards.append(dec.reward)
             states.append(dec.state)

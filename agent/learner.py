@@ -47,6 +47,9 @@ def agent_rng(seed: int, agent_id: int) -> random.Random:
 
 #: One step's outcome: the action for the world, and the reward and states for the monitor.
 Decision = namedtuple("Decision", ["action", "reward", "state", "next_state"])
+#: ``_decision(Decision, (a, r, s, s1))`` is ``Decision(a, r, s, s1)`` without the Python-level
+#: ``__new__`` of a namedtuple (the hot path builds one per decision)
+_decision = tuple.__new__
 
 
 class SarsaLearner:
@@ -97,6 +100,14 @@ class SarsaLearner:
             if v > q:                                           # 8: strictly greater
                 best, q = a, v                                  # 9
         return best                                             # 12
+
+    def fast_step(self):
+        """The method that steps this learner on a scan (``bearings, distances``): ``step``
+        itself, or, for the paper's angle-distance learner whose ``step`` no subclass replaced,
+        the inlined step it would call (one call fewer per decision; steppers cache it)."""
+        if type(self).step is SarsaLearner.step and self.encoder.__class__ is AngleDistanceEncoder:
+            return self._step_angle_distance
+        return self.step
 
     def step(self, bearings: list[float], distances: list[float], n_obstacles: int | None = None) -> Decision:
         """One decision step on a scan; ``n_obstacles`` (the second sensor's, only passed when

@@ -34,7 +34,9 @@ if what in ("inproc25", "inproc1000"):
         s = (1000 / 25) ** 0.5
         w, secs = WorldConfig(seed=1, n_agents=1000, n_obstacles=10000, width=float(round(1184 * s)), height=float(round(761 * s))), 4.0
     r = run_inproc(RunSpec(world=w, duration=secs, clock="lockstep", transport="inproc", out=t / "r"), progress=False)
-    print(json.dumps({"build": fleet.__version__, "what": what, "ticks_per_s": r["ticks_per_second"], "digest": r["digest"][:12]}))
+    cpu = r.get("cpu_seconds")  # (the run's own CPU time: less swayed by a busy neighbour than the wall clock)
+    print(json.dumps({"build": fleet.__version__, "what": what, "ticks_per_s": r["ticks_per_second"],
+                      "ticks_per_cpu_s": round(r["ticks"] / cpu, 1) if cpu else None, "digest": r["digest"][:12]}))
 else:  # the bench's own world step (the same function in both builds)
     try:
         from fleet.lab.bench import bench_world

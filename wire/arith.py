@@ -241,9 +241,9 @@ class ArrayMath:
         np = self.np
         ax, ay = np.abs(x), np.abs(y)
         swap = ay > ax
-        hi = np.where(swap, ay, ax)
-        t = np.where(swap, ax, ay)
-        hi[hi == 0.0] = 1.0
+        hi = np.maximum(ax, ay)  # (the larger: ay where swap; finite values, so no NaN to differ on)
+        t = np.minimum(ax, ay)
+        np.maximum(hi, 5e-324, out=hi)  # (0 where both are 0, and then t is 0: 0 / 5e-324 = 0 / 1)
         t /= hi
         k = t * ATAN_STEPS
         k += 0.5
