@@ -16,6 +16,7 @@ nav:
   - Protocol: protocol.md
   - File formats: formats.md
   - Learners and RL environments: learners.md
+  - Baggage handling: baggage.md
   - Clusters: cluster.md
   - Performance: performance.md
   - Results: results/report.md
