@@ -29,7 +29,7 @@ from fleet.monitor.stats import interval_text, summarize
 from fleet.run.options import SPEC, check_room, spec_of
 from fleet.runtime import json_text
 from fleet.wire.errors import ConfigError
-from fleet.wire.toml import tomllib
+from fleet.wire.toml import read_capped, tomllib
 
 #: `fleet run` options a grid cannot vary: the run's name and files, its initial tables (a path
 #: a remote worker cannot see), its clock (sweeps run in lockstep: deterministic) and its seed
@@ -118,17 +118,7 @@ def parse_grid(text: str) -> dict:
 def load_grid(path: Path) -> dict:
     """A grid from a TOML (``alpha = [0.5, 1.0]``) or JSON (``{"alpha": [0.5, 1.0]}``) file; a
     single value is a list of one."""
-    try:
-        if not path.exists():
-            raise ConfigError(f"grid file {path}: no such file")
-        if not path.is_file():  # (a FIFO would block, /dev/zero never end)
-            raise ConfigError(f"grid file {path}: not a regular file")
-        with open(path, "rb") as f:
-            raw = f.read(MAX_GRID_BYTES + 1)
-    except OSError as e:
-        raise ConfigError(f"grid file {path}: {e.strerror or e}") from None
-    if len(raw) > MAX_GRID_BYTES:
-        raise ConfigError(f"grid file {path}: larger than {MAX_GRID_BYTES >> 10} KiB")
+    raw = read_capped(path, MAX_GRID_BYTES, "grid file")
     try:
         if path.suffix.lower() == ".toml":
             data = tomllib.loads(raw.decode())

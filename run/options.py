@@ -218,21 +218,9 @@ def apply_config_file(options, values: dict, path: Path, given: set[str]) -> dic
     "cardinal"``, ``no-dashboard = true``...: the options' own names, without the dashes) for
     every option not ``given`` on the command line (the command line wins). ConfigError, one
     line, for an unreadable file, an unknown name or a value of the wrong type."""
-    from fleet.wire.toml import tomllib  # lazy: imported at the CLI's start, kept light
+    from fleet.wire.toml import read_toml  # lazy: imported at the CLI's start, kept light
 
-    try:
-        if not path.is_file():
-            raise ConfigError(f"--config {path}: no such file" if not path.exists() else
-                              f"--config {path}: not a regular file")
-        with open(path, "rb") as f:
-            raw = f.read(MAX_CONFIG_BYTES + 1)
-        if len(raw) > MAX_CONFIG_BYTES:
-            raise ConfigError(f"--config {path}: larger than {MAX_CONFIG_BYTES >> 10} KiB")
-        data = tomllib.loads(raw.decode())
-    except OSError as e:
-        raise ConfigError(f"--config {path}: {e.strerror or e}") from None
-    except (ValueError, UnicodeDecodeError) as e:
-        raise ConfigError(f"--config {path}: not valid TOML ({str(e).splitlines()[0][:120]})") from None
+    data = read_toml(path, MAX_CONFIG_BYTES, "--config")
     by_name = {}
     for o in options:
         by_name[o.name.lstrip("-")] = (o, True)

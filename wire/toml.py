@@ -14,13 +14,13 @@ except ModuleNotFoundError:  # Python 3.10
 
 from fleet.wire.errors import ConfigError
 
-__all__ = ["read_toml", "tomllib"]
+__all__ = ["read_capped", "read_toml", "tomllib"]
 
 
-def read_toml(path: Path, max_bytes: int, what: str = "file") -> dict:
-    """The parsed table of the TOML file ``path``; ConfigError ("<what> <path>: ...", one line)
-    when it is missing, not a regular file (a FIFO would block, /dev/zero never end), larger
-    than ``max_bytes``, not UTF-8 or not TOML."""
+def read_capped(path: Path, max_bytes: int, what: str = "file") -> bytes:
+    """The bytes of the file ``path``; ConfigError ("<what> <path>: ...", one line) when it is
+    missing, not a regular file (a FIFO would block, /dev/zero never end) or larger than
+    ``max_bytes``."""
     try:
         if not path.exists():
             raise ConfigError(f"{what} {path}: no such file")
@@ -32,6 +32,13 @@ def read_toml(path: Path, max_bytes: int, what: str = "file") -> dict:
         raise ConfigError(f"{what} {path}: {e.strerror or e}") from None
     if len(raw) > max_bytes:
         raise ConfigError(f"{what} {path}: larger than {max_bytes >> 10} KiB")
+    return raw
+
+
+def read_toml(path: Path, max_bytes: int, what: str = "file") -> dict:
+    """The parsed table of the TOML file ``path``; ConfigError (one line) as ``read_capped``
+    says, or when it is not UTF-8 or not TOML."""
+    raw = read_capped(path, max_bytes, what)
     try:
         return tomllib.loads(raw.decode())
     except RecursionError:

@@ -9,6 +9,8 @@ import time
 
 import pytest
 
+from tests.wire.test_scenario import GOOD
+
 pytestmark = pytest.mark.process  # each case starts `fleet` as a process of its own
 
 ROOT_FILE = __file__
@@ -29,39 +31,23 @@ def busy_port():
 
 RUN = ["run", "--duration", "1", "--no-progress"]
 #: A scenario file with a pickup, a dropoff and a wall (tests/wire/test_scenario.py has each field's case)
-SCENARIO = """[world]
-size = [400, 300]
-[depot]
-at = [60, 150]
-[[walls]]
-from = [200, 0]
-to = [200, 200]
-[[stations]]
-name = "in"
-role = "pickup"
-at = [40, 40]
-rate = 60
-[[stations]]
-name = "out"
-role = "dropoff"
-at = [350, 250]
-"""
+SCENARIO = GOOD
 #: The bad scenarios the issue names: (file, text)
 BAD_SCENARIOS = {
-    "no-dropoff.toml": SCENARIO.replace('role = "dropoff"', 'role = "pickup"\nrate = 1'),
-    "missing-station.toml": SCENARIO + '[lanes]\nedges = [["in", "gate-9"]]\n',
-    "in-wall.toml": SCENARIO.replace("at = [40, 40]", "at = [200, 100]"),
-    "unknown.toml": SCENARIO.replace("rate = 60", "rate = 60\ncolour = 3"),
-    "negative.toml": SCENARIO.replace("rate = 60", "rate = -1"),
-    "nan.toml": SCENARIO.replace("rate = 60", "rate = nan"),
+    "sc-no-dropoff.toml": SCENARIO.replace('role = "dropoff"', 'role = "pickup"\nrate = 1'),
+    "sc-missing-station.toml": SCENARIO + '[lanes]\nedges = [["in", "gate-9"]]\n',
+    "sc-in-wall.toml": SCENARIO.replace("at = [40, 40]", "at = [200, 100]"),
+    "sc-unknown.toml": SCENARIO.replace("rate = 60", "rate = 60\ncolour = 3"),
+    "sc-negative.toml": SCENARIO.replace("rate = 60", "rate = -1"),
+    "sc-nan.toml": SCENARIO.replace("rate = 60", "rate = nan"),
 }
 CASES = [
-    (RUN + ["--scenario", "{tmp}/no-dropoff.toml"], "stations: no dropoff station"),
-    (RUN + ["--scenario", "{tmp}/missing-station.toml"], "lanes.edges[0]: 'gate-9' is no waypoint, station or the depot"),
-    (RUN + ["--scenario", "{tmp}/in-wall.toml"], "station 'in' at (200, 100) is inside a wall"),
-    (RUN + ["--scenario", "{tmp}/unknown.toml"], "stations[0].colour: unknown field"),
-    (RUN + ["--scenario", "{tmp}/negative.toml"], "stations[0].rate: must be a finite number in [0, 3600], got -1"),
-    (RUN + ["--scenario", "{tmp}/nan.toml"], "stations[0].rate: must be a finite number in [0, 3600], got nan"),
+    (RUN + ["--scenario", "{tmp}/sc-no-dropoff.toml"], "stations: no dropoff station"),
+    (RUN + ["--scenario", "{tmp}/sc-missing-station.toml"], "lanes.edges[0]: 'gate-9' is no waypoint, station or the depot"),
+    (RUN + ["--scenario", "{tmp}/sc-in-wall.toml"], "station 'in' at (200, 100) is inside a wall"),
+    (RUN + ["--scenario", "{tmp}/sc-unknown.toml"], "stations[0].colour: unknown field"),
+    (RUN + ["--scenario", "{tmp}/sc-negative.toml"], "stations[0].rate: must be a finite number in [0, 3600], got -1"),
+    (RUN + ["--scenario", "{tmp}/sc-nan.toml"], "stations[0].rate: must be a finite number in [0, 3600], got nan"),
     (RUN + ["--scenario", "{tmp}/none.toml"], "none.toml: no such file"),
     (RUN + ["--scenario", "hall", "--size", "500x500"], "--size and --scenario: the scenario sets it"),
     (RUN + ["--learner", "../evil:X"], "a dotted module name"),
