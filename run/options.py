@@ -191,7 +191,7 @@ def scenario_layout(v: dict) -> dict:
                               f"{v['scenario']})")
     sc = load_scenario(v["scenario"])
     return dict(width=sc.width, height=sc.height, n_obstacles=sc.obstacles, border=sc.border,
-                border_spacing=sc.spacing, walls=sc.walls)
+                border_spacing=sc.spacing, walls=sc.walls, depot=sc.depot)
 
 
 def check_room(world) -> None:

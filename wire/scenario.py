@@ -85,10 +85,10 @@ class Scenario:
         return wall_points(self.walls, self.spacing)
 
     def world_config(self, **fields) -> WorldConfig:
-        """The WorldConfig of this layout (its size, random obstacles, border, spacing and walls)
-        with ``fields`` for the rest."""
+        """The WorldConfig of this layout (its size, random obstacles, border, spacing, walls and
+        depot) with ``fields`` for the rest."""
         return WorldConfig(width=self.width, height=self.height, n_obstacles=self.obstacles, border=self.border,
-                           border_spacing=self.spacing, walls=self.walls, **fields)
+                           border_spacing=self.spacing, walls=self.walls, depot=self.depot, **fields)
 
     def nodes(self) -> dict[str, tuple[float, float]]:
         """Every place the lanes may name: the waypoints, the stations and ``depot``."""

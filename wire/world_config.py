@@ -65,6 +65,10 @@ class WorldConfig:
     #: Walls (a scenario's: fleet.wire.scenario): segments (x0, y0, x1, y1), laid as obstacle
     #: discs of ``obstacle_radius`` at most ``border_spacing`` apart, like the border
     walls: tuple = ()
+    #: Where agents start (a scenario's depot): (x, y, radius) or () for anywhere free. They
+    #: start at free spots in a square round it, as wide as the radius or as ``depot_reach``
+    #: needs for the fleet, whichever is the more
+    depot: tuple = ()
 
     def __post_init__(self) -> None:
         self.validate()
@@ -140,6 +144,21 @@ class WorldConfig:
                                   f"{self.width:g}x{self.height:g} world")
             out.append((x0, y0, x1, y1))
         object.__setattr__(self, "walls", tuple(out))
+        d = self.depot
+        if d != ():
+            if (not isinstance(d, (list, tuple)) or len(d) != 3 or not all(_finite(v) for v in d)
+                    or not d[2] > 0):
+                raise ConfigError(f"depot must be [x, y, radius] (finite, radius positive) or empty, got {d!r:.60}")
+            x, y, r = (float(v) for v in d)
+            if _finite(self.width) and _finite(self.height) and not (0 <= x <= self.width and 0 <= y <= self.height):
+                raise ConfigError(f"depot: ({x:g}, {y:g}) is outside the {self.width:g}x{self.height:g} world")
+            object.__setattr__(self, "depot", (x, y, r))
+
+    def depot_reach(self) -> float:
+        """Half the side of the square agents start in round the depot: its radius, or enough
+        room for the fleet (twice the area of one free spot per agent), whichever is the more."""
+        spot = 2 * self.collision_distance
+        return max(float(self.depot[2]), math.sqrt(2.0 * self.n_agents) * spot / 2)
 
     @property
     def directions(self) -> int:

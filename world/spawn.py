@@ -63,7 +63,9 @@ class Spawner:
     def _free_spot(self, rng: np.random.Generator, near: "_AgentHash", tries: int = SPAWN_TRIES) -> np.ndarray:
         """A random point at least twice the collision distance from every obstacle's disc and
         every agent (``near`` holds their positions); after ``tries`` candidates, the last one
-        (crowded: the learner will have to cope).
+        (crowded: the learner will have to cope). With a depot (a scenario's) the candidates lie
+        in the square round it (``WorldConfig.depot_reach``), and where walls stand only those
+        whose line from the depot's centre crosses none count, the crowded last one too.
 
         Candidates are drawn and tested against the obstacles in batches, through the obstacle
         grid; the generator is left exactly where drawing them one by one would leave it, so the
@@ -71,21 +73,51 @@ class Spawner:
         margin = 2 * self.config.collision_distance
         lo = min(margin, self.width / 4), min(margin, self.height / 4)
         sx, sy = (self.width - lo[0]) - lo[0], (self.height - lo[1]) - lo[1]
+        if self.config.depot:  # a scenario's depot: the square round it (clipped to the world)
+            x, y, _ = self.config.depot
+            reach = self.config.depot_reach()
+            hi = min(self.width - lo[0], x + reach), min(self.height - lo[1], y + reach)
+            lo = max(lo[0], x - reach), max(lo[1], y - reach)
+            sx, sy = hi[0] - lo[0], hi[1] - lo[1]
         p = np.array([self.width / 2, self.height / 2])
+        if self.config.depot:
+            p = np.array(self.config.depot[:2])
+        walled = bool(self.config.depot and self.config.walls)
         drawn = 0
         while drawn < tries:
             b = min(SPAWN_BATCH, tries - drawn)
             state = rng.bit_generator.state
             u = rng.random(2 * b)
             xs, ys = lo[0] + sx * u[0::2], lo[1] + sy * u[1::2]
-            for j in np.flatnonzero(self._clear_of_obstacles(xs, ys, margin)).tolist():
+            ok = self._clear_of_obstacles(xs, ys, margin)
+            seen = self._seen_from_depot(xs, ys) if walled else None
+            if walled:
+                ok &= seen
+            for j in np.flatnonzero(ok).tolist():
                 if near.clear(xs[j], ys[j], margin):
                     rng.bit_generator.state = state
                     rng.random(2 * (j + 1))  # as if the candidates had been drawn one by one
                     return np.array([xs[j], ys[j]])
             drawn += b
-            p = np.array([xs[-1], ys[-1]])
+            last = len(xs) - 1 if not walled else (int(np.flatnonzero(seen)[-1]) if seen.any() else None)
+            if last is not None:  # (crowded: the last candidate, one the depot sees where walls stand)
+                p = np.array([xs[last], ys[last]])
         return p
+
+    def _seen_from_depot(self, xs: np.ndarray, ys: np.ndarray) -> np.ndarray:
+        """Whether the straight line from the depot's centre to each (x, y) crosses no wall (a
+        spot inside a closed room of walls is no start: the cart could never leave it)."""
+        x0, y0, _ = self.config.depot
+        w = np.array(self.config.walls, dtype=float).reshape(-1, 4)
+        ax, ay, bx, by = w[:, 0:1], w[:, 1:2], w[:, 2:3], w[:, 3:4]  # (walls, 1) against (candidates,)
+
+        def side(px, py, qx, qy, rx, ry):  # the sign of the cross product (q - p) x (r - p)
+            return np.sign((qx - px) * (ry - py) - (qy - py) * (rx - px))
+
+        d1, d2 = side(ax, ay, bx, by, x0, y0), side(ax, ay, bx, by, xs, ys)
+        d3, d4 = side(x0, y0, xs, ys, ax, ay), side(x0, y0, xs, ys, bx, by)
+        crosses = (d1 * d2 <= 0) & (d3 * d4 <= 0)
+        return ~crosses.any(axis=0)
 
     def _spawn_index(self, margin: float) -> tuple:
         """A grid over the obstacles with cells ``margin`` + the largest radius wide, and each

@@ -147,3 +147,13 @@ def test_point_segment_distance():
     assert point_segment_distance(0, 5, -10, 0, 10, 0) == 5.0
     assert point_segment_distance(13, 4, -10, 0, 10, 0) == 5.0
     assert point_segment_distance(3, 4, 0, 0, 0, 0) == 5.0
+
+
+def test_a_depot_is_checked_and_gives_the_fleet_room():
+    with pytest.raises(ConfigError, match="depot must be"):
+        WorldConfig(depot=(1.0, 2.0))
+    with pytest.raises(ConfigError, match="outside the"):
+        WorldConfig(depot=(5000.0, 2.0, 40.0))
+    w = WorldConfig(depot=[100, 100, 40], n_agents=4)
+    assert w.depot == (100.0, 100.0, 40.0) and w.depot_reach() == 40.0
+    assert WorldConfig(depot=(100, 100, 40), n_agents=200).depot_reach() == pytest.approx(200.0)  # sqrt(400) * 10

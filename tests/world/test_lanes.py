@@ -105,3 +105,18 @@ def test_the_guide_walks_a_cart_along_its_route_and_reroutes_a_stuck_one():
     assert g.waypoint(1, 200.0, 250.0, "out", 201) == (350.0, 250.0)
     assert g.waypoint(1, 350.0, 250.0, "out", 202) == (350.0, 250.0)  # the goal itself stays the last
     assert g.waypoint(1, 350.0, 250.0, "in", 203) == (200.0, 250.0)   # a new goal: a new route
+
+
+def test_carts_start_round_the_depot_and_never_behind_a_wall():
+    import numpy as np
+
+    sc = load_scenario("hall")
+    for n in (8, 150):  # 150: the square reaches into the islands, whose insides no cart may start in
+        cfg = sc.world_config(n_agents=n, seed=2)
+        w = World(cfg)
+        x, y, _ = sc.depot
+        assert len(w.ids) == n and np.abs(w.pos - [x, y]).max() <= cfg.depot_reach()
+        in_island = ((w.pos[:, 0] > 450) & (w.pos[:, 0] < 950)
+                     & (((w.pos[:, 1] > 150) & (w.pos[:, 1] < 300)) | ((w.pos[:, 1] > 500) & (w.pos[:, 1] < 650))))
+        assert not in_island.any()
+    assert World(sc.world_config(n_agents=8, seed=2)).digest_bytes() == World(sc.world_config(n_agents=8, seed=2)).digest_bytes()
