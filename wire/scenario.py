@@ -253,6 +253,8 @@ def parse_scenario(data: dict, where: str = "scenario", default_name: str = "sce
     if len(wp_t) > MAX_WAYPOINTS:
         raise ConfigError(f"{where}: lanes.waypoints: more than {MAX_WAYPOINTS}")
     for k in wp_t:
+        if len(k) > 64 or not k.isprintable() or not k.strip():
+            raise ConfigError(f"{where}: lanes.waypoints: {k[:64]!r} is not a name of 1-64 printable characters")
         if k in taken:
             raise ConfigError(f"{where}: lanes.waypoints.{k}: a station or the depot has that name")
         x, y = f.pair(wp_t, k, "lanes.waypoints")

@@ -145,6 +145,9 @@ class WorldConfig:
             out.append((x0, y0, x1, y1))
         object.__setattr__(self, "walls", tuple(out))
         d = self.depot
+        if isinstance(d, list) and not d:
+            d = ()  # (a message's empty list: no depot)
+            object.__setattr__(self, "depot", d)
         if d != ():
             if (not isinstance(d, (list, tuple)) or len(d) != 3 or not all(_finite(v) for v in d)
                     or not d[2] > 0):

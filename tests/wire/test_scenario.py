@@ -157,3 +157,11 @@ def test_a_depot_is_checked_and_gives_the_fleet_room():
     w = WorldConfig(depot=[100, 100, 40], n_agents=4)
     assert w.depot == (100.0, 100.0, 40.0) and w.depot_reach() == 40.0
     assert WorldConfig(depot=(100, 100, 40), n_agents=200).depot_reach() == pytest.approx(200.0)  # sqrt(400) * 10
+
+
+@pytest.mark.parametrize("cfg", [WorldConfig(), WorldConfig(walls=((1, 2, 3, 4),), depot=(10, 20, 30))])
+def test_a_world_config_survives_a_message_with_or_without_walls_and_depot(cfg):
+    import msgpack
+
+    got = WorldConfig.from_dict(msgpack.unpackb(msgpack.packb(cfg.to_dict())))  # (empty tuples come back as lists)
+    assert got == cfg and got.depot == cfg.depot and got.walls == cfg.walls
