@@ -107,9 +107,10 @@ class ScalarStepper:
             steps = self._steps
             for aid, n in zip(ids, counts):
                 f = steps.get(aid)
-                if f is None:
+                if f is None:  # (looked up on the class: a proxy such as PluginGuard must not hand out its inner's)
                     lr = learners[aid]
-                    f = steps[aid] = lr.fast_step() if hasattr(lr, "fast_step") else lr.step
+                    fast = getattr(type(lr), "fast_step", None)
+                    f = steps[aid] = fast(lr) if fast is not None else lr.step
                 a, r, s, _ = f(fb[at:at + n], fd[at:at + n])
                 at += n
                 acts.append(a)

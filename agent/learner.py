@@ -297,6 +297,10 @@ class PluginGuard:
             raise self._failed(f"state {s!r} is not an index of its table (0 to {most - 1})")
         return dec
 
+    def fast_step(self):
+        """The guarded ``step`` itself (never the plug-in's own fast path: the guard would be bypassed)."""
+        return self.step
+
     def _failed(self, what: str) -> LearnerError:
         steps = getattr(self._inner, "steps", "?")
         return LearnerError(f"agent {self._aid}: the plug-in learner {self._name} failed at step {steps}: "

@@ -43,3 +43,14 @@ def test_the_guard_passes_the_table_through_both_ways():
     q = QTable(500, [1.0] * 2000, [0] * 500)
     lr.q = q
     assert lr._inner.q is q and lr.q is q
+
+
+@pytest.mark.parametrize("name", ["Raises", "ReturnsNone", "HugeState"])
+def test_a_stepper_steps_a_plug_in_through_its_guard(name):
+    # ScalarStepper caches each learner's fast step: a guard must hand out its own, not its plug-in's
+    from fleet.agent.carry import ScalarStepper
+
+    stepper = ScalarStepper({3: _learner(name)})
+    with pytest.raises(LearnerError, match=f"agent 3: the plug-in learner tests.agent.plugin:{name} failed"):
+        for _ in range(5):
+            stepper.step([3], [1], [10.0], [50.0])
