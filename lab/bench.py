@@ -135,7 +135,7 @@ def bench_record(z: dict, ticks: int, quick: bool, say=print) -> dict | None:
         say(f"recording: in-process lockstep with and without --record ({k + 1}) ...")
         ip_without.append(bench_inproc(secs)["ticks_per_s"])
         ip_with.append(bench_inproc(secs, record=True)["ticks_per_s"])
-    rt_secs = 10.0 if quick else 30.0
+    rt_secs = 5.0 if quick else 30.0
     rt_without, rt_with = [], []
     for k in range(1 if quick else 3):
         say(f"recording: realtime 125 Hz, 25 agent processes, {rt_secs:g} s, without and with --record ({k + 1}) ...")
@@ -355,7 +355,7 @@ def run_bench(quick: bool = False, plot: Path | None = None, say=print, baseline
         "latency_ms": z["latency_ms"], "rss_mb": z["rss_mb"],
         "busiest_key": "fleet/<run>/agent/*/act (into the world)",
         "busiest_key_msgs_per_s": round(z["decisions"] / max(1e-9, z["wall_seconds"]), 1)}
-    rt_secs = 10.0 if quick else 60.0
+    rt_secs = 5.0 if quick else 60.0
     res["realtime"] = []
     for n in ((25,) if quick else (25, 50)):
         say(f"realtime 125 Hz, {n} agent processes, {rt_secs:g} s ...")
