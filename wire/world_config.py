@@ -143,6 +143,14 @@ class WorldConfig:
                 raise ConfigError(f"walls: the segment ({x0:g}, {y0:g})-({x1:g}, {y1:g}) leaves the "
                                   f"{self.width:g}x{self.height:g} world")
             out.append((x0, y0, x1, y1))
+        s = self.border_spacing
+        if out and _finite(s) and s >= 1.0:  # the discs they are laid as: bounded like the obstacles
+            discs = 0
+            for x0, y0, x1, y1 in out:
+                discs += math.ceil(math.sqrt((x1 - x0) * (x1 - x0) + (y1 - y0) * (y1 - y0)) / s) + 1
+            if discs > MAX_OBSTACLES:
+                raise ConfigError(f"walls: {discs} obstacle discs at {s:g} px apart, more than a world holds "
+                                  f"({MAX_OBSTACLES}); give fewer or shorter walls, or a larger spacing")
         object.__setattr__(self, "walls", tuple(out))
         d = self.depot
         if isinstance(d, list) and not d:

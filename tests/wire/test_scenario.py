@@ -139,6 +139,8 @@ def test_world_config_lays_walls_inside_the_world_only():
         WorldConfig(walls=((0.0, 0.0, 5000.0, 0.0),))
     with pytest.raises(ConfigError, match="4 finite numbers"):
         WorldConfig(walls=((0.0, 0.0, float("nan"), 0.0),))
+    with pytest.raises(ConfigError, match="more than a world holds"):  # 10,000 walls of 100,000 px, 1 px apart
+        WorldConfig(width=100_000.0, height=100_000.0, border_spacing=1.0, walls=((0.0, 0.0, 100_000.0, 0.0),) * 10_000)
     w = WorldConfig(walls=[[1, 2, 3, 4]])  # (a message's lists become tuples)
     assert w.walls == ((1.0, 2.0, 3.0, 4.0),) and WorldConfig.from_dict(w.to_dict()) == w
 
