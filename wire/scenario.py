@@ -98,7 +98,8 @@ class Scenario:
         return out
 
     def to_dict(self) -> dict:
-        """The scenario as plain data (a run's config carries it; ``from_dict`` reads it back)."""
+        """The scenario as plain data, ``from_dict`` reading it back: the form a run's config
+        will carry once the world serves the bags (docs/baggage.md, "Not built yet")."""
         return {"name": self.name, "width": self.width, "height": self.height, "obstacles": self.obstacles,
                 "border": self.border, "spacing": self.spacing, "walls": [list(w) for w in self.walls],
                 "stations": [{"name": s.name, "role": s.role, "at": [s.x, s.y], "radius": s.radius, "rate": s.rate,

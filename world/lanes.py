@@ -64,6 +64,11 @@ class _WallIndex:
             for j in range(math.floor(ly / c), math.floor(hy / c) + 1):
                 yield i, j
 
+    def near(self, x: float, y: float) -> list:
+        """The walls within the index's margin of (x, y) (and perhaps a few more)."""
+        c = self.cell
+        return [self.walls[i] for i in self.cells.get((math.floor(x / c), math.floor(y / c)), ())]
+
     def clear(self, seg: tuple, margin: float) -> bool:
         """Whether the segment keeps at least ``margin`` px from every wall."""
         x0, y0, x1, y1 = seg
@@ -119,7 +124,7 @@ class Lanes:
         for i in range(nx):
             for j in range(ny):
                 x, y = lo + i * step, lo + j * step
-                if all(point_segment_distance(x, y, *w) >= clearance for w in _near_walls(walls, x, y)):
+                if all(point_segment_distance(x, y, *w) >= clearance for w in walls.near(x, y)):
                     pts[(i, j)] = name = f"g{i}_{j}"
                     self.nodes[name] = (x, y)
                     self.adj[name] = []
@@ -241,10 +246,6 @@ class Lanes:
         return out
 
 
-def _near_walls(walls: _WallIndex, x: float, y: float):
-    c = walls.cell
-    for i in walls.cells.get((math.floor(x / c), math.floor(y / c)), ()):
-        yield walls.walls[i]
 
 
 class Guide:
@@ -259,9 +260,6 @@ class Guide:
         self.lanes, self.reach, self.patience = lanes, reach, patience
         self._state: dict[int, list] = {}  # cart -> [goal, route, index, tick of the last progress]
         self.reroutes = 0
-
-    def forget(self, cart: int) -> None:
-        self._state.pop(cart, None)
 
     def waypoint(self, cart: int, x: float, y: float, goal: str, tick: int) -> tuple[float, float]:
         st = self._state.get(cart)

@@ -108,7 +108,9 @@ class Spawner:
         """Whether the straight line from the depot's centre to each (x, y) crosses no wall (a
         spot inside a closed room of walls is no start: the cart could never leave it)."""
         x0, y0, _ = self.config.depot
-        w = np.array(self.config.walls, dtype=float).reshape(-1, 4)
+        w = getattr(self, "_wall_array", None)
+        if w is None:  # (the config's walls never change: one array for every batch of candidates)
+            w = self._wall_array = np.array(self.config.walls, dtype=float).reshape(-1, 4)
         ax, ay, bx, by = w[:, 0:1], w[:, 1:2], w[:, 2:3], w[:, 3:4]  # (walls, 1) against (candidates,)
 
         def side(px, py, qx, qy, rx, ry):  # the sign of the cross product (q - p) x (r - p)

@@ -34,7 +34,6 @@ from fleet.wire.scenario import Scenario
 
 #: A cart's task: idle (goal: the depot), to its bag's pickup, loaded (to the bag's dropoff).
 IDLE, TO_PICKUP, LOADED = 0, 1, 2
-TASKS = ("idle", "to-pickup", "loaded")
 #: The world's random stream of bag arrivals (the obstacles' and the agents' are others).
 STREAM_BAGS = 7
 
