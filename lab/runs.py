@@ -223,7 +223,8 @@ class Bar:
 
 
 RUN_COLUMNS = ("collisions", "collision_events", "leaves", "distance", "collisions_per_distance", "decisions",
-               "mean_reward", "negative_rewards", "collisions_per_agent_second", "ticks", "wall_seconds")
+               "mean_reward", "negative_rewards", "collisions_per_agent_second", "obstacle_collisions",
+               "agent_collisions", "ticks", "wall_seconds")
 
 
 def _write_runs(out: Path, results: list[dict]) -> None:

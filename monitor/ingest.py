@@ -155,7 +155,7 @@ class Ingest:
 
     def _record(self, e: dict) -> bool:
         m, t = self.metrics, e["t"]
-        m.record_tick(t, e["dec"], e["col"], e["ent"], e["left"], e["mv"], e["step"], e["alive"])
+        m.record_tick(t, e["dec"], e["col"], e["ent"], e["left"], e["mv"], e["step"], e["alive"], e.get("colo", ()))
         m.record_rewards(t, e["dec"], e["rw"])
         self.last, self.epoch, self._replay = e, e.get("e"), None
         return True
@@ -295,6 +295,8 @@ class Ingest:
             "obstacles": int(last.get("obs", cfg["world"]["n_obstacles"])),
             "collisions": t.collisions,
             "collision_events": t.collision_events,
+            "obstacle_collisions": t.obstacle_collisions,
+            "agent_collisions": t.agent_collisions,
             "leaves": t.leaves,
             "distance": round(t.distance, 6),
             "collisions_per_distance": round(t.collisions_per_distance, 6),

@@ -27,6 +27,13 @@ class Tally:
     rewards: int = 0
     negative_rewards: int = 0   # rewards below 0: the paper's own collision count (section 4)
     agent_ticks: int = 0        # ticks agents spent in the world (a waiting one too)
+    obstacle_collisions: int = 0  # collision steps with a static obstacle that close (the rest: agents only)
+
+    @property
+    def agent_collisions(self) -> int:
+        """Collision steps with only other agents closer than the collision distance: what
+        coordination between agents can remove."""
+        return self.collisions - self.obstacle_collisions
 
     @property
     def collisions_per_distance(self) -> float:
@@ -87,7 +94,7 @@ class Metrics:
         monitor picks up from it."""
         def tally(t: Tally) -> list:
             return [t.decisions, t.collisions, t.collision_events, t.leaves, t.distance, t.reward_sum, t.rewards,
-                    t.negative_rewards, t.agent_ticks]
+                    t.negative_rewards, t.agent_ticks, t.obstacle_collisions]
 
         return {"tick_rate": self.tick_rate, "total": tally(self.total), "cum": tally(self._cum),
                 "emitted": self._emitted, "last_tick": self.last_tick,
@@ -98,9 +105,9 @@ class Metrics:
     def from_state(cls, st: dict) -> "Metrics":
         """The inverse of ``to_state``; ValueError (or KeyError, TypeError) on a bad state."""
         def tally(v: list) -> Tally:
-            d, c, e, lv, dist, rs, rn, *more = v   # a state written before the last two counters
-            neg, at = (int(more[0]), int(more[1])) if more else (0, 0)
-            return Tally(int(d), int(c), int(e), int(lv), float(dist), float(rs), int(rn), neg, at)
+            d, c, e, lv, dist, rs, rn, *more = v   # a state written before the last counters has fewer
+            neg, at, oc = ([int(x) for x in more] + [0, 0, 0])[:3]
+            return Tally(int(d), int(c), int(e), int(lv), float(dist), float(rs), int(rn), neg, at, oc)
 
         m = cls(float(st["tick_rate"]))
         m.total, m._cum = tally(st["total"]), tally(st["cum"])
@@ -134,13 +141,16 @@ class Metrics:
 
     def record_tick(self, tick: int, decided: Iterable[int], collided: Iterable[int],
                     entered: Iterable[int], left: Iterable[int], moved: Iterable[int],
-                    step: float, present: int = 0) -> None:
-        """The world's events of one tick; ``present``: agents in the world during it."""
+                    step: float, present: int = 0, by_obstacle: Iterable[int] = ()) -> None:
+        """The world's events of one tick; ``present``: agents in the world during it;
+        ``by_obstacle``: those of ``collided`` with a static obstacle that close."""
         sec = self._second(tick)
         decided, collided, entered, left, moved = (list(x) for x in (decided, collided, entered, left, moved))
+        by_obstacle = list(by_obstacle)
         for t in (self.total, sec):
             t.decisions += len(decided)
             t.collisions += len(collided)
+            t.obstacle_collisions += len(by_obstacle)
             t.collision_events += len(entered)
             t.leaves += len(left)
             t.distance += step * len(moved)
@@ -154,6 +164,8 @@ class Metrics:
                 (get(aid) or agent(aid)).decisions += 1
         for aid in collided:
             (get(aid) or agent(aid)).collisions += 1
+        for aid in by_obstacle:
+            (get(aid) or agent(aid)).obstacle_collisions += 1
         for aid in entered:
             (get(aid) or agent(aid)).collision_events += 1
         for aid in left:
@@ -231,6 +243,8 @@ def figures(t: Tally, tick_rate: float | None = None) -> dict:
     out = {
         "collisions": t.collisions,
         "collision_events": t.collision_events,
+        "obstacle_collisions": t.obstacle_collisions,
+        "agent_collisions": t.agent_collisions,
         "leaves": t.leaves,
         "distance": round(t.distance, 6),
         "collisions_per_distance": round(t.collisions_per_distance, 6),

@@ -229,10 +229,10 @@ class RecorderProcess:
 
 def events_from_row(row: list) -> bytes:
     """The ``events`` message of an in-process tick from its fields ``[t, dec, col, ent, left,
-    mv, step, rw, obs, alive]`` (``RecorderProcess.put_events``): the bytes a Zenoh world's
+    mv, step, rw, obs, alive, colo]`` (``RecorderProcess.put_events``): the bytes a Zenoh world's
     ``events_message`` gives for them, with no late, missed, rejected or stale action."""
-    t, dec, col, ent, left, mv, step, rw, obs, alive = row
-    return encode("events", t=t, dec=dec, col=col, ent=ent, left=left, mv=mv, step=step, rw=rw,
+    t, dec, col, ent, left, mv, step, rw, obs, alive, colo = row
+    return encode("events", t=t, dec=dec, col=col, colo=colo, ent=ent, left=left, mv=mv, step=step, rw=rw,
                   late=0, miss=0, rej=0, obs=obs, alive=alive, stale=0)
 
 

@@ -58,6 +58,8 @@ def build_summary(*, run: str, approach: str, agents: int, obstacles: int, borde
         "negative_rewards": totals["negative_rewards"],
         "agent_seconds": totals["agent_seconds"],
         "collisions_per_agent_second": totals["collisions_per_agent_second"],
+        "obstacle_collisions": totals["obstacle_collisions"],
+        "agent_collisions": totals["agent_collisions"],
         "border_obstacles": border_obstacles,
         **extra,
         "out": out,

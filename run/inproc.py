@@ -83,7 +83,8 @@ class InprocDriver:
 
     def stepped(self, ev, decisions: dict) -> None:
         m = self.metrics
-        m.record_tick(ev.tick, ev.decided, ev.collided, ev.entered, ev.left, ev.moved, ev.step, ev.present)
+        m.record_tick(ev.tick, ev.decided, ev.collided, ev.entered, ev.left, ev.moved, ev.step, ev.present,
+                      ev.by_obstacle)
         if self.mediator is not None and self.world.tick % self.snap_every == 0:
             self._mediate()
         rec = self.recorder
@@ -92,7 +93,7 @@ class InprocDriver:
             self.last_decision.update(decisions)
             rec.put_events(ev.tick, [ev.tick, ev.decided, ev.collided, ev.entered, ev.left, ev.moved, ev.step,
                                      rewards_of(ev.decided, decisions),
-                                     obstacle_count(w), ev.present])  # (encoded by the recorder)
+                                     obstacle_count(w), ev.present, ev.by_obstacle])  # (encoded by the recorder)
             if w.tick % self.snap_every == 0:
                 rec.put("world/snapshot", snapshot_message(w, self.last_decision), w.tick)
         if (ev.tick + 1) % self.per_second == 0:

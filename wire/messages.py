@@ -30,10 +30,10 @@ MAX_IDS = 1_000_000
 MAX_AGENT_ID = 2**31 - 1
 MAX_FLAT = 4_000_000  # entries of all the scans in one host message
 MAX_AGENTS = 100_000  # agents in one world (WorldConfig's bound)
-#: The largest well-formed ``events`` message: its five id lists and its rewards for MAX_AGENTS
+#: The largest well-formed ``events`` message: its six id lists and its rewards for MAX_AGENTS
 #: agents at msgpack's widest encodings (an id of at most MAX_AGENT_ID takes 5 bytes, a reward
 #: 9), and its keys and counters. The monitor refuses a larger payload before copying it.
-MAX_EVENTS_BYTES = MAX_AGENTS * (5 * 5 + 9) + 4096
+MAX_EVENTS_BYTES = MAX_AGENTS * (6 * 5 + 9) + 4096
 MAX_STATES = 65_536   # states of one Q-table
 MAX_REWARD = 1e9      # |reward|: far beyond Algorithm 2's and 3's, small enough that sums stay finite
 MAX_STEP = 1e4        # px an agent moves in a tick
@@ -333,7 +333,9 @@ SCHEMAS: dict[str, dict[str, tuple[Callable[[Any], bool], bool]]] = {
     "hact": {"t": (_nonneg_int, True), "ids": (_ids, True), "a": (_actions, True), "r": (_rewards, True),
              "s": (_nonneg_ints, False)},
     # world -> monitor: ground truth of one tick (see monitor/metrics.py)
-    "events": {"t": (_nonneg_int, True), "dec": (_ids, True), "col": (_ids, True), "ent": (_ids, True),
+    # (``colo``: those of ``col`` with a static obstacle within the collision distance)
+    "events": {"t": (_nonneg_int, True), "dec": (_ids, True), "col": (_ids, True), "colo": (_ids, False),
+               "ent": (_ids, True),
                "left": (_ids, True), "mv": (_ids, True), "step": (_step, True), "rw": (_opt_rewards, True),
                "late": (_nonneg_int, True), "miss": (_nonneg_int, True), "rej": (_nonneg_int, True),
                "obs": (_nonneg_int, True), "alive": (_nonneg_int, True), "stale": (_nonneg_int, False),
@@ -443,6 +445,7 @@ def decode(kind: str, data: bytes) -> dict:
         raise ProtocolError("hreport: ids, steps, digests, coverages and ticks differ in length")
     if kind == "events" and not (m["alive"] <= MAX_AGENTS and len(m["dec"]) <= m["alive"]
                                  and len(m["ent"]) <= len(m["col"]) <= len(m["dec"]) == len(m["rw"])
+                                 and len(m.get("colo", ())) <= len(m["col"])
                                  and len(m["mv"]) <= m["alive"] and len(m["left"]) <= m["alive"]):
         raise ProtocolError("events: its lists do not fit the agents in the world")
     if kind in ("qtable", "checkpoint") and not (len(m["q"]) == 4 * m["states"] and len(m["visits"]) == m["states"]):

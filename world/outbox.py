@@ -33,8 +33,8 @@ def events_message(ev, decisions: dict, *, late: int = 0, miss: int = 0, rej: in
     """One tick's ``events``: its ground truth (``TickEvents``), each decider's reward, and the
     world's counters so far."""
     extra = {} if epoch is None else {"e": epoch}
-    return encode("events", t=ev.tick, dec=ev.decided, col=ev.collided, ent=ev.entered, left=ev.left, mv=ev.moved,
-                  step=ev.step, rw=rewards_of(ev.decided, decisions),
+    return encode("events", t=ev.tick, dec=ev.decided, col=ev.collided, colo=ev.by_obstacle, ent=ev.entered,
+                  left=ev.left, mv=ev.moved, step=ev.step, rw=rewards_of(ev.decided, decisions),
                   late=late, miss=miss, rej=rej, obs=obs, alive=ev.present, stale=stale, **extra)
 
 

@@ -80,6 +80,7 @@ class TickEvents:
     tick: int
     decided: list[int] = field(default_factory=list)   # agents that took a decision step
     collided: list[int] = field(default_factory=list)  # ...closer than collision_distance
+    by_obstacle: list[int] = field(default_factory=list)  # ...of those, with a static obstacle that close
     entered: list[int] = field(default_factory=list)   # ...and were not at their last one
     left: list[int] = field(default_factory=list)      # left the environment, respawned
     moved: list[int] = field(default_factory=list)     # translated this tick
@@ -275,6 +276,17 @@ class World(Sensor, Spawner, StateIO, Snapshots):
         """Each agent's heading in degrees, k turn steps * turn_deg."""
         return self.turns * float(self.config.turn_deg)
 
+    def _by_obstacle(self, rows: np.ndarray) -> list[int]:
+        """The agents of the scan rows ``rows`` (each closer than the collision distance to
+        something) that have a static obstacle (random, border, wall or added) that close: their
+        collision steps are obstacle-caused; the others' are agent-caused (only agents that close).
+        A scan lists its obstacles first (``Sensing.n_obstacles``): a comparison per entry, no
+        arithmetic."""
+        s, near = self._sensed, self.config.collision_distance
+        first, n_obs, d = s.bounds[rows].tolist(), s.n_obstacles[rows].tolist(), s.flat_d
+        ks = self._deciding[rows].tolist()
+        return [self.ids[k] for k, lo, n in zip(ks, first, n_obs) if n and bool((d[lo:lo + n] < near).any())]
+
     def step(self, actions: dict[int, int]) -> TickEvents:
         """Apply each deciding agent's action, translate, respawn leavers, advance the tick.
 
@@ -290,6 +302,8 @@ class World(Sensor, Spawner, StateIO, Snapshots):
         ev.decided = list(self._sensed.ids)
         hit = self._nearest < cfg.collision_distance
         ev.collided = [self.ids[k] for k in deciding[hit].tolist()]
+        if ev.collided:
+            ev.by_obstacle = self._by_obstacle(hit.nonzero()[0])
         ev.entered = [self.ids[k] for k in deciding[hit & ~self.colliding[deciding]].tolist()]
         self.colliding[deciding] = hit
         # Actions: rotation, then translation unless Wait (which freezes for wait_ticks).

@@ -232,7 +232,7 @@ def test_the_largest_well_formed_events_message_fits_max_events_bytes():
     from fleet.wire.messages import MAX_AGENT_ID, MAX_AGENTS, MAX_EVENTS_BYTES, MAX_STEP, decode
 
     ids = list(range(MAX_AGENT_ID - MAX_AGENTS + 1, MAX_AGENT_ID + 1))
-    big = encode("events", t=2**62 - 1, dec=ids, col=ids, ent=ids, left=ids, mv=ids, step=MAX_STEP * 0.999,
+    big = encode("events", t=2**62 - 1, dec=ids, col=ids, colo=ids, ent=ids, left=ids, mv=ids, step=MAX_STEP * 0.999,
                  rw=[-123456.789e300 / 1e300] * MAX_AGENTS, late=2**62 - 1, miss=2**62 - 1, rej=2**62 - 1,
                  obs=2**62 - 1, alive=MAX_AGENTS, stale=2**62 - 1, e=2**62 - 1)
     assert decode("events", big)["t"] == 2**62 - 1

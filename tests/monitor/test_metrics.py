@@ -48,6 +48,18 @@ def test_the_paper_s_own_count_and_collisions_per_agent_second():
     assert head["negative_rewards"] == 3 and head["agent_ticks"] == 20
 
 
+def test_collisions_split_into_obstacle_and_agent_caused():
+    m = Metrics(tick_rate=10)
+    m.record_tick(0, [0, 1, 2], [0, 1, 2], [0, 1, 2], [], [0, 1, 2], 1.0, present=3, by_obstacle=[1])
+    m.record_tick(1, [0, 1, 2], [1, 2], [], [], [0, 1, 2], 1.0, present=3, by_obstacle=[1, 2])
+    t = m.totals()
+    assert (t["collisions"], t["obstacle_collisions"], t["agent_collisions"]) == (5, 3, 2)
+    a = m.per_agent()
+    assert (a["0"]["agent_collisions"], a["1"]["obstacle_collisions"], a["2"]["agent_collisions"]) == (1, 2, 1)
+    back = Metrics.from_state(json.loads(json.dumps(m.to_state())))
+    assert back.totals() == t
+
+
 def test_a_state_written_before_the_new_counters_still_loads():
     m = Metrics(tick_rate=10)
     m.record_tick(0, [0], [0], [0], [], [0], 1.0, present=1)

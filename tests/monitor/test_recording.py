@@ -244,7 +244,8 @@ def test_the_in_process_recorder_encodes_a_tick_s_events_as_a_zenoh_world_does()
         ev = w.step({a: 1 for a in w.ids})
         decisions = {a: (1, -0.5 * a) for a in ev.decided[:-1]}  # one decider without a reward
         row = [ev.tick, ev.decided, ev.collided, ev.entered, ev.left, ev.moved, ev.step,
-               [decisions[a][1] if a in decisions else None for a in ev.decided], obstacle_count(w), ev.present]
+               [decisions[a][1] if a in decisions else None for a in ev.decided], obstacle_count(w), ev.present,
+               ev.by_obstacle]
         piped = msgpack.unpackb(msgpack.packb(row, use_bin_type=True), raw=False)  # as the pipe carries it
         assert events_from_row(piped) == events_message(ev, decisions, obs=obstacle_count(w))
 

@@ -242,6 +242,29 @@ def test_collisions_and_collision_events():
     assert ev.collided == []
 
 
+@pytest.mark.parametrize("mode", ["centre", "surface"])
+def test_a_collision_step_is_obstacle_caused_when_a_static_obstacle_is_that_close(mode):
+    w = empty_world(3, distance=mode)
+    place(w, 0, 300, 300, heading_deg=90)
+    w.add_obstacle(300 - 8 - (5 if mode == "surface" else 0), 300, 5)   # an obstacle 8 px away: obstacle-caused
+    place(w, 1, 600, 300, heading_deg=90)
+    place(w, 2, 600 + 8 + (5 if mode == "surface" else 0), 300, heading_deg=90)  # agents alone, 8 px apart
+    w.add_obstacle(600, 300 - 40, 5)           # in range but 40 px away: not a cause
+    w.sense()
+    ev = w.step({0: WAIT, 1: WAIT, 2: WAIT})
+    assert sorted(ev.collided) == [0, 1, 2] and ev.by_obstacle == [0]
+    # an agent with both an obstacle and an agent that close: obstacle-caused (coordination alone
+    # cannot remove it); the other agent, 8 px from it and 11.3 px from the obstacle: agent-caused
+    w = empty_world(2, distance=mode)
+    gap = 8 + (5 if mode == "surface" else 0)
+    place(w, 0, 300, 300, heading_deg=90)
+    w.add_obstacle(300 - gap, 300, 5)
+    place(w, 1, 300, 300 - gap, heading_deg=90)
+    w.sense()
+    ev = w.step({0: WAIT, 1: WAIT})
+    assert sorted(ev.collided) == [0, 1] and ev.by_obstacle == [0]
+
+
 def test_commands_add_remove_resize():
     w = World(WorldConfig(n_agents=2, seed=3))
     n = w.n_obstacles
