@@ -12,16 +12,21 @@ The protocol (docs/protocol.md, "Negotiation"):
 2. At tick t+1, before it applies the action its learner chose, it reads the intents of tick
    t. A neighbour is expected one more step along its claim. If the chosen action brings the
    agent within ``radius`` px of where a neighbour is expected, closer than it is now, and
-   that neighbour has **priority** (the lower id), the agent **yields**: it applies Wait
-   instead (or, with Wait disabled, TurnRight: keep right). Only a neighbour that was within
-   ``reach`` = radius + 3 steps can be in the way, by the geometry of the rule.
+   that neighbour has **priority**, the agent **yields**. Priority (``priority``) is the lower
+   id (``id``, the default), or a rank drawn afresh every ``rotate_ticks`` ticks from the
+   agent's id and the period (``rotating``: ``rank``), so that no agent gives way to the same
+   neighbour for ever. The yield (``yield_by``) is Wait (``wait``, the default; TurnRight, keep
+   right, with Wait disabled), or a turn away (``turn``: of TurnLeft and TurnRight, the one
+   that ends farther from where the neighbour is expected; TurnRight on a tie), so that the
+   agent keeps moving. Only a neighbour that was within ``reach`` = radius + 3 steps can be in
+   the way, by the geometry of the rule.
 3. So an agent listens to the cells that the discs of ``reach`` + 1 step around where it is
    and where it goes touch (``listen_cells``). It declares the new ones when it decides,
    before it sends its action, so they are in place before its neighbours decide the next
    tick. It drops only cells that no longer touch the disc around where it is, so none that
    the intents of this tick need.
 
-The lowest id of any group never yields, so negotiation alone never deadlocks a group. The
+The agent of lowest priority in any group never yields, so negotiation alone never deadlocks a group. The
 learner is not told: its update (Algorithm 4) is on the look-ahead of the action it chose,
 which is what it learns from either way; only the applied action changes. An agent hears
 nothing until its cells have been in place for a whole tick: at its first two decisions, and
@@ -39,7 +44,7 @@ from __future__ import annotations
 import math
 from collections import namedtuple
 
-from fleet.wire.actions import TURN_RIGHT, WAIT, turn_sign
+from fleet.wire.actions import TURN_LEFT, TURN_RIGHT, WAIT, turn_sign
 from fleet.wire.arith import R2D, directions_of, turn_table
 from fleet.wire.messages import ADVICE_WINDOW, MAX_ADVICE_HOLD, Advice
 
@@ -95,34 +100,72 @@ def next_position(x: float, y: float, heading: float, action: int, speed: float,
     return x + speed * cos_t[k], y + speed * sin_t[k]
 
 
+_MASK64 = (1 << 64) - 1
+
+
+def rank(agent_id: int, period: int) -> int:
+    """An agent's rank in ``period`` under the rotating priority (the lower goes first):
+    splitmix64 of (id, period), integers only, so every agent computes its neighbours' alike."""
+    z = (agent_id * 0x9E3779B97F4A7C15 + period * 0xBF58476D1CE4E5B9 + 0x94D049BB133111EB) & _MASK64
+    z = ((z ^ (z >> 30)) * 0xBF58476D1CE4E5B9) & _MASK64
+    z = ((z ^ (z >> 27)) * 0x94D049BB133111EB) & _MASK64
+    return z ^ (z >> 31)
+
+
 class Negotiator:
     """One agent's side of the rule."""
 
-    __slots__ = ("id", "speed", "turn_deg", "radius", "wait_enabled", "yields")
+    __slots__ = ("id", "speed", "turn_deg", "radius", "wait_enabled", "yields", "yield_by", "priority",
+                 "rotate_ticks")
 
     def __init__(self, agent_id: int, speed: float, turn_deg: float, radius: float = RADIUS,
-                 wait_enabled: bool = True) -> None:
+                 wait_enabled: bool = True, yield_by: str = "wait", priority: str = "id",
+                 rotate_ticks: int = 125) -> None:
         self.id, self.speed, self.turn_deg, self.radius = agent_id, speed, turn_deg, radius
         self.wait_enabled = wait_enabled
+        self.yield_by, self.priority, self.rotate_ticks = yield_by, priority, rotate_ticks
         self.yields = 0
+
+    def outranks(self, other: int, t: int) -> bool:
+        """Whether agent ``other`` goes before this one at tick ``t`` (its intents' tick + 1)."""
+        if self.priority == "id":
+            return other < self.id
+        p = t // self.rotate_ticks
+        return (rank(other, p), other) < (rank(self.id, p), self.id)
 
     def decide(self, pose, action: int, intents, go: bool = False) -> int:
         """The action to apply: ``action``, or the yield if a neighbour with priority is in the
         way (``go``: a mediator told this agent to go: it does not give way)."""
         x, y, h = pose
-        if go or action == WAIT or not self.wait_enabled and action == TURN_RIGHT:
+        turning = self.yield_by == "turn"
+        if go or action == WAIT or not turning and not self.wait_enabled and action == TURN_RIGHT:
             return action  # standing still, or already keeping right: nothing to give way to
         mx, my = next_position(x, y, h, action, self.speed, self.turn_deg)
         r2 = self.radius * self.radius
         for it in intents:
-            if it.id >= self.id:
+            if not self.outranks(it.id, it.t + 1):
                 continue  # no priority over this agent
             ex, ey = 2.0 * it.nx - it.x, 2.0 * it.ny - it.y  # one more step along its claim
             d1 = (mx - ex) * (mx - ex) + (my - ey) * (my - ey)  # (products: ``**`` is libm's pow)
             if d1 < r2 and d1 < (x - ex) * (x - ex) + (y - ey) * (y - ey):
+                if turning:
+                    turn = self._away(x, y, h, ex, ey)
+                    if turn == action:
+                        return action  # already turning away: nothing to give way to
+                    self.yields += 1
+                    return turn
                 self.yields += 1
                 return WAIT if self.wait_enabled else TURN_RIGHT
         return action
+
+    def _away(self, x: float, y: float, h: float, ex: float, ey: float) -> int:
+        """Of TurnLeft and TurnRight, the one whose next position is farther from (ex, ey)
+        (TurnRight, keep right, on a tie)."""
+        lx, ly = next_position(x, y, h, TURN_LEFT, self.speed, self.turn_deg)
+        rx, ry = next_position(x, y, h, TURN_RIGHT, self.speed, self.turn_deg)
+        dl = (lx - ex) * (lx - ex) + (ly - ey) * (ly - ey)
+        dr = (rx - ex) * (rx - ex) + (ry - ey) * (ry - ey)
+        return TURN_LEFT if dl > dr else TURN_RIGHT
 
     def intent(self, t: int, pose, applied: int) -> Intent:
         x, y, h = pose
@@ -174,9 +217,11 @@ class NegotiationBus:
     ``yields``)."""
 
     def __init__(self, speed: float, turn_deg: float, radius: float = RADIUS, cell_size: float = CELL_SIZE,
-                 wait_enabled: bool = True) -> None:
+                 wait_enabled: bool = True, yield_by: str = "wait", priority: str = "id",
+                 rotate_ticks: int = 125) -> None:
         self.speed, self.turn_deg, self.radius, self.cell = speed, turn_deg, radius, cell_size
         self.wait_enabled = wait_enabled
+        self.rule = (yield_by, priority, rotate_ticks)
         self.agents: dict[int, Negotiator] = {}
         self.listening: dict[int, set] = {}  # agent -> the cells it listens to
         self.since: dict[int, int] = {}       # agent -> the decision from which its cells are where it is
@@ -191,7 +236,8 @@ class NegotiationBus:
     def negotiator(self, aid: int) -> Negotiator:
         n = self.agents.get(aid)
         if n is None:
-            n = self.agents[aid] = Negotiator(aid, self.speed, self.turn_deg, self.radius, self.wait_enabled)
+            n = self.agents[aid] = Negotiator(aid, self.speed, self.turn_deg, self.radius, self.wait_enabled,
+                                              *self.rule)
         return n
 
     def tick(self, t: int, ids, poses, actions, respawned, board: AdviceBoard | None = None) -> list[int]:

@@ -96,8 +96,9 @@ class LearnerNode:
             if not cfg["world"].get("odometry"):
                 raise ConfigError("negotiation needs the world's odometry (a world started with --negotiate)")
             w = cfg["world"]
-            self.neg = Negotiator(ids[0], float(w["speed"]), float(w["turn_deg"]), float(self.config.claim_radius),
-                                  bool(w.get("wait_enabled", True)))
+            c = self.config
+            self.neg = Negotiator(ids[0], float(w["speed"]), float(w["turn_deg"]), float(c.claim_radius),
+                                  bool(w.get("wait_enabled", True)), c.yield_by, c.priority, c.rotate_ticks)
             self.book = IntentBook(ahead=int(w.get("wait_ticks", 10)) + 3)  # (an agent in a Wait lags)
             self.cell_subs: dict = {}
             self.listen_since: int | None = None  # the decision from which its cells are where it is

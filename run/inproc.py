@@ -51,8 +51,9 @@ class InprocDriver:
         self.bus = None
         if spec.learner.negotiate:  # agent-to-agent negotiation, the same rule as over Zenoh
             w = spec.world
-            self.bus = NegotiationBus(w.speed, w.turn_deg, spec.learner.claim_radius, spec.learner.cell_size,
-                                      w.wait_enabled)
+            lc = spec.learner
+            self.bus = NegotiationBus(w.speed, w.turn_deg, lc.claim_radius, lc.cell_size, w.wait_enabled,
+                                      lc.yield_by, lc.priority, lc.rotate_ticks)
 
     def between_ticks(self) -> None:
         pass

@@ -13,7 +13,7 @@ from pathlib import Path
 
 from fleet.options import Option, zenoh_config_option
 from fleet.wire.errors import ConfigError
-from fleet.wire.learner_config import APPROACHES, DEFAULTS, LearnerConfig
+from fleet.wire.learner_config import APPROACHES, DEFAULTS, PRIORITIES, YIELDS, LearnerConfig
 from fleet.wire.spec import RunSpec, new_run_id
 from fleet.wire.world_config import DISTANCES, RESPAWN_HEADINGS, WorldConfig, parse_size
 from fleet.world.options import AGENT_TIMEOUT
@@ -58,6 +58,13 @@ SPEC = (
                                     "agents listen to it."),
     Option("--claim-radius", float, L["claim_radius"], help="Negotiation: px within which a neighbour's claim makes an agent give way."),
     Option("--cell-size", float, L["cell_size"], help="Negotiation: the side of a spatial cell (one key per cell), px."),
+    Option("--yield-by", default=L["yield_by"], choices=YIELDS,
+           help="Negotiation: how an agent gives way, wait (Wait; TurnRight with Wait disabled) or turn (the turn "
+                "away from the neighbour's path: it keeps moving)."),
+    Option("--priority", default=L["priority"], choices=PRIORITIES,
+           help="Negotiation: who gives way, to the lower id (id) or to a rank drawn afresh every --rotate-ticks "
+                "ticks (rotating: nobody gives way for ever)."),
+    Option("--rotate-ticks", int, L["rotate_ticks"], help="Negotiation with --priority rotating: ticks between new ranks."),
     Option("--speed", float, W.speed, help="Agent speed, pixels per tick."),
     Option("--turn", float, W.turn_deg, help="Turn step of TurnLeft/TurnRight, degrees (it must divide 360)."),
     Option("--wait-ticks", int, W.wait_ticks, help="Ticks a Wait freezes the agent."),
@@ -171,7 +178,8 @@ def spec_of(v: dict, transport: str = "zenoh"):
                             lookahead=v["lookahead"], wait_enabled=v["wait"], ties=v["ties"], learner=v["learner"],
                             partitions=v["partitions"], levels=v["levels"], few_max=v["few_max"],
                             second_sensor=v["second_sensor"], negotiate=v["negotiate"],
-                            claim_radius=v["claim_radius"], cell_size=v["cell_size"], mediated=v["mediator"])
+                            claim_radius=v["claim_radius"], cell_size=v["cell_size"], mediated=v["mediator"],
+                            yield_by=v["yield_by"], priority=v["priority"], rotate_ticks=v["rotate_ticks"])
     from fleet.agent.learner import learner_class  # lazy: imported at the CLI's start, kept light
     learner_class(learner.learner)  # a learner that cannot be loaded: one line, before anything starts
     return RunSpec(world=world, learner=learner, run=v["run_id"] or new_run_id(), duration=v["duration"],

@@ -35,7 +35,14 @@ APPROACHES = ("angle-distance", "cardinal")
 DEFAULTS = {"approach": "angle-distance", "exploration": 0.038, "alpha": 1.0, "gamma": 0.8, "lookahead": "paper",
             "wait_enabled": True, "angle_bins": 25, "distance_bins": 20, "ties": "keep-going", "learner": "sarsa",
             "partitions": 4, "levels": 2, "few_max": FEW_MAX, "second_sensor": False, "negotiate": False,
-            "claim_radius": 20.0, "cell_size": 100.0, "mediated": False}
+            "claim_radius": 20.0, "cell_size": 100.0, "mediated": False, "yield_by": "wait", "priority": "id",
+            "rotate_ticks": 125}
+#: How a negotiating agent gives way (agent/negotiation.py): it waits (the paper's Wait; a turn
+#: to the right with Wait disabled), or it turns away from the neighbour's path and keeps moving.
+YIELDS = ("wait", "turn")
+#: Who gives way to whom: the lower id always, or a rank drawn afresh every ``rotate_ticks``
+#: ticks from (id, period), so that no agent gives way forever.
+PRIORITIES = ("id", "rotating")
 #: The most states of a Q-table (wire/messages.py's MAX_STATES, repeated: this module stands alone).
 _MAX_STATES = 65_536
 
@@ -69,7 +76,8 @@ class LearnerConfig:
 
     __slots__ = ("approach", "exploration", "alpha", "gamma", "lookahead", "wait_enabled",
                  "angle_bins", "distance_bins", "ties", "learner", "partitions", "levels", "few_max",
-                 "second_sensor", "negotiate", "claim_radius", "cell_size", "mediated")
+                 "second_sensor", "negotiate", "claim_radius", "cell_size", "mediated", "yield_by", "priority",
+                 "rotate_ticks")
 
     def __init__(self, approach: str = DEFAULTS["approach"], exploration: float = DEFAULTS["exploration"],
                  alpha: float = DEFAULTS["alpha"], gamma: float = DEFAULTS["gamma"],
@@ -79,7 +87,9 @@ class LearnerConfig:
                  partitions: int = DEFAULTS["partitions"], levels: int = DEFAULTS["levels"],
                  few_max: int = DEFAULTS["few_max"], second_sensor: bool = DEFAULTS["second_sensor"],
                  negotiate: bool = DEFAULTS["negotiate"], claim_radius: float = DEFAULTS["claim_radius"],
-                 cell_size: float = DEFAULTS["cell_size"], mediated: bool = DEFAULTS["mediated"]) -> None:
+                 cell_size: float = DEFAULTS["cell_size"], mediated: bool = DEFAULTS["mediated"],
+                 yield_by: str = DEFAULTS["yield_by"], priority: str = DEFAULTS["priority"],
+                 rotate_ticks: int = DEFAULTS["rotate_ticks"]) -> None:
         self.approach = approach          # "angle-distance" or "cardinal"
         self.exploration = exploration    # r of Algorithm 1
         self.alpha = alpha
@@ -98,6 +108,9 @@ class LearnerConfig:
         self.claim_radius = claim_radius  # negotiation: px within which a claim gives way
         self.cell_size = cell_size        # negotiation: the side of a spatial cell, px
         self.mediated = mediated          # agents listen to a mediator's advice (fleet.mediator)
+        self.yield_by = yield_by          # negotiation: give way by waiting or by turning away
+        self.priority = priority          # negotiation: the lower id, or a rank that rotates
+        self.rotate_ticks = rotate_ticks  # negotiation, rotating priority: ticks between new ranks
         for name, lo, hi in (("exploration", 0.0, 1.0), ("alpha", 0.0, 1.0), ("gamma", 0.0, 1.0)):
             v = getattr(self, name)
             if not isinstance(v, (int, float)) or isinstance(v, bool) or not math.isfinite(v) or not (lo <= v <= hi):
@@ -123,6 +136,12 @@ class LearnerConfig:
             v = getattr(self, name)
             if not isinstance(v, (int, float)) or isinstance(v, bool) or not math.isfinite(v) or not lo < v <= hi:
                 raise ConfigError(f"{name} must be a number in ({lo:g}, {hi:g}] px, got {v!r}")
+        if yield_by not in YIELDS:
+            raise ConfigError(f"yield_by must be one of {', '.join(YIELDS)}, got {yield_by!r}")
+        if priority not in PRIORITIES:
+            raise ConfigError(f"priority must be one of {', '.join(PRIORITIES)}, got {priority!r}")
+        if not isinstance(rotate_ticks, int) or isinstance(rotate_ticks, bool) or not 1 <= rotate_ticks <= 1_000_000:
+            raise ConfigError(f"rotate_ticks must be an integer in 1-1000000, got {rotate_ticks!r}")
         if approach != "cardinal" and (partitions != 4 or levels != 2 or second_sensor):
             raise ConfigError("partitions, levels and the second sensor are the cardinal approach's: "
                               "give --approach cardinal")

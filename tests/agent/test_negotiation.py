@@ -15,6 +15,7 @@ from fleet.agent.negotiation import (
     listen_cells,
     near,
     next_position,
+    rank,
     reach,
 )
 from fleet.wire.actions import KEEP_GOING, TURN_LEFT, TURN_RIGHT, WAIT
@@ -46,6 +47,35 @@ def test_an_agent_gives_way_to_a_lower_id_in_its_path_and_only_then():
     assert it.ny < 100.0  # a left turn heads to -y (bearings clockwise, y down), as the world's step does
 
 
+def test_yielding_by_turning_turns_away_from_the_neighbour_s_path_and_keeps_moving():
+    me = Negotiator(5, 1.0, 10.0, 20.0, yield_by="turn")
+    pose = (100.0, 100.0, EAST)
+    # ahead and a little to the left (-y is left: bearings clockwise, y down): turn right
+    assert me.decide(pose, KEEP_GOING, [coming(2, 114.0, 97.0, -1.0)]) == TURN_RIGHT and me.yields == 1
+    # ahead and a little to the right: turn left
+    assert me.decide(pose, KEEP_GOING, [coming(2, 114.0, 103.0, -1.0)]) == TURN_LEFT and me.yields == 2
+    # already turning away: nothing to give way to, and no yield counted
+    assert me.decide(pose, TURN_LEFT, [coming(2, 114.0, 103.0, -1.0)]) == TURN_LEFT and me.yields == 2
+    # dead ahead: a tie, keep right; it does so with Wait disabled too
+    assert me.decide(pose, KEEP_GOING, [coming(2, 114.0, 100.0, -1.0)]) == TURN_RIGHT
+    no_wait = Negotiator(5, 1.0, 10.0, 20.0, wait_enabled=False, yield_by="turn")
+    assert no_wait.decide(pose, KEEP_GOING, [coming(2, 114.0, 103.0, -1.0)]) == TURN_LEFT
+    assert me.decide(pose, KEEP_GOING, [coming(7, 114.0, 97.0, -1.0)]) == KEEP_GOING  # a higher id gives way
+
+
+def test_a_rotating_priority_is_a_strict_order_each_period_and_everyone_goes_first_sometimes():
+    a, b = Negotiator(3, 1.0, 10.0, priority="rotating", rotate_ticks=50), Negotiator(8, 1.0, 10.0, priority="rotating",
+                                                                                       rotate_ticks=50)
+    firsts = {3: 0, 8: 0}
+    for t in range(0, 50 * 200, 50):
+        assert a.outranks(8, t) != b.outranks(3, t)        # exactly one of them goes first
+        assert a.outranks(8, t) == a.outranks(8, t + 49)   # the same rank through a period
+        firsts[8 if a.outranks(8, t) else 3] += 1
+    assert min(firsts.values()) > 60                       # 200 periods: each goes first often
+    assert rank(3, 7) == rank(3, 7) and rank(3, 7) != rank(3, 8) and 0 <= rank(3, 7) < 2**64
+    assert Negotiator(3, 1.0, 10.0).outranks(2, 0) and not Negotiator(3, 1.0, 10.0).outranks(8, 0)  # by id
+
+
 def test_next_position_is_the_world_s_step():
     from fleet.wire.world_config import WorldConfig
     from fleet.world.sim import World
@@ -66,12 +96,14 @@ def test_next_position_is_the_world_s_step():
                           st.booleans()), max_size=12))
 def test_intents_beyond_reach_never_matter(h, action, others):
     """The rule's geometry: only neighbours within ``reach`` can make an agent give way, so the
-    intents it hears beyond them (which depend on Zenoh's timing) never change its decision."""
-    me, pose = Negotiator(10, 1.0, 10.0, 20.0), (0.0, 0.0, h)
+    intents it hears beyond them (which depend on Zenoh's timing) never change its decision,
+    whichever the yield and the priority."""
+    pose = (0.0, 0.0, h)
     intents = [Intent(i, 0, x, y, x + (math.cos(hh) if moving else 0.0), y + (math.sin(hh) if moving else 0.0))
                for i, x, y, hh, moving in others]
-    assert me.decide(pose, action, intents) == Negotiator(10, 1.0, 10.0, 20.0).decide(
-        pose, action, near(intents, pose, 20.0, 1.0))
+    for rule in ({}, {"yield_by": "turn"}, {"priority": "rotating"}, {"yield_by": "turn", "priority": "rotating"}):
+        assert Negotiator(10, 1.0, 10.0, 20.0, **rule).decide(pose, action, intents) == Negotiator(
+            10, 1.0, 10.0, 20.0, **rule).decide(pose, action, near(intents, pose, 20.0, 1.0))
 
 
 @settings(max_examples=200, deadline=None)

@@ -23,7 +23,8 @@ INTERFACE_KEYS = set(SUMMARY_KEYS)
 
 def assert_same_run(a: dict, b: dict) -> None:
     """Two summaries of the same run: the digest and every figure of the world equal."""
-    for key in ("digest", "collisions", "collision_events", "leaves", "distance", "ticks", "decisions", "mean_reward"):
+    for key in ("digest", "collisions", "collision_events", "obstacle_collisions", "agent_collisions", "leaves",
+                "distance", "ticks", "decisions", "mean_reward"):
         assert a[key] == b[key], key
 
 

@@ -38,6 +38,16 @@ def test_negotiating_agent_processes_give_the_run_of_the_same_rule_in_process(tm
     assert plain["digest"] != i["digest"]  # (the rule changed the run)
 
 
+def test_yielding_by_turning_with_a_rotating_priority_is_the_same_rule_over_zenoh(tmp_path, run_id):
+    rule = ("--yield-by", "turn", "--priority", "rotating", "--rotate-ticks", "50")
+    z = run(*rule, "--run", run_id, "--no-dashboard", "--out", str(tmp_path / "z"))
+    i = run(*rule, "--transport", "inproc", "--out", str(tmp_path / "i"))
+    assert z["digest"] == i["digest"] and z["agent_collisions"] == i["agent_collisions"]
+    assert z["negotiation"]["yields"] == i["negotiation"]["yields"] > 0
+    waiting = run("--transport", "inproc", "--out", str(tmp_path / "w"))
+    assert waiting["digest"] != i["digest"]  # (turning is another rule)
+
+
 def test_forged_intents_are_dropped_and_counted(tmp_path, run_id):
     from fleet.wire.messages import encode
     from fleet.wire.transport import free_port, make_config, open_session
