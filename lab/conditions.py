@@ -30,6 +30,17 @@ READINGS = {
     "respawn keep": ({"respawn_heading": "keep"}, {}, True),
 }
 
+#: The set-up values the paper leaves unstated (docs/paper.md), each doubled on the same set-up:
+#: how much the absolute counts move with them (the report's "absolute counts depend on the
+#: set-up", measured). name -> as READINGS.
+SCALES = {
+    "speed x2": ({"speed": 2.0}, {}, True),
+    "radius x2": ({"obstacle_radius": 10.0}, {}, True),
+    "spacing x2": ({"border_spacing": 40.0}, {}, True),
+}
+#: Everything the sensitivity experiment moves, in the order its report lists it.
+MOVERS = {**READINGS, **SCALES}
+
 #: The second and third learners (issue 14) beside the paper's SARSA, on both approaches.
 OTHER_LEARNERS = ("q-learning", "expected-sarsa")
 
@@ -67,6 +78,18 @@ def conditions(experiment: str) -> list[Condition]:
             out.append(Condition("area", pct, {**base, "width": float(w), "height": float(h)}, {"wait_enabled": False}))
             out.append(Condition("area", f"{pct} random", {**base, "width": float(w), "height": float(h)},
                                  {"wait_enabled": False, "exploration": RANDOM}))
+        # and with Wait, as the approaches experiment runs (the largest mover of this curve)
+        for pct, w, h in AREAS:
+            on = {**base, "wait_enabled": True, "width": float(w), "height": float(h)}
+            out.append(Condition("area", f"{pct} wait", on, {"wait_enabled": True}))
+            out.append(Condition("area", f"{pct} wait random", on, {"wait_enabled": True, "exploration": RANDOM}))
+        # and under the literal ties (Algorithm 1 scanning A' in the listed order: TurnLeft first),
+        # both ways; the random policy never reads Q, so ties cannot change it
+        for pct, w, h in AREAS:
+            size = {"width": float(w), "height": float(h)}
+            out.append(Condition("area", f"{pct} ties", {**base, **size}, {"wait_enabled": False, "ties": "turn-left"}))
+            out.append(Condition("area", f"{pct} wait ties", {**base, **size, "wait_enabled": True},
+                                 {"wait_enabled": True, "ties": "turn-left"}))
     elif experiment == "approaches":
         # 20 agents, 200 obstacles, Wait enabled, default size
         base = {"n_agents": 20, "n_obstacles": 200, "wait_enabled": True}
@@ -94,7 +117,7 @@ def conditions(experiment: str) -> list[Condition]:
                     ("random", {"approach": "angle-distance", "exploration": RANDOM}))
         for name, learner in policies:
             out.append(Condition("sensitivity", name, base, learner))
-        for reading, (world, learner_changes, touches_random) in READINGS.items():
+        for reading, (world, learner_changes, touches_random) in MOVERS.items():
             for name, learner in policies:
                 if name == "random" and not touches_random:
                     continue  # r = 1 never reads Q: ties cannot change a random policy

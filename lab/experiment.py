@@ -24,9 +24,9 @@ from fleet.lab.conditions import (
     AREAS,
     DURATION,
     MEMORY_CONDITIONS,
+    MOVERS,
     OTHER_LEARNERS,
     QUICK,
-    READINGS,
     WAIT_TICKS_1250_MS,
     condition_of,
     conditions,
@@ -165,6 +165,40 @@ def figures_of(results: list[dict], memory_rows: list[dict]) -> dict:
             area[out_key] = {"55/100": _paired(results, "area", "55", "area", "100", _ratio(key)),
                              "23.4/55": _paired(results, "area", "23.4", "area", "55", _ratio(key)),
                              "23.4/100": _paired(results, "area", "23.4", "area", "100", _ratio(key))}
+        # with Wait (its own conditions; absent from a run of the experiment made before them)
+        if _by(results, "area", "100 wait"):
+            wait: dict = {"collisions": {}, "random_collisions": {}, "increase_pct": {}, "random_increase_pct": {}}
+            for pct, _, _ in AREAS:
+                wait["collisions"][pct] = _stat(results, "area", f"{pct} wait", "collisions")
+                wait["random_collisions"][pct] = _stat(results, "area", f"{pct} wait random", "collisions")
+            for key, inc in (("collisions", "increase_pct"), ("random_collisions", "random_increase_pct")):
+                base = wait[key]["100"]["mean"]
+                for pct in ("55", "23.4"):
+                    m = wait[key][pct]["mean"]
+                    wait[inc][pct] = round(100.0 * (m - base) / base, 1) if base else None
+            wait["increase_ratio"] = {"55/100": _paired(results, "area", "55 wait", "area", "100 wait",
+                                                        _ratio("collisions")),
+                                      "23.4/100": _paired(results, "area", "23.4 wait", "area", "100 wait",
+                                                          _ratio("collisions"))}
+            area["wait"] = wait
+        if _by(results, "area", "100 ties"):
+            area["ties"] = {}
+            for suffix in (" ties", " wait ties"):
+                c = {pct: _stat(results, "area", f"{pct}{suffix}", "collisions") for pct, _, _ in AREAS}
+                base = c["100"]["mean"]
+                area["ties"][suffix.strip()] = {
+                    "collisions": c, "increase_pct": {p: round(100.0 * (c[p]["mean"] - base) / base, 1) if base else None
+                                                      for p in ("55", "23.4")}}
+        # the collision steps' causes at each area: the share with only agents that close (what
+        # coordination between agents can remove; the rest had a static obstacle that close)
+        area["agent_share"] = {}
+        for suffix in ("", " random", " wait", " wait random", " ties", " wait ties"):
+            for pct, _, _ in AREAS:
+                runs = [r for r in _by(results, "area", f"{pct}{suffix}") if "agent_collisions" in r["summary"]]
+                if runs:
+                    area["agent_share"][f"{pct}{suffix}"] = summarize(
+                        [r["summary"]["agent_collisions"] / r["summary"]["collisions"] if r["summary"]["collisions"]
+                         else 0.0 for r in runs])
         fig["area"] = area
     if "approaches" in have:
         names = [n for n in APPROACH_CONDITIONS if _by(results, "approaches", n)]
@@ -198,7 +232,7 @@ def figures_of(results: list[dict], memory_rows: list[dict]) -> dict:
         for name in ("angle-distance", "cardinal", "random"):
             row = {"default": _stat(results, "sensitivity", name, "collisions_per_distance"),
                    "default leaves": _stat(results, "sensitivity", name, "leaves")}
-            for reading in READINGS:
+            for reading in MOVERS:
                 cond = f"{name} {reading}"
                 if not _by(results, "sensitivity", cond):
                     continue
@@ -208,7 +242,7 @@ def figures_of(results: list[dict], memory_rows: list[dict]) -> dict:
                     results, "sensitivity", cond, "sensitivity", name,
                     lambda a, b: 100.0 * (_ratio("collisions_per_distance")(a, b) - 1.0))
                 if name != "random":
-                    ref = f"random {reading}" if READINGS[reading][2] else "random"
+                    ref = f"random {reading}" if MOVERS[reading][2] else "random"
                     row[f"{reading} ratio_to_random"] = _paired(results, "sensitivity", cond, "sensitivity", ref,
                                                                 _ratio("collisions_per_distance"))
             if name != "random":
