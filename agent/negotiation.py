@@ -44,7 +44,7 @@ from __future__ import annotations
 import math
 from collections import namedtuple
 
-from fleet.wire.actions import TURN_LEFT, TURN_RIGHT, WAIT, turn_sign
+from fleet.wire.actions import KEEP_GOING, TURN_LEFT, TURN_RIGHT, WAIT, turn_sign
 from fleet.wire.arith import R2D, directions_of, turn_table
 from fleet.wire.messages import ADVICE_WINDOW, MAX_ADVICE_HOLD, Advice
 
@@ -284,12 +284,16 @@ class NegotiationBus:
 
 class AdviceBoard:
     """What an agent (or the in-process runner, for all its agents) knows of the latest advice.
-    Advice applies after the tick of the snapshot it came from, up to its ``until``."""
+    Advice applies after the tick of the snapshot it came from, up to its ``until``.
+    ``turn_deg``: the world's turn step, by which a steered agent turns toward its heading."""
 
-    __slots__ = ("advice",)
+    __slots__ = ("advice", "turn_deg", "steers", "steered")
 
-    def __init__(self) -> None:
+    def __init__(self, turn_deg: float = 10.0) -> None:
         self.advice: Advice | None = None
+        self.turn_deg = turn_deg
+        self.steers: dict[int, int] = {}  # the latest advice's headings, by agent
+        self.steered = 0                  # decisions a heading replaced
 
     def hear(self, advice: Advice, now: int) -> bool:
         """Take ``advice`` (wire.messages.Advice), heard at tick ``now`` (the listener's last
@@ -300,7 +304,27 @@ class AdviceBoard:
             return False
         if self.advice is None or advice.t >= self.advice.t:
             self.advice = Advice(advice.t, frozenset(advice.go), frozenset(advice.wait), advice.until)
+            self.steers = dict(advice.steer)
         return True
+
+    def heading(self, aid: int, t: int) -> int | None:
+        """The heading (whole degrees) agent ``aid`` is steered to at tick ``t``, or None."""
+        a = self.advice
+        if a is None or not self.steers or not a.t < t <= a.until:
+            return None
+        return self.steers.get(aid)
+
+    def toward(self, heading_rad: float, deg: int) -> int:
+        """The action that turns an agent heading ``heading_rad`` (its odometry: whole turn steps)
+        one step toward ``deg`` degrees: KeepGoing once on it (the nearer way round; right on a
+        tie)."""
+        n = directions_of(self.turn_deg)
+        k = round(heading_rad * R2D / self.turn_deg) % n
+        goal = int(math.floor(deg / self.turn_deg + 0.5)) % n
+        diff = (goal - k) % n
+        if diff == 0:
+            return KEEP_GOING
+        return TURN_RIGHT if 2 * diff <= n else TURN_LEFT
 
     def told(self, aid: int, t: int) -> str | None:
         """``"go"``, ``"wait"`` or None for agent ``aid`` at tick ``t``."""
@@ -325,11 +349,17 @@ def advised(told: str | None, action: int, wait_enabled: bool) -> int:
 def decide(action: int, aid: int, t: int, board: AdviceBoard | None, wait_enabled: bool,
            neg: Negotiator | None = None, pose=None, heard=()) -> int:
     """The action agent ``aid`` applies at tick ``t`` when its learner chose ``action``: the
-    mediator's advice on ``board`` first (told to wait: it waits), then, with a negotiator, the
-    yield to a neighbour with priority among the intents ``heard`` (told to go: it does not
-    yield). The agent process, the learner host and the in-process runner all decide here."""
+    mediator's advice on ``board`` first (told to wait: it waits; steered, with its ``pose``:
+    it turns toward its heading), then, with a negotiator, the yield to a neighbour with
+    priority among the intents ``heard`` (told to go: it does not yield). The agent process,
+    the learner host and the in-process runner all decide here."""
     told = board.told(aid, t) if board is not None else None
     a = advised(told, action, wait_enabled)
+    if pose is not None and board is not None and board.steers:
+        deg = board.heading(aid, t)
+        if deg is not None:
+            a = board.toward(pose[2], deg)
+            board.steered += 1
     if neg is not None:
         a = neg.decide(pose, a, heard, told == "go")
     return a

@@ -104,7 +104,13 @@ class LearnerNode:
             self.listen_since: int | None = None  # the decision from which its cells are where it is
             self.intent_pubs: dict = {}
             self.neg_sent = self.neg_heard = 0
-        self.board = AdviceBoard() if self.config.mediated else None  # a mediator's advice, if one speaks
+        self.board = AdviceBoard(float(cfg["world"].get("turn_deg", 10.0))) if self.config.mediated else None
+        if self.config.mediation == "steer":  # (a mediator's headings: the agent turns toward its own)
+            if host is not None:
+                raise ConfigError("a steering mediator needs one agent per process, not a learner host")
+            if not cfg["world"].get("odometry"):
+                raise ConfigError("a steering mediator needs the world's odometry (a world started with "
+                                  "--mediation steer)")
         self.wait_enabled = bool(cfg["world"].get("wait_enabled", True))
         self.last_tick = -1  # the last tick any of its learners took: a done before it is not this run's
         self.q_wanted: set[int] = set()
@@ -157,7 +163,7 @@ class LearnerNode:
             self._fail(e)
             return
         if self.neg is None:
-            a = decide(dec.action, slot.id, t, self.board, self.wait_enabled)
+            a = decide(dec.action, slot.id, t, self.board, self.wait_enabled, None, m.get("p"))
             self.act_pub.put(encode("act", t=t, a=a, r=dec.reward, s=dec.state))
             return
         pose, neg, cfg = m["p"], self.neg, self.config
@@ -204,7 +210,8 @@ class LearnerNode:
         except ProtocolError:
             self.rejected += 1
             return
-        if not self.board.hear(Advice(m["t"], m["go"], m["wait"], m["until"]), self.last_tick):
+        steer = tuple(zip(m.get("to", ()), m.get("deg", ())))
+        if not self.board.hear(Advice(m["t"], m["go"], m["wait"], m["until"], steer), self.last_tick):
             self.rejected += 1  # outside the tick window, or holding too long (AdviceBoard)
 
     def on_intent(self, sample: zenoh.Sample) -> None:

@@ -38,6 +38,8 @@ def run(**v) -> None:
         raise FleetError(f"--agents-per-process must be at least 1, got {v['agents_per_process']}")
     if v["negotiate"] and v["agents_per_process"] > 1 and spec.transport == "zenoh":
         raise FleetError("--negotiate runs with one agent per process: not with --agents-per-process")
+    if v["mediation"] == "steer" and v["agents_per_process"] > 1 and spec.transport == "zenoh":
+        raise FleetError("--mediation steer runs with one agent per process: not with --agents-per-process")
     if spec.world.n_agents < 1:
         raise FleetError(f"--agents must be at least 1 for a run (a `fleet world` may start empty), got {spec.world.n_agents}")
     _seconds("--agent-timeout", v["agent_timeout"])

@@ -129,30 +129,41 @@ def conditions(experiment: str) -> list[Condition]:
     return out
 
 
-#: The congestion study (lab/congestion.py): design -> the learner's settings beyond the approach
-#: (and the world's, for the second sensor), and the coordination added to it.
-#: design -> the learner's settings beyond the approach (and the world's, for the second sensor)
+#: The congestion study (lab/congestion.py). Its learners: design -> (the world's settings, the
+#: learner's), the paper's two and the finer cardinal states of its further work.
 DESIGNS = {
     "angle-distance": ({}, {"approach": "angle-distance"}),
     "cardinal": ({}, {"approach": "cardinal"}),
+    "cardinal-8": ({}, {"approach": "cardinal", "partitions": 8}),
     "cardinal-81": ({}, {"approach": "cardinal", "levels": 3}),
-    "cardinal-sensor": ({"second_sensor": True}, {"approach": "cardinal", "second_sensor": True}),
 }
+#: ...and what coordinates them: name -> (the world's settings, the learner's). ``negotiation``
+#: and ``mediator`` stop agents (a yield is a Wait; the mediator makes all but one of a jam
+#: wait); ``turn``, ``turn rotating`` and ``steer`` keep them moving (a yield is a turn away, with
+#: the lower id or a rotating rank first; the mediator heads a jam's agents toward free space).
 COORDINATION = {
     "alone": ({}, {}),
     "negotiation": ({"odometry": True}, {"negotiate": True}),
+    "turn": ({"odometry": True}, {"negotiate": True, "yield_by": "turn"}),
+    "turn rotating": ({"odometry": True}, {"negotiate": True, "yield_by": "turn", "priority": "rotating"}),
     "mediator": ({}, {"mediated": True}),
-    "both": ({"odometry": True}, {"negotiate": True, "mediated": True}),
+    "steer": ({"odometry": True}, {"mediated": True, "mediation": "steer"}),
 }
+#: At the other areas, the learners alone and the random policy: the ceiling (the share of
+#: agent-caused collision steps) at each area, not every design.
+CEILING_ONLY = ("100", "55")
 
 
 def congestion_conditions() -> list[Condition]:
-    """The congestion study's Conditions, area by area."""
+    """The congestion study's Conditions, area by area: every design with every coordination at
+    23.4% of the area (the goal's), the designs alone at the others; the random policy at each."""
     out = []
     for pct, w, h in AREAS:
         base = {"n_agents": 25, "n_obstacles": 250, "wait_enabled": True, "width": float(w), "height": float(h)}
         for design, (dworld, dlearner) in DESIGNS.items():
             for coord, (cworld, clearner) in COORDINATION.items():
+                if pct in CEILING_ONLY and coord != "alone":
+                    continue
                 out.append(Condition("congestion", f"{pct} {design} {coord}", {**base, **dworld, **cworld},
                                      {**dlearner, **clearner}))
         out.append(Condition("congestion", f"{pct} random", base, {"approach": "angle-distance", "exploration": 1.0}))
@@ -160,7 +171,8 @@ def congestion_conditions() -> list[Condition]:
 
 
 def names_at(pct: str) -> list[str]:
-    return [f"{d} {c}" for d in DESIGNS for c in COORDINATION] + ["random"]
+    coords = ["alone"] if pct in CEILING_ONLY else list(COORDINATION)
+    return [f"{d} {c}" for d in DESIGNS for c in coords] + ["random"]
 
 
 def condition_of(experiment: str, name: str) -> Condition | None:

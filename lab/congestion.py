@@ -1,32 +1,43 @@
-"""`fleet experiment congestion`: the paper's further work (section 5.1), measured where its area
-experiment shows the need: 25 agents and 250 obstacles at the 100%, 55% and 23.4% areas of
-Table 2, 300 s, Wait enabled (an agent that gives way waits).
+"""`fleet experiment congestion`: the paper's further work (section 5.1), aimed at what
+coordination between agents can fix: 25 agents and 250 obstacles at the 100%, 55% and 23.4%
+areas of Table 2, 300 s, Wait enabled.
 
-Designs: the paper's two approaches, the cardinal approach with 81 states (3 levels: none / a
-few / many) and with the second sensor (agents told from obstacles: 81 states too); each
-alone, with agent-to-agent negotiation, with the mediator, and with both; and the random
-policy. In process: negotiation and the mediator are the same rules as over Zenoh
-(``NegotiationBus``, the mediator's ``Mediator`` on the snapshots a Zenoh world publishes), so
-runs are deterministic; tests/integration/ runs them as real processes.
+A collision step is **obstacle-caused** when a static obstacle is closer than the collision
+distance, **agent-caused** when only other agents are (the summary's ``obstacle_collisions``
+and ``agent_collisions``): coordination can remove only the second kind, so its share is the
+**ceiling** of what any design here can do, reported at each area.
 
-The figures (``congestion_figures``), per area and condition: collisions, collisions per px,
-distance (a fleet that stands still has few collisions), messages per agent per tick, CPU per
-agent, each with its 95% interval; per seed, each condition over the paper's 16-state cardinal
-learners at the same area; and the issue's goal at 23.4%: at least 30% fewer collisions per px
-than those learners while travelling at least 90% of their distance.
+Learners (``DESIGNS``): the paper's two approaches, the cardinal approach with 8 partitions
+(256 states) and with 3 levels (81 states). Coordination (``COORDINATION``): none; negotiation
+whose yield is a Wait; negotiation whose yield is a turn away, with the lower id first or with a
+rank that rotates every second; the mediator that makes all but one of a jam wait; the
+mediator that steers a jam's agents toward free space. Every pair at 23.4% of the area, the
+learners alone at the others; and the random policy. In process: negotiation and the mediator
+are the same rules as over Zenoh (``NegotiationBus``, the mediator's ``Mediator`` on the
+snapshots a Zenoh world publishes), so runs are deterministic; tests/integration/ runs them
+as real processes.
+
+The figures (``congestion_figures``), per area and condition, each with its 95% interval:
+collisions by cause, collisions per px, distance (a fleet that stands still has few
+collisions), leaves (each respawns at its start: leaving is no way out of a collision count),
+messages per agent per tick, CPU per agent; per seed, each condition over the paper's
+16-state cardinal learners at the same area. The goal at 23.4%: at most half of those
+learners' agent-caused collision steps, with at least 90% of their distance and at most 110%
+of their leaves.
 """
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 from fleet.lab.conditions import AREAS, COORDINATION, DESIGNS, congestion_conditions, names_at  # noqa: F401 (the study's own names)
 from fleet.monitor.stats import interval_text, summarize
 
-#: What every design is compared with, and the goal the study set.
+#: What every design is compared with, and the goal the study set (issue 30): per seed, at most
+#: GOAL_AGENT times the baseline's agent-caused collision steps, at least GOAL_DISTANCE times its
+#: distance, at most GOAL_LEAVES times its leaves.
 BASELINE = "cardinal alone"
-GOAL_AREA, GOAL_CPD, GOAL_DISTANCE = "23.4", 0.7, 0.9
+GOAL_AREA, GOAL_AGENT, GOAL_DISTANCE, GOAL_LEAVES = "23.4", 0.5, 0.9, 1.1
 
 
 def _per_agent_tick(r: dict) -> float:
@@ -44,8 +55,16 @@ def _cpu_ms_per_agent_second(r: dict) -> float:
     return 1000.0 * s.get("cpu_seconds", 0.0) / s["agents"] / s["sim_seconds"] if s["sim_seconds"] else 0.0
 
 
+def _agent_share(r: dict) -> float:
+    s = r["summary"]
+    return s.get("agent_collisions", 0) / s["collisions"] if s["collisions"] else 0.0
+
+
 FIGURES = {
     "collisions": lambda r: float(r["summary"]["collisions"]),
+    "agent_collisions": lambda r: float(r["summary"].get("agent_collisions", 0)),
+    "obstacle_collisions": lambda r: float(r["summary"].get("obstacle_collisions", 0)),
+    "agent_share": _agent_share,
     "collisions_per_distance": lambda r: float(r["summary"]["collisions_per_distance"]),
     "distance": lambda r: float(r["summary"]["distance"]),
     "leaves": lambda r: float(r["summary"]["leaves"]),
@@ -53,7 +72,11 @@ FIGURES = {
     "cpu_ms_per_agent_second": _cpu_ms_per_agent_second,
     "yields": lambda r: float((r["summary"].get("negotiation") or {}).get("yields", 0)),
     "told_to_wait": lambda r: float((r["summary"].get("mediator") or {}).get("told_to_wait", 0)),
+    "steered": lambda r: float((r["summary"].get("mediator") or {}).get("steered", 0)),
 }
+#: The per-seed ratios to the baseline: figure -> its key in a condition's row.
+RATIOS = {"collisions_per_distance": "cpd_ratio", "distance": "distance_ratio", "agent_collisions": "agent_ratio",
+          "leaves": "leaves_ratio", "collisions": "collisions_ratio"}
 
 
 def congestion_figures(results: list[dict]) -> dict:
@@ -72,7 +95,7 @@ def congestion_figures(results: list[dict]) -> dict:
                 continue
             row = {k: summarize([f(r) for r in runs.values()]) for k, f in FIGURES.items()}
             seeds = sorted(set(runs) & set(base))
-            for key, out_key in (("collisions_per_distance", "cpd_ratio"), ("distance", "distance_ratio")):
+            for key, out_key in RATIOS.items():
                 vals = []
                 for sd in seeds:
                     den = FIGURES[key](base[sd])
@@ -81,25 +104,35 @@ def congestion_figures(results: list[dict]) -> dict:
                 row[out_key] = summarize(vals)
             area[name] = row
         fig["by_area"][pct] = area
+    fig["ceiling"] = {pct: fig["by_area"][pct][BASELINE]["agent_share"] for pct in fig["areas"]
+                      if BASELINE in fig["by_area"].get(pct, {})}
     fig["goal"] = _goal(fig["by_area"].get(GOAL_AREA, {}))
     return fig
 
 
+def _keeps_moving(r: dict) -> bool:
+    """The goal's side conditions, on means: the distance kept and the leaves bounded."""
+    return r["distance_ratio"]["mean"] >= GOAL_DISTANCE and r["leaves_ratio"]["mean"] <= GOAL_LEAVES
+
+
 def _goal(area: dict) -> dict:
-    """The issue's goal at 23.4%: a design (not the random policy) whose collisions per px are at
-    most 0.7x the baseline's and whose distance is at least 0.9x, per seed (means); the best such
-    (lowest ratio), or the closest attempt."""
+    """The goal at 23.4%: a design (not the random policy) with at most GOAL_AGENT times the
+    baseline's agent-caused collision steps, at least GOAL_DISTANCE times its distance and at
+    most GOAL_LEAVES times its leaves, per seed (means); the best such (fewest agent-caused
+    collision steps), or the closest attempt among those that keep moving (or among all)."""
     rows = [(name, r) for name, r in area.items() if name != "random" and name != BASELINE
-            and r["cpd_ratio"]["mean"] is not None]
+            and r["agent_ratio"]["mean"] is not None and r["distance_ratio"]["mean"] is not None
+            and r["leaves_ratio"]["mean"] is not None]
     if not rows:
         return {"met": False, "best": None}
-    met = [(n, r) for n, r in rows if r["cpd_ratio"]["mean"] <= GOAL_CPD and r["distance_ratio"]["mean"] >= GOAL_DISTANCE]
-    pool = met or [(n, r) for n, r in rows if r["distance_ratio"]["mean"] >= GOAL_DISTANCE] or rows
-    name, r = min(pool, key=lambda nr: nr[1]["cpd_ratio"]["mean"])
-    sure = bool(met) and r["cpd_ratio"]["hi"] is not None and r["cpd_ratio"]["hi"] <= GOAL_CPD \
-        and r["distance_ratio"]["lo"] is not None and r["distance_ratio"]["lo"] >= GOAL_DISTANCE
-    return {"met": bool(met), "met_with_intervals": sure, "best": name, "cpd_ratio": r["cpd_ratio"],
-            "distance_ratio": r["distance_ratio"]}
+    met = [(n, r) for n, r in rows if r["agent_ratio"]["mean"] <= GOAL_AGENT and _keeps_moving(r)]
+    pool = met or [(n, r) for n, r in rows if _keeps_moving(r)] or rows
+    name, r = min(pool, key=lambda nr: nr[1]["agent_ratio"]["mean"])
+    sure = bool(met) and None not in (r["agent_ratio"]["hi"], r["distance_ratio"]["lo"], r["leaves_ratio"]["hi"]) \
+        and r["agent_ratio"]["hi"] <= GOAL_AGENT and r["distance_ratio"]["lo"] >= GOAL_DISTANCE \
+        and r["leaves_ratio"]["hi"] <= GOAL_LEAVES
+    return {"met": bool(met), "met_with_intervals": sure, "best": name, "agent_ratio": r["agent_ratio"],
+            "distance_ratio": r["distance_ratio"], "leaves_ratio": r["leaves_ratio"], "cpd_ratio": r["cpd_ratio"]}
 
 
 # ------------------------------------------------------------------------------------ report
@@ -116,41 +149,44 @@ def write_plots(out: Path, fig: dict) -> list[str]:
     except ImportError:
         return []
     made = []
-    names = fig["conditions"]
-    f, axes = plt.subplots(1, len(fig["areas"]), figsize=(5.2 * len(fig["areas"]), 6.5), sharey=False)
-    for ax, pct in zip(axes, fig["areas"]):
-        area = fig["by_area"].get(pct, {})
+    areas = [p for p in fig["areas"] if fig["by_area"].get(p)]
+    f, axes = plt.subplots(1, len(areas), figsize=(4.5 * len(areas), 7.5), squeeze=False)
+    for ax, pct in zip(axes[0], areas):
+        area = fig["by_area"][pct]
+        names = list(area)
         ys = list(range(len(names)))
-        m = [area.get(n, {}).get("collisions_per_distance", {}).get("mean") or math.nan for n in names]
-        lo = [area.get(n, {}).get("collisions_per_distance", {}).get("lo") or math.nan for n in names]
-        hi = [area.get(n, {}).get("collisions_per_distance", {}).get("hi") or math.nan for n in names]
-        err = [[max(0.0, a - b) if a == a and b == b else 0 for a, b in zip(m, lo)],
-               [max(0.0, b - a) if a == a and b == b else 0 for a, b in zip(m, hi)]]
-        colours = ["#888" if n == "random" else "#c44" if n == BASELINE else "#47a" for n in names]
-        ax.barh(ys, m, xerr=err, color=colours, capsize=2)
-        ax.set_yticks(ys, names if pct == fig["areas"][0] else [""] * len(names), fontsize=8)
+        obs = [area[n]["obstacle_collisions"]["mean"] or 0.0 for n in names]
+        agt = [area[n]["agent_collisions"]["mean"] or 0.0 for n in names]
+        ax.barh(ys, obs, color="#bbb", label="obstacle-caused")
+        ax.barh(ys, agt, left=obs, color=["#c44" if n == BASELINE else "#47a" for n in names], label="agent-caused")
+        ax.set_yticks(ys, names, fontsize=7)
         ax.invert_yaxis()
         ax.set_title(f"{pct}% of the area", fontsize=10)
-        ax.set_xlabel("collisions per px (95% interval)")
-    f.suptitle("Congestion: collisions per px by design (red: the paper's 16-state cardinal learners)", fontsize=10)
+        ax.set_xlabel("collision steps per run (mean)")
+    axes[0][0].legend(fontsize=7, loc="lower right")
+    f.suptitle("Collision steps by cause: grey, a static obstacle that close (no coordination removes it); "
+               "colour, only agents", fontsize=9)
     f.tight_layout()
-    f.savefig(out / "congestion_cpd.png", dpi=110)
+    f.savefig(out / "congestion_causes.png", dpi=110)
     plt.close(f)
-    made.append("congestion_cpd.png")
+    made.append("congestion_causes.png")
     area = fig["by_area"].get(GOAL_AREA, {})
     if area:
-        f, ax = plt.subplots(figsize=(7.5, 5.5))
+        f, ax = plt.subplots(figsize=(8, 6))
         for n, r in area.items():
-            x, y = r["distance_ratio"]["mean"], r["cpd_ratio"]["mean"]
+            x, y, lv = r["distance_ratio"]["mean"], r["agent_ratio"]["mean"], r["leaves_ratio"]["mean"]
             if x is None or y is None:
                 continue
-            ax.scatter([x], [y], color="#888" if n == "random" else "#c44" if n == BASELINE else "#47a")
-            ax.annotate(n, (x, y), fontsize=7, xytext=(3, 2), textcoords="offset points")
-        ax.axhline(GOAL_CPD, color="#2a2", ls="--", lw=1)
+            colour = "#888" if n == "random" else "#c44" if n == BASELINE else "#47a" if (lv or 0) <= GOAL_LEAVES \
+                else "#e90"
+            ax.scatter([x], [y], color=colour)
+            ax.annotate(n, (x, y), fontsize=6, xytext=(3, 2), textcoords="offset points")
+        ax.axhline(GOAL_AGENT, color="#2a2", ls="--", lw=1)
         ax.axvline(GOAL_DISTANCE, color="#2a2", ls="--", lw=1)
         ax.set_xlabel("distance / the 16-state cardinal learners' (per seed, mean)")
-        ax.set_ylabel("collisions per px / theirs")
-        ax.set_title(f"At {GOAL_AREA}% of the area: the goal is the lower right corner (green lines)", fontsize=10)
+        ax.set_ylabel("agent-caused collision steps / theirs")
+        ax.set_title(f"At {GOAL_AREA}% of the area the goal is the lower right corner (green lines); orange: more "
+                     f"than {GOAL_LEAVES:.0%} of their leaves", fontsize=9)
         f.tight_layout()
         f.savefig(out / "congestion_goal.png", dpi=110)
         plt.close(f)
@@ -161,30 +197,45 @@ def write_plots(out: Path, fig: dict) -> list[str]:
 def write_report(out: Path, fig: dict, plots: list[str]) -> None:
     meta = fig.get("meta", {})
     g = fig["goal"]
-    lines = ["# Congestion: the paper's further work, measured", "",
+    lines = ["# Congestion: what coordination between agents can fix, measured", "",
              "`fleet experiment congestion` (lab/congestion.py): 25 agents, 250 obstacles, at the 100%, 55% and 23.4% "
              f"areas of Table 2, {meta.get('duration', 300):g} s, Wait enabled, {meta.get('repeats')} repeats with "
              "seeds 1..R (paired: the same worlds for every condition of an area), in process (negotiation and the "
              "mediator are the same rules as over Zenoh; see docs/protocol.md).", "",
-             "Designs: the paper's approaches (`angle-distance`, `cardinal`: 16 states), `cardinal-81` (3 levels per "
-             "partition: none / a few (1-2) / many), `cardinal-sensor` (the second sensor: each partition also says "
-             "whether an agent is among its objects; 81 states); each `alone`, with `negotiation` (agent to agent), "
-             "with the `mediator`, and with `both`; and the `random` policy.", "",
+             "A collision step is **obstacle-caused** when a static obstacle (random, border) is closer than the "
+             "collision distance, **agent-caused** when only other agents are. Coordination between agents can "
+             "remove only the second kind: its share is the ceiling of every design here.", "",
+             "Learners: the paper's approaches (`angle-distance`, `cardinal`: 16 states), `cardinal-8` (8 partitions: "
+             "256 states), `cardinal-81` (3 levels per partition, none / a few (1-2) / many: 81 states). "
+             "Coordination: `alone`; `negotiation` (agent to agent, the lower id first, the yield a Wait); `turn` "
+             "(the yield a turn away from the neighbour's path: the agent keeps moving); `turn rotating` (the same, "
+             "first by a rank drawn afresh every second, so nobody gives way for ever); `mediator` (in a jam one "
+             "agent goes, the others wait); `steer` (the mediator heads every agent of a jam straight out of it). "
+             "Every pair at 23.4%, the learners alone at the other areas; and the `random` policy.", "",
              "Messages per agent-tick count intents sent and heard and each agent's copy of the mediator's "
              "advice. CPU per agent is the in-process run's whole CPU time (world, learners, negotiation, "
              "mediator) divided by its agents, per simulated second.", "",
-             "## The goal", ""]
+             "## The ceiling: the share of agent-caused collision steps", "",
+             "| area | " + " | ".join(n for n in names_at("100")) + " |",
+             "|---|" + "---|" * len(names_at("100"))]
+    for pct in fig["areas"]:
+        area = fig["by_area"].get(pct, {})
+        lines.append(f"| {pct}% | " + " | ".join(_ci(area[n]["agent_share"]) if n in area else "" for n in names_at("100"))
+                     + " |")
+    lines += ["", "## The goal", ""]
     if g.get("best") is None:
         lines.append("No run of 23.4% to judge.")
     else:
-        verdict = ("**met**" if g["met"] else "**not met**")
-        lines.append(f"At 23.4% of the area, at least 30% fewer collisions per px than the paper's 16-state cardinal "
-                     f"learners while travelling at least 90% of their distance: {verdict}. "
+        verdict = "**met**" if g["met"] else "**not met**"
+        lines.append(f"At 23.4% of the area, at most {GOAL_AGENT:.0%} of the paper's 16-state cardinal learners' "
+                     f"agent-caused collision steps while keeping at least {GOAL_DISTANCE:.0%} of their distance and "
+                     f"at most {GOAL_LEAVES:.0%} of their leaves: {verdict}. "
                      f"{'The design that meets it' if g['met'] else 'The closest attempt'}: **{g['best']}**, "
-                     f"collisions per px {_ci(g['cpd_ratio'])} times theirs, distance {_ci(g['distance_ratio'])} "
-                     "times theirs (per seed, mean [95% interval]).")
+                     f"agent-caused collision steps {_ci(g['agent_ratio'])} times theirs, distance "
+                     f"{_ci(g['distance_ratio'])}, leaves {_ci(g['leaves_ratio'])}, collisions per px "
+                     f"{_ci(g['cpd_ratio'])} (per seed, mean [95% interval]).")
         if g["met"] and not g.get("met_with_intervals"):
-            lines.append("Its means meet the goal, but the intervals reach past the thresholds: not sure at 95%.")
+            lines.append("Its means meet the goal, but the intervals reach past a threshold: not sure at 95%.")
     lines.append("")
     for p in plots:
         lines += [f"![{p}]({p})", ""]
@@ -193,14 +244,16 @@ def write_report(out: Path, fig: dict, plots: list[str]) -> None:
         if not area:
             continue
         lines += [f"## {pct}% of the area", "",
-                  "| condition | collisions | collisions per px | distance px | x baseline cpd | x baseline distance "
-                  "| messages / agent-tick | CPU ms / agent-s | yields | told to wait |",
-                  "|---|---|---|---|---|---|---|---|---|---|"]
+                  "| condition | collisions | agent-caused | x baseline agent-caused | collisions per px | x baseline cpd "
+                  "| distance px | x baseline distance | leaves | x baseline leaves | messages / agent-tick "
+                  "| CPU ms / agent-s | yields | told to wait | steered |",
+                  "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
         for name, r in area.items():
-            lines.append(f"| {name} | {_ci(r['collisions'])} | {_ci(r['collisions_per_distance'])} | "
-                         f"{_ci(r['distance'])} | {_ci(r['cpd_ratio'])} | {_ci(r['distance_ratio'])} | "
+            lines.append(f"| {name} | {_ci(r['collisions'])} | {_ci(r['agent_collisions'])} | {_ci(r['agent_ratio'])} | "
+                         f"{_ci(r['collisions_per_distance'])} | {_ci(r['cpd_ratio'])} | {_ci(r['distance'])} | "
+                         f"{_ci(r['distance_ratio'])} | {_ci(r['leaves'])} | {_ci(r['leaves_ratio'])} | "
                          f"{_ci(r['messages_per_agent_tick'])} | {_ci(r['cpu_ms_per_agent_second'])} | "
-                         f"{_ci(r['yields'])} | {_ci(r['told_to_wait'])} |")
+                         f"{_ci(r['yields'])} | {_ci(r['told_to_wait'])} | {_ci(r['steered'])} |")
         lines.append("")
     lines += ["## What helped, and what did not", "", *fig.get("findings", ["(written from the figures above)"]), "",
               f"Runs: {meta.get('runs')}; {meta.get('wall_seconds')} s wall with {meta.get('jobs')} jobs. Files: "
@@ -211,45 +264,42 @@ def write_report(out: Path, fig: dict, plots: list[str]) -> None:
 def findings(fig: dict) -> list[str]:
     """Plain statements computed from the figures (no number typed by hand)."""
     out = []
+    for pct, share in fig.get("ceiling", {}).items():
+        if share.get("mean") is not None:
+            out.append(f"- At {pct}%, {_ci(share)} of the baseline's collision steps are agent-caused: no coordination "
+                       f"between agents can remove more than that share of its collisions.")
     area = fig["by_area"].get(GOAL_AREA, {})
     if BASELINE in area:
-        base = area[BASELINE]
-        new = [(n, r) for n, r in area.items() if n != "random" and not n.endswith(" alone")
-               or n.startswith(("cardinal-81", "cardinal-sensor"))]
-        if new:
-            fewest = min(new, key=lambda nr: nr[1]["collisions"]["mean"])
-            n, r = fewest
-            out.append(f"- At {GOAL_AREA}%, the fewest collisions of the new ideas: {n}, "
-                       f"{r['collisions']['mean'] / base['collisions']['mean']:.2f}x the baseline's collisions, but at "
-                       f"{_ci(r['distance_ratio'])} times its distance, so {_ci(r['cpd_ratio'])} times its collisions "
-                       "per px: coordination that makes agents wait cuts collisions by cutting movement.")
-            keep = [(n, r) for n, r in new if r["distance_ratio"]["mean"] >= GOAL_DISTANCE]
-            if keep:
-                n, r = min(keep, key=lambda nr: nr[1]["cpd_ratio"]["mean"])
-                out.append(f"- Of the new ideas that keep at least {GOAL_DISTANCE:.0%} of the distance at {GOAL_AREA}%, "
-                           f"the lowest collisions per px: {n}, {_ci(r['cpd_ratio'])} times the baseline's, "
-                           f"at {_ci(r['distance_ratio'])} times its distance.")
+        rows = [(n, r) for n, r in area.items() if n not in (BASELINE, "random") and r["agent_ratio"]["mean"] is not None]
+        if rows:
+            n, r = min(rows, key=lambda nr: nr[1]["agent_ratio"]["mean"])
+            out.append(f"- At {GOAL_AREA}%, the fewest agent-caused collision steps: {n}, {_ci(r['agent_ratio'])} "
+                       f"times the baseline's, at {_ci(r['distance_ratio'])} times its distance and "
+                       f"{_ci(r['leaves_ratio'])} times its leaves.")
+            moving = [(n, r) for n, r in rows if _keeps_moving(r)]
+            if moving:
+                n, r = min(moving, key=lambda nr: nr[1]["agent_ratio"]["mean"])
+                out.append(f"- Of the designs that keep at least {GOAL_DISTANCE:.0%} of the distance and at most "
+                           f"{GOAL_LEAVES:.0%} of the leaves, the fewest agent-caused collision steps: {n}, "
+                           f"{_ci(r['agent_ratio'])} times the baseline's.")
+        for coord in COORDINATION:
+            if coord == "alone":
+                continue
+            ratios = []
+            for d in DESIGNS:
+                a, b = area.get(f"{d} {coord}"), area.get(f"{d} alone")
+                if a and b and b["agent_collisions"]["mean"]:
+                    ratios.append((d, a["agent_collisions"]["mean"] / b["agent_collisions"]["mean"],
+                                   a["distance"]["mean"] / b["distance"]["mean"] if b["distance"]["mean"] else 0.0))
+            if ratios:
+                out.append(f"  - {coord} over alone at {GOAL_AREA}%, learner by learner (means: agent-caused collision "
+                           "steps, distance): " + ", ".join(f"{d} {x:.2f}x, {y:.2f}x" for d, x, y in ratios))
     for pct in fig["areas"]:
         area = fig["by_area"].get(pct, {})
         if BASELINE not in area:
             continue
-        base = area[BASELINE]["collisions_per_distance"]["mean"]
-        helped = sorted(((n, r) for n, r in area.items() if n not in (BASELINE, "random")),
-                        key=lambda nr: nr[1]["cpd_ratio"]["mean"] or math.inf)
-        clear_better = [n for n, r in helped if r["cpd_ratio"]["hi"] is not None and r["cpd_ratio"]["hi"] < 1.0]
-        clear_worse = [n for n, r in helped if r["cpd_ratio"]["lo"] is not None and r["cpd_ratio"]["lo"] > 1.0]
-        best_n, best_r = helped[0]
-        out.append(f"- **{pct}%**: the baseline collides {base:.3g} times per px. Lowest: {best_n}, "
-                   f"{_ci(best_r['cpd_ratio'])} times the baseline's collisions per px at {_ci(best_r['distance_ratio'])} "
-                   f"times its distance. Clearly below the baseline (interval under 1): "
-                   f"{', '.join(clear_better) or 'none'}. Clearly above: {', '.join(clear_worse) or 'none'}.")
-        for coord in ("negotiation", "mediator", "both"):
-            ratios = []
-            for d in DESIGNS:
-                a, b = area.get(f"{d} {coord}"), area.get(f"{d} alone")
-                if a and b and b["collisions_per_distance"]["mean"]:
-                    ratios.append(a["collisions_per_distance"]["mean"] / b["collisions_per_distance"]["mean"])
-            if ratios:
-                out.append(f"  - {coord} over alone, design by design (means): "
-                           + ", ".join(f"{d} {x:.2f}x" for d, x in zip(DESIGNS, ratios)))
+        better = [n for n, r in area.items() if n not in (BASELINE, "random") and r["agent_ratio"]["hi"] is not None
+                  and r["agent_ratio"]["hi"] < 1.0]
+        out.append(f"- **{pct}%**: clearly fewer agent-caused collision steps than the baseline (interval under 1): "
+                   f"{', '.join(better) or 'none'}.")
     return out

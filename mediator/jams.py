@@ -4,18 +4,25 @@ The mediator sees what any viewer of the world sees (the world's snapshots: ever
 position, heading and whether it waits), never an agent's learning. A **jam** is a group of at
 least ``min_size`` agents, each within ``radius`` px of another of the group, of which at
 least half are stuck: waiting, or moved less than ``stuck_px`` since the previous snapshot.
-In each jam it designates space: the one agent whose heading points most directly out of the
-group (away from its centroid; the lower id on a tie) **goes**, and the others **wait** until
-``hold`` ticks after the snapshot, so that it can leave. Agents that hear nothing do as
-before; an agent told to go does not give way (negotiation) until the advice ends
-(``fleet.agent.negotiation.AdviceBoard``: the agents' side).
+In each jam it designates space, one of two ways (``steer``):
+
+- **wait** (the default): the one agent whose heading points most directly out of the group
+  (away from its centroid; the lower id on a tie) **goes**, and the others **wait** until
+  ``hold`` ticks after the snapshot, so that it can leave;
+- **steer**: every agent of the jam is given a **heading toward free space**, straight out of
+  the group (from its centroid through the agent, in whole degrees; none for an agent on the
+  centroid), which it turns toward, one turn step a decision, instead of its learner's
+  action until ``hold`` ticks after the snapshot: nobody stops, the jam disperses.
+
+Agents that hear nothing do as before; an agent told to go does not give way (negotiation)
+until the advice ends (``fleet.agent.negotiation.AdviceBoard``: the agents' side).
 """
 
 from __future__ import annotations
 
 import math
 
-from fleet.wire.arith import cos_sin_deg
+from fleet.wire.arith import atan2_deg, cos_sin_deg
 from fleet.wire.messages import Advice
 
 #: The mediator's defaults: a jam is 3+ agents within 30 px of each other, half of them
@@ -63,16 +70,17 @@ class Mediator:
     """Advice from successive snapshots (``see``); keeps each agent's last position."""
 
     def __init__(self, radius: float = RADIUS, min_size: int = MIN_SIZE, stuck_px: float = STUCK_PX,
-                 hold: int = HOLD) -> None:
+                 hold: int = HOLD, steer: bool = False) -> None:
         self.radius, self.min_size, self.stuck_px, self.hold = radius, min_size, stuck_px, hold
+        self.steer = steer
         self.last: dict[int, tuple[float, float]] = {}
-        self.advised = self.told_to_wait = 0
+        self.advised = self.told_to_wait = self.steered = 0
 
     def see(self, tick: int, ids: list[int], xy: list, heading_deg: list, waiting: list) -> Advice | None:
         """The advice for a snapshot at ``tick`` (None: no jam)."""
         prev, self.last = self.last, {aid: (p[0], p[1]) for aid, p in zip(ids, xy)}
         index = {aid: k for k, aid in enumerate(ids)}
-        go, wait = [], []
+        go, wait, steer = [], [], []
         for g in groups(ids, xy, self.radius):
             if len(g) < self.min_size:
                 continue
@@ -86,6 +94,12 @@ class Mediator:
                 continue  # a group passing by, not a jam
             cx = math.fsum(xy[index[a]][0] for a in g) / len(g)  # (fsum: exactly rounded, as sum()
             cy = math.fsum(xy[index[a]][1] for a in g) / len(g)  # of floats is not on every Python)
+            if self.steer:
+                for aid in g:
+                    ox, oy = xy[index[aid]][0] - cx, xy[index[aid]][1] - cy
+                    if ox != 0.0 or oy != 0.0:
+                        steer.append((aid, int(math.floor(atan2_deg(oy, ox) + 0.5)) % 360))
+                continue
             best, score = g[0], -math.inf
             for aid in g:
                 k = index[aid]
@@ -97,8 +111,9 @@ class Mediator:
                     best, score = aid, s
             go.append(best)
             wait.extend(a for a in g if a != best)
-        if not go:
+        if not go and not steer:
             return None
         self.advised += 1
         self.told_to_wait += len(wait)
-        return Advice(tick, sorted(go), sorted(wait), tick + self.hold)
+        self.steered += len(steer)
+        return Advice(tick, sorted(go), sorted(wait), tick + self.hold, tuple(sorted(steer)))

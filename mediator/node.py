@@ -62,13 +62,16 @@ class MediatorNode:
                     self.rejected += 1  # a forged or malformed snapshot: dropped, counted
                     continue
                 if advice is not None:
-                    pub.put(encode("advice", t=advice.t, go=advice.go, wait=advice.wait, until=advice.until))
+                    steer = {"to": [a for a, _ in advice.steer], "deg": [d for _, d in advice.steer]} \
+                        if advice.steer else {}
+                    pub.put(encode("advice", t=advice.t, go=advice.go, wait=advice.wait, until=advice.until, **steer))
         finally:
             for d in decl:
                 d.undeclare()
             pub.undeclare()
             m = self.mediator
-            say(f"advised {m.advised} times, told {m.told_to_wait} agents to wait; {self.rejected} messages rejected")
+            say(f"advised {m.advised} times, told {m.told_to_wait} agents to wait, steered {m.steered}; "
+                f"{self.rejected} messages rejected")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -87,7 +90,7 @@ def main(argv: list[str] | None = None) -> int:
             raise ConfigError("give --connect ENDPOINT (or --zenoh-config FILE)")
         conf = make_config("client", connect=a.connect, config_file=a.zenoh_config, connect_timeout=a.connect_timeout)
         with open_session(conf) as session:
-            MediatorNode(session, a.run, stop, Mediator(a.radius, a.min_size, a.stuck_px, a.hold)).run()
+            MediatorNode(session, a.run, stop, Mediator(a.radius, a.min_size, a.stuck_px, a.hold, a.steer)).run()
     except FleetError as e:
         sys.stderr.write(f"fleet: error: {e}\n")
         return 2

@@ -18,6 +18,8 @@ OPTIONS = (
     Option("--min-size", int, MIN_SIZE, help="A jam is a group of at least this many agents."),
     Option("--stuck-px", float, STUCK_PX, help="An agent that moved less than this between snapshots is stuck."),
     Option("--hold", int, HOLD, help="Ticks after a snapshot that its advice holds."),
+    Option("--steer", bool, help="Steer every agent of a jam toward free space (a heading straight out of it) "
+                                 "instead of making all but one wait."),
 )
 
 

@@ -336,11 +336,12 @@ class Ingest:
             end=d.get("reason", "monitor stopped"), **self._negotiation(reports),
             **({"mediator": dict(self.mediator)} if self.mediator else {}))
 
-    def advice(self, waits: int) -> None:
-        """A mediator's advice was heard, telling ``waits`` agents to wait."""
-        m = self.mediator = self.mediator or {"advice": 0, "told_to_wait": 0}
+    def advice(self, waits: int, steered: int = 0) -> None:
+        """A mediator's advice was heard, telling ``waits`` agents to wait and steering ``steered``."""
+        m = self.mediator = self.mediator or {"advice": 0, "told_to_wait": 0, "steered": 0}
         m["advice"] += 1
         m["told_to_wait"] += waits
+        m["steered"] += steered
 
     def _negotiation(self, reports: dict) -> dict:
         """The learners' negotiation counts (their last reports), summed: {} without negotiation."""

@@ -216,7 +216,7 @@ class MonitorNode:
         except ProtocolError:
             self.ingest.rejected += 1
             return
-        self.ingest.advice(len(m["wait"]))
+        self.ingest.advice(len(m["wait"]), len(m.get("to", ())))
 
     def _drain(self, block: float = 0.0) -> int:
         return self.ingest.drain(self.events, block)

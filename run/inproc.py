@@ -47,7 +47,8 @@ class InprocDriver:
         self._decisions: dict = {}
         self.mediator = self.board = None
         if spec.learner.mediated:  # a mediator's advice from the world's snapshots, as over Zenoh
-            self.mediator, self.board = Mediator(), AdviceBoard()
+            steer = spec.learner.mediation == "steer"
+            self.mediator, self.board = Mediator(steer=steer), AdviceBoard(spec.world.turn_deg)
         self.bus = None
         if spec.learner.negotiate:  # agent-to-agent negotiation, the same rule as over Zenoh
             w = spec.world
@@ -73,7 +74,8 @@ class InprocDriver:
             acts = self.bus.tick(sensing.tick, ids, sensing.poses, acts, sensing.respawned, board)
         elif board is not None:
             t, wait = sensing.tick, self.spec.world.wait_enabled
-            acts = [decide(a, aid, t, board, wait) for aid, a in zip(ids, acts)]
+            poses = sensing.poses or [None] * len(ids)  # (with odometry: a steered agent turns toward its heading)
+            acts = [decide(a, aid, t, board, wait, None, p) for aid, a, p in zip(ids, acts, poses)]
         self.metrics.record_rewards(sensing.tick, ids, rewards)
         self._decisions = dict(zip(ids, zip(acts, rewards)))
         return time.perf_counter()
@@ -191,7 +193,8 @@ def run_inproc(spec: RunSpec, stop: threading.Event | None = None, progress: boo
         **({} if driver.bus is None else {"negotiation": negotiation_figures(
             driver.bus.sent, driver.bus.heard, driver.bus.yields, metrics.totals()["agent_seconds"] * w.tick_rate)}),
         **({} if driver.mediator is None else {"mediator": {"advice": driver.mediator.advised,
-                                                            "told_to_wait": driver.mediator.told_to_wait}}))
+                                                            "told_to_wait": driver.mediator.told_to_wait,
+                                                            "steered": driver.mediator.steered}}))
     if recorder is not None:
         recorder.put("world/done", encode(
             "done", t=ticks, digest=world.digest_bytes().hex(), obs=summary["obstacles"], border=summary["border_obstacles"],

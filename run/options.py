@@ -13,7 +13,7 @@ from pathlib import Path
 
 from fleet.options import Option, zenoh_config_option
 from fleet.wire.errors import ConfigError
-from fleet.wire.learner_config import APPROACHES, DEFAULTS, PRIORITIES, YIELDS, LearnerConfig
+from fleet.wire.learner_config import APPROACHES, DEFAULTS, MEDIATIONS, PRIORITIES, YIELDS, LearnerConfig
 from fleet.wire.spec import RunSpec, new_run_id
 from fleet.wire.world_config import DISTANCES, RESPAWN_HEADINGS, WorldConfig, parse_size
 from fleet.world.options import AGENT_TIMEOUT
@@ -56,6 +56,10 @@ SPEC = (
     Option("--mediator", bool, help="A mediator process with the overview (fleet mediator): it watches the world's "
                                     "snapshots and tells the agents of a jam which one goes and which wait; the "
                                     "agents listen to it."),
+    Option("--mediation", default=L["mediation"], choices=MEDIATIONS,
+           help="With --mediator: in a jam, one agent goes and the others wait (wait), or every agent of it is "
+                "steered toward free space, straight out of the jam, and keeps moving (steer; the world sends "
+                "each agent its odometry)."),
     Option("--claim-radius", float, L["claim_radius"], help="Negotiation: px within which a neighbour's claim makes an agent give way."),
     Option("--cell-size", float, L["cell_size"], help="Negotiation: the side of a spatial cell (one key per cell), px."),
     Option("--yield-by", default=L["yield_by"], choices=YIELDS,
@@ -173,13 +177,14 @@ def spec_of(v: dict, transport: str = "zenoh"):
         agent_size=v["agent_size"], speed=v["speed"], turn_deg=v["turn"], wait_ticks=v["wait_ticks"],
         wait_enabled=v["wait"], sensor_range=v["sensor_range"], tick_rate=v["tick_rate"], seed=v["seed"],
         distance=v["distance"], respawn_heading=v["respawn_heading"], second_sensor=v["second_sensor"],
-        odometry=v["negotiate"])
+        odometry=v["negotiate"] or v["mediation"] == "steer")
     learner = LearnerConfig(approach=v["approach"], exploration=v["exploration"], alpha=v["alpha"], gamma=v["gamma"],
                             lookahead=v["lookahead"], wait_enabled=v["wait"], ties=v["ties"], learner=v["learner"],
                             partitions=v["partitions"], levels=v["levels"], few_max=v["few_max"],
                             second_sensor=v["second_sensor"], negotiate=v["negotiate"],
                             claim_radius=v["claim_radius"], cell_size=v["cell_size"], mediated=v["mediator"],
-                            yield_by=v["yield_by"], priority=v["priority"], rotate_ticks=v["rotate_ticks"])
+                            yield_by=v["yield_by"], priority=v["priority"], rotate_ticks=v["rotate_ticks"],
+                            mediation=v["mediation"])
     from fleet.agent.learner import learner_class  # lazy: imported at the CLI's start, kept light
     learner_class(learner.learner)  # a learner that cannot be loaded: one line, before anything starts
     return RunSpec(world=world, learner=learner, run=v["run_id"] or new_run_id(), duration=v["duration"],

@@ -119,7 +119,8 @@ class Fleet:
         if self.spec.learner.mediated:  # the mediator: restarted like the others if it dies
             from fleet.mediator.options import OPTIONS as MEDIATOR  # lazy: only when this feature is on
 
-            dargs = to_argv(MEDIATOR, connect=[self.connect], run=self.spec.run, **zc)
+            dargs = to_argv(MEDIATOR, connect=[self.connect], run=self.spec.run,
+                            steer=self.spec.learner.mediation == "steer", **zc)
             self.agent_args["mediator"] = ("fleet.mediator.node", dargs)
             self._spawn("mediator", "fleet.mediator.node", *dargs)
         n, k = self.spec.world.n_agents, self.agents_per_process

@@ -36,13 +36,16 @@ DEFAULTS = {"approach": "angle-distance", "exploration": 0.038, "alpha": 1.0, "g
             "wait_enabled": True, "angle_bins": 25, "distance_bins": 20, "ties": "keep-going", "learner": "sarsa",
             "partitions": 4, "levels": 2, "few_max": FEW_MAX, "second_sensor": False, "negotiate": False,
             "claim_radius": 20.0, "cell_size": 100.0, "mediated": False, "yield_by": "wait", "priority": "id",
-            "rotate_ticks": 125}
+            "rotate_ticks": 125, "mediation": "wait"}
 #: How a negotiating agent gives way (agent/negotiation.py): it waits (the paper's Wait; a turn
 #: to the right with Wait disabled), or it turns away from the neighbour's path and keeps moving.
 YIELDS = ("wait", "turn")
 #: Who gives way to whom: the lower id always, or a rank drawn afresh every ``rotate_ticks``
 #: ticks from (id, period), so that no agent gives way forever.
 PRIORITIES = ("id", "rotating")
+#: What a mediator does in a jam (fleet.mediator): one agent goes and the others wait, or it
+#: steers every agent of the jam toward free space (the agents turn toward their headings).
+MEDIATIONS = ("wait", "steer")
 #: The most states of a Q-table (wire/messages.py's MAX_STATES, repeated: this module stands alone).
 _MAX_STATES = 65_536
 
@@ -77,7 +80,7 @@ class LearnerConfig:
     __slots__ = ("approach", "exploration", "alpha", "gamma", "lookahead", "wait_enabled",
                  "angle_bins", "distance_bins", "ties", "learner", "partitions", "levels", "few_max",
                  "second_sensor", "negotiate", "claim_radius", "cell_size", "mediated", "yield_by", "priority",
-                 "rotate_ticks")
+                 "rotate_ticks", "mediation")
 
     def __init__(self, approach: str = DEFAULTS["approach"], exploration: float = DEFAULTS["exploration"],
                  alpha: float = DEFAULTS["alpha"], gamma: float = DEFAULTS["gamma"],
@@ -89,7 +92,7 @@ class LearnerConfig:
                  negotiate: bool = DEFAULTS["negotiate"], claim_radius: float = DEFAULTS["claim_radius"],
                  cell_size: float = DEFAULTS["cell_size"], mediated: bool = DEFAULTS["mediated"],
                  yield_by: str = DEFAULTS["yield_by"], priority: str = DEFAULTS["priority"],
-                 rotate_ticks: int = DEFAULTS["rotate_ticks"]) -> None:
+                 rotate_ticks: int = DEFAULTS["rotate_ticks"], mediation: str = DEFAULTS["mediation"]) -> None:
         self.approach = approach          # "angle-distance" or "cardinal"
         self.exploration = exploration    # r of Algorithm 1
         self.alpha = alpha
@@ -111,6 +114,7 @@ class LearnerConfig:
         self.yield_by = yield_by          # negotiation: give way by waiting or by turning away
         self.priority = priority          # negotiation: the lower id, or a rank that rotates
         self.rotate_ticks = rotate_ticks  # negotiation, rotating priority: ticks between new ranks
+        self.mediation = mediation        # mediated: the mediator makes a jam wait, or steers it
         for name, lo, hi in (("exploration", 0.0, 1.0), ("alpha", 0.0, 1.0), ("gamma", 0.0, 1.0)):
             v = getattr(self, name)
             if not isinstance(v, (int, float)) or isinstance(v, bool) or not math.isfinite(v) or not (lo <= v <= hi):
@@ -142,6 +146,10 @@ class LearnerConfig:
             raise ConfigError(f"priority must be one of {', '.join(PRIORITIES)}, got {priority!r}")
         if not isinstance(rotate_ticks, int) or isinstance(rotate_ticks, bool) or not 1 <= rotate_ticks <= 1_000_000:
             raise ConfigError(f"rotate_ticks must be an integer in 1-1000000, got {rotate_ticks!r}")
+        if mediation not in MEDIATIONS:
+            raise ConfigError(f"mediation must be one of {', '.join(MEDIATIONS)}, got {mediation!r}")
+        if mediation != "wait" and not mediated:
+            raise ConfigError(f"mediation {mediation} is the mediator's: give --mediator")
         if approach != "cardinal" and (partitions != 4 or levels != 2 or second_sensor):
             raise ConfigError("partitions, levels and the second sensor are the cardinal approach's: "
                               "give --approach cardinal")

@@ -318,7 +318,9 @@ SCHEMAS: dict[str, dict[str, tuple[Callable[[Any], bool], bool]]] = {
     "sense": {"t": (_nonneg_int, True), "b": (_nums, True), "d": (_nums, True), "f": (_nonneg_int, False),
               "e": (_nonneg_int, False), "o": (_nonneg_int, False), "p": (_pose, False)},
     # mediator -> agents: in each jam it saw, who goes and who waits, until a tick
-    "advice": {"t": (_nonneg_int, True), "go": (_ids, True), "wait": (_ids, True), "until": (_nonneg_int, True)},
+    "advice": {"t": (_nonneg_int, True), "go": (_ids, True), "wait": (_ids, True), "until": (_nonneg_int, True),
+               # a steering mediator's: agent ``to[i]`` heads for ``deg[i]`` degrees (0-359)
+               "to": (_ids, False), "deg": (_nonneg_ints, False)},
     # agent -> the agents listening to its cell (negotiation): its claim for the next tick
     "intent": {"id": (_nonneg_int, True), "t": (_nonneg_int, True), "x": (_coord, True), "y": (_coord, True),
                "nx": (_coord, True), "ny": (_coord, True)},
@@ -392,11 +394,12 @@ MAX_ARRAY = {"sense": MAX_SCAN, "act": 16, "intent": 16, "advice": MAX_AGENTS, "
 
 
 #: The ``advice`` message's fields (a mediator's, fleet.mediator; an agent's board,
-#: fleet.agent.negotiation): the snapshot's tick, who goes, who waits, the last tick it holds.
+#: fleet.agent.negotiation): the snapshot's tick, who goes, who waits, the last tick it holds,
+#: and a steering mediator's headings: ``steer``, (id, heading in whole degrees) pairs.
 #: The tick window of advice (the agents' AdviceBoard refuses the rest): its snapshot at most
 #: ADVICE_WINDOW ticks from the listener's own tick, holding at most MAX_ADVICE_HOLD ticks.
 ADVICE_WINDOW, MAX_ADVICE_HOLD = 250, 1250
-Advice = namedtuple("Advice", ["t", "go", "wait", "until"])
+Advice = namedtuple("Advice", ["t", "go", "wait", "until", "steer"], defaults=((),))
 
 
 def encode(kind: str, **fields: Any) -> bytes:
@@ -437,6 +440,9 @@ def decode(kind: str, data: bytes) -> dict:
                                  and ("o" not in m or (len(m["o"]) == len(m["n"])
                                                        and all(o <= n for o, n in zip(m["o"], m["n"]))))):
         raise ProtocolError("hsense: ids, counts, flags, obstacle counts and the flat scans do not agree in length")
+    if kind == "advice" and not (("to" in m) == ("deg" in m) and len(m.get("to", ())) == len(m.get("deg", ()))
+                                 and all(d < 360 for d in m.get("deg", ()))):
+        raise ProtocolError("advice: its steering ids and headings (degrees, 0-359) do not pair")
     if kind == "hact" and not (len(m["ids"]) == len(m["a"]) == len(m["r"])
                                and ("s" not in m or len(m["s"]) == len(m["ids"]))):
         raise ProtocolError("hact: ids, actions and rewards differ in length")

@@ -41,3 +41,20 @@ def test_fleet_run_with_a_mediator_that_is_killed_and_comes_back(tmp_path, run_i
     assert s["mediator"]["advice"] > 0 and s["mediator"]["told_to_wait"] > 0  # its advice reached the monitor
     log = (out / "logs" / "mediator.log").read_text()
     assert log.count("watching the world's snapshots") == 2 and "told" in log  # two lives; the second ended well
+
+
+def test_a_steering_mediator_s_headings_reach_the_agent_processes(tmp_path, run_id):
+    r = subprocess.run(fleet_cmd("run", "--clock", "lockstep", "--agents", "20", "--obstacles", "60", "--size",
+                                 "300x250", "--duration", "30", "--seed", "3", "--mediator", "--mediation", "steer",
+                                 "--run", run_id, "--no-dashboard", "--out", str(tmp_path / "run"), "--json",
+                                 "--no-progress"), capture_output=True, text=True, timeout=200)
+    assert r.returncode == 0, r.stderr[-1500:]
+    s = json.loads(r.stdout)
+    assert s["mediator"]["steered"] > 0 and s["mediator"]["told_to_wait"] == 0 and s["rejected_messages"] == 0
+    plain = subprocess.run(fleet_cmd("run", "--clock", "lockstep", "--agents", "20", "--obstacles", "60", "--size",
+                                     "300x250", "--duration", "30", "--seed", "3", "--transport", "inproc",
+                                     "--out", str(tmp_path / "plain"), "--json", "--no-progress"),
+                           capture_output=True, text=True, timeout=200)
+    assert json.loads(plain.stdout)["digest"] != s["digest"]  # the headings changed what the agents did
+    log = (tmp_path / "run" / "logs" / "mediator.log").read_text()
+    assert "steered" in log

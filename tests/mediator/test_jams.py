@@ -6,9 +6,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from fleet.agent.negotiation import Advice, AdviceBoard, advised
+from fleet.agent.negotiation import Advice, AdviceBoard, advised, decide
 from fleet.mediator.jams import Mediator, groups
-from fleet.wire.actions import KEEP_GOING, TURN_RIGHT, WAIT
+from fleet.wire.actions import KEEP_GOING, TURN_LEFT, TURN_RIGHT, WAIT
 
 
 def test_groups_are_single_link_clusters():
@@ -44,10 +44,49 @@ def test_a_jam_of_stuck_agents_gets_one_agent_going_out_and_the_others_waiting()
     waiting = [False, False, False, False]
     assert m.see(0, ids, xy, heading, waiting) is None  # a first look: nobody is known to be stuck yet
     a = m.see(12, ids, xy, heading, waiting)  # nobody moved: a jam
-    assert a == (12, [8], [2, 4], 37) and m.advised == 1 and m.told_to_wait == 2
+    assert a == (12, [8], [2, 4], 37, ()) and m.advised == 1 and m.told_to_wait == 2
     moved = [(x + 5.0, y) for x, y in xy]  # all moved 5 px: a group passing by, no jam
     assert m.see(24, ids, moved, heading, waiting) is None
     assert m.see(36, ids, moved, heading, [True, True, False, False]) is not None  # two of three wait: a jam
+
+
+def test_a_steering_mediator_heads_every_agent_of_a_jam_straight_out_of_it():
+    m = Mediator(radius=30.0, min_size=3, stuck_px=2.0, hold=25, steer=True)
+    ids = [4, 8, 2, 6]
+    xy = [(100.0, 100.0), (120.0, 100.0), (110.0, 120.0), (400.0, 400.0)]  # centroid (110, 106.67)
+    m.see(0, ids, xy, [0.0] * 4, [False] * 4)
+    a = m.see(12, ids, xy, [0.0] * 4, [False] * 4)
+    assert (a.go, a.wait, a.until) == ([], [], 37) and m.told_to_wait == 0 and m.steered == 3
+    head = dict(a.steer)
+    assert sorted(head) == [2, 4, 8]  # the jam's agents, not the one far away
+    assert head[2] == 90                                   # straight below the centroid (y grows down)
+    assert head[4] == round(180 + math.degrees(math.atan2(6.67, 10)))   # up and to the left: 214
+    assert head[8] == round(360 - math.degrees(math.atan2(6.67, 10)))   # up and to the right: 326
+
+
+def test_a_steered_agent_turns_one_step_at_a_time_toward_its_heading_then_keeps_going():
+    board = AdviceBoard(turn_deg=10.0)
+    assert board.hear(Advice(10, (), (), 35, ((1, 90), (2, 270), (3, 181))), 11)
+    east = (0.0, 0.0, 0.0)
+    assert decide(KEEP_GOING, 1, 12, board, True, pose=east) == TURN_RIGHT   # 90: clockwise is nearer
+    assert decide(KEEP_GOING, 2, 12, board, True, pose=east) == TURN_LEFT    # 270: anticlockwise
+    assert decide(KEEP_GOING, 3, 12, board, True, pose=east) == TURN_RIGHT   # 181 rounds to 180: a tie, right
+    assert decide(TURN_LEFT, 1, 12, board, True, pose=(0.0, 0.0, math.radians(90))) == KEEP_GOING  # on it
+    assert board.steered == 4
+    assert decide(TURN_LEFT, 1, 36, board, True, pose=east) == TURN_LEFT     # the advice has ended
+    assert decide(TURN_LEFT, 9, 12, board, True, pose=east) == TURN_LEFT     # not steered
+    assert decide(TURN_LEFT, 1, 12, board, True) == TURN_LEFT                # no odometry, no steering
+
+
+def test_advice_whose_steering_does_not_pair_is_refused():
+    from fleet.wire.errors import ProtocolError
+    from fleet.wire.messages import decode, encode
+
+    ok = encode("advice", t=1, go=[], wait=[], until=5, to=[3, 4], deg=[0, 359])
+    assert decode("advice", ok)["deg"] == [0, 359]
+    for bad in ({"to": [3, 4], "deg": [0]}, {"to": [3]}, {"to": [3], "deg": [360]}):
+        with pytest.raises(ProtocolError):
+            decode("advice", encode("advice", t=1, go=[], wait=[], until=5, **bad))
 
 
 def test_the_agents_follow_advice_after_its_snapshot_until_it_ends():
