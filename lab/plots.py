@@ -6,6 +6,8 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+from fleet.lab.conditions import MOVERS
+
 PAPER = {
     "border": {"leaves_with_border": 154.4, "leaves_without_border": 250.0},  # "more than 250"
     "area": {"55": 37.0, "23.4": 228.0},                                       # % more collisions
@@ -134,21 +136,22 @@ def write_plots(out: Path, fig: dict, curves: dict) -> list[str]:
             names.append("learners_cpd.png")
     if "sensitivity" in fig:
         sens = fig["sensitivity"]
-        readings = ["default", "surface", "ties turn-left", "respawn keep"]
+        readings = ["default", *MOVERS]
         policies = [p for p in ("angle-distance", "cardinal", "random") if p in sens]
-        f, ax = plt.subplots(figsize=(8, 4.2))
+        f, ax = plt.subplots(figsize=(10, 4.5))
         width = 0.8 / len(readings)
         for j, reading in enumerate(readings):
             xs, ys, lo, hi = [], [], [], []
             for i, pol in enumerate(policies):
                 st = sens[pol].get(reading)
                 if st and st.get("mean") is not None:
-                    xs.append(i + (j - 1.5) * width)
+                    xs.append(i + (j - (len(readings) - 1) / 2) * width)
                     ys.append(st["mean"])
                     lo.append(st["mean"] - st["lo"])
                     hi.append(st["hi"] - st["mean"])
             ax.bar(xs, ys, width, yerr=[lo, hi], capsize=3, label=reading)
-        _save_bars(plt, f, ax, policies, "Sensitivity to our readings of the paper (mean, 95% CI)",
+        _save_bars(plt, f, ax, policies, "Sensitivity to our readings of the paper and to the unstated set-up "
+                   "(mean, 95% CI)",
                    out / "sensitivity_cpd.png")
         names.append("sensitivity_cpd.png")
     panels = [e for e in ("approaches", "border") if e in curves]

@@ -9,6 +9,7 @@ from __future__ import annotations
 import platform
 from pathlib import Path
 
+from fleet.lab.conditions import MOVERS, SCALES
 from fleet.lab.plots import PAPER, _other_learner, write_plots  # noqa: F401 (write_plots: the report's pair)
 
 
@@ -120,15 +121,82 @@ def _area(fig: dict, plots: list[str]) -> list[str]:
           "+228% reads as over 100%; read as over 55%, it would be "
           f"{_signed((1 + 2.28) * (1 + 0.37) * 100 - 100)} over 100%.",
           "- " + _density_reading(i55, i23), ""]
+    L += _area_wait(a)
     return L
 
 
-def _movers(sens: dict, ap: dict) -> str:
+def _area_wait(a: dict) -> list[str]:
+    """The area experiment with Wait and under the literal ties, and the collision steps' causes."""
+    L = []
+    w = a.get("wait")
+    share = a.get("agent_share") or {}
+    if w:
+        L += ["### With Wait, and under the literal ties", "",
+              "The same worlds with Wait enabled (as the approaches experiment runs; the paper's section 5 says the "
+              "agents \"could only turn left or right or keep going straight\", so the rows above run without it), "
+              "and under the literal ties (Algorithm 1 scanning A' in the listed order, TurnLeft first), both ways.",
+              "", "| area | paper vs 100% | Wait off | vs 100% | Wait on | vs 100% | ties, Wait off | vs 100% | "
+              "ties, Wait on | vs 100% | random, Wait on | vs 100% |",
+              "|---|---|---|---|---|---|---|---|---|---|---|---|"]
+        ties = a.get("ties") or {}
+        for pct, paper in (("100", "(reference)"), ("55", "+37%"), ("23.4", "+228%")):
+            cells = [f"{pct}%", paper]
+            for st, inc in ((a["collisions"], a["increase_pct"]), (w["collisions"], w["increase_pct"]),
+                            ((ties.get("ties") or {}).get("collisions"), (ties.get("ties") or {}).get("increase_pct")),
+                            ((ties.get("wait ties") or {}).get("collisions"),
+                             (ties.get("wait ties") or {}).get("increase_pct")),
+                            (w["random_collisions"], w["random_increase_pct"])):
+                cells.append(_fmt((st or {}).get(pct), 0))
+                v = (inc or {}).get(pct)
+                cells.append("" if v is None else f"{v:+.0f}%")
+            L.append("| " + " | ".join(cells) + " |")
+        L.append("")
+        wi, oi = w["increase_pct"], a["increase_pct"]
+        if wi.get("55") is not None and wi.get("23.4") is not None:
+            moves = {"Wait": wi["23.4"] - oi["23.4"]}
+            ti = ((ties.get("ties") or {}).get("increase_pct") or {}).get("23.4")
+            if ti is not None:
+                moves["the literal ties"] = ti - oi["23.4"]
+            top = max(moves, key=lambda k: abs(moves[k]))
+            L.append(f"- With Wait the learners' increases are {_signed(wi['55'])} and {_signed(wi['23.4'])} (the "
+                     f"paper's +37% and +228%; without Wait {_signed(oi['55'])} and {_signed(oi['23.4'])}). Of the "
+                     "two settings varied here, the one that moves the increase at 23.4% most is " + top + " ("
+                     + ", ".join(f"{k} {v:+.0f} points" for k, v in moves.items()) + "). Read against 55%, the "
+                     "paper's +228% would be +349% over 100%.")
+            L.append("")
+    if share:
+        L += ["### What the collision steps are", "",
+              "A collision step is *obstacle-caused* when a static obstacle (random or border) is closer than the "
+              "collision distance, *agent-caused* when only other agents are: the share below is the agent-caused "
+              "one (mean and 95% interval over seeds), the ceiling of what coordination between agents could "
+              "remove (docs/results/congestion aims at it).", "",
+              "| area | learners, Wait off | random, Wait off | learners, Wait on | random, Wait on |",
+              "|---|---|---|---|---|"]
+        for pct in ("100", "55", "23.4"):
+            L.append(f"| {pct}% | " + " | ".join(_m(share.get(f"{pct}{s}"), 3) for s in ("", " random", " wait",
+                                                                                       " wait random")) + " |")
+        L.append("")
+    return L
+
+
+def _wait_closer(a: dict) -> str:
+    """Whether Wait brings the area curve closer to the paper's, computed."""
+    wi, oi = a["wait"]["increase_pct"], a["increase_pct"]
+    if None in (wi.get("55"), wi.get("23.4"), oi.get("55"), oi.get("23.4")):
+        return ""
+    gap_on = abs(wi["55"] - 37) + abs(wi["23.4"] - 228)
+    gap_off = abs(oi["55"] - 37) + abs(oi["23.4"] - 228)
+    return (f" With Wait enabled (which the paper's section 5 leaves out of this experiment) the learners' increases "
+            f"are {_signed(wi['55'])} and {_signed(wi['23.4'])}, {'closer to' if gap_on < gap_off else 'farther from'} "
+            f"the paper's (summed distance to +37% and +228%: {gap_on:.0f} points with Wait, {gap_off:.0f} without).")
+
+
+def _movers(sens: dict, ap: dict, area: dict | None = None) -> str:
     """Every reading and setting whose effect the runs measure, with its figure."""
     out = []
     for name in ("angle-distance", "cardinal"):
         row = sens.get(name) or {}
-        for reading in ("surface", "ties turn-left", "respawn keep"):
+        for reading in MOVERS:
             ch = row.get(f"{reading} change_pct")
             if ch and ch.get("mean") is not None:
                 out.append(f"{reading} for {name} {ch['mean']:+.0f}% [{ch['lo']:+.0f}%, {ch['hi']:+.0f}%]")
@@ -143,6 +211,11 @@ def _movers(sens: dict, ap: dict) -> str:
     g = ap.get("cardinal geometric") or {}
     if g.get("mean") and base["cardinal"]:
         out.append(f"the geometric look-ahead for cardinal {g['mean'] / base['cardinal']:.1f}x the paper's")
+    w = (area or {}).get("wait") or {}
+    if w.get("increase_pct"):
+        wi, oi = w["increase_pct"], area["increase_pct"]
+        out.append(f"Wait in the area experiment: the increases over 100% {_signed(wi.get('55'))} and "
+                   f"{_signed(wi.get('23.4'))} with it, {_signed(oi.get('55'))} and {_signed(oi.get('23.4'))} without")
     return "; ".join(out) + "." if out else "none measured."
 
 
@@ -321,7 +394,9 @@ def _sensitivity(fig: dict) -> list[str]:
          "the code offers against our default, on the same seeds. *surface*: distances to the disc's edge "
          "(`--distance surface`; it also moves the collision threshold to 10 px from the edge, so the random "
          "policy is re-run under it); *ties turn-left*: Algorithm 1 scanning A' in the listed order (`--ties "
-         "turn-left`); *respawn keep*: a leaver keeps its heading (`--respawn-heading keep`). *change* is the "
+         "turn-left`); *respawn keep*: a leaver keeps its heading (`--respawn-heading keep`); and the set-up values "
+         "the paper leaves unstated, each doubled: *speed x2* (2 px per tick), *radius x2* (10 px obstacles), "
+         "*spacing x2* (border obstacles 40 px apart: gaps an agent fits through). *change* is the "
          "seed-by-seed change of collisions per px against the default; *vs random* the learners over the "
          "random policy under the same reading.", "",
          "| policy | reading | collisions per px | 95% CI | change | vs random | leaves |",
@@ -333,7 +408,7 @@ def _sensitivity(fig: dict) -> list[str]:
         L.append(f"| {name} | default | {_fmt(row['default'], 3)} | {_ci(row['default'], 3)} | | "
                  f"{_x(row.get('default ratio_to_random')) if name != 'random' else ''} | "
                  f"{_fmt(row.get('default leaves'), 0)} |")
-        for reading in ("surface", "ties turn-left", "respawn keep"):
+        for reading in MOVERS:
             if reading not in row:
                 continue
             L.append(f"| {name} | {reading} | {_fmt(row[reading], 3)} | {_ci(row[reading], 3)} | "
@@ -343,7 +418,7 @@ def _sensitivity(fig: dict) -> list[str]:
     L.append("")
     moved = []
     for name in ("angle-distance", "cardinal"):
-        for reading in ("surface", "ties turn-left", "respawn keep"):
+        for reading in MOVERS:
             ch = (sens.get(name) or {}).get(f"{reading} change_pct")
             if ch and ch.get("mean") is not None and (ch["lo"] > 0 or ch["hi"] < 0):
                 moved.append(f"{reading} for {name} ({_pct(ch)})")
@@ -353,7 +428,7 @@ def _sensitivity(fig: dict) -> list[str]:
     for name in ("angle-distance", "cardinal", "random"):
         row = sens.get(name) or {}
         base = row.get("default leaves")
-        for reading in ("surface", "ties turn-left", "respawn keep"):
+        for reading in MOVERS:
             st = row.get(f"{reading} leaves")
             if base and st and st.get("mean") is not None and (st["hi"] < base["lo"] or st["lo"] > base["hi"]):
                 roam.append(f"{reading} for {name} ({_m(st, 0)} leaves against {_m(base, 0)})")
@@ -371,7 +446,11 @@ def write_report(out: Path, fig: dict, plots: list[str]) -> Path:
           f"1..{meta.get('repeats')}, the same for every condition; transport `{meta.get('transport')}`, lockstep clock; "
           f"durations {meta.get('durations')} simulated seconds{' (--quick)' if meta.get('quick') else ''}; "
           f"{meta.get('wall_seconds')} s of wall time with {meta.get('jobs')} jobs on {platform.machine()} "
-          f"{platform.system()}, Python {platform.python_version()}).", "",
+          f"{platform.system()}, Python {platform.python_version()})."
+          + (f" {meta['resumed']} of its {meta.get('runs')} runs were not run again: their results were kept from "
+             "an earlier run of the same configurations at the same version, each replayed from HEAD with the "
+             "committed digest (scripts/replay_results.py); they carry no split of collisions by cause, which "
+             "this version's summary adds." if meta.get("resumed") else ""), "",
           "Figures are mean ± sample standard deviation over repeats, with the 95% confidence interval of "
           "the mean (Student t) in brackets. Defaults follow `docs/paper.md`: distances centre to centre, speed "
           "1 px/tick, obstacle radius 5 px, agent side 10 px, border spacing 20 px, r = 0.038, alpha = 1, "
@@ -400,11 +479,22 @@ def write_report(out: Path, fig: dict, plots: list[str]) -> Path:
 
 def _why(fig: dict) -> list[str]:
     """Why our figures differ from the paper's: set-up facts, and what this run measured."""
-    L = ["## Why figures differ", "",
-         "- **Unstated set-up.** The paper gives neither the agents' speed, nor the obstacles' size, nor the "
-         "border's spacing. Ours are 1 px per tick, a 5 px radius and 20 px (docs/paper.md). How much absolute "
-         "counts of leaves and collisions move with them is not measured here (hypothesis: they do, which is "
-         "why we compare conditions, not counts, with the paper's)."]
+    L = ["## Why figures differ", ""]
+    sens = fig.get("sensitivity") or {}
+    scaled = []
+    for reading in SCALES:
+        for name in ("angle-distance", "cardinal", "random"):
+            row = sens.get(name) or {}
+            ch, lv, base = row.get(f"{reading} change_pct"), row.get(f"{reading} leaves"), row.get("default leaves")
+            if ch and ch.get("mean") is not None and lv and base and base.get("mean"):
+                scaled.append(f"{reading} for {name}: collisions per px {_pct(ch)}, leaves "
+                              f"{lv['mean'] / base['mean']:.2f}x")
+    L.append("- **Unstated set-up.** The paper gives neither the agents' speed, nor the obstacles' size, nor the "
+             "border's spacing. Ours are 1 px per tick, a 5 px radius and 20 px (docs/paper.md). Doubling each, on "
+             "the approaches experiment's set-up and seeds (the sensitivity section): "
+             + ("; ".join(scaled) + ". So the absolute counts depend on these unstated values, which is why we "
+                "compare conditions, not counts, with the paper's." if scaled else
+                "not measured in this run (hypothesis: the counts move with them)."))
     ap = fig.get("approaches") or {}
     if ap.get("negative_rewards", {}).get("angle-distance") and ap.get("collisions", {}).get("angle-distance"):
         n, c = ap["negative_rewards"]["angle-distance"], ap["collisions"]["angle-distance"]
@@ -420,14 +510,11 @@ def _why(fig: dict) -> list[str]:
                  f"are steeper than the paper's (+37%, +228%). Measured with the paper's own count the increases "
                  f"are {_signed(ni.get('55'))} and {_signed(ni.get('23.4'))}; a random policy's are "
                  f"{_signed(a['random_increase_pct'].get('55'))} and {_signed(a['random_increase_pct'].get('23.4'))}, "
-                 "what the density of the same 250 obstacles and 25 agents does without any learning. What makes "
-                 "the paper's curve flatter than ours is not something these runs can measure (its obstacle size and "
-                 "speed are unknown).")
-    sens = fig.get("sensitivity") or {}
+                 "what the density of the same 250 obstacles and 25 agents does without any learning."
+                 + (_wait_closer(a) if a.get("wait") else ""))
     if sens or ap:
         L.append("- **What moves the results**, every mover these runs measure (collisions per px; a change is "
-                 "the mean of the seed-by-seed changes): " + _movers(sens, ap) + " Wait's place in the area "
-                 "experiment (which runs without it) is not measured here.")
+                 "the mean of the seed-by-seed changes): " + _movers(sens, ap, a) + "")
     L += ["- **Clock.** The paper ran its simulator at 125 ticks per second on the wall clock. We run in lockstep, "
           "deterministic, with the same simulated time; every agent acts every tick, as it would in real time with "
           "no missed deadlines.",
