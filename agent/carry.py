@@ -94,15 +94,25 @@ class ScalarStepper:
         return ([ids[k] for k in pick], [n[k] for k in pick], kb, kd,
                 None if obs is None else [obs[k] for k in pick])
 
-    def step(self, ids: list, counts, fb, fd, n_obstacles=None) -> tuple[list, list, list]:
+    def step(self, ids: list, counts, fb, fd, n_obstacles=None, goals=None) -> tuple[list, list, list]:
         """One step of the learners ``ids`` (distinct) on their flat scans; ``n_obstacles`` (per
-        scan, the second sensor's count of obstacles listed first) for learners that use it.
+        scan, the second sensor's count of obstacles listed first) for learners that use it;
+        ``goals`` (per scan, its cart's goal reading) for learners that read it.
         Returns (actions, rewards, states) in the order of ``ids``."""
         learners = self.learners
         counts, fb, fd = _listed(counts), _listed(fb), _listed(fd)
         obs = _listed(n_obstacles) if n_obstacles is not None and self.second_sensor else None
         acts, rewards, states = [], [], []
         at = 0
+        if goals is not None:
+            for k, (aid, n) in enumerate(zip(ids, counts)):
+                b, d = fb[at:at + n], fd[at:at + n]
+                at += n
+                dec = learners[aid].step(b, d, obs[k] if obs is not None else None, goal=goals[k])
+                acts.append(dec.action)
+                rewards.append(dec.reward)
+                states.append(dec.state)
+            return acts, rewards, states
         if obs is None:
             steps = self._steps
             for aid, n in zip(ids, counts):

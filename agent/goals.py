@@ -48,14 +48,21 @@ class ReactiveController:
     ahead within ``avoid`` px, wait when one is within ``stop`` px ahead (Wait enabled).
 
     "Ahead" is within ``cone`` degrees either side of the heading. Facing the goal means within
-    half a turn step of it; otherwise it turns towards the goal's side (the shorter way)."""
+    half a turn step of it; otherwise it turns towards the goal's side (the shorter way). Two
+    rules keep it from being trapped by the pure rule's fixed points: after turning away from an
+    object it keeps going for ``detour`` decisions before it steers for the goal again (else
+    it would turn back into the same object), and it waits at most ``patience`` decisions in a
+    row (a blocking obstacle never moves: then it turns away)."""
 
     name = "reactive"
 
     def __init__(self, motion: Motion, wait_enabled: bool = True, avoid: float = 30.0, stop: float = 12.0,
-                 cone: float = 45.0) -> None:
+                 cone: float = 45.0, detour: int = 15, patience: int = 3) -> None:
         self.motion, self.wait_enabled = motion, wait_enabled
         self.avoid, self.stop, self.cone = avoid, stop, cone
+        self.detour, self.patience = detour, patience
+        self.going = 0    # decisions of the detour left
+        self.waited = 0   # Waits in a row
 
     def decide(self, bearings: list[float], distances: list[float], goal_bearing: float) -> int:
         near_b, near_d = 0.0, None
@@ -64,9 +71,15 @@ class ReactiveController:
             if ahead and d < self.avoid and (near_d is None or d < near_d):
                 near_b, near_d = b, d
         if near_d is not None:
-            if near_d < self.stop and self.wait_enabled:
+            if near_d < self.stop and self.wait_enabled and self.waited < self.patience:
+                self.waited += 1
                 return WAIT
+            self.waited, self.going = 0, self.detour
             return TURN_LEFT if near_b <= 180.0 else TURN_RIGHT  # (away from its side)
+        self.waited = 0
+        if self.going > 0:
+            self.going -= 1
+            return KEEP_GOING
         half = self.motion.turn_deg / 2
         if goal_bearing <= half or goal_bearing >= 360.0 - half:
             return KEEP_GOING

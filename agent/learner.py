@@ -14,6 +14,7 @@ from collections import namedtuple
 from math import floor, sqrt
 
 from fleet.agent.encoders import AngleDistanceEncoder, Motion, _step, distance_reward, encoder_of
+from fleet.agent.goals import GOAL_SECTORS, ReactiveController, goal_after, goal_sector, shaping
 from fleet.agent.qtable import QTable
 from fleet.wire.actions import ACTIONS, KEEP_GOING, N_ACTIONS, WAIT
 
@@ -78,9 +79,14 @@ class SarsaLearner:
         self.motion = motion
         self.rng = rng
         self.encoder = encoder_of(config, sensor_range)
-        self.q = qtable if qtable is not None else QTable(self.encoder.n_states)
-        if self.q.n_states != self.encoder.n_states:
-            raise ConfigError(f"Q-table has {self.q.n_states} states, the {config.approach} encoder {self.encoder.n_states}")
+        self.sensor_range = float(sensor_range)
+        #: goal-directed (a scenario's carts): each state also says in which of 8 sectors the goal is
+        self.sectors = GOAL_SECTORS if getattr(config, "goal", False) else 1
+        n = self.encoder.n_states * self.sectors
+        self.q = qtable if qtable is not None else QTable(n)
+        if self.q.n_states != n:
+            raise ConfigError(f"Q-table has {self.q.n_states} states, the {config.approach} encoder"
+                              f"{' with the goal' if self.sectors > 1 else ''} {n}")
         self.actions = ACTIONS if config.wait_enabled else tuple(a for a in ACTIONS if a != WAIT)
         self.greedy = greedy_order(config)  # the scan order of Algorithm 1's lines 7-11
         self.pending: int | None = None  # A: chosen last step, evaluated and applied this step
@@ -105,13 +111,18 @@ class SarsaLearner:
         """The method that steps this learner on a scan (``bearings, distances``): ``step``
         itself, or, for the paper's angle-distance learner whose ``step`` no subclass replaced,
         the inlined step it would call (one call fewer per decision; steppers cache it)."""
-        if type(self).step is SarsaLearner.step and self.encoder.__class__ is AngleDistanceEncoder:
+        if type(self).step is SarsaLearner.step and self.encoder.__class__ is AngleDistanceEncoder \
+                and self.sectors == 1:
             return self._step_angle_distance
         return self.step
 
-    def step(self, bearings: list[float], distances: list[float], n_obstacles: int | None = None) -> Decision:
+    def step(self, bearings: list[float], distances: list[float], n_obstacles: int | None = None,
+             goal: list | None = None) -> Decision:
         """One decision step on a scan; ``n_obstacles`` (the second sensor's, only passed when
-        the configuration has it): how many of the scan's first entries are obstacles."""
+        the configuration has it): how many of the scan's first entries are obstacles; ``goal``
+        (a goal-directed learner's): the bearing and distance of the cart's next waypoint."""
+        if self.sectors > 1:
+            return self._step_goal(bearings, distances, n_obstacles, goal)
         if self.encoder.__class__ is AngleDistanceEncoder and n_obstacles is None:
             return self._step_angle_distance(bearings, distances)
         enc, q = self.encoder, self.q.q
@@ -198,6 +209,31 @@ class SarsaLearner:
         self.steps += 1
         return Decision(a, r, s, s1)
 
+    def _step_goal(self, bearings, distances, n_obstacles, goal) -> Decision:
+        """``step`` of a goal-directed learner (ours, not the paper's: docs/paper.md 27): the
+        approach's state times the goal's sector (``goal_sector``), the look-ahead moving the goal
+        as it moves the obstacles (``goal_after``), and the reward the approach's plus
+        potential-based shaping toward the goal (``shaping``, weighted by ``config.shaping``),
+        which does not change which policy is optimal (Ng, Harada and Russell 1999)."""
+        enc, q, k = self.encoder, self.q.q, self.sectors
+        obs = enc.observe(bearings, distances) if n_obstacles is None else enc.observe(bearings, distances, n_obstacles)
+        gb, gd = (float(goal[0]), float(goal[1])) if goal is not None else (0.0, 0.0)
+        s = enc.state(obs) * k + goal_sector(gb, k)
+        if self.pending is None:
+            self.pending = self.choose(s)
+        a = self.pending
+        nxt = enc.lookahead(obs, a, self.motion)
+        gb1, gd1 = goal_after(gb, gd, a, self.motion)
+        s1 = enc.state(nxt) * k + goal_sector(gb1, k)
+        a1 = self.choose(s1)
+        r = enc.reward(nxt) + self.config.shaping * shaping(gd, gd1, self.config.gamma, self.sensor_range)
+        i = s * N_ACTIONS + a
+        q[i] = q[i] + self.config.alpha * (self.target(r, s1, a1) - q[i])
+        self.pending = a1
+        self.q.visits[s] += 1
+        self.steps += 1
+        return Decision(a, r, s, s1)
+
     def target(self, r: float, s1: int, a1: int) -> float:
         """SARSA's: r + gamma Q(S_t+1, A_t+1), the action it will take (on-policy)."""
         return r + self.config.gamma * self.q.q[s1 * N_ACTIONS + a1]
@@ -231,8 +267,33 @@ class ExpectedSarsaLearner(SarsaLearner):
         return r + self.config.gamma * expected
 
 
+class ReactiveLearner(SarsaLearner):
+    """The baggage carts' baseline with no learning (issue 31, item 4): ``ReactiveController``
+    (head for the goal, turn away from the nearest object ahead, wait when blocked) behind the
+    learner interface. Its table is never written (all zeros: the digest covers it as any);
+    its reward is 0. It needs the goal reading (a scenario with stations)."""
+
+    name = "reactive"
+
+    def __init__(self, config: LearnerConfig, motion: Motion, rng: random.Random,
+                 sensor_range: float = 100.0, qtable: QTable | None = None) -> None:
+        super().__init__(config, motion, rng, sensor_range, qtable)
+        self.controller = ReactiveController(motion, config.wait_enabled)
+
+    def fast_step(self):
+        return self.step
+
+    def step(self, bearings: list[float], distances: list[float], n_obstacles: int | None = None,
+             goal: list | None = None) -> Decision:
+        a = self.controller.decide(bearings, distances, float(goal[0]) if goal is not None else 0.0)
+        self.steps += 1
+        return Decision(a, 0.0, 0, 0)
+
+
 #: The learners fleet ships, by the name ``--learner`` takes.
-LEARNERS = {c.name: c for c in (SarsaLearner, QLearner, ExpectedSarsaLearner)}
+LEARNERS = {c.name: c for c in (SarsaLearner, QLearner, ExpectedSarsaLearner, ReactiveLearner)}
+#: Those that read the goal reading (a scenario's carts), whatever ``goal`` says.
+GOAL_LEARNERS = ("reactive",)
 
 
 def learner_class(name: str):

@@ -28,7 +28,7 @@ from fleet.agent.qtable import QTable
 from fleet.runtime import peak_rss_mb, quiet_gc
 from fleet.wire.errors import ConfigError, LearnerError, ProtocolError, QTableError
 from fleet.wire.keys import Keys, is_host_id
-from fleet.wire.learner_config import LearnerConfig
+from fleet.wire.learner_config import LearnerConfig, reads_goal
 from fleet.wire.messages import FLAG_RESPAWNED, Advice, decode, encode, ends_this_run
 from fleet.wire.transport import direct, fetch_config, listened
 
@@ -105,6 +105,9 @@ class LearnerNode:
             self.intent_pubs: dict = {}
             self.neg_sent = self.neg_heard = 0
         self.board = AdviceBoard(float(cfg["world"].get("turn_deg", 10.0))) if self.config.mediated else None
+        self.reads_goal = reads_goal(self.config)  # a scenario's carts: each scan says where to go
+        if self.reads_goal and host is not None:
+            raise ConfigError("goal-directed learners run one agent per process, not on a learner host")
         if self.config.mediation == "steer":  # (a mediator's headings: the agent turns toward its own)
             if host is not None:
                 raise ConfigError("a steering mediator needs one agent per process, not a learner host")
@@ -156,9 +159,15 @@ class LearnerNode:
             if "o" not in m:
                 self.rejected += 1  # no count of obstacles: not a scan this learner can read
                 return
+        if self.reads_goal and "g" not in m:
+            self.rejected += 1  # no goal reading: not a scan this cart's learner can read
+            return
         self.last_tick = t
         try:
-            dec = slot.learner.step(m["b"], m["d"], m["o"]) if self.second_sensor else slot.learner.step(m["b"], m["d"])
+            if self.reads_goal:
+                dec = slot.learner.step(m["b"], m["d"], m["o"] if self.second_sensor else None, goal=m["g"])
+            else:
+                dec = slot.learner.step(m["b"], m["d"], m["o"]) if self.second_sensor else slot.learner.step(m["b"], m["d"])
         except LearnerError as e:
             self._fail(e)
             return

@@ -334,6 +334,7 @@ class Ingest:
             rejected_messages=st["rejected_messages"], events_missed=self.events_missed,
             checkpoints_lost=sorted(aid for aid, r in reports.items() if r.get("lost")),
             end=d.get("reason", "monitor stopped"), **self._negotiation(reports),
+            **({"bags": d["bags"]} if d.get("bags") else {}),
             **({"mediator": dict(self.mediator)} if self.mediator else {}))
 
     def advice(self, waits: int, steered: int = 0) -> None:

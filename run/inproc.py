@@ -21,6 +21,7 @@ from fleet.monitor.rundir import RunDir
 from fleet.monitor.summary import build_summary, negotiation_figures, run_digest
 from fleet.run.progress import Progress
 from fleet.runtime import peak_rss_mb
+from fleet.wire.learner_config import reads_goal
 from fleet.wire.messages import encode
 from fleet.wire.spec import RunSpec
 from fleet.world.clock import Clock
@@ -43,6 +44,7 @@ class InprocDriver:
             for aid, lr in learners.items():
                 load_initial(lr, spec.qtables_in / f"agent-{aid}.qtable")
         self.learners = stepper_of(learners, spec.learner, spec.world.sensor_range, batch)
+        self.reads_goal = reads_goal(spec.learner)
         self.per_second = max(1, int(round(spec.world.tick_rate)))
         self._decisions: dict = {}
         self.mediator = self.board = None
@@ -56,6 +58,10 @@ class InprocDriver:
             self.bus = NegotiationBus(w.speed, w.turn_deg, lc.claim_radius, lc.cell_size, w.wait_enabled,
                                       lc.yield_by, lc.priority, lc.rotate_ticks)
 
+    def _goals(self, sensing) -> dict:
+        """The goal readings for learners that read them (fleet.world.cargo), as ``step`` takes them."""
+        return {"goals": sensing.goals} if self.reads_goal else {}
+
     def between_ticks(self) -> None:
         pass
 
@@ -68,7 +74,7 @@ class InprocDriver:
     def deliver(self, sensing) -> float:
         ids = sensing.ids
         acts, rewards, _ = self.learners.step(ids, sensing.counts, sensing.flat_b, sensing.flat_d,
-                                              sensing.n_obstacles)
+                                              sensing.n_obstacles, **self._goals(sensing))
         board = self.board if self.board is not None and self.board.advice is not None else None
         if self.bus is not None:
             acts = self.bus.tick(sensing.tick, ids, sensing.poses, acts, sensing.respawned, board)
@@ -190,6 +196,7 @@ def run_inproc(spec: RunSpec, stop: threading.Event | None = None, progress: boo
         rss_mb={"world": rss, "monitor": rss, "agent_max": rss},
         digest=run_digest(world.digest_bytes(), driver.digests()),
         transport="inproc", clock=spec.clock, seed=w.seed, out=str(spec.out_dir), cpu_seconds=round(cpu, 3),
+        **({} if world.cargo is None else {"bags": world.cargo.figures(ticks)}),
         **({} if driver.bus is None else {"negotiation": negotiation_figures(
             driver.bus.sent, driver.bus.heard, driver.bus.yields, metrics.totals()["agent_seconds"] * w.tick_rate)}),
         **({} if driver.mediator is None else {"mediator": {"advice": driver.mediator.advised,

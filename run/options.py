@@ -13,7 +13,7 @@ from pathlib import Path
 
 from fleet.options import Option, zenoh_config_option
 from fleet.wire.errors import ConfigError
-from fleet.wire.learner_config import APPROACHES, DEFAULTS, MEDIATIONS, PRIORITIES, YIELDS, LearnerConfig
+from fleet.wire.learner_config import APPROACHES, DEFAULTS, MEDIATIONS, PRIORITIES, YIELDS, LearnerConfig, reads_goal
 from fleet.wire.spec import RunSpec, new_run_id
 from fleet.wire.world_config import DISTANCES, RESPAWN_HEADINGS, WorldConfig, parse_size
 from fleet.world.options import AGENT_TIMEOUT
@@ -56,6 +56,10 @@ SPEC = (
     Option("--mediator", bool, help="A mediator process with the overview (fleet mediator): it watches the world's "
                                     "snapshots and tells the agents of a jam which one goes and which wait; the "
                                     "agents listen to it."),
+    Option("--goal", bool, help="Goal-directed learners (a --scenario's carts): each state also says in which of 8 "
+                                "sectors the cart's next waypoint is, and the reward adds potential-based "
+                                "shaping toward it (docs/paper.md 27)."),
+    Option("--shaping", float, L["shaping"], help="Goal-directed learners: the weight of the shaping reward."),
     Option("--mediation", default=L["mediation"], choices=MEDIATIONS,
            help="With --mediator: in a jam, one agent goes and the others wait (wait), or every agent of it is "
                 "steered toward free space, straight out of the jam, and keeps moving (steer; the world sends "
@@ -135,7 +139,8 @@ PANELS = {
                      "--border-spacing", "--distance", "--respawn-heading", "--second-sensor", "--scenario"),
                     "World"),
     **dict.fromkeys(("--approach", "--alpha", "--gamma", "--exploration", "--learner", "--lookahead", "--ties",
-                     "--partitions", "--levels", "--few-max", "--qtables", "--checkpoint-every"), "Learner"),
+                     "--partitions", "--levels", "--few-max", "--qtables", "--checkpoint-every", "--goal",
+                     "--shaping"), "Learner"),
     **dict.fromkeys(("--negotiate", "--claim-radius", "--cell-size", "--yield-by", "--priority", "--rotate-ticks",
                      "--mediator", "--mediation"), "Coordination"),
     **dict.fromkeys(("--transport", "--clock", "--duration", "--run", "--listen", "--agent-timeout", "--restart",
@@ -185,7 +190,10 @@ def spec_of(v: dict, transport: str = "zenoh"):
                             second_sensor=v["second_sensor"], negotiate=v["negotiate"],
                             claim_radius=v["claim_radius"], cell_size=v["cell_size"], mediated=v["mediator"],
                             yield_by=v["yield_by"], priority=v["priority"], rotate_ticks=v["rotate_ticks"],
-                            mediation=v["mediation"])
+                            mediation=v["mediation"], goal=v["goal"], shaping=v["shaping"])
+    if reads_goal(learner) and not world.scenario:
+        raise ConfigError(f"{'--goal' if learner.goal else '--learner ' + learner.learner} needs a --scenario with "
+                          "stations (the goal is a bag's pickup or dropoff)")
     from fleet.agent.learner import learner_class  # lazy: imported at the CLI's start, kept light
     learner_class(learner.learner)  # a learner that cannot be loaded: one line, before anything starts
     return RunSpec(world=world, learner=learner, run=v["run_id"] or new_run_id(), duration=v["duration"],
@@ -205,7 +213,7 @@ def scenario_layout(v: dict) -> dict:
                               f"{v['scenario']})")
     sc = load_scenario(v["scenario"])
     return dict(width=sc.width, height=sc.height, n_obstacles=sc.obstacles, border=sc.border,
-                border_spacing=sc.spacing, walls=sc.walls, depot=sc.depot)
+                border_spacing=sc.spacing, walls=sc.walls, depot=sc.depot, scenario=sc.to_json() if sc.stations else "")
 
 
 def check_room(world) -> None:

@@ -36,7 +36,10 @@ DEFAULTS = {"approach": "angle-distance", "exploration": 0.038, "alpha": 1.0, "g
             "wait_enabled": True, "angle_bins": 25, "distance_bins": 20, "ties": "keep-going", "learner": "sarsa",
             "partitions": 4, "levels": 2, "few_max": FEW_MAX, "second_sensor": False, "negotiate": False,
             "claim_radius": 20.0, "cell_size": 100.0, "mediated": False, "yield_by": "wait", "priority": "id",
-            "rotate_ticks": 125, "mediation": "wait"}
+            "rotate_ticks": 125, "mediation": "wait", "goal": False, "shaping": 1.0}
+#: A goal-directed learner's goal sectors (fleet.agent.goals.GOAL_SECTORS, repeated: this module
+#: stands alone): its states are the approach's times these.
+GOAL_SECTORS = 8
 #: How a negotiating agent gives way (agent/negotiation.py): it waits (the paper's Wait; a turn
 #: to the right with Wait disabled), or it turns away from the neighbour's path and keeps moving.
 YIELDS = ("wait", "turn")
@@ -59,10 +62,17 @@ def cardinal_values(levels: int, second_sensor: bool) -> int:
 def n_states_of(learner: dict) -> int:
     """The states of a learner of configuration ``learner`` (``LearnerConfig.to_dict()``, or the
     ``learner`` part of a world's config; older ones lack the newer fields: their defaults)."""
+    goal = GOAL_SECTORS if learner.get("goal") else 1
     if learner.get("approach") == "cardinal":
         values = cardinal_values(int(learner.get("levels", 2)), bool(learner.get("second_sensor", False)))
-        return values ** int(learner.get("partitions", 4))
-    return int(learner.get("angle_bins", 25)) * int(learner.get("distance_bins", 20))
+        return values ** int(learner.get("partitions", 4)) * goal
+    return int(learner.get("angle_bins", 25)) * int(learner.get("distance_bins", 20)) * goal
+
+
+def reads_goal(config) -> bool:
+    """Whether learners of ``config`` read each scan's goal reading (a scenario's carts): the
+    goal-directed ones and the reactive baseline."""
+    return bool(config.goal) or config.learner == "reactive"
 
 
 def greedy_order(config: "LearnerConfig") -> tuple[int, ...]:
@@ -80,7 +90,7 @@ class LearnerConfig:
     __slots__ = ("approach", "exploration", "alpha", "gamma", "lookahead", "wait_enabled",
                  "angle_bins", "distance_bins", "ties", "learner", "partitions", "levels", "few_max",
                  "second_sensor", "negotiate", "claim_radius", "cell_size", "mediated", "yield_by", "priority",
-                 "rotate_ticks", "mediation")
+                 "rotate_ticks", "mediation", "goal", "shaping")
 
     def __init__(self, approach: str = DEFAULTS["approach"], exploration: float = DEFAULTS["exploration"],
                  alpha: float = DEFAULTS["alpha"], gamma: float = DEFAULTS["gamma"],
@@ -92,7 +102,8 @@ class LearnerConfig:
                  negotiate: bool = DEFAULTS["negotiate"], claim_radius: float = DEFAULTS["claim_radius"],
                  cell_size: float = DEFAULTS["cell_size"], mediated: bool = DEFAULTS["mediated"],
                  yield_by: str = DEFAULTS["yield_by"], priority: str = DEFAULTS["priority"],
-                 rotate_ticks: int = DEFAULTS["rotate_ticks"], mediation: str = DEFAULTS["mediation"]) -> None:
+                 rotate_ticks: int = DEFAULTS["rotate_ticks"], mediation: str = DEFAULTS["mediation"],
+                 goal: bool = DEFAULTS["goal"], shaping: float = DEFAULTS["shaping"]) -> None:
         self.approach = approach          # "angle-distance" or "cardinal"
         self.exploration = exploration    # r of Algorithm 1
         self.alpha = alpha
@@ -115,6 +126,8 @@ class LearnerConfig:
         self.priority = priority          # negotiation: the lower id, or a rank that rotates
         self.rotate_ticks = rotate_ticks  # negotiation, rotating priority: ticks between new ranks
         self.mediation = mediation        # mediated: the mediator makes a jam wait, or steers it
+        self.goal = goal                  # goal-directed (a scenario's carts): states x goal sectors
+        self.shaping = shaping            # goal-directed: the weight of the potential-based shaping
         for name, lo, hi in (("exploration", 0.0, 1.0), ("alpha", 0.0, 1.0), ("gamma", 0.0, 1.0)):
             v = getattr(self, name)
             if not isinstance(v, (int, float)) or isinstance(v, bool) or not math.isfinite(v) or not (lo <= v <= hi):
@@ -133,7 +146,7 @@ class LearnerConfig:
                 raise ConfigError(f"{name} must be an integer in {lo}-{hi}, got {v!r}")
         if levels not in LEVELS or isinstance(levels, bool):
             raise ConfigError(f"levels must be 2 (presence) or 3 (none, a few, many), got {levels!r}")
-        for name in ("second_sensor", "negotiate", "mediated"):
+        for name in ("second_sensor", "negotiate", "mediated", "goal"):
             if not isinstance(getattr(self, name), bool):
                 raise ConfigError(f"{name} must be true or false, got {getattr(self, name)!r}")
         for name, lo, hi in (("claim_radius", 0.0, 1000.0), ("cell_size", 1.0, 100_000.0)):
@@ -146,6 +159,9 @@ class LearnerConfig:
             raise ConfigError(f"priority must be one of {', '.join(PRIORITIES)}, got {priority!r}")
         if not isinstance(rotate_ticks, int) or isinstance(rotate_ticks, bool) or not 1 <= rotate_ticks <= 1_000_000:
             raise ConfigError(f"rotate_ticks must be an integer in 1-1000000, got {rotate_ticks!r}")
+        if not isinstance(shaping, (int, float)) or isinstance(shaping, bool) or not math.isfinite(shaping) \
+                or not 0.0 <= shaping <= 1000.0:
+            raise ConfigError(f"shaping must be a number in [0, 1000], got {shaping!r}")
         if mediation not in MEDIATIONS:
             raise ConfigError(f"mediation must be one of {', '.join(MEDIATIONS)}, got {mediation!r}")
         if mediation != "wait" and not mediated:
@@ -153,10 +169,13 @@ class LearnerConfig:
         if approach != "cardinal" and (partitions != 4 or levels != 2 or second_sensor):
             raise ConfigError("partitions, levels and the second sensor are the cardinal approach's: "
                               "give --approach cardinal")
-        if cardinal_values(levels, second_sensor) ** partitions > _MAX_STATES:
-            raise ConfigError(f"{partitions} partitions of {cardinal_values(levels, second_sensor)} values are "
-                              f"{cardinal_values(levels, second_sensor) ** partitions} states, more than a Q-table "
-                              f"holds ({_MAX_STATES}): fewer partitions or levels")
+        if n_states_of(self.to_dict()) > _MAX_STATES:
+            if cardinal_values(levels, second_sensor) ** partitions > _MAX_STATES:
+                raise ConfigError(f"{partitions} partitions of {cardinal_values(levels, second_sensor)} values are "
+                                  f"{cardinal_values(levels, second_sensor) ** partitions} states, more than a Q-table "
+                                  f"holds ({_MAX_STATES}): fewer partitions or levels")
+            raise ConfigError(f"{n_states_of(self.to_dict())} states with the goal's {GOAL_SECTORS} sectors, more "
+                              f"than a Q-table holds ({_MAX_STATES}): fewer partitions or levels")
 
     def to_dict(self) -> dict:
         return {k: getattr(self, k) for k in self.__slots__}

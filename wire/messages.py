@@ -293,6 +293,28 @@ def _map(v: Any) -> bool:
     return isinstance(v, dict)
 
 
+def _figures(v: Any, depth: int = 0) -> bool:
+    """A small map of named figures (a scenario's bags: fleet.world.cargo): finite numbers or
+    null, one level of nesting, at most 32 names."""
+    if not isinstance(v, dict) or len(v) > 32:
+        return False
+    for k, x in v.items():
+        if not _str(k):
+            return False
+        if isinstance(x, dict):
+            if depth or not _figures(x, 1):
+                return False
+        elif x is not None and not _num(x):
+            return False
+    return True
+
+
+def _goal(v: Any) -> bool:
+    """A cart's goal reading: [bearing in [0, 360), distance >= 0], finite."""
+    return isinstance(v, list) and len(v) == 2 and _num(v[0]) and 0.0 <= v[0] < 360.0 and _coord(v[1]) \
+        and v[1] >= 0.0
+
+
 def _coord(v: Any) -> bool:
     return _num(v) and -1e7 <= v <= 1e7
 
@@ -316,7 +338,9 @@ SCHEMAS: dict[str, dict[str, tuple[Callable[[Any], bool], bool]]] = {
     # ``e`` (all of the world's tick messages): the world process's epoch, new each time a world
     # starts (or resumes from its checkpoint): receivers take its ticks afresh when it changes
     "sense": {"t": (_nonneg_int, True), "b": (_nums, True), "d": (_nums, True), "f": (_nonneg_int, False),
-              "e": (_nonneg_int, False), "o": (_nonneg_int, False), "p": (_pose, False)},
+              "e": (_nonneg_int, False), "o": (_nonneg_int, False), "p": (_pose, False),
+              # in a scenario with bags: the bearing and distance of the cart's next waypoint
+              "g": (_goal, False)},
     # mediator -> agents: in each jam it saw, who goes and who waits, until a tick
     "advice": {"t": (_nonneg_int, True), "go": (_ids, True), "wait": (_ids, True), "until": (_nonneg_int, True),
                # a steering mediator's: agent ``to[i]`` heads for ``deg[i]`` degrees (0-359)
@@ -345,7 +369,9 @@ SCHEMAS: dict[str, dict[str, tuple[Callable[[Any], bool], bool]]] = {
     # world -> all: the end of the run
     "done": {"t": (_nonneg_int, True), "digest": (_str, True), "obs": (_nonneg_int, True),
              "border": (_nonneg_int, True), "late": (_nonneg_int, True), "rej": (_nonneg_int, True),
-             "wall": (_num, True), "rss": (_num, True), "reason": (_str, True), "miss": (_nonneg_int, True)},
+             "wall": (_num, True), "rss": (_num, True), "reason": (_str, True), "miss": (_nonneg_int, True),
+             # a scenario's bags (fleet.world.cargo's figures)
+             "bags": (_figures, False)},
     # agent -> monitor: learner state, periodically and at exit
     "report": {"steps": (_nonneg_int, True), "q": (_hex64, True), "coverage": (_nonneg_int, True),
                "rss": (_num, True), "final": (lambda v: isinstance(v, bool), True),

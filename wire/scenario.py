@@ -12,6 +12,7 @@ Geometry uses only exactly rounded operations (+ - * / and sqrt: docs/protocol.m
 
 from __future__ import annotations
 
+import json
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -98,14 +99,29 @@ class Scenario:
         return out
 
     def to_dict(self) -> dict:
-        """The scenario as plain data, ``from_dict`` reading it back: the form a run's config
-        will carry once the world serves the bags (docs/baggage.md, "Not built yet")."""
+        """The scenario as plain data, ``from_dict`` reading it back (``to_json``: the form a
+        run's world config carries)."""
         return {"name": self.name, "width": self.width, "height": self.height, "obstacles": self.obstacles,
                 "border": self.border, "spacing": self.spacing, "walls": [list(w) for w in self.walls],
                 "stations": [{"name": s.name, "role": s.role, "at": [s.x, s.y], "radius": s.radius, "rate": s.rate,
                               "to": dict(s.weights)} for s in self.stations],
                 "depot": list(self.depot), "waypoints": [list(w) for w in self.waypoints],
                 "edges": [list(e) for e in self.edges]}
+
+    def to_json(self) -> str:
+        """``to_dict`` as canonical JSON text (floats exact: Python writes the shortest repr that
+        reads back to the same double): the form a WorldConfig carries."""
+        return json.dumps(self.to_dict(), sort_keys=True, separators=(",", ":"))
+
+    @classmethod
+    def from_json(cls, text: str, where: str = "scenario") -> "Scenario":
+        try:
+            d = json.loads(text)
+        except (ValueError, RecursionError) as e:
+            raise ConfigError(f"{where}: not a scenario's JSON ({type(e).__name__})") from None
+        if not isinstance(d, dict):
+            raise ConfigError(f"{where}: not a scenario's JSON (a {type(d).__name__})")
+        return cls.from_dict(d, where)
 
     @classmethod
     def from_dict(cls, d: dict, where: str = "scenario") -> "Scenario":

@@ -31,6 +31,10 @@ DISTANCES = ("centre", "surface")
 RESPAWN_HEADINGS = ("start", "keep")
 
 
+#: The longest scenario a world config carries (its JSON text): a million walls' worth is not one.
+MAX_SCENARIO_CHARS = 4_000_000
+
+
 @dataclass(frozen=True)
 class WorldConfig:
     """Everything that defines a world; equal configs and seeds give equal worlds."""
@@ -69,6 +73,11 @@ class WorldConfig:
     #: start at free spots in a square round it, as wide as the radius or as ``depot_reach``
     #: needs for the fleet, whichever is the more
     depot: tuple = ()
+    #: A scenario with stations, as ``fleet.wire.scenario.Scenario.to_json`` writes it (text: a
+    #: config stays hashable, and this module does not import that one): the world serves its
+    #: bags and tells each cart its next waypoint (fleet.world.cargo). "": no bags (walls and a
+    #: depot alone need only the two fields above)
+    scenario: str = ""
 
     def __post_init__(self) -> None:
         self.validate()
@@ -76,6 +85,12 @@ class WorldConfig:
     def validate(self) -> None:
         """Raise ConfigError naming the first invalid field."""
         self._check_walls()
+        if self.scenario is None:  # (a message's null: no scenario)
+            object.__setattr__(self, "scenario", "")
+        if not isinstance(self.scenario, str) or len(self.scenario) > MAX_SCENARIO_CHARS \
+                or (self.scenario and not self.scenario.startswith("{")):
+            raise ConfigError(f"scenario must be a scenario's JSON text of at most {MAX_SCENARIO_CHARS} characters "
+                              "(Scenario.to_json) or empty")
         for name in ("width", "height"):
             v = getattr(self, name)
             if not _finite(v) or not (2 * self.agent_size < v <= MAX_SIDE):

@@ -281,6 +281,8 @@ class WorldNode:
                     "rss": peak_rss_mb(), "reason": reason, "miss": g.lockstep_timeouts,
                     "latency_ms": percentiles(self.wait_ms), "publish_ms": percentiles(self.pub_ms),
                     "late_arrivals": g.late_arrivals, "stale": g.stale, "resumed_from": self.resumed_from}
+            if w.cargo is not None:
+                done["bags"] = w.cargo.figures(w.tick)
             self.checkpoints.save(w, self.gate)
             done_pub.put(encode("done", **done))
             log.info("done at tick %d (%s)", w.tick, reason)

@@ -143,6 +143,7 @@ class Roster:
         out = []
         obs = sensing.n_obstacles.tolist() if second_sensor else None
         poses = sensing.poses  # odometry, when the world gives it
+        goals = sensing.goals  # a scenario's carts: their next waypoints
         hosted: dict[str, list[int]] = {}  # host -> rows of its agents in the sensing order
         carrier, pubs = self.carrier, self._pubs
         flags = [FLAG_RESPAWNED if r else 0 for r in sensing.respawned]
@@ -153,6 +154,8 @@ class Roster:
                 extra = {} if obs is None else {"o": obs[k]}
                 if poses is not None:
                     extra["p"] = poses[k]
+                if goals is not None:
+                    extra["g"] = goals[k]
                 out.append((pubs[aid], encode("sense", t=t, b=sensing.bearings[k], d=sensing.distances[k],
                                               f=flags[k], e=epoch, **extra)))
             else:

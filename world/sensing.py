@@ -72,7 +72,7 @@ class Sensing:
     so a caller that ships flat scans (to a learner host) never pays for them.
     """
 
-    __slots__ = ("tick", "ids", "respawned", "flat_b", "flat_d", "bounds", "_lists", "n_obstacles", "poses")
+    __slots__ = ("tick", "ids", "respawned", "flat_b", "flat_d", "bounds", "_lists", "n_obstacles", "poses", "goals")
 
     def __init__(self, tick: int, ids: list[int], flat_b: np.ndarray, flat_d: np.ndarray, bounds: np.ndarray,
                  respawned: list[bool], n_obstacles: np.ndarray | None = None) -> None:
@@ -83,6 +83,9 @@ class Sensing:
         #: with odometry (WorldConfig.odometry), each scanned agent's [x, y, heading (rad)]
         #: (the heading is k turn steps, k * turn_deg * D2R: a learner recovers k by rounding)
         self.poses: list | None = None
+        #: in a scenario with bags, each scanned cart's goal reading: [bearing, distance] of its
+        #: next waypoint (fleet.world.cargo)
+        self.goals: list | None = None
         self._lists = None
 
     @property
@@ -204,7 +207,14 @@ class Sensor:
         self._sensed = Sensing(self.tick, ids, b_flat, d_flat, bounds, respawned, self._scan_obstacles)
         if self.config.odometry:
             self._sensed.poses = self.poses_of(deciding)
+        if self.cargo is not None:
+            self._sensed.goals = self.goals_of(deciding)
         return self._sensed
+
+    def goals_of(self, slots: np.ndarray) -> list:
+        """[bearing, distance] of the next waypoint of the carts in ``slots`` (fleet.world.cargo)."""
+        return self.cargo.readings(self.tick, [self.ids[k] for k in slots.tolist()], self.pos[slots],
+                                   self.turns[slots] * float(self.config.turn_deg))
 
     def poses_of(self, slots: np.ndarray) -> list:
         """[x, y, heading in radians] of the agents in ``slots``: their odometry."""
@@ -238,6 +248,8 @@ class Sensor:
         self._sensed = part
         if self.config.odometry:
             part.poses = self.poses_of(deciding)
+        if self.cargo is not None:
+            part.goals = self.goals_of(deciding)
         return part, whole
 
     def look(self, slots: np.ndarray) -> Sensing:

@@ -34,7 +34,7 @@ import numpy as np
 from fleet.wire.actions import KEEP_GOING, N_ACTIONS, TURN_LEFT, TURN_RIGHT, WAIT
 from fleet.wire.arith import D2R, turn_table
 from fleet.wire.errors import CommandError
-from fleet.wire.scenario import wall_points
+from fleet.wire.scenario import Scenario, wall_points
 from fleet.wire.world_config import MAX_OBSTACLES, WorldConfig
 from fleet.world.sensing import (  # noqa: F401
     AGENT_GRID_MIN,
@@ -87,6 +87,7 @@ class TickEvents:
     step: float = 0.0                                  # pixels each moved agent travelled
     missing: list[int] = field(default_factory=list)   # decided but sent no action
     present: int = 0                                   # agents in the world during the tick
+    bags: object = None                                # a scenario's: what its bags did (TaskEvents)
 
     @property
     def distance(self) -> float:
@@ -131,6 +132,14 @@ class World(Sensor, Spawner, StateIO, Snapshots):
         self._departed: dict[int, tuple[np.ndarray, int]] = {}  # start poses of agents that left
         ids = range(config.n_agents) if agent_ids is None else agent_ids
         self.check_room(len(ids))  # a density at which free spots cannot exist: refused before placing
+        #: a scenario's bags and routes (fleet.world.cargo), or None
+        self.cargo = None
+        if config.scenario:
+            from fleet.world.cargo import Cargo  # lazy: only a scenario's world has bags
+
+            scenario = Scenario.from_json(config.scenario, "world config: scenario")
+            if scenario.stations:
+                self.cargo = Cargo(scenario, config.tick_rate, config.seed)
         self._place(ids, stop)
 
     # ----------------------------------------------------------------- obstacles
@@ -264,6 +273,8 @@ class World(Sensor, Spawner, StateIO, Snapshots):
             setattr(self, name, getattr(self, name)[keep])
         self._slot = {aid: i for i, aid in enumerate(self.ids)}
         self._sensed = None
+        if self.cargo is not None:
+            self.cargo.drop_cart(agent_id)  # (its bag goes back to its pickup: never lost)
 
     @property
     def heading(self) -> np.ndarray:
@@ -343,5 +354,7 @@ class World(Sensor, Spawner, StateIO, Snapshots):
             self.respawned[ks] = True
             self.colliding[ks] = False
             ev.left = [self.ids[k] for k in ks.tolist()]
+        if self.cargo is not None:  # the bags, on where the carts are now
+            ev.bags = self.cargo.step(self.tick, self.ids, self.pos)
         self.tick += 1
         return ev

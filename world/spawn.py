@@ -278,6 +278,8 @@ class Spawner:
         for aid in new_ids:
             self._slot[aid] = len(self.ids)
             self.ids.append(aid)
+            if self.cargo is not None:
+                self.cargo.add_cart(aid)
         xy = np.array(spots).reshape(n, 2)
         turns = np.array(headings, dtype=np.int64)
         given = {"pos": xy, "start_pos": xy, "turns": turns, "start_turns": turns}  # the rest start at 0

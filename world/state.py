@@ -66,6 +66,8 @@ class StateIO:
         st = {"tick": self.tick, "width": self.width, "height": self.height,
               "next_obstacle_id": self._next_obstacle_id, "ids": list(self.ids),
               "departed": [[aid, p.tolist(), th] for aid, (p, th) in sorted(self._departed.items())]}
+        if self.cargo is not None:
+            st["cargo"] = self.cargo.to_state()
         for name, *_ in (*OBSTACLE_ARRAYS, *AGENT_ARRAYS):
             st[name] = getattr(self, name).copy()
         return state_lists(st) if lists else st
@@ -88,6 +90,8 @@ class StateIO:
                     arr = arr.reshape(-1, 2)
                 setattr(w, name, arr)
             w._departed = {int(a): (np.array(p, dtype=float), int(th)) for a, p, th in st["departed"]}
+            if w.cargo is not None:
+                w.cargo.restore(st["cargo"])
         except (KeyError, TypeError, ValueError) as e:
             raise ConfigError(f"not a world checkpoint: {e}") from None
         n, k = len(w.ids), len(w.obs_r)
@@ -118,4 +122,6 @@ class StateIO:
         for name, _, _, digested in AGENT_ARRAYS:  # (in the table's order, by agent id)
             if digested:
                 h.update(np.ascontiguousarray(getattr(self, name)[order]).tobytes())
+        if self.cargo is not None:  # (a world without bags: the same bytes as before)
+            h.update(self.cargo.digest_bytes())
         return h.digest()

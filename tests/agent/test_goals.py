@@ -47,3 +47,43 @@ def test_the_reactive_controller_heads_for_the_goal_and_turns_away_or_waits():
     assert c.decide([90.0], [5.0], 0.0) == KEEP_GOING     # beside it, not ahead: on to the goal
     assert c.decide([5.0, 350.0], [28.0, 10.0], 0.0) == WAIT  # the nearer one ahead is within 12 px
     assert ReactiveController(Motion(1.0, 10.0), wait_enabled=False).decide([5.0], [10.0], 0.0) == TURN_LEFT
+
+
+def test_the_reactive_controller_waits_a_while_at_most_and_keeps_off_what_it_turned_from():
+    c = ReactiveController(Motion(1.0, 10.0), patience=3, detour=2)
+    blocked = ([0.0], [8.0])
+    assert [c.decide(*blocked, 0.0) for _ in range(4)] == [WAIT, WAIT, WAIT, TURN_LEFT]  # an obstacle never moves
+    assert [c.decide([], [], 90.0) for _ in range(3)] == [KEEP_GOING, KEEP_GOING, TURN_RIGHT]  # the detour, then the goal
+
+
+def test_a_goal_directed_learner_s_state_is_the_approach_s_times_the_goal_s_sector():
+    from fleet.agent.learner import build_learner
+    from fleet.wire.learner_config import LearnerConfig, n_states_of
+
+    world = {"speed": 1.0, "turn_deg": 10.0, "seed": 3, "sensor_range": 100.0}
+    for approach, base in (("cardinal", 16), ("angle-distance", 500)):
+        cfg = LearnerConfig(approach=approach, goal=True, shaping=2.0)
+        lr = build_learner(world, cfg, 0)
+        assert lr.q.n_states == n_states_of(cfg.to_dict()) == base * 8
+        plain = build_learner(world, LearnerConfig(approach=approach), 0)
+        d = lr.step([30.0], [50.0], None, goal=[93.0, 40.0])     # the goal in sector 2 (67.5-112.5 degrees)
+        p = plain.step([30.0], [50.0])
+        assert d.state == p.state * 8 + 2 and d.state // 8 == p.state
+        # the reward: the approach's, plus the shaping toward the goal after the action
+        gb1, gd1 = goal_after(93.0, 40.0, d.action, lr.motion)
+        assert d.reward == pytest.approx(p.reward + 2.0 * shaping(40.0, gd1, 0.8, 100.0))
+        assert d.next_state % 8 == goal_sector(gb1)
+
+
+def test_the_reactive_baseline_behind_the_learner_interface_reads_the_goal_and_never_learns():
+    from fleet.agent.learner import build_learner, learner_class
+    from fleet.wire.learner_config import LearnerConfig, reads_goal
+
+    cfg = LearnerConfig(learner="reactive")
+    assert reads_goal(cfg) and reads_goal(LearnerConfig(goal=True)) and not reads_goal(LearnerConfig())
+    lr = build_learner({"speed": 1.0, "turn_deg": 10.0, "seed": 3, "sensor_range": 100.0}, cfg, 0)
+    assert learner_class("reactive") is type(lr)
+    before = lr.q.digest()
+    assert lr.step([], [], None, goal=[90.0, 30.0]).action == TURN_RIGHT
+    assert lr.step([], [], None, goal=[0.0, 30.0]) == (KEEP_GOING, 0.0, 0, 0)
+    assert lr.q.digest() == before and lr.steps == 2

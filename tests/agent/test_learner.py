@@ -164,7 +164,7 @@ def test_sarsa_is_unchanged_by_the_interface():
 def test_learners_by_name_and_plug_ins_by_module():
     from fleet.agent.learner import LEARNERS, learner_class
 
-    assert set(LEARNERS) == {"sarsa", "q-learning", "expected-sarsa"}
+    assert set(LEARNERS) == {"sarsa", "q-learning", "expected-sarsa", "reactive"}
     cls = learner_class("tests.agent.plugin:Forgetful")
     assert cls.name == "forgetful"
     for bad in ("nope", "tests.agent.plugin:Missing", "no.such.module:X", "fleet.agent.learner:LEARNERS"):

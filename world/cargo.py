@@ -1,0 +1,124 @@
+"""A scenario's bags in the world (issue 31): the dispatch and the route server, stepped with
+the world. Pure and I/O-free; ``World`` holds one when its config has a scenario with stations.
+
+Each tick, after the world has moved every agent (``World.step``), ``step`` runs the dispatch
+(``fleet.world.tasks.Dispatch``: arrivals, pick-ups and drops, the award) on the carts'
+positions. Each scan (``World.sense``) then carries, for every deciding cart, its **goal
+reading**: the bearing (degrees, clockwise from its heading, as the scan's) and the distance
+of its next waypoint on the shortest lane route to its goal (``fleet.world.lanes.Guide``: the
+fleet manager's route server; the cart is told one point, never the map). The goal is the
+bag's pickup, then its dropoff, and the depot when the cart is idle.
+
+Only exactly rounded operations (+ - * /, sqrt, floor; the portable arctangent of
+``fleet.wire.arith``): the same bags and readings on every machine.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+import struct
+from collections import deque
+
+from fleet.wire.arith import atan2_deg
+from fleet.wire.scenario import Scenario
+from fleet.world.lanes import Guide, Lanes
+from fleet.world.tasks import Bag, Dispatch
+
+
+def relative_bearing(dx: float, dy: float, heading_deg: float) -> float:
+    """The bearing of (dx, dy) from an agent heading ``heading_deg``, in [0, 360): the scan's
+    convention (world/sensing.py: atan2 less the heading, wrapped; 0 on the point itself)."""
+    if dx == 0.0 and dy == 0.0:
+        return 0.0
+    b = atan2_deg(dy, dx) - heading_deg   # in (-540, 180]
+    if b < 0.0:
+        b += 360.0
+    if b < 0.0:
+        b += 360.0
+    return 0.0 if b >= 360.0 else b
+
+
+class Cargo:
+    """The bags, tasks and routes of one run's carts (the world's agents)."""
+
+    def __init__(self, scenario: Scenario, tick_rate: float, seed: int, carts=()) -> None:
+        self.scenario = scenario
+        self.lanes = Lanes(scenario)
+        self.guide = Guide(self.lanes)
+        self.dispatch = Dispatch(scenario, tick_rate, seed, carts)
+        self.tick_rate = tick_rate
+
+    def add_cart(self, cart: int) -> None:
+        self.dispatch.add_cart(cart)
+
+    def drop_cart(self, cart: int) -> None:
+        self.dispatch.drop_cart(cart)
+        self.guide._state.pop(cart, None)
+
+    def step(self, tick: int, ids: list[int], xy) -> object:
+        """The dispatch's tick on the carts' positions (``xy``: rows of x, y in ``ids``' order)."""
+        return self.dispatch.step(tick, {aid: (float(p[0]), float(p[1])) for aid, p in zip(ids, xy.tolist())})
+
+    def readings(self, tick: int, ids: list[int], xy, heading_deg) -> list[list[float]]:
+        """Each cart's goal reading, [bearing, distance] of its next waypoint, in ``ids``' order."""
+        out, goal, way = [], self.dispatch.goal, self.guide.waypoint
+        for aid, (x, y), h in zip(ids, xy.tolist(), heading_deg.tolist()):
+            wx, wy = way(aid, x, y, goal(aid), tick)
+            dx, dy = wx - x, wy - y
+            out.append([relative_bearing(dx, dy, h), math.sqrt(dx * dx + dy * dy)])
+        return out
+
+    def digest_bytes(self) -> bytes:
+        """Canonical bytes of every bag and every cart's task, for the run's digest."""
+        h = hashlib.sha256(b"fleet-cargo-v1")
+        for b in self.dispatch.bags:
+            h.update(struct.pack("<q", b.id) + b.pickup.encode() + b"\0" + b.dropoff.encode() + b"\0")
+            for v in (b.arrived, b.cart, b.awarded, b.loaded, b.delivered, b.reassigned):
+                h.update(struct.pack("<q", -1 if v is None else v))
+        for c in sorted(self.dispatch.task):
+            bag = self.dispatch.bag_of.get(c)
+            h.update(struct.pack("<qqq", c, self.dispatch.task[c], -1 if bag is None else bag))
+        return h.digest()
+
+    def to_state(self) -> dict:
+        """Everything a restarted world needs to go on with the same bags (plain data)."""
+        d, g = self.dispatch, self.guide
+        return {"bags": [[b.id, b.pickup, b.dropoff, b.arrived, b.cart, b.awarded, b.loaded, b.delivered,
+                          b.reassigned] for b in d.bags],
+                "queue": {k: list(q) for k, q in d.queue.items()},
+                "task": [[c, t, d.bag_of.get(c)] for c, t in sorted(d.task.items())],
+                "busy": d.busy_ticks, "carts": d.cart_ticks, "rng": _rng_state(d.rng),
+                "routes": [[c, *st] for c, st in sorted(g._state.items())], "reroutes": g.reroutes}
+
+    def restore(self, st: dict) -> None:
+        """Go on from ``to_state``'s output (ValueError, KeyError or TypeError if it does not fit)."""
+        d, g = self.dispatch, self.guide
+        d.bags = [Bag(int(i), str(p), str(q), int(a), *(None if v is None else int(v) for v in rest[:4]),
+                      int(rest[4])) for i, p, q, a, *rest in st["bags"]]
+        if any(b.id != k or b.pickup not in d.queue or b.dropoff not in d.where for k, b in enumerate(d.bags)):
+            raise ValueError("bags that do not fit this scenario")
+        d.queue = {k: deque(int(b) for b in st["queue"].get(k, ())) for k in d.queue}
+        d.task = {int(c): int(t) for c, t, _ in st["task"]}
+        d.bag_of = {int(c): None if b is None else int(b) for c, _, b in st["task"]}
+        d.busy_ticks, d.cart_ticks = int(st["busy"]), int(st["carts"])
+        _set_rng_state(d.rng, st["rng"])
+        g._state = {int(c): [str(goal), [str(n) for n in route], int(i), int(t)]
+                    for c, goal, route, i, t in st["routes"]}
+        g.reroutes = int(st["reroutes"])
+
+    def figures(self, ticks: int) -> dict:
+        """The summary's ``bags``: the dispatch's figures and the route server's re-routes."""
+        return {**self.dispatch.figures(ticks, self.tick_rate), "reroutes": self.guide.reroutes}
+
+
+def _rng_state(rng) -> list:
+    """A numpy PCG64 generator's state as msgpack can carry it (its 128-bit words as text)."""
+    s = rng.bit_generator.state
+    return [str(s["state"]["state"]), str(s["state"]["inc"]), int(s["has_uint32"]), int(s["uinteger"])]
+
+
+def _set_rng_state(rng, v: list) -> None:
+    state, inc, has, u = v
+    rng.bit_generator.state = {"bit_generator": "PCG64", "state": {"state": int(state), "inc": int(inc)},
+                               "has_uint32": int(has), "uinteger": int(u)}
