@@ -125,7 +125,7 @@ class SarsaLearner:
             return self._step_goal(bearings, distances, n_obstacles, goal)
         if self.encoder.__class__ is AngleDistanceEncoder and n_obstacles is None:
             return self._step_angle_distance(bearings, distances)
-        enc, q = self.encoder, self.q.q
+        enc = self.encoder
         obs = enc.observe(bearings, distances) if n_obstacles is None else enc.observe(bearings, distances, n_obstacles)
         #                                                 4: sensor readings d_t, a_t
         s = enc.state(obs)                              # 5: S_t by (1), (2)
@@ -136,12 +136,17 @@ class SarsaLearner:
         s1 = enc.state(nxt)
         a1 = self.choose(s1)                            # 8: A_{t+1} by Algorithm 1
         r = enc.reward(nxt)                             # 9: Algorithm 2 or 3
+        return self._learn(s, a, r, s1, a1)             # 10-13: the update; the world applies A
+
+    def _learn(self, s: int, a: int, r: float, s1: int, a1: int) -> Decision:
+        """Algorithm 4's lines 10-13: Q(S, A) moves to the target, A <- A_{t+1}."""
+        q = self.q.q
         i = s * N_ACTIONS + a
         q[i] = q[i] + self.config.alpha * (self.target(r, s1, a1) - q[i])  # 10
         self.pending = a1                               # 11: A <- A_{t+1}
         self.q.visits[s] += 1
         self.steps += 1
-        return Decision(a, r, s, s1)                    # 12-13: the world applies A
+        return Decision(a, r, s, s1)                    # 12-13
 
     def _step_angle_distance(self, bearings: list[float], distances: list[float]) -> Decision:
         """``step`` with AngleDistanceEncoder's observe, state, lookahead and reward written
@@ -215,7 +220,7 @@ class SarsaLearner:
         as it moves the obstacles (``goal_after``), and the reward the approach's plus
         potential-based shaping toward the goal (``shaping``, weighted by ``config.shaping``),
         which does not change which policy is optimal (Ng, Harada and Russell 1999)."""
-        enc, q, k = self.encoder, self.q.q, self.sectors
+        enc, k = self.encoder, self.sectors
         obs = enc.observe(bearings, distances) if n_obstacles is None else enc.observe(bearings, distances, n_obstacles)
         gb, gd = (float(goal[0]), float(goal[1])) if goal is not None else (0.0, 0.0)
         s = enc.state(obs) * k + goal_sector(gb, k)
@@ -227,12 +232,7 @@ class SarsaLearner:
         s1 = enc.state(nxt) * k + goal_sector(gb1, k)
         a1 = self.choose(s1)
         r = enc.reward(nxt) + self.config.shaping * shaping(gd, gd1, self.config.gamma, self.sensor_range)
-        i = s * N_ACTIONS + a
-        q[i] = q[i] + self.config.alpha * (self.target(r, s1, a1) - q[i])
-        self.pending = a1
-        self.q.visits[s] += 1
-        self.steps += 1
-        return Decision(a, r, s, s1)
+        return self._learn(s, a, r, s1, a1)
 
     def target(self, r: float, s1: int, a1: int) -> float:
         """SARSA's: r + gamma Q(S_t+1, A_t+1), the action it will take (on-policy)."""
