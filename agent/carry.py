@@ -94,21 +94,28 @@ class ScalarStepper:
         return ([ids[k] for k in pick], [n[k] for k in pick], kb, kd,
                 None if obs is None else [obs[k] for k in pick])
 
-    def step(self, ids: list, counts, fb, fd, n_obstacles=None, goals=None) -> tuple[list, list, list]:
+    def step(self, ids: list, counts, fb, fd, n_obstacles=None, goals=None,
+             predicted=None) -> tuple[list, list, list]:
         """One step of the learners ``ids`` (distinct) on their flat scans; ``n_obstacles`` (per
         scan, the second sensor's count of obstacles listed first) for learners that use it;
-        ``goals`` (per scan, its cart's goal reading) for learners that read it.
+        ``goals`` (per scan, its cart's goal reading) for learners that read it; ``predicted``
+        (per scan, the neighbours' expected positions: ``--intents-ahead``).
         Returns (actions, rewards, states) in the order of ``ids``."""
         learners = self.learners
         counts, fb, fd = _listed(counts), _listed(fb), _listed(fd)
         obs = _listed(n_obstacles) if n_obstacles is not None and self.second_sensor else None
         acts, rewards, states = [], [], []
         at = 0
-        if goals is not None:
+        if goals is not None or predicted is not None:
+            extra = {}
             for k, (aid, n) in enumerate(zip(ids, counts)):
                 b, d = fb[at:at + n], fd[at:at + n]
                 at += n
-                dec = learners[aid].step(b, d, obs[k] if obs is not None else None, goal=goals[k])
+                if goals is not None:
+                    extra["goal"] = goals[k]
+                if predicted is not None:
+                    extra["predicted"] = predicted[k]
+                dec = learners[aid].step(b, d, obs[k] if obs is not None else None, **extra)
                 acts.append(dec.action)
                 rewards.append(dec.reward)
                 states.append(dec.state)

@@ -117,13 +117,15 @@ class SarsaLearner:
         return self.step
 
     def step(self, bearings: list[float], distances: list[float], n_obstacles: int | None = None,
-             goal: list | None = None) -> Decision:
+             goal: list | None = None, predicted: list | None = None) -> Decision:
         """One decision step on a scan; ``n_obstacles`` (the second sensor's, only passed when
         the configuration has it): how many of the scan's first entries are obstacles; ``goal``
-        (a goal-directed learner's): the bearing and distance of the cart's next waypoint."""
+        (a goal-directed learner's): the bearing and distance of the cart's next waypoint;
+        ``predicted`` (``--intents-ahead``): [bearing, distance] of where neighbours are expected
+        next tick, which the look-ahead adds to the scan as obstacles (the state does not)."""
         if self.sectors > 1:
-            return self._step_goal(bearings, distances, n_obstacles, goal)
-        if self.encoder.__class__ is AngleDistanceEncoder and n_obstacles is None:
+            return self._step_goal(bearings, distances, n_obstacles, goal, predicted)
+        if self.encoder.__class__ is AngleDistanceEncoder and n_obstacles is None and predicted is None:
             return self._step_angle_distance(bearings, distances)
         enc = self.encoder
         obs = enc.observe(bearings, distances) if n_obstacles is None else enc.observe(bearings, distances, n_obstacles)
@@ -132,11 +134,20 @@ class SarsaLearner:
         if self.pending is None:                        # 2: select initial action A
             self.pending = self.choose(s)
         a = self.pending
-        nxt = enc.lookahead(obs, a, self.motion)        # 6-7: rotate V by A, (3), (4)
+        nxt = enc.lookahead(self._ahead(obs, bearings, distances, n_obstacles, predicted), a, self.motion)  # 6-7
         s1 = enc.state(nxt)
         a1 = self.choose(s1)                            # 8: A_{t+1} by Algorithm 1
         r = enc.reward(nxt)                             # 9: Algorithm 2 or 3
         return self._learn(s, a, r, s1, a1)             # 10-13: the update; the world applies A
+
+    def _ahead(self, obs, bearings, distances, n_obstacles, predicted):
+        """What the look-ahead starts from: the observation, or with predicted obstacles the scan
+        they are added to (after its entries: to the second sensor, agents)."""
+        if not predicted:
+            return obs
+        b, d = list(bearings) + [p[0] for p in predicted], list(distances) + [p[1] for p in predicted]
+        enc = self.encoder
+        return enc.observe(b, d) if n_obstacles is None else enc.observe(b, d, n_obstacles)
 
     def _learn(self, s: int, a: int, r: float, s1: int, a1: int) -> Decision:
         """Algorithm 4's lines 10-13: Q(S, A) moves to the target, A <- A_{t+1}."""
@@ -214,7 +225,7 @@ class SarsaLearner:
         self.steps += 1
         return Decision(a, r, s, s1)
 
-    def _step_goal(self, bearings, distances, n_obstacles, goal) -> Decision:
+    def _step_goal(self, bearings, distances, n_obstacles, goal, predicted=None) -> Decision:
         """``step`` of a goal-directed learner (ours, not the paper's: docs/paper.md 27): the
         approach's state times the goal's sector (``goal_sector``), the look-ahead moving the goal
         as it moves the obstacles (``goal_after``), and the reward the approach's plus
@@ -227,7 +238,7 @@ class SarsaLearner:
         if self.pending is None:
             self.pending = self.choose(s)
         a = self.pending
-        nxt = enc.lookahead(obs, a, self.motion)
+        nxt = enc.lookahead(self._ahead(obs, bearings, distances, n_obstacles, predicted), a, self.motion)
         gb1, gd1 = goal_after(gb, gd, a, self.motion)
         s1 = enc.state(nxt) * k + goal_sector(gb1, k)
         a1 = self.choose(s1)
@@ -284,7 +295,7 @@ class ReactiveLearner(SarsaLearner):
         return self.step
 
     def step(self, bearings: list[float], distances: list[float], n_obstacles: int | None = None,
-             goal: list | None = None) -> Decision:
+             goal: list | None = None, predicted: list | None = None) -> Decision:
         a = self.controller.decide(bearings, distances, float(goal[0]) if goal is not None else 0.0)
         self.steps += 1
         return Decision(a, 0.0, 0, 0)

@@ -45,7 +45,7 @@ import math
 from collections import namedtuple
 
 from fleet.wire.actions import KEEP_GOING, TURN_LEFT, TURN_RIGHT, WAIT, turn_sign
-from fleet.wire.arith import R2D, directions_of, turn_table
+from fleet.wire.arith import R2D, bearing_deg, directions_of, turn_table
 from fleet.wire.messages import ADVICE_WINDOW, MAX_ADVICE_HOLD, Advice
 
 #: One agent's claim for the next tick: id, the tick it decided, where it is, where it goes.
@@ -86,6 +86,20 @@ def near(intents, pose, radius: float, speed: float) -> list[Intent]:
     r2 = reach(radius, speed) * reach(radius, speed)
     x, y = pose[0], pose[1]
     return [i for i in intents if (i.x - x) * (i.x - x) + (i.y - y) * (i.y - y) <= r2]
+
+
+def predicted(heard, pose, turn_deg: float) -> list[list[float]]:
+    """Where each neighbour of ``heard`` is expected next tick (one more step along its claim,
+    as the rule expects it), as a scan's [bearing, distance] from ``pose``: the predicted
+    obstacles a learner's look-ahead adds (``--intents-ahead``). Only the intents within reach
+    (``near``), so the same in both transports."""
+    x, y, h = pose
+    heading = (round(h * R2D / turn_deg) % directions_of(turn_deg)) * turn_deg  # (odometry: whole steps)
+    out = []
+    for it in heard:
+        dx, dy = 2.0 * it.nx - it.x - x, 2.0 * it.ny - it.y - y
+        out.append([bearing_deg(dx, dy, heading), math.sqrt(dx * dx + dy * dy)])
+    return out
 
 
 def next_position(x: float, y: float, heading: float, action: int, speed: float, turn_deg: float) -> tuple[float, float]:
@@ -240,25 +254,37 @@ class NegotiationBus:
                                               *self.rule)
         return n
 
-    def tick(self, t: int, ids, poses, actions, respawned, board: AdviceBoard | None = None) -> list[int]:
+    def hear(self, t: int, ids, poses, respawned) -> list[list[Intent]]:
+        """What each deciding agent of ``ids`` hears at tick ``t``: the intents of tick t - 1
+        within its reach, once its cells have stood a whole tick (as over Zenoh). Call it once a
+        tick, before ``tick`` (which calls it itself when not given what it returned)."""
+        previous = self.last if self.last_tick == t - 1 else []
+        out = []
+        for aid, pose, moved in zip(ids, poses, respawned):
+            if moved or aid not in self.since:
+                self.since[aid] = t
+            out.append(near([i for i in previous if i.id != aid], pose, self.radius, self.speed)
+                       if self.since[aid] <= t - 2 else [])
+        return out
+
+    def tick(self, t: int, ids, poses, actions, respawned, board: AdviceBoard | None = None,
+             heard: list | None = None) -> list[int]:
         """One tick: the applied actions of the deciding agents ``ids`` (poses: x, y, heading;
         ``respawned``: put back at their start since their last decision; ``board``: a
-        mediator's advice), each decided by ``fleet.agent.carry.decide``."""
+        mediator's advice; ``heard``: ``hear``'s, if it was called this tick), each decided by
+        ``fleet.agent.carry.decide``."""
 
-        previous = self.last if self.last_tick == t - 1 else []
+        if heard is None:
+            heard = self.hear(t, ids, poses, respawned)
         applied = []
         now: list[Intent] = []
         listeners: dict = {}
         for cells in self.listening.values():
             for c in cells:
                 listeners[c] = listeners.get(c, 0) + 1
-        for aid, pose, a, moved in zip(ids, poses, actions, respawned):
+        for aid, pose, a, near_it in zip(ids, poses, actions, heard):
             neg = self.negotiator(aid)
-            if moved or aid not in self.since:
-                self.since[aid] = t
-            heard = near([i for i in previous if i.id != aid], pose, self.radius, self.speed) \
-                if self.since[aid] <= t - 2 else []
-            a2 = decide(a, aid, t, board, self.wait_enabled, neg, pose, heard)
+            a2 = decide(a, aid, t, board, self.wait_enabled, neg, pose, near_it)
             applied.append(a2)
             it = neg.intent(t, pose, a2)
             now.append(it)

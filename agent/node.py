@@ -23,7 +23,7 @@ import zenoh
 
 from fleet.agent.carry import HostFeed, ScalarStepper, Slot
 from fleet.agent.learner import LEARNERS, build_learner, load_initial
-from fleet.agent.negotiation import AdviceBoard, Intent, cell_of, decide, listen_cells, near
+from fleet.agent.negotiation import AdviceBoard, Intent, cell_of, decide, listen_cells, near, predicted
 from fleet.agent.qtable import QTable
 from fleet.runtime import peak_rss_mb, quiet_gc
 from fleet.wire.errors import ConfigError, LearnerError, ProtocolError, QTableError
@@ -163,9 +163,15 @@ class LearnerNode:
             self.rejected += 1  # no goal reading: not a scan this cart's learner can read
             return
         self.last_tick = t
+        heard = self._heard(m, t) if self.neg is not None else None
         try:
+            extra = {}
             if self.reads_goal:
-                dec = slot.learner.step(m["b"], m["d"], m["o"] if self.second_sensor else None, goal=m["g"])
+                extra["goal"] = m["g"]
+            if heard is not None and self.config.intents_ahead:  # neighbours' intents into the look-ahead
+                extra["predicted"] = predicted(heard, m["p"], self.neg.turn_deg)
+            if extra:
+                dec = slot.learner.step(m["b"], m["d"], m["o"] if self.second_sensor else None, **extra)
             else:
                 dec = slot.learner.step(m["b"], m["d"], m["o"]) if self.second_sensor else slot.learner.step(m["b"], m["d"])
         except LearnerError as e:
@@ -176,12 +182,6 @@ class LearnerNode:
             self.act_pub.put(encode("act", t=t, a=a, r=dec.reward, s=dec.state))
             return
         pose, neg, cfg = m["p"], self.neg, self.config
-        if self.listen_since is None or m.get("f", 0) & FLAG_RESPAWNED:
-            self.listen_since = t  # listening where it is from this decision on
-        if self.listen_since <= t - 2:  # its cells were in place before tick t - 1 began
-            heard = near([i for i in self.book.of(t - 1) if i.id != slot.id], pose, neg.radius, neg.speed)
-        else:
-            heard = []
         a = decide(dec.action, slot.id, t, self.board, self.wait_enabled, neg, pose, heard)
         it = neg.intent(t, pose, a)
         cell = cell_of(it.x, it.y, cfg.cell_size)
@@ -198,6 +198,16 @@ class LearnerNode:
         # the cells for the next tick's intents, declared before the act (agent/negotiation.py)
         self._listen(listen_cells(pose, (it.nx, it.ny), neg.radius, neg.speed, cfg.cell_size))
         self.act_pub.put(encode("act", t=t, a=a, r=dec.reward, s=dec.state))
+
+    def _heard(self, m: dict, t: int) -> list:
+        """The neighbours' intents of tick t - 1 within reach, once this agent's cells have stood
+        a whole tick (agent/negotiation.py)."""
+        if self.listen_since is None or m.get("f", 0) & FLAG_RESPAWNED:
+            self.listen_since = t  # listening where it is from this decision on
+        if self.listen_since <= t - 2:  # its cells were in place before tick t - 1 began
+            return near([i for i in self.book.of(t - 1) if i.id != self.one.id], m["p"], self.neg.radius,
+                        self.neg.speed)
+        return []
 
     def _fail(self, e: LearnerError) -> None:
         """A learner failed: no more decisions; the process stops and says why (once)."""

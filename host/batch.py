@@ -121,7 +121,7 @@ def supports(config: LearnerConfig) -> bool:
     """Whether batch learners exist for ``config``: SARSA, either approach (cardinal with the
     paper's look-ahead and its 16 states). Other learners (plug-ins, Q-learning...), finer
     partitions and the second sensor are stepped one by one."""
-    return config.learner == "sarsa" and not config.goal and (
+    return config.learner == "sarsa" and not config.goal and not config.intents_ahead and (
         config.approach == "angle-distance" or (config.approach == "cardinal" and config.lookahead == "paper"
                                                 and config.partitions == 4 and config.levels == 2
                                                 and not config.second_sensor))

@@ -13,7 +13,7 @@ import threading
 import time
 
 from fleet.agent.learner import build_learner, load_initial
-from fleet.agent.negotiation import AdviceBoard, NegotiationBus, decide
+from fleet.agent.negotiation import AdviceBoard, NegotiationBus, decide, predicted
 from fleet.host.batch import stepper_of
 from fleet.mediator.jams import Mediator
 from fleet.monitor.metrics import Metrics
@@ -73,11 +73,16 @@ class InprocDriver:
 
     def deliver(self, sensing) -> float:
         ids = sensing.ids
+        extra, heard = self._goals(sensing), None
+        if self.bus is not None and self.spec.learner.intents_ahead:  # neighbours' intents into the look-ahead
+            heard = self.bus.hear(sensing.tick, ids, sensing.poses, sensing.respawned)
+            turn = self.spec.world.turn_deg
+            extra["predicted"] = [predicted(h, p, turn) for h, p in zip(heard, sensing.poses)]
         acts, rewards, _ = self.learners.step(ids, sensing.counts, sensing.flat_b, sensing.flat_d,
-                                              sensing.n_obstacles, **self._goals(sensing))
+                                              sensing.n_obstacles, **extra)
         board = self.board if self.board is not None and self.board.advice is not None else None
         if self.bus is not None:
-            acts = self.bus.tick(sensing.tick, ids, sensing.poses, acts, sensing.respawned, board)
+            acts = self.bus.tick(sensing.tick, ids, sensing.poses, acts, sensing.respawned, board, heard)
         elif board is not None:
             t, wait = sensing.tick, self.spec.world.wait_enabled
             poses = sensing.poses or [None] * len(ids)  # (with odometry: a steered agent turns toward its heading)

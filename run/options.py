@@ -53,6 +53,9 @@ SPEC = (
     Option("--negotiate", bool, help="Agent-to-agent negotiation over Zenoh (agent/negotiation.py): each agent "
                                      "publishes its intent on its spatial cell's key and gives way to a neighbour "
                                      "of lower id in its path; the world sends each agent its odometry."),
+    Option("--intents-ahead", bool, help="Negotiation: each learner's look-ahead adds where its neighbours are "
+                                         "expected next tick (from their intents) as obstacles, so that it learns "
+                                         "from them (the state does not change)."),
     Option("--mediator", bool, help="A mediator process with the overview (fleet mediator): it watches the world's "
                                     "snapshots and tells the agents of a jam which one goes and which wait; the "
                                     "agents listen to it."),
@@ -142,7 +145,7 @@ PANELS = {
                      "--partitions", "--levels", "--few-max", "--qtables", "--checkpoint-every", "--goal",
                      "--shaping"), "Learner"),
     **dict.fromkeys(("--negotiate", "--claim-radius", "--cell-size", "--yield-by", "--priority", "--rotate-ticks",
-                     "--mediator", "--mediation"), "Coordination"),
+                     "--intents-ahead", "--mediator", "--mediation"), "Coordination"),
     **dict.fromkeys(("--transport", "--clock", "--duration", "--run", "--listen", "--agent-timeout", "--restart",
                      "--agents-per-process", "--batch", "--monitor-nice", "--zenoh-config", "--join-timeout",
                      "--config"),
@@ -190,7 +193,8 @@ def spec_of(v: dict, transport: str = "zenoh"):
                             second_sensor=v["second_sensor"], negotiate=v["negotiate"],
                             claim_radius=v["claim_radius"], cell_size=v["cell_size"], mediated=v["mediator"],
                             yield_by=v["yield_by"], priority=v["priority"], rotate_ticks=v["rotate_ticks"],
-                            mediation=v["mediation"], goal=v["goal"], shaping=v["shaping"])
+                            mediation=v["mediation"], goal=v["goal"], shaping=v["shaping"],
+                            intents_ahead=v["intents_ahead"])
     if reads_goal(learner) and not world.scenario:
         raise ConfigError(f"{'--goal' if learner.goal else '--learner ' + learner.learner} needs a --scenario with "
                           "stations (the goal is a bag's pickup or dropoff)")

@@ -194,6 +194,19 @@ def atan2_deg(y: float, x: float) -> float:
     return -r if y < 0.0 else r
 
 
+def bearing_deg(dx: float, dy: float, heading_deg: float) -> float:
+    """The bearing of (dx, dy) from a body heading ``heading_deg`` (degrees, in [0, 360)), in
+    [0, 360), clockwise as a scan's (atan2 less the heading, wrapped; 0 on the point itself)."""
+    if dx == 0.0 and dy == 0.0:
+        return 0.0
+    b = atan2_deg(dy, dx) - heading_deg   # in (-540, 180]
+    if b < 0.0:
+        b += 360.0
+    if b < 0.0:
+        b += 360.0
+    return 0.0 if b >= 360.0 else b
+
+
 _DEG_COS, _DEG_SIN = _degree_table()
 _ATAN = _atan_table()
 

@@ -36,7 +36,8 @@ DEFAULTS = {"approach": "angle-distance", "exploration": 0.038, "alpha": 1.0, "g
             "wait_enabled": True, "angle_bins": 25, "distance_bins": 20, "ties": "keep-going", "learner": "sarsa",
             "partitions": 4, "levels": 2, "few_max": FEW_MAX, "second_sensor": False, "negotiate": False,
             "claim_radius": 20.0, "cell_size": 100.0, "mediated": False, "yield_by": "wait", "priority": "id",
-            "rotate_ticks": 125, "mediation": "wait", "goal": False, "shaping": 1.0}
+            "rotate_ticks": 125, "mediation": "wait", "goal": False, "shaping": 1.0,
+            "intents_ahead": False}
 #: A goal-directed learner's goal sectors (fleet.agent.goals.GOAL_SECTORS, repeated: this module
 #: stands alone): its states are the approach's times these.
 GOAL_SECTORS = 8
@@ -90,7 +91,7 @@ class LearnerConfig:
     __slots__ = ("approach", "exploration", "alpha", "gamma", "lookahead", "wait_enabled",
                  "angle_bins", "distance_bins", "ties", "learner", "partitions", "levels", "few_max",
                  "second_sensor", "negotiate", "claim_radius", "cell_size", "mediated", "yield_by", "priority",
-                 "rotate_ticks", "mediation", "goal", "shaping")
+                 "rotate_ticks", "mediation", "goal", "shaping", "intents_ahead")
 
     def __init__(self, approach: str = DEFAULTS["approach"], exploration: float = DEFAULTS["exploration"],
                  alpha: float = DEFAULTS["alpha"], gamma: float = DEFAULTS["gamma"],
@@ -103,7 +104,8 @@ class LearnerConfig:
                  cell_size: float = DEFAULTS["cell_size"], mediated: bool = DEFAULTS["mediated"],
                  yield_by: str = DEFAULTS["yield_by"], priority: str = DEFAULTS["priority"],
                  rotate_ticks: int = DEFAULTS["rotate_ticks"], mediation: str = DEFAULTS["mediation"],
-                 goal: bool = DEFAULTS["goal"], shaping: float = DEFAULTS["shaping"]) -> None:
+                 goal: bool = DEFAULTS["goal"], shaping: float = DEFAULTS["shaping"],
+                 intents_ahead: bool = DEFAULTS["intents_ahead"]) -> None:
         self.approach = approach          # "angle-distance" or "cardinal"
         self.exploration = exploration    # r of Algorithm 1
         self.alpha = alpha
@@ -128,6 +130,7 @@ class LearnerConfig:
         self.mediation = mediation        # mediated: the mediator makes a jam wait, or steers it
         self.goal = goal                  # goal-directed (a scenario's carts): states x goal sectors
         self.shaping = shaping            # goal-directed: the weight of the potential-based shaping
+        self.intents_ahead = intents_ahead  # negotiation: neighbours' intents as predicted obstacles
         for name, lo, hi in (("exploration", 0.0, 1.0), ("alpha", 0.0, 1.0), ("gamma", 0.0, 1.0)):
             v = getattr(self, name)
             if not isinstance(v, (int, float)) or isinstance(v, bool) or not math.isfinite(v) or not (lo <= v <= hi):
@@ -146,7 +149,7 @@ class LearnerConfig:
                 raise ConfigError(f"{name} must be an integer in {lo}-{hi}, got {v!r}")
         if levels not in LEVELS or isinstance(levels, bool):
             raise ConfigError(f"levels must be 2 (presence) or 3 (none, a few, many), got {levels!r}")
-        for name in ("second_sensor", "negotiate", "mediated", "goal"):
+        for name in ("second_sensor", "negotiate", "mediated", "goal", "intents_ahead"):
             if not isinstance(getattr(self, name), bool):
                 raise ConfigError(f"{name} must be true or false, got {getattr(self, name)!r}")
         for name, lo, hi in (("claim_radius", 0.0, 1000.0), ("cell_size", 1.0, 100_000.0)):
@@ -164,6 +167,8 @@ class LearnerConfig:
             raise ConfigError(f"shaping must be a number in [0, 1000], got {shaping!r}")
         if mediation not in MEDIATIONS:
             raise ConfigError(f"mediation must be one of {', '.join(MEDIATIONS)}, got {mediation!r}")
+        if intents_ahead and not negotiate:
+            raise ConfigError("intents_ahead reads negotiation's intents: give --negotiate")
         if mediation != "wait" and not mediated:
             raise ConfigError(f"mediation {mediation} is the mediator's: give --mediator")
         if approach != "cardinal" and (partitions != 4 or levels != 2 or second_sensor):

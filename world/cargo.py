@@ -20,23 +20,10 @@ import math
 import struct
 from collections import deque
 
-from fleet.wire.arith import atan2_deg
+from fleet.wire.arith import bearing_deg
 from fleet.wire.scenario import Scenario
 from fleet.world.lanes import Guide, Lanes
 from fleet.world.tasks import Bag, Dispatch
-
-
-def relative_bearing(dx: float, dy: float, heading_deg: float) -> float:
-    """The bearing of (dx, dy) from an agent heading ``heading_deg``, in [0, 360): the scan's
-    convention (world/sensing.py: atan2 less the heading, wrapped; 0 on the point itself)."""
-    if dx == 0.0 and dy == 0.0:
-        return 0.0
-    b = atan2_deg(dy, dx) - heading_deg   # in (-540, 180]
-    if b < 0.0:
-        b += 360.0
-    if b < 0.0:
-        b += 360.0
-    return 0.0 if b >= 360.0 else b
 
 
 class Cargo:
@@ -66,7 +53,7 @@ class Cargo:
         for aid, (x, y), h in zip(ids, xy.tolist(), heading_deg.tolist()):
             wx, wy = way(aid, x, y, goal(aid), tick)
             dx, dy = wx - x, wy - y
-            out.append([relative_bearing(dx, dy, h), math.sqrt(dx * dx + dy * dy)])
+            out.append([bearing_deg(dx, dy, h), math.sqrt(dx * dx + dy * dy)])
         return out
 
     def digest_bytes(self) -> bytes:

@@ -2,6 +2,7 @@
 
 import math
 
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -167,3 +168,43 @@ def test_the_book_keeps_only_a_window_of_ticks_and_a_bounded_number_each():
     assert kept == PER_TICK and len(book.by_tick[105]) == PER_TICK
     assert book.add(Intent(7, 105, 5.0, 0.0, 1.0, 0.0))          # an id already there: replaced, not refused
     assert sum(len(v) for v in book.by_tick.values()) <= 15 * PER_TICK
+
+
+def test_predicted_obstacles_are_where_the_rule_expects_each_neighbour_as_a_scan_sees_it():
+    from fleet.agent.negotiation import predicted
+
+    pose = (100.0, 100.0, math.radians(90))            # heading down (+y): 9 turn steps of 10 degrees
+    heard = [coming(2, 100.0, 120.0, 0.0)._replace(ny=119.0)]  # 20 px ahead, coming up 1 px a tick
+    (b, d), = predicted(heard, pose, 10.0)
+    assert d == 18.0 and b == 0.0                       # expected at 118: straight ahead, 18 px
+    (b, d), = predicted([coming(3, 110.0, 100.0, 0.0)], pose, 10.0)
+    assert d == 10.0 and b == pytest.approx(270.0)      # standing to my left (+x when heading +y)
+    assert predicted([], pose, 10.0) == []
+
+
+def test_a_learner_s_look_ahead_counts_predicted_obstacles_its_state_does_not():
+    from fleet.agent.learner import build_learner
+    from fleet.wire.learner_config import LearnerConfig
+
+    world = {"speed": 1.0, "turn_deg": 10.0, "seed": 3, "sensor_range": 100.0}
+    for approach in ("angle-distance", "cardinal"):
+        cfg = LearnerConfig(approach=approach, negotiate=True, intents_ahead=True, exploration=0.0)
+        a, b = build_learner(world, cfg, 0), build_learner(world, cfg, 0)
+        da = a.step([180.0], [60.0])                                 # something behind, far
+        db = b.step([180.0], [60.0], predicted=[[0.0, 11.0]])       # and a neighbour expected 11 px ahead
+        assert da.state == db.state and da.action == db.action       # the state is the scan's alone
+        assert db.reward < da.reward                                 # the look-ahead saw it coming
+        assert b.step([180.0], [60.0], predicted=[]) == a.step([180.0], [60.0])  # nothing predicted: as before
+
+
+def test_hearing_first_then_ticking_is_the_bus_s_own_tick():
+    def run(split: bool):
+        bus = NegotiationBus(1.0, 10.0)
+        out = []
+        poses = [(100.0 + k, 100.0, 0.0) for k in range(3)]
+        for t in range(6):
+            ids, acts, moved = [0, 1, 2], [KEEP_GOING] * 3, [False] * 3
+            heard = bus.hear(t, ids, poses, moved) if split else None
+            out.append(bus.tick(t, ids, poses, acts, moved, None, heard))
+        return out, bus.yields
+    assert run(True) == run(False) and run(True)[1] > 0

@@ -75,6 +75,7 @@ CASES = [
     (RUN + ["--dashboard-token", "short"], "at least 16"),
     (RUN + ["--monitor-nice", "20"], "--monitor-nice must be in 0-19"),
     (RUN + ["--goal"], "--goal needs a --scenario with stations"),
+    (RUN + ["--intents-ahead"], "intents_ahead reads negotiation's intents: give --negotiate"),
     (RUN + ["--learner", "reactive"], "--learner reactive needs a --scenario with stations"),
     (RUN + ["--shaping", "nan"], "shaping must be a number in [0, 1000]"),
     (RUN + ["--negotiate", "--rotate-ticks", "0"], "rotate_ticks must be an integer in 1-1000000, got 0"),

@@ -48,6 +48,15 @@ def test_yielding_by_turning_with_a_rotating_priority_is_the_same_rule_over_zeno
     assert waiting["digest"] != i["digest"]  # (turning is another rule)
 
 
+def test_intents_in_the_look_ahead_are_the_same_over_zenoh_as_in_process(tmp_path, run_id):
+    rule = ("--yield-by", "turn", "--intents-ahead", "--approach", "cardinal")
+    z = run(*rule, "--run", run_id, "--no-dashboard", "--out", str(tmp_path / "z"))
+    i = run(*rule, "--transport", "inproc", "--out", str(tmp_path / "i"))
+    assert z["digest"] == i["digest"] and z["agent_collisions"] == i["agent_collisions"]
+    blind = run("--yield-by", "turn", "--approach", "cardinal", "--transport", "inproc", "--out", str(tmp_path / "b"))
+    assert blind["digest"] != i["digest"]  # (the learners learnt from the intents)
+
+
 def test_forged_intents_are_dropped_and_counted(tmp_path, run_id):
     from fleet.wire.messages import encode
     from fleet.wire.transport import free_port, make_config, open_session

@@ -8,9 +8,9 @@ import pytest
 
 from fleet.agent.encoders import Motion
 from fleet.agent.goals import ReactiveController, goal_after
+from fleet.wire.arith import bearing_deg as relative_bearing
 from fleet.wire.scenario import load_scenario
 from fleet.wire.world_config import WorldConfig
-from fleet.world.cargo import relative_bearing
 from fleet.world.sim import World
 
 
