@@ -140,12 +140,15 @@ DESIGNS = {
 #: ...and what coordinates them: name -> (the world's settings, the learner's). ``negotiation``
 #: and ``mediator`` stop agents (a yield is a Wait; the mediator makes all but one of a jam
 #: wait); ``turn``, ``turn rotating`` and ``steer`` keep them moving (a yield is a turn away, with
-#: the lower id or a rotating rank first; the mediator heads a jam's agents toward free space).
+#: the lower id or a rotating rank first; the mediator heads a jam's agents toward free space);
+#: ``intents`` is ``turn`` with the neighbours' intents in the learner's look-ahead (it learns
+#: from them).
 COORDINATION = {
     "alone": ({}, {}),
     "negotiation": ({"odometry": True}, {"negotiate": True}),
     "turn": ({"odometry": True}, {"negotiate": True, "yield_by": "turn"}),
     "turn rotating": ({"odometry": True}, {"negotiate": True, "yield_by": "turn", "priority": "rotating"}),
+    "intents": ({"odometry": True}, {"negotiate": True, "yield_by": "turn", "intents_ahead": True}),
     "mediator": ({}, {"mediated": True}),
     "steer": ({"odometry": True}, {"mediated": True, "mediation": "steer"}),
 }

@@ -10,7 +10,7 @@ and ``agent_collisions``): coordination can remove only the second kind, so its 
 Learners (``DESIGNS``): the paper's two approaches, the cardinal approach with 8 partitions
 (256 states) and with 3 levels (81 states). Coordination (``COORDINATION``): none; negotiation
 whose yield is a Wait; negotiation whose yield is a turn away, with the lower id first or with a
-rank that rotates every second; the mediator that makes all but one of a jam wait; the
+rank that rotates every second, or with the neighbours' intents in the learner's look-ahead; the mediator that makes all but one of a jam wait; the
 mediator that steers a jam's agents toward free space. Every pair at 23.4% of the area, the
 learners alone at the others; and the random policy. In process: negotiation and the mediator
 are the same rules as over Zenoh (``NegotiationBus``, the mediator's ``Mediator`` on the
@@ -209,7 +209,9 @@ def write_report(out: Path, fig: dict, plots: list[str]) -> None:
              "256 states), `cardinal-81` (3 levels per partition, none / a few (1-2) / many: 81 states). "
              "Coordination: `alone`; `negotiation` (agent to agent, the lower id first, the yield a Wait); `turn` "
              "(the yield a turn away from the neighbour's path: the agent keeps moving); `turn rotating` (the same, "
-             "first by a rank drawn afresh every second, so nobody gives way for ever); `mediator` (in a jam one "
+             "first by a rank drawn afresh every second, so nobody gives way for ever); `intents` (`turn`, and the "
+             "neighbours' intents in the learner's look-ahead as predicted obstacles, so that it learns from them); "
+             "`mediator` (in a jam one "
              "agent goes, the others wait); `steer` (the mediator heads every agent of a jam straight out of it). "
              "Every pair at 23.4%, the learners alone at the other areas; and the `random` policy.", "",
              "Messages per agent-tick count intents sent and heard and each agent's copy of the mediator's "

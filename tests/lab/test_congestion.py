@@ -14,7 +14,7 @@ from fleet.wire.world_config import WorldConfig
 def test_every_design_with_every_coordination_at_the_goal_s_area_and_the_learners_alone_elsewhere():
     conds = conditions()
     full = len(DESIGNS) * len(COORDINATION) + 1
-    assert len(conds) == full + len(CEILING_ONLY) * (len(DESIGNS) + 1) == 35
+    assert len(conds) == full + len(CEILING_ONLY) * (len(DESIGNS) + 1) == 39
     assert [c.name for c in experiment_conditions("congestion")] == [c.name for c in conds]
     for c in conds:
         spec = RunSpec(world=WorldConfig(**c.world, seed=1), learner=LearnerConfig(**c.learner))  # valid together
@@ -27,6 +27,7 @@ def test_every_design_with_every_coordination_at_the_goal_s_area_and_the_learner
     assert (turn["yield_by"], turn["priority"]) == ("turn", "rotating")
     assert by["23.4 angle-distance steer"].learner["mediation"] == "steer" and by["23.4 angle-distance steer"].world[
         "odometry"]
+    assert by["23.4 cardinal intents"].learner["intents_ahead"] and by["23.4 cardinal intents"].world["odometry"]
     assert "55 cardinal turn" not in by and "55 cardinal alone" in by and "100 random" in by
     assert (by["23.4 random"].world["width"], by["23.4 random"].world["height"]) == (584.0, 361.0)
     assert {pct for pct, _, _ in AREAS} == {"100", "55", "23.4"}
