@@ -18,12 +18,11 @@ from __future__ import annotations
 import hashlib
 import math
 import struct
-from collections import deque
 
 from fleet.wire.arith import bearing_deg
 from fleet.wire.scenario import Scenario
 from fleet.world.lanes import Guide, Lanes
-from fleet.world.tasks import Bag, Dispatch
+from fleet.world.tasks import Dispatch
 
 
 class Cargo:
@@ -41,7 +40,7 @@ class Cargo:
 
     def drop_cart(self, cart: int) -> None:
         self.dispatch.drop_cart(cart)
-        self.guide._state.pop(cart, None)
+        self.guide.forget(cart)
 
     def step(self, tick: int, ids: list[int], xy) -> object:
         """The dispatch's tick on the carts' positions (``xy``: rows of x, y in ``ids``' order)."""
@@ -70,42 +69,16 @@ class Cargo:
 
     def to_state(self) -> dict:
         """Everything a restarted world needs to go on with the same bags (plain data)."""
-        d, g = self.dispatch, self.guide
-        return {"bags": [[b.id, b.pickup, b.dropoff, b.arrived, b.cart, b.awarded, b.loaded, b.delivered,
-                          b.reassigned] for b in d.bags],
-                "queue": {k: list(q) for k, q in d.queue.items()},
-                "task": [[c, t, d.bag_of.get(c)] for c, t in sorted(d.task.items())],
-                "busy": d.busy_ticks, "carts": d.cart_ticks, "rng": _rng_state(d.rng),
-                "routes": [[c, *st] for c, st in sorted(g._state.items())], "reroutes": g.reroutes}
+        return {"dispatch": self.dispatch.to_state(), "guide": self.guide.to_state()}
 
     def restore(self, st: dict) -> None:
-        """Go on from ``to_state``'s output (ValueError, KeyError or TypeError if it does not fit)."""
-        d, g = self.dispatch, self.guide
-        d.bags = [Bag(int(i), str(p), str(q), int(a), *(None if v is None else int(v) for v in rest[:4]),
-                      int(rest[4])) for i, p, q, a, *rest in st["bags"]]
-        if any(b.id != k or b.pickup not in d.queue or b.dropoff not in d.where for k, b in enumerate(d.bags)):
-            raise ValueError("bags that do not fit this scenario")
-        d.queue = {k: deque(int(b) for b in st["queue"].get(k, ())) for k in d.queue}
-        d.task = {int(c): int(t) for c, t, _ in st["task"]}
-        d.bag_of = {int(c): None if b is None else int(b) for c, _, b in st["task"]}
-        d.busy_ticks, d.cart_ticks = int(st["busy"]), int(st["carts"])
-        _set_rng_state(d.rng, st["rng"])
-        g._state = {int(c): [str(goal), [str(n) for n in route], int(i), int(t)]
-                    for c, goal, route, i, t in st["routes"]}
-        g.reroutes = int(st["reroutes"])
+        """Go on from ``to_state``'s output (ValueError if it does not fit)."""
+        if not isinstance(st, dict) or not isinstance(st.get("dispatch"), dict) or not isinstance(st.get("guide"), dict):
+            raise ValueError("not the bags of a world checkpoint")
+        self.dispatch.restore(st["dispatch"])
+        self.guide.restore(st["guide"])
 
     def figures(self, ticks: int) -> dict:
         """The summary's ``bags``: the dispatch's figures and the route server's re-routes."""
         return {**self.dispatch.figures(ticks, self.tick_rate), "reroutes": self.guide.reroutes}
 
-
-def _rng_state(rng) -> list:
-    """A numpy PCG64 generator's state as msgpack can carry it (its 128-bit words as text)."""
-    s = rng.bit_generator.state
-    return [str(s["state"]["state"]), str(s["state"]["inc"]), int(s["has_uint32"]), int(s["uinteger"])]
-
-
-def _set_rng_state(rng, v: list) -> None:
-    state, inc, has, u = v
-    rng.bit_generator.state = {"bit_generator": "PCG64", "state": {"state": int(state), "inc": int(inc)},
-                               "has_uint32": int(has), "uinteger": int(u)}

@@ -261,6 +261,25 @@ class Guide:
         self._state: dict[int, list] = {}  # cart -> [goal, route, index, tick of the last progress]
         self.reroutes = 0
 
+    def forget(self, cart: int) -> None:
+        """Cart ``cart`` has left the fleet: its route goes."""
+        self._state.pop(cart, None)
+
+    def to_state(self) -> dict:
+        return {"routes": [[c, *st] for c, st in sorted(self._state.items())], "reroutes": self.reroutes}
+
+    def restore(self, st: dict) -> None:
+        """Go on from ``to_state``'s output; ValueError if it does not fit these lanes."""
+        try:
+            routes = {int(c): [str(goal), [str(n) for n in route], int(i), int(t)]
+                      for c, goal, route, i, t in st["routes"]}
+            reroutes = int(st["reroutes"])
+        except (KeyError, TypeError, ValueError, AttributeError) as e:
+            raise ValueError(f"not the routes of a world checkpoint: {type(e).__name__}") from None
+        if any(not 0 <= i < len(r) or any(n not in self.lanes.nodes for n in r) for _, r, i, _ in routes.values()):
+            raise ValueError("routes over places these lanes do not have")
+        self._state, self.reroutes = routes, reroutes
+
     def waypoint(self, cart: int, x: float, y: float, goal: str, tick: int) -> tuple[float, float]:
         st = self._state.get(cart)
         if st is None or st[0] != goal:

@@ -184,6 +184,40 @@ class Dispatch:
             self.task[best], self.bag_of[best] = TO_PICKUP, b
             ev.awarded.append((b, best))
 
+    # ------------------------------------------------------------------ checkpoints
+    def to_state(self) -> dict:
+        """Every bag, queue and task, the counters and the arrivals' stream, as plain data."""
+        s = self.rng.bit_generator.state
+        return {"bags": [[b.id, b.pickup, b.dropoff, b.arrived, b.cart, b.awarded, b.loaded, b.delivered,
+                          b.reassigned] for b in self.bags],
+                "queue": {k: list(q) for k, q in self.queue.items()},
+                "task": [[c, t, self.bag_of.get(c)] for c, t in sorted(self.task.items())],
+                "busy": self.busy_ticks, "carts": self.cart_ticks,
+                # (the generator's 128-bit words as text: msgpack carries 64 bits at most)
+                "rng": [str(s["state"]["state"]), str(s["state"]["inc"]), int(s["has_uint32"]), int(s["uinteger"])]}
+
+    def restore(self, st: dict) -> None:
+        """Go on from ``to_state``'s output; ValueError if it does not fit this scenario."""
+        try:
+            bags = [Bag(int(i), str(p), str(q), int(a), *(None if v is None else int(v) for v in rest[:4]),
+                        int(rest[4])) for i, p, q, a, *rest in st["bags"]]
+            if any(b.id != k or b.pickup not in self.queue or b.dropoff not in self.where for k, b in enumerate(bags)):
+                raise ValueError("bags that do not fit this scenario")
+            queue = {k: deque(int(b) for b in st["queue"].get(k, ())) for k in self.queue}
+            if any(not 0 <= b < len(bags) for q in queue.values() for b in q):
+                raise ValueError("a queue of bags that are not there")
+            task = {int(c): int(t) for c, t, _ in st["task"]}
+            bag_of = {int(c): None if b is None else int(b) for c, _, b in st["task"]}
+            state, inc, has, u = st["rng"]
+            rng = {"bit_generator": "PCG64", "state": {"state": int(state), "inc": int(inc)},
+                   "has_uint32": int(has), "uinteger": int(u)}
+            busy, carts = int(st["busy"]), int(st["carts"])
+        except (KeyError, TypeError, IndexError, AttributeError) as e:
+            raise ValueError(f"not the bags of a world checkpoint: {type(e).__name__}") from None
+        self.rng.bit_generator.state = rng
+        self.bags, self.queue, self.task, self.bag_of = bags, queue, task, bag_of
+        self.busy_ticks, self.cart_ticks = busy, carts
+
     # ------------------------------------------------------------------ measures
     def waiting(self) -> int:
         """Bags that have appeared and are not yet on a cart."""

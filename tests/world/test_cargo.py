@@ -105,3 +105,21 @@ def test_a_world_without_stations_has_no_bags_and_no_goal_readings():
     cfg = WorldConfig(width=sc.width, height=sc.height, n_obstacles=0, walls=sc.walls, depot=sc.depot,
                       scenario=sc.to_json(), n_agents=2)
     assert WorldConfig.from_dict(msgpack.unpackb(msgpack.packb(cfg.to_dict()), raw=False)) == cfg
+
+
+@pytest.mark.parametrize("spoil", [
+    lambda st: st["cargo"].pop("dispatch"),
+    lambda st: st["cargo"]["dispatch"]["bags"].append([99, "nowhere", "dropoff-1", 0, None, None, None, None, 0]),
+    lambda st: st["cargo"]["dispatch"].__setitem__("rng", ["x"]),
+    lambda st: st["cargo"]["guide"]["routes"].append([0, "depot", ["no-such-node"], 0, 0]),
+    lambda st: st["cargo"]["dispatch"]["queue"].__setitem__("pickup-1", [12345]),
+])
+def test_a_checkpoint_whose_bags_do_not_fit_is_refused_in_one_line(spoil):
+    from fleet.wire.errors import ConfigError
+
+    w = scenario_world()
+    drive(w, 2000)
+    st = msgpack.unpackb(msgpack.packb(w.to_state()), raw=False, strict_map_key=False)
+    spoil(st)
+    with pytest.raises(ConfigError, match="not a world checkpoint"):
+        World.from_state(w.config, st)
