@@ -80,6 +80,8 @@ class DashboardView:
             obs = snap["obstacles"]
             f["world"] = {"tick": snap["tick"], "size": snap["size"], "agents": snap["agents"],
                           "paused": bool(snap.get("paused"))}
+            if "cargo" in snap:
+                f["world"]["cargo"] = snap["cargo"]
             f["trails"] = {str(a): list(t) for a, t in self.trails.items()}
             f["obstacles"] = obs
             f["obstacles_version"] = [len(obs["id"]), obs["id"][-1] if obs["id"] else -1, *snap["size"]]
@@ -137,3 +139,30 @@ def check_snapshot(snap: dict) -> None:
         raise ValueError("bad colour")
     if not all(isinstance(v, (int, float)) and math.isfinite(v) for v in (*agents["heading"], *obs["r"])):
         raise ValueError("bad number")
+    if "cargo" in snap:
+        check_cargo(snap["cargo"], len(agents["id"]))
+
+
+def check_cargo(c: dict, n_agents: int) -> None:
+    """ValueError unless a snapshot's ``cargo`` is what a world sends (fleet.world.cargo.view):
+    stations with names as a scenario gives them (1-64 printable characters; the page draws
+    them on its canvas, never into HTML), roles, finite places and radii, waiting counts;
+    a task per agent; counts of bags."""
+    st = c["stations"]
+    lists = [st[k] for k in ("name", "role", "xy", "r", "waiting")]
+    if not all(isinstance(v, list) for v in lists) or len({len(v) for v in lists}) != 1 or len(st["name"]) > 4096:
+        raise ValueError("bad stations")
+    if not all(isinstance(n, str) and 0 < len(n) <= 64 and n.isprintable() for n in st["name"]) \
+            or not all(r in ("pickup", "dropoff") for r in st["role"]):
+        raise ValueError("bad station")
+    for xy in st["xy"]:
+        if not isinstance(xy, list) or len(xy) != 2 or not all(isinstance(v, (int, float)) and math.isfinite(v) for v in xy):
+            raise ValueError("bad station position")
+    if not all(isinstance(v, (int, float)) and math.isfinite(v) and v > 0 for v in st["r"]) \
+            or not all(type(v) is int and v >= 0 for v in st["waiting"]):
+        raise ValueError("bad station figure")
+    if not isinstance(c["task"], list) or len(c["task"]) != n_agents or not all(t in (0, 1, 2) and type(t) is int
+                                                                              for t in c["task"]):
+        raise ValueError("bad tasks")
+    if not all(type(c[k]) is int and c[k] >= 0 for k in ("bags", "delivered")):
+        raise ValueError("bad bag counts")

@@ -389,7 +389,7 @@ SCHEMAS: dict[str, dict[str, tuple[Callable[[Any], bool], bool]]] = {
                 "lost": (_ids, False)},
     # world -> viewers
     "snapshot": {"tick": (_nonneg_int, True), "size": (_nums, True), "obstacles": (_map, True),
-                 "agents": (_map, True)},
+                 "agents": (_map, True), "cargo": (_map, False)},
     # agent qtable reply (for viewers)
     "qtable": {"approach": (_str, True), "states": (_states, True), "q": (_nums, True),
                "visits": (lambda v: _int_list(v, 0, 2**62 - 1, MAX_STATES), True)},

@@ -78,6 +78,18 @@ class Cargo:
         self.dispatch.restore(st["dispatch"])
         self.guide.restore(st["guide"])
 
+    def view(self, ids: list[int]) -> dict:
+        """What a viewer draws of the bags (the snapshot's ``cargo``): each station with its bags
+        waiting, each cart's task (0 idle, 1 to a pickup, 2 loaded) in ``ids``' order, and the
+        bags so far."""
+        d = self.dispatch
+        st = self.scenario.stations
+        return {"stations": {"name": [s.name for s in st], "role": [s.role for s in st],
+                             "xy": [[s.x, s.y] for s in st], "r": [s.radius for s in st],
+                             "waiting": [len(d.queue[s.name]) if s.name in d.queue else 0 for s in st]},
+                "task": [d.task.get(a, 0) for a in ids], "bags": len(d.bags),
+                "delivered": sum(1 for b in d.bags if b.delivered is not None)}  # portable: integers
+
     def figures(self, ticks: int) -> dict:
         """The summary's ``bags``: the dispatch's figures and the route server's re-routes."""
         return {**self.dispatch.figures(ticks, self.tick_rate), "reroutes": self.guide.reroutes}

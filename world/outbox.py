@@ -64,6 +64,8 @@ def snapshot_message(world, last_decision: dict, misses: dict | None = None, pau
     pk = msgpack.Packer(use_bin_type=True)
     fields = {"tick": snap["tick"], "size": snap["size"], "agents": snap["agents"], "paused": paused,
               "v": SCHEMA_VERSION, "k": "snapshot"}
+    if "cargo" in snap:  # (a scenario's stations and bags)
+        fields["cargo"] = snap["cargo"]
     out = [pk.pack_map_header(len(fields) + 1), pk.pack("obstacles"), cached[1]]
     for k, v in fields.items():
         out += [pk.pack(k), pk.pack(v)]

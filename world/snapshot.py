@@ -32,7 +32,7 @@ class Snapshots:
                 "r": self.obs_r.tolist(),
                 "border": self.obs_border.tolist(),
             }
-        return {
+        snap = {
             "tick": self.tick,
             "size": [self.width, self.height],
             "obstacles": self._snap_obstacles,
@@ -45,6 +45,9 @@ class Snapshots:
                 "colliding": self.colliding.tolist(),
             },
         }
+        if self.cargo is not None:  # a scenario's stations, bags and carts' tasks (fleet.world.cargo)
+            snap["cargo"] = self.cargo.view(self.ids)
+        return snap
 
     def _colours(self) -> list[str]:
         """Each agent's colour, in slot order (kept while the agents stay the same)."""

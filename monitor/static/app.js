@@ -84,6 +84,8 @@ function onFrame(m) {
   window.fleet.obstacles = state.obstacles ? state.obstacles.id.length : 0;
   window.fleet.chartPoints = state.chart.length;
   window.fleet.positions = state.world ? state.world.agents.xy : [];
+  window.fleet.stations = state.world && state.world.cargo ? state.world.cargo.stations.name.length : 0;
+  window.fleet.delivered = state.world && state.world.cargo ? state.world.cargo.delivered : null;
   window.fleet.status = state.status;
   if (m.replay) onTimeline(m.replay);
   drawFigures(); drawWorld(); drawCharts(); drawTable();
@@ -106,6 +108,11 @@ function drawFigures() {
              ["obstacles", s.obstacles], ["collisions", s.collisions], ["leaves", s.leaves],
              ["coll./px", (s.collisions_per_distance || 0).toFixed(4)], ["deadline misses", s.deadline_misses],
              ["rejected", s.rejected_messages]];
+  if (w && w.cargo) {  // a scenario's throughput so far
+    const hours = (s.sim_seconds || 0) / 3600;
+    f.push(["bags delivered", `${w.cargo.delivered} of ${w.cargo.bags}`],
+           ["per hour", hours > 0 ? Math.round(w.cargo.delivered / hours) : 0]);
+  }
   $("figures").replaceChildren(...f.map(([k, v]) => {
     const span = el("span", `${k} `);
     span.append(el("b", v ?? "…"));
@@ -129,6 +136,19 @@ function drawWorld() {
       g.beginPath(); g.arc(o.xy[i][0], o.xy[i][1], o.r[i], 0, 2 * Math.PI); g.fill();
     }
   }
+  const cargo = w.cargo;
+  if (cargo) {  // a scenario's stations (pickups green, dropoffs orange) and the bags waiting at each
+    const st = cargo.stations;
+    g.font = "10px sans-serif";
+    for (let i = 0; i < st.name.length; i++) {
+      const [x, y] = st.xy[i], r = st.r[i];
+      g.fillStyle = st.role[i] === "pickup" ? "rgba(45,164,78,0.25)" : "rgba(219,109,40,0.25)";
+      g.strokeStyle = st.role[i] === "pickup" ? "#2da44e" : "#db6d28"; g.lineWidth = 1.5;
+      g.beginPath(); g.rect(x - r, y - r, 2 * r, 2 * r); g.fill(); g.stroke();
+      g.fillStyle = "#333";
+      g.fillText(st.waiting[i] ? `${st.name[i]} · ${st.waiting[i]} waiting` : st.name[i], x - r, y - r - 3);
+    }
+  }
   const a = w.agents, labels = $("labels").checked, placed = [];
   if ($("showtrails").checked) {
     for (let i = 0; i < a.id.length; i++) {
@@ -148,6 +168,12 @@ function drawWorld() {
     g.save(); g.translate(x, y); g.rotate(h);
     g.fillStyle = a.colour[i]; g.fillRect(-5, -5, 10, 10);
     if (a.colliding[i]) { g.strokeStyle = "#e00"; g.lineWidth = 2.5; g.strokeRect(-7, -7, 14, 14); }
+    if (cargo && cargo.task[i]) {  // on its way to a bag (hollow) or carrying one (filled)
+      g.fillStyle = "#fff"; g.strokeStyle = "#000"; g.lineWidth = 1;
+      g.beginPath(); g.arc(0, 0, 2.5, 0, 2 * Math.PI);
+      if (cargo.task[i] === 2) g.fill();
+      g.stroke();
+    }
     if (a.id[i] === state.selected) { g.strokeStyle = "#000"; g.lineWidth = 1.5; g.strokeRect(-9, -9, 18, 18); }
     g.strokeStyle = "#000"; g.lineWidth = 1.5; g.beginPath(); g.moveTo(0, 0); g.lineTo(12, 0); g.stroke();
     g.restore();

@@ -117,6 +117,38 @@ def test_dashboard_shows_the_fleet_and_takes_clicks(tmp_path, run_id, spawn):
     fleet.communicate(timeout=30)
 
 
+def test_the_dashboard_draws_a_scenario_s_stations_and_counts_its_bags(tmp_path, run_id, spawn):
+    sync_api = pytest.importorskip("playwright.sync_api", reason="playwright is not installed")
+    if not Path(CHROMIUM).exists():
+        pytest.skip("Debian's chromium is not installed (apt-get install chromium)")
+    from fleet.wire.transport import free_port
+
+    port = free_port()
+    url = f"http://127.0.0.1:{port}"
+    out = tmp_path / "run"
+    spawn(fleet_cmd("run", "--scenario", "hall", "--learner", "reactive", "--agents", "4", "--duration", "120",
+                    "--run", run_id, "--out", str(out), "--port", str(port), "--json", "--dashboard-token", TOKEN))
+    wait_until(lambda: series_rows(out) >= 1, 60, "the first second of the run")
+    with sync_api.sync_playwright() as p:
+        browser = p.chromium.launch(executable_path=CHROMIUM, args=ARGS)
+        try:
+            page = browser.new_page(viewport={"width": 1400, "height": 950}, bypass_csp=True)
+            page.goto(f"{url}/?token={TOKEN}")
+            page.wait_for_function("window.fleet.frames > 3 && window.fleet.stations > 0", timeout=20000)
+            from fleet.wire.scenario import load_scenario
+
+            assert page.evaluate("window.fleet.stations") == len(load_scenario("hall").stations)
+            # a pickup's square is drawn in its colour where the scenario puts it
+            st = next(s for s in load_scenario("hall").stations if s.role == "pickup")
+            rgb = page.evaluate(f"""() => {{ const c = document.getElementById('world');
+                return Array.from(c.getContext('2d').getImageData({int(st.x - st.radius)}, {int(st.y)}, 1, 1).data); }}""")
+            assert rgb[1] > rgb[0] and rgb[1] > rgb[2]  # green, the pickups' edge
+            page.wait_for_function("window.fleet.delivered >= 1", timeout=60000)  # bags go out at real speed
+            assert "bags delivered" in page.inner_text("#figures")
+        finally:
+            browser.close()
+
+
 def test_only_the_dashboard_s_own_pages_with_the_token_get_in(tmp_path, run_id, spawn):
     """Issue 13, items 1, 2 and 6: no token, a wrong Host, a page on another origin (even one that
     knows the token), a forged snapshot with markup in it: none gets a command through or runs a

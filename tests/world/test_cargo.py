@@ -123,3 +123,29 @@ def test_a_checkpoint_whose_bags_do_not_fit_is_refused_in_one_line(spoil):
     spoil(st)
     with pytest.raises(ConfigError, match="not a world checkpoint"):
         World.from_state(w.config, st)
+
+
+def test_viewers_see_the_stations_the_bags_and_each_cart_s_task():
+    from fleet.monitor.view import check_snapshot
+    from fleet.wire.messages import decode
+    from fleet.world.outbox import snapshot_message
+
+    w = scenario_world(n_agents=3)
+    drive(w, 125 * 40)
+    snap = decode("snapshot", snapshot_message(w, {}))
+    c = snap["cargo"]
+    names = [s.name for s in load_scenario("open").stations]
+    assert c["stations"]["name"] == names and set(c["stations"]["role"]) == {"pickup", "dropoff"}
+    assert len(c["task"]) == 3 and set(c["task"]) <= {0, 1, 2}
+    d = w.cargo.dispatch
+    assert c["task"] == [d.task.get(a, 0) for a in w.ids] and c["bags"] == len(d.bags)
+    assert sum(c["stations"]["waiting"]) == d.waiting()
+    check_snapshot(snap)  # what the page may draw
+    for spoil in (lambda c: c["task"].append(0), lambda c: c["stations"]["role"].__setitem__(0, "<b>"),
+                  lambda c: c["stations"]["xy"].__setitem__(0, [float("nan"), 1.0]),
+                  lambda c: c["stations"]["name"].__setitem__(0, "x" * 65), lambda c: c.__setitem__("bags", -1)):
+        bad = decode("snapshot", snapshot_message(w, {}))
+        spoil(bad["cargo"])
+        with pytest.raises((ValueError, KeyError, TypeError)):
+            check_snapshot(bad)
+    assert "cargo" not in World(WorldConfig(n_agents=2, n_obstacles=5)).snapshot()
