@@ -4,7 +4,9 @@
   `fleet run` (``fleet.env.parallel``); ``env(**options)``: the same as an AEC env
   (``parallel_to_aec``);
 - ``gymnasium.make("fleet/Cart-v0", ...)``: one cart learns, the others run their own SARSA
-  (``fleet.env.cart``), registered when this package is imported.
+  (``fleet.env.cart``), registered when this package is imported;
+- ``gymnasium.make("fleet/Baggage-v0", scenario="hall", ...)``: one cart of a baggage scenario
+  learns to carry bags, the others are the reactive baseline (``fleet.env.baggage``).
 
 Observations, rewards, the Wait action's freeze and every option are documented in
 ``fleet.env.parallel``; docs/learners.md shows how to put another learner on them.
@@ -36,3 +38,5 @@ def env(**options):
 if "fleet/Cart-v0" not in gymnasium.registry:
     # 3,000 decisions: about 4 minutes of simulated time at the paper's speed (a Wait spans 10 ticks)
     gymnasium.register(id="fleet/Cart-v0", entry_point="fleet.env.cart:CartEnv", max_episode_steps=3000)
+if "fleet/Baggage-v0" not in gymnasium.registry:
+    gymnasium.register(id="fleet/Baggage-v0", entry_point="fleet.env.baggage:BaggageEnv", max_episode_steps=3000)

@@ -261,6 +261,16 @@ class Guide:
         self._state: dict[int, list] = {}  # cart -> [goal, route, index, tick of the last progress]
         self.reroutes = 0
 
+    def remaining(self, cart: int, x: float, y: float) -> float | None:
+        """The length of cart ``cart``'s way to its goal from (x, y): the straight line to its
+        next waypoint, then the route from there (None before it has one)."""
+        st = self._state.get(cart)
+        if st is None:
+            return None
+        goal, route, i, _ = st
+        nx, ny = self.lanes.nodes[route[i]]
+        return math.sqrt((nx - x) * (nx - x) + (ny - y) * (ny - y)) + self.lanes.length(route[i], goal)
+
     def forget(self, cart: int) -> None:
         """Cart ``cart`` has left the fleet: its route goes."""
         self._state.pop(cart, None)

@@ -1,7 +1,6 @@
-"""docs/results replays from HEAD: one committed run of each of the paper's experiments, run
-again with its seed and duration, gives the digest its runs.csv holds
-(scripts/replay_results.py replays all of them). The congestion study's runs predate the
-portable arithmetic (its report says so) and are regenerated with its redesign."""
+"""docs/results replays from HEAD: one committed run of each of the paper's experiments and one
+of the congestion study, run again with its seed and duration, gives the digest its runs.csv
+holds (scripts/replay_results.py replays all of them)."""
 
 from pathlib import Path
 
@@ -15,6 +14,7 @@ RESULTS = Path(__file__).resolve().parents[2] / "docs" / "results"
 
 
 def test_one_committed_run_of_each_experiment_replays(tmp_path):
-    rows = replay_rows(RESULTS, per_experiment=1, jobs=2, work_dir=tmp_path)
-    assert {r["experiment"] for r in rows} == {"border", "area", "approaches", "sensitivity"}
+    rows = replay_rows(RESULTS, per_experiment=1, jobs=2, work_dir=tmp_path / "paper")
+    rows += replay_rows(RESULTS / "congestion", per_experiment=1, jobs=1, work_dir=tmp_path / "congestion")
+    assert {r["experiment"] for r in rows} == {"border", "area", "approaches", "sensitivity", "congestion"}
     assert [r for r in rows if not r["match"]] == []

@@ -1,0 +1,170 @@
+"""One cart of a baggage scenario as a Gymnasium ``Env`` (``gymnasium.make("fleet/Baggage-v0")``):
+it learns to carry bags between the stations; the other carts are driven by the reactive
+baseline (``fleet.agent.goals.ReactiveController``), or by a policy you give.
+
+The world is `fleet run --scenario NAME`'s (walls, stations, lanes, bags: fleet.world.cargo),
+the same World, bags and routes. One ``step`` is one decision of the cart, as in
+``fleet/Cart-v0``: its action is applied with the others' decisions, and the world ticks on
+while the cart waits (a Wait freezes it ``wait_ticks`` ticks).
+
+- **Observation**: ``Box((2 * k_nearest + 2,), float32)``: the nearest ``k_nearest`` objects in
+  range, nearest first, each (bearing / 360, distance / sensor range), padded with (0, 1), then
+  the goal reading (the next waypoint's bearing / 360 and its distance / sensor range, at most 10).
+- **Action**: ``Discrete(4)``: 0 KeepGoing, 1 TurnLeft, 2 TurnRight, 3 Wait.
+- **Reward** per step, summed over the ticks it spans: ``delivery_reward`` for each bag the
+  cart delivers; ``progress`` times the px of route it made toward its goal (the remaining route
+  length's drop: the shortest lane route from its next waypoint, plus the straight line to
+  it; none on the tick its goal changes); ``collision_penalty`` times each collision step.
+- **Info**: the step's ``ticks``, ``delivered``, ``collisions`` and ``moved`` (px), the cart's
+  task (0 idle, 1 to a pickup, 2 loaded) and the fleet's bag figures (``bags``).
+- ``gymnasium.make`` truncates an episode after ``max_episode_steps=3000`` decisions (the env
+  itself after ``max_cycles`` world ticks); nothing terminates it (the bags keep coming).
+"""
+
+from __future__ import annotations
+
+import math
+
+import gymnasium
+import numpy as np
+from gymnasium import spaces
+
+from fleet.agent.encoders import Motion
+from fleet.agent.goals import ReactiveController
+from fleet.wire.actions import ACTIONS
+from fleet.wire.errors import ConfigError
+from fleet.wire.scenario import load_scenario
+from fleet.wire.world_config import WorldConfig
+from fleet.world.render import draw_world
+from fleet.world.sim import World
+
+#: The farthest goal distance an observation tells, in sensor ranges (beyond: this).
+GOAL_RANGES = 10.0
+
+
+class BaggageEnv(gymnasium.Env):
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
+
+    def __init__(self, scenario: str = "hall", carts: int = 8, cart: int = 0, others="reactive",
+                 k_nearest: int = 8, max_cycles: int = 37_500, delivery_reward: float = 10.0,
+                 progress: float = 0.01, collision_penalty: float = 0.1, render_mode: str | None = None,
+                 render_scale: float = 0.5) -> None:
+        self.scenario = load_scenario(scenario)  # (a scenario file has stations: it is refused without)
+        if not (isinstance(carts, int) and 1 <= carts <= 1000) or not (isinstance(cart, int) and 0 <= cart < carts):
+            raise ConfigError(f"carts must be 1-1000 and cart one of them, got {carts!r} and {cart!r}")
+        for name, v in (("delivery_reward", delivery_reward), ("progress", progress),
+                        ("collision_penalty", collision_penalty)):
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
+                raise ConfigError(f"{name} must be a finite number, 0 or more, got {v!r}")
+        if others != "reactive" and not callable(others):
+            raise ConfigError(f"others must be 'reactive' or a callable (cart id, observation) -> action, got {others!r}")
+        sc = self.scenario
+        self.base = WorldConfig(width=sc.width, height=sc.height, n_obstacles=sc.obstacles, border=sc.border,
+                                border_spacing=sc.spacing, walls=sc.walls, depot=sc.depot, scenario=sc.to_json(),
+                                n_agents=carts)
+        self.cart, self.others, self.k = cart, others, int(k_nearest)
+        self.max_cycles, self.render_mode, self.render_scale = int(max_cycles), render_mode, render_scale
+        self.delivery_reward, self.progress, self.collision_penalty = delivery_reward, progress, collision_penalty
+        self.observation_space = spaces.Box(0.0, GOAL_RANGES, (2 * self.k + 2,), np.float32)
+        self.action_space = spaces.Discrete(len(ACTIONS))
+        self.world: World | None = None
+
+    # ------------------------------------------------------------------ the cart's view
+    def _observe(self, b: list, d: list, goal: list) -> np.ndarray:
+        rng = self.base.sensor_range
+        near = sorted(zip(d, b))[:self.k]
+        out = np.zeros(2 * self.k + 2, dtype=np.float32)
+        out[1:2 * self.k:2] = 1.0  # (nothing there: at the range)
+        for i, (dist, bear) in enumerate(near):
+            out[2 * i], out[2 * i + 1] = bear / 360.0, min(dist / rng, 1.0)
+        out[-2], out[-1] = goal[0] / 360.0, min(goal[1] / rng, GOAL_RANGES)
+        return out
+
+    def _remaining(self) -> float | None:
+        """The cart's remaining route to its goal, px (None before its first waypoint)."""
+        w = self.world
+        x, y = w.pos[w._slot[self.cart]].tolist()
+        return w.cargo.guide.remaining(self.cart, x, y)
+
+    # ------------------------------------------------------------------ the API
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        if seed is None:
+            seed = int(self.np_random.integers(0, 2**62))
+        self.world = World(self.base.replace(seed=int(seed)))
+        motion = Motion(self.base.speed, self.base.turn_deg)
+        self.drivers = {a: ReactiveController(motion, self.base.wait_enabled) for a in self.world.ids if a != self.cart}
+        self.ticks = 0
+        obs = self._until_my_turn(None)[0]
+        return obs, self._info(0, 0, 0, 0.0)
+
+    def _scan(self):
+        s = self.world.sense()
+        return s, {aid: k for k, aid in enumerate(s.ids)}
+
+    def _others(self, s, rows) -> dict:
+        acts = {}
+        for aid, k in rows.items():
+            if aid == self.cart:
+                continue
+            if self.others == "reactive":
+                acts[aid] = self.drivers[aid].decide(s.bearings[k], s.distances[k], s.goals[k][0])
+            else:
+                acts[aid] = int(self.others(aid, self._observe(s.bearings[k], s.distances[k], s.goals[k])))
+        return acts
+
+    def _until_my_turn(self, action: int | None):
+        """Tick the world (with ``action`` for the cart at the first tick) until the cart decides
+        again: (its observation, reward, delivered, collisions, px moved, truncated)."""
+        total, delivered, hit, moved = 0.0, 0, 0, 0.0
+        w, first = self.world, True
+        while True:
+            s, rows = self._scan()
+            if self.cart in rows and not (first and action is not None):
+                k = rows[self.cart]
+                return (self._observe(s.bearings[k], s.distances[k], s.goals[k]), total, delivered, hit, moved,
+                        self.ticks >= self.max_cycles)
+            acts = self._others(s, rows)
+            if first and action is not None:
+                acts[self.cart] = int(action)
+            first = False
+            goal_before = w.cargo.dispatch.goal(self.cart)
+            before = self._remaining()
+            ev = w.step(acts)
+            self.ticks += 1
+            bags = ev.bags
+            mine = [b for b in bags.delivered if w.cargo.dispatch.bags[b].cart == self.cart]
+            delivered += len(mine)
+            hit += ev.collided.count(self.cart)
+            moved += ev.step if self.cart in ev.moved else 0.0
+            total += self.delivery_reward * len(mine) - self.collision_penalty * ev.collided.count(self.cart)
+            after = self._remaining()
+            if before is not None and after is not None and w.cargo.dispatch.goal(self.cart) == goal_before:
+                total += self.progress * (before - after)
+            if self.ticks >= self.max_cycles:
+                s, rows = self._scan()
+                k = rows.get(self.cart)
+                obs = self._observe(s.bearings[k], s.distances[k], s.goals[k]) if k is not None else \
+                    self._observe([], [], [0.0, 0.0])
+                return obs, total, delivered, hit, moved, True
+
+    def step(self, action):
+        if isinstance(action, (bool, np.bool_)) or not self.action_space.contains(action):
+            raise ValueError(f"the action must be an integer in 0-3 (Discrete(4)), got {action!r}")
+        if self.world is None:
+            raise RuntimeError("call reset() before step()")
+        obs, reward, delivered, hit, moved, truncated = self._until_my_turn(int(action))
+        return obs, float(reward), False, bool(truncated), self._info(delivered, hit, self.ticks, moved)
+
+    def _info(self, delivered: int, hit: int, ticks: int, moved: float) -> dict:
+        w = self.world
+        return {"ticks": ticks, "delivered": delivered, "collisions": hit, "moved": moved,
+                "task": w.cargo.dispatch.task.get(self.cart, 0), "bags": w.cargo.figures(w.tick)}
+
+    def render(self):
+        if self.render_mode != "rgb_array" or self.world is None:
+            return None
+        return draw_world(self.world, self.render_scale)
+
+    def close(self) -> None:
+        pass
