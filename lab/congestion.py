@@ -94,20 +94,30 @@ def congestion_figures(results: list[dict]) -> dict:
             if not runs:
                 continue
             row = {k: summarize([f(r) for r in runs.values()]) for k, f in FIGURES.items()}
-            seeds = sorted(set(runs) & set(base))
             for key, out_key in RATIOS.items():
-                vals = []
-                for sd in seeds:
-                    den = FIGURES[key](base[sd])
-                    if den:
-                        vals.append(FIGURES[key](runs[sd]) / den)
-                row[out_key] = summarize(vals)
+                row[out_key] = _ratios(runs, base, key)
+            # and over the same learner alone (what the coordination itself did)
+            own = next((by.get(f"{pct} {d} alone", {}) for d in DESIGNS for c in COORDINATION
+                        if c != "alone" and name == f"{d} {c}"), {})
+            if own:
+                row["own"] = {out_key: _ratios(runs, own, key) for key, out_key in RATIOS.items()}
             area[name] = row
         fig["by_area"][pct] = area
     fig["ceiling"] = {pct: fig["by_area"][pct][BASELINE]["agent_share"] for pct in fig["areas"]
                       if BASELINE in fig["by_area"].get(pct, {})}
     fig["goal"] = _goal(fig["by_area"].get(GOAL_AREA, {}))
+    fig["goal_own"] = _goal({n: r["own"] for n, r in fig["by_area"].get(GOAL_AREA, {}).items() if "own" in r})
     return fig
+
+
+def _ratios(runs: dict, base: dict, key: str) -> dict:
+    """Per seed, a figure of ``runs`` over the same seed's of ``base`` (seeds both ran), summarised."""
+    vals = []
+    for sd in sorted(set(runs) & set(base)):
+        den = FIGURES[key](base[sd])
+        if den:
+            vals.append(FIGURES[key](runs[sd]) / den)
+    return summarize(vals)
 
 
 def _keeps_moving(r: dict) -> bool:
@@ -228,17 +238,15 @@ def write_report(out: Path, fig: dict, plots: list[str]) -> None:
     if g.get("best") is None:
         lines.append("No run of 23.4% to judge.")
     else:
-        verdict = "**met**" if g["met"] else "**not met**"
-        lines.append(f"At 23.4% of the area, at most {GOAL_AGENT:.0%} of the paper's 16-state cardinal learners' "
-                     f"agent-caused collision steps while keeping at least {GOAL_DISTANCE:.0%} of their distance and "
-                     f"at most {GOAL_LEAVES:.0%} of their leaves: {verdict}. "
-                     f"{'The design that meets it' if g['met'] else 'The closest attempt'}: **{g['best']}**, "
-                     f"agent-caused collision steps {_ci(g['agent_ratio'])} times theirs, distance "
-                     f"{_ci(g['distance_ratio'])}, leaves {_ci(g['leaves_ratio'])}, collisions per px "
-                     f"{_ci(g['cpd_ratio'])} (per seed, mean [95% interval]).")
-        if g["met"] and not g.get("met_with_intervals"):
-            lines.append("Its means meet the goal, but the intervals reach past a threshold: not sure at 95%.")
-    lines.append("")
+        lines += [_goal_text(g, "the paper's 16-state cardinal learners'", "their"), ""]
+        met = [n for n, r in fig["by_area"].get(GOAL_AREA, {}).items() if n not in ("random", BASELINE)
+               and r["agent_ratio"]["mean"] is not None and r["agent_ratio"]["mean"] <= GOAL_AGENT and _keeps_moving(r)]
+        if met:
+            lines += [f"Conditions whose means meet it: {', '.join(met)}.", ""]
+        own = fig.get("goal_own") or {}
+        if own.get("best") is not None:
+            lines += ["The same goal for what coordination itself does, each design over **the same learners "
+                      "alone** (seed by seed): " + _goal_text(own, "the same learners'", "their"), ""]
     for p in plots:
         lines += [f"![{p}]({p})", ""]
     for pct in fig["areas"]:
@@ -246,12 +254,15 @@ def write_report(out: Path, fig: dict, plots: list[str]) -> None:
         if not area:
             continue
         lines += [f"## {pct}% of the area", "",
-                  "| condition | collisions | agent-caused | x baseline agent-caused | collisions per px | x baseline cpd "
+                  "| condition | collisions | agent-caused | x baseline agent-caused | x alone agent-caused "
+                  "| collisions per px | x baseline cpd "
                   "| distance px | x baseline distance | leaves | x baseline leaves | messages / agent-tick "
                   "| CPU ms / agent-s | yields | told to wait | steered |",
-                  "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+                  "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
         for name, r in area.items():
+            alone = _ci(r["own"]["agent_ratio"]) if "own" in r else ""
             lines.append(f"| {name} | {_ci(r['collisions'])} | {_ci(r['agent_collisions'])} | {_ci(r['agent_ratio'])} | "
+                         f"{alone} | "
                          f"{_ci(r['collisions_per_distance'])} | {_ci(r['cpd_ratio'])} | {_ci(r['distance'])} | "
                          f"{_ci(r['distance_ratio'])} | {_ci(r['leaves'])} | {_ci(r['leaves_ratio'])} | "
                          f"{_ci(r['messages_per_agent_tick'])} | {_ci(r['cpu_ms_per_agent_second'])} | "
@@ -261,6 +272,21 @@ def write_report(out: Path, fig: dict, plots: list[str]) -> None:
               f"Runs: {meta.get('runs')}; {meta.get('wall_seconds')} s wall with {meta.get('jobs')} jobs. Files: "
               "runs.csv, figures.json, runs/.", ""]
     (out / "report.md").write_text("\n".join(lines))
+
+
+def _goal_text(g: dict, whose: str, their: str) -> str:
+    verdict = "**met**" if g["met"] else "**not met**"
+    out = (f"At {GOAL_AREA}% of the area, at most {GOAL_AGENT:.0%} of {whose} agent-caused collision steps while "
+           f"keeping at least {GOAL_DISTANCE:.0%} of {their} distance and at most {GOAL_LEAVES:.0%} of {their} "
+           f"leaves: {verdict}. {'The best design that meets it' if g['met'] else 'The closest attempt'}: "
+           f"**{g['best']}**, agent-caused collision steps {_ci(g['agent_ratio'])} times {their}, distance "
+           f"{_ci(g['distance_ratio'])}, leaves {_ci(g['leaves_ratio'])}, collisions per px {_ci(g['cpd_ratio'])} "
+           "(per seed, mean [95% interval]).")
+    if g["met"] and not g.get("met_with_intervals"):
+        out += " Its means meet the goal, but the intervals reach past a threshold: not sure at 95%."
+    elif g["met"]:
+        out += " Its intervals are inside the thresholds too."
+    return out
 
 
 def findings(fig: dict) -> list[str]:

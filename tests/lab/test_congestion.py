@@ -61,6 +61,14 @@ def test_the_goal_counts_agent_caused_collisions_distance_and_leaves_seed_by_see
     assert any("cardinal-81 turn" in line for line in findings(fig))
     write_report(tmp_path, {**fig, "findings": findings(fig)}, [])
     assert "**met**" in (tmp_path / "report.md").read_text()
+    # what coordination itself did: each design over the same learners alone
+    own_results = results + [fake("23.4 cardinal-81 alone", seed, 80.0, 900.0 + seed) for seed in range(1, 6)]
+    fig2 = congestion_figures(own_results)
+    own = fig2["by_area"]["23.4"]["cardinal-81 turn"]["own"]
+    assert own["agent_ratio"]["mean"] == pytest.approx(0.5) and own["distance_ratio"]["mean"] == pytest.approx(
+        sum((950.0 + s) / (900.0 + s) for s in range(1, 6)) / 5)
+    assert "own" not in fig2["by_area"]["23.4"]["cardinal-81 alone"] and fig2["goal_own"]["best"] == "cardinal-81 turn"
+    assert fig2["goal_own"]["met"]
     rest = [r for r in results if "cardinal-81" not in r["condition"]]
     g2 = congestion_figures(rest)["goal"]
     assert not g2["met"] and g2["best"] not in ("random", BASELINE)  # the closest attempt is still named
