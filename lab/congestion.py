@@ -238,15 +238,23 @@ def write_report(out: Path, fig: dict, plots: list[str]) -> None:
     if g.get("best") is None:
         lines.append("No run of 23.4% to judge.")
     else:
-        lines += [_goal_text(g, "the paper's 16-state cardinal learners'", "their"), ""]
+        lines += [_goal_text(g, "the paper's 16-state cardinal learners'"), ""]
         met = [n for n, r in fig["by_area"].get(GOAL_AREA, {}).items() if n not in ("random", BASELINE)
                and r["agent_ratio"]["mean"] is not None and r["agent_ratio"]["mean"] <= GOAL_AGENT and _keeps_moving(r)]
         if met:
             lines += [f"Conditions whose means meet it: {', '.join(met)}.", ""]
+        lonely = [n for n in met if n.endswith(" alone")]
+        if lonely:
+            shares = ", ".join(f"{n} {_ci(fig['by_area'][GOAL_AREA][n]['agent_share'])}" for n in lonely)
+            lines += [f"Among them, with no coordination at all: {', '.join(lonely)}. Their share of agent-caused "
+                      f"collision steps ({shares}, against the baseline's "
+                      f"{_ci(fig['by_area'][GOAL_AREA][BASELINE]['agent_share'])}) says why: their collisions are "
+                      "with static obstacles. Met this way, the goal measures a choice of learner, not what "
+                      "coordination does; the next paragraph judges coordination alone.", ""]
         own = fig.get("goal_own") or {}
         if own.get("best") is not None:
             lines += ["The same goal for what coordination itself does, each design over **the same learners "
-                      "alone** (seed by seed): " + _goal_text(own, "the same learners'", "their"), ""]
+                      "alone** (seed by seed): " + _goal_text(own, "the same learners'"), ""]
     for p in plots:
         lines += [f"![{p}]({p})", ""]
     for pct in fig["areas"]:
@@ -269,17 +277,17 @@ def write_report(out: Path, fig: dict, plots: list[str]) -> None:
                          f"{_ci(r['yields'])} | {_ci(r['told_to_wait'])} | {_ci(r['steered'])} |")
         lines.append("")
     lines += ["## What helped, and what did not", "", *fig.get("findings", ["(written from the figures above)"]), "",
-              f"Runs: {meta.get('runs')}; {meta.get('wall_seconds')} s wall with {meta.get('jobs')} jobs. Files: "
-              "runs.csv, figures.json, runs/.", ""]
+              f"Runs: {meta.get('runs')}; {meta.get('wall_seconds')} s wall with {meta.get('jobs')} jobs."
+              + (f" {meta['note']}" if meta.get("note") else "") + " Files: runs.csv, figures.json, runs/.", ""]
     (out / "report.md").write_text("\n".join(lines))
 
 
-def _goal_text(g: dict, whose: str, their: str) -> str:
+def _goal_text(g: dict, whose: str) -> str:
     verdict = "**met**" if g["met"] else "**not met**"
     out = (f"At {GOAL_AREA}% of the area, at most {GOAL_AGENT:.0%} of {whose} agent-caused collision steps while "
-           f"keeping at least {GOAL_DISTANCE:.0%} of {their} distance and at most {GOAL_LEAVES:.0%} of {their} "
+           f"keeping at least {GOAL_DISTANCE:.0%} of their distance and at most {GOAL_LEAVES:.0%} of their "
            f"leaves: {verdict}. {'The best design that meets it' if g['met'] else 'The closest attempt'}: "
-           f"**{g['best']}**, agent-caused collision steps {_ci(g['agent_ratio'])} times {their}, distance "
+           f"**{g['best']}**, agent-caused collision steps {_ci(g['agent_ratio'])} times theirs, distance "
            f"{_ci(g['distance_ratio'])}, leaves {_ci(g['leaves_ratio'])}, collisions per px {_ci(g['cpd_ratio'])} "
            "(per seed, mean [95% interval]).")
     if g["met"] and not g.get("met_with_intervals"):
@@ -310,6 +318,19 @@ def findings(fig: dict) -> list[str]:
                 out.append(f"- Of the designs that keep at least {GOAL_DISTANCE:.0%} of the distance and at most "
                            f"{GOAL_LEAVES:.0%} of the leaves, the fewest agent-caused collision steps: {n}, "
                            f"{_ci(r['agent_ratio'])} times the baseline's.")
+        own = fig.get("goal_own") or {}
+        if own.get("best") is not None and not own["met"]:
+            kept = own["agent_ratio"]["mean"]
+            more = sorted((r["own"]["agent_ratio"]["mean"], n, r["own"]) for n, r in area.items() if "own" in r
+                          and r["own"]["agent_ratio"]["mean"] is not None and r["own"]["agent_ratio"]["mean"] < kept)
+            if more:
+                out.append(f"- Over their own learners, the most that coordination removed within the goal's bounds is "
+                           f"{1 - kept:.0%} of the agent-caused collision steps ({own['best']}). The designs that "
+                           "removed more broke a bound: " + "; ".join(
+                               f"{n} {x:.2f}x at {o['distance_ratio']['mean']:.2f}x the distance and "
+                               f"{o['leaves_ratio']['mean']:.2f}x the leaves" for x, n, o in more)
+                           + f" (bounds: at least {GOAL_DISTANCE:.2f}x the distance, at most {GOAL_LEAVES:.2f}x the "
+                           "leaves).")
         for coord in COORDINATION:
             if coord == "alone":
                 continue
