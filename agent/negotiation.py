@@ -26,7 +26,7 @@ The protocol (docs/protocol.md, "Negotiation"):
    tick. It drops only cells that no longer touch the disc around where it is, so none that
    the intents of this tick need.
 
-The agent of lowest priority in any group never yields, so negotiation alone never deadlocks a group. The
+The agent that goes first in any group never yields, so negotiation alone never deadlocks a group. The
 learner is not told: its update (Algorithm 4) is on the look-ahead of the action it chose,
 which is what it learns from either way; only the applied action changes. An agent hears
 nothing until its cells have been in place for a whole tick: at its first two decisions, and

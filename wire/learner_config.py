@@ -38,8 +38,8 @@ DEFAULTS = {"approach": "angle-distance", "exploration": 0.038, "alpha": 1.0, "g
             "claim_radius": 20.0, "cell_size": 100.0, "mediated": False, "yield_by": "wait", "priority": "id",
             "rotate_ticks": 125, "mediation": "wait", "goal": False, "shaping": 1.0,
             "intents_ahead": False}
-#: A goal-directed learner's goal sectors (fleet.agent.goals.GOAL_SECTORS, repeated: this module
-#: stands alone): its states are the approach's times these.
+#: A goal-directed learner's goal sectors (fleet.agent.goals reads it here): its states are the
+#: approach's times these.
 GOAL_SECTORS = 8
 #: How a negotiating agent gives way (agent/negotiation.py): it waits (the paper's Wait; a turn
 #: to the right with Wait disabled), or it turns away from the neighbour's path and keeps moving.
