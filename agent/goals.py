@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from fleet.agent.encoders import Motion, _relative, _step
 from fleet.wire.actions import KEEP_GOING, TURN_LEFT, TURN_RIGHT, WAIT
+
 # the goal's sectors: 8 of 45 degrees, the first centred on the heading (clockwise); the contract's
 # figure, which the Q-table's size follows
 from fleet.wire.learner_config import GOAL_SECTORS
