@@ -10,7 +10,7 @@ import platform
 from pathlib import Path
 
 from fleet.lab.conditions import MOVERS, SCALES
-from fleet.lab.fmt import _ci, _fmt, _m, _pct, _signed, _stat, _verdict, _x  # noqa: F401 (the report's formats)
+from fleet.lab.fmt import _ci, _fmt, _m, _pct, _signed, _verdict, _x
 from fleet.lab.plots import PAPER, _other_learner, write_plots  # noqa: F401 (write_plots: the report's pair)
 from fleet.lab.report_area import _area, _wait_closer
 

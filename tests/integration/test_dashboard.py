@@ -42,10 +42,16 @@ def _status(url: str, path: str, headers: dict | None = None) -> int:
         return e.code
 
 
-def test_dashboard_shows_the_fleet_and_takes_clicks(tmp_path, run_id, spawn):
+def _browser():
+    """Playwright's module and Debian's chromium, or a skip saying which is missing."""
     sync_api = pytest.importorskip("playwright.sync_api", reason="playwright is not installed")
     if not Path(CHROMIUM).exists():
         pytest.skip("Debian's chromium is not installed (apt-get install chromium)")
+    return sync_api
+
+
+def test_dashboard_shows_the_fleet_and_takes_clicks(tmp_path, run_id, spawn):
+    sync_api = _browser()
     from fleet.wire.transport import free_port
 
     port = free_port()
@@ -118,9 +124,7 @@ def test_dashboard_shows_the_fleet_and_takes_clicks(tmp_path, run_id, spawn):
 
 
 def test_the_dashboard_draws_a_scenario_s_stations_and_counts_its_bags(tmp_path, run_id, spawn):
-    sync_api = pytest.importorskip("playwright.sync_api", reason="playwright is not installed")
-    if not Path(CHROMIUM).exists():
-        pytest.skip("Debian's chromium is not installed (apt-get install chromium)")
+    sync_api = _browser()
     from fleet.wire.transport import free_port
 
     port = free_port()
@@ -153,9 +157,7 @@ def test_only_the_dashboard_s_own_pages_with_the_token_get_in(tmp_path, run_id, 
     """Issue 13, items 1, 2 and 6: no token, a wrong Host, a page on another origin (even one that
     knows the token), a forged snapshot with markup in it: none gets a command through or runs a
     script; every response carries a Content-Security-Policy; the favicon is there."""
-    sync_api = pytest.importorskip("playwright.sync_api", reason="playwright is not installed")
-    if not Path(CHROMIUM).exists():
-        pytest.skip("Debian's chromium is not installed (apt-get install chromium)")
+    sync_api = _browser()
     from fleet.wire.transport import free_port
 
     port, zport = free_port(), free_port()
@@ -305,10 +307,8 @@ def test_a_flood_of_q_table_requests_does_not_hold_up_a_command(tmp_path, run_id
 
 def test_fleet_replay_plays_pauses_seeks_and_shows_a_heatmap(tmp_path, spawn):
     # issue 15: a recorded run in the dashboard's replay mode, in Debian's chromium
-    sync_api = pytest.importorskip("playwright.sync_api", reason="playwright is not installed")
+    sync_api = _browser()
     pytest.importorskip("mcap")
-    if not Path(CHROMIUM).exists():
-        pytest.skip("Debian's chromium is not installed (apt-get install chromium)")
     from fleet.wire.transport import free_port
 
     out = tmp_path / "run"
