@@ -21,6 +21,7 @@ from pathlib import Path
 
 import zenoh
 
+from fleet.agent.calls import CallBoard
 from fleet.agent.carry import HostFeed, ScalarStepper, Slot
 from fleet.agent.learner import LEARNERS, build_learner, load_initial
 from fleet.agent.negotiation import AdviceBoard, Intent, cell_of, decide, listen_cells, near, predicted
@@ -114,6 +115,9 @@ class LearnerNode:
             if not cfg["world"].get("odometry"):
                 raise ConfigError("a steering mediator needs the world's odometry (a world started with "
                                   "--mediation steer)")
+        # a scenario's cart under the contract net: it hears the stations' calls and answers them
+        self.bids = host is None and bool(cfg["world"].get("scenario")) and cfg["world"].get("allocation") == "nearest"
+        self.calls = CallBoard()  # each station's latest call
         self.wait_enabled = bool(cfg["world"].get("wait_enabled", True))
         self.last_tick = -1  # the last tick any of its learners took: a done before it is not this run's
         self.q_wanted: set[int] = set()
@@ -177,9 +181,10 @@ class LearnerNode:
         except LearnerError as e:
             self._fail(e)
             return
+        bid = self.calls.answer(m.get("job"), m.get("p"), t) if self.bids else None
         if self.neg is None:
             a = decide(dec.action, slot.id, t, self.board, self.wait_enabled, None, m.get("p"))
-            self.act_pub.put(encode("act", t=t, a=a, r=dec.reward, s=dec.state))
+            self.act_pub.put(encode("act", t=t, a=a, r=dec.reward, s=dec.state, **(bid or {})))
             return
         pose, neg, cfg = m["p"], self.neg, self.config
         a = decide(dec.action, slot.id, t, self.board, self.wait_enabled, neg, pose, heard)
@@ -197,7 +202,9 @@ class LearnerNode:
         self.neg_sent += 1
         # the cells for the next tick's intents, declared before the act (agent/negotiation.py)
         self._listen(listen_cells(pose, (it.nx, it.ny), neg.radius, neg.speed, cfg.cell_size))
-        self.act_pub.put(encode("act", t=t, a=a, r=dec.reward, s=dec.state))
+        self.act_pub.put(encode("act", t=t, a=a, r=dec.reward, s=dec.state, **(bid or {})))
+
+
 
     def _heard(self, m: dict, t: int) -> list:
         """The neighbours' intents of tick t - 1 within reach, once this agent's cells have stood
@@ -232,6 +239,16 @@ class LearnerNode:
         steer = tuple(zip(m.get("to", ()), m.get("deg", ())))
         if not self.board.hear(Advice(m["t"], m["go"], m["wait"], m["until"], steer), self.last_tick):
             self.rejected += 1  # outside the tick window, or holding too long (AdviceBoard)
+
+    def on_call(self, sample: zenoh.Sample) -> None:
+        """A pickup station's call for its oldest bag: kept until the scan of its tick."""
+        try:
+            m = decode("call", sample.payload.to_bytes())
+        except ProtocolError:
+            self.rejected += 1
+            return
+        if not self.calls.hear(m):
+            self.rejected += 1  # more stations than any scenario has: forged
 
     def on_intent(self, sample: zenoh.Sample) -> None:
         try:
@@ -350,7 +367,9 @@ class LearnerNode:
             self.act_pub = s.declare_publisher(k.act(aid), congestion_control=BLOCK)
             # with negotiation, the scans and the intents are taken in the order they arrive on
             # the one link (direct callbacks; the default runs each subscriber on its own thread)
-            decl = [s.declare_subscriber(k.sense(aid), direct(self.on_sense) if self.neg is not None else self.on_sense),
+            # (and a cart's scans after the calls they follow: both in order on the one link)
+            ordered = self.neg is not None or self.bids
+            decl = [s.declare_subscriber(k.sense(aid), direct(self.on_sense) if ordered else self.on_sense),
                     s.declare_subscriber(k.qtable_request(aid), self.on_qtable_request),
                     s.liveliness().declare_token(k.alive_agent(aid))]
         else:
@@ -365,6 +384,8 @@ class LearnerNode:
                 f"{self.stepper.name}")
         if self.board is not None:
             decl.append(s.declare_subscriber(k.advice, self.on_advice))
+        if self.bids:
+            decl.append(s.declare_subscriber(k.call_all, direct(self.on_call)))
         return [*decl, s.declare_subscriber(k.done, self.on_done),
                 s.liveliness().declare_subscriber(k.alive_world, self.on_world, history=True)]
 

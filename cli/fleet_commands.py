@@ -41,6 +41,10 @@ def run(**v) -> None:
         raise FleetError("--negotiate runs with one agent per process: not with --agents-per-process")
     if reads_goal(spec.learner) and v["agents_per_process"] > 1 and spec.transport == "zenoh":
         raise FleetError("goal-directed learners run with one agent per process: not with --agents-per-process")
+    if spec.world.scenario and spec.world.allocation == "nearest" and v["agents_per_process"] > 1 \
+            and spec.transport == "zenoh":
+        raise FleetError("a scenario's carts answer the stations' calls from their own process: not with "
+                         "--agents-per-process (or give --allocation mediator)")
     if v["mediation"] == "steer" and v["agents_per_process"] > 1 and spec.transport == "zenoh":
         raise FleetError("--mediation steer runs with one agent per process: not with --agents-per-process")
     if spec.world.n_agents < 1:

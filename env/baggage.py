@@ -125,6 +125,7 @@ class BaggageEnv(gymnasium.Env):
                 return (self._observe(s.bearings[k], s.distances[k], s.goals[k]), total, delivered, hit, moved,
                         self.ticks >= self.max_cycles)
             acts = self._others(s, rows)
+            w.cargo.answer_here(s.tick, s.ids, s.poses, s.tasks)  # every idle cart answers the stations' calls
             if first and action is not None:
                 acts[self.cart] = int(action)
             first = False

@@ -87,6 +87,8 @@ class InprocDriver:
             t, wait = sensing.tick, self.spec.world.wait_enabled
             poses = sensing.poses or [None] * len(ids)  # (with odometry: a steered agent turns toward its heading)
             acts = [decide(a, aid, t, board, wait, None, p) for aid, a, p in zip(ids, acts, poses)]
+        if self.world.cargo is not None:  # the idle carts' answers to the stations' calls
+            self.world.cargo.answer_here(sensing.tick, ids, sensing.poses, sensing.tasks)
         self.metrics.record_rewards(sensing.tick, ids, rewards)
         self._decisions = dict(zip(ids, zip(acts, rewards)))
         return time.perf_counter()

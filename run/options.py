@@ -15,7 +15,7 @@ from fleet.options import Option, zenoh_config_option
 from fleet.wire.errors import ConfigError
 from fleet.wire.learner_config import APPROACHES, DEFAULTS, MEDIATIONS, PRIORITIES, YIELDS, LearnerConfig, reads_goal
 from fleet.wire.spec import RunSpec, new_run_id
-from fleet.wire.world_config import DISTANCES, RESPAWN_HEADINGS, WorldConfig, parse_size
+from fleet.wire.world_config import ALLOCATIONS, DISTANCES, RESPAWN_HEADINGS, WorldConfig, parse_size
 from fleet.world.options import AGENT_TIMEOUT
 
 CLOCKS = ("realtime", "lockstep")
@@ -98,6 +98,10 @@ SPEC = (
     Option("--out", Path, help="Where the run's files go (default runs/<run id>)."),
     Option("--scenario", Path, help="A scenario file (TOML, docs/formats.md; e.g. scenarios/hall.toml): the "
                                     "world's size, random obstacles, border and walls, its stations and lanes."),
+    Option("--allocation", default="nearest", choices=ALLOCATIONS,
+           help="How a --scenario's bags go to carts: nearest (each pickup station calls its oldest bag on its own "
+                "key, idle carts answer with their distance, the nearest gets it) or mediator (one allocator with the "
+                "overview gives every waiting bag, oldest first, to the nearest idle cart)."),
 )
 
 #: The options a scenario file sets (with --scenario, giving one of them is an error).
@@ -139,7 +143,8 @@ RUN = (
 PANELS = {
     **dict.fromkeys(("--agents", "--obstacles", "--size", "--border", "--seed", "--tick-rate", "--wait", "--speed",
                      "--turn", "--wait-ticks", "--sensor-range", "--obstacle-radius", "--agent-size",
-                     "--border-spacing", "--distance", "--respawn-heading", "--second-sensor", "--scenario"),
+                     "--border-spacing", "--distance", "--respawn-heading", "--second-sensor", "--scenario",
+                     "--allocation"),
                     "World"),
     **dict.fromkeys(("--approach", "--alpha", "--gamma", "--exploration", "--learner", "--lookahead", "--ties",
                      "--partitions", "--levels", "--few-max", "--qtables", "--checkpoint-every", "--goal",
@@ -186,7 +191,7 @@ def spec_of(v: dict, transport: str = "zenoh"):
         agent_size=v["agent_size"], speed=v["speed"], turn_deg=v["turn"], wait_ticks=v["wait_ticks"],
         wait_enabled=v["wait"], sensor_range=v["sensor_range"], tick_rate=v["tick_rate"], seed=v["seed"],
         distance=v["distance"], respawn_heading=v["respawn_heading"], second_sensor=v["second_sensor"],
-        odometry=v["negotiate"] or v["mediation"] == "steer")
+        odometry=v["negotiate"] or v["mediation"] == "steer", allocation=v["allocation"])
     learner = LearnerConfig(approach=v["approach"], exploration=v["exploration"], alpha=v["alpha"], gamma=v["gamma"],
                             lookahead=v["lookahead"], wait_enabled=v["wait"], ties=v["ties"], learner=v["learner"],
                             partitions=v["partitions"], levels=v["levels"], few_max=v["few_max"],

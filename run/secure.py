@@ -8,7 +8,8 @@ access-control list on the router, deny by default, in which
 - agent i's user may publish and declare only under ``fleet/<run>/agent/<i>/`` (its act,
   report and Q-table keys) and its own liveliness token, subscribe to the world's ``done``
   and ask for ``config``; it may not publish another agent's act, nor query the command key;
-  it may publish and listen on the run's ``cell/`` keys (negotiation's intents);
+  it may publish and listen on the run's ``cell/`` keys (negotiation's intents) and hear the
+  pickup stations' ``station/<k>/call`` and ``award`` (a scenario's contract net);
 - the monitor's user may read everything of the run and query the command key (the
   dashboard's buttons), but publish no tick message (sense, act, events, done);
 - the operator's user (``fleet status``, ``fleet command``, ``fleet run``'s supervisor) may
@@ -84,6 +85,9 @@ def acl(run: str, n_agents: int, per_host: int = 0) -> dict:
         *_hear("mediator-watch", [f"{p}/world/snapshot"]),
         _rule("mediator-own", ALL_MESSAGES, ["ingress", "egress"], [f"{p}/mediator/**", f"{p}/alive/mediator"]),
         *_hear("hear-advice", [f"{p}/mediator/advice"]),
+        # a scenario's carts hear the pickup stations' calls and awards (the world's: the
+        # contract net, docs/protocol.md); they answer on their own act
+        *_hear("hear-stations", [f"{p}/station/*/call", f"{p}/station/*/award"]),
     ]
     subjects = [{"id": "monitor", "usernames": ["monitor"]}, {"id": "operator", "usernames": ["operator"]},
                 {"id": "mediator", "usernames": ["mediator"]}]
@@ -115,7 +119,7 @@ def acl(run: str, n_agents: int, per_host: int = 0) -> dict:
                          f"{p}/alive/agent/{i}/host/{hid}"]
         rules.append(_rule(f"{name}-own", ALL_MESSAGES, ["ingress", "egress"], keys))
         subjects.append({"id": name, "usernames": [name]})
-        extra = ["hear-qtable-requests"] if per_host else ["negotiate"]
+        extra = ["hear-qtable-requests"] if per_host else ["negotiate", "hear-stations"]
         policies.append({"rules": ["hear-declarations", "hear-world", "ask-world", "watch-world", f"{name}-own",
                                    "hear-advice", *extra],
                          "subjects": [name]})

@@ -45,6 +45,8 @@ class Keys:
         self.checkpoint_all = f"{p}/agent/*/checkpoint"
         self.advice = f"{p}/mediator/advice"       # mediator -> agents: who goes, who waits in a jam
         self.alive_mediator = f"{p}/alive/mediator"
+        self.call_all = f"{p}/station/*/call"      # pickup stations -> idle carts: a bag to take
+        self.award_all = f"{p}/station/*/award"
 
     def sense(self, aid: int) -> str:
         return f"{self.prefix}/agent/{aid}/sense"  # world -> agent
@@ -66,6 +68,12 @@ class Keys:
 
     def cell_intent(self, cx: int, cy: int) -> str:
         return f"{self.prefix}/cell/{int(cx)}/{int(cy)}/intent"  # agent -> agents listening to the cell
+
+    def station_call(self, k: int) -> str:
+        return f"{self.prefix}/station/{int(k)}/call"   # pickup station k (its index in the scenario) -> carts
+
+    def station_award(self, k: int) -> str:
+        return f"{self.prefix}/station/{int(k)}/award"  # pickup station k -> carts: who got the bag
 
     def topic(self, key: str) -> str:
         """A key without the run's prefix (``world/events``, ``agent/3/report``): a recording's topic."""

@@ -324,6 +324,11 @@ def _pose(v: Any) -> bool:
     return isinstance(v, list) and len(v) == 3 and all(_coord(x) for x in v)
 
 
+def _bid(v: Any) -> bool:  # a cart's answer to a call: [station index, bag id, squared distance >= 0]
+    return isinstance(v, list) and len(v) == 3 and _nonneg_int(v[0]) and _nonneg_int(v[1]) and _num(v[2]) \
+        and 0.0 <= v[2] <= 1e15
+
+
 def _action(v: Any) -> bool:
     return _int(v) and v in ACTIONS
 
@@ -339,8 +344,14 @@ SCHEMAS: dict[str, dict[str, tuple[Callable[[Any], bool], bool]]] = {
     # starts (or resumes from its checkpoint): receivers take its ticks afresh when it changes
     "sense": {"t": (_nonneg_int, True), "b": (_nums, True), "d": (_nums, True), "f": (_nonneg_int, False),
               "e": (_nonneg_int, False), "o": (_nonneg_int, False), "p": (_pose, False),
-              # in a scenario with bags: the bearing and distance of the cart's next waypoint
-              "g": (_goal, False)},
+              # in a scenario with bags: the bearing and distance of the cart's next waypoint,
+              # and its task (0 idle: it answers the stations' calls, 1 to a pickup, 2 loaded)
+              "g": (_goal, False), "job": (lambda v: _int(v) and v in (0, 1, 2), False)},
+    # world (pickup station s) -> carts: the contract net's call for its oldest bag, answered in
+    # tick t (fleet.wire.bids); then the bag given to the nearest answer, cart ``id``
+    "call": {"t": (_nonneg_int, True), "s": (_nonneg_int, True), "bag": (_nonneg_int, True), "x": (_coord, True),
+             "y": (_coord, True)},
+    "award": {"t": (_nonneg_int, True), "s": (_nonneg_int, True), "bag": (_nonneg_int, True), "id": (_nonneg_int, True)},
     # mediator -> agents: in each jam it saw, who goes and who waits, until a tick
     "advice": {"t": (_nonneg_int, True), "go": (_ids, True), "wait": (_ids, True), "until": (_nonneg_int, True),
                # a steering mediator's: agent ``to[i]`` heads for ``deg[i]`` degrees (0-359)
@@ -349,7 +360,9 @@ SCHEMAS: dict[str, dict[str, tuple[Callable[[Any], bool], bool]]] = {
     "intent": {"id": (_nonneg_int, True), "t": (_nonneg_int, True), "x": (_coord, True), "y": (_coord, True),
                "nx": (_coord, True), "ny": (_coord, True)},
     # agent -> world: the action for tick t, and for the monitor the reward and state
-    "act": {"t": (_nonneg_int, True), "a": (_action, True), "r": (_reward, False), "s": (_nonneg_int, False)},
+    "act": {"t": (_nonneg_int, True), "a": (_action, True), "r": (_reward, False), "s": (_nonneg_int, False),
+            # an idle cart's answer to a station's call of tick t: [station, bag, squared distance]
+            "bid": (_bid, False)},
     # world -> learner host: the scans of its deciding agents this tick (one message per host)
     # (scans flat, as float64 little-endian bytes: agent k's entries are the n[k] after those
     # of agents 0..k-1)
@@ -413,7 +426,7 @@ COMMANDS = ("add_obstacle", "remove_obstacle", "resize", "pause", "resume", "sto
 
 #: The longest list a message of each kind may hold, refused by the parser itself before it
 #: allocates anything (a forged list of millions costs nothing but its bytes).
-MAX_ARRAY = {"sense": MAX_SCAN, "act": 16, "intent": 16, "advice": MAX_AGENTS, "hsense": MAX_AGENTS, "hact": MAX_AGENTS, "events": MAX_AGENTS,
+MAX_ARRAY = {"sense": MAX_SCAN, "act": 16, "call": 16, "award": 16, "intent": 16, "advice": MAX_AGENTS, "hsense": MAX_AGENTS, "hact": MAX_AGENTS, "events": MAX_AGENTS,
              "hreport": MAX_AGENTS,
              "done": 16, "report": 16, "qtable": 4 * MAX_STATES,
              "checkpoint": 4 * MAX_STATES, "cmdlog": 4096, "command": 16, "reply": 4096, "status": 64}

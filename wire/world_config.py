@@ -29,6 +29,8 @@ MAX_WALLS = 10_000
 DISTANCES = ("centre", "surface")
 #: The heading of an agent put back at its start after a leave (interpretation 15).
 RESPAWN_HEADINGS = ("start", "keep")
+#: How bags are given to carts (fleet.world.tasks): the contract net, or one allocator
+ALLOCATIONS = ("nearest", "mediator")
 
 
 #: The longest scenario a world config carries (its JSON text): a million walls' worth is not one.
@@ -78,6 +80,10 @@ class WorldConfig:
     #: bags and tells each cart its next waypoint (fleet.world.cargo). "": no bags (walls and a
     #: depot alone need only the two fields above)
     scenario: str = ""
+    #: How a scenario's bags are given to carts: "nearest" (the stations' contract net: each
+    #: pickup calls its oldest bag on its own key, idle carts answer with their distance, the
+    #: nearest answer gets it) or "mediator" (one allocator with the overview: fleet.world.tasks)
+    allocation: str = "nearest"
 
     def __post_init__(self) -> None:
         self.validate()
@@ -133,7 +139,8 @@ class WorldConfig:
                 f"collision_distance must be in (0, sensor_range={self.sensor_range:g}], "
                 f"got {self.collision_distance!r}"
             )
-        for name, allowed in (("distance", DISTANCES), ("respawn_heading", RESPAWN_HEADINGS)):
+        for name, allowed in (("distance", DISTANCES), ("respawn_heading", RESPAWN_HEADINGS),
+                              ("allocation", ALLOCATIONS)):
             if getattr(self, name) not in allowed:
                 raise ConfigError(f"{name} must be one of {', '.join(allowed)}, got {getattr(self, name)!r}")
         for name in ("second_sensor", "odometry"):

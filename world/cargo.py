@@ -20,6 +20,7 @@ import math
 import struct
 
 from fleet.wire.arith import bearing_deg
+from fleet.wire.bids import answers
 from fleet.wire.scenario import Scenario
 from fleet.world.lanes import Guide, Lanes
 from fleet.world.tasks import Dispatch
@@ -28,11 +29,11 @@ from fleet.world.tasks import Dispatch
 class Cargo:
     """The bags, tasks and routes of one run's carts (the world's agents)."""
 
-    def __init__(self, scenario: Scenario, tick_rate: float, seed: int, carts=()) -> None:
+    def __init__(self, scenario: Scenario, tick_rate: float, seed: int, carts=(), allocation: str = "nearest") -> None:
         self.scenario = scenario
         self.lanes = Lanes(scenario)
         self.guide = Guide(self.lanes)
-        self.dispatch = Dispatch(scenario, tick_rate, seed, carts)
+        self.dispatch = Dispatch(scenario, tick_rate, seed, carts, allocation)
         self.tick_rate = tick_rate
 
     def add_cart(self, cart: int) -> None:
@@ -45,6 +46,33 @@ class Cargo:
     def step(self, tick: int, ids: list[int], xy) -> object:
         """The dispatch's tick on the carts' positions (``xy``: rows of x, y in ``ids``' order)."""
         return self.dispatch.step(tick, {aid: (float(p[0]), float(p[1])) for aid, p in zip(ids, xy.tolist())})
+
+    @property
+    def calls(self) -> list:
+        """The stations' open calls, (station index, bag, x, y), for tick ``call_tick``."""
+        return self.dispatch.calls
+
+    @property
+    def call_tick(self) -> int:
+        return self.dispatch.call_tick
+
+    def hear(self, tick: int, cart: int, station: int, bag: int, d: float) -> bool:
+        """A cart's answer to a call (``Dispatch.hear``)."""
+        return self.dispatch.hear(tick, cart, station, bag, d)
+
+    def answer_here(self, tick: int, ids: list[int], poses, tasks) -> None:
+        """For runners that carry every cart in one process (in process, the envs): each idle
+        deciding cart's answer to this tick's calls, as its own process would send it
+        (``fleet.wire.bids``): ``ids``, ``poses`` and ``tasks`` of a tick's Sensing."""
+        if self.dispatch.allocation != "nearest" or self.call_tick != tick:
+            return
+        for aid, k, bag, d in answers(self.calls, ids, poses, tasks):
+            self.hear(tick, aid, k, bag, d)
+
+    def tasks(self, ids: list[int]) -> list[int]:
+        """Each cart's task (0 idle, 1 to a pickup, 2 loaded), in ``ids``' order: the scan's ``job``."""
+        task = self.dispatch.task
+        return [task.get(a, 0) for a in ids]
 
     def readings(self, tick: int, ids: list[int], xy, heading_deg) -> list[list[float]]:
         """Each cart's goal reading, [bearing, distance] of its next waypoint, in ``ids``' order."""

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import math
 
+from fleet.wire.bids import answers
 from fleet.wire.scenario import Scenario
 from fleet.world.lanes import Guide, Lanes
 from fleet.world.tasks import Dispatch
@@ -27,10 +28,10 @@ class GhostFleet:
     """``n_carts`` ghosts of ``scenario``, starting at the depot's centre."""
 
     def __init__(self, scenario: Scenario, n_carts: int, speed: float = 1.0, tick_rate: float = 125.0,
-                 seed: int = 0, lanes: Lanes | None = None) -> None:
+                 seed: int = 0, lanes: Lanes | None = None, allocation: str = "nearest") -> None:
         self.lanes = lanes or Lanes(scenario)
         self.speed, self.tick_rate = float(speed), float(tick_rate)
-        self.dispatch = Dispatch(scenario, tick_rate, seed, carts=range(n_carts))
+        self.dispatch = Dispatch(scenario, tick_rate, seed, carts=range(n_carts), allocation=allocation)
         self.guide = Guide(self.lanes, reach=self.speed / 2)
         x, y, _ = scenario.depot
         self.pos = {c: (x, y) for c in range(n_carts)}
@@ -39,7 +40,8 @@ class GhostFleet:
 
     def step(self) -> None:
         """One tick: every ghost moves up to ``speed`` px towards its waypoint (landing on it if
-        nearer), then the bags' tick (``Dispatch.step``)."""
+        nearer), the idle ones answer the stations' calls (``fleet.wire.bids``), then the bags'
+        tick (``Dispatch.step``)."""
         t, v = self.tick, self.speed
         for c in sorted(self.pos):
             x, y = self.pos[c]
@@ -52,7 +54,12 @@ class GhostFleet:
             else:
                 self.pos[c] = (x + dx * v / d, y + dy * v / d)
                 self.distance += v
-        self.dispatch.step(t, self.pos)
+        d = self.dispatch
+        if d.allocation == "nearest" and d.call_tick == t:  # the idle ghosts answer the calls, as carts do
+            ids = sorted(self.pos)
+            for aid, k, bag, dist in answers(d.calls, ids, [self.pos[c] for c in ids], [d.task[c] for c in ids]):
+                d.hear(t, aid, k, bag, dist)
+        d.step(t, self.pos)
         self.tick += 1
 
     def run(self, seconds: float) -> dict:

@@ -80,6 +80,9 @@ class WorldNode:
         self.pub_ms: collections.deque = collections.deque(maxlen=100_000)
         self.last_decision: dict[int, tuple[int, float | None]] = {}  # for viewers' labels
         self.published_at = 0.0
+        #: each cart's latest answer to a station's call, (tick, [station, bag, d]), from its act
+        self.bids: dict[int, tuple[int, list]] = {}
+        self.call_pubs: dict[int, object] = {}   # pickup index -> its call and award publishers
         self.checkpoints = Checkpointer(spec.out_dir / STATE, spec.run)
         self.resumed_from: int | None = None
         if resume:
@@ -99,6 +102,8 @@ class WorldNode:
             return self.gate.count_rejected()
         if self.roster.carrier_of(aid) is not None:
             return self.gate.count_rejected()  # its host answers for it, nobody else
+        if "bid" in m:  # (kept before the action is taken: the tick may close on it)
+            self.bids[aid] = (m["t"], m["bid"])
         self.gate.take(aid, m["t"], m["a"], m.get("r"))
 
     def on_host_act(self, sample: zenoh.Sample) -> None:
@@ -182,6 +187,10 @@ class WorldNode:
     def deliver(self, sensing) -> float:
         self.gate.open(sensing.tick, sensing.ids, self.roster.alive_now())
         self.published_at = start = time.perf_counter()
+        cargo = self.world.cargo
+        if cargo is not None and cargo.call_tick == sensing.tick:  # the stations' calls, before the scans
+            for k, bag, x, y in cargo.calls:
+                self.call_pubs[k][0].put(encode("call", t=sensing.tick, s=k, bag=bag, x=x, y=y))
         for pub, data in self.roster.scan_messages(sensing, self.epoch, self.spec.world.second_sensor):
             pub.put(data)
         self.pub_ms.append((time.perf_counter() - start) * 1e3)
@@ -198,6 +207,15 @@ class WorldNode:
         last_in = gate.all_in_at if gate.all_in else time.perf_counter()
         self.wait_ms.append(max(0.0, last_in - self.published_at) * 1e3)
         actions, decisions, missing = gate.close(sensing.ids, self.clock.realtime)
+        cargo = self.world.cargo
+        if cargo is not None and self.bids:  # the answers that came with this tick's actions
+            bids, self.bids = self.bids, {}
+            for aid in sorted(bids):
+                t, (k, bag, d) = bids[aid]
+                if aid in actions and t == sensing.tick:
+                    cargo.hear(t, aid, k, bag, d)
+                else:
+                    cargo.dispatch.refused += 1  # an answer without its tick's action (late, or forged)
         if missing and not self.clock.realtime:
             log.info("tick %d: no action from %s within %g s; not waiting on them until they answer",
                      sensing.tick, sorted(missing), self.agent_timeout)
@@ -206,6 +224,11 @@ class WorldNode:
     def stepped(self, ev, decisions: dict) -> None:
         self.last_decision.update(decisions)
         g, w = self.gate, self.world
+        if w.cargo is not None and ev.bags is not None and ev.bags.awarded:
+            d = w.cargo.dispatch
+            for bag, cart in ev.bags.awarded:
+                k = d.index[d.bags[bag].pickup]
+                self.call_pubs[k][1].put(encode("award", t=ev.tick, s=k, bag=bag, id=cart))
         # (built only while a monitor or a recorder listens: wire/transport.py)
         if listened(self.ev_pub):
             self.ev_pub.put(events_message(
@@ -264,6 +287,12 @@ class WorldNode:
         self.cmdlog_pub = s.declare_publisher(keys.cmdlog, congestion_control=DROP)
         done_pub = s.declare_publisher(keys.done, congestion_control=BLOCK)
         decl += [self.ev_pub, self.snap_pub, self.cmdlog_pub, done_pub, s.liveliness().declare_token(keys.alive_world)]
+        if w.cargo is not None:  # each pickup station's keys (the contract net, docs/protocol.md)
+            for st in w.cargo.scenario.pickups:
+                k = w.cargo.dispatch.index[st.name]
+                self.call_pubs[k] = (s.declare_publisher(keys.station_call(k), congestion_control=BLOCK),
+                                     s.declare_publisher(keys.station_award(k), congestion_control=BLOCK))
+                decl += list(self.call_pubs[k])
         try:
             self._wait_for_members()
             w = self.world

@@ -144,6 +144,7 @@ class Roster:
         obs = sensing.n_obstacles.tolist() if second_sensor else None
         poses = sensing.poses  # odometry, when the world gives it
         goals = sensing.goals  # a scenario's carts: their next waypoints
+        tasks = sensing.tasks  # ... and their tasks (an idle one answers the stations' calls)
         hosted: dict[str, list[int]] = {}  # host -> rows of its agents in the sensing order
         carrier, pubs = self.carrier, self._pubs
         flags = [FLAG_RESPAWNED if r else 0 for r in sensing.respawned]
@@ -156,6 +157,8 @@ class Roster:
                     extra["p"] = poses[k]
                 if goals is not None:
                     extra["g"] = goals[k]
+                if tasks is not None:
+                    extra["job"] = tasks[k]
                 out.append((pubs[aid], encode("sense", t=t, b=sensing.bearings[k], d=sensing.distances[k],
                                               f=flags[k], e=epoch, **extra)))
             else:

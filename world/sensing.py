@@ -72,7 +72,8 @@ class Sensing:
     so a caller that ships flat scans (to a learner host) never pays for them.
     """
 
-    __slots__ = ("tick", "ids", "respawned", "flat_b", "flat_d", "bounds", "_lists", "n_obstacles", "poses", "goals")
+    __slots__ = ("tick", "ids", "respawned", "flat_b", "flat_d", "bounds", "_lists", "n_obstacles", "poses", "goals",
+                 "tasks")
 
     def __init__(self, tick: int, ids: list[int], flat_b: np.ndarray, flat_d: np.ndarray, bounds: np.ndarray,
                  respawned: list[bool], n_obstacles: np.ndarray | None = None) -> None:
@@ -86,6 +87,9 @@ class Sensing:
         #: in a scenario with bags, each scanned cart's goal reading: [bearing, distance] of its
         #: next waypoint (fleet.world.cargo)
         self.goals: list | None = None
+        #: in a scenario with bags, each scanned cart's task (0 idle, 1 to a pickup, 2 loaded): an
+        #: idle cart answers the stations' calls (fleet.wire.bids), from its pose (``poses``)
+        self.tasks: list | None = None
         self._lists = None
 
     @property
@@ -205,10 +209,11 @@ class Sensor:
         self.respawned[deciding] = False
         self._deciding = deciding
         self._sensed = Sensing(self.tick, ids, b_flat, d_flat, bounds, respawned, self._scan_obstacles)
-        if self.config.odometry:
+        if self.config.odometry or self.cargo is not None:  # (a cart knows where it is: it bids from there)
             self._sensed.poses = self.poses_of(deciding)
         if self.cargo is not None:
             self._sensed.goals = self.goals_of(deciding)
+            self._sensed.tasks = self.cargo.tasks(ids)
         return self._sensed
 
     def goals_of(self, slots: np.ndarray) -> list:
@@ -246,10 +251,11 @@ class Sensor:
         self.respawned[deciding] = False
         self._deciding = deciding
         self._sensed = part
-        if self.config.odometry:
+        if self.config.odometry or self.cargo is not None:
             part.poses = self.poses_of(deciding)
         if self.cargo is not None:
             part.goals = self.goals_of(deciding)
+            part.tasks = self.cargo.tasks(part.ids)
         return part, whole
 
     def look(self, slots: np.ndarray) -> Sensing:

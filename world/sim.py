@@ -139,7 +139,7 @@ class World(Sensor, Spawner, StateIO, Snapshots):
 
             scenario = Scenario.from_json(config.scenario, "world config: scenario")
             if scenario.stations:
-                self.cargo = Cargo(scenario, config.tick_rate, config.seed)
+                self.cargo = Cargo(scenario, config.tick_rate, config.seed, allocation=config.allocation)
         self._place(ids, stop)
 
     # ----------------------------------------------------------------- obstacles

@@ -8,9 +8,17 @@ in this order: **arrivals** (each pickup, a Bernoulli trial per tick with p = ra
 tick_rate: the discrete-time Poisson process, drawn from the run's own stream, and the
 dropoff drawn by the station's weights), then **pick-ups and drops** (a cart whose centre is
 within a station's radius: its bag is loaded at its pickup, delivered at its dropoff), then
-the **award** (the contract net of docs/protocol.md, "Bags": every waiting bag, oldest first,
-goes to the idle cart nearest its pickup, ties by the lower id; a bag no idle cart is left for
-waits).
+the **award**, then the **calls**. The award, by ``allocation``:
+
+- ``nearest`` (the default: the contract net of docs/protocol.md, "Bags"): after each tick,
+  every pickup with bags waiting calls its oldest one (``calls``); each idle cart that decides
+  next tick answers the call nearest to it with its squared distance (``fleet.wire.bids``,
+  heard here by ``hear``), and at the end of that tick each station gives its bag to the
+  lowest answer, ties by the lower cart id. A station awards one bag a tick; a call nobody
+  answered stays open.
+- ``mediator``: one allocator with the overview (the mediator's rule, computed where the
+  stations are so that every transport gives the same run): every waiting bag, oldest first,
+  goes to the idle cart nearest its pickup, ties by the lower id, in the same tick.
 
 A cart is idle (its goal: the depot), on its way to a pickup (its bag awarded), or loaded (on
 its way to the bag's dropoff). A cart that leaves the world and is put back keeps its task, as
@@ -30,10 +38,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from fleet.wire.bids import IDLE, LOADED, TO_PICKUP
 from fleet.wire.scenario import Scenario
+from fleet.wire.world_config import ALLOCATIONS
 
-#: A cart's task: idle (goal: the depot), to its bag's pickup, loaded (to the bag's dropoff).
-IDLE, TO_PICKUP, LOADED = 0, 1, 2
+__all__ = ["ALLOCATIONS", "IDLE", "LOADED", "STREAM_BAGS", "TO_PICKUP", "Bag", "Dispatch", "TaskEvents"]
 #: The world's random stream of bag arrivals (the obstacles' and the agents' are others).
 STREAM_BAGS = 7
 
@@ -68,8 +77,13 @@ class Dispatch:
     """The bags of a scenario and the tasks of its carts. ``carts``: the cart ids (more may
     come with ``add_cart``)."""
 
-    def __init__(self, scenario: Scenario, tick_rate: float, seed: int, carts=()) -> None:
+    def __init__(self, scenario: Scenario, tick_rate: float, seed: int, carts=(), allocation: str = "nearest") -> None:
+        if allocation not in ALLOCATIONS:
+            raise ValueError(f"allocation must be one of {', '.join(ALLOCATIONS)}, got {allocation!r}")
         self.scenario = scenario
+        self.allocation = allocation
+        #: each pickup's index in the scenario's stations (its key: ``station/<index>/call``)
+        self.index = {s.name: k for k, s in enumerate(scenario.stations)}
         self.pickups = scenario.pickups
         self.where = {s.name: (s.x, s.y, s.radius) for s in scenario.stations}
         self.p = [s.rate / 3600.0 / tick_rate for s in self.pickups]
@@ -89,6 +103,12 @@ class Dispatch:
         self.bag_of: dict[int, int | None] = {}
         self.busy_ticks = 0        # cart-ticks spent on a bag (to its pickup or loaded)
         self.cart_ticks = 0        # cart-ticks in all
+        #: the open calls, (station index, bag, x, y), made after the last tick for the next one
+        self.calls: list[tuple[int, int, float, float]] = []
+        self.call_tick = 0         # the tick whose answers the calls take (the next one's)
+        self.heard: dict[int, tuple[float, int]] = {}  # bag -> the lowest (distance, cart) so far
+        self.answers = 0           # answers taken
+        self.refused = 0           # answers refused (not an open call, not an idle cart, another tick)
         for c in carts:
             self.add_cart(c)
 
@@ -115,12 +135,31 @@ class Dispatch:
         bag = self.bags[self.bag_of[cart]]
         return bag.pickup if t == TO_PICKUP else bag.dropoff
 
+    # ------------------------------------------------------------------ the contract net
+    def hear(self, tick: int, cart: int, station: int, bag: int, d: float) -> bool:
+        """Cart ``cart``'s answer in tick ``tick`` to station ``station``'s call for ``bag``,
+        its squared distance ``d``; False (refused, counted) unless it answers an open call of
+        this tick and the cart is idle."""
+        if tick != self.call_tick or self.task.get(cart, -1) != IDLE or not d >= 0.0 \
+                or not any(s == station and b == bag for s, b, _, _ in self.calls):
+            self.refused += 1
+            return False
+        self.answers += 1
+        best = self.heard.get(bag)
+        if best is None or (d, cart) < best:
+            self.heard[bag] = (d, cart)
+        return True
+
     # ------------------------------------------------------------------ a tick
     def step(self, tick: int, positions: dict) -> TaskEvents:
         ev = TaskEvents(tick)
         self._arrivals(tick, ev)
         self._stations(tick, positions, ev)
-        self._award(tick, positions, ev)
+        if self.allocation == "nearest":
+            self._award_answers(tick, positions, ev)
+            self._call(tick)
+        else:
+            self._award(tick, positions, ev)
         busy = 0
         for c in positions:
             if self.task.get(c, IDLE) != IDLE:
@@ -162,7 +201,31 @@ class Dispatch:
                 self.task[c], self.bag_of[c] = IDLE, None
                 ev.delivered.append(bag.id)
 
+    def _give(self, tick: int, b: int, cart: int, ev: TaskEvents) -> None:
+        bag = self.bags[b]
+        self.queue[bag.pickup].remove(b)
+        bag.cart, bag.awarded = cart, tick
+        self.task[cart], self.bag_of[cart] = TO_PICKUP, b
+        ev.awarded.append((b, cart))
+
+    def _award_answers(self, tick: int, positions: dict, ev: TaskEvents) -> None:
+        """Each open call's bag to its lowest answer (the cart still idle and in the world)."""
+        heard, self.heard = self.heard, {}
+        for _, b, _, _ in self.calls:
+            best = heard.get(b)
+            if best is None:
+                continue
+            cart = best[1]
+            if cart in positions and self.task.get(cart, -1) == IDLE and b in self.queue[self.bags[b].pickup]:
+                self._give(tick, b, cart, ev)
+
+    def _call(self, tick: int) -> None:
+        """The next tick's calls: each pickup's oldest waiting bag (the front of its queue)."""
+        self.calls = [(self.index[s.name], q[0], s.x, s.y) for s in self.pickups if (q := self.queue[s.name])]
+        self.call_tick = tick + 1
+
     def _award(self, tick: int, positions: dict, ev: TaskEvents) -> None:
+        """The mediator's rule: every waiting bag, oldest first, to the idle cart nearest its pickup."""
         idle = sorted(c for c in positions if self.task.get(c, IDLE) == IDLE)
         if not idle:
             return
@@ -179,10 +242,7 @@ class Dispatch:
                 if best is None or d < best_d:
                     best, best_d = c, d
             idle.remove(best)
-            self.queue[bag.pickup].remove(b)
-            bag.cart, bag.awarded = best, tick
-            self.task[best], self.bag_of[best] = TO_PICKUP, b
-            ev.awarded.append((b, best))
+            self._give(tick, b, best, ev)
 
     # ------------------------------------------------------------------ checkpoints
     def to_state(self) -> dict:
@@ -193,6 +253,8 @@ class Dispatch:
                 "queue": {k: list(q) for k, q in self.queue.items()},
                 "task": [[c, t, self.bag_of.get(c)] for c, t in sorted(self.task.items())],
                 "busy": self.busy_ticks, "carts": self.cart_ticks,
+                "calls": [[s, b] for s, b, _, _ in self.calls], "call_tick": self.call_tick,
+                "answers": [self.answers, self.refused],
                 # (the generator's 128-bit words as text: msgpack carries 64 bits at most)
                 "rng": [str(s["state"]["state"]), str(s["state"]["inc"]), int(s["has_uint32"]), int(s["uinteger"])]}
 
@@ -212,11 +274,21 @@ class Dispatch:
             rng = {"bit_generator": "PCG64", "state": {"state": int(state), "inc": int(inc)},
                    "has_uint32": int(has), "uinteger": int(u)}
             busy, carts = int(st["busy"]), int(st["carts"])
-        except (KeyError, TypeError, IndexError, AttributeError) as e:
+            at = {self.index[s.name]: (s.x, s.y) for s in self.pickups}
+            calls = [(int(s), int(b), *at[int(s)]) for s, b in st.get("calls", ())]
+            if any(not 0 <= b < len(bags) for _, b, _, _ in calls):
+                raise ValueError("calls for bags that are not there")
+            call_tick = int(st.get("call_tick", 0))
+            answers, refused = (int(x) for x in st.get("answers", (0, 0)))
+        except (KeyError, TypeError, IndexError, AttributeError, ValueError) as e:
+            if isinstance(e, ValueError) and str(e).startswith(("bags", "a queue", "calls")):
+                raise
             raise ValueError(f"not the bags of a world checkpoint: {type(e).__name__}") from None
         self.rng.bit_generator.state = rng
         self.bags, self.queue, self.task, self.bag_of = bags, queue, task, bag_of
         self.busy_ticks, self.cart_ticks = busy, carts
+        self.calls, self.call_tick, self.heard = calls, call_tick, {}
+        self.answers, self.refused = answers, refused
 
     # ------------------------------------------------------------------ measures
     def waiting(self) -> int:
@@ -237,7 +309,8 @@ class Dispatch:
                 "delivery_s": {"p50": _quantile(times, 0.5), "p95": _quantile(times, 0.95)},
                 "waiting": self.waiting(), "utilisation": round(self.busy_ticks / self.cart_ticks, 4)
                 if self.cart_ticks else 0.0,
-                "reassigned": sum(b.reassigned for b in self.bags)}  # portable: integers
+                "reassigned": sum(b.reassigned for b in self.bags),  # portable: integers
+                "answers": self.answers, "refused_answers": self.refused}
 
 
 def _quantile(sorted_values: list[float], q: float) -> float | None:

@@ -22,7 +22,8 @@ from fleet.wire.transport import make_config, open_session
 KEYS = ("world/config", "world/done", "world/events", "world/snapshot", "world/cmdlog",
         "agent/0/sense", "agent/0/act", "agent/0/report", "agent/0/checkpoint", "agent/0/qtable",
         "agent/0/qtable/req", "agent/1/act", "agent/1/report", "host/h0/sense", "host/h0/act",
-        "host/h0/report", "monitor/status", "mediator/advice", "cell/1/1/intent")
+        "host/h0/report", "monitor/status", "mediator/advice", "cell/1/1/intent", "station/0/call",
+        "station/0/award")
 
 
 def router(a) -> None:

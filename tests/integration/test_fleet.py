@@ -100,15 +100,22 @@ def test_a_scenario_with_walls_gives_the_same_run_over_zenoh_and_in_process(tmp_
     assert z["border_obstacles"] == i["border_obstacles"] > 200 and z["obstacles"] == 0  # the walls laid, no clutter
 
 
-def test_bags_are_delivered_over_zenoh_processes_as_in_process_with_the_same_digest(tmp_path, run_id):
+@pytest.mark.parametrize("allocation", ["nearest", "mediator"])
+def test_bags_are_delivered_over_zenoh_processes_as_in_process_with_the_same_digest(tmp_path, run_id, allocation):
     # the baggage hall (walls, pickups, dropoffs): the world serves the bags and tells each cart
-    # its next waypoint; the reactive baseline drives
+    # its next waypoint; the reactive baseline drives; the bags go by the stations' contract net
+    # (calls on their keys, the carts' answers on their acts) or by one allocator
     common = ["--clock", "lockstep", "--agents", "4", "--duration", "60", "--seed", "1", "--scenario", "hall",
-              "--learner", "reactive"]
+              "--learner", "reactive", "--allocation", allocation]
     z = fleet_run(*common, "--run", run_id, "--out", str(tmp_path / "z"))
     i = fleet_run(*common, "--transport", "inproc", "--out", str(tmp_path / "i"))
     assert_same_run(z, i)
     assert z["bags"] == i["bags"] and z["bags"]["delivered"] > 0 and z["rejected_messages"] == 0
+    b = z["bags"]
+    if allocation == "nearest":  # every award came from a cart's answer, none refused
+        assert b["answers"] > 0 and b["refused_answers"] == 0
+    else:
+        assert b["answers"] == 0
 
 
 @pytest.mark.parametrize("finer, states", [(["--levels", "3"], 81), (["--second-sensor"], 81),

@@ -26,6 +26,7 @@ def drive(w: World, ticks: int) -> None:
     rc = {a: ReactiveController(Motion(w.config.speed, w.config.turn_deg)) for a in w.ids}
     for _ in range(ticks):
         s = w.sense()
+        w.cargo.answer_here(s.tick, s.ids, s.poses, s.tasks)  # the idle carts answer the stations' calls
         w.step({a: rc[a].decide(b, d, g[0]) for a, b, d, g in zip(s.ids, s.bearings, s.distances, s.goals)})
 
 
