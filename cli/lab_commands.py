@@ -22,9 +22,9 @@ from fleet.wire.errors import FleetError
 
 @app.command()
 def experiment(
-    which: str = typer.Argument(..., metavar="border|area|approaches|sensitivity|all|congestion",
-                                help="An experiment of the paper's (all: the four), or congestion (beyond the "
-                                     "paper: section 5.1)."),
+    which: str = typer.Argument(..., metavar="border|area|approaches|sensitivity|all|congestion|throughput",
+                                help="An experiment of the paper's (all: the four), or congestion or throughput "
+                                     "(beyond the paper: section 5.1, and carts carrying bags)."),
     repeats: int = typer.Option(10, "--repeats", help="Runs per condition (seeds 1..R)."),
     duration: Optional[float] = typer.Option(None, "--duration", help="Simulated seconds of every run (default: the paper's)."),
     jobs: int = typer.Option(2, "--jobs", help="Worker processes running repeats in parallel."),
@@ -44,6 +44,10 @@ def experiment(
     tls_key: Optional[Path] = typer.Option(None, "--tls-key", help="This client's private key for a tls:// scheduler."),
     resume: bool = typer.Option(False, "--resume", help="Keep the runs an interrupted experiment in --out finished; "
                                                         "run only the others."),
+    scenario: Optional[list[str]] = typer.Option(None, "--scenario", help="throughput: a scenario (a shipped name or "
+                                                 "a TOML file; repeatable; default: open, hall and pier)."),
+    counts: Optional[str] = typer.Option(None, "--counts", help="throughput: the fleet sizes, e.g. 2,4,8,16 (default "
+                                         "2,4,8,16,24,32,48,64; --quick 2,4,8 and at most 3 seeds)."),
 ) -> None:
     """Reproduce the paper's experiments with plots and a side-by-side report."""
     from fleet.lab.conditions import BEYOND, EXPERIMENTS  # lazy: the command loads its room when it runs
@@ -53,6 +57,11 @@ def experiment(
     if which != "all" and which not in EXPERIMENTS + BEYOND:
         raise typer.BadParameter(f"choose one of {', '.join(EXPERIMENTS + BEYOND)}, all", param_hint="WHICH")
     names = list(EXPERIMENTS) if which == "all" else [which]
+    if (scenario or counts) and which != "throughput":
+        raise FleetError("--scenario and --counts are the throughput experiment's")
+    if which == "throughput" and report_only:
+        raise FleetError("--report-only: give --resume instead for throughput (its finished runs are kept, the "
+                         "figures, plots and report rebuilt from them)")
     if report_only:
         figures = rebuild(names, out)
     else:
@@ -64,8 +73,15 @@ def experiment(
                                                        "tls_key": tls_key})
         _interruptible()
         try:
-            figures = run_experiments(names, out, repeats=repeats, duration=duration, jobs=jobs,
-                                      transport=transport, quick=quick, record=record, executor=ex, resume=resume)
+            if which == "throughput":
+                from fleet.lab.conditions import SCENARIOS  # lazy: the command loads its room when it runs
+                from fleet.lab.throughput import run_throughput  # lazy: the command loads its room when it runs
+
+                figures = run_throughput(out, tuple(scenario or SCENARIOS), _counts(counts), repeats, duration, jobs,
+                                         quick, ex, resume)
+            else:
+                figures = run_experiments(names, out, repeats=repeats, duration=duration, jobs=jobs,
+                                          transport=transport, quick=quick, record=record, executor=ex, resume=resume)
         except KeyboardInterrupt:
             _saved_note(out / "results")
             raise
@@ -75,6 +91,19 @@ def experiment(
         sys.stdout.write(json_text(figures) + "\n")
     else:
         sys.stdout.write(f"report: {out / 'report.md'}\n")
+
+
+def _counts(text: str | None) -> tuple | None:
+    """--counts 2,4,8: positive integers, ascending; FleetError (one line) otherwise."""
+    if text is None:
+        return None
+    try:
+        counts = tuple(int(x) for x in text.split(","))
+    except ValueError:
+        raise FleetError(f"--counts must look like 2,4,8,16, got {text!r}") from None
+    if not counts or any(n < 1 for n in counts) or list(counts) != sorted(set(counts)):
+        raise FleetError(f"--counts must be positive and ascending, got {text!r}")
+    return counts
 
 
 def _sweep_options() -> tuple:

@@ -5,17 +5,20 @@ its durations, and the congestion study's designs. Plain data; the experiments
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from pathlib import Path
 
 from fleet.wire.errors import ConfigError
 
 EXPERIMENTS = ("border", "area", "approaches", "sensitivity")
-#: Beyond the paper (its section 5.1: lab/congestion.py); not part of ``all``.
-BEYOND = ("congestion",)
+#: Beyond the paper (its section 5.1: lab/congestion.py, lab/throughput.py); not part of ``all``.
+BEYOND = ("congestion", "throughput")
 RANDOM = 1.0
 
 #: The paper's durations (simulated seconds) and the --quick ones.
-DURATION = {"border": 600.0, "area": 300.0, "approaches": 300.0, "sensitivity": 300.0, "congestion": 300.0}
-QUICK = {"border": 60.0, "area": 30.0, "approaches": 30.0, "sensitivity": 30.0, "congestion": 30.0}
+DURATION = {"border": 600.0, "area": 300.0, "approaches": 300.0, "sensitivity": 300.0, "congestion": 300.0,
+            "throughput": 300.0}
+QUICK = {"border": 60.0, "area": 30.0, "approaches": 30.0, "sensitivity": 30.0, "congestion": 30.0,
+         "throughput": 30.0}
 
 #: The Wait duration that "1250 milliseconds" at 125 ticks per second would be (section 3.1
 #: says both 10 ticks and 1250 ms: docs/paper.md, interpretation 13).
@@ -173,12 +176,58 @@ def congestion_conditions() -> list[Condition]:
     return out
 
 
+#: The throughput experiment (lab/throughput.py): who drives the carts. name -> (world changes,
+#: learner changes). Every design runs with Wait on (a cart waits at a station's queue) and
+#: from empty tables.
+CARRIERS = {
+    "reactive": ({}, {"learner": "reactive"}),
+    "angle-distance": ({}, {"approach": "angle-distance", "goal": True}),
+    "cardinal": ({}, {"approach": "cardinal", "goal": True}),
+    "cardinal negotiation": ({"odometry": True}, {"approach": "cardinal", "goal": True, "negotiate": True}),
+}
+#: The fleet sizes of the throughput curve, and the --quick ones.
+CART_COUNTS = (2, 4, 8, 16, 24, 32, 48, 64)
+QUICK_COUNTS = (2, 4, 8)
+#: The shipped scenarios (scenarios/*.toml) the throughput experiment runs by default.
+SCENARIOS = ("open", "hall", "pier")
+
+
+def scenario_world(scenario: str) -> dict:
+    """The WorldConfig fields of a scenario (a shipped name or a file): its layout and its bags."""
+    from fleet.wire.scenario import load_scenario  # lazy: imported at the CLI's start, kept light
+
+    sc = load_scenario(scenario)
+    if not sc.stations:
+        raise ConfigError(f"{scenario}: the throughput experiment needs a scenario with stations")
+    return dict(width=sc.width, height=sc.height, n_obstacles=sc.obstacles, border=sc.border,
+                border_spacing=sc.spacing, walls=sc.walls, depot=sc.depot, scenario=sc.to_json())
+
+
+def throughput_conditions(scenario: str, counts=CART_COUNTS, carriers=tuple(CARRIERS)) -> list[Condition]:
+    """One Condition per carrier design and fleet size, named '<scenario> <design> <carts>'."""
+    layout = scenario_world(scenario)
+    tag = Path(scenario).stem if scenario.endswith(".toml") else scenario
+    out = []
+    for design in carriers:
+        dworld, dlearner = CARRIERS[design]
+        for n in counts:
+            out.append(Condition("throughput", f"{tag} {design} {n}",
+                                 {**layout, **dworld, "n_agents": int(n), "wait_enabled": True}, dict(dlearner)))
+    return out
+
+
 def names_at(pct: str) -> list[str]:
     coords = ["alone"] if pct in CEILING_ONLY else list(COORDINATION)
     return [f"{d} {c}" for d in DESIGNS for c in coords] + ["random"]
 
 
 def condition_of(experiment: str, name: str) -> Condition | None:
+    if experiment == "throughput":  # '<shipped scenario> <design> <carts>'
+        tag, _, rest = name.partition(" ")
+        design, _, n = rest.rpartition(" ")
+        if tag not in SCENARIOS or design not in CARRIERS or not n.isdigit():
+            return None
+        return throughput_conditions(tag, (int(n),), (design,))[0]
     return next((c for c in conditions(experiment) if c.name == name), None)
 
 

@@ -1,0 +1,302 @@
+"""`fleet experiment throughput`: how many carts a layout takes, what congestion costs, and
+whether learning beats a reactive controller (beyond the paper: issues 31 and 32).
+
+For each scenario (the three shipped ones by default, or ``--scenario FILE``), each carrier
+design (lab/conditions.py ``CARRIERS``: the reactive controller and the goal-directed learners)
+and each fleet size, ``repeats`` lockstep runs in process (seeds 1..R, paired: the same seed
+gives every design the same bag arrivals), and for the same sizes and seeds the **ghost carts**
+(``fleet.world.ghosts``: the routes at the carts' speed, through one another), the free-flow
+limit. Figures per design and size: bags per hour, delivery time p50/p95, bags waiting at the
+end, utilisation, collisions per delivery and per px, leaves, and the **congestion loss**
+1 - throughput / the ghosts' throughput (per seed, then summarised); per design the **knee**,
+the smallest size past which the next size adds less than 5% throughput, with a bootstrap
+interval over the seeds. Outputs: runs.csv, figures.json, plots and report.md in ``out``.
+"""
+
+from __future__ import annotations
+
+import random
+import time
+from pathlib import Path
+
+from fleet.lab.conditions import (
+    CARRIERS,
+    CART_COUNTS,
+    DURATION,
+    QUICK,
+    QUICK_COUNTS,
+    SCENARIOS,
+    slug,
+    throughput_conditions,
+)
+from fleet.lab.runs import ResultStore, _write_runs, run_work
+from fleet.monitor.stats import summarize
+from fleet.runtime import json_text
+from fleet.wire.errors import ConfigError
+from fleet.wire.scenario import load_scenario
+from fleet.wire.world_config import WorldConfig
+from fleet.world.ghosts import GhostFleet, free_flow_per_hour
+from fleet.world.lanes import Lanes
+
+#: A size is past the knee when the next one adds less than this share of throughput.
+KNEE_GAIN = 0.05
+#: Bootstrap resamples of the seeds for the knee's interval (a fixed stream: the same report twice).
+BOOTSTRAP = 1000
+#: The --quick experiment's seeds (unless --repeats says fewer).
+QUICK_REPEATS = 3
+
+
+def run_throughput(out: Path, scenarios=SCENARIOS, counts=None, repeats: int = 10, duration: float | None = None,
+                   jobs: int = 1, quick: bool = False, executor=None, resume: bool = False) -> dict:
+    """Run the experiment; write every file to ``out``; return the figures."""
+    if repeats < 1:
+        raise ConfigError(f"repeats must be at least 1, got {repeats}")
+    if duration is not None and not duration > 0:
+        raise ConfigError(f"duration must be positive, got {duration}")
+    counts = tuple(counts or (QUICK_COUNTS if quick else CART_COUNTS))
+    if not counts or any(n < 1 for n in counts) or list(counts) != sorted(set(counts)):
+        raise ConfigError(f"cart counts must be positive and ascending, got {','.join(map(str, counts))}")
+    if quick:
+        repeats = min(repeats, QUICK_REPEATS)
+    d = duration if duration is not None else (QUICK if quick else DURATION)["throughput"]
+    out.mkdir(parents=True, exist_ok=True)
+    t0 = time.monotonic()
+    work = []
+    for sc in scenarios:
+        for cond in throughput_conditions(sc, counts):
+            for seed in range(1, repeats + 1):
+                work.append({"condition": cond, "seed": seed, "duration": d, "transport": "inproc",
+                             "out": str(out / "runs" / slug(cond.name) / f"seed-{seed}"), "record": False})
+    results, n = run_work(work, jobs, label="throughput", executor=executor, store=ResultStore(out / "results"),
+                          resume=resume)
+    ghosts = {sc: ghost_runs(sc, counts, repeats, d) for sc in scenarios}
+    results.sort(key=lambda r: (r["condition"], r["seed"]))
+    _write_runs(out, results)
+    fig = throughput_figures(results, ghosts, counts, repeats)
+    fig["meta"] = {"repeats": repeats, "duration": d, "counts": list(counts), "quick": quick, "jobs": jobs,
+                   "scenarios": [str(s) for s in scenarios], "wall_seconds": round(time.monotonic() - t0, 1), **n,
+                   "durations": {"throughput": d}}
+    (out / "figures.json").write_text(json_text(fig, indent=2) + "\n")
+    write_report(out, fig, write_plots(out, fig))
+    return fig
+
+
+def ghost_runs(scenario: str, counts, repeats: int, seconds: float) -> dict:
+    """{carts: {"per_hour": [one per seed], "limit": the free-flow rate on paper}} of the ghosts."""
+    sc = load_scenario(scenario)
+    lanes = Lanes(sc)
+    w = WorldConfig()
+    out = {}
+    for n in counts:
+        rates = [GhostFleet(sc, n, w.speed, w.tick_rate, seed, lanes).run(seconds)["per_hour"]
+                 for seed in range(1, repeats + 1)]
+        out[n] = {"per_hour": rates, "limit": round(free_flow_per_hour(sc, n, w.speed, w.tick_rate, lanes), 3)}
+    return out
+
+
+def _per_seed(results: list[dict], name: str) -> dict[int, dict]:
+    return {r["seed"]: r["summary"] for r in results if r["condition"] == name}
+
+
+def knee(curve: list[float], counts) -> int | None:
+    """The smallest count past which the next count adds less than KNEE_GAIN of throughput
+    (None: every step still adds that much, or there is no throughput)."""
+    for i in range(len(counts) - 1):
+        if curve[i] > 0 and curve[i + 1] < (1.0 + KNEE_GAIN) * curve[i]:
+            return counts[i]
+    return None
+
+
+def knee_interval(rates: list[list[float]], counts) -> dict:
+    """The knee of the mean curve, and its 95% bootstrap interval: the seeds resampled with
+    replacement (the same resample at every count: the runs are paired by seed)."""
+    m = len(rates[0]) if rates else 0
+    mean = [sum(r) / len(r) for r in rates]
+    k = knee(mean, counts)
+    rng = random.Random(0)
+    ks = []
+    for _ in range(BOOTSTRAP if m > 1 else 0):
+        pick = [rng.randrange(m) for _ in range(m)]
+        kb = knee([sum(r[j] for j in pick) / m for r in rates], counts)
+        ks.append(counts.index(kb) if kb is not None else len(counts))
+    if not ks:
+        return {"knee": k, "lo": k, "hi": k, "none_share": 0.0 if k is not None else 1.0}
+    ks.sort()
+    lo, hi = ks[int(0.025 * len(ks))], ks[min(len(ks) - 1, int(0.975 * len(ks)))]
+    name = lambda i: counts[i] if i < len(counts) else None  # noqa: E731 (past the largest count: None)
+    return {"knee": k, "lo": name(lo), "hi": name(hi), "none_share": round(ks.count(len(counts)) / len(ks), 3)}
+
+
+def throughput_figures(results: list[dict], ghosts: dict, counts, repeats: int) -> dict:
+    fig: dict = {"scenarios": {}}
+    tags = {r["condition"].split(" ", 1)[0] for r in results}
+    for sc, g in ghosts.items():
+        tag = Path(sc).stem if str(sc).endswith(".toml") else sc
+        if tag not in tags:
+            continue
+        by: dict = {"ghosts": {}, "designs": {}}
+        for n in counts:
+            gh = g[n]["per_hour"]
+            by["ghosts"][str(n)] = {"per_hour": summarize(gh), "limit": g[n]["limit"]}
+        for design in CARRIERS:
+            rows, rates = {}, []
+            for n in counts:
+                per = _per_seed(results, f"{tag} {design} {n}")
+                if not per:
+                    continue
+                seeds = sorted(per)
+                bags = [per[s]["bags"] for s in seeds]
+                ph = [b["per_hour"] for b in bags]
+                gh = g[n]["per_hour"]
+                loss = [1.0 - p / gh[s - 1] for p, s in zip(ph, seeds) if gh[s - 1] > 0]
+                per_delivery = [per[s]["collisions"] / b["delivered"] for s, b in zip(seeds, bags) if b["delivered"]]
+                rows[str(n)] = {
+                    "per_hour": summarize(ph), "loss": summarize(loss),
+                    "delivery_p50": summarize([b["delivery_s"]["p50"] for b in bags if b["delivery_s"]["p50"] is not None]),
+                    "delivery_p95": summarize([b["delivery_s"]["p95"] for b in bags if b["delivery_s"]["p95"] is not None]),
+                    "waiting": summarize([b["waiting"] for b in bags]),
+                    "utilisation": summarize([b["utilisation"] for b in bags]),
+                    "collisions_per_delivery": summarize(per_delivery), "runs_with_a_delivery": len(per_delivery),
+                    "collisions_per_distance": summarize([per[s]["collisions_per_distance"] for s in seeds]),
+                    "leaves": summarize([per[s]["leaves"] for s in seeds]),
+                    "reroutes": summarize([b.get("reroutes", 0) for b in bags])}
+                rates.append(ph)
+            if rows:
+                done = [n for n in counts if str(n) in rows]
+                rows_k = knee_interval(rates, done)
+                at = rows_k["knee"]
+                by["designs"][design] = {"by_carts": rows, "knee": rows_k,
+                                         "at_knee": rows.get(str(at)) if at is not None else None}
+        gk = knee_interval([g[n]["per_hour"] for n in counts], list(counts))
+        by["ghost_knee"] = gk
+        fig["scenarios"][tag] = by
+    fig["findings"] = findings(fig)
+    return fig
+
+
+def _ci(s: dict | None, digits: int = 1) -> str:
+    if not s or s.get("mean") is None:
+        return "n/a"
+    return f"{s['mean']:.{digits}f} [{s['lo']:.{digits}f}, {s['hi']:.{digits}f}]"
+
+
+def _knee(k: dict) -> str:
+    """A knee and its interval ('none': past the largest count, or no throughput)."""
+    name = lambda v: "none" if v is None else str(v)  # noqa: E731
+    return f"{name(k['knee'])} [{name(k['lo'])}, {name(k['hi'])}]"
+
+
+def findings(fig: dict) -> list[str]:
+    """What the figures say, computed (no sentence is written by hand for a result)."""
+    out = []
+    for tag, by in fig["scenarios"].items():
+        gk = by["ghost_knee"]["knee"]
+        out.append(f"{tag}: the ghosts' knee (free flow) is " + (f"at {gk} carts" if gk is not None else
+                   "past the largest count (or they delivered nothing)"))
+        best = None
+        for design, d in by["designs"].items():
+            k = d["knee"]
+            rows = d["by_carts"]
+            top = max(rows, key=lambda n: rows[n]["per_hour"]["mean"] or 0.0)
+            r = rows[top]
+            out.append(f"{tag}, {design}: at most {_ci(r['per_hour'])} bags an hour (at {top} carts), congestion "
+                       f"loss there {_ci(r['loss'], 2)}; knee {_knee(k)}")
+            if best is None or (r["per_hour"]["mean"] or 0) > (best[1]["per_hour"]["mean"] or 0):
+                best = (design, r, top)
+        if best is not None:
+            learners = [x for x in by["designs"] if x != "reactive"]
+            rx = by["designs"].get("reactive")
+            for design in learners:
+                d = by["designs"][design]
+                n = rx["knee"]["knee"] if rx and rx["knee"]["knee"] is not None else None
+                if n is None or str(n) not in d["by_carts"] or str(n) not in rx["by_carts"]:
+                    continue
+                a, b = d["by_carts"][str(n)]["per_hour"], rx["by_carts"][str(n)]["per_hour"]
+                apart = a["lo"] > b["hi"] or a["hi"] < b["lo"]
+                verdict = "more than" if a["mean"] > b["mean"] and apart else \
+                    "fewer than" if a["mean"] < b["mean"] and apart else "not apart from"
+                out.append(f"{tag}: at the reactive controller's knee ({n} carts) the {design} learners deliver "
+                           f"{_ci(a)} bags an hour, {verdict} the reactive controller's {_ci(b)}")
+    return out
+
+
+def write_plots(out: Path, fig: dict) -> list[str]:
+    try:
+        import matplotlib  # lazy: an optional extra
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt  # lazy: an optional extra
+    except ImportError:
+        return []
+    made = []
+    for tag, by in fig["scenarios"].items():
+        f, (a1, a2) = plt.subplots(1, 2, figsize=(11, 4.2))
+        gx = [int(n) for n in by["ghosts"]]
+        gm = [by["ghosts"][n]["per_hour"]["mean"] for n in by["ghosts"]]
+        a1.plot(gx, gm, color="#888", ls="--", marker="o", label="ghosts (free flow)")
+        a1.plot(gx, [by["ghosts"][n]["limit"] for n in by["ghosts"]], color="#bbb", ls=":", label="free flow on paper")
+        for design, d in by["designs"].items():
+            xs = [int(n) for n in d["by_carts"]]
+            for ax, key in ((a1, "per_hour"), (a2, "loss")):
+                ss = [d["by_carts"][n][key] for n in d["by_carts"]]
+                keep = [(x, s) for x, s in zip(xs, ss) if s["mean"] is not None]
+                if not keep:
+                    continue
+                line, = ax.plot([x for x, _ in keep], [s["mean"] for _, s in keep], marker="o", label=design)
+                ax.fill_between([x for x, _ in keep], [s["lo"] for _, s in keep], [s["hi"] for _, s in keep],
+                                color=line.get_color(), alpha=0.15)
+        a1.set_xlabel("carts")
+        a1.set_ylabel("bags delivered per hour")
+        a1.set_title(f"{tag}: throughput (bands: 95% intervals)", fontsize=10)
+        a2.set_xlabel("carts")
+        a2.set_ylabel("congestion loss: 1 - throughput / ghosts'")
+        a2.set_title(f"{tag}: what congestion costs", fontsize=10)
+        for ax in (a1, a2):
+            ax.grid(alpha=0.3)
+            if ax.get_legend_handles_labels()[0]:
+                ax.legend(fontsize=7)
+        f.tight_layout()
+        name = f"throughput_{slug(tag)}.png"
+        f.savefig(out / name, dpi=110)
+        plt.close(f)
+        made.append(name)
+    return made
+
+
+def write_report(out: Path, fig: dict, plots: list[str]) -> None:
+    meta = fig.get("meta", {})
+    lines = ["# Throughput: how many carts a layout takes, and what congestion costs", "",
+             f"Every figure below is computed from runs.csv and figures.json (`fleet experiment throughput`): "
+             f"{meta.get('repeats')} seeds per design and fleet size, {meta.get('duration')} simulated seconds each, "
+             "lockstep, in process (the same runs as over Zenoh: tests/integration). Seeds are paired: a seed gives "
+             "every design, and the ghosts, the same bag arrivals. Every design starts from empty tables (a "
+             "trained fleet's warm-up is not part of this experiment yet) with Wait on. Intervals are 95% "
+             "(t over seeds; the knee's by a bootstrap of the seeds, 1,000 resamples).", "",
+             "Designs: `reactive`, the controller with no learning (docs/baggage.md); `angle-distance`, `cardinal`, "
+             "the goal-directed learners (`--goal`: states x 8 goal sectors, potential-based shaping); `cardinal "
+             "negotiation`, the same with agent-to-agent negotiation. Ghosts follow the routes at the carts' "
+             "speed through one another: the free-flow limit. Congestion loss = 1 - throughput / the ghosts' "
+             "throughput at the same size and seed. The knee: the smallest size past which the next adds less "
+             f"than {KNEE_GAIN:.0%} throughput.", "", "## Findings", ""]
+    lines += [f"- {x}" for x in fig.get("findings", [])]
+    for tag, by in fig["scenarios"].items():
+        lines += ["", f"## {tag}", ""]
+        if f"throughput_{slug(tag)}.png" in plots:
+            lines += [f"![throughput and congestion loss against carts, {tag}](throughput_{slug(tag)}.png)", ""]
+        lines += ["| carts | ghosts, bags/h | free flow on paper |", "|---|---|---|"]
+        for n, g in by["ghosts"].items():
+            lines.append(f"| {n} | {_ci(g['per_hour'])} | {g['limit']:.1f} |")
+        for design, d in by["designs"].items():
+            k = d["knee"]
+            lines += ["", f"### {tag}, {design}: knee {_knee(k)}", "",
+                      "| carts | bags/h | congestion loss | delivery p50 s | p95 s | waiting | utilisation | "
+                      "collisions per delivery (runs with one) | collisions per px | leaves |",
+                      "|---|---|---|---|---|---|---|---|---|---|"]
+            for n, r in d["by_carts"].items():
+                lines.append(f"| {n} | {_ci(r['per_hour'])} | {_ci(r['loss'], 2)} | {_ci(r['delivery_p50'])} | "
+                             f"{_ci(r['delivery_p95'])} | {_ci(r['waiting'])} | {_ci(r['utilisation'], 2)} | "
+                             f"{_ci(r['collisions_per_delivery'], 0)} ({r['runs_with_a_delivery']}) | "
+                             f"{_ci(r['collisions_per_distance'], 3)} | {_ci(r['leaves'])} |")
+    lines += ["", f"Wall time {meta.get('wall_seconds')} s, {meta.get('runs')} runs ({meta.get('ran')} run, "
+                  f"{meta.get('resumed')} resumed), {meta.get('jobs')} jobs.", ""]
+    (out / "report.md").write_text("\n".join(lines))

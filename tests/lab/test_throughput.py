@@ -1,0 +1,101 @@
+"""The throughput experiment (lab/throughput.py): its conditions, the knee and its bootstrap
+interval, the figures (congestion loss against the ghosts, paired by seed) on made-up results,
+and one small real run through the command."""
+
+import json
+import subprocess
+
+import pytest
+
+from fleet.lab.conditions import CARRIERS, condition_of, throughput_conditions
+from fleet.lab.throughput import knee, knee_interval, throughput_figures, write_report
+from fleet.wire.learner_config import LearnerConfig
+from fleet.wire.world_config import WorldConfig
+from tests.integration.conftest import fleet_cmd
+
+
+def test_every_condition_is_a_valid_run_of_the_scenario_and_named_so_it_can_be_rebuilt():
+    conds = throughput_conditions("hall", (2, 8))
+    assert len(conds) == 2 * len(CARRIERS)
+    for c in conds:
+        w, lc = WorldConfig(**{**c.world, "seed": 1}), LearnerConfig(**c.learner)
+        assert w.scenario and w.wait_enabled and w.n_agents in (2, 8)
+        assert condition_of("throughput", c.name) == c  # a committed run can be replayed from its name
+        if "negotiation" in c.name:
+            assert w.odometry and lc.negotiate
+    assert condition_of("throughput", "hall nobody 4") is None and condition_of("throughput", "moon reactive 4") is None
+
+
+def test_the_knee_is_the_first_size_past_which_the_next_adds_less_than_5_percent():
+    counts = [2, 4, 8, 16]
+    assert knee([100.0, 190.0, 199.0, 200.0], counts) == 4    # 8 adds 4.7%
+    assert knee([100.0, 200.0, 400.0, 800.0], counts) is None  # every step still pays
+    assert knee([0.0, 0.0, 0.0, 0.0], counts) is None          # nothing delivered: no knee
+    assert knee([100.0, 90.0, 200.0, 210.0], counts) == 2      # a drop is less than 5% more
+
+
+def test_the_knee_s_interval_resamples_the_seeds_paired_and_is_the_same_twice():
+    counts = [2, 4, 8]
+    steady = [[100.0, 101.0, 99.0], [200.0, 202.0, 198.0], [201.0, 203.0, 199.0]]
+    k = knee_interval(steady, counts)
+    assert k == {"knee": 4, "lo": 4, "hi": 4, "none_share": 0.0}
+    noisy = [[100.0, 100.0, 100.0], [150.0, 100.0, 190.0], [150.0, 200.0, 199.0]]
+    a, b = knee_interval(noisy, counts), knee_interval(noisy, counts)
+    assert a == b and a["lo"] in (2, 4, 8, None) and 0.0 <= a["none_share"] <= 1.0
+    assert knee_interval([[5.0], [20.0], [20.5]], counts) == {"knee": 4, "lo": 4, "hi": 4, "none_share": 0.0}
+
+
+def result(design, n, seed, per_hour, delivered, collisions=10):
+    return {"experiment": "throughput", "condition": f"hall {design} {n}", "seed": seed,
+            "summary": {"bags": {"per_hour": per_hour, "delivered": delivered, "waiting": 1, "utilisation": 0.5,
+                                 "delivery_s": {"p50": 20.0, "p95": 40.0} if delivered else {"p50": None, "p95": None},
+                                 "reroutes": 0},
+                        "collisions": collisions, "collisions_per_distance": 0.01, "leaves": 0}}
+
+
+def test_congestion_loss_is_paired_with_the_ghosts_of_the_same_seed_and_a_run_without_deliveries_is_left_out():
+    counts = [2, 4]
+    ghosts = {"hall": {2: {"per_hour": [200.0, 100.0], "limit": 250.0}, 4: {"per_hour": [400.0, 400.0], "limit": 500.0}}}
+    results = [result("reactive", 2, 1, 100.0, 10), result("reactive", 2, 2, 100.0, 10),
+               result("reactive", 4, 1, 104.0, 30), result("reactive", 4, 2, 100.0, 10, collisions=50),
+               result("cardinal", 2, 1, 0.0, 0), result("cardinal", 2, 2, 0.0, 0)]
+    fig = throughput_figures(results, ghosts, counts, 2)
+    rx = fig["scenarios"]["hall"]["designs"]["reactive"]["by_carts"]
+    assert rx["2"]["loss"]["mean"] == pytest.approx((0.5 + 0.0) / 2)  # seed 1 against 200, seed 2 against 100
+    assert rx["4"]["loss"]["mean"] == pytest.approx((0.74 + 0.75) / 2)
+    assert rx["4"]["collisions_per_delivery"]["mean"] == pytest.approx((10 / 30 + 50 / 10) / 2)
+    card = fig["scenarios"]["hall"]["designs"]["cardinal"]
+    assert card["by_carts"]["2"]["runs_with_a_delivery"] == 0 and card["knee"]["knee"] is None
+    assert card["by_carts"]["2"]["loss"]["mean"] == pytest.approx(1.0)
+    assert fig["scenarios"]["hall"]["designs"]["reactive"]["knee"]["knee"] == 2  # 4 carts add 2%
+    assert "at the reactive controller's knee (2 carts) the cardinal learners deliver 0.0 [0.0, 0.0] bags an hour, " \
+           "fewer than the reactive controller's 100.0 [100.0, 100.0]" in " ".join(fig["findings"])
+
+
+def test_the_report_names_every_design_and_finite_figures_only(tmp_path):
+    counts = [2]
+    ghosts = {"hall": {2: {"per_hour": [200.0], "limit": 250.0}}}
+    fig = throughput_figures([result("reactive", 2, 1, 100.0, 10)], ghosts, counts, 1)
+    fig["meta"] = {"repeats": 1, "duration": 30.0}
+    write_report(tmp_path, fig, [])
+    text = (tmp_path / "report.md").read_text()
+    assert "### hall, reactive" in text and "nan" not in text.lower()
+
+
+@pytest.mark.process
+def test_the_command_runs_a_small_experiment_and_writes_every_file(tmp_path):
+    out = tmp_path / "tp"
+    r = subprocess.run(fleet_cmd("experiment", "throughput", "--scenario", "pier", "--counts", "2,3", "--repeats", "1",
+                                 "--duration", "20", "--jobs", "1", "--out", str(out), "--json"),
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr[-2000:]
+    fig = json.loads(r.stdout)
+    assert set(fig["scenarios"]["pier"]["designs"]) == set(CARRIERS)
+    assert fig["scenarios"]["pier"]["ghosts"]["2"]["limit"] > 0
+    for name in ("runs.csv", "figures.json", "report.md"):
+        assert (out / name).exists(), name
+    rows = (out / "runs.csv").read_text().splitlines()
+    assert len(rows) == 1 + 2 * len(CARRIERS)
+    bad = subprocess.run(fleet_cmd("experiment", "throughput", "--counts", "4,2", "--out", str(out)),
+                         capture_output=True, text=True, timeout=60)
+    assert bad.returncode == 2 and "--counts must be positive and ascending" in bad.stderr
