@@ -3,7 +3,10 @@
 const ACTIONS = ["KeepGoing", "TurnLeft", "TurnRight", "Wait"];
 const SHORT = ["K", "L", "R", "W"];
 const state = { obstacles: null, world: null, trails: {}, chart: [], reports: {}, alive: [], status: {},
-                selected: null, qtable: null, approach: "", states: 0 };
+                selected: null, qtable: null, approach: "", states: 0,
+                bags: [],      // a scenario's [sim s, bags delivered so far], one per frame
+                heat: null };  // where carts collided and waited: counts per 20 px cell, per frame
+const HEAT_CELL = 20, BAGS_WINDOW_S = 60;
 window.fleet = { frames: 0, agents: 0, obstacles: 0, chartPoints: 0, lastReply: null, positions: [] };
 const $ = (id) => document.getElementById(id);
 // The per-run token is in this page's address (?token=...); every request of the page carries it.
@@ -86,6 +89,9 @@ function onFrame(m) {
   window.fleet.positions = state.world ? state.world.agents.xy : [];
   window.fleet.stations = state.world && state.world.cargo ? state.world.cargo.stations.name.length : 0;
   window.fleet.delivered = state.world && state.world.cargo ? state.world.cargo.delivered : null;
+  track();
+  window.fleet.bagsPoints = state.bags.length;
+  window.fleet.heatCells = state.heat ? state.heat.col.filter((v) => v).length + state.heat.wait.filter((v) => v).length : 0;
   window.fleet.status = state.status;
   if (m.replay) onTimeline(m.replay);
   drawFigures(); drawWorld(); drawCharts(); drawTable();
@@ -122,6 +128,66 @@ function drawFigures() {
   if (w && !$("w").value) { $("w").value = Math.round(w.size[0]); $("h").value = Math.round(w.size[1]); }
 }
 
+function track() {
+  // what the throughput chart and the heatmap count, frame by frame (a seek back starts them afresh)
+  const w = state.world, t = state.status.sim_seconds;
+  if (!w || t === undefined || t === null) return;
+  const last = state.bags.length ? state.bags[state.bags.length - 1][0] : -1;
+  const cols = Math.ceil(w.size[0] / HEAT_CELL), rows = Math.ceil(w.size[1] / HEAT_CELL);
+  if (t < last || !state.heat || state.heat.cols !== cols || state.heat.rows !== rows) {
+    state.bags = [];
+    state.heat = { cols, rows, col: new Float64Array(cols * rows), wait: new Float64Array(cols * rows), t: -1 };
+  }
+  if (w.cargo && t > last) {
+    state.bags.push([t, w.cargo.delivered]);
+    if (state.bags.length > 4000) state.bags.splice(0, state.bags.length - 4000);
+  }
+  if (t > state.heat.t) {  // (once per frame of new time: a paused world adds nothing)
+    state.heat.t = t;
+    const a = w.agents;
+    for (let i = 0; i < a.id.length; i++) {
+      const cx = Math.floor(a.xy[i][0] / HEAT_CELL), cy = Math.floor(a.xy[i][1] / HEAT_CELL);
+      if (cx < 0 || cy < 0 || cx >= cols || cy >= rows) continue;
+      if (a.colliding[i]) state.heat.col[cy * cols + cx] += 1;
+      else if (a.waiting[i]) state.heat.wait[cy * cols + cx] += 1;
+    }
+  }
+}
+
+function drawHeatmap(g) {
+  const h = state.heat;
+  if (!h) return;
+  const top = Math.max(1, ...h.col), topw = Math.max(1, ...h.wait);
+  window.fleet.heatDrawn = 0;
+  for (let k = 0; k < h.cols * h.rows; k++) {
+    if (h.wait[k] || h.col[k]) window.fleet.heatDrawn += 1;
+    const x = (k % h.cols) * HEAT_CELL, y = Math.floor(k / h.cols) * HEAT_CELL;
+    if (h.wait[k]) { g.fillStyle = `rgba(31,111,235,${0.15 + 0.5 * h.wait[k] / topw})`; g.fillRect(x, y, HEAT_CELL, HEAT_CELL); }
+    if (h.col[k]) { g.fillStyle = `rgba(207,34,46,${0.15 + 0.6 * h.col[k] / top})`; g.fillRect(x, y, HEAT_CELL, HEAT_CELL); }
+  }
+}
+
+function drawBags() {
+  // bags per hour over a trailing window of simulated time, from the frames' running count
+  const f = $("f-bags"), w = state.world;
+  f.hidden = !(w && w.cargo);
+  if (f.hidden) return;
+  const c = $("c-bags"), g = c.getContext("2d"), b = state.bags;
+  g.clearRect(0, 0, c.width, c.height);
+  if (b.length < 2) return;
+  const rate = [];
+  let j = 0;
+  for (let i = 0; i < b.length; i++) {
+    while (b[i][0] - b[j][0] > BAGS_WINDOW_S) j++;
+    const dt = b[i][0] - b[j][0];
+    rate.push([b[i][0], dt > 0 ? (b[i][1] - b[j][1]) * 3600 / dt : 0]);
+  }
+  const saved = state.chart;
+  state.chart = rate.map(([t, v]) => [t, v]);
+  lineChart("c-bags", [1], ["#db6d28"]);
+  state.chart = saved;
+}
+
 function drawWorld() {
   const c = $("world"), g = c.getContext("2d"), w = state.world;
   if (!w) return;
@@ -149,6 +215,7 @@ function drawWorld() {
       g.fillText(st.waiting[i] ? `${st.name[i]} · ${st.waiting[i]} waiting` : st.name[i], x - r, y - r - 3);
     }
   }
+  if ($("showheat").checked) drawHeatmap(g);
   const a = w.agents, labels = $("labels").checked, placed = [];
   if ($("showtrails").checked) {
     for (let i = 0; i < a.id.length; i++) {
@@ -238,6 +305,7 @@ function drawCharts() {
   lineChart("c-leaves", [2], ["#1f6feb"]);
   lineChart("c-cpd", [3], ["#8250df"]);
   lineChart("c-rate", [4, 5], ["#2da44e", "#cf222e"]);
+  drawBags();
 }
 
 function drawTable() {

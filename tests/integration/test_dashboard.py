@@ -149,6 +149,16 @@ def test_the_dashboard_draws_a_scenario_s_stations_and_counts_its_bags(tmp_path,
             assert rgb[1] > rgb[0] and rgb[1] > rgb[2]  # green, the pickups' edge
             page.wait_for_function("window.fleet.delivered >= 1", timeout=60000)  # bags go out at real speed
             assert "bags delivered" in page.inner_text("#figures")
+            # the throughput chart shows (a scenario's only) and has a line; the heatmap counts
+            assert page.is_visible("#c-bags") and page.evaluate("window.fleet.bagsPoints") > 10
+            ink = page.evaluate("""() => { const c = document.getElementById('c-bags');
+                const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
+                let n = 0; for (let i = 0; i < d.length; i += 4) if (d[i] > 150 && d[i + 2] < 100 && d[i + 3]) n++;
+                return n; }""")
+            assert ink > 20  # the orange line of bags per hour
+            page.wait_for_function("window.fleet.heatCells > 0", timeout=30000)  # carts wait and collide somewhere
+            page.check("#showheat")
+            page.wait_for_function("window.fleet.heatDrawn > 0", timeout=10000)  # drawn on the world
         finally:
             browser.close()
 
