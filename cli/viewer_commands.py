@@ -48,14 +48,15 @@ def video(
     scale: float = typer.Option(1.0, "--scale", help="Pixels per world pixel."),
     progress: bool = typer.Option(True, "--progress/--no-progress", help="Show progress on stderr."),
     as_json: bool = typer.Option(False, "--json", help="Print what was written as one JSON object."),
+    heatmap: bool = typer.Option(False, "--heatmap", help="Tint where carts collided (red) and waited (blue) so far."),
 ) -> None:
     """Draw a recorded run's world view to a video file, headless (numpy and the ffmpeg of the
-    video extra)."""
+    video extra); a scenario's stations and bags delivered too."""
     from fleet.monitor.recording import check_available  # lazy: the command loads its room when it runs
     from fleet.run.replay import make_video  # lazy: the command loads its room when it runs
 
     check_available()
-    r = make_video(run_dir, out, fps, start, end, scale, progress)
+    r = make_video(run_dir, out, fps, start, end, scale, progress, heatmap)
     if as_json:
         sys.stdout.write(json_text(r) + "\n")
     else:

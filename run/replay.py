@@ -23,7 +23,7 @@ from fleet.monitor.recording import Recording, open_recording
 from fleet.monitor.replay import ReplayView
 from fleet.run.options import check_output_file
 from fleet.wire.errors import ConfigError
-from fleet.world.render import draw_agents, draw_obstacles, draw_text
+from fleet.world.render import Heat, draw_agents, draw_obstacles, draw_stations, draw_text
 
 
 def _say(msg: str) -> None:
@@ -87,9 +87,11 @@ def between(a: dict, b: dict, f: float) -> dict:
 
 
 def make_video(run_dir: Path, out: Path, fps: float = 25.0, start: float | None = None, end: float | None = None,
-               scale: float = 1.0, progress: bool = True) -> dict:
+               scale: float = 1.0, progress: bool = True, heatmap: bool = False) -> dict:
     """Write ``out`` (an .mp4, H.264): the world view of the recording from ``start`` to ``end``
-    simulated seconds at ``fps`` frames per simulated second. Returns what was written."""
+    simulated seconds at ``fps`` frames per simulated second; a scenario's stations and the bags
+    delivered so far, and with ``heatmap`` where carts collided and waited (the dashboard's).
+    Returns what was written."""
 
     try:
         import imageio_ffmpeg  # lazy: an optional extra
@@ -127,6 +129,7 @@ def make_video(run_dir: Path, out: Path, fps: float = 25.0, start: float | None 
         writer.send(None)
         background, bg_key = None, None
         trails: dict[int, deque] = {}
+        heat = Heat(first_snap["size"]) if heatmap else None
         snap_ticks = rec.snapshot_ticks
         loaded: dict[int, dict] = {}
         shown = None
@@ -139,19 +142,29 @@ def make_video(run_dir: Path, out: Path, fps: float = 25.0, start: float | None 
                 if st not in loaded or (st1 is not None and st1 not in loaded):  # the next stretch, read together
                     loaded = dict(rec.snapshots(st, snap_ticks[min(i + 200, len(snap_ticks) - 1)]))
                 snap = loaded.get(st) or first_snap
-                if st != shown:  # a trail point per snapshot shown
+                if st != shown:  # a trail point (and the heatmap's count) per snapshot shown
                     for aid, xy in zip(snap["agents"]["id"], snap["agents"]["xy"]):
                         trails.setdefault(aid, deque(maxlen=40)).append(xy)
+                    if heat is not None:
+                        heat.count(snap["agents"])
                     shown = st
                 obs = snap["obstacles"]
                 key = (len(obs["id"]), obs["id"][-1] if obs["id"] else -1, *snap["size"])
                 if key != bg_key:
                     bg_key, background = key, _fit(draw_obstacles(snap["size"], obs, scale), w, h)
+                    if snap.get("cargo"):
+                        draw_stations(background, snap["cargo"], scale)
                 img = background.copy()
+                if heat is not None:
+                    heat.draw(img, scale)
                 f = (tick - st) / (st1 - st) if st1 is not None and st1 > st and tick > st else 0.0
                 agents = between(snap, loaded.get(st1) if st1 is not None else None, f)
                 draw_agents(img, agents, scale, {a: list(t) for a, t in trails.items()}, agent_size)
-                draw_text(img, f"t={tick / rec.tick_rate:.2f}s", 6, 6, px=max(1, int(round(2 * scale))))
+                px = max(1, int(round(2 * scale)))
+                draw_text(img, f"t={tick / rec.tick_rate:.2f}s", 6, 6, px=px)
+                if snap.get("cargo"):
+                    c = snap["cargo"]
+                    draw_text(img, f"b {c.get('delivered', 0)}/{c.get('bags', 0)}", 6, 6 + 9 * px, px=px)
                 writer.send(img.tobytes())
                 done = k + 1
                 if progress and (k % max(1, int(fps) * 10) == 0 or k == len(ticks) - 1):

@@ -76,6 +76,62 @@ def draw_agents(img: np.ndarray, agents: dict, scale: float = 1.0, trails: dict 
         _lines(img, xy, tip, np.repeat([HEADING], len(xy), axis=0).astype(np.uint8))
 
 
+PICKUP, DROPOFF = (45, 164, 78), (219, 109, 40)
+#: The heatmap's cell (px) and colours: where carts collided (red) and waited (blue).
+HEAT_CELL = 20
+HEAT_COLLIDE, HEAT_WAIT = (207, 34, 46), (31, 111, 235)
+
+
+def draw_stations(img: np.ndarray, cargo: dict, scale: float = 1.0) -> None:
+    """A scenario's stations (a snapshot's ``cargo``), as the dashboard draws them: squares of
+    their radius, pickups green and dropoffs orange, tinted inside."""
+    st = cargo.get("stations") or {}
+    for (x, y), r, role in zip(st.get("xy", []), st.get("r", []), st.get("role", [])):
+        colour = np.array(PICKUP if role == "pickup" else DROPOFF, dtype=float)
+        i0, i1, j0, j1 = _box(img, (x - r) * scale, (y - r) * scale, (x + r) * scale, (y + r) * scale)
+        if i0 >= i1 or j0 >= j1:
+            continue
+        inner = img[i0:i1, j0:j1].astype(float)
+        img[i0:i1, j0:j1] = (inner * 0.75 + colour * 0.25).astype(np.uint8)
+        for a, b in ((i0, j0), (i1 - 1, j0)):
+            img[a, j0:j1] = colour
+        img[i0:i1, j0] = colour
+        img[i0:i1, j1 - 1] = colour
+
+
+class Heat:
+    """Where carts collided and waited, counted per HEAT_CELL cell at each frame shown."""
+
+    def __init__(self, size) -> None:
+        self.cols, self.rows = (max(1, int(np.ceil(v / HEAT_CELL))) for v in size)
+        self.collide = np.zeros((self.rows, self.cols))
+        self.wait = np.zeros((self.rows, self.cols))
+
+    def count(self, agents: dict) -> None:
+        xy = np.asarray(agents.get("xy", []), dtype=float).reshape(-1, 2)
+        if not len(xy):
+            return
+        cell = np.floor(xy / HEAT_CELL).astype(np.int64)
+        ok = (cell[:, 0] >= 0) & (cell[:, 1] >= 0) & (cell[:, 0] < self.cols) & (cell[:, 1] < self.rows)
+        col = np.asarray(agents.get("colliding", [False] * len(xy)), dtype=bool)
+        wait = np.asarray(agents.get("waiting", [False] * len(xy)), dtype=bool) & ~col
+        for mask, grid in ((ok & col, self.collide), (ok & wait, self.wait)):
+            np.add.at(grid, (cell[mask, 1], cell[mask, 0]), 1.0)
+
+    def draw(self, img: np.ndarray, scale: float = 1.0) -> None:
+        for grid, colour in ((self.wait, HEAT_WAIT), (self.collide, HEAT_COLLIDE)):
+            top = grid.max()
+            if top <= 0:
+                continue
+            for r, c in zip(*np.nonzero(grid)):
+                a = 0.15 + 0.55 * grid[r, c] / top
+                i0, i1, j0, j1 = _box(img, c * HEAT_CELL * scale, r * HEAT_CELL * scale,
+                                      (c + 1) * HEAT_CELL * scale - 1, (r + 1) * HEAT_CELL * scale - 1)
+                if i0 < i1 and j0 < j1:
+                    part = img[i0:i1, j0:j1].astype(float)
+                    img[i0:i1, j0:j1] = (part * (1 - a) + np.array(colour, dtype=float) * a).astype(np.uint8)
+
+
 def draw_world(world, scale: float = 1.0, trails: dict | None = None) -> np.ndarray:
     """The image of a World as it is now."""
     snap = world.snapshot()
@@ -127,11 +183,11 @@ _GLYPHS = {"0": (7, 5, 5, 5, 7), "1": (2, 6, 2, 2, 7), "2": (7, 1, 7, 4, 7), "3"
            "4": (5, 5, 7, 1, 1), "5": (7, 4, 7, 1, 7), "6": (7, 4, 7, 5, 7), "7": (7, 1, 1, 1, 1),
            "8": (7, 5, 7, 5, 7), "9": (7, 5, 7, 1, 7), ".": (0, 0, 0, 0, 2), "s": (0, 7, 6, 3, 7),
            "t": (2, 7, 2, 2, 3), "=": (0, 7, 0, 7, 0), " ": (0, 0, 0, 0, 0), ":": (0, 2, 0, 2, 0),
-           "x": (0, 5, 2, 5, 0)}
+           "x": (0, 5, 2, 5, 0), "b": (4, 4, 7, 5, 7), "/": (1, 1, 2, 4, 4)}
 
 
 def draw_text(img: np.ndarray, text: str, x: int, y: int, px: int = 2, colour=(0, 0, 0)) -> None:
-    """``text`` (digits and ``t=.s: x``) at (x, y), each font pixel ``px`` image pixels, on a
+    """``text`` (digits and ``t=.s: xb/``) at (x, y), each font pixel ``px`` image pixels, on a
     white box (readable over the world)."""
     w, h = len(text) * 4 * px + px, 7 * px
     img[max(0, y - px):y + h - px, max(0, x - px):x + w] = BACKGROUND

@@ -40,3 +40,28 @@ def test_the_time_stamp_is_drawn_on_a_white_box():
     draw_text(img, "t=12.50s", 4, 4, px=2)
     box = img[2:16, 2:70]
     assert (box == 0).all(axis=2).sum() > 40 and (box == BACKGROUND).all(axis=2).sum() > 300
+
+
+def test_stations_are_drawn_in_their_role_s_colour_where_the_scenario_puts_them():
+    from fleet.world.render import DROPOFF, PICKUP, draw_stations
+
+    img = np.full((100, 200, 3), 255, np.uint8)
+    draw_stations(img, {"stations": {"xy": [[30, 30], [150, 60]], "r": [10, 12], "role": ["pickup", "dropoff"]}})
+    assert tuple(img[20, 30]) == PICKUP and tuple(img[60, 138]) == DROPOFF  # their edges
+    assert img[30, 30, 1] > img[30, 30, 0] and tuple(img[90, 100]) == (255, 255, 255)  # tinted inside, nothing else
+
+
+def test_the_heatmap_counts_collisions_and_waits_where_they_happen_and_tints_those_cells():
+    from fleet.world.render import HEAT_CELL, Heat
+
+    heat = Heat((100, 60))
+    agents = {"xy": [[5, 5], [5, 6], [45, 25], [95, 55], [-3, 5]], "colliding": [True, True, False, False, True],
+              "waiting": [False, False, True, False, True]}
+    heat.count(agents)
+    heat.count(agents)
+    assert heat.collide[0, 0] == 4 and heat.wait[25 // HEAT_CELL, 45 // HEAT_CELL] == 2
+    assert heat.collide.sum() == 4 and heat.wait.sum() == 2  # the one outside the world is not counted
+    img = np.full((60, 100, 3), 255, np.uint8)
+    heat.draw(img)
+    assert img[5, 5, 0] > img[5, 5, 2] and img[25, 45, 2] > img[25, 45, 0]  # red where they collided, blue waits
+    assert tuple(img[50, 10]) == (255, 255, 255)
