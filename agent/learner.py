@@ -392,7 +392,9 @@ def load_initial(learner: SarsaLearner, path) -> dict | None:
 
     if path is None or not (Path(path).exists() or Path(path).is_symlink()):
         return None  # (a dangling link is not "no table": QTable.load says what it is)
-    learner.q, meta = QTable.load(path, learner.config.approach, learner.encoder.n_states)
+    # (a goal-directed learner's table is the encoder's states times the goal's sectors)
+    n = learner.q.n_states if isinstance(getattr(learner, "q", None), QTable) else learner.encoder.n_states
+    learner.q, meta = QTable.load(path, learner.config.approach, n)
     return meta
 
 
@@ -402,7 +404,7 @@ def check_initial_tables(directory, config: LearnerConfig, ids, sensor_range: fl
     many there are."""
     from pathlib import Path  # lazy: kept off the lean agent process
 
-    n_states = encoder_of(config, sensor_range).n_states
+    n_states = encoder_of(config, sensor_range).n_states * (GOAL_SECTORS if getattr(config, "goal", False) else 1)
     found = 0
     for aid in ids:
         path = Path(directory) / f"agent-{aid}.qtable"

@@ -48,6 +48,9 @@ def experiment(
                                                  "a TOML file; repeatable; default: open, hall and pier)."),
     counts: Optional[str] = typer.Option(None, "--counts", help="throughput: the fleet sizes, e.g. 2,4,8,16 (default "
                                          "2,4,8,16,24,32,48,64; --quick 2,4,8 and at most 3 seeds)."),
+    warmup: Optional[float] = typer.Option(None, "--warmup", help="throughput: simulated seconds of the learners' "
+                                           "training run (seed 1001) whose tables each measured run starts from "
+                                           "(default: the runs' duration; 0: empty tables)."),
 ) -> None:
     """Reproduce the paper's experiments with plots and a side-by-side report."""
     from fleet.lab.conditions import BEYOND, EXPERIMENTS  # lazy: the command loads its room when it runs
@@ -57,8 +60,10 @@ def experiment(
     if which != "all" and which not in EXPERIMENTS + BEYOND:
         raise typer.BadParameter(f"choose one of {', '.join(EXPERIMENTS + BEYOND)}, all", param_hint="WHICH")
     names = list(EXPERIMENTS) if which == "all" else [which]
-    if (scenario or counts) and which != "throughput":
-        raise FleetError("--scenario and --counts are the throughput experiment's")
+    if (scenario or counts or warmup is not None) and which != "throughput":
+        raise FleetError("--scenario, --counts and --warmup are the throughput experiment's")
+    if warmup is not None and not (warmup >= 0 and warmup < 1e7):
+        raise FleetError(f"--warmup must be 0 or more simulated seconds, got {warmup:g}")
     if which == "throughput" and report_only:
         raise FleetError("--report-only: give --resume instead for throughput (its finished runs are kept, the "
                          "figures, plots and report rebuilt from them)")
@@ -78,7 +83,7 @@ def experiment(
                 from fleet.lab.throughput import run_throughput  # lazy: the command loads its room when it runs
 
                 figures = run_throughput(out, tuple(scenario or SCENARIOS), _counts(counts), repeats, duration, jobs,
-                                         quick, ex, resume)
+                                         quick, ex, resume, warmup)
             else:
                 figures = run_experiments(names, out, repeats=repeats, duration=duration, jobs=jobs,
                                           transport=transport, quick=quick, record=record, executor=ex, resume=resume)

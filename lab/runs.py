@@ -36,18 +36,25 @@ def _job(job: dict) -> dict:
     cond: Condition = job["condition"]
     with tempfile.TemporaryDirectory(prefix="fleet-run-") as d:
         tmp = Path(d) / "run"
+        tables = None
+        if job.get("tables"):  # the learners start from these (a warm-up's: the job carries them)
+            tables = Path(d) / "tables"
+            tables.mkdir()
+            for name, data in job["tables"].items():
+                (tables / Path(name).name).write_bytes(data)
         spec = RunSpec(
             world=WorldConfig(**{**cond.world, "seed": job["seed"]}),
             learner=LearnerConfig(**cond.learner),
             run=re.sub(r"[^A-Za-z0-9_-]", "_", f"{cond.experiment}-{slug(cond.name)}-s{job['seed']}")[:64],
-            duration=job["duration"], clock="lockstep", transport=job["transport"], out=tmp,
+            duration=job["duration"], clock="lockstep", transport=job["transport"], out=tmp, qtables_in=tables,
         )
         if job["transport"] == "zenoh":
             from fleet.run.supervisor import run_fleet  # lazy: only when this feature is on
 
             summary = run_fleet(spec, progress=False, record=job.get("record", False))
         else:
-            summary = run_inproc(spec, progress=False, write_qtables=False, record=job.get("record", False))
+            summary = run_inproc(spec, progress=False, write_qtables=bool(job.get("keep_tables")),
+                                 record=job.get("record", False))
         with open(tmp / "series.csv", newline="") as f:
             series = [{k: float(v) for k, v in row.items()} for row in csv.DictReader(f)]
         files = {p.relative_to(tmp).as_posix(): p.read_bytes() for p in sorted(tmp.rglob("*")) if p.is_file()}
@@ -74,8 +81,13 @@ def _memory_job(job: dict) -> dict:
 def _config_key(w: dict) -> str:
     """What defines a run's outcome: equal keys, equal runs (a run is a pure function of it)."""
     c: Condition = w["condition"]
-    return json.dumps([c.world, c.learner, w["seed"], w["duration"], w["transport"], w.get("record", False)],
-                      sort_keys=True)
+    key = [c.world, c.learner, w["seed"], w["duration"], w["transport"], w.get("record", False)]
+    if w.get("tables") or w.get("keep_tables"):  # (a warm-up's tables in, or its tables kept)
+        digest = hashlib.sha256()
+        for name in sorted(w.get("tables") or {}):
+            digest.update(name.encode() + b"\0" + w["tables"][name])
+        key += [digest.hexdigest(), bool(w.get("keep_tables"))]
+    return json.dumps(key, sort_keys=True)
 
 
 def run_hash(w: dict) -> str:

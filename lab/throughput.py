@@ -44,11 +44,16 @@ KNEE_GAIN = 0.05
 BOOTSTRAP = 1000
 #: The --quick experiment's seeds (unless --repeats says fewer).
 QUICK_REPEATS = 3
+#: The seed of the learners' warm-up runs (none of the measured runs' seeds 1..R).
+WARMUP_SEED = 1001
 
 
 def run_throughput(out: Path, scenarios=SCENARIOS, counts=None, repeats: int = 10, duration: float | None = None,
-                   jobs: int = 1, quick: bool = False, executor=None, resume: bool = False) -> dict:
-    """Run the experiment; write every file to ``out``; return the figures."""
+                   jobs: int = 1, quick: bool = False, executor=None, resume: bool = False,
+                   warmup: float | None = None) -> dict:
+    """Run the experiment; write every file to ``out``; return the figures. ``warmup``: the
+    simulated seconds of the learners' training run before the measured ones (default: the
+    measured runs' duration; 0: from empty tables)."""
     if repeats < 1:
         raise ConfigError(f"repeats must be at least 1, got {repeats}")
     if duration is not None and not duration > 0:
@@ -61,19 +66,30 @@ def run_throughput(out: Path, scenarios=SCENARIOS, counts=None, repeats: int = 1
     d = duration if duration is not None else (QUICK if quick else DURATION)["throughput"]
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.monotonic()
+    warm = d if warmup is None else warmup
+    conds = [c for sc in scenarios for c in throughput_conditions(sc, counts)]
+    store = ResultStore(out / "results")
+    tables: dict[str, dict] = {}
+    learners = [c for c in conds if c.learner.get("learner") != "reactive"]
+    if warm > 0 and learners:  # the warm-up: one training run per learner condition, its tables kept
+        train = [{"condition": c, "seed": WARMUP_SEED, "duration": warm, "transport": "inproc", "keep_tables": True,
+                  "out": str(out / "warmup" / slug(c.name)), "record": False} for c in learners]
+        run_work(train, jobs, label="warm-up", executor=executor, store=store, resume=resume)
+        for c, w in zip(learners, train):
+            q = Path(w["out"]) / "qtables"
+            tables[c.name] = {p.name: p.read_bytes() for p in sorted(q.glob("agent-*.qtable"))}
     work = []
-    for sc in scenarios:
-        for cond in throughput_conditions(sc, counts):
-            for seed in range(1, repeats + 1):
-                work.append({"condition": cond, "seed": seed, "duration": d, "transport": "inproc",
-                             "out": str(out / "runs" / slug(cond.name) / f"seed-{seed}"), "record": False})
-    results, n = run_work(work, jobs, label="throughput", executor=executor, store=ResultStore(out / "results"),
-                          resume=resume)
+    for cond in conds:
+        for seed in range(1, repeats + 1):
+            work.append({"condition": cond, "seed": seed, "duration": d, "transport": "inproc",
+                         "out": str(out / "runs" / slug(cond.name) / f"seed-{seed}"), "record": False,
+                         **({"tables": tables[cond.name]} if cond.name in tables else {})})
+    results, n = run_work(work, jobs, label="throughput", executor=executor, store=store, resume=resume)
     ghosts = {sc: ghost_runs(sc, counts, repeats, d) for sc in scenarios}
     results.sort(key=lambda r: (r["condition"], r["seed"]))
     _write_runs(out, results)
     fig = throughput_figures(results, ghosts, counts, repeats)
-    fig["meta"] = {"repeats": repeats, "duration": d, "counts": list(counts), "quick": quick, "jobs": jobs,
+    fig["meta"] = {"repeats": repeats, "duration": d, "warmup": warm, "warmup_seed": WARMUP_SEED, "counts": list(counts), "quick": quick, "jobs": jobs,
                    "scenarios": [str(s) for s in scenarios], "wall_seconds": round(time.monotonic() - t0, 1), **n,
                    "durations": {"throughput": d}}
     (out / "figures.json").write_text(json_text(fig, indent=2) + "\n")
@@ -269,8 +285,11 @@ def write_report(out: Path, fig: dict, plots: list[str]) -> None:
              f"Every figure below is computed from runs.csv and figures.json (`fleet experiment throughput`): "
              f"{meta.get('repeats')} seeds per design and fleet size, {meta.get('duration')} simulated seconds each, "
              "lockstep, in process (the same runs as over Zenoh: tests/integration). Seeds are paired: a seed gives "
-             "every design, and the ghosts, the same bag arrivals. Every design starts from empty tables (a "
-             "trained fleet's warm-up is not part of this experiment yet) with Wait on. Intervals are 95% "
+             "every design, and the ghosts, the same bag arrivals. " + (
+                 f"The learners start from the tables of a warm-up run of {meta.get('warmup')} simulated seconds "
+                 f"on the same scenario and fleet size with seed {meta.get('warmup_seed')} (none of the measured "
+                 "seeds; each measured run starts from those tables afresh)" if meta.get("warmup") else
+                 "Every design starts from empty tables (no warm-up)") + ". Wait is on. Intervals are 95% "
              "(t over seeds; the knee's by a bootstrap of the seeds, 1,000 resamples).", "",
              "Designs: `reactive`, the controller with no learning (docs/baggage.md); `angle-distance`, `cardinal`, "
              "the goal-directed learners (`--goal`: states x 8 goal sectors, potential-based shaping); `cardinal "

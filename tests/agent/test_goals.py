@@ -87,3 +87,20 @@ def test_the_reactive_baseline_behind_the_learner_interface_reads_the_goal_and_n
     assert lr.step([], [], None, goal=[90.0, 30.0]).action == TURN_RIGHT
     assert lr.step([], [], None, goal=[0.0, 30.0]) == (KEEP_GOING, 0.0, 0, 0)
     assert lr.q.digest() == before and lr.steps == 2
+
+
+def test_a_goal_directed_learner_starts_from_its_own_saved_table(tmp_path):
+    # (a checkpoint, --qtables, a warm-up: the table is the encoder's states times the 8 sectors)
+    from fleet.agent.learner import build_learner, check_initial_tables, load_initial
+    from fleet.wire.learner_config import LearnerConfig
+
+    world = {"speed": 1.0, "turn_deg": 10.0, "seed": 3, "sensor_range": 100.0}
+    cfg = LearnerConfig(approach="cardinal", goal=True)
+    lr = build_learner(world, cfg, 0)
+    for _ in range(20):
+        lr.step([30.0], [50.0], None, goal=[93.0, 40.0])
+    lr.q.save(tmp_path / "agent-0.qtable", "cardinal", {"agent": 0})
+    again = build_learner(world, cfg, 0)
+    assert load_initial(again, tmp_path / "agent-0.qtable")["agent"] == 0
+    assert again.q.digest() == lr.q.digest() and again.q.n_states == 16 * 8
+    assert check_initial_tables(tmp_path, cfg, [0]) == 1

@@ -86,7 +86,7 @@ def test_the_report_names_every_design_and_finite_figures_only(tmp_path):
 def test_the_command_runs_a_small_experiment_and_writes_every_file(tmp_path):
     out = tmp_path / "tp"
     r = subprocess.run(fleet_cmd("experiment", "throughput", "--scenario", "pier", "--counts", "2,3", "--repeats", "1",
-                                 "--duration", "20", "--jobs", "1", "--out", str(out), "--json"),
+                                 "--duration", "20", "--warmup", "10", "--jobs", "1", "--out", str(out), "--json"),
                        capture_output=True, text=True, timeout=300)
     assert r.returncode == 0, r.stderr[-2000:]
     fig = json.loads(r.stdout)
@@ -94,6 +94,8 @@ def test_the_command_runs_a_small_experiment_and_writes_every_file(tmp_path):
     assert fig["scenarios"]["pier"]["ghosts"]["2"]["limit"] > 0
     for name in ("runs.csv", "figures.json", "report.md"):
         assert (out / name).exists(), name
+    assert fig["meta"]["warmup"] == 10.0  # the learners started from their warm-up's tables
+    assert len(list((out / "warmup" / "pier-cardinal-3" / "qtables").glob("agent-*.qtable"))) == 3
     rows = (out / "runs.csv").read_text().splitlines()
     assert len(rows) == 1 + 2 * len(CARRIERS)
     bad = subprocess.run(fleet_cmd("experiment", "throughput", "--counts", "4,2", "--out", str(out)),
