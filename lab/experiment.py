@@ -92,7 +92,7 @@ def run_experiments(names: list[str], out: Path, repeats: int = 10, duration: fl
     if diagnostics:
         figures["diagnostics"] = diagnostics
     figures["meta"] = {"repeats": repeats, "transport": transport, "quick": quick, "jobs": jobs,
-                       "wall_seconds": round(wall, 1), **counts,
+                       "wall_seconds": round(wall, 1), **counts, "without_split": _without_split(results),
                        "durations": {n: (duration if duration is not None else (QUICK if quick else DURATION)[n])
                                      for n in names}}
     curves = _write_series(out, results)
@@ -144,6 +144,8 @@ def figures_of(results: list[dict], memory_rows: list[dict]) -> dict:
             "random_leaves_without_border": _stat(results, "border", "no-border random", "leaves"),
             "collisions_per_distance_with_border": _stat(results, "border", "border", "collisions_per_distance"),
             "last_minute_with_border": summarize([_last_minute_cpd(r) for r in _by(results, "border", "border")]),
+            "agent_share": {c: _agent_share(results, "border", c)
+                            for c in ("border", "no-border", "border random", "no-border random")},
         }
     if "area" in have:
         area: dict = {"collisions": {}, "random_collisions": {}, "negative_rewards": {}, "increase_pct": {},
@@ -194,11 +196,9 @@ def figures_of(results: list[dict], memory_rows: list[dict]) -> dict:
         area["agent_share"] = {}
         for suffix in ("", " random", " wait", " wait random", " ties", " wait ties"):
             for pct, _, _ in AREAS:
-                runs = [r for r in _by(results, "area", f"{pct}{suffix}") if "agent_collisions" in r["summary"]]
-                if runs:
-                    area["agent_share"][f"{pct}{suffix}"] = summarize(
-                        [r["summary"]["agent_collisions"] / r["summary"]["collisions"] if r["summary"]["collisions"]
-                         else 0.0 for r in runs])
+                share = _agent_share(results, "area", f"{pct}{suffix}")
+                if share is not None:
+                    area["agent_share"][f"{pct}{suffix}"] = share
         fig["area"] = area
     if "approaches" in have:
         names = [n for n in APPROACH_CONDITIONS if _by(results, "approaches", n)]
@@ -212,6 +212,7 @@ def figures_of(results: list[dict], memory_rows: list[dict]) -> dict:
         ap["collisions_per_agent_second"] = {n: _stat(results, "approaches", n, "collisions_per_agent_second")
                                              for n in names}
         ap["distance"] = {n: _stat(results, "approaches", n, "distance") for n in names}
+        ap["agent_share"] = {n: _agent_share(results, "approaches", n) for n in names}
         # learned over random, per seed (the same worlds): the paper's claim that learning helps
         ap["ratio_to_random"] = {}
         for n in names:
@@ -231,13 +232,15 @@ def figures_of(results: list[dict], memory_rows: list[dict]) -> dict:
         sens: dict = {}
         for name in ("angle-distance", "cardinal", "random"):
             row = {"default": _stat(results, "sensitivity", name, "collisions_per_distance"),
-                   "default leaves": _stat(results, "sensitivity", name, "leaves")}
+                   "default leaves": _stat(results, "sensitivity", name, "leaves"),
+                   "default agent_share": _agent_share(results, "sensitivity", name)}
             for reading in MOVERS:
                 cond = f"{name} {reading}"
                 if not _by(results, "sensitivity", cond):
                     continue
                 row[reading] = _stat(results, "sensitivity", cond, "collisions_per_distance")
                 row[f"{reading} leaves"] = _stat(results, "sensitivity", cond, "leaves")
+                row[f"{reading} agent_share"] = _agent_share(results, "sensitivity", cond)
                 row[f"{reading} change_pct"] = _paired(
                     results, "sensitivity", cond, "sensitivity", name,
                     lambda a, b: 100.0 * (_ratio("collisions_per_distance")(a, b) - 1.0))
@@ -390,9 +393,24 @@ def report_only(names: list[str], out: Path) -> dict:
     figures = figures_of(results, memory_rows)
     if old.get("diagnostics"):
         figures["diagnostics"] = old["diagnostics"]
-    figures["meta"] = old.get("meta", {})
+    figures["meta"] = {**old.get("meta", {}), "without_split": _without_split(results)}
     curves = _write_series(out, results)
     (out / "figures.json").write_text(json_text(figures, indent=2) + "\n")
 
     write_report(out, figures, write_plots(out, figures, curves))
     return figures
+
+
+def _without_split(results: list[dict]) -> int:
+    """How many runs' summaries lack the split of collisions by cause (an older version's)."""
+    return sum(1 for r in results if "obstacle_collisions" not in r["summary"])
+
+
+def _agent_share(results: list[dict], experiment: str, condition: str) -> dict | None:
+    """The share of a condition's collision steps with only agents that close (no static
+    obstacle within the collision distance), per run, summarised; None without the split."""
+    runs = [r for r in _by(results, experiment, condition) if "agent_collisions" in r["summary"]]
+    if not runs:
+        return None
+    return summarize([r["summary"]["agent_collisions"] / r["summary"]["collisions"] if r["summary"]["collisions"]
+                      else 0.0 for r in runs])

@@ -14,17 +14,31 @@ from fleet.lab.fmt import _ci, _fmt, _m, _pct, _signed, _verdict, _x
 from fleet.lab.plots import PAPER, _other_learner, write_plots  # noqa: F401 (write_plots: the report's pair)
 from fleet.lab.report_area import _area, _wait_closer
 
+#: What the reports' agent-caused share is (lab/experiment.py ``_agent_share``).
+SHARE_NOTE = ("*Agent-caused share*: of a run's collision steps, those with only other agents within the collision "
+              "distance (no static obstacle, random, border or wall, that close): what coordination between agents "
+              "could remove; the mean over runs with its 95% interval.")
+
+
+def _share(s: dict | None) -> str:
+    return "" if not s or s.get("mean") is None else f"{s['mean']:.3f} [{s['lo']:.3f}, {s['hi']:.3f}]"
+
 
 def _border(fig: dict, plots: list[str]) -> list[str]:
     b = fig["border"]
+    sh = b.get("agent_share") or {}
     L = ["## Border: agents leaving the scene (Fig. 9)", "",
          "25 agents, 250 obstacles, Wait disabled, with and without the border of obstacles.", "",
-         "| condition | paper | ours: leaves | 95% CI |", "|---|---|---|---|",
-         f"| with border, learning | 154.4 | {_fmt(b['leaves_with_border'])} | {_ci(b['leaves_with_border'])} |",
-         f"| without border, learning | more than 250 | {_fmt(b['leaves_without_border'])} | {_ci(b['leaves_without_border'])} |",
-         f"| with border, random policy | | {_fmt(b['random_leaves_with_border'])} | {_ci(b['random_leaves_with_border'])} |",
-         f"| without border, random policy | | {_fmt(b['random_leaves_without_border'])} | {_ci(b['random_leaves_without_border'])} |",
-         ""]
+         "| condition | paper | ours: leaves | 95% CI | agent-caused share of collision steps |", "|---|---|---|---|---|",
+         f"| with border, learning | 154.4 | {_fmt(b['leaves_with_border'])} | {_ci(b['leaves_with_border'])} | "
+         f"{_share(sh.get('border'))} |",
+         f"| without border, learning | more than 250 | {_fmt(b['leaves_without_border'])} | "
+         f"{_ci(b['leaves_without_border'])} | {_share(sh.get('no-border'))} |",
+         f"| with border, random policy | | {_fmt(b['random_leaves_with_border'])} | "
+         f"{_ci(b['random_leaves_with_border'])} | {_share(sh.get('border random'))} |",
+         f"| without border, random policy | | {_fmt(b['random_leaves_without_border'])} | "
+         f"{_ci(b['random_leaves_without_border'])} | {_share(sh.get('no-border random'))} |",
+         "", SHARE_NOTE, ""]
     if "border_leaves.png" in plots:
         L += ["![cumulative leaves](border_leaves.png)", ""]
     w, wo, rw = b["leaves_with_border"], b["leaves_without_border"], b["random_leaves_with_border"]
@@ -130,14 +144,16 @@ def _approaches(fig: dict, plots: list[str]) -> list[str]:
          "the learners' collisions per px over the random policy's, seed by seed (the same worlds), with its "
          "95% interval.", "",
          "| condition | paper | collisions per px | 95% CI | vs random | paper's count (negative rewards) | "
-         "collisions per agent-second | Wait share |",
-         "|---|---|---|---|---|---|---|---|"]
+         "collisions per agent-second | Wait share | agent-caused share |",
+         "|---|---|---|---|---|---|---|---|---|"]
+    agents = ap.get("agent_share") or {}
     for n in names:
         ws = share.get(n) or {}
         wait = "" if ws.get("mean") is None else f"{ws['mean']:.0%}"
         vs = _x(ratio.get(n)) if n in ratio else ""
         L.append(f"| {n} | {paper.get(n, '')} | {_fmt(ap[n], 3)} | {_ci(ap[n], 3)} | {vs} "
-                 f"| {_fmt(neg.get(n), 0)} | {_fmt(cps.get(n), 3)} | {wait} |")
+                 f"| {_fmt(neg.get(n), 0)} | {_fmt(cps.get(n), 3)} | {wait} | {_share(agents.get(n))} |")
+    L += ["", SHARE_NOTE]
     L.append("")
     if "approaches_cpd.png" in plots:
         L += ["![collisions per distance](approaches_cpd.png)", ""]
@@ -236,22 +252,23 @@ def _sensitivity(fig: dict) -> list[str]:
          "*spacing x2* (border obstacles 40 px apart: gaps an agent fits through). *change* is the "
          "seed-by-seed change of collisions per px against the default; *vs random* the learners over the "
          "random policy under the same reading.", "",
-         "| policy | reading | collisions per px | 95% CI | change | vs random | leaves |",
-         "|---|---|---|---|---|---|---|"]
+         "| policy | reading | collisions per px | 95% CI | change | vs random | leaves | agent-caused share |",
+         "|---|---|---|---|---|---|---|---|"]
     for name in ("angle-distance", "cardinal", "random"):
         row = sens.get(name)
         if not row:
             continue
         L.append(f"| {name} | default | {_fmt(row['default'], 3)} | {_ci(row['default'], 3)} | | "
                  f"{_x(row.get('default ratio_to_random')) if name != 'random' else ''} | "
-                 f"{_fmt(row.get('default leaves'), 0)} |")
+                 f"{_fmt(row.get('default leaves'), 0)} | {_share(row.get('default agent_share'))} |")
         for reading in MOVERS:
             if reading not in row:
                 continue
             L.append(f"| {name} | {reading} | {_fmt(row[reading], 3)} | {_ci(row[reading], 3)} | "
                      f"{_pct(row.get(f'{reading} change_pct'))} | "
                      f"{_x(row.get(f'{reading} ratio_to_random')) if name != 'random' else ''} | "
-                     f"{_fmt(row.get(f'{reading} leaves'), 0)} |")
+                     f"{_fmt(row.get(f'{reading} leaves'), 0)} | {_share(row.get(f'{reading} agent_share'))} |")
+    L += ["", SHARE_NOTE]
     L.append("")
     moved = []
     for name in ("angle-distance", "cardinal"):
@@ -285,9 +302,10 @@ def write_report(out: Path, fig: dict, plots: list[str]) -> Path:
           f"{meta.get('wall_seconds')} s of wall time with {meta.get('jobs')} jobs on {platform.machine()} "
           f"{platform.system()}, Python {platform.python_version()})."
           + (f" {meta['resumed']} of its {meta.get('runs')} runs were not run again: their results were kept from "
-             "an earlier run of the same configurations at the same version, each replayed from HEAD with the "
-             "committed digest (scripts/replay_results.py); they carry no split of collisions by cause, which "
-             "this version's summary adds." if meta.get("resumed") else ""), "",
+             "an earlier, interrupted run of the same configurations at the same version (`--resume`), so the wall "
+             "time is the last part's." if meta.get("resumed") else "")
+          + (f" {meta['without_split']} runs carry no split of collisions by cause (kept from a version before "
+             "the summary had it)." if meta.get("without_split") else ""), "",
           "Figures are mean ± sample standard deviation over repeats, with the 95% confidence interval of "
           "the mean (Student t) in brackets. Defaults follow `docs/paper.md`: distances centre to centre, speed "
           "1 px/tick, obstacle radius 5 px, agent side 10 px, border spacing 20 px, r = 0.038, alpha = 1, "
