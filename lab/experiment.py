@@ -81,6 +81,9 @@ def run_experiments(names: list[str], out: Path, repeats: int = 10, duration: fl
 
                 shutil.rmtree(mo)
             memory_rows.append(_memory_job({"condition": cond, "duration": d, "out": str(mo)}))
+        # the whole simulator in one fresh process (an experiment's workers run many runs each:
+        # their peak RSS is the most any of those runs needed, not one run's)
+        memory_rows.append({"condition": "inproc", "rss_mb": inproc_memory(d)})
     diagnostics = None
     if "approaches" in names:  # a minute of scans (or the approaches' duration, if shorter)
         d = duration if duration is not None else (QUICK if quick else DURATION)["approaches"]
@@ -224,9 +227,8 @@ def figures_of(results: list[dict], memory_rows: list[dict]) -> dict:
         ap["ratio_to_sarsa"] = {n: _paired(results, "approaches", n, "approaches", n.rsplit(" ", 1)[0],
                                            _ratio("collisions_per_distance"))
                                 for n in names if n.rsplit(" ", 1)[-1] in OTHER_LEARNERS}
-        ap["memory"] = {m["condition"]: m["rss_mb"] for m in memory_rows}
-        inproc_rss = [r["summary"]["rss_mb"]["world"] for r in results if r["experiment"] == "approaches"]
-        ap["inproc_rss_mb_max"] = max(inproc_rss) if inproc_rss else None
+        ap["memory"] = {m["condition"]: m["rss_mb"] for m in memory_rows if m["condition"] != "inproc"}
+        ap["inproc_rss_mb"] = next((m["rss_mb"] for m in memory_rows if m["condition"] == "inproc"), None)
         fig["approaches"] = ap
     if "sensitivity" in have:
         sens: dict = {}
@@ -389,6 +391,8 @@ def report_only(names: list[str], out: Path) -> dict:
         return _congestion_files(out, results, old.get("meta", {}))
     old = json.loads((out / "figures.json").read_text()) if (out / "figures.json").exists() else {}
     memory_rows = [{"condition": k, "rss_mb": v} for k, v in (old.get("approaches", {}).get("memory") or {}).items()]
+    if old.get("approaches", {}).get("inproc_rss_mb") is not None:
+        memory_rows.append({"condition": "inproc", "rss_mb": old["approaches"]["inproc_rss_mb"]})
     _write_runs(out, results)
     figures = figures_of(results, memory_rows)
     if old.get("diagnostics"):
@@ -414,3 +418,24 @@ def _agent_share(results: list[dict], experiment: str, condition: str) -> dict |
         return None
     return summarize([r["summary"]["agent_collisions"] / r["summary"]["collisions"] if r["summary"]["collisions"]
                       else 0.0 for r in runs])
+
+
+def inproc_memory(seconds: float) -> float:
+    """The peak RSS (MiB) of the approaches experiment's angle-distance run in process, in a
+    process of its own started afresh (spawn): what `fleet run --transport inproc` needs."""
+    import concurrent.futures  # lazy: only the memory phase needs it
+    import multiprocessing  # lazy: only the memory phase needs it
+
+    with concurrent.futures.ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn")) as pool:
+        return pool.submit(_inproc_rss, seconds).result()
+
+
+def _inproc_rss(seconds: float) -> float:
+    import tempfile  # lazy: in the fresh process
+
+    from fleet.lab.runs import _job  # lazy: in the fresh process
+
+    with tempfile.TemporaryDirectory() as d:
+        r = _job({"condition": condition_of("approaches", "angle-distance"), "seed": 1, "duration": seconds,
+                  "transport": "inproc", "out": d})
+    return r["summary"]["rss_mb"]["world"]

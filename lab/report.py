@@ -229,14 +229,16 @@ def _approaches(fig: dict, plots: list[str]) -> list[str]:
             L.append(f"| {name} | {r['world']} | {r['monitor']} | {r['agent_max']} |")
         L.append("")
         ok = all(r["agent_max"] is not None and r["agent_max"] <= 30 for r in mem.values())
-        whole = ap.get("inproc_rss_mb_max")
+        whole = ap.get("inproc_rss_mb")
         L += ["- " + ("Every learner process (one onboard computer) stays under 30 MiB, for both approaches, and "
                       "the table size (500 or 16 states) makes no visible difference." if ok else
                       "A learner process exceeds 30 MiB."),
               "- **Not comparable** with the paper's figure: it measured its whole simulator with its GUI; an agent "
               "process is one onboard computer. The whole simulator in one process here (`--transport inproc`, "
-              f"world, monitor and every learner, no GUI) peaks at {whole if whole is not None else 'n/a'} MiB; a Zenoh fleet is the sum "
-              "of its processes (the table's world, monitor and each agent).", ""]
+              f"world, monitor and every learner, no GUI; measured in a fresh process) peaks at "
+              f"{whole if whole is not None else 'n/a'} MiB; a Zenoh fleet is the sum of its processes (the table's "
+              "world, monitor and each agent). (runs.csv's RSS columns are the experiment's worker processes' "
+              "peaks, over every run each worker ran: not one run's.)", ""]
     return L
 
 

@@ -86,3 +86,12 @@ def test_bad_experiment_name_exits_2():
     r = subprocess.run([sys.executable, "-m", "fleet", "experiment", "everything"], capture_output=True,
                        text=True, timeout=60)
     assert r.returncode == 2 and "choose one of" in r.stderr
+
+
+@pytest.mark.process
+def test_the_in_process_simulator_s_memory_is_measured_in_a_fresh_process():
+    # (an experiment's worker runs many runs: its peak RSS is not one run's)
+    from fleet.lab.experiment import inproc_memory
+
+    mib = inproc_memory(1.0)
+    assert 10.0 < mib < 200.0
