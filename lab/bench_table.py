@@ -7,6 +7,8 @@ import platform
 import time
 from pathlib import Path
 
+from fleet.lab.plots import pyplot
+
 
 def _machine() -> dict:
 
@@ -15,12 +17,8 @@ def _machine() -> dict:
 
 
 def _plot(rows: list[dict], path: Path) -> None:
-    try:
-        import matplotlib  # lazy: an optional extra
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt  # lazy: an optional extra
-    except ImportError:
+    plt = pyplot()
+    if plt is None:
         return
     f, ax = plt.subplots(figsize=(6, 4))
     xs = [r["agents"] for r in rows]

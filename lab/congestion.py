@@ -31,6 +31,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from fleet.lab.conditions import AREAS, COORDINATION, DESIGNS, congestion_conditions, names_at  # noqa: F401 (the study's own names)
+from fleet.lab.plots import pyplot
 from fleet.monitor.stats import interval_text, summarize
 
 #: What every design is compared with, and the goal the study set (issue 30): per seed, at most
@@ -151,12 +152,8 @@ def _ci(s: dict, digits: int = 3) -> str:
 
 
 def write_plots(out: Path, fig: dict) -> list[str]:
-    try:
-        import matplotlib  # lazy: an optional extra
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt  # lazy: an optional extra
-    except ImportError:
+    plt = pyplot()
+    if plt is None:
         return []
     made = []
     areas = [p for p in fig["areas"] if fig["by_area"].get(p)]

@@ -15,6 +15,21 @@ PAPER = {
 }
 
 
+def pyplot(who: str | None = None):
+    """matplotlib's pyplot, headless (Agg), or None when the plots extra is not installed (then
+    ``who``, if given, says so on stderr: there are no plots)."""
+    try:
+        import matplotlib  # lazy: an optional extra
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt  # lazy: an optional extra
+    except ImportError:
+        if who:
+            sys.stderr.write(f"{who}: matplotlib is not installed (pip install 'fleet[plots]'): no plots\n")
+        return None
+    return plt
+
+
 def _other_learner(condition: str) -> bool:
     """A condition of the approaches experiment run with a learner other than SARSA."""
     return condition.rsplit(" ", 1)[-1] in ("q-learning", "expected-sarsa")
@@ -44,14 +59,8 @@ def _save_bars(plt, f, ax, groups: list[str], title: str, path: Path) -> None:
 
 def write_plots(out: Path, fig: dict, curves: dict) -> list[str]:
     """Write each plot as PNG; returns the file names (none if matplotlib is missing)."""
-    try:
-        import matplotlib  # lazy: an optional extra
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt  # lazy: an optional extra
-    except ImportError:
-
-        sys.stderr.write("fleet experiment: matplotlib is not installed (pip install 'fleet[plots]'): no plots\n")
+    plt = pyplot("fleet experiment")
+    if plt is None:
         return []
     names = []
     if "border" in curves:

@@ -19,11 +19,11 @@ import itertools
 import json
 import math
 import random
-import sys
 import time
 from pathlib import Path
 
 from fleet.lab.conditions import Condition, slug
+from fleet.lab.plots import pyplot
 from fleet.lab.runs import RUN_COLUMNS, ResultStore, run_work
 from fleet.monitor.stats import interval_text, summarize
 from fleet.run.options import SPEC, check_room, spec_of
@@ -366,14 +366,8 @@ def write_sweep_plots(out: Path, fig: dict) -> list[str]:
     hm = fig.get("heatmap")
     if not hm:
         return []
-    try:
-        import matplotlib  # lazy: an optional extra
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt  # lazy: an optional extra
-    except ImportError:
-
-        sys.stderr.write("fleet sweep: matplotlib is not installed (pip install 'fleet[plots]'): no plots\n")
+    plt = pyplot("fleet sweep")
+    if plt is None:
         return []
     what = METRIC_TEXT[fig["metric"]]
     note = f" (mean over seeds and {', '.join(hm['averaged_over'])})" if hm["averaged_over"] else " (mean over seeds)"

@@ -29,6 +29,7 @@ from fleet.lab.conditions import (
     slug,
     throughput_conditions,
 )
+from fleet.lab.plots import pyplot
 from fleet.lab.runs import ResultStore, _write_runs, run_work
 from fleet.monitor.stats import summarize
 from fleet.runtime import json_text
@@ -237,12 +238,8 @@ def findings(fig: dict) -> list[str]:
 
 
 def write_plots(out: Path, fig: dict) -> list[str]:
-    try:
-        import matplotlib  # lazy: an optional extra
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt  # lazy: an optional extra
-    except ImportError:
+    plt = pyplot()
+    if plt is None:
         return []
     made = []
     for tag, by in fig["scenarios"].items():

@@ -104,7 +104,7 @@ def test_the_layout_test_catches_a_circle_and_a_forbidden_import(tmp_path, monke
     rooms = draw.room_graph()
     assert "fleet.world" in rooms["fleet.wire"] and "fleet.world" not in allowed_imports()["fleet.wire"]
     graph["fleet.lab.conditions"] = graph["fleet.lab.conditions"] | {"fleet.lab.congestion"}  # the old circle
-    assert ["fleet.lab.conditions", "fleet.lab.congestion"] in circles_of(graph)
+    assert any({"fleet.lab.conditions", "fleet.lab.congestion"} <= set(c) for c in circles_of(graph))
 
 
 def test_the_architecture_diagram_is_current():
