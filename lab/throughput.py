@@ -105,9 +105,11 @@ def ghost_runs(scenario: str, counts, repeats: int, seconds: float) -> dict:
     w = WorldConfig()
     out = {}
     for n in counts:
-        rates = [GhostFleet(sc, n, w.speed, w.tick_rate, seed, lanes).run(seconds)["per_hour"]
-                 for seed in range(1, repeats + 1)]
-        out[n] = {"per_hour": rates, "limit": round(free_flow_per_hour(sc, n, w.speed, w.tick_rate, lanes), 3)}
+        runs = [GhostFleet(sc, n, w.speed, w.tick_rate, seed, lanes).run(seconds) for seed in range(1, repeats + 1)]
+        out[n] = {"per_hour": [f["per_hour"] for f in runs],
+                  "arrived": [round(f["bags"] * 3600.0 / seconds, 3) for f in runs],  # the bags that came, per hour
+                  "limit": round(free_flow_per_hour(sc, n, w.speed, w.tick_rate, lanes), 3),
+                  "fleet_limit": round(free_flow_per_hour(sc, n, w.speed, w.tick_rate, lanes, saturated=True), 3)}
     return out
 
 
@@ -154,7 +156,12 @@ def throughput_figures(results: list[dict], ghosts: dict, counts, repeats: int) 
         by: dict = {"ghosts": {}, "designs": {}}
         for n in counts:
             gh = g[n]["per_hour"]
-            by["ghosts"][str(n)] = {"per_hour": summarize(gh), "limit": g[n]["limit"]}
+            arrived = g[n].get("arrived") or []
+            # what the ghosts could deliver: the bags that came, or the fleet's rate on paper if fewer
+            bound = [min(a, g[n].get("fleet_limit", g[n]["limit"])) for a in arrived]
+            by["ghosts"][str(n)] = {"per_hour": summarize(gh), "limit": g[n]["limit"], "arrived": summarize(arrived),
+                                    "fleet_limit": g[n].get("fleet_limit"),
+                                    "share_of_bound": summarize([x / b for x, b in zip(gh, bound) if b > 0])}
         for design in CARRIERS:
             rows, rates = {}, []
             for n in counts:
@@ -299,9 +306,16 @@ def write_report(out: Path, fig: dict, plots: list[str]) -> None:
         lines += ["", f"## {tag}", ""]
         if f"throughput_{slug(tag)}.png" in plots:
             lines += [f"![throughput and congestion loss against carts, {tag}](throughput_{slug(tag)}.png)", ""]
-        lines += ["| carts | ghosts, bags/h | free flow on paper |", "|---|---|---|"]
+        lines += ["Ghosts against the free flow on paper (`fleet.world.ghosts.free_flow_per_hour`): the fleet's rate "
+                  "(carts x 3600 s / the mean cycle along the routes) and the arrival rate, the lower of the two; "
+                  "*of what could go* is the ghosts' throughput over the lower of the bags that came in the run and the "
+                  "fleet's rate (bags that arrive in a run's last cycle cannot be delivered in it).", "",
+                  "| carts | ghosts, bags/h | free flow on paper | fleet's rate on paper | bags arrived, per hour | "
+                  "ghosts: of what could go |", "|---|---|---|---|---|---|"]
         for n, g in by["ghosts"].items():
-            lines.append(f"| {n} | {_ci(g['per_hour'])} | {g['limit']:.1f} |")
+            fl = g.get("fleet_limit")
+            lines.append(f"| {n} | {_ci(g['per_hour'])} | {g['limit']:.1f} | {'' if fl is None else f'{fl:.1f}'} | "
+                         f"{_ci(g.get('arrived'))} | {_ci(g.get('share_of_bound'), 3)} |")
         for design, d in by["designs"].items():
             k = d["knee"]
             lines += ["", f"### {tag}, {design}: knee {_knee(k)}", "",

@@ -102,11 +102,13 @@ def free_flow_rate(scenario: Scenario, lanes: Lanes | None = None) -> dict:
 
 
 def free_flow_per_hour(scenario: Scenario, n_carts: int, speed: float, tick_rate: float,
-                       lanes: Lanes | None = None) -> float:
+                       lanes: Lanes | None = None, saturated: bool = False) -> float:
     """The free-flow limit in bags per hour: min(arrivals, n_carts * 3600 s / the mean cycle's
-    time at ``speed`` px per tick and ``tick_rate`` ticks per second)."""
+    time at ``speed`` px per tick and ``tick_rate`` ticks per second); ``saturated``: the
+    fleet's rate alone (bags always waiting)."""
     f = free_flow_rate(scenario, lanes)
     if f["cycle_px"] <= 0:
         return f["arrivals"]
     cycle_s = f["cycle_px"] / speed / tick_rate
-    return min(f["arrivals"], n_carts * 3600.0 / cycle_s)
+    fleet = n_carts * 3600.0 / cycle_s
+    return fleet if saturated else min(f["arrivals"], fleet)

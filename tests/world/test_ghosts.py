@@ -3,7 +3,7 @@ limit worked out on paper from the routes' lengths, the speed and the arrival ra
 
 import pytest
 
-from fleet.wire.scenario import parse_scenario
+from fleet.wire.scenario import load_scenario, parse_scenario
 from fleet.world.ghosts import GhostFleet, free_flow_per_hour, free_flow_rate
 from fleet.world.lanes import Lanes
 
@@ -55,3 +55,10 @@ def test_ghosts_in_the_shipped_hall_follow_its_lanes_and_deliver():
     f = g.run(300.0)
     assert f["delivered"] > 0 and f["reassigned"] == 0
     assert g.guide.reroutes == 0  # nothing stands in a ghost's way
+
+
+def test_the_fleet_s_rate_on_paper_is_the_limit_without_the_arrivals_cap():
+    sc = load_scenario("hall")
+    capped, fleet = (free_flow_per_hour(sc, 16, 1.0, 125.0, saturated=s) for s in (False, True))
+    assert capped == 720.0 and fleet > capped  # 16 carts could carry more than the hall's 720 bags an hour
+    assert free_flow_per_hour(sc, 2, 1.0, 125.0) == free_flow_per_hour(sc, 2, 1.0, 125.0, saturated=True)
