@@ -103,7 +103,7 @@ class WorldNode:
             return self.gate.count_rejected()
         if self.roster.carrier_of(aid) is not None:
             return self.gate.count_rejected()  # its host answers for it, nobody else
-        if "bid" in m:  # (kept before the action is taken: the tick may close on it)
+        if "bid" in m and aid in self.world:  # (kept before the action is taken: the tick may close on it)
             self.bids[aid] = (m["t"], m["bid"])
         self.gate.take(aid, m["t"], m["a"], m.get("r"))
 
@@ -216,13 +216,15 @@ class WorldNode:
         actions, decisions, missing = gate.close(sensing.ids, self.clock.realtime)
         cargo = self.world.cargo
         if cargo is not None and self.bids:  # the answers that came with this tick's actions
-            bids, self.bids = self.bids, {}
-            for aid in sorted(bids):
-                t, (k, bag, d) = bids[aid]
-                if aid in actions and t == sensing.tick:
+            for aid in sorted(actions):
+                b = self.bids.pop(aid, None)  # (atomic: the callbacks' thread may be adding the next)
+                if b is None:
+                    continue
+                t, (k, bag, d) = b
+                if t == sensing.tick:
                     cargo.hear(t, aid, k, bag, d)
                 else:
-                    cargo.dispatch.refused += 1  # an answer without its tick's action (late, or forged)
+                    cargo.dispatch.refused += 1  # an answer of another tick than its action's
         if missing and not self.clock.realtime:
             log.info("tick %d: no action from %s within %g s; not waiting on them until they answer",
                      sensing.tick, sorted(missing), self.agent_timeout)
