@@ -635,8 +635,9 @@ def test_fuzz_on_every_key_changes_nothing(tmp_path, run_id, spawn, per_process)
     assert s["lockstep_timeouts"] == 0, s                      # nothing froze a learner
     assert s["digest"] == clean["digest"]                      # the garbage and the forgeries changed nothing
     assert (s["collisions"], s["agents"], s["end"]) == (clean["collisions"], 4, "duration")
-    # bounded: 100 forged Q-tables, 2M forged ids (held as a list they would be 72 MB more); the
-    # monitor's own growth under the fuzzer's load reached 45 MB once (a full suite on 2 cores)
+    # bounded: 100 forged Q-tables, 2M forged ids (held, the 50 large tables would be about 160 MB
+    # more, the events' 2M distinct ids over 100 MB); the monitor's own growth under the fuzzer's
+    # load reached 45 MB once (a full suite on 2 cores)
     assert s["rss_mb"]["monitor"] < clean["rss_mb"]["monitor"] + 60
     assert s["rejected_messages"] > 100 and clean["rejected_messages"] == 0
     if st.returncode == 0:                                     # the run may have ended already
