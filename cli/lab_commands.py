@@ -99,16 +99,13 @@ def experiment(
 
 
 def _counts(text: str | None) -> tuple | None:
-    """--counts 2,4,8: positive integers, ascending; FleetError (one line) otherwise."""
+    """--counts 2,4,8 as integers (the lab checks that they are positive and ascending)."""
     if text is None:
         return None
     try:
-        counts = tuple(int(x) for x in text.split(","))
+        return tuple(int(x) for x in text.split(","))
     except ValueError:
         raise FleetError(f"--counts must look like 2,4,8,16, got {text!r}") from None
-    if not counts or any(n < 1 for n in counts) or list(counts) != sorted(set(counts)):
-        raise FleetError(f"--counts must be positive and ascending, got {text!r}")
-    return counts
 
 
 def _sweep_options() -> tuple:

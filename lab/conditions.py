@@ -203,10 +203,15 @@ def scenario_world(scenario: str) -> dict:
                 border_spacing=sc.spacing, walls=sc.walls, depot=sc.depot, scenario=sc.to_json())
 
 
+def scenario_tag(scenario: str) -> str:
+    """A scenario's name in its conditions' names: a shipped one's, or its file's stem."""
+    return Path(scenario).stem if str(scenario).endswith(".toml") else str(scenario)
+
+
 def throughput_conditions(scenario: str, counts=CART_COUNTS, carriers=tuple(CARRIERS)) -> list[Condition]:
     """One Condition per carrier design and fleet size, named '<scenario> <design> <carts>'."""
     layout = scenario_world(scenario)
-    tag = Path(scenario).stem if scenario.endswith(".toml") else scenario
+    tag = scenario_tag(scenario)
     out = []
     for design in carriers:
         dworld, dlearner = CARRIERS[design]

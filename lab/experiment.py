@@ -71,7 +71,7 @@ def run_experiments(names: list[str], out: Path, repeats: int = 10, duration: fl
                                                 "wall_seconds": round(time.monotonic() - t0, 1), **counts,
                                                 "duration": duration if duration is not None else
                                                 (QUICK if quick else DURATION)["congestion"]})
-    memory_rows = []
+    memory_rows, inproc_rss = [], None
     if memory and "approaches" in names:
         d = min(30.0, duration if duration is not None else (QUICK if quick else DURATION)["approaches"])
         # both approaches, and a second learner (it too is an onboard process)
@@ -83,7 +83,7 @@ def run_experiments(names: list[str], out: Path, repeats: int = 10, duration: fl
             memory_rows.append(_memory_job({"condition": cond, "duration": d, "out": str(mo)}))
         # the whole simulator in one fresh process (an experiment's workers run many runs each:
         # their peak RSS is the most any of those runs needed, not one run's)
-        memory_rows.append({"condition": "inproc", "rss_mb": inproc_memory(d)})
+        inproc_rss = inproc_memory(d)
     diagnostics = None
     if "approaches" in names:  # a minute of scans (or the approaches' duration, if shorter)
         d = duration if duration is not None else (QUICK if quick else DURATION)["approaches"]
@@ -91,7 +91,7 @@ def run_experiments(names: list[str], out: Path, repeats: int = 10, duration: fl
     wall = time.monotonic() - t0
     results.sort(key=lambda r: (r["experiment"], r["condition"], r["seed"]))
     _write_runs(out, results)
-    figures = figures_of(results, memory_rows)
+    figures = figures_of(results, memory_rows, inproc_rss)
     if diagnostics:
         figures["diagnostics"] = diagnostics
     figures["meta"] = {"repeats": repeats, "transport": transport, "quick": quick, "jobs": jobs,
@@ -135,8 +135,9 @@ def _ratio(key: str):
     return f
 
 
-def figures_of(results: list[dict], memory_rows: list[dict]) -> dict:
-    """The measured figures, keyed as `fleet experiment --json` prints them."""
+def figures_of(results: list[dict], memory_rows: list[dict], inproc_rss: float | None = None) -> dict:
+    """The measured figures, keyed as `fleet experiment --json` prints them; ``inproc_rss``: the
+    whole simulator's peak RSS in one fresh process (``inproc_memory``)."""
     fig: dict = {}
     have = {r["experiment"] for r in results}
     if "border" in have:
@@ -227,8 +228,8 @@ def figures_of(results: list[dict], memory_rows: list[dict]) -> dict:
         ap["ratio_to_sarsa"] = {n: _paired(results, "approaches", n, "approaches", n.rsplit(" ", 1)[0],
                                            _ratio("collisions_per_distance"))
                                 for n in names if n.rsplit(" ", 1)[-1] in OTHER_LEARNERS}
-        ap["memory"] = {m["condition"]: m["rss_mb"] for m in memory_rows if m["condition"] != "inproc"}
-        ap["inproc_rss_mb"] = next((m["rss_mb"] for m in memory_rows if m["condition"] == "inproc"), None)
+        ap["memory"] = {m["condition"]: m["rss_mb"] for m in memory_rows}
+        ap["inproc_rss_mb"] = inproc_rss
         fig["approaches"] = ap
     if "sensitivity" in have:
         sens: dict = {}
@@ -391,10 +392,8 @@ def report_only(names: list[str], out: Path) -> dict:
         return _congestion_files(out, results, old.get("meta", {}))
     old = json.loads((out / "figures.json").read_text()) if (out / "figures.json").exists() else {}
     memory_rows = [{"condition": k, "rss_mb": v} for k, v in (old.get("approaches", {}).get("memory") or {}).items()]
-    if old.get("approaches", {}).get("inproc_rss_mb") is not None:
-        memory_rows.append({"condition": "inproc", "rss_mb": old["approaches"]["inproc_rss_mb"]})
     _write_runs(out, results)
-    figures = figures_of(results, memory_rows)
+    figures = figures_of(results, memory_rows, old.get("approaches", {}).get("inproc_rss_mb"))
     if old.get("diagnostics"):
         figures["diagnostics"] = old["diagnostics"]
     figures["meta"] = {**old.get("meta", {}), "without_split": _without_split(results)}

@@ -26,6 +26,7 @@ from fleet.lab.conditions import (
     QUICK,
     QUICK_COUNTS,
     SCENARIOS,
+    scenario_tag,
     slug,
     throughput_conditions,
 )
@@ -89,9 +90,9 @@ def run_throughput(out: Path, scenarios=SCENARIOS, counts=None, repeats: int = 1
     ghosts = {sc: ghost_runs(sc, counts, repeats, d) for sc in scenarios}
     results.sort(key=lambda r: (r["condition"], r["seed"]))
     _write_runs(out, results)
-    fig = throughput_figures(results, ghosts, counts, repeats)
-    fig["meta"] = {"repeats": repeats, "duration": d, "warmup": warm, "warmup_seed": WARMUP_SEED, "counts": list(counts), "quick": quick, "jobs": jobs,
-                   "scenarios": [str(s) for s in scenarios], "wall_seconds": round(time.monotonic() - t0, 1), **n,
+    fig = throughput_figures(results, ghosts, counts)
+    fig["meta"] = {"repeats": repeats, "duration": d, "warmup": warm, "warmup_seed": WARMUP_SEED,
+                   "counts": list(counts), "quick": quick, "jobs": jobs, "scenarios": [str(s) for s in scenarios], "wall_seconds": round(time.monotonic() - t0, 1), **n,
                    "durations": {"throughput": d}}
     (out / "figures.json").write_text(json_text(fig, indent=2) + "\n")
     write_report(out, fig, write_plots(out, fig))
@@ -99,7 +100,9 @@ def run_throughput(out: Path, scenarios=SCENARIOS, counts=None, repeats: int = 1
 
 
 def ghost_runs(scenario: str, counts, repeats: int, seconds: float) -> dict:
-    """{carts: {"per_hour": [one per seed], "limit": the free-flow rate on paper}} of the ghosts."""
+    """The ghosts at each count, seeds 1..repeats: {carts: {"per_hour", "arrived" (bags that came,
+    per hour): one per seed; "limit": the free-flow rate on paper, "fleet_limit": the fleet's
+    rate alone (bags always waiting)}}."""
     sc = load_scenario(scenario)
     lanes = Lanes(sc)
     w = WorldConfig()
@@ -146,11 +149,12 @@ def knee_interval(rates: list[list[float]], counts) -> dict:
     return {"knee": k, "lo": name(lo), "hi": name(hi), "none_share": round(ks.count(len(counts)) / len(ks), 3)}
 
 
-def throughput_figures(results: list[dict], ghosts: dict, counts, repeats: int) -> dict:
+def throughput_figures(results: list[dict], ghosts: dict, counts) -> dict:
+    """The figures of ``results`` beside the ghosts' (``ghost_runs`` of each scenario)."""
     fig: dict = {"scenarios": {}}
     tags = {r["condition"].split(" ", 1)[0] for r in results}
     for sc, g in ghosts.items():
-        tag = Path(sc).stem if str(sc).endswith(".toml") else sc
+        tag = scenario_tag(sc)
         if tag not in tags:
             continue
         by: dict = {"ghosts": {}, "designs": {}}
@@ -217,7 +221,6 @@ def findings(fig: dict) -> list[str]:
         gk = by["ghost_knee"]["knee"]
         out.append(f"{tag}: the ghosts' knee (free flow) is " + (f"at {gk} carts" if gk is not None else
                    "past the largest count (or they delivered nothing)"))
-        best = None
         for design, d in by["designs"].items():
             k = d["knee"]
             rows = d["by_carts"]
@@ -225,9 +228,7 @@ def findings(fig: dict) -> list[str]:
             r = rows[top]
             out.append(f"{tag}, {design}: at most {_ci(r['per_hour'])} bags an hour (at {top} carts), congestion "
                        f"loss there {_ci(r['loss'], 2)}; knee {_knee(k)}")
-            if best is None or (r["per_hour"]["mean"] or 0) > (best[1]["per_hour"]["mean"] or 0):
-                best = (design, r, top)
-        if best is not None:
+        if by["designs"]:
             learners = [x for x in by["designs"] if x != "reactive"]
             rx = by["designs"].get("reactive")
             for design in learners:

@@ -20,7 +20,6 @@ import math
 import struct
 
 from fleet.wire.arith import bearing_deg
-from fleet.wire.bids import answers
 from fleet.wire.scenario import Scenario
 from fleet.world.lanes import Guide, Lanes
 from fleet.world.tasks import Dispatch
@@ -64,10 +63,7 @@ class Cargo:
         """For runners that carry every cart in one process (in process, the envs): each idle
         deciding cart's answer to this tick's calls, as its own process would send it
         (``fleet.wire.bids``): ``ids``, ``poses`` and ``tasks`` of a tick's Sensing."""
-        if self.dispatch.allocation != "nearest" or self.call_tick != tick:
-            return
-        for aid, k, bag, d in answers(self.calls, ids, poses, tasks):
-            self.hear(tick, aid, k, bag, d)
+        self.dispatch.answer_here(tick, ids, poses, tasks)
 
     def tasks(self, ids: list[int]) -> list[int]:
         """Each cart's task (0 idle, 1 to a pickup, 2 loaded), in ``ids``' order: the scan's ``job``."""

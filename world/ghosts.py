@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import math
 
-from fleet.wire.bids import answers
 from fleet.wire.scenario import Scenario
 from fleet.world.lanes import Guide, Lanes
 from fleet.world.tasks import Dispatch
@@ -54,11 +53,8 @@ class GhostFleet:
             else:
                 self.pos[c] = (x + dx * v / d, y + dy * v / d)
                 self.distance += v
-        d = self.dispatch
-        if d.allocation == "nearest" and d.call_tick == t:  # the idle ghosts answer the calls, as carts do
-            ids = sorted(self.pos)
-            for aid, k, bag, dist in answers(d.calls, ids, [self.pos[c] for c in ids], [d.task[c] for c in ids]):
-                d.hear(t, aid, k, bag, dist)
+        d, ids = self.dispatch, sorted(self.pos)
+        d.answer_here(t, ids, [self.pos[c] for c in ids], [d.task[c] for c in ids])  # the idle ghosts, as carts do
         d.step(t, self.pos)
         self.tick += 1
 

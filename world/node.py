@@ -218,13 +218,9 @@ class WorldNode:
         if cargo is not None and self.bids:  # the answers that came with this tick's actions
             for aid in sorted(actions):
                 b = self.bids.pop(aid, None)  # (atomic: the callbacks' thread may be adding the next)
-                if b is None:
-                    continue
-                t, (k, bag, d) = b
-                if t == sensing.tick:
+                if b is not None:  # (an answer of another tick than the calls' is refused and counted there)
+                    t, (k, bag, d) = b
                     cargo.hear(t, aid, k, bag, d)
-                else:
-                    cargo.dispatch.refused += 1  # an answer of another tick than its action's
         if missing and not self.clock.realtime:
             log.info("tick %d: no action from %s within %g s; not waiting on them until they answer",
                      sensing.tick, sorted(missing), self.agent_timeout)

@@ -38,7 +38,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from fleet.wire.bids import IDLE, LOADED, TO_PICKUP
+from fleet.wire.bids import IDLE, LOADED, TO_PICKUP, answers
 from fleet.wire.scenario import Scenario
 from fleet.wire.world_config import ALLOCATIONS
 
@@ -149,6 +149,13 @@ class Dispatch:
         if best is None or (d, cart) < best:
             self.heard[bag] = (d, cart)
         return True
+
+    def answer_here(self, tick: int, ids: list[int], poses, tasks) -> None:
+        """Every idle cart's answer to this tick's calls, computed here as its own process would
+        (``fleet.wire.bids.answers``), for runners that carry every cart in one process."""
+        if self.allocation == "nearest" and self.call_tick == tick:
+            for aid, k, bag, d in answers(self.calls, ids, poses, tasks):
+                self.hear(tick, aid, k, bag, d)
 
     # ------------------------------------------------------------------ a tick
     def step(self, tick: int, positions: dict) -> TaskEvents:

@@ -172,20 +172,14 @@ function drawBags() {
   const f = $("f-bags"), w = state.world;
   f.hidden = !(w && w.cargo);
   if (f.hidden) return;
-  const c = $("c-bags"), g = c.getContext("2d"), b = state.bags;
-  g.clearRect(0, 0, c.width, c.height);
-  if (b.length < 2) return;
-  const rate = [];
+  const b = state.bags, rate = [];  // (lineChart clears the canvas, and draws nothing below two points)
   let j = 0;
   for (let i = 0; i < b.length; i++) {
     while (b[i][0] - b[j][0] > BAGS_WINDOW_S) j++;
     const dt = b[i][0] - b[j][0];
     rate.push([b[i][0], dt > 0 ? (b[i][1] - b[j][1]) * 3600 / dt : 0]);
   }
-  const saved = state.chart;
-  state.chart = rate.map(([t, v]) => [t, v]);
-  lineChart("c-bags", [1], ["#db6d28"]);
-  state.chart = saved;
+  lineChart("c-bags", [1], ["#db6d28"], rate);
 }
 
 function drawWorld() {
@@ -265,12 +259,11 @@ function tickText(v) {
   return a >= 1000 ? `${Math.round(v / 100) / 10}k` : a >= 10 ? String(Math.round(v)) : a >= 0.1 ? v.toFixed(2) : v.toFixed(4);
 }
 
-function lineChart(id, series, colours) {
+function lineChart(id, series, colours, pts = state.chart) {
   // a y-axis on the left (0, half, max of the first series; its unit is the figure's caption),
   // the time axis below in simulated seconds, the last value of each series at the top right
   const c = $(id), g = c.getContext("2d");
   g.clearRect(0, 0, c.width, c.height);
-  const pts = state.chart;
   if (pts.length < 2) return;
   const left = 36, top = 8, bottom = c.height - 14;
   const x0 = pts[0][0], x1 = pts[pts.length - 1][0] || 1;

@@ -59,7 +59,7 @@ def test_congestion_loss_is_paired_with_the_ghosts_of_the_same_seed_and_a_run_wi
     results = [result("reactive", 2, 1, 100.0, 10), result("reactive", 2, 2, 100.0, 10),
                result("reactive", 4, 1, 104.0, 30), result("reactive", 4, 2, 100.0, 10, collisions=50),
                result("cardinal", 2, 1, 0.0, 0), result("cardinal", 2, 2, 0.0, 0)]
-    fig = throughput_figures(results, ghosts, counts, 2)
+    fig = throughput_figures(results, ghosts, counts)
     rx = fig["scenarios"]["hall"]["designs"]["reactive"]["by_carts"]
     assert rx["2"]["loss"]["mean"] == pytest.approx((0.5 + 0.0) / 2)  # seed 1 against 200, seed 2 against 100
     assert rx["4"]["loss"]["mean"] == pytest.approx((0.74 + 0.75) / 2)
@@ -75,7 +75,7 @@ def test_congestion_loss_is_paired_with_the_ghosts_of_the_same_seed_and_a_run_wi
 def test_the_report_names_every_design_and_finite_figures_only(tmp_path):
     counts = [2]
     ghosts = {"hall": {2: {"per_hour": [200.0], "limit": 250.0}}}
-    fig = throughput_figures([result("reactive", 2, 1, 100.0, 10)], ghosts, counts, 1)
+    fig = throughput_figures([result("reactive", 2, 1, 100.0, 10)], ghosts, counts)
     fig["meta"] = {"repeats": 1, "duration": 30.0}
     write_report(tmp_path, fig, [])
     text = (tmp_path / "report.md").read_text()
@@ -100,4 +100,4 @@ def test_the_command_runs_a_small_experiment_and_writes_every_file(tmp_path):
     assert len(rows) == 1 + 2 * len(CARRIERS)
     bad = subprocess.run(fleet_cmd("experiment", "throughput", "--counts", "4,2", "--out", str(out)),
                          capture_output=True, text=True, timeout=60)
-    assert bad.returncode == 2 and "--counts must be positive and ascending" in bad.stderr
+    assert bad.returncode == 2 and "cart counts must be positive and ascending, got 4,2" in bad.stderr
