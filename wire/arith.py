@@ -221,6 +221,7 @@ class ArrayMath:
         self.np = np
         self.deg_cos, self.deg_sin = np.array(_DEG_COS), np.array(_DEG_SIN)
         self.atan = np.array(_ATAN)
+        self.atan_at = np.arange(ATAN_STEPS + 1) * _STEP  # k / 256, each exact: the table's points
 
     def cos_sin_deg(self, a):
         np = self.np
@@ -279,4 +280,51 @@ class ArrayMath:
         neg = x < 0.0
         np.subtract(180.0, r, out=r, where=neg)
         np.negative(r, out=r, where=y < 0.0)
+        return r
+
+    def bearing_deg(self, dx, dy, heading):
+        """A scan's bearings: ``atan2_deg(dy, dx) - heading`` wrapped to [0, 360) as
+        ``np.remainder(b, 360.0)`` wraps it (-0.0 made +0.0, a tiny negative that rounds up to
+        360.0 made 0.0), and 0.0 on the point itself (dx = dy = 0), for ``heading`` (one per
+        element) in [0, 360), so that ``b`` lies in [-540, 180]: to the bit what ``atan2_deg``,
+        the subtraction, ``np.remainder`` and those fix-ups give (a test compares them), equal to
+        the scalar ``bearing_deg``'s, in fewer numpy calls, for a small fleet's scan pays per
+        call, not per element: no min/max to find the range (it is known), the table's index
+        rounded by truncation (floor, for t >= 0) and its point k / 256 read from a table (the
+        same exact value), masks put with ``np.putmask`` (fewer cycles than ``where=``), and
+        no -0.0 to mend (``0.0 - r`` negates, giving +0.0 for +0.0, which the subtraction of a
+        heading and ``% 360`` then treat as the reference's -0.0)."""
+        np = self.np
+        put = np.putmask  # (the new values computed everywhere, kept where the mask says)
+        ax, ay = np.abs(dx), np.abs(dy)
+        swap = ay > ax
+        hi = np.maximum(ax, ay)
+        t = np.minimum(ax, ay)
+        at_centre = hi == 0.0
+        np.maximum(hi, 5e-324, out=hi)
+        t /= hi
+        k = t * ATAN_STEPS
+        k += 0.5
+        ki = k.astype(np.int64)  # floor(t * 256 + 0.5): t >= 0, so truncation is floor
+        c = self.atan_at[ki]
+        u = t - c
+        c *= t
+        c += 1.0
+        u /= c
+        z = u * u
+        p = z * _A5
+        p += _A3
+        p *= z
+        p *= u
+        p += u
+        r = self.atan[ki]
+        r += p
+        r *= R2D
+        put(r, swap, 90.0 - r)
+        put(r, dx < 0.0, 180.0 - r)
+        put(r, dy < 0.0, 0.0 - r)
+        r -= heading             # in [-540, 180], never -0.0 (+0.0 - +0.0 is +0.0)
+        put(r, r < 0.0, r + 360.0)
+        put(r, r < 0.0, r + 360.0)  # (under -360 before: once more)
+        put(r, (r >= 360.0) | at_centre, 0.0)
         return r

@@ -38,26 +38,6 @@ def ragged_ranges(starts: np.ndarray, counts: np.ndarray) -> tuple[np.ndarray, n
     return row, np.repeat(starts, counts) + (np.arange(total) - first[row])
 
 
-def wrap_degrees(b: np.ndarray) -> np.ndarray:
-    """``b % 360.0`` in place, to the bit (numpy's remainder: fmod, then the divisor added to a
-    negative result, and +0.0 for a zero one), for a scan's bearings, which lie in (-720, 720):
-    one subtraction of 360 where 360 or more, one or two additions where negative (each exact,
-    or rounded once as fmod's exact result plus 360 is; a negative value may round up to 360.0,
-    as numpy's does), and 0.0 added or taken away elsewhere, which turns -0.0 into +0.0 and
-    leaves every other value as it is. Values outside that range go through ``np.remainder``."""
-    if not len(b):
-        return b
-    lo, hi = float(b.min()), float(b.max())
-    if not (-720.0 < lo and hi < 720.0):  # (NaN fails both)
-        return np.remainder(b, 360.0, out=b)
-    if hi >= 360.0:  # (first: a negative value may become 360.0 below, which stays)
-        b -= (b >= 360.0) * 360.0
-    b += (b < 0.0) * 360.0       # (0.0 added to the others: -0.0 becomes +0.0, the rest stay)
-    if lo < -360.0:
-        b += (b < 0.0) * 360.0
-    return b
-
-
 #: The 3x3 cell offsets around an agent's cell, row by row (World._agent_pairs).
 _NEIGHBOURS = np.array([(i, j) for i in (-1, 0, 1) for j in (-1, 0, 1)], dtype=np.int64)
 
@@ -320,15 +300,11 @@ class Sensor:
         row = at // w
         d = dist.ravel()[at]
         dx, dy = x.ravel()[at], y.ravel()[at]
-        b = ARRAY_MATH.atan2_deg(dy, dx)
-        b -= self.turns[deciding][row] * float(cfg.turn_deg)
-        wrap_degrees(b)
-        b[b >= 360.0] = 0.0  # -tiny % 360 rounds up to 360.0
-        b[(dx == 0.0) & (dy == 0.0)] = 0.0  # on the object's centre: bearing 0, not the zeros' signs
+        b = ARRAY_MATH.bearing_deg(dx, dy, self.turn_degrees[self.turns[deciding]][row])
         counts = np.bincount(row, minlength=n_dec)
         no = np.bincount(row[at - row * w < m], minlength=n_dec)
         bounds = np.zeros(n_dec + 1, dtype=np.int64)
-        np.cumsum(counts, out=bounds[1:])
+        counts.cumsum(out=bounds[1:])
         dist[~seen] = np.inf
         nearest = dist.min(axis=1) if w else np.full(n_dec, np.inf)
         if surface:
@@ -344,7 +320,7 @@ class Sensor:
         n_dec = len(deciding)
         p = self.pos[deciding]
         px, py = p[:, 0], p[:, 1]
-        theta = self.turns[deciding] * float(cfg.turn_deg)  # headings in degrees
+        theta = self.turn_degrees[self.turns[deciding]]  # headings in degrees
         rng_ = cfg.sensor_range
         # obstacles: pairs from the grid (``pos``: into the grid's lists, ``_index_coords``)
         cell, gx, gy, start, count, flat = self._index()
@@ -384,15 +360,11 @@ class Sensor:
         if surface:
             np.maximum(d_flat, 0.0, out=d_flat)
         dx, dy = dx[seen], dy[seen]
-        b_flat = ARRAY_MATH.atan2_deg(dy, dx)
-        b_flat -= theta[row]
-        wrap_degrees(b_flat)
-        b_flat[b_flat >= 360.0] = 0.0  # -tiny % 360 rounds up to 360.0
-        b_flat[(dx == 0.0) & (dy == 0.0)] = 0.0  # on the object's centre: bearing 0, not the zeros' signs
+        b_flat = ARRAY_MATH.bearing_deg(dx, dy, theta[row])  # (0 on the object's centre)
         counts = np.bincount(row, minlength=n_dec)
         no = np.bincount(row[order < n_o], minlength=n_dec)
         bounds = np.zeros(n_dec + 1, dtype=np.int64)
-        np.cumsum(counts, out=bounds[1:])
+        counts.cumsum(out=bounds[1:])
         nearest = np.full(n_dec, np.inf)
         if len(d_flat):
             nonempty = counts.nonzero()[0]

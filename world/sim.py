@@ -45,7 +45,6 @@ from fleet.world.sensing import (  # noqa: F401
     Sensing,
     Sensor,
     ragged_ranges,
-    wrap_degrees,
 )
 from fleet.world.snapshot import Snapshots, colour_of  # noqa: F401 (the world's face)
 from fleet.world.spawn import _STREAM_OBSTACLES, ROOM_SAMPLES, SPAWN_BATCH, SPAWN_TRIES, Spawner, _AgentHash  # noqa: F401
@@ -125,6 +124,8 @@ class World(Sensor, Spawner, StateIO, Snapshots):
         self._slot: dict[int, int] = {}
         self.directions = config.directions  # headings: k turn steps, 0 <= k < directions
         self._cos, self._sin = heading_vectors(self.directions)
+        #: each heading k in degrees, k * turn_deg (the same products as turns * turn_deg)
+        self.turn_degrees = np.arange(self.directions) * float(config.turn_deg)
         for name, arr in empty_agent_arrays().items():  # (state.AGENT_ARRAYS: pos, turns, ...)
             setattr(self, name, arr)
         self._sensed: Sensing | None = None
@@ -294,9 +295,9 @@ class World(Sensor, Spawner, StateIO, Snapshots):
         A scan lists its obstacles first (``Sensing.n_obstacles``): a comparison per entry, no
         arithmetic."""
         s, near = self._sensed, self.config.collision_distance
-        first, n_obs, d = s.bounds[rows].tolist(), s.n_obstacles[rows].tolist(), s.flat_d
-        ks = self._deciding[rows].tolist()
-        return [self.ids[k] for k, lo, n in zip(ks, first, n_obs) if n and bool((d[lo:lo + n] < near).any())]
+        first, n_obs, d = s.bounds[rows].tolist(), s.n_obstacles[rows].tolist(), s.flat_d.tolist()
+        ks = self._deciding[rows].tolist()  # (lists: a few rows of a few entries, numpy's calls cost more)
+        return [self.ids[k] for k, lo, n in zip(ks, first, n_obs) if n and min(d[lo:lo + n]) < near]
 
     def step(self, actions: dict[int, int]) -> TickEvents:
         """Apply each deciding agent's action, translate, respawn leavers, advance the tick.
@@ -338,8 +339,8 @@ class World(Sensor, Spawner, StateIO, Snapshots):
         mv = moving.nonzero()[0]
         h = self.turns[mv]
         move = np.empty((len(mv), 2))
-        np.take(self._cos, h, out=move[:, 0])  # V's direction: correctly rounded constants
-        np.take(self._sin, h, out=move[:, 1])
+        self._cos.take(h, out=move[:, 0])  # V's direction: correctly rounded constants
+        self._sin.take(h, out=move[:, 1])
         move *= cfg.speed
         self.pos[mv] += move
         ev.moved = [self.ids[k] for k in mv.tolist()]
