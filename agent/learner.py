@@ -157,7 +157,7 @@ class SarsaLearner:
         self.pending = a1                               # 11: A <- A_{t+1}
         self.q.visits[s] += 1
         self.steps += 1
-        return Decision(a, r, s, s1)                    # 12-13
+        return _decision(Decision, (a, r, s, s1))       # 12-13
 
     def _step_angle_distance(self, bearings: list[float], distances: list[float]) -> Decision:
         """``step`` with AngleDistanceEncoder's observe, state, lookahead and reward written
@@ -223,7 +223,7 @@ class SarsaLearner:
         self.pending = a1
         self.q.visits[s] += 1
         self.steps += 1
-        return Decision(a, r, s, s1)
+        return _decision(Decision, (a, r, s, s1))
 
     def _step_goal(self, bearings, distances, n_obstacles, goal, predicted=None) -> Decision:
         """``step`` of a goal-directed learner (ours, not the paper's: docs/paper.md 27): the

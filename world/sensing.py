@@ -295,17 +295,17 @@ class Sensor:
             dist[:, m:] -= cfg.agent_size / 2
         seen = dist < cfg.sensor_range
         seen[:, :m] &= valid
-        seen[np.arange(n_dec), m + deciding] = False  # not itself
+        seen.ravel()[np.arange(m, n_dec * w, w) + deciding] = False  # not itself (row i's column m + its slot)
         at = seen.ravel().nonzero()[0]
         row = at // w
         d = dist.ravel()[at]
         dx, dy = x.ravel()[at], y.ravel()[at]
         b = ARRAY_MATH.bearing_deg(dx, dy, self.turn_degrees[self.turns[deciding]][row])
         counts = np.bincount(row, minlength=n_dec)
-        no = np.bincount(row[at - row * w < m], minlength=n_dec)
+        no = seen[:, :m].sum(axis=1)  # (integers: any order of adding gives the same)
         bounds = np.zeros(n_dec + 1, dtype=np.int64)
         counts.cumsum(out=bounds[1:])
-        dist[~seen] = np.inf
+        np.putmask(dist, ~seen, np.inf)
         nearest = dist.min(axis=1) if w else np.full(n_dec, np.inf)
         if surface:
             np.maximum(d, 0.0, out=d)
