@@ -66,6 +66,8 @@ def heading_vectors(directions: int) -> tuple[np.ndarray, np.ndarray]:
 
 #: The action of an agent that decided and sent none (World.step): keeps going, counted missing.
 _NO_ACTION = -(2**63)
+#: Up to this many scan entries, the collision split reads them as lists (``World._by_obstacle``).
+_SPLIT_AS_LISTS = 4096
 
 
 #: Largest radius an obstacle added at run time may have, in pixels.
@@ -295,9 +297,13 @@ class World(Sensor, Spawner, StateIO, Snapshots):
         A scan lists its obstacles first (``Sensing.n_obstacles``): a comparison per entry, no
         arithmetic."""
         s, near = self._sensed, self.config.collision_distance
-        first, n_obs, d = s.bounds[rows].tolist(), s.n_obstacles[rows].tolist(), s.flat_d.tolist()
-        ks = self._deciding[rows].tolist()  # (lists: a few rows of a few entries, numpy's calls cost more)
-        return [self.ids[k] for k, lo, n in zip(ks, first, n_obs) if n and min(d[lo:lo + n]) < near]
+        ks = self._deciding[rows]
+        if len(s.flat_d) <= _SPLIT_AS_LISTS:  # a small fleet's scans: lists cost fewer calls than numpy's
+            first, n_obs, d = s.bounds[rows].tolist(), s.n_obstacles[rows].tolist(), s.flat_d.tolist()
+            return [self.ids[k] for k, lo, n in zip(ks.tolist(), first, n_obs) if n and min(d[lo:lo + n]) < near]
+        which, at = ragged_ranges(s.bounds[rows], s.n_obstacles[rows])  # every collided row's obstacle entries
+        close = np.bincount(which[s.flat_d[at] < near], minlength=len(rows)) > 0
+        return [self.ids[k] for k in ks[close].tolist()]
 
     def step(self, actions: dict[int, int]) -> TickEvents:
         """Apply each deciding agent's action, translate, respawn leavers, advance the tick.

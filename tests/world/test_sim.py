@@ -265,6 +265,26 @@ def test_a_collision_step_is_obstacle_caused_when_a_static_obstacle_is_that_clos
     assert sorted(ev.collided) == [0, 1] and ev.by_obstacle == [0]
 
 
+def test_the_collision_split_is_the_same_read_as_lists_and_as_arrays(monkeypatch):
+    # World._by_obstacle reads a small fleet's scans as lists, a large one's with numpy: both
+    # ways on the same crowded worlds, tick by tick, give the same split
+    import fleet.world.sim as sim
+
+    def splits(limit):
+        monkeypatch.setattr(sim, "_SPLIT_AS_LISTS", limit)
+        w = World(WorldConfig(n_agents=60, n_obstacles=400, seed=5))
+        out = []
+        for t in range(150):
+            w.sense()
+            ev = w.step({k: (t + k) % 4 for k in w.ids})
+            out.append((sorted(ev.collided), ev.by_obstacle))
+        return out
+
+    lists, arrays = splits(10**9), splits(0)
+    assert lists == arrays
+    assert sum(len(b) for _, b in lists) > 0 and sum(len(c) - len(b) for c, b in lists) > 0  # both causes seen
+
+
 def test_commands_add_remove_resize():
     w = World(WorldConfig(n_agents=2, seed=3))
     n = w.n_obstacles
