@@ -262,6 +262,24 @@ class Sensor:
             return self._scan_dense(deciding)
         return self._scan_pairs(deciding)
 
+    def _neighbourhoods(self, c: np.ndarray, index: tuple):
+        """The dense scan's obstacle columns for agents in grid cells ``c`` (every agent's, by
+        slot): (m, the mask of real entries, their x, y and radii, each padded to the longest
+        list m), or None where one crowded neighbourhood would pad every row to it (then the
+        pairs scan, which gives the same numbers). A function of the cells and the obstacles
+        only, so the scan keeps it while neither changes (read-only)."""
+        start, count, flat = index[3:]
+        cnt = count[c]
+        m = int(cnt.max()) if len(c) else 0
+        if len(c) * m > DENSE_PADDING * int(cnt.sum()) + DENSE_SLACK:  # portable: integers
+            return None
+        ar = np.arange(m)
+        valid = ar < cnt[:, None]
+        idx = start[c][:, None] + ar
+        idx[~valid] = 0
+        ok = flat[idx]
+        return m, valid, self.obs_xy[:, 0][ok], self.obs_xy[:, 1][ok], self.obs_r[ok]
+
     def _scan_dense(self, deciding: np.ndarray) -> tuple:
         """``_scan`` for a small fleet: one row per scanning agent, whose columns are the
         obstacles of its grid neighbourhood (ascending index, padded to the longest list and
@@ -271,27 +289,28 @@ class Sensor:
         cfg = self.config
         n_dec, n = len(deciding), len(self.ids)
         p = self.pos[deciding]
-        cell, gx, gy, start, count, flat = self._index()
-        c = self._cells_of(p, cell, gx, gy)
-        cnt = count[c]
-        m = int(cnt.max()) if n_dec else 0
-        if n_dec * m > DENSE_PADDING * int(cnt.sum()) + DENSE_SLACK:  # portable: integers
+        index = self._index()
+        cell, gx, gy = index[:3]
+        c = self._cells_of(self.pos, cell, gx, gy)  # every agent's: kept while none changes cell
+        key = c.tobytes()
+        hoods = getattr(self, "_hoods", None)
+        if hoods is None or hoods[0] is not index or hoods[1] != key:  # (agents change cells seldom)
+            hoods = self._hoods = (index, key, self._neighbourhoods(c, index))
+        if hoods[2] is None:
             return self._scan_pairs(deciding)  # one crowded neighbourhood would pad every row to it
-        ar = np.arange(m)
-        valid = ar < cnt[:, None]
-        idx = start[c][:, None] + ar
-        idx[~valid] = 0
-        ok = flat[idx]
+        m, valid, ox, oy, o_r = hoods[2]
+        if n_dec != n:  # the deciders' rows (the padding stays every agent's longest: masked)
+            valid, ox, oy, o_r = valid[deciding], ox[deciding], oy[deciding], o_r[deciding]
         w = m + n
         x, y = np.empty((n_dec, w)), np.empty((n_dec, w))
-        x[:, :m], x[:, m:] = self.obs_xy[:, 0][ok], self.pos[:, 0]
-        y[:, :m], y[:, m:] = self.obs_xy[:, 1][ok], self.pos[:, 1]
+        x[:, :m], x[:, m:] = ox, self.pos[:, 0]
+        y[:, :m], y[:, m:] = oy, self.pos[:, 1]
         x -= p[:, 0:1]
         y -= p[:, 1:2]
         dist = np.sqrt(x * x + y * y)
         surface = cfg.distance == "surface"
         if surface:
-            dist[:, :m] -= self.obs_r[ok]
+            dist[:, :m] -= o_r
             dist[:, m:] -= cfg.agent_size / 2
         seen = dist < cfg.sensor_range
         seen[:, :m] &= valid

@@ -573,6 +573,30 @@ def test_the_dense_and_the_pairs_scans_are_the_same_to_the_bit(mode, seed, agent
         w.step({aid: int(rng.integers(0, 4)) for aid in w.ids})
 
 
+@pytest.mark.parametrize("mode", ["centre", "surface"])
+def test_the_dense_scan_s_kept_neighbourhoods_give_what_a_fresh_scan_gives(mode):
+    # the dense scan keeps its obstacle columns while the agents' cells and the obstacles stay:
+    # over ticks in which agents move, wait (other deciders), cross cells, and obstacles are
+    # added and removed, every scan equals one with nothing kept, and the kept ones were used
+    w = World(WorldConfig(n_agents=25, seed=4, distance=mode))
+    rng, kept = np.random.default_rng(4), 0
+    for t in range(400):
+        if t in (100, 250):
+            w.add_obstacle(float(w.pos[0, 0]) + 30.0, float(w.pos[0, 1]), 6.0)
+        if t == 300:
+            w.remove_obstacle(int(w.obs_id[-1]))
+        who = np.nonzero(w.frozen == 0)[0]
+        before = getattr(w, "_hoods", None)
+        got = w._scan_dense(who)
+        kept += before is not None and w._hoods is before
+        w._hoods = None
+        fresh = w._scan_dense(who)
+        assert all(a.tobytes() == b.tobytes() for a, b in zip(got, fresh)), t
+        w.sense()
+        w.step({aid: int(rng.integers(0, 4)) for aid in w.ids})
+    assert 50 < kept < 400
+
+
 def test_a_small_fleet_beside_a_crowded_neighbourhood_scans_as_pairs_with_the_same_numbers(monkeypatch):
     # one agent's neighbourhood holds 3,000 obstacles, the others' none: padding every row to it
     # would be wasteful, so the small fleet scans as pairs (which say the same)
