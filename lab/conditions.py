@@ -62,6 +62,12 @@ class Condition:
     learner: dict = field(default_factory=dict)
 
 
+def learns(c: Condition) -> bool:
+    """Whether a condition's carts learn (every design but the reactive controller): the
+    throughput experiment warms those up."""
+    return c.learner.get("learner") != "reactive"
+
+
 def conditions(experiment: str) -> list[Condition]:
     """The runs of one experiment, as the paper describes them (section 4)."""
     out = []

@@ -16,7 +16,7 @@ import time
 from pathlib import Path
 
 from fleet import __version__
-from fleet.lab.conditions import Condition, condition_of, slug
+from fleet.lab.conditions import Condition, condition_of, learns, slug
 from fleet.runtime import atomic_write, json_text
 from fleet.wire.errors import ConfigError, RunError
 from fleet.wire.learner_config import LearnerConfig
@@ -258,6 +258,19 @@ def _wall(row: dict) -> float:
     return w if w == w else math.inf
 
 
+def warm_up(conditions: list[Condition], duration: float, seed: int, out: Path, jobs: int = 1, executor=None,
+            store: ResultStore | None = None, resume: bool = False) -> dict[str, dict[str, bytes]]:
+    """One training run per condition (``seed``, ``duration`` simulated seconds, in process),
+    its Q-tables kept: {condition name: {table file: bytes}}, which the measured runs' jobs
+    carry (``tables``) so that they start from a trained fleet. The throughput experiment runs
+    it, and its replay runs it again (the same seed: the same tables)."""
+    train = [{"condition": c, "seed": seed, "duration": duration, "transport": "inproc", "keep_tables": True,
+              "out": str(out / slug(c.name)), "record": False} for c in conditions]
+    run_work(train, jobs, label="warm-up", executor=executor, store=store, resume=resume)
+    return {c.name: {p.name: p.read_bytes() for p in sorted((Path(w["out"]) / "qtables").glob("agent-*.qtable"))}
+            for c, w in zip(conditions, train)}
+
+
 def replay_rows(results_dir: Path, per_experiment: int | None = None, jobs: int = 1,
                 work_dir: Path | None = None) -> list[dict]:
     """Run again the committed runs of ``results_dir`` (its runs.csv and, for each experiment,
@@ -288,6 +301,13 @@ def replay_rows(results_dir: Path, per_experiment: int | None = None, jobs: int 
     work = [{"condition": condition_of(r["experiment"], r["condition"]), "seed": int(r["seed"]),
              "duration": float(durations[r["experiment"]]), "transport": "inproc",
              "out": str(base / f"{k:04d}")} for k, r in enumerate(picked)]
+    if meta.get("warmup"):  # (the throughput experiment's learners started from a warm-up's tables: run it again)
+        learners = {w["condition"].name: w["condition"] for w in work if learns(w["condition"])}
+        tables = warm_up(list(learners.values()), float(meta["warmup"]), int(meta["warmup_seed"]), base / "warmup",
+                         jobs, store=ResultStore(base / "warmup-results"), resume=True)
+        for w in work:
+            if w["condition"].name in tables:
+                w["tables"] = tables[w["condition"].name]
     done = [w for w in work if (Path(w["out"]) / "summary.json").exists()]
     results, _ = run_work([w for w in work if w not in done], jobs, label="replay")
     by = {(r["experiment"], r["condition"], r["seed"]): r["summary"]["digest"] for r in results}

@@ -26,12 +26,13 @@ from fleet.lab.conditions import (
     QUICK,
     QUICK_COUNTS,
     SCENARIOS,
+    learns,
     scenario_tag,
     slug,
     throughput_conditions,
 )
 from fleet.lab.plots import pyplot
-from fleet.lab.runs import ResultStore, _write_runs, run_work
+from fleet.lab.runs import ResultStore, _write_runs, run_work, warm_up
 from fleet.monitor.stats import summarize
 from fleet.runtime import json_text
 from fleet.wire.errors import ConfigError
@@ -72,14 +73,10 @@ def run_throughput(out: Path, scenarios=SCENARIOS, counts=None, repeats: int = 1
     conds = [c for sc in scenarios for c in throughput_conditions(sc, counts)]
     store = ResultStore(out / "results")
     tables: dict[str, dict] = {}
-    learners = [c for c in conds if c.learner.get("learner") != "reactive"]
+    learners = [c for c in conds if learns(c)]
     if warm > 0 and learners:  # the warm-up: one training run per learner condition, its tables kept
-        train = [{"condition": c, "seed": WARMUP_SEED, "duration": warm, "transport": "inproc", "keep_tables": True,
-                  "out": str(out / "warmup" / slug(c.name)), "record": False} for c in learners]
-        run_work(train, jobs, label="warm-up", executor=executor, store=store, resume=resume)
-        for c, w in zip(learners, train):
-            q = Path(w["out"]) / "qtables"
-            tables[c.name] = {p.name: p.read_bytes() for p in sorted(q.glob("agent-*.qtable"))}
+        tables = warm_up(learners, warm, WARMUP_SEED, out / "warmup", jobs, executor=executor, store=store,
+                         resume=resume)
     work = []
     for cond in conds:
         for seed in range(1, repeats + 1):
