@@ -107,8 +107,6 @@ class LearnerNode:
             self.neg_sent = self.neg_heard = 0
         self.board = AdviceBoard(float(cfg["world"].get("turn_deg", 10.0))) if self.config.mediated else None
         self.reads_goal = reads_goal(self.config)  # a scenario's carts: each scan says where to go
-        if self.reads_goal and host is not None:
-            raise ConfigError("goal-directed learners run one agent per process, not on a learner host")
         if self.config.mediation == "steer":  # (a mediator's headings: the agent turns toward its own)
             if host is not None:
                 raise ConfigError("a steering mediator needs one agent per process, not a learner host")
@@ -116,7 +114,8 @@ class LearnerNode:
                 raise ConfigError("a steering mediator needs the world's odometry (a world started with "
                                   "--mediation steer)")
         # a scenario's cart under the contract net: it hears the stations' calls and answers them
-        self.bids = host is None and bool(cfg["world"].get("scenario")) and cfg["world"].get("allocation") == "nearest"
+        # (a learner host answers for each of its idle carts, on its one hact)
+        self.bids = bool(cfg["world"].get("scenario")) and cfg["world"].get("allocation") == "nearest"
         self.calls = CallBoard()  # each station's latest call
         self.wait_enabled = bool(cfg["world"].get("wait_enabled", True))
         self.last_tick = -1  # the last tick any of its learners took: a done before it is not this run's
@@ -271,20 +270,35 @@ class LearnerNode:
         if self.second_sensor and m.get("o") is None:
             self.rejected += len(m["ids"])  # the second sensor's counts are missing
             return
+        if self.reads_goal and "g" not in m:
+            self.rejected += len(m["ids"])  # no goal readings: not scans these carts' learners can read
+            return
         ok = self.feed.fresh(m)
         self.rejected += ok.count(False)  # not ours, or a stale, repeated or absurdly future tick
         ids, counts, fb, fd, obs = self.stepper.scans(m, ok)
+        kept = None if all(ok) else [k for k, good in enumerate(ok) if good]  # (the rows of ids)
+        t = m["t"]
         try:
-            acts, rewards, states = self.stepper.step(ids, counts, fb, fd, obs)
+            if self.reads_goal:
+                goals = m["g"] if kept is None else [m["g"][k] for k in kept]
+                acts, rewards, states = self.stepper.step(ids, counts, fb, fd, obs, goals=goals)
+            else:
+                acts, rewards, states = self.stepper.step(ids, counts, fb, fd, obs)
         except LearnerError as e:
             self._fail(e)
             return
         if self.board is not None and self.board.advice is not None:
-            t, board, wait = m["t"], self.board, self.wait_enabled
+            board, wait = self.board, self.wait_enabled
             acts = [decide(a, aid, t, board, wait) for aid, a in zip(ids, acts)]
+        extra = {}
+        if self.bids and "job" in m and "p" in m:  # each idle cart's answer to the nearest call of this tick
+            jobs, poses = m["job"], m["p"]
+            rows = range(len(ids)) if kept is None else kept
+            answers = [(aid, self.calls.answer(jobs[k], poses[k], t)) for aid, k in zip(ids, rows)]
+            extra["bid"] = [[aid, *a["bid"]] for aid, a in answers if a is not None]
         if ids:  # (a tick no learner took, a forged one, says nothing of where the run is)
-            self.last_tick = max(self.last_tick, m["t"])
-            self.act_pub.put(encode("hact", t=m["t"], ids=ids, a=acts, r=rewards, s=states))
+            self.last_tick = max(self.last_tick, t)
+            self.act_pub.put(encode("hact", t=t, ids=ids, a=acts, r=rewards, s=states, **extra))
 
     def on_done(self, sample: zenoh.Sample) -> None:
         """The world's end of the run: stop (a malformed or foreign one is counted, not obeyed)."""

@@ -25,7 +25,6 @@ from fleet.options import ZENOH_CONFIG, to_argv
 from fleet.run.options import RUN, SPEC, check_room, spec_of
 from fleet.runtime import json_text
 from fleet.wire.errors import FleetError, RunError
-from fleet.wire.learner_config import reads_goal
 from fleet.world.options import OPTIONS as WORLD
 
 
@@ -39,12 +38,6 @@ def run(**v) -> None:
         raise FleetError(f"--agents-per-process must be at least 1, got {v['agents_per_process']}")
     if v["negotiate"] and v["agents_per_process"] > 1 and spec.transport == "zenoh":
         raise FleetError("--negotiate runs with one agent per process: not with --agents-per-process")
-    if reads_goal(spec.learner) and v["agents_per_process"] > 1 and spec.transport == "zenoh":
-        raise FleetError("goal-directed learners run with one agent per process: not with --agents-per-process")
-    if spec.world.scenario and spec.world.allocation == "nearest" and v["agents_per_process"] > 1 \
-            and spec.transport == "zenoh":
-        raise FleetError("a scenario's carts answer the stations' calls from their own process: not with "
-                         "--agents-per-process (or give --allocation mediator)")
     if v["mediation"] == "steer" and v["agents_per_process"] > 1 and spec.transport == "zenoh":
         raise FleetError("--mediation steer runs with one agent per process: not with --agents-per-process")
     if spec.world.n_agents < 1:

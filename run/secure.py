@@ -119,7 +119,7 @@ def acl(run: str, n_agents: int, per_host: int = 0) -> dict:
                          f"{p}/alive/agent/{i}/host/{hid}"]
         rules.append(_rule(f"{name}-own", ALL_MESSAGES, ["ingress", "egress"], keys))
         subjects.append({"id": name, "usernames": [name]})
-        extra = ["hear-qtable-requests"] if per_host else ["negotiate", "hear-stations"]
+        extra = ["hear-qtable-requests", "hear-stations"] if per_host else ["negotiate", "hear-stations"]
         policies.append({"rules": ["hear-declarations", "hear-world", "ask-world", "watch-world", f"{name}-own",
                                    "hear-advice", *extra],
                          "subjects": [name]})

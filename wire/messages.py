@@ -329,6 +329,19 @@ def _bid(v: Any) -> bool:  # a cart's answer to a call: [station index, bag id, 
         and 0.0 <= v[2] <= 1e15
 
 
+def _host_bid(v: Any) -> bool:  # a hosted cart's answer: [its id, station index, bag id, squared distance]
+    return isinstance(v, list) and len(v) == 4 and _nonneg_int(v[0]) and v[0] <= MAX_AGENT_ID and _bid(v[1:])
+
+
+def _job(v: Any) -> bool:  # a cart's task: 0 idle (it answers the stations' calls), 1 to a pickup, 2 loaded
+    return _int(v) and v in (0, 1, 2)
+
+
+def _list_of(check):
+    """A list (at most MAX_IDS long) whose every element passes ``check``."""
+    return lambda v: isinstance(v, list) and len(v) <= MAX_IDS and all(check(x) for x in v)
+
+
 def _action(v: Any) -> bool:
     return _int(v) and v in ACTIONS
 
@@ -346,7 +359,7 @@ SCHEMAS: dict[str, dict[str, tuple[Callable[[Any], bool], bool]]] = {
               "e": (_nonneg_int, False), "o": (_nonneg_int, False), "p": (_pose, False),
               # in a scenario with bags: the bearing and distance of the cart's next waypoint,
               # and its task (0 idle: it answers the stations' calls, 1 to a pickup, 2 loaded)
-              "g": (_goal, False), "job": (lambda v: _int(v) and v in (0, 1, 2), False)},
+              "g": (_goal, False), "job": (_job, False)},
     # world (pickup station s) -> carts: the contract net's call for its oldest bag, answered in
     # tick t (fleet.wire.bids); then the bag given to the nearest answer, cart ``id``
     "call": {"t": (_nonneg_int, True), "s": (_nonneg_int, True), "bag": (_nonneg_int, True), "x": (_coord, True),
@@ -366,11 +379,14 @@ SCHEMAS: dict[str, dict[str, tuple[Callable[[Any], bool], bool]]] = {
     # world -> learner host: the scans of its deciding agents this tick (one message per host)
     # (scans flat, as float64 little-endian bytes: agent k's entries are the n[k] after those
     # of agents 0..k-1)
+    # (in a scenario with bags, per agent as in ``sense``: its goal reading, its pose and its task)
     "hsense": {"t": (_nonneg_int, True), "ids": (_ids, True), "n": (_counts, True), "b": (_flat, True),
-               "d": (_flat, True), "f": (_nonneg_ints, True), "e": (_nonneg_int, False), "o": (_counts, False)},
-    # learner host -> world: its agents' actions for tick t (and rewards, states for viewers)
+               "d": (_flat, True), "f": (_nonneg_ints, True), "e": (_nonneg_int, False), "o": (_counts, False),
+               "g": (_list_of(_goal), False), "p": (_list_of(_pose), False), "job": (_list_of(_job), False)},
+    # learner host -> world: its agents' actions for tick t (and rewards, states for viewers),
+    # and its idle carts' answers to the stations' calls: [id, station, bag, squared distance]
     "hact": {"t": (_nonneg_int, True), "ids": (_ids, True), "a": (_actions, True), "r": (_rewards, True),
-             "s": (_nonneg_ints, False)},
+             "s": (_nonneg_ints, False), "bid": (_list_of(_host_bid), False)},
     # world -> monitor: ground truth of one tick (see monitor/metrics.py)
     # (``colo``: those of ``col`` with a static obstacle within the collision distance)
     "events": {"t": (_nonneg_int, True), "dec": (_ids, True), "col": (_ids, True), "colo": (_ids, False),
@@ -479,12 +495,17 @@ def decode(kind: str, data: bytes) -> dict:
                                  and ("o" not in m or (len(m["o"]) == len(m["n"])
                                                        and all(o <= n for o, n in zip(m["o"], m["n"]))))):
         raise ProtocolError("hsense: ids, counts, flags, obstacle counts and the flat scans do not agree in length")
+    if kind == "hsense" and any(f in m and len(m[f]) != len(m["ids"]) for f in ("g", "p", "job")):
+        raise ProtocolError("hsense: goals, poses or tasks do not pair with its ids")
     if kind == "advice" and not (("to" in m) == ("deg" in m) and len(m.get("to", ())) == len(m.get("deg", ()))
                                  and all(d < 360 for d in m.get("deg", ()))):
         raise ProtocolError("advice: its steering ids and headings (degrees, 0-359) do not pair")
     if kind == "hact" and not (len(m["ids"]) == len(m["a"]) == len(m["r"])
                                and ("s" not in m or len(m["s"]) == len(m["ids"]))):
         raise ProtocolError("hact: ids, actions and rewards differ in length")
+    if kind == "hact" and "bid" in m and not (len(m["bid"]) <= len(m["ids"])
+                                              and {b[0] for b in m["bid"]} <= set(m["ids"])):
+        raise ProtocolError("hact: an answer for a cart it did not act for")
     if kind == "hreport" and not (len(m["ids"]) == len(m["steps"]) == len(m["coverage"]) == len(m["t"])
                                   and len(m["q"]) == 32 * len(m["ids"])):
         raise ProtocolError("hreport: ids, steps, digests, coverages and ticks differ in length")

@@ -83,7 +83,6 @@ class WorldNode:
         #: each cart's latest answer to a station's call, (tick, [station, bag, d]), from its act
         self.bids: dict[int, tuple[int, list]] = {}
         self.call_pubs: dict[int, object] = {}   # pickup index -> its call and award publishers
-        self.warned_hosts: set[str] = set()
         self.checkpoints = Checkpointer(spec.out_dir / STATE, spec.run)
         self.resumed_from: int | None = None
         if resume:
@@ -113,7 +112,11 @@ class WorldNode:
             m = decode("hact", sample.payload.to_bytes())
         except ProtocolError:
             return self.gate.count_rejected()
-        self.gate.take_many(m["ids"], m["t"], m["a"], m["r"], self.roster.hosted_by(host))
+        mine = self.roster.hosted_by(host)
+        for aid, k, bag, d in m.get("bid", ()):  # its idle carts' answers (kept before the actions are taken)
+            if aid in mine and aid in self.world:
+                self.bids[aid] = (m["t"], [k, bag, d])
+        self.gate.take_many(m["ids"], m["t"], m["a"], m["r"], mine)
 
     def on_alive(self, sample: zenoh.Sample) -> None:
         try:
@@ -173,12 +176,6 @@ class WorldNode:
 
     def _member(self, aid: int, up: bool, host: str | None, added: bool = False, quiet: bool = False) -> None:
         what = self.roster.apply(self.world, aid, up, host, added)
-        c = self.world.cargo
-        if up and host is not None and c is not None and c.dispatch.allocation == "nearest" \
-                and host not in self.warned_hosts:
-            self.warned_hosts.add(host)  # (said once a host: its carts never answer a call)
-            log.info("learner host %s carries carts that do not answer the stations' calls: they get no bags "
-                     "(run one cart per process, or --allocation mediator)", host)
         if what and not quiet:
             log.info("agent %d %s at tick %d%s", aid, what, self.world.tick, f" on host {host}" if host else "")
 

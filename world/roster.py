@@ -178,6 +178,12 @@ class Roster:
                 _, idx = ragged_ranges(bounds[r], n)
                 b, d = sensing.flat_b[idx], sensing.flat_d[idx]
             extra = {} if obs is None else {"o": [obs[k] for k in rows]}
+            if poses is not None:
+                extra["p"] = [poses[k] for k in rows]
+            if goals is not None:
+                extra["g"] = [goals[k] for k in rows]
+            if tasks is not None:
+                extra["job"] = [tasks[k] for k in rows]
             out.append((self._host_pubs[host], encode(
                 "hsense", t=t, ids=[sensing.ids[k] for k in rows], n=n.tolist(), b=b.astype("<f8").tobytes(),
                 d=d.astype("<f8").tobytes(), f=[flags[k] for k in rows], e=epoch, **extra)))

@@ -50,7 +50,6 @@ CASES = [
     (RUN + ["--scenario", "{tmp}/sc-nan.toml"], "stations[0].rate: must be a finite number in [0, 3600], got nan"),
     (RUN + ["--scenario", "{tmp}/none.toml"], "none.toml: no such file"),
     (RUN + ["--scenario", "hall", "--size", "500x500"], "--size and --scenario: the scenario sets it"),
-    (RUN + ["--scenario", "hall", "--agents-per-process", "2"], "answer the stations' calls from their own process"),
     (RUN + ["--scenario", "hall", "--allocation", "auction"], "--allocation"),
     (RUN + ["--learner", "../evil:X"], "a dotted module name"),
     (["mediator", "--run", "x", "--radius", "nan"], "--radius must be a positive number"),

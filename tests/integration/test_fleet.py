@@ -100,14 +100,17 @@ def test_a_scenario_with_walls_gives_the_same_run_over_zenoh_and_in_process(tmp_
     assert z["border_obstacles"] == i["border_obstacles"] > 200 and z["obstacles"] == 0  # the walls laid, no clutter
 
 
-@pytest.mark.parametrize("allocation", ["nearest", "mediator"])
-def test_bags_are_delivered_over_zenoh_processes_as_in_process_with_the_same_digest(tmp_path, run_id, allocation):
+@pytest.mark.parametrize("allocation, per_process", [("nearest", 1), ("mediator", 1), ("nearest", 2)],
+                         ids=["nearest", "mediator", "nearest-on-hosts"])
+def test_bags_are_delivered_over_zenoh_processes_as_in_process_with_the_same_digest(tmp_path, run_id, allocation,
+                                                                                    per_process):
     # the baggage hall (walls, pickups, dropoffs): the world serves the bags and tells each cart
     # its next waypoint; the reactive baseline drives; the bags go by the stations' contract net
-    # (calls on their keys, the carts' answers on their acts) or by one allocator
+    # (calls on their keys, the carts' answers on their acts, or a learner host's on its hact)
+    # or by one allocator
     common = ["--clock", "lockstep", "--agents", "4", "--duration", "60", "--seed", "1", "--scenario", "hall",
               "--learner", "reactive", "--allocation", allocation]
-    z = fleet_run(*common, "--run", run_id, "--out", str(tmp_path / "z"))
+    z = fleet_run(*common, "--run", run_id, "--out", str(tmp_path / "z"), "--agents-per-process", str(per_process))
     i = fleet_run(*common, "--transport", "inproc", "--out", str(tmp_path / "i"))
     assert_same_run(z, i)
     assert z["bags"] == i["bags"] and z["bags"]["delivered"] > 0 and z["rejected_messages"] == 0
