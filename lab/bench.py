@@ -326,9 +326,22 @@ def bench_baseline(python: str, quick: bool = False, say=print) -> dict:
 def realtime(agents: int, seconds: float, *extra: str) -> dict:
     s = fleet_summary("--clock", "realtime", "--agents", str(agents), "--duration", str(seconds), "--seed", "1", *extra)
     asked = s["decisions"] + s["deadline_misses"]
-    return {"agents": agents, "seconds": seconds, "deadline_misses": s["deadline_misses"],
-            "miss_rate": round(s["deadline_misses"] / max(1, asked), 6), "latency_ms": s["latency_ms"],
-            "rss_mb": s["rss_mb"], "acts_per_s": round(s["decisions"] / max(1e-9, s["wall_seconds"]), 1)}
+    out = {"agents": agents, "seconds": seconds, "deadline_misses": s["deadline_misses"],
+           "miss_rate": round(s["deadline_misses"] / max(1, asked), 6), "latency_ms": s["latency_ms"],
+           "rss_mb": s["rss_mb"], "acts_per_s": round(s["decisions"] / max(1e-9, s["wall_seconds"]), 1)}
+    if s.get("bags"):  # a scenario's: what the carts delivered meanwhile
+        out["bags_per_hour"] = s["bags"]["per_hour"]
+    return out
+
+
+def bench_hall_hosts(carts: int, per_host: int, seconds: float) -> dict:
+    """The baggage hall's carts (goal-directed angle-distance learners) on learner hosts in
+    realtime at 125 Hz, beside the paper's world with as many agents on as many hosts, run
+    after it (issue 32: 100 carts, at most 1% of deadlines missed)."""
+    hosts = ("--agents-per-process", str(per_host))
+    hall = realtime(carts, seconds, "--scenario", "hall", "--goal", *hosts)
+    paper = realtime(carts, seconds, *hosts)
+    return {"carts": carts, "hosts": carts // per_host, "hall": hall, "paper_world": paper}
 
 
 def run_bench(quick: bool = False, plot: Path | None = None, say=print, baseline: str | None = None) -> dict:
@@ -388,6 +401,10 @@ def run_bench(quick: bool = False, plot: Path | None = None, say=print, baseline
     hosted = realtime(big, rt_secs, *paper_density(big)[2:], "--agents-per-process", str(per))
     hosted["hosts"] = big // per
     res["hosts_realtime"] = hosted
+    carts, per_host = (20, 10) if quick else (100, 25)
+    say(f"realtime 125 Hz, the baggage hall's {carts} carts on {carts // per_host} learner hosts, beside the "
+        f"paper's world, {rt_secs:g} s each ...")
+    res["hall_hosts_realtime"] = bench_hall_hosts(carts, per_host, rt_secs)
     sizes = ((25, 250), (100, 1000), (250, 2500)) if quick else ((25, 250), (100, 1000), (250, 2500), (500, 5000),
                                                                   (1000, 10000), (2500, 25000), (5000, 50000),
                                                                   (10000, 100000))

@@ -72,6 +72,12 @@ def table(res: dict) -> str:
             ("  sense to last action, p50 / p99 (ms)", f"{(r['latency_ms'] or {}).get('p50')} / {(r['latency_ms'] or {}).get('p99')}"),
             ("  peak RSS MiB of a learner host", r["rss_mb"]["agent_max"]),
         ]
+    if "hall_hosts_realtime" in res:
+        h = res["hall_hosts_realtime"]
+        for name, r in (("the baggage hall", h["hall"]), ("the paper's world", h["paper_world"])):
+            rows.append((f"realtime 125 Hz, {name}, {h['carts']} carts on {h['hosts']} hosts: misses",
+                         f"{r['deadline_misses']} ({100 * r['miss_rate']:.3f}%)"
+                         + (f", {r['bags_per_hour']} bags/h" if "bags_per_hour" in r else "")))
     for r in res.get("env_parallel") or []:
         rows.append((f"fleet.env ParallelEnv, {r['agents']} agents (agent-steps/s)", r["agent_steps_per_s"]))
     if res.get("magent2"):

@@ -31,6 +31,10 @@ def test_bench_quick_prints_every_figure(tmp_path):
     assert [h["hosts"] for h in hl] == [5, 1]
     assert all(h["ticks_per_s"] > 0 and h["digest_equal"] is True for h in hl)
     assert hr["agents"] == 200 and hr["hosts"] == 2 and 0 <= hr["miss_rate"] <= 1
+    hh = res["hall_hosts_realtime"]  # the baggage hall's carts on hosts, beside the paper's world
+    assert hh["carts"] == 20 and hh["hosts"] == 2
+    assert all(0 <= hh[k]["miss_rate"] <= 1 and hh[k]["agents"] == 20 for k in ("hall", "paper_world"))
+    assert "bags_per_hour" in hh["hall"] and "bags_per_hour" not in hh["paper_world"]
     # the rl extra is part of `make test`, so the environment's figures are always there
     assert [e["agents"] for e in res["env_parallel"]] == [25, 1000]
     assert all(e["agent_steps_per_s"] > 0 for e in res["env_parallel"])
