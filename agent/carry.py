@@ -95,11 +95,12 @@ class ScalarStepper:
                 None if obs is None else [obs[k] for k in pick])
 
     def step(self, ids: list, counts, fb, fd, n_obstacles=None, goals=None,
-             predicted=None) -> tuple[list, list, list]:
+             predicted=None, jobs=None) -> tuple[list, list, list]:
         """One step of the learners ``ids`` (distinct) on their flat scans; ``n_obstacles`` (per
         scan, the second sensor's count of obstacles listed first) for learners that use it;
-        ``goals`` (per scan, its cart's goal reading) for learners that read it; ``predicted``
-        (per scan, the neighbours' expected positions: ``--intents-ahead``).
+        ``goals`` (per scan, its cart's goal reading) for learners that read it, and ``jobs``
+        (its task) for those with a delivery reward; ``predicted`` (per scan, the neighbours'
+        expected positions: ``--intents-ahead``).
         Returns (actions, rewards, states) in the order of ``ids``."""
         learners = self.learners
         counts, fb, fd = _listed(counts), _listed(fb), _listed(fd)
@@ -113,6 +114,8 @@ class ScalarStepper:
                 at += n
                 if goals is not None:
                     extra["goal"] = goals[k]
+                if jobs is not None:
+                    extra["job"] = jobs[k]
                 if predicted is not None:
                     extra["predicted"] = predicted[k]
                 dec = learners[aid].step(b, d, obs[k] if obs is not None else None, **extra)

@@ -36,6 +36,7 @@ from fleet.wire.arith import (
     D2R,
     R2D,
 )
+from fleet.wire.bids import LOADED
 from fleet.wire.errors import ConfigError, LearnerError
 from fleet.wire.learner_config import LearnerConfig, greedy_order
 from fleet.wire.messages import MAX_REWARD
@@ -92,6 +93,8 @@ class SarsaLearner:
         self.pending: int | None = None  # A: chosen last step, evaluated and applied this step
         self.steps = 0
         self._moves = tuple(_step(a, motion) for a in range(N_ACTIONS))  # (turn, step) of each action
+        self._job: int | None = None     # a cart's task at its last decision (the delivery reward)
+        self._last_i: int | None = None  # the table entry the last update moved
 
     def choose(self, s: int) -> int:
         """Algorithm 1: explore with probability r, else the greedy action (ties: ``config.ties``)."""
@@ -117,13 +120,16 @@ class SarsaLearner:
         return self.step
 
     def step(self, bearings: list[float], distances: list[float], n_obstacles: int | None = None,
-             goal: list | None = None, predicted: list | None = None) -> Decision:
+             goal: list | None = None, predicted: list | None = None, job: int | None = None) -> Decision:
         """One decision step on a scan; ``n_obstacles`` (the second sensor's, only passed when
         the configuration has it): how many of the scan's first entries are obstacles; ``goal``
-        (a goal-directed learner's): the bearing and distance of the cart's next waypoint;
+        (a goal-directed learner's): the bearing and distance of the cart's next waypoint, and
+        ``job`` its task (``fleet.wire.bids``: passed with a delivery reward, which it reads);
         ``predicted`` (``--intents-ahead``): [bearing, distance] of where neighbours are expected
         next tick, which the look-ahead adds to the scan as obstacles (the state does not)."""
         if self.sectors > 1:
+            if job is not None and self.config.delivery:
+                self._delivered(job)
             return self._step_goal(bearings, distances, n_obstacles, goal, predicted)
         if self.encoder.__class__ is AngleDistanceEncoder and n_obstacles is None and predicted is None:
             return self._step_angle_distance(bearings, distances)
@@ -149,10 +155,20 @@ class SarsaLearner:
         enc = self.encoder
         return enc.observe(b, d) if n_obstacles is None else enc.observe(b, d, n_obstacles)
 
+    def _delivered(self, job: int) -> None:
+        """The delivery reward (``config.delivery``, ours: docs/paper.md 27). A cart's bag leaves
+        it at its dropoff, so a scan whose task is no longer LOADED after one that was says the
+        last decision's action delivered it: that update gets alpha * delivery more, which is
+        what the reward r + delivery would have given it (the update is linear in r)."""
+        last, self._job = self._job, job
+        if last == LOADED and job != LOADED and self._last_i is not None:
+            q, i = self.q.q, self._last_i
+            q[i] = q[i] + self.config.alpha * self.config.delivery
+
     def _learn(self, s: int, a: int, r: float, s1: int, a1: int) -> Decision:
         """Algorithm 4's lines 10-13: Q(S, A) moves to the target, A <- A_{t+1}."""
         q = self.q.q
-        i = s * N_ACTIONS + a
+        i = self._last_i = s * N_ACTIONS + a
         q[i] = q[i] + self.config.alpha * (self.target(r, s1, a1) - q[i])  # 10
         self.pending = a1                               # 11: A <- A_{t+1}
         self.q.visits[s] += 1
@@ -295,7 +311,7 @@ class ReactiveLearner(SarsaLearner):
         return self.step
 
     def step(self, bearings: list[float], distances: list[float], n_obstacles: int | None = None,
-             goal: list | None = None, predicted: list | None = None) -> Decision:
+             goal: list | None = None, predicted: list | None = None, job: int | None = None) -> Decision:
         a = self.controller.decide(bearings, distances, float(goal[0]) if goal is not None else 0.0)
         self.steps += 1
         return Decision(a, 0.0, 0, 0)

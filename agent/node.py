@@ -171,6 +171,8 @@ class LearnerNode:
             extra = {}
             if self.reads_goal:
                 extra["goal"] = m["g"]
+                if self.config.delivery:
+                    extra["job"] = m.get("job")
             if heard is not None and self.config.intents_ahead:  # neighbours' intents into the look-ahead
                 extra["predicted"] = predicted(heard, m["p"], self.neg.turn_deg)
             if extra:
@@ -281,7 +283,10 @@ class LearnerNode:
         try:
             if self.reads_goal:
                 goals = m["g"] if kept is None else [m["g"][k] for k in kept]
-                acts, rewards, states = self.stepper.step(ids, counts, fb, fd, obs, goals=goals)
+                jobs = None
+                if self.config.delivery and "job" in m:
+                    jobs = m["job"] if kept is None else [m["job"][k] for k in kept]
+                acts, rewards, states = self.stepper.step(ids, counts, fb, fd, obs, goals=goals, jobs=jobs)
             else:
                 acts, rewards, states = self.stepper.step(ids, counts, fb, fd, obs)
         except LearnerError as e:

@@ -59,8 +59,11 @@ class InprocDriver:
                                       lc.yield_by, lc.priority, lc.rotate_ticks)
 
     def _goals(self, sensing) -> dict:
-        """The goal readings for learners that read them (fleet.world.cargo), as ``step`` takes them."""
-        return {"goals": sensing.goals} if self.reads_goal else {}
+        """The goal readings for learners that read them (fleet.world.cargo), as ``step`` takes
+        them, and the carts' tasks for learners with a delivery reward."""
+        if not self.reads_goal:
+            return {}
+        return {"goals": sensing.goals, "jobs": sensing.tasks} if self.spec.learner.delivery else {"goals": sensing.goals}
 
     def between_ticks(self) -> None:
         pass

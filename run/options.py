@@ -63,6 +63,8 @@ SPEC = (
                                 "sectors the cart's next waypoint is, and the reward adds potential-based "
                                 "shaping toward it (docs/paper.md 27)."),
     Option("--shaping", float, L["shaping"], help="Goal-directed learners: the weight of the shaping reward."),
+    Option("--delivery-reward", float, L["delivery"],
+           help="Goal-directed learners: the reward of the step that delivered a bag (0: none; docs/paper.md 27)."),
     Option("--mediation", default=L["mediation"], choices=MEDIATIONS,
            help="With --mediator: in a jam, one agent goes and the others wait (wait), or every agent of it is "
                 "steered toward free space, straight out of the jam, and keeps moving (steer; the world sends "
@@ -148,7 +150,7 @@ PANELS = {
                     "World"),
     **dict.fromkeys(("--approach", "--alpha", "--gamma", "--exploration", "--learner", "--lookahead", "--ties",
                      "--partitions", "--levels", "--few-max", "--qtables", "--checkpoint-every", "--goal",
-                     "--shaping"), "Learner"),
+                     "--shaping", "--delivery-reward"), "Learner"),
     **dict.fromkeys(("--negotiate", "--claim-radius", "--cell-size", "--yield-by", "--priority", "--rotate-ticks",
                      "--intents-ahead", "--mediator", "--mediation"), "Coordination"),
     **dict.fromkeys(("--transport", "--clock", "--duration", "--run", "--listen", "--agent-timeout", "--restart",
@@ -199,7 +201,7 @@ def spec_of(v: dict, transport: str = "zenoh"):
                             claim_radius=v["claim_radius"], cell_size=v["cell_size"], mediated=v["mediator"],
                             yield_by=v["yield_by"], priority=v["priority"], rotate_ticks=v["rotate_ticks"],
                             mediation=v["mediation"], goal=v["goal"], shaping=v["shaping"],
-                            intents_ahead=v["intents_ahead"])
+                            intents_ahead=v["intents_ahead"], delivery=v["delivery_reward"])
     if reads_goal(learner) and not world.scenario:
         raise ConfigError(f"{'--goal' if learner.goal else '--learner ' + learner.learner} needs a --scenario with "
                           "stations (the goal is a bag's pickup or dropoff)")

@@ -37,7 +37,7 @@ DEFAULTS = {"approach": "angle-distance", "exploration": 0.038, "alpha": 1.0, "g
             "partitions": 4, "levels": 2, "few_max": FEW_MAX, "second_sensor": False, "negotiate": False,
             "claim_radius": 20.0, "cell_size": 100.0, "mediated": False, "yield_by": "wait", "priority": "id",
             "rotate_ticks": 125, "mediation": "wait", "goal": False, "shaping": 1.0,
-            "intents_ahead": False}
+            "intents_ahead": False, "delivery": 0.0}
 #: A goal-directed learner's goal sectors (fleet.agent.goals reads it here): its states are the
 #: approach's times these.
 GOAL_SECTORS = 8
@@ -91,7 +91,7 @@ class LearnerConfig:
     __slots__ = ("approach", "exploration", "alpha", "gamma", "lookahead", "wait_enabled",
                  "angle_bins", "distance_bins", "ties", "learner", "partitions", "levels", "few_max",
                  "second_sensor", "negotiate", "claim_radius", "cell_size", "mediated", "yield_by", "priority",
-                 "rotate_ticks", "mediation", "goal", "shaping", "intents_ahead")
+                 "rotate_ticks", "mediation", "goal", "shaping", "intents_ahead", "delivery")
 
     def __init__(self, approach: str = DEFAULTS["approach"], exploration: float = DEFAULTS["exploration"],
                  alpha: float = DEFAULTS["alpha"], gamma: float = DEFAULTS["gamma"],
@@ -105,7 +105,7 @@ class LearnerConfig:
                  yield_by: str = DEFAULTS["yield_by"], priority: str = DEFAULTS["priority"],
                  rotate_ticks: int = DEFAULTS["rotate_ticks"], mediation: str = DEFAULTS["mediation"],
                  goal: bool = DEFAULTS["goal"], shaping: float = DEFAULTS["shaping"],
-                 intents_ahead: bool = DEFAULTS["intents_ahead"]) -> None:
+                 intents_ahead: bool = DEFAULTS["intents_ahead"], delivery: float = DEFAULTS["delivery"]) -> None:
         self.approach = approach          # "angle-distance" or "cardinal"
         self.exploration = exploration    # r of Algorithm 1
         self.alpha = alpha
@@ -131,6 +131,7 @@ class LearnerConfig:
         self.goal = goal                  # goal-directed (a scenario's carts): states x goal sectors
         self.shaping = shaping            # goal-directed: the weight of the potential-based shaping
         self.intents_ahead = intents_ahead  # negotiation: neighbours' intents as predicted obstacles
+        self.delivery = delivery          # goal-directed: the reward of delivering a bag (0: none)
         for name, lo, hi in (("exploration", 0.0, 1.0), ("alpha", 0.0, 1.0), ("gamma", 0.0, 1.0)):
             v = getattr(self, name)
             if not isinstance(v, (int, float)) or isinstance(v, bool) or not math.isfinite(v) or not (lo <= v <= hi):
@@ -165,6 +166,9 @@ class LearnerConfig:
         if not isinstance(shaping, (int, float)) or isinstance(shaping, bool) or not math.isfinite(shaping) \
                 or not 0.0 <= shaping <= 1000.0:
             raise ConfigError(f"shaping must be a number in [0, 1000], got {shaping!r}")
+        if not isinstance(delivery, (int, float)) or isinstance(delivery, bool) or not math.isfinite(delivery) \
+                or not 0.0 <= delivery <= 1e6:
+            raise ConfigError(f"delivery must be a number in [0, 1e6], got {delivery!r}")
         if mediation not in MEDIATIONS:
             raise ConfigError(f"mediation must be one of {', '.join(MEDIATIONS)}, got {mediation!r}")
         if intents_ahead and not negotiate:

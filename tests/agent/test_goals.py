@@ -104,3 +104,34 @@ def test_a_goal_directed_learner_starts_from_its_own_saved_table(tmp_path):
     assert load_initial(again, tmp_path / "agent-0.qtable")["agent"] == 0
     assert again.q.digest() == lr.q.digest() and again.q.n_states == 16 * 8
     assert check_initial_tables(tmp_path, cfg, [0]) == 1
+
+
+def test_the_delivery_reward_goes_to_the_decision_that_delivered_and_to_none_other():
+    # a goal-directed learner with --delivery-reward W: the scan after the one whose task was
+    # LOADED (2) and is no longer says the last decision's action delivered the bag; that
+    # update gets alpha * W more, which is what a reward r + W would have given it
+    from fleet.agent.learner import build_learner
+    from fleet.wire.learner_config import LearnerConfig
+
+    world = {"speed": 1.0, "turn_deg": 10.0, "seed": 3, "sensor_range": 100.0}
+    scans = [([30.0], [50.0], [93.0, 40.0], 1), ([200.0], [70.0], [10.0, 20.0], 2), ([100.0], [20.0], [0.0, 5.0], 2),
+             ([40.0], [60.0], [180.0, 90.0], 0), ([300.0], [30.0], [90.0, 60.0], 0)]
+
+    def run(delivery, alpha, jobs=True):
+        lr = build_learner(world, LearnerConfig(approach="cardinal", goal=True, delivery=delivery, alpha=alpha), 0)
+        entries = []
+        for b, d, g, job in scans:
+            dec = lr.step(b, d, None, goal=g, **({"job": job} if jobs else {}))
+            entries.append(dec.state * 4 + dec.action)
+        return lr.q.q, entries
+
+    for alpha in (1.0, 0.5):
+        base, entries = run(0.0, alpha)
+        with_w, same = run(100.0, alpha)
+        assert same == entries  # (the reward moves only the table: the same choices here)
+        delivered = entries[2]  # the third decision, the last while loaded
+        diff = [i for i, (a, b) in enumerate(zip(base, with_w)) if a != b]
+        assert diff == [delivered] and with_w[delivered] == pytest.approx(base[delivered] + alpha * 100.0)
+        assert run(0.0, alpha, jobs=False)[0] == base  # no reward: the task changes nothing
+    with pytest.raises(Exception, match="delivery must be a number"):
+        LearnerConfig(delivery=float("nan"))
