@@ -177,9 +177,28 @@ def bench_world(agents: int, obstacles: int, ticks: int) -> float:
     return round((time.perf_counter() - t0) / ticks * 1e3, 3)
 
 
+def time_steps(env, actions_of, steps: int) -> dict:
+    """The one timing helper every environment of a comparison goes through, so that both sides
+    are timed alike: each step's actions are prepared before its clock starts
+    (``actions_of(env, k)``, a dict of the agents alive), and only ``env.step`` is timed. Returns
+    agent-steps per second (the agents acting at each step, summed) and the steps taken."""
+    clock, done, taken = 0.0, 0, 0
+    for k in range(steps):
+        if not env.agents:
+            break
+        acts = actions_of(env, k)            # outside the clock
+        t0 = time.perf_counter()
+        env.step(acts)
+        clock += time.perf_counter() - t0    # only the step
+        done += len(acts)
+        taken += 1
+    return {"agent_steps_per_s": round(done / clock) if clock > 0 else 0, "ticks": taken,
+            "step_seconds": round(clock, 6)}
+
+
 def bench_env(agents: int, steps: int) -> dict | None:
     """fleet.env's ParallelEnv at the paper's density, random actions: agent-steps per second
-    (None without the rl extra)."""
+    of ``step`` alone (``time_steps``; None without the rl extra)."""
     try:
         from fleet.env import parallel_env  # lazy: an optional extra
     except ImportError:
@@ -189,19 +208,20 @@ def bench_env(agents: int, steps: int) -> dict | None:
     e = parallel_env(agents=agents, obstacles=10 * agents, size=f"{round(1184 * scale)}x{round(761 * scale)}",
                      max_cycles=10**9)
     e.reset(seed=1)
-    acts = np.random.default_rng(0).integers(0, 4, size=(steps, agents)).tolist()
+    rows = np.random.default_rng(0).integers(0, 4, size=(steps, agents)).tolist()
     names = e.possible_agents
-    t0 = time.perf_counter()
-    for row in acts:
-        e.step(dict(zip(names, row)))
-    dt = time.perf_counter() - t0
-    return {"agents": agents, "ticks": steps, "agent_steps_per_s": round(agents * steps / dt),
-            "ticks_per_s": round(steps / dt, 1)}
+    r = time_steps(e, lambda env, k: dict(zip(names, rows[k])), steps)
+    return {"agents": agents, **r, "ticks_per_s": round(r["ticks"] / r["step_seconds"], 1)}
+
+
+#: MAgent2 battle_v4's map size for about this many agents (968 at 112; they grow with its area).
+MAGENT2_MAPS = {100: 36, 1000: 114, 10000: 360}
 
 
 def bench_magent2(map_size: int = 112, steps: int = 60) -> dict | None:
     """MAgent2's battle_v4 (about 1,000 agents at map size 112) through the same PettingZoo API,
-    random actions: agent-steps per second (None where MAgent2 is not installed:
+    random actions drawn before each step's clock starts, as fleet.env's are (``time_steps``):
+    agent-steps per second of ``step`` alone (None where MAgent2 is not installed:
     pip install 'fleet[peers]')."""
     try:
         from magent2.environments import battle_v4  # lazy: an optional extra
@@ -211,15 +231,25 @@ def bench_magent2(map_size: int = 112, steps: int = 60) -> dict | None:
     e = battle_v4.parallel_env(map_size=map_size)
     e.reset(seed=1)
     rng = np.random.default_rng(0)
-    n0, done = len(e.agents), 0
-    t0 = time.perf_counter()
-    for _ in range(steps):
-        if not e.agents:
-            break
-        e.step({a: int(rng.integers(0, e.action_space(a).n)) for a in e.agents})
-        done += len(e.agents)
-    dt = time.perf_counter() - t0
-    return {"env": "battle_v4", "map_size": map_size, "agents": n0, "agent_steps_per_s": round(done / dt)}
+    n0 = len(e.agents)
+    r = time_steps(e, lambda env, k: {a: int(rng.integers(0, env.action_space(a).n)) for a in env.agents}, steps)
+    return {"env": "battle_v4", "map_size": map_size, "agents": n0, **r}
+
+
+def env_versus_magent2(agents: int, pairs: int, steps: int) -> dict | None:
+    """fleet.env against MAgent2 at about ``agents`` agents, timed alike (``time_steps``), in
+    ``pairs`` interleaved pairs: the ratio's median and range (None without MAgent2)."""
+    ratios, ours, theirs = [], [], []
+    for _ in range(pairs):
+        m = bench_magent2(MAGENT2_MAPS[agents], steps)
+        if m is None:
+            return None
+        e = bench_env(m["agents"], steps)  # (the same agent count as the peer's map gives)
+        ours.append(e["agent_steps_per_s"])
+        theirs.append(m["agent_steps_per_s"])
+        ratios.append(e["agent_steps_per_s"] / m["agent_steps_per_s"])
+    return {"agents": m["agents"], "fleet": ours, "magent2": theirs, "ratio": round(statistics.median(ratios), 3),
+            "range": [round(min(ratios), 3), round(max(ratios), 3)]}
 
 
 def bench_scale(quick: bool, inproc_25: float, say=print) -> dict:
@@ -416,14 +446,12 @@ def run_bench(quick: bool = False, plot: Path | None = None, say=print, baseline
     say("fleet.env ParallelEnv, 25 and 1,000 agents, random actions, beside MAgent2 (interleaved) ...")
     res["env_parallel"] = [r for r in (bench_env(25, 400), bench_env(1000, 60 if quick else 200)) if r]
     res["magent2"] = bench_magent2(steps=30 if quick else 100)
-    if res["env_parallel"] and res["magent2"]:
-
-        ratios = [res["env_parallel"][-1]["agent_steps_per_s"] / res["magent2"]["agent_steps_per_s"]]
-        for _ in range(1 if quick else 2):  # neighbouring runs only compare on this machine
-            e, m = bench_env(1000, 60 if quick else 200), bench_magent2(steps=30 if quick else 100)
-            ratios.append(e["agent_steps_per_s"] / m["agent_steps_per_s"])
-        res["env_vs_magent2"] = round(statistics.median(ratios), 2)
-        res["env_vs_magent2_pairs"] = [round(r, 2) for r in ratios]
+    if res["env_parallel"] and res["magent2"]:  # step alone on both sides, the same agent counts, interleaved
+        sizes = (100, 1000) if quick else (100, 1000, 10000)
+        res["env_vs_magent2_fair"] = [v for n in sizes
+                                      if (v := env_versus_magent2(n, 2 if quick else 3, 20 if quick else 60))]
+        one = next((v for v in res["env_vs_magent2_fair"] if 500 < v["agents"] < 2000), None)
+        res["env_vs_magent2"] = one and one["ratio"]
     res["scale"] = bench_scale(quick, res["inproc_lockstep"]["ticks_per_s"], say)
     if res.get("hosts_lockstep"):
         one = res["hosts_lockstep"][-1]

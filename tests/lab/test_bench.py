@@ -72,3 +72,32 @@ def test_a_bad_baseline_is_refused_in_one_line_before_anything_runs(python, why)
     r = subprocess.run([sys.executable, "-m", "fleet", "bench", "--baseline", python], capture_output=True, text=True,
                        timeout=60)
     assert r.returncode == 2 and why in r.stderr and "Traceback" not in r.stderr and r.stdout == ""
+
+
+def test_every_environment_of_a_comparison_is_timed_on_its_step_alone(monkeypatch):
+    # the one timing helper: a step that takes 5 ms behind actions that take 20 ms to draw
+    # gives the step's rate, not the drawing's; and fleet.env's and MAgent2's figures both go
+    # through it (MAgent2 where the peers extra is installed)
+    import time as _time
+
+    from fleet.lab import bench
+
+    class Slow:
+        agents = ["a", "b"]
+
+        def step(self, acts):
+            _time.sleep(0.005)
+
+    def draw(env, k):
+        _time.sleep(0.02)
+        return {a: 0 for a in env.agents}
+
+    r = bench.time_steps(Slow(), draw, 10)
+    assert r["ticks"] == 10 and 0.05 <= r["step_seconds"] < 0.15  # 10 steps of 5 ms, none of the 200 ms drawing
+    assert 2 * 10 / 0.15 < r["agent_steps_per_s"] <= 2 * 10 / 0.05
+    seen = []
+    real = bench.time_steps
+    monkeypatch.setattr(bench, "time_steps", lambda env, f, n: seen.append(type(env).__module__) or real(env, f, n))
+    assert bench.bench_env(25, 5)["agent_steps_per_s"] > 0
+    m = bench.bench_magent2(36, 3)
+    assert len(seen) == (1 if m is None else 2)
