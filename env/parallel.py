@@ -53,6 +53,7 @@ from fleet.host.batch import (
     nearest_objects,
     partition_counts,
 )
+from fleet.wire.actions import N_ACTIONS
 from fleet.wire.errors import ConfigError
 from fleet.wire.learner_config import APPROACHES
 from fleet.wire.world_config import WorldConfig, parse_size
@@ -197,14 +198,18 @@ class FleetParallelEnv(ParallelEnv):
         one of possible_agents or an action that is not one of Discrete(4)'s."""
         if not isinstance(actions, dict):
             raise ValueError(f"actions must be a dict of agent name -> action, got {type(actions).__name__}")
-        id_of, space, out = self._id_of, self.action_space(None), {}
+        id_of, out = self._id_of, {}
         for a, v in actions.items():
-            if a not in id_of:
+            k = id_of.get(a)
+            if k is None:
                 raise ValueError(f"unknown agent {a!r}: the agents are {self.possible_agents[0]}..."
                                  f"{self.possible_agents[-1]}")
-            if isinstance(v, (bool, np.bool_)) or not space.contains(v):
+            if type(v) is int and 0 <= v < N_ACTIONS:  # (the common case: a plain int; bool is not one)
+                out[k] = v
+                continue
+            if isinstance(v, (bool, np.bool_)) or not self.action_space(None).contains(v):
                 raise ValueError(f"the action of {a} must be an integer in 0-3 (Discrete(4)), got {v!r}")
-            out[id_of[a]] = int(v)
+            out[k] = int(v)
         return out
 
     def _observe(self):
