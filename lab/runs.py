@@ -272,12 +272,13 @@ def warm_up(conditions: list[Condition], duration: float, seed: int, out: Path, 
 
 
 def replay_rows(results_dir: Path, per_experiment: int | None = None, jobs: int = 1,
-                work_dir: Path | None = None) -> list[dict]:
+                work_dir: Path | None = None, group=None) -> list[dict]:
     """Run again the committed runs of ``results_dir`` (its runs.csv and, for each experiment,
     the duration figures.json states) and compare each digest with the row's: a list of
     {experiment, condition, seed, digest (committed), replayed, match}. ``per_experiment``:
     only that many runs of each experiment (those that took the least wall time when committed,
-    the first row of equals first), else every run. ``work_dir``: where
+    the first row of equals first), else every run; ``group`` (a function of a runs.csv row,
+    default its experiment) says what "each" is: ``per_experiment`` runs of each group. ``work_dir``: where
     the replayed runs go; a run already there (its summary.json written: an interrupted replay)
     is read, not run again."""
 
@@ -290,12 +291,12 @@ def replay_rows(results_dir: Path, per_experiment: int | None = None, jobs: int 
         rows.sort(key=lambda r: _wall(r))
     picked, seen = [], {}
     for row in rows:
-        exp = row["experiment"]
-        if per_experiment is not None and seen.get(exp, 0) >= per_experiment:
+        exp, key = row["experiment"], (group(row) if group is not None else row["experiment"])
+        if per_experiment is not None and seen.get(key, 0) >= per_experiment:
             continue
         if condition_of(exp, row["condition"]) is None:
             raise ConfigError(f"{results_dir / 'runs.csv'}: no condition {row['condition']!r} in the {exp} experiment")
-        seen[exp] = seen.get(exp, 0) + 1
+        seen[key] = seen.get(key, 0) + 1
         picked.append(row)
     base = Path(work_dir or tempfile.mkdtemp(prefix="fleet-replay-"))
     work = [{"condition": condition_of(r["experiment"], r["condition"]), "seed": int(r["seed"]),
