@@ -251,61 +251,22 @@ class ArrayMath:
         sin += cos_k * s
         return cos, sin
 
-    def atan2_deg(self, y, x):
+    def _octant(self, x, y):
+        """(the angle of (|x|, |y|) folded into [0, 45] degrees, whether it was folded (|y| >
+        |x|), whether the point is the origin): atan2_deg's common part, the same operations in
+        the same order as the scalar form's (the table's index rounded by truncation, which is
+        floor for t >= 0, and its point k / 256 read from a table: the same exact values)."""
         np = self.np
         ax, ay = np.abs(x), np.abs(y)
         swap = ay > ax
         hi = np.maximum(ax, ay)  # (the larger: ay where swap; finite values, so no NaN to differ on)
         t = np.minimum(ax, ay)
+        origin = hi == 0.0
         np.maximum(hi, 5e-324, out=hi)  # (0 where both are 0, and then t is 0: 0 / 5e-324 = 0 / 1)
         t /= hi
         k = t * ATAN_STEPS
         k += 0.5
-        np.floor(k, out=k)
-        c = k * _STEP
-        u = t - c
-        c *= t
-        c += 1.0
-        u /= c
-        z = u * u
-        p = z * _A5
-        p += _A3
-        p *= z
-        p *= u
-        p += u
-        r = self.atan[k.astype(np.int64)]
-        r += p
-        r *= R2D
-        np.subtract(90.0, r, out=r, where=swap)
-        neg = x < 0.0
-        np.subtract(180.0, r, out=r, where=neg)
-        np.negative(r, out=r, where=y < 0.0)
-        return r
-
-    def bearing_deg(self, dx, dy, heading):
-        """A scan's bearings: ``atan2_deg(dy, dx) - heading`` wrapped to [0, 360) as
-        ``np.remainder(b, 360.0)`` wraps it (-0.0 made +0.0, a tiny negative that rounds up to
-        360.0 made 0.0), and 0.0 on the point itself (dx = dy = 0), for ``heading`` (one per
-        element) in [0, 360), so that ``b`` lies in [-540, 180]: to the bit what ``atan2_deg``,
-        the subtraction, ``np.remainder`` and those fix-ups give (a test compares them), equal to
-        the scalar ``bearing_deg``'s, in fewer numpy calls, for a small fleet's scan pays per
-        call, not per element: no min/max to find the range (it is known), the table's index
-        rounded by truncation (floor, for t >= 0) and its point k / 256 read from a table (the
-        same exact value), masks put with ``np.putmask`` (fewer cycles than ``where=``), and
-        no -0.0 to mend (``0.0 - r`` negates, giving +0.0 for +0.0, which the subtraction of a
-        heading and ``% 360`` then treat as the reference's -0.0)."""
-        np = self.np
-        put = np.putmask  # (the new values computed everywhere, kept where the mask says)
-        ax, ay = np.abs(dx), np.abs(dy)
-        swap = ay > ax
-        hi = np.maximum(ax, ay)
-        t = np.minimum(ax, ay)
-        at_centre = hi == 0.0
-        np.maximum(hi, 5e-324, out=hi)
-        t /= hi
-        k = t * ATAN_STEPS
-        k += 0.5
-        ki = k.astype(np.int64)  # floor(t * 256 + 0.5): t >= 0, so truncation is floor
+        ki = k.astype(np.int64)  # floor(t * 256 + 0.5)
         c = self.atan_at[ki]
         u = t - c
         c *= t
@@ -320,6 +281,29 @@ class ArrayMath:
         r = self.atan[ki]
         r += p
         r *= R2D
+        return r, swap, origin
+
+    def atan2_deg(self, y, x):
+        np = self.np
+        r, swap, _ = self._octant(x, y)
+        np.subtract(90.0, r, out=r, where=swap)
+        np.subtract(180.0, r, out=r, where=x < 0.0)
+        np.negative(r, out=r, where=y < 0.0)
+        return r
+
+    def bearing_deg(self, dx, dy, heading):
+        """A scan's bearings: ``atan2_deg(dy, dx) - heading`` wrapped to [0, 360) as
+        ``np.remainder(b, 360.0)`` wraps it (-0.0 made +0.0, a tiny negative that rounds up to
+        360.0 made 0.0), and 0.0 on the point itself (dx = dy = 0), for ``heading`` (one per
+        element) in [0, 360), so that ``b`` lies in [-540, 180]: to the bit what ``atan2_deg``,
+        the subtraction, ``np.remainder`` and those fix-ups give (a test compares them), equal to
+        the scalar ``bearing_deg``'s, in fewer numpy calls, for a small fleet's scan pays per
+        call, not per element: no min/max to find the range (it is known), masks put with
+        ``np.putmask`` (fewer cycles than ``where=``), and no -0.0 to mend (``0.0 - r`` negates,
+        giving +0.0 for +0.0, which the subtraction of a heading and ``% 360`` then treat as the
+        reference's -0.0)."""
+        put = self.np.putmask  # (the new values computed everywhere, kept where the mask says)
+        r, swap, at_centre = self._octant(dx, dy)
         put(r, swap, 90.0 - r)
         put(r, dx < 0.0, 180.0 - r)
         put(r, dy < 0.0, 0.0 - r)
