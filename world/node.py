@@ -175,9 +175,12 @@ class WorldNode:
             done.set()
 
     def _member(self, aid: int, up: bool, host: str | None, added: bool = False, quiet: bool = False) -> None:
+        c = self.world.cargo
+        bag = c.dispatch.bag_of.get(aid) if c is not None and not up else None  # (a leaving cart's bag goes back)
         what = self.roster.apply(self.world, aid, up, host, added)
         if what and not quiet:
-            log.info("agent %d %s at tick %d%s", aid, what, self.world.tick, f" on host {host}" if host else "")
+            log.info("agent %d %s at tick %d%s%s", aid, what, self.world.tick, f" on host {host}" if host else "",
+                     f"; its bag {bag} goes back to its pickup" if what == "left" and bag is not None else "")
 
     def paused(self) -> bool:
         return self.is_paused

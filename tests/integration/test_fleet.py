@@ -566,6 +566,26 @@ def test_a_killed_agent_is_restarted_and_resumes_from_its_checkpoint(tmp_path, r
     assert "loaded" in (out / "logs" / "agent-1.log").read_text()  # resumed from its checkpoint
 
 
+def test_a_cart_killed_mid_task_is_restarted_and_its_bag_is_given_back_once(tmp_path, run_id, spawn):
+    # the baggage hall with 2 busy carts: cart 0's process is killed with SIGKILL; the world
+    # takes the cart out (its bag, if it had one, goes back to its pickup: the log says which),
+    # the supervisor restarts it and it rejoins; the summary counts that bag once, and every bag
+    # that came is delivered, waiting or on one of the 2 carts
+    out = tmp_path / "run"
+    p = spawn(fleet_cmd("run", "--clock", "lockstep", "--agents", "2", "--duration", "120", "--seed", "2",
+                        "--scenario", "hall", "--learner", "reactive", "--run", run_id, "--out", str(out), "--json"))
+    wait_until(lambda: series_rows(out) >= 40, 90, "40 simulated seconds")
+    os.kill(agent_pid(run_id, 0), signal.SIGKILL)
+    out_s, err = p.communicate(timeout=150)
+    assert p.returncode == 0, err[-2000:]
+    s = json.loads(out_s)
+    left = [ln for ln in (out / "logs" / "world.log").read_text().splitlines() if "agent 0 left" in ln]
+    assert s["restarts"] == 1 and len(left) == 1
+    b = s["bags"]
+    assert b["reassigned"] == (1 if "its bag" in left[0] else 0)
+    assert 0 <= b["bags"] - b["delivered"] - b["waiting"] <= 2 and b["delivered"] > 0
+
+
 def test_an_agent_whose_checkpoint_is_corrupt_starts_afresh_and_the_summary_says_so(tmp_path, run_id, spawn):
     # issue 13, item 7: a corrupt checkpoint found during a run gave 5 failed restarts, the
     # agent never rejoined, and the run still exited 0
