@@ -199,6 +199,9 @@ class FleetParallelEnv(ParallelEnv):
         if not isinstance(actions, dict):
             raise ValueError(f"actions must be a dict of agent name -> action, got {type(actions).__name__}")
         id_of, out = self._id_of, {}
+        ks, vals = list(map(id_of.get, actions)), list(actions.values())
+        if vals and None not in ks and set(map(type, vals)) == {int} and 0 <= min(vals) and max(vals) < N_ACTIONS:
+            return dict(zip(ks, vals))  # (the common case, checked in C: known names, plain ints in 0-3)
         for a, v in actions.items():
             k = id_of.get(a)
             if k is None:
