@@ -33,3 +33,14 @@ class CallBoard:
             return None
         b = nearest_call(pose[0], pose[1], sorted(c[1:] for c in self.calls.values() if c[0] == t))
         return None if b is None else {"bid": [b[0], b[1], b[2]]}
+
+    def answers(self, ids: list, jobs: list, poses: list, t: int) -> list:
+        """A learner host's ``bid`` field: [id, station, bag, squared distance] of each of its
+        carts ``ids`` (with their tasks ``jobs`` and ``poses``, in that order) that answers a call
+        of tick ``t``, as ``answer`` decides for one cart."""
+        out = []
+        for aid, job, pose in zip(ids, jobs, poses):
+            a = self.answer(job, pose, t)
+            if a is not None:
+                out.append([aid, *a["bid"]])
+        return out

@@ -278,15 +278,12 @@ class LearnerNode:
         ok = self.feed.fresh(m)
         self.rejected += ok.count(False)  # not ours, or a stale, repeated or absurdly future tick
         ids, counts, fb, fd, obs = self.stepper.scans(m, ok)
-        kept = None if all(ok) else [k for k, good in enumerate(ok) if good]  # (the rows of ids)
-        t = m["t"]
+        rows = None if all(ok) else [k for k, good in enumerate(ok) if good]  # (of m's lists, those kept)
+        t, mine = m["t"], (lambda f: m[f] if rows is None else [m[f][k] for k in rows])
         try:
             if self.reads_goal:
-                goals = m["g"] if kept is None else [m["g"][k] for k in kept]
-                jobs = None
-                if self.config.delivery and "job" in m:
-                    jobs = m["job"] if kept is None else [m["job"][k] for k in kept]
-                acts, rewards, states = self.stepper.step(ids, counts, fb, fd, obs, goals=goals, jobs=jobs)
+                jobs = mine("job") if self.config.delivery and "job" in m else None
+                acts, rewards, states = self.stepper.step(ids, counts, fb, fd, obs, goals=mine("g"), jobs=jobs)
             else:
                 acts, rewards, states = self.stepper.step(ids, counts, fb, fd, obs)
         except LearnerError as e:
@@ -297,10 +294,7 @@ class LearnerNode:
             acts = [decide(a, aid, t, board, wait) for aid, a in zip(ids, acts)]
         extra = {}
         if self.bids and "job" in m and "p" in m:  # each idle cart's answer to the nearest call of this tick
-            jobs, poses = m["job"], m["p"]
-            rows = range(len(ids)) if kept is None else kept
-            answers = [(aid, self.calls.answer(jobs[k], poses[k], t)) for aid, k in zip(ids, rows)]
-            extra["bid"] = [[aid, *a["bid"]] for aid, a in answers if a is not None]
+            extra["bid"] = self.calls.answers(ids, mine("job"), mine("p"), t)
         if ids:  # (a tick no learner took, a forged one, says nothing of where the run is)
             self.last_tick = max(self.last_tick, t)
             self.act_pub.put(encode("hact", t=t, ids=ids, a=acts, r=rewards, s=states, **extra))
@@ -467,16 +461,10 @@ def main(argv: list[str] | None = None, stepper_for=None) -> int:
     """`python -m fleet.agent.node --run R --id N --connect ...` (agent/options.py); with --ids, a
     learner host. ``fleet.host.node`` passes ``stepper_for(batch, n)``, which may step a host's
     learners with numpy; here (the lean process) they are stepped one by one."""
-    from fleet.agent.options import OPTIONS  # lazy: kept off the lean agent process
+    from fleet.agent.options import OPTIONS, placement  # lazy: kept off the lean agent process
     from fleet.options import parser  # lazy: kept off the lean agent process
-    from fleet.runtime import (  # lazy: kept off the lean agent process
-        exit_if_stuck,
-        stop_on_signals,
-        stuck_after,
-        watch_parent,  # lazy: kept off the lean agent process
-    )
+    from fleet.runtime import exit_if_stuck, stop_on_signals, stuck_after, watch_parent  # lazy: likewise
     from fleet.wire.errors import FleetError, Stopped  # lazy: kept off the lean agent process
-    from fleet.wire.keys import parse_ids  # lazy: kept off the lean agent process
     from fleet.wire.transport import make_config, open_session  # lazy: kept off the lean agent process
 
     try:
@@ -487,17 +475,8 @@ def main(argv: list[str] | None = None, stepper_for=None) -> int:
     watch_parent(stop)
     exit_if_stuck(stop, stuck_after())  # (a plug-in stuck in a callback cannot keep the process alive)
     try:
-        if (a.id is None) == (a.ids is None):
-            raise ConfigError("give either --id N (one learner) or --ids RANGE (a learner host)")
-        if a.id is not None and a.id < 0:
-            raise ConfigError(f"agent id must be non-negative, got {a.id}")
-        ids = [a.id] if a.ids is None else parse_ids(a.ids)
-        host = None if a.ids is None else (a.host_id or f"h{ids[0]}")
-        if stepper_for is None and a.batch == "on":
-            raise ConfigError("--batch on needs numpy: run python -m fleet.host.node (fleet agent --ids does)")
+        ids, host = placement(a, numpy=stepper_for is not None)
         make = stepper_for(a.batch) if stepper_for is not None and host is not None else None
-        if not a.connect and a.zenoh_config is None:
-            raise ConfigError("give --connect ENDPOINT (or --zenoh-config FILE)")
         conf = make_config("client", connect=a.connect, config_file=a.zenoh_config, connect_timeout=a.connect_timeout)
         with open_session(conf) as session:
             overrides = {"learner": a.learner} if a.learner else None

@@ -4,6 +4,8 @@
 from pathlib import Path
 
 from fleet.options import Option, connect_options, zenoh_config_option
+from fleet.wire.errors import ConfigError
+from fleet.wire.keys import parse_ids
 
 OPTIONS = (
     connect_options()[0],
@@ -23,3 +25,19 @@ OPTIONS = (
     connect_options()[1],
     Option("--config-timeout", float, 30.0, help="Seconds to wait for the world's configuration."),
 )
+
+
+def placement(a, numpy: bool) -> tuple[list[int], str | None]:
+    """(the agent ids, the learner host's id or None) of parsed options ``a``; ConfigError for
+    options that do not make a learner process (``numpy``: whether this process may step a
+    host's learners with numpy, as ``fleet.host.node`` may and the lean one may not)."""
+    if (a.id is None) == (a.ids is None):
+        raise ConfigError("give either --id N (one learner) or --ids RANGE (a learner host)")
+    if a.id is not None and a.id < 0:
+        raise ConfigError(f"agent id must be non-negative, got {a.id}")
+    if not numpy and a.batch == "on":
+        raise ConfigError("--batch on needs numpy: run python -m fleet.host.node (fleet agent --ids does)")
+    if not a.connect and a.zenoh_config is None:
+        raise ConfigError("give --connect ENDPOINT (or --zenoh-config FILE)")
+    ids = [a.id] if a.ids is None else parse_ids(a.ids)
+    return ids, (None if a.ids is None else (a.host_id or f"h{ids[0]}"))

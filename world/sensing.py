@@ -321,7 +321,7 @@ class Sensor:
         dx, dy = x.ravel()[at], y.ravel()[at]
         b = ARRAY_MATH.bearing_deg(dx, dy, self.turn_degrees[self.turns[deciding]][row])
         counts = np.bincount(row, minlength=n_dec)
-        no = seen[:, :m].sum(axis=1)  # (integers: any order of adding gives the same)
+        no = seen[:, :m].sum(axis=1)  # portable: integers (each row's obstacles seen)
         bounds = np.zeros(n_dec + 1, dtype=np.int64)
         counts.cumsum(out=bounds[1:])
         np.putmask(dist, ~seen, np.inf)

@@ -28,3 +28,14 @@ def test_calls_from_more_stations_than_a_scenario_has_are_refused():
     assert not board.hear(call(1, MOST_STATIONS, 0, 0.0, 0.0))
     assert board.hear(call(2, 0, 7, 0.0, 0.0))               # a known station's next call still
     assert len(board.calls) == MOST_STATIONS
+
+
+def test_a_learner_host_answers_for_each_of_its_idle_carts_as_each_would_alone():
+    board = CallBoard()
+    board.hear(call(5, 0, 11, 0.0, 0.0))
+    board.hear(call(5, 3, 12, 30.0, 40.0))
+    ids, jobs = [7, 8, 9, 10], [0, 2, 0, 0]
+    poses = [[27.0, 36.0, 0.0], [1.0, 0.0, 0.0], [1.0, 0.0, 0.0], None]
+    want = [[aid, *board.answer(j, p, 5)["bid"]] for aid, j, p in zip(ids, jobs, poses) if board.answer(j, p, 5)]
+    assert board.answers(ids, jobs, poses, 5) == want == [[7, 3, 12, 25.0], [9, 0, 11, 1.0]]
+    assert board.answers(ids, jobs, poses, 6) == []  # no call of tick 6
