@@ -88,12 +88,35 @@ def run_throughput(out: Path, scenarios=SCENARIOS, counts=None, repeats: int = 1
     results.sort(key=lambda r: (r["condition"], r["seed"]))
     _write_runs(out, results)
     fig = throughput_figures(results, ghosts, counts)
+    heat = heatmap_runs(out, fig, d, tables, jobs, executor, store, resume)
     fig["meta"] = {"repeats": repeats, "duration": d, "warmup": warm, "warmup_seed": WARMUP_SEED,
                    "counts": list(counts), "quick": quick, "jobs": jobs, "scenarios": [str(s) for s in scenarios], "wall_seconds": round(time.monotonic() - t0, 1), **n,
                    "durations": {"throughput": d}}
     (out / "figures.json").write_text(json_text(fig, indent=2) + "\n")
-    write_report(out, fig, write_plots(out, fig))
+    write_report(out, fig, write_plots(out, fig, heat))
     return fig
+
+
+#: The scenario whose congestion heatmap the report draws, at its ghosts' knee.
+HEATMAP_SCENARIO = "hall"
+
+
+def heatmap_runs(out: Path, fig: dict, seconds: float, tables: dict, jobs: int, executor=None, store=None,
+                 resume: bool = False) -> dict[str, Path]:
+    """One recorded run (seed 1) of each design in the baggage hall at its ghosts' knee, for
+    the report's heatmap of where carts collide and wait: {design: its run directory} (empty
+    when the hall is not among the scenarios). A recorded run is the same run as the
+    unrecorded one (the recorder only listens)."""
+    by = fig["scenarios"].get(HEATMAP_SCENARIO)
+    knee = by and by["ghost_knee"]["knee"]
+    if not knee:
+        return {}
+    conds = throughput_conditions(HEATMAP_SCENARIO, (knee,))
+    work = [{"condition": c, "seed": 1, "duration": seconds, "transport": "inproc", "record": True,
+             "out": str(out / "heatmap" / slug(c.name)), **({"tables": tables[c.name]} if c.name in tables else {})}
+            for c in conds]
+    run_work(work, jobs, label="heatmap", executor=executor, store=store, resume=resume)
+    return {c.name.split(" ", 1)[1].rsplit(" ", 1)[0]: Path(w["out"]) for c, w in zip(conds, work)}
 
 
 def ghost_runs(scenario: str, counts, repeats: int, seconds: float) -> dict:
@@ -179,6 +202,9 @@ def throughput_figures(results: list[dict], ghosts: dict, counts) -> dict:
                     "per_hour": summarize(ph), "loss": summarize(loss),
                     "delivery_p50": summarize([b["delivery_s"]["p50"] for b in bags if b["delivery_s"]["p50"] is not None]),
                     "delivery_p95": summarize([b["delivery_s"]["p95"] for b in bags if b["delivery_s"]["p95"] is not None]),
+                    # (each seed's, for the plot of their spread at the knee)
+                    "delivery_seeds": [[b["delivery_s"]["p50"], b["delivery_s"]["p95"]] for b in bags
+                                       if b["delivery_s"]["p50"] is not None],
                     "waiting": summarize([b["waiting"] for b in bags]),
                     "utilisation": summarize([b["utilisation"] for b in bags]),
                     "collisions_per_delivery": summarize(per_delivery), "runs_with_a_delivery": len(per_delivery),
@@ -242,11 +268,11 @@ def findings(fig: dict) -> list[str]:
     return out
 
 
-def write_plots(out: Path, fig: dict) -> list[str]:
+def write_plots(out: Path, fig: dict, heat: dict | None = None) -> list[str]:
     plt = pyplot()
     if plt is None:
         return []
-    made = []
+    made = _delivery_plots(plt, out, fig) + _heatmap_plot(plt, out, heat or {}, fig)
     for tag, by in fig["scenarios"].items():
         f, (a1, a2) = plt.subplots(1, 2, figsize=(11, 4.2))
         gx = [int(n) for n in by["ghosts"]]
@@ -281,6 +307,58 @@ def write_plots(out: Path, fig: dict) -> list[str]:
     return made
 
 
+def _delivery_plots(plt, out: Path, fig: dict) -> list[str]:
+    """Per scenario: each design's delivery times (every seed's p50 and p95) at the ghosts' knee."""
+    made = []
+    for tag, by in fig["scenarios"].items():
+        k = by["ghost_knee"]["knee"]
+        cols = [(d, v["by_carts"].get(str(k), {}).get("delivery_seeds") or []) for d, v in by["designs"].items()]
+        cols = [(d, v) for d, v in cols if v]
+        if k is None or not cols:
+            continue
+        f, ax = plt.subplots(figsize=(7.5, 4))
+        for i, (design, seeds) in enumerate(cols):
+            for j, (what, colour) in enumerate((("p50", "#1f77b4"), ("p95", "#d62728"))):
+                ys = [s[j] for s in seeds]
+                ax.scatter([i + (j - 0.5) * 0.25] * len(ys), ys, s=18, color=colour, alpha=0.7,
+                           label=what if i == 0 else None)
+        ax.set_xticks(range(len(cols)), [d for d, _ in cols], fontsize=8)
+        ax.set_ylabel("delivery time, arrival to drop (s)")
+        ax.set_title(f"{tag}: delivery times at {k} carts (the ghosts' knee), one dot per seed", fontsize=10)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+        f.tight_layout()
+        name = f"delivery_{slug(tag)}.png"
+        f.savefig(out / name, dpi=110)
+        plt.close(f)
+        made.append(name)
+    return made
+
+
+def _heatmap_plot(plt, out: Path, heat: dict, fig: dict) -> list[str]:
+    """The hall's heatmap (collisions red, waits blue) of each design's recorded run at its knee."""
+    from fleet.run.replay import heat_image  # lazy: the recording reader, only for this plot
+
+    runs = [(d, p) for d, p in heat.items() if (p / "run.mcap").exists() or list(p.glob("*.mcap"))]
+    if not runs:
+        return []
+    knee = fig["scenarios"][HEATMAP_SCENARIO]["ghost_knee"]["knee"]
+    f, axes = plt.subplots((len(runs) + 1) // 2, 2, figsize=(12, 3.6 * ((len(runs) + 1) // 2)), squeeze=False)
+    for ax, (design, path) in zip(axes.ravel(), runs):
+        ax.imshow(heat_image(path, 0.6))
+        ax.set_title(f"{design}, {knee} carts, seed 1", fontsize=9)
+        ax.axis("off")
+    for ax in axes.ravel()[len(runs):]:
+        ax.axis("off")
+    f.suptitle(f"{HEATMAP_SCENARIO}: where carts collided (red) and waited (blue), one run at the ghosts' knee",
+               fontsize=10)
+    f.tight_layout()
+    name = f"heatmap_{HEATMAP_SCENARIO}.png"
+    f.savefig(out / name, dpi=100)
+    plt.close(f)
+    return [name]
+
+
 def write_report(out: Path, fig: dict, plots: list[str]) -> None:
     meta = fig.get("meta", {})
     lines = ["# Throughput: how many carts a layout takes, and what congestion costs", "",
@@ -304,6 +382,12 @@ def write_report(out: Path, fig: dict, plots: list[str]) -> None:
         lines += ["", f"## {tag}", ""]
         if f"throughput_{slug(tag)}.png" in plots:
             lines += [f"![throughput and congestion loss against carts, {tag}](throughput_{slug(tag)}.png)", ""]
+        if f"delivery_{slug(tag)}.png" in plots:
+            lines += [f"![delivery times at the ghosts' knee, {tag}](delivery_{slug(tag)}.png)", ""]
+        if tag == HEATMAP_SCENARIO and f"heatmap_{tag}.png" in plots:
+            lines += ["Where carts collided and waited: one recorded run of each design (seed 1) at the ghosts' "
+                      "knee, every snapshot counted (as `fleet video --heatmap` counts).", "",
+                      f"![heatmap of collisions and waits, {tag}](heatmap_{tag}.png)", ""]
         lines += ["Ghosts against the free flow on paper (`fleet.world.ghosts.free_flow_per_hour`): the fleet's rate "
                   "(carts x 3600 s / the mean cycle along the routes) and the arrival rate, the lower of the two; "
                   "*of what could go* is the ghosts' throughput over the lower of the bags that came in the run and the "

@@ -178,6 +178,29 @@ def make_video(run_dir: Path, out: Path, fps: float = 25.0, start: float | None 
             "bytes": out.stat().st_size}
 
 
+def heat_image(run_dir: Path, scale: float = 1.0) -> np.ndarray:
+    """The layout of a recorded run (obstacles, walls, stations) with its heatmap over the whole
+    recording: where carts collided (red) and waited (blue), counted at every snapshot, as
+    ``fleet video --heatmap`` counts them. An RGB image (h, w, 3), uint8."""
+    rec = open_recording(run_dir, say=_say)
+    try:
+        ticks = rec.snapshot_ticks
+        if not ticks:
+            raise ConfigError(f"{run_dir}: the recording holds no snapshot of the world")
+        first = rec.snapshot_at(ticks[0])
+        heat = Heat(first["size"])
+        for lo in range(0, len(ticks), 200):  # (a stretch at a time: a long run's snapshots do not all sit in memory)
+            for _, snap in rec.snapshots(ticks[lo], ticks[min(lo + 199, len(ticks) - 1)]):
+                heat.count(snap["agents"])
+        img = draw_obstacles(first["size"], first["obstacles"], scale)
+        if first.get("cargo"):
+            draw_stations(img, first["cargo"], scale)
+        heat.draw(img, scale)
+        return img
+    finally:
+        rec.close()
+
+
 def _fit(img, w: int, h: int):
     """``img`` padded (white) or cut to w x h."""
 

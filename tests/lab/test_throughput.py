@@ -101,3 +101,20 @@ def test_the_command_runs_a_small_experiment_and_writes_every_file(tmp_path):
     bad = subprocess.run(fleet_cmd("experiment", "throughput", "--counts", "4,2", "--out", str(out)),
                          capture_output=True, text=True, timeout=60)
     assert bad.returncode == 2 and "cart counts must be positive and ascending, got 4,2" in bad.stderr
+
+
+def test_the_hall_s_heatmap_and_the_delivery_times_at_the_knee_are_drawn(tmp_path):
+    # one recorded run of each design in the hall at the ghosts' knee, drawn as a heatmap of
+    # where carts collided and waited; each design's delivery times (every seed's p50 and p95)
+    from fleet.lab import throughput as tp
+
+    fig = {"scenarios": {"hall": {"ghost_knee": {"knee": 2}, "designs": {
+        "reactive": {"by_carts": {"2": {"delivery_seeds": [[12.0, 20.0], [14.5, 30.0]]}}},
+        "cardinal": {"by_carts": {"2": {"delivery_seeds": []}}}}}}}
+    heat = tp.heatmap_runs(tmp_path, fig, 8.0, {}, 2)
+    assert set(heat) == set(CARRIERS) and all((p / "run.mcap").exists() for p in heat.values())
+    plt = tp.pyplot()
+    made = tp._heatmap_plot(plt, tmp_path, heat, fig) + tp._delivery_plots(plt, tmp_path, fig)
+    assert made == ["heatmap_hall.png", "delivery_hall.png"]
+    assert all((tmp_path / m).stat().st_size > 10_000 for m in made)
+    assert tp.heatmap_runs(tmp_path, {"scenarios": {}}, 8.0, {}, 1) == {}  # no hall: no heatmap
