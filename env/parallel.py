@@ -25,6 +25,9 @@ says so; it is still observed and rewarded.
 - **Infos**: per agent, ``frozen`` (in a Wait), this tick's ``collided`` and ``left`` (bools)
   and ``moved`` (px), the agent's own ``collisions``, ``leaves`` and ``distance`` so far, and
   ``totals`` (the episode's, shared by all).
+- **Arrays**: ``step_arrays(actions)`` takes one action per agent (``possible_agents``' order)
+  and gives observations, rewards, terminations and truncations as arrays (and ``totals``):
+  ``step``'s numbers without a dict per agent, for vectorised trainers.
 - **Options**: every world setting of `fleet run`, by its option's name (``agents``,
   ``obstacles``, ``size="WxH"``, ``border``, ``seed``, ``tick_rate``, ``wait``, ``speed``,
   ``turn``, ``wait_ticks``, ``sensor_range``, ``obstacle_radius``, ``agent_size``,
@@ -151,6 +154,7 @@ class FleetParallelEnv(ParallelEnv):
             raise ConfigError("the number of agents is the env's own (possible_agents): give it to the constructor")
         self.world = World(cfg)
         self._id_of = {name: k for k, name in enumerate(self.possible_agents)}
+        self._ids = list(range(len(self.possible_agents)))  # (the world's agent ids, in possible_agents' order)
         self.cycles = 0
         self.totals = dict.fromkeys(TOTALS, 0)
         self.totals["distance"] = 0.0
@@ -165,8 +169,39 @@ class FleetParallelEnv(ParallelEnv):
 
     def step(self, actions: dict):
         # not world/cycle.py: PettingZoo's caller owns the loop (one call, one tick)
+        self._advance(self._checked(actions))
+        obs, rewards, infos = self._observe()
+        done = self.cycles >= self.max_cycles
+        terms = dict.fromkeys(self.agents, False)
+        truncs = dict.fromkeys(self.agents, done)
+        if done:
+            self.agents = []
+        return obs, rewards, terms, truncs, infos
+
+    def step_arrays(self, actions) -> tuple:
+        """``step`` for a vectorised trainer: ``actions`` an integer array (or list) of one
+        action per agent of ``possible_agents``, in that order; returns (observations: the
+        states as an int64 array (n,), or the raw ones (n, 2k) or (n, k, 2) float32; rewards
+        (n,); terminations (n,) bool; truncations (n,) bool; ``totals``), the same numbers as
+        ``step`` (a test compares them), without a dict per agent. After the last cycle
+        ``agents`` is empty, as with ``step``."""
+        a = np.asarray(actions)
+        n = len(self.possible_agents)
+        if a.shape != (n,) or a.dtype.kind not in "iu" or (n and (int(a.min()) < 0 or int(a.max()) >= N_ACTIONS)):
+            raise ValueError(f"actions must be {n} integers in 0-3 (one per agent, in possible_agents' order), got "
+                             f"an array of shape {a.shape} and dtype {a.dtype}")
+        self._advance(dict(zip(self._ids, a.tolist())))
+        obs, rewards = self._arrays()
+        done = self.cycles >= self.max_cycles
+        if done:
+            self.agents = []
+        return obs, rewards * self.reward_scale, np.zeros(n, bool), np.full(n, done), dict(self.totals)
+
+    def _advance(self, actions: dict) -> None:
+        """One world tick on ``actions`` ({agent id: action}): the episode's and each agent's
+        counts, and the next scans."""
         w = self.world
-        ev = w.step(self._checked(actions))
+        ev = w.step(actions)
         t = self.totals
         t["collisions"] += len(ev.collided)
         t["collision_events"] += len(ev.entered)
@@ -185,13 +220,6 @@ class FleetParallelEnv(ParallelEnv):
         mine["distance"] += tick["moved"]
         self.cycles += 1
         self._sensing = w.sense_all()[1]  # every cart's scan, the deciding ones' for the world
-        obs, rewards, infos = self._observe()
-        done = self.cycles >= self.max_cycles
-        terms = dict.fromkeys(self.agents, False)
-        truncs = dict.fromkeys(self.agents, done)
-        if done:
-            self.agents = []
-        return obs, rewards, terms, truncs, infos
 
     def _checked(self, actions: dict) -> dict:
         """{agent id: action} of PettingZoo's {name: action}; ValueError for an agent that is not
@@ -215,19 +243,24 @@ class FleetParallelEnv(ParallelEnv):
             out[k] = int(v)
         return out
 
-    def _observe(self):
-        """Observations, rewards and infos of every agent, from this tick's scans (those in a
-        Wait are looked at without touching the world)."""
+    def _arrays(self) -> tuple[np.ndarray, np.ndarray]:
+        """(observations, unscaled rewards) of every agent as arrays, in slot order, from this
+        tick's scans (those in a Wait are looked at without touching the world)."""
         w, s = self.world, self._sensing  # every agent's scan, in slot order (World.sense_all)
         R = w.config.sensor_range
         counts = s.counts
         states, rewards = episode_rewards(self.approach, counts, s.flat_b, s.flat_d, R)
-        names = self.possible_agents
         if self.observation in ("raw", "raw-2d"):
             raw = self._nearest_k(counts, s.flat_b, s.flat_d, R)
-            obs = dict(zip(names, raw.reshape(len(names), -1) if self.observation == "raw" else raw))
-        else:
-            obs = dict(zip(names, states.astype(np.int64)))  # (numpy int64 scalars)
+            return (raw.reshape(len(counts), -1) if self.observation == "raw" else raw), rewards
+        return states.astype(np.int64), rewards
+
+    def _observe(self):
+        """Observations, rewards and infos of every agent, as PettingZoo's dicts."""
+        w = self.world
+        obs_a, rewards = self._arrays()
+        names = self.possible_agents
+        obs = dict(zip(names, obs_a))  # (numpy int64 scalars, or each agent's row)
         rew = dict(zip(names, (rewards * self.reward_scale).tolist()))
         totals = dict(self.totals)  # (one copy a tick, shared by every agent's info)
         tick, mine = self._tick, self._mine
@@ -237,6 +270,7 @@ class FleetParallelEnv(ParallelEnv):
         infos = {n: {"frozen": f, "collided": c, "left": lf, "moved": mv, "collisions": nc, "leaves": nl,
                      "distance": d, "totals": totals} for n, f, c, lf, mv, nc, nl, d in cols}
         if self.scan_in_info:
+            s = self._sensing
             for n, b, d in zip(names, s.bearings, s.distances):
                 infos[n]["scan"] = (b, d)
         return obs, rew, infos

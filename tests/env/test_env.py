@@ -169,3 +169,28 @@ def test_cart_v0_s_other_carts_are_the_same_learners_batched(approach):
             seq += [int(obs), r]
         runs.append((seq, e.par.totals, e.par.world.digest_bytes()))
     assert runs[0] == runs[1]
+
+
+@pytest.mark.parametrize("observation", ["state", "raw", "raw-2d"])
+def test_the_array_api_gives_the_dict_api_s_numbers(observation):
+    # step_arrays (one action per agent in possible_agents' order, arrays back) against step
+    # (PettingZoo's dicts) on two envs of one seed, with the same random actions, to the end
+    kw = dict(agents=12, obstacles=120, max_cycles=60, observation=observation)
+    a, b = parallel_env(**kw), parallel_env(**kw)
+    a.reset(seed=4)
+    b.reset(seed=4)
+    rng = np.random.default_rng(4)
+    for t in range(60):
+        acts = rng.integers(0, 4, 12)
+        obs, rew, terms, truncs, _ = a.step(dict(zip(a.possible_agents, acts.tolist())))
+        o, r, te, tr, totals = b.step_arrays(acts)
+        assert np.array_equal(np.stack([obs[n] for n in a.possible_agents]), o)
+        assert [rew[n] for n in a.possible_agents] == r.tolist()
+        assert [terms[n] for n in a.possible_agents] == te.tolist() and [truncs[n] for n in a.possible_agents] == tr.tolist()
+        assert totals == a.totals
+    assert tr.all() and a.agents == b.agents == []
+    c = parallel_env(agents=3, obstacles=20)
+    c.reset(seed=1)
+    for bad in ([0, 1], [0, 1, 4], [0, -1, 2], [0.0, 1.0, 2.0], [[0, 1, 2]]):
+        with pytest.raises(ValueError, match="actions must be 3 integers in 0-3"):
+            c.step_arrays(bad)
