@@ -24,8 +24,9 @@ from fleet.agent.encoders import Motion, _step, make_encoder
 from fleet.agent.qtable import QTable
 from fleet.wire.actions import ACTIONS, KEEP_GOING, N_ACTIONS, WAIT
 from fleet.wire.arith import ArrayMath
+from fleet.wire.bids import LOADED
 from fleet.wire.errors import ConfigError
-from fleet.wire.learner_config import LearnerConfig, greedy_order
+from fleet.wire.learner_config import GOAL_SECTORS, LearnerConfig, greedy_order
 
 _RANDOM = random.Random.random
 _MATH = ArrayMath(np)
@@ -119,9 +120,10 @@ def keep_scans(keep: np.ndarray, counts: np.ndarray, fb: np.ndarray, fd: np.ndar
 
 def supports(config: LearnerConfig) -> bool:
     """Whether batch learners exist for ``config``: SARSA, either approach (cardinal with the
-    paper's look-ahead and its 16 states). Other learners (plug-ins, Q-learning...), finer
-    partitions and the second sensor are stepped one by one."""
-    return config.learner == "sarsa" and not config.goal and not config.intents_ahead and (
+    paper's look-ahead and its 16 states), goal-directed or not. Other learners (plug-ins,
+    Q-learning, the reactive controller...), finer partitions and the second sensor are stepped
+    one by one."""
+    return config.learner == "sarsa" and not config.intents_ahead and (
         config.approach == "angle-distance" or (config.approach == "cardinal" and config.lookahead == "paper"
                                                 and config.partitions == 4 and config.levels == 2
                                                 and not config.second_sensor))
@@ -140,8 +142,12 @@ class BatchLearners:
         self.rngs = rngs
         self.encoder = make_encoder(config.approach, sensor_range, config.lookahead, config.angle_bins,
                                     config.distance_bins)
-        n, ns = len(rngs), self.encoder.n_states
+        #: goal-directed (a scenario's carts): each state times the goal's sector (SarsaLearner)
+        self.sectors = GOAL_SECTORS if config.goal else 1
+        n, ns = len(rngs), self.encoder.n_states * self.sectors
         self.n_states = ns
+        self.job = np.full(n, -1, dtype=np.int64)     # each cart's task at its last decision (delivery reward)
+        self.last_i = np.full(n, -1, dtype=np.int64)  # the entry s * 4 + a its last update moved
         self.q = np.zeros((n, ns, N_ACTIONS))
         self.visits = np.zeros((n, ns), dtype=np.int64)
         for k, t in enumerate(qtables or []):
@@ -199,11 +205,42 @@ class BatchLearners:
             out[j] = mine[j].choice(self.actions)
         return out
 
+    def _sector(self, bearing: np.ndarray) -> np.ndarray:
+        """fleet.agent.goals.goal_sector of each bearing (the same operations)."""
+        width = 360.0 / self.sectors
+        k = (((bearing + width / 2) % 360.0) / width).astype(np.int64)
+        return np.where(k < self.sectors, k, 0)
+
+    def _relative(self, b: np.ndarray, d: np.ndarray, act: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """fleet.agent.encoders._relative of each point (b, d) after each action (none a Wait)."""
+        c, sn = _MATH.cos_sin_deg(b - self._turn[act])
+        ox = d * c - self._v[act]
+        oy = d * sn
+        dd = np.sqrt(ox * ox + oy * oy)
+        ang = _MATH.atan2_deg(oy, ox)
+        ang[ang < 0.0] += 360.0
+        ang[ang >= 360.0] = 0.0
+        ang[(ox == 0.0) & (oy == 0.0)] = 0.0      # on the point itself: bearing 0
+        return ang, dd
+
+    def _delivered(self, rows: np.ndarray, jobs) -> None:
+        """SarsaLearner._delivered for each learner: alpha * delivery more for the last update
+        of those whose task was LOADED and is not now."""
+        now = np.asarray(jobs, dtype=np.int64)
+        last, self.job[rows] = self.job[rows], now
+        li = self.last_i[rows]
+        hit = (last == LOADED) & (now != LOADED) & (li >= 0)
+        if hit.any():
+            q = self.q.reshape(len(self.q), -1)
+            r, i = rows[hit], li[hit]
+            q[r, i] = q[r, i] + self.config.alpha * self.config.delivery
+
     # ------------------------------------------------------------------ the step
-    def step(self, rows: np.ndarray, counts: np.ndarray, fb: np.ndarray, fd: np.ndarray):
+    def step(self, rows: np.ndarray, counts: np.ndarray, fb: np.ndarray, fd: np.ndarray, goals=None, jobs=None):
         """Step learners ``rows`` (distinct indices, an array the caller does not change
-        afterwards: the same array again reuses what was looked up for it) on their scans;
-        returns (actions, rewards, states) as lists, in the order of ``rows``."""
+        afterwards: the same array again reuses what was looked up for it) on their scans (and,
+        goal-directed, their goal readings, [bearing, distance] each, and with a delivery
+        reward their tasks); returns (actions, rewards, states) as lists, in the order of ``rows``."""
         cardinal = self.config.approach == "cardinal"
         k = len(rows)
         if cardinal:
@@ -212,6 +249,12 @@ class BatchLearners:
         else:
             angle, dist, seen = self._angle_distance_obs(counts, fb, fd)
             s = self._angle_distance_state(angle, dist)
+        if self.sectors > 1:
+            if jobs is not None and self.config.delivery:
+                self._delivered(rows, jobs)
+            g = np.asarray(goals, dtype=np.float64).reshape(k, 2)
+            gb, gd = g[:, 0].copy(), g[:, 1].copy()
+            s = s * self.sectors + self._sector(gb)
         fresh = np.nonzero(self.pending[rows] < 0)[0]
         for j in fresh.tolist():                          # Algorithm 4, line 2: the initial A
             self.pending[rows[j]] = self._choose_one(int(rows[j]), int(s[j]))
@@ -232,25 +275,25 @@ class BatchLearners:
             a1_ang[wait], d1[wait] = angle[wait], dist[wait]
             js = np.nonzero(seen & (a != WAIT))[0]
             if len(js):                                   # formulas (3) and (4) for those that see
-                act = a[js]
-                c, sn = _MATH.cos_sin_deg(angle[js] - self._turn[act])  # (encoders._relative)
-                dj = dist[js]
-                ox = dj * c - self._v[act]
-                oy = dj * sn
-                dd = np.sqrt(ox * ox + oy * oy)
-                ang = _MATH.atan2_deg(oy, ox)
-                ang[ang < 0.0] += 360.0
-                ang[ang >= 360.0] = 0.0
-                ang[(ox == 0.0) & (oy == 0.0)] = 0.0      # on the point itself: bearing 0
+                ang, dd = self._relative(angle[js], dist[js], a[js])
                 keep = dd < R
                 a1_ang[js[keep]], d1[js[keep]] = ang[keep], dd[keep]
             s1 = self._angle_distance_state(a1_ang, d1)
             r = distance_rewards(d1)
+        if self.sectors > 1:  # the goal moves as the obstacles do (goal_after; Wait: where it is)
+            gb1, gd1 = gb.copy(), gd.copy()
+            moving = np.nonzero(a != WAIT)[0]
+            if len(moving):
+                gb1[moving], gd1[moving] = self._relative(gb[moving], gd[moving], a[moving])
+            s1 = s1 * self.sectors + self._sector(gb1)
+            R, gamma = self.sensor_range, self.config.gamma
+            r = r + self.config.shaping * (gamma * (-gd1 / R) - (-gd / R))  # (goals.shaping)
         a1 = self._choose(rows, s1)
         alpha, gamma = self.config.alpha, self.config.gamma
         q = self.q
         qa = q[rows, s, a]
         q[rows, s, a] = qa + alpha * (r + gamma * q[rows, s1, a1] - qa)
+        self.last_i[rows] = s * N_ACTIONS + a
         self.pending[rows] = a1
         self.visits[rows, s] += 1
         self.steps[rows] += 1
@@ -294,14 +337,14 @@ class BatchStepper:
         cnt, fb, fd = keep_scans(np.array(ok, dtype=bool), cnt, fb, fd)
         return [aid for aid, good in zip(m["ids"], ok) if good], cnt, fb, fd, None
 
-    def step(self, ids: list, counts, fb, fd, n_obstacles=None) -> tuple[list, list, list]:
+    def step(self, ids: list, counts, fb, fd, n_obstacles=None, goals=None, jobs=None) -> tuple[list, list, list]:
         if not ids:
             return [], [], []
         if ids != self._ids:  # (the same deciders as last tick, most ticks: the same rows array)
             rows = self.rows
             self._ids, self._rows = list(ids), np.fromiter(map(rows.__getitem__, ids), np.int64, len(ids))
         return self.batch.step(self._rows, np.asarray(counts, dtype=np.int64), np.asarray(fb, dtype=np.float64),
-                               np.asarray(fd, dtype=np.float64))
+                               np.asarray(fd, dtype=np.float64), goals, jobs)
 
     def table(self, aid: int) -> QTable:
         return self.batch.qtable(self.rows[aid])

@@ -74,3 +74,45 @@ def test_the_rewards_over_arrays_are_the_scalar_rewards():
     assert [distance_reward(v) for v in (9.9, 10.0, 19.9, 20.0, 42.0)] == [-10.0, 10.0, 10.0, 20.0, 42.0]
     n = [0, 1, 2, 7, 40]
     assert front_rewards(np.array(n)).tolist() == [front_reward(v) for v in n] == [5.0, -1.0, -2.0, -7.0, -40.0]
+
+
+@pytest.mark.parametrize("approach,exploration,shaping,delivery", [
+    ("angle-distance", 0.038, 1.0, 0.0), ("cardinal", 0.2, 1.0, 0.0), ("cardinal", 0.038, 10.0, 100.0),
+    ("angle-distance", 0.5, 0.0, 50.0),
+])
+def test_batch_goal_directed_learners_equal_the_scalar_ones(approach, exploration, shaping, delivery):
+    # a scenario's carts on a learner host: states x 8 goal sectors, the goal moved by the
+    # look-ahead, the shaping and the delivery reward, bit for bit the scalar learners
+    cfg = LearnerConfig(approach=approach, exploration=exploration, alpha=0.7, gamma=0.8, goal=True,
+                        shaping=shaping, delivery=delivery)
+    assert supports(cfg)
+    motion = Motion(1.0, 10.0)
+    n = 7
+    scalar = [SarsaLearner(cfg, motion, agent_rng(3, i)) for i in range(n)]
+    batch = BatchLearners(cfg, motion, [agent_rng(3, i) for i in range(n)])
+    rng = random.Random(11)
+    jobs = [0] * n
+    delivered = 0
+    for _ in range(500):
+        rows = sorted(rng.sample(range(n), rng.randint(1, n)))
+        arr = np.array(rows)
+        scans = [random_scan(rng) for _ in rows]
+        goals = [[rng.choice([0.0, 22.5, 67.49999999999999, 337.5, 359.99999999999994, rng.uniform(0, 360)]),
+                  rng.choice([0.0, 3.0, rng.uniform(0, 400)])] for _ in rows]
+        for i in rows:  # tasks that go idle -> to a pickup -> loaded -> idle (a delivery)
+            if rng.random() < 0.3:
+                delivered += jobs[i] == 2
+                jobs[i] = (jobs[i] + 1) % 3
+        tasks = [jobs[i] for i in rows]
+        want = [scalar[i].step(b, d, None, goal=g, job=j) for i, (b, d), g, j in zip(rows, scans, goals, tasks)]
+        counts = np.array([len(b) for b, _ in scans], dtype=np.int64)
+        fb = np.array([x for b, _ in scans for x in b], dtype=float)
+        fd = np.array([x for _, d in scans for x in d], dtype=float)
+        acts, rewards, states = batch.step(arr, counts, fb, fd, goals, tasks)
+        assert acts == [w.action for w in want]
+        assert rewards == [w.reward for w in want]
+        assert states == [w.state for w in want]
+    assert delivered > 20
+    for i in range(n):
+        t = batch.qtable(i)
+        assert t.n_states == scalar[i].q.n_states and t.q == scalar[i].q.q and t.visits == scalar[i].q.visits
