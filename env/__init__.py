@@ -6,7 +6,9 @@
 - ``gymnasium.make("fleet/Cart-v0", ...)``: one cart learns, the others run their own SARSA
   (``fleet.env.cart``), registered when this package is imported;
 - ``gymnasium.make("fleet/Baggage-v0", scenario="hall", ...)``: one cart of a baggage scenario
-  learns to carry bags, the others are the reactive baseline (``fleet.env.baggage``).
+  learns to carry bags, the others are the reactive baseline (``fleet.env.baggage``);
+- ``baggage_parallel_env(scenario="hall", carts=8, ...)``: every cart of it as a PettingZoo
+  ``ParallelEnv``, the same observations and rewards (``fleet.env.baggage_parallel``).
 
 Observations, rewards, the Wait action's freeze and every option are documented in
 ``fleet.env.parallel``; docs/learners.md shows how to put another learner on them.
@@ -26,6 +28,13 @@ def parallel_env(**options):
     from fleet.env.parallel import FleetParallelEnv  # lazy: an optional extra
 
     return FleetParallelEnv(**options)
+
+
+def baggage_parallel_env(**options):
+    """Every cart of a baggage scenario as a PettingZoo ParallelEnv (fleet.env.baggage_parallel)."""
+    from fleet.env.baggage_parallel import BaggageParallelEnv  # lazy: an optional extra
+
+    return BaggageParallelEnv(**options)
 
 
 def env(**options):

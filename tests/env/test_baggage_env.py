@@ -1,5 +1,6 @@
 """fleet/Baggage-v0: one cart of a baggage scenario, the others the reactive baseline."""
 
+import numpy as np
 import pytest
 
 gymnasium = pytest.importorskip("gymnasium", reason="the rl extra is not installed")
@@ -64,3 +65,34 @@ def _no_stations(tmp=[]):  # a scenario file without stations, written once
                      'radius = 30\n')
         tmp.append(str(p))
     return tmp[0]
+
+
+def test_every_cart_of_a_baggage_scenario_as_a_pettingzoo_parallel_env():
+    from pettingzoo.test import parallel_api_test, parallel_seed_test
+
+    from fleet.env import baggage_parallel_env
+
+    parallel_api_test(baggage_parallel_env(scenario="pier", carts=3, max_cycles=300), num_cycles=300)
+    parallel_seed_test(lambda: baggage_parallel_env(scenario="pier", carts=3, max_cycles=200))
+    # the reactive baseline drives every cart through the env's API: the carts' delivered bags,
+    # summed over the ticks, are the fleet's, and each delivery was rewarded on its tick
+    env = baggage_parallel_env(scenario="hall", carts=4, max_cycles=125 * 120)
+    obs, infos = env.reset(seed=1)
+    drivers = [ReactiveController(Motion(1.0, 10.0), True) for _ in range(4)]
+    got = 0
+    while env.agents:
+        w = env.world
+        s, goals = w.look(np.arange(4)), w.goals_of(np.arange(4))
+        acts = {n: drivers[k].decide(s.bearings[k], s.distances[k], goals[k][0])
+                for k, n in enumerate(env.possible_agents) if not infos[n]["frozen"]}
+        obs, rewards, terms, truncs, infos = env.step(acts)
+        for n in env.possible_agents:
+            got += infos[n]["delivered"]
+            if infos[n]["delivered"]:
+                assert rewards[n] >= 10.0 * infos[n]["delivered"] - 0.1 - 0.01 * 2.0
+        assert all(env.observation_space(n).contains(o) for n, o in obs.items())
+    bags = infos["cart_0"]["bags"]
+    assert got == bags["delivered"] > 0
+    with pytest.raises(ValueError, match="must be an integer in 0-3"):
+        env.reset(seed=2)
+        env.step({"cart_0": 7})
