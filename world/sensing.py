@@ -314,7 +314,8 @@ class Sensor:
             dist[:, m:] -= cfg.agent_size / 2
         seen = dist < cfg.sensor_range
         seen[:, :m] &= valid
-        seen.ravel()[np.arange(m, n_dec * w, w) + deciding] = False  # not itself (row i's column m + its slot)
+        if n_dec:  # not itself (row i's column m + its slot; no rows: no step to take)
+            seen.ravel()[np.arange(m, n_dec * w, w) + deciding] = False
         at = seen.ravel().nonzero()[0]
         row = at // w
         d = dist.ravel()[at]

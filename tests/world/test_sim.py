@@ -597,6 +597,19 @@ def test_the_dense_scan_s_kept_neighbourhoods_give_what_a_fresh_scan_gives(mode)
     assert 50 < kept < 400
 
 
+@pytest.mark.parametrize("obstacles", [0, 40])
+def test_a_world_whose_agents_all_left_still_senses_and_steps(obstacles):
+    # every agent gone (their processes died): the scan has no rows and no columns of agents
+    w = World(WorldConfig(n_agents=3, n_obstacles=obstacles, seed=2))
+    w.sense()
+    w.step({})
+    for aid in list(w.ids):
+        w.remove_agent(aid)
+    s = w.sense()
+    assert s.ids == [] and len(s.flat_b) == 0 and s.bounds.tolist() == [0]
+    assert w.step({}).decided == [] and w.look(np.arange(0)).ids == []
+
+
 def test_a_small_fleet_beside_a_crowded_neighbourhood_scans_as_pairs_with_the_same_numbers(monkeypatch):
     # one agent's neighbourhood holds 3,000 obstacles, the others' none: padding every row to it
     # would be wasteful, so the small fleet scans as pairs (which say the same)
