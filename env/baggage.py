@@ -31,18 +31,18 @@ from gymnasium import spaces
 
 from fleet.agent.encoders import Motion
 from fleet.agent.goals import ReactiveController
+from fleet.env.common import RendersWorld
 from fleet.wire.actions import ACTIONS
 from fleet.wire.errors import ConfigError
 from fleet.wire.scenario import load_scenario
 from fleet.wire.world_config import WorldConfig
-from fleet.world.render import draw_world
 from fleet.world.sim import World
 
 #: The farthest goal distance an observation tells, in sensor ranges (beyond: this).
 GOAL_RANGES = 10.0
 
 
-class BaggageEnv(gymnasium.Env):
+class BaggageEnv(RendersWorld, gymnasium.Env):
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
 
     def __init__(self, scenario: str = "hall", carts: int = 8, cart: int = 0, others="reactive",
@@ -161,11 +161,3 @@ class BaggageEnv(gymnasium.Env):
         w = self.world
         return {"ticks": ticks, "delivered": delivered, "collisions": hit, "moved": moved,
                 "task": w.cargo.dispatch.task.get(self.cart, 0), "bags": w.cargo.figures(w.tick)}
-
-    def render(self):
-        if self.render_mode != "rgb_array" or self.world is None:
-            return None
-        return draw_world(self.world, self.render_scale)
-
-    def close(self) -> None:
-        pass

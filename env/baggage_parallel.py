@@ -29,15 +29,15 @@ from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
 from fleet.env.baggage import GOAL_RANGES
+from fleet.env.common import RendersWorld
 from fleet.wire.actions import N_ACTIONS
 from fleet.wire.errors import ConfigError
 from fleet.wire.scenario import load_scenario
 from fleet.wire.world_config import WorldConfig
-from fleet.world.render import draw_world
 from fleet.world.sim import World
 
 
-class BaggageParallelEnv(ParallelEnv):
+class BaggageParallelEnv(RendersWorld, ParallelEnv):
     metadata = {"render_modes": ["rgb_array"], "name": "fleet_baggage_v0", "render_fps": 10}
 
     def __init__(self, scenario: str = "hall", carts: int = 8, k_nearest: int = 8, max_cycles: int = 37_500,
@@ -149,11 +149,3 @@ class BaggageParallelEnv(ParallelEnv):
         task = w.cargo.dispatch.task
         return {name: {"frozen": f, **mine[aid], "task": task.get(aid, 0), "bags": bags}
                 for name, aid, f in zip(self.possible_agents, w.ids, frozen)}
-
-    def render(self):
-        if self.render_mode != "rgb_array" or self.world is None:
-            return None
-        return draw_world(self.world, self.render_scale)
-
-    def close(self) -> None:
-        pass

@@ -48,6 +48,7 @@ import numpy as np
 from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
+from fleet.env.common import RendersWorld
 from fleet.host.batch import (
     angle_distance_states,
     cardinal_states,
@@ -60,7 +61,6 @@ from fleet.wire.actions import N_ACTIONS
 from fleet.wire.errors import ConfigError
 from fleet.wire.learner_config import APPROACHES
 from fleet.wire.world_config import WorldConfig, parse_size
-from fleet.world.render import draw_world
 from fleet.world.sim import World, heading_vectors
 
 #: `fleet run`'s option names for world settings, and the WorldConfig fields they set.
@@ -97,7 +97,7 @@ def episode_rewards(approach: str, counts: np.ndarray, fb: np.ndarray, fd: np.nd
             distance_rewards(dist))
 
 
-class FleetParallelEnv(ParallelEnv):
+class FleetParallelEnv(RendersWorld, ParallelEnv):
     metadata = {"name": "fleet_v0", "render_modes": ["rgb_array"], "render_fps": 10, "is_parallelizable": True}
 
     def __init__(self, approach: str = "angle-distance", observation: str = "state", k_nearest: int = 8,
@@ -301,11 +301,3 @@ class FleetParallelEnv(ParallelEnv):
         pos = w.pos / np.array([w.width, w.height])
         cos_h, sin_h = heading_vectors(w.directions)  # (the headings' tabled vectors: portable)
         return np.column_stack([pos, cos_h[w.turns], sin_h[w.turns]]).astype(np.float32).ravel()
-
-    def render(self):
-        if self.render_mode != "rgb_array" or self.world is None:
-            return None
-        return draw_world(self.world, self.render_scale)
-
-    def close(self) -> None:
-        pass

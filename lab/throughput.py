@@ -295,16 +295,20 @@ def write_plots(out: Path, fig: dict, heat: dict | None = None) -> list[str]:
         a2.set_xlabel("carts")
         a2.set_ylabel("congestion loss: 1 - throughput / ghosts'")
         a2.set_title(f"{tag}: what congestion costs", fontsize=10)
-        for ax in (a1, a2):
-            ax.grid(alpha=0.3)
-            if ax.get_legend_handles_labels()[0]:
-                ax.legend(fontsize=7)
-        f.tight_layout()
-        name = f"throughput_{slug(tag)}.png"
-        f.savefig(out / name, dpi=110)
-        plt.close(f)
-        made.append(name)
+        made.append(_save(plt, f, (a1, a2), out / f"throughput_{slug(tag)}.png", 7))
     return made
+
+
+def _save(plt, f, axes, path: Path, legend: int) -> str:
+    """Grid and legend on ``axes``, then ``f`` written to ``path`` and closed: its file name."""
+    for ax in axes:
+        ax.grid(alpha=0.3)
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=legend)
+    f.tight_layout()
+    f.savefig(path, dpi=110)
+    plt.close(f)
+    return path.name
 
 
 def _delivery_plots(plt, out: Path, fig: dict) -> list[str]:
@@ -325,13 +329,7 @@ def _delivery_plots(plt, out: Path, fig: dict) -> list[str]:
         ax.set_xticks(range(len(cols)), [d for d, _ in cols], fontsize=8)
         ax.set_ylabel("delivery time, arrival to drop (s)")
         ax.set_title(f"{tag}: delivery times at {k} carts (the ghosts' knee), one dot per seed", fontsize=10)
-        ax.grid(alpha=0.3)
-        ax.legend(fontsize=8)
-        f.tight_layout()
-        name = f"delivery_{slug(tag)}.png"
-        f.savefig(out / name, dpi=110)
-        plt.close(f)
-        made.append(name)
+        made.append(_save(plt, f, (ax,), out / f"delivery_{slug(tag)}.png", 8))
     return made
 
 
