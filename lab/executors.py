@@ -50,10 +50,14 @@ def where() -> str:
     return f"{socket.gethostname()}:{os.getpid()}"
 
 
-def _ignore_sigint() -> None:
-    """A worker process leaves Ctrl-C to the sweep, which stops it (no traceback per worker)."""
+def _worker_signals() -> None:
+    """A worker process leaves Ctrl-C to the sweep, which stops it (no traceback per worker), and
+    dies of SIGTERM, the pool's terminate(): a forked worker inherits the command's own handler,
+    which would turn it into a KeyboardInterrupt its job returns (the worker then waits for more
+    work, and a sweep told to stop waits for it)."""
 
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
 
 
 class LocalExecutor:
@@ -73,7 +77,7 @@ class LocalExecutor:
         attempts = 0
         while pending:
             attempts += 1
-            pool = ProcessPoolExecutor(max_workers=min(self.jobs, len(pending)), initializer=_ignore_sigint)
+            pool = ProcessPoolExecutor(max_workers=min(self.jobs, len(pending)), initializer=_worker_signals)
             try:
                 futures = {pool.submit(fn, p): k for k, p in pending.items()}
                 for fut in as_completed(futures):
@@ -92,6 +96,9 @@ class LocalExecutor:
                         proc.terminate()
                 for proc in procs:
                     proc.join(5)
+                    if proc.is_alive():  # (stuck where SIGTERM cannot reach it: no sweep waits on it)
+                        proc.kill()
+                        proc.join(5)
                 if not isinstance(e, BrokenProcessPool):
                     raise
                 if attempts >= ATTEMPTS:

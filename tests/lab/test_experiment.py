@@ -2,6 +2,7 @@
 
 import csv
 import json
+import os
 import subprocess
 import sys
 
@@ -95,3 +96,48 @@ def test_the_in_process_simulator_s_memory_is_measured_in_a_fresh_process():
 
     mib = inproc_memory(1.0)
     assert 10.0 < mib < 200.0
+
+
+def _alive(pid: int) -> bool:
+    from pathlib import Path
+
+    try:
+        state = next(ln for ln in Path(f"/proc/{pid}/status").read_text().splitlines() if ln.startswith("State:"))
+    except (FileNotFoundError, StopIteration):
+        return False
+    return "Z" not in state.split()[1]  # (a zombie has ended)
+
+
+@pytest.mark.timeout(120)
+@pytest.mark.parametrize("sig, to_all", [("SIGTERM", False), ("SIGINT", False), ("SIGTERM", True)],
+                         ids=["sigterm", "ctrl-c", "sigterm-to-every-process"])
+def test_a_stopped_experiment_stops_its_worker_processes_too(tmp_path, sig, to_all):
+    # SIGTERM (or Ctrl-C) to an experiment running its runs on 2 worker processes, or SIGTERM to
+    # it and its workers at once (`pkill -f`): the command ends, saying what it kept, and no
+    # worker is left behind (they had inherited its SIGTERM handler: a worker told to stop took
+    # it as its run's failure and waited for the next, and the command waited for them)
+    import signal
+    import time
+
+    p = subprocess.Popen([sys.executable, "-m", "fleet", "experiment", "throughput", "--scenario", "pier",
+                          "--counts", "2,3", "--repeats", "3", "--duration", "120", "--warmup", "0", "--jobs", "2",
+                          "--out", str(tmp_path / "tp")], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    kids: list[int] = []
+    for _ in range(200):
+        out = subprocess.run(["pgrep", "-P", str(p.pid)], capture_output=True, text=True).stdout.split()
+        kids = [int(k) for k in out]
+        if len(kids) >= 2:
+            break
+        time.sleep(0.1)
+    assert len(kids) >= 2, "the workers did not start"
+    time.sleep(2.0)  # (in their runs by now)
+    p.send_signal(getattr(signal, sig))
+    if to_all:
+        for k in kids:
+            os.kill(k, signal.SIGTERM)
+    _, err = p.communicate(timeout=60)
+    assert p.returncode != 0 and "interrupted" in err and "Traceback" not in err
+    deadline = time.monotonic() + 10
+    while any(_alive(k) for k in kids) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    assert not any(_alive(k) for k in kids), f"workers left running: {[k for k in kids if _alive(k)]}"
