@@ -42,6 +42,29 @@ from fleet.world.sim import World
 GOAL_RANGES = 10.0
 
 
+def cart_observation(b: list, d: list, goal: list, k: int, sensor_range: float) -> np.ndarray:
+    """A cart's observation: its scan's ``k`` nearest objects, nearest first, each (bearing /
+    360, distance / sensor range), padded with (0, 1) (nothing there: at the range), then its
+    goal reading (bearing / 360, distance / sensor range, at most GOAL_RANGES)."""
+    out = np.zeros(2 * k + 2, dtype=np.float32)
+    out[1:2 * k:2] = 1.0
+    for i, (dist, bear) in enumerate(sorted(zip(d, b))[:k]):
+        out[2 * i], out[2 * i + 1] = bear / 360.0, min(dist / sensor_range, 1.0)
+    out[-2], out[-1] = goal[0] / 360.0, min(goal[1] / sensor_range, GOAL_RANGES)
+    return out
+
+
+def tick_reward(env, delivered: int, collided: int, before: float | None, after: float | None,
+                same_goal: bool) -> float:
+    """A cart's reward for one tick under ``env``'s weights: ``delivery_reward`` per bag it
+    delivered, minus ``collision_penalty`` per collision step, plus ``progress`` per px its
+    remaining route shrank (none on the tick its goal changed, or before it has a route)."""
+    r = env.delivery_reward * delivered - env.collision_penalty * collided
+    if before is not None and after is not None and same_goal:
+        r += env.progress * (before - after)
+    return r
+
+
 class BaggageEnv(RendersWorld, gymnasium.Env):
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
 
@@ -71,14 +94,7 @@ class BaggageEnv(RendersWorld, gymnasium.Env):
 
     # ------------------------------------------------------------------ the cart's view
     def _observe(self, b: list, d: list, goal: list) -> np.ndarray:
-        rng = self.base.sensor_range
-        near = sorted(zip(d, b))[:self.k]
-        out = np.zeros(2 * self.k + 2, dtype=np.float32)
-        out[1:2 * self.k:2] = 1.0  # (nothing there: at the range)
-        for i, (dist, bear) in enumerate(near):
-            out[2 * i], out[2 * i + 1] = bear / 360.0, min(dist / rng, 1.0)
-        out[-2], out[-1] = goal[0] / 360.0, min(goal[1] / rng, GOAL_RANGES)
-        return out
+        return cart_observation(b, d, goal, self.k, self.base.sensor_range)
 
     def _remaining(self) -> float | None:
         """The cart's remaining route to its goal, px (None before its first waypoint)."""
@@ -138,10 +154,8 @@ class BaggageEnv(RendersWorld, gymnasium.Env):
             delivered += len(mine)
             hit += ev.collided.count(self.cart)
             moved += ev.step if self.cart in ev.moved else 0.0
-            total += self.delivery_reward * len(mine) - self.collision_penalty * ev.collided.count(self.cart)
-            after = self._remaining()
-            if before is not None and after is not None and w.cargo.dispatch.goal(self.cart) == goal_before:
-                total += self.progress * (before - after)
+            total += tick_reward(self, len(mine), ev.collided.count(self.cart), before, self._remaining(),
+                                 w.cargo.dispatch.goal(self.cart) == goal_before)
             if self.ticks >= self.max_cycles:
                 s, rows = self._scan()
                 k = rows.get(self.cart)

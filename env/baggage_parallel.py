@@ -28,7 +28,7 @@ import numpy as np
 from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
-from fleet.env.baggage import GOAL_RANGES
+from fleet.env.baggage import GOAL_RANGES, cart_observation, tick_reward
 from fleet.env.common import RendersWorld
 from fleet.wire.actions import N_ACTIONS
 from fleet.wire.errors import ConfigError
@@ -72,19 +72,11 @@ class BaggageParallelEnv(RendersWorld, ParallelEnv):
     # ------------------------------------------------------------------ the carts' view
     def _observe(self) -> dict:
         """Every cart's observation (as fleet/Baggage-v0's), from every cart's scan now."""
-        w, rng = self.world, self.base.sensor_range
+        w, k, rng = self.world, self.k, self.base.sensor_range
         every = np.arange(len(w.ids))
         s = w.look(every)
-        goals = w.goals_of(every)
-        out = {}
-        for name, b, d, g in zip(self.possible_agents, s.bearings, s.distances, goals):
-            o = np.zeros(2 * self.k + 2, dtype=np.float32)
-            o[1:2 * self.k:2] = 1.0  # (nothing there: at the range)
-            for i, (dist, bear) in enumerate(sorted(zip(d, b))[:self.k]):
-                o[2 * i], o[2 * i + 1] = bear / 360.0, min(dist / rng, 1.0)
-            o[-2], o[-1] = g[0] / 360.0, min(g[1] / rng, GOAL_RANGES)
-            out[name] = o
-        return out
+        return {name: cart_observation(b, d, g, k, rng)
+                for name, b, d, g in zip(self.possible_agents, s.bearings, s.distances, w.goals_of(every))}
 
     def _remaining(self) -> list:
         w = self.world
@@ -128,10 +120,8 @@ class BaggageParallelEnv(RendersWorld, ParallelEnv):
         hit, moved = set(ev.collided), set(ev.moved)
         rewards, mine = {}, {}
         for k, (name, aid) in enumerate(zip(self.possible_agents, w.ids)):
-            r = self.delivery_reward * delivered[aid] - (self.collision_penalty if aid in hit else 0.0)
-            if before[k] is not None and after[k] is not None and w.cargo.dispatch.goal(aid) == goal_before[k]:
-                r += self.progress * (before[k] - after[k])
-            rewards[name] = float(r)
+            rewards[name] = float(tick_reward(self, delivered[aid], int(aid in hit), before[k], after[k],
+                                              w.cargo.dispatch.goal(aid) == goal_before[k]))
             mine[aid] = {"delivered": delivered[aid], "collided": aid in hit,
                          "moved": ev.step if aid in moved else 0.0}
         done = self.cycles >= self.max_cycles
