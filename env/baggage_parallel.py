@@ -71,12 +71,12 @@ class BaggageParallelEnv(RendersWorld, ParallelEnv):
 
     # ------------------------------------------------------------------ the carts' view
     def _observe(self) -> dict:
-        """Every cart's observation (as fleet/Baggage-v0's), from every cart's scan now."""
+        """Every cart's observation (as fleet/Baggage-v0's), from one scan of this tick: the
+        deciders' part is the world's own (kept for the next step), the whole is every cart's."""
         w, k, rng = self.world, self.k, self.base.sensor_range
-        every = np.arange(len(w.ids))
-        s = w.look(every)
-        return {name: cart_observation(b, d, g, k, rng)
-                for name, b, d, g in zip(self.possible_agents, s.bearings, s.distances, w.goals_of(every))}
+        self._sensing, whole = w.sense_all()
+        return {name: cart_observation(b, d, g, k, rng) for name, b, d, g in
+                zip(self.possible_agents, whole.bearings, whole.distances, w.goals_of(np.arange(len(w.ids))))}
 
     def _remaining(self) -> list:
         w = self.world
@@ -107,7 +107,7 @@ class BaggageParallelEnv(RendersWorld, ParallelEnv):
             if isinstance(v, (bool, np.bool_)) or not self._act_space.contains(v):
                 raise ValueError(f"the action of {name} must be an integer in 0-3 (Discrete(4)), got {v!r}")
             acts[int(name[5:])] = int(v)
-        s = w.sense()
+        s = self._sensing  # (this tick's, taken when it was observed)
         w.cargo.answer_here(s.tick, s.ids, s.poses, s.tasks)  # every idle cart answers the stations' calls
         goal_before = [w.cargo.dispatch.goal(aid) for aid in w.ids]
         before = self._remaining()
