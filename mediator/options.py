@@ -20,6 +20,8 @@ OPTIONS = (
     Option("--hold", int, HOLD, help="Ticks after a snapshot that its advice holds."),
     Option("--steer", bool, help="Steer every agent of a jam toward free space (a heading straight out of it) "
                                  "instead of making all but one wait."),
+    Option("--advise", bool, True, negative="--no-advise",
+           help="Advise jams (--no-advise: only assign bags, for a fleet run with --allocation mediator alone)."),
 )
 
 

@@ -102,8 +102,8 @@ SPEC = (
                                     "world's size, random obstacles, border and walls, its stations and lanes."),
     Option("--allocation", default="nearest", choices=ALLOCATIONS,
            help="How a --scenario's bags go to carts: nearest (each pickup station calls its oldest bag on its own "
-                "key, idle carts answer with their distance, the nearest gets it) or mediator (one allocator with the "
-                "overview gives every waiting bag, oldest first, to the nearest idle cart)."),
+                "key, idle carts answer with their distance, the nearest gets it) or mediator (the mediator process, "
+                "with the overview, gives every waiting bag, oldest first, to the nearest idle cart)."),
 )
 
 #: The options a scenario file sets (with --scenario, giving one of them is an error).

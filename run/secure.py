@@ -80,9 +80,9 @@ def acl(run: str, n_agents: int, per_host: int = 0) -> dict:
               ["ingress"], [f"{p}/**"]),
         _rule("monitor-own", ALL_MESSAGES, ["ingress", "egress"],
               [f"{p}/monitor/**", f"{p}/alive/monitor", f"{p}/agent/*/qtable/req"]),
-        # the mediator (fleet mediator) watches the snapshots and alone may speak on mediator/;
-        # every learner may hear its advice
-        *_hear("mediator-watch", [f"{p}/world/snapshot"]),
+        # the mediator (fleet mediator) watches the snapshots and the bags' board, and alone may
+        # speak on mediator/ (its advice, its assignments); every learner may hear its advice
+        *_hear("mediator-watch", [f"{p}/world/snapshot", f"{p}/world/board"]),
         _rule("mediator-own", ALL_MESSAGES, ["ingress", "egress"], [f"{p}/mediator/**", f"{p}/alive/mediator"]),
         *_hear("hear-advice", [f"{p}/mediator/advice"]),
         # a scenario's carts hear the pickup stations' calls and awards (the world's: the

@@ -116,11 +116,12 @@ class Fleet:
                         read_only=self.read_only, record=self.record, nice=self.monitor_nice, **zc)
         self.agent_args["monitor"] = ("fleet.monitor.node", [*margs, *to_argv(MONITOR, resume=True)])  # continues the files
         self._spawn("monitor", "fleet.monitor.node", *margs)
-        if self.spec.learner.mediated:  # the mediator: restarted like the others if it dies
+        assigns = self.spec.world.allocation == "mediator" and bool(self.spec.world.scenario)
+        if self.spec.learner.mediated or assigns:  # the mediator: restarted like the others if it dies
             from fleet.mediator.options import OPTIONS as MEDIATOR  # lazy: only when this feature is on
 
             dargs = to_argv(MEDIATOR, connect=[self.connect], run=self.spec.run,
-                            steer=self.spec.learner.mediation == "steer", **zc)
+                            steer=self.spec.learner.mediation == "steer", advise=self.spec.learner.mediated, **zc)
             self.agent_args["mediator"] = ("fleet.mediator.node", dargs)
             self._spawn("mediator", "fleet.mediator.node", *dargs)
         n, k = self.spec.world.n_agents, self.agents_per_process

@@ -9,6 +9,11 @@ station's centre. An idle cart answers the call nearest to it, once per decision
 squared straight-line distance to that station's centre (exactly rounded: + - *); among equal
 distances, the first call in the stations' order. The station gives its bag to the lowest
 answer, ties by the lower cart id (``fleet.world.tasks.Dispatch``).
+
+With ``--allocation mediator`` the mediator process assigns instead (``assign``): the world
+posts a **board** after each tick (the oldest waiting bags, as many as there are idle carts,
+each with its pickup's centre, and every idle cart with its position), and the mediator gives
+each bag, oldest first, to the idle cart nearest its pickup.
 """
 
 from __future__ import annotations
@@ -41,4 +46,23 @@ def answers(calls, ids, poses, tasks) -> list[tuple[int, int, int, float]]:
             b = nearest_call(p[0], p[1], calls)
             if b is not None:
                 out.append((aid, *b))
+    return out
+
+
+def assign(bags, carts) -> list[tuple[int, int]]:
+    """The mediator's rule on a board: every bag of ``bags`` ((bag, x, y) of its pickup's
+    centre, oldest first), in that order, to the nearest cart of ``carts`` ((id, x, y), ascending
+    id) not yet given one, by squared distance (exactly rounded: + - *), the lower id of equals;
+    [(bag, cart), ...] in the bags' order, until the carts run out."""
+    free = [(int(c), cx, cy) for c, cx, cy in carts]
+    out = []
+    for bag, x, y in bags:
+        if not free:
+            break
+        best, best_d = 0, 0.0
+        for k, (_, cx, cy) in enumerate(free):  # (ascending id: the first of equals wins)
+            d = (cx - x) * (cx - x) + (cy - y) * (cy - y)
+            if k == 0 or d < best_d:
+                best, best_d = k, d
+        out.append((int(bag), free.pop(best)[0]))
     return out

@@ -45,6 +45,8 @@ class Keys:
         self.checkpoint_all = f"{p}/agent/*/checkpoint"
         self.advice = f"{p}/mediator/advice"       # mediator -> agents: who goes, who waits in a jam
         self.alive_mediator = f"{p}/alive/mediator"
+        self.board = f"{p}/world/board"            # world -> mediator (--allocation mediator): bags and idle carts
+        self.assign = f"{p}/mediator/assign"       # mediator -> world: which cart takes which bag
         self.call_all = f"{p}/station/*/call"      # pickup stations -> idle carts: a bag to take
         self.award_all = f"{p}/station/*/award"
 

@@ -300,6 +300,10 @@ def _host_bid(v: Any) -> bool:  # a hosted cart's answer: [its id, station index
     return isinstance(v, list) and len(v) == 4 and _nonneg_int(v[0]) and v[0] <= MAX_AGENT_ID and _bid(v[1:])
 
 
+def _placed(v: Any) -> bool:  # a board's bag or cart: [id, x, y]
+    return isinstance(v, list) and len(v) == 3 and _nonneg_int(v[0]) and _coord(v[1]) and _coord(v[2])
+
+
 def _job(v: Any) -> bool:  # a cart's task: 0 idle (it answers the stations' calls), 1 to a pickup, 2 loaded
     return _int(v) and v in (0, 1, 2)
 
@@ -332,6 +336,10 @@ SCHEMAS: dict[str, dict[str, tuple[Callable[[Any], bool], bool]]] = {
     "call": {"t": (_nonneg_int, True), "s": (_nonneg_int, True), "bag": (_nonneg_int, True), "x": (_coord, True),
              "y": (_coord, True)},
     "award": {"t": (_nonneg_int, True), "s": (_nonneg_int, True), "bag": (_nonneg_int, True), "id": (_nonneg_int, True)},
+    # world -> the mediator (--allocation mediator), for tick t: the oldest waiting bags, [bag, x, y] of their pickup
+    # (as many as idle carts), and every idle cart, [id, x, y]; its answer, [[bag, cart], ...], taken at t's end
+    "board": {"t": (_nonneg_int, True), "bags": (_list_of(_placed), True), "carts": (_list_of(_placed), True)},
+    "assign": {"t": (_nonneg_int, True), "to": (_list_of(lambda v: _int_list(v, 0, MAX_AGENT_ID, 2) and len(v) == 2), True)},
     # mediator -> agents: in each jam it saw, who goes and who waits, until a tick
     "advice": {"t": (_nonneg_int, True), "go": (_ids, True), "wait": (_ids, True), "until": (_nonneg_int, True),
                # a steering mediator's: agent ``to[i]`` heads for ``deg[i]`` degrees (0-359)
@@ -409,7 +417,8 @@ COMMANDS = ("add_obstacle", "remove_obstacle", "resize", "pause", "resume", "sto
 
 #: The longest list a message of each kind may hold, refused by the parser itself before it
 #: allocates anything (a forged list of millions costs nothing but its bytes).
-MAX_ARRAY = {"sense": MAX_SCAN, "act": 16, "call": 16, "award": 16, "intent": 16, "advice": MAX_AGENTS, "hsense": MAX_AGENTS, "hact": MAX_AGENTS, "events": MAX_AGENTS,
+MAX_ARRAY = {"sense": MAX_SCAN, "act": 16, "call": 16, "award": 16, "intent": 16, "advice": MAX_AGENTS, "board": MAX_AGENTS,
+             "assign": MAX_AGENTS, "hsense": MAX_AGENTS, "hact": MAX_AGENTS, "events": MAX_AGENTS,
              "hreport": MAX_AGENTS,
              "done": 16, "report": 16, "qtable": 4 * MAX_STATES,
              "checkpoint": 4 * MAX_STATES, "cmdlog": 4096, "command": 16, "reply": 4096, "status": 64}

@@ -82,7 +82,8 @@ class WorldConfig:
     scenario: str = ""
     #: How a scenario's bags are given to carts: "nearest" (the stations' contract net: each
     #: pickup calls its oldest bag on its own key, idle carts answer with their distance, the
-    #: nearest answer gets it) or "mediator" (one allocator with the overview: fleet.world.tasks)
+    #: nearest answer gets it) or "mediator" (one allocator with the overview, the mediator
+    #: process: fleet.world.tasks, fleet.wire.bids.assign)
     allocation: str = "nearest"
 
     def __post_init__(self) -> None:

@@ -83,6 +83,13 @@ class WorldNode:
         #: each cart's latest answer to a station's call, (tick, [station, bag, d]), from its act
         self.bids: dict[int, tuple[int, list]] = {}
         self.call_pubs: dict[int, object] = {}   # pickup index -> its call and award publishers
+        #: --allocation mediator: the mediator's assignments by board tick (a few, the latest), and
+        #: whether a mediator is up (in lockstep the world waits for each board's answer only then)
+        self.assigns: dict[int, list] = {}
+        self.assign_in = threading.Event()
+        self.mediator_up = threading.Event()
+        self.board_pub = None
+        self.assign_timeouts = 0
         self.checkpoints = Checkpointer(spec.out_dir / STATE, spec.run)
         self.resumed_from: int | None = None
         if resume:
@@ -117,6 +124,20 @@ class WorldNode:
             if aid in mine and aid in self.world:
                 self.bids[aid] = (m["t"], [k, bag, d])
         self.gate.take_many(m["ids"], m["t"], m["a"], m["r"], mine)
+
+    def on_assign(self, sample: zenoh.Sample) -> None:
+        try:
+            m = decode("assign", sample.payload.to_bytes())
+        except ProtocolError:
+            return self.gate.count_rejected()
+        a = self.assigns
+        a[m["t"]] = m["to"]
+        while len(a) > 8:  # (bounded: a forged stream of future ticks keeps only 8)
+            a.pop(min(a), None)
+        self.assign_in.set()
+
+    def on_mediator(self, sample: zenoh.Sample) -> None:
+        (self.mediator_up.set if sample.kind == zenoh.SampleKind.PUT else self.mediator_up.clear)()
 
     def on_alive(self, sample: zenoh.Sample) -> None:
         try:
@@ -198,6 +219,11 @@ class WorldNode:
         if cargo is not None and cargo.call_tick == sensing.tick:  # the stations' calls, before the scans
             for k, bag, x, y in cargo.calls:
                 self.call_pubs[k][0].put(encode("call", t=sensing.tick, s=k, bag=bag, x=x, y=y))
+        if self.board_pub is not None and cargo.dispatch.board_tick == sensing.tick:  # the mediator's board
+            bags, carts = cargo.dispatch.board
+            if bags:
+                self.board_pub.put(encode("board", t=sensing.tick, bags=[list(b) for b in bags],
+                                          carts=[list(c) for c in carts]))
         for pub, data in self.roster.scan_messages(sensing, self.epoch, self.spec.world.second_sensor):
             pub.put(data)
         self.pub_ms.append((time.perf_counter() - start) * 1e3)
@@ -221,10 +247,31 @@ class WorldNode:
                 if b is not None:  # (an answer of another tick than the calls' is refused and counted there)
                     t, (k, bag, d) = b
                     cargo.hear(t, aid, k, bag, d)
+        if self.board_pub is not None and cargo.dispatch.board_tick == sensing.tick and cargo.dispatch.board[0]:
+            self._take_assignment(sensing.tick)
         if missing and not self.clock.realtime:
             log.info("tick %d: no action from %s within %g s; not waiting on them until they answer",
                      sensing.tick, sorted(missing), self.agent_timeout)
         return actions, decisions
+
+    def _take_assignment(self, tick: int) -> None:
+        """The mediator's answer to this tick's board, for the tick's end: in lockstep waited for
+        (up to the agent timeout, while a mediator is up), in realtime taken if it is in."""
+        d = self.world.cargo.dispatch
+        end = time.perf_counter() + (self.agent_timeout if self.clock.barrier and self.mediator_up.is_set() else 0.0)
+        while True:
+            self.assign_in.clear()
+            to = self.assigns.pop(tick, None)
+            if to is not None:
+                d.hear_assign(tick, to)
+                return
+            left = end - time.perf_counter()
+            if left <= 0 or self.stop.is_set():
+                break
+            self.assign_in.wait(min(left, 0.05))
+        self.assign_timeouts += 1
+        if self.clock.barrier and self.mediator_up.is_set():
+            log.info("tick %d: no assignment from the mediator within %g s; its bags wait", tick, self.agent_timeout)
 
     def stepped(self, ev, decisions: dict) -> None:
         self.last_decision.update(decisions)
@@ -254,7 +301,8 @@ class WorldNode:
         want = self.spec.world.n_agents
         t_end = time.monotonic() + self.join_timeout
         while not self.stop.is_set() and time.monotonic() < t_end:
-            if len(self.roster.alive_now()) >= want and (self.monitor_up.is_set() or not self.wait_monitor):
+            if len(self.roster.alive_now()) >= want and (self.monitor_up.is_set() or not self.wait_monitor) \
+                    and (self.board_pub is None or self.mediator_up.is_set()):
                 break
             time.sleep(0.02)
         if self.wait_monitor and not self.monitor_up.is_set() and not self.stop.is_set():
@@ -298,6 +346,10 @@ class WorldNode:
                 self.call_pubs[k] = (s.declare_publisher(keys.station_call(k), congestion_control=BLOCK),
                                      s.declare_publisher(keys.station_award(k), congestion_control=BLOCK))
                 decl += list(self.call_pubs[k])
+            if w.cargo.dispatch.allocation == "mediator":  # the mediator's board and its answers
+                self.board_pub = s.declare_publisher(keys.board, congestion_control=BLOCK)
+                decl += [self.board_pub, s.declare_subscriber(keys.assign, self.on_assign),
+                         s.liveliness().declare_subscriber(keys.alive_mediator, self.on_mediator, history=True)]
         try:
             self._wait_for_members()
             w = self.world
@@ -317,6 +369,8 @@ class WorldNode:
                     "late_arrivals": g.late_arrivals, "stale": g.stale, "resumed_from": self.resumed_from}
             if w.cargo is not None:
                 done["bags"] = w.cargo.figures(w.tick)
+                if self.board_pub is not None:
+                    log.info("the mediator answered %d boards late or not at all", self.assign_timeouts)
             self.checkpoints.save(w, self.gate)
             done_pub.put(encode("done", **done))
             log.info("done at tick %d (%s)", w.tick, reason)

@@ -16,9 +16,13 @@ the **award**, then the **calls**. The award, by ``allocation``:
   heard here by ``hear``), and at the end of that tick each station gives its bag to the
   lowest answer, ties by the lower cart id. A station awards one bag a tick; a call nobody
   answered stays open.
-- ``mediator``: one allocator with the overview (the mediator's rule, computed where the
-  stations are so that every transport gives the same run): every waiting bag, oldest first,
-  goes to the idle cart nearest its pickup, ties by the lower id, in the same tick.
+- ``mediator``: one allocator with the overview, the mediator process (``fleet.wire.bids.assign``):
+  after each tick the world posts a **board** (``board``: the oldest waiting bags, as many as
+  there are idle carts, and every idle cart with its position); the mediator gives each bag,
+  oldest first, to the idle cart nearest its pickup, ties by the lower id, and its assignment
+  (``hear_assign``) is taken at the end of the next tick, where a bag still waiting goes to a
+  cart still idle and in the world (anything else is refused and counted). Runners that carry
+  the mediator in process compute the same assignment (``answer_here``).
 
 A cart is idle (its goal: the depot), on its way to a pickup (its bag awarded), or loaded (on
 its way to the bag's dropoff). A cart that leaves the world and is put back keeps its task, as
@@ -38,7 +42,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from fleet.wire.bids import IDLE, LOADED, TO_PICKUP, answers
+from fleet.wire.bids import IDLE, LOADED, TO_PICKUP, answers, assign
 from fleet.wire.scenario import Scenario
 from fleet.wire.world_config import ALLOCATIONS
 
@@ -109,6 +113,13 @@ class Dispatch:
         self.heard: dict[int, tuple[float, int]] = {}  # bag -> the lowest (distance, cart) so far
         self.answers = 0           # answers taken
         self.refused = 0           # answers refused (not an open call, not an idle cart, another tick)
+        #: the mediator's board after the last tick: (bags [(bag, x, y)], carts [(id, x, y)]),
+        #: assigned at the end of tick ``board_tick``; the assignment heard for it
+        self.board: tuple[list, list] = ([], [])
+        self.board_tick = 0
+        self.assigned: list[tuple[int, int]] | None = None
+        self.assignments = 0       # (bag, cart) pairs of the mediator taken
+        self.refused_assignments = 0  # pairs refused (the bag not waiting, the cart not idle or gone, twice)
         for c in carts:
             self.add_cart(c)
 
@@ -152,10 +163,23 @@ class Dispatch:
 
     def answer_here(self, tick: int, ids: list[int], poses, tasks) -> None:
         """Every idle cart's answer to this tick's calls, computed here as its own process would
-        (``fleet.wire.bids.answers``), for runners that carry every cart in one process."""
+        (``fleet.wire.bids.answers``), or the mediator's assignment on the board, as the mediator
+        process would send it (``fleet.wire.bids.assign``), for runners that carry every cart
+        (and the mediator) in one process."""
         if self.allocation == "nearest" and self.call_tick == tick:
             for aid, k, bag, d in answers(self.calls, ids, poses, tasks):
                 self.hear(tick, aid, k, bag, d)
+        elif self.allocation == "mediator" and self.board_tick == tick:
+            self.hear_assign(tick, assign(*self.board))
+
+    def hear_assign(self, tick: int, pairs) -> bool:
+        """The mediator's assignment on the board of the tick before ``tick``, [(bag, cart), ...],
+        to take at the end of ``tick``; False (refused, counted) for another tick's board."""
+        if self.allocation != "mediator" or tick != self.board_tick:
+            self.refused_assignments += len(pairs)
+            return False
+        self.assigned = [(int(b), int(c)) for b, c in pairs]
+        return True
 
     # ------------------------------------------------------------------ a tick
     def step(self, tick: int, positions: dict) -> TaskEvents:
@@ -166,7 +190,8 @@ class Dispatch:
             self._award_answers(tick, positions, ev)
             self._call(tick)
         else:
-            self._award(tick, positions, ev)
+            self._award_assigned(tick, positions, ev)
+            self._post(tick, positions)
         busy = 0
         for c in positions:
             if self.task.get(c, IDLE) != IDLE:
@@ -231,25 +256,29 @@ class Dispatch:
         self.calls = [(self.index[s.name], q[0], s.x, s.y) for s in self.pickups if (q := self.queue[s.name])]
         self.call_tick = tick + 1
 
-    def _award(self, tick: int, positions: dict, ev: TaskEvents) -> None:
-        """The mediator's rule: every waiting bag, oldest first, to the idle cart nearest its pickup."""
-        idle = sorted(c for c in positions if self.task.get(c, IDLE) == IDLE)
-        if not idle:
+    def _award_assigned(self, tick: int, positions: dict, ev: TaskEvents) -> None:
+        """The mediator's assignment heard for this tick: each bag still waiting to its cart if
+        that cart is still idle and in the world (and given no other bag)."""
+        pairs, self.assigned = self.assigned, None
+        if tick != self.board_tick or not pairs:
             return
-        waiting = sorted((self.bags[b].arrived, b) for q in self.queue.values() for b in q)
-        for _, b in waiting:
-            if not idle:
-                break
-            bag = self.bags[b]
-            x, y, _ = self.where[bag.pickup]
-            best, best_d = None, 0.0
-            for c in idle:  # (ascending id: the first of equals wins)
-                px, py = positions[c]
-                d = (px - x) * (px - x) + (py - y) * (py - y)
-                if best is None or d < best_d:
-                    best, best_d = c, d
-            idle.remove(best)
-            self._give(tick, b, best, ev)
+        for b, cart in pairs:
+            if cart in positions and self.task.get(cart, -1) == IDLE and 0 <= b < len(self.bags) \
+                    and b in self.queue[self.bags[b].pickup]:
+                self._give(tick, b, cart, ev)
+                self.assignments += 1
+            else:
+                self.refused_assignments += 1
+
+    def _post(self, tick: int, positions: dict) -> None:
+        """The board for the mediator after this tick: the oldest waiting bags (as many as there
+        are idle carts: the rest would get none) and every idle cart, ascending id."""
+        carts = [(c, *positions[c]) for c in sorted(positions) if self.task.get(c, IDLE) == IDLE]
+        bags = []
+        if carts:
+            oldest = sorted((self.bags[b].arrived, b) for q in self.queue.values() for b in q)[:len(carts)]
+            bags = [(b, *self.where[self.bags[b].pickup][:2]) for _, b in oldest]
+        self.board, self.board_tick = (bags, carts), tick + 1
 
     # ------------------------------------------------------------------ checkpoints
     def to_state(self) -> dict:
@@ -262,6 +291,8 @@ class Dispatch:
                 "busy": self.busy_ticks, "carts": self.cart_ticks,
                 "calls": [[s, b] for s, b, _, _ in self.calls], "call_tick": self.call_tick,
                 "answers": [self.answers, self.refused],
+                "board": [[list(x) for x in self.board[0]], [list(x) for x in self.board[1]], self.board_tick,
+                          self.assignments, self.refused_assignments],
                 # (the generator's 128-bit words as text: msgpack carries 64 bits at most)
                 "rng": [str(s["state"]["state"]), str(s["state"]["inc"]), int(s["has_uint32"]), int(s["uinteger"])]}
 
@@ -287,6 +318,11 @@ class Dispatch:
                 raise ValueError("calls for bags that are not there")
             call_tick = int(st.get("call_tick", 0))
             answers, refused = (int(x) for x in st.get("answers", (0, 0)))
+            bb, bc, board_tick, assignments, refused_assignments = st.get("board", ([], [], 0, 0, 0))
+            board = ([(int(b), float(x), float(y)) for b, x, y in bb], [(int(c), float(x), float(y)) for c, x, y in bc])
+            if any(not 0 <= b < len(bags) for b, _, _ in board[0]):
+                raise ValueError("bags on the board that are not there")
+            board_tick, assignments, refused_assignments = int(board_tick), int(assignments), int(refused_assignments)
         except (KeyError, TypeError, IndexError, AttributeError, ValueError) as e:
             if isinstance(e, ValueError) and str(e).startswith(("bags", "a queue", "calls")):
                 raise
@@ -296,6 +332,8 @@ class Dispatch:
         self.busy_ticks, self.cart_ticks = busy, carts
         self.calls, self.call_tick, self.heard = calls, call_tick, {}
         self.answers, self.refused = answers, refused
+        self.board, self.board_tick, self.assigned = board, board_tick, None
+        self.assignments, self.refused_assignments = assignments, refused_assignments
 
     # ------------------------------------------------------------------ measures
     def waiting(self) -> int:
@@ -317,7 +355,8 @@ class Dispatch:
                 "waiting": self.waiting(), "utilisation": round(self.busy_ticks / self.cart_ticks, 4)
                 if self.cart_ticks else 0.0,
                 "reassigned": sum(b.reassigned for b in self.bags),  # portable: integers
-                "answers": self.answers, "refused_answers": self.refused}
+                "answers": self.answers, "refused_answers": self.refused,
+                "assignments": self.assignments, "refused_assignments": self.refused_assignments}
 
 
 def _quantile(sorted_values: list[float], q: float) -> float | None:

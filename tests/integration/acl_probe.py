@@ -23,7 +23,7 @@ KEYS = ("world/config", "world/done", "world/events", "world/snapshot", "world/c
         "agent/0/sense", "agent/0/act", "agent/0/report", "agent/0/checkpoint", "agent/0/qtable",
         "agent/0/qtable/req", "agent/1/act", "agent/1/report", "host/h0/sense", "host/h0/act",
         "host/h0/report", "monitor/status", "mediator/advice", "cell/1/1/intent", "station/0/call",
-        "station/0/award")
+        "station/0/award", "world/board", "mediator/assign")
 
 
 def router(a) -> None:

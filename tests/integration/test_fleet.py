@@ -6,6 +6,7 @@ Every test has hard timeouts: on each subprocess call, and pytest-timeout's limi
 import csv
 import json
 import os
+import re
 import signal
 import subprocess
 import time
@@ -116,9 +117,11 @@ def test_bags_are_delivered_over_zenoh_processes_as_in_process_with_the_same_dig
     assert z["bags"] == i["bags"] and z["bags"]["delivered"] > 0 and z["rejected_messages"] == 0
     b = z["bags"]
     if allocation == "nearest":  # every award came from a cart's answer, none refused
-        assert b["answers"] > 0 and b["refused_answers"] == 0
-    else:
-        assert b["answers"] == 0
+        assert b["answers"] > 0 and b["refused_answers"] == 0 and b["assignments"] == 0
+    else:  # every award came from the mediator process's answer to a board, none refused
+        assert b["answers"] == 0 and b["assignments"] > 0 and b["refused_assignments"] == 0
+        log = (tmp_path / "z" / "logs" / "mediator.log").read_text()
+        assert re.search(r"assigned bags on [1-9]\d* boards", log), log
 
 
 @pytest.mark.parametrize("finer, states", [(["--levels", "3"], 81), (["--second-sensor"], 81),

@@ -27,6 +27,8 @@ GOOD = {
     "hsense": dict(t=3, ids=[4, 5], n=[1, 0], b=f64_bytes([1.5]), d=f64_bytes([12.0]), f=[0, 1],
                    g=[[10.0, 40.0], [350.5, 0.0]], p=[[1.0, 2.0, 0.5], [3.0, 4.0, 0.0]], job=[0, 2]),
     "hact": dict(t=3, ids=[4, 5], a=[0, 3], r=[5.0, -1.0], s=[2, 9], bid=[[5, 1, 17, 250.0]]),
+    "board": dict(t=7, bags=[[3, 50.0, 60.5]], carts=[[1, 10.0, 20.0], [4, 0.0, 0.0]]),
+    "assign": dict(t=7, to=[[3, 1]]),
     "hreport": dict(ids=[4, 5], steps=[10, 0], q=b"\x01" * 64, coverage=[3, 0], t=[99, 0], rss=61.0, final=False,
                     rej=0, lost=[5]),
 }
@@ -100,6 +102,13 @@ BAD = [
     ("events", _raw(v=1, k="events", t=1, dec=[], col=[], ent=[], left=[], mv=[], step=1.0,
                     rw=[None, float("-inf")], late=0, miss=0, rej=0, obs=0, alive=0), "bad field 'rw'"),
     ("command", _raw(v=1, k="command", cmd="add_obstacle", x="here"), "bad field 'x'"),
+    # the mediator's board and its answer: [id, x, y] finite, [bag, cart] of two ids
+    ("board", _raw(v=1, k="board", t=1, bags=[[3, 50.0]], carts=[]), "bad field 'bags'"),
+    ("board", _raw(v=1, k="board", t=1, bags=[], carts=[[1, float("nan"), 0.0]]), "bad field 'carts'"),
+    ("board", _raw(v=1, k="board", t=1, bags=[[-3, 1.0, 1.0]], carts=[]), "bad field 'bags'"),
+    ("assign", _raw(v=1, k="assign", t=1, to=[[3, 1, 2]]), "bad field 'to'"),
+    ("assign", _raw(v=1, k="assign", t=1, to=[[3]]), "bad field 'to'"),
+    ("assign", _raw(v=1, k="assign", t=1, to=[[3, -1]]), "bad field 'to'"),
 ]
 
 

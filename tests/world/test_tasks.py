@@ -4,7 +4,7 @@ that goes, and the figures."""
 
 import pytest
 
-from fleet.wire.bids import answers, nearest_call
+from fleet.wire.bids import answers, assign, nearest_call
 from fleet.wire.scenario import parse_scenario
 from fleet.world.tasks import IDLE, LOADED, TO_PICKUP, Dispatch
 
@@ -96,15 +96,49 @@ def test_a_station_awards_one_bag_a_tick_and_each_cart_answers_the_nearest_call(
     assert d.step(2, at).awarded == [(1, 2)]
 
 
-def test_the_mediator_gives_every_waiting_bag_to_the_nearest_idle_cart_at_once():
+def test_the_mediator_gives_every_waiting_bag_to_the_nearest_idle_cart_on_the_board_of_the_tick_before():
     d = Dispatch(scenario(rate=0.0), 10.0, 1, carts=[1, 2, 3], allocation="mediator")
     one_bag(d)
     one_bag(d, "b")
-    ev = d.step(1, {1: (150.0, 50.0), 2: (50.0, 150.0), 3: (300.0, 300.0)})  # 1 and 2 both 100 px away
+    at = {1: (150.0, 50.0), 2: (50.0, 150.0), 3: (300.0, 300.0)}  # 1 and 2 both 100 px away
+    assert d.step(0, at).awarded == []  # posted: the oldest bags (as many as idle carts), every idle cart
+    assert d.board == ([(0, 50.0, 50.0), (1, 50.0, 50.0)], [(1, 150.0, 50.0), (2, 50.0, 150.0), (3, 300.0, 300.0)])
+    assert d.board_tick == 1 and d.calls == []  # (no calls: nobody answers)
+    assert assign(*d.board) == [(0, 1), (1, 2)]  # oldest first, the lower id of equals
+    d.answer_here(1, [], [], [])  # the mediator in process: the same rule
+    ev = d.step(1, at)
     assert ev.awarded == [(0, 1), (1, 2)] and d.task == {1: TO_PICKUP, 2: TO_PICKUP, 3: IDLE}
-    assert d.calls == []  # (no calls: nobody answers)
+    assert d.figures(10, 10.0)["assignments"] == 2 and d.board == ([], [(3, 300.0, 300.0)])
     with pytest.raises(ValueError, match="allocation must be one of nearest, mediator"):
         Dispatch(scenario(rate=0.0), 10.0, 1, allocation="auction")
+
+
+def test_an_assignment_that_no_longer_fits_is_refused_and_counted():
+    d = Dispatch(scenario(rate=0.0), 10.0, 1, carts=[1, 2], allocation="mediator")
+    one_bag(d)
+    at = {1: (150.0, 50.0), 2: (50.0, 150.0)}
+    d.step(0, at)
+    assert not d.hear_assign(5, [(0, 1)])  # another tick's board
+    # bag 0 twice, a cart that is gone, a bag that is not there, a cart that is not idle after its bag
+    assert d.hear_assign(1, [(0, 1), (0, 2), (7, 1)])
+    d.drop_cart(2)
+    ev = d.step(1, {1: at[1]})
+    assert ev.awarded == [(0, 1)]
+    f = d.figures(10, 10.0)
+    assert f["assignments"] == 1 and f["refused_assignments"] == 1 + 2
+
+
+def test_the_mediators_board_survives_a_checkpoint():
+    d = Dispatch(scenario(rate=0.0), 10.0, 1, carts=[1, 2], allocation="mediator")
+    one_bag(d)
+    d.step(0, {1: (150.0, 50.0), 2: (50.0, 150.0)})
+    e = Dispatch(scenario(rate=0.0), 10.0, 1, carts=[1, 2], allocation="mediator")
+    e.restore(d.to_state())
+    assert (e.board, e.board_tick) == (d.board, d.board_tick) and e.board[0] == [(0, 50.0, 50.0)]
+    bad = d.to_state()
+    bad["board"][0] = [[9, 0.0, 0.0]]
+    with pytest.raises(ValueError, match="bags on the board"):
+        e.restore(bad)
 
 
 def test_a_cart_loads_at_its_pickup_and_delivers_at_the_dropoff():
