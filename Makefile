@@ -30,7 +30,7 @@ $(CORE): pyproject.toml | $(BIN)/python
 
 # the core and every extra the tests use
 $(STAMP): pyproject.toml | $(BIN)/python
-	$(PIP) -e '.[test,plots,rl,record,video,cluster,docs]'
+	$(PIP) -e '.[test,plots,rl,record,video,cluster,docs,fast]'
 	@for v in $(PORTABLE_NUMPY); do [ -d $(VENV)/numpy/$$v/numpy ] || $(BIN)/python -m pip install --quiet \
 	  --target $(VENV)/numpy/$$v numpy==$$v || echo "make: numpy $$v not installed: tests/portable will skip it"; done
 	@touch $(STAMP)
@@ -55,7 +55,7 @@ lint: $(STAMP)   ## ruff: style, and the import bans (zenoh only in process modu
 	$(BIN)/ruff check .
 
 bench: $(STAMP)  ## benchmarks that print figures (not tests), beside the peers they compare with
-	$(PIP) -e '.[test,plots,rl,record,video,peers]'
+	$(PIP) -e '.[test,plots,rl,record,video,fast,peers]'
 	$(BIN)/fleet bench $(ARGS)
 
 docs: $(STAMP)   ## the documentation site into site/ (strict: a broken link or reference fails it)

@@ -31,6 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from fleet.lab.bench_table import _machine, _plot, table  # noqa: F401 (table: what `fleet bench` prints)
+from fleet.lab.peers import bench_env, bench_magent2, bench_rware, env_versus, env_versus_magent2
 from fleet.run.inproc import run_inproc
 from fleet.run.options import check_output_file
 from fleet.wire.errors import ConfigError
@@ -175,81 +176,6 @@ def bench_world(agents: int, obstacles: int, ticks: int) -> float:
         row = acts[k]
         w.step({aid: row[i % agents] for i, aid in enumerate(s.ids)})
     return round((time.perf_counter() - t0) / ticks * 1e3, 3)
-
-
-def time_steps(env, actions_of, steps: int) -> dict:
-    """The one timing helper every environment of a comparison goes through, so that both sides
-    are timed alike: each step's actions are prepared before its clock starts
-    (``actions_of(env, k)``, a dict of the agents alive), and only ``env.step`` is timed. Returns
-    agent-steps per second (the agents acting at each step, summed) and the steps taken."""
-    clock, done, taken = 0.0, 0, 0
-    for k in range(steps):
-        if not env.agents:
-            break
-        acts = actions_of(env, k)            # outside the clock
-        t0 = time.perf_counter()
-        env.step(acts)
-        clock += time.perf_counter() - t0    # only the step
-        done += len(acts)
-        taken += 1
-    return {"agent_steps_per_s": round(done / clock) if clock > 0 else 0, "ticks": taken,
-            "step_seconds": round(clock, 6)}
-
-
-def bench_env(agents: int, steps: int) -> dict | None:
-    """fleet.env's ParallelEnv at the paper's density, random actions: agent-steps per second
-    of ``step`` alone (``time_steps``; None without the rl extra)."""
-    try:
-        from fleet.env import parallel_env  # lazy: an optional extra
-    except ImportError:
-        return None
-
-    scale = (agents / 25) ** 0.5
-    e = parallel_env(agents=agents, obstacles=10 * agents, size=f"{round(1184 * scale)}x{round(761 * scale)}",
-                     max_cycles=10**9)
-    e.reset(seed=1)
-    rows = np.random.default_rng(0).integers(0, 4, size=(steps, agents)).tolist()
-    names = e.possible_agents
-    r = time_steps(e, lambda env, k: dict(zip(names, rows[k])), steps)
-    return {"agents": agents, **r, "ticks_per_s": round(r["ticks"] / r["step_seconds"], 1)}
-
-
-#: MAgent2 battle_v4's map size for about this many agents (968 at 112; they grow with its area).
-MAGENT2_MAPS = {100: 36, 1000: 114, 10000: 360}
-
-
-def bench_magent2(map_size: int = 112, steps: int = 60) -> dict | None:
-    """MAgent2's battle_v4 (about 1,000 agents at map size 112) through the same PettingZoo API,
-    random actions drawn before each step's clock starts, as fleet.env's are (``time_steps``):
-    agent-steps per second of ``step`` alone (None where MAgent2 is not installed:
-    pip install 'fleet[peers]')."""
-    try:
-        from magent2.environments import battle_v4  # lazy: an optional extra
-    except ImportError:
-        return None
-
-    e = battle_v4.parallel_env(map_size=map_size)
-    e.reset(seed=1)
-    rng = np.random.default_rng(0)
-    n0 = len(e.agents)
-    r = time_steps(e, lambda env, k: {a: int(rng.integers(0, env.action_space(a).n)) for a in env.agents}, steps)
-    return {"env": "battle_v4", "map_size": map_size, "agents": n0, **r}
-
-
-def env_versus_magent2(agents: int, pairs: int, steps: int) -> dict | None:
-    """fleet.env against MAgent2 at about ``agents`` agents, timed alike (``time_steps``), in
-    ``pairs`` interleaved pairs: the ratio's median and range (None without MAgent2)."""
-    ratios, ours, theirs = [], [], []
-    for _ in range(pairs):
-        m = bench_magent2(MAGENT2_MAPS[agents], steps)
-        if m is None:
-            return None
-        e = bench_env(m["agents"], steps)  # (the same agent count as the peer's map gives)
-        ours.append(e["agent_steps_per_s"])
-        theirs.append(m["agent_steps_per_s"])
-        ratios.append(e["agent_steps_per_s"] / m["agent_steps_per_s"])
-    return {"agents": m["agents"], "fleet": ours, "magent2": theirs, "ratio": round(statistics.median(ratios), 3),
-            "range": [round(min(ratios), 3), round(max(ratios), 3)]}
 
 
 def bench_scale(quick: bool, inproc_25: float, say=print) -> dict:
@@ -452,6 +378,12 @@ def run_bench(quick: bool = False, plot: Path | None = None, say=print, baseline
                                       if (v := env_versus_magent2(n, 2 if quick else 3, 20 if quick else 60))]
         one = next((v for v in res["env_vs_magent2_fair"] if 500 < v["agents"] < 2000), None)
         res["env_vs_magent2"] = one and one["ratio"]
+        # the same with the compiled scan (the fast extra; none without it)
+        res["env_vs_magent2_compiled"] = [v for n in sizes if (v := env_versus_magent2(
+            n, 2 if quick else 3, 20 if quick else 60, compiled=True))]
+    say("fleet.env beside RWARE (the multi-robot warehouse), 10 and 100 robots (interleaved) ...")
+    res["env_vs_rware"] = [v for n in ((10,) if quick else (10, 100))
+                           if (v := env_versus(bench_rware, n, 2 if quick else 3, 50 if quick else 200))]
     res["scale"] = bench_scale(quick, res["inproc_lockstep"]["ticks_per_s"], say)
     if res.get("hosts_lockstep"):
         one = res["hosts_lockstep"][-1]

@@ -83,9 +83,13 @@ def table(res: dict) -> str:
     if res.get("magent2"):
         m = res["magent2"]
         rows.append((f"MAgent2 battle_v4, {m['agents']} agents (agent-steps/s)", m["agent_steps_per_s"]))
-        for v in res.get("env_vs_magent2_fair") or []:
-            rows.append((f"  fleet.env / MAgent2 at {v['agents']} agents, step alone, median of "
-                         f"{len(v['fleet'])} pairs", f"{v['ratio']} ({v['range'][0]}-{v['range'][1]})"))
+        for key, how in (("env_vs_magent2_fair", ""), ("env_vs_magent2_compiled", " (compiled scan)")):
+            for v in res.get(key) or []:
+                rows.append((f"  fleet.env{how} / MAgent2 at {v['agents']} agents, step alone, median of "
+                             f"{len(v['fleet'])} pairs", f"{v['ratio']} ({v['range'][0]}-{v['range'][1]})"))
+    for v in res.get("env_vs_rware") or []:
+        rows.append((f"fleet.env / RWARE at {v['agents']} robots, step alone, median of {len(v['fleet'])} pairs",
+                     f"{v['ratio']} ({v['range'][0]}-{v['range'][1]})"))
     rec = res.get("recording")
     if rec:
         zr, ir, rr, sz = (rec["zenoh_lockstep_ticks_per_s"], rec["inproc_lockstep_ticks_per_s"],

@@ -14,6 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from fleet.wire.arith import D2R, ArrayMath
+from fleet.world import kernel
 
 #: The portable trigonometry over numpy arrays (fleet.wire.arith).
 ARRAY_MATH = ArrayMath(np)
@@ -150,9 +151,21 @@ class Sensor:
         cells ``sensor_range + agent_size`` wide, cell by cell, in slot order within a cell.
         The agent itself is among them (the caller drops it).
         """
-        n, n_dec = len(self.ids), len(deciding)
+        around, order, start, count = self._agent_grid(deciding)
+        cells = around.ravel()
+        n_in = count[cells]
+        full = n_in.nonzero()[0]
+        row, idx = ragged_ranges(start[cells[full]], n_in[full])
+        return full[row] // around.shape[1], order[idx]
+
+    def _agent_grid(self, deciding: np.ndarray) -> tuple:
+        """The agents' grid for ``_agent_pairs``: (each deciding agent's cells to look in, a row
+        each, in order; the agents by cell, slot order within a cell; each cell's start in it
+        and its count). Few agents: one cell that holds all of them."""
+        n = len(self.ids)
         if n < AGENT_GRID_MIN:
-            return np.repeat(np.arange(n_dec), n), np.tile(np.arange(n), n_dec)
+            return (np.zeros((len(deciding), 1), np.int64), np.arange(n), np.zeros(1, np.int64),
+                    np.full(1, n, np.int64))
         cell = self.config.sensor_range + self.config.agent_size
         gx = int(self.width // cell) + 3
         gy = int(self.height // cell) + 3
@@ -167,11 +180,7 @@ class Sensor:
         count = np.bincount(cid, minlength=gx * gy)
         start = np.cumsum(count) - count
         # the 3x3 cells around each deciding agent's, (-1, -1), (-1, 0), ... (1, 1); most are empty
-        cells = (cid[deciding][:, None] + (_NEIGHBOURS[:, 0] * gy + _NEIGHBOURS[:, 1])).ravel()
-        n_in = count[cells]
-        full = n_in.nonzero()[0]
-        row, idx = ragged_ranges(start[cells[full]], n_in[full])
-        return full[row] // 9, order[idx]
+        return cid[deciding][:, None] + (_NEIGHBOURS[:, 0] * gy + _NEIGHBOURS[:, 1]), order, start, count
 
     def sense(self) -> Sensing:
         """Scan, vectorised, for every agent that decides this tick (not in a Wait).
@@ -346,10 +355,16 @@ class Sensor:
         cell, gx, gy, start, count, flat = self._index()
         if self.n_obstacles:
             c = self._cells_of(p, cell, gx, gy)
-            o_row, pos = ragged_ranges(start[c], count[c])
+            o_row, pos = ragged_ranges(start[c], count[c]) if not kernel.ENABLED else (None, None)
         else:
             o_row = pos = np.zeros(0, dtype=np.int64)
         fx, fy, fr = self._index_coords()
+        if kernel.ENABLED:  # the same scan as one compiled loop (world/kernel.py), to the bit
+            o_start, o_count = (start[c], count[c]) if self.n_obstacles else (np.zeros(n_dec, np.int64),) * 2
+            b_flat, d_flat, bounds, nearest, self._scan_obstacles = kernel.scan_pairs(
+                px, py, theta, o_start, o_count, fx, fy, fr, deciding, *self._agent_grid(deciding), self.pos, rng_,
+                cfg.distance == "surface", cfg.agent_size / 2)
+            return b_flat, d_flat, bounds, nearest
         # agents: pairs from their own grid (or all pairs in a small fleet), self excluded
         a_row, a_k = self._agent_pairs(deciding)
         keep = a_k != deciding[a_row]

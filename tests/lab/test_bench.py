@@ -80,7 +80,7 @@ def test_every_environment_of_a_comparison_is_timed_on_its_step_alone(monkeypatc
     # through it (MAgent2 where the peers extra is installed)
     import time as _time
 
-    from fleet.lab import bench
+    from fleet.lab import peers as bench
 
     class Slow:
         agents = ["a", "b"]
@@ -100,4 +100,8 @@ def test_every_environment_of_a_comparison_is_timed_on_its_step_alone(monkeypatc
     monkeypatch.setattr(bench, "time_steps", lambda env, f, n: seen.append(type(env).__module__) or real(env, f, n))
     assert bench.bench_env(25, 5)["agent_steps_per_s"] > 0
     m = bench.bench_magent2(36, 3)
-    assert len(seen) == (1 if m is None else 2)
+    w = bench.bench_rware(4, 3)
+    assert len(seen) == 1 + (m is not None) + (w is not None)
+    if w is not None:  # RWARE's own step, behind the same helper
+        assert w["agents"] == 4 and w["ticks"] == 3 and w["agent_steps_per_s"] > 0
+        assert seen[-1] == "types"  # (its bound step in a namespace: no adapter inside the clock)

@@ -1,0 +1,133 @@
+"""fleet.env beside its peers, every side timed alike (issue 33): one timing helper
+(``time_steps``) that times ``step`` alone, actions prepared before each step's clock starts,
+the same agent counts, interleaved pairs. The peers (MAgent2, RWARE) are the peers extra;
+fleet.env needs the rl extra, its compiled scan the fast extra. ``fleet bench`` prints these
+(lab/bench.py)."""
+
+from __future__ import annotations
+
+import statistics
+import time
+import types
+
+import numpy as np
+
+from fleet.world import kernel
+
+
+def time_steps(env, actions_of, steps: int) -> dict:
+    """The one timing helper every environment of a comparison goes through, so that both sides
+    are timed alike: each step's actions are prepared before its clock starts
+    (``actions_of(env, k)``, a dict of the agents alive), and only ``env.step`` is timed. Returns
+    agent-steps per second (the agents acting at each step, summed) and the steps taken."""
+    clock, done, taken = 0.0, 0, 0
+    for k in range(steps):
+        if not env.agents:
+            break
+        acts = actions_of(env, k)            # outside the clock
+        t0 = time.perf_counter()
+        env.step(acts)
+        clock += time.perf_counter() - t0    # only the step
+        done += len(acts)
+        taken += 1
+    return {"agent_steps_per_s": round(done / clock) if clock > 0 else 0, "ticks": taken,
+            "step_seconds": round(clock, 6)}
+
+
+def bench_env(agents: int, steps: int, compiled: bool = False) -> dict | None:
+    """fleet.env's ParallelEnv at the paper's density, random actions: agent-steps per second
+    of ``step`` alone (``time_steps``; None without the rl extra); ``compiled``: with the
+    compiled scan (world/kernel.py, the fast extra; None without it)."""
+    try:
+        from fleet.env import parallel_env  # lazy: an optional extra
+    except ImportError:
+        return None
+    if compiled and not kernel.AVAILABLE:
+        return None
+    was = kernel.ENABLED
+    kernel.use(compiled)
+    try:
+        return _bench_env(parallel_env, agents, steps)
+    finally:
+        kernel.use(was)
+
+
+def _bench_env(parallel_env, agents: int, steps: int) -> dict:
+
+    scale = (agents / 25) ** 0.5
+    e = parallel_env(agents=agents, obstacles=10 * agents, size=f"{round(1184 * scale)}x{round(761 * scale)}",
+                     max_cycles=10**9)
+    e.reset(seed=1)
+    rows = np.random.default_rng(0).integers(0, 4, size=(steps, agents)).tolist()
+    names = e.possible_agents
+    r = time_steps(e, lambda env, k: dict(zip(names, rows[k])), steps)
+    return {"agents": agents, **r, "ticks_per_s": round(r["ticks"] / r["step_seconds"], 1)}
+
+
+#: MAgent2 battle_v4's map size for about this many agents (968 at 112; they grow with its area).
+MAGENT2_MAPS = {100: 36, 1000: 114, 10000: 360}
+
+
+def bench_magent2(map_size: int = 112, steps: int = 60) -> dict | None:
+    """MAgent2's battle_v4 (about 1,000 agents at map size 112) through the same PettingZoo API,
+    random actions drawn before each step's clock starts, as fleet.env's are (``time_steps``):
+    agent-steps per second of ``step`` alone (None where MAgent2 is not installed:
+    pip install 'fleet[peers]')."""
+    try:
+        from magent2.environments import battle_v4  # lazy: an optional extra
+    except ImportError:
+        return None
+
+    e = battle_v4.parallel_env(map_size=map_size)
+    e.reset(seed=1)
+    rng = np.random.default_rng(0)
+    n0 = len(e.agents)
+    r = time_steps(e, lambda env, k: {a: int(rng.integers(0, env.action_space(a).n)) for a in env.agents}, steps)
+    return {"env": "battle_v4", "map_size": map_size, "agents": n0, **r}
+
+
+def bench_rware(agents: int = 10, steps: int = 200) -> dict | None:
+    """RWARE (the multi-robot warehouse, rware 2) with ``agents`` robots, its own ``Warehouse``
+    (no Gymnasium checker around it, as fleet.env is timed bare), random actions drawn before
+    each step's clock starts (``time_steps``): agent-steps per second of ``step`` alone (None
+    where RWARE is not installed: pip install 'fleet[peers]')."""
+    try:
+        from rware.warehouse import RewardType, Warehouse  # lazy: an optional extra
+    except ImportError:
+        return None
+    rows = max(1, agents // 8)  # (a floor big enough for the robots: 16 shelves a column pair per row)
+    e = Warehouse(shelf_columns=5, column_height=8, shelf_rows=rows, n_agents=agents, msg_bits=0, sensor_range=1,
+                  request_queue_size=max(2, agents), max_inactivity_steps=None, max_steps=None,
+                  reward_type=RewardType.INDIVIDUAL)
+    e.reset(seed=1)
+    acts = np.random.default_rng(0).integers(0, 5, size=(steps, agents)).tolist()
+    bare = types.SimpleNamespace(agents=range(agents), step=e.step)  # (its step itself, no adapter in the clock)
+    r = time_steps(bare, lambda env, k: tuple(acts[k]), steps)
+    return {"env": "rware", "agents": agents, "shelf_rows": rows, **r}
+
+
+def env_versus(peer, agents: int, pairs: int, steps: int, compiled: bool = False) -> dict | None:
+    """fleet.env (``compiled``: with the compiled scan) against a peer (``peer(agents, steps)``:
+    its ``time_steps`` figures and the agent count it ran) at about ``agents`` agents, timed
+    alike, in ``pairs`` interleaved pairs: the ratio's median and range (None without the peer)."""
+    ratios, ours, theirs = [], [], []
+    for _ in range(pairs):
+        m = peer(agents, steps)
+        if m is None:
+            return None
+        e = bench_env(m["agents"], steps, compiled)  # (the same agent count as the peer's gives)
+        if e is None:
+            return None
+        ours.append(e["agent_steps_per_s"])
+        theirs.append(m["agent_steps_per_s"])
+        ratios.append(e["agent_steps_per_s"] / m["agent_steps_per_s"])
+    return {"agents": m["agents"], "fleet": ours, "peer": theirs, "ratio": round(statistics.median(ratios), 3),
+            "range": [round(min(ratios), 3), round(max(ratios), 3)]}
+
+
+def env_versus_magent2(agents: int, pairs: int, steps: int, compiled: bool = False) -> dict | None:
+    """fleet.env against MAgent2 at about ``agents`` agents (``MAGENT2_MAPS``), timed alike."""
+    v = env_versus(lambda n, k: bench_magent2(MAGENT2_MAPS[n], k), agents, pairs, steps, compiled)
+    if v is not None:
+        v["magent2"] = v.pop("peer")
+    return v

@@ -1,0 +1,65 @@
+"""The compiled scan (world/kernel.py, the fast extra) gives the numpy scan's every bit: the
+same bearings, distances, bounds, nearest distances and obstacle counts, over random worlds
+that move, with both distance kinds, waiting agents, no obstacles and a crowded small fleet;
+and the pinned large digest holds with it off as with it on."""
+
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from fleet.wire.world_config import WorldConfig
+from fleet.world import kernel
+from fleet.world.sim import World
+
+pytestmark = pytest.mark.skipif(not kernel.AVAILABLE, reason="numba is not installed (pip install 'fleet[fast]')")
+
+
+def both(w: World, deciding) -> tuple:
+    """The pairs scan of ``deciding`` with the compiled loop and with numpy."""
+    out = []
+    for on in (True, False):
+        kernel.ENABLED = on
+        try:
+            out.append((*w._scan_pairs(deciding), w._scan_obstacles.copy()))
+        finally:
+            kernel.ENABLED = False
+    return out
+
+
+@pytest.mark.parametrize("agents, obstacles, size, distance", [
+    (300, 3000, (3000.0, 1900.0), "centre"),
+    (300, 3000, (3000.0, 1900.0), "surface"),
+    (120, 0, (1500.0, 1000.0), "surface"),      # no obstacles: only the agents' grid
+    (70, 200, (400.0, 300.0), "centre"),         # crowded: the agents close together
+    (30, 100, (300.0, 200.0), "surface"),        # a small fleet: every agent a candidate
+])
+def test_the_compiled_scan_is_the_numpy_scan_to_the_bit(agents, obstacles, size, distance):
+    w = World(WorldConfig(n_agents=agents, n_obstacles=obstacles, width=size[0], height=size[1], seed=5,
+                          distance=distance))
+    rng = np.random.default_rng(1)
+    for t in range(25):
+        deciding = np.arange(agents) if t % 3 else np.sort(rng.choice(agents, agents // 2, replace=False))
+        fast, slow = both(w, deciding)
+        for a, b in zip(fast, slow):
+            assert a.dtype == b.dtype and a.shape == b.shape and a.tobytes() == b.tobytes()
+        w.step({aid: int(k) for aid, k in zip(w.ids, rng.integers(0, 4, agents))})
+
+
+def test_the_pinned_large_digest_holds_with_the_compiled_scan(tmp_path, monkeypatch):
+    from fleet.run.inproc import run_inproc
+    from tests.run.test_digest_pinned import PINNED_LARGE, large_spec
+
+    monkeypatch.setattr(kernel, "ENABLED", True)
+    s = run_inproc(large_spec(tmp_path / "large"), progress=False)
+    assert (s["digest"], s["collisions"]) == PINNED_LARGE
+
+
+@pytest.mark.parametrize("value, on", [("on", True), ("off", False), ("", False)])
+def test_fleet_kernel_turns_the_loop_on_and_the_default_is_off(value, on):
+    env = {**os.environ, "FLEET_KERNEL": value}
+    code = "from fleet.world import kernel; print(kernel.ENABLED, kernel.use(False), kernel.use(True))"
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=60)
+    assert r.stdout.split() == [str(on), "False", "True"], r.stderr

@@ -1,0 +1,160 @@
+"""The large fleet's scan as one compiled loop (an optional extra: ``pip install 'fleet[fast]'``,
+numba), bit for bit the numpy scan of ``world/sensing.py`` (``Sensor._scan_pairs``).
+
+The numpy scan pays for some forty array calls a tick, each over every candidate pair; this
+loop visits each pair once. It does the same exactly rounded operations in the same order (the
+differences, the square root, the surface subtraction, the comparison with the range, and the
+portable arctangent of ``fleet.wire.arith.bearing_deg``, the scalar reference that the numpy
+form equals), and lists a scan's entries in the same order (its obstacles, ascending index, then
+its agents, in the agent grid's order). numba compiles without fast-math: no operation is fused
+(FMA) or reordered, so every result is the IEEE-754 one (a test compares the two scans over
+random worlds, bit for bit, and the pinned digests hold with it on and off).
+
+Off by default, since numba costs a process about 120 MiB and 2 s at its first large scan:
+``FLEET_KERNEL=on`` in the environment turns it on for every world of the process (and of the
+processes it starts), ``kernel.use(True)`` for the worlds of this one (fleet.env's, say).
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import os
+
+import numpy as np
+
+from fleet.wire.arith import _A3, _A5, _ATAN, _STEP, ATAN_STEPS, R2D
+
+
+def _available() -> bool:
+    """Whether numba is installed (it is imported, and the loop compiled, on the first large
+    scan with the loop on: a world that never turns it on never loads it)."""
+    return importlib.util.find_spec("numba") is not None
+
+
+#: The arctangent's table (``fleet.wire.arith``), as an array the compiled loop reads.
+_ATAN_TABLE = np.array(_ATAN)
+
+
+def _bearing(dx: float, dy: float, heading: float, atan) -> float:
+    """``fleet.wire.arith.bearing_deg``, operation for operation (``atan`` its table)."""
+    if dx == 0.0 and dy == 0.0:
+        return 0.0
+    ax, ay = abs(dx), abs(dy)
+    swap = ay > ax
+    if swap:
+        t = ax / ay
+    else:
+        t = ay / (ax if ax != 0.0 else 1.0)
+    k = int(np.floor(t * ATAN_STEPS + 0.5))
+    c = k * _STEP
+    u = (t - c) / (1.0 + t * c)
+    z = u * u
+    r = (atan[k] + (u + u * (z * (_A3 + z * _A5)))) * R2D
+    if swap:
+        r = 90.0 - r
+    if dx < 0.0:
+        r = 180.0 - r
+    if dy < 0.0:
+        r = -r
+    b = r - heading
+    if b < 0.0:
+        b += 360.0
+    if b < 0.0:
+        b += 360.0
+    return 0.0 if b >= 360.0 else b
+
+
+def _scan(px, py, theta, o_start, o_count, fx, fy, fr, slots, cells, order, c_start, c_count, q, rng, surface, half,
+          atan, out_b, out_d, counts, n_obst, nearest):
+    """Scan ``len(px)`` agents (slots ``slots``): row i's obstacle candidates are entries
+    ``o_start[i]`` to ``o_start[i] + o_count[i]`` of the grid's lists (their x, y, radius in
+    ``fx``, ``fy``, ``fr``), its agent candidates those of the agent grid's cells ``cells[i]``,
+    in order (``order[c_start[c]:c_start[c] + c_count[c]]``, positions ``q``), itself left out.
+    Writes each row's entries in range into ``out_b`` and ``out_d`` (its obstacles, then its
+    agents), ``counts``, ``n_obst`` and ``nearest``; returns the entries written."""
+    m = 0
+    for i in range(len(px)):
+        x0, y0, h, me = px[i], py[i], theta[i], slots[i]
+        first = m
+        best = np.inf
+        s = o_start[i]
+        for j in range(s, s + o_count[i]):
+            dx = fx[j] - x0
+            dy = fy[j] - y0
+            d = np.sqrt(dx * dx + dy * dy)
+            if surface:
+                d = d - fr[j]
+            if d < rng:
+                if surface and d < 0.0:
+                    d = 0.0
+                out_d[m] = d
+                out_b[m] = _bearing_c(dx, dy, h, atan)
+                if d < best:
+                    best = d
+                m += 1
+        n_obst[i] = m - first
+        for cc in cells[i]:
+            for j in range(c_start[cc], c_start[cc] + c_count[cc]):
+                k = order[j]
+                if k == me:
+                    continue
+                dx = q[k, 0] - x0
+                dy = q[k, 1] - y0
+                d = np.sqrt(dx * dx + dy * dy)
+                if surface:
+                    d = d - half
+                if d < rng:
+                    if surface and d < 0.0:
+                        d = 0.0
+                    out_d[m] = d
+                    out_b[m] = _bearing_c(dx, dy, h, atan)
+                    if d < best:
+                        best = d
+                    m += 1
+        counts[i] = m - first
+        nearest[i] = best
+    return m
+
+
+_bearing_c = None  # (the compiled _bearing, which the compiled _scan calls: set by _loop)
+
+#: Whether numba is installed; whether the compiled scan is on (FLEET_KERNEL=on, or ``use``).
+AVAILABLE = _available()
+ENABLED = AVAILABLE and os.environ.get("FLEET_KERNEL", "").lower() in ("on", "1", "yes", "numba")
+
+
+def use(on: bool = True) -> bool:
+    """Turn the compiled scan on or off for this process's worlds; whether it is on (it stays
+    off without numba)."""
+    global ENABLED
+    ENABLED = bool(on) and AVAILABLE
+    return ENABLED
+
+_compiled: dict = {}
+
+
+def _loop():
+    """The compiled loop (compiled on first use; numba caches it beside this file)."""
+    if not _compiled:
+        from numba import njit  # lazy: an optional extra, loaded by the first large scan
+
+        _compiled["bearing"] = njit(cache=True, fastmath=False)(_bearing)
+        globals()["_bearing_c"] = _compiled["bearing"]
+        _compiled["scan"] = njit(cache=True, fastmath=False)(_scan)
+    return _compiled["scan"]
+
+
+def scan_pairs(px, py, theta, o_start, o_count, fx, fy, fr, slots, cells, order, c_start, c_count, q, rng: float,
+               surface: bool, half: float) -> tuple:
+    """(flat bearings, flat distances, bounds, nearest, obstacles seen per row), as
+    ``Sensor._scan_pairs`` gives them (the compiled loop; ENABLED must be true)."""
+    n = len(px)
+    most = int(c_count[cells].sum())  # portable: integers (agents in the cells looked in)
+    total = int(o_count.sum()) + most  # portable: integers (the most entries there can be)
+    out_b, out_d = np.empty(total), np.empty(total)
+    counts, n_obst, nearest = np.empty(n, np.int64), np.empty(n, np.int64), np.empty(n)
+    m = _loop()(px, py, theta, o_start, o_count, fx, fy, fr, slots, cells, order, c_start, c_count, q, float(rng),
+                bool(surface), float(half), _ATAN_TABLE, out_b, out_d, counts, n_obst, nearest)
+    bounds = np.zeros(n + 1, dtype=np.int64)
+    counts.cumsum(out=bounds[1:])
+    return out_b[:m], out_d[:m], bounds, nearest, n_obst
