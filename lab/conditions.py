@@ -190,6 +190,9 @@ CARRIERS = {
     "angle-distance": ({}, {"approach": "angle-distance", "goal": True}),
     "cardinal": ({}, {"approach": "cardinal", "goal": True}),
     "cardinal negotiation": ({"odometry": True}, {"approach": "cardinal", "goal": True, "negotiate": True}),
+    # the congestion study's best coordination design (docs/results/congestion/report.md)
+    "angle-distance negotiation": ({"odometry": True}, {"approach": "angle-distance", "goal": True,
+                                                        "negotiate": True}),
 }
 #: The fleet sizes of the throughput curve, and the --quick ones.
 CART_COUNTS = (2, 4, 8, 16, 24, 32, 48, 64)

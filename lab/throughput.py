@@ -371,7 +371,8 @@ def write_report(out: Path, fig: dict, plots: list[str]) -> None:
              "(t over seeds; the knee's by a bootstrap of the seeds, 1,000 resamples).", "",
              "Designs: `reactive`, the controller with no learning (docs/baggage.md); `angle-distance`, `cardinal`, "
              "the goal-directed learners (`--goal`: states x 8 goal sectors, potential-based shaping); `cardinal "
-             "negotiation`, the same with agent-to-agent negotiation. Ghosts follow the routes at the carts' "
+             "negotiation` and `angle-distance negotiation`, the same with agent-to-agent negotiation (the "
+             "second is the congestion study's best coordination design: docs/results/congestion). Ghosts follow the routes at the carts' "
              "speed through one another: the free-flow limit. Congestion loss = 1 - throughput / the ghosts' "
              "throughput at the same size and seed. The knee: the smallest size past which the next adds less "
              f"than {KNEE_GAIN:.0%} throughput.", "", "## Findings", ""]
