@@ -249,8 +249,10 @@ def findings(fig: dict) -> list[str]:
             rows = d["by_carts"]
             top = max(rows, key=lambda n: rows[n]["per_hour"]["mean"] or 0.0)
             r = rows[top]
+            at_knee = rows.get(str(k["knee"])) if k["knee"] is not None else None
             out.append(f"{tag}, {design}: at most {_ci(r['per_hour'])} bags an hour (at {top} carts), congestion "
-                       f"loss there {_ci(r['loss'], 2)}; knee {_knee(k)}")
+                       f"loss there {_ci(r['loss'], 2)}; knee {_knee(k)}" + (
+                           f", congestion loss at the knee {_ci(at_knee['loss'], 2)}" if at_knee else ""))
         if by["designs"]:
             learners = [x for x in by["designs"] if x != "reactive"]
             rx = by["designs"].get("reactive")
@@ -265,7 +267,30 @@ def findings(fig: dict) -> list[str]:
                     "fewer than" if a["mean"] < b["mean"] and apart else "not apart from"
                 out.append(f"{tag}: at the reactive controller's knee ({n} carts) the {design} learners deliver "
                            f"{_ci(a)} bags an hour, {verdict} the reactive controller's {_ci(b)}")
+            out += _goal(tag, by, learners)
     return out
+
+
+def _goal(tag: str, by: dict, learners: list[str]) -> list[str]:
+    """Issue 32's goal, judged at the ghosts' knee: a learner design whose throughput is at
+    least 80% of the ghosts' (congestion loss at most 0.2) and above the reactive
+    controller's with the intervals apart; else how far the best learners are."""
+    n = by["ghost_knee"]["knee"]
+    rx = by["designs"].get("reactive")
+    if n is None or not learners or rx is None or str(n) not in rx["by_carts"]:
+        return []
+    best = max(learners, key=lambda x: by["designs"][x]["by_carts"].get(str(n), {}).get("per_hour", {}).get("mean")
+               or 0.0)
+    row = by["designs"][best]["by_carts"].get(str(n))
+    if row is None or row["loss"]["mean"] is None:
+        return []
+    a, b, loss = row["per_hour"], rx["by_carts"][str(n)]["per_hour"], row["loss"]
+    share = {"mean": 1.0 - loss["mean"], "lo": 1.0 - loss["hi"], "hi": 1.0 - loss["lo"]}
+    met = loss["mean"] <= 0.2 and a["lo"] > b["hi"]
+    return [f"{tag}: the goal (at the ghosts' knee, {n} carts: learners at 80% of the ghosts' throughput or more, "
+            f"and above the reactive controller's with the intervals apart) is {'met' if met else 'not met'}: the "
+            f"best learners ({best}) deliver {_ci(a)} bags an hour, {_ci(share, 3)} of the ghosts' "
+            f"(congestion loss {_ci(row['loss'], 2)}), the reactive controller {_ci(b)}"]
 
 
 def write_plots(out: Path, fig: dict, heat: dict | None = None) -> list[str]:

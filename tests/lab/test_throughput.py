@@ -118,3 +118,20 @@ def test_the_hall_s_heatmap_and_the_delivery_times_at_the_knee_are_drawn(tmp_pat
     assert made == ["heatmap_hall.png", "delivery_hall.png"]
     assert all((tmp_path / m).stat().st_size > 10_000 for m in made)
     assert tp.heatmap_runs(tmp_path, {"scenarios": {}}, 8.0, {}, 1) == {}  # no hall: no heatmap
+
+
+@pytest.mark.parametrize("learner, met", [(190.0, True), (155.0, False), (140.0, False)])
+def test_the_goal_is_judged_at_the_ghosts_knee_against_the_ghosts_and_the_reactive_controller(learner, met):
+    # ghosts: knee at 2 carts (4 add 1%); at 2, reactive 150 (loss 0.25); the learners 190
+    # (loss 0.05, above the reactive with intervals apart: met), 155 (above the reactive, but
+    # loss 0.225 > 0.2: not met), 140 (below the reactive: not met)
+    counts = [2, 4]
+    ghosts = {"hall": {2: {"per_hour": [200.0, 200.0], "limit": 250.0}, 4: {"per_hour": [202.0, 202.0], "limit": 500.0}}}
+    results = [result(d, n, s, v, 10) for s in (1, 2) for d, n, v in
+               (("reactive", 2, 150.0), ("reactive", 4, 150.0), ("cardinal", 2, learner), ("cardinal", 4, learner))]
+    fig = throughput_figures(results, ghosts, counts)
+    goal = [x for x in fig["findings"] if "the goal" in x]
+    assert len(goal) == 1 and ("is met" in goal[0]) == met and "(cardinal)" in goal[0]
+    loss = 1 - learner / 200.0
+    assert f"congestion loss {loss:.2f} [{loss:.2f}, {loss:.2f}]" in goal[0]
+    assert "congestion loss at the knee" in " ".join(fig["findings"])
