@@ -353,18 +353,18 @@ class Sensor:
         rng_ = cfg.sensor_range
         # obstacles: pairs from the grid (``pos``: into the grid's lists, ``_index_coords``)
         cell, gx, gy, start, count, flat = self._index()
-        if self.n_obstacles:
-            c = self._cells_of(p, cell, gx, gy)
-            o_row, pos = ragged_ranges(start[c], count[c]) if not kernel.ENABLED else (None, None)
-        else:
-            o_row = pos = np.zeros(0, dtype=np.int64)
         fx, fy, fr = self._index_coords()
+        if self.n_obstacles:  # each agent's list in the grid: its candidates
+            c = self._cells_of(p, cell, gx, gy)
+            o_start, o_count = start[c], count[c]
+        else:
+            o_start = o_count = np.zeros(n_dec, dtype=np.int64)
         if kernel.ENABLED:  # the same scan as one compiled loop (world/kernel.py), to the bit
-            o_start, o_count = (start[c], count[c]) if self.n_obstacles else (np.zeros(n_dec, np.int64),) * 2
             b_flat, d_flat, bounds, nearest, self._scan_obstacles = kernel.scan_pairs(
                 px, py, theta, o_start, o_count, fx, fy, fr, deciding, *self._agent_grid(deciding), self.pos, rng_,
                 cfg.distance == "surface", cfg.agent_size / 2)
             return b_flat, d_flat, bounds, nearest
+        o_row, pos = ragged_ranges(o_start, o_count)
         # agents: pairs from their own grid (or all pairs in a small fleet), self excluded
         a_row, a_k = self._agent_pairs(deciding)
         keep = a_k != deciding[a_row]
