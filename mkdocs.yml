@@ -21,6 +21,7 @@ nav:
   - Performance: performance.md
   - Results: results/report.md
   - Congestion study: results/congestion/report.md
+  - Throughput (baggage carts): results/throughput/report.md
   - API reference: api.md
 plugins:
   - search

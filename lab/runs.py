@@ -239,14 +239,29 @@ RUN_COLUMNS = ("collisions", "collision_events", "leaves", "distance", "collisio
                "agent_collisions", "ticks", "wall_seconds")
 
 
+#: A scenario's bag figures in runs.csv (the summary's ``bags``), where any run has them.
+BAG_COLUMNS = ("bags", "delivered", "per_hour", "delivery_p50_s", "delivery_p95_s", "waiting", "utilisation",
+               "reassigned")
+
+
+def _bag_row(s: dict) -> tuple:
+    b = s.get("bags") or {}
+    d = b.get("delivery_s") or {}
+    return (b.get("bags"), b.get("delivered"), b.get("per_hour"), d.get("p50"), d.get("p95"), b.get("waiting"),
+            b.get("utilisation"), b.get("reassigned"))
+
+
 def _write_runs(out: Path, results: list[dict]) -> None:
+    bags = any(r["summary"].get("bags") for r in results)
     with open(out / "runs.csv", "w", newline="") as f:
         w = csv.writer(f)
-        w.writerow(("experiment", "condition", "seed", *RUN_COLUMNS, "rss_world_mb", "rss_agent_max_mb", "digest"))
+        w.writerow(("experiment", "condition", "seed", *RUN_COLUMNS, *(f"bags_{c}" for c in BAG_COLUMNS if bags),
+                    "rss_world_mb", "rss_agent_max_mb", "digest"))
         for r in results:
             s = r["summary"]
             w.writerow((r["experiment"], r["condition"], r["seed"], *(s.get(c) for c in RUN_COLUMNS),
-                        s["rss_mb"]["world"], s["rss_mb"]["agent_max"], s.get("digest")))
+                        *(_bag_row(s) if bags else ()), s["rss_mb"]["world"], s["rss_mb"]["agent_max"],
+                        s.get("digest")))
 
 
 def _wall(row: dict) -> float:

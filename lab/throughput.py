@@ -402,6 +402,9 @@ def write_report(out: Path, fig: dict, plots: list[str]) -> None:
              "throughput at the same size and seed. The knee: the smallest size past which the next adds less "
              f"than {KNEE_GAIN:.0%} throughput.", "", "## Findings", ""]
     lines += [f"- {x}" for x in fig.get("findings", [])]
+    lines += ["", "What was measured to explain the learners' shortfall (in runs of their own, not this experiment's): "
+              "docs/baggage.md, \"Who drives\" (the shaping's offset against its progress term, the share of "
+              "decisions spent waiting, Wait off, the delivery reward)."]
     for tag, by in fig["scenarios"].items():
         lines += ["", f"## {tag}", ""]
         if f"throughput_{slug(tag)}.png" in plots:
