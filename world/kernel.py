@@ -71,7 +71,11 @@ def _scan(px, py, theta, o_start, o_count, fx, fy, fr, slots, cells, order, c_st
     ``fx``, ``fy``, ``fr``), its agent candidates those of the agent grid's cells ``cells[i]``,
     in order (``order[c_start[c]:c_start[c] + c_count[c]]``, positions ``q``), itself left out.
     Writes each row's entries in range into ``out_b`` and ``out_d`` (its obstacles, then its
-    agents), ``counts``, ``n_obst`` and ``nearest``; returns the entries written."""
+    agents), ``counts``, ``n_obst`` and ``nearest``; returns the entries written.
+
+    The obstacles' loop and the agents' are written out alike on purpose: with the pair's work
+    in a compiled helper, the scan of 968 agents took 1.35 ms instead of 0.78 (1.16-1.29 ms with
+    the helper inlined; quiet machine, 2 pairs each)."""
     m = 0
     for i in range(len(px)):
         x0, y0, h, me = px[i], py[i], theta[i], slots[i]

@@ -414,7 +414,12 @@ def test_the_monitor_s_aggregating_thread_can_yield_the_cpu(tmp_path, run_id, ex
 
 
 def shm_files() -> set[str]:
-    return {f.name for f in Path("/dev/shm").glob("*")} if Path("/dev/shm").is_dir() else set()
+    """/dev/shm's files, less Python multiprocessing's semaphores (``sem.mp-*``): a test on the
+    other worker with a process pool (an experiment's ``--jobs 2``) makes and removes them while
+    this one runs; a fleet run uses no multiprocessing lock."""
+    if not Path("/dev/shm").is_dir():
+        return set()
+    return {f.name for f in Path("/dev/shm").glob("*") if not f.name.startswith("sem.mp-")}
 
 
 @pytest.mark.parametrize("when,sig", [("starting", signal.SIGTERM), ("running", signal.SIGINT),

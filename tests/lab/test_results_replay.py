@@ -21,17 +21,14 @@ def test_one_committed_run_of_each_experiment_replays(tmp_path):
 
 
 def test_one_committed_throughput_run_of_each_scenario_and_a_trained_learner_replays(tmp_path):
-    # the throughput experiment's results: the quickest run of each scenario, and the quickest
-    # learner run (its warm-up run again first: the same seed, the same tables)
+    # the throughput experiment's results: the quickest run of each scenario that no learner
+    # drives, and the quickest learner run (its warm-up run again first: the same seed, the
+    # same tables), in one pool
     from fleet.lab.conditions import condition_of, learns
 
-    def kind(r):
-        return r["condition"].split(" ", 1)[0], learns(condition_of(r["experiment"], r["condition"]))
+    def group(r):
+        return "learner" if learns(condition_of(r["experiment"], r["condition"])) else r["condition"].split(" ", 1)[0]
 
-    rows = replay_rows(RESULTS / "throughput", per_experiment=1, jobs=2, work_dir=tmp_path / "throughput",
-                       group=lambda r: kind(r)[0])
-    assert sorted(r["condition"].split(" ", 1)[0] for r in rows) == ["hall", "open", "pier"]
-    learner = replay_rows(RESULTS / "throughput", per_experiment=1, jobs=1, work_dir=tmp_path / "learner",
-                          group=lambda r: kind(r)[1])
-    assert any(learns(condition_of(r["experiment"], r["condition"])) for r in learner)
-    assert [r for r in rows + learner if not r["match"]] == []
+    rows = replay_rows(RESULTS / "throughput", per_experiment=1, jobs=2, work_dir=tmp_path / "throughput", group=group)
+    assert sorted(map(group, rows)) == ["hall", "learner", "open", "pier"]
+    assert [r for r in rows if not r["match"]] == []
