@@ -476,6 +476,8 @@ def decode(kind: str, data: bytes) -> dict:
     if kind == "advice" and not (("to" in m) == ("deg" in m) and len(m.get("to", ())) == len(m.get("deg", ()))
                                  and all(d < 360 for d in m.get("deg", ()))):
         raise ProtocolError("advice: its steering ids and headings (degrees, 0-359) do not pair")
+    if kind == "board" and len(m["bags"]) > len(m["carts"]):  # (the world lists no more bags than idle carts)
+        raise ProtocolError("board: more bags than idle carts")
     if kind == "hact" and not (len(m["ids"]) == len(m["a"]) == len(m["r"])
                                and ("s" not in m or len(m["s"]) == len(m["ids"]))):
         raise ProtocolError("hact: ids, actions and rewards differ in length")

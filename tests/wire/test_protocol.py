@@ -106,6 +106,8 @@ BAD = [
     ("board", _raw(v=1, k="board", t=1, bags=[[3, 50.0]], carts=[]), "bad field 'bags'"),
     ("board", _raw(v=1, k="board", t=1, bags=[], carts=[[1, float("nan"), 0.0]]), "bad field 'carts'"),
     ("board", _raw(v=1, k="board", t=1, bags=[[-3, 1.0, 1.0]], carts=[]), "bad field 'bags'"),
+    ("board", _raw(v=1, k="board", t=1, bags=[[3, 1.0, 1.0], [4, 1.0, 1.0]], carts=[[1, 0.0, 0.0]]),
+     "more bags than idle carts"),
     ("assign", _raw(v=1, k="assign", t=1, to=[[3, 1, 2]]), "bad field 'to'"),
     ("assign", _raw(v=1, k="assign", t=1, to=[[3]]), "bad field 'to'"),
     ("assign", _raw(v=1, k="assign", t=1, to=[[3, -1]]), "bad field 'to'"),
