@@ -95,7 +95,7 @@ def bench_rware(agents: int = 10, steps: int = 200) -> dict | None:
         from rware.warehouse import RewardType, Warehouse  # lazy: an optional extra
     except ImportError:
         return None
-    rows = max(1, agents // 8)  # (a floor big enough for the robots: 16 shelves a column pair per row)
+    rows = max(1, agents // 8)  # (a shelf row per 8 robots: the floor grows with the fleet)
     e = Warehouse(shelf_columns=5, column_height=8, shelf_rows=rows, n_agents=agents, msg_bits=0, sensor_range=1,
                   request_queue_size=max(2, agents), max_inactivity_steps=None, max_steps=None,
                   reward_type=RewardType.INDIVIDUAL)
