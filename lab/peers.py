@@ -18,7 +18,8 @@ from fleet.world import kernel
 def time_steps(env, actions_of, steps: int) -> dict:
     """The one timing helper every environment of a comparison goes through, so that both sides
     are timed alike: each step's actions are prepared before its clock starts
-    (``actions_of(env, k)``, a dict of the agents alive), and only ``env.step`` is timed. Returns
+    (``actions_of(env, k)``: a dict of the agents alive, or a peer's own form, RWARE's tuple),
+    and only ``env.step`` is timed. Returns
     agent-steps per second (the agents acting at each step, summed) and the steps taken."""
     clock, done, taken = 0.0, 0, 0
     for k in range(steps):
@@ -45,26 +46,21 @@ def bench_env(agents: int, steps: int, compiled: bool = False) -> dict | None:
     if compiled and not kernel.AVAILABLE:
         return None
     was = kernel.ENABLED
-    kernel.use(compiled)
+    kernel.use(compiled)  # (numba compiles or loads the loop at reset: outside the clock)
     try:
-        return _bench_env(parallel_env, agents, steps)
+        scale = (agents / 25) ** 0.5
+        e = parallel_env(agents=agents, obstacles=10 * agents, size=f"{round(1184 * scale)}x{round(761 * scale)}",
+                         max_cycles=10**9)
+        e.reset(seed=1)
+        rows = np.random.default_rng(0).integers(0, 4, size=(steps, agents)).tolist()
+        names = e.possible_agents
+        r = time_steps(e, lambda env, k: dict(zip(names, rows[k])), steps)
     finally:
         kernel.use(was)
-
-
-def _bench_env(parallel_env, agents: int, steps: int) -> dict:
-
-    scale = (agents / 25) ** 0.5
-    e = parallel_env(agents=agents, obstacles=10 * agents, size=f"{round(1184 * scale)}x{round(761 * scale)}",
-                     max_cycles=10**9)
-    e.reset(seed=1)
-    rows = np.random.default_rng(0).integers(0, 4, size=(steps, agents)).tolist()
-    names = e.possible_agents
-    r = time_steps(e, lambda env, k: dict(zip(names, rows[k])), steps)
     return {"agents": agents, **r, "ticks_per_s": round(r["ticks"] / r["step_seconds"], 1)}
 
 
-#: MAgent2 battle_v4's map size for about this many agents (968 at 112; they grow with its area).
+#: MAgent2 battle_v4's map size for about this many agents (98 at 36, 968 at 114, 10,368 at 360).
 MAGENT2_MAPS = {100: 36, 1000: 114, 10000: 360}
 
 

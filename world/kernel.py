@@ -8,7 +8,8 @@ portable arctangent of ``fleet.wire.arith.bearing_deg``, the scalar reference th
 form equals), and lists a scan's entries in the same order (its obstacles, ascending index, then
 its agents, in the agent grid's order). numba compiles without fast-math: no operation is fused
 (FMA) or reordered, so every result is the IEEE-754 one (a test compares the two scans over
-random worlds, bit for bit, and the pinned digests hold with it on and off).
+random worlds, bit for bit, and the pinned large fleet's digest holds with it on; another holds
+``_bearing``, uncompiled, to ``bearing_deg`` where numba is not installed too).
 
 Off by default, since numba costs a process about 120 MiB and 2 s at its first large scan:
 ``FLEET_KERNEL=on`` in the environment turns it on for every world of the process (and of the
@@ -133,6 +134,7 @@ def use(on: bool = True) -> bool:
     global ENABLED
     ENABLED = bool(on) and AVAILABLE
     return ENABLED
+
 
 _compiled: dict = {}
 

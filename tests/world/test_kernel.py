@@ -14,7 +14,19 @@ from fleet.wire.world_config import WorldConfig
 from fleet.world import kernel
 from fleet.world.sim import World
 
-pytestmark = pytest.mark.skipif(not kernel.AVAILABLE, reason="numba is not installed (pip install 'fleet[fast]')")
+needs_numba = pytest.mark.skipif(not kernel.AVAILABLE, reason="numba is not installed (pip install 'fleet[fast]')")
+
+
+def test_the_loops_bearing_is_the_portable_bearing_operation_for_operation():
+    # (the loop's own copy of fleet.wire.arith.bearing_deg, run as plain Python: no numba needed)
+    from fleet.wire.arith import bearing_deg
+
+    rng = np.random.default_rng(7)
+    cases = [(0.0, 0.0, 10.0), (0.0, 5.0, 0.0), (-3.0, 0.0, 359.0), (1e-300, -1e-300, 180.0), (2.0, 2.0, 45.0)]
+    cases += [tuple(v) for v in np.column_stack([rng.normal(0, 50, 200_000), rng.normal(0, 50, 200_000),
+                                                 rng.integers(0, 360, 200_000) * 1.0]).tolist()]
+    for dx, dy, h in cases:
+        assert kernel._bearing(dx, dy, h, kernel._ATAN_TABLE) == bearing_deg(dx, dy, h), (dx, dy, h)
 
 
 def both(w: World, deciding) -> tuple:
@@ -29,6 +41,7 @@ def both(w: World, deciding) -> tuple:
     return out
 
 
+@needs_numba
 @pytest.mark.parametrize("agents, obstacles, size, distance", [
     (300, 3000, (3000.0, 1900.0), "centre"),
     (300, 3000, (3000.0, 1900.0), "surface"),
@@ -48,6 +61,7 @@ def test_the_compiled_scan_is_the_numpy_scan_to_the_bit(agents, obstacles, size,
         w.step({aid: int(k) for aid, k in zip(w.ids, rng.integers(0, 4, agents))})
 
 
+@needs_numba
 def test_the_pinned_large_digest_holds_with_the_compiled_scan(tmp_path, monkeypatch):
     from fleet.run.inproc import run_inproc
     from tests.run.test_digest_pinned import PINNED_LARGE, large_spec
@@ -57,6 +71,7 @@ def test_the_pinned_large_digest_holds_with_the_compiled_scan(tmp_path, monkeypa
     assert (s["digest"], s["collisions"]) == PINNED_LARGE
 
 
+@needs_numba
 @pytest.mark.parametrize("value, on", [("on", True), ("off", False), ("", False)])
 def test_fleet_kernel_turns_the_loop_on_and_the_default_is_off(value, on):
     env = {**os.environ, "FLEET_KERNEL": value}
