@@ -183,8 +183,8 @@ def congestion_conditions() -> list[Condition]:
 
 
 #: The throughput experiment (lab/throughput.py): who drives the carts. name -> (world changes,
-#: learner changes). Every design runs with Wait on (a cart waits at a station's queue) and
-#: from empty tables.
+#: learner changes). Every design runs with Wait on (a cart waits at a station's queue); the
+#: learners start from the tables of a warm-up run (lab/throughput.py, ``--warmup``).
 CARRIERS = {
     "reactive": ({}, {"learner": "reactive"}),
     "angle-distance": ({}, {"approach": "angle-distance", "goal": True}),

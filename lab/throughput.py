@@ -290,7 +290,7 @@ def _goal(tag: str, by: dict, learners: list[str]) -> list[str]:
     return [f"{tag}: the goal (at the ghosts' knee, {n} carts: learners at 80% of the ghosts' throughput or more, "
             f"and above the reactive controller's with the intervals apart) is {'met' if met else 'not met'}: the "
             f"best learners ({best}) deliver {_ci(a)} bags an hour, {_ci(share, 3)} of the ghosts' "
-            f"(congestion loss {_ci(row['loss'], 2)}), the reactive controller {_ci(b)}"]
+            f"(congestion loss {_ci(loss, 2)}), the reactive controller {_ci(b)}"]
 
 
 def write_plots(out: Path, fig: dict, heat: dict | None = None) -> list[str]:
