@@ -61,6 +61,7 @@ from fleet.wire.actions import N_ACTIONS
 from fleet.wire.errors import ConfigError
 from fleet.wire.learner_config import APPROACHES
 from fleet.wire.world_config import WorldConfig, parse_size
+from fleet.world import kernel
 from fleet.world.sim import World, heading_vectors
 
 #: `fleet run`'s option names for world settings, and the WorldConfig fields they set.
@@ -69,6 +70,11 @@ OPTION_FIELDS = {"agents": "n_agents", "obstacles": "n_obstacles", "wait": "wait
 OBSERVATIONS = ("state", "raw", "raw-2d")
 #: The episode's ground-truth counters (``env.totals``), the world's events as the monitor counts them.
 TOTALS = ("collisions", "collision_events", "leaves", "distance")
+#: An agent's ``infos`` entry, in this order.
+INFO_KEYS = ("frozen", "collided", "left", "moved", "collisions", "leaves", "distance", "totals")
+#: The state observations' numpy scalars (immutable), one per state: an observation dict of
+#: many agents is built from them without a new scalar per agent.
+_STATE_SCALARS = tuple(np.arange(500, dtype=np.int64))
 
 
 def world_config(settings: dict, base: WorldConfig | None = None) -> WorldConfig:
@@ -88,11 +94,18 @@ def world_config(settings: dict, base: WorldConfig | None = None) -> WorldConfig
 def episode_rewards(approach: str, counts: np.ndarray, fb: np.ndarray, fd: np.ndarray, sensor_range: float):
     """(states, rewards) of each scan: the approach's state index and its reward (Algorithm 2 on
     the nearest distance, Algorithm 3 on the objects in Front)."""
-    if approach == "cardinal":
+    if kernel.ENABLED:  # the same summaries in one compiled pass (world/kernel.py), to the bit
+        bounds = np.zeros(len(counts) + 1, np.int64)
+        counts.cumsum(out=bounds[1:])
+        angle, dist, _, c = kernel.summaries(fb, fd, bounds, sensor_range, approach == "cardinal")
+        if approach == "cardinal":
+            return cardinal_states(c), front_rewards(c[:, 0])
+    elif approach == "cardinal":
         c = partition_counts(counts, fb)
         front = c[:, 0]
         return cardinal_states(c), front_rewards(front)
-    angle, dist, _ = nearest_objects(counts, fb, fd, sensor_range)
+    else:
+        angle, dist, _ = nearest_objects(counts, fb, fd, sensor_range)
     return (angle_distance_states(angle, dist, 25, 20, sensor_range),
             distance_rewards(dist))
 
@@ -163,6 +176,7 @@ class FleetParallelEnv(RendersWorld, ParallelEnv):
                       "distance": np.zeros(n)}   # each agent's own, by slot
         self._tick = {"collided": np.zeros(n, bool), "left": np.zeros(n, bool), "moved": np.zeros(n)}
         self.agents = self.possible_agents[:]
+        self._all_false = dict.fromkeys(self.agents, False)
         self._sensing = self.world.sense_all()[1]
         obs, _, infos = self._observe()
         return obs, infos
@@ -172,8 +186,8 @@ class FleetParallelEnv(RendersWorld, ParallelEnv):
         self._advance(self._checked(actions))
         obs, rewards, infos = self._observe()
         done = self.cycles >= self.max_cycles
-        terms = dict.fromkeys(self.agents, False)
-        truncs = dict.fromkeys(self.agents, done)
+        terms = self._all_false.copy()  # (every agent is in ``agents`` until the end: a copy, not fromkeys)
+        truncs = dict.fromkeys(self.agents, True) if done else self._all_false.copy()
         if done:
             self.agents = []
         return obs, rewards, terms, truncs, infos
@@ -260,15 +274,32 @@ class FleetParallelEnv(RendersWorld, ParallelEnv):
         w = self.world
         obs_a, rewards = self._arrays()
         names = self.possible_agents
-        obs = dict(zip(names, obs_a))  # (numpy int64 scalars, or each agent's row)
+        if obs_a.ndim == 1:  # the states: numpy int64 scalars, one shared object per state
+            obs = dict(zip(names, map(_STATE_SCALARS.__getitem__, obs_a.tolist())))
+        else:
+            obs = dict(zip(names, obs_a))  # (each agent's row)
         rew = dict(zip(names, (rewards * self.reward_scale).tolist()))
-        totals = dict(self.totals)  # (one copy a tick, shared by every agent's info)
         tick, mine = self._tick, self._mine
-        cols = zip(names, (w.frozen > 0).tolist(), tick["collided"].tolist(), tick["left"].tolist(),
-                   tick["moved"].tolist(), mine["collisions"].tolist(), mine["leaves"].tolist(),
-                   mine["distance"].tolist())
-        infos = {n: {"frozen": f, "collided": c, "left": lf, "moved": mv, "collisions": nc, "leaves": nl,
-                     "distance": d, "totals": totals} for n, f, c, lf, mv, nc, nl, d in cols}
+        # Each agent's info is a copy of one template that holds this tick's totals (one copy of
+        # them a tick, shared by every agent's info), then its own seven values: for 968 agents
+        # 0.37 ms against 0.70 for a dict display of the eight (which grows its table as it
+        # fills; a copy of a full one does not: docs/performance.md).
+        template = dict.fromkeys(INFO_KEYS)
+        template["totals"] = dict(self.totals)
+        new, infos = template.copy, {}
+        for n, f, c, lf, mv, nc, nl, d in zip(names, (w.frozen > 0).tolist(), tick["collided"].tolist(),
+                                              tick["left"].tolist(), tick["moved"].tolist(),
+                                              mine["collisions"].tolist(), mine["leaves"].tolist(),
+                                              mine["distance"].tolist()):
+            i = new()
+            i["frozen"] = f
+            i["collided"] = c
+            i["left"] = lf
+            i["moved"] = mv
+            i["collisions"] = nc
+            i["leaves"] = nl
+            i["distance"] = d
+            infos[n] = i
         if self.scan_in_info:
             s = self._sensing
             for n, b, d in zip(names, s.bearings, s.distances):

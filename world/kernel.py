@@ -1,4 +1,4 @@
-"""The large fleet's scan as one compiled loop (an optional extra: ``pip install 'fleet[fast]'``,
+"""The large fleet's scan as one compiled loop, and the encoders' summaries of scans (an optional extra: ``pip install 'fleet[fast]'``,
 numba), bit for bit the numpy scan of ``world/sensing.py`` (``Sensor._scan_pairs``).
 
 The numpy scan pays for some forty array calls a tick, each over every candidate pair; this
@@ -121,6 +121,29 @@ def _scan(px, py, theta, o_start, o_count, fx, fy, fr, slots, cells, order, c_st
     return m
 
 
+def _summaries(fb, fd, bounds, rng, parts_too, angle, dist, seen, parts):
+    """Each scan's nearest object and its objects per cardinal partition, as
+    ``fleet.host.batch.nearest_objects`` and ``partition_counts`` give them: row i's entries are
+    ``fb[bounds[i]:bounds[i + 1]]`` (bearings) and ``fd`` (distances); the nearest is the first
+    of the smallest distance (distances are never NaN or -0.0), seen if it is within ``rng``
+    (else angle 0 and the range); with ``parts_too``, ``parts[i, q]`` counts the entries of
+    partition q, ``((b + 45) % 360) // 90 % 4`` as numpy rounds it (Python's float semantics,
+    numba's too; a test compares them). Selection, counting and those two operations only."""
+    for i in range(len(bounds) - 1):
+        best = np.inf
+        k = -1
+        for j in range(bounds[i], bounds[i + 1]):
+            if fd[j] < best:
+                best = fd[j]
+                k = j
+            if parts_too:
+                parts[i, int(((fb[j] + 45.0) % 360.0) // 90.0) % 4] += 1
+        if k >= 0 and best < rng:
+            angle[i], dist[i], seen[i] = fb[k], best, True
+        else:
+            angle[i], dist[i], seen[i] = 0.0, rng, False
+
+
 _bearing_c = None  # (the compiled _bearing, which the compiled _scan calls: set by _loop)
 
 #: Whether numba is installed; whether the compiled scan is on (FLEET_KERNEL=on, or ``use``).
@@ -147,7 +170,21 @@ def _loop():
         _compiled["bearing"] = njit(cache=True, fastmath=False)(_bearing)
         globals()["_bearing_c"] = _compiled["bearing"]
         _compiled["scan"] = njit(cache=True, fastmath=False)(_scan)
+        _compiled["summaries"] = njit(cache=True, fastmath=False)(_summaries)
     return _compiled["scan"]
+
+
+def summaries(fb: np.ndarray, fd: np.ndarray, bounds: np.ndarray, sensor_range: float, parts_too: bool) -> tuple:
+    """(angle, distance, seen) of each scan's nearest object and, with ``parts_too``, its
+    objects per cardinal partition (k, 4) (else None): ``nearest_objects`` and
+    ``partition_counts`` of fleet.host.batch in one compiled pass (ENABLED must be true)."""
+    _loop()
+    n = len(bounds) - 1
+    angle, dist, seen = np.empty(n), np.empty(n), np.empty(n, dtype=bool)
+    parts = np.zeros((n if parts_too else 0, 4), np.int64)
+    _compiled["summaries"](fb, fd, bounds, float(sensor_range), bool(parts_too), angle, dist, seen,
+                           parts if parts_too else np.zeros((1, 4), np.int64))
+    return angle, dist, seen, (parts if parts_too else None)
 
 
 def scan_pairs(px, py, theta, o_start, o_count, fx, fy, fr, slots, cells, order, c_start, c_count, q, rng: float,

@@ -194,3 +194,34 @@ def test_the_array_api_gives_the_dict_api_s_numbers(observation):
     for bad in ([0, 1], [0, 1, 4], [0, -1, 2], [0.0, 1.0, 2.0], [[0, 1, 2]]):
         with pytest.raises(ValueError, match="actions must be 3 integers in 0-3"):
             c.step_arrays(bad)
+
+
+@pytest.mark.parametrize("approach", APPROACHES)
+def test_the_compiled_path_gives_the_numpy_path_s_every_number(approach):
+    # the compiled scan and summaries (world/kernel.py, the fast extra) against numpy's, on a
+    # fleet large enough for the pairs scan, waiting carts among them: the same observations,
+    # rewards and infos, each info's keys in their order, the states numpy int64 scalars
+    from fleet.env.parallel import INFO_KEYS
+    from fleet.world import kernel
+
+    if not kernel.AVAILABLE:
+        pytest.skip("numba is not installed (pip install 'fleet[fast]')")
+    kw = dict(approach=approach, agents=100, obstacles=1000, size="2400x1550", max_cycles=40)
+    runs = []
+    for on in (True, False):
+        kernel.use(on)
+        try:
+            e = parallel_env(**kw)
+            out = [e.reset(seed=3)]
+            rng = np.random.default_rng(3)
+            while e.agents:
+                out.append(e.step(dict(zip(e.agents, rng.integers(0, 4, len(e.agents)).tolist()))))
+        finally:
+            kernel.use(False)
+        runs.append(out)
+    fast, slow = runs
+    assert len(fast) == len(slow) == 41 and fast == slow
+    obs, _, _, _, infos = slow[-1]
+    assert all(type(o) is np.int64 for o in obs.values())
+    assert all(tuple(i) == INFO_KEYS for i in infos.values())
+    assert sum(i["frozen"] for i in infos.values()) > 0 and len(set(obs.values())) > 5

@@ -1,7 +1,8 @@
 """The compiled scan (world/kernel.py, the fast extra) gives the numpy scan's every bit: the
 same bearings, distances, bounds, nearest distances and obstacle counts, over random worlds
 that move, with both distance kinds, waiting agents, no obstacles and a crowded small fleet;
-and the pinned large digest holds with it off as with it on."""
+and the pinned large digest holds with it off as with it on. Its summaries of scans (each
+one's nearest object and partition counts, fleet.env's encoders) are the numpy encoders'."""
 
 import os
 import subprocess
@@ -59,6 +60,35 @@ def test_the_compiled_scan_is_the_numpy_scan_to_the_bit(agents, obstacles, size,
         for a, b in zip(fast, slow):
             assert a.dtype == b.dtype and a.shape == b.shape and a.tobytes() == b.tobytes()
         w.step({aid: int(k) for aid, k in zip(w.ids, rng.integers(0, 4, agents))})
+
+
+@needs_numba
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_the_compiled_summaries_are_the_numpy_encoders_to_the_bit(seed):
+    from fleet.host.batch import nearest_objects, partition_counts
+
+    rng = np.random.default_rng(seed)
+    counts = rng.integers(0, 12, 4_000)
+    counts[:50] = 0  # (empty scans: nothing seen)
+    n = int(counts.sum())
+    fb = rng.uniform(0.0, 360.0, n)
+    # the partitions' edges, each side of them by an ulp, and bearings that round onto them
+    edges = np.array([0.0, 45.0, 135.0, 225.0, 315.0, 359.99999999999994, 44.99999999999999, 315.00000000000006,
+                      134.99999999999997, 225.00000000000003, 270.0, 90.0, 180.0, 5e-324])
+    fb[: len(edges) * 20] = np.tile(edges, 20)
+    fd = rng.uniform(0.0, 80.0, n)
+    fd[rng.random(n) < 0.2] = 25.0  # (ties: the first of the smallest is the nearest)
+    bounds = np.zeros(len(counts) + 1, np.int64)
+    counts.cumsum(out=bounds[1:])
+    kernel.use(True)
+    try:
+        angle, dist, seen, parts = kernel.summaries(fb, fd, bounds, 60.0, True)
+        assert kernel.summaries(fb, fd, bounds, 60.0, False)[3] is None
+    finally:
+        kernel.use(False)
+    for a, b in zip((angle, dist, seen, parts), (*nearest_objects(counts, fb, fd, 60.0), partition_counts(counts, fb))):
+        assert a.dtype == b.dtype and a.shape == b.shape and a.tobytes() == b.tobytes()
+    assert seen.sum() > 0 and (~seen).sum() >= 50
 
 
 @needs_numba
