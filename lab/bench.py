@@ -381,6 +381,13 @@ def run_bench(quick: bool = False, plot: Path | None = None, say=print, baseline
         # the same with the compiled scan (the fast extra; none without it)
         res["env_vs_magent2_compiled"] = [v for n in sizes if (v := env_versus_magent2(
             n, 2 if quick else 3, 20 if quick else 60, compiled=True))]
+        # the array APIs: fleet.env's step_arrays against MAgent2's engine, numpy and compiled
+        res["env_arrays_vs_magent2_engine"] = []
+        for n in sizes:
+            for c in (False, True):
+                v = env_versus_magent2(n, 2 if quick else 3, 20 if quick else 60, compiled=c, arrays=True)
+                if v:
+                    res["env_arrays_vs_magent2_engine"].append({**v, "compiled": c})
     say("fleet.env beside RWARE (the multi-robot warehouse), 10 and 100 robots (interleaved) ...")
     res["env_vs_rware"] = [v for n in ((10,) if quick else (10, 100))
                            if (v := env_versus(bench_rware, n, 2 if quick else 3, 50 if quick else 200))]

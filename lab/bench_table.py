@@ -87,6 +87,10 @@ def table(res: dict) -> str:
             for v in res.get(key) or []:
                 rows.append((f"  fleet.env{how} / MAgent2 at {v['agents']} agents, step alone, median of "
                              f"{len(v['fleet'])} pairs", f"{v['ratio']} ({v['range'][0]}-{v['range'][1]})"))
+        for v in res.get("env_arrays_vs_magent2_engine") or []:
+            how = " (compiled scan)" if v["compiled"] else ""
+            rows.append((f"  fleet.env step_arrays{how} / MAgent2's engine at {v['agents']} agents, median of "
+                         f"{len(v['fleet'])} pairs", f"{v['ratio']} ({v['range'][0]}-{v['range'][1]})"))
     for v in res.get("env_vs_rware") or []:
         rows.append((f"fleet.env / RWARE at {v['agents']} robots, step alone, median of {len(v['fleet'])} pairs",
                      f"{v['ratio']} ({v['range'][0]}-{v['range'][1]})"))

@@ -1,6 +1,8 @@
 """fleet.env beside its peers, every side timed alike (issue 33): one timing helper
 (``time_steps``) that times ``step`` alone, actions prepared before each step's clock starts,
-the same agent counts, interleaved pairs. The peers (MAgent2, RWARE) are the peers extra;
+the same agent counts, interleaved pairs: PettingZoo steps against PettingZoo steps, and
+fleet.env's array API (``step_arrays``) against MAgent2's engine under its wrapper. The peers
+(MAgent2, RWARE) are the peers extra;
 fleet.env needs the rl extra, its compiled scan the fast extra. ``fleet bench`` prints these
 (lab/bench.py)."""
 
@@ -35,10 +37,11 @@ def time_steps(env, actions_of, steps: int) -> dict:
             "step_seconds": round(clock, 6)}
 
 
-def bench_env(agents: int, steps: int, compiled: bool = False) -> dict | None:
+def bench_env(agents: int, steps: int, compiled: bool = False, arrays: bool = False) -> dict | None:
     """fleet.env's ParallelEnv at the paper's density, random actions: agent-steps per second
     of ``step`` alone (``time_steps``; None without the rl extra); ``compiled``: with the
-    compiled scan (world/kernel.py, the fast extra; None without it)."""
+    compiled scan (world/kernel.py, the fast extra; None without it); ``arrays``: its array API,
+    ``step_arrays`` (one action per agent in, arrays out: no dict per agent)."""
     try:
         from fleet.env import parallel_env  # lazy: an optional extra
     except ImportError:
@@ -52,9 +55,13 @@ def bench_env(agents: int, steps: int, compiled: bool = False) -> dict | None:
         e = parallel_env(agents=agents, obstacles=10 * agents, size=f"{round(1184 * scale)}x{round(761 * scale)}",
                          max_cycles=10**9)
         e.reset(seed=1)
-        rows = np.random.default_rng(0).integers(0, 4, size=(steps, agents)).tolist()
-        names = e.possible_agents
-        r = time_steps(e, lambda env, k: dict(zip(names, rows[k])), steps)
+        rows = np.random.default_rng(0).integers(0, 4, size=(steps, agents))
+        if arrays:  # (its bound step_arrays in a namespace: no adapter inside the clock)
+            bare = types.SimpleNamespace(agents=e.possible_agents, step=e.step_arrays)
+            r = time_steps(bare, lambda env, k: rows[k], steps)
+        else:
+            names, rows = e.possible_agents, rows.tolist()
+            r = time_steps(e, lambda env, k: dict(zip(names, rows[k])), steps)
     finally:
         kernel.use(was)
     return {"agents": agents, **r, "ticks_per_s": round(r["ticks"] / r["step_seconds"], 1)}
@@ -82,6 +89,42 @@ def bench_magent2(map_size: int = 112, steps: int = 60) -> dict | None:
     return {"env": "battle_v4", "map_size": map_size, "agents": n0, **r}
 
 
+def bench_magent2_arrays(map_size: int = 112, steps: int = 60) -> dict | None:
+    """MAgent2's engine itself (battle_v4's ``GridWorld``, under its PettingZoo wrapper), the peer
+    of fleet.env's ``step_arrays``: one step is what the wrapper asks of it, without the wrapper's
+    dicts: each team's actions set (one flat int32 array of every agent's, drawn before the clock
+    starts, cut by the teams' sizes as the wrapper cuts it), the step, each team's observations,
+    rewards and alive flags, the dead cleared. Agent-steps per second of that alone
+    (``time_steps``; None where MAgent2 is not installed)."""
+    try:
+        from magent2.environments import battle_v4  # lazy: an optional extra
+    except ImportError:
+        return None
+
+    e = battle_v4.parallel_env(map_size=map_size)
+    e.reset(seed=1)
+    g, teams = e.unwrapped.env, e.unwrapped.handles
+    n_actions = e.action_space(e.agents[0]).n
+    n0 = sum(g.get_num(h) for h in teams)
+
+    def step(acts):
+        at = 0
+        for h in teams:
+            n = g.get_num(h)
+            g.set_action(h, acts[at:at + n])
+            at += n
+        g.step()
+        out = [(g.get_observation(h), g.get_reward(h), g.get_alive(h)) for h in teams]
+        g.clear_dead()
+        return out
+
+    rng = np.random.default_rng(0)
+    bare = types.SimpleNamespace(agents=range(n0), step=step)
+    r = time_steps(bare, lambda env, k: rng.integers(0, n_actions, sum(g.get_num(h) for h in teams)).astype(np.int32),
+                   steps)
+    return {"env": "battle_v4 GridWorld", "map_size": map_size, "agents": n0, **r}
+
+
 def bench_rware(agents: int = 10, steps: int = 200) -> dict | None:
     """RWARE (the multi-robot warehouse, rware 2) with ``agents`` robots, its own ``Warehouse``
     (no Gymnasium checker around it, as fleet.env is timed bare), random actions drawn before
@@ -102,16 +145,17 @@ def bench_rware(agents: int = 10, steps: int = 200) -> dict | None:
     return {"env": "rware", "agents": agents, "shelf_rows": rows, **r}
 
 
-def env_versus(peer, agents: int, pairs: int, steps: int, compiled: bool = False) -> dict | None:
-    """fleet.env (``compiled``: with the compiled scan) against a peer (``peer(agents, steps)``:
-    its ``time_steps`` figures and the agent count it ran) at about ``agents`` agents, timed
-    alike, in ``pairs`` interleaved pairs: the ratio's median and range (None without the peer)."""
+def env_versus(peer, agents: int, pairs: int, steps: int, compiled: bool = False, arrays: bool = False) -> dict | None:
+    """fleet.env (``compiled``: with the compiled scan; ``arrays``: its array API) against a peer
+    (``peer(agents, steps)``: its ``time_steps`` figures and the agent count it ran) at about
+    ``agents`` agents, timed alike, in ``pairs`` interleaved pairs: the ratio's median and range
+    (None without the peer)."""
     ratios, ours, theirs = [], [], []
     for _ in range(pairs):
         m = peer(agents, steps)
         if m is None:
             return None
-        e = bench_env(m["agents"], steps, compiled)  # (the same agent count as the peer's gives)
+        e = bench_env(m["agents"], steps, compiled, arrays)  # (the same agent count as the peer's gives)
         if e is None:
             return None
         ours.append(e["agent_steps_per_s"])
@@ -121,9 +165,11 @@ def env_versus(peer, agents: int, pairs: int, steps: int, compiled: bool = False
             "range": [round(min(ratios), 3), round(max(ratios), 3)]}
 
 
-def env_versus_magent2(agents: int, pairs: int, steps: int, compiled: bool = False) -> dict | None:
-    """fleet.env against MAgent2 at about ``agents`` agents (``MAGENT2_MAPS``), timed alike."""
-    v = env_versus(lambda n, k: bench_magent2(MAGENT2_MAPS[n], k), agents, pairs, steps, compiled)
+def env_versus_magent2(agents: int, pairs: int, steps: int, compiled: bool = False, arrays: bool = False) -> dict | None:
+    """fleet.env against MAgent2 at about ``agents`` agents (``MAGENT2_MAPS``), timed alike: their
+    PettingZoo steps, or (``arrays``) fleet.env's ``step_arrays`` against MAgent2's engine."""
+    peer = bench_magent2_arrays if arrays else bench_magent2
+    v = env_versus(lambda n, k: peer(MAGENT2_MAPS[n], k), agents, pairs, steps, compiled, arrays)
     if v is not None:
         v["magent2"] = v.pop("peer")
     return v

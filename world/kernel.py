@@ -121,6 +121,50 @@ def _scan(px, py, theta, o_start, o_count, fx, fy, fr, slots, cells, order, c_st
     return m
 
 
+def _grids(px, py, pos, deciding, ocell, ogx, ogy, ostart, ocount, acell, agx, agy, o_start, o_count, cells, order,
+           c_start, c_count, cid):
+    """The scan's two grids as ``Sensor._scan_pairs`` builds them with numpy, into the arrays
+    given: each scanning agent's list in the obstacles' grid (``o_start``, ``o_count``: the list of
+    its cell, ``ocell`` wide, clamped to the grid; ``_cells_of``), and the agents' grid of
+    ``_agent_grid`` (cells ``acell`` wide, a ring of empty ones around the world: every agent's
+    cell, ``cid``; the agents by cell, slot order within one: ``order``, a stable counting sort,
+    which is what the stable argsort gives; each cell's ``c_start`` and ``c_count``; and each
+    scanning agent's 3 x 3 cells, in ``_NEIGHBOURS``' order, ``cells``). Floor division and
+    comparisons only (Python's float floor division, numba's, is numpy's)."""
+    for i in range(len(px)):
+        if ocount.shape[0] > 0:
+            cx = int(px[i] // ocell)
+            cy = int(py[i] // ocell)
+            cx = min(max(cx, 0), ogx - 1)
+            cy = min(max(cy, 0), ogy - 1)
+            c = cx * ogy + cy
+            o_start[i], o_count[i] = ostart[c], ocount[c]
+        else:
+            o_start[i], o_count[i] = 0, 0
+    c_count[:] = 0
+    for k in range(pos.shape[0]):
+        qx = int(pos[k, 0] // acell) + 1
+        qy = int(pos[k, 1] // acell) + 1
+        qx = min(max(qx, 1), agx - 2)
+        qy = min(max(qy, 1), agy - 2)
+        cid[k] = qx * agy + qy
+        c_count[cid[k]] += 1
+    at = 0
+    for c in range(len(c_count)):
+        c_start[c] = at
+        at += c_count[c]
+    fill = c_start.copy()
+    for k in range(pos.shape[0]):
+        order[fill[cid[k]]] = k
+        fill[cid[k]] += 1
+    for i in range(len(deciding)):
+        j = 0
+        for di in range(-1, 2):
+            for dj in range(-1, 2):
+                cells[i, j] = cid[deciding[i]] + (di * agy + dj)
+                j += 1
+
+
 def _summaries(fb, fd, bounds, rng, parts_too, angle, dist, seen, parts):
     """Each scan's nearest object and its objects per cardinal partition, as
     ``fleet.host.batch.nearest_objects`` and ``partition_counts`` give them: row i's entries are
@@ -171,6 +215,7 @@ def _loop():
         globals()["_bearing_c"] = _compiled["bearing"]
         _compiled["scan"] = njit(cache=True, fastmath=False)(_scan)
         _compiled["summaries"] = njit(cache=True, fastmath=False)(_summaries)
+        _compiled["grids"] = njit(cache=True, fastmath=False)(_grids)
     return _compiled["scan"]
 
 
@@ -185,6 +230,24 @@ def summaries(fb: np.ndarray, fd: np.ndarray, bounds: np.ndarray, sensor_range: 
     _compiled["summaries"](fb, fd, bounds, float(sensor_range), bool(parts_too), angle, dist, seen,
                            parts if parts_too else np.zeros((1, 4), np.int64))
     return angle, dist, seen, (parts if parts_too else None)
+
+
+def grids(px, py, pos, deciding, obstacle_grid: tuple, agent_grid: tuple) -> tuple:
+    """(o_start, o_count, cells, order, c_start, c_count): the scanning agents' lists in the
+    obstacles' grid (``obstacle_grid``: its cell width, columns, rows, each cell's list's start
+    and count; no obstacles: empty counts) and the agents' grid (``agent_grid``: cell width,
+    columns and rows, the ring included), as ``Sensor._cells_of`` and ``_agent_grid`` give them,
+    compiled (ENABLED must be true)."""
+    _loop()
+    n, n_all = len(px), len(pos)
+    ocell, ogx, ogy, ostart, ocount = obstacle_grid
+    acell, agx, agy = agent_grid
+    o_start, o_count = np.empty(n, np.int64), np.empty(n, np.int64)
+    cells, order = np.empty((n, 9), np.int64), np.empty(n_all, np.int64)
+    c_start, c_count, cid = np.empty(agx * agy, np.int64), np.empty(agx * agy, np.int64), np.empty(n_all, np.int64)
+    _compiled["grids"](px, py, pos, deciding, float(ocell), int(ogx), int(ogy), ostart, ocount, float(acell), int(agx),
+                       int(agy), o_start, o_count, cells, order, c_start, c_count, cid)
+    return o_start, o_count, cells, order, c_start, c_count
 
 
 def scan_pairs(px, py, theta, o_start, o_count, fx, fy, fr, slots, cells, order, c_start, c_count, q, rng: float,

@@ -166,9 +166,7 @@ class Sensor:
         if n < AGENT_GRID_MIN:
             return (np.zeros((len(deciding), 1), np.int64), np.arange(n), np.zeros(1, np.int64),
                     np.full(1, n, np.int64))
-        cell = self.config.sensor_range + self.config.agent_size
-        gx = int(self.width // cell) + 3
-        gy = int(self.height // cell) + 3
+        cell, gx, gy = self._agent_grid_shape()
         # a ring of empty cells around the world: an agent's 3x3 cells are always on the grid
         # (an agent is inside the world, so its cell is never on the ring; one outside is
         # clamped onto the world's edge cells)
@@ -181,6 +179,12 @@ class Sensor:
         start = np.cumsum(count) - count
         # the 3x3 cells around each deciding agent's, (-1, -1), (-1, 0), ... (1, 1); most are empty
         return cid[deciding][:, None] + (_NEIGHBOURS[:, 0] * gy + _NEIGHBOURS[:, 1]), order, start, count
+
+    def _agent_grid_shape(self) -> tuple[float, int, int]:
+        """The agents' grid: its cells' width (``sensor_range + agent_size``), columns and rows,
+        a ring of empty cells around the world included."""
+        cell = self.config.sensor_range + self.config.agent_size
+        return cell, int(self.width // cell) + 3, int(self.height // cell) + 3
 
     def sense(self) -> Sensing:
         """Scan, vectorised, for every agent that decides this tick (not in a Wait).
@@ -254,6 +258,15 @@ class Sensor:
         b_flat, d_flat, bounds, _ = self._scan(slots)
         return Sensing(self.tick, [self.ids[k] for k in slots.tolist()], b_flat, d_flat, bounds,
                        self.respawned[slots].tolist(), self._scan_obstacles)
+
+    def _obstacle_lists(self, p: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
+        """(start, count) in the obstacles' grid of the list of each position's cell: its
+        candidates (none without obstacles)."""
+        if not self.n_obstacles:
+            return np.zeros(n, dtype=np.int64), np.zeros(n, dtype=np.int64)
+        cell, gx, gy, start, count = self._index()[:5]
+        c = self._cells_of(p, cell, gx, gy)
+        return start[c], count[c]
 
     def _cells_of(self, p: np.ndarray, cell: float, gx: int, gy: int) -> np.ndarray:
         """The obstacle grid's cell of each position in ``p`` (clamped to the grid)."""
@@ -354,16 +367,19 @@ class Sensor:
         # obstacles: pairs from the grid (``pos``: into the grid's lists, ``_index_coords``)
         cell, gx, gy, start, count, flat = self._index()
         fx, fy, fr = self._index_coords()
-        if self.n_obstacles:  # each agent's list in the grid: its candidates
-            c = self._cells_of(p, cell, gx, gy)
-            o_start, o_count = start[c], count[c]
-        else:
-            o_start = o_count = np.zeros(n_dec, dtype=np.int64)
-        if kernel.ENABLED:  # the same scan as one compiled loop (world/kernel.py), to the bit
+        if kernel.ENABLED:  # the same scan as compiled loops (world/kernel.py), to the bit
+            if len(self.ids) >= AGENT_GRID_MIN:  # (both grids compiled too)
+                grids = kernel.grids(px, py, self.pos, deciding,
+                                     (cell, gx, gy, start, count if self.n_obstacles else count[:0]),
+                                     self._agent_grid_shape())
+            else:
+                o_start, o_count = self._obstacle_lists(p, n_dec)
+                grids = (o_start, o_count, *self._agent_grid(deciding))
             b_flat, d_flat, bounds, nearest, self._scan_obstacles = kernel.scan_pairs(
-                px, py, theta, o_start, o_count, fx, fy, fr, deciding, *self._agent_grid(deciding), self.pos, rng_,
+                px, py, theta, grids[0], grids[1], fx, fy, fr, deciding, *grids[2:], self.pos, rng_,
                 cfg.distance == "surface", cfg.agent_size / 2)
             return b_flat, d_flat, bounds, nearest
+        o_start, o_count = self._obstacle_lists(p, n_dec)
         o_row, pos = ragged_ranges(o_start, o_count)
         # agents: pairs from their own grid (or all pairs in a small fleet), self excluded
         a_row, a_k = self._agent_pairs(deciding)

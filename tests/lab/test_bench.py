@@ -41,6 +41,8 @@ def test_bench_quick_prints_every_figure(tmp_path):
     if res["magent2"] is not None:  # the peers extra (make bench) adds MAgent2
         assert res["magent2"]["agents"] > 500 and res["magent2"]["agent_steps_per_s"] > 0
         assert res["env_vs_magent2"] > 0
+        arrays = res["env_arrays_vs_magent2_engine"]  # step_arrays against MAgent2's engine
+        assert [v["agents"] for v in arrays if not v["compiled"]] == [98, 968] and all(v["ratio"] > 0 for v in arrays)
     # what recording costs (the record extra is part of `make test`)
     rec = res["recording"]
     assert rec["zenoh_lockstep_ticks_per_s"]["ratio"] > 0 and rec["inproc_lockstep_ticks_per_s"]["ratio"] > 0
@@ -99,9 +101,14 @@ def test_every_environment_of_a_comparison_is_timed_on_its_step_alone(monkeypatc
     real = bench.time_steps
     monkeypatch.setattr(bench, "time_steps", lambda env, f, n: seen.append(type(env).__module__) or real(env, f, n))
     assert bench.bench_env(25, 5)["agent_steps_per_s"] > 0
+    assert bench.bench_env(25, 5, arrays=True)["agent_steps_per_s"] > 0  # step_arrays, bound: "types"
     m = bench.bench_magent2(36, 3)
+    me = bench.bench_magent2_arrays(36, 3)  # MAgent2's engine, bound: "types"
     w = bench.bench_rware(4, 3)
-    assert len(seen) == 1 + (m is not None) + (w is not None)
+    assert len(seen) == 2 + (m is not None) + (me is not None) + (w is not None)
+    assert seen[1] == "types"
+    if me is not None:
+        assert me["agents"] == m["agents"] == 98 and me["ticks"] == 3 and me["agent_steps_per_s"] > 0
     if w is not None:  # RWARE's own step, behind the same helper
         assert w["agents"] == 4 and w["ticks"] == 3 and w["agent_steps_per_s"] > 0
         assert seen[-1] == "types"  # (its bound step in a namespace: no adapter inside the clock)
