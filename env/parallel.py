@@ -204,16 +204,16 @@ class FleetParallelEnv(RendersWorld, ParallelEnv):
         if a.shape != (n,) or a.dtype.kind not in "iu" or (n and (int(a.min()) < 0 or int(a.max()) >= N_ACTIONS)):
             raise ValueError(f"actions must be {n} integers in 0-3 (one per agent, in possible_agents' order), got "
                              f"an array of shape {a.shape} and dtype {a.dtype}")
-        self._advance(dict(zip(self._ids, a.tolist())))
+        self._advance(a)  # (one per slot: the world reads the deciders' own)
         obs, rewards = self._arrays()
         done = self.cycles >= self.max_cycles
         if done:
             self.agents = []
         return obs, rewards * self.reward_scale, np.zeros(n, bool), np.full(n, done), dict(self.totals)
 
-    def _advance(self, actions: dict) -> None:
-        """One world tick on ``actions`` ({agent id: action}): the episode's and each agent's
-        counts, and the next scans."""
+    def _advance(self, actions) -> None:
+        """One world tick on ``actions`` ({agent id: action}, or an array of one per slot):
+        the episode's and each agent's counts, and the next scans."""
         w = self.world
         ev = w.step(actions)
         t = self.totals
@@ -235,14 +235,19 @@ class FleetParallelEnv(RendersWorld, ParallelEnv):
         self.cycles += 1
         self._sensing = w.sense_all()[1]  # every cart's scan, the deciding ones' for the world
 
-    def _checked(self, actions: dict) -> dict:
-        """{agent id: action} of PettingZoo's {name: action}; ValueError for an agent that is not
-        one of possible_agents or an action that is not one of Discrete(4)'s."""
+    def _checked(self, actions: dict):
+        """{agent id: action} of PettingZoo's {name: action}, or an array of one action per slot
+        where the dict names every agent in possible_agents' order; ValueError for an agent that
+        is not one of possible_agents or an action that is not one of Discrete(4)'s."""
         if not isinstance(actions, dict):
             raise ValueError(f"actions must be a dict of agent name -> action, got {type(actions).__name__}")
+        vals = list(actions.values())
+        plain = vals and set(map(type, vals)) == {int} and 0 <= min(vals) and max(vals) < N_ACTIONS
+        if plain and list(actions) == self.possible_agents:  # (the commonest case: every agent, in order)
+            return np.array(vals, dtype=np.int64)
         id_of, out = self._id_of, {}
-        ks, vals = list(map(id_of.get, actions)), list(actions.values())
-        if vals and None not in ks and set(map(type, vals)) == {int} and 0 <= min(vals) and max(vals) < N_ACTIONS:
+        ks = list(map(id_of.get, actions))
+        if plain and None not in ks:
             return dict(zip(ks, vals))  # (the common case, checked in C: known names, plain ints in 0-3)
         for a, v in actions.items():
             k = id_of.get(a)

@@ -305,13 +305,18 @@ class World(Sensor, Spawner, StateIO, Snapshots):
         close = np.bincount(which[s.flat_d[at] < near], minlength=len(rows)) > 0
         return [self.ids[k] for k in ks[close].tolist()]
 
-    def step(self, actions: dict[int, int]) -> TickEvents:
+    def step(self, actions: dict[int, int] | np.ndarray) -> TickEvents:
         """Apply each deciding agent's action, translate, respawn leavers, advance the tick.
 
-        An agent that decided this tick but has no entry in ``actions`` keeps going (no
-        turn, one step forward). Unknown ids and actions of agents in a Wait are ignored.
+        ``actions``: {agent id: action}, or an integer array of one action per slot (every
+        agent's, in slot order: fleet.env's, which has no dict to look up). An agent that
+        decided this tick but has no entry in ``actions`` keeps going (no turn, one step
+        forward). Unknown ids and actions of agents in a Wait are ignored.
         """
         cfg = self.config
+        if isinstance(actions, np.ndarray) and (actions.shape != (len(self.ids),) or actions.dtype.kind not in "iu"):
+            raise ValueError(f"an array of actions must hold one integer per agent ({len(self.ids)}), got "
+                             f"shape {actions.shape} and dtype {actions.dtype}")  # (before anything changes)
         if self._sensed is None or self._sensed.tick != self.tick:
             self.sense()
         deciding = self._deciding
@@ -325,8 +330,11 @@ class World(Sensor, Spawner, StateIO, Snapshots):
         ev.entered = [self.ids[k] for k in deciding[hit & ~self.colliding[deciding]].tolist()]
         self.colliding[deciding] = hit
         # Actions: rotation, then translation unless Wait (which freezes for wait_ticks).
-        n = len(ev.decided)  # (map over the dict's own get: docs/performance.md)
-        act = np.fromiter(map(actions.get, ev.decided, itertools.repeat(_NO_ACTION, n)), np.int64, n)
+        n = len(ev.decided)
+        if isinstance(actions, np.ndarray):  # one per slot (checked above): the deciders' by their slots
+            act = actions[deciding].astype(np.int64)
+        else:  # (map over the dict's own get: docs/performance.md)
+            act = np.fromiter(map(actions.get, ev.decided, itertools.repeat(_NO_ACTION, n)), np.int64, n)
         known = act
         if len(act) and act.view(np.uint64).max() >= N_ACTIONS:  # (a negative one too, seen unsigned)
             none = act == _NO_ACTION

@@ -226,6 +226,23 @@ def test_missing_action_keeps_going():
     assert ev.missing == [0] and ev.moved == [0]
 
 
+def test_an_array_of_one_action_per_slot_steps_as_the_dict_of_them_does():
+    # fleet.env's form: every agent's action by slot (the waiting ones' ignored, as in a dict)
+    a, b = (World(WorldConfig(n_agents=80, n_obstacles=400, width=1500.0, height=1000.0, seed=3)) for _ in range(2))
+    rng = np.random.default_rng(3)
+    for _ in range(40):
+        acts = rng.integers(0, 4, 80)
+        ea, eb = a.step(dict(zip(a.ids, acts.tolist()))), b.step(acts)
+        assert (ea.decided, ea.moved, ea.collided, ea.left) == (eb.decided, eb.moved, eb.collided, eb.left)
+    assert a.pos.tobytes() == b.pos.tobytes() and a.turns.tobytes() == b.turns.tobytes()
+    assert (a.frozen > 0).any()  # (some were in a Wait, whose actions both ignored)
+    tick, pos = b.tick, b.pos.copy()
+    for bad in (np.zeros(79, np.int64), np.zeros(80), np.zeros((80, 1), np.int64)):
+        with pytest.raises(ValueError, match="one integer per agent"):
+            b.step(bad)
+    assert b.tick == tick and b.pos.tobytes() == pos.tobytes()  # refused before anything changed
+
+
 def test_collisions_and_collision_events():
     w = empty_world(1)
     place(w, 0, 300, 300, heading_deg=90)   # moving down, away along +y
