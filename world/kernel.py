@@ -1,5 +1,7 @@
-"""The large fleet's scan as one compiled loop, and the encoders' summaries of scans (an optional extra: ``pip install 'fleet[fast]'``,
-numba), bit for bit the numpy scan of ``world/sensing.py`` (``Sensor._scan_pairs``).
+"""The large fleet's scan as compiled loops (an optional extra: ``pip install 'fleet[fast]'``,
+numba), bit for bit the numpy scan of ``world/sensing.py`` (``Sensor._scan_pairs``): its two
+grids (``grids``) and the pairs (``scan_pairs``); and fleet.env's encoders' summaries of scans
+(``summaries``), bit for bit fleet.host.batch's.
 
 The numpy scan pays for some forty array calls a tick, each over every candidate pair; this
 loop visits each pair once. It does the same exactly rounded operations in the same order (the

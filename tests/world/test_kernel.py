@@ -63,6 +63,34 @@ def test_the_compiled_scan_is_the_numpy_scan_to_the_bit(agents, obstacles, size,
 
 
 @needs_numba
+def test_the_compiled_grids_are_numpy_s_on_the_cells_edges():
+    # positions about the cells' edges, among them those where x / cell rounds up onto the edge
+    # while x // cell (floor of the exact quotient, numpy's and Python's) stays below it (cells
+    # of 52.55 and 110.1 px: not exact in binary), on the world's border and one outside it
+    # (clamped): the same cells, lists and order as _cells_of and _agent_grid
+    w = World(WorldConfig(n_agents=200, n_obstacles=800, width=2000.0, height=1300.0, seed=2, sensor_range=100.1))
+    cell, gx, gy, start, count = w._index()[:5]
+    acell = w._agent_grid_shape()[0]
+    xs = [np.nextafter(x, x + d) for c in (cell, acell) for k in range(1, 19) for x in (round(k * c, 1), round(k * c, 2))
+          for d in (-1.0, 0.0, 1.0)]
+    assert sum(int(x / c) != int(x // c) for x in xs for c in (cell, acell)) >= 10  # (the edges that tell them apart)
+    rng = np.random.default_rng(2)
+    w.pos[:] = np.column_stack([rng.choice(np.clip(xs, 0.0, 1999.0), 200), rng.choice(np.clip(xs, 0.0, 1299.0), 200)])
+    w.pos[0] = (2000.0, -1e-9)
+    deciding = np.sort(rng.choice(200, 150, replace=False))
+    p = w.pos[deciding]
+    kernel.use(True)
+    try:
+        got = kernel.grids(p[:, 0], p[:, 1], w.pos, deciding, (cell, gx, gy, start, count), w._agent_grid_shape())
+    finally:
+        kernel.use(False)
+    c = w._cells_of(p, cell, gx, gy)
+    want = (start[c], count[c], *w._agent_grid(deciding))
+    for a, b in zip(got, want):
+        assert a.dtype == b.dtype and a.shape == b.shape and a.tobytes() == b.tobytes()
+
+
+@needs_numba
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_the_compiled_summaries_are_the_numpy_encoders_to_the_bit(seed):
     from fleet.host.batch import nearest_objects, partition_counts
