@@ -116,17 +116,22 @@ class TickFollower:
 def take_all(followers: list, t: int, epoch: int | None = None) -> list[bool]:
     """``f.take(t, epoch)`` for each of ``followers`` in order (None: a receiver that is not
     there, False): the same answers and the same states, the usual case (the next ticks of the
-    same epoch, within the jump) taken inline. A learner host's batch of scans takes 500 in
-    about two thirds of the time of 500 calls."""
+    same epoch, within the jump) taken inline, its clock read once for the followers that share
+    it (one message's: they take the tick at the same moment). A learner host's batch of scans
+    takes 500 in about two thirds of the time of 500 calls."""
     out = []
     append = out.append
+    clock, now = None, 0.0
     for f in followers:
         if f is None:
             append(False)
             continue
         last = f.last
         if last >= 0 and epoch == f.epoch and last < t <= last + f.jump:
-            f.last, f._pending, f._at, f._sure, f._gone = t, None, f._now(), True, False
+            if f._now is not clock:
+                clock = f._now
+                now = clock()
+            f.last, f._pending, f._at, f._sure, f._gone = t, None, now, True, False
             append(True)
         else:
             append(f.take(t, epoch))
