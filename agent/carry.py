@@ -23,7 +23,8 @@ from pathlib import Path
 
 from fleet.agent.learner import SarsaLearner
 from fleet.agent.qtable import QTable
-from fleet.wire.messages import TickFollower, f64_list, take_all
+from fleet.wire.messages import f64_list
+from fleet.wire.ticks import TickFollower, take_all
 
 
 class Slot:

@@ -30,7 +30,8 @@ from fleet.runtime import peak_rss_mb, quiet_gc
 from fleet.wire.errors import ConfigError, LearnerError, ProtocolError, QTableError
 from fleet.wire.keys import Keys, is_host_id
 from fleet.wire.learner_config import LearnerConfig, reads_goal
-from fleet.wire.messages import FLAG_RESPAWNED, Advice, decode, encode, ends_this_run
+from fleet.wire.messages import FLAG_RESPAWNED, Advice, decode, encode
+from fleet.wire.ticks import ends_this_run
 from fleet.wire.transport import direct, fetch_config, listened
 
 #: Seconds between reports of one learner to the monitor (coverage, RSS, Q digest).

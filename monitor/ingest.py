@@ -26,7 +26,8 @@ import time
 from fleet.monitor.metrics import Metrics
 from fleet.monitor.summary import build_summary, negotiation_figures, run_digest
 from fleet.wire.errors import ProtocolError
-from fleet.wire.messages import MAX_TICK_JUMP, MAX_TICK_RATE, decode, ends_this_run
+from fleet.wire.messages import decode
+from fleet.wire.ticks import MAX_TICK_JUMP, MAX_TICK_RATE, ends_this_run
 from fleet.wire.tokens import Carriers
 
 log = logging.getLogger("fleet.monitor")

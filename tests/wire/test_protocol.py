@@ -179,7 +179,7 @@ class Clock:
 
 
 def follower(jump=12):
-    from fleet.wire.messages import TickFollower
+    from fleet.wire.ticks import TickFollower
 
     clock = Clock()
     return TickFollower(jump, now=clock), clock
@@ -240,9 +240,9 @@ def test_a_stale_tick_without_an_epoch_is_no_new_world():
 @given(st.lists(st.tuples(st.integers(0, 3), st.integers(-2, 40), st.sampled_from([7, 8, None]),
                           st.booleans(), st.floats(0.0, 5.0)), max_size=60))
 def test_take_all_answers_as_each_follower_s_take(steps):
-    # a learner host takes a tick for all its learners at once (fleet.wire.messages.take_all): the
+    # a learner host takes a tick for all its learners at once (fleet.wire.ticks.take_all): the
     # answers and the states of one take each, whatever the ticks, epochs and worlds gone
-    from fleet.wire.messages import TickFollower, take_all
+    from fleet.wire.ticks import TickFollower, take_all
 
     clock = Clock()
     one = [TickFollower(12, now=clock) for _ in range(4)]
@@ -284,7 +284,7 @@ def test_flat_scans_survive_exactly():
 
 
 def test_ends_this_run():
-    from fleet.wire.messages import MAX_TICK_JUMP, ends_this_run
+    from fleet.wire.ticks import MAX_TICK_JUMP, ends_this_run
 
     assert ends_this_run(100, 99) and ends_this_run(99, 99) and ends_this_run(0, -1)
     assert not ends_this_run(1, 99)                              # the end of an earlier run
