@@ -92,7 +92,7 @@ class CartEnv(gymnasium.Env):
                 break
             acts = self._others()                     # the cart waits: the others go on
         info = {"ticks": ticks, "collisions": hit, "leaves": left, "moved": moved, "frozen": me["frozen"],
-                "cart": self.totals, "totals": me["totals"]}
+                "cart": self.totals, "totals": dict(self.par.totals)}
         return obs[self.name], total, False, bool(truncs[self.name]), info
 
     @property

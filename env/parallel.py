@@ -23,8 +23,9 @@ says so; it is still observed and rewarded.
   ``infos[agent]["scan"]`` (with ``scan_in_info=True``) carries the raw scan (bearings,
   distances) for learners that look ahead themselves, as the paper's SARSA does.
 - **Infos**: per agent, ``frozen`` (in a Wait), this tick's ``collided`` and ``left`` (bools)
-  and ``moved`` (px), the agent's own ``collisions``, ``leaves`` and ``distance`` so far, and
-  ``totals`` (the episode's, shared by all).
+  and ``moved`` (px), the agent's own ``collisions``, ``leaves`` and ``distance`` so far: plain
+  numbers only, so that CPython's cyclic collector does not track a thousand new dicts a tick
+  (the episode's totals are ``env.totals``).
 - **Arrays**: ``step_arrays(actions)`` takes one action per agent (``possible_agents``' order)
   and gives observations, rewards, terminations and truncations as arrays (and ``totals``):
   ``step``'s numbers without a dict per agent, for vectorised trainers.
@@ -71,7 +72,7 @@ OBSERVATIONS = ("state", "raw", "raw-2d")
 #: The episode's ground-truth counters (``env.totals``), the world's events as the monitor counts them.
 TOTALS = ("collisions", "collision_events", "leaves", "distance")
 #: An agent's ``infos`` entry, in this order.
-INFO_KEYS = ("frozen", "collided", "left", "moved", "collisions", "leaves", "distance", "totals")
+INFO_KEYS = ("frozen", "collided", "left", "moved", "collisions", "leaves", "distance")
 #: The state observations' numpy scalars (immutable), one per state: an observation dict of
 #: many agents is built from them without a new scalar per agent.
 _STATE_SCALARS = tuple(np.arange(500, dtype=np.int64))
@@ -285,12 +286,11 @@ class FleetParallelEnv(RendersWorld, ParallelEnv):
             obs = dict(zip(names, obs_a))  # (each agent's row)
         rew = dict(zip(names, (rewards * self.reward_scale).tolist()))
         tick, mine = self._tick, self._mine
-        # Each agent's info is a copy of one template that holds this tick's totals (one copy of
-        # them a tick, shared by every agent's info), then its own seven values: for 968 agents
-        # 0.37 ms against 0.70 for a dict display of the eight (which grows its table as it
-        # fills; a copy of a full one does not: docs/performance.md).
+        # Each agent's info is a copy of one template, then its own seven values: for 968 agents
+        # 0.37 ms against 0.70 for a dict display of them (which grows its table as it fills; a
+        # copy of a full one does not). Plain numbers only: a dict of them is not tracked by the
+        # cyclic collector, one holding a dict is (docs/performance.md).
         template = dict.fromkeys(INFO_KEYS)
-        template["totals"] = dict(self.totals)
         new, infos = template.copy, {}
         for n, f, c, lf, mv, nc, nl, d in zip(names, (w.frozen > 0).tolist(), tick["collided"].tolist(),
                                               tick["left"].tolist(), tick["moved"].tolist(),

@@ -6,7 +6,9 @@
 argv[1]: a --target directory holding another build of fleet (imported instead of the
 installed, editable one), or '' for the installed build; argv[2]: inproc25 (in-process
 lockstep ticks/s, 25 agents, 60 s), inproc1000 (1,000 agents at the paper's density, 4 s) or
-world10k (the world's sense + step in ms at 10,000 agents, 20 ticks). Prints one JSON line;
+world10k (the world's sense + step in ms at 10,000 agents, 20 ticks), env1000 or env10000
+(fleet.env's PettingZoo step at 968 or 10,368 agents, the bench's ``bench_env``; add
+``-compiled`` for the compiled scan, env1000-compiled). Prints one JSON line;
 run the two builds alternately (interleaved pairs) and compare the ratios."""
 import json
 import pathlib
@@ -37,6 +39,12 @@ if what in ("inproc25", "inproc1000"):
     cpu = r.get("cpu_seconds")  # (the run's own CPU time: less swayed by a busy neighbour than the wall clock)
     print(json.dumps({"build": fleet.__version__, "what": what, "ticks_per_s": r["ticks_per_second"],
                       "ticks_per_cpu_s": round(r["ticks"] / cpu, 1) if cpu else None, "digest": r["digest"][:12]}))
+elif what.startswith("env"):  # the bench's own fleet.env step (lab.peers.bench_env)
+    from fleet.lab.peers import bench_env
+
+    n, _, mode = what[3:].partition("-")
+    r = bench_env(int(n), 300 if int(n) < 5000 else 40, compiled=mode == "compiled")
+    print(json.dumps({"build": fleet.__version__, "what": what, "agent_steps_per_s": r["agent_steps_per_s"]}))
 else:  # the bench's own world step (the same function in both builds)
     try:
         from fleet.lab.bench import bench_world

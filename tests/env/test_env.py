@@ -76,6 +76,25 @@ def test_an_action_outside_the_action_space_or_an_unknown_agent_is_a_value_error
         c.step(bad)
 
 
+def test_infos_hold_plain_numbers_that_the_cyclic_collector_does_not_track():
+    # a thousand new info dicts a tick cost a step 5-17% in collections while each held the
+    # totals dict (docs/performance.md); the episode's totals are env.totals
+    import gc
+
+    from fleet.env.parallel import INFO_KEYS
+
+    e = parallel_env(**SMALL)
+    e.reset(seed=2)
+    for _ in range(20):
+        _, _, _, _, infos = e.step({a: 1 for a in e.agents})
+    assert all(tuple(i) == INFO_KEYS for i in infos.values())
+    assert all(type(v) in (bool, int, float) for i in infos.values() for v in i.values())
+    assert not any(gc.is_tracked(i) for i in infos.values())
+    with_scan = parallel_env(scan_in_info=True, **SMALL)            # (the scans' lists: tracked, opt-in)
+    _, infos = with_scan.reset(seed=2)
+    assert all(gc.is_tracked(i) and "scan" in i for i in infos.values())
+
+
 def test_rewards_are_scaled_to_about_one_and_infos_count_each_cart():
     paper = parallel_env(reward_scale=1.0, **SMALL)
     scaled = parallel_env(**SMALL)                                  # 1 / sensor range for angle-distance
@@ -90,7 +109,7 @@ def test_rewards_are_scaled_to_about_one_and_infos_count_each_cart():
         assert all(-0.1 - 1e-9 <= v <= 1.0 + 1e-9 for v in r2.values())
         seen.append(inf2)
     last = seen[-1]
-    assert sum(i["collisions"] for i in last.values()) == scaled.totals["collisions"] == last["agent_0"]["totals"]["collisions"]
+    assert sum(i["collisions"] for i in last.values()) == scaled.totals["collisions"]
     assert sum(i["leaves"] for i in last.values()) == scaled.totals["leaves"]
     assert abs(sum(i["distance"] for i in last.values()) - scaled.totals["distance"]) < 1e-6
     assert sum(sum(i[a]["collided"] for a in i) for i in seen) == scaled.totals["collisions"]
