@@ -76,6 +76,8 @@ INFO_KEYS = ("frozen", "collided", "left", "moved", "collisions", "leaves", "dis
 #: The state observations' numpy scalars (immutable), one per state: an observation dict of
 #: many agents is built from them without a new scalar per agent.
 _STATE_SCALARS = tuple(np.arange(500, dtype=np.int64))
+#: The same scalars as an object array: indexing it with the states gives them in one call.
+_STATE_OBJECTS = np.array(_STATE_SCALARS, dtype=object)
 
 
 def world_config(settings: dict, base: WorldConfig | None = None) -> WorldConfig:
@@ -169,6 +171,8 @@ class FleetParallelEnv(RendersWorld, ParallelEnv):
         self.world = World(cfg)
         self._id_of = {name: k for k, name in enumerate(self.possible_agents)}
         self._ids = list(range(len(self.possible_agents)))  # (the world's agent ids, in possible_agents' order)
+        if self.world.ids != self._ids or any(self.world._slot[a] != a for a in self._ids):
+            raise RuntimeError("an env's world must hold agents 0..n-1 in slots 0..n-1")  # (its events index slots)
         self.cycles = 0
         self.totals = dict.fromkeys(TOTALS, 0)
         self.totals["distance"] = 0.0
@@ -222,14 +226,15 @@ class FleetParallelEnv(RendersWorld, ParallelEnv):
         t["collision_events"] += len(ev.entered)
         t["leaves"] += len(ev.left)
         t["distance"] += ev.distance
-        slot, tick, mine = w._slot, self._tick, self._mine
+        tick, mine = self._tick, self._mine
         for k in ("collided", "left", "moved"):
             tick[k][:] = 0
+        # (the events' ids index the slots: an env's world never adds or drops one, checked at reset)
         for name, ids in (("collided", ev.collided), ("left", ev.left)):
             if ids:
-                tick[name][[slot[a] for a in ids]] = True
+                tick[name][ids] = True
         if ev.moved:
-            tick["moved"][[slot[a] for a in ev.moved]] = ev.step
+            tick["moved"][ev.moved] = ev.step
         mine["collisions"] += tick["collided"]
         mine["leaves"] += tick["left"]
         mine["distance"] += tick["moved"]
@@ -281,30 +286,20 @@ class FleetParallelEnv(RendersWorld, ParallelEnv):
         obs_a, rewards = self._arrays()
         names = self.possible_agents
         if obs_a.ndim == 1:  # the states: numpy int64 scalars, one shared object per state
-            obs = dict(zip(names, map(_STATE_SCALARS.__getitem__, obs_a.tolist())))
+            obs = dict(zip(names, _STATE_OBJECTS[obs_a].tolist()))
         else:
             obs = dict(zip(names, obs_a))  # (each agent's row)
         rew = dict(zip(names, (rewards * self.reward_scale).tolist()))
         tick, mine = self._tick, self._mine
-        # Each agent's info is a copy of one template, then its own seven values: for 968 agents
-        # 0.37 ms against 0.70 for a dict display of them (which grows its table as it fills; a
-        # copy of a full one does not). Plain numbers only: a dict of them is not tracked by the
-        # cyclic collector, one holding a dict is (docs/performance.md).
-        template = dict.fromkeys(INFO_KEYS)
-        new, infos = template.copy, {}
-        for n, f, c, lf, mv, nc, nl, d in zip(names, (w.frozen > 0).tolist(), tick["collided"].tolist(),
-                                              tick["left"].tolist(), tick["moved"].tolist(),
-                                              mine["collisions"].tolist(), mine["leaves"].tolist(),
-                                              mine["distance"].tolist()):
-            i = new()
-            i["frozen"] = f
-            i["collided"] = c
-            i["left"] = lf
-            i["moved"] = mv
-            i["collisions"] = nc
-            i["leaves"] = nl
-            i["distance"] = d
-            infos[n] = i
+        # A dict display an agent (for 968 agents 0.32 ms against 0.37 for a copy of a template and
+        # seven stores). Plain numbers only: a dict of them is not tracked by the cyclic collector,
+        # one holding a dict is (docs/performance.md). Keys in INFO_KEYS' order.
+        infos = {n: {"frozen": f, "collided": c, "left": lf, "moved": mv, "collisions": nc, "leaves": nl,
+                     "distance": d}
+                 for n, f, c, lf, mv, nc, nl, d in zip(names, (w.frozen > 0).tolist(), tick["collided"].tolist(),
+                                                       tick["left"].tolist(), tick["moved"].tolist(),
+                                                       mine["collisions"].tolist(), mine["leaves"].tolist(),
+                                                       mine["distance"].tolist())}
         if self.scan_in_info:
             s = self._sensing
             for n, b, d in zip(names, s.bearings, s.distances):
