@@ -248,9 +248,15 @@ class FleetParallelEnv(RendersWorld, ParallelEnv):
         if not isinstance(actions, dict):
             raise ValueError(f"actions must be a dict of agent name -> action, got {type(actions).__name__}")
         vals = list(actions.values())
-        plain = vals and set(map(type, vals)) == {int} and 0 <= min(vals) and max(vals) < N_ACTIONS
+        n, plain = len(vals), False
+        if n and list(map(type, vals)).count(int) == n:  # plain ints only (bool is not one)
+            try:
+                a = np.fromiter(vals, np.int64, n)
+            except OverflowError:  # (beyond int64: the loop below says which)
+                a = None
+            plain = a is not None and 0 <= int(a.min()) and int(a.max()) < N_ACTIONS
         if plain and list(actions) == self.possible_agents:  # (the commonest case: every agent, in order)
-            return np.array(vals, dtype=np.int64)
+            return a
         id_of, out = self._id_of, {}
         ks = list(map(id_of.get, actions))
         if plain and None not in ks:

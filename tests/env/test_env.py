@@ -61,12 +61,14 @@ def test_raw_observations_are_the_nearest_objects_in_their_space(form):
     parallel_api_test(e, num_cycles=50)
 
 
-@pytest.mark.parametrize("bad", [7, -1, "1", 3.7, True, None])
+@pytest.mark.parametrize("bad", [7, -1, "1", 3.7, True, None, 2**70])
 def test_an_action_outside_the_action_space_or_an_unknown_agent_is_a_value_error(bad):
     e = parallel_env(**SMALL)
     e.reset(seed=1)
     with pytest.raises(ValueError, match="integer in 0-3"):
         e.step({"agent_0": bad})
+    with pytest.raises(ValueError, match="integer in 0-3"):       # (every agent, in order: the array path)
+        e.step({a: bad if k == 3 else 0 for k, a in enumerate(e.possible_agents)})
     with pytest.raises(ValueError, match="unknown agent"):
         e.step({"agent_99": 0})
     e.step({"agent_0": np.int64(2), "agent_1": np.array(1)})      # numpy's integers are actions
