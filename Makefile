@@ -56,6 +56,8 @@ lint: $(STAMP)   ## ruff: style, and the import bans (zenoh only in process modu
 
 bench: $(STAMP)  ## benchmarks that print figures (not tests), beside the peers they compare with
 	$(PIP) -e '.[test,plots,rl,record,video,fast,peers]'
+	@$(BIN)/python -c "import torch" 2>/dev/null && $(PIP) -e '.[vmas]' \
+	  || echo "make: VMAS left out of the bench (it needs PyTorch: install its CPU build, then make bench)"
 	$(BIN)/fleet bench $(ARGS)
 
 docs: $(STAMP)   ## the documentation site into site/ (strict: a broken link or reference fails it)

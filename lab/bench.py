@@ -31,7 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from fleet.lab.bench_table import _machine, _plot, table  # noqa: F401 (table: what `fleet bench` prints)
-from fleet.lab.peers import bench_env, bench_magent2, bench_rware, env_versus, env_versus_magent2
+from fleet.lab.peers import bench_env, bench_magent2, bench_rware, bench_vmas, env_versus, env_versus_magent2
 from fleet.run.inproc import run_inproc
 from fleet.run.options import check_output_file
 from fleet.wire.errors import ConfigError
@@ -391,6 +391,9 @@ def run_bench(quick: bool = False, plot: Path | None = None, say=print, baseline
     say("fleet.env beside RWARE (the multi-robot warehouse), 10 and 100 robots (interleaved) ...")
     res["env_vs_rware"] = [v for n in ((10,) if quick else (10, 100))
                            if (v := env_versus(bench_rware, n, 2 if quick else 3, 50 if quick else 200))]
+    say("fleet.env beside VMAS (navigation, teams of 4 in a batch, CPU), 100, 1,000 and 10,000 agents (interleaved) ...")
+    res["env_vs_vmas"] = [v for n in ((100, 1000) if quick else (100, 1000, 10000))
+                          if (v := env_versus(bench_vmas, n, 2 if quick else 3, 10 if quick else (30 if n < 5000 else 10)))]
     res["scale"] = bench_scale(quick, res["inproc_lockstep"]["ticks_per_s"], say)
     if res.get("hosts_lockstep"):
         one = res["hosts_lockstep"][-1]

@@ -94,6 +94,9 @@ def table(res: dict) -> str:
     for v in res.get("env_vs_rware") or []:
         rows.append((f"fleet.env / RWARE at {v['agents']} robots, step alone, median of {len(v['fleet'])} pairs",
                      f"{v['ratio']} ({v['range'][0]}-{v['range'][1]})"))
+    for v in res.get("env_vs_vmas") or []:
+        rows.append((f"fleet.env / VMAS (CPU) at {v['agents']} agents, step alone, median of {len(v['fleet'])} pairs",
+                     f"{v['ratio']} ({v['range'][0]}-{v['range'][1]})"))
     rec = res.get("recording")
     if rec:
         zr, ir, rr, sz = (rec["zenoh_lockstep_ticks_per_s"], rec["inproc_lockstep_ticks_per_s"],

@@ -2,7 +2,7 @@
 (``time_steps``) that times ``step`` alone, actions prepared before each step's clock starts,
 the same agent counts, interleaved pairs: PettingZoo steps against PettingZoo steps, and
 fleet.env's array API (``step_arrays``) against MAgent2's engine under its wrapper. The peers
-(MAgent2, RWARE) are the peers extra;
+(MAgent2, RWARE) are the peers extra, VMAS the vmas extra (torch);
 fleet.env needs the rl extra, its compiled scan the fast extra. ``fleet bench`` prints these
 (lab/bench.py)."""
 
@@ -17,12 +17,13 @@ import numpy as np
 from fleet.world import kernel
 
 
-def time_steps(env, actions_of, steps: int) -> dict:
+def time_steps(env, actions_of, steps: int, count=len) -> dict:
     """The one timing helper every environment of a comparison goes through, so that both sides
     are timed alike: each step's actions are prepared before its clock starts
     (``actions_of(env, k)``: a dict of the agents alive, or a peer's own form, RWARE's tuple),
     and only ``env.step`` is timed. Returns
-    agent-steps per second (the agents acting at each step, summed) and the steps taken."""
+    agent-steps per second (the agents acting at each step, summed: ``count(actions)``, their
+    number unless a peer's actions are batched, VMAS's) and the steps taken."""
     clock, done, taken = 0.0, 0, 0
     for k in range(steps):
         if not env.agents:
@@ -31,7 +32,7 @@ def time_steps(env, actions_of, steps: int) -> dict:
         t0 = time.perf_counter()
         env.step(acts)
         clock += time.perf_counter() - t0    # only the step
-        done += len(acts)
+        done += count(acts)
         taken += 1
     return {"agent_steps_per_s": round(done / clock) if clock > 0 else 0, "ticks": taken,
             "step_seconds": round(clock, 6)}
@@ -143,6 +144,40 @@ def bench_rware(agents: int = 10, steps: int = 200) -> dict | None:
     bare = types.SimpleNamespace(agents=range(agents), step=e.step)  # (its step itself, no adapter in the clock)
     r = time_steps(bare, lambda env, k: tuple(acts[k]), steps)
     return {"env": "rware", "agents": agents, "shelf_rows": rows, **r}
+
+
+#: VMAS's navigation scenario: agents per environment (its default team); a count of agents is
+#: made of that many teams, each an environment of VMAS's batch.
+VMAS_TEAM = 4
+
+
+def bench_vmas(agents: int = 1000, steps: int = 30) -> dict | None:
+    """VMAS (the vectorised multi-agent simulator, on the CPU, torch on one thread as fleet.env
+    runs on one): its ``navigation`` scenario, teams of ``VMAS_TEAM`` agents, ``agents //
+    VMAS_TEAM`` environments in one batch (VMAS's way to many agents: its collisions are checked
+    within an environment), discrete actions drawn before each step's clock starts
+    (``time_steps``; each agent's action a tensor of one per environment): agent-steps per second
+    of ``step`` alone (None where VMAS is not installed: pip install 'fleet[vmas]', torch first)."""
+    try:
+        import torch  # lazy: an optional extra (VMAS needs torch)
+        import vmas  # lazy: the vmas extra
+    except ImportError:
+        return None
+    envs = max(1, agents // VMAS_TEAM)
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        e = vmas.make_env(scenario="navigation", num_envs=envs, device="cpu", continuous_actions=False,
+                          n_agents=VMAS_TEAM, seed=1, max_steps=None)
+        e.reset()
+        g = torch.Generator().manual_seed(0)
+        n_actions = e.action_space[0].n
+        acts = [[torch.randint(0, n_actions, (envs,), generator=g) for _ in range(VMAS_TEAM)] for _ in range(steps)]
+        bare = types.SimpleNamespace(agents=range(VMAS_TEAM * envs), step=e.step)  # (its bound step: no adapter)
+        r = time_steps(bare, lambda env, k: acts[k], steps, count=lambda a: len(a) * envs)
+    finally:
+        torch.set_num_threads(threads)
+    return {"env": "vmas navigation", "agents": VMAS_TEAM * envs, "environments": envs, **r}
 
 
 def env_versus(peer, agents: int, pairs: int, steps: int, compiled: bool = False, arrays: bool = False) -> dict | None:

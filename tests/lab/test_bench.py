@@ -97,18 +97,24 @@ def test_every_environment_of_a_comparison_is_timed_on_its_step_alone(monkeypatc
     r = bench.time_steps(Slow(), draw, 10)
     assert r["ticks"] == 10 and 0.05 <= r["step_seconds"] < 0.15  # 10 steps of 5 ms, none of the 200 ms drawing
     assert 2 * 10 / 0.15 < r["agent_steps_per_s"] <= 2 * 10 / 0.05
+    batched = bench.time_steps(Slow(), draw, 4, count=lambda acts: 50 * len(acts))  # (VMAS: a batch per action)
+    assert batched["agent_steps_per_s"] == pytest.approx(100 * 4 / batched["step_seconds"], rel=1e-3)
     seen = []
     real = bench.time_steps
-    monkeypatch.setattr(bench, "time_steps", lambda env, f, n: seen.append(type(env).__module__) or real(env, f, n))
+    monkeypatch.setattr(bench, "time_steps", lambda env, f, n, **kw: seen.append(type(env).__module__) or real(env, f, n, **kw))
     assert bench.bench_env(25, 5)["agent_steps_per_s"] > 0
     assert bench.bench_env(25, 5, arrays=True)["agent_steps_per_s"] > 0  # step_arrays, bound: "types"
     m = bench.bench_magent2(36, 3)
     me = bench.bench_magent2_arrays(36, 3)  # MAgent2's engine, bound: "types"
     w = bench.bench_rware(4, 3)
-    assert len(seen) == 2 + (m is not None) + (me is not None) + (w is not None)
+    v = bench.bench_vmas(8, 3)  # (the vmas extra: two environments of 4 agents, batched)
+    assert len(seen) == 2 + (m is not None) + (me is not None) + (w is not None) + (v is not None)
     assert seen[1] == "types"
     if me is not None:
         assert me["agents"] == m["agents"] == 98 and me["ticks"] == 3 and me["agent_steps_per_s"] > 0
+    if v is not None:  # VMAS's own step: each action a batch of one per environment, counted so
+        assert (v["agents"], v["environments"], v["ticks"]) == (8, 2, 3) and seen[-1] == "types"
+        assert v["agent_steps_per_s"] == pytest.approx(8 * 3 / v["step_seconds"], rel=1e-3)
     if w is not None:  # RWARE's own step, behind the same helper
         assert w["agents"] == 4 and w["ticks"] == 3 and w["agent_steps_per_s"] > 0
         assert seen[-1] == "types"  # (its bound step in a namespace: no adapter inside the clock)
