@@ -297,7 +297,7 @@ class FleetParallelEnv(RendersWorld, ParallelEnv):
             obs = dict(zip(names, obs_a))  # (each agent's row)
         rew = dict(zip(names, (rewards * self.reward_scale).tolist()))
         tick, mine = self._tick, self._mine
-        # A dict display an agent (for 968 agents 0.32 ms against 0.37 for a copy of a template and
+        # One dict display per agent (for 968 agents 0.32 ms against 0.37 for a copy of a template and
         # seven stores). Plain numbers only: a dict of them is not tracked by the cyclic collector,
         # one holding a dict is (docs/performance.md). Keys in INFO_KEYS' order.
         infos = {n: {"frozen": f, "collided": c, "left": lf, "moved": mv, "collisions": nc, "leaves": nl,
