@@ -6,7 +6,8 @@
 argv[1]: a --target directory holding another build of fleet (imported instead of the
 installed, editable one), or '' for the installed build; argv[2]: inproc25 (in-process
 lockstep ticks/s, 25 agents, 60 s), inproc1000 (1,000 agents at the paper's density, 4 s) or
-world10k (the world's sense + step in ms at 10,000 agents, 20 ticks), env1000 or env10000
+world10k (the world's sense + step in ms at 10,000 agents, 20 ticks), world25 or world100 (the
+same at 25 or 100 agents: the best of 5 runs of 300 ticks), env1000 or env10000
 (fleet.env's PettingZoo step at 968 or 10,368 agents, the bench's ``bench_env``; add
 ``-compiled`` for the compiled scan, env1000-compiled). Prints one JSON line;
 run the two builds alternately (interleaved pairs) and compare the ratios."""
@@ -50,4 +51,9 @@ else:  # the bench's own world step (the same function in both builds)
         from fleet.lab.bench import bench_world
     except ImportError:
         from fleet.cli.bench import bench_world
-    print(json.dumps({"build": fleet.__version__, "what": what, "step_ms": bench_world(10000, 100000, 20)}))
+    if what in ("world25", "world100"):  # (a small fleet's step is short: the best of five runs)
+        n = int(what[5:])
+        ms = min(bench_world(n, 10 * n, 300) for _ in range(5))
+    else:
+        ms = bench_world(10000, 100000, 20)
+    print(json.dumps({"build": fleet.__version__, "what": what, "step_ms": ms}))
