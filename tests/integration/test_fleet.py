@@ -368,7 +368,9 @@ def test_realtime_starts_with_a_barrier_tick(tmp_path, run_id, spawn):
     done = json.loads(out_s)
     assert done["t"] == 375
     assert done["latency_ms"]["max"] >= 500     # tick 0 waited for the frozen agent
-    assert done["late"] < 60                    # and its second of silence was not 125 misses
+    # and its second of silence was not ~125 misses (the frozen second alone would be that many;
+    # the run's other 2 s on a loaded 2-core machine have cost up to 67: make test, 2026-12-22)
+    assert done["late"] < 90
 
 
 def _nice_of(stat: Path) -> int:
