@@ -73,11 +73,10 @@ OBSERVATIONS = ("state", "raw", "raw-2d")
 TOTALS = ("collisions", "collision_events", "leaves", "distance")
 #: An agent's ``infos`` entry, in this order.
 INFO_KEYS = ("frozen", "collided", "left", "moved", "collisions", "leaves", "distance")
-#: The state observations' numpy scalars (immutable), one per state: an observation dict of
-#: many agents is built from them without a new scalar per agent.
-_STATE_SCALARS = tuple(np.arange(500, dtype=np.int64))
-#: The same scalars as an object array: indexing it with the states gives them in one call.
-_STATE_OBJECTS = np.array(_STATE_SCALARS, dtype=object)
+#: The state observations' numpy int64 scalars (immutable), one per state, in an object array:
+#: indexing it with the states gives an observation dict's values in one call, no new scalar
+#: per agent.
+_STATE_OBJECTS = np.array(tuple(np.arange(500, dtype=np.int64)), dtype=object)
 
 
 def world_config(settings: dict, base: WorldConfig | None = None) -> WorldConfig:
@@ -171,7 +170,7 @@ class FleetParallelEnv(RendersWorld, ParallelEnv):
         self.world = World(cfg)
         self._id_of = {name: k for k, name in enumerate(self.possible_agents)}
         self._ids = list(range(len(self.possible_agents)))  # (the world's agent ids, in possible_agents' order)
-        if self.world.ids != self._ids or any(self.world._slot[a] != a for a in self._ids):
+        if self.world.ids != self._ids:  # (the world's slots are its ids' positions)
             raise RuntimeError("an env's world must hold agents 0..n-1 in slots 0..n-1")  # (its events index slots)
         self.cycles = 0
         self.totals = dict.fromkeys(TOTALS, 0)
