@@ -56,4 +56,4 @@ else:  # the bench's own world step (the same function in both builds)
         ms = min(bench_world(n, 10 * n, 300) for _ in range(5))
     else:
         ms = bench_world(10000, 100000, 20)
-    print(json.dumps({"build": fleet.__version__, "what": what, "step_ms": ms}))
+    print(json.dumps({"build": fleet.__version__, "what": what, "step_ms": ms, "from": fleet.__file__}))

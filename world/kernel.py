@@ -65,13 +65,15 @@ def _bearing(dx: float, dy: float, heading: float, atan) -> float:
 
 
 def _scan(px, py, theta, o_start, o_count, fx, fy, fr, slots, cells, order, c_start, c_count, q, rng, surface, half,
-          atan, out_b, out_d, counts, n_obst, nearest):
+          reach_o, reach_a, atan, out_b, out_d, counts, n_obst, nearest):
     """Scan ``len(px)`` agents (slots ``slots``): row i's obstacle candidates are entries
     ``o_start[i]`` to ``o_start[i] + o_count[i]`` of the grid's lists (their x, y, radius in
     ``fx``, ``fy``, ``fr``), its agent candidates those of the agent grid's cells ``cells[i]``,
     in order (``order[c_start[c]:c_start[c] + c_count[c]]``, positions ``q``), itself left out.
     Writes each row's entries in range into ``out_b`` and ``out_d`` (its obstacles, then its
-    agents), ``counts``, ``n_obst`` and ``nearest``; returns the entries written.
+    agents), ``counts``, ``n_obst`` and ``nearest``; returns the entries written. A candidate
+    whose squared offset is ``reach_o`` (an obstacle) or ``reach_a`` (an agent) or more is out
+    of range whatever the rounding (``_squared_reach``): its square root is not taken.
 
     The obstacles' loop and the agents' are written out alike on purpose: with the pair's work
     in a compiled helper, the scan of 968 agents took 1.35 ms instead of 0.78 (1.16-1.29 ms with
@@ -85,7 +87,10 @@ def _scan(px, py, theta, o_start, o_count, fx, fy, fr, slots, cells, order, c_st
         for j in range(s, s + o_count[i]):
             dx = fx[j] - x0
             dy = fy[j] - y0
-            d = np.sqrt(dx * dx + dy * dy)
+            ss = dx * dx + dy * dy
+            if ss >= reach_o:
+                continue
+            d = np.sqrt(ss)
             if surface:
                 d = d - fr[j]
             if d < rng:
@@ -105,7 +110,10 @@ def _scan(px, py, theta, o_start, o_count, fx, fy, fr, slots, cells, order, c_st
                     continue
                 dx = q[k, 0] - x0
                 dy = q[k, 1] - y0
-                d = np.sqrt(dx * dx + dy * dy)
+                ss = dx * dx + dy * dy
+                if ss >= reach_a:
+                    continue
+                d = np.sqrt(ss)
                 if surface:
                     d = d - half
                 if d < rng:
@@ -250,17 +258,36 @@ def grids(px, py, pos, deciding, obstacle_grid: tuple, agent_grid: tuple) -> tup
     return o_start, o_count, cells, order, c_start, c_count
 
 
+#: The squared reach's margin, 1 + 2^-40 (exact): far above the few roundings it has to cover.
+_MARGIN = 1.0 + 1.0 / (1 << 40)
+
+
+def _squared_reach(rng: float, radius: float) -> float:
+    """A bound on the squared centre offset at and beyond which an object of ``radius`` (0 for
+    distances centre to centre) is out of the sensor's range ``rng`` after every rounding of the
+    scan's own test: ``ss >= (rng + radius)^2 (1 + 2^-40)``, each step rounded, means
+    ``sqrt(ss) >= (rng + radius)(1 + 2^-42)`` exactly, so the rounded square root less the radius,
+    rounded, is ``rng`` or more (rounding is monotone and ``rng`` a double). Only candidates
+    beyond it are skipped: the others take the scan's exact test, so the scan is unchanged."""
+    r = rng + radius
+    return r * r * _MARGIN
+
+
 def scan_pairs(px, py, theta, o_start, o_count, fx, fy, fr, slots, cells, order, c_start, c_count, q, rng: float,
-               surface: bool, half: float) -> tuple:
+               surface: bool, half: float, largest_radius: float = 0.0) -> tuple:
     """(flat bearings, flat distances, bounds, nearest, obstacles seen per row), as
-    ``Sensor._scan_pairs`` gives them (the compiled loop; ENABLED must be true)."""
+    ``Sensor._scan_pairs`` gives them (the compiled loop; ENABLED must be true);
+    ``largest_radius``: the obstacles' largest radius (with ``surface``: no candidate beyond
+    the range plus it is in range)."""
     n = len(px)
     most = int(c_count[cells].sum())  # portable: integers (agents in the cells looked in)
     total = int(o_count.sum()) + most  # portable: integers (the most entries there can be)
     out_b, out_d = np.empty(total), np.empty(total)
     counts, n_obst, nearest = np.empty(n, np.int64), np.empty(n, np.int64), np.empty(n)
+    reach_o = _squared_reach(float(rng), float(largest_radius) if surface else 0.0)
+    reach_a = _squared_reach(float(rng), float(half) if surface else 0.0)
     m = _loop()(px, py, theta, o_start, o_count, fx, fy, fr, slots, cells, order, c_start, c_count, q, float(rng),
-                bool(surface), float(half), _ATAN_TABLE, out_b, out_d, counts, n_obst, nearest)
+                bool(surface), float(half), reach_o, reach_a, _ATAN_TABLE, out_b, out_d, counts, n_obst, nearest)
     bounds = np.zeros(n + 1, dtype=np.int64)
     counts.cumsum(out=bounds[1:])
     return out_b[:m], out_d[:m], bounds, nearest, n_obst

@@ -113,7 +113,8 @@ class Sensor:
         key = (self._next_obstacle_id, self.n_obstacles, self.width, self.height)
         if getattr(self, "_index_key", None) == key:
             return self._index_cache
-        reach = self.config.sensor_range + (float(self.obs_r.max()) if self.n_obstacles else 0.0)
+        self._largest_radius = float(self.obs_r.max()) if self.n_obstacles else 0.0  # (the compiled scan's bound)
+        reach = self.config.sensor_range + self._largest_radius
         cell = reach / GRID_SPLIT
         gx = int(self.width // cell) + 1
         gy = int(self.height // cell) + 1
@@ -377,7 +378,7 @@ class Sensor:
                 grids = (o_start, o_count, *self._agent_grid(deciding))
             b_flat, d_flat, bounds, nearest, self._scan_obstacles = kernel.scan_pairs(
                 px, py, theta, grids[0], grids[1], fx, fy, fr, deciding, *grids[2:], self.pos, rng_,
-                cfg.distance == "surface", cfg.agent_size / 2)
+                cfg.distance == "surface", cfg.agent_size / 2, self._largest_radius)
             return b_flat, d_flat, bounds, nearest
         o_start, o_count = self._obstacle_lists(p, n_dec)
         o_row, pos = ragged_ranges(o_start, o_count)

@@ -4,12 +4,15 @@ that move, with both distance kinds, waiting agents, no obstacles and a crowded 
 and the pinned large digest holds with it off as with it on. Its summaries of scans (each
 one's nearest object and partition counts, fleet.env's encoders) are the numpy encoders'."""
 
+import math
 import os
 import subprocess
 import sys
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from fleet.wire.world_config import WorldConfig
 from fleet.world import kernel
@@ -28,6 +31,22 @@ def test_the_loops_bearing_is_the_portable_bearing_operation_for_operation():
                                                  rng.integers(0, 360, 200_000) * 1.0]).tolist()]
     for dx, dy, h in cases:
         assert kernel._bearing(dx, dy, h, kernel._ATAN_TABLE) == bearing_deg(dx, dy, h), (dx, dy, h)
+
+
+@settings(max_examples=400, deadline=None)
+@given(st.floats(0.5, 1000.0), st.one_of(st.just(0.0), st.floats(0.0, 200.0)), st.integers(-4, 4),
+       st.floats(0.0, 1e-10))
+def test_the_loops_squared_reach_skips_only_what_the_exact_test_would_drop(rng, radius, ulps, rel):
+    # a candidate at or beyond the bound (the loop skips its square root) is out of range by the
+    # scan's own exactly rounded test, for squared offsets at the bound, a few ulps either side
+    # and a little beyond it
+    reach = kernel._squared_reach(rng, radius)
+    ss = reach * (1.0 + rel)
+    for _ in range(abs(ulps)):
+        ss = math.nextafter(ss, math.inf if ulps > 0 else -math.inf)
+    if ss >= reach:
+        assert math.sqrt(ss) - radius >= rng, (rng, radius, ss)
+    assert reach < (rng + radius) * (rng + radius) * (1.0 + 1e-11)  # (and it skips nearly all beyond)
 
 
 def both(w: World, deciding) -> tuple:
