@@ -94,6 +94,44 @@ class Sensing:
     def distances(self) -> list[list[float]]:
         return self._cut()[1]
 
+    def entries_of(self, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(flat distances, the first entry of each scan of ``rows``, its obstacle count): where
+        those scans' entries lie (a subset's in its whole: nothing cut)."""
+        return self.flat_d, self.bounds[rows], self.n_obstacles[rows]
+
+
+class RowsOf(Sensing):
+    """The scans of some rows of another Sensing (``whole``'s rows ``slots``, ascending), their
+    entries (``flat_b``, ``flat_d``, ``bounds``) cut from it on first use: ``sense_all``'s
+    deciding agents, whose entries fleet.env never reads (it reads the whole), so that it does
+    not pay for the cut (about 0.1 ms a tick at 1,000 agents, a quarter of them in a Wait)."""
+
+    __slots__ = ("_whole", "_slots")
+    _LAZY = ("flat_b", "flat_d", "bounds")
+
+    def __init__(self, whole: Sensing, slots: np.ndarray, ids: list[int], respawned: list[bool],
+                 n_obstacles: np.ndarray) -> None:
+        super().__init__(whole.tick, ids, None, None, None, respawned, n_obstacles)
+        del self.flat_b, self.flat_d, self.bounds  # (unset slots: the first read goes to __getattr__)
+        self._whole, self._slots = whole, slots
+
+    def __getattr__(self, name: str):
+        if name not in RowsOf._LAZY:
+            raise AttributeError(name)
+        w, slots = self._whole, self._slots
+        counts = w.counts
+        keep = np.zeros(len(counts), dtype=bool)
+        keep[slots] = True
+        keep = np.repeat(keep, counts)
+        bounds = np.zeros(len(slots) + 1, dtype=w.bounds.dtype)
+        counts[slots].cumsum(out=bounds[1:])
+        self.flat_b, self.flat_d, self.bounds = w.flat_b[keep], w.flat_d[keep], bounds
+        return getattr(self, name)
+
+    def entries_of(self, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        w, at = self._whole, self._slots[rows]
+        return w.flat_d, w.bounds[at], w.n_obstacles[at]
+
 
 class Sensor:
     """The scans of a World (``World`` mixes this in): ``sense`` (the deciding agents'),
@@ -234,13 +272,9 @@ class Sensor:
         deciding = np.nonzero(mask)[0]
         if len(deciding) == n:
             part = Sensing(self.tick, list(self.ids), b_flat, d_flat, bounds, respawned_all, no)
-        else:
-            counts = np.diff(bounds)
-            keep = np.repeat(mask, counts)
-            sub = counts[mask]
-            sub_bounds = np.concatenate([[0], np.cumsum(sub)]).astype(bounds.dtype)
-            part = Sensing(self.tick, [self.ids[k] for k in deciding.tolist()], b_flat[keep], d_flat[keep], sub_bounds,
-                           self.respawned[deciding].tolist(), no[mask])
+        else:  # (the deciders' entries cut from the whole only if someone reads them)
+            part = RowsOf(whole, deciding, [self.ids[k] for k in deciding.tolist()], self.respawned[deciding].tolist(),
+                          no[mask])
         self._nearest = nearest[mask]
         self.respawned[deciding] = False
         self._deciding = deciding

@@ -296,13 +296,14 @@ class World(Sensor, Spawner, StateIO, Snapshots):
         collision steps are obstacle-caused; the others' are agent-caused (only agents that close).
         A scan lists its obstacles first (``Sensing.n_obstacles``): a comparison per entry, no
         arithmetic."""
-        s, near = self._sensed, self.config.collision_distance
+        near = self.config.collision_distance
         ks = self._deciding[rows]
-        if len(s.flat_d) <= _SPLIT_AS_LISTS:  # a small fleet's scans: lists cost fewer calls than numpy's
-            first, n_obs, d = s.bounds[rows].tolist(), s.n_obstacles[rows].tolist(), s.flat_d.tolist()
+        fd, first, n_obs = self._sensed.entries_of(rows)  # (a subset's in its whole: nothing cut)
+        if len(fd) <= _SPLIT_AS_LISTS:  # a small fleet's scans: lists cost fewer calls than numpy's
+            first, n_obs, d = first.tolist(), n_obs.tolist(), fd.tolist()
             return [self.ids[k] for k, lo, n in zip(ks.tolist(), first, n_obs) if n and min(d[lo:lo + n]) < near]
-        which, at = ragged_ranges(s.bounds[rows], s.n_obstacles[rows])  # every collided row's obstacle entries
-        close = np.bincount(which[s.flat_d[at] < near], minlength=len(rows)) > 0
+        which, at = ragged_ranges(first, n_obs)  # every collided row's obstacle entries
+        close = np.bincount(which[fd[at] < near], minlength=len(rows)) > 0
         return [self.ids[k] for k in ks[close].tolist()]
 
     def step(self, actions: dict[int, int] | np.ndarray) -> TickEvents:

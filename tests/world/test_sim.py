@@ -10,6 +10,7 @@ from hypothesis import strategies as st
 from fleet.wire.actions import KEEP_GOING, TURN_LEFT, TURN_RIGHT, WAIT
 from fleet.wire.errors import CommandError, ConfigError
 from fleet.wire.world_config import WorldConfig, parse_size
+from fleet.world import sim
 from fleet.world.sim import World, colour_of
 
 
@@ -481,22 +482,32 @@ def test_agents_that_cannot_fit_are_refused_at_once():
         WorldConfig(n_agents=100_000)
 
 
-def test_sense_all_is_sense_and_look_in_one_scan():
-    # the environments' observation: every agent's scan, the deciding ones' for the world
+@pytest.mark.parametrize("agents, obstacles, size, ticks", [(12, 60, (400.0, 300.0), 60),
+                                                          (500, 5000, (3000.0, 1900.0), 30)])
+def test_sense_all_is_sense_and_look_in_one_scan(agents, obstacles, size, ticks):
+    # the environments' observation: every agent's scan, the deciding ones' for the world (cut
+    # from the whole only when read: the collisions' split reads the whole's entries), a small
+    # fleet's dense scan and a large one's pairs, whose collisions split on arrays
     import numpy as np
 
-    a, b = World(WorldConfig(n_agents=12, n_obstacles=60, seed=4)), World(WorldConfig(n_agents=12, n_obstacles=60, seed=4))
-    for t in range(60):
+    cfg = WorldConfig(n_agents=agents, n_obstacles=obstacles, width=size[0], height=size[1], seed=4)
+    a, b = World(cfg), World(cfg)
+    rng, by_obstacle = np.random.default_rng(4), 0
+    for t in range(ticks):
         part, whole = a.sense_all()
         looked = b.look(np.arange(len(b.ids)))
         sensed = b.sense()
+        acts = {aid: int(rng.integers(0, 4)) for aid in part.ids}
+        ea, eb = a.step(acts), b.step(acts)  # (before part's entries are read: the split reads the whole)
+        assert ea.collided == eb.collided and ea.left == eb.left and ea.by_obstacle == eb.by_obstacle
+        by_obstacle += len(ea.by_obstacle)
         assert part.ids == sensed.ids and part.bearings == sensed.bearings and part.distances == sensed.distances
+        assert part.bounds.tolist() == sensed.bounds.tolist() and part.n_obstacles.tolist() == sensed.n_obstacles.tolist()
+        assert part.flat_b.tobytes() == sensed.flat_b.tobytes() and part.flat_d.tobytes() == sensed.flat_d.tobytes()
         assert part.respawned == sensed.respawned
         assert whole.bearings == looked.bearings and whole.distances == looked.distances
-        acts = {aid: (t + aid) % 4 for aid in part.ids}
-        ea, eb = a.step(acts), b.step(acts)
-        assert ea.collided == eb.collided and ea.left == eb.left
     assert a.digest_bytes() == b.digest_bytes() and (a.frozen > 0).any()
+    assert by_obstacle > 0 and (agents < 100 or len(whole.flat_d) > sim._SPLIT_AS_LISTS)  # (the large one: arrays)
 
 
 def greedy_lattice_packing(w: World, step: float = 1.0) -> int:
