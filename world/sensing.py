@@ -94,10 +94,32 @@ class Sensing:
     def distances(self) -> list[list[float]]:
         return self._cut()[1]
 
-    def entries_of(self, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(flat distances, the first entry of each scan of ``rows``, its obstacle count): where
-        those scans' entries lie (a subset's in its whole: nothing cut)."""
-        return self.flat_d, self.bounds[rows], self.n_obstacles[rows]
+    def obstacle_within(self, rows: np.ndarray, near: float) -> np.ndarray:
+        """Whether each scan of ``rows`` lists an obstacle closer than ``near`` (comparisons
+        only): a small fleet's scans read as lists (fewer calls), a large one's with numpy (the
+        entries that close, found in one comparison over all: few are)."""
+        return _obstacle_within(self.flat_d, self.bounds, self.n_obstacles, rows, near)
+
+
+#: Up to this many scan entries, ``obstacle_within`` reads them as lists (measured 2026-12-22, one
+#: tick's split: 4.0 us as lists against 7.9 with numpy at 65 entries, 8.8 against 8.8 at 344, 55
+#: against 9.5 at 2,973).
+SPLIT_AS_LISTS = 400
+
+
+def _obstacle_within(fd: np.ndarray, bounds: np.ndarray, n_obstacles: np.ndarray, rows: np.ndarray,
+                     near: float) -> np.ndarray:
+    """``Sensing.obstacle_within`` on flat scans. With numpy: the entries closer than ``near``,
+    the scan of each (the last whose first entry is at or before it, so an empty scan is passed
+    over), and whether it is one of that scan's obstacles (they come first)."""
+    if len(fd) <= SPLIT_AS_LISTS:
+        first, n_obs, d = bounds[rows].tolist(), n_obstacles[rows].tolist(), fd.tolist()
+        return np.array([n > 0 and min(d[lo:lo + n]) < near for lo, n in zip(first, n_obs)], dtype=bool)
+    close = np.flatnonzero(fd < near)
+    scan = np.searchsorted(bounds, close, side="right") - 1
+    hit = np.zeros(len(bounds) - 1, dtype=bool)
+    hit[scan[close - bounds[scan] < n_obstacles[scan]]] = True
+    return hit[rows]
 
 
 class RowsOf(Sensing):
@@ -128,9 +150,9 @@ class RowsOf(Sensing):
         self.flat_b, self.flat_d, self.bounds = w.flat_b[keep], w.flat_d[keep], bounds
         return getattr(self, name)
 
-    def entries_of(self, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        w, at = self._whole, self._slots[rows]
-        return w.flat_d, w.bounds[at], w.n_obstacles[at]
+    def obstacle_within(self, rows: np.ndarray, near: float) -> np.ndarray:
+        w = self._whole  # (its entries, its rows: nothing cut)
+        return _obstacle_within(w.flat_d, w.bounds, w.n_obstacles, self._slots[rows], near)
 
 
 class Sensor:

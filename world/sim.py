@@ -66,9 +66,6 @@ def heading_vectors(directions: int) -> tuple[np.ndarray, np.ndarray]:
 
 #: The action of an agent that decided and sent none (World.step): keeps going, counted missing.
 _NO_ACTION = -(2**63)
-#: Up to this many scan entries, the collision split reads them as lists (``World._by_obstacle``).
-_SPLIT_AS_LISTS = 4096
-
 
 #: Largest radius an obstacle added at run time may have, in pixels.
 MAX_OBSTACLE_RADIUS = 500.0
@@ -294,17 +291,9 @@ class World(Sensor, Spawner, StateIO, Snapshots):
         """The agents of the scan rows ``rows`` (each closer than the collision distance to
         something) that have a static obstacle (random, border, wall or added) that close: their
         collision steps are obstacle-caused; the others' are agent-caused (only agents that close).
-        A scan lists its obstacles first (``Sensing.n_obstacles``): a comparison per entry, no
-        arithmetic."""
-        near = self.config.collision_distance
-        ks = self._deciding[rows]
-        fd, first, n_obs = self._sensed.entries_of(rows)  # (a subset's in its whole: nothing cut)
-        if len(fd) <= _SPLIT_AS_LISTS:  # a small fleet's scans: lists cost fewer calls than numpy's
-            first, n_obs, d = first.tolist(), n_obs.tolist(), fd.tolist()
-            return [self.ids[k] for k, lo, n in zip(ks.tolist(), first, n_obs) if n and min(d[lo:lo + n]) < near]
-        which, at = ragged_ranges(first, n_obs)  # every collided row's obstacle entries
-        close = np.bincount(which[fd[at] < near], minlength=len(rows)) > 0
-        return [self.ids[k] for k in ks[close].tolist()]
+        A scan lists its obstacles first (``Sensing.n_obstacles``): comparisons only."""
+        close = self._sensed.obstacle_within(rows, self.config.collision_distance)
+        return [self.ids[k] for k in self._deciding[rows][close].tolist()]
 
     def step(self, actions: dict[int, int] | np.ndarray) -> TickEvents:
         """Apply each deciding agent's action, translate, respawn leavers, advance the tick.

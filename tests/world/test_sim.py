@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 from fleet.wire.actions import KEEP_GOING, TURN_LEFT, TURN_RIGHT, WAIT
 from fleet.wire.errors import CommandError, ConfigError
 from fleet.wire.world_config import WorldConfig, parse_size
-from fleet.world import sim
+from fleet.world import sensing
 from fleet.world.sim import World, colour_of
 
 
@@ -284,12 +284,12 @@ def test_a_collision_step_is_obstacle_caused_when_a_static_obstacle_is_that_clos
 
 
 def test_the_collision_split_is_the_same_read_as_lists_and_as_arrays(monkeypatch):
-    # World._by_obstacle reads a small fleet's scans as lists, a large one's with numpy: both
-    # ways on the same crowded worlds, tick by tick, give the same split
-    import fleet.world.sim as sim
+    # Sensing.obstacle_within (World._by_obstacle's) reads a small fleet's scans as lists, a large
+    # one's with numpy: both ways on the same crowded worlds, tick by tick, give the same split
+    import fleet.world.sensing as sensing
 
     def splits(limit):
-        monkeypatch.setattr(sim, "_SPLIT_AS_LISTS", limit)
+        monkeypatch.setattr(sensing, "SPLIT_AS_LISTS", limit)
         w = World(WorldConfig(n_agents=60, n_obstacles=400, seed=5))
         out = []
         for t in range(150):
@@ -301,6 +301,25 @@ def test_the_collision_split_is_the_same_read_as_lists_and_as_arrays(monkeypatch
     lists, arrays = splits(10**9), splits(0)
     assert lists == arrays
     assert sum(len(b) for _, b in lists) > 0 and sum(len(c) - len(b) for c, b in lists) > 0  # both causes seen
+
+
+@pytest.mark.parametrize("limit", [0, 10**9])
+def test_obstacle_within_is_each_scan_s_obstacles_nearest_against_the_distance(monkeypatch, limit):
+    # random flat scans, empty ones among them, any rows: whether a row's obstacle entries (its
+    # first n_obstacles) hold one closer than near, as the plain loop over each scan says
+    import fleet.world.sensing as sensing
+
+    monkeypatch.setattr(sensing, "SPLIT_AS_LISTS", limit)
+    rng = np.random.default_rng(11)
+    for _ in range(200):
+        counts = rng.integers(0, 6, rng.integers(1, 30)) * (rng.random() < 0.9)
+        bounds = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
+        n_obs = (counts * rng.random(len(counts))).astype(np.int64)
+        fd = rng.random(int(bounds[-1])) * 40.0
+        rows = np.flatnonzero(rng.random(len(counts)) < 0.6)
+        want = [bool(n_obs[r]) and fd[bounds[r]:bounds[r] + n_obs[r]].min() < 10.0 for r in rows.tolist()]
+        got = sensing._obstacle_within(fd, bounds, n_obs, rows, 10.0)
+        assert got.dtype == bool and got.tolist() == want
 
 
 def test_commands_add_remove_resize():
@@ -507,7 +526,7 @@ def test_sense_all_is_sense_and_look_in_one_scan(agents, obstacles, size, ticks)
         assert part.respawned == sensed.respawned
         assert whole.bearings == looked.bearings and whole.distances == looked.distances
     assert a.digest_bytes() == b.digest_bytes() and (a.frozen > 0).any()
-    assert by_obstacle > 0 and (agents < 100 or len(whole.flat_d) > sim._SPLIT_AS_LISTS)  # (the large one: arrays)
+    assert by_obstacle > 0 and (agents < 100 or len(whole.flat_d) > sensing.SPLIT_AS_LISTS)  # (the large one: arrays)
 
 
 def greedy_lattice_packing(w: World, step: float = 1.0) -> int:
