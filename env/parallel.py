@@ -93,23 +93,18 @@ def world_config(settings: dict, base: WorldConfig | None = None) -> WorldConfig
     return (base or WorldConfig()).replace(**changes)
 
 
-def episode_rewards(approach: str, counts: np.ndarray, fb: np.ndarray, fd: np.ndarray, sensor_range: float):
-    """(states, rewards) of each scan: the approach's state index and its reward (Algorithm 2 on
-    the nearest distance, Algorithm 3 on the objects in Front)."""
-    if kernel.ENABLED:  # the same summaries in one compiled pass (world/kernel.py), to the bit
-        bounds = np.zeros(len(counts) + 1, np.int64)
-        counts.cumsum(out=bounds[1:])
-        angle, dist, _, c = kernel.summaries(fb, fd, bounds, sensor_range, approach == "cardinal")
-        if approach == "cardinal":
-            return cardinal_states(c), front_rewards(c[:, 0])
-    elif approach == "cardinal":
+def episode_rewards(approach: str, bounds: np.ndarray, fb: np.ndarray, fd: np.ndarray, sensor_range: float):
+    """(states, rewards) of each scan (scan i's entries from ``bounds[i]`` to ``bounds[i + 1]``):
+    the approach's state index and its reward (Algorithm 2 on the nearest distance, Algorithm 3
+    on the objects in Front)."""
+    if kernel.ENABLED:  # the same in one compiled pass (world/kernel.py), to the bit
+        return kernel.episode(fb, fd, bounds, sensor_range, approach == "cardinal", 25, 20)
+    counts = bounds[1:] - bounds[:-1]
+    if approach == "cardinal":
         c = partition_counts(counts, fb)
-        front = c[:, 0]
-        return cardinal_states(c), front_rewards(front)
-    else:
-        angle, dist, _ = nearest_objects(counts, fb, fd, sensor_range)
-    return (angle_distance_states(angle, dist, 25, 20, sensor_range),
-            distance_rewards(dist))
+        return cardinal_states(c), front_rewards(c[:, 0])
+    angle, dist, _ = nearest_objects(counts, fb, fd, sensor_range)
+    return angle_distance_states(angle, dist, 25, 20, sensor_range), distance_rewards(dist)
 
 
 class FleetParallelEnv(RendersWorld, ParallelEnv):
@@ -278,9 +273,9 @@ class FleetParallelEnv(RendersWorld, ParallelEnv):
         tick's scans (those in a Wait are looked at without touching the world)."""
         w, s = self.world, self._sensing  # every agent's scan, in slot order (World.sense_all)
         R = w.config.sensor_range
-        counts = s.counts
-        states, rewards = episode_rewards(self.approach, counts, s.flat_b, s.flat_d, R)
+        states, rewards = episode_rewards(self.approach, s.bounds, s.flat_b, s.flat_d, R)
         if self.observation in ("raw", "raw-2d"):
+            counts = s.counts
             raw = self._nearest_k(counts, s.flat_b, s.flat_d, R)
             return (raw.reshape(len(counts), -1) if self.observation == "raw" else raw), rewards
         return states.astype(np.int64), rewards

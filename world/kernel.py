@@ -1,7 +1,7 @@
 """The large fleet's scan as compiled loops (an optional extra: ``pip install 'fleet[fast]'``,
 numba), bit for bit the numpy scan of ``world/sensing.py`` (``Sensor._scan_pairs``): its two
-grids (``grids``) and the pairs (``scan_pairs``); and fleet.env's encoders' summaries of scans
-(``summaries``), bit for bit fleet.host.batch's.
+grids (``grids``) and the pairs (``scan_pairs``); and fleet.env's states and rewards of scans
+(``episode``), bit for bit its numpy encoders' (fleet.host.batch's).
 
 The numpy scan pays for some forty array calls a tick, each over every candidate pair; this
 loop visits each pair once. It does the same exactly rounded operations in the same order (the
@@ -173,27 +173,43 @@ def _grids(px, py, pos, deciding, ocell, ogx, ogy, ostart, ocount, acell, agx, a
                 j += 1
 
 
-def _summaries(fb, fd, bounds, rng, parts_too, angle, dist, seen, parts):
-    """Each scan's nearest object and its objects per cardinal partition, as
-    ``fleet.host.batch.nearest_objects`` and ``partition_counts`` give them: row i's entries are
-    ``fb[bounds[i]:bounds[i + 1]]`` (bearings) and ``fd`` (distances); the nearest is the first
-    of the smallest distance (distances are never NaN or -0.0), seen if it is within ``rng``
-    (else angle 0 and the range); with ``parts_too``, ``parts[i, q]`` counts the entries of
-    partition q, ``((b + 45) % 360) // 90 % 4`` as numpy rounds it (Python's float semantics,
-    numba's too; a test compares them). Selection, counting and those two operations only."""
+def _episode(fb, fd, bounds, rng, cardinal, h, w, states, rewards):
+    """Each scan's state and reward as fleet.env's numpy encoders give them
+    (``fleet.env.parallel.episode_rewards``): with ``cardinal``, Fig. 3's presence bits of the
+    partitions (Front the most significant) and Algorithm 3's reward on the objects in Front
+    (minus their count, else 5); else the nearest object's (the first of the smallest distance,
+    seen within the range) angle and distance cells, formulas (1) and (2) clamped then truncated
+    (``h`` angle cells, ``w`` distance cells), and Algorithm 2's reward on the distance. The
+    same operations as numpy's, in its order."""
     for i in range(len(bounds) - 1):
+        if cardinal:
+            c0, c1, c2, c3 = 0, 0, 0, 0
+            for j in range(bounds[i], bounds[i + 1]):
+                q = int(((fb[j] + 45.0) % 360.0) // 90.0) % 4
+                if q == 0:
+                    c0 += 1
+                elif q == 1:
+                    c1 += 1
+                elif q == 2:
+                    c2 += 1
+                else:
+                    c3 += 1
+            states[i] = (int(c0 > 0) << 3) | (int(c1 > 0) << 2) | (int(c2 > 0) << 1) | int(c3 > 0)
+            rewards[i] = -float(c0) if c0 > 0 else 5.0
+            continue
         best = np.inf
         k = -1
         for j in range(bounds[i], bounds[i + 1]):
             if fd[j] < best:
                 best = fd[j]
                 k = j
-            if parts_too:
-                parts[i, int(((fb[j] + 45.0) % 360.0) // 90.0) % 4] += 1
-        if k >= 0 and best < rng:
-            angle[i], dist[i], seen[i] = fb[k], best, True
-        else:
-            angle[i], dist[i], seen[i] = 0.0, rng, False
+        angle, dist = (fb[k], best) if k >= 0 and best < rng else (0.0, rng)
+        a = angle / 360.0 * float(h - 1)
+        a = min(max(a, 0.0), float(h - 1))
+        d = min(dist, rng) / rng * float(w - 1)
+        d = min(max(d, 0.0), float(w - 1))
+        states[i] = int(a) * w + int(d)
+        rewards[i] = -10.0 if dist < 10 else (10.0 if dist < 20 else dist)
 
 
 _bearing_c = None  # (the compiled _bearing, which the compiled _scan calls: set by _loop)
@@ -222,22 +238,20 @@ def _loop():
         _compiled["bearing"] = njit(cache=True, fastmath=False)(_bearing)
         globals()["_bearing_c"] = _compiled["bearing"]
         _compiled["scan"] = njit(cache=True, fastmath=False)(_scan)
-        _compiled["summaries"] = njit(cache=True, fastmath=False)(_summaries)
         _compiled["grids"] = njit(cache=True, fastmath=False)(_grids)
+        _compiled["episode"] = njit(cache=True, fastmath=False)(_episode)
     return _compiled["scan"]
 
 
-def summaries(fb: np.ndarray, fd: np.ndarray, bounds: np.ndarray, sensor_range: float, parts_too: bool) -> tuple:
-    """(angle, distance, seen) of each scan's nearest object and, with ``parts_too``, its
-    objects per cardinal partition (k, 4) (else None): ``nearest_objects`` and
-    ``partition_counts`` of fleet.host.batch in one compiled pass (ENABLED must be true)."""
+def episode(fb: np.ndarray, fd: np.ndarray, bounds: np.ndarray, sensor_range: float, cardinal: bool, h: int,
+            w: int) -> tuple[np.ndarray, np.ndarray]:
+    """(states int64, rewards float64) of each scan, as fleet.env's numpy encoders give them, in
+    one compiled pass (``_episode``; ENABLED must be true)."""
     _loop()
     n = len(bounds) - 1
-    angle, dist, seen = np.empty(n), np.empty(n), np.empty(n, dtype=bool)
-    parts = np.zeros((n if parts_too else 0, 4), np.int64)
-    _compiled["summaries"](fb, fd, bounds, float(sensor_range), bool(parts_too), angle, dist, seen,
-                           parts if parts_too else np.zeros((1, 4), np.int64))
-    return angle, dist, seen, (parts if parts_too else None)
+    states, rewards = np.empty(n, np.int64), np.empty(n)
+    _compiled["episode"](fb, fd, bounds, float(sensor_range), bool(cardinal), int(h), int(w), states, rewards)
+    return states, rewards
 
 
 def grids(px, py, pos, deciding, obstacle_grid: tuple, agent_grid: tuple) -> tuple:

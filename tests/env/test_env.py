@@ -219,7 +219,7 @@ def test_the_array_api_gives_the_dict_api_s_numbers(observation):
 
 @pytest.mark.parametrize("approach", APPROACHES)
 def test_the_compiled_path_gives_the_numpy_path_s_every_number(approach):
-    # the compiled scan and summaries (world/kernel.py, the fast extra) against numpy's, on a
+    # the compiled scan, states and rewards (world/kernel.py, the fast extra) against numpy's, on a
     # fleet large enough for the pairs scan, waiting carts among them: the same observations,
     # rewards and infos, each info's keys in their order, the states numpy int64 scalars
     from fleet.env.parallel import INFO_KEYS

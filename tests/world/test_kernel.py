@@ -1,8 +1,8 @@
 """The compiled scan (world/kernel.py, the fast extra) gives the numpy scan's every bit: the
 same bearings, distances, bounds, nearest distances and obstacle counts, over random worlds
 that move, with both distance kinds, waiting agents, no obstacles and a crowded small fleet;
-and the pinned large digest holds with it off as with it on. Its summaries of scans (each
-one's nearest object and partition counts, fleet.env's encoders) are the numpy encoders'."""
+and the pinned large digest holds with it off as with it on. Its states and rewards of scans
+(fleet.env's encoders) are the numpy encoders'."""
 
 import math
 import os
@@ -111,31 +111,36 @@ def test_the_compiled_grids_are_numpy_s_on_the_cells_edges():
 
 @needs_numba
 @pytest.mark.parametrize("seed", [0, 1, 2])
-def test_the_compiled_summaries_are_the_numpy_encoders_to_the_bit(seed):
-    from fleet.host.batch import nearest_objects, partition_counts
+@pytest.mark.parametrize("approach", ["angle-distance", "cardinal"])
+def test_the_compiled_states_and_rewards_are_the_numpy_encoders_to_the_bit(seed, approach):
+    # fleet.env's per-scan states and rewards (episode_rewards), compiled and with numpy, over
+    # random flat scans: empty ones, ties of the nearest, bearings on the partitions' edges and
+    # an ulp either side, distances about the rewards' thresholds and the range
+    from fleet.env.parallel import episode_rewards
 
     rng = np.random.default_rng(seed)
     counts = rng.integers(0, 12, 4_000)
     counts[:50] = 0  # (empty scans: nothing seen)
     n = int(counts.sum())
     fb = rng.uniform(0.0, 360.0, n)
-    # the partitions' edges, each side of them by an ulp, and bearings that round onto them
     edges = np.array([0.0, 45.0, 135.0, 225.0, 315.0, 359.99999999999994, 44.99999999999999, 315.00000000000006,
                       134.99999999999997, 225.00000000000003, 270.0, 90.0, 180.0, 5e-324])
     fb[: len(edges) * 20] = np.tile(edges, 20)
     fd = rng.uniform(0.0, 80.0, n)
     fd[rng.random(n) < 0.2] = 25.0  # (ties: the first of the smallest is the nearest)
+    near = rng.random(n) < 0.05
+    fd[near] = rng.choice([10.0, 20.0, 60.0, 9.999999999999998, 19.999999999999996, 59.99999999999999], int(near.sum()))
     bounds = np.zeros(len(counts) + 1, np.int64)
     counts.cumsum(out=bounds[1:])
     kernel.use(True)
     try:
-        angle, dist, seen, parts = kernel.summaries(fb, fd, bounds, 60.0, True)
-        assert kernel.summaries(fb, fd, bounds, 60.0, False)[3] is None
+        got = episode_rewards(approach, bounds, fb, fd, 60.0)
     finally:
         kernel.use(False)
-    for a, b in zip((angle, dist, seen, parts), (*nearest_objects(counts, fb, fd, 60.0), partition_counts(counts, fb))):
+    want = episode_rewards(approach, bounds, fb, fd, 60.0)
+    for a, b in zip(got, want):
         assert a.dtype == b.dtype and a.shape == b.shape and a.tobytes() == b.tobytes()
-    assert seen.sum() > 0 and (~seen).sum() >= 50
+    assert len(set(got[0].tolist())) > (10 if approach == "cardinal" else 100) and len(set(got[1].tolist())) > 3
 
 
 @needs_numba
