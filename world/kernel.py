@@ -1,7 +1,8 @@
 """The large fleet's scan as compiled loops (an optional extra: ``pip install 'fleet[fast]'``,
 numba), bit for bit the numpy scan of ``world/sensing.py`` (``Sensor._scan_pairs``): its two
-grids (``grids``) and the pairs (``scan_pairs``); and fleet.env's states and rewards of scans
-(``episode``), bit for bit its numpy encoders' (fleet.host.batch's).
+grids (``grids``) and the pairs (``scan_pairs``), both in one call for a large fleet
+(``grids_and_scan``); and fleet.env's states and rewards of scans (``episode``), bit for bit its
+numpy encoders' (fleet.host.batch's).
 
 The numpy scan pays for some forty array calls a tick, each over every candidate pair; this
 loop visits each pair once. It does the same exactly rounded operations in the same order (the
@@ -212,7 +213,35 @@ def _episode(fb, fd, bounds, rng, cardinal, h, w, states, rewards):
         rewards[i] = -10.0 if dist < 10 else (10.0 if dist < 20 else dist)
 
 
+def _grids_and_scan(px, py, theta, pos, deciding, ocell, ogx, ogy, ostart, ocount, fx, fy, fr, acell, agx, agy, rng,
+                    surface, half, reach_o, reach_a, atan):
+    """``_grids`` then ``_scan`` in one compiled call, the arrays made here: (flat bearings,
+    flat distances, bounds, nearest, obstacles seen per row), as ``scan_pairs`` of ``grids``
+    gives them (one call from Python instead of two, and the most entries counted in the loop)."""
+    n, n_all = len(px), pos.shape[0]
+    o_start, o_count = np.empty(n, np.int64), np.empty(n, np.int64)
+    cells, order = np.empty((n, 9), np.int64), np.empty(n_all, np.int64)
+    c_start, c_count = np.empty(agx * agy, np.int64), np.empty(agx * agy, np.int64)
+    cid = np.empty(n_all, np.int64)
+    _grids_c(px, py, pos, deciding, ocell, ogx, ogy, ostart, ocount, acell, agx, agy, o_start, o_count, cells, order,
+             c_start, c_count, cid)
+    total = 0  # (the most entries there can be: every candidate)
+    for i in range(n):
+        total += o_count[i]
+        for j in range(9):
+            total += c_count[cells[i, j]]
+    out_b, out_d = np.empty(total), np.empty(total)
+    counts, n_obst, nearest = np.empty(n, np.int64), np.empty(n, np.int64), np.empty(n)
+    m = _scan_c(px, py, theta, o_start, o_count, fx, fy, fr, deciding, cells, order, c_start, c_count, pos, rng, surface,
+                half, reach_o, reach_a, atan, out_b, out_d, counts, n_obst, nearest)
+    bounds = np.zeros(n + 1, np.int64)
+    for i in range(n):
+        bounds[i + 1] = bounds[i] + counts[i]
+    return out_b[:m], out_d[:m], bounds, nearest, n_obst
+
+
 _bearing_c = None  # (the compiled _bearing, which the compiled _scan calls: set by _loop)
+_grids_c = _scan_c = None  # (the compiled _grids and _scan, which _grids_and_scan calls: set by _loop)
 
 #: Whether numba is installed; whether the compiled scan is on (FLEET_KERNEL=on, or ``use``).
 AVAILABLE = _available()
@@ -240,6 +269,8 @@ def _loop():
         _compiled["scan"] = njit(cache=True, fastmath=False)(_scan)
         _compiled["grids"] = njit(cache=True, fastmath=False)(_grids)
         _compiled["episode"] = njit(cache=True, fastmath=False)(_episode)
+        globals()["_grids_c"], globals()["_scan_c"] = _compiled["grids"], _compiled["scan"]
+        _compiled["grids_and_scan"] = njit(cache=True, fastmath=False)(_grids_and_scan)
     return _compiled["scan"]
 
 
@@ -259,7 +290,7 @@ def grids(px, py, pos, deciding, obstacle_grid: tuple, agent_grid: tuple) -> tup
     obstacles' grid (``obstacle_grid``: its cell width, columns, rows, each cell's list's start
     and count; no obstacles: empty counts) and the agents' grid (``agent_grid``: cell width,
     columns and rows, the ring included), as ``Sensor._cells_of`` and ``_agent_grid`` give them,
-    compiled (ENABLED must be true)."""
+    compiled (ENABLED must be true): what ``grids_and_scan`` builds first, on its own."""
     _loop()
     n, n_all = len(px), len(pos)
     ocell, ogx, ogy, ostart, ocount = obstacle_grid
@@ -270,6 +301,20 @@ def grids(px, py, pos, deciding, obstacle_grid: tuple, agent_grid: tuple) -> tup
     _compiled["grids"](px, py, pos, deciding, float(ocell), int(ogx), int(ogy), ostart, ocount, float(acell), int(agx),
                        int(agy), o_start, o_count, cells, order, c_start, c_count, cid)
     return o_start, o_count, cells, order, c_start, c_count
+
+
+def grids_and_scan(px, py, theta, pos, deciding, obstacle_grid: tuple, fx, fy, fr, agent_grid: tuple, rng: float,
+                   surface: bool, half: float, largest_radius: float) -> tuple:
+    """``scan_pairs`` over ``grids``' lists in one compiled call (ENABLED must be true): (flat
+    bearings, flat distances, bounds, nearest, obstacles seen per row)."""
+    _loop()
+    ocell, ogx, ogy, ostart, ocount = obstacle_grid
+    acell, agx, agy = agent_grid
+    reach_o = _squared_reach(float(rng), float(largest_radius) if surface else 0.0)
+    reach_a = _squared_reach(float(rng), float(half) if surface else 0.0)
+    return _compiled["grids_and_scan"](px, py, theta, pos, deciding, float(ocell), int(ogx), int(ogy), ostart, ocount, fx,
+                                       fy, fr, float(acell), int(agx), int(agy), float(rng), bool(surface), float(half),
+                                       reach_o, reach_a, _ATAN_TABLE)
 
 
 #: The squared reach's margin, 1 + 2^-40 (exact): far above the few roundings it has to cover.

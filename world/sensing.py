@@ -425,13 +425,14 @@ class Sensor:
         cell, gx, gy, start, count, flat = self._index()
         fx, fy, fr = self._index_coords()
         if kernel.ENABLED:  # the same scan as compiled loops (world/kernel.py), to the bit
-            if len(self.ids) >= AGENT_GRID_MIN:  # (both grids compiled too)
-                grids = kernel.grids(px, py, self.pos, deciding,
-                                     (cell, gx, gy, start, count if self.n_obstacles else count[:0]),
-                                     self._agent_grid_shape())
-            else:
-                o_start, o_count = self._obstacle_lists(p, n_dec)
-                grids = (o_start, o_count, *self._agent_grid(deciding))
+            if len(self.ids) >= AGENT_GRID_MIN:  # (both grids compiled too, in the same call)
+                b_flat, d_flat, bounds, nearest, self._scan_obstacles = kernel.grids_and_scan(
+                    px, py, theta, self.pos, deciding, (cell, gx, gy, start, count if self.n_obstacles else count[:0]),
+                    fx, fy, fr, self._agent_grid_shape(), rng_, cfg.distance == "surface", cfg.agent_size / 2,
+                    self._largest_radius)
+                return b_flat, d_flat, bounds, nearest
+            o_start, o_count = self._obstacle_lists(p, n_dec)
+            grids = (o_start, o_count, *self._agent_grid(deciding))
             b_flat, d_flat, bounds, nearest, self._scan_obstacles = kernel.scan_pairs(
                 px, py, theta, grids[0], grids[1], fx, fy, fr, deciding, *grids[2:], self.pos, rng_,
                 cfg.distance == "surface", cfg.agent_size / 2, self._largest_radius)

@@ -107,6 +107,9 @@ def test_the_compiled_grids_are_numpy_s_on_the_cells_edges():
     want = (start[c], count[c], *w._agent_grid(deciding))
     for a, b in zip(got, want):
         assert a.dtype == b.dtype and a.shape == b.shape and a.tobytes() == b.tobytes()
+    compiled, plain = both(w, deciding)  # (and the scan that builds them in the same call: the same)
+    for a, b in zip(compiled, plain):
+        assert a.dtype == b.dtype and a.shape == b.shape and a.tobytes() == b.tobytes()
 
 
 @needs_numba
