@@ -73,10 +73,12 @@ OBSERVATIONS = ("state", "raw", "raw-2d")
 TOTALS = ("collisions", "collision_events", "leaves", "distance")
 #: An agent's ``infos`` entry, in this order.
 INFO_KEYS = ("frozen", "collided", "left", "moved", "collisions", "leaves", "distance")
+#: The angle-distance states' cells: 25 angles x 20 distances (AngleDistanceEncoder's, the paper's 500).
+_ANGLE_CELLS, _DISTANCE_CELLS = 25, 20
 #: The state observations' numpy int64 scalars (immutable), one per state, in an object array:
 #: indexing it with the states gives an observation dict's values in one call, no new scalar
 #: per agent.
-_STATE_OBJECTS = np.array(tuple(np.arange(500, dtype=np.int64)), dtype=object)
+_STATE_OBJECTS = np.array(tuple(np.arange(_ANGLE_CELLS * _DISTANCE_CELLS, dtype=np.int64)), dtype=object)
 
 
 def world_config(settings: dict, base: WorldConfig | None = None) -> WorldConfig:
@@ -98,13 +100,14 @@ def episode_rewards(approach: str, bounds: np.ndarray, fb: np.ndarray, fd: np.nd
     the approach's state index and its reward (Algorithm 2 on the nearest distance, Algorithm 3
     on the objects in Front)."""
     if kernel.ENABLED:  # the same in one compiled pass (world/kernel.py), to the bit
-        return kernel.episode(fb, fd, bounds, sensor_range, approach == "cardinal", 25, 20)
+        return kernel.episode(fb, fd, bounds, sensor_range, approach == "cardinal", _ANGLE_CELLS,
+                              _DISTANCE_CELLS)
     counts = bounds[1:] - bounds[:-1]
     if approach == "cardinal":
         c = partition_counts(counts, fb)
         return cardinal_states(c), front_rewards(c[:, 0])
     angle, dist, _ = nearest_objects(counts, fb, fd, sensor_range)
-    return angle_distance_states(angle, dist, 25, 20, sensor_range), distance_rewards(dist)
+    return angle_distance_states(angle, dist, _ANGLE_CELLS, _DISTANCE_CELLS, sensor_range), distance_rewards(dist)
 
 
 class FleetParallelEnv(RendersWorld, ParallelEnv):
@@ -141,7 +144,7 @@ class FleetParallelEnv(RendersWorld, ParallelEnv):
             return spaces.Box(0.0, 1.0, (2 * self.k,), np.float32)
         if self.observation == "raw-2d":
             return spaces.Box(0.0, 1.0, (self.k, 2), np.float32)
-        return spaces.Discrete(16 if self.approach == "cardinal" else 500)
+        return spaces.Discrete(16 if self.approach == "cardinal" else _ANGLE_CELLS * _DISTANCE_CELLS)
 
     @functools.lru_cache(maxsize=None)
     def action_space(self, agent: str) -> spaces.Space:

@@ -310,8 +310,7 @@ def grids_and_scan(px, py, theta, pos, deciding, obstacle_grid: tuple, fx, fy, f
     _loop()
     ocell, ogx, ogy, ostart, ocount = obstacle_grid
     acell, agx, agy = agent_grid
-    reach_o = _squared_reach(float(rng), float(largest_radius) if surface else 0.0)
-    reach_a = _squared_reach(float(rng), float(half) if surface else 0.0)
+    reach_o, reach_a = _reaches(rng, surface, half, largest_radius)
     return _compiled["grids_and_scan"](px, py, theta, pos, deciding, float(ocell), int(ogx), int(ogy), ostart, ocount, fx,
                                        fy, fr, float(acell), int(agx), int(agy), float(rng), bool(surface), float(half),
                                        reach_o, reach_a, _ATAN_TABLE)
@@ -332,8 +331,15 @@ def _squared_reach(rng: float, radius: float) -> float:
     return r * r * _MARGIN
 
 
+def _reaches(rng: float, surface: bool, half: float, largest_radius: float) -> tuple[float, float]:
+    """The loop's squared reaches (``_squared_reach``) of an obstacle and of an agent: with
+    surface distances their radii (the largest obstacle's, half an agent) count, else none."""
+    return (_squared_reach(float(rng), float(largest_radius) if surface else 0.0),
+            _squared_reach(float(rng), float(half) if surface else 0.0))
+
+
 def scan_pairs(px, py, theta, o_start, o_count, fx, fy, fr, slots, cells, order, c_start, c_count, q, rng: float,
-               surface: bool, half: float, largest_radius: float = 0.0) -> tuple:
+               surface: bool, half: float, largest_radius: float) -> tuple:
     """(flat bearings, flat distances, bounds, nearest, obstacles seen per row), as
     ``Sensor._scan_pairs`` gives them (the compiled loop; ENABLED must be true);
     ``largest_radius``: the obstacles' largest radius (with ``surface``: no candidate beyond
@@ -343,8 +349,7 @@ def scan_pairs(px, py, theta, o_start, o_count, fx, fy, fr, slots, cells, order,
     total = int(o_count.sum()) + most  # portable: integers (the most entries there can be)
     out_b, out_d = np.empty(total), np.empty(total)
     counts, n_obst, nearest = np.empty(n, np.int64), np.empty(n, np.int64), np.empty(n)
-    reach_o = _squared_reach(float(rng), float(largest_radius) if surface else 0.0)
-    reach_a = _squared_reach(float(rng), float(half) if surface else 0.0)
+    reach_o, reach_a = _reaches(rng, surface, half, largest_radius)
     m = _loop()(px, py, theta, o_start, o_count, fx, fy, fr, slots, cells, order, c_start, c_count, q, float(rng),
                 bool(surface), float(half), reach_o, reach_a, _ATAN_TABLE, out_b, out_d, counts, n_obst, nearest)
     bounds = np.zeros(n + 1, dtype=np.int64)

@@ -26,7 +26,7 @@ import numpy as np
 from fleet.wire.keys import Keys
 from fleet.wire.messages import FLAG_RESPAWNED, encode
 from fleet.wire.tokens import Carriers
-from fleet.world.sim import ragged_ranges
+from fleet.world.sensing import ragged_ranges
 
 #: A publisher: anything with ``put(bytes)`` and ``undeclare()``.
 Publisher = Any

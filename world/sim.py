@@ -44,7 +44,6 @@ from fleet.world.sensing import (  # noqa: F401
     GRID_SPLIT,
     Sensing,
     Sensor,
-    ragged_ranges,
 )
 from fleet.world.snapshot import Snapshots, colour_of  # noqa: F401 (the world's face)
 from fleet.world.spawn import _STREAM_OBSTACLES, ROOM_SAMPLES, SPAWN_BATCH, SPAWN_TRIES, Spawner, _AgentHash  # noqa: F401

@@ -286,8 +286,6 @@ def test_a_collision_step_is_obstacle_caused_when_a_static_obstacle_is_that_clos
 def test_the_collision_split_is_the_same_read_as_lists_and_as_arrays(monkeypatch):
     # Sensing.obstacle_within (World._by_obstacle's) reads a small fleet's scans as lists, a large
     # one's with numpy: both ways on the same crowded worlds, tick by tick, give the same split
-    import fleet.world.sensing as sensing
-
     def splits(limit):
         monkeypatch.setattr(sensing, "SPLIT_AS_LISTS", limit)
         w = World(WorldConfig(n_agents=60, n_obstacles=400, seed=5))
@@ -307,8 +305,6 @@ def test_the_collision_split_is_the_same_read_as_lists_and_as_arrays(monkeypatch
 def test_obstacle_within_is_each_scan_s_obstacles_nearest_against_the_distance(monkeypatch, limit):
     # random flat scans, empty ones among them, any rows: whether a row's obstacle entries (its
     # first n_obstacles) hold one closer than near, as the plain loop over each scan says
-    import fleet.world.sensing as sensing
-
     monkeypatch.setattr(sensing, "SPLIT_AS_LISTS", limit)
     rng = np.random.default_rng(11)
     for _ in range(200):
@@ -511,13 +507,17 @@ def test_sense_all_is_sense_and_look_in_one_scan(agents, obstacles, size, ticks)
 
     cfg = WorldConfig(n_agents=agents, n_obstacles=obstacles, width=size[0], height=size[1], seed=4)
     a, b = World(cfg), World(cfg)
-    rng, by_obstacle = np.random.default_rng(4), 0
+    rng, by_obstacle, uncut = np.random.default_rng(4), 0, 0
     for t in range(ticks):
         part, whole = a.sense_all()
         looked = b.look(np.arange(len(b.ids)))
         sensed = b.sense()
         acts = {aid: int(rng.integers(0, 4)) for aid in part.ids}
         ea, eb = a.step(acts), b.step(acts)  # (before part's entries are read: the split reads the whole)
+        if isinstance(part, sensing.RowsOf):  # a strict subset, still not cut after the world's step
+            with pytest.raises(AttributeError):
+                sensing.Sensing.flat_d.__get__(part)  # (the slot itself, not the cut that reading would make)
+            uncut += 1
         assert ea.collided == eb.collided and ea.left == eb.left and ea.by_obstacle == eb.by_obstacle
         by_obstacle += len(ea.by_obstacle)
         assert part.ids == sensed.ids and part.bearings == sensed.bearings and part.distances == sensed.distances
@@ -526,7 +526,7 @@ def test_sense_all_is_sense_and_look_in_one_scan(agents, obstacles, size, ticks)
         assert part.respawned == sensed.respawned
         assert whole.bearings == looked.bearings and whole.distances == looked.distances
     assert a.digest_bytes() == b.digest_bytes() and (a.frozen > 0).any()
-    assert by_obstacle > 0 and (agents < 100 or len(whole.flat_d) > sensing.SPLIT_AS_LISTS)  # (the large one: arrays)
+    assert by_obstacle > 0 and uncut > 0 and (agents < 100 or len(whole.flat_d) > sensing.SPLIT_AS_LISTS)
 
 
 def greedy_lattice_packing(w: World, step: float = 1.0) -> int:
