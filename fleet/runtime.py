@@ -176,4 +176,7 @@ def json_text(obj, indent: int | None = None) -> str:
     not JSON and which a user's script would choke on."""
     import json  # lazy: kept off the lean agent process
 
-    return json.dumps(finite(obj), indent=indent, allow_nan=False)
+    try:  # every figure finite, the usual case: no copy of obj (a monitor's state of 2,000 agents: 2x)
+        return json.dumps(obj, indent=indent, allow_nan=False)
+    except ValueError:  # a NaN or an infinity somewhere (or a cycle, which fails again below)
+        return json.dumps(finite(obj), indent=indent, allow_nan=False)

@@ -193,7 +193,7 @@ class BatchLearners:
         r = self.config.exploration
         if rows is not self._mine_of:  # (a host's rows are one array while its agents stay the same)
             rngs = self.rngs
-            self._mine_of, self._mine = rows, [rngs[i] for i in rows.tolist()]
+            self._mine_of, self._mine = rows, list(map(rngs.__getitem__, rows.tolist()))
         mine = self._mine
         u = np.fromiter(map(_RANDOM, mine), float, len(mine))
         # the first maximum in Algorithm 1's scan order (a strict > keeps the first of tied actions)

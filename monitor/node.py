@@ -103,7 +103,7 @@ class MonitorNode:
     def _save_state(self) -> None:
         i = self.ingest
         self.out.write_json(STATE, {"run": self.run_id, "metrics": i.metrics.to_state(), "rejected": i.rejected,
-                                    "events_missed": i.events_missed})
+                                    "events_missed": i.events_missed}, indent=None)
 
     def _status(self) -> dict:
         st = self.ingest.status(self.run_id, self.cfg, self.events.qsize())

@@ -27,9 +27,11 @@ class RunDir:
     def qtable_path(self, agent_id: int) -> Path:
         return self.qtables / f"agent-{agent_id}.qtable"
 
-    def write_json(self, name: str, obj: object) -> Path:
+    def write_json(self, name: str, obj: object, indent: int | None = 2) -> Path:
+        """``obj`` as ``name`` (atomically), indented for people unless ``indent`` is None
+        (json's C encoder: the monitor's state twice a second, 5x faster at 2,000 agents)."""
         path = self.root / name
-        atomic_write(path, (json_text(obj, indent=2) + "\n").encode())
+        atomic_write(path, (json_text(obj, indent=indent) + "\n").encode())
         return path
 
     def append_series(self, rows: list[list]) -> None:

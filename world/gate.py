@@ -67,7 +67,11 @@ class TickGate:
         with self._lock:
             self.tick = tick
             self.acts = {}
-            self.expect = {aid for aid in deciding if aid in alive and aid not in self.unresponsive}
+            expect = set(deciding)
+            expect.intersection_update(alive)  # (set operations: a host's thousand agents in a few)
+            if self.unresponsive:
+                expect -= self.unresponsive
+            self.expect = expect
             self.closed = False
             self._all_in.clear()
             self._check_all_in()

@@ -5,6 +5,9 @@ which records them). Pure: no I/O.
 
 from __future__ import annotations
 
+import itertools
+import operator
+
 import msgpack
 
 from fleet.wire.messages import SCHEMA_VERSION, encode
@@ -39,12 +42,12 @@ def events_message(ev, decisions: dict, *, late: int = 0, miss: int = 0, rej: in
 
 
 _UNDECIDED = (None, None)
+_reward = operator.itemgetter(1)
 
 
 def rewards_of(ids: list, decisions: dict) -> list:
     """The reward of each of ``ids`` in ``decisions`` ({id: (action, reward)}), None if none."""
-    get = decisions.get
-    return [x[1] for x in map(get, ids, [_UNDECIDED] * len(ids))]
+    return list(map(_reward, map(decisions.get, ids, itertools.repeat(_UNDECIDED))))  # (at C speed)
 
 
 def snapshot_message(world, last_decision: dict, misses: dict | None = None, paused: bool = False) -> bytes:

@@ -145,38 +145,45 @@ class Roster:
         poses = sensing.poses  # odometry, when the world gives it
         goals = sensing.goals  # a scenario's carts: their next waypoints
         tasks = sensing.tasks  # ... and their tasks (an idle one answers the stations' calls)
-        hosted: dict[str, list[int]] = {}  # host -> rows of its agents in the sensing order
-        carrier, pubs = self.carrier, self._pubs
-        flags = [FLAG_RESPAWNED if r else 0 for r in sensing.respawned]
-        t = sensing.tick
-        for k, aid in enumerate(sensing.ids):
-            host = carrier.get(aid)
-            if host is None:
-                extra = {} if obs is None else {"o": obs[k]}
-                if poses is not None:
-                    extra["p"] = poses[k]
-                if goals is not None:
-                    extra["g"] = goals[k]
-                if tasks is not None:
-                    extra["job"] = tasks[k]
-                out.append((pubs[aid], encode("sense", t=t, b=sensing.bearings[k], d=sensing.distances[k],
-                                              f=flags[k], e=epoch, **extra)))
-            else:
-                rows = hosted.get(host)
-                if rows is None:
-                    rows = hosted[host] = []
-                rows.append(k)
-        bounds = sensing.bounds
-        for host, rows in hosted.items():
-            if rows[-1] - rows[0] + 1 == len(rows):  # contiguous (a host of consecutive ids): slices
-                lo, hi = int(bounds[rows[0]]), int(bounds[rows[-1] + 1])
+        ids, pubs, t = sensing.ids, self._pubs, sensing.tick
+        carriers = list(map(self.carrier.get, ids))  # each decider's host (None: its own process)
+        # the hosts in the order of their first decider, and each decider's host as a code (-1: none)
+        hosts = [h for h in dict.fromkeys(carriers) if h is not None]
+        code = {h: i for i, h in enumerate(hosts)}
+        code[None] = -1
+        codes = np.fromiter(map(code.__getitem__, carriers), np.int64, len(ids))
+        respawned = np.array(sensing.respawned, dtype=bool)
+        for k in np.flatnonzero(codes < 0).tolist():  # agents with their own process, in slot order
+            aid = ids[k]
+            extra = {} if obs is None else {"o": obs[k]}
+            if poses is not None:
+                extra["p"] = poses[k]
+            if goals is not None:
+                extra["g"] = goals[k]
+            if tasks is not None:
+                extra["job"] = tasks[k]
+            out.append((pubs[aid], encode("sense", t=t, b=sensing.bearings[k], d=sensing.distances[k],
+                                          f=FLAG_RESPAWNED if respawned[k] else 0, e=epoch, **extra)))
+        if not hosts:
+            return out
+        # each host's deciders in the sensing order: one stable sort, then a slice per host
+        order = np.argsort(codes, kind="stable")
+        ordered = codes[order]
+        lows = np.searchsorted(ordered, np.arange(len(hosts)), "left").tolist()
+        highs = np.searchsorted(ordered, np.arange(len(hosts)), "right").tolist()
+        bounds, id_of = sensing.bounds, np.array(ids, dtype=np.int64)
+        for host, lo_h, hi_h in zip(hosts, lows, highs):
+            r = order[lo_h:hi_h]
+            first, last = int(r[0]), int(r[-1])
+            if last - first + 1 == len(r):  # contiguous (a host of consecutive ids): slices
+                lo, hi = int(bounds[first]), int(bounds[last + 1])
                 b, d = sensing.flat_b[lo:hi], sensing.flat_d[lo:hi]
-                n = np.diff(bounds[rows[0]:rows[-1] + 2])
+                n = np.diff(bounds[first:last + 2])
             else:
-                r = np.array(rows)
                 n = bounds[r + 1] - bounds[r]
                 _, idx = ragged_ranges(bounds[r], n)
                 b, d = sensing.flat_b[idx], sensing.flat_d[idx]
+            rows = r.tolist() if (obs is not None or poses is not None or goals is not None or tasks is not None) else ()
             extra = {} if obs is None else {"o": [obs[k] for k in rows]}
             if poses is not None:
                 extra["p"] = [poses[k] for k in rows]
@@ -185,6 +192,6 @@ class Roster:
             if tasks is not None:
                 extra["job"] = [tasks[k] for k in rows]
             out.append((self._host_pubs[host], encode(
-                "hsense", t=t, ids=[sensing.ids[k] for k in rows], n=n.tolist(), b=b.astype("<f8").tobytes(),
-                d=d.astype("<f8").tobytes(), f=[flags[k] for k in rows], e=epoch, **extra)))
+                "hsense", t=t, ids=id_of[r].tolist(), n=n.tolist(), b=b.astype("<f8").tobytes(),
+                d=d.astype("<f8").tobytes(), f=(respawned[r] * FLAG_RESPAWNED).tolist(), e=epoch, **extra)))
         return out

@@ -346,7 +346,7 @@ class World(Sensor, Spawner, StateIO, Snapshots):
         self._sin.take(h, out=move[:, 1])
         move *= cfg.speed
         self.pos[mv] += move
-        ev.moved = [self.ids[k] for k in mv.tolist()]
+        ev.moved = list(itertools.compress(self.ids, moving.tolist()))  # (mv's ids, at C speed)
         # Anyone outside? The least coordinate of all, then each column's largest (a reduction along
         # axis 0 of an (n, 2) array took 69 us for 968 agents, these three take 6).
         p = self.pos

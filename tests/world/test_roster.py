@@ -168,3 +168,34 @@ def test_a_forged_obstacle_count_is_refused():
         decode("hsense", encode("hsense", t=1, ids=[0], n=[1], b=f64_bytes([1.0]), d=f64_bytes([2.0]), f=[0], o=[2]))
     with pytest.raises(ProtocolError):
         decode("hsense", encode("hsense", t=1, ids=[0], n=[1], b=f64_bytes([1.0]), d=f64_bytes([2.0]), f=[0], o=[]))
+
+
+def test_scan_messages_group_each_host_s_deciders_in_the_sensing_order():
+    # hosts interleaved with one another and with agents of their own process, some respawned:
+    # each host's message holds its deciders in the sensing order, hosts in the order of their
+    # first decider, after the own-process agents' sense messages
+    r, _ = roster()
+    w = World(WorldConfig(n_obstacles=60, seed=5), agent_ids=[])
+    rng = np.random.default_rng(3)
+    carriers = [None, "b", "a", "c"]
+    placed = {aid: carriers[int(rng.integers(4))] for aid in range(40)}
+    for aid, host in placed.items():
+        r.token(aid, host, True)
+        r.apply(w, aid, True, host)
+    s = w.sense()
+    s.respawned = [bool(x) for x in rng.integers(0, 2, len(s.ids))]
+    msgs = r.scan_messages(s, 9)
+    own = [k for k, aid in enumerate(s.ids) if placed[aid] is None]
+    hosts = list(dict.fromkeys(placed[aid] for aid in s.ids if placed[aid] is not None))
+    assert [p.key for p, _ in msgs] == [f"fleet/r1/agent/{s.ids[k]}/sense" for k in own] + \
+        [f"fleet/r1/host/{h}/sense" for h in hosts]
+    for k, (_, data) in zip(own, msgs):
+        m = decode("sense", data)
+        assert (m["b"], m["d"], m["f"], m["e"]) == (s.bearings[k], s.distances[k], int(s.respawned[k]), 9)
+    for h, (_, data) in zip(hosts, msgs[len(own):]):
+        rows = [k for k, aid in enumerate(s.ids) if placed[aid] == h]
+        m = decode("hsense", data)
+        assert m["ids"] == [s.ids[k] for k in rows] and m["n"] == [len(s.bearings[k]) for k in rows]
+        assert m["f"] == [int(s.respawned[k]) for k in rows] and m["e"] == 9
+        assert f64_list(m["b"]).tolist() == [x for k in rows for x in s.bearings[k]]
+        assert f64_list(m["d"]).tolist() == [x for k in rows for x in s.distances[k]]
