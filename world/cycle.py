@@ -13,16 +13,22 @@ A tick::
     actions, decisions = driver.collect(sensing, clock.deadline(published_at))
     events = world.step(actions)
     checkpoint() every checkpoint_every ticks of the World
+    [realtime: driver.stepped(events, decisions) here, before the next tick's scans]
     [pipelined: the next tick is sensed and delivered here, before the events]
-    driver.stepped(events, decisions)         # events, metrics, snapshots
+    driver.stepped(events, decisions)         # events, metrics, snapshots (lockstep)
     sleep until the next tick (realtime)
 
 While ``driver.paused()``, no tick is stepped: ``driver.idle()`` runs once per period instead.
 
 Pipelining (realtime clocks, and drivers whose ``pipeline`` is true: the world process's, whose
-learners are elsewhere) sends tick k+1's scans before tick k's events go out, so the learners
-compute while the world publishes its events and snapshots. It changes no tick: the events of
-tick k are those of tick k, and the world moves only in ``world.step``.
+learners are elsewhere) senses and delivers tick k+1 right after tick k is stepped, before the
+world sleeps until tick k+1 starts. In lockstep tick k's events go out after those scans, so
+the learners compute while the world publishes its events and snapshots; in realtime they go
+out before them, so that the monitor's work on them and the world's on its snapshots are done
+by the time the learners' answers come in, rather than competing with the learners for the
+deadline on a machine with fewer cores than busy processes (docs/performance.md, "Realtime at
+2,000 agents"). Neither order changes a tick: the events of tick k are those of tick k, and
+the world moves only in ``world.step``.
 """
 
 from __future__ import annotations
@@ -51,6 +57,7 @@ def run_ticks(world, clock: Clock, driver: Driver, stop: threading.Event, total:
     sensed and delivered right after tick k is stepped, so the learners work while the world
     publishes tick k's events (and, in realtime, while it would sleep)."""
     pipelined = clock.realtime or bool(getattr(driver, "pipeline", False))
+    events_first = clock.realtime  # (tick k's events before tick k+1's scans: the module's docstring)
     stepped = 0
 
     def more() -> bool:
@@ -75,12 +82,15 @@ def run_ticks(world, clock: Clock, driver: Driver, stop: threading.Event, total:
         stepped += 1
         if checkpoint is not None and checkpoint_every and world.tick % checkpoint_every == 0:
             checkpoint()
+        if events_first:
+            driver.stepped(events, decisions)
         if pipelined and more():
             driver.between_ticks()
             if not driver.paused():
                 sensing = world.sense()
                 ahead = sensing, driver.deliver(sensing)
-        driver.stepped(events, decisions)
+        if not events_first:
+            driver.stepped(events, decisions)
         delay = clock.stepped()
         if delay > 0:
             stop.wait(delay)

@@ -19,7 +19,7 @@ The two views are apart on purpose: a token may come and go between ticks, and t
 
 from __future__ import annotations
 
-from typing import Any, Callable
+from typing import Any, Callable, Iterator
 
 import numpy as np
 
@@ -140,7 +140,11 @@ class Roster:
         with its own process, in slot order, then one ``hsense`` per learner host with its
         deciding agents' scans flat (float64 little-endian bytes). With ``second_sensor``, each
         scan says how many of its first entries are obstacles (``o``; the rest are agents)."""
-        out = []
+        return list(self.each_scan_message(sensing, epoch, second_sensor))
+
+    def each_scan_message(self, sensing, epoch: int, second_sensor: bool = False) -> Iterator[tuple[Publisher, bytes]]:
+        """``scan_messages``, each pair as soon as it is built: the world puts a host's scans
+        before it builds the next host's (the first host starts sooner)."""
         obs = sensing.n_obstacles.tolist() if second_sensor else None
         poses = sensing.poses  # odometry, when the world gives it
         goals = sensing.goals  # a scenario's carts: their next waypoints
@@ -162,10 +166,10 @@ class Roster:
                 extra["g"] = goals[k]
             if tasks is not None:
                 extra["job"] = tasks[k]
-            out.append((pubs[aid], encode("sense", t=t, b=sensing.bearings[k], d=sensing.distances[k],
-                                          f=FLAG_RESPAWNED if respawned[k] else 0, e=epoch, **extra)))
+            yield pubs[aid], encode("sense", t=t, b=sensing.bearings[k], d=sensing.distances[k],
+                                    f=FLAG_RESPAWNED if respawned[k] else 0, e=epoch, **extra)
         if not hosts:
-            return out
+            return
         # each host's deciders in the sensing order: one stable sort, then a slice per host
         order = np.argsort(codes, kind="stable")
         ordered = codes[order]
@@ -191,7 +195,6 @@ class Roster:
                 extra["g"] = [goals[k] for k in rows]
             if tasks is not None:
                 extra["job"] = [tasks[k] for k in rows]
-            out.append((self._host_pubs[host], encode(
+            yield self._host_pubs[host], encode(
                 "hsense", t=t, ids=id_of[r].tolist(), n=n.tolist(), b=b.astype("<f8").tobytes(),
-                d=d.astype("<f8").tobytes(), f=(respawned[r] * FLAG_RESPAWNED).tolist(), e=epoch, **extra)))
-        return out
+                d=d.astype("<f8").tobytes(), f=(respawned[r] * FLAG_RESPAWNED).tolist(), e=epoch, **extra)

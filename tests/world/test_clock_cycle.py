@@ -112,13 +112,14 @@ def test_the_cycle_runs_to_the_total_with_checkpoints_on_the_world_s_ticks():
     assert d.calls[:4] == ["between", ("deliver", 0), ("collect", 0), "stepped"]
 
 
-def test_realtime_pipelines_the_next_tick_before_the_events():
+def test_realtime_pipelines_the_next_tick_after_the_events():
     w = World(WorldConfig(n_agents=1, n_obstacles=0, seed=1, tick_rate=1000.0))
     d = Recorder()
     run_ticks(w, Clock(1000.0, realtime=True), d, threading.Event(), total=3)
-    # tick 1 is delivered before tick 0's events go out (stepped), the last tick delivers nothing after
-    assert d.calls == ["between", ("deliver", 0), ("collect", 0), "between", ("deliver", 1), "stepped",
-                       ("collect", 1), "between", ("deliver", 2), "stepped", ("collect", 2), "stepped"]
+    # tick 0's events go out (stepped), then tick 1 is delivered at once, before the world sleeps
+    # until tick 1 starts; the last tick delivers nothing after
+    assert d.calls == ["between", ("deliver", 0), ("collect", 0), "stepped", "between", ("deliver", 1),
+                       ("collect", 1), "stepped", "between", ("deliver", 2), ("collect", 2), "stepped"]
 
 
 def test_a_paused_cycle_idles_and_steps_no_tick():
