@@ -37,6 +37,7 @@ from fleet.run.options import check_output_file
 from fleet.wire.errors import ConfigError
 from fleet.wire.spec import RunSpec
 from fleet.wire.world_config import WorldConfig
+from fleet.world import kernel
 from fleet.world.sim import World
 
 ECHO = Path(__file__).resolve().parents[2] / "shared" / "tools" / "echo_fleet.py"
@@ -58,13 +59,14 @@ def echo_floor(agents: int, ticks: int, period: float | None = None) -> dict | N
         return None
 
 
-def fleet_summary(*args: str, python: str | None = None) -> dict:
-    """One `fleet run` in a child process (of ``python``'s fleet: by default this one); its
-    --json summary."""
+def fleet_summary(*args: str, python: str | None = None, env: dict | None = None) -> dict:
+    """One `fleet run` in a child process (of ``python``'s fleet: by default this one), with
+    ``env`` added to its environment; its --json summary."""
     with tempfile.TemporaryDirectory() as d:
         r = subprocess.run([python or sys.executable, "-m", "fleet", "run", "--json", "--no-progress", "--out",
                             str(Path(d) / "run"), *args], capture_output=True, text=True, timeout=1800,
-                           cwd=d if python else None)  # (another fleet: not the one in this directory)
+                           cwd=d if python else None,  # (another fleet: not the one in this directory)
+                           env={**os.environ, **env} if env else None)
         if r.returncode != 0:
             raise RuntimeError(f"fleet run {' '.join(args)} failed: {r.stderr.strip().splitlines()[-1:]}")
         return json.loads(r.stdout)
@@ -279,15 +281,32 @@ def bench_baseline(python: str, quick: bool = False, say=print) -> dict:
     return out
 
 
-def realtime(agents: int, seconds: float, *extra: str) -> dict:
-    s = fleet_summary("--clock", "realtime", "--agents", str(agents), "--duration", str(seconds), "--seed", "1", *extra)
+def realtime(agents: int, seconds: float, *extra: str, env: dict | None = None) -> dict:
+    s = fleet_summary("--clock", "realtime", "--agents", str(agents), "--duration", str(seconds), "--seed", "1", *extra,
+                      env=env)
     asked = s["decisions"] + s["deadline_misses"]
     out = {"agents": agents, "seconds": seconds, "deadline_misses": s["deadline_misses"],
            "miss_rate": round(s["deadline_misses"] / max(1, asked), 6), "latency_ms": s["latency_ms"],
+           "ticks_per_s": s["ticks_per_second"],
            "rss_mb": s["rss_mb"], "acts_per_s": round(s["decisions"] / max(1e-9, s["wall_seconds"]), 1)}
     if s.get("bags"):  # a scenario's: what the carts delivered meanwhile
         out["bags_per_hour"] = s["bags"]["per_hour"]
     return out
+
+
+def bench_hosts_2000(runs: int = 3, seconds: float = 60.0, say=print) -> dict:
+    """Issue 33's realtime check: 2,000 agents at the paper's density on 2 learner hosts, 125 Hz,
+    ``runs`` runs of ``seconds``; the world's scan compiled where the fast extra is installed
+    (FLEET_KERNEL=on in the run's environment), else numpy. Met: at most 1% misses in every run."""
+    compiled = kernel.AVAILABLE
+    out = []
+    for k in range(runs):
+        say(f"realtime 125 Hz, 2,000 agents on 2 learner hosts, {'compiled' if compiled else 'numpy'} scan, "
+            f"run {k + 1} of {runs}, {seconds:g} s ...")
+        out.append(realtime(2000, seconds, *paper_density(2000)[2:], "--agents-per-process", "1000",
+                            env={"FLEET_KERNEL": "on"} if compiled else None))
+    return {"agents": 2000, "hosts": 2, "seconds": seconds, "scan": "compiled" if compiled else "numpy",
+            "runs": out, "max_miss_rate": 0.01, "met": all(r["miss_rate"] <= 0.01 for r in out)}
 
 
 def bench_hall_hosts(carts: int, per_host: int, seconds: float) -> dict:
@@ -357,6 +376,8 @@ def run_bench(quick: bool = False, plot: Path | None = None, say=print, baseline
     hosted = realtime(big, rt_secs, *paper_density(big)[2:], "--agents-per-process", str(per))
     hosted["hosts"] = big // per
     res["hosts_realtime"] = hosted
+    if not quick:
+        res["hosts_realtime_2000"] = bench_hosts_2000(3, rt_secs, say)
     carts, per_host = (20, 10) if quick else (100, 25)
     say(f"realtime 125 Hz, the baggage hall's {carts} carts on {carts // per_host} learner hosts, beside the "
         f"paper's world, {rt_secs:g} s each ...")

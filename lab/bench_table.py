@@ -72,6 +72,11 @@ def table(res: dict) -> str:
             ("  sense to last action, p50 / p99 (ms)", f"{(r['latency_ms'] or {}).get('p50')} / {(r['latency_ms'] or {}).get('p99')}"),
             ("  peak RSS MiB of a learner host", r["rss_mb"]["agent_max"]),
         ]
+    if "hosts_realtime_2000" in res:
+        h = res["hosts_realtime_2000"]
+        rows.append((f"realtime 125 Hz, 2,000 agents on 2 hosts ({h['scan']} scan), {len(h['runs'])} x {h['seconds']:g} s: "
+                     "misses (ticks/s)", ", ".join(f"{100 * r['miss_rate']:.2f}% ({r['ticks_per_s']})" for r in h["runs"])
+                     + (" - met" if h["met"] else " - not met")))
     if "hall_hosts_realtime" in res:
         h = res["hall_hosts_realtime"]
         for name, r in (("the baggage hall", h["hall"]), ("the paper's world", h["paper_world"])):

@@ -96,7 +96,9 @@ def take_all(followers: list, t: int, epoch: int | None = None) -> list[bool]:
             if f._now is not clock:
                 clock = f._now
                 now = clock()
-            f.last, f._pending, f._at, f._sure, f._gone = t, None, now, True, False
+            f.last, f._at = t, now
+            if f._pending is not None or not f._sure or f._gone:  # (the steady state: already so)
+                f._pending, f._sure, f._gone = None, True, False
             append(True)
         else:
             append(f.take(t, epoch))
