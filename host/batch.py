@@ -51,8 +51,11 @@ def nearest_objects(counts: np.ndarray, fb: np.ndarray, fd: np.ndarray, sensor_r
         dmin = np.minimum.reduceat(fd, starts)
         row_of = np.repeat(np.arange(len(nonempty)), counts[nonempty])
         at_min = np.flatnonzero(fd == dmin[row_of])
-        _, first = np.unique(row_of[at_min], return_index=True)  # the first minimum, as min() keeps
-        kmin = at_min[first]
+        rows_at = row_of[at_min]  # (ascending: each row's minima in order, every row has one)
+        first = np.empty(len(at_min), dtype=bool)
+        first[:1] = True
+        np.not_equal(rows_at[1:], rows_at[:-1], out=first[1:])
+        kmin = at_min[first]  # the first minimum of each row, as min() keeps
         ok = dmin < sensor_range
         rows = nonempty[ok]
         angle[rows], dist[rows], seen[rows] = fb[kmin[ok]], dmin[ok], True

@@ -116,3 +116,22 @@ def test_batch_goal_directed_learners_equal_the_scalar_ones(approach, exploratio
     for i in range(n):
         t = batch.qtable(i)
         assert t.n_states == scalar[i].q.n_states and t.q == scalar[i].q.q and t.visits == scalar[i].q.visits
+
+
+def test_nearest_objects_keep_each_scan_s_first_minimum_as_min_does():
+    # ties on purpose (a few distances only), empty scans, and minima at or beyond the range
+    from fleet.host.batch import nearest_objects
+
+    rng = np.random.default_rng(0)
+    for _ in range(200):
+        counts = rng.integers(0, 6, int(rng.integers(1, 40)))
+        fd = rng.choice([5.0, 7.0, 50.0, 100.0, 120.0], int(counts.sum()))
+        fb = rng.uniform(0, 360, len(fd))
+        angle, dist, seen = nearest_objects(counts, fb, fd, 100.0)
+        at = 0
+        for j, c in enumerate(counts.tolist()):
+            scan = list(zip(fd[at:at + c].tolist(), fb[at:at + c].tolist()))
+            at += c
+            d, b = min(scan, key=lambda e: e[0]) if scan else (100.0, 0.0)  # (min keeps the first)
+            expect = (b, d, True) if d < 100.0 else (0.0, 100.0, False)
+            assert (angle[j], dist[j], seen[j]) == expect
