@@ -27,7 +27,7 @@ from fleet.monitor.ingest import Ingest
 from fleet.monitor.metrics import Metrics
 from fleet.monitor.options import OPTIONS
 from fleet.monitor.rundir import RunDir
-from fleet.monitor.view import DashboardView
+from fleet.monitor.view import DashboardView, Watch
 from fleet.options import parser
 from fleet.runtime import peak_rss_mb, quiet_gc, stop_on_signals, watch_parent
 from fleet.wire.errors import ConfigError, FleetError, ProtocolError, Stopped
@@ -69,6 +69,7 @@ class MonitorNode:
         self.dashboard_port, self.dashboard_host = dashboard_port, dashboard_host
         self.dashboard_token, self.read_only = dashboard_token, read_only
         self.dashboard = None  # (its count of malformed page messages is in the status too)
+        self.watch, self._snap_sub = None, None  # (with a dashboard: whether a page watches; the snapshots' subscriber)
         self.recorder = None
         if record:
             from fleet.monitor.recorder import Recorder, next_segment  # lazy: only when this feature is on
@@ -188,7 +189,20 @@ class MonitorNode:
 
     # ------------------------------------------------------------------ the dashboard's callables
     def frame(self) -> dict:
+        self.watch.seen()
         return self.view.frame(self.status, dict(self.ingest.reports), set(self.ingest.alive))
+
+    def _follow_watch(self) -> None:
+        """Take the world's snapshots only while a page watches (``Watch``): declared again at
+        the first frame asked for, within one pass of the loop; the page shows the last one
+        meanwhile."""
+        watched = self.watch.watched()
+        if watched and self._snap_sub is None:
+            self._snap_sub = self.s.declare_subscriber(
+                self.keys.snapshot, lambda sample: self.view.snapshot(sample.payload.to_bytes()))
+        elif not watched and self._snap_sub is not None:
+            self._snap_sub.undeclare()
+            self._snap_sub = None
 
     def command(self, fields: dict) -> dict:
         try:
@@ -237,7 +251,8 @@ class MonitorNode:
         if self.dashboard_port is not None:
             from fleet.monitor.dashboard import Dashboard  # lazy: only when this feature is on
 
-            subs.append(s.declare_subscriber(k.snapshot, lambda sample: self.view.snapshot(sample.payload.to_bytes())))
+            self.watch = Watch()
+            self._follow_watch()  # (watched at first: the snapshots from the start)
             subs.append(s.declare_subscriber(k.qtable_all, self.on_qtable))
             given = self.dashboard_token or os.environ.get("FLEET_DASHBOARD_TOKEN")
             token = given or (None if self.read_only else secrets.token_urlsafe(18))
@@ -255,6 +270,8 @@ class MonitorNode:
             last_flush = time.monotonic()
             while not self.stop.is_set() and not self.done_event.is_set():
                 self._drain(block=0.2)
+                if self.dashboard is not None:
+                    self._follow_watch()
                 if time.monotonic() - last_flush >= FLUSH_S:
                     self.out.append_series(self.ingest.metrics.rows())
                     self._save_state()  # after the rows: a restart cuts series.csv back to this state
@@ -265,6 +282,8 @@ class MonitorNode:
         finally:
             if self.dashboard is not None:
                 self.dashboard.stop()
+            if self._snap_sub is not None:
+                self._snap_sub.undeclare()
             for sub in subs:
                 sub.undeclare()
             if self.recorder is not None:

@@ -20,6 +20,28 @@ from fleet.wire.messages import decode
 #: Positions kept per agent for its trail; chart points kept (one per flush, 0.5 s).
 TRAIL = 40
 CHART = 3000
+#: Seconds without a frame asked for after which the dashboard is not watched: the monitor
+#: stops taking the world's snapshots, and the world stops building and sending them (unless
+#: a recorder or a mediator takes them).
+WATCH_IDLE_S = 5.0
+
+
+class Watch:
+    """Whether anyone watches the dashboard: a page asked for a frame within ``idle_s`` (a new
+    run counts as watched at first, so a page opened at once has the world from its first
+    frame). A world of 2,000 agents among 20,000 obstacles sends 800 kB a snapshot, ten a
+    second, which nobody needs while no page is open (docs/performance.md)."""
+
+    def __init__(self, idle_s: float = WATCH_IDLE_S, now=time.monotonic) -> None:
+        self.idle_s, self._now = idle_s, now
+        self._at = now()
+
+    def seen(self) -> None:
+        """A page asked for a frame (called from the dashboard's thread)."""
+        self._at = self._now()
+
+    def watched(self) -> bool:
+        return self._now() - self._at < self.idle_s
 
 
 class DashboardView:

@@ -388,3 +388,21 @@ def test_fleet_replay_plays_pauses_seeks_and_shows_a_heatmap(tmp_path, spawn):
             browser.close()
     replay.send_signal(2)
     assert replay.wait(15) == 0
+
+
+def test_a_dashboard_nobody_watches_takes_no_snapshots_until_a_page_asks_again(tmp_path, run_id, spawn):
+    # a world of 2,000 agents sends 800 kB a snapshot, ten a second: not while no page is open
+    from fleet.monitor.view import WATCH_IDLE_S
+    from fleet.wire.transport import free_port
+
+    port, zport = free_port(), free_port()
+    url, out = f"http://127.0.0.1:{port}", tmp_path / "run"
+    spawn(fleet_cmd("run", "--agents", "4", "--obstacles", "30", "--clock", "realtime", "--duration", "60",
+                    "--run", run_id, "--out", str(out), "--port", str(port), "--json", "--dashboard-token", TOKEN,
+                    "--listen", f"tcp/127.0.0.1:{zport}"))
+    wait_until(lambda: series_rows(out) >= 1, 60, "the first second of the run")
+    assert _frame(url)["world"]["tick"] > 0                   # watched from the start
+    time.sleep(WATCH_IDLE_S + 3)                              # then no page asks for a frame
+    f = _frame(url)
+    assert f["status"]["tick"] - f["world"]["tick"] > 125     # the last snapshot is seconds old
+    wait_until(lambda: _frame(url)["world"]["tick"] > f["world"]["tick"], 10, "fresh snapshots once a page asks")

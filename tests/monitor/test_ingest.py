@@ -237,3 +237,18 @@ def test_the_largest_well_formed_events_message_fits_max_events_bytes():
                  obs=2**62 - 1, alive=MAX_AGENTS, stale=2**62 - 1, e=2**62 - 1)
     assert decode("events", big)["t"] == 2**62 - 1
     assert len(big) <= MAX_EVENTS_BYTES < len(big) + 8192
+
+
+def test_the_dashboard_is_watched_while_a_page_asks_for_frames():
+    from fleet.monitor.view import Watch
+
+    now = [100.0]
+    w = Watch(5.0, now=lambda: now[0])
+    assert w.watched()                       # a new run: watched at first
+    now[0] = 104.9
+    assert w.watched()
+    now[0] = 105.0
+    assert not w.watched()                   # nobody asked for 5 s
+    w.seen()
+    now[0] = 109.0
+    assert w.watched()                       # a page asked again
