@@ -176,7 +176,7 @@ def json_text(obj, indent: int | None = None) -> str:
     not JSON and which a user's script would choke on."""
     import json  # lazy: kept off the lean agent process
 
-    try:  # every figure finite, the usual case: no copy of obj (a monitor's state of 2,000 agents: 2x)
+    try:  # every figure finite, the usual case: no copy (finite's took 9.5-20 ms of a 2,000-agent monitor state)
         return json.dumps(obj, indent=indent, allow_nan=False)
     except ValueError:  # a NaN or an infinity somewhere (or a cycle, which fails again below)
         return json.dumps(finite(obj), indent=indent, allow_nan=False)

@@ -55,7 +55,8 @@ def run_ticks(world, clock: Clock, driver: Driver, stop: threading.Event, total:
     """Tick ``world`` until it reaches ``total`` ticks (None: until ``stop``); returns the
     ticks stepped. Realtime clocks and drivers with ``pipeline`` set pipeline: tick k+1 is
     sensed and delivered right after tick k is stepped, so the learners work while the world
-    publishes tick k's events (and, in realtime, while it would sleep)."""
+    publishes tick k's events (lockstep) or while it would sleep (realtime, where tick k's
+    events go out first: the module's docstring)."""
     pipelined = clock.realtime or bool(getattr(driver, "pipeline", False))
     events_first = clock.realtime  # (tick k's events before tick k+1's scans: the module's docstring)
     stepped = 0

@@ -224,7 +224,7 @@ class WorldNode:
             if bags:
                 self.board_pub.put(encode("board", t=sensing.tick, bags=[list(b) for b in bags],
                                           carts=[list(c) for c in carts]))
-        for pub, data in self.roster.each_scan_message(sensing, self.epoch, self.spec.world.second_sensor):
+        for pub, data in self.roster.scan_messages(sensing, self.epoch, self.spec.world.second_sensor):
             pub.put(data)
         self.pub_ms.append((time.perf_counter() - start) * 1e3)
         return start

@@ -135,16 +135,12 @@ class Roster:
                 if pub is not None:
                     pub.undeclare()
 
-    def scan_messages(self, sensing, epoch: int, second_sensor: bool = False) -> list[tuple[Publisher, bytes]]:
-        """A tick's scans as (publisher, message) pairs: a ``sense`` for each deciding agent
-        with its own process, in slot order, then one ``hsense`` per learner host with its
+    def scan_messages(self, sensing, epoch: int, second_sensor: bool = False) -> Iterator[tuple[Publisher, bytes]]:
+        """A tick's scans as (publisher, message) pairs, each yielded as soon as it is built (the
+        world puts a host's scans before it builds the next host's): a ``sense`` for each deciding
+        agent with its own process, in slot order, then one ``hsense`` per learner host with its
         deciding agents' scans flat (float64 little-endian bytes). With ``second_sensor``, each
         scan says how many of its first entries are obstacles (``o``; the rest are agents)."""
-        return list(self.each_scan_message(sensing, epoch, second_sensor))
-
-    def each_scan_message(self, sensing, epoch: int, second_sensor: bool = False) -> Iterator[tuple[Publisher, bytes]]:
-        """``scan_messages``, each pair as soon as it is built: the world puts a host's scans
-        before it builds the next host's (the first host starts sooner)."""
         obs = sensing.n_obstacles.tolist() if second_sensor else None
         poses = sensing.poses  # odometry, when the world gives it
         goals = sensing.goals  # a scenario's carts: their next waypoints

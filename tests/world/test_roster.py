@@ -54,7 +54,7 @@ def test_a_host_s_scans_go_out_as_one_message():
         r.token(aid, host, True)
         r.apply(w, aid, True, host)
     s = w.sense()
-    msgs = r.scan_messages(s, epoch=7)
+    msgs = list(r.scan_messages(s, epoch=7))
     assert [p.key for p, _ in msgs] == ["fleet/r1/agent/0/sense", "fleet/r1/agent/3/sense", "fleet/r1/host/h1/sense"]
     single = decode("sense", msgs[0][1])
     assert single["b"] == s.bearings[0] and single["e"] == 7
@@ -70,7 +70,7 @@ def test_non_contiguous_host_members_are_cut_from_the_flat_scan():
         r.token(aid, host, True)
         r.apply(w, aid, True, host)
     s = w.sense()
-    h = decode("hsense", r.scan_messages(s, 0)[-1][1])
+    h = decode("hsense", list(r.scan_messages(s, 0))[-1][1])
     assert h["ids"] == [0, 2] and f64_list(h["b"]).tolist() == s.bearings[0] + s.bearings[2]
 
 
@@ -144,9 +144,9 @@ def test_the_second_sensor_s_counts_go_with_each_scan():
         r.apply(w, aid, True, host)
     s = w.sense()
     no = s.n_obstacles.tolist()
-    plain = r.scan_messages(s, 0)
+    plain = list(r.scan_messages(s, 0))
     assert "o" not in decode("sense", plain[0][1]) and "o" not in decode("hsense", plain[-1][1])
-    msgs = r.scan_messages(s, 0, second_sensor=True)
+    msgs = list(r.scan_messages(s, 0, second_sensor=True))
     assert [decode("sense", m)["o"] for _, m in msgs[:2]] == [no[0], no[3]]
     assert decode("hsense", msgs[2][1])["o"] == [no[1], no[2]]
     # a scan's first n_obstacles entries are obstacles, the rest the other agents
@@ -184,7 +184,7 @@ def test_scan_messages_group_each_host_s_deciders_in_the_sensing_order():
         r.apply(w, aid, True, host)
     s = w.sense()
     s.respawned = [bool(x) for x in rng.integers(0, 2, len(s.ids))]
-    msgs = r.scan_messages(s, 9)
+    msgs = list(r.scan_messages(s, 9))
     own = [k for k, aid in enumerate(s.ids) if placed[aid] is None]
     hosts = list(dict.fromkeys(placed[aid] for aid in s.ids if placed[aid] is not None))
     assert [p.key for p, _ in msgs] == [f"fleet/r1/agent/{s.ids[k]}/sense" for k in own] + \
