@@ -54,7 +54,7 @@ class Sensing:
     """
 
     __slots__ = ("tick", "ids", "respawned", "flat_b", "flat_d", "bounds", "_lists", "n_obstacles", "poses", "goals",
-                 "tasks")
+                 "tasks", "near")
 
     def __init__(self, tick: int, ids: list[int], flat_b: np.ndarray, flat_d: np.ndarray, bounds: np.ndarray,
                  respawned: list[bool], n_obstacles: np.ndarray | None = None) -> None:
@@ -71,6 +71,9 @@ class Sensing:
         #: in a scenario with bags, each scanned cart's task (0 idle, 1 to a pickup, 2 loaded): an
         #: idle cart answers the stations' calls (fleet.wire.bids), from its pose (``poses``)
         self.tasks: list | None = None
+        #: a small fleet's dense scan: (its distances, one row per scan, inf where nothing was seen;
+        #: the obstacle columns' count), which answers ``obstacle_within`` in one reduction
+        self.near: tuple | None = None
         self._lists = None
 
     @property
@@ -97,7 +100,12 @@ class Sensing:
     def obstacle_within(self, rows: np.ndarray, near: float) -> np.ndarray:
         """Whether each scan of ``rows`` lists an obstacle closer than ``near`` (comparisons
         only): a small fleet's scans read as lists (fewer calls), a large one's with numpy (the
-        entries that close, found in one comparison over all: few are)."""
+        entries that close, found in one comparison over all: few are); a dense scan's by its
+        rows' least obstacle distance (the same answer: ``near`` is within the sensor's range,
+        and above 0, which a surface distance is clamped to)."""
+        if self.near is not None:
+            dist, m = self.near
+            return dist[rows, :m].min(axis=1, initial=np.inf) < near
         return _obstacle_within(self.flat_d, self.bounds, self.n_obstacles, rows, near)
 
 
@@ -263,6 +271,7 @@ class Sensor:
         self.respawned[deciding] = False
         self._deciding = deciding
         self._sensed = Sensing(self.tick, ids, b_flat, d_flat, bounds, respawned, self._scan_obstacles)
+        self._sensed.near = self._scan_near
         if self.config.odometry or self.cargo is not None:  # (a cart knows where it is: it bids from there)
             self._sensed.poses = self.poses_of(deciding)
         if self.cargo is not None:
@@ -292,8 +301,10 @@ class Sensor:
         whole = Sensing(self.tick, list(self.ids), b_flat, d_flat, bounds, respawned_all, no)
         mask = self.frozen == 0
         deciding = np.nonzero(mask)[0]
+        whole.near = self._scan_near
         if len(deciding) == n:
             part = Sensing(self.tick, list(self.ids), b_flat, d_flat, bounds, respawned_all, no)
+            part.near = self._scan_near
         else:  # (the deciders' entries cut from the whole only if someone reads them)
             part = RowsOf(whole, deciding, [self.ids[k] for k in deciding.tolist()], self.respawned[deciding].tolist(),
                           no[mask])
@@ -393,23 +404,25 @@ class Sensor:
             dist[:, m:] -= cfg.agent_size / 2
         seen = dist < cfg.sensor_range
         seen[:, :m] &= valid
+        # each row's first entry in the flat matrix (w is 0 only with no agents: no rows)
+        starts = np.arange(0, (n_dec + 1) * w, w) if w else np.zeros(1, dtype=np.int64)
+        agents_at = starts[:-1] + m                 # ...and its first agent's
         if n_dec:  # not itself (row i's column m + its slot; no rows: no step to take)
-            seen.ravel()[np.arange(m, n_dec * w, w) + deciding] = False
-        at = seen.ravel().nonzero()[0]
+            seen.ravel()[agents_at + deciding] = False
+        at = seen.ravel().nonzero()[0]  # (ascending: row by row, each row's columns in order)
         row = at // w
         d = dist.ravel()[at]
         dx, dy = x.ravel()[at], y.ravel()[at]
         b = ARRAY_MATH.bearing_deg(dx, dy, self.turn_degrees[self.turns[deciding]][row])
-        counts = np.bincount(row, minlength=n_dec)
-        no = seen[:, :m].sum(axis=1)  # portable: integers (each row's obstacles seen)
-        bounds = np.zeros(n_dec + 1, dtype=np.int64)
-        counts.cumsum(out=bounds[1:])
+        bounds = at.searchsorted(starts)        # the entries before each row's first: its scan's start
+        no = at.searchsorted(agents_at) - bounds[:-1]  # portable: integers (each row's obstacles seen)
         np.putmask(dist, ~seen, np.inf)
         nearest = dist.min(axis=1) if w else np.full(n_dec, np.inf)
         if surface:
             np.maximum(d, 0.0, out=d)
             np.maximum(nearest, 0.0, out=nearest)
         self._scan_obstacles = no
+        self._scan_near = (dist, m)  # (the rows' distances, inf where unseen: Sensing.near)
         return b, d, bounds, nearest
 
     def _scan_pairs(self, deciding: np.ndarray) -> tuple:
@@ -417,6 +430,7 @@ class Sensor:
         cost grows with the agents, not with agents x objects."""
         cfg = self.config
         n_dec = len(deciding)
+        self._scan_near = None  # (no matrix: obstacle_within reads the flat scans)
         p = self.pos[deciding]
         px, py = p[:, 0], p[:, 1]
         theta = self.turn_degrees[self.turns[deciding]]  # headings in degrees

@@ -12,7 +12,7 @@ from fleet.agent.encoders import AngleDistanceEncoder, Motion
 from fleet.agent.learner import LEARNERS, SarsaLearner, agent_rng
 from fleet.wire.actions import KEEP_GOING, TURN_LEFT, TURN_RIGHT, WAIT
 from fleet.wire.errors import ConfigError
-from fleet.wire.learner_config import LearnerConfig
+from fleet.wire.learner_config import TIES, LearnerConfig
 
 
 def learner(**kw):
@@ -181,9 +181,11 @@ class _Generic(AngleDistanceEncoder):
 @given(st.integers(0, 2**31), st.lists(st.lists(st.tuples(
     st.one_of(st.floats(0.0, 359.99), st.sampled_from([0.0, 359.999999, 180.0])),
     st.one_of(st.floats(0.0, 130.0), st.sampled_from([0.0, 10.0, 20.0, 99.999, 100.0]))), max_size=8), min_size=1,
-    max_size=30), st.booleans())
-def test_the_inlined_angle_distance_step_is_the_generic_one_to_the_bit(name, seed, scans, wait):
-    cfg = LearnerConfig(exploration=0.3, alpha=0.7, gamma=0.9, wait_enabled=wait)
+    max_size=30), st.booleans(), st.sampled_from(sorted(TIES)))
+def test_the_inlined_angle_distance_step_is_the_generic_one_to_the_bit(name, seed, scans, wait, ties):
+    # (SARSA's step also has choose and target inline: every greedy order, and ties, which a
+    # fresh table of zeros is full of)
+    cfg = LearnerConfig(exploration=0.3, alpha=0.7, gamma=0.9, wait_enabled=wait, ties=ties)
     fast = LEARNERS[name](cfg, Motion(1.0, 10.0), random.Random(seed))
     slow = LEARNERS[name](cfg, Motion(1.0, 10.0), random.Random(seed))
     slow.encoder = _Generic(slow.encoder.sensor_range, slow.encoder.h, slow.encoder.w)
@@ -191,3 +193,18 @@ def test_the_inlined_angle_distance_step_is_the_generic_one_to_the_bit(name, see
         b, d = [x for x, _ in scan], [y for _, y in scan]
         assert fast.step(b, d) == slow.step(b, d)
     assert fast.q.q == slow.q.q and fast.q.visits == slow.q.visits and fast.pending == slow.pending
+
+
+def test_a_subclass_s_own_choose_is_called_by_the_inlined_step():
+    # SARSA's fast step has Algorithm 1 inline only while ``choose`` is SarsaLearner's own: a
+    # plug-in that replaces it (and not ``step``) still decides every action
+    class Cautious(SarsaLearner):
+        def choose(self, s: int) -> int:
+            return WAIT
+
+    lr = Cautious(LearnerConfig(exploration=0.0), Motion(1.0, 10.0), random.Random(1))
+    assert lr.fast_step() == lr._step_angle_distance  # (the inlined step, with the subclass's choose)
+    acts = [lr.fast_step()([10.0 * k], [50.0])[0] for k in range(5)]
+    assert acts == [WAIT] * 5 and lr.pending == WAIT
+    plain = SarsaLearner(LearnerConfig(exploration=0.0), Motion(1.0, 10.0), random.Random(1))
+    assert [plain.fast_step()([10.0 * k], [50.0])[0] for k in range(5)] != acts

@@ -283,21 +283,27 @@ def test_a_collision_step_is_obstacle_caused_when_a_static_obstacle_is_that_clos
     assert sorted(ev.collided) == [0, 1] and ev.by_obstacle == [0]
 
 
-def test_the_collision_split_is_the_same_read_as_lists_and_as_arrays(monkeypatch):
-    # Sensing.obstacle_within (World._by_obstacle's) reads a small fleet's scans as lists, a large
-    # one's with numpy: both ways on the same crowded worlds, tick by tick, give the same split
-    def splits(limit):
+@pytest.mark.parametrize("mode", ["centre", "surface"])
+def test_the_collision_split_is_the_same_read_as_lists_as_arrays_and_from_the_dense_scan(monkeypatch, mode):
+    # Sensing.obstacle_within (World._by_obstacle's) reads a small fleet's dense scan's matrix
+    # (Sensing.near), else its flat scans as lists, a large one's with numpy: the three ways on
+    # the same crowded worlds, tick by tick, give the same split
+    assert len(World(WorldConfig(n_agents=60, n_obstacles=400, seed=5)).sense().near) == 2  # (dense)
+
+    def splits(limit, dense):
         monkeypatch.setattr(sensing, "SPLIT_AS_LISTS", limit)
-        w = World(WorldConfig(n_agents=60, n_obstacles=400, seed=5))
+        w = World(WorldConfig(n_agents=60, n_obstacles=400, seed=5, distance=mode))
         out = []
         for t in range(150):
-            w.sense()
+            s = w.sense()
+            if not dense:
+                s.near = None
             ev = w.step({k: (t + k) % 4 for k in w.ids})
             out.append((sorted(ev.collided), ev.by_obstacle))
         return out
 
-    lists, arrays = splits(10**9), splits(0)
-    assert lists == arrays
+    matrix, lists, arrays = splits(10**9, True), splits(10**9, False), splits(0, False)
+    assert matrix == lists == arrays
     assert sum(len(b) for _, b in lists) > 0 and sum(len(c) - len(b) for c, b in lists) > 0  # both causes seen
 
 
