@@ -6,8 +6,9 @@
 argv[1]: a --target directory holding another build of fleet (imported instead of the
 installed, editable one), or '' for the installed build; argv[2]: inproc25 (in-process
 lockstep ticks/s, 25 agents, 60 s), inproc1000 (1,000 agents at the paper's density, 4 s) or
-world10k (the world's sense + step in ms at 10,000 agents, 20 ticks), world25 or world100 (the
-same at 25 or 100 agents: the best of 5 runs of 300 ticks), env1000 or env10000
+world10k (the world's sense + step in ms at 10,000 agents, 20 ticks), worldN (the same at N
+agents among 10 N obstacles: the best of 5 runs of 300 ticks up to 100 agents, fewer above, as
+world25, world1000), env1000 or env10000
 (fleet.env's PettingZoo step at 968 or 10,368 agents, the bench's ``bench_env``; add
 ``-compiled`` for the compiled scan, env1000-compiled). Prints one JSON line;
 run the two builds alternately (interleaved pairs) and compare the ratios."""
@@ -51,9 +52,9 @@ else:  # the bench's own world step (the same function in both builds)
         from fleet.lab.bench import bench_world
     except ImportError:
         from fleet.cli.bench import bench_world
-    if what in ("world25", "world100"):  # (a small fleet's step is short: the best of five runs)
-        n = int(what[5:])
-        ms = min(bench_world(n, 10 * n, 300) for _ in range(5))
-    else:
+    if what == "world10k":
         ms = bench_world(10000, 100000, 20)
+    else:  # worldN: N agents among 10 N obstacles, the best of five runs (a small fleet's step is short)
+        n = int(what[5:])
+        ms = min(bench_world(n, 10 * n, max(20, 300 * 100 // max(n, 100))) for _ in range(5))
     print(json.dumps({"build": fleet.__version__, "what": what, "step_ms": ms, "from": fleet.__file__}))

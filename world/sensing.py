@@ -11,6 +11,8 @@ dense (agent, candidate) matrices, a large one as flat pairs from two grids.
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from fleet.wire.arith import D2R, ArrayMath
@@ -161,6 +163,13 @@ class RowsOf(Sensing):
     def obstacle_within(self, rows: np.ndarray, near: float) -> np.ndarray:
         w = self._whole  # (its entries, its rows: nothing cut)
         return _obstacle_within(w.flat_d, w.bounds, w.n_obstacles, self._slots[rows], near)
+
+
+@functools.lru_cache(maxsize=8)
+def _grid_arrays(gx: int, gy: int) -> tuple[np.ndarray, np.ndarray]:
+    """A gx x gy grid's last cell (x, y) and the weights (gy, 1) that number a cell, as arrays
+    (made once: a tuple is converted on every call)."""
+    return np.array([gx - 1, gy - 1], dtype=np.int64), np.array([gy, 1], dtype=np.int64)
 
 
 class Sensor:
@@ -340,8 +349,9 @@ class Sensor:
         """The obstacle grid's cell of each position in ``p`` (clamped to the grid)."""
         q = (p // cell).astype(np.int64)
         np.maximum(q, 0, out=q)
-        np.minimum(q, (gx - 1, gy - 1), out=q)
-        return q[:, 0] * gy + q[:, 1]
+        last, rows = _grid_arrays(gx, gy)
+        np.minimum(q, last, out=q)
+        return q @ rows  # (integers: x * gy + y, exact)
 
     def _scan(self, deciding: np.ndarray) -> tuple:
         """(flat bearings, flat distances, bounds, nearest distance) of the agents in slots
@@ -354,10 +364,10 @@ class Sensor:
 
     def _neighbourhoods(self, c: np.ndarray, index: tuple):
         """The dense scan's obstacle columns for agents in grid cells ``c`` (every agent's, by
-        slot): (m, the mask of real entries, their x, y and radii, each padded to the longest
-        list m), or None where one crowded neighbourhood would pad every row to it (then the
-        pairs scan, which gives the same numbers). A function of the cells and the obstacles
-        only, so the scan keeps it while neither changes (read-only)."""
+        slot): (m, their x, y and radii, each padded to the longest list m, the padding's x
+        infinite: no agent sees it), or None where one crowded neighbourhood would pad every row
+        to it (then the pairs scan, which gives the same numbers). A function of the cells and
+        the obstacles only, so the scan keeps it while neither changes (read-only)."""
         start, count, flat = index[3:]
         cnt = count[c]
         m = int(cnt.max()) if len(c) else 0
@@ -368,7 +378,9 @@ class Sensor:
         idx = start[c][:, None] + ar
         idx[~valid] = 0
         ok = flat[idx]
-        return m, valid, self.obs_xy[:, 0][ok], self.obs_xy[:, 1][ok], self.obs_r[ok]
+        ox = self.obs_xy[:, 0][ok]
+        ox[~valid] = np.inf  # (its distance is infinite, never within range: no mask to apply each tick)
+        return m, ox, self.obs_xy[:, 1][ok], self.obs_r[ok]
 
     def _scan_dense(self, deciding: np.ndarray) -> tuple:
         """``_scan`` for a small fleet: one row per scanning agent, whose columns are the
@@ -388,9 +400,9 @@ class Sensor:
             hoods = self._hoods = (index, key, self._neighbourhoods(c, index))
         if hoods[2] is None:
             return self._scan_pairs(deciding)  # one crowded neighbourhood would pad every row to it
-        m, valid, ox, oy, o_r = hoods[2]
-        if n_dec != n:  # the deciders' rows (the padding stays every agent's longest: masked)
-            valid, ox, oy, o_r = valid[deciding], ox[deciding], oy[deciding], o_r[deciding]
+        m, ox, oy, o_r = hoods[2]
+        if n_dec != n:  # the deciders' rows (the padding stays every agent's longest: never seen)
+            ox, oy, o_r = ox[deciding], oy[deciding], o_r[deciding]
         w = m + n
         x, y = np.empty((n_dec, w)), np.empty((n_dec, w))
         x[:, :m], x[:, m:] = ox, self.pos[:, 0]
@@ -403,7 +415,6 @@ class Sensor:
             dist[:, :m] -= o_r
             dist[:, m:] -= cfg.agent_size / 2
         seen = dist < cfg.sensor_range
-        seen[:, :m] &= valid
         # each row's first entry in the flat matrix (w is 0 only with no agents: no rows)
         starts = np.arange(0, (n_dec + 1) * w, w) if w else np.zeros(1, dtype=np.int64)
         agents_at = starts[:-1] + m                 # ...and its first agent's
