@@ -59,7 +59,7 @@ class Sensing:
                  "tasks", "near")
 
     def __init__(self, tick: int, ids: list[int], flat_b: np.ndarray, flat_d: np.ndarray, bounds: np.ndarray,
-                 respawned: list[bool], n_obstacles: np.ndarray | None = None) -> None:
+                 respawned: list[bool], n_obstacles: np.ndarray | None = None, near: tuple | None = None) -> None:
         self.tick, self.ids, self.respawned = tick, ids, respawned
         self.flat_b, self.flat_d, self.bounds = flat_b, flat_d, bounds
         #: per scan, how many of its first entries are obstacles (the rest are agents)
@@ -73,9 +73,8 @@ class Sensing:
         #: in a scenario with bags, each scanned cart's task (0 idle, 1 to a pickup, 2 loaded): an
         #: idle cart answers the stations' calls (fleet.wire.bids), from its pose (``poses``)
         self.tasks: list | None = None
-        #: a small fleet's dense scan: (its distances, one row per scan, inf where nothing was seen;
-        #: the obstacle columns' count), which answers ``obstacle_within`` in one reduction
-        self.near: tuple | None = None
+        #: a dense scan's (distances, a row per scan, inf where unseen; obstacle columns): obstacle_within's
+        self.near = near
         self._lists = None
 
     @property
@@ -102,9 +101,8 @@ class Sensing:
     def obstacle_within(self, rows: np.ndarray, near: float) -> np.ndarray:
         """Whether each scan of ``rows`` lists an obstacle closer than ``near`` (comparisons
         only): a small fleet's scans read as lists (fewer calls), a large one's with numpy (the
-        entries that close, found in one comparison over all: few are); a dense scan's by its
-        rows' least obstacle distance (the same answer: ``near`` is within the sensor's range,
-        and above 0, which a surface distance is clamped to)."""
+        entries that close, found in one comparison over all: few are); a dense scan's by one
+        reduction (the same: ``near`` is in (0, the range], and a surface distance clamped to 0)."""
         if self.near is not None:
             dist, m = self.near
             return dist[rows, :m].min(axis=1, initial=np.inf) < near
@@ -167,8 +165,7 @@ class RowsOf(Sensing):
 
 @functools.lru_cache(maxsize=8)
 def _grid_arrays(gx: int, gy: int) -> tuple[np.ndarray, np.ndarray]:
-    """A gx x gy grid's last cell (x, y) and the weights (gy, 1) that number a cell, as arrays
-    (made once: a tuple is converted on every call)."""
+    """A gx x gy grid's last cell (x, y) and the weights (gy, 1) that number a cell, made once."""
     return np.array([gx - 1, gy - 1], dtype=np.int64), np.array([gy, 1], dtype=np.int64)
 
 
@@ -279,8 +276,7 @@ class Sensor:
         respawned = self.respawned[deciding].tolist()
         self.respawned[deciding] = False
         self._deciding = deciding
-        self._sensed = Sensing(self.tick, ids, b_flat, d_flat, bounds, respawned, self._scan_obstacles)
-        self._sensed.near = self._scan_near
+        self._sensed = Sensing(self.tick, ids, b_flat, d_flat, bounds, respawned, self._scan_obstacles, self._scan_near)
         if self.config.odometry or self.cargo is not None:  # (a cart knows where it is: it bids from there)
             self._sensed.poses = self.poses_of(deciding)
         if self.cargo is not None:
@@ -307,13 +303,11 @@ class Sensor:
         b_flat, d_flat, bounds, nearest = self._scan(every)
         no = self._scan_obstacles
         respawned_all = self.respawned.tolist()
-        whole = Sensing(self.tick, list(self.ids), b_flat, d_flat, bounds, respawned_all, no)
+        whole = Sensing(self.tick, list(self.ids), b_flat, d_flat, bounds, respawned_all, no, self._scan_near)
         mask = self.frozen == 0
         deciding = np.nonzero(mask)[0]
-        whole.near = self._scan_near
         if len(deciding) == n:
-            part = Sensing(self.tick, list(self.ids), b_flat, d_flat, bounds, respawned_all, no)
-            part.near = self._scan_near
+            part = Sensing(self.tick, list(self.ids), b_flat, d_flat, bounds, respawned_all, no, self._scan_near)
         else:  # (the deciders' entries cut from the whole only if someone reads them)
             part = RowsOf(whole, deciding, [self.ids[k] for k in deciding.tolist()], self.respawned[deciding].tolist(),
                           no[mask])
@@ -415,8 +409,7 @@ class Sensor:
             dist[:, :m] -= o_r
             dist[:, m:] -= cfg.agent_size / 2
         seen = dist < cfg.sensor_range
-        # each row's first entry in the flat matrix (w is 0 only with no agents: no rows)
-        starts = np.arange(0, (n_dec + 1) * w, w) if w else np.zeros(1, dtype=np.int64)
+        starts = np.arange(0, (n_dec + 1) * w, w) if w else np.zeros(1, dtype=np.int64)  # rows' first entries
         agents_at = starts[:-1] + m                 # ...and its first agent's
         if n_dec:  # not itself (row i's column m + its slot; no rows: no step to take)
             seen.ravel()[agents_at + deciding] = False
