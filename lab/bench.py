@@ -395,18 +395,20 @@ def run_bench(quick: bool = False, plot: Path | None = None, say=print, baseline
     res["magent2"] = bench_magent2(steps=30 if quick else 100)
     if res["env_parallel"] and res["magent2"]:  # step alone on both sides, the same agent counts, interleaved
         sizes = (100, 1000) if quick else (100, 1000, 10000)
-        res["env_vs_magent2_fair"] = [v for n in sizes
-                                      if (v := env_versus_magent2(n, 2 if quick else 3, 20 if quick else 60))]
+        pairs = 2 if quick else 3
+        # steps timed per side: 200 below 5,000 agents (60 gave 1.11-2.09 at 968, compiled; 200 gave
+        # 1.42-1.53 and 1.42-1.89: docs/performance.md, "The 25-agent tick"), 60 at 10,368 (1 s)
+        steps = {n: 20 if quick else (200 if n < 5000 else 60) for n in sizes}
+        res["env_vs_magent2_fair"] = [v for n in sizes if (v := env_versus_magent2(n, pairs, steps[n]))]
         one = next((v for v in res["env_vs_magent2_fair"] if 500 < v["agents"] < 2000), None)
         res["env_vs_magent2"] = one and one["ratio"]
         # the same with the compiled scan (the fast extra; none without it)
-        res["env_vs_magent2_compiled"] = [v for n in sizes if (v := env_versus_magent2(
-            n, 2 if quick else 3, 20 if quick else 60, compiled=True))]
+        res["env_vs_magent2_compiled"] = [v for n in sizes if (v := env_versus_magent2(n, pairs, steps[n], compiled=True))]
         # the array APIs: fleet.env's step_arrays against MAgent2's engine, numpy and compiled
         res["env_arrays_vs_magent2_engine"] = []
         for n in sizes:
             for c in (False, True):
-                v = env_versus_magent2(n, 2 if quick else 3, 20 if quick else 60, compiled=c, arrays=True)
+                v = env_versus_magent2(n, pairs, steps[n], compiled=c, arrays=True)
                 if v:
                     res["env_arrays_vs_magent2_engine"].append({**v, "compiled": c})
     say("fleet.env beside RWARE (the multi-robot warehouse), 10 and 100 robots (interleaved) ...")
