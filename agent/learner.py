@@ -13,7 +13,7 @@ import random
 from collections import namedtuple
 from math import floor, sqrt
 
-from fleet.agent.encoders import AngleDistanceEncoder, Motion, _step, encoder_of
+from fleet.agent.encoders import AngleDistanceEncoder, Motion, _step, distance_reward, encoder_of
 from fleet.agent.goals import GOAL_SECTORS, ReactiveController, goal_after, goal_sector, shaping
 from fleet.agent.qtable import QTable
 from fleet.wire.actions import ACTIONS, KEEP_GOING, N_ACTIONS, WAIT
@@ -95,8 +95,6 @@ class SarsaLearner:
         self._moves = tuple(_step(a, motion) for a in range(N_ACTIONS))  # (turn, step) of each action
         self._job: int | None = None     # a cart's task at its last decision (the delivery reward)
         self._last_i: int | None = None  # the table entry the last update moved
-        #: whether choose and target are SARSA's own (the angle-distance step then has them inline)
-        self._plain = type(self).choose is SarsaLearner.choose and type(self).target is SarsaLearner.target
 
     def choose(self, s: int) -> int:
         """Algorithm 1: explore with probability r, else the greedy action (ties: ``config.ties``)."""
@@ -179,9 +177,8 @@ class SarsaLearner:
 
     def _step_angle_distance(self, bearings: list[float], distances: list[float]) -> Decision:
         """``step`` with AngleDistanceEncoder's observe, state, lookahead and reward written
-        inline, and for a learner whose ``choose`` and ``target`` are SARSA's own, those too:
-        the same operations in the same order, without their calls and namedtuples (a quarter
-        of a step's time, and a tenth; tests/agent/test_learner.py compares both, bit for bit)."""
+        inline: the same operations in the same order, without their calls and namedtuples
+        (a quarter of a step's time; tests/agent/test_learner.py compares both, bit for bit)."""
         enc = self.encoder
         rng_, h, w = enc.sensor_range, enc.h, enc.w
         ang, dist, seen = 0.0, rng_, False               # observe: the nearest object, if any
@@ -234,24 +231,11 @@ class SarsaLearner:
                 ang, dist = 0.0, rng_
         ai, di = int(ang / 360.0 * (h - 1)), int(min(dist, rng_) / rng_ * (w - 1))
         s1 = (ai if 0 <= ai < h else (0 if ai < 0 else h - 1)) * w + (di if 0 <= di < w else (0 if di < 0 else w - 1))
-        q, cfg = self.q.q, self.config
-        r = -10.0 if dist < 10 else (10.0 if dist < 20 else dist)  # Algorithm 2 (encoders.distance_reward)
-        if self._plain:  # choose and target SARSA's own, written inline: the same operations in the same order
-            rng = self.rng
-            if rng.random() < cfg.exploration:           # Algorithm 1, as ``choose``
-                a1 = rng.choice(self.actions)
-            else:
-                best, a1, base = -math.inf, KEEP_GOING, s1 * N_ACTIONS
-                for g in self.greedy:
-                    v = q[base + g]
-                    if v > best:
-                        a1, best = g, v
-            target = r + cfg.gamma * q[s1 * N_ACTIONS + a1]
-        else:
-            a1 = self.choose(s1)
-            target = self.target(r, s1, a1)
+        a1 = self.choose(s1)
+        r = distance_reward(dist)                        # Algorithm 2
+        q = self.q.q
         i = s * N_ACTIONS + a
-        q[i] = q[i] + cfg.alpha * (target - q[i])
+        q[i] = q[i] + self.config.alpha * (self.target(r, s1, a1) - q[i])
         self.pending = a1
         self.q.visits[s] += 1
         self.steps += 1

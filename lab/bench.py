@@ -397,7 +397,7 @@ def run_bench(quick: bool = False, plot: Path | None = None, say=print, baseline
         sizes = (100, 1000) if quick else (100, 1000, 10000)
         pairs = 2 if quick else 3
         # steps timed per side: 200 below 5,000 agents (60 gave 1.11-2.09 at 968, compiled; 200 gave
-        # 1.42-1.53 and 1.42-1.89: docs/performance.md, "The 25-agent tick"), 60 at 10,368 (1 s)
+        # 1.42-1.53 and 1.42-1.89: docs/performance.md, "The 25-agent tick"), 60 at 10,368 (1-2 s a side)
         steps = {n: 20 if quick else (200 if n < 5000 else 60) for n in sizes}
         res["env_vs_magent2_fair"] = [v for n in sizes if (v := env_versus_magent2(n, pairs, steps[n]))]
         one = next((v for v in res["env_vs_magent2_fair"] if 500 < v["agents"] < 2000), None)

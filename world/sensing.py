@@ -159,8 +159,7 @@ class RowsOf(Sensing):
         return getattr(self, name)
 
     def obstacle_within(self, rows: np.ndarray, near: float) -> np.ndarray:
-        w = self._whole  # (its entries, its rows: nothing cut)
-        return _obstacle_within(w.flat_d, w.bounds, w.n_obstacles, self._slots[rows], near)
+        return self._whole.obstacle_within(self._slots[rows], near)  # (its rows: nothing cut)
 
 
 @functools.lru_cache(maxsize=8)

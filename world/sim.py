@@ -121,7 +121,6 @@ class World(Sensor, Spawner, StateIO, Snapshots):
         self.ids: list[int] = []
         self._slot: dict[int, int] = {}
         self.directions = config.directions  # headings: k turn steps, 0 <= k < directions
-        self._extent = np.array([self.width, self.height])  # (the bounds a position stays below)
         self._cos, self._sin = heading_vectors(self.directions)
         #: each heading k in degrees, k * turn_deg (the same products as turns * turn_deg)
         self.turn_degrees = np.arange(self.directions) * float(config.turn_deg)
@@ -236,7 +235,6 @@ class World(Sensor, Spawner, StateIO, Snapshots):
         except Exception as e:  # ConfigError: re-raise as a refused command
             raise CommandError(f"resize refused: {e}") from None
         self.width, self.height = float(width), float(height)
-        self._extent = np.array([self.width, self.height])
         inside = ((self.obs_xy[:, 0] >= 0) & (self.obs_xy[:, 0] <= self.width)
                   & (self.obs_xy[:, 1] >= 0) & (self.obs_xy[:, 1] <= self.height))
         removed = int(np.sum(~inside & ~self.obs_border))  # portable: integers
@@ -334,8 +332,7 @@ class World(Sensor, Spawner, StateIO, Snapshots):
             known = np.where((act < 0) | (act >= N_ACTIONS), KEEP_GOING, act)  # missing or unknown: keep going
         turn = _TURN_STEPS[known]  # each action's turn in steps, by table
         wait = (act == WAIT) if cfg.wait_enabled else np.zeros(len(deciding), dtype=bool)
-        every = len(deciding) == len(self.ids)  # (most ticks of a small fleet: whole arrays, no gathers)
-        if every:
+        if len(deciding) == len(self.ids):  # (most ticks of a small fleet: whole arrays, no gathers)
             self.turns += turn
             self.turns %= self.directions
         else:
@@ -357,11 +354,11 @@ class World(Sensor, Spawner, StateIO, Snapshots):
         else:
             self.pos[mv] += move
         ev.moved = list(itertools.compress(self.ids, moving.tolist()))  # (mv's ids, at C speed)
-        # Anyone outside? The least coordinate of all, then the largest of each less its bound (a
-        # reduction along axis 0 of an (n, 2) array took 69 us for 968 agents, these take 6; x - w
-        # >= 0 exactly when x >= w, for IEEE-754's subtraction is exact where its result is 0).
+        # Anyone outside? The least coordinate of all, then each column's largest (a reduction along
+        # axis 0 of an (n, 2) array took 69 us for 968 agents, these three take 6).
         p = self.pos
-        if p.min(initial=0.0) < 0 or (p - self._extent).max(initial=-1.0) >= 0:
+        if (p.min(initial=0.0) < 0 or p[:, 0].max(initial=0.0) >= self.width
+                or p[:, 1].max(initial=0.0) >= self.height):
             out = ((self.pos[:, 0] < 0) | (self.pos[:, 0] >= self.width)
                    | (self.pos[:, 1] < 0) | (self.pos[:, 1] >= self.height))
             ks = np.nonzero(out)[0]

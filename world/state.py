@@ -82,7 +82,6 @@ class StateIO:
         try:
             w.tick = int(st["tick"])
             w.width, w.height = float(st["width"]), float(st["height"])
-            w._extent = np.array([w.width, w.height])
             w._next_obstacle_id = int(st["next_obstacle_id"])
             w.ids = [int(a) for a in st["ids"]]
             for name, dtype, *cols in (*OBSTACLE_ARRAYS, *AGENT_ARRAYS):

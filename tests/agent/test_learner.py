@@ -183,8 +183,7 @@ class _Generic(AngleDistanceEncoder):
     st.one_of(st.floats(0.0, 130.0), st.sampled_from([0.0, 10.0, 20.0, 99.999, 100.0]))), max_size=8), min_size=1,
     max_size=30), st.booleans(), st.sampled_from(sorted(TIES)))
 def test_the_inlined_angle_distance_step_is_the_generic_one_to_the_bit(name, seed, scans, wait, ties):
-    # (SARSA's step also has choose and target inline: every greedy order, and ties, which a
-    # fresh table of zeros is full of)
+    # (every greedy order, and ties, which a fresh table of zeros is full of)
     cfg = LearnerConfig(exploration=0.3, alpha=0.7, gamma=0.9, wait_enabled=wait, ties=ties)
     fast = LEARNERS[name](cfg, Motion(1.0, 10.0), random.Random(seed))
     slow = LEARNERS[name](cfg, Motion(1.0, 10.0), random.Random(seed))
@@ -196,8 +195,8 @@ def test_the_inlined_angle_distance_step_is_the_generic_one_to_the_bit(name, see
 
 
 def test_a_subclass_s_own_choose_is_called_by_the_inlined_step():
-    # SARSA's fast step has Algorithm 1 inline only while ``choose`` is SarsaLearner's own: a
-    # plug-in that replaces it (and not ``step``) still decides every action
+    # the inlined angle-distance step calls the learner's own ``choose``: a plug-in that
+    # replaces it (and not ``step``) still decides every action
     class Cautious(SarsaLearner):
         def choose(self, s: int) -> int:
             return WAIT
