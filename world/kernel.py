@@ -12,7 +12,7 @@ form equals), and lists a scan's entries in the same order (its obstacles, ascen
 its agents, in the agent grid's order). numba compiles without fast-math: no operation is fused
 (FMA) or reordered, so every result is the IEEE-754 one (a test compares the two scans over
 random worlds, bit for bit, and the pinned large fleet's digest holds with it on; another holds
-``_bearing``, uncompiled, to ``bearing_deg`` where numba is not installed too).
+``_bearings``, uncompiled, to ``bearing_deg`` where numba is not installed too).
 
 Off by default, since numba costs a process about 120 MiB and 2 s at its first large scan:
 ``FLEET_KERNEL=on`` in the environment turns it on for every world of the process (and of the
@@ -39,30 +39,42 @@ def _available() -> bool:
 _ATAN_TABLE = np.array(_ATAN)
 
 
-def _bearing(dx: float, dy: float, heading: float, atan) -> float:
-    """``fleet.wire.arith.bearing_deg``, operation for operation (``atan`` its table), written
-    with selects rather than branches where it can (the compiled scan of 968 agents 7% faster;
-    the same operations on the same operands: the smaller magnitude over the larger, which is
-    zero only when both are)."""
-    ax, ay = abs(dx), abs(dy)
-    swap = ay > ax
-    num = ax if swap else ay
-    den = ay if swap else ax
-    if den == 0.0:
-        return 0.0
-    t = num / den
-    k = int(np.floor(t * ATAN_STEPS + 0.5))
-    c = k * _STEP
-    u = (t - c) / (1.0 + t * c)
-    z = u * u
-    r = (atan[k] + (u + u * (z * (_A3 + z * _A5)))) * R2D
-    r = 90.0 - r if swap else r
-    r = 180.0 - r if dx < 0.0 else r
-    r = -r if dy < 0.0 else r
-    b = r - heading
-    b = b + 360.0 if b < 0.0 else b
-    b = b + 360.0 if b < 0.0 else b
-    return 0.0 if b >= 360.0 else b
+def _bearings(b, ey, eh, m, atan, kf, p) -> None:
+    """``fleet.wire.arith.bearing_deg`` of the first ``m`` entries, operation for operation
+    (``atan`` its table): each entry's offset x in ``b`` (its bearing written there), its y in
+    ``ey``, its heading in ``eh``; ``kf`` and ``p`` scratch. Three plain loops rather than one
+    call per entry, so that the compiler can run the first and the last four entries at a time
+    (SIMD; the table's lookup, alone in the middle loop, would stop it): for 9,000 entries 24 us
+    against 105 (one call per entry). The same operations on the same operands (the smaller
+    magnitude over the larger, which is zero only when both are: then a divisor of 1 is taken
+    and the bearing is 0, as the reference returns 0 there); no FMA, no reordering
+    (``_loop``: no fast-math)."""
+    for j in range(m):
+        ax, ay = abs(b[j]), abs(ey[j])
+        swap = ay > ax
+        num = ax if swap else ay
+        den = ay if swap else ax
+        den = 1.0 if den == 0.0 else den
+        t = num / den
+        k = np.floor(t * ATAN_STEPS + 0.5)
+        c = k * _STEP  # (k a small integer: the product is the reference's int k times _STEP)
+        u = (t - c) / (1.0 + t * c)
+        z = u * u
+        kf[j] = k
+        p[j] = u + u * (z * (_A3 + z * _A5))
+    for j in range(m):
+        kf[j] = atan[int(kf[j])]
+    for j in range(m):
+        dx, dy = b[j], ey[j]
+        ax, ay = abs(dx), abs(dy)
+        r = (kf[j] + p[j]) * R2D
+        r = 90.0 - r if ay > ax else r
+        r = 180.0 - r if dx < 0.0 else r
+        r = -r if dy < 0.0 else r
+        r = r - eh[j]
+        r = r + 360.0 if r < 0.0 else r
+        r = r + 360.0 if r < 0.0 else r
+        b[j] = 0.0 if (r >= 360.0 or (ax == 0.0 and ay == 0.0)) else r
 
 
 def _scan(px, py, theta, o_start, o_count, fx, fy, fr, slots, cells, order, c_start, c_count, q, rng, surface, half,
@@ -76,10 +88,15 @@ def _scan(px, py, theta, o_start, o_count, fx, fy, fr, slots, cells, order, c_st
     whose squared offset is ``reach_o`` (an obstacle) or ``reach_a`` (an agent) or more is out
     of range whatever the rounding (``_squared_reach``): its square root is not taken.
 
-    The obstacles' loop and the agents' are written out alike on purpose: with the pair's work
-    in a compiled helper, the scan of 968 agents took 1.35 ms instead of 0.78 (1.16-1.29 ms with
-    the helper inlined; quiet machine, 2 pairs each)."""
+    Two passes: the distances, each entry's offset and heading kept, then every entry's bearing
+    (``_bearings``: at 968 agents the scan 0.18 ms instead of 0.27 with a bearing per entry in
+    the loop). Consecutive cells of a row (a column of the 3 x 3, whose agents are consecutive
+    in ``order``) are read as one run: three short loops a row instead of nine. The obstacles'
+    loop and the agents' are written out alike on purpose: with the pair's work in a compiled
+    helper, the scan of 968 agents took 1.35 ms instead of 0.78."""
+    ey, eh = np.empty(len(out_d)), np.empty(len(out_d))  # (each entry's y offset and heading)
     m = 0
+    nc = cells.shape[1]
     for i in range(len(px)):
         x0, y0, h, me = px[i], py[i], theta[i], slots[i]
         first = m
@@ -98,14 +115,21 @@ def _scan(px, py, theta, o_start, o_count, fx, fy, fr, slots, cells, order, c_st
                 if surface and d < 0.0:
                     d = 0.0
                 out_d[m] = d
-                out_b[m] = _bearing_c(dx, dy, h, atan)
+                out_b[m] = dx
+                ey[m] = dy
+                eh[m] = h
                 if d < best:
                     best = d
                 m += 1
         n_obst[i] = m - first
-        for jj in range(cells.shape[1]):
-            cc = cells[i, jj]
-            for j in range(c_start[cc], c_start[cc] + c_count[cc]):
+        jj = 0
+        while jj < nc:
+            c0 = c1 = cells[i, jj]
+            jj += 1
+            while jj < nc and cells[i, jj] == c1 + 1:  # (the next cell's agents follow in order)
+                c1 += 1
+                jj += 1
+            for j in range(c_start[c0], c_start[c1] + c_count[c1]):
                 k = order[j]
                 if k == me:
                     continue
@@ -121,13 +145,27 @@ def _scan(px, py, theta, o_start, o_count, fx, fy, fr, slots, cells, order, c_st
                     if surface and d < 0.0:
                         d = 0.0
                     out_d[m] = d
-                    out_b[m] = _bearing_c(dx, dy, h, atan)
+                    out_b[m] = dx
+                    ey[m] = dy
+                    eh[m] = h
                     if d < best:
                         best = d
                     m += 1
         counts[i] = m - first
         nearest[i] = best
+    _bearings_c(out_b, ey, eh, m, atan, np.empty(m), np.empty(m))
     return m
+
+
+def _floor_div(a: float, b: float) -> float:
+    """``a // b`` (Python's, numpy's: the floor of the exact quotient) for b > 0, mostly without
+    its fmod: the rounded quotient, when it is not a whole number, has the exact quotient's floor
+    (rounding to nearest cannot pass a whole number, which is a double here, without landing on
+    it); when it is one, the exact quotient may lie just below it, and ``//`` decides (968
+    agents' cells 1 us instead of 8)."""
+    t = a / b
+    f = np.floor(t)
+    return f if f != t else a // b
 
 
 def _grids(px, py, pos, deciding, ocell, ogx, ogy, ostart, ocount, acell, agx, agy, o_start, o_count, cells, order,
@@ -139,11 +177,11 @@ def _grids(px, py, pos, deciding, ocell, ogx, ogy, ostart, ocount, acell, agx, a
     cell, ``cid``; the agents by cell, slot order within one: ``order``, a stable counting sort,
     which is what the stable argsort gives; each cell's ``c_start`` and ``c_count``; and each
     scanning agent's 3 x 3 cells, in ``_NEIGHBOURS``' order, ``cells``). Floor division and
-    comparisons only (Python's float floor division, numba's, is numpy's)."""
+    comparisons only (``_floor_div``: Python's float floor division, numba's, is numpy's)."""
     for i in range(len(px)):
         if ocount.shape[0] > 0:
-            cx = int(px[i] // ocell)
-            cy = int(py[i] // ocell)
+            cx = int(_floor_div_c(px[i], ocell))
+            cy = int(_floor_div_c(py[i], ocell))
             cx = min(max(cx, 0), ogx - 1)
             cy = min(max(cy, 0), ogy - 1)
             c = cx * ogy + cy
@@ -152,8 +190,8 @@ def _grids(px, py, pos, deciding, ocell, ogx, ogy, ostart, ocount, acell, agx, a
             o_start[i], o_count[i] = 0, 0
     c_count[:] = 0
     for k in range(pos.shape[0]):
-        qx = int(pos[k, 0] // acell) + 1
-        qy = int(pos[k, 1] // acell) + 1
+        qx = int(_floor_div_c(pos[k, 0], acell)) + 1
+        qy = int(_floor_div_c(pos[k, 1], acell)) + 1
         qx = min(max(qx, 1), agx - 2)
         qy = min(max(qy, 1), agy - 2)
         cid[k] = qx * agy + qy
@@ -240,7 +278,8 @@ def _grids_and_scan(px, py, theta, pos, deciding, ocell, ogx, ogy, ostart, ocoun
     return out_b[:m], out_d[:m], bounds, nearest, n_obst
 
 
-_bearing_c = None  # (the compiled _bearing, which the compiled _scan calls: set by _loop)
+_bearings_c = None  # (the compiled _bearings, which the compiled _scan calls: set by _loop)
+_floor_div_c = None  # (the compiled _floor_div, inlined into the compiled _grids: set by _loop)
 _grids_c = _scan_c = None  # (the compiled _grids and _scan, which _grids_and_scan calls: set by _loop)
 
 #: Whether numba is installed; whether the compiled scan is on (FLEET_KERNEL=on, or ``use``).
@@ -264,8 +303,10 @@ def _loop():
     if not _compiled:
         from numba import njit  # lazy: an optional extra, loaded by the first large scan
 
-        _compiled["bearing"] = njit(cache=True, fastmath=False)(_bearing)
-        globals()["_bearing_c"] = _compiled["bearing"]
+        # (no division's check, so that its loops run four entries at a time: a divisor is never 0)
+        _compiled["bearings"] = njit(cache=True, fastmath=False, error_model="numpy")(_bearings)
+        globals()["_bearings_c"] = _compiled["bearings"]
+        globals()["_floor_div_c"] = njit(inline="always", fastmath=False)(_floor_div)
         _compiled["scan"] = njit(cache=True, fastmath=False)(_scan)
         _compiled["grids"] = njit(cache=True, fastmath=False)(_grids)
         _compiled["episode"] = njit(cache=True, fastmath=False)(_episode)

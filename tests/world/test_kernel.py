@@ -21,16 +21,81 @@ from fleet.world.sim import World
 needs_numba = pytest.mark.skipif(not kernel.AVAILABLE, reason="numba is not installed (pip install 'fleet[fast]')")
 
 
-def test_the_loops_bearing_is_the_portable_bearing_operation_for_operation():
-    # (the loop's own copy of fleet.wire.arith.bearing_deg, run as plain Python: no numba needed)
+def _bearing_cases() -> list[tuple[float, float, float]]:
+    rng = np.random.default_rng(7)
+    cases = [(0.0, 0.0, 10.0), (-0.0, 0.0, 0.0), (0.0, -0.0, 359.0), (0.0, 5.0, 0.0), (-3.0, 0.0, 359.0),
+             (1e-300, -1e-300, 180.0), (2.0, 2.0, 45.0), (-2.0, 2.0, 0.0), (5e-324, 0.0, 90.0), (3.0, -3.0, 315.0)]
+    return cases + [tuple(v) for v in np.column_stack([rng.normal(0, 50, 200_000), rng.normal(0, 50, 200_000),
+                                                       rng.integers(0, 360, 200_000) * 1.0]).tolist()]
+
+
+def _bearings_of(f, cases) -> list[float]:
+    dx, dy, h = (np.array(c) for c in zip(*cases))
+    m = len(cases)
+    f(dx, dy, h, m, kernel._ATAN_TABLE, np.empty(m), np.empty(m))
+    return dx.tolist()  # (written in place)
+
+
+def test_the_loops_bearings_are_the_portable_bearing_operation_for_operation():
+    # (the loop's own form of fleet.wire.arith.bearing_deg, run as plain Python: no numba needed)
     from fleet.wire.arith import bearing_deg
 
-    rng = np.random.default_rng(7)
-    cases = [(0.0, 0.0, 10.0), (0.0, 5.0, 0.0), (-3.0, 0.0, 359.0), (1e-300, -1e-300, 180.0), (2.0, 2.0, 45.0)]
-    cases += [tuple(v) for v in np.column_stack([rng.normal(0, 50, 200_000), rng.normal(0, 50, 200_000),
-                                                 rng.integers(0, 360, 200_000) * 1.0]).tolist()]
-    for dx, dy, h in cases:
-        assert kernel._bearing(dx, dy, h, kernel._ATAN_TABLE) == bearing_deg(dx, dy, h), (dx, dy, h)
+    cases = _bearing_cases()
+    got = _bearings_of(kernel._bearings, cases)
+    for (dx, dy, h), b in zip(cases, got):
+        assert b == bearing_deg(dx, dy, h) and math.copysign(1.0, b) == 1.0, (dx, dy, h)
+
+
+@needs_numba
+def test_the_compiled_bearings_four_at_a_time_are_the_portable_bearing():
+    # compiled without the division's check, its loops run on four entries at once (SIMD): every
+    # bit the scalar reference's, the odd entries after the last group of four too
+    from fleet.wire.arith import bearing_deg
+
+    kernel._loop()
+    cases = _bearing_cases()[:20_003]
+    got = _bearings_of(kernel._compiled["bearings"], cases)
+    want = [bearing_deg(*c) for c in cases]
+    assert np.array(got).tobytes() == np.array(want).tobytes()
+
+
+def _floor_div_cases() -> list[tuple[float, float]]:
+    # quotients that round onto a whole number while the exact one lies just below (the fmod
+    # decides), on it, just above, and plain ones; cells as the grids' (not exact in binary)
+    rng = np.random.default_rng(3)
+    cases = []
+    for c in (52.55, 110.1, 0.1, 3.0, 105.0, 1.0 / 3.0):
+        for k in range(0, 200):
+            x = k * c
+            cases += [(np.nextafter(x, -np.inf), c), (x, c), (np.nextafter(x, np.inf), c), (round(x, 2), c)]
+    cases += list(zip(rng.uniform(-10.0, 8000.0, 20_000).tolist(), rng.uniform(0.05, 200.0, 20_000).tolist()))
+    return cases + [(0.0, 7.0), (-0.0, 7.0), (-1e-9, 52.55), (5e-324, 1.0)]
+
+
+def test_the_grids_floor_division_is_python_s():
+    cases = _floor_div_cases()
+    assert sum(a / b == int(a / b) and a // b != a / b for a, b in cases) >= 10  # (the cases the fmod decides)
+    for a, b in cases:
+        got = kernel._floor_div(a, b)
+        assert got == a // b and math.copysign(1.0, got) == math.copysign(1.0, a // b), (a, b)
+
+
+@needs_numba
+def test_the_compiled_floor_division_is_python_s():
+    from numba import njit
+
+    kernel._loop()
+    f = kernel._floor_div_c
+
+    @njit
+    def each(a, b, out):
+        for i in range(len(a)):
+            out[i] = f(a[i], b[i])
+
+    a, b = (np.array(v) for v in zip(*_floor_div_cases()))
+    out = np.empty(len(a))
+    each(a, b, out)
+    assert out.tobytes() == (a // b).tobytes()
 
 
 @settings(max_examples=400, deadline=None)
