@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import importlib.util
 import os
+import weakref
 
 import numpy as np
 
@@ -77,50 +78,45 @@ def _bearings(b, ey, eh, m, atan, kf, p) -> None:
         b[j] = 0.0 if (r >= 360.0 or (ax == 0.0 and ay == 0.0)) else r
 
 
-def _scan(px, py, theta, o_start, o_count, fx, fy, fr, slots, cells, order, c_start, c_count, q, rng, surface, half,
-          reach_o, reach_a, atan, out_b, out_d, counts, n_obst, nearest):
+def _scan(px, py, theta, o_start, o_count, fx, fy, fr, ft, slots, cells, order, c_start, c_count, q, rng, surface,
+          half, reach_a, atan, out_b, out_d, counts, n_obst, nearest):
     """Scan ``len(px)`` agents (slots ``slots``): row i's obstacle candidates are entries
     ``o_start[i]`` to ``o_start[i] + o_count[i]`` of the grid's lists (their x, y, radius in
     ``fx``, ``fy``, ``fr``), its agent candidates those of the agent grid's cells ``cells[i]``,
     in order (``order[c_start[c]:c_start[c] + c_count[c]]``, positions ``q``), itself left out.
     Writes each row's entries in range into ``out_b`` and ``out_d`` (its obstacles, then its
-    agents), ``counts``, ``n_obst`` and ``nearest``; returns the entries written. A candidate
-    whose squared offset is ``reach_o`` (an obstacle) or ``reach_a`` (an agent) or more is out
-    of range whatever the rounding (``_squared_reach``): its square root is not taken.
+    agents), ``counts``, ``n_obst`` and ``nearest``; returns the entries written.
 
-    Two passes: the distances, each entry's offset and heading kept, then every entry's bearing
-    (``_bearings``: at 968 agents the scan 0.18 ms instead of 0.27 with a bearing per entry in
-    the loop). Consecutive cells of a row (a column of the 3 x 3, whose agents are consecutive
-    in ``order``) are read as one run: three short loops a row instead of nine. The obstacles'
-    loop and the agents' are written out alike on purpose: with the pair's work in a compiled
-    helper, the scan of 968 agents took 1.35 ms instead of 0.78."""
-    ey, eh = np.empty(len(out_d)), np.empty(len(out_d))  # (each entry's y offset and heading)
+    A candidate is in range when its squared offset is below its threshold (``ft[j]`` for an
+    obstacle, ``reach_a`` for an agent: ``reach_thresholds``, the least squared offset whose
+    distance, rounded as the scan rounds it, is the range or more), which is the scan's own test
+    ``distance < range`` to the bit, decided before any square root. So the first pass is
+    straight-line work per candidate (each is written at the next entry, which moves on only
+    when it is in range: no branch to mispredict), and the entries' distances
+    (``_distances``), nearest and bearings (``_bearings``) are computed after, each in a loop of
+    its own that runs four entries at a time. At 968 agents in fleet.env's step: 0.21 ms
+    against 0.35 for one loop with a branch and a bearing per candidate. Consecutive cells of a
+    row (a column of the 3 x 3, whose agents are consecutive in ``order``) are read as one run."""
+    size = len(out_d)
+    ey, eh = np.empty(size), np.empty(size)  # (each entry's y offset and heading)
+    er = np.empty(size) if surface else ey  # (and radius, for surface distances)
     m = 0
     nc = cells.shape[1]
     for i in range(len(px)):
         x0, y0, h, me = px[i], py[i], theta[i], slots[i]
         first = m
-        best = np.inf
         s = o_start[i]
         for j in range(s, s + o_count[i]):
             dx = fx[j] - x0
             dy = fy[j] - y0
             ss = dx * dx + dy * dy
-            if ss >= reach_o:
-                continue
-            d = np.sqrt(ss)
+            out_d[m] = ss
+            out_b[m] = dx
+            ey[m] = dy
+            eh[m] = h
             if surface:
-                d = d - fr[j]
-            if d < rng:
-                if surface and d < 0.0:
-                    d = 0.0
-                out_d[m] = d
-                out_b[m] = dx
-                ey[m] = dy
-                eh[m] = h
-                if d < best:
-                    best = d
-                m += 1
+                er[m] = fr[j]
+            m += 1 if ss < ft[j] else 0
         n_obst[i] = m - first
         jj = 0
         while jj < nc:
@@ -131,30 +127,39 @@ def _scan(px, py, theta, o_start, o_count, fx, fy, fr, slots, cells, order, c_st
                 jj += 1
             for j in range(c_start[c0], c_start[c1] + c_count[c1]):
                 k = order[j]
-                if k == me:
-                    continue
                 dx = q[k, 0] - x0
                 dy = q[k, 1] - y0
                 ss = dx * dx + dy * dy
-                if ss >= reach_a:
-                    continue
-                d = np.sqrt(ss)
+                out_d[m] = ss
+                out_b[m] = dx
+                ey[m] = dy
+                eh[m] = h
                 if surface:
-                    d = d - half
-                if d < rng:
-                    if surface and d < 0.0:
-                        d = 0.0
-                    out_d[m] = d
-                    out_b[m] = dx
-                    ey[m] = dy
-                    eh[m] = h
-                    if d < best:
-                        best = d
-                    m += 1
+                    er[m] = half
+                m += 1 if (ss < reach_a and k != me) else 0
         counts[i] = m - first
+    _distances_c(out_d, er, m, surface)
+    at = 0
+    for i in range(len(px)):
+        best = np.inf
+        for j in range(at, at + counts[i]):
+            best = out_d[j] if out_d[j] < best else best
         nearest[i] = best
+        at += counts[i]
     _bearings_c(out_b, ey, eh, m, atan, np.empty(m), np.empty(m))
     return m
+
+
+def _distances(d, er, m, surface) -> None:
+    """The first ``m`` entries' distances from their squared offsets ``d`` (in place): the
+    square root, less the radius ``er`` with ``surface`` (then never below 0), as the scan's
+    test rounded them."""
+    for j in range(m):
+        x = np.sqrt(d[j])
+        if surface:
+            x = x - er[j]
+            x = 0.0 if x < 0.0 else x
+        d[j] = x
 
 
 def _floor_div(a: float, b: float) -> float:
@@ -251,8 +256,8 @@ def _episode(fb, fd, bounds, rng, cardinal, h, w, states, rewards):
         rewards[i] = -10.0 if dist < 10 else (10.0 if dist < 20 else dist)
 
 
-def _grids_and_scan(px, py, theta, pos, deciding, ocell, ogx, ogy, ostart, ocount, fx, fy, fr, acell, agx, agy, rng,
-                    surface, half, reach_o, reach_a, atan):
+def _grids_and_scan(px, py, theta, pos, deciding, ocell, ogx, ogy, ostart, ocount, fx, fy, fr, ft, acell, agx, agy,
+                    rng, surface, half, reach_a, atan):
     """``_grids`` then ``_scan`` in one compiled call, the arrays made here: (flat bearings,
     flat distances, bounds, nearest, obstacles seen per row), as ``scan_pairs`` of ``grids``
     gives them (one call from Python instead of two, and the most entries counted in the loop)."""
@@ -270,15 +275,15 @@ def _grids_and_scan(px, py, theta, pos, deciding, ocell, ogx, ogy, ostart, ocoun
             total += c_count[cells[i, j]]
     out_b, out_d = np.empty(total), np.empty(total)
     counts, n_obst, nearest = np.empty(n, np.int64), np.empty(n, np.int64), np.empty(n)
-    m = _scan_c(px, py, theta, o_start, o_count, fx, fy, fr, deciding, cells, order, c_start, c_count, pos, rng, surface,
-                half, reach_o, reach_a, atan, out_b, out_d, counts, n_obst, nearest)
+    m = _scan_c(px, py, theta, o_start, o_count, fx, fy, fr, ft, deciding, cells, order, c_start, c_count, pos, rng,
+                surface, half, reach_a, atan, out_b, out_d, counts, n_obst, nearest)
     bounds = np.zeros(n + 1, np.int64)
     for i in range(n):
         bounds[i + 1] = bounds[i] + counts[i]
     return out_b[:m], out_d[:m], bounds, nearest, n_obst
 
 
-_bearings_c = None  # (the compiled _bearings, which the compiled _scan calls: set by _loop)
+_bearings_c = _distances_c = None  # (the compiled _bearings and _distances, which the compiled _scan calls)
 _floor_div_c = None  # (the compiled _floor_div, inlined into the compiled _grids: set by _loop)
 _grids_c = _scan_c = None  # (the compiled _grids and _scan, which _grids_and_scan calls: set by _loop)
 
@@ -306,6 +311,7 @@ def _loop():
         # (no division's check, so that its loops run four entries at a time: a divisor is never 0)
         _compiled["bearings"] = njit(cache=True, fastmath=False, error_model="numpy")(_bearings)
         globals()["_bearings_c"] = _compiled["bearings"]
+        globals()["_distances_c"] = njit(cache=True, fastmath=False, error_model="numpy")(_distances)
         globals()["_floor_div_c"] = njit(inline="always", fastmath=False)(_floor_div)
         _compiled["scan"] = njit(cache=True, fastmath=False)(_scan)
         _compiled["grids"] = njit(cache=True, fastmath=False)(_grids)
@@ -345,54 +351,85 @@ def grids(px, py, pos, deciding, obstacle_grid: tuple, agent_grid: tuple) -> tup
 
 
 def grids_and_scan(px, py, theta, pos, deciding, obstacle_grid: tuple, fx, fy, fr, agent_grid: tuple, rng: float,
-                   surface: bool, half: float, largest_radius: float) -> tuple:
+                   surface: bool, half: float) -> tuple:
     """``scan_pairs`` over ``grids``' lists in one compiled call (ENABLED must be true): (flat
     bearings, flat distances, bounds, nearest, obstacles seen per row)."""
     _loop()
     ocell, ogx, ogy, ostart, ocount = obstacle_grid
     acell, agx, agy = agent_grid
-    reach_o, reach_a = _reaches(rng, surface, half, largest_radius)
+    ft, reach_a = _thresholds(fr, float(rng), bool(surface), float(half))
     return _compiled["grids_and_scan"](px, py, theta, pos, deciding, float(ocell), int(ogx), int(ogy), ostart, ocount, fx,
-                                       fy, fr, float(acell), int(agx), int(agy), float(rng), bool(surface), float(half),
-                                       reach_o, reach_a, _ATAN_TABLE)
+                                       fy, fr, ft, float(acell), int(agx), int(agy), float(rng), bool(surface),
+                                       float(half), reach_a, _ATAN_TABLE)
 
 
-#: The squared reach's margin, 1 + 2^-40 (exact): far above the few roundings it has to cover.
-_MARGIN = 1.0 + 1.0 / (1 << 40)
+#: The bits of a double's neighbours a threshold's first bracket spans either side of its estimate.
+_BRACKET = 64
 
 
-def _squared_reach(rng: float, radius: float) -> float:
-    """A bound on the squared centre offset at and beyond which an object of ``radius`` (0 for
-    distances centre to centre) is out of the sensor's range ``rng`` after every rounding of the
-    scan's own test: ``ss >= (rng + radius)^2 (1 + 2^-40)``, each step rounded, means
-    ``sqrt(ss) >= (rng + radius)(1 + 2^-42)`` exactly, so the rounded square root less the radius,
-    rounded, is ``rng`` or more (rounding is monotone and ``rng`` a double). Only candidates
-    beyond it are skipped: the others take the scan's exact test, so the scan is unchanged."""
-    r = rng + radius
-    return r * r * _MARGIN
+def reach_thresholds(radii: np.ndarray, rng: float, surface: bool) -> np.ndarray:
+    """For each radius, the least squared centre offset ``ss`` (a double) at which an object of
+    that radius is out of the sensor's range ``rng`` as the scan rounds its distance:
+    ``sqrt(ss) >= rng`` (centre distances), ``sqrt(ss) - r >= rng`` (surface), each operation
+    rounded. Both are monotone in ``ss``, so ``ss < threshold`` is the scan's ``distance < rng``
+    to the bit, for every ``ss``. Found by bisection on the bits of non-negative doubles (which
+    order as their integers), first within ``_BRACKET`` doubles of ``(rng + r)^2``, where it
+    always is, else over all of them: square roots, subtractions and comparisons (portable)."""
+    r = np.asarray(radii, np.float64) if surface else np.zeros(len(radii))
+    with np.errstate(over="ignore"):  # (a square beyond the doubles: inf, whose bits bound the bracket)
+        est = (rng + r) * (rng + r)
+
+    def out(bits):  # (whether these squared offsets are out of range)
+        d = np.sqrt(bits.view(np.float64))
+        return (d - r if surface else d) >= rng
+
+    top = np.float64(np.inf).view(np.int64)
+    lo = np.maximum(est.view(np.int64) - _BRACKET, 0)
+    hi = np.minimum(est.view(np.int64) + _BRACKET, top)
+    wide = out(lo) | ~out(hi)  # (outside the bracket: all of them; inf is out of range, 0 is not)
+    lo[wide], hi[wide] = 0, top
+    while True:  # out(hi), not out(lo)
+        go = hi - lo > 1
+        if not go.any():
+            return hi.view(np.float64)
+        mid = lo + (hi - lo) // 2
+        o = out(mid)
+        hi = np.where(go & o, mid, hi)
+        lo = np.where(go & ~o, mid, lo)
 
 
-def _reaches(rng: float, surface: bool, half: float, largest_radius: float) -> tuple[float, float]:
-    """The loop's squared reaches (``_squared_reach``) of an obstacle and of an agent: with
-    surface distances their radii (the largest obstacle's, half an agent) count, else none."""
-    return (_squared_reach(float(rng), float(largest_radius) if surface else 0.0),
-            _squared_reach(float(rng), float(half) if surface else 0.0))
+#: Each flat radii array's thresholds (id -> (a weak reference to it, range, surface, half,
+#: thresholds, the agents')): made once per obstacle grid, dropped with it.
+_threshold_cache: dict = {}
+
+
+def _thresholds(fr: np.ndarray, rng: float, surface: bool, half: float) -> tuple[np.ndarray, float]:
+    """(the thresholds of the grid's entries, radii ``fr``; an agent's, radius ``half``):
+    ``reach_thresholds``, kept while ``fr`` lives (an obstacle grid's, which a world keeps until
+    its obstacles change)."""
+    key = id(fr)
+    hit = _threshold_cache.get(key)
+    if hit is not None and hit[0]() is fr and hit[1:4] == (rng, surface, half):
+        return hit[4], hit[5]
+    ft = reach_thresholds(fr, rng, surface)
+    reach_a = float(reach_thresholds(np.array([half]), rng, surface)[0])
+    _threshold_cache[key] = (weakref.ref(fr, lambda _, k=key: _threshold_cache.pop(k, None)), rng, surface, half, ft,
+                             reach_a)
+    return ft, reach_a
 
 
 def scan_pairs(px, py, theta, o_start, o_count, fx, fy, fr, slots, cells, order, c_start, c_count, q, rng: float,
-               surface: bool, half: float, largest_radius: float) -> tuple:
+               surface: bool, half: float) -> tuple:
     """(flat bearings, flat distances, bounds, nearest, obstacles seen per row), as
-    ``Sensor._scan_pairs`` gives them (the compiled loop; ENABLED must be true);
-    ``largest_radius``: the obstacles' largest radius (with ``surface``: no candidate beyond
-    the range plus it is in range)."""
+    ``Sensor._scan_pairs`` gives them (the compiled loop; ENABLED must be true)."""
     n = len(px)
     most = int(c_count[cells].sum())  # portable: integers (agents in the cells looked in)
     total = int(o_count.sum()) + most  # portable: integers (the most entries there can be)
     out_b, out_d = np.empty(total), np.empty(total)
     counts, n_obst, nearest = np.empty(n, np.int64), np.empty(n, np.int64), np.empty(n)
-    reach_o, reach_a = _reaches(rng, surface, half, largest_radius)
-    m = _loop()(px, py, theta, o_start, o_count, fx, fy, fr, slots, cells, order, c_start, c_count, q, float(rng),
-                bool(surface), float(half), reach_o, reach_a, _ATAN_TABLE, out_b, out_d, counts, n_obst, nearest)
+    ft, reach_a = _thresholds(fr, float(rng), bool(surface), float(half))
+    m = _loop()(px, py, theta, o_start, o_count, fx, fy, fr, ft, slots, cells, order, c_start, c_count, q, float(rng),
+                bool(surface), float(half), reach_a, _ATAN_TABLE, out_b, out_d, counts, n_obst, nearest)
     bounds = np.zeros(n + 1, dtype=np.int64)
     counts.cumsum(out=bounds[1:])
     return out_b[:m], out_d[:m], bounds, nearest, n_obst

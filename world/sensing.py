@@ -186,8 +186,7 @@ class Sensor:
         key = (self._next_obstacle_id, self.n_obstacles, self.width, self.height)
         if getattr(self, "_index_key", None) == key:
             return self._index_cache
-        self._largest_radius = float(self.obs_r.max()) if self.n_obstacles else 0.0  # (the compiled scan's bound)
-        reach = self.config.sensor_range + self._largest_radius
+        reach = self.config.sensor_range + (float(self.obs_r.max()) if self.n_obstacles else 0.0)
         cell = reach / GRID_SPLIT
         gx = int(self.width // cell) + 1
         gy = int(self.height // cell) + 1
@@ -445,14 +444,13 @@ class Sensor:
             if len(self.ids) >= AGENT_GRID_MIN:  # (both grids compiled too, in the same call)
                 b_flat, d_flat, bounds, nearest, self._scan_obstacles = kernel.grids_and_scan(
                     px, py, theta, self.pos, deciding, (cell, gx, gy, start, count if self.n_obstacles else count[:0]),
-                    fx, fy, fr, self._agent_grid_shape(), rng_, cfg.distance == "surface", cfg.agent_size / 2,
-                    self._largest_radius)
+                    fx, fy, fr, self._agent_grid_shape(), rng_, cfg.distance == "surface", cfg.agent_size / 2)
                 return b_flat, d_flat, bounds, nearest
             o_start, o_count = self._obstacle_lists(p, n_dec)
             grids = (o_start, o_count, *self._agent_grid(deciding))
             b_flat, d_flat, bounds, nearest, self._scan_obstacles = kernel.scan_pairs(
                 px, py, theta, grids[0], grids[1], fx, fy, fr, deciding, *grids[2:], self.pos, rng_,
-                cfg.distance == "surface", cfg.agent_size / 2, self._largest_radius)
+                cfg.distance == "surface", cfg.agent_size / 2)
             return b_flat, d_flat, bounds, nearest
         o_start, o_count = self._obstacle_lists(p, n_dec)
         o_row, pos = ragged_ranges(o_start, o_count)

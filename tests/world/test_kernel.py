@@ -98,20 +98,32 @@ def test_the_compiled_floor_division_is_python_s():
     assert out.tobytes() == (a // b).tobytes()
 
 
-@settings(max_examples=400, deadline=None)
-@given(st.floats(0.5, 1000.0), st.one_of(st.just(0.0), st.floats(0.0, 200.0)), st.integers(-4, 4),
-       st.floats(0.0, 1e-10))
-def test_the_loops_squared_reach_skips_only_what_the_exact_test_would_drop(rng, radius, ulps, rel):
-    # a candidate at or beyond the bound (the loop skips its square root) is out of range by the
-    # scan's own exactly rounded test, for squared offsets at the bound, a few ulps either side
-    # and a little beyond it
-    reach = kernel._squared_reach(rng, radius)
-    ss = reach * (1.0 + rel)
-    for _ in range(abs(ulps)):
-        ss = math.nextafter(ss, math.inf if ulps > 0 else -math.inf)
-    if ss >= reach:
-        assert math.sqrt(ss) - radius >= rng, (rng, radius, ss)
-    assert reach < (rng + radius) * (rng + radius) * (1.0 + 1e-11)  # (and it skips nearly all beyond)
+@settings(max_examples=300, deadline=None)
+@given(st.floats(0.5, 1000.0), st.lists(st.one_of(st.just(0.0), st.floats(0.0, 200.0), st.floats(1e-300, 1e-3)),
+                                         min_size=1, max_size=20), st.booleans())
+def test_the_reach_thresholds_are_the_scan_s_range_test_to_the_bit(rng, radii, surface):
+    # ss < threshold is the scan's own test (the rounded distance below the range), at the
+    # threshold and one double below it (so every ss: the test is monotone), by plain floats
+    t = kernel.reach_thresholds(np.array(radii), rng, surface)
+
+    def seen(ss, r):
+        d = math.sqrt(ss)
+        return (d - r if surface else d) < rng
+
+    for ss, r in zip(t.tolist(), radii):
+        assert not seen(ss, r) and seen(math.nextafter(ss, 0.0), r), (rng, r, surface, ss)
+
+
+def test_a_threshold_outside_its_first_bracket_is_found_all_the_same(monkeypatch):
+    # with no bracket at all every threshold takes the bisection over all doubles: the same
+    # thresholds as the bracketed search (radii from none to far beyond the range, and one whose
+    # square overflows: then nothing finite is out of range)
+    radii = np.array([0.0, 1e-300, 2.5, 5.0, 99.75, 1e17, 1e300])
+    want = [kernel.reach_thresholds(radii, rng, s) for rng in (1.0, 100.0, 37.3) for s in (True, False)]
+    monkeypatch.setattr(kernel, "_BRACKET", 0)
+    got = [kernel.reach_thresholds(radii, rng, s) for rng in (1.0, 100.0, 37.3) for s in (True, False)]
+    assert all(a.tobytes() == b.tobytes() for a, b in zip(got, want))
+    assert want[0][-1] == math.inf and want[1][-1] == 1.0
 
 
 def both(w: World, deciding) -> tuple:
