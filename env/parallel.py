@@ -247,11 +247,11 @@ class FleetParallelEnv(RendersWorld, ParallelEnv):
         vals = list(actions.values())
         n, plain = len(vals), False
         if n and list(map(type, vals)).count(int) == n:  # plain ints only (bool is not one)
-            try:
-                a = np.fromiter(vals, np.int64, n)
-            except OverflowError:  # (beyond int64: the loop below says which)
+            try:  # (one byte each, converted in C: 7 us for 968 against 18 for fromiter and 13 for its min/max)
+                a = np.frombuffer(bytes(vals), np.uint8)
+            except ValueError:  # (outside 0-255: the loop below says which)
                 a = None
-            plain = a is not None and 0 <= int(a.min()) and int(a.max()) < N_ACTIONS
+            plain = a is not None and int(a.max()) < N_ACTIONS
         if plain and list(actions) == self.possible_agents:  # (the commonest case: every agent, in order)
             return a
         id_of, out = self._id_of, {}

@@ -8,6 +8,7 @@ fleet.env needs the rl extra, its compiled scan the fast extra. ``fleet bench`` 
 
 from __future__ import annotations
 
+import gc
 import statistics
 import time
 import types
@@ -23,7 +24,13 @@ def time_steps(env, actions_of, steps: int, count=len) -> dict:
     (``actions_of(env, k)``: a dict of the agents alive, or a peer's own form, RWARE's tuple),
     and only ``env.step`` is timed. Returns
     agent-steps per second (the agents acting at each step, summed: ``count(actions)``, their
-    number unless a peer's actions are batched, VMAS's) and the steps taken."""
+    number unless a peer's actions are batched, VMAS's) and the steps taken.
+
+    The process's garbage is collected before the clock starts (``gc.collect``), so that no
+    side pays for the full collections the other side's objects make due: right after a MAgent2
+    run, one or two of the process's full collections (36-41 ms each, 113k objects) fell inside
+    fleet.env's next 200 steps, which then gave 640-660k agent-steps/s against 790-800k."""
+    gc.collect()
     clock, done, taken = 0.0, 0, 0
     for k in range(steps):
         if not env.agents:

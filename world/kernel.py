@@ -79,13 +79,14 @@ def _bearings(b, ey, eh, m, atan, kf, p) -> None:
 
 
 def _scan(px, py, theta, o_start, o_count, fx, fy, fr, ft, slots, cells, order, c_start, c_count, q, rng, surface,
-          half, reach_a, atan, out_b, out_d, counts, n_obst, nearest):
+          half, reach_a, atan, out_b, out_d, counts, n_obst, nearest, near_o):
     """Scan ``len(px)`` agents (slots ``slots``): row i's obstacle candidates are entries
     ``o_start[i]`` to ``o_start[i] + o_count[i]`` of the grid's lists (their x, y, radius in
     ``fx``, ``fy``, ``fr``), its agent candidates those of the agent grid's cells ``cells[i]``,
     in order (``order[c_start[c]:c_start[c] + c_count[c]]``, positions ``q``), itself left out.
     Writes each row's entries in range into ``out_b`` and ``out_d`` (its obstacles, then its
-    agents), ``counts``, ``n_obst`` and ``nearest``; returns the entries written.
+    agents), ``counts``, ``n_obst``, ``nearest`` and ``near_o`` (the nearest obstacle: the
+    collisions' split by cause, ``Sensing.obstacle_within``); returns the entries written.
 
     A candidate is in range when its squared offset is below its threshold (``ft[j]`` for an
     obstacle, ``reach_a`` for an agent: ``reach_thresholds``, the least squared offset whose
@@ -142,7 +143,10 @@ def _scan(px, py, theta, o_start, o_count, fx, fy, fr, ft, slots, cells, order, 
     at = 0
     for i in range(len(px)):
         best = np.inf
-        for j in range(at, at + counts[i]):
+        for j in range(at, at + n_obst[i]):
+            best = out_d[j] if out_d[j] < best else best
+        near_o[i] = best
+        for j in range(at + n_obst[i], at + counts[i]):
             best = out_d[j] if out_d[j] < best else best
         nearest[i] = best
         at += counts[i]
@@ -259,7 +263,7 @@ def _episode(fb, fd, bounds, rng, cardinal, h, w, states, rewards):
 def _grids_and_scan(px, py, theta, pos, deciding, ocell, ogx, ogy, ostart, ocount, fx, fy, fr, ft, acell, agx, agy,
                     rng, surface, half, reach_a, atan):
     """``_grids`` then ``_scan`` in one compiled call, the arrays made here: (flat bearings,
-    flat distances, bounds, nearest, obstacles seen per row), as ``scan_pairs`` of ``grids``
+    flat distances, bounds, nearest, obstacles seen per row, nearest obstacle), as ``scan_pairs`` of ``grids``
     gives them (one call from Python instead of two, and the most entries counted in the loop)."""
     n, n_all = len(px), pos.shape[0]
     o_start, o_count = np.empty(n, np.int64), np.empty(n, np.int64)
@@ -274,13 +278,13 @@ def _grids_and_scan(px, py, theta, pos, deciding, ocell, ogx, ogy, ostart, ocoun
         for j in range(9):
             total += c_count[cells[i, j]]
     out_b, out_d = np.empty(total), np.empty(total)
-    counts, n_obst, nearest = np.empty(n, np.int64), np.empty(n, np.int64), np.empty(n)
+    counts, n_obst, nearest, near_o = np.empty(n, np.int64), np.empty(n, np.int64), np.empty(n), np.empty(n)
     m = _scan_c(px, py, theta, o_start, o_count, fx, fy, fr, ft, deciding, cells, order, c_start, c_count, pos, rng,
-                surface, half, reach_a, atan, out_b, out_d, counts, n_obst, nearest)
+                surface, half, reach_a, atan, out_b, out_d, counts, n_obst, nearest, near_o)
     bounds = np.zeros(n + 1, np.int64)
     for i in range(n):
         bounds[i + 1] = bounds[i] + counts[i]
-    return out_b[:m], out_d[:m], bounds, nearest, n_obst
+    return out_b[:m], out_d[:m], bounds, nearest, n_obst, near_o
 
 
 _bearings_c = _distances_c = None  # (the compiled _bearings and _distances, which the compiled _scan calls)
@@ -353,7 +357,7 @@ def grids(px, py, pos, deciding, obstacle_grid: tuple, agent_grid: tuple) -> tup
 def grids_and_scan(px, py, theta, pos, deciding, obstacle_grid: tuple, fx, fy, fr, agent_grid: tuple, rng: float,
                    surface: bool, half: float) -> tuple:
     """``scan_pairs`` over ``grids``' lists in one compiled call (ENABLED must be true): (flat
-    bearings, flat distances, bounds, nearest, obstacles seen per row)."""
+    bearings, flat distances, bounds, nearest, obstacles seen per row, nearest obstacle)."""
     _loop()
     ocell, ogx, ogy, ostart, ocount = obstacle_grid
     acell, agx, agy = agent_grid
@@ -420,16 +424,17 @@ def _thresholds(fr: np.ndarray, rng: float, surface: bool, half: float) -> tuple
 
 def scan_pairs(px, py, theta, o_start, o_count, fx, fy, fr, slots, cells, order, c_start, c_count, q, rng: float,
                surface: bool, half: float) -> tuple:
-    """(flat bearings, flat distances, bounds, nearest, obstacles seen per row), as
-    ``Sensor._scan_pairs`` gives them (the compiled loop; ENABLED must be true)."""
+    """(flat bearings, flat distances, bounds, nearest, obstacles seen per row, nearest obstacle
+    per row: inf where none is seen), as ``Sensor._scan_pairs`` gives the first five (the
+    compiled loop; ENABLED must be true)."""
     n = len(px)
     most = int(c_count[cells].sum())  # portable: integers (agents in the cells looked in)
     total = int(o_count.sum()) + most  # portable: integers (the most entries there can be)
     out_b, out_d = np.empty(total), np.empty(total)
-    counts, n_obst, nearest = np.empty(n, np.int64), np.empty(n, np.int64), np.empty(n)
+    counts, n_obst, nearest, near_o = np.empty(n, np.int64), np.empty(n, np.int64), np.empty(n), np.empty(n)
     ft, reach_a = _thresholds(fr, float(rng), bool(surface), float(half))
     m = _loop()(px, py, theta, o_start, o_count, fx, fy, fr, ft, slots, cells, order, c_start, c_count, q, float(rng),
-                bool(surface), float(half), reach_a, _ATAN_TABLE, out_b, out_d, counts, n_obst, nearest)
+                bool(surface), float(half), reach_a, _ATAN_TABLE, out_b, out_d, counts, n_obst, nearest, near_o)
     bounds = np.zeros(n + 1, dtype=np.int64)
     counts.cumsum(out=bounds[1:])
-    return out_b[:m], out_d[:m], bounds, nearest, n_obst
+    return out_b[:m], out_d[:m], bounds, nearest, n_obst, near_o

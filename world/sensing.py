@@ -6,12 +6,12 @@ Bearings are measured clockwise from the heading, in [0, 360), with fleet.wire.a
 portable arctangent; distances run centre to centre (``distance="centre"``) or to the nearest
 point of the object's disc (``"surface"``). The scan lists obstacles first (ascending index),
 then agents. Two ways, the same result to the bit (a test compares them): a small fleet as
-dense (agent, candidate) matrices, a large one as flat pairs from two grids.
-"""
+dense (agent, candidate) matrices, a large one as flat pairs from two grids (compiled: kernel)."""
 
 from __future__ import annotations
 
 import functools
+import itertools
 
 import numpy as np
 
@@ -73,7 +73,8 @@ class Sensing:
         #: in a scenario with bags, each scanned cart's task (0 idle, 1 to a pickup, 2 loaded): an
         #: idle cart answers the stations' calls (fleet.wire.bids), from its pose (``poses``)
         self.tasks: list | None = None
-        #: a dense scan's (distances, a row per scan, inf where unseen; obstacle columns): obstacle_within's
+        #: obstacle_within's: a dense scan's (distances, a row per scan, inf where unseen; obstacle
+        #: columns) or the compiled scan's nearest obstacle of each row (inf: none)
         self.near = near
         self._lists = None
 
@@ -102,16 +103,18 @@ class Sensing:
         """Whether each scan of ``rows`` lists an obstacle closer than ``near`` (comparisons
         only): a small fleet's scans read as lists (fewer calls), a large one's with numpy (the
         entries that close, found in one comparison over all: few are); a dense scan's by one
-        reduction (the same: ``near`` is in (0, the range], and a surface distance clamped to 0)."""
-        if self.near is not None:
+        reduction (``near`` is in (0, the range]; a surface distance is clamped to 0), and the
+        compiled scan's by one comparison of its nearest obstacles: all the same."""
+        if isinstance(self.near, tuple):
             dist, m = self.near
             return dist[rows, :m].min(axis=1, initial=np.inf) < near
+        if self.near is not None:  # (the compiled scan's nearest obstacle of each row)
+            return self.near[rows] < near
         return _obstacle_within(self.flat_d, self.bounds, self.n_obstacles, rows, near)
 
 
-#: Up to this many scan entries, ``obstacle_within`` reads them as lists (measured 2026-12-22, one
-#: tick's split: 4.0 us as lists against 7.9 with numpy at 65 entries, 8.8 against 8.8 at 344, 55
-#: against 9.5 at 2,973).
+#: Up to this many scan entries ``obstacle_within`` reads them as lists (2026-12-22, a tick's split: 4.0 us as
+#: lists against 7.9 with numpy at 65 entries, 8.8 against 8.8 at 344, 55 against 9.5 at 2,973).
 SPLIT_AS_LISTS = 400
 
 
@@ -307,8 +310,8 @@ class Sensor:
         if len(deciding) == n:
             part = Sensing(self.tick, list(self.ids), b_flat, d_flat, bounds, respawned_all, no, self._scan_near)
         else:  # (the deciders' entries cut from the whole only if someone reads them)
-            part = RowsOf(whole, deciding, [self.ids[k] for k in deciding.tolist()], self.respawned[deciding].tolist(),
-                          no[mask])
+            part = RowsOf(whole, deciding, list(itertools.compress(self.ids, mask.tolist())),
+                          self.respawned[deciding].tolist(), no[mask])
         self._nearest = nearest[mask]
         self.respawned[deciding] = False
         self._deciding = deciding
@@ -442,13 +445,13 @@ class Sensor:
         fx, fy, fr = self._index_coords()
         if kernel.ENABLED:  # the same scan as compiled loops (world/kernel.py), to the bit
             if len(self.ids) >= AGENT_GRID_MIN:  # (both grids compiled too, in the same call)
-                b_flat, d_flat, bounds, nearest, self._scan_obstacles = kernel.grids_and_scan(
+                b_flat, d_flat, bounds, nearest, self._scan_obstacles, self._scan_near = kernel.grids_and_scan(
                     px, py, theta, self.pos, deciding, (cell, gx, gy, start, count if self.n_obstacles else count[:0]),
                     fx, fy, fr, self._agent_grid_shape(), rng_, cfg.distance == "surface", cfg.agent_size / 2)
                 return b_flat, d_flat, bounds, nearest
             o_start, o_count = self._obstacle_lists(p, n_dec)
             grids = (o_start, o_count, *self._agent_grid(deciding))
-            b_flat, d_flat, bounds, nearest, self._scan_obstacles = kernel.scan_pairs(
+            b_flat, d_flat, bounds, nearest, self._scan_obstacles, self._scan_near = kernel.scan_pairs(
                 px, py, theta, grids[0], grids[1], fx, fy, fr, deciding, *grids[2:], self.pos, rng_,
                 cfg.distance == "surface", cfg.agent_size / 2)
             return b_flat, d_flat, bounds, nearest

@@ -76,6 +76,33 @@ def test_a_bad_baseline_is_refused_in_one_line_before_anything_runs(python, why)
     assert r.returncode == 2 and why in r.stderr and "Traceback" not in r.stderr and r.stdout == ""
 
 
+def test_the_timing_helper_collects_the_garbage_before_its_clock_starts():
+    # a full collection before the first step: the other side's objects are not collected (or
+    # counted towards a full collection) inside this side's clock
+    import gc
+
+    from fleet.lab.peers import time_steps
+
+    events = []
+
+    def seen(phase, info):
+        if phase == "stop":
+            events.append(("collected", info["generation"]))
+
+    class Env:
+        agents = ["a"]
+
+        def step(self, acts):
+            events.append(("step",))
+
+    gc.callbacks.append(seen)
+    try:
+        time_steps(Env(), lambda env, k: {"a": 0}, 2)
+    finally:
+        gc.callbacks.remove(seen)
+    assert events.count(("step",)) == 2 and events.index(("collected", 2)) < events.index(("step",))
+
+
 def test_every_environment_of_a_comparison_is_timed_on_its_step_alone(monkeypatch):
     # the one timing helper: a step that takes 5 ms behind actions that take 20 ms to draw
     # gives the step's rate, not the drawing's; and fleet.env's and MAgent2's figures both go

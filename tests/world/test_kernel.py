@@ -16,6 +16,7 @@ from hypothesis import strategies as st
 
 from fleet.wire.world_config import WorldConfig
 from fleet.world import kernel
+from fleet.world.sensing import Sensing
 from fleet.world.sim import World
 
 needs_numba = pytest.mark.skipif(not kernel.AVAILABLE, reason="numba is not installed (pip install 'fleet[fast]')")
@@ -127,14 +128,22 @@ def test_a_threshold_outside_its_first_bracket_is_found_all_the_same(monkeypatch
 
 
 def both(w: World, deciding) -> tuple:
-    """The pairs scan of ``deciding`` with the compiled loop and with numpy."""
+    """The pairs scan of ``deciding`` with the compiled loop and with numpy, and each scan's
+    obstacles closer than the collision distance, the range and a distance between
+    (``Sensing.obstacle_within``: the compiled scan's nearest obstacles, the flat scans')."""
     out = []
     for on in (True, False):
         kernel.ENABLED = on
         try:
-            out.append((*w._scan_pairs(deciding), w._scan_obstacles.copy()))
+            b, d, bounds, nearest = w._scan_pairs(deciding)
+            scans = Sensing(0, list(deciding), b, d, bounds, [], w._scan_obstacles, w._scan_near)
+            rows = np.arange(len(deciding))
+            within = [scans.obstacle_within(rows, near) for near in (w.config.collision_distance, 37.25,
+                                                                        w.config.sensor_range)]
+            out.append((b, d, bounds, nearest, w._scan_obstacles.copy(), *within))
         finally:
             kernel.ENABLED = False
+    assert w._scan_near is None  # (numpy's: from the flat scans)
     return out
 
 
@@ -150,12 +159,15 @@ def test_the_compiled_scan_is_the_numpy_scan_to_the_bit(agents, obstacles, size,
     w = World(WorldConfig(n_agents=agents, n_obstacles=obstacles, width=size[0], height=size[1], seed=5,
                           distance=distance))
     rng = np.random.default_rng(1)
+    close = 0
     for t in range(25):
         deciding = np.arange(agents) if t % 3 else np.sort(rng.choice(agents, agents // 2, replace=False))
         fast, slow = both(w, deciding)
         for a, b in zip(fast, slow):
             assert a.dtype == b.dtype and a.shape == b.shape and a.tobytes() == b.tobytes()
+        close += int(fast[-2].sum())
         w.step({aid: int(k) for aid, k in zip(w.ids, rng.integers(0, 4, agents))})
+    assert close > 0 or not obstacles  # (obstacles within 37.25 seen: the split is not all False)
 
 
 @needs_numba
