@@ -385,7 +385,7 @@ class Sensor:
         small fleet's scan costs."""
         cfg = self.config
         n_dec, n = len(deciding), len(self.ids)
-        p = self.pos[deciding]
+        p = self.pos.take(deciding, axis=0)
         index = self._index()
         cell, gx, gy = index[:3]
         c = self._cells_of(self.pos, cell, gx, gy)  # every agent's: kept while none changes cell
@@ -397,7 +397,7 @@ class Sensor:
             return self._scan_pairs(deciding)  # one crowded neighbourhood would pad every row to it
         m, ox, oy, o_r = hoods[2]
         if n_dec != n:  # the deciders' rows (the padding stays every agent's longest: never seen)
-            ox, oy, o_r = ox[deciding], oy[deciding], o_r[deciding]
+            ox, oy, o_r = ox.take(deciding, axis=0), oy.take(deciding, axis=0), o_r.take(deciding, axis=0)
         w = m + n
         x, y = np.empty((n_dec, w)), np.empty((n_dec, w))
         x[:, :m], x[:, m:] = ox, self.pos[:, 0]
@@ -436,7 +436,7 @@ class Sensor:
         cfg = self.config
         n_dec = len(deciding)
         self._scan_near = None  # (no matrix: obstacle_within reads the flat scans)
-        p = self.pos[deciding]
+        p = self.pos.take(deciding, axis=0)  # (12 us for 968 rows by an index, 1 by take)
         px, py = p[:, 0], p[:, 1]
         theta = self.turn_degrees[self.turns[deciding]]  # headings in degrees
         rng_ = cfg.sensor_range

@@ -351,8 +351,10 @@ class World(Sensor, Spawner, StateIO, Snapshots):
         move *= cfg.speed
         if len(mv) == len(self.ids):
             self.pos += move
-        else:
-            self.pos[mv] += move
+        else:  # (by column: a 2-D index took 23 us for 700 of 968 rows, these two 8)
+            for c in (0, 1):
+                col = self.pos[:, c]
+                col[mv] += move[:, c]
         ev.moved = list(itertools.compress(self.ids, moving.tolist()))  # (mv's ids, at C speed)
         # Anyone outside? The least coordinate of all, then each column's largest (a reduction along
         # axis 0 of an (n, 2) array took 69 us for 968 agents, these three take 6).
