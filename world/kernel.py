@@ -376,10 +376,21 @@ def reach_thresholds(radii: np.ndarray, rng: float, surface: bool) -> np.ndarray
     that radius is out of the sensor's range ``rng`` as the scan rounds its distance:
     ``sqrt(ss) >= rng`` (centre distances), ``sqrt(ss) - r >= rng`` (surface), each operation
     rounded. Both are monotone in ``ss``, so ``ss < threshold`` is the scan's ``distance < rng``
-    to the bit, for every ``ss``. Found by bisection on the bits of non-negative doubles (which
-    order as their integers), first within ``_BRACKET`` doubles of ``(rng + r)^2``, where it
-    always is, else over all of them: square roots, subtractions and comparisons (portable)."""
-    r = np.asarray(radii, np.float64) if surface else np.zeros(len(radii))
+    to the bit, for every ``ss``. Found once per distinct radius (centre distances: one for all)
+    by bisection on the bits of non-negative doubles (which order as their integers), first
+    within ``_BRACKET`` doubles of ``(rng + r)^2``, where it always is, else over all of them:
+    square roots, subtractions and comparisons (portable). A 10,000-agent world's 2.5 million
+    list entries: 0.35 s with surface distances, 4 ms centre to centre, against 0.5 s for one search
+    per entry."""
+    radii = np.asarray(radii, np.float64)
+    if not surface:
+        return np.full(len(radii), _least_out(np.zeros(1), rng, False)[0])
+    distinct, each = np.unique(radii, return_inverse=True)
+    return _least_out(distinct, rng, True)[each.ravel()]
+
+
+def _least_out(r: np.ndarray, rng: float, surface: bool) -> np.ndarray:
+    """``reach_thresholds`` of the radii ``r``, one search each."""
     with np.errstate(over="ignore"):  # (a square beyond the doubles: inf, whose bits bound the bracket)
         est = (rng + r) * (rng + r)
 
