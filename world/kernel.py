@@ -95,9 +95,10 @@ def _scan(px, py, theta, o_start, o_count, fx, fy, fr, ft, slots, cells, order, 
     straight-line work per candidate (each is written at the next entry, which moves on only
     when it is in range: no branch to mispredict), and the entries' distances
     (``_distances``), nearest and bearings (``_bearings``) are computed after, each in a loop of
-    its own that runs four entries at a time. At 968 agents in fleet.env's step: 0.21 ms
-    against 0.35 for one loop with a branch and a bearing per candidate. Consecutive cells of a
-    row (a column of the 3 x 3, whose agents are consecutive in ``order``) are read as one run."""
+    its own that runs four entries at a time (inside fleet.env's step at 968 agents the grids
+    and scan take about 0.30 ms a call, against 0.38-0.41 for one loop with a branch and a
+    bearing per candidate: docs/performance.md, round five). Consecutive cells of a row (a
+    column of the 3 x 3, whose agents are consecutive in ``order``) are read as one run."""
     size = len(out_d)
     ey, eh = np.empty(size), np.empty(size)  # (each entry's y offset and heading)
     er = np.empty(size) if surface else ey  # (and radius, for surface distances)
@@ -263,8 +264,9 @@ def _episode(fb, fd, bounds, rng, cardinal, h, w, states, rewards):
 def _grids_and_scan(px, py, theta, pos, deciding, ocell, ogx, ogy, ostart, ocount, fx, fy, fr, ft, acell, agx, agy,
                     rng, surface, half, reach_a, atan):
     """``_grids`` then ``_scan`` in one compiled call, the arrays made here: (flat bearings,
-    flat distances, bounds, nearest, obstacles seen per row, nearest obstacle), as ``scan_pairs`` of ``grids``
-    gives them (one call from Python instead of two, and the most entries counted in the loop)."""
+    flat distances, bounds, nearest, obstacles seen per row, nearest obstacle), as
+    ``scan_pairs`` of ``grids`` gives them (one call from Python instead of two, and the most
+    entries counted in the loop)."""
     n, n_all = len(px), pos.shape[0]
     o_start, o_count = np.empty(n, np.int64), np.empty(n, np.int64)
     cells, order = np.empty((n, 9), np.int64), np.empty(n_all, np.int64)
@@ -378,7 +380,7 @@ def reach_thresholds(radii: np.ndarray, rng: float, surface: bool) -> np.ndarray
     rounded. Both are monotone in ``ss``, so ``ss < threshold`` is the scan's ``distance < rng``
     to the bit, for every ``ss``. Found once per distinct radius (centre distances: one for all)
     by bisection on the bits of non-negative doubles (which order as their integers), first
-    within ``_BRACKET`` doubles of ``(rng + r)^2``, where it always is, else over all of them:
+    within ``_BRACKET`` doubles of ``(rng + r)^2`` (where it lay in every case tried), else over all:
     square roots, subtractions and comparisons (portable). A 10,000-agent world's 2.5 million
     list entries: 0.35 s with surface distances, 4 ms centre to centre, against 0.5 s for one search
     per entry."""
