@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import importlib.util
 import os
-import weakref
 
 import numpy as np
 
@@ -172,7 +171,7 @@ def _floor_div(a: float, b: float) -> float:
     its fmod: the rounded quotient, when it is not a whole number, has the exact quotient's floor
     (rounding to nearest cannot pass a whole number, which is a double here, without landing on
     it); when it is one, the exact quotient may lie just below it, and ``//`` decides (968
-    agents' cells 1 us instead of 8)."""
+    divisions 0.9 us instead of 8)."""
     t = a / b
     f = np.floor(t)
     return f if f != t else a // b
@@ -356,14 +355,14 @@ def grids(px, py, pos, deciding, obstacle_grid: tuple, agent_grid: tuple) -> tup
     return o_start, o_count, cells, order, c_start, c_count
 
 
-def grids_and_scan(px, py, theta, pos, deciding, obstacle_grid: tuple, fx, fy, fr, agent_grid: tuple, rng: float,
-                   surface: bool, half: float) -> tuple:
+def grids_and_scan(px, py, theta, pos, deciding, obstacle_grid: tuple, fx, fy, fr, reach: tuple, agent_grid: tuple,
+                   rng: float, surface: bool, half: float) -> tuple:
     """``scan_pairs`` over ``grids``' lists in one compiled call (ENABLED must be true): (flat
     bearings, flat distances, bounds, nearest, obstacles seen per row, nearest obstacle)."""
     _loop()
     ocell, ogx, ogy, ostart, ocount = obstacle_grid
     acell, agx, agy = agent_grid
-    ft, reach_a = _thresholds(fr, float(rng), bool(surface), float(half))
+    ft, reach_a = reach
     return _compiled["grids_and_scan"](px, py, theta, pos, deciding, float(ocell), int(ogx), int(ogy), ostart, ocount, fx,
                                        fy, fr, ft, float(acell), int(agx), int(agy), float(rng), bool(surface),
                                        float(half), reach_a, _ATAN_TABLE)
@@ -415,37 +414,24 @@ def _least_out(r: np.ndarray, rng: float, surface: bool) -> np.ndarray:
         lo = np.where(go & ~o, mid, lo)
 
 
-#: Each flat radii array's thresholds (id -> (a weak reference to it, range, surface, half,
-#: thresholds, the agents')): made once per obstacle grid, dropped with it.
-_threshold_cache: dict = {}
+def thresholds(fr: np.ndarray, rng: float, surface: bool, half: float) -> tuple[np.ndarray, float]:
+    """(the thresholds of an obstacle grid's entries, radii ``fr``; an agent's, radius ``half``):
+    ``reach_thresholds``, for the scans' ``reach`` (a world keeps them with its grid's lists)."""
+    return (reach_thresholds(fr, float(rng), bool(surface)),
+            float(reach_thresholds(np.array([float(half)]), float(rng), bool(surface))[0]))
 
 
-def _thresholds(fr: np.ndarray, rng: float, surface: bool, half: float) -> tuple[np.ndarray, float]:
-    """(the thresholds of the grid's entries, radii ``fr``; an agent's, radius ``half``):
-    ``reach_thresholds``, kept while ``fr`` lives (an obstacle grid's, which a world keeps until
-    its obstacles change)."""
-    key = id(fr)
-    hit = _threshold_cache.get(key)
-    if hit is not None and hit[0]() is fr and hit[1:4] == (rng, surface, half):
-        return hit[4], hit[5]
-    ft = reach_thresholds(fr, rng, surface)
-    reach_a = float(reach_thresholds(np.array([half]), rng, surface)[0])
-    _threshold_cache[key] = (weakref.ref(fr, lambda _, k=key: _threshold_cache.pop(k, None)), rng, surface, half, ft,
-                             reach_a)
-    return ft, reach_a
-
-
-def scan_pairs(px, py, theta, o_start, o_count, fx, fy, fr, slots, cells, order, c_start, c_count, q, rng: float,
-               surface: bool, half: float) -> tuple:
+def scan_pairs(px, py, theta, o_start, o_count, fx, fy, fr, reach: tuple, slots, cells, order, c_start, c_count, q,
+               rng: float, surface: bool, half: float) -> tuple:
     """(flat bearings, flat distances, bounds, nearest, obstacles seen per row, nearest obstacle
     per row: inf where none is seen), as ``Sensor._scan_pairs`` gives the first five (the
-    compiled loop; ENABLED must be true)."""
+    compiled loop; ENABLED must be true); ``reach``: ``thresholds`` of ``fr``."""
     n = len(px)
     most = int(c_count[cells].sum())  # portable: integers (agents in the cells looked in)
     total = int(o_count.sum()) + most  # portable: integers (the most entries there can be)
     out_b, out_d = np.empty(total), np.empty(total)
     counts, n_obst, nearest, near_o = np.empty(n, np.int64), np.empty(n, np.int64), np.empty(n), np.empty(n)
-    ft, reach_a = _thresholds(fr, float(rng), bool(surface), float(half))
+    ft, reach_a = reach
     m = _loop()(px, py, theta, o_start, o_count, fx, fy, fr, ft, slots, cells, order, c_start, c_count, q, float(rng),
                 bool(surface), float(half), reach_a, _ATAN_TABLE, out_b, out_d, counts, n_obst, nearest, near_o)
     bounds = np.zeros(n + 1, dtype=np.int64)

@@ -59,7 +59,7 @@ class Sensing:
                  "tasks", "near")
 
     def __init__(self, tick: int, ids: list[int], flat_b: np.ndarray, flat_d: np.ndarray, bounds: np.ndarray,
-                 respawned: list[bool], n_obstacles: np.ndarray | None = None, near: tuple | None = None) -> None:
+                 respawned: list[bool], n_obstacles: np.ndarray | None = None, near: np.ndarray | None = None) -> None:
         self.tick, self.ids, self.respawned = tick, ids, respawned
         self.flat_b, self.flat_d, self.bounds = flat_b, flat_d, bounds
         #: per scan, how many of its first entries are obstacles (the rest are agents)
@@ -73,8 +73,8 @@ class Sensing:
         #: in a scenario with bags, each scanned cart's task (0 idle, 1 to a pickup, 2 loaded): an
         #: idle cart answers the stations' calls (fleet.wire.bids), from its pose (``poses``)
         self.tasks: list | None = None
-        #: obstacle_within's: a dense scan's (distances, a row per scan, inf where unseen; obstacle
-        #: columns) or the compiled scan's nearest obstacle of each row (inf: none)
+        #: each scan's nearest obstacle (inf: none), where the scan gave it (the dense scan and the
+        #: compiled one do): obstacle_within's
         self.near = near
         self._lists = None
 
@@ -102,13 +102,10 @@ class Sensing:
     def obstacle_within(self, rows: np.ndarray, near: float) -> np.ndarray:
         """Whether each scan of ``rows`` lists an obstacle closer than ``near`` (comparisons
         only): a small fleet's scans read as lists (fewer calls), a large one's with numpy (the
-        entries that close, found in one comparison over all: few are); a dense scan's by one
-        reduction (``near`` is in (0, the range]; a surface distance is clamped to 0), and the
-        compiled scan's by one comparison of its nearest obstacles: all the same."""
-        if isinstance(self.near, tuple):
-            dist, m = self.near
-            return dist[rows, :m].min(axis=1, initial=np.inf) < near
-        if self.near is not None:  # (the compiled scan's nearest obstacle of each row)
+        entries that close, found in one comparison over all: few are); where the scan gave each
+        row's nearest obstacle (``near``), by one comparison: all the same (``near`` is in (0, the
+        range]; a surface distance is clamped to 0)."""
+        if self.near is not None:
             return self.near[rows] < near
         return _obstacle_within(self.flat_d, self.bounds, self.n_obstacles, rows, near)
 
@@ -427,7 +424,7 @@ class Sensor:
             np.maximum(d, 0.0, out=d)
             np.maximum(nearest, 0.0, out=nearest)
         self._scan_obstacles = no
-        self._scan_near = (dist, m)  # (the rows' distances, inf where unseen: Sensing.near)
+        self._scan_near = dist[:, :m].min(axis=1, initial=np.inf)  # (each row's nearest obstacle: Sensing.near)
         return b, d, bounds, nearest
 
     def _scan_pairs(self, deciding: np.ndarray) -> tuple:
@@ -435,7 +432,7 @@ class Sensor:
         cost grows with the agents, not with agents x objects."""
         cfg = self.config
         n_dec = len(deciding)
-        self._scan_near = None  # (no matrix: obstacle_within reads the flat scans)
+        self._scan_near = None  # (numpy's pairs: obstacle_within reads the flat scans)
         p = self.pos.take(deciding, axis=0)  # (12 us for 968 rows by an index, 1 by take)
         px, py = p[:, 0], p[:, 1]
         theta = self.turn_degrees[self.turns[deciding]]  # headings in degrees
@@ -444,16 +441,19 @@ class Sensor:
         cell, gx, gy, start, count, flat = self._index()
         fx, fy, fr = self._index_coords()
         if kernel.ENABLED:  # the same scan as compiled loops (world/kernel.py), to the bit
+            surface, half = cfg.distance == "surface", cfg.agent_size / 2
+            if getattr(self, "_reach_of", None) is not fr:  # (the range's thresholds, kept with the grid)
+                self._reach_of, self._reach = fr, kernel.thresholds(fr, rng_, surface, half)
             if len(self.ids) >= AGENT_GRID_MIN:  # (both grids compiled too, in the same call)
                 b_flat, d_flat, bounds, nearest, self._scan_obstacles, self._scan_near = kernel.grids_and_scan(
                     px, py, theta, self.pos, deciding, (cell, gx, gy, start, count if self.n_obstacles else count[:0]),
-                    fx, fy, fr, self._agent_grid_shape(), rng_, cfg.distance == "surface", cfg.agent_size / 2)
+                    fx, fy, fr, self._reach, self._agent_grid_shape(), rng_, surface, half)
                 return b_flat, d_flat, bounds, nearest
             o_start, o_count = self._obstacle_lists(p, n_dec)
             grids = (o_start, o_count, *self._agent_grid(deciding))
             b_flat, d_flat, bounds, nearest, self._scan_obstacles, self._scan_near = kernel.scan_pairs(
-                px, py, theta, grids[0], grids[1], fx, fy, fr, deciding, *grids[2:], self.pos, rng_,
-                cfg.distance == "surface", cfg.agent_size / 2)
+                px, py, theta, grids[0], grids[1], fx, fy, fr, self._reach, deciding, *grids[2:], self.pos, rng_,
+                surface, half)
             return b_flat, d_flat, bounds, nearest
         o_start, o_count = self._obstacle_lists(p, n_dec)
         o_row, pos = ragged_ranges(o_start, o_count)

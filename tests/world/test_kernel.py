@@ -171,6 +171,25 @@ def test_the_compiled_scan_is_the_numpy_scan_to_the_bit(agents, obstacles, size,
 
 
 @needs_numba
+def test_the_range_thresholds_follow_the_obstacles_when_they_change():
+    # the world keeps the compiled scan's thresholds with its grid's lists: an obstacle of a new,
+    # larger radius added on an agent, then removed again, each scan still the numpy one's
+    w = World(WorldConfig(n_agents=120, n_obstacles=600, width=1500.0, height=1000.0, seed=4, distance="surface"))
+    every = np.arange(120)
+    kept, close = [], []
+    added = []
+    for change in (lambda: added.append(w.add_obstacle(*w.pos[0], radius=40.0)),
+                   lambda: w.remove_obstacle(obstacle_id=added[0])):
+        change()
+        fast, slow = both(w, every)
+        kept.append(w._reach)
+        close.append(bool(fast[-3][0]))  # (agent 0 within the collision distance of an obstacle)
+        for a, b in zip(fast, slow):
+            assert a.dtype == b.dtype and a.shape == b.shape and a.tobytes() == b.tobytes()
+    assert kept[0] is not kept[1] and close[0]  # (made again for each grid; agent 0 on the new one)
+
+
+@needs_numba
 def test_the_compiled_grids_are_numpy_s_on_the_cells_edges():
     # positions about the cells' edges, among them those where x / cell rounds up onto the edge
     # while x // cell (floor of the exact quotient, numpy's and Python's) stays below it (cells
