@@ -14,7 +14,7 @@ PIP     := PYTHONWARNINGS="ignore:Editable installation" $(BIN)/python -m pip in
 # numpy releases beside the venv's own, for tests/portable (the oldest pyproject allows, and 2.0)
 PORTABLE_NUMPY ?= 1.26.4 2.0.2
 
-.PHONY: help venv browser run test test-fast lint bench docs clean
+.PHONY: help venv browser run test test-fast lint format bench docs clean
 
 help:            ## list the targets
 	@grep -E '^[a-z-]+:.*##' $(MAKEFILE_LIST) | sed 's/:.*##/\t/'
@@ -51,8 +51,13 @@ test: $(STAMP) browser  ## run the whole test suite on JOBS=2 workers (progress;
 test-fast: $(STAMP)  ## the unit tests only, on JOBS workers: no processes, no long runs (under a minute)
 	$(BIN)/python -m pytest -n $(JOBS) -m "not slow and not process" --ignore=tests/integration $(ARGS)
 
-lint: $(STAMP)   ## ruff: style, and the import bans (zenoh only in process modules)
+lint: $(STAMP)   ## ruff: style (lines of at most 110), the import bans (zenoh only in process modules), the layout
 	$(BIN)/ruff check .
+	$(BIN)/ruff format --check .
+
+format: $(STAMP) ## lay the code out with the formatter (ruff format), then fix what ruff check can
+	$(BIN)/ruff format .
+	$(BIN)/ruff check --fix .
 
 bench: $(STAMP)  ## benchmarks that print figures (not tests), beside the peers they compare with
 	$(PIP) -e '.[test,plots,rl,record,video,fast,peers]'

@@ -17,7 +17,9 @@ class CallBoard:
     """The latest call of each pickup station, as a cart heard them."""
 
     def __init__(self) -> None:
-        self.calls: dict[int, tuple[int, int, int, float, float]] = {}  # station -> (tick, station, bag, x, y)
+        self.calls: dict[
+            int, tuple[int, int, int, float, float]
+        ] = {}  # station -> (tick, station, bag, x, y)
 
     def hear(self, m: dict) -> bool:
         """Keep a decoded ``call``; False (refused) past MOST_STATIONS stations."""

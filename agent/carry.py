@@ -30,16 +30,25 @@ from fleet.wire.ticks import TickFollower, take_all
 class Slot:
     """One agent's learner in a learner process."""
 
-    __slots__ = ("id", "learner", "checkpoint", "follow", "next_ckpt", "last_report", "report_pub", "q_pub",
-                 "ck_pub")
+    __slots__ = (
+        "id",
+        "learner",
+        "checkpoint",
+        "follow",
+        "next_ckpt",
+        "last_report",
+        "report_pub",
+        "q_pub",
+        "ck_pub",
+    )
 
     def __init__(self, aid: int, learner: SarsaLearner, checkpoint: Path, jump: int = 12) -> None:
         self.id = aid
         self.learner = learner
         self.checkpoint = checkpoint
         self.follow = TickFollower(jump)  # which of the world's ticks this learner takes
-        self.next_ckpt = 0       # steps at which it checkpoints next
-        self.last_report = 0.0   # monotonic time of its last report
+        self.next_ckpt = 0  # steps at which it checkpoints next
+        self.last_report = 0.0  # monotonic time of its last report
         self.report_pub = None
         self.q_pub = None
         self.ck_pub = None
@@ -88,15 +97,21 @@ class ScalarStepper:
         kb, kd, at = [], [], 0
         for good, c in zip(ok, n):
             if good:
-                kb += fb[at:at + c]
-                kd += fd[at:at + c]
+                kb += fb[at : at + c]
+                kd += fd[at : at + c]
             at += c
         pick = [k for k, good in enumerate(ok) if good]
-        return ([ids[k] for k in pick], [n[k] for k in pick], kb, kd,
-                None if obs is None else [obs[k] for k in pick])
+        return (
+            [ids[k] for k in pick],
+            [n[k] for k in pick],
+            kb,
+            kd,
+            None if obs is None else [obs[k] for k in pick],
+        )
 
-    def step(self, ids: list, counts, fb, fd, n_obstacles=None, goals=None,
-             predicted=None, jobs=None) -> tuple[list, list, list]:
+    def step(
+        self, ids: list, counts, fb, fd, n_obstacles=None, goals=None, predicted=None, jobs=None
+    ) -> tuple[list, list, list]:
         """One step of the learners ``ids`` (distinct) on their flat scans; ``n_obstacles`` (per
         scan, the second sensor's count of obstacles listed first) for learners that use it;
         ``goals`` (per scan, its cart's goal reading) for learners that read it, and ``jobs``
@@ -111,7 +126,7 @@ class ScalarStepper:
         if goals is not None or predicted is not None:
             extra = {}
             for k, (aid, n) in enumerate(zip(ids, counts)):
-                b, d = fb[at:at + n], fd[at:at + n]
+                b, d = fb[at : at + n], fd[at : at + n]
                 at += n
                 if goals is not None:
                     extra["goal"] = goals[k]
@@ -128,18 +143,20 @@ class ScalarStepper:
             steps = self._steps
             for aid, n in zip(ids, counts):
                 f = steps.get(aid)
-                if f is None:  # (looked up on the class: a proxy such as PluginGuard must not hand out its inner's)
+                if (
+                    f is None
+                ):  # (looked up on the class: a proxy such as PluginGuard must not hand out its inner's)
                     lr = learners[aid]
                     fast = getattr(type(lr), "fast_step", None)
                     f = steps[aid] = fast(lr) if fast is not None else lr.step
-                a, r, s, _ = f(fb[at:at + n], fd[at:at + n])
+                a, r, s, _ = f(fb[at : at + n], fd[at : at + n])
                 at += n
                 acts.append(a)
                 rewards.append(r)
                 states.append(s)
             return acts, rewards, states
         for k, (aid, n) in enumerate(zip(ids, counts)):
-            b, d = fb[at:at + n], fd[at:at + n]
+            b, d = fb[at : at + n], fd[at : at + n]
             at += n
             dec = learners[aid].step(b, d, obs[k])
             acts.append(dec.action)

@@ -39,12 +39,12 @@ def _relative(b_deg: float, d: float, turn: float, v: float) -> tuple[float, flo
     (v, 0). Portable arithmetic only (fleet.wire.arith): the batch learners compute the same
     with numpy, bit for bit."""
     c, s = cos_sin_deg(b_deg - turn)
-    ox = d * c - v                     # D_{t+1} = O - (x, y)_{t+1}          (3)
+    ox = d * c - v  # D_{t+1} = O - (x, y)_{t+1}          (3)
     oy = d * s
     d1 = math.sqrt(ox * ox + oy * oy)  # d_{t+1} = sqrt(x_D^2 + y_D^2)     (4)
     if ox == 0.0 and oy == 0.0:
         return 0.0, d1  # on the point itself: bearing 0
-    a1 = atan2_deg(oy, ox)             # a_{t+1}: the angle from the new V, clockwise
+    a1 = atan2_deg(oy, ox)  # a_{t+1}: the angle from the new V, clockwise
     if a1 < 0.0:
         a1 += 360.0
     if a1 >= 360.0:
@@ -71,7 +71,9 @@ class AngleDistanceEncoder:
 
     def __init__(self, sensor_range: float = 100.0, angle_bins: int = 25, distance_bins: int = 20) -> None:
         if angle_bins < 2 or distance_bins < 2:
-            raise ConfigError(f"angle and distance bins must be at least 2, got {angle_bins}, {distance_bins}")
+            raise ConfigError(
+                f"angle and distance bins must be at least 2, got {angle_bins}, {distance_bins}"
+            )
         if not sensor_range > 0:
             raise ConfigError(f"sensor range must be positive, got {sensor_range!r}")
         self.sensor_range = float(sensor_range)
@@ -83,7 +85,7 @@ class AngleDistanceEncoder:
     def observe(self, bearings: list[float], distances: list[float]) -> Nearest:
         if not distances:
             return self._none
-        d = min(distances)                  # the first of the nearest, at C speed
+        d = min(distances)  # the first of the nearest, at C speed
         if d >= self.sensor_range:
             return self._none
         return Nearest(bearings[distances.index(d)], d, True)
@@ -96,10 +98,12 @@ class AngleDistanceEncoder:
         return min(max(a, 0), self.h - 1), min(max(d, 0), self.w - 1)
 
     def state(self, obs: Nearest) -> int:
-        h, w = self.h, self.w                       # indices(), inlined (it runs twice a step)
+        h, w = self.h, self.w  # indices(), inlined (it runs twice a step)
         a = int(obs.angle / 360.0 * (h - 1))
         d = int(min(obs.distance, self.sensor_range) / self.sensor_range * (w - 1))
-        return (a if 0 <= a < h else (0 if a < 0 else h - 1)) * w + (d if 0 <= d < w else (0 if d < 0 else w - 1))
+        return (a if 0 <= a < h else (0 if a < 0 else h - 1)) * w + (
+            d if 0 <= d < w else (0 if d < 0 else w - 1)
+        )
 
     def lookahead(self, obs: Nearest, action: int, motion: Motion) -> Nearest:
         """Formulas (3) and (4): where the same nearest object will be after the action.
@@ -136,8 +140,9 @@ FRONT, RIGHT, REAR, LEFT = 0, 1, 2, 3
 #: How many objects lie in each cardinal partition (clockwise from Front), plus the scan they
 #: came from (the geometric look-ahead needs it) and, with the second sensor, how many of each
 #: partition's objects are agents.
-Partitions = namedtuple("Partitions", ["counts", "bearings", "distances", "agents", "kinds"],
-                        defaults=[(), (), (), ()])
+Partitions = namedtuple(
+    "Partitions", ["counts", "bearings", "distances", "agents", "kinds"], defaults=[(), (), (), ()]
+)
 
 
 def partition_of(bearing: float, n: int = 4) -> int:
@@ -167,8 +172,14 @@ class CardinalEncoder:
 
     name = "cardinal"
 
-    def __init__(self, lookahead: str = "paper", partitions: int = 4, levels: int = 2, few_max: int = 2,
-                 second_sensor: bool = False) -> None:
+    def __init__(
+        self,
+        lookahead: str = "paper",
+        partitions: int = 4,
+        levels: int = 2,
+        few_max: int = 2,
+        second_sensor: bool = False,
+    ) -> None:
         from fleet.wire.learner_config import (  # lazy: kept off the lean agent process
             LEVELS,
             MAX_PARTITIONS,
@@ -184,9 +195,14 @@ class CardinalEncoder:
         if not (isinstance(few_max, int) and few_max >= 1):
             raise ConfigError(f"few_max must be a positive integer, got {few_max!r}")
         self.mode = lookahead
-        self.n, self.levels, self.few_max, self.second_sensor = partitions, levels, few_max, bool(second_sensor)
+        self.n, self.levels, self.few_max, self.second_sensor = (
+            partitions,
+            levels,
+            few_max,
+            bool(second_sensor),
+        )
         self.values = cardinal_values(levels, self.second_sensor)
-        self.n_states = self.values ** partitions  # portable: integers
+        self.n_states = self.values**partitions  # portable: integers
         self._paper = partitions == 4 and levels == 2 and not self.second_sensor
 
     def _bin(self, bearings, kinds) -> tuple[tuple, tuple]:
@@ -203,14 +219,18 @@ class CardinalEncoder:
             a[p] += k
         return tuple(c), tuple(a)
 
-    def observe(self, bearings: list[float], distances: list[float], n_obstacles: int | None = None) -> Partitions:
+    def observe(
+        self, bearings: list[float], distances: list[float], n_obstacles: int | None = None
+    ) -> Partitions:
         """The partitions of a scan; ``n_obstacles``: how many of its first entries are
         obstacles (the second sensor: the rest are agents; ignored without it)."""
         kinds = None
         if self.second_sensor:
             if n_obstacles is None:
-                raise ConfigError("the second sensor needs the world's count of obstacles in each scan "
-                                  "(a world started with --second-sensor)")
+                raise ConfigError(
+                    "the second sensor needs the world's count of obstacles in each scan "
+                    "(a world started with --second-sensor)"
+                )
             k = max(0, min(int(n_obstacles), len(bearings)))
             kinds = (0,) * k + (1,) * (len(bearings) - k)
         counts, agents = self._bin(bearings, kinds)
@@ -226,7 +246,9 @@ class CardinalEncoder:
     def state(self, obs: Partitions) -> int:
         if self._paper:
             f, r, b, left = obs.counts
-            return ((1 if f else 0) << 3) | ((1 if r else 0) << 2) | ((1 if b else 0) << 1) | (1 if left else 0)
+            return (
+                ((1 if f else 0) << 3) | ((1 if r else 0) << 2) | ((1 if b else 0) << 1) | (1 if left else 0)
+            )
         idx, base = 0, self.values
         agents = obs.agents if self.second_sensor else None
         for i, c in enumerate(obs.counts):
@@ -242,7 +264,7 @@ class CardinalEncoder:
             if s == 0:
                 return obs
             c, a = obs.counts, obs.agents
-            if s < 0:   # turn left: each partition moves one clockwise (Left -> Front -> Right ...)
+            if s < 0:  # turn left: each partition moves one clockwise (Left -> Front -> Right ...)
                 return Partitions(c[-1:] + c[:-1], (), (), a[-1:] + a[:-1] if a else ())
             return Partitions(c[1:] + c[:1], (), (), a[1:] + a[:1] if a else ())  # right: Right -> Front
         if action == WAIT:
@@ -261,17 +283,32 @@ class CardinalEncoder:
         return front_reward(obs.counts[FRONT])
 
 
-
-
 def encoder_of(config, sensor_range: float = 100.0):
     """The encoder of a LearnerConfig."""
-    return make_encoder(config.approach, sensor_range, config.lookahead, config.angle_bins, config.distance_bins,
-                        config.partitions, config.levels, config.few_max, config.second_sensor)
+    return make_encoder(
+        config.approach,
+        sensor_range,
+        config.lookahead,
+        config.angle_bins,
+        config.distance_bins,
+        config.partitions,
+        config.levels,
+        config.few_max,
+        config.second_sensor,
+    )
 
 
-def make_encoder(approach: str, sensor_range: float = 100.0, lookahead: str = "paper",
-                 angle_bins: int = 25, distance_bins: int = 20, partitions: int = 4, levels: int = 2,
-                 few_max: int = 2, second_sensor: bool = False):
+def make_encoder(
+    approach: str,
+    sensor_range: float = 100.0,
+    lookahead: str = "paper",
+    angle_bins: int = 25,
+    distance_bins: int = 20,
+    partitions: int = 4,
+    levels: int = 2,
+    few_max: int = 2,
+    second_sensor: bool = False,
+):
     """The encoder for an approach name; ConfigError names the valid ones."""
     if approach == "angle-distance":
         return AngleDistanceEncoder(sensor_range, angle_bins, distance_bins)

@@ -57,13 +57,21 @@ class ReactiveController:
 
     name = "reactive"
 
-    def __init__(self, motion: Motion, wait_enabled: bool = True, avoid: float = 30.0, stop: float = 12.0,
-                 cone: float = 45.0, detour: int = 15, patience: int = 3) -> None:
+    def __init__(
+        self,
+        motion: Motion,
+        wait_enabled: bool = True,
+        avoid: float = 30.0,
+        stop: float = 12.0,
+        cone: float = 45.0,
+        detour: int = 15,
+        patience: int = 3,
+    ) -> None:
         self.motion, self.wait_enabled = motion, wait_enabled
         self.avoid, self.stop, self.cone = avoid, stop, cone
         self.detour, self.patience = detour, patience
-        self.going = 0    # decisions of the detour left
-        self.waited = 0   # Waits in a row
+        self.going = 0  # decisions of the detour left
+        self.waited = 0  # Waits in a row
 
     def decide(self, bearings: list[float], distances: list[float], goal_bearing: float) -> int:
         near_b, near_d = 0.0, None

@@ -74,8 +74,14 @@ class SarsaLearner:
 
     name = "sarsa"
 
-    def __init__(self, config: LearnerConfig, motion: Motion, rng: random.Random,
-                 sensor_range: float = 100.0, qtable: QTable | None = None) -> None:
+    def __init__(
+        self,
+        config: LearnerConfig,
+        motion: Motion,
+        rng: random.Random,
+        sensor_range: float = 100.0,
+        qtable: QTable | None = None,
+    ) -> None:
         self.config = config
         self.motion = motion
         self.rng = rng
@@ -86,41 +92,53 @@ class SarsaLearner:
         n = self.encoder.n_states * self.sectors
         self.q = qtable if qtable is not None else QTable(n)
         if self.q.n_states != n:
-            raise ConfigError(f"Q-table has {self.q.n_states} states, the {config.approach} encoder"
-                              f"{' with the goal' if self.sectors > 1 else ''} {n}")
+            raise ConfigError(
+                f"Q-table has {self.q.n_states} states, the {config.approach} encoder"
+                f"{' with the goal' if self.sectors > 1 else ''} {n}"
+            )
         self.actions = ACTIONS if config.wait_enabled else tuple(a for a in ACTIONS if a != WAIT)
         self.greedy = greedy_order(config)  # the scan order of Algorithm 1's lines 7-11
         self.pending: int | None = None  # A: chosen last step, evaluated and applied this step
         self.steps = 0
         self._moves = tuple(_step(a, motion) for a in range(N_ACTIONS))  # (turn, step) of each action
-        self._job: int | None = None     # a cart's task at its last decision (the delivery reward)
+        self._job: int | None = None  # a cart's task at its last decision (the delivery reward)
         self._last_i: int | None = None  # the table entry the last update moved
 
     def choose(self, s: int) -> int:
         """Algorithm 1: explore with probability r, else the greedy action (ties: ``config.ties``)."""
-        if self.rng.random() < self.config.exploration:      # 1-4
+        if self.rng.random() < self.config.exploration:  # 1-4
             return self.rng.choice(self.actions)
-        q = -math.inf                                           # 5
-        best = KEEP_GOING                                       # 6
+        q = -math.inf  # 5
+        best = KEEP_GOING  # 6
         base = s * N_ACTIONS
         table = self.q.q
-        for a in self.greedy:                                   # 7: in ``greedy_order``
+        for a in self.greedy:  # 7: in ``greedy_order``
             v = table[base + a]
-            if v > q:                                           # 8: strictly greater
-                best, q = a, v                                  # 9
-        return best                                             # 12
+            if v > q:  # 8: strictly greater
+                best, q = a, v  # 9
+        return best  # 12
 
     def fast_step(self):
         """The method that steps this learner on a scan (``bearings, distances``): ``step``
         itself, or, for the paper's angle-distance learner whose ``step`` no subclass replaced,
         the inlined step it would call (one call fewer per decision; steppers cache it)."""
-        if type(self).step is SarsaLearner.step and self.encoder.__class__ is AngleDistanceEncoder \
-                and self.sectors == 1:
+        if (
+            type(self).step is SarsaLearner.step
+            and self.encoder.__class__ is AngleDistanceEncoder
+            and self.sectors == 1
+        ):
             return self._step_angle_distance
         return self.step
 
-    def step(self, bearings: list[float], distances: list[float], n_obstacles: int | None = None,
-             goal: list | None = None, predicted: list | None = None, job: int | None = None) -> Decision:
+    def step(
+        self,
+        bearings: list[float],
+        distances: list[float],
+        n_obstacles: int | None = None,
+        goal: list | None = None,
+        predicted: list | None = None,
+        job: int | None = None,
+    ) -> Decision:
         """One decision step on a scan; ``n_obstacles`` (the second sensor's, only passed when
         the configuration has it): how many of the scan's first entries are obstacles; ``goal``
         (a goal-directed learner's): the bearing and distance of the cart's next waypoint, and
@@ -134,17 +152,23 @@ class SarsaLearner:
         if self.encoder.__class__ is AngleDistanceEncoder and n_obstacles is None and predicted is None:
             return self._step_angle_distance(bearings, distances)
         enc = self.encoder
-        obs = enc.observe(bearings, distances) if n_obstacles is None else enc.observe(bearings, distances, n_obstacles)
+        obs = (
+            enc.observe(bearings, distances)
+            if n_obstacles is None
+            else enc.observe(bearings, distances, n_obstacles)
+        )
         #                                                 4: sensor readings d_t, a_t
-        s = enc.state(obs)                              # 5: S_t by (1), (2)
-        if self.pending is None:                        # 2: select initial action A
+        s = enc.state(obs)  # 5: S_t by (1), (2)
+        if self.pending is None:  # 2: select initial action A
             self.pending = self.choose(s)
         a = self.pending
-        nxt = enc.lookahead(self._ahead(obs, bearings, distances, n_obstacles, predicted), a, self.motion)  # 6-7
+        nxt = enc.lookahead(
+            self._ahead(obs, bearings, distances, n_obstacles, predicted), a, self.motion
+        )  # 6-7
         s1 = enc.state(nxt)
-        a1 = self.choose(s1)                            # 8: A_{t+1} by Algorithm 1
-        r = enc.reward(nxt)                             # 9: Algorithm 2 or 3
-        return self._learn(s, a, r, s1, a1)             # 10-13: the update; the world applies A
+        a1 = self.choose(s1)  # 8: A_{t+1} by Algorithm 1
+        r = enc.reward(nxt)  # 9: Algorithm 2 or 3
+        return self._learn(s, a, r, s1, a1)  # 10-13: the update; the world applies A
 
     def _ahead(self, obs, bearings, distances, n_obstacles, predicted):
         """What the look-ahead starts from: the observation, or with predicted obstacles the scan
@@ -170,10 +194,10 @@ class SarsaLearner:
         q = self.q.q
         i = self._last_i = s * N_ACTIONS + a
         q[i] = q[i] + self.config.alpha * (self.target(r, s1, a1) - q[i])  # 10
-        self.pending = a1                               # 11: A <- A_{t+1}
+        self.pending = a1  # 11: A <- A_{t+1}
         self.q.visits[s] += 1
         self.steps += 1
-        return _decision(Decision, (a, r, s, s1))       # 12-13
+        return _decision(Decision, (a, r, s, s1))  # 12-13
 
     def _step_angle_distance(self, bearings: list[float], distances: list[float]) -> Decision:
         """``step`` with AngleDistanceEncoder's observe, state, lookahead and reward written
@@ -181,17 +205,19 @@ class SarsaLearner:
         (a quarter of a step's time; tests/agent/test_learner.py compares both, bit for bit)."""
         enc = self.encoder
         rng_, h, w = enc.sensor_range, enc.h, enc.w
-        ang, dist, seen = 0.0, rng_, False               # observe: the nearest object, if any
+        ang, dist, seen = 0.0, rng_, False  # observe: the nearest object, if any
         if distances:
             d = min(distances)
             if d < rng_:
                 ang, dist, seen = bearings[distances.index(d)], d, True
-        ai, di = int(ang / 360.0 * (h - 1)), int(min(dist, rng_) / rng_ * (w - 1))   # state: (1), (2)
-        s = (ai if 0 <= ai < h else (0 if ai < 0 else h - 1)) * w + (di if 0 <= di < w else (0 if di < 0 else w - 1))
+        ai, di = int(ang / 360.0 * (h - 1)), int(min(dist, rng_) / rng_ * (w - 1))  # state: (1), (2)
+        s = (ai if 0 <= ai < h else (0 if ai < 0 else h - 1)) * w + (
+            di if 0 <= di < w else (0 if di < 0 else w - 1)
+        )
         a = self.pending
         if a is None:
             a = self.pending = self.choose(s)
-        if seen and a != WAIT:                           # lookahead: (3), (4); Wait keeps the observation
+        if seen and a != WAIT:  # lookahead: (3), (4); Wait keeps the observation
             turn, v = self._moves[a]
             # encoders._relative(ang, dist, turn, v) with arith's cos_sin_deg and atan2_deg
             # written out: the same operations in the same order (tests/agent/test_learner.py)
@@ -202,9 +228,9 @@ class SarsaLearner:
             sn = x + x * (z * (_S3 + z * (_S5 + z * _S7)))
             cs = 1.0 + z * (_C2 + z * (_C4 + z * _C6))
             ck, sk = _DEG_COS[k], _DEG_SIN[k]
-            ox = dist * (ck * cs - sk * sn) - v          # D_{t+1} = O - (x, y)_{t+1}      (3)
+            ox = dist * (ck * cs - sk * sn) - v  # D_{t+1} = O - (x, y)_{t+1}      (3)
             oy = dist * (sk * cs + ck * sn)
-            dist = sqrt(ox * ox + oy * oy)               # (4)
+            dist = sqrt(ox * ox + oy * oy)  # (4)
             if ox == 0.0 and oy == 0.0:
                 ang = 0.0
             else:
@@ -230,9 +256,11 @@ class SarsaLearner:
             if dist >= rng_:
                 ang, dist = 0.0, rng_
         ai, di = int(ang / 360.0 * (h - 1)), int(min(dist, rng_) / rng_ * (w - 1))
-        s1 = (ai if 0 <= ai < h else (0 if ai < 0 else h - 1)) * w + (di if 0 <= di < w else (0 if di < 0 else w - 1))
+        s1 = (ai if 0 <= ai < h else (0 if ai < 0 else h - 1)) * w + (
+            di if 0 <= di < w else (0 if di < 0 else w - 1)
+        )
         a1 = self.choose(s1)
-        r = distance_reward(dist)                        # Algorithm 2
+        r = distance_reward(dist)  # Algorithm 2
         q = self.q.q
         i = s * N_ACTIONS + a
         q[i] = q[i] + self.config.alpha * (self.target(r, s1, a1) - q[i])
@@ -248,7 +276,11 @@ class SarsaLearner:
         potential-based shaping toward the goal (``shaping``, weighted by ``config.shaping``),
         which does not change which policy is optimal (Ng, Harada and Russell 1999)."""
         enc, k = self.encoder, self.sectors
-        obs = enc.observe(bearings, distances) if n_obstacles is None else enc.observe(bearings, distances, n_obstacles)
+        obs = (
+            enc.observe(bearings, distances)
+            if n_obstacles is None
+            else enc.observe(bearings, distances, n_obstacles)
+        )
         gb, gd = (float(goal[0]), float(goal[1])) if goal is not None else (0.0, 0.0)
         s = enc.state(obs) * k + goal_sector(gb, k)
         if self.pending is None:
@@ -288,7 +320,7 @@ class ExpectedSarsaLearner(SarsaLearner):
     def target(self, r: float, s1: int, a1: int) -> float:
         q, base, acts = self.q.q, s1 * N_ACTIONS, self.actions
         eps = self.config.exploration
-        greedy = max(q[base + a] for a in acts)     # the greedy action's value (whichever wins a tie)
+        greedy = max(q[base + a] for a in acts)  # the greedy action's value (whichever wins a tie)
         # (fsum: exactly rounded on every Python; sum() of floats changed in 3.12)
         expected = math.fsum(q[base + a] for a in acts) * (eps / len(acts)) + (1.0 - eps) * greedy
         return r + self.config.gamma * expected
@@ -302,16 +334,29 @@ class ReactiveLearner(SarsaLearner):
 
     name = "reactive"
 
-    def __init__(self, config: LearnerConfig, motion: Motion, rng: random.Random,
-                 sensor_range: float = 100.0, qtable: QTable | None = None) -> None:
+    def __init__(
+        self,
+        config: LearnerConfig,
+        motion: Motion,
+        rng: random.Random,
+        sensor_range: float = 100.0,
+        qtable: QTable | None = None,
+    ) -> None:
         super().__init__(config, motion, rng, sensor_range, qtable)
         self.controller = ReactiveController(motion, config.wait_enabled)
 
     def fast_step(self):
         return self.step
 
-    def step(self, bearings: list[float], distances: list[float], n_obstacles: int | None = None,
-             goal: list | None = None, predicted: list | None = None, job: int | None = None) -> Decision:
+    def step(
+        self,
+        bearings: list[float],
+        distances: list[float],
+        n_obstacles: int | None = None,
+        goal: list | None = None,
+        predicted: list | None = None,
+        job: int | None = None,
+    ) -> Decision:
         a = self.controller.decide(bearings, distances, float(goal[0]) if goal is not None else 0.0)
         self.steps += 1
         return Decision(a, 0.0, 0, 0)
@@ -331,8 +376,10 @@ def learner_class(name: str):
     module, sep, cls = name.partition(":")
     dotted = all(part.isidentifier() for part in module.split("."))
     if not sep or not module or not cls or not dotted or not cls.isidentifier():
-        raise ConfigError(f"learner must be one of {', '.join(LEARNERS)} or module:Class (a dotted module name and "
-                          f"a class name), got {name!r}")
+        raise ConfigError(
+            f"learner must be one of {', '.join(LEARNERS)} or module:Class (a dotted module name and "
+            f"a class name), got {name!r}"
+        )
     import importlib  # lazy: kept off the lean agent process
 
     try:
@@ -350,8 +397,12 @@ def build_learner(world: dict, config: LearnerConfig, agent_id: int) -> SarsaLea
     its own generator from the root seed. Every runner makes its learners here; a plug-in
     comes held by a PluginGuard."""
     cls = learner_class(config.learner)
-    learner = cls(config, Motion(float(world["speed"]), float(world["turn_deg"])),
-                  agent_rng(int(world["seed"]), agent_id), float(world["sensor_range"]))
+    learner = cls(
+        config,
+        Motion(float(world["speed"]), float(world["turn_deg"])),
+        agent_rng(int(world["seed"]), agent_id),
+        float(world["sensor_range"]),
+    )
     return learner if cls in LEARNERS.values() else PluginGuard(learner, config.learner, agent_id)
 
 
@@ -391,8 +442,9 @@ class PluginGuard:
 
     def _failed(self, what: str) -> LearnerError:
         steps = getattr(self._inner, "steps", "?")
-        return LearnerError(f"agent {self._aid}: the plug-in learner {self._name} failed at step {steps}: "
-                            f"{what[:200]}")
+        return LearnerError(
+            f"agent {self._aid}: the plug-in learner {self._name} failed at step {steps}: {what[:200]}"
+        )
 
     def __getattr__(self, name):
         return getattr(self._inner, name)
@@ -420,7 +472,9 @@ def check_initial_tables(directory, config: LearnerConfig, ids, sensor_range: fl
     many there are."""
     from pathlib import Path  # lazy: kept off the lean agent process
 
-    n_states = encoder_of(config, sensor_range).n_states * (GOAL_SECTORS if getattr(config, "goal", False) else 1)
+    n_states = encoder_of(config, sensor_range).n_states * (
+        GOAL_SECTORS if getattr(config, "goal", False) else 1
+    )
     found = 0
     for aid in ids:
         path = Path(directory) / f"agent-{aid}.qtable"

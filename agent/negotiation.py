@@ -102,7 +102,9 @@ def predicted(heard, pose, turn_deg: float) -> list[list[float]]:
     return out
 
 
-def next_position(x: float, y: float, heading: float, action: int, speed: float, turn_deg: float) -> tuple[float, float]:
+def next_position(
+    x: float, y: float, heading: float, action: int, speed: float, turn_deg: float
+) -> tuple[float, float]:
     """Where ``action`` takes an agent at (x, y) heading ``heading`` (radians): the world's own
     step (world/sim.py: turn by whole steps, then move by ``speed`` along the new heading's
     tabled vector unless Wait). The odometry's heading is k turn steps; rounding recovers k."""
@@ -129,12 +131,29 @@ def rank(agent_id: int, period: int) -> int:
 class Negotiator:
     """One agent's side of the rule."""
 
-    __slots__ = ("id", "speed", "turn_deg", "radius", "wait_enabled", "yields", "yield_by", "priority",
-                 "rotate_ticks")
+    __slots__ = (
+        "id",
+        "speed",
+        "turn_deg",
+        "radius",
+        "wait_enabled",
+        "yields",
+        "yield_by",
+        "priority",
+        "rotate_ticks",
+    )
 
-    def __init__(self, agent_id: int, speed: float, turn_deg: float, radius: float = RADIUS,
-                 wait_enabled: bool = True, yield_by: str = "wait", priority: str = "id",
-                 rotate_ticks: int = 125) -> None:
+    def __init__(
+        self,
+        agent_id: int,
+        speed: float,
+        turn_deg: float,
+        radius: float = RADIUS,
+        wait_enabled: bool = True,
+        yield_by: str = "wait",
+        priority: str = "id",
+        rotate_ticks: int = 125,
+    ) -> None:
         self.id, self.speed, self.turn_deg, self.radius = agent_id, speed, turn_deg, radius
         self.wait_enabled = wait_enabled
         self.yield_by, self.priority, self.rotate_ticks = yield_by, priority, rotate_ticks
@@ -203,7 +222,7 @@ class IntentBook:
 
     def __init__(self, ahead: int = 16) -> None:
         self.by_tick: dict[int, dict[int, Intent]] = {}
-        self.now = -1   # the agent's last tick (set by its learner process)
+        self.now = -1  # the agent's last tick (set by its learner process)
         self.ahead = ahead
 
     def add(self, it: Intent) -> bool:
@@ -230,16 +249,24 @@ class NegotiationBus:
     agents listening to their cells, with the cells each listened to at the start of the tick;
     ``yields``)."""
 
-    def __init__(self, speed: float, turn_deg: float, radius: float = RADIUS, cell_size: float = CELL_SIZE,
-                 wait_enabled: bool = True, yield_by: str = "wait", priority: str = "id",
-                 rotate_ticks: int = 125) -> None:
+    def __init__(
+        self,
+        speed: float,
+        turn_deg: float,
+        radius: float = RADIUS,
+        cell_size: float = CELL_SIZE,
+        wait_enabled: bool = True,
+        yield_by: str = "wait",
+        priority: str = "id",
+        rotate_ticks: int = 125,
+    ) -> None:
         self.speed, self.turn_deg, self.radius, self.cell = speed, turn_deg, radius, cell_size
         self.wait_enabled = wait_enabled
         self.rule = (yield_by, priority, rotate_ticks)
         self.agents: dict[int, Negotiator] = {}
         self.listening: dict[int, set] = {}  # agent -> the cells it listens to
-        self.since: dict[int, int] = {}       # agent -> the decision from which its cells are where it is
-        self.last: list[Intent] = []          # the intents of the last tick
+        self.since: dict[int, int] = {}  # agent -> the decision from which its cells are where it is
+        self.last: list[Intent] = []  # the intents of the last tick
         self.last_tick = -1
         self.sent = self.heard = 0
 
@@ -250,8 +277,9 @@ class NegotiationBus:
     def negotiator(self, aid: int) -> Negotiator:
         n = self.agents.get(aid)
         if n is None:
-            n = self.agents[aid] = Negotiator(aid, self.speed, self.turn_deg, self.radius, self.wait_enabled,
-                                              *self.rule)
+            n = self.agents[aid] = Negotiator(
+                aid, self.speed, self.turn_deg, self.radius, self.wait_enabled, *self.rule
+            )
         return n
 
     def hear(self, t: int, ids, poses, respawned) -> list[list[Intent]]:
@@ -263,12 +291,23 @@ class NegotiationBus:
         for aid, pose, moved in zip(ids, poses, respawned):
             if moved or aid not in self.since:
                 self.since[aid] = t
-            out.append(near([i for i in previous if i.id != aid], pose, self.radius, self.speed)
-                       if self.since[aid] <= t - 2 else [])
+            out.append(
+                near([i for i in previous if i.id != aid], pose, self.radius, self.speed)
+                if self.since[aid] <= t - 2
+                else []
+            )
         return out
 
-    def tick(self, t: int, ids, poses, actions, respawned, board: AdviceBoard | None = None,
-             heard: list | None = None) -> list[int]:
+    def tick(
+        self,
+        t: int,
+        ids,
+        poses,
+        actions,
+        respawned,
+        board: AdviceBoard | None = None,
+        heard: list | None = None,
+    ) -> list[int]:
         """One tick: the applied actions of the deciding agents ``ids`` (poses: x, y, heading;
         ``respawned``: put back at their start since their last decision; ``board``: a
         mediator's advice; ``heard``: ``hear``'s, if it was called this tick), each decided by
@@ -319,14 +358,17 @@ class AdviceBoard:
         self.advice: Advice | None = None
         self.turn_deg = turn_deg
         self.steers: dict[int, int] = {}  # the latest advice's headings, by agent
-        self.steered = 0                  # decisions a heading replaced
+        self.steered = 0  # decisions a heading replaced
 
     def hear(self, advice: Advice, now: int) -> bool:
         """Take ``advice`` (wire.messages.Advice), heard at tick ``now`` (the listener's last
         tick; -1 before its first), unless a newer one is known; False if refused (outside the
         window, holding too long, or heard before any tick)."""
-        if now < 0 or not (now - ADVICE_WINDOW <= advice.t <= now + ADVICE_WINDOW) \
-                or not (advice.t <= advice.until <= advice.t + MAX_ADVICE_HOLD):
+        if (
+            now < 0
+            or not (now - ADVICE_WINDOW <= advice.t <= now + ADVICE_WINDOW)
+            or not (advice.t <= advice.until <= advice.t + MAX_ADVICE_HOLD)
+        ):
             return False
         if self.advice is None or advice.t >= self.advice.t:
             self.advice = Advice(advice.t, frozenset(advice.go), frozenset(advice.wait), advice.until)
@@ -372,8 +414,16 @@ def advised(told: str | None, action: int, wait_enabled: bool) -> int:
     return action
 
 
-def decide(action: int, aid: int, t: int, board: AdviceBoard | None, wait_enabled: bool,
-           neg: Negotiator | None = None, pose=None, heard=()) -> int:
+def decide(
+    action: int,
+    aid: int,
+    t: int,
+    board: AdviceBoard | None,
+    wait_enabled: bool,
+    neg: Negotiator | None = None,
+    pose=None,
+    heard=(),
+) -> int:
     """The action agent ``aid`` applies at tick ``t`` when its learner chose ``action``: the
     mediator's advice on ``board`` first (told to wait: it waits; steered, with its ``pose``:
     it turns toward its heading), then, with a negotiator, the yield to a neighbour with

@@ -52,9 +52,20 @@ class LearnerNode:
     a learner host. ``stepper(config, learners, world)`` makes a host's stepper (default: the
     scalar one)."""
 
-    def __init__(self, session: zenoh.Session, run: str, ids: list[int], host: str | None, checkpoint_dir: Path,
-                 stop: threading.Event, overrides: dict | None = None, config_timeout: float = 30.0,
-                 resume: bool = True, initial: Path | None = None, stepper=None) -> None:
+    def __init__(
+        self,
+        session: zenoh.Session,
+        run: str,
+        ids: list[int],
+        host: str | None,
+        checkpoint_dir: Path,
+        stop: threading.Event,
+        overrides: dict | None = None,
+        config_timeout: float = 30.0,
+        resume: bool = True,
+        initial: Path | None = None,
+        stepper=None,
+    ) -> None:
         if not ids:
             raise ConfigError("a learner process needs at least one agent id")
         if host is None and len(ids) != 1:
@@ -67,16 +78,22 @@ class LearnerNode:
         if self.config.learner not in LEARNERS and not (overrides or {}).get("learner"):
             # an onboard computer imports code named on its own command line only, never a
             # module a message names: a plug-in the world's config names needs --learner here
-            raise ConfigError(f"the world's config names the plug-in learner {self.config.learner!r}: "
-                              "a learner process loads a plug-in only from its own --learner")
+            raise ConfigError(
+                f"the world's config names the plug-in learner {self.config.learner!r}: "
+                "a learner process loads a plug-in only from its own --learner"
+            )
         self.checkpoint_every = int(cfg.get("checkpoint_every") or 1250)
         self.slots: dict[int, Slot] = {}
         self.lost: set[int] = set()  # learners whose checkpoint was unreadable: they started afresh
         # a learner is not asked for a tick while it waits: the ticks it takes may jump that far
         jump = int(cfg["world"].get("wait_ticks", 10)) + 2
         for aid in ids:
-            slot = Slot(aid, build_learner(cfg["world"], self.config, aid), Path(checkpoint_dir) / f"agent-{aid}.qtable",
-                        jump)
+            slot = Slot(
+                aid,
+                build_learner(cfg["world"], self.config, aid),
+                Path(checkpoint_dir) / f"agent-{aid}.qtable",
+                jump,
+            )
             self._start(slot, resume, Path(initial) / f"agent-{aid}.qtable" if initial else None)
             self.slots[aid] = slot
         self.one = self.slots[ids[0]] if host is None else None
@@ -84,14 +101,18 @@ class LearnerNode:
         if self.second_sensor and not cfg["world"].get("second_sensor"):
             raise ConfigError("the learners use the second sensor, the world does not send it")
         learners = {aid: slot.learner for aid, slot in self.slots.items()}
-        self.stepper = (stepper or (lambda c, ls, w: ScalarStepper(ls, c.second_sensor)))(self.config, learners,
-                                                                                          cfg["world"])
+        self.stepper = (stepper or (lambda c, ls, w: ScalarStepper(ls, c.second_sensor)))(
+            self.config, learners, cfg["world"]
+        )
         self.feed = HostFeed(self.slots)
         self.rejected = 0
         self.failure: str | None = None  # a learner's failure (LearnerError): the process stops with it
         self.neg = self.book = None
         if self.config.negotiate:  # agent-to-agent negotiation (agent/negotiation.py)
-            from fleet.agent.negotiation import IntentBook, Negotiator  # lazy: kept off the lean agent process
+            from fleet.agent.negotiation import (
+                IntentBook,
+                Negotiator,
+            )  # lazy: kept off the lean agent process
 
             if host is not None:
                 raise ConfigError("negotiation runs with one agent per process, not on a learner host")
@@ -99,8 +120,16 @@ class LearnerNode:
                 raise ConfigError("negotiation needs the world's odometry (a world started with --negotiate)")
             w = cfg["world"]
             c = self.config
-            self.neg = Negotiator(ids[0], float(w["speed"]), float(w["turn_deg"]), float(c.claim_radius),
-                                  bool(w.get("wait_enabled", True)), c.yield_by, c.priority, c.rotate_ticks)
+            self.neg = Negotiator(
+                ids[0],
+                float(w["speed"]),
+                float(w["turn_deg"]),
+                float(c.claim_radius),
+                bool(w.get("wait_enabled", True)),
+                c.yield_by,
+                c.priority,
+                c.rotate_ticks,
+            )
             self.book = IntentBook(ahead=int(w.get("wait_ticks", 10)) + 3)  # (an agent in a Wait lags)
             self.cell_subs: dict = {}
             self.listen_since: int | None = None  # the decision from which its cells are where it is
@@ -112,8 +141,9 @@ class LearnerNode:
             if host is not None:
                 raise ConfigError("a steering mediator needs one agent per process, not a learner host")
             if not cfg["world"].get("odometry"):
-                raise ConfigError("a steering mediator needs the world's odometry (a world started with "
-                                  "--mediation steer)")
+                raise ConfigError(
+                    "a steering mediator needs the world's odometry (a world started with --mediation steer)"
+                )
         # a scenario's cart under the contract net: it hears the stations' calls and answers them
         # (a learner host answers for each of its idle carts, on its one hact)
         self.bids = bool(cfg["world"].get("scenario")) and cfg["world"].get("allocation") == "nearest"
@@ -137,7 +167,9 @@ class LearnerNode:
                 raise
             aside = slot.checkpoint.with_name(slot.checkpoint.name + ".corrupt")
             slot.checkpoint.replace(aside)
-            say(f"agent {slot.id}: its checkpoint is unreadable ({e}); set aside as {aside.name}, starting afresh")
+            say(
+                f"agent {slot.id}: its checkpoint is unreadable ({e}); set aside as {aside.name}, starting afresh"
+            )
             self.lost.add(slot.id)
             source = initial
             meta = load_initial(slot.learner, source)
@@ -179,7 +211,11 @@ class LearnerNode:
             if extra:
                 dec = slot.learner.step(m["b"], m["d"], m["o"] if self.second_sensor else None, **extra)
             else:
-                dec = slot.learner.step(m["b"], m["d"], m["o"]) if self.second_sensor else slot.learner.step(m["b"], m["d"])
+                dec = (
+                    slot.learner.step(m["b"], m["d"], m["o"])
+                    if self.second_sensor
+                    else slot.learner.step(m["b"], m["d"])
+                )
         except LearnerError as e:
             self._fail(e)
             return
@@ -198,15 +234,14 @@ class LearnerNode:
                 for old in self.intent_pubs.values():
                     old.undeclare()
                 self.intent_pubs.clear()
-            pub = self.intent_pubs[cell] = self.s.declare_publisher(self.keys.cell_intent(*cell),
-                                                                     congestion_control=BLOCK)
+            pub = self.intent_pubs[cell] = self.s.declare_publisher(
+                self.keys.cell_intent(*cell), congestion_control=BLOCK
+            )
         pub.put(encode("intent", id=it.id, t=it.t, x=it.x, y=it.y, nx=it.nx, ny=it.ny))
         self.neg_sent += 1
         # the cells for the next tick's intents, declared before the act (agent/negotiation.py)
         self._listen(listen_cells(pose, (it.nx, it.ny), neg.radius, neg.speed, cfg.cell_size))
         self.act_pub.put(encode("act", t=t, a=a, r=dec.reward, s=dec.state, **(bid or {})))
-
-
 
     def _heard(self, m: dict, t: int) -> list:
         """The neighbours' intents of tick t - 1 within reach, once this agent's cells have stood
@@ -214,8 +249,12 @@ class LearnerNode:
         if self.listen_since is None or m.get("f", 0) & FLAG_RESPAWNED:
             self.listen_since = t  # listening where it is from this decision on
         if self.listen_since <= t - 2:  # its cells were in place before tick t - 1 began
-            return near([i for i in self.book.of(t - 1) if i.id != self.one.id], m["p"], self.neg.radius,
-                        self.neg.speed)
+            return near(
+                [i for i in self.book.of(t - 1) if i.id != self.one.id],
+                m["p"],
+                self.neg.radius,
+                self.neg.speed,
+            )
         return []
 
     def _fail(self, e: LearnerError) -> None:
@@ -230,7 +269,9 @@ class LearnerNode:
             self.cell_subs.pop(c).undeclare()
         for c in want:
             if c not in self.cell_subs:
-                self.cell_subs[c] = self.s.declare_subscriber(self.keys.cell_intent(*c), direct(self.on_intent))
+                self.cell_subs[c] = self.s.declare_subscriber(
+                    self.keys.cell_intent(*c), direct(self.on_intent)
+                )
 
     def on_advice(self, sample: zenoh.Sample) -> None:
         try:
@@ -284,7 +325,9 @@ class LearnerNode:
         try:
             if self.reads_goal:
                 jobs = mine("job") if self.config.delivery and "job" in m else None
-                acts, rewards, states = self.stepper.step(ids, counts, fb, fd, obs, goals=mine("g"), jobs=jobs)
+                acts, rewards, states = self.stepper.step(
+                    ids, counts, fb, fd, obs, goals=mine("g"), jobs=jobs
+                )
             else:
                 acts, rewards, states = self.stepper.step(ids, counts, fb, fd, obs)
         except LearnerError as e:
@@ -330,8 +373,16 @@ class LearnerNode:
         """A checkpoint: the table to disk (atomically), and to any recorder listening."""
         q.save(slot.checkpoint, self.config.approach, {"agent": slot.id, "tick": slot.last_tick})
         if listened(slot.ck_pub):  # (a recorder; nobody else takes them)
-            slot.ck_pub.put(encode("checkpoint", t=max(0, slot.last_tick), approach=self.config.approach,
-                                   states=q.n_states, q=q.q, visits=q.visits))
+            slot.ck_pub.put(
+                encode(
+                    "checkpoint",
+                    t=max(0, slot.last_tick),
+                    approach=self.config.approach,
+                    states=q.n_states,
+                    q=q.q,
+                    visits=q.visits,
+                )
+            )
 
     def report(self, slot: Slot, q: QTable | None, final: bool, rss: float) -> None:
         """Slot's report; ``q``: its table if at hand, else digested where it lives (on a learner
@@ -348,8 +399,19 @@ class LearnerNode:
         extra = {"lost": True} if slot.id in self.lost else {}
         if self.neg is not None:
             extra["neg"] = [self.neg_sent, self.neg_heard, self.neg.yields]
-        slot.report_pub.put(encode("report", steps=self.stepper.steps(slot.id), q=digest.hex(), coverage=coverage,
-                                   rss=rss, final=final, rej=self.rejected, t=max(0, slot.last_tick), **extra))
+        slot.report_pub.put(
+            encode(
+                "report",
+                steps=self.stepper.steps(slot.id),
+                q=digest.hex(),
+                coverage=coverage,
+                rss=rss,
+                final=final,
+                rej=self.rejected,
+                t=max(0, slot.last_tick),
+                **extra,
+            )
+        )
         slot.last_report = time.monotonic()
 
     def send_reports(self, final: bool, rss: float) -> None:
@@ -357,12 +419,23 @@ class LearnerNode:
         HREPORT_MOST learners (one message a pass instead of one per learner: docs/protocol.md)."""
         due, self.due = self.due, []
         for at in range(0, len(due), HREPORT_MOST):
-            part = due[at:at + HREPORT_MOST]
+            part = due[at : at + HREPORT_MOST]
             ids = [r[0] for r in part]
             lost = [aid for aid in ids if aid in self.lost]
-            self.hreport_pub.put(encode("hreport", ids=ids, steps=[r[1] for r in part], q=b"".join(r[2] for r in part),
-                                        coverage=[r[3] for r in part], t=[r[4] for r in part], rss=rss, final=final,
-                                        rej=self.rejected, **({"lost": lost} if lost else {})))
+            self.hreport_pub.put(
+                encode(
+                    "hreport",
+                    ids=ids,
+                    steps=[r[1] for r in part],
+                    q=b"".join(r[2] for r in part),
+                    coverage=[r[3] for r in part],
+                    t=[r[4] for r in part],
+                    rss=rss,
+                    final=final,
+                    rej=self.rejected,
+                    **({"lost": lost} if lost else {}),
+                )
+            )
 
     def _declare(self) -> list:
         s, k = self.s, self.keys
@@ -375,7 +448,9 @@ class LearnerNode:
             slot.q_pub = s.declare_publisher(k.qtable(slot.id), congestion_control=DROP)
             slot.ck_pub = s.declare_publisher(k.checkpoint(slot.id), congestion_control=DROP)
             # staggered over the interval, so the learners' checkpoints do not all fall in one second
-            slot.next_ckpt = self.stepper.steps(slot.id) + self.checkpoint_every - i * self.checkpoint_every // len(slots)
+            slot.next_ckpt = (
+                self.stepper.steps(slot.id) + self.checkpoint_every - i * self.checkpoint_every // len(slots)
+            )
         if self.host is None:
             aid = self.one.id
             self.act_pub = s.declare_publisher(k.act(aid), congestion_control=BLOCK)
@@ -383,25 +458,34 @@ class LearnerNode:
             # the one link (direct callbacks; the default runs each subscriber on its own thread)
             # (and a cart's scans after the calls they follow: both in order on the one link)
             ordered = self.neg is not None or self.bids
-            decl = [s.declare_subscriber(k.sense(aid), direct(self.on_sense) if ordered else self.on_sense),
-                    s.declare_subscriber(k.qtable_request(aid), self.on_qtable_request),
-                    s.liveliness().declare_token(k.alive_agent(aid))]
+            decl = [
+                s.declare_subscriber(k.sense(aid), direct(self.on_sense) if ordered else self.on_sense),
+                s.declare_subscriber(k.qtable_request(aid), self.on_qtable_request),
+                s.liveliness().declare_token(k.alive_agent(aid)),
+            ]
         else:
             self.act_pub = s.declare_publisher(k.host_act(self.host), congestion_control=BLOCK)
             self.hreport_pub = s.declare_publisher(k.host_report(self.host), congestion_control=BLOCK)
             # direct: the host's one link, taken in its receiving task (no thread hop: 1.07-1.15x
             # a host's lockstep ticks, docs/performance.md)
-            decl = [s.declare_subscriber(k.host_sense(self.host), direct(self.on_host_sense)),
-                    s.declare_subscriber(k.qtable_request_all, self.on_qtable_request),
-                    *(s.liveliness().declare_token(k.alive_agent(slot.id, self.host)) for slot in slots)]
-            say(f"host {self.host}: {len(slots)} learners ({slots[0].id}..{slots[-1].id}), "
-                f"{self.stepper.name}")
+            decl = [
+                s.declare_subscriber(k.host_sense(self.host), direct(self.on_host_sense)),
+                s.declare_subscriber(k.qtable_request_all, self.on_qtable_request),
+                *(s.liveliness().declare_token(k.alive_agent(slot.id, self.host)) for slot in slots),
+            ]
+            say(
+                f"host {self.host}: {len(slots)} learners ({slots[0].id}..{slots[-1].id}), "
+                f"{self.stepper.name}"
+            )
         if self.board is not None:
             decl.append(s.declare_subscriber(k.advice, self.on_advice))
         if self.bids:
             decl.append(s.declare_subscriber(k.call_all, direct(self.on_call)))
-        return [*decl, s.declare_subscriber(k.done, self.on_done),
-                s.liveliness().declare_subscriber(k.alive_world, self.on_world, history=True)]
+        return [
+            *decl,
+            s.declare_subscriber(k.done, self.on_done),
+            s.liveliness().declare_subscriber(k.alive_world, self.on_world, history=True),
+        ]
 
     def run(self) -> None:
         decl = self._declare()  # [tick subscriber, q requests, tokens..., done]
@@ -424,8 +508,11 @@ class LearnerNode:
                 while self.q_wanted:
                     slot = self.slots[self.q_wanted.pop()]
                     q = self.stepper.table(slot.id)
-                    slot.q_pub.put(encode("qtable", approach=self.config.approach, states=q.n_states, q=q.q,
-                                          visits=q.visits))
+                    slot.q_pub.put(
+                        encode(
+                            "qtable", approach=self.config.approach, states=q.n_states, q=q.q, visits=q.visits
+                        )
+                    )
                 now = time.monotonic()
                 for _ in range(int(per_pass)):
                     slot = slots[cursor]
@@ -445,7 +532,9 @@ class LearnerNode:
             rss = peak_rss_mb()
             self.due = []
             for slot, q in final:
-                self.report(slot, q, final=True, rss=rss)  # first the monitor (it waits for them), then the disk
+                self.report(
+                    slot, q, final=True, rss=rss
+                )  # first the monitor (it waits for them), then the disk
             if host:
                 self.send_reports(True, rss)
             for slot, q in final:
@@ -478,11 +567,24 @@ def main(argv: list[str] | None = None, stepper_for=None) -> int:
     try:
         ids, host = placement(a, numpy=stepper_for is not None)
         make = stepper_for(a.batch) if stepper_for is not None and host is not None else None
-        conf = make_config("client", connect=a.connect, config_file=a.zenoh_config, connect_timeout=a.connect_timeout)
+        conf = make_config(
+            "client", connect=a.connect, config_file=a.zenoh_config, connect_timeout=a.connect_timeout
+        )
         with open_session(conf) as session:
             overrides = {"learner": a.learner} if a.learner else None
-            node = LearnerNode(session, a.run, ids, host, a.checkpoint_dir, stop, overrides, a.config_timeout,
-                               resume=a.resume, initial=a.initial, stepper=make)
+            node = LearnerNode(
+                session,
+                a.run,
+                ids,
+                host,
+                a.checkpoint_dir,
+                stop,
+                overrides,
+                a.config_timeout,
+                resume=a.resume,
+                initial=a.initial,
+                stepper=make,
+            )
             node.run()
         if node.failure is not None:
             sys.stderr.write(f"fleet: error: {node.failure}\n")

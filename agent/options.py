@@ -13,14 +13,28 @@ OPTIONS = (
     Option("--id", int, help="This agent's id: one learner, one lean process (an onboard computer)."),
     Option("--ids", help="A learner host instead: the agent ids it carries, e.g. 0-249 or 0-9,20,30-39."),
     Option("--host-id", help="With --ids: the host's id (default h<lowest id>)."),
-    Option("--batch", default="auto", choices=("auto", "on", "off"),
-           help="With --ids: step the learners with numpy: auto (from 32 learners, where supported), on, off."),
-    Option("--learner", help="This learner's algorithm, instead of the fleet's: sarsa, q-learning, expected-sarsa "
-                             "or module:Class (docs/learners.md)."),
+    Option(
+        "--batch",
+        default="auto",
+        choices=("auto", "on", "off"),
+        help="With --ids: step the learners with numpy: auto (from 32 learners, where supported), on, off.",
+    ),
+    Option(
+        "--learner",
+        help="This learner's algorithm, instead of the fleet's: sarsa, q-learning, expected-sarsa "
+        "or module:Class (docs/learners.md).",
+    ),
     Option("--checkpoint-dir", Path, Path("."), help="Where agent-<id>.qtable is kept."),
-    Option("--resume", bool, True, negative="--no-resume",
-           help="Resume from the agent's checkpoint when there is one (--no-resume: start afresh)."),
-    Option("--initial", Path, help="A directory of agent-<id>.qtable files to start from (when not resuming)."),
+    Option(
+        "--resume",
+        bool,
+        True,
+        negative="--no-resume",
+        help="Resume from the agent's checkpoint when there is one (--no-resume: start afresh).",
+    ),
+    Option(
+        "--initial", Path, help="A directory of agent-<id>.qtable files to start from (when not resuming)."
+    ),
     zenoh_config_option(),
     connect_options()[1],
     Option("--config-timeout", float, 30.0, help="Seconds to wait for the world's configuration."),

@@ -52,51 +52,69 @@ class QTable:
 
     # ------------------------------------------------------------------ files
     def to_bytes(self, approach: str, meta: dict | None = None) -> bytes:
-        return msgpack.packb({
-            "format": FORMAT,
-            "version": VERSION,
-            "approach": approach,
-            "states": self.n_states,
-            "actions": list(ACTION_NAMES),
-            "q": self.q,
-            "visits": self.visits,
-            "meta": meta or {},
-        })
+        return msgpack.packb(
+            {
+                "format": FORMAT,
+                "version": VERSION,
+                "approach": approach,
+                "states": self.n_states,
+                "actions": list(ACTION_NAMES),
+                "q": self.q,
+                "visits": self.visits,
+                "meta": meta or {},
+            }
+        )
 
     def save(self, path: str | os.PathLike, approach: str, meta: dict | None = None) -> None:
         """Write atomically (``fleet.runtime.atomic_write``): a crash leaves the last checkpoint."""
         atomic_write(path, self.to_bytes(approach, meta))
 
     @classmethod
-    def from_bytes(cls, data: bytes, approach: str | None = None, n_states: int | None = None,
-                   where: str = "Q-table") -> tuple["QTable", dict]:
+    def from_bytes(
+        cls, data: bytes, approach: str | None = None, n_states: int | None = None, where: str = "Q-table"
+    ) -> tuple["QTable", dict]:
         """Parse and validate; QTableError says what is wrong. Returns (table, meta)."""
         try:
             m = msgpack.unpackb(data, raw=False, strict_map_key=False)
         except Exception as e:
             raise QTableError(f"{where}: not a fleet Q-table file ({type(e).__name__})") from None
         if not isinstance(m, dict) or m.get("format") != FORMAT:
-            raise QTableError(f"{where}: not a fleet Q-table file (format {m.get('format') if isinstance(m, dict) else None!r})")
+            raise QTableError(
+                f"{where}: not a fleet Q-table file (format {m.get('format') if isinstance(m, dict) else None!r})"
+            )
         if m.get("version") != VERSION:
-            raise QTableError(f"{where}: unsupported Q-table version {m.get('version')!r} (this fleet reads {VERSION})")
+            raise QTableError(
+                f"{where}: unsupported Q-table version {m.get('version')!r} (this fleet reads {VERSION})"
+            )
         if approach is not None and m.get("approach") != approach:
-            raise QTableError(f"{where}: table is for approach {m.get('approach')!r}, learner uses {approach!r}")
+            raise QTableError(
+                f"{where}: table is for approach {m.get('approach')!r}, learner uses {approach!r}"
+            )
         ns = m.get("states")
         if not isinstance(ns, int) or ns <= 0 or (n_states is not None and ns != n_states):
             raise QTableError(f"{where}: table has {ns!r} states, learner needs {n_states}")
         q, visits = m.get("q"), m.get("visits")
-        if (not isinstance(q, list) or len(q) != ns * N_ACTIONS
-                or not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in q)):
+        if (
+            not isinstance(q, list)
+            or len(q) != ns * N_ACTIONS
+            or not all(
+                isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in q
+            )
+        ):
             raise QTableError(f"{where}: q must be {ns * N_ACTIONS} finite numbers")
-        if (not isinstance(visits, list) or len(visits) != ns
-                or not all(isinstance(v, int) and not isinstance(v, bool) and v >= 0 for v in visits)):
+        if (
+            not isinstance(visits, list)
+            or len(visits) != ns
+            or not all(isinstance(v, int) and not isinstance(v, bool) and v >= 0 for v in visits)
+        ):
             raise QTableError(f"{where}: visits must be {ns} non-negative integers")
         meta = m.get("meta") if isinstance(m.get("meta"), dict) else {}
         return cls(ns, [float(v) for v in q], list(visits)), meta
 
     @classmethod
-    def load(cls, path: str | os.PathLike, approach: str | None = None,
-             n_states: int | None = None) -> tuple["QTable", dict]:
+    def load(
+        cls, path: str | os.PathLike, approach: str | None = None, n_states: int | None = None
+    ) -> tuple["QTable", dict]:
         p = Path(path)
         try:
             if not p.is_file():  # (a FIFO would block, /dev/zero never end, a dangling link is no table)

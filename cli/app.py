@@ -25,7 +25,7 @@ app = typer.Typer(
     pretty_exceptions_enable=False,
     rich_markup_mode=None,
     help="fleet: autonomous agents learning obstacle avoidance with tabular SARSA, "
-         "one onboard computer per agent, over Zenoh.",
+    "one onboard computer per agent, over Zenoh.",
 )
 
 
@@ -40,22 +40,38 @@ def _typer_param(o: Option) -> inspect.Parameter:
         ann, default = bool, o.default
     else:
         ann, default = (o.type if o.default is not None or o.required else Optional[o.type]), o.default
-    return inspect.Parameter(o.dest, inspect.Parameter.KEYWORD_ONLY, annotation=ann,
-                             default=typer.Option(... if o.required else default, decl, help=help, metavar=metavar,
-                                                  rich_help_panel=PANELS.get(o.name)))
+    return inspect.Parameter(
+        o.dest,
+        inspect.Parameter.KEYWORD_ONLY,
+        annotation=ann,
+        default=typer.Option(
+            ... if o.required else default,
+            decl,
+            help=help,
+            metavar=metavar,
+            rich_help_panel=PANELS.get(o.name),
+        ),
+    )
 
 
 def _command(name: str, options: tuple, help: str):
     """Register ``fn(**values)`` as the command ``name`` taking ``options``; values outside an
     option's choices are refused with one line before ``fn`` runs."""
+
     def register(fn):
         params = [_typer_param(o) for o in options]
-        params.append(inspect.Parameter("typer_ctx", inspect.Parameter.KEYWORD_ONLY, annotation=typer.Context))
+        params.append(
+            inspect.Parameter("typer_ctx", inspect.Parameter.KEYWORD_ONLY, annotation=typer.Context)
+        )
 
         def command(typer_ctx: typer.Context, **values):
             check_choices(options, values)
             if values.get("config") is not None:  # (a TOML file of the same options; the command line wins)
-                given = {k for k in values if getattr(typer_ctx.get_parameter_source(k), "name", "") == "COMMANDLINE"}
+                given = {
+                    k
+                    for k in values
+                    if getattr(typer_ctx.get_parameter_source(k), "name", "") == "COMMANDLINE"
+                }
                 values = apply_config_file(options, values, Path(values["config"]), given)
             return fn(**values)
 
@@ -64,6 +80,7 @@ def _command(name: str, options: tuple, help: str):
         command.__doc__ = help
         app.command(name, help=help)(command)
         return fn
+
     return register
 
 
@@ -172,13 +189,16 @@ def _check_machine(n_agents: int, per_process: int) -> None:
     if procs > MAX_PROCESSES or (free is not None and need > 0.9 * free):
         per = max(1, -(-n_agents // MAX_PROCESSES))
         room = "" if free is None else f" ({need / 1024:.1f} GiB of the {free / 1024:.1f} GiB free)"
-        raise FleetError(f"{n_agents} agents in {procs} processes is more than this machine holds{room}: "
-                         f"use --agents-per-process {max(per, 100)} (learner hosts) or fewer --agents")
+        raise FleetError(
+            f"{n_agents} agents in {procs} processes is more than this machine holds{room}: "
+            f"use --agents-per-process {max(per, 100)} (learner hosts) or fewer --agents"
+        )
 
 
 def _interruptible() -> None:
     """Ctrl-C (and SIGTERM) interrupt this command, even when it was started with SIGINT ignored
     (a background job of a shell, a CI runner): what is done is saved, the rest stops."""
+
     def interrupt(signum, frame):  # noqa: ARG001
         raise KeyboardInterrupt
 
@@ -188,7 +208,9 @@ def _interruptible() -> None:
 
 def _saved_note(results: Path) -> None:
     n = len(list(results.glob("*.json"))) if results.is_dir() else 0
-    sys.stderr.write(f"fleet: {n} finished runs are saved in {results}; the same command again runs only the others\n")
+    sys.stderr.write(
+        f"fleet: {n} finished runs are saved in {results}; the same command again runs only the others\n"
+    )
 
 
 def _version(value: bool) -> None:
@@ -200,6 +222,9 @@ def _version(value: bool) -> None:
 
 
 @app.callback()
-def _group(version: bool = typer.Option(False, "--version", callback=_version, is_eager=True,
-                                        help="Print fleet's version and exit.")) -> None:
+def _group(
+    version: bool = typer.Option(
+        False, "--version", callback=_version, is_eager=True, help="Print fleet's version and exit."
+    ),
+) -> None:
     """fleet: autonomous agents learning obstacle avoidance with tabular SARSA."""

@@ -28,10 +28,13 @@ from fleet.wire.errors import FleetError, RunError
 from fleet.world.options import OPTIONS as WORLD
 
 
-@_command("run", (*SPEC, *RUN), "Run a whole fleet on this machine (world + monitor + one learner per agent).")
+@_command(
+    "run", (*SPEC, *RUN), "Run a whole fleet on this machine (world + monitor + one learner per agent)."
+)
 def run(**v) -> None:
     spec = spec_of(v, v["transport"])
     from fleet.host.batch import use_batch  # lazy: the command loads its room when it runs
+
     use_batch(v["batch"], spec.world.n_agents, spec.learner)  # --batch on where it cannot: one line, now
     check_room(spec.world)  # a density at which free spots cannot exist: one line, now
     if v["agents_per_process"] < 1:
@@ -41,16 +44,22 @@ def run(**v) -> None:
     if v["mediation"] == "steer" and v["agents_per_process"] > 1 and spec.transport == "zenoh":
         raise FleetError("--mediation steer runs with one agent per process: not with --agents-per-process")
     if spec.world.n_agents < 1:
-        raise FleetError(f"--agents must be at least 1 for a run (a `fleet world` may start empty), got {spec.world.n_agents}")
+        raise FleetError(
+            f"--agents must be at least 1 for a run (a `fleet world` may start empty), got {spec.world.n_agents}"
+        )
     _seconds("--agent-timeout", v["agent_timeout"])
     if not (0 <= v["port"] <= 65535):
         raise FleetError(f"--port must be in 0-65535, got {v['port']}")
     if v["listen"] is not None:
         from fleet.wire import transport  # lazy: the command loads its room when it runs
-        transport.check_listen_free(transport.check_endpoint(v["listen"]))  # (before the run's directory is made)
+
+        transport.check_listen_free(
+            transport.check_endpoint(v["listen"])
+        )  # (before the run's directory is made)
     if spec.transport == "zenoh":
         if v["dashboard"]:
             from fleet.wire.transport import check_port_free  # lazy: the command loads its room when it runs
+
             check_port_free(v["port"])
         if v["dashboard_token"] is not None and len(v["dashboard_token"]) < 16:
             raise FleetError("--dashboard-token must be at least 16 characters")
@@ -63,71 +72,112 @@ def run(**v) -> None:
         if spec.transport == "inproc":
             raise FleetError("--zenoh-config needs --transport zenoh")
         from fleet.wire.transport import make_config  # lazy: the command loads its room when it runs
+
         make_config("router", config_file=str(v["zenoh_config"]))  # a missing or invalid file: one line, now
     spec.check_out_free()
     if spec.qtables_in is not None:  # a corrupt initial table: one line, before anything starts
         from fleet.agent.learner import check_initial_tables  # lazy: the command loads its room when it runs
-        check_initial_tables(spec.qtables_in, spec.learner, range(spec.world.n_agents), spec.world.sensor_range)
+
+        check_initial_tables(
+            spec.qtables_in, spec.learner, range(spec.world.n_agents), spec.world.sensor_range
+        )
     if v["record"]:
         from fleet.monitor.recording import check_available  # lazy: the command loads its room when it runs
+
         check_available()  # without the extra: one line, before anything starts
     stop = _stop_event()
     if spec.transport == "inproc":
         from fleet.run.inproc import run_inproc  # lazy: the command loads its room when it runs
+
         summary = run_inproc(spec, stop, progress=v["progress"], record=v["record"], batch=v["batch"])
     else:
         from fleet.run.supervisor import run_fleet  # lazy: the command loads its room when it runs
-        summary = run_fleet(spec, listen=v["listen"], stop=stop, progress=v["progress"],
-                            dashboard_port=v["port"] if v["dashboard"] else None, restart=v["restart"],
-                            dashboard_token=v["dashboard_token"], read_only=v["read_only"],
-                            agent_timeout=v["agent_timeout"], agents_per_process=v["agents_per_process"],
-                            zenoh_config=str(v["zenoh_config"]) if v["zenoh_config"] is not None else None,
-                            record=v["record"], batch=v["batch"], monitor_nice=v["monitor_nice"])
+
+        summary = run_fleet(
+            spec,
+            listen=v["listen"],
+            stop=stop,
+            progress=v["progress"],
+            dashboard_port=v["port"] if v["dashboard"] else None,
+            restart=v["restart"],
+            dashboard_token=v["dashboard_token"],
+            read_only=v["read_only"],
+            agent_timeout=v["agent_timeout"],
+            agents_per_process=v["agents_per_process"],
+            zenoh_config=str(v["zenoh_config"]) if v["zenoh_config"] is not None else None,
+            record=v["record"],
+            batch=v["batch"],
+            monitor_nice=v["monitor_nice"],
+        )
     _emit(summary, v["as_json"])
 
 
-@_command("world", (*SPEC, *WORLD, _JSON), "Run only the world process (router), for fleets spread over several machines.")
+@_command(
+    "world",
+    (*SPEC, *WORLD, _JSON),
+    "Run only the world process (router), for fleets spread over several machines.",
+)
 def world(**v) -> None:
     from fleet.world.node import serve  # lazy: the command loads its room when it runs
 
     spec = spec_of(v)
     _seconds("--agent-timeout", v["agent_timeout"])
     _seconds("--join-timeout", v["join_timeout"], 86_400.0)
-    from fleet.wire.transport import check_endpoint, check_listen_free  # lazy: the command loads its room when it runs
+    from fleet.wire.transport import (
+        check_endpoint,
+        check_listen_free,
+    )  # lazy: the command loads its room when it runs
     from fleet.world.options import admission  # lazy: the command loads its room when it runs
+
     check_listen_free(check_endpoint(v["listen"]))
     admission(spec.world.n_agents, v["admit_ids"])  # a bad --admit-ids: one line, now
     check_room(spec.world)
     from fleet.wire.spec import check_writable_dir  # lazy: the command loads its room when it runs
+
     check_writable_dir(spec.out_dir, "output directory")
     _log_to_stderr()
-    sys.stderr.write(f"fleet world: run {spec.run}, listening on {v['listen']}, expecting {spec.world.n_agents} agents\n")
+    sys.stderr.write(
+        f"fleet world: run {spec.run}, listening on {v['listen']}, expecting {spec.world.n_agents} agents\n"
+    )
     done = serve(spec, SimpleNamespace(**v), _stop_event())
     if v["as_json"]:
         sys.stdout.write(json_text({"run": spec.run, **done}) + "\n")
     else:
-        sys.stdout.write(f"world {spec.run}: {done['t']} ticks, {done['reason']}, deadline misses {done['late']}\n")
+        sys.stdout.write(
+            f"world {spec.run}: {done['t']} ticks, {done['reason']}, deadline misses {done['late']}\n"
+        )
 
 
-@_command("agent", LEARNER, "Run one learner (an onboard computer), or with --ids a learner host, that joins a "
-                            "world. The learner runs in a fresh, lean process (no numpy, no typer): this command "
-                            "replaces itself with `python -m fleet.agent.node` (`fleet.host.node` for --ids).")
+@_command(
+    "agent",
+    LEARNER,
+    "Run one learner (an onboard computer), or with --ids a learner host, that joins a "
+    "world. The learner runs in a fresh, lean process (no numpy, no typer): this command "
+    "replaces itself with `python -m fleet.agent.node` (`fleet.host.node` for --ids).",
+)
 def agent(**v) -> None:
     import os  # lazy: the command loads its room when it runs
 
-    from fleet.wire.keys import check_run_id, is_host_id, parse_ids  # lazy: the command loads its room when it runs
+    from fleet.wire.keys import (
+        check_run_id,
+        is_host_id,
+        parse_ids,
+    )  # lazy: the command loads its room when it runs
     from fleet.wire.transport import check_endpoint  # lazy: the command loads its room when it runs
 
     check_run_id(v["run"])
     if (v["id"] is None) == (v["ids"] is None):
-        raise typer.BadParameter("give either --id N (one learner) or --ids RANGE (a learner host)", param_hint="--id")
+        raise typer.BadParameter(
+            "give either --id N (one learner) or --ids RANGE (a learner host)", param_hint="--id"
+        )
     if v["id"] is not None and v["id"] < 0:
         raise typer.BadParameter(f"must be non-negative, got {v['id']}", param_hint="--id")
     if v["ids"] is not None:
         parse_ids(v["ids"])  # a clear error here rather than in the child
         if v["host_id"] is not None and not is_host_id(v["host_id"]):
-            raise typer.BadParameter(f"must be 1-64 letters, digits, '-' or '_', got {v['host_id']!r}",
-                                     param_hint="--host-id")
+            raise typer.BadParameter(
+                f"must be 1-64 letters, digits, '-' or '_', got {v['host_id']!r}", param_hint="--host-id"
+            )
     if not v["connect"] and v["zenoh_config"] is None:
         raise typer.BadParameter("give --connect ENDPOINT or --zenoh-config FILE", param_hint="--connect")
     for ep in v["connect"]:
@@ -138,7 +188,11 @@ def agent(**v) -> None:
     os.execv(sys.executable, [sys.executable, "-m", module, *to_argv(LEARNER, **v)])
 
 
-@_command("monitor", (*MONITOR, _JSON), "Run only the monitor: aggregate a fleet's metrics and write its run directory.")
+@_command(
+    "monitor",
+    (*MONITOR, _JSON),
+    "Run only the monitor: aggregate a fleet's metrics and write its run directory.",
+)
 def monitor(**v) -> None:
     from fleet.monitor.node import run as run_monitor  # lazy: the command loads its room when it runs
     from fleet.wire.keys import check_run_id  # lazy: the command loads its room when it runs
@@ -151,13 +205,19 @@ def monitor(**v) -> None:
 from fleet.mediator.options import OPTIONS as MEDIATOR  # noqa: E402
 
 
-@_command("mediator", MEDIATOR, "Run a mediator: watch a fleet's snapshots from above and tell the agents of a jam "
-                                "which one goes and which wait (agents started with --mediator listen).")
+@_command(
+    "mediator",
+    MEDIATOR,
+    "Run a mediator: watch a fleet's snapshots from above and tell the agents of a jam "
+    "which one goes and which wait (agents started with --mediator listen).",
+)
 def mediator(**v) -> None:
     from fleet.mediator.node import main as mediator_main  # lazy: the command loads its room when it runs
     from fleet.mediator.options import check  # lazy: the command loads its room when it runs
 
-    check(v["radius"], v["min_size"], v["stuck_px"], v["hold"])  # (here: `fleet: error:` and exit 2, one line)
+    check(
+        v["radius"], v["min_size"], v["stuck_px"], v["hold"]
+    )  # (here: `fleet: error:` and exit 2, one line)
     rc = mediator_main(to_argv(MEDIATOR, **v))
     if rc:
         raise typer.Exit(rc)
@@ -195,14 +255,23 @@ def status(
         sys.stdout.write("  ".join(f"{k} {v}" for k, v in st.items()) + "\n")
 
 
-_COMMAND_ARGS = {"add_obstacle": ("x", "y", "r?"), "remove_obstacle": ("id|x y",), "resize": ("w", "h"),
-                 "pause": (), "resume": (), "stop": ()}
+_COMMAND_ARGS = {
+    "add_obstacle": ("x", "y", "r?"),
+    "remove_obstacle": ("id|x y",),
+    "resize": ("w", "h"),
+    "pause": (),
+    "resume": (),
+    "stop": (),
+}
 
 
 @app.command()
 def command(
-    cmd: str = typer.Argument(..., help="add_obstacle X Y [R] | remove_obstacle ID | remove_obstacle X Y | "
-                                        "resize W H | pause | resume | stop"),
+    cmd: str = typer.Argument(
+        ...,
+        help="add_obstacle X Y [R] | remove_obstacle ID | remove_obstacle X Y | "
+        "resize W H | pause | resume | stop",
+    ),
     values: list[float] = typer.Argument(None, help="The command's numbers."),
     run_id: str = typer.Option(..., "--run", help="The run's id."),
     connect: list[str] = typer.Option([], "--connect", help="The world's endpoint (repeatable)."),
@@ -221,8 +290,9 @@ def command(
 
     values = values or []
     if not all(math.isfinite(x) and abs(x) <= 1e9 for x in values):
-        raise typer.BadParameter(f"values must be finite numbers of at most 1e9 in size, got {values}",
-                                 param_hint="VALUES")
+        raise typer.BadParameter(
+            f"values must be finite numbers of at most 1e9 in size, got {values}", param_hint="VALUES"
+        )
     if cmd not in _COMMAND_ARGS:
         raise typer.BadParameter(f"choose one of {', '.join(_COMMAND_ARGS)}", param_hint="CMD")
     fields: dict = {"cmd": cmd}
@@ -238,8 +308,9 @@ def command(
     elif cmd in ("pause", "resume", "stop") and n == 0:
         pass
     else:
-        raise typer.BadParameter(f"{cmd} takes {' '.join(_COMMAND_ARGS[cmd]) or 'no values'}, got {n} values",
-                                 param_hint="VALUES")
+        raise typer.BadParameter(
+            f"{cmd} takes {' '.join(_COMMAND_ARGS[cmd]) or 'no values'}, got {n} values", param_hint="VALUES"
+        )
     if not connect and zenoh_config is None:
         raise typer.BadParameter("give --connect ENDPOINT or --zenoh-config FILE", param_hint="--connect")
     conf = make_config("client", connect=list(connect), config_file=zenoh_config)

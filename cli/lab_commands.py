@@ -22,35 +22,77 @@ from fleet.wire.errors import FleetError
 
 @app.command()
 def experiment(
-    which: str = typer.Argument(..., metavar="border|area|approaches|sensitivity|all|congestion|throughput",
-                                help="An experiment of the paper's (all: the four), or congestion or throughput "
-                                     "(beyond the paper: section 5.1, and carts carrying bags)."),
+    which: str = typer.Argument(
+        ...,
+        metavar="border|area|approaches|sensitivity|all|congestion|throughput",
+        help="An experiment of the paper's (all: the four), or congestion or throughput "
+        "(beyond the paper: section 5.1, and carts carrying bags).",
+    ),
     repeats: int = typer.Option(10, "--repeats", help="Runs per condition (seeds 1..R)."),
-    duration: Optional[float] = typer.Option(None, "--duration", help="Simulated seconds of every run (default: the paper's)."),
+    duration: Optional[float] = typer.Option(
+        None, "--duration", help="Simulated seconds of every run (default: the paper's)."
+    ),
     jobs: int = typer.Option(2, "--jobs", help="Worker processes running repeats in parallel."),
-    transport: str = typer.Option("inproc", "--transport", help="inproc (fast, same results in lockstep) or zenoh."),
-    out: Path = typer.Option(Path("runs/experiments"), "--out", help="Where runs, CSVs, plots and report.md go."),
+    transport: str = typer.Option(
+        "inproc", "--transport", help="inproc (fast, same results in lockstep) or zenoh."
+    ),
+    out: Path = typer.Option(
+        Path("runs/experiments"), "--out", help="Where runs, CSVs, plots and report.md go."
+    ),
     quick: bool = typer.Option(False, "--quick", help="Shorten every duration for a smoke run (60/30/30 s)."),
     as_json: bool = typer.Option(False, "--json", help="Print the measured figures as one JSON object."),
-    report_only: bool = typer.Option(False, "--report-only", help="Rebuild figures, plots and report.md from the runs already in --out."),
-    record: bool = typer.Option(False, "--record", help="Record every run (runs/<experiment>/<condition>/seed-N/run.mcap), "
-                                                        "to watch one with fleet replay or fleet video."),
-    executor: str = typer.Option("local", "--executor", help="Where the runs execute: local (--jobs processes) or "
-                                                           "dask (a Dask cluster; the cluster extra)."),
-    scheduler: Optional[str] = typer.Option(None, "--scheduler", help="The Dask scheduler, tcp://HOST:8786 or "
-                                                                      "tls://... (default: a LocalCluster of --jobs workers)."),
-    tls_ca_file: Optional[Path] = typer.Option(None, "--tls-ca-file", help="A tls:// scheduler's CA certificate."),
-    tls_cert: Optional[Path] = typer.Option(None, "--tls-cert", help="This client's certificate for a tls:// scheduler."),
-    tls_key: Optional[Path] = typer.Option(None, "--tls-key", help="This client's private key for a tls:// scheduler."),
-    resume: bool = typer.Option(False, "--resume", help="Keep the runs an interrupted experiment in --out finished; "
-                                                        "run only the others."),
-    scenario: Optional[list[str]] = typer.Option(None, "--scenario", help="throughput: a scenario (a shipped name or "
-                                                 "a TOML file; repeatable; default: open, hall and pier)."),
-    counts: Optional[str] = typer.Option(None, "--counts", help="throughput: the fleet sizes, e.g. 2,4,8,16 (default "
-                                         "2,4,8,16,24,32,48,64; --quick 2,4,8 and at most 3 seeds)."),
-    warmup: Optional[float] = typer.Option(None, "--warmup", help="throughput: simulated seconds of the learners' "
-                                           "training run (seed 1001) whose tables each measured run starts from "
-                                           "(default: the runs' duration; 0: empty tables)."),
+    report_only: bool = typer.Option(
+        False, "--report-only", help="Rebuild figures, plots and report.md from the runs already in --out."
+    ),
+    record: bool = typer.Option(
+        False,
+        "--record",
+        help="Record every run (runs/<experiment>/<condition>/seed-N/run.mcap), "
+        "to watch one with fleet replay or fleet video.",
+    ),
+    executor: str = typer.Option(
+        "local",
+        "--executor",
+        help="Where the runs execute: local (--jobs processes) or dask (a Dask cluster; the cluster extra).",
+    ),
+    scheduler: Optional[str] = typer.Option(
+        None,
+        "--scheduler",
+        help="The Dask scheduler, tcp://HOST:8786 or tls://... (default: a LocalCluster of --jobs workers).",
+    ),
+    tls_ca_file: Optional[Path] = typer.Option(
+        None, "--tls-ca-file", help="A tls:// scheduler's CA certificate."
+    ),
+    tls_cert: Optional[Path] = typer.Option(
+        None, "--tls-cert", help="This client's certificate for a tls:// scheduler."
+    ),
+    tls_key: Optional[Path] = typer.Option(
+        None, "--tls-key", help="This client's private key for a tls:// scheduler."
+    ),
+    resume: bool = typer.Option(
+        False,
+        "--resume",
+        help="Keep the runs an interrupted experiment in --out finished; run only the others.",
+    ),
+    scenario: Optional[list[str]] = typer.Option(
+        None,
+        "--scenario",
+        help="throughput: a scenario (a shipped name or "
+        "a TOML file; repeatable; default: open, hall and pier).",
+    ),
+    counts: Optional[str] = typer.Option(
+        None,
+        "--counts",
+        help="throughput: the fleet sizes, e.g. 2,4,8,16 (default "
+        "2,4,8,16,24,32,48,64; --quick 2,4,8 and at most 3 seeds).",
+    ),
+    warmup: Optional[float] = typer.Option(
+        None,
+        "--warmup",
+        help="throughput: simulated seconds of the learners' "
+        "training run (seed 1001) whose tables each measured run starts from "
+        "(default: the runs' duration; 0: empty tables).",
+    ),
 ) -> None:
     """Reproduce the paper's experiments with plots and a side-by-side report."""
     from fleet.lab.conditions import BEYOND, EXPERIMENTS  # lazy: the command loads its room when it runs
@@ -65,28 +107,57 @@ def experiment(
     if warmup is not None and not (warmup >= 0 and warmup < 1e7):
         raise FleetError(f"--warmup must be 0 or more simulated seconds, got {warmup:g}")
     if which == "throughput" and report_only:
-        raise FleetError("--report-only: give --resume instead for throughput (its finished runs are kept, the "
-                         "figures, plots and report rebuilt from them)")
+        raise FleetError(
+            "--report-only: give --resume instead for throughput (its finished runs are kept, the "
+            "figures, plots and report rebuilt from them)"
+        )
     if report_only:
         figures = rebuild(names, out)
     else:
         if record:
-            from fleet.monitor.recording import check_available  # lazy: the command loads its room when it runs
+            from fleet.monitor.recording import (
+                check_available,
+            )  # lazy: the command loads its room when it runs
+
             check_available()
         from fleet.lab.executors import make_executor  # lazy: the command loads its room when it runs
-        ex = make_executor(executor, jobs, scheduler, {"tls_ca_file": tls_ca_file, "tls_cert": tls_cert,
-                                                       "tls_key": tls_key})
+
+        ex = make_executor(
+            executor, jobs, scheduler, {"tls_ca_file": tls_ca_file, "tls_cert": tls_cert, "tls_key": tls_key}
+        )
         _interruptible()
         try:
             if which == "throughput":
                 from fleet.lab.conditions import SCENARIOS  # lazy: the command loads its room when it runs
-                from fleet.lab.throughput import run_throughput  # lazy: the command loads its room when it runs
+                from fleet.lab.throughput import (
+                    run_throughput,
+                )  # lazy: the command loads its room when it runs
 
-                figures = run_throughput(out, tuple(scenario or SCENARIOS), _counts(counts), repeats, duration, jobs,
-                                         quick, ex, resume, warmup)
+                figures = run_throughput(
+                    out,
+                    tuple(scenario or SCENARIOS),
+                    _counts(counts),
+                    repeats,
+                    duration,
+                    jobs,
+                    quick,
+                    ex,
+                    resume,
+                    warmup,
+                )
             else:
-                figures = run_experiments(names, out, repeats=repeats, duration=duration, jobs=jobs,
-                                          transport=transport, quick=quick, record=record, executor=ex, resume=resume)
+                figures = run_experiments(
+                    names,
+                    out,
+                    repeats=repeats,
+                    duration=duration,
+                    jobs=jobs,
+                    transport=transport,
+                    quick=quick,
+                    record=record,
+                    executor=ex,
+                    resume=resume,
+                )
         except KeyboardInterrupt:
             _saved_note(out / "results")
             raise
@@ -112,40 +183,78 @@ def _sweep_options() -> tuple:
     from fleet.lab.sweep import METRICS, NOT_SWEPT  # lazy: the command loads its room when it runs
 
     base = tuple(o for o in SPEC if o.dest not in NOT_SWEPT or o.dest == "seed")
-    base = tuple(Option("--duration", float, help="Simulated seconds of every run (default 300; --quick 30).")
-                 if o.dest == "duration" else
-                 Option("--seed", int, 0, help="Seeds S+1..S+R for the R repeats (the same for every condition).")
-                 if o.dest == "seed" else o for o in base)
+    base = tuple(
+        Option("--duration", float, help="Simulated seconds of every run (default 300; --quick 30).")
+        if o.dest == "duration"
+        else Option("--seed", int, 0, help="Seeds S+1..S+R for the R repeats (the same for every condition).")
+        if o.dest == "seed"
+        else o
+        for o in base
+    )
     return (
-        Option("--grid", required=True,
-               help="The grid: 'name=v1,v2 name=v1,...' over `fleet run` options (alpha=0.5,1.0 gamma=0.8,0.95), "
-                    "or a .toml/.json file of name = [values]."),
+        Option(
+            "--grid",
+            required=True,
+            help="The grid: 'name=v1,v2 name=v1,...' over `fleet run` options (alpha=0.5,1.0 gamma=0.8,0.95), "
+            "or a .toml/.json file of name = [values].",
+        ),
         Option("--repeats", int, help="Runs per condition (default 5; --quick 2)."),
-        Option("--jobs", int, 2, help="Local worker processes, or the LocalCluster's workers with --executor dask."),
-        Option("--executor", default="local", choices=("local", "dask"),
-               help="Where the runs execute: local processes, or a Dask cluster (the cluster extra)."),
-        Option("--scheduler", help="The Dask scheduler, tcp://HOST:8786 or tls://... (default: a LocalCluster)."),
+        Option(
+            "--jobs",
+            int,
+            2,
+            help="Local worker processes, or the LocalCluster's workers with --executor dask.",
+        ),
+        Option(
+            "--executor",
+            default="local",
+            choices=("local", "dask"),
+            help="Where the runs execute: local processes, or a Dask cluster (the cluster extra).",
+        ),
+        Option(
+            "--scheduler", help="The Dask scheduler, tcp://HOST:8786 or tls://... (default: a LocalCluster)."
+        ),
         Option("--tls-ca-file", Path, help="A tls:// scheduler's CA certificate."),
         Option("--tls-cert", Path, help="This client's certificate for a tls:// scheduler."),
         Option("--tls-key", Path, help="This client's private key for a tls:// scheduler."),
-        Option("--out", Path, Path("runs/sweep"), help="Where runs, results/, runs.csv, sweep.json, plots and "
-                                                       "report.md go."),
+        Option(
+            "--out",
+            Path,
+            Path("runs/sweep"),
+            help="Where runs, results/, runs.csv, sweep.json, plots and report.md go.",
+        ),
         Option("--quick", bool, help="A smoke sweep: 30 s runs, 2 repeats (unless given)."),
-        Option("--metric", default="collisions_per_distance", choices=METRICS,
-               help="What the best setting minimises."),
-        Option("--heatmap", help="The two parameters of the heatmap, X,Y (default: the first two that vary)."),
+        Option(
+            "--metric",
+            default="collisions_per_distance",
+            choices=METRICS,
+            help="What the best setting minimises.",
+        ),
+        Option(
+            "--heatmap", help="The two parameters of the heatmap, X,Y (default: the first two that vary)."
+        ),
         Option("--fresh", bool, help="Run everything again (default: keep the runs --out already has)."),
-        Option("--transport", default="inproc", choices=("inproc", "zenoh"),
-               help="inproc (fast; the same figures in lockstep) or zenoh (every run a fleet of processes)."),
-        Option("--json", bool, dest="as_json", help="Print the sweep's figures as one JSON object on stdout."),
+        Option(
+            "--transport",
+            default="inproc",
+            choices=("inproc", "zenoh"),
+            help="inproc (fast; the same figures in lockstep) or zenoh (every run a fleet of processes).",
+        ),
+        Option(
+            "--json", bool, dest="as_json", help="Print the sweep's figures as one JSON object on stdout."
+        ),
         *base,
     )
 
 
-@_command("sweep", _sweep_options(), "Sweep a grid of `fleet run` options, repeated, on local processes or a "
-                                     "Dask cluster; resumable; a report with a heatmap and the best setting. "
-                                     "Every run is in lockstep (so no --clock): its figures are then the same on "
-                                     "any machine, however loaded.")
+@_command(
+    "sweep",
+    _sweep_options(),
+    "Sweep a grid of `fleet run` options, repeated, on local processes or a "
+    "Dask cluster; resumable; a report with a heatmap and the best setting. "
+    "Every run is in lockstep (so no --clock): its figures are then the same on "
+    "any machine, however loaded.",
+)
 def sweep(**v) -> None:
     import shlex  # lazy: the command loads its room when it runs
 
@@ -169,14 +278,33 @@ def sweep(**v) -> None:
             raise FleetError(f"--heatmap must be X,Y (two parameters of the grid), got {v['heatmap']!r}")
         heatmap = (parts[0].lstrip("-"), parts[1].lstrip("-"))
     from fleet.lab.sweep import sweep_work  # lazy: the command loads its room when it runs
-    work = sweep_work(grid, v, repeats, duration, v["out"], v["transport"])  # every bad value: one line, before a cluster
-    ex = make_executor(v["executor"], v["jobs"], v["scheduler"],
-                       {"tls_ca_file": v["tls_ca_file"], "tls_cert": v["tls_cert"], "tls_key": v["tls_key"]})
+
+    work = sweep_work(
+        grid, v, repeats, duration, v["out"], v["transport"]
+    )  # every bad value: one line, before a cluster
+    ex = make_executor(
+        v["executor"],
+        v["jobs"],
+        v["scheduler"],
+        {"tls_ca_file": v["tls_ca_file"], "tls_cert": v["tls_cert"], "tls_key": v["tls_key"]},
+    )
     _interruptible()
     try:
-        fig = run_sweep(grid, v, v["out"], repeats=repeats, duration=duration, executor=ex, jobs=v["jobs"],
-                        metric=v["metric"], heatmap=heatmap, fresh=v["fresh"], transport=v["transport"],
-                        command="fleet " + shlex.join(sys.argv[1:]), work=work)
+        fig = run_sweep(
+            grid,
+            v,
+            v["out"],
+            repeats=repeats,
+            duration=duration,
+            executor=ex,
+            jobs=v["jobs"],
+            metric=v["metric"],
+            heatmap=heatmap,
+            fresh=v["fresh"],
+            transport=v["transport"],
+            command="fleet " + shlex.join(sys.argv[1:]),
+            work=work,
+        )
     except KeyboardInterrupt:
         _saved_note(v["out"] / "results")
         raise
@@ -195,9 +323,12 @@ def bench(
     as_json: bool = typer.Option(False, "--json", help="Print the figures as one JSON object."),
     plot: Optional[Path] = typer.Option(None, "--plot", help="Write the world-step scaling plot (PNG) here."),
     baseline: Optional[str] = typer.Option(
-        None, "--baseline", metavar="PYTHON",
+        None,
+        "--baseline",
+        metavar="PYTHON",
         help="Another fleet's Python (e.g. an earlier commit's .venv/bin/python): first run this build beside it, "
-             "in interleaved pairs of the same runs."),
+        "in interleaved pairs of the same runs.",
+    ),
 ) -> None:
     """Measure speed and memory, side by side in one run, and print the figures."""
     from fleet.lab.bench import (  # lazy: the command loads its room when it runs
@@ -212,5 +343,7 @@ def bench(
             baseline_of(baseline)  # one line now, not after minutes of figures
         except BenchError as e:
             raise typer.BadParameter(str(e).split(": ", 1)[1], param_hint="--baseline") from None
-    res = run_bench(quick=quick, plot=plot, say=lambda m: sys.stderr.write(f"bench: {m}\n"), baseline=baseline)
+    res = run_bench(
+        quick=quick, plot=plot, say=lambda m: sys.stderr.write(f"bench: {m}\n"), baseline=baseline
+    )
     sys.stdout.write((json_text(res) if as_json else table(res)) + "\n")

@@ -48,4 +48,6 @@ if "fleet/Cart-v0" not in gymnasium.registry:
     # 3,000 decisions: about 4 minutes of simulated time at the paper's speed (a Wait spans 10 ticks)
     gymnasium.register(id="fleet/Cart-v0", entry_point="fleet.env.cart:CartEnv", max_episode_steps=3000)
 if "fleet/Baggage-v0" not in gymnasium.registry:
-    gymnasium.register(id="fleet/Baggage-v0", entry_point="fleet.env.baggage:BaggageEnv", max_episode_steps=3000)
+    gymnasium.register(
+        id="fleet/Baggage-v0", entry_point="fleet.env.baggage:BaggageEnv", max_episode_steps=3000
+    )

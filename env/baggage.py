@@ -47,15 +47,16 @@ def cart_observation(b: list, d: list, goal: list, k: int, sensor_range: float) 
     360, distance / sensor range), padded with (0, 1) (nothing there: at the range), then its
     goal reading (bearing / 360, distance / sensor range, at most GOAL_RANGES)."""
     out = np.zeros(2 * k + 2, dtype=np.float32)
-    out[1:2 * k:2] = 1.0
+    out[1 : 2 * k : 2] = 1.0
     for i, (dist, bear) in enumerate(sorted(zip(d, b))[:k]):
         out[2 * i], out[2 * i + 1] = bear / 360.0, min(dist / sensor_range, 1.0)
     out[-2], out[-1] = goal[0] / 360.0, min(goal[1] / sensor_range, GOAL_RANGES)
     return out
 
 
-def tick_reward(env, delivered: int, collided: int, before: float | None, after: float | None,
-                same_goal: bool) -> float:
+def tick_reward(
+    env, delivered: int, collided: int, before: float | None, after: float | None, same_goal: bool
+) -> float:
     """A cart's reward for one tick under ``env``'s weights: ``delivery_reward`` per bag it
     delivered, minus ``collision_penalty`` per collision step, plus ``progress`` per px its
     remaining route shrank (none on the tick its goal changed, or before it has a route)."""
@@ -68,26 +69,55 @@ def tick_reward(env, delivered: int, collided: int, before: float | None, after:
 class BaggageEnv(RendersWorld, gymnasium.Env):
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
 
-    def __init__(self, scenario: str = "hall", carts: int = 8, cart: int = 0, others="reactive",
-                 k_nearest: int = 8, max_cycles: int = 37_500, delivery_reward: float = 10.0,
-                 progress: float = 0.01, collision_penalty: float = 0.1, render_mode: str | None = None,
-                 render_scale: float = 0.5) -> None:
+    def __init__(
+        self,
+        scenario: str = "hall",
+        carts: int = 8,
+        cart: int = 0,
+        others="reactive",
+        k_nearest: int = 8,
+        max_cycles: int = 37_500,
+        delivery_reward: float = 10.0,
+        progress: float = 0.01,
+        collision_penalty: float = 0.1,
+        render_mode: str | None = None,
+        render_scale: float = 0.5,
+    ) -> None:
         self.scenario = load_scenario(scenario)  # (a scenario file has stations: it is refused without)
-        if not (isinstance(carts, int) and 1 <= carts <= 1000) or not (isinstance(cart, int) and 0 <= cart < carts):
+        if not (isinstance(carts, int) and 1 <= carts <= 1000) or not (
+            isinstance(cart, int) and 0 <= cart < carts
+        ):
             raise ConfigError(f"carts must be 1-1000 and cart one of them, got {carts!r} and {cart!r}")
-        for name, v in (("delivery_reward", delivery_reward), ("progress", progress),
-                        ("collision_penalty", collision_penalty)):
+        for name, v in (
+            ("delivery_reward", delivery_reward),
+            ("progress", progress),
+            ("collision_penalty", collision_penalty),
+        ):
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
                 raise ConfigError(f"{name} must be a finite number, 0 or more, got {v!r}")
         if others != "reactive" and not callable(others):
-            raise ConfigError(f"others must be 'reactive' or a callable (cart id, observation) -> action, got {others!r}")
+            raise ConfigError(
+                f"others must be 'reactive' or a callable (cart id, observation) -> action, got {others!r}"
+            )
         sc = self.scenario
-        self.base = WorldConfig(width=sc.width, height=sc.height, n_obstacles=sc.obstacles, border=sc.border,
-                                border_spacing=sc.spacing, walls=sc.walls, depot=sc.depot, scenario=sc.to_json(),
-                                n_agents=carts)
+        self.base = WorldConfig(
+            width=sc.width,
+            height=sc.height,
+            n_obstacles=sc.obstacles,
+            border=sc.border,
+            border_spacing=sc.spacing,
+            walls=sc.walls,
+            depot=sc.depot,
+            scenario=sc.to_json(),
+            n_agents=carts,
+        )
         self.cart, self.others, self.k = cart, others, int(k_nearest)
         self.max_cycles, self.render_mode, self.render_scale = int(max_cycles), render_mode, render_scale
-        self.delivery_reward, self.progress, self.collision_penalty = delivery_reward, progress, collision_penalty
+        self.delivery_reward, self.progress, self.collision_penalty = (
+            delivery_reward,
+            progress,
+            collision_penalty,
+        )
         self.observation_space = spaces.Box(0.0, GOAL_RANGES, (2 * self.k + 2,), np.float32)
         self.action_space = spaces.Discrete(len(ACTIONS))
         self.world: World | None = None
@@ -109,7 +139,9 @@ class BaggageEnv(RendersWorld, gymnasium.Env):
             seed = int(self.np_random.integers(0, 2**62))
         self.world = World(self.base.replace(seed=int(seed)))
         motion = Motion(self.base.speed, self.base.turn_deg)
-        self.drivers = {a: ReactiveController(motion, self.base.wait_enabled) for a in self.world.ids if a != self.cart}
+        self.drivers = {
+            a: ReactiveController(motion, self.base.wait_enabled) for a in self.world.ids if a != self.cart
+        }
         self.ticks = 0
         obs = self._until_my_turn(None)[0]
         return obs, self._info(0, 0, 0, 0.0)
@@ -138,10 +170,18 @@ class BaggageEnv(RendersWorld, gymnasium.Env):
             s, rows = self._scan()
             if self.cart in rows and not (first and action is not None):
                 k = rows[self.cart]
-                return (self._observe(s.bearings[k], s.distances[k], s.goals[k]), total, delivered, hit, moved,
-                        self.ticks >= self.max_cycles)
+                return (
+                    self._observe(s.bearings[k], s.distances[k], s.goals[k]),
+                    total,
+                    delivered,
+                    hit,
+                    moved,
+                    self.ticks >= self.max_cycles,
+                )
             acts = self._others(s, rows)
-            w.cargo.answer_here(s.tick, s.ids, s.poses, s.tasks)  # every idle cart answers the stations' calls
+            w.cargo.answer_here(
+                s.tick, s.ids, s.poses, s.tasks
+            )  # every idle cart answers the stations' calls
             if first and action is not None:
                 acts[self.cart] = int(action)
             first = False
@@ -154,13 +194,22 @@ class BaggageEnv(RendersWorld, gymnasium.Env):
             delivered += len(mine)
             hit += ev.collided.count(self.cart)
             moved += ev.step if self.cart in ev.moved else 0.0
-            total += tick_reward(self, len(mine), ev.collided.count(self.cart), before, self._remaining(),
-                                 w.cargo.dispatch.goal(self.cart) == goal_before)
+            total += tick_reward(
+                self,
+                len(mine),
+                ev.collided.count(self.cart),
+                before,
+                self._remaining(),
+                w.cargo.dispatch.goal(self.cart) == goal_before,
+            )
             if self.ticks >= self.max_cycles:
                 s, rows = self._scan()
                 k = rows.get(self.cart)
-                obs = self._observe(s.bearings[k], s.distances[k], s.goals[k]) if k is not None else \
-                    self._observe([], [], [0.0, 0.0])
+                obs = (
+                    self._observe(s.bearings[k], s.distances[k], s.goals[k])
+                    if k is not None
+                    else self._observe([], [], [0.0, 0.0])
+                )
                 return obs, total, delivered, hit, moved, True
 
     def step(self, action):
@@ -173,5 +222,11 @@ class BaggageEnv(RendersWorld, gymnasium.Env):
 
     def _info(self, delivered: int, hit: int, ticks: int, moved: float) -> dict:
         w = self.world
-        return {"ticks": ticks, "delivered": delivered, "collisions": hit, "moved": moved,
-                "task": w.cargo.dispatch.task.get(self.cart, 0), "bags": w.cargo.figures(w.tick)}
+        return {
+            "ticks": ticks,
+            "delivered": delivered,
+            "collisions": hit,
+            "moved": moved,
+            "task": w.cargo.dispatch.task.get(self.cart, 0),
+            "bags": w.cargo.figures(w.tick),
+        }

@@ -40,21 +40,45 @@ from fleet.world.sim import World
 class BaggageParallelEnv(RendersWorld, ParallelEnv):
     metadata = {"render_modes": ["rgb_array"], "name": "fleet_baggage_v0", "render_fps": 10}
 
-    def __init__(self, scenario: str = "hall", carts: int = 8, k_nearest: int = 8, max_cycles: int = 37_500,
-                 delivery_reward: float = 10.0, progress: float = 0.01, collision_penalty: float = 0.1,
-                 render_mode: str | None = None, render_scale: float = 0.5) -> None:
+    def __init__(
+        self,
+        scenario: str = "hall",
+        carts: int = 8,
+        k_nearest: int = 8,
+        max_cycles: int = 37_500,
+        delivery_reward: float = 10.0,
+        progress: float = 0.01,
+        collision_penalty: float = 0.1,
+        render_mode: str | None = None,
+        render_scale: float = 0.5,
+    ) -> None:
         sc = load_scenario(scenario)  # (a scenario without stations is refused there)
         if not (isinstance(carts, int) and not isinstance(carts, bool) and 1 <= carts <= 1000):
             raise ConfigError(f"carts must be 1-1000, got {carts!r}")
-        for name, v in (("delivery_reward", delivery_reward), ("progress", progress),
-                        ("collision_penalty", collision_penalty)):
+        for name, v in (
+            ("delivery_reward", delivery_reward),
+            ("progress", progress),
+            ("collision_penalty", collision_penalty),
+        ):
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
                 raise ConfigError(f"{name} must be a finite number, 0 or more, got {v!r}")
-        self.base = WorldConfig(width=sc.width, height=sc.height, n_obstacles=sc.obstacles, border=sc.border,
-                                border_spacing=sc.spacing, walls=sc.walls, depot=sc.depot, scenario=sc.to_json(),
-                                n_agents=carts)
+        self.base = WorldConfig(
+            width=sc.width,
+            height=sc.height,
+            n_obstacles=sc.obstacles,
+            border=sc.border,
+            border_spacing=sc.spacing,
+            walls=sc.walls,
+            depot=sc.depot,
+            scenario=sc.to_json(),
+            n_agents=carts,
+        )
         self.k, self.max_cycles = int(k_nearest), int(max_cycles)
-        self.delivery_reward, self.progress, self.collision_penalty = delivery_reward, progress, collision_penalty
+        self.delivery_reward, self.progress, self.collision_penalty = (
+            delivery_reward,
+            progress,
+            collision_penalty,
+        )
         self.render_mode, self.render_scale = render_mode, render_scale
         self.possible_agents = [f"cart_{i}" for i in range(carts)]
         self.agents: list[str] = []
@@ -75,8 +99,12 @@ class BaggageParallelEnv(RendersWorld, ParallelEnv):
         deciders' part is the world's own (kept for the next step), the whole is every cart's."""
         w, k, rng = self.world, self.k, self.base.sensor_range
         self._sensing, whole = w.sense_all()
-        return {name: cart_observation(b, d, g, k, rng) for name, b, d, g in
-                zip(self.possible_agents, whole.bearings, whole.distances, w.goals_of(np.arange(len(w.ids))))}
+        return {
+            name: cart_observation(b, d, g, k, rng)
+            for name, b, d, g in zip(
+                self.possible_agents, whole.bearings, whole.distances, w.goals_of(np.arange(len(w.ids)))
+            )
+        }
 
     def _remaining(self) -> list:
         w = self.world
@@ -103,7 +131,9 @@ class BaggageParallelEnv(RendersWorld, ParallelEnv):
         acts = {}
         for name, v in actions.items():
             if name not in self.possible_agents:
-                raise ValueError(f"unknown cart {name!r}: the carts are cart_0...cart_{len(self.possible_agents) - 1}")
+                raise ValueError(
+                    f"unknown cart {name!r}: the carts are cart_0...cart_{len(self.possible_agents) - 1}"
+                )
             if isinstance(v, (bool, np.bool_)) or not self._act_space.contains(v):
                 raise ValueError(f"the action of {name} must be an integer in 0-3 (Discrete(4)), got {v!r}")
             acts[int(name[5:])] = int(v)
@@ -120,10 +150,21 @@ class BaggageParallelEnv(RendersWorld, ParallelEnv):
         hit, moved = set(ev.collided), set(ev.moved)
         rewards, mine = {}, {}
         for k, (name, aid) in enumerate(zip(self.possible_agents, w.ids)):
-            rewards[name] = float(tick_reward(self, delivered[aid], int(aid in hit), before[k], after[k],
-                                              w.cargo.dispatch.goal(aid) == goal_before[k]))
-            mine[aid] = {"delivered": delivered[aid], "collided": aid in hit,
-                         "moved": ev.step if aid in moved else 0.0}
+            rewards[name] = float(
+                tick_reward(
+                    self,
+                    delivered[aid],
+                    int(aid in hit),
+                    before[k],
+                    after[k],
+                    w.cargo.dispatch.goal(aid) == goal_before[k],
+                )
+            )
+            mine[aid] = {
+                "delivered": delivered[aid],
+                "collided": aid in hit,
+                "moved": ev.step if aid in moved else 0.0,
+            }
         done = self.cycles >= self.max_cycles
         obs, infos = self._observe(), self._infos(mine)
         terms = dict.fromkeys(self.agents, False)
@@ -137,5 +178,7 @@ class BaggageParallelEnv(RendersWorld, ParallelEnv):
         w = self.world
         bags, frozen = w.cargo.figures(w.tick), (w.frozen > 0).tolist()
         task = w.cargo.dispatch.task
-        return {name: {"frozen": f, **mine[aid], "task": task.get(aid, 0), "bags": bags}
-                for name, aid, f in zip(self.possible_agents, w.ids, frozen)}
+        return {
+            name: {"frozen": f, **mine[aid], "task": task.get(aid, 0), "bags": bags}
+            for name, aid, f in zip(self.possible_agents, w.ids, frozen)
+        }

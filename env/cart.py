@@ -33,11 +33,26 @@ from fleet.wire.learner_config import LearnerConfig
 class CartEnv(gymnasium.Env):
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10}
 
-    def __init__(self, approach: str = "angle-distance", cart: int = 0, others="sarsa", observation: str = "state",
-                 max_cycles: int = 37_500, render_mode: str | None = None, batch: str = "auto",
-                 reward_scale: float | None = None, **world) -> None:
-        self.par = FleetParallelEnv(approach=approach, observation=observation, max_cycles=max_cycles,
-                                    render_mode=render_mode, reward_scale=reward_scale, **world)
+    def __init__(
+        self,
+        approach: str = "angle-distance",
+        cart: int = 0,
+        others="sarsa",
+        observation: str = "state",
+        max_cycles: int = 37_500,
+        render_mode: str | None = None,
+        batch: str = "auto",
+        reward_scale: float | None = None,
+        **world,
+    ) -> None:
+        self.par = FleetParallelEnv(
+            approach=approach,
+            observation=observation,
+            max_cycles=max_cycles,
+            render_mode=render_mode,
+            reward_scale=reward_scale,
+            **world,
+        )
         self.batch = batch
         self.cart, self.name = int(cart), f"agent_{int(cart)}"
         if self.name not in self.par.possible_agents:
@@ -56,18 +71,26 @@ class CartEnv(gymnasium.Env):
         self._learners = None
         if self.others == "sarsa":
             lconf = LearnerConfig(approach=self.approach, wait_enabled=cfg.wait_enabled)
-            self._learners = stepper_of({aid: build_learner(cfg.to_dict(), lconf, aid) for aid in self.par.world.ids
-                                           if aid != self.cart}, lconf, cfg.sensor_range, self.batch)
+            self._learners = stepper_of(
+                {
+                    aid: build_learner(cfg.to_dict(), lconf, aid)
+                    for aid in self.par.world.ids
+                    if aid != self.cart
+                },
+                lconf,
+                cfg.sensor_range,
+                self.batch,
+            )
         self._obs = obs
         return obs[self.name], infos[self.name]
 
     def _others(self) -> dict:
         w = self.par.world
-        keep = w.frozen == 0                          # (the env's agents: slot k is agent k)
+        keep = w.frozen == 0  # (the env's agents: slot k is agent k)
         keep[w._slot[self.cart]] = False
         ids = [w.ids[k] for k in np.flatnonzero(keep).tolist()]
         if self._learners is not None:
-            s = self.par._sensing                     # every cart's scan, in slot order
+            s = self.par._sensing  # every cart's scan, in slot order
             counts, fb, fd = keep_scans(keep, s.counts, s.flat_b, s.flat_d)
             acts, _, _ = self._learners.step(ids, counts, fb, fd)
             return {f"agent_{aid}": a for aid, a in zip(ids, acts)}
@@ -85,14 +108,21 @@ class CartEnv(gymnasium.Env):
             obs, rewards, _, truncs, infos = self.par.step(acts)
             self._obs = obs
             me = infos[self.name]
-            total += rewards[self.name]               # every tick the step spans (a Wait's too)
+            total += rewards[self.name]  # every tick the step spans (a Wait's too)
             ticks += 1
             hit, left, moved = hit + me["collided"], left + me["left"], moved + me["moved"]
             if truncs[self.name] or not me["frozen"]:
                 break
-            acts = self._others()                     # the cart waits: the others go on
-        info = {"ticks": ticks, "collisions": hit, "leaves": left, "moved": moved, "frozen": me["frozen"],
-                "cart": self.totals, "totals": dict(self.par.totals)}
+            acts = self._others()  # the cart waits: the others go on
+        info = {
+            "ticks": ticks,
+            "collisions": hit,
+            "leaves": left,
+            "moved": moved,
+            "frozen": me["frozen"],
+            "cart": self.totals,
+            "totals": dict(self.par.totals),
+        }
         return obs[self.name], total, False, bool(truncs[self.name]), info
 
     @property
@@ -102,8 +132,11 @@ class CartEnv(gymnasium.Env):
         k = self.par.world._slot[self.cart] if self.par.world is not None else None
         if k is None:
             return {"collisions": 0, "leaves": 0, "distance": 0.0}
-        return {"collisions": int(info["collisions"][k]), "leaves": int(info["leaves"][k]),
-                "distance": float(info["distance"][k])}
+        return {
+            "collisions": int(info["collisions"][k]),
+            "leaves": int(info["leaves"][k]),
+            "distance": float(info["distance"][k]),
+        }
 
     def collisions_per_distance(self) -> float:
         """The cart's own collisions per pixel travelled this episode."""

@@ -100,22 +100,39 @@ def episode_rewards(approach: str, bounds: np.ndarray, fb: np.ndarray, fd: np.nd
     the approach's state index and its reward (Algorithm 2 on the nearest distance, Algorithm 3
     on the objects in Front)."""
     if kernel.ENABLED:  # the same in one compiled pass (world/kernel.py), to the bit
-        return kernel.episode(fb, fd, bounds, sensor_range, approach == "cardinal", _ANGLE_CELLS,
-                              _DISTANCE_CELLS)
+        return kernel.episode(
+            fb, fd, bounds, sensor_range, approach == "cardinal", _ANGLE_CELLS, _DISTANCE_CELLS
+        )
     counts = bounds[1:] - bounds[:-1]
     if approach == "cardinal":
         c = partition_counts(counts, fb)
         return cardinal_states(c), front_rewards(c[:, 0])
     angle, dist, _ = nearest_objects(counts, fb, fd, sensor_range)
-    return angle_distance_states(angle, dist, _ANGLE_CELLS, _DISTANCE_CELLS, sensor_range), distance_rewards(dist)
+    return angle_distance_states(angle, dist, _ANGLE_CELLS, _DISTANCE_CELLS, sensor_range), distance_rewards(
+        dist
+    )
 
 
 class FleetParallelEnv(RendersWorld, ParallelEnv):
-    metadata = {"name": "fleet_v0", "render_modes": ["rgb_array"], "render_fps": 10, "is_parallelizable": True}
+    metadata = {
+        "name": "fleet_v0",
+        "render_modes": ["rgb_array"],
+        "render_fps": 10,
+        "is_parallelizable": True,
+    }
 
-    def __init__(self, approach: str = "angle-distance", observation: str = "state", k_nearest: int = 8,
-                 max_cycles: int = 37_500, render_mode: str | None = None, scan_in_info: bool = False,
-                 render_scale: float = 0.5, reward_scale: float | None = None, **world) -> None:
+    def __init__(
+        self,
+        approach: str = "angle-distance",
+        observation: str = "state",
+        k_nearest: int = 8,
+        max_cycles: int = 37_500,
+        render_mode: str | None = None,
+        scan_in_info: bool = False,
+        render_scale: float = 0.5,
+        reward_scale: float | None = None,
+        **world,
+    ) -> None:
         if approach not in APPROACHES:
             raise ConfigError(f"approach must be one of {', '.join(APPROACHES)}, got {approach!r}")
         if observation not in OBSERVATIONS:
@@ -160,22 +177,34 @@ class FleetParallelEnv(RendersWorld, ParallelEnv):
             self._seeds = np.random.default_rng(int(seed))
         else:
             seed = int(self._seeds.integers(0, 2**62))
-        known = {k: v for k, v in (options or {}).items()
-                 if k == "size" or OPTION_FIELDS.get(k, k) in WorldConfig.__dataclass_fields__}
+        known = {
+            k: v
+            for k, v in (options or {}).items()
+            if k == "size" or OPTION_FIELDS.get(k, k) in WorldConfig.__dataclass_fields__
+        }
         cfg = world_config({**known, "seed": int(seed)}, self.config)
         if cfg.n_agents != self.config.n_agents:
-            raise ConfigError("the number of agents is the env's own (possible_agents): give it to the constructor")
+            raise ConfigError(
+                "the number of agents is the env's own (possible_agents): give it to the constructor"
+            )
         self.world = World(cfg)
         self._id_of = {name: k for k, name in enumerate(self.possible_agents)}
-        self._ids = list(range(len(self.possible_agents)))  # (the world's agent ids, in possible_agents' order)
+        self._ids = list(
+            range(len(self.possible_agents))
+        )  # (the world's agent ids, in possible_agents' order)
         if self.world.ids != self._ids:  # (the world's slots are its ids' positions)
-            raise RuntimeError("an env's world must hold agents 0..n-1 in slots 0..n-1")  # (its events index slots)
+            raise RuntimeError(
+                "an env's world must hold agents 0..n-1 in slots 0..n-1"
+            )  # (its events index slots)
         self.cycles = 0
         self.totals = dict.fromkeys(TOTALS, 0)
         self.totals["distance"] = 0.0
         n = len(self.possible_agents)
-        self._mine = {"collisions": np.zeros(n, np.int64), "leaves": np.zeros(n, np.int64),
-                      "distance": np.zeros(n)}   # each agent's own, by slot
+        self._mine = {
+            "collisions": np.zeros(n, np.int64),
+            "leaves": np.zeros(n, np.int64),
+            "distance": np.zeros(n),
+        }  # each agent's own, by slot
         self._tick = {"collided": np.zeros(n, bool), "left": np.zeros(n, bool), "moved": np.zeros(n)}
         self.agents = self.possible_agents[:]
         self._all_false = dict.fromkeys(self.agents, False)
@@ -203,9 +232,15 @@ class FleetParallelEnv(RendersWorld, ParallelEnv):
         ``agents`` is empty, as with ``step``."""
         a = np.asarray(actions)
         n = len(self.possible_agents)
-        if a.shape != (n,) or a.dtype.kind not in "iu" or (n and (int(a.min()) < 0 or int(a.max()) >= N_ACTIONS)):
-            raise ValueError(f"actions must be {n} integers in 0-3 (one per agent, in possible_agents' order), got "
-                             f"an array of shape {a.shape} and dtype {a.dtype}")
+        if (
+            a.shape != (n,)
+            or a.dtype.kind not in "iu"
+            or (n and (int(a.min()) < 0 or int(a.max()) >= N_ACTIONS))
+        ):
+            raise ValueError(
+                f"actions must be {n} integers in 0-3 (one per agent, in possible_agents' order), got "
+                f"an array of shape {a.shape} and dtype {a.dtype}"
+            )
         self._advance(a)  # (one per slot: the world reads the deciders' own)
         obs, rewards = self._arrays()
         done = self.cycles >= self.max_cycles
@@ -261,8 +296,10 @@ class FleetParallelEnv(RendersWorld, ParallelEnv):
         for a, v in actions.items():
             k = id_of.get(a)
             if k is None:
-                raise ValueError(f"unknown agent {a!r}: the agents are {self.possible_agents[0]}..."
-                                 f"{self.possible_agents[-1]}")
+                raise ValueError(
+                    f"unknown agent {a!r}: the agents are {self.possible_agents[0]}..."
+                    f"{self.possible_agents[-1]}"
+                )
             if type(v) is int and 0 <= v < N_ACTIONS:  # (the common case: a plain int; bool is not one)
                 out[k] = v
                 continue
@@ -297,12 +334,27 @@ class FleetParallelEnv(RendersWorld, ParallelEnv):
         # One dict display per agent (for 968 agents 0.32 ms against 0.37 for a copy of a template and
         # seven stores). Plain numbers only: a dict of them is not tracked by the cyclic collector,
         # one holding a dict is (docs/performance.md). Keys in INFO_KEYS' order.
-        infos = {n: {"frozen": f, "collided": c, "left": lf, "moved": mv, "collisions": nc, "leaves": nl,
-                     "distance": d}
-                 for n, f, c, lf, mv, nc, nl, d in zip(names, (w.frozen > 0).tolist(), tick["collided"].tolist(),
-                                                       tick["left"].tolist(), tick["moved"].tolist(),
-                                                       mine["collisions"].tolist(), mine["leaves"].tolist(),
-                                                       mine["distance"].tolist())}
+        infos = {
+            n: {
+                "frozen": f,
+                "collided": c,
+                "left": lf,
+                "moved": mv,
+                "collisions": nc,
+                "leaves": nl,
+                "distance": d,
+            }
+            for n, f, c, lf, mv, nc, nl, d in zip(
+                names,
+                (w.frozen > 0).tolist(),
+                tick["collided"].tolist(),
+                tick["left"].tolist(),
+                tick["moved"].tolist(),
+                mine["collisions"].tolist(),
+                mine["leaves"].tolist(),
+                mine["distance"].tolist(),
+            )
+        }
         if self.scan_in_info:
             s = self._sensing
             for n, b, d in zip(names, s.bearings, s.distances):
@@ -313,7 +365,7 @@ class FleetParallelEnv(RendersWorld, ParallelEnv):
         out = np.zeros((len(counts), self.k, 2), dtype=np.float32)
         out[:, :, 1] = 1.0
         row = np.repeat(np.arange(len(counts)), counts)
-        order = np.lexsort((fd, row))                 # by scan, nearest first
+        order = np.lexsort((fd, row))  # by scan, nearest first
         rank = np.arange(len(order)) - np.repeat(np.cumsum(counts) - counts, counts)
         keep = rank < self.k
         o = order[keep]

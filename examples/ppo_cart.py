@@ -49,8 +49,14 @@ def episode(env, policy, seed: int) -> dict:
     t = cart.totals
     cpd = t["collisions"] / t["distance"] if t["distance"] > 0 else None
     xs, ys = [p[0] for p in where], [p[1] for p in where]
-    return {"seed": seed, "decisions": decisions, "collisions_per_px": cpd, **t, "actions": actions,
-            "box_px": [round(max(xs) - min(xs), 1), round(max(ys) - min(ys), 1)]}
+    return {
+        "seed": seed,
+        "decisions": decisions,
+        "collisions_per_px": cpd,
+        **t,
+        "actions": actions,
+        "box_px": [round(max(xs) - min(xs), 1), round(max(ys) - min(ys), 1)],
+    }
 
 
 def main(argv=None) -> int:
@@ -72,8 +78,13 @@ def main(argv=None) -> int:
         return 2
 
     def make():
-        return gymnasium.make("fleet/Cart-v0", approach=a.approach, observation="raw", wait=a.wait,
-                              max_episode_steps=a.episode_steps)
+        return gymnasium.make(
+            "fleet/Cart-v0",
+            approach=a.approach,
+            observation="raw",
+            wait=a.wait,
+            max_episode_steps=a.episode_steps,
+        )
 
     train_env = make()
     t0 = time.perf_counter()
@@ -81,28 +92,41 @@ def main(argv=None) -> int:
     model.learn(total_timesteps=a.steps)
     train_s = time.perf_counter() - t0
     test = make()
-    seeds = [10_000 + a.seed * 100 + k for k in range(a.eval_episodes)]   # worlds the training never saw
+    seeds = [10_000 + a.seed * 100 + k for k in range(a.eval_episodes)]  # worlds the training never saw
     rng = np.random.default_rng(a.seed)
     ppo = [episode(test, lambda o: int(model.predict(o, deterministic=True)[0]), s) for s in seeds]
     rnd = [episode(test, lambda o: int(rng.integers(0, 4)), s) for s in seeds]
 
     def summary(runs):
         moved = [r["collisions_per_px"] for r in runs if r["collisions_per_px"] is not None]
-        return {"collisions_per_px": statistics.fmean(moved) if len(moved) == len(runs) else None,
-                "distance": statistics.fmean(r["distance"] for r in runs), "episodes": runs}
+        return {
+            "collisions_per_px": statistics.fmean(moved) if len(moved) == len(runs) else None,
+            "distance": statistics.fmean(r["distance"] for r in runs),
+            "episodes": runs,
+        }
 
-    out = {"approach": a.approach, "wait": a.wait, "steps": a.steps, "train_seconds": round(train_s, 1),
-           "ppo": summary(ppo), "random": summary(rnd)}
+    out = {
+        "approach": a.approach,
+        "wait": a.wait,
+        "steps": a.steps,
+        "train_seconds": round(train_s, 1),
+        "ppo": summary(ppo),
+        "random": summary(rnd),
+    }
     p, r = out["ppo"]["collisions_per_px"], out["random"]["collisions_per_px"]
     out["ppo_over_random"] = round(p / r, 3) if p is not None and r else None
     if a.json:
         print(json.dumps(out))
     else:
+
         def text(v):
             return "n/a (it did not move)" if v is None else f"{v:.4f}"
-        print(f"PPO ({a.steps:,} decisions of training, {train_s:.0f} s): {text(p)} collisions per px, "
-              f"{out['ppo']['distance']:.0f} px an episode; random: {text(r)}, {out['random']['distance']:.0f} px; "
-              f"PPO / random = {out['ppo_over_random']}")
+
+        print(
+            f"PPO ({a.steps:,} decisions of training, {train_s:.0f} s): {text(p)} collisions per px, "
+            f"{out['ppo']['distance']:.0f} px an episode; random: {text(r)}, {out['random']['distance']:.0f} px; "
+            f"PPO / random = {out['ppo_over_random']}"
+        )
     return 0
 
 

@@ -36,7 +36,7 @@ def q_learning(env, seed: int, epsilon: float, alpha: float, gamma: float) -> fl
     rows = np.arange(n)
     while env.agents:
         s = np.array([obs[a] for a in names])
-        acting = ~np.array([infos[a]["frozen"] for a in names])   # a cart in a Wait is not asked
+        acting = ~np.array([infos[a]["frozen"] for a in names])  # a cart in a Wait is not asked
         greedy = q[rows, s].argmax(axis=1)
         explore = rng.random(n) < epsilon
         act = np.where(explore, rng.integers(0, n_actions, n), greedy)
@@ -56,8 +56,9 @@ def paper_sarsa(env, seed: int, approach: str) -> float:
     conf = LearnerConfig(approach=approach, wait_enabled=cfg.wait_enabled)
     learners = {a: build_learner(cfg.to_dict(), conf, int(a[6:])) for a in env.agents}
     while env.agents:
-        obs, _, _, _, infos = env.step({a: learners[a].step(*infos[a]["scan"]).action
-                                        for a in env.agents if not infos[a]["frozen"]})
+        obs, _, _, _, infos = env.step(
+            {a: learners[a].step(*infos[a]["scan"]).action for a in env.agents if not infos[a]["frozen"]}
+        )
     return env.collisions_per_distance()
 
 
@@ -65,7 +66,9 @@ def random_policy(env, seed: int) -> float:
     rng = np.random.default_rng(seed)
     obs, infos = env.reset(seed=seed)
     while env.agents:
-        obs, _, _, _, infos = env.step({a: int(rng.integers(0, 4)) for a in env.agents if not infos[a]["frozen"]})
+        obs, _, _, _, infos = env.step(
+            {a: int(rng.integers(0, 4)) for a in env.agents if not infos[a]["frozen"]}
+        )
     return env.collisions_per_distance()
 
 
@@ -86,16 +89,29 @@ def main(argv: list[str] | None = None) -> int:
     ticks = round(a.seconds * 125)
 
     def env(**extra):
-        return parallel_env(approach=a.approach, agents=a.agents, obstacles=a.obstacles, max_cycles=ticks, **extra)
+        return parallel_env(
+            approach=a.approach, agents=a.agents, obstacles=a.obstacles, max_cycles=ticks, **extra
+        )
 
     out = {"approach": a.approach, "seed": a.seed, "seconds": a.seconds, "agents": a.agents}
-    for name, run in (("q-learning (numpy, via ParallelEnv)", lambda: q_learning(env(), a.seed, a.epsilon, a.alpha, a.gamma)),
-                      ("sarsa (the paper's, via ParallelEnv)", lambda: paper_sarsa(env(scan_in_info=True), a.seed, a.approach)),
-                      ("random policy", lambda: random_policy(env(), a.seed))):
+    for name, run in (
+        (
+            "q-learning (numpy, via ParallelEnv)",
+            lambda: q_learning(env(), a.seed, a.epsilon, a.alpha, a.gamma),
+        ),
+        (
+            "sarsa (the paper's, via ParallelEnv)",
+            lambda: paper_sarsa(env(scan_in_info=True), a.seed, a.approach),
+        ),
+        ("random policy", lambda: random_policy(env(), a.seed)),
+    ):
         t0 = time.perf_counter()
         out[name] = round(run(), 6)
         if not a.json:
-            print(f"{name:38s} {out[name]:.4f} collisions per px   ({time.perf_counter() - t0:.1f} s)", flush=True)
+            print(
+                f"{name:38s} {out[name]:.4f} collisions per px   ({time.perf_counter() - t0:.1f} s)",
+                flush=True,
+            )
     if a.json:
         print(json.dumps(out))
     return 0

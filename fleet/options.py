@@ -18,9 +18,18 @@ class Option:
 
     __slots__ = ("name", "dest", "type", "default", "help", "repeat", "negative", "required", "choices")
 
-    def __init__(self, name: str, type: type = str, default=None, help: str = "", repeat: bool = False,
-                 negative: str | None = None, required: bool = False, choices: tuple | None = None,
-                 dest: str | None = None) -> None:
+    def __init__(
+        self,
+        name: str,
+        type: type = str,
+        default=None,
+        help: str = "",
+        repeat: bool = False,
+        negative: str | None = None,
+        required: bool = False,
+        choices: tuple | None = None,
+        dest: str | None = None,
+    ) -> None:
         self.name, self.type, self.default, self.help = name, type, default, help
         self.repeat, self.negative, self.required, self.choices = repeat, negative, required, choices
         self.dest = dest or name.lstrip("-").replace("-", "_")
@@ -34,8 +43,11 @@ class Option:
 
 
 #: Options every process takes alike (one name, one help text).
-ZENOH_CONFIG = ("--zenoh-config", "A Zenoh configuration file to start from (transport settings, TLS, "
-                "authentication); fleet sets the mode and the endpoints.")
+ZENOH_CONFIG = (
+    "--zenoh-config",
+    "A Zenoh configuration file to start from (transport settings, TLS, "
+    "authentication); fleet sets the mode and the endpoints.",
+)
 CONNECT = ("--connect", "The world's endpoint, e.g. tcp/HOST:7447 (repeatable).")
 CONNECT_TIMEOUT = ("--connect-timeout", 10.0, "Seconds to reach the world at start.")
 
@@ -48,8 +60,10 @@ def zenoh_config_option() -> Option:
 
 def connect_options() -> tuple[Option, Option]:
     """--connect and --connect-timeout, as every client process takes them."""
-    return (Option(CONNECT[0], repeat=True, help=CONNECT[1]),
-            Option(CONNECT_TIMEOUT[0], float, CONNECT_TIMEOUT[1], help=CONNECT_TIMEOUT[2]))
+    return (
+        Option(CONNECT[0], repeat=True, help=CONNECT[1]),
+        Option(CONNECT_TIMEOUT[0], float, CONNECT_TIMEOUT[1], help=CONNECT_TIMEOUT[2]),
+    )
 
 
 def parser(prog: str, description: str, options: tuple[Option, ...]) -> argparse.ArgumentParser:
@@ -63,8 +77,15 @@ def parser(prog: str, description: str, options: tuple[Option, ...]) -> argparse
         elif o.repeat:
             p.add_argument(o.name, dest=o.dest, action="append", type=o.type, default=[], help=o.help)
         else:
-            p.add_argument(o.name, dest=o.dest, type=o.type, default=o.default, required=o.required,
-                           choices=o.choices, help=o.help)
+            p.add_argument(
+                o.name,
+                dest=o.dest,
+                type=o.type,
+                default=o.default,
+                required=o.required,
+                choices=o.choices,
+                help=o.help,
+            )
     return p
 
 

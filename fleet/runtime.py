@@ -58,8 +58,10 @@ def exit_if_stuck(stop, grace: float, code: int = 3) -> None:
     def watch() -> None:
         stop.wait()
         time.sleep(grace)
-        sys.stderr.write(f"fleet: error: still running {grace:g} s after it was told to stop (a learner stuck "
-                         "in its step?): exiting\n")
+        sys.stderr.write(
+            f"fleet: error: still running {grace:g} s after it was told to stop (a learner stuck "
+            "in its step?): exiting\n"
+        )
         sys.stderr.flush()
         os._exit(code)
 

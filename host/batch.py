@@ -30,13 +30,14 @@ from fleet.wire.learner_config import GOAL_SECTORS, LearnerConfig, greedy_order
 
 _RANDOM = random.Random.random
 _MATH = ArrayMath(np)
-_LEFT_TURN = [3, 0, 1, 2]   # Fig. 5: a left turn brings Left to the Front (F, R, B, L) <- (L, F, R, B)
+_LEFT_TURN = [3, 0, 1, 2]  # Fig. 5: a left turn brings Left to the Front (F, R, B, L) <- (L, F, R, B)
 _RIGHT_TURN = [1, 2, 3, 0]  # a right turn brings Right to the Front: (R, B, L, F)
 
 
 # ---------------------------------------------------------------------- the encoders, vectorised
 # (the scalar encoders of fleet.agent.encoders over many flat scans at once, bit for bit; the
 # learner hosts and the environments of fleet.env use them)
+
 
 def nearest_objects(counts: np.ndarray, fb: np.ndarray, fd: np.ndarray, sensor_range: float):
     """(angle, distance, seen) of each scan's nearest object (AngleDistanceEncoder.observe): the
@@ -62,7 +63,9 @@ def nearest_objects(counts: np.ndarray, fb: np.ndarray, fd: np.ndarray, sensor_r
     return angle, dist, seen
 
 
-def angle_distance_states(angle: np.ndarray, dist: np.ndarray, h: int, w: int, sensor_range: float) -> np.ndarray:
+def angle_distance_states(
+    angle: np.ndarray, dist: np.ndarray, h: int, w: int, sensor_range: float
+) -> np.ndarray:
     """Formulas (1) and (2), truncated and clamped: a' * W + d' (AngleDistanceEncoder.state).
     Clamped before the truncation, which gives the same index for every finite value and keeps
     a huge one (a forged scan's) from overflowing the cast."""
@@ -100,8 +103,10 @@ def use_batch(mode: str, n_learners: int, config: LearnerConfig) -> bool:
     if mode not in BATCH_MODES:
         raise ConfigError(f"--batch must be auto, on or off, got {mode!r}")
     if mode == "on" and not supports(config):
-        raise ConfigError(f"--batch on: no batch learners for {config.learner} with {config.approach} and the "
-                          f"{config.lookahead} look-ahead")
+        raise ConfigError(
+            f"--batch on: no batch learners for {config.learner} with {config.approach} and the "
+            f"{config.lookahead} look-ahead"
+        )
     return mode == "on" or (mode == "auto" and n_learners >= BATCH_MIN and supports(config))
 
 
@@ -126,30 +131,47 @@ def supports(config: LearnerConfig) -> bool:
     paper's look-ahead and its 16 states), goal-directed or not. Other learners (plug-ins,
     Q-learning, the reactive controller...), finer partitions and the second sensor are stepped
     one by one."""
-    return config.learner == "sarsa" and not config.intents_ahead and (
-        config.approach == "angle-distance" or (config.approach == "cardinal" and config.lookahead == "paper"
-                                                and config.partitions == 4 and config.levels == 2
-                                                and not config.second_sensor))
+    return (
+        config.learner == "sarsa"
+        and not config.intents_ahead
+        and (
+            config.approach == "angle-distance"
+            or (
+                config.approach == "cardinal"
+                and config.lookahead == "paper"
+                and config.partitions == 4
+                and config.levels == 2
+                and not config.second_sensor
+            )
+        )
+    )
 
 
 class BatchLearners:
     """``n`` learners of one configuration; ``step(rows, n, b, d)`` is one Algorithm 4 step
     for the learners ``rows``, given their scans flat (``n[k]`` entries each)."""
 
-    def __init__(self, config: LearnerConfig, motion: Motion, rngs: list[random.Random],
-                 sensor_range: float = 100.0, qtables: list[QTable] | None = None) -> None:
+    def __init__(
+        self,
+        config: LearnerConfig,
+        motion: Motion,
+        rngs: list[random.Random],
+        sensor_range: float = 100.0,
+        qtables: list[QTable] | None = None,
+    ) -> None:
         if not supports(config):
             raise ValueError(f"no batch learner for {config.approach} with the {config.lookahead} look-ahead")
         self.config = config
         self.motion = motion
         self.rngs = rngs
-        self.encoder = make_encoder(config.approach, sensor_range, config.lookahead, config.angle_bins,
-                                    config.distance_bins)
+        self.encoder = make_encoder(
+            config.approach, sensor_range, config.lookahead, config.angle_bins, config.distance_bins
+        )
         #: goal-directed (a scenario's carts): each state times the goal's sector (SarsaLearner)
         self.sectors = GOAL_SECTORS if config.goal else 1
         n, ns = len(rngs), self.encoder.n_states * self.sectors
         self.n_states = ns
-        self.job = np.full(n, -1, dtype=np.int64)     # each cart's task at its last decision (delivery reward)
+        self.job = np.full(n, -1, dtype=np.int64)  # each cart's task at its last decision (delivery reward)
         self.last_i = np.full(n, -1, dtype=np.int64)  # the entry s * 4 + a its last update moved
         self.q = np.zeros((n, ns, N_ACTIONS))
         self.visits = np.zeros((n, ns), dtype=np.int64)
@@ -160,7 +182,7 @@ class BatchLearners:
         self.pending = np.full(n, -1, dtype=np.int64)  # A of Algorithm 4; -1: none chosen yet
         self.steps = np.zeros(n, dtype=np.int64)
         self.actions = ACTIONS if config.wait_enabled else tuple(a for a in ACTIONS if a != WAIT)
-        self.greedy = greedy_order(config)            # Algorithm 1's scan order (ties)
+        self.greedy = greedy_order(config)  # Algorithm 1's scan order (ties)
         self._greedy = np.array(self.greedy, dtype=np.int64)
         self._greedy_is_codes = list(self.greedy) == list(range(N_ACTIONS))  # (no reordering needed)
         moves = [_step(a, motion) for a in ACTIONS]  # (turn in degrees, step) of each action code
@@ -223,7 +245,7 @@ class BatchLearners:
         ang = _MATH.atan2_deg(oy, ox)
         ang[ang < 0.0] += 360.0
         ang[ang >= 360.0] = 0.0
-        ang[(ox == 0.0) & (oy == 0.0)] = 0.0      # on the point itself: bearing 0
+        ang[(ox == 0.0) & (oy == 0.0)] = 0.0  # on the point itself: bearing 0
         return ang, dd
 
     def _delivered(self, rows: np.ndarray, jobs) -> None:
@@ -239,7 +261,9 @@ class BatchLearners:
             q[r, i] = q[r, i] + self.config.alpha * self.config.delivery
 
     # ------------------------------------------------------------------ the step
-    def step(self, rows: np.ndarray, counts: np.ndarray, fb: np.ndarray, fd: np.ndarray, goals=None, jobs=None):
+    def step(
+        self, rows: np.ndarray, counts: np.ndarray, fb: np.ndarray, fd: np.ndarray, goals=None, jobs=None
+    ):
         """Step learners ``rows`` (distinct indices, an array the caller does not change
         afterwards: the same array again reuses what was looked up for it) on their scans (and,
         goal-directed, their goal readings, [bearing, distance] each, and with a delivery
@@ -259,7 +283,7 @@ class BatchLearners:
             gb, gd = g[:, 0].copy(), g[:, 1].copy()
             s = s * self.sectors + self._sector(gb)
         fresh = np.nonzero(self.pending[rows] < 0)[0]
-        for j in fresh.tolist():                          # Algorithm 4, line 2: the initial A
+        for j in fresh.tolist():  # Algorithm 4, line 2: the initial A
             self.pending[rows[j]] = self._choose_one(int(rows[j]), int(s[j]))
         a = self.pending[rows]
         if cardinal:
@@ -274,10 +298,10 @@ class BatchLearners:
             R = self.sensor_range
             a1_ang = np.zeros(k)
             d1 = np.full(k, R)
-            wait = seen & (a == WAIT)                     # Wait: the prediction is the observation
+            wait = seen & (a == WAIT)  # Wait: the prediction is the observation
             a1_ang[wait], d1[wait] = angle[wait], dist[wait]
             js = np.nonzero(seen & (a != WAIT))[0]
-            if len(js):                                   # formulas (3) and (4) for those that see
+            if len(js):  # formulas (3) and (4) for those that see
                 ang, dd = self._relative(angle[js], dist[js], a[js])
                 keep = dd < R
                 a1_ang[js[keep]], d1[js[keep]] = ang[keep], dd[keep]
@@ -305,8 +329,10 @@ class BatchLearners:
     def digest_and_coverage(self, k: int) -> tuple[bytes, int]:
         """QTable.digest() and .coverage() of learner k, without building its lists (its float64
         rows, little-endian, are the bytes QTable.digest hashes)."""
-        return (sha256(self.q[k].astype("<f8", copy=False).tobytes()).digest(),
-                int(np.count_nonzero(self.visits[k])))
+        return (
+            sha256(self.q[k].astype("<f8", copy=False).tobytes()).digest(),
+            int(np.count_nonzero(self.visits[k])),
+        )
 
     def qtable(self, k: int) -> QTable:
         """A copy of learner k's table as the scalar learners keep it."""
@@ -324,8 +350,9 @@ class BatchStepper:
         order = list(learners.values())
         self.learners = learners
         self.rows = {aid: k for k, aid in enumerate(learners)}
-        self.batch = BatchLearners(config, order[0].motion, [lr.rng for lr in order], float(sensor_range),
-                                   [lr.q for lr in order])
+        self.batch = BatchLearners(
+            config, order[0].motion, [lr.rng for lr in order], float(sensor_range), [lr.q for lr in order]
+        )
         for lr in order:
             lr.q = None  # the batch holds the table now
         self.second_sensor = False  # (no batch learner reads it: ``supports``)
@@ -340,14 +367,22 @@ class BatchStepper:
         cnt, fb, fd = keep_scans(np.array(ok, dtype=bool), cnt, fb, fd)
         return [aid for aid, good in zip(m["ids"], ok) if good], cnt, fb, fd, None
 
-    def step(self, ids: list, counts, fb, fd, n_obstacles=None, goals=None, jobs=None) -> tuple[list, list, list]:
+    def step(
+        self, ids: list, counts, fb, fd, n_obstacles=None, goals=None, jobs=None
+    ) -> tuple[list, list, list]:
         if not ids:
             return [], [], []
         if ids != self._ids:  # (the same deciders as last tick, most ticks: the same rows array)
             rows = self.rows
             self._ids, self._rows = list(ids), np.fromiter(map(rows.__getitem__, ids), np.int64, len(ids))
-        return self.batch.step(self._rows, np.asarray(counts, dtype=np.int64), np.asarray(fb, dtype=np.float64),
-                               np.asarray(fd, dtype=np.float64), goals, jobs)
+        return self.batch.step(
+            self._rows,
+            np.asarray(counts, dtype=np.int64),
+            np.asarray(fb, dtype=np.float64),
+            np.asarray(fd, dtype=np.float64),
+            goals,
+            jobs,
+        )
 
     def table(self, aid: int) -> QTable:
         return self.batch.qtable(self.rows[aid])

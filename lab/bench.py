@@ -49,10 +49,14 @@ def echo_floor(agents: int, ticks: int, period: float | None = None) -> dict | N
         return None
     env = None
     if period:
-
         env = {**os.environ, "PERIOD": str(period)}
-    r = subprocess.run([sys.executable, str(ECHO), "run", str(agents), str(ticks)], capture_output=True,
-                       text=True, timeout=900, env=env)
+    r = subprocess.run(
+        [sys.executable, str(ECHO), "run", str(agents), str(ticks)],
+        capture_output=True,
+        text=True,
+        timeout=900,
+        env=env,
+    )
     try:
         return json.loads(r.stdout.strip().splitlines()[-1])
     except (IndexError, ValueError):
@@ -63,10 +67,24 @@ def fleet_summary(*args: str, python: str | None = None, env: dict | None = None
     """One `fleet run` in a child process (of ``python``'s fleet: by default this one), with
     ``env`` added to its environment; its --json summary."""
     with tempfile.TemporaryDirectory() as d:
-        r = subprocess.run([python or sys.executable, "-m", "fleet", "run", "--json", "--no-progress", "--out",
-                            str(Path(d) / "run"), *args], capture_output=True, text=True, timeout=1800,
-                           cwd=d if python else None,  # (another fleet: not the one in this directory)
-                           env={**os.environ, **env} if env else None)
+        r = subprocess.run(
+            [
+                python or sys.executable,
+                "-m",
+                "fleet",
+                "run",
+                "--json",
+                "--no-progress",
+                "--out",
+                str(Path(d) / "run"),
+                *args,
+            ],
+            capture_output=True,
+            text=True,
+            timeout=1800,
+            cwd=d if python else None,  # (another fleet: not the one in this directory)
+            env={**os.environ, **env} if env else None,
+        )
         if r.returncode != 0:
             raise RuntimeError(f"fleet run {' '.join(args)} failed: {r.stderr.strip().splitlines()[-1:]}")
         return json.loads(r.stdout)
@@ -80,15 +98,26 @@ def baseline_of(python: str) -> dict:
     """Which fleet ``python`` runs ({"python", "version", "path"}); BenchError in one line if
     it is no interpreter with fleet installed."""
     try:
-        r = subprocess.run([python, "-c", "import fleet, fleet.cli.main, os; print(fleet.__version__); "
-                                          "print(os.path.dirname(os.path.dirname(fleet.__file__)))"],
-                           capture_output=True, text=True, timeout=60, cwd=tempfile.gettempdir())
+        r = subprocess.run(
+            [
+                python,
+                "-c",
+                "import fleet, fleet.cli.main, os; print(fleet.__version__); "
+                "print(os.path.dirname(os.path.dirname(fleet.__file__)))",
+            ],
+            capture_output=True,
+            text=True,
+            timeout=60,
+            cwd=tempfile.gettempdir(),
+        )
     except OSError as e:
         raise BenchError(f"--baseline {python}: cannot run it ({e.strerror or e})") from None
     lines = r.stdout.split()
     if r.returncode != 0 or len(lines) < 2:
-        raise BenchError(f"--baseline {python}: not a Python with fleet installed "
-                         f"({(r.stderr.strip().splitlines() or ['no output'])[-1]})")
+        raise BenchError(
+            f"--baseline {python}: not a Python with fleet installed "
+            f"({(r.stderr.strip().splitlines() or ['no output'])[-1]})"
+        )
     return {"python": python, "version": lines[0], "path": lines[1]}
 
 
@@ -97,16 +126,35 @@ def bench_inproc(seconds: float, record: bool = False, agents: int = 25, batch: 
     if agents != 25:  # at the paper's density
         scale = (agents / 25) ** 0.5
         with tempfile.TemporaryDirectory() as d:
-            w = WorldConfig(width=float(round(1184 * scale)), height=float(round(761 * scale)), n_agents=agents,
-                            n_obstacles=10 * agents, seed=1)
-            s = run_inproc(RunSpec(world=w, duration=seconds, clock="lockstep", transport="inproc",
-                                   out=Path(d) / "run"), progress=False, write_qtables=False, batch=batch)
+            w = WorldConfig(
+                width=float(round(1184 * scale)),
+                height=float(round(761 * scale)),
+                n_agents=agents,
+                n_obstacles=10 * agents,
+                seed=1,
+            )
+            s = run_inproc(
+                RunSpec(world=w, duration=seconds, clock="lockstep", transport="inproc", out=Path(d) / "run"),
+                progress=False,
+                write_qtables=False,
+                batch=batch,
+            )
         return {"ticks": s["ticks"], "ticks_per_s": s["ticks_per_second"], "digest": s["digest"]}
 
     with tempfile.TemporaryDirectory() as d:
-        s = run_inproc(RunSpec(world=WorldConfig(seed=1), duration=seconds, clock="lockstep", transport="inproc",
-                               out=Path(d) / "run"), progress=False, write_qtables=False, record=record,
-                       batch=batch)
+        s = run_inproc(
+            RunSpec(
+                world=WorldConfig(seed=1),
+                duration=seconds,
+                clock="lockstep",
+                transport="inproc",
+                out=Path(d) / "run",
+            ),
+            progress=False,
+            write_qtables=False,
+            record=record,
+            batch=batch,
+        )
     out = {"ticks": s["ticks"], "ticks_per_s": s["ticks_per_second"], "rss_mb": s["rss_mb"]["world"]}
     if record:
         out["recording_bytes"] = s["recording"]["bytes"]
@@ -141,24 +189,37 @@ def bench_record(z: dict, ticks: int, quick: bool, say=print) -> dict | None:
     rt_secs = 5.0 if quick else 30.0
     rt_without, rt_with = [], []
     for k in range(1 if quick else 3):
-        say(f"recording: realtime 125 Hz, 25 agent processes, {rt_secs:g} s, without and with --record ({k + 1}) ...")
+        say(
+            f"recording: realtime 125 Hz, 25 agent processes, {rt_secs:g} s, without and with --record ({k + 1}) ..."
+        )
         rt_without.append(realtime(25, rt_secs)["deadline_misses"])
         rt_with.append(realtime(25, rt_secs, "--record")["deadline_misses"])
     say("recording: 300 s of 25 agents ...")
     if quick:  # the in-process recorder writes the same message kinds (fewer reports: one per checkpoint)
         size = {"source": "inproc lockstep", "bytes": bench_inproc(300.0, record=True)["recording_bytes"]}
     else:
-        s300 = fleet_summary("--clock", "lockstep", "--agents", "25", "--duration", "300", "--seed", "1", "--record")
+        s300 = fleet_summary(
+            "--clock", "lockstep", "--agents", "25", "--duration", "300", "--seed", "1", "--record"
+        )
         size = {"source": "zenoh lockstep (the monitor records)", "bytes": s300["recording"]["bytes"]}
     size["mb"] = round(size["bytes"] / 1e6, 2)
     return {
-        "zenoh_lockstep_ticks_per_s": {"without": without, "with": with_,
-                                       "ratio": round(statistics.median(z_ratios), 3)},
-        "inproc_lockstep_ticks_per_s": {"without": ip_without, "with": ip_with,
-                                        "ratio": round(statistics.median([w / o for w, o in zip(ip_with, ip_without)]),
-                                                       3)},
-        "realtime_25_misses": {"seconds": rt_secs, "ticks": int(rt_secs * 125), "without": rt_without,
-                               "with": rt_with},
+        "zenoh_lockstep_ticks_per_s": {
+            "without": without,
+            "with": with_,
+            "ratio": round(statistics.median(z_ratios), 3),
+        },
+        "inproc_lockstep_ticks_per_s": {
+            "without": ip_without,
+            "with": ip_with,
+            "ratio": round(statistics.median([w / o for w, o in zip(ip_with, ip_without)]), 3),
+        },
+        "realtime_25_misses": {
+            "seconds": rt_secs,
+            "ticks": int(rt_secs * 125),
+            "without": rt_without,
+            "with": rt_with,
+        },
         "size_300s_25_agents": size,
     }
 
@@ -167,7 +228,9 @@ def bench_world(agents: int, obstacles: int, ticks: int) -> float:
     """Mean world step (sense + step) in ms at the paper's density: the area grows with agents."""
 
     scale = (agents / 25) ** 0.5
-    w = World(WorldConfig(width=1184 * scale, height=761 * scale, n_agents=agents, n_obstacles=obstacles, seed=1))
+    w = World(
+        WorldConfig(width=1184 * scale, height=761 * scale, n_agents=agents, n_obstacles=obstacles, seed=1)
+    )
     acts = np.random.default_rng(0).integers(0, 3, size=(ticks, agents)).tolist()
     w.sense()
     w.step({})
@@ -187,18 +250,26 @@ def bench_scale(quick: bool, inproc_25: float, say=print) -> dict:
     obstacles at the default size, and how fast an impossible density is refused."""
 
     out: dict = {}
-    for agents, secs, pairs in ((25, 4.0 if quick else 20.0, 1 if quick else 3),
-                                (1000, 1.0 if quick else 4.0, 1 if quick else 2)):
+    for agents, secs, pairs in (
+        (25, 4.0 if quick else 20.0, 1 if quick else 3),
+        (1000, 1.0 if quick else 4.0, 1 if quick else 2),
+    ):
         say(f"scale: in-process lockstep, {agents} agents, batch learners against scalar ({pairs} pairs) ...")
         on, off, same = [], [], True
         for _ in range(pairs):
-            a, b = bench_inproc(secs, agents=agents, batch="off"), bench_inproc(secs, agents=agents, batch="on")
+            a, b = (
+                bench_inproc(secs, agents=agents, batch="off"),
+                bench_inproc(secs, agents=agents, batch="on"),
+            )
             off.append(a["ticks_per_s"])
             on.append(b["ticks_per_s"])
             same = same and (agents == 25 or a["digest"] == b["digest"])
-        out[f"inproc_{agents}"] = {"scalar": off, "batch": on,
-                                   "ratio": round(statistics.median([x / y for x, y in zip(on, off)]), 3),
-                                   **({"digest_equal": same} if agents != 25 else {})}
+        out[f"inproc_{agents}"] = {
+            "scalar": off,
+            "batch": on,
+            "ratio": round(statistics.median([x / y for x, y in zip(on, off)]), 3),
+            **({"digest_equal": same} if agents != 25 else {}),
+        }
     out["inproc_25"]["auto_ticks_per_s"] = inproc_25  # what --batch auto does at 25 (the run's first figure)
     say("scale: building 1,000 agents among 2,500 obstacles (1184x761), and an impossible density ...")
     t0 = time.perf_counter()
@@ -210,22 +281,54 @@ def bench_scale(quick: bool, inproc_25: float, say=print) -> dict:
     except ConfigError as e:
         out["refused"] = {"agents": 5000, "seconds": round(time.perf_counter() - t0, 3), "error": str(e)}
     t0 = time.perf_counter()
-    r = subprocess.run([sys.executable, "-m", "fleet", "run", "--agents", "5000", "--no-progress"], capture_output=True,
-                       text=True, timeout=120)
+    r = subprocess.run(
+        [sys.executable, "-m", "fleet", "run", "--agents", "5000", "--no-progress"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     out["refused"]["cli_seconds"] = round(time.perf_counter() - t0, 3)
     out["refused"]["cli_exit"] = r.returncode
     big = 2500 if quick else 10_000
     say(f"scale: in-process lockstep, {big} agents at the paper's density ...")
-    s = fleet_summary("--transport", "inproc", "--clock", "lockstep", *paper_density(big), "--duration",
-                      "0.4" if quick else "1", "--seed", "1")
-    out["inproc_big"] = {"agents": big, "ticks_per_s": s["ticks_per_second"], "world_rss_mb": s["rss_mb"]["world"],
-                         "wall_s": s["wall_seconds"]}
+    s = fleet_summary(
+        "--transport",
+        "inproc",
+        "--clock",
+        "lockstep",
+        *paper_density(big),
+        "--duration",
+        "0.4" if quick else "1",
+        "--seed",
+        "1",
+    )
+    out["inproc_big"] = {
+        "agents": big,
+        "ticks_per_s": s["ticks_per_second"],
+        "world_rss_mb": s["rss_mb"]["world"],
+        "wall_s": s["wall_seconds"],
+    }
     if not quick:
         say(f"scale: zenoh lockstep, {big} agents on 4 learner hosts ...")
-        h = fleet_summary("--clock", "lockstep", *paper_density(big), "--duration", "1", "--seed", "1",
-                          "--agents-per-process", str(big // 4), "--no-dashboard")
-        out["hosts_big"] = {"agents": big, "hosts": 4, "ticks_per_s": h["ticks_per_second"],
-                            "rss_mb": h["rss_mb"], "digest_equal": h["digest"] == s["digest"]}
+        h = fleet_summary(
+            "--clock",
+            "lockstep",
+            *paper_density(big),
+            "--duration",
+            "1",
+            "--seed",
+            "1",
+            "--agents-per-process",
+            str(big // 4),
+            "--no-dashboard",
+        )
+        out["hosts_big"] = {
+            "agents": big,
+            "hosts": 4,
+            "ticks_per_s": h["ticks_per_second"],
+            "rss_mb": h["rss_mb"],
+            "digest_equal": h["digest"] == s["digest"],
+        }
         largest, tried = None, []
         for n in (1000, 1500, 2000, 3000):
             # on 2 learner hosts: at 2,000 agents, 2 hosts of 1,000 missed less than 4 of 500 (docs/performance.md)
@@ -243,18 +346,46 @@ def paper_density(agents: int) -> list[str]:
     """Options for a world of ``agents`` at the paper's density: 10 obstacles per agent, and
     the paper's 1184 x 761 area per 25 agents."""
     scale = (agents / 25) ** 0.5
-    return ["--agents", str(agents), "--obstacles", str(10 * agents), "--size",
-            f"{round(1184 * scale)}x{round(761 * scale)}"]
+    return [
+        "--agents",
+        str(agents),
+        "--obstacles",
+        str(10 * agents),
+        "--size",
+        f"{round(1184 * scale)}x{round(761 * scale)}",
+    ]
 
 
 #: The runs ``bench_baseline`` compares, this build against the baseline's: (name, label,
 #: options, full seconds, quick seconds, pairs, quick pairs).
 BASELINE_RUNS = (
-    ("inproc_25", "in-process lockstep, 25 agents", ["--transport", "inproc", "--agents", "25"], 60.0, 10.0, 7, 2),
-    ("inproc_1000", "in-process lockstep, 1,000 agents", ["--transport", "inproc", *paper_density(1000)],
-     4.0, 1.0, 3, 1),
-    ("host_25", "lockstep, 25 agents on 1 learner host",
-     ["--agents", "25", "--agents-per-process", "25", "--no-dashboard"], 30.0, 6.0, 3, 1),
+    (
+        "inproc_25",
+        "in-process lockstep, 25 agents",
+        ["--transport", "inproc", "--agents", "25"],
+        60.0,
+        10.0,
+        7,
+        2,
+    ),
+    (
+        "inproc_1000",
+        "in-process lockstep, 1,000 agents",
+        ["--transport", "inproc", *paper_density(1000)],
+        4.0,
+        1.0,
+        3,
+        1,
+    ),
+    (
+        "host_25",
+        "lockstep, 25 agents on 1 learner host",
+        ["--agents", "25", "--agents-per-process", "25", "--no-dashboard"],
+        30.0,
+        6.0,
+        3,
+        1,
+    ),
 )
 
 
@@ -276,19 +407,40 @@ def bench_baseline(python: str, quick: bool = False, say=print) -> dict:
             base.append(b["ticks_per_second"])
             this.append(t["ticks_per_second"])
             same = same and b["digest"] == t["digest"]
-        out[name] = {"label": label, "baseline": base, "this": this, "digest_equal": same,
-                     "ratio": round(statistics.median([x / y for x, y in zip(this, base)]), 3)}
+        out[name] = {
+            "label": label,
+            "baseline": base,
+            "this": this,
+            "digest_equal": same,
+            "ratio": round(statistics.median([x / y for x, y in zip(this, base)]), 3),
+        }
     return out
 
 
 def realtime(agents: int, seconds: float, *extra: str, env: dict | None = None) -> dict:
-    s = fleet_summary("--clock", "realtime", "--agents", str(agents), "--duration", str(seconds), "--seed", "1", *extra,
-                      env=env)
+    s = fleet_summary(
+        "--clock",
+        "realtime",
+        "--agents",
+        str(agents),
+        "--duration",
+        str(seconds),
+        "--seed",
+        "1",
+        *extra,
+        env=env,
+    )
     asked = s["decisions"] + s["deadline_misses"]
-    out = {"agents": agents, "seconds": seconds, "deadline_misses": s["deadline_misses"],
-           "miss_rate": round(s["deadline_misses"] / max(1, asked), 6), "latency_ms": s["latency_ms"],
-           "ticks_per_s": s["ticks_per_second"],
-           "rss_mb": s["rss_mb"], "acts_per_s": round(s["decisions"] / max(1e-9, s["wall_seconds"]), 1)}
+    out = {
+        "agents": agents,
+        "seconds": seconds,
+        "deadline_misses": s["deadline_misses"],
+        "miss_rate": round(s["deadline_misses"] / max(1, asked), 6),
+        "latency_ms": s["latency_ms"],
+        "ticks_per_s": s["ticks_per_second"],
+        "rss_mb": s["rss_mb"],
+        "acts_per_s": round(s["decisions"] / max(1e-9, s["wall_seconds"]), 1),
+    }
     if s.get("bags"):  # a scenario's: what the carts delivered meanwhile
         out["bags_per_hour"] = s["bags"]["per_hour"]
     return out
@@ -301,12 +453,29 @@ def bench_hosts_2000(runs: int = 3, seconds: float = 60.0, say=print) -> dict:
     compiled = kernel.AVAILABLE
     out = []
     for k in range(runs):
-        say(f"realtime 125 Hz, 2,000 agents on 2 learner hosts, {'compiled' if compiled else 'numpy'} scan, "
-            f"run {k + 1} of {runs}, {seconds:g} s ...")
-        out.append(realtime(2000, seconds, *paper_density(2000)[2:], "--agents-per-process", "1000",
-                            env={"FLEET_KERNEL": "on"} if compiled else None))
-    return {"agents": 2000, "hosts": 2, "seconds": seconds, "scan": "compiled" if compiled else "numpy",
-            "runs": out, "max_miss_rate": 0.01, "met": all(r["miss_rate"] <= 0.01 for r in out)}
+        say(
+            f"realtime 125 Hz, 2,000 agents on 2 learner hosts, {'compiled' if compiled else 'numpy'} scan, "
+            f"run {k + 1} of {runs}, {seconds:g} s ..."
+        )
+        out.append(
+            realtime(
+                2000,
+                seconds,
+                *paper_density(2000)[2:],
+                "--agents-per-process",
+                "1000",
+                env={"FLEET_KERNEL": "on"} if compiled else None,
+            )
+        )
+    return {
+        "agents": 2000,
+        "hosts": 2,
+        "seconds": seconds,
+        "scan": "compiled" if compiled else "numpy",
+        "runs": out,
+        "max_miss_rate": 0.01,
+        "met": all(r["miss_rate"] <= 0.01 for r in out),
+    }
 
 
 def bench_hall_hosts(carts: int, per_host: int, seconds: float) -> dict:
@@ -337,15 +506,19 @@ def run_bench(quick: bool = False, plot: Path | None = None, say=print, baseline
     z = fleet_summary("--clock", "lockstep", "--agents", "25", "--duration", str(ticks / 125), "--seed", "1")
     floor = res["echo_lockstep"]["ticks_per_s"] if res["echo_lockstep"] else None
     res["zenoh_lockstep"] = {
-        "agents": 25, "ticks": z["ticks"], "ticks_per_s": z["ticks_per_second"],
+        "agents": 25,
+        "ticks": z["ticks"],
+        "ticks_per_s": z["ticks_per_second"],
         "ratio_to_inproc": round(z["ticks_per_second"] / res["inproc_lockstep"]["ticks_per_s"], 3),
         "ratio_to_echo": round(z["ticks_per_second"] / floor, 3) if floor else None,
-        "latency_ms": z["latency_ms"], "rss_mb": z["rss_mb"],
+        "latency_ms": z["latency_ms"],
+        "rss_mb": z["rss_mb"],
         "busiest_key": "fleet/<run>/agent/*/act (into the world)",
-        "busiest_key_msgs_per_s": round(z["decisions"] / max(1e-9, z["wall_seconds"]), 1)}
+        "busiest_key_msgs_per_s": round(z["decisions"] / max(1e-9, z["wall_seconds"]), 1),
+    }
     rt_secs = 5.0 if quick else 60.0
     res["realtime"] = []
-    for n in ((25,) if quick else (25, 50)):
+    for n in (25,) if quick else (25, 50):
         say(f"realtime 125 Hz, {n} agent processes, {rt_secs:g} s ...")
         res["realtime"].append(realtime(n, rt_secs))
         fl = echo_floor(n, int(rt_secs * 125), period=0.008)
@@ -365,31 +538,66 @@ def run_bench(quick: bool = False, plot: Path | None = None, say=print, baseline
     res["hosts_lockstep"] = []
     for hosts in (5, 1):
         say(f"zenoh lockstep, 25 agents on {hosts} learner host(s) ...")
-        zh = fleet_summary("--clock", "lockstep", "--agents", "25", "--duration", str(ticks / 125), "--seed", "1",
-                           "--agents-per-process", str(25 // hosts))
-        res["hosts_lockstep"].append({
-            "agents": 25, "hosts": hosts, "ticks_per_s": zh["ticks_per_second"],
-            "ratio_to_echo": round(zh["ticks_per_second"] / floor, 3) if floor else None,
-            "digest_equal": zh["digest"] == z["digest"]})
+        zh = fleet_summary(
+            "--clock",
+            "lockstep",
+            "--agents",
+            "25",
+            "--duration",
+            str(ticks / 125),
+            "--seed",
+            "1",
+            "--agents-per-process",
+            str(25 // hosts),
+        )
+        res["hosts_lockstep"].append(
+            {
+                "agents": 25,
+                "hosts": hosts,
+                "ticks_per_s": zh["ticks_per_second"],
+                "ratio_to_echo": round(zh["ticks_per_second"] / floor, 3) if floor else None,
+                "digest_equal": zh["digest"] == z["digest"],
+            }
+        )
     big, per = (200, 100) if quick else (1000, 500)
-    say(f"realtime 125 Hz, {big} agents at the paper's density on {big // per} learner hosts, {rt_secs:g} s ...")
+    say(
+        f"realtime 125 Hz, {big} agents at the paper's density on {big // per} learner hosts, {rt_secs:g} s ..."
+    )
     hosted = realtime(big, rt_secs, *paper_density(big)[2:], "--agents-per-process", str(per))
     hosted["hosts"] = big // per
     res["hosts_realtime"] = hosted
     if not quick:
         res["hosts_realtime_2000"] = bench_hosts_2000(3, rt_secs, say)
     carts, per_host = (20, 10) if quick else (100, 25)
-    say(f"realtime 125 Hz, the baggage hall's {carts} carts on {carts // per_host} learner hosts, beside the "
-        f"paper's world, {rt_secs:g} s each ...")
+    say(
+        f"realtime 125 Hz, the baggage hall's {carts} carts on {carts // per_host} learner hosts, beside the "
+        f"paper's world, {rt_secs:g} s each ..."
+    )
     res["hall_hosts_realtime"] = bench_hall_hosts(carts, per_host, rt_secs)
-    sizes = ((25, 250), (100, 1000), (250, 2500)) if quick else ((25, 250), (100, 1000), (250, 2500), (500, 5000),
-                                                                  (1000, 10000), (2500, 25000), (5000, 50000),
-                                                                  (10000, 100000))
+    sizes = (
+        ((25, 250), (100, 1000), (250, 2500))
+        if quick
+        else (
+            (25, 250),
+            (100, 1000),
+            (250, 2500),
+            (500, 5000),
+            (1000, 10000),
+            (2500, 25000),
+            (5000, 50000),
+            (10000, 100000),
+        )
+    )
     res["world_step_ms"] = []
     for a, o in sizes:
         say(f"world step, {a} agents, {o} obstacles ...")
-        res["world_step_ms"].append({"agents": a, "obstacles": o,
-                                     "step_ms": bench_world(a, o, 100 if quick else (300 if a <= 1000 else 60))})
+        res["world_step_ms"].append(
+            {
+                "agents": a,
+                "obstacles": o,
+                "step_ms": bench_world(a, o, 100 if quick else (300 if a <= 1000 else 60)),
+            }
+        )
     say("fleet.env ParallelEnv, 25 and 1,000 agents, random actions, beside MAgent2 (interleaved) ...")
     res["env_parallel"] = [r for r in (bench_env(25, 400), bench_env(1000, 60 if quick else 200)) if r]
     res["magent2"] = bench_magent2(steps=30 if quick else 100)
@@ -403,7 +611,9 @@ def run_bench(quick: bool = False, plot: Path | None = None, say=print, baseline
         one = next((v for v in res["env_vs_magent2_fair"] if 500 < v["agents"] < 2000), None)
         res["env_vs_magent2"] = one and one["ratio"]
         # the same with the compiled scan (the fast extra; none without it)
-        res["env_vs_magent2_compiled"] = [v for n in sizes if (v := env_versus_magent2(n, pairs, steps[n], compiled=True))]
+        res["env_vs_magent2_compiled"] = [
+            v for n in sizes if (v := env_versus_magent2(n, pairs, steps[n], compiled=True))
+        ]
         # the array APIs: fleet.env's step_arrays against MAgent2's engine, numpy and compiled
         res["env_arrays_vs_magent2_engine"] = []
         for n in sizes:
@@ -412,11 +622,19 @@ def run_bench(quick: bool = False, plot: Path | None = None, say=print, baseline
                 if v:
                     res["env_arrays_vs_magent2_engine"].append({**v, "compiled": c})
     say("fleet.env beside RWARE (the multi-robot warehouse), 10 and 100 robots (interleaved) ...")
-    res["env_vs_rware"] = [v for n in ((10,) if quick else (10, 100))
-                           if (v := env_versus(bench_rware, n, 2 if quick else 3, 50 if quick else 200))]
-    say("fleet.env beside VMAS (navigation, teams of 4 in a batch, CPU), 100, 1,000 and 10,000 agents (interleaved) ...")
-    res["env_vs_vmas"] = [v for n in ((100, 1000) if quick else (100, 1000, 10000))
-                          if (v := env_versus(bench_vmas, n, 2 if quick else 3, 10 if quick else (30 if n < 5000 else 10)))]
+    res["env_vs_rware"] = [
+        v
+        for n in ((10,) if quick else (10, 100))
+        if (v := env_versus(bench_rware, n, 2 if quick else 3, 50 if quick else 200))
+    ]
+    say(
+        "fleet.env beside VMAS (navigation, teams of 4 in a batch, CPU), 100, 1,000 and 10,000 agents (interleaved) ..."
+    )
+    res["env_vs_vmas"] = [
+        v
+        for n in ((100, 1000) if quick else (100, 1000, 10000))
+        if (v := env_versus(bench_vmas, n, 2 if quick else 3, 10 if quick else (30 if n < 5000 else 10)))
+    ]
     res["scale"] = bench_scale(quick, res["inproc_lockstep"]["ticks_per_s"], say)
     if res.get("hosts_lockstep"):
         one = res["hosts_lockstep"][-1]

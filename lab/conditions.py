@@ -15,10 +15,22 @@ BEYOND = ("congestion", "throughput")
 RANDOM = 1.0
 
 #: The paper's durations (simulated seconds) and the --quick ones.
-DURATION = {"border": 600.0, "area": 300.0, "approaches": 300.0, "sensitivity": 300.0, "congestion": 300.0,
-            "throughput": 300.0}
-QUICK = {"border": 60.0, "area": 30.0, "approaches": 30.0, "sensitivity": 30.0, "congestion": 30.0,
-         "throughput": 30.0}
+DURATION = {
+    "border": 600.0,
+    "area": 300.0,
+    "approaches": 300.0,
+    "sensitivity": 300.0,
+    "congestion": 300.0,
+    "throughput": 300.0,
+}
+QUICK = {
+    "border": 60.0,
+    "area": 30.0,
+    "approaches": 30.0,
+    "sensitivity": 30.0,
+    "congestion": 30.0,
+    "throughput": 30.0,
+}
 
 #: The Wait duration that "1250 milliseconds" at 125 ticks per second would be (section 3.1
 #: says both 10 ticks and 1250 ms: docs/paper.md, interpretation 13).
@@ -77,64 +89,117 @@ def conditions(experiment: str) -> list[Condition]:
         for border in (True, False):
             tag = "border" if border else "no-border"
             out.append(Condition("border", tag, {**base, "border": border}, {"wait_enabled": False}))
-            out.append(Condition("border", f"{tag} random", {**base, "border": border},
-                                 {"wait_enabled": False, "exploration": RANDOM}))
+            out.append(
+                Condition(
+                    "border",
+                    f"{tag} random",
+                    {**base, "border": border},
+                    {"wait_enabled": False, "exploration": RANDOM},
+                )
+            )
     elif experiment == "area":
         # 25 agents, 250 obstacles "as in the previous experiment" (Wait disabled: section 5
         # says the agents "could only turn left or right or keep going straight")
         base = {"n_agents": 25, "n_obstacles": 250, "wait_enabled": False}
         for pct, w, h in AREAS:
-            out.append(Condition("area", pct, {**base, "width": float(w), "height": float(h)}, {"wait_enabled": False}))
-            out.append(Condition("area", f"{pct} random", {**base, "width": float(w), "height": float(h)},
-                                 {"wait_enabled": False, "exploration": RANDOM}))
+            out.append(
+                Condition(
+                    "area", pct, {**base, "width": float(w), "height": float(h)}, {"wait_enabled": False}
+                )
+            )
+            out.append(
+                Condition(
+                    "area",
+                    f"{pct} random",
+                    {**base, "width": float(w), "height": float(h)},
+                    {"wait_enabled": False, "exploration": RANDOM},
+                )
+            )
         # and with Wait, as the approaches experiment runs (the largest mover of this curve)
         for pct, w, h in AREAS:
             on = {**base, "wait_enabled": True, "width": float(w), "height": float(h)}
             out.append(Condition("area", f"{pct} wait", on, {"wait_enabled": True}))
-            out.append(Condition("area", f"{pct} wait random", on, {"wait_enabled": True, "exploration": RANDOM}))
+            out.append(
+                Condition("area", f"{pct} wait random", on, {"wait_enabled": True, "exploration": RANDOM})
+            )
         # and under the literal ties (Algorithm 1 scanning A' in the listed order: TurnLeft first),
         # both ways; the random policy never reads Q, so ties cannot change it
         for pct, w, h in AREAS:
             size = {"width": float(w), "height": float(h)}
-            out.append(Condition("area", f"{pct} ties", {**base, **size}, {"wait_enabled": False, "ties": "turn-left"}))
-            out.append(Condition("area", f"{pct} wait ties", {**base, **size, "wait_enabled": True},
-                                 {"wait_enabled": True, "ties": "turn-left"}))
+            out.append(
+                Condition(
+                    "area", f"{pct} ties", {**base, **size}, {"wait_enabled": False, "ties": "turn-left"}
+                )
+            )
+            out.append(
+                Condition(
+                    "area",
+                    f"{pct} wait ties",
+                    {**base, **size, "wait_enabled": True},
+                    {"wait_enabled": True, "ties": "turn-left"},
+                )
+            )
     elif experiment == "approaches":
         # 20 agents, 200 obstacles, Wait enabled, default size
         base = {"n_agents": 20, "n_obstacles": 200, "wait_enabled": True}
         out.append(Condition("approaches", "angle-distance", base, {"approach": "angle-distance"}))
         out.append(Condition("approaches", "cardinal", base, {"approach": "cardinal"}))
-        out.append(Condition("approaches", "cardinal geometric", base, {"approach": "cardinal", "lookahead": "geometric"}))
+        out.append(
+            Condition(
+                "approaches", "cardinal geometric", base, {"approach": "cardinal", "lookahead": "geometric"}
+            )
+        )
         # with r = 1 the policy never reads Q: one random fleet serves both approaches
-        out.append(Condition("approaches", "random", base, {"approach": "angle-distance", "exploration": RANDOM}))
+        out.append(
+            Condition("approaches", "random", base, {"approach": "angle-distance", "exploration": RANDOM})
+        )
         # the paper's other Wait duration: 1250 ms at 125 Hz
         long_wait = {**base, "wait_ticks": WAIT_TICKS_1250_MS}
         tag = f"wait-{WAIT_TICKS_1250_MS}"
-        out.append(Condition("approaches", f"angle-distance {tag}", long_wait, {"approach": "angle-distance"}))
+        out.append(
+            Condition("approaches", f"angle-distance {tag}", long_wait, {"approach": "angle-distance"})
+        )
         out.append(Condition("approaches", f"cardinal {tag}", long_wait, {"approach": "cardinal"}))
-        out.append(Condition("approaches", f"random {tag}", long_wait, {"approach": "angle-distance",
-                                                                        "exploration": RANDOM}))
+        out.append(
+            Condition(
+                "approaches",
+                f"random {tag}",
+                long_wait,
+                {"approach": "angle-distance", "exploration": RANDOM},
+            )
+        )
         # other learners on the same worlds (the random policy is every learner's: r = 1 never reads Q)
         for lr in OTHER_LEARNERS:
             for approach in ("angle-distance", "cardinal"):
-                out.append(Condition("approaches", f"{approach} {lr}", base, {"approach": approach, "learner": lr}))
+                out.append(
+                    Condition("approaches", f"{approach} {lr}", base, {"approach": approach, "learner": lr})
+                )
     elif experiment == "sensitivity":
         # the approaches experiment's set-up; its default conditions are the reference (the same
         # runs: run_experiments runs a configuration once, whichever experiments list it)
         base = {"n_agents": 20, "n_obstacles": 200, "wait_enabled": True}
-        policies = (("angle-distance", {"approach": "angle-distance"}), ("cardinal", {"approach": "cardinal"}),
-                    ("random", {"approach": "angle-distance", "exploration": RANDOM}))
+        policies = (
+            ("angle-distance", {"approach": "angle-distance"}),
+            ("cardinal", {"approach": "cardinal"}),
+            ("random", {"approach": "angle-distance", "exploration": RANDOM}),
+        )
         for name, learner in policies:
             out.append(Condition("sensitivity", name, base, learner))
         for reading, (world, learner_changes, touches_random) in MOVERS.items():
             for name, learner in policies:
                 if name == "random" and not touches_random:
                     continue  # r = 1 never reads Q: ties cannot change a random policy
-                out.append(Condition("sensitivity", f"{name} {reading}", {**base, **world}, {**learner, **learner_changes}))
+                out.append(
+                    Condition(
+                        "sensitivity", f"{name} {reading}", {**base, **world}, {**learner, **learner_changes}
+                    )
+                )
     elif experiment == "congestion":
         out = congestion_conditions()
     else:
-        raise ConfigError(f"experiment must be one of {', '.join(EXPERIMENTS + BEYOND)} or all, got {experiment!r}")
+        raise ConfigError(
+            f"experiment must be one of {', '.join(EXPERIMENTS + BEYOND)} or all, got {experiment!r}"
+        )
     return out
 
 
@@ -171,14 +236,28 @@ def congestion_conditions() -> list[Condition]:
     23.4% of the area (the goal's), the designs alone at the others; the random policy at each."""
     out = []
     for pct, w, h in AREAS:
-        base = {"n_agents": 25, "n_obstacles": 250, "wait_enabled": True, "width": float(w), "height": float(h)}
+        base = {
+            "n_agents": 25,
+            "n_obstacles": 250,
+            "wait_enabled": True,
+            "width": float(w),
+            "height": float(h),
+        }
         for design, (dworld, dlearner) in DESIGNS.items():
             for coord, (cworld, clearner) in COORDINATION.items():
                 if pct in CEILING_ONLY and coord != "alone":
                     continue
-                out.append(Condition("congestion", f"{pct} {design} {coord}", {**base, **dworld, **cworld},
-                                     {**dlearner, **clearner}))
-        out.append(Condition("congestion", f"{pct} random", base, {"approach": "angle-distance", "exploration": 1.0}))
+                out.append(
+                    Condition(
+                        "congestion",
+                        f"{pct} {design} {coord}",
+                        {**base, **dworld, **cworld},
+                        {**dlearner, **clearner},
+                    )
+                )
+        out.append(
+            Condition("congestion", f"{pct} random", base, {"approach": "angle-distance", "exploration": 1.0})
+        )
     return out
 
 
@@ -191,8 +270,10 @@ CARRIERS = {
     "cardinal": ({}, {"approach": "cardinal", "goal": True}),
     "cardinal negotiation": ({"odometry": True}, {"approach": "cardinal", "goal": True, "negotiate": True}),
     # the congestion study's best coordination design (docs/results/congestion/report.md)
-    "angle-distance negotiation": ({"odometry": True}, {"approach": "angle-distance", "goal": True,
-                                                        "negotiate": True}),
+    "angle-distance negotiation": (
+        {"odometry": True},
+        {"approach": "angle-distance", "goal": True, "negotiate": True},
+    ),
 }
 #: The fleet sizes of the throughput curve, and the --quick ones.
 CART_COUNTS = (2, 4, 8, 16, 24, 32, 48, 64)
@@ -208,8 +289,16 @@ def scenario_world(scenario: str) -> dict:
     sc = load_scenario(scenario)
     if not sc.stations:
         raise ConfigError(f"{scenario}: the throughput experiment needs a scenario with stations")
-    return dict(width=sc.width, height=sc.height, n_obstacles=sc.obstacles, border=sc.border,
-                border_spacing=sc.spacing, walls=sc.walls, depot=sc.depot, scenario=sc.to_json())
+    return dict(
+        width=sc.width,
+        height=sc.height,
+        n_obstacles=sc.obstacles,
+        border=sc.border,
+        border_spacing=sc.spacing,
+        walls=sc.walls,
+        depot=sc.depot,
+        scenario=sc.to_json(),
+    )
 
 
 def scenario_tag(scenario: str) -> str:
@@ -225,8 +314,14 @@ def throughput_conditions(scenario: str, counts=CART_COUNTS, carriers=tuple(CARR
     for design in carriers:
         dworld, dlearner = CARRIERS[design]
         for n in counts:
-            out.append(Condition("throughput", f"{tag} {design} {n}",
-                                 {**layout, **dworld, "n_agents": int(n), "wait_enabled": True}, dict(dlearner)))
+            out.append(
+                Condition(
+                    "throughput",
+                    f"{tag} {design} {n}",
+                    {**layout, **dworld, "n_agents": int(n), "wait_enabled": True},
+                    dict(dlearner),
+                )
+            )
     return out
 
 

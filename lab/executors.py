@@ -102,8 +102,10 @@ class LocalExecutor:
                 if not isinstance(e, BrokenProcessPool):
                     raise
                 if attempts >= ATTEMPTS:
-                    raise RunError(f"worker processes died {attempts} times; {len(pending)} runs not done "
-                                   "(the ones done are saved: run the same command again for the rest)") from None
+                    raise RunError(
+                        f"worker processes died {attempts} times; {len(pending)} runs not done "
+                        "(the ones done are saved: run the same command again for the rest)"
+                    ) from None
                 self.retried += len(pending)
                 log.warning("a worker process died: %d runs not done are run again", len(pending))
 
@@ -119,8 +121,9 @@ class DaskExecutor:
 
     name = "dask"
 
-    def __init__(self, jobs: int, scheduler: str | None = None, tls: dict | None = None,
-                 connect_timeout: float = 20.0) -> None:
+    def __init__(
+        self, jobs: int, scheduler: str | None = None, tls: dict | None = None, connect_timeout: float = 20.0
+    ) -> None:
         if scheduler is not None:  # the arguments first: a mistake is named whether or not the extra is there
             _check_scheduler(scheduler)
             _check_tls(scheduler, tls or {})
@@ -128,11 +131,15 @@ class DaskExecutor:
             import dask  # lazy: an optional extra
             import distributed  # lazy: an optional extra
         except ImportError:
-            raise ConfigError("--executor dask needs the cluster extra: pip install 'fleet[cluster]'") from None
+            raise ConfigError(
+                "--executor dask needs the cluster extra: pip install 'fleet[cluster]'"
+            ) from None
         self.jobs, self.scheduler, self.cluster = jobs, scheduler, None
         self.retried = 0
         # (Dask logs a lost connection's traceback; the sweep says what happened in one line)
-        for name in [n for n in logging.root.manager.loggerDict if n.split(".")[0] == "distributed"] + ["distributed"]:
+        for name in [n for n in logging.root.manager.loggerDict if n.split(".")[0] == "distributed"] + [
+            "distributed"
+        ]:
             logging.getLogger(name).setLevel(logging.CRITICAL)
         if scheduler is None:
             security = _temporary_security()
@@ -140,9 +147,16 @@ class DaskExecutor:
             # dashboard, no routes (every request a 404), on a free port of the loopback
             with dask.config.set(NO_HTTP_ROUTES):
                 self.cluster = distributed.LocalCluster(
-                    n_workers=jobs, threads_per_worker=1, processes=True, host="127.0.0.1",
-                    dashboard_address="127.0.0.1:0", scheduler_kwargs={"dashboard": False},
-                    protocol="tls" if security is not None else "tcp", security=security, silence_logs=logging.ERROR)
+                    n_workers=jobs,
+                    threads_per_worker=1,
+                    processes=True,
+                    host="127.0.0.1",
+                    dashboard_address="127.0.0.1:0",
+                    scheduler_kwargs={"dashboard": False},
+                    protocol="tls" if security is not None else "tcp",
+                    security=security,
+                    silence_logs=logging.ERROR,
+                )
             self.client = distributed.Client(self.cluster, security=security)
         else:
             _check_scheduler(scheduler)
@@ -150,8 +164,10 @@ class DaskExecutor:
             try:
                 self.client = distributed.Client(scheduler, security=security, timeout=connect_timeout)
             except (OSError, TimeoutError) as e:
-                raise ConfigError(f"cannot reach the Dask scheduler at {scheduler}: {type(e).__name__}: "
-                                  f"{str(e).splitlines()[0][:160] if str(e) else 'no answer'}") from None
+                raise ConfigError(
+                    f"cannot reach the Dask scheduler at {scheduler}: {type(e).__name__}: "
+                    f"{str(e).splitlines()[0][:160] if str(e) else 'no answer'}"
+                ) from None
 
     def describe(self) -> str:
         n = len(self.client.scheduler_info().get("workers", {}))
@@ -162,8 +178,10 @@ class DaskExecutor:
         from distributed import as_completed as dask_completed  # lazy: an optional extra
 
         # a run's key is its configuration's hash: the scheduler never holds two of one run
-        futures = {self.client.submit(fn, p, key=f"fleet-run-{k}", pure=False, retries=0): k
-                   for k, p in items.items()}
+        futures = {
+            self.client.submit(fn, p, key=f"fleet-run-{k}", pure=False, retries=0): k
+            for k, p in items.items()
+        }
         try:
             for fut in dask_completed(list(futures)):
                 k = futures[fut]
@@ -171,12 +189,22 @@ class DaskExecutor:
                     r = fut.result()
                 except Exception as e:  # a worker lost too often, a lost scheduler
                     if self.client.status != "running":
-                        raise RunError(f"lost the Dask scheduler at {self.scheduler or 'the LocalCluster'}; the runs "
-                                       "done are saved: run the same command again for the rest") from None
-                    if type(e).__name__ in ("KilledWorker", "CancelledError", "FutureCancelledError",
-                                            "CommClosedError", "TimeoutError", "OSError"):
-                        raise RunError(f"the Dask cluster lost the run {k[:12]} ({type(e).__name__}: its workers died "
-                                       "too often); the runs done are saved: run the same command again for the rest") from None
+                        raise RunError(
+                            f"lost the Dask scheduler at {self.scheduler or 'the LocalCluster'}; the runs "
+                            "done are saved: run the same command again for the rest"
+                        ) from None
+                    if type(e).__name__ in (
+                        "KilledWorker",
+                        "CancelledError",
+                        "FutureCancelledError",
+                        "CommClosedError",
+                        "TimeoutError",
+                        "OSError",
+                    ):
+                        raise RunError(
+                            f"the Dask cluster lost the run {k[:12]} ({type(e).__name__}: its workers died "
+                            "too often); the runs done are saved: run the same command again for the rest"
+                        ) from None
                     raise
                 done(k, r)
                 fut.release()  # taken: the scheduler may forget it (a worker lost later is not asked for it again)
@@ -225,8 +253,12 @@ def _security(address: str, tls: dict):
         return None
     from distributed.security import Security  # lazy: an optional extra
 
-    return Security(tls_ca_file=str(tls["tls_ca_file"]), tls_client_cert=str(tls["tls_cert"]),
-                    tls_client_key=str(tls["tls_key"]), require_encryption=True)
+    return Security(
+        tls_ca_file=str(tls["tls_ca_file"]),
+        tls_client_cert=str(tls["tls_cert"]),
+        tls_client_key=str(tls["tls_key"]),
+        require_encryption=True,
+    )
 
 
 def _temporary_security():

@@ -42,9 +42,19 @@ from fleet.wire.world_config import WorldConfig
 from fleet.world.sim import World
 
 
-def run_experiments(names: list[str], out: Path, repeats: int = 10, duration: float | None = None,
-                    jobs: int = 1, transport: str = "inproc", quick: bool = False, memory: bool = True,
-                    record: bool = False, executor=None, resume: bool = False) -> dict:
+def run_experiments(
+    names: list[str],
+    out: Path,
+    repeats: int = 10,
+    duration: float | None = None,
+    jobs: int = 1,
+    transport: str = "inproc",
+    quick: bool = False,
+    memory: bool = True,
+    record: bool = False,
+    executor=None,
+    resume: bool = False,
+) -> dict:
     """Run the named experiments on ``executor`` (default: ``jobs`` local processes); write
     every file; return the measured figures. ``resume`` keeps the runs an earlier, interrupted
     call finished (``out``/results/), and runs only the others."""
@@ -62,15 +72,35 @@ def run_experiments(names: list[str], out: Path, repeats: int = 10, duration: fl
         d = duration if duration is not None else (QUICK if quick else DURATION)[name]
         for cond in conditions(name):
             for seed in range(1, repeats + 1):
-                work.append({"condition": cond, "seed": seed, "duration": d, "transport": transport,
-                             "out": str(out / "runs" / name / slug(cond.name) / f"seed-{seed}"), "record": record})
+                work.append(
+                    {
+                        "condition": cond,
+                        "seed": seed,
+                        "duration": d,
+                        "transport": transport,
+                        "out": str(out / "runs" / name / slug(cond.name) / f"seed-{seed}"),
+                        "record": record,
+                    }
+                )
     t0 = time.monotonic()
-    results, counts = run_work(work, jobs, executor=executor, store=ResultStore(out / "results"), resume=resume)
+    results, counts = run_work(
+        work, jobs, executor=executor, store=ResultStore(out / "results"), resume=resume
+    )
     if names == ["congestion"]:
-        return _congestion_files(out, results, {"repeats": repeats, "jobs": jobs, "quick": quick,
-                                                "wall_seconds": round(time.monotonic() - t0, 1), **counts,
-                                                "duration": duration if duration is not None else
-                                                (QUICK if quick else DURATION)["congestion"]})
+        return _congestion_files(
+            out,
+            results,
+            {
+                "repeats": repeats,
+                "jobs": jobs,
+                "quick": quick,
+                "wall_seconds": round(time.monotonic() - t0, 1),
+                **counts,
+                "duration": duration
+                if duration is not None
+                else (QUICK if quick else DURATION)["congestion"],
+            },
+        )
     memory_rows, inproc_rss = [], None
     if memory and "approaches" in names:
         d = min(30.0, duration if duration is not None else (QUICK if quick else DURATION)["approaches"])
@@ -78,7 +108,6 @@ def run_experiments(names: list[str], out: Path, repeats: int = 10, duration: fl
         for cond in (c for c in conditions("approaches") if c.name in MEMORY_CONDITIONS):
             mo = out / "runs" / "approaches" / "memory" / slug(cond.name)
             if mo.exists():
-
                 shutil.rmtree(mo)
             memory_rows.append(_memory_job({"condition": cond, "duration": d, "out": str(mo)}))
         # the whole simulator in one fresh process (an experiment's workers run many runs each:
@@ -94,10 +123,18 @@ def run_experiments(names: list[str], out: Path, repeats: int = 10, duration: fl
     figures = figures_of(results, memory_rows, inproc_rss)
     if diagnostics:
         figures["diagnostics"] = diagnostics
-    figures["meta"] = {"repeats": repeats, "transport": transport, "quick": quick, "jobs": jobs,
-                       "wall_seconds": round(wall, 1), **counts, "without_split": _without_split(results),
-                       "durations": {n: (duration if duration is not None else (QUICK if quick else DURATION)[n])
-                                     for n in names}}
+    figures["meta"] = {
+        "repeats": repeats,
+        "transport": transport,
+        "quick": quick,
+        "jobs": jobs,
+        "wall_seconds": round(wall, 1),
+        **counts,
+        "without_split": _without_split(results),
+        "durations": {
+            n: (duration if duration is not None else (QUICK if quick else DURATION)[n]) for n in names
+        },
+    }
     curves = _write_series(out, results)
     (out / "figures.json").write_text(json_text(figures, indent=2) + "\n")
 
@@ -115,10 +152,16 @@ def _stat(results: list[dict], experiment: str, condition: str, key: str) -> dic
 
 
 #: The approaches experiment's conditions, in the order the report lists them.
-APPROACH_CONDITIONS = ("angle-distance", "cardinal", "cardinal geometric", "random",
-                       f"angle-distance wait-{WAIT_TICKS_1250_MS}", f"cardinal wait-{WAIT_TICKS_1250_MS}",
-                       f"random wait-{WAIT_TICKS_1250_MS}",
-                       *(f"{a} {lr}" for lr in OTHER_LEARNERS for a in ("angle-distance", "cardinal")))
+APPROACH_CONDITIONS = (
+    "angle-distance",
+    "cardinal",
+    "cardinal geometric",
+    "random",
+    f"angle-distance wait-{WAIT_TICKS_1250_MS}",
+    f"cardinal wait-{WAIT_TICKS_1250_MS}",
+    f"random wait-{WAIT_TICKS_1250_MS}",
+    *(f"{a} {lr}" for lr in OTHER_LEARNERS for a in ("angle-distance", "cardinal")),
+)
 
 
 def _paired(results: list[dict], exp_a: str, cond_a: str, exp_b: str, cond_b: str, value) -> dict:
@@ -132,6 +175,7 @@ def _ratio(key: str):
     def f(a: dict, b: dict) -> float:
         den = float(b["summary"][key])
         return float(a["summary"][key]) / den if den else 0.0
+
     return f
 
 
@@ -146,34 +190,60 @@ def figures_of(results: list[dict], memory_rows: list[dict], inproc_rss: float |
             "leaves_without_border": _stat(results, "border", "no-border", "leaves"),
             "random_leaves_with_border": _stat(results, "border", "border random", "leaves"),
             "random_leaves_without_border": _stat(results, "border", "no-border random", "leaves"),
-            "collisions_per_distance_with_border": _stat(results, "border", "border", "collisions_per_distance"),
-            "last_minute_with_border": summarize([_last_minute_cpd(r) for r in _by(results, "border", "border")]),
-            "agent_share": {c: _agent_share(results, "border", c)
-                            for c in ("border", "no-border", "border random", "no-border random")},
+            "collisions_per_distance_with_border": _stat(
+                results, "border", "border", "collisions_per_distance"
+            ),
+            "last_minute_with_border": summarize(
+                [_last_minute_cpd(r) for r in _by(results, "border", "border")]
+            ),
+            "agent_share": {
+                c: _agent_share(results, "border", c)
+                for c in ("border", "no-border", "border random", "no-border random")
+            },
         }
     if "area" in have:
-        area: dict = {"collisions": {}, "random_collisions": {}, "negative_rewards": {}, "increase_pct": {},
-                      "random_increase_pct": {}, "negative_rewards_increase_pct": {}, "increase_ratio": {},
-                      "negative_rewards_increase_ratio": {}}
+        area: dict = {
+            "collisions": {},
+            "random_collisions": {},
+            "negative_rewards": {},
+            "increase_pct": {},
+            "random_increase_pct": {},
+            "negative_rewards_increase_pct": {},
+            "increase_ratio": {},
+            "negative_rewards_increase_ratio": {},
+        }
         for pct, _, _ in AREAS:
             area["collisions"][pct] = _stat(results, "area", pct, "collisions")
             area["random_collisions"][pct] = _stat(results, "area", f"{pct} random", "collisions")
             area["negative_rewards"][pct] = _stat(results, "area", pct, "negative_rewards")
-        for key, inc in (("collisions", "increase_pct"), ("random_collisions", "random_increase_pct"),
-                         ("negative_rewards", "negative_rewards_increase_pct")):
+        for key, inc in (
+            ("collisions", "increase_pct"),
+            ("random_collisions", "random_increase_pct"),
+            ("negative_rewards", "negative_rewards_increase_pct"),
+        ):
             base = area[key]["100"]["mean"]
             for pct in ("55", "23.4"):
                 m = area[key][pct]["mean"]
                 area[inc][pct] = round(100.0 * (m - base) / base, 1) if base else None
         # per seed, the collisions at each size over those at the next larger one (seed k's
         # worlds at every size draw the same streams), with their 95% intervals
-        for key, out_key in (("collisions", "increase_ratio"), ("negative_rewards", "negative_rewards_increase_ratio")):
-            area[out_key] = {"55/100": _paired(results, "area", "55", "area", "100", _ratio(key)),
-                             "23.4/55": _paired(results, "area", "23.4", "area", "55", _ratio(key)),
-                             "23.4/100": _paired(results, "area", "23.4", "area", "100", _ratio(key))}
+        for key, out_key in (
+            ("collisions", "increase_ratio"),
+            ("negative_rewards", "negative_rewards_increase_ratio"),
+        ):
+            area[out_key] = {
+                "55/100": _paired(results, "area", "55", "area", "100", _ratio(key)),
+                "23.4/55": _paired(results, "area", "23.4", "area", "55", _ratio(key)),
+                "23.4/100": _paired(results, "area", "23.4", "area", "100", _ratio(key)),
+            }
         # with Wait (its own conditions; absent from a run of the experiment made before them)
         if _by(results, "area", "100 wait"):
-            wait: dict = {"collisions": {}, "random_collisions": {}, "increase_pct": {}, "random_increase_pct": {}}
+            wait: dict = {
+                "collisions": {},
+                "random_collisions": {},
+                "increase_pct": {},
+                "random_increase_pct": {},
+            }
             for pct, _, _ in AREAS:
                 wait["collisions"][pct] = _stat(results, "area", f"{pct} wait", "collisions")
                 wait["random_collisions"][pct] = _stat(results, "area", f"{pct} wait random", "collisions")
@@ -182,10 +252,10 @@ def figures_of(results: list[dict], memory_rows: list[dict], inproc_rss: float |
                 for pct in ("55", "23.4"):
                     m = wait[key][pct]["mean"]
                     wait[inc][pct] = round(100.0 * (m - base) / base, 1) if base else None
-            wait["increase_ratio"] = {"55/100": _paired(results, "area", "55 wait", "area", "100 wait",
-                                                        _ratio("collisions")),
-                                      "23.4/100": _paired(results, "area", "23.4 wait", "area", "100 wait",
-                                                          _ratio("collisions"))}
+            wait["increase_ratio"] = {
+                "55/100": _paired(results, "area", "55 wait", "area", "100 wait", _ratio("collisions")),
+                "23.4/100": _paired(results, "area", "23.4 wait", "area", "100 wait", _ratio("collisions")),
+            }
             area["wait"] = wait
         if _by(results, "area", "100 ties"):
             area["ties"] = {}
@@ -193,8 +263,12 @@ def figures_of(results: list[dict], memory_rows: list[dict], inproc_rss: float |
                 c = {pct: _stat(results, "area", f"{pct}{suffix}", "collisions") for pct, _, _ in AREAS}
                 base = c["100"]["mean"]
                 area["ties"][suffix.strip()] = {
-                    "collisions": c, "increase_pct": {p: round(100.0 * (c[p]["mean"] - base) / base, 1) if base else None
-                                                      for p in ("55", "23.4")}}
+                    "collisions": c,
+                    "increase_pct": {
+                        p: round(100.0 * (c[p]["mean"] - base) / base, 1) if base else None
+                        for p in ("55", "23.4")
+                    },
+                }
         # the collision steps' causes at each area: the share with only agents that close (what
         # coordination between agents can remove; the rest had a static obstacle that close)
         area["agent_share"] = {}
@@ -209,34 +283,48 @@ def figures_of(results: list[dict], memory_rows: list[dict], inproc_rss: float |
         ap: dict = {"order": names}
         for name in names:
             ap[name] = _stat(results, "approaches", name, "collisions_per_distance")
-        ap["last_minute"] = {n: summarize([_last_minute_cpd(r) for r in _by(results, "approaches", n)]) for n in names}
-        ap["wait_share"] = {n: summarize([_wait_share(r) for r in _by(results, "approaches", n)]) for n in names}
+        ap["last_minute"] = {
+            n: summarize([_last_minute_cpd(r) for r in _by(results, "approaches", n)]) for n in names
+        }
+        ap["wait_share"] = {
+            n: summarize([_wait_share(r) for r in _by(results, "approaches", n)]) for n in names
+        }
         ap["negative_rewards"] = {n: _stat(results, "approaches", n, "negative_rewards") for n in names}
         ap["collisions"] = {n: _stat(results, "approaches", n, "collisions") for n in names}
-        ap["collisions_per_agent_second"] = {n: _stat(results, "approaches", n, "collisions_per_agent_second")
-                                             for n in names}
+        ap["collisions_per_agent_second"] = {
+            n: _stat(results, "approaches", n, "collisions_per_agent_second") for n in names
+        }
         ap["distance"] = {n: _stat(results, "approaches", n, "distance") for n in names}
         ap["agent_share"] = {n: _agent_share(results, "approaches", n) for n in names}
         # learned over random, per seed (the same worlds): the paper's claim that learning helps
         ap["ratio_to_random"] = {}
         for n in names:
-            ref = f"random wait-{WAIT_TICKS_1250_MS}" if n.endswith(f"wait-{WAIT_TICKS_1250_MS}") else "random"
+            ref = (
+                f"random wait-{WAIT_TICKS_1250_MS}" if n.endswith(f"wait-{WAIT_TICKS_1250_MS}") else "random"
+            )
             if not n.startswith("random"):
-                ap["ratio_to_random"][n] = _paired(results, "approaches", n, "approaches", ref,
-                                                   _ratio("collisions_per_distance"))
+                ap["ratio_to_random"][n] = _paired(
+                    results, "approaches", n, "approaches", ref, _ratio("collisions_per_distance")
+                )
         # the other learners over SARSA, per seed (the same worlds, the same approach)
-        ap["ratio_to_sarsa"] = {n: _paired(results, "approaches", n, "approaches", n.rsplit(" ", 1)[0],
-                                           _ratio("collisions_per_distance"))
-                                for n in names if n.rsplit(" ", 1)[-1] in OTHER_LEARNERS}
+        ap["ratio_to_sarsa"] = {
+            n: _paired(
+                results, "approaches", n, "approaches", n.rsplit(" ", 1)[0], _ratio("collisions_per_distance")
+            )
+            for n in names
+            if n.rsplit(" ", 1)[-1] in OTHER_LEARNERS
+        }
         ap["memory"] = {m["condition"]: m["rss_mb"] for m in memory_rows}
         ap["inproc_rss_mb"] = inproc_rss
         fig["approaches"] = ap
     if "sensitivity" in have:
         sens: dict = {}
         for name in ("angle-distance", "cardinal", "random"):
-            row = {"default": _stat(results, "sensitivity", name, "collisions_per_distance"),
-                   "default leaves": _stat(results, "sensitivity", name, "leaves"),
-                   "default agent_share": _agent_share(results, "sensitivity", name)}
+            row = {
+                "default": _stat(results, "sensitivity", name, "collisions_per_distance"),
+                "default leaves": _stat(results, "sensitivity", name, "leaves"),
+                "default agent_share": _agent_share(results, "sensitivity", name),
+            }
             for reading in MOVERS:
                 cond = f"{name} {reading}"
                 if not _by(results, "sensitivity", cond):
@@ -245,15 +333,22 @@ def figures_of(results: list[dict], memory_rows: list[dict], inproc_rss: float |
                 row[f"{reading} leaves"] = _stat(results, "sensitivity", cond, "leaves")
                 row[f"{reading} agent_share"] = _agent_share(results, "sensitivity", cond)
                 row[f"{reading} change_pct"] = _paired(
-                    results, "sensitivity", cond, "sensitivity", name,
-                    lambda a, b: 100.0 * (_ratio("collisions_per_distance")(a, b) - 1.0))
+                    results,
+                    "sensitivity",
+                    cond,
+                    "sensitivity",
+                    name,
+                    lambda a, b: 100.0 * (_ratio("collisions_per_distance")(a, b) - 1.0),
+                )
                 if name != "random":
                     ref = f"random {reading}" if MOVERS[reading][2] else "random"
-                    row[f"{reading} ratio_to_random"] = _paired(results, "sensitivity", cond, "sensitivity", ref,
-                                                                _ratio("collisions_per_distance"))
+                    row[f"{reading} ratio_to_random"] = _paired(
+                        results, "sensitivity", cond, "sensitivity", ref, _ratio("collisions_per_distance")
+                    )
             if name != "random":
-                row["default ratio_to_random"] = _paired(results, "sensitivity", name, "sensitivity", "random",
-                                                         _ratio("collisions_per_distance"))
+                row["default ratio_to_random"] = _paired(
+                    results, "sensitivity", name, "sensitivity", "random", _ratio("collisions_per_distance")
+                )
             sens[name] = row
         fig["sensitivity"] = sens
     return fig
@@ -270,9 +365,11 @@ def lookahead_diagnostics(seed: int = 1, seconds: float = 60.0, distance: str = 
     cfg = WorldConfig(n_agents=20, n_obstacles=200, seed=seed, distance=distance)
     world = World(cfg)
     motion = Motion(cfg.speed, cfg.turn_deg)
-    encoders = {"angle-distance": make_encoder("angle-distance", cfg.sensor_range),
-                "cardinal": make_encoder("cardinal", lookahead="paper"),
-                "cardinal geometric": make_encoder("cardinal", lookahead="geometric")}
+    encoders = {
+        "angle-distance": make_encoder("angle-distance", cfg.sensor_range),
+        "cardinal": make_encoder("cardinal", lookahead="paper"),
+        "cardinal geometric": make_encoder("cardinal", lookahead="geometric"),
+    }
     same_state = dict.fromkeys(encoders, 0)
     same_reward = dict.fromkeys(encoders, 0)
     spread = dict.fromkeys(encoders, 0.0)
@@ -293,10 +390,15 @@ def lookahead_diagnostics(seed: int = 1, seconds: float = 60.0, distance: str = 
                 same_reward[name] += len(set(rewards)) == 1
                 spread[name] += max(rewards) - min(rewards)
         world.step({aid: rng.choice(ACTIONS) for aid in sensing.ids})
-    return {"steps": steps, "distance": distance, "seconds": seconds, "seed": seed,
-            "same_state": {k: v / steps for k, v in same_state.items()} if steps else {},
-            "same_reward": {k: v / steps for k, v in same_reward.items()} if steps else {},
-            "reward_spread": {k: v / steps for k, v in spread.items()} if steps else {}}
+    return {
+        "steps": steps,
+        "distance": distance,
+        "seconds": seconds,
+        "seed": seed,
+        "same_state": {k: v / steps for k, v in same_state.items()} if steps else {},
+        "same_reward": {k: v / steps for k, v in same_reward.items()} if steps else {},
+        "reward_spread": {k: v / steps for k, v in spread.items()} if steps else {},
+    }
 
 
 def _wait_share(r: dict) -> float:
@@ -333,7 +435,7 @@ def _write_series(out: Path, results: list[dict]) -> dict:
             for m in range(max(1, n_sec // 60)):
                 per = []
                 for r in runs:
-                    seg = r["series"][m * 60:(m + 1) * 60]
+                    seg = r["series"][m * 60 : (m + 1) * 60]
                     dist = sum(x["distance"] for x in seg)
                     per.append(sum(x["collisions"] for x in seg) / dist if dist else 0.0)
                 minutes.append(summarize(per))
@@ -341,7 +443,9 @@ def _write_series(out: Path, results: list[dict]) -> dict:
             for s, st in enumerate(cum):
                 rows.append((cond, "cum_leaves", s + 1, st["mean"], st["lo"], st["hi"]))
             for m, st in enumerate(minutes):
-                rows.append((cond, "collisions_per_distance_per_minute", m + 1, st["mean"], st["lo"], st["hi"]))
+                rows.append(
+                    (cond, "collisions_per_distance_per_minute", m + 1, st["mean"], st["lo"], st["hi"])
+                )
         with open(out / f"series_{exp}.csv", "w", newline="") as f:
             w = csv.writer(f)
             w.writerow(("condition", "series", "index", "mean", "ci95_lo", "ci95_hi"))
@@ -361,11 +465,20 @@ def load_results(out: Path, names: list[str]) -> list[dict]:
                     with open(d / "series.csv", newline="") as f:
                         series = [{k: float(v) for k, v in row.items()} for row in csv.DictReader(f)]
                 except (OSError, ValueError, RecursionError) as e:
-                    raise ConfigError(f"cannot read the run in {d}: {type(e).__name__}: {str(e)[:200]}") from None
+                    raise ConfigError(
+                        f"cannot read the run in {d}: {type(e).__name__}: {str(e)[:200]}"
+                    ) from None
                 if not isinstance(summary, dict):
                     raise ConfigError(f"cannot read the run in {d}: its summary.json is not a run's summary")
-                results.append({"experiment": name, "condition": cond.name, "seed": int(d.name.split("-")[1]),
-                                "summary": summary, "series": series})
+                results.append(
+                    {
+                        "experiment": name,
+                        "condition": cond.name,
+                        "seed": int(d.name.split("-")[1]),
+                        "summary": summary,
+                        "series": series,
+                    }
+                )
     if not results:
         raise ConfigError(f"no experiment runs under {out / 'runs'}: run the experiment first")
     return results
@@ -391,7 +504,9 @@ def report_only(names: list[str], out: Path) -> dict:
         old = json.loads((out / "figures.json").read_text()) if (out / "figures.json").exists() else {}
         return _congestion_files(out, results, old.get("meta", {}))
     old = json.loads((out / "figures.json").read_text()) if (out / "figures.json").exists() else {}
-    memory_rows = [{"condition": k, "rss_mb": v} for k, v in (old.get("approaches", {}).get("memory") or {}).items()]
+    memory_rows = [
+        {"condition": k, "rss_mb": v} for k, v in (old.get("approaches", {}).get("memory") or {}).items()
+    ]
     _write_runs(out, results)
     figures = figures_of(results, memory_rows, old.get("approaches", {}).get("inproc_rss_mb"))
     if old.get("diagnostics"):
@@ -415,8 +530,14 @@ def _agent_share(results: list[dict], experiment: str, condition: str) -> dict |
     runs = [r for r in _by(results, experiment, condition) if "agent_collisions" in r["summary"]]
     if not runs:
         return None
-    return summarize([r["summary"]["agent_collisions"] / r["summary"]["collisions"] if r["summary"]["collisions"]
-                      else 0.0 for r in runs])
+    return summarize(
+        [
+            r["summary"]["agent_collisions"] / r["summary"]["collisions"]
+            if r["summary"]["collisions"]
+            else 0.0
+            for r in runs
+        ]
+    )
 
 
 def inproc_memory(seconds: float) -> float:
@@ -435,6 +556,13 @@ def _inproc_rss(seconds: float) -> float:
     from fleet.lab.runs import _job  # lazy: in the fresh process
 
     with tempfile.TemporaryDirectory() as d:
-        r = _job({"condition": condition_of("approaches", "angle-distance"), "seed": 1, "duration": seconds,
-                  "transport": "inproc", "out": d})
+        r = _job(
+            {
+                "condition": condition_of("approaches", "angle-distance"),
+                "seed": 1,
+                "duration": seconds,
+                "transport": "inproc",
+                "out": d,
+            }
+        )
     return r["summary"]["rss_mb"]["world"]

@@ -35,14 +35,17 @@ def time_steps(env, actions_of, steps: int, count=len) -> dict:
     for k in range(steps):
         if not env.agents:
             break
-        acts = actions_of(env, k)            # outside the clock
+        acts = actions_of(env, k)  # outside the clock
         t0 = time.perf_counter()
         env.step(acts)
-        clock += time.perf_counter() - t0    # only the step
+        clock += time.perf_counter() - t0  # only the step
         done += count(acts)
         taken += 1
-    return {"agent_steps_per_s": round(done / clock) if clock > 0 else 0, "ticks": taken,
-            "step_seconds": round(clock, 6)}
+    return {
+        "agent_steps_per_s": round(done / clock) if clock > 0 else 0,
+        "ticks": taken,
+        "step_seconds": round(clock, 6),
+    }
 
 
 def bench_env(agents: int, steps: int, compiled: bool = False, arrays: bool = False) -> dict | None:
@@ -60,8 +63,12 @@ def bench_env(agents: int, steps: int, compiled: bool = False, arrays: bool = Fa
     kernel.use(compiled)  # (numba compiles or loads the loop at reset: outside the clock)
     try:
         scale = (agents / 25) ** 0.5
-        e = parallel_env(agents=agents, obstacles=10 * agents, size=f"{round(1184 * scale)}x{round(761 * scale)}",
-                         max_cycles=10**9)
+        e = parallel_env(
+            agents=agents,
+            obstacles=10 * agents,
+            size=f"{round(1184 * scale)}x{round(761 * scale)}",
+            max_cycles=10**9,
+        )
         e.reset(seed=1)
         rows = np.random.default_rng(0).integers(0, 4, size=(steps, agents))
         if arrays:  # (its bound step_arrays in a namespace: no adapter inside the clock)
@@ -93,7 +100,9 @@ def bench_magent2(map_size: int = 112, steps: int = 60) -> dict | None:
     e.reset(seed=1)
     rng = np.random.default_rng(0)
     n0 = len(e.agents)
-    r = time_steps(e, lambda env, k: {a: int(rng.integers(0, env.action_space(a).n)) for a in env.agents}, steps)
+    r = time_steps(
+        e, lambda env, k: {a: int(rng.integers(0, env.action_space(a).n)) for a in env.agents}, steps
+    )
     return {"env": "battle_v4", "map_size": map_size, "agents": n0, **r}
 
 
@@ -119,7 +128,7 @@ def bench_magent2_arrays(map_size: int = 112, steps: int = 60) -> dict | None:
         at = 0
         for h in teams:
             n = g.get_num(h)
-            g.set_action(h, acts[at:at + n])
+            g.set_action(h, acts[at : at + n])
             at += n
         g.step()
         out = [(g.get_observation(h), g.get_reward(h), g.get_alive(h)) for h in teams]
@@ -128,8 +137,11 @@ def bench_magent2_arrays(map_size: int = 112, steps: int = 60) -> dict | None:
 
     rng = np.random.default_rng(0)
     bare = types.SimpleNamespace(agents=range(n0), step=step)
-    r = time_steps(bare, lambda env, k: rng.integers(0, n_actions, sum(g.get_num(h) for h in teams)).astype(np.int32),
-                   steps)
+    r = time_steps(
+        bare,
+        lambda env, k: rng.integers(0, n_actions, sum(g.get_num(h) for h in teams)).astype(np.int32),
+        steps,
+    )
     return {"env": "battle_v4 GridWorld", "map_size": map_size, "agents": n0, **r}
 
 
@@ -143,12 +155,23 @@ def bench_rware(agents: int = 10, steps: int = 200) -> dict | None:
     except ImportError:
         return None
     rows = max(1, agents // 8)  # (a shelf row per 8 robots: the floor grows with the fleet)
-    e = Warehouse(shelf_columns=5, column_height=8, shelf_rows=rows, n_agents=agents, msg_bits=0, sensor_range=1,
-                  request_queue_size=max(2, agents), max_inactivity_steps=None, max_steps=None,
-                  reward_type=RewardType.INDIVIDUAL)
+    e = Warehouse(
+        shelf_columns=5,
+        column_height=8,
+        shelf_rows=rows,
+        n_agents=agents,
+        msg_bits=0,
+        sensor_range=1,
+        request_queue_size=max(2, agents),
+        max_inactivity_steps=None,
+        max_steps=None,
+        reward_type=RewardType.INDIVIDUAL,
+    )
     e.reset(seed=1)
     acts = np.random.default_rng(0).integers(0, 5, size=(steps, agents)).tolist()
-    bare = types.SimpleNamespace(agents=range(agents), step=e.step)  # (its step itself, no adapter in the clock)
+    bare = types.SimpleNamespace(
+        agents=range(agents), step=e.step
+    )  # (its step itself, no adapter in the clock)
     r = time_steps(bare, lambda env, k: tuple(acts[k]), steps)
     return {"env": "rware", "agents": agents, "shelf_rows": rows, **r}
 
@@ -174,20 +197,34 @@ def bench_vmas(agents: int = 1000, steps: int = 30) -> dict | None:
     threads = torch.get_num_threads()
     torch.set_num_threads(1)
     try:
-        e = vmas.make_env(scenario="navigation", num_envs=envs, device="cpu", continuous_actions=False,
-                          n_agents=VMAS_TEAM, seed=1, max_steps=None)
+        e = vmas.make_env(
+            scenario="navigation",
+            num_envs=envs,
+            device="cpu",
+            continuous_actions=False,
+            n_agents=VMAS_TEAM,
+            seed=1,
+            max_steps=None,
+        )
         e.reset()
         g = torch.Generator().manual_seed(0)
         n_actions = e.action_space[0].n
-        acts = [[torch.randint(0, n_actions, (envs,), generator=g) for _ in range(VMAS_TEAM)] for _ in range(steps)]
-        bare = types.SimpleNamespace(agents=range(VMAS_TEAM * envs), step=e.step)  # (its bound step: no adapter)
+        acts = [
+            [torch.randint(0, n_actions, (envs,), generator=g) for _ in range(VMAS_TEAM)]
+            for _ in range(steps)
+        ]
+        bare = types.SimpleNamespace(
+            agents=range(VMAS_TEAM * envs), step=e.step
+        )  # (its bound step: no adapter)
         r = time_steps(bare, lambda env, k: acts[k], steps, count=lambda a: len(a) * envs)
     finally:
         torch.set_num_threads(threads)
     return {"env": "vmas navigation", "agents": VMAS_TEAM * envs, "environments": envs, **r}
 
 
-def env_versus(peer, agents: int, pairs: int, steps: int, compiled: bool = False, arrays: bool = False) -> dict | None:
+def env_versus(
+    peer, agents: int, pairs: int, steps: int, compiled: bool = False, arrays: bool = False
+) -> dict | None:
     """fleet.env (``compiled``: with the compiled scan; ``arrays``: its array API) against a peer
     (``peer(agents, steps)``: its ``time_steps`` figures and the agent count it ran) at about
     ``agents`` agents, timed alike, in ``pairs`` interleaved pairs: the ratio's median and range
@@ -203,11 +240,18 @@ def env_versus(peer, agents: int, pairs: int, steps: int, compiled: bool = False
         ours.append(e["agent_steps_per_s"])
         theirs.append(m["agent_steps_per_s"])
         ratios.append(e["agent_steps_per_s"] / m["agent_steps_per_s"])
-    return {"agents": m["agents"], "fleet": ours, "peer": theirs, "ratio": round(statistics.median(ratios), 3),
-            "range": [round(min(ratios), 3), round(max(ratios), 3)]}
+    return {
+        "agents": m["agents"],
+        "fleet": ours,
+        "peer": theirs,
+        "ratio": round(statistics.median(ratios), 3),
+        "range": [round(min(ratios), 3), round(max(ratios), 3)],
+    }
 
 
-def env_versus_magent2(agents: int, pairs: int, steps: int, compiled: bool = False, arrays: bool = False) -> dict | None:
+def env_versus_magent2(
+    agents: int, pairs: int, steps: int, compiled: bool = False, arrays: bool = False
+) -> dict | None:
     """fleet.env against MAgent2 at about ``agents`` agents (``MAGENT2_MAPS``), timed alike: their
     PettingZoo steps, or (``arrays``) fleet.env's ``step_arrays`` against MAgent2's engine."""
     peer = bench_magent2_arrays if arrays else bench_magent2

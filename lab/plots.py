@@ -10,8 +10,8 @@ from fleet.lab.conditions import MOVERS
 
 PAPER = {
     "border": {"leaves_with_border": 154.4, "leaves_without_border": 250.0},  # "more than 250"
-    "area": {"55": 37.0, "23.4": 228.0},                                       # % more collisions
-    "approaches": {"angle-distance": 0.337, "cardinal": 0.072},                # collisions per px
+    "area": {"55": 37.0, "23.4": 228.0},  # % more collisions
+    "approaches": {"angle-distance": 0.337, "cardinal": 0.072},  # collisions per px
 }
 
 
@@ -65,22 +65,46 @@ def write_plots(out: Path, fig: dict, curves: dict) -> list[str]:
     names = []
     if "border" in curves:
         f, ax = plt.subplots(figsize=(7, 4.2))
-        styles = {"border": ("tab:blue", "-"), "no-border": ("tab:red", "-"),
-                  "border random": ("tab:blue", ":"), "no-border random": ("tab:red", ":")}
+        styles = {
+            "border": ("tab:blue", "-"),
+            "no-border": ("tab:red", "-"),
+            "border random": ("tab:blue", ":"),
+            "no-border random": ("tab:red", ":"),
+        }
         for cond, (colour, ls) in styles.items():
             c = curves["border"].get(cond)
             if not c:
                 continue
             xs = list(range(1, len(c["cum_leaves"]) + 1))
             ax.plot(xs, [p["mean"] for p in c["cum_leaves"]], ls, color=colour, label=f"ours: {cond}")
-            ax.fill_between(xs, [p["lo"] for p in c["cum_leaves"]], [p["hi"] for p in c["cum_leaves"]],
-                            color=colour, alpha=0.15, linewidth=0)
+            ax.fill_between(
+                xs,
+                [p["lo"] for p in c["cum_leaves"]],
+                [p["hi"] for p in c["cum_leaves"]],
+                color=colour,
+                alpha=0.15,
+                linewidth=0,
+            )
         longest = max((len(c["cum_leaves"]) for c in curves["border"].values()), default=0)
         if longest >= 600:  # the paper's figures are after 600 s
-            ax.scatter([600], [PAPER["border"]["leaves_with_border"]], marker="*", s=120, color="tab:blue",
-                       zorder=5, label="paper: with border (154.4)")
-            ax.scatter([600], [PAPER["border"]["leaves_without_border"]], marker="^", s=80, color="tab:red",
-                       zorder=5, label="paper: without border (> 250)")
+            ax.scatter(
+                [600],
+                [PAPER["border"]["leaves_with_border"]],
+                marker="*",
+                s=120,
+                color="tab:blue",
+                zorder=5,
+                label="paper: with border (154.4)",
+            )
+            ax.scatter(
+                [600],
+                [PAPER["border"]["leaves_without_border"]],
+                marker="^",
+                s=80,
+                color="tab:red",
+                zorder=5,
+                label="paper: without border (> 250)",
+            )
         ax.set_xlabel("simulated seconds")
         ax.set_ylabel("cumulative leaves (all 25 agents)")
         ax.set_title("Agents leaving the scene, with and without the border (Fig. 9)")
@@ -89,15 +113,28 @@ def write_plots(out: Path, fig: dict, curves: dict) -> list[str]:
         f, ax = plt.subplots(figsize=(6.5, 4.2))
         pcts = ["100", "55", "23.4"]
         xs = [float(p) for p in pcts]
-        for key, colour, label in (("collisions", "tab:green", "ours: learning"),
-                                   ("random_collisions", "tab:gray", "ours: random policy")):
+        for key, colour, label in (
+            ("collisions", "tab:green", "ours: learning"),
+            ("random_collisions", "tab:gray", "ours: random policy"),
+        ):
             st = [fig["area"][key][p] for p in pcts]
-            ax.errorbar(xs, [s["mean"] for s in st], yerr=[[s["mean"] - s["lo"] for s in st],
-                                                          [s["hi"] - s["mean"] for s in st]],
-                        marker="o", capsize=4, color=colour, label=label)
+            ax.errorbar(
+                xs,
+                [s["mean"] for s in st],
+                yerr=[[s["mean"] - s["lo"] for s in st], [s["hi"] - s["mean"] for s in st]],
+                marker="o",
+                capsize=4,
+                color=colour,
+                label=label,
+            )
         base = fig["area"]["collisions"]["100"]["mean"]
-        ax.plot(xs, [base, base * (1 + PAPER["area"]["55"] / 100), base * (1 + PAPER["area"]["23.4"] / 100)],
-                "k--", marker="s", label="paper's increases (+37%, +228%) on our 100% figure")
+        ax.plot(
+            xs,
+            [base, base * (1 + PAPER["area"]["55"] / 100), base * (1 + PAPER["area"]["23.4"] / 100)],
+            "k--",
+            marker="s",
+            label="paper's increases (+37%, +228%) on our 100% figure",
+        )
         ax.set_xlabel("% of the default area")
         ax.set_ylabel("total collisions in the run")
         ax.set_title("Total collisions against simulator area (Fig. 10)")
@@ -105,8 +142,11 @@ def write_plots(out: Path, fig: dict, curves: dict) -> list[str]:
         _finish(plt, f, ax, out / "area_collisions.png", names)
     if "approaches" in fig:
         ap = fig["approaches"]
-        conds = [c for c in ap.get("order", ["angle-distance", "cardinal", "cardinal geometric", "random"])
-                 if c in ap and not _other_learner(c)]
+        conds = [
+            c
+            for c in ap.get("order", ["angle-distance", "cardinal", "cardinal geometric", "random"])
+            if c in ap and not _other_learner(c)
+        ]
         f, ax = plt.subplots(figsize=(8, 4.6))
         means = [ap[c]["mean"] for c in conds]
         err = [[ap[c]["mean"] - ap[c]["lo"] for c in conds], [ap[c]["hi"] - ap[c]["mean"] for c in conds]]
@@ -114,9 +154,15 @@ def write_plots(out: Path, fig: dict, curves: dict) -> list[str]:
         colours = [palette.get(c.split(" ")[0], "plum") if "geometric" not in c else "plum" for c in conds]
         ax.bar(range(len(conds)), means, yerr=err, capsize=4, color=colours, label="ours (mean, 95% CI)")
         ax.set_xticks(range(len(conds)), [c.replace(" ", "\n") for c in conds], fontsize=8)
-        ax.scatter([conds.index("angle-distance"), conds.index("cardinal")],
-                   [PAPER["approaches"]["angle-distance"], PAPER["approaches"]["cardinal"]], marker="*",
-                   s=150, color="black", zorder=5, label="paper")
+        ax.scatter(
+            [conds.index("angle-distance"), conds.index("cardinal")],
+            [PAPER["approaches"]["angle-distance"], PAPER["approaches"]["cardinal"]],
+            marker="*",
+            s=150,
+            color="black",
+            zorder=5,
+            label="paper",
+        )
         ax.set_ylabel("collisions per pixel travelled")
         ax.set_title("The two approaches: collisions per distance (Wait enabled)")
         ax.legend(fontsize=8)
@@ -125,7 +171,11 @@ def write_plots(out: Path, fig: dict, curves: dict) -> list[str]:
         f.savefig(out / "approaches_cpd.png", dpi=110)
         plt.close(f)
         names.append("approaches_cpd.png")
-        learners = [lr for lr in ("q-learning", "expected-sarsa") if f"angle-distance {lr}" in ap or f"cardinal {lr}" in ap]
+        learners = [
+            lr
+            for lr in ("q-learning", "expected-sarsa")
+            if f"angle-distance {lr}" in ap or f"cardinal {lr}" in ap
+        ]
         if learners:
             f, ax = plt.subplots(figsize=(7, 4.2))
             approaches = ("angle-distance", "cardinal")
@@ -135,13 +185,21 @@ def write_plots(out: Path, fig: dict, curves: dict) -> list[str]:
                 st = [ap.get(c) or {} for c in cs]
                 xs = [k + (i - len(learners) / 2) * width for k in range(len(approaches))]
                 m = [x.get("mean") or 0.0 for x in st]
-                e = [[(x.get("mean") or 0.0) - (x.get("lo") or 0.0) for x in st],
-                     [(x.get("hi") or 0.0) - (x.get("mean") or 0.0) for x in st]]
+                e = [
+                    [(x.get("mean") or 0.0) - (x.get("lo") or 0.0) for x in st],
+                    [(x.get("hi") or 0.0) - (x.get("mean") or 0.0) for x in st],
+                ]
                 ax.bar(xs, m, width=width, yerr=e, capsize=3, label=lr)
             if ap.get("random", {}).get("mean") is not None:
                 ax.axhline(ap["random"]["mean"], color="tab:gray", ls=":", label="random policy")
-            _save_bars(plt, f, ax, approaches, "Three tabular learners on the same worlds (mean, 95% CI)",
-                       out / "learners_cpd.png")
+            _save_bars(
+                plt,
+                f,
+                ax,
+                approaches,
+                "Three tabular learners on the same worlds (mean, 95% CI)",
+                out / "learners_cpd.png",
+            )
             names.append("learners_cpd.png")
     if "sensitivity" in fig:
         sens = fig["sensitivity"]
@@ -159,9 +217,14 @@ def write_plots(out: Path, fig: dict, curves: dict) -> list[str]:
                     lo.append(st["mean"] - st["lo"])
                     hi.append(st["hi"] - st["mean"])
             ax.bar(xs, ys, width, yerr=[lo, hi], capsize=3, label=reading)
-        _save_bars(plt, f, ax, policies, "Sensitivity to our readings of the paper and to the unstated set-up "
-                   "(mean, 95% CI)",
-                   out / "sensitivity_cpd.png")
+        _save_bars(
+            plt,
+            f,
+            ax,
+            policies,
+            "Sensitivity to our readings of the paper and to the unstated set-up (mean, 95% CI)",
+            out / "sensitivity_cpd.png",
+        )
         names.append("sensitivity_cpd.png")
     panels = [e for e in ("approaches", "border") if e in curves]
     if panels:
@@ -170,8 +233,14 @@ def write_plots(out: Path, fig: dict, curves: dict) -> list[str]:
             for cond, c in sorted(curves[exp].items()):
                 pts = c["cpd_per_minute"]
                 xs = list(range(1, len(pts) + 1))
-                ax.plot(xs, [p["mean"] for p in pts], marker="o", ms=3, label=cond,
-                        linestyle=":" if "random" in cond else "-")
+                ax.plot(
+                    xs,
+                    [p["mean"] for p in pts],
+                    marker="o",
+                    ms=3,
+                    label=cond,
+                    linestyle=":" if "random" in cond else "-",
+                )
             from matplotlib.ticker import MaxNLocator  # lazy: an optional extra
 
             ax.xaxis.set_major_locator(MaxNLocator(integer=True))

@@ -46,24 +46,42 @@ def _job(job: dict) -> dict:
             world=WorldConfig(**{**cond.world, "seed": job["seed"]}),
             learner=LearnerConfig(**cond.learner),
             run=re.sub(r"[^A-Za-z0-9_-]", "_", f"{cond.experiment}-{slug(cond.name)}-s{job['seed']}")[:64],
-            duration=job["duration"], clock="lockstep", transport=job["transport"], out=tmp, qtables_in=tables,
+            duration=job["duration"],
+            clock="lockstep",
+            transport=job["transport"],
+            out=tmp,
+            qtables_in=tables,
         )
         if job["transport"] == "zenoh":
             from fleet.run.supervisor import run_fleet  # lazy: only when this feature is on
 
             summary = run_fleet(spec, progress=False, record=job.get("record", False))
         else:
-            summary = run_inproc(spec, progress=False, write_qtables=bool(job.get("keep_tables")),
-                                 record=job.get("record", False))
+            summary = run_inproc(
+                spec,
+                progress=False,
+                write_qtables=bool(job.get("keep_tables")),
+                record=job.get("record", False),
+            )
         with open(tmp / "series.csv", newline="") as f:
             series = [{k: float(v) for k, v in row.items()} for row in csv.DictReader(f)]
         files = {p.relative_to(tmp).as_posix(): p.read_bytes() for p in sorted(tmp.rglob("*")) if p.is_file()}
     old, new = json.dumps(str(tmp))[1:-1].encode(), json.dumps(str(job["out"]))[1:-1].encode()
-    files = {k: (v.replace(old, new) if k.endswith((".json", ".csv", ".md")) else v) for k, v in files.items()}
+    files = {
+        k: (v.replace(old, new) if k.endswith((".json", ".csv", ".md")) else v) for k, v in files.items()
+    }
     summary = json.loads(json_text(summary).encode().replace(old, new))
 
-    return {"experiment": cond.experiment, "condition": cond.name, "seed": job["seed"], "summary": summary,
-            "series": series, "files": files, "ran_on": where(), "fleet": __version__}
+    return {
+        "experiment": cond.experiment,
+        "condition": cond.name,
+        "seed": job["seed"],
+        "summary": summary,
+        "series": series,
+        "files": files,
+        "ran_on": where(),
+        "fleet": __version__,
+    }
 
 
 def _memory_job(job: dict) -> dict:
@@ -71,9 +89,15 @@ def _memory_job(job: dict) -> dict:
     from fleet.run.supervisor import run_fleet  # lazy: imported at the CLI's start, kept light
 
     cond: Condition = job["condition"]
-    spec = RunSpec(world=WorldConfig(**{**cond.world, "seed": 1}), learner=LearnerConfig(**cond.learner),
-                   run=f"mem-{slug(cond.name)}", duration=job["duration"], clock="lockstep", transport="zenoh",
-                   out=Path(job["out"]))
+    spec = RunSpec(
+        world=WorldConfig(**{**cond.world, "seed": 1}),
+        learner=LearnerConfig(**cond.learner),
+        run=f"mem-{slug(cond.name)}",
+        duration=job["duration"],
+        clock="lockstep",
+        transport="zenoh",
+        out=Path(job["out"]),
+    )
     s = run_fleet(spec, progress=False)
     return {"condition": cond.name, "rss_mb": s["rss_mb"], "processes": s["processes"]}
 
@@ -121,12 +145,21 @@ class ResultStore:
             r = json.loads(p.read_text())
         except (OSError, ValueError, RecursionError):
             return None
-        if not (isinstance(r, dict) and r.get("key") == key and isinstance(r.get("summary"), dict)
-                and isinstance(r.get("series"), list) and all(isinstance(row, dict) for row in r["series"])):
+        if not (
+            isinstance(r, dict)
+            and r.get("key") == key
+            and isinstance(r.get("summary"), dict)
+            and isinstance(r.get("series"), list)
+            and all(isinstance(row, dict) for row in r["series"])
+        ):
             return None
         if job is not None:
             cond = job["condition"]
-            if (r.get("experiment"), r.get("condition"), r.get("seed")) != (cond.experiment, cond.name, job["seed"]):
+            if (r.get("experiment"), r.get("condition"), r.get("seed")) != (
+                cond.experiment,
+                cond.name,
+                job["seed"],
+            ):
                 return None  # (a file named for one run that holds another's)
         return r
 
@@ -148,8 +181,14 @@ def _write_files(out: Path, files: dict[str, bytes]) -> None:
         atomic_write(out / rel, data)
 
 
-def run_work(work: list[dict], jobs: int = 1, label: str = "experiments", executor=None,
-             store: ResultStore | None = None, resume: bool = False) -> tuple[list[dict], dict]:
+def run_work(
+    work: list[dict],
+    jobs: int = 1,
+    label: str = "experiments",
+    executor=None,
+    store: ResultStore | None = None,
+    resume: bool = False,
+) -> tuple[list[dict], dict]:
     """Run every job of ``work`` on ``executor`` (default: ``jobs`` local processes), with a
     progress bar; returns one result per job and the counts (runs run, resumed, retried). Each
     finished run's files are written to its ``out`` and its result to ``store`` at once. With
@@ -182,16 +221,19 @@ def run_work(work: list[dict], jobs: int = 1, label: str = "experiments", execut
             store.drop(k)
         todo[k] = w
     if results:
-        sys.stderr.write(f"{label}: {len(results)} of {len(first)} runs already done (resumed), "
-                         f"{len(todo)} to run\n")
+        sys.stderr.write(
+            f"{label}: {len(results)} of {len(first)} runs already done (resumed), {len(todo)} to run\n"
+        )
     bar = Bar(len(todo), label)
 
     def done(k: str, r: dict) -> None:
         if k in results:  # (an executor hands a key over once; a store's write is idempotent anyway)
             return
         if r.get("fleet") != __version__:  # another version's figures are not this one's
-            raise RunError(f"the worker at {r.get('ran_on')} runs fleet {r.get('fleet')}, this is {__version__}: "
-                           "install the same version on every machine")
+            raise RunError(
+                f"the worker at {r.get('ran_on')} runs fleet {r.get('fleet')}, this is {__version__}: "
+                "install the same version on every machine"
+            )
         _write_files(Path(todo[k]["out"]), r.get("files", {}))
         r = {key: v for key, v in r.items() if key != "files"}
         if store is not None:
@@ -208,8 +250,13 @@ def run_work(work: list[dict], jobs: int = 1, label: str = "experiments", execut
         shutil.copytree(orig["out"], w["out"])
         cond: Condition = w["condition"]
         out.append({**results[run_hash(orig)], "experiment": cond.experiment, "condition": cond.name})
-    return out, {"runs": len(first), "ran": len(todo), "resumed": len(first) - len(todo),
-                 "retried": getattr(executor, "retried", 0), "executor": executor.name}
+    return out, {
+        "runs": len(first),
+        "ran": len(todo),
+        "resumed": len(first) - len(todo),
+        "retried": getattr(executor, "retried", 0),
+        "executor": executor.name,
+    }
 
 
 class Bar:
@@ -226,42 +273,91 @@ class Bar:
         eta = el / self.done * (self.total - self.done)
         n = 30
         fill = int(n * self.done / self.total)
-        line = (f"{self.label} [{'#' * fill}{'.' * (n - fill)}] {self.done}/{self.total} "
-                f"{el:5.0f}s elapsed, ~{eta:4.0f}s left  {what}")
+        line = (
+            f"{self.label} [{'#' * fill}{'.' * (n - fill)}] {self.done}/{self.total} "
+            f"{el:5.0f}s elapsed, ~{eta:4.0f}s left  {what}"
+        )
         sys.stderr.write(("\r\x1b[2K" + line) if self.tty else line + "\n")
         if self.tty and self.done == self.total:
             sys.stderr.write("\n")
         sys.stderr.flush()
 
 
-RUN_COLUMNS = ("collisions", "collision_events", "leaves", "distance", "collisions_per_distance", "decisions",
-               "mean_reward", "negative_rewards", "collisions_per_agent_second", "obstacle_collisions",
-               "agent_collisions", "ticks", "wall_seconds")
+RUN_COLUMNS = (
+    "collisions",
+    "collision_events",
+    "leaves",
+    "distance",
+    "collisions_per_distance",
+    "decisions",
+    "mean_reward",
+    "negative_rewards",
+    "collisions_per_agent_second",
+    "obstacle_collisions",
+    "agent_collisions",
+    "ticks",
+    "wall_seconds",
+)
 
 
 #: A scenario's bag figures in runs.csv (the summary's ``bags``), where any run has them.
-BAG_COLUMNS = ("bags", "delivered", "per_hour", "delivery_p50_s", "delivery_p95_s", "waiting", "utilisation",
-               "reassigned")
+BAG_COLUMNS = (
+    "bags",
+    "delivered",
+    "per_hour",
+    "delivery_p50_s",
+    "delivery_p95_s",
+    "waiting",
+    "utilisation",
+    "reassigned",
+)
 
 
 def _bag_row(s: dict) -> tuple:
     b = s.get("bags") or {}
     d = b.get("delivery_s") or {}
-    return (b.get("bags"), b.get("delivered"), b.get("per_hour"), d.get("p50"), d.get("p95"), b.get("waiting"),
-            b.get("utilisation"), b.get("reassigned"))
+    return (
+        b.get("bags"),
+        b.get("delivered"),
+        b.get("per_hour"),
+        d.get("p50"),
+        d.get("p95"),
+        b.get("waiting"),
+        b.get("utilisation"),
+        b.get("reassigned"),
+    )
 
 
 def _write_runs(out: Path, results: list[dict]) -> None:
     bags = any(r["summary"].get("bags") for r in results)
     with open(out / "runs.csv", "w", newline="") as f:
         w = csv.writer(f)
-        w.writerow(("experiment", "condition", "seed", *RUN_COLUMNS, *(f"bags_{c}" for c in BAG_COLUMNS if bags),
-                    "rss_world_mb", "rss_agent_max_mb", "digest"))
+        w.writerow(
+            (
+                "experiment",
+                "condition",
+                "seed",
+                *RUN_COLUMNS,
+                *(f"bags_{c}" for c in BAG_COLUMNS if bags),
+                "rss_world_mb",
+                "rss_agent_max_mb",
+                "digest",
+            )
+        )
         for r in results:
             s = r["summary"]
-            w.writerow((r["experiment"], r["condition"], r["seed"], *(s.get(c) for c in RUN_COLUMNS),
-                        *(_bag_row(s) if bags else ()), s["rss_mb"]["world"], s["rss_mb"]["agent_max"],
-                        s.get("digest")))
+            w.writerow(
+                (
+                    r["experiment"],
+                    r["condition"],
+                    r["seed"],
+                    *(s.get(c) for c in RUN_COLUMNS),
+                    *(_bag_row(s) if bags else ()),
+                    s["rss_mb"]["world"],
+                    s["rss_mb"]["agent_max"],
+                    s.get("digest"),
+                )
+            )
 
 
 def _wall(row: dict) -> float:
@@ -273,21 +369,46 @@ def _wall(row: dict) -> float:
     return w if w == w else math.inf
 
 
-def warm_up(conditions: list[Condition], duration: float, seed: int, out: Path, jobs: int = 1, executor=None,
-            store: ResultStore | None = None, resume: bool = False) -> dict[str, dict[str, bytes]]:
+def warm_up(
+    conditions: list[Condition],
+    duration: float,
+    seed: int,
+    out: Path,
+    jobs: int = 1,
+    executor=None,
+    store: ResultStore | None = None,
+    resume: bool = False,
+) -> dict[str, dict[str, bytes]]:
     """One training run per condition (``seed``, ``duration`` simulated seconds, in process),
     its Q-tables kept: {condition name: {table file: bytes}}, which the measured runs' jobs
     carry (``tables``) so that they start from a trained fleet. The throughput experiment runs
     it, and its replay runs it again (the same seed: the same tables)."""
-    train = [{"condition": c, "seed": seed, "duration": duration, "transport": "inproc", "keep_tables": True,
-              "out": str(out / slug(c.name)), "record": False} for c in conditions]
+    train = [
+        {
+            "condition": c,
+            "seed": seed,
+            "duration": duration,
+            "transport": "inproc",
+            "keep_tables": True,
+            "out": str(out / slug(c.name)),
+            "record": False,
+        }
+        for c in conditions
+    ]
     run_work(train, jobs, label="warm-up", executor=executor, store=store, resume=resume)
-    return {c.name: {p.name: p.read_bytes() for p in sorted((Path(w["out"]) / "qtables").glob("agent-*.qtable"))}
-            for c, w in zip(conditions, train)}
+    return {
+        c.name: {p.name: p.read_bytes() for p in sorted((Path(w["out"]) / "qtables").glob("agent-*.qtable"))}
+        for c, w in zip(conditions, train)
+    }
 
 
-def replay_rows(results_dir: Path, per_experiment: int | None = None, jobs: int = 1,
-                work_dir: Path | None = None, group=None) -> list[dict]:
+def replay_rows(
+    results_dir: Path,
+    per_experiment: int | None = None,
+    jobs: int = 1,
+    work_dir: Path | None = None,
+    group=None,
+) -> list[dict]:
     """Run again the committed runs of ``results_dir`` (its runs.csv and, for each experiment,
     the duration figures.json states) and compare each digest with the row's: a list of
     {experiment, condition, seed, digest (committed), replayed, match}. ``per_experiment``:
@@ -310,17 +431,35 @@ def replay_rows(results_dir: Path, per_experiment: int | None = None, jobs: int 
         if per_experiment is not None and seen.get(key, 0) >= per_experiment:
             continue
         if condition_of(exp, row["condition"]) is None:
-            raise ConfigError(f"{results_dir / 'runs.csv'}: no condition {row['condition']!r} in the {exp} experiment")
+            raise ConfigError(
+                f"{results_dir / 'runs.csv'}: no condition {row['condition']!r} in the {exp} experiment"
+            )
         seen[key] = seen.get(key, 0) + 1
         picked.append(row)
     base = Path(work_dir or tempfile.mkdtemp(prefix="fleet-replay-"))
-    work = [{"condition": condition_of(r["experiment"], r["condition"]), "seed": int(r["seed"]),
-             "duration": float(durations[r["experiment"]]), "transport": "inproc",
-             "out": str(base / f"{k:04d}")} for k, r in enumerate(picked)]
-    if meta.get("warmup"):  # (the throughput experiment's learners started from a warm-up's tables: run it again)
+    work = [
+        {
+            "condition": condition_of(r["experiment"], r["condition"]),
+            "seed": int(r["seed"]),
+            "duration": float(durations[r["experiment"]]),
+            "transport": "inproc",
+            "out": str(base / f"{k:04d}"),
+        }
+        for k, r in enumerate(picked)
+    ]
+    if meta.get(
+        "warmup"
+    ):  # (the throughput experiment's learners started from a warm-up's tables: run it again)
         learners = {w["condition"].name: w["condition"] for w in work if learns(w["condition"])}
-        tables = warm_up(list(learners.values()), float(meta["warmup"]), int(meta["warmup_seed"]), base / "warmup",
-                         jobs, store=ResultStore(base / "warmup-results"), resume=True)
+        tables = warm_up(
+            list(learners.values()),
+            float(meta["warmup"]),
+            int(meta["warmup_seed"]),
+            base / "warmup",
+            jobs,
+            store=ResultStore(base / "warmup-results"),
+            resume=True,
+        )
         for w in work:
             if w["condition"].name in tables:
                 w["tables"] = tables[w["condition"].name]
@@ -329,10 +468,20 @@ def replay_rows(results_dir: Path, per_experiment: int | None = None, jobs: int 
     by = {(r["experiment"], r["condition"], r["seed"]): r["summary"]["digest"] for r in results}
     for w in done:
         cond = w["condition"]
-        by[(cond.experiment, cond.name, w["seed"])] = json.loads((Path(w["out"]) / "summary.json").read_text())["digest"]
+        by[(cond.experiment, cond.name, w["seed"])] = json.loads(
+            (Path(w["out"]) / "summary.json").read_text()
+        )["digest"]
     out = []
     for r in picked:
         got = by[(r["experiment"], r["condition"], int(r["seed"]))]
-        out.append({"experiment": r["experiment"], "condition": r["condition"], "seed": int(r["seed"]),
-                    "digest": r["digest"], "replayed": got, "match": got == r["digest"]})
+        out.append(
+            {
+                "experiment": r["experiment"],
+                "condition": r["condition"],
+                "seed": int(r["seed"]),
+                "digest": r["digest"],
+                "replayed": got,
+                "match": got == r["digest"],
+            }
+        )
     return out

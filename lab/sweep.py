@@ -37,7 +37,13 @@ from fleet.wire.toml import read_capped, tomllib
 NOT_SWEPT = ("run_id", "out", "qtables", "clock", "seed")
 
 #: What the best setting minimises (lower is better for each).
-METRICS = ("collisions_per_distance", "collisions", "collisions_per_agent_second", "negative_rewards", "leaves")
+METRICS = (
+    "collisions_per_distance",
+    "collisions",
+    "collisions_per_agent_second",
+    "negative_rewards",
+    "leaves",
+)
 
 #: The figures the report gives per condition.
 FIGURES = ("collisions_per_distance", "collisions", "distance", "leaves", "mean_reward")
@@ -61,11 +67,17 @@ def _option(name: str):
     if dest == "run":
         dest = "run_id"
     if dest in NOT_SWEPT:
-        why = "the repeats give the seeds: use --repeats" if dest == "seed" else "it is not a parameter of a run's outcome"
+        why = (
+            "the repeats give the seeds: use --repeats"
+            if dest == "seed"
+            else "it is not a parameter of a run's outcome"
+        )
         raise ConfigError(f"grid: {name!r} cannot be swept ({why})")
     if dest not in opts:
-        raise ConfigError(f"grid: {name!r} is not a `fleet run` option; one of: "
-                          f"{', '.join(sorted(o.name.lstrip('-') for o in opts.values()))}")
+        raise ConfigError(
+            f"grid: {name!r} is not a `fleet run` option; one of: "
+            f"{', '.join(sorted(o.name.lstrip('-') for o in opts.values()))}"
+        )
     return opts[dest]
 
 
@@ -127,8 +139,10 @@ def load_grid(path: Path) -> dict:
     except RecursionError:
         raise ConfigError(f"grid file {path}: nested too deep") from None
     except (ValueError, UnicodeDecodeError) as e:
-        raise ConfigError(f"grid file {path}: not valid {'TOML' if path.suffix.lower() == '.toml' else 'JSON'} "
-                          f"({str(e).splitlines()[0][:120]})") from None
+        raise ConfigError(
+            f"grid file {path}: not valid {'TOML' if path.suffix.lower() == '.toml' else 'JSON'} "
+            f"({str(e).splitlines()[0][:120]})"
+        ) from None
     if not isinstance(data, dict) or not data:
         raise ConfigError(f"grid file {path}: expected a table of name = [values]")
     grid: dict = {}
@@ -179,7 +193,9 @@ def _text(v) -> str:
     return str(v)
 
 
-def sweep_work(grid: dict, base: dict, repeats: int, duration: float, out: Path, transport: str = "inproc") -> list[dict]:
+def sweep_work(
+    grid: dict, base: dict, repeats: int, duration: float, out: Path, transport: str = "inproc"
+) -> list[dict]:
     """The jobs of a sweep: each point's RunSpec (``spec_of``: the same checks as `fleet run`,
     so a bad value is refused before anything runs), ``repeats`` seeds each."""
 
@@ -202,8 +218,16 @@ def sweep_work(grid: dict, base: dict, repeats: int, duration: float, out: Path,
         cond = Condition("sweep", name, world, spec.learner.to_dict())
         for k in range(1, repeats + 1):
             seed = int(base.get("seed") or 0) + k
-            work.append({"condition": cond, "seed": seed, "duration": float(duration), "transport": transport,
-                         "out": str(out / "runs" / slug(name) / f"seed-{seed}"), "params": p})
+            work.append(
+                {
+                    "condition": cond,
+                    "seed": seed,
+                    "duration": float(duration),
+                    "transport": transport,
+                    "out": str(out / "runs" / slug(name) / f"seed-{seed}"),
+                    "params": p,
+                }
+            )
     return work
 
 
@@ -213,8 +237,12 @@ def _value(r: dict, key: str) -> float:
     return float(v) if v is not None else 0.0
 
 
-def sweep_figures(grid: dict, results: list[dict], metric: str = "collisions_per_distance",
-                  heatmap: tuple[str, str] | None = None) -> dict:
+def sweep_figures(
+    grid: dict,
+    results: list[dict],
+    metric: str = "collisions_per_distance",
+    heatmap: tuple[str, str] | None = None,
+) -> dict:
     """Per condition, each figure's mean and 95% interval; the best setting (the lowest mean of
     ``metric``) and how sure the sweep is of it: its per-seed ratio to the runner-up with its
     interval, the seeds on which it beats the runner-up, and the share of bootstrap resamples of
@@ -231,8 +259,13 @@ def sweep_figures(grid: dict, results: list[dict], metric: str = "collisions_per
         runs = sorted(by_cond.get(name, []), key=lambda r: r["seed"])
         if not runs:
             continue
-        row = {"name": name, "params": {label(k): v for k, v in p.items()}, "runs": len(runs),
-               "seeds": [r["seed"] for r in runs], "digests": [r["summary"].get("digest") for r in runs]}
+        row = {
+            "name": name,
+            "params": {label(k): v for k, v in p.items()},
+            "runs": len(runs),
+            "seeds": [r["seed"] for r in runs],
+            "digests": [r["summary"].get("digest") for r in runs],
+        }
         for key in dict.fromkeys((*FIGURES, metric)):
             row[key] = summarize([_value(r, key) for r in runs])
         conds.append(row)
@@ -278,7 +311,9 @@ def _heatmap(grid: dict, conds: list[dict], metric: str, chosen: tuple[str, str]
     if chosen is not None:
         for c in chosen:
             if c not in [label(k) for k in grid]:
-                raise ConfigError(f"--heatmap: {c!r} is not a parameter of the grid ({', '.join(label(k) for k in grid)})")
+                raise ConfigError(
+                    f"--heatmap: {c!r} is not a parameter of the grid ({', '.join(label(k) for k in grid)})"
+                )
         if chosen[0] == chosen[1]:
             raise ConfigError("--heatmap needs two different parameters")
         x, y = chosen
@@ -294,7 +329,11 @@ def _heatmap(grid: dict, conds: list[dict], metric: str, chosen: tuple[str, str]
     for yv in ys:
         row = []
         for xv in xs:
-            vals = [c[metric]["mean"] for c in conds if c["params"][x] == xv and (y is None or c["params"][y] == yv)]
+            vals = [
+                c[metric]["mean"]
+                for c in conds
+                if c["params"][x] == xv and (y is None or c["params"][y] == yv)
+            ]
             row.append(sum(vals) / len(vals) if vals else None)
         cells.append(row)
     others = [label(k) for k in grid if label(k) not in (x, y) and len(grid[k]) > 1]
@@ -302,10 +341,21 @@ def _heatmap(grid: dict, conds: list[dict], metric: str, chosen: tuple[str, str]
 
 
 # ------------------------------------------------------------------------------------ running
-def run_sweep(grid: dict, base: dict, out: Path, repeats: int = 3, duration: float = DURATION,
-              executor=None, jobs: int = 2, metric: str = "collisions_per_distance",
-              heatmap: tuple[str, str] | None = None, fresh: bool = False, transport: str = "inproc",
-              command: str = "", work: list[dict] | None = None) -> dict:
+def run_sweep(
+    grid: dict,
+    base: dict,
+    out: Path,
+    repeats: int = 3,
+    duration: float = DURATION,
+    executor=None,
+    jobs: int = 2,
+    metric: str = "collisions_per_distance",
+    heatmap: tuple[str, str] | None = None,
+    fresh: bool = False,
+    transport: str = "inproc",
+    command: str = "",
+    work: list[dict] | None = None,
+) -> dict:
     """Run (or resume) a sweep into ``out``; write runs.csv, sweep.json, the plots and report.md.
     ``work``: ``sweep_work``'s jobs for these arguments, when the caller has checked them already."""
     if metric not in METRICS:
@@ -316,13 +366,21 @@ def run_sweep(grid: dict, base: dict, out: Path, repeats: int = 3, duration: flo
         _heatmap(grid, [], metric, heatmap)  # a bad --heatmap: one line, before anything runs
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.monotonic()
-    results, counts = run_work(work, jobs, label="sweep", executor=executor, store=ResultStore(out / "results"),
-                               resume=not fresh)
+    results, counts = run_work(
+        work, jobs, label="sweep", executor=executor, store=ResultStore(out / "results"), resume=not fresh
+    )
     wall = time.monotonic() - t0
     fig = sweep_figures(grid, results, metric, heatmap)
-    fig["meta"] = {"repeats": repeats, "duration": duration, "transport": transport, "wall_seconds": round(wall, 1),
-                   "command": command, "where": _where(results), **counts,
-                   "executor_detail": executor.describe() if executor is not None else f"local, {jobs} processes"}
+    fig["meta"] = {
+        "repeats": repeats,
+        "duration": duration,
+        "transport": transport,
+        "wall_seconds": round(wall, 1),
+        "command": command,
+        "where": _where(results),
+        **counts,
+        "executor_detail": executor.describe() if executor is not None else f"local, {jobs} processes",
+    }
     _write_sweep_runs(out, grid, work, results)
     (out / "sweep.json").write_text(json_text(fig, indent=2) + "\n")
     plots = write_sweep_plots(out, fig)
@@ -350,15 +408,27 @@ def _write_sweep_runs(out: Path, grid: dict, work: list[dict], results: list[dic
             if r is None:
                 continue
             s = r["summary"]
-            w.writerow((job["condition"].name, *(_text(job["params"][k]) for k in grid), job["seed"],
-                        *(s.get(c) for c in RUN_COLUMNS), s["rss_mb"]["world"], s["rss_mb"]["agent_max"],
-                        s.get("digest")))
+            w.writerow(
+                (
+                    job["condition"].name,
+                    *(_text(job["params"][k]) for k in grid),
+                    job["seed"],
+                    *(s.get(c) for c in RUN_COLUMNS),
+                    s["rss_mb"]["world"],
+                    s["rss_mb"]["agent_max"],
+                    s.get("digest"),
+                )
+            )
 
 
 # ------------------------------------------------------------------------------------ report
-METRIC_TEXT = {"collisions_per_distance": "collisions per px", "collisions": "collisions",
-               "collisions_per_agent_second": "collisions per agent-second", "negative_rewards": "negative rewards",
-               "leaves": "leaves"}
+METRIC_TEXT = {
+    "collisions_per_distance": "collisions per px",
+    "collisions": "collisions",
+    "collisions_per_agent_second": "collisions per agent-second",
+    "negative_rewards": "negative rewards",
+    "leaves": "leaves",
+}
 
 
 def write_sweep_plots(out: Path, fig: dict) -> list[str]:
@@ -370,14 +440,21 @@ def write_sweep_plots(out: Path, fig: dict) -> list[str]:
     if plt is None:
         return []
     what = METRIC_TEXT[fig["metric"]]
-    note = f" (mean over seeds and {', '.join(hm['averaged_over'])})" if hm["averaged_over"] else " (mean over seeds)"
+    note = (
+        f" (mean over seeds and {', '.join(hm['averaged_over'])})"
+        if hm["averaged_over"]
+        else " (mean over seeds)"
+    )
     if hm["y"] is None:
         conds = fig["conditions"]
         f, ax = plt.subplots(figsize=(6, 4))
         xs = [str(_text(x)) for x in hm["xs"]]
         stats = [next((c[fig["metric"]] for c in conds if c["params"][hm["x"]] == x), None) for x in hm["xs"]]
         means = [s["mean"] if s else math.nan for s in stats]
-        err = [[m - s["lo"] if s else 0 for m, s in zip(means, stats)], [s["hi"] - m if s else 0 for m, s in zip(means, stats)]]
+        err = [
+            [m - s["lo"] if s else 0 for m, s in zip(means, stats)],
+            [s["hi"] - m if s else 0 for m, s in zip(means, stats)],
+        ]
         ax.errorbar(xs, means, yerr=err, fmt="o-", capsize=4)
         ax.set_xlabel(hm["x"])
         ax.set_ylabel(what)
@@ -400,8 +477,15 @@ def write_sweep_plots(out: Path, fig: dict) -> list[str]:
     for i in range(cells.shape[0]):
         for j in range(cells.shape[1]):
             if np.isfinite(cells[i, j]):
-                ax.text(j, i, f"{cells[i, j]:.3g}", ha="center", va="center", fontsize=8,
-                        color="white" if cells[i, j] > mid else "black")
+                ax.text(
+                    j,
+                    i,
+                    f"{cells[i, j]:.3g}",
+                    ha="center",
+                    va="center",
+                    fontsize=8,
+                    color="white" if cells[i, j] > mid else "black",
+                )
     f.colorbar(im, ax=ax, label=what)
     ax.set_title(f"{what}{note}", fontsize=9)
     f.tight_layout()
@@ -421,39 +505,73 @@ def write_sweep_report(out: Path, fig: dict, plots: list[str]) -> None:
     if meta.get("command"):
         lines += [f"`{meta['command']}`", ""]
     grid_text = "; ".join(f"{k} = " + ", ".join(_text(x) for x in v) for k, v in fig["grid"].items())
-    lines += [f"Grid: {grid_text}; "
-              f"{meta.get('repeats')} repeats per condition (paired seeds), {meta.get('duration'):g} simulated s per "
-              f"run, lockstep, {meta.get('transport')}.",
-              f"Executor: {meta.get('executor_detail')}. Runs: {meta.get('runs')} ({meta.get('ran')} run now, "
-              f"{meta.get('resumed')} resumed from an earlier start, {meta.get('retried')} retried after a lost "
-              f"worker); {meta.get('wall_seconds')} s wall.", ""]
+    lines += [
+        f"Grid: {grid_text}; "
+        f"{meta.get('repeats')} repeats per condition (paired seeds), {meta.get('duration'):g} simulated s per "
+        f"run, lockstep, {meta.get('transport')}.",
+        f"Executor: {meta.get('executor_detail')}. Runs: {meta.get('runs')} ({meta.get('ran')} run now, "
+        f"{meta.get('resumed')} resumed from an earlier start, {meta.get('retried')} retried after a lost "
+        f"worker); {meta.get('wall_seconds')} s wall.",
+        "",
+    ]
     b = fig.get("best")
     if b:
         lines += ["## Best setting", "", f"Lowest mean {what}: **{b['name']}**, {_ci(b[metric])}."]
         if "runner_up" in b:
             r = b["ratio_to_runner_up"]
             beats = b["beats_runner_up"]
-            lines.append(f"Against the runner-up ({b['runner_up']}), per seed: {what} ratio {_ci(r, 3)}, lower on "
-                         f"{beats['seeds']} of {beats['of']} seeds.")
+            lines.append(
+                f"Against the runner-up ({b['runner_up']}), per seed: {what} ratio {_ci(r, 3)}, lower on "
+                f"{beats['seeds']} of {beats['of']} seeds."
+            )
             if b.get("p_best") is not None:
                 rough = f" (with {beats['of']} seeds, a rough figure)" if beats["of"] < 5 else ""
-                lines.append(f"It stays the best in {100 * b['p_best']:.0f}% of {BOOTSTRAP} paired bootstrap "
-                             f"resamples of the seeds{rough}.")
-            lines.append("The ratio's 95% interval is below 1: the best is better than the runner-up." if b["clear"]
-                         else "The ratio's 95% interval reaches 1: this sweep cannot tell the best from the runner-up "
-                              "(more repeats, or a longer duration, would).")
+                lines.append(
+                    f"It stays the best in {100 * b['p_best']:.0f}% of {BOOTSTRAP} paired bootstrap "
+                    f"resamples of the seeds{rough}."
+                )
+            lines.append(
+                "The ratio's 95% interval is below 1: the best is better than the runner-up."
+                if b["clear"]
+                else "The ratio's 95% interval reaches 1: this sweep cannot tell the best from the runner-up "
+                "(more repeats, or a longer duration, would)."
+            )
         lines.append("")
     for p in plots:
         lines += [f"![{p}]({p})", ""]
     names = list(fig["grid"])
-    lines += ["## Conditions", "", f"Sorted by mean {what}; mean [95% interval] over the seeds.", "",
-              "| " + " | ".join((*names, "runs", "collisions per px", "collisions", "distance px", "leaves",
-                                 "mean reward")) + " |",
-              "|" + "---|" * (len(names) + 6)]
+    lines += [
+        "## Conditions",
+        "",
+        f"Sorted by mean {what}; mean [95% interval] over the seeds.",
+        "",
+        "| "
+        + " | ".join(
+            (*names, "runs", "collisions per px", "collisions", "distance px", "leaves", "mean reward")
+        )
+        + " |",
+        "|" + "---|" * (len(names) + 6),
+    ]
     for c in sorted(fig["conditions"], key=lambda c: c[metric]["mean"]):
-        lines.append("| " + " | ".join((*(_text(c["params"][n]) for n in names), str(c["runs"]),
-                                        _ci(c["collisions_per_distance"]), _ci(c["collisions"]),
-                                        _ci(c["distance"], 5), _ci(c["leaves"]), _ci(c["mean_reward"]))) + " |")
-    lines += ["", "Files: runs.csv (one row per run, with its digest), sweep.json (these figures), results/ (one "
-              "file per run, by configuration hash: what a restart does not run again), runs/<condition>/seed-N/.", ""]
+        lines.append(
+            "| "
+            + " | ".join(
+                (
+                    *(_text(c["params"][n]) for n in names),
+                    str(c["runs"]),
+                    _ci(c["collisions_per_distance"]),
+                    _ci(c["collisions"]),
+                    _ci(c["distance"], 5),
+                    _ci(c["leaves"]),
+                    _ci(c["mean_reward"]),
+                )
+            )
+            + " |"
+        )
+    lines += [
+        "",
+        "Files: runs.csv (one row per run, with its digest), sweep.json (these figures), results/ (one "
+        "file per run, by configuration hash: what a restart does not run again), runs/<condition>/seed-N/.",
+        "",
+    ]
     (out / "report.md").write_text("\n".join(lines))

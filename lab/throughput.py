@@ -51,9 +51,18 @@ QUICK_REPEATS = 3
 WARMUP_SEED = 1001
 
 
-def run_throughput(out: Path, scenarios=SCENARIOS, counts=None, repeats: int = 10, duration: float | None = None,
-                   jobs: int = 1, quick: bool = False, executor=None, resume: bool = False,
-                   warmup: float | None = None) -> dict:
+def run_throughput(
+    out: Path,
+    scenarios=SCENARIOS,
+    counts=None,
+    repeats: int = 10,
+    duration: float | None = None,
+    jobs: int = 1,
+    quick: bool = False,
+    executor=None,
+    resume: bool = False,
+    warmup: float | None = None,
+) -> dict:
     """Run the experiment; write every file to ``out``; return the figures. ``warmup``: the
     simulated seconds of the learners' training run before the measured ones (default: the
     measured runs' duration; 0: from empty tables)."""
@@ -75,23 +84,42 @@ def run_throughput(out: Path, scenarios=SCENARIOS, counts=None, repeats: int = 1
     tables: dict[str, dict] = {}
     learners = [c for c in conds if learns(c)]
     if warm > 0 and learners:  # the warm-up: one training run per learner condition, its tables kept
-        tables = warm_up(learners, warm, WARMUP_SEED, out / "warmup", jobs, executor=executor, store=store,
-                         resume=resume)
+        tables = warm_up(
+            learners, warm, WARMUP_SEED, out / "warmup", jobs, executor=executor, store=store, resume=resume
+        )
     work = []
     for cond in conds:
         for seed in range(1, repeats + 1):
-            work.append({"condition": cond, "seed": seed, "duration": d, "transport": "inproc",
-                         "out": str(out / "runs" / slug(cond.name) / f"seed-{seed}"), "record": False,
-                         **({"tables": tables[cond.name]} if cond.name in tables else {})})
+            work.append(
+                {
+                    "condition": cond,
+                    "seed": seed,
+                    "duration": d,
+                    "transport": "inproc",
+                    "out": str(out / "runs" / slug(cond.name) / f"seed-{seed}"),
+                    "record": False,
+                    **({"tables": tables[cond.name]} if cond.name in tables else {}),
+                }
+            )
     results, n = run_work(work, jobs, label="throughput", executor=executor, store=store, resume=resume)
     ghosts = {sc: ghost_runs(sc, counts, repeats, d) for sc in scenarios}
     results.sort(key=lambda r: (r["condition"], r["seed"]))
     _write_runs(out, results)
     fig = throughput_figures(results, ghosts, counts)
     heat = heatmap_runs(out, fig, d, tables, jobs, executor, store, resume)
-    fig["meta"] = {"repeats": repeats, "duration": d, "warmup": warm, "warmup_seed": WARMUP_SEED,
-                   "counts": list(counts), "quick": quick, "jobs": jobs, "scenarios": [str(s) for s in scenarios], "wall_seconds": round(time.monotonic() - t0, 1), **n,
-                   "durations": {"throughput": d}}
+    fig["meta"] = {
+        "repeats": repeats,
+        "duration": d,
+        "warmup": warm,
+        "warmup_seed": WARMUP_SEED,
+        "counts": list(counts),
+        "quick": quick,
+        "jobs": jobs,
+        "scenarios": [str(s) for s in scenarios],
+        "wall_seconds": round(time.monotonic() - t0, 1),
+        **n,
+        "durations": {"throughput": d},
+    }
     (out / "figures.json").write_text(json_text(fig, indent=2) + "\n")
     write_report(out, fig, write_plots(out, fig, heat))
     return fig
@@ -101,8 +129,16 @@ def run_throughput(out: Path, scenarios=SCENARIOS, counts=None, repeats: int = 1
 HEATMAP_SCENARIO = "hall"
 
 
-def heatmap_runs(out: Path, fig: dict, seconds: float, tables: dict, jobs: int, executor=None, store=None,
-                 resume: bool = False) -> dict[str, Path]:
+def heatmap_runs(
+    out: Path,
+    fig: dict,
+    seconds: float,
+    tables: dict,
+    jobs: int,
+    executor=None,
+    store=None,
+    resume: bool = False,
+) -> dict[str, Path]:
     """One recorded run (seed 1) of each design in the baggage hall at its ghosts' knee, for
     the report's heatmap of where carts collide and wait: {design: its run directory} (empty
     when the hall is not among the scenarios). A recorded run is the same run as the
@@ -112,9 +148,18 @@ def heatmap_runs(out: Path, fig: dict, seconds: float, tables: dict, jobs: int, 
     if not knee:
         return {}
     conds = throughput_conditions(HEATMAP_SCENARIO, (knee,))
-    work = [{"condition": c, "seed": 1, "duration": seconds, "transport": "inproc", "record": True,
-             "out": str(out / "heatmap" / slug(c.name)), **({"tables": tables[c.name]} if c.name in tables else {})}
-            for c in conds]
+    work = [
+        {
+            "condition": c,
+            "seed": 1,
+            "duration": seconds,
+            "transport": "inproc",
+            "record": True,
+            "out": str(out / "heatmap" / slug(c.name)),
+            **({"tables": tables[c.name]} if c.name in tables else {}),
+        }
+        for c in conds
+    ]
     run_work(work, jobs, label="heatmap", executor=executor, store=store, resume=resume)
     return {c.name.split(" ", 1)[1].rsplit(" ", 1)[0]: Path(w["out"]) for c, w in zip(conds, work)}
 
@@ -128,11 +173,16 @@ def ghost_runs(scenario: str, counts, repeats: int, seconds: float) -> dict:
     w = WorldConfig()
     out = {}
     for n in counts:
-        runs = [GhostFleet(sc, n, w.speed, w.tick_rate, seed, lanes).run(seconds) for seed in range(1, repeats + 1)]
-        out[n] = {"per_hour": [f["per_hour"] for f in runs],
-                  "arrived": [round(f["bags"] * 3600.0 / seconds, 3) for f in runs],  # the bags that came, per hour
-                  "limit": round(free_flow_per_hour(sc, n, w.speed, w.tick_rate, lanes), 3),
-                  "fleet_limit": round(free_flow_per_hour(sc, n, w.speed, w.tick_rate, lanes, saturated=True), 3)}
+        runs = [
+            GhostFleet(sc, n, w.speed, w.tick_rate, seed, lanes).run(seconds)
+            for seed in range(1, repeats + 1)
+        ]
+        out[n] = {
+            "per_hour": [f["per_hour"] for f in runs],
+            "arrived": [round(f["bags"] * 3600.0 / seconds, 3) for f in runs],  # the bags that came, per hour
+            "limit": round(free_flow_per_hour(sc, n, w.speed, w.tick_rate, lanes), 3),
+            "fleet_limit": round(free_flow_per_hour(sc, n, w.speed, w.tick_rate, lanes, saturated=True), 3),
+        }
     return out
 
 
@@ -166,7 +216,12 @@ def knee_interval(rates: list[list[float]], counts) -> dict:
     ks.sort()
     lo, hi = ks[int(0.025 * len(ks))], ks[min(len(ks) - 1, int(0.975 * len(ks)))]
     name = lambda i: counts[i] if i < len(counts) else None  # noqa: E731 (past the largest count: None)
-    return {"knee": k, "lo": name(lo), "hi": name(hi), "none_share": round(ks.count(len(counts)) / len(ks), 3)}
+    return {
+        "knee": k,
+        "lo": name(lo),
+        "hi": name(hi),
+        "none_share": round(ks.count(len(counts)) / len(ks), 3),
+    }
 
 
 def throughput_figures(results: list[dict], ghosts: dict, counts) -> dict:
@@ -183,9 +238,13 @@ def throughput_figures(results: list[dict], ghosts: dict, counts) -> dict:
             arrived = g[n].get("arrived") or []
             # what the ghosts could deliver: the bags that came, or the fleet's rate on paper if fewer
             bound = [min(a, g[n].get("fleet_limit", g[n]["limit"])) for a in arrived]
-            by["ghosts"][str(n)] = {"per_hour": summarize(gh), "limit": g[n]["limit"], "arrived": summarize(arrived),
-                                    "fleet_limit": g[n].get("fleet_limit"),
-                                    "share_of_bound": summarize([x / b for x, b in zip(gh, bound) if b > 0])}
+            by["ghosts"][str(n)] = {
+                "per_hour": summarize(gh),
+                "limit": g[n]["limit"],
+                "arrived": summarize(arrived),
+                "fleet_limit": g[n].get("fleet_limit"),
+                "share_of_bound": summarize([x / b for x, b in zip(gh, bound) if b > 0]),
+            }
         for design in CARRIERS:
             rows, rates = {}, []
             for n in counts:
@@ -197,27 +256,42 @@ def throughput_figures(results: list[dict], ghosts: dict, counts) -> dict:
                 ph = [b["per_hour"] for b in bags]
                 gh = g[n]["per_hour"]
                 loss = [1.0 - p / gh[s - 1] for p, s in zip(ph, seeds) if gh[s - 1] > 0]
-                per_delivery = [per[s]["collisions"] / b["delivered"] for s, b in zip(seeds, bags) if b["delivered"]]
+                per_delivery = [
+                    per[s]["collisions"] / b["delivered"] for s, b in zip(seeds, bags) if b["delivered"]
+                ]
                 rows[str(n)] = {
-                    "per_hour": summarize(ph), "loss": summarize(loss),
-                    "delivery_p50": summarize([b["delivery_s"]["p50"] for b in bags if b["delivery_s"]["p50"] is not None]),
-                    "delivery_p95": summarize([b["delivery_s"]["p95"] for b in bags if b["delivery_s"]["p95"] is not None]),
+                    "per_hour": summarize(ph),
+                    "loss": summarize(loss),
+                    "delivery_p50": summarize(
+                        [b["delivery_s"]["p50"] for b in bags if b["delivery_s"]["p50"] is not None]
+                    ),
+                    "delivery_p95": summarize(
+                        [b["delivery_s"]["p95"] for b in bags if b["delivery_s"]["p95"] is not None]
+                    ),
                     # (each seed's, for the plot of their spread at the knee)
-                    "delivery_seeds": [[b["delivery_s"]["p50"], b["delivery_s"]["p95"]] for b in bags
-                                       if b["delivery_s"]["p50"] is not None],
+                    "delivery_seeds": [
+                        [b["delivery_s"]["p50"], b["delivery_s"]["p95"]]
+                        for b in bags
+                        if b["delivery_s"]["p50"] is not None
+                    ],
                     "waiting": summarize([b["waiting"] for b in bags]),
                     "utilisation": summarize([b["utilisation"] for b in bags]),
-                    "collisions_per_delivery": summarize(per_delivery), "runs_with_a_delivery": len(per_delivery),
+                    "collisions_per_delivery": summarize(per_delivery),
+                    "runs_with_a_delivery": len(per_delivery),
                     "collisions_per_distance": summarize([per[s]["collisions_per_distance"] for s in seeds]),
                     "leaves": summarize([per[s]["leaves"] for s in seeds]),
-                    "reroutes": summarize([b.get("reroutes", 0) for b in bags])}
+                    "reroutes": summarize([b.get("reroutes", 0) for b in bags]),
+                }
                 rates.append(ph)
             if rows:
                 done = [n for n in counts if str(n) in rows]
                 rows_k = knee_interval(rates, done)
                 at = rows_k["knee"]
-                by["designs"][design] = {"by_carts": rows, "knee": rows_k,
-                                         "at_knee": rows.get(str(at)) if at is not None else None}
+                by["designs"][design] = {
+                    "by_carts": rows,
+                    "knee": rows_k,
+                    "at_knee": rows.get(str(at)) if at is not None else None,
+                }
         gk = knee_interval([g[n]["per_hour"] for n in counts], list(counts))
         by["ghost_knee"] = gk
         fig["scenarios"][tag] = by
@@ -242,17 +316,21 @@ def findings(fig: dict) -> list[str]:
     out = []
     for tag, by in fig["scenarios"].items():
         gk = by["ghost_knee"]["knee"]
-        out.append(f"{tag}: the ghosts' knee (free flow) is " + (f"at {gk} carts" if gk is not None else
-                   "past the largest count (or they delivered nothing)"))
+        out.append(
+            f"{tag}: the ghosts' knee (free flow) is "
+            + (f"at {gk} carts" if gk is not None else "past the largest count (or they delivered nothing)")
+        )
         for design, d in by["designs"].items():
             k = d["knee"]
             rows = d["by_carts"]
             top = max(rows, key=lambda n: rows[n]["per_hour"]["mean"] or 0.0)
             r = rows[top]
             at_knee = rows.get(str(k["knee"])) if k["knee"] is not None else None
-            out.append(f"{tag}, {design}: at most {_ci(r['per_hour'])} bags an hour (at {top} carts), congestion "
-                       f"loss there {_ci(r['loss'], 2)}; knee {_knee(k)}" + (
-                           f", congestion loss at the knee {_ci(at_knee['loss'], 2)}" if at_knee else ""))
+            out.append(
+                f"{tag}, {design}: at most {_ci(r['per_hour'])} bags an hour (at {top} carts), congestion "
+                f"loss there {_ci(r['loss'], 2)}; knee {_knee(k)}"
+                + (f", congestion loss at the knee {_ci(at_knee['loss'], 2)}" if at_knee else "")
+            )
         if by["designs"]:
             learners = [x for x in by["designs"] if x != "reactive"]
             rx = by["designs"].get("reactive")
@@ -263,10 +341,17 @@ def findings(fig: dict) -> list[str]:
                     continue
                 a, b = d["by_carts"][str(n)]["per_hour"], rx["by_carts"][str(n)]["per_hour"]
                 apart = a["lo"] > b["hi"] or a["hi"] < b["lo"]
-                verdict = "more than" if a["mean"] > b["mean"] and apart else \
-                    "fewer than" if a["mean"] < b["mean"] and apart else "not apart from"
-                out.append(f"{tag}: at the reactive controller's knee ({n} carts) the {design} learners deliver "
-                           f"{_ci(a)} bags an hour, {verdict} the reactive controller's {_ci(b)}")
+                verdict = (
+                    "more than"
+                    if a["mean"] > b["mean"] and apart
+                    else "fewer than"
+                    if a["mean"] < b["mean"] and apart
+                    else "not apart from"
+                )
+                out.append(
+                    f"{tag}: at the reactive controller's knee ({n} carts) the {design} learners deliver "
+                    f"{_ci(a)} bags an hour, {verdict} the reactive controller's {_ci(b)}"
+                )
             out += _goal(tag, by, learners)
     return out
 
@@ -279,18 +364,22 @@ def _goal(tag: str, by: dict, learners: list[str]) -> list[str]:
     rx = by["designs"].get("reactive")
     if n is None or not learners or rx is None or str(n) not in rx["by_carts"]:
         return []
-    best = max(learners, key=lambda x: by["designs"][x]["by_carts"].get(str(n), {}).get("per_hour", {}).get("mean")
-               or 0.0)
+    best = max(
+        learners,
+        key=lambda x: by["designs"][x]["by_carts"].get(str(n), {}).get("per_hour", {}).get("mean") or 0.0,
+    )
     row = by["designs"][best]["by_carts"].get(str(n))
     if row is None or row["loss"]["mean"] is None:
         return []
     a, b, loss = row["per_hour"], rx["by_carts"][str(n)]["per_hour"], row["loss"]
     share = {"mean": 1.0 - loss["mean"], "lo": 1.0 - loss["hi"], "hi": 1.0 - loss["lo"]}
     met = loss["mean"] <= 0.2 and a["lo"] > b["hi"]
-    return [f"{tag}: the goal (at the ghosts' knee, {n} carts: learners at 80% of the ghosts' throughput or more, "
-            f"and above the reactive controller's with the intervals apart) is {'met' if met else 'not met'}: the "
-            f"best learners ({best}) deliver {_ci(a)} bags an hour, {_ci(share, 3)} of the ghosts' "
-            f"(congestion loss {_ci(loss, 2)}), the reactive controller {_ci(b)}"]
+    return [
+        f"{tag}: the goal (at the ghosts' knee, {n} carts: learners at 80% of the ghosts' throughput or more, "
+        f"and above the reactive controller's with the intervals apart) is {'met' if met else 'not met'}: the "
+        f"best learners ({best}) deliver {_ci(a)} bags an hour, {_ci(share, 3)} of the ghosts' "
+        f"(congestion loss {_ci(loss, 2)}), the reactive controller {_ci(b)}"
+    ]
 
 
 def write_plots(out: Path, fig: dict, heat: dict | None = None) -> list[str]:
@@ -303,7 +392,13 @@ def write_plots(out: Path, fig: dict, heat: dict | None = None) -> list[str]:
         gx = [int(n) for n in by["ghosts"]]
         gm = [by["ghosts"][n]["per_hour"]["mean"] for n in by["ghosts"]]
         a1.plot(gx, gm, color="#888", ls="--", marker="o", label="ghosts (free flow)")
-        a1.plot(gx, [by["ghosts"][n]["limit"] for n in by["ghosts"]], color="#bbb", ls=":", label="free flow on paper")
+        a1.plot(
+            gx,
+            [by["ghosts"][n]["limit"] for n in by["ghosts"]],
+            color="#bbb",
+            ls=":",
+            label="free flow on paper",
+        )
         for design, d in by["designs"].items():
             xs = [int(n) for n in d["by_carts"]]
             for ax, key in ((a1, "per_hour"), (a2, "loss")):
@@ -311,9 +406,16 @@ def write_plots(out: Path, fig: dict, heat: dict | None = None) -> list[str]:
                 keep = [(x, s) for x, s in zip(xs, ss) if s["mean"] is not None]
                 if not keep:
                     continue
-                line, = ax.plot([x for x, _ in keep], [s["mean"] for _, s in keep], marker="o", label=design)
-                ax.fill_between([x for x, _ in keep], [s["lo"] for _, s in keep], [s["hi"] for _, s in keep],
-                                color=line.get_color(), alpha=0.15)
+                (line,) = ax.plot(
+                    [x for x, _ in keep], [s["mean"] for _, s in keep], marker="o", label=design
+                )
+                ax.fill_between(
+                    [x for x, _ in keep],
+                    [s["lo"] for _, s in keep],
+                    [s["hi"] for _, s in keep],
+                    color=line.get_color(),
+                    alpha=0.15,
+                )
         a1.set_xlabel("carts")
         a1.set_ylabel("bags delivered per hour")
         a1.set_title(f"{tag}: throughput (bands: 95% intervals)", fontsize=10)
@@ -341,7 +443,9 @@ def _delivery_plots(plt, out: Path, fig: dict) -> list[str]:
     made = []
     for tag, by in fig["scenarios"].items():
         k = by["ghost_knee"]["knee"]
-        cols = [(d, v["by_carts"].get(str(k), {}).get("delivery_seeds") or []) for d, v in by["designs"].items()]
+        cols = [
+            (d, v["by_carts"].get(str(k), {}).get("delivery_seeds") or []) for d, v in by["designs"].items()
+        ]
         cols = [(d, v) for d, v in cols if v]
         if k is None or not cols:
             continue
@@ -349,8 +453,14 @@ def _delivery_plots(plt, out: Path, fig: dict) -> list[str]:
         for i, (design, seeds) in enumerate(cols):
             for j, (what, colour) in enumerate((("p50", "#1f77b4"), ("p95", "#d62728"))):
                 ys = [s[j] for s in seeds]
-                ax.scatter([i + (j - 0.5) * 0.25] * len(ys), ys, s=18, color=colour, alpha=0.7,
-                           label=what if i == 0 else None)
+                ax.scatter(
+                    [i + (j - 0.5) * 0.25] * len(ys),
+                    ys,
+                    s=18,
+                    color=colour,
+                    alpha=0.7,
+                    label=what if i == 0 else None,
+                )
         ax.set_xticks(range(len(cols)), [d for d, _ in cols], fontsize=8)
         ax.set_ylabel("delivery time, arrival to drop (s)")
         ax.set_title(f"{tag}: delivery times at {k} carts (the ghosts' knee), one dot per seed", fontsize=10)
@@ -371,10 +481,12 @@ def _heatmap_plot(plt, out: Path, heat: dict, fig: dict) -> list[str]:
         ax.imshow(heat_image(path, 0.6))
         ax.set_title(f"{design}, {knee} carts, seed 1", fontsize=9)
         ax.axis("off")
-    for ax in axes.ravel()[len(runs):]:
+    for ax in axes.ravel()[len(runs) :]:
         ax.axis("off")
-    f.suptitle(f"{HEATMAP_SCENARIO}: where carts collided (red) and waited (blue), one run at the ghosts' knee",
-               fontsize=10)
+    f.suptitle(
+        f"{HEATMAP_SCENARIO}: where carts collided (red) and waited (blue), one run at the ghosts' knee",
+        fontsize=10,
+    )
     f.tight_layout()
     name = f"heatmap_{HEATMAP_SCENARIO}.png"
     f.savefig(out / name, dpi=100)
@@ -384,58 +496,95 @@ def _heatmap_plot(plt, out: Path, heat: dict, fig: dict) -> list[str]:
 
 def write_report(out: Path, fig: dict, plots: list[str]) -> None:
     meta = fig.get("meta", {})
-    lines = ["# Throughput: how many carts a layout takes, and what congestion costs", "",
-             f"Every figure below is computed from runs.csv and figures.json (`fleet experiment throughput`): "
-             f"{meta.get('repeats')} seeds per design and fleet size, {meta.get('duration')} simulated seconds each, "
-             "lockstep, in process (the same runs as over Zenoh: tests/integration). Seeds are paired: a seed gives "
-             "every design, and the ghosts, the same bag arrivals. " + (
-                 f"The learners start from the tables of a warm-up run of {meta.get('warmup')} simulated seconds "
-                 f"on the same scenario and fleet size with seed {meta.get('warmup_seed')} (none of the measured "
-                 "seeds; each measured run starts from those tables afresh)" if meta.get("warmup") else
-                 "Every design starts from empty tables (no warm-up)") + ". Wait is on. Intervals are 95% "
-             "(t over seeds; the knee's by a bootstrap of the seeds, 1,000 resamples).", "",
-             "Designs: `reactive`, the controller with no learning (docs/baggage.md); `angle-distance`, `cardinal`, "
-             "the goal-directed learners (`--goal`: states x 8 goal sectors, potential-based shaping); `cardinal "
-             "negotiation` and `angle-distance negotiation`, the same with agent-to-agent negotiation (the "
-             "second is the congestion study's best coordination design: docs/results/congestion). Ghosts follow the routes at the carts' "
-             "speed through one another: the free-flow limit. Congestion loss = 1 - throughput / the ghosts' "
-             "throughput at the same size and seed. The knee: the smallest size past which the next adds less "
-             f"than {KNEE_GAIN:.0%} throughput.", "", "## Findings", ""]
+    lines = [
+        "# Throughput: how many carts a layout takes, and what congestion costs",
+        "",
+        f"Every figure below is computed from runs.csv and figures.json (`fleet experiment throughput`): "
+        f"{meta.get('repeats')} seeds per design and fleet size, {meta.get('duration')} simulated seconds each, "
+        "lockstep, in process (the same runs as over Zenoh: tests/integration). Seeds are paired: a seed gives "
+        "every design, and the ghosts, the same bag arrivals. "
+        + (
+            f"The learners start from the tables of a warm-up run of {meta.get('warmup')} simulated seconds "
+            f"on the same scenario and fleet size with seed {meta.get('warmup_seed')} (none of the measured "
+            "seeds; each measured run starts from those tables afresh)"
+            if meta.get("warmup")
+            else "Every design starts from empty tables (no warm-up)"
+        )
+        + ". Wait is on. Intervals are 95% "
+        "(t over seeds; the knee's by a bootstrap of the seeds, 1,000 resamples).",
+        "",
+        "Designs: `reactive`, the controller with no learning (docs/baggage.md); `angle-distance`, `cardinal`, "
+        "the goal-directed learners (`--goal`: states x 8 goal sectors, potential-based shaping); `cardinal "
+        "negotiation` and `angle-distance negotiation`, the same with agent-to-agent negotiation (the "
+        "second is the congestion study's best coordination design: docs/results/congestion). Ghosts follow the routes at the carts' "
+        "speed through one another: the free-flow limit. Congestion loss = 1 - throughput / the ghosts' "
+        "throughput at the same size and seed. The knee: the smallest size past which the next adds less "
+        f"than {KNEE_GAIN:.0%} throughput.",
+        "",
+        "## Findings",
+        "",
+    ]
     lines += [f"- {x}" for x in fig.get("findings", [])]
-    lines += ["", "What was measured to explain the learners' shortfall (in runs of their own, not this experiment's): "
-              "docs/baggage.md, \"Who drives\" (the shaping's offset against its progress term, the share of "
-              "decisions spent waiting, Wait off, the delivery reward)."]
+    lines += [
+        "",
+        "What was measured to explain the learners' shortfall (in runs of their own, not this experiment's): "
+        'docs/baggage.md, "Who drives" (the shaping\'s offset against its progress term, the share of '
+        "decisions spent waiting, Wait off, the delivery reward).",
+    ]
     for tag, by in fig["scenarios"].items():
         lines += ["", f"## {tag}", ""]
         if f"throughput_{slug(tag)}.png" in plots:
-            lines += [f"![throughput and congestion loss against carts, {tag}](throughput_{slug(tag)}.png)", ""]
+            lines += [
+                f"![throughput and congestion loss against carts, {tag}](throughput_{slug(tag)}.png)",
+                "",
+            ]
         if f"delivery_{slug(tag)}.png" in plots:
             lines += [f"![delivery times at the ghosts' knee, {tag}](delivery_{slug(tag)}.png)", ""]
         if tag == HEATMAP_SCENARIO and f"heatmap_{tag}.png" in plots:
-            lines += ["Where carts collided and waited: one recorded run of each design (seed 1) at the ghosts' "
-                      "knee, every snapshot counted (as `fleet video --heatmap` counts).", "",
-                      f"![heatmap of collisions and waits, {tag}](heatmap_{tag}.png)", ""]
-        lines += ["Ghosts against the free flow on paper (`fleet.world.ghosts.free_flow_per_hour`): the fleet's rate "
-                  "(carts x 3600 s / the mean cycle along the routes) and the arrival rate, the lower of the two; "
-                  "*of what could go* is the ghosts' throughput over the lower of the bags that came in the run and the "
-                  "fleet's rate (bags that arrive in a run's last cycle cannot be delivered in it).", "",
-                  "| carts | ghosts, bags/h | free flow on paper | fleet's rate on paper | bags arrived, per hour | "
-                  "ghosts: of what could go |", "|---|---|---|---|---|---|"]
+            lines += [
+                "Where carts collided and waited: one recorded run of each design (seed 1) at the ghosts' "
+                "knee, every snapshot counted (as `fleet video --heatmap` counts).",
+                "",
+                f"![heatmap of collisions and waits, {tag}](heatmap_{tag}.png)",
+                "",
+            ]
+        lines += [
+            "Ghosts against the free flow on paper (`fleet.world.ghosts.free_flow_per_hour`): the fleet's rate "
+            "(carts x 3600 s / the mean cycle along the routes) and the arrival rate, the lower of the two; "
+            "*of what could go* is the ghosts' throughput over the lower of the bags that came in the run and the "
+            "fleet's rate (bags that arrive in a run's last cycle cannot be delivered in it).",
+            "",
+            "| carts | ghosts, bags/h | free flow on paper | fleet's rate on paper | bags arrived, per hour | "
+            "ghosts: of what could go |",
+            "|---|---|---|---|---|---|",
+        ]
         for n, g in by["ghosts"].items():
             fl = g.get("fleet_limit")
-            lines.append(f"| {n} | {_ci(g['per_hour'])} | {g['limit']:.1f} | {'' if fl is None else f'{fl:.1f}'} | "
-                         f"{_ci(g.get('arrived'))} | {_ci(g.get('share_of_bound'), 3)} |")
+            lines.append(
+                f"| {n} | {_ci(g['per_hour'])} | {g['limit']:.1f} | {'' if fl is None else f'{fl:.1f}'} | "
+                f"{_ci(g.get('arrived'))} | {_ci(g.get('share_of_bound'), 3)} |"
+            )
         for design, d in by["designs"].items():
             k = d["knee"]
-            lines += ["", f"### {tag}, {design}: knee {_knee(k)}", "",
-                      "| carts | bags/h | congestion loss | delivery p50 s | p95 s | waiting | utilisation | "
-                      "collisions per delivery (runs with one) | collisions per px | leaves |",
-                      "|---|---|---|---|---|---|---|---|---|---|"]
+            lines += [
+                "",
+                f"### {tag}, {design}: knee {_knee(k)}",
+                "",
+                "| carts | bags/h | congestion loss | delivery p50 s | p95 s | waiting | utilisation | "
+                "collisions per delivery (runs with one) | collisions per px | leaves |",
+                "|---|---|---|---|---|---|---|---|---|---|",
+            ]
             for n, r in d["by_carts"].items():
-                lines.append(f"| {n} | {_ci(r['per_hour'])} | {_ci(r['loss'], 2)} | {_ci(r['delivery_p50'])} | "
-                             f"{_ci(r['delivery_p95'])} | {_ci(r['waiting'])} | {_ci(r['utilisation'], 2)} | "
-                             f"{_ci(r['collisions_per_delivery'], 0)} ({r['runs_with_a_delivery']}) | "
-                             f"{_ci(r['collisions_per_distance'], 3)} | {_ci(r['leaves'])} |")
-    lines += ["", f"Wall time {meta.get('wall_seconds')} s, {meta.get('runs')} runs ({meta.get('ran')} run, "
-                  f"{meta.get('resumed')} resumed), {meta.get('jobs')} jobs.", ""]
+                lines.append(
+                    f"| {n} | {_ci(r['per_hour'])} | {_ci(r['loss'], 2)} | {_ci(r['delivery_p50'])} | "
+                    f"{_ci(r['delivery_p95'])} | {_ci(r['waiting'])} | {_ci(r['utilisation'], 2)} | "
+                    f"{_ci(r['collisions_per_delivery'], 0)} ({r['runs_with_a_delivery']}) | "
+                    f"{_ci(r['collisions_per_distance'], 3)} | {_ci(r['leaves'])} |"
+                )
+    lines += [
+        "",
+        f"Wall time {meta.get('wall_seconds')} s, {meta.get('runs')} runs ({meta.get('ran')} run, "
+        f"{meta.get('resumed')} resumed), {meta.get('jobs')} jobs.",
+        "",
+    ]
     (out / "report.md").write_text("\n".join(lines))

@@ -69,8 +69,14 @@ def groups(ids: list[int], xy: list, radius: float) -> list[list[int]]:
 class Mediator:
     """Advice from successive snapshots (``see``); keeps each agent's last position."""
 
-    def __init__(self, radius: float = RADIUS, min_size: int = MIN_SIZE, stuck_px: float = STUCK_PX,
-                 hold: int = HOLD, steer: bool = False) -> None:
+    def __init__(
+        self,
+        radius: float = RADIUS,
+        min_size: int = MIN_SIZE,
+        stuck_px: float = STUCK_PX,
+        hold: int = HOLD,
+        steer: bool = False,
+    ) -> None:
         self.radius, self.min_size, self.stuck_px, self.hold = radius, min_size, stuck_px, hold
         self.steer = steer
         self.last: dict[int, tuple[float, float]] = {}

@@ -35,8 +35,9 @@ def say(msg: str) -> None:
 
 
 class MediatorNode:
-    def __init__(self, session: zenoh.Session, run: str, stop: threading.Event, mediator: Mediator,
-                 advise: bool = True) -> None:
+    def __init__(
+        self, session: zenoh.Session, run: str, stop: threading.Event, mediator: Mediator, advise: bool = True
+    ) -> None:
         self.s, self.keys, self.stop, self.mediator, self.advise = session, Keys(run), stop, mediator, advise
         self.rejected = 0
         self.assigned = 0  # boards answered
@@ -54,9 +55,16 @@ class MediatorNode:
         pub = s.declare_publisher(k.advice, congestion_control=zenoh.CongestionControl.DROP)
         assign_pub = s.declare_publisher(k.assign, congestion_control=zenoh.CongestionControl.BLOCK)
         snaps = s.declare_subscriber(k.snapshot, zenoh.handlers.RingChannel(1))
-        boards = s.declare_subscriber(k.board, zenoh.handlers.FifoChannel(4096))  # (each board is a tick's award)
-        decl = [snaps, boards, assign_pub, s.declare_subscriber(k.done, self.on_done),
-                s.liveliness().declare_token(k.alive_mediator)]
+        boards = s.declare_subscriber(
+            k.board, zenoh.handlers.FifoChannel(4096)
+        )  # (each board is a tick's award)
+        decl = [
+            snaps,
+            boards,
+            assign_pub,
+            s.declare_subscriber(k.done, self.on_done),
+            s.liveliness().declare_token(k.alive_mediator),
+        ]
         say(f"run {k.run}: watching the world's snapshots and boards")
         try:
             while not self.stop.is_set():
@@ -74,16 +82,25 @@ class MediatorNode:
                     self.rejected += 1  # a forged or malformed snapshot: dropped, counted
                     continue
                 if advice is not None:
-                    steer = {"to": [a for a, _ in advice.steer], "deg": [d for _, d in advice.steer]} \
-                        if advice.steer else {}
-                    pub.put(encode("advice", t=advice.t, go=advice.go, wait=advice.wait, until=advice.until, **steer))
+                    steer = (
+                        {"to": [a for a, _ in advice.steer], "deg": [d for _, d in advice.steer]}
+                        if advice.steer
+                        else {}
+                    )
+                    pub.put(
+                        encode(
+                            "advice", t=advice.t, go=advice.go, wait=advice.wait, until=advice.until, **steer
+                        )
+                    )
         finally:
             for d in decl:
                 d.undeclare()
             pub.undeclare()
             m = self.mediator
-            say(f"advised {m.advised} times, told {m.told_to_wait} agents to wait, steered {m.steered}; "
-                f"assigned bags on {self.assigned} boards; {self.rejected} messages rejected")
+            say(
+                f"advised {m.advised} times, told {m.told_to_wait} agents to wait, steered {m.steered}; "
+                f"assigned bags on {self.assigned} boards; {self.rejected} messages rejected"
+            )
 
     def answer_boards(self, boards, pub) -> bool:
         """Answer every board waiting (the world waits for each in lockstep); True if there was one."""
@@ -104,7 +121,9 @@ def main(argv: list[str] | None = None) -> int:
     """`python -m fleet.mediator.node --run R --connect ...` (mediator/options.py)."""
 
     try:
-        a = parser("fleet mediator", "Watch a fleet from above and advise its jams.", OPTIONS).parse_args(argv)
+        a = parser("fleet mediator", "Watch a fleet from above and advise its jams.", OPTIONS).parse_args(
+            argv
+        )
     except SystemExit as e:
         return 2 if e.code else 0
     stop = stop_on_signals()
@@ -114,10 +133,13 @@ def main(argv: list[str] | None = None) -> int:
         Keys(a.run)
         if not a.connect and a.zenoh_config is None:
             raise ConfigError("give --connect ENDPOINT (or --zenoh-config FILE)")
-        conf = make_config("client", connect=a.connect, config_file=a.zenoh_config, connect_timeout=a.connect_timeout)
+        conf = make_config(
+            "client", connect=a.connect, config_file=a.zenoh_config, connect_timeout=a.connect_timeout
+        )
         with open_session(conf) as session:
-            MediatorNode(session, a.run, stop, Mediator(a.radius, a.min_size, a.stuck_px, a.hold, a.steer),
-                         a.advise).run()
+            MediatorNode(
+                session, a.run, stop, Mediator(a.radius, a.min_size, a.stuck_px, a.hold, a.steer), a.advise
+            ).run()
     except FleetError as e:
         sys.stderr.write(f"fleet: error: {e}\n")
         return 2

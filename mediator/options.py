@@ -1,7 +1,6 @@
 """The mediator process's options (``fleet.options``): the same for ``python -m
 fleet.mediator.node`` and ``fleet mediator``."""
 
-
 import math
 
 from fleet.mediator.jams import HOLD, MIN_SIZE, RADIUS, STUCK_PX
@@ -16,12 +15,23 @@ OPTIONS = (
     connect_options()[1],
     Option("--radius", float, RADIUS, help="Agents closer than this (px) are in one group."),
     Option("--min-size", int, MIN_SIZE, help="A jam is a group of at least this many agents."),
-    Option("--stuck-px", float, STUCK_PX, help="An agent that moved less than this between snapshots is stuck."),
+    Option(
+        "--stuck-px", float, STUCK_PX, help="An agent that moved less than this between snapshots is stuck."
+    ),
     Option("--hold", int, HOLD, help="Ticks after a snapshot that its advice holds."),
-    Option("--steer", bool, help="Steer every agent of a jam toward free space (a heading straight out of it) "
-                                 "instead of making all but one wait."),
-    Option("--advise", bool, True, negative="--no-advise",
-           help="Advise jams (--no-advise: only assign bags, for a fleet run with --allocation mediator alone)."),
+    Option(
+        "--steer",
+        bool,
+        help="Steer every agent of a jam toward free space (a heading straight out of it) "
+        "instead of making all but one wait.",
+    ),
+    Option(
+        "--advise",
+        bool,
+        True,
+        negative="--no-advise",
+        help="Advise jams (--no-advise: only assign bags, for a fleet run with --allocation mediator alone).",
+    ),
 )
 
 
@@ -37,6 +47,7 @@ def check(radius: float, min_size: int, stuck_px: float, hold: int) -> None:
     if min_size < 2:
         raise ConfigError(f"--min-size must be at least 2, got {min_size}")
     if not 1 <= hold <= MAX_ADVICE_HOLD:
-        raise ConfigError(f"--hold must be in 1-{MAX_ADVICE_HOLD} ticks (longer advice is refused by the agents), "
-                          f"got {hold}")
-
+        raise ConfigError(
+            f"--hold must be in 1-{MAX_ADVICE_HOLD} ticks (longer advice is refused by the agents), "
+            f"got {hold}"
+        )

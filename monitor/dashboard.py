@@ -44,11 +44,27 @@ log = logging.getLogger("fleet.dashboard")
 STATIC = Path(__file__).with_name("static")
 
 #: Fields a page may send with a command, and their types.
-_COMMAND_FIELDS = {"x": float, "y": float, "r": float, "w": float, "h": float, "id": int, "t": float, "speed": float}
-CSP = ("default-src 'none'; script-src 'self'; style-src 'self'; img-src 'self' data:; connect-src 'self'; "
-       "base-uri 'none'; form-action 'none'; frame-ancestors 'none'")
-HEADERS = {"Content-Security-Policy": CSP, "Referrer-Policy": "no-referrer", "X-Content-Type-Options": "nosniff",
-           "X-Frame-Options": "DENY", "Cache-Control": "no-store"}
+_COMMAND_FIELDS = {
+    "x": float,
+    "y": float,
+    "r": float,
+    "w": float,
+    "h": float,
+    "id": int,
+    "t": float,
+    "speed": float,
+}
+CSP = (
+    "default-src 'none'; script-src 'self'; style-src 'self'; img-src 'self' data:; connect-src 'self'; "
+    "base-uri 'none'; form-action 'none'; frame-ancestors 'none'"
+)
+HEADERS = {
+    "Content-Security-Policy": CSP,
+    "Referrer-Policy": "no-referrer",
+    "X-Content-Type-Options": "nosniff",
+    "X-Frame-Options": "DENY",
+    "Cache-Control": "no-store",
+}
 
 
 def is_loopback(host: str) -> bool:
@@ -67,7 +83,9 @@ def check_access(host: str, token: str | None, read_only: bool) -> None:
     if token is None and not read_only:
         raise ConfigError("a dashboard that takes commands needs a token")
     if token is None and not is_loopback(host):
-        raise ConfigError(f"serving the dashboard on {host} needs a token (--dashboard-token), even --read-only")
+        raise ConfigError(
+            f"serving the dashboard on {host} needs a token (--dashboard-token), even --read-only"
+        )
 
 
 def _number(typ, v):
@@ -85,16 +103,28 @@ def _number(typ, v):
 
 
 class Dashboard:
-    def __init__(self, frame: Callable[[], dict], command: Callable[[dict], dict],
-                 qtable: Callable[[int], dict | None], host: str = "127.0.0.1", port: int = 0, hz: float = 10.0,
-                 token: str | None = None, read_only: bool = False, max_clients: int = 16, mode: str = "live") -> None:
+    def __init__(
+        self,
+        frame: Callable[[], dict],
+        command: Callable[[dict], dict],
+        qtable: Callable[[int], dict | None],
+        host: str = "127.0.0.1",
+        port: int = 0,
+        hz: float = 10.0,
+        token: str | None = None,
+        read_only: bool = False,
+        max_clients: int = 16,
+        mode: str = "live",
+    ) -> None:
         check_access(host, token, read_only)
         self.mode = mode  # live, or replay (fleet replay: the commands drive its timeline)
         self.frame, self.command, self.qtable = frame, command, qtable
         self.host, self.port, self.hz = host, port, hz
         self.token, self.read_only, self.max_clients = token, read_only, max_clients
         self.url: str | None = None
-        self.bad_messages = 0  # refused requests and malformed messages from pages (in the monitor's rejected count)
+        self.bad_messages = (
+            0  # refused requests and malformed messages from pages (in the monitor's rejected count)
+        )
         self._clients = 0
         self._loop: asyncio.AbstractEventLoop | None = None
         self._runner: web.AppRunner | None = None
@@ -188,11 +218,14 @@ class Dashboard:
         needs_token = request.path in ("/ws", "/api/frame") and not (self.read_only and self.token is None)
         if needs_token and not self._token_ok(request):
             self.bad_messages += 1
-            return web.Response(status=403, text="a token is needed: use the address the monitor printed\n",
-                                headers=HEADERS)
+            return web.Response(
+                status=403, text="a token is needed: use the address the monitor printed\n", headers=HEADERS
+            )
         if request.path == "/ws" and not self._origin_ok(request):
             self.bad_messages += 1
-            return web.Response(status=403, text="this dashboard only talks to its own pages\n", headers=HEADERS)
+            return web.Response(
+                status=403, text="this dashboard only talks to its own pages\n", headers=HEADERS
+            )
         try:
             resp = await handler(request)
         except web.HTTPException as e:  # aiohttp's own answers (404, 403, 405...) carry the headers too
@@ -228,7 +261,7 @@ class Dashboard:
         acked = asyncio.Event()
         acked.set()
         sender = asyncio.ensure_future(self._push(ws, acked))
-        q_want: list = [None]          # the Q-table this page asked for last (one slot: coalesced)
+        q_want: list = [None]  # the Q-table this page asked for last (one slot: coalesced)
         q_task = None
         loop = asyncio.get_running_loop()
         await ws.send_json({"type": "hello", "read_only": self.read_only, "mode": self.mode})
@@ -239,7 +272,12 @@ class Dashboard:
                 try:
                     m = json.loads(msg.data)
                     kind = m["type"]
-                except (ValueError, KeyError, TypeError, RecursionError):  # (30,000 nested lists: RecursionError)
+                except (
+                    ValueError,
+                    KeyError,
+                    TypeError,
+                    RecursionError,
+                ):  # (30,000 nested lists: RecursionError)
                     self.bad_messages += 1
                     continue
                 if kind == "ack":  # the page drew the last frame: it may have the next
@@ -254,7 +292,9 @@ class Dashboard:
                         self.bad_messages += 1
                         continue
                     if q_task is None or q_task.done():  # one at a time per page; a newer request
-                        q_task = asyncio.ensure_future(self._qtable(ws, q_want, loop))  # replaces a waiting one
+                        q_task = asyncio.ensure_future(
+                            self._qtable(ws, q_want, loop)
+                        )  # replaces a waiting one
                 else:
                     self.bad_messages += 1
         finally:

@@ -46,23 +46,23 @@ class Ingest:
     def __init__(self, metrics: Metrics) -> None:
         self.metrics = metrics
         self.tick_rate = metrics.tick_rate
-        self._lock = threading.Lock()      # reports and tokens may race: one lock for both
-        self.last: dict = {}               # the latest events message taken ({}: none yet)
-        self.epoch: int | None = None      # the world process's, from its events
-        self.events_missed = 0             # world ticks this monitor never saw
-        self._gap: dict | None = None      # a tick after a gap, waiting for the next one to confirm it
-        self._replay: int | None = None    # the last tick a restarted world replayed
+        self._lock = threading.Lock()  # reports and tokens may race: one lock for both
+        self.last: dict = {}  # the latest events message taken ({}: none yet)
+        self.epoch: int | None = None  # the world process's, from its events
+        self.events_missed = 0  # world ticks this monitor never saw
+        self._gap: dict | None = None  # a tick after a gap, waiting for the next one to confirm it
+        self._replay: int | None = None  # the last tick a restarted world replayed
         self._resumed_at, self._down_for = time.monotonic(), 0.0
-        self._world_gone = False           # the world's token ended since the epoch began
+        self._world_gone = False  # the world's token ended since the epoch began
         self.rejected = 0
         self.mediator: dict | None = None  # a mediator's advice heard: {"advice": n, "told_to_wait": n}
         self.reports: dict[int, dict] = {}
-        self.held: dict[int, dict] = {}    # reports of agents never seen alive
+        self.held: dict[int, dict] = {}  # reports of agents never seen alive
         self.held_by: dict[int, str | None] = {}  # the host that sent each held report (None: its own key)
         self.host_rej: dict[str, int] = {}  # each learner host's count of refused messages
-        self.known: set[int] = set()       # every agent ever seen alive
+        self.known: set[int] = set()  # every agent ever seen alive
         self.alive: set[int] = set()
-        self.carriers = Carriers()         # who speaks for each agent (wire/tokens.py)
+        self.carriers = Carriers()  # who speaks for each agent (wire/tokens.py)
         self.done: dict | None = None
 
     def resumed(self, rejected: int, events_missed: int, down_for: float = 0.0) -> None:
@@ -83,30 +83,30 @@ class Ingest:
             return False
         t, ep, last = e["t"], e.get("e"), self.last
         if not last:
-            return self._record(e) if t == 0 else self._confirm(e, 0)   # a late monitor's first tick
+            return self._record(e) if t == 0 else self._confirm(e, 0)  # a late monitor's first tick
         lt = last["t"]
         if self.epoch is not None and ep == self.epoch:
             if t == lt + 1:
-                return self._record(e)                    # the next tick
+                return self._record(e)  # the next tick
             if t <= lt and self._replay is not None and t == self._replay + 1:
-                self._replay = t                          # a restarted world replaying: counted once
+                self._replay = t  # a restarted world replaying: counted once
                 return False
-            self.rejected += 1                            # the world's ticks come one by one:
-            return False                                  # a repeat, a gap or a forgery
+            self.rejected += 1  # the world's ticks come one by one:
+            return False  # a repeat, a gap or a forgery
         if self.epoch is not None and not self._world_gone:
-            self.rejected += 1                            # another epoch while the world runs: a forgery
+            self.rejected += 1  # another epoch while the world runs: a forgery
             return False
         if t <= lt:
-            self.epoch, self._replay = ep, t              # a restarted world replays from its checkpoint
+            self.epoch, self._replay = ep, t  # a restarted world replays from its checkpoint
             self._world_gone = False
             return False
-        if self.epoch is None:                            # this monitor resumed: the world went on
+        if self.epoch is None:  # this monitor resumed: the world went on
             return self._confirm(e, lt + 1, self._gap_bound())
-        if t <= lt + NEW_EPOCH_SLACK:                     # a restarted world, just past what was counted
+        if t <= lt + NEW_EPOCH_SLACK:  # a restarted world, just past what was counted
             self.events_missed += t - lt - 1
             self._world_gone = False
             return self._record(e)
-        self.rejected += 1                                # a new epoch never jumps ahead: a forgery
+        self.rejected += 1  # a new epoch never jumps ahead: a forgery
         return False
 
     def world_gone(self) -> None:
@@ -150,13 +150,15 @@ class Ingest:
             self._record(g)
             return self._record(e)
         if g is not None:
-            self.rejected += 1                            # the one it replaces was never confirmed
+            self.rejected += 1  # the one it replaces was never confirmed
         self._gap = e
         return False
 
     def _record(self, e: dict) -> bool:
         m, t = self.metrics, e["t"]
-        m.record_tick(t, e["dec"], e["col"], e["ent"], e["left"], e["mv"], e["step"], e["alive"], e.get("colo", ()))
+        m.record_tick(
+            t, e["dec"], e["col"], e["ent"], e["left"], e["mv"], e["step"], e["alive"], e.get("colo", ())
+        )
         m.record_rewards(t, e["dec"], e["rw"])
         self.last, self.epoch, self._replay = e, e.get("e"), None
         return True
@@ -186,8 +188,15 @@ class Ingest:
         rss, final = m["rss"], m["final"]
         entries = []
         for k, aid in enumerate(m["ids"]):
-            r = {"steps": steps[k], "q": q[32 * k:32 * k + 32].hex(), "coverage": cov[k], "rss": rss, "final": final,
-                 "rej": 0, "t": ticks[k]}
+            r = {
+                "steps": steps[k],
+                "q": q[32 * k : 32 * k + 32].hex(),
+                "coverage": cov[k],
+                "rss": rss,
+                "final": final,
+                "rej": 0,
+                "t": ticks[k],
+            }
             if aid in lost:
                 r["lost"] = True
             entries.append((aid, r))
@@ -206,7 +215,8 @@ class Ingest:
         """One report of agent ``aid`` (from ``host``, or on its own key), inside the lock."""
         before, held, last = self.reports.get(aid), self.held.get(aid), self.last
         if (last and m["t"] > last["t"] + 10 * self.tick_rate + 1000) or (
-                held is not None and m["t"] < held["t"] and m["steps"] > 0):
+            held is not None and m["t"] < held["t"] and m["steps"] > 0
+        ):
             self.rejected += 1  # ahead of the world by far, or older than the one held
         elif before is None and aid not in self.known:
             if aid in self.held or len(self.held) < MAX_HELD:
@@ -214,8 +224,9 @@ class Ingest:
                 self.held_by[aid] = host
             else:
                 self.rejected += 1
-        elif before is not None and (m["t"] - before["t"] > MAX_TICK_JUMP
-                                     or (m["t"] < before["t"] and m["steps"] > 0)):
+        elif before is not None and (
+            m["t"] - before["t"] > MAX_TICK_JUMP or (m["t"] < before["t"] and m["steps"] > 0)
+        ):
             self.rejected += 1  # older than its last report, or absurdly ahead
         else:
             self.reports[aid] = m
@@ -322,21 +333,39 @@ class Ingest:
         q = {aid: bytes.fromhex(r["q"]) for aid, r in reports.items()}
         agent_rss = [r["rss"] for r in reports.values()]
         return build_summary(
-            run=run, approach=cfg["learner"]["approach"], agents=len(reports),
-            obstacles=int(d.get("obs", st["obstacles"])), border_obstacles=int(d.get("border", 0)),
-            ticks=int(d.get("t", self.metrics.last_tick + 1)), tick_rate=self.tick_rate,
-            wall=float(d.get("wall", 0.0)), totals=self.metrics.totals(),
-            deadline_misses=int(d.get("late", st["deadline_misses"])), processes=2 + len(reports),
-            rss_mb={"world": d.get("rss"), "monitor": monitor_rss, "agent_max": max(agent_rss) if agent_rss else None},
+            run=run,
+            approach=cfg["learner"]["approach"],
+            agents=len(reports),
+            obstacles=int(d.get("obs", st["obstacles"])),
+            border_obstacles=int(d.get("border", 0)),
+            ticks=int(d.get("t", self.metrics.last_tick + 1)),
+            tick_rate=self.tick_rate,
+            wall=float(d.get("wall", 0.0)),
+            totals=self.metrics.totals(),
+            deadline_misses=int(d.get("late", st["deadline_misses"])),
+            processes=2 + len(reports),
+            rss_mb={
+                "world": d.get("rss"),
+                "monitor": monitor_rss,
+                "agent_max": max(agent_rss) if agent_rss else None,
+            },
             digest=run_digest(bytes.fromhex(d["digest"]), q) if d.get("digest") else None,
-            transport="zenoh", clock=cfg["clock"], seed=cfg["world"]["seed"], out=out,
-            lockstep_timeouts=int(d.get("miss", 0)), stale_actions=int(d.get("stale", st["stale_actions"])),
-            latency_ms=d.get("latency_ms"), publish_ms=d.get("publish_ms"),
-            rejected_messages=st["rejected_messages"], events_missed=self.events_missed,
+            transport="zenoh",
+            clock=cfg["clock"],
+            seed=cfg["world"]["seed"],
+            out=out,
+            lockstep_timeouts=int(d.get("miss", 0)),
+            stale_actions=int(d.get("stale", st["stale_actions"])),
+            latency_ms=d.get("latency_ms"),
+            publish_ms=d.get("publish_ms"),
+            rejected_messages=st["rejected_messages"],
+            events_missed=self.events_missed,
             checkpoints_lost=sorted(aid for aid, r in reports.items() if r.get("lost")),
-            end=d.get("reason", "monitor stopped"), **self._negotiation(reports),
+            end=d.get("reason", "monitor stopped"),
+            **self._negotiation(reports),
             **({"bags": d["bags"]} if d.get("bags") else {}),
-            **({"mediator": dict(self.mediator)} if self.mediator else {}))
+            **({"mediator": dict(self.mediator)} if self.mediator else {}),
+        )
 
     def advice(self, waits: int, steered: int = 0) -> None:
         """A mediator's advice was heard, telling ``waits`` agents to wait and steering ``steered``."""
@@ -351,5 +380,8 @@ class Ingest:
         if not neg:
             return {}
         sent, heard, yields = (sum(n[i] for n in neg) for i in range(3))
-        return {"negotiation": negotiation_figures(sent, heard, yields, self.metrics.totals()["agent_seconds"]
-                                                   * self.tick_rate)}
+        return {
+            "negotiation": negotiation_figures(
+                sent, heard, yields, self.metrics.totals()["agent_seconds"] * self.tick_rate
+            )
+        }

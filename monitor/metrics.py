@@ -25,8 +25,8 @@ class Tally:
     distance: float = 0.0
     reward_sum: float = 0.0
     rewards: int = 0
-    negative_rewards: int = 0   # rewards below 0: the paper's own collision count (section 4)
-    agent_ticks: int = 0        # ticks agents spent in the world (a waiting one too)
+    negative_rewards: int = 0  # rewards below 0: the paper's own collision count (section 4)
+    agent_ticks: int = 0  # ticks agents spent in the world (a waiting one too)
     obstacle_collisions: int = 0  # collision steps with a static obstacle that close (the rest: agents only)
 
     @property
@@ -92,20 +92,37 @@ class Metrics:
     def to_state(self) -> dict:
         """Everything needed to continue this aggregation elsewhere (JSON-able): a restarted
         monitor picks up from it."""
-        def tally(t: Tally) -> list:
-            return [t.decisions, t.collisions, t.collision_events, t.leaves, t.distance, t.reward_sum, t.rewards,
-                    t.negative_rewards, t.agent_ticks, t.obstacle_collisions]
 
-        return {"tick_rate": self.tick_rate, "total": tally(self.total), "cum": tally(self._cum),
-                "emitted": self._emitted, "last_tick": self.last_tick,
-                "agents": {str(a): tally(t) for a, t in self.agents.items()},
-                "seconds": {str(k): tally(t) for k, t in self.seconds.items() if k >= self._emitted}}
+        def tally(t: Tally) -> list:
+            return [
+                t.decisions,
+                t.collisions,
+                t.collision_events,
+                t.leaves,
+                t.distance,
+                t.reward_sum,
+                t.rewards,
+                t.negative_rewards,
+                t.agent_ticks,
+                t.obstacle_collisions,
+            ]
+
+        return {
+            "tick_rate": self.tick_rate,
+            "total": tally(self.total),
+            "cum": tally(self._cum),
+            "emitted": self._emitted,
+            "last_tick": self.last_tick,
+            "agents": {str(a): tally(t) for a, t in self.agents.items()},
+            "seconds": {str(k): tally(t) for k, t in self.seconds.items() if k >= self._emitted},
+        }
 
     @classmethod
     def from_state(cls, st: dict) -> "Metrics":
         """The inverse of ``to_state``; ValueError (or KeyError, TypeError) on a bad state."""
+
         def tally(v: list) -> Tally:
-            d, c, e, lv, dist, rs, rn, *more = v   # a state written before the last counters has fewer
+            d, c, e, lv, dist, rs, rn, *more = v  # a state written before the last counters has fewer
             neg, at, oc = ([int(x) for x in more] + [0, 0, 0])[:3]
             return Tally(int(d), int(c), int(e), int(lv), float(dist), float(rs), int(rn), neg, at, oc)
 
@@ -139,9 +156,18 @@ class Metrics:
             t = self.agents[aid] = Tally()
         return t
 
-    def record_tick(self, tick: int, decided: Iterable[int], collided: Iterable[int],
-                    entered: Iterable[int], left: Iterable[int], moved: Iterable[int],
-                    step: float, present: int = 0, by_obstacle: Iterable[int] = ()) -> None:
+    def record_tick(
+        self,
+        tick: int,
+        decided: Iterable[int],
+        collided: Iterable[int],
+        entered: Iterable[int],
+        left: Iterable[int],
+        moved: Iterable[int],
+        step: float,
+        present: int = 0,
+        by_obstacle: Iterable[int] = (),
+    ) -> None:
         """The world's events of one tick; ``present``: agents in the world during it;
         ``by_obstacle``: those of ``collided`` with a static obstacle that close."""
         sec = self._second(tick)
@@ -225,8 +251,7 @@ class Metrics:
             c.collisions += t.collisions
             c.leaves += t.leaves
             c.distance += t.distance
-            out.append([sec, *(f(t) for f in SERIES.values()),
-                        c.collisions, c.leaves, round(c.distance, 6)])
+            out.append([sec, *(f(t) for f in SERIES.values()), c.collisions, c.leaves, round(c.distance, 6)])
             self._emitted += 1
         return out
 

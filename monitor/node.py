@@ -48,10 +48,22 @@ FINALS_CAP_S = 120.0
 
 
 class MonitorNode:
-    def __init__(self, session: zenoh.Session, run: str, out: Path, stop: threading.Event,
-                 report_wait: float = 3.0, config_timeout: float = 30.0, dashboard_port: int | None = None,
-                 dashboard_host: str = "127.0.0.1", resume: bool = False, dashboard_token: str | None = None,
-                 read_only: bool = False, record: bool = False, nice: int = 0) -> None:
+    def __init__(
+        self,
+        session: zenoh.Session,
+        run: str,
+        out: Path,
+        stop: threading.Event,
+        report_wait: float = 3.0,
+        config_timeout: float = 30.0,
+        dashboard_port: int | None = None,
+        dashboard_host: str = "127.0.0.1",
+        resume: bool = False,
+        dashboard_token: str | None = None,
+        read_only: bool = False,
+        record: bool = False,
+        nice: int = 0,
+    ) -> None:
         self.s, self.keys, self.run_id, self.stop = session, Keys(run), run, stop
         self.nice = nice
         self.report_wait = report_wait
@@ -65,18 +77,26 @@ class MonitorNode:
             self._resume()
         lc = self.cfg["learner"]
         states = n_states_of(lc)
-        self.view = DashboardView(lc["approach"], states)  # (its count of malformed snapshots is in the status)
+        self.view = DashboardView(
+            lc["approach"], states
+        )  # (its count of malformed snapshots is in the status)
         self.dashboard_port, self.dashboard_host = dashboard_port, dashboard_host
         self.dashboard_token, self.read_only = dashboard_token, read_only
         self.dashboard = None  # (its count of malformed page messages is in the status too)
-        self.watch, self._snap_sub = None, None  # (with a dashboard: whether a page watches; the snapshots' subscriber)
+        self.watch, self._snap_sub = (
+            None,
+            None,
+        )  # (with a dashboard: whether a page watches; the snapshots' subscriber)
         self.recorder = None
         if record:
             from fleet.monitor.recorder import Recorder, next_segment  # lazy: only when this feature is on
 
             self.recorder = Recorder(next_segment(self.out.root), run, float(self.cfg["world"]["tick_rate"]))
-            self.recorder.put("world/config", encode("config", **{k: v for k, v in self.cfg.items() if k not in ("v", "k")}),
-                              tick=0)
+            self.recorder.put(
+                "world/config",
+                encode("config", **{k: v for k, v in self.cfg.items() if k not in ("v", "k")}),
+                tick=0,
+            )
             log.info("recording to %s", self.recorder.path)
         self.status = self._status()
 
@@ -97,14 +117,25 @@ class MonitorNode:
         except (OSError, ValueError, KeyError, TypeError) as e:
             raise ConfigError(f"cannot resume from {path}: {e}") from None
         self.ingest = Ingest(metrics)
-        self.ingest.resumed(int(st.get("rejected", 0)), int(st.get("events_missed", 0)),
-                            down_for=time.time() - path.stat().st_mtime)
+        self.ingest.resumed(
+            int(st.get("rejected", 0)),
+            int(st.get("events_missed", 0)),
+            down_for=time.time() - path.stat().st_mtime,
+        )
         log.info("resumed from %s at tick %d (%d series rows)", path, metrics.last_tick, metrics._emitted)
 
     def _save_state(self) -> None:
         i = self.ingest
-        self.out.write_json(STATE, {"run": self.run_id, "metrics": i.metrics.to_state(), "rejected": i.rejected,
-                                    "events_missed": i.events_missed}, indent=None)
+        self.out.write_json(
+            STATE,
+            {
+                "run": self.run_id,
+                "metrics": i.metrics.to_state(),
+                "rejected": i.rejected,
+                "events_missed": i.events_missed,
+            },
+            indent=None,
+        )
 
     def _status(self) -> dict:
         st = self.ingest.status(self.run_id, self.cfg, self.events.qsize())
@@ -199,7 +230,8 @@ class MonitorNode:
         watched = self.watch.watched()
         if watched and self._snap_sub is None:
             self._snap_sub = self.s.declare_subscriber(
-                self.keys.snapshot, lambda sample: self.view.snapshot(sample.payload.to_bytes()))
+                self.keys.snapshot, lambda sample: self.view.snapshot(sample.payload.to_bytes())
+            )
         elif not watched and self._snap_sub is not None:
             self._snap_sub.undeclare()
             self._snap_sub = None
@@ -237,15 +269,22 @@ class MonitorNode:
 
     def run(self) -> dict:
         s, k = self.s, self.keys
-        subs = [s.declare_subscriber(k.events, self.on_events),
-                s.declare_subscriber(k.report_all, self.on_report), s.declare_subscriber(k.done, self.on_done),
-                s.declare_subscriber(k.host_report_all, self.on_host_report),
-                s.liveliness().declare_subscriber(k.alive_agent_all, self.on_alive, history=True),
-                s.liveliness().declare_subscriber(
-                    k.alive_world, lambda smp: smp.kind == zenoh.SampleKind.DELETE and self.ingest.world_gone(),
-                    history=True)]
+        subs = [
+            s.declare_subscriber(k.events, self.on_events),
+            s.declare_subscriber(k.report_all, self.on_report),
+            s.declare_subscriber(k.done, self.on_done),
+            s.declare_subscriber(k.host_report_all, self.on_host_report),
+            s.liveliness().declare_subscriber(k.alive_agent_all, self.on_alive, history=True),
+            s.liveliness().declare_subscriber(
+                k.alive_world,
+                lambda smp: smp.kind == zenoh.SampleKind.DELETE and self.ingest.world_gone(),
+                history=True,
+            ),
+        ]
         if self.recorder is not None:
-            subs += [s.declare_subscriber(key, self.on_record) for key in (k.snapshot, k.checkpoint_all, k.cmdlog)]
+            subs += [
+                s.declare_subscriber(key, self.on_record) for key in (k.snapshot, k.checkpoint_all, k.cmdlog)
+            ]
         if self.cfg["learner"].get("mediated"):  # count what a mediator said, for the summary
             subs.append(s.declare_subscriber(k.advice, self.on_advice))
         if self.dashboard_port is not None:
@@ -256,12 +295,21 @@ class MonitorNode:
             subs.append(s.declare_subscriber(k.qtable_all, self.on_qtable))
             given = self.dashboard_token or os.environ.get("FLEET_DASHBOARD_TOKEN")
             token = given or (None if self.read_only else secrets.token_urlsafe(18))
-            self.dashboard = Dashboard(self.frame, self.command, self.get_qtable, host=self.dashboard_host,
-                                       port=self.dashboard_port, token=token, read_only=self.read_only)
+            self.dashboard = Dashboard(
+                self.frame,
+                self.command,
+                self.get_qtable,
+                host=self.dashboard_host,
+                port=self.dashboard_port,
+                token=token,
+                read_only=self.read_only,
+            )
             url = self.dashboard.start()
             # a token it was given (fleet run's, which prints it) stays out of its log; its own is shown
             log.info("dashboard at %s", url.replace(token, "...") if given else url)
-        subs.append(s.declare_queryable(k.status, lambda q: q.reply(k.status, encode("status", **self.status))))
+        subs.append(
+            s.declare_queryable(k.status, lambda q: q.reply(k.status, encode("status", **self.status)))
+        )
         subs.append(s.liveliness().declare_token(k.alive_monitor))
         if self.nice:
             lower_thread_priority(self.nice)
@@ -321,7 +369,9 @@ class MonitorNode:
         if self.recorder is not None:
             try:
                 summary["recording"] = self.recorder.close(summary)
-            except Exception as e:  # (Recorder.close reports its own; anything else must not cost the summary)
+            except (
+                Exception
+            ) as e:  # (Recorder.close reports its own; anything else must not cost the summary)
                 summary["recording"] = {"error": f"{type(e).__name__}: {e}"}
         self.out.write_agents(metrics)
         self.out.write_json("summary.json", summary)
@@ -363,12 +413,23 @@ def run(a, stop: threading.Event) -> dict:
     nice = getattr(a, "nice", 0)
     if not 0 <= nice <= 19:
         raise ConfigError(f"--nice must be in 0-19, got {nice}")
-    conf = make_config("client", connect=a.connect, config_file=a.zenoh_config, connect_timeout=a.connect_timeout)
+    conf = make_config(
+        "client", connect=a.connect, config_file=a.zenoh_config, connect_timeout=a.connect_timeout
+    )
     with open_session(conf) as session:
-        return MonitorNode(session, a.run, Path(a.out or f"runs/{a.run}"), stop,
-                           dashboard_port=a.port if a.dashboard else None, dashboard_host=a.host,
-                           resume=a.resume, dashboard_token=a.dashboard_token, read_only=a.read_only,
-                           record=a.record, nice=nice).run()
+        return MonitorNode(
+            session,
+            a.run,
+            Path(a.out or f"runs/{a.run}"),
+            stop,
+            dashboard_port=a.port if a.dashboard else None,
+            dashboard_host=a.host,
+            resume=a.resume,
+            dashboard_token=a.dashboard_token,
+            read_only=a.read_only,
+            record=a.record,
+            nice=nice,
+        ).run()
 
 
 if __name__ == "__main__":

@@ -50,8 +50,9 @@ class Recorder:
     not a valid fleet message, and appends the rest. ``close(summary)`` writes what is queued,
     the run's summary as metadata, and the file's summary section (the index)."""
 
-    def __init__(self, path: Path, run: str, tick_rate: float, recorder: str = "monitor",
-                 chunk_size: int = CHUNK) -> None:
+    def __init__(
+        self, path: Path, run: str, tick_rate: float, recorder: str = "monitor", chunk_size: int = CHUNK
+    ) -> None:
         m = _mcap()
         from mcap.writer import CompressionType, Writer  # lazy: an optional extra
 
@@ -60,8 +61,16 @@ class Recorder:
         self._file = open(self.path, "wb")
         self._w = Writer(self._file, chunk_size=chunk_size, compression=CompressionType.ZSTD)
         self._w.start(profile=PROFILE, library=f"fleet (mcap {getattr(m, '__version__', '?')})")
-        self._w.add_metadata("fleet", {"format": str(FORMAT), "schema": str(SCHEMA_VERSION), "run": run,
-                                       "tick_rate": repr(self.tick_rate), "recorder": recorder})
+        self._w.add_metadata(
+            "fleet",
+            {
+                "format": str(FORMAT),
+                "schema": str(SCHEMA_VERSION),
+                "run": run,
+                "tick_rate": repr(self.tick_rate),
+                "recorder": recorder,
+            },
+        )
         self._channels: dict[str, int] = {}
         # a deque the writer drains every WRITE_EVERY s: no wake-up (and no GIL hand-over) per message
         self._items: collections.deque = collections.deque()
@@ -113,8 +122,13 @@ class Recorder:
                 self.rejected += 1  # past the file's channels: refused (a flood of made-up ids)
                 return
             ch = self._channels[topic] = self._w.register_channel(topic, "msgpack", 0, {"kind": kind})
-        self._w.add_message(ch, log_time=round(tick * 1e9 / self.tick_rate), data=data, publish_time=wall_ns,
-                            sequence=tick & 0xFFFFFFFF)
+        self._w.add_message(
+            ch,
+            log_time=round(tick * 1e9 / self.tick_rate),
+            data=data,
+            publish_time=wall_ns,
+            sequence=tick & 0xFFFFFFFF,
+        )
         self.messages += 1
 
     def close(self, summary: dict | None = None) -> dict:
@@ -136,8 +150,13 @@ class Recorder:
 
     def figures(self) -> dict:
         size = self.path.stat().st_size if self.path.exists() else 0
-        out = {"path": str(self.path), "messages": self.messages, "bytes": size, "rejected": self.rejected,
-               "dropped": self.dropped}
+        out = {
+            "path": str(self.path),
+            "messages": self.messages,
+            "bytes": size,
+            "rejected": self.rejected,
+            "dropped": self.dropped,
+        }
         if self.error:
             out["error"] = self.error
         return out
@@ -148,7 +167,6 @@ def _widen_pipe(stream) -> None:
     ``/proc/sys/fs/pipe-max-size``, 1 MiB unprivileged), so that the runner's writes do not wait
     on the child's reads (with the default 64 KiB they did: ~1 ms a write at 25 agents)."""
     try:
-
         fcntl.fcntl(stream.fileno(), getattr(fcntl, "F_SETPIPE_SZ", 1031), 1 << 20)
     except (ImportError, OSError, ValueError, AttributeError):
         pass  # another OS, or a lower limit: the default pipe works, only slower
@@ -167,9 +185,20 @@ class RecorderProcess:
         _mcap()
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._proc = subprocess.Popen([sys.executable, "-m", "fleet.monitor.recorder", str(self.path), run,
-                                       repr(float(tick_rate)), recorder],
-                                      stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+        self._proc = subprocess.Popen(
+            [
+                sys.executable,
+                "-m",
+                "fleet.monitor.recorder",
+                str(self.path),
+                run,
+                repr(float(tick_rate)),
+                recorder,
+            ],
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+        )
         _widen_pipe(self._proc.stdin)
         self._batch: list = []
         self._puts = 0
@@ -180,7 +209,9 @@ class RecorderProcess:
     def put(self, topic: str, data: bytes, tick: int | None = None) -> None:
         self._batch.append((topic, data, tick, time.time_ns()))
         self._puts += 1
-        if self._puts & 15 == 0 and (len(self._batch) >= 4096 or time.monotonic() - self._sent >= WRITE_EVERY):
+        if self._puts & 15 == 0 and (
+            len(self._batch) >= 4096 or time.monotonic() - self._sent >= WRITE_EVERY
+        ):
             self._send()  # (the clock read every 16 puts: a few ms at the runner's pace)
 
     def put_events(self, tick: int, row: list) -> None:
@@ -198,13 +229,19 @@ class RecorderProcess:
             if batch:
                 self._proc.stdin.write(msgpack.packb(["put", batch], use_bin_type=True))
             if last is not None:
-                self._proc.stdin.write(msgpack.packb(["close", json_text(last["summary"]) if last["summary"] else None],
-                                                     use_bin_type=True))
+                self._proc.stdin.write(
+                    msgpack.packb(
+                        ["close", json_text(last["summary"]) if last["summary"] else None], use_bin_type=True
+                    )
+                )
             self._proc.stdin.flush()
         except (BrokenPipeError, OSError, ValueError):
             self._lost += len(batch)
-            log.warning("recording: the recorder process is gone (%s); %d messages not recorded",
-                        self._proc.poll(), len(batch))
+            log.warning(
+                "recording: the recorder process is gone (%s); %d messages not recorded",
+                self._proc.poll(),
+                len(batch),
+            )
             try:
                 self._proc.stdin.close()
             except OSError:
@@ -218,8 +255,14 @@ class RecorderProcess:
                 self._figures = json.loads(out.decode().strip().splitlines()[-1])
             except Exception as e:  # a recorder that failed: the run still ends well
                 self._proc.kill()
-                self._figures = {"path": str(self.path), "messages": 0, "bytes": 0, "rejected": 0, "dropped": 0,
-                                 "error": f"the recorder process failed: {type(e).__name__}"}
+                self._figures = {
+                    "path": str(self.path),
+                    "messages": 0,
+                    "bytes": 0,
+                    "rejected": 0,
+                    "dropped": 0,
+                    "error": f"the recorder process failed: {type(e).__name__}",
+                }
             self._figures["dropped"] = int(self._figures.get("dropped", 0)) + self._lost
         return self._figures
 
@@ -232,8 +275,24 @@ def events_from_row(row: list) -> bytes:
     mv, step, rw, obs, alive, colo]`` (``RecorderProcess.put_events``): the bytes a Zenoh world's
     ``events_message`` gives for them, with no late, missed, rejected or stale action."""
     t, dec, col, ent, left, mv, step, rw, obs, alive, colo = row
-    return encode("events", t=t, dec=dec, col=col, colo=colo, ent=ent, left=left, mv=mv, step=step, rw=rw,
-                  late=0, miss=0, rej=0, obs=obs, alive=alive, stale=0)
+    return encode(
+        "events",
+        t=t,
+        dec=dec,
+        col=col,
+        colo=colo,
+        ent=ent,
+        left=left,
+        mv=mv,
+        step=step,
+        rw=rw,
+        late=0,
+        miss=0,
+        rej=0,
+        obs=obs,
+        alive=alive,
+        stale=0,
+    )
 
 
 def _recorder_main(argv: list[str]) -> int:

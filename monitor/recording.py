@@ -45,8 +45,15 @@ PROFILE = "fleet"
 FORMAT = 1
 CHUNK = 512 * 1024
 #: The kinds a recording holds, by the last part of their topic.
-KINDS = {"world/config": "config", "world/snapshot": "snapshot", "world/events": "events", "world/cmdlog": "cmdlog",
-         "world/done": "done", "report": "report", "checkpoint": "checkpoint"}
+KINDS = {
+    "world/config": "config",
+    "world/snapshot": "snapshot",
+    "world/events": "events",
+    "world/cmdlog": "cmdlog",
+    "world/done": "done",
+    "report": "report",
+    "checkpoint": "checkpoint",
+}
 #: Messages a recorder holds before it drops (and counts) the next: its writer fell behind.
 QUEUE = 100_000
 #: The most channels (topics) one recording opens: MCAP numbers them in 16 bits, and a run has
@@ -80,7 +87,12 @@ def kind_of(topic: str) -> str | None:
     if topic in KINDS:
         return KINDS[topic]
     parts = topic.split("/")
-    if len(parts) == 3 and parts[0] == "agent" and parts[1].isdigit() and parts[2] in ("report", "checkpoint"):
+    if (
+        len(parts) == 3
+        and parts[0] == "agent"
+        and parts[1].isdigit()
+        and parts[2] in ("report", "checkpoint")
+    ):
         return parts[2]
     return None
 
@@ -96,7 +108,9 @@ def segments(run_dir: Path) -> list[Path]:
     """A run directory's recording files, in order: run.mcap, run-2.mcap, run-3.mcap, ..."""
     run_dir = Path(run_dir)
     found = [run_dir / FILE] if (run_dir / FILE).exists() else []
-    more = sorted((p for p in run_dir.glob("run-*.mcap") if p.stem[4:].isdigit()), key=lambda p: int(p.stem[4:]))
+    more = sorted(
+        (p for p in run_dir.glob("run-*.mcap") if p.stem[4:].isdigit()), key=lambda p: int(p.stem[4:])
+    )
     return found + more
 
 
@@ -138,12 +152,12 @@ class Recording:
         self.ticks = array("q")
         self.cum = {k: array("d") for k in ("collisions", "leaves", "distance")}
         self.last = {k: array("q") for k in ("late", "miss", "alive", "obs", "rej")}
-        self.wall = array("d")           # when the recorder got each tick's events (s, wall clock)
+        self.wall = array("d")  # when the recorder got each tick's events (s, wall clock)
         self.snapshot_ticks: list[int] = []
         self._snap_where: dict[int, tuple] = {}  # tick -> (segment, log_time) or (None, bytes)
-        self.reports: dict[int, list] = {}       # agent -> [(tick, report's bytes)], in tick order
+        self.reports: dict[int, list] = {}  # agent -> [(tick, report's bytes)], in tick order
         self._report_ticks: dict[int, list] = {}  # agent -> its reports' ticks
-        self.checkpoints: dict[int, list] = {}   # agent -> [(tick, where)]
+        self.checkpoints: dict[int, list] = {}  # agent -> [(tick, where)]
         self.commands: list[tuple[int, dict]] = []
         self._segments: list[Segment] = []
         self._cache: dict[int, dict] = {}
@@ -156,7 +170,10 @@ class Recording:
 
     @property
     def last_tick(self) -> int:
-        ends = [self.snapshot_ticks[-1] if self.snapshot_ticks else 0, self.ticks[-1] + 1 if self.ticks else 0]
+        ends = [
+            self.snapshot_ticks[-1] if self.snapshot_ticks else 0,
+            self.ticks[-1] + 1 if self.ticks else 0,
+        ]
         return max(ends)
 
     @property
@@ -221,9 +238,22 @@ class Recording:
         a tick's events carry the tick it started at)."""
         i = bisect.bisect_right(self.ticks, tick - 1) - 1
         if i < 0:
-            return {"tick": tick, "collisions": 0, "leaves": 0, "distance": 0.0, "late": 0, "miss": 0, "alive": 0,
-                    "obs": 0, "rej": 0}
-        out = {"tick": tick, **{k: v[i] for k, v in self.cum.items()}, **{k: v[i] for k, v in self.last.items()}}
+            return {
+                "tick": tick,
+                "collisions": 0,
+                "leaves": 0,
+                "distance": 0.0,
+                "late": 0,
+                "miss": 0,
+                "alive": 0,
+                "obs": 0,
+                "rej": 0,
+            }
+        out = {
+            "tick": tick,
+            **{k: v[i] for k, v in self.cum.items()},
+            **{k: v[i] for k, v in self.last.items()},
+        }
         out["collisions"], out["leaves"] = int(out["collisions"]), int(out["leaves"])
         return out
 
@@ -273,8 +303,16 @@ class Recording:
             w = self.wall[i]
             rate = per / (w - prev_wall) if prev_wall is not None and w > prev_wall else 0.0
             prev_wall = w
-            out.append([round((end + 1) / self.tick_rate, 3), int(col), int(self.cum["leaves"][i]),
-                        col / dist if dist > 0 else 0.0, round(rate, 1), int(self.last["late"][i])])
+            out.append(
+                [
+                    round((end + 1) / self.tick_rate, 3),
+                    int(col),
+                    int(self.cum["leaves"][i]),
+                    col / dist if dist > 0 else 0.0,
+                    round(rate, 1),
+                    int(self.last["late"][i]),
+                ]
+            )
         return out
 
     def _decode(self, kind: str, data: bytes) -> dict:
@@ -328,8 +366,10 @@ def open_recording(path: Path, say=None) -> Recording:
                 started = True
             count += 1
             if count > MAX_MESSAGES:
-                raise RecordingError(f"{path}: more than {MAX_MESSAGES:,} messages, more than a recording "
-                                     "fleet replays may hold")
+                raise RecordingError(
+                    f"{path}: more than {MAX_MESSAGES:,} messages, more than a recording "
+                    "fleet replays may hold"
+                )
             if log_time > last_ns:
                 last_ns = log_time
             kind = kinds.get(topic, "?")
@@ -340,8 +380,10 @@ def open_recording(path: Path, say=None) -> Recording:
             tick = seq  # (the writer puts the tick in ``sequence``)
             if kind == "snapshot" and len(data) > 1 << 20:  # (a smaller one cannot hold too many)
                 if len(data) > MAX_SNAPSHOT_BYTES:
-                    raise RecordingError(f"{file}: a snapshot of {len(data):,} bytes, over the "
-                                         f"{MAX_SNAPSHOT_BYTES:,} of the largest world")
+                    raise RecordingError(
+                        f"{file}: a snapshot of {len(data):,} bytes, over the "
+                        f"{MAX_SNAPSHOT_BYTES:,} of the largest world"
+                    )
                 try:
                     check_snapshot_counts(data, MAX_AGENTS, MAX_OBSTACLES)
                 except ProtocolError as e:
@@ -379,13 +421,17 @@ def open_recording(path: Path, say=None) -> Recording:
                 rec.rejected += 1
                 continue
             if kept > MAX_KEPT_BYTES:
-                raise RecordingError(f"{path}: more than {MAX_KEPT_BYTES >> 20} MiB of messages to keep, more "
-                                     "than a recording fleet replays may hold")
+                raise RecordingError(
+                    f"{path}: more than {MAX_KEPT_BYTES >> 20} MiB of messages to keep, more "
+                    "than a recording fleet replays may hold"
+                )
         if not started:
             _check_fleet(file, state, rec)
         if state["error"] is not None or not seg.complete:
-            msg = (f"{file.name} ends early (cut short by a crash or a kill?) after {last_ns / 1e9:.1f} simulated "
-                   f"seconds: replaying up to its last complete chunk")
+            msg = (
+                f"{file.name} ends early (cut short by a crash or a kill?) after {last_ns / 1e9:.1f} simulated "
+                f"seconds: replaying up to its last complete chunk"
+            )
             rec.warnings.append(msg)
         if "summary" in state["meta"]:
             try:
@@ -394,12 +440,15 @@ def open_recording(path: Path, say=None) -> Recording:
                 rec.rejected += 1
     end = _run_end(rec)
     past = sum(t > end for t in ev.ticks) + sum(t > end for t in rec._snap_where)
-    past += sum(t > end for r in reports.values() for t in r) + sum(t > end for c in checkpoints.values() for t in c)
+    past += sum(t > end for r in reports.values() for t in r) + sum(
+        t > end for c in checkpoints.values() for t in c
+    )
     past += sum(t > end for t, _ in commands) + beyond
     if past:  # messages of ticks the run never reached: forgeries it recorded, skipped
         rec.rejected += past
-        rec.warnings.append(f"{past:,} messages of ticks past the run's end (tick {end:,}) were skipped: "
-                            "not the run's")
+        rec.warnings.append(
+            f"{past:,} messages of ticks past the run's end (tick {end:,}) were skipped: not the run's"
+        )
         rec._snap_where = {t: w for t, w in rec._snap_where.items() if t <= end}
     if not any(t <= end for t in ev.ticks) and not rec._snap_where:
         raise RecordingError(f"{path}: the recording holds no tick of the run")
@@ -465,7 +514,9 @@ def _run_end(rec: Recording) -> int:
 def _check_fleet(file: Path, state: dict, rec: Recording) -> None:
     """A fleet recording: MCAP profile ``fleet`` and its ``fleet`` metadata first."""
     if state["profile"] != PROFILE or "fleet" not in state["meta"]:
-        raise RecordingError(f"{file} is an MCAP file but not a fleet recording (profile {state['profile']!r})")
+        raise RecordingError(
+            f"{file} is an MCAP file but not a fleet recording (profile {state['profile']!r})"
+        )
     meta = state["meta"]["fleet"]
     try:
         rec.tick_rate = float(meta.get("tick_rate", "125"))
@@ -474,9 +525,13 @@ def _check_fleet(file: Path, state: dict, rec: Recording) -> None:
         raise RecordingError(f"{file}: its fleet metadata is unreadable") from None
     lo, hi = TICK_RATES
     if not lo <= rec.tick_rate <= hi:  # (NaN fails it too)
-        raise RecordingError(f"{file}: a tick rate of {rec.tick_rate:g} a second (a run's is {lo:g} to {hi:g})")
+        raise RecordingError(
+            f"{file}: a tick rate of {rec.tick_rate:g} a second (a run's is {lo:g} to {hi:g})"
+        )
     if not rec.meta:
         rec.meta = meta
         if rec.schema != SCHEMA_VERSION:
-            rec.warnings.append(f"{file.name} was written by message schema {rec.schema} (this fleet reads "
-                                f"{SCHEMA_VERSION}): fields this schema lacks are skipped")
+            rec.warnings.append(
+                f"{file.name} was written by message schema {rec.schema} (this fleet reads "
+                f"{SCHEMA_VERSION}): fields this schema lacks are skipped"
+            )

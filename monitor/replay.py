@@ -122,7 +122,10 @@ class ReplayView:
                 i = bisect.bisect_right(ticks, self.tick_now())
                 p.step_to(ticks[i] / self.tick_rate if i < len(ticks) else p.end)
             else:
-                return {"ok": False, "error": f"a replay takes play, pause, speed, seek and step, not {cmd!r}"}
+                return {
+                    "ok": False,
+                    "error": f"a replay takes play, pause, speed, seek and step, not {cmd!r}",
+                }
         except ValueError as e:
             return {"ok": False, "error": str(e)}
         return {"ok": True, "result": self.timeline()}
@@ -130,9 +133,16 @@ class ReplayView:
     def timeline(self) -> dict:
         p = self.player
         pos = p.position()
-        return {"t": round(pos, 3), "tick": int(math.floor(pos * self.tick_rate + 1e-9)), "start": p.start,
-                "end": p.end, "playing": p.playing, "speed": p.speed,
-                "complete": not self.rec.warnings, "warnings": list(self.rec.warnings)}
+        return {
+            "t": round(pos, 3),
+            "tick": int(math.floor(pos * self.tick_rate + 1e-9)),
+            "start": p.start,
+            "end": p.end,
+            "playing": p.playing,
+            "speed": p.speed,
+            "complete": not self.rec.warnings,
+            "warnings": list(self.rec.warnings),
+        }
 
     # ------------------------------------------------------------------ what the page shows
     def frame(self) -> dict:
@@ -146,18 +156,40 @@ class ReplayView:
         reports = r.reports_at(tick)
         snap = snaps[-1][1] if snaps else r.snapshot_at(tick)
         dist = tot["distance"]
-        status = {"run": self.run, "clock": self.clock_mode, "tick": tick, "sim_seconds": round(tick / self.tick_rate, 3),
-                  "agents_alive": tot["alive"], "obstacles": tot["obs"], "collisions": tot["collisions"],
-                  "leaves": tot["leaves"], "collisions_per_distance": round(tot["collisions"] / dist, 6) if dist else 0.0,
-                  "deadline_misses": tot["late"], "rejected_messages": tot["rej"]}
-        f = {"mode": "replay", "replay": line, "status": status, "chart": chart, "approach": r.approach,
-             "states": r.n_states,
-             "reports": {str(a): {"coverage": m["coverage"], "rss": m["rss"], "steps": m["steps"]}
-                         for a, m in reports.items()},
-             "alive": sorted(snap["agents"]["id"]) if snap else []}
+        status = {
+            "run": self.run,
+            "clock": self.clock_mode,
+            "tick": tick,
+            "sim_seconds": round(tick / self.tick_rate, 3),
+            "agents_alive": tot["alive"],
+            "obstacles": tot["obs"],
+            "collisions": tot["collisions"],
+            "leaves": tot["leaves"],
+            "collisions_per_distance": round(tot["collisions"] / dist, 6) if dist else 0.0,
+            "deadline_misses": tot["late"],
+            "rejected_messages": tot["rej"],
+        }
+        f = {
+            "mode": "replay",
+            "replay": line,
+            "status": status,
+            "chart": chart,
+            "approach": r.approach,
+            "states": r.n_states,
+            "reports": {
+                str(a): {"coverage": m["coverage"], "rss": m["rss"], "steps": m["steps"]}
+                for a, m in reports.items()
+            },
+            "alive": sorted(snap["agents"]["id"]) if snap else [],
+        }
         if snap is not None:
             obs = snap["obstacles"]
-            f["world"] = {"tick": snap["tick"], "size": snap["size"], "agents": snap["agents"], "paused": not line["playing"]}
+            f["world"] = {
+                "tick": snap["tick"],
+                "size": snap["size"],
+                "agents": snap["agents"],
+                "paused": not line["playing"],
+            }
             trails: dict[str, list] = {}
             for _, s in snaps:
                 for aid, xy in zip(s["agents"]["id"], s["agents"]["xy"]):
@@ -185,4 +217,10 @@ class ReplayView:
         m = self.rec.checkpoint_at(aid, tick)
         if m is None:
             return None
-        return {"approach": m["approach"], "states": m["states"], "q": m["q"], "visits": m["visits"], "tick": m["t"]}
+        return {
+            "approach": m["approach"],
+            "states": m["states"],
+            "q": m["q"],
+            "visits": m["visits"],
+            "tick": m["t"],
+        }

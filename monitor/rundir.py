@@ -61,8 +61,17 @@ class RunDir:
 
     def write_agents(self, metrics: Metrics) -> None:
         per = metrics.per_agent()
-        cols = ["agent", "collisions", "collision_events", "leaves", "distance",
-                "collisions_per_distance", "decisions", "mean_reward", "negative_rewards"]
+        cols = [
+            "agent",
+            "collisions",
+            "collision_events",
+            "leaves",
+            "distance",
+            "collisions_per_distance",
+            "decisions",
+            "mean_reward",
+            "negative_rewards",
+        ]
         buf = io.StringIO()
         w = csv.writer(buf)
         w.writerow(cols)

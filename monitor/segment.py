@@ -40,8 +40,10 @@ def check_chunk(path: Path, compression: str, size: int, length: int, head: byte
     if compression not in ("", "zstd"):
         raise RecordingError(f"{path}: a chunk compressed with {compression[:16]!r} (fleet writes zstd)")
     if size > MAX_CHUNK_BYTES or length > MAX_CHUNK_BYTES:
-        raise RecordingError(f"{path}: a chunk of {max(size, length):,} bytes, over the {MAX_CHUNK_BYTES:,} "
-                             "a recording's chunks may hold")
+        raise RecordingError(
+            f"{path}: a chunk of {max(size, length):,} bytes, over the {MAX_CHUNK_BYTES:,} "
+            "a recording's chunks may hold"
+        )
     if compression == "zstd":
         import zstandard  # lazy: an optional extra (mcap's)
 
@@ -50,8 +52,9 @@ def check_chunk(path: Path, compression: str, size: int, length: int, head: byte
         except zstandard.ZstdError:
             raise RecordingError(f"{path}: a chunk that is not zstd data") from None
         if frame > size:
-            raise RecordingError(f"{path}: a chunk whose zstd frame holds {frame:,} bytes, more than the "
-                                 f"{size:,} it declares")
+            raise RecordingError(
+                f"{path}: a chunk whose zstd frame holds {frame:,} bytes, more than the {size:,} it declares"
+            )
 
 
 _OPCODE_CHANNEL, _OPCODE_MESSAGE = 0x04, 0x05
@@ -71,7 +74,12 @@ def chunk_records(chunk) -> list[tuple]:
     else:
         raw = chunk.data
     view, n, at, out = memoryview(raw), len(raw), 0, []
-    head, msg, u16, u32 = struct.Struct("<BQ"), struct.Struct("<HIQQ"), struct.Struct("<H"), struct.Struct("<I")
+    head, msg, u16, u32 = (
+        struct.Struct("<BQ"),
+        struct.Struct("<HIQQ"),
+        struct.Struct("<H"),
+        struct.Struct("<I"),
+    )
     while at < n:
         op, length = head.unpack_from(raw, at)
         at += 9
@@ -82,13 +90,13 @@ def chunk_records(chunk) -> list[tuple]:
             if length < 22:
                 raise ValueError("a message record too short")
             cid, seq, log_time, pub = msg.unpack_from(raw, at)
-            out.append((cid, None, seq, log_time, pub, bytes(view[at + 22:end])))
+            out.append((cid, None, seq, log_time, pub, bytes(view[at + 22 : end])))
         elif op == _OPCODE_CHANNEL:
-            cid, = u16.unpack_from(raw, at)
-            size, = u32.unpack_from(raw, at + 4)
+            (cid,) = u16.unpack_from(raw, at)
+            (size,) = u32.unpack_from(raw, at + 4)
             if at + 8 + size > end:
                 raise ValueError("a channel record's topic runs past it")
-            out.append((cid, str(view[at + 8:at + 8 + size], "utf-8"), None, None, None, None))
+            out.append((cid, str(view[at + 8 : at + 8 + size], "utf-8"), None, None, None, None))
         at = end
     return out
 
@@ -129,10 +137,10 @@ class Segment:
         head = f.read(9 + 28 + 4)
         if len(head) < 41 or head[0] != 0x06:
             raise RecordingError(f"{self.path}: its index points at no chunk (offset {offset})")
-        size, = struct.unpack_from("<Q", head, 25)
-        n, = struct.unpack_from("<I", head, 37)
+        (size,) = struct.unpack_from("<Q", head, 25)
+        (n,) = struct.unpack_from("<I", head, 37)
         compression = f.read(min(n, 16)).decode("utf-8", "replace")
-        length, = struct.unpack("<Q", f.read(8).rjust(8, b"\0"))
+        (length,) = struct.unpack("<Q", f.read(8).rjust(8, b"\0"))
         check_chunk(self.path, compression, size, length, f.read(32))
         f.seek(0)
 
@@ -166,7 +174,9 @@ class Segment:
                 elif isinstance(rec, Channel):
                     channels[rec.id] = rec.topic
                 elif isinstance(rec, Chunk):
-                    check_chunk(self.path, rec.compression, rec.uncompressed_size, len(rec.data), rec.data[:32])
+                    check_chunk(
+                        self.path, rec.compression, rec.uncompressed_size, len(rec.data), rec.data[:32]
+                    )
                     try:
                         inner = chunk_records(rec)
                     except Exception as e:  # a corrupt chunk ends the readable part

@@ -5,9 +5,33 @@ from __future__ import annotations
 import math
 
 # two-sided 95% Student t critical values, by degrees of freedom
-_T95 = {1: 12.706, 2: 4.303, 3: 3.182, 4: 2.776, 5: 2.571, 6: 2.447, 7: 2.365, 8: 2.306, 9: 2.262,
-        10: 2.228, 11: 2.201, 12: 2.179, 13: 2.160, 14: 2.145, 15: 2.131, 16: 2.120, 17: 2.110,
-        18: 2.101, 19: 2.093, 20: 2.086, 25: 2.060, 30: 2.042, 40: 2.021, 60: 2.000, 120: 1.980}
+_T95 = {
+    1: 12.706,
+    2: 4.303,
+    3: 3.182,
+    4: 2.776,
+    5: 2.571,
+    6: 2.447,
+    7: 2.365,
+    8: 2.306,
+    9: 2.262,
+    10: 2.228,
+    11: 2.201,
+    12: 2.179,
+    13: 2.160,
+    14: 2.145,
+    15: 2.131,
+    16: 2.120,
+    17: 2.110,
+    18: 2.101,
+    19: 2.093,
+    20: 2.086,
+    25: 2.060,
+    30: 2.042,
+    40: 2.021,
+    60: 2.000,
+    120: 1.980,
+}
 
 
 def t95(df: int) -> float:
@@ -52,5 +76,9 @@ def interval_text(s: dict, digits: int = 3, whole_from: float = 100.0) -> str:
         return "-"
     if s["n"] < 2:
         return number_text(s["mean"], digits, whole_from)
-    return " ".join((number_text(s["mean"], digits, whole_from),
-                     f"[{number_text(s['lo'], digits, whole_from)}, {number_text(s['hi'], digits, whole_from)}]"))
+    return " ".join(
+        (
+            number_text(s["mean"], digits, whole_from),
+            f"[{number_text(s['lo'], digits, whole_from)}, {number_text(s['hi'], digits, whole_from)}]",
+        )
+    )

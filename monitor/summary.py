@@ -6,9 +6,22 @@ import hashlib
 
 #: Keys every summary has, in the order they are printed.
 SUMMARY_KEYS = (
-    "run", "approach", "agents", "obstacles", "ticks", "sim_seconds", "wall_seconds",
-    "collisions", "collision_events", "leaves", "distance", "collisions_per_distance",
-    "deadline_misses", "processes", "rss_mb", "digest",
+    "run",
+    "approach",
+    "agents",
+    "obstacles",
+    "ticks",
+    "sim_seconds",
+    "wall_seconds",
+    "collisions",
+    "collision_events",
+    "leaves",
+    "distance",
+    "collisions_per_distance",
+    "deadline_misses",
+    "processes",
+    "rss_mb",
+    "digest",
 )
 
 
@@ -25,14 +38,35 @@ def run_digest(world_digest: bytes, q_digests: dict[int, bytes]) -> str:
 def negotiation_figures(sent: int, heard: int, yields: int, agent_ticks: float) -> dict:
     """What negotiation cost and did: intents sent and heard, yields, and messages (sent and
     heard) per agent per tick."""
-    return {"intents_sent": int(sent), "intents_heard": int(heard), "yields": int(yields),
-            "messages_per_agent_tick": round((sent + heard) / agent_ticks, 4) if agent_ticks else 0.0}
+    return {
+        "intents_sent": int(sent),
+        "intents_heard": int(heard),
+        "yields": int(yields),
+        "messages_per_agent_tick": round((sent + heard) / agent_ticks, 4) if agent_ticks else 0.0,
+    }
 
 
-def build_summary(*, run: str, approach: str, agents: int, obstacles: int, border_obstacles: int, ticks: int,
-                  tick_rate: float, wall: float, totals: dict, deadline_misses: int, processes: int,
-                  rss_mb: dict, digest: str | None, transport: str, clock: str, seed: int, out: str,
-                  **extra) -> dict:
+def build_summary(
+    *,
+    run: str,
+    approach: str,
+    agents: int,
+    obstacles: int,
+    border_obstacles: int,
+    ticks: int,
+    tick_rate: float,
+    wall: float,
+    totals: dict,
+    deadline_misses: int,
+    processes: int,
+    rss_mb: dict,
+    digest: str | None,
+    transport: str,
+    clock: str,
+    seed: int,
+    out: str,
+    **extra,
+) -> dict:
     """The final summary, the same for both transports: the interface's keys (SUMMARY_KEYS)
     first, then fleet's own, then ``extra`` (transport-specific figures)."""
     summary = {
@@ -43,8 +77,10 @@ def build_summary(*, run: str, approach: str, agents: int, obstacles: int, borde
         "ticks": ticks,
         "sim_seconds": round(ticks / tick_rate, 6),
         "wall_seconds": round(wall, 3),
-        **{k: totals[k] for k in ("collisions", "collision_events", "leaves", "distance",
-                                  "collisions_per_distance")},
+        **{
+            k: totals[k]
+            for k in ("collisions", "collision_events", "leaves", "distance", "collisions_per_distance")
+        },
         "deadline_misses": deadline_misses,
         "processes": processes,
         "rss_mb": rss_mb,

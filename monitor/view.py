@@ -68,14 +68,24 @@ class DashboardView:
         rate = (status["tick"] - tick_prev) / (now - t_prev) if now > t_prev else 0.0
         self._chart_last = (now, status["tick"])
         with self._lock:
-            self.chart.append([status["sim_seconds"], status["collisions"], status["leaves"],
-                               status["collisions_per_distance"], round(rate, 1), status["deadline_misses"]])
+            self.chart.append(
+                [
+                    status["sim_seconds"],
+                    status["collisions"],
+                    status["leaves"],
+                    status["collisions_per_distance"],
+                    round(rate, 1),
+                    status["deadline_misses"],
+                ]
+            )
 
     def qtable(self, aid: int, data: bytes, known: bool = True) -> None:
         """Agent ``aid``'s ``qtable`` message. Kept only for an agent the monitor knows, with the
         run's own approach and number of states, one per agent: what forged ones can cost is
         bounded by the fleet's own tables."""
-        if not known or len(data) > 512 + 45 * self.n_states:  # (larger than a table of this run: not decoded)
+        if (
+            not known or len(data) > 512 + 45 * self.n_states
+        ):  # (larger than a table of this run: not decoded)
             self.rejected += 1
             return
         try:
@@ -86,7 +96,12 @@ class DashboardView:
         if m["approach"] != self.approach or m["states"] != self.n_states:
             self.rejected += 1
             return
-        self.qtables[aid] = {"approach": m["approach"], "states": m["states"], "q": m["q"], "visits": m["visits"]}
+        self.qtables[aid] = {
+            "approach": m["approach"],
+            "states": m["states"],
+            "q": m["q"],
+            "visits": m["visits"],
+        }
 
     def frame(self, status: dict, reports: dict[int, dict], alive: set[int]) -> dict:
         """What the page shows now (called from the dashboard's thread)."""
@@ -94,14 +109,25 @@ class DashboardView:
             self._take_snapshot()
             snap = self._snap
             chart = list(self.chart)
-        f = {"status": dict(status), "chart": chart, "alive": sorted(alive), "approach": self.approach,
-             "states": self.n_states,
-             "reports": {str(a): {"coverage": r["coverage"], "rss": r["rss"], "steps": r["steps"]}
-                         for a, r in reports.items()}}
+        f = {
+            "status": dict(status),
+            "chart": chart,
+            "alive": sorted(alive),
+            "approach": self.approach,
+            "states": self.n_states,
+            "reports": {
+                str(a): {"coverage": r["coverage"], "rss": r["rss"], "steps": r["steps"]}
+                for a, r in reports.items()
+            },
+        }
         if snap is not None:
             obs = snap["obstacles"]
-            f["world"] = {"tick": snap["tick"], "size": snap["size"], "agents": snap["agents"],
-                          "paused": bool(snap.get("paused"))}
+            f["world"] = {
+                "tick": snap["tick"],
+                "size": snap["size"],
+                "agents": snap["agents"],
+                "paused": bool(snap.get("paused")),
+            }
             if "cargo" in snap:
                 f["world"]["cargo"] = snap["cargo"]
             f["trails"] = {str(a): list(t) for a, t in self.trails.items()}
@@ -149,7 +175,11 @@ def check_snapshot(snap: dict) -> None:
         if not all(isinstance(v, list) for v in lists) or len({len(v) for v in lists}) != 1:
             raise ValueError("lists of different lengths")
         for name in ("action", "reward", "misses"):
-            if part is agents and name in part and (not isinstance(part[name], list) or len(part[name]) != len(lists[0])):
+            if (
+                part is agents
+                and name in part
+                and (not isinstance(part[name], list) or len(part[name]) != len(lists[0]))
+            ):
                 raise ValueError(f"bad {name}")
     for part in (agents, obs):
         if not all(type(a) is int for a in part["id"]):
@@ -172,19 +202,32 @@ def check_cargo(c: dict, n_agents: int) -> None:
     a task per agent; counts of bags."""
     st = c["stations"]
     lists = [st[k] for k in ("name", "role", "xy", "r", "waiting")]
-    if not all(isinstance(v, list) for v in lists) or len({len(v) for v in lists}) != 1 or len(st["name"]) > 4096:
+    if (
+        not all(isinstance(v, list) for v in lists)
+        or len({len(v) for v in lists}) != 1
+        or len(st["name"]) > 4096
+    ):
         raise ValueError("bad stations")
-    if not all(isinstance(n, str) and 0 < len(n) <= 64 and n.isprintable() for n in st["name"]) \
-            or not all(r in ("pickup", "dropoff") for r in st["role"]):
+    if not all(isinstance(n, str) and 0 < len(n) <= 64 and n.isprintable() for n in st["name"]) or not all(
+        r in ("pickup", "dropoff") for r in st["role"]
+    ):
         raise ValueError("bad station")
     for xy in st["xy"]:
-        if not isinstance(xy, list) or len(xy) != 2 or not all(isinstance(v, (int, float)) and math.isfinite(v) for v in xy):
+        if (
+            not isinstance(xy, list)
+            or len(xy) != 2
+            or not all(isinstance(v, (int, float)) and math.isfinite(v) for v in xy)
+        ):
             raise ValueError("bad station position")
-    if not all(isinstance(v, (int, float)) and math.isfinite(v) and v > 0 for v in st["r"]) \
-            or not all(type(v) is int and v >= 0 for v in st["waiting"]):
+    if not all(isinstance(v, (int, float)) and math.isfinite(v) and v > 0 for v in st["r"]) or not all(
+        type(v) is int and v >= 0 for v in st["waiting"]
+    ):
         raise ValueError("bad station figure")
-    if not isinstance(c["task"], list) or len(c["task"]) != n_agents or not all(t in (0, 1, 2) and type(t) is int
-                                                                              for t in c["task"]):
+    if (
+        not isinstance(c["task"], list)
+        or len(c["task"]) != n_agents
+        or not all(t in (0, 1, 2) and type(t) is int for t in c["task"])
+    ):
         raise ValueError("bad tasks")
     if not all(type(c[k]) is int and c[k] >= 0 for k in ("bags", "delivered")):
         raise ValueError("bad bag counts")

@@ -33,8 +33,16 @@ from fleet.world.sim import World
 class InprocDriver:
     """The tick cycle's driver for learners in this process (``fleet.world.cycle.Driver``)."""
 
-    def __init__(self, spec: RunSpec, world: World, metrics: Metrics, out: RunDir, progress: Progress,
-                 recorder=None, batch: str = "auto") -> None:
+    def __init__(
+        self,
+        spec: RunSpec,
+        world: World,
+        metrics: Metrics,
+        out: RunDir,
+        progress: Progress,
+        recorder=None,
+        batch: str = "auto",
+    ) -> None:
         self.spec, self.metrics, self.out, self.progress = spec, metrics, out, progress
         self.world, self.recorder = world, recorder
         self.snap_every = snapshot_every(spec.world.tick_rate)
@@ -55,15 +63,27 @@ class InprocDriver:
         if spec.learner.negotiate:  # agent-to-agent negotiation, the same rule as over Zenoh
             w = spec.world
             lc = spec.learner
-            self.bus = NegotiationBus(w.speed, w.turn_deg, lc.claim_radius, lc.cell_size, w.wait_enabled,
-                                      lc.yield_by, lc.priority, lc.rotate_ticks)
+            self.bus = NegotiationBus(
+                w.speed,
+                w.turn_deg,
+                lc.claim_radius,
+                lc.cell_size,
+                w.wait_enabled,
+                lc.yield_by,
+                lc.priority,
+                lc.rotate_ticks,
+            )
 
     def _goals(self, sensing) -> dict:
         """The goal readings for learners that read them (fleet.world.cargo), as ``step`` takes
         them, and the carts' tasks for learners with a delivery reward."""
         if not self.reads_goal:
             return {}
-        return {"goals": sensing.goals, "jobs": sensing.tasks} if self.spec.learner.delivery else {"goals": sensing.goals}
+        return (
+            {"goals": sensing.goals, "jobs": sensing.tasks}
+            if self.spec.learner.delivery
+            else {"goals": sensing.goals}
+        )
 
     def between_ticks(self) -> None:
         pass
@@ -77,18 +97,23 @@ class InprocDriver:
     def deliver(self, sensing) -> float:
         ids = sensing.ids
         extra, heard = self._goals(sensing), None
-        if self.bus is not None and self.spec.learner.intents_ahead:  # neighbours' intents into the look-ahead
+        if (
+            self.bus is not None and self.spec.learner.intents_ahead
+        ):  # neighbours' intents into the look-ahead
             heard = self.bus.hear(sensing.tick, ids, sensing.poses, sensing.respawned)
             turn = self.spec.world.turn_deg
             extra["predicted"] = [predicted(h, p, turn) for h, p in zip(heard, sensing.poses)]
-        acts, rewards, _ = self.learners.step(ids, sensing.counts, sensing.flat_b, sensing.flat_d,
-                                              sensing.n_obstacles, **extra)
+        acts, rewards, _ = self.learners.step(
+            ids, sensing.counts, sensing.flat_b, sensing.flat_d, sensing.n_obstacles, **extra
+        )
         board = self.board if self.board is not None and self.board.advice is not None else None
         if self.bus is not None:
             acts = self.bus.tick(sensing.tick, ids, sensing.poses, acts, sensing.respawned, board, heard)
         elif board is not None:
             t, wait = sensing.tick, self.spec.world.wait_enabled
-            poses = sensing.poses or [None] * len(ids)  # (with odometry: a steered agent turns toward its heading)
+            poses = sensing.poses or [None] * len(
+                ids
+            )  # (with odometry: a steered agent turns toward its heading)
             acts = [decide(a, aid, t, board, wait, None, p) for aid, a, p in zip(ids, acts, poses)]
         if self.world.cargo is not None:  # the idle carts' answers to the stations' calls
             self.world.cargo.answer_here(sensing.tick, ids, sensing.poses, sensing.tasks)
@@ -102,17 +127,39 @@ class InprocDriver:
 
     def stepped(self, ev, decisions: dict) -> None:
         m = self.metrics
-        m.record_tick(ev.tick, ev.decided, ev.collided, ev.entered, ev.left, ev.moved, ev.step, ev.present,
-                      ev.by_obstacle)
+        m.record_tick(
+            ev.tick,
+            ev.decided,
+            ev.collided,
+            ev.entered,
+            ev.left,
+            ev.moved,
+            ev.step,
+            ev.present,
+            ev.by_obstacle,
+        )
         if self.mediator is not None and self.world.tick % self.snap_every == 0:
             self._mediate()
         rec = self.recorder
         if rec is not None:  # the messages a Zenoh world would send, to the recorder's thread
             w = self.world
             self.last_decision.update(decisions)
-            rec.put_events(ev.tick, [ev.tick, ev.decided, ev.collided, ev.entered, ev.left, ev.moved, ev.step,
-                                     rewards_of(ev.decided, decisions),
-                                     obstacle_count(w), ev.present, ev.by_obstacle])  # (encoded by the recorder)
+            rec.put_events(
+                ev.tick,
+                [
+                    ev.tick,
+                    ev.decided,
+                    ev.collided,
+                    ev.entered,
+                    ev.left,
+                    ev.moved,
+                    ev.step,
+                    rewards_of(ev.decided, decisions),
+                    obstacle_count(w),
+                    ev.present,
+                    ev.by_obstacle,
+                ],
+            )  # (encoded by the recorder)
             if w.tick % self.snap_every == 0:
                 rec.put("world/snapshot", snapshot_message(w, self.last_decision), w.tick)
         if (ev.tick + 1) % self.per_second == 0:
@@ -130,7 +177,9 @@ class InprocDriver:
     def save_qtables(self, tick: int) -> None:
         ls = self.learners
         for aid in ls.learners:
-            ls.table(aid).save(self.out.qtable_path(aid), self.spec.learner.approach, {"agent": aid, "tick": tick})
+            ls.table(aid).save(
+                self.out.qtable_path(aid), self.spec.learner.approach, {"agent": aid, "tick": tick}
+            )
 
     def record_learners(self, tick: int, final: bool = False) -> None:
         """What the learners would send at a checkpoint: each one's table, and its report."""
@@ -138,18 +187,39 @@ class InprocDriver:
         rss = peak_rss_mb()
         for aid in ls.learners:
             q = ls.table(aid)
-            rec.put(f"agent/{aid}/checkpoint", encode("checkpoint", t=tick, approach=approach, states=q.n_states,
-                                                      q=q.q, visits=q.visits), tick)
-            rec.put(f"agent/{aid}/report", encode("report", steps=ls.steps(aid), q=q.digest().hex(),
-                                                  coverage=q.coverage(), rss=rss, final=final, rej=0, t=tick), tick)
+            rec.put(
+                f"agent/{aid}/checkpoint",
+                encode("checkpoint", t=tick, approach=approach, states=q.n_states, q=q.q, visits=q.visits),
+                tick,
+            )
+            rec.put(
+                f"agent/{aid}/report",
+                encode(
+                    "report",
+                    steps=ls.steps(aid),
+                    q=q.digest().hex(),
+                    coverage=q.coverage(),
+                    rss=rss,
+                    final=final,
+                    rej=0,
+                    t=tick,
+                ),
+                tick,
+            )
 
     def digests(self) -> dict:
         ls = self.learners
         return {aid: ls.digest(aid)[0] for aid in ls.learners}
 
 
-def run_inproc(spec: RunSpec, stop: threading.Event | None = None, progress: bool = True,
-               write_qtables: bool = True, record: bool = False, batch: str = "auto") -> dict:
+def run_inproc(
+    spec: RunSpec,
+    stop: threading.Event | None = None,
+    progress: bool = True,
+    write_qtables: bool = True,
+    record: bool = False,
+    batch: str = "auto",
+) -> dict:
     """Run to ``spec.duration`` (or until ``stop`` is set); write the run directory and
     return the summary. ``write_qtables=False`` skips the Q-table files (experiments);
     ``record`` writes ``run.mcap`` (monitor/recording.py) from a process of its own; ``batch``
@@ -167,9 +237,19 @@ def run_inproc(spec: RunSpec, stop: threading.Event | None = None, progress: boo
 
         # a process of its own: this one's core is the run's
         recorder = RecorderProcess(next_segment(spec.out_dir), spec.run, w.tick_rate, recorder="inproc")
-        recorder.put("world/config", encode("config", world=w.to_dict(), learner=spec.learner.to_dict(),
-                                            clock=spec.clock, run=spec.run, duration=spec.duration,
-                                            checkpoint_every=spec.checkpoint_every), 0)
+        recorder.put(
+            "world/config",
+            encode(
+                "config",
+                world=w.to_dict(),
+                learner=spec.learner.to_dict(),
+                clock=spec.clock,
+                run=spec.run,
+                duration=spec.duration,
+                checkpoint_every=spec.checkpoint_every,
+            ),
+            0,
+        )
     driver = InprocDriver(spec, world, metrics, out, prog, recorder, batch)
 
     def checkpoint() -> None:
@@ -181,8 +261,15 @@ def run_inproc(spec: RunSpec, stop: threading.Event | None = None, progress: boo
     clock = Clock(w.tick_rate, spec.clock == "realtime")
     t0, cpu0 = time.perf_counter(), time.process_time()
     try:
-        run_ticks(world, clock, driver, stop, spec.total_ticks, spec.checkpoint_every,
-                  checkpoint if (write_qtables or recorder is not None) else None)
+        run_ticks(
+            world,
+            clock,
+            driver,
+            stop,
+            spec.total_ticks,
+            spec.checkpoint_every,
+            checkpoint if (write_qtables or recorder is not None) else None,
+        )
     except BaseException:
         if recorder is not None:
             recorder.close()  # what was recorded stays readable
@@ -200,23 +287,67 @@ def run_inproc(spec: RunSpec, stop: threading.Event | None = None, progress: boo
     rss = peak_rss_mb()
     ticks = world.tick
     summary = build_summary(
-        run=spec.run, approach=spec.learner.approach, agents=w.n_agents,
-        obstacles=int((~world.obs_border).sum()), border_obstacles=int(world.obs_border.sum()), ticks=ticks,
-        tick_rate=w.tick_rate, wall=wall, totals=metrics.totals(), deadline_misses=0, processes=1,
+        run=spec.run,
+        approach=spec.learner.approach,
+        agents=w.n_agents,
+        obstacles=int((~world.obs_border).sum()),
+        border_obstacles=int(world.obs_border.sum()),
+        ticks=ticks,
+        tick_rate=w.tick_rate,
+        wall=wall,
+        totals=metrics.totals(),
+        deadline_misses=0,
+        processes=1,
         rss_mb={"world": rss, "monitor": rss, "agent_max": rss},
         digest=run_digest(world.digest_bytes(), driver.digests()),
-        transport="inproc", clock=spec.clock, seed=w.seed, out=str(spec.out_dir), cpu_seconds=round(cpu, 3),
+        transport="inproc",
+        clock=spec.clock,
+        seed=w.seed,
+        out=str(spec.out_dir),
+        cpu_seconds=round(cpu, 3),
         **({} if world.cargo is None else {"bags": world.cargo.figures(ticks)}),
-        **({} if driver.bus is None else {"negotiation": negotiation_figures(
-            driver.bus.sent, driver.bus.heard, driver.bus.yields, metrics.totals()["agent_seconds"] * w.tick_rate)}),
-        **({} if driver.mediator is None else {"mediator": {"advice": driver.mediator.advised,
-                                                            "told_to_wait": driver.mediator.told_to_wait,
-                                                            "steered": driver.mediator.steered}}))
+        **(
+            {}
+            if driver.bus is None
+            else {
+                "negotiation": negotiation_figures(
+                    driver.bus.sent,
+                    driver.bus.heard,
+                    driver.bus.yields,
+                    metrics.totals()["agent_seconds"] * w.tick_rate,
+                )
+            }
+        ),
+        **(
+            {}
+            if driver.mediator is None
+            else {
+                "mediator": {
+                    "advice": driver.mediator.advised,
+                    "told_to_wait": driver.mediator.told_to_wait,
+                    "steered": driver.mediator.steered,
+                }
+            }
+        ),
+    )
     if recorder is not None:
-        recorder.put("world/done", encode(
-            "done", t=ticks, digest=world.digest_bytes().hex(), obs=summary["obstacles"], border=summary["border_obstacles"],
-            late=0, rej=0, wall=wall, rss=rss, reason="duration" if ticks == spec.total_ticks else "stopped", miss=0),
-            ticks)
+        recorder.put(
+            "world/done",
+            encode(
+                "done",
+                t=ticks,
+                digest=world.digest_bytes().hex(),
+                obs=summary["obstacles"],
+                border=summary["border_obstacles"],
+                late=0,
+                rej=0,
+                wall=wall,
+                rss=rss,
+                reason="duration" if ticks == spec.total_ticks else "stopped",
+                miss=0,
+            ),
+            ticks,
+        )
         summary["recording"] = recorder.close(summary)
     out.write_agents(metrics)
     out.write_json("summary.json", summary)

@@ -8,8 +8,14 @@ import time
 
 
 class Progress:
-    def __init__(self, total_ticks: int | None, tick_rate: float, enabled: bool = True,
-                 stream=None, every: float | None = None) -> None:
+    def __init__(
+        self,
+        total_ticks: int | None,
+        tick_rate: float,
+        enabled: bool = True,
+        stream=None,
+        every: float | None = None,
+    ) -> None:
         self.total = total_ticks
         self.rate = tick_rate
         self.stream = stream or sys.stderr

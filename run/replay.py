@@ -31,19 +31,36 @@ def _say(msg: str) -> None:
     sys.stderr.flush()
 
 
-def serve_replay(run_dir: Path, stop: threading.Event, port: int = 0, host: str = "127.0.0.1",
-                 token: str | None = None, read_only: bool = False, on_ready=None) -> None:
+def serve_replay(
+    run_dir: Path,
+    stop: threading.Event,
+    port: int = 0,
+    host: str = "127.0.0.1",
+    token: str | None = None,
+    read_only: bool = False,
+    on_ready=None,
+) -> None:
     """Serve the dashboard over ``run_dir``'s recording until ``stop`` is set."""
 
     rec = open_recording(run_dir, say=_say)
     view = ReplayView(rec)
     token = token or (None if read_only else secrets.token_urlsafe(18))
-    dash = Dashboard(view.frame, view.command, view.qtable, host=host, port=port, token=token, read_only=read_only,
-                     mode="replay")
+    dash = Dashboard(
+        view.frame,
+        view.command,
+        view.qtable,
+        host=host,
+        port=port,
+        token=token,
+        read_only=read_only,
+        mode="replay",
+    )
     url = dash.start()
     try:
-        _say(f"replaying {run_dir} ({rec.duration:.1f} simulated seconds, {len(rec.snapshot_ticks)} frames, "
-             f"{len(rec.checkpoints)} agents' checkpoints) at {url}")
+        _say(
+            f"replaying {run_dir} ({rec.duration:.1f} simulated seconds, {len(rec.snapshot_ticks)} frames, "
+            f"{len(rec.checkpoints)} agents' checkpoints) at {url}"
+        )
         if on_ready is not None:
             on_ready(url)
         while not stop.wait(0.5):
@@ -78,7 +95,7 @@ def between(a: dict, b: dict, f: float) -> dict:
         if j is None:
             continue
         (x0, y0), (x1, y1) = ag["xy"][k], bg["xy"][j]
-        if (x1 - x0) * (x1 - x0) + (y1 - y0) * (y1 - y0) > 2500.0:   # more than 50 px: a respawn, not a move
+        if (x1 - x0) * (x1 - x0) + (y1 - y0) * (y1 - y0) > 2500.0:  # more than 50 px: a respawn, not a move
             continue
         xy[k] = [x0 + (x1 - x0) * f, y0 + (y1 - y0) * f]
         d = (bg["heading"][j] - ag["heading"][k] + 180.0) % 360.0 - 180.0
@@ -86,8 +103,16 @@ def between(a: dict, b: dict, f: float) -> dict:
     return {**ag, "xy": xy, "heading": heading}
 
 
-def make_video(run_dir: Path, out: Path, fps: float = 25.0, start: float | None = None, end: float | None = None,
-               scale: float = 1.0, progress: bool = True, heatmap: bool = False) -> dict:
+def make_video(
+    run_dir: Path,
+    out: Path,
+    fps: float = 25.0,
+    start: float | None = None,
+    end: float | None = None,
+    scale: float = 1.0,
+    progress: bool = True,
+    heatmap: bool = False,
+) -> dict:
     """Write ``out`` (an .mp4, H.264): the world view of the recording from ``start`` to ``end``
     simulated seconds at ``fps`` frames per simulated second; a scenario's stations and the bags
     delivered so far, and with ``heatmap`` where carts collided and waited (the dashboard's).
@@ -112,8 +137,10 @@ def make_video(run_dir: Path, out: Path, fps: float = 25.0, start: float | None 
         if end > rec.duration + 1e-9:
             raise ConfigError(f"--to {end:g} is past the recording's end ({rec.duration:.1f} s)")
         if (end - start) * fps > MAX_FRAMES:
-            raise ConfigError(f"--from {start:g} --to {end:g} at {fps:g} fps is {(end - start) * fps:,.0f} frames, "
-                              f"more than a video holds ({MAX_FRAMES:,}): choose a part with --from and --to")
+            raise ConfigError(
+                f"--from {start:g} --to {end:g} at {fps:g} fps is {(end - start) * fps:,.0f} frames, "
+                f"more than a video holds ({MAX_FRAMES:,}): choose a part with --from and --to"
+            )
         ticks = frame_ticks(rec, fps, start, end)
         if not ticks:
             raise ConfigError(f"--from {start:g} --to {end:g} at {fps:g} fps is no frame")
@@ -124,8 +151,16 @@ def make_video(run_dir: Path, out: Path, fps: float = 25.0, start: float | None 
         w, h = (max(2, int(round(v * scale))) for v in first_snap["size"])
         w, h = w + w % 2, h + h % 2  # H.264 in yuv420p wants even sides
         out.parent.mkdir(parents=True, exist_ok=True)
-        writer = imageio_ffmpeg.write_frames(str(out), (w, h), fps=fps, codec="libx264", macro_block_size=2,
-                                             pix_fmt_out="yuv420p", quality=7, ffmpeg_log_level="error")
+        writer = imageio_ffmpeg.write_frames(
+            str(out),
+            (w, h),
+            fps=fps,
+            codec="libx264",
+            macro_block_size=2,
+            pix_fmt_out="yuv420p",
+            quality=7,
+            ffmpeg_log_level="error",
+        )
         writer.send(None)
         background, bg_key = None, None
         trails: dict[int, deque] = {}
@@ -139,7 +174,9 @@ def make_video(run_dir: Path, out: Path, fps: float = 25.0, start: float | None 
                 i = max(0, bisect.bisect_right(snap_ticks, tick) - 1)
                 st = snap_ticks[i]
                 st1 = snap_ticks[i + 1] if i + 1 < len(snap_ticks) else None
-                if st not in loaded or (st1 is not None and st1 not in loaded):  # the next stretch, read together
+                if st not in loaded or (
+                    st1 is not None and st1 not in loaded
+                ):  # the next stretch, read together
                     loaded = dict(rec.snapshots(st, snap_ticks[min(i + 200, len(snap_ticks) - 1)]))
                 snap = loaded.get(st) or first_snap
                 if st != shown:  # a trail point (and the heatmap's count) per snapshot shown
@@ -168,14 +205,23 @@ def make_video(run_dir: Path, out: Path, fps: float = 25.0, start: float | None 
                 writer.send(img.tobytes())
                 done = k + 1
                 if progress and (k % max(1, int(fps) * 10) == 0 or k == len(ticks) - 1):
-                    _say(f"video: frame {k + 1} of {len(ticks)} ({100 * (k + 1) / len(ticks):.0f}%), "
-                         f"t = {tick / rec.tick_rate:.1f} s")
+                    _say(
+                        f"video: frame {k + 1} of {len(ticks)} ({100 * (k + 1) / len(ticks):.0f}%), "
+                        f"t = {tick / rec.tick_rate:.1f} s"
+                    )
         finally:
             writer.close()
     finally:
         rec.close()
-    return {"path": str(out), "frames": done, "fps": fps, "from": start, "to": end, "size": [w, h],
-            "bytes": out.stat().st_size}
+    return {
+        "path": str(out),
+        "frames": done,
+        "fps": fps,
+        "from": start,
+        "to": end,
+        "size": [w, h],
+        "bytes": out.stat().st_size,
+    }
 
 
 def heat_image(run_dir: Path, scale: float = 1.0) -> np.ndarray:
@@ -189,7 +235,9 @@ def heat_image(run_dir: Path, scale: float = 1.0) -> np.ndarray:
             raise ConfigError(f"{run_dir}: the recording holds no snapshot of the world")
         first = rec.snapshot_at(ticks[0])
         heat = Heat(first["size"])
-        for lo in range(0, len(ticks), 200):  # (a stretch at a time: a long run's snapshots do not all sit in memory)
+        for lo in range(
+            0, len(ticks), 200
+        ):  # (a stretch at a time: a long run's snapshots do not all sit in memory)
             for _, snap in rec.snapshots(ticks[lo], ticks[min(lo + 199, len(ticks) - 1)]):
                 heat.count(snap["agents"])
         img = draw_obstacles(first["size"], first["obstacles"], scale)

@@ -37,12 +37,28 @@ from fleet.wire.errors import ConfigError
 from fleet.wire.keys import check_run_id
 
 #: The message kinds of Zenoh 1.x's access control.
-ALL_MESSAGES = ["put", "delete", "declare_subscriber", "query", "declare_queryable", "reply",
-                "liveliness_token", "declare_liveliness_subscriber", "liveliness_query"]
-DECLARATIONS = ["declare_subscriber", "declare_queryable", "liveliness_token", "declare_liveliness_subscriber"]
+ALL_MESSAGES = [
+    "put",
+    "delete",
+    "declare_subscriber",
+    "query",
+    "declare_queryable",
+    "reply",
+    "liveliness_token",
+    "declare_liveliness_subscriber",
+    "liveliness_query",
+]
+DECLARATIONS = [
+    "declare_subscriber",
+    "declare_queryable",
+    "liveliness_token",
+    "declare_liveliness_subscriber",
+]
 
 
-def _rule(rid: str, messages: list[str], flows: list[str], keys: list[str], permission: str = "allow") -> dict:
+def _rule(
+    rid: str, messages: list[str], flows: list[str], keys: list[str], permission: str = "allow"
+) -> dict:
     return {"id": rid, "permission": permission, "flows": flows, "messages": messages, "key_exprs": keys}
 
 
@@ -50,7 +66,10 @@ def _hear(rid: str, keys: list[str]) -> list[dict]:
     """Rules that let a user subscribe to ``keys`` and receive what is published there, and
     nothing more: the subscriber's declaration goes into the router (ingress), the puts come
     out of it (egress). A put *into* the router on those keys stays denied."""
-    return [_rule(rid, ["declare_subscriber"], ["ingress"], keys), _rule(f"{rid}-receive", ["put"], ["egress"], keys)]
+    return [
+        _rule(rid, ["declare_subscriber"], ["ingress"], keys),
+        _rule(f"{rid}-receive", ["put"], ["egress"], keys),
+    ]
 
 
 def _with_receive(rule_ids: list[str], rules: list[dict]) -> list[str]:
@@ -70,35 +89,88 @@ def acl(run: str, n_agents: int, per_host: int = 0) -> dict:
         # ... and receive the world's configuration and its end, and watch its token (a learner
         # takes a restarted world's ticks only once the old one's token went)
         _rule("hear-world", ["put", "reply"], ["egress"], [f"{p}/world/config", f"{p}/world/done"]),
-        _rule("ask-world", ["declare_subscriber", "query"], ["ingress"], [f"{p}/world/config", f"{p}/world/done"]),
-        _rule("watch-world", ["declare_liveliness_subscriber", "liveliness_query"], ["ingress"],
-              [f"{p}/alive/world"]),
+        _rule(
+            "ask-world",
+            ["declare_subscriber", "query"],
+            ["ingress"],
+            [f"{p}/world/config", f"{p}/world/done"],
+        ),
+        _rule(
+            "watch-world",
+            ["declare_liveliness_subscriber", "liveliness_query"],
+            ["ingress"],
+            [f"{p}/alive/world"],
+        ),
         # the monitor and the operator read the whole run and use its queryables
-        _rule("read-run", ["declare_subscriber", "declare_liveliness_subscriber", "liveliness_query", "query",
-                           "put", "reply"], ["egress"], [f"{p}/**"]),
-        _rule("subscribe-run", ["declare_subscriber", "declare_liveliness_subscriber", "liveliness_query", "query"],
-              ["ingress"], [f"{p}/**"]),
-        _rule("monitor-own", ALL_MESSAGES, ["ingress", "egress"],
-              [f"{p}/monitor/**", f"{p}/alive/monitor", f"{p}/agent/*/qtable/req"]),
+        _rule(
+            "read-run",
+            [
+                "declare_subscriber",
+                "declare_liveliness_subscriber",
+                "liveliness_query",
+                "query",
+                "put",
+                "reply",
+            ],
+            ["egress"],
+            [f"{p}/**"],
+        ),
+        _rule(
+            "subscribe-run",
+            ["declare_subscriber", "declare_liveliness_subscriber", "liveliness_query", "query"],
+            ["ingress"],
+            [f"{p}/**"],
+        ),
+        _rule(
+            "monitor-own",
+            ALL_MESSAGES,
+            ["ingress", "egress"],
+            [f"{p}/monitor/**", f"{p}/alive/monitor", f"{p}/agent/*/qtable/req"],
+        ),
         # the mediator (fleet mediator) watches the snapshots and the bags' board, and alone may
         # speak on mediator/ (its advice, its assignments); every learner may hear its advice
         *_hear("mediator-watch", [f"{p}/world/snapshot", f"{p}/world/board"]),
-        _rule("mediator-own", ALL_MESSAGES, ["ingress", "egress"], [f"{p}/mediator/**", f"{p}/alive/mediator"]),
+        _rule(
+            "mediator-own", ALL_MESSAGES, ["ingress", "egress"], [f"{p}/mediator/**", f"{p}/alive/mediator"]
+        ),
         *_hear("hear-advice", [f"{p}/mediator/advice"]),
         # a scenario's carts hear the pickup stations' calls and awards (the world's: the
         # contract net, docs/protocol.md); they answer on their own act
         *_hear("hear-stations", [f"{p}/station/*/call", f"{p}/station/*/award"]),
     ]
-    subjects = [{"id": "monitor", "usernames": ["monitor"]}, {"id": "operator", "usernames": ["operator"]},
-                {"id": "mediator", "usernames": ["mediator"]}]
+    subjects = [
+        {"id": "monitor", "usernames": ["monitor"]},
+        {"id": "operator", "usernames": ["operator"]},
+        {"id": "mediator", "usernames": ["mediator"]},
+    ]
     policies = [
-        {"rules": ["hear-declarations", "hear-world", "ask-world", "watch-world", "read-run", "subscribe-run",
-                   "monitor-own"],
-         "subjects": ["monitor"]},
-        {"rules": ["hear-declarations", "hear-world", "ask-world", "read-run", "subscribe-run"],
-         "subjects": ["operator"]},
-        {"rules": ["hear-declarations", "hear-world", "ask-world", "watch-world", "mediator-watch", "mediator-own"],
-         "subjects": ["mediator"]},
+        {
+            "rules": [
+                "hear-declarations",
+                "hear-world",
+                "ask-world",
+                "watch-world",
+                "read-run",
+                "subscribe-run",
+                "monitor-own",
+            ],
+            "subjects": ["monitor"],
+        },
+        {
+            "rules": ["hear-declarations", "hear-world", "ask-world", "read-run", "subscribe-run"],
+            "subjects": ["operator"],
+        },
+        {
+            "rules": [
+                "hear-declarations",
+                "hear-world",
+                "ask-world",
+                "watch-world",
+                "mediator-watch",
+                "mediator-own",
+            ],
+            "subjects": ["mediator"],
+        },
     ]
     if not per_host:
         # negotiation (--negotiate): every agent publishes its intent on its cell's key and listens to
@@ -115,18 +187,37 @@ def acl(run: str, n_agents: int, per_host: int = 0) -> dict:
             name = f"host-{hid}"
             keys = [f"{p}/host/{hid}/**"]
             for i in ids:
-                keys += [f"{p}/agent/{i}/qtable", f"{p}/agent/{i}/checkpoint",
-                         f"{p}/alive/agent/{i}/host/{hid}"]
+                keys += [
+                    f"{p}/agent/{i}/qtable",
+                    f"{p}/agent/{i}/checkpoint",
+                    f"{p}/alive/agent/{i}/host/{hid}",
+                ]
         rules.append(_rule(f"{name}-own", ALL_MESSAGES, ["ingress", "egress"], keys))
         subjects.append({"id": name, "usernames": [name]})
         extra = ["hear-qtable-requests", "hear-stations"] if per_host else ["negotiate", "hear-stations"]
-        policies.append({"rules": ["hear-declarations", "hear-world", "ask-world", "watch-world", f"{name}-own",
-                                   "hear-advice", *extra],
-                         "subjects": [name]})
+        policies.append(
+            {
+                "rules": [
+                    "hear-declarations",
+                    "hear-world",
+                    "ask-world",
+                    "watch-world",
+                    f"{name}-own",
+                    "hear-advice",
+                    *extra,
+                ],
+                "subjects": [name],
+            }
+        )
     for pol in policies:
         pol["rules"] = _with_receive(pol["rules"], rules)
-    return {"enabled": True, "default_permission": "deny", "rules": rules, "subjects": subjects,
-            "policies": policies}
+    return {
+        "enabled": True,
+        "default_permission": "deny",
+        "rules": rules,
+        "subjects": subjects,
+        "policies": policies,
+    }
 
 
 def carriers(n_agents: int, per_host: int) -> list[tuple[int, range]]:
@@ -140,8 +231,9 @@ def _write(path: Path, text: str, secret: bool) -> None:
     moment when another user could open it), replacing any file of that name."""
     if path.exists() or path.is_symlink():
         path.unlink()
-    fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_NOFOLLOW", 0),
-                 0o600 if secret else 0o644)
+    fd = os.open(
+        path, os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_NOFOLLOW", 0), 0o600 if secret else 0o644
+    )
     with os.fdopen(fd, "w") as f:
         f.write(text)
 
@@ -150,10 +242,16 @@ def _tls(out: Path) -> dict:
     """A private CA and a server certificate for the world (CA:FALSE), with openssl."""
     if shutil.which("openssl") is None:
         raise ConfigError("--tls needs openssl on the PATH")
-    ca_key, ca, key, csr, cert = (out / n for n in ("ca.key", "ca.pem", "world.key", "world.csr", "world.pem"))
+    ca_key, ca, key, csr, cert = (
+        out / n for n in ("ca.key", "ca.pem", "world.key", "world.csr", "world.pem")
+    )
     ext = out / "world.ext"
-    _write(ext, "basicConstraints=critical,CA:FALSE\nkeyUsage=digitalSignature,keyEncipherment\n"
-                "extendedKeyUsage=serverAuth\nsubjectAltName=DNS:localhost,IP:127.0.0.1\n", secret=False)
+    _write(
+        ext,
+        "basicConstraints=critical,CA:FALSE\nkeyUsage=digitalSignature,keyEncipherment\n"
+        "extendedKeyUsage=serverAuth\nsubjectAltName=DNS:localhost,IP:127.0.0.1\n",
+        secret=False,
+    )
 
     def ossl(*args: str) -> None:
         old = os.umask(0o077)  # the keys openssl writes are 0600 as they are created
@@ -164,11 +262,50 @@ def _tls(out: Path) -> dict:
         if r.returncode != 0:
             raise ConfigError(f"openssl {args[0]} failed: {r.stderr.strip().splitlines()[-1:]}")
 
-    ossl("req", "-x509", "-newkey", "rsa:2048", "-nodes", "-keyout", str(ca_key), "-out", str(ca), "-days", "825",
-         "-subj", "/CN=fleet private CA")
-    ossl("req", "-newkey", "rsa:2048", "-nodes", "-keyout", str(key), "-out", str(csr), "-subj", "/CN=localhost")
-    ossl("x509", "-req", "-in", str(csr), "-CA", str(ca), "-CAkey", str(ca_key), "-CAcreateserial", "-out", str(cert),
-         "-days", "825", "-extfile", str(ext))
+    ossl(
+        "req",
+        "-x509",
+        "-newkey",
+        "rsa:2048",
+        "-nodes",
+        "-keyout",
+        str(ca_key),
+        "-out",
+        str(ca),
+        "-days",
+        "825",
+        "-subj",
+        "/CN=fleet private CA",
+    )
+    ossl(
+        "req",
+        "-newkey",
+        "rsa:2048",
+        "-nodes",
+        "-keyout",
+        str(key),
+        "-out",
+        str(csr),
+        "-subj",
+        "/CN=localhost",
+    )
+    ossl(
+        "x509",
+        "-req",
+        "-in",
+        str(csr),
+        "-CA",
+        str(ca),
+        "-CAkey",
+        str(ca_key),
+        "-CAcreateserial",
+        "-out",
+        str(cert),
+        "-days",
+        "825",
+        "-extfile",
+        str(ext),
+    )
     for f in (ca, cert):
         os.chmod(f, 0o644)  # certificates are public
     csr.unlink()
@@ -176,7 +313,9 @@ def _tls(out: Path) -> dict:
     return {"ca": str(ca.resolve()), "key": str(key.resolve()), "cert": str(cert.resolve())}
 
 
-def write_secure_config(out: Path, run: str, n_agents: int, tls: bool = False, per_host: int = 0) -> list[Path]:
+def write_secure_config(
+    out: Path, run: str, n_agents: int, tls: bool = False, per_host: int = 0
+) -> list[Path]:
     """Write the world's, the monitor's, the operator's and each agent's (or, with
     ``per_host``, each learner host's) configuration."""
     check_run_id(run)
@@ -186,8 +325,12 @@ def write_secure_config(out: Path, run: str, n_agents: int, tls: bool = False, p
         raise ConfigError(f"--agents-per-host must be 0 (one user per agent) or more, got {per_host}")
     out.mkdir(mode=0o700, parents=True, exist_ok=True)
     os.chmod(out, 0o700)  # (an existing directory too: it holds the CA's key beside the credentials)
-    users = {"world": secrets.token_urlsafe(18), "monitor": secrets.token_urlsafe(18),
-             "operator": secrets.token_urlsafe(18), "mediator": secrets.token_urlsafe(18)}
+    users = {
+        "world": secrets.token_urlsafe(18),
+        "monitor": secrets.token_urlsafe(18),
+        "operator": secrets.token_urlsafe(18),
+        "mediator": secrets.token_urlsafe(18),
+    }
     names = [f"host-h{first}" if per_host else f"agent-{first}" for first, _ in carriers(n_agents, per_host)]
     users.update({name: secrets.token_urlsafe(18) for name in names})
     dictionary = out / "credentials.txt"
@@ -201,16 +344,23 @@ def write_secure_config(out: Path, run: str, n_agents: int, tls: bool = False, p
             usrpwd["dictionary_file"] = str(dictionary.resolve())
         c: dict = {"transport": {"auth": {"usrpwd": usrpwd}}, "scouting": {"multicast": {"enabled": False}}}
         if certs is not None:
-            tls_conf = ({"listen_private_key": certs["key"], "listen_certificate": certs["cert"]} if router
-                        else {"root_ca_certificate": certs["ca"]})
+            tls_conf = (
+                {"listen_private_key": certs["key"], "listen_certificate": certs["cert"]}
+                if router
+                else {"root_ca_certificate": certs["ca"]}
+            )
             c["transport"]["link"] = {"tls": tls_conf}
         if router:
             c["access_control"] = acl(run, n_agents, per_host)
         return c
 
-    for name, user, router in [("world", "world", True), ("monitor", "monitor", False),
-                               ("operator", "operator", False), ("mediator", "mediator", False),
-                               *((n, n, False) for n in names)]:
+    for name, user, router in [
+        ("world", "world", True),
+        ("monitor", "monitor", False),
+        ("operator", "operator", False),
+        ("mediator", "mediator", False),
+        *((n, n, False) for n in names),
+    ]:
         path = out / f"{name}.json5"
         _write(path, json.dumps(conf(user, router), indent=2) + "\n", secret=True)
         written.append(path)

@@ -50,10 +50,21 @@ MAX_RESTARTS = 5
 class Fleet:
     """The child processes of one run."""
 
-    def __init__(self, spec: RunSpec, listen: str | None, zenoh_config: str | None = None,
-                 join_timeout: float = 60.0, agent_timeout: float = 2.0, dashboard_port: int | None = None,
-                 agents_per_process: int = 1, dashboard_token: str | None = None, read_only: bool = False,
-                 record: bool = False, batch: str = "auto", monitor_nice: int = 0) -> None:
+    def __init__(
+        self,
+        spec: RunSpec,
+        listen: str | None,
+        zenoh_config: str | None = None,
+        join_timeout: float = 60.0,
+        agent_timeout: float = 2.0,
+        dashboard_port: int | None = None,
+        agents_per_process: int = 1,
+        dashboard_token: str | None = None,
+        read_only: bool = False,
+        record: bool = False,
+        batch: str = "auto",
+        monitor_nice: int = 0,
+    ) -> None:
         self.spec = spec
         self.monitor_nice = monitor_nice
         self.batch = batch
@@ -75,7 +86,7 @@ class Fleet:
         self.agent_args: dict[str, tuple[str, list[str]]] = {}  # name -> (module, args)
         self.spawned = 0
         self.restarts = 0
-        self._pending: dict[str, float] = {}   # agent -> time of its next restart
+        self._pending: dict[str, float] = {}  # agent -> time of its next restart
         self._failures: dict[str, int] = {}
         self._logs: list = []
 
@@ -94,8 +105,9 @@ class Fleet:
             env["FLEET_DASHBOARD_TOKEN"] = self.dashboard_token
         if module in ("fleet.agent.node", "fleet.host.node"):
             env.setdefault("MALLOC_ARENA_MAX", "2")  # zenoh's threads would each get an arena
-        p = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=f, stderr=subprocess.STDOUT,
-                             start_new_session=True, env=env)
+        p = subprocess.Popen(
+            cmd, stdin=subprocess.DEVNULL, stdout=f, stderr=subprocess.STDOUT, start_new_session=True, env=env
+        )
         self.procs[name] = p
         self.spawned += 1
         return p
@@ -105,37 +117,80 @@ class Fleet:
         cfg = out.write_json("config.json", self.spec.to_dict())
         (self.out / "qtables").mkdir(parents=True, exist_ok=True)
         zc = {"zenoh_config": self.zenoh_config}
-        wargs = [*to_argv((SPEC_OPTION,), spec=cfg),
-                 *to_argv(WORLD, listen=self.listen, join_timeout=self.join_timeout, agent_timeout=self.agent_timeout,
-                          wait_monitor=True, **zc)]
+        wargs = [
+            *to_argv((SPEC_OPTION,), spec=cfg),
+            *to_argv(
+                WORLD,
+                listen=self.listen,
+                join_timeout=self.join_timeout,
+                agent_timeout=self.agent_timeout,
+                wait_monitor=True,
+                **zc,
+            ),
+        ]
         # a restarted world resumes from its own checkpoint; the others reconnect by themselves
-        self.agent_args["world"] = ("fleet.world.node", [*wargs, *to_argv(WORLD, join_timeout=10, resume=True)])
+        self.agent_args["world"] = (
+            "fleet.world.node",
+            [*wargs, *to_argv(WORLD, join_timeout=10, resume=True)],
+        )
         self._spawn("world", "fleet.world.node", *wargs)
-        margs = to_argv(MONITOR, connect=[self.connect], run=self.spec.run, out=self.out,
-                        dashboard=self.dashboard_port is not None, port=self.dashboard_port,
-                        read_only=self.read_only, record=self.record, nice=self.monitor_nice, **zc)
-        self.agent_args["monitor"] = ("fleet.monitor.node", [*margs, *to_argv(MONITOR, resume=True)])  # continues the files
+        margs = to_argv(
+            MONITOR,
+            connect=[self.connect],
+            run=self.spec.run,
+            out=self.out,
+            dashboard=self.dashboard_port is not None,
+            port=self.dashboard_port,
+            read_only=self.read_only,
+            record=self.record,
+            nice=self.monitor_nice,
+            **zc,
+        )
+        self.agent_args["monitor"] = (
+            "fleet.monitor.node",
+            [*margs, *to_argv(MONITOR, resume=True)],
+        )  # continues the files
         self._spawn("monitor", "fleet.monitor.node", *margs)
         assigns = self.spec.world.allocation == "mediator" and bool(self.spec.world.scenario)
         if self.spec.learner.mediated or assigns:  # the mediator: restarted like the others if it dies
             from fleet.mediator.options import OPTIONS as MEDIATOR  # lazy: only when this feature is on
 
-            dargs = to_argv(MEDIATOR, connect=[self.connect], run=self.spec.run,
-                            steer=self.spec.learner.mediation == "steer", advise=self.spec.learner.mediated, **zc)
+            dargs = to_argv(
+                MEDIATOR,
+                connect=[self.connect],
+                run=self.spec.run,
+                steer=self.spec.learner.mediation == "steer",
+                advise=self.spec.learner.mediated,
+                **zc,
+            )
             self.agent_args["mediator"] = ("fleet.mediator.node", dargs)
             self._spawn("mediator", "fleet.mediator.node", *dargs)
         n, k = self.spec.world.n_agents, self.agents_per_process
-        common = dict(connect=[self.connect], run=self.spec.run, checkpoint_dir=self.out / "qtables",
-                      initial=self.spec.qtables_in, **zc)
+        common = dict(
+            connect=[self.connect],
+            run=self.spec.run,
+            checkpoint_dir=self.out / "qtables",
+            initial=self.spec.qtables_in,
+            **zc,
+        )
         if self.spec.learner.learner not in LEARNERS:  # a plug-in loads from the command line only
             common["learner"] = self.spec.learner.learner
         for first in range(0, n, k):
             if k == 1:
-                name, module, args = f"agent-{first}", "fleet.agent.node", to_argv(LEARNER, id=first, **common)
+                name, module, args = (
+                    f"agent-{first}",
+                    "fleet.agent.node",
+                    to_argv(LEARNER, id=first, **common),
+                )
             else:
                 name, module = f"host-{first}", "fleet.host.node"
-                args = to_argv(LEARNER, ids=f"{first}-{min(n, first + k) - 1}", host_id=f"h{first}", batch=self.batch,
-                               **common)
+                args = to_argv(
+                    LEARNER,
+                    ids=f"{first}-{min(n, first + k) - 1}",
+                    host_id=f"h{first}",
+                    batch=self.batch,
+                    **common,
+                )
             self.agent_args[name] = (module, args)  # a restart resumes from the learner's checkpoint
             self._spawn(name, module, *args, *to_argv(LEARNER, resume=False))
 
@@ -150,13 +205,15 @@ class Fleet:
             if name in ("monitor", "world") and p.returncode > 0:
                 continue  # it failed by itself (bad configuration): run_fleet reports that
             if p.returncode == 2:  # it refused its input, or its learner failed: a restart would again
-                raise RunError(f"{name} stopped (exit 2): {self.last_line(name).removeprefix('fleet: error: ')}")
+                raise RunError(
+                    f"{name} stopped (exit 2): {self.last_line(name).removeprefix('fleet: error: ')}"
+                )
             if name not in self._pending:
                 n = self._failures.get(name, 0)
                 if n >= MAX_RESTARTS:
                     raise RunError(f"{name} died {n + 1} times; see {self.out}/logs/{name}.log")
                 self._failures[name] = n + 1
-                self._pending[name] = now + min(10.0, 0.5 * 2 ** n)
+                self._pending[name] = now + min(10.0, 0.5 * 2**n)
             elif now >= self._pending[name]:
                 del self._pending[name]
                 self._spawn(name, module, *args)
@@ -201,25 +258,54 @@ class Fleet:
             f.close()
 
 
-def run_fleet(spec: RunSpec, listen: str | None = None, stop: threading.Event | None = None,
-              progress: bool = True, zenoh_config: str | None = None, join_timeout: float = 60.0,
-              agent_timeout: float = 2.0, on_start=None, dashboard_port: int | None = None,
-              dashboard_token: str | None = None, read_only: bool = False,
-              restart: bool = True, agents_per_process: int = 1, record: bool = False, batch: str = "auto",
-              monitor_nice: int = 0) -> dict:
+def run_fleet(
+    spec: RunSpec,
+    listen: str | None = None,
+    stop: threading.Event | None = None,
+    progress: bool = True,
+    zenoh_config: str | None = None,
+    join_timeout: float = 60.0,
+    agent_timeout: float = 2.0,
+    on_start=None,
+    dashboard_port: int | None = None,
+    dashboard_token: str | None = None,
+    read_only: bool = False,
+    restart: bool = True,
+    agents_per_process: int = 1,
+    record: bool = False,
+    batch: str = "auto",
+    monitor_nice: int = 0,
+) -> dict:
     """Run a whole fleet as OS processes; return the summary the monitor wrote. ``batch`` goes to
     learner hosts (``agents_per_process`` > 1); ``monitor_nice`` lowers the CPU priority of the
     monitor's aggregating thread."""
     stop = stop or threading.Event()
     if dashboard_port == 0:
         dashboard_port = free_port()
-    fleet = Fleet(spec, listen, zenoh_config, join_timeout, agent_timeout, dashboard_port, agents_per_process,
-                  dashboard_token, read_only, record, batch, monitor_nice)
+    fleet = Fleet(
+        spec,
+        listen,
+        zenoh_config,
+        join_timeout,
+        agent_timeout,
+        dashboard_port,
+        agents_per_process,
+        dashboard_token,
+        read_only,
+        record,
+        batch,
+        monitor_nice,
+    )
     prog = Progress(spec.total_ticks, spec.world.tick_rate, enabled=progress)
     carriers = len(range(0, spec.world.n_agents, fleet.agents_per_process))
-    what = (f"{spec.world.n_agents} agent processes" if fleet.agents_per_process == 1
-            else f"{spec.world.n_agents} agents on {carriers} learner hosts")
-    sys.stderr.write(f"fleet {spec.run}: world listening on {fleet.listen}, {what}, logs in {fleet.out / 'logs'}\n")
+    what = (
+        f"{spec.world.n_agents} agent processes"
+        if fleet.agents_per_process == 1
+        else f"{spec.world.n_agents} agents on {carriers} learner hosts"
+    )
+    sys.stderr.write(
+        f"fleet {spec.run}: world listening on {fleet.listen}, {what}, logs in {fleet.out / 'logs'}\n"
+    )
     if dashboard_port is not None:
         token = f"?token={fleet.dashboard_token}" if fleet.dashboard_token else ""
         sys.stderr.write(f"fleet {spec.run}: dashboard at http://127.0.0.1:{dashboard_port}/{token}\n")
@@ -242,8 +328,11 @@ def run_fleet(spec: RunSpec, listen: str | None = None, stop: threading.Event | 
                 stopping_at = time.monotonic()
                 raise RunError("stopped before the run began: no summary")
             code = fleet.procs["world"].poll()
-            why = (f"the world exited with code {code} before listening (see {fleet.out / 'logs' / 'world.log'})"
-                   if code is not None else f"the world did not listen on {fleet.connect} within {join_timeout:g} s")
+            why = (
+                f"the world exited with code {code} before listening (see {fleet.out / 'logs' / 'world.log'})"
+                if code is not None
+                else f"the world did not listen on {fleet.connect} within {join_timeout:g} s"
+            )
             raise RunError(why)
         conf = make_config("client", connect=[fleet.connect], config_file=zenoh_config)
         with open_session(conf) as session:
@@ -265,7 +354,9 @@ def run_fleet(spec: RunSpec, listen: str | None = None, stop: threading.Event | 
                     pass  # killed: restart_dead brings it back, and it continues the files
                 elif monitor.poll() is not None:
                     if monitor.returncode != 0:
-                        raise RunError(f"the monitor failed (code {monitor.returncode}); see {fleet.out}/logs/monitor.log")
+                        raise RunError(
+                            f"the monitor failed (code {monitor.returncode}); see {fleet.out}/logs/monitor.log"
+                        )
                     # the monitor got the world's done and finished first: the world is exiting,
                     # once its learners have left (DONE_LINGER_S)
                     try:
@@ -282,9 +373,16 @@ def run_fleet(spec: RunSpec, listen: str | None = None, stop: threading.Event | 
                     last_q = now
                     st = query_status(session, keys, timeout=0.5)
                     if st:
-                        prog.update(st["tick"], {"alive": st["agents_alive"], "collisions": st["collisions"],
-                                                 "leaves": st["leaves"], "misses": st["deadline_misses"]},
-                                    force=True)
+                        prog.update(
+                            st["tick"],
+                            {
+                                "alive": st["agents_alive"],
+                                "collisions": st["collisions"],
+                                "leaves": st["leaves"],
+                                "misses": st["deadline_misses"],
+                            },
+                            force=True,
+                        )
                 stop.wait(0.1)
         prog.done()
         if stopping_at is not None:
@@ -296,14 +394,18 @@ def run_fleet(spec: RunSpec, listen: str | None = None, stop: threading.Event | 
             fleet.signal_all(signal.SIGKILL, ["world"])
             raise RunError(f"the world did not stop within {SHUTDOWN_S:g} s; see {fleet.out}/logs/world.log")
         if world.returncode != 0:
-            raise RunError(f"the world process failed (code {world.returncode}); see {fleet.out}/logs/world.log")
+            raise RunError(
+                f"the world process failed (code {world.returncode}); see {fleet.out}/logs/world.log"
+            )
         deadline = (stopping_at or time.monotonic()) + SHUTDOWN_S
         fleet.wait_all(deadline)
         monitor = fleet.procs["monitor"]
         if monitor.poll() is None:
             if stopping_at is not None and not (fleet.out / "series.csv").exists():
                 raise RunError("stopped before the run began: no summary")  # (the rest is killed below)
-            raise RunError(f"the monitor did not finish within {SHUTDOWN_S:g} s; see {fleet.out}/logs/monitor.log")
+            raise RunError(
+                f"the monitor did not finish within {SHUTDOWN_S:g} s; see {fleet.out}/logs/monitor.log"
+            )
         path = fleet.out / "summary.json"
         if not path.exists():
             if stopping_at is not None:

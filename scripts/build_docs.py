@@ -46,8 +46,21 @@ def main() -> int:
         config = tmp
     env = {**os.environ, "NO_MKDOCS_2_WARNING": "1"}
     # (not --quiet: it hides the warnings that --strict counts, and a broken link would pass)
-    return subprocess.run([sys.executable, "-m", "mkdocs", "build", "--strict", "-f", str(config),
-                           "--site-dir", str(a.site_dir.resolve())], cwd=ROOT, env=env).returncode
+    return subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "mkdocs",
+            "build",
+            "--strict",
+            "-f",
+            str(config),
+            "--site-dir",
+            str(a.site_dir.resolve()),
+        ],
+        cwd=ROOT,
+        env=env,
+    ).returncode
 
 
 if __name__ == "__main__":

@@ -12,6 +12,7 @@ world25, world1000), env1000 or env10000
 (fleet.env's PettingZoo step at 968 or 10,368 agents, the bench's ``bench_env``; add
 ``-compiled`` for the compiled scan, env1000-compiled). Prints one JSON line;
 run the two builds alternately (interleaved pairs) and compare the ratios."""
+
 import json
 import pathlib
 import sys
@@ -36,11 +37,33 @@ if what in ("inproc25", "inproc1000"):
         w, secs = WorldConfig(seed=1), 60.0
     else:
         s = (1000 / 25) ** 0.5
-        w, secs = WorldConfig(seed=1, n_agents=1000, n_obstacles=10000, width=float(round(1184 * s)), height=float(round(761 * s))), 4.0
-    r = run_inproc(RunSpec(world=w, duration=secs, clock="lockstep", transport="inproc", out=t / "r"), progress=False)
-    cpu = r.get("cpu_seconds")  # (the run's own CPU time: less swayed by a busy neighbour than the wall clock)
-    print(json.dumps({"build": fleet.__version__, "what": what, "ticks_per_s": r["ticks_per_second"],
-                      "ticks_per_cpu_s": round(r["ticks"] / cpu, 1) if cpu else None, "digest": r["digest"][:12]}))
+        w, secs = (
+            WorldConfig(
+                seed=1,
+                n_agents=1000,
+                n_obstacles=10000,
+                width=float(round(1184 * s)),
+                height=float(round(761 * s)),
+            ),
+            4.0,
+        )
+    r = run_inproc(
+        RunSpec(world=w, duration=secs, clock="lockstep", transport="inproc", out=t / "r"), progress=False
+    )
+    cpu = r.get(
+        "cpu_seconds"
+    )  # (the run's own CPU time: less swayed by a busy neighbour than the wall clock)
+    print(
+        json.dumps(
+            {
+                "build": fleet.__version__,
+                "what": what,
+                "ticks_per_s": r["ticks_per_second"],
+                "ticks_per_cpu_s": round(r["ticks"] / cpu, 1) if cpu else None,
+                "digest": r["digest"][:12],
+            }
+        )
+    )
 elif what.startswith("env"):  # the bench's own fleet.env step (lab.peers.bench_env)
     from fleet.lab.peers import bench_env
 

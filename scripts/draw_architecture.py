@@ -14,9 +14,19 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 PAGE = ROOT / "docs" / "architecture.md"
 #: Folder -> package, in the order the diagram lists them (the ground first).
-ROOMS = {"fleet": "fleet", "wire": "fleet.wire", "world": "fleet.world", "agent": "fleet.agent", "host": "fleet.host",
-         "monitor": "fleet.monitor", "mediator": "fleet.mediator", "env": "fleet.env", "run": "fleet.run",
-         "lab": "fleet.lab", "cli": "fleet.cli"}
+ROOMS = {
+    "fleet": "fleet",
+    "wire": "fleet.wire",
+    "world": "fleet.world",
+    "agent": "fleet.agent",
+    "host": "fleet.host",
+    "monitor": "fleet.monitor",
+    "mediator": "fleet.mediator",
+    "env": "fleet.env",
+    "run": "fleet.run",
+    "lab": "fleet.lab",
+    "cli": "fleet.cli",
+}
 BEGIN, END = "<!-- imports:begin -->", "<!-- imports:end -->"
 
 
@@ -34,7 +44,12 @@ def imports(path: Path, known: dict) -> set[str]:
     module fleet.x.y where that is one, else fleet.x)."""
     deps = set()
     for node in ast.walk(ast.parse(path.read_text(), filename=str(path))):
-        if isinstance(node, ast.ImportFrom) and node.level == 0 and node.module and node.module.startswith("fleet"):
+        if (
+            isinstance(node, ast.ImportFrom)
+            and node.level == 0
+            and node.module
+            and node.module.startswith("fleet")
+        ):
             for a in node.names:
                 sub = f"{node.module}.{a.name}"
                 deps.add(sub if sub in known else node.module)

@@ -35,8 +35,11 @@ def draw(ax, name: str) -> None:
     ax.set_xlim(0, sc.width)
     ax.set_ylim(sc.height, 0)  # screen coordinates: y down
     ax.set_aspect("equal")
-    ax.set_title(f"{name}: {len(sc.pickups)} pickups (blue), {len(sc.dropoffs)} dropoffs (red), "
-                 f"depot (green), {'a grid of lanes' if lanes.grid else 'its lanes'}", fontsize=9)
+    ax.set_title(
+        f"{name}: {len(sc.pickups)} pickups (blue), {len(sc.dropoffs)} dropoffs (red), "
+        f"depot (green), {'a grid of lanes' if lanes.grid else 'its lanes'}",
+        fontsize=9,
+    )
     ax.set_xticks([])
     ax.set_yticks([])
 

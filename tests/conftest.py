@@ -30,4 +30,6 @@ def pytest_collection_modifyitems(config, items):  # noqa: ARG001
     pytest-xdist's workers (``make test`` runs two) the longest runs start at once and the
     unit tests fill the end, instead of one long run keeping a worker busy after the other
     has finished. A stable sort, the same on every worker (xdist checks they agree)."""
-    items.sort(key=lambda it: 0 if it.get_closest_marker("slow") else (1 if it.get_closest_marker("process") else 2))
+    items.sort(
+        key=lambda it: 0 if it.get_closest_marker("slow") else (1 if it.get_closest_marker("process") else 2)
+    )

@@ -16,7 +16,9 @@ BUILD = [sys.executable, str(ROOT / "scripts" / "build_docs.py")]
 
 
 def test_the_site_builds_strictly_with_the_api_reference(tmp_path):
-    r = subprocess.run([*BUILD, "--site-dir", str(tmp_path / "site")], capture_output=True, text=True, timeout=300)
+    r = subprocess.run(
+        [*BUILD, "--site-dir", str(tmp_path / "site")], capture_output=True, text=True, timeout=300
+    )
     assert r.returncode == 0, (r.stdout + r.stderr)[-3000:]
     api = (tmp_path / "site" / "api" / "index.html").read_text()
     assert "FleetParallelEnv" in api and "open_recording" in api and "atan2_deg" in api
@@ -26,6 +28,10 @@ def test_a_broken_link_fails_the_build(tmp_path):
     docs = tmp_path / "docs"
     shutil.copytree(ROOT / "docs", docs)
     (docs / "index.md").write_text((docs / "index.md").read_text() + "\n[gone](no-such-page.md)\n")
-    r = subprocess.run([*BUILD, "--site-dir", str(tmp_path / "site"), "--docs-dir", str(docs)], capture_output=True,
-                       text=True, timeout=300)
+    r = subprocess.run(
+        [*BUILD, "--site-dir", str(tmp_path / "site"), "--docs-dir", str(docs)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert r.returncode != 0 and "no-such-page.md" in r.stdout + r.stderr

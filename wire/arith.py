@@ -113,8 +113,10 @@ def directions_of(turn_deg: float) -> int:
         raise ValueError(f"a turn step must be a positive number of degrees, got {turn_deg!r}")
     n = round(360.0 / turn_deg)
     if not (3 <= n <= MAX_DIRECTIONS) or abs(n * turn_deg - 360.0) > 1e-9:
-        raise ValueError(f"a turn step must divide 360 degrees into 3 to {MAX_DIRECTIONS} equal steps "
-                         f"(10 gives 36), got {turn_deg!r}")
+        raise ValueError(
+            f"a turn step must divide 360 degrees into 3 to {MAX_DIRECTIONS} equal steps "
+            f"(10 gives 36), got {turn_deg!r}"
+        )
     return n
 
 
@@ -199,7 +201,7 @@ def bearing_deg(dx: float, dy: float, heading_deg: float) -> float:
     [0, 360), clockwise as a scan's (atan2 less the heading, wrapped; 0 on the point itself)."""
     if dx == 0.0 and dy == 0.0:
         return 0.0
-    b = atan2_deg(dy, dx) - heading_deg   # in (-540, 180]
+    b = atan2_deg(dy, dx) - heading_deg  # in (-540, 180]
     if b < 0.0:
         b += 360.0
     if b < 0.0:
@@ -307,7 +309,7 @@ class ArrayMath:
         put(r, swap, 90.0 - r)
         put(r, dx < 0.0, 180.0 - r)
         put(r, dy < 0.0, 0.0 - r)
-        r -= heading             # in [-540, 180], never -0.0 (+0.0 - +0.0 is +0.0)
+        r -= heading  # in [-540, 180], never -0.0 (+0.0 - +0.0 is +0.0)
         put(r, r < 0.0, r + 360.0)
         put(r, r < 0.0, r + 360.0)  # (under -360 before: once more)
         put(r, (r >= 360.0) | at_centre, 0.0)

@@ -21,7 +21,6 @@ def all_finite_f64(data: bytes) -> bool:
     return not (high and high & int.from_bytes(data[6::8].translate(_EXP_LOW), "little"))
 
 
-
 def f64_bytes(values) -> bytes:
     """Float64 values as the little-endian bytes of a flat scan (``hsense``'s b and d)."""
     a = array.array("d", values)

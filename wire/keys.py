@@ -8,14 +8,22 @@ from fleet.wire.messages import MAX_AGENT_ID
 
 def check_run_id(run: str) -> str:
     """A run id is one key chunk: 1-64 letters, digits, '-' or '_' (no '/', '*', '$', ...)."""
-    if not isinstance(run, str) or not (1 <= len(run) <= 64) or not all(c.isascii() and (c.isalnum() or c in "-_") for c in run):
+    if (
+        not isinstance(run, str)
+        or not (1 <= len(run) <= 64)
+        or not all(c.isascii() and (c.isalnum() or c in "-_") for c in run)
+    ):
         raise ConfigError(f"run id must be 1-64 letters, digits, '-' or '_', got {run!r}")
     return run
 
 
 def is_host_id(host: object) -> bool:
     """A learner host's id is one key chunk, like a run id."""
-    return isinstance(host, str) and 1 <= len(host) <= 64 and all(c.isascii() and (c.isalnum() or c in "-_") for c in host)
+    return (
+        isinstance(host, str)
+        and 1 <= len(host) <= 64
+        and all(c.isascii() and (c.isalnum() or c in "-_") for c in host)
+    )
 
 
 class Keys:
@@ -24,13 +32,13 @@ class Keys:
     def __init__(self, run: str) -> None:
         self.run = check_run_id(run)
         p = self.prefix = f"fleet/{run}"
-        self.config = f"{p}/world/config"          # queryable (world): WorldConfig + learner defaults
-        self.command = f"{p}/world/command"        # queryable (world): add/remove/resize/pause/resume/stop
-        self.events = f"{p}/world/events"          # world -> monitor, every tick
-        self.snapshot = f"{p}/world/snapshot"      # world -> viewers, at display rate
-        self.done = f"{p}/world/done"              # world -> all, once at the end
-        self.cmdlog = f"{p}/world/cmdlog"          # world -> recorders: every command it applied, with its reply
-        self.status = f"{p}/monitor/status"        # queryable (monitor)
+        self.config = f"{p}/world/config"  # queryable (world): WorldConfig + learner defaults
+        self.command = f"{p}/world/command"  # queryable (world): add/remove/resize/pause/resume/stop
+        self.events = f"{p}/world/events"  # world -> monitor, every tick
+        self.snapshot = f"{p}/world/snapshot"  # world -> viewers, at display rate
+        self.done = f"{p}/world/done"  # world -> all, once at the end
+        self.cmdlog = f"{p}/world/cmdlog"  # world -> recorders: every command it applied, with its reply
+        self.status = f"{p}/monitor/status"  # queryable (monitor)
         self.act_all = f"{p}/agent/*/act"
         self.report_all = f"{p}/agent/*/report"
         self.qtable_all = f"{p}/agent/*/qtable"
@@ -43,18 +51,18 @@ class Keys:
         self.host_report_all = f"{p}/host/*/report"
         self.qtable_request_all = f"{p}/agent/*/qtable/req"
         self.checkpoint_all = f"{p}/agent/*/checkpoint"
-        self.advice = f"{p}/mediator/advice"       # mediator -> agents: who goes, who waits in a jam
+        self.advice = f"{p}/mediator/advice"  # mediator -> agents: who goes, who waits in a jam
         self.alive_mediator = f"{p}/alive/mediator"
-        self.board = f"{p}/world/board"            # world -> mediator (--allocation mediator): bags and idle carts
-        self.assign = f"{p}/mediator/assign"       # mediator -> world: which cart takes which bag
-        self.call_all = f"{p}/station/*/call"      # pickup stations -> idle carts: a bag to take
+        self.board = f"{p}/world/board"  # world -> mediator (--allocation mediator): bags and idle carts
+        self.assign = f"{p}/mediator/assign"  # mediator -> world: which cart takes which bag
+        self.call_all = f"{p}/station/*/call"  # pickup stations -> idle carts: a bag to take
         self.award_all = f"{p}/station/*/award"
 
     def sense(self, aid: int) -> str:
         return f"{self.prefix}/agent/{aid}/sense"  # world -> agent
 
     def act(self, aid: int) -> str:
-        return f"{self.prefix}/agent/{aid}/act"    # agent -> world
+        return f"{self.prefix}/agent/{aid}/act"  # agent -> world
 
     def report(self, aid: int) -> str:
         return f"{self.prefix}/agent/{aid}/report"  # agent -> monitor
@@ -72,7 +80,7 @@ class Keys:
         return f"{self.prefix}/cell/{int(cx)}/{int(cy)}/intent"  # agent -> agents listening to the cell
 
     def station_call(self, k: int) -> str:
-        return f"{self.prefix}/station/{int(k)}/call"   # pickup station k (its index in the scenario) -> carts
+        return f"{self.prefix}/station/{int(k)}/call"  # pickup station k (its index in the scenario) -> carts
 
     def station_award(self, k: int) -> str:
         return f"{self.prefix}/station/{int(k)}/award"  # pickup station k -> carts: who got the bag
@@ -80,7 +88,7 @@ class Keys:
     def topic(self, key: str) -> str:
         """A key without the run's prefix (``world/events``, ``agent/3/report``): a recording's topic."""
         key = str(key)
-        return key[len(self.prefix) + 1:] if key.startswith(self.prefix + "/") else key
+        return key[len(self.prefix) + 1 :] if key.startswith(self.prefix + "/") else key
 
     def alive_agent(self, aid: int, host: str | None = None) -> str:
         if host is not None:
@@ -91,7 +99,7 @@ class Keys:
         return f"{self.prefix}/host/{host}/sense"  # world -> learner host: its agents' scans
 
     def host_act(self, host: str) -> str:
-        return f"{self.prefix}/host/{host}/act"    # learner host -> world: its agents' actions
+        return f"{self.prefix}/host/{host}/act"  # learner host -> world: its agents' actions
 
     def host_report(self, host: str) -> str:
         return f"{self.prefix}/host/{host}/report"  # learner host -> monitor: its learners' reports
@@ -119,8 +127,6 @@ class Keys:
         if not text.isdigit() or len(text) > 10 or int(text) > MAX_AGENT_ID:
             raise ProtocolError(f"bad agent id {text!r} in key {key!r}")
         return int(text)
-
-
 
 
 #: Most agents one learner host may carry.

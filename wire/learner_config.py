@@ -16,8 +16,10 @@ from fleet.wire.errors import ConfigError
 #: "turn-left" scans A' in the order section 3.1 lists it (turn left, turn right, wait, keep
 #: going), as the pseudo-code reads literally: q starts at -inf, so the first listed action
 #: always replaces keepGoing and a tie goes to TurnLeft.
-GREEDY_ORDER = {"keep-going": (KEEP_GOING, TURN_LEFT, TURN_RIGHT, WAIT),
-                "turn-left": (TURN_LEFT, TURN_RIGHT, WAIT, KEEP_GOING)}
+GREEDY_ORDER = {
+    "keep-going": (KEEP_GOING, TURN_LEFT, TURN_RIGHT, WAIT),
+    "turn-left": (TURN_LEFT, TURN_RIGHT, WAIT, KEEP_GOING),
+}
 TIES = tuple(GREEDY_ORDER)
 
 #: The cardinal approach's finer partitions (the paper's section 5.1): levels per partition,
@@ -32,12 +34,34 @@ MAX_PARTITIONS = 16
 APPROACHES = ("angle-distance", "cardinal")
 #: Every learner parameter's default, in one place: Table 1 (r, alpha, gamma) and the paper's
 #: modes. LearnerConfig's constructor and the command line's options read them here.
-DEFAULTS = {"approach": "angle-distance", "exploration": 0.038, "alpha": 1.0, "gamma": 0.8, "lookahead": "paper",
-            "wait_enabled": True, "angle_bins": 25, "distance_bins": 20, "ties": "keep-going", "learner": "sarsa",
-            "partitions": 4, "levels": 2, "few_max": FEW_MAX, "second_sensor": False, "negotiate": False,
-            "claim_radius": 20.0, "cell_size": 100.0, "mediated": False, "yield_by": "wait", "priority": "id",
-            "rotate_ticks": 125, "mediation": "wait", "goal": False, "shaping": 1.0,
-            "intents_ahead": False, "delivery": 0.0}
+DEFAULTS = {
+    "approach": "angle-distance",
+    "exploration": 0.038,
+    "alpha": 1.0,
+    "gamma": 0.8,
+    "lookahead": "paper",
+    "wait_enabled": True,
+    "angle_bins": 25,
+    "distance_bins": 20,
+    "ties": "keep-going",
+    "learner": "sarsa",
+    "partitions": 4,
+    "levels": 2,
+    "few_max": FEW_MAX,
+    "second_sensor": False,
+    "negotiate": False,
+    "claim_radius": 20.0,
+    "cell_size": 100.0,
+    "mediated": False,
+    "yield_by": "wait",
+    "priority": "id",
+    "rotate_ticks": 125,
+    "mediation": "wait",
+    "goal": False,
+    "shaping": 1.0,
+    "intents_ahead": False,
+    "delivery": 0.0,
+}
 #: A goal-directed learner's goal sectors (fleet.agent.goals reads it here): its states are the
 #: approach's times these.
 GOAL_SECTORS = 8
@@ -88,53 +112,98 @@ class LearnerConfig:
     process about 1.4 MiB); immutable by convention, validated on construction.
     """
 
-    __slots__ = ("approach", "exploration", "alpha", "gamma", "lookahead", "wait_enabled",
-                 "angle_bins", "distance_bins", "ties", "learner", "partitions", "levels", "few_max",
-                 "second_sensor", "negotiate", "claim_radius", "cell_size", "mediated", "yield_by", "priority",
-                 "rotate_ticks", "mediation", "goal", "shaping", "intents_ahead", "delivery")
+    __slots__ = (
+        "approach",
+        "exploration",
+        "alpha",
+        "gamma",
+        "lookahead",
+        "wait_enabled",
+        "angle_bins",
+        "distance_bins",
+        "ties",
+        "learner",
+        "partitions",
+        "levels",
+        "few_max",
+        "second_sensor",
+        "negotiate",
+        "claim_radius",
+        "cell_size",
+        "mediated",
+        "yield_by",
+        "priority",
+        "rotate_ticks",
+        "mediation",
+        "goal",
+        "shaping",
+        "intents_ahead",
+        "delivery",
+    )
 
-    def __init__(self, approach: str = DEFAULTS["approach"], exploration: float = DEFAULTS["exploration"],
-                 alpha: float = DEFAULTS["alpha"], gamma: float = DEFAULTS["gamma"],
-                 lookahead: str = DEFAULTS["lookahead"], wait_enabled: bool = DEFAULTS["wait_enabled"],
-                 angle_bins: int = DEFAULTS["angle_bins"], distance_bins: int = DEFAULTS["distance_bins"],
-                 ties: str = DEFAULTS["ties"], learner: str = DEFAULTS["learner"],
-                 partitions: int = DEFAULTS["partitions"], levels: int = DEFAULTS["levels"],
-                 few_max: int = DEFAULTS["few_max"], second_sensor: bool = DEFAULTS["second_sensor"],
-                 negotiate: bool = DEFAULTS["negotiate"], claim_radius: float = DEFAULTS["claim_radius"],
-                 cell_size: float = DEFAULTS["cell_size"], mediated: bool = DEFAULTS["mediated"],
-                 yield_by: str = DEFAULTS["yield_by"], priority: str = DEFAULTS["priority"],
-                 rotate_ticks: int = DEFAULTS["rotate_ticks"], mediation: str = DEFAULTS["mediation"],
-                 goal: bool = DEFAULTS["goal"], shaping: float = DEFAULTS["shaping"],
-                 intents_ahead: bool = DEFAULTS["intents_ahead"], delivery: float = DEFAULTS["delivery"]) -> None:
-        self.approach = approach          # "angle-distance" or "cardinal"
-        self.exploration = exploration    # r of Algorithm 1
+    def __init__(
+        self,
+        approach: str = DEFAULTS["approach"],
+        exploration: float = DEFAULTS["exploration"],
+        alpha: float = DEFAULTS["alpha"],
+        gamma: float = DEFAULTS["gamma"],
+        lookahead: str = DEFAULTS["lookahead"],
+        wait_enabled: bool = DEFAULTS["wait_enabled"],
+        angle_bins: int = DEFAULTS["angle_bins"],
+        distance_bins: int = DEFAULTS["distance_bins"],
+        ties: str = DEFAULTS["ties"],
+        learner: str = DEFAULTS["learner"],
+        partitions: int = DEFAULTS["partitions"],
+        levels: int = DEFAULTS["levels"],
+        few_max: int = DEFAULTS["few_max"],
+        second_sensor: bool = DEFAULTS["second_sensor"],
+        negotiate: bool = DEFAULTS["negotiate"],
+        claim_radius: float = DEFAULTS["claim_radius"],
+        cell_size: float = DEFAULTS["cell_size"],
+        mediated: bool = DEFAULTS["mediated"],
+        yield_by: str = DEFAULTS["yield_by"],
+        priority: str = DEFAULTS["priority"],
+        rotate_ticks: int = DEFAULTS["rotate_ticks"],
+        mediation: str = DEFAULTS["mediation"],
+        goal: bool = DEFAULTS["goal"],
+        shaping: float = DEFAULTS["shaping"],
+        intents_ahead: bool = DEFAULTS["intents_ahead"],
+        delivery: float = DEFAULTS["delivery"],
+    ) -> None:
+        self.approach = approach  # "angle-distance" or "cardinal"
+        self.exploration = exploration  # r of Algorithm 1
         self.alpha = alpha
         self.gamma = gamma
-        self.lookahead = lookahead        # the cardinal approach's next-state estimate
+        self.lookahead = lookahead  # the cardinal approach's next-state estimate
         self.wait_enabled = wait_enabled
-        self.angle_bins = angle_bins      # H: rows of 15 degrees
+        self.angle_bins = angle_bins  # H: rows of 15 degrees
         self.distance_bins = distance_bins  # W: columns of 5 px
-        self.ties = ties                  # Algorithm 1's greedy order: which of tied actions wins
-        self.learner = learner            # sarsa, q-learning, expected-sarsa, or module:Class (a plug-in)
-        self.partitions = partitions      # cardinal: sectors around the agent (the paper's 4)
-        self.levels = levels              # cardinal: 2 presence (the paper's), 3 none / a few / many
-        self.few_max = few_max            # cardinal, 3 levels: "a few" is 1..few_max objects
+        self.ties = ties  # Algorithm 1's greedy order: which of tied actions wins
+        self.learner = learner  # sarsa, q-learning, expected-sarsa, or module:Class (a plug-in)
+        self.partitions = partitions  # cardinal: sectors around the agent (the paper's 4)
+        self.levels = levels  # cardinal: 2 presence (the paper's), 3 none / a few / many
+        self.few_max = few_max  # cardinal, 3 levels: "a few" is 1..few_max objects
         self.second_sensor = second_sensor  # cardinal: each partition tells agents from obstacles
-        self.negotiate = negotiate        # agent-to-agent negotiation (agent/negotiation.py)
+        self.negotiate = negotiate  # agent-to-agent negotiation (agent/negotiation.py)
         self.claim_radius = claim_radius  # negotiation: px within which a claim gives way
-        self.cell_size = cell_size        # negotiation: the side of a spatial cell, px
-        self.mediated = mediated          # agents listen to a mediator's advice (fleet.mediator)
-        self.yield_by = yield_by          # negotiation: give way by waiting or by turning away
-        self.priority = priority          # negotiation: the lower id, or a rank that rotates
+        self.cell_size = cell_size  # negotiation: the side of a spatial cell, px
+        self.mediated = mediated  # agents listen to a mediator's advice (fleet.mediator)
+        self.yield_by = yield_by  # negotiation: give way by waiting or by turning away
+        self.priority = priority  # negotiation: the lower id, or a rank that rotates
         self.rotate_ticks = rotate_ticks  # negotiation, rotating priority: ticks between new ranks
-        self.mediation = mediation        # mediated: the mediator makes a jam wait, or steers it
-        self.goal = goal                  # goal-directed (a scenario's carts): states x goal sectors
-        self.shaping = shaping            # goal-directed: the weight of the potential-based shaping
+        self.mediation = mediation  # mediated: the mediator makes a jam wait, or steers it
+        self.goal = goal  # goal-directed (a scenario's carts): states x goal sectors
+        self.shaping = shaping  # goal-directed: the weight of the potential-based shaping
         self.intents_ahead = intents_ahead  # negotiation: neighbours' intents as predicted obstacles
-        self.delivery = delivery          # goal-directed: the reward of delivering a bag (0: none)
+        self.delivery = delivery  # goal-directed: the reward of delivering a bag (0: none)
         for name, lo, hi in (("exploration", 0.0, 1.0), ("alpha", 0.0, 1.0), ("gamma", 0.0, 1.0)):
             v = getattr(self, name)
-            if not isinstance(v, (int, float)) or isinstance(v, bool) or not math.isfinite(v) or not (lo <= v <= hi):
+            if (
+                not isinstance(v, (int, float))
+                or isinstance(v, bool)
+                or not math.isfinite(v)
+                or not (lo <= v <= hi)
+            ):
                 raise ConfigError(f"{name} must be a number in [{lo:g}, {hi:g}], got {v!r}")
         if lookahead not in ("paper", "geometric"):
             raise ConfigError(f"lookahead must be 'paper' or 'geometric', got {lookahead!r}")
@@ -155,19 +224,36 @@ class LearnerConfig:
                 raise ConfigError(f"{name} must be true or false, got {getattr(self, name)!r}")
         for name, lo, hi in (("claim_radius", 0.0, 1000.0), ("cell_size", 1.0, 100_000.0)):
             v = getattr(self, name)
-            if not isinstance(v, (int, float)) or isinstance(v, bool) or not math.isfinite(v) or not lo < v <= hi:
+            if (
+                not isinstance(v, (int, float))
+                or isinstance(v, bool)
+                or not math.isfinite(v)
+                or not lo < v <= hi
+            ):
                 raise ConfigError(f"{name} must be a number in ({lo:g}, {hi:g}] px, got {v!r}")
         if yield_by not in YIELDS:
             raise ConfigError(f"yield_by must be one of {', '.join(YIELDS)}, got {yield_by!r}")
         if priority not in PRIORITIES:
             raise ConfigError(f"priority must be one of {', '.join(PRIORITIES)}, got {priority!r}")
-        if not isinstance(rotate_ticks, int) or isinstance(rotate_ticks, bool) or not 1 <= rotate_ticks <= 1_000_000:
+        if (
+            not isinstance(rotate_ticks, int)
+            or isinstance(rotate_ticks, bool)
+            or not 1 <= rotate_ticks <= 1_000_000
+        ):
             raise ConfigError(f"rotate_ticks must be an integer in 1-1000000, got {rotate_ticks!r}")
-        if not isinstance(shaping, (int, float)) or isinstance(shaping, bool) or not math.isfinite(shaping) \
-                or not 0.0 <= shaping <= 1000.0:
+        if (
+            not isinstance(shaping, (int, float))
+            or isinstance(shaping, bool)
+            or not math.isfinite(shaping)
+            or not 0.0 <= shaping <= 1000.0
+        ):
             raise ConfigError(f"shaping must be a number in [0, 1000], got {shaping!r}")
-        if not isinstance(delivery, (int, float)) or isinstance(delivery, bool) or not math.isfinite(delivery) \
-                or not 0.0 <= delivery <= 1e6:
+        if (
+            not isinstance(delivery, (int, float))
+            or isinstance(delivery, bool)
+            or not math.isfinite(delivery)
+            or not 0.0 <= delivery <= 1e6
+        ):
             raise ConfigError(f"delivery must be a number in [0, 1e6], got {delivery!r}")
         if mediation not in MEDIATIONS:
             raise ConfigError(f"mediation must be one of {', '.join(MEDIATIONS)}, got {mediation!r}")
@@ -176,15 +262,21 @@ class LearnerConfig:
         if mediation != "wait" and not mediated:
             raise ConfigError(f"mediation {mediation} is the mediator's: give --mediator")
         if approach != "cardinal" and (partitions != 4 or levels != 2 or second_sensor):
-            raise ConfigError("partitions, levels and the second sensor are the cardinal approach's: "
-                              "give --approach cardinal")
+            raise ConfigError(
+                "partitions, levels and the second sensor are the cardinal approach's: "
+                "give --approach cardinal"
+            )
         if n_states_of(self.to_dict()) > _MAX_STATES:
             if cardinal_values(levels, second_sensor) ** partitions > _MAX_STATES:
-                raise ConfigError(f"{partitions} partitions of {cardinal_values(levels, second_sensor)} values are "
-                                  f"{cardinal_values(levels, second_sensor) ** partitions} states, more than a Q-table "
-                                  f"holds ({_MAX_STATES}): fewer partitions or levels")
-            raise ConfigError(f"{n_states_of(self.to_dict())} states with the goal's {GOAL_SECTORS} sectors, more "
-                              f"than a Q-table holds ({_MAX_STATES}): fewer partitions or levels")
+                raise ConfigError(
+                    f"{partitions} partitions of {cardinal_values(levels, second_sensor)} values are "
+                    f"{cardinal_values(levels, second_sensor) ** partitions} states, more than a Q-table "
+                    f"holds ({_MAX_STATES}): fewer partitions or levels"
+                )
+            raise ConfigError(
+                f"{n_states_of(self.to_dict())} states with the goal's {GOAL_SECTORS} sectors, more "
+                f"than a Q-table holds ({_MAX_STATES}): fewer partitions or levels"
+            )
 
     def to_dict(self) -> dict:
         return {k: getattr(self, k) for k in self.__slots__}

@@ -44,7 +44,7 @@ class Station:
     x: float
     y: float
     radius: float = 15.0
-    rate: float = 0.0                         # bags per hour (pickups)
+    rate: float = 0.0  # bags per hour (pickups)
     weights: tuple[tuple[str, float], ...] = ()  # (dropoff, weight): where its bags go (pickups)
 
 
@@ -62,7 +62,7 @@ class Scenario:
     spacing: float = 20.0
     walls: tuple[tuple[float, float, float, float], ...] = ()
     stations: tuple[Station, ...] = ()
-    depot: tuple[float, float, float] = (0.0, 0.0, 40.0)   # x, y, radius: where carts start
+    depot: tuple[float, float, float] = (0.0, 0.0, 40.0)  # x, y, radius: where carts start
     waypoints: tuple[tuple[str, float, float], ...] = ()
     edges: tuple[tuple[str, str], ...] = ()
     source: str = field(default="", compare=False)
@@ -88,8 +88,16 @@ class Scenario:
     def world_config(self, **fields) -> WorldConfig:
         """The WorldConfig of this layout (its size, random obstacles, border, spacing, walls and
         depot) with ``fields`` for the rest."""
-        return WorldConfig(width=self.width, height=self.height, n_obstacles=self.obstacles, border=self.border,
-                           border_spacing=self.spacing, walls=self.walls, depot=self.depot, **fields)
+        return WorldConfig(
+            width=self.width,
+            height=self.height,
+            n_obstacles=self.obstacles,
+            border=self.border,
+            border_spacing=self.spacing,
+            walls=self.walls,
+            depot=self.depot,
+            **fields,
+        )
 
     def nodes(self) -> dict[str, tuple[float, float]]:
         """Every place the lanes may name: the waypoints, the stations and ``depot``."""
@@ -101,12 +109,29 @@ class Scenario:
     def to_dict(self) -> dict:
         """The scenario as plain data, ``from_dict`` reading it back (``to_json``: the form a
         run's world config carries)."""
-        return {"name": self.name, "width": self.width, "height": self.height, "obstacles": self.obstacles,
-                "border": self.border, "spacing": self.spacing, "walls": [list(w) for w in self.walls],
-                "stations": [{"name": s.name, "role": s.role, "at": [s.x, s.y], "radius": s.radius, "rate": s.rate,
-                              "to": dict(s.weights)} for s in self.stations],
-                "depot": list(self.depot), "waypoints": [list(w) for w in self.waypoints],
-                "edges": [list(e) for e in self.edges]}
+        return {
+            "name": self.name,
+            "width": self.width,
+            "height": self.height,
+            "obstacles": self.obstacles,
+            "border": self.border,
+            "spacing": self.spacing,
+            "walls": [list(w) for w in self.walls],
+            "stations": [
+                {
+                    "name": s.name,
+                    "role": s.role,
+                    "at": [s.x, s.y],
+                    "radius": s.radius,
+                    "rate": s.rate,
+                    "to": dict(s.weights),
+                }
+                for s in self.stations
+            ],
+            "depot": list(self.depot),
+            "waypoints": [list(w) for w in self.waypoints],
+            "edges": [list(e) for e in self.edges],
+        }
 
     def to_json(self) -> str:
         """``to_dict`` as canonical JSON text (floats exact: Python writes the shortest repr that
@@ -127,16 +152,31 @@ class Scenario:
     def from_dict(cls, d: dict, where: str = "scenario") -> "Scenario":
         """The inverse of ``to_dict``, checked as a file is."""
         try:
-            return cls(name=d["name"], width=d["width"], height=d["height"], obstacles=d["obstacles"],
-                       border=d["border"], spacing=d["spacing"],
-                       walls=tuple(tuple(float(v) for v in w) for w in d["walls"]),
-                       stations=tuple(Station(s["name"], s["role"], float(s["at"][0]), float(s["at"][1]),
-                                              float(s["radius"]), float(s["rate"]),
-                                              tuple((k, float(v)) for k, v in s["to"].items()))
-                                      for s in d["stations"]),
-                       depot=tuple(float(v) for v in d["depot"]),
-                       waypoints=tuple((w[0], float(w[1]), float(w[2])) for w in d["waypoints"]),
-                       edges=tuple((e[0], e[1]) for e in d["edges"]), source=where)
+            return cls(
+                name=d["name"],
+                width=d["width"],
+                height=d["height"],
+                obstacles=d["obstacles"],
+                border=d["border"],
+                spacing=d["spacing"],
+                walls=tuple(tuple(float(v) for v in w) for w in d["walls"]),
+                stations=tuple(
+                    Station(
+                        s["name"],
+                        s["role"],
+                        float(s["at"][0]),
+                        float(s["at"][1]),
+                        float(s["radius"]),
+                        float(s["rate"]),
+                        tuple((k, float(v)) for k, v in s["to"].items()),
+                    )
+                    for s in d["stations"]
+                ),
+                depot=tuple(float(v) for v in d["depot"]),
+                waypoints=tuple((w[0], float(w[1]), float(w[2])) for w in d["waypoints"]),
+                edges=tuple((e[0], e[1]) for e in d["edges"]),
+                source=where,
+            )
         except (KeyError, TypeError, ValueError, IndexError, AttributeError) as e:
             raise ConfigError(f"{where}: not a scenario ({type(e).__name__}: {e})") from None
 
@@ -200,8 +240,15 @@ def parse_scenario(data: dict, where: str = "scenario", default_name: str = "sce
                 raise ConfigError(f"{where}: {at}: give either rect or from and to, not both")
             x, y, rw, rh = f.numbers(wall, "rect", at, 4)
             if not (rw > 0 and rh > 0):
-                raise ConfigError(f"{where}: {at}.rect: width and height must be positive, got {rw:g}, {rh:g}")
-            walls += [(x, y, x + rw, y), (x + rw, y, x + rw, y + rh), (x + rw, y + rh, x, y + rh), (x, y + rh, x, y)]
+                raise ConfigError(
+                    f"{where}: {at}.rect: width and height must be positive, got {rw:g}, {rh:g}"
+                )
+            walls += [
+                (x, y, x + rw, y),
+                (x + rw, y, x + rw, y + rh),
+                (x + rw, y + rh, x, y + rh),
+                (x, y + rh, x, y),
+            ]
         else:
             x0, y0 = f.pair(wall, "from", at)
             x1, y1 = f.pair(wall, "to", at)
@@ -210,7 +257,9 @@ def parse_scenario(data: dict, where: str = "scenario", default_name: str = "sce
             walls.append((x0, y0, x1, y1))
     for i, (x0, y0, x1, y1) in enumerate(walls):
         if not all(0.0 <= v <= lim for v, lim in ((x0, w), (x1, w), (y0, h), (y1, h))):
-            raise ConfigError(f"{where}: a wall leaves the {w:g}x{h:g} world: ({x0:g}, {y0:g})-({x1:g}, {y1:g})")
+            raise ConfigError(
+                f"{where}: a wall leaves the {w:g}x{h:g} world: ({x0:g}, {y0:g})-({x1:g}, {y1:g})"
+            )
     if len(walls) > MAX_WALLS:
         raise ConfigError(f"{where}: walls: more than {MAX_WALLS} segments")
 
@@ -220,8 +269,10 @@ def parse_scenario(data: dict, where: str = "scenario", default_name: str = "sce
         f.known(st, at, ("name", "role", "at", "radius", "rate", "to"))
         sname = f.text(st, "name", at, required=True)
         if sname in names or sname == "depot":
-            raise ConfigError(f"{where}: {at}.name: {sname!r} is " +
-                              ("a name the depot has" if sname == "depot" else "given to two stations"))
+            raise ConfigError(
+                f"{where}: {at}.name: {sname!r} is "
+                + ("a name the depot has" if sname == "depot" else "given to two stations")
+            )
         names.add(sname)
         role = f.text(st, "role", at, required=True)
         if role not in ROLES:
@@ -235,7 +286,9 @@ def parse_scenario(data: dict, where: str = "scenario", default_name: str = "sce
         else:
             for k in ("rate", "to"):
                 if k in st:
-                    raise ConfigError(f"{where}: {at}.{k}: only a pickup station has one ({sname!r} is a dropoff)")
+                    raise ConfigError(
+                        f"{where}: {at}.{k}: only a pickup station has one ({sname!r} is a dropoff)"
+                    )
             rate, weights = 0.0, ()
         stations.append(Station(sname, role, x, y, radius, rate, weights))
     drop_names = {s.name for s in stations if s.role == "dropoff"}
@@ -250,8 +303,10 @@ def parse_scenario(data: dict, where: str = "scenario", default_name: str = "sce
             continue
         for k, _ in s.weights:
             if k not in drop_names:
-                raise ConfigError(f"{where}: stations[{i}].to: {k!r} is not a dropoff station"
-                                  f" (dropoffs: {', '.join(sorted(drop_names))})")
+                raise ConfigError(
+                    f"{where}: stations[{i}].to: {k!r} is not a dropoff station"
+                    f" (dropoffs: {', '.join(sorted(drop_names))})"
+                )
         weights = s.weights or tuple((d.name, 1.0) for d in stations if d.role == "dropoff")
         if not any(v > 0 for _, v in weights):
             raise ConfigError(f"{where}: stations[{i}].to: every weight is 0 (its bags would go nowhere)")
@@ -271,7 +326,9 @@ def parse_scenario(data: dict, where: str = "scenario", default_name: str = "sce
         raise ConfigError(f"{where}: lanes.waypoints: more than {MAX_WAYPOINTS}")
     for k in wp_t:
         if len(k) > 64 or not k.isprintable() or not k.strip():
-            raise ConfigError(f"{where}: lanes.waypoints: {k[:64]!r} is not a name of 1-64 printable characters")
+            raise ConfigError(
+                f"{where}: lanes.waypoints: {k[:64]!r} is not a name of 1-64 printable characters"
+            )
         if k in taken:
             raise ConfigError(f"{where}: lanes.waypoints.{k}: a station or the depot has that name")
         x, y = f.pair(wp_t, k, "lanes.waypoints")
@@ -289,8 +346,20 @@ def parse_scenario(data: dict, where: str = "scenario", default_name: str = "sce
     if wps and not edges:
         raise ConfigError(f"{where}: lanes: waypoints but no edges between them")
 
-    sc = Scenario(name, w, h, obstacles, border, spacing, tuple(walls), tuple(stations), depot, tuple(wps),
-                  tuple(edges), source=where)
+    sc = Scenario(
+        name,
+        w,
+        h,
+        obstacles,
+        border,
+        spacing,
+        tuple(walls),
+        tuple(stations),
+        depot,
+        tuple(wps),
+        tuple(edges),
+        source=where,
+    )
     _check_places(sc, where)
     return sc
 
@@ -303,12 +372,16 @@ def _check_places(sc: Scenario, where: str) -> None:
     places += [(f"waypoint {n!r}", x, y, 0.0) for n, x, y in sc.waypoints]
     for what, x, y, r in places:
         if not (0.0 <= x <= sc.width and 0.0 <= y <= sc.height):
-            raise ConfigError(f"{where}: {what} at ({x:g}, {y:g}) is outside the {sc.width:g}x{sc.height:g} world")
+            raise ConfigError(
+                f"{where}: {what} at ({x:g}, {y:g}) is outside the {sc.width:g}x{sc.height:g} world"
+            )
         for x0, y0, x1, y1 in sc.walls:
             d = point_segment_distance(x, y, x0, y0, x1, y1)
             if d < r + clear:
-                raise ConfigError(f"{where}: {what} at ({x:g}, {y:g}) is inside a wall "
-                                  f"(({x0:g}, {y0:g})-({x1:g}, {y1:g}) is {d:.1f} px from it)")
+                raise ConfigError(
+                    f"{where}: {what} at ({x:g}, {y:g}) is inside a wall "
+                    f"(({x0:g}, {y0:g})-({x1:g}, {y1:g}) is {d:.1f} px from it)"
+                )
 
 
 def point_segment_distance(px: float, py: float, x0: float, y0: float, x1: float, y1: float) -> float:
@@ -333,8 +406,10 @@ class _Fields:
     def known(self, table: dict, at: str, keys: tuple) -> None:
         for k in table:
             if k not in keys:
-                raise ConfigError(f"{self.where}: {at + '.' if at else ''}{k}: unknown field "
-                                  f"(expected one of {', '.join(keys)})")
+                raise ConfigError(
+                    f"{self.where}: {at + '.' if at else ''}{k}: unknown field "
+                    f"(expected one of {', '.join(keys)})"
+                )
 
     def table(self, d: dict, key: str, at: str, required: bool = False) -> dict:
         if key not in d:
@@ -346,14 +421,18 @@ class _Fields:
             raise self._bad(at, key, f"must be a table, got {_shown(v)}")
         return v
 
-    def array(self, d: dict, key: str, at: str, most: int, required: bool = False, tables: bool = True) -> list:
+    def array(
+        self, d: dict, key: str, at: str, most: int, required: bool = False, tables: bool = True
+    ) -> list:
         if key not in d:
             if required:
                 raise self._bad(at, key, "missing")
             return []
         v = d[key]
         if not isinstance(v, list) or (tables and not all(isinstance(x, dict) for x in v)):
-            raise self._bad(at, key, f"must be an array of {'tables' if tables else 'values'}, got {_shown(v)}")
+            raise self._bad(
+                at, key, f"must be an array of {'tables' if tables else 'values'}, got {_shown(v)}"
+            )
         if len(v) > most:
             raise self._bad(at, key, f"more than {most}")
         if required and not v:
@@ -382,11 +461,18 @@ class _Fields:
             raise self._bad(at, key, f"must be an integer in [{lo}, {hi}], got {_shown(v)}")
         return v
 
-    def number(self, d: dict, key: str, at: str, default, lo: float, hi: float, required: bool = False) -> float:
+    def number(
+        self, d: dict, key: str, at: str, default, lo: float, hi: float, required: bool = False
+    ) -> float:
         if key not in d and required:
             raise self._bad(at, key, "missing")
         v = d.get(key, default)
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or not lo <= v <= hi:
+        if (
+            isinstance(v, bool)
+            or not isinstance(v, (int, float))
+            or not math.isfinite(v)
+            or not lo <= v <= hi
+        ):
             raise self._bad(at, key, f"must be a finite number in [{lo:g}, {hi:g}], got {_shown(v)}")
         return float(v)
 
@@ -394,12 +480,19 @@ class _Fields:
         if key not in d:
             raise self._bad(at, key, "missing")
         v = d[key]
-        if (not isinstance(v, list) or len(v) != n
-                or not all(isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in v)):
+        if (
+            not isinstance(v, list)
+            or len(v) != n
+            or not all(
+                isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in v
+            )
+        ):
             raise self._bad(at, key, f"must be {n} finite numbers, got {_shown(v)}")
         return [float(x) for x in v]
 
-    def pair(self, d: dict, key: str, at: str, lo: float = -math.inf, hi: float = math.inf) -> tuple[float, float]:
+    def pair(
+        self, d: dict, key: str, at: str, lo: float = -math.inf, hi: float = math.inf
+    ) -> tuple[float, float]:
         a, b = self.numbers(d, key, at, 2)
         if not (lo <= a <= hi and lo <= b <= hi):
             raise self._bad(at, key, f"must lie in [{lo:g}, {hi:g}], got [{a:g}, {b:g}]")

@@ -30,12 +30,12 @@ class RunSpec:
     world: WorldConfig = field(default_factory=WorldConfig)
     learner: LearnerConfig = field(default_factory=LearnerConfig)
     run: str = field(default_factory=new_run_id)
-    duration: float | None = None     # simulated seconds; None: until stopped
+    duration: float | None = None  # simulated seconds; None: until stopped
     clock: str = "realtime"
     transport: str = "zenoh"
     out: Path | None = None
-    qtables_in: Path | None = None    # start learners from these saved tables
-    checkpoint_every: int = 1250      # ticks between Q-table checkpoints (10 s at 125 Hz)
+    qtables_in: Path | None = None  # start learners from these saved tables
+    checkpoint_every: int = 1250  # ticks between Q-table checkpoints (10 s at 125 Hz)
 
     def __post_init__(self) -> None:
         check_run_id(self.run)
@@ -47,9 +47,14 @@ class RunSpec:
             raise ConfigError(f"clock must be one of {', '.join(CLOCKS)}, got {self.clock!r}")
         if self.transport not in TRANSPORTS:
             raise ConfigError(f"transport must be one of {', '.join(TRANSPORTS)}, got {self.transport!r}")
-        if self.duration is not None and not (isinstance(self.duration, (int, float)) and math.isfinite(self.duration)
-                                              and 0 < self.duration <= MAX_DURATION):
-            raise ConfigError(f"duration must be a number of seconds in (0, {MAX_DURATION:g}], got {self.duration!r}")
+        if self.duration is not None and not (
+            isinstance(self.duration, (int, float))
+            and math.isfinite(self.duration)
+            and 0 < self.duration <= MAX_DURATION
+        ):
+            raise ConfigError(
+                f"duration must be a number of seconds in (0, {MAX_DURATION:g}], got {self.duration!r}"
+            )
         if not isinstance(self.checkpoint_every, int) or not 1 <= self.checkpoint_every <= 2**31:
             raise ConfigError(f"checkpoint interval must be 1 to 2^31 ticks, got {self.checkpoint_every}")
         if self.learner.wait_enabled != self.world.wait_enabled:
@@ -64,8 +69,10 @@ class RunSpec:
         d = self.out_dir
         for name in ("summary.json", "series.csv", "qtables"):
             if (d / name).exists():
-                raise ConfigError(f"output directory {str(d)!r} already holds a run ({name}); "
-                                  "choose another --out or remove it")
+                raise ConfigError(
+                    f"output directory {str(d)!r} already holds a run ({name}); "
+                    "choose another --out or remove it"
+                )
         check_writable_dir(d, "output directory")
 
     @property
@@ -95,8 +102,12 @@ def spec_from_dict(d: dict) -> RunSpec:
         learner = LearnerConfig(**d["learner"])
         world = _W.from_dict(d["world"])
         return RunSpec(
-            world=world, learner=learner, run=d["run"], duration=d.get("duration"),
-            clock=d.get("clock", "realtime"), transport=d.get("transport", "zenoh"),
+            world=world,
+            learner=learner,
+            run=d["run"],
+            duration=d.get("duration"),
+            clock=d.get("clock", "realtime"),
+            transport=d.get("transport", "zenoh"),
             out=Path(d["out"]) if d.get("out") else None,
             qtables_in=Path(d["qtables_in"]) if d.get("qtables_in") else None,
             checkpoint_every=int(d.get("checkpoint_every", 1250)),

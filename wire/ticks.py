@@ -32,14 +32,14 @@ class TickFollower:
         import time  # lazy: kept off the lean agent process
 
         self.jump = max(1, int(jump))
-        self.last = -1                  # the last tick taken (-1: none yet)
-        self.epoch: int | None = None   # the world process's epoch it came with
+        self.last = -1  # the last tick taken (-1: none yet)
+        self.epoch: int | None = None  # the world process's epoch it came with
         self._pending: tuple | None = None
         self._now = now or time.monotonic
         self._rate = max_rate
-        self._at = 0.0                  # when the last tick was taken
-        self._sure = False              # the last tick taken was followed by another
-        self._gone = False              # the world process was seen to go since then
+        self._at = 0.0  # when the last tick was taken
+        self._sure = False  # the last tick taken was followed by another
+        self._gone = False  # the world process was seen to go since then
 
     def world_gone(self) -> None:
         """The world's liveliness token ended: the next epoch may be a restarted world."""
@@ -49,20 +49,20 @@ class TickFollower:
         last, jump = self.last, self.jump
         sure = True
         if last < 0:
-            ok, sure = True, False                               # the first tick
+            ok, sure = True, False  # the first tick
         elif epoch == self.epoch:
             if last < t <= last + jump:
-                ok = True                                        # the usual case
+                ok = True  # the usual case
             elif last - jump <= t <= last:
-                return False                                     # a repeat, or late
+                return False  # a repeat, or late
             elif t > last:
-                ok = self._confirms(t, epoch, t - last)          # far ahead
+                ok = self._confirms(t, epoch, t - last)  # far ahead
             else:
                 ok = not self._sure and self._confirms(t, epoch, 0)  # far behind a first tick never followed
         elif self._gone or not self._sure:
             ok = t <= last + jump or self._confirms(t, epoch, t - last)  # a restarted world rewinds
         else:
-            return False                                         # another epoch while the world runs
+            return False  # another epoch while the world runs
         if ok:
             self.last, self.epoch, self._pending, self._at, self._sure = t, epoch, None, self._now(), sure
             self._gone = False
@@ -70,7 +70,7 @@ class TickFollower:
 
     def _confirms(self, t: int, epoch: int | None, ahead: int) -> bool:
         if ahead > self.jump + self._rate * (self._now() - self._at):
-            return False                                          # further than the world could go
+            return False  # further than the world could go
         p = self._pending
         if p is not None and p[0] == epoch and p[1] < t <= p[1] + self.jump:
             return True

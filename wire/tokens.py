@@ -25,9 +25,9 @@ class Carriers:
     def __init__(self, admit: Callable[[int], bool] = lambda aid: True) -> None:
         self._admit = admit
         self._lock = threading.Lock()
-        self.owner: dict[int, str | None] = {}      # agent -> the carrier that speaks for it
-        self._hosted: dict[str, set[int]] = {}      # host -> the agents it speaks for
-        self._standby: dict[int, list] = {}         # agent -> other carriers whose token is up
+        self.owner: dict[int, str | None] = {}  # agent -> the carrier that speaks for it
+        self._hosted: dict[str, set[int]] = {}  # host -> the agents it speaks for
+        self._standby: dict[int, list] = {}  # agent -> other carriers whose token is up
         self.rejected = 0
 
     def token(self, aid: int, host: str | None, up: bool) -> list[tuple[int, bool, str | None]]:

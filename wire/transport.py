@@ -134,8 +134,13 @@ def wait_listening(endpoint: str, timeout: float, alive=lambda: True, stop=None)
         time.sleep(0.05)
 
 
-def make_config(mode: str, listen: list[str] | None = None, connect: list[str] | None = None,
-                config_file: str | os.PathLike | None = None, connect_timeout: float = 10.0) -> zenoh.Config:
+def make_config(
+    mode: str,
+    listen: list[str] | None = None,
+    connect: list[str] | None = None,
+    config_file: str | os.PathLike | None = None,
+    connect_timeout: float = 10.0,
+) -> zenoh.Config:
     """A zenoh.Config for ``mode`` ("router" or "client"); a config file, when given, is the
     base and the explicit endpoints go on top. Multicast scouting is forced off."""
     if config_file is not None:
@@ -173,8 +178,9 @@ def _stdout_to_stderr_for_zenoh() -> None:
     sys.stdout.flush()
     real = os.dup(1)
     os.dup2(2, 1)
-    sys.stdout = io.TextIOWrapper(io.FileIO(real, "w"), encoding=sys.stdout.encoding,
-                                  errors=sys.stdout.errors, line_buffering=True)
+    sys.stdout = io.TextIOWrapper(
+        io.FileIO(real, "w"), encoding=sys.stdout.encoding, errors=sys.stdout.errors, line_buffering=True
+    )
 
 
 def open_session(conf: zenoh.Config) -> zenoh.Session:

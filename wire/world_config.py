@@ -94,10 +94,15 @@ class WorldConfig:
         self._check_walls()
         if self.scenario is None:  # (a message's null: no scenario)
             object.__setattr__(self, "scenario", "")
-        if not isinstance(self.scenario, str) or len(self.scenario) > MAX_SCENARIO_CHARS \
-                or (self.scenario and not self.scenario.startswith("{")):
-            raise ConfigError(f"scenario must be a scenario's JSON text of at most {MAX_SCENARIO_CHARS} characters "
-                              "(Scenario.to_json) or empty")
+        if (
+            not isinstance(self.scenario, str)
+            or len(self.scenario) > MAX_SCENARIO_CHARS
+            or (self.scenario and not self.scenario.startswith("{"))
+        ):
+            raise ConfigError(
+                f"scenario must be a scenario's JSON text of at most {MAX_SCENARIO_CHARS} characters "
+                "(Scenario.to_json) or empty"
+            )
         for name in ("width", "height"):
             v = getattr(self, name)
             if not _finite(v) or not (2 * self.agent_size < v <= MAX_SIDE):
@@ -106,16 +111,22 @@ class WorldConfig:
                     f"and at most {MAX_SIDE}, got {v!r}"
                 )
         # every bound is one a world makes sense within (and that keeps every figure finite)
-        bounds = {"border_spacing": (1.0, MAX_SIDE, "px"), "obstacle_radius": (0.1, 500.0, "px"),
-                  "agent_size": (0.1, 500.0, "px"), "sensor_range": (1.0, 10_000.0, "px"),
-                  "tick_rate": (1.0, 10_000.0, "ticks per second")}
+        bounds = {
+            "border_spacing": (1.0, MAX_SIDE, "px"),
+            "obstacle_radius": (0.1, 500.0, "px"),
+            "agent_size": (0.1, 500.0, "px"),
+            "sensor_range": (1.0, 10_000.0, "px"),
+            "tick_rate": (1.0, 10_000.0, "ticks per second"),
+        }
         for name, (lo, hi, unit) in bounds.items():
             v = getattr(self, name)
             if not _finite(v) or not (lo <= v <= hi):
                 raise ConfigError(f"{name} must be in [{lo:g}, {hi:g}] {unit}, got {v!r}")
         if not _finite(self.speed) or not (0 < self.speed <= self.sensor_range):
-            raise ConfigError(f"speed must be positive and at most the sensor range ({self.sensor_range:g} px "
-                              f"per tick: a step it cannot see), got {self.speed!r}")
+            raise ConfigError(
+                f"speed must be positive and at most the sensor range ({self.sensor_range:g} px "
+                f"per tick: a step it cannot see), got {self.speed!r}"
+            )
         for name in ("n_obstacles", "n_agents", "wait_ticks"):
             v = getattr(self, name)
             if not isinstance(v, int) or isinstance(v, bool) or v < 0:
@@ -124,9 +135,11 @@ class WorldConfig:
             raise ConfigError(f"too many objects: {self.n_obstacles} obstacles, {self.n_agents} agents")
         most = int(self.width * self.height // (self.agent_size * self.agent_size))
         if self.n_agents > most:
-            raise ConfigError(f"{self.n_agents} agents of {self.agent_size:g} px do not fit in {self.width:g}x"
-                              f"{self.height:g} px: at most {most} (one agent per {self.agent_size:g}x"
-                              f"{self.agent_size:g} px); give a larger --size or fewer --agents")
+            raise ConfigError(
+                f"{self.n_agents} agents of {self.agent_size:g} px do not fit in {self.width:g}x"
+                f"{self.height:g} px: at most {most} (one agent per {self.agent_size:g}x"
+                f"{self.agent_size:g} px); give a larger --size or fewer --agents"
+            )
         if not 1 <= self.wait_ticks <= 1_000_000:
             raise ConfigError(f"wait_ticks must be in 1-1000000, got {self.wait_ticks}")
         if not _finite(self.turn_deg):
@@ -140,8 +153,11 @@ class WorldConfig:
                 f"collision_distance must be in (0, sensor_range={self.sensor_range:g}], "
                 f"got {self.collision_distance!r}"
             )
-        for name, allowed in (("distance", DISTANCES), ("respawn_heading", RESPAWN_HEADINGS),
-                              ("allocation", ALLOCATIONS)):
+        for name, allowed in (
+            ("distance", DISTANCES),
+            ("respawn_heading", RESPAWN_HEADINGS),
+            ("allocation", ALLOCATIONS),
+        ):
             if getattr(self, name) not in allowed:
                 raise ConfigError(f"{name} must be one of {', '.join(allowed)}, got {getattr(self, name)!r}")
         for name in ("second_sensor", "odometry"):
@@ -158,13 +174,25 @@ class WorldConfig:
             raise ConfigError(f"walls must be a list of at most {MAX_WALLS} segments [x0, y0, x1, y1]")
         out = []
         for seg in w:
-            if (not isinstance(seg, (list, tuple)) or len(seg) != 4 or not all(_finite(v) for v in seg)):
-                raise ConfigError(f"walls: each segment must be 4 finite numbers [x0, y0, x1, y1], got {seg!r:.60}")
+            if not isinstance(seg, (list, tuple)) or len(seg) != 4 or not all(_finite(v) for v in seg):
+                raise ConfigError(
+                    f"walls: each segment must be 4 finite numbers [x0, y0, x1, y1], got {seg!r:.60}"
+                )
             x0, y0, x1, y1 = (float(v) for v in seg)
-            if _finite(self.width) and _finite(self.height) and not (
-                    0.0 <= min(x0, x1) and max(x0, x1) <= self.width and 0.0 <= min(y0, y1) and max(y0, y1) <= self.height):
-                raise ConfigError(f"walls: the segment ({x0:g}, {y0:g})-({x1:g}, {y1:g}) leaves the "
-                                  f"{self.width:g}x{self.height:g} world")
+            if (
+                _finite(self.width)
+                and _finite(self.height)
+                and not (
+                    0.0 <= min(x0, x1)
+                    and max(x0, x1) <= self.width
+                    and 0.0 <= min(y0, y1)
+                    and max(y0, y1) <= self.height
+                )
+            ):
+                raise ConfigError(
+                    f"walls: the segment ({x0:g}, {y0:g})-({x1:g}, {y1:g}) leaves the "
+                    f"{self.width:g}x{self.height:g} world"
+                )
             out.append((x0, y0, x1, y1))
         s = self.border_spacing
         if out and _finite(s) and s >= 1.0:  # the discs they are laid as: bounded like the obstacles
@@ -172,20 +200,34 @@ class WorldConfig:
             for x0, y0, x1, y1 in out:
                 discs += math.ceil(math.sqrt((x1 - x0) * (x1 - x0) + (y1 - y0) * (y1 - y0)) / s) + 1
             if discs > MAX_OBSTACLES:
-                raise ConfigError(f"walls: {discs} obstacle discs at {s:g} px apart, more than a world holds "
-                                  f"({MAX_OBSTACLES}); give fewer or shorter walls, or a larger spacing")
+                raise ConfigError(
+                    f"walls: {discs} obstacle discs at {s:g} px apart, more than a world holds "
+                    f"({MAX_OBSTACLES}); give fewer or shorter walls, or a larger spacing"
+                )
         object.__setattr__(self, "walls", tuple(out))
         d = self.depot
         if isinstance(d, list) and not d:
             d = ()  # (a message's empty list: no depot)
             object.__setattr__(self, "depot", d)
         if d != ():
-            if (not isinstance(d, (list, tuple)) or len(d) != 3 or not all(_finite(v) for v in d)
-                    or not d[2] > 0):
-                raise ConfigError(f"depot must be [x, y, radius] (finite, radius positive) or empty, got {d!r:.60}")
+            if (
+                not isinstance(d, (list, tuple))
+                or len(d) != 3
+                or not all(_finite(v) for v in d)
+                or not d[2] > 0
+            ):
+                raise ConfigError(
+                    f"depot must be [x, y, radius] (finite, radius positive) or empty, got {d!r:.60}"
+                )
             x, y, r = (float(v) for v in d)
-            if _finite(self.width) and _finite(self.height) and not (0 <= x <= self.width and 0 <= y <= self.height):
-                raise ConfigError(f"depot: ({x:g}, {y:g}) is outside the {self.width:g}x{self.height:g} world")
+            if (
+                _finite(self.width)
+                and _finite(self.height)
+                and not (0 <= x <= self.width and 0 <= y <= self.height)
+            ):
+                raise ConfigError(
+                    f"depot: ({x:g}, {y:g}) is outside the {self.width:g}x{self.height:g} world"
+                )
             object.__setattr__(self, "depot", (x, y, r))
 
     def depot_reach(self) -> float:

@@ -28,7 +28,9 @@ from fleet.world.tasks import Dispatch
 class Cargo:
     """The bags, tasks and routes of one run's carts (the world's agents)."""
 
-    def __init__(self, scenario: Scenario, tick_rate: float, seed: int, carts=(), allocation: str = "nearest") -> None:
+    def __init__(
+        self, scenario: Scenario, tick_rate: float, seed: int, carts=(), allocation: str = "nearest"
+    ) -> None:
         self.scenario = scenario
         self.lanes = Lanes(scenario)
         self.guide = Guide(self.lanes)
@@ -97,7 +99,11 @@ class Cargo:
 
     def restore(self, st: dict) -> None:
         """Go on from ``to_state``'s output (ValueError if it does not fit)."""
-        if not isinstance(st, dict) or not isinstance(st.get("dispatch"), dict) or not isinstance(st.get("guide"), dict):
+        if (
+            not isinstance(st, dict)
+            or not isinstance(st.get("dispatch"), dict)
+            or not isinstance(st.get("guide"), dict)
+        ):
             raise ValueError("not the bags of a world checkpoint")
         self.dispatch.restore(st["dispatch"])
         self.guide.restore(st["guide"])
@@ -108,13 +114,19 @@ class Cargo:
         bags so far."""
         d = self.dispatch
         st = self.scenario.stations
-        return {"stations": {"name": [s.name for s in st], "role": [s.role for s in st],
-                             "xy": [[s.x, s.y] for s in st], "r": [s.radius for s in st],
-                             "waiting": [len(d.queue[s.name]) if s.name in d.queue else 0 for s in st]},
-                "task": [d.task.get(a, 0) for a in ids], "bags": len(d.bags),
-                "delivered": sum(1 for b in d.bags if b.delivered is not None)}  # portable: integers
+        return {
+            "stations": {
+                "name": [s.name for s in st],
+                "role": [s.role for s in st],
+                "xy": [[s.x, s.y] for s in st],
+                "r": [s.radius for s in st],
+                "waiting": [len(d.queue[s.name]) if s.name in d.queue else 0 for s in st],
+            },
+            "task": [d.task.get(a, 0) for a in ids],
+            "bags": len(d.bags),
+            "delivered": sum(1 for b in d.bags if b.delivered is not None),
+        }  # portable: integers
 
     def figures(self, ticks: int) -> dict:
         """The summary's ``bags``: the dispatch's figures and the route server's re-routes."""
         return {**self.dispatch.figures(ticks, self.tick_rate), "reroutes": self.guide.reroutes}
-

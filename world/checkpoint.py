@@ -20,14 +20,23 @@ from fleet.world.sim import World, state_packed
 
 VERSION = 1
 #: The tick gate's counters a checkpoint carries, by their names in the file.
-COUNTERS = {"late": "deadline_misses", "rejected": "rejected", "timeouts": "lockstep_timeouts",
-            "late_arrivals": "late_arrivals", "stale": "stale"}
+COUNTERS = {
+    "late": "deadline_misses",
+    "rejected": "rejected",
+    "timeouts": "lockstep_timeouts",
+    "late_arrivals": "late_arrivals",
+    "stale": "stale",
+}
 
 
 def take(run: str, world: World, gate) -> dict:
     """What a checkpoint holds, copied now (numpy copies: cheap enough for the tick loop)."""
-    return {"v": VERSION, "run": run, "world": world.to_state(lists=False),
-            "counters": {name: int(getattr(gate, attr)) for name, attr in COUNTERS.items()}}
+    return {
+        "v": VERSION,
+        "run": run,
+        "world": world.to_state(lists=False),
+        "counters": {name: int(getattr(gate, attr)) for name, attr in COUNTERS.items()},
+    }
 
 
 def pack(st: dict) -> bytes:
@@ -90,6 +99,7 @@ class Checkpointer:
         if not background:
             atomic_write(self.path, pack(st))
             return
-        self._writer = threading.Thread(target=lambda: atomic_write(self.path, pack(st)), name="world-ckpt",
-                                        daemon=True)
+        self._writer = threading.Thread(
+            target=lambda: atomic_write(self.path, pack(st)), name="world-ckpt", daemon=True
+        )
         self._writer.start()

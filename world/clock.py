@@ -26,14 +26,19 @@ BEHIND_PERIODS = 10
 
 
 class Clock:
-    def __init__(self, tick_rate: float, realtime: bool, agent_timeout: float = 2.0,
-                 now: Callable[[], float] = time.perf_counter) -> None:
+    def __init__(
+        self,
+        tick_rate: float,
+        realtime: bool,
+        agent_timeout: float = 2.0,
+        now: Callable[[], float] = time.perf_counter,
+    ) -> None:
         self.period = 1.0 / tick_rate
         self.realtime = realtime
         self.agent_timeout = agent_timeout
         self.now = now
-        self.n = 0              # ticks stepped under this clock
-        self.t0 = now()         # when tick 0 started (realtime)
+        self.n = 0  # ticks stepped under this clock
+        self.t0 = now()  # when tick 0 started (realtime)
         self._pause_at: float | None = None
 
     @property

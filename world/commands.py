@@ -24,12 +24,17 @@ def apply_command(world, m: dict) -> tuple[dict, str | None]:
                 raise CommandError("add_obstacle needs x and y")
             added = getattr(world, "_added_by_command", 0)
             if added >= MAX_ADDED_OBSTACLES:
-                raise CommandError(f"no more obstacles: {added} added while running (at most {MAX_ADDED_OBSTACLES})")
+                raise CommandError(
+                    f"no more obstacles: {added} added while running (at most {MAX_ADDED_OBSTACLES})"
+                )
             oid = world.add_obstacle(m["x"], m["y"], m.get("r"))
             world._added_by_command = added + 1
             return {"ok": True, "result": {"id": oid}}, None
         if cmd == "remove_obstacle":
-            return {"ok": True, "result": {"id": world.remove_obstacle(m.get("id"), m.get("x"), m.get("y"))}}, None
+            return {
+                "ok": True,
+                "result": {"id": world.remove_obstacle(m.get("id"), m.get("x"), m.get("y"))},
+            }, None
         if cmd == "resize":
             if "w" not in m or "h" not in m:
                 raise CommandError("resize needs w and h")

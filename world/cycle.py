@@ -50,8 +50,15 @@ class Driver(Protocol):
     def stepped(self, events, decisions: dict) -> None: ...
 
 
-def run_ticks(world, clock: Clock, driver: Driver, stop: threading.Event, total: int | None = None,
-              checkpoint_every: int | None = None, checkpoint: Callable[[], None] | None = None) -> int:
+def run_ticks(
+    world,
+    clock: Clock,
+    driver: Driver,
+    stop: threading.Event,
+    total: int | None = None,
+    checkpoint_every: int | None = None,
+    checkpoint: Callable[[], None] | None = None,
+) -> int:
     """Tick ``world`` until it reaches ``total`` ticks (None: until ``stop``); returns the
     ticks stepped. Realtime clocks and drivers with ``pipeline`` set pipeline: tick k+1 is
     sensed and delivered right after tick k is stepped, so the learners work while the world

@@ -45,20 +45,20 @@ class TickGate:
         self._member = member
         self._now = now
         self._all_in = threading.Event()
-        self.tick = -1                 # the tick being collected (or the last one)
+        self.tick = -1  # the tick being collected (or the last one)
         self.closed = True
         self.expect: set[int] = set()
         self.acts: dict[int, tuple[int, float | None]] = {}
         self.late_actions: dict[int, int] = {}  # late arrivals, applied at the next tick
-        self.answered: dict[int, int] = {}      # the last tick each agent's action was taken for
-        self.unresponsive: set[int] = set()     # lockstep: timed out, not waited on until they answer
-        self.all_in_at = 0.0           # when the last expected action came in
+        self.answered: dict[int, int] = {}  # the last tick each agent's action was taken for
+        self.unresponsive: set[int] = set()  # lockstep: timed out, not waited on until they answer
+        self.all_in_at = 0.0  # when the last expected action came in
         # counters (cumulative; a resumed world sets them from its checkpoint)
-        self.rejected = 0              # malformed, foreign, repeated or future actions
-        self.deadline_misses = 0       # realtime: expected actions not in by the deadline
-        self.lockstep_timeouts = 0     # lockstep: expected actions not in within the agent timeout
-        self.late_arrivals = 0         # came after their tick, applied at the next one
-        self.stale = 0                 # came more than LATE_TICKS late: not applied
+        self.rejected = 0  # malformed, foreign, repeated or future actions
+        self.deadline_misses = 0  # realtime: expected actions not in by the deadline
+        self.lockstep_timeouts = 0  # lockstep: expected actions not in within the agent timeout
+        self.late_arrivals = 0  # came after their tick, applied at the next one
+        self.stale = 0  # came more than LATE_TICKS late: not applied
         self.misses: collections.Counter = collections.Counter()  # deadline misses per agent
 
     # ------------------------------------------------------------------ the loop's side
@@ -127,8 +127,12 @@ class TickGate:
         with self._lock:
             if t == self.tick and not self.closed:
                 idset = set(ids)
-                if (len(idset) == len(ids) and idset <= carried and idset <= self.expect
-                        and idset.isdisjoint(self.acts)):
+                if (
+                    len(idset) == len(ids)
+                    and idset <= carried
+                    and idset <= self.expect
+                    and idset.isdisjoint(self.acts)
+                ):
                     self.acts.update(zip(ids, zip(actions, rewards)))
                     self.answered.update(dict.fromkeys(ids, t))
                     if self.unresponsive:

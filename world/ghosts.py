@@ -26,8 +26,16 @@ from fleet.world.tasks import Dispatch
 class GhostFleet:
     """``n_carts`` ghosts of ``scenario``, starting at the depot's centre."""
 
-    def __init__(self, scenario: Scenario, n_carts: int, speed: float = 1.0, tick_rate: float = 125.0,
-                 seed: int = 0, lanes: Lanes | None = None, allocation: str = "nearest") -> None:
+    def __init__(
+        self,
+        scenario: Scenario,
+        n_carts: int,
+        speed: float = 1.0,
+        tick_rate: float = 125.0,
+        seed: int = 0,
+        lanes: Lanes | None = None,
+        allocation: str = "nearest",
+    ) -> None:
         self.lanes = lanes or Lanes(scenario)
         self.speed, self.tick_rate = float(speed), float(tick_rate)
         self.dispatch = Dispatch(scenario, tick_rate, seed, carts=range(n_carts), allocation=allocation)
@@ -54,7 +62,9 @@ class GhostFleet:
                 self.pos[c] = (x + dx * v / d, y + dy * v / d)
                 self.distance += v
         d, ids = self.dispatch, sorted(self.pos)
-        d.answer_here(t, ids, [self.pos[c] for c in ids], [d.task[c] for c in ids])  # the idle ghosts, as carts do
+        d.answer_here(
+            t, ids, [self.pos[c] for c in ids], [d.task[c] for c in ids]
+        )  # the idle ghosts, as carts do
         d.step(t, self.pos)
         self.tick += 1
 
@@ -97,8 +107,14 @@ def free_flow_rate(scenario: Scenario, lanes: Lanes | None = None) -> dict:
     return {"arrivals": total, "cycle_px": loaded + empty, "loaded_px": loaded, "empty_px": empty}
 
 
-def free_flow_per_hour(scenario: Scenario, n_carts: int, speed: float, tick_rate: float,
-                       lanes: Lanes | None = None, saturated: bool = False) -> float:
+def free_flow_per_hour(
+    scenario: Scenario,
+    n_carts: int,
+    speed: float,
+    tick_rate: float,
+    lanes: Lanes | None = None,
+    saturated: bool = False,
+) -> float:
     """The free-flow limit in bags per hour: min(arrivals, n_carts * 3600 s / the mean cycle's
     time at ``speed`` px per tick and ``tick_rate`` ticks per second); ``saturated``: the
     fleet's rate alone (bags always waiting)."""

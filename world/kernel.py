@@ -77,8 +77,34 @@ def _bearings(b, ey, eh, m, atan, kf, p) -> None:
         b[j] = 0.0 if (r >= 360.0 or (ax == 0.0 and ay == 0.0)) else r
 
 
-def _scan(px, py, theta, o_start, o_count, fx, fy, fr, ft, slots, cells, order, c_start, c_count, q, rng, surface,
-          half, reach_a, atan, out_b, out_d, counts, n_obst, nearest, near_o):
+def _scan(
+    px,
+    py,
+    theta,
+    o_start,
+    o_count,
+    fx,
+    fy,
+    fr,
+    ft,
+    slots,
+    cells,
+    order,
+    c_start,
+    c_count,
+    q,
+    rng,
+    surface,
+    half,
+    reach_a,
+    atan,
+    out_b,
+    out_d,
+    counts,
+    n_obst,
+    nearest,
+    near_o,
+):
     """Scan ``len(px)`` agents (slots ``slots``): row i's obstacle candidates are entries
     ``o_start[i]`` to ``o_start[i] + o_count[i]`` of the grid's lists (their x, y, radius in
     ``fx``, ``fy``, ``fr``), its agent candidates those of the agent grid's cells ``cells[i]``,
@@ -177,8 +203,27 @@ def _floor_div(a: float, b: float) -> float:
     return f if f != t else a // b
 
 
-def _grids(px, py, pos, deciding, ocell, ogx, ogy, ostart, ocount, acell, agx, agy, o_start, o_count, cells, order,
-           c_start, c_count, cid):
+def _grids(
+    px,
+    py,
+    pos,
+    deciding,
+    ocell,
+    ogx,
+    ogy,
+    ostart,
+    ocount,
+    acell,
+    agx,
+    agy,
+    o_start,
+    o_count,
+    cells,
+    order,
+    c_start,
+    c_count,
+    cid,
+):
     """The scan's two grids as ``Sensor._scan_pairs`` builds them with numpy, into the arrays
     given: each scanning agent's list in the obstacles' grid (``o_start``, ``o_count``: the list of
     its cell, ``ocell`` wide, clamped to the grid; ``_cells_of``), and the agents' grid of
@@ -260,8 +305,30 @@ def _episode(fb, fd, bounds, rng, cardinal, h, w, states, rewards):
         rewards[i] = -10.0 if dist < 10 else (10.0 if dist < 20 else dist)
 
 
-def _grids_and_scan(px, py, theta, pos, deciding, ocell, ogx, ogy, ostart, ocount, fx, fy, fr, ft, acell, agx, agy,
-                    rng, surface, half, reach_a, atan):
+def _grids_and_scan(
+    px,
+    py,
+    theta,
+    pos,
+    deciding,
+    ocell,
+    ogx,
+    ogy,
+    ostart,
+    ocount,
+    fx,
+    fy,
+    fr,
+    ft,
+    acell,
+    agx,
+    agy,
+    rng,
+    surface,
+    half,
+    reach_a,
+    atan,
+):
     """``_grids`` then ``_scan`` in one compiled call, the arrays made here: (flat bearings,
     flat distances, bounds, nearest, obstacles seen per row, nearest obstacle), as
     ``scan_pairs`` of ``grids`` gives them (one call from Python instead of two, and the most
@@ -271,8 +338,27 @@ def _grids_and_scan(px, py, theta, pos, deciding, ocell, ogx, ogy, ostart, ocoun
     cells, order = np.empty((n, 9), np.int64), np.empty(n_all, np.int64)
     c_start, c_count = np.empty(agx * agy, np.int64), np.empty(agx * agy, np.int64)
     cid = np.empty(n_all, np.int64)
-    _grids_c(px, py, pos, deciding, ocell, ogx, ogy, ostart, ocount, acell, agx, agy, o_start, o_count, cells, order,
-             c_start, c_count, cid)
+    _grids_c(
+        px,
+        py,
+        pos,
+        deciding,
+        ocell,
+        ogx,
+        ogy,
+        ostart,
+        ocount,
+        acell,
+        agx,
+        agy,
+        o_start,
+        o_count,
+        cells,
+        order,
+        c_start,
+        c_count,
+        cid,
+    )
     total = 0  # (the most entries there can be: every candidate)
     for i in range(n):
         total += o_count[i]
@@ -280,8 +366,34 @@ def _grids_and_scan(px, py, theta, pos, deciding, ocell, ogx, ogy, ostart, ocoun
             total += c_count[cells[i, j]]
     out_b, out_d = np.empty(total), np.empty(total)
     counts, n_obst, nearest, near_o = np.empty(n, np.int64), np.empty(n, np.int64), np.empty(n), np.empty(n)
-    m = _scan_c(px, py, theta, o_start, o_count, fx, fy, fr, ft, deciding, cells, order, c_start, c_count, pos, rng,
-                surface, half, reach_a, atan, out_b, out_d, counts, n_obst, nearest, near_o)
+    m = _scan_c(
+        px,
+        py,
+        theta,
+        o_start,
+        o_count,
+        fx,
+        fy,
+        fr,
+        ft,
+        deciding,
+        cells,
+        order,
+        c_start,
+        c_count,
+        pos,
+        rng,
+        surface,
+        half,
+        reach_a,
+        atan,
+        out_b,
+        out_d,
+        counts,
+        n_obst,
+        nearest,
+        near_o,
+    )
     bounds = np.zeros(n + 1, np.int64)
     for i in range(n):
         bounds[i + 1] = bounds[i] + counts[i]
@@ -326,8 +438,9 @@ def _loop():
     return _compiled["scan"]
 
 
-def episode(fb: np.ndarray, fd: np.ndarray, bounds: np.ndarray, sensor_range: float, cardinal: bool, h: int,
-            w: int) -> tuple[np.ndarray, np.ndarray]:
+def episode(
+    fb: np.ndarray, fd: np.ndarray, bounds: np.ndarray, sensor_range: float, cardinal: bool, h: int, w: int
+) -> tuple[np.ndarray, np.ndarray]:
     """(states int64, rewards float64) of each scan, as fleet.env's numpy encoders give them, in
     one compiled pass (``_episode``; ENABLED must be true)."""
     _loop()
@@ -349,23 +462,81 @@ def grids(px, py, pos, deciding, obstacle_grid: tuple, agent_grid: tuple) -> tup
     acell, agx, agy = agent_grid
     o_start, o_count = np.empty(n, np.int64), np.empty(n, np.int64)
     cells, order = np.empty((n, 9), np.int64), np.empty(n_all, np.int64)
-    c_start, c_count, cid = np.empty(agx * agy, np.int64), np.empty(agx * agy, np.int64), np.empty(n_all, np.int64)
-    _compiled["grids"](px, py, pos, deciding, float(ocell), int(ogx), int(ogy), ostart, ocount, float(acell), int(agx),
-                       int(agy), o_start, o_count, cells, order, c_start, c_count, cid)
+    c_start, c_count, cid = (
+        np.empty(agx * agy, np.int64),
+        np.empty(agx * agy, np.int64),
+        np.empty(n_all, np.int64),
+    )
+    _compiled["grids"](
+        px,
+        py,
+        pos,
+        deciding,
+        float(ocell),
+        int(ogx),
+        int(ogy),
+        ostart,
+        ocount,
+        float(acell),
+        int(agx),
+        int(agy),
+        o_start,
+        o_count,
+        cells,
+        order,
+        c_start,
+        c_count,
+        cid,
+    )
     return o_start, o_count, cells, order, c_start, c_count
 
 
-def grids_and_scan(px, py, theta, pos, deciding, obstacle_grid: tuple, fx, fy, fr, reach: tuple, agent_grid: tuple,
-                   rng: float, surface: bool, half: float) -> tuple:
+def grids_and_scan(
+    px,
+    py,
+    theta,
+    pos,
+    deciding,
+    obstacle_grid: tuple,
+    fx,
+    fy,
+    fr,
+    reach: tuple,
+    agent_grid: tuple,
+    rng: float,
+    surface: bool,
+    half: float,
+) -> tuple:
     """``scan_pairs`` over ``grids``' lists in one compiled call (ENABLED must be true): (flat
     bearings, flat distances, bounds, nearest, obstacles seen per row, nearest obstacle)."""
     _loop()
     ocell, ogx, ogy, ostart, ocount = obstacle_grid
     acell, agx, agy = agent_grid
     ft, reach_a = reach
-    return _compiled["grids_and_scan"](px, py, theta, pos, deciding, float(ocell), int(ogx), int(ogy), ostart, ocount, fx,
-                                       fy, fr, ft, float(acell), int(agx), int(agy), float(rng), bool(surface),
-                                       float(half), reach_a, _ATAN_TABLE)
+    return _compiled["grids_and_scan"](
+        px,
+        py,
+        theta,
+        pos,
+        deciding,
+        float(ocell),
+        int(ogx),
+        int(ogy),
+        ostart,
+        ocount,
+        fx,
+        fy,
+        fr,
+        ft,
+        float(acell),
+        int(agx),
+        int(agy),
+        float(rng),
+        bool(surface),
+        float(half),
+        reach_a,
+        _ATAN_TABLE,
+    )
 
 
 #: The bits of a double's neighbours a threshold's first bracket spans either side of its estimate.
@@ -417,12 +588,32 @@ def _least_out(r: np.ndarray, rng: float, surface: bool) -> np.ndarray:
 def thresholds(fr: np.ndarray, rng: float, surface: bool, half: float) -> tuple[np.ndarray, float]:
     """(the thresholds of an obstacle grid's entries, radii ``fr``; an agent's, radius ``half``):
     ``reach_thresholds``, for the scans' ``reach`` (a world keeps them with its grid's lists)."""
-    return (reach_thresholds(fr, float(rng), bool(surface)),
-            float(reach_thresholds(np.array([float(half)]), float(rng), bool(surface))[0]))
+    return (
+        reach_thresholds(fr, float(rng), bool(surface)),
+        float(reach_thresholds(np.array([float(half)]), float(rng), bool(surface))[0]),
+    )
 
 
-def scan_pairs(px, py, theta, o_start, o_count, fx, fy, fr, reach: tuple, slots, cells, order, c_start, c_count, q,
-               rng: float, surface: bool, half: float) -> tuple:
+def scan_pairs(
+    px,
+    py,
+    theta,
+    o_start,
+    o_count,
+    fx,
+    fy,
+    fr,
+    reach: tuple,
+    slots,
+    cells,
+    order,
+    c_start,
+    c_count,
+    q,
+    rng: float,
+    surface: bool,
+    half: float,
+) -> tuple:
     """(flat bearings, flat distances, bounds, nearest, obstacles seen per row, nearest obstacle
     per row: inf where none is seen), as ``Sensor._scan_pairs`` gives the first five (the
     compiled loop; ENABLED must be true); ``reach``: ``thresholds`` of ``fr``."""
@@ -432,8 +623,34 @@ def scan_pairs(px, py, theta, o_start, o_count, fx, fy, fr, reach: tuple, slots,
     out_b, out_d = np.empty(total), np.empty(total)
     counts, n_obst, nearest, near_o = np.empty(n, np.int64), np.empty(n, np.int64), np.empty(n), np.empty(n)
     ft, reach_a = reach
-    m = _loop()(px, py, theta, o_start, o_count, fx, fy, fr, ft, slots, cells, order, c_start, c_count, q, float(rng),
-                bool(surface), float(half), reach_a, _ATAN_TABLE, out_b, out_d, counts, n_obst, nearest, near_o)
+    m = _loop()(
+        px,
+        py,
+        theta,
+        o_start,
+        o_count,
+        fx,
+        fy,
+        fr,
+        ft,
+        slots,
+        cells,
+        order,
+        c_start,
+        c_count,
+        q,
+        float(rng),
+        bool(surface),
+        float(half),
+        reach_a,
+        _ATAN_TABLE,
+        out_b,
+        out_d,
+        counts,
+        n_obst,
+        nearest,
+        near_o,
+    )
     bounds = np.zeros(n + 1, dtype=np.int64)
     counts.cumsum(out=bounds[1:])
     return out_b[:m], out_d[:m], bounds, nearest, n_obst, near_o

@@ -39,8 +39,12 @@ def segment_distance(a: tuple, b: tuple) -> float:
     d4 = _orient(bx0, by0, bx1, by1, ax1, ay1)
     if ((d1 > 0) != (d2 > 0)) and ((d3 > 0) != (d4 > 0)) and d1 != 0 and d2 != 0 and d3 != 0 and d4 != 0:
         return 0.0
-    return min(point_segment_distance(ax0, ay0, *b), point_segment_distance(ax1, ay1, *b),
-               point_segment_distance(bx0, by0, *a), point_segment_distance(bx1, by1, *a))
+    return min(
+        point_segment_distance(ax0, ay0, *b),
+        point_segment_distance(ax1, ay1, *b),
+        point_segment_distance(bx0, by0, *a),
+        point_segment_distance(bx1, by1, *a),
+    )
 
 
 def _orient(x0: float, y0: float, x1: float, y1: float, px: float, py: float) -> float:
@@ -54,8 +58,9 @@ class _WallIndex:
         self.walls, self.cell, self.margin = list(walls), cell, margin
         self.cells: dict[tuple[int, int], list[int]] = {}
         for i, (x0, y0, x1, y1) in enumerate(self.walls):
-            for key in self._keys(min(x0, x1) - margin, min(y0, y1) - margin, max(x0, x1) + margin,
-                                  max(y0, y1) + margin):
+            for key in self._keys(
+                min(x0, x1) - margin, min(y0, y1) - margin, max(x0, x1) + margin, max(y0, y1) + margin
+            ):
                 self.cells.setdefault(key, []).append(i)
 
     def _keys(self, lx: float, ly: float, hx: float, hy: float):
@@ -94,8 +99,10 @@ class Lanes:
             for i, (a, b) in enumerate(scenario.edges):
                 seg = (*self.nodes[a], *self.nodes[b])
                 if not walls.clear(seg, clearance):
-                    raise ConfigError(f"{where}: lanes.edges: the lane {a}-{b} runs into a wall "
-                                      f"(closer than {clearance:g} px to one)")
+                    raise ConfigError(
+                        f"{where}: lanes.edges: the lane {a}-{b} runs into a wall "
+                        f"(closer than {clearance:g} px to one)"
+                    )
                 self._join(a, b)
         else:
             self._grid(walls, clearance, grid_step, where)
@@ -147,8 +154,10 @@ class Lanes:
                     if dx * dx + dy * dy <= 4 * step * step and walls.clear((px, py, gx, gy), clearance):
                         self._join(p, g)
             if not self.adj[p]:
-                raise ConfigError(f"{where}: {'the depot' if p == 'depot' else f'station {p!r}'} at ({px:g}, {py:g}) "
-                                  f"sees no lane within {2 * step:g} px (walls all round it?)")
+                raise ConfigError(
+                    f"{where}: {'the depot' if p == 'depot' else f'station {p!r}'} at ({px:g}, {py:g}) "
+                    f"sees no lane within {2 * step:g} px (walls all round it?)"
+                )
 
     def _check_connected(self, where: str) -> None:
         seen, todo = {"depot"}, ["depot"]
@@ -169,8 +178,12 @@ class Lanes:
         best_seen = best_any = None
         reach = 0
         while True:
-            ring = [(i, j) for i in range(ci - reach, ci + reach + 1) for j in range(cj - reach, cj + reach + 1)
-                    if max(abs(i - ci), abs(j - cj)) == reach]
+            ring = [
+                (i, j)
+                for i in range(ci - reach, ci + reach + 1)
+                for j in range(cj - reach, cj + reach + 1)
+                if max(abs(i - ci), abs(j - cj)) == reach
+            ]
             for key in ring:
                 for n in self._buckets.get(key, ()):
                     nx, ny = self.nodes[n]
@@ -178,8 +191,9 @@ class Lanes:
                     cand = (d, n)
                     if best_any is None or cand < best_any:
                         best_any = cand
-                    if (best_seen is None or cand < best_seen) and self._walls.clear((x, y, nx, ny),
-                                                                                      self._clearance / 2):
+                    if (best_seen is None or cand < best_seen) and self._walls.clear(
+                        (x, y, nx, ny), self._clearance / 2
+                    ):
                         best_seen = cand
             # a node in a ring further out is at least (reach) cells away: stop once that is farther
             limit = reach * c
@@ -246,8 +260,6 @@ class Lanes:
         return out
 
 
-
-
 class Guide:
     """The route server: each cart's next waypoint on the shortest route to its goal.
 
@@ -281,12 +293,16 @@ class Guide:
     def restore(self, st: dict) -> None:
         """Go on from ``to_state``'s output; ValueError if it does not fit these lanes."""
         try:
-            routes = {int(c): [str(goal), [str(n) for n in route], int(i), int(t)]
-                      for c, goal, route, i, t in st["routes"]}
+            routes = {
+                int(c): [str(goal), [str(n) for n in route], int(i), int(t)]
+                for c, goal, route, i, t in st["routes"]
+            }
             reroutes = int(st["reroutes"])
         except (KeyError, TypeError, ValueError, AttributeError) as e:
             raise ValueError(f"not the routes of a world checkpoint: {type(e).__name__}") from None
-        if any(not 0 <= i < len(r) or any(n not in self.lanes.nodes for n in r) for _, r, i, _ in routes.values()):
+        if any(
+            not 0 <= i < len(r) or any(n not in self.lanes.nodes for n in r) for _, r, i, _ in routes.values()
+        ):
             raise ValueError("routes over places these lanes do not have")
         self._state, self.reroutes = routes, reroutes
 

@@ -37,7 +37,13 @@ from fleet.world.commands import PAUSE, RESUME, STOP, apply_command
 from fleet.world.cycle import run_ticks
 from fleet.world.gate import TickGate
 from fleet.world.options import OPTIONS, SPEC, admission
-from fleet.world.outbox import cmdlog_message, events_message, obstacle_count, snapshot_every, snapshot_message
+from fleet.world.outbox import (
+    cmdlog_message,
+    events_message,
+    obstacle_count,
+    snapshot_every,
+    snapshot_message,
+)
 from fleet.world.roster import Roster
 from fleet.world.sim import World
 
@@ -54,9 +60,17 @@ class WorldNode:
     #: learners (other processes) compute while the world publishes (world/cycle.py).
     pipeline = True
 
-    def __init__(self, spec: RunSpec, session: zenoh.Session, stop: threading.Event, join_timeout: float = 30.0,
-                 agent_timeout: float = 2.0, resume: bool = False, wait_monitor: bool = False,
-                 admit=None) -> None:
+    def __init__(
+        self,
+        spec: RunSpec,
+        session: zenoh.Session,
+        stop: threading.Event,
+        join_timeout: float = 30.0,
+        agent_timeout: float = 2.0,
+        resume: bool = False,
+        wait_monitor: bool = False,
+        admit=None,
+    ) -> None:
         self.spec, self.s, self.stop = spec, session, stop
         self.keys = Keys(spec.run)
         self.join_timeout, self.agent_timeout, self.wait_monitor = join_timeout, agent_timeout, wait_monitor
@@ -64,12 +78,15 @@ class WorldNode:
         self.world = World(spec.world, agent_ids=[])
         self.world.check_room(spec.world.n_agents)  # free spots cannot exist for them: refused (exit 2)
         self.gate = TickGate(member=lambda aid: aid in self.world)
-        self.roster = Roster(self.keys, lambda key: session.declare_publisher(key, congestion_control=BLOCK),
-                             admit or (lambda aid, n=spec.world.n_agents: 0 <= aid < n))
+        self.roster = Roster(
+            self.keys,
+            lambda key: session.declare_publisher(key, congestion_control=BLOCK),
+            admit or (lambda aid, n=spec.world.n_agents: 0 <= aid < n),
+        )
         # A new epoch per world process: after a restart, receivers take its ticks afresh.
         self.epoch = int.from_bytes(os.urandom(6), "little")
         self.membership: queue.SimpleQueue = queue.SimpleQueue()  # (aid, up, host) for the loop
-        self.commands: queue.SimpleQueue = queue.SimpleQueue()    # (message, reply box, done)
+        self.commands: queue.SimpleQueue = queue.SimpleQueue()  # (message, reply box, done)
         self.clock = Clock(spec.world.tick_rate, spec.clock == "realtime", agent_timeout)
         self.snap_every = snapshot_every(spec.world.tick_rate)
         self.frames = 0
@@ -82,7 +99,7 @@ class WorldNode:
         self.published_at = 0.0
         #: each cart's latest answer to a station's call, (tick, [station, bag, d]), from its act
         self.bids: dict[int, tuple[int, list]] = {}
-        self.call_pubs: dict[int, object] = {}   # pickup index -> its call and award publishers
+        self.call_pubs: dict[int, object] = {}  # pickup index -> its call and award publishers
         #: --allocation mediator: the mediator's assignments by board tick (a few, the latest), and
         #: whether a mediator is up (in lockstep the world waits for each board's answer only then)
         self.assigns: dict[int, list] = {}
@@ -98,7 +115,12 @@ class WorldNode:
                 log.info("no checkpoint %s: starting afresh", self.checkpoints.path)
             else:
                 self.world, self.resumed_from = world, world.tick
-                log.info("resumed from %s at tick %d with %d agents", self.checkpoints.path, world.tick, len(world.ids))
+                log.info(
+                    "resumed from %s at tick %d with %d agents",
+                    self.checkpoints.path,
+                    world.tick,
+                    len(world.ids),
+                )
 
     # ------------------------------------------------------------------ callbacks
     def on_act(self, sample: zenoh.Sample) -> None:
@@ -156,9 +178,18 @@ class WorldNode:
 
     def on_config(self, query: zenoh.Query) -> None:
         spec = self.spec
-        query.reply(self.keys.config, encode(
-            "config", world=spec.world.to_dict(), learner=spec.learner.to_dict(), clock=spec.clock, run=spec.run,
-            duration=spec.duration, checkpoint_every=spec.checkpoint_every))
+        query.reply(
+            self.keys.config,
+            encode(
+                "config",
+                world=spec.world.to_dict(),
+                learner=spec.learner.to_dict(),
+                clock=spec.clock,
+                run=spec.run,
+                duration=spec.duration,
+                checkpoint_every=spec.checkpoint_every,
+            ),
+        )
 
     def on_command(self, query: zenoh.Query) -> None:
         try:
@@ -197,11 +228,19 @@ class WorldNode:
 
     def _member(self, aid: int, up: bool, host: str | None, added: bool = False, quiet: bool = False) -> None:
         c = self.world.cargo
-        bag = c.dispatch.bag_of.get(aid) if c is not None and not up else None  # (a leaving cart's bag goes back)
+        bag = (
+            c.dispatch.bag_of.get(aid) if c is not None and not up else None
+        )  # (a leaving cart's bag goes back)
         what = self.roster.apply(self.world, aid, up, host, added)
         if what and not quiet:
-            log.info("agent %d %s at tick %d%s%s", aid, what, self.world.tick, f" on host {host}" if host else "",
-                     f"; its bag {bag} goes back to its pickup" if what == "left" and bag is not None else "")
+            log.info(
+                "agent %d %s at tick %d%s%s",
+                aid,
+                what,
+                self.world.tick,
+                f" on host {host}" if host else "",
+                f"; its bag {bag} goes back to its pickup" if what == "left" and bag is not None else "",
+            )
 
     def paused(self) -> bool:
         return self.is_paused
@@ -222,8 +261,11 @@ class WorldNode:
         if self.board_pub is not None and cargo.dispatch.board_tick == sensing.tick:  # the mediator's board
             bags, carts = cargo.dispatch.board
             if bags:
-                self.board_pub.put(encode("board", t=sensing.tick, bags=[list(b) for b in bags],
-                                          carts=[list(c) for c in carts]))
+                self.board_pub.put(
+                    encode(
+                        "board", t=sensing.tick, bags=[list(b) for b in bags], carts=[list(c) for c in carts]
+                    )
+                )
         for pub, data in self.roster.scan_messages(sensing, self.epoch, self.spec.world.second_sensor):
             pub.put(data)
         self.pub_ms.append((time.perf_counter() - start) * 1e3)
@@ -232,8 +274,11 @@ class WorldNode:
     def collect(self, sensing, deadline: float) -> tuple[dict, dict]:
         gate = self.gate
         if self.clock.barrier:  # in slices, so that a stop is not held up by the wait
-            while not gate.wait(min(0.05, deadline - time.perf_counter())) and not self.stop.is_set() \
-                    and time.perf_counter() < deadline:
+            while (
+                not gate.wait(min(0.05, deadline - time.perf_counter()))
+                and not self.stop.is_set()
+                and time.perf_counter() < deadline
+            ):
                 pass
         else:
             gate.wait(deadline - time.perf_counter())
@@ -247,18 +292,28 @@ class WorldNode:
                 if b is not None:  # (an answer of another tick than the calls' is refused and counted there)
                     t, (k, bag, d) = b
                     cargo.hear(t, aid, k, bag, d)
-        if self.board_pub is not None and cargo.dispatch.board_tick == sensing.tick and cargo.dispatch.board[0]:
+        if (
+            self.board_pub is not None
+            and cargo.dispatch.board_tick == sensing.tick
+            and cargo.dispatch.board[0]
+        ):
             self._take_assignment(sensing.tick)
         if missing and not self.clock.realtime:
-            log.info("tick %d: no action from %s within %g s; not waiting on them until they answer",
-                     sensing.tick, sorted(missing), self.agent_timeout)
+            log.info(
+                "tick %d: no action from %s within %g s; not waiting on them until they answer",
+                sensing.tick,
+                sorted(missing),
+                self.agent_timeout,
+            )
         return actions, decisions
 
     def _take_assignment(self, tick: int) -> None:
         """The mediator's answer to this tick's board, for the tick's end: in lockstep waited for
         (up to the agent timeout, while a mediator is up), in realtime taken if it is in."""
         d = self.world.cargo.dispatch
-        end = time.perf_counter() + (self.agent_timeout if self.clock.barrier and self.mediator_up.is_set() else 0.0)
+        end = time.perf_counter() + (
+            self.agent_timeout if self.clock.barrier and self.mediator_up.is_set() else 0.0
+        )
         while True:
             self.assign_in.clear()
             to = self.assigns.pop(tick, None)
@@ -271,7 +326,11 @@ class WorldNode:
             self.assign_in.wait(min(left, 0.05))
         self.assign_timeouts += 1
         if self.clock.barrier and self.mediator_up.is_set():
-            log.info("tick %d: no assignment from the mediator within %g s; its bags wait", tick, self.agent_timeout)
+            log.info(
+                "tick %d: no assignment from the mediator within %g s; its bags wait",
+                tick,
+                self.agent_timeout,
+            )
 
     def stepped(self, ev, decisions: dict) -> None:
         self.last_decision.update(decisions)
@@ -283,9 +342,18 @@ class WorldNode:
                 self.call_pubs[k][1].put(encode("award", t=ev.tick, s=k, bag=bag, id=cart))
         # (built only while a monitor or a recorder listens: wire/transport.py)
         if listened(self.ev_pub):
-            self.ev_pub.put(events_message(
-                ev, decisions, late=g.deadline_misses, miss=g.lockstep_timeouts,
-                rej=g.rejected + self.roster.rejected, obs=obstacle_count(w), stale=g.stale, epoch=self.epoch))
+            self.ev_pub.put(
+                events_message(
+                    ev,
+                    decisions,
+                    late=g.deadline_misses,
+                    miss=g.lockstep_timeouts,
+                    rej=g.rejected + self.roster.rejected,
+                    obs=obstacle_count(w),
+                    stale=g.stale,
+                    epoch=self.epoch,
+                )
+            )
         self.frames += 1
         if self.frames % self.snap_every == 0 and listened(self.snap_pub):
             self.publish_snapshot()
@@ -301,12 +369,18 @@ class WorldNode:
         want = self.spec.world.n_agents
         t_end = time.monotonic() + self.join_timeout
         while not self.stop.is_set() and time.monotonic() < t_end:
-            if len(self.roster.alive_now()) >= want and (self.monitor_up.is_set() or not self.wait_monitor) \
-                    and (self.board_pub is None or self.mediator_up.is_set()):
+            if (
+                len(self.roster.alive_now()) >= want
+                and (self.monitor_up.is_set() or not self.wait_monitor)
+                and (self.board_pub is None or self.mediator_up.is_set())
+            ):
                 break
             time.sleep(0.02)
         if self.wait_monitor and not self.monitor_up.is_set() and not self.stop.is_set():
-            log.info("no monitor after %g s: starting without one (its figures miss the first ticks)", self.join_timeout)
+            log.info(
+                "no monitor after %g s: starting without one (its figures miss the first ticks)",
+                self.join_timeout,
+            )
         events = []
         while True:
             try:
@@ -328,45 +402,77 @@ class WorldNode:
 
     def run(self) -> dict:
         keys, spec, w, s = self.keys, self.spec, self.world, self.s
-        decl = [s.declare_queryable(keys.config, self.on_config), s.declare_queryable(keys.command, self.on_command),
-                s.declare_subscriber(keys.act_all, self.on_act),
-                # a host's answers in its link's receiving task (no thread hop; one link a host, so
-                # one host's answers never run at once: docs/performance.md)
-                s.declare_subscriber(keys.host_act_all, direct(self.on_host_act)),
-                s.liveliness().declare_subscriber(keys.alive_agent_all, self.on_alive, history=True),
-                s.liveliness().declare_subscriber(keys.alive_monitor, self.on_monitor, history=True)]
+        decl = [
+            s.declare_queryable(keys.config, self.on_config),
+            s.declare_queryable(keys.command, self.on_command),
+            s.declare_subscriber(keys.act_all, self.on_act),
+            # a host's answers in its link's receiving task (no thread hop; one link a host, so
+            # one host's answers never run at once: docs/performance.md)
+            s.declare_subscriber(keys.host_act_all, direct(self.on_host_act)),
+            s.liveliness().declare_subscriber(keys.alive_agent_all, self.on_alive, history=True),
+            s.liveliness().declare_subscriber(keys.alive_monitor, self.on_monitor, history=True),
+        ]
         self.ev_pub = s.declare_publisher(keys.events, congestion_control=BLOCK)
         self.snap_pub = s.declare_publisher(keys.snapshot, congestion_control=DROP)
         self.cmdlog_pub = s.declare_publisher(keys.cmdlog, congestion_control=DROP)
         done_pub = s.declare_publisher(keys.done, congestion_control=BLOCK)
-        decl += [self.ev_pub, self.snap_pub, self.cmdlog_pub, done_pub, s.liveliness().declare_token(keys.alive_world)]
+        decl += [
+            self.ev_pub,
+            self.snap_pub,
+            self.cmdlog_pub,
+            done_pub,
+            s.liveliness().declare_token(keys.alive_world),
+        ]
         if w.cargo is not None:  # each pickup station's keys (the contract net, docs/protocol.md)
             for st in w.cargo.scenario.pickups:
                 k = w.cargo.dispatch.index[st.name]
-                self.call_pubs[k] = (s.declare_publisher(keys.station_call(k), congestion_control=BLOCK),
-                                     s.declare_publisher(keys.station_award(k), congestion_control=BLOCK))
+                self.call_pubs[k] = (
+                    s.declare_publisher(keys.station_call(k), congestion_control=BLOCK),
+                    s.declare_publisher(keys.station_award(k), congestion_control=BLOCK),
+                )
                 decl += list(self.call_pubs[k])
             if w.cargo.dispatch.allocation == "mediator":  # the mediator's board and its answers
                 self.board_pub = s.declare_publisher(keys.board, congestion_control=BLOCK)
-                decl += [self.board_pub, s.declare_subscriber(keys.assign, self.on_assign),
-                         s.liveliness().declare_subscriber(keys.alive_mediator, self.on_mediator, history=True)]
+                decl += [
+                    self.board_pub,
+                    s.declare_subscriber(keys.assign, self.on_assign),
+                    s.liveliness().declare_subscriber(keys.alive_mediator, self.on_mediator, history=True),
+                ]
         try:
             self._wait_for_members()
             w = self.world
             quiet_gc()
             total = spec.total_ticks
             t0 = time.perf_counter()
-            run_ticks(w, self.clock, self, self.stop, total, spec.checkpoint_every,
-                      lambda: self.checkpoints.save(w, self.gate, background=True))
+            run_ticks(
+                w,
+                self.clock,
+                self,
+                self.stop,
+                total,
+                spec.checkpoint_every,
+                lambda: self.checkpoints.save(w, self.gate, background=True),
+            )
             wall = time.perf_counter() - t0
             g = self.gate
             reason = "stopped" if self.stop.is_set() and (total is None or w.tick < total) else "duration"
-            done = {"t": w.tick, "digest": w.digest_bytes().hex(), "obs": int((~w.obs_border).sum()),  # portable: integers
-                    "border": int(w.obs_border.sum()), "late": g.deadline_misses, "rej": g.rejected + self.roster.rejected,  # portable: integers
-                    "wall": wall,
-                    "rss": peak_rss_mb(), "reason": reason, "miss": g.lockstep_timeouts,
-                    "latency_ms": percentiles(self.wait_ms), "publish_ms": percentiles(self.pub_ms),
-                    "late_arrivals": g.late_arrivals, "stale": g.stale, "resumed_from": self.resumed_from}
+            done = {
+                "t": w.tick,
+                "digest": w.digest_bytes().hex(),
+                "obs": int((~w.obs_border).sum()),  # portable: integers
+                "border": int(w.obs_border.sum()),
+                "late": g.deadline_misses,
+                "rej": g.rejected + self.roster.rejected,  # portable: integers
+                "wall": wall,
+                "rss": peak_rss_mb(),
+                "reason": reason,
+                "miss": g.lockstep_timeouts,
+                "latency_ms": percentiles(self.wait_ms),
+                "publish_ms": percentiles(self.pub_ms),
+                "late_arrivals": g.late_arrivals,
+                "stale": g.stale,
+                "resumed_from": self.resumed_from,
+            }
             if w.cargo is not None:
                 done["bags"] = w.cargo.figures(w.tick)
                 if self.board_pub is not None:
@@ -393,8 +499,11 @@ def percentiles(xs) -> dict:
     v = sorted(xs)
     if not v:
         return {"p50": None, "p99": None, "max": None}
-    return {"p50": round(v[min(len(v) - 1, int(0.5 * len(v)))], 2),
-            "p99": round(v[min(len(v) - 1, int(0.99 * len(v)))], 2), "max": round(v[-1], 2)}
+    return {
+        "p50": round(v[min(len(v) - 1, int(0.5 * len(v)))], 2),
+        "p99": round(v[min(len(v) - 1, int(0.99 * len(v)))], 2),
+        "max": round(v[-1], 2),
+    }
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -421,8 +530,16 @@ def serve(spec: RunSpec, a, stop: threading.Event) -> dict:
     try:
         with open_session(conf) as session:
             # (a recording covers every tick: the first waits for the recorder, as for --wait-monitor)
-            return WorldNode(spec, session, stop, a.join_timeout, a.agent_timeout, a.resume,
-                             a.wait_monitor or recorder is not None, admission(spec.world.n_agents, a.admit_ids)).run()
+            return WorldNode(
+                spec,
+                session,
+                stop,
+                a.join_timeout,
+                a.agent_timeout,
+                a.resume,
+                a.wait_monitor or recorder is not None,
+                admission(spec.world.n_agents, a.admit_ids),
+            ).run()
     finally:
         if recorder is not None:
             _end_recorder(recorder)
@@ -432,16 +549,36 @@ def _start_recorder(spec: RunSpec, a):
     """`fleet world --record`: a monitor process of the world's own, recording to its --out."""
 
     if a.zenoh_config is not None:
-        raise FleetError("--record with --zenoh-config: run `fleet monitor --record` with the monitor's own "
-                         "configuration instead")
+        raise FleetError(
+            "--record with --zenoh-config: run `fleet monitor --record` with the monitor's own "
+            "configuration instead"
+        )
     out = spec.out_dir
     out.mkdir(parents=True, exist_ok=True)
     log_file = open_log(out / "recorder.log")
-    cmd = [sys.executable, "-m", "fleet.monitor.node", "--connect", loopback_of(a.listen), "--run", spec.run,
-           "--out", str(out), "--record", "--connect-timeout", "30"]
+    cmd = [
+        sys.executable,
+        "-m",
+        "fleet.monitor.node",
+        "--connect",
+        loopback_of(a.listen),
+        "--run",
+        spec.run,
+        "--out",
+        str(out),
+        "--record",
+        "--connect-timeout",
+        "30",
+    ]
     env = {**os.environ, "PYTHONUNBUFFERED": "1", "FLEET_PARENT_PID": str(os.getpid())}
-    p = subprocess.Popen(cmd, stdin=subprocess.DEVNULL, stdout=log_file, stderr=subprocess.STDOUT, env=env,
-                         start_new_session=True)
+    p = subprocess.Popen(
+        cmd,
+        stdin=subprocess.DEVNULL,
+        stdout=log_file,
+        stderr=subprocess.STDOUT,
+        env=env,
+        start_new_session=True,
+    )
     log.info("recording to %s (monitor process %d, log %s)", out / "run.mcap", p.pid, out / "recorder.log")
     return p, log_file
 

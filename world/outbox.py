@@ -31,14 +31,39 @@ def obstacle_count(world) -> int:
     return cached[1]
 
 
-def events_message(ev, decisions: dict, *, late: int = 0, miss: int = 0, rej: int = 0, obs: int = 0,
-                   stale: int = 0, epoch: int | None = None) -> bytes:
+def events_message(
+    ev,
+    decisions: dict,
+    *,
+    late: int = 0,
+    miss: int = 0,
+    rej: int = 0,
+    obs: int = 0,
+    stale: int = 0,
+    epoch: int | None = None,
+) -> bytes:
     """One tick's ``events``: its ground truth (``TickEvents``), each decider's reward, and the
     world's counters so far."""
     extra = {} if epoch is None else {"e": epoch}
-    return encode("events", t=ev.tick, dec=ev.decided, col=ev.collided, colo=ev.by_obstacle, ent=ev.entered,
-                  left=ev.left, mv=ev.moved, step=ev.step, rw=rewards_of(ev.decided, decisions),
-                  late=late, miss=miss, rej=rej, obs=obs, alive=ev.present, stale=stale, **extra)
+    return encode(
+        "events",
+        t=ev.tick,
+        dec=ev.decided,
+        col=ev.collided,
+        colo=ev.by_obstacle,
+        ent=ev.entered,
+        left=ev.left,
+        mv=ev.moved,
+        step=ev.step,
+        rw=rewards_of(ev.decided, decisions),
+        late=late,
+        miss=miss,
+        rej=rej,
+        obs=obs,
+        alive=ev.present,
+        stale=stale,
+        **extra,
+    )
 
 
 _UNDECIDED = (None, None)
@@ -65,8 +90,14 @@ def snapshot_message(world, last_decision: dict, misses: dict | None = None, pau
         cached = (obstacles, msgpack.packb(obstacles, use_bin_type=True))
         world._outbox_obstacles = cached
     pk = msgpack.Packer(use_bin_type=True)
-    fields = {"tick": snap["tick"], "size": snap["size"], "agents": snap["agents"], "paused": paused,
-              "v": SCHEMA_VERSION, "k": "snapshot"}
+    fields = {
+        "tick": snap["tick"],
+        "size": snap["size"],
+        "agents": snap["agents"],
+        "paused": paused,
+        "v": SCHEMA_VERSION,
+        "k": "snapshot",
+    }
     if "cargo" in snap:  # (a scenario's stations and bags)
         fields["cargo"] = snap["cargo"]
     out = [pk.pack_map_header(len(fields) + 1), pk.pack("obstacles"), cached[1]]
@@ -77,5 +108,9 @@ def snapshot_message(world, last_decision: dict, misses: dict | None = None, pau
 
 def cmdlog_message(tick: int, command: dict, reply: dict) -> bytes:
     """A ``cmdlog`` entry: a command the world applied before tick ``tick``, and its reply."""
-    return encode("cmdlog", t=tick, cmd={k: v for k, v in command.items() if k not in ("v", "k")},
-                  reply={k: v for k, v in reply.items() if k not in ("v", "k")})
+    return encode(
+        "cmdlog",
+        t=tick,
+        cmd={k: v for k, v in command.items() if k not in ("v", "k")},
+        reply={k: v for k, v in reply.items() if k not in ("v", "k")},
+    )

@@ -23,8 +23,15 @@ def _rgb(colour: str) -> tuple[int, int, int]:
         return 128, 128, 128
 
 
-def draw(size: tuple[float, float], obstacles: dict, agents: dict, scale: float = 1.0,
-         trails: dict | None = None, agent_size: float = 10.0, background: np.ndarray | None = None) -> np.ndarray:
+def draw(
+    size: tuple[float, float],
+    obstacles: dict,
+    agents: dict,
+    scale: float = 1.0,
+    trails: dict | None = None,
+    agent_size: float = 10.0,
+    background: np.ndarray | None = None,
+) -> np.ndarray:
     """An image (height, width, 3) of uint8 from plain data: ``obstacles`` {xy, r, border} and
     ``agents`` {id, xy, heading (degrees), colour, colliding} as a world snapshot holds them.
     ``background``: the obstacles already drawn (``draw_obstacles``), for frame after frame."""
@@ -46,8 +53,9 @@ def draw_obstacles(size: tuple[float, float], obstacles: dict, scale: float = 1.
     return img
 
 
-def draw_agents(img: np.ndarray, agents: dict, scale: float = 1.0, trails: dict | None = None,
-                agent_size: float = 10.0) -> None:
+def draw_agents(
+    img: np.ndarray, agents: dict, scale: float = 1.0, trails: dict | None = None, agent_size: float = 10.0
+) -> None:
     """Draw the agents (and their trails) onto ``img``; every line of a frame in one pass."""
     if trails:
         ps, qs, cs = [], [], []
@@ -57,7 +65,7 @@ def draw_agents(img: np.ndarray, agents: dict, scale: float = 1.0, trails: dict 
                 continue
             p, q = pts[:-1], pts[1:]
             d = q - p
-            keep = d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1] < (50 * scale) ** 2   # (a jump is a respawn: no line)
+            keep = d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1] < (50 * scale) ** 2  # (a jump is a respawn: no line)
             ps.append(p[keep])
             qs.append(q[keep])
             cs.append(np.repeat([np.array(_rgb(colour)) * 0.45 + 255 * 0.55], keep.sum(), axis=0))
@@ -125,8 +133,13 @@ class Heat:
                 continue
             for r, c in zip(*np.nonzero(grid)):
                 a = 0.15 + 0.55 * grid[r, c] / top
-                i0, i1, j0, j1 = _box(img, c * HEAT_CELL * scale, r * HEAT_CELL * scale,
-                                      (c + 1) * HEAT_CELL * scale - 1, (r + 1) * HEAT_CELL * scale - 1)
+                i0, i1, j0, j1 = _box(
+                    img,
+                    c * HEAT_CELL * scale,
+                    r * HEAT_CELL * scale,
+                    (c + 1) * HEAT_CELL * scale - 1,
+                    (r + 1) * HEAT_CELL * scale - 1,
+                )
                 if i0 < i1 and j0 < j1:
                     part = img[i0:i1, j0:j1].astype(float)
                     img[i0:i1, j0:j1] = (part * (1 - a) + np.array(colour, dtype=float) * a).astype(np.uint8)
@@ -162,7 +175,7 @@ def _square(img, cx, cy, half, theta, colour):
     yy, xx = np.mgrid[i0:i1, j0:j1]
     dx, dy = xx + 0.5 - cx, yy + 0.5 - cy
     c, s = np.cos(theta), np.sin(theta)
-    u, v = dx * c + dy * s, -dx * s + dy * c   # into the square's own frame
+    u, v = dx * c + dy * s, -dx * s + dy * c  # into the square's own frame
     img[i0:i1, j0:j1][(np.abs(u) <= half) & (np.abs(v) <= half)] = colour
 
 
@@ -179,21 +192,37 @@ def _lines(img, p, q, colours):
 
 
 #: A 3x5 pixel font for the video's time stamp: each glyph five rows of three bits.
-_GLYPHS = {"0": (7, 5, 5, 5, 7), "1": (2, 6, 2, 2, 7), "2": (7, 1, 7, 4, 7), "3": (7, 1, 7, 1, 7),
-           "4": (5, 5, 7, 1, 1), "5": (7, 4, 7, 1, 7), "6": (7, 4, 7, 5, 7), "7": (7, 1, 1, 1, 1),
-           "8": (7, 5, 7, 5, 7), "9": (7, 5, 7, 1, 7), ".": (0, 0, 0, 0, 2), "s": (0, 7, 6, 3, 7),
-           "t": (2, 7, 2, 2, 3), "=": (0, 7, 0, 7, 0), " ": (0, 0, 0, 0, 0), ":": (0, 2, 0, 2, 0),
-           "x": (0, 5, 2, 5, 0), "b": (4, 4, 7, 5, 7), "/": (1, 1, 2, 4, 4)}
+_GLYPHS = {
+    "0": (7, 5, 5, 5, 7),
+    "1": (2, 6, 2, 2, 7),
+    "2": (7, 1, 7, 4, 7),
+    "3": (7, 1, 7, 1, 7),
+    "4": (5, 5, 7, 1, 1),
+    "5": (7, 4, 7, 1, 7),
+    "6": (7, 4, 7, 5, 7),
+    "7": (7, 1, 1, 1, 1),
+    "8": (7, 5, 7, 5, 7),
+    "9": (7, 5, 7, 1, 7),
+    ".": (0, 0, 0, 0, 2),
+    "s": (0, 7, 6, 3, 7),
+    "t": (2, 7, 2, 2, 3),
+    "=": (0, 7, 0, 7, 0),
+    " ": (0, 0, 0, 0, 0),
+    ":": (0, 2, 0, 2, 0),
+    "x": (0, 5, 2, 5, 0),
+    "b": (4, 4, 7, 5, 7),
+    "/": (1, 1, 2, 4, 4),
+}
 
 
 def draw_text(img: np.ndarray, text: str, x: int, y: int, px: int = 2, colour=(0, 0, 0)) -> None:
     """``text`` (digits and ``t=.s: xb/``) at (x, y), each font pixel ``px`` image pixels, on a
     white box (readable over the world)."""
     w, h = len(text) * 4 * px + px, 7 * px
-    img[max(0, y - px):y + h - px, max(0, x - px):x + w] = BACKGROUND
+    img[max(0, y - px) : y + h - px, max(0, x - px) : x + w] = BACKGROUND
     for i, ch in enumerate(text):
         for row, bits in enumerate(_GLYPHS.get(ch, _GLYPHS[" "])):
             for col in range(3):
                 if bits >> (2 - col) & 1:
                     y0, x0 = y + row * px, x + (i * 4 + col) * px
-                    img[y0:y0 + px, x0:x0 + px] = colour
+                    img[y0 : y0 + px, x0 : x0 + px] = colour

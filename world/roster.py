@@ -33,8 +33,12 @@ Publisher = Any
 
 
 class Roster:
-    def __init__(self, keys: Keys, publisher: Callable[[str], Publisher],
-                 admit: Callable[[int], bool] = lambda aid: True) -> None:
+    def __init__(
+        self,
+        keys: Keys,
+        publisher: Callable[[str], Publisher],
+        admit: Callable[[int], bool] = lambda aid: True,
+    ) -> None:
         self.keys = keys
         self._publisher = publisher
         # the callbacks' view: who speaks for each agent (wire/tokens.py)
@@ -135,7 +139,9 @@ class Roster:
                 if pub is not None:
                     pub.undeclare()
 
-    def scan_messages(self, sensing, epoch: int, second_sensor: bool = False) -> Iterator[tuple[Publisher, bytes]]:
+    def scan_messages(
+        self, sensing, epoch: int, second_sensor: bool = False
+    ) -> Iterator[tuple[Publisher, bytes]]:
         """A tick's scans as (publisher, message) pairs, each yielded as soon as it is built (the
         world puts a host's scans before it builds the next host's): a ``sense`` for each deciding
         agent with its own process, in slot order, then one ``hsense`` per learner host with its
@@ -162,8 +168,18 @@ class Roster:
                 extra["g"] = goals[k]
             if tasks is not None:
                 extra["job"] = tasks[k]
-            yield pubs[aid], encode("sense", t=t, b=sensing.bearings[k], d=sensing.distances[k],
-                                    f=FLAG_RESPAWNED if respawned[k] else 0, e=epoch, **extra)
+            yield (
+                pubs[aid],
+                encode(
+                    "sense",
+                    t=t,
+                    b=sensing.bearings[k],
+                    d=sensing.distances[k],
+                    f=FLAG_RESPAWNED if respawned[k] else 0,
+                    e=epoch,
+                    **extra,
+                ),
+            )
         if not hosts:
             return
         # each host's deciders in the sensing order: one stable sort, then a slice per host
@@ -178,12 +194,16 @@ class Roster:
             if last - first + 1 == len(r):  # contiguous (a host of consecutive ids): slices
                 lo, hi = int(bounds[first]), int(bounds[last + 1])
                 b, d = sensing.flat_b[lo:hi], sensing.flat_d[lo:hi]
-                n = np.diff(bounds[first:last + 2])
+                n = np.diff(bounds[first : last + 2])
             else:
                 n = bounds[r + 1] - bounds[r]
                 _, idx = ragged_ranges(bounds[r], n)
                 b, d = sensing.flat_b[idx], sensing.flat_d[idx]
-            rows = r.tolist() if (obs is not None or poses is not None or goals is not None or tasks is not None) else ()
+            rows = (
+                r.tolist()
+                if (obs is not None or poses is not None or goals is not None or tasks is not None)
+                else ()
+            )
             extra = {} if obs is None else {"o": [obs[k] for k in rows]}
             if poses is not None:
                 extra["p"] = [poses[k] for k in rows]
@@ -191,6 +211,17 @@ class Roster:
                 extra["g"] = [goals[k] for k in rows]
             if tasks is not None:
                 extra["job"] = [tasks[k] for k in rows]
-            yield self._host_pubs[host], encode(
-                "hsense", t=t, ids=id_of[r].tolist(), n=n.tolist(), b=b.astype("<f8").tobytes(),
-                d=d.astype("<f8").tobytes(), f=(respawned[r] * FLAG_RESPAWNED).tolist(), e=epoch, **extra)
+            yield (
+                self._host_pubs[host],
+                encode(
+                    "hsense",
+                    t=t,
+                    ids=id_of[r].tolist(),
+                    n=n.tolist(),
+                    b=b.astype("<f8").tobytes(),
+                    d=d.astype("<f8").tobytes(),
+                    f=(respawned[r] * FLAG_RESPAWNED).tolist(),
+                    e=epoch,
+                    **extra,
+                ),
+            )

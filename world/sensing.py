@@ -55,11 +55,32 @@ class Sensing:
     so a caller that ships flat scans (to a learner host) never pays for them.
     """
 
-    __slots__ = ("tick", "ids", "respawned", "flat_b", "flat_d", "bounds", "_lists", "n_obstacles", "poses", "goals",
-                 "tasks", "near")
+    __slots__ = (
+        "tick",
+        "ids",
+        "respawned",
+        "flat_b",
+        "flat_d",
+        "bounds",
+        "_lists",
+        "n_obstacles",
+        "poses",
+        "goals",
+        "tasks",
+        "near",
+    )
 
-    def __init__(self, tick: int, ids: list[int], flat_b: np.ndarray, flat_d: np.ndarray, bounds: np.ndarray,
-                 respawned: list[bool], n_obstacles: np.ndarray | None = None, near: np.ndarray | None = None) -> None:
+    def __init__(
+        self,
+        tick: int,
+        ids: list[int],
+        flat_b: np.ndarray,
+        flat_d: np.ndarray,
+        bounds: np.ndarray,
+        respawned: list[bool],
+        n_obstacles: np.ndarray | None = None,
+        near: np.ndarray | None = None,
+    ) -> None:
         self.tick, self.ids, self.respawned = tick, ids, respawned
         self.flat_b, self.flat_d, self.bounds = flat_b, flat_d, bounds
         #: per scan, how many of its first entries are obstacles (the rest are agents)
@@ -88,7 +109,10 @@ class Sensing:
         if self._lists is None:
             b_all, d_all, bl = self.flat_b.tolist(), self.flat_d.tolist(), self.bounds.tolist()
             n = len(self.ids)
-            self._lists = ([b_all[bl[i]:bl[i + 1]] for i in range(n)], [d_all[bl[i]:bl[i + 1]] for i in range(n)])
+            self._lists = (
+                [b_all[bl[i] : bl[i + 1]] for i in range(n)],
+                [d_all[bl[i] : bl[i + 1]] for i in range(n)],
+            )
         return self._lists
 
     @property
@@ -115,14 +139,15 @@ class Sensing:
 SPLIT_AS_LISTS = 400
 
 
-def _obstacle_within(fd: np.ndarray, bounds: np.ndarray, n_obstacles: np.ndarray, rows: np.ndarray,
-                     near: float) -> np.ndarray:
+def _obstacle_within(
+    fd: np.ndarray, bounds: np.ndarray, n_obstacles: np.ndarray, rows: np.ndarray, near: float
+) -> np.ndarray:
     """``Sensing.obstacle_within`` on flat scans. With numpy: the entries closer than ``near``,
     the scan of each (the last whose first entry is at or before it, so an empty scan is passed
     over), and whether it is one of that scan's obstacles (they come first)."""
     if len(fd) <= SPLIT_AS_LISTS:
         first, n_obs, d = bounds[rows].tolist(), n_obstacles[rows].tolist(), fd.tolist()
-        return np.array([n > 0 and min(d[lo:lo + n]) < near for lo, n in zip(first, n_obs)], dtype=bool)
+        return np.array([n > 0 and min(d[lo : lo + n]) < near for lo, n in zip(first, n_obs)], dtype=bool)
     close = np.flatnonzero(fd < near)
     scan = np.searchsorted(bounds, close, side="right") - 1
     hit = np.zeros(len(bounds) - 1, dtype=bool)
@@ -139,8 +164,14 @@ class RowsOf(Sensing):
     __slots__ = ("_whole", "_slots")
     _LAZY = ("flat_b", "flat_d", "bounds")
 
-    def __init__(self, whole: Sensing, slots: np.ndarray, ids: list[int], respawned: list[bool],
-                 n_obstacles: np.ndarray) -> None:
+    def __init__(
+        self,
+        whole: Sensing,
+        slots: np.ndarray,
+        ids: list[int],
+        respawned: list[bool],
+        n_obstacles: np.ndarray,
+    ) -> None:
         super().__init__(whole.tick, ids, None, None, None, respawned, n_obstacles)
         del self.flat_b, self.flat_d, self.bounds  # (unset slots: the first read goes to __getattr__)
         self._whole, self._slots = whole, slots
@@ -199,7 +230,7 @@ class Sensor:
         ok = (tx >= 0) & (tx < gx) & (ty >= 0) & (ty < gy)
         target = (tx * gy + ty)[ok]
         member = np.broadcast_to(k[:, None, None], ok.shape)[ok]
-        order = np.lexsort((member, target))          # by cell, then ascending obstacle index
+        order = np.lexsort((member, target))  # by cell, then ascending obstacle index
         flat = member[order]
         count = np.bincount(target, minlength=gx * gy)
         start = np.concatenate([[0], np.cumsum(count)[:-1]])
@@ -237,8 +268,12 @@ class Sensor:
         and its count). Few agents: one cell that holds all of them."""
         n = len(self.ids)
         if n < AGENT_GRID_MIN:
-            return (np.zeros((len(deciding), 1), np.int64), np.arange(n), np.zeros(1, np.int64),
-                    np.full(1, n, np.int64))
+            return (
+                np.zeros((len(deciding), 1), np.int64),
+                np.arange(n),
+                np.zeros(1, np.int64),
+                np.full(1, n, np.int64),
+            )
         cell, gx, gy = self._agent_grid_shape()
         # a ring of empty cells around the world: an agent's 3x3 cells are always on the grid
         # (an agent is inside the world, so its cell is never on the ring; one outside is
@@ -274,7 +309,9 @@ class Sensor:
         respawned = self.respawned[deciding].tolist()
         self.respawned[deciding] = False
         self._deciding = deciding
-        self._sensed = Sensing(self.tick, ids, b_flat, d_flat, bounds, respawned, self._scan_obstacles, self._scan_near)
+        self._sensed = Sensing(
+            self.tick, ids, b_flat, d_flat, bounds, respawned, self._scan_obstacles, self._scan_near
+        )
         if self.config.odometry or self.cargo is not None:  # (a cart knows where it is: it bids from there)
             self._sensed.poses = self.poses_of(deciding)
         if self.cargo is not None:
@@ -284,12 +321,18 @@ class Sensor:
 
     def goals_of(self, slots: np.ndarray) -> list:
         """[bearing, distance] of the next waypoint of the carts in ``slots`` (fleet.world.cargo)."""
-        return self.cargo.readings(self.tick, [self.ids[k] for k in slots.tolist()], self.pos[slots],
-                                   self.turns[slots] * float(self.config.turn_deg))
+        return self.cargo.readings(
+            self.tick,
+            [self.ids[k] for k in slots.tolist()],
+            self.pos[slots],
+            self.turns[slots] * float(self.config.turn_deg),
+        )
 
     def poses_of(self, slots: np.ndarray) -> list:
         """[x, y, heading in radians] of the agents in ``slots``: their odometry."""
-        return np.column_stack((self.pos[slots], self.turns[slots] * float(self.config.turn_deg) * D2R)).tolist()
+        return np.column_stack(
+            (self.pos[slots], self.turns[slots] * float(self.config.turn_deg) * D2R)
+        ).tolist()
 
     def sense_all(self) -> tuple[Sensing, Sensing]:
         """``sense()`` and ``look()`` of every agent in one scan: (the deciding agents' Sensing,
@@ -305,10 +348,17 @@ class Sensor:
         mask = self.frozen == 0
         deciding = np.nonzero(mask)[0]
         if len(deciding) == n:
-            part = Sensing(self.tick, list(self.ids), b_flat, d_flat, bounds, respawned_all, no, self._scan_near)
+            part = Sensing(
+                self.tick, list(self.ids), b_flat, d_flat, bounds, respawned_all, no, self._scan_near
+            )
         else:  # (the deciders' entries cut from the whole only if someone reads them)
-            part = RowsOf(whole, deciding, list(itertools.compress(self.ids, mask.tolist())),
-                          self.respawned[deciding].tolist(), no[mask])
+            part = RowsOf(
+                whole,
+                deciding,
+                list(itertools.compress(self.ids, mask.tolist())),
+                self.respawned[deciding].tolist(),
+                no[mask],
+            )
         self._nearest = nearest[mask]
         self.respawned[deciding] = False
         self._deciding = deciding
@@ -325,8 +375,15 @@ class Sensor:
         the world: what their sensors would say now (viewers, environments' observations)."""
         slots = np.asarray(slots, dtype=np.int64)
         b_flat, d_flat, bounds, _ = self._scan(slots)
-        return Sensing(self.tick, [self.ids[k] for k in slots.tolist()], b_flat, d_flat, bounds,
-                       self.respawned[slots].tolist(), self._scan_obstacles)
+        return Sensing(
+            self.tick,
+            [self.ids[k] for k in slots.tolist()],
+            b_flat,
+            d_flat,
+            bounds,
+            self.respawned[slots].tolist(),
+            self._scan_obstacles,
+        )
 
     def _obstacle_lists(self, p: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
         """(start, count) in the obstacles' grid of the list of each position's cell: its
@@ -408,7 +465,7 @@ class Sensor:
             dist[:, m:] -= cfg.agent_size / 2
         seen = dist < cfg.sensor_range
         starts = np.arange(0, (n_dec + 1) * w, w) if w else np.zeros(1, dtype=np.int64)  # rows' first entries
-        agents_at = starts[:-1] + m                 # ...and its first agent's
+        agents_at = starts[:-1] + m  # ...and its first agent's
         if n_dec:  # not itself (row i's column m + its slot; no rows: no step to take)
             seen.ravel()[agents_at + deciding] = False
         at = seen.ravel().nonzero()[0]  # (ascending: row by row, each row's columns in order)
@@ -416,7 +473,7 @@ class Sensor:
         d = dist.ravel()[at]
         dx, dy = x.ravel()[at], y.ravel()[at]
         b = ARRAY_MATH.bearing_deg(dx, dy, self.turn_degrees[self.turns[deciding]][row])
-        bounds = at.searchsorted(starts)        # the entries before each row's first: its scan's start
+        bounds = at.searchsorted(starts)  # the entries before each row's first: its scan's start
         no = at.searchsorted(agents_at) - bounds[:-1]  # portable: integers (each row's obstacles seen)
         np.putmask(dist, ~seen, np.inf)
         nearest = dist.min(axis=1) if w else np.full(n_dec, np.inf)
@@ -424,7 +481,9 @@ class Sensor:
             np.maximum(d, 0.0, out=d)
             np.maximum(nearest, 0.0, out=nearest)
         self._scan_obstacles = no
-        self._scan_near = dist[:, :m].min(axis=1, initial=np.inf)  # (each row's nearest obstacle: Sensing.near)
+        self._scan_near = dist[:, :m].min(
+            axis=1, initial=np.inf
+        )  # (each row's nearest obstacle: Sensing.near)
         return b, d, bounds, nearest
 
     def _scan_pairs(self, deciding: np.ndarray) -> tuple:
@@ -445,15 +504,44 @@ class Sensor:
             if getattr(self, "_reach_of", None) is not fr:  # (the range's thresholds, kept with the grid)
                 self._reach_of, self._reach = fr, kernel.thresholds(fr, rng_, surface, half)
             if len(self.ids) >= AGENT_GRID_MIN:  # (both grids compiled too, in the same call)
-                b_flat, d_flat, bounds, nearest, self._scan_obstacles, self._scan_near = kernel.grids_and_scan(
-                    px, py, theta, self.pos, deciding, (cell, gx, gy, start, count if self.n_obstacles else count[:0]),
-                    fx, fy, fr, self._reach, self._agent_grid_shape(), rng_, surface, half)
+                b_flat, d_flat, bounds, nearest, self._scan_obstacles, self._scan_near = (
+                    kernel.grids_and_scan(
+                        px,
+                        py,
+                        theta,
+                        self.pos,
+                        deciding,
+                        (cell, gx, gy, start, count if self.n_obstacles else count[:0]),
+                        fx,
+                        fy,
+                        fr,
+                        self._reach,
+                        self._agent_grid_shape(),
+                        rng_,
+                        surface,
+                        half,
+                    )
+                )
                 return b_flat, d_flat, bounds, nearest
             o_start, o_count = self._obstacle_lists(p, n_dec)
             grids = (o_start, o_count, *self._agent_grid(deciding))
             b_flat, d_flat, bounds, nearest, self._scan_obstacles, self._scan_near = kernel.scan_pairs(
-                px, py, theta, grids[0], grids[1], fx, fy, fr, self._reach, deciding, *grids[2:], self.pos, rng_,
-                surface, half)
+                px,
+                py,
+                theta,
+                grids[0],
+                grids[1],
+                fx,
+                fy,
+                fr,
+                self._reach,
+                deciding,
+                *grids[2:],
+                self.pos,
+                rng_,
+                surface,
+                half,
+            )
             return b_flat, d_flat, bounds, nearest
         o_start, o_count = self._obstacle_lists(p, n_dec)
         o_row, pos = ragged_ranges(o_start, o_count)

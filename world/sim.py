@@ -75,16 +75,16 @@ class TickEvents:
     """The ground truth of one tick, for the monitor (identical for every approach)."""
 
     tick: int
-    decided: list[int] = field(default_factory=list)   # agents that took a decision step
+    decided: list[int] = field(default_factory=list)  # agents that took a decision step
     collided: list[int] = field(default_factory=list)  # ...closer than collision_distance
     by_obstacle: list[int] = field(default_factory=list)  # ...of those, with a static obstacle that close
-    entered: list[int] = field(default_factory=list)   # ...and were not at their last one
-    left: list[int] = field(default_factory=list)      # left the environment, respawned
-    moved: list[int] = field(default_factory=list)     # translated this tick
-    step: float = 0.0                                  # pixels each moved agent travelled
-    missing: list[int] = field(default_factory=list)   # decided but sent no action
-    present: int = 0                                   # agents in the world during the tick
-    bags: object = None                                # a scenario's: what its bags did (TaskEvents)
+    entered: list[int] = field(default_factory=list)  # ...and were not at their last one
+    left: list[int] = field(default_factory=list)  # left the environment, respawned
+    moved: list[int] = field(default_factory=list)  # translated this tick
+    step: float = 0.0  # pixels each moved agent travelled
+    missing: list[int] = field(default_factory=list)  # decided but sent no action
+    present: int = 0  # agents in the world during the tick
+    bags: object = None  # a scenario's: what its bags did (TaskEvents)
 
     @property
     def distance(self) -> float:
@@ -107,10 +107,12 @@ class World(Sensor, Spawner, StateIO, Snapshots):
         self._next_obstacle_id = 0
         rng = np.random.default_rng(np.random.SeedSequence([config.seed, _STREAM_OBSTACLES]))
         r = config.obstacle_radius
-        xy = np.column_stack([
-            rng.uniform(r, self.width - r, config.n_obstacles),
-            rng.uniform(r, self.height - r, config.n_obstacles),
-        ])
+        xy = np.column_stack(
+            [
+                rng.uniform(r, self.width - r, config.n_obstacles),
+                rng.uniform(r, self.height - r, config.n_obstacles),
+            ]
+        )
         self._append_obstacles(xy, np.full(config.n_obstacles, r), border=False)
         if config.border:
             self._build_border()
@@ -162,12 +164,14 @@ class World(Sensor, Spawner, StateIO, Snapshots):
         xs = np.arange(nx + 1) * (self.width / nx)
         xs[-1] = self.width
         ys = (np.arange(ny + 1) * (self.height / ny))[1:-1]
-        pts = np.concatenate([
-            np.column_stack([xs, np.zeros_like(xs)]),
-            np.column_stack([xs, np.full_like(xs, self.height)]),
-            np.column_stack([np.zeros_like(ys), ys]),
-            np.column_stack([np.full_like(ys, self.width), ys]),
-        ])
+        pts = np.concatenate(
+            [
+                np.column_stack([xs, np.zeros_like(xs)]),
+                np.column_stack([xs, np.full_like(xs, self.height)]),
+                np.column_stack([np.zeros_like(ys), ys]),
+                np.column_stack([np.full_like(ys, self.width), ys]),
+            ]
+        )
         self._append_obstacles(pts, np.full(len(pts), self.config.obstacle_radius), border=True)
 
     def _keep_obstacles(self, keep: np.ndarray) -> None:
@@ -187,7 +191,9 @@ class World(Sensor, Spawner, StateIO, Snapshots):
         """Add a disc obstacle at (x, y) (inside the environment); returns its id."""
         r = self.config.obstacle_radius if radius is None else radius
         if not all(isinstance(v, (int, float)) and math.isfinite(v) for v in (x, y, r)):
-            raise CommandError(f"obstacle position and radius must be finite numbers, got ({x!r}, {y!r}, r={r!r})")
+            raise CommandError(
+                f"obstacle position and radius must be finite numbers, got ({x!r}, {y!r}, r={r!r})"
+            )
         if not (0 <= x <= self.width and 0 <= y <= self.height):
             raise CommandError(
                 f"obstacle at ({x:g}, {y:g}) is outside the {self.width:g}x{self.height:g} environment"
@@ -198,8 +204,13 @@ class World(Sensor, Spawner, StateIO, Snapshots):
             raise CommandError(f"no more obstacles: {self.n_obstacles:,} in all (at most {MAX_OBSTACLES:,})")
         return int(self._append_obstacles(np.array([[x, y]]), np.array([r]), border=False)[0])
 
-    def remove_obstacle(self, obstacle_id: int | None = None, x: float | None = None,
-                        y: float | None = None, within: float = 30.0) -> int:
+    def remove_obstacle(
+        self,
+        obstacle_id: int | None = None,
+        x: float | None = None,
+        y: float | None = None,
+        within: float = 30.0,
+    ) -> int:
         """Remove an obstacle by id, or the nearest one to (x, y) within ``within`` px."""
         if obstacle_id is not None:
             hit = np.nonzero(self.obs_id == obstacle_id)[0]
@@ -235,8 +246,12 @@ class World(Sensor, Spawner, StateIO, Snapshots):
         except Exception as e:  # ConfigError: re-raise as a refused command
             raise CommandError(f"resize refused: {e}") from None
         self.width, self.height = float(width), float(height)
-        inside = ((self.obs_xy[:, 0] >= 0) & (self.obs_xy[:, 0] <= self.width)
-                  & (self.obs_xy[:, 1] >= 0) & (self.obs_xy[:, 1] <= self.height))
+        inside = (
+            (self.obs_xy[:, 0] >= 0)
+            & (self.obs_xy[:, 0] <= self.width)
+            & (self.obs_xy[:, 1] >= 0)
+            & (self.obs_xy[:, 1] <= self.height)
+        )
         removed = int(np.sum(~inside & ~self.obs_border))  # portable: integers
         self._keep_obstacles(inside & ~self.obs_border)
         if self.config.border:
@@ -303,9 +318,13 @@ class World(Sensor, Spawner, StateIO, Snapshots):
         forward). Unknown ids and actions of agents in a Wait are ignored.
         """
         cfg = self.config
-        if isinstance(actions, np.ndarray) and (actions.shape != (len(self.ids),) or actions.dtype.kind not in "iu"):
-            raise ValueError(f"an array of actions must hold one integer per agent ({len(self.ids)}), got "
-                             f"shape {actions.shape} and dtype {actions.dtype}")  # (before anything changes)
+        if isinstance(actions, np.ndarray) and (
+            actions.shape != (len(self.ids),) or actions.dtype.kind not in "iu"
+        ):
+            raise ValueError(
+                f"an array of actions must hold one integer per agent ({len(self.ids)}), got "
+                f"shape {actions.shape} and dtype {actions.dtype}"
+            )  # (before anything changes)
         if self._sensed is None or self._sensed.tick != self.tick:
             self.sense()
         deciding = self._deciding
@@ -329,7 +348,9 @@ class World(Sensor, Spawner, StateIO, Snapshots):
             none = act == _NO_ACTION
             if none.any():
                 ev.missing = [aid for aid, m in zip(ev.decided, none.tolist()) if m]
-            known = np.where((act < 0) | (act >= N_ACTIONS), KEEP_GOING, act)  # missing or unknown: keep going
+            known = np.where(
+                (act < 0) | (act >= N_ACTIONS), KEEP_GOING, act
+            )  # missing or unknown: keep going
         turn = _TURN_STEPS[known]  # each action's turn in steps, by table
         wait = (act == WAIT) if cfg.wait_enabled else np.zeros(len(deciding), dtype=bool)
         if len(deciding) == len(self.ids):  # (most ticks of a small fleet: whole arrays, no gathers)
@@ -359,10 +380,17 @@ class World(Sensor, Spawner, StateIO, Snapshots):
         # Anyone outside? The least coordinate of all, then each column's largest (a reduction along
         # axis 0 of an (n, 2) array took 69 us for 968 agents, these three take 6).
         p = self.pos
-        if (p.min(initial=0.0) < 0 or p[:, 0].max(initial=0.0) >= self.width
-                or p[:, 1].max(initial=0.0) >= self.height):
-            out = ((self.pos[:, 0] < 0) | (self.pos[:, 0] >= self.width)
-                   | (self.pos[:, 1] < 0) | (self.pos[:, 1] >= self.height))
+        if (
+            p.min(initial=0.0) < 0
+            or p[:, 0].max(initial=0.0) >= self.width
+            or p[:, 1].max(initial=0.0) >= self.height
+        ):
+            out = (
+                (self.pos[:, 0] < 0)
+                | (self.pos[:, 0] >= self.width)
+                | (self.pos[:, 1] < 0)
+                | (self.pos[:, 1] >= self.height)
+            )
             ks = np.nonzero(out)[0]
             self.pos[ks] = self.start_pos[ks]
             if cfg.respawn_heading == "start":

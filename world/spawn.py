@@ -55,12 +55,16 @@ class Spawner:
 
     # -------------------------------------------------------------------- agents
     def _agent_rng(self, agent_id: int, salt: int = 0) -> np.random.Generator:
-        return np.random.default_rng(np.random.SeedSequence([self.config.seed, _STREAM_AGENT, agent_id, salt]))
+        return np.random.default_rng(
+            np.random.SeedSequence([self.config.seed, _STREAM_AGENT, agent_id, salt])
+        )
 
     def _inside(self, p: np.ndarray) -> bool:
         return bool(0 <= p[0] < self.width and 0 <= p[1] < self.height)
 
-    def _free_spot(self, rng: np.random.Generator, near: "_AgentHash", tries: int = SPAWN_TRIES) -> np.ndarray:
+    def _free_spot(
+        self, rng: np.random.Generator, near: "_AgentHash", tries: int = SPAWN_TRIES
+    ) -> np.ndarray:
         """A random point at least twice the collision distance from every obstacle's disc and
         every agent (``near`` holds their positions); after ``tries`` candidates, the last one
         (crowded: the learner will have to cope). With a depot (a scenario's) the candidates lie
@@ -152,7 +156,9 @@ class Spawner:
         if not self.n_obstacles or not n:
             return out
         cell, gx, gy, start, count, flat = self._spawn_index(margin)
-        c = (np.clip((xs // cell).astype(np.int64), 0, gx - 1) * gy + np.clip((ys // cell).astype(np.int64), 0, gy - 1))
+        c = np.clip((xs // cell).astype(np.int64), 0, gx - 1) * gy + np.clip(
+            (ys // cell).astype(np.int64), 0, gy - 1
+        )
         cnt = count[c]
         row, pos = ragged_ranges(start[c], cnt)
         if len(pos):
@@ -181,10 +187,12 @@ class Spawner:
             blocked = np.empty((nx, ny), dtype=bool)
             cy = (np.arange(ny) + 0.5) * g
             rows = max(1, 1_000_000 // ny)
-            for i in range(0, nx, rows):                 # in slabs: bounded memory
-                xs = np.repeat(cx[i:i + rows], ny)
-                ys = np.tile(cy, len(cx[i:i + rows]))
-                blocked[i:i + rows] = (self._clearance(xs, ys, margin) < margin - 0.7072 * g).reshape(-1, ny)
+            for i in range(0, nx, rows):  # in slabs: bounded memory
+                xs = np.repeat(cx[i : i + rows], ny)
+                ys = np.tile(cy, len(cx[i : i + rows]))
+                blocked[i : i + rows] = (self._clearance(xs, ys, margin) < margin - 0.7072 * g).reshape(
+                    -1, ny
+                )
             self._raster = (g, nx, ny, blocked)
         return self._raster
 
@@ -198,7 +206,9 @@ class Spawner:
         if raster is None:
             return self._clearance(xs, ys, margin) >= margin
         g, nx, ny, blocked = raster
-        ok = ~blocked[np.clip((xs // g).astype(np.int64), 0, nx - 1), np.clip((ys // g).astype(np.int64), 0, ny - 1)]
+        ok = ~blocked[
+            np.clip((xs // g).astype(np.int64), 0, nx - 1), np.clip((ys // g).astype(np.int64), 0, ny - 1)
+        ]
         idx = np.flatnonzero(ok)
         if len(idx):
             ok[idx] = self._clearance(xs[idx], ys[idx], margin) >= margin
@@ -247,7 +257,8 @@ class Spawner:
             raise ConfigError(
                 f"{n_agents} agents cannot each get a spot {m + c.agent_size / 2:g} px from the others in "
                 f"{self.width:g}x{self.height:g} px: at most {most} fit ({most / (self.width * self.height) * 1e6:.0f} "
-                f"per million px^2); give a larger --size or fewer --agents")
+                f"per million px^2); give a larger --size or fewer --agents"
+            )
 
     def _place(self, agent_ids, stop=None) -> None:
         """Add agents at free spots, in order; each one's spot and heading follow from (seed, id).

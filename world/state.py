@@ -14,13 +14,13 @@ from fleet.wire.errors import ConfigError
 #: Every per-agent array of a World, declared once: (name, dtype, columns, in the digest). A
 #: new one is added here and nowhere else (its rows start at 0 unless the spawner sets them).
 AGENT_ARRAYS = (
-    ("pos", float, 2, True),           # centre, px
-    ("turns", np.int64, 1, True),      # heading in turn steps, clockwise on screen
-    ("start_pos", float, 2, True),     # where a leaver is put back
+    ("pos", float, 2, True),  # centre, px
+    ("turns", np.int64, 1, True),  # heading in turn steps, clockwise on screen
+    ("start_pos", float, 2, True),  # where a leaver is put back
     ("start_turns", np.int64, 1, False),
-    ("frozen", np.int64, 1, True),     # ticks left in a Wait
-    ("colliding", bool, 1, True),      # at its last decision step
-    ("respawned", bool, 1, False),     # since its last decision step
+    ("frozen", np.int64, 1, True),  # ticks left in a Wait
+    ("colliding", bool, 1, True),  # at its last decision step
+    ("respawned", bool, 1, False),  # since its last decision step
 )
 #: The obstacles' arrays: (name, dtype).
 OBSTACLE_ARRAYS = (("obs_xy", float), ("obs_r", float), ("obs_id", np.int64), ("obs_border", bool))
@@ -28,7 +28,9 @@ OBSTACLE_ARRAYS = (("obs_xy", float), ("obs_r", float), ("obs_id", np.int64), ("
 
 def empty_agent_arrays() -> dict:
     """Each per-agent array with no rows."""
-    return {name: np.zeros((0, cols) if cols > 1 else 0, dtype=dtype) for name, dtype, cols, _ in AGENT_ARRAYS}
+    return {
+        name: np.zeros((0, cols) if cols > 1 else 0, dtype=dtype) for name, dtype, cols, _ in AGENT_ARRAYS
+    }
 
 
 def state_lists(st: dict) -> dict:
@@ -39,6 +41,7 @@ def state_lists(st: dict) -> dict:
 def state_packed(st: dict) -> dict:
     """A world state whose arrays are numpy copies, with each array as {"dtype", "shape",
     "data" (bytes)}: a checkpoint written in a memcpy, read back exactly by ``from_state``."""
+
     def pack(v):
         a = np.ascontiguousarray(v, dtype=v.dtype.newbyteorder("<") if v.dtype.kind in "fi" else v.dtype)
         return {"dtype": a.dtype.str, "shape": list(a.shape), "data": a.tobytes()}
@@ -63,9 +66,14 @@ class StateIO:
         agents' poses, starts and Wait counters, the tick, the size.
         ``lists=False``: numpy copies instead (quick, for the world's checkpoint thread to
         pack with ``state_packed``)."""
-        st = {"tick": self.tick, "width": self.width, "height": self.height,
-              "next_obstacle_id": self._next_obstacle_id, "ids": list(self.ids),
-              "departed": [[aid, p.tolist(), th] for aid, (p, th) in sorted(self._departed.items())]}
+        st = {
+            "tick": self.tick,
+            "width": self.width,
+            "height": self.height,
+            "next_obstacle_id": self._next_obstacle_id,
+            "ids": list(self.ids),
+            "departed": [[aid, p.tolist(), th] for aid, (p, th) in sorted(self._departed.items())],
+        }
         if self.cargo is not None:
             st["cargo"] = self.cargo.to_state()
         for name, *_ in (*OBSTACLE_ARRAYS, *AGENT_ARRAYS):
@@ -77,8 +85,10 @@ class StateIO:
         """A world continuing from ``to_state``'s output; ConfigError if it does not fit."""
         w = cls(config, agent_ids=[])
         if "heading" in st and "turns" not in st:
-            raise ConfigError("a world checkpoint of fleet before 0.3 (headings in radians, not turn steps): "
-                              "start afresh (its runs do not replay on this version)")
+            raise ConfigError(
+                "a world checkpoint of fleet before 0.3 (headings in radians, not turn steps): "
+                "start afresh (its runs do not replay on this version)"
+            )
         try:
             w.tick = int(st["tick"])
             w.width, w.height = float(st["width"]), float(st["height"])
@@ -95,17 +105,27 @@ class StateIO:
         except (KeyError, TypeError, ValueError) as e:
             raise ConfigError(f"not a world checkpoint: {e}") from None
         n, k = len(w.ids), len(w.obs_r)
-        if any(len(getattr(w, a)) != n for a, *_ in AGENT_ARRAYS) or \
-                any(len(getattr(w, a)) != k for a in ("obs_xy", "obs_id", "obs_border")) or w.tick < 0:
+        if (
+            any(len(getattr(w, a)) != n for a, *_ in AGENT_ARRAYS)
+            or any(len(getattr(w, a)) != k for a in ("obs_xy", "obs_id", "obs_border"))
+            or w.tick < 0
+        ):
             raise ConfigError("not a world checkpoint: its arrays do not agree")
         side = 2 * config.agent_size
         if not all(math.isfinite(v) and side < v <= 100_000 for v in (w.width, w.height)):
             raise ConfigError(f"not a world checkpoint: a size of {w.width!r}x{w.height!r}")
         finite = all(np.isfinite(getattr(w, a)).all() for a in ("obs_xy", "obs_r", "pos", "start_pos"))
         lattice = all(((v >= 0) & (v < w.directions)).all() for v in (w.turns, w.start_turns)) and all(
-            0 <= th < w.directions for _, th in w._departed.values())
-        if not finite or not lattice or (k and not (w.obs_r > 0).all()) or (n and (w.frozen < 0).any()) \
-                or len(set(w.ids)) != n or any(a < 0 for a in w.ids):
+            0 <= th < w.directions for _, th in w._departed.values()
+        )
+        if (
+            not finite
+            or not lattice
+            or (k and not (w.obs_r > 0).all())
+            or (n and (w.frozen < 0).any())
+            or len(set(w.ids)) != n
+            or any(a < 0 for a in w.ids)
+        ):
             raise ConfigError("not a world checkpoint: a position, radius, heading or id that cannot be")
         w._slot = {aid: i for i, aid in enumerate(w.ids)}
         w._sensed = None

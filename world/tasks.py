@@ -81,7 +81,9 @@ class Dispatch:
     """The bags of a scenario and the tasks of its carts. ``carts``: the cart ids (more may
     come with ``add_cart``)."""
 
-    def __init__(self, scenario: Scenario, tick_rate: float, seed: int, carts=(), allocation: str = "nearest") -> None:
+    def __init__(
+        self, scenario: Scenario, tick_rate: float, seed: int, carts=(), allocation: str = "nearest"
+    ) -> None:
         if allocation not in ALLOCATIONS:
             raise ValueError(f"allocation must be one of {', '.join(ALLOCATIONS)}, got {allocation!r}")
         self.scenario = scenario
@@ -105,20 +107,20 @@ class Dispatch:
         self.queue: dict[str, deque[int]] = {s.name: deque() for s in self.pickups}
         self.task: dict[int, int] = {}
         self.bag_of: dict[int, int | None] = {}
-        self.busy_ticks = 0        # cart-ticks spent on a bag (to its pickup or loaded)
-        self.cart_ticks = 0        # cart-ticks in all
+        self.busy_ticks = 0  # cart-ticks spent on a bag (to its pickup or loaded)
+        self.cart_ticks = 0  # cart-ticks in all
         #: the open calls, (station index, bag, x, y), made after the last tick for the next one
         self.calls: list[tuple[int, int, float, float]] = []
-        self.call_tick = 0         # the tick whose answers the calls take (the next one's)
+        self.call_tick = 0  # the tick whose answers the calls take (the next one's)
         self.heard: dict[int, tuple[float, int]] = {}  # bag -> the lowest (distance, cart) so far
-        self.answers = 0           # answers taken
-        self.refused = 0           # answers refused (not an open call, not an idle cart, another tick)
+        self.answers = 0  # answers taken
+        self.refused = 0  # answers refused (not an open call, not an idle cart, another tick)
         #: the mediator's board after the last tick: (bags [(bag, x, y)], carts [(id, x, y)]),
         #: assigned at the end of tick ``board_tick``; the assignment heard for it
         self.board: tuple[list, list] = ([], [])
         self.board_tick = 0
         self.assigned: list[tuple[int, int]] | None = None
-        self.assignments = 0       # (bag, cart) pairs of the mediator taken
+        self.assignments = 0  # (bag, cart) pairs of the mediator taken
         self.refused_assignments = 0  # pairs refused (the bag not waiting, the cart not idle or gone, twice)
         for c in carts:
             self.add_cart(c)
@@ -151,8 +153,12 @@ class Dispatch:
         """Cart ``cart``'s answer in tick ``tick`` to station ``station``'s call for ``bag``,
         its squared distance ``d``; False (refused, counted) unless it answers an open call of
         this tick and the cart is idle."""
-        if tick != self.call_tick or self.task.get(cart, -1) != IDLE or not d >= 0.0 \
-                or not any(s == station and b == bag for s, b, _, _ in self.calls):
+        if (
+            tick != self.call_tick
+            or self.task.get(cart, -1) != IDLE
+            or not d >= 0.0
+            or not any(s == station and b == bag for s, b, _, _ in self.calls)
+        ):
             self.refused += 1
             return False
         self.answers += 1
@@ -263,8 +269,12 @@ class Dispatch:
         if tick != self.board_tick or not pairs:
             return
         for b, cart in pairs:
-            if cart in positions and self.task.get(cart, -1) == IDLE and 0 <= b < len(self.bags) \
-                    and b in self.queue[self.bags[b].pickup]:
+            if (
+                cart in positions
+                and self.task.get(cart, -1) == IDLE
+                and 0 <= b < len(self.bags)
+                and b in self.queue[self.bags[b].pickup]
+            ):
                 self._give(tick, b, cart, ev)
                 self.assignments += 1
             else:
@@ -276,7 +286,7 @@ class Dispatch:
         carts = [(c, *positions[c]) for c in sorted(positions) if self.task.get(c, IDLE) == IDLE]
         bags = []
         if carts:
-            oldest = sorted((self.bags[b].arrived, b) for q in self.queue.values() for b in q)[:len(carts)]
+            oldest = sorted((self.bags[b].arrived, b) for q in self.queue.values() for b in q)[: len(carts)]
             bags = [(b, *self.where[self.bags[b].pickup][:2]) for _, b in oldest]
         self.board, self.board_tick = (bags, carts), tick + 1
 
@@ -284,24 +294,52 @@ class Dispatch:
     def to_state(self) -> dict:
         """Every bag, queue and task, the counters and the arrivals' stream, as plain data."""
         s = self.rng.bit_generator.state
-        return {"bags": [[b.id, b.pickup, b.dropoff, b.arrived, b.cart, b.awarded, b.loaded, b.delivered,
-                          b.reassigned] for b in self.bags],
-                "queue": {k: list(q) for k, q in self.queue.items()},
-                "task": [[c, t, self.bag_of.get(c)] for c, t in sorted(self.task.items())],
-                "busy": self.busy_ticks, "carts": self.cart_ticks,
-                "calls": [[s, b] for s, b, _, _ in self.calls], "call_tick": self.call_tick,
-                "answers": [self.answers, self.refused],
-                "board": [[list(x) for x in self.board[0]], [list(x) for x in self.board[1]], self.board_tick,
-                          self.assignments, self.refused_assignments],
-                # (the generator's 128-bit words as text: msgpack carries 64 bits at most)
-                "rng": [str(s["state"]["state"]), str(s["state"]["inc"]), int(s["has_uint32"]), int(s["uinteger"])]}
+        return {
+            "bags": [
+                [b.id, b.pickup, b.dropoff, b.arrived, b.cart, b.awarded, b.loaded, b.delivered, b.reassigned]
+                for b in self.bags
+            ],
+            "queue": {k: list(q) for k, q in self.queue.items()},
+            "task": [[c, t, self.bag_of.get(c)] for c, t in sorted(self.task.items())],
+            "busy": self.busy_ticks,
+            "carts": self.cart_ticks,
+            "calls": [[s, b] for s, b, _, _ in self.calls],
+            "call_tick": self.call_tick,
+            "answers": [self.answers, self.refused],
+            "board": [
+                [list(x) for x in self.board[0]],
+                [list(x) for x in self.board[1]],
+                self.board_tick,
+                self.assignments,
+                self.refused_assignments,
+            ],
+            # (the generator's 128-bit words as text: msgpack carries 64 bits at most)
+            "rng": [
+                str(s["state"]["state"]),
+                str(s["state"]["inc"]),
+                int(s["has_uint32"]),
+                int(s["uinteger"]),
+            ],
+        }
 
     def restore(self, st: dict) -> None:
         """Go on from ``to_state``'s output; ValueError if it does not fit this scenario."""
         try:
-            bags = [Bag(int(i), str(p), str(q), int(a), *(None if v is None else int(v) for v in rest[:4]),
-                        int(rest[4])) for i, p, q, a, *rest in st["bags"]]
-            if any(b.id != k or b.pickup not in self.queue or b.dropoff not in self.where for k, b in enumerate(bags)):
+            bags = [
+                Bag(
+                    int(i),
+                    str(p),
+                    str(q),
+                    int(a),
+                    *(None if v is None else int(v) for v in rest[:4]),
+                    int(rest[4]),
+                )
+                for i, p, q, a, *rest in st["bags"]
+            ]
+            if any(
+                b.id != k or b.pickup not in self.queue or b.dropoff not in self.where
+                for k, b in enumerate(bags)
+            ):
                 raise ValueError("bags that do not fit this scenario")
             queue = {k: deque(int(b) for b in st["queue"].get(k, ())) for k in self.queue}
             if any(not 0 <= b < len(bags) for q in queue.values() for b in q):
@@ -309,8 +347,12 @@ class Dispatch:
             task = {int(c): int(t) for c, t, _ in st["task"]}
             bag_of = {int(c): None if b is None else int(b) for c, _, b in st["task"]}
             state, inc, has, u = st["rng"]
-            rng = {"bit_generator": "PCG64", "state": {"state": int(state), "inc": int(inc)},
-                   "has_uint32": int(has), "uinteger": int(u)}
+            rng = {
+                "bit_generator": "PCG64",
+                "state": {"state": int(state), "inc": int(inc)},
+                "has_uint32": int(has),
+                "uinteger": int(u),
+            }
             busy, carts = int(st["busy"]), int(st["carts"])
             at = {self.index[s.name]: (s.x, s.y) for s in self.pickups}
             calls = [(int(s), int(b), *at[int(s)]) for s, b in st.get("calls", ())]
@@ -319,10 +361,17 @@ class Dispatch:
             call_tick = int(st.get("call_tick", 0))
             answers, refused = (int(x) for x in st.get("answers", (0, 0)))
             bb, bc, board_tick, assignments, refused_assignments = st.get("board", ([], [], 0, 0, 0))
-            board = ([(int(b), float(x), float(y)) for b, x, y in bb], [(int(c), float(x), float(y)) for c, x, y in bc])
+            board = (
+                [(int(b), float(x), float(y)) for b, x, y in bb],
+                [(int(c), float(x), float(y)) for c, x, y in bc],
+            )
             if any(not 0 <= b < len(bags) for b, _, _ in board[0]):
                 raise ValueError("bags on the board that are not there")
-            board_tick, assignments, refused_assignments = int(board_tick), int(assignments), int(refused_assignments)
+            board_tick, assignments, refused_assignments = (
+                int(board_tick),
+                int(assignments),
+                int(refused_assignments),
+            )
         except (KeyError, TypeError, IndexError, AttributeError, ValueError) as e:
             if isinstance(e, ValueError) and str(e).startswith(("bags", "a queue", "calls")):
                 raise
@@ -349,14 +398,19 @@ class Dispatch:
         done = self.delivered()
         times = sorted((b.delivered - b.arrived) / tick_rate for b in done)
         hours = ticks / tick_rate / 3600.0
-        return {"bags": len(self.bags), "delivered": len(done),
-                "per_hour": round(len(done) / hours, 3) if hours > 0 else 0.0,
-                "delivery_s": {"p50": _quantile(times, 0.5), "p95": _quantile(times, 0.95)},
-                "waiting": self.waiting(), "utilisation": round(self.busy_ticks / self.cart_ticks, 4)
-                if self.cart_ticks else 0.0,
-                "reassigned": sum(b.reassigned for b in self.bags),  # portable: integers
-                "answers": self.answers, "refused_answers": self.refused,
-                "assignments": self.assignments, "refused_assignments": self.refused_assignments}
+        return {
+            "bags": len(self.bags),
+            "delivered": len(done),
+            "per_hour": round(len(done) / hours, 3) if hours > 0 else 0.0,
+            "delivery_s": {"p50": _quantile(times, 0.5), "p95": _quantile(times, 0.95)},
+            "waiting": self.waiting(),
+            "utilisation": round(self.busy_ticks / self.cart_ticks, 4) if self.cart_ticks else 0.0,
+            "reassigned": sum(b.reassigned for b in self.bags),  # portable: integers
+            "answers": self.answers,
+            "refused_answers": self.refused,
+            "assignments": self.assignments,
+            "refused_assignments": self.refused_assignments,
+        }
 
 
 def _quantile(sorted_values: list[float], q: float) -> float | None:

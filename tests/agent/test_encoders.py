@@ -22,13 +22,16 @@ AD = AngleDistanceEncoder()
 M = Motion(speed=1.0, turn_deg=10.0)
 
 
-@pytest.mark.parametrize("angle,distance,expected", [
-    (100.0, 37.0, (6, 7)),      # (1) int(100/360*24) = 6, (2) int(37/100*19) = 7
-    (0.0, 0.0, (0, 0)),
-    (14.9, 5.2, (0, 0)),        # first 15 degree row, first 5 px column
-    (15.0, 5.3, (1, 1)),
-    (359.99, 99.99, (23, 18)),  # the last angle row an object reaches; d < 100 never hits 19
-])
+@pytest.mark.parametrize(
+    "angle,distance,expected",
+    [
+        (100.0, 37.0, (6, 7)),  # (1) int(100/360*24) = 6, (2) int(37/100*19) = 7
+        (0.0, 0.0, (0, 0)),
+        (14.9, 5.2, (0, 0)),  # first 15 degree row, first 5 px column
+        (15.0, 5.3, (1, 1)),
+        (359.99, 99.99, (23, 18)),  # the last angle row an object reaches; d < 100 never hits 19
+    ],
+)
 def test_formulas_1_and_2(angle, distance, expected):
     assert AD.indices(Nearest(angle, distance, True)) == expected
     a, d = expected
@@ -61,7 +64,7 @@ def test_lookahead_turn_right_rotates_v_then_moves():
     nxt = AD.lookahead(Nearest(90.0, 50.0, True), TURN_RIGHT, M)
     t = math.radians(10)
     dx, dy = -math.cos(t), 50 - math.sin(t)
-    assert nxt.distance == pytest.approx(math.hypot(dx, dy))            # 49.83608
+    assert nxt.distance == pytest.approx(math.hypot(dx, dy))  # 49.83608
     assert nxt.angle == pytest.approx(math.degrees(math.atan2(dy, dx)) - 10)  # 81.1323
     left = AD.lookahead(Nearest(90.0, 50.0, True), TURN_LEFT, M)
     assert left.angle == pytest.approx(100.0, abs=1.2)  # turning away: the obstacle falls behind
@@ -69,7 +72,7 @@ def test_lookahead_turn_right_rotates_v_then_moves():
 
 def test_lookahead_wait_does_not_move():
     obs = Nearest(33.0, 42.0, True)
-    assert AD.lookahead(obs, WAIT, M) == obs      # exactly: no trigonometry round trip
+    assert AD.lookahead(obs, WAIT, M) == obs  # exactly: no trigonometry round trip
 
 
 @given(st.floats(0, 359.999999), st.floats(0, 99.999))
@@ -100,7 +103,7 @@ def test_an_object_at_distance_0(bearing):
     o = geo.observe([bearing], [0.0])
     assert geo.lookahead(o, WAIT, M) == o
     for a in (KEEP_GOING, TURN_LEFT, TURN_RIGHT):
-        assert geo.lookahead(o, a, M).counts == (0, 0, 1, 0)   # one step later: behind (Rear)
+        assert geo.lookahead(o, a, M).counts == (0, 0, 1, 0)  # one step later: behind (Rear)
     paper = CardinalEncoder("paper")
     o = paper.observe([bearing], [0.0])
     assert paper.lookahead(o, WAIT, M) == o
@@ -111,8 +114,9 @@ def test_a_prediction_landing_exactly_on_the_object_has_bearing_0():
     # either way), d = 0 and the bearing 0 by definition
     nxt = AD.lookahead(Nearest(0.0, 1.0, True), KEEP_GOING, M)
     assert (nxt.angle, nxt.distance) == (0.0, 0.0)
-    assert CardinalEncoder("geometric").lookahead(CardinalEncoder("geometric").observe([0.0], [1.0]),
-                                                  KEEP_GOING, M).counts == (1, 0, 0, 0)
+    assert CardinalEncoder("geometric").lookahead(
+        CardinalEncoder("geometric").observe([0.0], [1.0]), KEEP_GOING, M
+    ).counts == (1, 0, 0, 0)
 
 
 def test_lookahead_head_on_approach():
@@ -120,8 +124,11 @@ def test_lookahead_head_on_approach():
     assert nxt.distance == pytest.approx(14.0) and nxt.angle == pytest.approx(0.0)
 
 
-@pytest.mark.parametrize("d,reward", [(0.0, -10.0), (9.99, -10.0), (10.0, 10.0), (19.99, 10.0),
-                                      (20.0, 20.0), (55.5, 55.5)], ids=lambda v: str(v))
+@pytest.mark.parametrize(
+    "d,reward",
+    [(0.0, -10.0), (9.99, -10.0), (10.0, 10.0), (19.99, 10.0), (20.0, 20.0), (55.5, 55.5)],
+    ids=lambda v: str(v),
+)
 def test_algorithm_2(d, reward):
     assert AD.reward(Nearest(0.0, d, True)) == reward
 
@@ -137,8 +144,23 @@ def test_angle_distance_state_in_range(scan):
 
 
 # ------------------------------------------------------------------ cardinal partitions
-@pytest.mark.parametrize("bearing,part", [(0, 0), (44.9, 0), (315, 0), (359.9, 0), (45, 1), (90, 1),
-                                          (134.9, 1), (135, 2), (180, 2), (225, 3), (270, 3), (314.9, 3)])
+@pytest.mark.parametrize(
+    "bearing,part",
+    [
+        (0, 0),
+        (44.9, 0),
+        (315, 0),
+        (359.9, 0),
+        (45, 1),
+        (90, 1),
+        (134.9, 1),
+        (135, 2),
+        (180, 2),
+        (225, 3),
+        (270, 3),
+        (314.9, 3),
+    ],
+)
 def test_partition_sectors(bearing, part):
     assert partition_of(bearing) == part
 
@@ -165,7 +187,7 @@ def test_cardinal_state_in_range(bearings, mode):
 def test_paper_lookahead_rotates_partitions_fig_5():
     enc = CardinalEncoder("paper")
     obs = Partitions((2, 0, 1, 3))  # F, R, B, L
-    assert enc.lookahead(obs, TURN_LEFT, M).counts == (3, 2, 0, 1)   # Left comes to the Front
+    assert enc.lookahead(obs, TURN_LEFT, M).counts == (3, 2, 0, 1)  # Left comes to the Front
     assert enc.lookahead(obs, TURN_RIGHT, M).counts == (0, 1, 3, 2)  # Right comes to the Front
     assert enc.lookahead(obs, KEEP_GOING, M).counts == (2, 0, 1, 3)
     assert enc.lookahead(obs, WAIT, M).counts == (2, 0, 1, 3)
@@ -230,7 +252,7 @@ def test_the_paper_s_rotation_moves_every_partition_by_one_per_turn(n, levels):
     counts = tuple(range(10, 10 + n))
     obs = Partitions(counts)
     left, right = enc.lookahead(obs, TURN_LEFT, M).counts, enc.lookahead(obs, TURN_RIGHT, M).counts
-    assert left[0] == counts[-1] and left[1:] == counts[:-1]    # the partition on the left comes to the Front
+    assert left[0] == counts[-1] and left[1:] == counts[:-1]  # the partition on the left comes to the Front
     assert right[-1] == counts[0] and right[:-1] == counts[1:]  # the one on the right comes to the Front
     assert enc.lookahead(enc.lookahead(obs, TURN_LEFT, M), TURN_RIGHT, M).counts == counts
     assert enc.lookahead(obs, KEEP_GOING, M) == obs and enc.lookahead(obs, WAIT, M) == obs
@@ -245,14 +267,19 @@ def test_the_geometric_look_ahead_bins_the_moved_points_into_n_partitions(n, lev
     w = 360.0 / n
     obs = enc.observe([w / 2 + 2.0], [10.0])  # just clockwise of the Front sector's edge: partition 1
     assert obs.counts[1] == 1
-    assert enc.lookahead(obs, TURN_LEFT, M).counts[1] == 1   # turning left moves it further clockwise
+    assert enc.lookahead(obs, TURN_LEFT, M).counts[1] == 1  # turning left moves it further clockwise
     assert enc.lookahead(obs, TURN_RIGHT, M).counts[0] == 1  # turning right brings it into the Front
     assert enc.lookahead(obs, WAIT, M) == obs
 
 
-@given(st.lists(st.tuples(st.floats(0, 359.999999), st.floats(0, 99.9)), max_size=30),
-       st.sampled_from([4, 8]), st.sampled_from([2, 3]), st.booleans(), st.sampled_from(["paper", "geometric"]),
-       st.integers(0, 30))
+@given(
+    st.lists(st.tuples(st.floats(0, 359.999999), st.floats(0, 99.9)), max_size=30),
+    st.sampled_from([4, 8]),
+    st.sampled_from([2, 3]),
+    st.booleans(),
+    st.sampled_from(["paper", "geometric"]),
+    st.integers(0, 30),
+)
 def test_every_finer_state_is_in_range_and_wait_keeps_it(scan, n, levels, second, mode, n_obs):
     enc = CardinalEncoder(mode, partitions=n, levels=levels, second_sensor=second)
     b, d = [x for x, _ in scan], [y for _, y in scan]
@@ -272,7 +299,9 @@ def test_the_second_sensor_tells_agents_from_obstacles_in_each_partition():
     obs = enc.observe([0.0, 90.0, 91.0, 270.0], [30.0] * 4, 2)
     assert obs.counts == (1, 2, 0, 1) and obs.agents == (0, 1, 0, 1)
     assert enc.state(obs) == 1 * 27 + 2 * 9 + 0 * 3 + 2
-    assert enc.state(enc.observe([0.0, 90.0, 91.0, 270.0], [30.0] * 4, 4)) == 1 * 27 + 1 * 9 + 0 + 1  # all obstacles
+    assert (
+        enc.state(enc.observe([0.0, 90.0, 91.0, 270.0], [30.0] * 4, 4)) == 1 * 27 + 1 * 9 + 0 + 1
+    )  # all obstacles
     left = enc.lookahead(obs, TURN_LEFT, M)  # the agent on the Left comes to the Front
     assert left.counts == (1, 1, 2, 0) and left.agents == (1, 0, 1, 0) and enc.reward(left) == -1.0
     geo = CardinalEncoder("geometric", second_sensor=True)
@@ -288,8 +317,12 @@ def test_the_second_sensor_tells_agents_from_obstacles_in_each_partition():
 def test_finer_partitions_are_refused_where_they_cannot_work():
     from fleet.wire.learner_config import LearnerConfig
 
-    for kwargs, says in (({"partitions": 1}, "partitions"), ({"partitions": 17}, "partitions"),
-                         ({"levels": 4}, "levels"), ({"few_max": 0}, "few_max")):
+    for kwargs, says in (
+        ({"partitions": 1}, "partitions"),
+        ({"partitions": 17}, "partitions"),
+        ({"levels": 4}, "levels"),
+        ({"few_max": 0}, "few_max"),
+    ):
         with pytest.raises(ConfigError, match=says):
             CardinalEncoder(**kwargs)
         with pytest.raises(ConfigError, match=says):

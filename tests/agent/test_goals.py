@@ -10,8 +10,10 @@ from fleet.agent.goals import ReactiveController, goal_after, goal_sector, shapi
 from fleet.wire.actions import KEEP_GOING, TURN_LEFT, TURN_RIGHT, WAIT
 
 
-@pytest.mark.parametrize("bearing, sector", [(0.0, 0), (22.4, 0), (22.5, 1), (90.0, 2), (180.0, 4), (270.0, 6),
-                                             (337.4, 7), (337.5, 0), (359.999, 0)])
+@pytest.mark.parametrize(
+    "bearing, sector",
+    [(0.0, 0), (22.4, 0), (22.5, 1), (90.0, 2), (180.0, 4), (270.0, 6), (337.4, 7), (337.5, 0), (359.999, 0)],
+)
 def test_goal_sectors_are_centred_on_the_heading_clockwise(bearing, sector):
     assert goal_sector(bearing) == sector
 
@@ -25,15 +27,19 @@ def test_shaping_rewards_getting_closer_and_sums_to_the_potential_difference():
     assert shaping(100.0, 101.0, 1.0, 100.0) < 0
     # with gamma = 1 the shaping along any path telescopes to Phi(end) - Phi(start)
     path = [300.0, 280.0, 290.0, 150.0, 10.0]
-    assert sum(shaping(a, b, 1.0, 100.0) for a, b in zip(path, path[1:])) == pytest.approx((300.0 - 10.0) / 100.0)
+    assert sum(shaping(a, b, 1.0, 100.0) for a, b in zip(path, path[1:])) == pytest.approx(
+        (300.0 - 10.0) / 100.0
+    )
 
 
 def test_the_goals_look_ahead_is_the_geometry_of_formulas_3_and_4():
     m = Motion(speed=2.0, turn_deg=10.0)
-    b, d = goal_after(0.0, 50.0, KEEP_GOING, m)   # straight at it: 2 px closer, still dead ahead
+    b, d = goal_after(0.0, 50.0, KEEP_GOING, m)  # straight at it: 2 px closer, still dead ahead
     assert (b, d) == (0.0, 48.0)
     b, d = goal_after(90.0, 50.0, TURN_RIGHT, m)  # turning towards it: it is now 80 degrees off
-    assert d == pytest.approx(math.dist((0, 0), (50 * math.cos(math.radians(80)) - 2, 50 * math.sin(math.radians(80)))))
+    assert d == pytest.approx(
+        math.dist((0, 0), (50 * math.cos(math.radians(80)) - 2, 50 * math.sin(math.radians(80))))
+    )
     assert 80 < b < 83
     assert goal_after(123.0, 45.0, WAIT, m) == (123.0, 45.0)
 
@@ -42,9 +48,9 @@ def test_the_reactive_controller_heads_for_the_goal_and_turns_away_or_waits():
     c = ReactiveController(Motion(1.0, 10.0))
     assert c.decide([], [], 2.0) == KEEP_GOING
     assert c.decide([], [], 90.0) == TURN_RIGHT and c.decide([], [], 270.0) == TURN_LEFT
-    assert c.decide([20.0], [25.0], 0.0) == TURN_LEFT     # something ahead on the right: left
-    assert c.decide([340.0], [25.0], 0.0) == TURN_RIGHT   # ahead on the left: right
-    assert c.decide([90.0], [5.0], 0.0) == KEEP_GOING     # beside it, not ahead: on to the goal
+    assert c.decide([20.0], [25.0], 0.0) == TURN_LEFT  # something ahead on the right: left
+    assert c.decide([340.0], [25.0], 0.0) == TURN_RIGHT  # ahead on the left: right
+    assert c.decide([90.0], [5.0], 0.0) == KEEP_GOING  # beside it, not ahead: on to the goal
     assert c.decide([5.0, 350.0], [28.0, 10.0], 0.0) == WAIT  # the nearer one ahead is within 12 px
     assert ReactiveController(Motion(1.0, 10.0), wait_enabled=False).decide([5.0], [10.0], 0.0) == TURN_LEFT
 
@@ -52,8 +58,17 @@ def test_the_reactive_controller_heads_for_the_goal_and_turns_away_or_waits():
 def test_the_reactive_controller_waits_a_while_at_most_and_keeps_off_what_it_turned_from():
     c = ReactiveController(Motion(1.0, 10.0), patience=3, detour=2)
     blocked = ([0.0], [8.0])
-    assert [c.decide(*blocked, 0.0) for _ in range(4)] == [WAIT, WAIT, WAIT, TURN_LEFT]  # an obstacle never moves
-    assert [c.decide([], [], 90.0) for _ in range(3)] == [KEEP_GOING, KEEP_GOING, TURN_RIGHT]  # the detour, then the goal
+    assert [c.decide(*blocked, 0.0) for _ in range(4)] == [
+        WAIT,
+        WAIT,
+        WAIT,
+        TURN_LEFT,
+    ]  # an obstacle never moves
+    assert [c.decide([], [], 90.0) for _ in range(3)] == [
+        KEEP_GOING,
+        KEEP_GOING,
+        TURN_RIGHT,
+    ]  # the detour, then the goal
 
 
 def test_a_goal_directed_learner_s_state_is_the_approach_s_times_the_goal_s_sector():
@@ -66,7 +81,7 @@ def test_a_goal_directed_learner_s_state_is_the_approach_s_times_the_goal_s_sect
         lr = build_learner(world, cfg, 0)
         assert lr.q.n_states == n_states_of(cfg.to_dict()) == base * 8
         plain = build_learner(world, LearnerConfig(approach=approach), 0)
-        d = lr.step([30.0], [50.0], None, goal=[93.0, 40.0])     # the goal in sector 2 (67.5-112.5 degrees)
+        d = lr.step([30.0], [50.0], None, goal=[93.0, 40.0])  # the goal in sector 2 (67.5-112.5 degrees)
         p = plain.step([30.0], [50.0])
         assert d.state == p.state * 8 + 2 and d.state // 8 == p.state
         # the reward: the approach's, plus the shaping toward the goal after the action
@@ -114,11 +129,18 @@ def test_the_delivery_reward_goes_to_the_decision_that_delivered_and_to_none_oth
     from fleet.wire.learner_config import LearnerConfig
 
     world = {"speed": 1.0, "turn_deg": 10.0, "seed": 3, "sensor_range": 100.0}
-    scans = [([30.0], [50.0], [93.0, 40.0], 1), ([200.0], [70.0], [10.0, 20.0], 2), ([100.0], [20.0], [0.0, 5.0], 2),
-             ([40.0], [60.0], [180.0, 90.0], 0), ([300.0], [30.0], [90.0, 60.0], 0)]
+    scans = [
+        ([30.0], [50.0], [93.0, 40.0], 1),
+        ([200.0], [70.0], [10.0, 20.0], 2),
+        ([100.0], [20.0], [0.0, 5.0], 2),
+        ([40.0], [60.0], [180.0, 90.0], 0),
+        ([300.0], [30.0], [90.0, 60.0], 0),
+    ]
 
     def run(delivery, alpha, jobs=True):
-        lr = build_learner(world, LearnerConfig(approach="cardinal", goal=True, delivery=delivery, alpha=alpha), 0)
+        lr = build_learner(
+            world, LearnerConfig(approach="cardinal", goal=True, delivery=delivery, alpha=alpha), 0
+        )
         entries = []
         for b, d, g, job in scans:
             dec = lr.step(b, d, None, goal=g, **({"job": job} if jobs else {}))

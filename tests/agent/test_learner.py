@@ -21,9 +21,9 @@ def learner(**kw):
 
 def test_algorithm_1_ties_keep_keep_going():
     lr = learner(exploration=0.0)
-    assert lr.choose(0) == KEEP_GOING                  # all zero: KeepGoing
+    assert lr.choose(0) == KEEP_GOING  # all zero: KeepGoing
     lr.q.q[0:4] = [0.0, 1.0, 1.0, 0.0]
-    assert lr.choose(0) == TURN_LEFT                   # first strictly greatest
+    assert lr.choose(0) == TURN_LEFT  # first strictly greatest
     lr.q.q[0:4] = [-5.0, -1.0, -0.5, -3.0]
     assert lr.choose(0) == TURN_RIGHT
     lr.q.q[0:4] = [2.0, 2.0, 2.0, 2.0]
@@ -34,16 +34,16 @@ def test_algorithm_1_literal_ties_go_to_turn_left():
     # read literally, Algorithm 1 scans A' in the order section 3.1 lists it (turn left, turn
     # right, wait, keep going) from q = -inf: the first listed action wins every tie
     lr = learner(exploration=0.0, ties="turn-left")
-    assert lr.choose(0) == TURN_LEFT                   # all zero: TurnLeft
+    assert lr.choose(0) == TURN_LEFT  # all zero: TurnLeft
     lr.q.q[0:4] = [1.0, 0.0, 1.0, 1.0]
-    assert lr.choose(0) == TURN_RIGHT                  # first listed of the tied best
+    assert lr.choose(0) == TURN_RIGHT  # first listed of the tied best
     lr.q.q[0:4] = [1.0, 0.0, 0.0, 1.0]
     assert lr.choose(0) == WAIT
     lr.q.q[0:4] = [3.0, 0.0, 0.0, 1.0]
-    assert lr.choose(0) == KEEP_GOING                  # a strict best is a strict best
+    assert lr.choose(0) == KEEP_GOING  # a strict best is a strict best
     lr = learner(exploration=0.0, ties="turn-left", wait_enabled=False)
     lr.q.q[0:4] = [1.0, 0.0, 0.0, 1.0]
-    assert lr.choose(0) == KEEP_GOING                  # Wait is not an action then
+    assert lr.choose(0) == KEEP_GOING  # Wait is not an action then
 
 
 def test_algorithm_1_explores_with_probability_r():
@@ -74,9 +74,9 @@ def test_algorithm_4_worked_update():
 def test_algorithm_4_alpha_and_gamma():
     lr = learner(exploration=0.0, alpha=0.5, gamma=0.0)
     lr.step([0.0], [15.0])
-    assert lr.q.q[8] == 5.0                      # 0 + 0.5 * (10 + 0 - 0)
+    assert lr.q.q[8] == 5.0  # 0 + 0.5 * (10 + 0 - 0)
     lr.step([0.0], [15.0])
-    assert lr.q.q[8] == pytest.approx(7.5)       # 5 + 0.5 * (10 - 5)
+    assert lr.q.q[8] == pytest.approx(7.5)  # 5 + 0.5 * (10 - 5)
 
 
 def test_step_returns_the_action_chosen_on_the_previous_step():
@@ -93,7 +93,7 @@ def test_step_returns_the_action_chosen_on_the_previous_step():
 
 def test_initial_action_from_first_state():
     lr = learner(exploration=0.0)
-    lr.q.q[2 * 4 + TURN_RIGHT] = 50.0            # state 2 prefers TurnRight
+    lr.q.q[2 * 4 + TURN_RIGHT] = 50.0  # state 2 prefers TurnRight
     assert lr.step([0.0], [15.0]).action == TURN_RIGHT  # line 2: A selected from S_t
 
 
@@ -104,17 +104,28 @@ def test_learner_rng_is_derived_from_seed_and_id():
     assert a == b and a != c
 
 
-@pytest.mark.parametrize("kw", [{"exploration": -0.1}, {"exploration": 1.5}, {"alpha": 2.0},
-                                {"gamma": float("nan")}, {"lookahead": "x"}], ids=str)
+@pytest.mark.parametrize(
+    "kw",
+    [
+        {"exploration": -0.1},
+        {"exploration": 1.5},
+        {"alpha": 2.0},
+        {"gamma": float("nan")},
+        {"lookahead": "x"},
+    ],
+    ids=str,
+)
 def test_bad_learner_config(kw):
     with pytest.raises(ConfigError):
         LearnerConfig(**kw)
 
 
 def test_agent_package_imports_neither_numpy_nor_typer():
-    code = ("import sys; import fleet.agent.learner, fleet.agent.qtable, fleet.agent.encoders, fleet.agent.node; "
-            "bad = [m for m in ('numpy', 'typer', 'dataclasses') if m in sys.modules]; print(bad); "
-            "sys.exit(1 if bad else 0)")
+    code = (
+        "import sys; import fleet.agent.learner, fleet.agent.qtable, fleet.agent.encoders, fleet.agent.node; "
+        "bad = [m for m in ('numpy', 'typer', 'dataclasses') if m in sys.modules]; print(bad); "
+        "sys.exit(1 if bad else 0)"
+    )
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert r.returncode == 0, r.stdout + r.stderr
 
@@ -123,15 +134,18 @@ def _worked(cls, q1, exploration=0.0, wait=True):
     """One step of ``cls`` with Q(S_t+1, .) = ``q1``; returns Q(S_t, A) after the update."""
     from fleet.agent.encoders import Nearest
 
-    lr = cls(LearnerConfig(exploration=exploration, alpha=0.5, gamma=0.8, wait_enabled=wait),
-             Motion(1.0, 10.0), random.Random(0))
-    obs = lr.encoder.observe([0.0], [52.7])   # d' = 10; one step on, 9
+    lr = cls(
+        LearnerConfig(exploration=exploration, alpha=0.5, gamma=0.8, wait_enabled=wait),
+        Motion(1.0, 10.0),
+        random.Random(0),
+    )
+    obs = lr.encoder.observe([0.0], [52.7])  # d' = 10; one step on, 9
     s = lr.encoder.state(obs)
     lr.pending = KEEP_GOING
     nxt = lr.encoder.lookahead(obs, KEEP_GOING, lr.motion)
     s1 = lr.encoder.state(nxt)
     assert isinstance(nxt, Nearest) and s1 != s
-    lr.q.q[s1 * 4:s1 * 4 + 4] = q1
+    lr.q.q[s1 * 4 : s1 * 4 + 4] = q1
     lr.step([0.0], [52.7])
     return lr.q.q[s * 4 + KEEP_GOING], lr.encoder.reward(nxt)
 
@@ -140,9 +154,9 @@ def test_q_learning_moves_towards_the_best_next_value():
     from fleet.agent.learner import QLearner
 
     got, r = _worked(QLearner, [1.0, 8.0, 2.0, 4.0], exploration=0.5)
-    assert got == pytest.approx(0.5 * (r + 0.8 * 8.0))            # max, whatever it does next
+    assert got == pytest.approx(0.5 * (r + 0.8 * 8.0))  # max, whatever it does next
     got, r = _worked(QLearner, [1.0, 2.0, 3.0, 9.0], wait=False)
-    assert got == pytest.approx(0.5 * (r + 0.8 * 3.0))            # Wait is no action then
+    assert got == pytest.approx(0.5 * (r + 0.8 * 3.0))  # Wait is no action then
 
 
 def test_expected_sarsa_moves_towards_the_policy_s_expectation():
@@ -158,7 +172,7 @@ def test_sarsa_is_unchanged_by_the_interface():
     from fleet.agent.learner import SarsaLearner
 
     got, r = _worked(SarsaLearner, [1.0, 8.0, 2.0, 4.0])
-    assert got == pytest.approx(0.5 * (r + 0.8 * 8.0))            # exploration 0: A_t+1 is the greedy one
+    assert got == pytest.approx(0.5 * (r + 0.8 * 8.0))  # exploration 0: A_t+1 is the greedy one
 
 
 def test_learners_by_name_and_plug_ins_by_module():
@@ -178,10 +192,22 @@ class _Generic(AngleDistanceEncoder):
 
 @pytest.mark.parametrize("name", sorted(LEARNERS))
 @settings(max_examples=40, deadline=None)
-@given(st.integers(0, 2**31), st.lists(st.lists(st.tuples(
-    st.one_of(st.floats(0.0, 359.99), st.sampled_from([0.0, 359.999999, 180.0])),
-    st.one_of(st.floats(0.0, 130.0), st.sampled_from([0.0, 10.0, 20.0, 99.999, 100.0]))), max_size=8), min_size=1,
-    max_size=30), st.booleans(), st.sampled_from(sorted(TIES)))
+@given(
+    st.integers(0, 2**31),
+    st.lists(
+        st.lists(
+            st.tuples(
+                st.one_of(st.floats(0.0, 359.99), st.sampled_from([0.0, 359.999999, 180.0])),
+                st.one_of(st.floats(0.0, 130.0), st.sampled_from([0.0, 10.0, 20.0, 99.999, 100.0])),
+            ),
+            max_size=8,
+        ),
+        min_size=1,
+        max_size=30,
+    ),
+    st.booleans(),
+    st.sampled_from(sorted(TIES)),
+)
 def test_the_inlined_angle_distance_step_is_the_generic_one_to_the_bit(name, seed, scans, wait, ties):
     # (every greedy order, and ties, which a fresh table of zeros is full of)
     cfg = LearnerConfig(exploration=0.3, alpha=0.7, gamma=0.9, wait_enabled=wait, ties=ties)

@@ -65,14 +65,16 @@ def test_yielding_by_turning_turns_away_from_the_neighbour_s_path_and_keeps_movi
 
 
 def test_a_rotating_priority_is_a_strict_order_each_period_and_everyone_goes_first_sometimes():
-    a, b = Negotiator(3, 1.0, 10.0, priority="rotating", rotate_ticks=50), Negotiator(8, 1.0, 10.0, priority="rotating",
-                                                                                       rotate_ticks=50)
+    a, b = (
+        Negotiator(3, 1.0, 10.0, priority="rotating", rotate_ticks=50),
+        Negotiator(8, 1.0, 10.0, priority="rotating", rotate_ticks=50),
+    )
     firsts = {3: 0, 8: 0}
     for t in range(0, 50 * 200, 50):
-        assert a.outranks(8, t) != b.outranks(3, t)        # exactly one of them goes first
-        assert a.outranks(8, t) == a.outranks(8, t + 49)   # the same rank through a period
+        assert a.outranks(8, t) != b.outranks(3, t)  # exactly one of them goes first
+        assert a.outranks(8, t) == a.outranks(8, t + 49)  # the same rank through a period
         firsts[8 if a.outranks(8, t) else 3] += 1
-    assert min(firsts.values()) > 60                       # 200 periods: each goes first often
+    assert min(firsts.values()) > 60  # 200 periods: each goes first often
     assert rank(3, 7) == rank(3, 7) and rank(3, 7) != rank(3, 8) and 0 <= rank(3, 7) < 2**64
     assert Negotiator(3, 1.0, 10.0).outranks(2, 0) and not Negotiator(3, 1.0, 10.0).outranks(8, 0)  # by id
 
@@ -84,7 +86,9 @@ def test_next_position_is_the_world_s_step():
     w = World(WorldConfig(n_agents=4, n_obstacles=0, border=False, seed=2))
     s = w.sense()
     acts = dict(zip(s.ids, (KEEP_GOING, TURN_LEFT, TURN_RIGHT, WAIT)))
-    before = {aid: (float(w.pos[k, 0]), float(w.pos[k, 1]), float(w.heading[k])) for k, aid in enumerate(w.ids)}
+    before = {
+        aid: (float(w.pos[k, 0]), float(w.pos[k, 1]), float(w.heading[k])) for k, aid in enumerate(w.ids)
+    }
     w.step(acts)
     for k, aid in enumerate(w.ids):
         x, y, h = before[aid]
@@ -92,24 +96,48 @@ def test_next_position_is_the_world_s_step():
 
 
 @settings(max_examples=200, deadline=None)
-@given(st.floats(0, 2 * math.pi), st.sampled_from([KEEP_GOING, TURN_LEFT, TURN_RIGHT]),
-       st.lists(st.tuples(st.integers(0, 9), st.floats(-60, 60), st.floats(-60, 60), st.floats(0, 2 * math.pi),
-                          st.booleans()), max_size=12))
+@given(
+    st.floats(0, 2 * math.pi),
+    st.sampled_from([KEEP_GOING, TURN_LEFT, TURN_RIGHT]),
+    st.lists(
+        st.tuples(
+            st.integers(0, 9),
+            st.floats(-60, 60),
+            st.floats(-60, 60),
+            st.floats(0, 2 * math.pi),
+            st.booleans(),
+        ),
+        max_size=12,
+    ),
+)
 def test_intents_beyond_reach_never_matter(h, action, others):
     """The rule's geometry: only neighbours within ``reach`` can make an agent give way, so the
     intents it hears beyond them (which depend on Zenoh's timing) never change its decision,
     whichever the yield and the priority."""
     pose = (0.0, 0.0, h)
-    intents = [Intent(i, 0, x, y, x + (math.cos(hh) if moving else 0.0), y + (math.sin(hh) if moving else 0.0))
-               for i, x, y, hh, moving in others]
-    for rule in ({}, {"yield_by": "turn"}, {"priority": "rotating"}, {"yield_by": "turn", "priority": "rotating"}):
+    intents = [
+        Intent(i, 0, x, y, x + (math.cos(hh) if moving else 0.0), y + (math.sin(hh) if moving else 0.0))
+        for i, x, y, hh, moving in others
+    ]
+    for rule in (
+        {},
+        {"yield_by": "turn"},
+        {"priority": "rotating"},
+        {"yield_by": "turn", "priority": "rotating"},
+    ):
         assert Negotiator(10, 1.0, 10.0, 20.0, **rule).decide(pose, action, intents) == Negotiator(
-            10, 1.0, 10.0, 20.0, **rule).decide(pose, action, near(intents, pose, 20.0, 1.0))
+            10, 1.0, 10.0, 20.0, **rule
+        ).decide(pose, action, near(intents, pose, 20.0, 1.0))
 
 
 @settings(max_examples=200, deadline=None)
-@given(st.floats(-500, 500), st.floats(-500, 500), st.floats(0, 2 * math.pi), st.floats(0, 2 * math.pi),
-       st.floats(0, 2 * math.pi))
+@given(
+    st.floats(-500, 500),
+    st.floats(-500, 500),
+    st.floats(0, 2 * math.pi),
+    st.floats(0, 2 * math.pi),
+    st.floats(0, 2 * math.pi),
+)
 def test_the_cells_listened_to_cover_every_neighbour_that_can_matter_next_tick(x, y, h0, h1, angle):
     """Listening after a decision at (x, y) -> next, an agent covers the disc of ``reach``
     around wherever its next step takes it from ``next``: the neighbours it reads there."""
@@ -121,8 +149,14 @@ def test_the_cells_listened_to_cover_every_neighbour_that_can_matter_next_tick(x
     py = after[1] + reach(radius, speed) * math.sin(angle) * 0.999
     assert cell_of(px, py, size) in cells
     # and the cells still kept while the next tick's intents arrive cover the disc around next
-    assert cell_of(nxt[0] + reach(radius, speed) * math.cos(angle) * 0.999,
-                   nxt[1] + reach(radius, speed) * math.sin(angle) * 0.999, size) in cells
+    assert (
+        cell_of(
+            nxt[0] + reach(radius, speed) * math.cos(angle) * 0.999,
+            nxt[1] + reach(radius, speed) * math.sin(angle) * 0.999,
+            size,
+        )
+        in cells
+    )
 
 
 def test_cells_touching_and_the_book():
@@ -160,25 +194,25 @@ def test_the_book_keeps_only_a_window_of_ticks_and_a_bounded_number_each():
 
     book = IntentBook(ahead=13)
     book.now = 100
-    assert not book.add(Intent(1, 2**40, 0.0, 0.0, 1.0, 0.0))   # far ahead: refused
-    assert not book.add(Intent(1, 98, 0.0, 0.0, 1.0, 0.0))      # older than the tick it is read at
+    assert not book.add(Intent(1, 2**40, 0.0, 0.0, 1.0, 0.0))  # far ahead: refused
+    assert not book.add(Intent(1, 98, 0.0, 0.0, 1.0, 0.0))  # older than the tick it is read at
     assert book.add(Intent(1, 99, 0.0, 0.0, 1.0, 0.0)) and book.add(Intent(1, 113, 0.0, 0.0, 1.0, 0.0))
     assert not book.add(Intent(1, 114, 0.0, 0.0, 1.0, 0.0))
     kept = sum(book.add(Intent(i, 105, 0.0, 0.0, 1.0, 0.0)) for i in range(3 * PER_TICK))
     assert kept == PER_TICK and len(book.by_tick[105]) == PER_TICK
-    assert book.add(Intent(7, 105, 5.0, 0.0, 1.0, 0.0))          # an id already there: replaced, not refused
+    assert book.add(Intent(7, 105, 5.0, 0.0, 1.0, 0.0))  # an id already there: replaced, not refused
     assert sum(len(v) for v in book.by_tick.values()) <= 15 * PER_TICK
 
 
 def test_predicted_obstacles_are_where_the_rule_expects_each_neighbour_as_a_scan_sees_it():
     from fleet.agent.negotiation import predicted
 
-    pose = (100.0, 100.0, math.radians(90))            # heading down (+y): 9 turn steps of 10 degrees
+    pose = (100.0, 100.0, math.radians(90))  # heading down (+y): 9 turn steps of 10 degrees
     heard = [coming(2, 100.0, 120.0, 0.0)._replace(ny=119.0)]  # 20 px ahead, coming up 1 px a tick
-    (b, d), = predicted(heard, pose, 10.0)
-    assert d == 18.0 and b == 0.0                       # expected at 118: straight ahead, 18 px
-    (b, d), = predicted([coming(3, 110.0, 100.0, 0.0)], pose, 10.0)
-    assert d == 10.0 and b == pytest.approx(270.0)      # standing to my left (+x when heading +y)
+    ((b, d),) = predicted(heard, pose, 10.0)
+    assert d == 18.0 and b == 0.0  # expected at 118: straight ahead, 18 px
+    ((b, d),) = predicted([coming(3, 110.0, 100.0, 0.0)], pose, 10.0)
+    assert d == 10.0 and b == pytest.approx(270.0)  # standing to my left (+x when heading +y)
     assert predicted([], pose, 10.0) == []
 
 
@@ -190,11 +224,13 @@ def test_a_learner_s_look_ahead_counts_predicted_obstacles_its_state_does_not():
     for approach in ("angle-distance", "cardinal"):
         cfg = LearnerConfig(approach=approach, negotiate=True, intents_ahead=True, exploration=0.0)
         a, b = build_learner(world, cfg, 0), build_learner(world, cfg, 0)
-        da = a.step([180.0], [60.0])                                 # something behind, far
-        db = b.step([180.0], [60.0], predicted=[[0.0, 11.0]])       # and a neighbour expected 11 px ahead
-        assert da.state == db.state and da.action == db.action       # the state is the scan's alone
-        assert db.reward < da.reward                                 # the look-ahead saw it coming
-        assert b.step([180.0], [60.0], predicted=[]) == a.step([180.0], [60.0])  # nothing predicted: as before
+        da = a.step([180.0], [60.0])  # something behind, far
+        db = b.step([180.0], [60.0], predicted=[[0.0, 11.0]])  # and a neighbour expected 11 px ahead
+        assert da.state == db.state and da.action == db.action  # the state is the scan's alone
+        assert db.reward < da.reward  # the look-ahead saw it coming
+        assert b.step([180.0], [60.0], predicted=[]) == a.step(
+            [180.0], [60.0]
+        )  # nothing predicted: as before
 
 
 def test_hearing_first_then_ticking_is_the_bus_s_own_tick():
@@ -207,4 +243,5 @@ def test_hearing_first_then_ticking_is_the_bus_s_own_tick():
             heard = bus.hear(t, ids, poses, moved) if split else None
             out.append(bus.tick(t, ids, poses, acts, moved, None, heard))
         return out, bus.yields
+
     assert run(True) == run(False) and run(True)[1] > 0

@@ -18,13 +18,18 @@ def test_built_in_learners_are_not_wrapped_and_plug_ins_are():
     assert type(build_learner(WORLD, LearnerConfig(), 0)) is SarsaLearner
     lr = _learner("Forgetful")
     assert isinstance(lr, PluginGuard)
-    d = lr.step([10.0], [50.0])                        # a plug-in that keeps the rules runs as itself
+    d = lr.step([10.0], [50.0])  # a plug-in that keeps the rules runs as itself
     assert d.action in range(4) and lr.steps == 1 and lr.q.n_states == 500
 
 
-@pytest.mark.parametrize("name,words", [("Raises", "failed at step 2: ValueError: boom"),
-                                        ("ReturnsNone", "AttributeError"),
-                                        ("HugeState", "state 1180591620717411303424 is not an index of its table")])
+@pytest.mark.parametrize(
+    "name,words",
+    [
+        ("Raises", "failed at step 2: ValueError: boom"),
+        ("ReturnsNone", "AttributeError"),
+        ("HugeState", "state 1180591620717411303424 is not an index of its table"),
+    ],
+)
 def test_a_plug_in_that_breaks_the_rules_is_one_line_naming_agent_plug_in_and_step(name, words):
     lr = _learner(name)
     with pytest.raises(LearnerError) as e:

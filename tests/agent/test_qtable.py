@@ -27,19 +27,64 @@ def test_digest_changes_with_any_value():
     assert a.digest() != b.digest()
 
 
-@pytest.mark.parametrize("data,msg", [
-    (b"\x00\x01garbage", "not a fleet Q-table"),
-    (msgpack.packb({"format": "other"}), "not a fleet Q-table"),
-    (msgpack.packb({"format": "fleet.qtable", "version": 99}), "unsupported Q-table version"),
-    (msgpack.packb({"format": "fleet.qtable", "version": 1, "approach": "angle-distance", "states": 16}), "approach"),
-    (msgpack.packb({"format": "fleet.qtable", "version": 1, "approach": "cardinal", "states": 500}), "states"),
-    (msgpack.packb({"format": "fleet.qtable", "version": 1, "approach": "cardinal", "states": 16,
-                    "q": [0.0] * 63, "visits": [0] * 16}), "finite numbers"),
-    (msgpack.packb({"format": "fleet.qtable", "version": 1, "approach": "cardinal", "states": 16,
-                    "q": [float("nan")] * 64, "visits": [0] * 16}), "finite numbers"),
-    (msgpack.packb({"format": "fleet.qtable", "version": 1, "approach": "cardinal", "states": 16,
-                    "q": [0.0] * 64, "visits": [-1] * 16}), "visits"),
-], ids=["bytes", "format", "version", "approach", "states", "short", "nan", "visits"])
+@pytest.mark.parametrize(
+    "data,msg",
+    [
+        (b"\x00\x01garbage", "not a fleet Q-table"),
+        (msgpack.packb({"format": "other"}), "not a fleet Q-table"),
+        (msgpack.packb({"format": "fleet.qtable", "version": 99}), "unsupported Q-table version"),
+        (
+            msgpack.packb(
+                {"format": "fleet.qtable", "version": 1, "approach": "angle-distance", "states": 16}
+            ),
+            "approach",
+        ),
+        (
+            msgpack.packb({"format": "fleet.qtable", "version": 1, "approach": "cardinal", "states": 500}),
+            "states",
+        ),
+        (
+            msgpack.packb(
+                {
+                    "format": "fleet.qtable",
+                    "version": 1,
+                    "approach": "cardinal",
+                    "states": 16,
+                    "q": [0.0] * 63,
+                    "visits": [0] * 16,
+                }
+            ),
+            "finite numbers",
+        ),
+        (
+            msgpack.packb(
+                {
+                    "format": "fleet.qtable",
+                    "version": 1,
+                    "approach": "cardinal",
+                    "states": 16,
+                    "q": [float("nan")] * 64,
+                    "visits": [0] * 16,
+                }
+            ),
+            "finite numbers",
+        ),
+        (
+            msgpack.packb(
+                {
+                    "format": "fleet.qtable",
+                    "version": 1,
+                    "approach": "cardinal",
+                    "states": 16,
+                    "q": [0.0] * 64,
+                    "visits": [-1] * 16,
+                }
+            ),
+            "visits",
+        ),
+    ],
+    ids=["bytes", "format", "version", "approach", "states", "short", "nan", "visits"],
+)
 def test_bad_files_are_refused(tmp_path, data, msg):
     p = tmp_path / "bad.qtable"
     p.write_bytes(data)
@@ -70,7 +115,11 @@ def test_a_q_table_that_is_no_regular_file_is_one_line(tmp_path, kind):
     else:
         with open(p, "wb") as f:
             f.truncate(MAX_QTABLE_BYTES + 1)
-    words = {"dev-zero": "not a regular file", "fifo": "not a regular file", "dangling": "a link to nothing",
-             "huge": "larger than"}[kind]
+    words = {
+        "dev-zero": "not a regular file",
+        "fifo": "not a regular file",
+        "dangling": "a link to nothing",
+        "huge": "larger than",
+    }[kind]
     with pytest.raises(QTableError, match=words):
         QTable.load(p)

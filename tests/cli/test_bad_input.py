@@ -17,7 +17,9 @@ ROOT_FILE = __file__
 
 
 def fleet(*args: str, timeout: float = 60) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "fleet", *args], capture_output=True, text=True, timeout=timeout)
+    return subprocess.run(
+        [sys.executable, "-m", "fleet", *args], capture_output=True, text=True, timeout=timeout
+    )
 
 
 @pytest.fixture(scope="module")
@@ -43,11 +45,20 @@ BAD_SCENARIOS = {
 }
 CASES = [
     (RUN + ["--scenario", "{tmp}/sc-no-dropoff.toml"], "stations: no dropoff station"),
-    (RUN + ["--scenario", "{tmp}/sc-missing-station.toml"], "lanes.edges[0]: 'gate-9' is no waypoint, station or the depot"),
+    (
+        RUN + ["--scenario", "{tmp}/sc-missing-station.toml"],
+        "lanes.edges[0]: 'gate-9' is no waypoint, station or the depot",
+    ),
     (RUN + ["--scenario", "{tmp}/sc-in-wall.toml"], "station 'in' at (200, 100) is inside a wall"),
     (RUN + ["--scenario", "{tmp}/sc-unknown.toml"], "stations[0].colour: unknown field"),
-    (RUN + ["--scenario", "{tmp}/sc-negative.toml"], "stations[0].rate: must be a finite number in [0, 3600], got -1"),
-    (RUN + ["--scenario", "{tmp}/sc-nan.toml"], "stations[0].rate: must be a finite number in [0, 3600], got nan"),
+    (
+        RUN + ["--scenario", "{tmp}/sc-negative.toml"],
+        "stations[0].rate: must be a finite number in [0, 3600], got -1",
+    ),
+    (
+        RUN + ["--scenario", "{tmp}/sc-nan.toml"],
+        "stations[0].rate: must be a finite number in [0, 3600], got nan",
+    ),
     (RUN + ["--scenario", "{tmp}/none.toml"], "none.toml: no such file"),
     (RUN + ["--scenario", "hall", "--size", "500x500"], "--size and --scenario: the scenario sets it"),
     (RUN + ["--scenario", "hall", "--allocation", "auction"], "--allocation"),
@@ -108,16 +119,30 @@ CASES = [
     (["bench", "--plot", "{tmp}"], "is a directory"),
     (["run", "--duration", "1", "--qtables", "{tmp}/links"], "a link to nothing"),
     (["sweep", "--grid", "{tmp}/deep.json", "--out", "{tmp}/sw"], "nested too deep"),
-    (["sweep", "--grid", "agents=" + ",".join(map(str, range(1, 101))) + " tick-rate=" +
-      ",".join(str(v) for v in range(100, 201)), "--out", "{tmp}/sw"], "more than a sweep runs"),
+    (
+        [
+            "sweep",
+            "--grid",
+            "agents="
+            + ",".join(map(str, range(1, 101)))
+            + " tick-rate="
+            + ",".join(str(v) for v in range(100, 201)),
+            "--out",
+            "{tmp}/sw",
+        ],
+        "more than a sweep runs",
+    ),
 ]
 
 
-@pytest.mark.parametrize("args,msg", CASES, ids=lambda a: " ".join(a[len(RUN):] if a[:4] == RUN else a)
-                         if isinstance(a, list) else a)
+@pytest.mark.parametrize(
+    "args,msg",
+    CASES,
+    ids=lambda a: " ".join(a[len(RUN) :] if a[:4] == RUN else a) if isinstance(a, list) else a,
+)
 def test_a_bad_option_is_one_line_and_exit_2(tmp_path, args, msg):
     (tmp_path / "links").mkdir()
-    (tmp_path / "links" / "agent-0.qtable").symlink_to(tmp_path / "nowhere")   # a dangling link
+    (tmp_path / "links" / "agent-0.qtable").symlink_to(tmp_path / "nowhere")  # a dangling link
     (tmp_path / "deep.json").write_text("[" * 30_000 + "]" * 30_000)
     (tmp_path / "unknown.toml").write_text("nope = 1\n")
     (tmp_path / "wrong.toml").write_text('agents = "many"\n')
@@ -132,7 +157,7 @@ def test_a_bad_option_is_one_line_and_exit_2(tmp_path, args, msg):
     assert r.returncode == 2, r.stderr[-2000:]
     assert len(err) == 1 and err[0].startswith("fleet: error:") and msg in err[0], r.stderr
     assert "Traceback" not in r.stderr and time.monotonic() - t0 < 30
-    assert not (tmp_path / "out" / "logs").exists()              # nothing was started
+    assert not (tmp_path / "out" / "logs").exists()  # nothing was started
 
 
 def test_a_bad_listen_endpoint_leaves_no_run_directory(tmp_path):
@@ -169,7 +194,9 @@ def test_a_world_checkpoint_with_a_nan_width_or_a_negative_radius_cannot_resume(
         st = msgpack.unpackb(data, raw=False)
         st["world"].update(bad)
         with pytest.raises(ConfigError):
-            checkpoint.restore(msgpack.packb(st, use_bin_type=True), "r", w.config, TickGate(member=lambda a: True))
+            checkpoint.restore(
+                msgpack.packb(st, use_bin_type=True), "r", w.config, TickGate(member=lambda a: True)
+            )
 
 
 def test_the_first_ctrl_c_stops_a_long_placement(tmp_path):
@@ -177,9 +204,27 @@ def test_the_first_ctrl_c_stops_a_long_placement(tmp_path):
     # first Ctrl-C
     import signal
 
-    p = subprocess.Popen([sys.executable, "-m", "fleet", *RUN, "--transport", "inproc", "--agents", "100000",
-                          "--obstacles", "0", "--size", "40000x40000", "--out", str(tmp_path / "out")],
-                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    p = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "fleet",
+            *RUN,
+            "--transport",
+            "inproc",
+            "--agents",
+            "100000",
+            "--obstacles",
+            "0",
+            "--size",
+            "40000x40000",
+            "--out",
+            str(tmp_path / "out"),
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     time.sleep(3.0)
     p.send_signal(signal.SIGINT)
     _, err = p.communicate(timeout=20)

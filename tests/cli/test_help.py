@@ -19,6 +19,7 @@ def run_cli(capsys):
         with pytest.raises(SystemExit) as e:
             main(list(args))
         return e.value.code, capsys.readouterr().out
+
     return call
 
 
@@ -27,8 +28,10 @@ def test_every_command_has_minus_h_and_click_placeholders(name, run_cli):
     (c1, short), (c2, long) = run_cli(name, "-h"), run_cli(name, "--help")
     assert c1 == c2 == 0
     assert short == long and "Usage: fleet " + name in short
-    options = short.split("ptions:", 1)[1]       # ("Options:", or the first panel's "World options:")
-    assert not re.search(r"--[a-z-]+ <[a-z\[\]]+>", options), f"typer's <type> placeholders in `fleet {name} -h`"
+    options = short.split("ptions:", 1)[1]  # ("Options:", or the first panel's "World options:")
+    assert not re.search(r"--[a-z-]+ <[a-z\[\]]+>", options), (
+        f"typer's <type> placeholders in `fleet {name} -h`"
+    )
     for line in options.splitlines():  # a choice is [a|b], not "(a|b)" in the help text
         assert not re.search(r"\((?:[a-z-]+\|)+[a-z-]+\)", line), line
 
@@ -44,10 +47,17 @@ def test_fleet_run_s_help_is_grouped_in_panels_and_every_option_is_in_one(run_cl
 
     _, text = run_cli("run", "-h")
     heads = [line[:-1] for line in text.splitlines() if line.endswith("options:")]
-    assert heads == ["World options", "Learner options", "Fleet options", "Coordination options", "Output options",
-                     "Dashboard options", "Other options"]
+    assert heads == [
+        "World options",
+        "Learner options",
+        "Fleet options",
+        "Coordination options",
+        "Output options",
+        "Dashboard options",
+        "Other options",
+    ]
     missing = [o.name for o in (*SPEC, *RUN) if o.name not in PANELS]
-    assert missing == []                                    # only --help is under "Other options"
+    assert missing == []  # only --help is under "Other options"
     other = text.split("Other options:", 1)[1]
     assert "--help" in other and other.count("--") == 1
 

@@ -35,16 +35,18 @@ def drive(env, steps: int, seed: int = 3):
 def test_the_cart_is_told_its_goal_and_paid_for_each_bag_it_delivers():
     env = gymnasium.make("fleet/Baggage-v0", scenario="hall", carts=3)
     steps = drive(env, 6000)
-    assert drive(gymnasium.make("fleet/Baggage-v0", scenario="hall", carts=3), 6000) == steps  # same seed, same run
+    assert (
+        drive(gymnasium.make("fleet/Baggage-v0", scenario="hall", carts=3), 6000) == steps
+    )  # same seed, same run
     deliveries = [(r, d) for _, r, d, _ in steps if d]
-    assert deliveries and all(r > 5.0 for r, _ in deliveries)   # the delivery reward (10) in that step
-    assert {t for *_, t in steps} >= {1, 2}                    # it went for a bag and carried it
+    assert deliveries and all(r > 5.0 for r, _ in deliveries)  # the delivery reward (10) in that step
+    assert {t for *_, t in steps} >= {1, 2}  # it went for a bag and carried it
     obs, _ = env.reset(seed=3)
     assert env.observation_space.contains(obs) and 0.0 <= obs[-2] < 1.0
 
 
 def test_bad_settings_and_actions_are_refused():
-    with pytest.raises(ConfigError, match="stations: missing"):   # a scenario file needs stations
+    with pytest.raises(ConfigError, match="stations: missing"):  # a scenario file needs stations
         fleet.env.baggage.BaggageEnv(scenario=_no_stations())
     with pytest.raises(ConfigError, match="carts"):
         gymnasium.make("fleet/Baggage-v0", carts=0)
@@ -61,8 +63,10 @@ def _no_stations(tmp=[]):  # a scenario file without stations, written once
 
     if not tmp:
         p = Path(tempfile.mkdtemp()) / "bare.toml"
-        p.write_text('name = "bare"\n[world]\nsize = [400, 300]\nobstacles = 0\n[depot]\nat = [200, 150]\n'
-                     'radius = 30\n')
+        p.write_text(
+            'name = "bare"\n[world]\nsize = [400, 300]\nobstacles = 0\n[depot]\nat = [200, 150]\n'
+            "radius = 30\n"
+        )
         tmp.append(str(p))
     return tmp[0]
 
@@ -83,8 +87,11 @@ def test_every_cart_of_a_baggage_scenario_as_a_pettingzoo_parallel_env():
     while env.agents:
         w = env.world
         s, goals = w.look(np.arange(4)), w.goals_of(np.arange(4))
-        acts = {n: drivers[k].decide(s.bearings[k], s.distances[k], goals[k][0])
-                for k, n in enumerate(env.possible_agents) if not infos[n]["frozen"]}
+        acts = {
+            n: drivers[k].decide(s.bearings[k], s.distances[k], goals[k][0])
+            for k, n in enumerate(env.possible_agents)
+            if not infos[n]["frozen"]
+        }
         obs, rewards, terms, truncs, infos = env.step(acts)
         for n in env.possible_agents:
             got += infos[n]["delivered"]

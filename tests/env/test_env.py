@@ -39,7 +39,7 @@ def test_pettingzoo_render(approach):
     e = parallel_env(approach=approach, render_mode="rgb_array", **SMALL)
     e.reset(seed=1)
     img = e.render()
-    assert img.shape == (200, 250, 3) and img.dtype == np.uint8 and (img < 250).any()   # something is drawn
+    assert img.shape == (200, 250, 3) and img.dtype == np.uint8 and (img < 250).any()  # something is drawn
 
 
 @pytest.mark.parametrize("approach", APPROACHES)
@@ -57,7 +57,7 @@ def test_raw_observations_are_the_nearest_objects_in_their_space(form):
     assert space.shape == ((8,) if form == "raw" else (4, 2))
     for name, o in obs.items():
         assert space.contains(o)
-        assert (np.diff(o.reshape(4, 2)[:, 1]) >= 0).all()      # nearest first, padding at 1
+        assert (np.diff(o.reshape(4, 2)[:, 1]) >= 0).all()  # nearest first, padding at 1
     parallel_api_test(e, num_cycles=50)
 
 
@@ -67,11 +67,11 @@ def test_an_action_outside_the_action_space_or_an_unknown_agent_is_a_value_error
     e.reset(seed=1)
     with pytest.raises(ValueError, match="integer in 0-3"):
         e.step({"agent_0": bad})
-    with pytest.raises(ValueError, match="integer in 0-3"):       # (every agent, in order: the array path)
+    with pytest.raises(ValueError, match="integer in 0-3"):  # (every agent, in order: the array path)
         e.step({a: bad if k == 3 else 0 for k, a in enumerate(e.possible_agents)})
     with pytest.raises(ValueError, match="unknown agent"):
         e.step({"agent_99": 0})
-    e.step({"agent_0": np.int64(2), "agent_1": np.array(1)})      # numpy's integers are actions
+    e.step({"agent_0": np.int64(2), "agent_1": np.array(1)})  # numpy's integers are actions
     c = gymnasium.make("fleet/Cart-v0", **{k: v for k, v in SMALL.items() if k != "max_cycles"})
     c.reset(seed=1)
     with pytest.raises(ValueError, match="integer in 0-3"):
@@ -92,14 +92,14 @@ def test_infos_hold_plain_numbers_that_the_cyclic_collector_does_not_track():
     assert all(tuple(i) == INFO_KEYS for i in infos.values())
     assert all(type(v) in (bool, int, float) for i in infos.values() for v in i.values())
     assert not any(gc.is_tracked(i) for i in infos.values())
-    with_scan = parallel_env(scan_in_info=True, **SMALL)            # (the scans' lists: tracked, opt-in)
+    with_scan = parallel_env(scan_in_info=True, **SMALL)  # (the scans' lists: tracked, opt-in)
     _, infos = with_scan.reset(seed=2)
     assert all(gc.is_tracked(i) and "scan" in i for i in infos.values())
 
 
 def test_rewards_are_scaled_to_about_one_and_infos_count_each_cart():
     paper = parallel_env(reward_scale=1.0, **SMALL)
-    scaled = parallel_env(**SMALL)                                  # 1 / sensor range for angle-distance
+    scaled = parallel_env(**SMALL)  # 1 / sensor range for angle-distance
     paper.reset(seed=4)
     scaled.reset(seed=4)
     acts = {a: 0 for a in paper.possible_agents}
@@ -128,10 +128,10 @@ def test_a_cart_s_reward_counts_every_tick_of_its_step_so_waiting_is_not_a_cheap
     assert env.spec.max_episode_steps == 3000
     env.reset(seed=2)
     _, r_wait, _, _, info = env.step(3)
-    assert info["ticks"] == env.unwrapped.par.config.wait_ticks == 10 and r_wait > 0   # the Wait's ticks
+    assert info["ticks"] == env.unwrapped.par.config.wait_ticks == 10 and r_wait > 0  # the Wait's ticks
     _, r_go, _, _, info = env.step(0)
     assert info["ticks"] == 1
-    assert 5 < r_wait / r_go < 20                                    # about the ticks' ratio, not 1
+    assert 5 < r_wait / r_go < 20  # about the ticks' ratio, not 1
     cart = env.unwrapped
     assert set(cart.totals) == {"collisions", "leaves", "distance"} and cart.totals["distance"] > 0
 
@@ -139,10 +139,10 @@ def test_a_cart_s_reward_counts_every_tick_of_its_step_so_waiting_is_not_a_cheap
 def test_the_wait_freezes_an_agent_who_stays_in_agents():
     e = parallel_env(**SMALL)
     e.reset(seed=2)
-    _, _, _, _, infos = e.step({a: 3 for a in e.agents})          # everyone waits
+    _, _, _, _, infos = e.step({a: 3 for a in e.agents})  # everyone waits
     assert len(e.agents) == 6 and all(i["frozen"] for i in infos.values())
     for _ in range(9):
-        _, _, _, _, infos = e.step({a: 1 for a in e.agents})      # ignored while frozen
+        _, _, _, _, infos = e.step({a: 1 for a in e.agents})  # ignored while frozen
     assert not any(i["frozen"] for i in infos.values())
 
 
@@ -156,11 +156,19 @@ def test_the_paper_s_sarsa_through_the_parallel_env_is_fleet_run_s_run(tmp_path,
     from fleet.wire.spec import RunSpec
     from fleet.wire.world_config import WorldConfig
 
-    spec = RunSpec(world=WorldConfig(n_agents=8, n_obstacles=80, seed=9), learner=LearnerConfig(approach=approach),
-                   duration=8.0, clock="lockstep", transport="inproc", out=tmp_path / "run")
+    spec = RunSpec(
+        world=WorldConfig(n_agents=8, n_obstacles=80, seed=9),
+        learner=LearnerConfig(approach=approach),
+        duration=8.0,
+        clock="lockstep",
+        transport="inproc",
+        out=tmp_path / "run",
+    )
     summary = run_inproc(spec, progress=False)
     want = summary["digest"]
-    e = parallel_env(approach=approach, agents=8, obstacles=80, max_cycles=spec.total_ticks, scan_in_info=True)
+    e = parallel_env(
+        approach=approach, agents=8, obstacles=80, max_cycles=spec.total_ticks, scan_in_info=True
+    )
     obs, infos = e.reset(seed=9)
     learners = {a: build_learner(e.world.config.to_dict(), spec.learner, int(a[6:])) for a in e.agents}
     while e.agents:
@@ -207,7 +215,9 @@ def test_the_array_api_gives_the_dict_api_s_numbers(observation):
         o, r, te, tr, totals = b.step_arrays(acts)
         assert np.array_equal(np.stack([obs[n] for n in a.possible_agents]), o)
         assert [rew[n] for n in a.possible_agents] == r.tolist()
-        assert [terms[n] for n in a.possible_agents] == te.tolist() and [truncs[n] for n in a.possible_agents] == tr.tolist()
+        assert [terms[n] for n in a.possible_agents] == te.tolist() and [
+            truncs[n] for n in a.possible_agents
+        ] == tr.tolist()
         assert totals == a.totals
     assert tr.all() and a.agents == b.agents == []
     c = parallel_env(agents=3, obstacles=20)

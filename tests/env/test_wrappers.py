@@ -16,7 +16,9 @@ SMALL = dict(agents=4, obstacles=20, size="400x300")
 def test_gymnasium_s_record_video_records_a_cart(tmp_path):
     pytest.importorskip("moviepy", reason="RecordVideo needs moviepy (the rl extra)")
     env = gymnasium.make("fleet/Cart-v0", render_mode="rgb_array", max_episode_steps=30, **SMALL)
-    env = gymnasium.wrappers.RecordVideo(env, str(tmp_path), episode_trigger=lambda k: True, disable_logger=True)
+    env = gymnasium.wrappers.RecordVideo(
+        env, str(tmp_path), episode_trigger=lambda k: True, disable_logger=True
+    )
     env.reset(seed=1)
     done = False
     while not done:

@@ -6,8 +6,9 @@ from fleet.wire.errors import ConfigError
 from fleet.wire.keys import parse_ids
 
 
-@pytest.mark.parametrize("text,ids", [("3", [3]), ("0-4", [0, 1, 2, 3, 4]), ("0-1,5,3-4", [0, 1, 3, 4, 5]),
-                                      ("2-2,2", [2])])
+@pytest.mark.parametrize(
+    "text,ids", [("3", [3]), ("0-4", [0, 1, 2, 3, 4]), ("0-1,5,3-4", [0, 1, 3, 4, 5]), ("2-2,2", [2])]
+)
 def test_parse_ids(text, ids):
     assert parse_ids(text) == ids
 
@@ -26,7 +27,9 @@ def _host(config, n, world, batch):
     from fleet.agent.learner import build_learner
     from fleet.host.node import stepper_for
 
-    slots = {aid: Slot(aid, build_learner(world, config, aid), Path(f"agent-{aid}.qtable")) for aid in range(n)}
+    slots = {
+        aid: Slot(aid, build_learner(world, config, aid), Path(f"agent-{aid}.qtable")) for aid in range(n)
+    }
     stepper = stepper_for(batch)(config, {aid: s.learner for aid, s in slots.items()}, world)
     return HostFeed(slots), stepper
 
@@ -55,26 +58,30 @@ def test_the_batch_stepper_answers_a_host_message_as_the_scalar_one(approach):
     ids = []
     rejected = 0
     for t in range(60):
-        if t % 3 != 1 or t == 31:                          # every third tick, the same deciders again
-            ids = sorted(rng.sample(range(45), 30))        # 40-44 are not carried: rejected
-        ids = list(ids)                                    # (a fresh list, as decoded)
+        if t % 3 != 1 or t == 31:  # every third tick, the same deciders again
+            ids = sorted(rng.sample(range(45), 30))  # 40-44 are not carried: rejected
+        ids = list(ids)  # (a fresh list, as decoded)
         if t == 30:
-            ids = ids + [ids[0]]                           # a repeat within a tick: its second is stale
+            ids = ids + [ids[0]]  # a repeat within a tick: its second is stale
         n = [rng.choice([0, 1, 3]) for _ in ids]
         b = [rng.uniform(0, 360) for _ in range(sum(n))]
         d = [rng.choice([0.0, 5.0, rng.uniform(0, 99)]) for _ in range(sum(n))]
-        m = decode("hsense", encode("hsense", t=t, ids=ids, n=n, b=f64_bytes(b), d=f64_bytes(d), f=[0] * len(ids)))
+        m = decode(
+            "hsense", encode("hsense", t=t, ids=ids, n=n, b=f64_bytes(b), d=f64_bytes(d), f=[0] * len(ids))
+        )
         got = _answer(*scalar, m)
         assert got == _answer(*batch, m)
         rejected += got[4]
-    assert rejected > 60                                   # (the test exercises the rejected path)
+    assert rejected > 60  # (the test exercises the rejected path)
     for aid in range(40):
         a, b = scalar[1], batch[1]
         assert a.table(aid).q == b.table(aid).q and a.digest(aid) == b.digest(aid)
         assert a.steps(aid) == b.steps(aid) > 0
 
 
-@pytest.mark.filterwarnings("ignore:overflow encountered:RuntimeWarning")  # a huge offset's square: inf, not kept
+@pytest.mark.filterwarnings(
+    "ignore:overflow encountered:RuntimeWarning"
+)  # a huge offset's square: inf, not kept
 @pytest.mark.parametrize("approach", ["angle-distance", "cardinal"])
 def test_huge_finite_scans_are_taken_and_clamped_alike(approach):
     # hsense's flat scans are checked finite from their exponent bits, so values near 1e308

@@ -19,11 +19,31 @@ from fleet.wire.transport import make_config, open_session
 
 #: The keys probed, under fleet/<run>/ (agent 0 is the probing agent's own, agent 1 another's;
 #: host h0 carries agents 0 and 1 in the hosts' configuration).
-KEYS = ("world/config", "world/done", "world/events", "world/snapshot", "world/cmdlog",
-        "agent/0/sense", "agent/0/act", "agent/0/report", "agent/0/checkpoint", "agent/0/qtable",
-        "agent/0/qtable/req", "agent/1/act", "agent/1/report", "host/h0/sense", "host/h0/act",
-        "host/h0/report", "monitor/status", "mediator/advice", "cell/1/1/intent", "station/0/call",
-        "station/0/award", "world/board", "mediator/assign")
+KEYS = (
+    "world/config",
+    "world/done",
+    "world/events",
+    "world/snapshot",
+    "world/cmdlog",
+    "agent/0/sense",
+    "agent/0/act",
+    "agent/0/report",
+    "agent/0/checkpoint",
+    "agent/0/qtable",
+    "agent/0/qtable/req",
+    "agent/1/act",
+    "agent/1/report",
+    "host/h0/sense",
+    "host/h0/act",
+    "host/h0/report",
+    "monitor/status",
+    "mediator/advice",
+    "cell/1/1/intent",
+    "station/0/call",
+    "station/0/award",
+    "world/board",
+    "mediator/assign",
+)
 
 
 def router(a) -> None:
@@ -32,7 +52,7 @@ def router(a) -> None:
     lock = threading.Lock()
 
     def heard(sample) -> None:
-        key = str(sample.key_expr)[len(prefix):]
+        key = str(sample.key_expr)[len(prefix) :]
         with lock:
             got.setdefault(key, set()).add(sample.payload.to_bytes().decode(errors="replace"))
 
@@ -60,6 +80,7 @@ def client(a) -> None:
         def cb(sample) -> None:
             if sample.payload.to_bytes() == b"router":
                 received.add(key)
+
         return cb
 
     conf = make_config("client", connect=[a.connect], config_file=a.zenoh_config, connect_timeout=10.0)

@@ -77,8 +77,14 @@ def spawn():
     procs: list[subprocess.Popen] = []
 
     def start(cmd, **kw):
-        p = subprocess.Popen(cmd, stdout=kw.pop("stdout", subprocess.PIPE), stderr=kw.pop("stderr", subprocess.PIPE),
-                             text=True, start_new_session=True, **kw)
+        p = subprocess.Popen(
+            cmd,
+            stdout=kw.pop("stdout", subprocess.PIPE),
+            stderr=kw.pop("stderr", subprocess.PIPE),
+            text=True,
+            start_new_session=True,
+            **kw,
+        )
         procs.append(p)
         return p
 
@@ -124,7 +130,9 @@ def two_hosts():
     finally:
         for ns in (ns_w, ns_a):
             subprocess.run(["ip", "netns", "pids", ns], capture_output=True, timeout=20)
-            pids = subprocess.run(["ip", "netns", "pids", ns], capture_output=True, text=True, timeout=20).stdout.split()
+            pids = subprocess.run(
+                ["ip", "netns", "pids", ns], capture_output=True, text=True, timeout=20
+            ).stdout.split()
             for pid in pids:
                 try:
                     os.kill(int(pid), 9)

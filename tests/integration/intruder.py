@@ -44,8 +44,26 @@ def main() -> None:
                 for r in s.get(k.command, payload=encode("command", cmd=a.command), timeout=2.0):
                     res["replies"].append("ok" if r.ok is not None else "err")
             if a.forge_events:
-                s.put(k.events, encode("events", t=2**40, e=7, dec=[0], col=[0], ent=[0], left=[], mv=[0], step=1.0,
-                                       rw=[1.0], late=0, miss=0, rej=0, obs=1, alive=1))
+                s.put(
+                    k.events,
+                    encode(
+                        "events",
+                        t=2**40,
+                        e=7,
+                        dec=[0],
+                        col=[0],
+                        ent=[0],
+                        left=[],
+                        mv=[0],
+                        step=1.0,
+                        rw=[1.0],
+                        late=0,
+                        miss=0,
+                        rej=0,
+                        obs=1,
+                        alive=1,
+                    ),
+                )
             for aid in a.forge_sense:
                 s.put(k.sense(aid), encode("sense", t=2**40, b=[1.0], d=[5.0], f=0, e=7))
             tokens = [s.liveliness().declare_token(f"{k.prefix}/{key}") for key in a.token]

@@ -38,18 +38,51 @@ def probe(sec: Path, run: str, users: list[str]) -> dict[str, dict[str, str]]:
 
     ep = f"tcp/127.0.0.1:{free_port()}"
     out = sec / "router.json"
-    router = subprocess.Popen([sys.executable, "-m", "tests.integration.acl_probe", "router", "--listen", ep,
-                               "--zenoh-config", str(sec / "world.json5"), "--run", run, "--out", str(out),
-                               "--seconds", str(6 + 4 * len(users))], cwd=ROOT)
+    router = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "tests.integration.acl_probe",
+            "router",
+            "--listen",
+            ep,
+            "--zenoh-config",
+            str(sec / "world.json5"),
+            "--run",
+            run,
+            "--out",
+            str(out),
+            "--seconds",
+            str(6 + 4 * len(users)),
+        ],
+        cwd=ROOT,
+    )
     try:
         import time
 
         time.sleep(1.5)
         heard = {}
         for u in users:
-            r = subprocess.run([sys.executable, "-m", "tests.integration.acl_probe", "client", "--connect", ep,
-                                "--zenoh-config", str(sec / f"{u}.json5"), "--run", run, "--user", u],
-                               cwd=ROOT, capture_output=True, text=True, timeout=60)
+            r = subprocess.run(
+                [
+                    sys.executable,
+                    "-m",
+                    "tests.integration.acl_probe",
+                    "client",
+                    "--connect",
+                    ep,
+                    "--zenoh-config",
+                    str(sec / f"{u}.json5"),
+                    "--run",
+                    run,
+                    "--user",
+                    u,
+                ],
+                cwd=ROOT,
+                capture_output=True,
+                text=True,
+                timeout=60,
+            )
             assert r.returncode == 0, r.stderr[-2000:]
             heard[u] = set(json.loads(r.stdout.strip().splitlines()[-1])["received"])
         router.wait(60)
@@ -57,17 +90,31 @@ def probe(sec: Path, run: str, users: list[str]) -> dict[str, dict[str, str]]:
         if router.poll() is None:
             router.kill()
     published = json.loads(out.read_text())
-    return {u: {k: ("P" if u in published.get(k, []) else "") + ("H" if k in heard[u] else "") for k in KEYS}
-            for u in users}
+    return {
+        u: {k: ("P" if u in published.get(k, []) else "") + ("H" if k in heard[u] else "") for k in KEYS}
+        for u in users
+    }
 
 
 @pytest.mark.parametrize("hosts", [False, True], ids=["agents", "hosts"])
 def test_every_user_can_do_exactly_what_the_table_says(tmp_path, hosts):
     run = "acl"
     sec = tmp_path / "sec"
-    r = subprocess.run(fleet_cmd("secure-config", "--agents", "2", "--run", run, "--out", str(sec),
-                                 *(["--agents-per-host", "2"] if hosts else [])),
-                       capture_output=True, text=True, timeout=120)
+    r = subprocess.run(
+        fleet_cmd(
+            "secure-config",
+            "--agents",
+            "2",
+            "--run",
+            run,
+            "--out",
+            str(sec),
+            *(["--agents-per-host", "2"] if hosts else []),
+        ),
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert r.returncode == 0, r.stderr
     users = ["host-h0" if hosts else "agent-0", "monitor", "operator", "mediator"]
     want = documented()

@@ -53,8 +53,12 @@ def procs_naming(text: str) -> list[int]:
 
 def test_a_sweep_interrupted_and_started_again_runs_only_what_is_missing(tmp_path):
     out = tmp_path / "sweep"
-    cmd = fleet_cmd("sweep", "--grid", GRID, "--quick", "--repeats", "3", "--jobs", "2", "--out", str(out), "--json")
-    p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    cmd = fleet_cmd(
+        "sweep", "--grid", GRID, "--quick", "--repeats", "3", "--jobs", "2", "--out", str(out), "--json"
+    )
+    p = subprocess.Popen(
+        cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True
+    )
     try:
         wait_until(lambda: len(results_in(out)) >= 3 or p.poll() is not None, 120, "three finished runs")
         assert p.poll() is None, f"the sweep ended before it was interrupted: {p.stderr.read()[-500:]}"
@@ -89,11 +93,16 @@ def test_a_sweep_interrupted_and_started_again_runs_only_what_is_missing(tmp_pat
 
 def test_a_local_dask_cluster_gives_the_runs_of_local_processes(tmp_path):
     args = ("experiment", "border", "--quick", "--repeats", "2", "--duration", "5", "--jobs", "2")
-    local = subprocess.run(fleet_cmd(*args, "--out", str(tmp_path / "local")), capture_output=True, text=True,
-                           timeout=240)
+    local = subprocess.run(
+        fleet_cmd(*args, "--out", str(tmp_path / "local")), capture_output=True, text=True, timeout=240
+    )
     assert local.returncode == 0, local.stderr[-800:]
-    dask = subprocess.run(fleet_cmd(*args, "--executor", "dask", "--out", str(tmp_path / "dask"), "--json"),
-                          capture_output=True, text=True, timeout=240)
+    dask = subprocess.run(
+        fleet_cmd(*args, "--executor", "dask", "--out", str(tmp_path / "dask"), "--json"),
+        capture_output=True,
+        text=True,
+        timeout=240,
+    )
     assert dask.returncode == 0, dask.stderr[-800:]
     a, b = rows(tmp_path / "local" / "runs.csv"), rows(tmp_path / "dask" / "runs.csv")
     assert len(a) == 8 and all(len(r["digest"]) == 64 for r in a)
@@ -106,12 +115,33 @@ def test_a_local_dask_cluster_gives_the_runs_of_local_processes(tmp_path):
 def _certificate(d: Path) -> tuple[str, str]:
     """A self-signed certificate and key (the cluster's CA and every member's identity)."""
     cert, key = d / "cert.pem", d / "key.pem"
-    subprocess.run(["openssl", "req", "-x509", "-newkey", "rsa:2048", "-nodes", "-keyout", str(key), "-out", str(cert),
-                    "-days", "1", "-subj", "/CN=fleet-test-cluster"], check=True, capture_output=True, timeout=60)
+    subprocess.run(
+        [
+            "openssl",
+            "req",
+            "-x509",
+            "-newkey",
+            "rsa:2048",
+            "-nodes",
+            "-keyout",
+            str(key),
+            "-out",
+            str(cert),
+            "-days",
+            "1",
+            "-subj",
+            "/CN=fleet-test-cluster",
+        ],
+        check=True,
+        capture_output=True,
+        timeout=60,
+    )
     return str(cert), str(key)
 
 
-def test_a_cluster_across_two_hosts_loses_a_worker_mid_sweep_and_runs_everything_once(tmp_path, spawn, two_hosts):
+def test_a_cluster_across_two_hosts_loses_a_worker_mid_sweep_and_runs_everything_once(
+    tmp_path, spawn, two_hosts
+):
     ns_s, ns_w, _, addr = two_hosts
     if subprocess.run(["which", "openssl"], capture_output=True).returncode != 0:
         pytest.skip("openssl is needed for the cluster's certificate")
@@ -119,20 +149,69 @@ def test_a_cluster_across_two_hosts_loses_a_worker_mid_sweep_and_runs_everything
     tls = ("--tls-ca-file", cert, "--tls-cert", cert, "--tls-key", key)
     dask = str(Path(sys.executable).parent / "dask")
     sched = f"tls://{addr}:8786"
-    scheduler = spawn(in_ns(ns_s, dask, "scheduler", "--host", addr, "--port", "8786", "--protocol", "tls", "--no-dashboard", *tls))
-    worker = ("worker", sched, "--nthreads", "1", "--no-nanny", "--no-dashboard", "--death-timeout", "60", *tls)
+    scheduler = spawn(
+        in_ns(
+            ns_s,
+            dask,
+            "scheduler",
+            "--host",
+            addr,
+            "--port",
+            "8786",
+            "--protocol",
+            "tls",
+            "--no-dashboard",
+            *tls,
+        )
+    )
+    worker = (
+        "worker",
+        sched,
+        "--nthreads",
+        "1",
+        "--no-nanny",
+        "--no-dashboard",
+        "--death-timeout",
+        "60",
+        *tls,
+    )
     spawn(in_ns(ns_s, dask, *worker, "--host", addr, "--name", "here"))
     far_tmp = tmp_path / "far-tmp"  # where the far worker's runs keep their files while they run
     far_tmp.mkdir()
-    far = spawn(in_ns(ns_w, dask, *worker, "--host", "10.231.0.2", "--name", "there"),
-                env={**os.environ, "TMPDIR": str(far_tmp)})
+    far = spawn(
+        in_ns(ns_w, dask, *worker, "--host", "10.231.0.2", "--name", "there"),
+        env={**os.environ, "TMPDIR": str(far_tmp)},
+    )
     out = tmp_path / "sweep"
-    sweep = spawn(in_ns(ns_s, *fleet_cmd("sweep", "--grid", GRID, "--quick", "--repeats", "3", "--executor", "dask",
-                                         "--scheduler", sched, *tls, "--out", str(out), "--json")))
+    sweep = spawn(
+        in_ns(
+            ns_s,
+            *fleet_cmd(
+                "sweep",
+                "--grid",
+                GRID,
+                "--quick",
+                "--repeats",
+                "3",
+                "--executor",
+                "dask",
+                "--scheduler",
+                sched,
+                *tls,
+                "--out",
+                str(out),
+                "--json",
+            ),
+        )
+    )
     far_addr = "tls://10.231.0.2:"
+
     def far_busy() -> bool:
-        return (any(r["ran_on"].startswith(far_addr) for r in results_in(out)) and any(far_tmp.glob("fleet-run-*"))
-                or sweep.poll() is not None)
+        return (
+            any(r["ran_on"].startswith(far_addr) for r in results_in(out))
+            and any(far_tmp.glob("fleet-run-*"))
+            or sweep.poll() is not None
+        )
 
     wait_until(far_busy, 150, "the worker in the other namespace to finish a run and start another")
     assert sweep.poll() is None, sweep.stderr.read()[-800:]
@@ -152,8 +231,14 @@ def test_a_cluster_across_two_hosts_loses_a_worker_mid_sweep_and_runs_everything
     assert sum(where.values()) == 12 and any(w.startswith(far_addr) for w in where)
     assert any(w.startswith(f"tls://{addr}:") for w in where)  # the rest, and the lost run, ran here
     # the same figures as a sweep on this machine's processes
-    local = subprocess.run(fleet_cmd("sweep", "--grid", GRID, "--quick", "--repeats", "3", "--out",
-                                     str(tmp_path / "local"), "--json"), capture_output=True, text=True, timeout=240)
+    local = subprocess.run(
+        fleet_cmd(
+            "sweep", "--grid", GRID, "--quick", "--repeats", "3", "--out", str(tmp_path / "local"), "--json"
+        ),
+        capture_output=True,
+        text=True,
+        timeout=240,
+    )
     assert local.returncode == 0, local.stderr[-800:]
     assert rows(tmp_path / "local" / "runs.csv") == table
     scheduler.terminate()
@@ -171,20 +256,48 @@ def test_a_sweep_that_loses_its_scheduler_stops_in_one_line_and_resumes_on_a_new
 
     def cluster():
         s = spawn([dask, "scheduler", "--host", "127.0.0.1", "--port", str(port), "--no-dashboard"])
-        w = spawn([dask, "worker", sched, "--host", "127.0.0.1", "--nthreads", "1", "--no-nanny", "--no-dashboard",
-                   "--death-timeout", "30"])
+        w = spawn(
+            [
+                dask,
+                "worker",
+                sched,
+                "--host",
+                "127.0.0.1",
+                "--nthreads",
+                "1",
+                "--no-nanny",
+                "--no-dashboard",
+                "--death-timeout",
+                "30",
+            ]
+        )
         return s, w
 
     s, w = cluster()
     out = tmp_path / "sweep"
-    cmd = fleet_cmd("sweep", "--grid", GRID, "--quick", "--repeats", "2", "--executor", "dask", "--scheduler", sched,
-                    "--out", str(out), "--json")
+    cmd = fleet_cmd(
+        "sweep",
+        "--grid",
+        GRID,
+        "--quick",
+        "--repeats",
+        "2",
+        "--executor",
+        "dask",
+        "--scheduler",
+        sched,
+        "--out",
+        str(out),
+        "--json",
+    )
     p = spawn(cmd)
     wait_until(lambda: len(results_in(out)) >= 1 or p.poll() is not None, 120, "a finished run")
     s.kill()
     _, err = p.communicate(timeout=120)
     assert p.returncode == 1, err[-800:]
-    assert f"fleet: run failed: lost the Dask scheduler at {sched}" in err and "Traceback" not in err, err[-1500:]
+    assert f"fleet: run failed: lost the Dask scheduler at {sched}" in err and "Traceback" not in err, err[
+        -1500:
+    ]
     saved = len(results_in(out))
     assert 1 <= saved < 8
     w.kill()
@@ -209,22 +322,30 @@ def test_a_local_dask_cluster_serves_no_dashboard_and_no_http_routes():
 
     ex = DaskExecutor(jobs=1)
     try:
-        pids = {os.getpid(), *(int(p) for p in Path(f"/proc/{os.getpid()}/task/{os.getpid()}/children").read_text()
-                                .split())}
-        listening = subprocess.run(["ss", "-ltnpH"], capture_output=True, text=True, timeout=10).stdout.splitlines()
-        ports = [(line.split()[3], int(m)) for line in listening
-                 for m in re.findall(r"pid=(\d+)", line) if int(m) in pids]
+        pids = {
+            os.getpid(),
+            *(int(p) for p in Path(f"/proc/{os.getpid()}/task/{os.getpid()}/children").read_text().split()),
+        }
+        listening = subprocess.run(
+            ["ss", "-ltnpH"], capture_output=True, text=True, timeout=10
+        ).stdout.splitlines()
+        ports = [
+            (line.split()[3], int(m))
+            for line in listening
+            for m in re.findall(r"pid=(\d+)", line)
+            if int(m) in pids
+        ]
         assert ports and all(addr.startswith("127.0.0.1:") for addr, _ in ports)
         assert not any(addr.endswith(":8787") for addr, _ in ports)
         answered = []
         for addr, _ in ports:
             try:
                 urllib.request.urlopen(f"http://{addr}/status", timeout=3)
-                answered.append(addr)        # a page served: a dashboard
+                answered.append(addr)  # a page served: a dashboard
             except urllib.error.HTTPError as e:
-                assert e.code == 404         # an HTTP server with no routes
+                assert e.code == 404  # an HTTP server with no routes
             except (OSError, ValueError):
-                pass                         # not HTTP (Dask's TLS comms)
+                pass  # not HTTP (Dask's TLS comms)
         assert answered == []
     finally:
         ex.close()

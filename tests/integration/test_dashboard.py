@@ -21,8 +21,15 @@ from tests.integration.conftest import fleet_cmd, series_rows, wait_until
 pytestmark = pytest.mark.process
 
 CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
-ARGS = ["--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run", "--disable-background-networking",
-        "--disable-component-update", "--disable-sync"]
+ARGS = [
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+]
 
 
 TOKEN = "test-token-0123456789abcdef"
@@ -57,8 +64,26 @@ def test_dashboard_shows_the_fleet_and_takes_clicks(tmp_path, run_id, spawn):
     port = free_port()
     url = f"http://127.0.0.1:{port}"
     out = tmp_path / "run"
-    fleet = spawn(fleet_cmd("run", "--agents", "6", "--obstacles", "60", "--duration", "60", "--run", run_id,
-                            "--out", str(out), "--port", str(port), "--json", "--dashboard-token", TOKEN))
+    fleet = spawn(
+        fleet_cmd(
+            "run",
+            "--agents",
+            "6",
+            "--obstacles",
+            "60",
+            "--duration",
+            "60",
+            "--run",
+            run_id,
+            "--out",
+            str(out),
+            "--port",
+            str(port),
+            "--json",
+            "--dashboard-token",
+            TOKEN,
+        )
+    )
     wait_until(lambda: series_rows(out) >= 1, 60, "the first second of the run")
     with sync_api.sync_playwright() as p:
         browser = p.chromium.launch(executable_path=CHROMIUM, args=ARGS)
@@ -81,9 +106,12 @@ def test_dashboard_shows_the_fleet_and_takes_clicks(tmp_path, run_id, spawn):
             status_before = page.evaluate("window.fleet.status.obstacles")
             box = page.locator("#world").bounding_box()
             wx, wy = 400.0, 300.0
-            page.locator("#world").click(position={"x": wx * box["width"] / 1184, "y": wy * box["height"] / 761})
-            page.wait_for_function("window.fleet.lastReply && window.fleet.lastReply.cmd === 'add_obstacle'",
-                                   timeout=10000)
+            page.locator("#world").click(
+                position={"x": wx * box["width"] / 1184, "y": wy * box["height"] / 761}
+            )
+            page.wait_for_function(
+                "window.fleet.lastReply && window.fleet.lastReply.cmd === 'add_obstacle'", timeout=10000
+            )
             assert page.evaluate("window.fleet.lastReply.ok") is True
             page.wait_for_function(f"window.fleet.obstacles === {before + 1}", timeout=10000)
             page.wait_for_function(f"window.fleet.status.obstacles === {status_before + 1}", timeout=10000)
@@ -91,10 +119,13 @@ def test_dashboard_shows_the_fleet_and_takes_clicks(tmp_path, run_id, spawn):
             assert any(abs(x - wx) < 3 and abs(y - wy) < 3 for x, y in xy)  # the snapshot contains it
             # shift-click on it removes it again
             page.keyboard.down("Shift")
-            page.locator("#world").click(position={"x": wx * box["width"] / 1184, "y": wy * box["height"] / 761})
+            page.locator("#world").click(
+                position={"x": wx * box["width"] / 1184, "y": wy * box["height"] / 761}
+            )
             page.keyboard.up("Shift")
-            page.wait_for_function("window.fleet.lastReply && window.fleet.lastReply.cmd === 'remove_obstacle'",
-                                   timeout=10000)
+            page.wait_for_function(
+                "window.fleet.lastReply && window.fleet.lastReply.cmd === 'remove_obstacle'", timeout=10000
+            )
             page.wait_for_function(f"window.fleet.obstacles === {before}", timeout=10000)
             # pause stops the ticks, resume restarts them
             page.locator("#pause").click()
@@ -112,8 +143,9 @@ def test_dashboard_shows_the_fleet_and_takes_clicks(tmp_path, run_id, spawn):
             page.wait_for_function(f"window.fleet.chartPoints > {points + 2}", timeout=10000)
             # an agent's Q-table shows as a heatmap
             page.locator("#agents tbody tr").first.click()
-            page.wait_for_function("document.getElementById('qinfo').textContent.includes('states visited')",
-                                   timeout=10000)
+            page.wait_for_function(
+                "document.getElementById('qinfo').textContent.includes('states visited')", timeout=10000
+            )
             shot = tmp_path / "dashboard.png"
             page.screenshot(path=str(shot), full_page=True)
             assert shot.stat().st_size > 20_000
@@ -130,8 +162,28 @@ def test_the_dashboard_draws_a_scenario_s_stations_and_counts_its_bags(tmp_path,
     port = free_port()
     url = f"http://127.0.0.1:{port}"
     out = tmp_path / "run"
-    spawn(fleet_cmd("run", "--scenario", "hall", "--learner", "reactive", "--agents", "4", "--duration", "120",
-                    "--run", run_id, "--out", str(out), "--port", str(port), "--json", "--dashboard-token", TOKEN))
+    spawn(
+        fleet_cmd(
+            "run",
+            "--scenario",
+            "hall",
+            "--learner",
+            "reactive",
+            "--agents",
+            "4",
+            "--duration",
+            "120",
+            "--run",
+            run_id,
+            "--out",
+            str(out),
+            "--port",
+            str(port),
+            "--json",
+            "--dashboard-token",
+            TOKEN,
+        )
+    )
     wait_until(lambda: series_rows(out) >= 1, 60, "the first second of the run")
     with sync_api.sync_playwright() as p:
         browser = p.chromium.launch(executable_path=CHROMIUM, args=ARGS)
@@ -156,7 +208,9 @@ def test_the_dashboard_draws_a_scenario_s_stations_and_counts_its_bags(tmp_path,
                 let n = 0; for (let i = 0; i < d.length; i += 4) if (d[i] > 150 && d[i + 2] < 100 && d[i + 3]) n++;
                 return n; }""")
             assert ink > 20  # the orange line of bags per hour
-            page.wait_for_function("window.fleet.heatCells > 0", timeout=30000)  # carts wait and collide somewhere
+            page.wait_for_function(
+                "window.fleet.heatCells > 0", timeout=30000
+            )  # carts wait and collide somewhere
             page.check("#showheat")
             page.wait_for_function("window.fleet.heatDrawn > 0", timeout=10000)  # drawn on the world
         finally:
@@ -173,12 +227,33 @@ def test_only_the_dashboard_s_own_pages_with_the_token_get_in(tmp_path, run_id, 
     port, zport = free_port(), free_port()
     url = f"http://127.0.0.1:{port}"
     out = tmp_path / "run"
-    fleet = spawn(fleet_cmd("run", "--agents", "4", "--obstacles", "30", "--duration", "120", "--run", run_id,
-                            "--out", str(out), "--port", str(port), "--json", "--dashboard-token", TOKEN,
-                            "--listen", f"tcp/127.0.0.1:{zport}"))
+    fleet = spawn(
+        fleet_cmd(
+            "run",
+            "--agents",
+            "4",
+            "--obstacles",
+            "30",
+            "--duration",
+            "120",
+            "--run",
+            run_id,
+            "--out",
+            str(out),
+            "--port",
+            str(port),
+            "--json",
+            "--dashboard-token",
+            TOKEN,
+            "--listen",
+            f"tcp/127.0.0.1:{zport}",
+        )
+    )
     wait_until(lambda: series_rows(out) >= 1, 60, "the first second of the run")
-    assert _status(url, "/api/frame") == 403 and _status(url, "/api/frame?token=wrong-token-0123456789") == 403
-    assert _status(url, f"/api/frame?token={TOKEN}", {"Host": f"evil.example:{port}"}) == 421   # DNS rebinding
+    assert (
+        _status(url, "/api/frame") == 403 and _status(url, "/api/frame?token=wrong-token-0123456789") == 403
+    )
+    assert _status(url, f"/api/frame?token={TOKEN}", {"Host": f"evil.example:{port}"}) == 421  # DNS rebinding
     assert _status(url, "/favicon.ico") == 200
     with urllib.request.urlopen(url + "/", timeout=10) as r:
         assert "script-src 'self'" in r.headers["Content-Security-Policy"]
@@ -203,8 +278,12 @@ def test_only_the_dashboard_s_own_pages_with_the_token_get_in(tmp_path, run_id, 
     threading.Thread(target=bait.serve_forever, daemon=True).start()
     evil = f"http://127.0.0.1:{bait.server_address[1]}"
     # a forged snapshot, well formed but for a colour that carries markup fetching the bait
-    forge = subprocess.run([sys.executable, "-c", FORGE, f"tcp/127.0.0.1:{zport}", run_id, evil],
-                           capture_output=True, text=True, timeout=60)
+    forge = subprocess.run(
+        [sys.executable, "-c", FORGE, f"tcp/127.0.0.1:{zport}", run_id, evil],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert forge.returncode == 0, forge.stderr
     with sync_api.sync_playwright() as p:
         browser = p.chromium.launch(executable_path=CHROMIUM, args=ARGS)
@@ -228,8 +307,8 @@ def test_only_the_dashboard_s_own_pages_with_the_token_get_in(tmp_path, run_id, 
         finally:
             browser.close()
     bait.shutdown()
-    assert "/pwned" not in hits and "/attack" in hits   # the markup never fetched the bait
-    assert len(_frame(url)["obstacles"]["id"]) == obstacles      # the attacker's command never landed
+    assert "/pwned" not in hits and "/attack" in hits  # the markup never fetched the bait
+    assert len(_frame(url)["obstacles"]["id"]) == obstacles  # the attacker's command never landed
     fleet.terminate()
     fleet.communicate(timeout=30)
 
@@ -272,8 +351,26 @@ def test_a_flood_of_q_table_requests_does_not_hold_up_a_command(tmp_path, run_id
 
     port = free_port()
     out = tmp_path / "run"
-    fleet = spawn(fleet_cmd("run", "--agents", "4", "--obstacles", "30", "--duration", "120", "--run", run_id,
-                            "--out", str(out), "--port", str(port), "--json", "--dashboard-token", TOKEN))
+    fleet = spawn(
+        fleet_cmd(
+            "run",
+            "--agents",
+            "4",
+            "--obstacles",
+            "30",
+            "--duration",
+            "120",
+            "--run",
+            run_id,
+            "--out",
+            str(out),
+            "--port",
+            str(port),
+            "--json",
+            "--dashboard-token",
+            TOKEN,
+        )
+    )
     wait_until(lambda: series_rows(out) >= 1, 60, "the first second of the run")
     ws_url = f"ws://127.0.0.1:{port}/ws?token={TOKEN}"
 
@@ -297,7 +394,7 @@ def test_a_flood_of_q_table_requests_does_not_hold_up_a_command(tmp_path, run_id
                         break
             refused = 0
             extra = []
-            for _ in range(5):   # beyond the bound of pages: refused, not queued
+            for _ in range(5):  # beyond the bound of pages: refused, not queued
                 try:
                     extra.append(await session.ws_connect(ws_url))
                 except aiohttp.WSServerHandshakeError as e:
@@ -322,13 +419,35 @@ def test_fleet_replay_plays_pauses_seeks_and_shows_a_heatmap(tmp_path, spawn):
     from fleet.wire.transport import free_port
 
     out = tmp_path / "run"
-    r = subprocess.run(fleet_cmd("run", "--transport", "inproc", "--clock", "lockstep", "--agents", "5",
-                                 "--obstacles", "50", "--duration", "30", "--checkpoint-every", "625", "--record",
-                                 "--out", str(out), "--no-progress"), capture_output=True, text=True, timeout=120)
+    r = subprocess.run(
+        fleet_cmd(
+            "run",
+            "--transport",
+            "inproc",
+            "--clock",
+            "lockstep",
+            "--agents",
+            "5",
+            "--obstacles",
+            "50",
+            "--duration",
+            "30",
+            "--checkpoint-every",
+            "625",
+            "--record",
+            "--out",
+            str(out),
+            "--no-progress",
+        ),
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert r.returncode == 0, r.stderr[-2000:]
     port = free_port()
     url = f"http://127.0.0.1:{port}"
     replay = spawn(fleet_cmd("replay", str(out), "--port", str(port), "--dashboard-token", TOKEN))
+
     def up() -> bool:
         try:
             return _status(url, "/") == 200
@@ -336,7 +455,7 @@ def test_fleet_replay_plays_pauses_seeks_and_shows_a_heatmap(tmp_path, spawn):
             return False
 
     wait_until(up, 30, "fleet replay to serve")
-    assert _status(url, "/api/frame") == 403                                 # the token is needed here too
+    assert _status(url, "/api/frame") == 403  # the token is needed here too
     with sync_api.sync_playwright() as p:
         browser = p.chromium.launch(executable_path=CHROMIUM, args=ARGS)
         try:
@@ -350,9 +469,9 @@ def test_fleet_replay_plays_pauses_seeks_and_shows_a_heatmap(tmp_path, spawn):
             tick = lambda: int(page.locator("#rtick").text_content())  # noqa: E731
             start = tick()
             page.select_option("#rspeed", "4")
-            page.locator("#rplay").click()                                  # play
+            page.locator("#rplay").click()  # play
             page.wait_for_function(f"window.fleet.replay.tick > {start + 300}", timeout=10000)
-            page.locator("#rplay").click()                                  # pause
+            page.locator("#rplay").click()  # pause
             page.wait_for_function("window.fleet.replay.playing === false", timeout=5000)
             paused = tick()
             time.sleep(1.0)
@@ -363,12 +482,13 @@ def test_fleet_replay_plays_pauses_seeks_and_shows_a_heatmap(tmp_path, spawn):
             page.wait_for_function("Math.abs(window.fleet.replay.tick - 1875) <= 1", timeout=10000)
             page.wait_for_timeout(500)
             assert abs(tick() - 1875) <= 1 and abs(page.evaluate("window.fleet.status.tick") - 1875) <= 1
-            page.locator("#rstep").click()                                  # one frame on
+            page.locator("#rstep").click()  # one frame on
             page.wait_for_function("window.fleet.replay.tick > 1875", timeout=5000)
             # the heatmap of an agent, as of its last checkpoint before that time (tick 1875)
             page.locator("#agents tbody tr").first.click()
-            page.wait_for_function("document.getElementById('qinfo').textContent.includes('checkpoint at tick')",
-                                   timeout=10000)
+            page.wait_for_function(
+                "document.getElementById('qinfo').textContent.includes('checkpoint at tick')", timeout=10000
+            )
             assert "checkpoint at tick 1875" in page.locator("#qinfo").text_content()
             painted = page.evaluate("""() => { const c = document.getElementById('heat');
                 const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
@@ -381,7 +501,7 @@ def test_fleet_replay_plays_pauses_seeks_and_shows_a_heatmap(tmp_path, spawn):
             page.evaluate("""() => { const s = document.getElementById('rseek'); s.value = s.max;
                 s.dispatchEvent(new Event('input')); s.dispatchEvent(new Event('change')); }""")
             page.wait_for_timeout(500)
-            page.locator("#rplay").click()                                  # (the slider's step may stop short)
+            page.locator("#rplay").click()  # (the slider's step may stop short)
             page.wait_for_function("!document.getElementById('rend').hidden", timeout=15000)
             assert page.locator("#rplay").text_content() == "Play again"
         finally:
@@ -397,12 +517,35 @@ def test_a_dashboard_nobody_watches_takes_no_snapshots_until_a_page_asks_again(t
 
     port, zport = free_port(), free_port()
     url, out = f"http://127.0.0.1:{port}", tmp_path / "run"
-    spawn(fleet_cmd("run", "--agents", "4", "--obstacles", "30", "--clock", "realtime", "--duration", "60",
-                    "--run", run_id, "--out", str(out), "--port", str(port), "--json", "--dashboard-token", TOKEN,
-                    "--listen", f"tcp/127.0.0.1:{zport}"))
+    spawn(
+        fleet_cmd(
+            "run",
+            "--agents",
+            "4",
+            "--obstacles",
+            "30",
+            "--clock",
+            "realtime",
+            "--duration",
+            "60",
+            "--run",
+            run_id,
+            "--out",
+            str(out),
+            "--port",
+            str(port),
+            "--json",
+            "--dashboard-token",
+            TOKEN,
+            "--listen",
+            f"tcp/127.0.0.1:{zport}",
+        )
+    )
     wait_until(lambda: series_rows(out) >= 1, 60, "the first second of the run")
-    assert _frame(url)["world"]["tick"] > 0                   # watched from the start
-    time.sleep(WATCH_IDLE_S + 3)                              # then no page asks for a frame
+    assert _frame(url)["world"]["tick"] > 0  # watched from the start
+    time.sleep(WATCH_IDLE_S + 3)  # then no page asks for a frame
     f = _frame(url)
-    assert f["status"]["tick"] - f["world"]["tick"] > 125     # the last snapshot is seconds old
-    wait_until(lambda: _frame(url)["world"]["tick"] > f["world"]["tick"], 10, "fresh snapshots once a page asks")
+    assert f["status"]["tick"] - f["world"]["tick"] > 125  # the last snapshot is seconds old
+    wait_until(
+        lambda: _frame(url)["world"]["tick"] > f["world"]["tick"], 10, "fresh snapshots once a page asks"
+    )

@@ -13,13 +13,31 @@ from tests.integration.conftest import fleet_cmd
 
 pytestmark = [pytest.mark.process, pytest.mark.timeout(240)]
 
-COMMON = ["--clock", "lockstep", "--agents", "8", "--obstacles", "40", "--size", "300x250", "--duration", "10",
-          "--seed", "3", "--json", "--no-progress"]
+COMMON = [
+    "--clock",
+    "lockstep",
+    "--agents",
+    "8",
+    "--obstacles",
+    "40",
+    "--size",
+    "300x250",
+    "--duration",
+    "10",
+    "--seed",
+    "3",
+    "--json",
+    "--no-progress",
+]
 
 
 def run(*args: str, negotiate: bool = True, timeout: float = 180) -> dict:
-    r = subprocess.run(fleet_cmd("run", *COMMON, *(["--negotiate"] if negotiate else []), *args),
-                       capture_output=True, text=True, timeout=timeout)
+    r = subprocess.run(
+        fleet_cmd("run", *COMMON, *(["--negotiate"] if negotiate else []), *args),
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+    )
     assert r.returncode == 0, r.stderr[-1500:]
     return json.loads(r.stdout)
 
@@ -53,7 +71,9 @@ def test_intents_in_the_look_ahead_are_the_same_over_zenoh_as_in_process(tmp_pat
     z = run(*rule, "--run", run_id, "--no-dashboard", "--out", str(tmp_path / "z"))
     i = run(*rule, "--transport", "inproc", "--out", str(tmp_path / "i"))
     assert z["digest"] == i["digest"] and z["agent_collisions"] == i["agent_collisions"]
-    blind = run("--yield-by", "turn", "--approach", "cardinal", "--transport", "inproc", "--out", str(tmp_path / "b"))
+    blind = run(
+        "--yield-by", "turn", "--approach", "cardinal", "--transport", "inproc", "--out", str(tmp_path / "b")
+    )
     assert blind["digest"] != i["digest"]  # (the learners learnt from the intents)
 
 
@@ -62,9 +82,25 @@ def test_forged_intents_are_dropped_and_counted(tmp_path, run_id):
     from fleet.wire.transport import free_port, make_config, open_session
 
     out, endpoint = tmp_path / "z", f"tcp/127.0.0.1:{free_port()}"
-    p = subprocess.Popen(fleet_cmd("run", *COMMON, "--negotiate", "--run", run_id, "--no-dashboard", "--out", str(out),
-                                   "--listen", endpoint, "--duration", "30"),
-                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    p = subprocess.Popen(
+        fleet_cmd(
+            "run",
+            *COMMON,
+            "--negotiate",
+            "--run",
+            run_id,
+            "--no-dashboard",
+            "--out",
+            str(out),
+            "--listen",
+            endpoint,
+            "--duration",
+            "30",
+        ),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     stop = threading.Event()
 
     def forge():

@@ -17,13 +17,30 @@ SMALL = ["--agents", "3", "--obstacles", "30", "--duration", "5", "--clock", "lo
 
 
 @pytest.mark.parametrize("transport", ["inproc", "zenoh"])
-@pytest.mark.parametrize("plugin,words", [("Raises", "failed at step 2: ValueError: boom"),
-                                          ("HugeState", "is not an index of its table")])
+@pytest.mark.parametrize(
+    "plugin,words",
+    [("Raises", "failed at step 2: ValueError: boom"), ("HugeState", "is not an index of its table")],
+)
 def test_a_failing_plug_in_ends_the_run_with_one_line(tmp_path, run_id, transport, plugin, words):
     out = tmp_path / "run"
-    r = subprocess.run(fleet_cmd("run", *SMALL, "--transport", transport, "--run", run_id, "--no-dashboard",
-                                 "--learner", f"tests.agent.plugin:{plugin}", "--out", str(out)),
-                       capture_output=True, text=True, timeout=120)
+    r = subprocess.run(
+        fleet_cmd(
+            "run",
+            *SMALL,
+            "--transport",
+            transport,
+            "--run",
+            run_id,
+            "--no-dashboard",
+            "--learner",
+            f"tests.agent.plugin:{plugin}",
+            "--out",
+            str(out),
+        ),
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     last = r.stderr.strip().splitlines()[-1]
     assert r.returncode == 1, r.stderr[-2000:]
     assert last.startswith("fleet: run failed:") and f"tests.agent.plugin:{plugin}" in last and words in last
@@ -37,7 +54,7 @@ def test_a_failing_plug_in_ends_the_run_with_one_line(tmp_path, run_id, transpor
 
 def _sigterm_after_start(cmd, env, wait_s=5.0):
     p = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, env=env)
-    time.sleep(wait_s)                     # (the plug-in is in its first step by now)
+    time.sleep(wait_s)  # (the plug-in is in its first step by now)
     t0 = time.monotonic()
     p.send_signal(signal.SIGTERM)
     try:
@@ -50,21 +67,50 @@ def _sigterm_after_start(cmd, env, wait_s=5.0):
 
 
 def test_sigterm_ends_an_in_process_run_whose_plug_in_hangs(tmp_path):
-    env = {**os.environ, "FLEET_STUCK_S": "3"}   # (30 s by default: the grace of a clean stop)
-    rc, err, secs = _sigterm_after_start(fleet_cmd("run", *SMALL, "--duration", "60", "--transport", "inproc",
-                                                   "--learner", "tests.agent.plugin:Sleeps", "--out",
-                                                   str(tmp_path / "run")), env)
-    assert rc == 130 and err.strip().splitlines()[-1] == "fleet: interrupted" and secs < 15, (rc, secs, err[-500:])
-    assert (tmp_path / "run" / "config.json").exists()         # what it had is still written
+    env = {**os.environ, "FLEET_STUCK_S": "3"}  # (30 s by default: the grace of a clean stop)
+    rc, err, secs = _sigterm_after_start(
+        fleet_cmd(
+            "run",
+            *SMALL,
+            "--duration",
+            "60",
+            "--transport",
+            "inproc",
+            "--learner",
+            "tests.agent.plugin:Sleeps",
+            "--out",
+            str(tmp_path / "run"),
+        ),
+        env,
+    )
+    assert rc == 130 and err.strip().splitlines()[-1] == "fleet: interrupted" and secs < 15, (
+        rc,
+        secs,
+        err[-500:],
+    )
+    assert (tmp_path / "run" / "config.json").exists()  # what it had is still written
 
 
 def test_sigterm_ends_a_zenoh_run_whose_plug_ins_hang(tmp_path, run_id):
-    rc, err, secs = _sigterm_after_start(fleet_cmd("run", *SMALL, "--duration", "60", "--run", run_id,
-                                                   "--no-dashboard", "--learner", "tests.agent.plugin:Sleeps",
-                                                   "--out", str(tmp_path / "run")), dict(os.environ))
+    rc, err, secs = _sigterm_after_start(
+        fleet_cmd(
+            "run",
+            *SMALL,
+            "--duration",
+            "60",
+            "--run",
+            run_id,
+            "--no-dashboard",
+            "--learner",
+            "tests.agent.plugin:Sleeps",
+            "--out",
+            str(tmp_path / "run"),
+        ),
+        dict(os.environ),
+    )
     assert secs < 20, (secs, err[-500:])
     time.sleep(1)
-    assert procs_of(run_id) == []                                # no learner left behind, stuck
+    assert procs_of(run_id) == []  # no learner left behind, stuck
 
 
 def test_a_learner_process_stuck_in_its_plug_in_exits_by_itself(tmp_path, run_id, spawn):
@@ -72,10 +118,42 @@ def test_a_learner_process_stuck_in_its_plug_in_exits_by_itself(tmp_path, run_id
     from fleet.wire.transport import free_port
 
     ep = f"tcp/127.0.0.1:{free_port()}"
-    spawn(fleet_cmd("world", "--listen", ep, "--run", run_id, "--agents", "1", "--obstacles", "10", "--duration",
-                    "60", "--clock", "lockstep", "--learner", "tests.agent.plugin:Sleeps", "--join-timeout", "20"))
-    rc, err, secs = _sigterm_after_start(fleet_cmd("agent", "--connect", ep, "--run", run_id, "--id", "0",
-                                                   "--learner", "tests.agent.plugin:Sleeps",
-                                                   "--checkpoint-dir", str(tmp_path / "ck")),
-                                         {**os.environ, "FLEET_STUCK_S": "2"}, wait_s=6.0)
+    spawn(
+        fleet_cmd(
+            "world",
+            "--listen",
+            ep,
+            "--run",
+            run_id,
+            "--agents",
+            "1",
+            "--obstacles",
+            "10",
+            "--duration",
+            "60",
+            "--clock",
+            "lockstep",
+            "--learner",
+            "tests.agent.plugin:Sleeps",
+            "--join-timeout",
+            "20",
+        )
+    )
+    rc, err, secs = _sigterm_after_start(
+        fleet_cmd(
+            "agent",
+            "--connect",
+            ep,
+            "--run",
+            run_id,
+            "--id",
+            "0",
+            "--learner",
+            "tests.agent.plugin:Sleeps",
+            "--checkpoint-dir",
+            str(tmp_path / "ck"),
+        ),
+        {**os.environ, "FLEET_STUCK_S": "2"},
+        wait_s=6.0,
+    )
     assert rc == 3 and "a learner stuck in its step?" in err and secs < 15, (rc, secs, err[-800:])

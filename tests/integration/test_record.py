@@ -17,8 +17,12 @@ pytestmark = pytest.mark.process
 
 
 def _run(*args, timeout=180):
-    r = subprocess.run(fleet_cmd("run", "--json", "--no-progress", "--no-dashboard", *args), capture_output=True,
-                       text=True, timeout=timeout)
+    r = subprocess.run(
+        fleet_cmd("run", "--json", "--no-progress", "--no-dashboard", *args),
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+    )
     assert r.returncode == 0, r.stderr[-3000:]
     return json.loads(r.stdout)
 
@@ -32,8 +36,12 @@ def fresh_world(spec_world, learner_conf, ticks):
     learners = {aid: build_learner(spec_world.to_dict(), learner_conf, aid) for aid in w.ids}
     for _ in range(ticks):
         sensing = w.sense()
-        w.step({aid: learners[aid].step(b, d).action for aid, b, d in zip(sensing.ids, sensing.bearings,
-                                                                         sensing.distances)})
+        w.step(
+            {
+                aid: learners[aid].step(b, d).action
+                for aid, b, d in zip(sensing.ids, sensing.bearings, sensing.distances)
+            }
+        )
     return w
 
 
@@ -66,14 +74,35 @@ def test_a_recorded_fleet_replays_the_poses_of_a_fresh_run(tmp_path, run_id):
     # fleet video: duration x fps frames, decoded
     import imageio_ffmpeg
 
-    r = subprocess.run(fleet_cmd("video", str(tmp_path / "zenoh"), "--out", str(tmp_path / "all.mp4"), "--json"),
-                       capture_output=True, text=True, timeout=300)
+    r = subprocess.run(
+        fleet_cmd("video", str(tmp_path / "zenoh"), "--out", str(tmp_path / "all.mp4"), "--json"),
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert r.returncode == 0, r.stderr[-2000:]
     assert json.loads(r.stdout)["frames"] == 150 and "video: frame 150 of 150" in r.stderr
     assert imageio_ffmpeg.count_frames_and_secs(str(tmp_path / "all.mp4"))[0] == 6 * 25
-    r = subprocess.run(fleet_cmd("video", str(tmp_path / "inproc" / "run.mcap"), "--out", str(tmp_path / "part.mp4"),
-                                 "--fps", "10", "--from", "1.5", "--to", "5.5", "--scale", "0.5", "--no-progress"),
-                       capture_output=True, text=True, timeout=300)
+    r = subprocess.run(
+        fleet_cmd(
+            "video",
+            str(tmp_path / "inproc" / "run.mcap"),
+            "--out",
+            str(tmp_path / "part.mp4"),
+            "--fps",
+            "10",
+            "--from",
+            "1.5",
+            "--to",
+            "5.5",
+            "--scale",
+            "0.5",
+            "--no-progress",
+        ),
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert r.returncode == 0, r.stderr[-2000:]
     assert imageio_ffmpeg.count_frames_and_secs(str(tmp_path / "part.mp4"))[0] == 40
 
@@ -84,8 +113,25 @@ def test_a_recording_of_learner_hosts_keeps_one_report_per_learner(tmp_path, run
     from fleet.agent.qtable import QTable
     from fleet.monitor.recording import open_recording
 
-    z = _run("--clock", "lockstep", "--agents", "4", "--agents-per-process", "2", "--obstacles", "40", "--duration",
-             "3", "--seed", "3", "--record", "--run", run_id, "--out", str(tmp_path / "run"))
+    z = _run(
+        "--clock",
+        "lockstep",
+        "--agents",
+        "4",
+        "--agents-per-process",
+        "2",
+        "--obstacles",
+        "40",
+        "--duration",
+        "3",
+        "--seed",
+        "3",
+        "--record",
+        "--run",
+        run_id,
+        "--out",
+        str(tmp_path / "run"),
+    )
     assert z["recording"]["rejected"] == 0 and z["agents"] == 4
     r = open_recording(tmp_path / "run")
     assert not r.warnings and sorted(r.reports) == [0, 1, 2, 3]
@@ -117,31 +163,89 @@ def test_fleet_world_record_records_a_spread_fleet(tmp_path, run_id, spawn):
 
     ep = f"tcp/127.0.0.1:{free_port()}"
     out = tmp_path / "world"
-    world = spawn(fleet_cmd("world", "--listen", ep, "--run", run_id, "--agents", "2", "--obstacles", "20",
-                            "--duration", "4", "--clock", "lockstep", "--record", "--out", str(out), "--json"))
+    world = spawn(
+        fleet_cmd(
+            "world",
+            "--listen",
+            ep,
+            "--run",
+            run_id,
+            "--agents",
+            "2",
+            "--obstacles",
+            "20",
+            "--duration",
+            "4",
+            "--clock",
+            "lockstep",
+            "--record",
+            "--out",
+            str(out),
+            "--json",
+        )
+    )
     for aid in range(2):
-        spawn(fleet_cmd("agent", "--connect", ep, "--run", run_id, "--id", str(aid),
-                        "--checkpoint-dir", str(tmp_path / "ck")))
+        spawn(
+            fleet_cmd(
+                "agent",
+                "--connect",
+                ep,
+                "--run",
+                run_id,
+                "--id",
+                str(aid),
+                "--checkpoint-dir",
+                str(tmp_path / "ck"),
+            )
+        )
     o, err = world.communicate(timeout=120)
     assert world.returncode == 0, err[-2000:]
     assert json.loads(o)["t"] == 500
     r = open_recording(out)
-    assert not r.warnings and r.done["t"] == 500 and sorted(r.checkpoints) == [0, 1] and r.summary["ticks"] == 500
-    assert r.snapshot_ticks[0] <= 12                                  # from the first tick on
-    assert not [c for _, c in procs_of(run_id) if "fleet.monitor.node" in c]   # its recorder is gone too
+    assert (
+        not r.warnings
+        and r.done["t"] == 500
+        and sorted(r.checkpoints) == [0, 1]
+        and r.summary["ticks"] == 500
+    )
+    assert r.snapshot_ticks[0] <= 12  # from the first tick on
+    assert not [c for _, c in procs_of(run_id) if "fleet.monitor.node" in c]  # its recorder is gone too
 
 
 def test_a_monitor_killed_mid_run_leaves_a_recording_that_replays(tmp_path, run_id):
     from fleet.monitor.recording import open_recording
 
     out = tmp_path / "run"
-    p = subprocess.Popen(fleet_cmd("run", "--json", "--no-progress", "--no-dashboard", "--clock", "lockstep",
-                                   "--agents", "3", "--obstacles", "30", "--duration", "40", "--record",
-                                   "--run", run_id, "--out", str(out)),
-                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    p = subprocess.Popen(
+        fleet_cmd(
+            "run",
+            "--json",
+            "--no-progress",
+            "--no-dashboard",
+            "--clock",
+            "lockstep",
+            "--agents",
+            "3",
+            "--obstacles",
+            "30",
+            "--duration",
+            "40",
+            "--record",
+            "--run",
+            run_id,
+            "--out",
+            str(out),
+        ),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     try:
-        wait_until(lambda: series_rows(out) >= 8 and (out / "run.mcap").stat().st_size > 100_000, 90,
-                   "some seconds recorded")
+        wait_until(
+            lambda: series_rows(out) >= 8 and (out / "run.mcap").stat().st_size > 100_000,
+            90,
+            "some seconds recorded",
+        )
         mon = [pid for pid, c in procs_of(run_id) if "fleet.monitor.node" in c]
         assert len(mon) == 1
         os.kill(mon[0], signal.SIGKILL)
@@ -156,14 +260,29 @@ def test_a_monitor_killed_mid_run_leaves_a_recording_that_replays(tmp_path, run_
     assert [x.name for x in r.paths] == ["run.mcap", "run-2.mcap"]
     assert any("run.mcap ends early" in w for w in r.warnings)
     assert r.snapshot_ticks[-1] == 4992 and r.last_tick == 5000 and r.snapshot_at(1000)["tick"] <= 1000
-    r2 = subprocess.run(fleet_cmd("video", str(out), "--out", str(tmp_path / "v.mp4"), "--fps", "2", "--scale", "0.25",
-                                  "--no-progress"), capture_output=True, text=True, timeout=300)
+    r2 = subprocess.run(
+        fleet_cmd(
+            "video",
+            str(out),
+            "--out",
+            str(tmp_path / "v.mp4"),
+            "--fps",
+            "2",
+            "--scale",
+            "0.25",
+            "--no-progress",
+        ),
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert r2.returncode == 0 and "warning: run.mcap ends early" in r2.stderr, r2.stderr[-2000:]
 
 
 @pytest.mark.timeout(400)
 def test_a_recorded_run_flooded_on_every_key_still_writes_its_summary_and_an_indexed_recording(
-        tmp_path, run_id, spawn):
+    tmp_path, run_id, spawn
+):
     # round three's hostile pass: 90,000 made-up agents' reports and checkpoints made the recorder
     # open more than 65,535 channels and crash at close (no summary, an unindexed file); then
     # garbage and forgeries on every key the fleet's processes hear
@@ -174,30 +293,62 @@ def test_a_recorded_run_flooded_on_every_key_still_writes_its_summary_and_an_ind
 
     port = free_port()
     out = tmp_path / "run"
-    p = spawn(fleet_cmd("run", "--clock", "lockstep", "--agents", "4", "--obstacles", "40", "--duration", "60",
-                        "--seed", "3", "--record", "--listen", f"tcp/127.0.0.1:{port}", "--run", run_id, "--out",
-                        str(out), "--json", "--no-progress", "--no-dashboard"))
+    p = spawn(
+        fleet_cmd(
+            "run",
+            "--clock",
+            "lockstep",
+            "--agents",
+            "4",
+            "--obstacles",
+            "40",
+            "--duration",
+            "60",
+            "--seed",
+            "3",
+            "--record",
+            "--listen",
+            f"tcp/127.0.0.1:{port}",
+            "--run",
+            run_id,
+            "--out",
+            str(out),
+            "--json",
+            "--no-progress",
+            "--no-dashboard",
+        )
+    )
     wait_until(lambda: series_rows(out) >= 2, 60, "the fleet to run")
     ep = ["--connect", f"tcp/127.0.0.1:{port}", "--run", run_id]
-    flood = subprocess.run(module_cmd("tests.integration.flooder", *ep, "--ids", "90000"), capture_output=True,
-                           text=True, timeout=240)
+    flood = subprocess.run(
+        module_cmd("tests.integration.flooder", *ep, "--ids", "90000"),
+        capture_output=True,
+        text=True,
+        timeout=240,
+    )
     assert flood.returncode == 0, flood.stderr[-2000:]
-    fuzz = subprocess.run(module_cmd("tests.integration.fuzzer", *ep, "--agents", "0,1,2,3", "--hosts", "",
-                                     "--forge"), capture_output=True, text=True, timeout=120)
+    fuzz = subprocess.run(
+        module_cmd("tests.integration.fuzzer", *ep, "--agents", "0,1,2,3", "--hosts", "", "--forge"),
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert fuzz.returncode == 0, fuzz.stderr[-2000:]
     out_s, err = p.communicate(timeout=240)
     assert p.returncode == 0, err[-2000:]
     s = json.loads(out_s)
     assert s["ticks"] == 7500 and json.loads((out / "summary.json").read_text())["digest"] == s["digest"]
     rec = s["recording"]
-    assert rec["rejected"] > 0 and "error" not in rec, rec          # the flood refused and counted, the file closed
+    assert rec["rejected"] > 0 and "error" not in rec, rec  # the flood refused and counted, the file closed
     seg = Segment(out / "run.mcap").open()
     try:
-        assert seg.complete                                          # indexed: its summary section is there
+        assert seg.complete  # indexed: its summary section is there
     finally:
         seg.close()
     r = open_recording(out)
     assert len(r.ticks) == 7500, (len(r.ticks), rec)
     assert r.done is not None, (rec, r.rejected, r.warnings)
-    assert all("past the run's end" in w for w in r.warnings), r.warnings   # the fuzzer's far-future forgeries
-    print(f"flood: {json.loads(flood.stdout)['sent']:,} messages; fuzz: {fuzz.stdout.strip()}; recording: {rec}")
+    assert all("past the run's end" in w for w in r.warnings), r.warnings  # the fuzzer's far-future forgeries
+    print(
+        f"flood: {json.loads(flood.stdout)['sent']:,} messages; fuzz: {fuzz.stdout.strip()}; recording: {rec}"
+    )

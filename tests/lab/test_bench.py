@@ -11,8 +11,12 @@ pytestmark = [pytest.mark.slow, pytest.mark.process]
 
 def test_bench_quick_prints_every_figure(tmp_path):
     plot = tmp_path / "step.png"
-    r = subprocess.run([sys.executable, "-m", "fleet", "bench", "--quick", "--json", "--plot", str(plot)],
-                       capture_output=True, text=True, timeout=600)
+    r = subprocess.run(
+        [sys.executable, "-m", "fleet", "bench", "--quick", "--json", "--plot", str(plot)],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert r.returncode == 0, r.stderr[-3000:]
     res = json.loads(r.stdout)
     assert res["inproc_lockstep"]["ticks_per_s"] > 0
@@ -42,11 +46,16 @@ def test_bench_quick_prints_every_figure(tmp_path):
         assert res["magent2"]["agents"] > 500 and res["magent2"]["agent_steps_per_s"] > 0
         assert res["env_vs_magent2"] > 0
         arrays = res["env_arrays_vs_magent2_engine"]  # step_arrays against MAgent2's engine
-        assert [v["agents"] for v in arrays if not v["compiled"]] == [98, 968] and all(v["ratio"] > 0 for v in arrays)
+        assert [v["agents"] for v in arrays if not v["compiled"]] == [98, 968] and all(
+            v["ratio"] > 0 for v in arrays
+        )
     # what recording costs (the record extra is part of `make test`)
     rec = res["recording"]
     assert rec["zenoh_lockstep_ticks_per_s"]["ratio"] > 0 and rec["inproc_lockstep_ticks_per_s"]["ratio"] > 0
-    assert all(m >= 0 for m in rec["realtime_25_misses"]["with"]) and rec["size_300s_25_agents"]["bytes"] > 100_000
+    assert (
+        all(m >= 0 for m in rec["realtime_25_misses"]["with"])
+        and rec["size_300s_25_agents"]["bytes"] > 100_000
+    )
     # issue 16's figures, each beside its baseline in the same run
     sc = res["scale"]
     assert sc["inproc_1000"]["digest_equal"] is True and sc["inproc_1000"]["ratio"] > 0
@@ -68,11 +77,17 @@ def test_bench_beside_a_baseline_runs_the_same_simulation_in_interleaved_pairs()
         assert r["digest_equal"] is True and r["ratio"] > 0 and min(r["this"] + r["baseline"]) > 0
 
 
-@pytest.mark.parametrize("python, why", [("/nonexistent/python", "cannot run it"),
-                                          ("/bin/true", "not a Python with fleet installed")])
+@pytest.mark.parametrize(
+    "python, why",
+    [("/nonexistent/python", "cannot run it"), ("/bin/true", "not a Python with fleet installed")],
+)
 def test_a_bad_baseline_is_refused_in_one_line_before_anything_runs(python, why):
-    r = subprocess.run([sys.executable, "-m", "fleet", "bench", "--baseline", python], capture_output=True, text=True,
-                       timeout=60)
+    r = subprocess.run(
+        [sys.executable, "-m", "fleet", "bench", "--baseline", python],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert r.returncode == 2 and why in r.stderr and "Traceback" not in r.stderr and r.stdout == ""
 
 
@@ -122,13 +137,21 @@ def test_every_environment_of_a_comparison_is_timed_on_its_step_alone(monkeypatc
         return {a: 0 for a in env.agents}
 
     r = bench.time_steps(Slow(), draw, 10)
-    assert r["ticks"] == 10 and 0.05 <= r["step_seconds"] < 0.15  # 10 steps of 5 ms, none of the 200 ms drawing
+    assert (
+        r["ticks"] == 10 and 0.05 <= r["step_seconds"] < 0.15
+    )  # 10 steps of 5 ms, none of the 200 ms drawing
     assert 2 * 10 / 0.15 < r["agent_steps_per_s"] <= 2 * 10 / 0.05
-    batched = bench.time_steps(Slow(), draw, 4, count=lambda acts: 50 * len(acts))  # (VMAS: a batch per action)
+    batched = bench.time_steps(
+        Slow(), draw, 4, count=lambda acts: 50 * len(acts)
+    )  # (VMAS: a batch per action)
     assert batched["agent_steps_per_s"] == pytest.approx(100 * 4 / batched["step_seconds"], rel=1e-3)
     seen = []
     real = bench.time_steps
-    monkeypatch.setattr(bench, "time_steps", lambda env, f, n, **kw: seen.append(type(env).__module__) or real(env, f, n, **kw))
+    monkeypatch.setattr(
+        bench,
+        "time_steps",
+        lambda env, f, n, **kw: seen.append(type(env).__module__) or real(env, f, n, **kw),
+    )
     assert bench.bench_env(25, 5)["agent_steps_per_s"] > 0
     assert bench.bench_env(25, 5, arrays=True)["agent_steps_per_s"] > 0  # step_arrays, bound: "types"
     m = bench.bench_magent2(36, 3)

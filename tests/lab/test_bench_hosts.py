@@ -15,12 +15,12 @@ def test_the_2000_agent_check_runs_each_run_alike_and_is_met_only_if_every_run_i
     monkeypatch.setattr(bench, "realtime", realtime)
     monkeypatch.setattr(bench.kernel, "AVAILABLE", True)
     out = bench.bench_hosts_2000(3, 60.0, say=lambda *_: None)
-    assert len(calls) == 3 and len(set(map(repr, calls))) == 1       # three runs of the same fleet
+    assert len(calls) == 3 and len(set(map(repr, calls))) == 1  # three runs of the same fleet
     agents, seconds, extra, env = calls[0]
     assert (agents, seconds, env) == (2000, 60.0, {"FLEET_KERNEL": "on"})
     assert extra[extra.index("--agents-per-process") + 1] == "1000"  # 2 hosts
-    assert extra[extra.index("--obstacles") + 1] == "20000"          # the paper's density
-    assert out["scan"] == "compiled" and out["met"] is False          # one run of three over 1%
+    assert extra[extra.index("--obstacles") + 1] == "20000"  # the paper's density
+    assert out["scan"] == "compiled" and out["met"] is False  # one run of three over 1%
     monkeypatch.setattr(bench.kernel, "AVAILABLE", False)
     rates = iter([0.0, 0.0, 0.01])
     calls.clear()

@@ -15,22 +15,55 @@ pytestmark = pytest.mark.slow
 
 def test_tiny_experiments_write_everything(tmp_path):
     out = tmp_path / "exp"
-    r = subprocess.run([sys.executable, "-m", "fleet", "experiment", "all", "--repeats", "2", "--duration", "3",
-                        "--jobs", "2", "--out", str(out), "--json", "--record"], capture_output=True, text=True, timeout=600)
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "fleet",
+            "experiment",
+            "all",
+            "--repeats",
+            "2",
+            "--duration",
+            "3",
+            "--jobs",
+            "2",
+            "--out",
+            str(out),
+            "--json",
+            "--record",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert r.returncode == 0, r.stderr[-3000:]
     fig = json.loads(r.stdout)
     assert set(fig["border"]) >= {"leaves_with_border", "leaves_without_border"}
     assert set(fig["area"]["collisions"]) == {"100", "55", "23.4"}
     assert set(fig["approaches"]) >= {"angle-distance", "cardinal", "cardinal geometric", "random", "memory"}
-    assert fig["approaches"]["memory"]["cardinal"]["agent_max"] > 0      # a real Zenoh fleet measured it
+    assert fig["approaches"]["memory"]["cardinal"]["agent_max"] > 0  # a real Zenoh fleet measured it
     assert fig["approaches"]["memory"]["angle-distance q-learning"]["agent_max"] > 0
     # the second and third learners, each beside SARSA on the same seeds
-    assert set(fig["approaches"]["ratio_to_sarsa"]) == {"angle-distance q-learning", "cardinal q-learning",
-                                                        "angle-distance expected-sarsa", "cardinal expected-sarsa"}
+    assert set(fig["approaches"]["ratio_to_sarsa"]) == {
+        "angle-distance q-learning",
+        "cardinal q-learning",
+        "angle-distance expected-sarsa",
+        "cardinal expected-sarsa",
+    }
     assert all(v["n"] == 2 for v in fig["approaches"]["ratio_to_sarsa"].values())
-    for name in ("runs.csv", "report.md", "figures.json", "series_border.csv", "series_area.csv",
-                 "series_approaches.csv", "border_leaves.png", "area_collisions.png", "approaches_cpd.png",
-                 "learning_curves.png"):
+    for name in (
+        "runs.csv",
+        "report.md",
+        "figures.json",
+        "series_border.csv",
+        "series_area.csv",
+        "series_approaches.csv",
+        "border_leaves.png",
+        "area_collisions.png",
+        "approaches_cpd.png",
+        "learning_curves.png",
+    ):
         assert (out / name).stat().st_size > 0, name
     rows = list(csv.DictReader((out / "runs.csv").open()))
     n_conditions = sum(len(conditions(e)) for e in ("border", "area", "approaches", "sensitivity"))
@@ -45,11 +78,22 @@ def test_tiny_experiments_write_everything(tmp_path):
     assert "sensitivity_cpd.png" in {p.name for p in out.iterdir()}
     assert fig["diagnostics"]["steps"] > 0 and 0 <= fig["diagnostics"]["same_reward"]["cardinal"] <= 1
     assert fig["approaches"]["negative_rewards"]["angle-distance"]["mean"] >= 0
-    assert set(fig["sensitivity"]["angle-distance"]) >= {"default", "surface", "ties turn-left", "respawn keep"}
+    assert set(fig["sensitivity"]["angle-distance"]) >= {
+        "default",
+        "surface",
+        "ties turn-left",
+        "respawn keep",
+    }
     assert {r["seed"] for r in rows} == {"1", "2"}
     report = (out / "report.md").read_text()
-    for heading in ("## Border", "## Area", "## The two approaches", "## Other learners", "## Sensitivity",
-                    "## Why figures differ"):
+    for heading in (
+        "## Border",
+        "## Area",
+        "## The two approaches",
+        "## Other learners",
+        "## Sensitivity",
+        "## Why figures differ",
+    ):
         assert heading in report
     assert "0.337" in report and "154.4" in report and "+228%" in report
     assert "ticks/s" not in r.stdout  # stdout is only the JSON
@@ -73,19 +117,26 @@ def test_paper_configurations():
     assert ap["cardinal q-learning"].learner == {"approach": "cardinal", "learner": "q-learning"}
     assert ap["angle-distance expected-sarsa"].world == ap["angle-distance"].world
     # section 3.1's other Wait duration: 1250 ms at 125 ticks per second
-    assert ap["angle-distance wait-156"].world["wait_ticks"] == 156 == ap["random wait-156"].world["wait_ticks"]
+    assert (
+        ap["angle-distance wait-156"].world["wait_ticks"] == 156 == ap["random wait-156"].world["wait_ticks"]
+    )
     sens = {c.name: c for c in conditions("sensitivity")}
-    assert sens["angle-distance"] == Condition("sensitivity", "angle-distance", ap["angle-distance"].world,
-                                               ap["angle-distance"].learner)
+    assert sens["angle-distance"] == Condition(
+        "sensitivity", "angle-distance", ap["angle-distance"].world, ap["angle-distance"].learner
+    )
     assert sens["cardinal surface"].world["distance"] == "surface"
     assert sens["angle-distance ties turn-left"].learner["ties"] == "turn-left"
     assert sens["random respawn keep"].world["respawn_heading"] == "keep"
-    assert "random ties turn-left" not in sens     # r = 1 never reads Q
+    assert "random ties turn-left" not in sens  # r = 1 never reads Q
 
 
 def test_bad_experiment_name_exits_2():
-    r = subprocess.run([sys.executable, "-m", "fleet", "experiment", "everything"], capture_output=True,
-                       text=True, timeout=60)
+    r = subprocess.run(
+        [sys.executable, "-m", "fleet", "experiment", "everything"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert r.returncode == 2 and "choose one of" in r.stderr
 
 
@@ -102,15 +153,20 @@ def _alive(pid: int) -> bool:
     from pathlib import Path
 
     try:
-        state = next(ln for ln in Path(f"/proc/{pid}/status").read_text().splitlines() if ln.startswith("State:"))
+        state = next(
+            ln for ln in Path(f"/proc/{pid}/status").read_text().splitlines() if ln.startswith("State:")
+        )
     except (FileNotFoundError, StopIteration):
         return False
     return "Z" not in state.split()[1]  # (a zombie has ended)
 
 
 @pytest.mark.timeout(120)
-@pytest.mark.parametrize("sig, to_all", [("SIGTERM", False), ("SIGINT", False), ("SIGTERM", True)],
-                         ids=["sigterm", "ctrl-c", "sigterm-to-every-process"])
+@pytest.mark.parametrize(
+    "sig, to_all",
+    [("SIGTERM", False), ("SIGINT", False), ("SIGTERM", True)],
+    ids=["sigterm", "ctrl-c", "sigterm-to-every-process"],
+)
 def test_a_stopped_experiment_stops_its_worker_processes_too(tmp_path, sig, to_all):
     # SIGTERM (or Ctrl-C) to an experiment running its runs on 2 worker processes, or SIGTERM to
     # it and its workers at once (`pkill -f`): the command ends, saying what it kept, and no
@@ -119,9 +175,32 @@ def test_a_stopped_experiment_stops_its_worker_processes_too(tmp_path, sig, to_a
     import signal
     import time
 
-    p = subprocess.Popen([sys.executable, "-m", "fleet", "experiment", "throughput", "--scenario", "pier",
-                          "--counts", "2,3", "--repeats", "3", "--duration", "120", "--warmup", "0", "--jobs", "2",
-                          "--out", str(tmp_path / "tp")], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    p = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "fleet",
+            "experiment",
+            "throughput",
+            "--scenario",
+            "pier",
+            "--counts",
+            "2,3",
+            "--repeats",
+            "3",
+            "--duration",
+            "120",
+            "--warmup",
+            "0",
+            "--jobs",
+            "2",
+            "--out",
+            str(tmp_path / "tp"),
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     kids: list[int] = []
     for _ in range(200):
         out = subprocess.run(["pgrep", "-P", str(p.pid)], capture_output=True, text=True).stdout.split()

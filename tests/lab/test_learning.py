@@ -22,18 +22,31 @@ REPEATS = 4
 def approaches(tmp_path_factory):
     out = tmp_path_factory.mktemp("approaches")
     wanted = {"angle-distance", "cardinal", "random"}
-    work = [{"condition": c, "seed": seed, "duration": 300.0, "transport": "inproc",
-             "out": str(out / c.name.replace(" ", "-") / f"seed-{seed}")}
-            for c in conditions("approaches") if c.name in wanted for seed in range(1, REPEATS + 1)]
+    work = [
+        {
+            "condition": c,
+            "seed": seed,
+            "duration": 300.0,
+            "transport": "inproc",
+            "out": str(out / c.name.replace(" ", "-") / f"seed-{seed}"),
+        }
+        for c in conditions("approaches")
+        if c.name in wanted
+        for seed in range(1, REPEATS + 1)
+    ]
     results, _ = run_work(work, jobs=2, label="learning")
-    return {name: summarize([r["summary"]["collisions_per_distance"] for r in results if r["condition"] == name])
-            for name in wanted}
+    return {
+        name: summarize([r["summary"]["collisions_per_distance"] for r in results if r["condition"] == name])
+        for name in wanted
+    }
 
 
 @pytest.mark.parametrize("approach", ["angle-distance", "cardinal"])
 def test_learners_beat_the_random_policy_with_wait_enabled(approaches, approach):
     learned, rnd = approaches[approach], approaches["random"]
-    print(f"{approach}: {learned['mean']:.4f} [{learned['lo']:.4f}, {learned['hi']:.4f}] against random "
-          f"{rnd['mean']:.4f} [{rnd['lo']:.4f}, {rnd['hi']:.4f}]")
+    print(
+        f"{approach}: {learned['mean']:.4f} [{learned['lo']:.4f}, {learned['hi']:.4f}] against random "
+        f"{rnd['mean']:.4f} [{rnd['lo']:.4f}, {rnd['hi']:.4f}]"
+    )
     assert learned["mean"] <= 0.85 * rnd["mean"]
-    assert learned["hi"] < rnd["lo"]            # the 95% intervals do not overlap
+    assert learned["hi"] < rnd["lo"]  # the 95% intervals do not overlap

@@ -27,8 +27,14 @@ def test_one_committed_throughput_run_of_each_scenario_and_a_trained_learner_rep
     from fleet.lab.conditions import condition_of, learns
 
     def group(r):
-        return "learner" if learns(condition_of(r["experiment"], r["condition"])) else r["condition"].split(" ", 1)[0]
+        return (
+            "learner"
+            if learns(condition_of(r["experiment"], r["condition"]))
+            else r["condition"].split(" ", 1)[0]
+        )
 
-    rows = replay_rows(RESULTS / "throughput", per_experiment=1, jobs=2, work_dir=tmp_path / "throughput", group=group)
+    rows = replay_rows(
+        RESULTS / "throughput", per_experiment=1, jobs=2, work_dir=tmp_path / "throughput", group=group
+    )
     assert sorted(map(group, rows)) == ["hall", "learner", "open", "pier"]
     assert [r for r in rows if not r["match"]] == []

@@ -24,21 +24,47 @@ def base(**over) -> dict:
 
 
 def test_a_grid_names_fleet_run_options_and_parses_their_values():
-    g = parse_grid("alpha=0.5,1.0 gamma=0.8 --approach=cardinal,angle-distance wait=off,on tick-rate=62.5 agents=10")
-    assert g == {"alpha": [0.5, 1.0], "gamma": [0.8], "approach": ["cardinal", "angle-distance"],
-                 "wait": [False, True], "tick_rate": [62.5], "agents": [10]}
+    g = parse_grid(
+        "alpha=0.5,1.0 gamma=0.8 --approach=cardinal,angle-distance wait=off,on tick-rate=62.5 agents=10"
+    )
+    assert g == {
+        "alpha": [0.5, 1.0],
+        "gamma": [0.8],
+        "approach": ["cardinal", "angle-distance"],
+        "wait": [False, True],
+        "tick_rate": [62.5],
+        "agents": [10],
+    }
     assert [point_name(p) for p in points({"alpha": [0.5, 1.0], "gamma": [0.8, 0.95]})] == [
-        "alpha=0.5 gamma=0.8", "alpha=0.5 gamma=0.95", "alpha=1 gamma=0.8", "alpha=1 gamma=0.95"]
+        "alpha=0.5 gamma=0.8",
+        "alpha=0.5 gamma=0.95",
+        "alpha=1 gamma=0.8",
+        "alpha=1 gamma=0.95",
+    ]
 
 
-@pytest.mark.parametrize("text, says", [
-    ("", "empty"), ("alpha", "name=v1"), ("alpha=", "name=v1"), ("colour=red", "not a `fleet run` option"),
-    ("seed=1,2", "use --repeats"), ("out=x", "cannot be swept"), ("clock=realtime", "cannot be swept"),
-    ("alpha=fast", "a finite number"), ("alpha=nan", "a finite number"), ("agents=2.5", "a whole number"),
-    ("wait=maybe", "true or false"), ("approach=polar", "one of"), ("alpha=1 alpha=2", "twice"),
-    ("alpha=1,1.0", "twice"), ("alpha=0.5,,1", "not a finite number"), ("agents=\u0663", "a whole number"),
-    ("alpha=\uff11", "a finite number"),
-])
+@pytest.mark.parametrize(
+    "text, says",
+    [
+        ("", "empty"),
+        ("alpha", "name=v1"),
+        ("alpha=", "name=v1"),
+        ("colour=red", "not a `fleet run` option"),
+        ("seed=1,2", "use --repeats"),
+        ("out=x", "cannot be swept"),
+        ("clock=realtime", "cannot be swept"),
+        ("alpha=fast", "a finite number"),
+        ("alpha=nan", "a finite number"),
+        ("agents=2.5", "a whole number"),
+        ("wait=maybe", "true or false"),
+        ("approach=polar", "one of"),
+        ("alpha=1 alpha=2", "twice"),
+        ("alpha=1,1.0", "twice"),
+        ("alpha=0.5,,1", "not a finite number"),
+        ("agents=\u0663", "a whole number"),
+        ("alpha=\uff11", "a finite number"),
+    ],
+)
 def test_a_bad_grid_is_refused_in_one_line(text, says):
     with pytest.raises(ConfigError) as e:
         parse_grid(text)
@@ -48,14 +74,21 @@ def test_a_bad_grid_is_refused_in_one_line(text, says):
 def test_grid_files_in_toml_and_json(tmp_path):
     t = tmp_path / "g.toml"
     t.write_text('alpha = [0.5, 1.0]\nexploration = 0.01\napproach = ["cardinal"]\nborder = [true, false]\n')
-    assert load_grid(t) == {"alpha": [0.5, 1.0], "exploration": [0.01], "approach": ["cardinal"],
-                            "border": [True, False]}
+    assert load_grid(t) == {
+        "alpha": [0.5, 1.0],
+        "exploration": [0.01],
+        "approach": ["cardinal"],
+        "border": [True, False],
+    }
     j = tmp_path / "g.json"
     j.write_text('{"gamma": [0.8, 0.95], "agents": [10, 20]}')
     assert load_grid(j) == {"gamma": [0.8, 0.95], "agents": [10, 20]}
-    for name, text, says in (("bad.toml", "alpha = [", "not valid TOML"), ("bad.json", "[1, 2]", "a table"),
-                             ("nest.json", '{"alpha": [[1]]}', "a value or a list"),
-                             ("int.json", '{"agents": [2.5]}', "a whole number")):
+    for name, text, says in (
+        ("bad.toml", "alpha = [", "not valid TOML"),
+        ("bad.json", "[1, 2]", "a table"),
+        ("nest.json", '{"alpha": [[1]]}', "a value or a list"),
+        ("int.json", '{"agents": [2.5]}', "a whole number"),
+    ):
         (tmp_path / name).write_text(text)
         with pytest.raises(ConfigError, match=says):
             load_grid(tmp_path / name)
@@ -71,7 +104,9 @@ def test_the_jobs_are_checked_like_fleet_run_and_paired_by_seed(tmp_path):
     assert all(w["condition"].world["n_agents"] == 5 and "seed" not in w["condition"].world for w in work)
     assert len({run_hash(w) for w in work}) == 6  # every run its own result
     # the same configuration reached from another grid is the same run (a resumed sweep reuses it)
-    again = sweep_work({"agents": [5], "alpha": [1.0]}, base(seed=10, obstacles=20), 1, 5.0, tmp_path / "other")
+    again = sweep_work(
+        {"agents": [5], "alpha": [1.0]}, base(seed=10, obstacles=20), 1, 5.0, tmp_path / "other"
+    )
     assert run_hash(again[0]) in {run_hash(w) for w in work}
     with pytest.raises(ConfigError, match="gamma"):
         sweep_work({"gamma": [1.5]}, base(), 1, 5.0, tmp_path)  # LearnerConfig's own check
@@ -84,15 +119,29 @@ def test_the_jobs_are_checked_like_fleet_run_and_paired_by_seed(tmp_path):
 
 
 def _result(cond: str, seed: int, cpd: float) -> dict:
-    return {"experiment": "sweep", "condition": cond, "seed": seed,
-            "summary": {"collisions_per_distance": cpd, "collisions": cpd * 1000, "distance": 1000.0, "leaves": 1,
-                        "mean_reward": 1.0, "digest": f"{cond}-{seed}"}}
+    return {
+        "experiment": "sweep",
+        "condition": cond,
+        "seed": seed,
+        "summary": {
+            "collisions_per_distance": cpd,
+            "collisions": cpd * 1000,
+            "distance": 1000.0,
+            "leaves": 1,
+            "mean_reward": 1.0,
+            "digest": f"{cond}-{seed}",
+        },
+    }
 
 
 def test_the_figures_name_the_best_setting_and_how_sure_the_sweep_is():
     grid = {"alpha": [0.5, 1.0], "gamma": [0.8, 0.95]}
-    level = {"alpha=0.5 gamma=0.8": 0.10, "alpha=0.5 gamma=0.95": 0.05, "alpha=1 gamma=0.8": 0.12,
-             "alpha=1 gamma=0.95": 0.08}
+    level = {
+        "alpha=0.5 gamma=0.8": 0.10,
+        "alpha=0.5 gamma=0.95": 0.05,
+        "alpha=1 gamma=0.8": 0.12,
+        "alpha=1 gamma=0.95": 0.08,
+    }
     results = [_result(c, s, v * (1 + 0.01 * s)) for c, v in level.items() for s in range(1, 6)]
     fig = sweep_figures(grid, results)
     b = fig["best"]
@@ -126,10 +175,13 @@ def test_the_result_store_keeps_whole_results_only(tmp_path):
 
 
 def test_executors_refuse_what_cannot_work_in_one_line():
-    for kind, jobs, sched, says in (("ray", 2, None, "one of local, dask"), ("local", 0, None, "at least 1"),
-                                    ("local", 2, "tcp://127.0.0.1:8786", "need --executor dask"),
-                                    ("dask", 1, "127.0.0.1:8786", "tcp://HOST:PORT"),
-                                    ("dask", 1, "http://h:1", "tcp://HOST:PORT")):
+    for kind, jobs, sched, says in (
+        ("ray", 2, None, "one of local, dask"),
+        ("local", 0, None, "at least 1"),
+        ("local", 2, "tcp://127.0.0.1:8786", "need --executor dask"),
+        ("dask", 1, "127.0.0.1:8786", "tcp://HOST:PORT"),
+        ("dask", 1, "http://h:1", "tcp://HOST:PORT"),
+    ):
         with pytest.raises(ConfigError) as e:
             make_executor(kind, jobs, sched)
         assert says in str(e.value)
@@ -162,8 +214,14 @@ def test_run_work_resumes_from_the_store_and_refuses_another_fleet_version(tmp_p
     store = ResultStore(tmp_path / "results")
     ex = _InThisProcess()
     results, counts = run_work(work, executor=ex, store=store, resume=True)
-    assert counts["ran"] == 2 and len(ex.ran) == 2 and all((tmp_path / w["out"] / "summary.json").exists() for w in work)
-    assert str(tmp_path / "runs") in (tmp_path / work[0]["out"] / "summary.json").read_text()  # its place, not a temp dir
+    assert (
+        counts["ran"] == 2
+        and len(ex.ran) == 2
+        and all((tmp_path / w["out"] / "summary.json").exists() for w in work)
+    )
+    assert (
+        str(tmp_path / "runs") in (tmp_path / work[0]["out"] / "summary.json").read_text()
+    )  # its place, not a temp dir
     store.drop(run_hash(work[1]))
     again, counts = run_work(work, executor=(ex := _InThisProcess()), store=store, resume=True)
     assert (counts["ran"], counts["resumed"], ex.ran) == (1, 1, [run_hash(work[1])])
@@ -183,11 +241,22 @@ def test_a_stored_result_of_another_run_or_a_malformed_one_runs_again(tmp_path):
     store = ResultStore(tmp_path)
     cond = Condition("border", "with border", {}, {})
     job = {"condition": cond, "seed": 3}
-    good = {"key": "k", "experiment": "border", "condition": "with border", "seed": 3, "summary": {}, "series": []}
+    good = {
+        "key": "k",
+        "experiment": "border",
+        "condition": "with border",
+        "seed": 3,
+        "summary": {},
+        "series": [],
+    }
     store.path("k").write_text(json.dumps(good))
     assert store.load("k", job) == good
-    for bad in ({**good, "condition": "without border"}, {**good, "seed": 4}, {**good, "summary": [1]},
-                {**good, "series": [1, 2]}):
+    for bad in (
+        {**good, "condition": "without border"},
+        {**good, "seed": 4},
+        {**good, "summary": [1]},
+        {**good, "series": [1, 2]},
+    ):
         store.path("k").write_text(json.dumps(bad))
         assert store.load("k", job) is None
     store.path("k").write_text("[" * 30_000 + "]" * 30_000)

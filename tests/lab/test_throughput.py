@@ -23,15 +23,18 @@ def test_every_condition_is_a_valid_run_of_the_scenario_and_named_so_it_can_be_r
         assert condition_of("throughput", c.name) == c  # a committed run can be replayed from its name
         if "negotiation" in c.name:
             assert w.odometry and lc.negotiate
-    assert condition_of("throughput", "hall nobody 4") is None and condition_of("throughput", "moon reactive 4") is None
+    assert (
+        condition_of("throughput", "hall nobody 4") is None
+        and condition_of("throughput", "moon reactive 4") is None
+    )
 
 
 def test_the_knee_is_the_first_size_past_which_the_next_adds_less_than_5_percent():
     counts = [2, 4, 8, 16]
-    assert knee([100.0, 190.0, 199.0, 200.0], counts) == 4    # 8 adds 4.7%
+    assert knee([100.0, 190.0, 199.0, 200.0], counts) == 4  # 8 adds 4.7%
     assert knee([100.0, 200.0, 400.0, 800.0], counts) is None  # every step still pays
-    assert knee([0.0, 0.0, 0.0, 0.0], counts) is None          # nothing delivered: no knee
-    assert knee([100.0, 90.0, 200.0, 210.0], counts) == 2      # a drop is less than 5% more
+    assert knee([0.0, 0.0, 0.0, 0.0], counts) is None  # nothing delivered: no knee
+    assert knee([100.0, 90.0, 200.0, 210.0], counts) == 2  # a drop is less than 5% more
 
 
 def test_the_knee_s_interval_resamples_the_seeds_paired_and_is_the_same_twice():
@@ -46,19 +49,42 @@ def test_the_knee_s_interval_resamples_the_seeds_paired_and_is_the_same_twice():
 
 
 def result(design, n, seed, per_hour, delivered, collisions=10):
-    return {"experiment": "throughput", "condition": f"hall {design} {n}", "seed": seed,
-            "summary": {"bags": {"per_hour": per_hour, "delivered": delivered, "waiting": 1, "utilisation": 0.5,
-                                 "delivery_s": {"p50": 20.0, "p95": 40.0} if delivered else {"p50": None, "p95": None},
-                                 "reroutes": 0},
-                        "collisions": collisions, "collisions_per_distance": 0.01, "leaves": 0}}
+    return {
+        "experiment": "throughput",
+        "condition": f"hall {design} {n}",
+        "seed": seed,
+        "summary": {
+            "bags": {
+                "per_hour": per_hour,
+                "delivered": delivered,
+                "waiting": 1,
+                "utilisation": 0.5,
+                "delivery_s": {"p50": 20.0, "p95": 40.0} if delivered else {"p50": None, "p95": None},
+                "reroutes": 0,
+            },
+            "collisions": collisions,
+            "collisions_per_distance": 0.01,
+            "leaves": 0,
+        },
+    }
 
 
 def test_congestion_loss_is_paired_with_the_ghosts_of_the_same_seed_and_a_run_without_deliveries_is_left_out():
     counts = [2, 4]
-    ghosts = {"hall": {2: {"per_hour": [200.0, 100.0], "limit": 250.0}, 4: {"per_hour": [400.0, 400.0], "limit": 500.0}}}
-    results = [result("reactive", 2, 1, 100.0, 10), result("reactive", 2, 2, 100.0, 10),
-               result("reactive", 4, 1, 104.0, 30), result("reactive", 4, 2, 100.0, 10, collisions=50),
-               result("cardinal", 2, 1, 0.0, 0), result("cardinal", 2, 2, 0.0, 0)]
+    ghosts = {
+        "hall": {
+            2: {"per_hour": [200.0, 100.0], "limit": 250.0},
+            4: {"per_hour": [400.0, 400.0], "limit": 500.0},
+        }
+    }
+    results = [
+        result("reactive", 2, 1, 100.0, 10),
+        result("reactive", 2, 2, 100.0, 10),
+        result("reactive", 4, 1, 104.0, 30),
+        result("reactive", 4, 2, 100.0, 10, collisions=50),
+        result("cardinal", 2, 1, 0.0, 0),
+        result("cardinal", 2, 2, 0.0, 0),
+    ]
     fig = throughput_figures(results, ghosts, counts)
     rx = fig["scenarios"]["hall"]["designs"]["reactive"]["by_carts"]
     assert rx["2"]["loss"]["mean"] == pytest.approx((0.5 + 0.0) / 2)  # seed 1 against 200, seed 2 against 100
@@ -68,8 +94,10 @@ def test_congestion_loss_is_paired_with_the_ghosts_of_the_same_seed_and_a_run_wi
     assert card["by_carts"]["2"]["runs_with_a_delivery"] == 0 and card["knee"]["knee"] is None
     assert card["by_carts"]["2"]["loss"]["mean"] == pytest.approx(1.0)
     assert fig["scenarios"]["hall"]["designs"]["reactive"]["knee"]["knee"] == 2  # 4 carts add 2%
-    assert "at the reactive controller's knee (2 carts) the cardinal learners deliver 0.0 [0.0, 0.0] bags an hour, " \
-           "fewer than the reactive controller's 100.0 [100.0, 100.0]" in " ".join(fig["findings"])
+    assert (
+        "at the reactive controller's knee (2 carts) the cardinal learners deliver 0.0 [0.0, 0.0] bags an hour, "
+        "fewer than the reactive controller's 100.0 [100.0, 100.0]" in " ".join(fig["findings"])
+    )
 
 
 def test_the_report_names_every_design_and_finite_figures_only(tmp_path):
@@ -85,9 +113,30 @@ def test_the_report_names_every_design_and_finite_figures_only(tmp_path):
 @pytest.mark.process
 def test_the_command_runs_a_small_experiment_and_writes_every_file(tmp_path):
     out = tmp_path / "tp"
-    r = subprocess.run(fleet_cmd("experiment", "throughput", "--scenario", "pier", "--counts", "2,3", "--repeats", "1",
-                                 "--duration", "20", "--warmup", "10", "--jobs", "1", "--out", str(out), "--json"),
-                       capture_output=True, text=True, timeout=300)
+    r = subprocess.run(
+        fleet_cmd(
+            "experiment",
+            "throughput",
+            "--scenario",
+            "pier",
+            "--counts",
+            "2,3",
+            "--repeats",
+            "1",
+            "--duration",
+            "20",
+            "--warmup",
+            "10",
+            "--jobs",
+            "1",
+            "--out",
+            str(out),
+            "--json",
+        ),
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert r.returncode == 0, r.stderr[-2000:]
     fig = json.loads(r.stdout)
     assert set(fig["scenarios"]["pier"]["designs"]) == set(CARRIERS)
@@ -98,8 +147,12 @@ def test_the_command_runs_a_small_experiment_and_writes_every_file(tmp_path):
     assert len(list((out / "warmup" / "pier-cardinal-3" / "qtables").glob("agent-*.qtable"))) == 3
     rows = (out / "runs.csv").read_text().splitlines()
     assert len(rows) == 1 + 2 * len(CARRIERS)
-    bad = subprocess.run(fleet_cmd("experiment", "throughput", "--counts", "4,2", "--out", str(out)),
-                         capture_output=True, text=True, timeout=60)
+    bad = subprocess.run(
+        fleet_cmd("experiment", "throughput", "--counts", "4,2", "--out", str(out)),
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert bad.returncode == 2 and "cart counts must be positive and ascending, got 4,2" in bad.stderr
 
 
@@ -108,9 +161,17 @@ def test_the_hall_s_heatmap_and_the_delivery_times_at_the_knee_are_drawn(tmp_pat
     # where carts collided and waited; each design's delivery times (every seed's p50 and p95)
     from fleet.lab import throughput as tp
 
-    fig = {"scenarios": {"hall": {"ghost_knee": {"knee": 2}, "designs": {
-        "reactive": {"by_carts": {"2": {"delivery_seeds": [[12.0, 20.0], [14.5, 30.0]]}}},
-        "cardinal": {"by_carts": {"2": {"delivery_seeds": []}}}}}}}
+    fig = {
+        "scenarios": {
+            "hall": {
+                "ghost_knee": {"knee": 2},
+                "designs": {
+                    "reactive": {"by_carts": {"2": {"delivery_seeds": [[12.0, 20.0], [14.5, 30.0]]}}},
+                    "cardinal": {"by_carts": {"2": {"delivery_seeds": []}}},
+                },
+            }
+        }
+    }
     heat = tp.heatmap_runs(tmp_path, fig, 8.0, {}, 2)
     assert set(heat) == set(CARRIERS) and all((p / "run.mcap").exists() for p in heat.values())
     plt = tp.pyplot()
@@ -126,9 +187,22 @@ def test_the_goal_is_judged_at_the_ghosts_knee_against_the_ghosts_and_the_reacti
     # (loss 0.05, above the reactive with intervals apart: met), 155 (above the reactive, but
     # loss 0.225 > 0.2: not met), 140 (below the reactive: not met)
     counts = [2, 4]
-    ghosts = {"hall": {2: {"per_hour": [200.0, 200.0], "limit": 250.0}, 4: {"per_hour": [202.0, 202.0], "limit": 500.0}}}
-    results = [result(d, n, s, v, 10) for s in (1, 2) for d, n, v in
-               (("reactive", 2, 150.0), ("reactive", 4, 150.0), ("cardinal", 2, learner), ("cardinal", 4, learner))]
+    ghosts = {
+        "hall": {
+            2: {"per_hour": [200.0, 200.0], "limit": 250.0},
+            4: {"per_hour": [202.0, 202.0], "limit": 500.0},
+        }
+    }
+    results = [
+        result(d, n, s, v, 10)
+        for s in (1, 2)
+        for d, n, v in (
+            ("reactive", 2, 150.0),
+            ("reactive", 4, 150.0),
+            ("cardinal", 2, learner),
+            ("cardinal", 4, learner),
+        )
+    ]
     fig = throughput_figures(results, ghosts, counts)
     goal = [x for x in fig["findings"] if "the goal" in x]
     assert len(goal) == 1 and ("is met" in goal[0]) == met and "(cardinal)" in goal[0]

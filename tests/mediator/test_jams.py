@@ -59,23 +59,23 @@ def test_a_steering_mediator_heads_every_agent_of_a_jam_straight_out_of_it():
     assert (a.go, a.wait, a.until) == ([], [], 37) and m.told_to_wait == 0 and m.steered == 3
     head = dict(a.steer)
     assert sorted(head) == [2, 4, 8]  # the jam's agents, not the one far away
-    assert head[2] == 90                                   # straight below the centroid (y grows down)
-    assert head[4] == round(180 + math.degrees(math.atan2(6.67, 10)))   # up and to the left: 214
-    assert head[8] == round(360 - math.degrees(math.atan2(6.67, 10)))   # up and to the right: 326
+    assert head[2] == 90  # straight below the centroid (y grows down)
+    assert head[4] == round(180 + math.degrees(math.atan2(6.67, 10)))  # up and to the left: 214
+    assert head[8] == round(360 - math.degrees(math.atan2(6.67, 10)))  # up and to the right: 326
 
 
 def test_a_steered_agent_turns_one_step_at_a_time_toward_its_heading_then_keeps_going():
     board = AdviceBoard(turn_deg=10.0)
     assert board.hear(Advice(10, (), (), 35, ((1, 90), (2, 270), (3, 181))), 11)
     east = (0.0, 0.0, 0.0)
-    assert decide(KEEP_GOING, 1, 12, board, True, pose=east) == TURN_RIGHT   # 90: clockwise is nearer
-    assert decide(KEEP_GOING, 2, 12, board, True, pose=east) == TURN_LEFT    # 270: anticlockwise
-    assert decide(KEEP_GOING, 3, 12, board, True, pose=east) == TURN_RIGHT   # 181 rounds to 180: a tie, right
+    assert decide(KEEP_GOING, 1, 12, board, True, pose=east) == TURN_RIGHT  # 90: clockwise is nearer
+    assert decide(KEEP_GOING, 2, 12, board, True, pose=east) == TURN_LEFT  # 270: anticlockwise
+    assert decide(KEEP_GOING, 3, 12, board, True, pose=east) == TURN_RIGHT  # 181 rounds to 180: a tie, right
     assert decide(TURN_LEFT, 1, 12, board, True, pose=(0.0, 0.0, math.radians(90))) == KEEP_GOING  # on it
     assert board.steered == 4
-    assert decide(TURN_LEFT, 1, 36, board, True, pose=east) == TURN_LEFT     # the advice has ended
-    assert decide(TURN_LEFT, 9, 12, board, True, pose=east) == TURN_LEFT     # not steered
-    assert decide(TURN_LEFT, 1, 12, board, True) == TURN_LEFT                # no odometry, no steering
+    assert decide(TURN_LEFT, 1, 36, board, True, pose=east) == TURN_LEFT  # the advice has ended
+    assert decide(TURN_LEFT, 9, 12, board, True, pose=east) == TURN_LEFT  # not steered
+    assert decide(TURN_LEFT, 1, 12, board, True) == TURN_LEFT  # no odometry, no steering
 
 
 def test_advice_whose_steering_does_not_pair_is_refused():
@@ -101,14 +101,18 @@ def test_the_agents_follow_advice_after_its_snapshot_until_it_ends():
     assert advised("go", KEEP_GOING, True) == KEEP_GOING and advised(None, TURN_RIGHT, True) == TURN_RIGHT
 
 
-@pytest.mark.parametrize("t, until, now", [
-    (2**62, 2**62 + 25, 100),   # a forged snapshot far ahead
-    (100, 2**62, 101),          # "wait until 2^62"
-    (100, 99, 101),             # ends before it starts
-    (100, 100 + 1251, 101),     # holds longer than MAX_ADVICE_HOLD
-    (10, 35, 300),              # a snapshot too old for the agent's tick
-    (10, 35, -1),               # heard before the agent's first tick
-], ids=["future", "forever", "backwards", "too-long", "stale", "before-start"])
+@pytest.mark.parametrize(
+    "t, until, now",
+    [
+        (2**62, 2**62 + 25, 100),  # a forged snapshot far ahead
+        (100, 2**62, 101),  # "wait until 2^62"
+        (100, 99, 101),  # ends before it starts
+        (100, 100 + 1251, 101),  # holds longer than MAX_ADVICE_HOLD
+        (10, 35, 300),  # a snapshot too old for the agent's tick
+        (10, 35, -1),  # heard before the agent's first tick
+    ],
+    ids=["future", "forever", "backwards", "too-long", "stale", "before-start"],
+)
 def test_advice_outside_the_tick_window_is_refused_and_changes_nothing(t, until, now):
     board = AdviceBoard()
     assert board.hear(Advice(90, frozenset({1}), frozenset({2}), 115), 100)

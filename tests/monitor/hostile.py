@@ -25,21 +25,45 @@ def _record(rec) -> bytes:
 
 
 def _message(channel: int, tick: int, data: bytes) -> bytes:
-    return _record(Message(channel_id=channel, log_time=tick * 8_000_000, data=data, publish_time=0, sequence=tick))
+    return _record(
+        Message(channel_id=channel, log_time=tick * 8_000_000, data=data, publish_time=0, sequence=tick)
+    )
 
 
-def _chunk(inner: bytes, compression: str = "zstd", declared: int | None = None, content_size: bool = True) -> bytes:
+def _chunk(
+    inner: bytes, compression: str = "zstd", declared: int | None = None, content_size: bool = True
+) -> bytes:
     data = zstandard.ZstdCompressor(write_content_size=content_size).compress(inner) if compression else inner
-    return _record(Chunk(compression=compression, data=data, message_start_time=0, message_end_time=0,
-                         uncompressed_crc=0, uncompressed_size=len(inner) if declared is None else declared))
+    return _record(
+        Chunk(
+            compression=compression,
+            data=data,
+            message_start_time=0,
+            message_end_time=0,
+            uncompressed_crc=0,
+            uncompressed_size=len(inner) if declared is None else declared,
+        )
+    )
 
 
 def write(path: Path, body: list[bytes], tick_rate: str = "125") -> Path:
     """An MCAP file of a fleet recording's header and metadata, then ``body`` (records), with no
     summary (a file cut short, as a crash leaves: the reader reads it front to back)."""
-    head = [MAGIC, _record(Header(profile=PROFILE, library="hostile")),
-            _record(Metadata(name="fleet", metadata={"tick_rate": tick_rate, "schema": str(SCHEMA_VERSION),
-                                                     "format": "1", "run": "hostile"}))]
+    head = [
+        MAGIC,
+        _record(Header(profile=PROFILE, library="hostile")),
+        _record(
+            Metadata(
+                name="fleet",
+                metadata={
+                    "tick_rate": tick_rate,
+                    "schema": str(SCHEMA_VERSION),
+                    "format": "1",
+                    "run": "hostile",
+                },
+            )
+        ),
+    ]
     path.write_bytes(b"".join(head + body))
     return path
 
@@ -49,31 +73,73 @@ def channel(cid: int, topic: str) -> bytes:
 
 
 def events(t: int) -> bytes:
-    return encode("events", t=t, dec=[], col=[], ent=[], left=[], mv=[], step=1.0, rw=[], late=0, miss=0, rej=0,
-                  obs=0, alive=0)
+    return encode(
+        "events",
+        t=t,
+        dec=[],
+        col=[],
+        ent=[],
+        left=[],
+        mv=[],
+        step=1.0,
+        rw=[],
+        late=0,
+        miss=0,
+        rej=0,
+        obs=0,
+        alive=0,
+    )
 
 
 def config(duration: float = 60.0) -> bytes:
     from fleet.wire.learner_config import LearnerConfig
     from fleet.wire.world_config import WorldConfig
 
-    return encode("config", world=WorldConfig().to_dict(), learner=LearnerConfig().to_dict(), clock="lockstep",
-                  run="hostile", duration=duration, checkpoint_every=1250)
+    return encode(
+        "config",
+        world=WorldConfig().to_dict(),
+        learner=LearnerConfig().to_dict(),
+        clock="lockstep",
+        run="hostile",
+        duration=duration,
+        checkpoint_every=1250,
+    )
 
 
 def snapshot(tick: int, n: int = 2) -> bytes:
-    return msgpack.packb({"obstacles": {"id": [0], "xy": [[50.0, 50.0]], "r": [5.0], "border": [False]},
-                          "tick": tick, "size": [1184, 761],
-                          "agents": {"id": list(range(n)), "colour": ["#123456"] * n, "xy": [[100.0, 100.0]] * n,
-                                     "heading": [0.0] * n, "waiting": [False] * n, "colliding": [False] * n,
-                                     "action": [0] * n, "reward": [0.0] * n, "misses": [0] * n},
-                          "paused": False, "v": SCHEMA_VERSION, "k": "snapshot"})
+    return msgpack.packb(
+        {
+            "obstacles": {"id": [0], "xy": [[50.0, 50.0]], "r": [5.0], "border": [False]},
+            "tick": tick,
+            "size": [1184, 761],
+            "agents": {
+                "id": list(range(n)),
+                "colour": ["#123456"] * n,
+                "xy": [[100.0, 100.0]] * n,
+                "heading": [0.0] * n,
+                "waiting": [False] * n,
+                "colliding": [False] * n,
+                "action": [0] * n,
+                "reward": [0.0] * n,
+                "misses": [0] * n,
+            },
+            "paused": False,
+            "v": SCHEMA_VERSION,
+            "k": "snapshot",
+        }
+    )
 
 
 def sane_start() -> list[bytes]:
     """A config, ten ticks of events and a snapshot: a recording that replays."""
-    inner = channel(1, "world/config") + _message(1, 0, config()) + channel(2, "world/events") + b"".join(
-        _message(2, t, events(t)) for t in range(10)) + channel(4, "world/snapshot") + _message(4, 0, snapshot(0))
+    inner = (
+        channel(1, "world/config")
+        + _message(1, 0, config())
+        + channel(2, "world/events")
+        + b"".join(_message(2, t, events(t)) for t in range(10))
+        + channel(4, "world/snapshot")
+        + _message(4, 0, snapshot(0))
+    )
     return [_chunk(inner)]
 
 
@@ -99,11 +165,28 @@ def tiny_messages(path: Path, n: int = 12_000_000) -> Path:
 
 def million_agents(path: Path, n: int = 1_000_000) -> Path:
     """A snapshot of ``n`` agents."""
-    agents = {"id": list(range(n)), "colour": ["#123456"] * n, "xy": [[1.0, 1.0]] * n, "heading": [0.0] * n,
-              "waiting": [False] * n, "colliding": [False] * n, "action": [0] * n, "reward": [0.0] * n,
-              "misses": [0] * n}
-    snap = msgpack.packb({"obstacles": {"id": [], "xy": [], "r": [], "border": []}, "tick": 5, "size": [1184, 761],
-                          "agents": agents, "paused": False, "v": SCHEMA_VERSION, "k": "snapshot"})
+    agents = {
+        "id": list(range(n)),
+        "colour": ["#123456"] * n,
+        "xy": [[1.0, 1.0]] * n,
+        "heading": [0.0] * n,
+        "waiting": [False] * n,
+        "colliding": [False] * n,
+        "action": [0] * n,
+        "reward": [0.0] * n,
+        "misses": [0] * n,
+    }
+    snap = msgpack.packb(
+        {
+            "obstacles": {"id": [], "xy": [], "r": [], "border": []},
+            "tick": 5,
+            "size": [1184, 761],
+            "agents": agents,
+            "paused": False,
+            "v": SCHEMA_VERSION,
+            "k": "snapshot",
+        }
+    )
     inner = channel(4, "world/snapshot") + _message(4, 5, snap)
     return write(path, sane_start() + [_chunk(inner)])
 

@@ -23,8 +23,10 @@ def test_open_read_only_viewing_is_for_loopback_only():
     assert is_loopback("localhost") and not is_loopback("10.0.0.5") and not is_loopback("example.org")
 
 
-@pytest.mark.parametrize("typ,v", [(int, 1e999), (int, -1), (int, 2.5), (float, float("nan")), (float, 1e30),
-                                   (int, True), (float, "x")])
+@pytest.mark.parametrize(
+    "typ,v",
+    [(int, 1e999), (int, -1), (int, 2.5), (float, float("nan")), (float, 1e30), (int, True), (float, "x")],
+)
 def test_command_values_from_a_page_are_finite_and_sane(typ, v):
     # issue 13, item 6: an id of 1e999 raised an OverflowError that nobody caught
     with pytest.raises((ValueError, TypeError, OverflowError)):
@@ -50,14 +52,19 @@ def test_every_answer_carries_the_security_headers_and_the_address_is_a_url(host
         pytest.skip(f"cannot listen on {host}: {e}")
     try:
         url = d.url
-        assert page.startswith(url + "/?token=") and url.startswith("http://[::1]:" if host == "::1" else "http://127.0.0.1:")
+        assert page.startswith(url + "/?token=") and url.startswith(
+            "http://[::1]:" if host == "::1" else "http://127.0.0.1:"
+        )
         for path, code in (("/static/nothing-here.js", 404), ("/", 200)):
             try:
                 with urllib.request.urlopen(url + path, timeout=5) as r:
                     status, headers = r.status, r.headers
             except urllib.error.HTTPError as e:
                 status, headers = e.code, e.headers
-            assert status == code and "default-src" in headers.get("Content-Security-Policy", ""), (path, status)
+            assert status == code and "default-src" in headers.get("Content-Security-Policy", ""), (
+                path,
+                status,
+            )
     finally:
         d.stop()
 
@@ -70,8 +77,14 @@ def test_a_deeply_nested_message_on_the_websocket_is_counted_and_the_page_goes_o
 
     from fleet.monitor.dashboard import Dashboard
 
-    d = Dashboard(lambda: {}, lambda c: {"ok": True, "echo": c.get("cmd")}, lambda aid: None, host="127.0.0.1",
-                  port=0, token="t" * 16)
+    d = Dashboard(
+        lambda: {},
+        lambda c: {"ok": True, "echo": c.get("cmd")},
+        lambda aid: None,
+        host="127.0.0.1",
+        port=0,
+        token="t" * 16,
+    )
     d.start()
 
     async def main():

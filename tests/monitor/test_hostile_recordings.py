@@ -44,7 +44,7 @@ def test_the_reader_refuses_each_hostile_file_in_one_line(hostile_dir, name):
 def test_a_forged_message_in_a_run_s_recording_is_skipped_with_a_warning(hostile_dir, name):
     r = open_recording(hostile_dir / f"{name}.mcap")
     assert any(SKIPPED[name][1] in w for w in r.warnings) and r.rejected == 1
-    assert list(r.ticks) == list(range(10)) and r.snapshot_ticks == [0] and r.duration < 1   # the run's own
+    assert list(r.ticks) == list(range(10)) and r.snapshot_ticks == [0] and r.duration < 1  # the run's own
 
 
 @pytest.mark.slow
@@ -67,7 +67,9 @@ _MEASURE = (
 def _fleet(*args, timeout=60):
     """Run ``fleet ARGS``: (exit code, stderr, seconds, peak RSS in MB of that process)."""
     t0 = time.monotonic()
-    r = subprocess.run([sys.executable, "-c", _MEASURE, *args], capture_output=True, text=True, timeout=timeout)
+    r = subprocess.run(
+        [sys.executable, "-c", _MEASURE, *args], capture_output=True, text=True, timeout=timeout
+    )
     rc, rss = r.stdout.split()
     return int(rc), r.stderr, time.monotonic() - t0, float(rss)
 
@@ -83,12 +85,16 @@ def test_replay_and_video_refuse_each_hostile_file_within_10_s_and_500_mb(hostil
         rc, err, secs, rss = _fleet(command, str(hostile_dir / f"{name}.mcap"), *extra)
         print(f"{command} {name}: exit {rc}, {secs:.1f} s, {rss:.0f} MB")
         lines = [line for line in err.splitlines() if line.strip()]
-        assert rc == 2 and len(lines) == 1 and lines[0].startswith("fleet: error:") and words in lines[0], (name, err)
+        assert rc == 2 and len(lines) == 1 and lines[0].startswith("fleet: error:") and words in lines[0], (
+            name,
+            err,
+        )
         assert secs < 10, (name, secs)
         assert rss < 500, (name, rss)
     if command == "video":  # a forged message in a run's recording: skipped, the run's part made
         for name, (_, words) in SKIPPED.items():
-            rc, err, secs, rss = _fleet(command, str(hostile_dir / f"{name}.mcap"), "--out",
-                                        str(tmp_path / f"{name}.mp4"))
+            rc, err, secs, rss = _fleet(
+                command, str(hostile_dir / f"{name}.mcap"), "--out", str(tmp_path / f"{name}.mp4")
+            )
             print(f"{command} {name}: exit {rc}, {secs:.1f} s, {rss:.0f} MB")
             assert rc == 0 and words in err and secs < 10 and rss < 500, (name, err)

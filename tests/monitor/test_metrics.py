@@ -39,9 +39,9 @@ def test_the_paper_s_own_count_and_collisions_per_agent_second():
     m.record_reward(1, 2, -3.0)
     t = m.totals()
     assert t["negative_rewards"] == 3 and m.per_agent()["1"]["negative_rewards"] == 1
-    assert t["agent_seconds"] == 4.0                       # 2 agents x 20 ticks at 10 Hz
-    assert t["collisions_per_agent_second"] == 1.0        # 4 collisions in 4 agent-seconds
-    assert t["distance"] == 0.0 and t["collisions_per_distance"] == 0.0   # nobody moved
+    assert t["agent_seconds"] == 4.0  # 2 agents x 20 ticks at 10 Hz
+    assert t["collisions_per_agent_second"] == 1.0  # 4 collisions in 4 agent-seconds
+    assert t["distance"] == 0.0 and t["collisions_per_distance"] == 0.0  # nobody moved
     assert "agent_seconds" not in m.per_agent()["0"]
     rows = m.rows(final=True)
     head = dict(zip(SERIES_HEADER, rows[0]))
@@ -55,7 +55,11 @@ def test_collisions_split_into_obstacle_and_agent_caused():
     t = m.totals()
     assert (t["collisions"], t["obstacle_collisions"], t["agent_collisions"]) == (5, 3, 2)
     a = m.per_agent()
-    assert (a["0"]["agent_collisions"], a["1"]["obstacle_collisions"], a["2"]["agent_collisions"]) == (1, 2, 1)
+    assert (a["0"]["agent_collisions"], a["1"]["obstacle_collisions"], a["2"]["agent_collisions"]) == (
+        1,
+        2,
+        1,
+    )
     back = Metrics.from_state(json.loads(json.dumps(m.to_state())))
     assert back.totals() == t
 
@@ -75,11 +79,11 @@ def test_series_rows_per_simulated_second():
     m = Metrics(tick_rate=10)
     for tick in range(35):
         feed(m, tick, collided=(0,) if tick < 10 else ())
-    rows = m.rows()                      # seconds 0 and 1 are complete (tick 34 is in second 3)
+    rows = m.rows()  # seconds 0 and 1 are complete (tick 34 is in second 3)
     assert [r[0] for r in rows] == [0, 1]
     head = dict(zip(SERIES_HEADER, rows[0]))
     assert head["collisions"] == 10 and head["distance"] == 20.0 and head["collisions_per_distance"] == 0.5
-    assert m.rows() == []                # each row once
+    assert m.rows() == []  # each row once
     rest = m.rows(final=True)
     assert [r[0] for r in rest] == [2, 3]
     last = dict(zip(SERIES_HEADER, rest[-1]))
@@ -99,9 +103,23 @@ def test_summary_keys_are_the_interface_s():
     from fleet.monitor.summary import SUMMARY_KEYS
 
     assert set(SUMMARY_KEYS) == {
-        "run", "approach", "agents", "obstacles", "ticks", "sim_seconds", "wall_seconds", "collisions",
-        "collision_events", "leaves", "distance", "collisions_per_distance", "deadline_misses", "processes",
-        "rss_mb", "digest"}
+        "run",
+        "approach",
+        "agents",
+        "obstacles",
+        "ticks",
+        "sim_seconds",
+        "wall_seconds",
+        "collisions",
+        "collision_events",
+        "leaves",
+        "distance",
+        "collisions_per_distance",
+        "deadline_misses",
+        "processes",
+        "rss_mb",
+        "digest",
+    }
 
 
 def test_state_round_trip_continues_the_same_aggregation():
@@ -111,8 +129,10 @@ def test_state_round_trip_continues_the_same_aggregation():
         for m in (a, b):
             m.record_tick(t, [1, 2], [1] if t % 3 == 0 else [], [1] if t % 9 == 0 else [], [], [1, 2], 1.0)
             m.record_reward(2, t, 0.5 * t)
-    assert a.rows() == b.rows() and len(a.rows()) == 0   # rows are returned once
-    b = Metrics.from_state(json.loads(json.dumps(b.to_state())))   # through a file, as a restarted monitor does
+    assert a.rows() == b.rows() and len(a.rows()) == 0  # rows are returned once
+    b = Metrics.from_state(
+        json.loads(json.dumps(b.to_state()))
+    )  # through a file, as a restarted monitor does
     for t in range(35, 60):
         for m in (a, b):
             m.record_tick(t, [1], [1], [], [2], [1], 1.0)
@@ -131,8 +151,10 @@ def test_many_deciders_tick_after_tick_count_as_one_by_one():
     fast, slow = Metrics(tick_rate=10), Metrics(tick_rate=10)
     ids = list(range(TALLY_CACHE_MIN))
     for t in range(120):
-        if rng.random() < 0.4:                                  # new ones, a new order, some gone,
-            ids = rng.sample(range(200), rng.randint(TALLY_CACHE_MIN - 20, 150))   # some below the cache's size
+        if rng.random() < 0.4:  # new ones, a new order, some gone,
+            ids = rng.sample(
+                range(200), rng.randint(TALLY_CACHE_MIN - 20, 150)
+            )  # some below the cache's size
         rewards = [rng.choice([-10.0, 10.0, 0.1, 55.5, None]) for _ in ids]
         fast.record_tick(t, list(ids), [], [], [], list(ids), 1.0)
         fast.record_rewards(t, list(ids), rewards)
@@ -140,5 +162,5 @@ def test_many_deciders_tick_after_tick_count_as_one_by_one():
             slow.record_tick(t, [aid], [], [], [], [aid], 1.0)
             if r is not None:
                 slow.record_reward(aid, t, r)
-    assert fast.agents == slow.agents and fast.total == slow.total    # every counter and sum, to the bit
+    assert fast.agents == slow.agents and fast.total == slow.total  # every counter and sum, to the bit
     assert fast.total.rewards > 0 and len(fast.agents) == len(slow.agents) > 150

@@ -26,7 +26,11 @@ if __name__ == "__main__":
     if sys.argv[1:] == ["--dispatch"]:
         print(" ".join(names))
         sys.exit(0)
-    out = {"numpy": numpy.__version__, "numpy_path": numpy.__file__, "dispatch_on": [n for n in names if on.get(n)]}
+    out = {
+        "numpy": numpy.__version__,
+        "numpy_path": numpy.__file__,
+        "dispatch_on": [n for n in names if on.get(n)],
+    }
     tmp = Path(tempfile.mkdtemp())
     for approach in ("angle-distance", "cardinal"):
         s = run_inproc(pinned_spec(approach, tmp / approach), progress=False)

@@ -32,8 +32,15 @@ def _env(release: str | None, baseline: bool) -> dict:
         paths.insert(0, str(target))
     env["PYTHONPATH"] = os.pathsep.join(paths)
     if baseline:
-        names = subprocess.run([sys.executable, "-m", "tests.portable.probe", "--dispatch"], env=env, cwd=ROOT,
-                               capture_output=True, text=True, timeout=60, check=True).stdout.split()
+        names = subprocess.run(
+            [sys.executable, "-m", "tests.portable.probe", "--dispatch"],
+            env=env,
+            cwd=ROOT,
+            capture_output=True,
+            text=True,
+            timeout=60,
+            check=True,
+        ).stdout.split()
         env["NPY_DISABLE_CPU_FEATURES"] = " ".join(names)
     return env
 
@@ -41,12 +48,21 @@ def _env(release: str | None, baseline: bool) -> dict:
 CONDITIONS = [(r, b) for r in (*RELEASES, None) for b in (False, True)]
 
 
-@pytest.mark.parametrize("release,baseline", CONDITIONS,
-                         ids=[f"numpy-{r or 'installed'}-{'baseline' if b else 'vector'}" for r, b in CONDITIONS])
+@pytest.mark.parametrize(
+    "release,baseline",
+    CONDITIONS,
+    ids=[f"numpy-{r or 'installed'}-{'baseline' if b else 'vector'}" for r, b in CONDITIONS],
+)
 def test_the_pinned_runs_give_the_pinned_digests(release, baseline):
     env = _env(release, baseline)
-    p = subprocess.run([sys.executable, "-m", "tests.portable.probe"], env=env, cwd=ROOT, capture_output=True,
-                       text=True, timeout=240)
+    p = subprocess.run(
+        [sys.executable, "-m", "tests.portable.probe"],
+        env=env,
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=240,
+    )
     assert p.returncode == 0, p.stderr[-2000:]
     got = json.loads(p.stdout.strip().splitlines()[-1])
     if release is not None:
@@ -60,9 +76,26 @@ def test_the_pinned_runs_give_the_pinned_digests(release, baseline):
 
 def test_the_zenoh_transport_under_the_oldest_numpy_s_baseline_kernels(tmp_path):
     env = _env(RELEASES[0], baseline=True)
-    p = subprocess.run([sys.executable, "-m", "fleet", "run", *PINNED_ARGS, "--approach", "angle-distance",
-                        "--no-dashboard", "--json", "--out", str(tmp_path / "z")],
-                       env=env, cwd=tmp_path, capture_output=True, text=True, timeout=240)
+    p = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "fleet",
+            "run",
+            *PINNED_ARGS,
+            "--approach",
+            "angle-distance",
+            "--no-dashboard",
+            "--json",
+            "--out",
+            str(tmp_path / "z"),
+        ],
+        env=env,
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=240,
+    )
     assert p.returncode == 0, p.stderr[-2000:]
     s = json.loads(p.stdout)
     assert (s["digest"], s["collisions"]) == PINNED["angle-distance"]

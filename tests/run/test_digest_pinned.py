@@ -19,12 +19,29 @@ PINNED = {
     "angle-distance": ("2dc9dc861731beaf18432d14c1e7e15bb6415e9c080540c4cf136ef93553bcad", 376),
     "cardinal": ("cfa409b2540286b8b29761d4b782e481fbfd035b4f8cbb7a24143071741ee4d2", 0),
 }
-PINNED_ARGS = ["--agents", "10", "--obstacles", "100", "--duration", "10", "--seed", "3", "--clock", "lockstep"]
+PINNED_ARGS = [
+    "--agents",
+    "10",
+    "--obstacles",
+    "100",
+    "--duration",
+    "10",
+    "--seed",
+    "3",
+    "--clock",
+    "lockstep",
+]
 
 
 def pinned_spec(approach: str, out) -> RunSpec:
-    return RunSpec(world=WorldConfig(n_agents=10, n_obstacles=100, seed=3), learner=LearnerConfig(approach=approach),
-                   duration=10.0, clock="lockstep", transport="inproc", out=out)
+    return RunSpec(
+        world=WorldConfig(n_agents=10, n_obstacles=100, seed=3),
+        learner=LearnerConfig(approach=approach),
+        duration=10.0,
+        clock="lockstep",
+        transport="inproc",
+        out=out,
+    )
 
 
 @pytest.mark.parametrize("approach", sorted(PINNED))
@@ -39,9 +56,15 @@ PINNED_LARGE = ("6eab54a57f305b510e11dc251538967e607eff3ed11f98089d29200908db831
 
 
 def large_spec(out) -> RunSpec:
-    return RunSpec(world=WorldConfig(n_agents=100, n_obstacles=1000, width=2368, height=1522, seed=3,
-                                     distance="surface"),
-                   duration=4.0, clock="lockstep", transport="inproc", out=out)
+    return RunSpec(
+        world=WorldConfig(
+            n_agents=100, n_obstacles=1000, width=2368, height=1522, seed=3, distance="surface"
+        ),
+        duration=4.0,
+        clock="lockstep",
+        transport="inproc",
+        out=out,
+    )
 
 
 def test_the_pinned_digest_of_a_large_fleet(tmp_path):

@@ -30,7 +30,8 @@ def test_no_eta_without_a_duration(monkeypatch):
     assert "125 ticks/s" in out.getvalue() and "ETA" not in out.getvalue()
 
 
-@pytest.mark.parametrize("seconds,text", [(0.4, "0s"), (59.4, "59s"), (65, "1m05s"), (3599, "59m59s"),
-                                          (7800, "2h10m")])
+@pytest.mark.parametrize(
+    "seconds,text", [(0.4, "0s"), (59.4, "59s"), (65, "1m05s"), (3599, "59m59s"), (7800, "2h10m")]
+)
 def test_format_eta(seconds, text):
     assert format_eta(seconds) == text

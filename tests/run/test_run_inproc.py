@@ -19,13 +19,31 @@ INTERFACE_KEYS = set(SUMMARY_KEYS)
 
 
 def fleet(*args, timeout=120):
-    return subprocess.run([sys.executable, "-m", "fleet", *args], capture_output=True, text=True, timeout=timeout)
+    return subprocess.run(
+        [sys.executable, "-m", "fleet", *args], capture_output=True, text=True, timeout=timeout
+    )
 
 
 @pytest.mark.slow  # (the whole command line, end to end: seconds)
 def test_acceptance_command_prints_every_interface_key(tmp_path):
-    r = fleet("run", "--transport", "inproc", "--clock", "lockstep", "--agents", "25", "--obstacles", "250",
-              "--duration", "60", "--seed", "1", "--json", "--out", str(tmp_path))
+    r = fleet(
+        "run",
+        "--transport",
+        "inproc",
+        "--clock",
+        "lockstep",
+        "--agents",
+        "25",
+        "--obstacles",
+        "250",
+        "--duration",
+        "60",
+        "--seed",
+        "1",
+        "--json",
+        "--out",
+        str(tmp_path),
+    )
     assert r.returncode == 0, r.stderr
     s = json.loads(r.stdout)
     assert INTERFACE_KEYS <= set(s)
@@ -50,8 +68,15 @@ def test_acceptance_command_prints_every_interface_key(tmp_path):
 
 def spec(tmp_path, name, **kw):
     world = WorldConfig(**{"n_agents": 8, "n_obstacles": 80, "seed": 4, **kw.pop("world", {})})
-    return RunSpec(world=world, learner=LearnerConfig(**kw.pop("learner", {})), duration=kw.pop("duration", 8),
-                   clock="lockstep", transport="inproc", out=tmp_path / name, **kw)
+    return RunSpec(
+        world=world,
+        learner=LearnerConfig(**kw.pop("learner", {})),
+        duration=kw.pop("duration", 8),
+        clock="lockstep",
+        transport="inproc",
+        out=tmp_path / name,
+        **kw,
+    )
 
 
 @pytest.mark.parametrize("approach", ["angle-distance", "cardinal"])
@@ -60,7 +85,9 @@ def test_same_seed_same_digest_other_seed_other(tmp_path, approach):
     a = run_inproc(spec(tmp_path, "a", learner=la), progress=False)
     b = run_inproc(spec(tmp_path, "b", learner=la), progress=False)
     c = run_inproc(spec(tmp_path, "c", learner=la, world={"seed": 5}), progress=False)
-    assert a["digest"] == b["digest"] and a["collisions"] == b["collisions"] and a["distance"] == b["distance"]
+    assert (
+        a["digest"] == b["digest"] and a["collisions"] == b["collisions"] and a["distance"] == b["distance"]
+    )
     assert a["digest"] != c["digest"]
 
 
@@ -82,26 +109,30 @@ def test_realtime_clock_paces_ticks(tmp_path):
     assert s["ticks"] == 50 and s["wall_seconds"] >= 0.95
 
 
-@pytest.mark.parametrize("args,msg", [
-    (["--agents", "-1"], "n_agents"),
-    (["--size", "0x0"], "size"),
-    (["--size", "wide"], "size"),
-    (["--approach", "polar"], "--approach"),
-    (["--tick-rate", "0"], "tick_rate"),
-    (["--exploration", "1.5"], "exploration"),
-    (["--duration", "-5"], "duration"),
-    (["--run", "bad id!"], "run id"),
-    (["--clock", "sometimes"], "--clock"),
-    (["--qtables", "/nonexistent/dir"], "does not exist"),
-    (["--agents-per-process", "0"], "--agents-per-process"),
-    (["--agents", "0"], "--agents"),
-    (["--port", "99999"], "--port"),
-    (["--agent-timeout", "0"], "--agent-timeout"),
-    (["--obstacles", "-3"], "n_obstacles"),
-    (["--speed", "0"], "speed"),
-    (["--sensor-range", "0"], "sensor_range"),
-    (["--zenoh-config", "/dev/null"], "needs --transport zenoh"),
-], ids=lambda a: " ".join(a) if isinstance(a, list) else a)
+@pytest.mark.parametrize(
+    "args,msg",
+    [
+        (["--agents", "-1"], "n_agents"),
+        (["--size", "0x0"], "size"),
+        (["--size", "wide"], "size"),
+        (["--approach", "polar"], "--approach"),
+        (["--tick-rate", "0"], "tick_rate"),
+        (["--exploration", "1.5"], "exploration"),
+        (["--duration", "-5"], "duration"),
+        (["--run", "bad id!"], "run id"),
+        (["--clock", "sometimes"], "--clock"),
+        (["--qtables", "/nonexistent/dir"], "does not exist"),
+        (["--agents-per-process", "0"], "--agents-per-process"),
+        (["--agents", "0"], "--agents"),
+        (["--port", "99999"], "--port"),
+        (["--agent-timeout", "0"], "--agent-timeout"),
+        (["--obstacles", "-3"], "n_obstacles"),
+        (["--speed", "0"], "speed"),
+        (["--sensor-range", "0"], "sensor_range"),
+        (["--zenoh-config", "/dev/null"], "needs --transport zenoh"),
+    ],
+    ids=lambda a: " ".join(a) if isinstance(a, list) else a,
+)
 def test_bad_options_exit_2_with_one_line(args, msg):
     r = fleet("run", "--transport", "inproc", "--duration", "1", *args)
     assert r.returncode == 2
@@ -133,17 +164,32 @@ def test_a_bad_initial_table_exits_2_before_anything_starts(tmp_path, transport,
     if bad == "corrupt":
         (tables / "agent-3.qtable").write_bytes(b"not msgpack at all \xff\xfe")
     else:
-        QTable(16).save(tables / "agent-3.qtable", "cardinal")     # a cardinal table for an angle-distance run
-    r = fleet("run", "--transport", transport, "--duration", "1", "--qtables", str(tables), "--out", str(tmp_path / "o"))
+        QTable(16).save(tables / "agent-3.qtable", "cardinal")  # a cardinal table for an angle-distance run
+    r = fleet(
+        "run",
+        "--transport",
+        transport,
+        "--duration",
+        "1",
+        "--qtables",
+        str(tables),
+        "--out",
+        str(tmp_path / "o"),
+    )
     assert r.returncode == 2 and "agent-3.qtable" in r.stderr and len(r.stderr.strip().splitlines()) == 1
-    assert not (tmp_path / "o" / "logs").exists()                 # no process was started
+    assert not (tmp_path / "o" / "logs").exists()  # no process was started
 
 
 @pytest.mark.parametrize("approach", ["angle-distance", "cardinal"])
 def test_batch_learners_in_process_give_the_same_run(tmp_path, approach):
     # from BATCH_MIN learners on the runner steps them with numpy: the same run, bit for bit
     la = {"approach": approach}
-    kw = {"world": {"n_agents": 40, "n_obstacles": 200}, "learner": la, "duration": 6, "checkpoint_every": 300}
+    kw = {
+        "world": {"n_agents": 40, "n_obstacles": 200},
+        "learner": la,
+        "duration": 6,
+        "checkpoint_every": 300,
+    }
     scalar = run_inproc(spec(tmp_path, "scalar", **kw), progress=False, batch="off")
     auto = run_inproc(spec(tmp_path, "auto", **kw), progress=False)
     assert scalar["digest"] == auto["digest"]
@@ -156,8 +202,23 @@ def test_batch_learners_in_process_give_the_same_run(tmp_path, approach):
 
 
 def test_batch_on_where_no_batch_learner_exists_is_one_line(tmp_path):
-    r = fleet("run", "--transport", "inproc", "--clock", "lockstep", "--agents", "4", "--duration", "1",
-              "--learner", "q-learning", "--batch", "on", "--out", str(tmp_path / "r"))
+    r = fleet(
+        "run",
+        "--transport",
+        "inproc",
+        "--clock",
+        "lockstep",
+        "--agents",
+        "4",
+        "--duration",
+        "1",
+        "--learner",
+        "q-learning",
+        "--batch",
+        "on",
+        "--out",
+        str(tmp_path / "r"),
+    )
     assert r.returncode == 2 and "--batch on: no batch learners for q-learning" in r.stderr
     assert len(r.stderr.strip().splitlines()) == 1 and not (tmp_path / "r").exists()
 
@@ -172,10 +233,18 @@ def test_a_config_file_sets_options_by_name_and_the_command_line_wins(tmp_path, 
     from fleet.cli.main import main
 
     cfg = tmp_path / "fleet.toml"
-    cfg.write_text('agents = 3\nobstacles = 20\nduration = 2.0\napproach = "cardinal"\ntransport = "inproc"\n'
-                   'progress = false\nseed = 5\n')
+    cfg.write_text(
+        'agents = 3\nobstacles = 20\nduration = 2.0\napproach = "cardinal"\ntransport = "inproc"\n'
+        "progress = false\nseed = 5\n"
+    )
     with pytest.raises(SystemExit) as e:
         main(["run", "--config", str(cfg), "--agents", "4", "--json", "--out", str(tmp_path / "r")])
     assert e.value.code == 0
     s = json.loads(capsys.readouterr().out)
-    assert (s["agents"], s["approach"], s["ticks"], s["seed"], s["transport"]) == (4, "cardinal", 250, 5, "inproc")
+    assert (s["agents"], s["approach"], s["ticks"], s["seed"], s["transport"]) == (
+        4,
+        "cardinal",
+        250,
+        5,
+        "inproc",
+    )

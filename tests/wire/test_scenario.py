@@ -6,7 +6,14 @@ import math
 import pytest
 
 from fleet.wire.errors import ConfigError
-from fleet.wire.scenario import SHIPPED, Scenario, load_scenario, parse_scenario, point_segment_distance, wall_points
+from fleet.wire.scenario import (
+    SHIPPED,
+    Scenario,
+    load_scenario,
+    parse_scenario,
+    point_segment_distance,
+    wall_points,
+)
 from fleet.wire.world_config import WorldConfig
 
 GOOD = """
@@ -41,7 +48,10 @@ def write(tmp_path, text, name="s.toml"):
 def test_the_shipped_scenarios_load_by_name_and_have_pickups_dropoffs_and_walls_where_promised():
     got = {n: load_scenario(n) for n in SHIPPED}
     assert {n: (len(s.pickups), len(s.dropoffs)) for n, s in got.items()} == {
-        "open": (4, 4), "hall": (6, 8), "pier": (3, 6)}
+        "open": (4, 4),
+        "hall": (6, 8),
+        "pier": (3, 6),
+    }
     assert got["open"].obstacles == 250 and (got["open"].width, got["open"].height) == (1184.0, 761.0)
     assert got["hall"].walls and got["hall"].edges and got["pier"].walls and not got["pier"].edges
 
@@ -60,7 +70,9 @@ def test_a_pickup_without_weights_sends_its_bags_to_every_dropoff_alike(tmp_path
 
 
 def test_rectangles_are_their_four_sides_and_walls_are_discs_at_most_the_spacing_apart(tmp_path):
-    sc = load_scenario(write(tmp_path, GOOD.replace('from = [200, 0]\nto = [200, 200]', 'rect = [200, 10, 50, 100]')))
+    sc = load_scenario(
+        write(tmp_path, GOOD.replace("from = [200, 0]\nto = [200, 200]", "rect = [200, 10, 50, 100]"))
+    )
     assert len(sc.walls) == 4
     pts = wall_points(sc.walls, sc.spacing)
     assert len(pts) == len(set(pts))  # each corner once
@@ -72,26 +84,35 @@ def test_rectangles_are_their_four_sides_and_walls_are_discs_at_most_the_spacing
             assert min(math.dist((x, y), p) for p in pts) <= sc.spacing / 2 + 1e-9
 
 
-@pytest.mark.parametrize("edit, words", [
-    (("[[stations]]\nname = \"out\"", "[[stations]]\nname = \"in\""), "stations[1].name: 'in' is given to two stations"),
-    (("to = { out = 1 }", "to = { gate = 1 }"), "stations[0].to: 'gate' is not a dropoff station"),
-    (("role = \"dropoff\"", "role = \"pickup\"\nrate = 1"), "no dropoff station"),
-    (("role = \"pickup\"", "role = \"belt\""), "stations[0].role: must be one of pickup, dropoff"),
-    (("rate = 60", "rate = -1"), "stations[0].rate: must be a finite number in [0, 3600]"),
-    (("rate = 60", "rate = nan"), "stations[0].rate: must be a finite number"),
-    (("rate = 60", ""), "stations[0].rate: missing"),
-    (("size = [400, 300]", "size = [400, inf]"), "world.size: must be 2 finite numbers"),
-    (("obstacles = 5", "obstacles = 5\ncolour = \"red\""), "world.colour: unknown field"),
-    (("name = \"tiny\"", "name = \"tiny\"\nversion = 2"), "version: unknown field"),
-    (("at = [40, 40]", "at = [200, 100]"), "station 'in' at (200, 100) is inside a wall"),
-    (("at = [40, 40]", "at = [500, 40]"), "station 'in' at (500, 40) is outside the 400x300 world"),
-    (("[depot]\nat = [60, 150]", "[depot]\nat = [201, 150]"), "the depot at (201, 150) is inside a wall"),
-    (("[depot]\nat = [60, 150]", ""), "depot: missing"),
-    (("to = [200, 200]", "to = [200, 900]"), "a wall leaves the 400x300 world"),
-    (("from = [200, 0]", "from = [200, 200]"), "walls[0]: from and to are the same point"),
-    (("to = { out = 1 }", "to = { out = 0 }"), "every weight is 0"),
-    (("role = \"dropoff\"", "role = \"dropoff\"\nrate = 5"), "stations[1].rate: only a pickup station has one"),
-])
+@pytest.mark.parametrize(
+    "edit, words",
+    [
+        (
+            ('[[stations]]\nname = "out"', '[[stations]]\nname = "in"'),
+            "stations[1].name: 'in' is given to two stations",
+        ),
+        (("to = { out = 1 }", "to = { gate = 1 }"), "stations[0].to: 'gate' is not a dropoff station"),
+        (('role = "dropoff"', 'role = "pickup"\nrate = 1'), "no dropoff station"),
+        (('role = "pickup"', 'role = "belt"'), "stations[0].role: must be one of pickup, dropoff"),
+        (("rate = 60", "rate = -1"), "stations[0].rate: must be a finite number in [0, 3600]"),
+        (("rate = 60", "rate = nan"), "stations[0].rate: must be a finite number"),
+        (("rate = 60", ""), "stations[0].rate: missing"),
+        (("size = [400, 300]", "size = [400, inf]"), "world.size: must be 2 finite numbers"),
+        (("obstacles = 5", 'obstacles = 5\ncolour = "red"'), "world.colour: unknown field"),
+        (('name = "tiny"', 'name = "tiny"\nversion = 2'), "version: unknown field"),
+        (("at = [40, 40]", "at = [200, 100]"), "station 'in' at (200, 100) is inside a wall"),
+        (("at = [40, 40]", "at = [500, 40]"), "station 'in' at (500, 40) is outside the 400x300 world"),
+        (("[depot]\nat = [60, 150]", "[depot]\nat = [201, 150]"), "the depot at (201, 150) is inside a wall"),
+        (("[depot]\nat = [60, 150]", ""), "depot: missing"),
+        (("to = [200, 200]", "to = [200, 900]"), "a wall leaves the 400x300 world"),
+        (("from = [200, 0]", "from = [200, 200]"), "walls[0]: from and to are the same point"),
+        (("to = { out = 1 }", "to = { out = 0 }"), "every weight is 0"),
+        (
+            ('role = "dropoff"', 'role = "dropoff"\nrate = 5'),
+            "stations[1].rate: only a pickup station has one",
+        ),
+    ],
+)
 def test_a_bad_field_is_refused_in_one_line_naming_the_file_and_the_field(tmp_path, edit, words):
     old, new = edit
     assert old in GOOD
@@ -110,6 +131,7 @@ def test_a_file_that_is_not_a_scenario_is_refused(tmp_path, text, words):
 
 def test_a_missing_file_a_fifo_and_a_huge_file_are_refused(tmp_path):
     import os
+
     with pytest.raises(ConfigError, match="no such file"):
         load_scenario(tmp_path / "none.toml")
     os.mkfifo(tmp_path / "fifo")
@@ -126,11 +148,14 @@ def test_lanes_must_name_known_places_and_come_with_edges(tmp_path):
     with pytest.raises(ConfigError, match="waypoints but no edges"):
         parse_scenario({**_data(), "lanes": {"waypoints": {"a": [10, 10]}}}, "x.toml")
     with pytest.raises(ConfigError, match="lanes.waypoints.in: a station or the depot has that name"):
-        parse_scenario({**_data(), "lanes": {"waypoints": {"in": [10, 10]}, "edges": [["in", "out"]]}}, "x.toml")
+        parse_scenario(
+            {**_data(), "lanes": {"waypoints": {"in": [10, 10]}, "edges": [["in", "out"]]}}, "x.toml"
+        )
 
 
 def _data():
     from fleet.wire.toml import tomllib
+
     return tomllib.loads(GOOD)
 
 
@@ -139,8 +164,15 @@ def test_world_config_lays_walls_inside_the_world_only():
         WorldConfig(walls=((0.0, 0.0, 5000.0, 0.0),))
     with pytest.raises(ConfigError, match="4 finite numbers"):
         WorldConfig(walls=((0.0, 0.0, float("nan"), 0.0),))
-    with pytest.raises(ConfigError, match="more than a world holds"):  # 10,000 walls of 100,000 px, 1 px apart
-        WorldConfig(width=100_000.0, height=100_000.0, border_spacing=1.0, walls=((0.0, 0.0, 100_000.0, 0.0),) * 10_000)
+    with pytest.raises(
+        ConfigError, match="more than a world holds"
+    ):  # 10,000 walls of 100,000 px, 1 px apart
+        WorldConfig(
+            width=100_000.0,
+            height=100_000.0,
+            border_spacing=1.0,
+            walls=((0.0, 0.0, 100_000.0, 0.0),) * 10_000,
+        )
     w = WorldConfig(walls=[[1, 2, 3, 4]])  # (a message's lists become tuples)
     assert w.walls == ((1.0, 2.0, 3.0, 4.0),) and WorldConfig.from_dict(w.to_dict()) == w
 
@@ -158,12 +190,16 @@ def test_a_depot_is_checked_and_gives_the_fleet_room():
         WorldConfig(depot=(5000.0, 2.0, 40.0))
     w = WorldConfig(depot=[100, 100, 40], n_agents=4)
     assert w.depot == (100.0, 100.0, 40.0) and w.depot_reach() == 40.0
-    assert WorldConfig(depot=(100, 100, 40), n_agents=200).depot_reach() == pytest.approx(200.0)  # sqrt(400) * 10
+    assert WorldConfig(depot=(100, 100, 40), n_agents=200).depot_reach() == pytest.approx(
+        200.0
+    )  # sqrt(400) * 10
 
 
 @pytest.mark.parametrize("cfg", [WorldConfig(), WorldConfig(walls=((1, 2, 3, 4),), depot=(10, 20, 30))])
 def test_a_world_config_survives_a_message_with_or_without_walls_and_depot(cfg):
     import msgpack
 
-    got = WorldConfig.from_dict(msgpack.unpackb(msgpack.packb(cfg.to_dict())))  # (empty tuples come back as lists)
+    got = WorldConfig.from_dict(
+        msgpack.unpackb(msgpack.packb(cfg.to_dict()))
+    )  # (empty tuples come back as lists)
     assert got == cfg and got.depot == cfg.depot and got.walls == cfg.walls

@@ -8,7 +8,7 @@ def test_the_first_carrier_owns_the_agent_and_others_wait():
     assert c.token(0, "h1", True) == [(0, True, "h1")]
     assert c.token(0, "h2", True) == [] and c.carrier_of(0) == "h1" and c.rejected == 1
     assert c.hosted_by("h1") == {0} and c.hosted_by("h2") == set()
-    assert c.token(0, "h2", False) == []                      # a standby's end: nothing
+    assert c.token(0, "h2", False) == []  # a standby's end: nothing
     assert c.token(0, "h1", False) == [(0, False, "h1")] and c.alive() == set()
 
 

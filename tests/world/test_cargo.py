@@ -16,9 +16,20 @@ from fleet.world.sim import World
 
 def scenario_world(name="open", n_agents=2, obstacles=0, seed=1) -> World:
     sc = load_scenario(name)
-    return World(WorldConfig(width=sc.width, height=sc.height, n_obstacles=obstacles, border=sc.border,
-                             border_spacing=sc.spacing, walls=sc.walls, depot=sc.depot, scenario=sc.to_json(),
-                             n_agents=n_agents, seed=seed))
+    return World(
+        WorldConfig(
+            width=sc.width,
+            height=sc.height,
+            n_obstacles=obstacles,
+            border=sc.border,
+            border_spacing=sc.spacing,
+            walls=sc.walls,
+            depot=sc.depot,
+            scenario=sc.to_json(),
+            n_agents=n_agents,
+            seed=seed,
+        )
+    )
 
 
 def drive(w: World, ticks: int) -> None:
@@ -32,9 +43,9 @@ def drive(w: World, ticks: int) -> None:
 
 def test_the_bearing_of_a_goal_is_the_scan_s_clockwise_from_the_heading():
     assert relative_bearing(10.0, 0.0, 0.0) == 0.0
-    assert relative_bearing(0.0, 10.0, 0.0) == pytest.approx(90.0)     # +y is to the right (y grows down)
+    assert relative_bearing(0.0, 10.0, 0.0) == pytest.approx(90.0)  # +y is to the right (y grows down)
     assert relative_bearing(0.0, -10.0, 0.0) == pytest.approx(270.0)
-    assert relative_bearing(10.0, 0.0, 90.0) == pytest.approx(270.0)   # heading down: +x is to the left
+    assert relative_bearing(10.0, 0.0, 90.0) == pytest.approx(270.0)  # heading down: +x is to the left
     assert relative_bearing(0.0, 0.0, 123.0) == 0.0
     for k in range(36):
         b = relative_bearing(math.cos(k), math.sin(k), 10.0 * k)
@@ -64,7 +75,9 @@ def test_carts_at_the_wheel_of_the_reactive_baseline_deliver_bags():
     drive(w, 125 * 90)
     f = w.cargo.figures(w.tick)
     assert f["delivered"] >= 1 and f["bags"] >= f["delivered"] and f["delivery_s"]["p50"] > 0
-    assert 0.0 < f["utilisation"] <= 1.0 and f["per_hour"] == pytest.approx(f["delivered"] / (w.tick / 125 / 3600), 1e-3)
+    assert 0.0 < f["utilisation"] <= 1.0 and f["per_hour"] == pytest.approx(
+        f["delivered"] / (w.tick / 125 / 3600), 1e-3
+    )
 
 
 def test_the_bags_are_in_the_digest_and_in_the_world_s_checkpoint():
@@ -72,13 +85,15 @@ def test_the_bags_are_in_the_digest_and_in_the_world_s_checkpoint():
     drive(a, 2000)
     drive(b, 2000)
     assert a.digest_bytes() == b.digest_bytes()
-    st = msgpack.unpackb(msgpack.packb(a.to_state()), raw=False, strict_map_key=False)  # as a checkpoint holds it
+    st = msgpack.unpackb(
+        msgpack.packb(a.to_state()), raw=False, strict_map_key=False
+    )  # as a checkpoint holds it
     c = World.from_state(a.config, st)
     assert c.digest_bytes() == a.digest_bytes() and c.cargo.figures(c.tick) == a.cargo.figures(a.tick)
     for w in (a, c):
         drive(w, 1500)
     assert c.digest_bytes() == a.digest_bytes()  # the restarted world goes on with the same bags
-    a.cargo.dispatch.bags[-1:] = []               # a bag less: another digest
+    a.cargo.dispatch.bags[-1:] = []  # a bag less: another digest
     assert a.digest_bytes() != c.digest_bytes()
 
 
@@ -94,7 +109,7 @@ def test_a_cart_that_leaves_mid_task_gives_its_bag_back_once():
     w.remove_agent(cart)
     assert d.bags[bag].cart is None and bag in d.queue[d.bags[bag].pickup]
     assert w.cargo.figures(w.tick)["reassigned"] == 1
-    drive(w, 125 * 60)                                 # the other cart takes it
+    drive(w, 125 * 60)  # the other cart takes it
     assert d.bags[bag].cart is not None and w.cargo.figures(w.tick)["reassigned"] == 1
 
 
@@ -103,18 +118,30 @@ def test_a_world_without_stations_has_no_bags_and_no_goal_readings():
     assert w.cargo is None and w.sense().goals is None
     assert w.config.to_dict()["scenario"] == ""
     sc = load_scenario("hall")
-    cfg = WorldConfig(width=sc.width, height=sc.height, n_obstacles=0, walls=sc.walls, depot=sc.depot,
-                      scenario=sc.to_json(), n_agents=2)
+    cfg = WorldConfig(
+        width=sc.width,
+        height=sc.height,
+        n_obstacles=0,
+        walls=sc.walls,
+        depot=sc.depot,
+        scenario=sc.to_json(),
+        n_agents=2,
+    )
     assert WorldConfig.from_dict(msgpack.unpackb(msgpack.packb(cfg.to_dict()), raw=False)) == cfg
 
 
-@pytest.mark.parametrize("spoil", [
-    lambda st: st["cargo"].pop("dispatch"),
-    lambda st: st["cargo"]["dispatch"]["bags"].append([99, "nowhere", "dropoff-1", 0, None, None, None, None, 0]),
-    lambda st: st["cargo"]["dispatch"].__setitem__("rng", ["x"]),
-    lambda st: st["cargo"]["guide"]["routes"].append([0, "depot", ["no-such-node"], 0, 0]),
-    lambda st: st["cargo"]["dispatch"]["queue"].__setitem__("pickup-1", [12345]),
-])
+@pytest.mark.parametrize(
+    "spoil",
+    [
+        lambda st: st["cargo"].pop("dispatch"),
+        lambda st: st["cargo"]["dispatch"]["bags"].append(
+            [99, "nowhere", "dropoff-1", 0, None, None, None, None, 0]
+        ),
+        lambda st: st["cargo"]["dispatch"].__setitem__("rng", ["x"]),
+        lambda st: st["cargo"]["guide"]["routes"].append([0, "depot", ["no-such-node"], 0, 0]),
+        lambda st: st["cargo"]["dispatch"]["queue"].__setitem__("pickup-1", [12345]),
+    ],
+)
 def test_a_checkpoint_whose_bags_do_not_fit_is_refused_in_one_line(spoil):
     from fleet.wire.errors import ConfigError
 
@@ -142,9 +169,13 @@ def test_viewers_see_the_stations_the_bags_and_each_cart_s_task():
     assert c["task"] == [d.task.get(a, 0) for a in w.ids] and c["bags"] == len(d.bags)
     assert sum(c["stations"]["waiting"]) == d.waiting()
     check_snapshot(snap)  # what the page may draw
-    for spoil in (lambda c: c["task"].append(0), lambda c: c["stations"]["role"].__setitem__(0, "<b>"),
-                  lambda c: c["stations"]["xy"].__setitem__(0, [float("nan"), 1.0]),
-                  lambda c: c["stations"]["name"].__setitem__(0, "x" * 65), lambda c: c.__setitem__("bags", -1)):
+    for spoil in (
+        lambda c: c["task"].append(0),
+        lambda c: c["stations"]["role"].__setitem__(0, "<b>"),
+        lambda c: c["stations"]["xy"].__setitem__(0, [float("nan"), 1.0]),
+        lambda c: c["stations"]["name"].__setitem__(0, "x" * 65),
+        lambda c: c.__setitem__("bags", -1),
+    ):
         bad = decode("snapshot", snapshot_message(w, {}))
         spoil(bad["cargo"])
         with pytest.raises((ValueError, KeyError, TypeError)):

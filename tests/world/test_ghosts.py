@@ -10,11 +10,18 @@ from fleet.world.lanes import Lanes
 
 def line(rate):
     """One pickup and one dropoff 300 px apart on a straight lane through the depot."""
-    return parse_scenario({
-        "world": {"size": [400, 200]}, "depot": {"at": [200, 100]},
-        "stations": [{"name": "in", "role": "pickup", "at": [50, 100], "rate": rate},
-                     {"name": "out", "role": "dropoff", "at": [350, 100]}],
-        "lanes": {"edges": [["in", "depot", "out"]]}}, "line.toml")
+    return parse_scenario(
+        {
+            "world": {"size": [400, 200]},
+            "depot": {"at": [200, 100]},
+            "stations": [
+                {"name": "in", "role": "pickup", "at": [50, 100], "rate": rate},
+                {"name": "out", "role": "dropoff", "at": [350, 100]},
+            ],
+            "lanes": {"edges": [["in", "depot", "out"]]},
+        },
+        "line.toml",
+    )
 
 
 def test_the_limit_on_paper_of_a_straight_line():

@@ -19,15 +19,31 @@ from fleet.world import kernel
 from fleet.world.sensing import Sensing
 from fleet.world.sim import World
 
-needs_numba = pytest.mark.skipif(not kernel.AVAILABLE, reason="numba is not installed (pip install 'fleet[fast]')")
+needs_numba = pytest.mark.skipif(
+    not kernel.AVAILABLE, reason="numba is not installed (pip install 'fleet[fast]')"
+)
 
 
 def _bearing_cases() -> list[tuple[float, float, float]]:
     rng = np.random.default_rng(7)
-    cases = [(0.0, 0.0, 10.0), (-0.0, 0.0, 0.0), (0.0, -0.0, 359.0), (0.0, 5.0, 0.0), (-3.0, 0.0, 359.0),
-             (1e-300, -1e-300, 180.0), (2.0, 2.0, 45.0), (-2.0, 2.0, 0.0), (5e-324, 0.0, 90.0), (3.0, -3.0, 315.0)]
-    return cases + [tuple(v) for v in np.column_stack([rng.normal(0, 50, 200_000), rng.normal(0, 50, 200_000),
-                                                       rng.integers(0, 360, 200_000) * 1.0]).tolist()]
+    cases = [
+        (0.0, 0.0, 10.0),
+        (-0.0, 0.0, 0.0),
+        (0.0, -0.0, 359.0),
+        (0.0, 5.0, 0.0),
+        (-3.0, 0.0, 359.0),
+        (1e-300, -1e-300, 180.0),
+        (2.0, 2.0, 45.0),
+        (-2.0, 2.0, 0.0),
+        (5e-324, 0.0, 90.0),
+        (3.0, -3.0, 315.0),
+    ]
+    return cases + [
+        tuple(v)
+        for v in np.column_stack(
+            [rng.normal(0, 50, 200_000), rng.normal(0, 50, 200_000), rng.integers(0, 360, 200_000) * 1.0]
+        ).tolist()
+    ]
 
 
 def _bearings_of(f, cases) -> list[float]:
@@ -75,7 +91,9 @@ def _floor_div_cases() -> list[tuple[float, float]]:
 
 def test_the_grids_floor_division_is_python_s():
     cases = _floor_div_cases()
-    assert sum(a / b == int(a / b) and a // b != a / b for a, b in cases) >= 10  # (the cases the fmod decides)
+    assert (
+        sum(a / b == int(a / b) and a // b != a / b for a, b in cases) >= 10
+    )  # (the cases the fmod decides)
     for a, b in cases:
         got = kernel._floor_div(a, b)
         assert got == a // b and math.copysign(1.0, got) == math.copysign(1.0, a // b), (a, b)
@@ -100,8 +118,13 @@ def test_the_compiled_floor_division_is_python_s():
 
 
 @settings(max_examples=300, deadline=None)
-@given(st.floats(0.5, 1000.0), st.lists(st.one_of(st.just(0.0), st.floats(0.0, 200.0), st.floats(1e-300, 1e-3)),
-                                         min_size=1, max_size=20), st.booleans())
+@given(
+    st.floats(0.5, 1000.0),
+    st.lists(
+        st.one_of(st.just(0.0), st.floats(0.0, 200.0), st.floats(1e-300, 1e-3)), min_size=1, max_size=20
+    ),
+    st.booleans(),
+)
 def test_the_reach_thresholds_are_the_scan_s_range_test_to_the_bit(rng, radii, surface):
     # ss < threshold is the scan's own test (the rounded distance below the range), at the
     # threshold and one double below it (so every ss: the test is monotone), by plain floats
@@ -138,8 +161,10 @@ def both(w: World, deciding) -> tuple:
             b, d, bounds, nearest = w._scan_pairs(deciding)
             scans = Sensing(0, list(deciding), b, d, bounds, [], w._scan_obstacles, w._scan_near)
             rows = np.arange(len(deciding))
-            within = [scans.obstacle_within(rows, near) for near in (w.config.collision_distance, 37.25,
-                                                                        w.config.sensor_range)]
+            within = [
+                scans.obstacle_within(rows, near)
+                for near in (w.config.collision_distance, 37.25, w.config.sensor_range)
+            ]
             out.append((b, d, bounds, nearest, w._scan_obstacles.copy(), *within))
         finally:
             kernel.ENABLED = False
@@ -148,16 +173,22 @@ def both(w: World, deciding) -> tuple:
 
 
 @needs_numba
-@pytest.mark.parametrize("agents, obstacles, size, distance", [
-    (300, 3000, (3000.0, 1900.0), "centre"),
-    (300, 3000, (3000.0, 1900.0), "surface"),
-    (120, 0, (1500.0, 1000.0), "surface"),      # no obstacles: only the agents' grid
-    (70, 200, (400.0, 300.0), "centre"),         # crowded: the agents close together
-    (30, 100, (300.0, 200.0), "surface"),        # a small fleet: every agent a candidate
-])
+@pytest.mark.parametrize(
+    "agents, obstacles, size, distance",
+    [
+        (300, 3000, (3000.0, 1900.0), "centre"),
+        (300, 3000, (3000.0, 1900.0), "surface"),
+        (120, 0, (1500.0, 1000.0), "surface"),  # no obstacles: only the agents' grid
+        (70, 200, (400.0, 300.0), "centre"),  # crowded: the agents close together
+        (30, 100, (300.0, 200.0), "surface"),  # a small fleet: every agent a candidate
+    ],
+)
 def test_the_compiled_scan_is_the_numpy_scan_to_the_bit(agents, obstacles, size, distance):
-    w = World(WorldConfig(n_agents=agents, n_obstacles=obstacles, width=size[0], height=size[1], seed=5,
-                          distance=distance))
+    w = World(
+        WorldConfig(
+            n_agents=agents, n_obstacles=obstacles, width=size[0], height=size[1], seed=5, distance=distance
+        )
+    )
     rng = np.random.default_rng(1)
     close = 0
     for t in range(25):
@@ -174,12 +205,16 @@ def test_the_compiled_scan_is_the_numpy_scan_to_the_bit(agents, obstacles, size,
 def test_the_range_thresholds_follow_the_obstacles_when_they_change():
     # the world keeps the compiled scan's thresholds with its grid's lists: an obstacle of a new,
     # larger radius added on an agent, then removed again, each scan still the numpy one's
-    w = World(WorldConfig(n_agents=120, n_obstacles=600, width=1500.0, height=1000.0, seed=4, distance="surface"))
+    w = World(
+        WorldConfig(n_agents=120, n_obstacles=600, width=1500.0, height=1000.0, seed=4, distance="surface")
+    )
     every = np.arange(120)
     kept, close = [], []
     added = []
-    for change in (lambda: added.append(w.add_obstacle(*w.pos[0], radius=40.0)),
-                   lambda: w.remove_obstacle(obstacle_id=added[0])):
+    for change in (
+        lambda: added.append(w.add_obstacle(*w.pos[0], radius=40.0)),
+        lambda: w.remove_obstacle(obstacle_id=added[0]),
+    ):
         change()
         fast, slow = both(w, every)
         kept.append(w._reach)
@@ -195,20 +230,33 @@ def test_the_compiled_grids_are_numpy_s_on_the_cells_edges():
     # while x // cell (floor of the exact quotient, numpy's and Python's) stays below it (cells
     # of 52.55 and 110.1 px: not exact in binary), on the world's border and one outside it
     # (clamped): the same cells, lists and order as _cells_of and _agent_grid
-    w = World(WorldConfig(n_agents=200, n_obstacles=800, width=2000.0, height=1300.0, seed=2, sensor_range=100.1))
+    w = World(
+        WorldConfig(n_agents=200, n_obstacles=800, width=2000.0, height=1300.0, seed=2, sensor_range=100.1)
+    )
     cell, gx, gy, start, count = w._index()[:5]
     acell = w._agent_grid_shape()[0]
-    xs = [np.nextafter(x, x + d) for c in (cell, acell) for k in range(1, 19) for x in (round(k * c, 1), round(k * c, 2))
-          for d in (-1.0, 0.0, 1.0)]
-    assert sum(int(x / c) != int(x // c) for x in xs for c in (cell, acell)) >= 10  # (the edges that tell them apart)
+    xs = [
+        np.nextafter(x, x + d)
+        for c in (cell, acell)
+        for k in range(1, 19)
+        for x in (round(k * c, 1), round(k * c, 2))
+        for d in (-1.0, 0.0, 1.0)
+    ]
+    assert (
+        sum(int(x / c) != int(x // c) for x in xs for c in (cell, acell)) >= 10
+    )  # (the edges that tell them apart)
     rng = np.random.default_rng(2)
-    w.pos[:] = np.column_stack([rng.choice(np.clip(xs, 0.0, 1999.0), 200), rng.choice(np.clip(xs, 0.0, 1299.0), 200)])
+    w.pos[:] = np.column_stack(
+        [rng.choice(np.clip(xs, 0.0, 1999.0), 200), rng.choice(np.clip(xs, 0.0, 1299.0), 200)]
+    )
     w.pos[0] = (2000.0, -1e-9)
     deciding = np.sort(rng.choice(200, 150, replace=False))
     p = w.pos[deciding]
     kernel.use(True)
     try:
-        got = kernel.grids(p[:, 0], p[:, 1], w.pos, deciding, (cell, gx, gy, start, count), w._agent_grid_shape())
+        got = kernel.grids(
+            p[:, 0], p[:, 1], w.pos, deciding, (cell, gx, gy, start, count), w._agent_grid_shape()
+        )
     finally:
         kernel.use(False)
     c = w._cells_of(p, cell, gx, gy)
@@ -234,13 +282,31 @@ def test_the_compiled_states_and_rewards_are_the_numpy_encoders_to_the_bit(seed,
     counts[:50] = 0  # (empty scans: nothing seen)
     n = int(counts.sum())
     fb = rng.uniform(0.0, 360.0, n)
-    edges = np.array([0.0, 45.0, 135.0, 225.0, 315.0, 359.99999999999994, 44.99999999999999, 315.00000000000006,
-                      134.99999999999997, 225.00000000000003, 270.0, 90.0, 180.0, 5e-324])
+    edges = np.array(
+        [
+            0.0,
+            45.0,
+            135.0,
+            225.0,
+            315.0,
+            359.99999999999994,
+            44.99999999999999,
+            315.00000000000006,
+            134.99999999999997,
+            225.00000000000003,
+            270.0,
+            90.0,
+            180.0,
+            5e-324,
+        ]
+    )
     fb[: len(edges) * 20] = np.tile(edges, 20)
     fd = rng.uniform(0.0, 80.0, n)
     fd[rng.random(n) < 0.2] = 25.0  # (ties: the first of the smallest is the nearest)
     near = rng.random(n) < 0.05
-    fd[near] = rng.choice([10.0, 20.0, 60.0, 9.999999999999998, 19.999999999999996, 59.99999999999999], int(near.sum()))
+    fd[near] = rng.choice(
+        [10.0, 20.0, 60.0, 9.999999999999998, 19.999999999999996, 59.99999999999999], int(near.sum())
+    )
     bounds = np.zeros(len(counts) + 1, np.int64)
     counts.cumsum(out=bounds[1:])
     kernel.use(True)
@@ -251,7 +317,9 @@ def test_the_compiled_states_and_rewards_are_the_numpy_encoders_to_the_bit(seed,
     want = episode_rewards(approach, bounds, fb, fd, 60.0)
     for a, b in zip(got, want):
         assert a.dtype == b.dtype and a.shape == b.shape and a.tobytes() == b.tobytes()
-    assert len(set(got[0].tolist())) > (10 if approach == "cardinal" else 100) and len(set(got[1].tolist())) > 3
+    assert (
+        len(set(got[0].tolist())) > (10 if approach == "cardinal" else 100) and len(set(got[1].tolist())) > 3
+    )
 
 
 @needs_numba

@@ -25,7 +25,9 @@ def test_a_snapshot_is_the_message_encode_gives_and_follows_the_obstacles():
     ev = w.step({})
     last = {a: (1, 2.5) for a in ev.decided}
     for _ in range(2):  # (the second time from the cached obstacles)
-        assert msgpack.unpackb(snapshot_message(w, last, {0: 3}, True)) == msgpack.unpackb(_plain(w, last, {0: 3}, True))
+        assert msgpack.unpackb(snapshot_message(w, last, {0: 3}, True)) == msgpack.unpackb(
+            _plain(w, last, {0: 3}, True)
+        )
     n = obstacle_count(w)
     reply, _ = apply_command(w, {"cmd": "add_obstacle", "x": 300.0, "y": 300.0})
     assert reply["ok"] and obstacle_count(w) == n + 1

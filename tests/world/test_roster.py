@@ -40,7 +40,7 @@ def test_tokens_make_agents_alive_and_the_loop_adds_them():
     w = World(WorldConfig(n_obstacles=0, border=False), agent_ids=[])
     assert r.token(0, None, True) and r.token(1, "h1", True) and r.token(2, "h1", True)
     assert r.alive_now() == {0, 1, 2} and r.carrier_of(1) == "h1" and r.hosted_by("h1") == {1, 2}
-    assert w.ids == []                          # the World changes only in the loop
+    assert w.ids == []  # the World changes only in the loop
     assert [r.apply(w, a, True, h) for a, h in ((0, None), (1, "h1"), (2, "h1"))] == ["joined"] * 3
     assert w.ids == [0, 1, 2]
     # one publisher per agent with its own process, one per host
@@ -55,7 +55,11 @@ def test_a_host_s_scans_go_out_as_one_message():
         r.apply(w, aid, True, host)
     s = w.sense()
     msgs = list(r.scan_messages(s, epoch=7))
-    assert [p.key for p, _ in msgs] == ["fleet/r1/agent/0/sense", "fleet/r1/agent/3/sense", "fleet/r1/host/h1/sense"]
+    assert [p.key for p, _ in msgs] == [
+        "fleet/r1/agent/0/sense",
+        "fleet/r1/agent/3/sense",
+        "fleet/r1/host/h1/sense",
+    ]
     single = decode("sense", msgs[0][1])
     assert single["b"] == s.bearings[0] and single["e"] == 7
     h = decode("hsense", msgs[2][1])
@@ -90,7 +94,7 @@ def test_a_learner_that_moved_to_a_host_takes_over_when_its_old_token_goes():
     w = World(WorldConfig(n_obstacles=0, border=False), agent_ids=[])
     for change in r.token(5, None, True):
         r.apply(w, *change)
-    assert r.token(5, "h5", True) == []         # its new carrier, before the old token went: standby
+    assert r.token(5, "h5", True) == []  # its new carrier, before the old token went: standby
     changes = r.token(5, None, False)
     assert changes == [(5, False, None), (5, True, "h5")]
     assert [r.apply(w, *c) for c in changes] == ["left", "joined"] and r.carrier_of(5) == "h5"
@@ -131,7 +135,7 @@ def test_a_checkpoint_restores_the_world_and_the_counters():
     with pytest.raises(ConfigError, match="not a world checkpoint"):
         checkpoint.restore(b"\xc1garbage", "r1", w.config, g2)
     st = msgpack.unpackb(data, raw=False)
-    st["world"]["pos"] = {"dtype": "<f8", "shape": [1, 2], "data": np.zeros(2).tobytes()}   # arrays disagree
+    st["world"]["pos"] = {"dtype": "<f8", "shape": [1, 2], "data": np.zeros(2).tobytes()}  # arrays disagree
     with pytest.raises(ConfigError, match="do not agree"):
         checkpoint.restore(msgpack.packb(st, use_bin_type=True), "r1", w.config, g2)
 
@@ -154,7 +158,7 @@ def test_the_second_sensor_s_counts_go_with_each_scan():
         others = [j for j in range(4) if j != k]
         dists = [math.dist(w.pos[k], w.pos[j]) for j in others]
         agents_seen = sorted(d for d in dists if d < w.config.sensor_range)
-        assert sorted(s.distances[k][no[k]:]) == pytest.approx(agents_seen)
+        assert sorted(s.distances[k][no[k] :]) == pytest.approx(agents_seen)
     assert any(len(s.distances[k]) > no[k] for k in range(4))  # (some scan holds an agent)
 
 
@@ -165,9 +169,15 @@ def test_a_forged_obstacle_count_is_refused():
     with pytest.raises(ProtocolError):
         decode("sense", encode("sense", t=1, b=[1.0], d=[2.0], o=2))  # more obstacles than entries
     with pytest.raises(ProtocolError):
-        decode("hsense", encode("hsense", t=1, ids=[0], n=[1], b=f64_bytes([1.0]), d=f64_bytes([2.0]), f=[0], o=[2]))
+        decode(
+            "hsense",
+            encode("hsense", t=1, ids=[0], n=[1], b=f64_bytes([1.0]), d=f64_bytes([2.0]), f=[0], o=[2]),
+        )
     with pytest.raises(ProtocolError):
-        decode("hsense", encode("hsense", t=1, ids=[0], n=[1], b=f64_bytes([1.0]), d=f64_bytes([2.0]), f=[0], o=[]))
+        decode(
+            "hsense",
+            encode("hsense", t=1, ids=[0], n=[1], b=f64_bytes([1.0]), d=f64_bytes([2.0]), f=[0], o=[]),
+        )
 
 
 def test_scan_messages_group_each_host_s_deciders_in_the_sensing_order():
@@ -187,12 +197,13 @@ def test_scan_messages_group_each_host_s_deciders_in_the_sensing_order():
     msgs = list(r.scan_messages(s, 9))
     own = [k for k, aid in enumerate(s.ids) if placed[aid] is None]
     hosts = list(dict.fromkeys(placed[aid] for aid in s.ids if placed[aid] is not None))
-    assert [p.key for p, _ in msgs] == [f"fleet/r1/agent/{s.ids[k]}/sense" for k in own] + \
-        [f"fleet/r1/host/{h}/sense" for h in hosts]
+    assert [p.key for p, _ in msgs] == [f"fleet/r1/agent/{s.ids[k]}/sense" for k in own] + [
+        f"fleet/r1/host/{h}/sense" for h in hosts
+    ]
     for k, (_, data) in zip(own, msgs):
         m = decode("sense", data)
         assert (m["b"], m["d"], m["f"], m["e"]) == (s.bearings[k], s.distances[k], int(s.respawned[k]), 9)
-    for h, (_, data) in zip(hosts, msgs[len(own):]):
+    for h, (_, data) in zip(hosts, msgs[len(own) :]):
         rows = [k for k, aid in enumerate(s.ids) if placed[aid] == h]
         m = decode("hsense", data)
         assert m["ids"] == [s.ids[k] for k in rows] and m["n"] == [len(s.bearings[k]) for k in rows]

@@ -53,7 +53,7 @@ def assert_scans_match_brute_force(w: World, seed: int, ticks: int) -> None:
             want = np.array(brute_scan(w, aid)).reshape(-1, 2)
             assert got.shape == want.shape
             np.testing.assert_allclose(got[:, 0], want[:, 0], atol=1e-9)
-            wrap = (got[:, 1] - want[:, 1] + 180.0) % 360.0 - 180.0   # angular difference
+            wrap = (got[:, 1] - want[:, 1] + 180.0) % 360.0 - 180.0  # angular difference
             np.testing.assert_allclose(wrap, 0.0, atol=1e-9)
         w.step({aid: int(rng.integers(0, 3)) for aid in s.ids})
 
@@ -64,8 +64,12 @@ def test_default_world_matches_the_paper():
     assert int((~w.obs_border).sum()) == 250 and len(w.ids) == 25
     assert w.obs_border.sum() > 150  # lines of obstacles on the four edges
     xy = w.obs_xy[w.obs_border]
-    on_edge = (np.isclose(xy[:, 0], 0) | np.isclose(xy[:, 0], w.width)
-               | np.isclose(xy[:, 1], 0) | np.isclose(xy[:, 1], w.height))
+    on_edge = (
+        np.isclose(xy[:, 0], 0)
+        | np.isclose(xy[:, 0], w.width)
+        | np.isclose(xy[:, 1], 0)
+        | np.isclose(xy[:, 1], w.height)
+    )
     assert on_edge.all()
     gaps = np.diff(np.sort(xy[np.isclose(xy[:, 1], 0), 0]))
     assert gaps == pytest.approx(20.0, rel=0.05)
@@ -73,14 +77,14 @@ def test_default_world_matches_the_paper():
 
 def test_bearing_is_clockwise_from_heading_in_agent_frame():
     w = empty_world()
-    place(w, 0, 500, 300, heading_deg=0)          # heading +x (east on screen)
-    w.add_obstacle(500, 350)                      # below on screen = to the agent's right
-    w.add_obstacle(450, 300)                      # behind
+    place(w, 0, 500, 300, heading_deg=0)  # heading +x (east on screen)
+    w.add_obstacle(500, 350)  # below on screen = to the agent's right
+    w.add_obstacle(450, 300)  # behind
     s = w.sense()
     got = sorted(zip(s.bearings[0], s.distances[0]))
-    assert got[0] == pytest.approx((90.0, 50.0))   # centre to centre (formulas 3 and 4)
+    assert got[0] == pytest.approx((90.0, 50.0))  # centre to centre (formulas 3 and 4)
     assert got[1] == pytest.approx((180.0, 50.0))
-    w.turns[0] = 9                                # 90 degrees: now heading down, the first is in front
+    w.turns[0] = 9  # 90 degrees: now heading down, the first is in front
     s = w.sense()
     assert sorted(s.bearings[0])[0] == pytest.approx(0.0, abs=1e-9)
 
@@ -98,7 +102,7 @@ def test_agents_see_each_other_not_themselves():
 def test_distance_runs_to_the_centre_or_to_the_surface(mode, want):
     w = empty_world(2, distance=mode)
     place(w, 0, 300, 300)
-    place(w, 1, 300, 360)                   # another agent, 60 px below: a disc of radius 5
+    place(w, 1, 300, 360)  # another agent, 60 px below: a disc of radius 5
     w.add_obstacle(340, 300, 5)
     s = w.sense()
     assert sorted(s.distances[0]) == [pytest.approx(want), pytest.approx(want + 20.0)]
@@ -121,7 +125,7 @@ def test_an_agent_exactly_on_an_obstacle_sees_it_at_bearing_0_distance_0(mode, h
 def test_inside_a_disc_the_surface_reading_is_0_with_the_bearing_to_its_centre():
     w = empty_world(1, distance="surface")
     place(w, 0, 300, 300, heading_deg=0)
-    w.add_obstacle(300, 303, 5)             # centre 3 px to the agent's right, inside the disc
+    w.add_obstacle(300, 303, 5)  # centre 3 px to the agent's right, inside the disc
     s = w.sense()
     assert s.distances[0] == [0.0] and s.bearings[0] == [pytest.approx(90.0)]
 
@@ -142,8 +146,17 @@ def test_collision_is_closer_than_10_px_to_the_sensed_distance(mode, far, near):
 @settings(max_examples=30, deadline=None)
 @given(st.integers(0, 10_000), st.integers(1, 12), st.integers(0, 120), st.booleans())
 def test_grid_scan_equals_brute_force(mode, seed, agents, obstacles, border):
-    w = World(WorldConfig(width=500, height=300, n_obstacles=obstacles, n_agents=agents, border=border, seed=seed,
-                          distance=mode))
+    w = World(
+        WorldConfig(
+            width=500,
+            height=300,
+            n_obstacles=obstacles,
+            n_agents=agents,
+            border=border,
+            seed=seed,
+            distance=mode,
+        )
+    )
     assert_scans_match_brute_force(w, seed, ticks=3)
 
 
@@ -176,11 +189,11 @@ def test_wait_freezes_for_wait_ticks():
     assert w.sense().ids == [0]
     ev = w.step({0: WAIT})
     assert ev.moved == []
-    for _ in range(9):                              # 9 more ticks without a decision or a move
+    for _ in range(9):  # 9 more ticks without a decision or a move
         assert w.sense().ids == []
         assert w.step({}).moved == []
     assert tuple(w.pos[0]) == (300, 300)
-    assert w.sense().ids == [0]                     # the 11th tick: it decides again
+    assert w.sense().ids == [0]  # the 11th tick: it decides again
     assert w.step({0: KEEP_GOING}).moved == [0]
 
 
@@ -207,7 +220,7 @@ def test_respawn_heading_is_the_start_one_or_kept(mode, want):
     w = empty_world(1, respawn_heading=mode)
     place(w, 0, 1183.5, 400, heading_deg=0)
     w.sense()
-    assert w.step({0: TURN_RIGHT}).left == [0]      # turned to 10 degrees, then out
+    assert w.step({0: TURN_RIGHT}).left == [0]  # turned to 10 degrees, then out
     assert tuple(w.pos[0]) == (1183.5, 400)
     assert math.degrees(w.heading[0]) == pytest.approx(want)
 
@@ -229,7 +242,10 @@ def test_missing_action_keeps_going():
 
 def test_an_array_of_one_action_per_slot_steps_as_the_dict_of_them_does():
     # fleet.env's form: every agent's action by slot (the waiting ones' ignored, as in a dict)
-    a, b = (World(WorldConfig(n_agents=80, n_obstacles=400, width=1500.0, height=1000.0, seed=3)) for _ in range(2))
+    a, b = (
+        World(WorldConfig(n_agents=80, n_obstacles=400, width=1500.0, height=1000.0, seed=3))
+        for _ in range(2)
+    )
     rng = np.random.default_rng(3)
     for _ in range(40):
         acts = rng.integers(0, 4, 80)
@@ -246,14 +262,14 @@ def test_an_array_of_one_action_per_slot_steps_as_the_dict_of_them_does():
 
 def test_collisions_and_collision_events():
     w = empty_world(1)
-    place(w, 0, 300, 300, heading_deg=90)   # moving down, away along +y
-    w.add_obstacle(308, 300, 5)             # surface 3 px away: closer than 10
+    place(w, 0, 300, 300, heading_deg=90)  # moving down, away along +y
+    w.add_obstacle(308, 300, 5)  # surface 3 px away: closer than 10
     w.sense()
     ev = w.step({0: KEEP_GOING})
     assert ev.collided == [0] and ev.entered == [0]
     w.sense()
     ev = w.step({0: KEEP_GOING})
-    assert ev.collided == [0] and ev.entered == []   # still in it: not a new event
+    assert ev.collided == [0] and ev.entered == []  # still in it: not a new event
     for _ in range(20):
         w.sense()
         ev = w.step({0: KEEP_GOING})
@@ -264,10 +280,12 @@ def test_collisions_and_collision_events():
 def test_a_collision_step_is_obstacle_caused_when_a_static_obstacle_is_that_close(mode):
     w = empty_world(3, distance=mode)
     place(w, 0, 300, 300, heading_deg=90)
-    w.add_obstacle(300 - 8 - (5 if mode == "surface" else 0), 300, 5)   # an obstacle 8 px away: obstacle-caused
+    w.add_obstacle(
+        300 - 8 - (5 if mode == "surface" else 0), 300, 5
+    )  # an obstacle 8 px away: obstacle-caused
     place(w, 1, 600, 300, heading_deg=90)
     place(w, 2, 600 + 8 + (5 if mode == "surface" else 0), 300, heading_deg=90)  # agents alone, 8 px apart
-    w.add_obstacle(600, 300 - 40, 5)           # in range but 40 px away: not a cause
+    w.add_obstacle(600, 300 - 40, 5)  # in range but 40 px away: not a cause
     w.sense()
     ev = w.step({0: WAIT, 1: WAIT, 2: WAIT})
     assert sorted(ev.collided) == [0, 1, 2] and ev.by_obstacle == [0]
@@ -288,7 +306,9 @@ def test_the_collision_split_is_the_same_read_as_lists_as_arrays_and_from_the_de
     # Sensing.obstacle_within (World._by_obstacle's) reads a small fleet's dense scan's nearest
     # obstacle of each row (Sensing.near), else its flat scans as lists, a large one's with numpy: the three ways on
     # the same crowded worlds, tick by tick, give the same split
-    assert len(World(WorldConfig(n_agents=60, n_obstacles=400, seed=5)).sense().near) == 60  # (dense: a row each)
+    assert (
+        len(World(WorldConfig(n_agents=60, n_obstacles=400, seed=5)).sense().near) == 60
+    )  # (dense: a row each)
 
     def splits(limit, dense):
         monkeypatch.setattr(sensing, "SPLIT_AS_LISTS", limit)
@@ -304,7 +324,9 @@ def test_the_collision_split_is_the_same_read_as_lists_as_arrays_and_from_the_de
 
     matrix, lists, arrays = splits(10**9, True), splits(10**9, False), splits(0, False)
     assert matrix == lists == arrays
-    assert sum(len(b) for _, b in lists) > 0 and sum(len(c) - len(b) for c, b in lists) > 0  # both causes seen
+    assert (
+        sum(len(b) for _, b in lists) > 0 and sum(len(c) - len(b) for c, b in lists) > 0
+    )  # both causes seen
 
 
 @pytest.mark.parametrize("limit", [0, 10**9])
@@ -319,7 +341,7 @@ def test_obstacle_within_is_each_scan_s_obstacles_nearest_against_the_distance(m
         n_obs = (counts * rng.random(len(counts))).astype(np.int64)
         fd = rng.random(int(bounds[-1])) * 40.0
         rows = np.flatnonzero(rng.random(len(counts)) < 0.6)
-        want = [bool(n_obs[r]) and fd[bounds[r]:bounds[r] + n_obs[r]].min() < 10.0 for r in rows.tolist()]
+        want = [bool(n_obs[r]) and fd[bounds[r] : bounds[r] + n_obs[r]].min() < 10.0 for r in rows.tolist()]
         got = sensing._obstacle_within(fd, bounds, n_obs, rows, 10.0)
         assert got.dtype == bool and got.tolist() == want
 
@@ -384,8 +406,19 @@ def test_same_seed_same_world_other_seed_other_world():
     assert run_random(5) != run_random(6)
 
 
-@pytest.mark.parametrize("kw", [{"width": 0}, {"n_agents": -1}, {"tick_rate": 0}, {"speed": float("inf")},
-                                {"turn_deg": 180}, {"collision_distance": 500}, {"wait_ticks": 0}], ids=str)
+@pytest.mark.parametrize(
+    "kw",
+    [
+        {"width": 0},
+        {"n_agents": -1},
+        {"tick_rate": 0},
+        {"speed": float("inf")},
+        {"turn_deg": 180},
+        {"collision_distance": 500},
+        {"wait_ticks": 0},
+    ],
+    ids=str,
+)
 def test_bad_config(kw):
     with pytest.raises(ConfigError):
         WorldConfig(**kw)
@@ -438,17 +471,19 @@ def test_a_world_restored_from_its_state_continues_the_same_run():
         a.step(acts[t])
     a.add_obstacle(100, 100)
     a.remove_agent(4)
-    st = msgpack.unpackb(msgpack.packb(a.to_state()))          # as lists ...
+    st = msgpack.unpackb(msgpack.packb(a.to_state()))  # as lists ...
     b = World.from_state(cfg, st)
     assert b.digest_bytes() == a.digest_bytes() and b.tick == 150
-    packed = msgpack.unpackb(msgpack.packb(state_packed(a.to_state(lists=False))))   # ... and as the node writes it
+    packed = msgpack.unpackb(
+        msgpack.packb(state_packed(a.to_state(lists=False)))
+    )  # ... and as the node writes it
     assert World.from_state(cfg, packed).digest_bytes() == a.digest_bytes()
     for t in range(150, 300):
         for w in (a, b):
             w.sense()
             w.step(acts[t])
     b.add_agent(4)
-    a.add_agent(4)                                              # a returning agent: its start pose kept
+    a.add_agent(4)  # a returning agent: its start pose kept
     assert b.digest_bytes() == a.digest_bytes()
 
 
@@ -459,8 +494,13 @@ def test_a_bad_world_state_is_refused():
     cfg = WorldConfig(width=500, height=300, n_obstacles=10, n_agents=2, seed=9)
     st = World(cfg).to_state()
     packed = state_packed(World(cfg).to_state(lists=False))
-    for broken in ({**st, "pos": st["pos"][:1]}, {k: v for k, v in st.items() if k != "tick"}, {**st, "ids": "x"},
-                   {**packed, "pos": {**packed["pos"], "data": b"123"}}, {**packed, "frozen": {**packed["frozen"], "dtype": "<f8"}}):
+    for broken in (
+        {**st, "pos": st["pos"][:1]},
+        {k: v for k, v in st.items() if k != "tick"},
+        {**st, "ids": "x"},
+        {**packed, "pos": {**packed["pos"], "data": b"123"}},
+        {**packed, "frozen": {**packed["frozen"], "dtype": "<f8"}},
+    ):
         with pytest.raises(ConfigError):
             World.from_state(cfg, broken)
 
@@ -486,11 +526,17 @@ def scalar_spots(w: World, ids) -> list:
     return out
 
 
-@pytest.mark.parametrize("size,agents,obstacles", [
-    ((1184, 761), 25, 250),
-    pytest.param((400, 300), 60, 300, marks=pytest.mark.slow),   # (crowded: every candidate tried, seconds)
-    pytest.param((200, 150), 40, 120, marks=pytest.mark.slow),
-    ((3000, 2000), 300, 4000)])
+@pytest.mark.parametrize(
+    "size,agents,obstacles",
+    [
+        ((1184, 761), 25, 250),
+        pytest.param(
+            (400, 300), 60, 300, marks=pytest.mark.slow
+        ),  # (crowded: every candidate tried, seconds)
+        pytest.param((200, 150), 40, 120, marks=pytest.mark.slow),
+        ((3000, 2000), 300, 4000),
+    ],
+)
 def test_batched_placement_draws_exactly_what_one_by_one_would(size, agents, obstacles):
     # the crowded cases exhaust candidates and fall back to the last one: the same too
     w = World(WorldConfig(width=size[0], height=size[1], n_agents=agents, n_obstacles=obstacles, seed=5))
@@ -503,8 +549,9 @@ def test_agents_that_cannot_fit_are_refused_at_once():
         WorldConfig(n_agents=100_000)
 
 
-@pytest.mark.parametrize("agents, obstacles, size, ticks", [(12, 60, (400.0, 300.0), 60),
-                                                          (500, 5000, (3000.0, 1900.0), 30)])
+@pytest.mark.parametrize(
+    "agents, obstacles, size, ticks", [(12, 60, (400.0, 300.0), 60), (500, 5000, (3000.0, 1900.0), 30)]
+)
 def test_sense_all_is_sense_and_look_in_one_scan(agents, obstacles, size, ticks):
     # the environments' observation: every agent's scan, the deciding ones' for the world (cut
     # from the whole only when read: the collisions' split reads the whole's entries), a small
@@ -526,9 +573,17 @@ def test_sense_all_is_sense_and_look_in_one_scan(agents, obstacles, size, ticks)
             uncut += 1
         assert ea.collided == eb.collided and ea.left == eb.left and ea.by_obstacle == eb.by_obstacle
         by_obstacle += len(ea.by_obstacle)
-        assert part.ids == sensed.ids and part.bearings == sensed.bearings and part.distances == sensed.distances
-        assert part.bounds.tolist() == sensed.bounds.tolist() and part.n_obstacles.tolist() == sensed.n_obstacles.tolist()
-        assert part.flat_b.tobytes() == sensed.flat_b.tobytes() and part.flat_d.tobytes() == sensed.flat_d.tobytes()
+        assert (
+            part.ids == sensed.ids and part.bearings == sensed.bearings and part.distances == sensed.distances
+        )
+        assert (
+            part.bounds.tolist() == sensed.bounds.tolist()
+            and part.n_obstacles.tolist() == sensed.n_obstacles.tolist()
+        )
+        assert (
+            part.flat_b.tobytes() == sensed.flat_b.tobytes()
+            and part.flat_d.tobytes() == sensed.flat_d.tobytes()
+        )
         assert part.respawned == sensed.respawned
         assert whole.bearings == looked.bearings and whole.distances == looked.distances
     assert a.digest_bytes() == b.digest_bytes() and (a.frozen > 0).any()
@@ -557,13 +612,15 @@ def test_the_room_for_agents_is_an_upper_bound(obstacles):
     packed = greedy_lattice_packing(w)
     room = w.room_for_agents()
     assert packed <= room <= w.room_for_agents(obstacles=False)
-    assert room < 3 * packed + 5                                  # and not a useless one
+    assert room < 3 * packed + 5  # and not a useless one
 
 
 def test_a_density_free_spots_cannot_exist_for_is_refused_and_a_crowded_one_built():
-    with pytest.raises(ConfigError, match="5000 agents cannot each get a spot 25 px from the others.*at most 1776"):
+    with pytest.raises(
+        ConfigError, match="5000 agents cannot each get a spot 25 px from the others.*at most 1776"
+    ):
         World(WorldConfig(n_agents=5000))
-    w = World(WorldConfig(n_agents=1000, n_obstacles=2500, seed=1))   # crowded: built, some close to obstacles
+    w = World(WorldConfig(n_agents=1000, n_obstacles=2500, seed=1))  # crowded: built, some close to obstacles
     assert len(w.ids) == 1000 and w.room_for_agents() < 1000
     assert (w._clearance(w.pos[:, 0], w.pos[:, 1], 20.0) < 20.0).any()
 
@@ -573,7 +630,7 @@ def test_the_spawn_raster_only_skips_candidates_that_are_too_close():
     rng = np.random.default_rng(0)
     xs, ys = rng.uniform(0, w.width, 200_000), rng.uniform(0, w.height, 200_000)
     exact = w._clearance(xs, ys, 20.0) >= 20.0
-    assert w._spawn_raster(20.0, 10**9) is not None              # enough candidates: the raster is built
+    assert w._spawn_raster(20.0, 10**9) is not None  # enough candidates: the raster is built
     assert (w._clear_of_obstacles(xs, ys, 20.0) == exact).all() and exact.any() and not exact.all()
 
 
@@ -581,10 +638,21 @@ _EDGES = [0.0, -0.0, 5e-324, -5e-324, -1e-300, 1e-300, 3.0, -3.0, 1e-17, -1e-17,
 
 
 @settings(max_examples=300, deadline=None)
-@given(st.lists(st.tuples(st.one_of(st.floats(-200.0, 200.0), st.sampled_from(_EDGES)),
-                          st.one_of(st.floats(-200.0, 200.0), st.sampled_from(_EDGES)),
-                          st.integers(0, 35), st.sampled_from([10.0, 1.0, 0.1, 120.0])), min_size=1, max_size=40))
-@example([(1e300, -1e-300, 0, 10.0), (5.0, -5e-324, 0, 1.0), (-3.0, 1e-17, 18, 10.0)])  # -0.0, and 360.0 - tiny
+@given(
+    st.lists(
+        st.tuples(
+            st.one_of(st.floats(-200.0, 200.0), st.sampled_from(_EDGES)),
+            st.one_of(st.floats(-200.0, 200.0), st.sampled_from(_EDGES)),
+            st.integers(0, 35),
+            st.sampled_from([10.0, 1.0, 0.1, 120.0]),
+        ),
+        min_size=1,
+        max_size=40,
+    )
+)
+@example(
+    [(1e300, -1e-300, 0, 10.0), (5.0, -5e-324, 0, 1.0), (-3.0, 1e-17, 18, 10.0)]
+)  # -0.0, and 360.0 - tiny
 def test_a_scan_s_bearings_are_atan2_less_the_heading_wrapped_as_numpy_s_remainder(rows):
     # ArrayMath.bearing_deg (both scans') against the long way: atan2_deg, the heading taken
     # away, ``% 360.0`` (numpy's remainder: -0.0 made +0.0, a tiny negative rounded up to
@@ -611,8 +679,17 @@ def test_the_dense_and_the_pairs_scans_are_the_same_to_the_bit(mode, seed, agent
     # a fleet under AGENT_GRID_MIN scans with dense matrices (from it on, flat pairs, whose
     # agents come cell by cell): below it, the pairs list the agents in slot order too, and the
     # two give the same numbers in the same order
-    w = World(WorldConfig(width=600, height=400, n_obstacles=obstacles, n_agents=agents, border=border, seed=seed,
-                          distance=mode))
+    w = World(
+        WorldConfig(
+            width=600,
+            height=400,
+            n_obstacles=obstacles,
+            n_agents=agents,
+            border=border,
+            seed=seed,
+            distance=mode,
+        )
+    )
     rng = np.random.default_rng(seed)
     for t in range(4):
         who = np.flatnonzero(rng.random(len(w.ids)) < 0.7)  # any subset of slots, as look() takes
@@ -700,10 +777,11 @@ def test_a_running_world_takes_at_most_max_added_obstacles_by_command():
     w = World(WorldConfig(n_agents=1, n_obstacles=0, seed=1))
     before = w.n_obstacles
     for k in range(commands.MAX_ADDED_OBSTACLES):
-        reply, _ = commands.apply_command(w, {"cmd": "add_obstacle", "x": 50.0 + k % 900, "y": 50.0 + (k // 900) * 20,
-                                              "r": 1.0})
+        reply, _ = commands.apply_command(
+            w, {"cmd": "add_obstacle", "x": 50.0 + k % 900, "y": 50.0 + (k // 900) * 20, "r": 1.0}
+        )
         assert reply["ok"], reply
     reply, _ = commands.apply_command(w, {"cmd": "add_obstacle", "x": 60.0, "y": 60.0, "r": 1.0})
     assert not reply["ok"] and "no more obstacles" in reply["error"]
     assert w.n_obstacles == before + commands.MAX_ADDED_OBSTACLES
-    w.add_obstacle(70.0, 70.0, 1.0)                               # (the API itself is not capped at 1,000)
+    w.add_obstacle(70.0, 70.0, 1.0)  # (the API itself is not capped at 1,000)

@@ -13,9 +13,18 @@ def scenario(rate=3600.0, weights=None):
     pick = {"name": "in", "role": "pickup", "at": [50, 50], "rate": rate, "radius": 10}
     if weights:
         pick["to"] = weights
-    return parse_scenario({"world": {"size": [400, 300]}, "depot": {"at": [200, 150]},
-                           "stations": [pick, {"name": "a", "role": "dropoff", "at": [350, 50], "radius": 10},
-                                        {"name": "b", "role": "dropoff", "at": [350, 250], "radius": 10}]}, "t.toml")
+    return parse_scenario(
+        {
+            "world": {"size": [400, 300]},
+            "depot": {"at": [200, 150]},
+            "stations": [
+                pick,
+                {"name": "a", "role": "dropoff", "at": [350, 50], "radius": 10},
+                {"name": "b", "role": "dropoff", "at": [350, 250], "radius": 10},
+            ],
+        },
+        "t.toml",
+    )
 
 
 def test_arrivals_follow_the_rate_and_the_weights():
@@ -35,6 +44,7 @@ def test_same_seed_same_bags_other_seed_other():
         for t in range(3000):
             d.step(t, {})
         return [(b.arrived, b.dropoff) for b in d.bags]
+
     assert bags(4) == bags(4) and bags(4) != bags(5)
 
 
@@ -57,7 +67,9 @@ def test_the_station_calls_its_bag_and_gives_it_to_the_nearest_answer_ties_to_th
     one_bag(d)
     at = {1: (150.0, 50.0), 2: (50.0, 150.0), 3: (300.0, 300.0)}  # 1 and 2 both 100 px away
     ev = d.step(0, at)
-    assert ev.awarded == [] and d.calls == [(0, 0, 50.0, 50.0)] and d.call_tick == 1  # called, nobody answered yet
+    assert (
+        ev.awarded == [] and d.calls == [(0, 0, 50.0, 50.0)] and d.call_tick == 1
+    )  # called, nobody answered yet
     answer(d, 1, at)
     assert d.heard == {0: (10000.0, 1)} and d.answers == 3
     ev = d.step(1, at)
@@ -69,16 +81,16 @@ def test_answers_that_do_not_fit_an_open_call_are_refused_and_counted():
     d = Dispatch(scenario(rate=0.0), 10.0, 1, carts=[1, 2])
     one_bag(d)
     d.step(0, {1: (60.0, 50.0), 2: (70.0, 50.0)})
-    assert not d.hear(0, 1, 0, 0, 1.0)      # another tick's
-    assert not d.hear(1, 1, 0, 5, 1.0)      # a bag nobody called
-    assert not d.hear(1, 1, 3, 0, 1.0)      # another station's
-    assert not d.hear(1, 9, 0, 0, 1.0)      # no such cart
+    assert not d.hear(0, 1, 0, 0, 1.0)  # another tick's
+    assert not d.hear(1, 1, 0, 5, 1.0)  # a bag nobody called
+    assert not d.hear(1, 1, 3, 0, 1.0)  # another station's
+    assert not d.hear(1, 9, 0, 0, 1.0)  # no such cart
     assert not d.hear(1, 1, 0, 0, float("nan"))
     assert d.refused == 5 and d.answers == 0
-    assert d.hear(1, 2, 0, 0, 400.0)        # (a cart's word: it says how far it is)
+    assert d.hear(1, 2, 0, 0, 400.0)  # (a cart's word: it says how far it is)
     ev = d.step(1, {1: (60.0, 50.0), 2: (70.0, 50.0)})
-    assert ev.awarded == [(0, 2)]           # only 2 answered
-    assert not d.hear(2, 2, 0, 0, 1.0)      # loaded carts do not bid; nothing is called
+    assert ev.awarded == [(0, 2)]  # only 2 answered
+    assert not d.hear(2, 2, 0, 0, 1.0)  # loaded carts do not bid; nothing is called
     f = d.figures(10, 10.0)
     assert f["answers"] == 1 and f["refused_answers"] == 6
 
@@ -102,7 +114,10 @@ def test_the_mediator_gives_every_waiting_bag_to_the_nearest_idle_cart_on_the_bo
     one_bag(d, "b")
     at = {1: (150.0, 50.0), 2: (50.0, 150.0), 3: (300.0, 300.0)}  # 1 and 2 both 100 px away
     assert d.step(0, at).awarded == []  # posted: the oldest bags (as many as idle carts), every idle cart
-    assert d.board == ([(0, 50.0, 50.0), (1, 50.0, 50.0)], [(1, 150.0, 50.0), (2, 50.0, 150.0), (3, 300.0, 300.0)])
+    assert d.board == (
+        [(0, 50.0, 50.0), (1, 50.0, 50.0)],
+        [(1, 150.0, 50.0), (2, 50.0, 150.0), (3, 300.0, 300.0)],
+    )
     assert d.board_tick == 1 and d.calls == []  # (no calls: nobody answers)
     assert assign(*d.board) == [(0, 1), (1, 2)]  # oldest first, the lower id of equals
     d.answer_here(1, [], [], [])  # the mediator in process: the same rule
@@ -188,6 +203,8 @@ def test_a_cart_answers_the_call_nearest_it_first_of_equals():
     assert nearest_call(15.0, 0.0, calls) == (2, 9, 25.0)
     assert nearest_call(0.0, 0.0, calls) == (0, 7, 0.0)
     assert nearest_call(-10.0, 0.0, calls[1:]) == (3, 4, 100.0)  # 30 px against 10
-    assert nearest_call(10.0, 0.0, calls) == (0, 7, 100.0)      # equal to station 2's: the first
+    assert nearest_call(10.0, 0.0, calls) == (0, 7, 100.0)  # equal to station 2's: the first
     assert nearest_call(1.0, 1.0, []) is None
-    assert answers(calls, [5, 6], [(15.0, 0.0, 0.0), (0.0, 0.0, 0.0)], [0, 1]) == [(5, 2, 9, 25.0)]  # 6 is busy
+    assert answers(calls, [5, 6], [(15.0, 0.0, 0.0), (0.0, 0.0, 0.0)], [0, 1]) == [
+        (5, 2, 9, 25.0)
+    ]  # 6 is busy
