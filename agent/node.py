@@ -168,7 +168,8 @@ class LearnerNode:
             aside = slot.checkpoint.with_name(slot.checkpoint.name + ".corrupt")
             slot.checkpoint.replace(aside)
             say(
-                f"agent {slot.id}: its checkpoint is unreadable ({e}); set aside as {aside.name}, starting afresh"
+                f"agent {slot.id}: its checkpoint is unreadable ({e}); set aside as "
+                f"{aside.name}, starting afresh"
             )
             self.lost.add(slot.id)
             source = initial

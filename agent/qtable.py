@@ -18,7 +18,9 @@ from fleet.runtime import atomic_write
 from fleet.wire.actions import ACTION_NAMES, N_ACTIONS
 from fleet.wire.errors import QTableError
 
-try:  # CPython's builtin SHA-256: the same digest as hashlib without loading OpenSSL (its cost: docs/performance.md)
+# CPython's builtin SHA-256: the same digest as hashlib without loading OpenSSL (its cost:
+# docs/performance.md)
+try:
     from _sha256 import sha256
 except ImportError:  # pragma: no cover - other interpreters, Python 3.12+ (_sha2)
     try:
@@ -80,7 +82,8 @@ class QTable:
             raise QTableError(f"{where}: not a fleet Q-table file ({type(e).__name__})") from None
         if not isinstance(m, dict) or m.get("format") != FORMAT:
             raise QTableError(
-                f"{where}: not a fleet Q-table file (format {m.get('format') if isinstance(m, dict) else None!r})"
+                f"{where}: not a fleet Q-table file (format "
+                f"{m.get('format') if isinstance(m, dict) else None!r})"
             )
         if m.get("version") != VERSION:
             raise QTableError(

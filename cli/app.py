@@ -148,7 +148,8 @@ def _emit(summary: dict, as_json: bool) -> None:
     lines = [
         f"run {summary['run']}  {summary['approach']}  {summary['agents']} agents  "
         f"{summary['obstacles']} obstacles  {summary.get('transport', '')} {summary.get('clock', '')}",
-        f"  {summary['ticks']} ticks = {summary['sim_seconds']:g} s simulated in {summary['wall_seconds']:g} s wall",
+        f"  {summary['ticks']} ticks = {summary['sim_seconds']:g} s simulated in "
+        f"{summary['wall_seconds']:g} s wall",
         f"  collisions {summary['collisions']}  (events {summary['collision_events']})  "
         f"leaves {summary['leaves']}  distance {summary['distance']:.0f} px",
         f"  collisions per distance {summary['collisions_per_distance']:.4f}  "

@@ -45,7 +45,8 @@ def run(**v) -> None:
         raise FleetError("--mediation steer runs with one agent per process: not with --agents-per-process")
     if spec.world.n_agents < 1:
         raise FleetError(
-            f"--agents must be at least 1 for a run (a `fleet world` may start empty), got {spec.world.n_agents}"
+            "--agents must be at least 1 for a run (a `fleet world` may start empty), got "
+            f"{spec.world.n_agents}"
         )
     _seconds("--agent-timeout", v["agent_timeout"])
     if not (0 <= v["port"] <= 65535):

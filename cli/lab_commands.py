@@ -195,7 +195,8 @@ def _sweep_options() -> tuple:
         Option(
             "--grid",
             required=True,
-            help="The grid: 'name=v1,v2 name=v1,...' over `fleet run` options (alpha=0.5,1.0 gamma=0.8,0.95), "
+            help="The grid: 'name=v1,v2 name=v1,...' over `fleet run` options (alpha=0.5,1.0 "
+            "gamma=0.8,0.95), "
             "or a .toml/.json file of name = [values].",
         ),
         Option("--repeats", int, help="Runs per condition (default 5; --quick 2)."),
@@ -326,7 +327,8 @@ def bench(
         None,
         "--baseline",
         metavar="PYTHON",
-        help="Another fleet's Python (e.g. an earlier commit's .venv/bin/python): first run this build beside it, "
+        help="Another fleet's Python (e.g. an earlier commit's .venv/bin/python): first run this "
+        "build beside it, "
         "in interleaved pairs of the same runs.",
     ),
 ) -> None:

@@ -87,7 +87,8 @@ def secure_config(
     agents_per_host: int = typer.Option(
         0,
         "--agents-per-host",
-        help="Learner hosts of K agents (host-h<first>.json5, as `fleet run --agents-per-process K` names them) instead of one user per agent.",
+        help="Learner hosts of K agents (host-h<first>.json5, as `fleet run --agents-per-process K` names "
+        "them) instead of one user per agent.",
     ),
 ) -> None:
     """Write Zenoh configurations that let only this fleet in: user/password authentication,

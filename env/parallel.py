@@ -282,7 +282,8 @@ class FleetParallelEnv(RendersWorld, ParallelEnv):
         vals = list(actions.values())
         n, plain = len(vals), False
         if n and list(map(type, vals)).count(int) == n:  # plain ints only (bool is not one)
-            try:  # (one byte each, converted in C: 7 us for 968 against 18 for fromiter and 13 for its min/max)
+            # (one byte each, converted in C: 7 us for 968 against 18 for fromiter and 13 for its min/max)
+            try:
                 a = np.frombuffer(bytes(vals), np.uint8)
             except ValueError:  # (outside 0-255: the loop below says which)
                 a = None

@@ -124,7 +124,8 @@ def main(argv=None) -> int:
 
         print(
             f"PPO ({a.steps:,} decisions of training, {train_s:.0f} s): {text(p)} collisions per px, "
-            f"{out['ppo']['distance']:.0f} px an episode; random: {text(r)}, {out['random']['distance']:.0f} px; "
+            f"{out['ppo']['distance']:.0f} px an episode; random: {text(r)}, "
+            f"{out['random']['distance']:.0f} px; "
             f"PPO / random = {out['ppo_over_random']}"
         )
     return 0

@@ -178,7 +178,8 @@ def json_text(obj, indent: int | None = None) -> str:
     not JSON and which a user's script would choke on."""
     import json  # lazy: kept off the lean agent process
 
-    try:  # every figure finite, the usual case: no copy (finite's took 9.5-20 ms of a 2,000-agent monitor state)
+    # every figure finite, the usual case: no copy (finite's took 9.5-20 ms of a 2,000-agent monitor state)
+    try:
         return json.dumps(obj, indent=indent, allow_nan=False)
     except ValueError:  # a NaN or an infinity somewhere (or a cycle, which fails again below)
         return json.dumps(finite(obj), indent=indent, allow_nan=False)

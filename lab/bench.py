@@ -190,7 +190,8 @@ def bench_record(z: dict, ticks: int, quick: bool, say=print) -> dict | None:
     rt_without, rt_with = [], []
     for k in range(1 if quick else 3):
         say(
-            f"recording: realtime 125 Hz, 25 agent processes, {rt_secs:g} s, without and with --record ({k + 1}) ..."
+            f"recording: realtime 125 Hz, 25 agent processes, {rt_secs:g} s, without and with "
+            f"--record ({k + 1}) ..."
         )
         rt_without.append(realtime(25, rt_secs)["deadline_misses"])
         rt_with.append(realtime(25, rt_secs, "--record")["deadline_misses"])
@@ -331,7 +332,8 @@ def bench_scale(quick: bool, inproc_25: float, say=print) -> dict:
         }
         largest, tried = None, []
         for n in (1000, 1500, 2000, 3000):
-            # on 2 learner hosts: at 2,000 agents, 2 hosts of 1,000 missed less than 4 of 500 (docs/performance.md)
+            # on 2 learner hosts: at 2,000 agents, 2 hosts of 1,000 missed less than 4 of 500
+            # (docs/performance.md)
             say(f"scale: largest realtime fleet on 2 learner hosts: trying {n} agents, 30 s ...")
             r = realtime(n, 30.0, *paper_density(n)[2:], "--agents-per-process", str(-(-n // 2)))
             tried.append({"agents": n, "hosts": 2, "miss_rate": r["miss_rate"]})
@@ -561,7 +563,8 @@ def run_bench(quick: bool = False, plot: Path | None = None, say=print, baseline
         )
     big, per = (200, 100) if quick else (1000, 500)
     say(
-        f"realtime 125 Hz, {big} agents at the paper's density on {big // per} learner hosts, {rt_secs:g} s ..."
+        f"realtime 125 Hz, {big} agents at the paper's density on {big // per} learner hosts, "
+        f"{rt_secs:g} s ..."
     )
     hosted = realtime(big, rt_secs, *paper_density(big)[2:], "--agents-per-process", str(per))
     hosted["hosts"] = big // per
@@ -628,7 +631,8 @@ def run_bench(quick: bool = False, plot: Path | None = None, say=print, baseline
         if (v := env_versus(bench_rware, n, 2 if quick else 3, 50 if quick else 200))
     ]
     say(
-        "fleet.env beside VMAS (navigation, teams of 4 in a batch, CPU), 100, 1,000 and 10,000 agents (interleaved) ..."
+        "fleet.env beside VMAS (navigation, teams of 4 in a batch, CPU), 100, 1,000 and 10,000 agents "
+        "(interleaved) ..."
     )
     res["env_vs_vmas"] = [
         v

@@ -95,7 +95,8 @@ def table(res: dict) -> str:
         h = res["hosts_realtime_2000"]
         rows.append(
             (
-                f"realtime 125 Hz, 2,000 agents on 2 hosts ({h['scan']} scan), {len(h['runs'])} x {h['seconds']:g} s: "
+                f"realtime 125 Hz, 2,000 agents on 2 hosts ({h['scan']} scan), {len(h['runs'])} x "
+                f"{h['seconds']:g} s: "
                 "misses (ticks/s)",
                 ", ".join(f"{100 * r['miss_rate']:.2f}% ({r['ticks_per_s']})" for r in h["runs"])
                 + (" - met" if h["met"] else " - not met"),
@@ -144,7 +145,8 @@ def table(res: dict) -> str:
     for v in res.get("env_vs_vmas") or []:
         rows.append(
             (
-                f"fleet.env / VMAS (CPU) at {v['agents']} agents, step alone, median of {len(v['fleet'])} pairs",
+                f"fleet.env / VMAS (CPU) at {v['agents']} agents, step alone, median of "
+                f"{len(v['fleet'])} pairs",
                 f"{v['ratio']} ({v['range'][0]}-{v['range'][1]})",
             )
         )
@@ -186,7 +188,8 @@ def table(res: dict) -> str:
             ("scale: build 1,000 agents among 2,500 obstacles (s)", sc["build_1000_2500_s"]),
             (
                 "scale: an impossible density refused in (s; the CLI, interpreter included)",
-                f"{sc['refused']['seconds']}; {sc['refused']['cli_seconds']} (exit {sc['refused']['cli_exit']})",
+                f"{sc['refused']['seconds']}; {sc['refused']['cli_seconds']} (exit "
+                f"{sc['refused']['cli_exit']})",
             ),
             (
                 f"scale: in-process {sc['inproc_big']['agents']} agents (ticks/s; world peak RSS MiB)",
@@ -206,7 +209,8 @@ def table(res: dict) -> str:
             hb = sc["hosts_big"]
             rows.append(
                 (
-                    f"scale: zenoh lockstep {hb['agents']} agents on {hb['hosts']} hosts (ticks/s; same digest)",
+                    f"scale: zenoh lockstep {hb['agents']} agents on {hb['hosts']} hosts "
+                    "(ticks/s; same digest)",
                     f"{hb['ticks_per_s']}; {hb['digest_equal']}",
                 )
             )
@@ -222,7 +226,8 @@ def table(res: dict) -> str:
                 continue
             rows.append(
                 (
-                    f"{r.get('label', name)}: this build / baseline {base['version']} at {base['path']} (median of pairs)",
+                    f"{r.get('label', name)}: this build / baseline {base['version']} at {base['path']} "
+                    "(median of pairs)",
                     f"{r['ratio']}x ({len(r['this'])} pairs; same digest: {r['digest_equal']})",
                 )
             )

@@ -10,12 +10,12 @@ and ``agent_collisions``): coordination can remove only the second kind, so its 
 Learners (``DESIGNS``): the paper's two approaches, the cardinal approach with 8 partitions
 (256 states) and with 3 levels (81 states). Coordination (``COORDINATION``): none; negotiation
 whose yield is a Wait; negotiation whose yield is a turn away, with the lower id first or with a
-rank that rotates every second, or with the neighbours' intents in the learner's look-ahead; the mediator that makes all but one of a jam wait; the
-mediator that steers a jam's agents toward free space. Every pair at 23.4% of the area, the
-learners alone at the others; and the random policy. In process: negotiation and the mediator
-are the same rules as over Zenoh (``NegotiationBus``, the mediator's ``Mediator`` on the
-snapshots a Zenoh world publishes), so runs are deterministic; tests/integration/ runs them
-as real processes.
+rank that rotates every second, or with the neighbours' intents in the learner's look-ahead; the
+mediator that makes all but one of a jam wait; the mediator that steers a jam's agents toward
+free space. Every pair at 23.4% of the area, the learners alone at the others; and the random
+policy. In process: negotiation and the mediator are the same rules as over Zenoh
+(``NegotiationBus``, the mediator's ``Mediator`` on the snapshots a Zenoh world publishes), so
+runs are deterministic; tests/integration/ runs them as real processes.
 
 The figures (``congestion_figures``), per area and condition, each with its 95% interval:
 collisions by cause, collisions per px, distance (a fleet that stands still has few
@@ -265,21 +265,24 @@ def write_report(out: Path, fig: dict, plots: list[str]) -> None:
     lines = [
         "# Congestion: what coordination between agents can fix, measured",
         "",
-        "`fleet experiment congestion` (lab/congestion.py): 25 agents, 250 obstacles, at the 100%, 55% and 23.4% "
-        f"areas of Table 2, {meta.get('duration', 300):g} s, Wait enabled, {meta.get('repeats')} repeats with "
-        "seeds 1..R (paired: the same worlds for every condition of an area), in process (negotiation and the "
+        "`fleet experiment congestion` (lab/congestion.py): 25 agents, 250 obstacles, at the 100%, 55% and "
+        f"23.4% areas of Table 2, {meta.get('duration', 300):g} s, Wait enabled, {meta.get('repeats')} "
+        "repeats with seeds 1..R (paired: the same worlds for every condition of an area), in process "
+        "(negotiation and the "
         "mediator are the same rules as over Zenoh; see docs/protocol.md).",
         "",
         "A collision step is **obstacle-caused** when a static obstacle (random, border) is closer than the "
         "collision distance, **agent-caused** when only other agents are. Coordination between agents can "
         "remove only the second kind: its share is the ceiling of every design here.",
         "",
-        "Learners: the paper's approaches (`angle-distance`, `cardinal`: 16 states), `cardinal-8` (8 partitions: "
+        "Learners: the paper's approaches (`angle-distance`, `cardinal`: 16 states), "
+        "`cardinal-8` (8 partitions: "
         "256 states), `cardinal-81` (3 levels per partition, none / a few (1-2) / many: 81 states). "
         "Coordination: `alone`; `negotiation` (agent to agent, the lower id first, the yield a Wait); `turn` "
-        "(the yield a turn away from the neighbour's path: the agent keeps moving); `turn rotating` (the same, "
-        "first by a rank drawn afresh every second, so nobody gives way for ever); `intents` (`turn`, and the "
-        "neighbours' intents in the learner's look-ahead as predicted obstacles, so that it learns from them); "
+        "(the yield a turn away from the neighbour's path: the agent keeps moving); `turn rotating` (the "
+        "same, first by a rank drawn afresh every second, so nobody gives way for ever); `intents` (`turn`, "
+        "and the neighbours' intents in the learner's look-ahead as predicted obstacles, so that it "
+        "learns from them); "
         "`mediator` (in a jam one "
         "agent goes, the others wait); `steer` (the mediator heads every agent of a jam straight out of it). "
         "Every pair at 23.4%, the learners alone at the other areas; and the `random` policy.",
@@ -351,7 +354,8 @@ def write_report(out: Path, fig: dict, plots: list[str]) -> None:
         for name, r in area.items():
             alone = _ci(r["own"]["agent_ratio"]) if "own" in r else ""
             lines.append(
-                f"| {name} | {_ci(r['collisions'])} | {_ci(r['agent_collisions'])} | {_ci(r['agent_ratio'])} | "
+                f"| {name} | {_ci(r['collisions'])} | {_ci(r['agent_collisions'])} "
+                f"| {_ci(r['agent_ratio'])} | "
                 f"{alone} | "
                 f"{_ci(r['collisions_per_distance'])} | {_ci(r['cpd_ratio'])} | {_ci(r['distance'])} | "
                 f"{_ci(r['distance_ratio'])} | {_ci(r['leaves'])} | {_ci(r['leaves_ratio'])} | "
@@ -375,11 +379,13 @@ def write_report(out: Path, fig: dict, plots: list[str]) -> None:
 def _goal_text(g: dict, whose: str) -> str:
     verdict = "**met**" if g["met"] else "**not met**"
     out = (
-        f"At {GOAL_AREA}% of the area, at most {GOAL_AGENT:.0%} of {whose} agent-caused collision steps while "
+        f"At {GOAL_AREA}% of the area, at most {GOAL_AGENT:.0%} of {whose} agent-caused "
+        "collision steps while "
         f"keeping at least {GOAL_DISTANCE:.0%} of their distance and at most {GOAL_LEAVES:.0%} of their "
         f"leaves: {verdict}. {'The best design that meets it' if g['met'] else 'The closest attempt'}: "
         f"**{g['best']}**, agent-caused collision steps {_ci(g['agent_ratio'])} times theirs, distance "
-        f"{_ci(g['distance_ratio'])}, leaves {_ci(g['leaves_ratio'])}, collisions per px {_ci(g['cpd_ratio'])} "
+        f"{_ci(g['distance_ratio'])}, leaves {_ci(g['leaves_ratio'])}, collisions per px "
+        f"{_ci(g['cpd_ratio'])} "
         "(per seed, mean [95% interval])."
     )
     if g["met"] and not g.get("met_with_intervals"):
@@ -395,7 +401,8 @@ def findings(fig: dict) -> list[str]:
     for pct, share in fig.get("ceiling", {}).items():
         if share.get("mean") is not None:
             out.append(
-                f"- At {pct}%, {_ci(share)} of the baseline's collision steps are agent-caused: no coordination "
+                f"- At {pct}%, {_ci(share)} of the baseline's collision steps are agent-caused: "
+                "no coordination "
                 f"between agents can remove more than that share of its collisions."
             )
     area = fig["by_area"].get(GOAL_AREA, {})
@@ -432,7 +439,8 @@ def findings(fig: dict) -> list[str]:
             )
             if more:
                 out.append(
-                    f"- Over their own learners, the most that coordination removed within the goal's bounds is "
+                    "- Over their own learners, the most that coordination removed within the "
+                    "goal's bounds is "
                     f"{1 - kept:.0%} of the agent-caused collision steps ({own['best']}). The designs that "
                     "removed more broke a bound: "
                     + "; ".join(
@@ -459,7 +467,8 @@ def findings(fig: dict) -> list[str]:
                     )
             if ratios:
                 out.append(
-                    f"  - {coord} over alone at {GOAL_AREA}%, learner by learner (means: agent-caused collision "
+                    f"  - {coord} over alone at {GOAL_AREA}%, learner by learner (means: "
+                    "agent-caused collision "
                     "steps, distance): " + ", ".join(f"{d} {x:.2f}x, {y:.2f}x" for d, x, y in ratios)
                 )
     for pct in fig["areas"]:

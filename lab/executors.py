@@ -207,7 +207,8 @@ class DaskExecutor:
                         ) from None
                     raise
                 done(k, r)
-                fut.release()  # taken: the scheduler may forget it (a worker lost later is not asked for it again)
+                # taken: the scheduler may forget it (a worker lost later is not asked for it again)
+                fut.release()
         except BaseException:  # Ctrl-C, a lost cluster: nothing of this sweep stays queued there
             try:
                 self.client.cancel(list(futures), force=True)

@@ -36,7 +36,8 @@ def _border(fig: dict, plots: list[str]) -> list[str]:
         "",
         "| condition | paper | ours: leaves | 95% CI | agent-caused share of collision steps |",
         "|---|---|---|---|---|",
-        f"| with border, learning | 154.4 | {_fmt(b['leaves_with_border'])} | {_ci(b['leaves_with_border'])} | "
+        f"| with border, learning | 154.4 | {_fmt(b['leaves_with_border'])} "
+        f"| {_ci(b['leaves_with_border'])} | "
         f"{_share(sh.get('border'))} |",
         f"| without border, learning | more than 250 | {_fmt(b['leaves_without_border'])} | "
         f"{_ci(b['leaves_without_border'])} | {_share(sh.get('no-border'))} |",
@@ -103,7 +104,8 @@ def _movers(sens: dict, ap: dict, area: dict | None = None) -> str:
         wi, oi = w["increase_pct"], area["increase_pct"]
         out.append(
             f"Wait in the area experiment: the increases over 100% {_signed(wi.get('55'))} and "
-            f"{_signed(wi.get('23.4'))} with it, {_signed(oi.get('55'))} and {_signed(oi.get('23.4'))} without"
+            f"{_signed(wi.get('23.4'))} with it, {_signed(oi.get('55'))} and "
+            f"{_signed(oi.get('23.4'))} without"
         )
     return "; ".join(out) + "." if out else "none measured."
 
@@ -124,8 +126,9 @@ def _learners(fig: dict, plots: list[str]) -> list[str]:
         "## Other learners on the same worlds",
         "",
         "The approaches experiment's set-up (10-tick Wait), with Q-learning and Expected SARSA (`--learner`, "
-        "docs/learners.md) in place of SARSA: the same look-ahead (Algorithm 1), rewards, r, alpha and gamma, "
-        "only the update's target differs. *vs SARSA* and *vs random* are per-seed ratios of collisions per px "
+        "docs/learners.md) in place of SARSA: the same look-ahead (Algorithm 1), rewards, r, alpha and "
+        "gamma, only the update's target differs. *vs SARSA* and *vs random* are per-seed ratios of "
+        "collisions per px "
         "(the same worlds), with their 95% intervals.",
         "",
         "| approach | learner | collisions per px | 95% CI | vs SARSA | vs random |",
@@ -172,7 +175,8 @@ def _approaches(fig: dict, plots: list[str]) -> list[str]:
     L = [
         "## The two approaches: collisions per distance, and memory",
         "",
-        f"20 agents, 200 obstacles, Wait enabled, default size, {_seconds(fig, 'approaches')}. `wait-156` conditions freeze a Wait "
+        f"20 agents, 200 obstacles, Wait enabled, default size, {_seconds(fig, 'approaches')}. `wait-156` "
+        "conditions freeze a Wait "
         "for 156 ticks (1250 ms at 125 Hz) instead of 10 (docs/paper.md, interpretation 13). *vs random* is "
         "the learners' collisions per px over the random policy's, seed by seed (the same worlds), with its "
         "95% interval.",
@@ -238,7 +242,8 @@ def _approaches(fig: dict, plots: list[str]) -> list[str]:
             f"- The paper's own count for the angle-distance approach (Algorithm 2's negative rewards, which "
             f"are *predicted* distances below 10 px): {_fmt(neg['angle-distance'], 0)} per run, against "
             f"{_fmt(c, 0)} ground-truth collisions ({neg['angle-distance']['mean'] / c['mean']:.2f}x). The "
-            f"cardinal approach's negative rewards are Algorithm 3's (objects predicted in Front), a different "
+            "cardinal approach's negative rewards are Algorithm 3's (objects predicted in "
+            "Front), a different "
             f"quantity ({_fmt(neg.get('cardinal'), 0)}), so the approaches are compared on the ground truth."
         )
     if cps.get("angle-distance") and cps.get("random"):
@@ -261,8 +266,9 @@ def _approaches(fig: dict, plots: list[str]) -> list[str]:
     diag = fig.get("diagnostics")
     if diag and diag.get("same_reward"):
         L += [
-            "How much each look-ahead lets a learner tell its actions apart, measured on the scans of a random "
-            f"fleet (the set-up above, seed {diag['seed']}, {diag['seconds']:g} s, {diag['steps']} decision steps "
+            "How much each look-ahead lets a learner tell its actions apart, measured on the scans of a "
+            f"random fleet (the set-up above, seed {diag['seed']}, {diag['seconds']:g} s, "
+            f"{diag['steps']} decision steps "
             "that see something; `fleet experiment` measures it with `lookahead_diagnostics`):",
             "",
             "| encoder | every action predicts the same state | every action predicts the same reward | "
@@ -278,10 +284,12 @@ def _approaches(fig: dict, plots: list[str]) -> list[str]:
         if geo:
             L += [
                 "",
-                f"- Look-ahead: the paper's partition rotation gives {_m(ca)} collisions per px, the geometric "
+                f"- Look-ahead: the paper's partition rotation gives {_m(ca)} collisions per "
+                "px, the geometric "
                 f"one {_m(geo)}. Under the geometric look-ahead every action predicts the same reward at "
                 f"{diag['same_reward']['cardinal geometric']:.0%} of the steps, under the rotation at "
-                f"{diag['same_reward']['cardinal']:.0%}: a 10 degree turn and a 1 px step seldom move an object "
+                f"{diag['same_reward']['cardinal']:.0%}: a 10 degree turn and a 1 px step "
+                "seldom move an object "
                 "across a 90 degree partition, while the rotation makes a turn look like a quarter turn.",
             ]
         L.append(
@@ -313,10 +321,12 @@ def _approaches(fig: dict, plots: list[str]) -> list[str]:
                 if ok
                 else "A learner process exceeds 30 MiB."
             ),
-            "- **Not comparable** with the paper's figure: it measured its whole simulator with its GUI; an agent "
+            "- **Not comparable** with the paper's figure: it measured its whole simulator with "
+            "its GUI; an agent "
             "process is one onboard computer. The whole simulator in one process here (`--transport inproc`, "
             f"world, monitor and every learner, no GUI; measured in a fresh process) peaks at "
-            f"{whole if whole is not None else 'n/a'} MiB; a Zenoh fleet is the sum of its processes (the table's "
+            f"{whole if whole is not None else 'n/a'} MiB; a Zenoh fleet is the sum of its "
+            "processes (the table's "
             "world, monitor and each agent). (runs.csv's RSS columns are the experiment's worker processes' "
             "peaks, over every run each worker ran: not one run's.)",
             "",
@@ -329,17 +339,20 @@ def _sensitivity(fig: dict) -> list[str]:
     L = [
         "## Sensitivity: which of our readings move the results",
         "",
-        f"The approaches experiment's set-up (20 agents, 200 obstacles, Wait enabled, {_seconds(fig, 'sensitivity')}), each literal reading "
+        "The approaches experiment's set-up (20 agents, 200 obstacles, Wait enabled, "
+        f"{_seconds(fig, 'sensitivity')}), each literal reading "
         "the code offers against our default, on the same seeds. *surface*: distances to the disc's edge "
         "(`--distance surface`; it also moves the collision threshold to 10 px from the edge, so the random "
         "policy is re-run under it); *ties turn-left*: Algorithm 1 scanning A' in the listed order (`--ties "
-        "turn-left`); *respawn keep*: a leaver keeps its heading (`--respawn-heading keep`); and the set-up values "
+        "turn-left`); *respawn keep*: a leaver keeps its heading (`--respawn-heading keep`); and "
+        "the set-up values "
         "the paper leaves unstated, each doubled: *speed x2* (2 px per tick), *radius x2* (10 px obstacles), "
         "*spacing x2* (border obstacles 40 px apart: gaps an agent fits through). *change* is the "
         "seed-by-seed change of collisions per px against the default; *vs random* the learners over the "
         "random policy under the same reading.",
         "",
-        "| policy | reading | collisions per px | 95% CI | change | vs random | leaves | agent-caused share |",
+        "| policy | reading | collisions per px | 95% CI | change | vs random | leaves "
+        "| agent-caused share |",
         "|---|---|---|---|---|---|---|---|",
     ]
     for name in ("angle-distance", "cardinal", "random"):
@@ -401,29 +414,34 @@ def write_report(out: Path, fig: dict, plots: list[str]) -> Path:
     L = ["# Reproduction of the paper's experiments (section 4)", ""]
     L += [
         f"Generated by `fleet experiment` ({meta.get('repeats')} repeats per condition with seeds "
-        f"1..{meta.get('repeats')}, the same for every condition; transport `{meta.get('transport')}`, lockstep clock; "
+        f"1..{meta.get('repeats')}, the same for every condition; transport `{meta.get('transport')}`, "
+        "lockstep clock; "
         f"durations {meta.get('durations')} simulated seconds{' (--quick)' if meta.get('quick') else ''}; "
         f"{meta.get('wall_seconds')} s of wall time with {meta.get('jobs')} jobs on {platform.machine()} "
         f"{platform.system()}, Python {platform.python_version()})."
         + (
-            f" {meta['resumed']} of its {meta.get('runs')} runs were not run again: their results were kept from "
-            "an earlier, interrupted run of the same configurations at the same version (`--resume`), so the wall "
+            f" {meta['resumed']} of its {meta.get('runs')} runs were not run again: their results were kept "
+            "from an earlier, interrupted run of the same configurations at the same version "
+            "(`--resume`), so the wall "
             "time is the last part's."
             if meta.get("resumed")
             else ""
         )
         + (
-            f" {meta['without_split']} runs carry no split of collisions by cause (kept from a version before "
+            f" {meta['without_split']} runs carry no split of collisions by cause (kept from "
+            "a version before "
             "the summary had it)."
             if meta.get("without_split")
             else ""
         ),
         "",
         "Figures are mean ± sample standard deviation over repeats, with the 95% confidence interval of "
-        "the mean (Student t) in brackets. Defaults follow `docs/paper.md`: distances centre to centre, speed "
+        "the mean (Student t) in brackets. Defaults follow `docs/paper.md`: distances centre "
+        "to centre, speed "
         "1 px/tick, obstacle radius 5 px, agent side 10 px, border spacing 20 px, r = 0.038, alpha = 1, "
-        "gamma = 0.8. Nothing was tuned toward the paper's numbers, with one disclosure: the default distance "
-        "was changed once, from the disc's surface to its centre, after the surface reading failed to beat the "
+        "gamma = 0.8. Nothing was tuned toward the paper's numbers, with one disclosure: the default "
+        "distance was changed once, from the disc's surface to its centre, after the surface reading "
+        "failed to beat the "
         "random policy (docs/paper.md says so; the sensitivity section measures both).",
         "",
     ]
@@ -473,7 +491,8 @@ def _why(fig: dict) -> list[str]:
                 )
     L.append(
         "- **Unstated set-up.** The paper gives neither the agents' speed, nor the obstacles' size, nor the "
-        "border's spacing. Ours are 1 px per tick, a 5 px radius and 20 px (docs/paper.md). Doubling each, on "
+        "border's spacing. Ours are 1 px per tick, a 5 px radius and 20 px (docs/paper.md). "
+        "Doubling each, on "
         "the approaches experiment's set-up and seeds (the sensitivity section): "
         + (
             "; ".join(scaled) + ". So the absolute counts depend on these unstated values, which is why we "
@@ -498,10 +517,12 @@ def _why(fig: dict) -> list[str]:
     if a.get("negative_rewards_increase_pct"):
         ni = a["negative_rewards_increase_pct"]
         L.append(
-            f"- **Area curve.** Our increases (+{a['increase_pct']['55']:.0f}%, +{a['increase_pct']['23.4']:.0f}%) "
+            f"- **Area curve.** Our increases (+{a['increase_pct']['55']:.0f}%, "
+            f"+{a['increase_pct']['23.4']:.0f}%) "
             f"are steeper than the paper's (+37%, +228%). Measured with the paper's own count the increases "
             f"are {_signed(ni.get('55'))} and {_signed(ni.get('23.4'))}; a random policy's are "
-            f"{_signed(a['random_increase_pct'].get('55'))} and {_signed(a['random_increase_pct'].get('23.4'))}, "
+            f"{_signed(a['random_increase_pct'].get('55'))} and "
+            f"{_signed(a['random_increase_pct'].get('23.4'))}, "
             "what the density of the same 250 obstacles and 25 agents does without any learning."
             + (_wait_closer(a) if a.get("wait") else "")
         )
@@ -511,8 +532,9 @@ def _why(fig: dict) -> list[str]:
             "the mean of the seed-by-seed changes): " + _movers(sens, ap, a) + ""
         )
     L += [
-        "- **Clock.** The paper ran its simulator at 125 ticks per second on the wall clock. We run in lockstep, "
-        "deterministic, with the same simulated time; every agent acts every tick, as it would in real time with "
+        "- **Clock.** The paper ran its simulator at 125 ticks per second on the wall clock. We run in "
+        "lockstep, deterministic, with the same simulated time; every agent acts every tick, as it would "
+        "in real time with "
         "no missed deadlines.",
         "- **Repeats.** The paper averaged 10 runs for the border and area experiments and does not say how "
         "many for the approaches. We run the same number of repeats everywhere and report the spread.",

@@ -11,12 +11,14 @@ def _area(fig: dict, plots: list[str]) -> list[str]:
     L = [
         "## Area: collisions against available space (Fig. 10)",
         "",
-        "The angle-distance learners (as the border experiment's), 25 agents, 250 obstacles, Wait disabled, at 1184x761, 884x561 and 584x361 (Table 2; the middle row "
-        "read as 884x561, docs/paper.md). Two counts: the world's ground truth (decision steps taken with the "
-        "nearest centre closer than 10 px) and the paper's own, Algorithm 2's negative rewards (section 5: \"a "
+        "The angle-distance learners (as the border experiment's), 25 agents, 250 obstacles, Wait disabled, "
+        "at 1184x761, 884x561 and 584x361 (Table 2; the middle row read as 884x561, docs/paper.md). Two "
+        "counts: the world's ground truth (decision steps taken with the nearest centre closer than 10 px) "
+        "and the paper's own, Algorithm 2's negative rewards (section 5: \"a "
         'collision was counted every time an agent received a negative reward").',
         "",
-        "| area | paper: collisions vs 100% | ours: collisions | 95% CI | vs 100% | paper's count (negative rewards) | vs 100% | random policy | vs 100% |",
+        "| area | paper: collisions vs 100% | ours: collisions | 95% CI | vs 100% "
+        "| paper's count (negative rewards) | vs 100% | random policy | vs 100% |",
         "|---|---|---|---|---|---|---|---|---|",
     ]
     neg = a.get("negative_rewards") or {}
@@ -79,9 +81,10 @@ def _area_wait(a: dict) -> list[str]:
         L += [
             "### With Wait, and under the literal ties",
             "",
-            "The same worlds with Wait enabled (as the approaches experiment runs; the paper's section 5 says the "
-            'agents "could only turn left or right or keep going straight", so the rows above run without it), '
-            "and under the literal ties (Algorithm 1 scanning A' in the listed order, TurnLeft first), both ways.",
+            "The same worlds with Wait enabled (as the approaches experiment runs; the paper's section 5 "
+            'says the agents "could only turn left or right or keep going straight", so the rows above run '
+            "without it), and under the literal ties (Algorithm 1 scanning A' in the listed order, TurnLeft "
+            "first), both ways.",
             "",
             "| area | paper vs 100% | Wait off | vs 100% | Wait on | vs 100% | ties, Wait off | vs 100% | "
             "ties, Wait on | vs 100% | random, Wait on | vs 100% |",
@@ -114,7 +117,8 @@ def _area_wait(a: dict) -> list[str]:
             top = max(moves, key=lambda k: abs(moves[k]))
             L.append(
                 f"- With Wait the learners' increases are {_signed(wi['55'])} and {_signed(wi['23.4'])} (the "
-                f"paper's +37% and +228%; without Wait {_signed(oi['55'])} and {_signed(oi['23.4'])}). Of the "
+                f"paper's +37% and +228%; without Wait {_signed(oi['55'])} and "
+                f"{_signed(oi['23.4'])}). Of the "
                 "two settings varied here, the one that moves the increase at 23.4% most is "
                 + top
                 + " ("
@@ -127,8 +131,9 @@ def _area_wait(a: dict) -> list[str]:
         L += [
             "### What the collision steps are",
             "",
-            "A collision step is *obstacle-caused* when a static obstacle (random or border) is closer than the "
-            "collision distance, *agent-caused* when only other agents are: the share below is the agent-caused "
+            "A collision step is *obstacle-caused* when a static obstacle (random or border) is closer than "
+            "the collision distance, *agent-caused* when only other agents are: the share below is "
+            "the agent-caused "
             "one (mean and 95% interval over seeds), the ceiling of what coordination between agents could "
             "remove (docs/results/congestion aims at it).",
             "",
@@ -153,9 +158,10 @@ def _wait_closer(a: dict) -> str:
     gap_on = abs(wi["55"] - 37) + abs(wi["23.4"] - 228)
     gap_off = abs(oi["55"] - 37) + abs(oi["23.4"] - 228)
     return (
-        f" With Wait enabled (which the paper's section 5 leaves out of this experiment) the learners' increases "
-        f"are {_signed(wi['55'])} and {_signed(wi['23.4'])}, {'closer to' if gap_on < gap_off else 'farther from'} "
-        f"the paper's (summed distance to +37% and +228%: {gap_on:.0f} points with Wait, {gap_off:.0f} without)."
+        " With Wait enabled (which the paper's section 5 leaves out of this experiment) the learners' "
+        f"increases are {_signed(wi['55'])} and {_signed(wi['23.4'])}, "
+        f"{'closer to' if gap_on < gap_off else 'farther from'} the paper's (summed distance to +37% and "
+        f"+228%: {gap_on:.0f} points with Wait, {gap_off:.0f} without)."
     )
 
 

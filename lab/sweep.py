@@ -507,7 +507,8 @@ def write_sweep_report(out: Path, fig: dict, plots: list[str]) -> None:
     grid_text = "; ".join(f"{k} = " + ", ".join(_text(x) for x in v) for k, v in fig["grid"].items())
     lines += [
         f"Grid: {grid_text}; "
-        f"{meta.get('repeats')} repeats per condition (paired seeds), {meta.get('duration'):g} simulated s per "
+        f"{meta.get('repeats')} repeats per condition (paired seeds), {meta.get('duration'):g} "
+        "simulated s per "
         f"run, lockstep, {meta.get('transport')}.",
         f"Executor: {meta.get('executor_detail')}. Runs: {meta.get('runs')} ({meta.get('ran')} run now, "
         f"{meta.get('resumed')} resumed from an earlier start, {meta.get('retried')} retried after a lost "

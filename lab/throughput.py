@@ -375,8 +375,9 @@ def _goal(tag: str, by: dict, learners: list[str]) -> list[str]:
     share = {"mean": 1.0 - loss["mean"], "lo": 1.0 - loss["hi"], "hi": 1.0 - loss["lo"]}
     met = loss["mean"] <= 0.2 and a["lo"] > b["hi"]
     return [
-        f"{tag}: the goal (at the ghosts' knee, {n} carts: learners at 80% of the ghosts' throughput or more, "
-        f"and above the reactive controller's with the intervals apart) is {'met' if met else 'not met'}: the "
+        f"{tag}: the goal (at the ghosts' knee, {n} carts: learners at 80% of the ghosts' throughput or "
+        "more, and above the reactive controller's with the intervals apart) is "
+        f"{'met' if met else 'not met'}: the "
         f"best learners ({best}) deliver {_ci(a)} bags an hour, {_ci(share, 3)} of the ghosts' "
         f"(congestion loss {_ci(loss, 2)}), the reactive controller {_ci(b)}"
     ]
@@ -500,8 +501,9 @@ def write_report(out: Path, fig: dict, plots: list[str]) -> None:
         "# Throughput: how many carts a layout takes, and what congestion costs",
         "",
         f"Every figure below is computed from runs.csv and figures.json (`fleet experiment throughput`): "
-        f"{meta.get('repeats')} seeds per design and fleet size, {meta.get('duration')} simulated seconds each, "
-        "lockstep, in process (the same runs as over Zenoh: tests/integration). Seeds are paired: a seed gives "
+        f"{meta.get('repeats')} seeds per design and fleet size, {meta.get('duration')} simulated seconds "
+        "each, lockstep, in process (the same runs as over Zenoh: tests/integration). Seeds are "
+        "paired: a seed gives "
         "every design, and the ghosts, the same bag arrivals. "
         + (
             f"The learners start from the tables of a warm-up run of {meta.get('warmup')} simulated seconds "
@@ -513,10 +515,12 @@ def write_report(out: Path, fig: dict, plots: list[str]) -> None:
         + ". Wait is on. Intervals are 95% "
         "(t over seeds; the knee's by a bootstrap of the seeds, 1,000 resamples).",
         "",
-        "Designs: `reactive`, the controller with no learning (docs/baggage.md); `angle-distance`, `cardinal`, "
+        "Designs: `reactive`, the controller with no learning (docs/baggage.md); "
+        "`angle-distance`, `cardinal`, "
         "the goal-directed learners (`--goal`: states x 8 goal sectors, potential-based shaping); `cardinal "
         "negotiation` and `angle-distance negotiation`, the same with agent-to-agent negotiation (the "
-        "second is the congestion study's best coordination design: docs/results/congestion). Ghosts follow the routes at the carts' "
+        "second is the congestion study's best coordination design: docs/results/congestion). Ghosts follow "
+        "the routes at the carts' "
         "speed through one another: the free-flow limit. Congestion loss = 1 - throughput / the ghosts' "
         "throughput at the same size and seed. The knee: the smallest size past which the next adds less "
         f"than {KNEE_GAIN:.0%} throughput.",
@@ -549,12 +553,15 @@ def write_report(out: Path, fig: dict, plots: list[str]) -> None:
                 "",
             ]
         lines += [
-            "Ghosts against the free flow on paper (`fleet.world.ghosts.free_flow_per_hour`): the fleet's rate "
+            "Ghosts against the free flow on paper (`fleet.world.ghosts.free_flow_per_hour`): "
+            "the fleet's rate "
             "(carts x 3600 s / the mean cycle along the routes) and the arrival rate, the lower of the two; "
-            "*of what could go* is the ghosts' throughput over the lower of the bags that came in the run and the "
+            "*of what could go* is the ghosts' throughput over the lower of the bags that came in "
+            "the run and the "
             "fleet's rate (bags that arrive in a run's last cycle cannot be delivered in it).",
             "",
-            "| carts | ghosts, bags/h | free flow on paper | fleet's rate on paper | bags arrived, per hour | "
+            "| carts | ghosts, bags/h | free flow on paper | fleet's rate on paper "
+            "| bags arrived, per hour | "
             "ghosts: of what could go |",
             "|---|---|---|---|---|---|",
         ]

@@ -3,8 +3,9 @@
 It knows nothing of Zenoh: the monitor gives it three callables, ``frame()`` (what the page
 shows, as plain data), ``command(fields)`` (send a runtime command to the world, return its
 reply) and ``qtable(agent_id)``; ``fleet replay`` gives it a recording's (``mode="replay"``:
-``monitor/replay.py``, whose commands drive the timeline). Every asset ships in ``monitor/static`` (no CDN: it works
-offline). The page gets one frame at ``hz`` per second, whatever the tick rate.
+``monitor/replay.py``, whose commands drive the timeline). Every asset ships in
+``monitor/static`` (no CDN: it works offline). The page gets one frame at ``hz`` per second,
+whatever the tick rate.
 
 Who may use it (docs/protocol.md, "The dashboard"):
 

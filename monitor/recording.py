@@ -429,7 +429,8 @@ def open_recording(path: Path, say=None) -> Recording:
             _check_fleet(file, state, rec)
         if state["error"] is not None or not seg.complete:
             msg = (
-                f"{file.name} ends early (cut short by a crash or a kill?) after {last_ns / 1e9:.1f} simulated "
+                f"{file.name} ends early (cut short by a crash or a kill?) after "
+                f"{last_ns / 1e9:.1f} simulated "
                 f"seconds: replaying up to its last complete chunk"
             )
             rec.warnings.append(msg)

@@ -50,7 +50,8 @@ SPEC = (
         "--clock",
         default=RunSpec.clock,
         choices=CLOCKS,
-        help="realtime: ticks on the wall clock at --tick-rate; lockstep: each tick waits for every live agent.",
+        help="realtime: ticks on the wall clock at --tick-rate; lockstep: each tick waits for "
+        "every live agent.",
     ),
     Option("--tick-rate", float, W.tick_rate, help="Ticks per simulated second."),
     Option(
@@ -135,7 +136,8 @@ SPEC = (
         "--delivery-reward",
         float,
         L["delivery"],
-        help="Goal-directed learners: the reward of the step that delivered a bag (0: none; docs/paper.md 27).",
+        help="Goal-directed learners: the reward of the step that delivered a bag (0: none; "
+        "docs/paper.md 27).",
     ),
     Option(
         "--mediation",
@@ -161,14 +163,16 @@ SPEC = (
         "--yield-by",
         default=L["yield_by"],
         choices=YIELDS,
-        help="Negotiation: how an agent gives way, wait (Wait; TurnRight with Wait disabled) or turn (the turn "
+        help="Negotiation: how an agent gives way, wait (Wait; TurnRight with Wait disabled) "
+        "or turn (the turn "
         "away from the neighbour's path: it keeps moving).",
     ),
     Option(
         "--priority",
         default=L["priority"],
         choices=PRIORITIES,
-        help="Negotiation: who gives way, to the lower id (id) or to a rank drawn afresh every --rotate-ticks "
+        help="Negotiation: who gives way, to the lower id (id) or to a rank drawn afresh "
+        "every --rotate-ticks "
         "ticks (rotating: nobody gives way for ever).",
     ),
     Option(
@@ -197,13 +201,15 @@ SPEC = (
         "--ties",
         default=L["ties"],
         choices=("keep-going", "turn-left"),
-        help="Algorithm 1's ties: keep-going (KeepGoing scanned first) or turn-left (A' in the listed order).",
+        help="Algorithm 1's ties: keep-going (KeepGoing scanned first) or turn-left (A' in "
+        "the listed order).",
     ),
     Option(
         "--respawn-heading",
         default=W.respawn_heading,
         choices=RESPAWN_HEADINGS,
-        help="After a leave the agent is put back at its start: with its start heading, or keeping its heading.",
+        help="After a leave the agent is put back at its start: with its start heading, or "
+        "keeping its heading.",
     ),
     Option(
         "--learner",
@@ -229,7 +235,8 @@ SPEC = (
         "--allocation",
         default="nearest",
         choices=ALLOCATIONS,
-        help="How a --scenario's bags go to carts: nearest (each pickup station calls its oldest bag on its own "
+        help="How a --scenario's bags go to carts: nearest (each pickup station calls its "
+        "oldest bag on its own "
         "key, idle carts answer with their distance, the nearest gets it) or mediator (the mediator process, "
         "with the overview, gives every waiting bag, oldest first, to the nearest idle cart).",
     ),
@@ -292,7 +299,8 @@ RUN = (
         "--batch",
         default="auto",
         choices=("auto", "on", "off"),
-        help="Step the learners of one process (in process, or a learner host's) together with numpy, bit for "
+        help="Step the learners of one process (in process, or a learner host's) together "
+        "with numpy, bit for "
         "bit the same: auto (from 32 learners, where supported), on, off.",
     ),
     Option(

@@ -355,7 +355,8 @@ def run_fleet(
                 elif monitor.poll() is not None:
                     if monitor.returncode != 0:
                         raise RunError(
-                            f"the monitor failed (code {monitor.returncode}); see {fleet.out}/logs/monitor.log"
+                            f"the monitor failed (code {monitor.returncode}); see "
+                            f"{fleet.out}/logs/monitor.log"
                         )
                     # the monitor got the world's done and finished first: the world is exiting,
                     # once its learners have left (DONE_LINGER_S)

@@ -1,7 +1,9 @@
 """One timing helper for two builds, so that both sides of a comparison are timed alike.
 
     pip install --no-deps --target /tmp/old-build /path/to/an/older/checkout
-    for i in 1 2 3; do for b in /tmp/old-build ""; do python scripts/compare_builds.py "$b" inproc25; done; done
+    for i in 1 2 3; do for b in /tmp/old-build ""; do
+        python scripts/compare_builds.py "$b" inproc25
+    done; done
 
 argv[1]: a --target directory holding another build of fleet (imported instead of the
 installed, editable one), or '' for the installed build; argv[2]: inproc25 (in-process

@@ -268,8 +268,9 @@ SCHEMAS: dict[str, dict[str, tuple[Callable[[Any], bool], bool]]] = {
         "bag": (_nonneg_int, True),
         "id": (_nonneg_int, True),
     },
-    # world -> the mediator (--allocation mediator), for tick t: the oldest waiting bags, [bag, x, y] of their pickup
-    # (as many as idle carts), and every idle cart, [id, x, y]; its answer, [[bag, cart], ...], taken at t's end
+    # world -> the mediator (--allocation mediator), for tick t: the oldest waiting bags, [bag, x, y] of
+    # their pickup (as many as idle carts), and every idle cart, [id, x, y]; its answer,
+    # [[bag, cart], ...], taken at t's end
     "board": {
         "t": (_nonneg_int, True),
         "bags": (_list_of(_placed), True),

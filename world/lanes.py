@@ -263,10 +263,10 @@ class Lanes:
 class Guide:
     """The route server: each cart's next waypoint on the shortest route to its goal.
 
-    A cart follows its route from the lane node that makes its way shortest (``Lanes.start``); a waypoint within ``reach`` px is
-    passed and the next one given; a cart that has not passed a waypoint for ``patience``
-    ticks is re-routed from the node nearest it then (``reroutes`` counts them). The goal
-    itself is the route's last point."""
+    A cart follows its route from the lane node that makes its way shortest
+    (``Lanes.start``); a waypoint within ``reach`` px is passed and the next one given; a
+    cart that has not passed a waypoint for ``patience`` ticks is re-routed from the node
+    nearest it then (``reroutes`` counts them). The goal itself is the route's last point."""
 
     def __init__(self, lanes: Lanes, reach: float = 15.0, patience: int = 1250) -> None:
         self.lanes, self.reach, self.patience = lanes, reach, patience

@@ -256,7 +256,8 @@ class Spawner:
             m = 2 * c.collision_distance
             raise ConfigError(
                 f"{n_agents} agents cannot each get a spot {m + c.agent_size / 2:g} px from the others in "
-                f"{self.width:g}x{self.height:g} px: at most {most} fit ({most / (self.width * self.height) * 1e6:.0f} "
+                f"{self.width:g}x{self.height:g} px: at most {most} fit "
+                f"({most / (self.width * self.height) * 1e6:.0f} "
                 f"per million px^2); give a larger --size or fewer --agents"
             )
 

@@ -196,17 +196,23 @@ def test_the_dashboard_draws_a_scenario_s_stations_and_counts_its_bags(tmp_path,
             assert page.evaluate("window.fleet.stations") == len(load_scenario("hall").stations)
             # a pickup's square is drawn in its colour where the scenario puts it
             st = next(s for s in load_scenario("hall").stations if s.role == "pickup")
-            rgb = page.evaluate(f"""() => {{ const c = document.getElementById('world');
-                return Array.from(c.getContext('2d').getImageData({int(st.x - st.radius)}, {int(st.y)}, 1, 1).data); }}""")
+            rgb = page.evaluate(
+                f"""() => {{ const c = document.getElementById('world');
+                return Array.from(c.getContext('2d').getImageData("""
+                f"""{int(st.x - st.radius)}, {int(st.y)}, 1, 1).data); }}"""
+            )
             assert rgb[1] > rgb[0] and rgb[1] > rgb[2]  # green, the pickups' edge
             page.wait_for_function("window.fleet.delivered >= 1", timeout=60000)  # bags go out at real speed
             assert "bags delivered" in page.inner_text("#figures")
             # the throughput chart shows (a scenario's only) and has a line; the heatmap counts
             assert page.is_visible("#c-bags") and page.evaluate("window.fleet.bagsPoints") > 10
-            ink = page.evaluate("""() => { const c = document.getElementById('c-bags');
+            ink = page.evaluate(
+                """() => { const c = document.getElementById('c-bags');
                 const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
-                let n = 0; for (let i = 0; i < d.length; i += 4) if (d[i] > 150 && d[i + 2] < 100 && d[i + 3]) n++;
-                return n; }""")
+                let n = 0; for (let i = 0; i < d.length; i += 4) """
+                """if (d[i] > 150 && d[i + 2] < 100 && d[i + 3]) n++;
+                return n; }"""
+            )
             assert ink > 20  # the orange line of bags per hour
             page.wait_for_function(
                 "window.fleet.heatCells > 0", timeout=30000
@@ -296,11 +302,15 @@ def test_only_the_dashboard_s_own_pages_with_the_token_get_in(tmp_path, run_id, 
             page.goto(f"{url}/?token={TOKEN}")
             page.wait_for_function("window.fleet.frames > 5", timeout=20000)
             # hostile text handed straight to the page's own drawing code: shown as text, never run
-            page.evaluate("""() => onFrame({type: 'frame', world: {tick: 1, size: [100, 100], paused: false,
+            page.evaluate(
+                """() => onFrame({type: 'frame', world: {tick: 1, size: [100, 100], paused: false,
                 agents: {id: [0], xy: [[5, 5]], colour: ['red"><img src=x onerror="window.__pwned=1">'],
-                heading: [0], waiting: [false], colliding: [false], misses: ['<img src=x onerror=window.__pwned=1>']}},
-                obstacles: {id: [], xy: [], r: [], border: []}, status: {run: '<b>x</b>'}, chart: [], reports: {},
-                alive: [0]})""")
+                heading: [0], waiting: [false], colliding: [false], """
+                """misses: ['<img src=x onerror=window.__pwned=1>']}},
+                obstacles: {id: [], xy: [], r: [], border: []}, status: {run: '<b>x</b>'}, """
+                """chart: [], reports: {},
+                alive: [0]})"""
+            )
             time.sleep(1.0)
             assert page.evaluate("window.__pwned") is None
             assert page.locator("#agents img").count() == 0 and page.locator("#figures img").count() == 0

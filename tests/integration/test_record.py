@@ -1,7 +1,7 @@
 """Record and replay with real processes: a Zenoh fleet recorded by its monitor replays the poses
-of a fresh run, a recording of learner hosts keeps each learner's reports, `fleet video` writes duration x fps frames, `fleet world --record` records a
-spread fleet, a monitor killed mid-run leaves a file that still replays, and files that are not
-recordings are refused in one line."""
+of a fresh run, a recording of learner hosts keeps each learner's reports, `fleet video` writes
+duration x fps frames, `fleet world --record` records a spread fleet, a monitor killed mid-run
+leaves a file that still replays, and files that are not recordings are refused in one line."""
 
 import json
 import os

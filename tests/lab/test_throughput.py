@@ -69,7 +69,7 @@ def result(design, n, seed, per_hour, delivered, collisions=10):
     }
 
 
-def test_congestion_loss_is_paired_with_the_ghosts_of_the_same_seed_and_a_run_without_deliveries_is_left_out():
+def test_congestion_loss_is_paired_with_the_seed_s_ghosts_and_a_run_without_deliveries_left_out():
     counts = [2, 4]
     ghosts = {
         "hall": {
@@ -95,7 +95,8 @@ def test_congestion_loss_is_paired_with_the_ghosts_of_the_same_seed_and_a_run_wi
     assert card["by_carts"]["2"]["loss"]["mean"] == pytest.approx(1.0)
     assert fig["scenarios"]["hall"]["designs"]["reactive"]["knee"]["knee"] == 2  # 4 carts add 2%
     assert (
-        "at the reactive controller's knee (2 carts) the cardinal learners deliver 0.0 [0.0, 0.0] bags an hour, "
+        "at the reactive controller's knee (2 carts) the cardinal learners deliver 0.0 [0.0, "
+        "0.0] bags an hour, "
         "fewer than the reactive controller's 100.0 [100.0, 100.0]" in " ".join(fig["findings"])
     )
 

@@ -59,7 +59,8 @@ def test_the_reader_refuses_a_million_tiny_messages(hostile_dir):
 #: a child's peak RSS starts at its parent's (Linux keeps it over fork and exec).
 _MEASURE = (
     "import resource, subprocess, sys\n"
-    "rc = subprocess.run([sys.executable, '-m', 'fleet', *sys.argv[1:]], stdout=subprocess.DEVNULL).returncode\n"
+    "rc = subprocess.run([sys.executable, '-m', 'fleet', *sys.argv[1:]], "
+    "stdout=subprocess.DEVNULL).returncode\n"
     "print(rc, resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024)\n"
 )
 

@@ -304,8 +304,8 @@ def test_a_collision_step_is_obstacle_caused_when_a_static_obstacle_is_that_clos
 @pytest.mark.parametrize("mode", ["centre", "surface"])
 def test_the_collision_split_is_the_same_read_as_lists_as_arrays_and_from_the_dense_scan(monkeypatch, mode):
     # Sensing.obstacle_within (World._by_obstacle's) reads a small fleet's dense scan's nearest
-    # obstacle of each row (Sensing.near), else its flat scans as lists, a large one's with numpy: the three ways on
-    # the same crowded worlds, tick by tick, give the same split
+    # obstacle of each row (Sensing.near), else its flat scans as lists, a large one's with numpy: the three
+    # ways on the same crowded worlds, tick by tick, give the same split
     assert (
         len(World(WorldConfig(n_agents=60, n_obstacles=400, seed=5)).sense().near) == 60
     )  # (dense: a row each)
