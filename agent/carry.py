@@ -21,7 +21,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from fleet.agent.learner import SarsaLearner
+from fleet.agent.protocol import Learner, Reading
 from fleet.agent.qtable import QTable
 from fleet.wire.messages import f64_list
 from fleet.wire.ticks import TickFollower, take_all
@@ -42,7 +42,7 @@ class Slot:
         "ck_pub",
     )
 
-    def __init__(self, aid: int, learner: SarsaLearner, checkpoint: Path, jump: int = 12) -> None:
+    def __init__(self, aid: int, learner: Learner, checkpoint: Path, jump: int = 12) -> None:
         self.id = aid
         self.learner = learner
         self.checkpoint = checkpoint
@@ -81,10 +81,10 @@ class ScalarStepper:
 
     name = "scalar"
 
-    def __init__(self, learners: dict[int, SarsaLearner], second_sensor: bool = False) -> None:
+    def __init__(self, learners: dict[int, Learner], second_sensor: bool = False) -> None:
         self.learners = learners
-        self.second_sensor = second_sensor  # each scan comes with its count of obstacles
-        self._steps: dict = {}  # aid -> the learner's step method (``fast_step``), cached
+        # each scan comes with its count of obstacles
+        self.second_sensor = second_sensor
 
     def scans(self, m: dict, ok: list[bool]) -> tuple:
         """The scans of an ``hsense`` message that ``ok`` keeps, flat: (ids, counts, fb, fd,
@@ -116,52 +116,39 @@ class ScalarStepper:
         scan, the second sensor's count of obstacles listed first) for learners that use it;
         ``goals`` (per scan, its cart's goal reading) for learners that read it, and ``jobs``
         (its task) for those with a delivery reward; ``predicted`` (per scan, the neighbours'
-        expected positions: ``--intents-ahead``).
-        Returns (actions, rewards, states) in the order of ``ids``."""
+        expected positions: ``--intents-ahead``). Each learner gets its ``Reading``: this is
+        where every transport's input becomes what a learner sees. Returns (actions, rewards,
+        states) in the order of ``ids``."""
         learners = self.learners
         counts, fb, fd = _listed(counts), _listed(fb), _listed(fd)
         obs = _listed(n_obstacles) if n_obstacles is not None and self.second_sensor else None
         acts, rewards, states = [], [], []
         at = 0
-        if goals is not None or predicted is not None:
-            extra = {}
-            for k, (aid, n) in enumerate(zip(ids, counts)):
-                b, d = fb[at : at + n], fd[at : at + n]
-                at += n
-                if goals is not None:
-                    extra["goal"] = goals[k]
-                if jobs is not None:
-                    extra["job"] = jobs[k]
-                if predicted is not None:
-                    extra["predicted"] = predicted[k]
-                dec = learners[aid].step(b, d, obs[k] if obs is not None else None, **extra)
-                acts.append(dec.action)
-                rewards.append(dec.reward)
-                states.append(dec.state)
-            return acts, rewards, states
-        if obs is None:
-            steps = self._steps
+        if obs is None and goals is None and jobs is None and predicted is None:
+            # (the paper's learners: a scan each, nothing else)
             for aid, n in zip(ids, counts):
-                f = steps.get(aid)
-                if (
-                    f is None
-                ):  # (looked up on the class: a proxy such as PluginGuard must not hand out its inner's)
-                    lr = learners[aid]
-                    fast = getattr(type(lr), "fast_step", None)
-                    f = steps[aid] = fast(lr) if fast is not None else lr.step
-                a, r, s, _ = f(fb[at : at + n], fd[at : at + n])
+                reading = _reading(Reading, (fb[at : at + n], fd[at : at + n], None, None, None, None))
                 at += n
+                a, r, s, _ = learners[aid].step(reading)
                 acts.append(a)
                 rewards.append(r)
                 states.append(s)
             return acts, rewards, states
-        for k, (aid, n) in enumerate(zip(ids, counts)):
-            b, d = fb[at : at + n], fd[at : at + n]
+        none = (None,) * len(ids)
+        per_scan = zip(
+            ids,
+            counts,
+            none if obs is None else obs,
+            none if goals is None else goals,
+            none if jobs is None else jobs,
+            none if predicted is None else predicted,
+        )
+        for aid, n, o, g, j, p in per_scan:
+            a, r, s, _ = learners[aid].step(_reading(Reading, (fb[at : at + n], fd[at : at + n], o, g, j, p)))
             at += n
-            dec = learners[aid].step(b, d, obs[k])
-            acts.append(dec.action)
-            rewards.append(dec.reward)
-            states.append(dec.state)
+            acts.append(a)
+            rewards.append(r)
+            states.append(s)
         return acts, rewards, states
 
     def table(self, aid: int) -> QTable:
@@ -180,3 +167,8 @@ class ScalarStepper:
 def _listed(v):
     """``v`` as a list (numpy's arrays and array.array have ``tolist``)."""
     return v if isinstance(v, list) else v.tolist()
+
+
+#: ``_reading(Reading, fields)`` is ``Reading(*fields)`` without the Python-level ``__new__`` of a
+#: namedtuple (every decision builds one)
+_reading = tuple.__new__

@@ -44,8 +44,9 @@ from __future__ import annotations
 import math
 from collections import namedtuple
 
+from fleet.rules.geometry import reading
 from fleet.wire.actions import KEEP_GOING, TURN_LEFT, TURN_RIGHT, WAIT, turn_sign
-from fleet.wire.arith import R2D, bearing_deg, directions_of, turn_table
+from fleet.wire.arith import R2D, directions_of, turn_table
 from fleet.wire.messages import ADVICE_WINDOW, MAX_ADVICE_HOLD, Advice
 
 #: One agent's claim for the next tick: id, the tick it decided, where it is, where it goes.
@@ -98,7 +99,7 @@ def predicted(heard, pose, turn_deg: float) -> list[list[float]]:
     out = []
     for it in heard:
         dx, dy = 2.0 * it.nx - it.x - x, 2.0 * it.ny - it.y - y
-        out.append([bearing_deg(dx, dy, heading), math.sqrt(dx * dx + dy * dy)])
+        out.append(reading(dx, dy, heading))
     return out
 
 

@@ -202,31 +202,27 @@ class LearnerNode:
         self.last_tick = t
         heard = self._heard(m, t) if self.neg is not None else None
         try:
-            extra = {}
-            if self.reads_goal:
-                extra["goal"] = m["g"]
-                if self.config.delivery:
-                    extra["job"] = m.get("job")
+            # one scan through the same adapter as a learner host's (ScalarStepper: its Reading)
+            b, d = m["b"], m["d"]
+            goal = [m["g"]] if self.reads_goal else None
+            job = [m.get("job")] if self.reads_goal and self.config.delivery else None
+            ahead = None
             if heard is not None and self.config.intents_ahead:  # neighbours' intents into the look-ahead
-                extra["predicted"] = predicted(heard, m["p"], self.neg.turn_deg)
-            if extra:
-                dec = slot.learner.step(m["b"], m["d"], m["o"] if self.second_sensor else None, **extra)
-            else:
-                dec = (
-                    slot.learner.step(m["b"], m["d"], m["o"])
-                    if self.second_sensor
-                    else slot.learner.step(m["b"], m["d"])
-                )
+                ahead = [predicted(heard, m["p"], self.neg.turn_deg)]
+            obs = [m["o"]] if self.second_sensor else None
+            (action,), (reward,), (state,) = self.stepper.step(
+                [slot.id], [len(b)], b, d, obs, goal, ahead, job
+            )
         except LearnerError as e:
             self._fail(e)
             return
         bid = self.calls.answer(m.get("job"), m.get("p"), t) if self.bids else None
         if self.neg is None:
-            a = decide(dec.action, slot.id, t, self.board, self.wait_enabled, None, m.get("p"))
-            self.act_pub.put(encode("act", t=t, a=a, r=dec.reward, s=dec.state, **(bid or {})))
+            a = decide(action, slot.id, t, self.board, self.wait_enabled, None, m.get("p"))
+            self.act_pub.put(encode("act", t=t, a=a, r=reward, s=state, **(bid or {})))
             return
         pose, neg, cfg = m["p"], self.neg, self.config
-        a = decide(dec.action, slot.id, t, self.board, self.wait_enabled, neg, pose, heard)
+        a = decide(action, slot.id, t, self.board, self.wait_enabled, neg, pose, heard)
         it = neg.intent(t, pose, a)
         cell = cell_of(it.x, it.y, cfg.cell_size)
         pub = self.intent_pubs.get(cell)
@@ -242,7 +238,7 @@ class LearnerNode:
         self.neg_sent += 1
         # the cells for the next tick's intents, declared before the act (agent/negotiation.py)
         self._listen(listen_cells(pose, (it.nx, it.ny), neg.radius, neg.speed, cfg.cell_size))
-        self.act_pub.put(encode("act", t=t, a=a, r=dec.reward, s=dec.state, **(bid or {})))
+        self.act_pub.put(encode("act", t=t, a=a, r=reward, s=state, **(bid or {})))
 
     def _heard(self, m: dict, t: int) -> list:
         """The neighbours' intents of tick t - 1 within reach, once this agent's cells have stood

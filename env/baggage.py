@@ -1,8 +1,8 @@
 """One cart of a baggage scenario as a Gymnasium ``Env`` (``gymnasium.make("fleet/Baggage-v0")``):
 it learns to carry bags between the stations; the other carts are driven by the reactive
-baseline (``fleet.agent.goals.ReactiveController``), or by a policy you give.
+baseline (``fleet.agent.reactive.ReactiveController``), or by a policy you give.
 
-The world is `fleet run --scenario NAME`'s (walls, stations, lanes, bags: fleet.world.cargo),
+The world is `fleet run --scenario NAME`'s (walls, stations, lanes, bags: fleet.baggage.cargo),
 the same World, bags and routes. One ``step`` is one decision of the cart, as in
 ``fleet/Cart-v0``: its action is applied with the others' decisions, and the world ticks on
 while the cart waits (a Wait freezes it ``wait_ticks`` ticks).
@@ -29,9 +29,9 @@ import gymnasium
 import numpy as np
 from gymnasium import spaces
 
-from fleet.agent.encoders import Motion
-from fleet.agent.goals import ReactiveController
+from fleet.agent.reactive import ReactiveController
 from fleet.env.common import RendersWorld
+from fleet.rules.lookahead import Motion
 from fleet.wire.actions import ACTIONS
 from fleet.wire.errors import ConfigError
 from fleet.wire.scenario import load_scenario

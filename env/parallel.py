@@ -50,19 +50,11 @@ from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
 from fleet.env.common import RendersWorld
-from fleet.host.batch import (
-    angle_distance_states,
-    cardinal_states,
-    distance_rewards,
-    front_rewards,
-    nearest_objects,
-    partition_counts,
-)
+from fleet.rules import angle_distance, cardinal
 from fleet.wire.actions import N_ACTIONS
 from fleet.wire.errors import ConfigError
 from fleet.wire.learner_config import APPROACHES
 from fleet.wire.world_config import WorldConfig, parse_size
-from fleet.world import kernel
 from fleet.world.sim import World, heading_vectors
 
 #: `fleet run`'s option names for world settings, and the WorldConfig fields they set.
@@ -73,8 +65,8 @@ OBSERVATIONS = ("state", "raw", "raw-2d")
 TOTALS = ("collisions", "collision_events", "leaves", "distance")
 #: An agent's ``infos`` entry, in this order.
 INFO_KEYS = ("frozen", "collided", "left", "moved", "collisions", "leaves", "distance")
-#: The angle-distance states' cells: 25 angles x 20 distances (AngleDistanceEncoder's, the paper's 500).
-_ANGLE_CELLS, _DISTANCE_CELLS = 25, 20
+#: The angle-distance states' cells: 25 angles x 20 distances (the paper's 500).
+_ANGLE_CELLS, _DISTANCE_CELLS = angle_distance.ANGLE_BINS, angle_distance.DISTANCE_BINS
 #: The state observations' numpy int64 scalars (immutable), one per state, in an object array:
 #: indexing it with the states gives an observation dict's values in one call, no new scalar
 #: per agent.
@@ -97,20 +89,11 @@ def world_config(settings: dict, base: WorldConfig | None = None) -> WorldConfig
 
 def episode_rewards(approach: str, bounds: np.ndarray, fb: np.ndarray, fd: np.ndarray, sensor_range: float):
     """(states, rewards) of each scan (scan i's entries from ``bounds[i]`` to ``bounds[i + 1]``):
-    the approach's state index and its reward (Algorithm 2 on the nearest distance, Algorithm 3
-    on the objects in Front)."""
-    if kernel.ENABLED:  # the same in one compiled pass (world/kernel.py), to the bit
-        return kernel.episode(
-            fb, fd, bounds, sensor_range, approach == "cardinal", _ANGLE_CELLS, _DISTANCE_CELLS
-        )
-    counts = bounds[1:] - bounds[:-1]
+    the approach's state index and its reward (``fleet.rules``: Algorithm 2 on the nearest
+    distance, Algorithm 3 on the objects in Front)."""
     if approach == "cardinal":
-        c = partition_counts(counts, fb)
-        return cardinal_states(c), front_rewards(c[:, 0])
-    angle, dist, _ = nearest_objects(counts, fb, fd, sensor_range)
-    return angle_distance_states(angle, dist, _ANGLE_CELLS, _DISTANCE_CELLS, sensor_range), distance_rewards(
-        dist
-    )
+        return cardinal.states_and_rewards(bounds, fb)
+    return angle_distance.states_and_rewards(bounds, fb, fd, sensor_range, _ANGLE_CELLS, _DISTANCE_CELLS)
 
 
 class FleetParallelEnv(RendersWorld, ParallelEnv):

@@ -1,11 +1,10 @@
 """Many SARSA learners stepped at once with numpy: a learner host's fast path.
 
-Bit for bit the learners of `agent.learner` (the tests compare them step by step): each
-learner keeps its own generator, drawn in the same order; observations, states, greedy
-choices, rewards and the update are computed with the same IEEE operations in the same order,
-only over arrays. The look-ahead's trigonometry (formulas 3 and 4) is fleet.wire.arith's
-portable one, whose array form gives the scalar form's bits (libm's and numpy's functions
-differ between machines). Supported: the angle-distance approach, and the
+Bit for bit the learners of ``fleet.agent.sarsa`` (the tests compare them step by step): each
+learner keeps its own generator, drawn in the same order; greedy choices and the update are
+computed with the same IEEE operations in the same order, only over arrays, and the approach's
+observations, states, look-ahead and rewards are the array forms of ``fleet.rules``, which give
+their scalar forms' bits. Supported: the angle-distance approach, and the
 cardinal approach with the paper's look-ahead; other configurations use the scalar learners.
 
 numpy is for learner hosts (gateway computers); the one-learner agent process stays lean
@@ -15,77 +14,34 @@ and never imports this module.
 from __future__ import annotations
 
 import random
-from hashlib import sha256  # OpenSSL's: 5x CPython's builtin one here (a host may afford its RSS)
+
+# OpenSSL's: 5x CPython's builtin one here (a host may afford its RSS)
+from hashlib import sha256
 
 import numpy as np
 
 from fleet.agent.carry import ScalarStepper
-from fleet.agent.encoders import Motion, _step, make_encoder
 from fleet.agent.qtable import QTable
+from fleet.rules import angle_distance, cardinal, make_encoder
+from fleet.rules.goal import goals_after_array, sectors_array, shaping_array
+from fleet.rules.lookahead import Motion, moves, relative_array
 from fleet.wire.actions import ACTIONS, KEEP_GOING, N_ACTIONS, WAIT
-from fleet.wire.arith import ArrayMath
 from fleet.wire.bids import LOADED
 from fleet.wire.errors import ConfigError
 from fleet.wire.learner_config import GOAL_SECTORS, LearnerConfig, greedy_order
 
+__all__ = [
+    "BATCH_MIN",
+    "BATCH_MODES",
+    "BatchLearners",
+    "BatchStepper",
+    "keep_scans",
+    "stepper_of",
+    "supports",
+    "use_batch",
+]
+
 _RANDOM = random.Random.random
-_MATH = ArrayMath(np)
-_LEFT_TURN = [3, 0, 1, 2]  # Fig. 5: a left turn brings Left to the Front (F, R, B, L) <- (L, F, R, B)
-_RIGHT_TURN = [1, 2, 3, 0]  # a right turn brings Right to the Front: (R, B, L, F)
-
-
-# ---------------------------------------------------------------------- the encoders, vectorised
-# (the scalar encoders of fleet.agent.encoders over many flat scans at once, bit for bit; the
-# learner hosts and the environments of fleet.env use them)
-
-
-def nearest_objects(counts: np.ndarray, fb: np.ndarray, fd: np.ndarray, sensor_range: float):
-    """(angle, distance, seen) of each scan's nearest object (AngleDistanceEncoder.observe): the
-    scans flat, ``counts[k]`` entries each; nothing in range: angle 0, the range, not seen."""
-    k = len(counts)
-    angle = np.zeros(k)
-    dist = np.full(k, float(sensor_range))
-    seen = np.zeros(k, dtype=bool)
-    nonempty = np.nonzero(counts)[0]
-    if len(nonempty):
-        starts = (np.cumsum(counts) - counts)[nonempty]
-        dmin = np.minimum.reduceat(fd, starts)
-        row_of = np.repeat(np.arange(len(nonempty)), counts[nonempty])
-        at_min = np.flatnonzero(fd == dmin[row_of])
-        rows_at = row_of[at_min]  # (ascending: each row's minima in order, every row has one)
-        first = np.empty(len(at_min), dtype=bool)
-        first[:1] = True
-        np.not_equal(rows_at[1:], rows_at[:-1], out=first[1:])
-        kmin = at_min[first]  # the first minimum of each row, as min() keeps
-        ok = dmin < sensor_range
-        rows = nonempty[ok]
-        angle[rows], dist[rows], seen[rows] = fb[kmin[ok]], dmin[ok], True
-    return angle, dist, seen
-
-
-def angle_distance_states(
-    angle: np.ndarray, dist: np.ndarray, h: int, w: int, sensor_range: float
-) -> np.ndarray:
-    """Formulas (1) and (2), truncated and clamped: a' * W + d' (AngleDistanceEncoder.state).
-    Clamped before the truncation, which gives the same index for every finite value and keeps
-    a huge one (a forged scan's) from overflowing the cast."""
-    a = np.clip(angle / 360.0 * (h - 1), 0, h - 1).astype(np.int64)
-    d = np.clip(np.minimum(dist, sensor_range) / sensor_range * (w - 1), 0, w - 1).astype(np.int64)
-    return a * w + d
-
-
-def partition_counts(counts: np.ndarray, fb: np.ndarray) -> np.ndarray:
-    """Objects per cardinal partition (Front, Right, Rear, Left) of each scan: shape (k, 4)."""
-    k = len(counts)
-    row_of = np.repeat(np.arange(k), counts)
-    part = (((fb + 45.0) % 360.0) // 90.0).astype(np.int64) % 4
-    return np.bincount(row_of * 4 + part, minlength=4 * k).reshape(k, 4)
-
-
-def cardinal_states(c: np.ndarray) -> np.ndarray:
-    """Fig. 3's index of presence bits, Front the most significant (CardinalEncoder.state)."""
-    bits = (c > 0).astype(np.int64)
-    return (bits[:, 0] << 3) | (bits[:, 1] << 2) | (bits[:, 2] << 1) | bits[:, 3]
 
 
 #: From this many learners on, a process that carries many learners (a learner host, the
@@ -108,16 +64,6 @@ def use_batch(mode: str, n_learners: int, config: LearnerConfig) -> bool:
             f"{config.lookahead} look-ahead"
         )
     return mode == "on" or (mode == "auto" and n_learners >= BATCH_MIN and supports(config))
-
-
-def distance_rewards(d: np.ndarray) -> np.ndarray:
-    """``fleet.agent.encoders.distance_reward`` (Algorithm 2) of each distance."""
-    return np.where(d < 10, -10.0, np.where(d < 20, 10.0, d))
-
-
-def front_rewards(front: np.ndarray) -> np.ndarray:
-    """``fleet.agent.encoders.front_reward`` (Algorithm 3) of each count of objects in Front."""
-    return np.where(front > 0, -front.astype(float), 5.0)
 
 
 def keep_scans(keep: np.ndarray, counts: np.ndarray, fb: np.ndarray, fd: np.ndarray):
@@ -185,22 +131,12 @@ class BatchLearners:
         self.greedy = greedy_order(config)  # Algorithm 1's scan order (ties)
         self._greedy = np.array(self.greedy, dtype=np.int64)
         self._greedy_is_codes = list(self.greedy) == list(range(N_ACTIONS))  # (no reordering needed)
-        moves = [_step(a, motion) for a in ACTIONS]  # (turn in degrees, step) of each action code
-        self._turn, self._v = (np.array([m[i] for m in moves]) for i in range(2))
+        # (turn in degrees, step) of each action code
+        self._turn, self._v = (np.array([m[i] for m in moves(motion)]) for i in range(2))
         self.sensor_range = float(sensor_range)
         self._mine_of, self._mine = None, []  # the rows of the last _choose, and their generators
 
     # ------------------------------------------------------------------ parts
-    def _angle_distance_obs(self, counts: np.ndarray, fb: np.ndarray, fd: np.ndarray):
-        return nearest_objects(counts, fb, fd, self.sensor_range)
-
-    def _angle_distance_state(self, angle: np.ndarray, dist: np.ndarray) -> np.ndarray:
-        return angle_distance_states(angle, dist, self.encoder.h, self.encoder.w, self.sensor_range)
-
-    @staticmethod
-    def _cardinal_state(c: np.ndarray) -> np.ndarray:
-        return cardinal_states(c)
-
     def _choose_one(self, learner: int, s: int) -> int:
         """Algorithm 1 for one learner (SarsaLearner.choose)."""
         rng = self.rngs[learner]
@@ -230,24 +166,6 @@ class BatchLearners:
             out[j] = mine[j].choice(self.actions)
         return out
 
-    def _sector(self, bearing: np.ndarray) -> np.ndarray:
-        """fleet.agent.goals.goal_sector of each bearing (the same operations)."""
-        width = 360.0 / self.sectors
-        k = (((bearing + width / 2) % 360.0) / width).astype(np.int64)
-        return np.where(k < self.sectors, k, 0)
-
-    def _relative(self, b: np.ndarray, d: np.ndarray, act: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """fleet.agent.encoders._relative of each point (b, d) after each action (none a Wait)."""
-        c, sn = _MATH.cos_sin_deg(b - self._turn[act])
-        ox = d * c - self._v[act]
-        oy = d * sn
-        dd = np.sqrt(ox * ox + oy * oy)
-        ang = _MATH.atan2_deg(oy, ox)
-        ang[ang < 0.0] += 360.0
-        ang[ang >= 360.0] = 0.0
-        ang[(ox == 0.0) & (oy == 0.0)] = 0.0  # on the point itself: bearing 0
-        return ang, dd
-
     def _delivered(self, rows: np.ndarray, jobs) -> None:
         """SarsaLearner._delivered for each learner: alpha * delivery more for the last update
         of those whose task was LOADED and is not now."""
@@ -268,53 +186,49 @@ class BatchLearners:
         afterwards: the same array again reuses what was looked up for it) on their scans (and,
         goal-directed, their goal readings, [bearing, distance] each, and with a delivery
         reward their tasks); returns (actions, rewards, states) as lists, in the order of ``rows``."""
-        cardinal = self.config.approach == "cardinal"
-        k = len(rows)
-        if cardinal:
-            c = partition_counts(counts, fb)
-            s = cardinal_states(c)
+        is_cardinal = self.config.approach == "cardinal"
+        k, R = len(rows), self.sensor_range
+        if is_cardinal:
+            c = cardinal.partition_counts(counts, fb)
+            s = cardinal.states_array(c)
         else:
-            angle, dist, seen = self._angle_distance_obs(counts, fb, fd)
-            s = self._angle_distance_state(angle, dist)
+            angle, dist, seen = angle_distance.nearest_array(counts, fb, fd, R)
+            s = angle_distance.states_array(angle, dist, self.encoder.h, self.encoder.w, R)
         if self.sectors > 1:
             if jobs is not None and self.config.delivery:
                 self._delivered(rows, jobs)
             g = np.asarray(goals, dtype=np.float64).reshape(k, 2)
             gb, gd = g[:, 0].copy(), g[:, 1].copy()
-            s = s * self.sectors + self._sector(gb)
+            s = s * self.sectors + sectors_array(gb, self.sectors)
         fresh = np.nonzero(self.pending[rows] < 0)[0]
-        for j in fresh.tolist():  # Algorithm 4, line 2: the initial A
+        # Algorithm 4, line 2: the initial A
+        for j in fresh.tolist():
             self.pending[rows[j]] = self._choose_one(int(rows[j]), int(s[j]))
         a = self.pending[rows]
-        if cardinal:
-            nxt = c.copy()
-            left, right = a == 1, a == 2
-            nxt[left] = c[left][:, _LEFT_TURN]
-            nxt[right] = c[right][:, _RIGHT_TURN]
-            s1 = self._cardinal_state(nxt)
-            front = nxt[:, 0]
-            r = front_rewards(front)
+        if is_cardinal:
+            nxt = cardinal.rotated_array(c, a)
+            s1 = cardinal.states_array(nxt)
+            r = cardinal.rewards_array(nxt[:, 0])
         else:
-            R = self.sensor_range
             a1_ang = np.zeros(k)
             d1 = np.full(k, R)
-            wait = seen & (a == WAIT)  # Wait: the prediction is the observation
+            # Wait: the prediction is the observation
+            wait = seen & (a == WAIT)
             a1_ang[wait], d1[wait] = angle[wait], dist[wait]
             js = np.nonzero(seen & (a != WAIT))[0]
-            if len(js):  # formulas (3) and (4) for those that see
-                ang, dd = self._relative(angle[js], dist[js], a[js])
+            # formulas (3) and (4) for those that see
+            if len(js):
+                aj = a[js]
+                ang, dd = relative_array(angle[js], dist[js], self._turn[aj], self._v[aj])
                 keep = dd < R
                 a1_ang[js[keep]], d1[js[keep]] = ang[keep], dd[keep]
-            s1 = self._angle_distance_state(a1_ang, d1)
-            r = distance_rewards(d1)
-        if self.sectors > 1:  # the goal moves as the obstacles do (goal_after; Wait: where it is)
-            gb1, gd1 = gb.copy(), gd.copy()
-            moving = np.nonzero(a != WAIT)[0]
-            if len(moving):
-                gb1[moving], gd1[moving] = self._relative(gb[moving], gd[moving], a[moving])
-            s1 = s1 * self.sectors + self._sector(gb1)
-            R, gamma = self.sensor_range, self.config.gamma
-            r = r + self.config.shaping * (gamma * (-gd1 / R) - (-gd / R))  # (goals.shaping)
+            s1 = angle_distance.states_array(a1_ang, d1, self.encoder.h, self.encoder.w, R)
+            r = angle_distance.rewards_array(d1)
+        # the goal moves as the obstacles do (Wait: where it is), and the shaping toward it
+        if self.sectors > 1:
+            gb1, gd1 = goals_after_array(gb, gd, a, self._turn, self._v)
+            s1 = s1 * self.sectors + sectors_array(gb1, self.sectors)
+            r = r + self.config.shaping * shaping_array(gd, gd1, self.config.gamma, R)
         a1 = self._choose(rows, s1)
         alpha, gamma = self.config.alpha, self.config.gamma
         q = self.q

@@ -32,12 +32,12 @@ import numpy as np
 
 from fleet.lab.bench_table import _machine, _plot, table  # noqa: F401 (table: what `fleet bench` prints)
 from fleet.lab.peers import bench_env, bench_magent2, bench_rware, bench_vmas, env_versus, env_versus_magent2
+from fleet.rules import compiled as compiled_forms
 from fleet.run.inproc import run_inproc
 from fleet.run.options import check_output_file
 from fleet.wire.errors import ConfigError
 from fleet.wire.spec import RunSpec
 from fleet.wire.world_config import WorldConfig
-from fleet.world import kernel
 from fleet.world.sim import World
 
 ECHO = Path(__file__).resolve().parents[2] / "shared" / "tools" / "echo_fleet.py"
@@ -452,7 +452,7 @@ def bench_hosts_2000(runs: int = 3, seconds: float = 60.0, say=print) -> dict:
     """Issue 33's realtime check: 2,000 agents at the paper's density on 2 learner hosts, 125 Hz,
     ``runs`` runs of ``seconds``; the world's scan compiled where the fast extra is installed
     (FLEET_KERNEL=on in the run's environment), else numpy. Met: at most 1% misses in every run."""
-    compiled = kernel.AVAILABLE
+    compiled = compiled_forms.AVAILABLE
     out = []
     for k in range(runs):
         say(

@@ -18,7 +18,6 @@ import shutil
 import time
 from pathlib import Path
 
-from fleet.agent.encoders import Motion, make_encoder
 from fleet.lab import congestion
 from fleet.lab.conditions import (
     AREAS,
@@ -35,6 +34,8 @@ from fleet.lab.conditions import (
 from fleet.lab.report import write_plots, write_report
 from fleet.lab.runs import ResultStore, _memory_job, _write_runs, run_work
 from fleet.monitor.stats import summarize
+from fleet.rules import make_encoder
+from fleet.rules.lookahead import Motion
 from fleet.runtime import json_text
 from fleet.wire.actions import ACTIONS
 from fleet.wire.errors import ConfigError

@@ -15,7 +15,7 @@ import types
 
 import numpy as np
 
-from fleet.world import kernel
+from fleet.rules import compiled as compiled_forms
 
 
 def time_steps(env, actions_of, steps: int, count=len) -> dict:
@@ -48,7 +48,7 @@ def time_steps(env, actions_of, steps: int, count=len) -> dict:
     }
 
 
-def bench_env(agents: int, steps: int, compiled: bool = False, arrays: bool = False) -> dict | None:
+def bench_env(agents: int, steps: int, compiled_scan: bool = False, arrays: bool = False) -> dict | None:
     """fleet.env's ParallelEnv at the paper's density, random actions: agent-steps per second
     of ``step`` alone (``time_steps``; None without the rl extra); ``compiled``: with the
     compiled scan (world/kernel.py, the fast extra; None without it); ``arrays``: its array API,
@@ -57,10 +57,10 @@ def bench_env(agents: int, steps: int, compiled: bool = False, arrays: bool = Fa
         from fleet.env import parallel_env  # lazy: an optional extra
     except ImportError:
         return None
-    if compiled and not kernel.AVAILABLE:
+    if compiled_scan and not compiled_forms.AVAILABLE:
         return None
-    was = kernel.ENABLED
-    kernel.use(compiled)  # (numba compiles or loads the loop at reset: outside the clock)
+    was = compiled_forms.enabled()
+    compiled_forms.use(compiled_scan)  # (numba compiles or loads the loop at reset: outside the clock)
     try:
         scale = (agents / 25) ** 0.5
         e = parallel_env(
@@ -78,7 +78,7 @@ def bench_env(agents: int, steps: int, compiled: bool = False, arrays: bool = Fa
             names, rows = e.possible_agents, rows.tolist()
             r = time_steps(e, lambda env, k: dict(zip(names, rows[k])), steps)
     finally:
-        kernel.use(was)
+        compiled_forms.use(was)
     return {"agents": agents, **r, "ticks_per_s": round(r["ticks"] / r["step_seconds"], 1)}
 
 

@@ -5,7 +5,7 @@ For each scenario (the three shipped ones by default, or ``--scenario FILE``), e
 design (lab/conditions.py ``CARRIERS``: the reactive controller and the goal-directed learners)
 and each fleet size, ``repeats`` lockstep runs in process (seeds 1..R, paired: the same seed
 gives every design the same bag arrivals), and for the same sizes and seeds the **ghost carts**
-(``fleet.world.ghosts``: the routes at the carts' speed, through one another), the free-flow
+(``fleet.baggage.ghosts``: the routes at the carts' speed, through one another), the free-flow
 limit. Figures per design and size: bags per hour, delivery time p50/p95, bags waiting at the
 end, utilisation, collisions per delivery and per px, leaves, and the **congestion loss**
 1 - throughput / the ghosts' throughput (per seed, then summarised); per design the **knee**,
@@ -19,6 +19,8 @@ import random
 import time
 from pathlib import Path
 
+from fleet.baggage.ghosts import GhostFleet, free_flow_per_hour
+from fleet.baggage.lanes import Lanes
 from fleet.lab.conditions import (
     CARRIERS,
     CART_COUNTS,
@@ -38,8 +40,6 @@ from fleet.runtime import json_text
 from fleet.wire.errors import ConfigError
 from fleet.wire.scenario import load_scenario
 from fleet.wire.world_config import WorldConfig
-from fleet.world.ghosts import GhostFleet, free_flow_per_hour
-from fleet.world.lanes import Lanes
 
 #: A size is past the knee when the next one adds less than this share of throughput.
 KNEE_GAIN = 0.05
@@ -553,7 +553,7 @@ def write_report(out: Path, fig: dict, plots: list[str]) -> None:
                 "",
             ]
         lines += [
-            "Ghosts against the free flow on paper (`fleet.world.ghosts.free_flow_per_hour`): "
+            "Ghosts against the free flow on paper (`fleet.baggage.ghosts.free_flow_per_hour`): "
             "the fleet's rate "
             "(carts x 3600 s / the mean cycle along the routes) and the arrival rate, the lower of the two; "
             "*of what could go* is the ghosts' throughput over the lower of the bags that came in "

@@ -196,7 +196,7 @@ def check_snapshot(snap: dict) -> None:
 
 
 def check_cargo(c: dict, n_agents: int) -> None:
-    """ValueError unless a snapshot's ``cargo`` is what a world sends (fleet.world.cargo.view):
+    """ValueError unless a snapshot's ``cargo`` is what a world sends (fleet.baggage.cargo.view):
     stations with names as a scenario gives them (1-64 printable characters; the page draws
     them on its canvas, never into HTML), roles, finite places and radii, waiting counts;
     a task per agent; counts of bags."""

@@ -75,7 +75,7 @@ class InprocDriver:
             )
 
     def _goals(self, sensing) -> dict:
-        """The goal readings for learners that read them (fleet.world.cargo), as ``step`` takes
+        """The goal readings for learners that read them (fleet.baggage.cargo), as ``step`` takes
         them, and the carts' tasks for learners with a delivery reward."""
         if not self.reads_goal:
             return {}

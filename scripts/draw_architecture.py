@@ -17,6 +17,8 @@ PAGE = ROOT / "docs" / "architecture.md"
 ROOMS = {
     "fleet": "fleet",
     "wire": "fleet.wire",
+    "rules": "fleet.rules",
+    "baggage": "fleet.baggage",
     "world": "fleet.world",
     "agent": "fleet.agent",
     "host": "fleet.host",

@@ -9,8 +9,8 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
+from fleet.baggage.lanes import Lanes  # noqa: E402
 from fleet.wire.scenario import SHIPPED, load_scenario  # noqa: E402
-from fleet.world.lanes import Lanes  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 

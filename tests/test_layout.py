@@ -16,6 +16,8 @@ ROOT = Path(__file__).resolve().parents[1]
 PACKAGES = {
     "fleet": "fleet",
     "wire": "fleet.wire",
+    "rules": "fleet.rules",
+    "baggage": "fleet.baggage",
     "world": "fleet.world",
     "agent": "fleet.agent",
     "host": "fleet.host",
@@ -26,7 +28,20 @@ PACKAGES = {
     "lab": "fleet.lab",
     "run": "fleet.run",
 }
-OLD_TOP_LEVEL = {"world", "agent", "host", "monitor", "cli", "wire", "env", "mediator", "lab", "run"}
+OLD_TOP_LEVEL = {
+    "world",
+    "agent",
+    "host",
+    "monitor",
+    "cli",
+    "wire",
+    "env",
+    "mediator",
+    "lab",
+    "run",
+    "rules",
+    "baggage",
+}
 
 
 def imports_of(path: Path):

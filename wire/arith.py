@@ -154,10 +154,10 @@ ATAN_STEPS = 256
 # Taylor coefficients, each the double nearest to it (Python rounds the literal quotients
 # correctly); residuals are within half a degree (sin, cos) or 1/512 (atan), where these few
 # terms reach below half an ulp.
-_S3, _S5, _S7 = -1 / 6, 1 / 120, -1 / 5040
-_C2, _C4, _C6 = -1 / 2, 1 / 24, -1 / 720
-_A3, _A5 = -1 / 3, 1 / 5
-_STEP = 1 / ATAN_STEPS  # (exact: a power of two)
+SIN_S3, SIN_S5, SIN_S7 = -1 / 6, 1 / 120, -1 / 5040
+COS_C2, COS_C4, COS_C6 = -1 / 2, 1 / 24, -1 / 720
+ATAN_A3, ATAN_A5 = -1 / 3, 1 / 5
+ATAN_STEP = 1 / ATAN_STEPS  # (exact: a power of two)
 
 
 # ------------------------------------------------------------------ one value
@@ -170,9 +170,9 @@ def cos_sin_deg(a: float) -> tuple[float, float]:
     k = math.floor(a + 0.5)
     x = (a - k) * D2R
     z = x * x
-    s = x + x * (z * (_S3 + z * (_S5 + z * _S7)))
-    c = 1.0 + z * (_C2 + z * (_C4 + z * _C6))
-    cos_k, sin_k = _DEG_COS[k], _DEG_SIN[k]
+    s = x + x * (z * (SIN_S3 + z * (SIN_S5 + z * SIN_S7)))
+    c = 1.0 + z * (COS_C2 + z * (COS_C4 + z * COS_C6))
+    cos_k, sin_k = DEG_COS[k], DEG_SIN[k]
     return cos_k * c - sin_k * s, sin_k * c + cos_k * s
 
 
@@ -185,10 +185,10 @@ def atan2_deg(y: float, x: float) -> float:
     swap = ay > ax
     t = ax / ay if swap else ay / (ax if ax != 0.0 else 1.0)
     k = math.floor(t * ATAN_STEPS + 0.5)
-    c = k * _STEP
+    c = k * ATAN_STEP
     u = (t - c) / (1.0 + t * c)
     z = u * u
-    r = (_ATAN[k] + (u + u * (z * (_A3 + z * _A5)))) * R2D
+    r = (ATAN_TABLE[k] + (u + u * (z * (ATAN_A3 + z * ATAN_A5)))) * R2D
     if swap:
         r = 90.0 - r
     if x < 0.0:
@@ -196,21 +196,8 @@ def atan2_deg(y: float, x: float) -> float:
     return -r if y < 0.0 else r
 
 
-def bearing_deg(dx: float, dy: float, heading_deg: float) -> float:
-    """The bearing of (dx, dy) from a body heading ``heading_deg`` (degrees, in [0, 360)), in
-    [0, 360), clockwise as a scan's (atan2 less the heading, wrapped; 0 on the point itself)."""
-    if dx == 0.0 and dy == 0.0:
-        return 0.0
-    b = atan2_deg(dy, dx) - heading_deg  # in (-540, 180]
-    if b < 0.0:
-        b += 360.0
-    if b < 0.0:
-        b += 360.0
-    return 0.0 if b >= 360.0 else b
-
-
-_DEG_COS, _DEG_SIN = _degree_table()
-_ATAN = _atan_table()
+DEG_COS, DEG_SIN = _degree_table()
+ATAN_TABLE = _atan_table()
 
 
 # ------------------------------------------------------------------ arrays
@@ -221,9 +208,9 @@ class ArrayMath:
 
     def __init__(self, np) -> None:
         self.np = np
-        self.deg_cos, self.deg_sin = np.array(_DEG_COS), np.array(_DEG_SIN)
-        self.atan = np.array(_ATAN)
-        self.atan_at = np.arange(ATAN_STEPS + 1) * _STEP  # k / 256, each exact: the table's points
+        self.deg_cos, self.deg_sin = np.array(DEG_COS), np.array(DEG_SIN)
+        self.atan = np.array(ATAN_TABLE)
+        self.atan_at = np.arange(ATAN_STEPS + 1) * ATAN_STEP  # k / 256, each exact: the table's points
 
     def cos_sin_deg(self, a):
         np = self.np
@@ -233,17 +220,17 @@ class ArrayMath:
         x *= D2R
         ki = k.astype(np.int64)
         z = x * x
-        s = z * _S7
-        s += _S5
+        s = z * SIN_S7
+        s += SIN_S5
         s *= z
-        s += _S3
+        s += SIN_S3
         s *= z
         s *= x
         s += x
-        c = z * _C6
-        c += _C4
+        c = z * COS_C6
+        c += COS_C4
         c *= z
-        c += _C2
+        c += COS_C2
         c *= z
         c += 1.0
         cos_k, sin_k = self.deg_cos[ki], self.deg_sin[ki]
@@ -253,7 +240,7 @@ class ArrayMath:
         sin += cos_k * s
         return cos, sin
 
-    def _octant(self, x, y):
+    def octant(self, x, y):
         """(the angle of (|x|, |y|) folded into [0, 45] degrees, whether it was folded (|y| >
         |x|), whether the point is the origin): atan2_deg's common part, the same operations in
         the same order as the scalar form's (the table's index rounded by truncation, which is
@@ -275,8 +262,8 @@ class ArrayMath:
         c += 1.0
         u /= c
         z = u * u
-        p = z * _A5
-        p += _A3
+        p = z * ATAN_A5
+        p += ATAN_A3
         p *= z
         p *= u
         p += u
@@ -287,30 +274,8 @@ class ArrayMath:
 
     def atan2_deg(self, y, x):
         np = self.np
-        r, swap, _ = self._octant(x, y)
+        r, swap, _ = self.octant(x, y)
         np.subtract(90.0, r, out=r, where=swap)
         np.subtract(180.0, r, out=r, where=x < 0.0)
         np.negative(r, out=r, where=y < 0.0)
-        return r
-
-    def bearing_deg(self, dx, dy, heading):
-        """A scan's bearings: ``atan2_deg(dy, dx) - heading`` wrapped to [0, 360) as
-        ``np.remainder(b, 360.0)`` wraps it (-0.0 made +0.0, a tiny negative that rounds up to
-        360.0 made 0.0), and 0.0 on the point itself (dx = dy = 0), for ``heading`` (one per
-        element) in [0, 360), so that ``b`` lies in [-540, 180]: to the bit what ``atan2_deg``,
-        the subtraction, ``np.remainder`` and those fix-ups give (a test compares them), equal to
-        the scalar ``bearing_deg``'s, in fewer numpy calls, for a small fleet's scan pays per
-        call, not per element: no min/max to find the range (it is known), masks put with
-        ``np.putmask`` (fewer cycles than ``where=``), and no -0.0 to mend (``0.0 - r`` negates,
-        giving +0.0 for +0.0, which the subtraction of a heading and ``% 360`` then treat as the
-        reference's -0.0)."""
-        put = self.np.putmask  # (the new values computed everywhere, kept where the mask says)
-        r, swap, at_centre = self._octant(dx, dy)
-        put(r, swap, 90.0 - r)
-        put(r, dx < 0.0, 180.0 - r)
-        put(r, dy < 0.0, 0.0 - r)
-        r -= heading  # in [-540, 180], never -0.0 (+0.0 - +0.0 is +0.0)
-        put(r, r < 0.0, r + 360.0)
-        put(r, r < 0.0, r + 360.0)  # (under -360 before: once more)
-        put(r, (r >= 360.0) | at_centre, 0.0)
         return r

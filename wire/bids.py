@@ -8,7 +8,7 @@ A **call** is one pickup station's announcement of its oldest waiting bag:
 station's centre. An idle cart answers the call nearest to it, once per decision, with its
 squared straight-line distance to that station's centre (exactly rounded: + - *); among equal
 distances, the first call in the stations' order. The station gives its bag to the lowest
-answer, ties by the lower cart id (``fleet.world.tasks.Dispatch``).
+answer, ties by the lower cart id (``fleet.baggage.tasks.Dispatch``).
 
 With ``--allocation mediator`` the mediator process assigns instead (``assign``): the world
 posts a **board** after each tick (the oldest waiting bags, as many as there are idle carts,

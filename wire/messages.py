@@ -163,7 +163,7 @@ def _map(v: Any) -> bool:
 
 
 def _figures(v: Any, depth: int = 0) -> bool:
-    """A small map of named figures (a scenario's bags: fleet.world.cargo): finite numbers or
+    """A small map of named figures (a scenario's bags: fleet.baggage.cargo): finite numbers or
     null, one level of nesting, at most 32 names."""
     if not isinstance(v, dict) or len(v) > 32:
         return False
@@ -367,7 +367,7 @@ SCHEMAS: dict[str, dict[str, tuple[Callable[[Any], bool], bool]]] = {
         "rss": (_num, True),
         "reason": (_str, True),
         "miss": (_nonneg_int, True),
-        # a scenario's bags (fleet.world.cargo's figures)
+        # a scenario's bags (fleet.baggage.cargo's figures)
         "bags": (_figures, False),
     },
     # agent -> monitor: learner state, periodically and at exit

@@ -4,7 +4,7 @@ A scenario is a TOML file (docs/formats.md, "Scenario files"); ``load_scenario(p
 and checks every field, and refuses a bad one with one line naming the file and the field
 (``ConfigError``). Plain data and stdlib only, like the rest of the contract: the world lays
 the walls as obstacle discs (``wall_points``) so that sensing and the encoders stay the
-paper's, and ``fleet.world.lanes`` turns the lanes into routes.
+paper's, and ``fleet.baggage.lanes`` turns the lanes into routes.
 
 Geometry uses only exactly rounded operations (+ - * / and sqrt: docs/protocol.md,
 "Arithmetic"), so a scenario lays the same discs on every machine.
@@ -52,7 +52,7 @@ class Station:
 class Scenario:
     """A layout and its arrivals. ``walls``: segments (x0, y0, x1, y1), rectangles given as their
     four sides; ``waypoints``: (name, x, y); ``edges``: (name, name) pairs over waypoints,
-    stations and ``"depot"`` (empty: ``fleet.world.lanes`` builds a grid of lanes)."""
+    stations and ``"depot"`` (empty: ``fleet.baggage.lanes`` builds a grid of lanes)."""
 
     name: str
     width: float

@@ -29,7 +29,7 @@ MAX_WALLS = 10_000
 DISTANCES = ("centre", "surface")
 #: The heading of an agent put back at its start after a leave (interpretation 15).
 RESPAWN_HEADINGS = ("start", "keep")
-#: How bags are given to carts (fleet.world.tasks): the contract net, or one allocator
+#: How bags are given to carts (fleet.baggage.tasks): the contract net, or one allocator
 ALLOCATIONS = ("nearest", "mediator")
 
 
@@ -77,13 +77,13 @@ class WorldConfig:
     depot: tuple = ()
     #: A scenario with stations, as ``fleet.wire.scenario.Scenario.to_json`` writes it (text: a
     #: config stays hashable, and this module does not import that one): the world serves its
-    #: bags and tells each cart its next waypoint (fleet.world.cargo). "": no bags (walls and a
+    #: bags and tells each cart its next waypoint (fleet.baggage.cargo). "": no bags (walls and a
     #: depot alone need only the two fields above)
     scenario: str = ""
     #: How a scenario's bags are given to carts: "nearest" (the stations' contract net: each
     #: pickup calls its oldest bag on its own key, idle carts answer with their distance, the
     #: nearest answer gets it) or "mediator" (one allocator with the overview, the mediator
-    #: process: fleet.world.tasks, fleet.wire.bids.assign)
+    #: process: fleet.baggage.tasks, fleet.wire.bids.assign)
     allocation: str = "nearest"
 
     def __post_init__(self) -> None:

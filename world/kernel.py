@@ -1,80 +1,27 @@
 """The large fleet's scan as compiled loops (an optional extra: ``pip install 'fleet[fast]'``,
-numba), bit for bit the numpy scan of ``world/sensing.py`` (``Sensor._scan_pairs``): its two
-grids (``grids``) and the pairs (``scan_pairs``), both in one call for a large fleet
-(``grids_and_scan``); and fleet.env's states and rewards of scans (``episode``), bit for bit its
-numpy encoders' (fleet.host.batch's).
+numba), bit for bit the numpy scan of ``world/sensing.py`` (``Sensor``'s pairs): its two grids
+(``grids``) and the pairs (``scan_pairs``), both in one call for a large fleet
+(``grids_and_scan``).
 
 The numpy scan pays for some forty array calls a tick, each over every candidate pair; this
 loop visits each pair once. It does the same exactly rounded operations in the same order (the
 differences, the square root, the surface subtraction, the comparison with the range, and the
-portable arctangent of ``fleet.wire.arith.bearing_deg``, the scalar reference that the numpy
-form equals), and lists a scan's entries in the same order (its obstacles, ascending index, then
-its agents, in the agent grid's order). numba compiles without fast-math: no operation is fused
-(FMA) or reordered, so every result is the IEEE-754 one (a test compares the two scans over
-random worlds, bit for bit, and the pinned large fleet's digest holds with it on; another holds
-``_bearings``, uncompiled, to ``bearing_deg`` where numba is not installed too).
+bearings of ``fleet.rules.geometry``, whose compiled form it calls), and lists a scan's entries
+in the same order (its obstacles, ascending index, then its agents, in the agent grid's order).
+numba compiles without fast-math (``fleet.rules.compiled``): no operation is fused (FMA) or
+reordered, so every result is the IEEE-754 one (a test compares the two scans over random worlds,
+bit for bit, and the pinned large fleet's digest holds with it on).
 
-Off by default, since numba costs a process about 120 MiB and 2 s at its first large scan:
-``FLEET_KERNEL=on`` in the environment turns it on for every world of the process (and of the
-processes it starts), ``kernel.use(True)`` for the worlds of this one (fleet.env's, say).
+Off by default, like every compiled form: ``FLEET_KERNEL=on`` or ``fleet.rules.compiled.use``.
 """
 
 from __future__ import annotations
 
-import importlib.util
-import os
-
 import numpy as np
 
-from fleet.wire.arith import _A3, _A5, _ATAN, _STEP, ATAN_STEPS, R2D
+from fleet.rules import compiled, geometry
 
-
-def _available() -> bool:
-    """Whether numba is installed (it is imported, and the loop compiled, on the first large
-    scan with the loop on: a world that never turns it on never loads it)."""
-    return importlib.util.find_spec("numba") is not None
-
-
-#: The arctangent's table (``fleet.wire.arith``), as an array the compiled loop reads.
-_ATAN_TABLE = np.array(_ATAN)
-
-
-def _bearings(b, ey, eh, m, atan, kf, p) -> None:
-    """``fleet.wire.arith.bearing_deg`` of the first ``m`` entries, operation for operation
-    (``atan`` its table): each entry's offset x in ``b`` (its bearing written there), its y in
-    ``ey``, its heading in ``eh``; ``kf`` and ``p`` scratch. Three plain loops rather than one
-    call per entry, so that the compiler can run the first and the last four entries at a time
-    (SIMD; the table's lookup, alone in the middle loop, would stop it): for 9,000 entries 24 us
-    against 105 (one call per entry). The same operations on the same operands (the smaller
-    magnitude over the larger, which is zero only when both are: then a divisor of 1 is taken
-    and the bearing is 0, as the reference returns 0 there); no FMA, no reordering
-    (``_loop``: no fast-math)."""
-    for j in range(m):
-        ax, ay = abs(b[j]), abs(ey[j])
-        swap = ay > ax
-        num = ax if swap else ay
-        den = ay if swap else ax
-        den = 1.0 if den == 0.0 else den
-        t = num / den
-        k = np.floor(t * ATAN_STEPS + 0.5)
-        c = k * _STEP  # (k a small integer: the product is the reference's int k times _STEP)
-        u = (t - c) / (1.0 + t * c)
-        z = u * u
-        kf[j] = k
-        p[j] = u + u * (z * (_A3 + z * _A5))
-    for j in range(m):
-        kf[j] = atan[int(kf[j])]
-    for j in range(m):
-        dx, dy = b[j], ey[j]
-        ax, ay = abs(dx), abs(dy)
-        r = (kf[j] + p[j]) * R2D
-        r = 90.0 - r if ay > ax else r
-        r = 180.0 - r if dx < 0.0 else r
-        r = -r if dy < 0.0 else r
-        r = r - eh[j]
-        r = r + 360.0 if r < 0.0 else r
-        r = r + 360.0 if r < 0.0 else r
-        b[j] = 0.0 if (r >= 360.0 or (ax == 0.0 and ay == 0.0)) else r
+__all__ = ["grids", "grids_and_scan", "reach_thresholds", "scan_pairs", "thresholds"]
 
 
 def _scan(
@@ -118,12 +65,11 @@ def _scan(
     distance, rounded as the scan rounds it, is the range or more), which is the scan's own test
     ``distance < range`` to the bit, decided before any square root. So the first pass is
     straight-line work per candidate (each is written at the next entry, which moves on only
-    when it is in range: no branch to mispredict), and the entries' distances
-    (``_distances``), nearest and bearings (``_bearings``) are computed after, each in a loop of
-    its own that runs four entries at a time (inside fleet.env's step at 968 agents the grids
-    and scan take about 0.30 ms a call, against 0.38-0.41 for one loop with a branch and a
-    bearing per candidate: docs/performance.md, round five). Consecutive cells of a row (a
-    column of the 3 x 3, whose agents are consecutive in ``order``) are read as one run."""
+    when it is in range: no branch to mispredict), and the entries' distances (``_distances``),
+    nearest and bearings (``fleet.rules.geometry.bearings_loop``) are computed after, each in a
+    loop of its own that runs four entries at a time (why this order pays: docs/performance.md,
+    "The compiled scan"). Consecutive cells of a row (a column of the 3 x 3, whose agents are
+    consecutive in ``order``) are read as one run."""
     size = len(out_d)
     ey, eh = np.empty(size), np.empty(size)  # (each entry's y offset and heading)
     er = np.empty(size) if surface else ey  # (and radius, for surface distances)
@@ -266,45 +212,6 @@ def _grids(
                 j += 1
 
 
-def _episode(fb, fd, bounds, rng, cardinal, h, w, states, rewards):
-    """Each scan's state and reward as fleet.env's numpy encoders give them
-    (``fleet.env.parallel.episode_rewards``): with ``cardinal``, Fig. 3's presence bits of the
-    partitions (Front the most significant) and Algorithm 3's reward on the objects in Front
-    (minus their count, else 5); else the nearest object's (the first of the smallest distance,
-    seen within the range) angle and distance cells, formulas (1) and (2) clamped then truncated
-    (``h`` angle cells, ``w`` distance cells), and Algorithm 2's reward on the distance. The
-    same operations as numpy's, in its order."""
-    for i in range(len(bounds) - 1):
-        if cardinal:
-            c0, c1, c2, c3 = 0, 0, 0, 0
-            for j in range(bounds[i], bounds[i + 1]):
-                q = int(((fb[j] + 45.0) % 360.0) // 90.0) % 4
-                if q == 0:
-                    c0 += 1
-                elif q == 1:
-                    c1 += 1
-                elif q == 2:
-                    c2 += 1
-                else:
-                    c3 += 1
-            states[i] = (int(c0 > 0) << 3) | (int(c1 > 0) << 2) | (int(c2 > 0) << 1) | int(c3 > 0)
-            rewards[i] = -float(c0) if c0 > 0 else 5.0
-            continue
-        best = np.inf
-        k = -1
-        for j in range(bounds[i], bounds[i + 1]):
-            if fd[j] < best:
-                best = fd[j]
-                k = j
-        angle, dist = (fb[k], best) if k >= 0 and best < rng else (0.0, rng)
-        a = angle / 360.0 * float(h - 1)
-        a = min(max(a, 0.0), float(h - 1))
-        d = min(dist, rng) / rng * float(w - 1)
-        d = min(max(d, 0.0), float(w - 1))
-        states[i] = int(a) * w + int(d)
-        rewards[i] = -10.0 if dist < 10 else (10.0 if dist < 20 else dist)
-
-
 def _grids_and_scan(
     px,
     py,
@@ -400,54 +307,27 @@ def _grids_and_scan(
     return out_b[:m], out_d[:m], bounds, nearest, n_obst, near_o
 
 
-_bearings_c = _distances_c = None  # (the compiled _bearings and _distances, which the compiled _scan calls)
-_floor_div_c = None  # (the compiled _floor_div, inlined into the compiled _grids: set by _loop)
-_grids_c = _scan_c = None  # (the compiled _grids and _scan, which _grids_and_scan calls: set by _loop)
-
-#: Whether numba is installed; whether the compiled scan is on (FLEET_KERNEL=on, or ``use``).
-AVAILABLE = _available()
-ENABLED = AVAILABLE and os.environ.get("FLEET_KERNEL", "").lower() in ("on", "1", "yes", "numba")
-
-
-def use(on: bool = True) -> bool:
-    """Turn the compiled scan on or off for this process's worlds; whether it is on (it stays
-    off without numba)."""
-    global ENABLED
-    ENABLED = bool(on) and AVAILABLE
-    return ENABLED
-
+# the compiled loops the compiled ones call, set by _loop: the bearings and distances the compiled
+# _scan calls, _floor_div inlined into the compiled _grids, the _grids and _scan _grids_and_scan calls
+_bearings_c = _distances_c = None
+_floor_div_c = None
+_grids_c = _scan_c = None
 
 _compiled: dict = {}
 
 
 def _loop():
-    """The compiled loop (compiled on first use; numba caches it beside this file)."""
+    """The compiled loops (compiled on first use; numba caches them beside their files)."""
     if not _compiled:
-        from numba import njit  # lazy: an optional extra, loaded by the first large scan
-
-        # (no division's check, so that its loops run four entries at a time: a divisor is never 0)
-        _compiled["bearings"] = njit(cache=True, fastmath=False, error_model="numpy")(_bearings)
-        globals()["_bearings_c"] = _compiled["bearings"]
-        globals()["_distances_c"] = njit(cache=True, fastmath=False, error_model="numpy")(_distances)
-        globals()["_floor_div_c"] = njit(inline="always", fastmath=False)(_floor_div)
-        _compiled["scan"] = njit(cache=True, fastmath=False)(_scan)
-        _compiled["grids"] = njit(cache=True, fastmath=False)(_grids)
-        _compiled["episode"] = njit(cache=True, fastmath=False)(_episode)
-        globals()["_grids_c"], globals()["_scan_c"] = _compiled["grids"], _compiled["scan"]
-        _compiled["grids_and_scan"] = njit(cache=True, fastmath=False)(_grids_and_scan)
+        g = globals()
+        g["_bearings_c"] = geometry.compiled_bearings()
+        g["_distances_c"] = compiled.jit(_distances, error_model="numpy")
+        g["_floor_div_c"] = compiled.jit(_floor_div, inline="always")
+        _compiled["scan"] = compiled.jit(_scan)
+        _compiled["grids"] = compiled.jit(_grids)
+        g["_grids_c"], g["_scan_c"] = _compiled["grids"], _compiled["scan"]
+        _compiled["grids_and_scan"] = compiled.jit(_grids_and_scan)
     return _compiled["scan"]
-
-
-def episode(
-    fb: np.ndarray, fd: np.ndarray, bounds: np.ndarray, sensor_range: float, cardinal: bool, h: int, w: int
-) -> tuple[np.ndarray, np.ndarray]:
-    """(states int64, rewards float64) of each scan, as fleet.env's numpy encoders give them, in
-    one compiled pass (``_episode``; ENABLED must be true)."""
-    _loop()
-    n = len(bounds) - 1
-    states, rewards = np.empty(n, np.int64), np.empty(n)
-    _compiled["episode"](fb, fd, bounds, float(sensor_range), bool(cardinal), int(h), int(w), states, rewards)
-    return states, rewards
 
 
 def grids(px, py, pos, deciding, obstacle_grid: tuple, agent_grid: tuple) -> tuple:
@@ -455,7 +335,8 @@ def grids(px, py, pos, deciding, obstacle_grid: tuple, agent_grid: tuple) -> tup
     obstacles' grid (``obstacle_grid``: its cell width, columns, rows, each cell's list's start
     and count; no obstacles: empty counts) and the agents' grid (``agent_grid``: cell width,
     columns and rows, the ring included), as ``Sensor._cells_of`` and ``_agent_grid`` give them,
-    compiled (ENABLED must be true): what ``grids_and_scan`` builds first, on its own."""
+    compiled (the compiled forms on: ``fleet.rules.compiled``): what ``grids_and_scan`` builds
+    first, on its own."""
     _loop()
     n, n_all = len(px), len(pos)
     ocell, ogx, ogy, ostart, ocount = obstacle_grid
@@ -507,8 +388,9 @@ def grids_and_scan(
     surface: bool,
     half: float,
 ) -> tuple:
-    """``scan_pairs`` over ``grids``' lists in one compiled call (ENABLED must be true): (flat
-    bearings, flat distances, bounds, nearest, obstacles seen per row, nearest obstacle)."""
+    """``scan_pairs`` over ``grids``' lists in one compiled call (the compiled forms on:
+    ``fleet.rules.compiled``): (flat bearings, flat distances, bounds, nearest, obstacles seen
+    per row, nearest obstacle)."""
     _loop()
     ocell, ogx, ogy, ostart, ocount = obstacle_grid
     acell, agx, agy = agent_grid
@@ -535,7 +417,7 @@ def grids_and_scan(
         bool(surface),
         float(half),
         reach_a,
-        _ATAN_TABLE,
+        geometry.atan_array(),
     )
 
 
@@ -616,7 +498,7 @@ def scan_pairs(
 ) -> tuple:
     """(flat bearings, flat distances, bounds, nearest, obstacles seen per row, nearest obstacle
     per row: inf where none is seen), as ``Sensor._scan_pairs`` gives the first five (the
-    compiled loop; ENABLED must be true); ``reach``: ``thresholds`` of ``fr``."""
+    compiled loop; the compiled forms on: fleet.rules.compiled); ``reach``: ``thresholds`` of ``fr``."""
     n = len(px)
     most = int(c_count[cells].sum())  # portable: integers (agents in the cells looked in)
     total = int(o_count.sum()) + most  # portable: integers (the most entries there can be)
@@ -643,7 +525,7 @@ def scan_pairs(
         bool(surface),
         float(half),
         reach_a,
-        _ATAN_TABLE,
+        geometry.atan_array(),
         out_b,
         out_d,
         counts,

@@ -15,11 +15,9 @@ import itertools
 
 import numpy as np
 
-from fleet.wire.arith import D2R, ArrayMath
+from fleet.rules import compiled, geometry
+from fleet.wire.arith import D2R
 from fleet.world import kernel
-
-#: The portable trigonometry over numpy arrays (fleet.wire.arith).
-ARRAY_MATH = ArrayMath(np)
 
 #: From this many agents on, agents find each other through a per-tick grid instead of
 #: comparing every pair (below it the all-pairs matrix is cheaper).
@@ -89,7 +87,7 @@ class Sensing:
         #: (the heading is k turn steps, k * turn_deg * D2R: a learner recovers k by rounding)
         self.poses: list | None = None
         #: in a scenario with bags, each scanned cart's goal reading: [bearing, distance] of its
-        #: next waypoint (fleet.world.cargo)
+        #: next waypoint (fleet.baggage.cargo)
         self.goals: list | None = None
         #: in a scenario with bags, each scanned cart's task (0 idle, 1 to a pickup, 2 loaded): an
         #: idle cart answers the stations' calls (fleet.wire.bids), from its pose (``poses``)
@@ -320,7 +318,7 @@ class Sensor:
         return self._sensed
 
     def goals_of(self, slots: np.ndarray) -> list:
-        """[bearing, distance] of the next waypoint of the carts in ``slots`` (fleet.world.cargo)."""
+        """[bearing, distance] of the next waypoint of the carts in ``slots`` (fleet.baggage.cargo)."""
         return self.cargo.readings(
             self.tick,
             [self.ids[k] for k in slots.tolist()],
@@ -472,7 +470,7 @@ class Sensor:
         row = at // w
         d = dist.ravel()[at]
         dx, dy = x.ravel()[at], y.ravel()[at]
-        b = ARRAY_MATH.bearing_deg(dx, dy, self.turn_degrees[self.turns[deciding]][row])
+        b = geometry.bearings(dx, dy, self.turn_degrees[self.turns[deciding]][row])
         bounds = at.searchsorted(starts)  # the entries before each row's first: its scan's start
         no = at.searchsorted(agents_at) - bounds[:-1]  # portable: integers (each row's obstacles seen)
         np.putmask(dist, ~seen, np.inf)
@@ -499,7 +497,7 @@ class Sensor:
         # obstacles: pairs from the grid (``pos``: into the grid's lists, ``_index_coords``)
         cell, gx, gy, start, count, flat = self._index()
         fx, fy, fr = self._index_coords()
-        if kernel.ENABLED:  # the same scan as compiled loops (world/kernel.py), to the bit
+        if compiled.enabled():  # the same scan as compiled loops (world/kernel.py), to the bit
             surface, half = cfg.distance == "surface", cfg.agent_size / 2
             if getattr(self, "_reach_of", None) is not fr:  # (the range's thresholds, kept with the grid)
                 self._reach_of, self._reach = fr, kernel.thresholds(fr, rng_, surface, half)
@@ -575,7 +573,7 @@ class Sensor:
         if surface:
             np.maximum(d_flat, 0.0, out=d_flat)
         dx, dy = dx[seen], dy[seen]
-        b_flat = ARRAY_MATH.bearing_deg(dx, dy, theta[row])  # (0 on the object's centre)
+        b_flat = geometry.bearings(dx, dy, theta[row])  # (0 on the object's centre)
         counts = np.bincount(row, minlength=n_dec)
         no = np.bincount(row[order < n_o], minlength=n_dec)
         bounds = np.zeros(n_dec + 1, dtype=np.int64)

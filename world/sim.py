@@ -38,7 +38,6 @@ from fleet.wire.scenario import Scenario, wall_points
 from fleet.wire.world_config import MAX_OBSTACLES, WorldConfig
 from fleet.world.sensing import (  # noqa: F401
     AGENT_GRID_MIN,
-    ARRAY_MATH,
     DENSE_PADDING,
     DENSE_SLACK,
     GRID_SPLIT,
@@ -133,10 +132,10 @@ class World(Sensor, Spawner, StateIO, Snapshots):
         self._departed: dict[int, tuple[np.ndarray, int]] = {}  # start poses of agents that left
         ids = range(config.n_agents) if agent_ids is None else agent_ids
         self.check_room(len(ids))  # a density at which free spots cannot exist: refused before placing
-        #: a scenario's bags and routes (fleet.world.cargo), or None
+        #: a scenario's bags and routes (fleet.baggage.cargo), or None
         self.cargo = None
         if config.scenario:
-            from fleet.world.cargo import Cargo  # lazy: only a scenario's world has bags
+            from fleet.baggage.cargo import Cargo  # lazy: only a scenario's world has bags
 
             scenario = Scenario.from_json(config.scenario, "world config: scenario")
             if scenario.stations:

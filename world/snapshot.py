@@ -45,7 +45,7 @@ class Snapshots:
                 "colliding": self.colliding.tolist(),
             },
         }
-        if self.cargo is not None:  # a scenario's stations, bags and carts' tasks (fleet.world.cargo)
+        if self.cargo is not None:  # a scenario's stations, bags and carts' tasks (fleet.baggage.cargo)
             snap["cargo"] = self.cargo.view(self.ids)
         return snap
 

@@ -5,14 +5,13 @@ import subprocess
 import sys
 
 import pytest
-from hypothesis import given, settings
-from hypothesis import strategies as st
 
-from fleet.agent.encoders import AngleDistanceEncoder, Motion
 from fleet.agent.learner import LEARNERS, SarsaLearner, agent_rng
+from fleet.agent.protocol import Reading
+from fleet.rules.lookahead import Motion
 from fleet.wire.actions import KEEP_GOING, TURN_LEFT, TURN_RIGHT, WAIT
 from fleet.wire.errors import ConfigError
-from fleet.wire.learner_config import TIES, LearnerConfig
+from fleet.wire.learner_config import LearnerConfig
 
 
 def learner(**kw):
@@ -63,19 +62,19 @@ def test_algorithm_4_worked_update():
     # A = KeepGoing (all ties), look-ahead d_{t+1} = 14 -> state 2, reward 10 (Alg. 2).
     # Q(2, KG) <- 0 + 1.0 * (10 + 0.8 * Q(2, KG) - 0) = 10, then 10 + (10 + 8 - 10) = 18.
     lr = learner(exploration=0.0)
-    d = lr.step([0.0], [15.0])
+    d = lr.step(Reading([0.0], [15.0]))
     assert (d.action, d.state, d.next_state, d.reward) == (KEEP_GOING, 2, 2, 10.0)
     assert lr.q.q[2 * 4 + KEEP_GOING] == 10.0
-    lr.step([0.0], [15.0])
+    lr.step(Reading([0.0], [15.0]))
     assert lr.q.q[2 * 4 + KEEP_GOING] == pytest.approx(18.0)
     assert lr.q.visits[2] == 2
 
 
 def test_algorithm_4_alpha_and_gamma():
     lr = learner(exploration=0.0, alpha=0.5, gamma=0.0)
-    lr.step([0.0], [15.0])
+    lr.step(Reading([0.0], [15.0]))
     assert lr.q.q[8] == 5.0  # 0 + 0.5 * (10 + 0 - 0)
-    lr.step([0.0], [15.0])
+    lr.step(Reading([0.0], [15.0]))
     assert lr.q.q[8] == pytest.approx(7.5)  # 5 + 0.5 * (10 - 5)
 
 
@@ -85,7 +84,7 @@ def test_step_returns_the_action_chosen_on_the_previous_step():
     rng = random.Random(5)
     for _ in range(200):
         pending = lr.pending
-        d = lr.step([rng.uniform(0, 360)], [rng.uniform(0, 99)])
+        d = lr.step(Reading([rng.uniform(0, 360)], [rng.uniform(0, 99)]))
         if pending is not None:
             assert d.action == pending
     assert lr.steps == 200
@@ -94,7 +93,7 @@ def test_step_returns_the_action_chosen_on_the_previous_step():
 def test_initial_action_from_first_state():
     lr = learner(exploration=0.0)
     lr.q.q[2 * 4 + TURN_RIGHT] = 50.0  # state 2 prefers TurnRight
-    assert lr.step([0.0], [15.0]).action == TURN_RIGHT  # line 2: A selected from S_t
+    assert lr.step(Reading([0.0], [15.0])).action == TURN_RIGHT  # line 2: A selected from S_t
 
 
 def test_learner_rng_is_derived_from_seed_and_id():
@@ -122,7 +121,7 @@ def test_bad_learner_config(kw):
 
 def test_agent_package_imports_neither_numpy_nor_typer():
     code = (
-        "import sys; import fleet.agent.learner, fleet.agent.qtable, fleet.agent.encoders, fleet.agent.node; "
+        "import sys; import fleet.agent.learner, fleet.agent.qtable, fleet.rules, fleet.agent.node; "
         "bad = [m for m in ('numpy', 'typer', 'dataclasses') if m in sys.modules]; print(bad); "
         "sys.exit(1 if bad else 0)"
     )
@@ -132,7 +131,7 @@ def test_agent_package_imports_neither_numpy_nor_typer():
 
 def _worked(cls, q1, exploration=0.0, wait=True):
     """One step of ``cls`` with Q(S_t+1, .) = ``q1``; returns Q(S_t, A) after the update."""
-    from fleet.agent.encoders import Nearest
+    from fleet.rules.angle_distance import Nearest
 
     lr = cls(
         LearnerConfig(exploration=exploration, alpha=0.5, gamma=0.8, wait_enabled=wait),
@@ -146,7 +145,7 @@ def _worked(cls, q1, exploration=0.0, wait=True):
     s1 = lr.encoder.state(nxt)
     assert isinstance(nxt, Nearest) and s1 != s
     lr.q.q[s1 * 4 : s1 * 4 + 4] = q1
-    lr.step([0.0], [52.7])
+    lr.step(Reading([0.0], [52.7]))
     return lr.q.q[s * 4 + KEEP_GOING], lr.encoder.reward(nxt)
 
 
@@ -176,7 +175,7 @@ def test_sarsa_is_unchanged_by_the_interface():
 
 
 def test_learners_by_name_and_plug_ins_by_module():
-    from fleet.agent.learner import LEARNERS, learner_class
+    from fleet.agent.learner import learner_class
 
     assert set(LEARNERS) == {"sarsa", "q-learning", "expected-sarsa", "reactive"}
     cls = learner_class("tests.agent.plugin:Forgetful")
@@ -186,50 +185,15 @@ def test_learners_by_name_and_plug_ins_by_module():
             learner_class(bad)
 
 
-class _Generic(AngleDistanceEncoder):
-    """The angle-distance encoder, but not the class the learner inlines: the generic step."""
-
-
-@pytest.mark.parametrize("name", sorted(LEARNERS))
-@settings(max_examples=40, deadline=None)
-@given(
-    st.integers(0, 2**31),
-    st.lists(
-        st.lists(
-            st.tuples(
-                st.one_of(st.floats(0.0, 359.99), st.sampled_from([0.0, 359.999999, 180.0])),
-                st.one_of(st.floats(0.0, 130.0), st.sampled_from([0.0, 10.0, 20.0, 99.999, 100.0])),
-            ),
-            max_size=8,
-        ),
-        min_size=1,
-        max_size=30,
-    ),
-    st.booleans(),
-    st.sampled_from(sorted(TIES)),
-)
-def test_the_inlined_angle_distance_step_is_the_generic_one_to_the_bit(name, seed, scans, wait, ties):
-    # (every greedy order, and ties, which a fresh table of zeros is full of)
-    cfg = LearnerConfig(exploration=0.3, alpha=0.7, gamma=0.9, wait_enabled=wait, ties=ties)
-    fast = LEARNERS[name](cfg, Motion(1.0, 10.0), random.Random(seed))
-    slow = LEARNERS[name](cfg, Motion(1.0, 10.0), random.Random(seed))
-    slow.encoder = _Generic(slow.encoder.sensor_range, slow.encoder.h, slow.encoder.w)
-    for scan in scans * 2:
-        b, d = [x for x, _ in scan], [y for _, y in scan]
-        assert fast.step(b, d) == slow.step(b, d)
-    assert fast.q.q == slow.q.q and fast.q.visits == slow.q.visits and fast.pending == slow.pending
-
-
-def test_a_subclass_s_own_choose_is_called_by_the_inlined_step():
-    # the inlined angle-distance step calls the learner's own ``choose``: a plug-in that
-    # replaces it (and not ``step``) still decides every action
+def test_a_subclass_s_own_choose_decides_every_action():
+    # the step calls the learner's own ``choose``: a plug-in that replaces it (and not
+    # ``step``) still decides every action
     class Cautious(SarsaLearner):
         def choose(self, s: int) -> int:
             return WAIT
 
     lr = Cautious(LearnerConfig(exploration=0.0), Motion(1.0, 10.0), random.Random(1))
-    assert lr.fast_step() == lr._step_angle_distance  # (the inlined step, with the subclass's choose)
-    acts = [lr.fast_step()([10.0 * k], [50.0])[0] for k in range(5)]
+    acts = [lr.step(Reading([10.0 * k], [50.0])).action for k in range(5)]
     assert acts == [WAIT] * 5 and lr.pending == WAIT
     plain = SarsaLearner(LearnerConfig(exploration=0.0), Motion(1.0, 10.0), random.Random(1))
-    assert [plain.fast_step()([10.0 * k], [50.0])[0] for k in range(5)] != acts
+    assert [plain.step(Reading([10.0 * k], [50.0])).action for k in range(5)] != acts

@@ -8,8 +8,8 @@ from gymnasium.utils.env_checker import check_env  # noqa: E402
 
 import fleet.env  # noqa: E402,F401 - registers fleet/Baggage-v0
 import fleet.env.baggage  # noqa: E402
-from fleet.agent.encoders import Motion  # noqa: E402
-from fleet.agent.goals import ReactiveController  # noqa: E402
+from fleet.agent.reactive import ReactiveController  # noqa: E402
+from fleet.rules.lookahead import Motion  # noqa: E402
 from fleet.wire.errors import ConfigError  # noqa: E402
 
 

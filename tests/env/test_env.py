@@ -10,6 +10,7 @@ from gymnasium.utils.env_checker import check_env  # noqa: E402
 from pettingzoo.test import api_test, parallel_api_test, parallel_seed_test, render_test, seed_test  # noqa: E402
 
 import fleet.env  # noqa: E402,F401 - registers fleet/Cart-v0
+from fleet.agent.protocol import Reading
 from fleet.env import env as aec_env  # noqa: E402
 from fleet.env import parallel_env  # noqa: E402
 
@@ -172,7 +173,9 @@ def test_the_paper_s_sarsa_through_the_parallel_env_is_fleet_run_s_run(tmp_path,
     obs, infos = e.reset(seed=9)
     learners = {a: build_learner(e.world.config.to_dict(), spec.learner, int(a[6:])) for a in e.agents}
     while e.agents:
-        actions = {a: learners[a].step(*infos[a]["scan"]).action for a in e.agents if not infos[a]["frozen"]}
+        actions = {
+            a: learners[a].step(Reading(*infos[a]["scan"])).action for a in e.agents if not infos[a]["frozen"]
+        }
         obs, rewards, terms, truncs, infos = e.step(actions)
     got = run_digest(e.world.digest_bytes(), {int(a[6:]): lr.q.digest() for a, lr in learners.items()})
     assert got == want
@@ -233,14 +236,14 @@ def test_the_compiled_path_gives_the_numpy_path_s_every_number(approach):
     # fleet large enough for the pairs scan, waiting carts among them: the same observations,
     # rewards and infos, each info's keys in their order, the states numpy int64 scalars
     from fleet.env.parallel import INFO_KEYS
-    from fleet.world import kernel
+    from fleet.rules import compiled
 
-    if not kernel.AVAILABLE:
+    if not compiled.AVAILABLE:
         pytest.skip("numba is not installed (pip install 'fleet[fast]')")
     kw = dict(approach=approach, agents=100, obstacles=1000, size="2400x1550", max_cycles=40)
     runs = []
     for on in (True, False):
-        kernel.use(on)
+        compiled.use(on)
         try:
             e = parallel_env(**kw)
             out = [e.reset(seed=3)]
@@ -248,7 +251,7 @@ def test_the_compiled_path_gives_the_numpy_path_s_every_number(approach):
             while e.agents:
                 out.append(e.step(dict(zip(e.agents, rng.integers(0, 4, len(e.agents)).tolist()))))
         finally:
-            kernel.use(False)
+            compiled.use(False)
         runs.append(out)
     fast, slow = runs
     assert len(fast) == len(slow) == 41 and fast == slow

@@ -5,9 +5,10 @@ import random
 import numpy as np
 import pytest
 
-from fleet.agent.encoders import Motion
 from fleet.agent.learner import SarsaLearner, agent_rng
+from fleet.agent.protocol import Reading
 from fleet.host.batch import BatchLearners, supports
+from fleet.rules.lookahead import Motion
 from fleet.wire.learner_config import LearnerConfig
 
 
@@ -51,7 +52,7 @@ def test_batch_equals_scalar_learners(approach, wait, exploration, ties):
             arr = np.array(rows)
         # (else the same deciders, in the same array: what it looked up for them is reused)
         scans = [random_scan(rng) for _ in rows]
-        want = [scalar[i].step(b, d) for i, (b, d) in zip(rows, scans)]
+        want = [scalar[i].step(Reading(b, d)) for i, (b, d) in zip(rows, scans)]
         counts = np.array([len(b) for b, _ in scans], dtype=np.int64)
         fb = np.array([x for b, _ in scans for x in b], dtype=float)
         fd = np.array([x for _, d in scans for x in d], dtype=float)
@@ -69,23 +70,6 @@ def test_batch_equals_scalar_learners(approach, wait, exploration, ties):
 def test_geometric_cardinal_is_left_to_the_scalar_learners():
     assert not supports(LearnerConfig(approach="cardinal", lookahead="geometric"))
     assert supports(LearnerConfig(approach="cardinal")) and supports(LearnerConfig())
-
-
-def test_the_rewards_over_arrays_are_the_scalar_rewards():
-    # Algorithm 2 and 3 are written once each for one value (the agent) and once over arrays
-    # (hosts, the env): the same values everywhere, the edges included
-    import numpy as np
-
-    from fleet.agent.encoders import distance_reward, front_reward
-    from fleet.host.batch import distance_rewards, front_rewards
-
-    d = [0.0, 5.0, 9.999999999999998, 10.0, 15.0, 19.999999999999996, 20.0, 57.3, 100.0, -1.0]
-    assert distance_rewards(np.array(d)).tolist() == [distance_reward(v) for v in d]
-    assert [distance_reward(v) for v in (9.9, 10.0, 19.9, 20.0, 42.0)] == [-10.0, 10.0, 10.0, 20.0, 42.0]
-    n = [0, 1, 2, 7, 40]
-    assert (
-        front_rewards(np.array(n)).tolist() == [front_reward(v) for v in n] == [5.0, -1.0, -2.0, -7.0, -40.0]
-    )
 
 
 @pytest.mark.parametrize(
@@ -134,7 +118,8 @@ def test_batch_goal_directed_learners_equal_the_scalar_ones(approach, exploratio
                 jobs[i] = (jobs[i] + 1) % 3
         tasks = [jobs[i] for i in rows]
         want = [
-            scalar[i].step(b, d, None, goal=g, job=j) for i, (b, d), g, j in zip(rows, scans, goals, tasks)
+            scalar[i].step(Reading(b, d, None, goal=g, job=j))
+            for i, (b, d), g, j in zip(rows, scans, goals, tasks)
         ]
         counts = np.array([len(b) for b, _ in scans], dtype=np.int64)
         fb = np.array([x for b, _ in scans for x in b], dtype=float)
@@ -151,7 +136,7 @@ def test_batch_goal_directed_learners_equal_the_scalar_ones(approach, exploratio
 
 def test_nearest_objects_keep_each_scan_s_first_minimum_as_min_does():
     # ties on purpose (a few distances only), empty scans, and minima at or beyond the range
-    from fleet.host.batch import nearest_objects
+    from fleet.rules.angle_distance import nearest_array as nearest_objects
 
     rng = np.random.default_rng(0)
     for _ in range(200):

@@ -13,7 +13,7 @@ def test_the_2000_agent_check_runs_each_run_alike_and_is_met_only_if_every_run_i
         return {"agents": agents, "miss_rate": next(rates), "ticks_per_s": 120.0}
 
     monkeypatch.setattr(bench, "realtime", realtime)
-    monkeypatch.setattr(bench.kernel, "AVAILABLE", True)
+    monkeypatch.setattr(bench.compiled_forms, "AVAILABLE", True)
     out = bench.bench_hosts_2000(3, 60.0, say=lambda *_: None)
     assert len(calls) == 3 and len(set(map(repr, calls))) == 1  # three runs of the same fleet
     agents, seconds, extra, env = calls[0]
@@ -21,7 +21,7 @@ def test_the_2000_agent_check_runs_each_run_alike_and_is_met_only_if_every_run_i
     assert extra[extra.index("--agents-per-process") + 1] == "1000"  # 2 hosts
     assert extra[extra.index("--obstacles") + 1] == "20000"  # the paper's density
     assert out["scan"] == "compiled" and out["met"] is False  # one run of three over 1%
-    monkeypatch.setattr(bench.kernel, "AVAILABLE", False)
+    monkeypatch.setattr(bench.compiled_forms, "AVAILABLE", False)
     rates = iter([0.0, 0.0, 0.01])
     calls.clear()
     out = bench.bench_hosts_2000(3, 60.0, say=lambda *_: None)

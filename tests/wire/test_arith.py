@@ -63,7 +63,7 @@ def test_the_arctangent_table_is_correctly_rounded():
             total += power / (2 * i + 1) * (1 if i % 2 == 0 else -1)
             power *= t * t
             i += 1
-        assert arith._ATAN[k] == float(4 * total), k
+        assert arith.ATAN_TABLE[k] == float(4 * total), k
 
 
 @pytest.mark.parametrize("turn,n", [(10.0, 36), (10, 36), (7.5, 48), (0.1, 3600), (120.0, 3), (45.0, 8)])

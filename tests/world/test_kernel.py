@@ -1,8 +1,8 @@
 """The compiled scan (world/kernel.py, the fast extra) gives the numpy scan's every bit: the
 same bearings, distances, bounds, nearest distances and obstacle counts, over random worlds
 that move, with both distance kinds, waiting agents, no obstacles and a crowded small fleet;
-and the pinned large digest holds with it off as with it on. Its states and rewards of scans
-(fleet.env's encoders) are the numpy encoders'."""
+and the pinned large digest holds with it off as with it on (the bearings' and the encoders'
+compiled forms: tests/rules/test_forms.py)."""
 
 import math
 import os
@@ -14,66 +14,15 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from fleet.rules import compiled
 from fleet.wire.world_config import WorldConfig
 from fleet.world import kernel
 from fleet.world.sensing import Sensing
 from fleet.world.sim import World
 
 needs_numba = pytest.mark.skipif(
-    not kernel.AVAILABLE, reason="numba is not installed (pip install 'fleet[fast]')"
+    not compiled.AVAILABLE, reason="numba is not installed (pip install 'fleet[fast]')"
 )
-
-
-def _bearing_cases() -> list[tuple[float, float, float]]:
-    rng = np.random.default_rng(7)
-    cases = [
-        (0.0, 0.0, 10.0),
-        (-0.0, 0.0, 0.0),
-        (0.0, -0.0, 359.0),
-        (0.0, 5.0, 0.0),
-        (-3.0, 0.0, 359.0),
-        (1e-300, -1e-300, 180.0),
-        (2.0, 2.0, 45.0),
-        (-2.0, 2.0, 0.0),
-        (5e-324, 0.0, 90.0),
-        (3.0, -3.0, 315.0),
-    ]
-    return cases + [
-        tuple(v)
-        for v in np.column_stack(
-            [rng.normal(0, 50, 200_000), rng.normal(0, 50, 200_000), rng.integers(0, 360, 200_000) * 1.0]
-        ).tolist()
-    ]
-
-
-def _bearings_of(f, cases) -> list[float]:
-    dx, dy, h = (np.array(c) for c in zip(*cases))
-    m = len(cases)
-    f(dx, dy, h, m, kernel._ATAN_TABLE, np.empty(m), np.empty(m))
-    return dx.tolist()  # (written in place)
-
-
-def test_the_loops_bearings_are_the_portable_bearing_operation_for_operation():
-    # (the loop's own form of fleet.wire.arith.bearing_deg, run as plain Python: no numba needed)
-    from fleet.wire.arith import bearing_deg
-
-    cases = _bearing_cases()
-    got = _bearings_of(kernel._bearings, cases)
-    for (dx, dy, h), b in zip(cases, got):
-        assert b == bearing_deg(dx, dy, h) and math.copysign(1.0, b) == 1.0, (dx, dy, h)
-
-
-@needs_numba
-def test_the_compiled_bearings_four_at_a_time_are_the_portable_bearing():
-    # compiled without the division's check, its loops run on four entries at once (SIMD): every
-    # bit the scalar reference's, the odd entries after the last group of four too
-    from fleet.wire.arith import bearing_deg
-
-    kernel._loop()
-    cases = _bearing_cases()[:20_003]
-    got = _bearings_of(kernel._compiled["bearings"], cases)
-    want = [bearing_deg(*c) for c in cases]
-    assert np.array(got).tobytes() == np.array(want).tobytes()
 
 
 def _floor_div_cases() -> list[tuple[float, float]]:
@@ -156,7 +105,7 @@ def both(w: World, deciding) -> tuple:
     (``Sensing.obstacle_within``: the compiled scan's nearest obstacles, the flat scans')."""
     out = []
     for on in (True, False):
-        kernel.ENABLED = on
+        compiled.use(on)
         try:
             b, d, bounds, nearest = w._scan_pairs(deciding)
             scans = Sensing(0, list(deciding), b, d, bounds, [], w._scan_obstacles, w._scan_near)
@@ -167,7 +116,7 @@ def both(w: World, deciding) -> tuple:
             ]
             out.append((b, d, bounds, nearest, w._scan_obstacles.copy(), *within))
         finally:
-            kernel.ENABLED = False
+            compiled.use(False)
     assert w._scan_near is None  # (numpy's: from the flat scans)
     return out
 
@@ -252,74 +201,20 @@ def test_the_compiled_grids_are_numpy_s_on_the_cells_edges():
     w.pos[0] = (2000.0, -1e-9)
     deciding = np.sort(rng.choice(200, 150, replace=False))
     p = w.pos[deciding]
-    kernel.use(True)
+    compiled.use(True)
     try:
         got = kernel.grids(
             p[:, 0], p[:, 1], w.pos, deciding, (cell, gx, gy, start, count), w._agent_grid_shape()
         )
     finally:
-        kernel.use(False)
+        compiled.use(False)
     c = w._cells_of(p, cell, gx, gy)
     want = (start[c], count[c], *w._agent_grid(deciding))
     for a, b in zip(got, want):
         assert a.dtype == b.dtype and a.shape == b.shape and a.tobytes() == b.tobytes()
-    compiled, plain = both(w, deciding)  # (and the scan that builds them in the same call: the same)
-    for a, b in zip(compiled, plain):
+    fast, plain = both(w, deciding)  # (and the scan that builds them in the same call: the same)
+    for a, b in zip(fast, plain):
         assert a.dtype == b.dtype and a.shape == b.shape and a.tobytes() == b.tobytes()
-
-
-@needs_numba
-@pytest.mark.parametrize("seed", [0, 1, 2])
-@pytest.mark.parametrize("approach", ["angle-distance", "cardinal"])
-def test_the_compiled_states_and_rewards_are_the_numpy_encoders_to_the_bit(seed, approach):
-    # fleet.env's per-scan states and rewards (episode_rewards), compiled and with numpy, over
-    # random flat scans: empty ones, ties of the nearest, bearings on the partitions' edges and
-    # an ulp either side, distances about the rewards' thresholds and the range
-    from fleet.env.parallel import episode_rewards
-
-    rng = np.random.default_rng(seed)
-    counts = rng.integers(0, 12, 4_000)
-    counts[:50] = 0  # (empty scans: nothing seen)
-    n = int(counts.sum())
-    fb = rng.uniform(0.0, 360.0, n)
-    edges = np.array(
-        [
-            0.0,
-            45.0,
-            135.0,
-            225.0,
-            315.0,
-            359.99999999999994,
-            44.99999999999999,
-            315.00000000000006,
-            134.99999999999997,
-            225.00000000000003,
-            270.0,
-            90.0,
-            180.0,
-            5e-324,
-        ]
-    )
-    fb[: len(edges) * 20] = np.tile(edges, 20)
-    fd = rng.uniform(0.0, 80.0, n)
-    fd[rng.random(n) < 0.2] = 25.0  # (ties: the first of the smallest is the nearest)
-    near = rng.random(n) < 0.05
-    fd[near] = rng.choice(
-        [10.0, 20.0, 60.0, 9.999999999999998, 19.999999999999996, 59.99999999999999], int(near.sum())
-    )
-    bounds = np.zeros(len(counts) + 1, np.int64)
-    counts.cumsum(out=bounds[1:])
-    kernel.use(True)
-    try:
-        got = episode_rewards(approach, bounds, fb, fd, 60.0)
-    finally:
-        kernel.use(False)
-    want = episode_rewards(approach, bounds, fb, fd, 60.0)
-    for a, b in zip(got, want):
-        assert a.dtype == b.dtype and a.shape == b.shape and a.tobytes() == b.tobytes()
-    assert (
-        len(set(got[0].tolist())) > (10 if approach == "cardinal" else 100) and len(set(got[1].tolist())) > 3
-    )
 
 
 @needs_numba
@@ -327,7 +222,7 @@ def test_the_pinned_large_digest_holds_with_the_compiled_scan(tmp_path, monkeypa
     from fleet.run.inproc import run_inproc
     from tests.run.test_digest_pinned import PINNED_LARGE, large_spec
 
-    monkeypatch.setattr(kernel, "ENABLED", True)
+    monkeypatch.setattr(compiled, "ENABLED", True)
     s = run_inproc(large_spec(tmp_path / "large"), progress=False)
     assert (s["digest"], s["collisions"]) == PINNED_LARGE
 
@@ -336,6 +231,6 @@ def test_the_pinned_large_digest_holds_with_the_compiled_scan(tmp_path, monkeypa
 @pytest.mark.parametrize("value, on", [("on", True), ("off", False), ("", False)])
 def test_fleet_kernel_turns_the_loop_on_and_the_default_is_off(value, on):
     env = {**os.environ, "FLEET_KERNEL": value}
-    code = "from fleet.world import kernel; print(kernel.ENABLED, kernel.use(False), kernel.use(True))"
+    code = "from fleet.rules import compiled as c; print(c.ENABLED, c.use(False), c.use(True))"
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=60)
     assert r.stdout.split() == [str(on), "False", "True"], r.stderr

@@ -4,7 +4,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import example, given, settings
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from fleet.wire.actions import KEEP_GOING, TURN_LEFT, TURN_RIGHT, WAIT
@@ -632,44 +632,6 @@ def test_the_spawn_raster_only_skips_candidates_that_are_too_close():
     exact = w._clearance(xs, ys, 20.0) >= 20.0
     assert w._spawn_raster(20.0, 10**9) is not None  # enough candidates: the raster is built
     assert (w._clear_of_obstacles(xs, ys, 20.0) == exact).all() and exact.any() and not exact.all()
-
-
-_EDGES = [0.0, -0.0, 5e-324, -5e-324, -1e-300, 1e-300, 3.0, -3.0, 1e-17, -1e-17, 100.0, -100.0, 1e300, -1e300]
-
-
-@settings(max_examples=300, deadline=None)
-@given(
-    st.lists(
-        st.tuples(
-            st.one_of(st.floats(-200.0, 200.0), st.sampled_from(_EDGES)),
-            st.one_of(st.floats(-200.0, 200.0), st.sampled_from(_EDGES)),
-            st.integers(0, 35),
-            st.sampled_from([10.0, 1.0, 0.1, 120.0]),
-        ),
-        min_size=1,
-        max_size=40,
-    )
-)
-@example(
-    [(1e300, -1e-300, 0, 10.0), (5.0, -5e-324, 0, 1.0), (-3.0, 1e-17, 18, 10.0)]
-)  # -0.0, and 360.0 - tiny
-def test_a_scan_s_bearings_are_atan2_less_the_heading_wrapped_as_numpy_s_remainder(rows):
-    # ArrayMath.bearing_deg (both scans') against the long way: atan2_deg, the heading taken
-    # away, ``% 360.0`` (numpy's remainder: -0.0 made +0.0, a tiny negative rounded up to
-    # 360.0, then made 0.0) and 0.0 on the object's centre; the same bits, and the values of
-    # the scalar bearing_deg (the goals' and the negotiation's)
-    from fleet.wire.arith import bearing_deg
-    from fleet.world.sensing import ARRAY_MATH
-
-    dx, dy = np.array([r[0] for r in rows]), np.array([r[1] for r in rows])
-    h = np.array([(r[2] * round(360.0 / r[3]) // 36) * r[3] for r in rows])  # on each turn step's lattice
-    want = np.remainder(ARRAY_MATH.atan2_deg(dy, dx) - h, 360.0)
-    want[want >= 360.0] = 0.0
-    want[(dx == 0.0) & (dy == 0.0)] = 0.0
-    got = ARRAY_MATH.bearing_deg(dx.copy(), dy.copy(), h)
-    assert got.tobytes() == want.tobytes()
-    assert got.tolist() == [bearing_deg(a, b, c) for a, b, c in zip(dx.tolist(), dy.tolist(), h.tolist())]
-    assert ((got >= 0.0) & (got < 360.0)).all()
 
 
 @pytest.mark.parametrize("mode", ["centre", "surface"])

@@ -6,15 +6,10 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from fleet.agent.encoders import (
-    AngleDistanceEncoder,
-    CardinalEncoder,
-    Motion,
-    Nearest,
-    Partitions,
-    make_encoder,
-    partition_of,
-)
+from fleet.rules import make_encoder
+from fleet.rules.angle_distance import AngleDistanceEncoder, Nearest
+from fleet.rules.cardinal import CardinalEncoder, Partitions, partition_of
+from fleet.rules.lookahead import Motion
 from fleet.wire.actions import KEEP_GOING, TURN_LEFT, TURN_RIGHT, WAIT
 from fleet.wire.errors import ConfigError
 

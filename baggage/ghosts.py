@@ -18,9 +18,9 @@ from __future__ import annotations
 
 import math
 
+from fleet.baggage.lanes import Guide, Lanes
+from fleet.baggage.tasks import Dispatch
 from fleet.wire.scenario import Scenario
-from fleet.world.lanes import Guide, Lanes
-from fleet.world.tasks import Dispatch
 
 
 class GhostFleet:

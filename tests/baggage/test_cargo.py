@@ -1,4 +1,4 @@
-"""A scenario's bags in the world (world/cargo.py): goal readings, deliveries, the digest and
+"""A scenario's bags in the world (baggage/cargo.py): goal readings, deliveries, the digest and
 checkpoints, a cart that leaves mid-task; a world without stations is as before."""
 
 import math
@@ -6,9 +6,10 @@ import math
 import msgpack
 import pytest
 
-from fleet.agent.encoders import Motion
-from fleet.agent.goals import ReactiveController, goal_after
-from fleet.wire.arith import bearing_deg as relative_bearing
+from fleet.agent.reactive import ReactiveController
+from fleet.rules.geometry import bearing_deg as relative_bearing
+from fleet.rules.goal import goal_after
+from fleet.rules.lookahead import Motion
 from fleet.wire.scenario import load_scenario
 from fleet.wire.world_config import WorldConfig
 from fleet.world.sim import World

@@ -1,11 +1,11 @@
-"""Ghost carts (fleet.world.ghosts): the free-flow limit, on the routes, checked against the
+"""Ghost carts (fleet.baggage.ghosts): the free-flow limit, on the routes, checked against the
 limit worked out on paper from the routes' lengths, the speed and the arrival rates."""
 
 import pytest
 
+from fleet.baggage.ghosts import GhostFleet, free_flow_per_hour, free_flow_rate
+from fleet.baggage.lanes import Lanes
 from fleet.wire.scenario import load_scenario, parse_scenario
-from fleet.world.ghosts import GhostFleet, free_flow_per_hour, free_flow_rate
-from fleet.world.lanes import Lanes
 
 
 def line(rate):

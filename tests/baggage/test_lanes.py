@@ -1,13 +1,13 @@
-"""The route graph of a scenario (fleet.world.lanes): lanes that join the depot to every
+"""The route graph of a scenario (fleet.baggage.lanes): lanes that join the depot to every
 station, clear of the walls, shortest routes, and a grid where a scenario gives no lanes."""
 
 import math
 
 import pytest
 
+from fleet.baggage.lanes import Lanes, segment_distance
 from fleet.wire.errors import ConfigError
 from fleet.wire.scenario import SHIPPED, load_scenario, parse_scenario
-from fleet.world.lanes import Lanes, segment_distance
 from fleet.world.sim import World
 
 
@@ -107,7 +107,7 @@ def test_the_nearest_node_is_one_the_point_sees_not_one_behind_a_wall():
 
 
 def test_the_guide_walks_a_cart_along_its_route_and_reroutes_a_stuck_one():
-    from fleet.world.lanes import Guide
+    from fleet.baggage.lanes import Guide
 
     d = base(
         walls=[{"from": [200, 0], "to": [200, 200]}],

@@ -2,10 +2,10 @@
 the world. Pure and I/O-free; ``World`` holds one when its config has a scenario with stations.
 
 Each tick, after the world has moved every agent (``World.step``), ``step`` runs the dispatch
-(``fleet.world.tasks.Dispatch``: arrivals, pick-ups and drops, the award) on the carts'
+(``fleet.baggage.tasks.Dispatch``: arrivals, pick-ups and drops, the award) on the carts'
 positions. Each scan (``World.sense``) then carries, for every deciding cart, its **goal
 reading**: the bearing (degrees, clockwise from its heading, as the scan's) and the distance
-of its next waypoint on the shortest lane route to its goal (``fleet.world.lanes.Guide``: the
+of its next waypoint on the shortest lane route to its goal (``fleet.baggage.lanes.Guide``: the
 fleet manager's route server; the cart is told one point, never the map). The goal is the
 bag's pickup, then its dropoff, and the depot when the cart is idle.
 
@@ -16,13 +16,12 @@ Only exactly rounded operations (+ - * /, sqrt, floor; the portable arctangent o
 from __future__ import annotations
 
 import hashlib
-import math
 import struct
 
-from fleet.wire.arith import bearing_deg
+from fleet.baggage.lanes import Guide, Lanes
+from fleet.baggage.tasks import Dispatch
+from fleet.rules.geometry import reading
 from fleet.wire.scenario import Scenario
-from fleet.world.lanes import Guide, Lanes
-from fleet.world.tasks import Dispatch
 
 
 class Cargo:
@@ -78,7 +77,7 @@ class Cargo:
         for aid, (x, y), h in zip(ids, xy.tolist(), heading_deg.tolist()):
             wx, wy = way(aid, x, y, goal(aid), tick)
             dx, dy = wx - x, wy - y
-            out.append([bearing_deg(dx, dy, h), math.sqrt(dx * dx + dy * dy)])
+            out.append(reading(dx, dy, h))
         return out
 
     def digest_bytes(self) -> bytes:

@@ -1,12 +1,12 @@
-"""Bags and carts (fleet.world.tasks): arrivals at the stations' rates, the contract net (calls,
+"""Bags and carts (fleet.baggage.tasks): arrivals at the stations' rates, the contract net (calls,
 answers, the award to the nearest answer) and the mediator's award, pick-up and drop, a cart
 that goes, and the figures."""
 
 import pytest
 
+from fleet.baggage.tasks import IDLE, LOADED, TO_PICKUP, Dispatch
 from fleet.wire.bids import answers, assign, nearest_call
 from fleet.wire.scenario import parse_scenario
-from fleet.world.tasks import IDLE, LOADED, TO_PICKUP, Dispatch
 
 
 def scenario(rate=3600.0, weights=None):
@@ -49,7 +49,7 @@ def test_same_seed_same_bags_other_seed_other():
 
 
 def one_bag(d, dropoff="a", arrived=0):
-    from fleet.world.tasks import Bag
+    from fleet.baggage.tasks import Bag
 
     d.bags.append(Bag(len(d.bags), "in", dropoff, arrived))
     d.queue["in"].append(d.bags[-1].id)
@@ -157,7 +157,7 @@ def test_the_mediators_board_survives_a_checkpoint():
 
 
 def test_a_cart_loads_at_its_pickup_and_delivers_at_the_dropoff():
-    from fleet.world.tasks import Bag
+    from fleet.baggage.tasks import Bag
 
     d = Dispatch(scenario(rate=0.0), 10.0, 1, carts=[7])
     d.bags.append(Bag(0, "in", "b", 3))
@@ -179,7 +179,7 @@ def test_a_cart_loads_at_its_pickup_and_delivers_at_the_dropoff():
 
 
 def test_a_cart_that_goes_gives_its_bag_back_once_and_another_takes_it():
-    from fleet.world.tasks import Bag
+    from fleet.baggage.tasks import Bag
 
     d = Dispatch(scenario(rate=0.0), 10.0, 1, carts=[1])
     d.bags.append(Bag(0, "in", "a", 0))

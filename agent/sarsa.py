@@ -1,0 +1,196 @@
+"""Tabular SARSA as in the paper's Algorithm 4, with Algorithm 1's exploration, and its kin
+(Q-learning, Expected SARSA), on either approach's states, with or without a cart's goal.
+
+The learner sees only its own scan (bearings and distances in its own frame), its own speed
+and turn step, and, a goal-directed cart's, its next waypoint; it never sees the world. One
+``step`` is one pass of Algorithm 4's loop. It returns the action A whose consequence the
+look-ahead just evaluated; the world applies that action (rotation, then translation unless
+Wait) before the next scan. The approach's rules (observation, state, look-ahead, reward) are
+its encoder's (``fleet.rules``); the goal's are ``fleet.rules.goal``'s.
+"""
+
+from __future__ import annotations
+
+import math
+import random
+
+from fleet.agent.protocol import Decision, Learner, Reading
+from fleet.agent.qtable import QTable
+from fleet.rules import encoder_of
+from fleet.rules.goal import GOAL_SECTORS, goal_after, goal_sector, shaping
+from fleet.rules.lookahead import Motion
+from fleet.wire.actions import ACTIONS, KEEP_GOING, N_ACTIONS, WAIT
+from fleet.wire.bids import LOADED
+from fleet.wire.errors import ConfigError
+from fleet.wire.learner_config import LearnerConfig, greedy_order
+
+__all__ = ["ExpectedSarsaLearner", "QLearner", "SarsaLearner"]
+
+#: ``_decision(Decision, (a, r, s, s1))`` is ``Decision(a, r, s, s1)`` without the Python-level
+#: ``__new__`` of a namedtuple (every decision builds one)
+_decision = tuple.__new__
+
+
+class SarsaLearner(Learner):
+    """One agent's tabular SARSA learner (Algorithm 4): a ``Learner`` (fleet.agent.protocol).
+
+    The simplest plug-in subclasses this one and overrides ``target``, the value the update
+    moves Q(S_t, A) towards: SARSA's is r + gamma Q(S_t+1, A_t+1) (Algorithm 4, line 10); see
+    ``QLearner`` and ``ExpectedSarsaLearner`` below. A plug-in must stay pure Python to run in
+    the lean agent process (no numpy).
+
+    Goal-directed (``config.goal``: a scenario's carts; ours, not the paper's: docs/paper.md
+    27): the approach's state times the goal's sector, the look-ahead moving the goal as it
+    moves the obstacles, and the reward the approach's plus ``config.shaping`` times the
+    shaping toward the goal (``fleet.rules.goal``), with ``config.delivery`` more for the
+    decision that delivered a bag.
+    """
+
+    name = "sarsa"
+
+    def __init__(
+        self,
+        config: LearnerConfig,
+        motion: Motion,
+        rng: random.Random,
+        sensor_range: float = 100.0,
+        qtable: QTable | None = None,
+    ) -> None:
+        super().__init__(config, motion, rng, sensor_range, qtable)
+        self.encoder = encoder_of(config, sensor_range)
+        #: goal-directed (a scenario's carts): each state also says in which of 8 sectors the goal is
+        self.sectors = GOAL_SECTORS if getattr(config, "goal", False) else 1
+        n = self.encoder.n_states * self.sectors
+        self.q = qtable if qtable is not None else QTable(n)
+        if self.q.n_states != n:
+            raise ConfigError(
+                f"Q-table has {self.q.n_states} states, the {config.approach} encoder"
+                f"{' with the goal' if self.sectors > 1 else ''} {n}"
+            )
+        self.actions = ACTIONS if config.wait_enabled else tuple(a for a in ACTIONS if a != WAIT)
+        # the scan order of Algorithm 1's lines 7-11
+        self.greedy = greedy_order(config)
+        # A: chosen last step, evaluated and applied this step
+        self.pending: int | None = None
+        # a cart's task at its last decision (the delivery reward), and the entry its last update moved
+        self._job: int | None = None
+        self._last_i: int | None = None
+
+    def choose(self, s: int) -> int:
+        """Algorithm 1: explore with probability r, else the greedy action (ties: ``config.ties``)."""
+        # 1-4
+        if self.rng.random() < self.config.exploration:
+            return self.rng.choice(self.actions)
+        q = -math.inf  # 5
+        best = KEEP_GOING  # 6
+        base = s * N_ACTIONS
+        table = self.q.q
+        # 7: in ``greedy_order``; 8: strictly greater; 9
+        for a in self.greedy:
+            v = table[base + a]
+            if v > q:
+                best, q = a, v
+        return best  # 12
+
+    def step(self, reading: Reading) -> Decision:
+        """One decision step on a ``Reading``: observe, choose, update (Algorithm 4's loop).
+        ``reading.predicted`` (``--intents-ahead``): where neighbours are expected next tick,
+        which the look-ahead adds to the scan as obstacles (the state does not)."""
+        b, d, n_obs, _, job, ahead = reading
+        enc = self.encoder
+        if self.sectors > 1:
+            if job is not None and self.config.delivery:
+                self._delivered(job)
+            return self._step_goal(reading)
+        # 4: sensor readings d_t, a_t
+        obs = enc.observe(b, d) if n_obs is None else enc.observe(b, d, n_obs)
+        s = enc.state(obs)  # 5: S_t by (1), (2)
+        if self.pending is None:  # 2: select initial action A
+            self.pending = self.choose(s)
+        a = self.pending
+        # 6-7: the rotation and translation A would make, and the state after them
+        nxt = enc.lookahead(self._ahead(reading) if ahead else obs, a, self.motion)
+        s1 = enc.state(nxt)
+        a1 = self.choose(s1)  # 8: A_{t+1} by Algorithm 1
+        r = enc.reward(nxt)  # 9: Algorithm 2 or 3
+        return self._learn(s, a, r, s1, a1)  # 10-13: the update; the world applies A
+
+    def _ahead(self, reading: Reading):
+        """What the look-ahead starts from with predicted obstacles: the scan they are added to
+        (after its entries: to the second sensor, agents)."""
+        b = list(reading.bearings) + [p[0] for p in reading.predicted]
+        d = list(reading.distances) + [p[1] for p in reading.predicted]
+        enc = self.encoder
+        return enc.observe(b, d) if reading.n_obstacles is None else enc.observe(b, d, reading.n_obstacles)
+
+    def _delivered(self, job: int) -> None:
+        """The delivery reward (``config.delivery``, ours: docs/paper.md 27). A cart's bag leaves
+        it at its dropoff, so a scan whose task is no longer LOADED after one that was says the
+        last decision's action delivered it: that update gets alpha * delivery more, which is
+        what the reward r + delivery would have given it (the update is linear in r)."""
+        last, self._job = self._job, job
+        if last == LOADED and job != LOADED and self._last_i is not None:
+            q, i = self.q.q, self._last_i
+            q[i] = q[i] + self.config.alpha * self.config.delivery
+
+    def _learn(self, s: int, a: int, r: float, s1: int, a1: int) -> Decision:
+        """Algorithm 4's lines 10-13: Q(S, A) moves to the target, A <- A_{t+1}."""
+        q = self.q.q
+        i = self._last_i = s * N_ACTIONS + a
+        q[i] = q[i] + self.config.alpha * (self.target(r, s1, a1) - q[i])  # 10
+        self.pending = a1  # 11: A <- A_{t+1}
+        self.q.visits[s] += 1
+        self.steps += 1
+        return _decision(Decision, (a, r, s, s1))  # 12-13
+
+    def _step_goal(self, reading: Reading) -> Decision:
+        """``step`` of a goal-directed learner: the approach's state times the goal's sector,
+        the look-ahead moving the goal as it moves the obstacles, and the reward the approach's
+        plus the shaping toward the goal (``fleet.rules.goal``)."""
+        enc, k, n_obs, goal = self.encoder, self.sectors, reading.n_obstacles, reading.goal
+        b, d = reading.bearings, reading.distances
+        obs = enc.observe(b, d) if n_obs is None else enc.observe(b, d, n_obs)
+        gb, gd = (float(goal[0]), float(goal[1])) if goal is not None else (0.0, 0.0)
+        s = enc.state(obs) * k + goal_sector(gb, k)
+        if self.pending is None:
+            self.pending = self.choose(s)
+        a = self.pending
+        nxt = enc.lookahead(self._ahead(reading) if reading.predicted else obs, a, self.motion)
+        gb1, gd1 = goal_after(gb, gd, a, self.motion)
+        s1 = enc.state(nxt) * k + goal_sector(gb1, k)
+        a1 = self.choose(s1)
+        r = enc.reward(nxt) + self.config.shaping * shaping(gd, gd1, self.config.gamma, self.sensor_range)
+        return self._learn(s, a, r, s1, a1)
+
+    def target(self, r: float, s1: int, a1: int) -> float:
+        """SARSA's: r + gamma Q(S_t+1, A_t+1), the action it will take (on-policy)."""
+        return r + self.config.gamma * self.q.q[s1 * N_ACTIONS + a1]
+
+
+class QLearner(SarsaLearner):
+    """Q-learning (Watkins): the same look-ahead and behaviour (Algorithm 1), but the update
+    moves towards the best action's value in S_t+1, whichever action is then taken
+    (off-policy): r + gamma max_a Q(S_t+1, a)."""
+
+    name = "q-learning"
+
+    def target(self, r: float, s1: int, a1: int) -> float:
+        q, base = self.q.q, s1 * N_ACTIONS
+        return r + self.config.gamma * max(q[base + a] for a in self.actions)
+
+
+class ExpectedSarsaLearner(SarsaLearner):
+    """Expected SARSA: the update moves towards the value of S_t+1 expected under the
+    behaviour policy itself (Algorithm 1: a random action with probability r, else the greedy
+    one): r + gamma sum_a pi(a | S_t+1) Q(S_t+1, a)."""
+
+    name = "expected-sarsa"
+
+    def target(self, r: float, s1: int, a1: int) -> float:
+        q, base, acts = self.q.q, s1 * N_ACTIONS, self.actions
+        eps = self.config.exploration
+        # the greedy action's value (whichever wins a tie)
+        greedy = max(q[base + a] for a in acts)
+        # (fsum: exactly rounded on every Python; sum() of floats changed in 3.12)
+        expected = math.fsum(q[base + a] for a in acts) * (eps / len(acts)) + (1.0 - eps) * greedy
+        return r + self.config.gamma * expected
