@@ -4,6 +4,7 @@ VENV    ?= .venv
 BIN     := $(VENV)/bin
 STAMP   := $(VENV)/.installed
 CORE    := $(VENV)/.core
+BYTES   := $(VENV)/.compiled
 ARGS    ?=
 # pytest-xdist workers for `make test` (the long tests start first: tests/conftest.py); JOBS=0 runs in one process
 JOBS    ?= 2
@@ -11,6 +12,8 @@ JOBS    ?= 2
 # package's name; the editable finder maps every fleet.* subpackage to its folder, so imports
 # from the checkout's root resolve the same (tests/test_layout.py runs one): silenced here only
 PIP     := PYTHONWARNINGS="ignore:Editable installation" $(BIN)/python -m pip install --quiet --no-compile
+# the project's own folders (each top-level one: the packages, tests, scripts, examples), compiled before the tests
+SRC     := $(filter-out $(VENV)/ site/ runs/ build/,$(wildcard */))
 # numpy releases beside the venv's own, for tests/portable (the oldest pyproject allows, and 2.0)
 PORTABLE_NUMPY ?= 1.26.4 2.0.2
 
@@ -35,7 +38,15 @@ $(STAMP): pyproject.toml | $(BIN)/python
 	  --target $(VENV)/numpy/$$v numpy==$$v || echo "make: numpy $$v not installed: tests/portable will skip it"; done
 	@touch $(STAMP)
 
-venv: $(STAMP)   ## create .venv and install fleet with its test extras
+# the venv's code compiled once: pip installs with --no-compile and CI's environment forbids writing
+# bytecode (PYTHONDONTWRITEBYTECODE=1), so otherwise each of the suite's thousands of process starts
+# compiles all it imports again (reading compiled files is still allowed: docs/performance.md, "Process start")
+$(BYTES): $(STAMP)
+	@$(BIN)/python -m compileall -q -j 0 $(VENV) >/dev/null \
+	  || echo "make: some of the venv's files did not compile (each compiles again when imported)"
+	@touch $(BYTES)
+
+venv: $(BYTES)   ## create .venv and install fleet with its test extras
 
 run: $(CORE)     ## run a local fleet (25 agents, 250 obstacles, 60 simulated s); ARGS="..." adds options
 	$(BIN)/fleet run --duration 60 $(ARGS)
@@ -45,10 +56,12 @@ browser:         ## Debian's chromium for the dashboard's browser tests (install
 	  && (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null) \
 	  || echo "make: chromium not installed: the browser tests will skip"; }
 
-test: $(STAMP) browser  ## run the whole test suite on JOBS=2 workers (progress; failures as they happen and at the end)
+test: $(BYTES) browser  ## run the whole test suite on JOBS=2 workers (progress; failures as they happen and at the end)
+	@$(BIN)/python -m compileall -q -j 0 $(SRC) >/dev/null || true
 	$(BIN)/python -m pytest -n $(JOBS) $(ARGS)
 
-test-fast: $(STAMP)  ## the unit tests only, on JOBS workers: no processes, no long runs (under a minute)
+test-fast: $(BYTES)  ## the unit tests only, on JOBS workers: no processes, no long runs (under a minute)
+	@$(BIN)/python -m compileall -q -j 0 $(SRC) >/dev/null || true
 	$(BIN)/python -m pytest -n $(JOBS) -m "not slow and not process" --ignore=tests/integration $(ARGS)
 
 lint: $(STAMP)   ## ruff: style (lines of at most 110), the import bans (zenoh only in process modules), the layout
