@@ -331,9 +331,17 @@ def bench(
         "build beside it, "
         "in interleaved pairs of the same runs.",
     ),
+    smoke: bool = typer.Option(
+        False,
+        "--smoke",
+        hidden=True,
+        help="The quick bench's every figure on tiny sizes, in seconds (the suite's check of the bench's "
+        "machinery: its figures measure nothing).",
+    ),
 ) -> None:
     """Measure speed and memory, side by side in one run, and print the figures."""
     from fleet.lab.bench import (  # lazy: the command loads its room when it runs
+        SMOKE,
         BenchError,
         baseline_of,
         run_bench,
@@ -346,6 +354,10 @@ def bench(
         except BenchError as e:
             raise typer.BadParameter(str(e).split(": ", 1)[1], param_hint="--baseline") from None
     res = run_bench(
-        quick=quick, plot=plot, say=lambda m: sys.stderr.write(f"bench: {m}\n"), baseline=baseline
+        quick=quick,
+        plot=plot,
+        say=lambda m: sys.stderr.write(f"bench: {m}\n"),
+        baseline=baseline,
+        plan=SMOKE if smoke else None,
     )
     sys.stdout.write((json_text(res) if as_json else table(res)) + "\n")

@@ -26,6 +26,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -41,6 +42,127 @@ from fleet.world import kernel
 from fleet.world.sim import World
 
 ECHO = Path(__file__).resolve().parents[2] / "shared" / "tools" / "echo_fleet.py"
+
+
+@dataclass(frozen=True)
+class Plan:
+    """The sizes of one bench: how long each run lasts, how many agents it has, how often it is
+    repeated. ``FULL`` is `fleet bench`, ``QUICK`` `fleet bench --quick`, and ``SMOKE`` (the hidden
+    `fleet bench --smoke`) the quick bench's every figure on tiny sizes: the suite's check of the
+    bench's machinery, whose figures measure nothing."""
+
+    #: the quick bench's forms: no searches for the largest fleet, no 2,000 or 10,000 agents on
+    #: learner hosts, a recording's size from the in-process recorder
+    quick: bool
+    inproc_s: float  # in-process lockstep, 25 agents, the paper's world
+    fleet: int  # agent processes of the Zenoh runs: lockstep, realtime beside the echo floor, recording
+    lockstep_ticks: int
+    realtime_s: float
+    realtime_fleets: tuple[int, ...]
+    host_counts: tuple[int, ...]  # learner hosts that the fleet's lockstep run is split across
+    hosted: tuple[int, int]  # realtime at the paper's density on learner hosts: agents, agents per host
+    hall: tuple[int, int]  # the baggage hall's carts on learner hosts: carts, carts per host
+    world_steps: tuple[tuple[int, int, int], ...]  # the world's step: agents, obstacles, ticks timed
+    env_parallel: tuple[tuple[int, int], ...]  # fleet.env's ParallelEnv: agents, steps
+    magent2_steps: int
+    peer_pairs: int  # interleaved pairs of each comparison with a peer
+    versus_magent2: tuple[tuple[int, int], ...]  # agents, steps timed a side
+    versus_rware: tuple[tuple[int, int], ...]
+    versus_vmas: tuple[tuple[int, int], ...]
+    record_zenoh_runs: int  # Zenoh lockstep runs with --record (a run without beside each but the first)
+    record_inproc: tuple[float, int]  # in-process lockstep with and without --record: seconds, pairs
+    record_realtime: tuple[float, int]  # realtime with and without --record: seconds, pairs
+    record_size_s: float  # the recording of 25 agents whose size is given
+    scale_pairs: tuple[tuple[int, float, int], ...]  # batch learners against scalar: agents, seconds, pairs
+    scale_big: tuple[int, float]  # in-process lockstep at the paper's density: agents, seconds
+
+
+FULL = Plan(
+    quick=False,
+    inproc_s=60.0,
+    fleet=25,
+    lockstep_ticks=3000,
+    realtime_s=60.0,
+    realtime_fleets=(25, 50),
+    host_counts=(5, 1),
+    hosted=(1000, 500),
+    hall=(100, 25),
+    world_steps=(
+        (25, 250, 300),
+        (100, 1000, 300),
+        (250, 2500, 300),
+        (500, 5000, 300),
+        (1000, 10000, 300),
+        (2500, 25000, 60),
+        (5000, 50000, 60),
+        (10000, 100000, 60),
+    ),
+    env_parallel=((25, 400), (1000, 200)),
+    magent2_steps=100,
+    peer_pairs=3,
+    # steps timed per side: 200 below 5,000 agents (60 gave 1.11-2.09 at 968, compiled; 200 gave
+    # 1.42-1.53 and 1.42-1.89: docs/performance.md, "The 25-agent tick"), 60 at 10,368 (1-2 s a side)
+    versus_magent2=((100, 200), (1000, 200), (10000, 60)),
+    versus_rware=((10, 200), (100, 200)),
+    versus_vmas=((100, 30), (1000, 30), (10000, 10)),
+    record_zenoh_runs=3,
+    record_inproc=(60.0, 7),
+    record_realtime=(30.0, 3),
+    record_size_s=300.0,
+    scale_pairs=((25, 20.0, 3), (1000, 4.0, 2)),
+    scale_big=(10_000, 1.0),
+)
+
+QUICK = Plan(
+    quick=True,
+    inproc_s=8.0,
+    fleet=25,
+    lockstep_ticks=750,
+    realtime_s=5.0,
+    realtime_fleets=(25,),
+    host_counts=(5, 1),
+    hosted=(200, 100),
+    hall=(20, 10),
+    world_steps=((25, 250, 100), (100, 1000, 100), (250, 2500, 100)),
+    env_parallel=((25, 400), (1000, 60)),
+    magent2_steps=30,
+    peer_pairs=2,
+    versus_magent2=((100, 20), (1000, 20)),
+    versus_rware=((10, 50),),
+    versus_vmas=((100, 10), (1000, 10)),
+    record_zenoh_runs=1,
+    record_inproc=(20.0, 3),
+    record_realtime=(5.0, 1),
+    record_size_s=300.0,
+    scale_pairs=((25, 4.0, 1), (1000, 1.0, 1)),
+    scale_big=(2500, 0.4),
+)
+
+# the quick bench's runs, each as short and small as still runs it: 4 agent processes, on 2 hosts
+# where the quick bench has more, a few ticks (every key of the quick bench's figures is there)
+SMOKE = replace(
+    QUICK,
+    inproc_s=0.5,
+    fleet=4,
+    lockstep_ticks=25,
+    realtime_s=0.5,
+    realtime_fleets=(4,),
+    host_counts=(2, 1),
+    hosted=(4, 2),
+    hall=(4, 2),
+    world_steps=((25, 250, 5), (100, 1000, 5), (250, 2500, 5)),
+    env_parallel=((25, 20), (1000, 3)),
+    magent2_steps=2,
+    peer_pairs=1,
+    versus_magent2=((100, 2), (1000, 2)),
+    versus_rware=((10, 3),),
+    versus_vmas=((100, 2), (1000, 2)),
+    record_inproc=(0.5, 1),
+    record_realtime=(0.5, 1),
+    record_size_s=2.0,
+    scale_pairs=((25, 0.2, 1), (1000, 0.05, 1)),
+    scale_big=(250, 0.1),
+)
 
 
 def echo_floor(agents: int, ticks: int, period: float | None = None) -> dict | None:
@@ -161,46 +283,68 @@ def bench_inproc(seconds: float, record: bool = False, agents: int = 25, batch: 
     return out
 
 
-def bench_record(z: dict, ticks: int, quick: bool, say=print) -> dict | None:
+def bench_record(z: dict, plan: Plan, say=print) -> dict | None:
     """What recording costs, in the same run, as medians of interleaved pairs (this machine's
     speed drifts by tens of percent over minutes, so only neighbouring runs compare): Zenoh
     lockstep ticks/s with --record over without (``z`` being one without), in-process the
-    same, realtime deadline misses with 25 agent processes with and without, and the size of a
-    300 s recording of 25 agents (None without the record extra)."""
+    same, realtime deadline misses with the plan's fleet of agent processes (25) with and
+    without, and the size of a 300 s recording of 25 agents (None without the record extra)."""
 
     try:
         import mcap  # noqa: F401 (lazy: an optional extra)
     except ImportError:
         return None
-    base = ("--clock", "lockstep", "--agents", "25", "--duration", str(ticks / 125), "--seed", "1")
+    base = (
+        "--clock",
+        "lockstep",
+        "--agents",
+        str(plan.fleet),
+        "--duration",
+        str(plan.lockstep_ticks / 125),
+        "--seed",
+        "1",
+    )
     without, with_ = [z["ticks_per_second"]], []
-    for k in range(1 if quick else 3):  # (quick: one with, beside ``z`` without)
+    for k in range(plan.record_zenoh_runs):  # (quick: one with, beside ``z`` without)
         say(f"recording: zenoh lockstep with and without --record ({k + 1}) ...")
         with_.append(fleet_summary(*base, "--record")["ticks_per_second"])
         if k:
             without.append(fleet_summary(*base)["ticks_per_second"])
     z_ratios = [w / o for w, o in zip(with_, without)]
-    secs = 20.0 if quick else 60.0
+    secs, pairs = plan.record_inproc
     ip_without, ip_with = [], []
-    for k in range(3 if quick else 7):
+    for k in range(pairs):
         say(f"recording: in-process lockstep with and without --record ({k + 1}) ...")
         ip_without.append(bench_inproc(secs)["ticks_per_s"])
         ip_with.append(bench_inproc(secs, record=True)["ticks_per_s"])
-    rt_secs = 5.0 if quick else 30.0
+    rt_secs, pairs = plan.record_realtime
     rt_without, rt_with = [], []
-    for k in range(1 if quick else 3):
+    for k in range(pairs):
         say(
-            f"recording: realtime 125 Hz, 25 agent processes, {rt_secs:g} s, without and with "
+            f"recording: realtime 125 Hz, {plan.fleet} agent processes, {rt_secs:g} s, without and with "
             f"--record ({k + 1}) ..."
         )
-        rt_without.append(realtime(25, rt_secs)["deadline_misses"])
-        rt_with.append(realtime(25, rt_secs, "--record")["deadline_misses"])
-    say("recording: 300 s of 25 agents ...")
-    if quick:  # the in-process recorder writes the same message kinds (fewer reports: one per checkpoint)
-        size = {"source": "inproc lockstep", "bytes": bench_inproc(300.0, record=True)["recording_bytes"]}
+        rt_without.append(realtime(plan.fleet, rt_secs)["deadline_misses"])
+        rt_with.append(realtime(plan.fleet, rt_secs, "--record")["deadline_misses"])
+    say(f"recording: {plan.record_size_s:g} s of 25 agents ...")
+    if (
+        plan.quick
+    ):  # the in-process recorder writes the same message kinds (fewer reports: one per checkpoint)
+        size = {
+            "source": "inproc lockstep",
+            "bytes": bench_inproc(plan.record_size_s, record=True)["recording_bytes"],
+        }
     else:
         s300 = fleet_summary(
-            "--clock", "lockstep", "--agents", "25", "--duration", "300", "--seed", "1", "--record"
+            "--clock",
+            "lockstep",
+            "--agents",
+            "25",
+            "--duration",
+            f"{plan.record_size_s:g}",
+            "--seed",
+            "1",
+            "--record",
         )
         size = {"source": "zenoh lockstep (the monitor records)", "bytes": s300["recording"]["bytes"]}
     size["mb"] = round(size["bytes"] / 1e6, 2)
@@ -244,17 +388,14 @@ def bench_world(agents: int, obstacles: int, ticks: int) -> float:
     return round((time.perf_counter() - t0) / ticks * 1e3, 3)
 
 
-def bench_scale(quick: bool, inproc_25: float, say=print) -> dict:
+def bench_scale(plan: Plan, inproc_25: float, say=print) -> dict:
     """Issue 16's figures, each beside its baseline in the same run: in-process lockstep with
     the batch learners over the scalar ones (medians of interleaved pairs, same digest), a
     10,000-agent world in process and on learner hosts, building 1,000 agents among 2,500
     obstacles at the default size, and how fast an impossible density is refused."""
 
     out: dict = {}
-    for agents, secs, pairs in (
-        (25, 4.0 if quick else 20.0, 1 if quick else 3),
-        (1000, 1.0 if quick else 4.0, 1 if quick else 2),
-    ):
+    for agents, secs, pairs in plan.scale_pairs:
         say(f"scale: in-process lockstep, {agents} agents, batch learners against scalar ({pairs} pairs) ...")
         on, off, same = [], [], True
         for _ in range(pairs):
@@ -290,7 +431,7 @@ def bench_scale(quick: bool, inproc_25: float, say=print) -> dict:
     )
     out["refused"]["cli_seconds"] = round(time.perf_counter() - t0, 3)
     out["refused"]["cli_exit"] = r.returncode
-    big = 2500 if quick else 10_000
+    big, big_s = plan.scale_big
     say(f"scale: in-process lockstep, {big} agents at the paper's density ...")
     s = fleet_summary(
         "--transport",
@@ -299,7 +440,7 @@ def bench_scale(quick: bool, inproc_25: float, say=print) -> dict:
         "lockstep",
         *paper_density(big),
         "--duration",
-        "0.4" if quick else "1",
+        f"{big_s:g}",
         "--seed",
         "1",
     )
@@ -309,7 +450,7 @@ def bench_scale(quick: bool, inproc_25: float, say=print) -> dict:
         "world_rss_mb": s["rss_mb"]["world"],
         "wall_s": s["wall_seconds"],
     }
-    if not quick:
+    if not plan.quick:
         say(f"scale: zenoh lockstep, {big} agents on 4 learner hosts ...")
         h = fleet_summary(
             "--clock",
@@ -490,25 +631,34 @@ def bench_hall_hosts(carts: int, per_host: int, seconds: float) -> dict:
     return {"carts": carts, "hosts": carts // per_host, "hall": hall, "paper_world": paper}
 
 
-def run_bench(quick: bool = False, plot: Path | None = None, say=print, baseline: str | None = None) -> dict:
-    """Every figure (the module's docstring); with ``baseline`` (another fleet's Python), first
-    this build beside that one (``bench_baseline``)."""
+def run_bench(
+    quick: bool = False,
+    plot: Path | None = None,
+    say=print,
+    baseline: str | None = None,
+    plan: Plan | None = None,
+) -> dict:
+    """Every figure (the module's docstring) at the sizes of ``plan`` (by default ``QUICK`` or
+    ``FULL`` as ``quick`` says); with ``baseline`` (another fleet's Python), first this build beside
+    that one (``bench_baseline``)."""
+    plan = plan or (QUICK if quick else FULL)
     if plot is not None:
         check_output_file(Path(plot), "--plot")  # (before minutes of work, not after)
     res: dict = {"machine": _machine()}
     if baseline is not None:
-        res["versus_baseline"] = bench_baseline(baseline, quick, say)
-    secs = 8.0 if quick else 60.0
+        res["versus_baseline"] = bench_baseline(baseline, plan.quick, say)
     say("in-process lockstep ...")
-    res["inproc_lockstep"] = bench_inproc(secs)
+    res["inproc_lockstep"] = bench_inproc(plan.inproc_s)
     say("echo floor, lockstep ...")
-    ticks = 750 if quick else 3000
-    res["echo_lockstep"] = echo_floor(25, ticks)
-    say("zenoh lockstep, 25 agent processes ...")
-    z = fleet_summary("--clock", "lockstep", "--agents", "25", "--duration", str(ticks / 125), "--seed", "1")
+    fleet, ticks = plan.fleet, plan.lockstep_ticks
+    res["echo_lockstep"] = echo_floor(fleet, ticks)
+    say(f"zenoh lockstep, {fleet} agent processes ...")
+    z = fleet_summary(
+        "--clock", "lockstep", "--agents", str(fleet), "--duration", str(ticks / 125), "--seed", "1"
+    )
     floor = res["echo_lockstep"]["ticks_per_s"] if res["echo_lockstep"] else None
     res["zenoh_lockstep"] = {
-        "agents": 25,
+        "agents": fleet,
         "ticks": z["ticks"],
         "ticks_per_s": z["ticks_per_second"],
         "ratio_to_inproc": round(z["ticks_per_second"] / res["inproc_lockstep"]["ticks_per_s"], 3),
@@ -518,16 +668,16 @@ def run_bench(quick: bool = False, plot: Path | None = None, say=print, baseline
         "busiest_key": "fleet/<run>/agent/*/act (into the world)",
         "busiest_key_msgs_per_s": round(z["decisions"] / max(1e-9, z["wall_seconds"]), 1),
     }
-    rt_secs = 5.0 if quick else 60.0
+    rt_secs = plan.realtime_s
     res["realtime"] = []
-    for n in (25,) if quick else (25, 50):
+    for n in plan.realtime_fleets:
         say(f"realtime 125 Hz, {n} agent processes, {rt_secs:g} s ...")
         res["realtime"].append(realtime(n, rt_secs))
         fl = echo_floor(n, int(rt_secs * 125), period=0.008)
         res["realtime"][-1]["echo_over_8ms_ticks"] = fl and fl.get("over_8ms")
         res["realtime"][-1]["echo_all_acts_ms_p99"] = fl and fl.get("p99")
-    res["recording"] = bench_record(z, ticks, quick, say)
-    if not quick:
+    res["recording"] = bench_record(z, plan, say)
+    if not plan.quick:
         largest = None
         for n in (25, 50, 75, 100, 150):
             say(f"largest realtime fleet: trying {n} agents ...")
@@ -538,30 +688,30 @@ def run_bench(quick: bool = False, plot: Path | None = None, say=print, baseline
         res["largest_realtime_fleet"] = {"agents": largest, "max_miss_rate": 0.01, "tried_up_to": n}
     # learner hosts: the same runs with many learners per process, one message per host per tick
     res["hosts_lockstep"] = []
-    for hosts in (5, 1):
-        say(f"zenoh lockstep, 25 agents on {hosts} learner host(s) ...")
+    for hosts in plan.host_counts:
+        say(f"zenoh lockstep, {fleet} agents on {hosts} learner host(s) ...")
         zh = fleet_summary(
             "--clock",
             "lockstep",
             "--agents",
-            "25",
+            str(fleet),
             "--duration",
             str(ticks / 125),
             "--seed",
             "1",
             "--agents-per-process",
-            str(25 // hosts),
+            str(fleet // hosts),
         )
         res["hosts_lockstep"].append(
             {
-                "agents": 25,
+                "agents": fleet,
                 "hosts": hosts,
                 "ticks_per_s": zh["ticks_per_second"],
                 "ratio_to_echo": round(zh["ticks_per_second"] / floor, 3) if floor else None,
                 "digest_equal": zh["digest"] == z["digest"],
             }
         )
-    big, per = (200, 100) if quick else (1000, 500)
+    big, per = plan.hosted
     say(
         f"realtime 125 Hz, {big} agents at the paper's density on {big // per} learner hosts, "
         f"{rt_secs:g} s ..."
@@ -569,77 +719,51 @@ def run_bench(quick: bool = False, plot: Path | None = None, say=print, baseline
     hosted = realtime(big, rt_secs, *paper_density(big)[2:], "--agents-per-process", str(per))
     hosted["hosts"] = big // per
     res["hosts_realtime"] = hosted
-    if not quick:
+    if not plan.quick:
         res["hosts_realtime_2000"] = bench_hosts_2000(3, rt_secs, say)
-    carts, per_host = (20, 10) if quick else (100, 25)
+    carts, per_host = plan.hall
     say(
         f"realtime 125 Hz, the baggage hall's {carts} carts on {carts // per_host} learner hosts, beside the "
         f"paper's world, {rt_secs:g} s each ..."
     )
     res["hall_hosts_realtime"] = bench_hall_hosts(carts, per_host, rt_secs)
-    sizes = (
-        ((25, 250), (100, 1000), (250, 2500))
-        if quick
-        else (
-            (25, 250),
-            (100, 1000),
-            (250, 2500),
-            (500, 5000),
-            (1000, 10000),
-            (2500, 25000),
-            (5000, 50000),
-            (10000, 100000),
-        )
-    )
     res["world_step_ms"] = []
-    for a, o in sizes:
+    for a, o, steps in plan.world_steps:
         say(f"world step, {a} agents, {o} obstacles ...")
-        res["world_step_ms"].append(
-            {
-                "agents": a,
-                "obstacles": o,
-                "step_ms": bench_world(a, o, 100 if quick else (300 if a <= 1000 else 60)),
-            }
-        )
+        res["world_step_ms"].append({"agents": a, "obstacles": o, "step_ms": bench_world(a, o, steps)})
     say("fleet.env ParallelEnv, 25 and 1,000 agents, random actions, beside MAgent2 (interleaved) ...")
-    res["env_parallel"] = [r for r in (bench_env(25, 400), bench_env(1000, 60 if quick else 200)) if r]
-    res["magent2"] = bench_magent2(steps=30 if quick else 100)
+    res["env_parallel"] = [r for r in (bench_env(n, steps) for n, steps in plan.env_parallel) if r]
+    res["magent2"] = bench_magent2(steps=plan.magent2_steps)
+    pairs = plan.peer_pairs
     if res["env_parallel"] and res["magent2"]:  # step alone on both sides, the same agent counts, interleaved
-        sizes = (100, 1000) if quick else (100, 1000, 10000)
-        pairs = 2 if quick else 3
-        # steps timed per side: 200 below 5,000 agents (60 gave 1.11-2.09 at 968, compiled; 200 gave
-        # 1.42-1.53 and 1.42-1.89: docs/performance.md, "The 25-agent tick"), 60 at 10,368 (1-2 s a side)
-        steps = {n: 20 if quick else (200 if n < 5000 else 60) for n in sizes}
-        res["env_vs_magent2_fair"] = [v for n in sizes if (v := env_versus_magent2(n, pairs, steps[n]))]
+        res["env_vs_magent2_fair"] = [
+            v for n, steps in plan.versus_magent2 if (v := env_versus_magent2(n, pairs, steps))
+        ]
         one = next((v for v in res["env_vs_magent2_fair"] if 500 < v["agents"] < 2000), None)
         res["env_vs_magent2"] = one and one["ratio"]
         # the same with the compiled scan (the fast extra; none without it)
         res["env_vs_magent2_compiled"] = [
-            v for n in sizes if (v := env_versus_magent2(n, pairs, steps[n], compiled=True))
+            v for n, steps in plan.versus_magent2 if (v := env_versus_magent2(n, pairs, steps, compiled=True))
         ]
         # the array APIs: fleet.env's step_arrays against MAgent2's engine, numpy and compiled
         res["env_arrays_vs_magent2_engine"] = []
-        for n in sizes:
+        for n, steps in plan.versus_magent2:
             for c in (False, True):
-                v = env_versus_magent2(n, pairs, steps[n], compiled=c, arrays=True)
+                v = env_versus_magent2(n, pairs, steps, compiled=c, arrays=True)
                 if v:
                     res["env_arrays_vs_magent2_engine"].append({**v, "compiled": c})
     say("fleet.env beside RWARE (the multi-robot warehouse), 10 and 100 robots (interleaved) ...")
     res["env_vs_rware"] = [
-        v
-        for n in ((10,) if quick else (10, 100))
-        if (v := env_versus(bench_rware, n, 2 if quick else 3, 50 if quick else 200))
+        v for n, steps in plan.versus_rware if (v := env_versus(bench_rware, n, pairs, steps))
     ]
     say(
         "fleet.env beside VMAS (navigation, teams of 4 in a batch, CPU), 100, 1,000 and 10,000 agents "
         "(interleaved) ..."
     )
     res["env_vs_vmas"] = [
-        v
-        for n in ((100, 1000) if quick else (100, 1000, 10000))
-        if (v := env_versus(bench_vmas, n, 2 if quick else 3, 10 if quick else (30 if n < 5000 else 10)))
+        v for n, steps in plan.versus_vmas if (v := env_versus(bench_vmas, n, pairs, steps))
     ]
-    res["scale"] = bench_scale(quick, res["inproc_lockstep"]["ticks_per_s"], say)
+    res["scale"] = bench_scale(plan, res["inproc_lockstep"]["ticks_per_s"], say)
     if res.get("hosts_lockstep"):
         one = res["hosts_lockstep"][-1]
         one["ratio_to_inproc"] = round(one["ticks_per_s"] / res["inproc_lockstep"]["ticks_per_s"], 3)
