@@ -301,27 +301,61 @@ function drawCharts() {
   drawBags();
 }
 
+// The agents' table is updated in place, keyed by agent id: a row is made once, when its agent
+// first shows, its cells' text changed as frames arrive, and it is removed when its agent leaves
+// (a row rebuilt on every frame was detached under a click in progress, and the click was lost).
+const tableRows = new Map();  // agent id -> { tr, swatch, colour, cells }
+
+function tableRow(id) {
+  let row = tableRows.get(id);
+  if (row) return row;
+  const tr = el("tr"), first = el("td"), swatch = el("span", null, "swatch");
+  tr.dataset.id = String(id);
+  first.append(swatch, String(id));
+  const cells = Array.from({ length: 8 }, () => el("td"));
+  tr.append(first, ...cells);
+  row = { tr, swatch, colour: null, cells };
+  tableRows.set(id, row);
+  return row;
+}
+
+function setText(node, value) {
+  const text = String(value);
+  if (node.textContent !== text) node.textContent = text;  // (text only, and only when it changed)
+}
+
+function markSelected() {
+  for (const [id, row] of tableRows) row.tr.classList.toggle("sel", id === state.selected);
+}
+
 function drawTable() {
   const w = state.world; if (!w) return;
-  const a = w.agents, alive = new Set(state.alive);
+  const a = w.agents, alive = new Set(state.alive), body = $("agents").tBodies[0];
   const known = (v) => v !== null && v !== undefined;
-  const rows = a.id.map((id, i) => {
+  const present = new Set(a.id);
+  for (const [id, row] of tableRows) {
+    if (!present.has(id)) { row.tr.remove(); tableRows.delete(id); }  // its agent left
+  }
+  let next = body.firstChild;  // the rows in the frame's order: only a row out of place is moved
+  a.id.forEach((id, i) => {
     const r = state.reports[String(id)] || {};
     const act = a.action && known(a.action[i]) ? (ACTIONS[a.action[i]] || "") : "";
     const rew = a.reward && known(a.reward[i]) ? Math.round(a.reward[i] * 10) / 10 : "";
     const st = a.colliding[i] ? "colliding" : (a.waiting[i] ? "waiting" : "moving");
-    const tr = el("tr", null, `${id === state.selected ? "sel" : ""} ${alive.has(id) ? "" : "dead"}`);
-    tr.dataset.id = String(id);
-    const first = el("td");
-    const swatch = el("span", null, "swatch");
-    swatch.style.background = String(a.colour[i]);  // CSSOM: an invalid colour is simply ignored
-    first.append(swatch, String(id));
-    tr.append(first, el("td", alive.has(id) ? "yes" : "no"), el("td", st), el("td", act), el("td", rew),
-      el("td", a.misses ? a.misses[i] : ""),
-      el("td", known(r.coverage) ? `${r.coverage} / ${state.states}` : ""), el("td", r.rss ?? ""), el("td", r.steps ?? ""));
-    return tr;
+    const row = tableRow(id);
+    row.tr.classList.toggle("sel", id === state.selected);
+    row.tr.classList.toggle("dead", !alive.has(id));
+    const colour = String(a.colour[i]);
+    if (row.colour !== colour) {
+      row.swatch.style.background = colour;  // CSSOM: an invalid colour is simply ignored
+      row.colour = colour;
+    }
+    [alive.has(id) ? "yes" : "no", st, act, rew, a.misses ? a.misses[i] : "",
+      known(r.coverage) ? `${r.coverage} / ${state.states}` : "", r.rss ?? "", r.steps ?? ""]
+      .forEach((v, k) => setText(row.cells[k], v));
+    if (row.tr === next) next = next.nextSibling;
+    else body.insertBefore(row.tr, next);
   });
-  $("agents").tBodies[0].replaceChildren(...rows);
 }
 
 function drawHeat() {
@@ -386,6 +420,7 @@ $("agents").addEventListener("click", (ev) => {
   const tr = ev.target.closest("tr[data-id]"); if (!tr) return;
   state.selected = +tr.dataset.id; state.qtable = null;
   $("qsel").textContent = `agent ${state.selected}`;
+  markSelected();  // the highlight at once, not with the next frame
   send({ type: "qtable", id: state.selected });
 });
 setInterval(() => { if (state.selected !== null) send({ type: "qtable", id: state.selected }); }, 2000);

@@ -4,7 +4,9 @@ Skips with the reason where chromium or Playwright is missing (`make test` insta
 """
 
 import json
+import os
 import shutil
+import signal
 import subprocess
 import sys
 import threading
@@ -16,7 +18,7 @@ from pathlib import Path
 
 import pytest
 
-from tests.integration.conftest import fleet_cmd, series_rows, wait_until
+from tests.integration.conftest import agent_pid, fleet_cmd, series_rows, wait_until
 
 pytestmark = pytest.mark.process
 
@@ -47,6 +49,22 @@ def _status(url: str, path: str, headers: dict | None = None) -> int:
             return r.status
     except urllib.error.HTTPError as e:
         return e.code
+
+
+# marks the agents' rows as they are now (``made``) and keeps what happens to the table's rows
+ROW_WATCH = """() => {
+    window.rowEvents = [];
+    for (const tr of document.querySelectorAll('#agents tbody tr')) tr.made = true;
+    new MutationObserver((ms) => { for (const m of ms) {
+        for (const n of m.removedNodes) window.rowEvents.push(['removed', n.dataset.id]);
+        for (const n of m.addedNodes) window.rowEvents.push(['added', n.dataset.id]);
+    } }).observe(document.querySelector('#agents tbody'), { childList: true });
+}"""
+
+# the agent is selected: its Q-table's label names it and its row alone is highlighted
+SELECTED = """(id) => document.getElementById('qsel').textContent === `agent ${id}`
+    && document.querySelector(`#agents tbody tr[data-id="${id}"]`).classList.contains('sel')
+    && document.querySelectorAll('#agents tbody tr.sel').length === 1"""
 
 
 def _browser():
@@ -146,6 +164,34 @@ def test_dashboard_shows_the_fleet_and_takes_clicks(tmp_path, run_id, spawn):
             page.wait_for_function(
                 "document.getElementById('qinfo').textContent.includes('states visited')", timeout=10000
             )
+            # 20 clicks on the agents' rows while frames arrive (a frame before each, the button held
+            # 100 ms as a person holds it): each selects its agent, since the rows are updated in
+            # place (issue 51: rows rebuilt on every frame were detached under a click, and it missed)
+            page.evaluate(ROW_WATCH)
+            ids = page.evaluate("[...document.querySelectorAll('#agents tbody tr')].map((r) => r.dataset.id)")
+            assert len(ids) == 6
+            frames = page.evaluate("window.fleet.frames")
+            selected = []
+            for k in range(20):
+                aid = ids[(k + 1) % len(ids)]  # (each click another agent than the one selected)
+                f = page.evaluate("window.fleet.frames")
+                page.wait_for_function(f"window.fleet.frames > {f}", timeout=10000)
+                page.locator(f'#agents tbody tr[data-id="{aid}"]').click(delay=100)
+                selected.append(page.evaluate(SELECTED, aid))
+            assert selected == [True] * 20, f"{sum(selected)} of 20 clicks selected their agent: {selected}"
+            assert page.evaluate("window.fleet.frames") >= frames + 20
+            assert page.evaluate("window.rowEvents") == []  # no row was made again, removed or moved
+            # an agent that leaves takes its row with it, and its new process gets a new row; the
+            # other rows are the same as before
+            victim = ids[-1]
+            os.kill(agent_pid(run_id, int(victim)), signal.SIGKILL)
+            # (the supervisor restarts it; the table's watcher has seen its row go and come)
+            page.wait_for_function("window.rowEvents.length >= 2", timeout=60000)
+            assert page.evaluate("window.rowEvents") == [["removed", victim], ["added", victim]]
+            rows = page.evaluate(
+                "[...document.querySelectorAll('#agents tbody tr')].map((r) => [r.dataset.id, !!r.made])"
+            )
+            assert sorted(rows) == sorted([i, i != victim] for i in ids)
             shot = tmp_path / "dashboard.png"
             page.screenshot(path=str(shot), full_page=True)
             assert shot.stat().st_size > 20_000
