@@ -21,7 +21,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from fleet.agent.protocol import Learner, Reading
+from fleet.agent.protocol import Learner
 from fleet.agent.qtable import QTable
 from fleet.wire.messages import f64_list
 from fleet.wire.ticks import TickFollower, take_all
@@ -85,6 +85,8 @@ class ScalarStepper:
         self.learners = learners
         # each scan comes with its count of obstacles
         self.second_sensor = second_sensor
+        # each learner's bound ``step``, looked up once
+        self._steps: dict = {}
 
     def scans(self, m: dict, ok: list[bool]) -> tuple:
         """The scans of an ``hsense`` message that ``ok`` keeps, flat: (ids, counts, fb, fd,
@@ -116,8 +118,8 @@ class ScalarStepper:
         scan, the second sensor's count of obstacles listed first) for learners that use it;
         ``goals`` (per scan, its cart's goal reading) for learners that read it, and ``jobs``
         (its task) for those with a delivery reward; ``predicted`` (per scan, the neighbours'
-        expected positions: ``--intents-ahead``). Each learner gets its ``Reading``: this is
-        where every transport's input becomes what a learner sees. Returns (actions, rewards,
+        expected positions: ``--intents-ahead``). Each learner's ``step`` gets its arguments
+        here: this is where every transport's input becomes what a learner sees. Returns (actions, rewards,
         states) in the order of ``ids``."""
         learners = self.learners
         counts, fb, fd = _listed(counts), _listed(fb), _listed(fd)
@@ -126,10 +128,13 @@ class ScalarStepper:
         at = 0
         if obs is None and goals is None and jobs is None and predicted is None:
             # (the paper's learners: a scan each, nothing else)
+            steps = self._steps
             for aid, n in zip(ids, counts):
-                reading = _reading(Reading, (fb[at : at + n], fd[at : at + n], None, None, None, None))
+                step = steps.get(aid)
+                if step is None:
+                    step = steps[aid] = learners[aid].step
+                a, r, s, _ = step(fb[at : at + n], fd[at : at + n])
                 at += n
-                a, r, s, _ = learners[aid].step(reading)
                 acts.append(a)
                 rewards.append(r)
                 states.append(s)
@@ -144,7 +149,7 @@ class ScalarStepper:
             none if predicted is None else predicted,
         )
         for aid, n, o, g, j, p in per_scan:
-            a, r, s, _ = learners[aid].step(_reading(Reading, (fb[at : at + n], fd[at : at + n], o, g, j, p)))
+            a, r, s, _ = learners[aid].step(fb[at : at + n], fd[at : at + n], o, g, p, j)
             at += n
             acts.append(a)
             rewards.append(r)
@@ -167,8 +172,3 @@ class ScalarStepper:
 def _listed(v):
     """``v`` as a list (numpy's arrays and array.array have ``tolist``)."""
     return v if isinstance(v, list) else v.tolist()
-
-
-#: ``_reading(Reading, fields)`` is ``Reading(*fields)`` without the Python-level ``__new__`` of a
-#: namedtuple (every decision builds one)
-_reading = tuple.__new__

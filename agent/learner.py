@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 
-from fleet.agent.protocol import Decision, Reading, agent_rng
+from fleet.agent.protocol import Decision, agent_rng
 from fleet.agent.qtable import QTable
 from fleet.agent.reactive import ReactiveLearner
 from fleet.agent.sarsa import ExpectedSarsaLearner, QLearner, SarsaLearner
@@ -56,7 +56,7 @@ def learner_class(name: str):
     except Exception as e:  # a plug-in's import may raise anything: one line, not a traceback
         raise ConfigError(f"cannot load learner {name!r}: {type(e).__name__}: {e}") from None
     if not callable(getattr(found, "step", None)):
-        raise ConfigError(f"learner {name!r} has no step(reading) method")
+        raise ConfigError(f"learner {name!r} has no step method")
     return found
 
 
@@ -88,10 +88,10 @@ class PluginGuard:
         object.__setattr__(self, "_name", name)
         object.__setattr__(self, "_aid", agent_id)
 
-    def step(self, reading: Reading) -> Decision:
+    def step(self, bearings, distances, n_obstacles=None, goal=None, predicted=None, job=None) -> Decision:
         inner = self._inner
         try:
-            dec = inner.step(reading)
+            dec = inner.step(bearings, distances, n_obstacles, goal, predicted, job)
             a, r, s = dec.action, dec.reward, dec.state
         except Exception as e:  # a plug-in may raise anything: one line, not a traceback
             raise self._failed(f"{type(e).__name__}: {e}") from None

@@ -202,7 +202,7 @@ class LearnerNode:
         self.last_tick = t
         heard = self._heard(m, t) if self.neg is not None else None
         try:
-            # one scan through the same adapter as a learner host's (ScalarStepper: its Reading)
+            # one scan through the same adapter as a learner host's (ScalarStepper: its step's arguments)
             b, d = m["b"], m["d"]
             goal = [m["g"]] if self.reads_goal else None
             job = [m.get("job")] if self.reads_goal and self.config.delivery else None

@@ -6,14 +6,21 @@ controller) or a plug-in (``--learner module:Class``, docs/learners.md), is a ``
 - constructed as ``Class(config, motion, rng, sensor_range, qtable=None)``: its
   ``LearnerConfig``, its body's ``Motion`` (speed, turn step), its own generator and its
   sensor's range, and a table to start from;
-- ``step(reading) -> Decision``: one decision on what its sensors say now (a ``Reading``),
-  returning the action the world applies, the step's reward and the states the update used;
+- ``step(bearings, distances, n_obstacles=None, goal=None, predicted=None, job=None) ->
+  Decision``: one decision on what its sensors say now, returning the action the world
+  applies, the step's reward and the states the update used. ``bearings`` and ``distances``:
+  its scan (degrees clockwise from its heading, px), obstacles first; ``n_obstacles``: how
+  many of the scan's first entries are obstacles (the second sensor's, else None); ``goal``:
+  [bearing, distance] of its next waypoint (a scenario's carts, for learners that read it,
+  else None); ``predicted``: [bearing, distance] of where neighbours are expected next tick
+  (``--intents-ahead``, else None); ``job``: its task (``fleet.wire.bids``: 0 idle, 1 to a
+  pickup, 2 loaded; for learners with a delivery reward, else None);
 - ``q`` (its ``QTable``: what checkpoints save and load, the dashboard shows and the digest
   covers; a learner with nothing to learn keeps an empty one), ``steps`` (decisions taken),
   ``config`` and ``rng``.
 
-A ``Reading`` is made in one place, ``fleet.agent.carry.ScalarStepper.step`` (from the flat
-scans every transport carries), for the agent process, the learner host and the in-process
+A step's arguments are made in one place, ``fleet.agent.carry.ScalarStepper.step`` (from the
+flat scans every transport carries), for the agent process, the learner host and the in-process
 runner alike; a batch of learners stepped with numpy (``fleet.host.batch``) reads the same flat
 scans as arrays.
 Pure Python: this runs on the onboard computer.
@@ -24,20 +31,7 @@ from __future__ import annotations
 import random
 from collections import namedtuple
 
-__all__ = ["Decision", "Learner", "Reading", "agent_rng"]
-
-#: What a learner sees at one decision. ``bearings`` and ``distances``: its scan (degrees
-#: clockwise from its heading, px), obstacles first; ``n_obstacles``: how many of the scan's
-#: first entries are obstacles (the second sensor's, else None); ``goal``: [bearing, distance]
-#: of its next waypoint (a scenario's carts, for learners that read it, else None); ``job``:
-#: its task (``fleet.wire.bids``: 0 idle, 1 to a pickup, 2 loaded; for learners with a
-#: delivery reward, else None); ``predicted``: [bearing, distance] of where neighbours are
-#: expected next tick (``--intents-ahead``, else None).
-Reading = namedtuple(
-    "Reading",
-    ["bearings", "distances", "n_obstacles", "goal", "job", "predicted"],
-    defaults=[None, None, None, None],
-)
+__all__ = ["Decision", "Learner", "agent_rng"]
 
 #: One decision's outcome: the action for the world, and the reward and states for the monitor.
 Decision = namedtuple("Decision", ["action", "reward", "state", "next_state"])
@@ -62,5 +56,5 @@ class Learner:
         self.q = qtable
         self.steps = 0
 
-    def step(self, reading: Reading) -> Decision:
-        raise NotImplementedError(f"{type(self).__name__} has no step(reading)")
+    def step(self, bearings, distances, n_obstacles=None, goal=None, predicted=None, job=None) -> Decision:
+        raise NotImplementedError(f"{type(self).__name__} has no step")

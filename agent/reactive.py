@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import random
 
-from fleet.agent.protocol import Decision, Learner, Reading
+from fleet.agent.protocol import Decision, Learner
 from fleet.agent.qtable import QTable
 from fleet.rules.lookahead import Motion
 from fleet.wire.actions import KEEP_GOING, TURN_LEFT, TURN_RIGHT, WAIT
@@ -92,10 +92,7 @@ class ReactiveLearner(Learner):
             self.q = QTable(n_states_of(config.to_dict()))
         self.controller = ReactiveController(motion, config.wait_enabled)
 
-    def step(self, reading: Reading) -> Decision:
-        goal = reading.goal
-        a = self.controller.decide(
-            reading.bearings, reading.distances, float(goal[0]) if goal is not None else 0.0
-        )
+    def step(self, bearings, distances, n_obstacles=None, goal=None, predicted=None, job=None) -> Decision:
+        a = self.controller.decide(bearings, distances, float(goal[0]) if goal is not None else 0.0)
         self.steps += 1
         return Decision(a, 0.0, 0, 0)

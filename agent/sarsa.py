@@ -14,7 +14,7 @@ from __future__ import annotations
 import math
 import random
 
-from fleet.agent.protocol import Decision, Learner, Reading
+from fleet.agent.protocol import Decision, Learner
 from fleet.agent.qtable import QTable
 from fleet.rules import encoder_of
 from fleet.rules.goal import GOAL_SECTORS, goal_after, goal_sector, shaping
@@ -92,36 +92,57 @@ class SarsaLearner(Learner):
                 best, q = a, v
         return best  # 12
 
-    def step(self, reading: Reading) -> Decision:
-        """One decision step on a ``Reading``: observe, choose, update (Algorithm 4's loop).
-        ``reading.predicted`` (``--intents-ahead``): where neighbours are expected next tick,
-        which the look-ahead adds to the scan as obstacles (the state does not)."""
-        b, d, n_obs, _, job, ahead = reading
-        enc = self.encoder
-        if self.sectors > 1:
-            if job is not None and self.config.delivery:
-                self._delivered(job)
-            return self._step_goal(reading)
-        # 4: sensor readings d_t, a_t
-        obs = enc.observe(b, d) if n_obs is None else enc.observe(b, d, n_obs)
-        s = enc.state(obs)  # 5: S_t by (1), (2)
-        if self.pending is None:  # 2: select initial action A
-            self.pending = self.choose(s)
-        a = self.pending
-        # 6-7: the rotation and translation A would make, and the state after them
-        nxt = enc.lookahead(self._ahead(reading) if ahead else obs, a, self.motion)
-        s1 = enc.state(nxt)
-        a1 = self.choose(s1)  # 8: A_{t+1} by Algorithm 1
-        r = enc.reward(nxt)  # 9: Algorithm 2 or 3
-        return self._learn(s, a, r, s1, a1)  # 10-13: the update; the world applies A
+    def step(self, bearings, distances, n_obstacles=None, goal=None, predicted=None, job=None) -> Decision:
+        """One decision step (the arguments: ``fleet.agent.protocol``): observe, choose, update
+        (Algorithm 4's loop).
 
-    def _ahead(self, reading: Reading):
-        """What the look-ahead starts from with predicted obstacles: the scan they are added to
-        (after its entries: to the second sensor, agents)."""
-        b = list(reading.bearings) + [p[0] for p in reading.predicted]
-        d = list(reading.distances) + [p[1] for p in reading.predicted]
-        enc = self.encoder
-        return enc.observe(b, d) if reading.n_obstacles is None else enc.observe(b, d, reading.n_obstacles)
+        ``predicted`` (``--intents-ahead``): where neighbours are expected next tick,
+        which the look-ahead adds to the scan as obstacles (the state does not). A
+        goal-directed learner's state also says the goal's sector, and its reward adds the
+        shaping toward the goal (``fleet.rules.goal``)."""
+        if self.sectors > 1 and job is not None and self.config.delivery:
+            self._delivered(job)
+        a = self.pending
+        if a is None:  # 2: select the initial action A on S_t (which no action changes)
+            a = self.pending = self.choose(
+                self._transition(bearings, distances, n_obstacles, goal, predicted, KEEP_GOING)[0]
+            )
+        # 4-7, 9: S_t of the sensor readings by (1), (2), the look-ahead of A, its state and
+        # reward (Algorithm 2 or 3)
+        if self.sectors > 1 or predicted:
+            s, s1, r = self._transition(bearings, distances, n_obstacles, goal, predicted, a)
+        else:
+            s, s1, r = self.encoder.transition(bearings, distances, a, self.motion, n_obstacles)
+        a1 = self.choose(s1)  # 8: A_{t+1} by Algorithm 1
+        # 10: Q(S, A) moves to the target
+        q = self.q.q
+        i = self._last_i = s * N_ACTIONS + a
+        q[i] = q[i] + self.config.alpha * (self.target(r, s1, a1) - q[i])
+        self.pending = a1  # 11: A <- A_{t+1}
+        self.q.visits[s] += 1
+        self.steps += 1
+        return _decision(Decision, (a, r, s, s1))  # 12-13: the world applies A
+
+    def _transition(self, b, d, n_obs, goal, predicted, a: int) -> tuple[int, int, float]:
+        """(S_t, S_t+1, R_t+1) for action ``a`` with what the plain path leaves out: predicted
+        obstacles added to the look-ahead's scan (after its entries: to the second sensor,
+        agents), and the goal's sector and shaping."""
+        transition, motion = self.encoder.transition, self.motion
+        s, s1, r = transition(b, d, a, motion, n_obs)
+        if predicted:
+            # the look-ahead's state and reward from the scan with the predicted obstacles
+            ahead_b, ahead_d = list(b) + [p[0] for p in predicted], list(d) + [p[1] for p in predicted]
+            _, s1, r = transition(ahead_b, ahead_d, a, motion, n_obs)
+        k = self.sectors
+        if k == 1:
+            return s, s1, r
+        gb, gd = (float(goal[0]), float(goal[1])) if goal is not None else (0.0, 0.0)
+        gb1, gd1 = goal_after(gb, gd, a, self.motion)
+        return (
+            s * k + goal_sector(gb, k),
+            s1 * k + goal_sector(gb1, k),
+            r + self.config.shaping * shaping(gd, gd1, self.config.gamma, self.sensor_range),
+        )
 
     def _delivered(self, job: int) -> None:
         """The delivery reward (``config.delivery``, ours: docs/paper.md 27). A cart's bag leaves
@@ -132,35 +153,6 @@ class SarsaLearner(Learner):
         if last == LOADED and job != LOADED and self._last_i is not None:
             q, i = self.q.q, self._last_i
             q[i] = q[i] + self.config.alpha * self.config.delivery
-
-    def _learn(self, s: int, a: int, r: float, s1: int, a1: int) -> Decision:
-        """Algorithm 4's lines 10-13: Q(S, A) moves to the target, A <- A_{t+1}."""
-        q = self.q.q
-        i = self._last_i = s * N_ACTIONS + a
-        q[i] = q[i] + self.config.alpha * (self.target(r, s1, a1) - q[i])  # 10
-        self.pending = a1  # 11: A <- A_{t+1}
-        self.q.visits[s] += 1
-        self.steps += 1
-        return _decision(Decision, (a, r, s, s1))  # 12-13
-
-    def _step_goal(self, reading: Reading) -> Decision:
-        """``step`` of a goal-directed learner: the approach's state times the goal's sector,
-        the look-ahead moving the goal as it moves the obstacles, and the reward the approach's
-        plus the shaping toward the goal (``fleet.rules.goal``)."""
-        enc, k, n_obs, goal = self.encoder, self.sectors, reading.n_obstacles, reading.goal
-        b, d = reading.bearings, reading.distances
-        obs = enc.observe(b, d) if n_obs is None else enc.observe(b, d, n_obs)
-        gb, gd = (float(goal[0]), float(goal[1])) if goal is not None else (0.0, 0.0)
-        s = enc.state(obs) * k + goal_sector(gb, k)
-        if self.pending is None:
-            self.pending = self.choose(s)
-        a = self.pending
-        nxt = enc.lookahead(self._ahead(reading) if reading.predicted else obs, a, self.motion)
-        gb1, gd1 = goal_after(gb, gd, a, self.motion)
-        s1 = enc.state(nxt) * k + goal_sector(gb1, k)
-        a1 = self.choose(s1)
-        r = enc.reward(nxt) + self.config.shaping * shaping(gd, gd1, self.config.gamma, self.sensor_range)
-        return self._learn(s, a, r, s1, a1)
 
     def target(self, r: float, s1: int, a1: int) -> float:
         """SARSA's: r + gamma Q(S_t+1, A_t+1), the action it will take (on-policy)."""

@@ -22,7 +22,6 @@ import time
 import numpy as np
 
 from fleet.agent.learner import build_learner
-from fleet.agent.protocol import Reading
 from fleet.env import parallel_env
 from fleet.wire.learner_config import LearnerConfig
 
@@ -58,9 +57,7 @@ def paper_sarsa(env, seed: int, approach: str) -> float:
     learners = {a: build_learner(cfg.to_dict(), conf, int(a[6:])) for a in env.agents}
     while env.agents:
         deciding = [a for a in env.agents if not infos[a]["frozen"]]
-        obs, _, _, _, infos = env.step(
-            {a: learners[a].step(Reading(*infos[a]["scan"])).action for a in deciding}
-        )
+        obs, _, _, _, infos = env.step({a: learners[a].step(*infos[a]["scan"]).action for a in deciding})
     return env.collisions_per_distance()
 
 

@@ -24,7 +24,7 @@ from fleet.agent.carry import ScalarStepper
 from fleet.agent.qtable import QTable
 from fleet.rules import angle_distance, cardinal, make_encoder
 from fleet.rules.goal import goals_after_array, sectors_array, shaping_array
-from fleet.rules.lookahead import Motion, moves, relative_array
+from fleet.rules.lookahead import Motion, moves
 from fleet.wire.actions import ACTIONS, KEEP_GOING, N_ACTIONS, WAIT
 from fleet.wire.bids import LOADED
 from fleet.wire.errors import ConfigError
@@ -210,18 +210,7 @@ class BatchLearners:
             s1 = cardinal.states_array(nxt)
             r = cardinal.rewards_array(nxt[:, 0])
         else:
-            a1_ang = np.zeros(k)
-            d1 = np.full(k, R)
-            # Wait: the prediction is the observation
-            wait = seen & (a == WAIT)
-            a1_ang[wait], d1[wait] = angle[wait], dist[wait]
-            js = np.nonzero(seen & (a != WAIT))[0]
-            # formulas (3) and (4) for those that see
-            if len(js):
-                aj = a[js]
-                ang, dd = relative_array(angle[js], dist[js], self._turn[aj], self._v[aj])
-                keep = dd < R
-                a1_ang[js[keep]], d1[js[keep]] = ang[keep], dd[keep]
+            a1_ang, d1 = angle_distance.lookahead_array(angle, dist, seen, a, self._turn, self._v, R)
             s1 = angle_distance.states_array(a1_ang, d1, self.encoder.h, self.encoder.w, R)
             r = angle_distance.rewards_array(d1)
         # the goal moves as the obstacles do (Wait: where it is), and the shaping toward it

@@ -384,10 +384,9 @@ def lookahead_diagnostics(seed: int = 1, seconds: float = 60.0, distance: str = 
                 continue
             steps += 1
             for name, enc in encoders.items():
-                obs = enc.observe(b, d)
-                preds = [enc.lookahead(obs, a, motion) for a in ACTIONS]
-                same_state[name] += len({enc.state(p) for p in preds}) == 1
-                rewards = [enc.reward(p) for p in preds]
+                preds = [enc.transition(b, d, a, motion) for a in ACTIONS]
+                same_state[name] += len({s1 for _, s1, _ in preds}) == 1
+                rewards = [r for _, _, r in preds]
                 same_reward[name] += len(set(rewards)) == 1
                 spread[name] += max(rewards) - min(rewards)
         world.step({aid: rng.choice(ACTIONS) for aid in sensing.ids})

@@ -13,21 +13,20 @@ predicted distance d_{t+1}: -10 closer than 10 px (a collision), 10 closer than 
 safe distance), else d_{t+1} itself.
 
 Three forms of each rule, the same operations in the same order, so the same bits
-(tests/rules/test_forms.py): one scan at a time in pure Python (``AngleDistanceEncoder``'s
-methods: the lean agent process), many flat scans over numpy
-(``nearest_array``, ``states_array``, ``rewards_array``: the batch learners and fleet.env), and
-one compiled pass over flat scans (``states_rewards_loop``: fleet.env with the compiled forms on).
-A flat scan is every scan's entries in one array, scan k's from ``bounds[k]`` to
-``bounds[k + 1]`` (or ``counts[k]`` of them).
+(tests/rules/test_forms.py): one scan at a time in pure Python
+(``AngleDistanceEncoder.transition``: the lean agent process), many flat scans over numpy
+(``nearest_array``, ``lookahead_array``, ``states_array``, ``rewards_array``: the batch
+learners and fleet.env), and one compiled pass over flat scans (``states_rewards_loop``:
+fleet.env with the compiled forms on). A flat scan is every scan's entries in one array, scan
+k's from ``bounds[k]`` to ``bounds[k + 1]`` (or ``counts[k]`` of them).
 """
 
 from __future__ import annotations
 
 import math
-from collections import namedtuple
 
 from fleet.rules import compiled
-from fleet.rules.lookahead import TURN_SIGN, Motion, relative
+from fleet.rules.lookahead import TURN_SIGN, Motion, relative, relative_array
 from fleet.wire.actions import WAIT
 from fleet.wire.errors import ConfigError
 
@@ -37,7 +36,7 @@ __all__ = [
     "DISTANCE_BINS",
     "SAFE_PX",
     "AngleDistanceEncoder",
-    "Nearest",
+    "lookahead_array",
     "nearest_array",
     "rewards_array",
     "states_and_rewards",
@@ -51,19 +50,13 @@ ANGLE_BINS, DISTANCE_BINS = 25, 20
 #: inside the safe distance.
 COLLISION_PX, SAFE_PX = 10, 20
 
-#: The observation: the nearest object (angle in degrees clockwise from the heading, distance
-#: in px), or ``seen=False`` with distance = the sensor range.
-Nearest = namedtuple("Nearest", ["angle", "distance", "seen"])
-#: ``_nearest(Nearest, (a, d, seen))`` is ``Nearest(a, d, seen)`` without the Python-level
-#: ``__new__`` of a namedtuple (every decision builds two)
-_nearest = tuple.__new__
-
 
 # --------------------------------------------------------------------------- one scan
 class AngleDistanceEncoder:
-    """The approach for one scan at a time (the lean agent process's form): ``observe`` a scan,
-    its ``state``, the ``lookahead`` of an action and the ``reward`` of the predicted observation
-    (the other approach's ``CardinalEncoder`` has the same four methods).
+    """The approach for one scan at a time (the lean agent process's form): ``transition``, one
+    decision's states and reward, the whole rule in one pass (the other approach's
+    ``CardinalEncoder`` has the same method, over its ``observe``, ``state``, ``lookahead`` and
+    ``reward``).
 
     ``angle_bins`` is H (rows), ``distance_bins`` W (columns)."""
 
@@ -82,45 +75,43 @@ class AngleDistanceEncoder:
         self.h = angle_bins
         self.w = distance_bins
         self.n_states = angle_bins * distance_bins
-        self._none = Nearest(0.0, self.sensor_range, False)
 
-    def observe(self, bearings: list[float], distances: list[float]) -> Nearest:
-        """The first of the scan's nearest objects in range (``min``'s first), or none seen."""
+    def transition(
+        self, bearings: list[float], distances: list[float], action: int, motion: Motion, n_obstacles=None
+    ) -> tuple[int, int, float]:
+        """One decision's (S_t, S_t+1, R_t+1) on a scan: the state of its observation, and the
+        state and reward of the observation's look-ahead for ``action``. ``n_obstacles`` is
+        ignored: this approach does not tell obstacles from agents."""
+        rng = self.sensor_range
+        # the observation: the first of the scan's nearest objects in range (min's first), or
+        # none seen, (0, the range)
+        angle, distance = 0.0, rng
         if distances:
             d = min(distances)
-            if d < self.sensor_range:
-                return _nearest(Nearest, (bearings[distances.index(d)], d, True))
-        return self._none
-
-    def indices(self, obs: Nearest) -> tuple[int, int]:
-        """(a', d'): the state's row and column."""
-        return divmod(self.state(obs), self.w)
-
-    def state(self, obs: Nearest) -> int:
-        """Formulas (1) and (2), truncated to integers and clamped into the matrix: a' * W + d'."""
-        # (a distance past the range lands in the last column by the clamp, as by min(d, range))
+            if d < rng:
+                angle, distance = bearings[distances.index(d)], d
+        # (3), (4): where the same object will be after the action (out of range: none seen);
+        # Wait neither turns nor moves, and nothing seen stays unseen
+        angle1, distance1 = angle, distance
+        if distance < rng and action != WAIT:
+            angle1, distance1 = relative(angle, distance, TURN_SIGN[action] * motion.turn_deg, motion.speed)
+            if distance1 >= rng:
+                angle1, distance1 = 0.0, rng
+        # (1), (2) of each: a' * W + d', truncated to integers and clamped into the matrix (a
+        # distance past the range lands in the last column by the clamp, as by min(d, range))
         h, w = self.h, self.w
-        a = int(obs[0] / 360.0 * (h - 1))
-        d = int(obs[1] / self.sensor_range * (w - 1))
-        return (a if 0 <= a < h else (0 if a < 0 else h - 1)) * w + (
-            d if 0 <= d < w else (0 if d < 0 else w - 1)
-        )
-
-    def lookahead(self, obs: Nearest, action: int, motion: Motion) -> Nearest:
-        """Formulas (3) and (4): where the same nearest object will be after the action (out of
-        range: none seen). Wait neither turns nor moves: its prediction is the observation."""
-        if not obs[2] or action == WAIT:
-            return obs
-        a1, d1 = relative(obs[0], obs[1], TURN_SIGN[action] * motion.turn_deg, motion.speed)
-        if d1 >= self.sensor_range:
-            return self._none
-        return _nearest(Nearest, (a1, d1, True))
-
-    def reward(self, obs: Nearest) -> float:
-        """Algorithm 2 on the predicted distance d_{t+1}: -10 closer than COLLISION_PX, 10 closer
-        than SAFE_PX, else the distance."""
-        d = obs[1]
-        return -10.0 if d < COLLISION_PX else (10.0 if d < SAFE_PX else d)
+        states = []
+        for x, y in ((angle, distance), (angle1, distance1)):
+            a = int(x / 360.0 * (h - 1))
+            d = int(y / rng * (w - 1))
+            states.append(
+                (a if 0 <= a < h else (0 if a < 0 else h - 1)) * w
+                + (d if 0 <= d < w else (0 if d < 0 else w - 1))
+            )
+        # Algorithm 2 on the predicted distance: -10 closer than COLLISION_PX, 10 closer than
+        # SAFE_PX, else the distance
+        r = -10.0 if distance1 < COLLISION_PX else (10.0 if distance1 < SAFE_PX else distance1)
+        return states[0], states[1], r
 
 
 # --------------------------------------------------------------------------- flat scans, numpy
@@ -150,6 +141,26 @@ def nearest_array(counts, fb, fd, sensor_range: float):
         rows = nonempty[ok]
         angle[rows], dist[rows], seen[rows] = fb[kmin[ok]], dmin[ok], True
     return angle, dist, seen
+
+
+def lookahead_array(angle, dist, seen, actions, turn_of, v_of, sensor_range: float):
+    """(angle, distance) of each observation (``nearest_array``'s) after its action: formulas (3)
+    and (4) for those that see (out of range: none seen, angle 0 and the range); Wait's and
+    the unseen ones' unchanged. ``turn_of``, ``v_of``: each action code's turn and step."""
+    import numpy as np  # lazy: the lean agent process imports this module without numpy
+
+    k = len(angle)
+    a1 = np.zeros(k)
+    d1 = np.full(k, float(sensor_range))
+    wait = seen & (actions == WAIT)
+    a1[wait], d1[wait] = angle[wait], dist[wait]
+    js = np.nonzero(seen & (actions != WAIT))[0]
+    if len(js):
+        aj = actions[js]
+        ang, dd = relative_array(angle[js], dist[js], turn_of[aj], v_of[aj])
+        keep = dd < sensor_range
+        a1[js[keep]], d1[js[keep]] = ang[keep], dd[keep]
+    return a1, d1
 
 
 def states_array(angle, dist, h: int, w: int, sensor_range: float):

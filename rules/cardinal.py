@@ -68,8 +68,8 @@ def partition_of(bearing: float, n: int = 4) -> int:
 
 class CardinalEncoder:
     """The approach as a learner's encoder: ``observe``, ``state``, ``lookahead``, ``reward``
-    (the module's docstring gives the rule; the other approach's ``AngleDistanceEncoder`` has
-    the same four methods)."""
+    and ``transition``, one decision's states and reward from them (the module's docstring
+    gives the rule; the other approach's ``AngleDistanceEncoder`` has the same methods)."""
 
     name = "cardinal"
 
@@ -184,6 +184,15 @@ class CardinalEncoder:
         or 5 when it is empty."""
         n = obs.counts[FRONT]
         return -float(n) if n > 0 else 5.0
+
+    def transition(
+        self, bearings, distances, action: int, motion: Motion, n_obstacles=None
+    ) -> tuple[int, int, float]:
+        """One decision's (S_t, S_t+1, R_t+1) on a scan: the state of its partitions, and the
+        state and reward of their look-ahead for ``action``."""
+        obs = self.observe(bearings, distances, n_obstacles)
+        nxt = self.lookahead(obs, action, motion)
+        return self.state(obs), self.state(nxt), self.reward(nxt)
 
 
 # --------------------------------------------------------------------------- flat scans, numpy

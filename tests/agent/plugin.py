@@ -16,24 +16,24 @@ class Raises(SarsaLearner):
 
     name = "raises"
 
-    def step(self, reading):
+    def step(self, *scan):
         if self.steps >= 2:
             raise ValueError("boom")
-        return super().step(reading)
+        return super().step(*scan)
 
 
 class ReturnsNone(SarsaLearner):
     name = "returns-none"
 
-    def step(self, reading):
+    def step(self, *scan):
         return None
 
 
 class HugeState(SarsaLearner):
     name = "huge-state"
 
-    def step(self, reading):
-        return super().step(reading)._replace(state=2**70)
+    def step(self, *scan):
+        return super().step(*scan)._replace(state=2**70)
 
 
 class Sleeps(SarsaLearner):
@@ -41,7 +41,7 @@ class Sleeps(SarsaLearner):
 
     name = "sleeps"
 
-    def step(self, reading):
+    def step(self, *scan):
         import time
 
         time.sleep(3600)

@@ -5,7 +5,6 @@ import math
 
 import pytest
 
-from fleet.agent.protocol import Reading
 from fleet.agent.reactive import ReactiveController
 from fleet.rules.goal import goal_after, goal_sector, shaping
 from fleet.rules.lookahead import Motion
@@ -83,10 +82,8 @@ def test_a_goal_directed_learner_s_state_is_the_approach_s_times_the_goal_s_sect
         lr = build_learner(world, cfg, 0)
         assert lr.q.n_states == n_states_of(cfg.to_dict()) == base * 8
         plain = build_learner(world, LearnerConfig(approach=approach), 0)
-        d = lr.step(
-            Reading([30.0], [50.0], None, goal=[93.0, 40.0])
-        )  # the goal in sector 2 (67.5-112.5 degrees)
-        p = plain.step(Reading([30.0], [50.0]))
+        d = lr.step([30.0], [50.0], None, goal=[93.0, 40.0])  # the goal in sector 2 (67.5-112.5 degrees)
+        p = plain.step([30.0], [50.0])
         assert d.state == p.state * 8 + 2 and d.state // 8 == p.state
         # the reward: the approach's, plus the shaping toward the goal after the action
         gb1, gd1 = goal_after(93.0, 40.0, d.action, lr.motion)
@@ -103,8 +100,8 @@ def test_the_reactive_baseline_behind_the_learner_interface_reads_the_goal_and_n
     lr = build_learner({"speed": 1.0, "turn_deg": 10.0, "seed": 3, "sensor_range": 100.0}, cfg, 0)
     assert learner_class("reactive") is type(lr)
     before = lr.q.digest()
-    assert lr.step(Reading([], [], None, goal=[90.0, 30.0])).action == TURN_RIGHT
-    assert lr.step(Reading([], [], None, goal=[0.0, 30.0])) == (KEEP_GOING, 0.0, 0, 0)
+    assert lr.step([], [], None, goal=[90.0, 30.0]).action == TURN_RIGHT
+    assert lr.step([], [], None, goal=[0.0, 30.0]) == (KEEP_GOING, 0.0, 0, 0)
     assert lr.q.digest() == before and lr.steps == 2
 
 
@@ -117,7 +114,7 @@ def test_a_goal_directed_learner_starts_from_its_own_saved_table(tmp_path):
     cfg = LearnerConfig(approach="cardinal", goal=True)
     lr = build_learner(world, cfg, 0)
     for _ in range(20):
-        lr.step(Reading([30.0], [50.0], None, goal=[93.0, 40.0]))
+        lr.step([30.0], [50.0], None, goal=[93.0, 40.0])
     lr.q.save(tmp_path / "agent-0.qtable", "cardinal", {"agent": 0})
     again = build_learner(world, cfg, 0)
     assert load_initial(again, tmp_path / "agent-0.qtable")["agent"] == 0
@@ -147,7 +144,7 @@ def test_the_delivery_reward_goes_to_the_decision_that_delivered_and_to_none_oth
         )
         entries = []
         for b, d, g, job in scans:
-            dec = lr.step(Reading(b, d, None, goal=g, **({"job": job} if jobs else {})))
+            dec = lr.step(b, d, None, goal=g, **({"job": job} if jobs else {}))
             entries.append(dec.state * 4 + dec.action)
         return lr.q.q, entries
 

@@ -7,7 +7,6 @@ import sys
 import pytest
 
 from fleet.agent.learner import LEARNERS, SarsaLearner, agent_rng
-from fleet.agent.protocol import Reading
 from fleet.rules.lookahead import Motion
 from fleet.wire.actions import KEEP_GOING, TURN_LEFT, TURN_RIGHT, WAIT
 from fleet.wire.errors import ConfigError
@@ -62,19 +61,19 @@ def test_algorithm_4_worked_update():
     # A = KeepGoing (all ties), look-ahead d_{t+1} = 14 -> state 2, reward 10 (Alg. 2).
     # Q(2, KG) <- 0 + 1.0 * (10 + 0.8 * Q(2, KG) - 0) = 10, then 10 + (10 + 8 - 10) = 18.
     lr = learner(exploration=0.0)
-    d = lr.step(Reading([0.0], [15.0]))
+    d = lr.step([0.0], [15.0])
     assert (d.action, d.state, d.next_state, d.reward) == (KEEP_GOING, 2, 2, 10.0)
     assert lr.q.q[2 * 4 + KEEP_GOING] == 10.0
-    lr.step(Reading([0.0], [15.0]))
+    lr.step([0.0], [15.0])
     assert lr.q.q[2 * 4 + KEEP_GOING] == pytest.approx(18.0)
     assert lr.q.visits[2] == 2
 
 
 def test_algorithm_4_alpha_and_gamma():
     lr = learner(exploration=0.0, alpha=0.5, gamma=0.0)
-    lr.step(Reading([0.0], [15.0]))
+    lr.step([0.0], [15.0])
     assert lr.q.q[8] == 5.0  # 0 + 0.5 * (10 + 0 - 0)
-    lr.step(Reading([0.0], [15.0]))
+    lr.step([0.0], [15.0])
     assert lr.q.q[8] == pytest.approx(7.5)  # 5 + 0.5 * (10 - 5)
 
 
@@ -84,7 +83,7 @@ def test_step_returns_the_action_chosen_on_the_previous_step():
     rng = random.Random(5)
     for _ in range(200):
         pending = lr.pending
-        d = lr.step(Reading([rng.uniform(0, 360)], [rng.uniform(0, 99)]))
+        d = lr.step([rng.uniform(0, 360)], [rng.uniform(0, 99)])
         if pending is not None:
             assert d.action == pending
     assert lr.steps == 200
@@ -93,7 +92,7 @@ def test_step_returns_the_action_chosen_on_the_previous_step():
 def test_initial_action_from_first_state():
     lr = learner(exploration=0.0)
     lr.q.q[2 * 4 + TURN_RIGHT] = 50.0  # state 2 prefers TurnRight
-    assert lr.step(Reading([0.0], [15.0])).action == TURN_RIGHT  # line 2: A selected from S_t
+    assert lr.step([0.0], [15.0]).action == TURN_RIGHT  # line 2: A selected from S_t
 
 
 def test_learner_rng_is_derived_from_seed_and_id():
@@ -131,22 +130,18 @@ def test_agent_package_imports_neither_numpy_nor_typer():
 
 def _worked(cls, q1, exploration=0.0, wait=True):
     """One step of ``cls`` with Q(S_t+1, .) = ``q1``; returns Q(S_t, A) after the update."""
-    from fleet.rules.angle_distance import Nearest
-
     lr = cls(
         LearnerConfig(exploration=exploration, alpha=0.5, gamma=0.8, wait_enabled=wait),
         Motion(1.0, 10.0),
         random.Random(0),
     )
-    obs = lr.encoder.observe([0.0], [52.7])  # d' = 10; one step on, 9
-    s = lr.encoder.state(obs)
+    # d' = 10; one step on, 9
+    s, s1, r = lr.encoder.transition([0.0], [52.7], KEEP_GOING, lr.motion)
     lr.pending = KEEP_GOING
-    nxt = lr.encoder.lookahead(obs, KEEP_GOING, lr.motion)
-    s1 = lr.encoder.state(nxt)
-    assert isinstance(nxt, Nearest) and s1 != s
+    assert s1 != s
     lr.q.q[s1 * 4 : s1 * 4 + 4] = q1
-    lr.step(Reading([0.0], [52.7]))
-    return lr.q.q[s * 4 + KEEP_GOING], lr.encoder.reward(nxt)
+    lr.step([0.0], [52.7])
+    return lr.q.q[s * 4 + KEEP_GOING], r
 
 
 def test_q_learning_moves_towards_the_best_next_value():
@@ -193,7 +188,7 @@ def test_a_subclass_s_own_choose_decides_every_action():
             return WAIT
 
     lr = Cautious(LearnerConfig(exploration=0.0), Motion(1.0, 10.0), random.Random(1))
-    acts = [lr.step(Reading([10.0 * k], [50.0])).action for k in range(5)]
+    acts = [lr.step([10.0 * k], [50.0]).action for k in range(5)]
     assert acts == [WAIT] * 5 and lr.pending == WAIT
     plain = SarsaLearner(LearnerConfig(exploration=0.0), Motion(1.0, 10.0), random.Random(1))
-    assert [plain.step(Reading([10.0 * k], [50.0])).action for k in range(5)] != acts
+    assert [plain.step([10.0 * k], [50.0]).action for k in range(5)] != acts

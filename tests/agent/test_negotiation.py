@@ -19,7 +19,6 @@ from fleet.agent.negotiation import (
     rank,
     reach,
 )
-from fleet.agent.protocol import Reading
 from fleet.wire.actions import KEEP_GOING, TURN_LEFT, TURN_RIGHT, WAIT
 
 EAST = 0.0  # heading 0 rad: +x
@@ -225,12 +224,12 @@ def test_a_learner_s_look_ahead_counts_predicted_obstacles_its_state_does_not():
     for approach in ("angle-distance", "cardinal"):
         cfg = LearnerConfig(approach=approach, negotiate=True, intents_ahead=True, exploration=0.0)
         a, b = build_learner(world, cfg, 0), build_learner(world, cfg, 0)
-        da = a.step(Reading([180.0], [60.0]))  # something behind, far
-        db = b.step(Reading([180.0], [60.0], predicted=[[0.0, 11.0]]))  # and a neighbour expected 11 px ahead
+        da = a.step([180.0], [60.0])  # something behind, far
+        db = b.step([180.0], [60.0], predicted=[[0.0, 11.0]])  # and a neighbour expected 11 px ahead
         assert da.state == db.state and da.action == db.action  # the state is the scan's alone
         assert db.reward < da.reward  # the look-ahead saw it coming
-        assert b.step(Reading([180.0], [60.0], predicted=[])) == a.step(
-            Reading([180.0], [60.0])
+        assert b.step([180.0], [60.0], predicted=[]) == a.step(
+            [180.0], [60.0]
         )  # nothing predicted: as before
 
 

@@ -3,7 +3,6 @@
 import pytest
 
 from fleet.agent.learner import PluginGuard, SarsaLearner, build_learner
-from fleet.agent.protocol import Reading
 from fleet.wire.errors import LearnerError
 from fleet.wire.learner_config import LearnerConfig
 from fleet.wire.world_config import WorldConfig
@@ -19,7 +18,7 @@ def test_built_in_learners_are_not_wrapped_and_plug_ins_are():
     assert type(build_learner(WORLD, LearnerConfig(), 0)) is SarsaLearner
     lr = _learner("Forgetful")
     assert isinstance(lr, PluginGuard)
-    d = lr.step(Reading([10.0], [50.0]))  # a plug-in that keeps the rules runs as itself
+    d = lr.step([10.0], [50.0])  # a plug-in that keeps the rules runs as itself
     assert d.action in range(4) and lr.steps == 1 and lr.q.n_states == 500
 
 
@@ -35,7 +34,7 @@ def test_a_plug_in_that_breaks_the_rules_is_one_line_naming_agent_plug_in_and_st
     lr = _learner(name)
     with pytest.raises(LearnerError) as e:
         for _ in range(5):
-            lr.step(Reading([10.0], [50.0]))
+            lr.step([10.0], [50.0])
     msg = str(e.value)
     assert msg.startswith(f"agent 3: the plug-in learner tests.agent.plugin:{name} failed") and words in msg
     assert "\n" not in msg

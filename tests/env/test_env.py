@@ -10,7 +10,6 @@ from gymnasium.utils.env_checker import check_env  # noqa: E402
 from pettingzoo.test import api_test, parallel_api_test, parallel_seed_test, render_test, seed_test  # noqa: E402
 
 import fleet.env  # noqa: E402,F401 - registers fleet/Cart-v0
-from fleet.agent.protocol import Reading
 from fleet.env import env as aec_env  # noqa: E402
 from fleet.env import parallel_env  # noqa: E402
 
@@ -173,9 +172,7 @@ def test_the_paper_s_sarsa_through_the_parallel_env_is_fleet_run_s_run(tmp_path,
     obs, infos = e.reset(seed=9)
     learners = {a: build_learner(e.world.config.to_dict(), spec.learner, int(a[6:])) for a in e.agents}
     while e.agents:
-        actions = {
-            a: learners[a].step(Reading(*infos[a]["scan"])).action for a in e.agents if not infos[a]["frozen"]
-        }
+        actions = {a: learners[a].step(*infos[a]["scan"]).action for a in e.agents if not infos[a]["frozen"]}
         obs, rewards, terms, truncs, infos = e.step(actions)
     got = run_digest(e.world.digest_bytes(), {int(a[6:]): lr.q.digest() for a, lr in learners.items()})
     assert got == want

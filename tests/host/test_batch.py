@@ -6,7 +6,6 @@ import numpy as np
 import pytest
 
 from fleet.agent.learner import SarsaLearner, agent_rng
-from fleet.agent.protocol import Reading
 from fleet.host.batch import BatchLearners, supports
 from fleet.rules.lookahead import Motion
 from fleet.wire.learner_config import LearnerConfig
@@ -52,7 +51,7 @@ def test_batch_equals_scalar_learners(approach, wait, exploration, ties):
             arr = np.array(rows)
         # (else the same deciders, in the same array: what it looked up for them is reused)
         scans = [random_scan(rng) for _ in rows]
-        want = [scalar[i].step(Reading(b, d)) for i, (b, d) in zip(rows, scans)]
+        want = [scalar[i].step(b, d) for i, (b, d) in zip(rows, scans)]
         counts = np.array([len(b) for b, _ in scans], dtype=np.int64)
         fb = np.array([x for b, _ in scans for x in b], dtype=float)
         fd = np.array([x for _, d in scans for x in d], dtype=float)
@@ -118,8 +117,7 @@ def test_batch_goal_directed_learners_equal_the_scalar_ones(approach, exploratio
                 jobs[i] = (jobs[i] + 1) % 3
         tasks = [jobs[i] for i in rows]
         want = [
-            scalar[i].step(Reading(b, d, None, goal=g, job=j))
-            for i, (b, d), g, j in zip(rows, scans, goals, tasks)
+            scalar[i].step(b, d, None, goal=g, job=j) for i, (b, d), g, j in zip(rows, scans, goals, tasks)
         ]
         counts = np.array([len(b) for b, _ in scans], dtype=np.int64)
         fb = np.array([x for b, _ in scans for x in b], dtype=float)

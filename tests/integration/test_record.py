@@ -10,7 +10,6 @@ import subprocess
 
 import pytest
 
-from fleet.agent.protocol import Reading
 from tests.integration.conftest import fleet_cmd, procs_of, series_rows, wait_until
 
 pytest.importorskip("mcap")
@@ -39,7 +38,7 @@ def fresh_world(spec_world, learner_conf, ticks):
         sensing = w.sense()
         w.step(
             {
-                aid: learners[aid].step(Reading(b, d)).action
+                aid: learners[aid].step(b, d).action
                 for aid, b, d in zip(sensing.ids, sensing.bearings, sensing.distances)
             }
         )

@@ -7,14 +7,19 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from fleet.rules import make_encoder
-from fleet.rules.angle_distance import AngleDistanceEncoder, Nearest
+from fleet.rules.angle_distance import AngleDistanceEncoder
 from fleet.rules.cardinal import CardinalEncoder, Partitions, partition_of
-from fleet.rules.lookahead import Motion
+from fleet.rules.lookahead import Motion, relative
 from fleet.wire.actions import KEEP_GOING, TURN_LEFT, TURN_RIGHT, WAIT
 from fleet.wire.errors import ConfigError
 
 AD = AngleDistanceEncoder()
 M = Motion(speed=1.0, turn_deg=10.0)
+
+
+def seen(angle, distance, action=WAIT):
+    """``transition`` of a scan of one object."""
+    return AD.transition([angle], [distance], action, M)
 
 
 @pytest.mark.parametrize(
@@ -28,52 +33,54 @@ M = Motion(speed=1.0, turn_deg=10.0)
     ],
 )
 def test_formulas_1_and_2(angle, distance, expected):
-    assert AD.indices(Nearest(angle, distance, True)) == expected
-    a, d = expected
-    assert AD.state(Nearest(angle, distance, True)) == a * 20 + d
+    s, s1, _ = seen(angle, distance)
+    assert divmod(s, 20) == expected and s1 == s  # Wait: the prediction is the observation
 
 
 def test_nothing_in_range_is_last_column_with_reward_of_range():
-    obs = AD.observe([], [])
-    assert not obs.seen and obs.distance == 100.0
-    assert AD.indices(obs) == (0, 19)
-    assert AD.reward(obs) == 100.0
-    assert AD.observe([10.0], [100.0]).seen is False  # at the range: not seen
+    assert AD.transition([], [], KEEP_GOING, M) == (19, 19, 100.0)
+    assert seen(10.0, 100.0, KEEP_GOING) == (19, 19, 100.0)  # at the range: not seen, nor moved
 
 
 def test_observe_takes_the_nearest():
-    obs = AD.observe([10.0, 200.0, 300.0], [50.0, 12.5, 80.0])
-    assert (obs.angle, obs.distance) == (200.0, 12.5)
+    s, _, r = AD.transition([10.0, 200.0, 300.0], [50.0, 12.5, 80.0], WAIT, M)
+    assert divmod(s, 20) == (13, 2) and r == 10.0  # (200, 12.5): 12.5 px is inside the safe distance
+    # the first of equal nearest ones, as min() keeps
+    assert AD.transition([10.0, 200.0], [30.0, 30.0], WAIT, M)[0] == seen(10.0, 30.0)[0]
 
 
 def test_lookahead_keep_going_formulas_3_and_4():
     # Obstacle straight to the right (bearing 90, 50 px). One step forward puts it at
     # D = (-1, 50): d = sqrt(2501), a = atan2(50, -1) clockwise from the heading.
-    nxt = AD.lookahead(Nearest(90.0, 50.0, True), KEEP_GOING, M)
-    assert nxt.distance == pytest.approx(math.sqrt(2501))
-    assert nxt.angle == pytest.approx(math.degrees(math.atan2(50, -1)))  # 91.1458
-    assert nxt.angle == pytest.approx(91.1458, abs=1e-4)
+    a1, d1 = relative(90.0, 50.0, 0.0, 1.0)
+    assert d1 == pytest.approx(math.sqrt(2501))
+    assert a1 == pytest.approx(math.degrees(math.atan2(50, -1)))  # 91.1458
+    assert a1 == pytest.approx(91.1458, abs=1e-4)
+    # the state and reward of the prediction are its own
+    assert seen(90.0, 50.0, KEEP_GOING)[1:] == (seen(a1, d1)[0], d1)
 
 
 def test_lookahead_turn_right_rotates_v_then_moves():
-    nxt = AD.lookahead(Nearest(90.0, 50.0, True), TURN_RIGHT, M)
+    a1, d1 = relative(90.0, 50.0, 10.0, 1.0)
     t = math.radians(10)
     dx, dy = -math.cos(t), 50 - math.sin(t)
-    assert nxt.distance == pytest.approx(math.hypot(dx, dy))  # 49.83608
-    assert nxt.angle == pytest.approx(math.degrees(math.atan2(dy, dx)) - 10)  # 81.1323
-    left = AD.lookahead(Nearest(90.0, 50.0, True), TURN_LEFT, M)
-    assert left.angle == pytest.approx(100.0, abs=1.2)  # turning away: the obstacle falls behind
+    assert d1 == pytest.approx(math.hypot(dx, dy))  # 49.83608
+    assert a1 == pytest.approx(math.degrees(math.atan2(dy, dx)) - 10)  # 81.1323
+    assert seen(90.0, 50.0, TURN_RIGHT)[1:] == (seen(a1, d1)[0], d1)
+    left, _ = relative(90.0, 50.0, -10.0, 1.0)
+    assert left == pytest.approx(100.0, abs=1.2)  # turning away: the obstacle falls behind
+    assert seen(90.0, 50.0, TURN_LEFT)[1] == seen(*relative(90.0, 50.0, -10.0, 1.0))[0]
 
 
 def test_lookahead_wait_does_not_move():
-    obs = Nearest(33.0, 42.0, True)
-    assert AD.lookahead(obs, WAIT, M) == obs  # exactly: no trigonometry round trip
+    # exactly: no trigonometry round trip, the reward the distance itself
+    assert seen(33.0, 42.0) == (seen(33.0, 42.0)[0],) * 2 + (42.0,)
 
 
 @given(st.floats(0, 359.999999), st.floats(0, 99.999))
 def test_wait_predicts_the_current_state_unchanged(angle, distance):
-    obs = AD.observe([angle], [distance])
-    assert AD.state(AD.lookahead(obs, WAIT, M)) == AD.state(obs)
+    s, s1, _ = seen(angle, distance)
+    assert s1 == s
     for mode in ("paper", "geometric"):
         enc = CardinalEncoder(mode)
         o = enc.observe([angle], [distance])
@@ -86,14 +93,12 @@ def test_an_object_at_distance_0(bearing):
     # (a', 0)), Wait predicts it unchanged, and a move predicts the object one step behind,
     # whatever the bearing was (the point is where the agent is): no NaN, no sign-of-zero
     # accident (atan2 of -0.0 and +0.0 would give 0 or 180 by the zeros' signs)
-    obs = AD.observe([bearing], [0.0])
-    assert obs.seen and AD.indices(obs) == (int(bearing / 360 * 24), 0)
-    assert AD.lookahead(obs, WAIT, M) == obs
-    assert AD.reward(AD.lookahead(obs, WAIT, M)) == -10.0
+    s, s1, r = seen(bearing, 0.0)
+    assert divmod(s, 20) == (int(bearing / 360 * 24), 0) and s1 == s and r == -10.0
     for a in (KEEP_GOING, TURN_LEFT, TURN_RIGHT):
-        nxt = AD.lookahead(obs, a, M)
-        assert nxt.distance == pytest.approx(1.0) and nxt.angle == pytest.approx(180.0)
-        assert math.isfinite(nxt.angle) and 0 <= AD.state(nxt) < 500
+        a1, d1 = relative(bearing, 0.0, (a == TURN_RIGHT) * 10.0 - (a == TURN_LEFT) * 10.0, 1.0)
+        assert d1 == pytest.approx(1.0) and a1 == pytest.approx(180.0) and math.isfinite(a1)
+        assert seen(bearing, 0.0, a)[1:] == (seen(a1, d1)[0], -10.0)
     geo = CardinalEncoder("geometric")
     o = geo.observe([bearing], [0.0])
     assert geo.lookahead(o, WAIT, M) == o
@@ -107,16 +112,16 @@ def test_an_object_at_distance_0(bearing):
 def test_a_prediction_landing_exactly_on_the_object_has_bearing_0():
     # the object 1 px straight ahead, one step forward: D_{t+1} = (0, 0) (signed zeros
     # either way), d = 0 and the bearing 0 by definition
-    nxt = AD.lookahead(Nearest(0.0, 1.0, True), KEEP_GOING, M)
-    assert (nxt.angle, nxt.distance) == (0.0, 0.0)
+    assert relative(0.0, 1.0, 0.0, 1.0) == (0.0, 0.0)
+    assert seen(0.0, 1.0, KEEP_GOING)[1:] == (0, -10.0)
     assert CardinalEncoder("geometric").lookahead(
         CardinalEncoder("geometric").observe([0.0], [1.0]), KEEP_GOING, M
     ).counts == (1, 0, 0, 0)
 
 
 def test_lookahead_head_on_approach():
-    nxt = AD.lookahead(Nearest(0.0, 15.0, True), KEEP_GOING, M)
-    assert nxt.distance == pytest.approx(14.0) and nxt.angle == pytest.approx(0.0)
+    a1, d1 = relative(0.0, 15.0, 0.0, 1.0)
+    assert d1 == pytest.approx(14.0) and a1 == pytest.approx(0.0)
 
 
 @pytest.mark.parametrize(
@@ -125,17 +130,16 @@ def test_lookahead_head_on_approach():
     ids=lambda v: str(v),
 )
 def test_algorithm_2(d, reward):
-    assert AD.reward(Nearest(0.0, d, True)) == reward
+    assert seen(0.0, d)[2] == reward
 
 
 @given(st.lists(st.tuples(st.floats(0, 359.999999), st.floats(0, 99.999)), max_size=40))
 def test_angle_distance_state_in_range(scan):
     b = [x[0] for x in scan]
     d = [x[1] for x in scan]
-    obs = AD.observe(b, d)
-    assert 0 <= AD.state(obs) < 500
     for a in (KEEP_GOING, TURN_LEFT, TURN_RIGHT, WAIT):
-        assert 0 <= AD.state(AD.lookahead(obs, a, M)) < 500
+        s, s1, _ = AD.transition(b, d, a, M)
+        assert 0 <= s < 500 and 0 <= s1 < 500
 
 
 # ------------------------------------------------------------------ cardinal partitions

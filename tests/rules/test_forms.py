@@ -11,7 +11,7 @@ from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from fleet.rules import angle_distance, cardinal, compiled, geometry, goal, lookahead
-from fleet.rules.angle_distance import AngleDistanceEncoder, Nearest
+from fleet.rules.angle_distance import AngleDistanceEncoder
 from fleet.rules.cardinal import CardinalEncoder, Partitions
 from fleet.rules.lookahead import Motion
 from fleet.wire.actions import ACTIONS, WAIT
@@ -172,15 +172,22 @@ def test_the_angle_distance_approach_s_forms_are_one_rule(seed):
     R = 60.0
     counts, fb, fd, bounds, scans = flat_scans(seed, sensor_range=R)
     enc = AngleDistanceEncoder(R)
-    obs = [enc.observe(b, d) for b, d in scans]
-    angle, dist, seen = angle_distance.nearest_array(counts, fb, fd, R)
-    assert bits(angle) == bits([o.angle for o in obs]) and bits(dist) == bits([o.distance for o in obs])
-    assert seen.tolist() == [o.seen for o in obs]
-    states = [enc.state(o) for o in obs]
-    assert angle_distance.states_array(angle, dist, 25, 20, R).tolist() == states
-    rewards = [enc.reward(o) for o in obs]
-    assert bits(angle_distance.rewards_array(dist)) == bits(rewards)
     n = len(counts)
+    acts = np.random.default_rng(seed).integers(0, 4, n)
+    scalar = [enc.transition(b, d, int(a), M) for (b, d), a in zip(scans, acts.tolist())]
+    # the observation (Wait: predicted unchanged, the reward of the observed distance)
+    waits = [enc.transition(b, d, WAIT, M) for b, d in scans]
+    angle, dist, seen = angle_distance.nearest_array(counts, fb, fd, R)
+    assert seen.tolist() == (dist < R).tolist()
+    states = angle_distance.states_array(angle, dist, 25, 20, R).tolist()
+    rewards = angle_distance.rewards_array(dist)
+    assert states == [t[0] for t in scalar] == [t[0] for t in waits] == [t[1] for t in waits]
+    assert bits(rewards) == bits([t[2] for t in waits])
+    # the look-ahead of each scan's action
+    a1, d1 = angle_distance.lookahead_array(angle, dist, seen, acts, TURN, V, R)
+    assert angle_distance.states_array(a1, d1, 25, 20, R).tolist() == [t[1] for t in scalar]
+    assert bits(angle_distance.rewards_array(d1)) == bits([t[2] for t in scalar])
+    # the compiled pass: the states and rewards of the observations
     got_s, got_r = np.empty(n, np.int64), np.empty(n)
     angle_distance.states_rewards_loop(fb, fd, bounds, R, 25, 20, got_s, got_r)
     assert got_s.tolist() == states and bits(got_r) == bits(rewards)
@@ -189,9 +196,9 @@ def test_the_angle_distance_approach_s_forms_are_one_rule(seed):
 def test_algorithm_2_and_3_are_the_same_in_every_form_at_their_edges():
     d = [0.0, 5.0, 9.999999999999998, 10.0, 15.0, 19.999999999999996, 20.0, 57.3, 100.0, -1.0]
     ad = AngleDistanceEncoder()
-    want = [ad.reward(Nearest(0.0, v, True)) for v in d]
+    want = [ad.transition([0.0], [v], WAIT, M)[2] if v < 100.0 else 100.0 for v in d]
     assert angle_distance.rewards_array(np.array(d)).tolist() == want
-    assert [ad.reward(Nearest(0.0, v, True)) for v in (9.9, 10.0, 19.9, 20.0, 42.0)] == [
+    assert [ad.transition([0.0], [v], WAIT, M)[2] for v in (9.9, 10.0, 19.9, 20.0, 42.0)] == [
         -10.0,
         10.0,
         10.0,
@@ -207,8 +214,11 @@ def test_algorithm_2_and_3_are_the_same_in_every_form_at_their_edges():
 @given(st.floats(-1e12, 1e12), st.floats(-1e12, 1e12))
 def test_an_angle_distance_state_is_the_same_index_in_both_forms_for_any_finite_reading(a, d):
     # the array form clamps before it truncates (a forged scan's huge value cannot overflow the cast)
-    scalar = AngleDistanceEncoder(100.0).state(Nearest(a, d, True))
-    assert angle_distance.states_array(np.array([a]), np.array([d]), 25, 20, 100.0).tolist() == [scalar]
+    scalar = AngleDistanceEncoder(100.0).transition([a], [d], WAIT, M)
+    want = (0.0, 100.0) if not d < 100.0 else (a, d)
+    assert angle_distance.states_array(np.array([want[0]]), np.array([want[1]]), 25, 20, 100.0).tolist() == [
+        scalar[0]
+    ]
 
 
 @pytest.mark.parametrize("seed", [0, 1])
