@@ -9,6 +9,11 @@ from __future__ import annotations
 
 from fleet.wire.bids import IDLE, nearest_call
 
+__all__ = [
+    "CallBoard",
+    "MOST_STATIONS",
+]
+
 #: The most stations a cart keeps calls of (a scenario has a few dozen at most: more is forged).
 MOST_STATIONS = 256
 

@@ -26,6 +26,12 @@ from fleet.agent.qtable import QTable
 from fleet.wire.messages import f64_list
 from fleet.wire.ticks import TickFollower, take_all
 
+__all__ = [
+    "HostFeed",
+    "ScalarStepper",
+    "Slot",
+]
+
 
 class Slot:
     """One agent's learner in a learner process."""

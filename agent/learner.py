@@ -21,10 +21,14 @@ from fleet.wire.errors import ConfigError, LearnerError
 from fleet.wire.learner_config import LearnerConfig, n_states_of
 from fleet.wire.messages import MAX_REWARD
 
+# (SarsaLearner and its kin re-exported: 0.2's plug-ins import them from here)
 __all__ = [
     "GOAL_LEARNERS",
     "LEARNERS",
+    "ExpectedSarsaLearner",
     "PluginGuard",
+    "QLearner",
+    "SarsaLearner",
     "build_learner",
     "check_initial_tables",
     "learner_class",

@@ -49,6 +49,27 @@ from fleet.wire.actions import KEEP_GOING, TURN_LEFT, TURN_RIGHT, WAIT, turn_sig
 from fleet.wire.arith import R2D, directions_of, turn_table
 from fleet.wire.messages import ADVICE_WINDOW, MAX_ADVICE_HOLD, Advice
 
+__all__ = [
+    "AdviceBoard",
+    "CELL_SIZE",
+    "Intent",
+    "IntentBook",
+    "NegotiationBus",
+    "Negotiator",
+    "PER_TICK",
+    "RADIUS",
+    "advised",
+    "cell_of",
+    "cells_touching",
+    "decide",
+    "listen_cells",
+    "near",
+    "next_position",
+    "predicted",
+    "rank",
+    "reach",
+]
+
 #: One agent's claim for the next tick: id, the tick it decided, where it is, where it goes.
 Intent = namedtuple("Intent", ["id", "t", "x", "y", "nx", "ny"])
 

@@ -34,6 +34,16 @@ from fleet.wire.messages import FLAG_RESPAWNED, Advice, decode, encode
 from fleet.wire.ticks import ends_this_run
 from fleet.wire.transport import direct, fetch_config, listened
 
+__all__ = [
+    "BLOCK",
+    "DROP",
+    "HREPORT_MOST",
+    "LearnerNode",
+    "REPORT_EVERY_S",
+    "main",
+    "say",
+]
+
 #: Seconds between reports of one learner to the monitor (coverage, RSS, Q digest).
 REPORT_EVERY_S = 1.0
 #: Most learners' reports in one ``hreport`` message of a learner host.

@@ -7,6 +7,11 @@ from fleet.options import Option, connect_options, zenoh_config_option
 from fleet.wire.errors import ConfigError
 from fleet.wire.keys import parse_ids
 
+__all__ = [
+    "OPTIONS",
+    "placement",
+]
+
 OPTIONS = (
     connect_options()[0],
     Option("--run", required=True, help="The run's id (printed by `fleet world`)."),

@@ -18,6 +18,13 @@ from fleet.runtime import atomic_write
 from fleet.wire.actions import ACTION_NAMES, N_ACTIONS
 from fleet.wire.errors import QTableError
 
+__all__ = [
+    "FORMAT",
+    "MAX_QTABLE_BYTES",
+    "QTable",
+    "VERSION",
+]
+
 # CPython's builtin SHA-256: the same digest as hashlib without loading OpenSSL (its cost:
 # docs/performance.md)
 try:

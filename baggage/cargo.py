@@ -23,6 +23,10 @@ from fleet.baggage.tasks import Dispatch
 from fleet.rules.geometry import reading
 from fleet.wire.scenario import Scenario
 
+__all__ = [
+    "Cargo",
+]
+
 
 class Cargo:
     """The bags, tasks and routes of one run's carts (the world's agents)."""

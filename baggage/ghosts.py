@@ -22,6 +22,12 @@ from fleet.baggage.lanes import Guide, Lanes
 from fleet.baggage.tasks import Dispatch
 from fleet.wire.scenario import Scenario
 
+__all__ = [
+    "GhostFleet",
+    "free_flow_per_hour",
+    "free_flow_rate",
+]
+
 
 class GhostFleet:
     """``n_carts`` ghosts of ``scenario``, starting at the depot's centre."""

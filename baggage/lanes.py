@@ -23,6 +23,14 @@ import math
 from fleet.wire.errors import ConfigError
 from fleet.wire.scenario import Scenario, point_segment_distance
 
+__all__ = [
+    "GRID_STEP",
+    "Guide",
+    "Lanes",
+    "START_CELLS",
+    "segment_distance",
+]
+
 #: The spacing of the grid of lanes a scenario without its own gets, in px.
 GRID_STEP = 25.0
 #: How far round a cart (in cells of the node index, 50 px or more) a route may begin.

@@ -38,6 +38,13 @@ from fleet.wire.scenario import load_scenario
 from fleet.wire.world_config import WorldConfig
 from fleet.world.sim import World
 
+__all__ = [
+    "BaggageEnv",
+    "GOAL_RANGES",
+    "cart_observation",
+    "tick_reward",
+]
+
 #: The farthest goal distance an observation tells, in sensor ranges (beyond: this).
 GOAL_RANGES = 10.0
 

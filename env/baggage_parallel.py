@@ -36,6 +36,10 @@ from fleet.wire.scenario import load_scenario
 from fleet.wire.world_config import WorldConfig
 from fleet.world.sim import World
 
+__all__ = [
+    "BaggageParallelEnv",
+]
+
 
 class BaggageParallelEnv(RendersWorld, ParallelEnv):
     metadata = {"render_modes": ["rgb_array"], "name": "fleet_baggage_v0", "render_fps": 10}

@@ -29,6 +29,10 @@ from fleet.env.parallel import FleetParallelEnv
 from fleet.host.batch import keep_scans, stepper_of
 from fleet.wire.learner_config import LearnerConfig
 
+__all__ = [
+    "CartEnv",
+]
+
 
 class CartEnv(gymnasium.Env):
     metadata = {"render_modes": ["rgb_array"], "render_fps": 10}

@@ -4,6 +4,10 @@ from __future__ import annotations
 
 from fleet.world.render import draw_world
 
+__all__ = [
+    "RendersWorld",
+]
+
 
 class RendersWorld:
     """``render()``: the world as an RGB array (``render_mode="rgb_array"``, at ``render_scale``),

@@ -57,6 +57,16 @@ from fleet.wire.learner_config import APPROACHES
 from fleet.wire.world_config import WorldConfig, parse_size
 from fleet.world.sim import World, heading_vectors
 
+__all__ = [
+    "FleetParallelEnv",
+    "INFO_KEYS",
+    "OBSERVATIONS",
+    "OPTION_FIELDS",
+    "TOTALS",
+    "episode_rewards",
+    "world_config",
+]
+
 #: `fleet run`'s option names for world settings, and the WorldConfig fields they set.
 OPTION_FIELDS = {"agents": "n_agents", "obstacles": "n_obstacles", "wait": "wait_enabled", "turn": "turn_deg"}
 #: The observations an env gives.
@@ -265,7 +275,7 @@ class FleetParallelEnv(RendersWorld, ParallelEnv):
         vals = list(actions.values())
         n, plain = len(vals), False
         if n and list(map(type, vals)).count(int) == n:  # plain ints only (bool is not one)
-            # (one byte each, converted in C: 7 us for 968 against 18 for fromiter and 13 for its min/max)
+            # (one byte each, converted in C: the quickest way found, docs/performance.md)
             try:
                 a = np.frombuffer(bytes(vals), np.uint8)
             except ValueError:  # (outside 0-255: the loop below says which)
@@ -315,8 +325,8 @@ class FleetParallelEnv(RendersWorld, ParallelEnv):
             obs = dict(zip(names, obs_a))  # (each agent's row)
         rew = dict(zip(names, (rewards * self.reward_scale).tolist()))
         tick, mine = self._tick, self._mine
-        # One dict display per agent (for 968 agents 0.32 ms against 0.37 for a copy of a template and
-        # seven stores). Plain numbers only: a dict of them is not tracked by the cyclic collector,
+        # One dict display per agent (quicker than a copy of a template and seven stores:
+        # docs/performance.md). Plain numbers only: a dict of them is not tracked by the cyclic collector,
         # one holding a dict is (docs/performance.md). Keys in INFO_KEYS' order.
         infos = {
             n: {

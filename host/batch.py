@@ -45,8 +45,8 @@ _RANDOM = random.Random.random
 
 
 #: From this many learners on, a process that carries many learners (a learner host, the
-#: in-process runner, fleet.env's Cart-v0) steps them with numpy when it can: the measured
-#: break-even is about 25 (docs/performance.md).
+#: in-process runner, fleet.env's Cart-v0) steps them with numpy when it can (the break-even:
+#: docs/performance.md, "Figures that code comments used to carry").
 BATCH_MIN = 32
 BATCH_MODES = ("auto", "on", "off")
 

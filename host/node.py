@@ -13,6 +13,11 @@ from fleet.agent import node
 from fleet.host.batch import BATCH_MODES, stepper_of
 from fleet.wire.errors import ConfigError
 
+__all__ = [
+    "main",
+    "stepper_for",
+]
+
 
 def stepper_for(batch: str):
     """The stepper factory ``LearnerNode`` takes for a learner host under ``--batch batch``."""

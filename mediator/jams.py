@@ -25,6 +25,15 @@ import math
 from fleet.wire.arith import atan2_deg, cos_sin_deg
 from fleet.wire.messages import Advice
 
+__all__ = [
+    "HOLD",
+    "MIN_SIZE",
+    "Mediator",
+    "RADIUS",
+    "STUCK_PX",
+    "groups",
+]
+
 #: The mediator's defaults: a jam is 3+ agents within 30 px of each other, half of them
 #: stuck (moved under 2 px between snapshots); its advice holds 25 ticks (0.2 s at 125 Hz).
 RADIUS, MIN_SIZE, STUCK_PX, HOLD = 30.0, 3, 2.0, 25

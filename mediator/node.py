@@ -28,6 +28,12 @@ from fleet.wire.keys import Keys
 from fleet.wire.messages import decode, encode
 from fleet.wire.transport import make_config, open_session
 
+__all__ = [
+    "MediatorNode",
+    "main",
+    "say",
+]
+
 
 def say(msg: str) -> None:
     sys.stderr.write(f"fleet.mediator {msg}\n")

@@ -8,6 +8,11 @@ from fleet.options import Option, connect_options, zenoh_config_option
 from fleet.wire.errors import ConfigError
 from fleet.wire.messages import MAX_ADVICE_HOLD
 
+__all__ = [
+    "OPTIONS",
+    "check",
+]
+
 OPTIONS = (
     connect_options()[0],
     Option("--run", required=True, help="The run's id."),

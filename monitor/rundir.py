@@ -29,7 +29,7 @@ class RunDir:
 
     def write_json(self, name: str, obj: object, indent: int | None = 2) -> Path:
         """``obj`` as ``name`` (atomically), indented for people unless ``indent`` is None
-        (json's C encoder: the monitor's state twice a second, 5x faster at 2,000 agents)."""
+        (json's C encoder, for the monitor's state twice a second: docs/performance.md)."""
         path = self.root / name
         atomic_write(path, (json_text(obj, indent=indent) + "\n").encode())
         return path

@@ -29,6 +29,11 @@ from fleet.world.cycle import run_ticks
 from fleet.world.outbox import obstacle_count, rewards_of, snapshot_every, snapshot_message
 from fleet.world.sim import World
 
+__all__ = [
+    "InprocDriver",
+    "run_inproc",
+]
+
 
 class InprocDriver:
     """The tick cycle's driver for learners in this process (``fleet.world.cycle.Driver``)."""

@@ -26,6 +26,24 @@ from fleet.wire.spec import RunSpec, new_run_id
 from fleet.wire.world_config import ALLOCATIONS, DISTANCES, RESPAWN_HEADINGS, WorldConfig, parse_size
 from fleet.world.options import AGENT_TIMEOUT
 
+__all__ = [
+    "CLOCKS",
+    "L",
+    "MAX_CONFIG_BYTES",
+    "PANELS",
+    "RUN",
+    "SCENARIO_SETS",
+    "SPEC",
+    "TRANSPORTS",
+    "W",
+    "apply_config_file",
+    "check_choices",
+    "check_output_file",
+    "check_room",
+    "scenario_layout",
+    "spec_of",
+]
+
 CLOCKS = ("realtime", "lockstep")
 TRANSPORTS = ("zenoh", "inproc")
 #: Every default below is the configuration's own (WorldConfig's fields, LearnerConfig's

@@ -6,6 +6,11 @@ from __future__ import annotations
 import sys
 import time
 
+__all__ = [
+    "Progress",
+    "format_eta",
+]
+
 
 class Progress:
     def __init__(

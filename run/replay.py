@@ -25,6 +25,15 @@ from fleet.run.options import check_output_file
 from fleet.wire.errors import ConfigError
 from fleet.world.render import Heat, draw_agents, draw_obstacles, draw_stations, draw_text
 
+__all__ = [
+    "MAX_FRAMES",
+    "between",
+    "frame_ticks",
+    "heat_image",
+    "make_video",
+    "serve_replay",
+]
+
 
 def _say(msg: str) -> None:
     sys.stderr.write(f"fleet: {msg}\n")

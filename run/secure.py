@@ -36,6 +36,14 @@ from pathlib import Path
 from fleet.wire.errors import ConfigError
 from fleet.wire.keys import check_run_id
 
+__all__ = [
+    "ALL_MESSAGES",
+    "DECLARATIONS",
+    "acl",
+    "carriers",
+    "write_secure_config",
+]
+
 #: The message kinds of Zenoh 1.x's access control.
 ALL_MESSAGES = [
     "put",

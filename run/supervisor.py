@@ -42,6 +42,13 @@ from fleet.wire.transport import (
 from fleet.world.options import OPTIONS as WORLD
 from fleet.world.options import SPEC as SPEC_OPTION
 
+__all__ = [
+    "Fleet",
+    "MAX_RESTARTS",
+    "SHUTDOWN_S",
+    "run_fleet",
+]
+
 SHUTDOWN_S = 5.0
 #: A process that dies this many times in a row ends the run (a crash loop is not a run).
 MAX_RESTARTS = 5

@@ -2,6 +2,17 @@
 
 from __future__ import annotations
 
+__all__ = [
+    "ACTIONS",
+    "ACTION_NAMES",
+    "KEEP_GOING",
+    "N_ACTIONS",
+    "TURN_LEFT",
+    "TURN_RIGHT",
+    "WAIT",
+    "turn_sign",
+]
+
 #: Action codes: the columns of every Q-table, and the order of Algorithm 1's random choice.
 #: The order its greedy loop scans them (which decides ties) is the learner's
 #: (``fleet.wire.learner_config.GREEDY_ORDER``).

@@ -26,6 +26,31 @@ from __future__ import annotations
 import functools
 import math
 
+__all__ = [
+    "ATAN_A3",
+    "ATAN_A5",
+    "ATAN_STEP",
+    "ATAN_STEPS",
+    "ATAN_TABLE",
+    "ArrayMath",
+    "COS_C2",
+    "COS_C4",
+    "COS_C6",
+    "D2R",
+    "DEG_COS",
+    "DEG_SIN",
+    "MAX_DIRECTIONS",
+    "R2D",
+    "SIN_S3",
+    "SIN_S5",
+    "SIN_S7",
+    "atan2_deg",
+    "cos_sin_deg",
+    "directions_of",
+    "exact_cos_sin",
+    "turn_table",
+]
+
 #: 180 / pi and pi / 180, as the doubles nearest to them.
 R2D = 57.29577951308232
 D2R = 0.017453292519943295

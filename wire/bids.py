@@ -18,6 +18,15 @@ each bag, oldest first, to the idle cart nearest its pickup.
 
 from __future__ import annotations
 
+__all__ = [
+    "IDLE",
+    "LOADED",
+    "TO_PICKUP",
+    "answers",
+    "assign",
+    "nearest_call",
+]
+
 #: A cart's task, as the world tells it in each scan (``job``): idle (it bids), on its way to
 #: its bag's pickup, loaded (on its way to the bag's dropoff).
 IDLE, TO_PICKUP, LOADED = 0, 1, 2

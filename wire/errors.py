@@ -1,5 +1,16 @@
 """The one exception root of fleet (stdlib only, so every process may import it)."""
 
+__all__ = [
+    "CommandError",
+    "ConfigError",
+    "FleetError",
+    "LearnerError",
+    "ProtocolError",
+    "QTableError",
+    "RunError",
+    "Stopped",
+]
+
 
 class FleetError(Exception):
     """Root of every error fleet raises on purpose; its message names the bad value."""

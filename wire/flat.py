@@ -6,6 +6,12 @@ from __future__ import annotations
 import array
 import sys
 
+__all__ = [
+    "all_finite_f64",
+    "f64_bytes",
+    "f64_list",
+]
+
 # A float64 is not finite (an infinity or a NaN) when its 11 exponent bits are all set: in its
 # little-endian bytes, the low 7 bits of byte 7 and the high 4 of byte 6. These tables map a
 # byte to 1 when its part of the exponent is all ones.

@@ -5,6 +5,14 @@ from __future__ import annotations
 from fleet.wire.errors import ConfigError, ProtocolError
 from fleet.wire.messages import MAX_AGENT_ID
 
+__all__ = [
+    "Keys",
+    "MAX_HOSTED",
+    "check_run_id",
+    "is_host_id",
+    "parse_ids",
+]
+
 
 def check_run_id(run: str) -> str:
     """A run id is one key chunk: 1-64 letters, digits, '-' or '_' (no '/', '*', '$', ...)."""

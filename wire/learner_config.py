@@ -11,6 +11,25 @@ import math
 from fleet.wire.actions import KEEP_GOING, TURN_LEFT, TURN_RIGHT, WAIT
 from fleet.wire.errors import ConfigError
 
+__all__ = [
+    "APPROACHES",
+    "DEFAULTS",
+    "FEW_MAX",
+    "GOAL_SECTORS",
+    "GREEDY_ORDER",
+    "LEVELS",
+    "LearnerConfig",
+    "MAX_PARTITIONS",
+    "MEDIATIONS",
+    "PRIORITIES",
+    "TIES",
+    "YIELDS",
+    "cardinal_values",
+    "greedy_order",
+    "n_states_of",
+    "reads_goal",
+]
+
 #: Algorithm 1's greedy scan order, by ``LearnerConfig.ties`` (docs/paper.md, interpretation 10):
 #: "keep-going" scans KeepGoing first, so a tie keeps KeepGoing (the initial A <- keepGoing);
 #: "turn-left" scans A' in the order section 3.1 lists it (turn left, turn right, wait, keep

@@ -18,6 +18,29 @@ from fleet.wire.actions import ACTIONS
 from fleet.wire.errors import ProtocolError
 from fleet.wire.flat import all_finite_f64, f64_bytes, f64_list  # noqa: F401 (the protocol's: re-exported)
 
+__all__ = [
+    "ADVICE_WINDOW",
+    "Advice",
+    "COMMANDS",
+    "DONE_LINGER_S",
+    "FLAG_RESPAWNED",
+    "MAX_ADVICE_HOLD",
+    "MAX_AGENTS",
+    "MAX_AGENT_ID",
+    "MAX_ARRAY",
+    "MAX_EVENTS_BYTES",
+    "MAX_FLAT",
+    "MAX_IDS",
+    "MAX_REWARD",
+    "MAX_SCAN",
+    "MAX_STATES",
+    "MAX_STEP",
+    "SCHEMAS",
+    "SCHEMA_VERSION",
+    "decode",
+    "encode",
+]
+
 SCHEMA_VERSION = 1
 
 #: Flags of a sense message.

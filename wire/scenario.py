@@ -21,6 +21,23 @@ from fleet.wire.errors import ConfigError
 from fleet.wire.toml import read_toml
 from fleet.wire.world_config import MAX_SIDE, MAX_WALLS, WorldConfig
 
+__all__ = [
+    "MAX_EDGES",
+    "MAX_RATE",
+    "MAX_SCENARIO_BYTES",
+    "MAX_STATIONS",
+    "MAX_WAYPOINTS",
+    "ROLES",
+    "SHIPPED",
+    "Scenario",
+    "Station",
+    "load_scenario",
+    "parse_scenario",
+    "point_segment_distance",
+    "shipped_path",
+    "wall_points",
+]
+
 #: The largest scenario file read.
 MAX_SCENARIO_BYTES = 1 << 20
 #: The most stations, waypoints and lane edges a scenario may have (walls: MAX_WALLS).

@@ -13,6 +13,16 @@ from fleet.wire.keys import check_run_id
 from fleet.wire.learner_config import LearnerConfig
 from fleet.wire.world_config import WorldConfig
 
+__all__ = [
+    "CLOCKS",
+    "MAX_DURATION",
+    "RunSpec",
+    "TRANSPORTS",
+    "check_writable_dir",
+    "new_run_id",
+    "spec_from_dict",
+]
+
 CLOCKS = ("realtime", "lockstep")
 #: The longest run, simulated seconds: a year.
 MAX_DURATION = 365 * 24 * 3600.0

@@ -5,6 +5,14 @@ lean agent process imports it)."""
 
 from __future__ import annotations
 
+__all__ = [
+    "MAX_TICK_JUMP",
+    "MAX_TICK_RATE",
+    "TickFollower",
+    "ends_this_run",
+    "take_all",
+]
+
 #: A receiver that has seen tick t refuses a tick more than this far ahead (about 10 hours at
 #: 125 Hz): no world jumps so far, while a forged or corrupt tick must not capture a learner.
 MAX_TICK_JUMP = 125 * 3600 * 10

@@ -17,6 +17,11 @@ from __future__ import annotations
 import threading
 from typing import Callable
 
+__all__ = [
+    "Carriers",
+    "MAX_STANDBY",
+]
+
 #: Carriers kept on standby per agent (a stranger declaring many hosts' tokens is refused beyond).
 MAX_STANDBY = 4
 

@@ -21,6 +21,22 @@ from fleet.wire.errors import ConfigError, ProtocolError, Stopped
 from fleet.wire.keys import Keys
 from fleet.wire.messages import decode
 
+__all__ = [
+    "check_endpoint",
+    "check_listen_free",
+    "check_port_free",
+    "direct",
+    "fetch_config",
+    "free_port",
+    "listened",
+    "loopback_of",
+    "make_config",
+    "open_session",
+    "query_status",
+    "send_command",
+    "wait_listening",
+]
+
 _logging_started = False
 
 
@@ -33,10 +49,11 @@ def direct(callback):
 
 
 def listened(publisher) -> bool:
-    """Whether any subscriber matches ``publisher`` now (Zenoh's matching status, about 1 us): a
-    message nobody would receive need not be built. Zenoh drops such a put at the publisher
-    anyway, so skipping it changes nothing any receiver sees; a subscriber declared since is
-    served from the next message on, as it would be without this check."""
+    """Whether any subscriber matches ``publisher`` now (Zenoh's matching status: cheap, its cost
+    in docs/performance.md): a message nobody would receive need not be built. Zenoh drops such
+    a put at the publisher anyway, so skipping it changes nothing any receiver sees; a
+    subscriber declared since is served from the next message on, as it would be without this
+    check."""
     try:
         return bool(publisher.matching_status.matching)
     except zenoh.ZError:

@@ -17,6 +17,18 @@ from fleet.wire.arith import directions_of
 from fleet.wire.errors import ConfigError
 from fleet.wire.messages import MAX_AGENTS
 
+__all__ = [
+    "ALLOCATIONS",
+    "DISTANCES",
+    "MAX_OBSTACLES",
+    "MAX_SCENARIO_CHARS",
+    "MAX_SIDE",
+    "MAX_WALLS",
+    "RESPAWN_HEADINGS",
+    "WorldConfig",
+    "parse_size",
+]
+
 #: Largest environment side we accept, in pixels: far beyond any experiment, small enough
 #: that a typo (an extra zero or three) is caught instead of allocating a huge border.
 MAX_SIDE = 100_000
