@@ -18,6 +18,24 @@ from fleet.run.options import PANELS, apply_config_file, check_choices
 from fleet.runtime import interrupt_if_stuck, json_text, stuck_after
 from fleet.wire.errors import FleetError
 
+__all__ = [
+    "AGENT_PROCESS_MIB",
+    "HOSTED_LEARNER_MIB",
+    "JSON",
+    "MAX_PROCESSES",
+    "METAVARS",
+    "app",
+    "check_machine",
+    "check_seconds",
+    "conventions",
+    "interruptible",
+    "log_to_stderr",
+    "options_command",
+    "print_summary",
+    "saved_note",
+    "stop_event",
+]
+
 app = typer.Typer(
     add_completion=True,  # typer's own: fleet --install-completion / --show-completion
     context_settings={"help_option_names": ["-h", "--help"]},
@@ -54,7 +72,7 @@ def _typer_param(o: Option) -> inspect.Parameter:
     )
 
 
-def _command(name: str, options: tuple, help: str):
+def options_command(name: str, options: tuple, help: str):
     """Register ``fn(**values)`` as the command ``name`` taking ``options``; values outside an
     option's choices are refused with one line before ``fn`` runs."""
 
@@ -118,7 +136,7 @@ def conventions(group) -> None:
                 p.metavar = METAVARS[kind]
 
 
-def _stop_event() -> threading.Event:
+def stop_event() -> threading.Event:
     """SIGINT and SIGTERM set an event; the runners finish the tick and shut down."""
     stop = threading.Event()
 
@@ -133,13 +151,17 @@ def _stop_event() -> threading.Event:
     return stop
 
 
-def _log_to_stderr() -> None:
+def log_to_stderr() -> None:
+    """The process's log (INFO and above, each line stamped with its time and logger) on stderr:
+    for the commands that run one process of a fleet in the foreground (world, monitor)."""
     import logging  # lazy: the command loads its room when it runs
 
     logging.basicConfig(level=logging.INFO, stream=sys.stderr, format="%(asctime)s %(name)s %(message)s")
 
 
-def _emit(summary: dict, as_json: bool) -> None:
+def print_summary(summary: dict, as_json: bool) -> None:
+    """A run's summary on stdout: one JSON object with ``as_json`` (--json), else a few lines of
+    its figures (the run, its ticks and times, collisions, memory, digest, where its files are)."""
     if as_json:
         sys.stdout.write(json_text(summary) + "\n")
         sys.stdout.flush()
@@ -162,14 +184,15 @@ def _emit(summary: dict, as_json: bool) -> None:
     sys.stdout.write("\n".join(lines) + "\n")
 
 
-_JSON = Option("--json", bool, dest="as_json", help="Print the final figures as one JSON object on stdout.")
+#: ``--json``: the final figures as one JSON object on stdout (``print_summary``'s ``as_json``).
+JSON = Option("--json", bool, dest="as_json", help="Print the final figures as one JSON object on stdout.")
 
 #: Peak resident memory of one agent process, and of one learner in a learner host (MiB; measured,
 #: docs/performance.md), for checking a fleet against the machine before it starts.
 AGENT_PROCESS_MIB, HOSTED_LEARNER_MIB, MAX_PROCESSES = 30.0, 0.15, 2000
 
 
-def _seconds(name: str, v: float, most: float = 3600.0) -> None:
+def check_seconds(name: str, v: float, most: float = 3600.0) -> None:
     """A timeout: a finite number of seconds, positive, at most ``most``."""
     import math  # lazy: the command loads its room when it runs
 
@@ -177,7 +200,7 @@ def _seconds(name: str, v: float, most: float = 3600.0) -> None:
         raise FleetError(f"{name} must be a number of seconds in (0, {most:g}], got {v}")
 
 
-def _check_machine(n_agents: int, per_process: int) -> None:
+def check_machine(n_agents: int, per_process: int) -> None:
     """Refuse a Zenoh fleet this machine cannot hold: too many processes, or more memory than
     it has free (one line that says what would fit)."""
     procs = -(-n_agents // max(1, per_process))
@@ -196,7 +219,7 @@ def _check_machine(n_agents: int, per_process: int) -> None:
         )
 
 
-def _interruptible() -> None:
+def interruptible() -> None:
     """Ctrl-C (and SIGTERM) interrupt this command, even when it was started with SIGINT ignored
     (a background job of a shell, a CI runner): what is done is saved, the rest stops."""
 
@@ -207,7 +230,9 @@ def _interruptible() -> None:
     signal.signal(signal.SIGTERM, interrupt)
 
 
-def _saved_note(results: Path) -> None:
+def saved_note(results: Path) -> None:
+    """On stderr: how many finished runs an interrupted experiment or sweep saved in ``results``,
+    and that the same command again runs only the others."""
     n = len(list(results.glob("*.json"))) if results.is_dir() else 0
     sys.stderr.write(
         f"fleet: {n} finished runs are saved in {results}; the same command again runs only the others\n"

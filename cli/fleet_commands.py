@@ -11,14 +11,14 @@ import typer
 
 from fleet.agent.options import OPTIONS as LEARNER
 from fleet.cli.app import (
-    _JSON,
-    _check_machine,
-    _command,
-    _emit,
-    _log_to_stderr,
-    _seconds,
-    _stop_event,
+    JSON,
     app,
+    check_machine,
+    check_seconds,
+    log_to_stderr,
+    options_command,
+    print_summary,
+    stop_event,
 )
 from fleet.monitor.options import OPTIONS as MONITOR
 from fleet.options import ZENOH_CONFIG, to_argv
@@ -27,8 +27,10 @@ from fleet.runtime import json_text
 from fleet.wire.errors import FleetError, RunError
 from fleet.world.options import OPTIONS as WORLD
 
+__all__ = ["agent", "command", "mediator", "monitor", "run", "status", "world"]
 
-@_command(
+
+@options_command(
     "run", (*SPEC, *RUN), "Run a whole fleet on this machine (world + monitor + one learner per agent)."
 )
 def run(**v) -> None:
@@ -48,7 +50,7 @@ def run(**v) -> None:
             "--agents must be at least 1 for a run (a `fleet world` may start empty), got "
             f"{spec.world.n_agents}"
         )
-    _seconds("--agent-timeout", v["agent_timeout"])
+    check_seconds("--agent-timeout", v["agent_timeout"])
     if not (0 <= v["port"] <= 65535):
         raise FleetError(f"--port must be in 0-65535, got {v['port']}")
     if v["listen"] is not None:
@@ -64,7 +66,7 @@ def run(**v) -> None:
             check_port_free(v["port"])
         if v["dashboard_token"] is not None and len(v["dashboard_token"]) < 16:
             raise FleetError("--dashboard-token must be at least 16 characters")
-        _check_machine(spec.world.n_agents, v["agents_per_process"])
+        check_machine(spec.world.n_agents, v["agents_per_process"])
     if not 0 <= v["monitor_nice"] <= 19:
         raise FleetError(f"--monitor-nice must be in 0-19, got {v['monitor_nice']}")
     if v["monitor_nice"] and spec.transport == "inproc":
@@ -83,10 +85,10 @@ def run(**v) -> None:
             spec.qtables_in, spec.learner, range(spec.world.n_agents), spec.world.sensor_range
         )
     if v["record"]:
-        from fleet.monitor.recording import check_available  # lazy: the command loads its room when it runs
+        from fleet.recording import check_available  # lazy: the command loads its room when it runs
 
         check_available()  # without the extra: one line, before anything starts
-    stop = _stop_event()
+    stop = stop_event()
     if spec.transport == "inproc":
         from fleet.run.inproc import run_inproc  # lazy: the command loads its room when it runs
 
@@ -110,20 +112,20 @@ def run(**v) -> None:
             batch=v["batch"],
             monitor_nice=v["monitor_nice"],
         )
-    _emit(summary, v["as_json"])
+    print_summary(summary, v["as_json"])
 
 
-@_command(
+@options_command(
     "world",
-    (*SPEC, *WORLD, _JSON),
+    (*SPEC, *WORLD, JSON),
     "Run only the world process (router), for fleets spread over several machines.",
 )
 def world(**v) -> None:
     from fleet.world.node import serve  # lazy: the command loads its room when it runs
 
     spec = spec_of(v)
-    _seconds("--agent-timeout", v["agent_timeout"])
-    _seconds("--join-timeout", v["join_timeout"], 86_400.0)
+    check_seconds("--agent-timeout", v["agent_timeout"])
+    check_seconds("--join-timeout", v["join_timeout"], 86_400.0)
     from fleet.wire.transport import (
         check_endpoint,
         check_listen_free,
@@ -136,11 +138,11 @@ def world(**v) -> None:
     from fleet.wire.spec import check_writable_dir  # lazy: the command loads its room when it runs
 
     check_writable_dir(spec.out_dir, "output directory")
-    _log_to_stderr()
+    log_to_stderr()
     sys.stderr.write(
         f"fleet world: run {spec.run}, listening on {v['listen']}, expecting {spec.world.n_agents} agents\n"
     )
-    done = serve(spec, SimpleNamespace(**v), _stop_event())
+    done = serve(spec, SimpleNamespace(**v), stop_event())
     if v["as_json"]:
         sys.stdout.write(json_text({"run": spec.run, **done}) + "\n")
     else:
@@ -149,7 +151,7 @@ def world(**v) -> None:
         )
 
 
-@_command(
+@options_command(
     "agent",
     LEARNER,
     "Run one learner (an onboard computer), or with --ids a learner host, that joins a "
@@ -189,9 +191,9 @@ def agent(**v) -> None:
     os.execv(sys.executable, [sys.executable, "-m", module, *to_argv(LEARNER, **v)])
 
 
-@_command(
+@options_command(
     "monitor",
-    (*MONITOR, _JSON),
+    (*MONITOR, JSON),
     "Run only the monitor: aggregate a fleet's metrics and write its run directory.",
 )
 def monitor(**v) -> None:
@@ -199,14 +201,14 @@ def monitor(**v) -> None:
     from fleet.wire.keys import check_run_id  # lazy: the command loads its room when it runs
 
     check_run_id(v["run"])
-    _log_to_stderr()
-    _emit(run_monitor(SimpleNamespace(**v), _stop_event()), v["as_json"])
+    log_to_stderr()
+    print_summary(run_monitor(SimpleNamespace(**v), stop_event()), v["as_json"])
 
 
 from fleet.mediator.options import OPTIONS as MEDIATOR  # noqa: E402
 
 
-@_command(
+@options_command(
     "mediator",
     MEDIATOR,
     "Run a mediator: watch a fleet's snapshots from above and tell the agents of a jam "
@@ -241,7 +243,7 @@ def status(
     )
 
     keys = Keys(run_id)
-    _seconds("--timeout", timeout)
+    check_seconds("--timeout", timeout)
     if not connect and zenoh_config is None:
         raise typer.BadParameter("give --connect ENDPOINT or --zenoh-config FILE", param_hint="--connect")
     conf = make_config("client", connect=list(connect), config_file=zenoh_config, connect_timeout=timeout)

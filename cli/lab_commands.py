@@ -9,15 +9,17 @@ from typing import Optional
 import typer
 
 from fleet.cli.app import (
-    _command,
-    _interruptible,
-    _saved_note,
     app,
+    interruptible,
+    options_command,
+    saved_note,
 )
 from fleet.options import Option
 from fleet.run.options import SPEC
 from fleet.runtime import json_text
 from fleet.wire.errors import FleetError
+
+__all__ = ["bench", "experiment", "sweep"]
 
 
 @app.command()
@@ -115,9 +117,7 @@ def experiment(
         figures = rebuild(names, out)
     else:
         if record:
-            from fleet.monitor.recording import (
-                check_available,
-            )  # lazy: the command loads its room when it runs
+            from fleet.recording import check_available  # lazy: the command loads its room when it runs
 
             check_available()
         from fleet.lab.executors import make_executor  # lazy: the command loads its room when it runs
@@ -125,7 +125,7 @@ def experiment(
         ex = make_executor(
             executor, jobs, scheduler, {"tls_ca_file": tls_ca_file, "tls_cert": tls_cert, "tls_key": tls_key}
         )
-        _interruptible()
+        interruptible()
         try:
             if which == "throughput":
                 from fleet.lab.conditions import SCENARIOS  # lazy: the command loads its room when it runs
@@ -159,7 +159,7 @@ def experiment(
                     resume=resume,
                 )
         except KeyboardInterrupt:
-            _saved_note(out / "results")
+            saved_note(out / "results")
             raise
         finally:
             ex.close()
@@ -248,7 +248,7 @@ def _sweep_options() -> tuple:
     )
 
 
-@_command(
+@options_command(
     "sweep",
     _sweep_options(),
     "Sweep a grid of `fleet run` options, repeated, on local processes or a "
@@ -289,7 +289,7 @@ def sweep(**v) -> None:
         v["scheduler"],
         {"tls_ca_file": v["tls_ca_file"], "tls_cert": v["tls_cert"], "tls_key": v["tls_key"]},
     )
-    _interruptible()
+    interruptible()
     try:
         fig = run_sweep(
             grid,
@@ -307,7 +307,7 @@ def sweep(**v) -> None:
             work=work,
         )
     except KeyboardInterrupt:
-        _saved_note(v["out"] / "results")
+        saved_note(v["out"] / "results")
         raise
     finally:
         ex.close()

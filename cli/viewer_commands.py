@@ -9,11 +9,13 @@ from typing import Optional
 import typer
 
 from fleet.cli.app import (
-    _stop_event,
     app,
+    stop_event,
 )
 from fleet.runtime import json_text
 from fleet.wire.errors import FleetError
+
+__all__ = ["replay", "secure_config", "video"]
 
 
 @app.command()
@@ -34,11 +36,11 @@ def replay(
         raise FleetError(f"--port must be in 0-65535, got {port}")
     if dashboard_token is not None and len(dashboard_token) < 16:
         raise FleetError("--dashboard-token must be at least 16 characters")
-    from fleet.monitor.recording import check_available  # lazy: the command loads its room when it runs
+    from fleet.recording import check_available  # lazy: the command loads its room when it runs
     from fleet.run.replay import serve_replay  # lazy: the command loads its room when it runs
 
     check_available()
-    serve_replay(run_dir, _stop_event(), port, host, dashboard_token, read_only)
+    serve_replay(run_dir, stop_event(), port, host, dashboard_token, read_only)
 
 
 @app.command()
@@ -63,7 +65,7 @@ def video(
 ) -> None:
     """Draw a recorded run's world view to a video file, headless (numpy and the ffmpeg of the
     video extra); a scenario's stations and bags delivered too."""
-    from fleet.monitor.recording import check_available  # lazy: the command loads its room when it runs
+    from fleet.recording import check_available  # lazy: the command loads its room when it runs
     from fleet.run.replay import make_video  # lazy: the command loads its room when it runs
 
     check_available()

@@ -3,7 +3,7 @@
 It knows nothing of Zenoh: the monitor gives it three callables, ``frame()`` (what the page
 shows, as plain data), ``command(fields)`` (send a runtime command to the world, return its
 reply) and ``qtable(agent_id)``; ``fleet replay`` gives it a recording's (``mode="replay"``:
-``monitor/replay.py``, whose commands drive the timeline). Every asset ships in
+``fleet.recording.replay``, whose commands drive the timeline). Every asset ships in
 ``monitor/static`` (no CDN: it works offline). The page gets one frame at ``hz`` per second,
 whatever the tick rate.
 
@@ -40,6 +40,8 @@ from aiohttp import WSMsgType, web
 
 from fleet.runtime import json_text
 from fleet.wire.errors import ConfigError
+
+__all__ = ["CSP", "HEADERS", "STATIC", "Dashboard", "check_access", "is_loopback"]
 
 log = logging.getLogger("fleet.dashboard")
 STATIC = Path(__file__).with_name("static")

@@ -36,6 +36,16 @@ from fleet.wire.learner_config import n_states_of
 from fleet.wire.messages import MAX_EVENTS_BYTES, decode, encode
 from fleet.wire.transport import fetch_config, make_config, open_session, send_command
 
+__all__ = [
+    "FINALS_CAP_S",
+    "FLUSH_S",
+    "STATE",
+    "MonitorNode",
+    "lower_thread_priority",
+    "main",
+    "run",
+]
+
 log = logging.getLogger("fleet.monitor")
 
 STATE = "monitor-state.json"
@@ -89,7 +99,8 @@ class MonitorNode:
         )  # (with a dashboard: whether a page watches; the snapshots' subscriber)
         self.recorder = None
         if record:
-            from fleet.monitor.recorder import Recorder, next_segment  # lazy: only when this feature is on
+            from fleet.recording import next_segment  # lazy: only when this feature is on
+            from fleet.recording.recorder import Recorder  # lazy: only when this feature is on
 
             self.recorder = Recorder(next_segment(self.out.root), run, float(self.cfg["world"]["tick_rate"]))
             self.recorder.put(

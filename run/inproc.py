@@ -227,7 +227,7 @@ def run_inproc(
 ) -> dict:
     """Run to ``spec.duration`` (or until ``stop`` is set); write the run directory and
     return the summary. ``write_qtables=False`` skips the Q-table files (experiments);
-    ``record`` writes ``run.mcap`` (monitor/recording.py) from a process of its own; ``batch``
+    ``record`` writes ``run.mcap`` (fleet.recording) from a process of its own; ``batch``
     (auto, on, off) is how the learners are stepped (``fleet.host.batch.use_batch``)."""
     stop = stop or threading.Event()
     w = spec.world
@@ -238,7 +238,8 @@ def run_inproc(
     prog = Progress(spec.total_ticks, w.tick_rate, enabled=progress)
     recorder = None
     if record:
-        from fleet.monitor.recorder import RecorderProcess, next_segment  # lazy: only when this feature is on
+        from fleet.recording import next_segment  # lazy: only when this feature is on
+        from fleet.recording.recorder import RecorderProcess  # lazy: only when this feature is on
 
         # a process of its own: this one's core is the run's
         recorder = RecorderProcess(next_segment(spec.out_dir), spec.run, w.tick_rate, recorder="inproc")

@@ -1,6 +1,6 @@
 """`fleet replay` and `fleet video`: a recorded run (``<out>/run.mcap``) watched again.
 
-`fleet replay RUN_DIR` serves the dashboard in replay mode (``monitor/replay.py`` over the same
+`fleet replay RUN_DIR` serves the dashboard in replay mode (``recording/replay.py`` over the same
 ``Dashboard``); `fleet video RUN_DIR --out run.mp4` draws the world view frame by frame with
 numpy (``world/render.py``, the environments' renderer) and encodes it with the ffmpeg the
 ``imageio-ffmpeg`` wheel ships (the video extra).
@@ -19,8 +19,8 @@ from pathlib import Path
 import numpy as np
 
 from fleet.monitor.dashboard import Dashboard
-from fleet.monitor.recording import Recording, open_recording
-from fleet.monitor.replay import ReplayView
+from fleet.recording import Recording, open_recording
+from fleet.recording.replay import ReplayView
 from fleet.run.options import check_output_file
 from fleet.wire.errors import ConfigError
 from fleet.world.render import Heat, draw_agents, draw_obstacles, draw_stations, draw_text

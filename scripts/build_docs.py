@@ -17,7 +17,21 @@ import tempfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-ROOMS = ("wire", "world", "agent", "host", "monitor", "mediator", "env", "run", "lab", "cli")
+ROOMS = (
+    "wire",
+    "rules",
+    "baggage",
+    "world",
+    "agent",
+    "host",
+    "recording",
+    "monitor",
+    "mediator",
+    "env",
+    "run",
+    "lab",
+    "cli",
+)
 
 
 def link_rooms() -> None:

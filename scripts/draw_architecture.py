@@ -22,6 +22,7 @@ ROOMS = {
     "world": "fleet.world",
     "agent": "fleet.agent",
     "host": "fleet.host",
+    "recording": "fleet.recording",
     "monitor": "fleet.monitor",
     "mediator": "fleet.mediator",
     "env": "fleet.env",

@@ -21,6 +21,7 @@ PACKAGES = {
     "world": "fleet.world",
     "agent": "fleet.agent",
     "host": "fleet.host",
+    "recording": "fleet.recording",
     "monitor": "fleet.monitor",
     "cli": "fleet.cli",
     "env": "fleet.env",
@@ -41,6 +42,7 @@ OLD_TOP_LEVEL = {
     "run",
     "rules",
     "baggage",
+    "recording",
 }
 
 

@@ -155,7 +155,7 @@ def test_a_checkpoint_whose_bags_do_not_fit_is_refused_in_one_line(spoil):
 
 
 def test_viewers_see_the_stations_the_bags_and_each_cart_s_task():
-    from fleet.monitor.view import check_snapshot
+    from fleet.wire.drawable import check_snapshot
     from fleet.wire.messages import decode
     from fleet.world.outbox import snapshot_message
 

@@ -46,7 +46,7 @@ def fresh_world(spec_world, learner_conf, ticks):
 
 
 def test_a_recorded_fleet_replays_the_poses_of_a_fresh_run(tmp_path, run_id):
-    from fleet.monitor.recording import open_recording
+    from fleet.recording import open_recording
     from fleet.wire.learner_config import LearnerConfig
     from fleet.wire.world_config import WorldConfig
 
@@ -111,7 +111,7 @@ def test_a_recording_of_learner_hosts_keeps_one_report_per_learner(tmp_path, run
     # a host sends its learners' reports together (hreport); the recording keeps each learner's
     # own, and the last one carries the digest of the table the learner ended with
     from fleet.agent.qtable import QTable
-    from fleet.monitor.recording import open_recording
+    from fleet.recording import open_recording
 
     z = _run(
         "--clock",
@@ -158,7 +158,7 @@ def test_bad_recordings_and_options_are_one_line_and_exit_2(tmp_path):
 
 
 def test_fleet_world_record_records_a_spread_fleet(tmp_path, run_id, spawn):
-    from fleet.monitor.recording import open_recording
+    from fleet.recording import open_recording
     from fleet.wire.transport import free_port
 
     ep = f"tcp/127.0.0.1:{free_port()}"
@@ -213,7 +213,7 @@ def test_fleet_world_record_records_a_spread_fleet(tmp_path, run_id, spawn):
 
 
 def test_a_monitor_killed_mid_run_leaves_a_recording_that_replays(tmp_path, run_id):
-    from fleet.monitor.recording import open_recording
+    from fleet.recording import open_recording
 
     out = tmp_path / "run"
     p = subprocess.Popen(
@@ -286,8 +286,8 @@ def test_a_recorded_run_flooded_on_every_key_still_writes_its_summary_and_an_ind
     # round three's hostile pass: 90,000 made-up agents' reports and checkpoints made the recorder
     # open more than 65,535 channels and crash at close (no summary, an unindexed file); then
     # garbage and forgeries on every key the fleet's processes hear
-    from fleet.monitor.recording import open_recording
-    from fleet.monitor.segment import Segment
+    from fleet.recording import open_recording
+    from fleet.recording.segment import Segment
     from fleet.wire.transport import free_port
     from tests.integration.conftest import module_cmd
 

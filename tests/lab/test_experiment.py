@@ -98,7 +98,7 @@ def test_tiny_experiments_write_everything(tmp_path):
     assert "0.337" in report and "154.4" in report and "+228%" in report
     assert "ticks/s" not in r.stdout  # stdout is only the JSON
     # --record: every run can be watched again
-    from fleet.monitor.recording import open_recording
+    from fleet.recording import open_recording
 
     rec = open_recording(out / "runs" / "approaches" / "cardinal-q-learning" / "seed-2")
     assert not rec.warnings and rec.last_tick == 375 and rec.summary["ticks"] == 375

@@ -1,6 +1,6 @@
 """Writing recordings: ``Recorder`` (a thread that checks and writes a fleet's messages to MCAP,
-as monitor/recording.py describes) and ``RecorderProcess`` (a Recorder in a process of its
-own, ``python -m fleet.monitor.recorder``, for runners that must not wait on its writes).
+as fleet.recording describes) and ``RecorderProcess`` (a Recorder in a process of its
+own, ``python -m fleet.recording.recorder``, for runners that must not wait on its writes).
 
 mcap is an optional extra (``fleet[record]``), imported only when used.
 """
@@ -20,24 +20,13 @@ from pathlib import Path
 
 import msgpack
 
-from fleet.monitor.recording import (  # noqa: F401
-    CHUNK,
-    FILE,
-    FORMAT,
-    KINDS,
-    MAX_CHANNELS,
-    PROFILE,
-    QUEUE,
-    WRITE_EVERY,
-    RecordingError,
-    _mcap,
-    kind_of,
-    next_segment,
-    tick_of,
-)
+from fleet.recording import CHUNK, FORMAT, MAX_CHANNELS, PROFILE, QUEUE, WRITE_EVERY, kind_of, tick_of
+from fleet.recording.segment import import_mcap
 from fleet.runtime import json_text
 from fleet.wire.errors import ProtocolError
 from fleet.wire.messages import SCHEMA_VERSION, decode, encode
+
+__all__ = ["Recorder", "RecorderProcess", "events_from_row"]
 
 log = logging.getLogger("fleet.recording")
 
@@ -53,7 +42,7 @@ class Recorder:
     def __init__(
         self, path: Path, run: str, tick_rate: float, recorder: str = "monitor", chunk_size: int = CHUNK
     ) -> None:
-        m = _mcap()
+        m = import_mcap()
         from mcap.writer import CompressionType, Writer  # lazy: an optional extra
 
         self.path, self.tick_rate = Path(path), float(tick_rate)
@@ -173,7 +162,7 @@ def _widen_pipe(stream) -> None:
 
 
 class RecorderProcess:
-    """A Recorder in a process of its own (``python -m fleet.monitor.recorder``), for a runner
+    """A Recorder in a process of its own (``python -m fleet.recording.recorder``), for a runner
     whose interpreter must not also write (the in-process runner: its one core is the run's).
     ``put`` appends to a batch that goes down the child's stdin every ``WRITE_EVERY`` s as one
     msgpack list (one write, not one per message); the child writes it with a Recorder and, at
@@ -182,14 +171,14 @@ class RecorderProcess:
 
     def __init__(self, path: Path, run: str, tick_rate: float, recorder: str = "inproc") -> None:
 
-        _mcap()
+        import_mcap()
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._proc = subprocess.Popen(
             [
                 sys.executable,
                 "-m",
-                "fleet.monitor.recorder",
+                "fleet.recording.recorder",
                 str(self.path),
                 run,
                 repr(float(tick_rate)),

@@ -1,4 +1,4 @@
-"""Recordings (monitor/recording.py) and their playback (monitor/replay.py), without Zenoh: a
+"""Recordings (fleet.recording) and their playback (fleet.recording.replay), without Zenoh: a
 file written and read back, one cut short, one of another schema, files that are not
 recordings, and the player's timeline."""
 
@@ -9,9 +9,9 @@ import pytest
 
 pytest.importorskip("mcap")
 
-from fleet.monitor.recorder import Recorder  # noqa: E402
-from fleet.monitor.recording import RecordingError, kind_of, next_segment, open_recording  # noqa: E402
-from fleet.monitor.replay import MAX_SPEED, REFUSED, Player, ReplayView  # noqa: E402
+from fleet.recording import RecordingError, kind_of, next_segment, open_recording  # noqa: E402
+from fleet.recording.recorder import Recorder  # noqa: E402
+from fleet.recording.replay import MAX_SPEED, REFUSED, Player, ReplayView  # noqa: E402
 from fleet.wire.messages import encode  # noqa: E402
 
 
@@ -153,7 +153,7 @@ def test_a_recorder_killed_before_it_closed_leaves_a_readable_file(tmp_path):
 
 
 def test_a_file_of_an_older_schema_replays_with_a_warning(tmp_path):
-    import fleet.monitor.recording as recording
+    import fleet.recording as recording
 
     path = tmp_path / "run.mcap"
     rec = Recorder(path, "old", 125.0)
@@ -291,7 +291,7 @@ def test_a_forged_snapshot_in_a_file_is_skipped_and_counted(tmp_path):
 
 
 def test_the_in_process_recorder_encodes_a_tick_s_events_as_a_zenoh_world_does():
-    from fleet.monitor.recorder import events_from_row
+    from fleet.recording.recorder import events_from_row
     from fleet.wire.world_config import WorldConfig
     from fleet.world.outbox import events_message, obstacle_count
     from fleet.world.sim import World
@@ -318,7 +318,7 @@ def test_the_in_process_recorder_encodes_a_tick_s_events_as_a_zenoh_world_does()
 
 
 def test_a_flood_of_made_up_agents_cannot_break_the_file(tmp_path, monkeypatch):
-    import fleet.monitor.recorder as recorder
+    import fleet.recording.recorder as recorder
 
     monkeypatch.setattr(recorder, "MAX_CHANNELS", 64)  # (the real cap, 16,384, the same way: quicker)
     from fleet.wire.messages import encode

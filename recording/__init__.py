@@ -1,12 +1,17 @@
-"""Recordings: a run's messages in an MCAP file (``<out>/run.mcap``; docs/formats.md).
+"""Recordings: a run's messages in an MCAP file (``<out>/run.mcap``; docs/formats.md), in a room
+of their own: the file's format and its reader (this module), the MCAP layer read within bounds
+(``fleet.recording.segment``), the writer (``fleet.recording.recorder``) and the playback the
+dashboard shows (``fleet.recording.replay``). They stand on the contract alone (fleet.wire):
+the monitor process and the runners record through them, `fleet replay` and `fleet video` read
+them (fleet.run.replay).
 
-Writing: ``Recorder`` takes the fleet's messages as they arrive (``put(topic, data)``, cheap
-enough for a Zenoh callback) and a thread of its own checks and writes them: one MCAP channel
-per key (``world/snapshot``, ``world/events``, ``agent/3/report``, ...), the message bytes
-unchanged (msgpack, a well-known MCAP message encoding), stamped with simulated time (a
-message of tick t is logged at t / tick_rate seconds; ``sequence`` holds t), zstd chunks of
-``CHUNK`` bytes with their indexes, so that a reader seeking to a time reads only the chunks
-around it.
+Writing: ``Recorder`` (fleet.recording.recorder) takes the fleet's messages as they arrive
+(``put(topic, data)``, cheap enough for a Zenoh callback) and a thread of its own checks and
+writes them: one MCAP channel per key (``world/snapshot``, ``world/events``, ``agent/3/report``,
+...), the message bytes unchanged (msgpack, a well-known MCAP message encoding), stamped with
+simulated time (a message of tick t is logged at t / tick_rate seconds; ``sequence`` holds t),
+zstd chunks of ``CHUNK`` bytes with their indexes, so that a reader seeking to a time reads only
+the chunks around it.
 
 Reading: ``open_recording`` reads a run directory's recording (its segments: ``run.mcap``,
 then ``run-2.mcap``, ... after a monitor restart) once, keeps the small kinds (events, reports,
@@ -14,10 +19,10 @@ commands) and an index of the large ones (snapshots, checkpoints), which it read
 time. A file cut short by a crash replays up to its last complete chunk, with a warning; a file
 that is not MCAP, or not a fleet recording, is a RecordingError (one line, exit 2), and so is
 one past the reader's bounds (``MAX_MESSAGES`` and the others below, ``MAX_CHUNK_BYTES`` in
-fleet.monitor.segment): a hostile file is refused within seconds, not read into memory or
+fleet.recording.segment): a hostile file is refused within seconds, not read into memory or
 time without end.
 
-mcap is an optional extra (``fleet[record]``), imported only here and only when used.
+mcap is an optional extra (``fleet[record]``), imported only in this room and only when used.
 """
 
 from __future__ import annotations
@@ -31,11 +36,36 @@ from pathlib import Path
 
 import msgpack
 
-from fleet.monitor.segment import RecordingError, Segment, _mcap, check_snapshot_counts
+from fleet.recording.segment import RecordingError, Segment, check_snapshot_counts, import_mcap
+from fleet.wire.drawable import check_snapshot
 from fleet.wire.errors import ProtocolError
 from fleet.wire.learner_config import n_states_of
 from fleet.wire.messages import MAX_AGENTS, SCHEMA_VERSION, decode
 from fleet.wire.world_config import MAX_OBSTACLES
+
+__all__ = [
+    "CHUNK",
+    "FILE",
+    "FORMAT",
+    "KINDS",
+    "MAX_CHANNELS",
+    "MAX_KEPT_BYTES",
+    "MAX_MESSAGES",
+    "MAX_SNAPSHOT_BYTES",
+    "MAX_TICK",
+    "PROFILE",
+    "QUEUE",
+    "TICK_RATES",
+    "WRITE_EVERY",
+    "Recording",
+    "RecordingError",
+    "check_available",
+    "kind_of",
+    "next_segment",
+    "open_recording",
+    "segments",
+    "tick_of",
+]
 
 log = logging.getLogger("fleet.recording")
 
@@ -65,7 +95,7 @@ WRITE_EVERY = 0.05
 
 # What a reader takes from a recording at most; past any of these it refuses the recording.
 #: Messages in a recording (all its segments): 1.7 hours of 25 agents (about 160 a second),
-#: 14 minutes of 1,000; refused past it in 3.7-6.4 s here (tests/monitor/test_hostile_recordings.py).
+#: 14 minutes of 1,000; refused past it in 3.7-6.4 s here (tests/recording/test_hostile_recordings.py).
 MAX_MESSAGES = 1_000_000
 #: One snapshot's bytes: the largest world's (MAX_AGENTS agents, MAX_OBSTACLES obstacles) is about 40 MB.
 MAX_SNAPSHOT_BYTES = 48 << 20
@@ -79,7 +109,7 @@ TICK_RATES = (1.0, 10_000.0)
 
 def check_available() -> None:
     """ConfigError (one line) unless the record extra is installed."""
-    _mcap()
+    import_mcap()
 
 
 def kind_of(topic: str) -> str | None:
@@ -320,8 +350,6 @@ class Recording:
             check_snapshot_counts(data, MAX_AGENTS, MAX_OBSTACLES)
         m = _lenient(kind, data, self.schema)
         if kind == "snapshot":  # what the page draws passes the live view's checks too
-            from fleet.monitor.view import check_snapshot  # lazy: only when this feature is on
-
             try:
                 check_snapshot(m)
             except (KeyError, TypeError, ValueError) as e:

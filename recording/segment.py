@@ -1,4 +1,4 @@
-"""One recording file read within bounds: the MCAP layer under ``fleet.monitor.recording``.
+"""One recording file read within bounds: the MCAP layer under ``fleet.recording``.
 
 A chunk is read only if it is one the writer could have written (zstd or none, at most
 MAX_CHUNK_BYTES stored and decompressed, as its header and its zstd frame both say), both in
@@ -15,6 +15,17 @@ import msgpack
 
 from fleet.wire.errors import ConfigError, ProtocolError
 
+__all__ = [
+    "MAGIC",
+    "MAX_CHUNK_BYTES",
+    "RecordingError",
+    "Segment",
+    "check_chunk",
+    "check_snapshot_counts",
+    "chunk_records",
+    "import_mcap",
+]
+
 MAGIC = b"\x89MCAP0\r\n"
 #: A chunk's size, compressed or not (the writer's are 512 KiB, plus one message past it).
 MAX_CHUNK_BYTES = 64 << 20
@@ -24,7 +35,10 @@ class RecordingError(ConfigError):
     """A file that cannot be replayed: not MCAP, not a fleet recording, or unreadable."""
 
 
-def _mcap():
+def import_mcap():
+    """The ``mcap`` package with its reader and writer imported (the record extra), or a
+    ConfigError (one line) that says how to install it. Every use of mcap in fleet.recording
+    starts here, so that a missing extra is that one line, never an ImportError."""
     try:
         import mcap.reader  # lazy: an optional extra
         import mcap.writer  # noqa: F401 (lazy: an optional extra)
@@ -111,7 +125,7 @@ class Segment:
         self._reader = None
 
     def open(self):
-        _mcap()
+        import_mcap()
         from mcap.reader import SeekingReader  # lazy: an optional extra
 
         self._f = open(self.path, "rb")

@@ -1,6 +1,6 @@
 """A recorded run played back: the player's clock and what the dashboard shows at its time. Pure
-(no Zenoh, no aiohttp): ``fleet replay`` serves ``ReplayView``'s three callables through the same
-``Dashboard`` as a live run.
+(no Zenoh, no aiohttp): ``fleet replay`` (fleet.run.replay) serves ``ReplayView``'s three
+callables through the same ``Dashboard`` (fleet.monitor.dashboard) as a live run.
 
 ``Player`` is the timeline: a position in simulated seconds that moves with the wall clock
 while playing, ``speed`` times as fast (0.25x to 16x), stops at the end, and can be paused,
@@ -17,6 +17,8 @@ import bisect
 import math
 import threading
 import time
+
+__all__ = ["MAX_SPEED", "MIN_SPEED", "REFUSED", "TRAIL", "WORLD_COMMANDS", "Player", "ReplayView"]
 
 #: Playback speeds a page may ask for.
 MIN_SPEED, MAX_SPEED = 0.25, 16.0
@@ -87,7 +89,7 @@ class Player:
 
 
 class ReplayView:
-    """The dashboard's callables over a Recording (``fleet.monitor.recording``)."""
+    """The dashboard's callables over a Recording (``fleet.recording``)."""
 
     def __init__(self, recording, clock=time.monotonic) -> None:
         self.rec = recording

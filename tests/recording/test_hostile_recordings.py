@@ -1,4 +1,4 @@
-"""Hostile recordings (tests/monitor/hostile.py) are refused in one line, quickly, in bounded
+"""Hostile recordings (tests/recording/hostile.py) are refused in one line, quickly, in bounded
 memory: by the reader (unit), and by `fleet replay` and `fleet video` (processes)."""
 
 import subprocess
@@ -13,7 +13,7 @@ pytest.importorskip("mcap", reason="the record extra is not installed (pip insta
 sys.path.insert(0, str(Path(__file__).parent))
 from hostile import HOSTILE, SKIPPED, sane_start, write  # noqa: E402
 
-from fleet.monitor.recording import RecordingError, open_recording  # noqa: E402
+from fleet.recording import RecordingError, open_recording  # noqa: E402
 
 QUICK = [name for name in HOSTILE if name != "tiny-messages"]  # (that one reads a million messages: ~4 s)
 

@@ -1,6 +1,6 @@
 """Hostile recordings, built record by record (mcap's own record classes), for the reader's
 bounds: a zstd bomb, millions of tiny messages, a snapshot of a million agents, ticks and tick
-rates no run has. Each is a small file; ``python tests/monitor/hostile.py DIR`` writes them all."""
+rates no run has. Each is a small file; ``python tests/recording/hostile.py DIR`` writes them all."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ import zstandard
 from mcap.data_stream import RecordBuilder
 from mcap.records import Channel, Chunk, Header, Message, Metadata
 
-from fleet.monitor.recording import PROFILE
+from fleet.recording import PROFILE
 from fleet.wire.messages import SCHEMA_VERSION, encode
 
 MAGIC = b"\x89MCAP0\r\n"
