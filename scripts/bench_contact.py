@@ -6,7 +6,8 @@ Each size is a World at lab/bench.py's ``paper_density`` (10 obstacles per cart,
 1184 x 761 px per 25 carts); the Contact holds its random obstacles and a solid border of the
 border's discs' radius. Its carts start where the world placed them and keep going, one in ten
 turning each tick and every blocked one turning, so that crowds form and dissolve. The two
-ticks are timed in alternation (interleaved), the medians printed; nothing is asserted."""
+ticks are timed in alternation (interleaved), their medians and least times printed, the ratio
+(world + settle) / world of the medians; nothing is asserted."""
 
 import argparse
 import statistics
@@ -75,6 +76,8 @@ def bench(n: int, ticks: int, seed: int) -> dict:
         "build_ms": build * 1e3,
         "world_us": statistics.median(world_us),
         "settle_us": statistics.median(settle_us),
+        "world_min": min(world_us),
+        "settle_min": min(settle_us),
         "blocked": blocked / ticks,
     }
 
@@ -85,16 +88,19 @@ def main(argv=None) -> int:
     ap.add_argument("--sizes", default="25,1000,2000")
     ap.add_argument("--seed", type=int, default=1)
     args = ap.parse_args(argv)
+    print("per tick, in microseconds: the median (and the least) of the ticks")
     print(
-        f"{'carts':>6} {'obstacles':>9} {'world px':>11} {'index ms':>8} {'world tick us':>13} "
-        f"{'settle us':>9} {'ratio':>5} {'blocked/tick':>12}"
+        f"{'carts':>6} {'obstacles':>9} {'world px':>11} {'index ms':>8} {'world tick':>14} "
+        f"{'settle':>12} {'ratio':>5} {'blocked/tick':>12}"
     )
     for n in (int(s) for s in args.sizes.split(",")):
         r = bench(n, args.ticks, args.seed)
         ratio = (r["world_us"] + r["settle_us"]) / r["world_us"]
+        world = f"{r['world_us']:.0f} ({r['world_min']:.0f})"
+        settle = f"{r['settle_us']:.0f} ({r['settle_min']:.0f})"
         print(
-            f"{r['carts']:>6} {r['obstacles']:>9} {r['size']:>11} {r['build_ms']:>8.1f} "
-            f"{r['world_us']:>13.0f} {r['settle_us']:>9.0f} {ratio:>5.2f} {r['blocked']:>12.1f}"
+            f"{r['carts']:>6} {r['obstacles']:>9} {r['size']:>11} {r['build_ms']:>8.1f} {world:>14} "
+            f"{settle:>12} {ratio:>5.2f} {r['blocked']:>12.1f}"
         )
     return 0
 
