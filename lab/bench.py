@@ -31,7 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
-from fleet.lab.bench_table import _machine, _plot, table  # noqa: F401 (table: what `fleet bench` prints)
+from fleet.lab.bench_table import machine_info, plot_step_times, table  # (table: what `fleet bench` prints)
 from fleet.lab.peers import bench_env, bench_magent2, bench_rware, bench_vmas, env_versus, env_versus_magent2
 from fleet.rules import compiled as compiled_forms
 from fleet.run.inproc import run_inproc
@@ -40,6 +40,30 @@ from fleet.wire.errors import ConfigError
 from fleet.wire.spec import RunSpec
 from fleet.wire.world_config import WorldConfig
 from fleet.world.sim import World
+
+__all__ = [
+    "baseline_of",
+    "BASELINE_RUNS",
+    "bench_baseline",
+    "bench_hall_hosts",
+    "bench_hosts_2000",
+    "bench_inproc",
+    "bench_record",
+    "bench_scale",
+    "bench_world",
+    "BenchError",
+    "ECHO",
+    "echo_floor",
+    "fleet_summary",
+    "FULL",
+    "paper_density",
+    "Plan",
+    "QUICK",
+    "realtime",
+    "run_bench",
+    "SMOKE",
+    "table",
+]
 
 ECHO = Path(__file__).resolve().parents[2] / "shared" / "tools" / "echo_fleet.py"
 
@@ -644,7 +668,7 @@ def run_bench(
     plan = plan or (QUICK if quick else FULL)
     if plot is not None:
         check_output_file(Path(plot), "--plot")  # (before minutes of work, not after)
-    res: dict = {"machine": _machine()}
+    res: dict = {"machine": machine_info()}
     if baseline is not None:
         res["versus_baseline"] = bench_baseline(baseline, plan.quick, say)
     say("in-process lockstep ...")
@@ -769,5 +793,5 @@ def run_bench(
         one["ratio_to_inproc"] = round(one["ticks_per_s"] / res["inproc_lockstep"]["ticks_per_s"], 3)
     res["rss_mb"] = res["zenoh_lockstep"]["rss_mb"]
     if plot is not None:
-        _plot(res["world_step_ms"], plot)
+        plot_step_times(res["world_step_ms"], plot)
     return res

@@ -9,9 +9,11 @@ from pathlib import Path
 
 from fleet.lab.plots import pyplot
 
+__all__ = ["machine_info", "plot_step_times", "table"]
 
-def _machine() -> dict:
 
+def machine_info() -> dict:
+    """The machine a bench ran on: its CPUs, architecture, Python and the date."""
     return {
         "cpus": os.cpu_count(),
         "machine": platform.machine(),
@@ -20,7 +22,9 @@ def _machine() -> dict:
     }
 
 
-def _plot(rows: list[dict], path: Path) -> None:
+def plot_step_times(rows: list[dict], path: Path) -> None:
+    """The world's step time against its size (``rows``: the bench's ``world_step_ms``), on log
+    axes beside a line linear in agents, written to ``path`` (nothing without matplotlib)."""
     plt = pyplot()
     if plt is None:
         return

@@ -30,9 +30,28 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from fleet.lab.conditions import AREAS, COORDINATION, DESIGNS, congestion_conditions, names_at  # noqa: F401 (the study's own names)
+from fleet.lab.conditions import AREAS, COORDINATION, DESIGNS, congestion_conditions, names_at
 from fleet.lab.plots import pyplot
-from fleet.monitor.stats import interval_text, summarize
+from fleet.monitor.stats import interval_text, paired, summarize
+
+__all__ = [
+    "AREAS",
+    "BASELINE",
+    "congestion_conditions",
+    "congestion_figures",
+    "COORDINATION",
+    "DESIGNS",
+    "FIGURES",
+    "findings",
+    "GOAL_AGENT",
+    "GOAL_AREA",
+    "GOAL_DISTANCE",
+    "GOAL_LEAVES",
+    "names_at",
+    "RATIOS",
+    "write_plots",
+    "write_report",
+]
 
 #: What every design is compared with, and the goal the study set (issue 30): per seed, at most
 #: GOAL_AGENT times the baseline's agent-caused collision steps, at least GOAL_DISTANCE times its
@@ -134,13 +153,10 @@ def congestion_figures(results: list[dict]) -> dict:
 
 
 def _ratios(runs: dict, base: dict, key: str) -> dict:
-    """Per seed, a figure of ``runs`` over the same seed's of ``base`` (seeds both ran), summarised."""
-    vals = []
-    for sd in sorted(set(runs) & set(base)):
-        den = FIGURES[key](base[sd])
-        if den:
-            vals.append(FIGURES[key](runs[sd]) / den)
-    return summarize(vals)
+    """Per seed, a figure of ``runs`` over the same seed's of ``base`` (seeds both ran; none where
+    ``base``'s is 0), summarised."""
+    f = FIGURES[key]
+    return paired(runs, base, lambda r, b: f(r) / f(b) if f(b) else None)
 
 
 def _keeps_moving(r: dict) -> bool:
@@ -186,10 +202,6 @@ def _goal(area: dict) -> dict:
 
 
 # ------------------------------------------------------------------------------------ report
-def _ci(s: dict, digits: int = 3) -> str:
-    return interval_text(s, digits, 100.0)
-
-
 def write_plots(out: Path, fig: dict) -> list[str]:
     plt = pyplot()
     if plt is None:
@@ -300,7 +312,7 @@ def write_report(out: Path, fig: dict, plots: list[str]) -> None:
         area = fig["by_area"].get(pct, {})
         lines.append(
             f"| {pct}% | "
-            + " | ".join(_ci(area[n]["agent_share"]) if n in area else "" for n in names_at("100"))
+            + " | ".join(interval_text(area[n]["agent_share"]) if n in area else "" for n in names_at("100"))
             + " |"
         )
     lines += ["", "## The goal", ""]
@@ -320,11 +332,14 @@ def write_report(out: Path, fig: dict, plots: list[str]) -> None:
             lines += [f"Conditions whose means meet it: {', '.join(met)}.", ""]
         lonely = [n for n in met if n.endswith(" alone")]
         if lonely:
-            shares = ", ".join(f"{n} {_ci(fig['by_area'][GOAL_AREA][n]['agent_share'])}" for n in lonely)
+            shares = ", ".join(
+                f"{n} {interval_text(fig['by_area'][GOAL_AREA][n]['agent_share'])}" for n in lonely
+            )
             lines += [
                 f"Among them, with no coordination at all: {', '.join(lonely)}. Their share of agent-caused "
                 f"collision steps ({shares}, against the baseline's "
-                f"{_ci(fig['by_area'][GOAL_AREA][BASELINE]['agent_share'])}) says why: their collisions are "
+                f"{interval_text(fig['by_area'][GOAL_AREA][BASELINE]['agent_share'])}) says why: their "
+                "collisions are "
                 "with static obstacles. Met this way, the goal measures a choice of learner, not what "
                 "coordination does; the next paragraph judges coordination alone.",
                 "",
@@ -352,15 +367,19 @@ def write_report(out: Path, fig: dict, plots: list[str]) -> None:
             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
         ]
         for name, r in area.items():
-            alone = _ci(r["own"]["agent_ratio"]) if "own" in r else ""
+            alone = interval_text(r["own"]["agent_ratio"]) if "own" in r else ""
             lines.append(
-                f"| {name} | {_ci(r['collisions'])} | {_ci(r['agent_collisions'])} "
-                f"| {_ci(r['agent_ratio'])} | "
+                f"| {name} | {interval_text(r['collisions'])} | {interval_text(r['agent_collisions'])} "
+                f"| {interval_text(r['agent_ratio'])} | "
                 f"{alone} | "
-                f"{_ci(r['collisions_per_distance'])} | {_ci(r['cpd_ratio'])} | {_ci(r['distance'])} | "
-                f"{_ci(r['distance_ratio'])} | {_ci(r['leaves'])} | {_ci(r['leaves_ratio'])} | "
-                f"{_ci(r['messages_per_agent_tick'])} | {_ci(r['cpu_ms_per_agent_second'])} | "
-                f"{_ci(r['yields'])} | {_ci(r['told_to_wait'])} | {_ci(r['steered'])} |"
+                f"{interval_text(r['collisions_per_distance'])} | {interval_text(r['cpd_ratio'])} | "
+                f"{interval_text(r['distance'])} | "
+                f"{interval_text(r['distance_ratio'])} | {interval_text(r['leaves'])} | "
+                f"{interval_text(r['leaves_ratio'])} | "
+                f"{interval_text(r['messages_per_agent_tick'])} | "
+                f"{interval_text(r['cpu_ms_per_agent_second'])} | "
+                f"{interval_text(r['yields'])} | {interval_text(r['told_to_wait'])} | "
+                f"{interval_text(r['steered'])} |"
             )
         lines.append("")
     lines += [
@@ -383,9 +402,10 @@ def _goal_text(g: dict, whose: str) -> str:
         "collision steps while "
         f"keeping at least {GOAL_DISTANCE:.0%} of their distance and at most {GOAL_LEAVES:.0%} of their "
         f"leaves: {verdict}. {'The best design that meets it' if g['met'] else 'The closest attempt'}: "
-        f"**{g['best']}**, agent-caused collision steps {_ci(g['agent_ratio'])} times theirs, distance "
-        f"{_ci(g['distance_ratio'])}, leaves {_ci(g['leaves_ratio'])}, collisions per px "
-        f"{_ci(g['cpd_ratio'])} "
+        f"**{g['best']}**, agent-caused collision steps {interval_text(g['agent_ratio'])} times theirs, "
+        "distance "
+        f"{interval_text(g['distance_ratio'])}, leaves {interval_text(g['leaves_ratio'])}, collisions per px "
+        f"{interval_text(g['cpd_ratio'])} "
         "(per seed, mean [95% interval])."
     )
     if g["met"] and not g.get("met_with_intervals"):
@@ -401,7 +421,7 @@ def findings(fig: dict) -> list[str]:
     for pct, share in fig.get("ceiling", {}).items():
         if share.get("mean") is not None:
             out.append(
-                f"- At {pct}%, {_ci(share)} of the baseline's collision steps are agent-caused: "
+                f"- At {pct}%, {interval_text(share)} of the baseline's collision steps are agent-caused: "
                 "no coordination "
                 f"between agents can remove more than that share of its collisions."
             )
@@ -415,9 +435,10 @@ def findings(fig: dict) -> list[str]:
         if rows:
             n, r = min(rows, key=lambda nr: nr[1]["agent_ratio"]["mean"])
             out.append(
-                f"- At {GOAL_AREA}%, the fewest agent-caused collision steps: {n}, {_ci(r['agent_ratio'])} "
-                f"times the baseline's, at {_ci(r['distance_ratio'])} times its distance and "
-                f"{_ci(r['leaves_ratio'])} times its leaves."
+                f"- At {GOAL_AREA}%, the fewest agent-caused collision steps: {n}, "
+                f"{interval_text(r['agent_ratio'])} "
+                f"times the baseline's, at {interval_text(r['distance_ratio'])} times its distance and "
+                f"{interval_text(r['leaves_ratio'])} times its leaves."
             )
             moving = [(n, r) for n, r in rows if _keeps_moving(r)]
             if moving:
@@ -425,7 +446,7 @@ def findings(fig: dict) -> list[str]:
                 out.append(
                     f"- Of the designs that keep at least {GOAL_DISTANCE:.0%} of the distance and at most "
                     f"{GOAL_LEAVES:.0%} of the leaves, the fewest agent-caused collision steps: {n}, "
-                    f"{_ci(r['agent_ratio'])} times the baseline's."
+                    f"{interval_text(r['agent_ratio'])} times the baseline's."
                 )
         own = fig.get("goal_own") or {}
         if own.get("best") is not None and not own["met"]:

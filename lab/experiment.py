@@ -32,8 +32,8 @@ from fleet.lab.conditions import (
     slug,
 )
 from fleet.lab.report import write_plots, write_report
-from fleet.lab.runs import ResultStore, _memory_job, _write_runs, run_work
-from fleet.monitor.stats import summarize
+from fleet.lab.runs import ResultStore, memory_job, run_work, write_runs
+from fleet.monitor.stats import paired, summarize
 from fleet.rules import make_encoder
 from fleet.rules.lookahead import Motion
 from fleet.runtime import json_text
@@ -41,6 +41,16 @@ from fleet.wire.actions import ACTIONS
 from fleet.wire.errors import ConfigError
 from fleet.wire.world_config import WorldConfig
 from fleet.world.sim import World
+
+__all__ = [
+    "APPROACH_CONDITIONS",
+    "figures_of",
+    "inproc_memory",
+    "load_results",
+    "lookahead_diagnostics",
+    "report_only",
+    "run_experiments",
+]
 
 
 def run_experiments(
@@ -110,7 +120,7 @@ def run_experiments(
             mo = out / "runs" / "approaches" / "memory" / slug(cond.name)
             if mo.exists():
                 shutil.rmtree(mo)
-            memory_rows.append(_memory_job({"condition": cond, "duration": d, "out": str(mo)}))
+            memory_rows.append(memory_job({"condition": cond, "duration": d, "out": str(mo)}))
         # the whole simulator in one fresh process (an experiment's workers run many runs each:
         # their peak RSS is the most any of those runs needed, not one run's)
         inproc_rss = inproc_memory(d)
@@ -120,7 +130,7 @@ def run_experiments(
         diagnostics = lookahead_diagnostics(seconds=min(60.0, d))
     wall = time.monotonic() - t0
     results.sort(key=lambda r: (r["experiment"], r["condition"], r["seed"]))
-    _write_runs(out, results)
+    write_runs(out, results)
     figures = figures_of(results, memory_rows, inproc_rss)
     if diagnostics:
         figures["diagnostics"] = diagnostics
@@ -168,8 +178,12 @@ APPROACH_CONDITIONS = (
 def _paired(results: list[dict], exp_a: str, cond_a: str, exp_b: str, cond_b: str, value) -> dict:
     """Per-seed ``value(run_a, run_b)`` over the seeds both conditions ran, summarised: a paired
     comparison (conditions run on the same seeds, so the same worlds where they share a size)."""
-    b = {r["seed"]: r for r in _by(results, exp_b, cond_b)}
-    return summarize([value(r, b[r["seed"]]) for r in _by(results, exp_a, cond_a) if r["seed"] in b])
+    return paired(_by_seed(results, exp_a, cond_a), _by_seed(results, exp_b, cond_b), value)
+
+
+def _by_seed(results: list[dict], experiment: str, condition: str) -> dict:
+    """A condition's runs by seed."""
+    return {r["seed"]: r for r in _by(results, experiment, condition)}
 
 
 def _ratio(key: str):
@@ -487,7 +501,7 @@ def load_results(out: Path, names: list[str]) -> list[dict]:
 def _congestion_files(out: Path, results: list[dict], meta: dict) -> dict:
     """The congestion experiment's runs.csv, figures.json, plots and report.md."""
     results.sort(key=lambda r: (r["experiment"], r["condition"], r["seed"]))
-    _write_runs(out, results)
+    write_runs(out, results)
     figures = congestion.congestion_figures(results)
     figures["findings"] = congestion.findings(figures)
     figures["meta"] = meta
@@ -507,7 +521,7 @@ def report_only(names: list[str], out: Path) -> dict:
     memory_rows = [
         {"condition": k, "rss_mb": v} for k, v in (old.get("approaches", {}).get("memory") or {}).items()
     ]
-    _write_runs(out, results)
+    write_runs(out, results)
     figures = figures_of(results, memory_rows, old.get("approaches", {}).get("inproc_rss_mb"))
     if old.get("diagnostics"):
         figures["diagnostics"] = old["diagnostics"]
@@ -553,10 +567,10 @@ def inproc_memory(seconds: float) -> float:
 def _inproc_rss(seconds: float) -> float:
     import tempfile  # lazy: in the fresh process
 
-    from fleet.lab.runs import _job  # lazy: in the fresh process
+    from fleet.lab.runs import run_job  # lazy: in the fresh process
 
     with tempfile.TemporaryDirectory() as d:
-        r = _job(
+        r = run_job(
             {
                 "condition": condition_of("approaches", "angle-distance"),
                 "seed": 1,

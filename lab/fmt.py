@@ -1,44 +1,17 @@
-"""The report's number formats (lab/report.py, lab/report_area.py): a statistic as text, or
-n/a where it has none."""
+"""The experiment report's words around its figures (lab/report.py, lab/report_area.py): a
+verdict against the paper, a signed percent. The figures' own formats (a summary with its
+interval, a paired change or ratio) are the statistics module's (fleet.monitor.stats)."""
 
 from __future__ import annotations
 
-
-def _stat(st: dict | None, text) -> str:
-    """``text(st)`` of a statistic, or n/a where it has none (no runs, no interval)."""
-    if not st or st.get("mean") is None or st.get("lo", 0) is None:
-        return "n/a"
-    return text(st)
+__all__ = ["signed_percent", "verdict"]
 
 
-def _fmt(st: dict | None, digits: int = 1) -> str:
-    """A mean and its standard deviation: '12.3 ± 1.2'."""
-    return _stat(st, lambda s: f"{s['mean']:.{digits}f} ± {s['std']:.{digits}f}")
-
-
-def _ci(st: dict | None, digits: int = 1) -> str:
-    """A 95% interval: '[11.1, 13.5]'."""
-    return _stat(st, lambda s: f"[{s['lo']:.{digits}f}, {s['hi']:.{digits}f}]")
-
-
-def _verdict(ok: bool, yes: str, no: str) -> str:
+def verdict(ok: bool, yes: str, no: str) -> str:
+    """'**Matches**: ``yes``' where ``ok``, else '**Differs**: ``no``'."""
     return f"**Matches**: {yes}" if ok else f"**Differs**: {no}"
 
 
-def _pct(st: dict | None) -> str:
-    """A paired change in percent with its interval: '-27% [-31%, -23%]'."""
-    return _stat(st, lambda s: f"{s['mean']:+.0f}% [{s['lo']:+.0f}%, {s['hi']:+.0f}%]")
-
-
-def _x(st: dict | None, digits: int = 2) -> str:
-    """A paired ratio with its interval: '0.73x [0.70, 0.76]'."""
-    return _stat(st, lambda s: f"{s['mean']:.{digits}f}x [{s['lo']:.{digits}f}, {s['hi']:.{digits}f}]")
-
-
-def _m(st: dict | None, digits: int = 3) -> str:
-    """A mean with its interval: '0.093 [0.089, 0.097]'."""
-    return _stat(st, lambda s: f"{s['mean']:.{digits}f} {_ci(s, digits)}")
-
-
-def _signed(v: float | None) -> str:
+def signed_percent(v: float | None) -> str:
+    """A percent with its sign, whole: '+228%' (n/a for None)."""
     return "n/a" if v is None else f"{v:+.0f}%"

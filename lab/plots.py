@@ -8,6 +8,8 @@ from pathlib import Path
 
 from fleet.lab.conditions import MOVERS
 
+__all__ = ["other_learner", "PAPER", "pyplot", "write_plots"]
+
 PAPER = {
     "border": {"leaves_with_border": 154.4, "leaves_without_border": 250.0},  # "more than 250"
     "area": {"55": 37.0, "23.4": 228.0},  # % more collisions
@@ -30,7 +32,7 @@ def pyplot(who: str | None = None):
     return plt
 
 
-def _other_learner(condition: str) -> bool:
+def other_learner(condition: str) -> bool:
     """A condition of the approaches experiment run with a learner other than SARSA."""
     return condition.rsplit(" ", 1)[-1] in ("q-learning", "expected-sarsa")
 
@@ -145,7 +147,7 @@ def write_plots(out: Path, fig: dict, curves: dict) -> list[str]:
         conds = [
             c
             for c in ap.get("order", ["angle-distance", "cardinal", "cardinal geometric", "random"])
-            if c in ap and not _other_learner(c)
+            if c in ap and not other_learner(c)
         ]
         f, ax = plt.subplots(figsize=(8, 4.6))
         means = [ap[c]["mean"] for c in conds]

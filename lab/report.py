@@ -10,9 +10,12 @@ import platform
 from pathlib import Path
 
 from fleet.lab.conditions import MOVERS, SCALES
-from fleet.lab.fmt import _ci, _fmt, _m, _pct, _signed, _verdict, _x
-from fleet.lab.plots import PAPER, _other_learner, write_plots  # noqa: F401 (write_plots: the report's pair)
-from fleet.lab.report_area import _area, _wait_closer
+from fleet.lab.fmt import signed_percent, verdict
+from fleet.lab.plots import other_learner, write_plots  # (write_plots: the report's pair)
+from fleet.lab.report_area import area_section, wait_closer
+from fleet.monitor.stats import bounds_text, change_text, ci_text, mean_std_text, ratio_text
+
+__all__ = ["SHARE_NOTE", "write_plots", "write_report"]
 
 #: What the reports' agent-caused share is (lab/experiment.py ``_agent_share``).
 SHARE_NOTE = (
@@ -36,15 +39,15 @@ def _border(fig: dict, plots: list[str]) -> list[str]:
         "",
         "| condition | paper | ours: leaves | 95% CI | agent-caused share of collision steps |",
         "|---|---|---|---|---|",
-        f"| with border, learning | 154.4 | {_fmt(b['leaves_with_border'])} "
-        f"| {_ci(b['leaves_with_border'])} | "
+        f"| with border, learning | 154.4 | {mean_std_text(b['leaves_with_border'])} "
+        f"| {bounds_text(b['leaves_with_border'])} | "
         f"{_share(sh.get('border'))} |",
-        f"| without border, learning | more than 250 | {_fmt(b['leaves_without_border'])} | "
-        f"{_ci(b['leaves_without_border'])} | {_share(sh.get('no-border'))} |",
-        f"| with border, random policy | | {_fmt(b['random_leaves_with_border'])} | "
-        f"{_ci(b['random_leaves_with_border'])} | {_share(sh.get('border random'))} |",
-        f"| without border, random policy | | {_fmt(b['random_leaves_without_border'])} | "
-        f"{_ci(b['random_leaves_without_border'])} | {_share(sh.get('no-border random'))} |",
+        f"| without border, learning | more than 250 | {mean_std_text(b['leaves_without_border'])} | "
+        f"{bounds_text(b['leaves_without_border'])} | {_share(sh.get('no-border'))} |",
+        f"| with border, random policy | | {mean_std_text(b['random_leaves_with_border'])} | "
+        f"{bounds_text(b['random_leaves_with_border'])} | {_share(sh.get('border random'))} |",
+        f"| without border, random policy | | {mean_std_text(b['random_leaves_without_border'])} | "
+        f"{bounds_text(b['random_leaves_without_border'])} | {_share(sh.get('no-border random'))} |",
         "",
         SHARE_NOTE,
         "",
@@ -54,23 +57,23 @@ def _border(fig: dict, plots: list[str]) -> list[str]:
     w, wo, rw = b["leaves_with_border"], b["leaves_without_border"], b["random_leaves_with_border"]
     L += [
         "- "
-        + _verdict(
+        + verdict(
             w["hi"] < wo["lo"],
-            f"with the border, learning agents leave less than without it: {_m(w, 1)} against "
-            f"{_m(wo, 1)} (the intervals do not overlap), as in the paper.",
-            f"the border does not clearly reduce leaves here: {_m(w, 1)} against {_m(wo, 1)} "
+            f"with the border, learning agents leave less than without it: {ci_text(w, 1)} against "
+            f"{ci_text(wo, 1)} (the intervals do not overlap), as in the paper.",
+            f"the border does not clearly reduce leaves here: {ci_text(w, 1)} against {ci_text(wo, 1)} "
             "(the intervals overlap).",
         ),
         f"- Ratio with/without: ours {w['mean'] / wo['mean']:.2f}, paper at most {154.4 / 250:.2f}."
         if wo["mean"]
         else "",
         "- "
-        + _verdict(
+        + verdict(
             w["hi"] < rw["lo"],
-            f"with the border, learning agents leave less than random ones ({_m(w, 1)} against "
-            f"{_m(rw, 1)}): they learned to steer away from it.",
+            f"with the border, learning agents leave less than random ones ({ci_text(w, 1)} against "
+            f"{ci_text(rw, 1)}): they learned to steer away from it.",
             f"with the border, learning agents do not clearly leave less than random ones "
-            f"({_m(w, 1)} against {_m(rw, 1)}).",
+            f"({ci_text(w, 1)} against {ci_text(rw, 1)}).",
         ),
         "",
     ]
@@ -103,9 +106,9 @@ def _movers(sens: dict, ap: dict, area: dict | None = None) -> str:
     if w.get("increase_pct"):
         wi, oi = w["increase_pct"], area["increase_pct"]
         out.append(
-            f"Wait in the area experiment: the increases over 100% {_signed(wi.get('55'))} and "
-            f"{_signed(wi.get('23.4'))} with it, {_signed(oi.get('55'))} and "
-            f"{_signed(oi.get('23.4'))} without"
+            f"Wait in the area experiment: the increases over 100% {signed_percent(wi.get('55'))} and "
+            f"{signed_percent(wi.get('23.4'))} with it, {signed_percent(oi.get('55'))} and "
+            f"{signed_percent(oi.get('23.4'))} without"
         )
     return "; ".join(out) + "." if out else "none measured."
 
@@ -119,7 +122,7 @@ def _learners(fig: dict, plots: list[str]) -> list[str]:
     ap = fig["approaches"]
     rs = ap.get("ratio_to_sarsa") or {}
     rnd = ap.get("ratio_to_random") or {}
-    names = [n for n in ap.get("order", []) if n in ap and _other_learner(n)]
+    names = [n for n in ap.get("order", []) if n in ap and other_learner(n)]
     if not names:
         return []
     L = [
@@ -136,12 +139,16 @@ def _learners(fig: dict, plots: list[str]) -> list[str]:
     ]
     for a in ("angle-distance", "cardinal"):
         if a in ap:
-            L.append(f"| {a} | sarsa | {_fmt(ap[a], 3)} | {_ci(ap[a], 3)} | — | {_x(rnd.get(a))} |")
+            L.append(
+                f"| {a} | sarsa | {mean_std_text(ap[a], 3)} | {bounds_text(ap[a], 3)} | — | "
+                f"{ratio_text(rnd.get(a))} |"
+            )
         for n in names:
             if n.startswith(a + " "):
                 L.append(
-                    f"| {a} | {n.rsplit(' ', 1)[1]} | {_fmt(ap[n], 3)} | {_ci(ap[n], 3)} | {_x(rs.get(n))} "
-                    f"| {_x(rnd.get(n))} |"
+                    f"| {a} | {n.rsplit(' ', 1)[1]} | {mean_std_text(ap[n], 3)} | {bounds_text(ap[n], 3)} | "
+                    f"{ratio_text(rs.get(n))} "
+                    f"| {ratio_text(rnd.get(n))} |"
                 )
     L.append("")
     if "learners_cpd.png" in plots:
@@ -157,14 +164,14 @@ def _learners(fig: dict, plots: list[str]) -> list[str]:
             verdict = "collides more than SARSA"
         else:
             verdict = "is not told apart from SARSA"
-        L.append(f"- {a}, {lr}: {verdict} ({_x(r)} its collisions per px, seed by seed).")
+        L.append(f"- {a}, {lr}: {verdict} ({ratio_text(r)} its collisions per px, seed by seed).")
     L.append("")
     return L
 
 
 def _approaches(fig: dict, plots: list[str]) -> list[str]:
     ap = fig["approaches"]
-    names = [n for n in ap.get("order", []) if n in ap and not _other_learner(n)] or [
+    names = [n for n in ap.get("order", []) if n in ap and not other_learner(n)] or [
         n for n in ("angle-distance", "cardinal", "cardinal geometric", "random") if n in ap
     ]
     paper = {"angle-distance": "0.337", "cardinal": "0.072"}
@@ -189,10 +196,11 @@ def _approaches(fig: dict, plots: list[str]) -> list[str]:
     for n in names:
         ws = share.get(n) or {}
         wait = "" if ws.get("mean") is None else f"{ws['mean']:.0%}"
-        vs = _x(ratio.get(n)) if n in ratio else ""
+        vs = ratio_text(ratio.get(n)) if n in ratio else ""
         L.append(
-            f"| {n} | {paper.get(n, '')} | {_fmt(ap[n], 3)} | {_ci(ap[n], 3)} | {vs} "
-            f"| {_fmt(neg.get(n), 0)} | {_fmt(cps.get(n), 3)} | {wait} | {_share(agents.get(n))} |"
+            f"| {n} | {paper.get(n, '')} | {mean_std_text(ap[n], 3)} | {bounds_text(ap[n], 3)} | {vs} "
+            f"| {mean_std_text(neg.get(n), 0)} | {mean_std_text(cps.get(n), 3)} | {wait} | "
+            f"{_share(agents.get(n))} |"
         )
     L += ["", SHARE_NOTE]
     L.append("")
@@ -201,12 +209,12 @@ def _approaches(fig: dict, plots: list[str]) -> list[str]:
     ad, ca, rnd = ap["angle-distance"], ap["cardinal"], ap["random"]
     L += [
         "- "
-        + _verdict(
+        + verdict(
             ca["hi"] < ad["lo"],
             f"the cardinal approach collides less per px than the angle-distance one, with 16 states "
-            f"against 500: {_m(ca)} against {_m(ad)}, as in the paper.",
+            f"against 500: {ci_text(ca)} against {ci_text(ad)}, as in the paper.",
             f"the cardinal approach is not clearly better than the angle-distance one here: "
-            f"{_m(ca)} against {_m(ad)}.",
+            f"{ci_text(ca)} against {ci_text(ad)}.",
         ),
         f"- Ratio angle-distance / cardinal: ours {ad['mean'] / ca['mean']:.1f}x, paper {0.337 / 0.072:.1f}x."
         if ca["mean"]
@@ -218,12 +226,14 @@ def _approaches(fig: dict, plots: list[str]) -> list[str]:
         if r and r.get("mean") is not None:
             L.append(
                 "- "
-                + _verdict(
+                + verdict(
                     st["hi"] < rnd["lo"] and r["hi"] <= 1.0,
-                    f"the {n} learners beat the random policy: {_m(st)} against {_m(rnd)} collisions per px, "
-                    f"{_x(r)} its figure seed by seed.",
-                    f"the {n} learners do not clearly beat the random policy: {_m(st)} against {_m(rnd)} "
-                    f"({_x(r)} seed by seed).",
+                    f"the {n} learners beat the random policy: {ci_text(st)} against {ci_text(rnd)} "
+                    "collisions per px, "
+                    f"{ratio_text(r)} its figure seed by seed.",
+                    f"the {n} learners do not clearly beat the random policy: {ci_text(st)} against "
+                    f"{ci_text(rnd)} "
+                    f"({ratio_text(r)} seed by seed).",
                 )
             )
     tag = next((n.split(" ", 1)[1] for n in names if n.startswith("angle-distance wait-")), None)
@@ -233,23 +243,28 @@ def _approaches(fig: dict, plots: list[str]) -> list[str]:
             if long and r and r.get("mean") is not None:
                 beats = "beat" if r["hi"] < 1.0 else "do not clearly beat"
                 L.append(
-                    f"- With {tag}: the {n} learners collide {_m(long)} per px (with a 10-tick Wait "
-                    f"{_m(ap[n])}); they {beats} the random policy with the same Wait ({_x(r)} its figure)."
+                    f"- With {tag}: the {n} learners collide {ci_text(long)} per px (with a 10-tick Wait "
+                    f"{ci_text(ap[n])}); they {beats} the random policy with the same Wait ({ratio_text(r)} "
+                    "its figure)."
                 )
     if neg.get("angle-distance") and ap.get("collisions", {}).get("angle-distance"):
         c = ap["collisions"]["angle-distance"]
         L.append(
             f"- The paper's own count for the angle-distance approach (Algorithm 2's negative rewards, which "
-            f"are *predicted* distances below 10 px): {_fmt(neg['angle-distance'], 0)} per run, against "
-            f"{_fmt(c, 0)} ground-truth collisions ({neg['angle-distance']['mean'] / c['mean']:.2f}x). The "
+            f"are *predicted* distances below 10 px): {mean_std_text(neg['angle-distance'], 0)} per run, "
+            "against "
+            f"{mean_std_text(c, 0)} ground-truth collisions "
+            f"({neg['angle-distance']['mean'] / c['mean']:.2f}x). The "
             "cardinal approach's negative rewards are Algorithm 3's (objects predicted in "
             "Front), a different "
-            f"quantity ({_fmt(neg.get('cardinal'), 0)}), so the approaches are compared on the ground truth."
+            f"quantity ({mean_std_text(neg.get('cardinal'), 0)}), so the approaches are compared on the "
+            "ground truth."
         )
     if cps.get("angle-distance") and cps.get("random"):
         L.append(
             f"- Per agent-second (a waiting agent adds time but no distance): angle-distance "
-            f"{_m(cps['angle-distance'])}, cardinal {_m(cps.get('cardinal'))}, random {_m(cps['random'])}."
+            f"{ci_text(cps['angle-distance'])}, cardinal {ci_text(cps.get('cardinal'))}, random "
+            f"{ci_text(cps['random'])}."
         )
     last = ap.get("last_minute") or {}
     if last:
@@ -261,7 +276,7 @@ def _approaches(fig: dict, plots: list[str]) -> list[str]:
             "|---|---|---|",
         ]
         for n in names:
-            L.append(f"| {n} | {_fmt(last.get(n), 3)} | {_ci(last.get(n), 3)} |")
+            L.append(f"| {n} | {mean_std_text(last.get(n), 3)} | {bounds_text(last.get(n), 3)} |")
     L.append("")
     diag = fig.get("diagnostics")
     if diag and diag.get("same_reward"):
@@ -284,9 +299,10 @@ def _approaches(fig: dict, plots: list[str]) -> list[str]:
         if geo:
             L += [
                 "",
-                f"- Look-ahead: the paper's partition rotation gives {_m(ca)} collisions per "
+                f"- Look-ahead: the paper's partition rotation gives {ci_text(ca)} collisions per "
                 "px, the geometric "
-                f"one {_m(geo)}. Under the geometric look-ahead every action predicts the same reward at "
+                f"one {ci_text(geo)}. Under the geometric look-ahead every action predicts the same reward "
+                "at "
                 f"{diag['same_reward']['cardinal geometric']:.0%} of the steps, under the rotation at "
                 f"{diag['same_reward']['cardinal']:.0%}: a 10 degree turn and a 1 px step "
                 "seldom move an object "
@@ -360,18 +376,19 @@ def _sensitivity(fig: dict) -> list[str]:
         if not row:
             continue
         L.append(
-            f"| {name} | default | {_fmt(row['default'], 3)} | {_ci(row['default'], 3)} | | "
-            f"{_x(row.get('default ratio_to_random')) if name != 'random' else ''} | "
-            f"{_fmt(row.get('default leaves'), 0)} | {_share(row.get('default agent_share'))} |"
+            f"| {name} | default | {mean_std_text(row['default'], 3)} | {bounds_text(row['default'], 3)} | | "
+            f"{ratio_text(row.get('default ratio_to_random')) if name != 'random' else ''} | "
+            f"{mean_std_text(row.get('default leaves'), 0)} | {_share(row.get('default agent_share'))} |"
         )
         for reading in MOVERS:
             if reading not in row:
                 continue
             L.append(
-                f"| {name} | {reading} | {_fmt(row[reading], 3)} | {_ci(row[reading], 3)} | "
-                f"{_pct(row.get(f'{reading} change_pct'))} | "
-                f"{_x(row.get(f'{reading} ratio_to_random')) if name != 'random' else ''} | "
-                f"{_fmt(row.get(f'{reading} leaves'), 0)} | {_share(row.get(f'{reading} agent_share'))} |"
+                f"| {name} | {reading} | {mean_std_text(row[reading], 3)} | {bounds_text(row[reading], 3)} | "
+                f"{change_text(row.get(f'{reading} change_pct'))} | "
+                f"{ratio_text(row.get(f'{reading} ratio_to_random')) if name != 'random' else ''} | "
+                f"{mean_std_text(row.get(f'{reading} leaves'), 0)} | "
+                f"{_share(row.get(f'{reading} agent_share'))} |"
             )
     L += ["", SHARE_NOTE]
     L.append("")
@@ -380,7 +397,7 @@ def _sensitivity(fig: dict) -> list[str]:
         for reading in MOVERS:
             ch = (sens.get(name) or {}).get(f"{reading} change_pct")
             if ch and ch.get("mean") is not None and (ch["lo"] > 0 or ch["hi"] < 0):
-                moved.append(f"{reading} for {name} ({_pct(ch)})")
+                moved.append(f"{reading} for {name} ({change_text(ch)})")
     L += [
         "- Readings that move collisions per px beyond their interval: "
         + ("; ".join(moved) if moved else "none")
@@ -398,7 +415,7 @@ def _sensitivity(fig: dict) -> list[str]:
                 and st.get("mean") is not None
                 and (st["hi"] < base["lo"] or st["lo"] > base["hi"])
             ):
-                roam.append(f"{reading} for {name} ({_m(st, 0)} leaves against {_m(base, 0)})")
+                roam.append(f"{reading} for {name} ({ci_text(st, 0)} leaves against {ci_text(base, 0)})")
     if roam:
         L.append(
             "- Readings that also change how often agents leave the environment, beyond the intervals: "
@@ -448,7 +465,7 @@ def write_report(out: Path, fig: dict, plots: list[str]) -> Path:
     if "border" in fig:
         L += _border(fig, plots)
     if "area" in fig:
-        L += _area(fig, plots)
+        L += area_section(fig, plots)
     if "approaches" in fig:
         L += _approaches(fig, plots)
         L += _learners(fig, plots)
@@ -486,7 +503,7 @@ def _why(fig: dict) -> list[str]:
             )
             if ch and ch.get("mean") is not None and lv and base and base.get("mean"):
                 scaled.append(
-                    f"{reading} for {name}: collisions per px {_pct(ch)}, leaves "
+                    f"{reading} for {name}: collisions per px {change_text(ch)}, leaves "
                     f"{lv['mean'] / base['mean']:.2f}x"
                 )
     L.append(
@@ -520,11 +537,11 @@ def _why(fig: dict) -> list[str]:
             f"- **Area curve.** Our increases (+{a['increase_pct']['55']:.0f}%, "
             f"+{a['increase_pct']['23.4']:.0f}%) "
             f"are steeper than the paper's (+37%, +228%). Measured with the paper's own count the increases "
-            f"are {_signed(ni.get('55'))} and {_signed(ni.get('23.4'))}; a random policy's are "
-            f"{_signed(a['random_increase_pct'].get('55'))} and "
-            f"{_signed(a['random_increase_pct'].get('23.4'))}, "
+            f"are {signed_percent(ni.get('55'))} and {signed_percent(ni.get('23.4'))}; a random policy's are "
+            f"{signed_percent(a['random_increase_pct'].get('55'))} and "
+            f"{signed_percent(a['random_increase_pct'].get('23.4'))}, "
             "what the density of the same 250 obstacles and 25 agents does without any learning."
-            + (_wait_closer(a) if a.get("wait") else "")
+            + (wait_closer(a) if a.get("wait") else "")
         )
     if sens or ap:
         L.append(

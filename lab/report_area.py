@@ -3,10 +3,15 @@ literal ties, and the collision steps' causes at each area."""
 
 from __future__ import annotations
 
-from fleet.lab.fmt import _ci, _fmt, _m, _signed, _verdict, _x
+from fleet.lab.fmt import signed_percent, verdict
+from fleet.monitor.stats import bounds_text, ci_text, mean_std_text, ratio_text
+
+__all__ = ["area_section", "wait_closer"]
 
 
-def _area(fig: dict, plots: list[str]) -> list[str]:
+def area_section(fig: dict, plots: list[str]) -> list[str]:
+    """report.md's area section, its lines: the paper's Fig. 10 rows beside ours, the verdicts,
+    with Wait and under the literal ties, and the collision steps' causes at each area."""
     a = fig["area"]
     L = [
         "## Area: collisions against available space (Fig. 10)",
@@ -27,9 +32,10 @@ def _area(fig: dict, plots: list[str]) -> list[str]:
         ninc = (a.get("negative_rewards_increase_pct") or {}).get(pct)
         rinc = a["random_increase_pct"].get(pct)
         L.append(
-            f"| {pct}% | {paper} | {_fmt(a['collisions'][pct], 0)} | {_ci(a['collisions'][pct], 0)} | "
-            f"{'' if inc is None else f'{inc:+.0f}%'} | {_fmt(neg.get(pct), 0)} | "
-            f"{'' if ninc is None else f'{ninc:+.0f}%'} | {_fmt(a['random_collisions'][pct], 0)} | "
+            f"| {pct}% | {paper} | {mean_std_text(a['collisions'][pct], 0)} | "
+            f"{bounds_text(a['collisions'][pct], 0)} | "
+            f"{'' if inc is None else f'{inc:+.0f}%'} | {mean_std_text(neg.get(pct), 0)} | "
+            f"{'' if ninc is None else f'{ninc:+.0f}%'} | {mean_std_text(a['random_collisions'][pct], 0)} | "
             f"{'' if rinc is None else f'{rinc:+.0f}%'} |"
         )
     L.append("")
@@ -41,30 +47,32 @@ def _area(fig: dict, plots: list[str]) -> list[str]:
     if r55 and r23 and r55.get("mean") is not None:
         L += [
             "- "
-            + _verdict(
+            + verdict(
                 r55["lo"] > 1 and r23["lo"] > 1,
-                f"collisions rise as the area shrinks: per seed, 55% of the area gives {_x(r55)} the "
-                f"collisions of 100%, and 23.4% gives {_x(r23)} those of 55%.",
-                f"collisions do not clearly rise at every step: {_x(r55)} from 100% to 55%, "
-                f"{_x(r23)} from 55% to 23.4%.",
+                f"collisions rise as the area shrinks: per seed, 55% of the area gives {ratio_text(r55)} the "
+                f"collisions of 100%, and 23.4% gives {ratio_text(r23)} those of 55%.",
+                f"collisions do not clearly rise at every step: {ratio_text(r55)} from 100% to 55%, "
+                f"{ratio_text(r23)} from 55% to 23.4%.",
             ),
             "- "
-            + _verdict(
+            + verdict(
                 r23["lo"] > r55["hi"],
                 f"they rise faster below 55%: the step from 55% to 23.4% multiplies them by "
                 f"{r23['mean']:.2f}, the step from 100% to 55% by {r55['mean']:.2f} (the intervals "
                 "do not overlap), as the paper's steep rise to 23.4% says.",
-                f"they do not clearly rise faster below 55% ({_x(r23)} against {_x(r55)}).",
+                f"they do not clearly rise faster below 55% ({ratio_text(r23)} against {ratio_text(r55)}).",
             ),
         ]
     L += [
         f"- Increases over 100%: ours +{i55:.0f}% and +{i23:.0f}%; the paper's own count here "
-        f"{_signed((a.get('negative_rewards_increase_pct') or {}).get('55'))} and "
-        f"{_signed((a.get('negative_rewards_increase_pct') or {}).get('23.4'))}; the paper +37% and +228%; "
-        f"a random policy {_signed(a['random_increase_pct'].get('55'))} and "
-        f"{_signed(a['random_increase_pct'].get('23.4'))} (the density of obstacles alone). The paper's "
+        f"{signed_percent((a.get('negative_rewards_increase_pct') or {}).get('55'))} and "
+        f"{signed_percent((a.get('negative_rewards_increase_pct') or {}).get('23.4'))}; the paper +37% and "
+        "+228%; "
+        f"a random policy {signed_percent(a['random_increase_pct'].get('55'))} and "
+        f"{signed_percent(a['random_increase_pct'].get('23.4'))} (the density of obstacles alone). The "
+        "paper's "
         "+228% reads as over 100%; read as over 55%, it would be "
-        f"{_signed((1 + 2.28) * (1 + 0.37) * 100 - 100)} over 100%.",
+        f"{signed_percent((1 + 2.28) * (1 + 0.37) * 100 - 100)} over 100%.",
         "- " + _density_reading(i55, i23),
         "",
     ]
@@ -103,7 +111,7 @@ def _area_wait(a: dict) -> list[str]:
                 ),
                 (w["random_collisions"], w["random_increase_pct"]),
             ):
-                cells.append(_fmt((st or {}).get(pct), 0))
+                cells.append(mean_std_text((st or {}).get(pct), 0))
                 v = (inc or {}).get(pct)
                 cells.append("" if v is None else f"{v:+.0f}%")
             L.append("| " + " | ".join(cells) + " |")
@@ -116,9 +124,10 @@ def _area_wait(a: dict) -> list[str]:
                 moves["the literal ties"] = ti - oi["23.4"]
             top = max(moves, key=lambda k: abs(moves[k]))
             L.append(
-                f"- With Wait the learners' increases are {_signed(wi['55'])} and {_signed(wi['23.4'])} (the "
-                f"paper's +37% and +228%; without Wait {_signed(oi['55'])} and "
-                f"{_signed(oi['23.4'])}). Of the "
+                f"- With Wait the learners' increases are {signed_percent(wi['55'])} and "
+                f"{signed_percent(wi['23.4'])} (the "
+                f"paper's +37% and +228%; without Wait {signed_percent(oi['55'])} and "
+                f"{signed_percent(oi['23.4'])}). Of the "
                 "two settings varied here, the one that moves the increase at 23.4% most is "
                 + top
                 + " ("
@@ -143,14 +152,16 @@ def _area_wait(a: dict) -> list[str]:
         for pct in ("100", "55", "23.4"):
             L.append(
                 f"| {pct}% | "
-                + " | ".join(_m(share.get(f"{pct}{s}"), 3) for s in ("", " random", " wait", " wait random"))
+                + " | ".join(
+                    ci_text(share.get(f"{pct}{s}"), 3) for s in ("", " random", " wait", " wait random")
+                )
                 + " |"
             )
         L.append("")
     return L
 
 
-def _wait_closer(a: dict) -> str:
+def wait_closer(a: dict) -> str:
     """Whether Wait brings the area curve closer to the paper's, computed."""
     wi, oi = a["wait"]["increase_pct"], a["increase_pct"]
     if None in (wi.get("55"), wi.get("23.4"), oi.get("55"), oi.get("23.4")):
@@ -159,7 +170,7 @@ def _wait_closer(a: dict) -> str:
     gap_off = abs(oi["55"] - 37) + abs(oi["23.4"] - 228)
     return (
         " With Wait enabled (which the paper's section 5 leaves out of this experiment) the learners' "
-        f"increases are {_signed(wi['55'])} and {_signed(wi['23.4'])}, "
+        f"increases are {signed_percent(wi['55'])} and {signed_percent(wi['23.4'])}, "
         f"{'closer to' if gap_on < gap_off else 'farther from'} the paper's (summed distance to +37% and "
         f"+228%: {gap_on:.0f} points with Wait, {gap_off:.0f} without)."
     )

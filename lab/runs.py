@@ -1,4 +1,4 @@
-"""How the lab's runs run: one run as a pure function of its job (``_job``, wherever an executor
+"""How the lab's runs run: one run as a pure function of its job (``run_job``, wherever an executor
 puts it), a store of finished runs (resumable), ``run_work`` (every job on an executor, with a
 progress bar), runs.csv, and ``replay_rows`` (the committed runs again, their digests compared)."""
 
@@ -23,8 +23,23 @@ from fleet.wire.learner_config import LearnerConfig
 from fleet.wire.spec import RunSpec
 from fleet.wire.world_config import WorldConfig
 
+__all__ = [
+    "BAG_COLUMNS",
+    "Bar",
+    "MAX_RESULT_BYTES",
+    "memory_job",
+    "replay_rows",
+    "ResultStore",
+    "RUN_COLUMNS",
+    "run_hash",
+    "run_job",
+    "run_work",
+    "warm_up",
+    "write_runs",
+]
 
-def _job(job: dict) -> dict:
+
+def run_job(job: dict) -> dict:
     """One run, wherever it runs (a local worker process, a Dask worker on another machine): in
     a directory of its own there, returned whole (its summary, its per-second series and its
     files, with that directory's path replaced by ``job["out"]``), for the sweep's process to
@@ -84,7 +99,7 @@ def _job(job: dict) -> dict:
     }
 
 
-def _memory_job(job: dict) -> dict:
+def memory_job(job: dict) -> dict:
     """A short Zenoh fleet, for the memory of every process (the paper's Fig. 11)."""
     from fleet.run.supervisor import run_fleet  # lazy: imported at the CLI's start, kept light
 
@@ -242,7 +257,7 @@ def run_work(
         bar.step(f"{r['experiment']}: {r['condition']} seed {r['seed']}")
 
     if todo:
-        executor.run(_job, todo, done)
+        executor.run(run_job, todo, done)
     out = [results[k] for k in first]
     for w, orig in copies:
         if Path(w["out"]).exists():
@@ -328,7 +343,9 @@ def _bag_row(s: dict) -> tuple:
     )
 
 
-def _write_runs(out: Path, results: list[dict]) -> None:
+def write_runs(out: Path, results: list[dict]) -> None:
+    """``out``/runs.csv: one row per run (``RUN_COLUMNS``, the bag figures where any run has them,
+    its memory and its digest), in ``results``' order."""
     bags = any(r["summary"].get("bags") for r in results)
     with open(out / "runs.csv", "w", newline="") as f:
         w = csv.writer(f)

@@ -18,18 +18,42 @@ import csv
 import itertools
 import json
 import math
-import random
 import time
 from pathlib import Path
 
 from fleet.lab.conditions import Condition, slug
 from fleet.lab.plots import pyplot
 from fleet.lab.runs import RUN_COLUMNS, ResultStore, run_work
-from fleet.monitor.stats import interval_text, summarize
+from fleet.monitor.stats import BOOTSTRAP, bootstrap, interval_text, paired, summarize
 from fleet.run.options import SPEC, check_room, spec_of
 from fleet.runtime import json_text
 from fleet.wire.errors import ConfigError
 from fleet.wire.toml import read_capped, tomllib
+
+__all__ = [
+    "DIGITS",
+    "DURATION",
+    "FIGURES",
+    "label",
+    "load_grid",
+    "MAX_GRID_BYTES",
+    "MAX_POINTS",
+    "METRIC_TEXT",
+    "METRICS",
+    "NOT_SWEPT",
+    "parse_grid",
+    "parse_value",
+    "point_name",
+    "points",
+    "QUICK_DURATION",
+    "run_sweep",
+    "sweep_figures",
+    "sweep_work",
+    "sweepable",
+    "WHOLE_FROM",
+    "write_sweep_plots",
+    "write_sweep_report",
+]
 
 #: `fleet run` options a grid cannot vary: the run's name and files, its initial tables (a path
 #: a remote worker cannot see), its clock (sweeps run in lockstep: deterministic) and its seed
@@ -49,7 +73,6 @@ METRICS = (
 FIGURES = ("collisions_per_distance", "collisions", "distance", "leaves", "mean_reward")
 
 DURATION, QUICK_DURATION = 300.0, 30.0
-BOOTSTRAP = 2000
 #: The most points a grid may have, and the most bytes a grid file may hold.
 MAX_POINTS = 10_000
 MAX_GRID_BYTES = 256 << 10
@@ -281,7 +304,7 @@ def sweep_figures(
         runs_s = {r["seed"]: _value(r, metric) for r in by_cond[second["name"]]}
         seeds = sorted(set(runs_b) & set(runs_s))
         b["runner_up"] = second["name"]
-        b["ratio_to_runner_up"] = summarize([runs_b[s] / runs_s[s] if runs_s[s] else 1.0 for s in seeds])
+        b["ratio_to_runner_up"] = paired(runs_b, runs_s, lambda x, y: x / y if y else 1.0)
         b["beats_runner_up"] = {"seeds": sum(runs_b[s] < runs_s[s] for s in seeds), "of": len(seeds)}
         b["p_best"] = _bootstrap_best(by_cond, [c["name"] for c in conds], best["name"], metric)
         hi = b["ratio_to_runner_up"]["hi"]
@@ -292,18 +315,20 @@ def sweep_figures(
 
 
 def _bootstrap_best(by_cond: dict, names: list[str], best: str, metric: str) -> float | None:
-    """The share of paired bootstrap resamples of the seeds in which ``best`` keeps the lowest mean."""
+    """The share of paired bootstrap resamples of the seeds (``BOOTSTRAP`` of them) in which
+    ``best`` keeps the lowest mean."""
     seeds = sorted(set.intersection(*(set(r["seed"] for r in by_cond[n]) for n in names)))
     if len(seeds) < 2:
         return None
     table = {n: {r["seed"]: _value(r, metric) for r in by_cond[n]} for n in names}
-    rng = random.Random(0)
-    wins = 0
-    for _ in range(BOOTSTRAP):
-        sample = [rng.choice(seeds) for _ in seeds]
+
+    def keeps(pick: list[int]) -> bool:
+        sample = [seeds[i] for i in pick]
         means = {n: sum(table[n][s] for s in sample) for n in names}
-        wins += min(means, key=lambda n: (means[n], n != best)) == best
-    return wins / BOOTSTRAP
+        return min(means, key=lambda n: (means[n], n != best)) == best
+
+    wins = bootstrap(len(seeds), keeps)
+    return sum(wins) / len(wins) if wins else None
 
 
 def _heatmap(grid: dict, conds: list[dict], metric: str, chosen: tuple[str, str] | None) -> dict | None:
@@ -494,8 +519,8 @@ def write_sweep_plots(out: Path, fig: dict) -> list[str]:
     return ["heatmap.png"]
 
 
-def _ci(s: dict, digits: int = 4) -> str:
-    return interval_text(s, digits, 1000.0)
+#: The sweep report's figures: 4 significant digits, whole from 1,000 on (``interval_text``).
+DIGITS, WHOLE_FROM = 4, 1000.0
 
 
 def write_sweep_report(out: Path, fig: dict, plots: list[str]) -> None:
@@ -517,12 +542,17 @@ def write_sweep_report(out: Path, fig: dict, plots: list[str]) -> None:
     ]
     b = fig.get("best")
     if b:
-        lines += ["## Best setting", "", f"Lowest mean {what}: **{b['name']}**, {_ci(b[metric])}."]
+        lines += [
+            "## Best setting",
+            "",
+            f"Lowest mean {what}: **{b['name']}**, {interval_text(b[metric], DIGITS, WHOLE_FROM)}.",
+        ]
         if "runner_up" in b:
             r = b["ratio_to_runner_up"]
             beats = b["beats_runner_up"]
             lines.append(
-                f"Against the runner-up ({b['runner_up']}), per seed: {what} ratio {_ci(r, 3)}, lower on "
+                f"Against the runner-up ({b['runner_up']}), per seed: {what} ratio "
+                f"{interval_text(r, 3, WHOLE_FROM)}, lower on "
                 f"{beats['seeds']} of {beats['of']} seeds."
             )
             if b.get("p_best") is not None:
@@ -560,11 +590,11 @@ def write_sweep_report(out: Path, fig: dict, plots: list[str]) -> None:
                 (
                     *(_text(c["params"][n]) for n in names),
                     str(c["runs"]),
-                    _ci(c["collisions_per_distance"]),
-                    _ci(c["collisions"]),
-                    _ci(c["distance"], 5),
-                    _ci(c["leaves"]),
-                    _ci(c["mean_reward"]),
+                    interval_text(c["collisions_per_distance"], DIGITS, WHOLE_FROM),
+                    interval_text(c["collisions"], DIGITS, WHOLE_FROM),
+                    interval_text(c["distance"], 5, WHOLE_FROM),
+                    interval_text(c["leaves"], DIGITS, WHOLE_FROM),
+                    interval_text(c["mean_reward"], DIGITS, WHOLE_FROM),
                 )
             )
             + " |"

@@ -15,7 +15,6 @@ interval over the seeds. Outputs: runs.csv, figures.json, plots and report.md in
 
 from __future__ import annotations
 
-import random
 import time
 from pathlib import Path
 
@@ -34,17 +33,31 @@ from fleet.lab.conditions import (
     throughput_conditions,
 )
 from fleet.lab.plots import pyplot
-from fleet.lab.runs import ResultStore, _write_runs, run_work, warm_up
-from fleet.monitor.stats import summarize
+from fleet.lab.runs import ResultStore, run_work, warm_up, write_runs
+from fleet.monitor.stats import BOOTSTRAP, bootstrap, ci_text, percentile_bounds, summarize
 from fleet.runtime import json_text
 from fleet.wire.errors import ConfigError
 from fleet.wire.scenario import load_scenario
 from fleet.wire.world_config import WorldConfig
 
+__all__ = [
+    "findings",
+    "ghost_runs",
+    "heatmap_runs",
+    "HEATMAP_SCENARIO",
+    "knee",
+    "KNEE_GAIN",
+    "knee_interval",
+    "QUICK_REPEATS",
+    "run_throughput",
+    "throughput_figures",
+    "WARMUP_SEED",
+    "write_plots",
+    "write_report",
+]
+
 #: A size is past the knee when the next one adds less than this share of throughput.
 KNEE_GAIN = 0.05
-#: Bootstrap resamples of the seeds for the knee's interval (a fixed stream: the same report twice).
-BOOTSTRAP = 1000
 #: The --quick experiment's seeds (unless --repeats says fewer).
 QUICK_REPEATS = 3
 #: The seed of the learners' warm-up runs (none of the measured runs' seeds 1..R).
@@ -104,7 +117,7 @@ def run_throughput(
     results, n = run_work(work, jobs, label="throughput", executor=executor, store=store, resume=resume)
     ghosts = {sc: ghost_runs(sc, counts, repeats, d) for sc in scenarios}
     results.sort(key=lambda r: (r["condition"], r["seed"]))
-    _write_runs(out, results)
+    write_runs(out, results)
     fig = throughput_figures(results, ghosts, counts)
     heat = heatmap_runs(out, fig, d, tables, jobs, executor, store, resume)
     fig["meta"] = {
@@ -199,22 +212,22 @@ def knee(curve: list[float], counts) -> int | None:
     return None
 
 
-def knee_interval(rates: list[list[float]], counts) -> dict:
+def knee_interval(rates: list[list[float]], counts, resamples: int = BOOTSTRAP) -> dict:
     """The knee of the mean curve, and its 95% bootstrap interval: the seeds resampled with
-    replacement (the same resample at every count: the runs are paired by seed)."""
+    replacement ``resamples`` times (the same resample at every count: the runs are paired by
+    seed)."""
     m = len(rates[0]) if rates else 0
     mean = [sum(r) / len(r) for r in rates]
     k = knee(mean, counts)
-    rng = random.Random(0)
-    ks = []
-    for _ in range(BOOTSTRAP if m > 1 else 0):
-        pick = [rng.randrange(m) for _ in range(m)]
+
+    def knee_at(pick: list[int]) -> int:
         kb = knee([sum(r[j] for j in pick) / m for r in rates], counts)
-        ks.append(counts.index(kb) if kb is not None else len(counts))
+        return counts.index(kb) if kb is not None else len(counts)
+
+    ks = bootstrap(m, knee_at, resamples) if m > 1 else []
     if not ks:
         return {"knee": k, "lo": k, "hi": k, "none_share": 0.0 if k is not None else 1.0}
-    ks.sort()
-    lo, hi = ks[int(0.025 * len(ks))], ks[min(len(ks) - 1, int(0.975 * len(ks)))]
+    lo, hi = percentile_bounds(ks)
     name = lambda i: counts[i] if i < len(counts) else None  # noqa: E731 (past the largest count: None)
     return {
         "knee": k,
@@ -299,12 +312,6 @@ def throughput_figures(results: list[dict], ghosts: dict, counts) -> dict:
     return fig
 
 
-def _ci(s: dict | None, digits: int = 1) -> str:
-    if not s or s.get("mean") is None:
-        return "n/a"
-    return f"{s['mean']:.{digits}f} [{s['lo']:.{digits}f}, {s['hi']:.{digits}f}]"
-
-
 def _knee(k: dict) -> str:
     """A knee and its interval ('none': past the largest count, or no throughput)."""
     name = lambda v: "none" if v is None else str(v)  # noqa: E731
@@ -327,9 +334,10 @@ def findings(fig: dict) -> list[str]:
             r = rows[top]
             at_knee = rows.get(str(k["knee"])) if k["knee"] is not None else None
             out.append(
-                f"{tag}, {design}: at most {_ci(r['per_hour'])} bags an hour (at {top} carts), congestion "
-                f"loss there {_ci(r['loss'], 2)}; knee {_knee(k)}"
-                + (f", congestion loss at the knee {_ci(at_knee['loss'], 2)}" if at_knee else "")
+                f"{tag}, {design}: at most {ci_text(r['per_hour'], 1)} bags an hour (at {top} carts), "
+                "congestion "
+                f"loss there {ci_text(r['loss'], 2)}; knee {_knee(k)}"
+                + (f", congestion loss at the knee {ci_text(at_knee['loss'], 2)}" if at_knee else "")
             )
         if by["designs"]:
             learners = [x for x in by["designs"] if x != "reactive"]
@@ -350,7 +358,7 @@ def findings(fig: dict) -> list[str]:
                 )
                 out.append(
                     f"{tag}: at the reactive controller's knee ({n} carts) the {design} learners deliver "
-                    f"{_ci(a)} bags an hour, {verdict} the reactive controller's {_ci(b)}"
+                    f"{ci_text(a, 1)} bags an hour, {verdict} the reactive controller's {ci_text(b, 1)}"
                 )
             out += _goal(tag, by, learners)
     return out
@@ -378,8 +386,8 @@ def _goal(tag: str, by: dict, learners: list[str]) -> list[str]:
         f"{tag}: the goal (at the ghosts' knee, {n} carts: learners at 80% of the ghosts' throughput or "
         "more, and above the reactive controller's with the intervals apart) is "
         f"{'met' if met else 'not met'}: the "
-        f"best learners ({best}) deliver {_ci(a)} bags an hour, {_ci(share, 3)} of the ghosts' "
-        f"(congestion loss {_ci(loss, 2)}), the reactive controller {_ci(b)}"
+        f"best learners ({best}) deliver {ci_text(a, 1)} bags an hour, {ci_text(share, 3)} of the ghosts' "
+        f"(congestion loss {ci_text(loss, 2)}), the reactive controller {ci_text(b, 1)}"
     ]
 
 
@@ -513,7 +521,7 @@ def write_report(out: Path, fig: dict, plots: list[str]) -> None:
             else "Every design starts from empty tables (no warm-up)"
         )
         + ". Wait is on. Intervals are 95% "
-        "(t over seeds; the knee's by a bootstrap of the seeds, 1,000 resamples).",
+        f"(t over seeds; the knee's by a bootstrap of the seeds, {BOOTSTRAP:,} resamples).",
         "",
         "Designs: `reactive`, the controller with no learning (docs/baggage.md); "
         "`angle-distance`, `cardinal`, "
@@ -568,8 +576,9 @@ def write_report(out: Path, fig: dict, plots: list[str]) -> None:
         for n, g in by["ghosts"].items():
             fl = g.get("fleet_limit")
             lines.append(
-                f"| {n} | {_ci(g['per_hour'])} | {g['limit']:.1f} | {'' if fl is None else f'{fl:.1f}'} | "
-                f"{_ci(g.get('arrived'))} | {_ci(g.get('share_of_bound'), 3)} |"
+                f"| {n} | {ci_text(g['per_hour'], 1)} | {g['limit']:.1f} | "
+                f"{'' if fl is None else f'{fl:.1f}'} | "
+                f"{ci_text(g.get('arrived'), 1)} | {ci_text(g.get('share_of_bound'), 3)} |"
             )
         for design, d in by["designs"].items():
             k = d["knee"]
@@ -583,10 +592,12 @@ def write_report(out: Path, fig: dict, plots: list[str]) -> None:
             ]
             for n, r in d["by_carts"].items():
                 lines.append(
-                    f"| {n} | {_ci(r['per_hour'])} | {_ci(r['loss'], 2)} | {_ci(r['delivery_p50'])} | "
-                    f"{_ci(r['delivery_p95'])} | {_ci(r['waiting'])} | {_ci(r['utilisation'], 2)} | "
-                    f"{_ci(r['collisions_per_delivery'], 0)} ({r['runs_with_a_delivery']}) | "
-                    f"{_ci(r['collisions_per_distance'], 3)} | {_ci(r['leaves'])} |"
+                    f"| {n} | {ci_text(r['per_hour'], 1)} | {ci_text(r['loss'], 2)} | "
+                    f"{ci_text(r['delivery_p50'], 1)} | "
+                    f"{ci_text(r['delivery_p95'], 1)} | {ci_text(r['waiting'], 1)} | "
+                    f"{ci_text(r['utilisation'], 2)} | "
+                    f"{ci_text(r['collisions_per_delivery'], 0)} ({r['runs_with_a_delivery']}) | "
+                    f"{ci_text(r['collisions_per_distance'], 3)} | {ci_text(r['leaves'], 1)} |"
                 )
     lines += [
         "",

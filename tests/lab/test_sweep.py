@@ -14,6 +14,7 @@ from fleet.lab.sweep import (
     sweep_figures,
     sweep_work,
 )
+from fleet.monitor.stats import BOOTSTRAP
 from fleet.wire.errors import ConfigError
 
 
@@ -156,6 +157,8 @@ def test_the_figures_name_the_best_setting_and_how_sure_the_sweep_is():
     noisy += [_result("alpha=1 gamma=0.8", s, 0.1 + (-0.011 if s % 2 else 0.0105)) for s in range(1, 7)]
     fig = sweep_figures({"alpha": [0.5, 1.0], "gamma": [0.8]}, noisy)
     assert fig["best"]["clear"] is False and 0.2 < fig["best"]["p_best"] < 0.8
+    wins = fig["best"]["p_best"] * BOOTSTRAP  # a share of the statistics module's resamples
+    assert abs(wins - round(wins)) < 1e-6
     assert fig["heatmap"]["y"] is None  # one parameter varies: a curve, not a heatmap
     with pytest.raises(ConfigError, match="heatmap"):
         sweep_figures(grid, results, heatmap=("alpha", "speed"))

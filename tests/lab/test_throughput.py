@@ -9,6 +9,7 @@ import pytest
 
 from fleet.lab.conditions import CARRIERS, condition_of, throughput_conditions
 from fleet.lab.throughput import knee, knee_interval, throughput_figures, write_report
+from fleet.monitor.stats import BOOTSTRAP
 from fleet.wire.learner_config import LearnerConfig
 from fleet.wire.world_config import WorldConfig
 from tests.integration.conftest import fleet_cmd
@@ -46,6 +47,10 @@ def test_the_knee_s_interval_resamples_the_seeds_paired_and_is_the_same_twice():
     a, b = knee_interval(noisy, counts), knee_interval(noisy, counts)
     assert a == b and a["lo"] in (2, 4, 8, None) and 0.0 <= a["none_share"] <= 1.0
     assert knee_interval([[5.0], [20.0], [20.5]], counts) == {"knee": 4, "lo": 4, "hi": 4, "none_share": 0.0}
+    # the statistics module's bootstrap, its count given or the one default
+    one = knee_interval(noisy, counts, resamples=1)  # one resample: its knee is both ends
+    assert one["lo"] == one["hi"] and one["none_share"] in (0.0, 1.0)
+    assert knee_interval(noisy, counts, resamples=BOOTSTRAP) == a
 
 
 def result(design, n, seed, per_hour, delivered, collisions=10):
@@ -109,6 +114,7 @@ def test_the_report_names_every_design_and_finite_figures_only(tmp_path):
     write_report(tmp_path, fig, [])
     text = (tmp_path / "report.md").read_text()
     assert "### hall, reactive" in text and "nan" not in text.lower()
+    assert f"a bootstrap of the seeds, {BOOTSTRAP:,} resamples" in text  # the count the figures used
 
 
 @pytest.mark.process
