@@ -9,6 +9,10 @@ import sys
 
 import typer
 
+__all__ = [
+    "main",
+]
+
 try:  # typer vendors click from 0.2x on; before, it used click itself
     from typer._click.exceptions import NoArgsIsHelpError, UsageError
 except ImportError:  # pragma: no cover

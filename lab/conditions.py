@@ -9,6 +9,38 @@ from pathlib import Path
 
 from fleet.wire.errors import ConfigError
 
+__all__ = [
+    "AREAS",
+    "BEYOND",
+    "CARRIERS",
+    "CART_COUNTS",
+    "CEILING_ONLY",
+    "COORDINATION",
+    "Condition",
+    "DESIGNS",
+    "DURATION",
+    "EXPERIMENTS",
+    "MEMORY_CONDITIONS",
+    "MOVERS",
+    "OTHER_LEARNERS",
+    "QUICK",
+    "QUICK_COUNTS",
+    "RANDOM",
+    "READINGS",
+    "SCALES",
+    "SCENARIOS",
+    "WAIT_TICKS_1250_MS",
+    "condition_of",
+    "conditions",
+    "congestion_conditions",
+    "learns",
+    "names_at",
+    "scenario_tag",
+    "scenario_world",
+    "slug",
+    "throughput_conditions",
+]
+
 EXPERIMENTS = ("border", "area", "approaches", "sensitivity")
 #: Beyond the paper (its section 5.1: lab/congestion.py, lab/throughput.py); not part of ``all``.
 BEYOND = ("congestion", "throughput")

@@ -23,6 +23,18 @@ from typing import Callable
 
 from fleet.wire.errors import ConfigError, RunError
 
+__all__ = [
+    "ATTEMPTS",
+    "DaskExecutor",
+    "Done",
+    "EXECUTORS",
+    "LocalExecutor",
+    "NO_HTTP_ROUTES",
+    "log",
+    "make_executor",
+    "where",
+]
+
 #: Dask's configuration for the HTTP servers its scheduler and workers always start: no routes.
 NO_HTTP_ROUTES = {"distributed.scheduler.http.routes": [], "distributed.worker.http.routes": []}
 

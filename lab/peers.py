@@ -17,6 +17,19 @@ import numpy as np
 
 from fleet.rules import compiled as compiled_forms
 
+__all__ = [
+    "MAGENT2_MAPS",
+    "VMAS_TEAM",
+    "bench_env",
+    "bench_magent2",
+    "bench_magent2_arrays",
+    "bench_rware",
+    "bench_vmas",
+    "env_versus",
+    "env_versus_magent2",
+    "time_steps",
+]
+
 
 def time_steps(env, actions_of, steps: int, count=len) -> dict:
     """The one timing helper every environment of a comparison goes through, so that both sides

@@ -41,7 +41,7 @@ from aiohttp import WSMsgType, web
 from fleet.runtime import json_text
 from fleet.wire.errors import ConfigError
 
-__all__ = ["CSP", "HEADERS", "STATIC", "Dashboard", "check_access", "is_loopback"]
+__all__ = ["CSP", "HEADERS", "STATIC", "Dashboard", "check_access", "command_number", "is_loopback"]
 
 log = logging.getLogger("fleet.dashboard")
 STATIC = Path(__file__).with_name("static")
@@ -91,7 +91,7 @@ def check_access(host: str, token: str | None, read_only: bool) -> None:
         )
 
 
-def _number(typ, v):
+def command_number(typ, v):
     """A command field as ``typ``, finite and of a sane size; ValueError otherwise."""
     if isinstance(v, bool):
         raise ValueError("not a number")
@@ -290,7 +290,7 @@ class Dashboard:
                     await ws.send_json({"type": "reply", "cmd": str(m.get("cmd", ""))[:32], **reply})
                 elif kind == "qtable":
                     try:
-                        q_want[0] = _number(int, m["id"])
+                        q_want[0] = command_number(int, m["id"])
                     except (KeyError, TypeError, ValueError, OverflowError):
                         self.bad_messages += 1
                         continue
@@ -324,7 +324,7 @@ class Dashboard:
         try:
             for k, typ in _COMMAND_FIELDS.items():
                 if m.get(k) is not None:
-                    fields[k] = _number(typ, m[k])
+                    fields[k] = command_number(typ, m[k])
         except (TypeError, ValueError, OverflowError):
             self.bad_messages += 1
             return {"ok": False, "error": "bad command values"}

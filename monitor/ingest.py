@@ -30,6 +30,14 @@ from fleet.wire.messages import decode
 from fleet.wire.ticks import MAX_TICK_JUMP, MAX_TICK_RATE, ends_this_run
 from fleet.wire.tokens import Carriers
 
+__all__ = [
+    "DRAIN_MAX",
+    "Ingest",
+    "MAX_HELD",
+    "NEW_EPOCH_SLACK",
+    "log",
+]
+
 log = logging.getLogger("fleet.monitor")
 
 #: Most reports held for agents not (yet) seen alive.

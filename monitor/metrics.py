@@ -13,6 +13,16 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Callable, Iterable
 
+__all__ = [
+    "MAX_AGENTS_TRACKED",
+    "Metrics",
+    "SERIES",
+    "SERIES_HEADER",
+    "TALLY_CACHE_MIN",
+    "Tally",
+    "figures",
+]
+
 
 @dataclass(slots=True)
 class Tally:

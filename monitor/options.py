@@ -5,6 +5,10 @@ from pathlib import Path
 
 from fleet.options import Option, connect_options, zenoh_config_option
 
+__all__ = [
+    "OPTIONS",
+]
+
 OPTIONS = (
     connect_options()[0],
     Option("--run", required=True, help="The run's id."),

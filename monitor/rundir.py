@@ -14,6 +14,10 @@ from pathlib import Path
 from fleet.monitor.metrics import SERIES_HEADER, Metrics
 from fleet.runtime import atomic_write, json_text
 
+__all__ = [
+    "RunDir",
+]
+
 
 class RunDir:
     """Writes one run's files under ``root``."""

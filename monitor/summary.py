@@ -4,6 +4,13 @@ from __future__ import annotations
 
 import hashlib
 
+__all__ = [
+    "SUMMARY_KEYS",
+    "build_summary",
+    "negotiation_figures",
+    "run_digest",
+]
+
 #: Keys every summary has, in the order they are printed.
 SUMMARY_KEYS = (
     "run",

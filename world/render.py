@@ -70,7 +70,7 @@ def draw_agents(
             qs.append(q[keep])
             cs.append(np.repeat([np.array(_rgb(colour)) * 0.45 + 255 * 0.55], keep.sum(), axis=0))
         if ps:
-            _lines(img, np.concatenate(ps), np.concatenate(qs), np.concatenate(cs).astype(np.uint8))
+            draw_lines(img, np.concatenate(ps), np.concatenate(qs), np.concatenate(cs).astype(np.uint8))
     half = agent_size / 2 * scale
     xy = np.asarray(agents.get("xy", []), dtype=float).reshape(-1, 2) * scale
     th = np.radians(np.asarray(agents.get("heading", []), dtype=float))
@@ -81,7 +81,7 @@ def draw_agents(
         _square(img, x, y, half, th[i], _rgb(agents["colour"][i]))
     if len(xy):
         tip = xy + 12 * scale * np.column_stack([np.cos(th), np.sin(th)])
-        _lines(img, xy, tip, np.repeat([HEADING], len(xy), axis=0).astype(np.uint8))
+        draw_lines(img, xy, tip, np.repeat([HEADING], len(xy), axis=0).astype(np.uint8))
 
 
 PICKUP, DROPOFF = (45, 164, 78), (219, 109, 40)
@@ -179,7 +179,7 @@ def _square(img, cx, cy, half, theta, colour):
     img[i0:i1, j0:j1][(np.abs(u) <= half) & (np.abs(v) <= half)] = colour
 
 
-def _lines(img, p, q, colours):
+def draw_lines(img, p, q, colours):
     """Segments p[k] -> q[k] in colours[k], one pixel a step along the longer axis, all at once."""
     n = np.maximum(np.abs(q[:, 0] - p[:, 0]), np.abs(q[:, 1] - p[:, 1])).astype(np.int64) + 1
     seg = np.repeat(np.arange(len(p)), n)

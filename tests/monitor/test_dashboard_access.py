@@ -2,7 +2,7 @@
 
 import pytest
 
-from fleet.monitor.dashboard import _number, check_access, is_loopback
+from fleet.monitor.dashboard import check_access, command_number, is_loopback
 from fleet.wire.errors import ConfigError
 
 
@@ -30,8 +30,8 @@ def test_open_read_only_viewing_is_for_loopback_only():
 def test_command_values_from_a_page_are_finite_and_sane(typ, v):
     # issue 13, item 6: an id of 1e999 raised an OverflowError that nobody caught
     with pytest.raises((ValueError, TypeError, OverflowError)):
-        _number(typ, v)
-    assert _number(int, 3.0) == 3 and _number(float, "2.5") == 2.5
+        command_number(typ, v)
+    assert command_number(int, 3.0) == 3 and command_number(float, "2.5") == 2.5
 
 
 @pytest.mark.parametrize("host", ["127.0.0.1", "::1"])

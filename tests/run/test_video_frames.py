@@ -3,7 +3,7 @@
 import numpy as np
 
 from fleet.run.replay import between
-from fleet.world.render import BACKGROUND, _lines, draw_text
+from fleet.world.render import BACKGROUND, draw_lines, draw_text
 
 
 def _snap(xy, heading, ids=(0, 1)):
@@ -35,7 +35,7 @@ def test_a_respawn_or_an_agent_gone_is_not_interpolated():
 
 def test_lines_are_drawn_all_at_once_end_to_end_and_clipped():
     img = np.full((20, 20, 3), 255, np.uint8)
-    _lines(
+    draw_lines(
         img,
         np.array([[0.0, 0.0], [5.0, 15.0], [-10.0, 5.0]]),
         np.array([[9.0, 0.0], [5.0, 15.0], [30.0, 5.0]]),
