@@ -12,6 +12,17 @@ from __future__ import annotations
 
 import argparse
 
+__all__ = [
+    "CONNECT",
+    "CONNECT_TIMEOUT",
+    "Option",
+    "ZENOH_CONFIG",
+    "connect_options",
+    "parser",
+    "to_argv",
+    "zenoh_config_option",
+]
+
 
 class Option:
     """One option: ``--name`` (and for a switch, its ``negative`` such as ``--no-name``)."""

@@ -7,6 +7,20 @@ from __future__ import annotations
 
 import os
 
+__all__ = [
+    "atomic_write",
+    "exit_if_stuck",
+    "finite",
+    "interrupt_if_stuck",
+    "json_text",
+    "open_log",
+    "peak_rss_mb",
+    "quiet_gc",
+    "stop_on_signals",
+    "stuck_after",
+    "watch_parent",
+]
+
 
 def open_log(path):
     """``path`` opened to append bytes, never through a symbolic link (a link planted at a log's

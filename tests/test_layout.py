@@ -1,6 +1,7 @@
 """The house: one top-level package; rooms that import only what docs/architecture.md allows,
 no circle between modules (imports inside functions included), the page's diagram current, the
-lean agent lean, no file over 500 lines, and an installed wheel that holds fleet only."""
+lean agent lean, no private name imported from another module, ``__all__`` in every public
+module, and an installed wheel that holds fleet only."""
 
 import ast
 import os
@@ -240,3 +241,68 @@ def test_the_wheel_installs_one_top_level_package(tmp_path):
     )
     assert r.returncode == 0, r.stderr[-2000:]
     assert r.stdout.strip().startswith(str(target))  # the installed copy, not the repository's folders
+
+
+def source_modules(root: Path = ROOT):
+    """Every module of the distribution's packages (their folders), as (path, dotted name)."""
+    for folder, package in PACKAGES.items():
+        for path in sorted((root / folder).rglob("*.py")):
+            rel = path.relative_to(root / folder).with_suffix("")
+            parts = [p for p in rel.parts if p != "__init__"]
+            yield path, ".".join([package, *parts])
+
+
+def private_imports(paths) -> list[str]:
+    """``file:line module.name`` of every private name (``_x``) imported from a fleet module."""
+    bad = []
+    for path in paths:
+        for node in ast.walk(ast.parse(path.read_text(), filename=str(path))):
+            if isinstance(node, ast.ImportFrom) and node.module and node.module.startswith("fleet"):
+                bad += [
+                    f"{path}:{node.lineno} {node.module}.{a.name}"
+                    for a in node.names
+                    if a.name.startswith("_") and not a.name.startswith("__")
+                ]
+    return bad
+
+
+def without_all(paths) -> list[str]:
+    """The public modules among ``paths`` (not a package's __init__, not a _private one) that
+    do not say what they export (``__all__``)."""
+    missing = []
+    for path in paths:
+        if path.name == "__init__.py" or path.name.startswith("_"):
+            continue
+        tree = ast.parse(path.read_text(), filename=str(path))
+        targets = [
+            t
+            for node in tree.body
+            if isinstance(node, (ast.Assign, ast.AnnAssign))
+            for t in (node.targets if isinstance(node, ast.Assign) else [node.target])
+        ]
+        if not any(isinstance(t, ast.Name) and t.id == "__all__" for t in targets):
+            missing.append(str(path))
+    return missing
+
+
+def test_no_private_name_is_imported_from_another_module():
+    # a name starting with _ is its module's own: a module that needs another's makes it public
+    # (documented) or the code moves to where it is used; the tests are held to it too
+    paths = [p for p, _ in source_modules()] + sorted((ROOT / "tests").rglob("*.py"))
+    bad = private_imports(paths)
+    assert not bad, "private names imported across modules:\n" + "\n".join(bad)
+
+
+def test_every_public_module_says_what_it_exports():
+    missing = without_all(p for p, _ in source_modules())
+    assert not missing, "modules without __all__: " + ", ".join(missing)
+
+
+def test_the_two_checks_see_what_they_look_for(tmp_path):
+    bad, good = tmp_path / "bad.py", tmp_path / "good.py"
+    bad.write_text("from fleet.wire.arith import (\n    D2R,\n    _hidden,\n)\nx = 1\n")
+    good.write_text('from fleet.wire.arith import D2R\n\n__all__ = ["x"]\nx = D2R\n')
+    assert private_imports([bad, good]) == [f"{bad}:1 fleet.wire.arith._hidden"]
+    init = tmp_path / "__init__.py"
+    init.write_text("x = 1\n")
+    assert without_all([bad, good, init]) == [str(bad)]
