@@ -170,7 +170,7 @@ def _grids(
     c_count,
     cid,
 ):
-    """The scan's two grids as ``Sensor._scan_pairs`` builds them with numpy, into the arrays
+    """The scan's two grids as ``Sensor.scan_pairs`` builds them with numpy, into the arrays
     given: each scanning agent's list in the obstacles' grid (``o_start``, ``o_count``: the list of
     its cell, ``ocell`` wide, clamped to the grid; ``_cells_of``), and the agents' grid of
     ``_agent_grid`` (cells ``acell`` wide, a ring of empty ones around the world: every agent's
@@ -497,7 +497,7 @@ def scan_pairs(
     half: float,
 ) -> tuple:
     """(flat bearings, flat distances, bounds, nearest, obstacles seen per row, nearest obstacle
-    per row: inf where none is seen), as ``Sensor._scan_pairs`` gives the first five (the
+    per row: inf where none is seen), as ``Sensor.scan_pairs`` gives the first five (the
     compiled loop; the compiled forms on: fleet.rules.compiled); ``reach``: ``thresholds`` of ``fr``."""
     n = len(px)
     most = int(c_count[cells].sum())  # portable: integers (agents in the cells looked in)

@@ -23,7 +23,7 @@ def snapshot_every(tick_rate: float) -> int:
 
 def obstacle_count(world) -> int:
     """Random and user obstacles (not the border), counted once per layout."""
-    key = (world._next_obstacle_id, world.n_obstacles)
+    key = (world.next_obstacle_id, world.n_obstacles)
     cached = getattr(world, "_outbox_count", None)
     if cached is None or cached[0] != key:
         cached = (key, int((~world.obs_border).sum()))  # portable: integers

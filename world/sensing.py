@@ -1,6 +1,6 @@
 """The world's LiDAR-like sensor: every deciding agent's scan of the obstacles and agents within
-its range, vectorised (``Sensor``, mixed into ``World``: it reads the world's arrays and
-writes none but the tick's scan), and ``Sensing``, what one tick's scan holds.
+its range, vectorised (``Sensor``, the world's collaborator: it reads the arrays it is given and
+returns a ``Scan``, writing none of them), and ``Sensing``, what one tick's scans hold.
 
 Bearings are measured clockwise from the heading, in [0, 360), with fleet.wire.arith's
 portable arctangent; distances run centre to centre (``distance="centre"``) or to the nearest
@@ -11,13 +11,26 @@ dense (agent, candidate) matrices, a large one as flat pairs from two grids (com
 from __future__ import annotations
 
 import functools
-import itertools
+from collections import namedtuple
 
 import numpy as np
 
 from fleet.rules import compiled, geometry
-from fleet.wire.arith import D2R
 from fleet.world import kernel
+from fleet.world.state import Layout
+
+__all__ = [
+    "AGENT_GRID_MIN",
+    "DENSE_PADDING",
+    "DENSE_SLACK",
+    "GRID_SPLIT",
+    "SPLIT_AS_LISTS",
+    "RowsOf",
+    "Scan",
+    "Sensing",
+    "Sensor",
+    "ragged_ranges",
+]
 
 #: From this many agents on, agents find each other through a per-tick grid instead of
 #: comparing every pair (below it the all-pairs matrix is cheaper).
@@ -39,8 +52,17 @@ def ragged_ranges(starts: np.ndarray, counts: np.ndarray) -> tuple[np.ndarray, n
     return row, np.repeat(starts, counts) + (np.arange(total) - first[row])
 
 
-#: The 3x3 cell offsets around an agent's cell, row by row (World._agent_pairs).
+#: The 3x3 cell offsets around an agent's cell, row by row (Sensor._agent_pairs).
 _NEIGHBOURS = np.array([(i, j) for i in (-1, 0, 1) for j in (-1, 0, 1)], dtype=np.int64)
+
+
+#: What ``Sensor.scan`` gives for some agents (its rows, in the order of the slots scanned): their
+#: scans kept flat (``flat_b`` bearings and ``flat_d`` distances, row k's entries between
+#: ``bounds[k]`` and ``bounds[k + 1]``), each row's nearest object in range (``nearest``, inf: none;
+#: the collisions'), how many of its first entries are obstacles (``n_obstacles``, the rest are
+#: agents) and, where the scan gave it, each row's nearest obstacle (``near``, inf: none; else None:
+#: ``Sensing.obstacle_within`` reads the flat scans).
+Scan = namedtuple("Scan", ["flat_b", "flat_d", "bounds", "nearest", "n_obstacles", "near"])
 
 
 class Sensing:
@@ -198,12 +220,24 @@ def _grid_arrays(gx: int, gy: int) -> tuple[np.ndarray, np.ndarray]:
 
 
 class Sensor:
-    """The scans of a World (``World`` mixes this in): ``sense`` (the deciding agents'),
-    ``sense_all`` (theirs and everyone's in one pass), ``look`` (any agents', no effect)."""
+    """A world's LiDAR-like sensor (``World.sensor``): ``scan`` gives some agents' scans of the
+    obstacles and agents within their range, from the arrays it is given (the agents' positions
+    and headings, the world's ``Layout``), and returns them as a ``Scan``; it changes nothing it
+    is given. Its own state is what it keeps between scans: the obstacles' grid while the layout
+    stays, a small fleet's obstacle columns while the agents' cells stay, the compiled scan's
+    range thresholds while the grid's lists stay."""
 
-    # ------------------------------------------------------------------ the tick
-    def _index(self) -> tuple[float, int, int, np.ndarray, np.ndarray, np.ndarray]:
-        """A uniform grid over the obstacles, rebuilt only when they change.
+    def __init__(self, config, turn_degrees: np.ndarray) -> None:
+        #: the world's config (its sensor_range, agent_size and distance), and each heading k in degrees
+        self.config, self.turn_degrees = config, turn_degrees
+        self._grid = None  # (the layout's obstacle arrays, width and height, their grid)
+        self._coords = None  # (a grid, the x, y and radius of each entry of its lists)
+        self._hoods = None  # (a grid, the agents' cells' bytes, the dense scan's columns over them)
+        self._reach = None  # (radii of the grid's lists' entries, the compiled scan's thresholds of them)
+
+    # ------------------------------------------------------------------ the grids
+    def grid(self, layout: Layout) -> tuple[float, int, int, np.ndarray, np.ndarray, np.ndarray]:
+        """A uniform grid over the obstacles of ``layout``, built again only when they change.
 
         Cells are half of ``sensor_range + largest radius`` wide, so everything an agent can
         see lies in the 5x5 cells around its own. The neighbourhood lists are kept ragged
@@ -212,16 +246,18 @@ class Sensor:
         many more obstacles than the interior and padding every list to theirs would make
         interior agents test border-sized lists.
         """
-        key = (self._next_obstacle_id, self.n_obstacles, self.width, self.height)
-        if getattr(self, "_index_key", None) == key:
-            return self._index_cache
-        reach = self.config.sensor_range + (float(self.obs_r.max()) if self.n_obstacles else 0.0)
+        obs_xy, obs_r, width, height = layout
+        kept = self._grid
+        if kept is not None and kept[0] is obs_xy and kept[1] is obs_r and kept[2:4] == (width, height):
+            return kept[4]
+        n = len(obs_r)
+        reach = self.config.sensor_range + (float(obs_r.max()) if n else 0.0)
         cell = reach / GRID_SPLIT
-        gx = int(self.width // cell) + 1
-        gy = int(self.height // cell) + 1
-        cx = np.clip((self.obs_xy[:, 0] // cell).astype(np.int64), 0, gx - 1)
-        cy = np.clip((self.obs_xy[:, 1] // cell).astype(np.int64), 0, gy - 1)
-        k = np.arange(self.n_obstacles)
+        gx = int(width // cell) + 1
+        gy = int(height // cell) + 1
+        cx = np.clip((obs_xy[:, 0] // cell).astype(np.int64), 0, gx - 1)
+        cy = np.clip((obs_xy[:, 1] // cell).astype(np.int64), 0, gy - 1)
+        k = np.arange(n)
         offs = np.arange(-GRID_SPLIT, GRID_SPLIT + 1)
         tx = (cx[:, None, None] + offs[None, :, None]).repeat(len(offs), axis=2)
         ty = (cy[:, None, None] + offs[None, None, :]).repeat(len(offs), axis=1)
@@ -232,39 +268,41 @@ class Sensor:
         flat = member[order]
         count = np.bincount(target, minlength=gx * gy)
         start = np.concatenate([[0], np.cumsum(count)[:-1]])
-        self._index_key = key
-        self._index_cache = (cell, gx, gy, start, count, flat)
-        return self._index_cache
+        grid = (cell, gx, gy, start, count, flat)
+        self._grid = (obs_xy, obs_r, width, height, grid)
+        return grid
 
-    def _index_coords(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """x, y and radius of each entry of the obstacle grid's lists (``_index``'s ``flat``),
+    def _grid_coords(self, layout: Layout) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """x, y and radius of each entry of the obstacle grid's lists (``grid``'s ``flat``),
         so a scan's pairs read them with one gather each."""
-        index = self._index()
-        if getattr(self, "_coords_of", None) is not index:
-            flat = index[5]
-            self._coords_of = index
-            self._coords = (self.obs_xy[flat, 0], self.obs_xy[flat, 1], self.obs_r[flat])
-        return self._coords
+        grid = self.grid(layout)
+        kept = self._coords
+        if kept is None or kept[0] is not grid:
+            flat = grid[5]
+            kept = self._coords = (grid, (layout.obs_xy[flat, 0], layout.obs_xy[flat, 1], layout.obs_r[flat]))
+        return kept[1]
 
-    def _agent_pairs(self, deciding: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def _agent_pairs(
+        self, pos: np.ndarray, deciding: np.ndarray, layout: Layout
+    ) -> tuple[np.ndarray, np.ndarray]:
         """(row, slot) pairs: for each deciding agent (its row), the agents that may be in range.
 
         Few agents: all of them, in slot order. Many: those of the 3x3 grid cells around it,
         cells ``sensor_range + agent_size`` wide, cell by cell, in slot order within a cell.
         The agent itself is among them (the caller drops it).
         """
-        around, order, start, count = self._agent_grid(deciding)
+        around, order, start, count = self._agent_grid(pos, deciding, layout)
         cells = around.ravel()
         n_in = count[cells]
         full = n_in.nonzero()[0]
         row, idx = ragged_ranges(start[cells[full]], n_in[full])
         return full[row] // around.shape[1], order[idx]
 
-    def _agent_grid(self, deciding: np.ndarray) -> tuple:
+    def _agent_grid(self, pos: np.ndarray, deciding: np.ndarray, layout: Layout) -> tuple:
         """The agents' grid for ``_agent_pairs``: (each deciding agent's cells to look in, a row
         each, in order; the agents by cell, slot order within a cell; each cell's start in it
         and its count). Few agents: one cell that holds all of them."""
-        n = len(self.ids)
+        n = len(pos)
         if n < AGENT_GRID_MIN:
             return (
                 np.zeros((len(deciding), 1), np.int64),
@@ -272,11 +310,11 @@ class Sensor:
                 np.zeros(1, np.int64),
                 np.full(1, n, np.int64),
             )
-        cell, gx, gy = self._agent_grid_shape()
+        cell, gx, gy = self._agent_grid_shape(layout)
         # a ring of empty cells around the world: an agent's 3x3 cells are always on the grid
         # (an agent is inside the world, so its cell is never on the ring; one outside is
         # clamped onto the world's edge cells)
-        q = (self.pos // cell).astype(np.int64) + 1
+        q = (pos // cell).astype(np.int64) + 1
         np.maximum(q, 1, out=q)
         np.minimum(q, (gx - 2, gy - 2), out=q)
         cid = q[:, 0] * gy + q[:, 1]
@@ -286,109 +324,18 @@ class Sensor:
         # the 3x3 cells around each deciding agent's, (-1, -1), (-1, 0), ... (1, 1); most are empty
         return cid[deciding][:, None] + (_NEIGHBOURS[:, 0] * gy + _NEIGHBOURS[:, 1]), order, start, count
 
-    def _agent_grid_shape(self) -> tuple[float, int, int]:
+    def _agent_grid_shape(self, layout: Layout) -> tuple[float, int, int]:
         """The agents' grid: its cells' width (``sensor_range + agent_size``), columns and rows,
         a ring of empty cells around the world included."""
         cell = self.config.sensor_range + self.config.agent_size
-        return cell, int(self.width // cell) + 3, int(self.height // cell) + 3
+        return cell, int(layout.width // cell) + 3, int(layout.height // cell) + 3
 
-    def sense(self) -> Sensing:
-        """Scan, vectorised, for every agent that decides this tick (not in a Wait).
-
-        Candidates are the obstacles of the agent's grid neighbourhood and the agents near it
-        (all of them in a small fleet), as flat (agent, candidate) pairs; distances and
-        bearings are computed on those pairs, so the cost grows with the agents, not with
-        agents x objects. The scan lists obstacles first (ascending index), then agents.
-        """
-        deciding = np.nonzero(self.frozen == 0)[0]
-        b_flat, d_flat, bounds, nearest = self._scan(deciding)
-        self._nearest = nearest  # the nearest object in range (inf: none), for collisions
-        ids = [self.ids[k] for k in deciding.tolist()]
-        respawned = self.respawned[deciding].tolist()
-        self.respawned[deciding] = False
-        self._deciding = deciding
-        self._sensed = Sensing(
-            self.tick, ids, b_flat, d_flat, bounds, respawned, self._scan_obstacles, self._scan_near
-        )
-        if self.config.odometry or self.cargo is not None:  # (a cart knows where it is: it bids from there)
-            self._sensed.poses = self.poses_of(deciding)
-        if self.cargo is not None:
-            self._sensed.goals = self.goals_of(deciding)
-            self._sensed.tasks = self.cargo.tasks(ids)
-        return self._sensed
-
-    def goals_of(self, slots: np.ndarray) -> list:
-        """[bearing, distance] of the next waypoint of the carts in ``slots`` (fleet.baggage.cargo)."""
-        return self.cargo.readings(
-            self.tick,
-            [self.ids[k] for k in slots.tolist()],
-            self.pos[slots],
-            self.turns[slots] * float(self.config.turn_deg),
-        )
-
-    def poses_of(self, slots: np.ndarray) -> list:
-        """[x, y, heading in radians] of the agents in ``slots``: their odometry."""
-        return np.column_stack(
-            (self.pos[slots], self.turns[slots] * float(self.config.turn_deg) * D2R)
-        ).tolist()
-
-    def sense_all(self) -> tuple[Sensing, Sensing]:
-        """``sense()`` and ``look()`` of every agent in one scan: (the deciding agents' Sensing,
-        exactly what ``sense()`` returns and with its effects, and every agent's, in slot order,
-        waiting ones too). An agent's scan does not depend on who else is scanned, so the
-        deciding part is cut from the whole."""
-        n = len(self.ids)
-        every = np.arange(n, dtype=np.int64)
-        b_flat, d_flat, bounds, nearest = self._scan(every)
-        no = self._scan_obstacles
-        respawned_all = self.respawned.tolist()
-        whole = Sensing(self.tick, list(self.ids), b_flat, d_flat, bounds, respawned_all, no, self._scan_near)
-        mask = self.frozen == 0
-        deciding = np.nonzero(mask)[0]
-        if len(deciding) == n:
-            part = Sensing(
-                self.tick, list(self.ids), b_flat, d_flat, bounds, respawned_all, no, self._scan_near
-            )
-        else:  # (the deciders' entries cut from the whole only if someone reads them)
-            part = RowsOf(
-                whole,
-                deciding,
-                list(itertools.compress(self.ids, mask.tolist())),
-                self.respawned[deciding].tolist(),
-                no[mask],
-            )
-        self._nearest = nearest[mask]
-        self.respawned[deciding] = False
-        self._deciding = deciding
-        self._sensed = part
-        if self.config.odometry or self.cargo is not None:
-            part.poses = self.poses_of(deciding)
-        if self.cargo is not None:
-            part.goals = self.goals_of(deciding)
-            part.tasks = self.cargo.tasks(part.ids)
-        return part, whole
-
-    def look(self, slots: np.ndarray) -> Sensing:
-        """The scans of the agents in ``slots`` (any of them, waiting or not), with no effect on
-        the world: what their sensors would say now (viewers, environments' observations)."""
-        slots = np.asarray(slots, dtype=np.int64)
-        b_flat, d_flat, bounds, _ = self._scan(slots)
-        return Sensing(
-            self.tick,
-            [self.ids[k] for k in slots.tolist()],
-            b_flat,
-            d_flat,
-            bounds,
-            self.respawned[slots].tolist(),
-            self._scan_obstacles,
-        )
-
-    def _obstacle_lists(self, p: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
+    def _obstacle_lists(self, p: np.ndarray, n: int, layout: Layout) -> tuple[np.ndarray, np.ndarray]:
         """(start, count) in the obstacles' grid of the list of each position's cell: its
         candidates (none without obstacles)."""
-        if not self.n_obstacles:
+        if not len(layout.obs_r):
             return np.zeros(n, dtype=np.int64), np.zeros(n, dtype=np.int64)
-        cell, gx, gy, start, count = self._index()[:5]
+        cell, gx, gy, start, count = self.grid(layout)[:5]
         c = self._cells_of(p, cell, gx, gy)
         return start[c], count[c]
 
@@ -400,22 +347,24 @@ class Sensor:
         np.minimum(q, last, out=q)
         return q @ rows  # (integers: x * gy + y, exact)
 
-    def _scan(self, deciding: np.ndarray) -> tuple:
-        """(flat bearings, flat distances, bounds, nearest distance) of the agents in slots
-        ``deciding``: the sensor's work, pure. Two ways, the same result to the bit (a test
-        compares them): a small fleet as dense (agent, candidate) matrices, a large one as
-        flat pairs."""
-        if len(self.ids) < AGENT_GRID_MIN:
-            return self._scan_dense(deciding)
-        return self._scan_pairs(deciding)
+    # ------------------------------------------------------------------ the scans
+    def scan(self, slots: np.ndarray, pos: np.ndarray, turns: np.ndarray, layout: Layout) -> Scan:
+        """The scans of the agents in ``slots`` (rows of ``pos``, every agent's position, and of
+        ``turns``, their headings in turn steps) among the obstacles of ``layout`` and the other
+        agents. Two ways, the same result to the bit (a test compares them): a small fleet as
+        dense (agent, candidate) matrices (``scan_dense``), a large one as flat pairs
+        (``scan_pairs``)."""
+        if len(pos) < AGENT_GRID_MIN:
+            return self.scan_dense(slots, pos, turns, layout)
+        return self.scan_pairs(slots, pos, turns, layout)
 
-    def _neighbourhoods(self, c: np.ndarray, index: tuple):
+    def _neighbourhoods(self, c: np.ndarray, grid: tuple, layout: Layout):
         """The dense scan's obstacle columns for agents in grid cells ``c`` (every agent's, by
         slot): (m, their x, y and radii, each padded to the longest list m, the padding's x
         infinite: no agent sees it), or None where one crowded neighbourhood would pad every row
         to it (then the pairs scan, which gives the same numbers). A function of the cells and
         the obstacles only, so the scan keeps it while neither changes (read-only)."""
-        start, count, flat = index[3:]
+        start, count, flat = grid[3:]
         cnt = count[c]
         m = int(cnt.max()) if len(c) else 0
         if len(c) * m > DENSE_PADDING * int(cnt.sum()) + DENSE_SLACK:  # portable: integers
@@ -425,35 +374,35 @@ class Sensor:
         idx = start[c][:, None] + ar
         idx[~valid] = 0
         ok = flat[idx]
-        ox = self.obs_xy[:, 0][ok]
+        ox = layout.obs_xy[:, 0][ok]
         ox[~valid] = np.inf  # (its distance is infinite, never within range: no mask to apply each tick)
-        return m, ox, self.obs_xy[:, 1][ok], self.obs_r[ok]
+        return m, ox, layout.obs_xy[:, 1][ok], layout.obs_r[ok]
 
-    def _scan_dense(self, deciding: np.ndarray) -> tuple:
-        """``_scan`` for a small fleet: one row per scanning agent, whose columns are the
+    def scan_dense(self, slots: np.ndarray, pos: np.ndarray, turns: np.ndarray, layout: Layout) -> Scan:
+        """``scan`` for a small fleet: one row per scanning agent, whose columns are the
         obstacles of its grid neighbourhood (ascending index, padded to the longest list and
         masked) and then every agent. A row's objects in range, read in row order, are its
         scan: obstacles before agents. Fewer numpy calls than the pairs, which is what a
         small fleet's scan costs."""
         cfg = self.config
-        n_dec, n = len(deciding), len(self.ids)
-        p = self.pos.take(deciding, axis=0)
-        index = self._index()
-        cell, gx, gy = index[:3]
-        c = self._cells_of(self.pos, cell, gx, gy)  # every agent's: kept while none changes cell
+        n_dec, n = len(slots), len(pos)
+        p = pos.take(slots, axis=0)
+        grid = self.grid(layout)
+        cell, gx, gy = grid[:3]
+        c = self._cells_of(pos, cell, gx, gy)  # every agent's: kept while none changes cell
         key = c.tobytes()
-        hoods = getattr(self, "_hoods", None)
-        if hoods is None or hoods[0] is not index or hoods[1] != key:  # (agents change cells seldom)
-            hoods = self._hoods = (index, key, self._neighbourhoods(c, index))
+        hoods = self._hoods
+        if hoods is None or hoods[0] is not grid or hoods[1] != key:  # (agents change cells seldom)
+            hoods = self._hoods = (grid, key, self._neighbourhoods(c, grid, layout))
         if hoods[2] is None:
-            return self._scan_pairs(deciding)  # one crowded neighbourhood would pad every row to it
+            return self.scan_pairs(slots, pos, turns, layout)  # one crowded neighbourhood would pad every row
         m, ox, oy, o_r = hoods[2]
-        if n_dec != n:  # the deciders' rows (the padding stays every agent's longest: never seen)
-            ox, oy, o_r = ox.take(deciding, axis=0), oy.take(deciding, axis=0), o_r.take(deciding, axis=0)
+        if n_dec != n:  # the scanning agents' rows (the padding stays every agent's longest: never seen)
+            ox, oy, o_r = ox.take(slots, axis=0), oy.take(slots, axis=0), o_r.take(slots, axis=0)
         w = m + n
         x, y = np.empty((n_dec, w)), np.empty((n_dec, w))
-        x[:, :m], x[:, m:] = ox, self.pos[:, 0]
-        y[:, :m], y[:, m:] = oy, self.pos[:, 1]
+        x[:, :m], x[:, m:] = ox, pos[:, 0]
+        y[:, :m], y[:, m:] = oy, pos[:, 1]
         x -= p[:, 0:1]
         y -= p[:, 1:2]
         dist = np.sqrt(x * x + y * y)
@@ -465,12 +414,12 @@ class Sensor:
         starts = np.arange(0, (n_dec + 1) * w, w) if w else np.zeros(1, dtype=np.int64)  # rows' first entries
         agents_at = starts[:-1] + m  # ...and its first agent's
         if n_dec:  # not itself (row i's column m + its slot; no rows: no step to take)
-            seen.ravel()[agents_at + deciding] = False
+            seen.ravel()[agents_at + slots] = False
         at = seen.ravel().nonzero()[0]  # (ascending: row by row, each row's columns in order)
         row = at // w
         d = dist.ravel()[at]
         dx, dy = x.ravel()[at], y.ravel()[at]
-        b = geometry.bearings(dx, dy, self.turn_degrees[self.turns[deciding]][row])
+        b = geometry.bearings(dx, dy, self.turn_degrees[turns[slots]][row])
         bounds = at.searchsorted(starts)  # the entries before each row's first: its scan's start
         no = at.searchsorted(agents_at) - bounds[:-1]  # portable: integers (each row's obstacles seen)
         np.putmask(dist, ~seen, np.inf)
@@ -478,90 +427,90 @@ class Sensor:
         if surface:
             np.maximum(d, 0.0, out=d)
             np.maximum(nearest, 0.0, out=nearest)
-        self._scan_obstacles = no
-        self._scan_near = dist[:, :m].min(
-            axis=1, initial=np.inf
-        )  # (each row's nearest obstacle: Sensing.near)
-        return b, d, bounds, nearest
+        # each row's nearest obstacle (Sensing.near)
+        near = dist[:, :m].min(axis=1, initial=np.inf)
+        return Scan(b, d, bounds, nearest, no, near)
 
-    def _scan_pairs(self, deciding: np.ndarray) -> tuple:
-        """``_scan`` for a large fleet: flat (agent, candidate) pairs from the two grids, so the
+    def scan_pairs(self, slots: np.ndarray, pos: np.ndarray, turns: np.ndarray, layout: Layout) -> Scan:
+        """``scan`` for a large fleet: flat (agent, candidate) pairs from the two grids, so the
         cost grows with the agents, not with agents x objects."""
         cfg = self.config
-        n_dec = len(deciding)
-        self._scan_near = None  # (numpy's pairs: obstacle_within reads the flat scans)
-        p = self.pos.take(deciding, axis=0)  # (12 us for 968 rows by an index, 1 by take)
+        n_dec = len(slots)
+        p = pos.take(slots, axis=0)  # (12 us for 968 rows by an index, 1 by take)
         px, py = p[:, 0], p[:, 1]
-        theta = self.turn_degrees[self.turns[deciding]]  # headings in degrees
+        theta = self.turn_degrees[turns[slots]]  # headings in degrees
         rng_ = cfg.sensor_range
-        # obstacles: pairs from the grid (``pos``: into the grid's lists, ``_index_coords``)
-        cell, gx, gy, start, count, flat = self._index()
-        fx, fy, fr = self._index_coords()
+        # obstacles: pairs from the grid (``at``: into the grid's lists, ``_grid_coords``)
+        cell, gx, gy, start, count, flat = self.grid(layout)
+        fx, fy, fr = self._grid_coords(layout)
         if compiled.enabled():  # the same scan as compiled loops (world/kernel.py), to the bit
             surface, half = cfg.distance == "surface", cfg.agent_size / 2
-            if getattr(self, "_reach_of", None) is not fr:  # (the range's thresholds, kept with the grid)
-                self._reach_of, self._reach = fr, kernel.thresholds(fr, rng_, surface, half)
-            if len(self.ids) >= AGENT_GRID_MIN:  # (both grids compiled too, in the same call)
-                b_flat, d_flat, bounds, nearest, self._scan_obstacles, self._scan_near = (
+            if (
+                self._reach is None or self._reach[0] is not fr
+            ):  # (the range's thresholds, kept with the grid)
+                self._reach = (fr, kernel.thresholds(fr, rng_, surface, half))
+            reach = self._reach[1]
+            if len(pos) >= AGENT_GRID_MIN:  # (both grids compiled too, in the same call)
+                return Scan._make(
                     kernel.grids_and_scan(
                         px,
                         py,
                         theta,
-                        self.pos,
-                        deciding,
-                        (cell, gx, gy, start, count if self.n_obstacles else count[:0]),
+                        pos,
+                        slots,
+                        (cell, gx, gy, start, count if len(layout.obs_r) else count[:0]),
                         fx,
                         fy,
                         fr,
-                        self._reach,
-                        self._agent_grid_shape(),
+                        reach,
+                        self._agent_grid_shape(layout),
                         rng_,
                         surface,
                         half,
                     )
                 )
-                return b_flat, d_flat, bounds, nearest
-            o_start, o_count = self._obstacle_lists(p, n_dec)
-            grids = (o_start, o_count, *self._agent_grid(deciding))
-            b_flat, d_flat, bounds, nearest, self._scan_obstacles, self._scan_near = kernel.scan_pairs(
-                px,
-                py,
-                theta,
-                grids[0],
-                grids[1],
-                fx,
-                fy,
-                fr,
-                self._reach,
-                deciding,
-                *grids[2:],
-                self.pos,
-                rng_,
-                surface,
-                half,
+            o_start, o_count = self._obstacle_lists(p, n_dec, layout)
+            grids = (o_start, o_count, *self._agent_grid(pos, slots, layout))
+            return Scan._make(
+                kernel.scan_pairs(
+                    px,
+                    py,
+                    theta,
+                    grids[0],
+                    grids[1],
+                    fx,
+                    fy,
+                    fr,
+                    reach,
+                    slots,
+                    *grids[2:],
+                    pos,
+                    rng_,
+                    surface,
+                    half,
+                )
             )
-            return b_flat, d_flat, bounds, nearest
-        o_start, o_count = self._obstacle_lists(p, n_dec)
-        o_row, pos = ragged_ranges(o_start, o_count)
+        o_start, o_count = self._obstacle_lists(p, n_dec, layout)
+        o_row, at = ragged_ranges(o_start, o_count)
         # agents: pairs from their own grid (or all pairs in a small fleet), self excluded
-        a_row, a_k = self._agent_pairs(deciding)
-        keep = a_k != deciding[a_row]
+        a_row, a_k = self._agent_pairs(pos, slots, layout)
+        keep = a_k != slots[a_row]
         a_row, a_k = a_row[keep], a_k[keep]
         # both kinds of pairs in one pass (obstacles first, then agents), then put in each
         # agent's scan order: its obstacles (ascending index) before its agents
         surface = cfg.distance == "surface"
         row = np.concatenate([o_row, a_row])
-        n_op = len(pos)
+        n_op = len(at)
         dx, dy = np.empty(len(row)), np.empty(len(row))  # (gathered in place: no temporaries to join)
-        np.take(fx, pos, out=dx[:n_op])
-        np.take(self.pos[:, 0], a_k, out=dx[n_op:])
+        np.take(fx, at, out=dx[:n_op])
+        np.take(pos[:, 0], a_k, out=dx[n_op:])
         dx -= px[row]
-        np.take(fy, pos, out=dy[:n_op])
-        np.take(self.pos[:, 1], a_k, out=dy[n_op:])
+        np.take(fy, at, out=dy[:n_op])
+        np.take(pos[:, 1], a_k, out=dy[n_op:])
         dy -= py[row]
         dist = np.sqrt(dx * dx + dy * dy)
         if surface:
-            dist -= np.concatenate([fr[pos], np.full(len(a_k), cfg.agent_size / 2)])
+            dist -= np.concatenate([fr[at], np.full(len(a_k), cfg.agent_size / 2)])
         seen = (dist < rng_).nonzero()[0]
         n_o = int(np.searchsorted(seen, len(o_row)))  # the seen pairs before n_o are obstacles
         row = row[seen]
@@ -575,6 +524,7 @@ class Sensor:
         dx, dy = dx[seen], dy[seen]
         b_flat = geometry.bearings(dx, dy, theta[row])  # (0 on the object's centre)
         counts = np.bincount(row, minlength=n_dec)
+        # (per scanned agent: its obstacles, listed before its agents)
         no = np.bincount(row[order < n_o], minlength=n_dec)
         bounds = np.zeros(n_dec + 1, dtype=np.int64)
         counts.cumsum(out=bounds[1:])
@@ -582,5 +532,5 @@ class Sensor:
         if len(d_flat):
             nonempty = counts.nonzero()[0]
             nearest[nonempty] = np.minimum.reduceat(d_flat, bounds[:-1][nonempty])
-        self._scan_obstacles = no  # (per scanned agent: its obstacles, listed before its agents)
-        return b_flat, d_flat, bounds, nearest
+        # (numpy's pairs give no nearest obstacle: obstacle_within reads the flat scans)
+        return Scan(b_flat, d_flat, bounds, nearest, no, None)

@@ -1,7 +1,9 @@
 """The world: its state and its step. Obstacles (random ones and a border of them), moving
-square agents, and the tick's physics; sensing (world/sensing.py), spawning (spawn.py),
-checkpoints and the digest (state.py) and viewer output (snapshot.py) are mixed in from the
-modules beside it, each over the arrays declared once in state.AGENT_ARRAYS.
+square agents, and the tick's physics; its collaborators, in the modules beside it, are its
+sensor (world/sensing.py's ``Sensor``: the scans, returned as a ``Scan``), its spawner (spawn.py's
+``Spawner``: free spots and the room for agents) and its viewer output (snapshot.py's
+``Snapshots``); checkpoints and the digest are state.py's, each over the arrays declared once in
+state.AGENT_ARRAYS.
 
 Pure and I/O-free (numpy only). One tick is always::
 
@@ -33,20 +35,49 @@ import numpy as np
 
 from fleet.wire.actions import KEEP_GOING, N_ACTIONS, TURN_LEFT, TURN_RIGHT, WAIT
 from fleet.wire.arith import D2R, turn_table
-from fleet.wire.errors import CommandError
+from fleet.wire.errors import CommandError, Stopped
 from fleet.wire.scenario import Scenario, wall_points
 from fleet.wire.world_config import MAX_OBSTACLES, WorldConfig
-from fleet.world.sensing import (  # noqa: F401
+from fleet.world import state
+from fleet.world.sensing import (
     AGENT_GRID_MIN,
     DENSE_PADDING,
     DENSE_SLACK,
     GRID_SPLIT,
+    RowsOf,
+    Scan,
     Sensing,
     Sensor,
 )
-from fleet.world.snapshot import Snapshots, colour_of  # noqa: F401 (the world's face)
-from fleet.world.spawn import _STREAM_OBSTACLES, ROOM_SAMPLES, SPAWN_BATCH, SPAWN_TRIES, Spawner, _AgentHash  # noqa: F401
-from fleet.world.state import AGENT_ARRAYS, StateIO, empty_agent_arrays, state_lists, state_packed  # noqa: F401
+from fleet.world.snapshot import Snapshots, colour_of
+from fleet.world.spawn import ROOM_SAMPLES, SPAWN_BATCH, SPAWN_TRIES, STREAM_OBSTACLES, AgentHash, Spawner
+from fleet.world.state import AGENT_ARRAYS, Layout, empty_agent_arrays, state_lists, state_packed
+
+# (the world's face: the names its callers import from here, those of the modules beside it included)
+__all__ = [
+    "AGENT_ARRAYS",
+    "AGENT_GRID_MIN",
+    "DENSE_PADDING",
+    "DENSE_SLACK",
+    "GRID_SPLIT",
+    "MAX_OBSTACLE_RADIUS",
+    "ROOM_SAMPLES",
+    "SPAWN_BATCH",
+    "SPAWN_TRIES",
+    "Layout",
+    "Scan",
+    "Sensing",
+    "Sensor",
+    "Snapshots",
+    "Spawner",
+    "TickEvents",
+    "World",
+    "colour_of",
+    "empty_agent_arrays",
+    "heading_vectors",
+    "state_lists",
+    "state_packed",
+]
 
 #: Each action's turn in steps, indexed by the action (World.step): left is anticlockwise.
 _TURN_STEPS = np.zeros(N_ACTIONS, dtype=np.int64)
@@ -90,7 +121,7 @@ class TickEvents:
         return self.step * len(self.moved)
 
 
-class World(Sensor, Spawner, StateIO, Snapshots):
+class World:
     """The authoritative world of one run. See the module docstring for the tick cycle."""
 
     def __init__(self, config: WorldConfig, agent_ids: list[int] | None = None, stop=None) -> None:
@@ -103,8 +134,9 @@ class World(Sensor, Spawner, StateIO, Snapshots):
         self.obs_r = np.zeros(0)
         self.obs_id = np.zeros(0, dtype=np.int64)
         self.obs_border = np.zeros(0, dtype=bool)
-        self._next_obstacle_id = 0
-        rng = np.random.default_rng(np.random.SeedSequence([config.seed, _STREAM_OBSTACLES]))
+        #: the id the next obstacle added gets (ids are never reused)
+        self.next_obstacle_id = 0
+        rng = np.random.default_rng(np.random.SeedSequence([config.seed, STREAM_OBSTACLES]))
         r = config.obstacle_radius
         xy = np.column_stack(
             [
@@ -127,9 +159,18 @@ class World(Sensor, Spawner, StateIO, Snapshots):
         self.turn_degrees = np.arange(self.directions) * float(config.turn_deg)
         for name, arr in empty_agent_arrays().items():  # (state.AGENT_ARRAYS: pos, turns, ...)
             setattr(self, name, arr)
+        #: the world's sensor: the agents' scans (``Sensor.scan``: ``sense``, ``sense_all``, ``look``)
+        self.sensor = Sensor(config, self.turn_degrees)
+        #: the free spots of the agents placed (``Spawner.free_spot``) and the room for them
+        self.spawner = Spawner(config)
+        #: the viewers' output (``snapshot``)
+        self.snapshots = Snapshots()
+        # the last tick's sensing: its Sensing, the deciding agents' slots and their nearest objects
         self._sensed: Sensing | None = None
+        self._deciding: np.ndarray = np.zeros(0, dtype=np.int64)
         self._nearest: np.ndarray = np.zeros(0)
-        self._departed: dict[int, tuple[np.ndarray, int]] = {}  # start poses of agents that left
+        #: start poses of agents that left, {id: (position, heading in turn steps)}: a returning one's
+        self.departed: dict[int, tuple[np.ndarray, int]] = {}
         ids = range(config.n_agents) if agent_ids is None else agent_ids
         self.check_room(len(ids))  # a density at which free spots cannot exist: refused before placing
         #: a scenario's bags and routes (fleet.baggage.cargo), or None
@@ -145,8 +186,8 @@ class World(Sensor, Spawner, StateIO, Snapshots):
     # ----------------------------------------------------------------- obstacles
     def _append_obstacles(self, xy: np.ndarray, r: np.ndarray, border: bool) -> np.ndarray:
         n = len(xy)
-        ids = np.arange(self._next_obstacle_id, self._next_obstacle_id + n, dtype=np.int64)
-        self._next_obstacle_id += n
+        ids = np.arange(self.next_obstacle_id, self.next_obstacle_id + n, dtype=np.int64)
+        self.next_obstacle_id += n
         self.obs_xy = np.concatenate([self.obs_xy, np.asarray(xy, float).reshape(-1, 2)])
         self.obs_r = np.concatenate([self.obs_r, np.asarray(r, float)])
         self.obs_id = np.concatenate([self.obs_id, ids])
@@ -185,6 +226,11 @@ class World(Sensor, Spawner, StateIO, Snapshots):
     def n_obstacles(self) -> int:
         """Obstacles of every kind, the border included."""
         return len(self.obs_r)
+
+    @property
+    def layout(self) -> Layout:
+        """The obstacles and the area, as the sensor and the spawner read them."""
+        return Layout(self.obs_xy, self.obs_r, self.width, self.height)
 
     def add_obstacle(self, x: float, y: float, radius: float | None = None) -> int:
         """Add a disc obstacle at (x, y) (inside the environment); returns its id."""
@@ -259,11 +305,26 @@ class World(Sensor, Spawner, StateIO, Snapshots):
         for aid in self.ids:
             k = self._slot[aid]
             if not (self._inside(self.pos[k]) and self._inside(self.start_pos[k])):
-                near = _AgentHash(self.pos, self.config.agent_size / 2, 2 * self.config.collision_distance)
-                spot = self._free_spot(self._agent_rng(aid, salt=self.tick + 1), near)
-                self.pos[k] = self.start_pos[k] = spot
+                near = AgentHash(self.pos, self.config.agent_size / 2, 2 * self.config.collision_distance)
+                rng = self.spawner.agent_rng(aid, salt=self.tick + 1)
+                self.pos[k] = self.start_pos[k] = self.spawner.free_spot(rng, near, self.layout)
                 moved.append(aid)
         return {"removed_obstacles": removed, "moved_agents": moved}
+
+    def _inside(self, p: np.ndarray) -> bool:
+        """Whether the point ``p`` lies in the environment."""
+        return bool(0 <= p[0] < self.width and 0 <= p[1] < self.height)
+
+    # -------------------------------------------------------------------- agents
+    def room_for_agents(self, obstacles: bool = True, samples: int = ROOM_SAMPLES) -> int:
+        """An upper bound on how many agents can each get a free spot: among this world's
+        obstacles, or (``obstacles=False``) in its area alone (``Spawner.room_for_agents``)."""
+        return self.spawner.room_for_agents(self.layout, obstacles, samples)
+
+    def check_room(self, n_agents: int) -> None:
+        """ConfigError (one line) if ``n_agents`` cannot each get a spot clear of the others in
+        this area, whatever the obstacles (``Spawner.check_room``)."""
+        self.spawner.check_room(n_agents, self.layout)
 
     def add_agent(self, agent_id: int) -> None:
         """Place a new agent at a free spot; the spot and heading follow from (seed, id)."""
@@ -274,12 +335,54 @@ class World(Sensor, Spawner, StateIO, Snapshots):
         thousands of agents places them in linear time, not one array copy per agent)."""
         self._place(list(agent_ids))
 
+    def _place(self, agent_ids, stop=None) -> None:
+        """Add agents at free spots, in order; each one's spot and heading follow from (seed, id).
+        ``stop`` (a threading.Event) set meanwhile: Stopped (placing 100,000 agents takes a while)."""
+        near = AgentHash(self.pos, self.config.agent_size / 2, 2 * self.config.collision_distance)
+        layout = self.layout
+        new_ids, spots, headings = [], [], []
+        for agent_id in agent_ids:
+            if stop is not None and len(new_ids) % 256 == 0 and stop.is_set():
+                raise Stopped("stopped while placing the agents")
+            if not isinstance(agent_id, int) or isinstance(agent_id, bool) or agent_id < 0:
+                raise CommandError(f"agent id must be a non-negative integer, got {agent_id!r}")
+            if agent_id in self._slot or agent_id in new_ids:
+                raise CommandError(f"agent {agent_id} is already in the world")
+            if agent_id in self.departed:  # a returning agent (a restart) keeps its start pose
+                p, theta = self.departed.pop(agent_id)
+                p = p.copy()
+            else:
+                rng = self.spawner.agent_rng(agent_id)
+                p = self.spawner.free_spot(rng, near, layout)
+                theta = int(rng.integers(self.directions))  # a heading of the lattice, uniformly
+            near.add(p)
+            new_ids.append(agent_id)
+            spots.append(p)
+            headings.append(theta)
+        if not new_ids:
+            return
+        n = len(new_ids)
+        for aid in new_ids:
+            self._slot[aid] = len(self.ids)
+            self.ids.append(aid)
+            if self.cargo is not None:
+                self.cargo.add_cart(aid)
+        xy = np.array(spots).reshape(n, 2)
+        turns = np.array(headings, dtype=np.int64)
+        given = {"pos": xy, "start_pos": xy, "turns": turns, "start_turns": turns}  # the rest start at 0
+        for name, dtype, cols, _ in AGENT_ARRAYS:
+            new = given.get(name)
+            if new is None:
+                new = np.zeros((n, cols) if cols > 1 else n, dtype=dtype)
+            setattr(self, name, np.concatenate([getattr(self, name), new]))
+        self._sensed = None
+
     def remove_agent(self, agent_id: int) -> None:
         """Take an agent out of the world (it left the fleet)."""
         if agent_id not in self._slot:
             raise CommandError(f"no agent {agent_id} in the world")
         k = self._slot.pop(agent_id)
-        self._departed[agent_id] = (self.start_pos[k].copy(), int(self.start_turns[k]))
+        self.departed[agent_id] = (self.start_pos[k].copy(), int(self.start_turns[k]))
         self.ids.pop(k)
         keep = np.arange(len(self.turns)) != k
         for name, *_ in AGENT_ARRAYS:
@@ -300,6 +403,126 @@ class World(Sensor, Spawner, StateIO, Snapshots):
         """Each agent's heading in degrees, k turn steps * turn_deg."""
         return self.turns * float(self.config.turn_deg)
 
+    # ------------------------------------------------------------------ sensing
+    def _scan(self, slots: np.ndarray) -> Scan:
+        """The sensor's scans of the agents in ``slots``, as the world is now."""
+        return self.sensor.scan(slots, self.pos, self.turns, self.layout)
+
+    def sense(self) -> Sensing:
+        """Scan, vectorised, for every agent that decides this tick (not in a Wait).
+
+        Candidates are the obstacles of the agent's grid neighbourhood and the agents near it
+        (all of them in a small fleet), as flat (agent, candidate) pairs; distances and
+        bearings are computed on those pairs, so the cost grows with the agents, not with
+        agents x objects. The scan lists obstacles first (ascending index), then agents.
+        """
+        deciding = np.nonzero(self.frozen == 0)[0]
+        scan = self._scan(deciding)
+        self._nearest = scan.nearest  # the nearest object in range (inf: none), for collisions
+        ids = [self.ids[k] for k in deciding.tolist()]
+        respawned = self.respawned[deciding].tolist()
+        self.respawned[deciding] = False
+        self._deciding = deciding
+        self._sensed = Sensing(
+            self.tick, ids, scan.flat_b, scan.flat_d, scan.bounds, respawned, scan.n_obstacles, scan.near
+        )
+        if self.config.odometry or self.cargo is not None:  # (a cart knows where it is: it bids from there)
+            self._sensed.poses = self.poses_of(deciding)
+        if self.cargo is not None:
+            self._sensed.goals = self.goals_of(deciding)
+            self._sensed.tasks = self.cargo.tasks(ids)
+        return self._sensed
+
+    def goals_of(self, slots: np.ndarray) -> list:
+        """[bearing, distance] of the next waypoint of the carts in ``slots`` (fleet.baggage.cargo)."""
+        return self.cargo.readings(
+            self.tick,
+            [self.ids[k] for k in slots.tolist()],
+            self.pos[slots],
+            self.turns[slots] * float(self.config.turn_deg),
+        )
+
+    def poses_of(self, slots: np.ndarray) -> list:
+        """[x, y, heading in radians] of the agents in ``slots``: their odometry."""
+        return np.column_stack(
+            (self.pos[slots], self.turns[slots] * float(self.config.turn_deg) * D2R)
+        ).tolist()
+
+    def sense_all(self) -> tuple[Sensing, Sensing]:
+        """``sense()`` and ``look()`` of every agent in one scan: (the deciding agents' Sensing,
+        exactly what ``sense()`` returns and with its effects, and every agent's, in slot order,
+        waiting ones too). An agent's scan does not depend on who else is scanned, so the
+        deciding part is cut from the whole."""
+        n = len(self.ids)
+        every = np.arange(n, dtype=np.int64)
+        scan = self._scan(every)
+        b_flat, d_flat, bounds, no, near = scan.flat_b, scan.flat_d, scan.bounds, scan.n_obstacles, scan.near
+        respawned_all = self.respawned.tolist()
+        whole = Sensing(self.tick, list(self.ids), b_flat, d_flat, bounds, respawned_all, no, near)
+        mask = self.frozen == 0
+        deciding = np.nonzero(mask)[0]
+        if len(deciding) == n:
+            part = Sensing(self.tick, list(self.ids), b_flat, d_flat, bounds, respawned_all, no, near)
+        else:  # (the deciders' entries cut from the whole only if someone reads them)
+            part = RowsOf(
+                whole,
+                deciding,
+                list(itertools.compress(self.ids, mask.tolist())),
+                self.respawned[deciding].tolist(),
+                no[mask],
+            )
+        self._nearest = scan.nearest[mask]
+        self.respawned[deciding] = False
+        self._deciding = deciding
+        self._sensed = part
+        if self.config.odometry or self.cargo is not None:
+            part.poses = self.poses_of(deciding)
+        if self.cargo is not None:
+            part.goals = self.goals_of(deciding)
+            part.tasks = self.cargo.tasks(part.ids)
+        return part, whole
+
+    def look(self, slots: np.ndarray) -> Sensing:
+        """The scans of the agents in ``slots`` (any of them, waiting or not), with no effect on
+        the world: what their sensors would say now (viewers, environments' observations)."""
+        slots = np.asarray(slots, dtype=np.int64)
+        scan = self._scan(slots)
+        return Sensing(
+            self.tick,
+            [self.ids[k] for k in slots.tolist()],
+            scan.flat_b,
+            scan.flat_d,
+            scan.bounds,
+            self.respawned[slots].tolist(),
+            scan.n_obstacles,
+        )
+
+    # ------------------------------------------------------------------ readers
+    def snapshot(self) -> dict:
+        """A plain-data view of the world for viewers (not for learners). The obstacles' part
+        is built again only when they change (treat it as read-only)."""
+        return self.snapshots.of(self)
+
+    def to_state(self, lists: bool = True) -> dict:
+        """The world's whole state as plain lists (floats exact), for a checkpoint: obstacles,
+        agents' poses, starts and Wait counters, the tick, the size.
+        ``lists=False``: numpy copies instead (quick, for the world's checkpoint thread to
+        pack with ``state_packed``)."""
+        return state.to_state(self, lists)
+
+    @classmethod
+    def from_state(cls, config: WorldConfig, st: dict) -> World:
+        """A world continuing from ``to_state``'s output; ConfigError if it does not fit."""
+        w = cls(config, agent_ids=[])
+        state.restore(w, st)
+        w._slot = {aid: i for i, aid in enumerate(w.ids)}
+        return w
+
+    def digest_bytes(self) -> bytes:
+        """Canonical bytes of the whole world state, for the run's digest."""
+        return state.digest_bytes(self)
+
+    # ------------------------------------------------------------------ the step
     def _by_obstacle(self, rows: np.ndarray) -> list[int]:
         """The agents of the scan rows ``rows`` (each closer than the collision distance to
         something) that have a static obstacle (random, border, wall or added) that close: their

@@ -1,10 +1,13 @@
-"""What viewers see of a world: ``snapshot`` (plain data for the dashboard, the recorder, the
-mediator and drawing; ``Snapshots``, mixed into ``World``) and each agent's colour."""
+"""What viewers see of a world: its snapshots (plain data for the dashboard, the recorder, the
+mediator and drawing; ``Snapshots``, the world's collaborator, read from its public attributes)
+and each agent's colour."""
 
 from __future__ import annotations
 
 import colorsys
 import functools
+
+__all__ = ["Snapshots", "colour_of"]
 
 
 @functools.lru_cache(maxsize=1 << 17)
@@ -17,41 +20,48 @@ def colour_of(agent_id: int) -> str:
 
 
 class Snapshots:
-    """Viewer output of a World (``World`` mixes this in)."""
+    """A world's viewer output (``World.snapshots``; ``World.snapshot`` gives one), with what it
+    keeps between snapshots: the obstacles' part while they stay, the agents' colours while the
+    agents stay."""
 
-    # ------------------------------------------------------------------ readers
-    def snapshot(self) -> dict:
-        """A plain-data view of the world for viewers (not for learners). The obstacles' part
+    def __init__(self) -> None:
+        self._obstacles = None  # (the layout they were read in: next id, count, size; the obstacles' part)
+        self._colours = None  # (the agents' ids, their colours in slot order)
+
+    def of(self, world) -> dict:
+        """A plain-data view of ``world`` for viewers (not for learners). The obstacles' part
         is built again only when they change (treat it as read-only)."""
-        key = (self._next_obstacle_id, self.n_obstacles, self.width, self.height)
-        if getattr(self, "_snap_key", None) != key:
-            self._snap_key = key
-            self._snap_obstacles = {
-                "id": self.obs_id.tolist(),
-                "xy": self.obs_xy.round(2).tolist(),
-                "r": self.obs_r.tolist(),
-                "border": self.obs_border.tolist(),
-            }
+        key = (world.next_obstacle_id, world.n_obstacles, world.width, world.height)
+        if self._obstacles is None or self._obstacles[0] != key:
+            self._obstacles = (
+                key,
+                {
+                    "id": world.obs_id.tolist(),
+                    "xy": world.obs_xy.round(2).tolist(),
+                    "r": world.obs_r.tolist(),
+                    "border": world.obs_border.tolist(),
+                },
+            )
         snap = {
-            "tick": self.tick,
-            "size": [self.width, self.height],
-            "obstacles": self._snap_obstacles,
+            "tick": world.tick,
+            "size": [world.width, world.height],
+            "obstacles": self._obstacles[1],
             "agents": {
-                "id": list(self.ids),
-                "colour": self._colours(),
-                "xy": self.pos.round(2).tolist(),
-                "heading": self.heading_deg.round(2).tolist(),
-                "waiting": (self.frozen > 0).tolist(),
-                "colliding": self.colliding.tolist(),
+                "id": list(world.ids),
+                "colour": self.colours(world.ids),
+                "xy": world.pos.round(2).tolist(),
+                "heading": world.heading_deg.round(2).tolist(),
+                "waiting": (world.frozen > 0).tolist(),
+                "colliding": world.colliding.tolist(),
             },
         }
-        if self.cargo is not None:  # a scenario's stations, bags and carts' tasks (fleet.baggage.cargo)
-            snap["cargo"] = self.cargo.view(self.ids)
+        if world.cargo is not None:  # a scenario's stations, bags and carts' tasks (fleet.baggage.cargo)
+            snap["cargo"] = world.cargo.view(world.ids)
         return snap
 
-    def _colours(self) -> list[str]:
-        """Each agent's colour, in slot order (kept while the agents stay the same)."""
-        cached = getattr(self, "_colour_cache", None)
-        if cached is None or cached[0] != self.ids:
-            cached = self._colour_cache = (list(self.ids), [colour_of(a) for a in self.ids])
+    def colours(self, ids: list[int]) -> list[str]:
+        """Each agent's colour, in the order of ``ids`` (kept while the agents stay the same)."""
+        cached = self._colours
+        if cached is None or cached[0] != ids:
+            cached = self._colours = (list(ids), [colour_of(a) for a in ids])
         return list(cached[1])

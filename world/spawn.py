@@ -1,6 +1,7 @@
 """Where agents start: a free spot per agent, drawn from its own generator (seed, id) and tested
-against the obstacles through a grid and a raster (``Spawner``, mixed into ``World``), and the
-bound on how many agents an area can hold (``room_for_agents``, ``check_room``)."""
+against the obstacles through a grid and a raster (``Spawner``, the world's collaborator: it reads
+the layout it is given), and the bound on how many agents an area can hold (``room_for_agents``,
+``check_room``)."""
 
 from __future__ import annotations
 
@@ -8,26 +9,39 @@ import math
 
 import numpy as np
 
-from fleet.wire.errors import CommandError, ConfigError, Stopped
+from fleet.wire.errors import ConfigError
 from fleet.world.sensing import ragged_ranges
-from fleet.world.state import AGENT_ARRAYS
+from fleet.world.state import Layout
+
+__all__ = [
+    "ROOM_SAMPLES",
+    "SPAWN_BATCH",
+    "SPAWN_RASTER",
+    "SPAWN_RASTER_CELLS",
+    "SPAWN_TRIES",
+    "STREAM_AGENT",
+    "STREAM_OBSTACLES",
+    "STREAM_ROOM",
+    "AgentHash",
+    "Spawner",
+]
 
 # Random streams, one per purpose, each derived from the root seed (SeedSequence([seed, s])).
-_STREAM_OBSTACLES = 1
-_STREAM_AGENT = 2
-_STREAM_ROOM = 3
+STREAM_OBSTACLES = 1
+STREAM_AGENT = 2
+STREAM_ROOM = 3
 
 #: Candidates tried for an agent's free spot, and how many are drawn and tested at once.
 SPAWN_TRIES = 2000
 SPAWN_BATCH = 250
-#: The spawn raster's cells (World._spawn_raster): at least this many px wide, at most about
+#: The spawn raster's cells (Spawner._spawn_raster): at least this many px wide, at most about
 #: this many cells.
 SPAWN_RASTER, SPAWN_RASTER_CELLS = 4.0, 2_000_000
-#: Points sampled to bound the room for agents (World.room_for_agents).
+#: Points sampled to bound the room for agents (Spawner.room_for_agents).
 ROOM_SAMPLES = 100_000
 
 
-class _AgentHash:
+class AgentHash:
     """The agents' positions in cells as wide as the distance a new spot must keep from them,
     so that a candidate is tested against the few agents of its 3x3 cells, not all of them."""
 
@@ -38,9 +52,11 @@ class _AgentHash:
             self.add(p)
 
     def add(self, p: np.ndarray) -> None:
+        """Hash one more agent's position."""
         self.cells.setdefault((int(p[0] // self.cell), int(p[1] // self.cell)), []).append((p[0], p[1]))
 
     def clear(self, x: float, y: float, margin: float) -> bool:
+        """Whether every agent hashed is at least ``margin`` from (x, y) (to its disc)."""
         cx, cy = int(x // self.cell), int(y // self.cell)
         near = [q for i in (-1, 0, 1) for j in (-1, 0, 1) for q in self.cells.get((cx + i, cy + j), ())]
         if not near:
@@ -50,20 +66,44 @@ class _AgentHash:
         return bool((np.sqrt(dx * dx + dy * dy) - self.half).min() >= margin)
 
 
+def _made_for(layout: Layout, margin: float) -> tuple:
+    """What a grid or raster over ``layout``'s obstacles, ``margin`` apart, is kept for: the
+    obstacle arrays (the world makes new ones when they change), the size and the margin."""
+    return (layout.obs_xy, layout.obs_r, layout.width, layout.height, margin)
+
+
+def _same(made_for: tuple | None, layout: Layout, margin: float) -> bool:
+    """Whether ``made_for`` (``_made_for``'s) is ``layout``'s and ``margin``'s."""
+    return (
+        made_for is not None
+        and made_for[0] is layout.obs_xy
+        and made_for[1] is layout.obs_r
+        and made_for[2:] == (layout.width, layout.height, margin)
+    )
+
+
 class Spawner:
-    """Placing agents at free spots (``World`` mixes this in)."""
+    """Free spots for a world's agents (``World.spawner``), in the layout it is given (the
+    obstacles and the area: ``Layout``), and the room an area has for them. Its own state is
+    what it keeps between spots: the obstacles' grid and raster while the layout stays, the
+    walls' array."""
+
+    def __init__(self, config) -> None:
+        #: the world's config (its seed, collision distance, agent size, depot and walls)
+        self.config = config
+        # the obstacles' grid, and the layout and margin it was made for (obstacle arrays, size, margin)
+        self._index_for, self._index = None, None
+        # the raster, None until built, what it is for, and the candidates tested meanwhile
+        self._raster_for, self._raster, self._tested = None, None, 0
+        self._walls = None  # (the config's walls as one array: they never change)
 
     # -------------------------------------------------------------------- agents
-    def _agent_rng(self, agent_id: int, salt: int = 0) -> np.random.Generator:
-        return np.random.default_rng(
-            np.random.SeedSequence([self.config.seed, _STREAM_AGENT, agent_id, salt])
-        )
+    def agent_rng(self, agent_id: int, salt: int = 0) -> np.random.Generator:
+        """Agent ``agent_id``'s own generator of spots and headings (seed, id and ``salt``)."""
+        return np.random.default_rng(np.random.SeedSequence([self.config.seed, STREAM_AGENT, agent_id, salt]))
 
-    def _inside(self, p: np.ndarray) -> bool:
-        return bool(0 <= p[0] < self.width and 0 <= p[1] < self.height)
-
-    def _free_spot(
-        self, rng: np.random.Generator, near: "_AgentHash", tries: int = SPAWN_TRIES
+    def free_spot(
+        self, rng: np.random.Generator, near: AgentHash, layout: Layout, tries: int = SPAWN_TRIES
     ) -> np.ndarray:
         """A random point at least twice the collision distance from every obstacle's disc and
         every agent (``near`` holds their positions); after ``tries`` candidates, the last one
@@ -74,16 +114,17 @@ class Spawner:
         Candidates are drawn and tested against the obstacles in batches, through the obstacle
         grid; the generator is left exactly where drawing them one by one would leave it, so the
         spots (and every run's digest) do not depend on the batching."""
+        width, height = layout.width, layout.height
         margin = 2 * self.config.collision_distance
-        lo = min(margin, self.width / 4), min(margin, self.height / 4)
-        sx, sy = (self.width - lo[0]) - lo[0], (self.height - lo[1]) - lo[1]
+        lo = min(margin, width / 4), min(margin, height / 4)
+        sx, sy = (width - lo[0]) - lo[0], (height - lo[1]) - lo[1]
         if self.config.depot:  # a scenario's depot: the square round it (clipped to the world)
             x, y, _ = self.config.depot
             reach = self.config.depot_reach()
-            hi = min(self.width - lo[0], x + reach), min(self.height - lo[1], y + reach)
+            hi = min(width - lo[0], x + reach), min(height - lo[1], y + reach)
             lo = max(lo[0], x - reach), max(lo[1], y - reach)
             sx, sy = hi[0] - lo[0], hi[1] - lo[1]
-        p = np.array([self.width / 2, self.height / 2])
+        p = np.array([width / 2, height / 2])
         if self.config.depot:
             p = np.array(self.config.depot[:2])
         walled = bool(self.config.depot and self.config.walls)
@@ -93,7 +134,7 @@ class Spawner:
             state = rng.bit_generator.state
             u = rng.random(2 * b)
             xs, ys = lo[0] + sx * u[0::2], lo[1] + sy * u[1::2]
-            ok = self._clear_of_obstacles(xs, ys, margin)
+            ok = self.clear_of_obstacles(xs, ys, margin, layout)
             seen = self._seen_from_depot(xs, ys) if walled else None
             if walled:
                 ok &= seen
@@ -112,9 +153,9 @@ class Spawner:
         """Whether the straight line from the depot's centre to each (x, y) crosses no wall (a
         spot inside a closed room of walls is no start: the cart could never leave it)."""
         x0, y0, _ = self.config.depot
-        w = getattr(self, "_wall_array", None)
+        w = self._walls
         if w is None:  # (the config's walls never change: one array for every batch of candidates)
-            w = self._wall_array = np.array(self.config.walls, dtype=float).reshape(-1, 4)
+            w = self._walls = np.array(self.config.walls, dtype=float).reshape(-1, 4)
         ax, ay, bx, by = w[:, 0:1], w[:, 1:2], w[:, 2:3], w[:, 3:4]  # (walls, 1) against (candidates,)
 
         def side(px, py, qx, qy, rx, ry):  # the sign of the cross product (q - p) x (r - p)
@@ -125,37 +166,38 @@ class Spawner:
         crosses = (d1 * d2 <= 0) & (d3 * d4 <= 0)
         return ~crosses.any(axis=0)
 
-    def _spawn_index(self, margin: float) -> tuple:
+    def _spawn_index(self, margin: float, layout: Layout) -> tuple:
         """A grid over the obstacles with cells ``margin`` + the largest radius wide, and each
         cell's 3x3 neighbourhood as ragged lists: every obstacle that can be within ``margin`` of
         a point lies in the neighbourhood of the point's cell (rebuilt when the obstacles change)."""
-        key = (self._next_obstacle_id, self.n_obstacles, self.width, self.height, margin)
-        if getattr(self, "_spawn_key", None) == key:
-            return self._spawn_cache
-        cell = margin + float(self.obs_r.max())
-        gx, gy = int(self.width // cell) + 1, int(self.height // cell) + 1
-        cx = np.clip((self.obs_xy[:, 0] // cell).astype(np.int64), 0, gx - 1)
-        cy = np.clip((self.obs_xy[:, 1] // cell).astype(np.int64), 0, gy - 1)
+        if _same(self._index_for, layout, margin):
+            return self._index
+        obs_xy, obs_r, width, height = layout
+        cell = margin + float(obs_r.max())
+        gx, gy = int(width // cell) + 1, int(height // cell) + 1
+        cx = np.clip((obs_xy[:, 0] // cell).astype(np.int64), 0, gx - 1)
+        cy = np.clip((obs_xy[:, 1] // cell).astype(np.int64), 0, gy - 1)
         offs = np.array([-1, 0, 1])
         tx = (cx[:, None, None] + offs[None, :, None]).repeat(3, axis=2)
         ty = (cy[:, None, None] + offs[None, None, :]).repeat(3, axis=1)
         ok = (tx >= 0) & (tx < gx) & (ty >= 0) & (ty < gy)
         target = (tx * gy + ty)[ok]
-        member = np.broadcast_to(np.arange(self.n_obstacles)[:, None, None], ok.shape)[ok]
+        member = np.broadcast_to(np.arange(len(obs_r))[:, None, None], ok.shape)[ok]
         order = np.lexsort((member, target))
         count = np.bincount(target, minlength=gx * gy)
-        self._spawn_key = key
-        self._spawn_cache = (cell, gx, gy, np.concatenate([[0], np.cumsum(count)[:-1]]), count, member[order])
-        return self._spawn_cache
+        self._index_for = _made_for(layout, margin)
+        self._index = (cell, gx, gy, np.concatenate([[0], np.cumsum(count)[:-1]]), count, member[order])
+        return self._index
 
-    def _clearance(self, xs: np.ndarray, ys: np.ndarray, margin: float) -> np.ndarray:
-        """Each point's distance to the nearest obstacle's disc, among those of its spawn-grid
-        neighbourhood (inf when none is there: then every disc is more than ``margin`` away)."""
+    def clearance(self, xs: np.ndarray, ys: np.ndarray, margin: float, layout: Layout) -> np.ndarray:
+        """Each point's distance to the nearest obstacle's disc of ``layout``, among those of its
+        spawn-grid neighbourhood (inf when none is there: then every disc is more than ``margin``
+        away)."""
         n = len(xs)
         out = np.full(n, np.inf)
-        if not self.n_obstacles or not n:
+        if not len(layout.obs_r) or not n:
             return out
-        cell, gx, gy, start, count, flat = self._spawn_index(margin)
+        cell, gx, gy, start, count, flat = self._spawn_index(margin, layout)
         c = np.clip((xs // cell).astype(np.int64), 0, gx - 1) * gy + np.clip(
             (ys // cell).astype(np.int64), 0, gy - 1
         )
@@ -163,25 +205,26 @@ class Spawner:
         row, pos = ragged_ranges(start[c], cnt)
         if len(pos):
             k = flat[pos]
-            dx, dy = self.obs_xy[k, 0] - xs[row], self.obs_xy[k, 1] - ys[row]
-            d = np.sqrt(dx * dx + dy * dy) - self.obs_r[k]
+            dx, dy = layout.obs_xy[k, 0] - xs[row], layout.obs_xy[k, 1] - ys[row]
+            d = np.sqrt(dx * dx + dy * dy) - layout.obs_r[k]
             nz = np.flatnonzero(cnt)
             out[nz] = np.minimum.reduceat(d, (np.cumsum(cnt) - cnt)[nz])
         return out
 
-    def _spawn_raster(self, margin: float, candidates: int):
+    def spawn_raster(self, margin: float, candidates: int, layout: Layout):
         """Cells of ``SPAWN_RASTER`` px or more over the world, each marked if every point in it
         is closer than ``margin`` to an obstacle's disc (its centre is closer than margin less
         half its diagonal, the distance being 1-Lipschitz): candidates falling there need no
-        exact test. Built once enough candidates were tested for it to pay (None until then)."""
-        key = (self._next_obstacle_id, self.n_obstacles, self.width, self.height, margin)
-        if getattr(self, "_raster_key", None) != key:
-            self._raster_key, self._raster, self._raster_tested = key, None, 0
+        exact test. Built once enough candidates were tested for it to pay (None until then;
+        ``candidates``: how many are about to be)."""
+        if not _same(self._raster_for, layout, margin):
+            self._raster_for, self._raster, self._tested = _made_for(layout, margin), None, 0
         if self._raster is None:
-            g = max(SPAWN_RASTER, math.sqrt(self.width * self.height / SPAWN_RASTER_CELLS))
-            nx, ny = int(math.ceil(self.width / g)), int(math.ceil(self.height / g))
-            self._raster_tested += candidates
-            if self._raster_tested < nx * ny // 4:
+            width, height = layout.width, layout.height
+            g = max(SPAWN_RASTER, math.sqrt(width * height / SPAWN_RASTER_CELLS))
+            nx, ny = int(math.ceil(width / g)), int(math.ceil(height / g))
+            self._tested += candidates
+            if self._tested < nx * ny // 4:
                 return None
             cx = (np.arange(nx) + 0.5) * g
             blocked = np.empty((nx, ny), dtype=bool)
@@ -190,33 +233,33 @@ class Spawner:
             for i in range(0, nx, rows):  # in slabs: bounded memory
                 xs = np.repeat(cx[i : i + rows], ny)
                 ys = np.tile(cy, len(cx[i : i + rows]))
-                blocked[i : i + rows] = (self._clearance(xs, ys, margin) < margin - 0.7072 * g).reshape(
-                    -1, ny
-                )
+                blocked[i : i + rows] = (
+                    self.clearance(xs, ys, margin, layout) < margin - 0.7072 * g
+                ).reshape(-1, ny)
             self._raster = (g, nx, ny, blocked)
         return self._raster
 
-    def _clear_of_obstacles(self, xs: np.ndarray, ys: np.ndarray, margin: float) -> np.ndarray:
-        """For each candidate, whether every obstacle's disc is at least ``margin`` away
-        (exactly: the raster only skips candidates that are surely too close)."""
+    def clear_of_obstacles(self, xs: np.ndarray, ys: np.ndarray, margin: float, layout: Layout) -> np.ndarray:
+        """For each candidate, whether every obstacle's disc of ``layout`` is at least ``margin``
+        away (exactly: the raster only skips candidates that are surely too close)."""
         n = len(xs)
-        if not self.n_obstacles:
+        if not len(layout.obs_r):
             return np.ones(n, dtype=bool)
-        raster = self._spawn_raster(margin, n)
+        raster = self.spawn_raster(margin, n, layout)
         if raster is None:
-            return self._clearance(xs, ys, margin) >= margin
+            return self.clearance(xs, ys, margin, layout) >= margin
         g, nx, ny, blocked = raster
         ok = ~blocked[
             np.clip((xs // g).astype(np.int64), 0, nx - 1), np.clip((ys // g).astype(np.int64), 0, ny - 1)
         ]
         idx = np.flatnonzero(ok)
         if len(idx):
-            ok[idx] = self._clearance(xs[idx], ys[idx], margin) >= margin
+            ok[idx] = self.clearance(xs[idx], ys[idx], margin, layout) >= margin
         return ok
 
-    def room_for_agents(self, obstacles: bool = True, samples: int = ROOM_SAMPLES) -> int:
-        """An upper bound on how many agents can each get a free spot (``_free_spot``): among
-        this world's obstacles, or (``obstacles=False``) in its area alone.
+    def room_for_agents(self, layout: Layout, obstacles: bool = True, samples: int = ROOM_SAMPLES) -> int:
+        """An upper bound on how many agents can each get a free spot (``free_spot``): among
+        the obstacles of ``layout``, or (``obstacles=False``) in its area alone.
 
         A free spot keeps ``2 collision_distance`` (m) from every obstacle's disc and from the
         sides, and an agent's centre keeps ``s = m + agent_size / 2`` from the others'. So discs
@@ -227,77 +270,39 @@ class Spawner:
         a 4-sigma interval. Above the bound, free spots cannot exist for every agent; below it
         they may (random placement fills about 55-60% of a packing)."""
         c = self.config
+        width, height = layout.width, layout.height
         m = 2 * c.collision_distance
         half_s = (m + c.agent_size / 2) / 2
-        lo = min(m, self.width / 4), min(m, self.height / 4)
+        lo = min(m, width / 4), min(m, height / 4)
         x0, y0 = max(0.0, lo[0] - half_s), max(0.0, lo[1] - half_s)
-        x1, y1 = min(self.width, self.width - lo[0] + half_s), min(self.height, self.height - lo[1] + half_s)
+        x1, y1 = min(width, width - lo[0] + half_s), min(height, height - lo[1] + half_s)
         box = (x1 - x0) * (y1 - y0)
         clearance = m - half_s
         f = 1.0
-        if obstacles and self.n_obstacles and clearance + float(self.obs_r.max()) > 0:
-            rng = np.random.default_rng(np.random.SeedSequence([c.seed, _STREAM_ROOM]))
+        if obstacles and len(layout.obs_r) and clearance + float(layout.obs_r.max()) > 0:
+            rng = np.random.default_rng(np.random.SeedSequence([c.seed, STREAM_ROOM]))
             u = rng.random((samples, 2))
-            free = self._clearance(x0 + (x1 - x0) * u[:, 0], y0 + (y1 - y0) * u[:, 1], clearance) >= clearance
+            xs, ys = x0 + (x1 - x0) * u[:, 0], y0 + (y1 - y0) * u[:, 1]
+            free = self.clearance(xs, ys, clearance, layout) >= clearance
             f = np.count_nonzero(free) / samples
             f = min(1.0, f + 4 * math.sqrt(f * (1 - f) / samples) + 1 / samples)
         return int(box * f / (math.pi * half_s * half_s))
 
-    def check_room(self, n_agents: int) -> None:
+    def check_room(self, n_agents: int, layout: Layout) -> None:
         """ConfigError (one line) if ``n_agents`` cannot each get a spot clear of the others in
-        this area, whatever the obstacles (``room_for_agents(obstacles=False)``). Between that
-        and the room the obstacles leave, the world is crowded: agents that find no free spot
-        start at their last candidate (``_free_spot``), closer to obstacles."""
+        the area of ``layout``, whatever the obstacles (``room_for_agents(obstacles=False)``).
+        Between that and the room the obstacles leave, the world is crowded: agents that find no
+        free spot start at their last candidate (``free_spot``), closer to obstacles."""
         if n_agents <= 0:
             return
-        most = self.room_for_agents(obstacles=False)
+        most = self.room_for_agents(layout, obstacles=False)
         if n_agents > most:
             c = self.config
             m = 2 * c.collision_distance
+            width, height = layout.width, layout.height
             raise ConfigError(
                 f"{n_agents} agents cannot each get a spot {m + c.agent_size / 2:g} px from the others in "
-                f"{self.width:g}x{self.height:g} px: at most {most} fit "
-                f"({most / (self.width * self.height) * 1e6:.0f} "
+                f"{width:g}x{height:g} px: at most {most} fit "
+                f"({most / (width * height) * 1e6:.0f} "
                 f"per million px^2); give a larger --size or fewer --agents"
             )
-
-    def _place(self, agent_ids, stop=None) -> None:
-        """Add agents at free spots, in order; each one's spot and heading follow from (seed, id).
-        ``stop`` (a threading.Event) set meanwhile: Stopped (placing 100,000 agents takes a while)."""
-        near = _AgentHash(self.pos, self.config.agent_size / 2, 2 * self.config.collision_distance)
-        new_ids, spots, headings = [], [], []
-        for agent_id in agent_ids:
-            if stop is not None and len(new_ids) % 256 == 0 and stop.is_set():
-                raise Stopped("stopped while placing the agents")
-            if not isinstance(agent_id, int) or isinstance(agent_id, bool) or agent_id < 0:
-                raise CommandError(f"agent id must be a non-negative integer, got {agent_id!r}")
-            if agent_id in self._slot or agent_id in new_ids:
-                raise CommandError(f"agent {agent_id} is already in the world")
-            if agent_id in self._departed:  # a returning agent (a restart) keeps its start pose
-                p, theta = self._departed.pop(agent_id)
-                p = p.copy()
-            else:
-                rng = self._agent_rng(agent_id)
-                p = self._free_spot(rng, near)
-                theta = int(rng.integers(self.directions))  # a heading of the lattice, uniformly
-            near.add(p)
-            new_ids.append(agent_id)
-            spots.append(p)
-            headings.append(theta)
-        if not new_ids:
-            return
-        n = len(new_ids)
-        for aid in new_ids:
-            self._slot[aid] = len(self.ids)
-            self.ids.append(aid)
-            if self.cargo is not None:
-                self.cargo.add_cart(aid)
-        xy = np.array(spots).reshape(n, 2)
-        turns = np.array(headings, dtype=np.int64)
-        given = {"pos": xy, "start_pos": xy, "turns": turns, "start_turns": turns}  # the rest start at 0
-        for name, dtype, cols, _ in AGENT_ARRAYS:
-            new = given.get(name)
-            if new is None:
-                new = np.zeros((n, cols) if cols > 1 else n, dtype=dtype)
-            setattr(self, name, np.concatenate([getattr(self, name), new]))
-        self._sensed = None

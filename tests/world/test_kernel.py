@@ -107,17 +107,19 @@ def both(w: World, deciding) -> tuple:
     for on in (True, False):
         compiled.use(on)
         try:
-            b, d, bounds, nearest = w._scan_pairs(deciding)
-            scans = Sensing(0, list(deciding), b, d, bounds, [], w._scan_obstacles, w._scan_near)
+            scan = w.sensor.scan_pairs(deciding, w.pos, w.turns, w.layout)
+            b, d, bounds, nearest, n_obstacles, near = scan
+            scans = Sensing(0, list(deciding), b, d, bounds, [], n_obstacles, near)
             rows = np.arange(len(deciding))
             within = [
                 scans.obstacle_within(rows, near)
                 for near in (w.config.collision_distance, 37.25, w.config.sensor_range)
             ]
-            out.append((b, d, bounds, nearest, w._scan_obstacles.copy(), *within))
+            out.append((b, d, bounds, nearest, n_obstacles, *within))
+            if not on:
+                assert near is None  # (numpy's: from the flat scans)
         finally:
             compiled.use(False)
-    assert w._scan_near is None  # (numpy's: from the flat scans)
     return out
 
 
@@ -166,7 +168,7 @@ def test_the_range_thresholds_follow_the_obstacles_when_they_change():
     ):
         change()
         fast, slow = both(w, every)
-        kept.append(w._reach)
+        kept.append(w.sensor._reach[1])
         close.append(bool(fast[-3][0]))  # (agent 0 within the collision distance of an obstacle)
         for a, b in zip(fast, slow):
             assert a.dtype == b.dtype and a.shape == b.shape and a.tobytes() == b.tobytes()
@@ -182,8 +184,8 @@ def test_the_compiled_grids_are_numpy_s_on_the_cells_edges():
     w = World(
         WorldConfig(n_agents=200, n_obstacles=800, width=2000.0, height=1300.0, seed=2, sensor_range=100.1)
     )
-    cell, gx, gy, start, count = w._index()[:5]
-    acell = w._agent_grid_shape()[0]
+    cell, gx, gy, start, count = w.sensor.grid(w.layout)[:5]
+    acell = w.sensor._agent_grid_shape(w.layout)[0]
     xs = [
         np.nextafter(x, x + d)
         for c in (cell, acell)
@@ -204,12 +206,17 @@ def test_the_compiled_grids_are_numpy_s_on_the_cells_edges():
     compiled.use(True)
     try:
         got = kernel.grids(
-            p[:, 0], p[:, 1], w.pos, deciding, (cell, gx, gy, start, count), w._agent_grid_shape()
+            p[:, 0],
+            p[:, 1],
+            w.pos,
+            deciding,
+            (cell, gx, gy, start, count),
+            w.sensor._agent_grid_shape(w.layout),
         )
     finally:
         compiled.use(False)
-    c = w._cells_of(p, cell, gx, gy)
-    want = (start[c], count[c], *w._agent_grid(deciding))
+    c = w.sensor._cells_of(p, cell, gx, gy)
+    want = (start[c], count[c], *w.sensor._agent_grid(w.pos, deciding, w.layout))
     for a, b in zip(got, want):
         assert a.dtype == b.dtype and a.shape == b.shape and a.tobytes() == b.tobytes()
     fast, plain = both(w, deciding)  # (and the scan that builds them in the same call: the same)

@@ -11,6 +11,7 @@ from fleet.wire.actions import KEEP_GOING, TURN_LEFT, TURN_RIGHT, WAIT
 from fleet.wire.errors import CommandError, ConfigError
 from fleet.wire.world_config import WorldConfig, parse_size
 from fleet.world import sensing
+from fleet.world.sensing import Sensor
 from fleet.world.sim import World, colour_of
 
 
@@ -512,7 +513,7 @@ def scalar_spots(w: World, ids) -> list:
     lo = min(margin, w.width / 4), min(margin, w.height / 4)
     placed, out = [], []
     for aid in ids:
-        rng = w._agent_rng(aid)
+        rng = w.spawner.agent_rng(aid)
         p = None
         for _ in range(2000):
             p = np.array([rng.uniform(lo[0], w.width - lo[0]), rng.uniform(lo[1], w.height - lo[1])])
@@ -598,7 +599,7 @@ def greedy_lattice_packing(w: World, step: float = 1.0) -> int:
     lo = min(m, w.width / 4), min(m, w.height / 4)
     xs, ys = np.meshgrid(np.arange(lo[0], w.width - lo[0], step), np.arange(lo[1], w.height - lo[1], step))
     xs, ys = xs.ravel(), ys.ravel()
-    ok = w._clearance(xs, ys, m) >= m
+    ok = w.spawner.clearance(xs, ys, m, w.layout) >= m
     placed = []
     for x, y in zip(xs[ok].tolist(), ys[ok].tolist()):
         if all((x - px) ** 2 + (y - py) ** 2 >= s * s for px, py in placed[-400:]):
@@ -622,16 +623,20 @@ def test_a_density_free_spots_cannot_exist_for_is_refused_and_a_crowded_one_buil
         World(WorldConfig(n_agents=5000))
     w = World(WorldConfig(n_agents=1000, n_obstacles=2500, seed=1))  # crowded: built, some close to obstacles
     assert len(w.ids) == 1000 and w.room_for_agents() < 1000
-    assert (w._clearance(w.pos[:, 0], w.pos[:, 1], 20.0) < 20.0).any()
+    assert (w.spawner.clearance(w.pos[:, 0], w.pos[:, 1], 20.0, w.layout) < 20.0).any()
 
 
 def test_the_spawn_raster_only_skips_candidates_that_are_too_close():
     w = World(WorldConfig(n_agents=0, n_obstacles=2500, seed=3))
     rng = np.random.default_rng(0)
     xs, ys = rng.uniform(0, w.width, 200_000), rng.uniform(0, w.height, 200_000)
-    exact = w._clearance(xs, ys, 20.0) >= 20.0
-    assert w._spawn_raster(20.0, 10**9) is not None  # enough candidates: the raster is built
-    assert (w._clear_of_obstacles(xs, ys, 20.0) == exact).all() and exact.any() and not exact.all()
+    exact = w.spawner.clearance(xs, ys, 20.0, w.layout) >= 20.0
+    assert w.spawner.spawn_raster(20.0, 10**9, w.layout) is not None  # enough candidates: the raster is built
+    assert (
+        (w.spawner.clear_of_obstacles(xs, ys, 20.0, w.layout) == exact).all()
+        and exact.any()
+        and not exact.all()
+    )
 
 
 @pytest.mark.parametrize("mode", ["centre", "surface"])
@@ -655,12 +660,11 @@ def test_the_dense_and_the_pairs_scans_are_the_same_to_the_bit(mode, seed, agent
     rng = np.random.default_rng(seed)
     for t in range(4):
         who = np.flatnonzero(rng.random(len(w.ids)) < 0.7)  # any subset of slots, as look() takes
-        dense = w._scan_dense(who)
-        no_dense = w._scan_obstacles
-        pairs = w._scan_pairs(who)
-        for a, b in zip(dense, pairs):
+        dense = w.sensor.scan_dense(who, w.pos, w.turns, w.layout)
+        pairs = w.sensor.scan_pairs(who, w.pos, w.turns, w.layout)
+        for a, b in zip(dense[:5], pairs[:5]):  # (each scan's nearest obstacle: the dense scan's alone)
             assert a.dtype == b.dtype and a.tobytes() == b.tobytes()
-        assert no_dense.tolist() == w._scan_obstacles.tolist()
+        assert len(dense.near) == len(who)
         w.sense()
         w.step({aid: int(rng.integers(0, 4)) for aid in w.ids})
 
@@ -678,11 +682,10 @@ def test_the_dense_scan_s_kept_neighbourhoods_give_what_a_fresh_scan_gives(mode)
         if t == 300:
             w.remove_obstacle(int(w.obs_id[-1]))
         who = np.nonzero(w.frozen == 0)[0]
-        before = getattr(w, "_hoods", None)
-        got = w._scan_dense(who)
-        kept += before is not None and w._hoods is before
-        w._hoods = None
-        fresh = w._scan_dense(who)
+        before = w.sensor._hoods
+        got = w.sensor.scan_dense(who, w.pos, w.turns, w.layout)
+        kept += before is not None and w.sensor._hoods is before
+        fresh = Sensor(w.config, w.turn_degrees).scan_dense(who, w.pos, w.turns, w.layout)  # (nothing kept)
         assert all(a.tobytes() == b.tobytes() for a, b in zip(got, fresh)), t
         w.sense()
         w.step({aid: int(rng.integers(0, 4)) for aid in w.ids})
@@ -714,21 +717,22 @@ def test_a_small_fleet_beside_a_crowded_neighbourhood_scans_as_pairs_with_the_sa
     for i in range(3000):
         w.add_obstacle(5700 + (i % 60) * 3.0, 520 + (i // 60) * 3.0, 1.0)
     every = np.arange(40)
-    cnt = w._index()[4][w._cells_of(w.pos, *w._index()[:3])]
+    grid = w.sensor.grid(w.layout)
+    cnt = grid[4][w.sensor._cells_of(w.pos, *grid[:3])]
     assert len(every) * cnt.max() > sim.DENSE_PADDING * cnt.sum() + sim.DENSE_SLACK
-    want = World._scan_pairs(w, every)
-    pairs, calls = World._scan_pairs, []
+    want = w.sensor.scan_pairs(every, w.pos, w.turns, w.layout)
+    pairs, calls = Sensor.scan_pairs, []
 
-    def counted(self, deciding):
-        calls.append(len(deciding))
-        return pairs(self, deciding)
+    def counted(self, slots, *rest):
+        calls.append(len(slots))
+        return pairs(self, slots, *rest)
 
-    monkeypatch.setattr(World, "_scan_pairs", counted)
-    got = w._scan(every)
+    monkeypatch.setattr(Sensor, "scan_pairs", counted)
+    got = w.sensor.scan(every, w.pos, w.turns, w.layout)
     assert calls == [40]
     for a, b in zip(got, want):
-        assert a.tobytes() == b.tobytes()
-    assert w._scan_obstacles[39] > 100 and w._scan_obstacles[:39].tolist() == [0] * 39
+        assert a is b is None or a.tobytes() == b.tobytes()
+    assert got.n_obstacles[39] > 100 and got.n_obstacles[:39].tolist() == [0] * 39
 
 
 def test_a_running_world_takes_at_most_max_added_obstacles_by_command():
