@@ -669,6 +669,34 @@ def test_the_dense_and_the_pairs_scans_are_the_same_to_the_bit(mode, seed, agent
         w.step({aid: int(rng.integers(0, 4)) for aid in w.ids})
 
 
+@pytest.mark.parametrize("agents", [25, 300])
+def test_the_sensor_returns_its_scan_and_sets_nothing_on_the_world(agents):
+    # the world's sensor (a small fleet's dense scan, a large one's pairs) gives a Scan of the
+    # arrays it is given and writes none of them: the world's sense() is that scan, with the
+    # world's own bookkeeping (its respawn flags, its last scan) beside it
+    w = World(WorldConfig(n_agents=agents, n_obstacles=10 * agents, width=3000, height=1900, seed=6))
+    w.sense()
+    w.step({aid: WAIT if aid % 3 == 0 else KEEP_GOING for aid in w.ids})  # (some wait: not all decide)
+    deciding = np.flatnonzero(w.frozen == 0)
+    attributes = {k: v.copy() if isinstance(v, np.ndarray) else v for k, v in vars(w).items()}
+    scan = w.sensor.scan(deciding, w.pos, w.turns, w.layout)
+    assert isinstance(scan, sensing.Scan) and len(scan.nearest) == len(scan.n_obstacles) == len(deciding)
+    assert vars(w).keys() == attributes.keys()
+    for k, v in vars(w).items():
+        assert v.tobytes() == attributes[k].tobytes() if isinstance(v, np.ndarray) else v is attributes[k]
+    s = w.sense()
+    assert s.ids == [w.ids[k] for k in deciding.tolist()] and 0 < len(deciding) < agents
+    for got, want in zip(
+        (s.flat_b, s.flat_d, s.bounds, s.n_obstacles),
+        (scan.flat_b, scan.flat_d, scan.bounds, scan.n_obstacles),
+    ):
+        assert got.tobytes() == want.tobytes()
+    # (each scan's nearest obstacle: the dense scan's and the compiled one's, not numpy's pairs')
+    assert (s.near is None) == (scan.near is None) and (
+        s.near is not None or agents >= sensing.AGENT_GRID_MIN
+    )
+
+
 @pytest.mark.parametrize("mode", ["centre", "surface"])
 def test_the_dense_scan_s_kept_neighbourhoods_give_what_a_fresh_scan_gives(mode):
     # the dense scan keeps its obstacle columns while the agents' cells and the obstacles stay:
