@@ -63,6 +63,9 @@ _NEIGHBOURS = np.array([(i, j) for i in (-1, 0, 1) for j in (-1, 0, 1)], dtype=n
 #: agents) and, where the scan gave it, each row's nearest obstacle (``near``, inf: none; else None:
 #: ``Sensing.obstacle_within`` reads the flat scans).
 Scan = namedtuple("Scan", ["flat_b", "flat_d", "bounds", "nearest", "n_obstacles", "near"])
+#: ``_new(Scan, (b, d, ...))`` is ``Scan(b, d, ...)`` without the Python-level ``__new__`` of a
+#: namedtuple (every scan makes one)
+_new = tuple.__new__
 
 
 class Sensing:
@@ -429,7 +432,7 @@ class Sensor:
             np.maximum(nearest, 0.0, out=nearest)
         # each row's nearest obstacle (Sensing.near)
         near = dist[:, :m].min(axis=1, initial=np.inf)
-        return Scan(b, d, bounds, nearest, no, near)
+        return _new(Scan, (b, d, bounds, nearest, no, near))
 
     def scan_pairs(self, slots: np.ndarray, pos: np.ndarray, turns: np.ndarray, layout: Layout) -> Scan:
         """``scan`` for a large fleet: flat (agent, candidate) pairs from the two grids, so the
@@ -533,4 +536,4 @@ class Sensor:
             nonempty = counts.nonzero()[0]
             nearest[nonempty] = np.minimum.reduceat(d_flat, bounds[:-1][nonempty])
         # (numpy's pairs give no nearest obstacle: obstacle_within reads the flat scans)
-        return Scan(b_flat, d_flat, bounds, nearest, no, None)
+        return _new(Scan, (b_flat, d_flat, bounds, nearest, no, None))

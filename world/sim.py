@@ -230,7 +230,8 @@ class World:
     @property
     def layout(self) -> Layout:
         """The obstacles and the area, as the sensor and the spawner read them."""
-        return Layout(self.obs_xy, self.obs_r, self.width, self.height)
+        # (tuple.__new__: Layout(...) without a namedtuple's Python-level __new__, every tick)
+        return tuple.__new__(Layout, (self.obs_xy, self.obs_r, self.width, self.height))
 
     def add_obstacle(self, x: float, y: float, radius: float | None = None) -> int:
         """Add a disc obstacle at (x, y) (inside the environment); returns its id."""
