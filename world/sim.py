@@ -405,10 +405,6 @@ class World:
         return self.turns * float(self.config.turn_deg)
 
     # ------------------------------------------------------------------ sensing
-    def _scan(self, slots: np.ndarray) -> Scan:
-        """The sensor's scans of the agents in ``slots``, as the world is now."""
-        return self.sensor.scan(slots, self.pos, self.turns, self.layout)
-
     def sense(self) -> Sensing:
         """Scan, vectorised, for every agent that decides this tick (not in a Wait).
 
@@ -418,15 +414,15 @@ class World:
         agents x objects. The scan lists obstacles first (ascending index), then agents.
         """
         deciding = np.nonzero(self.frozen == 0)[0]
-        scan = self._scan(deciding)
-        self._nearest = scan.nearest  # the nearest object in range (inf: none), for collisions
+        b_flat, d_flat, bounds, nearest, no, near = self.sensor.scan(
+            deciding, self.pos, self.turns, self.layout
+        )
+        self._nearest = nearest  # the nearest object in range (inf: none), for collisions
         ids = [self.ids[k] for k in deciding.tolist()]
         respawned = self.respawned[deciding].tolist()
         self.respawned[deciding] = False
         self._deciding = deciding
-        self._sensed = Sensing(
-            self.tick, ids, scan.flat_b, scan.flat_d, scan.bounds, respawned, scan.n_obstacles, scan.near
-        )
+        self._sensed = Sensing(self.tick, ids, b_flat, d_flat, bounds, respawned, no, near)
         if self.config.odometry or self.cargo is not None:  # (a cart knows where it is: it bids from there)
             self._sensed.poses = self.poses_of(deciding)
         if self.cargo is not None:
@@ -456,8 +452,7 @@ class World:
         deciding part is cut from the whole."""
         n = len(self.ids)
         every = np.arange(n, dtype=np.int64)
-        scan = self._scan(every)
-        b_flat, d_flat, bounds, no, near = scan.flat_b, scan.flat_d, scan.bounds, scan.n_obstacles, scan.near
+        b_flat, d_flat, bounds, nearest, no, near = self.sensor.scan(every, self.pos, self.turns, self.layout)
         respawned_all = self.respawned.tolist()
         whole = Sensing(self.tick, list(self.ids), b_flat, d_flat, bounds, respawned_all, no, near)
         mask = self.frozen == 0
@@ -472,7 +467,7 @@ class World:
                 self.respawned[deciding].tolist(),
                 no[mask],
             )
-        self._nearest = scan.nearest[mask]
+        self._nearest = nearest[mask]
         self.respawned[deciding] = False
         self._deciding = deciding
         self._sensed = part
@@ -487,7 +482,7 @@ class World:
         """The scans of the agents in ``slots`` (any of them, waiting or not), with no effect on
         the world: what their sensors would say now (viewers, environments' observations)."""
         slots = np.asarray(slots, dtype=np.int64)
-        scan = self._scan(slots)
+        scan = self.sensor.scan(slots, self.pos, self.turns, self.layout)
         return Sensing(
             self.tick,
             [self.ids[k] for k in slots.tolist()],
