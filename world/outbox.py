@@ -12,6 +12,16 @@ import msgpack
 
 from fleet.wire.messages import SCHEMA_VERSION, encode
 
+__all__ = [
+    "SNAPSHOT_HZ",
+    "cmdlog_message",
+    "events_message",
+    "obstacle_count",
+    "rewards_of",
+    "snapshot_every",
+    "snapshot_message",
+]
+
 #: Snapshots per simulated second (the dashboard's frame rate; every ``snapshot_every`` ticks).
 SNAPSHOT_HZ = 10.0
 
