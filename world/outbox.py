@@ -12,6 +12,16 @@ import msgpack
 
 from fleet.wire.messages import SCHEMA_VERSION, encode
 
+__all__ = [
+    "SNAPSHOT_HZ",
+    "cmdlog_message",
+    "events_message",
+    "obstacle_count",
+    "rewards_of",
+    "snapshot_every",
+    "snapshot_message",
+]
+
 #: Snapshots per simulated second (the dashboard's frame rate; every ``snapshot_every`` ticks).
 SNAPSHOT_HZ = 10.0
 
@@ -23,7 +33,7 @@ def snapshot_every(tick_rate: float) -> int:
 
 def obstacle_count(world) -> int:
     """Random and user obstacles (not the border), counted once per layout."""
-    key = (world._next_obstacle_id, world.n_obstacles)
+    key = (world.next_obstacle_id, world.n_obstacles)
     cached = getattr(world, "_outbox_count", None)
     if cached is None or cached[0] != key:
         cached = (key, int((~world.obs_border).sum()))  # portable: integers
