@@ -40,9 +40,8 @@ def time_steps(env, actions_of, steps: int, count=len) -> dict:
     number unless a peer's actions are batched, VMAS's) and the steps taken.
 
     The process's garbage is collected before the clock starts (``gc.collect``), so that no
-    side pays for the full collections the other side's objects make due: right after a MAgent2
-    run, one or two of the process's full collections (36-41 ms each, 113k objects) fell inside
-    fleet.env's next 200 steps, which then gave 640-660k agent-steps/s against 790-800k."""
+    side pays for the full collections the other side's objects make due (what they cost
+    fleet.env's figure when they fell inside its clock: docs/performance.md)."""
     gc.collect()
     clock, done, taken = 0.0, 0, 0
     for k in range(steps):

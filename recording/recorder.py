@@ -154,7 +154,7 @@ class Recorder:
 def _widen_pipe(stream) -> None:
     """Give the pipe to the recorder room for about a second of batches (Linux: up to
     ``/proc/sys/fs/pipe-max-size``, 1 MiB unprivileged), so that the runner's writes do not wait
-    on the child's reads (with the default 64 KiB they did: ~1 ms a write at 25 agents)."""
+    on the child's reads (with the default 64 KiB they did: docs/performance.md)."""
     try:
         fcntl.fcntl(stream.fileno(), getattr(fcntl, "F_SETPIPE_SZ", 1031), 1 << 20)
     except (ImportError, OSError, ValueError, AttributeError):

@@ -18,6 +18,15 @@ from fleet.runtime import atomic_write
 from fleet.wire.errors import ConfigError
 from fleet.world.sim import World, state_packed
 
+__all__ = [
+    "COUNTERS",
+    "Checkpointer",
+    "VERSION",
+    "pack",
+    "restore",
+    "take",
+]
+
 VERSION = 1
 #: The tick gate's counters a checkpoint carries, by their names in the file.
 COUNTERS = {

@@ -18,8 +18,14 @@ from __future__ import annotations
 import time
 from typing import Callable
 
+__all__ = [
+    "BEHIND_PERIODS",
+    "Clock",
+    "DEADLINE_FRACTION",
+]
+
 #: Realtime: the share of a tick's period the world waits for actions; the rest is for
-#: stepping and publishing the events (about 0.3 ms with 25 agents).
+#: stepping and publishing the events (docs/performance.md says how long that takes).
 DEADLINE_FRACTION = 0.95
 #: Realtime: this many periods behind, the clock gives up catching up.
 BEHIND_PERIODS = 10

@@ -8,6 +8,14 @@ from __future__ import annotations
 
 from fleet.wire.errors import CommandError
 
+__all__ = [
+    "MAX_ADDED_OBSTACLES",
+    "PAUSE",
+    "RESUME",
+    "STOP",
+    "apply_command",
+]
+
 #: Obstacles a running world takes by command (the dashboard's clicks), over its own.
 MAX_ADDED_OBSTACLES = 1_000
 #: What a command asks of the tick loop beyond the World.

@@ -38,6 +38,11 @@ from typing import Callable, Protocol
 
 from fleet.world.clock import Clock
 
+__all__ = [
+    "Driver",
+    "run_ticks",
+]
+
 
 class Driver(Protocol):
     """What carries a world's learners: in this process, or over the wire."""

@@ -30,6 +30,11 @@ import threading
 import time
 from typing import Callable, Iterable
 
+__all__ = [
+    "LATE_TICKS",
+    "TickGate",
+]
+
 #: An action this many ticks late is still applied (at the next tick); an older one is stale.
 LATE_TICKS = 2
 

@@ -142,8 +142,8 @@ def _floor_div(a: float, b: float) -> float:
     """``a // b`` (Python's, numpy's: the floor of the exact quotient) for b > 0, mostly without
     its fmod: the rounded quotient, when it is not a whole number, has the exact quotient's floor
     (rounding to nearest cannot pass a whole number, which is a double here, without landing on
-    it); when it is one, the exact quotient may lie just below it, and ``//`` decides (968
-    divisions 0.9 us instead of 8)."""
+    it); when it is one, the exact quotient may lie just below it, and ``//`` decides (what it
+    saves: docs/performance.md)."""
     t = a / b
     f = np.floor(t)
     return f if f != t else a // b
@@ -433,9 +433,8 @@ def reach_thresholds(radii: np.ndarray, rng: float, surface: bool) -> np.ndarray
     to the bit, for every ``ss``. Found once per distinct radius (centre distances: one for all)
     by bisection on the bits of non-negative doubles (which order as their integers), first
     within ``_BRACKET`` doubles of ``(rng + r)^2`` (where it lay in every case tried), else over all:
-    square roots, subtractions and comparisons (portable). A 10,000-agent world's 2.5 million
-    list entries: 0.35 s with surface distances, 4 ms centre to centre, against 0.5 s for one search
-    per entry."""
+    square roots, subtractions and comparisons (portable); far quicker than one search per list
+    entry (docs/performance.md)."""
     radii = np.asarray(radii, np.float64)
     if not surface:
         return np.full(len(radii), _least_out(np.zeros(1), rng, False)[0])

@@ -47,6 +47,17 @@ from fleet.world.outbox import (
 from fleet.world.roster import Roster
 from fleet.world.sim import World
 
+__all__ = [
+    "BLOCK",
+    "DROP",
+    "STATE",
+    "WorldNode",
+    "log",
+    "main",
+    "percentiles",
+    "serve",
+]
+
 log = logging.getLogger("fleet.world")
 
 STATE = "world-state.msgpack"

@@ -7,6 +7,13 @@ from pathlib import Path
 from fleet.options import Option, zenoh_config_option
 from fleet.wire.keys import parse_ids
 
+__all__ = [
+    "AGENT_TIMEOUT",
+    "OPTIONS",
+    "SPEC",
+    "admission",
+]
+
 #: One definition for `fleet world` and `fleet run`.
 AGENT_TIMEOUT = Option(
     "--agent-timeout",

@@ -9,6 +9,27 @@ from __future__ import annotations
 
 import numpy as np
 
+__all__ = [
+    "BACKGROUND",
+    "BORDER",
+    "COLLIDING",
+    "DROPOFF",
+    "HEADING",
+    "HEAT_CELL",
+    "HEAT_COLLIDE",
+    "HEAT_WAIT",
+    "Heat",
+    "OBSTACLE",
+    "PICKUP",
+    "draw",
+    "draw_agents",
+    "draw_lines",
+    "draw_obstacles",
+    "draw_stations",
+    "draw_text",
+    "draw_world",
+]
+
 BACKGROUND = (255, 255, 255)
 OBSTACLE = (34, 34, 34)
 BORDER = (138, 148, 166)

@@ -28,6 +28,11 @@ from fleet.wire.messages import FLAG_RESPAWNED, encode
 from fleet.wire.tokens import Carriers
 from fleet.world.sensing import ragged_ranges
 
+__all__ = [
+    "Publisher",
+    "Roster",
+]
+
 #: A publisher: anything with ``put(bytes)`` and ``undeclare()``.
 Publisher = Any
 

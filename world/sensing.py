@@ -157,8 +157,8 @@ class Sensing:
         return _obstacle_within(self.flat_d, self.bounds, self.n_obstacles, rows, near)
 
 
-#: Up to this many scan entries ``obstacle_within`` reads them as lists (2026-12-22, a tick's split: 4.0 us as
-#: lists against 7.9 with numpy at 65 entries, 8.8 against 8.8 at 344, 55 against 9.5 at 2,973).
+#: Up to this many scan entries ``obstacle_within`` reads them as lists, past it with numpy (where
+#: the two cross: docs/performance.md).
 SPLIT_AS_LISTS = 400
 
 
@@ -182,7 +182,7 @@ class RowsOf(Sensing):
     """The scans of some rows of another Sensing (``whole``'s rows ``slots``, ascending), their
     entries (``flat_b``, ``flat_d``, ``bounds``) cut from it on first use: ``sense_all``'s
     deciding agents, whose entries fleet.env never reads (it reads the whole), so that it does
-    not pay for the cut (about 0.1 ms a tick at 1,000 agents, a quarter of them in a Wait)."""
+    not pay for the cut."""
 
     __slots__ = ("_whole", "_slots")
     _LAZY = ("flat_b", "flat_d", "bounds")
@@ -439,7 +439,7 @@ class Sensor:
         cost grows with the agents, not with agents x objects."""
         cfg = self.config
         n_dec = len(slots)
-        p = pos.take(slots, axis=0)  # (12 us for 968 rows by an index, 1 by take)
+        p = pos.take(slots, axis=0)  # (take: quicker than an index, docs/performance.md)
         px, py = p[:, 0], p[:, 1]
         theta = self.turn_degrees[turns[slots]]  # headings in degrees
         rng_ = cfg.sensor_range

@@ -590,13 +590,13 @@ class World:
         move *= cfg.speed
         if len(mv) == len(self.ids):
             self.pos += move
-        else:  # (by column: a 2-D index took 23 us for 700 of 968 rows, these two 8)
+        else:  # (by column: quicker than a 2-D index, docs/performance.md)
             for c in (0, 1):
                 col = self.pos[:, c]
                 col[mv] += move[:, c]
         ev.moved = list(itertools.compress(self.ids, moving.tolist()))  # (mv's ids, at C speed)
-        # Anyone outside? The least coordinate of all, then each column's largest (a reduction along
-        # axis 0 of an (n, 2) array took 69 us for 968 agents, these three take 6).
+        # Anyone outside? The least coordinate of all, then each column's largest (three
+        # reductions: quicker than one along axis 0 of an (n, 2) array, docs/performance.md).
         p = self.pos
         if (
             p.min(initial=0.0) < 0
