@@ -23,7 +23,14 @@ from fleet.wire.learner_config import (
     reads_goal,
 )
 from fleet.wire.spec import RunSpec, new_run_id
-from fleet.wire.world_config import ALLOCATIONS, DISTANCES, RESPAWN_HEADINGS, WorldConfig, parse_size
+from fleet.wire.world_config import (
+    ALLOCATIONS,
+    CONTACTS,
+    DISTANCES,
+    RESPAWN_HEADINGS,
+    WorldConfig,
+    parse_size,
+)
 from fleet.world.options import AGENT_TIMEOUT
 
 __all__ = [
@@ -223,6 +230,14 @@ SPEC = (
         "the listed order).",
     ),
     Option(
+        "--contact",
+        default=W.contact,
+        choices=CONTACTS,
+        help="What a cart meets: pass (the paper's world: collisions are counted, carts move through "
+        "one another) or block (carts are discs that cannot pass through obstacles, walls, the "
+        'border or one another: docs/baggage.md, "Contact").',
+    ),
+    Option(
         "--respawn-heading",
         default=W.respawn_heading,
         choices=RESPAWN_HEADINGS,
@@ -358,6 +373,7 @@ PANELS = {
             "--border-spacing",
             "--distance",
             "--respawn-heading",
+            "--contact",
             "--second-sensor",
             "--scenario",
             "--allocation",
@@ -466,6 +482,7 @@ def spec_of(v: dict, transport: str = "zenoh"):
         seed=v["seed"],
         distance=v["distance"],
         respawn_heading=v["respawn_heading"],
+        contact=v["contact"],
         second_sensor=v["second_sensor"],
         odometry=v["negotiate"] or v["mediation"] == "steer",
         allocation=v["allocation"],

@@ -19,6 +19,7 @@ from fleet.wire.messages import MAX_AGENTS
 
 __all__ = [
     "ALLOCATIONS",
+    "CONTACTS",
     "DISTANCES",
     "MAX_OBSTACLES",
     "MAX_SCENARIO_CHARS",
@@ -43,6 +44,9 @@ DISTANCES = ("centre", "surface")
 RESPAWN_HEADINGS = ("start", "keep")
 #: How bags are given to carts (fleet.baggage.tasks): the contract net, or one allocator
 ALLOCATIONS = ("nearest", "mediator")
+#: What a cart meets: "pass" (the paper's world: a collision is counted, never felt) or "block"
+#: (contact physics: fleet.world.contact, docs/baggage.md)
+CONTACTS = ("pass", "block")
 
 
 #: The longest scenario a world config carries (its JSON text): a million walls' worth is not one.
@@ -97,6 +101,10 @@ class WorldConfig:
     #: nearest answer gets it) or "mediator" (one allocator with the overview, the mediator
     #: process: fleet.baggage.tasks, fleet.wire.bids.assign)
     allocation: str = "nearest"
+    #: Contact (``CONTACTS``): "pass", the paper's, every cart moves its full step whatever lies
+    #: there; "block", carts are discs that cannot pass through obstacles, walls, the border or
+    #: one another (fleet.world.contact: a move that would overlap is cancelled)
+    contact: str = "pass"
 
     def __post_init__(self) -> None:
         self.validate()
@@ -169,12 +177,24 @@ class WorldConfig:
             ("distance", DISTANCES),
             ("respawn_heading", RESPAWN_HEADINGS),
             ("allocation", ALLOCATIONS),
+            ("contact", CONTACTS),
         ):
             if getattr(self, name) not in allowed:
                 raise ConfigError(f"{name} must be one of {', '.join(allowed)}, got {getattr(self, name)!r}")
         for name in ("second_sensor", "odometry"):
             if not isinstance(getattr(self, name), bool):
                 raise ConfigError(f"{name} must be true or false, got {getattr(self, name)!r}")
+        if self.contact == "block":
+            # (only endpoints are compared: a step as long as a cart could pass through one)
+            if not self.speed < self.agent_size:
+                raise ConfigError(
+                    f"contact block needs a step shorter than a cart ({self.agent_size:g} px), "
+                    f"got speed {self.speed:g}"
+                )
+            if not self.border:
+                raise ConfigError(
+                    "contact block needs the border (carts stay inside a walled world; give --border)"
+                )
         if not isinstance(self.seed, int) or isinstance(self.seed, bool) or not 0 <= self.seed < 2**63:
             raise ConfigError(f"seed must be an integer in [0, 2^63), got {self.seed!r}")
 

@@ -39,6 +39,7 @@ from fleet.wire.errors import CommandError, Stopped
 from fleet.wire.scenario import Scenario, wall_points
 from fleet.wire.world_config import MAX_OBSTACLES, WorldConfig
 from fleet.world import state
+from fleet.world.contact import Contact
 from fleet.world.sensing import (
     AGENT_GRID_MIN,
     DENSE_PADDING,
@@ -115,6 +116,7 @@ class TickEvents:
     missing: list[int] = field(default_factory=list)  # decided but sent no action
     present: int = 0  # agents in the world during the tick
     bags: object = None  # a scenario's: what its bags did (TaskEvents)
+    blocked: list[int] = field(default_factory=list)  # contact block: moved into something, stayed
 
     @property
     def distance(self) -> float:
@@ -134,6 +136,8 @@ class World:
         self.obs_r = np.zeros(0)
         self.obs_id = np.zeros(0, dtype=np.int64)
         self.obs_border = np.zeros(0, dtype=bool)
+        #: contact = "block"'s solid world, made on first use (``contact``)
+        self._contact = None
         #: the id the next obstacle added gets (ids are never reused)
         self.next_obstacle_id = 0
         rng = np.random.default_rng(np.random.SeedSequence([config.seed, STREAM_OBSTACLES]))
@@ -527,6 +531,48 @@ class World:
         close = self._sensed.obstacle_within(rows, self.config.collision_distance)
         return [self.ids[k] for k in self._deciding[rows][close].tolist()]
 
+    def contact(self) -> Contact:
+        """The solid world of ``contact = "block"`` (fleet.world.contact): the carts' discs, the
+        obstacles placed at random or at run time as discs, the scenario's walls as capsules of
+        the obstacles' radius (their discs are the sensor's), the border as a band of that
+        radius. Made again when the obstacles or the area change."""
+        key = (self.obs_xy, self.obs_r, self.width, self.height)
+        made = self._contact
+        if made is None or any(a is not b for a, b in zip(made[0][:2], key[:2])) or made[0][2:] != key[2:]:
+            cfg = self.config
+            free = ~self.obs_border
+            walls = np.array(cfg.walls, dtype=np.float64).reshape(-1, 4)
+            made = self._contact = (
+                key,
+                Contact(
+                    cfg.agent_size / 2,
+                    self.width,
+                    self.height,
+                    self.obs_xy[free],
+                    self.obs_r[free],
+                    walls[:, :2],
+                    walls[:, 2:],
+                    cfg.obstacle_radius,
+                    border=cfg.obstacle_radius if cfg.border else None,
+                ),
+            )
+        return made[1]
+
+    def _settle(self, mv: np.ndarray, move: np.ndarray, moving: np.ndarray, ev: TickEvents) -> tuple:
+        """``contact = "block"``: the moves of the slots ``mv`` that stand (fleet.world.contact's
+        resolution, all carts at once); the others' carts stay (``moving`` cleared, listed in
+        ``ev.blocked``)."""
+        p = self.pos
+        e = p.copy()
+        e[mv] += move
+        stands = self.contact().resolve(p, e).stands[mv]
+        if stands.all():
+            return mv, move
+        stopped = mv[~stands]
+        moving[stopped] = False
+        ev.blocked = [self.ids[k] for k in stopped.tolist()]
+        return mv[stands], move[stands]
+
     def step(self, actions: dict[int, int] | np.ndarray) -> TickEvents:
         """Apply each deciding agent's action, translate, respawn leavers, advance the tick.
 
@@ -588,6 +634,8 @@ class World:
         self._cos.take(h, out=move[:, 0])  # V's direction: correctly rounded constants
         self._sin.take(h, out=move[:, 1])
         move *= cfg.speed
+        if cfg.contact == "block" and len(mv):  # carts that cannot pass through anything
+            mv, move = self._settle(mv, move, moving, ev)
         if len(mv) == len(self.ids):
             self.pos += move
         else:  # (by column: quicker than a 2-D index, docs/performance.md)

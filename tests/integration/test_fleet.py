@@ -273,6 +273,17 @@ def test_the_zenoh_fleet_gives_the_pinned_digest(tmp_path, run_id, approach):
     assert (s["digest"], s["collisions"]) == PINNED[approach]
 
 
+def test_a_blocking_world_gives_its_pinned_digest_over_zenoh_and_on_a_learner_host(tmp_path, run_id):
+    # contact = "block" (issue 47): the world settles the moves, so every transport runs it alike
+    from tests.run.test_digest_pinned import PINNED_ARGS, PINNED_BLOCK
+
+    args = [*PINNED_ARGS, "--contact", "block", "--no-dashboard"]
+    z = fleet_run(*args, "--run", run_id, "--out", str(tmp_path / "z"))
+    h = fleet_run(*args, "--agents-per-process", "5", "--out", str(tmp_path / "h"))
+    assert (z["digest"], z["collisions"]) == (h["digest"], h["collisions"]) == PINNED_BLOCK
+    assert z["leaves"] == 0 and z["rejected_messages"] == 0
+
+
 @pytest.mark.parametrize("approach", ["angle-distance", "cardinal"])
 def test_learner_hosts_give_the_same_run_as_one_process_per_agent(tmp_path, run_id, approach):
     from fleet.agent.qtable import QTable

@@ -7,6 +7,8 @@ transport gives the same digests (tests/integration/test_fleet.py pins them ther
 so do the other numpy releases and numpy's baseline kernels (tests/portable/).
 """
 
+import dataclasses
+
 import pytest
 
 from fleet.run.inproc import run_inproc
@@ -70,3 +72,18 @@ def large_spec(out) -> RunSpec:
 def test_the_pinned_digest_of_a_large_fleet(tmp_path):
     s = run_inproc(large_spec(tmp_path / "large"), progress=False)
     assert (s["digest"], s["collisions"]) == PINNED_LARGE
+
+
+#: ``contact = "block"`` (issue 47): the pinned world above with carts that cannot pass through
+#: anything; none comes within collision_distance of an obstacle's centre (a cart's radius and an
+#: obstacle's make 10 px), so no collision is counted. tests/integration/test_fleet.py pins the
+#: same digest over Zenoh.
+PINNED_BLOCK = ("0e7028193860c5ace56795ee006a6352fca444e0a3a0bebfc0fef5f5902c2dfe", 0)
+
+
+def test_the_pinned_digest_of_a_blocking_world(tmp_path):
+    world = WorldConfig(n_agents=10, n_obstacles=100, seed=3, contact="block")
+    spec = dataclasses.replace(pinned_spec("angle-distance", tmp_path / "block"), world=world)
+    s = run_inproc(spec, progress=False)
+    assert (s["digest"], s["collisions"]) == PINNED_BLOCK
+    assert s["leaves"] == 0
