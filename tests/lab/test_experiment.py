@@ -10,7 +10,9 @@ import pytest
 
 from fleet.lab.conditions import Condition, conditions
 
-pytestmark = pytest.mark.slow
+# (the timeout over 3x the longest test's time on a fresh clone: docs/performance.md, "The
+# suite on a fresh machine")
+pytestmark = [pytest.mark.slow, pytest.mark.timeout(600)]
 
 
 def test_tiny_experiments_write_everything(tmp_path):

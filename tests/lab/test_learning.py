@@ -13,7 +13,9 @@ from fleet.lab.conditions import conditions
 from fleet.lab.runs import run_work
 from fleet.monitor.stats import summarize
 
-pytestmark = pytest.mark.slow
+# (its fixture's runs take minutes: the timeout is over 3x their time on a fresh clone,
+# docs/performance.md, "The suite on a fresh machine")
+pytestmark = [pytest.mark.slow, pytest.mark.timeout(900)]
 
 REPEATS = 4
 
