@@ -12,8 +12,8 @@ controller) or a plug-in (``--learner module:Class``, docs/learners.md), is a ``
   its scan (degrees clockwise from its heading, px), obstacles first; ``n_obstacles``: how
   many of the scan's first entries are obstacles (the second sensor's, else None); ``goal``:
   [bearing, distance] of its next waypoint (a scenario's carts, for learners that read it,
-  else None); ``predicted``: [bearing, distance] of where neighbours are expected next tick
-  (``--intents-ahead``, else None); ``job``: its task (``fleet.wire.bids``: 0 idle, 1 to a
+  else None); ``predicted``: a list of [bearing, distance], where neighbours are expected next
+  tick (``--intents-ahead``, else None); ``job``: its task (``fleet.wire.bids``: 0 idle, 1 to a
   pickup, 2 loaded; for learners with a delivery reward, else None);
 - ``q`` (its ``QTable``: what checkpoints save and load, the dashboard shows and the digest
   covers; a learner with nothing to learn keeps an empty one), ``steps`` (decisions taken),
