@@ -30,7 +30,6 @@ __all__ = [
     "EXECUTORS",
     "LocalExecutor",
     "NO_HTTP_ROUTES",
-    "log",
     "make_executor",
     "where",
 ]

@@ -35,7 +35,6 @@ __all__ = [
     "Ingest",
     "MAX_HELD",
     "NEW_EPOCH_SLACK",
-    "log",
 ]
 
 log = logging.getLogger("fleet.monitor")

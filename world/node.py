@@ -52,7 +52,6 @@ __all__ = [
     "DROP",
     "STATE",
     "WorldNode",
-    "log",
     "main",
     "percentiles",
     "serve",
