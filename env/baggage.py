@@ -107,17 +107,7 @@ class BaggageEnv(RendersWorld, gymnasium.Env):
                 f"others must be 'reactive' or a callable (cart id, observation) -> action, got {others!r}"
             )
         sc = self.scenario
-        self.base = WorldConfig(
-            width=sc.width,
-            height=sc.height,
-            n_obstacles=sc.obstacles,
-            border=sc.border,
-            border_spacing=sc.spacing,
-            walls=sc.walls,
-            depot=sc.depot,
-            scenario=sc.to_json(),
-            n_agents=carts,
-        )
+        self.base = WorldConfig(**sc.world_fields(), n_agents=carts)
         self.cart, self.others, self.k = cart, others, int(k_nearest)
         self.max_cycles, self.render_mode, self.render_scale = int(max_cycles), render_mode, render_scale
         self.delivery_reward, self.progress, self.collision_penalty = (

@@ -66,17 +66,7 @@ class BaggageParallelEnv(RendersWorld, ParallelEnv):
         ):
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
                 raise ConfigError(f"{name} must be a finite number, 0 or more, got {v!r}")
-        self.base = WorldConfig(
-            width=sc.width,
-            height=sc.height,
-            n_obstacles=sc.obstacles,
-            border=sc.border,
-            border_spacing=sc.spacing,
-            walls=sc.walls,
-            depot=sc.depot,
-            scenario=sc.to_json(),
-            n_agents=carts,
-        )
+        self.base = WorldConfig(**sc.world_fields(), n_agents=carts)
         self.k, self.max_cycles = int(k_nearest), int(max_cycles)
         self.delivery_reward, self.progress, self.collision_penalty = (
             delivery_reward,

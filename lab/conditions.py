@@ -321,16 +321,7 @@ def scenario_world(scenario: str) -> dict:
     sc = load_scenario(scenario)
     if not sc.stations:
         raise ConfigError(f"{scenario}: the throughput experiment needs a scenario with stations")
-    return dict(
-        width=sc.width,
-        height=sc.height,
-        n_obstacles=sc.obstacles,
-        border=sc.border,
-        border_spacing=sc.spacing,
-        walls=sc.walls,
-        depot=sc.depot,
-        scenario=sc.to_json(),
-    )
+    return sc.world_fields()
 
 
 def scenario_tag(scenario: str) -> str:

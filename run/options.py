@@ -546,17 +546,7 @@ def scenario_layout(v: dict) -> dict:
                 f"--{dest.replace('_', '-')} and --scenario: the scenario sets it ({field} in "
                 f"{v['scenario']})"
             )
-    sc = load_scenario(v["scenario"])
-    return dict(
-        width=sc.width,
-        height=sc.height,
-        n_obstacles=sc.obstacles,
-        border=sc.border,
-        border_spacing=sc.spacing,
-        walls=sc.walls,
-        depot=sc.depot,
-        scenario=sc.to_json() if sc.stations else "",
-    )
+    return load_scenario(v["scenario"]).world_fields()
 
 
 def check_room(world) -> None:

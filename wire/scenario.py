@@ -150,6 +150,20 @@ class Scenario:
             "edges": [list(e) for e in self.edges],
         }
 
+    def world_fields(self) -> dict:
+        """The WorldConfig fields this scenario sets: its area, obstacles, border, walls and
+        depot, and (with stations) itself, whose bags the world then serves."""
+        return dict(
+            width=self.width,
+            height=self.height,
+            n_obstacles=self.obstacles,
+            border=self.border,
+            border_spacing=self.spacing,
+            walls=self.walls,
+            depot=self.depot,
+            scenario=self.to_json() if self.stations else "",
+        )
+
     def to_json(self) -> str:
         """``to_dict`` as canonical JSON text (floats exact: Python writes the shortest repr that
         reads back to the same double): the form a WorldConfig carries."""
