@@ -118,13 +118,15 @@ class ScalarStepper:
         )
 
     def step(
-        self, ids: list, counts, fb, fd, n_obstacles=None, goals=None, predicted=None, jobs=None
+        self, ids: list, counts, fb, fd, n_obstacles=None, goals=None, predicted=None, jobs=None, bumps=None
     ) -> tuple[list, list, list]:
         """One step of the learners ``ids`` (distinct) on their flat scans; ``n_obstacles`` (per
         scan, the second sensor's count of obstacles listed first) for learners that use it;
         ``goals`` (per scan, its cart's goal reading) for learners that read it, and ``jobs``
         (its task) for those with a delivery reward; ``predicted`` (per scan, the neighbours'
-        expected positions: ``--intents-ahead``). Each learner's ``step`` gets its arguments
+        expected positions: ``--intents-ahead``); ``bumps`` (per scan, whether the world
+        cancelled its cart's last move: ``contact = "block"``), each such learner's ``bumped``
+        called before its step. Each learner's ``step`` gets its arguments
         here: this is where every transport's input becomes what a learner sees. Returns (actions, rewards,
         states) in the order of ``ids``."""
         learners = self.learners
@@ -132,6 +134,10 @@ class ScalarStepper:
         obs = _listed(n_obstacles) if n_obstacles is not None and self.second_sensor else None
         acts, rewards, states = [], [], []
         at = 0
+        if bumps is not None:  # (a contact's reward, before the next decision)
+            for aid, bumped in zip(ids, bumps):
+                if bumped:
+                    learners[aid].bumped()
         if obs is None and goals is None and jobs is None and predicted is None:
             # (the paper's learners: a scan each, nothing else)
             steps = self._steps

@@ -109,6 +109,17 @@ class PluginGuard:
             raise self._failed(f"state {s!r} is not an index of its table (0 to {most - 1})")
         return dec
 
+    def bumped(self) -> None:
+        """The plug-in's ``bumped`` (``fleet.agent.protocol``) if it has one; a failure is a
+        LearnerError as a step's is."""
+        inner = getattr(self._inner, "bumped", None)
+        if inner is None:
+            return
+        try:
+            inner()
+        except Exception as e:  # a plug-in may raise anything: one line, not a traceback
+            raise self._failed(f"bumped: {type(e).__name__}: {e}") from None
+
     def _failed(self, what: str) -> LearnerError:
         steps = getattr(self._inner, "steps", "?")
         return LearnerError(

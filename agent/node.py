@@ -30,7 +30,7 @@ from fleet.runtime import peak_rss_mb, quiet_gc
 from fleet.wire.errors import ConfigError, LearnerError, ProtocolError, QTableError
 from fleet.wire.keys import Keys, is_host_id
 from fleet.wire.learner_config import LearnerConfig, reads_goal
-from fleet.wire.messages import FLAG_RESPAWNED, Advice, decode, encode
+from fleet.wire.messages import FLAG_BUMPED, FLAG_RESPAWNED, Advice, decode, encode
 from fleet.wire.ticks import ends_this_run
 from fleet.wire.transport import direct, fetch_config, listened
 
@@ -220,8 +220,9 @@ class LearnerNode:
             if heard is not None and self.config.intents_ahead:  # neighbours' intents into the look-ahead
                 ahead = [predicted(heard, m["p"], self.neg.turn_deg)]
             obs = [m["o"]] if self.second_sensor else None
+            bumps = [True] if m.get("f", 0) & FLAG_BUMPED else None  # (its bumper: a contact)
             (action,), (reward,), (state,) = self.stepper.step(
-                [slot.id], [len(b)], b, d, obs, goal, ahead, job
+                [slot.id], [len(b)], b, d, obs, goal, ahead, job, bumps
             )
         except LearnerError as e:
             self._fail(e)
@@ -329,14 +330,16 @@ class LearnerNode:
         ids, counts, fb, fd, obs = self.stepper.scans(m, ok)
         rows = None if all(ok) else [k for k, good in enumerate(ok) if good]  # (of m's lists, those kept)
         t, mine = m["t"], (lambda f: m[f] if rows is None else [m[f][k] for k in rows])
+        flags = mine("f")
+        bumps = [f & FLAG_BUMPED for f in flags] if any(f & FLAG_BUMPED for f in flags) else None
         try:
             if self.reads_goal:
                 jobs = mine("job") if self.config.delivery and "job" in m else None
                 acts, rewards, states = self.stepper.step(
-                    ids, counts, fb, fd, obs, goals=mine("g"), jobs=jobs
+                    ids, counts, fb, fd, obs, goals=mine("g"), jobs=jobs, bumps=bumps
                 )
             else:
-                acts, rewards, states = self.stepper.step(ids, counts, fb, fd, obs)
+                acts, rewards, states = self.stepper.step(ids, counts, fb, fd, obs, bumps=bumps)
         except LearnerError as e:
             self._fail(e)
             return

@@ -15,6 +15,10 @@ controller) or a plug-in (``--learner module:Class``, docs/learners.md), is a ``
   else None); ``predicted``: a list of [bearing, distance], where neighbours are expected next
   tick (``--intents-ahead``, else None); ``job``: its task (``fleet.wire.bids``: 0 idle, 1 to a
   pickup, 2 loaded; for learners with a delivery reward, else None);
+- ``bumped()``: the world says the move of the last decision's action was cancelled (``contact
+  = "block"``: the cart met a cart, an obstacle, a wall or the border, docs/baggage.md
+  "Contact"; its bumper, read before the next ``step``). The base does nothing; SARSA and its
+  kin give that decision the approach's contact reward (``fleet.rules``' ``CONTACT_REWARD``);
 - ``q`` (its ``QTable``: what checkpoints save and load, the dashboard shows and the digest
   covers; a learner with nothing to learn keeps an empty one), ``steps`` (decisions taken),
   ``config`` and ``rng``.
@@ -58,3 +62,7 @@ class Learner:
 
     def step(self, bearings, distances, n_obstacles=None, goal=None, predicted=None, job=None) -> Decision:
         raise NotImplementedError(f"{type(self).__name__} has no step")
+
+    def bumped(self) -> None:
+        """The last decision's move was cancelled (contact block): nothing, unless the learner
+        learns from it."""

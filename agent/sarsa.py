@@ -72,9 +72,11 @@ class SarsaLearner(Learner):
         self.greedy = greedy_order(config)
         # A: chosen last step, evaluated and applied this step
         self.pending: int | None = None
-        # a cart's task at its last decision (the delivery reward), and the entry its last update moved
+        # a cart's task at its last decision (the delivery reward), the entry its last update
+        # moved, and the approach's part of that update's reward (``bumped``)
         self._job: int | None = None
         self._last_i: int | None = None
+        self._last_r = 0.0
 
     def choose(self, s: int) -> int:
         """Algorithm 1: explore with probability r, else the greedy action (ties: ``config.ties``)."""
@@ -113,6 +115,7 @@ class SarsaLearner(Learner):
             s, s1, r = self._transition(bearings, distances, n_obstacles, goal, predicted, a)
         else:
             s, s1, r = self.encoder.transition(bearings, distances, a, self.motion, n_obstacles)
+            self._last_r = r
         a1 = self.choose(s1)  # 8: A_{t+1} by Algorithm 1
         # 10: Q(S, A) moves to the target
         q = self.q.q
@@ -133,6 +136,7 @@ class SarsaLearner(Learner):
             # the look-ahead's state and reward from the scan with the predicted obstacles
             ahead_b, ahead_d = list(b) + [p[0] for p in predicted], list(d) + [p[1] for p in predicted]
             _, s1, r = transition(ahead_b, ahead_d, a, motion, n_obs)
+        self._last_r = r
         k = self.sectors
         if k == 1:
             return s, s1, r
@@ -153,6 +157,19 @@ class SarsaLearner(Learner):
         if last == LOADED and job != LOADED and self._last_i is not None:
             q, i = self.q.q, self._last_i
             q[i] = q[i] + self.config.alpha * self.config.delivery
+
+    def bumped(self) -> None:
+        """The world cancelled the move of the last decision's action (``contact = "block"``):
+        that decision's reward becomes the approach's contact reward (``fleet.rules``'
+        ``CONTACT_REWARD``: Algorithm 2's collision reward, or Algorithm 3's for an object in
+        Front) where it was above it, the shaping kept. The update is linear in r, so its entry
+        gets alpha times the difference: what the update with that reward would have given it
+        (docs/paper.md, interpretation 30)."""
+        i, worse = self._last_i, self.encoder.contact_reward
+        if i is not None and self._last_r > worse:
+            q = self.q.q
+            q[i] = q[i] + self.config.alpha * (worse - self._last_r)
+            self._last_r = worse
 
     def target(self, r: float, s1: int, a1: int) -> float:
         """SARSA's: r + gamma Q(S_t+1, A_t+1), the action it will take (on-policy)."""

@@ -14,8 +14,10 @@ while the cart waits (a Wait freezes it ``wait_ticks`` ticks).
 - **Reward** per step, summed over the ticks it spans: ``delivery_reward`` for each bag the
   cart delivers; ``progress`` times the px of route it made toward its goal (the remaining route
   length's drop: the shortest lane route from its next waypoint, plus the straight line to
-  it; none on the tick its goal changes); ``collision_penalty`` times each collision step.
-- **Info**: the step's ``ticks``, ``delivered``, ``collisions`` and ``moved`` (px), the cart's
+  it; none on the tick its goal changes); ``collision_penalty`` times each collision step, or
+  contact step (its move cancelled: ``contact="block"``, a scenario's default; ``contact="pass"``
+  lets carts through one another as the paper's world does).
+- **Info**: the step's ``ticks``, ``delivered``, ``collisions``, ``contacts`` and ``moved`` (px), the cart's
   task (0 idle, 1 to a pickup, 2 loaded) and the fleet's bag figures (``bags``).
 - ``gymnasium.make`` truncates an episode after ``max_episode_steps=3000`` decisions (the env
   itself after ``max_cycles`` world ticks); nothing terminates it (the bags keep coming).
@@ -35,13 +37,14 @@ from fleet.rules.lookahead import Motion
 from fleet.wire.actions import ACTIONS
 from fleet.wire.errors import ConfigError
 from fleet.wire.scenario import load_scenario
-from fleet.wire.world_config import WorldConfig
+from fleet.wire.world_config import CONTACTS, WorldConfig
 from fleet.world.sim import World
 
 __all__ = [
     "BaggageEnv",
     "GOAL_RANGES",
     "cart_observation",
+    "contact_fields",
     "tick_reward",
 ]
 
@@ -59,6 +62,17 @@ def cart_observation(b: list, d: list, goal: list, k: int, sensor_range: float) 
         out[2 * i], out[2 * i + 1] = bear / 360.0, min(dist / sensor_range, 1.0)
     out[-2], out[-1] = goal[0] / 360.0, min(goal[1] / sensor_range, GOAL_RANGES)
     return out
+
+
+def contact_fields(sc, contact: str | None) -> dict:
+    """The WorldConfig fields of scenario ``sc`` with ``contact`` ("pass" or "block") in place
+    of its own (None: the scenario's, "block" unless its file says otherwise)."""
+    fields = sc.world_fields()
+    if contact is not None:
+        if contact not in CONTACTS:
+            raise ConfigError(f"contact must be one of {', '.join(CONTACTS)}, got {contact!r}")
+        fields["contact"] = contact
+    return fields
 
 
 def tick_reward(
@@ -87,6 +101,7 @@ class BaggageEnv(RendersWorld, gymnasium.Env):
         delivery_reward: float = 10.0,
         progress: float = 0.01,
         collision_penalty: float = 0.1,
+        contact: str | None = None,
         render_mode: str | None = None,
         render_scale: float = 0.5,
     ) -> None:
@@ -107,7 +122,7 @@ class BaggageEnv(RendersWorld, gymnasium.Env):
                 f"others must be 'reactive' or a callable (cart id, observation) -> action, got {others!r}"
             )
         sc = self.scenario
-        self.base = WorldConfig(**sc.world_fields(), n_agents=carts)
+        self.base = WorldConfig(**contact_fields(sc, contact), n_agents=carts)
         self.cart, self.others, self.k = cart, others, int(k_nearest)
         self.max_cycles, self.render_mode, self.render_scale = int(max_cycles), render_mode, render_scale
         self.delivery_reward, self.progress, self.collision_penalty = (
@@ -162,6 +177,7 @@ class BaggageEnv(RendersWorld, gymnasium.Env):
         """Tick the world (with ``action`` for the cart at the first tick) until the cart decides
         again: (its observation, reward, delivered, collisions, px moved, truncated)."""
         total, delivered, hit, moved = 0.0, 0, 0, 0.0
+        self._contacts = 0  # (this step's contact steps: the info's)
         w, first = self.world, True
         while True:
             s, rows = self._scan()
@@ -190,11 +206,13 @@ class BaggageEnv(RendersWorld, gymnasium.Env):
             mine = [b for b in bags.delivered if w.cargo.dispatch.bags[b].cart == self.cart]
             delivered += len(mine)
             hit += ev.collided.count(self.cart)
+            met = ev.blocked.count(self.cart)
+            self._contacts += met
             moved += ev.step if self.cart in ev.moved else 0.0
             total += tick_reward(
                 self,
                 len(mine),
-                ev.collided.count(self.cart),
+                min(1, ev.collided.count(self.cart) + met),
                 before,
                 self._remaining(),
                 w.cargo.dispatch.goal(self.cart) == goal_before,
@@ -223,6 +241,7 @@ class BaggageEnv(RendersWorld, gymnasium.Env):
             "ticks": ticks,
             "delivered": delivered,
             "collisions": hit,
+            "contacts": getattr(self, "_contacts", 0),
             "moved": moved,
             "task": w.cargo.dispatch.task.get(self.cart, 0),
             "bags": w.cargo.figures(w.tick),

@@ -14,8 +14,9 @@ as ``fleet.env.parallel``. Observations, actions and rewards are ``fleet/Baggage
   ignored and ``infos[cart]["frozen"]`` says so (it stays in ``agents``).
 - **Reward** per tick: ``delivery_reward`` for each bag it delivered, ``progress`` times the px
   of route it made toward its goal (none on the tick its goal changes), minus
-  ``collision_penalty`` for a collision step.
-- **Info**: ``frozen``, the tick's ``delivered``, ``collided`` and ``moved`` (px), its ``task``
+  ``collision_penalty`` for a collision step or a contact step (its move cancelled:
+  ``contact="block"``, a scenario's default; ``contact="pass"`` lets carts through one another).
+- **Info**: ``frozen``, the tick's ``delivered``, ``collided``, ``blocked`` and ``moved`` (px), its ``task``
   (0 idle, 1 to a pickup, 2 loaded), and the fleet's bag figures (``bags``, shared).
 - Truncated after ``max_cycles`` ticks; nothing terminates (the bags keep coming).
 """
@@ -28,7 +29,7 @@ import numpy as np
 from gymnasium import spaces
 from pettingzoo import ParallelEnv
 
-from fleet.env.baggage import GOAL_RANGES, cart_observation, tick_reward
+from fleet.env.baggage import GOAL_RANGES, cart_observation, contact_fields, tick_reward
 from fleet.env.common import RendersWorld
 from fleet.wire.actions import N_ACTIONS
 from fleet.wire.errors import ConfigError
@@ -53,6 +54,7 @@ class BaggageParallelEnv(RendersWorld, ParallelEnv):
         delivery_reward: float = 10.0,
         progress: float = 0.01,
         collision_penalty: float = 0.1,
+        contact: str | None = None,
         render_mode: str | None = None,
         render_scale: float = 0.5,
     ) -> None:
@@ -66,7 +68,7 @@ class BaggageParallelEnv(RendersWorld, ParallelEnv):
         ):
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
                 raise ConfigError(f"{name} must be a finite number, 0 or more, got {v!r}")
-        self.base = WorldConfig(**sc.world_fields(), n_agents=carts)
+        self.base = WorldConfig(**contact_fields(sc, contact), n_agents=carts)
         self.k, self.max_cycles = int(k_nearest), int(max_cycles)
         self.delivery_reward, self.progress, self.collision_penalty = (
             delivery_reward,
@@ -113,7 +115,7 @@ class BaggageParallelEnv(RendersWorld, ParallelEnv):
         self.world = World(self.base.replace(seed=int(seed)))
         self.agents = self.possible_agents[:]
         self.cycles = 0
-        zero = {"delivered": 0, "collided": False, "moved": 0.0}
+        zero = {"delivered": 0, "collided": False, "blocked": False, "moved": 0.0}
         return self._observe(), self._infos(dict.fromkeys(self.world.ids, zero))
 
     def step(self, actions: dict):
@@ -141,14 +143,14 @@ class BaggageParallelEnv(RendersWorld, ParallelEnv):
         delivered = dict.fromkeys(w.ids, 0)
         for b in ev.bags.delivered:
             delivered[w.cargo.dispatch.bags[b].cart] += 1
-        hit, moved = set(ev.collided), set(ev.moved)
+        hit, moved, met = set(ev.collided), set(ev.moved), set(ev.blocked)
         rewards, mine = {}, {}
         for k, (name, aid) in enumerate(zip(self.possible_agents, w.ids)):
             rewards[name] = float(
                 tick_reward(
                     self,
                     delivered[aid],
-                    int(aid in hit),
+                    int(aid in hit or aid in met),
                     before[k],
                     after[k],
                     w.cargo.dispatch.goal(aid) == goal_before[k],
@@ -157,6 +159,7 @@ class BaggageParallelEnv(RendersWorld, ParallelEnv):
             mine[aid] = {
                 "delivered": delivered[aid],
                 "collided": aid in hit,
+                "blocked": aid in met,
                 "moved": ev.step if aid in moved else 0.0,
             }
         done = self.cycles >= self.max_cycles

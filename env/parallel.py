@@ -23,7 +23,9 @@ says so; it is still observed and rewarded.
   ``infos[agent]["scan"]`` (with ``scan_in_info=True``) carries the raw scan (bearings,
   distances) for learners that look ahead themselves, as the paper's SARSA does.
 - **Infos**: per agent, ``frozen`` (in a Wait), this tick's ``collided`` and ``left`` (bools)
-  and ``moved`` (px), the agent's own ``collisions``, ``leaves`` and ``distance`` so far: plain
+  and ``moved`` (px), the agent's own ``collisions``, ``leaves`` and ``distance`` so far, and
+  ``blocked`` (``contact="block"``: its move this tick was cancelled; its reward is then at
+  most the approach's ``CONTACT_REWARD``, ``env.totals["contacts"]`` counts them): plain
   numbers only, so that CPython's cyclic collector does not track a thousand new dicts a tick
   (the episode's totals are ``env.totals``).
 - **Arrays**: ``step_arrays(actions)`` takes one action per agent (``possible_agents``' order)
@@ -72,9 +74,9 @@ OPTION_FIELDS = {"agents": "n_agents", "obstacles": "n_obstacles", "wait": "wait
 #: The observations an env gives.
 OBSERVATIONS = ("state", "raw", "raw-2d")
 #: The episode's ground-truth counters (``env.totals``), the world's events as the monitor counts them.
-TOTALS = ("collisions", "collision_events", "leaves", "distance")
+TOTALS = ("collisions", "collision_events", "leaves", "distance", "contacts")
 #: An agent's ``infos`` entry, in this order.
-INFO_KEYS = ("frozen", "collided", "left", "moved", "collisions", "leaves", "distance")
+INFO_KEYS = ("frozen", "collided", "left", "moved", "collisions", "leaves", "distance", "blocked")
 #: The angle-distance states' cells: 25 angles x 20 distances (the paper's 500).
 _ANGLE_CELLS, _DISTANCE_CELLS = angle_distance.ANGLE_BINS, angle_distance.DISTANCE_BINS
 #: The state observations' numpy int64 scalars (immutable), one per state, in an object array:
@@ -198,7 +200,12 @@ class FleetParallelEnv(RendersWorld, ParallelEnv):
             "leaves": np.zeros(n, np.int64),
             "distance": np.zeros(n),
         }  # each agent's own, by slot
-        self._tick = {"collided": np.zeros(n, bool), "left": np.zeros(n, bool), "moved": np.zeros(n)}
+        self._tick = {
+            "collided": np.zeros(n, bool),
+            "left": np.zeros(n, bool),
+            "moved": np.zeros(n),
+            "blocked": np.zeros(n, bool),
+        }
         self.agents = self.possible_agents[:]
         self._all_false = dict.fromkeys(self.agents, False)
         self._sensing = self.world.sense_all()[1]
@@ -251,11 +258,12 @@ class FleetParallelEnv(RendersWorld, ParallelEnv):
         t["collision_events"] += len(ev.entered)
         t["leaves"] += len(ev.left)
         t["distance"] += ev.distance
+        t["contacts"] += len(ev.blocked)
         tick, mine = self._tick, self._mine
-        for k in ("collided", "left", "moved"):
+        for k in ("collided", "left", "moved", "blocked"):
             tick[k][:] = 0
         # (the events' ids index the slots: an env's world never adds or drops one, checked at reset)
-        for name, ids in (("collided", ev.collided), ("left", ev.left)):
+        for name, ids in (("collided", ev.collided), ("left", ev.left), ("blocked", ev.blocked)):
             if ids:
                 tick[name][ids] = True
         if ev.moved:
@@ -308,6 +316,10 @@ class FleetParallelEnv(RendersWorld, ParallelEnv):
         w, s = self.world, self._sensing  # every agent's scan, in slot order (World.sense_all)
         R = w.config.sensor_range
         states, rewards = episode_rewards(self.approach, s.bounds, s.flat_b, s.flat_d, R)
+        blocked = self._tick["blocked"]
+        if w.config.contact == "block" and blocked.any():  # a contact's reward (fleet.rules' CONTACT_REWARD)
+            worse = (cardinal if self.approach == "cardinal" else angle_distance).CONTACT_REWARD
+            rewards = np.where(blocked, np.minimum(rewards, worse), rewards)
         if self.observation in ("raw", "raw-2d"):
             counts = s.counts
             raw = self._nearest_k(counts, s.flat_b, s.flat_d, R)
@@ -337,8 +349,9 @@ class FleetParallelEnv(RendersWorld, ParallelEnv):
                 "collisions": nc,
                 "leaves": nl,
                 "distance": d,
+                "blocked": bk,
             }
-            for n, f, c, lf, mv, nc, nl, d in zip(
+            for n, f, c, lf, mv, nc, nl, d, bk in zip(
                 names,
                 (w.frozen > 0).tolist(),
                 tick["collided"].tolist(),
@@ -347,6 +360,7 @@ class FleetParallelEnv(RendersWorld, ParallelEnv):
                 mine["collisions"].tolist(),
                 mine["leaves"].tolist(),
                 mine["distance"].tolist(),
+                tick["blocked"].tolist(),
             )
         }
         if self.scan_in_info:

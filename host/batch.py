@@ -119,6 +119,7 @@ class BatchLearners:
         self.n_states = ns
         self.job = np.full(n, -1, dtype=np.int64)  # each cart's task at its last decision (delivery reward)
         self.last_i = np.full(n, -1, dtype=np.int64)  # the entry s * 4 + a its last update moved
+        self.last_r = np.zeros(n)  # the approach's part of that update's reward (``bumped``)
         self.q = np.zeros((n, ns, N_ACTIONS))
         self.visits = np.zeros((n, ns), dtype=np.int64)
         for k, t in enumerate(qtables or []):
@@ -178,6 +179,18 @@ class BatchLearners:
             r, i = rows[hit], li[hit]
             q[r, i] = q[r, i] + self.config.alpha * self.config.delivery
 
+    def bumped(self, rows: np.ndarray) -> None:
+        """SarsaLearner.bumped for each learner of ``rows``: the last update's reward brought
+        down to the approach's contact reward, by alpha times the difference."""
+        li = self.last_i[rows]
+        worse = self.encoder.contact_reward
+        hit = (li >= 0) & (self.last_r[rows] > worse)
+        if hit.any():
+            q = self.q.reshape(len(self.q), -1)
+            r, i = rows[hit], li[hit]
+            q[r, i] = q[r, i] + self.config.alpha * (worse - self.last_r[r])
+            self.last_r[r] = worse
+
     # ------------------------------------------------------------------ the step
     def step(
         self, rows: np.ndarray, counts: np.ndarray, fb: np.ndarray, fd: np.ndarray, goals=None, jobs=None
@@ -213,6 +226,7 @@ class BatchLearners:
             a1_ang, d1 = angle_distance.lookahead_array(angle, dist, seen, a, self._turn, self._v, R)
             s1 = angle_distance.states_array(a1_ang, d1, self.encoder.h, self.encoder.w, R)
             r = angle_distance.rewards_array(d1)
+        self.last_r[rows] = r
         # the goal moves as the obstacles do (Wait: where it is), and the shaping toward it
         if self.sectors > 1:
             gb1, gd1 = goals_after_array(gb, gd, a, self._turn, self._v)
@@ -271,13 +285,17 @@ class BatchStepper:
         return [aid for aid, good in zip(m["ids"], ok) if good], cnt, fb, fd, None
 
     def step(
-        self, ids: list, counts, fb, fd, n_obstacles=None, goals=None, jobs=None
+        self, ids: list, counts, fb, fd, n_obstacles=None, goals=None, jobs=None, bumps=None
     ) -> tuple[list, list, list]:
         if not ids:
             return [], [], []
         if ids != self._ids:  # (the same deciders as last tick, most ticks: the same rows array)
             rows = self.rows
             self._ids, self._rows = list(ids), np.fromiter(map(rows.__getitem__, ids), np.int64, len(ids))
+        if bumps is not None:  # (a contact's reward, before the next decision: ScalarStepper's)
+            hit = np.asarray(bumps, dtype=bool)
+            if hit.any():
+                self.batch.bumped(self._rows[hit])
         return self.batch.step(
             self._rows,
             np.asarray(counts, dtype=np.int64),

@@ -33,6 +33,7 @@ from fleet.wire.errors import ConfigError
 __all__ = [
     "ANGLE_BINS",
     "COLLISION_PX",
+    "CONTACT_REWARD",
     "DISTANCE_BINS",
     "SAFE_PX",
     "AngleDistanceEncoder",
@@ -49,6 +50,10 @@ ANGLE_BINS, DISTANCE_BINS = 25, 20
 #: Algorithm 2's thresholds: closer than COLLISION_PX is a collision, closer than SAFE_PX is
 #: inside the safe distance.
 COLLISION_PX, SAFE_PX = 10, 20
+#: The reward of a decision whose move was cancelled (``contact = "block"``: the cart met
+#: something): Algorithm 2's collision reward, as a collision closer than COLLISION_PX gets
+#: (docs/paper.md, interpretation 30). A reward above it is brought down to it.
+CONTACT_REWARD = -10.0
 
 
 # --------------------------------------------------------------------------- one scan
@@ -61,6 +66,8 @@ class AngleDistanceEncoder:
     ``angle_bins`` is H (rows), ``distance_bins`` W (columns)."""
 
     name = "angle-distance"
+    #: a contact's reward (``CONTACT_REWARD``)
+    contact_reward = CONTACT_REWARD
 
     def __init__(
         self, sensor_range: float = 100.0, angle_bins: int = ANGLE_BINS, distance_bins: int = DISTANCE_BINS

@@ -31,6 +31,7 @@ from fleet.wire.actions import TURN_LEFT, TURN_RIGHT, WAIT, turn_sign
 from fleet.wire.errors import ConfigError
 
 __all__ = [
+    "CONTACT_REWARD",
     "FRONT",
     "LEFT",
     "REAR",
@@ -45,6 +46,11 @@ __all__ = [
     "states_array",
     "states_rewards_loop",
 ]
+
+#: The reward of a decision whose move was cancelled (``contact = "block"``: the cart met
+#: something): Algorithm 3's for one object in Front, as if the thing met stood there (docs/
+#: paper.md, interpretation 30). A reward above it is brought down to it.
+CONTACT_REWARD = -1.0
 
 FRONT, RIGHT, REAR, LEFT = 0, 1, 2, 3
 
@@ -72,6 +78,8 @@ class CardinalEncoder:
     gives the rule; the other approach's ``AngleDistanceEncoder`` has the same methods)."""
 
     name = "cardinal"
+    #: a contact's reward (``CONTACT_REWARD``)
+    contact_reward = CONTACT_REWARD
 
     def __init__(
         self,

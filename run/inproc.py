@@ -108,6 +108,8 @@ class InprocDriver:
             heard = self.bus.hear(sensing.tick, ids, sensing.poses, sensing.respawned)
             turn = self.spec.world.turn_deg
             extra["predicted"] = [predicted(h, p, turn) for h, p in zip(heard, sensing.poses)]
+        if sensing.bumps is not None and any(sensing.bumps):  # (contact block: the carts' bumpers)
+            extra["bumps"] = sensing.bumps
         acts, rewards, _ = self.learners.step(
             ids, sensing.counts, sensing.flat_b, sensing.flat_d, sensing.n_obstacles, **extra
         )

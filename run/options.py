@@ -231,11 +231,12 @@ SPEC = (
     ),
     Option(
         "--contact",
-        default=W.contact,
+        default=None,
         choices=CONTACTS,
         help="What a cart meets: pass (the paper's world: collisions are counted, carts move through "
         "one another) or block (carts are discs that cannot pass through obstacles, walls, the "
-        'border or one another: docs/baggage.md, "Contact").',
+        'border or one another: docs/baggage.md, "Contact"). Default: pass, or the scenario\'s '
+        '(block unless its file says contact = "pass").',
     ),
     Option(
         "--respawn-heading",
@@ -468,6 +469,9 @@ def spec_of(v: dict, transport: str = "zenoh"):
     )
     if v.get("scenario") is not None:
         layout = scenario_layout(v)
+    # --contact given wins; else the scenario's (block unless its file says pass); else pass
+    contact = layout.pop("contact", W.contact) if v["contact"] is None else v["contact"]
+    layout.pop("contact", None)
     world = WorldConfig(
         **layout,
         n_agents=v["agents"],
@@ -482,7 +486,7 @@ def spec_of(v: dict, transport: str = "zenoh"):
         seed=v["seed"],
         distance=v["distance"],
         respawn_heading=v["respawn_heading"],
-        contact=v["contact"],
+        contact=contact,
         second_sensor=v["second_sensor"],
         odometry=v["negotiate"] or v["mediation"] == "steer",
         allocation=v["allocation"],

@@ -23,6 +23,7 @@ __all__ = [
     "Advice",
     "COMMANDS",
     "DONE_LINGER_S",
+    "FLAG_BUMPED",
     "FLAG_RESPAWNED",
     "MAX_ADVICE_HOLD",
     "MAX_AGENTS",
@@ -43,8 +44,10 @@ __all__ = [
 
 SCHEMA_VERSION = 1
 
-#: Flags of a sense message.
+#: Flags of a sense message: put back at its start since its last scan; its last move
+#: cancelled (``contact = "block"``: its bumper).
 FLAG_RESPAWNED = 1
+FLAG_BUMPED = 2
 
 #: Most entries a scan may carry, and most ids in one events list: bounds for validation.
 MAX_SCAN = 100_000

@@ -19,7 +19,7 @@ from pathlib import Path
 
 from fleet.wire.errors import ConfigError
 from fleet.wire.toml import read_toml
-from fleet.wire.world_config import MAX_SIDE, MAX_WALLS, WorldConfig
+from fleet.wire.world_config import CONTACTS, MAX_SIDE, MAX_WALLS, WorldConfig
 
 __all__ = [
     "MAX_EDGES",
@@ -82,6 +82,8 @@ class Scenario:
     depot: tuple[float, float, float] = (0.0, 0.0, 40.0)  # x, y, radius: where carts start
     waypoints: tuple[tuple[str, float, float], ...] = ()
     edges: tuple[tuple[str, str], ...] = ()
+    #: what a cart meets (WorldConfig.contact): a scenario's carts are solid unless it says "pass"
+    contact: str = "block"
     source: str = field(default="", compare=False)
 
     @property
@@ -103,18 +105,9 @@ class Scenario:
         return wall_points(self.walls, self.spacing)
 
     def world_config(self, **fields) -> WorldConfig:
-        """The WorldConfig of this layout (its size, random obstacles, border, spacing, walls and
-        depot) with ``fields`` for the rest."""
-        return WorldConfig(
-            width=self.width,
-            height=self.height,
-            n_obstacles=self.obstacles,
-            border=self.border,
-            border_spacing=self.spacing,
-            walls=self.walls,
-            depot=self.depot,
-            **fields,
-        )
+        """The WorldConfig of this layout (its size, random obstacles, border, spacing, walls,
+        depot and contact) with ``fields`` for the rest."""
+        return WorldConfig(**{**self.world_fields(), "scenario": "", **fields})
 
     def nodes(self) -> dict[str, tuple[float, float]]:
         """Every place the lanes may name: the waypoints, the stations and ``depot``."""
@@ -125,7 +118,8 @@ class Scenario:
 
     def to_dict(self) -> dict:
         """The scenario as plain data, ``from_dict`` reading it back (``to_json``: the form a
-        run's world config carries)."""
+        run's world config carries). Its contact is not in it: the world config's own
+        ``contact`` field carries that (so a scenario's JSON is the same under either)."""
         return {
             "name": self.name,
             "width": self.width,
@@ -151,8 +145,9 @@ class Scenario:
         }
 
     def world_fields(self) -> dict:
-        """The WorldConfig fields this scenario sets: its area, obstacles, border, walls and
-        depot, and (with stations) itself, whose bags the world then serves."""
+        """The WorldConfig fields this scenario sets: its area, obstacles, border, walls, depot
+        and contact ("block" unless the file says otherwise), and (with stations) itself, whose
+        bags the world then serves."""
         return dict(
             width=self.width,
             height=self.height,
@@ -161,6 +156,7 @@ class Scenario:
             border_spacing=self.spacing,
             walls=self.walls,
             depot=self.depot,
+            contact=self.contact,
             scenario=self.to_json() if self.stations else "",
         )
 
@@ -256,11 +252,17 @@ def parse_scenario(data: dict, where: str = "scenario", default_name: str = "sce
     f.known(data, "", ("name", "world", "walls", "stations", "depot", "lanes"))
     name = f.text(data, "name", "", default=default_name)
     world = f.table(data, "world", "", required=True)
-    f.known(world, "world", ("size", "obstacles", "border", "spacing"))
+    f.known(world, "world", ("size", "obstacles", "border", "spacing", "contact"))
     w, h = f.pair(world, "size", "world", lo=1.0, hi=float(MAX_SIDE))
     obstacles = f.integer(world, "obstacles", "world", 0, 0, 1_000_000)
     border = f.boolean(world, "border", "world", True)
     spacing = f.number(world, "spacing", "world", 20.0, 1.0, float(MAX_SIDE))
+    contact = f.choice(world, "contact", "world", "block", CONTACTS)
+    if contact == "block" and not border:
+        raise ConfigError(
+            f'{where}: world.contact = "block" (the default) needs world.border = true: carts stay '
+            'inside a walled world (or set contact = "pass")'
+        )
 
     walls = []
     for i, wall in enumerate(f.array(data, "walls", "", MAX_WALLS)):
@@ -389,6 +391,7 @@ def parse_scenario(data: dict, where: str = "scenario", default_name: str = "sce
         depot,
         tuple(wps),
         tuple(edges),
+        contact,
         source=where,
     )
     _check_places(sc, where)
@@ -484,6 +487,12 @@ class _Fields:
         v = d.get(key, default)
         if not isinstance(v, bool):
             raise self._bad(at, key, f"must be true or false, got {_shown(v)}")
+        return v
+
+    def choice(self, d: dict, key: str, at: str, default: str, choices: tuple) -> str:
+        v = d.get(key, default)
+        if v not in choices:
+            raise self._bad(at, key, f"must be one of {', '.join(map(repr, choices))}, got {_shown(v)}")
         return v
 
     def integer(self, d: dict, key: str, at: str, default: int, lo: int, hi: int) -> int:

@@ -24,7 +24,7 @@ from typing import Any, Callable, Iterator
 import numpy as np
 
 from fleet.wire.keys import Keys
-from fleet.wire.messages import FLAG_RESPAWNED, encode
+from fleet.wire.messages import FLAG_BUMPED, FLAG_RESPAWNED, encode
 from fleet.wire.tokens import Carriers
 from fleet.world.sensing import ragged_ranges
 
@@ -163,7 +163,9 @@ class Roster:
         code = {h: i for i, h in enumerate(hosts)}
         code[None] = -1
         codes = np.fromiter(map(code.__getitem__, carriers), np.int64, len(ids))
-        respawned = np.array(sensing.respawned, dtype=bool)
+        flags = np.array(sensing.respawned, dtype=np.int64) * FLAG_RESPAWNED
+        if sensing.bumps is not None:
+            flags |= np.array(sensing.bumps, dtype=np.int64) * FLAG_BUMPED
         for k in np.flatnonzero(codes < 0).tolist():  # agents with their own process, in slot order
             aid = ids[k]
             extra = {} if obs is None else {"o": obs[k]}
@@ -180,7 +182,7 @@ class Roster:
                     t=t,
                     b=sensing.bearings[k],
                     d=sensing.distances[k],
-                    f=FLAG_RESPAWNED if respawned[k] else 0,
+                    f=int(flags[k]),
                     e=epoch,
                     **extra,
                 ),
@@ -225,7 +227,7 @@ class Roster:
                     n=n.tolist(),
                     b=b.astype("<f8").tobytes(),
                     d=d.astype("<f8").tobytes(),
-                    f=(respawned[r] * FLAG_RESPAWNED).tolist(),
+                    f=flags[r].tolist(),
                     e=epoch,
                     **extra,
                 ),

@@ -90,6 +90,7 @@ class Sensing:
         "poses",
         "goals",
         "tasks",
+        "bumps",
         "near",
     )
 
@@ -117,6 +118,9 @@ class Sensing:
         #: in a scenario with bags, each scanned cart's task (0 idle, 1 to a pickup, 2 loaded): an
         #: idle cart answers the stations' calls (fleet.wire.bids), from its pose (``poses``)
         self.tasks: list | None = None
+        #: under ``contact = "block"``, whether each scanned cart's move was cancelled since its
+        #: last decision (its bumper: ``FLAG_BUMPED``); None otherwise
+        self.bumps: list | None = None
         #: each scan's nearest obstacle (inf: none), where the scan gave it (the dense scan and the
         #: compiled one do): obstacle_within's
         self.near = near

@@ -427,6 +427,7 @@ class World:
         self.respawned[deciding] = False
         self._deciding = deciding
         self._sensed = Sensing(self.tick, ids, b_flat, d_flat, bounds, respawned, no, near)
+        self._bumps(self._sensed, deciding)
         if self.config.odometry or self.cargo is not None:  # (a cart knows where it is: it bids from there)
             self._sensed.poses = self.poses_of(deciding)
         if self.cargo is not None:
@@ -475,12 +476,20 @@ class World:
         self.respawned[deciding] = False
         self._deciding = deciding
         self._sensed = part
+        self._bumps(part, deciding)
         if self.config.odometry or self.cargo is not None:
             part.poses = self.poses_of(deciding)
         if self.cargo is not None:
             part.goals = self.goals_of(deciding)
             part.tasks = self.cargo.tasks(part.ids)
         return part, whole
+
+    def _bumps(self, sensing: Sensing, deciding: np.ndarray) -> None:
+        """Under ``contact = "block"``: each decider's bumper (``Sensing.bumps``), read and
+        cleared."""
+        if self.config.contact == "block":
+            sensing.bumps = self.bumped[deciding].tolist()
+            self.bumped[deciding] = False
 
     def look(self, slots: np.ndarray) -> Sensing:
         """The scans of the agents in ``slots`` (any of them, waiting or not), with no effect on
@@ -570,6 +579,7 @@ class World:
             return mv, move
         stopped = mv[~stands]
         moving[stopped] = False
+        self.bumped[stopped] = True
         ev.blocked = [self.ids[k] for k in stopped.tolist()]
         return mv[stands], move[stands]
 

@@ -35,7 +35,10 @@ AGENT_ARRAYS = (
     ("frozen", np.int64, 1, True),  # ticks left in a Wait
     ("colliding", bool, 1, True),  # at its last decision step
     ("respawned", bool, 1, False),  # since its last decision step
+    ("bumped", bool, 1, False),  # its move cancelled (contact block) since its last decision step
 )
+#: Arrays a checkpoint of an older fleet may lack (each starts at 0 then).
+_NEWER = ("bumped",)
 #: The obstacles' arrays: (name, dtype).
 OBSTACLE_ARRAYS = (("obs_xy", float), ("obs_r", float), ("obs_id", np.int64), ("obs_border", bool))
 
@@ -112,6 +115,8 @@ def restore(w, st: dict) -> None:
         w.next_obstacle_id = int(st["next_obstacle_id"])
         w.ids = [int(a) for a in st["ids"]]
         for name, dtype, *cols in (*OBSTACLE_ARRAYS, *AGENT_ARRAYS):
+            if name in _NEWER and name not in st:
+                st = {**st, name: [False] * len(w.ids)}
             arr = _unpack(st[name], dtype)
             if name == "obs_xy" or (cols and cols[0] > 1):
                 arr = arr.reshape(-1, 2)

@@ -77,6 +77,37 @@ def test_algorithm_4_alpha_and_gamma():
     assert lr.q.q[8] == pytest.approx(7.5)  # 5 + 0.5 * (10 - 5)
 
 
+@pytest.mark.parametrize("approach, worse", [("angle-distance", -10.0), ("cardinal", -1.0)])
+def test_a_bump_gives_the_last_decision_the_contact_reward(approach, worse):
+    # contact block (issue 47): the world cancelled the last move; that update's reward becomes
+    # the approach's CONTACT_REWARD, as if the update had used it: Q <- Q + alpha (worse - r)
+    lr = learner(exploration=0.0, alpha=0.5, gamma=0.0, approach=approach)
+    lr.bumped()  # before any decision: nothing to correct
+    assert not any(lr.q.q)
+    d = lr.step([180.0], [15.0])  # (behind it: Front empty, cardinal's 5; angle-distance's 16 px: 10)
+    assert d.reward > worse
+    i = d.state * 4 + d.action
+    before = lr.q.q[i]
+    lr.bumped()
+    assert lr.q.q[i] == pytest.approx(0.5 * worse) and lr.q.q[i] == before + 0.5 * (worse - d.reward)
+    lr.bumped()  # once: the reward is already the contact's
+    assert lr.q.q[i] == pytest.approx(0.5 * worse)
+    near = learner(exploration=0.0, alpha=0.5, gamma=0.0)
+    d = near.step([0.0], [5.0])  # a collision predicted: -10 already, a bump changes nothing
+    q = near.q.q[:]
+    near.bumped()
+    assert d.reward == -10.0 and near.q.q == q
+
+
+def test_a_goal_learner_s_bump_keeps_its_shaping():
+    lr = learner(exploration=0.0, alpha=1.0, gamma=0.0, goal=True, shaping=1.0, delivery=0.0)
+    d = lr.step([0.0], [50.0], goal=[0.0, 80.0])
+    i = d.state * 4 + d.action
+    shaping = d.reward - 49.0  # Algorithm 2 of the 49 px predicted (49), plus the shaping
+    lr.bumped()
+    assert lr.q.q[i] == pytest.approx(-10.0 + shaping)
+
+
 def test_step_returns_the_action_chosen_on_the_previous_step():
     # A <- A_{t+1} (line 11): what a step returns is the pending A chosen by the step before.
     lr = learner(exploration=0.3)

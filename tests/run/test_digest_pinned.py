@@ -78,7 +78,7 @@ def test_the_pinned_digest_of_a_large_fleet(tmp_path):
 #: anything; none comes within collision_distance of an obstacle's centre (a cart's radius and an
 #: obstacle's make 10 px), so no collision is counted. tests/integration/test_fleet.py pins the
 #: same digest over Zenoh.
-PINNED_BLOCK = ("0e7028193860c5ace56795ee006a6352fca444e0a3a0bebfc0fef5f5902c2dfe", 0)
+PINNED_BLOCK = ("c97b657df77f53a16c6e4438f47c1ae19f0ccccd0ef29f9d9ca0d0b37cfd119d", 0)
 
 
 def test_the_pinned_digest_of_a_blocking_world(tmp_path):

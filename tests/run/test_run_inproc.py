@@ -180,12 +180,14 @@ def test_a_bad_initial_table_exits_2_before_anything_starts(tmp_path, transport,
     assert not (tmp_path / "o" / "logs").exists()  # no process was started
 
 
+@pytest.mark.parametrize("contact", ["pass", "block"])
 @pytest.mark.parametrize("approach", ["angle-distance", "cardinal"])
-def test_batch_learners_in_process_give_the_same_run(tmp_path, approach):
+def test_batch_learners_in_process_give_the_same_run(tmp_path, approach, contact):
     # from BATCH_MIN learners on the runner steps them with numpy: the same run, bit for bit
+    # (under contact block with the bumpers' contact rewards too)
     la = {"approach": approach}
     kw = {
-        "world": {"n_agents": 40, "n_obstacles": 200},
+        "world": {"n_agents": 40, "n_obstacles": 200, "contact": contact},
         "learner": la,
         "duration": 6,
         "checkpoint_every": 300,
@@ -248,3 +250,37 @@ def test_a_config_file_sets_options_by_name_and_the_command_line_wins(tmp_path, 
         5,
         "inproc",
     )
+
+
+@pytest.mark.parametrize(
+    "args, contact",
+    [
+        (["--scenario", "hall", "--agents", "2"], "block"),
+        (["--scenario", "hall", "--agents", "2", "--contact", "pass"], "pass"),
+        (["--agents", "2", "--obstacles", "5"], "pass"),
+        (["--agents", "2", "--obstacles", "5", "--contact", "block"], "block"),
+    ],
+)
+def test_a_scenario_s_carts_are_solid_unless_the_command_line_says_pass(tmp_path, capsys, args, contact):
+    """Issue 47: ``--contact`` given wins; else a scenario's (block), else the paper's (pass)."""
+    from fleet.cli.main import main
+
+    out = tmp_path / "r"
+    with pytest.raises(SystemExit) as e:
+        main(
+            [
+                "run",
+                *args,
+                "--duration",
+                "0.2",
+                "--transport",
+                "inproc",
+                "--no-progress",
+                "--json",
+                "--out",
+                str(out),
+            ]
+        )
+    assert e.value.code == 0
+    capsys.readouterr()
+    assert json.loads((out / "config.json").read_text())["world"]["contact"] == contact

@@ -108,6 +108,11 @@ def test_rectangles_are_their_four_sides_and_walls_are_discs_at_most_the_spacing
         (("from = [200, 0]", "from = [200, 200]"), "walls[0]: from and to are the same point"),
         (("to = { out = 1 }", "to = { out = 0 }"), "every weight is 0"),
         (
+            ("obstacles = 5", 'obstacles = 5\ncontact = "soft"'),
+            "world.contact: must be one of 'pass', 'block'",
+        ),
+        (("obstacles = 5", "obstacles = 5\nborder = false"), 'world.contact = "block" (the default) needs'),
+        (
             ('role = "dropoff"', 'role = "dropoff"\nrate = 5'),
             "stations[1].rate: only a pickup station has one",
         ),
@@ -121,6 +126,23 @@ def test_a_bad_field_is_refused_in_one_line_naming_the_file_and_the_field(tmp_pa
         load_scenario(p)
     msg = str(e.value)
     assert msg.startswith(f"{p}: ") and words in msg and "\n" not in msg, msg
+
+
+def test_a_scenario_s_carts_are_solid_unless_its_file_says_pass(tmp_path):
+    """Issue 47: ``block`` whenever a scenario is given, the file's ``contact`` key, and the
+    paper's world (no scenario) stays ``pass``."""
+    assert {load_scenario(n).world_fields()["contact"] for n in SHIPPED} == {"block"}
+    assert load_scenario(write(tmp_path, GOOD)).world_config(n_agents=2).contact == "block"
+    loose = GOOD.replace("obstacles = 5", 'obstacles = 5\ncontact = "pass"\nborder = false')
+    sc = load_scenario(write(tmp_path, loose, "loose.toml"))
+    assert (sc.contact, sc.world_fields()["contact"], sc.border) == ("pass", "pass", False)
+    # the scenario's JSON a world config carries is the same under either (its contact is the config's)
+    solid = load_scenario(write(tmp_path, GOOD))
+    passing = load_scenario(
+        write(tmp_path, GOOD.replace("obstacles = 5", 'obstacles = 5\ncontact = "pass"'), "p.toml")
+    )
+    assert (solid.contact, passing.contact) == ("block", "pass") and solid.to_json() == passing.to_json()
+    assert WorldConfig().contact == "pass"
 
 
 @pytest.mark.parametrize("text, words", [("[world\n", "not valid TOML"), ("", "world: missing")])

@@ -94,3 +94,33 @@ def test_the_solid_world_follows_the_obstacles():
 def test_a_bad_contact_configuration_is_one_clear_error(bad, says):
     with pytest.raises(ConfigError, match=says):
         WorldConfig(**bad)
+
+
+def test_a_blocked_cart_s_next_scan_says_so_once_and_its_learner_hears_it():
+    """Item 4: a cart whose move was cancelled is bumped: its next scan's flag (FLAG_BUMPED in
+    ``sense``/``hsense``), read once; the learner then gets the contact reward."""
+    from fleet.agent.carry import ScalarStepper
+    from fleet.agent.learner import SarsaLearner
+    from fleet.rules.lookahead import Motion
+    from fleet.wire.learner_config import LearnerConfig
+
+    w = World(WorldConfig(n_agents=40, n_obstacles=250, seed=3, contact="block"))
+    pas = World(WorldConfig(n_agents=40, n_obstacles=250, seed=3))
+    assert pas.sense().bumps is None  # the paper's world has no bumpers
+    rng = np.random.default_rng(1)
+    learners = {
+        aid: SarsaLearner(LearnerConfig(exploration=0.0), Motion(1.0, 10.0), __import__("random").Random(aid))
+        for aid in w.ids
+    }
+    stepper, heard, last = ScalarStepper(learners), 0, set()
+    for _ in range(400):
+        s = w.sense()
+        assert s.bumps is not None and len(s.bumps) == len(s.ids)
+        assert {a for a, b in zip(s.ids, s.bumps) if b} == last & set(s.ids)
+        assert not any(w.sense().bumps)  # (a second scan of the same tick: read and cleared)
+        heard += sum(s.bumps)
+        stepper.step(s.ids, s.counts, s.flat_b, s.flat_d, bumps=s.bumps)
+        last = set(w.step({aid: int(rng.integers(0, 3)) for aid in s.ids}).blocked)
+    assert heard > 0
+    # the learners that were bumped hold the contact reward in the entries of their bumped moves
+    assert min(min(lr.q.q) for lr in learners.values()) <= -10.0 * 1.0 + 1e-9
