@@ -331,7 +331,10 @@ class LearnerNode:
         rows = None if all(ok) else [k for k, good in enumerate(ok) if good]  # (of m's lists, those kept)
         t, mine = m["t"], (lambda f: m[f] if rows is None else [m[f][k] for k in rows])
         flags = mine("f")
-        bumps = [f & FLAG_BUMPED for f in flags] if any(f & FLAG_BUMPED for f in flags) else None
+        bumps = None
+        if any(flags):  # (most ticks none: at C speed)
+            bumps = [f & FLAG_BUMPED for f in flags]
+            bumps = bumps if any(bumps) else None
         try:
             if self.reads_goal:
                 jobs = mine("job") if self.config.delivery and "job" in m else None
