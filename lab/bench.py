@@ -99,6 +99,10 @@ class Plan:
     record_size_s: float  # the recording of 25 agents whose size is given
     scale_pairs: tuple[tuple[int, float, int], ...]  # batch learners against scalar: agents, seconds, pairs
     scale_big: tuple[int, float]  # in-process lockstep at the paper's density: agents, seconds
+    # contact block against pass, in process at the paper's density: agents, seconds, pairs
+    contact_pairs: tuple[tuple[int, float, int], ...] = ((25, 20.0, 5), (1000, 4.0, 3))
+    # realtime under block on learner hosts at the paper's density: agents, agents per host, seconds
+    contact_hosts: tuple[int, int, float] = (2000, 1000, 60.0)
 
 
 FULL = Plan(
@@ -160,6 +164,8 @@ QUICK = Plan(
     record_size_s=300.0,
     scale_pairs=((25, 4.0, 1), (1000, 1.0, 1)),
     scale_big=(2500, 0.4),
+    contact_pairs=((25, 4.0, 2), (1000, 1.0, 2)),
+    contact_hosts=(200, 100, 5.0),
 )
 
 # the quick bench's runs, each as short and small as still runs it: 4 agent processes, on 2 hosts
@@ -186,6 +192,8 @@ SMOKE = replace(
     record_size_s=2.0,
     scale_pairs=((25, 0.2, 1), (1000, 0.05, 1)),
     scale_big=(250, 0.1),
+    contact_pairs=((25, 0.2, 1), (1000, 0.05, 1)),
+    contact_hosts=(4, 2, 0.5),
 )
 
 
@@ -645,6 +653,57 @@ def bench_hosts_2000(runs: int = 3, seconds: float = 60.0, say=print) -> dict:
     }
 
 
+def bench_contact(plan: Plan, say=print) -> dict:
+    """Contact physics' cost (issue 47): in process at the paper's density, the same lockstep
+    run (seed 1) under ``--contact pass`` and ``block`` in interleaved pairs, the cost of block a
+    tick (the median over pairs of pass's ticks/s over block's); and realtime at 125 Hz under
+    block on learner hosts (the world's scan compiled where the fast extra is installed), its
+    missed decisions against the 1% bound."""
+    out: dict = {"pairs": []}
+    for n, secs, pairs in plan.contact_pairs:
+        say(f"contact: {n} agents in process, pass and block, {pairs} interleaved pairs of {secs:g} s ...")
+        run = ["--transport", "inproc", "--clock", "lockstep", "--seed", "1", "--duration", str(secs)]
+        run += paper_density(n)
+        ps, bs, contacts = [], [], 0
+        for _ in range(pairs):
+            p = fleet_summary(*run, "--contact", "pass")
+            b = fleet_summary(*run, "--contact", "block")
+            ps.append(p["ticks_per_second"])
+            bs.append(b["ticks_per_second"])
+            contacts = b.get("contacts", 0)
+        out["pairs"].append(
+            {
+                "agents": n,
+                "seconds": secs,
+                "pass_ticks_per_s": ps,
+                "block_ticks_per_s": bs,
+                "block_cost": round(statistics.median([x / y for x, y in zip(ps, bs)]), 3),
+                "contacts": contacts,
+            }
+        )
+    n, per, secs = plan.contact_hosts
+    compiled = compiled_forms.AVAILABLE
+    say(f"contact: realtime 125 Hz under block, {n} agents on {n // per} learner hosts, {secs:g} s ...")
+    r = realtime(
+        n,
+        secs,
+        *paper_density(n)[2:],
+        "--agents-per-process",
+        str(per),
+        "--contact",
+        "block",
+        env={"FLEET_KERNEL": "on"} if compiled else None,
+    )
+    out["hosts_realtime"] = {
+        **r,
+        "hosts": n // per,
+        "scan": "compiled" if compiled else "numpy",
+        "max_miss_rate": 0.01,
+        "met": r["miss_rate"] <= 0.01,
+    }
+    return out
+
+
 def bench_hall_hosts(carts: int, per_host: int, seconds: float) -> dict:
     """The baggage hall's carts (goal-directed angle-distance learners) on learner hosts in
     realtime at 125 Hz, beside the paper's world with as many agents on as many hosts, run
@@ -751,6 +810,7 @@ def run_bench(
         f"paper's world, {rt_secs:g} s each ..."
     )
     res["hall_hosts_realtime"] = bench_hall_hosts(carts, per_host, rt_secs)
+    res["contact"] = bench_contact(plan, say)
     res["world_step_ms"] = []
     for a, o, steps in plan.world_steps:
         say(f"world step, {a} agents, {o} obstacles ...")

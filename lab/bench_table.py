@@ -222,6 +222,23 @@ def table(res: dict) -> str:
         rows.append(
             ("zenoh lockstep, 25 agents on 1 host / in-process", res["hosts_lockstep"][-1]["ratio_to_inproc"])
         )
+    ct = res.get("contact")
+    if ct:
+        for c in ct["pairs"]:
+            rows.append(
+                (
+                    f"contact: block / pass time a tick, {c['agents']} agents in process (median of pairs)",
+                    f"{c['block_cost']}x ({len(c['pass_ticks_per_s'])} pairs)",
+                )
+            )
+        h = ct["hosts_realtime"]
+        rows.append(
+            (
+                f"contact: realtime under block, {h['agents']} agents on {h['hosts']} hosts "
+                f"({h['scan']} scan; missed, bound 1%)",
+                f"{100 * h['miss_rate']:.2f}% ({'met' if h['met'] else 'NOT met'})",
+            )
+        )
     vb = res.get("versus_baseline")
     if vb:
         base = vb["baseline"]

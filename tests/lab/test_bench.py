@@ -112,6 +112,10 @@ def test_bench_smoke_runs_every_figure_of_the_quick_bench(tmp_path):
     assert sc["refused"]["cli_exit"] == 2 and "cannot each get a spot" in sc["refused"]["error"]
     assert sc["inproc_big"]["agents"] == SMOKE.scale_big[0] and sc["inproc_big"]["ticks_per_s"] > 0
     assert hl[-1]["ratio_to_inproc"] > 0
+    # issue 47's: block against pass in process, and realtime under block on learner hosts
+    ct = res["contact"]
+    assert [c["agents"] for c in ct["pairs"]] == [25, 1000] and all(c["block_cost"] > 0 for c in ct["pairs"])
+    assert ct["hosts_realtime"]["hosts"] == 2 and ct["hosts_realtime"]["miss_rate"] >= 0
     # and the table that `fleet bench` prints without --json has a line for each of them
     assert len(table(res).splitlines()) >= 25
 
