@@ -88,6 +88,12 @@ def experiment(
         help="throughput: the fleet sizes, e.g. 2,4,8,16 (default "
         "2,4,8,16,24,32,48,64; --quick 2,4,8 and at most 3 seeds).",
     ),
+    designs: Optional[str] = typer.Option(
+        None,
+        "--designs",
+        help="throughput: the carrier designs, e.g. reactive,cardinal (default: every one of "
+        "lab/conditions.py's CARRIERS).",
+    ),
     warmup: Optional[float] = typer.Option(
         None,
         "--warmup",
@@ -104,8 +110,8 @@ def experiment(
     if which != "all" and which not in EXPERIMENTS + BEYOND:
         raise typer.BadParameter(f"choose one of {', '.join(EXPERIMENTS + BEYOND)}, all", param_hint="WHICH")
     names = list(EXPERIMENTS) if which == "all" else [which]
-    if (scenario or counts or warmup is not None) and which != "throughput":
-        raise FleetError("--scenario, --counts and --warmup are the throughput experiment's")
+    if (scenario or counts or designs or warmup is not None) and which != "throughput":
+        raise FleetError("--scenario, --counts, --designs and --warmup are the throughput experiment's")
     if warmup is not None and not (warmup >= 0 and warmup < 1e7):
         raise FleetError(f"--warmup must be 0 or more simulated seconds, got {warmup:g}")
     if which == "throughput" and report_only:
@@ -144,6 +150,7 @@ def experiment(
                     ex,
                     resume,
                     warmup,
+                    _designs(designs),
                 )
             else:
                 figures = run_experiments(
@@ -167,6 +174,13 @@ def experiment(
         sys.stdout.write(json_text(figures) + "\n")
     else:
         sys.stdout.write(f"report: {out / 'report.md'}\n")
+
+
+def _designs(text: str | None) -> tuple | None:
+    """--designs reactive,cardinal as names (the lab checks them against its CARRIERS)."""
+    if text is None:
+        return None
+    return tuple(x.strip() for x in text.split(","))
 
 
 def _counts(text: str | None) -> tuple | None:

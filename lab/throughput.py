@@ -75,10 +75,18 @@ def run_throughput(
     executor=None,
     resume: bool = False,
     warmup: float | None = None,
+    designs=None,
 ) -> dict:
     """Run the experiment; write every file to ``out``; return the figures. ``warmup``: the
     simulated seconds of the learners' training run before the measured ones (default: the
-    measured runs' duration; 0: from empty tables)."""
+    measured runs' duration; 0: from empty tables); ``designs``: the carrier designs (names of
+    CARRIERS; default every one)."""
+    designs = tuple(designs or CARRIERS)
+    unknown = [x for x in designs if x not in CARRIERS]
+    if unknown or not designs or len(set(designs)) != len(designs):
+        raise ConfigError(
+            f"designs must be distinct names among {', '.join(CARRIERS)}, got {','.join(designs)}"
+        )
     if repeats < 1:
         raise ConfigError(f"repeats must be at least 1, got {repeats}")
     if duration is not None and not duration > 0:
@@ -92,7 +100,7 @@ def run_throughput(
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.monotonic()
     warm = d if warmup is None else warmup
-    conds = [c for sc in scenarios for c in throughput_conditions(sc, counts)]
+    conds = [c for sc in scenarios for c in throughput_conditions(sc, counts, designs)]
     store = ResultStore(out / "results")
     tables: dict[str, dict] = {}
     learners = [c for c in conds if learns(c)]
@@ -119,7 +127,7 @@ def run_throughput(
     results.sort(key=lambda r: (r["condition"], r["seed"]))
     write_runs(out, results)
     fig = throughput_figures(results, ghosts, counts)
-    heat = heatmap_runs(out, fig, d, tables, jobs, executor, store, resume)
+    heat = heatmap_runs(out, fig, d, tables, jobs, executor, store, resume, designs)
     fig["meta"] = {
         "repeats": repeats,
         "duration": d,
@@ -129,6 +137,7 @@ def run_throughput(
         "quick": quick,
         "jobs": jobs,
         "scenarios": [str(s) for s in scenarios],
+        "designs": list(designs),
         "wall_seconds": round(time.monotonic() - t0, 1),
         **n,
         "durations": {"throughput": d},
@@ -151,6 +160,7 @@ def heatmap_runs(
     executor=None,
     store=None,
     resume: bool = False,
+    designs=tuple(CARRIERS),
 ) -> dict[str, Path]:
     """One recorded run (seed 1) of each design in the baggage hall at its ghosts' knee, for
     the report's heatmap of where carts collide and wait: {design: its run directory} (empty
@@ -160,7 +170,7 @@ def heatmap_runs(
     knee = by and by["ghost_knee"]["knee"]
     if not knee:
         return {}
-    conds = throughput_conditions(HEATMAP_SCENARIO, (knee,))
+    conds = throughput_conditions(HEATMAP_SCENARIO, (knee,), designs)
     work = [
         {
             "condition": c,

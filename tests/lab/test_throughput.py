@@ -216,3 +216,14 @@ def test_the_goal_is_judged_at_the_ghosts_knee_against_the_ghosts_and_the_reacti
     loss = 1 - learner / 200.0
     assert f"congestion loss {loss:.2f} [{loss:.2f}, {loss:.2f}]" in goal[0]
     assert "congestion loss at the knee" in " ".join(fig["findings"])
+
+
+def test_designs_picks_the_carriers_run_and_a_bad_name_is_one_line(tmp_path):
+    from fleet.lab.throughput import run_throughput
+    from fleet.wire.errors import ConfigError
+
+    fig = run_throughput(tmp_path / "r", ("hall",), (2,), 1, 10.0, designs=("reactive",))
+    assert set(fig["scenarios"]["hall"]["designs"]) == {"reactive"} and fig["meta"]["designs"] == ["reactive"]
+    assert not (tmp_path / "r" / "warmup").exists()  # no learner: no warm-up
+    with pytest.raises(ConfigError, match="designs must be distinct names among reactive, "):
+        run_throughput(tmp_path / "bad", ("hall",), (2,), 1, 10.0, designs=("reactive", "dijkstra"))
