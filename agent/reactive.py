@@ -30,7 +30,10 @@ class ReactiveController:
     rules keep it from being trapped by the pure rule's fixed points: after turning away from an
     object it keeps going for ``detour`` decisions before it steers for the goal again (else
     it would turn back into the same object), and it waits at most ``patience`` decisions in a
-    row (a blocking obstacle never moves: then it turns away)."""
+    row (a blocking obstacle never moves: then it turns away). Under ``contact = "block"`` its
+    bumper (``bumped``): after a move the world cancelled, it turns away from the nearest
+    object on any side (the thing it met) and keeps going the detour; a cart beside it blocks
+    every move with a part towards it, which the cone ahead does not see."""
 
     name = "reactive"
 
@@ -50,8 +53,21 @@ class ReactiveController:
         # decisions of the detour left, and Waits in a row
         self.going = 0
         self.waited = 0
+        # whether its last move was cancelled (contact block)
+        self.bump = False
+
+    def bumped(self) -> None:
+        """Its last move was cancelled: the next decision turns away from what it met."""
+        self.bump = True
 
     def decide(self, bearings: list[float], distances: list[float], goal_bearing: float) -> int:
+        if self.bump:  # (the bumper: away from the nearest object, whichever side it is on)
+            self.bump = False
+            if distances:
+                d = min(distances)
+                b = bearings[distances.index(d)]
+                self.waited, self.going = 0, self.detour
+                return TURN_LEFT if b <= 180.0 else TURN_RIGHT
         near_b, near_d = 0.0, None
         for b, d in zip(bearings, distances):
             ahead = b <= self.cone or b >= 360.0 - self.cone
@@ -91,6 +107,10 @@ class ReactiveLearner(Learner):
         if self.q is None:
             self.q = QTable(n_states_of(config.to_dict()))
         self.controller = ReactiveController(motion, config.wait_enabled)
+
+    def bumped(self) -> None:
+        """The controller's bumper (``ReactiveController.bumped``)."""
+        self.controller.bumped()
 
     def step(self, bearings, distances, n_obstacles=None, goal=None, predicted=None, job=None) -> Decision:
         a = self.controller.decide(bearings, distances, float(goal[0]) if goal is not None else 0.0)

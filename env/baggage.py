@@ -168,6 +168,8 @@ class BaggageEnv(RendersWorld, gymnasium.Env):
             if aid == self.cart:
                 continue
             if self.others == "reactive":
+                if s.bumps is not None and s.bumps[k]:  # (its bumper: contact block)
+                    self.drivers[aid].bumped()
                 acts[aid] = self.drivers[aid].decide(s.bearings[k], s.distances[k], s.goals[k][0])
             else:
                 acts[aid] = int(self.others(aid, self._observe(s.bearings[k], s.distances[k], s.goals[k])))

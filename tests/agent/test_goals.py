@@ -72,6 +72,19 @@ def test_the_reactive_controller_waits_a_while_at_most_and_keeps_off_what_it_tur
     ]  # the detour, then the goal
 
 
+def test_the_reactive_controller_s_bumper_turns_it_away_from_what_it_met_on_any_side():
+    # contact block: a cart beside it (outside the cone ahead) blocks a move towards it
+    c = ReactiveController(Motion(1.0, 10.0), detour=2)
+    assert c.decide([80.0], [10.0], 0.0) == KEEP_GOING  # not ahead: it would go on
+    c.bumped()
+    assert c.decide([80.0, 300.0], [10.0, 40.0], 0.0) == TURN_LEFT  # the nearest, on its right: left
+    assert [c.decide([], [], 90.0) for _ in range(3)] == [KEEP_GOING, KEEP_GOING, TURN_RIGHT]  # the detour
+    c.bumped()
+    assert c.decide([200.0], [10.0], 0.0) == TURN_RIGHT  # on its left: right
+    c.bumped()
+    assert c.decide([], [], 0.0) == KEEP_GOING  # nothing in its scan: the plain rule
+
+
 def test_a_goal_directed_learner_s_state_is_the_approach_s_times_the_goal_s_sector():
     from fleet.agent.learner import build_learner
     from fleet.wire.learner_config import LearnerConfig, n_states_of
