@@ -35,7 +35,7 @@ import numpy as np
 
 from fleet.wire.actions import KEEP_GOING, N_ACTIONS, TURN_LEFT, TURN_RIGHT, WAIT
 from fleet.wire.arith import D2R, turn_table
-from fleet.wire.errors import CommandError, Stopped
+from fleet.wire.errors import CommandError, ConfigError, Stopped
 from fleet.wire.scenario import Scenario, wall_points
 from fleet.wire.world_config import MAX_OBSTACLES, WorldConfig
 from fleet.world import state
@@ -252,6 +252,15 @@ class World:
             raise CommandError(f"obstacle radius must be in (0, {MAX_OBSTACLE_RADIUS:g}], got {r:g}")
         if self.n_obstacles >= MAX_OBSTACLES:
             raise CommandError(f"no more obstacles: {self.n_obstacles:,} in all (at most {MAX_OBSTACLES:,})")
+        if self.config.contact == "block" and len(self.ids):  # nothing is placed in overlap
+            hit = self.contact().carts_overlapping((x, y), (x, y), r, self.pos)
+            if len(hit):
+                k = min(hit.tolist(), key=self.ids.__getitem__)  # (the lowest id of those it would overlap)
+                more = f" (and {len(hit) - 1} more)" if len(hit) > 1 else ""
+                raise CommandError(
+                    f"obstacle at ({x:g}, {y:g}) r={r:g} would overlap cart {self.ids[k]} at "
+                    f"({self.pos[k, 0]:.1f}, {self.pos[k, 1]:.1f}){more}: refused (contact = block)"
+                )
         return int(self._append_obstacles(np.array([[x, y]]), np.array([r]), border=False)[0])
 
     def remove_obstacle(
@@ -287,6 +296,9 @@ class World:
         Random and user obstacles outside the new area are removed, the border is rebuilt
         on the new edges, and an agent outside it (or whose start is outside it) is moved
         to a free spot inside, which becomes its new start; moving it is not a leave.
+        Under contact = "block" so is a cart the new border band (or anything) would overlap,
+        to a spot where it overlaps nothing (``Spawner.free_spot``); if there is none, the
+        resize is refused and nothing changes.
         """
         if not all(isinstance(v, (int, float)) and math.isfinite(v) for v in (width, height)):
             raise CommandError(f"size must be finite numbers, got {width!r}x{height!r}")
@@ -295,6 +307,11 @@ class World:
             probe.replace(width=float(width), height=float(height))
         except Exception as e:  # ConfigError: re-raise as a refused command
             raise CommandError(f"resize refused: {e}") from None
+        block = self.config.contact == "block"
+        if block:  # (what a refused resize puts back)
+            obstacles = [name for name, _ in state.OBSTACLE_ARRAYS]
+            kept = {a: getattr(self, a) for a in ("width", "height", "next_obstacle_id", *obstacles)}
+            kept["pos"], kept["start_pos"] = self.pos.copy(), self.start_pos.copy()
         self.width, self.height = float(width), float(height)
         inside = (
             (self.obs_xy[:, 0] >= 0)
@@ -307,13 +324,37 @@ class World:
         if self.config.border:
             self._build_border()
         moved = []
+        solid = self.contact() if block else None
+        # the carts to move: outside (or their starts), or, under block, overlapping the new border
+        move = np.array(
+            [not (self._inside(p) and self._inside(q)) for p, q in zip(self.pos, self.start_pos)], dtype=bool
+        )
+        if block:
+            move |= solid.static_overlaps(self.pos)
+            settled = ~move  # (the carts that stay, then those moved)
         for aid in self.ids:
             k = self._slot[aid]
-            if not (self._inside(self.pos[k]) and self._inside(self.start_pos[k])):
+            if not move[k]:
+                continue
+            if block:  # (among the carts that stay and those moved already)
+                near = self._agent_hash(self.pos[settled], solid)
+            else:
                 near = AgentHash(self.pos, self.config.agent_size / 2, 2 * self.config.collision_distance)
-                rng = self.spawner.agent_rng(aid, salt=self.tick + 1)
-                self.pos[k] = self.start_pos[k] = self.spawner.free_spot(rng, near, self.layout)
-                moved.append(aid)
+            rng = self.spawner.agent_rng(aid, salt=self.tick + 1)
+            try:
+                spot = self.spawner.free_spot(rng, near, self.layout, solid=solid)
+            except ConfigError:  # (block only: no room left) nothing changes
+                for a, v in kept.items():
+                    setattr(self, a, v)
+                raise CommandError(
+                    f"resize to {float(width):g}x{float(height):g} refused: no spot left for cart {aid} "
+                    f"where it overlaps nothing ({len(near)} carts placed, {len(self.ids)} in all; "
+                    "contact = block)"
+                ) from None
+            self.pos[k] = self.start_pos[k] = spot
+            moved.append(aid)
+            if block:
+                settled[k] = True
         return {"removed_obstacles": removed, "moved_agents": moved}
 
     def _inside(self, p: np.ndarray) -> bool:
@@ -340,10 +381,20 @@ class World:
         thousands of agents places them in linear time, not one array copy per agent)."""
         self._place(list(agent_ids))
 
+    def _agent_hash(self, pos: np.ndarray, solid: Contact | None) -> AgentHash:
+        """The agents at ``pos`` hashed for free spots (``Spawner.free_spot``); with ``solid``
+        (contact = "block") in cells a cart's diameter wide at least."""
+        reach = 2 * solid.r if solid is not None else 0.0
+        return AgentHash(pos, self.config.agent_size / 2, 2 * self.config.collision_distance, reach)
+
     def _place(self, agent_ids, stop=None) -> None:
         """Add agents at free spots, in order; each one's spot and heading follow from (seed, id).
-        ``stop`` (a threading.Event) set meanwhile: Stopped (placing 100,000 agents takes a while)."""
-        near = AgentHash(self.pos, self.config.agent_size / 2, 2 * self.config.collision_distance)
+        ``stop`` (a threading.Event) set meanwhile: Stopped (placing 100,000 agents takes a while).
+        Under contact = "block" no spot overlaps anything (``Spawner.free_spot``): a returning
+        agent whose start pose is taken meanwhile gets a free spot of its own (and keeps its
+        heading); ConfigError if there is no room, and no agent is added."""
+        solid = self.contact() if self.config.contact == "block" else None
+        near = self._agent_hash(self.pos, solid)
         layout = self.layout
         new_ids, spots, headings = [], [], []
         for agent_id in agent_ids:
@@ -354,11 +405,14 @@ class World:
             if agent_id in self._slot or agent_id in new_ids:
                 raise CommandError(f"agent {agent_id} is already in the world")
             if agent_id in self.departed:  # a returning agent (a restart) keeps its start pose
-                p, theta = self.departed.pop(agent_id)
+                p, theta = self.departed[agent_id]
                 p = p.copy()
+                if solid is not None and not self.spawner.fits(solid, near, p[0], p[1]):
+                    rng = self.spawner.agent_rng(agent_id, salt=self.tick + 1)
+                    p = self.spawner.free_spot(rng, near, layout, solid=solid)
             else:
                 rng = self.spawner.agent_rng(agent_id)
-                p = self.spawner.free_spot(rng, near, layout)
+                p = self.spawner.free_spot(rng, near, layout, solid=solid)
                 theta = int(rng.integers(self.directions))  # a heading of the lattice, uniformly
             near.add(p)
             new_ids.append(agent_id)
@@ -366,6 +420,8 @@ class World:
             headings.append(theta)
         if not new_ids:
             return
+        for aid in new_ids:  # (placed: the returning ones' start poses are theirs again)
+            self.departed.pop(aid, None)
         n = len(new_ids)
         for aid in new_ids:
             self._slot[aid] = len(self.ids)

@@ -1,7 +1,14 @@
 """Where agents start: a free spot per agent, drawn from its own generator (seed, id) and tested
 against the obstacles through a grid and a raster (``Spawner``, the world's collaborator: it reads
 the layout it is given), and the bound on how many agents an area can hold (``room_for_agents``,
-``check_room``)."""
+``check_room``).
+
+Under ``contact = "block"`` (fleet.world.contact) the world also gives the spawner its solid
+world, and no spot overlaps anything: a candidate counts only if a cart's disc there overlaps
+no obstacle, wall capsule, border band or cart placed (the Contact's own test, ``Spawner.fits``);
+a crowded world's fallback is the last candidate that overlaps nothing, else the first free
+spot of a fixed scan (``SCAN_SPOTS``), else a ConfigError. Under "pass" every spot, and every
+draw of the generator, is as it always was."""
 
 from __future__ import annotations
 
@@ -10,11 +17,14 @@ import math
 import numpy as np
 
 from fleet.wire.errors import ConfigError
+from fleet.world.contact import Contact
 from fleet.world.sensing import ragged_ranges
 from fleet.world.state import Layout
 
 __all__ = [
     "ROOM_SAMPLES",
+    "SCAN_CHUNK",
+    "SCAN_SPOTS",
     "SPAWN_BATCH",
     "SPAWN_RASTER",
     "SPAWN_RASTER_CELLS",
@@ -39,26 +49,47 @@ SPAWN_BATCH = 250
 SPAWN_RASTER, SPAWN_RASTER_CELLS = 4.0, 2_000_000
 #: Points sampled to bound the room for agents (Spawner.room_for_agents).
 ROOM_SAMPLES = 100_000
+#: contact = "block"'s last resort (Spawner.scan_spot): a lattice of spots a quarter of a cart
+#: apart (coarser if that would be more than about this many), tested this many at a time.
+SCAN_SPOTS, SCAN_CHUNK = 1 << 20, 4096
 
 
 class AgentHash:
-    """The agents' positions in cells as wide as the distance a new spot must keep from them,
-    so that a candidate is tested against the few agents of its 3x3 cells, not all of them."""
+    """The agents' positions in cells as wide as the distance a new spot must keep from them
+    (``margin`` + ``half``, or ``reach`` if that is more: contact = "block"'s cart diameter), so
+    that a candidate is tested against the few agents of its 3x3 cells, not all of them."""
 
-    def __init__(self, pos: np.ndarray, half: float, margin: float) -> None:
-        self.half, self.cell = half, margin + half
+    def __init__(self, pos: np.ndarray, half: float, margin: float, reach: float = 0.0) -> None:
+        self.half, self.cell = half, max(margin + half, reach)
         self.cells: dict[tuple[int, int], list] = {}
+        self._count, self._array = 0, None
         for p in pos:
             self.add(p)
+
+    def __len__(self) -> int:
+        """How many agents are hashed."""
+        return self._count
 
     def add(self, p: np.ndarray) -> None:
         """Hash one more agent's position."""
         self.cells.setdefault((int(p[0] // self.cell), int(p[1] // self.cell)), []).append((p[0], p[1]))
+        self._count += 1
+        self._array = None
+
+    def around(self, x: float, y: float) -> list:
+        """The positions hashed in the 3x3 cells round (x, y)'s: every one closer than a cell."""
+        cx, cy = int(x // self.cell), int(y // self.cell)
+        return [q for i in (-1, 0, 1) for j in (-1, 0, 1) for q in self.cells.get((cx + i, cy + j), ())]
+
+    def positions(self) -> np.ndarray:
+        """Every position hashed, (n, 2), in no particular order (kept until the next ``add``)."""
+        if self._array is None:
+            self._array = np.array([q for v in self.cells.values() for q in v], dtype=float).reshape(-1, 2)
+        return self._array
 
     def clear(self, x: float, y: float, margin: float) -> bool:
         """Whether every agent hashed is at least ``margin`` from (x, y) (to its disc)."""
-        cx, cy = int(x // self.cell), int(y // self.cell)
-        near = [q for i in (-1, 0, 1) for j in (-1, 0, 1) for q in self.cells.get((cx + i, cy + j), ())]
+        near = self.around(x, y)
         if not near:
             return True
         q = np.array(near)
@@ -96,6 +127,8 @@ class Spawner:
         # the raster, None until built, what it is for, and the candidates tested meanwhile
         self._raster_for, self._raster, self._tested = None, None, 0
         self._walls = None  # (the config's walls as one array: they never change)
+        # contact = "block"'s scan: the Contact it was made for and its spots, in scan order
+        self._scan_for, self._scan = None, None
 
     # -------------------------------------------------------------------- agents
     def agent_rng(self, agent_id: int, salt: int = 0) -> np.random.Generator:
@@ -103,13 +136,23 @@ class Spawner:
         return np.random.default_rng(np.random.SeedSequence([self.config.seed, STREAM_AGENT, agent_id, salt]))
 
     def free_spot(
-        self, rng: np.random.Generator, near: AgentHash, layout: Layout, tries: int = SPAWN_TRIES
+        self,
+        rng: np.random.Generator,
+        near: AgentHash,
+        layout: Layout,
+        tries: int = SPAWN_TRIES,
+        solid: Contact | None = None,
     ) -> np.ndarray:
         """A random point at least twice the collision distance from every obstacle's disc and
         every agent (``near`` holds their positions); after ``tries`` candidates, the last one
         (crowded: the learner will have to cope). With a depot (a scenario's) the candidates lie
         in the square round it (``WorldConfig.depot_reach``), and where walls stand only those
         whose line from the depot's centre crosses none count, the crowded last one too.
+
+        ``solid``, contact = "block"'s solid world (``World.contact``): a candidate counts only
+        if a cart there overlaps nothing (``fits``), the crowded last one too; if none of the
+        ``tries`` does, the first free spot of the scan (``scan_spot``), else ConfigError. The
+        candidates drawn are the same, so a spot that overlaps nothing is the one "pass" gives.
 
         Candidates are drawn and tested against the obstacles in batches, through the obstacle
         grid; the generator is left exactly where drawing them one by one would leave it, so the
@@ -129,6 +172,7 @@ class Spawner:
             p = np.array(self.config.depot[:2])
         walled = bool(self.config.depot and self.config.walls)
         drawn = 0
+        batches = []  # (contact = "block": each batch's candidates and which are clear of the static world)
         while drawn < tries:
             b = min(SPAWN_BATCH, tries - drawn)
             state = rng.bit_generator.state
@@ -138,16 +182,85 @@ class Spawner:
             seen = self._seen_from_depot(xs, ys) if walled else None
             if walled:
                 ok &= seen
+            if solid is not None:  # no obstacle, wall or border band where a cart's disc would be
+                fits = solid.clear(np.column_stack([xs, ys]), solid.r)
+                if walled:
+                    fits &= seen
+                ok &= fits
+                batches.append((xs, ys, fits))
             for j in np.flatnonzero(ok).tolist():
-                if near.clear(xs[j], ys[j], margin):
+                if near.clear(xs[j], ys[j], margin) and (
+                    solid is None or self.fits(solid, near, xs[j], ys[j], static=False)
+                ):
                     rng.bit_generator.state = state
                     rng.random(2 * (j + 1))  # as if the candidates had been drawn one by one
                     return np.array([xs[j], ys[j]])
             drawn += b
+            if solid is not None:
+                continue
             last = len(xs) - 1 if not walled else (int(np.flatnonzero(seen)[-1]) if seen.any() else None)
             if last is not None:  # (crowded: the last candidate, one the depot sees where walls stand)
                 p = np.array([xs[last], ys[last]])
-        return p
+        if solid is None:
+            return p
+        placed = near.positions()
+        for xs, ys, fits in reversed(batches):  # (crowded: the last candidate that overlaps nothing)
+            idx = np.flatnonzero(fits)
+            if len(idx):
+                apart = solid.clear(np.column_stack([xs[idx], ys[idx]]), solid.r, p=placed, static=False)
+                if apart.any():
+                    j = int(idx[np.flatnonzero(apart)[-1]])
+                    return np.array([xs[j], ys[j]])
+        return self.scan_spot(solid, near, layout)
+
+    @staticmethod
+    def fits(solid: Contact, near: AgentHash, x: float, y: float, static: bool = True) -> bool:
+        """Whether a cart at (x, y) overlaps no cart of ``near`` and (``static``) no obstacle,
+        wall or border band of ``solid`` (contact = "block"'s test: ``Contact.clear``)."""
+        others = near.around(x, y) if near.cell >= 2 * solid.r else near.positions()
+        return bool(solid.clear(np.array([[x, y]]), solid.r, p=np.array(others, float), static=static)[0])
+
+    def scan_spot(self, solid: Contact, near: AgentHash, layout: Layout) -> np.ndarray:
+        """contact = "block"'s last resort: the first spot of a fixed lattice (``SCAN_SPOTS``),
+        nearest first to the depot's centre (else the world's), where a cart overlaps nothing
+        (and, where walls stand round a depot, that the depot sees); ConfigError (one line: how
+        many carts fit) if there is none. Deterministic: no generator is drawn."""
+        spots = self._scan_spots(solid, layout)
+        placed = near.positions()
+        for i in range(0, len(spots), SCAN_CHUNK):
+            chunk = spots[i : i + SCAN_CHUNK]
+            apart = solid.clear(chunk, solid.r, p=placed, static=False)
+            if apart.any():
+                return chunk[int(np.argmax(apart))].copy()
+        raise ConfigError(
+            f"no room for another cart under contact = block: {len(near)} fit in the "
+            f"{layout.width:g}x{layout.height:g} px world (no spot left clear of the obstacles, walls, "
+            "border and other carts); give a larger --size, fewer --agents or fewer --obstacles"
+        )
+
+    def _scan_spots(self, solid: Contact, layout: Layout) -> np.ndarray:
+        """``scan_spot``'s lattice: its spots clear of the static world, nearest the centre first
+        (made once for each Contact: the world makes a new one when its layout changes)."""
+        if self._scan_for is solid:
+            return self._scan
+        width, height = layout.width, layout.height
+        g = max(solid.r / 2, math.sqrt(width * height / SCAN_SPOTS))
+        xs = (np.arange(int(width // g) + 1) + 0.5) * g
+        ys = (np.arange(int(height // g) + 1) + 0.5) * g
+        pts = np.column_stack([np.repeat(xs, len(ys)), np.tile(ys, len(xs))])
+        keep = np.empty(len(pts), dtype=bool)
+        walled = bool(self.config.depot and self.config.walls)
+        step = max(1, (1 << 22) // max(1, len(self.config.walls)))  # (bounded memory: walls x spots)
+        for i in range(0, len(pts), step):
+            part = pts[i : i + step]
+            keep[i : i + step] = solid.clear(part, solid.r)
+            if walled:
+                keep[i : i + step] &= self._seen_from_depot(part[:, 0], part[:, 1])
+        pts = pts[keep]
+        hx, hy = self.config.depot[:2] if self.config.depot else (width / 2, height / 2)
+        dx, dy = pts[:, 0] - hx, pts[:, 1] - hy
+        self._scan_for, self._scan = solid, pts[np.argsort(dx * dx + dy * dy, kind="stable")]
+        return self._scan
 
     def _seen_from_depot(self, xs: np.ndarray, ys: np.ndarray) -> np.ndarray:
         """Whether the straight line from the depot's centre to each (x, y) crosses no wall (a
