@@ -405,7 +405,8 @@ class Spawner:
         """ConfigError (one line) if ``n_agents`` cannot each get a spot clear of the others in
         the area of ``layout``, whatever the obstacles (``room_for_agents(obstacles=False)``).
         Between that and the room the obstacles leave, the world is crowded: agents that find no
-        free spot start at their last candidate (``free_spot``), closer to obstacles."""
+        free spot start at their last candidate (``free_spot``), closer to obstacles (under
+        contact = "block", the last that overlaps nothing)."""
         if n_agents <= 0:
             return
         most = self.room_for_agents(layout, obstacles=False)
