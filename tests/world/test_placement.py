@@ -205,10 +205,10 @@ def test_the_scan_starts_at_the_depot_and_keeps_clear_of_carts():
 @pytest.mark.parametrize("name", ["hall", "pier", "open"])
 @pytest.mark.parametrize("n", [16, 60])
 def test_the_scenarios_start_clean_round_their_depots_under_block(name, n):
-    sc = load_scenario(shipped_path(name))
-    fields = sc.world_fields()
-    passing = World(WorldConfig(**fields, n_agents=n, seed=1))
-    w = World(WorldConfig(**fields, n_agents=n, seed=1, contact="block"))
+    fields = load_scenario(shipped_path(name)).world_fields()
+    assert fields["contact"] == "block"  # (a scenario's default)
+    passing = World(WorldConfig(**{**fields, "contact": "pass"}, n_agents=n, seed=1))
+    w = World(WorldConfig(**fields, n_agents=n, seed=1))
     assert brute_overlaps(w) == CLEAN and clean(w)
     x, y, _ = w.config.depot
     reach = w.config.depot_reach()
@@ -221,8 +221,8 @@ def test_the_scenarios_start_clean_round_their_depots_under_block(name, n):
 def test_a_scenario_s_depot_is_crowded_under_pass_but_not_under_block(name):
     # 60 carts round a depot: the paper's fallback (the last candidate) overlaps, block's does not
     fields = load_scenario(shipped_path(name)).world_fields()
-    assert brute_overlaps(World(WorldConfig(**fields, n_agents=60, seed=1))) != CLEAN
-    assert clean(World(WorldConfig(**fields, n_agents=60, seed=1, contact="block")))
+    assert brute_overlaps(World(WorldConfig(**{**fields, "contact": "pass"}, n_agents=60, seed=1))) != CLEAN
+    assert clean(World(WorldConfig(**fields, n_agents=60, seed=1)))
 
 
 @settings(max_examples=30, deadline=None)
