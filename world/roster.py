@@ -21,12 +21,17 @@ from __future__ import annotations
 
 from typing import Any, Callable, Iterator
 
+import logging
+
 import numpy as np
 
+from fleet.wire.errors import ConfigError
 from fleet.wire.keys import Keys
 from fleet.wire.messages import FLAG_BUMPED, FLAG_RESPAWNED, encode
 from fleet.wire.tokens import Carriers
 from fleet.world.sensing import ragged_ranges
+
+log = logging.getLogger("fleet.world")
 
 __all__ = [
     "Publisher",
@@ -48,6 +53,8 @@ class Roster:
         self._publisher = publisher
         # the callbacks' view: who speaks for each agent (wire/tokens.py)
         self.carriers = Carriers(admit)
+        #: joins refused for want of room (``rejected``)
+        self.no_room = 0
         # the tick loop's view
         self.carrier: dict[int, str | None] = {}
         self._pubs: dict[int, Publisher] = {}
@@ -73,8 +80,9 @@ class Roster:
 
     @property
     def rejected(self) -> int:
-        """Tokens refused: of agents not admitted, or of a second carrier."""
-        return self.carriers.rejected
+        """Tokens refused: of agents not admitted, or of a second carrier, and joins the world
+        had no room for (``contact = "block"``: no spot where a cart overlaps nothing)."""
+        return self.carriers.rejected + self.no_room
 
     # ------------------------------------------------------------------ the tick loop's view
     def apply(self, world, aid: int, up: bool, host: str | None, added: bool = False) -> str | None:
@@ -85,7 +93,12 @@ class Roster:
             what = None
             if aid not in world or added:
                 if aid not in world:
-                    world.add_agent(aid)
+                    try:
+                        world.add_agent(aid)
+                    except ConfigError as e:  # (a full solid world: the join is refused, counted)
+                        self.no_room += 1
+                        log.warning("agent %d cannot join: %s", aid, e)
+                        return None
                 what = "joined"
             elif self.carrier.get(aid, -1) == host:
                 return None

@@ -47,6 +47,19 @@ def test_tokens_make_agents_alive_and_the_loop_adds_them():
     assert [k for what, k in log if what == "declare"] == ["fleet/r1/agent/0/sense", "fleet/r1/host/h1/sense"]
 
 
+def test_a_join_a_full_solid_world_has_no_room_for_is_refused_and_counted():
+    # contact block: no spot where a cart overlaps nothing is no join (the loop goes on)
+    r, log = roster()
+    w = World(WorldConfig(n_obstacles=0, width=60, height=60, contact="block"), agent_ids=[])
+    got = []
+    for aid in range(40):
+        assert r.token(aid, None, True)
+        got.append(r.apply(w, aid, True, None))
+    placed = len(w.ids)
+    assert 0 < placed < 40 and got == ["joined"] * placed + [None] * (40 - placed)
+    assert r.rejected == 40 - placed and not r.routed(39)
+
+
 def test_a_host_s_scans_go_out_as_one_message():
     r, log = roster()
     w = World(WorldConfig(n_obstacles=20, seed=2), agent_ids=[])
