@@ -19,9 +19,8 @@ The two views are apart on purpose: a token may come and go between ticks, and t
 
 from __future__ import annotations
 
-from typing import Any, Callable, Iterator
-
 import logging
+from typing import Any, Callable, Iterator
 
 import numpy as np
 
