@@ -164,7 +164,19 @@ class Ingest:
     def _record(self, e: dict) -> bool:
         m, t = self.metrics, e["t"]
         m.record_tick(
-            t, e["dec"], e["col"], e["ent"], e["left"], e["mv"], e["step"], e["alive"], e.get("colo", ())
+            t,
+            e["dec"],
+            e["col"],
+            e["ent"],
+            e["left"],
+            e["mv"],
+            e["step"],
+            e["alive"],
+            e.get("colo", ()),
+            blocked=e.get("blk", ()),
+            stuck=e.get("stk", ()),
+            deadlocks=e.get("dl", 0),
+            deadlocked=e.get("dlk", ()),
         )
         m.record_rewards(t, e["dec"], e["rw"])
         self.last, self.epoch, self._replay = e, e.get("e"), None
@@ -319,6 +331,10 @@ class Ingest:
             "leaves": t.leaves,
             "distance": round(t.distance, 6),
             "collisions_per_distance": round(t.collisions_per_distance, 6),
+            "contacts": t.contacts,
+            "stuck_seconds": round(t.stuck_ticks / self.tick_rate, 3),
+            "deadlocks": t.deadlocks,
+            "deadlocked_seconds": round(t.deadlocked_ticks / self.tick_rate, 3),
             "deadline_misses": int(last.get("late", 0)),
             "lockstep_timeouts": int(last.get("miss", 0)),
             "stale_actions": int(last.get("stale", 0)),

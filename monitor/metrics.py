@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 from typing import Callable, Iterable
 
 __all__ = [
+    "JAM_SERIES",
     "MAX_AGENTS_TRACKED",
     "Metrics",
     "SERIES",
@@ -38,6 +39,11 @@ class Tally:
     negative_rewards: int = 0  # rewards below 0: the paper's own collision count (section 4)
     agent_ticks: int = 0  # ticks agents spent in the world (a waiting one too)
     obstacle_collisions: int = 0  # collision steps with a static obstacle that close (the rest: agents only)
+    # contact and jams (fleet.world.jams; docs/formats.md, "Contacts, stuck carts and deadlocks")
+    contacts: int = 0  # cart-steps whose move was cancelled (contact = "block")
+    stuck_ticks: int = 0  # cart-ticks of carts with a task unmoved for more than stuck_s
+    deadlocks: int = 0  # deadlocks, counted in the tick each first qualified
+    deadlocked_ticks: int = 0  # cart-ticks of carts in a deadlock
 
     @property
     def agent_collisions(self) -> int:
@@ -72,7 +78,15 @@ SERIES: dict[str, Callable[[Tally], float]] = {
     "agent_ticks": lambda t: t.agent_ticks,
 }
 
-SERIES_HEADER = ("second", *SERIES, "cum_collisions", "cum_leaves", "cum_distance")
+#: The jam columns, after the cumulative ones (the older columns keep their places).
+JAM_SERIES: dict[str, Callable[[Tally, float], float]] = {
+    "contacts": lambda t, rate: t.contacts,
+    "stuck_seconds": lambda t, rate: round(t.stuck_ticks / rate, 6),
+    "deadlocks": lambda t, rate: t.deadlocks,
+    "deadlocked_seconds": lambda t, rate: round(t.deadlocked_ticks / rate, 6),
+}
+
+SERIES_HEADER = ("second", *SERIES, "cum_collisions", "cum_leaves", "cum_distance", *JAM_SERIES)
 
 #: From this many deciders in a tick on, their tallies are kept in a list for the next tick
 #: (the same deciders again: no lookups); below it, looking them up is cheaper than comparing.
@@ -115,6 +129,10 @@ class Metrics:
                 t.negative_rewards,
                 t.agent_ticks,
                 t.obstacle_collisions,
+                t.contacts,
+                t.stuck_ticks,
+                t.deadlocks,
+                t.deadlocked_ticks,
             ]
 
         return {
@@ -133,8 +151,8 @@ class Metrics:
 
         def tally(v: list) -> Tally:
             d, c, e, lv, dist, rs, rn, *more = v  # a state written before the last counters has fewer
-            neg, at, oc = ([int(x) for x in more] + [0, 0, 0])[:3]
-            return Tally(int(d), int(c), int(e), int(lv), float(dist), float(rs), int(rn), neg, at, oc)
+            rest = ([int(x) for x in more] + [0] * 7)[:7]
+            return Tally(int(d), int(c), int(e), int(lv), float(dist), float(rs), int(rn), *rest)
 
         m = cls(float(st["tick_rate"]))
         m.total, m._cum = tally(st["total"]), tally(st["cum"])
@@ -177,10 +195,19 @@ class Metrics:
         step: float,
         present: int = 0,
         by_obstacle: Iterable[int] = (),
+        *,
+        blocked: Iterable[int] = (),
+        stuck: Iterable[int] = (),
+        deadlocks: int = 0,
+        deadlocked: Iterable[int] = (),
     ) -> None:
         """The world's events of one tick; ``present``: agents in the world during it;
-        ``by_obstacle``: those of ``collided`` with a static obstacle that close."""
+        ``by_obstacle``: those of ``collided`` with a static obstacle that close; ``blocked``
+        (contacts), ``stuck``, ``deadlocks`` (new ones) and ``deadlocked``: its jams
+        (fleet.world.jams)."""
         sec = self._second(tick)
+        if blocked or stuck or deadlocked:
+            self._jams(sec, list(blocked), list(stuck), int(deadlocks), list(deadlocked))
         decided, collided, entered, left, moved = (list(x) for x in (decided, collided, entered, left, moved))
         by_obstacle = list(by_obstacle)
         for t in (self.total, sec):
@@ -209,6 +236,20 @@ class Metrics:
         for aid in moved:
             (get(aid) or agent(aid)).distance += step
         self.last_tick = max(self.last_tick, tick)
+
+    def _jams(self, sec: Tally, blocked: list, stuck: list, deadlocks: int, deadlocked: list) -> None:
+        for t in (self.total, sec):
+            t.contacts += len(blocked)
+            t.stuck_ticks += len(stuck)
+            t.deadlocks += deadlocks
+            t.deadlocked_ticks += len(deadlocked)
+        get, agent = self.agents.get, self._agent
+        for aid in blocked:
+            (get(aid) or agent(aid)).contacts += 1
+        for aid in stuck:
+            (get(aid) or agent(aid)).stuck_ticks += 1
+        for aid in deadlocked:
+            (get(aid) or agent(aid)).deadlocked_ticks += 1
 
     def record_rewards(self, tick: int, ids: Iterable[int], rewards: Iterable[float | None]) -> None:
         """The rewards of one tick's deciders (None: not known), as ``record_reward`` each, in
@@ -261,7 +302,16 @@ class Metrics:
             c.collisions += t.collisions
             c.leaves += t.leaves
             c.distance += t.distance
-            out.append([sec, *(f(t) for f in SERIES.values()), c.collisions, c.leaves, round(c.distance, 6)])
+            out.append(
+                [
+                    sec,
+                    *(f(t) for f in SERIES.values()),
+                    c.collisions,
+                    c.leaves,
+                    round(c.distance, 6),
+                    *(f(t, self.tick_rate) for f in JAM_SERIES.values()),
+                ]
+            )
             self._emitted += 1
         return out
 
@@ -269,12 +319,14 @@ class Metrics:
         return figures(self.total, self.tick_rate)
 
     def per_agent(self) -> dict[str, dict]:
-        return {str(aid): figures(t) for aid, t in sorted(self.agents.items())}
+        return {str(aid): figures(t, rate=self.tick_rate) for aid, t in sorted(self.agents.items())}
 
 
-def figures(t: Tally, tick_rate: float | None = None) -> dict:
+def figures(t: Tally, tick_rate: float | None = None, rate: float | None = None) -> dict:
     """The reported figures of a tally (a run's totals, or one agent's). The agent-second
-    figures need ``tick_rate`` and are the run's only (ticks are counted per run, not per agent)."""
+    figures need ``tick_rate`` and are the run's only (ticks are counted per run, not per agent);
+    the cart-seconds of the jams need the tick rate, ``rate`` (``tick_rate`` unless given), and
+    are there only with one; deadlocks are the run's only (a deadlock is a group's)."""
     out = {
         "collisions": t.collisions,
         "collision_events": t.collision_events,
@@ -290,4 +342,11 @@ def figures(t: Tally, tick_rate: float | None = None) -> dict:
     if tick_rate:
         out["agent_seconds"] = round(t.agent_ticks / tick_rate, 6)
         out["collisions_per_agent_second"] = round(t.collisions_per_agent_second(tick_rate), 6)
+    rate = rate or tick_rate
+    out["contacts"] = t.contacts
+    if tick_rate:  # (a deadlock is a group's: counted per run, not per agent)
+        out["deadlocks"] = t.deadlocks
+    if rate:
+        out["stuck_seconds"] = round(t.stuck_ticks / rate, 6)
+        out["deadlocked_seconds"] = round(t.deadlocked_ticks / rate, 6)
     return out

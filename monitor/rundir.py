@@ -75,6 +75,9 @@ class RunDir:
             "decisions",
             "mean_reward",
             "negative_rewards",
+            "contacts",
+            "stuck_seconds",
+            "deadlocked_seconds",
         ]
         buf = io.StringIO()
         w = csv.writer(buf)

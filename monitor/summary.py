@@ -5,6 +5,7 @@ from __future__ import annotations
 import hashlib
 
 __all__ = [
+    "JAM_KEYS",
     "SUMMARY_KEYS",
     "build_summary",
     "negotiation_figures",
@@ -30,6 +31,12 @@ SUMMARY_KEYS = (
     "rss_mb",
     "digest",
 )
+
+
+#: The summary's contact and jam figures (after ``agent_collisions``; 0 under contact "pass"
+#: but the stuck carts'): cart-steps blocked, stuck cart-seconds, deadlocks, deadlocked
+#: cart-seconds.
+JAM_KEYS = ("contacts", "stuck_seconds", "deadlocks", "deadlocked_seconds")
 
 
 def run_digest(world_digest: bytes, q_digests: dict[int, bytes]) -> str:
@@ -103,6 +110,8 @@ def build_summary(
         "collisions_per_agent_second": totals["collisions_per_agent_second"],
         "obstacle_collisions": totals["obstacle_collisions"],
         "agent_collisions": totals["agent_collisions"],
+        # contact and jams (fleet.world.jams; docs/formats.md, "Contacts, stuck carts and deadlocks")
+        **{k: totals[k] for k in JAM_KEYS},
         "border_obstacles": border_obstacles,
         **extra,
         "out": out,

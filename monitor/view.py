@@ -77,6 +77,9 @@ class DashboardView:
                     status["collisions_per_distance"],
                     round(rate, 1),
                     status["deadline_misses"],
+                    status.get("contacts", 0),
+                    status.get("stuck_seconds", 0.0),
+                    status.get("deadlocks", 0),
                 ]
             )
 

@@ -55,6 +55,7 @@ __all__ = [
     "MAX_TICK",
     "PROFILE",
     "QUEUE",
+    "SUMS",
     "TICK_RATES",
     "WRITE_EVERY",
     "Recording",
@@ -105,6 +106,9 @@ MAX_KEPT_BYTES = 512 << 20
 MAX_TICK = 10_000 * 31_536_000
 #: Tick rates a recording may state (WorldConfig's).
 TICK_RATES = (1.0, 10_000.0)
+#: The running totals of the events a recording keeps per tick (``Recording.totals_at``): the
+#: figures' counts (contacts: carts blocked; stuck_ticks: stuck carts; deadlocks: new ones).
+SUMS = ("collisions", "leaves", "distance", "contacts", "stuck_ticks", "deadlocks")
 
 
 def check_available() -> None:
@@ -180,7 +184,7 @@ class Recording:
         self.rejected = 0
         # per tick with events: the running totals (prefix sums) the status and charts show
         self.ticks = array("q")
-        self.cum = {k: array("d") for k in ("collisions", "leaves", "distance")}
+        self.cum = {k: array("d") for k in SUMS}
         self.last = {k: array("q") for k in ("late", "miss", "alive", "obs", "rej")}
         self.wall = array("d")  # when the recorder got each tick's events (s, wall clock)
         self.snapshot_ticks: list[int] = []
@@ -273,6 +277,9 @@ class Recording:
                 "collisions": 0,
                 "leaves": 0,
                 "distance": 0.0,
+                "contacts": 0,
+                "stuck_seconds": 0.0,
+                "deadlocks": 0,
                 "late": 0,
                 "miss": 0,
                 "alive": 0,
@@ -284,7 +291,9 @@ class Recording:
             **{k: v[i] for k, v in self.cum.items()},
             **{k: v[i] for k, v in self.last.items()},
         }
-        out["collisions"], out["leaves"] = int(out["collisions"]), int(out["leaves"])
+        for k in ("collisions", "leaves", "contacts", "deadlocks"):
+            out[k] = int(out[k])
+        out["stuck_seconds"] = round(out.pop("stuck_ticks") / self.tick_rate, 3)
         return out
 
     def reports_at(self, tick: int) -> dict[int, dict]:
@@ -317,7 +326,8 @@ class Recording:
 
     def chart(self, upto_tick: int) -> list[list[float]]:
         """One point per simulated second up to ``upto_tick``: [second, collisions, leaves,
-        collisions per px, ticks per wall second, deadline misses], as the live charts."""
+        collisions per px, ticks per wall second, deadline misses, contacts, stuck cart-seconds,
+        deadlocks], as the live charts."""
         out = []
         per = max(1, int(round(self.tick_rate)))
         prev_wall = None
@@ -341,6 +351,9 @@ class Recording:
                     col / dist if dist > 0 else 0.0,
                     round(rate, 1),
                     int(self.last["late"][i]),
+                    int(self.cum["contacts"][i]),
+                    round(self.cum["stuck_ticks"][i] / self.tick_rate, 3),
+                    int(self.cum["deadlocks"][i]),
                 ]
             )
         return out
@@ -499,7 +512,7 @@ class _Events:
 
     def __init__(self) -> None:
         self.ticks = array("q")
-        self.sums = {k: array("d") for k in ("collisions", "leaves", "distance")}
+        self.sums = {k: array("d") for k in SUMS}
         self.last = {k: array("q") for k in ("late", "miss", "alive", "obs", "rej")}
         self.wall = array("d")
 
@@ -508,6 +521,10 @@ class _Events:
         self.sums["collisions"].append(len(m["col"]))
         self.sums["leaves"].append(len(m["left"]))
         self.sums["distance"].append(float(m["step"]) * len(m["mv"]))
+        # (a recording made before them has none: no contact, no jam)
+        self.sums["contacts"].append(len(m.get("blk", ())))
+        self.sums["stuck_ticks"].append(len(m.get("stk", ())))
+        self.sums["deadlocks"].append(m.get("dl", 0))
         for k, v in self.last.items():
             v.append(min(int(m.get(k, 0) or 0), 1 << 62))
         self.wall.append(wall)

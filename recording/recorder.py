@@ -24,7 +24,7 @@ from fleet.recording import CHUNK, FORMAT, MAX_CHANNELS, PROFILE, QUEUE, WRITE_E
 from fleet.recording.segment import import_mcap
 from fleet.runtime import json_text
 from fleet.wire.errors import ProtocolError
-from fleet.wire.messages import SCHEMA_VERSION, decode, encode
+from fleet.wire.messages import SCHEMA_VERSION, decode, encode, jam_fields
 
 __all__ = ["Recorder", "RecorderProcess", "events_from_row"]
 
@@ -261,9 +261,11 @@ class RecorderProcess:
 
 def events_from_row(row: list) -> bytes:
     """The ``events`` message of an in-process tick from its fields ``[t, dec, col, ent, left,
-    mv, step, rw, obs, alive, colo]`` (``RecorderProcess.put_events``): the bytes a Zenoh world's
-    ``events_message`` gives for them, with no late, missed, rejected or stale action."""
-    t, dec, col, ent, left, mv, step, rw, obs, alive, colo = row
+    mv, step, rw, obs, alive, colo, blk, stk, dl, dlk]`` (``fleet.world.outbox.events_row``, by
+    ``RecorderProcess.put_events``): the bytes a Zenoh world's ``events_message`` gives for them,
+    with no late, missed, rejected or stale action."""
+    t, dec, col, ent, left, mv, step, rw, obs, alive, colo, *jams = row
+    blk, stk, dl, dlk = jams or ([], [], 0, [])
     return encode(
         "events",
         t=t,
@@ -281,6 +283,7 @@ def events_from_row(row: list) -> bytes:
         obs=obs,
         alive=alive,
         stale=0,
+        **jam_fields(blk, stk, dl, dlk),
     )
 
 

@@ -168,6 +168,9 @@ class ReplayView:
             "collisions": tot["collisions"],
             "leaves": tot["leaves"],
             "collisions_per_distance": round(tot["collisions"] / dist, 6) if dist else 0.0,
+            "contacts": tot["contacts"],
+            "stuck_seconds": tot["stuck_seconds"],
+            "deadlocks": tot["deadlocks"],
             "deadline_misses": tot["late"],
             "rejected_messages": tot["rej"],
         }

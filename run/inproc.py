@@ -26,7 +26,7 @@ from fleet.wire.messages import encode
 from fleet.wire.spec import RunSpec
 from fleet.world.clock import Clock
 from fleet.world.cycle import run_ticks
-from fleet.world.outbox import obstacle_count, rewards_of, snapshot_every, snapshot_message
+from fleet.world.outbox import events_row, obstacle_count, snapshot_every, snapshot_message
 from fleet.world.sim import World
 
 __all__ = [
@@ -142,6 +142,10 @@ class InprocDriver:
             ev.step,
             ev.present,
             ev.by_obstacle,
+            blocked=ev.blocked,
+            stuck=ev.stuck,
+            deadlocks=ev.deadlocks,
+            deadlocked=ev.deadlocked,
         )
         if self.mediator is not None and self.world.tick % self.snap_every == 0:
             self._mediate()
@@ -149,22 +153,7 @@ class InprocDriver:
         if rec is not None:  # the messages a Zenoh world would send, to the recorder's thread
             w = self.world
             self.last_decision.update(decisions)
-            rec.put_events(
-                ev.tick,
-                [
-                    ev.tick,
-                    ev.decided,
-                    ev.collided,
-                    ev.entered,
-                    ev.left,
-                    ev.moved,
-                    ev.step,
-                    rewards_of(ev.decided, decisions),
-                    obstacle_count(w),
-                    ev.present,
-                    ev.by_obstacle,
-                ],
-            )  # (encoded by the recorder)
+            rec.put_events(ev.tick, events_row(ev, decisions, obstacle_count(w)))  # (encoded by the recorder)
             if w.tick % self.snap_every == 0:
                 rec.put("world/snapshot", snapshot_message(w, self.last_decision), w.tick)
         if (ev.tick + 1) % self.per_second == 0:

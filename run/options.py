@@ -238,6 +238,15 @@ SPEC = (
         'border or one another: docs/baggage.md, "Contact").',
     ),
     Option(
+        "--stuck-after",
+        float,
+        W.stuck_s,
+        dest="stuck_after",
+        help="Seconds a cart must stand to count: a cart with a task that has not moved for longer is "
+        "stuck, carts blocked by one another for longer are a deadlock (figures only: docs/formats.md, "
+        '"Contacts, stuck carts and deadlocks").',
+    ),
+    Option(
         "--respawn-heading",
         default=W.respawn_heading,
         choices=RESPAWN_HEADINGS,
@@ -374,6 +383,7 @@ PANELS = {
             "--distance",
             "--respawn-heading",
             "--contact",
+            "--stuck-after",
             "--second-sensor",
             "--scenario",
             "--allocation",
@@ -483,6 +493,7 @@ def spec_of(v: dict, transport: str = "zenoh"):
         distance=v["distance"],
         respawn_heading=v["respawn_heading"],
         contact=v["contact"],
+        stuck_s=v["stuck_after"],
         second_sensor=v["second_sensor"],
         odometry=v["negotiate"] or v["mediation"] == "steer",
         allocation=v["allocation"],

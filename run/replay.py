@@ -124,7 +124,9 @@ def make_video(
 ) -> dict:
     """Write ``out`` (an .mp4, H.264): the world view of the recording from ``start`` to ``end``
     simulated seconds at ``fps`` frames per simulated second; a scenario's stations and the bags
-    delivered so far, and with ``heatmap`` where carts collided and waited (the dashboard's).
+    delivered so far; the contacts, stuck cart-seconds and deadlocks so far (under contact block,
+    in a scenario's world, or if any), stuck carts outlined orange and deadlocked ones purple; and
+    with ``heatmap`` where carts collided and waited (the dashboard's).
     Returns what was written."""
 
     try:
@@ -153,7 +155,14 @@ def make_video(
         ticks = frame_ticks(rec, fps, start, end)
         if not ticks:
             raise ConfigError(f"--from {start:g} --to {end:g} at {fps:g} fps is no frame")
-        agent_size = float(((rec.config or {}).get("world") or {}).get("agent_size", 10.0))
+        world_cfg = (rec.config or {}).get("world") or {}
+        agent_size = float(world_cfg.get("agent_size", 10.0))
+        # the jams' line: under contact block, in a scenario's world, or where the events say any
+        jams = (
+            world_cfg.get("contact") == "block"
+            or bool(world_cfg.get("scenario"))
+            or any(rec.totals_at(rec.last_tick)[k] for k in ("contacts", "stuck_seconds", "deadlocks"))
+        )
         first_snap = rec.snapshot_at(ticks[0])
         if first_snap is None:
             raise ConfigError(f"{run_dir}: the recording holds no snapshot of the world")
@@ -208,9 +217,15 @@ def make_video(
                 draw_agents(img, agents, scale, {a: list(t) for a, t in trails.items()}, agent_size)
                 px = max(1, int(round(2 * scale)))
                 draw_text(img, f"t={tick / rec.tick_rate:.2f}s", 6, 6, px=px)
+                line = 1
                 if snap.get("cargo"):
                     c = snap["cargo"]
                     draw_text(img, f"b {c.get('delivered', 0)}/{c.get('bags', 0)}", 6, 6 + 9 * px, px=px)
+                    line += 1
+                if jams:  # contacts, stuck cart-seconds and deadlocks so far
+                    tot = rec.totals_at(tick)
+                    text = f"blk {tot['contacts']} stk {tot['stuck_seconds']:.0f}s dl {tot['deadlocks']}"
+                    draw_text(img, text, 6, 6 + 9 * px * line, px=px)
                 writer.send(img.tobytes())
                 done = k + 1
                 if progress and (k % max(1, int(fps) * 10) == 0 or k == len(ticks) - 1):

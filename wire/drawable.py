@@ -26,7 +26,7 @@ def check_snapshot(snap: dict) -> None:
         lists = [part[k] for k in names]
         if not all(isinstance(v, list) for v in lists) or len({len(v) for v in lists}) != 1:
             raise ValueError("lists of different lengths")
-        for name in ("action", "reward", "misses"):
+        for name in ("action", "reward", "misses", "jam"):
             if (
                 part is agents
                 and name in part
@@ -43,6 +43,8 @@ def check_snapshot(snap: dict) -> None:
         raise ValueError("bad colour")
     if not all(isinstance(v, (int, float)) and math.isfinite(v) for v in (*agents["heading"], *obs["r"])):
         raise ValueError("bad number")
+    if "jam" in agents and not all(type(v) is int and 0 <= v <= 2 for v in agents["jam"]):
+        raise ValueError("bad jam")
     if "cargo" in snap:
         check_cargo(snap["cargo"], len(agents["id"]))
 

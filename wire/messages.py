@@ -39,6 +39,7 @@ __all__ = [
     "SCHEMA_VERSION",
     "decode",
     "encode",
+    "jam_fields",
 ]
 
 SCHEMA_VERSION = 1
@@ -52,10 +53,10 @@ MAX_IDS = 1_000_000
 MAX_AGENT_ID = 2**31 - 1
 MAX_FLAT = 4_000_000  # entries of all the scans in one host message
 MAX_AGENTS = 100_000  # agents in one world (WorldConfig's bound)
-#: The largest well-formed ``events`` message: its six id lists and its rewards for MAX_AGENTS
+#: The largest well-formed ``events`` message: its nine id lists and its rewards for MAX_AGENTS
 #: agents at msgpack's widest encodings (an id of at most MAX_AGENT_ID takes 5 bytes, a reward
 #: 9), and its keys and counters. The monitor refuses a larger payload before copying it.
-MAX_EVENTS_BYTES = MAX_AGENTS * (6 * 5 + 9) + 4096
+MAX_EVENTS_BYTES = MAX_AGENTS * (9 * 5 + 9) + 4096
 MAX_STATES = 65_536  # states of one Q-table
 MAX_REWARD = 1e9  # |reward|: far beyond Algorithm 2's and 3's, small enough that sums stay finite
 MAX_STEP = 1e4  # px an agent moves in a tick
@@ -377,6 +378,13 @@ SCHEMAS: dict[str, dict[str, tuple[Callable[[Any], bool], bool]]] = {
         "alive": (_nonneg_int, True),
         "stale": (_nonneg_int, False),
         "e": (_nonneg_int, False),
+        # contact and jams (fleet.world.jams), each only when it is not empty (absent: none):
+        # ``blk`` the carts whose move was cancelled (contacts), ``stk`` the stuck carts, ``dl``
+        # the deadlocks that first qualified this tick, ``dlk`` the deadlocked carts
+        "blk": (_ids, False),
+        "stk": (_ids, False),
+        "dl": (_nonneg_int, False),
+        "dlk": (_ids, False),
     },
     # world -> all: the end of the run
     "done": {
@@ -506,6 +514,21 @@ ADVICE_WINDOW, MAX_ADVICE_HOLD = 250, 1250
 Advice = namedtuple("Advice", ["t", "go", "wait", "until", "steer"], defaults=((),))
 
 
+def jam_fields(blocked: list, stuck: list, deadlocks: int, deadlocked: list) -> dict:
+    """The ``events`` message's contact and jam fields of a tick (``blk``, ``stk``, ``dl``,
+    ``dlk``), each only if it is not empty: a tick without any has the bytes it had before."""
+    out: dict = {}
+    if blocked:
+        out["blk"] = blocked
+    if stuck:
+        out["stk"] = stuck
+    if deadlocks:
+        out["dl"] = deadlocks
+    if deadlocked:
+        out["dlk"] = deadlocked
+    return out
+
+
 def encode(kind: str, **fields: Any) -> bytes:
     """A message of ``kind`` as msgpack bytes (the schema version is added)."""
     fields["v"] = SCHEMA_VERSION
@@ -585,6 +608,9 @@ def decode(kind: str, data: bytes) -> dict:
         and len(m.get("colo", ())) <= len(m["col"])
         and len(m["mv"]) <= m["alive"]
         and len(m["left"]) <= m["alive"]
+        and len(m.get("stk", ())) <= m["alive"]
+        # (a deadlocked cart was blocked this tick; a deadlock has a cart)
+        and m.get("dl", 0) <= len(m.get("dlk", ())) <= len(m.get("blk", ())) <= m["alive"]
     ):
         raise ProtocolError("events: its lists do not fit the agents in the world")
     if kind in ("qtable", "checkpoint") and not (

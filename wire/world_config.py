@@ -25,7 +25,9 @@ __all__ = [
     "MAX_SCENARIO_CHARS",
     "MAX_SIDE",
     "MAX_WALLS",
+    "MAX_STUCK_S",
     "RESPAWN_HEADINGS",
+    "STUCK_S",
     "WorldConfig",
     "parse_size",
 ]
@@ -47,6 +49,11 @@ ALLOCATIONS = ("nearest", "mediator")
 #: What a cart meets: "pass" (the paper's world: a collision is counted, never felt) or "block"
 #: (contact physics: fleet.world.contact, docs/baggage.md)
 CONTACTS = ("pass", "block")
+#: stuck_s's default (docs/formats.md, "Contacts, stuck carts and deadlocks"): a third of the
+#: shipped hall's median delivery (about 15 s), and 60 times a Wait (0.08 s at 125 Hz)
+STUCK_S = 5.0
+#: The longest stuck_s (about 11.6 days)
+MAX_STUCK_S = 1e6
 
 
 #: The longest scenario a world config carries (its JSON text): a million walls' worth is not one.
@@ -105,6 +112,10 @@ class WorldConfig:
     #: there; "block", carts are discs that cannot pass through obstacles, walls, the border or
     #: one another (fleet.world.contact: a move that would overlap is cancelled)
     contact: str = "pass"
+    #: Seconds a cart must stand before it counts (fleet.world.jams): a cart with a task that has
+    #: not moved for more than this is stuck; carts blocked by one another for more than this are
+    #: a deadlock. Figures only: the world moves the same whatever it is
+    stuck_s: float = STUCK_S
 
     def __post_init__(self) -> None:
         self.validate()
@@ -195,6 +206,8 @@ class WorldConfig:
                 raise ConfigError(
                     "contact block needs the border (carts stay inside a walled world; give --border)"
                 )
+        if not _finite(self.stuck_s) or not (0 < self.stuck_s <= MAX_STUCK_S):
+            raise ConfigError(f"stuck_s must be in (0, {MAX_STUCK_S:g}] seconds, got {self.stuck_s!r}")
         if not isinstance(self.seed, int) or isinstance(self.seed, bool) or not 0 <= self.seed < 2**63:
             raise ConfigError(f"seed must be an integer in [0, 2^63), got {self.seed!r}")
 

@@ -10,12 +10,13 @@ import operator
 
 import msgpack
 
-from fleet.wire.messages import SCHEMA_VERSION, encode
+from fleet.wire.messages import SCHEMA_VERSION, encode, jam_fields
 
 __all__ = [
     "SNAPSHOT_HZ",
     "cmdlog_message",
     "events_message",
+    "events_row",
     "obstacle_count",
     "rewards_of",
     "snapshot_every",
@@ -54,7 +55,9 @@ def events_message(
 ) -> bytes:
     """One tick's ``events``: its ground truth (``TickEvents``), each decider's reward, and the
     world's counters so far."""
-    extra = {} if epoch is None else {"e": epoch}
+    extra = jam_fields(ev.blocked, ev.stuck, ev.deadlocks, ev.deadlocked)
+    if epoch is not None:
+        extra["e"] = epoch
     return encode(
         "events",
         t=ev.tick,
@@ -74,6 +77,30 @@ def events_message(
         stale=stale,
         **extra,
     )
+
+
+def events_row(ev, decisions: dict, obs: int) -> list:
+    """One tick's ``events`` as the in-process recorder's row (``fleet.recording.recorder``'s
+    ``events_from_row`` encodes it, to the bytes ``events_message`` gives with no late, missed,
+    rejected or stale action): [t, dec, col, ent, left, mv, step, rw, obs, alive, colo, blk, stk,
+    dl, dlk]."""
+    return [
+        ev.tick,
+        ev.decided,
+        ev.collided,
+        ev.entered,
+        ev.left,
+        ev.moved,
+        ev.step,
+        rewards_of(ev.decided, decisions),
+        obs,
+        ev.present,
+        ev.by_obstacle,
+        ev.blocked,
+        ev.stuck,
+        ev.deadlocks,
+        ev.deadlocked,
+    ]
 
 
 _UNDECIDED = (None, None)

@@ -2,7 +2,8 @@
 
 The same picture as the dashboard's world view: obstacles as discs (the border in grey), agents
 as squares of their colour turned to their heading, with a heading line, a red outline while
-they collide, and their trails. Environments' ``render()`` and `fleet video` use it. Pure.
+they collide, an orange one while stuck and a purple one while deadlocked (fleet.world.jams), and
+their trails. Environments' ``render()`` and `fleet video` use it. Pure.
 """
 
 from __future__ import annotations
@@ -13,6 +14,7 @@ __all__ = [
     "BACKGROUND",
     "BORDER",
     "COLLIDING",
+    "DEADLOCKED",
     "DROPOFF",
     "HEADING",
     "HEAT_CELL",
@@ -21,6 +23,7 @@ __all__ = [
     "Heat",
     "OBSTACLE",
     "PICKUP",
+    "STUCK",
     "draw",
     "draw_agents",
     "draw_lines",
@@ -35,6 +38,8 @@ OBSTACLE = (34, 34, 34)
 BORDER = (138, 148, 166)
 COLLIDING = (221, 0, 0)
 HEADING = (0, 0, 0)
+#: A stuck cart's outline and a deadlocked one's (a snapshot's ``jam``: fleet.world.jams)
+STUCK, DEADLOCKED = (217, 119, 6), (130, 80, 223)
 
 
 def _rgb(colour: str) -> tuple[int, int, int]:
@@ -96,7 +101,10 @@ def draw_agents(
     xy = np.asarray(agents.get("xy", []), dtype=float).reshape(-1, 2) * scale
     th = np.radians(np.asarray(agents.get("heading", []), dtype=float))
     colliding = agents.get("colliding", [False] * len(xy))
+    jam = agents.get("jam") or [0] * len(xy)
     for i, (x, y) in enumerate(xy):
+        if jam[i]:  # stuck or deadlocked: a wider outline of its own colour
+            _square(img, x, y, half + 4 * scale, th[i], DEADLOCKED if jam[i] == 2 else STUCK)
         if colliding[i]:
             _square(img, x, y, half + 2 * scale, th[i], COLLIDING)
         _square(img, x, y, half, th[i], _rgb(agents["colour"][i]))
@@ -233,11 +241,15 @@ _GLYPHS = {
     "x": (0, 5, 2, 5, 0),
     "b": (4, 4, 7, 5, 7),
     "/": (1, 1, 2, 4, 4),
+    "c": (0, 7, 4, 4, 7),
+    "d": (1, 1, 7, 5, 7),
+    "k": (4, 5, 6, 5, 5),
+    "l": (6, 2, 2, 2, 7),
 }
 
 
 def draw_text(img: np.ndarray, text: str, x: int, y: int, px: int = 2, colour=(0, 0, 0)) -> None:
-    """``text`` (digits and ``t=.s: xb/``) at (x, y), each font pixel ``px`` image pixels, on a
+    """``text`` (digits and ``t=.s: xb/cdkl``) at (x, y), each font pixel ``px`` image pixels, on a
     white box (readable over the world)."""
     w, h = len(text) * 4 * px + px, 7 * px
     img[max(0, y - px) : y + h - px, max(0, x - px) : x + w] = BACKGROUND

@@ -40,6 +40,7 @@ from fleet.wire.scenario import Scenario, wall_points
 from fleet.wire.world_config import MAX_OBSTACLES, WorldConfig
 from fleet.world import state
 from fleet.world.contact import Contact
+from fleet.world.jams import Jams
 from fleet.world.sensing import (
     AGENT_GRID_MIN,
     DENSE_PADDING,
@@ -117,6 +118,10 @@ class TickEvents:
     present: int = 0  # agents in the world during the tick
     bags: object = None  # a scenario's: what its bags did (TaskEvents)
     blocked: list[int] = field(default_factory=list)  # contact block: moved into something, stayed
+    # (fleet.world.jams) carts with a task that have not moved for more than stuck_s
+    stuck: list[int] = field(default_factory=list)
+    deadlocks: int = 0  # deadlocks that first qualified this tick
+    deadlocked: list[int] = field(default_factory=list)  # carts in a deadlock this tick
 
     @property
     def distance(self) -> float:
@@ -138,6 +143,8 @@ class World:
         self.obs_border = np.zeros(0, dtype=bool)
         #: contact = "block"'s solid world, made on first use (``contact``)
         self._contact = None
+        #: stuck carts and deadlocks, tick by tick (fleet.world.jams: counters in ``still``, ``jammed``)
+        self.jams = Jams(config.stuck_s, config.tick_rate)
         #: the id the next obstacle added gets (ids are never reused)
         self.next_obstacle_id = 0
         rng = np.random.default_rng(np.random.SeedSequence([config.seed, STREAM_OBSTACLES]))
@@ -561,17 +568,18 @@ class World:
     def _settle(self, mv: np.ndarray, move: np.ndarray, moving: np.ndarray, ev: TickEvents) -> tuple:
         """``contact = "block"``: the moves of the slots ``mv`` that stand (fleet.world.contact's
         resolution, all carts at once); the others' carts stay (``moving`` cleared, listed in
-        ``ev.blocked``)."""
+        ``ev.blocked``). Returns those moves and the blocked pairs (src, dst: slots)."""
         p = self.pos
         e = p.copy()
         e[mv] += move
-        stands = self.contact().resolve(p, e).stands[mv]
+        got = self.contact().resolve(p, e)
+        stands = got.stands[mv]
         if stands.all():
-            return mv, move
+            return mv, move, got.src, got.dst
         stopped = mv[~stands]
         moving[stopped] = False
         ev.blocked = [self.ids[k] for k in stopped.tolist()]
-        return mv[stands], move[stands]
+        return mv[stands], move[stands], got.src, got.dst
 
     def step(self, actions: dict[int, int] | np.ndarray) -> TickEvents:
         """Apply each deciding agent's action, translate, respawn leavers, advance the tick.
@@ -634,8 +642,9 @@ class World:
         self._cos.take(h, out=move[:, 0])  # V's direction: correctly rounded constants
         self._sin.take(h, out=move[:, 1])
         move *= cfg.speed
+        src = dst = None
         if cfg.contact == "block" and len(mv):  # carts that cannot pass through anything
-            mv, move = self._settle(mv, move, moving, ev)
+            mv, move, src, dst = self._settle(mv, move, moving, ev)
         if len(mv) == len(self.ids):
             self.pos += move
         else:  # (by column: quicker than a 2-D index, docs/performance.md)
@@ -666,5 +675,21 @@ class World:
             ev.left = [self.ids[k] for k in ks.tolist()]
         if self.cargo is not None:  # the bags, on where the carts are now
             ev.bags = self.cargo.step(self.tick, self.ids, self.pos)
+        self._jams(ev, moving, src, dst)
         self.tick += 1
         return ev
+
+    def _jams(self, ev: TickEvents, moved: np.ndarray, src, dst) -> None:
+        """The tick's stuck and deadlocked carts (fleet.world.jams) into ``ev``: from who moved,
+        who has a task (a scenario's carts: idle ones have none) and the blocked pairs."""
+        busy = None
+        if self.cargo is not None:
+            busy = np.array(self.cargo.tasks(self.ids), dtype=np.int64) != 0
+        if src is None:
+            src = dst = np.zeros(0, np.int64)
+        got = self.jams.step(self.still, self.jammed, moved, busy, src, dst)
+        if len(got.stuck):
+            ev.stuck = [self.ids[k] for k in got.stuck.tolist()]
+        if len(got.deadlocked):
+            ev.deadlocked = [self.ids[k] for k in got.deadlocked.tolist()]
+            ev.deadlocks = got.new

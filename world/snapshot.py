@@ -7,7 +7,9 @@ from __future__ import annotations
 import colorsys
 import functools
 
-__all__ = ["Snapshots", "colour_of"]
+import numpy as np
+
+__all__ = ["Snapshots", "colour_of", "jam_of"]
 
 
 @functools.lru_cache(maxsize=1 << 17)
@@ -17,6 +19,18 @@ def colour_of(agent_id: int) -> str:
     h = (agent_id * 0.618033988749895) % 1.0
     r, g, b = colorsys.hls_to_rgb(h, 0.5, 0.75)
     return f"#{int(r * 255):02x}{int(g * 255):02x}{int(b * 255):02x}"
+
+
+def jam_of(world) -> list[int] | None:
+    """Each agent's jam (fleet.world.jams) for a snapshot: 0 none, 1 stuck (a task, unmoved for
+    more than stuck_s), 2 deadlocked; None while no agent is either (the snapshot leaves it out)."""
+    limit = world.jams.limit
+    stuck, dead = world.still > limit, world.jammed > limit
+    if not (stuck.any() or dead.any()):
+        return None
+    jam = stuck.astype(np.int64)
+    jam[dead] = 2
+    return jam.tolist()
 
 
 class Snapshots:
@@ -57,6 +71,9 @@ class Snapshots:
         }
         if world.cargo is not None:  # a scenario's stations, bags and carts' tasks (fleet.baggage.cargo)
             snap["cargo"] = world.cargo.view(world.ids)
+        jam = jam_of(world)
+        if jam is not None:
+            snap["agents"]["jam"] = jam
         return snap
 
     def colours(self, ids: list[int]) -> list[str]:

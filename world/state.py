@@ -17,6 +17,7 @@ __all__ = [
     "AGENT_ARRAYS",
     "OBSTACLE_ARRAYS",
     "Layout",
+    "NEWER_ARRAYS",
     "digest_bytes",
     "empty_agent_arrays",
     "restore",
@@ -35,7 +36,11 @@ AGENT_ARRAYS = (
     ("frozen", np.int64, 1, True),  # ticks left in a Wait
     ("colliding", bool, 1, True),  # at its last decision step
     ("respawned", bool, 1, False),  # since its last decision step
+    ("still", np.int64, 1, False),  # ticks in a row with a task, unmoved (fleet.world.jams)
+    ("jammed", np.int64, 1, False),  # ticks in a row in the jam set (fleet.world.jams)
 )
+#: Per-agent arrays a checkpoint of an earlier release lacks: restored as 0 (figures' counters).
+NEWER_ARRAYS = ("still", "jammed")
 #: The obstacles' arrays: (name, dtype).
 OBSTACLE_ARRAYS = (("obs_xy", float), ("obs_r", float), ("obs_id", np.int64), ("obs_border", bool))
 
@@ -112,6 +117,9 @@ def restore(w, st: dict) -> None:
         w.next_obstacle_id = int(st["next_obstacle_id"])
         w.ids = [int(a) for a in st["ids"]]
         for name, dtype, *cols in (*OBSTACLE_ARRAYS, *AGENT_ARRAYS):
+            if name in NEWER_ARRAYS and name not in st:
+                setattr(w, name, np.zeros(len(w.ids), dtype=dtype))
+                continue
             arr = _unpack(st[name], dtype)
             if name == "obs_xy" or (cols and cols[0] > 1):
                 arr = arr.reshape(-1, 2)
@@ -139,7 +147,7 @@ def restore(w, st: dict) -> None:
         not finite
         or not lattice
         or (k and not (w.obs_r > 0).all())
-        or (n and (w.frozen < 0).any())
+        or (n and ((w.frozen < 0).any() or (w.still < 0).any() or (w.jammed < 0).any()))
         or len(set(w.ids)) != n
         or any(a < 0 for a in w.ids)
     ):

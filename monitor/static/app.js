@@ -7,6 +7,7 @@ const state = { obstacles: null, world: null, trails: {}, chart: [], reports: {}
                 bags: [],      // a scenario's [sim s, bags delivered so far], one per frame
                 heat: null };  // where carts collided and waited: counts per 20 px cell, per frame
 const HEAT_CELL = 20, BAGS_WINDOW_S = 60;
+const JAM_STUCK = "#d97706", JAM_DEAD = "#8250df";  // a stuck cart's outline, a deadlocked one's
 window.fleet = { frames: 0, agents: 0, obstacles: 0, chartPoints: 0, lastReply: null, positions: [] };
 const $ = (id) => document.getElementById(id);
 // The per-run token is in this page's address (?token=...); every request of the page carries it.
@@ -112,8 +113,11 @@ function drawFigures() {
   const rate = state.chart.length ? state.chart[state.chart.length - 1][4] : 0;
   const f = [["sim s", s.sim_seconds], ["tick", s.tick], ["ticks/s", rate], ["agents alive", s.agents_alive],
              ["obstacles", s.obstacles], ["collisions", s.collisions], ["leaves", s.leaves],
-             ["coll./px", (s.collisions_per_distance || 0).toFixed(4)], ["deadline misses", s.deadline_misses],
-             ["rejected", s.rejected_messages]];
+             ["coll./px", (s.collisions_per_distance || 0).toFixed(4)],
+             // contact and jams (docs/formats.md, "Contacts, stuck carts and deadlocks")
+             ["contacts", s.contacts ?? 0], ["stuck cart-s", Math.round(s.stuck_seconds || 0)],
+             ["deadlocks", s.deadlocks ?? 0],
+             ["deadline misses", s.deadline_misses], ["rejected", s.rejected_messages]];
   if (w && w.cargo) {  // a scenario's throughput so far
     const hours = (s.sim_seconds || 0) / 3600;
     f.push(["bags delivered", `${w.cargo.delivered} of ${w.cargo.bags}`],
@@ -229,6 +233,9 @@ function drawWorld() {
     g.save(); g.translate(x, y); g.rotate(h);
     g.fillStyle = a.colour[i]; g.fillRect(-5, -5, 10, 10);
     if (a.colliding[i]) { g.strokeStyle = "#e00"; g.lineWidth = 2.5; g.strokeRect(-7, -7, 14, 14); }
+    if (a.jam && a.jam[i]) {  // stuck (orange) or deadlocked (purple): a second, wider outline
+      g.strokeStyle = a.jam[i] === 2 ? JAM_DEAD : JAM_STUCK; g.lineWidth = 2; g.strokeRect(-10, -10, 20, 20);
+    }
     if (cargo && cargo.task[i]) {  // on its way to a bag (hollow) or carrying one (filled)
       g.fillStyle = "#fff"; g.strokeStyle = "#000"; g.lineWidth = 1;
       g.beginPath(); g.arc(0, 0, 2.5, 0, 2 * Math.PI);
@@ -298,6 +305,7 @@ function drawCharts() {
   lineChart("c-leaves", [2], ["#1f6feb"]);
   lineChart("c-cpd", [3], ["#8250df"]);
   lineChart("c-rate", [4, 5], ["#2da44e", "#cf222e"]);
+  lineChart("c-jams", [6, 8], ["#d97706", JAM_DEAD]);
   drawBags();
 }
 
@@ -341,7 +349,9 @@ function drawTable() {
     const r = state.reports[String(id)] || {};
     const act = a.action && known(a.action[i]) ? (ACTIONS[a.action[i]] || "") : "";
     const rew = a.reward && known(a.reward[i]) ? Math.round(a.reward[i] * 10) / 10 : "";
-    const st = a.colliding[i] ? "colliding" : (a.waiting[i] ? "waiting" : "moving");
+    const jam = a.jam ? a.jam[i] : 0;
+    const st = jam === 2 ? "deadlocked" : jam === 1 ? "stuck"
+      : a.colliding[i] ? "colliding" : (a.waiting[i] ? "waiting" : "moving");
     const row = tableRow(id);
     row.tr.classList.toggle("sel", id === state.selected);
     row.tr.classList.toggle("dead", !alive.has(id));

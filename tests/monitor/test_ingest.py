@@ -307,6 +307,10 @@ def test_the_largest_well_formed_events_message_fits_max_events_bytes():
         alive=MAX_AGENTS,
         stale=2**62 - 1,
         e=2**62 - 1,
+        blk=ids,
+        stk=ids,
+        dl=MAX_AGENTS,
+        dlk=ids,
     )
     assert decode("events", big)["t"] == 2**62 - 1
     assert len(big) <= MAX_EVENTS_BYTES < len(big) + 8192
