@@ -310,6 +310,12 @@ RUN_COLUMNS = (
     "collisions_per_agent_second",
     "obstacle_collisions",
     "agent_collisions",
+    # contact and jams (docs/formats.md, "Contacts, stuck carts and deadlocks"; empty for a
+    # result stored before them)
+    "contacts",
+    "stuck_seconds",
+    "deadlocks",
+    "deadlocked_seconds",
     "ticks",
     "wall_seconds",
 )

@@ -45,9 +45,11 @@ __all__ = [
     "ghost_runs",
     "heatmap_runs",
     "HEATMAP_SCENARIO",
+    "JAMS_PER_HOUR",
     "knee",
     "KNEE_GAIN",
     "knee_interval",
+    "per_hour",
     "QUICK_REPEATS",
     "run_throughput",
     "throughput_figures",
@@ -199,6 +201,17 @@ def ghost_runs(scenario: str, counts, repeats: int, seconds: float) -> dict:
     return out
 
 
+#: The summary's contact and jam figures the report gives per simulated hour (docs/formats.md,
+#: "Contacts, stuck carts and deadlocks"): contacts, stuck cart-seconds, deadlocks.
+JAMS_PER_HOUR = ("contacts", "stuck_seconds", "deadlocks")
+
+
+def per_hour(per: dict[int, dict], seeds: list[int], key: str) -> list[float]:
+    """Each seed's summary figure ``key`` per simulated hour (x 3600 / sim_seconds), for the
+    summaries that have it."""
+    return [per[s][key] * 3600.0 / per[s]["sim_seconds"] for s in seeds if per[s].get(key) is not None]
+
+
 def _per_seed(results: list[dict], name: str) -> dict[int, dict]:
     return {r["seed"]: r["summary"] for r in results if r["condition"] == name}
 
@@ -294,6 +307,8 @@ def throughput_figures(results: list[dict], ghosts: dict, counts) -> dict:
                     "collisions_per_distance": summarize([per[s]["collisions_per_distance"] for s in seeds]),
                     "leaves": summarize([per[s]["leaves"] for s in seeds]),
                     "reroutes": summarize([b.get("reroutes", 0) for b in bags]),
+                    # contact and jams per simulated hour (none for a result stored before them)
+                    **{f"{k}_per_hour": summarize(per_hour(per, seeds, k)) for k in JAMS_PER_HOUR},
                 }
                 rates.append(ph)
             if rows:
@@ -531,7 +546,9 @@ def write_report(out: Path, fig: dict, plots: list[str]) -> None:
         "the routes at the carts' "
         "speed through one another: the free-flow limit. Congestion loss = 1 - throughput / the ghosts' "
         "throughput at the same size and seed. The knee: the smallest size past which the next adds less "
-        f"than {KNEE_GAIN:.0%} throughput.",
+        f"than {KNEE_GAIN:.0%} throughput. Contacts, stuck cart-seconds and deadlocks are per simulated "
+        'hour (docs/formats.md, "Contacts, stuck carts and deadlocks"); contacts and deadlocks are 0 under '
+        "`--contact pass`.",
         "",
         "## Findings",
         "",
@@ -587,8 +604,9 @@ def write_report(out: Path, fig: dict, plots: list[str]) -> None:
                 f"### {tag}, {design}: knee {_knee(k)}",
                 "",
                 "| carts | bags/h | congestion loss | delivery p50 s | p95 s | waiting | utilisation | "
-                "collisions per delivery (runs with one) | collisions per px | leaves |",
-                "|---|---|---|---|---|---|---|---|---|---|",
+                "collisions per delivery (runs with one) | collisions per px | leaves | "
+                "contacts per h | stuck cart-s per h | deadlocks per h |",
+                "|---|---|---|---|---|---|---|---|---|---|---|---|---|",
             ]
             for n, r in d["by_carts"].items():
                 lines.append(
@@ -597,7 +615,10 @@ def write_report(out: Path, fig: dict, plots: list[str]) -> None:
                     f"{ci_text(r['delivery_p95'], 1)} | {ci_text(r['waiting'], 1)} | "
                     f"{ci_text(r['utilisation'], 2)} | "
                     f"{ci_text(r['collisions_per_delivery'], 0)} ({r['runs_with_a_delivery']}) | "
-                    f"{ci_text(r['collisions_per_distance'], 3)} | {ci_text(r['leaves'], 1)} |"
+                    f"{ci_text(r['collisions_per_distance'], 3)} | {ci_text(r['leaves'], 1)} | "
+                    f"{ci_text(r.get('contacts_per_hour'), 0)} | "
+                    f"{ci_text(r.get('stuck_seconds_per_hour'), 0)} | "
+                    f"{ci_text(r.get('deadlocks_per_hour'), 1)} |"
                 )
     lines += [
         "",

@@ -106,6 +106,30 @@ def test_congestion_loss_is_paired_with_the_seed_s_ghosts_and_a_run_without_deli
     )
 
 
+def test_contacts_stuck_carts_and_deadlocks_are_tabulated_per_simulated_hour(tmp_path):
+    ghosts = {"hall": {2: {"per_hour": [200.0, 200.0], "limit": 250.0}}}
+    jams = [
+        {"sim_seconds": 300.0, "contacts": 500, "stuck_seconds": 30.0, "deadlocks": 1},
+        {"sim_seconds": 300.0, "contacts": 700, "stuck_seconds": 10.0, "deadlocks": 3},
+    ]
+    results = [result("reactive", 2, 1, 100.0, 10), result("reactive", 2, 2, 100.0, 10)]
+    for r, j in zip(results, jams):
+        r["summary"].update(j)
+    fig = throughput_figures(results, ghosts, [2])
+    row = fig["scenarios"]["hall"]["designs"]["reactive"]["by_carts"]["2"]
+    assert row["contacts_per_hour"]["mean"] == pytest.approx(600 * 12)
+    assert row["stuck_seconds_per_hour"]["mean"] == pytest.approx(20 * 12)
+    assert row["deadlocks_per_hour"]["mean"] == pytest.approx(2 * 12)
+    fig["meta"] = {"repeats": 2, "duration": 300.0}
+    write_report(tmp_path, fig, [])
+    text = (tmp_path / "report.md").read_text()
+    assert "| contacts per h | stuck cart-s per h | deadlocks per h |" in text
+    assert "| 7200 [" in text and "| 24.0 [" in text
+    # a result stored before the figures: n/a, not a failure
+    old = throughput_figures([result("reactive", 2, 1, 100.0, 10)], ghosts, [2])
+    assert old["scenarios"]["hall"]["designs"]["reactive"]["by_carts"]["2"]["deadlocks_per_hour"]["n"] == 0
+
+
 def test_the_report_names_every_design_and_finite_figures_only(tmp_path):
     counts = [2]
     ghosts = {"hall": {2: {"per_hour": [200.0], "limit": 250.0}}}

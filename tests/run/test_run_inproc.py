@@ -248,3 +248,42 @@ def test_a_config_file_sets_options_by_name_and_the_command_line_wins(tmp_path, 
         5,
         "inproc",
     )
+
+
+def test_contacts_stuck_carts_and_deadlocks_reach_the_summary_and_the_run_s_files(tmp_path):
+    # a crowd under contact block, with a short stuck_s: its figures in the summary, series.csv
+    # (each second's) and agents.csv (each agent's), every one finite; none under pass
+    import math
+
+    from fleet.monitor.summary import JAM_KEYS
+
+    block = run_inproc(
+        spec(tmp_path, "block", world={"n_agents": 40, "contact": "block", "stuck_s": 0.2}), progress=False
+    )
+    assert block["contacts"] > 0 and all(math.isfinite(block[k]) for k in JAM_KEYS)
+    rows = list(csv.DictReader((tmp_path / "block" / "series.csv").open()))
+    assert sum(int(r["contacts"]) for r in rows) == block["contacts"]
+    assert sum(int(r["deadlocks"]) for r in rows) == block["deadlocks"]
+    assert sum(float(r["deadlocked_seconds"]) for r in rows) == pytest.approx(block["deadlocked_seconds"])
+    agents = list(csv.DictReader((tmp_path / "block" / "agents.csv").open()))
+    assert sum(int(a["contacts"]) for a in agents) == block["contacts"]
+    assert json.loads((tmp_path / "block" / "config.json").read_text())["world"]["stuck_s"] == 0.2
+    free = run_inproc(spec(tmp_path, "pass", world={"n_agents": 40}), progress=False)
+    assert (free["contacts"], free["deadlocks"], free["deadlocked_seconds"]) == (0, 0, 0.0)
+    assert free["stuck_seconds"] == 0.0  # (no scenario: no cart has a task)
+
+
+def test_stuck_after_is_an_option_and_a_setting_of_the_config_file(tmp_path, capsys):
+    from fleet.cli.main import main
+
+    cfg = tmp_path / "fleet.toml"
+    cfg.write_text('agents = 3\nobstacles = 20\nduration = 1.0\ntransport = "inproc"\nstuck-after = 2.5\n')
+    with pytest.raises(SystemExit) as e:
+        main(["run", "--config", str(cfg), "--json", "--no-progress", "--out", str(tmp_path / "r")])
+    assert e.value.code == 0
+    s = json.loads(capsys.readouterr().out)
+    assert s["deadlocks"] == 0 and s["contacts"] == 0
+    assert json.loads((tmp_path / "r" / "config.json").read_text())["world"]["stuck_s"] == 2.5
+    with pytest.raises(SystemExit) as e:
+        main(["run", "--transport", "inproc", "--stuck-after", "0", "--out", str(tmp_path / "bad")])
+    assert e.value.code == 2 and "stuck_s must be in" in capsys.readouterr().err
