@@ -75,6 +75,41 @@ def test_a_state_written_before_the_new_counters_still_loads():
     assert old.totals()["collisions"] == 1 and old.totals()["agent_seconds"] == 0.0
 
 
+def test_contacts_stuck_carts_and_deadlocks_are_tallied_per_run_second_and_agent():
+    m = Metrics(tick_rate=10)
+    for tick in range(25):  # carts 0 and 1 head-on from tick 0, deadlocked from tick 10; 2 stuck
+        late = tick >= 10
+        m.record_tick(
+            tick,
+            [0, 1, 2],
+            [],
+            [],
+            [],
+            [],
+            1.0,
+            present=3,
+            blocked=[0, 1],
+            stuck=[2],
+            deadlocks=int(tick == 10),
+            deadlocked=[0, 1] if late else [],
+        )
+    t = m.totals()
+    assert (t["contacts"], t["stuck_seconds"], t["deadlocks"], t["deadlocked_seconds"]) == (50, 2.5, 1, 3.0)
+    a = m.per_agent()
+    assert (a["0"]["contacts"], a["0"]["deadlocked_seconds"], a["2"]["stuck_seconds"]) == (25, 1.5, 2.5)
+    assert "deadlocks" not in a["0"]  # a group's figure: the run's only
+    rows = [dict(zip(SERIES_HEADER, r)) for r in m.rows(final=True)]
+    assert [r["contacts"] for r in rows] == [20, 20, 10] and [r["deadlocks"] for r in rows] == [0, 1, 0]
+    assert [r["deadlocked_seconds"] for r in rows] == [0.0, 2.0, 1.0] and rows[2]["stuck_seconds"] == 0.5
+    assert SERIES_HEADER[-4:] == ("contacts", "stuck_seconds", "deadlocks", "deadlocked_seconds")
+    back = Metrics.from_state(json.loads(json.dumps(m.to_state())))
+    assert back.totals() == t and back.per_agent() == a
+    st = json.loads(json.dumps(m.to_state()))  # a state written before these counters: none
+    st["total"], st["agents"] = st["total"][:10], {k: v[:10] for k, v in st["agents"].items()}
+    old = Metrics.from_state(st)
+    assert (old.totals()["contacts"], old.totals()["deadlocks"]) == (0, 0) and old.totals()["collisions"] == 0
+
+
 def test_series_rows_per_simulated_second():
     m = Metrics(tick_rate=10)
     for tick in range(35):

@@ -126,6 +126,28 @@ def test_a_recording_reads_back_as_of_any_tick(tmp_path):
     assert r.commands == [(250, {"cmd": {"cmd": "pause"}, "reply": {"ok": True}})]
     chart = r.chart(375)
     assert [p[0] for p in chart] == [1.0, 2.0, 3.0] and chart[-1][1] == 38
+    # a recording made before the contact and jam fields: none of them
+    assert (tot["contacts"], tot["stuck_seconds"], tot["deadlocks"]) == (0, 0.0, 0) and chart[-1][6:] == [
+        0,
+        0,
+        0,
+    ]
+
+
+def test_a_recording_s_contacts_stuck_carts_and_deadlocks_are_its_running_totals(tmp_path):
+    rec = Recorder(tmp_path / "run.mcap", "r1", 125.0)
+    for t in range(250):
+        jam = {"blk": [0, 1], "dl": int(t == 200), "dlk": [0, 1]} if t >= 200 else {"blk": [0]}
+        rec.put("world/events", encode("events", **{**msgpack.unpackb(_events(t)), **jam, "stk": [2]}))
+    rec.put("world/snapshot", _snap(12))
+    rec.close()
+    r = open_recording(tmp_path)
+    tot = r.totals_at(250)
+    assert (tot["contacts"], tot["stuck_seconds"], tot["deadlocks"]) == (200 + 2 * 50, 2.0, 1)
+    assert r.totals_at(200)["deadlocks"] == 0 and r.totals_at(201)["deadlocks"] == 1
+    assert r.chart(250)[-1][6:] == [300, 2.0, 1]  # contacts, stuck cart-s, deadlocks
+    frame = ReplayView(r).frame()["status"]
+    assert {"contacts", "stuck_seconds", "deadlocks"} <= set(frame)
 
 
 def test_a_file_cut_short_replays_up_to_its_last_complete_chunk(tmp_path):
@@ -292,29 +314,30 @@ def test_a_forged_snapshot_in_a_file_is_skipped_and_counted(tmp_path):
 
 def test_the_in_process_recorder_encodes_a_tick_s_events_as_a_zenoh_world_does():
     from fleet.recording.recorder import events_from_row
+    from fleet.wire.messages import decode
     from fleet.wire.world_config import WorldConfig
-    from fleet.world.outbox import events_message, obstacle_count
+    from fleet.world.outbox import events_message, events_row, obstacle_count
     from fleet.world.sim import World
 
     w = World(WorldConfig(seed=3, n_agents=6, n_obstacles=20))
     for _ in range(3):
         ev = w.step({a: 1 for a in w.ids})
         decisions = {a: (1, -0.5 * a) for a in ev.decided[:-1]}  # one decider without a reward
-        row = [
-            ev.tick,
-            ev.decided,
-            ev.collided,
-            ev.entered,
-            ev.left,
-            ev.moved,
-            ev.step,
-            [decisions[a][1] if a in decisions else None for a in ev.decided],
-            obstacle_count(w),
-            ev.present,
-            ev.by_obstacle,
-        ]
+        row = events_row(ev, decisions, obstacle_count(w))
         piped = msgpack.unpackb(msgpack.packb(row, use_bin_type=True), raw=False)  # as the pipe carries it
         assert events_from_row(piped) == events_message(ev, decisions, obs=obstacle_count(w))
+    assert events_from_row(row[:11]) == events_message(ev, decisions, obs=obstacle_count(w))  # (no jams)
+    # a crowd under contact block, its contacts and jams too (stuck after 1 tick: 1 / 125 s)
+    w = World(WorldConfig(seed=3, n_agents=80, n_obstacles=20, contact="block", stuck_s=0.008))
+    seen = set()
+    for _ in range(40):
+        w.sense()
+        ev = w.step({a: 0 for a in w.ids})
+        row = events_row(ev, {}, obstacle_count(w))
+        piped = msgpack.unpackb(msgpack.packb(row, use_bin_type=True), raw=False)
+        assert events_from_row(piped) == events_message(ev, {}, obs=obstacle_count(w))
+        seen |= set(decode("events", events_from_row(piped))) & {"blk", "dl", "dlk"}
+    assert seen == {"blk", "dl", "dlk"}
 
 
 def test_a_flood_of_made_up_agents_cannot_break_the_file(tmp_path, monkeypatch):

@@ -86,3 +86,23 @@ def test_the_heatmap_counts_collisions_and_waits_where_they_happen_and_tints_tho
         img[5, 5, 0] > img[5, 5, 2] and img[25, 45, 2] > img[25, 45, 0]
     )  # red where they collided, blue waits
     assert tuple(img[50, 10]) == (255, 255, 255)
+
+
+def test_stuck_and_deadlocked_carts_are_outlined_and_the_overlay_writes_the_jams():
+    from fleet.world.render import DEADLOCKED, STUCK, draw_agents
+
+    img = np.full((60, 120, 3), 255, np.uint8)
+    agents = {
+        "id": [0, 1, 2],
+        "xy": [[20.0, 30.0], [60.0, 30.0], [100.0, 30.0]],
+        "heading": [0.0, 0.0, 0.0],
+        "colour": ["#112233"] * 3,
+        "colliding": [False, False, False],
+        "jam": [0, 1, 2],
+    }
+    draw_agents(img, agents)
+    ring = lambda x: img[30, x - 8]  # noqa: E731 (a pixel of the ring left of a cart's square)
+    assert (ring(20) == BACKGROUND).all() and tuple(ring(60)) == STUCK and tuple(ring(100)) == DEADLOCKED
+    text = np.zeros((20, 200, 3), np.uint8)
+    draw_text(text, "blk 12 stk 3s dl 1", 2, 2, px=1)  # every glyph the overlay's line needs
+    assert (text == 0).all(axis=2).sum() > 20

@@ -469,3 +469,33 @@ def test_ends_this_run():
     assert ends_this_run(100, 99) and ends_this_run(99, 99) and ends_this_run(0, -1)
     assert not ends_this_run(1, 99)  # the end of an earlier run
     assert not ends_this_run(99 + MAX_TICK_JUMP + 1, 99)  # absurdly far ahead
+
+
+def _events(**extra) -> bytes:
+    return encode("events", **{**GOOD["events"], **extra})
+
+
+def test_the_events_jam_fields_are_optional_and_checked():
+    # issue 47: blk (contacts), stk (stuck), dl (new deadlocks), dlk (deadlocked); absent: none
+    plain = decode("events", _events())
+    assert not {"blk", "stk", "dl", "dlk"} & set(plain)
+    m = decode("events", _events(blk=[0, 1], stk=[1], dl=1, dlk=[0, 1]))
+    assert (m["blk"], m["stk"], m["dl"], m["dlk"]) == ([0, 1], [1], 1, [0, 1])
+    for bad, says in (
+        (dict(blk=[-1]), "bad field 'blk'"),
+        (dict(stk=[0, 1, 2]), "do not fit"),  # more stuck carts than agents
+        (dict(blk=[0], dlk=[0, 1]), "do not fit"),  # a deadlocked cart was blocked
+        (dict(blk=[0, 1], dlk=[0, 1], dl=3), "do not fit"),  # more deadlocks than carts in them
+        (dict(dl=-1), "bad field 'dl'"),
+        (dict(dl=True), "bad field 'dl'"),
+    ):
+        with pytest.raises(ProtocolError, match=says):
+            decode("events", _events(**bad))
+
+
+def test_the_jam_fields_are_there_only_when_not_empty():
+    from fleet.wire.messages import jam_fields
+
+    assert jam_fields([], [], 0, []) == {}
+    assert jam_fields([3], [], 0, []) == {"blk": [3]}
+    assert jam_fields([3, 4], [5], 1, [3, 4]) == {"blk": [3, 4], "stk": [5], "dl": 1, "dlk": [3, 4]}

@@ -8,6 +8,7 @@ from fleet.monitor.ingest import Ingest
 from fleet.monitor.metrics import Metrics
 from fleet.monitor.summary import JAM_KEYS
 from fleet.wire.actions import KEEP_GOING
+from fleet.wire.drawable import check_snapshot
 from fleet.wire.messages import decode
 from fleet.wire.world_config import WorldConfig
 from fleet.world.outbox import events_message
@@ -132,7 +133,12 @@ def test_a_snapshot_marks_the_deadlocked_carts():
     drive(w, 100)
     assert "jam" not in w.snapshot()["agents"]  # (left out while no cart is stuck or deadlocked)
     drive(w, 100)
-    assert w.snapshot()["agents"]["jam"] == [2, 2]
+    snap = w.snapshot()
+    assert snap["agents"]["jam"] == [2, 2]
+    check_snapshot(snap)  # what a page may draw
+    for bad in ([2], [3, 0], [True, 0]):
+        with pytest.raises(ValueError):
+            check_snapshot({**snap, "agents": {**snap["agents"], "jam": bad}})
 
 
 def test_a_stuck_cart_with_a_task():
