@@ -176,6 +176,8 @@ def print_summary(summary: dict, as_json: bool) -> None:
         f"leaves {summary['leaves']}  distance {summary['distance']:.0f} px",
         f"  collisions per distance {summary['collisions_per_distance']:.4f}  "
         f"deadline misses {summary['deadline_misses']}",
+        f"  contacts {summary.get('contacts', 0)}  stuck {summary.get('stuck_seconds', 0):g} cart-s  "
+        f"deadlocks {summary.get('deadlocks', 0)} ({summary.get('deadlocked_seconds', 0):g} cart-s)",
         f"  processes {summary['processes']}  peak RSS MiB: world {rss.get('world')}  "
         f"monitor {rss.get('monitor')}  agent max {rss.get('agent_max')}",
         f"  digest {summary['digest']}",

@@ -250,6 +250,10 @@ def test_the_dashboard_draws_a_scenario_s_stations_and_counts_its_bags(tmp_path,
             assert rgb[1] > rgb[0] and rgb[1] > rgb[2]  # green, the pickups' edge
             page.wait_for_function("window.fleet.delivered >= 1", timeout=60000)  # bags go out at real speed
             assert "bags delivered" in page.inner_text("#figures")
+            # contacts, stuck cart-seconds and deadlocks beside the collisions (issue 47), from the status
+            figures = page.inner_text("#figures")
+            assert all(k in figures for k in ("contacts", "stuck cart-s", "deadlocks"))
+            assert page.evaluate("window.fleet.status.deadlocks") == 0  # (contact pass: none)
             # the throughput chart shows (a scenario's only) and has a line; the heatmap counts
             assert page.is_visible("#c-bags") and page.evaluate("window.fleet.bagsPoints") > 10
             ink = page.evaluate(

@@ -284,6 +284,39 @@ def test_a_blocking_world_gives_its_pinned_digest_over_zenoh_and_on_a_learner_ho
     assert z["leaves"] == 0 and z["rejected_messages"] == 0
 
 
+def test_contacts_stuck_carts_and_deadlocks_are_the_same_over_zenoh_as_in_process(tmp_path, run_id):
+    # issue 47, item 5: the world's events carry them to the monitor; in process they go
+    # straight into the metrics: the same figures, the same series
+    from fleet.monitor.summary import JAM_KEYS
+
+    args = [
+        "--clock",
+        "lockstep",
+        "--agents",
+        "30",
+        "--obstacles",
+        "100",
+        "--size",
+        "400x300",
+        "--duration",
+        "6",
+        "--seed",
+        "3",
+        "--contact",
+        "block",
+        "--stuck-after",
+        "0.2",
+        "--no-dashboard",
+    ]
+    z = fleet_run(*args, "--agents-per-process", "15", "--run", run_id, "--out", str(tmp_path / "z"))
+    i = fleet_run(*args, "--transport", "inproc", "--no-progress", "--out", str(tmp_path / "i"))
+    assert z["digest"] == i["digest"]
+    assert {k: z[k] for k in JAM_KEYS} == {k: i[k] for k in JAM_KEYS}
+    assert z["contacts"] > 0 and z["deadlocks"] > 0  # (both seen: the comparison saw them)
+    series = [list(csv.DictReader((tmp_path / d / "series.csv").open())) for d in ("z", "i")]
+    assert [r["deadlocks"] for r in series[0]] == [r["deadlocks"] for r in series[1]]
+
+
 @pytest.mark.parametrize("approach", ["angle-distance", "cardinal"])
 def test_learner_hosts_give_the_same_run_as_one_process_per_agent(tmp_path, run_id, approach):
     from fleet.agent.qtable import QTable
