@@ -685,9 +685,10 @@ class World:
         busy = None
         if self.cargo is not None:
             busy = np.array(self.cargo.tasks(self.ids), dtype=np.int64) != 0
-        if src is None:
-            src = dst = np.zeros(0, np.int64)
-        got = self.jams.step(self.still, self.jammed, moved, busy, src, dst)
+        if src is None:  # (no contact block: no pair)
+            got = self.jams.step(self.still, self.jammed, moved, busy)
+        else:
+            got = self.jams.step(self.still, self.jammed, moved, busy, src, dst)
         if len(got.stuck):
             ev.stuck = [self.ids[k] for k in got.stuck.tolist()]
         if len(got.deadlocked):
