@@ -21,12 +21,17 @@ from __future__ import annotations
 
 from typing import Any, Callable, Iterator
 
+import logging
+
 import numpy as np
 
+from fleet.wire.errors import ConfigError
 from fleet.wire.keys import Keys
-from fleet.wire.messages import FLAG_RESPAWNED, encode
+from fleet.wire.messages import FLAG_BUMPED, FLAG_RESPAWNED, encode
 from fleet.wire.tokens import Carriers
 from fleet.world.sensing import ragged_ranges
+
+log = logging.getLogger("fleet.world")
 
 __all__ = [
     "Publisher",
@@ -48,6 +53,8 @@ class Roster:
         self._publisher = publisher
         # the callbacks' view: who speaks for each agent (wire/tokens.py)
         self.carriers = Carriers(admit)
+        #: joins refused for want of room (``rejected``)
+        self.no_room = 0
         # the tick loop's view
         self.carrier: dict[int, str | None] = {}
         self._pubs: dict[int, Publisher] = {}
@@ -73,8 +80,9 @@ class Roster:
 
     @property
     def rejected(self) -> int:
-        """Tokens refused: of agents not admitted, or of a second carrier."""
-        return self.carriers.rejected
+        """Tokens refused: of agents not admitted, or of a second carrier, and joins the world
+        had no room for (``contact = "block"``: no spot where a cart overlaps nothing)."""
+        return self.carriers.rejected + self.no_room
 
     # ------------------------------------------------------------------ the tick loop's view
     def apply(self, world, aid: int, up: bool, host: str | None, added: bool = False) -> str | None:
@@ -85,7 +93,12 @@ class Roster:
             what = None
             if aid not in world or added:
                 if aid not in world:
-                    world.add_agent(aid)
+                    try:
+                        world.add_agent(aid)
+                    except ConfigError as e:  # (a full solid world: the join is refused, counted)
+                        self.no_room += 1
+                        log.warning("agent %d cannot join: %s", aid, e)
+                        return None
                 what = "joined"
             elif self.carrier.get(aid, -1) == host:
                 return None
@@ -163,7 +176,9 @@ class Roster:
         code = {h: i for i, h in enumerate(hosts)}
         code[None] = -1
         codes = np.fromiter(map(code.__getitem__, carriers), np.int64, len(ids))
-        respawned = np.array(sensing.respawned, dtype=bool)
+        flags = np.array(sensing.respawned, dtype=np.int64) * FLAG_RESPAWNED
+        if sensing.bumps is not None:
+            flags |= np.array(sensing.bumps, dtype=np.int64) * FLAG_BUMPED
         for k in np.flatnonzero(codes < 0).tolist():  # agents with their own process, in slot order
             aid = ids[k]
             extra = {} if obs is None else {"o": obs[k]}
@@ -180,7 +195,7 @@ class Roster:
                     t=t,
                     b=sensing.bearings[k],
                     d=sensing.distances[k],
-                    f=FLAG_RESPAWNED if respawned[k] else 0,
+                    f=int(flags[k]),
                     e=epoch,
                     **extra,
                 ),
@@ -225,7 +240,7 @@ class Roster:
                     n=n.tolist(),
                     b=b.astype("<f8").tobytes(),
                     d=d.astype("<f8").tobytes(),
-                    f=(respawned[r] * FLAG_RESPAWNED).tolist(),
+                    f=flags[r].tolist(),
                     e=epoch,
                     **extra,
                 ),

@@ -36,11 +36,12 @@ AGENT_ARRAYS = (
     ("frozen", np.int64, 1, True),  # ticks left in a Wait
     ("colliding", bool, 1, True),  # at its last decision step
     ("respawned", bool, 1, False),  # since its last decision step
+    ("bumped", bool, 1, False),  # its move cancelled (contact block) since its last decision step
     ("still", np.int64, 1, False),  # ticks in a row with a task, unmoved (fleet.world.jams)
     ("jammed", np.int64, 1, False),  # ticks in a row in the jam set (fleet.world.jams)
 )
-#: Per-agent arrays a checkpoint of an earlier release lacks: restored as 0 (figures' counters).
-NEWER_ARRAYS = ("still", "jammed")
+#: Per-agent arrays a checkpoint of an older fleet may lack (each starts at 0 then).
+NEWER_ARRAYS = ("bumped", "still", "jammed")
 #: The obstacles' arrays: (name, dtype).
 OBSTACLE_ARRAYS = (("obs_xy", float), ("obs_r", float), ("obs_id", np.int64), ("obs_border", bool))
 
