@@ -145,7 +145,8 @@ def test_a_stuck_cart_with_a_task():
     from fleet.wire.scenario import load_scenario, shipped_path
 
     sc = load_scenario(shipped_path("hall"))
-    cfg = WorldConfig(**sc.world_fields(), n_agents=6, seed=1, contact="block", stuck_s=0.5)
+    cfg = WorldConfig(**sc.world_fields(), n_agents=6, seed=1, stuck_s=0.5)
+    assert cfg.contact == "block"  # (a scenario's default)
     w = World(cfg)
     assert w.cargo is not None
     stuck = 0
