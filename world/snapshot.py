@@ -66,7 +66,8 @@ class Snapshots:
                 "xy": world.pos.round(2).tolist(),
                 "heading": world.heading_deg.round(2).tolist(),
                 "waiting": (world.frozen > 0).tolist(),
-                "colliding": world.colliding.tolist(),
+                # (in contact: within the collision distance, or, contact block, its last move cancelled)
+                "colliding": (world.colliding | world.bumped).tolist(),
             },
         }
         if world.cargo is not None:  # a scenario's stations, bags and carts' tasks (fleet.baggage.cargo)
