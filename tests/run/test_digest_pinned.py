@@ -86,4 +86,4 @@ def test_the_pinned_digest_of_a_blocking_world(tmp_path):
     spec = dataclasses.replace(pinned_spec("angle-distance", tmp_path / "block"), world=world)
     s = run_inproc(spec, progress=False)
     assert (s["digest"], s["collisions"]) == PINNED_BLOCK
-    assert s["leaves"] == 0
+    assert s["leaves"] == 0 and s["contacts"] > 0  # (the carts met things: their bumpers are in the digest)
