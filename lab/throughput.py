@@ -41,6 +41,7 @@ from fleet.wire.scenario import load_scenario
 from fleet.wire.world_config import WorldConfig
 
 __all__ = [
+    "DESIGN_TEXT",
     "findings",
     "ghost_runs",
     "heatmap_runs",
@@ -57,6 +58,17 @@ __all__ = [
     "write_plots",
     "write_report",
 ]
+
+#: Each carrier design as the report names it.
+DESIGN_TEXT = {
+    "reactive": "`reactive`, the controller with no learning (docs/baggage.md)",
+    "angle-distance": "`angle-distance`, a goal-directed learner (`--goal`: states x 8 goal sectors, "
+    "potential-based shaping)",
+    "cardinal": "`cardinal`, the same on the cardinal approach",
+    "cardinal negotiation": "`cardinal negotiation`, with agent-to-agent negotiation",
+    "angle-distance negotiation": "`angle-distance negotiation`, the same (the congestion study's best "
+    "coordination design: docs/results/congestion)",
+}
 
 #: A size is past the knee when the next one adds less than this share of throughput.
 KNEE_GAIN = 0.05
@@ -140,6 +152,7 @@ def run_throughput(
         "jobs": jobs,
         "scenarios": [str(s) for s in scenarios],
         "designs": list(designs),
+        "contact": ",".join(sorted({str(c.world.get("contact", "pass")) for c in conds})),
         "wall_seconds": round(time.monotonic() - t0, 1),
         **n,
         "durations": {"throughput": d},
@@ -548,17 +561,22 @@ def write_report(out: Path, fig: dict, plots: list[str]) -> None:
         + ". Wait is on. Intervals are 95% "
         f"(t over seeds; the knee's by a bootstrap of the seeds, {BOOTSTRAP:,} resamples).",
         "",
-        "Designs: `reactive`, the controller with no learning (docs/baggage.md); "
-        "`angle-distance`, `cardinal`, "
-        "the goal-directed learners (`--goal`: states x 8 goal sectors, potential-based shaping); `cardinal "
-        "negotiation` and `angle-distance negotiation`, the same with agent-to-agent negotiation (the "
-        "second is the congestion study's best coordination design: docs/results/congestion). Ghosts follow "
-        "the routes at the carts' "
+        "Designs: "
+        + "; ".join(DESIGN_TEXT[d] for d in meta.get("designs", CARRIERS) if d in DESIGN_TEXT)
+        + ". Ghosts follow the routes at the carts' "
         "speed through one another: the free-flow limit. Congestion loss = 1 - throughput / the ghosts' "
         "throughput at the same size and seed. The knee: the smallest size past which the next adds less "
         f"than {KNEE_GAIN:.0%} throughput. Contacts, stuck cart-seconds and deadlocks are per simulated "
         'hour (docs/formats.md, "Contacts, stuck carts and deadlocks"); contacts and deadlocks are 0 under '
         "`--contact pass`.",
+        "",
+        f"Contact: `{meta.get('contact', 'pass')}` "
+        + (
+            "(carts are solid: they cannot pass through obstacles, walls, the border or one another; "
+            'docs/baggage.md, "Contact"), the scenarios\' default.'
+            if meta.get("contact") == "block"
+            else "(carts move through one another and through walls, as in the paper's world)."
+        ),
         "",
         "## Findings",
         "",

@@ -243,11 +243,16 @@ def test_the_goal_is_judged_at_the_ghosts_knee_against_the_ghosts_and_the_reacti
 
 
 def test_designs_picks_the_carriers_run_and_a_bad_name_is_one_line(tmp_path):
-    from fleet.lab.throughput import run_throughput
+    from fleet.lab.throughput import DESIGN_TEXT, run_throughput
+
+    assert set(DESIGN_TEXT) == set(CARRIERS)
     from fleet.wire.errors import ConfigError
 
     fig = run_throughput(tmp_path / "r", ("hall",), (2,), 1, 10.0, designs=("reactive",))
     assert set(fig["scenarios"]["hall"]["designs"]) == {"reactive"} and fig["meta"]["designs"] == ["reactive"]
     assert not (tmp_path / "r" / "warmup").exists()  # no learner: no warm-up
+    report = (tmp_path / "r" / "report.md").read_text()
+    assert fig["meta"]["contact"] == "block" and "Contact: `block` (carts are solid" in report
+    assert "`reactive`, the controller" in report and "`cardinal negotiation`" not in report
     with pytest.raises(ConfigError, match="designs must be distinct names among reactive, "):
         run_throughput(tmp_path / "bad", ("hall",), (2,), 1, 10.0, designs=("reactive", "dijkstra"))
