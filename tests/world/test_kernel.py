@@ -241,3 +241,21 @@ def test_fleet_kernel_turns_the_loop_on_and_the_default_is_off(value, on):
     code = "from fleet.rules import compiled as c; print(c.ENABLED, c.use(False), c.use(True))"
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=60)
     assert r.stdout.split() == [str(on), "False", "True"], r.stderr
+
+
+@needs_numba
+def test_a_blocking_large_fleet_is_the_same_run_with_the_compiled_scan(tmp_path, monkeypatch):
+    # contact block (issue 47): the moves are settled by fleet.world.contact's numpy alone, on
+    # either scan; the compiled scan's run is numpy's to the bit
+    import dataclasses
+
+    from fleet.run.inproc import run_inproc
+    from tests.run.test_digest_pinned import large_spec
+
+    spec = large_spec(tmp_path / "n")
+    spec = dataclasses.replace(spec, world=spec.world.replace(contact="block"), duration=2.0)
+    monkeypatch.setattr(compiled, "ENABLED", False)
+    plain = run_inproc(spec, progress=False)
+    monkeypatch.setattr(compiled, "ENABLED", True)
+    fast = run_inproc(dataclasses.replace(spec, out=tmp_path / "c"), progress=False)
+    assert plain["digest"] == fast["digest"] and plain["contacts"] == fast["contacts"] > 0
