@@ -543,6 +543,7 @@ def _heatmap_plot(plt, out: Path, heat: dict, fig: dict) -> list[str]:
 
 def write_report(out: Path, fig: dict, plots: list[str]) -> None:
     meta = fig.get("meta", {})
+    learners_run = any(d != "reactive" for d in meta.get("designs", CARRIERS))
     lines = [
         "# Throughput: how many carts a layout takes, and what congestion costs",
         "",
@@ -555,8 +556,12 @@ def write_report(out: Path, fig: dict, plots: list[str]) -> None:
             f"The learners start from the tables of a warm-up run of {meta.get('warmup')} simulated seconds "
             f"on the same scenario and fleet size with seed {meta.get('warmup_seed')} (none of the measured "
             "seeds; each measured run starts from those tables afresh)"
-            if meta.get("warmup")
-            else "Every design starts from empty tables (no warm-up)"
+            if meta.get("warmup") and learners_run
+            else (
+                "Every design starts from empty tables (no warm-up)"
+                if learners_run
+                else "No design learns (no warm-up)"
+            )
         )
         + ". Wait is on. Intervals are 95% "
         f"(t over seeds; the knee's by a bootstrap of the seeds, {BOOTSTRAP:,} resamples).",
@@ -570,6 +575,16 @@ def write_report(out: Path, fig: dict, plots: list[str]) -> None:
         'hour (docs/formats.md, "Contacts, stuck carts and deadlocks"); contacts and deadlocks are 0 under '
         "`--contact pass`.",
         "",
+        *(
+            [
+                "Not run here: "
+                + ", ".join(f"`{d}`" for d in CARRIERS if d not in meta["designs"])
+                + " (`--designs` chose the others).",
+                "",
+            ]
+            if "designs" in meta and set(meta["designs"]) != set(CARRIERS)
+            else []
+        ),
         f"Contact: `{meta.get('contact', 'pass')}` "
         + (
             "(carts are solid: they cannot pass through obstacles, walls, the border or one another; "
@@ -582,12 +597,13 @@ def write_report(out: Path, fig: dict, plots: list[str]) -> None:
         "",
     ]
     lines += [f"- {x}" for x in fig.get("findings", [])]
-    lines += [
-        "",
-        "What was measured to explain the learners' shortfall (in runs of their own, not this experiment's): "
-        'docs/baggage.md, "Who drives" (the shaping\'s offset against its progress term, the share of '
-        "decisions spent waiting, Wait off, the delivery reward).",
-    ]
+    if learners_run:
+        lines += [
+            "",
+            "What was measured to explain the learners' shortfall (in runs of their own, not this "
+            "experiment's): docs/baggage.md, \"Who drives\" (the shaping's offset against its progress term, "
+            "the share of decisions spent waiting, Wait off, the delivery reward).",
+        ]
     for tag, by in fig["scenarios"].items():
         lines += ["", f"## {tag}", ""]
         if f"throughput_{slug(tag)}.png" in plots:

@@ -22,8 +22,8 @@ def test_one_committed_run_of_each_experiment_replays(tmp_path):
 
 def test_one_committed_throughput_run_of_each_scenario_and_a_trained_learner_replays(tmp_path):
     # the throughput experiment's results: the quickest run of each scenario that no learner
-    # drives, and the quickest learner run (its warm-up run again first: the same seed, the
-    # same tables), in one pool
+    # drives, and the quickest learner run where there is one (its warm-up run again first: the
+    # same seed, the same tables), in one pool
     from fleet.lab.conditions import condition_of, learns
 
     def group(r):
@@ -36,5 +36,9 @@ def test_one_committed_throughput_run_of_each_scenario_and_a_trained_learner_rep
     rows = replay_rows(
         RESULTS / "throughput", per_experiment=1, jobs=2, work_dir=tmp_path / "throughput", group=group
     )
-    assert sorted(map(group, rows)) == ["hall", "learner", "open", "pier"]
+    import csv
+
+    with open(RESULTS / "throughput" / "runs.csv") as f:  # (a run of --designs reactive has no learner)
+        learned = any(group(r) == "learner" for r in csv.DictReader(f))
+    assert sorted(map(group, rows)) == sorted(["hall", "open", "pier"] + ["learner"] * learned)
     assert [r for r in rows if not r["match"]] == []
