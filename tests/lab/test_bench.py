@@ -48,6 +48,7 @@ def test_bench_smoke_runs_every_figure_of_the_quick_bench(tmp_path):
         "hosts_lockstep",
         "hosts_realtime",
         "hall_hosts_realtime",
+        "contact",
         "world_step_ms",
         "env_parallel",
         "magent2",

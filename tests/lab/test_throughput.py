@@ -253,6 +253,8 @@ def test_designs_picks_the_carriers_run_and_a_bad_name_is_one_line(tmp_path):
     assert not (tmp_path / "r" / "warmup").exists()  # no learner: no warm-up
     report = (tmp_path / "r" / "report.md").read_text()
     assert fig["meta"]["contact"] == "block" and "Contact: `block` (carts are solid" in report
-    assert "`reactive`, the controller" in report and "`cardinal negotiation`" not in report
+    designs = next(line for line in report.splitlines() if line.startswith("Designs: "))
+    assert "`reactive`, the controller" in designs and "`cardinal`" not in designs
+    assert "Not run here: `angle-distance`, `cardinal`, `cardinal negotiation`" in report
     with pytest.raises(ConfigError, match="designs must be distinct names among reactive, "):
         run_throughput(tmp_path / "bad", ("hall",), (2,), 1, 10.0, designs=("reactive", "dijkstra"))
