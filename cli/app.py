@@ -167,9 +167,22 @@ def print_summary(summary: dict, as_json: bool) -> None:
         sys.stdout.flush()
         return
     rss = summary.get("rss_mb", {})
+    learner = summary.get("learner", "sarsa")
+    design = {"sarsa": summary["approach"], "reactive": "reactive"}.get(
+        learner, f"{learner} {summary['approach']}"
+    )
     lines = [
-        f"run {summary['run']}  {summary['approach']}  {summary['agents']} agents  "
+        f"run {summary['run']}  {design}  {summary['agents']} agents  "
         f"{summary['obstacles']} obstacles  {summary.get('transport', '')} {summary.get('clock', '')}",
+    ]
+    bags = summary.get("bags")
+    if bags:  # a scenario's run leads with what it is for: the bags
+        p95 = bags.get("delivery_s", {}).get("p95")
+        lines.append(
+            f"  bags delivered {bags['delivered']} of {bags['bags']}  ({bags['per_hour']:g} an hour)  "
+            f"waiting {bags['waiting']}  delivery p95 {'n/a' if p95 is None else f'{p95:g} s'}"
+        )
+    lines += [
         f"  {summary['ticks']} ticks = {summary['sim_seconds']:g} s simulated in "
         f"{summary['wall_seconds']:g} s wall",
         f"  collisions {summary['collisions']}  (events {summary['collision_events']})  "

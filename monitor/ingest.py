@@ -358,6 +358,7 @@ class Ingest:
         return build_summary(
             run=run,
             approach=cfg["learner"]["approach"],
+            learner=cfg["learner"].get("learner", "sarsa"),
             agents=len(reports),
             obstacles=int(d.get("obs", st["obstacles"])),
             border_obstacles=int(d.get("border", 0)),

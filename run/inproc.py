@@ -161,7 +161,12 @@ class InprocDriver:
         if (ev.tick + 1) % self.per_second == 0:
             self.out.append_series(m.rows())
             t = m.total
-            self.progress.update(ev.tick + 1, {"collisions": t.collisions, "leaves": t.leaves})
+            figures = {"collisions": t.collisions, "leaves": t.leaves}
+            cargo = self.world.cargo
+            if cargo is not None:  # a scenario's run: its bags first
+                b = cargo.figures(self.world.tick)
+                figures = {"bags": b["delivered"], "per h": b["per_hour"], "waiting": b["waiting"], **figures}
+            self.progress.update(ev.tick + 1, figures)
 
     def _mediate(self) -> None:
         """What a mediator would advise on the snapshot a Zenoh world publishes now."""
@@ -286,6 +291,7 @@ def run_inproc(
     summary = build_summary(
         run=spec.run,
         approach=spec.learner.approach,
+        learner=spec.learner.learner,
         agents=w.n_agents,
         obstacles=int((~world.obs_border).sum()),
         border_obstacles=int(world.obs_border.sum()),

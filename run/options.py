@@ -58,7 +58,13 @@ TRANSPORTS = ("zenoh", "inproc")
 W, L = WorldConfig, DEFAULTS
 
 SPEC = (
-    Option("--agents", int, W.n_agents, help="Number of agents."),
+    Option(
+        "--agents",
+        int,
+        None,
+        help=f"Number of agents (default {W.n_agents}; with --scenario, the scenario's own fleet: its "
+        "file's carts).",
+    ),
     Option("--obstacles", int, W.n_obstacles, help="Random static obstacles (the border comes on top)."),
     Option("--approach", default=L["approach"], choices=APPROACHES, help="State discretisation."),
     Option(
@@ -256,9 +262,11 @@ SPEC = (
     ),
     Option(
         "--learner",
-        default=L["learner"],
-        help="The learning algorithm: sarsa (the paper's), q-learning, expected-sarsa, or module:Class, a "
-        "plug-in of the learner interface (docs/learners.md).",
+        default=None,
+        help="The learning algorithm: sarsa (the paper's), q-learning, expected-sarsa, reactive (the "
+        "baggage carts' controller with no learning), or module:Class, a plug-in of the learner "
+        "interface (docs/learners.md). Default: sarsa; with --scenario and without --goal, reactive "
+        "(the design that delivers bags: docs/baggage.md).",
     ),
     Option("--qtables", Path, help="Start each learner from DIR/agent-<id>.qtable when present."),
     Option(
@@ -477,14 +485,22 @@ def spec_of(v: dict, transport: str = "zenoh"):
         border=v["border"],
         border_spacing=v["border_spacing"],
     )
+    carts = None
     if v.get("scenario") is not None:
         layout = scenario_layout(v)
+        carts = layout.pop("carts")
+    # a scenario's run without --agents is its own fleet; without --learner (and --goal) the
+    # design that delivers (the reactive controller: docs/baggage.md)
+    agents = v["agents"] if v["agents"] is not None else (carts or W.n_agents)
+    learner_name = v["learner"]
+    if learner_name is None:
+        learner_name = "reactive" if carts is not None and not v["goal"] else L["learner"]
     # --contact given wins; else the scenario's (block unless its file says pass); else pass
     contact = layout.pop("contact", W.contact) if v["contact"] is None else v["contact"]
     layout.pop("contact", None)
     world = WorldConfig(
         **layout,
-        n_agents=v["agents"],
+        n_agents=agents,
         obstacle_radius=v["obstacle_radius"],
         agent_size=v["agent_size"],
         speed=v["speed"],
@@ -510,7 +526,7 @@ def spec_of(v: dict, transport: str = "zenoh"):
         lookahead=v["lookahead"],
         wait_enabled=v["wait"],
         ties=v["ties"],
-        learner=v["learner"],
+        learner=learner_name,
         partitions=v["partitions"],
         levels=v["levels"],
         few_max=v["few_max"],
@@ -550,8 +566,9 @@ def spec_of(v: dict, transport: str = "zenoh"):
 
 
 def scenario_layout(v: dict) -> dict:
-    """The WorldConfig fields the scenario file ``v["scenario"]`` sets; ConfigError (one line)
-    for a bad file, or for an option of those set to other than its default beside it."""
+    """The WorldConfig fields the scenario file ``v["scenario"]`` sets, and its ``carts``;
+    ConfigError (one line) for a bad file, or for an option of those set to other than its
+    default beside it."""
     from fleet.wire.scenario import load_scenario  # lazy: imported at the CLI's start, kept light
 
     defaults = {o.dest: o.default for o in SPEC}
@@ -561,7 +578,8 @@ def scenario_layout(v: dict) -> dict:
                 f"--{dest.replace('_', '-')} and --scenario: the scenario sets it ({field} in "
                 f"{v['scenario']})"
             )
-    return load_scenario(v["scenario"]).world_fields()
+    sc = load_scenario(v["scenario"])
+    return {**sc.world_fields(), "carts": sc.carts}
 
 
 def check_room(world) -> None:

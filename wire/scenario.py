@@ -18,10 +18,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from fleet.wire.errors import ConfigError
+from fleet.wire.messages import MAX_AGENTS
 from fleet.wire.toml import read_toml
 from fleet.wire.world_config import CONTACTS, MAX_SIDE, MAX_WALLS, WorldConfig
 
 __all__ = [
+    "DEFAULT_CARTS",
     "MAX_EDGES",
     "MAX_RATE",
     "MAX_SCENARIO_BYTES",
@@ -38,6 +40,8 @@ __all__ = [
     "wall_points",
 ]
 
+#: A scenario's fleet size when its file gives none (``carts``).
+DEFAULT_CARTS = 8
 #: The largest scenario file read.
 MAX_SCENARIO_BYTES = 1 << 20
 #: The most stations, waypoints and lane edges a scenario may have (walls: MAX_WALLS).
@@ -84,6 +88,8 @@ class Scenario:
     edges: tuple[tuple[str, str], ...] = ()
     #: what a cart meets (WorldConfig.contact): a scenario's carts are solid unless it says "pass"
     contact: str = "block"
+    #: the scenario's own fleet size: `fleet run --scenario` without --agents runs this many
+    carts: int = DEFAULT_CARTS
     source: str = field(default="", compare=False)
 
     @property
@@ -249,8 +255,9 @@ def load_scenario(path: str | Path) -> Scenario:
 def parse_scenario(data: dict, where: str = "scenario", default_name: str = "scenario") -> Scenario:
     """A Scenario from the parsed TOML ``data`` (``where``: the file, for the messages)."""
     f = _Fields(where)
-    f.known(data, "", ("name", "world", "walls", "stations", "depot", "lanes"))
+    f.known(data, "", ("name", "carts", "world", "walls", "stations", "depot", "lanes"))
     name = f.text(data, "name", "", default=default_name)
+    carts = f.integer(data, "carts", "", DEFAULT_CARTS, 1, MAX_AGENTS)
     world = f.table(data, "world", "", required=True)
     f.known(world, "world", ("size", "obstacles", "border", "spacing", "contact"))
     w, h = f.pair(world, "size", "world", lo=1.0, hi=float(MAX_SIDE))
@@ -392,6 +399,7 @@ def parse_scenario(data: dict, where: str = "scenario", default_name: str = "sce
         tuple(wps),
         tuple(edges),
         contact,
+        carts,
         source=where,
     )
     _check_places(sc, where)

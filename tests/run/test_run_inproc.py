@@ -323,3 +323,33 @@ def test_a_scenario_s_carts_are_solid_unless_the_command_line_says_pass(tmp_path
     assert e.value.code == 0
     capsys.readouterr()
     assert json.loads((out / "config.json").read_text())["world"]["contact"] == contact
+
+
+@pytest.mark.parametrize(
+    "args, agents, learner",
+    [
+        ([], 8, "reactive"),  # the scenario's own fleet, and the design that delivers
+        (["--goal"], 8, "sarsa"),
+        (["--agents", "3", "--learner", "q-learning", "--goal"], 3, "q-learning"),
+    ],
+)
+def test_a_scenario_run_without_options_is_its_own_fleet_of_the_design_that_delivers(
+    tmp_path, capsys, args, agents, learner
+):
+    """Issue 48, item 5: `fleet run --scenario hall` runs the hall's 8 carts with the reactive
+    controller, and its human summary leads with the bags."""
+    from fleet.cli.main import main
+
+    out = tmp_path / "r"
+    with pytest.raises(SystemExit) as e:
+        main(
+            ["run", "--scenario", "hall", *args, "--duration", "30", "--transport", "inproc"]
+            + ["--clock", "lockstep", "--no-progress", "--out", str(out)]
+        )
+    assert e.value.code == 0
+    text = capsys.readouterr().out.splitlines()
+    world = json.loads((out / "config.json").read_text())
+    assert (world["world"]["n_agents"], world["learner"]["learner"]) == (agents, learner)
+    assert text[1].startswith("  bags delivered ") and " an hour)  waiting " in text[1]
+    if learner == "reactive":
+        assert text[0].split()[2] == "reactive" and int(text[1].split()[2]) > 0  # it delivers

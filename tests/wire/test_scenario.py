@@ -107,6 +107,7 @@ def test_rectangles_are_their_four_sides_and_walls_are_discs_at_most_the_spacing
         (("to = [200, 200]", "to = [200, 900]"), "a wall leaves the 400x300 world"),
         (("from = [200, 0]", "from = [200, 200]"), "walls[0]: from and to are the same point"),
         (("to = { out = 1 }", "to = { out = 0 }"), "every weight is 0"),
+        (('name = "tiny"', 'name = "tiny"\ncarts = 0'), "carts: must be an integer in [1, 100000]"),
         (
             ("obstacles = 5", 'obstacles = 5\ncontact = "soft"'),
             "world.contact: must be one of 'pass', 'block'",
@@ -126,6 +127,12 @@ def test_a_bad_field_is_refused_in_one_line_naming_the_file_and_the_field(tmp_pa
         load_scenario(p)
     msg = str(e.value)
     assert msg.startswith(f"{p}: ") and words in msg and "\n" not in msg, msg
+
+
+def test_a_scenario_names_its_own_fleet(tmp_path):
+    assert {n: load_scenario(n).carts for n in SHIPPED} == {"open": 4, "hall": 8, "pier": 4}
+    assert load_scenario(write(tmp_path, GOOD)).carts == 8  # (none given: DEFAULT_CARTS)
+    assert load_scenario(write(tmp_path, "carts = 3\n" + GOOD, "c.toml")).carts == 3
 
 
 def test_a_scenario_s_carts_are_solid_unless_its_file_says_pass(tmp_path):
