@@ -24,6 +24,7 @@ from fleet.wire.world_config import CONTACTS, MAX_SIDE, MAX_WALLS, WorldConfig
 
 __all__ = [
     "DEFAULT_CARTS",
+    "LADDER",
     "MAX_EDGES",
     "MAX_RATE",
     "MAX_SCENARIO_BYTES",
@@ -235,8 +236,13 @@ def wall_points(walls, spacing: float) -> list[tuple[float, float]]:
 SHIPPED = ("open", "hall", "pier")
 
 
+#: The learning ladder's own layouts (issue 48), shipped beside them: L0 a lane (one cart, no
+#: obstacles, a pickup and a dropoff 400 px apart), L1 the same among 100 random obstacles.
+LADDER = ("lane", "lane-obstacles")
+
+
 def shipped_path(name: str) -> Path:
-    """The file of the shipped scenario ``name`` (one of SHIPPED): beside this package's
+    """The file of the shipped scenario ``name`` (one of SHIPPED or LADDER): beside this package's
     folder, in the checkout (scenarios/) as installed (fleet/scenarios/, package data)."""
     return Path(__file__).resolve().parent.parent / "scenarios" / f"{name}.toml"
 
@@ -244,7 +250,7 @@ def shipped_path(name: str) -> Path:
 def load_scenario(path: str | Path) -> Scenario:
     """Read and check the scenario file ``path`` (or a shipped scenario's name: ``hall``);
     ConfigError (one line naming the file and the field) for anything wrong with it."""
-    if str(path) in SHIPPED and not Path(path).exists():
+    if str(path) in SHIPPED + LADDER and not Path(path).exists():
         path = shipped_path(str(path))
     path = Path(path)
     data = read_toml(path, MAX_SCENARIO_BYTES, what="scenario")

@@ -353,3 +353,24 @@ def test_a_scenario_run_without_options_is_its_own_fleet_of_the_design_that_deli
     assert text[1].startswith("  bags delivered ") and " an hour)  waiting " in text[1]
     if learner == "reactive":
         assert text[0].split()[2] == "reactive" and int(text[1].split()[2]) > 0  # it delivers
+
+
+def test_the_reactive_controller_delivers_on_the_ladder_s_first_rungs(tmp_path, capsys):
+    """The learning ladder's references (issue 48): on L0 (a lane) and L1 (the lane among 100
+    obstacles) the reactive controller, the scenario's default design, delivers under block."""
+    from fleet.cli.main import main
+
+    got = {}
+    for name in ("lane", "lane-obstacles"):
+        out = tmp_path / name
+        with pytest.raises(SystemExit) as e:
+            main(
+                ["run", "--scenario", name, "--duration", "120", "--transport", "inproc", "--clock"]
+                + ["lockstep", "--no-progress", "--json", "--out", str(out)]
+            )
+        assert e.value.code == 0
+        s = json.loads(capsys.readouterr().out)
+        assert s["agents"] == 1 and s["learner"] == "reactive" and s["leaves"] == 0
+        got[name] = s["bags"]["delivered"]
+    # one cart, 800 px a round trip: about 19 bags in 120 s at most; the obstacles cost some
+    assert got["lane"] >= 15 and got["lane-obstacles"] >= 8, got

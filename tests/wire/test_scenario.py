@@ -129,6 +129,16 @@ def test_a_bad_field_is_refused_in_one_line_naming_the_file_and_the_field(tmp_pa
     assert msg.startswith(f"{p}: ") and words in msg and "\n" not in msg, msg
 
 
+def test_the_learning_ladder_s_lanes_load_by_name_one_cart_400_px_apart():
+    from fleet.wire.scenario import LADDER
+
+    got = {n: load_scenario(n) for n in LADDER}
+    for sc in got.values():
+        (a,), (b,) = sc.pickups, sc.dropoffs
+        assert sc.carts == 1 and abs(b.x - a.x) == 400.0 and a.y == b.y and not sc.walls
+    assert (got["lane"].obstacles, got["lane-obstacles"].obstacles) == (0, 100)
+
+
 def test_a_scenario_names_its_own_fleet(tmp_path):
     assert {n: load_scenario(n).carts for n in SHIPPED} == {"open": 4, "hall": 8, "pier": 4}
     assert load_scenario(write(tmp_path, GOOD)).carts == 8  # (none given: DEFAULT_CARTS)
