@@ -17,17 +17,26 @@ its look-ahead reward) and changes what the issue names:
   reward (``--delivery-reward``) for the decision that delivered;
 - **schedules**: alpha 1 / n(s, a), at least ``ALPHA_MIN``; epsilon from ``EPS0`` times
   ``EPS_DECAY`` a decision, at least ``EPS_MIN``;
-- a **bumper reflex** (``REFLEX`` decisions after a bump: turn away from the nearest object
-  ahead).
+- a **bumper reflex**: after a bump it turns away from the nearest object ahead, the same way
+  while its moves are cancelled (a cart wedged between two obstacles turns round).
 
-Measured (2026-12-25, seed 1, 300 s, lockstep in process, contact block; one run each, no
-intervals yet): on L0 (`lane`) 43 bags against the reactive controller's 45, both approaches,
-and without the time cost 4 (Wait is a safe harbour: 0 reward against a turn's negative
-progress); on L1 (`lane-obstacles`) 0 (the cart ends pressed against an obstacle: a touching
-cart can only leave by turning about 87 degrees away, nine blocked decisions of 10 degrees,
-each one punished); in the hall (8 carts) 4 bags without the reflex, 42 with it (the reactive
-controller 44 in the same run). Next: the ladder's training and evaluation command, the
-ablation, and the trap on L1.
+Measured (2026-12-25, 300 s, lockstep in process, contact block, learning from empty tables
+during the run itself; one run a seed, seeds 1-3, no intervals yet; reactive = the reactive
+controller on the same seeds):
+
+| rung | angle-distance | cardinal | reactive |
+|---|---|---|---|
+| L0 `lane` | 43, 44, 44 | 44, 44, 44 | 45, 48, 48 |
+| L1 `lane-obstacles` | 30, 35, 38 | 35, 34, 39 | 41, 38, 37 |
+| L2 `hall` (8 carts) | 44, 56, 65 | 42, 56, 64 | 44, 56, 65 |
+
+What each ingredient did, one run (seed 1, angle-distance): without the time cost L0 gave 4
+bags (Wait is a safe harbour: 0 reward against a turn's negative progress); with a reflex that
+turned away from the nearest object only when it lay ahead, L1 gave 0 (a cart wedged between
+two obstacles, the nearer one behind it, pressed on for ever: every single turn of 10 degrees
+is blocked, and the learner did not chain the nine it needs) and the hall 42; without any
+reflex the hall gave 4. Next: the ladder's training and evaluation command, the ablation over
+10 paired seeds with intervals, the design as a built-in.
 """
 
 from __future__ import annotations
@@ -51,7 +60,7 @@ class WaypointLearner(SarsaLearner):
 
     name = "waypoint"
     NEAR, VEER, PROGRESS, TIME, WAIT_COST = 40.0, 45.0, 1.0, 0.5, 5.0
-    ALPHA_MIN, EPS0, EPS_MIN, EPS_DECAY, REFLEX = 0.1, 0.2, 0.01, 0.9995, 12
+    ALPHA_MIN, EPS0, EPS_MIN, EPS_DECAY = 0.1, 0.2, 0.01, 0.9995
 
     def __init__(self, config, motion, rng, sensor_range=100.0, qtable=None):
         super().__init__(config.replace(goal=False), motion, rng, sensor_range, None)
@@ -59,7 +68,9 @@ class WaypointLearner(SarsaLearner):
         n = self.encoder.n_states * self.k
         self.q = qtable if qtable is not None and qtable.n_states == n else QTable(n)
         self.counts = [0] * (n * N_ACTIONS)
-        self.eps, self.half, self.reflex = self.EPS0, motion.turn_deg / 2, 0
+        self.eps, self.half = self.EPS0, motion.turn_deg / 2
+        # the bumper: whether the last move was cancelled, and the reflex's turn while it lasts (0: none)
+        self.bump, self.reflex = False, 0
 
     def world_action(self, rel: int, gb: float) -> int:
         """The paper's action that a relative one is, with the waypoint at bearing ``gb``."""
@@ -95,12 +106,14 @@ class WaypointLearner(SarsaLearner):
             s0 = enc.transition(bearings, distances, KEEP_GOING, motion, n_obstacles)[0]
             rel = self.pending = self.choose(s0 * self.k + self.goal_state(gb, gd))
         a = self.world_action(rel, gb)
-        if self.reflex > 0 and distances:  # the bumper's reflex: away from the nearest object ahead
-            self.reflex -= 1
-            d0 = min(distances)
-            b0 = bearings[distances.index(d0)]
-            if b0 <= 90.0 or b0 >= 270.0:
-                a = TURN_LEFT if b0 <= 180.0 else TURN_RIGHT
+        if self.bump:  # the bumper's reflex: turn away from what it met, one way, until it moves
+            self.bump = False
+            if not self.reflex:
+                ahead = [(d, b) for b, d in zip(bearings, distances) if b <= 90.0 or b >= 270.0]
+                self.reflex = TURN_LEFT if not ahead or min(ahead)[1] <= 180.0 else TURN_RIGHT
+            a = self.reflex
+        else:
+            self.reflex = 0
         so, so1, ro = enc.transition(bearings, distances, a, motion, n_obstacles)
         gb1, gd1 = goal_after(gb, gd, a, motion)
         s, s1 = so * self.k + self.goal_state(gb, gd), so1 * self.k + self.goal_state(gb1, gd1)
@@ -122,7 +135,7 @@ class WaypointLearner(SarsaLearner):
         return max(self.ALPHA_MIN, 1.0 / self.counts[i]) if self.counts[i] else 1.0
 
     def bumped(self) -> None:
-        self.reflex = self.REFLEX
+        self.bump = True
         i, worse = self._last_i, self.encoder.contact_reward
         if i is not None and self._last_r > worse:
             self.q.q[i] += self._alpha(i) * (worse - self._last_r)
