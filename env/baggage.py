@@ -133,6 +133,7 @@ class BaggageEnv(RendersWorld, gymnasium.Env):
         self.observation_space = spaces.Box(0.0, GOAL_RANGES, (2 * self.k + 2,), np.float32)
         self.action_space = spaces.Discrete(len(ACTIONS))
         self.world: World | None = None
+        self._contacts = 0  # the last step's contact steps (its info's)
 
     # ------------------------------------------------------------------ the cart's view
     def _observe(self, b: list, d: list, goal: list) -> np.ndarray:
@@ -243,7 +244,7 @@ class BaggageEnv(RendersWorld, gymnasium.Env):
             "ticks": ticks,
             "delivered": delivered,
             "collisions": hit,
-            "contacts": getattr(self, "_contacts", 0),
+            "contacts": self._contacts,
             "moved": moved,
             "task": w.cargo.dispatch.task.get(self.cart, 0),
             "bags": w.cargo.figures(w.tick),

@@ -184,6 +184,26 @@ class Metrics:
             t = self.agents[aid] = Tally()
         return t
 
+    def record_events(self, ev) -> None:
+        """``record_tick`` of one tick's ground truth as the world gives it (``TickEvents``,
+        fleet.world.sim, read by its fields): the in-process runner's path, beside the events
+        message's (monitor/ingest.py)."""
+        self.record_tick(
+            ev.tick,
+            ev.decided,
+            ev.collided,
+            ev.entered,
+            ev.left,
+            ev.moved,
+            ev.step,
+            ev.present,
+            ev.by_obstacle,
+            blocked=ev.blocked,
+            stuck=ev.stuck,
+            deadlocks=ev.deadlocks,
+            deadlocked=ev.deadlocked,
+        )
+
     def record_tick(
         self,
         tick: int,

@@ -134,21 +134,7 @@ class InprocDriver:
 
     def stepped(self, ev, decisions: dict) -> None:
         m = self.metrics
-        m.record_tick(
-            ev.tick,
-            ev.decided,
-            ev.collided,
-            ev.entered,
-            ev.left,
-            ev.moved,
-            ev.step,
-            ev.present,
-            ev.by_obstacle,
-            blocked=ev.blocked,
-            stuck=ev.stuck,
-            deadlocks=ev.deadlocks,
-            deadlocked=ev.deadlocked,
-        )
+        m.record_events(ev)
         if self.mediator is not None and self.world.tick % self.snap_every == 0:
             self._mediate()
         rec = self.recorder

@@ -496,8 +496,8 @@ def spec_of(v: dict, transport: str = "zenoh"):
     if learner_name is None:
         learner_name = "reactive" if carts is not None and not v["goal"] else L["learner"]
     # --contact given wins; else the scenario's (block unless its file says pass); else pass
-    contact = layout.pop("contact", W.contact) if v["contact"] is None else v["contact"]
-    layout.pop("contact", None)
+    scenario_contact = layout.pop("contact", W.contact)
+    contact = scenario_contact if v["contact"] is None else v["contact"]
     world = WorldConfig(
         **layout,
         n_agents=agents,

@@ -76,21 +76,7 @@ def test_the_figures_reach_the_monitor_the_same_by_events_and_in_process():
         assert ingest.event(data)
         m = decode("events", data)
         assert m.get("blk", []) == ev.blocked and m.get("dlk", []) == ev.deadlocked
-        here.record_tick(
-            ev.tick,
-            ev.decided,
-            ev.collided,
-            ev.entered,
-            ev.left,
-            ev.moved,
-            ev.step,
-            ev.present,
-            ev.by_obstacle,
-            blocked=ev.blocked,
-            stuck=ev.stuck,
-            deadlocks=ev.deadlocks,
-            deadlocked=ev.deadlocked,
-        )
+        here.record_events(ev)  # (fleet.run.inproc's path)
     t = here.totals()
     assert by_wire.totals() == t and by_wire.per_agent() == here.per_agent()
     assert t["deadlocks"] == 1 and t["contacts"] == 2 * (300 - 15)
